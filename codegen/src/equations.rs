@@ -60,7 +60,9 @@ pub fn equations_file(law: &SymbolicLaw, source: &str) -> String {
          count from 0, `[angular 0–2; linear 3–5]`. Inputs: `q1`, `qd1` (q̇), `q_d1`, `qd_d1`, `qdd_d1` \
          (desired trajectory), `lambda1`, `kd1` (gains), `p2_7` (adaptation gain) and `a2_7` (estimate â) \
          of parameter 7 of link 2, in the order {{Jxx, Jyy, Jzz, Jxy, Jxz, Jyz, px, py, pz, m}}. \
-         Names ending in `_tN` are shared sub-expressions. `arcgen inspect --robot {name} QUANTITY` prints one \
+         Names ending in `_tN` are shared sub-expressions; `F2_3_neg` (`F2_3 = −F2_3_neg`) and \
+         `f2_4_2_unscaled` (`f2_4_2 = 2·f2_4_2_unscaled`) carry a component that is read only through \
+         its sign or factor. `arcgen inspect --robot {name} QUANTITY` prints one \
          quantity down to the inputs.\n"
     );
     if let Some(cut) = &law.robot.urdf {

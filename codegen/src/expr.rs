@@ -3,7 +3,11 @@
 //! Every node is built through [`Graph`]'s constructors, which fold constants, apply the
 //! identities `x·0 = 0`, `x·1 = x`, `x·(−1) = −x`, `x + 0 = x`, `x − x = 0`, `−(−x) = x`,
 //! `c1·(c2·x) = (c1c2)·x`, move negations outwards, and look the result up in a table so that
-//! an expression built twice is one node (common sub-expressions are shared for free).
+//! an expression built twice is one node (common sub-expressions are shared for free). Sums
+//! are also compared by their linear form over non-additive atoms: terms that cancel go, a
+//! `k·sin²x + k·cos²x` pair is `k`, and a sum that is a constant multiple of an existing one
+//! is that node scaled (`0.15·a − 0.15·b` is `0.15·(a − b)` once `a − b` exists; `b − a` is
+//! `−(a − b)`; another association of the same terms is the same node).
 //! Node ids grow in creation order, so they are a topological order of the DAG.
 //!
 //! [`Sym`] is the `Copy` handle used by the generic spatial code; it builds into the graph of
@@ -49,6 +53,9 @@ pub struct Graph {
     index: HashMap<Node, NodeId>,
     /// Linear forms of additive nodes, computed on demand (see [`Graph::linear`]).
     linear: HashMap<NodeId, Linear>,
+    /// Every additive node by its normalised linear form (first coefficient 1), with the
+    /// factor that gives its own form: how a sum finds an existing multiple of itself.
+    forms: HashMap<Vec<(NodeId, u64)>, (NodeId, f64)>,
     /// Set while a sum is rebuilt from its linear form (no nested rebuilding).
     rebuilding: bool,
 }
@@ -146,8 +153,50 @@ impl Graph {
         form
     }
 
+    /// A form scaled so that its first coefficient is 1 (the key of [`Graph::forms`]), and
+    /// the scale.
+    fn normalised(form: &[(NodeId, f64)]) -> (Vec<(NodeId, u64)>, f64) {
+        let k = form[0].1;
+        (form.iter().map(|&(atom, c)| (atom, (c / k).to_bits())).collect(), k)
+    }
+
+    /// Files a new additive node under its normalised linear form (the first node keeps it).
+    fn remember_form(&mut self, id: NodeId) {
+        if let Some(form) = self.linear(id).filter(|f| f.len() >= 2) {
+            let (key, k) = Graph::normalised(&form);
+            self.forms.entry(key).or_insert((id, k));
+        }
+    }
+
+    /// `k·n` when an existing additive node `n` has the linear form `form / k`: the sum is
+    /// already known up to a constant factor. Checked exactly: `k · (n's coefficients)` must
+    /// give `form`'s coefficients bit for bit.
+    fn multiple_of_existing(&mut self, form: &[(NodeId, f64)]) -> Option<NodeId> {
+        if form.len() < 2 {
+            return None;
+        }
+        let (key, k) = Graph::normalised(form);
+        let &(n, kn) = self.forms.get(&key)?;
+        let known = self.linear(n)?;
+        let factor = k / kn;
+        if known.len() != form.len() || known.iter().zip(form).any(|(&(_, cn), &(_, c))| factor * cn != c) {
+            return None;
+        }
+        Some(match factor {
+            1.0 => n,
+            // Interned directly: `neg` would turn `−(x − y)` into `y − x`, which finds `n` again.
+            -1.0 => self.intern(Node::Neg(n)),
+            _ => {
+                let f = self.constant(factor);
+                self.mul(f, n)
+            }
+        })
+    }
+
     /// `a + sign·b` rebuilt from the merged linear form when terms cancel (e.g.
-    /// `(x − y) + (y − x) = 0`, which arises in `v ×* (R w) + w ×* (R v)`); `None` otherwise.
+    /// `(x − y) + (y − x) = 0`, which arises in `v ×* (R w) + w ×* (R v)`), or as a constant
+    /// multiple of a sum that exists already (`0.15·x − 0.15·y` is `0.15·(x − y)` when
+    /// `x − y` is a node); `None` otherwise.
     fn cancel(&mut self, a: NodeId, b: NodeId, sign: f64) -> Option<NodeId> {
         if self.rebuilding {
             return None;
@@ -156,6 +205,9 @@ impl Graph {
         let before = la.len() + lb.len();
         let mut merged = combine(Some(la), Some(lb), sign)?;
         while self.pythagoras(&mut merged) {}
+        if let Some(n) = self.multiple_of_existing(&merged) {
+            return Some(n);
+        }
         if merged.len() >= before {
             return None;
         }
@@ -242,7 +294,11 @@ impl Graph {
             }
             (None, Some(y)) => self.sub(a, y),
             (Some(x), None) => self.sub(b, x),
-            (None, None) => self.intern(Node::Add(a.min(b), a.max(b))),
+            (None, None) => {
+                let id = self.intern(Node::Add(a.min(b), a.max(b)));
+                self.remember_form(id);
+                id
+            }
         }
     }
 
@@ -275,7 +331,11 @@ impl Graph {
                 let s = self.add(x, b);
                 self.neg(s)
             }
-            (None, None) => self.intern(Node::Sub(a, b)),
+            (None, None) => {
+                let id = self.intern(Node::Sub(a, b));
+                self.remember_form(id);
+                id
+            }
         }
     }
 
@@ -622,6 +682,49 @@ mod tests {
             assert!((v[other.0 as usize] - want_other).abs() < 1e-12);
         }
         assert!(graph.constant_value(other.0).is_none());
+    }
+
+    #[test]
+    fn a_constant_multiple_of_an_existing_sum_reuses_it() {
+        let (mut g, x, y) = graph();
+        let z = g.input(2);
+        let (xz, yz) = (g.mul(x, z), g.mul(y, z));
+        let d = g.sub(yz, xz); // z·y − z·x, as v3_2 = v2_1·X3_00 − v2_0·X3_01 is
+        let k = g.constant(0.15005);
+        let (kx, ky) = (g.mul(k, xz), g.mul(k, yz));
+        let kd = g.sub(ky, kx);
+        assert_eq!(g.node(kd), Node::Mul(k, d), "0.15·zy − 0.15·zx is 0.15·(zy − zx)");
+        let opposite = g.sub(xz, yz);
+        assert_eq!(g.node(opposite), Node::Neg(d), "zx − zy is −(zy − zx)");
+        let negated = g.neg(d);
+        assert_eq!(negated, opposite, "and so is the negation of the node");
+        let minus_k = g.constant(-2.5);
+        let (mx, my) = (g.mul(minus_k, xz), g.mul(minus_k, yz));
+        let nmx = g.neg(mx);
+        let md = g.add(my, nmx);
+        let factor = g.constant(-2.5);
+        assert_eq!(g.node(md), Node::Mul(factor, d), "−2.5·zy + 2.5·zx is −2.5·(zy − zx)");
+        // Another association of the same sum is the same node.
+        let (xy, sum1) = (g.add(x, y), g.add(x, y));
+        let s1 = g.add(xy, z);
+        let yz_sum = g.add(y, z);
+        let s2 = g.add(x, yz_sum);
+        assert_eq!((xy, s1), (sum1, s2), "(x + y) + z is x + (y + z)");
+        // Coefficients in another ratio are not a multiple.
+        let c = g.constant(0.16);
+        let other = g.mul(c, xz);
+        let not_multiple = g.sub(ky, other);
+        assert!(matches!(g.node(not_multiple), Node::Sub(..)), "{:?}", g.node(not_multiple));
+        for inputs in [[0.7, -1.3, 2.2], [-2.9, 0.25, -0.6], [10.0, 3.5, 1e-3]] {
+            let v = g.eval(&inputs);
+            let [x, y, z] = inputs;
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-15 * (1.0 + b.abs());
+            assert!(close(v[kd as usize], 0.15005 * (z * y) - 0.15005 * (z * x)));
+            assert!(close(v[opposite as usize], z * x - z * y));
+            assert!(close(v[md as usize], -2.5 * (z * y) + 2.5 * (z * x)));
+            assert!(close(v[s2 as usize], x + (y + z)));
+            assert!(close(v[not_multiple as usize], 0.15005 * (z * y) - 0.16 * (z * x)));
+        }
     }
 
     #[test]

@@ -132,6 +132,17 @@ impl SymbolicLaw {
                 }
             }
         }
+        // A component its consumers took through a sign or a factor: its carrier is named
+        // after it (`F2_3_neg`, `v3_1_unscaled`), as the value a reader looks for.
+        for q in &self.quantities {
+            for (c, &id) in q.components.iter().enumerate() {
+                let carrier = self.carrier(id);
+                if carrier != id && self.live[carrier as usize] && !matches!(self.graph.node(carrier), Node::Input(_)) {
+                    let how = if matches!(self.graph.node(id), Node::Neg(_)) { "neg" } else { "unscaled" };
+                    names.entry(carrier).or_insert_with(|| format!("{}_{how}", q.quantity.component(c)));
+                }
+            }
+        }
         for q in &self.quantities {
             let stem = q.quantity.stem();
             let mut temp = 0;
@@ -155,6 +166,21 @@ impl SymbolicLaw {
             }
         }
         self.names = names;
+    }
+
+    /// The live node that carries a component's value: the component itself, or the node
+    /// under it when every consumer took the value through its sign or a constant factor
+    /// (`−x` and `c·x` fold into their consumers), which leaves the component node unused.
+    pub fn carrier(&self, id: NodeId) -> NodeId {
+        let mut id = id;
+        while !self.live[id as usize] {
+            match self.graph.node(id) {
+                Node::Neg(x) => id = x,
+                Node::Mul(c, x) if self.graph.constant_value(c).is_some() => id = x,
+                _ => break,
+            }
+        }
+        id
     }
 
     /// Total operations of the generated law.

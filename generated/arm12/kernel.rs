@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 324;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 132;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [2058, 1957, 7, 22];
+pub const OPS: [u64; 4] = [1879, 1426, 13, 22];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [31608, 28572, 1320, 24];
 /// One cycle of the Slotine–Li adaptive law specialised to `arm12`: reads the flat input (layout `arcgen_controller::law::Layout { n: 12 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -162,11 +162,10 @@ fn law<
     let qd1 = L::load(cpu, input[12]);
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     let s1 = qd1 - qdr1;
-    let lambda2 = L::load(cpu, input[61]);
-    let q_d2 = L::load(cpu, input[25]);
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qd_d2 = L::load(cpu, input[37]);
-    let qdr2 = qd_d2 - qdr2_t1;
+    let q_d2 = L::load(cpu, input[25]);
+    let lambda2 = L::load(cpu, input[61]);
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
     let qdd_d2 = L::load(cpu, input[49]);
     let qd2 = L::load(cpu, input[13]);
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
@@ -253,9 +252,8 @@ fn law<
     let s12 = qd12 - qdr12;
     // link 1, upward pass
     arcgen_controller::lane::section_boundary();
-    let ebar1_1 = qdr1 - qd1;
     let p1_2 = L::load(cpu, input[85]);
-    let adot1_2 = p1_2 * (qddr1 * ebar1_1);
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
     out[13] = L::store(adot1_2);
     // link 2, upward pass
     arcgen_controller::lane::section_boundary();
@@ -267,215 +265,149 @@ fn law<
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
     let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
-    let w2_4 = L::c(cpu, 0.4318) * qdr2;
     let wd2_t1 = qd1 * qdr2;
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    let wd2_t2 = X2_01 * wd2_t1;
-    let wd2_t3 = qddr1 * X2_00;
-    let wd2_1 = wd2_t3 - wd2_t2;
+    let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
-    let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
-    let wd2_5 = wd2_t4 - wd2_t5;
     let ebar2_0 = w2_0 - v2_0;
     let ebar2_1 = w2_1 - v2_1;
-    let ebar2_2 = qdr2 - qd2;
-    let ebar2_4 = w2_4 - v2_4;
-    let ebar2_t1 = L::c(cpu, 0.4318) * v2_1;
-    let ebar2_t2 = L::c(cpu, 0.4318) * w2_1;
-    let ebar2_5 = ebar2_t1 - ebar2_t2;
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let f2_1_t8 = w2_1 * f2_1_t3;
-    let f2_1_t9 = qdr2 * f2_1_t1;
-    let f2_1_t10 = w2_0 * f2_1_t3;
-    let f2_1_t11 = w2_1 * f2_1_t1;
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    let f2_1_t13 = w2_1 * f2_1_t2;
-    let f2_1_t14 = qdr2 * f2_1_t3;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_1_1 = f2_1_t9 + f2_1_t10;
-    let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let f2_1_t6 = qdr2 * f2_1_t2;
+    let f2_1_t7 = w2_1 * f2_1_t3;
+    let f2_1_t8 = qdr2 * f2_1_t1;
+    let f2_1_t9 = w2_0 * f2_1_t3;
+    let f2_1_t10 = w2_1 * f2_1_t1;
+    let f2_1_t11 = w2_0 * f2_1_t2;
+    let f2_1_t12 = w2_1 * f2_1_t2;
+    let f2_1_t13 = qdr2 * f2_1_t3;
+    let f2_1_1 = f2_1_t8 + f2_1_t9;
+    let f2_2_2 = f2_1_t10 + f2_1_t11;
+    let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
     let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let adot2_1_t2 = ebar2_2 * f2_2_2;
+    let adot2_1_t2 = s2 * f2_2_2;
     let p2_1 = L::load(cpu, input[94]);
-    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2);
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
     out[22] = L::store(adot2_1);
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let f2_3_0 = f2_1_t6 + f2_1_t7;
+    let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
+    let adot2_2_t1 = ebar2_0 * f2_3_0;
     let p2_2 = L::load(cpu, input[95]);
-    let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
     out[23] = L::store(adot2_2);
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
     let p2_3 = L::load(cpu, input[96]);
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, -adot2_1_t1)));
+    let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
     out[24] = L::store(adot2_3);
-    let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
-    let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
-    let f2_4_2 = f2_4_t2 - f2_4_t1;
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t10;
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
-    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
-    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
+    let f2_4_t1 = w2_0 * f2_1_t1;
+    let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
+    let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    let adot2_4_t1 = ebar2_1 * f2_4_1;
     let p2_4 = L::load(cpu, input[97]);
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
     out[25] = L::store(adot2_4);
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
-    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
-    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
+    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
+    let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
+    let adot2_5_t1 = s2 * f2_5_2;
     let p2_5 = L::load(cpu, input[98]);
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
+    let adot2_5 = p2_5
+        * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0)
+            - adot2_5_t1);
     out[26] = L::store(adot2_5);
-    let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
+    let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
     let p2_6 = L::load(cpu, input[99]);
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
+    let adot2_6 = p2_6
+        * ((-s2)
+            .madd(
+                f2_6_2,
+                ebar2_1.madd(f2_6_1, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)),
+            ));
     out[27] = L::store(adot2_6);
-    let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
-    let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_t3 = wd2_t5 - wd2_t4;
-    let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let f2_7_2 = wd2_4 - f2_7_t2;
-    let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
+    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
+    let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
+    let f2_7_2 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t5, wd2_4);
+    let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
     let p2_7 = L::load(cpu, input[100]);
     let adot2_7 = p2_7
-        * (ebar2_5
-            .madd(
-                f2_7_5,
-                ebar2_4
-                    .madd(
-                        f2_5_0,
-                        ebar2_2.madd(f2_7_2, (-ebar2_0).madd(f2_8_1, ebar2_1 * f2_7_1)),
-                    ),
-            ));
+        * (L::c(cpu, 0.4318)
+            .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
     out[28] = L::store(adot2_7);
-    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
-    let f2_8_0 = wd2_5 + f2_7_t1;
-    let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
-    let f2_8_5 = wd2_0 + f2_4_t4;
+    let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
+    let f2_8_2 = (-L::c(cpu, 2.0))
+        .madd(w2_1 * f2_1_t5, L::c(cpu, 2.0) * (qdr2 * f2_1_t4)) - wd2_3;
     let p2_8 = L::load(cpu, input[101]);
     let adot2_8 = p2_8
-        * (ebar2_5
+        * ((-L::c(cpu, 0.4318))
             .madd(
-                f2_8_5,
-                ebar2_4
-                    .madd(
-                        f2_8_4,
-                        ebar2_2.madd(f2_8_2, ebar2_1.madd(f2_8_1, ebar2_0 * f2_8_0)),
-                    ),
+                adot2_4_t1,
+                L::c(cpu, 0.8636)
+                    .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
             ));
     out[29] = L::store(adot2_8);
-    let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
-    let f2_9_0 = f2_7_t2 - wd2_4;
-    let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
-    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
+    let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
     let p2_9 = L::load(cpu, input[102]);
     let adot2_9 = p2_9
-        * (ebar2_5
-            .madd(f2_9_5, ebar2_4.madd(f2_9_4, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
+        * (L::c(cpu, 0.8636)
+            .madd(
+                ebar2_1 * f2_9_5_unscaled,
+                L::c(cpu, 0.4318)
+                    .madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2))),
+            ));
     out[30] = L::store(adot2_9);
     let p2_10 = L::load(cpu, input[103]);
-    let adot2_10 = p2_10 * (ebar2_5.madd(f2_8_0, ebar2_4 * f2_7_2));
+    let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
     out[31] = L::store(adot2_10);
     // link 3, upward pass
     arcgen_controller::lane::section_boundary();
     let X3_01 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
     let v3_t1 = qd2 + qd3;
-    let v3_t2 = v2_0 * X3_00;
-    let v3_t3 = v2_1 * X3_01;
-    let v3_0 = v3_t2 + v3_t3;
+    let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
     let v3_1 = -v3_t1;
-    let v3_t4 = v2_0 * X3_01;
-    let v3_t5 = v2_1 * X3_00;
-    let v3_2 = v3_t5 - v3_t4;
-    let v3_3 = L::c(cpu, 0.4318)
-        .madd(
-            qd2 * X3_01,
-            (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
-        );
-    let v3_4 = ebar2_t1 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
+    let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
+    let v3_3 = L::c(cpu, 0.4318).madd(qd2 * X3_01, L::c(cpu, 0.15005) * v3_2);
+    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
     let v3_5 = L::c(cpu, 0.4318)
-        .madd(
-            qd2 * X3_00,
-            L::c(cpu, 0.0203)
-                .madd(
-                    v3_t1,
-                    (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
-                ),
-        );
-    let w3_t1 = qdr2 + qdr3;
-    let w3_t2 = w2_0 * X3_00;
-    let w3_t3 = w2_1 * X3_01;
-    let w3_0 = w3_t2 + w3_t3;
-    let w3_t4 = w2_0 * X3_01;
-    let w3_t5 = w2_1 * X3_00;
-    let w3_2 = w3_t5 - w3_t4;
-    let w3_3 = L::c(cpu, 0.4318)
-        .madd(
-            qdr2 * X3_01,
-            (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
-        );
-    let w3_4 = ebar2_t2 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
+        .madd(qd2 * X3_00, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
+    let w3_1_neg = qdr2 + qdr3;
+    let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
+    let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
+    let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
+    let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
-            L::c(cpu, 0.0203)
-                .madd(
-                    w3_t1,
-                    (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
-                ),
+            (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
         );
-    let wd3_t1 = qddr2 + qddr3;
-    let wd3_t2 = qdr3.madd(v2_1, wd2_0);
-    let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
-    let wd3_t5 = X3_00 * wd3_t2;
-    let wd3_t6 = X3_01 * wd3_t3;
-    let wd3_0 = wd3_t5 + wd3_t6;
-    let wd3_t7 = X3_01 * wd3_t2;
-    let wd3_t8 = X3_00 * wd3_t3;
-    let wd3_2 = wd3_t8 - wd3_t7;
-    let wd3_3 = wd2_4
-        .madd(
-            X3_01,
-            X3_00
-                .madd(
-                    wd3_t4,
-                    (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8),
-                ),
-        );
-    let wd3_4 = f2_7_t3
-        + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
+    let wd3_1_neg = qddr2 + qddr3;
+    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
+    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
+    let wd3_t3 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
+    let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
+    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
+    let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
+    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
     let wd3_5 = wd2_4
         .madd(
             X3_00,
             (-X3_01)
                 .madd(
-                    wd3_t4,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            wd3_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(wd3_t6, L::c(cpu, -0.15005) * wd3_t5),
-                        ),
+                    wd3_t3,
+                    (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
                 ),
         );
     let ebar3_0 = w3_0 - v3_0;
-    let ebar3_1 = v3_t1 - w3_t1;
+    let ebar3_1 = v3_t1 - w3_1_neg;
     let ebar3_2 = w3_2 - v3_2;
     let ebar3_3 = w3_3 - v3_3;
     let ebar3_4 = w3_4 - v3_4;
@@ -486,70 +418,68 @@ fn law<
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let f3_1_t7 = w3_t4 - w3_t5;
-    let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let f3_1_t9 = w3_t1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t12 = w3_t1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    let f3_1_t15 = w3_2 * f3_1_t4;
-    let f3_1_t16 = w3_t1 * f3_1_t4;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
+    let f3_1_t7 = w3_2 * f3_1_t2;
+    let f3_1_t8 = w3_1_neg * f3_1_t3;
+    let f3_1_t9 = w3_2 * f3_1_t1;
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    let f3_1_t11 = w3_1_neg * f3_1_t1;
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_1 = f3_1_t9 + f3_1_t10;
+    let f3_1_2 = f3_1_t11 - f3_1_t12;
+    let f3_1_0 = wd3_0 - (f3_1_t7 + f3_1_t8);
     let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let adot3_1_t2 = ebar3_2 * f3_1_2;
     let p3_1 = L::load(cpu, input[104]);
-    let adot3_1 = p3_1 * (ebar3_2.madd(f3_1_2, ebar3_0.madd(f3_1_0, adot3_1_t1)));
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
     out[32] = L::store(adot3_1);
-    let f3_2_0 = f3_1_t8 + f3_1_t9;
-    let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
+    let f3_2_0 = f3_1_t8 - f3_1_t7;
+    let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
     let p3_2 = L::load(cpu, input[105]);
-    let adot3_2 = p3_2 * (ebar3_2.madd(f3_2_2, ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
+    let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
     out[33] = L::store(adot3_2);
-    let f3_3_t1 = w3_2 * f3_1_t2;
-    let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
     let p3_3 = L::load(cpu, input[106]);
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_0.madd(f3_3_0, -adot3_1_t1)));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
     out[34] = L::store(adot3_3);
-    let f3_4_t1 = w3_t1 * f3_1_t2;
+    let f3_4_t1 = w3_1_neg * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t4 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
-    let f3_4_2 = f3_4_t4 + f3_4_t5;
-    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
-    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
-    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
+    let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
+    let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
     let p3_4 = L::load(cpu, input[107]);
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
     out[35] = L::store(adot3_4);
     let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
     let p3_5 = L::load(cpu, input[108]);
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    let adot3_5 = p3_5
+        * (ebar3_2
+            .madd(
+                f3_5_2,
+                L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
+            ));
     out[36] = L::store(adot3_5);
-    let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
     let p3_6 = L::load(cpu, input[109]);
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
+            ));
     out[37] = L::store(adot3_6);
-    let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
-    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
-    let f3_7_5 = wd3_t1 + f3_4_t6;
+    let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4)) - wd3_5;
+    let f3_7_2 = wd3_4
+        + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
     let p3_7 = L::load(cpu, input[110]);
     let adot3_7 = p3_7
         * (ebar3_5
@@ -558,128 +488,70 @@ fn law<
                 ebar3_4
                     .madd(
                         f3_5_0,
-                        ebar3_3
+                        L::c(cpu, 2.0)
                             .madd(
-                                f3_7_3,
-                                ebar3_2
-                                    .madd(f3_7_2, (-ebar3_0).madd(f3_8_1, ebar3_1 * f3_7_1)),
+                                ebar3_3 * f3_7_3_unscaled,
+                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
                             ),
                     ),
             ));
     out[38] = L::store(adot3_7);
-    let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
-    let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
-    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
-    let f3_8_5 = wd3_0 - f3_4_t7;
+    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
+    let f3_8_2 = L::c(cpu, 2.0)
+        .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
     let p3_8 = L::load(cpu, input[111]);
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
-                f3_8_5,
-                ebar3_4
+                f3_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f3_8_4,
-                        ebar3_3
-                            .madd(
-                                f3_8_3,
-                                ebar3_2.madd(f3_8_2, ebar3_1.madd(f3_8_1, ebar3_0 * f3_8_0)),
-                            ),
+                        ebar3_4 * f3_8_4_unscaled,
+                        (-ebar3_3)
+                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
     out[39] = L::store(adot3_8);
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
-    let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
-    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
+    let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
     let p3_9 = L::load(cpu, input[112]);
     let adot3_9 = p3_9
-        * (ebar3_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f3_9_5,
-                ebar3_4
+                ebar3_5 * f3_9_5_unscaled,
+                (-ebar3_4)
                     .madd(
-                        f3_9_4,
-                        ebar3_3.madd(f3_9_3, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                        f3_5_2,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
     out[40] = L::store(adot3_9);
-    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
     let p3_10 = L::load(cpu, input[113]);
     let adot3_10 = p3_10
-        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_7_2, ebar3_3 * f3_10_3)));
+        * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
     out[41] = L::store(adot3_10);
     // link 4, upward pass
     arcgen_controller::lane::section_boundary();
     let X4_01 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
     let v4_1 = qd4 + v3_2;
-    let v4_t1 = v3_0 * X4_00;
-    let v4_t2 = v3_t1 * X4_01;
-    let v4_0 = v4_t1 - v4_t2;
-    let v4_t3 = v3_0 * X4_01;
-    let v4_t4 = v3_t1 * X4_00;
-    let v4_2 = v4_t3 + v4_t4;
-    let v4_3 = v3_4
-        .madd(
-            X4_01,
-            v3_3
-                .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3),
-                ),
-        );
-    let v4_t5 = v3_3
-        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
-    let v4_t6 = v3_4 * X4_00;
-    let v4_5 = v4_t5 - v4_t6;
+    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
+    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
+    let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
+    let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
     let w4_1 = qdr4 + w3_2;
-    let w4_t1 = w3_0 * X4_00;
-    let w4_t2 = w3_t1 * X4_01;
-    let w4_0 = w4_t1 - w4_t2;
-    let w4_t3 = w3_0 * X4_01;
-    let w4_t4 = w3_t1 * X4_00;
-    let w4_2 = w4_t3 + w4_t4;
-    let w4_3 = w3_4
-        .madd(
-            X4_01,
-            w3_3
-                .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3),
-                ),
-        );
-    let w4_t5 = w3_3
-        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
-    let w4_t6 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t6;
+    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
+    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
+    let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
+    let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
     let wd4_1 = qddr4 + wd3_2;
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
+    let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    let wd4_t5 = X4_00 * wd4_t1;
-    let wd4_t6 = X4_01 * wd4_t2;
-    let wd4_0 = wd4_t5 - wd4_t6;
-    let wd4_t7 = X4_01 * wd4_t1;
-    let wd4_t8 = X4_00 * wd4_t2;
-    let wd4_2 = wd4_t7 + wd4_t8;
-    let wd4_3 = X4_01
-        .madd(
-            wd4_t4,
-            X4_00
-                .madd(
-                    wd4_t3,
-                    (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
-                ),
-        );
-    let wd4_t9 = X4_01
-        .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
-    let wd4_t10 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t9 - wd4_t10;
+    let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
+    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
+    let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
+    let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
     let ebar4_0 = w4_0 - v4_0;
     let ebar4_1 = w4_1 - v4_1;
     let ebar4_2 = w4_2 - v4_2;
@@ -690,211 +562,146 @@ fn law<
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let f4_1_t6 = w4_t2 - w4_t1;
-    let w5_4 = w4_t6 - w4_t5;
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    let f4_1_t12 = w4_0 * f4_1_t2;
-    let f4_1_t13 = f4_1_t2 * w5_4;
-    let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f4_1_t15 = f3_1_t6 * w4_0;
-    let f4_1_t16 = w4_0 * f4_1_t3;
-    let f4_1_1 = f4_1_t9 + f4_1_t16;
-    let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let adot4_1_t1 = ebar4_2 * f4_2_2;
+    let f4_1_t6 = w4_2 * f4_1_t2;
+    let f4_1_t7 = w4_1 * f4_1_t3;
+    let f4_1_t8 = w4_2 * f4_1_t1;
+    let f4_1_t9 = w4_0 * f4_1_t3;
+    let f4_1_t10 = w4_1 * f4_1_t1;
+    let f4_1_t11 = w4_0 * f4_1_t2;
+    let f4_1_1 = f4_1_t8 + f4_1_t9;
+    let f4_2_2 = f4_1_t10 + f4_1_t11;
+    let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, input[114]);
-    let adot4_1 = p4_1 * (ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0) - adot4_1_t1);
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
     out[42] = L::store(adot4_1);
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
+    let f4_3_0 = f4_1_t6 + f4_1_t7;
+    let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, input[115]);
-    let adot4_2 = p4_2 * (adot4_1_t1 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     out[43] = L::store(adot4_2);
-    let f4_3_1 = f4_1_t10 - f4_1_t9;
-    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
     let p4_3 = L::load(cpu, input[116]);
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
     out[44] = L::store(adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
     let p4_4 = L::load(cpu, input[117]);
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     out[45] = L::store(adot4_4);
-    let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    let f4_5_2 = wd4_0 - f4_5_t3;
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
     let p4_5 = L::load(cpu, input[118]);
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
+    let adot4_5 = p4_5
+        * (ebar4_2
+            .madd(
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
     out[46] = L::store(adot4_5);
-    let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
-    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
-    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
     let p4_6 = L::load(cpu, input[119]);
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
     out[47] = L::store(adot4_6);
-    let f4_7_t1 = f4_1_t1 * w5_4;
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
-    let wd5_4 = wd4_t10 - wd4_t9;
-    let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
-    let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
-    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    let f4_7_1 = (-L::c(cpu, 2.0))
+        .madd(f3_1_t6 * w4_0, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
+    let f4_7_2 = wd3_5
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
     let p4_7 = L::load(cpu, input[120]);
     let adot4_7 = p4_7
-        * (ebar4_5
+        * ((-ebar4_5)
             .madd(
-                f4_7_5,
+                f4_4_0,
                 ebar3_5
                     .madd(
-                        f4_7_4,
-                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
+                            ),
                     ),
             ));
     out[48] = L::store(adot4_7);
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
-    let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
-    let f4_8_0 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2));
-    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
-    let f4_8_3 = f4_6_t2 - wd4_2;
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    let f4_8_2 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2)) - wd4_3;
     let p4_8 = L::load(cpu, input[121]);
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
                 f4_4_1,
-                ebar3_5
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f4_8_4,
-                        ebar4_3
-                            .madd(
-                                f4_8_3,
-                                ebar4_2
-                                    .madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)),
-                            ),
+                        ebar3_5 * f4_8_4_unscaled,
+                        (-ebar4_3)
+                            .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
     out[49] = L::store(adot4_8);
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
-    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let p4_9 = L::load(cpu, input[122]);
     let adot4_9 = p4_9
-        * (ebar4_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f4_9_5,
-                ebar3_5
+                ebar4_5 * f4_9_5_unscaled,
+                (-ebar3_5)
                     .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                ebar4_2
-                                    .madd(f4_9_2, (-ebar4_0).madd(f4_9_t2, ebar4_1 * f4_9_1)),
-                            ),
+                        f4_5_2,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
     out[50] = L::store(adot4_9);
-    let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
-    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let p4_10 = L::load(cpu, input[123]);
     let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_8_0,
-                ebar3_5.madd(f4_10_4, ebar4_3.madd(f4_9_1, ebar4_0 * f4_10_0)),
-            ));
+        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2)));
     out[51] = L::store(adot4_10);
     // link 5, upward pass
     arcgen_controller::lane::section_boundary();
     let X5_01 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
     let v5_t1 = qd5 + v4_2;
-    let v5_t2 = v4_0 * X5_00;
-    let v5_t3 = v4_1 * X5_01;
-    let v5_0 = v5_t2 + v5_t3;
+    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
     let v5_1 = -v5_t1;
-    let v5_t4 = v4_0 * X5_01;
-    let v5_t5 = v4_1 * X5_00;
-    let v5_2 = v5_t5 - v5_t4;
-    let v5_3 = v3_5
-        .madd(
-            X5_01,
-            v4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(v5_t4, L::c(cpu, 0.1) * v5_t5)),
-        );
-    let v5_4 = v4_t6 - v4_t5;
-    let v5_5 = v3_5
-        .madd(
-            X5_00,
-            (-v4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(v5_t3, L::c(cpu, -0.1) * v5_t2)),
-        );
-    let w5_t1 = qdr5 + w4_2;
-    let w5_t2 = w4_0 * X5_00;
-    let w5_t3 = w4_1 * X5_01;
-    let w5_0 = w5_t2 + w5_t3;
-    let w5_t4 = w4_0 * X5_01;
-    let w5_t5 = w4_1 * X5_00;
-    let w5_2 = w5_t5 - w5_t4;
-    let w5_3 = w3_5
-        .madd(
-            X5_01,
-            w4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(w5_t4, L::c(cpu, 0.1) * w5_t5)),
-        );
-    let w5_5 = w3_5
-        .madd(
-            X5_00,
-            (-w4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(w5_t3, L::c(cpu, -0.1) * w5_t2)),
-        );
-    let wd5_t1 = qddr5 + wd4_2;
-    let wd5_t2 = qdr5.madd(v4_1, wd4_0);
-    let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
-    let wd5_t4 = qdr5.madd(v3_5, wd4_3);
-    let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
-    let wd5_t6 = X5_00 * wd5_t2;
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_0 = wd5_t6 + wd5_t7;
-    let wd5_t8 = X5_01 * wd5_t2;
-    let wd5_t9 = X5_00 * wd5_t3;
-    let wd5_2 = wd5_t9 - wd5_t8;
-    let wd5_3 = X5_01
-        .madd(
-            wd5_t5,
-            X5_00.madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t8, L::c(cpu, 0.1) * wd5_t9)),
-        );
-    let wd5_5 = X5_00
-        .madd(
-            wd5_t5,
-            (-X5_01)
-                .madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6)),
-        );
+    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
+    let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, L::c(cpu, 0.1) * v5_2));
+    let v5_4 = -v4_5;
+    let v5_5 = v3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(v5_0, v4_3 * X5_01)));
+    let w5_1_neg = qdr5 + w4_2;
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    let w5_3 = w3_5.madd(X5_01, w4_3.madd(X5_00, L::c(cpu, 0.1) * w5_2));
+    let w5_5 = w3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(w5_0, w4_3 * X5_01)));
+    let wd5_1_neg = qddr5 + wd4_2;
+    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
+    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
+    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
+    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
+    let wd5_3 = X5_01.madd(wd5_t4, X5_00.madd(wd5_t3, L::c(cpu, 0.1) * wd5_2));
+    let wd5_5 = X5_00.madd(wd5_t4, -(L::c(cpu, 0.1).madd(wd5_0, X5_01 * wd5_t3)));
     let ebar5_0 = w5_0 - v5_0;
-    let ebar5_1 = v5_t1 - w5_t1;
+    let ebar5_1 = v5_t1 - w5_1_neg;
     let ebar5_2 = w5_2 - v5_2;
     let ebar5_3 = w5_3 - v5_3;
-    let ebar5_4 = w5_4 - v5_4;
     let ebar5_5 = w5_5 - v5_5;
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
@@ -902,202 +709,140 @@ fn law<
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let f5_1_t7 = w5_t4 - w5_t5;
-    let f5_1_t8 = f5_1_t2 * f5_1_t7;
-    let f5_1_t9 = w5_t1 * f5_1_t3;
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let f5_1_t12 = w5_t1 * f5_1_t1;
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    let f5_1_t14 = w5_4 * f5_1_t3;
-    let f5_1_t15 = f5_1_t5 * f5_1_t7;
-    let f5_1_t16 = w5_2 * f5_1_t4;
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    let f5_1_2 = f5_1_t12 - f5_1_t13;
-    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    let f5_1_t8 = w5_1_neg * f5_1_t3;
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    let f5_1_t11 = w5_1_neg * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    let f5_1_2 = f5_1_t11 - f5_1_t12;
+    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
     let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
     let p5_1 = L::load(cpu, input[124]);
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
     out[52] = L::store(adot5_1);
-    let f5_2_0 = f5_1_t8 + f5_1_t9;
-    let f5_2_2 = f5_1_t13 - f5_1_t12;
-    let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
+    let f5_2_0 = f5_1_t8 - f5_1_t7;
+    let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
+    let adot5_2_t1 = ebar5_0 * f5_2_0;
     let p5_2 = L::load(cpu, input[125]);
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
+    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
     out[53] = L::store(adot5_2);
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_3_0 = f5_3_t1 - f5_1_t9;
-    let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
+    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
     let p5_3 = L::load(cpu, input[126]);
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
     out[54] = L::store(adot5_3);
-    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t1 = w5_1_neg * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_t6 = L::c(cpu, 2.0) * f5_1_t11;
-    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
+    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
+    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
     let p5_4 = L::load(cpu, input[127]);
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
     out[55] = L::store(adot5_4);
     let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
     let p5_5 = L::load(cpu, input[128]);
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
-    out[56] = L::store(adot5_5);
-    let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, -wd5_t1);
-    let p5_6 = L::load(cpu, input[129]);
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
-    out[57] = L::store(adot5_6);
-    let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
-    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let f5_7_t1 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let f5_8_0 = wd5_5
-        + (w5_4
+    let adot5_5 = p5_5
+        * (ebar5_2
             .madd(
-                f5_1_t1,
-                L::c(cpu, 2.0)
-                    .madd(
-                        w5_0 * f5_1_t5,
-                        L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1),
-                    ),
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    let f5_7_2 = wd5_4 + (L::c(cpu, 2.0).madd(f5_1_t16, -f5_7_t1));
-    let f5_7_5 = wd5_t1 + f5_4_t6;
+    out[56] = L::store(adot5_5);
+    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
+    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
+    let p5_6 = L::load(cpu, input[129]);
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
+            ));
+    out[57] = L::store(adot5_6);
+    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
+    let f5_7_1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
+    let f5_7_2 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)) - wd4_5;
     let p5_7 = L::load(cpu, input[130]);
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(
                 f5_7_5,
-                ebar5_4
+                (-ebar4_5)
                     .madd(
                         f5_5_0,
-                        ebar5_3
+                        L::c(cpu, 2.0)
                             .madd(
-                                f5_7_3,
-                                ebar5_2
-                                    .madd(f5_7_2, -(ebar5_1.madd(f5_8_0, ebar5_0 * f5_8_1))),
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
                             ),
                     ),
             ));
     out[58] = L::store(adot5_7);
-    let f5_8_t1 = w4_5 * f5_1_t3;
-    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
-    let f5_8_t3 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
-    let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
-    let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
-    let f5_8_5 = wd5_0 - f5_4_t7;
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let f5_8_2 = L::c(cpu, 2.0)
+        .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
     let p5_8 = L::load(cpu, input[131]);
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
-                f5_8_5,
-                ebar5_4
+                f5_4_1,
+                L::c(cpu, 2.0)
                     .madd(
-                        f5_8_4,
-                        ebar5_3
-                            .madd(
-                                f5_8_3,
-                                ebar5_2.madd(f5_8_2, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
-                            ),
+                        ebar4_5 * f5_8_4_unscaled,
+                        (-ebar5_3)
+                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
     out[59] = L::store(adot5_8);
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let f5_9_0 = wd4_5 + (f5_1_t4.madd(f5_1_t7, f5_7_t1 - f5_1_t16));
-    let f5_9_1 = wd5_3
-        + ((-w5_2).madd(f5_1_t5, f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3)));
-    let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
-    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
+    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
     let p5_9 = L::load(cpu, input[132]);
     let adot5_9 = p5_9
-        * (ebar5_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f5_9_5,
-                ebar5_4
+                ebar5_5 * f5_9_5_unscaled,
+                ebar4_5
                     .madd(
-                        f5_9_4,
-                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
     out[60] = L::store(adot5_9);
-    let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
-    let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
     let p5_10 = L::load(cpu, input[133]);
-    let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_8_0,
-                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_10_3, ebar5_2 * f5_10_2)),
-            ));
+    let adot5_10 = -(p5_10
+        * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
     out[61] = L::store(adot5_10);
     // link 6, upward pass
     arcgen_controller::lane::section_boundary();
     let X6_01 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
     let v6_1 = qd6 + v5_2;
-    let v6_t1 = v5_0 * X6_00;
-    let v6_t2 = v5_t1 * X6_01;
-    let v6_0 = v6_t1 - v6_t2;
-    let v6_t3 = v5_0 * X6_01;
-    let v6_t4 = v5_t1 * X6_00;
-    let v6_2 = v6_t3 + v6_t4;
-    let v6_3 = v5_4
-        .madd(
-            X6_01,
-            v5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(v6_t4, L::c(cpu, -0.1) * v6_t3)),
-        );
-    let v6_5 = (-v5_4)
-        .madd(
-            X6_00,
-            v5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_t2, L::c(cpu, 0.1) * v6_t1)),
-        );
+    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
+    let v6_2 = v5_t1.madd(X6_00, v5_0 * X6_01);
+    let v6_3 = (-v4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_2, v5_3 * X6_00));
+    let v6_5 = v4_5.madd(X6_00, v5_3.madd(X6_01, L::c(cpu, 0.1) * v6_0));
     let w6_1 = qdr6 + w5_2;
-    let w6_t1 = w5_0 * X6_00;
-    let w6_t2 = w5_t1 * X6_01;
-    let w6_0 = w6_t1 - w6_t2;
-    let w6_t3 = w5_0 * X6_01;
-    let w6_t4 = w5_t1 * X6_00;
-    let w6_2 = w6_t3 + w6_t4;
-    let w6_3 = w5_4
-        .madd(
-            X6_01,
-            w5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(w6_t4, L::c(cpu, -0.1) * w6_t3)),
-        );
-    let w6_t5 = w5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_t2, L::c(cpu, 0.1) * w6_t1));
-    let w6_t6 = w5_4 * X6_00;
-    let w6_5 = w6_t5 - w6_t6;
+    let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
+    let w6_2 = w5_1_neg.madd(X6_00, w5_0 * X6_01);
+    let w6_3 = (-w4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_2, w5_3 * X6_00));
+    let w6_5 = w4_5.madd(X6_00, w5_3.madd(X6_01, L::c(cpu, 0.1) * w6_0));
     let wd6_1 = qddr6 + wd5_2;
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
-    let wd6_t3 = qdr6.madd(v5_4, wd5_3);
-    let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
-    let wd6_t5 = X6_00 * wd6_t1;
-    let wd6_t6 = X6_01 * wd6_t2;
-    let wd6_0 = wd6_t5 - wd6_t6;
-    let wd6_t7 = X6_01 * wd6_t1;
-    let wd6_t8 = X6_00 * wd6_t2;
-    let wd6_2 = wd6_t7 + wd6_t8;
-    let wd6_3 = X6_01
-        .madd(
-            wd6_t4,
-            X6_00.madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t8, L::c(cpu, -0.1) * wd6_t7)),
-        );
-    let wd6_t9 = X6_01
-        .madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t6, L::c(cpu, 0.1) * wd6_t5));
-    let wd6_t10 = X6_00 * wd6_t4;
-    let wd6_5 = wd6_t9 - wd6_t10;
+    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
+    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
+    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
+    let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
+    let wd6_2 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
+    let wd6_3 = (-X6_01).madd(wd6_t4, (-L::c(cpu, 0.1)).madd(wd6_2, X6_00 * wd6_t3));
+    let wd6_5 = X6_00.madd(wd6_t4, X6_01.madd(wd6_t3, L::c(cpu, 0.1) * wd6_0));
     let ebar6_0 = w6_0 - v6_0;
     let ebar6_1 = w6_1 - v6_1;
     let ebar6_2 = w6_2 - v6_2;
@@ -1108,200 +853,140 @@ fn law<
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    let f6_1_t6 = w6_t2 - w6_t1;
-    let f6_1_t7 = w6_t6 - w6_t5;
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    let f6_1_t12 = w6_1 * f6_1_t1;
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_1_t14 = f6_1_t2 * f6_1_t7;
-    let f6_1_t15 = f6_1_t5 * f6_1_t6;
-    let f6_1_t16 = f5_1_t6 * w6_0;
-    let f6_1_t17 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t10 + f6_1_t17;
-    let f6_2_2 = f6_1_t12 + f6_1_t13;
-    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let adot6_1_t1 = ebar6_2 * f6_2_2;
+    let f6_1_t6 = w6_2 * f6_1_t2;
+    let f6_1_t7 = w6_1 * f6_1_t3;
+    let f6_1_t8 = w6_2 * f6_1_t1;
+    let f6_1_t9 = w6_0 * f6_1_t3;
+    let f6_1_t10 = w6_1 * f6_1_t1;
+    let f6_1_t11 = w6_0 * f6_1_t2;
+    let f6_1_1 = f6_1_t8 + f6_1_t9;
+    let f6_2_2 = f6_1_t10 + f6_1_t11;
+    let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, input[134]);
-    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0) - adot6_1_t1);
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
     out[62] = L::store(adot6_1);
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
+    let f6_3_0 = f6_1_t6 + f6_1_t7;
+    let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, input[135]);
-    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     out[63] = L::store(adot6_2);
-    let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
+    let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
     let p6_3 = L::load(cpu, input[136]);
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     out[64] = L::store(adot6_3);
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
-    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
-    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
     let p6_4 = L::load(cpu, input[137]);
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     out[65] = L::store(adot6_4);
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
-    let f6_5_2 = wd6_0 - f6_5_t3;
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
     let p6_5 = L::load(cpu, input[138]);
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    let adot6_5 = p6_5
+        * (ebar6_2
+            .madd(
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
     out[66] = L::store(adot6_5);
-    let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
-    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
-    let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
     let p6_6 = L::load(cpu, input[139]);
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
     out[67] = L::store(adot6_6);
-    let f6_7_t1 = f6_1_t1 * f6_1_t7;
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let f6_7_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
-    let f6_7_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let f6_7_t4 = w6_5.madd(f6_1_t1, f6_7_t3);
-    let f6_7_t5 = wd6_t10 - wd6_t9;
-    let f6_7_1 = f5_1_t6.madd(f6_1_t6, f6_7_t2 - f6_1_t16) + f6_7_t5;
-    let f6_7_2 = wd5_5 + ((-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4)));
-    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
-    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    let f6_7_1 = (-L::c(cpu, 2.0))
+        .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd6_5;
+    let f6_7_2 = wd5_5
+        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
     let p6_7 = L::load(cpu, input[140]);
     let adot6_7 = p6_7
-        * (ebar6_5
+        * ((-ebar6_5)
             .madd(
-                f6_7_5,
+                f6_4_0,
                 ebar5_5
                     .madd(
-                        f6_7_4,
-                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
+                            ),
                     ),
             ));
     out[68] = L::store(adot6_7);
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t2 = L::c(cpu, 2.0) * (f5_1_t6 * w6_2);
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_1 * f6_1_t5);
-    let f6_8_0 = wd6_5 + (L::c(cpu, 2.0).madd(f6_1_t16, -f6_7_t2));
-    let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
-    let f6_8_3 = f6_6_t2 - wd6_2;
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    let f6_8_2 = (-L::c(cpu, 2.0))
+        .madd(w6_1 * f6_1_t5, L::c(cpu, 2.0) * (f5_1_t6 * w6_2)) - wd6_3;
     let p6_8 = L::load(cpu, input[141]);
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
                 f6_4_1,
-                ebar5_5
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f6_8_4,
-                        ebar6_3
-                            .madd(
-                                f6_8_3,
-                                ebar6_2
-                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
-                            ),
+                        ebar5_5 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
     out[69] = L::store(adot6_8);
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
-    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
     let p6_9 = L::load(cpu, input[142]);
     let adot6_9 = p6_9
-        * (ebar6_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f6_9_5,
-                ebar5_5
+                ebar6_5 * f6_9_5_unscaled,
+                (-ebar5_5)
                     .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_9_3,
-                                ebar6_2
-                                    .madd(f6_9_2, (-ebar6_0).madd(f6_9_t2, ebar6_1 * f6_9_1)),
-                            ),
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
     out[70] = L::store(adot6_9);
-    let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
-    let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
     let p6_10 = L::load(cpu, input[143]);
     let adot6_10 = p6_10
-        * (ebar6_5
-            .madd(
-                f6_8_0,
-                ebar5_5.madd(f6_10_4, ebar6_3.madd(f6_9_1, ebar6_0 * f6_10_0)),
-            ));
+        * ((-ebar6_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar5_5 * f6_7_2)));
     out[71] = L::store(adot6_10);
     // link 7, upward pass
     arcgen_controller::lane::section_boundary();
     let X7_01 = sincos_q7.0;
     let X7_00 = sincos_q7.1;
     let v7_1 = qd7 + v6_2;
-    let v7_t1 = v6_0 * X7_00;
-    let v7_t2 = v6_1 * X7_01;
-    let v7_0 = v7_t1 + v7_t2;
-    let v7_t3 = v6_0 * X7_01;
-    let v7_t4 = v6_1 * X7_00;
-    let v7_2 = v7_t3 - v7_t4;
-    let v7_3 = v5_5
-        .madd(
-            X7_01,
-            v6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(v7_t3, L::c(cpu, 0.2) * v7_t4)),
-        );
-    let v7_5 = (-v5_5)
-        .madd(
-            X7_00,
-            v6_3.madd(X7_01, L::c(cpu, 0.2).madd(v7_t2, L::c(cpu, 0.2) * v7_t1)),
-        );
+    let v7_0 = v6_1.madd(X7_01, v6_0 * X7_00);
+    let v7_2 = (-v6_1).madd(X7_00, v6_0 * X7_01);
+    let v7_3 = v5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(v7_2, v6_3 * X7_00));
+    let v7_5 = (-v5_5).madd(X7_00, v6_3.madd(X7_01, L::c(cpu, 0.2) * v7_0));
     let w7_1 = qdr7 + w6_2;
-    let w7_t1 = w6_0 * X7_00;
-    let w7_t2 = w6_1 * X7_01;
-    let w7_0 = w7_t1 + w7_t2;
-    let w7_t3 = w6_0 * X7_01;
-    let w7_t4 = w6_1 * X7_00;
-    let w7_2 = w7_t3 - w7_t4;
-    let w7_3 = w5_5
-        .madd(
-            X7_01,
-            w6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(w7_t3, L::c(cpu, 0.2) * w7_t4)),
-        );
-    let w7_t5 = w6_3.madd(X7_01, L::c(cpu, 0.2).madd(w7_t2, L::c(cpu, 0.2) * w7_t1));
-    let w7_t6 = w5_5 * X7_00;
-    let w7_5 = w7_t5 - w7_t6;
+    let w7_0 = w6_1.madd(X7_01, w6_0 * X7_00);
+    let w7_2 = (-w6_1).madd(X7_00, w6_0 * X7_01);
+    let w7_3 = w5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(w7_2, w6_3 * X7_00));
+    let w7_5 = (-w5_5).madd(X7_00, w6_3.madd(X7_01, L::c(cpu, 0.2) * w7_0));
     let wd7_1 = qddr7 + wd6_2;
     let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    let wd7_t2 = qdr7.madd(v6_t2 - v6_t1, wd6_1);
+    let wd7_t2 = (-qdr7).madd(v6_0, wd6_1);
     let wd7_t3 = qdr7.madd(v5_5, wd6_3);
     let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
-    let wd7_t5 = X7_00 * wd7_t1;
-    let wd7_t6 = X7_01 * wd7_t2;
-    let wd7_0 = wd7_t5 + wd7_t6;
-    let wd7_t7 = X7_01 * wd7_t1;
-    let wd7_t8 = X7_00 * wd7_t2;
-    let wd7_2 = wd7_t7 - wd7_t8;
-    let wd7_3 = X7_01
-        .madd(
-            wd7_t4,
-            X7_00.madd(wd7_t3, (-L::c(cpu, 0.2)).madd(wd7_t7, L::c(cpu, 0.2) * wd7_t8)),
-        );
-    let wd7_t9 = X7_01
-        .madd(wd7_t3, L::c(cpu, 0.2).madd(wd7_t6, L::c(cpu, 0.2) * wd7_t5));
-    let wd7_t10 = X7_00 * wd7_t4;
-    let wd7_5 = wd7_t9 - wd7_t10;
+    let wd7_0 = X7_01.madd(wd7_t2, X7_00 * wd7_t1);
+    let wd7_2 = (-X7_00).madd(wd7_t2, X7_01 * wd7_t1);
+    let wd7_3 = X7_01.madd(wd7_t4, (-L::c(cpu, 0.2)).madd(wd7_2, X7_00 * wd7_t3));
+    let wd7_5 = (-X7_00).madd(wd7_t4, X7_01.madd(wd7_t3, L::c(cpu, 0.2) * wd7_0));
     let ebar7_0 = w7_0 - v7_0;
     let ebar7_1 = w7_1 - v7_1;
     let ebar7_2 = w7_2 - v7_2;
@@ -1312,156 +997,116 @@ fn law<
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
     let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    let f7_1_t6 = w7_t4 - w7_t3;
-    let f7_1_t7 = w7_t6 - w7_t5;
-    let f7_1_t8 = f7_1_t2 * f7_1_t6;
-    let f7_1_t9 = w7_1 * f7_1_t3;
-    let f7_1_t10 = w7_2 * f7_1_t1;
-    let f7_1_t11 = w7_0 * f7_1_t3;
-    let f7_1_t12 = w7_1 * f7_1_t1;
-    let f7_1_t13 = w7_0 * f7_1_t2;
-    let f7_1_t14 = f7_1_t2 * f7_1_t7;
-    let f7_1_t15 = w6_5.madd(f7_1_t3, f7_1_t14);
-    let f7_1_t16 = f6_1_t5 * f7_1_t6;
-    let f7_1_t17 = w7_5 * f7_1_t1;
-    let f7_1_t18 = w7_2 * f7_1_t4;
-    let f7_1_t19 = f6_1_t7 * f7_1_t1;
-    let f7_1_1 = f7_1_t10 + f7_1_t11;
-    let f7_2_2 = f7_1_t12 + f7_1_t13;
-    let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
+    let f7_1_t6 = w7_2 * f7_1_t2;
+    let f7_1_t7 = w7_1 * f7_1_t3;
+    let f7_1_t8 = w7_2 * f7_1_t1;
+    let f7_1_t9 = w7_0 * f7_1_t3;
+    let f7_1_t10 = w7_1 * f7_1_t1;
+    let f7_1_t11 = w7_0 * f7_1_t2;
+    let f7_1_1 = f7_1_t8 + f7_1_t9;
+    let f7_2_2 = f7_1_t10 + f7_1_t11;
+    let f7_1_0 = wd7_0 + (f7_1_t7 - f7_1_t6);
     let adot7_1_t1 = ebar7_1 * f7_1_1;
     let adot7_1_t2 = ebar7_2 * f7_2_2;
     let p7_1 = L::load(cpu, input[144]);
     let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2);
     out[72] = L::store(adot7_1);
-    let f7_2_0 = f7_1_t8 - f7_1_t9;
-    let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
+    let f7_3_0 = f7_1_t6 + f7_1_t7;
+    let f7_2_1 = wd7_1 + (f7_1_t8 - f7_1_t9);
+    let adot7_2_t1 = ebar7_0 * f7_3_0;
     let p7_2 = L::load(cpu, input[145]);
-    let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
+    let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, -adot7_2_t1)));
     out[73] = L::store(adot7_2);
-    let f7_3_t1 = w7_2 * f7_1_t2;
-    let f7_3_0 = f7_1_t9 + f7_3_t1;
-    let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
+    let f7_3_2 = wd7_2 + (f7_1_t11 - f7_1_t10);
     let p7_3 = L::load(cpu, input[146]);
-    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, ebar7_0.madd(f7_3_0, -adot7_1_t1)));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
     out[74] = L::store(adot7_3);
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = f7_1_t1 * f7_1_t6;
-    let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t1;
-    let f7_4_t5 = L::c(cpu, -2.0) * f7_4_t1;
-    let f7_4_t6 = L::c(cpu, 2.0) * f7_4_t2;
-    let f7_4_2 = f7_4_t6 - f7_4_t4;
-    let f7_4_t7 = L::c(cpu, 2.0) * f7_1_t11;
-    let f7_4_t8 = L::c(cpu, 2.0) * f7_1_t9;
-    let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
-    let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
+    let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
+    let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_1);
+    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t7, wd7_0);
     let p7_4 = L::load(cpu, input[147]);
-    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    let adot7_4 = p7_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar7_2 * f7_4_2_unscaled, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
     out[75] = L::store(adot7_4);
     let f7_5_t1 = w7_2 * f7_1_t3;
-    let f7_5_1 = L::c(cpu, 2.0).madd(f7_5_t1, -f7_4_t6);
-    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
-    let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
+    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_2);
+    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t6, wd7_0);
     let p7_5 = L::load(cpu, input[148]);
-    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
+    let adot7_5 = p7_5
+        * (ebar7_2
+            .madd(
+                f7_5_2,
+                L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
+            ));
     out[76] = L::store(adot7_5);
-    let f7_6_t1 = f7_1_t3 * f7_1_t6;
-    let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
-    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t12;
-    let f7_6_1 = wd7_2 - f7_6_t2;
-    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, wd7_1);
+    let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
+    let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_2);
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_1);
     let p7_6 = L::load(cpu, input[149]);
-    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
+    let adot7_6 = p7_6
+        * (ebar7_2
+            .madd(
+                f7_6_2,
+                ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled)),
+            ));
     out[77] = L::store(adot7_6);
-    let f7_7_t1 = w6_5 * f7_1_t1;
-    let f7_7_t2 = f7_1_t1 * f7_1_t7;
-    let f7_8_1 = f7_1_t5.madd(f7_1_t6, w7_2 * f7_1_t5);
-    let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
-    let f7_7_t3 = L::c(cpu, 2.0) * (w7_1 * f7_1_t4);
-    let f7_7_t4 = L::c(cpu, 2.0) * (f6_1_t5 * w7_0);
-    let f7_7_t5 = L::c(cpu, 2.0) * f7_1_t18;
-    let f7_7_t6 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + (wd7_t10 - wd7_t9);
-    let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
-    let f7_7_5 = f7_4_t7 - wd7_1;
+    let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
+    let f7_7_1 = (-L::c(cpu, 2.0))
+        .madd(f6_1_t5 * w7_0, L::c(cpu, 2.0) * (w7_1 * f7_1_t4)) - wd7_5;
+    let f7_7_2 = wd6_5
+        + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_2 * f7_1_t4)));
     let p7_7 = L::load(cpu, input[150]);
     let adot7_7 = p7_7
-        * (ebar7_5
+        * ((-ebar7_5)
             .madd(
-                f7_7_5,
+                f7_4_0,
                 ebar6_5
                     .madd(
                         f7_5_0,
-                        ebar7_3
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f7_7_3,
-                                ebar7_2
-                                    .madd(f7_7_2, (-ebar7_0).madd(f7_8_1, ebar7_1 * f7_7_1)),
+                                ebar7_3 * f7_7_3_unscaled,
+                                ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1),
                             ),
                     ),
             ));
     out[78] = L::store(adot7_7);
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f6_1_t7 * f7_1_t3;
-    let f7_8_4 = f7_6_t1 + (L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t1));
-    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t16;
-    let f7_8_t4 = L::c(cpu, 2.0) * (w7_1 * f7_1_t5);
-    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
-    let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
-    let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
-    let f7_8_5 = wd7_0 + f7_4_t8;
+    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
+    let f7_8_2 = (-L::c(cpu, 2.0))
+        .madd(w7_1 * f7_1_t5, L::c(cpu, 2.0) * (f6_1_t5 * w7_2)) - wd7_3;
     let p7_8 = L::load(cpu, input[151]);
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
-                f7_8_5,
-                ebar6_5
+                f7_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f7_8_4,
-                        ebar7_3
-                            .madd(
-                                f7_8_3,
-                                (-ebar7_2)
-                                    .madd(f7_8_t5, ebar7_1.madd(f7_8_1, ebar7_0 * f7_8_0)),
-                            ),
+                        ebar6_5 * f7_8_4_unscaled,
+                        (-ebar7_3)
+                            .madd(f7_6_1, (-ebar7_0).madd(f7_7_1, ebar7_2 * f7_8_2)),
                     ),
             ));
     out[79] = L::store(adot7_8);
-    let f7_9_5 = f7_4_t5 - f7_4_t6;
-    let f7_9_0 = f6_7_t5
-        + (f7_1_t4.madd(f7_1_t6, f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
-    let f7_9_1 = wd7_3
-        + ((-f6_1_t5).madd(w7_2, f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4))));
-    let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
-    let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
+    let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
     let p7_9 = L::load(cpu, input[152]);
     let adot7_9 = p7_9
-        * (ebar7_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f7_9_5,
-                ebar6_5
+                ebar7_5 * f7_9_5_unscaled,
+                (-ebar6_5)
                     .madd(
-                        f7_9_4,
-                        ebar7_3.madd(f7_9_3, ebar7_1.madd(f7_9_1, ebar7_0 * f7_9_0)),
+                        f7_5_2,
+                        ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
     out[80] = L::store(adot7_9);
-    let f7_10_0 = f6_1_t5.madd(f7_1_t7, f6_1_t5 * w7_5);
-    let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
-    let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
     let p7_10 = L::load(cpu, input[153]);
     let adot7_10 = p7_10
-        * (ebar7_5
-            .madd(
-                f7_8_0,
-                ebar6_5
-                    .madd(
-                        f7_10_4,
-                        ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, ebar7_0 * f7_10_0)),
-                    ),
-            ));
+        * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar6_5 * f7_7_2)));
     out[81] = L::store(adot7_10);
     // link 8, upward pass
     arcgen_controller::lane::section_boundary();
@@ -1469,32 +1114,26 @@ fn law<
     let X8_00 = sincos_q8.1;
     let v8_2 = qd8 + v7_2;
     let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    let v8_t1 = v7_0 * X8_01;
-    let v8_t2 = v7_1 * X8_00;
-    let v8_1 = v8_t2 - v8_t1;
+    let v8_1 = (-v7_0).madd(X8_01, v7_1 * X8_00);
     let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
     let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2));
-    let v8_5 = v7_5 + ((-L::c(cpu, 0.4318)).madd(v8_t2, L::c(cpu, 0.4318) * v8_t1));
+    let v8_5 = (-L::c(cpu, 0.4318)).madd(v8_1, v7_5);
     let w8_2 = qdr8 + w7_2;
     let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    let w8_t1 = w7_0 * X8_01;
-    let w8_t2 = w7_1 * X8_00;
-    let w8_1 = w8_t2 - w8_t1;
+    let w8_1 = (-w7_0).madd(X8_01, w7_1 * X8_00);
     let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
     let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
-    let w8_5 = w7_5 + ((-L::c(cpu, 0.4318)).madd(w8_t2, L::c(cpu, 0.4318) * w8_t1));
+    let w8_5 = (-L::c(cpu, 0.4318)).madd(w8_1, w7_5);
     let wd8_2 = qddr8 + wd7_2;
     let wd8_t1 = qdr8.madd(v7_1, wd7_0);
     let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
     let wd8_t3 = qdr8.madd(v6_5, wd7_3);
     let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
     let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
-    let wd8_t5 = X8_01 * wd8_t1;
-    let wd8_t6 = X8_00 * wd8_t2;
-    let wd8_1 = wd8_t6 - wd8_t5;
+    let wd8_1 = (-X8_01).madd(wd8_t1, X8_00 * wd8_t2);
     let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
     let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
-    let wd8_5 = wd7_5 + ((-L::c(cpu, 0.4318)).madd(wd8_t6, L::c(cpu, 0.4318) * wd8_t5));
+    let wd8_5 = (-L::c(cpu, 0.4318)).madd(wd8_1, wd7_5);
     let ebar8_0 = w8_0 - v8_0;
     let ebar8_1 = w8_1 - v8_1;
     let ebar8_2 = w8_2 - v8_2;
@@ -1507,236 +1146,167 @@ fn law<
     let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
     let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
     let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    let f8_1_t7 = w8_t1 - w8_t2;
-    let f8_1_t8 = w8_2 * f8_1_t2;
-    let f8_1_t9 = w8_1 * f8_1_t3;
-    let f8_1_t10 = w8_2 * f8_1_t1;
-    let f8_1_t11 = w8_0 * f8_1_t3;
-    let f8_1_t12 = f8_1_t1 * f8_1_t7;
-    let f8_1_t13 = w8_0 * f8_1_t2;
-    let f8_1_t14 = w8_1 * f8_1_t6;
-    let f8_1_t15 = f8_1_t4 * f8_1_t7;
-    let f8_1_1 = f8_1_t10 + f8_1_t11;
-    let f8_1_2 = f8_1_t12 - f8_1_t13;
-    let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
+    let f8_1_t7 = w8_2 * f8_1_t2;
+    let f8_1_t8 = w8_1 * f8_1_t3;
+    let f8_1_t9 = w8_2 * f8_1_t1;
+    let f8_1_t10 = w8_0 * f8_1_t3;
+    let f8_1_t11 = w8_1 * f8_1_t1;
+    let f8_1_t12 = w8_0 * f8_1_t2;
+    let f8_1_1 = f8_1_t9 + f8_1_t10;
+    let f8_2_2 = f8_1_t11 + f8_1_t12;
+    let f8_1_0 = wd8_0 + (f8_1_t8 - f8_1_t7);
     let adot8_1_t1 = ebar8_1 * f8_1_1;
+    let adot8_1_t2 = ebar8_2 * f8_2_2;
     let p8_1 = L::load(cpu, input[154]);
-    let adot8_1 = p8_1 * (ebar8_2.madd(f8_1_2, ebar8_0.madd(f8_1_0, adot8_1_t1)));
+    let adot8_1 = p8_1 * (ebar8_0.madd(f8_1_0, adot8_1_t1) - adot8_1_t2);
     out[82] = L::store(adot8_1);
-    let f8_2_t1 = w8_1 * f8_1_t1;
-    let f8_3_0 = f8_1_t8 + f8_1_t9;
-    let f8_2_2 = f8_1_t13 + f8_2_t1;
-    let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
+    let f8_3_0 = f8_1_t7 + f8_1_t8;
+    let f8_2_1 = wd8_1 + (f8_1_t9 - f8_1_t10);
     let adot8_2_t1 = ebar8_0 * f8_3_0;
     let p8_2 = L::load(cpu, input[155]);
-    let adot8_2 = p8_2 * (ebar8_2.madd(f8_2_2, ebar8_1.madd(f8_2_1, -adot8_2_t1)));
+    let adot8_2 = p8_2 * (adot8_1_t2 + (ebar8_1.madd(f8_2_1, -adot8_2_t1)));
     out[83] = L::store(adot8_2);
-    let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
+    let f8_3_2 = wd8_2 + (f8_1_t12 - f8_1_t11);
     let p8_3 = L::load(cpu, input[156]);
     let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1));
     out[84] = L::store(adot8_3);
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
-    let f8_4_t3 = f8_1_t2 * f8_1_t7;
-    let f8_4_t4 = L::c(cpu, 2.0) * f8_4_t2;
-    let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
-    let f8_4_t5 = L::c(cpu, 2.0) * f8_1_t11;
-    let f8_4_0 = wd8_1 - f8_4_t5;
-    let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_0);
+    let f8_4_2_unscaled = f8_4_t2 - f8_4_t1;
+    let f8_4_0 = (-L::c(cpu, 2.0)).madd(f8_1_t10, wd8_1);
+    let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t8, wd8_0);
     let p8_4 = L::load(cpu, input[157]);
-    let adot8_4 = p8_4 * (ebar8_2.madd(f8_4_2, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
+    let adot8_4 = p8_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar8_2 * f8_4_2_unscaled, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
     out[85] = L::store(adot8_4);
-    let f8_5_t1 = f8_1_t3 * f8_1_t7;
-    let f8_5_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t3);
-    let f8_5_1 = f8_5_t2 - f8_4_t4;
-    let f8_5_t3 = L::c(cpu, 2.0) * f8_1_t13;
-    let f8_5_t4 = L::c(cpu, 2.0) * f8_1_t8;
-    let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
-    let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
+    let f8_5_t1 = w8_2 * f8_1_t3;
+    let f8_5_1_unscaled = f8_5_t1 - f8_4_t2;
+    let f8_5_0 = L::c(cpu, 2.0).madd(f8_1_t12, wd8_2);
+    let f8_5_2 = (-L::c(cpu, 2.0)).madd(f8_1_t7, wd8_0);
     let p8_5 = L::load(cpu, input[158]);
-    let adot8_5 = p8_5 * (ebar8_2.madd(f8_5_2, ebar8_1.madd(f8_5_1, ebar8_0 * f8_5_0)));
+    let adot8_5 = p8_5
+        * (ebar8_2
+            .madd(
+                f8_5_2,
+                L::c(cpu, 2.0).madd(ebar8_1 * f8_5_1_unscaled, ebar8_0 * f8_5_0),
+            ));
     out[86] = L::store(adot8_5);
-    let f8_6_0 = L::c(cpu, 2.0).madd(f8_4_t1, -f8_5_t2);
-    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
-    let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t10, wd8_1);
+    let f8_6_0_unscaled = f8_4_t1 - f8_5_t1;
+    let f8_6_1 = (-L::c(cpu, 2.0)).madd(f8_1_t11, wd8_2);
+    let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_1);
     let p8_6 = L::load(cpu, input[159]);
-    let adot8_6 = p8_6 * (ebar8_2.madd(f8_6_2, ebar8_1.madd(f8_6_1, ebar8_0 * f8_6_0)));
+    let adot8_6 = p8_6
+        * (ebar8_2
+            .madd(
+                f8_6_2,
+                ebar8_1.madd(f8_6_1, L::c(cpu, 2.0) * (ebar8_0 * f8_6_0_unscaled)),
+            ));
     out[87] = L::store(adot8_6);
-    let f8_7_0 = w8_1.madd(f8_1_t5, f8_1_t5 * f8_1_t7);
-    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
-    let f8_7_t1 = L::c(cpu, 2.0) * (w8_0 * f8_1_t5);
-    let f8_7_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t4);
-    let f8_7_t3 = L::c(cpu, 2.0) * (w8_0 * f8_1_t6);
-    let f8_7_1 = L::c(cpu, -2.0).madd(f8_1_t15, -f8_7_t1) - wd8_5;
-    let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
-    let f8_7_4 = wd8_2 + f8_5_t3;
-    let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
+    let f8_7_3_unscaled = f8_4_t1 + f8_5_t1;
+    let f8_7_1 = (-L::c(cpu, 2.0))
+        .madd(w8_0 * f8_1_t5, L::c(cpu, 2.0) * (w8_1 * f8_1_t4)) - wd8_5;
+    let f8_7_2 = wd8_4
+        + ((-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t4)));
     let p8_7 = L::load(cpu, input[160]);
     let adot8_7 = p8_7
-        * (ebar8_5
+        * ((-ebar8_5)
             .madd(
-                f8_7_5,
+                f8_4_0,
                 ebar8_4
                     .madd(
-                        f8_7_4,
-                        ebar8_3
+                        f8_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f8_7_3,
-                                ebar8_2.madd(f8_7_2, ebar8_1.madd(f8_7_1, ebar8_0 * f8_7_0)),
+                                ebar8_3 * f8_7_3_unscaled,
+                                ebar8_2.madd(f8_7_2, ebar8_1 * f8_7_1),
                             ),
                     ),
             ));
     out[88] = L::store(adot8_7);
-    let f8_8_4 = L::c(cpu, -2.0).madd(f8_4_t2, -f8_5_t2);
-    let f8_8_t1 = L::c(cpu, 2.0) * (w8_2 * f8_1_t5);
-    let f8_8_0 = wd8_5 + ((-w8_1).madd(f8_1_t4, f8_1_t15 + f8_7_t1));
-    let f8_8_2 = f8_1_t6.madd(f8_1_t7, f8_8_t1 - f8_1_t14) - wd8_3;
-    let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
-    let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
+    let f8_8_4_unscaled = f8_4_t2 + f8_5_t1;
+    let f8_8_2 = (-L::c(cpu, 2.0))
+        .madd(w8_1 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t5)) - wd8_3;
     let p8_8 = L::load(cpu, input[161]);
     let adot8_8 = p8_8
         * (ebar8_5
             .madd(
-                f8_8_5,
-                ebar8_4
+                f8_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f8_8_4,
-                        ebar8_3.madd(f8_8_3, ebar8_2.madd(f8_8_2, ebar8_0 * f8_8_0)),
+                        ebar8_4 * f8_8_4_unscaled,
+                        (-ebar8_3)
+                            .madd(f8_6_1, (-ebar8_0).madd(f8_7_1, ebar8_2 * f8_8_2)),
                     ),
             ));
     out[89] = L::store(adot8_8);
-    let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
-    let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
-    let f8_9_1 = wd8_3 + (L::c(cpu, 2.0).madd(f8_1_t14, -f8_8_t1));
-    let f8_9_4 = f8_5_t4 - wd8_0;
+    let f8_9_5_unscaled = f8_4_t1 + f8_4_t2;
     let p8_9 = L::load(cpu, input[162]);
     let adot8_9 = p8_9
-        * (ebar8_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f8_9_5,
-                ebar8_4
+                ebar8_5 * f8_9_5_unscaled,
+                (-ebar8_4)
                     .madd(
-                        f8_9_4,
-                        ebar8_3
-                            .madd(
-                                f8_6_2,
-                                (-ebar8_2)
-                                    .madd(f8_7_0, ebar8_1.madd(f8_9_1, ebar8_0 * f8_9_0)),
-                            ),
+                        f8_5_2,
+                        ebar8_3.madd(f8_6_2, -(ebar8_1.madd(f8_8_2, ebar8_0 * f8_7_2))),
                     ),
             ));
     out[90] = L::store(adot8_9);
-    let f8_10_5 = wd8_5 + (L::c(cpu, 2.0).madd(f8_1_t15, f8_7_t1));
     let p8_10 = L::load(cpu, input[163]);
     let adot8_10 = p8_10
-        * (ebar8_5.madd(f8_10_5, ebar8_4.madd(f8_7_2, ebar8_3 * f8_9_1)));
+        * ((-ebar8_5).madd(f8_7_1, (-ebar8_3).madd(f8_8_2, ebar8_4 * f8_7_2)));
     out[91] = L::store(adot8_10);
     // link 9, upward pass
     arcgen_controller::lane::section_boundary();
     let X9_01 = sincos_q9.0;
     let X9_00 = sincos_q9.1;
     let v9_t1 = qd9 + v8_2;
-    let v9_t2 = v8_0 * X9_00;
-    let v9_t3 = v8_1 * X9_01;
-    let v9_0 = v9_t2 + v9_t3;
+    let v9_0 = v8_1.madd(X9_01, v8_0 * X9_00);
     let v9_1 = -v9_t1;
-    let v9_t4 = v8_0 * X9_01;
-    let v9_t5 = v8_1 * X9_00;
-    let v9_2 = v9_t5 - v9_t4;
-    let v9_3 = v8_4
-        .madd(
-            X9_01,
-            v8_3
-                .madd(
-                    X9_00,
-                    (-L::c(cpu, 0.15005)).madd(v9_t4, L::c(cpu, 0.15005) * v9_t5),
-                ),
-        );
-    let v9_4 = (-L::c(cpu, 0.0203)).madd(v9_t4, L::c(cpu, 0.0203) * v9_t5) - v8_5;
+    let v9_2 = (-v8_0).madd(X9_01, v8_1 * X9_00);
+    let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, L::c(cpu, 0.15005) * v9_2));
+    let v9_4 = L::c(cpu, 0.0203).madd(v9_2, -v8_5);
     let v9_5 = v8_4
         .madd(
             X9_00,
             (-v8_3)
-                .madd(
-                    X9_01,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            v9_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(v9_t3, L::c(cpu, -0.15005) * v9_t2),
-                        ),
-                ),
+                .madd(X9_01, (-L::c(cpu, 0.15005)).madd(v9_0, L::c(cpu, 0.0203) * v9_t1)),
         );
-    let w9_t1 = qdr9 + w8_2;
-    let w9_t2 = w8_0 * X9_00;
-    let w9_t3 = w8_1 * X9_01;
-    let w9_0 = w9_t2 + w9_t3;
-    let w9_t4 = w8_0 * X9_01;
-    let w9_t5 = w8_1 * X9_00;
-    let w9_2 = w9_t5 - w9_t4;
-    let w9_3 = w8_4
-        .madd(
-            X9_01,
-            w8_3
-                .madd(
-                    X9_00,
-                    (-L::c(cpu, 0.15005)).madd(w9_t4, L::c(cpu, 0.15005) * w9_t5),
-                ),
-        );
-    let w9_t6 = (-L::c(cpu, 0.0203)).madd(w9_t4, L::c(cpu, 0.0203) * w9_t5);
-    let w9_4 = w9_t6 - w8_5;
+    let w9_1_neg = qdr9 + w8_2;
+    let w9_0 = w8_1.madd(X9_01, w8_0 * X9_00);
+    let w9_2 = (-w8_0).madd(X9_01, w8_1 * X9_00);
+    let w9_3 = w8_4.madd(X9_01, w8_3.madd(X9_00, L::c(cpu, 0.15005) * w9_2));
+    let w9_4 = L::c(cpu, 0.0203).madd(w9_2, -w8_5);
     let w9_5 = w8_4
         .madd(
             X9_00,
             (-w8_3)
                 .madd(
                     X9_01,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            w9_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(w9_t3, L::c(cpu, -0.15005) * w9_t2),
-                        ),
+                    (-L::c(cpu, 0.15005)).madd(w9_0, L::c(cpu, 0.0203) * w9_1_neg),
                 ),
         );
-    let wd9_t1 = qddr9 + wd8_2;
-    let wd9_t2 = qdr9.madd(v8_1, wd8_0);
-    let wd9_t3 = (-qdr9).madd(v8_0, wd8_1);
-    let wd9_t4 = qdr9.madd(v8_4, wd8_3);
-    let wd9_t5 = (-qdr9).madd(v8_3, wd8_4);
-    let wd9_t6 = X9_00 * wd9_t2;
-    let wd9_t7 = X9_01 * wd9_t3;
-    let wd9_0 = wd9_t6 + wd9_t7;
-    let wd9_t8 = X9_01 * wd9_t2;
-    let wd9_t9 = X9_00 * wd9_t3;
-    let wd9_2 = wd9_t9 - wd9_t8;
-    let wd9_3 = X9_01
-        .madd(
-            wd9_t5,
-            X9_00
-                .madd(
-                    wd9_t4,
-                    (-L::c(cpu, 0.15005)).madd(wd9_t8, L::c(cpu, 0.15005) * wd9_t9),
-                ),
-        );
-    let wd9_t10 = (-L::c(cpu, 0.0203)).madd(wd9_t8, L::c(cpu, 0.0203) * wd9_t9);
-    let wd9_4 = wd9_t10 - wd8_5;
+    let wd9_1_neg = qddr9 + wd8_2;
+    let wd9_t1 = qdr9.madd(v8_1, wd8_0);
+    let wd9_t2 = (-qdr9).madd(v8_0, wd8_1);
+    let wd9_t3 = qdr9.madd(v8_4, wd8_3);
+    let wd9_t4 = (-qdr9).madd(v8_3, wd8_4);
+    let wd9_0 = X9_01.madd(wd9_t2, X9_00 * wd9_t1);
+    let wd9_2 = (-X9_01).madd(wd9_t1, X9_00 * wd9_t2);
+    let wd9_3 = X9_01.madd(wd9_t4, X9_00.madd(wd9_t3, L::c(cpu, 0.15005) * wd9_2));
+    let wd9_4 = L::c(cpu, 0.0203).madd(wd9_2, -wd8_5);
     let wd9_5 = X9_00
         .madd(
-            wd9_t5,
+            wd9_t4,
             (-X9_01)
                 .madd(
-                    wd9_t4,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            wd9_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(wd9_t7, L::c(cpu, -0.15005) * wd9_t6),
-                        ),
+                    wd9_t3,
+                    (-L::c(cpu, 0.15005)).madd(wd9_0, L::c(cpu, 0.0203) * wd9_1_neg),
                 ),
         );
     let ebar9_0 = w9_0 - v9_0;
-    let ebar9_1 = v9_t1 - w9_t1;
+    let ebar9_1 = v9_t1 - w9_1_neg;
     let ebar9_2 = w9_2 - v9_2;
     let ebar9_3 = w9_3 - v9_3;
     let ebar9_4 = w9_4 - v9_4;
@@ -1747,79 +1317,68 @@ fn law<
     let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
     let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
     let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    let f9_1_t7 = w9_t4 - w9_t5;
-    let f9_1_t8 = w8_5 - w9_t6;
-    let f9_1_t9 = f9_1_t2 * f9_1_t7;
-    let f9_1_t10 = w9_t1 * f9_1_t3;
-    let f9_1_t11 = w9_2 * f9_1_t1;
-    let f9_1_t12 = w9_0 * f9_1_t3;
-    let f9_1_t13 = w9_t1 * f9_1_t1;
-    let f9_1_t14 = w9_0 * f9_1_t2;
-    let f9_1_t15 = w9_4 * f9_1_t3;
-    let f9_1_t16 = f9_1_t5 * f9_1_t7;
-    let f9_1_t17 = w9_2 * f9_1_t4;
-    let f9_1_1 = f9_1_t11 + f9_1_t12;
-    let f9_1_2 = f9_1_t13 - f9_1_t14;
-    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
+    let f9_1_t7 = w9_2 * f9_1_t2;
+    let f9_1_t8 = w9_1_neg * f9_1_t3;
+    let f9_1_t9 = w9_2 * f9_1_t1;
+    let f9_1_t10 = w9_0 * f9_1_t3;
+    let f9_1_t11 = w9_1_neg * f9_1_t1;
+    let f9_1_t12 = w9_0 * f9_1_t2;
+    let f9_1_1 = f9_1_t9 + f9_1_t10;
+    let f9_1_2 = f9_1_t11 - f9_1_t12;
+    let f9_1_0 = wd9_0 - (f9_1_t7 + f9_1_t8);
     let adot9_1_t1 = ebar9_1 * f9_1_1;
+    let adot9_1_t2 = ebar9_2 * f9_1_2;
     let p9_1 = L::load(cpu, input[164]);
-    let adot9_1 = p9_1 * (ebar9_2.madd(f9_1_2, ebar9_0.madd(f9_1_0, adot9_1_t1)));
+    let adot9_1 = p9_1 * (ebar9_0.madd(f9_1_0, adot9_1_t1) + adot9_1_t2);
     out[92] = L::store(adot9_1);
-    let f9_2_0 = f9_1_t9 + f9_1_t10;
-    let f9_2_2 = f9_1_t14 - f9_1_t13;
-    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
+    let f9_2_0 = f9_1_t8 - f9_1_t7;
+    let f9_2_1 = f9_1_t9 - f9_1_t10 - wd9_1_neg;
+    let adot9_2_t1 = ebar9_0 * f9_2_0;
     let p9_2 = L::load(cpu, input[165]);
-    let adot9_2 = p9_2 * (ebar9_2.madd(f9_2_2, ebar9_1.madd(f9_2_1, ebar9_0 * f9_2_0)));
+    let adot9_2 = p9_2 * (ebar9_1.madd(f9_2_1, adot9_2_t1) - adot9_1_t2);
     out[93] = L::store(adot9_2);
-    let f9_3_t1 = w9_2 * f9_1_t2;
-    let f9_3_0 = f9_3_t1 - f9_1_t10;
-    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
+    let f9_3_2 = wd9_2 + (f9_1_t11 + f9_1_t12);
     let p9_3 = L::load(cpu, input[166]);
-    let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, ebar9_0.madd(f9_3_0, -adot9_1_t1)));
+    let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, -(adot9_1_t1 + adot9_2_t1)));
     out[94] = L::store(adot9_3);
-    let f9_4_t1 = w9_t1 * f9_1_t2;
+    let f9_4_t1 = w9_1_neg * f9_1_t2;
     let f9_4_t2 = w9_0 * f9_1_t1;
-    let f9_4_t3 = f9_1_t1 * f9_1_t7;
-    let f9_4_t4 = L::c(cpu, 2.0) * f9_4_t1;
-    let f9_4_t5 = L::c(cpu, 2.0) * f9_4_t2;
-    let f9_4_2 = f9_4_t4 + f9_4_t5;
-    let f9_4_t6 = L::c(cpu, 2.0) * f9_1_t12;
-    let f9_4_t7 = L::c(cpu, 2.0) * f9_1_t10;
-    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
-    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
+    let f9_4_2_unscaled = f9_4_t1 + f9_4_t2;
+    let f9_7_5 = L::c(cpu, 2.0).madd(f9_1_t10, wd9_1_neg);
+    let f9_4_1 = (-L::c(cpu, 2.0)).madd(f9_1_t8, wd9_0);
     let p9_4 = L::load(cpu, input[167]);
-    let adot9_4 = p9_4 * (ebar9_2.madd(f9_4_2, ebar9_1.madd(f9_4_1, ebar9_0 * f9_4_0)));
+    let adot9_4 = p9_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar9_2 * f9_4_2_unscaled, (-ebar9_0).madd(f9_7_5, ebar9_1 * f9_4_1)));
     out[95] = L::store(adot9_4);
     let f9_5_t1 = w9_2 * f9_1_t3;
-    let f9_5_1 = L::c(cpu, 2.0).madd(f9_5_t1, -f9_4_t5);
-    let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t14, wd9_2);
-    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
+    let f9_5_1_unscaled = f9_5_t1 - f9_4_t2;
+    let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t12, wd9_2);
+    let f9_5_2 = (-L::c(cpu, 2.0)).madd(f9_1_t7, wd9_0);
     let p9_5 = L::load(cpu, input[168]);
-    let adot9_5 = p9_5 * (ebar9_2.madd(f9_5_2, ebar9_1.madd(f9_5_1, ebar9_0 * f9_5_0)));
-    out[96] = L::store(adot9_5);
-    let f9_6_t1 = f9_1_t3 * f9_1_t7;
-    let f9_6_0 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t1, -f9_5_t1));
-    let f9_6_t2 = L::c(cpu, 2.0) * f9_1_t13;
-    let f9_6_1 = wd9_2 + f9_6_t2;
-    let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t11, -wd9_t1);
-    let p9_6 = L::load(cpu, input[169]);
-    let adot9_6 = p9_6 * (ebar9_2.madd(f9_6_2, ebar9_1.madd(f9_6_1, ebar9_0 * f9_6_0)));
-    out[97] = L::store(adot9_6);
-    let f9_8_1 = f9_1_t6.madd(f9_1_t7, w9_2 * f9_1_t6);
-    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    let f9_7_t1 = L::c(cpu, 2.0) * (w9_0 * f9_1_t6);
-    let f9_8_0 = wd9_5
-        + (w9_4
+    let adot9_5 = p9_5
+        * (ebar9_2
             .madd(
-                f9_1_t1,
-                L::c(cpu, 2.0)
-                    .madd(
-                        w9_0 * f9_1_t5,
-                        L::c(cpu, 2.0).madd(w9_t1 * f9_1_t4, f9_1_t1 * f9_1_t8),
-                    ),
+                f9_5_2,
+                L::c(cpu, 2.0).madd(ebar9_1 * f9_5_1_unscaled, ebar9_0 * f9_5_0),
             ));
-    let f9_7_2 = wd9_4 + (L::c(cpu, 2.0).madd(f9_1_t17, -f9_7_t1));
-    let f9_7_5 = wd9_t1 + f9_4_t6;
+    out[96] = L::store(adot9_5);
+    let f9_6_0_unscaled = f9_4_t1 + f9_5_t1;
+    let f9_6_1 = L::c(cpu, 2.0).madd(f9_1_t11, wd9_2);
+    let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t9, -wd9_1_neg);
+    let p9_6 = L::load(cpu, input[169]);
+    let adot9_6 = p9_6
+        * (ebar9_2
+            .madd(
+                f9_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar9_0 * f9_6_0_unscaled, ebar9_1 * f9_6_1),
+            ));
+    out[97] = L::store(adot9_6);
+    let f9_7_3_unscaled = f9_4_t1 - f9_5_t1;
+    let f9_7_1 = (-L::c(cpu, 2.0))
+        .madd(w9_0 * f9_1_t5, L::c(cpu, -2.0) * (w9_1_neg * f9_1_t4)) - wd9_5;
+    let f9_7_2 = wd9_4
+        + ((-L::c(cpu, 2.0)).madd(w9_0 * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t4)));
     let p9_7 = L::load(cpu, input[170]);
     let adot9_7 = p9_7
         * (ebar9_5
@@ -1828,134 +1387,72 @@ fn law<
                 ebar9_4
                     .madd(
                         f9_5_0,
-                        ebar9_3
+                        L::c(cpu, 2.0)
                             .madd(
-                                f9_7_3,
-                                ebar9_2
-                                    .madd(f9_7_2, -(ebar9_1.madd(f9_8_0, ebar9_0 * f9_8_1))),
+                                ebar9_3 * f9_7_3_unscaled,
+                                ebar9_2.madd(f9_7_2, ebar9_1 * f9_7_1),
                             ),
                     ),
             ));
     out[98] = L::store(adot9_7);
-    let f9_8_t1 = f9_1_t3 * f9_1_t8;
-    let f9_8_4 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t2, -f9_5_t1));
-    let f9_8_t2 = L::c(cpu, 2.0) * f9_1_t16;
-    let f9_8_t3 = L::c(cpu, 2.0) * (w9_t1 * f9_1_t6);
-    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
-    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
-    let f9_8_5 = wd9_0 - f9_4_t7;
+    let f9_8_4_unscaled = f9_4_t2 + f9_5_t1;
+    let f9_8_2 = L::c(cpu, 2.0)
+        .madd(w9_1_neg * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t5)) - wd9_3;
     let p9_8 = L::load(cpu, input[171]);
     let adot9_8 = p9_8
         * (ebar9_5
             .madd(
-                f9_8_5,
-                ebar9_4
+                f9_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f9_8_4,
-                        ebar9_3
-                            .madd(
-                                f9_8_3,
-                                ebar9_2.madd(f9_8_2, ebar9_1.madd(f9_8_1, ebar9_0 * f9_8_0)),
-                            ),
+                        ebar9_4 * f9_8_4_unscaled,
+                        (-ebar9_3)
+                            .madd(f9_6_1, (-ebar9_0).madd(f9_7_1, ebar9_2 * f9_8_2)),
                     ),
             ));
     out[99] = L::store(adot9_8);
-    let f9_9_5 = f9_4_t4 - f9_4_t5;
-    let f9_9_0 = f9_1_t4.madd(f9_1_t7, f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
-    let f9_9_1 = wd9_3
-        + ((-w9_2).madd(f9_1_t5, f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3)));
-    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
-    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
+    let f9_9_5_unscaled = f9_4_t1 - f9_4_t2;
     let p9_9 = L::load(cpu, input[172]);
     let adot9_9 = p9_9
-        * (ebar9_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f9_9_5,
-                ebar9_4
+                ebar9_5 * f9_9_5_unscaled,
+                (-ebar9_4)
                     .madd(
-                        f9_9_4,
-                        ebar9_3.madd(f9_9_3, ebar9_1.madd(f9_9_1, ebar9_0 * f9_9_0)),
+                        f9_5_2,
+                        ebar9_3.madd(f9_6_2, -(ebar9_1.madd(f9_8_2, ebar9_0 * f9_7_2))),
                     ),
             ));
     out[100] = L::store(adot9_9);
-    let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
-    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
     let p9_10 = L::load(cpu, input[173]);
     let adot9_10 = p9_10
-        * (ebar9_5
-            .madd(
-                f9_8_0,
-                ebar9_4.madd(f9_7_2, ebar9_3.madd(f9_10_3, ebar9_2 * f9_10_2)),
-            ));
+        * ((-ebar9_5).madd(f9_7_1, (-ebar9_3).madd(f9_8_2, ebar9_4 * f9_7_2)));
     out[101] = L::store(adot9_10);
     // link 10, upward pass
     arcgen_controller::lane::section_boundary();
     let X10_01 = sincos_q10.0;
     let X10_00 = sincos_q10.1;
     let v10_1 = qd10 + v9_2;
-    let v10_t1 = v9_0 * X10_00;
-    let v10_t2 = v9_t1 * X10_01;
-    let v10_0 = v10_t1 - v10_t2;
-    let v10_t3 = v9_0 * X10_01;
-    let v10_t4 = v9_t1 * X10_00;
-    let v10_2 = v10_t3 + v10_t4;
-    let v10_3 = v9_4
-        .madd(
-            X10_01,
-            v9_3
-                .madd(
-                    X10_00,
-                    (-L::c(cpu, 0.4318)).madd(v10_t4, L::c(cpu, -0.4318) * v10_t3),
-                ),
-        );
-    let v10_t5 = v9_3
-        .madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_t2, L::c(cpu, 0.4318) * v10_t1));
-    let v10_t6 = v9_4 * X10_00;
-    let v10_5 = v10_t5 - v10_t6;
+    let v10_0 = (-v9_t1).madd(X10_01, v9_0 * X10_00);
+    let v10_2 = v9_t1.madd(X10_00, v9_0 * X10_01);
+    let v10_3 = v9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_2, v9_3 * X10_00));
+    let v10_5 = (-v9_4).madd(X10_00, v9_3.madd(X10_01, L::c(cpu, 0.4318) * v10_0));
     let w10_1 = qdr10 + w9_2;
-    let w10_t1 = w9_0 * X10_00;
-    let w10_t2 = w9_t1 * X10_01;
-    let w10_0 = w10_t1 - w10_t2;
-    let w10_t3 = w9_0 * X10_01;
-    let w10_t4 = w9_t1 * X10_00;
-    let w10_2 = w10_t3 + w10_t4;
-    let w10_3 = w9_4
-        .madd(
-            X10_01,
-            w9_3
-                .madd(
-                    X10_00,
-                    (-L::c(cpu, 0.4318)).madd(w10_t4, L::c(cpu, -0.4318) * w10_t3),
-                ),
-        );
-    let w10_t5 = w9_3
-        .madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_t2, L::c(cpu, 0.4318) * w10_t1));
-    let w10_t6 = w9_4 * X10_00;
-    let w10_5 = w10_t5 - w10_t6;
+    let w10_0 = (-w9_1_neg).madd(X10_01, w9_0 * X10_00);
+    let w10_2 = w9_1_neg.madd(X10_00, w9_0 * X10_01);
+    let w10_3 = w9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_2, w9_3 * X10_00));
+    let w10_5 = (-w9_4).madd(X10_00, w9_3.madd(X10_01, L::c(cpu, 0.4318) * w10_0));
     let wd10_1 = qddr10 + wd9_2;
     let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
-    let wd10_t2 = qdr10.madd(v9_0, wd9_t1);
+    let wd10_t2 = qdr10.madd(v9_0, wd9_1_neg);
     let wd10_t3 = qdr10.madd(v9_4, wd9_3);
     let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
-    let wd10_t5 = X10_00 * wd10_t1;
-    let wd10_t6 = X10_01 * wd10_t2;
-    let wd10_0 = wd10_t5 - wd10_t6;
-    let wd10_t7 = X10_01 * wd10_t1;
-    let wd10_t8 = X10_00 * wd10_t2;
-    let wd10_2 = wd10_t7 + wd10_t8;
+    let wd10_0 = (-X10_01).madd(wd10_t2, X10_00 * wd10_t1);
+    let wd10_2 = X10_00.madd(wd10_t2, X10_01 * wd10_t1);
     let wd10_3 = X10_01
-        .madd(
-            wd10_t4,
-            X10_00
-                .madd(
-                    wd10_t3,
-                    (-L::c(cpu, 0.4318)).madd(wd10_t8, L::c(cpu, -0.4318) * wd10_t7),
-                ),
-        );
-    let wd10_t9 = X10_01
-        .madd(wd10_t3, (-L::c(cpu, 0.4318)).madd(wd10_t6, L::c(cpu, 0.4318) * wd10_t5));
-    let wd10_t10 = X10_00 * wd10_t4;
-    let wd10_5 = wd10_t9 - wd10_t10;
+        .madd(wd10_t4, (-L::c(cpu, 0.4318)).madd(wd10_2, X10_00 * wd10_t3));
+    let wd10_5 = (-X10_00)
+        .madd(wd10_t4, X10_01.madd(wd10_t3, L::c(cpu, 0.4318) * wd10_0));
     let ebar10_0 = w10_0 - v10_0;
     let ebar10_1 = w10_1 - v10_1;
     let ebar10_2 = w10_2 - v10_2;
@@ -1966,227 +1463,151 @@ fn law<
     let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
     let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
     let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    let f10_1_t6 = w10_t2 - w10_t1;
-    let w11_4 = w10_t6 - w10_t5;
-    let f10_1_t7 = w10_2 * f10_1_t2;
-    let f10_1_t8 = w10_1 * f10_1_t3;
-    let f10_1_t9 = w10_2 * f10_1_t1;
-    let f10_1_t10 = f10_1_t3 * f10_1_t6;
-    let f10_1_t11 = w10_1 * f10_1_t1;
-    let f10_1_t12 = w10_0 * f10_1_t2;
-    let f10_1_t13 = f10_1_t2 * w11_4;
-    let f10_1_t14 = f10_1_t5 * f10_1_t6;
-    let f10_1_t15 = f9_1_t6 * w10_0;
-    let f10_1_t16 = w10_0 * f10_1_t3;
-    let f10_1_1 = f10_1_t9 + f10_1_t16;
-    let f10_2_2 = f10_1_t11 + f10_1_t12;
-    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    let adot10_1_t1 = ebar10_2 * f10_2_2;
+    let f10_1_t6 = w10_2 * f10_1_t2;
+    let f10_1_t7 = w10_1 * f10_1_t3;
+    let f10_1_t8 = w10_2 * f10_1_t1;
+    let f10_1_t9 = w10_0 * f10_1_t3;
+    let f10_1_t10 = w10_1 * f10_1_t1;
+    let f10_1_t11 = w10_0 * f10_1_t2;
+    let f10_1_1 = f10_1_t8 + f10_1_t9;
+    let f10_2_2 = f10_1_t10 + f10_1_t11;
+    let f10_1_0 = wd10_0 + (f10_1_t7 - f10_1_t6);
+    let adot10_1_t1 = ebar10_1 * f10_1_1;
+    let adot10_1_t2 = ebar10_2 * f10_2_2;
     let p10_1 = L::load(cpu, input[174]);
-    let adot10_1 = p10_1 * (ebar10_1.madd(f10_1_1, ebar10_0 * f10_1_0) - adot10_1_t1);
+    let adot10_1 = p10_1 * (ebar10_0.madd(f10_1_0, adot10_1_t1) - adot10_1_t2);
     out[102] = L::store(adot10_1);
-    let f10_3_0 = f10_1_t7 + f10_1_t8;
-    let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
+    let f10_3_0 = f10_1_t6 + f10_1_t7;
+    let f10_2_1 = wd10_1 + (f10_1_t8 - f10_1_t9);
     let adot10_2_t1 = ebar10_0 * f10_3_0;
     let p10_2 = L::load(cpu, input[175]);
-    let adot10_2 = p10_2 * (adot10_1_t1 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
+    let adot10_2 = p10_2 * (adot10_1_t2 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
     out[103] = L::store(adot10_2);
-    let f10_3_1 = f10_1_t10 - f10_1_t9;
-    let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
+    let f10_3_2 = wd10_2 + (f10_1_t11 - f10_1_t10);
     let p10_3 = L::load(cpu, input[176]);
-    let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, ebar10_1.madd(f10_3_1, adot10_2_t1)));
+    let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, adot10_2_t1 - adot10_1_t1));
     out[104] = L::store(adot10_3);
     let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t2 = w10_0 * f10_1_t1;
-    let f10_4_t3 = L::c(cpu, 2.0) * f10_4_t1;
-    let f10_4_t4 = L::c(cpu, -2.0) * f10_4_t1;
-    let f10_4_2 = L::c(cpu, 2.0).madd(f10_4_t2, -f10_4_t3);
-    let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
-    let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_0);
+    let f10_4_2_unscaled = f10_4_t2 - f10_4_t1;
+    let f10_4_0 = (-L::c(cpu, 2.0)).madd(f10_1_t9, wd10_1);
+    let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t7, wd10_0);
     let p10_4 = L::load(cpu, input[177]);
     let adot10_4 = p10_4
-        * (ebar10_2.madd(f10_4_2, ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0)));
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar10_2 * f10_4_2_unscaled,
+                ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0),
+            ));
     out[105] = L::store(adot10_4);
-    let f10_5_t1 = f10_1_t1 * f10_1_t6;
-    let f10_5_t2 = L::c(cpu, 2.0) * (w10_2 * f10_1_t3);
-    let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
-    let f10_5_t3 = L::c(cpu, 2.0) * f10_1_t7;
-    let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t12, wd10_2);
-    let f10_5_2 = wd10_0 - f10_5_t3;
+    let f10_5_t1 = w10_2 * f10_1_t3;
+    let f10_5_1_unscaled = f10_5_t1 - f10_4_t2;
+    let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t11, wd10_2);
+    let f10_5_2 = (-L::c(cpu, 2.0)).madd(f10_1_t6, wd10_0);
     let p10_5 = L::load(cpu, input[178]);
     let adot10_5 = p10_5
-        * (ebar10_2.madd(f10_5_2, ebar10_1.madd(f10_5_1, ebar10_0 * f10_5_0)));
+        * (ebar10_2
+            .madd(
+                f10_5_2,
+                L::c(cpu, 2.0).madd(ebar10_1 * f10_5_1_unscaled, ebar10_0 * f10_5_0),
+            ));
     out[106] = L::store(adot10_5);
-    let f10_6_t1 = f10_1_t2 * f10_1_t6;
-    let f10_6_0 = f10_4_t3 - f10_5_t2;
-    let f10_6_t2 = L::c(cpu, 2.0) * f10_1_t11;
-    let f10_6_t3 = L::c(cpu, 2.0) * f10_1_t9;
-    let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
-    let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
+    let f10_6_0_unscaled = f10_4_t1 - f10_5_t1;
+    let f10_6_1 = (-L::c(cpu, 2.0)).madd(f10_1_t10, wd10_2);
+    let f10_6_2 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_1);
     let p10_6 = L::load(cpu, input[179]);
     let adot10_6 = p10_6
-        * (ebar10_2.madd(f10_6_2, ebar10_1.madd(f10_6_1, ebar10_0 * f10_6_0)));
+        * (ebar10_2
+            .madd(
+                f10_6_2,
+                ebar10_1.madd(f10_6_1, L::c(cpu, 2.0) * (ebar10_0 * f10_6_0_unscaled)),
+            ));
     out[107] = L::store(adot10_6);
-    let f10_7_t1 = f10_1_t1 * w11_4;
-    let f10_7_3 = f10_4_t4 - f10_5_t2;
-    let f10_7_t2 = L::c(cpu, 2.0) * (w10_1 * f10_1_t4);
-    let f10_7_t3 = L::c(cpu, 2.0) * (w10_2 * f10_1_t4);
-    let f10_7_t4 = w10_5.madd(f10_1_t1, f10_7_t3);
-    let wd11_4 = wd10_t10 - wd10_t9;
-    let f10_7_1 = f9_1_t6.madd(f10_1_t6, f10_7_t2 - f10_1_t15) + wd11_4;
-    let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
-    let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
-    let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
+    let f10_7_3_unscaled = f10_4_t1 + f10_5_t1;
+    let f10_7_1 = (-L::c(cpu, 2.0))
+        .madd(f9_1_t6 * w10_0, L::c(cpu, 2.0) * (w10_1 * f10_1_t4)) - wd10_5;
+    let f10_7_2 = wd9_5
+        + ((-L::c(cpu, 2.0))
+            .madd(w10_0 * f10_1_t5, L::c(cpu, 2.0) * (w10_2 * f10_1_t4)));
     let p10_7 = L::load(cpu, input[180]);
     let adot10_7 = p10_7
-        * (ebar10_5
+        * ((-ebar10_5)
             .madd(
-                f10_7_5,
+                f10_4_0,
                 ebar9_5
                     .madd(
-                        f10_7_4,
-                        ebar10_3
-                            .madd(f10_7_3, ebar10_2.madd(f10_7_2, ebar10_1 * f10_7_1)),
+                        f10_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar10_3 * f10_7_3_unscaled,
+                                ebar10_2.madd(f10_7_2, ebar10_1 * f10_7_1),
+                            ),
                     ),
             ));
     out[108] = L::store(adot10_7);
-    let f10_8_t1 = w10_5 * f10_1_t2;
-    let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
-    let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
-    let f10_8_t2 = L::c(cpu, 2.0) * (f9_1_t6 * w10_2);
-    let f10_8_t3 = L::c(cpu, 2.0) * (w10_1 * f10_1_t5);
-    let f10_8_0 = wd10_5 + (L::c(cpu, 2.0).madd(f10_1_t15, -f10_7_t2));
-    let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
-    let f10_8_3 = f10_6_t2 - wd10_2;
+    let f10_8_4_unscaled = f10_4_t2 + f10_5_t1;
+    let f10_8_2 = (-L::c(cpu, 2.0))
+        .madd(w10_1 * f10_1_t5, L::c(cpu, 2.0) * (f9_1_t6 * w10_2)) - wd10_3;
     let p10_8 = L::load(cpu, input[181]);
     let adot10_8 = p10_8
         * (ebar10_5
             .madd(
                 f10_4_1,
-                ebar9_5
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f10_8_4,
-                        ebar10_3
-                            .madd(
-                                f10_8_3,
-                                ebar10_2
-                                    .madd(
-                                        f10_8_2,
-                                        (-ebar10_1).madd(f10_9_2, ebar10_0 * f10_8_0),
-                                    ),
-                            ),
+                        ebar9_5 * f10_8_4_unscaled,
+                        (-ebar10_3)
+                            .madd(f10_6_1, (-ebar10_0).madd(f10_7_1, ebar10_2 * f10_8_2)),
                     ),
             ));
     out[109] = L::store(adot10_8);
-    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
-    let f10_9_t1 = L::c(cpu, 2.0) * f10_1_t14;
-    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
-    let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
-    let f10_9_3 = wd10_1 + f10_6_t3;
-    let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
+    let f10_9_5_unscaled = f10_4_t1 + f10_4_t2;
     let p10_9 = L::load(cpu, input[182]);
     let adot10_9 = p10_9
-        * (ebar10_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f10_9_5,
-                ebar9_5
+                ebar10_5 * f10_9_5_unscaled,
+                (-ebar9_5)
                     .madd(
-                        f10_9_4,
+                        f10_5_2,
                         ebar10_3
-                            .madd(
-                                f10_9_3,
-                                ebar10_2
-                                    .madd(
-                                        f10_9_2,
-                                        (-ebar10_0).madd(f10_9_t2, ebar10_1 * f10_9_1),
-                                    ),
-                            ),
+                            .madd(f10_6_2, -(ebar10_1.madd(f10_8_2, ebar10_0 * f10_7_2))),
                     ),
             ));
     out[110] = L::store(adot10_9);
-    let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
-    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
     let p10_10 = L::load(cpu, input[183]);
     let adot10_10 = p10_10
-        * (ebar10_5
-            .madd(
-                f10_8_0,
-                ebar9_5.madd(f10_10_4, ebar10_3.madd(f10_9_1, ebar10_0 * f10_10_0)),
-            ));
+        * ((-ebar10_5).madd(f10_7_1, (-ebar10_3).madd(f10_8_2, ebar9_5 * f10_7_2)));
     out[111] = L::store(adot10_10);
     // link 11, upward pass
     arcgen_controller::lane::section_boundary();
     let X11_01 = sincos_q11.0;
     let X11_00 = sincos_q11.1;
     let v11_t1 = qd11 + v10_2;
-    let v11_t2 = v10_0 * X11_00;
-    let v11_t3 = v10_1 * X11_01;
-    let v11_0 = v11_t2 + v11_t3;
+    let v11_0 = v10_1.madd(X11_01, v10_0 * X11_00);
     let v11_1 = -v11_t1;
-    let v11_t4 = v10_0 * X11_01;
-    let v11_t5 = v10_1 * X11_00;
-    let v11_2 = v11_t5 - v11_t4;
-    let v11_3 = v9_5
-        .madd(
-            X11_01,
-            v10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(v11_t4, L::c(cpu, 0.1) * v11_t5)),
-        );
-    let v11_4 = v10_t6 - v10_t5;
-    let v11_5 = v9_5
-        .madd(
-            X11_00,
-            (-v10_3)
-                .madd(X11_01, (-L::c(cpu, 0.1)).madd(v11_t3, L::c(cpu, -0.1) * v11_t2)),
-        );
-    let w11_t1 = qdr11 + w10_2;
-    let w11_t2 = w10_0 * X11_00;
-    let w11_t3 = w10_1 * X11_01;
-    let w11_0 = w11_t2 + w11_t3;
-    let w11_t4 = w10_0 * X11_01;
-    let w11_t5 = w10_1 * X11_00;
-    let w11_2 = w11_t5 - w11_t4;
-    let w11_3 = w9_5
-        .madd(
-            X11_01,
-            w10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(w11_t4, L::c(cpu, 0.1) * w11_t5)),
-        );
-    let w11_5 = w9_5
-        .madd(
-            X11_00,
-            (-w10_3)
-                .madd(X11_01, (-L::c(cpu, 0.1)).madd(w11_t3, L::c(cpu, -0.1) * w11_t2)),
-        );
-    let wd11_t1 = qddr11 + wd10_2;
-    let wd11_t2 = qdr11.madd(v10_1, wd10_0);
-    let wd11_t3 = qdr11.madd(v10_t2 - v10_t1, wd10_1);
-    let wd11_t4 = qdr11.madd(v9_5, wd10_3);
-    let wd11_t5 = (-qdr11).madd(v10_3, wd9_5);
-    let wd11_t6 = X11_00 * wd11_t2;
-    let wd11_t7 = X11_01 * wd11_t3;
-    let wd11_0 = wd11_t6 + wd11_t7;
-    let wd11_t8 = X11_01 * wd11_t2;
-    let wd11_t9 = X11_00 * wd11_t3;
-    let wd11_2 = wd11_t9 - wd11_t8;
-    let wd11_3 = X11_01
-        .madd(
-            wd11_t5,
-            X11_00
-                .madd(wd11_t4, (-L::c(cpu, 0.1)).madd(wd11_t8, L::c(cpu, 0.1) * wd11_t9)),
-        );
-    let wd11_5 = X11_00
-        .madd(
-            wd11_t5,
-            (-X11_01)
-                .madd(
-                    wd11_t4,
-                    (-L::c(cpu, 0.1)).madd(wd11_t7, L::c(cpu, -0.1) * wd11_t6),
-                ),
-        );
+    let v11_2 = (-v10_0).madd(X11_01, v10_1 * X11_00);
+    let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, L::c(cpu, 0.1) * v11_2));
+    let v11_4 = -v10_5;
+    let v11_5 = v9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(v11_0, v10_3 * X11_01)));
+    let w11_1_neg = qdr11 + w10_2;
+    let w11_0 = w10_1.madd(X11_01, w10_0 * X11_00);
+    let w11_2 = (-w10_0).madd(X11_01, w10_1 * X11_00);
+    let w11_3 = w9_5.madd(X11_01, w10_3.madd(X11_00, L::c(cpu, 0.1) * w11_2));
+    let w11_5 = w9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(w11_0, w10_3 * X11_01)));
+    let wd11_1_neg = qddr11 + wd10_2;
+    let wd11_t1 = qdr11.madd(v10_1, wd10_0);
+    let wd11_t2 = (-qdr11).madd(v10_0, wd10_1);
+    let wd11_t3 = qdr11.madd(v9_5, wd10_3);
+    let wd11_t4 = (-qdr11).madd(v10_3, wd9_5);
+    let wd11_0 = X11_01.madd(wd11_t2, X11_00 * wd11_t1);
+    let wd11_2 = (-X11_01).madd(wd11_t1, X11_00 * wd11_t2);
+    let wd11_3 = X11_01.madd(wd11_t4, X11_00.madd(wd11_t3, L::c(cpu, 0.1) * wd11_2));
+    let wd11_5 = X11_00.madd(wd11_t4, -(L::c(cpu, 0.1).madd(wd11_0, X11_01 * wd11_t3)));
     let ebar11_0 = w11_0 - v11_0;
-    let ebar11_1 = v11_t1 - w11_t1;
+    let ebar11_1 = v11_t1 - w11_1_neg;
     let ebar11_2 = w11_2 - v11_2;
     let ebar11_3 = w11_3 - v11_3;
-    let ebar11_4 = w11_4 - v11_4;
     let ebar11_5 = w11_5 - v11_5;
     let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
     let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
@@ -2194,155 +1615,120 @@ fn law<
     let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
     let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
     let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    let f11_1_t7 = w11_t4 - w11_t5;
-    let f11_1_t8 = f11_1_t2 * f11_1_t7;
-    let f11_1_t9 = w11_t1 * f11_1_t3;
-    let f11_1_t10 = w11_2 * f11_1_t1;
-    let f11_1_t11 = w11_0 * f11_1_t3;
-    let f11_1_t12 = w11_t1 * f11_1_t1;
-    let f11_1_t13 = w11_0 * f11_1_t2;
-    let f11_1_t14 = w11_4 * f11_1_t3;
-    let f11_1_t15 = f11_1_t5 * f11_1_t7;
-    let f11_1_t16 = w11_2 * f11_1_t4;
-    let f11_1_1 = f11_1_t10 + f11_1_t11;
-    let f11_1_2 = f11_1_t12 - f11_1_t13;
-    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
+    let f11_1_t7 = w11_2 * f11_1_t2;
+    let f11_1_t8 = w11_1_neg * f11_1_t3;
+    let f11_1_t9 = w11_2 * f11_1_t1;
+    let f11_1_t10 = w11_0 * f11_1_t3;
+    let f11_1_t11 = w11_1_neg * f11_1_t1;
+    let f11_1_t12 = w11_0 * f11_1_t2;
+    let f11_1_1 = f11_1_t9 + f11_1_t10;
+    let f11_1_2 = f11_1_t11 - f11_1_t12;
+    let f11_1_0 = wd11_0 - (f11_1_t7 + f11_1_t8);
     let adot11_1_t1 = ebar11_1 * f11_1_1;
+    let adot11_1_t2 = ebar11_2 * f11_1_2;
     let p11_1 = L::load(cpu, input[184]);
-    let adot11_1 = p11_1 * (ebar11_2.madd(f11_1_2, ebar11_0.madd(f11_1_0, adot11_1_t1)));
+    let adot11_1 = p11_1 * (ebar11_0.madd(f11_1_0, adot11_1_t1) + adot11_1_t2);
     out[112] = L::store(adot11_1);
-    let f11_2_0 = f11_1_t8 + f11_1_t9;
-    let f11_2_2 = f11_1_t13 - f11_1_t12;
-    let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
+    let f11_2_0 = f11_1_t8 - f11_1_t7;
+    let f11_2_1 = f11_1_t9 - f11_1_t10 - wd11_1_neg;
+    let adot11_2_t1 = ebar11_0 * f11_2_0;
     let p11_2 = L::load(cpu, input[185]);
-    let adot11_2 = p11_2
-        * (ebar11_2.madd(f11_2_2, ebar11_1.madd(f11_2_1, ebar11_0 * f11_2_0)));
+    let adot11_2 = p11_2 * (ebar11_1.madd(f11_2_1, adot11_2_t1) - adot11_1_t2);
     out[113] = L::store(adot11_2);
-    let f11_3_t1 = w11_2 * f11_1_t2;
-    let f11_3_0 = f11_3_t1 - f11_1_t9;
-    let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
+    let f11_3_2 = wd11_2 + (f11_1_t11 + f11_1_t12);
     let p11_3 = L::load(cpu, input[186]);
-    let adot11_3 = p11_3
-        * (ebar11_2.madd(f11_3_2, ebar11_0.madd(f11_3_0, -adot11_1_t1)));
+    let adot11_3 = p11_3 * (ebar11_2.madd(f11_3_2, -(adot11_1_t1 + adot11_2_t1)));
     out[114] = L::store(adot11_3);
-    let f11_4_t1 = w11_t1 * f11_1_t2;
+    let f11_4_t1 = w11_1_neg * f11_1_t2;
     let f11_4_t2 = w11_0 * f11_1_t1;
-    let f11_4_t3 = f11_1_t1 * f11_1_t7;
-    let f11_4_t4 = L::c(cpu, 2.0) * f11_4_t1;
-    let f11_4_t5 = L::c(cpu, 2.0) * f11_4_t2;
-    let f11_4_2 = f11_4_t4 + f11_4_t5;
-    let f11_4_t6 = L::c(cpu, 2.0) * f11_1_t11;
-    let f11_4_t7 = L::c(cpu, 2.0) * f11_1_t9;
-    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
-    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
+    let f11_4_2_unscaled = f11_4_t1 + f11_4_t2;
+    let f11_7_5 = L::c(cpu, 2.0).madd(f11_1_t10, wd11_1_neg);
+    let f11_4_1 = (-L::c(cpu, 2.0)).madd(f11_1_t8, wd11_0);
     let p11_4 = L::load(cpu, input[187]);
     let adot11_4 = p11_4
-        * (ebar11_2.madd(f11_4_2, ebar11_1.madd(f11_4_1, ebar11_0 * f11_4_0)));
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar11_2 * f11_4_2_unscaled,
+                (-ebar11_0).madd(f11_7_5, ebar11_1 * f11_4_1),
+            ));
     out[115] = L::store(adot11_4);
     let f11_5_t1 = w11_2 * f11_1_t3;
-    let f11_5_1 = L::c(cpu, 2.0).madd(f11_5_t1, -f11_4_t5);
-    let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t13, wd11_2);
-    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
+    let f11_5_1_unscaled = f11_5_t1 - f11_4_t2;
+    let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t12, wd11_2);
+    let f11_5_2 = (-L::c(cpu, 2.0)).madd(f11_1_t7, wd11_0);
     let p11_5 = L::load(cpu, input[188]);
     let adot11_5 = p11_5
-        * (ebar11_2.madd(f11_5_2, ebar11_1.madd(f11_5_1, ebar11_0 * f11_5_0)));
+        * (ebar11_2
+            .madd(
+                f11_5_2,
+                L::c(cpu, 2.0).madd(ebar11_1 * f11_5_1_unscaled, ebar11_0 * f11_5_0),
+            ));
     out[116] = L::store(adot11_5);
-    let f11_6_t1 = f11_1_t3 * f11_1_t7;
-    let f11_6_0 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t1, -f11_5_t1));
-    let f11_6_t2 = L::c(cpu, 2.0) * f11_1_t12;
-    let f11_6_1 = wd11_2 + f11_6_t2;
-    let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t10, -wd11_t1);
+    let f11_6_0_unscaled = f11_4_t1 + f11_5_t1;
+    let f11_6_1 = L::c(cpu, 2.0).madd(f11_1_t11, wd11_2);
+    let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t9, -wd11_1_neg);
     let p11_6 = L::load(cpu, input[189]);
     let adot11_6 = p11_6
-        * (ebar11_2.madd(f11_6_2, ebar11_1.madd(f11_6_1, ebar11_0 * f11_6_0)));
-    out[117] = L::store(adot11_6);
-    let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
-    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
-    let f11_7_t1 = L::c(cpu, 2.0) * (w11_0 * f11_1_t6);
-    let f11_8_0 = wd11_5
-        + (w11_4
+        * (ebar11_2
             .madd(
-                f11_1_t1,
-                L::c(cpu, 2.0)
-                    .madd(
-                        w11_0 * f11_1_t5,
-                        L::c(cpu, 2.0).madd(w11_t1 * f11_1_t4, w10_5 * f11_1_t1),
-                    ),
+                f11_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar11_0 * f11_6_0_unscaled, ebar11_1 * f11_6_1),
             ));
-    let f11_7_2 = wd11_4 + (L::c(cpu, 2.0).madd(f11_1_t16, -f11_7_t1));
-    let f11_7_5 = wd11_t1 + f11_4_t6;
+    out[117] = L::store(adot11_6);
+    let f11_7_3_unscaled = f11_4_t1 - f11_5_t1;
+    let f11_7_1 = (-L::c(cpu, 2.0))
+        .madd(w11_0 * f11_1_t5, L::c(cpu, -2.0) * (w11_1_neg * f11_1_t4)) - wd11_5;
+    let f11_7_2 = (-L::c(cpu, 2.0))
+        .madd(w11_0 * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t4)) - wd10_5;
     let p11_7 = L::load(cpu, input[190]);
     let adot11_7 = p11_7
         * (ebar11_5
             .madd(
                 f11_7_5,
-                ebar11_4
+                (-ebar10_5)
                     .madd(
                         f11_5_0,
-                        ebar11_3
+                        L::c(cpu, 2.0)
                             .madd(
-                                f11_7_3,
-                                ebar11_2
-                                    .madd(
-                                        f11_7_2,
-                                        -(ebar11_1.madd(f11_8_0, ebar11_0 * f11_8_1)),
-                                    ),
+                                ebar11_3 * f11_7_3_unscaled,
+                                ebar11_2.madd(f11_7_2, ebar11_1 * f11_7_1),
                             ),
                     ),
             ));
     out[118] = L::store(adot11_7);
-    let f11_8_t1 = w10_5 * f11_1_t3;
-    let f11_8_4 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t2, -f11_5_t1));
-    let f11_8_t2 = L::c(cpu, 2.0) * f11_1_t15;
-    let f11_8_t3 = L::c(cpu, 2.0) * (w11_t1 * f11_1_t6);
-    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
-    let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
-    let f11_8_5 = wd11_0 - f11_4_t7;
+    let f11_8_4_unscaled = f11_4_t2 + f11_5_t1;
+    let f11_8_2 = L::c(cpu, 2.0)
+        .madd(w11_1_neg * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t5)) - wd11_3;
     let p11_8 = L::load(cpu, input[191]);
     let adot11_8 = p11_8
         * (ebar11_5
             .madd(
-                f11_8_5,
-                ebar11_4
+                f11_4_1,
+                L::c(cpu, 2.0)
                     .madd(
-                        f11_8_4,
-                        ebar11_3
-                            .madd(
-                                f11_8_3,
-                                ebar11_2
-                                    .madd(f11_8_2, ebar11_1.madd(f11_8_1, ebar11_0 * f11_8_0)),
-                            ),
+                        ebar10_5 * f11_8_4_unscaled,
+                        (-ebar11_3)
+                            .madd(f11_6_1, (-ebar11_0).madd(f11_7_1, ebar11_2 * f11_8_2)),
                     ),
             ));
     out[119] = L::store(adot11_8);
-    let f11_9_5 = f11_4_t4 - f11_4_t5;
-    let f11_9_0 = wd10_5 + (f11_1_t4.madd(f11_1_t7, f11_7_t1 - f11_1_t16));
-    let f11_9_1 = wd11_3
-        + ((-w11_2).madd(f11_1_t5, f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3)));
-    let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
-    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
+    let f11_9_5_unscaled = f11_4_t1 - f11_4_t2;
     let p11_9 = L::load(cpu, input[192]);
     let adot11_9 = p11_9
-        * (ebar11_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f11_9_5,
-                ebar11_4
+                ebar11_5 * f11_9_5_unscaled,
+                ebar10_5
                     .madd(
-                        f11_9_4,
+                        f11_5_2,
                         ebar11_3
-                            .madd(f11_9_3, ebar11_1.madd(f11_9_1, ebar11_0 * f11_9_0)),
+                            .madd(f11_6_2, -(ebar11_1.madd(f11_8_2, ebar11_0 * f11_7_2))),
                     ),
             ));
     out[120] = L::store(adot11_9);
-    let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
-    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
     let p11_10 = L::load(cpu, input[193]);
-    let adot11_10 = p11_10
-        * (ebar11_5
-            .madd(
-                f11_8_0,
-                ebar11_4.madd(f11_7_2, ebar11_3.madd(f11_10_3, ebar11_2 * f11_10_2)),
-            ));
+    let adot11_10 = -(p11_10
+        * (ebar11_5.madd(f11_7_1, ebar10_5.madd(f11_7_2, ebar11_3 * f11_8_2))));
     out[121] = L::store(adot11_10);
     // link 12, upward pass
     arcgen_controller::lane::section_boundary();
@@ -2352,113 +1738,98 @@ fn law<
     let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
     let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
     let v12_1 = -v12_t1;
-    let v12_3 = v11_4.madd(X12_01, v11_3 * X12_00);
-    let v12_4 = (-v11_3).madd(X12_01, v11_4 * X12_00);
+    let v12_3 = (-v10_5).madd(X12_01, v11_3 * X12_00);
+    let v12_t2 = v10_5.madd(X12_00, v11_3 * X12_01);
+    let v12_4 = -v12_t2;
     let w12_2 = qdr12 + w11_2;
-    let w12_t1 = w11_0 * X12_00;
-    let w12_t2 = w11_t1 * X12_01;
-    let w12_0 = w12_t1 - w12_t2;
-    let w12_t3 = w11_t1.madd(X12_00, w11_0 * X12_01);
-    let w12_3 = w11_4.madd(X12_01, w11_3 * X12_00);
-    let w12_t4 = w11_3 * X12_01;
-    let w12_t5 = w11_4 * X12_00;
-    let w12_4 = w12_t5 - w12_t4;
+    let w12_0 = (-w11_1_neg).madd(X12_01, w11_0 * X12_00);
+    let w12_1_neg = w11_1_neg.madd(X12_00, w11_0 * X12_01);
+    let w12_3 = (-w10_5).madd(X12_01, w11_3 * X12_00);
+    let w12_4_neg = w10_5.madd(X12_00, w11_3 * X12_01);
     let wd12_2 = qddr12 + wd11_2;
     let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
-    let wd12_t2 = qdr12.madd(v11_0, wd11_t1);
-    let wd12_t3 = qdr12.madd(v11_4, wd11_3);
-    let wd12_t4 = (-qdr12).madd(v11_3, wd11_4);
-    let wd12_t5 = X12_00 * wd12_t1;
-    let wd12_t6 = X12_01 * wd12_t2;
-    let wd12_0 = wd12_t5 - wd12_t6;
-    let wd12_t7 = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    let wd12_3 = X12_01.madd(wd12_t4, X12_00 * wd12_t3);
-    let wd12_t8 = X12_01 * wd12_t3;
-    let wd12_t9 = X12_00 * wd12_t4;
-    let wd12_4 = wd12_t9 - wd12_t8;
+    let wd12_t2 = qdr12.madd(v11_0, wd11_1_neg);
+    let wd12_t3 = (-qdr12).madd(v10_5, wd11_3);
+    let wd12_t4 = qdr12.madd(v11_3, wd10_5);
+    let wd12_0 = (-X12_01).madd(wd12_t2, X12_00 * wd12_t1);
+    let wd12_1_neg = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
+    let wd12_3 = (-X12_01).madd(wd12_t4, X12_00 * wd12_t3);
+    let wd12_4_neg = X12_00.madd(wd12_t4, X12_01 * wd12_t3);
     let ebar12_0 = w12_0 - v12_0;
-    let ebar12_1 = v12_t1 - w12_t3;
+    let ebar12_1 = v12_t1 - w12_1_neg;
     let ebar12_2 = w12_2 - v12_2;
     let ebar12_3 = w12_3 - v12_3;
-    let ebar12_4 = w12_4 - v12_4;
+    let ebar12_4 = v12_t2 - w12_4_neg;
     let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
     let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
     let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
     let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
     let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
-    let f12_1_t6 = w12_t2 - w12_t1;
-    let f12_1_t7 = w12_t4 - w12_t5;
-    let f12_1_t8 = w12_2 * f12_1_t2;
-    let f12_1_t9 = w12_t3 * f12_1_t3;
-    let f12_1_t10 = w12_2 * f12_1_t1;
-    let f12_1_t11 = f12_1_t3 * f12_1_t6;
-    let f12_1_t12 = w12_t3 * f12_1_t1;
-    let f12_1_t13 = w12_0 * f12_1_t2;
-    let f12_1_t14 = w12_4 * f12_1_t3;
-    let f12_1_t15 = w12_2 * f12_1_t5;
-    let f12_1_t16 = w12_2 * f12_1_t4;
-    let f12_1_t17 = f11_1_t6 * f12_1_t6;
-    let f12_1_t18 = w12_0 * f12_1_t5;
-    let f12_1_t19 = w12_0 * f12_1_t3;
-    let f12_1_1 = f12_1_t10 + f12_1_t19;
-    let f12_1_2 = f12_1_t12 - f12_1_t13;
-    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
+    let f12_1_t6 = w12_2 * f12_1_t2;
+    let f12_1_t7 = w12_1_neg * f12_1_t3;
+    let f12_1_t8 = w12_2 * f12_1_t1;
+    let f12_1_t9 = w12_0 * f12_1_t3;
+    let f12_1_t10 = w12_1_neg * f12_1_t1;
+    let f12_1_t11 = w12_0 * f12_1_t2;
+    let f12_1_1 = f12_1_t8 + f12_1_t9;
+    let f12_1_2 = f12_1_t10 - f12_1_t11;
+    let f12_1_0 = wd12_0 - (f12_1_t6 + f12_1_t7);
+    let adot12_1_t1 = ebar12_1 * f12_1_1;
+    let adot12_1_t2 = ebar12_2 * f12_1_2;
     let p12_1 = L::load(cpu, input[194]);
-    let adot12_1 = p12_1
-        * (ebar12_2.madd(f12_1_2, ebar12_1.madd(f12_1_1, ebar12_0 * f12_1_0)));
+    let adot12_1 = p12_1 * (ebar12_0.madd(f12_1_0, adot12_1_t1) + adot12_1_t2);
     out[122] = L::store(adot12_1);
-    let f12_2_0 = f12_1_t9 - f12_1_t8;
-    let f12_2_2 = f12_1_t13 - f12_1_t12;
-    let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
+    let f12_2_0 = f12_1_t7 - f12_1_t6;
+    let f12_2_1 = f12_1_t8 - f12_1_t9 - wd12_1_neg;
+    let adot12_2_t1 = ebar12_0 * f12_2_0;
     let p12_2 = L::load(cpu, input[195]);
-    let adot12_2 = p12_2
-        * (ebar12_2.madd(f12_2_2, ebar12_1.madd(f12_2_1, ebar12_0 * f12_2_0)));
+    let adot12_2 = p12_2 * (ebar12_1.madd(f12_2_1, adot12_2_t1) - adot12_1_t2);
     out[123] = L::store(adot12_2);
-    let f12_3_0 = f12_1_t8 - f12_1_t9;
-    let f12_3_1 = f12_1_t11 - f12_1_t10;
-    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
+    let f12_3_2 = wd12_2 + (f12_1_t10 + f12_1_t11);
     let p12_3 = L::load(cpu, input[196]);
-    let adot12_3 = p12_3
-        * (ebar12_2.madd(f12_3_2, ebar12_1.madd(f12_3_1, ebar12_0 * f12_3_0)));
+    let adot12_3 = p12_3 * (ebar12_2.madd(f12_3_2, -(adot12_1_t1 + adot12_2_t1)));
     out[124] = L::store(adot12_3);
-    let f12_4_t1 = w12_t3 * f12_1_t2;
+    let f12_4_t1 = w12_1_neg * f12_1_t2;
     let f12_4_t2 = w12_0 * f12_1_t1;
-    let f12_4_t3 = L::c(cpu, 2.0) * f12_4_t1;
-    let f12_4_2 = L::c(cpu, 2.0).madd(f12_4_t2, f12_4_t3);
-    let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
-    let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t9, wd12_0);
+    let f12_4_2_unscaled = f12_4_t1 + f12_4_t2;
+    let f12_7_5 = L::c(cpu, 2.0).madd(f12_1_t9, wd12_1_neg);
+    let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t7, wd12_0);
     let p12_4 = L::load(cpu, input[197]);
     let adot12_4 = p12_4
-        * (ebar12_2.madd(f12_4_2, ebar12_1.madd(f12_4_1, ebar12_0 * f12_4_0)));
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar12_2 * f12_4_2_unscaled,
+                (-ebar12_0).madd(f12_7_5, ebar12_1 * f12_4_1),
+            ));
     out[125] = L::store(adot12_4);
-    let f12_5_t1 = f12_1_t1 * f12_1_t6;
-    let f12_5_t2 = L::c(cpu, 2.0) * (w12_2 * f12_1_t3);
-    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
-    let f12_5_t3 = L::c(cpu, 2.0) * f12_1_t8;
-    let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t13, wd12_2);
-    let f12_5_2 = wd12_0 - f12_5_t3;
+    let f12_5_t1 = w12_2 * f12_1_t3;
+    let f12_5_1_unscaled = f12_5_t1 - f12_4_t2;
+    let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t11, wd12_2);
+    let f12_5_2 = (-L::c(cpu, 2.0)).madd(f12_1_t6, wd12_0);
     let p12_5 = L::load(cpu, input[198]);
     let adot12_5 = p12_5
-        * (ebar12_2.madd(f12_5_2, ebar12_1.madd(f12_5_1, ebar12_0 * f12_5_0)));
+        * (ebar12_2
+            .madd(
+                f12_5_2,
+                L::c(cpu, 2.0).madd(ebar12_1 * f12_5_1_unscaled, ebar12_0 * f12_5_0),
+            ));
     out[126] = L::store(adot12_5);
-    let f12_6_t1 = f12_1_t2 * f12_1_t6;
-    let f12_6_0 = L::c(cpu, -2.0).madd(f12_4_t1, -f12_5_t2);
-    let f12_6_t2 = L::c(cpu, 2.0) * f12_1_t12;
-    let f12_6_t3 = L::c(cpu, 2.0) * f12_1_t10;
-    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
-    let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
+    let f12_6_0_unscaled = f12_4_t1 + f12_5_t1;
+    let f12_6_1 = L::c(cpu, 2.0).madd(f12_1_t10, wd12_2);
+    let f12_6_2 = L::c(cpu, 2.0).madd(f12_1_t8, -wd12_1_neg);
     let p12_6 = L::load(cpu, input[199]);
     let adot12_6 = p12_6
-        * (ebar12_2.madd(f12_6_2, ebar12_1.madd(f12_6_1, ebar12_0 * f12_6_0)));
+        * (ebar12_2
+            .madd(
+                f12_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar12_0 * f12_6_0_unscaled, ebar12_1 * f12_6_1),
+            ));
     out[127] = L::store(adot12_6);
-    let f12_7_t1 = w12_4 * f12_1_t1;
-    let f12_7_3 = f12_4_t3 - f12_5_t2;
-    let f12_7_t2 = L::c(cpu, 2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
-    let f12_7_t3 = L::c(cpu, 2.0) * f12_1_t16;
-    let f12_7_1 = f12_1_t5.madd(f12_1_t6, -(f12_7_t1 + (f12_1_t18 + f12_7_t2))) - wd11_5;
-    let f12_7_2 = wd12_4 + ((-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3));
-    let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
-    let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
+    let f12_7_3_unscaled = f12_4_t1 - f12_5_t1;
+    let f12_7_1 = (-L::c(cpu, 2.0))
+        .madd(w12_0 * f12_1_t5, L::c(cpu, -2.0) * (w12_1_neg * f12_1_t4)) - wd11_5;
+    let f12_7_2 = (-L::c(cpu, 2.0))
+        .madd(f11_1_t6 * w12_0, L::c(cpu, 2.0) * (w12_2 * f12_1_t4)) - wd12_4_neg;
     let p12_7 = L::load(cpu, input[200]);
     let adot12_7 = p12_7
         * (ebar11_5
@@ -2466,168 +1837,149 @@ fn law<
                 f12_7_5,
                 ebar12_4
                     .madd(
-                        f12_7_4,
-                        ebar12_3
-                            .madd(f12_7_3, ebar12_2.madd(f12_7_2, ebar12_1 * f12_7_1)),
+                        f12_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar12_3 * f12_7_3_unscaled,
+                                ebar12_2.madd(f12_7_2, ebar12_1 * f12_7_1),
+                            ),
                     ),
             ));
     out[128] = L::store(adot12_7);
-    let f12_8_t1 = f12_1_t3 * f12_1_t7;
-    let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
-    let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
-    let f12_8_t2 = L::c(cpu, 2.0) * f12_1_t15;
-    let f12_8_t3 = L::c(cpu, 2.0) * (f11_1_t6 * w12_t3);
-    let f12_8_0 = wd11_5 + (f12_7_t1 + (L::c(cpu, 2.0).madd(f12_1_t18, f12_7_t2)));
-    let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
-    let f12_8_t4 = wd12_2 + f12_6_t2;
+    let f12_8_4_unscaled = f12_4_t2 + f12_5_t1;
+    let f12_8_2 = L::c(cpu, 2.0)
+        .madd(f11_1_t6 * w12_1_neg, L::c(cpu, 2.0) * (w12_2 * f12_1_t5)) - wd12_3;
     let p12_8 = L::load(cpu, input[201]);
     let adot12_8 = p12_8
         * (ebar11_5
             .madd(
                 f12_4_1,
-                ebar12_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f12_8_4,
+                        ebar12_4 * f12_8_4_unscaled,
                         (-ebar12_3)
-                            .madd(
-                                f12_8_t4,
-                                ebar12_2
-                                    .madd(
-                                        f12_8_2,
-                                        (-ebar12_1).madd(f12_9_2, ebar12_0 * f12_8_0),
-                                    ),
-                            ),
+                            .madd(f12_6_1, (-ebar12_0).madd(f12_7_1, ebar12_2 * f12_8_2)),
                     ),
             ));
     out[129] = L::store(adot12_8);
-    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
-    let f12_9_t1 = L::c(cpu, 2.0) * f12_1_t17;
-    let f12_9_0 = L::c(cpu, -2.0).madd(f12_1_t16, -f12_9_t1) + (wd12_t8 - wd12_t9);
-    let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
-    let f12_9_3 = f12_6_t3 - wd12_t7;
-    let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
+    let f12_9_5_unscaled = f12_4_t1 - f12_4_t2;
     let p12_9 = L::load(cpu, input[202]);
     let adot12_9 = p12_9
-        * (ebar11_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f12_9_5,
-                ebar12_4
+                ebar11_5 * f12_9_5_unscaled,
+                (-ebar12_4)
                     .madd(
-                        f12_9_4,
+                        f12_5_2,
                         ebar12_3
-                            .madd(
-                                f12_9_3,
-                                ebar12_2
-                                    .madd(f12_9_2, ebar12_1.madd(f12_9_1, ebar12_0 * f12_9_0)),
-                            ),
+                            .madd(f12_6_2, -(ebar12_1.madd(f12_8_2, ebar12_0 * f12_7_2))),
                     ),
             ));
     out[130] = L::store(adot12_9);
-    let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
-    let f12_10_3 = wd12_3 + (L::c(cpu, -2.0).madd(f12_1_t15, -f12_8_t3));
-    let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
     let p12_10 = L::load(cpu, input[203]);
     let adot12_10 = p12_10
-        * (ebar11_5
-            .madd(
-                f12_8_0,
-                ebar12_4.madd(f12_10_4, ebar12_3.madd(f12_10_3, ebar12_2 * f12_10_2)),
-            ));
+        * ((-ebar11_5).madd(f12_7_1, (-ebar12_3).madd(f12_8_2, ebar12_4 * f12_7_2)));
     out[131] = L::store(adot12_10);
     // link 12, downward pass
     arcgen_controller::lane::section_boundary();
     let est = estimates.resolve(&out[12..]);
-    let a12_8 = L::load(cpu, est[117]);
+    let a12_7 = L::load(cpu, est[116]);
     let a12_6 = L::load(cpu, est[115]);
     let a12_5 = L::load(cpu, est[114]);
     let a12_4 = L::load(cpu, est[113]);
     let a12_3 = L::load(cpu, est[112]);
     let a12_2 = L::load(cpu, est[111]);
     let a12_1 = L::load(cpu, est[110]);
-    let a12_9 = L::load(cpu, est[118]);
-    let F12_0 = a12_9
+    let a12_8 = L::load(cpu, est[117]);
+    let F12_2 = a12_8
         .madd(
-            f12_9_0,
-            a12_8
+            f12_8_2,
+            a12_7
                 .madd(
-                    f12_8_0,
+                    f12_7_2,
                     a12_6
                         .madd(
-                            f12_6_0,
+                            f12_6_2,
                             a12_5
                                 .madd(
-                                    f12_5_0,
-                                    a12_4
+                                    f12_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f12_4_0,
-                                            a12_3.madd(f12_3_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)),
+                                            a12_4 * f12_4_2_unscaled,
+                                            a12_3.madd(f12_3_2, (-a12_2).madd(f12_1_2, a12_1 * f12_1_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    let a12_7 = L::load(cpu, est[116]);
-    let F12_1 = a12_9
+    let a12_9 = L::load(cpu, est[118]);
+    let F12_0 = (-a12_9)
         .madd(
-            f12_9_1,
+            f12_7_2,
             (-a12_8)
                 .madd(
-                    f12_9_2,
-                    a12_7
+                    f12_7_1,
+                    (-L::c(cpu, 2.0))
                         .madd(
-                            f12_7_1,
-                            a12_6
+                            a12_6 * f12_6_0_unscaled,
+                            a12_5
                                 .madd(
-                                    f12_6_1,
-                                    a12_5
+                                    f12_5_0,
+                                    (-a12_4)
                                         .madd(
-                                            f12_5_1,
-                                            a12_4
-                                                .madd(
-                                                    f12_4_1,
-                                                    a12_3.madd(f12_3_1, a12_2.madd(f12_2_1, a12_1 * f12_1_1)),
-                                                ),
+                                            f12_7_5,
+                                            (-a12_3).madd(f12_2_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F12_1 = (-a12_9)
+        .madd(
+            f12_8_2,
+            a12_7
+                .madd(
+                    f12_7_1,
+                    a12_6
+                        .madd(
+                            f12_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a12_5 * f12_5_1_unscaled,
+                                    a12_4
+                                        .madd(
+                                            f12_4_1,
+                                            (-a12_3).madd(f12_1_1, a12_2.madd(f12_2_1, a12_1 * f12_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
     let a12_10 = L::load(cpu, est[119]);
-    let F12_2 = a12_10
+    let F12_3 = (-a12_10)
         .madd(
-            f12_10_2,
+            f12_8_2,
             a12_9
                 .madd(
-                    f12_9_2,
-                    a12_8
-                        .madd(
-                            f12_8_2,
-                            a12_7
-                                .madd(
-                                    f12_7_2,
-                                    a12_6
-                                        .madd(
-                                            f12_6_2,
-                                            a12_5
-                                                .madd(
-                                                    f12_5_2,
-                                                    a12_4
-                                                        .madd(
-                                                            f12_4_2,
-                                                            a12_3.madd(f12_3_2, a12_2.madd(f12_2_2, a12_1 * f12_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f12_6_2,
+                    (-a12_8).madd(f12_6_1, L::c(cpu, 2.0) * (a12_7 * f12_7_3_unscaled)),
                 ),
         );
-    let F12_3 = a12_10
-        .madd(f12_10_3, a12_9.madd(f12_9_3, (-a12_8).madd(f12_8_t4, a12_7 * f12_7_3)));
     let F12_4 = a12_10
-        .madd(f12_10_4, a12_9.madd(f12_9_4, a12_8.madd(f12_8_4, a12_7 * f12_7_4)));
-    let F12_5 = a12_10
-        .madd(f12_8_0, a12_9.madd(f12_9_5, a12_8.madd(f12_4_1, a12_7 * f12_7_5)));
+        .madd(
+            f12_7_2,
+            (-a12_9)
+                .madd(
+                    f12_5_2,
+                    (-L::c(cpu, 2.0)).madd(a12_8 * f12_8_4_unscaled, a12_7 * f12_5_0),
+                ),
+        );
+    let F12_5 = (-a12_10)
+        .madd(
+            f12_7_1,
+            L::c(cpu, 2.0)
+                .madd(a12_9 * f12_9_5_unscaled, a12_8.madd(f12_4_1, a12_7 * f12_7_5)),
+        );
     let kd12 = L::load(cpu, input[83]);
     let tau12 = (-kd12).madd(s12, F12_2);
     out[11] = L::store(tau12);
@@ -2635,7 +1987,6 @@ fn law<
     arcgen_controller::lane::section_boundary();
     let a11_9 = L::load(cpu, est[108]);
     let a11_8 = L::load(cpu, est[107]);
-    let a11_7 = L::load(cpu, est[106]);
     let a11_6 = L::load(cpu, est[105]);
     let a11_5 = L::load(cpu, est[104]);
     let a11_4 = L::load(cpu, est[103]);
@@ -2643,93 +1994,101 @@ fn law<
     let a11_2 = L::load(cpu, est[101]);
     let a11_1 = L::load(cpu, est[100]);
     let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0)
-        + (a11_9
+        + ((-a11_9)
             .madd(
-                f11_9_0,
-                a11_8
+                f11_7_2,
+                (-a11_8)
                     .madd(
-                        f11_8_0,
-                        (-a11_7)
+                        f11_7_1,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f11_8_1,
-                                a11_6
+                                a11_6 * f11_6_0_unscaled,
+                                a11_5
                                     .madd(
-                                        f11_6_0,
-                                        a11_5
+                                        f11_5_0,
+                                        (-a11_4)
                                             .madd(
-                                                f11_5_0,
-                                                a11_4
-                                                    .madd(
-                                                        f11_4_0,
-                                                        a11_3.madd(f11_3_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)),
-                                                    ),
+                                                f11_7_5,
+                                                (-a11_3).madd(f11_2_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)),
                                             ),
                                     ),
                             ),
                     ),
             ));
+    let a11_7 = L::load(cpu, est[106]);
     let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0)
-        + (a11_9
+        + ((-a11_9)
             .madd(
-                f11_9_1,
-                a11_8
+                f11_8_2,
+                a11_7
                     .madd(
-                        f11_8_1,
-                        (-a11_7)
+                        f11_7_1,
+                        a11_6
                             .madd(
-                                f11_8_0,
-                                a11_6
+                                f11_6_1,
+                                L::c(cpu, 2.0)
                                     .madd(
-                                        f11_6_1,
-                                        a11_5
+                                        a11_5 * f11_5_1_unscaled,
+                                        a11_4
                                             .madd(
-                                                f11_5_1,
-                                                a11_4
-                                                    .madd(
-                                                        f11_4_1,
-                                                        (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)),
-                                                    ),
+                                                f11_4_1,
+                                                (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F11_2 = F12_2
+        + (a11_8
+            .madd(
+                f11_8_2,
+                a11_7
+                    .madd(
+                        f11_7_2,
+                        a11_6
+                            .madd(
+                                f11_6_2,
+                                a11_5
+                                    .madd(
+                                        f11_5_2,
+                                        L::c(cpu, 2.0)
+                                            .madd(
+                                                a11_4 * f11_4_2_unscaled,
+                                                a11_3.madd(f11_3_2, (-a11_2).madd(f11_1_2, a11_1 * f11_1_2)),
                                             ),
                                     ),
                             ),
                     ),
             ));
     let a11_10 = L::load(cpu, est[109]);
-    let F11_2 = F12_2
-        + (a11_10
+    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3)
+        + ((-a11_10)
             .madd(
-                f11_10_2,
-                a11_8
+                f11_8_2,
+                a11_9
                     .madd(
-                        f11_8_2,
-                        a11_7
-                            .madd(
-                                f11_7_2,
-                                a11_6
-                                    .madd(
-                                        f11_6_2,
-                                        a11_5
-                                            .madd(
-                                                f11_5_2,
-                                                a11_4
-                                                    .madd(
-                                                        f11_4_2,
-                                                        a11_3.madd(f11_3_2, a11_2.madd(f11_2_2, a11_1 * f11_1_2)),
-                                                    ),
-                                            ),
-                                    ),
-                            ),
+                        f11_6_2,
+                        (-a11_8)
+                            .madd(f11_6_1, L::c(cpu, 2.0) * (a11_7 * f11_7_3_unscaled)),
                     ),
             ));
-    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3)
-        + (a11_10
-            .madd(f11_10_3, a11_9.madd(f11_9_3, a11_8.madd(f11_8_3, a11_7 * f11_7_3))));
     let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3)
         + (a11_10
-            .madd(f11_7_2, a11_9.madd(f11_9_4, a11_8.madd(f11_8_4, a11_7 * f11_5_0))));
+            .madd(
+                f11_7_2,
+                (-a11_9)
+                    .madd(
+                        f11_5_2,
+                        (-L::c(cpu, 2.0)).madd(a11_8 * f11_8_4_unscaled, a11_7 * f11_5_0),
+                    ),
+            ));
     let F11_5 = F12_5
-        + (a11_10
-            .madd(f11_8_0, a11_9.madd(f11_9_5, a11_8.madd(f11_8_5, a11_7 * f11_7_5))));
+        + ((-a11_10)
+            .madd(
+                f11_7_1,
+                L::c(cpu, 2.0)
+                    .madd(a11_9 * f11_9_5_unscaled, a11_8.madd(f11_4_1, a11_7 * f11_7_5)),
+            ));
     let tau11_t1 = X11_01 * F11_3;
     let tau11_t2 = X11_00 * F11_5;
     let tau11_t3 = X11_00 * F11_3;
@@ -2739,7 +2098,6 @@ fn law<
     out[10] = L::store(tau11);
     // link 10, downward pass
     arcgen_controller::lane::section_boundary();
-    let a10_10 = L::load(cpu, est[99]);
     let a10_9 = L::load(cpu, est[98]);
     let a10_8 = L::load(cpu, est[97]);
     let a10_6 = L::load(cpu, est[95]);
@@ -2753,26 +2111,22 @@ fn law<
             tau11_t2,
             (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
         )
-        + (a10_10
+        + ((-a10_9)
             .madd(
-                f10_10_0,
-                (-a10_9)
+                f10_7_2,
+                (-a10_8)
                     .madd(
-                        f10_9_t2,
-                        a10_8
+                        f10_7_1,
+                        L::c(cpu, 2.0)
                             .madd(
-                                f10_8_0,
-                                a10_6
+                                a10_6 * f10_6_0_unscaled,
+                                a10_5
                                     .madd(
-                                        f10_6_0,
-                                        a10_5
+                                        f10_5_0,
+                                        a10_4
                                             .madd(
-                                                f10_5_0,
-                                                a10_4
-                                                    .madd(
-                                                        f10_4_0,
-                                                        a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0)),
-                                                    ),
+                                                f10_4_0,
+                                                a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0)),
                                             ),
                                     ),
                             ),
@@ -2784,65 +2138,75 @@ fn law<
             tau11_t4,
             L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
         )
-        + (a10_9
+        + ((-a10_9)
             .madd(
-                f10_9_1,
-                (-a10_8)
+                f10_8_2,
+                a10_7
                     .madd(
-                        f10_9_2,
-                        a10_7
+                        f10_7_1,
+                        a10_6
                             .madd(
-                                f10_7_1,
-                                a10_6
+                                f10_6_1,
+                                L::c(cpu, 2.0)
                                     .madd(
-                                        f10_6_1,
-                                        a10_5
+                                        a10_5 * f10_5_1_unscaled,
+                                        a10_4
                                             .madd(
-                                                f10_5_1,
-                                                a10_4
-                                                    .madd(
-                                                        f10_4_1,
-                                                        a10_3.madd(f10_3_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1)),
-                                                    ),
+                                                f10_4_1,
+                                                (-a10_3).madd(f10_1_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1)),
                                             ),
                                     ),
                             ),
                     ),
             ));
-    let F10_2 = a10_9
+    let F10_2 = a10_8
         .madd(
-            f10_9_2,
-            a10_8
+            f10_8_2,
+            a10_7
                 .madd(
-                    f10_8_2,
-                    a10_7
+                    f10_7_2,
+                    a10_6
                         .madd(
-                            f10_7_2,
-                            a10_6
+                            f10_6_2,
+                            a10_5
                                 .madd(
-                                    f10_6_2,
-                                    a10_5
+                                    f10_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f10_5_2,
-                                            a10_4
-                                                .madd(
-                                                    f10_4_2,
-                                                    a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2)),
-                                                ),
+                                            a10_4 * f10_4_2_unscaled,
+                                            a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2)),
                                         ),
                                 ),
                         ),
                 ),
         ) - F11_1;
+    let a10_10 = L::load(cpu, est[99]);
     let F10_3 = tau11_t3 - tau11_t4
-        + (a10_10
-            .madd(f10_9_1, a10_9.madd(f10_9_3, a10_8.madd(f10_8_3, a10_7 * f10_7_3))));
+        + ((-a10_10)
+            .madd(
+                f10_8_2,
+                a10_9
+                    .madd(
+                        f10_6_2,
+                        -(L::c(cpu, 2.0).madd(a10_7 * f10_7_3_unscaled, a10_8 * f10_6_1)),
+                    ),
+            ));
     let F10_4 = tau11_t1 + tau11_t2
         + (a10_10
-            .madd(f10_10_4, a10_9.madd(f10_9_4, a10_8.madd(f10_8_4, a10_7 * f10_7_4))));
-    let F10_5 = a10_10
-        .madd(f10_8_0, a10_9.madd(f10_9_5, a10_8.madd(f10_4_1, a10_7 * f10_7_5)))
-        - F11_4;
+            .madd(
+                f10_7_2,
+                (-a10_9)
+                    .madd(
+                        f10_5_2,
+                        (-L::c(cpu, 2.0)).madd(a10_8 * f10_8_4_unscaled, a10_7 * f10_5_0),
+                    ),
+            ));
+    let F10_5 = (-a10_10)
+        .madd(
+            f10_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a10_9 * f10_9_5_unscaled, (-a10_7).madd(f10_4_0, a10_8 * f10_4_1)),
+        ) - F11_4;
     let tau10_t1 = X10_01 * F10_3;
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
@@ -2854,7 +2218,6 @@ fn law<
     arcgen_controller::lane::section_boundary();
     let a9_9 = L::load(cpu, est[88]);
     let a9_8 = L::load(cpu, est[87]);
-    let a9_7 = L::load(cpu, est[86]);
     let a9_6 = L::load(cpu, est[85]);
     let a9_5 = L::load(cpu, est[84]);
     let a9_4 = L::load(cpu, est[83]);
@@ -2866,94 +2229,104 @@ fn law<
             tau10_t2,
             (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
         )
-        + (a9_9
+        + ((-a9_9)
             .madd(
-                f9_9_0,
-                a9_8
+                f9_7_2,
+                (-a9_8)
                     .madd(
-                        f9_8_0,
-                        (-a9_7)
+                        f9_7_1,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f9_8_1,
-                                a9_6
+                                a9_6 * f9_6_0_unscaled,
+                                a9_5
                                     .madd(
-                                        f9_6_0,
-                                        a9_5
+                                        f9_5_0,
+                                        (-a9_4)
                                             .madd(
-                                                f9_5_0,
-                                                a9_4
-                                                    .madd(
-                                                        f9_4_0,
-                                                        a9_3.madd(f9_3_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
-                                                    ),
+                                                f9_7_5,
+                                                (-a9_3).madd(f9_2_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
                                             ),
                                     ),
                             ),
                     ),
             ));
+    let a9_7 = L::load(cpu, est[86]);
     let F9_1 = L::c(cpu, 0.4318)
         .madd(
             tau10_t4,
             L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
         )
-        + (a9_9
+        + ((-a9_9)
             .madd(
-                f9_9_1,
-                a9_8
+                f9_8_2,
+                a9_7
                     .madd(
-                        f9_8_1,
-                        (-a9_7)
+                        f9_7_1,
+                        a9_6
                             .madd(
-                                f9_8_0,
-                                a9_6
+                                f9_6_1,
+                                L::c(cpu, 2.0)
                                     .madd(
-                                        f9_6_1,
-                                        a9_5
+                                        a9_5 * f9_5_1_unscaled,
+                                        a9_4
                                             .madd(
-                                                f9_5_1,
-                                                a9_4
-                                                    .madd(
-                                                        f9_4_1,
-                                                        (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
-                                                    ),
+                                                f9_4_1,
+                                                (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F9_2 = F10_1
+        + (a9_8
+            .madd(
+                f9_8_2,
+                a9_7
+                    .madd(
+                        f9_7_2,
+                        a9_6
+                            .madd(
+                                f9_6_2,
+                                a9_5
+                                    .madd(
+                                        f9_5_2,
+                                        L::c(cpu, 2.0)
+                                            .madd(
+                                                a9_4 * f9_4_2_unscaled,
+                                                a9_3.madd(f9_3_2, (-a9_2).madd(f9_1_2, a9_1 * f9_1_2)),
                                             ),
                                     ),
                             ),
                     ),
             ));
     let a9_10 = L::load(cpu, est[89]);
-    let F9_2 = F10_1
-        + (a9_10
+    let F9_3 = tau10_t3 + tau10_t4
+        + ((-a9_10)
             .madd(
-                f9_10_2,
-                a9_8
+                f9_8_2,
+                a9_9
                     .madd(
-                        f9_8_2,
-                        a9_7
-                            .madd(
-                                f9_7_2,
-                                a9_6
-                                    .madd(
-                                        f9_6_2,
-                                        a9_5
-                                            .madd(
-                                                f9_5_2,
-                                                a9_4
-                                                    .madd(
-                                                        f9_4_2,
-                                                        a9_3.madd(f9_3_2, a9_2.madd(f9_2_2, a9_1 * f9_1_2)),
-                                                    ),
-                                            ),
-                                    ),
-                            ),
+                        f9_6_2,
+                        (-a9_8).madd(f9_6_1, L::c(cpu, 2.0) * (a9_7 * f9_7_3_unscaled)),
                     ),
             ));
-    let F9_3 = tau10_t3 + tau10_t4
-        + (a9_10.madd(f9_10_3, a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3))));
     let F9_4 = tau10_t1 - tau10_t2
-        + (a9_10.madd(f9_7_2, a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0))));
+        + (a9_10
+            .madd(
+                f9_7_2,
+                (-a9_9)
+                    .madd(
+                        f9_5_2,
+                        (-L::c(cpu, 2.0)).madd(a9_8 * f9_8_4_unscaled, a9_7 * f9_5_0),
+                    ),
+            ));
     let F9_5 = F10_4
-        + (a9_10.madd(f9_8_0, a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5))));
+        + ((-a9_10)
+            .madd(
+                f9_7_1,
+                L::c(cpu, 2.0)
+                    .madd(a9_9 * f9_9_5_unscaled, a9_8.madd(f9_4_1, a9_7 * f9_7_5)),
+            ));
     let tau9_t1 = X9_01 * F9_3;
     let tau9_t2 = X9_00 * F9_5;
     let tau9_t3 = X9_00 * F9_3;
@@ -2966,7 +2339,6 @@ fn law<
     arcgen_controller::lane::section_boundary();
     let a8_9 = L::load(cpu, est[78]);
     let a8_8 = L::load(cpu, est[77]);
-    let a8_7 = L::load(cpu, est[76]);
     let a8_6 = L::load(cpu, est[75]);
     let a8_5 = L::load(cpu, est[74]);
     let a8_4 = L::load(cpu, est[73]);
@@ -2983,31 +2355,28 @@ fn law<
                         .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
         )
-        + (a8_9
+        + ((-a8_9)
             .madd(
-                f8_9_0,
-                a8_8
+                f8_7_2,
+                (-a8_8)
                     .madd(
-                        f8_8_0,
-                        a8_7
+                        f8_7_1,
+                        L::c(cpu, 2.0)
                             .madd(
-                                f8_7_0,
-                                a8_6
+                                a8_6 * f8_6_0_unscaled,
+                                a8_5
                                     .madd(
-                                        f8_6_0,
-                                        a8_5
+                                        f8_5_0,
+                                        a8_4
                                             .madd(
-                                                f8_5_0,
-                                                a8_4
-                                                    .madd(
-                                                        f8_4_0,
-                                                        a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, a8_1 * f8_1_0)),
-                                                    ),
+                                                f8_4_0,
+                                                a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, a8_1 * f8_1_0)),
                                             ),
                                     ),
                             ),
                     ),
             ));
+    let a8_7 = L::load(cpu, est[76]);
     let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
@@ -3017,18 +2386,18 @@ fn law<
                     L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
         )
-        + (a8_9
+        + ((-a8_9)
             .madd(
-                f8_9_1,
+                f8_8_2,
                 a8_7
                     .madd(
                         f8_7_1,
                         a8_6
                             .madd(
                                 f8_6_1,
-                                a8_5
+                                L::c(cpu, 2.0)
                                     .madd(
-                                        f8_5_1,
+                                        a8_5 * f8_5_1_unscaled,
                                         a8_4
                                             .madd(
                                                 f8_4_1,
@@ -3039,26 +2408,22 @@ fn law<
                     ),
             ));
     let F8_2 = tau9_t5
-        + ((-a8_9)
+        + (a8_8
             .madd(
-                f8_7_0,
-                a8_8
+                f8_8_2,
+                a8_7
                     .madd(
-                        f8_8_2,
-                        a8_7
+                        f8_7_2,
+                        a8_6
                             .madd(
-                                f8_7_2,
-                                a8_6
+                                f8_6_2,
+                                a8_5
                                     .madd(
-                                        f8_6_2,
-                                        a8_5
+                                        f8_5_2,
+                                        L::c(cpu, 2.0)
                                             .madd(
-                                                f8_5_2,
-                                                a8_4
-                                                    .madd(
-                                                        f8_4_2,
-                                                        a8_3.madd(f8_3_2, a8_2.madd(f8_2_2, a8_1 * f8_1_2)),
-                                                    ),
+                                                a8_4 * f8_4_2_unscaled,
+                                                a8_3.madd(f8_3_2, (-a8_1).madd(f8_2_2, a8_2 * f8_2_2)),
                                             ),
                                     ),
                             ),
@@ -3066,21 +2431,39 @@ fn law<
             ));
     let a8_10 = L::load(cpu, est[79]);
     let F8_3 = tau9_t3 - tau9_t4
-        + (a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3))));
+        + ((-a8_10)
+            .madd(
+                f8_8_2,
+                a8_9
+                    .madd(
+                        f8_6_2,
+                        -(L::c(cpu, 2.0).madd(a8_7 * f8_7_3_unscaled, a8_8 * f8_6_1)),
+                    ),
+            ));
     let F8_4 = tau9_t1 + tau9_t2
-        + (a8_10.madd(f8_7_2, a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4))));
-    let F8_5 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7 * f8_7_5)))
-        - F9_4;
+        + (a8_10
+            .madd(
+                f8_7_2,
+                (-a8_9)
+                    .madd(
+                        f8_5_2,
+                        (-L::c(cpu, 2.0)).madd(a8_8 * f8_8_4_unscaled, a8_7 * f8_5_0),
+                    ),
+            ));
+    let F8_5 = (-a8_10)
+        .madd(
+            f8_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a8_9 * f8_9_5_unscaled, (-a8_7).madd(f8_4_0, a8_8 * f8_4_1)),
+        ) - F9_4;
     let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
     let kd8 = L::load(cpu, input[79]);
     let tau8 = (-kd8).madd(s8, tau8_t1);
     out[7] = L::store(tau8);
     // link 7, downward pass
     arcgen_controller::lane::section_boundary();
-    let a7_10 = L::load(cpu, est[69]);
     let a7_9 = L::load(cpu, est[68]);
     let a7_8 = L::load(cpu, est[67]);
-    let a7_7 = L::load(cpu, est[66]);
     let a7_6 = L::load(cpu, est[65]);
     let a7_5 = L::load(cpu, est[64]);
     let a7_4 = L::load(cpu, est[63]);
@@ -3088,93 +2471,100 @@ fn law<
     let a7_2 = L::load(cpu, est[61]);
     let a7_1 = L::load(cpu, est[60]);
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
-        + (a7_10
+        + ((-a7_9)
             .madd(
-                f7_10_0,
-                a7_9
+                f7_7_2,
+                (-a7_8)
                     .madd(
-                        f7_9_0,
-                        a7_8
+                        f7_7_1,
+                        L::c(cpu, 2.0)
                             .madd(
-                                f7_8_0,
-                                (-a7_7)
+                                a7_6 * f7_6_0_unscaled,
+                                a7_5
                                     .madd(
-                                        f7_8_1,
-                                        a7_6
+                                        f7_5_0,
+                                        a7_4
                                             .madd(
-                                                f7_6_0,
-                                                a7_5
-                                                    .madd(
-                                                        f7_5_0,
-                                                        a7_4
-                                                            .madd(
-                                                                f7_4_0,
-                                                                a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
-                                                            ),
-                                                    ),
+                                                f7_4_0,
+                                                a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0)),
                                             ),
                                     ),
                             ),
                     ),
             ));
+    let a7_7 = L::load(cpu, est[66]);
     let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
-        + (a7_9
+        + ((-a7_9)
             .madd(
-                f7_9_1,
-                a7_8
+                f7_8_2,
+                a7_7
                     .madd(
-                        f7_8_1,
-                        a7_7
+                        f7_7_1,
+                        a7_6
                             .madd(
-                                f7_7_1,
-                                a7_6
+                                f7_6_1,
+                                L::c(cpu, 2.0)
                                     .madd(
-                                        f7_6_1,
-                                        a7_5
+                                        a7_5 * f7_5_1_unscaled,
+                                        a7_4
                                             .madd(
-                                                f7_5_1,
-                                                a7_4
-                                                    .madd(
-                                                        f7_4_1,
-                                                        (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                                    ),
+                                                f7_4_1,
+                                                (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
                                             ),
                                     ),
                             ),
                     ),
             ));
     let F7_2 = tau8_t1
-        + (a7_10
+        + (a7_8
             .madd(
-                f7_10_2,
-                (-a7_8)
+                f7_8_2,
+                a7_7
                     .madd(
-                        f7_8_t5,
-                        a7_7
+                        f7_7_2,
+                        a7_6
                             .madd(
-                                f7_7_2,
-                                a7_6
+                                f7_6_2,
+                                a7_5
                                     .madd(
-                                        f7_6_2,
-                                        a7_5
+                                        f7_5_2,
+                                        L::c(cpu, 2.0)
                                             .madd(
-                                                f7_5_2,
-                                                a7_4
-                                                    .madd(
-                                                        f7_4_2,
-                                                        a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
-                                                    ),
+                                                a7_4 * f7_4_2_unscaled,
+                                                a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
                                             ),
                                     ),
                             ),
                     ),
             ));
+    let a7_10 = L::load(cpu, est[69]);
     let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3)
-        + (a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3))));
+        + ((-a7_10)
+            .madd(
+                f7_8_2,
+                a7_9
+                    .madd(
+                        f7_6_2,
+                        -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)),
+                    ),
+            ));
     let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3)
-        + (a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_5_0))));
+        + (a7_10
+            .madd(
+                f7_7_2,
+                (-a7_9)
+                    .madd(
+                        f7_5_2,
+                        (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
+                    ),
+            ));
     let F7_5 = F8_5
-        + (a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5))));
+        + ((-a7_10)
+            .madd(
+                f7_7_1,
+                (-L::c(cpu, 2.0))
+                    .madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, a7_8 * f7_4_1)),
+            ));
     let tau7_t1 = X7_01 * F7_3;
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
@@ -3184,7 +2574,6 @@ fn law<
     out[6] = L::store(tau7);
     // link 6, downward pass
     arcgen_controller::lane::section_boundary();
-    let a6_10 = L::load(cpu, est[59]);
     let a6_9 = L::load(cpu, est[58]);
     let a6_8 = L::load(cpu, est[57]);
     let a6_6 = L::load(cpu, est[55]);
@@ -3195,26 +2584,22 @@ fn law<
     let a6_1 = L::load(cpu, est[50]);
     let F6_0 = L::c(cpu, 0.2)
         .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
-        + (a6_10
+        + ((-a6_9)
             .madd(
-                f6_10_0,
-                (-a6_9)
+                f6_7_2,
+                (-a6_8)
                     .madd(
-                        f6_9_t2,
-                        a6_8
+                        f6_7_1,
+                        L::c(cpu, 2.0)
                             .madd(
-                                f6_8_0,
-                                a6_6
+                                a6_6 * f6_6_0_unscaled,
+                                a6_5
                                     .madd(
-                                        f6_6_0,
-                                        a6_5
+                                        f6_5_0,
+                                        a6_4
                                             .madd(
-                                                f6_5_0,
-                                                a6_4
-                                                    .madd(
-                                                        f6_4_0,
-                                                        a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                                    ),
+                                                f6_4_0,
+                                                a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
                                             ),
                                     ),
                             ),
@@ -3223,63 +2608,77 @@ fn law<
     let a6_7 = L::load(cpu, est[56]);
     let F6_1 = L::c(cpu, 0.2)
         .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
-        + (a6_9
+        + ((-a6_9)
             .madd(
-                f6_9_1,
-                (-a6_8)
+                f6_8_2,
+                a6_7
                     .madd(
-                        f6_9_2,
-                        a6_7
+                        f6_7_1,
+                        a6_6
                             .madd(
-                                f6_7_1,
-                                a6_6
+                                f6_6_1,
+                                L::c(cpu, 2.0)
                                     .madd(
-                                        f6_6_1,
-                                        a6_5
+                                        a6_5 * f6_5_1_unscaled,
+                                        a6_4
                                             .madd(
-                                                f6_5_1,
-                                                a6_4
-                                                    .madd(
-                                                        f6_4_1,
-                                                        a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                    ),
+                                                f6_4_1,
+                                                (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
                                             ),
                                     ),
                             ),
                     ),
             ));
     let F6_2 = F7_1
-        + (a6_9
+        + (a6_8
             .madd(
-                f6_9_2,
-                a6_8
+                f6_8_2,
+                a6_7
                     .madd(
-                        f6_8_2,
-                        a6_7
+                        f6_7_2,
+                        a6_6
                             .madd(
-                                f6_7_2,
-                                a6_6
+                                f6_6_2,
+                                a6_5
                                     .madd(
-                                        f6_6_2,
-                                        a6_5
+                                        f6_5_2,
+                                        L::c(cpu, 2.0)
                                             .madd(
-                                                f6_5_2,
-                                                a6_4
-                                                    .madd(
-                                                        f6_4_2,
-                                                        a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
-                                                    ),
+                                                a6_4 * f6_4_2_unscaled,
+                                                a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
                                             ),
                                     ),
                             ),
                     ),
             ));
+    let a6_10 = L::load(cpu, est[59]);
     let F6_3 = tau7_t3 + tau7_t4
-        + (a6_10.madd(f6_9_1, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3))));
+        + ((-a6_10)
+            .madd(
+                f6_8_2,
+                a6_9
+                    .madd(
+                        f6_6_2,
+                        -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
+                    ),
+            ));
     let F6_4 = tau7_t1 - tau7_t2
-        + (a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4))));
+        + (a6_10
+            .madd(
+                f6_7_2,
+                (-a6_9)
+                    .madd(
+                        f6_5_2,
+                        (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
+                    ),
+            ));
     let F6_5 = F7_4
-        + (a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5))));
+        + ((-a6_10)
+            .madd(
+                f6_7_1,
+                (-L::c(cpu, 2.0))
+                    .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
+            ));
     let tau6_t1 = X6_01 * F6_3;
     let tau6_t2 = X6_00 * F6_5;
     let tau6_t3 = X6_00 * F6_3;
@@ -3291,7 +2690,6 @@ fn law<
     arcgen_controller::lane::section_boundary();
     let a5_9 = L::load(cpu, est[48]);
     let a5_8 = L::load(cpu, est[47]);
-    let a5_7 = L::load(cpu, est[46]);
     let a5_6 = L::load(cpu, est[45]);
     let a5_5 = L::load(cpu, est[44]);
     let a5_4 = L::load(cpu, est[43]);
@@ -3300,91 +2698,101 @@ fn law<
     let a5_1 = L::load(cpu, est[40]);
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
-        + (a5_9
+        + ((-a5_9)
             .madd(
-                f5_9_0,
-                a5_8
+                f5_7_2,
+                (-a5_8)
                     .madd(
-                        f5_8_0,
-                        (-a5_7)
+                        f5_7_1,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f5_8_1,
-                                a5_6
+                                a5_6 * f5_6_0_unscaled,
+                                a5_5
                                     .madd(
-                                        f5_6_0,
-                                        a5_5
+                                        f5_5_0,
+                                        (-a5_4)
                                             .madd(
-                                                f5_5_0,
-                                                a5_4
-                                                    .madd(
-                                                        f5_4_0,
-                                                        a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                                    ),
+                                                f5_7_5,
+                                                (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
                                             ),
                                     ),
                             ),
                     ),
             ));
+    let a5_7 = L::load(cpu, est[46]);
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
-        + (a5_9
+        + ((-a5_9)
             .madd(
-                f5_9_1,
-                a5_8
+                f5_8_2,
+                a5_7
                     .madd(
-                        f5_8_1,
-                        (-a5_7)
+                        f5_7_1,
+                        a5_6
                             .madd(
-                                f5_8_0,
-                                a5_6
+                                f5_6_1,
+                                L::c(cpu, 2.0)
                                     .madd(
-                                        f5_6_1,
-                                        a5_5
+                                        a5_5 * f5_5_1_unscaled,
+                                        a5_4
                                             .madd(
-                                                f5_5_1,
-                                                a5_4
-                                                    .madd(
-                                                        f5_4_1,
-                                                        (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                                    ),
+                                                f5_4_1,
+                                                (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F5_2 = F6_1
+        + (a5_8
+            .madd(
+                f5_8_2,
+                a5_7
+                    .madd(
+                        f5_7_2,
+                        a5_6
+                            .madd(
+                                f5_6_2,
+                                a5_5
+                                    .madd(
+                                        f5_5_2,
+                                        L::c(cpu, 2.0)
+                                            .madd(
+                                                a5_4 * f5_4_2_unscaled,
+                                                a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
                                             ),
                                     ),
                             ),
                     ),
             ));
     let a5_10 = L::load(cpu, est[49]);
-    let F5_2 = F6_1
-        + (a5_10
+    let F5_3 = tau6_t3 + tau6_t4
+        + ((-a5_10)
             .madd(
-                f5_10_2,
-                a5_8
+                f5_8_2,
+                a5_9
                     .madd(
-                        f5_8_2,
-                        a5_7
-                            .madd(
-                                f5_7_2,
-                                a5_6
-                                    .madd(
-                                        f5_6_2,
-                                        a5_5
-                                            .madd(
-                                                f5_5_2,
-                                                a5_4
-                                                    .madd(
-                                                        f5_4_2,
-                                                        a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                    ),
-                                            ),
-                                    ),
-                            ),
+                        f5_6_2,
+                        (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                     ),
             ));
-    let F5_3 = tau6_t3 + tau6_t4
-        + (a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3))));
     let F5_4 = tau6_t1 - tau6_t2
-        + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0))));
+        + (a5_10
+            .madd(
+                f5_7_2,
+                (-a5_9)
+                    .madd(
+                        f5_5_2,
+                        (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
+                    ),
+            ));
     let F5_5 = F6_4
-        + (a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5))));
+        + ((-a5_10)
+            .madd(
+                f5_7_1,
+                L::c(cpu, 2.0)
+                    .madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
+            ));
     let tau5_t1 = X5_01 * F5_3;
     let tau5_t2 = X5_00 * F5_5;
     let tau5_t3 = X5_00 * F5_3;
@@ -3394,7 +2802,6 @@ fn law<
     out[4] = L::store(tau5);
     // link 4, downward pass
     arcgen_controller::lane::section_boundary();
-    let a4_10 = L::load(cpu, est[39]);
     let a4_9 = L::load(cpu, est[38]);
     let a4_8 = L::load(cpu, est[37]);
     let a4_6 = L::load(cpu, est[35]);
@@ -3408,26 +2815,22 @@ fn law<
             tau5_t2,
             (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
         )
-        + (a4_10
+        + ((-a4_9)
             .madd(
-                f4_10_0,
-                (-a4_9)
+                f4_7_2,
+                (-a4_8)
                     .madd(
-                        f4_9_t2,
-                        a4_8
+                        f4_7_1,
+                        L::c(cpu, 2.0)
                             .madd(
-                                f4_8_0,
-                                a4_6
+                                a4_6 * f4_6_0_unscaled,
+                                a4_5
                                     .madd(
-                                        f4_6_0,
-                                        a4_5
+                                        f4_5_0,
+                                        a4_4
                                             .madd(
-                                                f4_5_0,
-                                                a4_4
-                                                    .madd(
-                                                        f4_4_0,
-                                                        a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                                    ),
+                                                f4_4_0,
+                                                a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
                                             ),
                                     ),
                             ),
@@ -3436,62 +2839,75 @@ fn law<
     let a4_7 = L::load(cpu, est[36]);
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
-        + (a4_9
+        + ((-a4_9)
             .madd(
-                f4_9_1,
-                (-a4_8)
+                f4_8_2,
+                a4_7
                     .madd(
-                        f4_9_2,
-                        a4_7
+                        f4_7_1,
+                        a4_6
                             .madd(
-                                f4_7_1,
-                                a4_6
+                                f4_6_1,
+                                L::c(cpu, 2.0)
                                     .madd(
-                                        f4_6_1,
-                                        a4_5
+                                        a4_5 * f4_5_1_unscaled,
+                                        a4_4
                                             .madd(
-                                                f4_5_1,
-                                                a4_4
-                                                    .madd(
-                                                        f4_4_1,
-                                                        a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                    ),
+                                                f4_4_1,
+                                                (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
                                             ),
                                     ),
                             ),
                     ),
             ));
-    let F4_2 = a4_9
+    let F4_2 = a4_8
         .madd(
-            f4_9_2,
-            a4_8
+            f4_8_2,
+            a4_7
                 .madd(
-                    f4_8_2,
-                    a4_7
+                    f4_7_2,
+                    a4_6
                         .madd(
-                            f4_7_2,
-                            a4_6
+                            f4_6_2,
+                            a4_5
                                 .madd(
-                                    f4_6_2,
-                                    a4_5
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f4_5_2,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_2,
-                                                    a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
-                                                ),
+                                            a4_4 * f4_4_2_unscaled,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
                                         ),
                                 ),
                         ),
                 ),
         ) - F5_1;
+    let a4_10 = L::load(cpu, est[39]);
     let F4_3 = tau5_t3 - tau5_t4
-        + (a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3))));
+        + ((-a4_10)
+            .madd(
+                f4_8_2,
+                a4_9
+                    .madd(
+                        f4_6_2,
+                        -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
+                    ),
+            ));
     let F4_4 = tau5_t1 + tau5_t2
-        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4))));
-    let F4_5 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)))
-        - F5_4;
+        + (a4_10
+            .madd(
+                f4_7_2,
+                (-a4_9)
+                    .madd(
+                        f4_5_2,
+                        (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
+                    ),
+            ));
+    let F4_5 = (-a4_10)
+        .madd(
+            f4_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        ) - F5_4;
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
@@ -3503,7 +2919,6 @@ fn law<
     arcgen_controller::lane::section_boundary();
     let a3_9 = L::load(cpu, est[28]);
     let a3_8 = L::load(cpu, est[27]);
-    let a3_7 = L::load(cpu, est[26]);
     let a3_6 = L::load(cpu, est[25]);
     let a3_5 = L::load(cpu, est[24]);
     let a3_4 = L::load(cpu, est[23]);
@@ -3515,56 +2930,49 @@ fn law<
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
         )
-        + (a3_9
+        + ((-a3_9)
             .madd(
-                f3_9_0,
-                a3_8
+                f3_7_2,
+                (-a3_8)
                     .madd(
-                        f3_8_0,
-                        (-a3_7)
+                        f3_7_1,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f3_8_1,
-                                a3_6
+                                a3_6 * f3_6_0_unscaled,
+                                a3_5
                                     .madd(
-                                        f3_6_0,
-                                        a3_5
+                                        f3_5_0,
+                                        (-a3_4)
                                             .madd(
-                                                f3_5_0,
-                                                a3_4
-                                                    .madd(
-                                                        f3_4_0,
-                                                        a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                                    ),
+                                                f3_7_5,
+                                                (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
                                             ),
                                     ),
                             ),
                     ),
             ));
+    let a3_7 = L::load(cpu, est[26]);
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
         )
-        + (a3_9
+        + ((-a3_9)
             .madd(
-                f3_9_1,
-                a3_8
+                f3_8_2,
+                a3_7
                     .madd(
-                        f3_8_1,
-                        a3_7
+                        f3_7_1,
+                        a3_6
                             .madd(
-                                f3_7_1,
-                                a3_6
+                                f3_6_1,
+                                L::c(cpu, 2.0)
                                     .madd(
-                                        f3_6_1,
-                                        a3_5
+                                        a3_5 * f3_5_1_unscaled,
+                                        a3_4
                                             .madd(
-                                                f3_5_1,
-                                                a3_4
-                                                    .madd(
-                                                        f3_4_1,
-                                                        (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                                    ),
+                                                f3_4_1,
+                                                (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
                                             ),
                                     ),
                             ),
@@ -3583,10 +2991,10 @@ fn law<
                                 a3_5
                                     .madd(
                                         f3_5_2,
-                                        a3_4
+                                        L::c(cpu, 2.0)
                                             .madd(
-                                                f3_4_2,
-                                                a3_3.madd(f3_3_2, a3_2.madd(f3_2_2, a3_1 * f3_1_2)),
+                                                a3_4 * f3_4_2_unscaled,
+                                                a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
                                             ),
                                     ),
                             ),
@@ -3594,11 +3002,32 @@ fn law<
             ));
     let a3_10 = L::load(cpu, est[29]);
     let F3_3 = tau4_t3 + tau4_t4
-        + (a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3))));
+        + ((-a3_10)
+            .madd(
+                f3_8_2,
+                a3_9
+                    .madd(
+                        f3_6_2,
+                        (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
+                    ),
+            ));
     let F3_4 = tau4_t1 - tau4_t2
-        + (a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0))));
+        + (a3_10
+            .madd(
+                f3_7_2,
+                (-a3_9)
+                    .madd(
+                        f3_5_2,
+                        (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
+                    ),
+            ));
     let F3_5 = F4_4
-        + (a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5))));
+        + ((-a3_10)
+            .madd(
+                f3_7_1,
+                L::c(cpu, 2.0)
+                    .madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5)),
+            ));
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
@@ -3609,7 +3038,6 @@ fn law<
     arcgen_controller::lane::section_boundary();
     let a2_9 = L::load(cpu, est[18]);
     let a2_8 = L::load(cpu, est[17]);
-    let a2_7 = L::load(cpu, est[16]);
     let a2_6 = L::load(cpu, est[15]);
     let a2_5 = L::load(cpu, est[14]);
     let a2_4 = L::load(cpu, est[13]);
@@ -3626,31 +3054,28 @@ fn law<
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         )
-        + (a2_9
+        + ((-a2_9)
             .madd(
-                f2_9_0,
-                a2_8
+                f2_7_2,
+                (-a2_8)
                     .madd(
-                        f2_8_0,
-                        (-a2_7)
+                        f2_7_1,
+                        L::c(cpu, 2.0)
                             .madd(
-                                f2_8_1,
-                                a2_6
+                                a2_6 * f2_6_0_unscaled,
+                                a2_5
                                     .madd(
-                                        f2_6_0,
-                                        a2_5
+                                        f2_5_0,
+                                        a2_4
                                             .madd(
-                                                f2_5_0,
-                                                a2_4
-                                                    .madd(
-                                                        f2_4_0,
-                                                        a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                                    ),
+                                                f2_4_0,
+                                                a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
                                             ),
                                     ),
                             ),
                     ),
             ));
+    let a2_7 = L::load(cpu, est[16]);
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -3660,26 +3085,22 @@ fn law<
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         )
-        + (a2_9
+        + ((-a2_9)
             .madd(
-                f2_9_1,
-                a2_8
+                f2_8_2,
+                a2_7
                     .madd(
-                        f2_8_1,
-                        a2_7
+                        f2_7_1,
+                        a2_6
                             .madd(
-                                f2_7_1,
-                                a2_6
+                                f2_6_1,
+                                L::c(cpu, 2.0)
                                     .madd(
-                                        f2_6_1,
-                                        a2_5
+                                        a2_5 * f2_5_1_unscaled,
+                                        a2_4
                                             .madd(
-                                                f2_5_1,
-                                                a2_4
-                                                    .madd(
-                                                        f2_4_1,
-                                                        (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                                    ),
+                                                f2_4_1,
+                                                (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
                                             ),
                                     ),
                             ),
@@ -3698,9 +3119,9 @@ fn law<
                                 a2_5
                                     .madd(
                                         f2_5_2,
-                                        a2_4
+                                        L::c(cpu, 2.0)
                                             .madd(
-                                                f2_4_2,
+                                                a2_4 * f2_4_2_unscaled,
                                                 a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
                                             ),
                                     ),
@@ -3709,9 +3130,21 @@ fn law<
             ));
     let a2_10 = L::load(cpu, est[19]);
     let F2_4 = tau3_t1 + tau3_t2
-        + (a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0))));
-    let F2_5 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)))
-        - F3_4;
+        + (a2_10
+            .madd(
+                f2_7_2,
+                (-a2_9)
+                    .madd(
+                        f2_5_2,
+                        (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0),
+                    ),
+            ));
+    let F2_5 = (-a2_10)
+        .madd(
+            f2_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
+        ) - F3_4;
     let kd2 = L::load(cpu, input[73]);
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
     out[1] = L::store(tau2);

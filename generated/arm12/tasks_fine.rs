@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 2288;
-/// Task 0 `qdr_1..3+X_2..3+v_2..3+w_2..3+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub const ARENA_LEN: usize = 2048;
+/// Task 0 `qdr_1+qddr_1+adot_1^2+X_2+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -31,71 +31,29 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let q1 = L::load(cpu, load(&a[0]));
     let lambda1 = L::load(cpu, load(&a[96]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[672], qdr1.store());
     let qdd_d1 = L::load(cpu, load(&a[8]));
     let qd1 = L::load(cpu, load(&a[2]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[673], qddr1.store());
-    let lambda2 = L::load(cpu, load(&a[97]));
-    let q_d2 = L::load(cpu, load(&a[5]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[674], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[675], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[22]));
-    let q_d3 = L::load(cpu, load(&a[20]));
-    let q3 = L::load(cpu, load(&a[16]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[676], qdr3.store());
-    let ebar1_1 = qdr1 - qd1;
+    store(&a[672], qddr1.store());
+    let s1 = qd1 - qdr1;
+    store(&a[673], s1.store());
     let p1_2 = L::load(cpu, load(&a[101]));
-    let adot1_2 = p1_2 * (qddr1 * ebar1_1);
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
     store(&a[483], adot1_2.store());
+    let q2 = L::load(cpu, load(&a[1]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[677], X2_01.store());
+    store(&a[674], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[678], X2_00.store());
+    store(&a[675], X2_00.store());
     let v2_0 = qd1 * X2_01;
-    store(&a[679], v2_0.store());
+    store(&a[676], v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[680], v2_1.store());
+    store(&a[677], v2_1.store());
     let w2_0 = qdr1 * X2_01;
-    store(&a[681], w2_0.store());
+    store(&a[678], w2_0.store());
     let w2_1 = qdr1 * X2_00;
-    store(&a[682], w2_1.store());
-    let sincos_q3 = q3.sin_cos();
-    let X3_01 = sincos_q3.0;
-    store(&a[683], X3_01.store());
-    let X3_00 = sincos_q3.1;
-    store(&a[684], X3_00.store());
-    let v3_t2 = v2_0 * X3_00;
-    store(&a[685], v3_t2.store());
-    let v3_t3 = v2_1 * X3_01;
-    store(&a[686], v3_t3.store());
-    let v3_0 = v3_t2 + v3_t3;
-    store(&a[687], v3_0.store());
-    let v3_t4 = v2_0 * X3_01;
-    store(&a[688], v3_t4.store());
-    let v3_t5 = v2_1 * X3_00;
-    store(&a[689], v3_t5.store());
-    let w3_t1 = qdr2 + qdr3;
-    store(&a[690], w3_t1.store());
-    let w3_t2 = w2_0 * X3_00;
-    store(&a[691], w3_t2.store());
-    let w3_t3 = w2_1 * X3_01;
-    store(&a[692], w3_t3.store());
-    let w3_0 = w3_t2 + w3_t3;
-    store(&a[693], w3_0.store());
-    let w3_t4 = w2_0 * X3_01;
-    store(&a[694], w3_t4.store());
-    let w3_t5 = w2_1 * X3_00;
-    store(&a[695], w3_t5.store());
-    let w3_2 = w3_t5 - w3_t4;
-    store(&a[696], w3_2.store());
+    store(&a[679], w2_1.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -105,7 +63,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `v_3..4+X_4`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `X_3+v_3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -120,22 +78,19 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = L::load(cpu, load(&a[16]));
+    let sincos_q3 = q3.sin_cos();
+    let X3_01 = sincos_q3.0;
+    store(&a[688], X3_01.store());
+    let X3_00 = sincos_q3.1;
+    store(&a[689], X3_00.store());
     let qd2 = L::load(cpu, load(&a[3]));
-    let qd3 = L::load(cpu, load(&a[18]));
-    let v3_t1 = qd2 + qd3;
-    store(&a[704], v3_t1.store());
-    let q4 = L::load(cpu, load(&a[17]));
-    let sincos_q4 = q4.sin_cos();
-    let X4_01 = sincos_q4.0;
-    store(&a[705], X4_01.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[706], X4_00.store());
-    let v4_t2 = v3_t1 * X4_01;
-    store(&a[707], v4_t2.store());
-    let v4_t4 = v3_t1 * X4_00;
-    store(&a[708], v4_t4.store());
+    let n776 = qd2 * X3_01;
+    store(&a[690], n776.store());
+    let n790 = qd2 * X3_00;
+    store(&a[691], n790.store());
 }
-/// Task 2 `qdr_4,6+w_4..5+X_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -150,43 +105,14 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[23]));
-    let q_d4 = L::load(cpu, load(&a[21]));
     let q4 = L::load(cpu, load(&a[17]));
-    let lambda4 = L::load(cpu, load(&a[129]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[720], qdr4.store());
-    let qd_d6 = L::load(cpu, load(&a[39]));
-    let q_d6 = L::load(cpu, load(&a[37]));
-    let q6 = L::load(cpu, load(&a[33]));
-    let lambda6 = L::load(cpu, load(&a[161]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[721], qdr6.store());
-    let w3_2 = L::load(cpu, load(&a[696]));
-    let w4_1 = qdr4 + w3_2;
-    store(&a[722], w4_1.store());
-    let w3_0 = L::load(cpu, load(&a[693]));
-    let X4_00 = L::load(cpu, load(&a[706]));
-    let w4_t1 = w3_0 * X4_00;
-    store(&a[723], w4_t1.store());
-    let w3_t1 = L::load(cpu, load(&a[690]));
-    let X4_01 = L::load(cpu, load(&a[705]));
-    let w4_t2 = w3_t1 * X4_01;
-    store(&a[724], w4_t2.store());
-    let w4_0 = w4_t1 - w4_t2;
-    store(&a[725], w4_0.store());
-    let q5 = L::load(cpu, load(&a[32]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[726], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[727], X5_00.store());
-    let w5_t4 = w4_0 * X5_01;
-    store(&a[728], w5_t4.store());
-    let w5_t5 = w4_1 * X5_00;
-    store(&a[729], w5_t5.store());
+    let sincos_q4 = q4.sin_cos();
+    let X4_01 = sincos_q4.0;
+    store(&a[704], X4_01.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[705], X4_00.store());
 }
-/// Task 3 `wd_2..4+v_3+w_3..4+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `qdr_2..3,5+s_2..3,5+w_3..5+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -201,131 +127,56 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[9]));
     let qd_d2 = L::load(cpu, load(&a[7]));
-    let qd2 = L::load(cpu, load(&a[3]));
+    let q_d2 = L::load(cpu, load(&a[5]));
+    let q2 = L::load(cpu, load(&a[1]));
     let lambda2 = L::load(cpu, load(&a[97]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[736], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[24]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[720], qdr2.store());
+    let qd2 = L::load(cpu, load(&a[3]));
+    let s2 = qd2 - qdr2;
+    store(&a[721], s2.store());
     let qd_d3 = L::load(cpu, load(&a[22]));
-    let qd3 = L::load(cpu, load(&a[18]));
+    let q_d3 = L::load(cpu, load(&a[20]));
+    let q3 = L::load(cpu, load(&a[16]));
     let lambda3 = L::load(cpu, load(&a[128]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[722], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[18]));
+    let s3 = qd3 - qdr3;
+    store(&a[723], s3.store());
+    let qd_d5 = L::load(cpu, load(&a[38]));
+    let q_d5 = L::load(cpu, load(&a[36]));
+    let q5 = L::load(cpu, load(&a[32]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[724], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[34]));
+    let s5 = qd5 - qdr5;
+    store(&a[725], s5.store());
     let qd1 = L::load(cpu, load(&a[2]));
-    let qdr2 = L::load(cpu, load(&a[675]));
     let wd2_t1 = qd1 * qdr2;
-    let X2_00 = L::load(cpu, load(&a[678]));
-    let X2_01 = L::load(cpu, load(&a[677]));
-    let qddr1 = L::load(cpu, load(&a[673]));
-    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[737], wd2_0.store());
-    let wd2_t2 = X2_01 * wd2_t1;
-    let wd2_t3 = qddr1 * X2_00;
-    let wd2_1 = wd2_t3 - wd2_t2;
-    store(&a[738], wd2_1.store());
-    let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[739], wd2_3.store());
-    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[740], wd2_4.store());
-    let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
-    store(&a[741], wd2_t4.store());
-    let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
-    store(&a[742], wd2_t5.store());
-    let v2_1 = L::load(cpu, load(&a[680]));
-    let ebar2_t1 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[743], ebar2_t1.store());
-    let w2_1 = L::load(cpu, load(&a[682]));
-    let ebar2_t2 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[744], ebar2_t2.store());
-    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    store(&a[745], f2_1_t2.store());
-    let w2_0 = L::load(cpu, load(&a[681]));
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    store(&a[746], f2_1_t12.store());
-    let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[747], f2_7_t3.store());
-    let n652 = wd2_t2 - wd2_t3;
-    store(&a[748], n652.store());
-    let v3_t4 = L::load(cpu, load(&a[688]));
-    let v3_t5 = L::load(cpu, load(&a[689]));
-    let X3_01 = L::load(cpu, load(&a[683]));
-    let v3_3 = L::c(cpu, 0.4318)
-        .madd(
-            qd2 * X3_01,
-            (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
-        );
-    store(&a[749], v3_3.store());
-    let v3_4 = ebar2_t1 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
-    store(&a[750], v3_4.store());
-    let w3_t4 = L::load(cpu, load(&a[694]));
-    let w3_t5 = L::load(cpu, load(&a[695]));
-    let w3_3 = L::c(cpu, 0.4318)
-        .madd(
-            qdr2 * X3_01,
-            (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
-        );
-    store(&a[751], w3_3.store());
-    let n826 = (-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5);
-    store(&a[752], n826.store());
-    let wd3_t1 = qddr2 + qddr3;
-    store(&a[753], wd3_t1.store());
-    let qdr3 = L::load(cpu, load(&a[676]));
-    let wd3_t2 = qdr3.madd(v2_1, wd2_0);
-    let v2_0 = L::load(cpu, load(&a[679]));
-    let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
-    store(&a[754], wd3_t4.store());
-    let X3_00 = L::load(cpu, load(&a[684]));
-    let wd3_t5 = X3_00 * wd3_t2;
-    store(&a[755], wd3_t5.store());
-    let wd3_t6 = X3_01 * wd3_t3;
-    store(&a[756], wd3_t6.store());
-    let wd3_0 = wd3_t5 + wd3_t6;
-    store(&a[757], wd3_0.store());
-    let wd3_t7 = X3_01 * wd3_t2;
-    let wd3_t8 = X3_00 * wd3_t3;
-    let wd3_2 = wd3_t8 - wd3_t7;
-    store(&a[758], wd3_2.store());
-    let wd3_3 = wd2_4
-        .madd(
-            X3_01,
-            X3_00
-                .madd(
-                    wd3_t4,
-                    (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8),
-                ),
-        );
-    store(&a[759], wd3_3.store());
-    let wd3_4 = f2_7_t3
-        + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
-    store(&a[760], wd3_4.store());
-    let n1128 = wd3_t7 - wd3_t8;
-    store(&a[761], n1128.store());
-    let w4_t1 = L::load(cpu, load(&a[723]));
-    let w4_t2 = L::load(cpu, load(&a[724]));
-    let n1277 = (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1);
-    store(&a[762], n1277.store());
-    let v3_t1 = L::load(cpu, load(&a[704]));
-    let qdr4 = L::load(cpu, load(&a[720]));
-    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    store(&a[763], wd4_t1.store());
-    let v3_0 = L::load(cpu, load(&a[687]));
-    let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    store(&a[764], wd4_t3.store());
-    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    store(&a[765], wd4_t4.store());
-    let X4_00 = L::load(cpu, load(&a[706]));
-    let wd4_t5 = X4_00 * wd4_t1;
-    store(&a[766], wd4_t5.store());
-    let X4_01 = L::load(cpu, load(&a[705]));
-    let wd4_t6 = X4_01 * wd4_t2;
-    store(&a[767], wd4_t6.store());
-    let wd4_t8 = X4_00 * wd4_t2;
-    store(&a[768], wd4_t8.store());
+    store(&a[726], wd2_t1.store());
+    let w3_1_neg = qdr2 + qdr3;
+    store(&a[727], w3_1_neg.store());
+    let X3_00 = L::load(cpu, load(&a[689]));
+    let w2_0 = L::load(cpu, load(&a[678]));
+    let X3_01 = L::load(cpu, load(&a[688]));
+    let w2_1 = L::load(cpu, load(&a[679]));
+    let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
+    store(&a[728], w3_0.store());
+    let n828 = qd2 * qdr3;
+    store(&a[729], n828.store());
+    let X4_00 = L::load(cpu, load(&a[705]));
+    let X4_01 = L::load(cpu, load(&a[704]));
+    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
+    store(&a[730], w4_0.store());
+    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
+    store(&a[731], w4_2.store());
+    let w5_1_neg = qdr5 + w4_2;
+    store(&a[732], w5_1_neg.store());
 }
-/// Task 4 `v_3..6+w_4..7+X_6..7+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `qdr_4+v_3..5+w_3..4+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -340,112 +191,50 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[38]));
-    let q_d5 = L::load(cpu, load(&a[36]));
-    let q5 = L::load(cpu, load(&a[32]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[784], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[34]));
-    let s5 = qd5 - qdr5;
-    store(&a[785], s5.store());
-    let v3_t5 = L::load(cpu, load(&a[689]));
-    let v3_t4 = L::load(cpu, load(&a[688]));
-    let v3_2 = v3_t5 - v3_t4;
-    store(&a[786], v3_2.store());
+    let qd_d4 = L::load(cpu, load(&a[23]));
+    let q_d4 = L::load(cpu, load(&a[21]));
+    let q4 = L::load(cpu, load(&a[17]));
+    let lambda4 = L::load(cpu, load(&a[129]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[736], qdr4.store());
+    let qd2 = L::load(cpu, load(&a[3]));
+    let qd3 = L::load(cpu, load(&a[18]));
+    let v3_t1 = qd2 + qd3;
+    store(&a[737], v3_t1.store());
+    let X3_00 = L::load(cpu, load(&a[689]));
+    let v2_0 = L::load(cpu, load(&a[676]));
+    let X3_01 = L::load(cpu, load(&a[688]));
+    let v2_1 = L::load(cpu, load(&a[677]));
+    let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
+    store(&a[738], v3_0.store());
+    let v3_1 = -v3_t1;
+    store(&a[739], v3_1.store());
+    let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
+    store(&a[740], v3_2.store());
+    let w2_1 = L::load(cpu, load(&a[679]));
+    let w2_0 = L::load(cpu, load(&a[678]));
+    let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
+    store(&a[741], w3_2.store());
     let qd4 = L::load(cpu, load(&a[19]));
     let v4_1 = qd4 + v3_2;
-    store(&a[787], v4_1.store());
-    let v3_0 = L::load(cpu, load(&a[687]));
-    let X4_00 = L::load(cpu, load(&a[706]));
-    let v4_t1 = v3_0 * X4_00;
-    store(&a[788], v4_t1.store());
-    let v4_t2 = L::load(cpu, load(&a[707]));
-    let v4_0 = v4_t1 - v4_t2;
-    store(&a[789], v4_0.store());
-    let X4_01 = L::load(cpu, load(&a[705]));
-    let v4_t3 = v3_0 * X4_01;
-    let v4_t4 = L::load(cpu, load(&a[708]));
-    let v4_2 = v4_t3 + v4_t4;
-    store(&a[790], v4_2.store());
-    let n1244 = (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3);
-    store(&a[791], n1244.store());
-    let w3_0 = L::load(cpu, load(&a[693]));
-    let w4_t3 = w3_0 * X4_01;
-    let w3_t1 = L::load(cpu, load(&a[690]));
-    let w4_t4 = w3_t1 * X4_00;
-    let w4_2 = w4_t3 + w4_t4;
-    store(&a[792], w4_2.store());
-    let n1269 = (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3);
-    store(&a[793], n1269.store());
-    let w4_1 = L::load(cpu, load(&a[722]));
+    store(&a[742], v4_1.store());
+    let X4_00 = L::load(cpu, load(&a[705]));
+    let X4_01 = L::load(cpu, load(&a[704]));
+    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
+    store(&a[743], v4_0.store());
+    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
+    store(&a[744], v4_2.store());
+    let w4_1 = qdr4 + w3_2;
+    store(&a[745], w4_1.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[794], ebar4_1.store());
+    store(&a[746], ebar4_1.store());
+    let qd5 = L::load(cpu, load(&a[34]));
     let v5_t1 = qd5 + v4_2;
-    store(&a[795], v5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[727]));
-    let v5_t2 = v4_0 * X5_00;
-    store(&a[796], v5_t2.store());
-    let X5_01 = L::load(cpu, load(&a[726]));
-    let v5_t3 = v4_1 * X5_01;
-    store(&a[797], v5_t3.store());
-    let v5_0 = v5_t2 + v5_t3;
-    store(&a[798], v5_0.store());
-    let v5_t4 = v4_0 * X5_01;
-    store(&a[799], v5_t4.store());
-    let v5_t5 = v4_1 * X5_00;
-    store(&a[800], v5_t5.store());
-    let n1704 = (-L::c(cpu, 0.1)).madd(v5_t4, L::c(cpu, 0.1) * v5_t5);
-    store(&a[801], n1704.store());
-    let w5_t1 = qdr5 + w4_2;
-    store(&a[802], w5_t1.store());
-    let w4_0 = L::load(cpu, load(&a[725]));
-    let w5_t2 = w4_0 * X5_00;
-    store(&a[803], w5_t2.store());
-    let w5_t3 = w4_1 * X5_01;
-    store(&a[804], w5_t3.store());
-    let w5_0 = w5_t2 + w5_t3;
-    store(&a[805], w5_0.store());
-    let q6 = L::load(cpu, load(&a[33]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    store(&a[806], X6_01.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[807], X6_00.store());
-    let v6_t1 = v5_0 * X6_00;
-    store(&a[808], v6_t1.store());
-    let v6_t2 = v5_t1 * X6_01;
-    store(&a[809], v6_t2.store());
-    let v6_t3 = v5_0 * X6_01;
-    let v6_t4 = v5_t1 * X6_00;
-    let v6_2 = v6_t3 + v6_t4;
-    store(&a[810], v6_2.store());
-    let n2162 = (-L::c(cpu, 0.1)).madd(v6_t4, L::c(cpu, -0.1) * v6_t3);
-    store(&a[811], n2162.store());
-    let w6_t1 = w5_0 * X6_00;
-    store(&a[812], w6_t1.store());
-    let w6_t2 = w5_t1 * X6_01;
-    store(&a[813], w6_t2.store());
-    let w6_0 = w6_t1 - w6_t2;
-    store(&a[814], w6_0.store());
-    let w6_t3 = w5_0 * X6_01;
-    let w6_t4 = w5_t1 * X6_00;
-    let w6_2 = w6_t3 + w6_t4;
-    store(&a[815], w6_2.store());
-    let n2187 = (-L::c(cpu, 0.1)).madd(w6_t4, L::c(cpu, -0.1) * w6_t3);
-    store(&a[816], n2187.store());
-    let q7 = L::load(cpu, load(&a[48]));
-    let sincos_q7 = q7.sin_cos();
-    let X7_01 = sincos_q7.0;
-    store(&a[817], X7_01.store());
-    let X7_00 = sincos_q7.1;
-    store(&a[818], X7_00.store());
-    let w7_t1 = w6_0 * X7_00;
-    store(&a[819], w7_t1.store());
-    let w7_t3 = w6_0 * X7_01;
-    store(&a[820], w7_t3.store());
+    store(&a[747], v5_t1.store());
+    let v5_1 = -v5_t1;
+    store(&a[748], v5_1.store());
 }
-/// Task 5 `v_5..10+w_5..10+X_8..10+…`: 103 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `wd_2..5+f_2^1,3^1,4..5,4^1..2,4..5+v_3..4+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -460,132 +249,112 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[54]));
-    let q_d7 = L::load(cpu, load(&a[52]));
-    let q7 = L::load(cpu, load(&a[48]));
-    let lambda7 = L::load(cpu, load(&a[192]));
-    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[832], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[50]));
-    let s7 = qd7 - qdr7;
-    store(&a[833], s7.store());
-    let qd_d8 = L::load(cpu, load(&a[55]));
-    let q_d8 = L::load(cpu, load(&a[53]));
-    let q8 = L::load(cpu, load(&a[49]));
-    let lambda8 = L::load(cpu, load(&a[193]));
-    let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
-    store(&a[834], qdr8.store());
-    let qd8 = L::load(cpu, load(&a[51]));
-    let s8 = qd8 - qdr8;
-    store(&a[835], s8.store());
-    let qd_d9 = L::load(cpu, load(&a[70]));
-    let q_d9 = L::load(cpu, load(&a[68]));
-    let q9 = L::load(cpu, load(&a[64]));
-    let lambda9 = L::load(cpu, load(&a[224]));
-    let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
-    store(&a[836], qdr9.store());
-    let qd9 = L::load(cpu, load(&a[66]));
-    let s9 = qd9 - qdr9;
-    store(&a[837], s9.store());
-    let v5_t5 = L::load(cpu, load(&a[800]));
-    let v5_t4 = L::load(cpu, load(&a[799]));
-    let v5_2 = v5_t5 - v5_t4;
-    store(&a[838], v5_2.store());
-    let w5_t5 = L::load(cpu, load(&a[729]));
-    let w5_t4 = L::load(cpu, load(&a[728]));
-    let w5_2 = w5_t5 - w5_t4;
-    store(&a[839], w5_2.store());
-    let qd6 = L::load(cpu, load(&a[35]));
-    let v6_1 = qd6 + v5_2;
-    store(&a[840], v6_1.store());
-    let v6_t1 = L::load(cpu, load(&a[808]));
-    let v6_t2 = L::load(cpu, load(&a[809]));
-    let v6_0 = v6_t1 - v6_t2;
-    store(&a[841], v6_0.store());
-    let qdr6 = L::load(cpu, load(&a[721]));
-    let w6_1 = qdr6 + w5_2;
-    store(&a[842], w6_1.store());
-    let v6_2 = L::load(cpu, load(&a[810]));
-    let v7_1 = qd7 + v6_2;
-    store(&a[843], v7_1.store());
-    let X7_00 = L::load(cpu, load(&a[818]));
-    let v7_t1 = v6_0 * X7_00;
-    store(&a[844], v7_t1.store());
-    let X7_01 = L::load(cpu, load(&a[817]));
-    let v7_t2 = v6_1 * X7_01;
-    store(&a[845], v7_t2.store());
-    let v7_0 = v7_t1 + v7_t2;
-    store(&a[846], v7_0.store());
-    let v7_t3 = v6_0 * X7_01;
-    let v7_t4 = v6_1 * X7_00;
-    let v7_2 = v7_t3 - v7_t4;
-    store(&a[847], v7_2.store());
-    let n2619 = (-L::c(cpu, 0.2)).madd(v7_t3, L::c(cpu, 0.2) * v7_t4);
-    store(&a[848], n2619.store());
-    let w6_2 = L::load(cpu, load(&a[815]));
-    let w7_1 = qdr7 + w6_2;
-    store(&a[849], w7_1.store());
-    let w7_t2 = w6_1 * X7_01;
-    let w7_t1 = L::load(cpu, load(&a[819]));
-    let w7_0 = w7_t1 + w7_t2;
-    store(&a[850], w7_0.store());
-    let w7_t4 = w6_1 * X7_00;
-    store(&a[851], w7_t4.store());
-    let w7_t3 = L::load(cpu, load(&a[820]));
-    let w7_2 = w7_t3 - w7_t4;
-    store(&a[852], w7_2.store());
-    let n2643 = (-L::c(cpu, 0.2)).madd(w7_t3, L::c(cpu, 0.2) * w7_t4);
-    store(&a[853], n2643.store());
-    let n2650 = L::c(cpu, 0.2).madd(w7_t2, L::c(cpu, 0.2) * w7_t1);
-    store(&a[854], n2650.store());
-    let ebar7_2 = w7_2 - v7_2;
-    store(&a[855], ebar7_2.store());
-    let sincos_q8 = q8.sin_cos();
-    let X8_01 = sincos_q8.0;
-    store(&a[856], X8_01.store());
-    let X8_00 = sincos_q8.1;
-    store(&a[857], X8_00.store());
-    let v8_2 = qd8 + v7_2;
-    store(&a[858], v8_2.store());
-    let n3098 = L::c(cpu, 0.4318) * v8_2;
-    store(&a[859], n3098.store());
-    let w8_2 = qdr8 + w7_2;
-    store(&a[860], w8_2.store());
-    let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    store(&a[861], w8_0.store());
-    let w8_t1 = w7_0 * X8_01;
-    store(&a[862], w8_t1.store());
-    let w8_t2 = w7_1 * X8_00;
-    store(&a[863], w8_t2.store());
-    let f8_1_t7 = w8_t1 - w8_t2;
-    store(&a[864], f8_1_t7.store());
-    let sincos_q9 = q9.sin_cos();
-    let X9_01 = sincos_q9.0;
-    store(&a[865], X9_01.store());
-    let X9_00 = sincos_q9.1;
-    store(&a[866], X9_00.store());
-    let v9_t1 = qd9 + v8_2;
-    store(&a[867], v9_t1.store());
-    let w9_t1 = qdr9 + w8_2;
-    store(&a[868], w9_t1.store());
-    let w9_t4 = w8_0 * X9_01;
-    store(&a[869], w9_t4.store());
-    let ebar9_1 = v9_t1 - w9_t1;
-    store(&a[870], ebar9_1.store());
-    let q10 = L::load(cpu, load(&a[65]));
-    let sincos_q10 = q10.sin_cos();
-    let X10_01 = sincos_q10.0;
-    store(&a[871], X10_01.store());
-    let X10_00 = sincos_q10.1;
-    store(&a[872], X10_00.store());
-    let v10_t2 = v9_t1 * X10_01;
-    store(&a[873], v10_t2.store());
-    let v10_t4 = v9_t1 * X10_00;
-    store(&a[874], v10_t4.store());
-    let w10_t2 = w9_t1 * X10_01;
-    store(&a[875], w10_t2.store());
+    let qdd_d2 = L::load(cpu, load(&a[9]));
+    let qd_d2 = L::load(cpu, load(&a[7]));
+    let qd2 = L::load(cpu, load(&a[3]));
+    let lambda2 = L::load(cpu, load(&a[97]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[752], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[24]));
+    let qd_d3 = L::load(cpu, load(&a[22]));
+    let qd3 = L::load(cpu, load(&a[18]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let wd2_t1 = L::load(cpu, load(&a[726]));
+    let X2_00 = L::load(cpu, load(&a[675]));
+    let X2_01 = L::load(cpu, load(&a[674]));
+    let qddr1 = L::load(cpu, load(&a[672]));
+    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
+    store(&a[753], wd2_0.store());
+    let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
+    store(&a[754], wd2_1.store());
+    let v3_2 = L::load(cpu, load(&a[740]));
+    let n776 = L::load(cpu, load(&a[690]));
+    let v3_3 = L::c(cpu, 0.4318).madd(n776, L::c(cpu, 0.15005) * v3_2);
+    store(&a[755], v3_3.store());
+    let v2_1 = L::load(cpu, load(&a[677]));
+    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
+    store(&a[756], v3_4.store());
+    let w2_1 = L::load(cpu, load(&a[679]));
+    let w3_2 = L::load(cpu, load(&a[741]));
+    let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
+    store(&a[757], w3_4.store());
+    let wd3_1_neg = qddr2 + qddr3;
+    store(&a[758], wd3_1_neg.store());
+    let qdr3 = L::load(cpu, load(&a[722]));
+    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
+    let v2_0 = L::load(cpu, load(&a[676]));
+    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
+    let X3_00 = L::load(cpu, load(&a[689]));
+    let X3_01 = L::load(cpu, load(&a[688]));
+    let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
+    store(&a[759], wd3_0.store());
+    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
+    store(&a[760], wd3_2.store());
+    let v3_0 = L::load(cpu, load(&a[738]));
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    store(&a[761], f3_1_t1.store());
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    store(&a[762], f3_1_t3.store());
+    let w3_0 = L::load(cpu, load(&a[728]));
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    store(&a[763], f3_1_t10.store());
+    let w3_1_neg = L::load(cpu, load(&a[727]));
+    let f3_1_t11 = w3_1_neg * f3_1_t1;
+    store(&a[764], f3_1_t11.store());
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    store(&a[765], f3_4_t2.store());
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    store(&a[766], f3_5_t1.store());
+    let X4_00 = L::load(cpu, load(&a[705]));
+    let n1195 = v3_3 * X4_00;
+    store(&a[767], n1195.store());
+    let v3_t1 = L::load(cpu, load(&a[737]));
+    let qdr4 = L::load(cpu, load(&a[736]));
+    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
+    let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
+    let X4_01 = L::load(cpu, load(&a[704]));
+    let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
+    store(&a[768], wd4_0.store());
+    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
+    store(&a[769], wd4_2.store());
+    let w4_2 = L::load(cpu, load(&a[731]));
+    let v4_2 = L::load(cpu, load(&a[744]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[770], ebar4_2.store());
+    let v4_0 = L::load(cpu, load(&a[743]));
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[771], f4_1_t1.store());
+    let v4_1 = L::load(cpu, load(&a[742]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    let f4_1_t6 = w4_2 * f4_1_t2;
+    store(&a[772], f4_1_t6.store());
+    let w4_1 = L::load(cpu, load(&a[745]));
+    let f4_1_t7 = w4_1 * f4_1_t3;
+    store(&a[773], f4_1_t7.store());
+    let f4_1_t8 = w4_2 * f4_1_t1;
+    store(&a[774], f4_1_t8.store());
+    let w4_0 = L::load(cpu, load(&a[730]));
+    let f4_1_t9 = w4_0 * f4_1_t3;
+    store(&a[775], f4_1_t9.store());
+    let f4_1_t10 = w4_1 * f4_1_t1;
+    store(&a[776], f4_1_t10.store());
+    let f4_1_t11 = w4_0 * f4_1_t2;
+    store(&a[777], f4_1_t11.store());
+    let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
+    store(&a[778], f4_1_0.store());
+    let f4_3_0 = f4_1_t6 + f4_1_t7;
+    store(&a[779], f4_3_0.store());
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    store(&a[780], f4_4_t1.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[781], f4_5_t1.store());
+    let qdr5 = L::load(cpu, load(&a[724]));
+    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
+    store(&a[782], wd5_t1.store());
 }
-/// Task 6 `f_2^1..9+adot_2^1..4+F_2+…`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `X_5..6+v_5..6+w_5..7+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -600,135 +369,62 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[3]));
-    let v2_4 = L::c(cpu, 0.4318) * qd2;
-    let v2_1 = L::load(cpu, load(&a[680]));
-    let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    let qdr2 = L::load(cpu, load(&a[675]));
-    let w2_4 = L::c(cpu, 0.4318) * qdr2;
-    let wd2_t4 = L::load(cpu, load(&a[741]));
-    let wd2_t5 = L::load(cpu, load(&a[742]));
-    let wd2_5 = wd2_t4 - wd2_t5;
-    let w2_0 = L::load(cpu, load(&a[681]));
-    let v2_0 = L::load(cpu, load(&a[679]));
-    let ebar2_0 = w2_0 - v2_0;
-    store(&a[880], ebar2_0.store());
-    let w2_1 = L::load(cpu, load(&a[682]));
-    let ebar2_1 = w2_1 - v2_1;
-    store(&a[881], ebar2_1.store());
-    let ebar2_2 = qdr2 - qd2;
-    store(&a[882], ebar2_2.store());
-    let ebar2_4 = w2_4 - v2_4;
-    store(&a[883], ebar2_4.store());
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[674]));
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t2 = L::load(cpu, load(&a[745]));
-    let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let f2_1_t8 = w2_1 * f2_1_t3;
-    let f2_1_t9 = qdr2 * f2_1_t1;
-    let f2_1_t10 = w2_0 * f2_1_t3;
-    let f2_1_t11 = w2_1 * f2_1_t1;
-    store(&a[884], f2_1_t11.store());
-    let f2_1_t13 = w2_1 * f2_1_t2;
-    let f2_1_t14 = qdr2 * f2_1_t3;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_1_1 = f2_1_t9 + f2_1_t10;
-    let f2_1_t12 = L::load(cpu, load(&a[746]));
-    let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let wd2_0 = L::load(cpu, load(&a[737]));
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let adot2_1_t2 = ebar2_2 * f2_2_2;
-    let p2_1 = L::load(cpu, load(&a[110]));
-    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2);
-    store(&a[492], adot2_1.store());
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let wd2_1 = L::load(cpu, load(&a[738]));
-    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let p2_2 = L::load(cpu, load(&a[111]));
-    let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
-    store(&a[493], adot2_2.store());
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let qddr2 = L::load(cpu, load(&a[736]));
-    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    let p2_3 = L::load(cpu, load(&a[112]));
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, -adot2_1_t1)));
-    store(&a[494], adot2_3.store());
-    let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
-    let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
-    let f2_4_2 = f2_4_t2 - f2_4_t1;
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t10;
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
-    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
-    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    let p2_4 = L::load(cpu, load(&a[113]));
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
-    store(&a[495], adot2_4.store());
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
-    store(&a[885], f2_5_1.store());
-    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    store(&a[886], f2_5_2.store());
-    let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    store(&a[887], f2_6_0.store());
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
-    store(&a[888], f2_6_2.store());
-    let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
-    store(&a[889], f2_8_1.store());
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
-    let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_t3 = L::load(cpu, load(&a[747]));
-    let f2_7_1 = f2_7_t3 - f2_7_t1;
-    store(&a[890], f2_7_1.store());
-    let wd2_4 = L::load(cpu, load(&a[740]));
-    let f2_7_2 = wd2_4 - f2_7_t2;
-    store(&a[891], f2_7_2.store());
-    let n652 = L::load(cpu, load(&a[748]));
-    let f2_7_5 = f2_4_t3 + n652;
-    store(&a[892], f2_7_5.store());
-    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    store(&a[893], f2_8_4.store());
-    let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
-    let n689 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1);
-    store(&a[894], n689.store());
-    let f2_8_0 = wd2_5 + f2_7_t1;
-    store(&a[895], f2_8_0.store());
-    let f2_8_5 = wd2_0 + f2_4_t4;
-    store(&a[896], f2_8_5.store());
-    let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
-    store(&a[897], f2_9_5.store());
-    let n722 = (-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1);
-    store(&a[898], n722.store());
-    let f2_9_0 = f2_7_t2 - wd2_4;
-    store(&a[899], f2_9_0.store());
-    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    store(&a[900], f2_9_4.store());
-    let a2_3 = L::load(cpu, load(&a[300]));
-    let a2_2 = L::load(cpu, load(&a[299]));
-    let a2_1 = L::load(cpu, load(&a[298]));
-    let a2_4 = L::load(cpu, load(&a[301]));
-    let n6455 = a2_4.madd(f2_4_0, a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)));
-    store(&a[901], n6455.store());
-    let n6456 = a2_4
-        .madd(f2_4_1, (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)));
-    store(&a[902], n6456.store());
-    let n6457 = a2_4
-        .madd(f2_4_2, a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)));
-    store(&a[903], n6457.store());
-    let a2_9 = L::load(cpu, load(&a[306]));
-    let a2_8 = L::load(cpu, load(&a[305]));
-    let a2_7 = L::load(cpu, load(&a[304]));
-    let a2_10 = L::load(cpu, load(&a[307]));
-    let n6507 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[904], n6507.store());
+    let qd_d6 = L::load(cpu, load(&a[39]));
+    let q_d6 = L::load(cpu, load(&a[37]));
+    let q6 = L::load(cpu, load(&a[33]));
+    let lambda6 = L::load(cpu, load(&a[161]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[784], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[35]));
+    let s6 = qd6 - qdr6;
+    store(&a[785], s6.store());
+    let qd_d7 = L::load(cpu, load(&a[54]));
+    let q_d7 = L::load(cpu, load(&a[52]));
+    let q7 = L::load(cpu, load(&a[48]));
+    let lambda7 = L::load(cpu, load(&a[192]));
+    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    store(&a[786], qdr7.store());
+    let q5 = L::load(cpu, load(&a[32]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[787], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[788], X5_00.store());
+    let v4_0 = L::load(cpu, load(&a[743]));
+    let v4_1 = L::load(cpu, load(&a[742]));
+    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
+    store(&a[789], v5_0.store());
+    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
+    store(&a[790], v5_2.store());
+    let w4_0 = L::load(cpu, load(&a[730]));
+    let w4_1 = L::load(cpu, load(&a[745]));
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    store(&a[791], w5_0.store());
+    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    store(&a[792], w5_2.store());
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    store(&a[793], X6_01.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[794], X6_00.store());
+    let v6_1 = qd6 + v5_2;
+    store(&a[795], v6_1.store());
+    let v5_t1 = L::load(cpu, load(&a[747]));
+    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
+    store(&a[796], v6_0.store());
+    let v6_2 = v5_t1.madd(X6_00, v5_0 * X6_01);
+    store(&a[797], v6_2.store());
+    let w6_1 = qdr6 + w5_2;
+    store(&a[798], w6_1.store());
+    let w5_1_neg = L::load(cpu, load(&a[732]));
+    let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
+    store(&a[799], w6_0.store());
+    let w6_2 = w5_1_neg.madd(X6_00, w5_0 * X6_01);
+    store(&a[800], w6_2.store());
+    let w7_1 = qdr7 + w6_2;
+    store(&a[801], w7_1.store());
 }
-/// Task 7 `adot_2^5..10+F_2+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `w_3..4,6+v_4,6+wd_4..7+f_5^1,6^1,5+…`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -743,111 +439,114 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_t1 = L::load(cpu, load(&a[743]));
-    let ebar2_t2 = L::load(cpu, load(&a[744]));
-    let ebar2_5 = ebar2_t1 - ebar2_t2;
-    let qddr2 = L::load(cpu, load(&a[736]));
-    let f2_1_t12 = L::load(cpu, load(&a[746]));
-    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
-    let p2_5 = L::load(cpu, load(&a[114]));
-    let f2_5_2 = L::load(cpu, load(&a[886]));
-    let ebar2_2 = L::load(cpu, load(&a[882]));
-    let f2_5_1 = L::load(cpu, load(&a[885]));
-    let ebar2_1 = L::load(cpu, load(&a[881]));
-    let ebar2_0 = L::load(cpu, load(&a[880]));
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
-    store(&a[496], adot2_5.store());
-    let f2_1_t11 = L::load(cpu, load(&a[884]));
-    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
-    let p2_6 = L::load(cpu, load(&a[115]));
-    let f2_6_2 = L::load(cpu, load(&a[888]));
-    let f2_6_0 = L::load(cpu, load(&a[887]));
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
-    store(&a[497], adot2_6.store());
-    let p2_7 = L::load(cpu, load(&a[116]));
-    let f2_7_5 = L::load(cpu, load(&a[892]));
-    let ebar2_4 = L::load(cpu, load(&a[883]));
-    let f2_7_2 = L::load(cpu, load(&a[891]));
-    let f2_8_1 = L::load(cpu, load(&a[889]));
-    let f2_7_1 = L::load(cpu, load(&a[890]));
-    let adot2_7 = p2_7
-        * (ebar2_5
-            .madd(
-                f2_7_5,
-                ebar2_4
-                    .madd(
-                        f2_5_0,
-                        ebar2_2.madd(f2_7_2, (-ebar2_0).madd(f2_8_1, ebar2_1 * f2_7_1)),
-                    ),
-            ));
-    store(&a[498], adot2_7.store());
-    let n689 = L::load(cpu, load(&a[894]));
-    let wd2_3 = L::load(cpu, load(&a[739]));
-    let f2_8_2 = n689 - wd2_3;
-    let p2_8 = L::load(cpu, load(&a[117]));
-    let f2_8_5 = L::load(cpu, load(&a[896]));
-    let f2_8_4 = L::load(cpu, load(&a[893]));
-    let f2_8_0 = L::load(cpu, load(&a[895]));
-    let adot2_8 = p2_8
-        * (ebar2_5
-            .madd(
-                f2_8_5,
-                ebar2_4
-                    .madd(
-                        f2_8_4,
-                        ebar2_2.madd(f2_8_2, ebar2_1.madd(f2_8_1, ebar2_0 * f2_8_0)),
-                    ),
-            ));
-    store(&a[499], adot2_8.store());
-    let n722 = L::load(cpu, load(&a[898]));
-    let f2_9_1 = wd2_3 + n722;
-    let p2_9 = L::load(cpu, load(&a[118]));
-    let f2_9_5 = L::load(cpu, load(&a[897]));
-    let f2_9_4 = L::load(cpu, load(&a[900]));
-    let f2_9_0 = L::load(cpu, load(&a[899]));
-    let adot2_9 = p2_9
-        * (ebar2_5
-            .madd(f2_9_5, ebar2_4.madd(f2_9_4, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
-    store(&a[500], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[119]));
-    let adot2_10 = p2_10 * (ebar2_5.madd(f2_8_0, ebar2_4 * f2_7_2));
-    store(&a[501], adot2_10.store());
-    let a2_7 = L::load(cpu, load(&a[304]));
-    let a2_6 = L::load(cpu, load(&a[303]));
-    let a2_5 = L::load(cpu, load(&a[302]));
-    let n6457 = L::load(cpu, load(&a[903]));
-    let a2_8 = L::load(cpu, load(&a[305]));
-    let n6488 = a2_8
-        .madd(f2_8_2, a2_7.madd(f2_7_2, a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, n6457))));
-    store(&a[912], n6488.store());
-    let n6455 = L::load(cpu, load(&a[901]));
-    let a2_9 = L::load(cpu, load(&a[306]));
-    let n6497 = a2_9
-        .madd(
-            f2_9_0,
-            a2_8
-                .madd(
-                    f2_8_0,
-                    (-a2_7).madd(f2_8_1, a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, n6455))),
-                ),
-        );
-    store(&a[913], n6497.store());
-    let n6456 = L::load(cpu, load(&a[902]));
-    let n6498 = a2_9
-        .madd(
-            f2_9_1,
-            a2_8
-                .madd(
-                    f2_8_1,
-                    a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, a2_5.madd(f2_5_1, n6456))),
-                ),
-        );
-    store(&a[914], n6498.store());
-    let a2_10 = L::load(cpu, load(&a[307]));
-    let n6506 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
-    store(&a[915], n6506.store());
+    let qdd_d4 = L::load(cpu, load(&a[25]));
+    let qd_d4 = L::load(cpu, load(&a[23]));
+    let qd4 = L::load(cpu, load(&a[19]));
+    let lambda4 = L::load(cpu, load(&a[129]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let qdd_d5 = L::load(cpu, load(&a[40]));
+    let qd_d5 = L::load(cpu, load(&a[38]));
+    let qd5 = L::load(cpu, load(&a[34]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let w3_2 = L::load(cpu, load(&a[741]));
+    let X3_01 = L::load(cpu, load(&a[688]));
+    let qdr2 = L::load(cpu, load(&a[720]));
+    let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
+    store(&a[816], w3_3.store());
+    let v4_2 = L::load(cpu, load(&a[744]));
+    let n1195 = L::load(cpu, load(&a[767]));
+    let X4_01 = L::load(cpu, load(&a[704]));
+    let v3_4 = L::load(cpu, load(&a[756]));
+    let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, n1195));
+    store(&a[817], v4_3.store());
+    let v3_3 = L::load(cpu, load(&a[755]));
+    let v4_0 = L::load(cpu, load(&a[743]));
+    let X4_00 = L::load(cpu, load(&a[705]));
+    let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
+    store(&a[818], v4_5.store());
+    let w4_2 = L::load(cpu, load(&a[731]));
+    let w3_4 = L::load(cpu, load(&a[757]));
+    let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
+    store(&a[819], w4_3.store());
+    let w4_0 = L::load(cpu, load(&a[730]));
+    let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
+    store(&a[820], w4_5.store());
+    let wd3_2 = L::load(cpu, load(&a[760]));
+    let wd4_1 = qddr4 + wd3_2;
+    store(&a[821], wd4_1.store());
+    let wd4_2 = L::load(cpu, load(&a[769]));
+    let wd5_1_neg = qddr5 + wd4_2;
+    store(&a[822], wd5_1_neg.store());
+    let qdr5 = L::load(cpu, load(&a[724]));
+    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
+    let wd5_t1 = L::load(cpu, load(&a[782]));
+    let X5_00 = L::load(cpu, load(&a[788]));
+    let X5_01 = L::load(cpu, load(&a[787]));
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    store(&a[823], wd5_0.store());
+    let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
+    store(&a[824], wd5_2.store());
+    let v5_0 = L::load(cpu, load(&a[789]));
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[825], f5_1_t1.store());
+    let v5_2 = L::load(cpu, load(&a[790]));
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[826], f5_1_t3.store());
+    let w5_1_neg = L::load(cpu, load(&a[732]));
+    let f5_1_t8 = w5_1_neg * f5_1_t3;
+    store(&a[827], f5_1_t8.store());
+    let w5_2 = L::load(cpu, load(&a[792]));
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    store(&a[828], f5_1_t9.store());
+    let w5_0 = L::load(cpu, load(&a[791]));
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    store(&a[829], f5_1_t10.store());
+    let n1718 = f5_1_t9 - f5_1_t10;
+    store(&a[830], n1718.store());
+    let f5_1_t11 = w5_1_neg * f5_1_t1;
+    store(&a[831], f5_1_t11.store());
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    store(&a[832], f5_1_1.store());
+    let v6_0 = L::load(cpu, load(&a[796]));
+    let n2030 = L::c(cpu, 0.1) * v6_0;
+    store(&a[833], n2030.store());
+    let w6_0 = L::load(cpu, load(&a[799]));
+    let n2056 = L::c(cpu, 0.1) * w6_0;
+    store(&a[834], n2056.store());
+    let v5_t1 = L::load(cpu, load(&a[747]));
+    let qdr6 = L::load(cpu, load(&a[784]));
+    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
+    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
+    let X6_00 = L::load(cpu, load(&a[794]));
+    let X6_01 = L::load(cpu, load(&a[793]));
+    let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
+    store(&a[835], wd6_0.store());
+    let wd6_2 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
+    store(&a[836], wd6_2.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[837], f6_1_t1.store());
+    let v6_1 = L::load(cpu, load(&a[795]));
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[838], f6_1_t2.store());
+    let v6_2 = L::load(cpu, load(&a[797]));
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[839], f6_1_t3.store());
+    let w6_2 = L::load(cpu, load(&a[800]));
+    let f6_1_t8 = w6_2 * f6_1_t1;
+    store(&a[840], f6_1_t8.store());
+    let w6_1 = L::load(cpu, load(&a[798]));
+    let f6_1_t10 = w6_1 * f6_1_t1;
+    store(&a[841], f6_1_t10.store());
+    let f6_1_t11 = w6_0 * f6_1_t2;
+    store(&a[842], f6_1_t11.store());
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    store(&a[843], f6_5_t1.store());
+    let qdr7 = L::load(cpu, load(&a[786]));
+    let wd7_t1 = qdr7.madd(v6_1, wd6_0);
+    store(&a[844], wd7_t1.store());
 }
-/// Task 8 `v_3..4+w_3..4+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `wd_2..5+f_2^1,4,6..7,3^1..2,5+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -862,56 +561,109 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = L::load(cpu, load(&a[704]));
-    let v3_t3 = L::load(cpu, load(&a[686]));
-    let v3_t2 = L::load(cpu, load(&a[685]));
-    let X3_00 = L::load(cpu, load(&a[684]));
+    let X2_01 = L::load(cpu, load(&a[674]));
+    let wd2_3 = L::c(cpu, 9.81) * X2_01;
+    store(&a[848], wd2_3.store());
+    let qddr2 = L::load(cpu, load(&a[752]));
+    let X2_00 = L::load(cpu, load(&a[675]));
+    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
+    store(&a[849], wd2_4.store());
+    let v2_0 = L::load(cpu, load(&a[676]));
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[850], f2_1_t1.store());
     let qd2 = L::load(cpu, load(&a[3]));
+    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
+    store(&a[851], f2_1_t3.store());
+    let w2_0 = L::load(cpu, load(&a[678]));
+    let f2_1_t9 = w2_0 * f2_1_t3;
+    store(&a[852], f2_1_t9.store());
+    let w2_1 = L::load(cpu, load(&a[679]));
+    let f2_1_t10 = w2_1 * f2_1_t1;
+    store(&a[853], f2_1_t10.store());
+    let wd2_1 = L::load(cpu, load(&a[754]));
+    let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
+    store(&a[854], f2_4_0.store());
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
+    store(&a[855], f2_6_1.store());
+    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
+    store(&a[856], f2_7_t1.store());
+    let v3_0 = L::load(cpu, load(&a[738]));
+    let v3_t1 = L::load(cpu, load(&a[737]));
+    let n790 = L::load(cpu, load(&a[691]));
     let v3_5 = L::c(cpu, 0.4318)
-        .madd(
-            qd2 * X3_00,
-            L::c(cpu, 0.0203)
-                .madd(
-                    v3_t1,
-                    (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
-                ),
-        );
-    store(&a[928], v3_5.store());
-    let ebar2_t2 = L::load(cpu, load(&a[744]));
-    let n826 = L::load(cpu, load(&a[752]));
-    let w3_4 = ebar2_t2 + n826;
-    store(&a[929], w3_4.store());
-    let w3_t1 = L::load(cpu, load(&a[690]));
-    let w3_t3 = L::load(cpu, load(&a[692]));
-    let w3_t2 = L::load(cpu, load(&a[691]));
-    let qdr2 = L::load(cpu, load(&a[675]));
+        .madd(n790, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
+    store(&a[857], v3_5.store());
+    let w3_0 = L::load(cpu, load(&a[728]));
+    let w3_1_neg = L::load(cpu, load(&a[727]));
+    let X3_00 = L::load(cpu, load(&a[689]));
+    let qdr2 = L::load(cpu, load(&a[720]));
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
-            L::c(cpu, 0.0203)
+            (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
+        );
+    store(&a[858], w3_5.store());
+    let n828 = L::load(cpu, load(&a[729]));
+    let wd3_t3 = L::c(cpu, 0.4318).madd(n828, wd2_3);
+    let wd3_2 = L::load(cpu, load(&a[760]));
+    let X3_01 = L::load(cpu, load(&a[688]));
+    let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
+    store(&a[859], wd3_3.store());
+    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
+    store(&a[860], wd3_4.store());
+    let wd3_0 = L::load(cpu, load(&a[759]));
+    let wd3_1_neg = L::load(cpu, load(&a[758]));
+    let wd3_5 = wd2_4
+        .madd(
+            X3_00,
+            (-X3_01)
                 .madd(
-                    w3_t1,
-                    (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
+                    wd3_t3,
+                    (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
                 ),
         );
-    store(&a[930], w3_5.store());
+    store(&a[861], wd3_5.store());
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[931], ebar3_5.store());
+    store(&a[862], ebar3_5.store());
+    let v3_1 = L::load(cpu, load(&a[739]));
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    store(&a[863], f3_1_t2.store());
+    let v3_4 = L::load(cpu, load(&a[756]));
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    store(&a[864], f3_1_t5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[932], f3_1_t6.store());
-    let X4_00 = L::load(cpu, load(&a[706]));
-    let v3_3 = L::load(cpu, load(&a[749]));
-    let n1244 = L::load(cpu, load(&a[791]));
-    let X4_01 = L::load(cpu, load(&a[705]));
-    let v3_4 = L::load(cpu, load(&a[750]));
-    let v4_3 = v3_4.madd(X4_01, v3_3.madd(X4_00, n1244));
-    store(&a[933], v4_3.store());
-    let w3_3 = L::load(cpu, load(&a[751]));
-    let n1269 = L::load(cpu, load(&a[793]));
-    let w4_3 = w3_4.madd(X4_01, w3_3.madd(X4_00, n1269));
-    store(&a[934], w4_3.store());
+    store(&a[865], f3_1_t6.store());
+    let w3_2 = L::load(cpu, load(&a[741]));
+    let f3_1_t7 = w3_2 * f3_1_t2;
+    let f3_1_t3 = L::load(cpu, load(&a[762]));
+    let f3_1_t8 = w3_1_neg * f3_1_t3;
+    store(&a[866], f3_1_t8.store());
+    let n891 = f3_1_t7 + f3_1_t8;
+    store(&a[867], n891.store());
+    let f3_2_0 = f3_1_t8 - f3_1_t7;
+    store(&a[868], f3_2_0.store());
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
+    store(&a[869], f3_5_2.store());
+    let qdr4 = L::load(cpu, load(&a[736]));
+    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
+    let v3_3 = L::load(cpu, load(&a[755]));
+    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
+    let wd4_2 = L::load(cpu, load(&a[769]));
+    let X4_00 = L::load(cpu, load(&a[705]));
+    let X4_01 = L::load(cpu, load(&a[704]));
+    let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
+    store(&a[870], wd4_3.store());
+    let wd4_0 = L::load(cpu, load(&a[768]));
+    let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
+    store(&a[871], wd4_5.store());
+    let qdr5 = L::load(cpu, load(&a[724]));
+    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
+    store(&a[872], wd5_t3.store());
+    let X5_01 = L::load(cpu, load(&a[787]));
+    let n1680 = X5_01 * wd5_t3;
+    store(&a[873], n1680.store());
 }
-/// Task 9 `qddr_4,6+wd_3..6+v_5+w_5+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `f_2^1..9+F_2+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -926,108 +678,123 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[25]));
-    let qd_d4 = L::load(cpu, load(&a[23]));
-    let qd4 = L::load(cpu, load(&a[19]));
-    let lambda4 = L::load(cpu, load(&a[129]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qdd_d6 = L::load(cpu, load(&a[41]));
-    let qd_d6 = L::load(cpu, load(&a[39]));
-    let qd6 = L::load(cpu, load(&a[35]));
-    let lambda6 = L::load(cpu, load(&a[161]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd3_t4 = L::load(cpu, load(&a[754]));
-    let X3_01 = L::load(cpu, load(&a[683]));
-    let wd3_t1 = L::load(cpu, load(&a[753]));
-    let wd3_t6 = L::load(cpu, load(&a[756]));
-    let wd3_t5 = L::load(cpu, load(&a[755]));
-    let X3_00 = L::load(cpu, load(&a[684]));
-    let wd2_4 = L::load(cpu, load(&a[740]));
-    let wd3_5 = wd2_4
+    let qd2 = L::load(cpu, load(&a[3]));
+    let v2_4 = L::c(cpu, 0.4318) * qd2;
+    let v2_1 = L::load(cpu, load(&a[677]));
+    let v2_5 = L::c(cpu, -0.4318) * v2_1;
+    let w2_0 = L::load(cpu, load(&a[678]));
+    let v2_0 = L::load(cpu, load(&a[676]));
+    let ebar2_0 = w2_0 - v2_0;
+    store(&a[880], ebar2_0.store());
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    let qdr2 = L::load(cpu, load(&a[720]));
+    let f2_1_t6 = qdr2 * f2_1_t2;
+    let w2_1 = L::load(cpu, load(&a[679]));
+    let f2_1_t3 = L::load(cpu, load(&a[851]));
+    let f2_1_t7 = w2_1 * f2_1_t3;
+    let f2_1_t1 = L::load(cpu, load(&a[850]));
+    let f2_1_t8 = qdr2 * f2_1_t1;
+    store(&a[881], f2_1_t8.store());
+    let f2_1_t11 = w2_0 * f2_1_t2;
+    let f2_1_t12 = w2_1 * f2_1_t2;
+    let f2_1_t13 = qdr2 * f2_1_t3;
+    let n529 = w2_0 * f2_1_t4;
+    store(&a[882], n529.store());
+    let f2_1_t10 = L::load(cpu, load(&a[853]));
+    let f2_2_2 = f2_1_t10 + f2_1_t11;
+    store(&a[883], f2_2_2.store());
+    let wd2_0 = L::load(cpu, load(&a[753]));
+    let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
+    store(&a[884], f2_1_0.store());
+    let f2_3_0 = f2_1_t6 + f2_1_t7;
+    let adot2_2_t1 = ebar2_0 * f2_3_0;
+    store(&a[885], adot2_2_t1.store());
+    let qddr2 = L::load(cpu, load(&a[752]));
+    let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
+    store(&a[886], f2_3_2.store());
+    let f2_4_t1 = w2_0 * f2_1_t1;
+    let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
+    store(&a[887], f2_4_2_unscaled.store());
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    store(&a[888], f2_4_1.store());
+    let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
+    store(&a[889], f2_5_1_unscaled.store());
+    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
+    store(&a[890], f2_5_0.store());
+    let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
+    store(&a[891], f2_5_2.store());
+    let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
+    let wd2_1 = L::load(cpu, load(&a[754]));
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
+    store(&a[892], f2_6_2.store());
+    let n605 = L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled);
+    store(&a[893], n605.store());
+    let wd2_4 = L::load(cpu, load(&a[849]));
+    let f2_7_2 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t5, wd2_4);
+    store(&a[894], f2_7_2.store());
+    let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
+    store(&a[895], f2_8_4_unscaled.store());
+    let n675 = (-L::c(cpu, 2.0)).madd(w2_1 * f2_1_t5, L::c(cpu, 2.0) * (qdr2 * f2_1_t4));
+    store(&a[896], n675.store());
+    let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
+    store(&a[897], f2_9_5_unscaled.store());
+    let a2_5 = L::load(cpu, load(&a[302]));
+    let f2_4_0 = L::load(cpu, load(&a[854]));
+    let a2_4 = L::load(cpu, load(&a[301]));
+    let a2_3 = L::load(cpu, load(&a[300]));
+    let a2_2 = L::load(cpu, load(&a[299]));
+    let a2_1 = L::load(cpu, load(&a[298]));
+    let a2_6 = L::load(cpu, load(&a[303]));
+    let n6101 = L::c(cpu, 2.0)
         .madd(
-            X3_00,
-            (-X3_01)
+            a2_6 * f2_6_0_unscaled,
+            a2_5
                 .madd(
-                    wd3_t4,
-                    L::c(cpu, 0.0203)
+                    f2_5_0,
+                    a2_4
                         .madd(
-                            wd3_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(wd3_t6, L::c(cpu, -0.15005) * wd3_t5),
+                            f2_4_0,
+                            a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
                         ),
                 ),
         );
-    store(&a[944], wd3_5.store());
-    let wd3_2 = L::load(cpu, load(&a[758]));
-    let wd4_1 = qddr4 + wd3_2;
-    store(&a[945], wd4_1.store());
-    let wd4_t5 = L::load(cpu, load(&a[766]));
-    let wd4_t6 = L::load(cpu, load(&a[767]));
-    let wd4_0 = wd4_t5 - wd4_t6;
-    store(&a[946], wd4_0.store());
-    let n1626 = wd4_t6 - wd4_t5;
-    store(&a[947], n1626.store());
-    let X5_01 = L::load(cpu, load(&a[726]));
-    let v4_3 = L::load(cpu, load(&a[933]));
-    let v5_t3 = L::load(cpu, load(&a[797]));
-    let v5_t2 = L::load(cpu, load(&a[796]));
-    let X5_00 = L::load(cpu, load(&a[727]));
-    let v3_5 = L::load(cpu, load(&a[928]));
-    let v5_5 = v3_5
+    store(&a[898], n6101.store());
+    let a2_7 = L::load(cpu, load(&a[304]));
+    let n6112 = a2_7
         .madd(
-            X5_00,
-            (-v4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(v5_t3, L::c(cpu, -0.1) * v5_t2)),
+            f2_7_2,
+            a2_6
+                .madd(
+                    f2_6_2,
+                    a2_5
+                        .madd(
+                            f2_5_2,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a2_4 * f2_4_2_unscaled,
+                                    a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
+                                ),
+                        ),
+                ),
         );
-    store(&a[948], v5_5.store());
-    let w4_3 = L::load(cpu, load(&a[934]));
-    let w5_t3 = L::load(cpu, load(&a[804]));
-    let w5_t2 = L::load(cpu, load(&a[803]));
-    let w3_5 = L::load(cpu, load(&a[930]));
-    let w5_5 = w3_5
+    store(&a[899], n6112.store());
+    let a2_9 = L::load(cpu, load(&a[306]));
+    let a2_8 = L::load(cpu, load(&a[305]));
+    let a2_10 = L::load(cpu, load(&a[307]));
+    let n6151 = a2_10
         .madd(
-            X5_00,
-            (-w4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(w5_t3, L::c(cpu, -0.1) * w5_t2)),
+            f2_7_2,
+            (-a2_9)
+                .madd(
+                    f2_5_2,
+                    (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0),
+                ),
         );
-    store(&a[949], w5_5.store());
-    let v4_1 = L::load(cpu, load(&a[787]));
-    let qdr5 = L::load(cpu, load(&a[784]));
-    let wd5_t2 = qdr5.madd(v4_1, wd4_0);
-    let v4_t1 = L::load(cpu, load(&a[788]));
-    let v4_t2 = L::load(cpu, load(&a[707]));
-    let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
-    let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
-    store(&a[950], wd5_t5.store());
-    let wd5_t6 = X5_00 * wd5_t2;
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_0 = wd5_t6 + wd5_t7;
-    store(&a[951], wd5_0.store());
-    let wd5_t8 = X5_01 * wd5_t2;
-    let wd5_t9 = X5_00 * wd5_t3;
-    let wd5_2 = wd5_t9 - wd5_t8;
-    store(&a[952], wd5_2.store());
-    let n1770 = (-L::c(cpu, 0.1)).madd(wd5_t8, L::c(cpu, 0.1) * wd5_t9);
-    store(&a[953], n1770.store());
-    let n1778 = (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6);
-    store(&a[954], n1778.store());
-    let ebar5_5 = w5_5 - v5_5;
-    store(&a[955], ebar5_5.store());
-    let n2042 = wd5_t8 - wd5_t9;
-    store(&a[956], n2042.store());
-    let wd6_1 = qddr6 + wd5_2;
-    store(&a[957], wd6_1.store());
-    let v5_t1 = L::load(cpu, load(&a[795]));
-    let qdr6 = L::load(cpu, load(&a[721]));
-    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    let X6_00 = L::load(cpu, load(&a[807]));
-    let wd6_t5 = X6_00 * wd6_t1;
-    store(&a[958], wd6_t5.store());
-    let X6_01 = L::load(cpu, load(&a[806]));
-    let wd6_t7 = X6_01 * wd6_t1;
-    store(&a[959], wd6_t7.store());
-    let n2225 = L::c(cpu, -0.1) * wd6_t7;
-    store(&a[960], n2225.store());
+    store(&a[900], n6151.store());
 }
-/// Task 10 `v_4..6+w_4..6+wd_4..6+…`: 76 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `adot_2^1..10+F_2+…`: 100 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1042,126 +809,138 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[40]));
-    let qd_d5 = L::load(cpu, load(&a[38]));
-    let qd5 = L::load(cpu, load(&a[34]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let v4_t2 = L::load(cpu, load(&a[707]));
-    let v4_t1 = L::load(cpu, load(&a[788]));
-    let X4_01 = L::load(cpu, load(&a[705]));
-    let v3_3 = L::load(cpu, load(&a[749]));
-    let v4_t5 = v3_3
-        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
-    store(&a[976], v4_t5.store());
-    let v3_4 = L::load(cpu, load(&a[750]));
-    let X4_00 = L::load(cpu, load(&a[706]));
-    let v4_t6 = v3_4 * X4_00;
-    store(&a[977], v4_t6.store());
-    let n1277 = L::load(cpu, load(&a[762]));
-    let w3_3 = L::load(cpu, load(&a[751]));
-    let w4_t5 = w3_3.madd(X4_01, n1277);
-    store(&a[978], w4_t5.store());
-    let w3_4 = L::load(cpu, load(&a[929]));
-    let w4_t6 = w3_4 * X4_00;
-    store(&a[979], w4_t6.store());
-    let wd4_t1 = L::load(cpu, load(&a[763]));
-    let wd4_t7 = X4_01 * wd4_t1;
-    let wd4_t8 = L::load(cpu, load(&a[768]));
-    let wd4_2 = wd4_t7 + wd4_t8;
-    store(&a[980], wd4_2.store());
-    let wd4_t3 = L::load(cpu, load(&a[764]));
-    let wd4_t4 = L::load(cpu, load(&a[765]));
-    let wd4_3 = X4_01
+    let w2_1 = L::load(cpu, load(&a[679]));
+    let v2_1 = L::load(cpu, load(&a[677]));
+    let ebar2_1 = w2_1 - v2_1;
+    let f2_1_t8 = L::load(cpu, load(&a[881]));
+    let f2_1_t9 = L::load(cpu, load(&a[852]));
+    let f2_1_1 = f2_1_t8 + f2_1_t9;
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let s2 = L::load(cpu, load(&a[721]));
+    let f2_2_2 = L::load(cpu, load(&a[883]));
+    let adot2_1_t2 = s2 * f2_2_2;
+    let p2_1 = L::load(cpu, load(&a[110]));
+    let f2_1_0 = L::load(cpu, load(&a[884]));
+    let ebar2_0 = L::load(cpu, load(&a[880]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
+    store(&a[492], adot2_1.store());
+    let wd2_1 = L::load(cpu, load(&a[754]));
+    let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
+    let p2_2 = L::load(cpu, load(&a[111]));
+    let adot2_2_t1 = L::load(cpu, load(&a[885]));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
+    store(&a[493], adot2_2.store());
+    let p2_3 = L::load(cpu, load(&a[112]));
+    let f2_3_2 = L::load(cpu, load(&a[886]));
+    let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
+    store(&a[494], adot2_3.store());
+    let f2_4_1 = L::load(cpu, load(&a[888]));
+    let adot2_4_t1 = ebar2_1 * f2_4_1;
+    let p2_4 = L::load(cpu, load(&a[113]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[887]));
+    let f2_4_0 = L::load(cpu, load(&a[854]));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
+    store(&a[495], adot2_4.store());
+    let f2_5_2 = L::load(cpu, load(&a[891]));
+    let adot2_5_t1 = s2 * f2_5_2;
+    let p2_5 = L::load(cpu, load(&a[114]));
+    let f2_5_1_unscaled = L::load(cpu, load(&a[889]));
+    let f2_5_0 = L::load(cpu, load(&a[890]));
+    let adot2_5 = p2_5
+        * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0)
+            - adot2_5_t1);
+    store(&a[496], adot2_5.store());
+    let p2_6 = L::load(cpu, load(&a[115]));
+    let f2_6_2 = L::load(cpu, load(&a[892]));
+    let f2_6_1 = L::load(cpu, load(&a[855]));
+    let n605 = L::load(cpu, load(&a[893]));
+    let adot2_6 = p2_6 * ((-s2).madd(f2_6_2, ebar2_1.madd(f2_6_1, n605)));
+    store(&a[497], adot2_6.store());
+    let f2_7_t1 = L::load(cpu, load(&a[856]));
+    let n529 = L::load(cpu, load(&a[882]));
+    let f2_7_1 = (-L::c(cpu, 2.0)).madd(n529, f2_7_t1);
+    let f2_7_2 = L::load(cpu, load(&a[894]));
+    let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
+    let p2_7 = L::load(cpu, load(&a[116]));
+    let adot2_7 = p2_7
+        * (L::c(cpu, 0.4318)
+            .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
+    store(&a[498], adot2_7.store());
+    let n675 = L::load(cpu, load(&a[896]));
+    let wd2_3 = L::load(cpu, load(&a[848]));
+    let f2_8_2 = n675 - wd2_3;
+    let p2_8 = L::load(cpu, load(&a[117]));
+    let f2_8_4_unscaled = L::load(cpu, load(&a[895]));
+    let adot2_8 = p2_8
+        * ((-L::c(cpu, 0.4318))
+            .madd(
+                adot2_4_t1,
+                L::c(cpu, 0.8636)
+                    .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
+            ));
+    store(&a[499], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[118]));
+    let f2_9_5_unscaled = L::load(cpu, load(&a[897]));
+    let adot2_9 = p2_9
+        * (L::c(cpu, 0.8636)
+            .madd(
+                ebar2_1 * f2_9_5_unscaled,
+                L::c(cpu, 0.4318)
+                    .madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2))),
+            ));
+    store(&a[500], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[119]));
+    let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
+    store(&a[501], adot2_10.store());
+    let n6112 = L::load(cpu, load(&a[899]));
+    let a2_8 = L::load(cpu, load(&a[305]));
+    let n6122 = a2_8.madd(f2_8_2, n6112);
+    store(&a[912], n6122.store());
+    let n6101 = L::load(cpu, load(&a[898]));
+    let a2_9 = L::load(cpu, load(&a[306]));
+    let n6139 = (-a2_9).madd(f2_7_2, (-a2_8).madd(f2_7_1, n6101));
+    store(&a[913], n6139.store());
+    let a2_7 = L::load(cpu, load(&a[304]));
+    let a2_6 = L::load(cpu, load(&a[303]));
+    let a2_5 = L::load(cpu, load(&a[302]));
+    let a2_4 = L::load(cpu, load(&a[301]));
+    let a2_3 = L::load(cpu, load(&a[300]));
+    let a2_2 = L::load(cpu, load(&a[299]));
+    let a2_1 = L::load(cpu, load(&a[298]));
+    let n6140 = (-a2_9)
         .madd(
-            wd4_t4,
-            X4_00
+            f2_8_2,
+            a2_7
                 .madd(
-                    wd4_t3,
-                    (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
+                    f2_7_1,
+                    a2_6
+                        .madd(
+                            f2_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a2_5 * f2_5_1_unscaled,
+                                    a2_4
+                                        .madd(
+                                            f2_4_1,
+                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                        ),
+                                ),
+                        ),
                 ),
         );
-    store(&a[981], wd4_3.store());
-    let wd4_t6 = L::load(cpu, load(&a[767]));
-    let wd4_t5 = L::load(cpu, load(&a[766]));
-    let wd4_t9 = X4_01
-        .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
-    store(&a[982], wd4_t9.store());
-    let wd4_t10 = X4_00 * wd4_t4;
-    store(&a[983], wd4_t10.store());
-    let v4_1 = L::load(cpu, load(&a[787]));
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[984], f4_1_t2.store());
-    let w5_4 = w4_t6 - w4_t5;
-    store(&a[985], w5_4.store());
-    let w4_0 = L::load(cpu, load(&a[725]));
-    let f4_1_t12 = w4_0 * f4_1_t2;
-    store(&a[986], f4_1_t12.store());
-    let X5_00 = L::load(cpu, load(&a[727]));
-    let v4_3 = L::load(cpu, load(&a[933]));
-    let n1704 = L::load(cpu, load(&a[801]));
-    let X5_01 = L::load(cpu, load(&a[726]));
-    let v3_5 = L::load(cpu, load(&a[928]));
-    let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, n1704));
-    store(&a[987], v5_3.store());
-    let v5_4 = v4_t6 - v4_t5;
-    store(&a[988], v5_4.store());
-    let w4_3 = L::load(cpu, load(&a[934]));
-    let w5_t4 = L::load(cpu, load(&a[728]));
-    let w5_t5 = L::load(cpu, load(&a[729]));
-    let w3_5 = L::load(cpu, load(&a[930]));
-    let w5_3 = w3_5
+    store(&a[914], n6140.store());
+    let a2_10 = L::load(cpu, load(&a[307]));
+    let n6152 = (-a2_10)
         .madd(
-            X5_01,
-            w4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(w5_t4, L::c(cpu, 0.1) * w5_t5)),
+            f2_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
         );
-    store(&a[989], w5_3.store());
-    let wd5_t1 = qddr5 + wd4_2;
-    store(&a[990], wd5_t1.store());
-    let qdr5 = L::load(cpu, load(&a[784]));
-    let wd5_t4 = qdr5.madd(v3_5, wd4_3);
-    store(&a[991], wd5_t4.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[992], f5_1_t4.store());
-    let n2115 = w5_4 * f5_1_t4;
-    store(&a[993], n2115.store());
-    let X6_00 = L::load(cpu, load(&a[807]));
-    let n2162 = L::load(cpu, load(&a[811]));
-    let X6_01 = L::load(cpu, load(&a[806]));
-    let v6_3 = v5_4.madd(X6_01, v5_3.madd(X6_00, n2162));
-    store(&a[994], v6_3.store());
-    let v6_t2 = L::load(cpu, load(&a[809]));
-    let v6_t1 = L::load(cpu, load(&a[808]));
-    let v6_5 = (-v5_4)
-        .madd(
-            X6_00,
-            v5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_t2, L::c(cpu, 0.1) * v6_t1)),
-        );
-    store(&a[995], v6_5.store());
-    let n2187 = L::load(cpu, load(&a[816]));
-    let w6_3 = w5_4.madd(X6_01, w5_3.madd(X6_00, n2187));
-    store(&a[996], w6_3.store());
-    let w6_t2 = L::load(cpu, load(&a[813]));
-    let w6_t1 = L::load(cpu, load(&a[812]));
-    let w6_t5 = w5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_t2, L::c(cpu, 0.1) * w6_t1));
-    let w6_t6 = w5_4 * X6_00;
-    let w6_5 = w6_t5 - w6_t6;
-    store(&a[997], w6_5.store());
-    let v5_0 = L::load(cpu, load(&a[798]));
-    let qdr6 = L::load(cpu, load(&a[721]));
-    let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
-    let wd6_t6 = X6_01 * wd6_t2;
-    store(&a[998], wd6_t6.store());
-    let wd6_t8 = X6_00 * wd6_t2;
-    store(&a[999], wd6_t8.store());
-    let ebar6_3 = w6_3 - v6_3;
-    store(&a[1000], ebar6_3.store());
-    let ebar6_5 = w6_5 - v6_5;
-    store(&a[1001], ebar6_5.store());
-    let f6_1_t7 = w6_t6 - w6_t5;
-    store(&a[1002], f6_1_t7.store());
+    store(&a[915], n6152.store());
 }
-/// Task 11 `qddr_7+wd_6..8+f_6^1,3+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `f_3^1..9,4^1,4..9+adot_3^1..3,5,4^7+F_3..4+…`: 95 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1176,74 +955,137 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[56]));
-    let qd_d7 = L::load(cpu, load(&a[54]));
-    let qd7 = L::load(cpu, load(&a[50]));
-    let lambda7 = L::load(cpu, load(&a[192]));
-    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let wd6_t5 = L::load(cpu, load(&a[958]));
-    let wd6_t6 = L::load(cpu, load(&a[998]));
-    let wd6_0 = wd6_t5 - wd6_t6;
-    store(&a[1008], wd6_0.store());
-    let wd6_t7 = L::load(cpu, load(&a[959]));
-    let wd6_t8 = L::load(cpu, load(&a[999]));
-    let wd6_2 = wd6_t7 + wd6_t8;
-    store(&a[1009], wd6_2.store());
-    let v6_0 = L::load(cpu, load(&a[841]));
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1010], f6_1_t1.store());
-    let v6_2 = L::load(cpu, load(&a[810]));
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[1011], f6_1_t3.store());
-    let w6_t2 = L::load(cpu, load(&a[813]));
-    let w6_t1 = L::load(cpu, load(&a[812]));
-    let f6_1_t6 = w6_t2 - w6_t1;
-    store(&a[1012], f6_1_t6.store());
-    let w6_2 = L::load(cpu, load(&a[815]));
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[1013], f6_1_t10.store());
-    let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    store(&a[1014], f6_1_t11.store());
-    let f6_3_1 = f6_1_t11 - f6_1_t10;
-    store(&a[1015], f6_3_1.store());
-    let wd7_1 = qddr7 + wd6_2;
-    store(&a[1016], wd7_1.store());
-    let v6_1 = L::load(cpu, load(&a[840]));
-    let qdr7 = L::load(cpu, load(&a[832]));
-    let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    let wd6_1 = L::load(cpu, load(&a[957]));
-    let v6_t1 = L::load(cpu, load(&a[808]));
-    let v6_t2 = L::load(cpu, load(&a[809]));
-    let wd7_t2 = qdr7.madd(v6_t2 - v6_t1, wd6_1);
-    let X7_00 = L::load(cpu, load(&a[818]));
-    let wd7_t5 = X7_00 * wd7_t1;
-    store(&a[1017], wd7_t5.store());
-    let X7_01 = L::load(cpu, load(&a[817]));
-    let wd7_t6 = X7_01 * wd7_t2;
-    store(&a[1018], wd7_t6.store());
-    let wd7_0 = wd7_t5 + wd7_t6;
-    store(&a[1019], wd7_0.store());
-    let wd7_t7 = X7_01 * wd7_t1;
-    store(&a[1020], wd7_t7.store());
-    let wd7_t8 = X7_00 * wd7_t2;
-    store(&a[1021], wd7_t8.store());
-    let w7_0 = L::load(cpu, load(&a[850]));
-    let v7_0 = L::load(cpu, load(&a[846]));
-    let ebar7_0 = w7_0 - v7_0;
-    store(&a[1022], ebar7_0.store());
-    let v7_1 = L::load(cpu, load(&a[843]));
-    let qdr8 = L::load(cpu, load(&a[834]));
-    let wd8_t1 = qdr8.madd(v7_1, wd7_0);
-    let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
-    store(&a[1023], wd8_t2.store());
-    let X8_00 = L::load(cpu, load(&a[857]));
-    let n3147 = X8_00 * wd8_t1;
-    store(&a[1024], n3147.store());
-    let X8_01 = L::load(cpu, load(&a[856]));
-    let wd8_t5 = X8_01 * wd8_t1;
-    store(&a[1025], wd8_t5.store());
+    let w3_0 = L::load(cpu, load(&a[728]));
+    let v3_0 = L::load(cpu, load(&a[738]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[928], ebar3_0.store());
+    let v3_t1 = L::load(cpu, load(&a[737]));
+    let w3_1_neg = L::load(cpu, load(&a[727]));
+    let ebar3_1 = v3_t1 - w3_1_neg;
+    store(&a[929], ebar3_1.store());
+    let w3_2 = L::load(cpu, load(&a[741]));
+    let v3_2 = L::load(cpu, load(&a[740]));
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[930], ebar3_2.store());
+    let v3_3 = L::load(cpu, load(&a[755]));
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let f3_1_t1 = L::load(cpu, load(&a[761]));
+    let f3_1_t9 = w3_2 * f3_1_t1;
+    let f3_1_t2 = L::load(cpu, load(&a[863]));
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_t10 = L::load(cpu, load(&a[763]));
+    let f3_1_1 = f3_1_t9 + f3_1_t10;
+    let f3_1_t11 = L::load(cpu, load(&a[764]));
+    let f3_1_2 = f3_1_t11 - f3_1_t12;
+    store(&a[931], f3_1_2.store());
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    store(&a[932], adot3_1_t1.store());
+    let wd3_1_neg = L::load(cpu, load(&a[758]));
+    let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
+    let f3_2_0 = L::load(cpu, load(&a[868]));
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
+    let n943 = ebar3_1.madd(f3_2_1, adot3_2_t1);
+    store(&a[933], n943.store());
+    let wd3_2 = L::load(cpu, load(&a[760]));
+    let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
+    let p3_3 = L::load(cpu, load(&a[134]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
+    store(&a[516], adot3_3.store());
+    let f3_4_t1 = w3_1_neg * f3_1_t2;
+    let f3_4_t2 = L::load(cpu, load(&a[765]));
+    let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
+    store(&a[934], f3_4_2_unscaled.store());
+    let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
+    store(&a[935], f3_7_5.store());
+    let f3_5_t1 = L::load(cpu, load(&a[766]));
+    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    store(&a[936], f3_5_0.store());
+    let n989 = L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0);
+    store(&a[937], n989.store());
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    store(&a[938], f3_6_0_unscaled.store());
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
+    store(&a[939], f3_6_2.store());
+    let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
+    store(&a[940], f3_7_3_unscaled.store());
+    let f3_1_t5 = L::load(cpu, load(&a[864]));
+    let n1041 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4));
+    store(&a[941], n1041.store());
+    let f3_1_t6 = L::load(cpu, load(&a[865]));
+    let n1044 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4));
+    store(&a[942], n1044.store());
+    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
+    store(&a[943], f3_8_4_unscaled.store());
+    let n1083 = L::c(cpu, 2.0)
+        .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5));
+    store(&a[944], n1083.store());
+    let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
+    store(&a[945], f3_9_5_unscaled.store());
+    let w4_3 = L::load(cpu, load(&a[819]));
+    let v4_3 = L::load(cpu, load(&a[817]));
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[946], ebar4_3.store());
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let v4_5 = L::load(cpu, load(&a[818]));
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
+    let w4_0 = L::load(cpu, load(&a[730]));
+    let f4_1_t1 = L::load(cpu, load(&a[771]));
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t1 = L::load(cpu, load(&a[780]));
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    store(&a[947], f4_4_2_unscaled.store());
+    let f4_5_t1 = L::load(cpu, load(&a[781]));
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    store(&a[948], f4_5_1_unscaled.store());
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    store(&a[949], f4_6_0_unscaled.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    let w4_1 = L::load(cpu, load(&a[745]));
+    let n1444 = (-L::c(cpu, 2.0))
+        .madd(f3_1_t6 * w4_0, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
+    store(&a[950], n1444.store());
+    let w4_2 = L::load(cpu, load(&a[731]));
+    let n1447 = (-L::c(cpu, 2.0))
+        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_2 * f4_1_t4));
+    store(&a[951], n1447.store());
+    let n1456 = ebar4_3 * f4_7_3_unscaled;
+    store(&a[952], n1456.store());
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[953], f4_8_4_unscaled.store());
+    let n1492 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2));
+    store(&a[954], n1492.store());
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    store(&a[955], f4_9_5_unscaled.store());
+    let a4_6 = L::load(cpu, load(&a[335]));
+    let n5850 = a4_6 * f4_6_0_unscaled;
+    store(&a[956], n5850.store());
+    let a4_7 = L::load(cpu, load(&a[336]));
+    let n5859 = a4_7 * f4_7_3_unscaled;
+    store(&a[957], n5859.store());
+    let a4_9 = L::load(cpu, load(&a[338]));
+    let n5889 = a4_9 * f4_9_5_unscaled;
+    store(&a[958], n5889.store());
+    let a3_2 = L::load(cpu, load(&a[321]));
+    let a3_1 = L::load(cpu, load(&a[320]));
+    let a3_3 = L::load(cpu, load(&a[322]));
+    let n5952 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
+    store(&a[959], n5952.store());
+    let a3_4 = L::load(cpu, load(&a[323]));
+    let n5961 = L::c(cpu, 2.0)
+        .madd(
+            a3_4 * f3_4_2_unscaled,
+            a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
+        );
+    store(&a[960], n5961.store());
+    let a3_5 = L::load(cpu, load(&a[324]));
+    let n5963 = a3_5 * f3_5_1_unscaled;
+    store(&a[961], n5963.store());
 }
-/// Task 12 `qdr_10+wd_5+v_7+w_7..10+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `v_5..6+w_5+wd_5..6+…`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1258,69 +1100,57 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d10 = L::load(cpu, load(&a[71]));
-    let q_d10 = L::load(cpu, load(&a[69]));
-    let q10 = L::load(cpu, load(&a[65]));
-    let lambda10 = L::load(cpu, load(&a[225]));
-    let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
-    store(&a[1040], qdr10.store());
-    let wd5_t4 = L::load(cpu, load(&a[991]));
-    let X5_01 = L::load(cpu, load(&a[726]));
-    let n1778 = L::load(cpu, load(&a[954]));
-    let wd5_t5 = L::load(cpu, load(&a[950]));
-    let X5_00 = L::load(cpu, load(&a[727]));
-    let wd5_5 = X5_00.madd(wd5_t5, (-X5_01).madd(wd5_t4, n1778));
-    store(&a[1041], wd5_5.store());
-    let X7_00 = L::load(cpu, load(&a[818]));
-    let v6_3 = L::load(cpu, load(&a[994]));
-    let n2619 = L::load(cpu, load(&a[848]));
-    let X7_01 = L::load(cpu, load(&a[817]));
-    let v5_5 = L::load(cpu, load(&a[948]));
-    let v7_3 = v5_5.madd(X7_01, v6_3.madd(X7_00, n2619));
-    store(&a[1042], v7_3.store());
-    let w6_3 = L::load(cpu, load(&a[996]));
-    let n2643 = L::load(cpu, load(&a[853]));
-    let w5_5 = L::load(cpu, load(&a[949]));
-    let w7_3 = w5_5.madd(X7_01, w6_3.madd(X7_00, n2643));
-    store(&a[1043], w7_3.store());
-    let n2650 = L::load(cpu, load(&a[854]));
-    let w7_t5 = w6_3.madd(X7_01, n2650);
-    store(&a[1044], w7_t5.store());
-    let ebar7_3 = w7_3 - v7_3;
-    store(&a[1045], ebar7_3.store());
-    let w8_t2 = L::load(cpu, load(&a[863]));
-    let w8_t1 = L::load(cpu, load(&a[862]));
-    let w8_1 = w8_t2 - w8_t1;
-    store(&a[1046], w8_1.store());
-    let w8_0 = L::load(cpu, load(&a[861]));
-    let X9_00 = L::load(cpu, load(&a[866]));
-    let w9_t2 = w8_0 * X9_00;
-    store(&a[1047], w9_t2.store());
-    let X9_01 = L::load(cpu, load(&a[865]));
-    let w9_t3 = w8_1 * X9_01;
-    store(&a[1048], w9_t3.store());
-    let w9_0 = w9_t2 + w9_t3;
-    store(&a[1049], w9_0.store());
-    let w9_t5 = w8_1 * X9_00;
-    store(&a[1050], w9_t5.store());
-    let w9_t4 = L::load(cpu, load(&a[869]));
-    let w9_2 = w9_t5 - w9_t4;
-    store(&a[1051], w9_2.store());
-    let w10_1 = qdr10 + w9_2;
-    store(&a[1052], w10_1.store());
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let w10_t1 = w9_0 * X10_00;
-    store(&a[1053], w10_t1.store());
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let w10_t3 = w9_0 * X10_01;
-    store(&a[1054], w10_t3.store());
-    let w9_t1 = L::load(cpu, load(&a[868]));
-    let w10_t4 = w9_t1 * X10_00;
-    store(&a[1055], w10_t4.store());
-    let n4055 = L::c(cpu, 0.4318) * w10_t1;
-    store(&a[1056], n4055.store());
+    let X5_00 = L::load(cpu, load(&a[788]));
+    let v4_3 = L::load(cpu, load(&a[817]));
+    let v5_2 = L::load(cpu, load(&a[790]));
+    let X5_01 = L::load(cpu, load(&a[787]));
+    let v3_5 = L::load(cpu, load(&a[857]));
+    let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, L::c(cpu, 0.1) * v5_2));
+    store(&a[976], v5_3.store());
+    let v5_0 = L::load(cpu, load(&a[789]));
+    let v5_5 = v3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(v5_0, v4_3 * X5_01)));
+    store(&a[977], v5_5.store());
+    let w4_3 = L::load(cpu, load(&a[819]));
+    let w5_2 = L::load(cpu, load(&a[792]));
+    let w3_5 = L::load(cpu, load(&a[858]));
+    let w5_3 = w3_5.madd(X5_01, w4_3.madd(X5_00, L::c(cpu, 0.1) * w5_2));
+    store(&a[978], w5_3.store());
+    let w5_0 = L::load(cpu, load(&a[791]));
+    let w5_5 = w3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(w5_0, w4_3 * X5_01)));
+    store(&a[979], w5_5.store());
+    let wd3_5 = L::load(cpu, load(&a[861]));
+    let qdr5 = L::load(cpu, load(&a[724]));
+    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
+    let wd5_t3 = L::load(cpu, load(&a[872]));
+    let wd5_2 = L::load(cpu, load(&a[824]));
+    let wd5_3 = X5_01.madd(wd5_t4, X5_00.madd(wd5_t3, L::c(cpu, 0.1) * wd5_2));
+    store(&a[980], wd5_3.store());
+    let wd5_0 = L::load(cpu, load(&a[823]));
+    let n1680 = L::load(cpu, load(&a[873]));
+    let wd5_5 = X5_00.madd(wd5_t4, -(L::c(cpu, 0.1).madd(wd5_0, n1680)));
+    store(&a[981], wd5_5.store());
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[982], ebar5_3.store());
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[983], ebar5_5.store());
+    let v6_2 = L::load(cpu, load(&a[797]));
+    let X6_00 = L::load(cpu, load(&a[794]));
+    let X6_01 = L::load(cpu, load(&a[793]));
+    let v4_5 = L::load(cpu, load(&a[818]));
+    let v6_3 = (-v4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_2, v5_3 * X6_00));
+    store(&a[984], v6_3.store());
+    let qdr6 = L::load(cpu, load(&a[784]));
+    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
+    store(&a[985], wd6_t3.store());
+    let wd4_5 = L::load(cpu, load(&a[871]));
+    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
+    store(&a[986], wd6_t4.store());
+    let n2091 = X6_00 * wd6_t3;
+    store(&a[987], n2091.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[988], f6_1_t4.store());
 }
-/// Task 13 `f_3^1..10+…`: 82 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `X_7`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1335,119 +1165,14 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = L::load(cpu, load(&a[704]));
-    let v3_1 = -v3_t1;
-    let w3_0 = L::load(cpu, load(&a[693]));
-    let v3_0 = L::load(cpu, load(&a[687]));
-    let ebar3_0 = w3_0 - v3_0;
-    store(&a[1072], ebar3_0.store());
-    let w3_t1 = L::load(cpu, load(&a[690]));
-    let ebar3_1 = v3_t1 - w3_t1;
-    store(&a[1073], ebar3_1.store());
-    let w3_2 = L::load(cpu, load(&a[696]));
-    let v3_2 = L::load(cpu, load(&a[786]));
-    let ebar3_2 = w3_2 - v3_2;
-    store(&a[1074], ebar3_2.store());
-    let w3_3 = L::load(cpu, load(&a[751]));
-    let v3_3 = L::load(cpu, load(&a[749]));
-    let ebar3_3 = w3_3 - v3_3;
-    store(&a[1075], ebar3_3.store());
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[750]));
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_t4 = L::load(cpu, load(&a[694]));
-    let w3_t5 = L::load(cpu, load(&a[695]));
-    let f3_1_t7 = w3_t4 - w3_t5;
-    let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let f3_1_t9 = w3_t1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    store(&a[1076], f3_1_t10.store());
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    store(&a[1077], f3_1_t11.store());
-    let f3_1_t12 = w3_t1 * f3_1_t1;
-    store(&a[1078], f3_1_t12.store());
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    store(&a[1079], f3_1_t13.store());
-    let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    let f3_1_t15 = w3_2 * f3_1_t4;
-    let f3_1_t16 = w3_t1 * f3_1_t4;
-    let wd3_0 = L::load(cpu, load(&a[757]));
-    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    store(&a[1080], f3_1_0.store());
-    let f3_2_0 = f3_1_t8 + f3_1_t9;
-    store(&a[1081], f3_2_0.store());
-    let f3_3_t1 = w3_2 * f3_1_t2;
-    let f3_3_0 = f3_3_t1 - f3_1_t9;
-    store(&a[1082], f3_3_0.store());
-    let f3_4_t1 = w3_t1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t4 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
-    let f3_4_2 = f3_4_t4 + f3_4_t5;
-    store(&a[1083], f3_4_2.store());
-    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    store(&a[1084], f3_4_t6.store());
-    let n983 = f3_4_t3 + (f3_1_t10 - f3_4_t6);
-    store(&a[1085], n983.store());
-    let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
-    store(&a[1086], f3_4_t7.store());
-    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    store(&a[1087], f3_4_1.store());
-    let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
-    store(&a[1088], f3_5_1.store());
-    let n1004 = f3_1_t8 - f3_3_t1;
-    store(&a[1089], n1004.store());
-    let wd3_2 = L::load(cpu, load(&a[758]));
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[1090], f3_5_0.store());
-    let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    store(&a[1091], f3_6_t1.store());
-    let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
-    store(&a[1092], f3_6_0.store());
-    let f3_1_t6 = L::load(cpu, load(&a[932]));
-    let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
-    store(&a[1093], f3_8_1.store());
-    let n1065 = f3_4_t4 - f3_5_t1;
-    store(&a[1094], n1065.store());
-    let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    let n1072 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1);
-    store(&a[1095], n1072.store());
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let n1075 = L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2);
-    store(&a[1096], n1075.store());
-    let n1115 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
-    store(&a[1097], n1115.store());
-    let n1120 = L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1);
-    store(&a[1098], n1120.store());
-    let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
-    let n1124 = f3_8_t2 - f3_8_t1;
-    store(&a[1099], n1124.store());
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    store(&a[1100], f3_9_5.store());
-    let n1169 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15);
-    store(&a[1101], n1169.store());
-    let n1171 = (-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2);
-    store(&a[1102], n1171.store());
-    let n1172 = f3_1_t10 - f3_4_t3;
-    store(&a[1103], n1172.store());
-    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    store(&a[1104], f3_9_4.store());
-    let wd3_3 = L::load(cpu, load(&a[759]));
-    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    store(&a[1105], f3_10_3.store());
-    let n1219 = ebar3_3 * f3_10_3;
-    store(&a[1106], n1219.store());
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let n6358 = a3_7 * f3_5_0;
-    store(&a[1107], n6358.store());
+    let q7 = L::load(cpu, load(&a[48]));
+    let sincos_q7 = q7.sin_cos();
+    let X7_01 = sincos_q7.0;
+    store(&a[992], X7_01.store());
+    let X7_00 = sincos_q7.1;
+    store(&a[993], X7_00.store());
 }
-/// Task 14 `f_4^1,5..10,5^1..6,8..10+…`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `v_7..9+w_7..9+X_8..9+…`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1462,156 +1187,68 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t5 = L::load(cpu, load(&a[976]));
-    let v4_t6 = L::load(cpu, load(&a[977]));
-    let v4_5 = v4_t5 - v4_t6;
-    store(&a[1120], v4_5.store());
-    let w4_t5 = L::load(cpu, load(&a[978]));
-    let w4_t6 = L::load(cpu, load(&a[979]));
-    let w4_5 = w4_t5 - w4_t6;
-    store(&a[1121], w4_5.store());
-    let w4_2 = L::load(cpu, load(&a[792]));
-    let v4_2 = L::load(cpu, load(&a[790]));
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[1122], ebar4_2.store());
-    let w4_3 = L::load(cpu, load(&a[934]));
-    let v4_3 = L::load(cpu, load(&a[933]));
-    let ebar4_3 = w4_3 - v4_3;
-    store(&a[1123], ebar4_3.store());
-    let v4_0 = L::load(cpu, load(&a[789]));
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[1124], f4_1_t1.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[1125], f4_1_t3.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_t2 = L::load(cpu, load(&a[724]));
-    let w4_t1 = L::load(cpu, load(&a[723]));
-    let f4_1_t6 = w4_t2 - w4_t1;
-    store(&a[1126], f4_1_t6.store());
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    store(&a[1127], f4_1_t9.store());
-    let w4_1 = L::load(cpu, load(&a[722]));
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    store(&a[1128], f4_1_t11.store());
-    let f4_1_t2 = L::load(cpu, load(&a[984]));
-    let w5_4 = L::load(cpu, load(&a[985]));
-    let f4_1_t13 = f4_1_t2 * w5_4;
-    let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f3_1_t6 = L::load(cpu, load(&a[932]));
-    let w4_0 = L::load(cpu, load(&a[725]));
-    let f4_1_t15 = f3_1_t6 * w4_0;
-    let f4_1_t16 = w4_0 * f4_1_t3;
-    store(&a[1129], f4_1_t16.store());
-    let wd4_2 = L::load(cpu, load(&a[980]));
-    let f4_1_t12 = L::load(cpu, load(&a[986]));
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[1130], f4_5_0.store());
-    let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
-    store(&a[1131], f4_6_1.store());
-    let f4_7_t1 = f4_1_t1 * w5_4;
-    let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    let n1503 = f4_7_t2 - f4_1_t15;
-    store(&a[1132], n1503.store());
-    let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
-    let n1509 = (-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4));
-    store(&a[1133], n1509.store());
-    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    store(&a[1134], f4_7_4.store());
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
-    store(&a[1135], f4_9_2.store());
-    let n1565 = L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2);
-    store(&a[1136], n1565.store());
-    let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
-    let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
-    let n1571 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1;
-    store(&a[1137], n1571.store());
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    store(&a[1138], f4_8_3.store());
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
-    let n1621 = f4_7_t1 + (f4_7_t4 + f4_9_t1);
-    store(&a[1139], n1621.store());
-    let n1625 = f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2));
-    store(&a[1140], n1625.store());
-    let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
-    store(&a[1141], f4_10_0.store());
-    let n1673 = f4_7_t3 + f4_9_t1;
-    store(&a[1142], n1673.store());
-    let v5_t1 = L::load(cpu, load(&a[795]));
-    let v5_1 = -v5_t1;
-    let w5_0 = L::load(cpu, load(&a[805]));
-    let v5_0 = L::load(cpu, load(&a[798]));
-    let ebar5_0 = w5_0 - v5_0;
-    store(&a[1143], ebar5_0.store());
-    let w5_t1 = L::load(cpu, load(&a[802]));
-    let ebar5_1 = v5_t1 - w5_t1;
-    store(&a[1144], ebar5_1.store());
-    let w5_2 = L::load(cpu, load(&a[839]));
-    let v5_2 = L::load(cpu, load(&a[838]));
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[1145], ebar5_2.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[1146], f5_1_t1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[1147], f5_1_t2.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[1148], f5_1_t3.store());
-    let w5_t4 = L::load(cpu, load(&a[728]));
-    let w5_t5 = L::load(cpu, load(&a[729]));
-    let f5_1_t7 = w5_t4 - w5_t5;
-    store(&a[1149], f5_1_t7.store());
-    let f5_1_t8 = f5_1_t2 * f5_1_t7;
-    let f5_1_t9 = w5_t1 * f5_1_t3;
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    store(&a[1150], f5_1_t10.store());
-    let f5_1_t12 = w5_t1 * f5_1_t1;
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    store(&a[1151], f5_1_t13.store());
-    let n1816 = f5_1_t12 + f5_1_t13;
-    store(&a[1152], n1816.store());
-    let f5_1_t14 = w5_4 * f5_1_t3;
-    store(&a[1153], f5_1_t14.store());
-    let f5_1_t4 = L::load(cpu, load(&a[992]));
-    let f5_1_t16 = w5_2 * f5_1_t4;
-    store(&a[1154], f5_1_t16.store());
-    let n1835 = w4_5 * f5_1_t1;
-    store(&a[1155], n1835.store());
-    let f5_1_2 = f5_1_t12 - f5_1_t13;
-    store(&a[1156], f5_1_2.store());
-    let wd5_0 = L::load(cpu, load(&a[951]));
-    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
-    store(&a[1157], f5_1_0.store());
-    let f5_2_0 = f5_1_t8 + f5_1_t9;
-    store(&a[1158], f5_2_0.store());
-    let f5_2_2 = f5_1_t13 - f5_1_t12;
-    store(&a[1159], f5_2_2.store());
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_3_0 = f5_3_t1 - f5_1_t9;
-    store(&a[1160], f5_3_0.store());
-    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t9;
-    store(&a[1161], f5_4_t7.store());
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
-    store(&a[1162], f5_4_1.store());
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[1163], f5_5_t1.store());
-    let n1904 = f5_1_t8 - f5_3_t1;
-    store(&a[1164], n1904.store());
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
-    store(&a[1165], f5_6_t2.store());
-    let n2042 = L::load(cpu, load(&a[956]));
-    let f5_8_3 = n2042 - f5_6_t2;
-    store(&a[1166], f5_8_3.store());
-    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    store(&a[1167], f5_9_4.store());
-    let n2115 = L::load(cpu, load(&a[993]));
-    let f5_10_2 = w4_5.madd(f5_1_t4, n2115);
-    store(&a[1168], f5_10_2.store());
+    let qd_d8 = L::load(cpu, load(&a[55]));
+    let q_d8 = L::load(cpu, load(&a[53]));
+    let q8 = L::load(cpu, load(&a[49]));
+    let lambda8 = L::load(cpu, load(&a[193]));
+    let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
+    store(&a[1008], qdr8.store());
+    let qd_d9 = L::load(cpu, load(&a[70]));
+    let q_d9 = L::load(cpu, load(&a[68]));
+    let q9 = L::load(cpu, load(&a[64]));
+    let lambda9 = L::load(cpu, load(&a[224]));
+    let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
+    store(&a[1009], qdr9.store());
+    let qd7 = L::load(cpu, load(&a[50]));
+    let v6_2 = L::load(cpu, load(&a[797]));
+    let v7_1 = qd7 + v6_2;
+    store(&a[1010], v7_1.store());
+    let X7_00 = L::load(cpu, load(&a[993]));
+    let v6_0 = L::load(cpu, load(&a[796]));
+    let X7_01 = L::load(cpu, load(&a[992]));
+    let v6_1 = L::load(cpu, load(&a[795]));
+    let v7_0 = v6_1.madd(X7_01, v6_0 * X7_00);
+    store(&a[1011], v7_0.store());
+    let v7_2 = (-v6_1).madd(X7_00, v6_0 * X7_01);
+    store(&a[1012], v7_2.store());
+    let w6_0 = L::load(cpu, load(&a[799]));
+    let w6_1 = L::load(cpu, load(&a[798]));
+    let w7_0 = w6_1.madd(X7_01, w6_0 * X7_00);
+    store(&a[1013], w7_0.store());
+    let w7_2 = (-w6_1).madd(X7_00, w6_0 * X7_01);
+    store(&a[1014], w7_2.store());
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[1015], ebar7_2.store());
+    let sincos_q8 = q8.sin_cos();
+    let X8_01 = sincos_q8.0;
+    store(&a[1016], X8_01.store());
+    let X8_00 = sincos_q8.1;
+    store(&a[1017], X8_00.store());
+    let qd8 = L::load(cpu, load(&a[51]));
+    let v8_2 = qd8 + v7_2;
+    store(&a[1018], v8_2.store());
+    let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
+    store(&a[1019], v8_0.store());
+    let v8_1 = (-v7_0).madd(X8_01, v7_1 * X8_00);
+    store(&a[1020], v8_1.store());
+    let w8_2 = qdr8 + w7_2;
+    store(&a[1021], w8_2.store());
+    let w7_1 = L::load(cpu, load(&a[801]));
+    let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
+    store(&a[1022], w8_0.store());
+    let w8_1 = (-w7_0).madd(X8_01, w7_1 * X8_00);
+    store(&a[1023], w8_1.store());
+    let sincos_q9 = q9.sin_cos();
+    let X9_01 = sincos_q9.0;
+    store(&a[1024], X9_01.store());
+    let X9_00 = sincos_q9.1;
+    store(&a[1025], X9_00.store());
+    let v9_0 = v8_1.madd(X9_01, v8_0 * X9_00);
+    store(&a[1026], v9_0.store());
+    let w9_0 = w8_1.madd(X9_01, w8_0 * X9_00);
+    store(&a[1027], w9_0.store());
 }
-/// Task 15 `wd_5..8+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `qddr_6..9+wd_6..9+f_6^1..2,4,6,7^1..2,4..7+…`: 91 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1626,78 +1263,141 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_t10 = L::load(cpu, load(&a[983]));
-    let wd4_t9 = L::load(cpu, load(&a[982]));
-    let wd5_4 = wd4_t10 - wd4_t9;
-    store(&a[1184], wd5_4.store());
-    let wd5_t4 = L::load(cpu, load(&a[991]));
-    let X5_00 = L::load(cpu, load(&a[727]));
-    let n1770 = L::load(cpu, load(&a[953]));
-    let wd5_t5 = L::load(cpu, load(&a[950]));
-    let X5_01 = L::load(cpu, load(&a[726]));
-    let wd5_3 = X5_01.madd(wd5_t5, X5_00.madd(wd5_t4, n1770));
-    store(&a[1185], wd5_3.store());
-    let v5_4 = L::load(cpu, load(&a[988]));
-    let qdr6 = L::load(cpu, load(&a[721]));
-    let wd6_t3 = qdr6.madd(v5_4, wd5_3);
-    let v5_3 = L::load(cpu, load(&a[987]));
-    let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
-    let X6_00 = L::load(cpu, load(&a[807]));
-    let wd6_t8 = L::load(cpu, load(&a[999]));
-    let n2225 = L::load(cpu, load(&a[960]));
-    let X6_01 = L::load(cpu, load(&a[806]));
-    let wd6_3 = X6_01
-        .madd(wd6_t4, X6_00.madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t8, n2225)));
-    store(&a[1186], wd6_3.store());
-    let wd6_t6 = L::load(cpu, load(&a[998]));
-    let wd6_t5 = L::load(cpu, load(&a[958]));
-    let wd6_t9 = X6_01
-        .madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t6, L::c(cpu, 0.1) * wd6_t5));
-    let wd6_t10 = X6_00 * wd6_t4;
-    let wd6_5 = wd6_t9 - wd6_t10;
-    store(&a[1187], wd6_5.store());
-    let f6_7_t5 = wd6_t10 - wd6_t9;
-    store(&a[1188], f6_7_t5.store());
-    let v5_5 = L::load(cpu, load(&a[948]));
-    let qdr7 = L::load(cpu, load(&a[832]));
-    let wd7_t3 = qdr7.madd(v5_5, wd6_3);
-    let wd5_5 = L::load(cpu, load(&a[1041]));
-    let v6_3 = L::load(cpu, load(&a[994]));
-    let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
-    let X7_00 = L::load(cpu, load(&a[818]));
-    let wd7_t7 = L::load(cpu, load(&a[1020]));
-    let wd7_t8 = L::load(cpu, load(&a[1021]));
-    let X7_01 = L::load(cpu, load(&a[817]));
-    let wd7_3 = X7_01
-        .madd(
-            wd7_t4,
-            X7_00.madd(wd7_t3, (-L::c(cpu, 0.2)).madd(wd7_t7, L::c(cpu, 0.2) * wd7_t8)),
-        );
-    store(&a[1189], wd7_3.store());
-    let wd7_t6 = L::load(cpu, load(&a[1018]));
-    let wd7_t5 = L::load(cpu, load(&a[1017]));
-    let wd7_t9 = X7_01
-        .madd(wd7_t3, L::c(cpu, 0.2).madd(wd7_t6, L::c(cpu, 0.2) * wd7_t5));
-    let wd7_t10 = X7_00 * wd7_t4;
-    let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[1190], wd7_5.store());
-    let v7_3 = L::load(cpu, load(&a[1042]));
-    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    store(&a[1191], f7_1_t4.store());
-    let n2885 = wd7_t10 - wd7_t9;
-    store(&a[1192], n2885.store());
-    let v6_5 = L::load(cpu, load(&a[995]));
-    let qdr8 = L::load(cpu, load(&a[834]));
-    let wd8_t3 = qdr8.madd(v6_5, wd7_3);
-    store(&a[1193], wd8_t3.store());
-    let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
-    store(&a[1194], wd8_t4.store());
-    let X8_00 = L::load(cpu, load(&a[857]));
-    let X8_01 = L::load(cpu, load(&a[856]));
-    let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
-    store(&a[1195], wd8_3.store());
+    let qdd_d6 = L::load(cpu, load(&a[41]));
+    let qd_d6 = L::load(cpu, load(&a[39]));
+    let qd6 = L::load(cpu, load(&a[35]));
+    let lambda6 = L::load(cpu, load(&a[161]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let qdd_d7 = L::load(cpu, load(&a[56]));
+    let qd_d7 = L::load(cpu, load(&a[54]));
+    let qd7 = L::load(cpu, load(&a[50]));
+    let lambda7 = L::load(cpu, load(&a[192]));
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
+    let qdd_d8 = L::load(cpu, load(&a[57]));
+    let qd_d8 = L::load(cpu, load(&a[55]));
+    let qd8 = L::load(cpu, load(&a[51]));
+    let lambda8 = L::load(cpu, load(&a[193]));
+    let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
+    let qdd_d9 = L::load(cpu, load(&a[72]));
+    let qd_d9 = L::load(cpu, load(&a[70]));
+    let qd9 = L::load(cpu, load(&a[66]));
+    let lambda9 = L::load(cpu, load(&a[224]));
+    let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
+    let wd5_2 = L::load(cpu, load(&a[824]));
+    let wd6_1 = qddr6 + wd5_2;
+    let w6_0 = L::load(cpu, load(&a[799]));
+    let f6_1_t3 = L::load(cpu, load(&a[839]));
+    let f6_1_t9 = w6_0 * f6_1_t3;
+    let f6_1_t8 = L::load(cpu, load(&a[840]));
+    let f6_1_1 = f6_1_t8 + f6_1_t9;
+    store(&a[1040], f6_1_1.store());
+    let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
+    store(&a[1041], f6_2_1.store());
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
+    store(&a[1042], f6_4_0.store());
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
+    store(&a[1043], f6_6_2.store());
+    let wd6_2 = L::load(cpu, load(&a[836]));
+    let wd7_1 = qddr7 + wd6_2;
+    let v6_0 = L::load(cpu, load(&a[796]));
+    let qdr7 = L::load(cpu, load(&a[786]));
+    let wd7_t2 = (-qdr7).madd(v6_0, wd6_1);
+    let wd7_t1 = L::load(cpu, load(&a[844]));
+    let X7_00 = L::load(cpu, load(&a[993]));
+    let X7_01 = L::load(cpu, load(&a[992]));
+    let wd7_0 = X7_01.madd(wd7_t2, X7_00 * wd7_t1);
+    let wd7_2 = (-X7_00).madd(wd7_t2, X7_01 * wd7_t1);
+    store(&a[1044], wd7_2.store());
+    let n2501 = L::c(cpu, 0.2) * wd7_0;
+    store(&a[1045], n2501.store());
+    let w7_0 = L::load(cpu, load(&a[1013]));
+    let v7_0 = L::load(cpu, load(&a[1011]));
+    let ebar7_0 = w7_0 - v7_0;
+    store(&a[1046], ebar7_0.store());
+    let w7_1 = L::load(cpu, load(&a[801]));
+    let v7_1 = L::load(cpu, load(&a[1010]));
+    let ebar7_1 = w7_1 - v7_1;
+    store(&a[1047], ebar7_1.store());
+    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
+    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
+    let v7_2 = L::load(cpu, load(&a[1012]));
+    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
+    let w7_2 = L::load(cpu, load(&a[1014]));
+    let f7_1_t6 = w7_2 * f7_1_t2;
+    let f7_1_t7 = w7_1 * f7_1_t3;
+    let f7_1_t8 = w7_2 * f7_1_t1;
+    let f7_1_t9 = w7_0 * f7_1_t3;
+    let f7_1_t10 = w7_1 * f7_1_t1;
+    store(&a[1048], f7_1_t10.store());
+    let f7_1_t11 = w7_0 * f7_1_t2;
+    store(&a[1049], f7_1_t11.store());
+    let f7_1_1 = f7_1_t8 + f7_1_t9;
+    let f7_1_0 = wd7_0 + (f7_1_t7 - f7_1_t6);
+    store(&a[1050], f7_1_0.store());
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
+    store(&a[1051], adot7_1_t1.store());
+    let f7_3_0 = f7_1_t6 + f7_1_t7;
+    store(&a[1052], f7_3_0.store());
+    let f7_2_1 = wd7_1 + (f7_1_t8 - f7_1_t9);
+    let adot7_2_t1 = ebar7_0 * f7_3_0;
+    let n2585 = ebar7_1.madd(f7_2_1, -adot7_2_t1);
+    store(&a[1053], n2585.store());
+    let n2592 = adot7_2_t1 - adot7_1_t1;
+    store(&a[1054], n2592.store());
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    store(&a[1055], f7_4_t1.store());
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    store(&a[1056], f7_4_t2.store());
+    let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_1);
+    store(&a[1057], f7_4_0.store());
+    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t7, wd7_0);
+    store(&a[1058], f7_4_1.store());
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    store(&a[1059], f7_5_t1.store());
+    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t6, wd7_0);
+    store(&a[1060], f7_5_2.store());
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_1);
+    store(&a[1061], f7_6_2.store());
+    let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
+    store(&a[1062], f7_7_3_unscaled.store());
+    let wd8_2 = qddr8 + wd7_2;
+    store(&a[1063], wd8_2.store());
+    let qdr8 = L::load(cpu, load(&a[1008]));
+    let wd8_t1 = qdr8.madd(v7_1, wd7_0);
+    let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
+    let X8_00 = L::load(cpu, load(&a[1017]));
+    let X8_01 = L::load(cpu, load(&a[1016]));
+    let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
+    store(&a[1064], wd8_0.store());
+    let wd8_1 = (-X8_01).madd(wd8_t1, X8_00 * wd8_t2);
+    store(&a[1065], wd8_1.store());
+    let n2899 = L::c(cpu, 0.4318) * wd8_2;
+    store(&a[1066], n2899.store());
+    let wd9_1_neg = qddr9 + wd8_2;
+    store(&a[1067], wd9_1_neg.store());
+    let v8_1 = L::load(cpu, load(&a[1020]));
+    let qdr9 = L::load(cpu, load(&a[1009]));
+    let wd9_t1 = qdr9.madd(v8_1, wd8_0);
+    store(&a[1068], wd9_t1.store());
+    let X9_00 = L::load(cpu, load(&a[1025]));
+    let n3320 = X9_00 * wd9_t1;
+    store(&a[1069], n3320.store());
+    let n3342 = L::c(cpu, 0.0203) * wd9_1_neg;
+    store(&a[1070], n3342.store());
+    let a7_2 = L::load(cpu, load(&a[385]));
+    let a7_1 = L::load(cpu, load(&a[384]));
+    let a7_3 = L::load(cpu, load(&a[386]));
+    let n5477 = (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1));
+    store(&a[1071], n5477.store());
+    let a7_8 = L::load(cpu, load(&a[391]));
+    let a7_7 = L::load(cpu, load(&a[390]));
+    let n5524 = (-a7_7).madd(f7_4_0, a7_8 * f7_4_1);
+    store(&a[1072], n5524.store());
+    let a6_1 = L::load(cpu, load(&a[362]));
+    let n5580 = a6_1 * f6_1_1;
+    store(&a[1073], n5580.store());
 }
-/// Task 16 `X_11`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `f_8^1,4..6,8..9,9^1,4..5,8,10^1+F_8+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1712,14 +1412,101 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q11 = L::load(cpu, load(&a[80]));
-    let sincos_q11 = q11.sin_cos();
-    let X11_01 = sincos_q11.0;
-    store(&a[1200], X11_01.store());
-    let X11_00 = sincos_q11.1;
-    store(&a[1201], X11_00.store());
+    let qd_d10 = L::load(cpu, load(&a[71]));
+    let q_d10 = L::load(cpu, load(&a[69]));
+    let q10 = L::load(cpu, load(&a[65]));
+    let lambda10 = L::load(cpu, load(&a[225]));
+    let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
+    store(&a[1088], qdr10.store());
+    let qd10 = L::load(cpu, load(&a[67]));
+    let s10 = qd10 - qdr10;
+    store(&a[1089], s10.store());
+    let w8_2 = L::load(cpu, load(&a[1021]));
+    let v8_2 = L::load(cpu, load(&a[1018]));
+    let ebar8_2 = w8_2 - v8_2;
+    store(&a[1090], ebar8_2.store());
+    let v8_0 = L::load(cpu, load(&a[1019]));
+    let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
+    store(&a[1091], f8_1_t1.store());
+    let v8_1 = L::load(cpu, load(&a[1020]));
+    let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
+    store(&a[1092], f8_1_t2.store());
+    let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
+    let f8_1_t7 = w8_2 * f8_1_t2;
+    store(&a[1093], f8_1_t7.store());
+    let w8_1 = L::load(cpu, load(&a[1023]));
+    let f8_1_t8 = w8_1 * f8_1_t3;
+    store(&a[1094], f8_1_t8.store());
+    let f8_1_t9 = w8_2 * f8_1_t1;
+    store(&a[1095], f8_1_t9.store());
+    let w8_0 = L::load(cpu, load(&a[1022]));
+    let f8_1_t10 = w8_0 * f8_1_t3;
+    store(&a[1096], f8_1_t10.store());
+    let f8_1_1 = f8_1_t9 + f8_1_t10;
+    store(&a[1097], f8_1_1.store());
+    let f8_4_t1 = w8_1 * f8_1_t2;
+    store(&a[1098], f8_4_t1.store());
+    let f8_4_t2 = w8_0 * f8_1_t1;
+    let f8_4_2_unscaled = f8_4_t2 - f8_4_t1;
+    store(&a[1099], f8_4_2_unscaled.store());
+    let f8_5_t1 = w8_2 * f8_1_t3;
+    store(&a[1100], f8_5_t1.store());
+    let f8_5_1_unscaled = f8_5_t1 - f8_4_t2;
+    store(&a[1101], f8_5_1_unscaled.store());
+    let f8_6_0_unscaled = f8_4_t1 - f8_5_t1;
+    store(&a[1102], f8_6_0_unscaled.store());
+    let f8_8_4_unscaled = f8_4_t2 + f8_5_t1;
+    store(&a[1103], f8_8_4_unscaled.store());
+    let f8_9_5_unscaled = f8_4_t1 + f8_4_t2;
+    store(&a[1104], f8_9_5_unscaled.store());
+    let X9_00 = L::load(cpu, load(&a[1025]));
+    let X9_01 = L::load(cpu, load(&a[1024]));
+    let v9_2 = (-v8_0).madd(X9_01, v8_1 * X9_00);
+    store(&a[1105], v9_2.store());
+    let w9_2 = (-w8_0).madd(X9_01, w8_1 * X9_00);
+    store(&a[1106], w9_2.store());
+    let ebar9_2 = w9_2 - v9_2;
+    store(&a[1107], ebar9_2.store());
+    let v9_0 = L::load(cpu, load(&a[1026]));
+    let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
+    store(&a[1108], f9_1_t1.store());
+    let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
+    store(&a[1109], f9_1_t3.store());
+    let w9_0 = L::load(cpu, load(&a[1027]));
+    let f9_1_t10 = w9_0 * f9_1_t3;
+    store(&a[1110], f9_1_t10.store());
+    let f9_4_t2 = w9_0 * f9_1_t1;
+    store(&a[1111], f9_4_t2.store());
+    let f9_5_t1 = w9_2 * f9_1_t3;
+    store(&a[1112], f9_5_t1.store());
+    let f9_8_4_unscaled = f9_4_t2 + f9_5_t1;
+    store(&a[1113], f9_8_4_unscaled.store());
+    let v10_1 = qd10 + v9_2;
+    store(&a[1114], v10_1.store());
+    let w10_1 = qdr10 + w9_2;
+    store(&a[1115], w10_1.store());
+    let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
+    store(&a[1116], f10_1_t2.store());
+    let a8_1 = L::load(cpu, load(&a[394]));
+    let n5344 = a8_1 * f8_1_1;
+    store(&a[1117], n5344.store());
+    let a8_4 = L::load(cpu, load(&a[397]));
+    let n5363 = a8_4 * f8_4_2_unscaled;
+    store(&a[1118], n5363.store());
+    let a8_5 = L::load(cpu, load(&a[398]));
+    let n5369 = a8_5 * f8_5_1_unscaled;
+    store(&a[1119], n5369.store());
+    let a8_6 = L::load(cpu, load(&a[399]));
+    let n5375 = a8_6 * f8_6_0_unscaled;
+    store(&a[1120], n5375.store());
+    let a8_8 = L::load(cpu, load(&a[401]));
+    let n5396 = a8_8 * f8_8_4_unscaled;
+    store(&a[1121], n5396.store());
+    let a8_9 = L::load(cpu, load(&a[402]));
+    let n5414 = a8_9 * f8_9_5_unscaled;
+    store(&a[1122], n5414.store());
 }
-/// Task 17 `v_8..11`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `v_5,7..8+f_5^1,7..8,6^1..2,7^1+wd_6,8+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1734,53 +1521,79 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X8_00 = L::load(cpu, load(&a[857]));
-    let v7_0 = L::load(cpu, load(&a[846]));
-    let X8_01 = L::load(cpu, load(&a[856]));
-    let v7_1 = L::load(cpu, load(&a[843]));
-    let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    store(&a[1216], v8_0.store());
-    let v8_t1 = v7_0 * X8_01;
-    let v8_t2 = v7_1 * X8_00;
-    store(&a[1217], v8_t2.store());
-    let v8_1 = v8_t2 - v8_t1;
-    store(&a[1218], v8_1.store());
-    let n3104 = L::c(cpu, 0.4318) * v8_t1;
-    store(&a[1219], n3104.store());
-    let X9_00 = L::load(cpu, load(&a[866]));
-    let v9_t2 = v8_0 * X9_00;
-    let X9_01 = L::load(cpu, load(&a[865]));
-    let v9_t3 = v8_1 * X9_01;
-    let v9_0 = v9_t2 + v9_t3;
-    store(&a[1220], v9_0.store());
-    let v9_t4 = v8_0 * X9_01;
-    store(&a[1221], v9_t4.store());
-    let v9_t5 = v8_1 * X9_00;
-    store(&a[1222], v9_t5.store());
-    let n3542 = (-L::c(cpu, 0.15005)).madd(v9_t4, L::c(cpu, 0.15005) * v9_t5);
-    store(&a[1223], n3542.store());
-    let n3550 = (-L::c(cpu, 0.0203)).madd(v9_t4, L::c(cpu, 0.0203) * v9_t5);
-    store(&a[1224], n3550.store());
-    let n3556 = (-L::c(cpu, 0.15005)).madd(v9_t3, L::c(cpu, -0.15005) * v9_t2);
-    store(&a[1225], n3556.store());
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let v10_t1 = v9_0 * X10_00;
-    store(&a[1226], v10_t1.store());
-    let v10_t2 = L::load(cpu, load(&a[873]));
-    let v10_0 = v10_t1 - v10_t2;
-    store(&a[1227], v10_0.store());
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let v10_t3 = v9_0 * X10_01;
-    store(&a[1228], v10_t3.store());
-    let n4033 = (-L::c(cpu, 0.4318)).madd(v10_t2, L::c(cpu, 0.4318) * v10_t1);
-    store(&a[1229], n4033.store());
-    let X11_00 = L::load(cpu, load(&a[1201]));
-    let v11_t2 = v10_0 * X11_00;
-    store(&a[1230], v11_t2.store());
-    let n4489 = L::c(cpu, -0.1) * v11_t2;
-    store(&a[1231], n4489.store());
+    let v4_5 = L::load(cpu, load(&a[818]));
+    let v5_4 = -v4_5;
+    let v5_3 = L::load(cpu, load(&a[976]));
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    let v5_5 = L::load(cpu, load(&a[977]));
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[1136], f5_1_t6.store());
+    let w5_2 = L::load(cpu, load(&a[792]));
+    let w5_0 = L::load(cpu, load(&a[791]));
+    let n1868 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4));
+    store(&a[1137], n1868.store());
+    let w5_1_neg = L::load(cpu, load(&a[732]));
+    let wd5_5 = L::load(cpu, load(&a[981]));
+    let f5_7_1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
+    store(&a[1138], f5_7_1.store());
+    let wd5_3 = L::load(cpu, load(&a[980]));
+    let f5_8_2 = L::c(cpu, 2.0)
+        .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
+    store(&a[1139], f5_8_2.store());
+    let wd6_t3 = L::load(cpu, load(&a[985]));
+    let X6_01 = L::load(cpu, load(&a[793]));
+    let wd6_0 = L::load(cpu, load(&a[835]));
+    let wd6_t4 = L::load(cpu, load(&a[986]));
+    let X6_00 = L::load(cpu, load(&a[794]));
+    let wd6_5 = X6_00.madd(wd6_t4, X6_01.madd(wd6_t3, L::c(cpu, 0.1) * wd6_0));
+    store(&a[1140], wd6_5.store());
+    let w6_2 = L::load(cpu, load(&a[800]));
+    let f6_1_t2 = L::load(cpu, load(&a[838]));
+    let f6_1_t6 = w6_2 * f6_1_t2;
+    store(&a[1141], f6_1_t6.store());
+    let w6_1 = L::load(cpu, load(&a[798]));
+    let f6_1_t3 = L::load(cpu, load(&a[839]));
+    let f6_1_t7 = w6_1 * f6_1_t3;
+    store(&a[1142], f6_1_t7.store());
+    let n2141 = f5_1_t6 * w6_2;
+    store(&a[1143], n2141.store());
+    let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
+    store(&a[1144], f6_1_0.store());
+    let f6_3_0 = f6_1_t6 + f6_1_t7;
+    store(&a[1145], f6_3_0.store());
+    let v7_2 = L::load(cpu, load(&a[1012]));
+    let X7_00 = L::load(cpu, load(&a[993]));
+    let v6_3 = L::load(cpu, load(&a[984]));
+    let X7_01 = L::load(cpu, load(&a[992]));
+    let v7_3 = v5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(v7_2, v6_3 * X7_00));
+    store(&a[1146], v7_3.store());
+    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
+    let w7_2 = L::load(cpu, load(&a[1014]));
+    let n2552 = w7_2 * f7_1_t4;
+    store(&a[1147], n2552.store());
+    let w7_1 = L::load(cpu, load(&a[801]));
+    let n2561 = w7_1 * f7_1_t4;
+    store(&a[1148], n2561.store());
+    let X8_00 = L::load(cpu, load(&a[1017]));
+    let n2837 = v7_3 * X8_00;
+    store(&a[1149], n2837.store());
+    let v8_2 = L::load(cpu, load(&a[1018]));
+    let X8_01 = L::load(cpu, load(&a[1016]));
+    let n2843 = (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2);
+    store(&a[1150], n2843.store());
+    let qdr8 = L::load(cpu, load(&a[1008]));
+    let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
+    store(&a[1151], wd8_t4.store());
+    let a6_2 = L::load(cpu, load(&a[363]));
+    let a6_1 = L::load(cpu, load(&a[362]));
+    let a6_3 = L::load(cpu, load(&a[364]));
+    let n5594 = a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0));
+    store(&a[1152], n5594.store());
 }
-/// Task 18 `qddr_8..9+wd_7..10+f_7^1,6,8,8^1..2,4,6+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `f_4^1..8,5^7+adot_4^1..4,8+F_4+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1795,104 +1608,109 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d8 = L::load(cpu, load(&a[57]));
-    let qd_d8 = L::load(cpu, load(&a[55]));
-    let qd8 = L::load(cpu, load(&a[51]));
-    let lambda8 = L::load(cpu, load(&a[193]));
-    let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
-    let qdd_d9 = L::load(cpu, load(&a[72]));
-    let qd_d9 = L::load(cpu, load(&a[70]));
-    let qd9 = L::load(cpu, load(&a[66]));
-    let lambda9 = L::load(cpu, load(&a[224]));
-    let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
-    let wd7_t7 = L::load(cpu, load(&a[1020]));
-    let wd7_t8 = L::load(cpu, load(&a[1021]));
-    let wd7_2 = wd7_t7 - wd7_t8;
-    store(&a[1232], wd7_2.store());
-    let v7_0 = L::load(cpu, load(&a[846]));
-    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[1233], f7_1_t1.store());
-    let w7_1 = L::load(cpu, load(&a[849]));
-    let f7_1_t12 = w7_1 * f7_1_t1;
-    store(&a[1234], f7_1_t12.store());
-    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t12;
-    store(&a[1235], f7_6_t2.store());
-    let f7_6_1 = wd7_2 - f7_6_t2;
-    store(&a[1236], f7_6_1.store());
-    let n2956 = wd7_t8 - wd7_t7;
-    store(&a[1237], n2956.store());
-    let wd8_2 = qddr8 + wd7_2;
-    store(&a[1238], wd8_2.store());
-    let n3147 = L::load(cpu, load(&a[1024]));
-    let wd8_t2 = L::load(cpu, load(&a[1023]));
-    let X8_01 = L::load(cpu, load(&a[856]));
-    let wd8_0 = X8_01.madd(wd8_t2, n3147);
-    store(&a[1239], wd8_0.store());
-    let X8_00 = L::load(cpu, load(&a[857]));
-    let wd8_t6 = X8_00 * wd8_t2;
-    store(&a[1240], wd8_t6.store());
-    let wd8_t5 = L::load(cpu, load(&a[1025]));
-    let wd8_1 = wd8_t6 - wd8_t5;
-    store(&a[1241], wd8_1.store());
-    let n3157 = L::c(cpu, 0.4318) * wd8_2;
-    store(&a[1242], n3157.store());
-    let n3166 = (-L::c(cpu, 0.4318)).madd(wd8_t6, L::c(cpu, 0.4318) * wd8_t5);
-    store(&a[1243], n3166.store());
-    let w8_0 = L::load(cpu, load(&a[861]));
-    let v8_0 = L::load(cpu, load(&a[1216]));
-    let ebar8_0 = w8_0 - v8_0;
-    store(&a[1244], ebar8_0.store());
-    let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
-    let w8_2 = L::load(cpu, load(&a[860]));
-    let f8_1_t10 = w8_2 * f8_1_t1;
-    store(&a[1245], f8_1_t10.store());
-    let f8_1_t7 = L::load(cpu, load(&a[864]));
-    let f8_1_t12 = f8_1_t1 * f8_1_t7;
-    store(&a[1246], f8_1_t12.store());
-    let w8_1 = L::load(cpu, load(&a[1046]));
-    let f8_2_t1 = w8_1 * f8_1_t1;
-    store(&a[1247], f8_2_t1.store());
-    let f8_4_t2 = w8_0 * f8_1_t1;
-    store(&a[1248], f8_4_t2.store());
-    let f8_4_t4 = L::c(cpu, 2.0) * f8_4_t2;
-    store(&a[1249], f8_4_t4.store());
-    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
-    store(&a[1250], f8_6_1.store());
-    let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t10, wd8_1);
-    store(&a[1251], f8_6_2.store());
-    let wd9_t1 = qddr9 + wd8_2;
-    store(&a[1252], wd9_t1.store());
-    let v8_1 = L::load(cpu, load(&a[1218]));
-    let qdr9 = L::load(cpu, load(&a[836]));
-    let wd9_t2 = qdr9.madd(v8_1, wd8_0);
-    let wd9_t3 = (-qdr9).madd(v8_0, wd8_1);
-    let X9_00 = L::load(cpu, load(&a[866]));
-    let wd9_t6 = X9_00 * wd9_t2;
-    let X9_01 = L::load(cpu, load(&a[865]));
-    let wd9_t7 = X9_01 * wd9_t3;
-    let wd9_0 = wd9_t6 + wd9_t7;
-    store(&a[1253], wd9_0.store());
-    let wd9_t8 = X9_01 * wd9_t2;
-    store(&a[1254], wd9_t8.store());
-    let wd9_t9 = X9_00 * wd9_t3;
-    store(&a[1255], wd9_t9.store());
-    let n3637 = (-L::c(cpu, 0.15005)).madd(wd9_t7, L::c(cpu, -0.15005) * wd9_t6);
-    store(&a[1256], n3637.store());
-    let v9_t1 = L::load(cpu, load(&a[867]));
-    let qdr10 = L::load(cpu, load(&a[1040]));
-    let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
-    store(&a[1257], wd10_t1.store());
-    let v9_0 = L::load(cpu, load(&a[1220]));
-    let wd10_t2 = qdr10.madd(v9_0, wd9_t1);
-    store(&a[1258], wd10_t2.store());
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let wd10_t5 = X10_00 * wd10_t1;
-    store(&a[1259], wd10_t5.store());
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let wd10_t6 = X10_01 * wd10_t2;
-    store(&a[1260], wd10_t6.store());
+    let w4_0 = L::load(cpu, load(&a[730]));
+    let v4_0 = L::load(cpu, load(&a[743]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[1168], ebar4_0.store());
+    let f4_1_t8 = L::load(cpu, load(&a[774]));
+    let f4_1_t9 = L::load(cpu, load(&a[775]));
+    let f4_1_1 = f4_1_t8 + f4_1_t9;
+    let f4_1_t10 = L::load(cpu, load(&a[776]));
+    let f4_1_t11 = L::load(cpu, load(&a[777]));
+    let f4_2_2 = f4_1_t10 + f4_1_t11;
+    store(&a[1169], f4_2_2.store());
+    let ebar4_1 = L::load(cpu, load(&a[746]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let f4_1_0 = L::load(cpu, load(&a[778]));
+    let n1344 = ebar4_0.madd(f4_1_0, adot4_1_t1);
+    store(&a[1170], n1344.store());
+    let wd4_1 = L::load(cpu, load(&a[821]));
+    let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
+    let f4_3_0 = L::load(cpu, load(&a[779]));
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    let n1356 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
+    store(&a[1171], n1356.store());
+    let wd4_2 = L::load(cpu, load(&a[769]));
+    let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
+    let p4_3 = L::load(cpu, load(&a[144]));
+    let ebar4_2 = L::load(cpu, load(&a[770]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
+    store(&a[526], adot4_3.store());
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
+    store(&a[1172], f4_4_0.store());
+    let wd4_0 = L::load(cpu, load(&a[768]));
+    let f4_1_t7 = L::load(cpu, load(&a[773]));
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
+    store(&a[1173], f4_4_1.store());
+    let p4_4 = L::load(cpu, load(&a[145]));
+    let f4_4_2_unscaled = L::load(cpu, load(&a[947]));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    store(&a[527], adot4_4.store());
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
+    store(&a[1174], f4_5_0.store());
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
+    store(&a[1175], f4_6_1.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
+    store(&a[1176], f4_6_2.store());
+    let n1444 = L::load(cpu, load(&a[950]));
+    let wd4_5 = L::load(cpu, load(&a[871]));
+    let f4_7_1 = n1444 - wd4_5;
+    store(&a[1177], f4_7_1.store());
+    let n1492 = L::load(cpu, load(&a[954]));
+    let wd4_3 = L::load(cpu, load(&a[870]));
+    let f4_8_2 = n1492 - wd4_3;
+    store(&a[1178], f4_8_2.store());
+    let n1501 = (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2);
+    store(&a[1179], n1501.store());
+    let n1868 = L::load(cpu, load(&a[1137]));
+    let f5_7_2 = n1868 - wd4_5;
+    store(&a[1180], f5_7_2.store());
+    let a4_2 = L::load(cpu, load(&a[331]));
+    let a4_1 = L::load(cpu, load(&a[330]));
+    let a4_3 = L::load(cpu, load(&a[332]));
+    let n5834 = (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1));
+    store(&a[1181], n5834.store());
+    let a4_4 = L::load(cpu, load(&a[333]));
+    let n5842 = L::c(cpu, 2.0)
+        .madd(
+            a4_4 * f4_4_2_unscaled,
+            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+        );
+    store(&a[1182], n5842.store());
+    let n5850 = L::load(cpu, load(&a[956]));
+    let a4_5 = L::load(cpu, load(&a[334]));
+    let a4_8 = L::load(cpu, load(&a[337]));
+    let n5874 = (-a4_8)
+        .madd(
+            f4_7_1,
+            L::c(cpu, 2.0)
+                .madd(
+                    n5850,
+                    a4_5
+                        .madd(
+                            f4_5_0,
+                            a4_4
+                                .madd(
+                                    f4_4_0,
+                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1183], n5874.store());
+    let n5889 = L::load(cpu, load(&a[958]));
+    let a4_7 = L::load(cpu, load(&a[336]));
+    let a4_10 = L::load(cpu, load(&a[339]));
+    let n5904 = (-a4_10)
+        .madd(
+            f4_7_1,
+            (-L::c(cpu, 2.0)).madd(n5889, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        );
+    store(&a[1184], n5904.store());
 }
-/// Task 19 `v_9..12+w_10..12+X_12+…`: 61 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `adot_3^1,4,6..9,4^8,10+F_3+…`: 100 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1907,94 +1725,169 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d11 = L::load(cpu, load(&a[86]));
-    let q_d11 = L::load(cpu, load(&a[84]));
-    let q11 = L::load(cpu, load(&a[80]));
-    let lambda11 = L::load(cpu, load(&a[256]));
-    let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
-    store(&a[1264], qdr11.store());
-    let qd_d12 = L::load(cpu, load(&a[87]));
-    let q_d12 = L::load(cpu, load(&a[85]));
-    let q12 = L::load(cpu, load(&a[81]));
-    let lambda12 = L::load(cpu, load(&a[257]));
-    let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
-    store(&a[1265], qdr12.store());
-    let qd12 = L::load(cpu, load(&a[83]));
-    let s12 = qd12 - qdr12;
-    store(&a[1266], s12.store());
-    let v9_t5 = L::load(cpu, load(&a[1222]));
-    let v9_t4 = L::load(cpu, load(&a[1221]));
-    let v9_2 = v9_t5 - v9_t4;
-    store(&a[1267], v9_2.store());
-    let qd10 = L::load(cpu, load(&a[67]));
-    let v10_1 = qd10 + v9_2;
-    store(&a[1268], v10_1.store());
-    let w10_t1 = L::load(cpu, load(&a[1053]));
-    let w10_t2 = L::load(cpu, load(&a[875]));
-    let w10_0 = w10_t1 - w10_t2;
-    store(&a[1269], w10_0.store());
-    let w10_t3 = L::load(cpu, load(&a[1054]));
-    let w10_t4 = L::load(cpu, load(&a[1055]));
-    let w10_2 = w10_t3 + w10_t4;
-    store(&a[1270], w10_2.store());
-    let n4050 = (-L::c(cpu, 0.4318)).madd(w10_t4, L::c(cpu, -0.4318) * w10_t3);
-    store(&a[1271], n4050.store());
-    let w10_1 = L::load(cpu, load(&a[1052]));
-    let ebar10_1 = w10_1 - v10_1;
-    store(&a[1272], ebar10_1.store());
-    let f10_1_t6 = w10_t2 - w10_t1;
-    store(&a[1273], f10_1_t6.store());
-    let X11_01 = L::load(cpu, load(&a[1200]));
-    let v11_t3 = v10_1 * X11_01;
-    let v11_t2 = L::load(cpu, load(&a[1230]));
-    let v11_0 = v11_t2 + v11_t3;
-    store(&a[1274], v11_0.store());
-    let v10_0 = L::load(cpu, load(&a[1227]));
-    let v11_t4 = v10_0 * X11_01;
-    let X11_00 = L::load(cpu, load(&a[1201]));
-    let v11_t5 = v10_1 * X11_00;
-    let v11_2 = v11_t5 - v11_t4;
-    store(&a[1275], v11_2.store());
-    let n4483 = (-L::c(cpu, 0.1)).madd(v11_t4, L::c(cpu, 0.1) * v11_t5);
-    store(&a[1276], n4483.store());
-    let n4489 = L::load(cpu, load(&a[1231]));
-    let n4492 = (-L::c(cpu, 0.1)).madd(v11_t3, n4489);
-    store(&a[1277], n4492.store());
-    let w11_t1 = qdr11 + w10_2;
-    store(&a[1278], w11_t1.store());
-    let w11_t2 = w10_0 * X11_00;
-    let w11_t3 = w10_1 * X11_01;
-    let w11_0 = w11_t2 + w11_t3;
-    store(&a[1279], w11_0.store());
-    let w11_t4 = w10_0 * X11_01;
-    store(&a[1280], w11_t4.store());
-    let w11_t5 = w10_1 * X11_00;
-    store(&a[1281], w11_t5.store());
-    let w11_2 = w11_t5 - w11_t4;
-    store(&a[1282], w11_2.store());
-    let n4510 = (-L::c(cpu, 0.1)).madd(w11_t4, L::c(cpu, 0.1) * w11_t5);
-    store(&a[1283], n4510.store());
-    let n4518 = (-L::c(cpu, 0.1)).madd(w11_t3, L::c(cpu, -0.1) * w11_t2);
-    store(&a[1284], n4518.store());
-    let ebar11_0 = w11_0 - v11_0;
-    store(&a[1285], ebar11_0.store());
-    let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
-    store(&a[1286], f11_1_t1.store());
-    let f11_4_t2 = w11_0 * f11_1_t1;
-    store(&a[1287], f11_4_t2.store());
-    let sincos_q12 = q12.sin_cos();
-    let X12_01 = sincos_q12.0;
-    store(&a[1288], X12_01.store());
-    let X12_00 = sincos_q12.1;
-    store(&a[1289], X12_00.store());
-    let n4926 = v11_0 * X12_00;
-    store(&a[1290], n4926.store());
-    let n4930 = v11_0 * X12_01;
-    store(&a[1291], n4930.store());
-    let w12_2 = qdr12 + w11_2;
-    store(&a[1292], w12_2.store());
+    let w3_3 = L::load(cpu, load(&a[816]));
+    let v3_3 = L::load(cpu, load(&a[755]));
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[1200], ebar3_3.store());
+    let w3_4 = L::load(cpu, load(&a[757]));
+    let v3_4 = L::load(cpu, load(&a[756]));
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[1201], ebar3_4.store());
+    let wd3_0 = L::load(cpu, load(&a[759]));
+    let n891 = L::load(cpu, load(&a[867]));
+    let f3_1_0 = wd3_0 - n891;
+    let ebar3_0 = L::load(cpu, load(&a[928]));
+    let adot3_1_t1 = L::load(cpu, load(&a[932]));
+    let n933 = ebar3_0.madd(f3_1_0, adot3_1_t1);
+    store(&a[1202], n933.store());
+    let f3_1_t8 = L::load(cpu, load(&a[866]));
+    let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
+    let p3_4 = L::load(cpu, load(&a[135]));
+    let f3_4_2_unscaled = L::load(cpu, load(&a[934]));
+    let ebar3_2 = L::load(cpu, load(&a[930]));
+    let f3_7_5 = L::load(cpu, load(&a[935]));
+    let ebar3_1 = L::load(cpu, load(&a[929]));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
+    store(&a[517], adot3_4.store());
+    let wd3_2 = L::load(cpu, load(&a[760]));
+    let f3_1_t11 = L::load(cpu, load(&a[764]));
+    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
+    let p3_6 = L::load(cpu, load(&a[137]));
+    let f3_6_2 = L::load(cpu, load(&a[939]));
+    let f3_6_0_unscaled = L::load(cpu, load(&a[938]));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
+            ));
+    store(&a[519], adot3_6.store());
+    let n1041 = L::load(cpu, load(&a[941]));
+    let wd3_5 = L::load(cpu, load(&a[861]));
+    let f3_7_1 = n1041 - wd3_5;
+    store(&a[1203], f3_7_1.store());
+    let wd3_4 = L::load(cpu, load(&a[860]));
+    let n1044 = L::load(cpu, load(&a[942]));
+    let f3_7_2 = wd3_4 + n1044;
+    store(&a[1204], f3_7_2.store());
+    let p3_7 = L::load(cpu, load(&a[138]));
+    let ebar3_5 = L::load(cpu, load(&a[862]));
+    let f3_5_0 = L::load(cpu, load(&a[936]));
+    let f3_7_3_unscaled = L::load(cpu, load(&a[940]));
+    let adot3_7 = p3_7
+        * (ebar3_5
+            .madd(
+                f3_7_5,
+                ebar3_4
+                    .madd(
+                        f3_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar3_3 * f3_7_3_unscaled,
+                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[520], adot3_7.store());
+    let n1083 = L::load(cpu, load(&a[944]));
+    let wd3_3 = L::load(cpu, load(&a[859]));
+    let f3_8_2 = n1083 - wd3_3;
+    store(&a[1205], f3_8_2.store());
+    let p3_8 = L::load(cpu, load(&a[139]));
+    let f3_8_4_unscaled = L::load(cpu, load(&a[943]));
+    let adot3_8 = p3_8
+        * (ebar3_5
+            .madd(
+                f3_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar3_4 * f3_8_4_unscaled,
+                        (-ebar3_3)
+                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
+                    ),
+            ));
+    store(&a[521], adot3_8.store());
+    let n1132 = ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2);
+    store(&a[1206], n1132.store());
+    let n1447 = L::load(cpu, load(&a[951]));
+    let f4_7_2 = wd3_5 + n1447;
+    store(&a[1207], f4_7_2.store());
+    let n1501 = L::load(cpu, load(&a[1179]));
+    let f4_6_1 = L::load(cpu, load(&a[1175]));
+    let ebar4_3 = L::load(cpu, load(&a[946]));
+    let n1504 = (-ebar4_3).madd(f4_6_1, n1501);
+    store(&a[1208], n1504.store());
+    let f4_8_2 = L::load(cpu, load(&a[1178]));
+    let n1580 = (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2);
+    store(&a[1209], n1580.store());
+    let a3_6 = L::load(cpu, load(&a[325]));
+    let n5963 = L::load(cpu, load(&a[961]));
+    let a3_4 = L::load(cpu, load(&a[323]));
+    let n5952 = L::load(cpu, load(&a[959]));
+    let a3_7 = L::load(cpu, load(&a[326]));
+    let n5983 = a3_7
+        .madd(
+            f3_7_1,
+            a3_6.madd(f3_6_1, L::c(cpu, 2.0).madd(n5963, a3_4.madd(f3_4_1, n5952))),
+        );
+    store(&a[1210], n5983.store());
+    let a3_8 = L::load(cpu, load(&a[327]));
+    let n5998 = a3_8.madd(f3_4_1, a3_7 * f3_7_5);
+    store(&a[1211], n5998.store());
+    let a3_5 = L::load(cpu, load(&a[324]));
+    let f3_2_0 = L::load(cpu, load(&a[868]));
+    let a3_3 = L::load(cpu, load(&a[322]));
+    let a3_2 = L::load(cpu, load(&a[321]));
+    let a3_1 = L::load(cpu, load(&a[320]));
+    let a3_9 = L::load(cpu, load(&a[328]));
+    let n6008 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8)
+                .madd(
+                    f3_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            a3_6 * f3_6_0_unscaled,
+                            a3_5
+                                .madd(
+                                    f3_5_0,
+                                    (-a3_4)
+                                        .madd(
+                                            f3_7_5,
+                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1212], n6008.store());
+    let a3_10 = L::load(cpu, load(&a[329]));
+    let n6018 = (-a3_10)
+        .madd(
+            f3_8_2,
+            a3_9
+                .madd(
+                    f3_6_2,
+                    (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
+                ),
+        );
+    store(&a[1213], n6018.store());
+    let f3_5_2 = L::load(cpu, load(&a[869]));
+    let n6019 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9)
+                .madd(
+                    f3_5_2,
+                    (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
+                ),
+        );
+    store(&a[1214], n6019.store());
 }
-/// Task 20 `f_5^1,6^1,7..8,7^10,8^1,9^1,4+v_7..10+w_7..10+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `v_6..8+w_6..9+wd_6..7+f_6^1,7^1+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2009,104 +1902,69 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = L::load(cpu, load(&a[985]));
-    let v5_4 = L::load(cpu, load(&a[988]));
-    let ebar5_4 = w5_4 - v5_4;
-    store(&a[1296], ebar5_4.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[1297], f5_1_t5.store());
-    let v5_5 = L::load(cpu, load(&a[948]));
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[1298], f5_1_t6.store());
-    let w5_0 = L::load(cpu, load(&a[805]));
-    let n1832 = w5_0 * f5_1_t6;
-    store(&a[1299], n1832.store());
-    let n1840 = w5_0 * f5_1_t5;
-    store(&a[1300], n1840.store());
-    let v6_3 = L::load(cpu, load(&a[994]));
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1301], f6_1_t4.store());
-    let v6_5 = L::load(cpu, load(&a[995]));
+    let X6_01 = L::load(cpu, load(&a[793]));
+    let v5_3 = L::load(cpu, load(&a[976]));
+    let n2030 = L::load(cpu, load(&a[833]));
+    let X6_00 = L::load(cpu, load(&a[794]));
+    let v4_5 = L::load(cpu, load(&a[818]));
+    let v6_5 = v4_5.madd(X6_00, v5_3.madd(X6_01, n2030));
+    store(&a[1216], v6_5.store());
+    let w6_2 = L::load(cpu, load(&a[800]));
+    let w5_3 = L::load(cpu, load(&a[978]));
+    let w4_5 = L::load(cpu, load(&a[820]));
+    let w6_3 = (-w4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_2, w5_3 * X6_00));
+    store(&a[1217], w6_3.store());
+    let n2056 = L::load(cpu, load(&a[834]));
+    let w6_5 = w4_5.madd(X6_00, w5_3.madd(X6_01, n2056));
+    store(&a[1218], w6_5.store());
+    let wd6_2 = L::load(cpu, load(&a[836]));
+    let n2091 = L::load(cpu, load(&a[987]));
+    let wd6_t4 = L::load(cpu, load(&a[986]));
+    let wd6_3 = (-X6_01).madd(wd6_t4, (-L::c(cpu, 0.1)).madd(wd6_2, n2091));
+    store(&a[1219], wd6_3.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1302], f6_1_t5.store());
-    let w6_0 = L::load(cpu, load(&a[814]));
-    let f6_1_t16 = f5_1_t6 * w6_0;
-    let w6_1 = L::load(cpu, load(&a[842]));
-    let f6_7_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
-    let n2420 = f6_7_t2 - f6_1_t16;
-    store(&a[1303], n2420.store());
-    let n2482 = L::c(cpu, 2.0).madd(f6_1_t16, -f6_7_t2);
-    store(&a[1304], n2482.store());
-    let X7_01 = L::load(cpu, load(&a[817]));
-    let v7_t2 = L::load(cpu, load(&a[845]));
-    let v7_t1 = L::load(cpu, load(&a[844]));
-    let X7_00 = L::load(cpu, load(&a[818]));
-    let v7_5 = (-v5_5)
-        .madd(
-            X7_00,
-            v6_3.madd(X7_01, L::c(cpu, 0.2).madd(v7_t2, L::c(cpu, 0.2) * v7_t1)),
-        );
-    store(&a[1305], v7_5.store());
-    let w5_5 = L::load(cpu, load(&a[949]));
-    let w7_t6 = w5_5 * X7_00;
-    store(&a[1306], w7_t6.store());
-    let w7_t5 = L::load(cpu, load(&a[1044]));
-    let w7_5 = w7_t5 - w7_t6;
-    store(&a[1307], w7_5.store());
-    let n3028 = f6_1_t5 * w7_5;
-    store(&a[1308], n3028.store());
-    let v8_t2 = L::load(cpu, load(&a[1217]));
-    let n3104 = L::load(cpu, load(&a[1219]));
-    let v8_5 = v7_5 + ((-L::c(cpu, 0.4318)).madd(v8_t2, n3104));
-    store(&a[1309], v8_5.store());
-    let w8_t2 = L::load(cpu, load(&a[863]));
-    let w8_t1 = L::load(cpu, load(&a[862]));
-    let w8_5 = w7_5 + ((-L::c(cpu, 0.4318)).madd(w8_t2, L::c(cpu, 0.4318) * w8_t1));
-    store(&a[1310], w8_5.store());
-    let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    store(&a[1311], f8_1_t6.store());
-    let v9_t1 = L::load(cpu, load(&a[867]));
-    let v9_1 = -v9_t1;
-    let n3550 = L::load(cpu, load(&a[1224]));
-    let v9_4 = n3550 - v8_5;
-    store(&a[1312], v9_4.store());
-    let w9_t5 = L::load(cpu, load(&a[1050]));
-    let w9_t4 = L::load(cpu, load(&a[869]));
-    let w9_t6 = (-L::c(cpu, 0.0203)).madd(w9_t4, L::c(cpu, 0.0203) * w9_t5);
-    let w9_4 = w9_t6 - w8_5;
-    store(&a[1313], w9_4.store());
-    let w9_0 = L::load(cpu, load(&a[1049]));
-    let v9_0 = L::load(cpu, load(&a[1220]));
-    let ebar9_0 = w9_0 - v9_0;
-    store(&a[1314], ebar9_0.store());
-    let ebar9_4 = w9_4 - v9_4;
-    store(&a[1315], ebar9_4.store());
-    let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
-    store(&a[1316], f9_1_t1.store());
-    let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
-    store(&a[1317], f9_1_t2.store());
-    let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
-    store(&a[1318], f9_1_t5.store());
-    let f9_1_t7 = w9_t4 - w9_t5;
-    store(&a[1319], f9_1_t7.store());
-    let f9_1_t8 = w8_5 - w9_t6;
-    store(&a[1320], f9_1_t8.store());
-    let f9_1_t16 = f9_1_t5 * f9_1_t7;
-    store(&a[1321], f9_1_t16.store());
-    let n3697 = f9_1_t1 * f9_1_t8;
-    store(&a[1322], n3697.store());
-    let n3702 = w9_0 * f9_1_t5;
-    store(&a[1323], n3702.store());
-    let w9_t1 = L::load(cpu, load(&a[868]));
-    let f9_4_t1 = w9_t1 * f9_1_t2;
-    store(&a[1324], f9_4_t1.store());
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let v10_t6 = v9_4 * X10_00;
-    store(&a[1325], v10_t6.store());
-    let w10_t6 = w9_4 * X10_00;
-    store(&a[1326], w10_t6.store());
+    store(&a[1220], f6_1_t5.store());
+    let X7_01 = L::load(cpu, load(&a[992]));
+    let v6_3 = L::load(cpu, load(&a[984]));
+    let v7_0 = L::load(cpu, load(&a[1011]));
+    let X7_00 = L::load(cpu, load(&a[993]));
+    let v5_5 = L::load(cpu, load(&a[977]));
+    let v7_5 = (-v5_5).madd(X7_00, v6_3.madd(X7_01, L::c(cpu, 0.2) * v7_0));
+    store(&a[1221], v7_5.store());
+    let w7_2 = L::load(cpu, load(&a[1014]));
+    let w5_5 = L::load(cpu, load(&a[979]));
+    let w7_3 = w5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(w7_2, w6_3 * X7_00));
+    store(&a[1222], w7_3.store());
+    let w7_0 = L::load(cpu, load(&a[1013]));
+    let w7_5 = (-w5_5).madd(X7_00, w6_3.madd(X7_01, L::c(cpu, 0.2) * w7_0));
+    store(&a[1223], w7_5.store());
+    let qdr7 = L::load(cpu, load(&a[786]));
+    let wd7_t3 = qdr7.madd(v5_5, wd6_3);
+    store(&a[1224], wd7_t3.store());
+    let wd5_5 = L::load(cpu, load(&a[981]));
+    let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
+    store(&a[1225], wd7_t4.store());
+    let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
+    store(&a[1226], f7_1_t5.store());
+    let n2543 = f6_1_t5 * w7_2;
+    store(&a[1227], n2543.store());
+    let w7_1 = L::load(cpu, load(&a[801]));
+    let n2546 = w7_1 * f7_1_t5;
+    store(&a[1228], n2546.store());
+    let n2564 = f6_1_t5 * w7_0;
+    store(&a[1229], n2564.store());
+    let v8_1 = L::load(cpu, load(&a[1020]));
+    let v8_5 = (-L::c(cpu, 0.4318)).madd(v8_1, v7_5);
+    store(&a[1230], v8_5.store());
+    let w8_1 = L::load(cpu, load(&a[1023]));
+    let w8_5 = (-L::c(cpu, 0.4318)).madd(w8_1, w7_5);
+    let ebar8_5 = w8_5 - v8_5;
+    store(&a[1231], ebar8_5.store());
+    let w9_2 = L::load(cpu, load(&a[1106]));
+    let w9_4 = L::c(cpu, 0.0203).madd(w9_2, -w8_5);
+    store(&a[1232], w9_4.store());
 }
-/// Task 21 `f_3^1,7..9,4^1..2,4..10,5^1..2,4..9+adot_3^7,5^1..3+F_3..5+…`: 129 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `f_6^1,3..9,7^1,7+adot_6^1..3,7^7+F_6+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2121,204 +1979,111 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t10 = L::load(cpu, load(&a[1076]));
-    let f3_1_t11 = L::load(cpu, load(&a[1077]));
-    let n912 = f3_1_t10 - f3_1_t11;
-    store(&a[1328], n912.store());
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    store(&a[1329], f3_1_1.store());
-    let f3_6_t1 = L::load(cpu, load(&a[1091]));
-    let n1065 = L::load(cpu, load(&a[1094]));
-    let f3_7_3 = f3_6_t1 + n1065;
-    let n1072 = L::load(cpu, load(&a[1095]));
-    let wd3_5 = L::load(cpu, load(&a[944]));
-    let f3_7_1 = n1072 - wd3_5;
-    store(&a[1330], f3_7_1.store());
-    let wd3_4 = L::load(cpu, load(&a[760]));
-    let n1075 = L::load(cpu, load(&a[1096]));
-    let f3_7_2 = wd3_4 + n1075;
-    store(&a[1331], f3_7_2.store());
-    let ebar3_2 = L::load(cpu, load(&a[1074]));
-    let f3_8_1 = L::load(cpu, load(&a[1093]));
-    let ebar3_0 = L::load(cpu, load(&a[1072]));
-    let ebar3_1 = L::load(cpu, load(&a[1073]));
-    let ebar3_3 = L::load(cpu, load(&a[1075]));
-    let n1087 = ebar3_3
-        .madd(f3_7_3, ebar3_2.madd(f3_7_2, (-ebar3_0).madd(f3_8_1, ebar3_1 * f3_7_1)));
-    store(&a[1332], n1087.store());
-    let n1115 = L::load(cpu, load(&a[1097]));
-    let f3_8_4 = f3_6_t1 + n1115;
-    store(&a[1333], f3_8_4.store());
-    let n1120 = L::load(cpu, load(&a[1098]));
-    let f3_8_0 = wd3_5 + n1120;
-    store(&a[1334], f3_8_0.store());
-    let n1169 = L::load(cpu, load(&a[1101]));
-    let f3_9_0 = n1169 - wd3_4;
-    store(&a[1335], f3_9_0.store());
-    let wd4_t9 = L::load(cpu, load(&a[982]));
-    let wd4_t10 = L::load(cpu, load(&a[983]));
-    let wd4_5 = wd4_t9 - wd4_t10;
-    let w4_0 = L::load(cpu, load(&a[725]));
-    let v4_0 = L::load(cpu, load(&a[789]));
-    let ebar4_0 = w4_0 - v4_0;
-    store(&a[1336], ebar4_0.store());
-    let w4_2 = L::load(cpu, load(&a[792]));
-    let f4_1_t2 = L::load(cpu, load(&a[984]));
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[722]));
-    let f4_1_t3 = L::load(cpu, load(&a[1125]));
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    store(&a[1337], f4_1_t8.store());
-    let f4_1_t6 = L::load(cpu, load(&a[1126]));
-    let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    store(&a[1338], f4_1_t10.store());
-    let wd4_0 = L::load(cpu, load(&a[946]));
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    store(&a[1339], f4_1_0.store());
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    store(&a[1340], f4_3_0.store());
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_1_t1 = L::load(cpu, load(&a[1124]));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[1341], f4_4_t2.store());
-    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    store(&a[1342], f4_4_t3.store());
-    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    store(&a[1343], f4_5_1.store());
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
-    let f4_5_2 = wd4_0 - f4_5_t3;
-    store(&a[1344], f4_5_2.store());
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    store(&a[1345], f4_6_0.store());
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    store(&a[1346], f4_7_3.store());
-    let n1503 = L::load(cpu, load(&a[1132]));
-    let f3_1_t6 = L::load(cpu, load(&a[932]));
-    let wd5_4 = L::load(cpu, load(&a[1184]));
-    let f4_7_1 = f3_1_t6.madd(f4_1_t6, n1503) + wd5_4;
-    store(&a[1347], f4_7_1.store());
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    store(&a[1348], f4_8_4.store());
-    let n1565 = L::load(cpu, load(&a[1136]));
-    let f4_8_0 = wd4_5 + n1565;
-    store(&a[1349], f4_8_0.store());
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    store(&a[1350], f4_9_5.store());
-    let n1626 = L::load(cpu, load(&a[947]));
-    let f4_9_4 = f4_5_t3 + n1626;
-    store(&a[1351], f4_9_4.store());
-    let n1673 = L::load(cpu, load(&a[1142]));
-    let f4_10_4 = wd3_5 + n1673;
-    store(&a[1352], f4_10_4.store());
-    let w5_0 = L::load(cpu, load(&a[805]));
-    let f5_1_t3 = L::load(cpu, load(&a[1148]));
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let f5_1_t10 = L::load(cpu, load(&a[1150]));
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    let ebar5_1 = L::load(cpu, load(&a[1144]));
-    let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let p5_1 = L::load(cpu, load(&a[164]));
-    let f5_1_2 = L::load(cpu, load(&a[1156]));
-    let ebar5_2 = L::load(cpu, load(&a[1145]));
-    let f5_1_0 = L::load(cpu, load(&a[1157]));
-    let ebar5_0 = L::load(cpu, load(&a[1143]));
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
-    store(&a[546], adot5_1.store());
-    let wd5_t1 = L::load(cpu, load(&a[990]));
-    let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
-    let f5_2_0 = L::load(cpu, load(&a[1158]));
-    let n1858 = ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0);
-    store(&a[1353], n1858.store());
-    let f5_3_0 = L::load(cpu, load(&a[1160]));
-    let n1869 = ebar5_0.madd(f5_3_0, -adot5_1_t1);
-    store(&a[1354], n1869.store());
-    let w5_t1 = L::load(cpu, load(&a[802]));
-    let f5_1_t2 = L::load(cpu, load(&a[1147]));
-    let f5_4_t1 = w5_t1 * f5_1_t2;
-    let f5_1_t1 = L::load(cpu, load(&a[1146]));
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_1_t7 = L::load(cpu, load(&a[1149]));
-    let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_2 = f5_4_t4 + f5_4_t5;
-    store(&a[1355], f5_4_2.store());
-    let f5_4_t6 = L::c(cpu, 2.0) * f5_1_t11;
-    store(&a[1356], f5_4_t6.store());
-    let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
-    store(&a[1357], f5_4_0.store());
-    let f5_5_t1 = L::load(cpu, load(&a[1163]));
-    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
-    store(&a[1358], f5_5_1.store());
-    let wd5_2 = L::load(cpu, load(&a[952]));
-    let f5_1_t13 = L::load(cpu, load(&a[1151]));
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    store(&a[1359], f5_5_0.store());
-    let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
-    store(&a[1360], f5_6_0.store());
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, -wd5_t1);
-    store(&a[1361], f5_6_2.store());
-    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    store(&a[1362], f5_7_3.store());
-    let w5_4 = L::load(cpu, load(&a[985]));
-    let n1840 = L::load(cpu, load(&a[1300]));
-    let f5_1_t4 = L::load(cpu, load(&a[992]));
-    let n1835 = L::load(cpu, load(&a[1155]));
-    let n1978 = w5_4
+    let w6_0 = L::load(cpu, load(&a[799]));
+    let v6_0 = L::load(cpu, load(&a[796]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1248], ebar6_0.store());
+    let w6_1 = L::load(cpu, load(&a[798]));
+    let v6_1 = L::load(cpu, load(&a[795]));
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[1249], ebar6_1.store());
+    let w6_2 = L::load(cpu, load(&a[800]));
+    let v6_2 = L::load(cpu, load(&a[797]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1250], ebar6_2.store());
+    let f6_1_t10 = L::load(cpu, load(&a[841]));
+    let f6_1_t11 = L::load(cpu, load(&a[842]));
+    let f6_2_2 = f6_1_t10 + f6_1_t11;
+    store(&a[1251], f6_2_2.store());
+    let f6_1_1 = L::load(cpu, load(&a[1040]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    store(&a[1252], adot6_1_t1.store());
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
+    store(&a[1253], adot6_1_t2.store());
+    let f6_3_0 = L::load(cpu, load(&a[1145]));
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    let p6_2 = L::load(cpu, load(&a[175]));
+    let f6_2_1 = L::load(cpu, load(&a[1041]));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    store(&a[557], adot6_2.store());
+    let wd6_2 = L::load(cpu, load(&a[836]));
+    let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
+    store(&a[1254], f6_3_2.store());
+    let p6_3 = L::load(cpu, load(&a[176]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[558], adot6_3.store());
+    let f6_1_t2 = L::load(cpu, load(&a[838]));
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[1255], f6_4_t1.store());
+    let f6_1_t1 = L::load(cpu, load(&a[837]));
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    store(&a[1256], f6_4_t2.store());
+    let wd6_0 = L::load(cpu, load(&a[835]));
+    let f6_1_t7 = L::load(cpu, load(&a[1142]));
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
+    store(&a[1257], f6_4_1.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
+    store(&a[1258], f6_5_0.store());
+    let f6_5_t1 = L::load(cpu, load(&a[843]));
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[1259], f6_6_0_unscaled.store());
+    let f6_1_t4 = L::load(cpu, load(&a[988]));
+    let f6_1_t5 = L::load(cpu, load(&a[1220]));
+    let n2274 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_2 * f6_1_t4));
+    store(&a[1260], n2274.store());
+    let f5_1_t6 = L::load(cpu, load(&a[1136]));
+    let wd6_5 = L::load(cpu, load(&a[1140]));
+    let f6_7_1 = (-L::c(cpu, 2.0))
+        .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd6_5;
+    store(&a[1261], f6_7_1.store());
+    let n2141 = L::load(cpu, load(&a[1143]));
+    let wd6_3 = L::load(cpu, load(&a[1219]));
+    let f6_8_2 = (-L::c(cpu, 2.0)).madd(w6_1 * f6_1_t5, L::c(cpu, 2.0) * n2141) - wd6_3;
+    store(&a[1262], f6_8_2.store());
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[1263], f6_9_5_unscaled.store());
+    let w7_3 = L::load(cpu, load(&a[1222]));
+    let v7_3 = L::load(cpu, load(&a[1146]));
+    let ebar7_3 = w7_3 - v7_3;
+    store(&a[1264], ebar7_3.store());
+    let f7_1_t5 = L::load(cpu, load(&a[1226]));
+    let w7_0 = L::load(cpu, load(&a[1013]));
+    let n2552 = L::load(cpu, load(&a[1147]));
+    let f7_7_2 = wd6_5
+        + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * n2552));
+    store(&a[1265], f7_7_2.store());
+    let f7_7_3_unscaled = L::load(cpu, load(&a[1062]));
+    let n2685 = ebar7_3 * f7_7_3_unscaled;
+    store(&a[1266], n2685.store());
+    let a6_6 = L::load(cpu, load(&a[367]));
+    let a6_5 = L::load(cpu, load(&a[366]));
+    let f6_4_0 = L::load(cpu, load(&a[1042]));
+    let a6_4 = L::load(cpu, load(&a[365]));
+    let n5594 = L::load(cpu, load(&a[1152]));
+    let a6_8 = L::load(cpu, load(&a[369]));
+    let n5635 = (-a6_8)
         .madd(
-            f5_1_t1,
-            L::c(cpu, 2.0).madd(n1840, L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, n1835)),
+            f6_7_1,
+            L::c(cpu, 2.0)
+                .madd(
+                    a6_6 * f6_6_0_unscaled,
+                    a6_5.madd(f6_5_0, a6_4.madd(f6_4_0, n5594)),
+                ),
         );
-    store(&a[1363], n1978.store());
-    let n1832 = L::load(cpu, load(&a[1299]));
-    let f5_7_t1 = L::c(cpu, 2.0) * n1832;
-    let f5_1_t16 = L::load(cpu, load(&a[1154]));
-    let f5_7_2 = wd5_4 + (L::c(cpu, 2.0).madd(f5_1_t16, -f5_7_t1));
-    store(&a[1364], f5_7_2.store());
-    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    store(&a[1365], f5_8_4.store());
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
-    store(&a[1366], f5_9_5.store());
-    let n2088 = f5_1_t10 - f5_4_t3;
-    store(&a[1367], n2088.store());
-    let f5_9_0 = wd4_5 + (f5_1_t4.madd(f5_1_t7, f5_7_t1 - f5_1_t16));
-    store(&a[1368], f5_9_0.store());
-    let a5_2 = L::load(cpu, load(&a[353]));
-    let a5_1 = L::load(cpu, load(&a[352]));
-    let a5_3 = L::load(cpu, load(&a[354]));
-    let n6114 = a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0));
-    store(&a[1369], n6114.store());
-    let n6115 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
-    store(&a[1370], n6115.store());
-    let f5_9_4 = L::load(cpu, load(&a[1167]));
-    let a5_9 = L::load(cpu, load(&a[360]));
-    let a5_8 = L::load(cpu, load(&a[359]));
-    let a5_7 = L::load(cpu, load(&a[358]));
-    let a5_10 = L::load(cpu, load(&a[361]));
-    let n6174 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[1371], n6174.store());
-    let a4_7 = L::load(cpu, load(&a[336]));
-    let n6249 = a4_7 * f4_7_3;
-    store(&a[1372], n6249.store());
-    let a3_1 = L::load(cpu, load(&a[320]));
-    let n6320 = a3_1 * f3_1_1;
-    store(&a[1373], n6320.store());
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let n6357 = a3_7 * f3_7_3;
-    store(&a[1374], n6357.store());
-    let f3_9_4 = L::load(cpu, load(&a[1104]));
-    let a3_9 = L::load(cpu, load(&a[328]));
-    let a3_8 = L::load(cpu, load(&a[327]));
-    let n6358 = L::load(cpu, load(&a[1107]));
-    let a3_10 = L::load(cpu, load(&a[329]));
-    let n6389 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, n6358)));
-    store(&a[1375], n6389.store());
+    store(&a[1267], n5635.store());
+    let a6_9 = L::load(cpu, load(&a[370]));
+    let a6_7 = L::load(cpu, load(&a[368]));
+    let a6_10 = L::load(cpu, load(&a[371]));
+    let n5665 = (-a6_10)
+        .madd(
+            f6_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
+        );
+    store(&a[1268], n5665.store());
 }
-/// Task 22 `f_3^1..9+adot_3^1..10+F_3+…`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `f_5^1..9,6^7+adot_5^1..3,5,8+F_5..6+…`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2333,188 +2098,131 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_4 = L::load(cpu, load(&a[929]));
-    let v3_4 = L::load(cpu, load(&a[750]));
-    let ebar3_4 = w3_4 - v3_4;
-    store(&a[1376], ebar3_4.store());
-    let f3_1_t12 = L::load(cpu, load(&a[1078]));
-    let f3_1_t13 = L::load(cpu, load(&a[1079]));
-    let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let ebar3_1 = L::load(cpu, load(&a[1073]));
-    let f3_1_1 = L::load(cpu, load(&a[1329]));
-    let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let p3_1 = L::load(cpu, load(&a[132]));
-    let ebar3_2 = L::load(cpu, load(&a[1074]));
-    let f3_1_0 = L::load(cpu, load(&a[1080]));
-    let ebar3_0 = L::load(cpu, load(&a[1072]));
-    let adot3_1 = p3_1 * (ebar3_2.madd(f3_1_2, ebar3_0.madd(f3_1_0, adot3_1_t1)));
-    store(&a[514], adot3_1.store());
-    let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let n912 = L::load(cpu, load(&a[1328]));
-    let wd3_t1 = L::load(cpu, load(&a[753]));
-    let f3_2_1 = n912 - wd3_t1;
-    let p3_2 = L::load(cpu, load(&a[133]));
-    let f3_2_0 = L::load(cpu, load(&a[1081]));
-    let adot3_2 = p3_2 * (ebar3_2.madd(f3_2_2, ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
-    store(&a[515], adot3_2.store());
-    let wd3_2 = L::load(cpu, load(&a[758]));
-    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let p3_3 = L::load(cpu, load(&a[134]));
-    let f3_3_0 = L::load(cpu, load(&a[1082]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_0.madd(f3_3_0, -adot3_1_t1)));
-    store(&a[516], adot3_3.store());
-    let n983 = L::load(cpu, load(&a[1085]));
-    let f3_4_0 = n983 - wd3_t1;
-    let p3_4 = L::load(cpu, load(&a[135]));
-    let f3_4_2 = L::load(cpu, load(&a[1083]));
-    let f3_4_1 = L::load(cpu, load(&a[1087]));
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[517], adot3_4.store());
-    let wd3_0 = L::load(cpu, load(&a[757]));
-    let n1004 = L::load(cpu, load(&a[1089]));
-    let f3_5_2 = wd3_0 + n1004;
-    let p3_5 = L::load(cpu, load(&a[136]));
-    let f3_5_1 = L::load(cpu, load(&a[1088]));
-    let f3_5_0 = L::load(cpu, load(&a[1090]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
-    store(&a[518], adot3_5.store());
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_1_t10 = L::load(cpu, load(&a[1076]));
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
-    let p3_6 = L::load(cpu, load(&a[137]));
-    let f3_6_0 = L::load(cpu, load(&a[1092]));
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
-    store(&a[519], adot3_6.store());
-    let f3_4_t6 = L::load(cpu, load(&a[1084]));
-    let f3_7_5 = wd3_t1 + f3_4_t6;
-    let p3_7 = L::load(cpu, load(&a[138]));
-    let ebar3_5 = L::load(cpu, load(&a[931]));
-    let n1087 = L::load(cpu, load(&a[1332]));
-    let adot3_7 = p3_7 * (ebar3_5.madd(f3_7_5, ebar3_4.madd(f3_5_0, n1087)));
-    store(&a[520], adot3_7.store());
-    let n1124 = L::load(cpu, load(&a[1099]));
-    let wd3_3 = L::load(cpu, load(&a[759]));
-    let f3_8_2 = n1124 - wd3_3;
-    store(&a[1377], f3_8_2.store());
-    let n1128 = L::load(cpu, load(&a[761]));
-    let f3_8_3 = n1128 - f3_6_t2;
-    let f3_4_t7 = L::load(cpu, load(&a[1086]));
-    let f3_8_5 = wd3_0 - f3_4_t7;
-    store(&a[1378], f3_8_5.store());
-    let f3_8_1 = L::load(cpu, load(&a[1093]));
-    let f3_8_0 = L::load(cpu, load(&a[1334]));
-    let ebar3_3 = L::load(cpu, load(&a[1075]));
-    let n1139 = ebar3_3
-        .madd(f3_8_3, ebar3_2.madd(f3_8_2, ebar3_1.madd(f3_8_1, ebar3_0 * f3_8_0)));
-    store(&a[1379], n1139.store());
-    let n1171 = L::load(cpu, load(&a[1102]));
-    let f3_9_1 = wd3_3 + n1171;
-    let n1172 = L::load(cpu, load(&a[1103]));
-    let f3_9_3 = n1172 - wd3_t1;
-    let p3_9 = L::load(cpu, load(&a[140]));
-    let f3_9_5 = L::load(cpu, load(&a[1100]));
-    let f3_9_4 = L::load(cpu, load(&a[1104]));
-    let f3_9_0 = L::load(cpu, load(&a[1335]));
-    let adot3_9 = p3_9
-        * (ebar3_5
-            .madd(
-                f3_9_5,
-                ebar3_4
-                    .madd(
-                        f3_9_4,
-                        ebar3_3.madd(f3_9_3, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
-                    ),
-            ));
-    store(&a[522], adot3_9.store());
-    let n1219 = L::load(cpu, load(&a[1106]));
-    let f3_7_2 = L::load(cpu, load(&a[1331]));
-    let n1221 = ebar3_4.madd(f3_7_2, n1219);
-    store(&a[1380], n1221.store());
-    let a3_5 = L::load(cpu, load(&a[324]));
-    let a3_4 = L::load(cpu, load(&a[323]));
-    let a3_3 = L::load(cpu, load(&a[322]));
-    let a3_2 = L::load(cpu, load(&a[321]));
-    let a3_1 = L::load(cpu, load(&a[320]));
-    let a3_6 = L::load(cpu, load(&a[325]));
-    let n6352 = a3_6
+    let w4_5 = L::load(cpu, load(&a[820]));
+    let v4_5 = L::load(cpu, load(&a[818]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[1280], ebar4_5.store());
+    let w5_0 = L::load(cpu, load(&a[791]));
+    let v5_0 = L::load(cpu, load(&a[789]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[1281], ebar5_0.store());
+    let v5_t1 = L::load(cpu, load(&a[747]));
+    let w5_1_neg = L::load(cpu, load(&a[732]));
+    let ebar5_1 = v5_t1 - w5_1_neg;
+    store(&a[1282], ebar5_1.store());
+    let w5_2 = L::load(cpu, load(&a[792]));
+    let v5_2 = L::load(cpu, load(&a[790]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[1283], ebar5_2.store());
+    let v5_1 = L::load(cpu, load(&a[748]));
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    let f5_1_t11 = L::load(cpu, load(&a[831]));
+    let f5_1_2 = f5_1_t11 - f5_1_t12;
+    store(&a[1284], f5_1_2.store());
+    let wd5_0 = L::load(cpu, load(&a[823]));
+    let f5_1_t8 = L::load(cpu, load(&a[827]));
+    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
+    store(&a[1285], f5_1_0.store());
+    let f5_1_1 = L::load(cpu, load(&a[832]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let n1758 = ebar5_0.madd(f5_1_0, adot5_1_t1);
+    store(&a[1286], n1758.store());
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
+    store(&a[1287], adot5_1_t2.store());
+    let f5_2_0 = f5_1_t8 - f5_1_t7;
+    store(&a[1288], f5_2_0.store());
+    let n1718 = L::load(cpu, load(&a[830]));
+    let wd5_1_neg = L::load(cpu, load(&a[822]));
+    let f5_2_1 = n1718 - wd5_1_neg;
+    let adot5_2_t1 = ebar5_0 * f5_2_0;
+    let n1768 = ebar5_1.madd(f5_2_1, adot5_2_t1);
+    store(&a[1289], n1768.store());
+    let wd5_2 = L::load(cpu, load(&a[824]));
+    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
+    store(&a[1290], f5_3_2.store());
+    let p5_3 = L::load(cpu, load(&a[166]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
+    store(&a[548], adot5_3.store());
+    let f5_4_t1 = w5_1_neg * f5_1_t2;
+    let f5_1_t1 = L::load(cpu, load(&a[825]));
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
+    store(&a[1291], f5_4_2_unscaled.store());
+    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
+    store(&a[1292], f5_4_1.store());
+    let f5_1_t3 = L::load(cpu, load(&a[826]));
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    store(&a[1293], f5_5_0.store());
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
+    store(&a[1294], f5_5_2.store());
+    let n1812 = ebar5_1 * f5_5_1_unscaled;
+    store(&a[1295], n1812.store());
+    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
+    store(&a[1296], f5_6_0_unscaled.store());
+    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
+    store(&a[1297], f5_6_1.store());
+    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
+    store(&a[1298], f5_7_3_unscaled.store());
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let f5_8_2 = L::load(cpu, load(&a[1139]));
+    let f5_7_1 = L::load(cpu, load(&a[1138]));
+    let n1919 = (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2);
+    store(&a[1299], n1919.store());
+    let n1923 = ebar4_5 * f5_8_4_unscaled;
+    store(&a[1300], n1923.store());
+    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
+    store(&a[1301], f5_9_5_unscaled.store());
+    let wd5_5 = L::load(cpu, load(&a[981]));
+    let n2274 = L::load(cpu, load(&a[1260]));
+    let f6_7_2 = wd5_5 + n2274;
+    store(&a[1302], f6_7_2.store());
+    let n5635 = L::load(cpu, load(&a[1267]));
+    let a6_9 = L::load(cpu, load(&a[370]));
+    let n5652 = (-a6_9).madd(f6_7_2, n5635);
+    store(&a[1303], n5652.store());
+    let a5_6 = L::load(cpu, load(&a[357]));
+    let n5730 = a5_6 * f5_6_0_unscaled;
+    store(&a[1304], n5730.store());
+    let a5_7 = L::load(cpu, load(&a[358]));
+    let n5742 = a5_7 * f5_5_0;
+    store(&a[1305], n5742.store());
+    let a5_5 = L::load(cpu, load(&a[356]));
+    let a5_4 = L::load(cpu, load(&a[355]));
+    let a5_3 = L::load(cpu, load(&a[354]));
+    let a5_2 = L::load(cpu, load(&a[353]));
+    let a5_1 = L::load(cpu, load(&a[352]));
+    let n5744 = a5_7
         .madd(
-            f3_6_2,
-            a3_5
+            f5_7_1,
+            a5_6
                 .madd(
-                    f3_5_2,
-                    a3_4
+                    f5_6_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f3_4_2,
-                            a3_3.madd(f3_3_2, a3_2.madd(f3_2_2, a3_1 * f3_1_2)),
-                        ),
-                ),
-        );
-    store(&a[1381], n6352.store());
-    let a3_8 = L::load(cpu, load(&a[327]));
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let a3_9 = L::load(cpu, load(&a[328]));
-    let n6380 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    (-a3_7)
-                        .madd(
-                            f3_8_1,
-                            a3_6
+                            a5_5 * f5_5_1_unscaled,
+                            a5_4
                                 .madd(
-                                    f3_6_0,
-                                    a3_5
-                                        .madd(
-                                            f3_5_0,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_0,
-                                                    a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                                ),
-                                        ),
+                                    f5_4_1,
+                                    (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1382], n6380.store());
-    let f3_7_1 = L::load(cpu, load(&a[1330]));
-    let n6320 = L::load(cpu, load(&a[1373]));
-    let n6381 = a3_9
-        .madd(
-            f3_9_1,
-            a3_8
-                .madd(
-                    f3_8_1,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(
-                                    f3_6_1,
-                                    a3_5
-                                        .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_1,
-                                                    (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, n6320)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1383], n6381.store());
-    let n6357 = L::load(cpu, load(&a[1374]));
-    let n6382 = a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, n6357));
-    store(&a[1384], n6382.store());
-    let n6384 = a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5));
-    store(&a[1385], n6384.store());
+    store(&a[1306], n5744.store());
+    let a5_8 = L::load(cpu, load(&a[359]));
+    let n5751 = a5_8 * f5_8_4_unscaled;
+    store(&a[1307], n5751.store());
+    let n5756 = (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled));
+    store(&a[1308], n5756.store());
+    let a5_9 = L::load(cpu, load(&a[360]));
+    let n5767 = a5_9 * f5_9_5_unscaled;
+    store(&a[1309], n5767.store());
 }
-/// Task 23 `f_4^1..4,6..9+adot_4^1..10+F_4+…`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `adot_3^1..2,5,9..10,4^8+F_3`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2529,186 +2237,68 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[1121]));
-    let v4_5 = L::load(cpu, load(&a[1120]));
-    let ebar4_5 = w4_5 - v4_5;
-    store(&a[1392], ebar4_5.store());
-    let f4_1_t9 = L::load(cpu, load(&a[1127]));
-    let f4_1_t16 = L::load(cpu, load(&a[1129]));
-    let f4_1_1 = f4_1_t9 + f4_1_t16;
-    let f4_1_t11 = L::load(cpu, load(&a[1128]));
-    let f4_1_t12 = L::load(cpu, load(&a[986]));
-    let f4_2_2 = f4_1_t11 + f4_1_t12;
-    store(&a[1393], f4_2_2.store());
-    let f4_1_0 = L::load(cpu, load(&a[1339]));
-    let ebar4_0 = L::load(cpu, load(&a[1336]));
-    let ebar4_1 = L::load(cpu, load(&a[794]));
-    let n1389 = ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0);
-    store(&a[1394], n1389.store());
-    let wd4_1 = L::load(cpu, load(&a[945]));
-    let f4_1_t10 = L::load(cpu, load(&a[1338]));
-    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    let f4_3_0 = L::load(cpu, load(&a[1340]));
-    let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let n1401 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
-    store(&a[1395], n1401.store());
-    let f4_3_1 = f4_1_t10 - f4_1_t9;
-    let wd4_2 = L::load(cpu, load(&a[980]));
-    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let p4_3 = L::load(cpu, load(&a[144]));
-    let ebar4_2 = L::load(cpu, load(&a[1122]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
-    store(&a[526], adot4_3.store());
-    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let wd4_0 = L::load(cpu, load(&a[946]));
-    let f4_1_t8 = L::load(cpu, load(&a[1337]));
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    store(&a[1396], f4_4_1.store());
-    let n1428 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
-    store(&a[1397], n1428.store());
-    let f4_5_0 = L::load(cpu, load(&a[1130]));
-    let f4_5_1 = L::load(cpu, load(&a[1343]));
-    let n1447 = ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0);
-    store(&a[1398], n1447.store());
-    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
-    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    store(&a[1399], f4_6_2.store());
-    let p4_6 = L::load(cpu, load(&a[147]));
-    let f4_6_1 = L::load(cpu, load(&a[1131]));
-    let f4_6_0 = L::load(cpu, load(&a[1345]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
-    store(&a[529], adot4_6.store());
-    let wd3_5 = L::load(cpu, load(&a[944]));
-    let n1509 = L::load(cpu, load(&a[1133]));
-    let f4_7_2 = wd3_5 + n1509;
-    store(&a[1400], f4_7_2.store());
-    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let p4_7 = L::load(cpu, load(&a[148]));
-    let f4_7_4 = L::load(cpu, load(&a[1134]));
-    let ebar3_5 = L::load(cpu, load(&a[931]));
-    let f4_7_3 = L::load(cpu, load(&a[1346]));
-    let ebar4_3 = L::load(cpu, load(&a[1123]));
-    let f4_7_1 = L::load(cpu, load(&a[1347]));
-    let adot4_7 = p4_7
-        * (ebar4_5
+    let ebar3_2 = L::load(cpu, load(&a[930]));
+    let f3_1_2 = L::load(cpu, load(&a[931]));
+    let adot3_1_t2 = ebar3_2 * f3_1_2;
+    let p3_1 = L::load(cpu, load(&a[132]));
+    let n933 = L::load(cpu, load(&a[1202]));
+    let adot3_1 = p3_1 * (n933 + adot3_1_t2);
+    store(&a[514], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[133]));
+    let n943 = L::load(cpu, load(&a[933]));
+    let adot3_2 = p3_2 * (n943 - adot3_1_t2);
+    store(&a[515], adot3_2.store());
+    let p3_5 = L::load(cpu, load(&a[136]));
+    let f3_5_2 = L::load(cpu, load(&a[869]));
+    let n989 = L::load(cpu, load(&a[937]));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n989));
+    store(&a[518], adot3_5.store());
+    let p3_9 = L::load(cpu, load(&a[140]));
+    let f3_9_5_unscaled = L::load(cpu, load(&a[945]));
+    let ebar3_5 = L::load(cpu, load(&a[862]));
+    let ebar3_4 = L::load(cpu, load(&a[1201]));
+    let n1132 = L::load(cpu, load(&a[1206]));
+    let f3_6_2 = L::load(cpu, load(&a[939]));
+    let ebar3_3 = L::load(cpu, load(&a[1200]));
+    let adot3_9 = p3_9
+        * (L::c(cpu, 2.0)
             .madd(
-                f4_7_5,
-                ebar3_5
-                    .madd(
-                        f4_7_4,
-                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
-                    ),
+                ebar3_5 * f3_9_5_unscaled,
+                (-ebar3_4).madd(f3_5_2, ebar3_3.madd(f3_6_2, -n1132)),
             ));
-    store(&a[530], adot4_7.store());
-    let n1571 = L::load(cpu, load(&a[1137]));
-    let wd4_3 = L::load(cpu, load(&a[981]));
-    let f4_8_2 = n1571 - wd4_3;
-    store(&a[1401], f4_8_2.store());
-    let f4_9_2 = L::load(cpu, load(&a[1135]));
-    let f4_8_0 = L::load(cpu, load(&a[1349]));
-    let f4_8_3 = L::load(cpu, load(&a[1138]));
-    let n1584 = ebar4_3
-        .madd(f4_8_3, ebar4_2.madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)));
-    store(&a[1402], n1584.store());
-    let n1621 = L::load(cpu, load(&a[1139]));
-    let f4_9_t2 = wd3_5 + n1621;
-    let n1625 = L::load(cpu, load(&a[1140]));
-    let f4_9_1 = wd4_3 + n1625;
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let p4_9 = L::load(cpu, load(&a[150]));
-    let f4_9_5 = L::load(cpu, load(&a[1350]));
-    let f4_9_4 = L::load(cpu, load(&a[1351]));
-    let adot4_9 = p4_9
+    store(&a[522], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[141]));
+    let f3_7_1 = L::load(cpu, load(&a[1203]));
+    let f3_8_2 = L::load(cpu, load(&a[1205]));
+    let f3_7_2 = L::load(cpu, load(&a[1204]));
+    let adot3_10 = p3_10
+        * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
+    store(&a[523], adot3_10.store());
+    let p4_8 = L::load(cpu, load(&a[149]));
+    let f4_4_1 = L::load(cpu, load(&a[1173]));
+    let ebar4_5 = L::load(cpu, load(&a[1280]));
+    let f4_8_4_unscaled = L::load(cpu, load(&a[953]));
+    let n1504 = L::load(cpu, load(&a[1208]));
+    let adot4_8 = p4_8
         * (ebar4_5
-            .madd(
-                f4_9_5,
-                ebar3_5
-                    .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                ebar4_2
-                                    .madd(f4_9_2, (-ebar4_0).madd(f4_9_t2, ebar4_1 * f4_9_1)),
-                            ),
-                    ),
-            ));
-    store(&a[532], adot4_9.store());
-    let f4_10_0 = L::load(cpu, load(&a[1141]));
-    let f4_10_4 = L::load(cpu, load(&a[1352]));
-    let n1679 = ebar3_5.madd(f4_10_4, ebar4_3.madd(f4_9_1, ebar4_0 * f4_10_0));
-    store(&a[1403], n1679.store());
-    let a4_1 = L::load(cpu, load(&a[330]));
-    let a4_2 = L::load(cpu, load(&a[331]));
-    let a4_3 = L::load(cpu, load(&a[332]));
-    let n6228 = a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2));
-    store(&a[1404], n6228.store());
-    let a4_8 = L::load(cpu, load(&a[337]));
-    let a4_7 = L::load(cpu, load(&a[336]));
-    let a4_6 = L::load(cpu, load(&a[335]));
-    let a4_5 = L::load(cpu, load(&a[334]));
-    let a4_4 = L::load(cpu, load(&a[333]));
-    let a4_9 = L::load(cpu, load(&a[338]));
-    let n6275 = a4_9
-        .madd(
-            f4_9_1,
-            (-a4_8)
-                .madd(
-                    f4_9_2,
-                    a4_7
-                        .madd(
-                            f4_7_1,
-                            a4_6
-                                .madd(
-                                    f4_6_1,
-                                    a4_5
-                                        .madd(
-                                            f4_5_1,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_1,
-                                                    a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1405], n6275.store());
-    let n6279 = a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5));
-    store(&a[1406], n6279.store());
-    let a4_10 = L::load(cpu, load(&a[339]));
-    let n6284 = a4_10
-        .madd(
-            f4_10_0,
-            (-a4_9)
-                .madd(
-                    f4_9_t2,
-                    a4_8
-                        .madd(
-                            f4_8_0,
-                            a4_6
-                                .madd(
-                                    f4_6_0,
-                                    a4_5
-                                        .madd(
-                                            f4_5_0,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_0,
-                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1407], n6284.store());
-    let n6249 = L::load(cpu, load(&a[1372]));
-    let n6285 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, n6249)));
-    store(&a[1408], n6285.store());
+            .madd(f4_4_1, (-L::c(cpu, 2.0)).madd(ebar3_5 * f4_8_4_unscaled, n1504)));
+    store(&a[531], adot4_8.store());
+    let a3_7 = L::load(cpu, load(&a[326]));
+    let a3_6 = L::load(cpu, load(&a[325]));
+    let a3_5 = L::load(cpu, load(&a[324]));
+    let n5961 = L::load(cpu, load(&a[960]));
+    let a3_8 = L::load(cpu, load(&a[327]));
+    let n5994 = a3_8
+        .madd(f3_8_2, a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, n5961))));
+    store(&a[1312], n5994.store());
+    let a3_9 = L::load(cpu, load(&a[328]));
+    let n5998 = L::load(cpu, load(&a[1211]));
+    let a3_10 = L::load(cpu, load(&a[329]));
+    let n6020 = (-a3_10)
+        .madd(f3_7_1, L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, n5998));
+    store(&a[1313], n6020.store());
 }
-/// Task 24 `adot_4^1..2,4..5+F_4+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `adot_4^1..2,5..7,9+F_4+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2723,57 +2313,125 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar4_2 = L::load(cpu, load(&a[1122]));
-    let f4_2_2 = L::load(cpu, load(&a[1393]));
-    let adot4_1_t1 = ebar4_2 * f4_2_2;
+    let ebar4_2 = L::load(cpu, load(&a[770]));
+    let f4_2_2 = L::load(cpu, load(&a[1169]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, load(&a[142]));
-    let n1389 = L::load(cpu, load(&a[1394]));
-    let adot4_1 = p4_1 * (n1389 - adot4_1_t1);
+    let n1344 = L::load(cpu, load(&a[1170]));
+    let adot4_1 = p4_1 * (n1344 - adot4_1_t2);
     store(&a[524], adot4_1.store());
     let p4_2 = L::load(cpu, load(&a[143]));
-    let n1401 = L::load(cpu, load(&a[1395]));
-    let adot4_2 = p4_2 * (adot4_1_t1 + n1401);
+    let n1356 = L::load(cpu, load(&a[1171]));
+    let adot4_2 = p4_2 * (adot4_1_t2 + n1356);
     store(&a[525], adot4_2.store());
-    let f4_4_t2 = L::load(cpu, load(&a[1341]));
-    let f4_4_t3 = L::load(cpu, load(&a[1342]));
-    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    let p4_4 = L::load(cpu, load(&a[145]));
-    let n1428 = L::load(cpu, load(&a[1397]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, n1428));
-    store(&a[527], adot4_4.store());
+    let wd4_0 = L::load(cpu, load(&a[768]));
+    let f4_1_t6 = L::load(cpu, load(&a[772]));
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
     let p4_5 = L::load(cpu, load(&a[146]));
-    let f4_5_2 = L::load(cpu, load(&a[1344]));
-    let n1447 = L::load(cpu, load(&a[1398]));
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, n1447));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[948]));
+    let ebar4_1 = L::load(cpu, load(&a[746]));
+    let f4_5_0 = L::load(cpu, load(&a[1174]));
+    let ebar4_0 = L::load(cpu, load(&a[1168]));
+    let adot4_5 = p4_5
+        * (ebar4_2
+            .madd(
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
     store(&a[528], adot4_5.store());
-    let f4_8_2 = L::load(cpu, load(&a[1401]));
-    let a4_8 = L::load(cpu, load(&a[337]));
-    let f4_7_2 = L::load(cpu, load(&a[1400]));
+    let p4_6 = L::load(cpu, load(&a[147]));
+    let f4_6_2 = L::load(cpu, load(&a[1176]));
+    let f4_6_1 = L::load(cpu, load(&a[1175]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[949]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[529], adot4_6.store());
+    let p4_7 = L::load(cpu, load(&a[148]));
+    let f4_4_0 = L::load(cpu, load(&a[1172]));
+    let ebar4_5 = L::load(cpu, load(&a[1280]));
+    let ebar3_5 = L::load(cpu, load(&a[862]));
+    let n1456 = L::load(cpu, load(&a[952]));
+    let f4_7_2 = L::load(cpu, load(&a[1207]));
+    let f4_7_1 = L::load(cpu, load(&a[1177]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
+                ebar3_5
+                    .madd(
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(n1456, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                    ),
+            ));
+    store(&a[530], adot4_7.store());
+    let p4_9 = L::load(cpu, load(&a[150]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[955]));
+    let f4_8_2 = L::load(cpu, load(&a[1178]));
+    let ebar4_3 = L::load(cpu, load(&a[946]));
+    let adot4_9 = p4_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar4_5 * f4_9_5_unscaled,
+                (-ebar3_5)
+                    .madd(
+                        f4_5_2,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
+                    ),
+            ));
+    store(&a[532], adot4_9.store());
     let a4_7 = L::load(cpu, load(&a[336]));
-    let f4_6_2 = L::load(cpu, load(&a[1399]));
     let a4_6 = L::load(cpu, load(&a[335]));
     let a4_5 = L::load(cpu, load(&a[334]));
-    let a4_4 = L::load(cpu, load(&a[333]));
-    let n6228 = L::load(cpu, load(&a[1404]));
-    let f4_9_2 = L::load(cpu, load(&a[1135]));
+    let n5842 = L::load(cpu, load(&a[1182]));
+    let a4_8 = L::load(cpu, load(&a[337]));
+    let n5875 = a4_8
+        .madd(f4_8_2, a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, n5842))));
+    store(&a[1328], n5875.store());
+    let n5874 = L::load(cpu, load(&a[1183]));
     let a4_9 = L::load(cpu, load(&a[338]));
-    let n6276 = a4_9
+    let n5891 = (-a4_9).madd(f4_7_2, n5874);
+    store(&a[1329], n5891.store());
+    let f4_4_1 = L::load(cpu, load(&a[1173]));
+    let a4_4 = L::load(cpu, load(&a[333]));
+    let n5834 = L::load(cpu, load(&a[1181]));
+    let n5892 = (-a4_9)
         .madd(
-            f4_9_2,
-            a4_8
+            f4_8_2,
+            a4_7
                 .madd(
-                    f4_8_2,
-                    a4_7
+                    f4_7_1,
+                    a4_6
                         .madd(
-                            f4_7_2,
-                            a4_6
-                                .madd(f4_6_2, a4_5.madd(f4_5_2, a4_4.madd(f4_4_2, n6228))),
+                            f4_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(a4_5 * f4_5_1_unscaled, a4_4.madd(f4_4_1, n5834)),
                         ),
                 ),
         );
-    store(&a[1424], n6276.store());
+    store(&a[1330], n5892.store());
+    let n5859 = L::load(cpu, load(&a[957]));
+    let a4_10 = L::load(cpu, load(&a[339]));
+    let n5902 = (-a4_10)
+        .madd(f4_8_2, a4_9.madd(f4_6_2, -(L::c(cpu, 2.0).madd(n5859, a4_8 * f4_6_1))));
+    store(&a[1331], n5902.store());
+    let f4_8_4_unscaled = L::load(cpu, load(&a[953]));
+    let n5903 = a4_10
+        .madd(
+            f4_7_2,
+            (-a4_9)
+                .madd(
+                    f4_5_2,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
+                ),
+        );
+    store(&a[1332], n5903.store());
 }
-/// Task 25 `f_5^1,7..10,6^1..10+adot_6^1,5,7..8+F_6+…`: 129 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `adot_5^1..2,4..10+F_5+…`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2788,162 +2446,159 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t5 = L::load(cpu, load(&a[1297]));
-    let f5_1_t7 = L::load(cpu, load(&a[1149]));
-    let f5_1_t15 = f5_1_t5 * f5_1_t7;
-    let f5_1_t6 = L::load(cpu, load(&a[1298]));
-    let w5_2 = L::load(cpu, load(&a[839]));
-    let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
-    store(&a[1440], f5_8_1.store());
-    let w4_5 = L::load(cpu, load(&a[1121]));
-    let f5_1_t3 = L::load(cpu, load(&a[1148]));
-    let f5_8_t1 = w4_5 * f5_1_t3;
-    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
-    let w5_t1 = L::load(cpu, load(&a[802]));
-    let f5_8_t3 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
-    let f5_1_t14 = L::load(cpu, load(&a[1153]));
-    let wd5_3 = L::load(cpu, load(&a[1185]));
-    let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
-    store(&a[1441], f5_8_2.store());
-    let f5_9_1 = wd5_3
-        + ((-w5_2).madd(f5_1_t5, f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3)));
-    store(&a[1442], f5_9_1.store());
-    let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
-    store(&a[1443], f5_10_3.store());
-    let w6_0 = L::load(cpu, load(&a[814]));
-    let v6_0 = L::load(cpu, load(&a[841]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[1444], ebar6_0.store());
-    let w6_1 = L::load(cpu, load(&a[842]));
-    let v6_1 = L::load(cpu, load(&a[840]));
-    let ebar6_1 = w6_1 - v6_1;
-    store(&a[1445], ebar6_1.store());
-    let w6_2 = L::load(cpu, load(&a[815]));
-    let v6_2 = L::load(cpu, load(&a[810]));
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[1446], ebar6_2.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    let f6_1_t3 = L::load(cpu, load(&a[1011]));
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    let f6_1_t1 = L::load(cpu, load(&a[1010]));
-    let f6_1_t12 = w6_1 * f6_1_t1;
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_1_t7 = L::load(cpu, load(&a[1002]));
-    let f6_1_t14 = f6_1_t2 * f6_1_t7;
-    let f6_1_t5 = L::load(cpu, load(&a[1302]));
-    let n2279 = w6_1 * f6_1_t5;
-    store(&a[1447], n2279.store());
-    let f6_1_t6 = L::load(cpu, load(&a[1012]));
-    let f6_1_t15 = f6_1_t5 * f6_1_t6;
-    let f6_2_2 = f6_1_t12 + f6_1_t13;
-    store(&a[1448], f6_2_2.store());
-    let wd6_0 = L::load(cpu, load(&a[1008]));
-    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let n2304 = ebar6_0 * f6_1_0;
-    store(&a[1449], n2304.store());
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
-    store(&a[1450], f6_3_0.store());
-    let wd6_2 = L::load(cpu, load(&a[1009]));
-    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    store(&a[1451], f6_3_2.store());
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
-    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
-    store(&a[1452], f6_4_2.store());
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    store(&a[1453], f6_4_1.store());
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    store(&a[1454], f6_5_1.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
-    store(&a[1455], f6_5_0.store());
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    let p6_5 = L::load(cpu, load(&a[178]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
-    store(&a[560], adot6_5.store());
-    let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    store(&a[1456], f6_6_0.store());
-    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
-    store(&a[1457], f6_6_1.store());
-    let f6_7_t1 = f6_1_t1 * f6_1_t7;
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    store(&a[1458], f6_7_3.store());
-    let f6_1_t4 = L::load(cpu, load(&a[1301]));
-    let f6_7_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w6_5 = L::load(cpu, load(&a[997]));
-    let f6_7_t4 = w6_5.madd(f6_1_t1, f6_7_t3);
-    let n2420 = L::load(cpu, load(&a[1303]));
-    let f6_7_t5 = L::load(cpu, load(&a[1188]));
-    let f6_7_1 = f5_1_t6.madd(f6_1_t6, n2420) + f6_7_t5;
-    store(&a[1459], f6_7_1.store());
-    let wd5_5 = L::load(cpu, load(&a[1041]));
-    let f6_7_2 = wd5_5 + ((-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4)));
-    store(&a[1460], f6_7_2.store());
-    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
-    store(&a[1461], f6_7_4.store());
-    let n2438 = ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1);
-    store(&a[1462], n2438.store());
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    store(&a[1463], f6_8_t1.store());
-    let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
-    store(&a[1464], f6_9_2.store());
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    store(&a[1465], f6_8_4.store());
-    let f6_8_t2 = L::c(cpu, 2.0) * (f5_1_t6 * w6_2);
-    let n2485 = f6_8_t2 - f6_1_t14;
-    store(&a[1466], n2485.store());
-    let wd6_5 = L::load(cpu, load(&a[1187]));
-    let n2482 = L::load(cpu, load(&a[1304]));
-    let f6_8_0 = wd6_5 + n2482;
-    store(&a[1467], f6_8_0.store());
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    store(&a[1468], f6_8_3.store());
-    let n2497 = (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0);
-    store(&a[1469], n2497.store());
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    store(&a[1470], f6_9_5.store());
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
-    let n2540 = f6_1_t14 - f6_8_t2;
-    store(&a[1471], n2540.store());
-    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
-    store(&a[1472], f6_9_t2.store());
-    let wd6_t5 = L::load(cpu, load(&a[958]));
-    let wd6_t6 = L::load(cpu, load(&a[998]));
-    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
-    store(&a[1473], f6_9_4.store());
-    let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
-    store(&a[1474], f6_10_0.store());
-    let n2590 = f6_7_t3 + f6_9_t1;
-    store(&a[1475], n2590.store());
-    let a6_1 = L::load(cpu, load(&a[362]));
-    let n5994 = a6_1 * f6_1_0;
-    store(&a[1476], n5994.store());
-    let a6_4 = L::load(cpu, load(&a[365]));
-    let a6_3 = L::load(cpu, load(&a[364]));
-    let a6_2 = L::load(cpu, load(&a[363]));
-    let a6_5 = L::load(cpu, load(&a[366]));
-    let n6022 = a6_5
+    let p5_1 = L::load(cpu, load(&a[164]));
+    let adot5_1_t2 = L::load(cpu, load(&a[1287]));
+    let n1758 = L::load(cpu, load(&a[1286]));
+    let adot5_1 = p5_1 * (n1758 + adot5_1_t2);
+    store(&a[546], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[165]));
+    let n1768 = L::load(cpu, load(&a[1289]));
+    let adot5_2 = p5_2 * (n1768 - adot5_1_t2);
+    store(&a[547], adot5_2.store());
+    let wd5_1_neg = L::load(cpu, load(&a[822]));
+    let f5_1_t10 = L::load(cpu, load(&a[829]));
+    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
+    let p5_4 = L::load(cpu, load(&a[167]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[1291]));
+    let ebar5_2 = L::load(cpu, load(&a[1283]));
+    let ebar5_0 = L::load(cpu, load(&a[1281]));
+    let f5_4_1 = L::load(cpu, load(&a[1292]));
+    let ebar5_1 = L::load(cpu, load(&a[1282]));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
+    store(&a[549], adot5_4.store());
+    let p5_5 = L::load(cpu, load(&a[168]));
+    let f5_5_2 = L::load(cpu, load(&a[1294]));
+    let n1812 = L::load(cpu, load(&a[1295]));
+    let f5_5_0 = L::load(cpu, load(&a[1293]));
+    let adot5_5 = p5_5
+        * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1812, ebar5_0 * f5_5_0)));
+    store(&a[550], adot5_5.store());
+    let f5_1_t9 = L::load(cpu, load(&a[828]));
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
+    let p5_6 = L::load(cpu, load(&a[169]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[1296]));
+    let f5_6_1 = L::load(cpu, load(&a[1297]));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
+            ));
+    store(&a[551], adot5_6.store());
+    let p5_7 = L::load(cpu, load(&a[170]));
+    let ebar5_5 = L::load(cpu, load(&a[983]));
+    let ebar4_5 = L::load(cpu, load(&a[1280]));
+    let f5_7_3_unscaled = L::load(cpu, load(&a[1298]));
+    let ebar5_3 = L::load(cpu, load(&a[982]));
+    let f5_7_2 = L::load(cpu, load(&a[1180]));
+    let f5_7_1 = L::load(cpu, load(&a[1138]));
+    let adot5_7 = p5_7
+        * (ebar5_5
+            .madd(
+                f5_7_5,
+                (-ebar4_5)
+                    .madd(
+                        f5_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[552], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[171]));
+    let n1923 = L::load(cpu, load(&a[1300]));
+    let n1919 = L::load(cpu, load(&a[1299]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(f5_4_1, L::c(cpu, 2.0).madd(n1923, (-ebar5_3).madd(f5_6_1, n1919))));
+    store(&a[553], adot5_8.store());
+    let f5_8_2 = L::load(cpu, load(&a[1139]));
+    let n1961 = ebar4_5
+        .madd(f5_5_2, ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))));
+    store(&a[1344], n1961.store());
+    let p5_10 = L::load(cpu, load(&a[173]));
+    let adot5_10 = -(p5_10
+        * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
+    store(&a[555], adot5_10.store());
+    let a5_7 = L::load(cpu, load(&a[358]));
+    let a5_6 = L::load(cpu, load(&a[357]));
+    let a5_5 = L::load(cpu, load(&a[356]));
+    let a5_4 = L::load(cpu, load(&a[355]));
+    let f5_3_2 = L::load(cpu, load(&a[1290]));
+    let a5_3 = L::load(cpu, load(&a[354]));
+    let f5_1_2 = L::load(cpu, load(&a[1284]));
+    let a5_2 = L::load(cpu, load(&a[353]));
+    let a5_1 = L::load(cpu, load(&a[352]));
+    let a5_8 = L::load(cpu, load(&a[359]));
+    let n5755 = a5_8
         .madd(
-            f6_5_2,
-            a6_4.madd(f6_4_2, a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2))),
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_2,
+                    a5_6
+                        .madd(
+                            f5_6_2,
+                            a5_5
+                                .madd(
+                                    f5_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a5_4 * f5_4_2_unscaled,
+                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
         );
-    store(&a[1477], n6022.store());
-    let a6_7 = L::load(cpu, load(&a[368]));
-    let n6031 = a6_7 * f6_7_3;
-    store(&a[1478], n6031.store());
-    let a6_8 = L::load(cpu, load(&a[369]));
-    let a6_9 = L::load(cpu, load(&a[370]));
-    let n6060 = a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4));
-    store(&a[1479], n6060.store());
+    store(&a[1345], n5755.store());
+    let n5730 = L::load(cpu, load(&a[1304]));
+    let f5_2_0 = L::load(cpu, load(&a[1288]));
+    let f5_1_0 = L::load(cpu, load(&a[1285]));
+    let a5_9 = L::load(cpu, load(&a[360]));
+    let n5769 = (-a5_9)
+        .madd(
+            f5_7_2,
+            (-a5_8)
+                .madd(
+                    f5_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            n5730,
+                            a5_5
+                                .madd(
+                                    f5_5_0,
+                                    (-a5_4)
+                                        .madd(
+                                            f5_7_5,
+                                            (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1346], n5769.store());
+    let n5744 = L::load(cpu, load(&a[1306]));
+    let n5770 = (-a5_9).madd(f5_8_2, n5744);
+    store(&a[1347], n5770.store());
+    let n5767 = L::load(cpu, load(&a[1309]));
+    let n5773 = L::c(cpu, 2.0).madd(n5767, a5_8.madd(f5_4_1, a5_7 * f5_7_5));
+    store(&a[1348], n5773.store());
+    let n5756 = L::load(cpu, load(&a[1308]));
+    let a5_10 = L::load(cpu, load(&a[361]));
+    let n5779 = (-a5_10).madd(f5_8_2, a5_9.madd(f5_6_2, n5756));
+    store(&a[1349], n5779.store());
+    let n5751 = L::load(cpu, load(&a[1307]));
+    let n5742 = L::load(cpu, load(&a[1305]));
+    let n5780 = a5_10
+        .madd(f5_7_2, (-a5_9).madd(f5_5_2, (-L::c(cpu, 2.0)).madd(n5751, n5742)));
+    store(&a[1350], n5780.store());
 }
-/// Task 26 `f_5^3,6..7,6^10+F_6`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `adot_5^9,6^1,4..10+F_6+…`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2958,26 +2613,163 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_2 = L::load(cpu, load(&a[952]));
-    let n1816 = L::load(cpu, load(&a[1152]));
-    let f5_3_2 = wd5_2 + n1816;
-    store(&a[1488], f5_3_2.store());
-    let f5_6_t2 = L::load(cpu, load(&a[1165]));
-    let f5_6_1 = wd5_2 + f5_6_t2;
-    store(&a[1489], f5_6_1.store());
-    let wd5_5 = L::load(cpu, load(&a[1041]));
-    let n1978 = L::load(cpu, load(&a[1363]));
-    let f5_8_0 = wd5_5 + n1978;
-    store(&a[1490], f5_8_0.store());
-    let n2590 = L::load(cpu, load(&a[1475]));
-    let f6_10_4 = wd5_5 + n2590;
-    store(&a[1491], f6_10_4.store());
-    let n6060 = L::load(cpu, load(&a[1479]));
+    let ebar5_5 = L::load(cpu, load(&a[983]));
+    let f5_9_5_unscaled = L::load(cpu, load(&a[1301]));
+    let n1962 = ebar5_5 * f5_9_5_unscaled;
+    store(&a[1360], n1962.store());
+    let w6_3 = L::load(cpu, load(&a[1217]));
+    let v6_3 = L::load(cpu, load(&a[984]));
+    let ebar6_3 = w6_3 - v6_3;
+    let p6_1 = L::load(cpu, load(&a[174]));
+    let adot6_1_t2 = L::load(cpu, load(&a[1253]));
+    let adot6_1_t1 = L::load(cpu, load(&a[1252]));
+    let f6_1_0 = L::load(cpu, load(&a[1144]));
+    let ebar6_0 = L::load(cpu, load(&a[1248]));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
+    store(&a[556], adot6_1.store());
+    let f6_4_t2 = L::load(cpu, load(&a[1256]));
+    let f6_4_t1 = L::load(cpu, load(&a[1255]));
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    let p6_4 = L::load(cpu, load(&a[177]));
+    let ebar6_2 = L::load(cpu, load(&a[1250]));
+    let f6_4_1 = L::load(cpu, load(&a[1257]));
+    let ebar6_1 = L::load(cpu, load(&a[1249]));
+    let f6_4_0 = L::load(cpu, load(&a[1042]));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[559], adot6_4.store());
+    let f6_5_t1 = L::load(cpu, load(&a[843]));
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    let wd6_0 = L::load(cpu, load(&a[835]));
+    let f6_1_t6 = L::load(cpu, load(&a[1141]));
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
+    let p6_5 = L::load(cpu, load(&a[178]));
+    let f6_5_0 = L::load(cpu, load(&a[1258]));
+    let adot6_5 = p6_5
+        * (ebar6_2
+            .madd(
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
+    store(&a[560], adot6_5.store());
+    let wd6_2 = L::load(cpu, load(&a[836]));
+    let f6_1_t10 = L::load(cpu, load(&a[841]));
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
+    let p6_6 = L::load(cpu, load(&a[179]));
+    let f6_6_2 = L::load(cpu, load(&a[1043]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[1259]));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
+    store(&a[561], adot6_6.store());
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    let f6_7_2 = L::load(cpu, load(&a[1302]));
+    let f6_7_1 = L::load(cpu, load(&a[1261]));
+    let n2288 = ebar5_5
+        .madd(
+            f6_5_0,
+            (-L::c(cpu, 2.0))
+                .madd(ebar6_3 * f6_7_3_unscaled, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+        );
+    store(&a[1361], n2288.store());
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    let f6_8_2 = L::load(cpu, load(&a[1262]));
+    let n2335 = (-L::c(cpu, 2.0))
+        .madd(
+            ebar5_5 * f6_8_4_unscaled,
+            (-ebar6_3).madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
+        );
+    store(&a[1362], n2335.store());
+    let n2374 = (-ebar5_5)
+        .madd(f6_5_2, ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))));
+    store(&a[1363], n2374.store());
+    let n2407 = (-ebar6_3).madd(f6_8_2, ebar5_5 * f6_7_2);
+    store(&a[1364], n2407.store());
+    let a6_7 = L::load(cpu, load(&a[368]));
+    let a6_6 = L::load(cpu, load(&a[367]));
+    let a6_5 = L::load(cpu, load(&a[366]));
+    let a6_4 = L::load(cpu, load(&a[365]));
+    let f6_3_2 = L::load(cpu, load(&a[1254]));
+    let a6_3 = L::load(cpu, load(&a[364]));
+    let f6_2_2 = L::load(cpu, load(&a[1251]));
+    let a6_1 = L::load(cpu, load(&a[362]));
+    let a6_2 = L::load(cpu, load(&a[363]));
+    let a6_8 = L::load(cpu, load(&a[369]));
+    let n5636 = a6_8
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_2,
+                    a6_6
+                        .madd(
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a6_4 * f6_4_2_unscaled,
+                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1365], n5636.store());
+    let f6_1_1 = L::load(cpu, load(&a[1040]));
+    let f6_2_1 = L::load(cpu, load(&a[1041]));
+    let n5580 = L::load(cpu, load(&a[1073]));
+    let a6_9 = L::load(cpu, load(&a[370]));
+    let n5653 = (-a6_9)
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_1,
+                    a6_6
+                        .madd(
+                            f6_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a6_5 * f6_5_1_unscaled,
+                                    a6_4
+                                        .madd(
+                                            f6_4_1,
+                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, n5580)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1366], n5653.store());
     let a6_10 = L::load(cpu, load(&a[371]));
-    let n6068 = a6_10.madd(f6_10_4, n6060);
-    store(&a[1492], n6068.store());
+    let n5663 = (-a6_10)
+        .madd(
+            f6_8_2,
+            a6_9
+                .madd(
+                    f6_6_2,
+                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
+                ),
+        );
+    store(&a[1367], n5663.store());
+    let n5664 = a6_10
+        .madd(
+            f6_7_2,
+            (-a6_9)
+                .madd(
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
+                ),
+        );
+    store(&a[1368], n5664.store());
 }
-/// Task 27 `adot_5^2..10+F_5+…`: 126 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `v_9..11+w_9..10+X_10+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2992,192 +2784,50 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_3 = L::load(cpu, load(&a[989]));
-    let v5_3 = L::load(cpu, load(&a[987]));
-    let ebar5_3 = w5_3 - v5_3;
-    let p5_2 = L::load(cpu, load(&a[165]));
-    let f5_2_2 = L::load(cpu, load(&a[1159]));
-    let ebar5_2 = L::load(cpu, load(&a[1145]));
-    let n1858 = L::load(cpu, load(&a[1353]));
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, n1858));
-    store(&a[547], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[166]));
-    let f5_3_2 = L::load(cpu, load(&a[1488]));
-    let n1869 = L::load(cpu, load(&a[1354]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, n1869));
-    store(&a[548], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[167]));
-    let f5_4_2 = L::load(cpu, load(&a[1355]));
-    let f5_4_1 = L::load(cpu, load(&a[1162]));
-    let ebar5_1 = L::load(cpu, load(&a[1144]));
-    let f5_4_0 = L::load(cpu, load(&a[1357]));
-    let ebar5_0 = L::load(cpu, load(&a[1143]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[549], adot5_4.store());
-    let wd5_0 = L::load(cpu, load(&a[951]));
-    let n1904 = L::load(cpu, load(&a[1164]));
-    let f5_5_2 = wd5_0 + n1904;
-    let p5_5 = L::load(cpu, load(&a[168]));
-    let f5_5_1 = L::load(cpu, load(&a[1358]));
-    let f5_5_0 = L::load(cpu, load(&a[1359]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
-    store(&a[550], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[169]));
-    let f5_6_2 = L::load(cpu, load(&a[1361]));
-    let f5_6_1 = L::load(cpu, load(&a[1489]));
-    let f5_6_0 = L::load(cpu, load(&a[1360]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
-    store(&a[551], adot5_6.store());
-    let wd5_t1 = L::load(cpu, load(&a[990]));
-    let f5_4_t6 = L::load(cpu, load(&a[1356]));
-    let f5_7_5 = wd5_t1 + f5_4_t6;
-    let p5_7 = L::load(cpu, load(&a[170]));
-    let ebar5_5 = L::load(cpu, load(&a[955]));
-    let ebar5_4 = L::load(cpu, load(&a[1296]));
-    let f5_7_3 = L::load(cpu, load(&a[1362]));
-    let f5_8_0 = L::load(cpu, load(&a[1490]));
-    let f5_8_1 = L::load(cpu, load(&a[1440]));
-    let f5_7_2 = L::load(cpu, load(&a[1364]));
-    let adot5_7 = p5_7
-        * (ebar5_5
-            .madd(
-                f5_7_5,
-                ebar5_4
-                    .madd(
-                        f5_5_0,
-                        ebar5_3
-                            .madd(
-                                f5_7_3,
-                                ebar5_2
-                                    .madd(f5_7_2, -(ebar5_1.madd(f5_8_0, ebar5_0 * f5_8_1))),
-                            ),
-                    ),
-            ));
-    store(&a[552], adot5_7.store());
-    let f5_4_t7 = L::load(cpu, load(&a[1161]));
-    let f5_8_5 = wd5_0 - f5_4_t7;
-    let p5_8 = L::load(cpu, load(&a[171]));
-    let f5_8_4 = L::load(cpu, load(&a[1365]));
-    let f5_8_3 = L::load(cpu, load(&a[1166]));
-    let f5_8_2 = L::load(cpu, load(&a[1441]));
-    let adot5_8 = p5_8
-        * (ebar5_5
-            .madd(
-                f5_8_5,
-                ebar5_4
-                    .madd(
-                        f5_8_4,
-                        ebar5_3
-                            .madd(
-                                f5_8_3,
-                                ebar5_2.madd(f5_8_2, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
-                            ),
-                    ),
-            ));
-    store(&a[553], adot5_8.store());
-    let n2088 = L::load(cpu, load(&a[1367]));
-    let f5_9_3 = n2088 - wd5_t1;
-    let p5_9 = L::load(cpu, load(&a[172]));
-    let f5_9_5 = L::load(cpu, load(&a[1366]));
-    let f5_9_4 = L::load(cpu, load(&a[1167]));
-    let f5_9_1 = L::load(cpu, load(&a[1442]));
-    let f5_9_0 = L::load(cpu, load(&a[1368]));
-    let adot5_9 = p5_9
-        * (ebar5_5
-            .madd(
-                f5_9_5,
-                ebar5_4
-                    .madd(
-                        f5_9_4,
-                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
-                    ),
-            ));
-    store(&a[554], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[173]));
-    let f5_10_3 = L::load(cpu, load(&a[1443]));
-    let f5_10_2 = L::load(cpu, load(&a[1168]));
-    let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_8_0,
-                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_10_3, ebar5_2 * f5_10_2)),
-            ));
-    store(&a[555], adot5_10.store());
-    let a5_8 = L::load(cpu, load(&a[359]));
-    let a5_7 = L::load(cpu, load(&a[358]));
-    let a5_6 = L::load(cpu, load(&a[357]));
-    let a5_5 = L::load(cpu, load(&a[356]));
-    let a5_4 = L::load(cpu, load(&a[355]));
-    let n6114 = L::load(cpu, load(&a[1369]));
-    let a5_9 = L::load(cpu, load(&a[360]));
-    let n6163 = a5_9
-        .madd(
-            f5_9_0,
-            a5_8
-                .madd(
-                    f5_8_0,
-                    (-a5_7)
-                        .madd(
-                            f5_8_1,
-                            a5_6
-                                .madd(f5_6_0, a5_5.madd(f5_5_0, a5_4.madd(f5_4_0, n6114))),
-                        ),
-                ),
-        );
-    store(&a[1504], n6163.store());
-    let n6115 = L::load(cpu, load(&a[1370]));
-    let n6164 = a5_9
-        .madd(
-            f5_9_1,
-            a5_8
-                .madd(
-                    f5_8_1,
-                    (-a5_7)
-                        .madd(
-                            f5_8_0,
-                            a5_6
-                                .madd(f5_6_1, a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n6115))),
-                        ),
-                ),
-        );
-    store(&a[1505], n6164.store());
-    let a5_3 = L::load(cpu, load(&a[354]));
-    let a5_2 = L::load(cpu, load(&a[353]));
-    let f5_1_2 = L::load(cpu, load(&a[1156]));
-    let a5_1 = L::load(cpu, load(&a[352]));
-    let a5_10 = L::load(cpu, load(&a[361]));
-    let n6172 = a5_10
-        .madd(
-            f5_10_2,
-            a5_8
-                .madd(
-                    f5_8_2,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(
-                                    f5_6_2,
-                                    a5_5
-                                        .madd(
-                                            f5_5_2,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1506], n6172.store());
-    let n6173 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[1507], n6173.store());
-    let n6175 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[1508], n6175.store());
+    let qd9 = L::load(cpu, load(&a[66]));
+    let v8_2 = L::load(cpu, load(&a[1018]));
+    let v9_t1 = qd9 + v8_2;
+    store(&a[1376], v9_t1.store());
+    let v9_1 = -v9_t1;
+    let v9_0 = L::load(cpu, load(&a[1026]));
+    let n3267 = (-L::c(cpu, 0.15005)).madd(v9_0, L::c(cpu, 0.0203) * v9_t1);
+    store(&a[1377], n3267.store());
+    let qdr9 = L::load(cpu, load(&a[1009]));
+    let w8_2 = L::load(cpu, load(&a[1021]));
+    let w9_1_neg = qdr9 + w8_2;
+    store(&a[1378], w9_1_neg.store());
+    let w9_0 = L::load(cpu, load(&a[1027]));
+    let n3298 = (-L::c(cpu, 0.15005)).madd(w9_0, L::c(cpu, 0.0203) * w9_1_neg);
+    store(&a[1379], n3298.store());
+    let ebar9_1 = v9_t1 - w9_1_neg;
+    store(&a[1380], ebar9_1.store());
+    let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
+    store(&a[1381], f9_1_t2.store());
+    let q10 = L::load(cpu, load(&a[65]));
+    let sincos_q10 = q10.sin_cos();
+    let X10_01 = sincos_q10.0;
+    store(&a[1382], X10_01.store());
+    let X10_00 = sincos_q10.1;
+    store(&a[1383], X10_00.store());
+    let v10_0 = (-v9_t1).madd(X10_01, v9_0 * X10_00);
+    store(&a[1384], v10_0.store());
+    let v10_2 = v9_t1.madd(X10_00, v9_0 * X10_01);
+    store(&a[1385], v10_2.store());
+    let w10_0 = (-w9_1_neg).madd(X10_01, w9_0 * X10_00);
+    store(&a[1386], w10_0.store());
+    let w10_2 = w9_1_neg.madd(X10_00, w9_0 * X10_01);
+    store(&a[1387], w10_2.store());
+    let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
+    store(&a[1388], f10_1_t1.store());
+    let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
+    store(&a[1389], f10_1_t3.store());
+    let f10_5_t1 = w10_2 * f10_1_t3;
+    store(&a[1390], f10_5_t1.store());
+    let qd11 = L::load(cpu, load(&a[82]));
+    let v11_t1 = qd11 + v10_2;
+    store(&a[1391], v11_t1.store());
 }
-/// Task 28 `f_6^1..2,4,6..9+adot_6^1..4,6..10+F_6`: 127 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `qdr_11..12+X_11+v_11+w_11+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3192,166 +2842,61 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_0 = L::load(cpu, load(&a[814]));
-    let f6_1_t3 = L::load(cpu, load(&a[1011]));
-    let f6_1_t17 = w6_0 * f6_1_t3;
-    let f6_1_t10 = L::load(cpu, load(&a[1013]));
-    let f6_1_1 = f6_1_t10 + f6_1_t17;
-    let ebar6_2 = L::load(cpu, load(&a[1446]));
-    let f6_2_2 = L::load(cpu, load(&a[1448]));
-    let adot6_1_t1 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[174]));
-    let ebar6_1 = L::load(cpu, load(&a[1445]));
-    let n2304 = L::load(cpu, load(&a[1449]));
-    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, n2304) - adot6_1_t1);
-    store(&a[556], adot6_1.store());
-    let wd6_1 = L::load(cpu, load(&a[957]));
-    let f6_1_t11 = L::load(cpu, load(&a[1014]));
-    let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
-    let ebar6_0 = L::load(cpu, load(&a[1444]));
-    let f6_3_0 = L::load(cpu, load(&a[1450]));
-    let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[175]));
-    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[557], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[176]));
-    let f6_3_2 = L::load(cpu, load(&a[1451]));
-    let f6_3_1 = L::load(cpu, load(&a[1015]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
-    store(&a[558], adot6_3.store());
-    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
-    let p6_4 = L::load(cpu, load(&a[177]));
-    let f6_4_2 = L::load(cpu, load(&a[1452]));
-    let f6_4_1 = L::load(cpu, load(&a[1453]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[559], adot6_4.store());
-    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
-    let p6_6 = L::load(cpu, load(&a[179]));
-    let f6_6_1 = L::load(cpu, load(&a[1457]));
-    let f6_6_0 = L::load(cpu, load(&a[1456]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
-    store(&a[561], adot6_6.store());
-    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
-    let p6_7 = L::load(cpu, load(&a[180]));
-    let ebar6_5 = L::load(cpu, load(&a[1001]));
-    let f6_7_4 = L::load(cpu, load(&a[1461]));
-    let ebar5_5 = L::load(cpu, load(&a[955]));
-    let f6_7_3 = L::load(cpu, load(&a[1458]));
-    let ebar6_3 = L::load(cpu, load(&a[1000]));
-    let n2438 = L::load(cpu, load(&a[1462]));
-    let adot6_7 = p6_7
-        * (ebar6_5.madd(f6_7_5, ebar5_5.madd(f6_7_4, ebar6_3.madd(f6_7_3, n2438))));
-    store(&a[562], adot6_7.store());
-    let n2279 = L::load(cpu, load(&a[1447]));
-    let f6_8_t3 = L::c(cpu, 2.0) * n2279;
-    let f6_8_t1 = L::load(cpu, load(&a[1463]));
-    let n2485 = L::load(cpu, load(&a[1466]));
-    let wd6_3 = L::load(cpu, load(&a[1186]));
-    let f6_8_2 = n2485 - f6_8_t3 - f6_8_t1 - wd6_3;
-    let f6_8_3 = L::load(cpu, load(&a[1468]));
-    let n2497 = L::load(cpu, load(&a[1469]));
-    let f6_8_4 = L::load(cpu, load(&a[1465]));
-    let n2503 = ebar5_5.madd(f6_8_4, ebar6_3.madd(f6_8_3, ebar6_2.madd(f6_8_2, n2497)));
-    store(&a[1520], n2503.store());
-    let n2540 = L::load(cpu, load(&a[1471]));
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + n2540));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    store(&a[1521], f6_9_3.store());
-    let f6_9_t2 = L::load(cpu, load(&a[1472]));
-    let f6_9_2 = L::load(cpu, load(&a[1464]));
-    let n2554 = ebar6_2.madd(f6_9_2, (-ebar6_0).madd(f6_9_t2, ebar6_1 * f6_9_1));
-    store(&a[1522], n2554.store());
-    let p6_10 = L::load(cpu, load(&a[183]));
-    let f6_8_0 = L::load(cpu, load(&a[1467]));
-    let f6_10_4 = L::load(cpu, load(&a[1491]));
-    let f6_10_0 = L::load(cpu, load(&a[1474]));
-    let adot6_10 = p6_10
-        * (ebar6_5
-            .madd(
-                f6_8_0,
-                ebar5_5.madd(f6_10_4, ebar6_3.madd(f6_9_1, ebar6_0 * f6_10_0)),
-            ));
-    store(&a[565], adot6_10.store());
-    let a6_8 = L::load(cpu, load(&a[369]));
-    let f6_7_1 = L::load(cpu, load(&a[1459]));
-    let a6_7 = L::load(cpu, load(&a[368]));
-    let a6_6 = L::load(cpu, load(&a[367]));
-    let f6_5_1 = L::load(cpu, load(&a[1454]));
-    let a6_5 = L::load(cpu, load(&a[366]));
-    let a6_4 = L::load(cpu, load(&a[365]));
-    let a6_3 = L::load(cpu, load(&a[364]));
-    let a6_2 = L::load(cpu, load(&a[363]));
-    let a6_1 = L::load(cpu, load(&a[362]));
-    let a6_9 = L::load(cpu, load(&a[370]));
-    let n6057 = a6_9
-        .madd(
-            f6_9_1,
-            (-a6_8)
-                .madd(
-                    f6_9_2,
-                    a6_7
-                        .madd(
-                            f6_7_1,
-                            a6_6
-                                .madd(
-                                    f6_6_1,
-                                    a6_5
-                                        .madd(
-                                            f6_5_1,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_1,
-                                                    a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1523], n6057.store());
-    let f6_7_2 = L::load(cpu, load(&a[1460]));
-    let n6022 = L::load(cpu, load(&a[1477]));
-    let n6058 = a6_9
-        .madd(f6_9_2, a6_8.madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, n6022))));
-    store(&a[1524], n6058.store());
-    let f6_5_0 = L::load(cpu, load(&a[1455]));
-    let n5994 = L::load(cpu, load(&a[1476]));
-    let a6_10 = L::load(cpu, load(&a[371]));
-    let n6066 = a6_10
-        .madd(
-            f6_10_0,
-            (-a6_9)
-                .madd(
-                    f6_9_t2,
-                    a6_8
-                        .madd(
-                            f6_8_0,
-                            a6_6
-                                .madd(
-                                    f6_6_0,
-                                    a6_5
-                                        .madd(
-                                            f6_5_0,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_0,
-                                                    a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, n5994)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1525], n6066.store());
-    let n6031 = L::load(cpu, load(&a[1478]));
-    let n6067 = a6_10.madd(f6_9_1, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, n6031)));
-    store(&a[1526], n6067.store());
-    let f6_9_5 = L::load(cpu, load(&a[1470]));
-    let n6069 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    store(&a[1527], n6069.store());
+    let qd_d11 = L::load(cpu, load(&a[86]));
+    let q_d11 = L::load(cpu, load(&a[84]));
+    let q11 = L::load(cpu, load(&a[80]));
+    let lambda11 = L::load(cpu, load(&a[256]));
+    let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
+    store(&a[1392], qdr11.store());
+    let qd11 = L::load(cpu, load(&a[82]));
+    let s11 = qd11 - qdr11;
+    store(&a[1393], s11.store());
+    let qd_d12 = L::load(cpu, load(&a[87]));
+    let q_d12 = L::load(cpu, load(&a[85]));
+    let q12 = L::load(cpu, load(&a[81]));
+    let lambda12 = L::load(cpu, load(&a[257]));
+    let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
+    store(&a[1394], qdr12.store());
+    let qd12 = L::load(cpu, load(&a[83]));
+    let s12 = qd12 - qdr12;
+    store(&a[1395], s12.store());
+    let w10_1 = L::load(cpu, load(&a[1115]));
+    let f10_1_t2 = L::load(cpu, load(&a[1116]));
+    let f10_4_t1 = w10_1 * f10_1_t2;
+    store(&a[1396], f10_4_t1.store());
+    let f10_5_t1 = L::load(cpu, load(&a[1390]));
+    let f10_6_0_unscaled = f10_4_t1 - f10_5_t1;
+    store(&a[1397], f10_6_0_unscaled.store());
+    let f10_7_3_unscaled = f10_4_t1 + f10_5_t1;
+    store(&a[1398], f10_7_3_unscaled.store());
+    let sincos_q11 = q11.sin_cos();
+    let X11_01 = sincos_q11.0;
+    store(&a[1399], X11_01.store());
+    let X11_00 = sincos_q11.1;
+    store(&a[1400], X11_00.store());
+    let v10_0 = L::load(cpu, load(&a[1384]));
+    let v10_1 = L::load(cpu, load(&a[1114]));
+    let v11_0 = v10_1.madd(X11_01, v10_0 * X11_00);
+    store(&a[1401], v11_0.store());
+    let v11_2 = (-v10_0).madd(X11_01, v10_1 * X11_00);
+    store(&a[1402], v11_2.store());
+    let n4089 = L::c(cpu, 0.1) * v11_2;
+    store(&a[1403], n4089.store());
+    let w10_2 = L::load(cpu, load(&a[1387]));
+    let w11_1_neg = qdr11 + w10_2;
+    store(&a[1404], w11_1_neg.store());
+    let w10_0 = L::load(cpu, load(&a[1386]));
+    let w11_0 = w10_1.madd(X11_01, w10_0 * X11_00);
+    store(&a[1405], w11_0.store());
+    let w11_2 = (-w10_0).madd(X11_01, w10_1 * X11_00);
+    store(&a[1406], w11_2.store());
+    let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
+    store(&a[1407], f11_1_t3.store());
+    let a10_6 = L::load(cpu, load(&a[431]));
+    let n5128 = a10_6 * f10_6_0_unscaled;
+    store(&a[1408], n5128.store());
 }
-/// Task 29 `f_7^1..10+F_7+…`: 104 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `f_8^4,6,9^1,4..5+wd_9..11+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3366,142 +2911,79 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_1 = L::load(cpu, load(&a[849]));
-    let v7_1 = L::load(cpu, load(&a[843]));
-    let ebar7_1 = w7_1 - v7_1;
-    store(&a[1536], ebar7_1.store());
-    let w7_5 = L::load(cpu, load(&a[1307]));
-    let v7_5 = L::load(cpu, load(&a[1305]));
-    let ebar7_5 = w7_5 - v7_5;
-    store(&a[1537], ebar7_5.store());
-    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[1538], f7_1_t2.store());
-    let v7_2 = L::load(cpu, load(&a[847]));
-    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[1539], f7_1_t3.store());
-    let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    let w7_t4 = L::load(cpu, load(&a[851]));
-    let w7_t3 = L::load(cpu, load(&a[820]));
-    let f7_1_t6 = w7_t4 - w7_t3;
-    store(&a[1540], f7_1_t6.store());
-    let w7_t6 = L::load(cpu, load(&a[1306]));
-    let w7_t5 = L::load(cpu, load(&a[1044]));
-    let f7_1_t7 = w7_t6 - w7_t5;
-    store(&a[1541], f7_1_t7.store());
-    let f7_1_t8 = f7_1_t2 * f7_1_t6;
-    store(&a[1542], f7_1_t8.store());
-    let f7_1_t9 = w7_1 * f7_1_t3;
-    store(&a[1543], f7_1_t9.store());
-    let n2716 = f7_1_t8 + f7_1_t9;
-    store(&a[1544], n2716.store());
-    let w7_2 = L::load(cpu, load(&a[852]));
-    let f7_1_t1 = L::load(cpu, load(&a[1233]));
-    let f7_1_t10 = w7_2 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[850]));
-    let f7_1_t11 = w7_0 * f7_1_t3;
-    let f7_1_t13 = w7_0 * f7_1_t2;
-    let f7_1_t14 = f7_1_t2 * f7_1_t7;
-    store(&a[1545], f7_1_t14.store());
-    let n2730 = w7_1 * f7_1_t5;
-    store(&a[1546], n2730.store());
-    let f7_1_t17 = w7_5 * f7_1_t1;
-    let f7_1_t4 = L::load(cpu, load(&a[1191]));
-    let f7_1_t18 = w7_2 * f7_1_t4;
-    let f6_1_t7 = L::load(cpu, load(&a[1002]));
-    let f7_1_t19 = f6_1_t7 * f7_1_t1;
-    let f7_1_1 = f7_1_t10 + f7_1_t11;
-    let f7_1_t12 = L::load(cpu, load(&a[1234]));
-    let f7_2_2 = f7_1_t12 + f7_1_t13;
-    store(&a[1547], f7_2_2.store());
-    let adot7_1_t1 = ebar7_1 * f7_1_1;
-    store(&a[1548], adot7_1_t1.store());
-    let f7_2_0 = f7_1_t8 - f7_1_t9;
-    store(&a[1549], f7_2_0.store());
-    let wd7_1 = L::load(cpu, load(&a[1016]));
-    let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
-    store(&a[1550], f7_2_1.store());
-    let wd7_2 = L::load(cpu, load(&a[1232]));
-    let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
-    store(&a[1551], f7_3_2.store());
-    let f7_4_t1 = w7_1 * f7_1_t2;
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = f7_1_t1 * f7_1_t6;
-    let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t1;
-    let f7_4_t5 = L::c(cpu, -2.0) * f7_4_t1;
-    let f7_4_t6 = L::c(cpu, 2.0) * f7_4_t2;
-    let f7_4_2 = f7_4_t6 - f7_4_t4;
-    store(&a[1552], f7_4_2.store());
-    let f7_4_t7 = L::c(cpu, 2.0) * f7_1_t11;
-    store(&a[1553], f7_4_t7.store());
-    let n2792 = f7_4_t3 + (f7_1_t10 - f7_4_t7);
-    store(&a[1554], n2792.store());
-    let f7_4_t8 = L::c(cpu, 2.0) * f7_1_t9;
-    store(&a[1555], f7_4_t8.store());
-    let n2794 = f7_1_t8 + f7_4_t8;
-    store(&a[1556], n2794.store());
-    let f7_5_t1 = w7_2 * f7_1_t3;
-    let f7_5_1 = L::c(cpu, 2.0).madd(f7_5_t1, -f7_4_t6);
-    store(&a[1557], f7_5_1.store());
-    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
-    store(&a[1558], f7_5_0.store());
-    let f7_6_t1 = f7_1_t3 * f7_1_t6;
-    let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
-    store(&a[1559], f7_6_0.store());
-    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, wd7_1);
-    store(&a[1560], f7_6_2.store());
-    let w6_5 = L::load(cpu, load(&a[997]));
-    let f7_7_t1 = w6_5 * f7_1_t1;
-    let f7_7_t2 = f7_1_t1 * f7_1_t7;
-    let f7_8_1 = f7_1_t5.madd(f7_1_t6, w7_2 * f7_1_t5);
-    store(&a[1561], f7_8_1.store());
-    let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
-    store(&a[1562], f7_7_3.store());
-    let f7_7_t3 = L::c(cpu, 2.0) * (w7_1 * f7_1_t4);
-    let f6_1_t5 = L::load(cpu, load(&a[1302]));
-    let f7_7_t4 = L::c(cpu, 2.0) * (f6_1_t5 * w7_0);
-    let f7_7_t5 = L::c(cpu, 2.0) * f7_1_t18;
-    let f7_7_t6 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    let n2884 = f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6);
-    store(&a[1563], n2884.store());
-    let n2885 = L::load(cpu, load(&a[1192]));
-    let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + n2885;
-    store(&a[1564], f7_7_1.store());
-    let n2892 = ebar7_1 * f7_7_1;
-    store(&a[1565], n2892.store());
-    let f7_8_4 = f7_6_t1 + (L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t1));
-    store(&a[1566], f7_8_4.store());
-    let n2942 = f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3));
-    store(&a[1567], n2942.store());
-    let f7_6_t2 = L::load(cpu, load(&a[1235]));
-    let n2956 = L::load(cpu, load(&a[1237]));
-    let f7_8_3 = f7_6_t2 + n2956;
-    store(&a[1568], f7_8_3.store());
-    let f7_9_5 = f7_4_t5 - f7_4_t6;
-    store(&a[1569], f7_9_5.store());
-    let n3003 = f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2;
-    store(&a[1570], n3003.store());
-    let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
-    store(&a[1571], f7_9_3.store());
-    let n3059 = f7_7_t5 - f7_7_t6;
-    store(&a[1572], n3059.store());
-    let a7_2 = L::load(cpu, load(&a[385]));
-    let a7_1 = L::load(cpu, load(&a[384]));
-    let a7_3 = L::load(cpu, load(&a[386]));
-    let n5900 = (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1));
-    store(&a[1573], n5900.store());
-    let a7_4 = L::load(cpu, load(&a[387]));
-    let n5907 = a7_4
-        .madd(f7_4_2, a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)));
-    store(&a[1574], n5907.store());
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let a7_8 = L::load(cpu, load(&a[391]));
-    let n5941 = a7_8.madd(f7_8_4, a7_7 * f7_5_0);
-    store(&a[1575], n5941.store());
-    let a7_9 = L::load(cpu, load(&a[392]));
-    let n5950 = a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3));
-    store(&a[1576], n5950.store());
+    let qdd_d10 = L::load(cpu, load(&a[73]));
+    let qd_d10 = L::load(cpu, load(&a[71]));
+    let qd10 = L::load(cpu, load(&a[67]));
+    let lambda10 = L::load(cpu, load(&a[225]));
+    let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
+    let w8_1 = L::load(cpu, load(&a[1023]));
+    let v8_1 = L::load(cpu, load(&a[1020]));
+    let ebar8_1 = w8_1 - v8_1;
+    store(&a[1424], ebar8_1.store());
+    let f8_1_1 = L::load(cpu, load(&a[1097]));
+    let adot8_1_t1 = ebar8_1 * f8_1_1;
+    store(&a[1425], adot8_1_t1.store());
+    let wd8_1 = L::load(cpu, load(&a[1065]));
+    let f8_1_t10 = L::load(cpu, load(&a[1096]));
+    let f8_4_0 = (-L::c(cpu, 2.0)).madd(f8_1_t10, wd8_1);
+    store(&a[1426], f8_4_0.store());
+    let f8_1_t9 = L::load(cpu, load(&a[1095]));
+    let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_1);
+    store(&a[1427], f8_6_2.store());
+    let v8_0 = L::load(cpu, load(&a[1019]));
+    let qdr9 = L::load(cpu, load(&a[1009]));
+    let wd9_t2 = (-qdr9).madd(v8_0, wd8_1);
+    let n3320 = L::load(cpu, load(&a[1069]));
+    let X9_01 = L::load(cpu, load(&a[1024]));
+    let wd9_0 = X9_01.madd(wd9_t2, n3320);
+    let X9_00 = L::load(cpu, load(&a[1025]));
+    let wd9_t1 = L::load(cpu, load(&a[1068]));
+    let wd9_2 = (-X9_01).madd(wd9_t1, X9_00 * wd9_t2);
+    store(&a[1428], wd9_2.store());
+    let n3330 = L::c(cpu, 0.15005) * wd9_2;
+    store(&a[1429], n3330.store());
+    let n3342 = L::load(cpu, load(&a[1070]));
+    let n3344 = (-L::c(cpu, 0.15005)).madd(wd9_0, n3342);
+    store(&a[1430], n3344.store());
+    let w9_2 = L::load(cpu, load(&a[1106]));
+    let f9_1_t2 = L::load(cpu, load(&a[1381]));
+    let f9_1_t7 = w9_2 * f9_1_t2;
+    store(&a[1431], f9_1_t7.store());
+    let w9_1_neg = L::load(cpu, load(&a[1378]));
+    let f9_1_t3 = L::load(cpu, load(&a[1109]));
+    let f9_1_t8 = w9_1_neg * f9_1_t3;
+    store(&a[1432], f9_1_t8.store());
+    let f9_1_t1 = L::load(cpu, load(&a[1108]));
+    let f9_1_t11 = w9_1_neg * f9_1_t1;
+    store(&a[1433], f9_1_t11.store());
+    let w9_0 = L::load(cpu, load(&a[1027]));
+    let f9_1_t12 = w9_0 * f9_1_t2;
+    store(&a[1434], f9_1_t12.store());
+    let n3385 = f9_1_t11 + f9_1_t12;
+    store(&a[1435], n3385.store());
+    let f9_1_2 = f9_1_t11 - f9_1_t12;
+    store(&a[1436], f9_1_2.store());
+    let f9_1_0 = wd9_0 - (f9_1_t7 + f9_1_t8);
+    store(&a[1437], f9_1_0.store());
+    let f9_4_1 = (-L::c(cpu, 2.0)).madd(f9_1_t8, wd9_0);
+    store(&a[1438], f9_4_1.store());
+    let f9_5_2 = (-L::c(cpu, 2.0)).madd(f9_1_t7, wd9_0);
+    store(&a[1439], f9_5_2.store());
+    let wd10_1 = qddr10 + wd9_2;
+    store(&a[1440], wd10_1.store());
+    let v9_t1 = L::load(cpu, load(&a[1376]));
+    let qdr10 = L::load(cpu, load(&a[1088]));
+    let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
+    store(&a[1441], wd10_t1.store());
+    let v10_0 = L::load(cpu, load(&a[1384]));
+    let qdr11 = L::load(cpu, load(&a[1392]));
+    let wd11_t2 = (-qdr11).madd(v10_0, wd10_1);
+    store(&a[1442], wd11_t2.store());
+    let a9_1 = L::load(cpu, load(&a[416]));
+    let n5214 = a9_1 * f9_1_0;
+    store(&a[1443], n5214.store());
 }
-/// Task 30 `f_7^1,3..5,7..10+adot_7^1,3,5..10+F_7`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `wd_7..8,10+v_8..10+w_8..9+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3516,194 +2998,59 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_1_t14 = L::load(cpu, load(&a[1545]));
-    let f7_1_t3 = L::load(cpu, load(&a[1539]));
-    let w6_5 = L::load(cpu, load(&a[997]));
-    let f7_1_t15 = w6_5.madd(f7_1_t3, f7_1_t14);
-    let f6_1_t5 = L::load(cpu, load(&a[1302]));
-    let f7_1_t6 = L::load(cpu, load(&a[1540]));
-    let f7_1_t16 = f6_1_t5 * f7_1_t6;
-    let wd7_0 = L::load(cpu, load(&a[1019]));
-    let n2716 = L::load(cpu, load(&a[1544]));
-    let f7_1_0 = wd7_0 + n2716;
-    let ebar7_0 = L::load(cpu, load(&a[1022]));
-    let adot7_1_t1 = L::load(cpu, load(&a[1548]));
-    let n2756 = ebar7_0.madd(f7_1_0, adot7_1_t1);
-    store(&a[1584], n2756.store());
-    let w7_2 = L::load(cpu, load(&a[852]));
-    let f7_1_t2 = L::load(cpu, load(&a[1538]));
-    let f7_3_t1 = w7_2 * f7_1_t2;
-    let f7_1_t9 = L::load(cpu, load(&a[1543]));
-    let f7_3_0 = f7_1_t9 + f7_3_t1;
-    let n2776 = ebar7_0.madd(f7_3_0, -adot7_1_t1);
-    store(&a[1585], n2776.store());
-    let wd7_1 = L::load(cpu, load(&a[1016]));
-    let n2792 = L::load(cpu, load(&a[1554]));
-    let f7_4_0 = wd7_1 + n2792;
-    store(&a[1586], f7_4_0.store());
-    let n2794 = L::load(cpu, load(&a[1556]));
-    let f7_4_1 = wd7_0 + (f7_3_t1 + n2794);
-    store(&a[1587], f7_4_1.store());
-    let f7_1_t8 = L::load(cpu, load(&a[1542]));
-    let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
-    store(&a[1588], f7_5_2.store());
-    let f7_5_0 = L::load(cpu, load(&a[1558]));
-    let n2816 = ebar7_0 * f7_5_0;
-    store(&a[1589], n2816.store());
-    let f7_6_0 = L::load(cpu, load(&a[1559]));
-    let f7_6_1 = L::load(cpu, load(&a[1236]));
-    let ebar7_1 = L::load(cpu, load(&a[1536]));
-    let n2835 = ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0);
-    store(&a[1590], n2835.store());
-    let wd6_5 = L::load(cpu, load(&a[1187]));
-    let n2884 = L::load(cpu, load(&a[1563]));
-    let f7_7_2 = wd6_5 + n2884;
-    let f7_4_t7 = L::load(cpu, load(&a[1553]));
-    let f7_7_5 = f7_4_t7 - wd7_1;
-    let p7_7 = L::load(cpu, load(&a[202]));
-    let ebar7_5 = L::load(cpu, load(&a[1537]));
-    let ebar6_5 = L::load(cpu, load(&a[1001]));
-    let f7_7_3 = L::load(cpu, load(&a[1562]));
-    let ebar7_3 = L::load(cpu, load(&a[1045]));
-    let ebar7_2 = L::load(cpu, load(&a[855]));
-    let f7_8_1 = L::load(cpu, load(&a[1561]));
-    let n2892 = L::load(cpu, load(&a[1565]));
-    let adot7_7 = p7_7
-        * (ebar7_5
-            .madd(
-                f7_7_5,
-                ebar6_5
-                    .madd(
-                        f7_5_0,
-                        ebar7_3
-                            .madd(
-                                f7_7_3,
-                                ebar7_2.madd(f7_7_2, (-ebar7_0).madd(f7_8_1, n2892)),
-                            ),
-                    ),
-            ));
-    store(&a[584], adot7_7.store());
-    let w7_5 = L::load(cpu, load(&a[1307]));
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f6_1_t7 = L::load(cpu, load(&a[1002]));
-    let f7_8_t2 = f6_1_t7 * f7_1_t3;
-    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t16;
-    let n2730 = L::load(cpu, load(&a[1546]));
-    let f7_8_t4 = L::c(cpu, 2.0) * n2730;
-    let wd7_5 = L::load(cpu, load(&a[1190]));
-    let n2942 = L::load(cpu, load(&a[1567]));
-    let f7_8_0 = wd7_5 + n2942;
-    store(&a[1591], f7_8_0.store());
-    let wd7_3 = L::load(cpu, load(&a[1189]));
-    let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
-    let f7_4_t8 = L::load(cpu, load(&a[1555]));
-    let f7_8_5 = wd7_0 + f7_4_t8;
-    store(&a[1592], f7_8_5.store());
-    let n2967 = (-ebar7_2).madd(f7_8_t5, ebar7_1.madd(f7_8_1, ebar7_0 * f7_8_0));
-    store(&a[1593], n2967.store());
-    let f6_7_t5 = L::load(cpu, load(&a[1188]));
-    let n3003 = L::load(cpu, load(&a[1570]));
-    let f7_1_t4 = L::load(cpu, load(&a[1191]));
-    let f7_9_0 = f6_7_t5 + (f7_1_t4.madd(f7_1_t6, n3003));
-    let f7_9_1 = wd7_3
-        + ((-f6_1_t5).madd(w7_2, f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4))));
-    store(&a[1594], f7_9_1.store());
-    let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
-    store(&a[1595], f7_9_4.store());
-    let n3016 = ebar7_0 * f7_9_0;
-    store(&a[1596], n3016.store());
-    let n3028 = L::load(cpu, load(&a[1308]));
-    let f7_1_t7 = L::load(cpu, load(&a[1541]));
-    let f7_10_0 = f6_1_t5.madd(f7_1_t7, n3028);
-    let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
-    let n3059 = L::load(cpu, load(&a[1572]));
-    let f7_10_4 = wd6_5 + n3059;
-    store(&a[1597], f7_10_4.store());
-    let n3066 = ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, ebar7_0 * f7_10_0));
-    store(&a[1598], n3066.store());
-    let a7_8 = L::load(cpu, load(&a[391]));
-    let f7_7_1 = L::load(cpu, load(&a[1564]));
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let a7_6 = L::load(cpu, load(&a[389]));
-    let f7_5_1 = L::load(cpu, load(&a[1557]));
-    let a7_5 = L::load(cpu, load(&a[388]));
-    let a7_4 = L::load(cpu, load(&a[387]));
-    let n5900 = L::load(cpu, load(&a[1573]));
-    let a7_9 = L::load(cpu, load(&a[392]));
-    let n5949 = a7_9
-        .madd(
-            f7_9_1,
-            a7_8
-                .madd(
-                    f7_8_1,
-                    a7_7
-                        .madd(
-                            f7_7_1,
-                            a7_6
-                                .madd(f7_6_1, a7_5.madd(f7_5_1, a7_4.madd(f7_4_1, n5900))),
-                        ),
-                ),
-        );
-    store(&a[1599], n5949.store());
-    let a7_3 = L::load(cpu, load(&a[386]));
-    let f7_2_0 = L::load(cpu, load(&a[1549]));
-    let a7_2 = L::load(cpu, load(&a[385]));
-    let a7_1 = L::load(cpu, load(&a[384]));
-    let a7_10 = L::load(cpu, load(&a[393]));
-    let n5958 = a7_10
-        .madd(
-            f7_10_0,
-            a7_9
-                .madd(
-                    f7_9_0,
-                    a7_8
-                        .madd(
-                            f7_8_0,
-                            (-a7_7)
-                                .madd(
-                                    f7_8_1,
-                                    a7_6
-                                        .madd(
-                                            f7_6_0,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_0,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_0,
-                                                            a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1600], n5958.store());
-    let f7_6_2 = L::load(cpu, load(&a[1560]));
-    let n5907 = L::load(cpu, load(&a[1574]));
-    let n5959 = a7_10
-        .madd(
-            f7_10_2,
-            (-a7_8)
-                .madd(
-                    f7_8_t5,
-                    a7_7.madd(f7_7_2, a7_6.madd(f7_6_2, a7_5.madd(f7_5_2, n5907))),
-                ),
-        );
-    store(&a[1601], n5959.store());
-    let n5950 = L::load(cpu, load(&a[1576]));
-    let n5960 = a7_10.madd(f7_10_3, n5950);
-    store(&a[1602], n5960.store());
-    let n5941 = L::load(cpu, load(&a[1575]));
-    let n5961 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, n5941));
-    store(&a[1603], n5961.store());
-    let f7_9_5 = L::load(cpu, load(&a[1569]));
-    let n5962 = a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
-    store(&a[1604], n5962.store());
+    let wd7_2 = L::load(cpu, load(&a[1044]));
+    let wd7_t3 = L::load(cpu, load(&a[1224]));
+    let X7_00 = L::load(cpu, load(&a[993]));
+    let wd7_t4 = L::load(cpu, load(&a[1225]));
+    let X7_01 = L::load(cpu, load(&a[992]));
+    let wd7_3 = X7_01.madd(wd7_t4, (-L::c(cpu, 0.2)).madd(wd7_2, X7_00 * wd7_t3));
+    store(&a[1456], wd7_3.store());
+    let n2837 = L::load(cpu, load(&a[1149]));
+    let X8_01 = L::load(cpu, load(&a[1016]));
+    let v6_5 = L::load(cpu, load(&a[1216]));
+    let v8_3 = v6_5.madd(X8_01, n2837);
+    store(&a[1457], v8_3.store());
+    let n2843 = L::load(cpu, load(&a[1150]));
+    let X8_00 = L::load(cpu, load(&a[1017]));
+    let v8_4 = v6_5.madd(X8_00, n2843);
+    store(&a[1458], v8_4.store());
+    let w7_3 = L::load(cpu, load(&a[1222]));
+    let w6_5 = L::load(cpu, load(&a[1218]));
+    let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
+    store(&a[1459], w8_3.store());
+    let w8_2 = L::load(cpu, load(&a[1021]));
+    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
+    store(&a[1460], w8_4.store());
+    let qdr8 = L::load(cpu, load(&a[1008]));
+    let wd8_t3 = qdr8.madd(v6_5, wd7_3);
+    store(&a[1461], wd8_t3.store());
+    let ebar8_4 = w8_4 - v8_4;
+    store(&a[1462], ebar8_4.store());
+    let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
+    store(&a[1463], f8_1_t4.store());
+    let n2959 = w8_2 * f8_1_t4;
+    store(&a[1464], n2959.store());
+    let X9_00 = L::load(cpu, load(&a[1025]));
+    let v9_2 = L::load(cpu, load(&a[1105]));
+    let X9_01 = L::load(cpu, load(&a[1024]));
+    let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, L::c(cpu, 0.15005) * v9_2));
+    store(&a[1465], v9_3.store());
+    let v8_5 = L::load(cpu, load(&a[1230]));
+    let v9_4 = L::c(cpu, 0.0203).madd(v9_2, -v8_5);
+    store(&a[1466], v9_4.store());
+    let w9_2 = L::load(cpu, load(&a[1106]));
+    let w9_3 = w8_4.madd(X9_01, w8_3.madd(X9_00, L::c(cpu, 0.15005) * w9_2));
+    store(&a[1467], w9_3.store());
+    let X10_00 = L::load(cpu, load(&a[1383]));
+    let n3681 = v9_3 * X10_00;
+    store(&a[1468], n3681.store());
+    let wd9_1_neg = L::load(cpu, load(&a[1067]));
+    let v9_0 = L::load(cpu, load(&a[1026]));
+    let qdr10 = L::load(cpu, load(&a[1088]));
+    let wd10_t2 = qdr10.madd(v9_0, wd9_1_neg);
+    store(&a[1469], wd10_t2.store());
 }
-/// Task 31 `adot_6^8..9,7^1..6,8..10`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `wd_7..9+f_8^1..2,9^1,4..7,9+F_7..9+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3718,89 +3065,74 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p6_8 = L::load(cpu, load(&a[181]));
-    let f6_4_1 = L::load(cpu, load(&a[1453]));
-    let ebar6_5 = L::load(cpu, load(&a[1001]));
-    let n2503 = L::load(cpu, load(&a[1520]));
-    let adot6_8 = p6_8 * (ebar6_5.madd(f6_4_1, n2503));
-    store(&a[563], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[182]));
-    let f6_9_5 = L::load(cpu, load(&a[1470]));
-    let f6_9_4 = L::load(cpu, load(&a[1473]));
-    let ebar5_5 = L::load(cpu, load(&a[955]));
-    let f6_9_3 = L::load(cpu, load(&a[1521]));
-    let ebar6_3 = L::load(cpu, load(&a[1000]));
-    let n2554 = L::load(cpu, load(&a[1522]));
-    let adot6_9 = p6_9
-        * (ebar6_5.madd(f6_9_5, ebar5_5.madd(f6_9_4, ebar6_3.madd(f6_9_3, n2554))));
-    store(&a[564], adot6_9.store());
-    let ebar7_2 = L::load(cpu, load(&a[855]));
-    let f7_2_2 = L::load(cpu, load(&a[1547]));
-    let adot7_1_t2 = ebar7_2 * f7_2_2;
-    let p7_1 = L::load(cpu, load(&a[196]));
-    let n2756 = L::load(cpu, load(&a[1584]));
-    let adot7_1 = p7_1 * (n2756 - adot7_1_t2);
-    store(&a[578], adot7_1.store());
-    let p7_2 = L::load(cpu, load(&a[197]));
-    let f7_2_1 = L::load(cpu, load(&a[1550]));
-    let ebar7_1 = L::load(cpu, load(&a[1536]));
-    let f7_2_0 = L::load(cpu, load(&a[1549]));
-    let ebar7_0 = L::load(cpu, load(&a[1022]));
-    let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
-    store(&a[579], adot7_2.store());
-    let p7_3 = L::load(cpu, load(&a[198]));
-    let f7_3_2 = L::load(cpu, load(&a[1551]));
-    let n2776 = L::load(cpu, load(&a[1585]));
-    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, n2776));
-    store(&a[580], adot7_3.store());
-    let p7_4 = L::load(cpu, load(&a[199]));
-    let f7_4_2 = L::load(cpu, load(&a[1552]));
-    let f7_4_1 = L::load(cpu, load(&a[1587]));
-    let f7_4_0 = L::load(cpu, load(&a[1586]));
-    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
-    store(&a[581], adot7_4.store());
-    let p7_5 = L::load(cpu, load(&a[200]));
-    let f7_5_2 = L::load(cpu, load(&a[1588]));
-    let f7_5_1 = L::load(cpu, load(&a[1557]));
-    let n2816 = L::load(cpu, load(&a[1589]));
-    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, n2816)));
-    store(&a[582], adot7_5.store());
-    let p7_6 = L::load(cpu, load(&a[201]));
-    let f7_6_2 = L::load(cpu, load(&a[1560]));
-    let n2835 = L::load(cpu, load(&a[1590]));
-    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, n2835));
-    store(&a[583], adot7_6.store());
-    let p7_8 = L::load(cpu, load(&a[203]));
-    let f7_8_5 = L::load(cpu, load(&a[1592]));
-    let ebar7_5 = L::load(cpu, load(&a[1537]));
-    let f7_8_4 = L::load(cpu, load(&a[1566]));
-    let f7_8_3 = L::load(cpu, load(&a[1568]));
-    let ebar7_3 = L::load(cpu, load(&a[1045]));
-    let n2967 = L::load(cpu, load(&a[1593]));
-    let adot7_8 = p7_8
-        * (ebar7_5.madd(f7_8_5, ebar6_5.madd(f7_8_4, ebar7_3.madd(f7_8_3, n2967))));
-    store(&a[585], adot7_8.store());
-    let p7_9 = L::load(cpu, load(&a[204]));
-    let f7_9_5 = L::load(cpu, load(&a[1569]));
-    let f7_9_4 = L::load(cpu, load(&a[1595]));
-    let f7_9_3 = L::load(cpu, load(&a[1571]));
-    let f7_9_1 = L::load(cpu, load(&a[1594]));
-    let n3016 = L::load(cpu, load(&a[1596]));
-    let adot7_9 = p7_9
-        * (ebar7_5
-            .madd(
-                f7_9_5,
-                ebar6_5.madd(f7_9_4, ebar7_3.madd(f7_9_3, ebar7_1.madd(f7_9_1, n3016))),
-            ));
-    store(&a[586], adot7_9.store());
-    let p7_10 = L::load(cpu, load(&a[205]));
-    let f7_8_0 = L::load(cpu, load(&a[1591]));
-    let f7_10_4 = L::load(cpu, load(&a[1597]));
-    let n3066 = L::load(cpu, load(&a[1598]));
-    let adot7_10 = p7_10 * (ebar7_5.madd(f7_8_0, ebar6_5.madd(f7_10_4, n3066)));
-    store(&a[587], adot7_10.store());
+    let wd7_t3 = L::load(cpu, load(&a[1224]));
+    let X7_01 = L::load(cpu, load(&a[992]));
+    let n2501 = L::load(cpu, load(&a[1045]));
+    let wd7_t4 = L::load(cpu, load(&a[1225]));
+    let X7_00 = L::load(cpu, load(&a[993]));
+    let wd7_5 = (-X7_00).madd(wd7_t4, X7_01.madd(wd7_t3, n2501));
+    store(&a[1472], wd7_5.store());
+    let f7_1_0 = L::load(cpu, load(&a[1050]));
+    let ebar7_0 = L::load(cpu, load(&a[1046]));
+    let adot7_1_t1 = L::load(cpu, load(&a[1051]));
+    let n2573 = ebar7_0.madd(f7_1_0, adot7_1_t1);
+    store(&a[1473], n2573.store());
+    let wd8_1 = L::load(cpu, load(&a[1065]));
+    let wd8_5 = (-L::c(cpu, 0.4318)).madd(wd8_1, wd7_5);
+    store(&a[1474], wd8_5.store());
+    let f8_1_t10 = L::load(cpu, load(&a[1096]));
+    let f8_1_t9 = L::load(cpu, load(&a[1095]));
+    let f8_2_1 = wd8_1 + (f8_1_t9 - f8_1_t10);
+    store(&a[1475], f8_2_1.store());
+    let wd9_2 = L::load(cpu, load(&a[1428]));
+    let wd9_4 = L::c(cpu, 0.0203).madd(wd9_2, -wd8_5);
+    store(&a[1476], wd9_4.store());
+    let w9_3 = L::load(cpu, load(&a[1467]));
+    let v9_3 = L::load(cpu, load(&a[1465]));
+    let ebar9_3 = w9_3 - v9_3;
+    store(&a[1477], ebar9_3.store());
+    let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
+    let v9_4 = L::load(cpu, load(&a[1466]));
+    let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
+    store(&a[1478], f9_1_t5.store());
+    let w9_2 = L::load(cpu, load(&a[1106]));
+    let n3390 = w9_2 * f9_1_t5;
+    store(&a[1479], n3390.store());
+    let w9_1_neg = L::load(cpu, load(&a[1378]));
+    let f9_1_t2 = L::load(cpu, load(&a[1381]));
+    let f9_4_t1 = w9_1_neg * f9_1_t2;
+    let f9_4_t2 = L::load(cpu, load(&a[1111]));
+    let f9_4_2_unscaled = f9_4_t1 + f9_4_t2;
+    store(&a[1480], f9_4_2_unscaled.store());
+    let f9_1_t12 = L::load(cpu, load(&a[1434]));
+    let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t12, wd9_2);
+    store(&a[1481], f9_5_0.store());
+    let f9_5_t1 = L::load(cpu, load(&a[1112]));
+    let f9_6_0_unscaled = f9_4_t1 + f9_5_t1;
+    store(&a[1482], f9_6_0_unscaled.store());
+    let f9_7_3_unscaled = f9_4_t1 - f9_5_t1;
+    store(&a[1483], f9_7_3_unscaled.store());
+    let n3525 = L::c(cpu, -2.0) * (w9_1_neg * f9_1_t4);
+    store(&a[1484], n3525.store());
+    let n3528 = L::c(cpu, 2.0) * (w9_2 * f9_1_t4);
+    store(&a[1485], n3528.store());
+    let f9_9_5_unscaled = f9_4_t1 - f9_4_t2;
+    store(&a[1486], f9_9_5_unscaled.store());
+    let a9_4 = L::load(cpu, load(&a[419]));
+    let n5235 = a9_4 * f9_4_2_unscaled;
+    store(&a[1487], n5235.store());
+    let a9_6 = L::load(cpu, load(&a[421]));
+    let n5247 = a9_6 * f9_6_0_unscaled;
+    store(&a[1488], n5247.store());
+    let n5344 = L::load(cpu, load(&a[1117]));
+    let a8_2 = L::load(cpu, load(&a[395]));
+    let n5352 = a8_2.madd(f8_2_1, n5344);
+    store(&a[1489], n5352.store());
+    let a7_1 = L::load(cpu, load(&a[384]));
+    let n5461 = a7_1 * f7_1_0;
+    store(&a[1490], n5461.store());
 }
-/// Task 32 `v_8..10+w_8..9+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `f_7^1,3..9+adot_7^3..10+F_7+…`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3815,81 +3147,171 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X8_00 = L::load(cpu, load(&a[857]));
-    let v7_3 = L::load(cpu, load(&a[1042]));
-    let X8_01 = L::load(cpu, load(&a[856]));
-    let v6_5 = L::load(cpu, load(&a[995]));
-    let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
-    store(&a[1616], v8_3.store());
-    let n3098 = L::load(cpu, load(&a[859]));
-    let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, n3098));
-    store(&a[1617], v8_4.store());
-    let w7_3 = L::load(cpu, load(&a[1043]));
-    let w6_5 = L::load(cpu, load(&a[997]));
-    let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    let w8_2 = L::load(cpu, load(&a[860]));
-    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
-    let ebar8_3 = w8_3 - v8_3;
-    store(&a[1618], ebar8_3.store());
-    let ebar8_4 = w8_4 - v8_4;
-    store(&a[1619], ebar8_4.store());
-    let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
-    store(&a[1620], f8_1_t4.store());
-    let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
-    store(&a[1621], f8_1_t5.store());
-    let f8_1_t7 = L::load(cpu, load(&a[864]));
-    let n3325 = f8_1_t5 * f8_1_t7;
-    store(&a[1622], n3325.store());
-    let X9_00 = L::load(cpu, load(&a[866]));
-    let n3542 = L::load(cpu, load(&a[1223]));
-    let X9_01 = L::load(cpu, load(&a[865]));
-    let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, n3542));
-    store(&a[1623], v9_3.store());
-    let v9_t1 = L::load(cpu, load(&a[867]));
-    let n3556 = L::load(cpu, load(&a[1225]));
-    let v9_5 = v8_4
-        .madd(X9_00, (-v8_3).madd(X9_01, L::c(cpu, 0.0203).madd(v9_t1, n3556)));
-    store(&a[1624], v9_5.store());
-    let w9_t4 = L::load(cpu, load(&a[869]));
-    let w9_t5 = L::load(cpu, load(&a[1050]));
-    let w9_3 = w8_4
+    let w6_5 = L::load(cpu, load(&a[1218]));
+    let v6_5 = L::load(cpu, load(&a[1216]));
+    let ebar6_5 = w6_5 - v6_5;
+    store(&a[1504], ebar6_5.store());
+    let w7_5 = L::load(cpu, load(&a[1223]));
+    let v7_5 = L::load(cpu, load(&a[1221]));
+    let ebar7_5 = w7_5 - v7_5;
+    store(&a[1505], ebar7_5.store());
+    let f7_1_t10 = L::load(cpu, load(&a[1048]));
+    let f7_1_t11 = L::load(cpu, load(&a[1049]));
+    let f7_2_2 = f7_1_t10 + f7_1_t11;
+    store(&a[1506], f7_2_2.store());
+    let wd7_2 = L::load(cpu, load(&a[1044]));
+    let f7_3_2 = wd7_2 + (f7_1_t11 - f7_1_t10);
+    let p7_3 = L::load(cpu, load(&a[198]));
+    let ebar7_2 = L::load(cpu, load(&a[1015]));
+    let n2592 = L::load(cpu, load(&a[1054]));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, n2592));
+    store(&a[580], adot7_3.store());
+    let f7_4_t2 = L::load(cpu, load(&a[1056]));
+    let f7_4_t1 = L::load(cpu, load(&a[1055]));
+    let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
+    let p7_4 = L::load(cpu, load(&a[199]));
+    let f7_4_1 = L::load(cpu, load(&a[1058]));
+    let ebar7_1 = L::load(cpu, load(&a[1047]));
+    let f7_4_0 = L::load(cpu, load(&a[1057]));
+    let ebar7_0 = L::load(cpu, load(&a[1046]));
+    let adot7_4 = p7_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar7_2 * f7_4_2_unscaled, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    store(&a[581], adot7_4.store());
+    let f7_5_t1 = L::load(cpu, load(&a[1059]));
+    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_2);
+    store(&a[1507], f7_5_0.store());
+    let p7_5 = L::load(cpu, load(&a[200]));
+    let f7_5_2 = L::load(cpu, load(&a[1060]));
+    let adot7_5 = p7_5
+        * (ebar7_2
+            .madd(
+                f7_5_2,
+                L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
+            ));
+    store(&a[582], adot7_5.store());
+    let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
+    let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_2);
+    store(&a[1508], f7_6_1.store());
+    let p7_6 = L::load(cpu, load(&a[201]));
+    let f7_6_2 = L::load(cpu, load(&a[1061]));
+    let adot7_6 = p7_6
+        * (ebar7_2
+            .madd(
+                f7_6_2,
+                ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled)),
+            ));
+    store(&a[583], adot7_6.store());
+    let n2564 = L::load(cpu, load(&a[1229]));
+    let n2561 = L::load(cpu, load(&a[1148]));
+    let wd7_5 = L::load(cpu, load(&a[1472]));
+    let f7_7_1 = (-L::c(cpu, 2.0)).madd(n2564, L::c(cpu, 2.0) * n2561) - wd7_5;
+    store(&a[1509], f7_7_1.store());
+    let n2682 = ebar7_1 * f7_7_1;
+    store(&a[1510], n2682.store());
+    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
+    store(&a[1511], f7_8_4_unscaled.store());
+    let n2546 = L::load(cpu, load(&a[1228]));
+    let n2543 = L::load(cpu, load(&a[1227]));
+    let wd7_3 = L::load(cpu, load(&a[1456]));
+    let f7_8_2 = (-L::c(cpu, 2.0)).madd(n2546, L::c(cpu, 2.0) * n2543) - wd7_3;
+    store(&a[1512], f7_8_2.store());
+    let n2729 = ebar7_2 * f7_8_2;
+    store(&a[1513], n2729.store());
+    let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
+    let p7_9 = L::load(cpu, load(&a[204]));
+    let f7_7_2 = L::load(cpu, load(&a[1265]));
+    let ebar7_3 = L::load(cpu, load(&a[1264]));
+    let adot7_9 = p7_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar7_5 * f7_9_5_unscaled,
+                (-ebar6_5)
+                    .madd(
+                        f7_5_2,
+                        ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
+                    ),
+            ));
+    store(&a[586], adot7_9.store());
+    let n2809 = (-ebar7_3).madd(f7_8_2, ebar6_5 * f7_7_2);
+    store(&a[1514], n2809.store());
+    let a7_8 = L::load(cpu, load(&a[391]));
+    let n5512 = a7_8 * f7_6_1;
+    store(&a[1515], n5512.store());
+    let a7_6 = L::load(cpu, load(&a[389]));
+    let a7_5 = L::load(cpu, load(&a[388]));
+    let a7_4 = L::load(cpu, load(&a[387]));
+    let f7_3_0 = L::load(cpu, load(&a[1052]));
+    let a7_3 = L::load(cpu, load(&a[386]));
+    let a7_2 = L::load(cpu, load(&a[385]));
+    let n5461 = L::load(cpu, load(&a[1490]));
+    let n5517 = (-a7_8)
         .madd(
-            X9_01,
-            w8_3
+            f7_7_1,
+            L::c(cpu, 2.0)
                 .madd(
-                    X9_00,
-                    (-L::c(cpu, 0.15005)).madd(w9_t4, L::c(cpu, 0.15005) * w9_t5),
-                ),
-        );
-    store(&a[1625], w9_3.store());
-    let w9_t1 = L::load(cpu, load(&a[868]));
-    let w9_t3 = L::load(cpu, load(&a[1048]));
-    let w9_t2 = L::load(cpu, load(&a[1047]));
-    let w9_5 = w8_4
-        .madd(
-            X9_00,
-            (-w8_3)
-                .madd(
-                    X9_01,
-                    L::c(cpu, 0.0203)
+                    a7_6 * f7_6_0_unscaled,
+                    a7_5
                         .madd(
-                            w9_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(w9_t3, L::c(cpu, -0.15005) * w9_t2),
+                            f7_5_0,
+                            a7_4
+                                .madd(
+                                    f7_4_0,
+                                    a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, n5461)),
+                                ),
                         ),
                 ),
         );
-    store(&a[1626], w9_5.store());
-    let ebar9_3 = w9_3 - v9_3;
-    store(&a[1627], ebar9_3.store());
-    let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
-    store(&a[1628], f9_1_t4.store());
-    let n4033 = L::load(cpu, load(&a[1229]));
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let v10_t5 = v9_3.madd(X10_01, n4033);
-    store(&a[1629], v10_t5.store());
+    store(&a[1516], n5517.store());
+    let a7_7 = L::load(cpu, load(&a[390]));
+    let a7_1 = L::load(cpu, load(&a[384]));
+    let n5518 = a7_8
+        .madd(
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_2,
+                    a7_6
+                        .madd(
+                            f7_6_2,
+                            a7_5
+                                .madd(
+                                    f7_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a7_4 * f7_4_2_unscaled,
+                                            a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1517], n5518.store());
+    let n5477 = L::load(cpu, load(&a[1071]));
+    let a7_9 = L::load(cpu, load(&a[392]));
+    let n5535 = (-a7_9)
+        .madd(
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_1,
+                    a7_6
+                        .madd(
+                            f7_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(a7_5 * f7_5_1_unscaled, a7_4.madd(f7_4_1, n5477)),
+                        ),
+                ),
+        );
+    store(&a[1518], n5535.store());
+    let n5524 = L::load(cpu, load(&a[1072]));
+    let a7_10 = L::load(cpu, load(&a[393]));
+    let n5547 = (-a7_10)
+        .madd(f7_7_1, (-L::c(cpu, 2.0)).madd(a7_9 * f7_9_5_unscaled, n5524));
+    store(&a[1519], n5547.store());
 }
-/// Task 33 `v_10..11+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `adot_5^9,6^7..10,7^1..2,7..8,10+F_7`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3904,32 +3326,101 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v10_t3 = L::load(cpu, load(&a[1228]));
-    let v10_t4 = L::load(cpu, load(&a[874]));
-    let v10_2 = v10_t3 + v10_t4;
-    store(&a[1632], v10_2.store());
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let v9_3 = L::load(cpu, load(&a[1623]));
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let v9_4 = L::load(cpu, load(&a[1312]));
-    let v10_3 = v9_4
+    let p5_9 = L::load(cpu, load(&a[172]));
+    let n1962 = L::load(cpu, load(&a[1360]));
+    let n1961 = L::load(cpu, load(&a[1344]));
+    let adot5_9 = p5_9 * (L::c(cpu, 2.0).madd(n1962, n1961));
+    store(&a[554], adot5_9.store());
+    let p6_7 = L::load(cpu, load(&a[180]));
+    let f6_4_0 = L::load(cpu, load(&a[1042]));
+    let ebar6_5 = L::load(cpu, load(&a[1504]));
+    let n2288 = L::load(cpu, load(&a[1361]));
+    let adot6_7 = p6_7 * ((-ebar6_5).madd(f6_4_0, n2288));
+    store(&a[562], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[181]));
+    let f6_4_1 = L::load(cpu, load(&a[1257]));
+    let n2335 = L::load(cpu, load(&a[1362]));
+    let adot6_8 = p6_8 * (ebar6_5.madd(f6_4_1, n2335));
+    store(&a[563], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[182]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[1263]));
+    let n2374 = L::load(cpu, load(&a[1363]));
+    let adot6_9 = p6_9 * ((-L::c(cpu, 2.0)).madd(ebar6_5 * f6_9_5_unscaled, n2374));
+    store(&a[564], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[183]));
+    let f6_7_1 = L::load(cpu, load(&a[1261]));
+    let n2407 = L::load(cpu, load(&a[1364]));
+    let adot6_10 = p6_10 * ((-ebar6_5).madd(f6_7_1, n2407));
+    store(&a[565], adot6_10.store());
+    let ebar7_2 = L::load(cpu, load(&a[1015]));
+    let f7_2_2 = L::load(cpu, load(&a[1506]));
+    let adot7_1_t2 = ebar7_2 * f7_2_2;
+    let p7_1 = L::load(cpu, load(&a[196]));
+    let n2573 = L::load(cpu, load(&a[1473]));
+    let adot7_1 = p7_1 * (n2573 - adot7_1_t2);
+    store(&a[578], adot7_1.store());
+    let p7_2 = L::load(cpu, load(&a[197]));
+    let n2585 = L::load(cpu, load(&a[1053]));
+    let adot7_2 = p7_2 * (adot7_1_t2 + n2585);
+    store(&a[579], adot7_2.store());
+    let p7_7 = L::load(cpu, load(&a[202]));
+    let f7_4_0 = L::load(cpu, load(&a[1057]));
+    let ebar7_5 = L::load(cpu, load(&a[1505]));
+    let f7_5_0 = L::load(cpu, load(&a[1507]));
+    let n2685 = L::load(cpu, load(&a[1266]));
+    let f7_7_2 = L::load(cpu, load(&a[1265]));
+    let n2682 = L::load(cpu, load(&a[1510]));
+    let adot7_7 = p7_7
+        * ((-ebar7_5)
+            .madd(
+                f7_4_0,
+                ebar6_5
+                    .madd(
+                        f7_5_0,
+                        (-L::c(cpu, 2.0)).madd(n2685, ebar7_2.madd(f7_7_2, n2682)),
+                    ),
+            ));
+    store(&a[584], adot7_7.store());
+    let p7_8 = L::load(cpu, load(&a[203]));
+    let f7_4_1 = L::load(cpu, load(&a[1058]));
+    let f7_8_4_unscaled = L::load(cpu, load(&a[1511]));
+    let f7_6_1 = L::load(cpu, load(&a[1508]));
+    let ebar7_3 = L::load(cpu, load(&a[1264]));
+    let f7_7_1 = L::load(cpu, load(&a[1509]));
+    let ebar7_0 = L::load(cpu, load(&a[1046]));
+    let n2729 = L::load(cpu, load(&a[1513]));
+    let adot7_8 = p7_8
+        * (ebar7_5
+            .madd(
+                f7_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar6_5 * f7_8_4_unscaled,
+                        (-ebar7_3).madd(f7_6_1, (-ebar7_0).madd(f7_7_1, n2729)),
+                    ),
+            ));
+    store(&a[585], adot7_8.store());
+    let p7_10 = L::load(cpu, load(&a[205]));
+    let n2809 = L::load(cpu, load(&a[1514]));
+    let adot7_10 = p7_10 * ((-ebar7_5).madd(f7_7_1, n2809));
+    store(&a[587], adot7_10.store());
+    let f7_5_2 = L::load(cpu, load(&a[1060]));
+    let a7_9 = L::load(cpu, load(&a[392]));
+    let a7_8 = L::load(cpu, load(&a[391]));
+    let a7_7 = L::load(cpu, load(&a[390]));
+    let a7_10 = L::load(cpu, load(&a[393]));
+    let n5546 = a7_10
         .madd(
-            X10_01,
-            v9_3
+            f7_7_2,
+            (-a7_9)
                 .madd(
-                    X10_00,
-                    (-L::c(cpu, 0.4318)).madd(v10_t4, L::c(cpu, -0.4318) * v10_t3),
+                    f7_5_2,
+                    (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    store(&a[1633], v10_3.store());
-    let qd11 = L::load(cpu, load(&a[82]));
-    let v11_t1 = qd11 + v10_2;
-    store(&a[1634], v11_t1.store());
-    let v11_1 = -v11_t1;
-    let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
-    store(&a[1635], f11_1_t2.store());
+    store(&a[1520], n5546.store());
 }
-/// Task 34 `f_9^1,4,7,10^1,8,11^1+w_10..12+v_11..12+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `f_11^1..2,4..9+F_11+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3944,74 +3435,70 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v9_5 = L::load(cpu, load(&a[1624]));
-    let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    store(&a[1648], f9_1_t6.store());
-    let w9_0 = L::load(cpu, load(&a[1049]));
-    let f9_1_t1 = L::load(cpu, load(&a[1316]));
-    let f9_4_t2 = w9_0 * f9_1_t1;
-    store(&a[1649], f9_4_t2.store());
-    let f9_4_t5 = L::c(cpu, 2.0) * f9_4_t2;
-    store(&a[1650], f9_4_t5.store());
-    let w9_2 = L::load(cpu, load(&a[1051]));
-    let n3797 = w9_2 * f9_1_t6;
-    store(&a[1651], n3797.store());
-    let w9_4 = L::load(cpu, load(&a[1313]));
-    let n3702 = L::load(cpu, load(&a[1323]));
-    let f9_1_t4 = L::load(cpu, load(&a[1628]));
-    let w9_t1 = L::load(cpu, load(&a[868]));
-    let n3697 = L::load(cpu, load(&a[1322]));
-    let n3840 = w9_4
-        .madd(
-            f9_1_t1,
-            L::c(cpu, 2.0).madd(n3702, L::c(cpu, 2.0).madd(w9_t1 * f9_1_t4, n3697)),
-        );
-    store(&a[1652], n3840.store());
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let w9_3 = L::load(cpu, load(&a[1625]));
-    let n4050 = L::load(cpu, load(&a[1271]));
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let w10_3 = w9_4.madd(X10_01, w9_3.madd(X10_00, n4050));
-    let v10_3 = L::load(cpu, load(&a[1633]));
-    let ebar10_3 = w10_3 - v10_3;
-    store(&a[1653], ebar10_3.store());
-    let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
-    store(&a[1654], f10_1_t4.store());
-    let w10_0 = L::load(cpu, load(&a[1269]));
-    let f10_1_t6 = L::load(cpu, load(&a[1273]));
-    let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
-    store(&a[1655], f10_9_2.store());
-    let X11_00 = L::load(cpu, load(&a[1201]));
-    let n4483 = L::load(cpu, load(&a[1276]));
-    let X11_01 = L::load(cpu, load(&a[1200]));
-    let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, n4483));
-    store(&a[1656], v11_3.store());
-    let v10_t6 = L::load(cpu, load(&a[1325]));
-    let v10_t5 = L::load(cpu, load(&a[1629]));
-    let v11_4 = v10_t6 - v10_t5;
-    store(&a[1657], v11_4.store());
-    let n4510 = L::load(cpu, load(&a[1283]));
-    let w9_5 = L::load(cpu, load(&a[1626]));
-    let w11_3 = w9_5.madd(X11_01, w10_3.madd(X11_00, n4510));
-    let n4518 = L::load(cpu, load(&a[1284]));
-    let n4521 = (-w10_3).madd(X11_01, n4518);
-    store(&a[1658], n4521.store());
-    let ebar11_3 = w11_3 - v11_3;
-    store(&a[1659], ebar11_3.store());
-    let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
-    store(&a[1660], f11_1_t4.store());
-    let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
-    store(&a[1661], f11_1_t5.store());
-    let X12_00 = L::load(cpu, load(&a[1289]));
-    let X12_01 = L::load(cpu, load(&a[1288]));
-    let v12_3 = v11_4.madd(X12_01, v11_3 * X12_00);
-    store(&a[1662], v12_3.store());
-    let n4954 = w11_3 * X12_00;
-    store(&a[1663], n4954.store());
-    let w12_t4 = w11_3 * X12_01;
-    store(&a[1664], w12_t4.store());
+    let v11_t1 = L::load(cpu, load(&a[1391]));
+    let v11_1 = -v11_t1;
+    let w11_2 = L::load(cpu, load(&a[1406]));
+    let n4116 = L::c(cpu, 0.1) * w11_2;
+    store(&a[1536], n4116.store());
+    let w11_0 = L::load(cpu, load(&a[1405]));
+    let v11_0 = L::load(cpu, load(&a[1401]));
+    let ebar11_0 = w11_0 - v11_0;
+    store(&a[1537], ebar11_0.store());
+    let w11_1_neg = L::load(cpu, load(&a[1404]));
+    let ebar11_1 = v11_t1 - w11_1_neg;
+    store(&a[1538], ebar11_1.store());
+    let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
+    let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
+    let f11_1_t7 = w11_2 * f11_1_t2;
+    store(&a[1539], f11_1_t7.store());
+    let f11_1_t3 = L::load(cpu, load(&a[1407]));
+    let f11_1_t8 = w11_1_neg * f11_1_t3;
+    store(&a[1540], f11_1_t8.store());
+    let n4197 = f11_1_t7 + f11_1_t8;
+    store(&a[1541], n4197.store());
+    let f11_1_t9 = w11_2 * f11_1_t1;
+    store(&a[1542], f11_1_t9.store());
+    let f11_1_t11 = w11_1_neg * f11_1_t1;
+    store(&a[1543], f11_1_t11.store());
+    let f11_1_t12 = w11_0 * f11_1_t2;
+    store(&a[1544], f11_1_t12.store());
+    let n4205 = f11_1_t11 + f11_1_t12;
+    store(&a[1545], n4205.store());
+    let f11_1_2 = f11_1_t11 - f11_1_t12;
+    store(&a[1546], f11_1_2.store());
+    let f11_2_0 = f11_1_t8 - f11_1_t7;
+    store(&a[1547], f11_2_0.store());
+    let adot11_2_t1 = ebar11_0 * f11_2_0;
+    store(&a[1548], adot11_2_t1.store());
+    let f11_4_t1 = w11_1_neg * f11_1_t2;
+    let f11_4_t2 = w11_0 * f11_1_t1;
+    let f11_4_2_unscaled = f11_4_t1 + f11_4_t2;
+    store(&a[1549], f11_4_2_unscaled.store());
+    let f11_5_t1 = w11_2 * f11_1_t3;
+    let f11_5_1_unscaled = f11_5_t1 - f11_4_t2;
+    store(&a[1550], f11_5_1_unscaled.store());
+    let n4296 = ebar11_1 * f11_5_1_unscaled;
+    store(&a[1551], n4296.store());
+    let f11_6_0_unscaled = f11_4_t1 + f11_5_t1;
+    store(&a[1552], f11_6_0_unscaled.store());
+    let f11_7_3_unscaled = f11_4_t1 - f11_5_t1;
+    store(&a[1553], f11_7_3_unscaled.store());
+    let f11_8_4_unscaled = f11_4_t2 + f11_5_t1;
+    store(&a[1554], f11_8_4_unscaled.store());
+    let f11_9_5_unscaled = f11_4_t1 - f11_4_t2;
+    store(&a[1555], f11_9_5_unscaled.store());
+    let a11_1 = L::load(cpu, load(&a[448]));
+    let a11_2 = L::load(cpu, load(&a[449]));
+    let n4984 = (-a11_2).madd(f11_1_2, a11_1 * f11_1_2);
+    store(&a[1556], n4984.store());
+    let a11_4 = L::load(cpu, load(&a[451]));
+    let n4996 = a11_4 * f11_4_2_unscaled;
+    store(&a[1557], n4996.store());
+    let a11_6 = L::load(cpu, load(&a[453]));
+    let n5008 = a11_6 * f11_6_0_unscaled;
+    store(&a[1558], n5008.store());
 }
-/// Task 35 `w_10+wd_10+f_10^1`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `v_10..11+w_10+f_10^1,11^1..2+F_11+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4026,28 +3513,56 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w10_t2 = L::load(cpu, load(&a[875]));
-    let n4055 = L::load(cpu, load(&a[1056]));
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let w9_3 = L::load(cpu, load(&a[1625]));
-    let w10_t5 = w9_3.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_t2, n4055));
-    let w10_t6 = L::load(cpu, load(&a[1326]));
-    let w10_5 = w10_t5 - w10_t6;
-    store(&a[1680], w10_5.store());
-    let wd10_t1 = L::load(cpu, load(&a[1257]));
-    let wd10_t7 = X10_01 * wd10_t1;
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let wd10_t2 = L::load(cpu, load(&a[1258]));
-    let wd10_t8 = X10_00 * wd10_t2;
-    store(&a[1681], wd10_t8.store());
-    let wd10_2 = wd10_t7 + wd10_t8;
-    store(&a[1682], wd10_2.store());
-    let n4089 = L::c(cpu, -0.4318) * wd10_t7;
-    store(&a[1683], n4089.store());
-    let w11_4 = w10_t6 - w10_t5;
-    store(&a[1684], w11_4.store());
+    let qdd_d11 = L::load(cpu, load(&a[88]));
+    let qd_d11 = L::load(cpu, load(&a[86]));
+    let qd11 = L::load(cpu, load(&a[82]));
+    let lambda11 = L::load(cpu, load(&a[256]));
+    let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
+    let X10_01 = L::load(cpu, load(&a[1382]));
+    let v9_3 = L::load(cpu, load(&a[1465]));
+    let v10_0 = L::load(cpu, load(&a[1384]));
+    let X10_00 = L::load(cpu, load(&a[1383]));
+    let v9_4 = L::load(cpu, load(&a[1466]));
+    let v10_5 = (-v9_4).madd(X10_00, v9_3.madd(X10_01, L::c(cpu, 0.4318) * v10_0));
+    store(&a[1568], v10_5.store());
+    let w9_3 = L::load(cpu, load(&a[1467]));
+    let w10_0 = L::load(cpu, load(&a[1386]));
+    let w9_4 = L::load(cpu, load(&a[1232]));
+    let w10_5 = (-w9_4).madd(X10_00, w9_3.madd(X10_01, L::c(cpu, 0.4318) * w10_0));
+    store(&a[1569], w10_5.store());
+    let wd10_t1 = L::load(cpu, load(&a[1441]));
+    let wd10_t2 = L::load(cpu, load(&a[1469]));
+    let wd10_2 = X10_00.madd(wd10_t2, X10_01 * wd10_t1);
+    store(&a[1570], wd10_2.store());
+    let ebar10_5 = w10_5 - v10_5;
+    store(&a[1571], ebar10_5.store());
+    let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
+    store(&a[1572], f10_1_t5.store());
+    let v11_4 = -v10_5;
+    let wd11_1_neg = qddr11 + wd10_2;
+    store(&a[1573], wd11_1_neg.store());
+    let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
+    let w11_0 = L::load(cpu, load(&a[1405]));
+    let f11_1_t3 = L::load(cpu, load(&a[1407]));
+    let f11_1_t10 = w11_0 * f11_1_t3;
+    store(&a[1574], f11_1_t10.store());
+    let w11_2 = L::load(cpu, load(&a[1406]));
+    let n4212 = w11_2 * f11_1_t5;
+    store(&a[1575], n4212.store());
+    let n4234 = w11_0 * f11_1_t5;
+    store(&a[1576], n4234.store());
+    let f11_1_t9 = L::load(cpu, load(&a[1542]));
+    let f11_1_1 = f11_1_t9 + f11_1_t10;
+    store(&a[1577], f11_1_1.store());
+    let f11_2_1 = f11_1_t9 - f11_1_t10 - wd11_1_neg;
+    store(&a[1578], f11_2_1.store());
+    let a11_2 = L::load(cpu, load(&a[449]));
+    let a11_1 = L::load(cpu, load(&a[448]));
+    let a11_3 = L::load(cpu, load(&a[450]));
+    let n4991 = (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1));
+    store(&a[1579], n4991.store());
 }
-/// Task 36 `qddr_10..11+wd_9..12+v_11+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `wd_8..11+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4062,73 +3577,51 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d10 = L::load(cpu, load(&a[73]));
-    let qd_d10 = L::load(cpu, load(&a[71]));
-    let qd10 = L::load(cpu, load(&a[67]));
-    let lambda10 = L::load(cpu, load(&a[225]));
-    let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
-    let qdd_d11 = L::load(cpu, load(&a[88]));
-    let qd_d11 = L::load(cpu, load(&a[86]));
-    let qd11 = L::load(cpu, load(&a[82]));
-    let lambda11 = L::load(cpu, load(&a[256]));
-    let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
-    let wd9_t9 = L::load(cpu, load(&a[1255]));
-    let wd9_t8 = L::load(cpu, load(&a[1254]));
-    let wd9_2 = wd9_t9 - wd9_t8;
-    store(&a[1696], wd9_2.store());
-    let wd10_1 = qddr10 + wd9_2;
-    store(&a[1697], wd10_1.store());
-    let wd10_t5 = L::load(cpu, load(&a[1259]));
-    let wd10_t6 = L::load(cpu, load(&a[1260]));
-    let wd10_0 = wd10_t5 - wd10_t6;
-    store(&a[1698], wd10_0.store());
-    let X11_01 = L::load(cpu, load(&a[1200]));
-    let v10_3 = L::load(cpu, load(&a[1633]));
-    let n4492 = L::load(cpu, load(&a[1277]));
-    let X11_00 = L::load(cpu, load(&a[1201]));
-    let v9_5 = L::load(cpu, load(&a[1624]));
-    let v11_5 = v9_5.madd(X11_00, (-v10_3).madd(X11_01, n4492));
-    store(&a[1699], v11_5.store());
-    let wd10_2 = L::load(cpu, load(&a[1682]));
-    let wd11_t1 = qddr11 + wd10_2;
-    store(&a[1700], wd11_t1.store());
-    let v10_1 = L::load(cpu, load(&a[1268]));
-    let qdr11 = L::load(cpu, load(&a[1264]));
-    let wd11_t2 = qdr11.madd(v10_1, wd10_0);
-    let v10_t1 = L::load(cpu, load(&a[1226]));
-    let v10_t2 = L::load(cpu, load(&a[873]));
-    let wd11_t3 = qdr11.madd(v10_t2 - v10_t1, wd10_1);
-    let wd11_t6 = X11_00 * wd11_t2;
-    let wd11_t7 = X11_01 * wd11_t3;
-    let wd11_0 = wd11_t6 + wd11_t7;
-    store(&a[1701], wd11_0.store());
-    let wd11_t8 = X11_01 * wd11_t2;
-    store(&a[1702], wd11_t8.store());
-    let wd11_t9 = X11_00 * wd11_t3;
-    store(&a[1703], wd11_t9.store());
-    let wd11_2 = wd11_t9 - wd11_t8;
-    store(&a[1704], wd11_2.store());
-    let n4549 = (-L::c(cpu, 0.1)).madd(wd11_t8, L::c(cpu, 0.1) * wd11_t9);
-    store(&a[1705], n4549.store());
-    let n4557 = (-L::c(cpu, 0.1)).madd(wd11_t7, L::c(cpu, -0.1) * wd11_t6);
-    store(&a[1706], n4557.store());
-    let v11_t1 = L::load(cpu, load(&a[1634]));
-    let qdr12 = L::load(cpu, load(&a[1265]));
-    let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
-    store(&a[1707], wd12_t1.store());
-    let v11_0 = L::load(cpu, load(&a[1274]));
-    let wd12_t2 = qdr12.madd(v11_0, wd11_t1);
-    store(&a[1708], wd12_t2.store());
-    let X12_00 = L::load(cpu, load(&a[1289]));
-    let wd12_t5 = X12_00 * wd12_t1;
-    let X12_01 = L::load(cpu, load(&a[1288]));
-    let wd12_t6 = X12_01 * wd12_t2;
-    let wd12_0 = wd12_t5 - wd12_t6;
-    store(&a[1709], wd12_0.store());
-    let n5295 = wd12_t6 - wd12_t5;
-    store(&a[1710], n5295.store());
+    let wd8_t3 = L::load(cpu, load(&a[1461]));
+    let X8_00 = L::load(cpu, load(&a[1017]));
+    let wd8_t4 = L::load(cpu, load(&a[1151]));
+    let X8_01 = L::load(cpu, load(&a[1016]));
+    let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
+    store(&a[1584], wd8_3.store());
+    let n2899 = L::load(cpu, load(&a[1066]));
+    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, n2899));
+    store(&a[1585], wd8_4.store());
+    let v8_4 = L::load(cpu, load(&a[1458]));
+    let qdr9 = L::load(cpu, load(&a[1009]));
+    let wd9_t3 = qdr9.madd(v8_4, wd8_3);
+    let v8_3 = L::load(cpu, load(&a[1457]));
+    let wd9_t4 = (-qdr9).madd(v8_3, wd8_4);
+    let X9_00 = L::load(cpu, load(&a[1025]));
+    let n3330 = L::load(cpu, load(&a[1429]));
+    let X9_01 = L::load(cpu, load(&a[1024]));
+    let wd9_3 = X9_01.madd(wd9_t4, X9_00.madd(wd9_t3, n3330));
+    store(&a[1586], wd9_3.store());
+    let n3344 = L::load(cpu, load(&a[1430]));
+    let wd9_5 = X9_00.madd(wd9_t4, (-X9_01).madd(wd9_t3, n3344));
+    store(&a[1587], wd9_5.store());
+    let wd10_t1 = L::load(cpu, load(&a[1441]));
+    let X10_00 = L::load(cpu, load(&a[1383]));
+    let wd10_t2 = L::load(cpu, load(&a[1469]));
+    let X10_01 = L::load(cpu, load(&a[1382]));
+    let wd10_0 = (-X10_01).madd(wd10_t2, X10_00 * wd10_t1);
+    store(&a[1588], wd10_0.store());
+    let n3758 = L::c(cpu, 0.4318) * wd10_0;
+    store(&a[1589], n3758.store());
+    let v10_1 = L::load(cpu, load(&a[1114]));
+    let qdr11 = L::load(cpu, load(&a[1392]));
+    let wd11_t1 = qdr11.madd(v10_1, wd10_0);
+    let X11_00 = L::load(cpu, load(&a[1400]));
+    let wd11_t2 = L::load(cpu, load(&a[1442]));
+    let X11_01 = L::load(cpu, load(&a[1399]));
+    let wd11_0 = X11_01.madd(wd11_t2, X11_00 * wd11_t1);
+    store(&a[1590], wd11_0.store());
+    let wd11_2 = (-X11_01).madd(wd11_t1, X11_00 * wd11_t2);
+    store(&a[1591], wd11_2.store());
+    let n4205 = L::load(cpu, load(&a[1545]));
+    let f11_3_2 = wd11_2 + n4205;
+    store(&a[1592], f11_3_2.store());
 }
-/// Task 37 `wd_8..11`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `f_8^1,7,9^1+v_9..11+w_9..11+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4143,64 +3636,57 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd8_t3 = L::load(cpu, load(&a[1193]));
-    let X8_01 = L::load(cpu, load(&a[856]));
-    let n3157 = L::load(cpu, load(&a[1242]));
-    let wd8_t4 = L::load(cpu, load(&a[1194]));
-    let X8_00 = L::load(cpu, load(&a[857]));
-    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, n3157));
-    store(&a[1712], wd8_4.store());
-    let wd7_5 = L::load(cpu, load(&a[1190]));
-    let n3166 = L::load(cpu, load(&a[1243]));
-    let wd8_5 = wd7_5 + n3166;
-    store(&a[1713], wd8_5.store());
-    let wd8_3 = L::load(cpu, load(&a[1195]));
-    let v8_4 = L::load(cpu, load(&a[1617]));
-    let qdr9 = L::load(cpu, load(&a[836]));
-    let wd9_t4 = qdr9.madd(v8_4, wd8_3);
-    let v8_3 = L::load(cpu, load(&a[1616]));
-    let wd9_t5 = (-qdr9).madd(v8_3, wd8_4);
-    let X9_00 = L::load(cpu, load(&a[866]));
-    let wd9_t8 = L::load(cpu, load(&a[1254]));
-    let wd9_t9 = L::load(cpu, load(&a[1255]));
-    let X9_01 = L::load(cpu, load(&a[865]));
-    let wd9_3 = X9_01
-        .madd(
-            wd9_t5,
-            X9_00
-                .madd(
-                    wd9_t4,
-                    (-L::c(cpu, 0.15005)).madd(wd9_t8, L::c(cpu, 0.15005) * wd9_t9),
-                ),
-        );
-    store(&a[1714], wd9_3.store());
-    let wd9_t10 = (-L::c(cpu, 0.0203)).madd(wd9_t8, L::c(cpu, 0.0203) * wd9_t9);
-    store(&a[1715], wd9_t10.store());
-    let wd9_4 = wd9_t10 - wd8_5;
-    store(&a[1716], wd9_4.store());
-    let wd9_t1 = L::load(cpu, load(&a[1252]));
-    let n3637 = L::load(cpu, load(&a[1256]));
-    let wd9_5 = X9_00
-        .madd(wd9_t5, (-X9_01).madd(wd9_t4, L::c(cpu, 0.0203).madd(wd9_t1, n3637)));
-    store(&a[1717], wd9_5.store());
-    let v9_4 = L::load(cpu, load(&a[1312]));
-    let qdr10 = L::load(cpu, load(&a[1040]));
-    let wd10_t3 = qdr10.madd(v9_4, wd9_3);
-    store(&a[1718], wd10_t3.store());
-    let v9_3 = L::load(cpu, load(&a[1623]));
-    let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
-    store(&a[1719], wd10_t4.store());
-    let wd10_t8 = L::load(cpu, load(&a[1681]));
-    let n4089 = L::load(cpu, load(&a[1683]));
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let n4094 = X10_00.madd(wd10_t3, (-L::c(cpu, 0.4318)).madd(wd10_t8, n4089));
-    store(&a[1720], n4094.store());
-    let v10_3 = L::load(cpu, load(&a[1633]));
-    let qdr11 = L::load(cpu, load(&a[1264]));
-    let wd11_t5 = (-qdr11).madd(v10_3, wd9_5);
-    store(&a[1721], wd11_t5.store());
+    let f8_1_t4 = L::load(cpu, load(&a[1463]));
+    let w8_1 = L::load(cpu, load(&a[1023]));
+    let n3078 = L::c(cpu, 2.0) * (w8_1 * f8_1_t4);
+    store(&a[1600], n3078.store());
+    let n2959 = L::load(cpu, load(&a[1464]));
+    let n3081 = L::c(cpu, 2.0) * n2959;
+    store(&a[1601], n3081.store());
+    let X9_01 = L::load(cpu, load(&a[1024]));
+    let v8_3 = L::load(cpu, load(&a[1457]));
+    let n3267 = L::load(cpu, load(&a[1377]));
+    let X9_00 = L::load(cpu, load(&a[1025]));
+    let v8_4 = L::load(cpu, load(&a[1458]));
+    let v9_5 = v8_4.madd(X9_00, (-v8_3).madd(X9_01, n3267));
+    store(&a[1602], v9_5.store());
+    let w8_3 = L::load(cpu, load(&a[1459]));
+    let n3298 = L::load(cpu, load(&a[1379]));
+    let w8_4 = L::load(cpu, load(&a[1460]));
+    let w9_5 = w8_4.madd(X9_00, (-w8_3).madd(X9_01, n3298));
+    store(&a[1603], w9_5.store());
+    let ebar9_5 = w9_5 - v9_5;
+    store(&a[1604], ebar9_5.store());
+    let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
+    store(&a[1605], f9_1_t6.store());
+    let w9_1_neg = L::load(cpu, load(&a[1378]));
+    let n3393 = w9_1_neg * f9_1_t6;
+    store(&a[1606], n3393.store());
+    let v10_2 = L::load(cpu, load(&a[1385]));
+    let n3681 = L::load(cpu, load(&a[1468]));
+    let X10_01 = L::load(cpu, load(&a[1382]));
+    let v9_4 = L::load(cpu, load(&a[1466]));
+    let v10_3 = v9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_2, n3681));
+    store(&a[1607], v10_3.store());
+    let w10_2 = L::load(cpu, load(&a[1387]));
+    let X10_00 = L::load(cpu, load(&a[1383]));
+    let w9_3 = L::load(cpu, load(&a[1467]));
+    let w9_4 = L::load(cpu, load(&a[1232]));
+    let w10_3 = w9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_2, w9_3 * X10_00));
+    store(&a[1608], w10_3.store());
+    let X11_00 = L::load(cpu, load(&a[1400]));
+    let n4089 = L::load(cpu, load(&a[1403]));
+    let X11_01 = L::load(cpu, load(&a[1399]));
+    let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, n4089));
+    store(&a[1609], v11_3.store());
+    let v11_0 = L::load(cpu, load(&a[1401]));
+    let n4101 = L::c(cpu, 0.1).madd(v11_0, v10_3 * X11_01);
+    store(&a[1610], n4101.store());
+    let n4116 = L::load(cpu, load(&a[1536]));
+    let n4118 = w10_3.madd(X11_00, n4116);
+    store(&a[1611], n4118.store());
 }
-/// Task 38 `f_8^1..2,4..10+F_8+…`: 94 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `f_8^1..8+adot_8^1..10+F_8+…`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4215,126 +3701,149 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w8_1 = L::load(cpu, load(&a[1046]));
-    let v8_1 = L::load(cpu, load(&a[1218]));
-    let ebar8_1 = w8_1 - v8_1;
-    store(&a[1728], ebar8_1.store());
-    let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
-    let v8_2 = L::load(cpu, load(&a[858]));
-    let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
-    let w8_2 = L::load(cpu, load(&a[860]));
-    let f8_1_t8 = w8_2 * f8_1_t2;
-    let f8_1_t9 = w8_1 * f8_1_t3;
-    let n3195 = f8_1_t9 - f8_1_t8;
-    store(&a[1729], n3195.store());
-    let w8_0 = L::load(cpu, load(&a[861]));
-    let f8_1_t11 = w8_0 * f8_1_t3;
-    let f8_1_t13 = w8_0 * f8_1_t2;
-    let f8_1_t12 = L::load(cpu, load(&a[1246]));
-    let n3202 = f8_1_t12 + f8_1_t13;
-    store(&a[1730], n3202.store());
-    let f8_1_t6 = L::load(cpu, load(&a[1311]));
-    let f8_1_t14 = w8_1 * f8_1_t6;
-    let f8_1_t4 = L::load(cpu, load(&a[1620]));
-    let f8_1_t7 = L::load(cpu, load(&a[864]));
-    let f8_1_t15 = f8_1_t4 * f8_1_t7;
-    let f8_1_t10 = L::load(cpu, load(&a[1245]));
-    let f8_1_1 = f8_1_t10 + f8_1_t11;
-    store(&a[1731], f8_1_1.store());
-    let f8_1_2 = f8_1_t12 - f8_1_t13;
-    store(&a[1732], f8_1_2.store());
-    let f8_3_0 = f8_1_t8 + f8_1_t9;
-    store(&a[1733], f8_3_0.store());
-    let f8_2_t1 = L::load(cpu, load(&a[1247]));
-    let f8_2_2 = f8_1_t13 + f8_2_t1;
-    store(&a[1734], f8_2_2.store());
-    let wd8_1 = L::load(cpu, load(&a[1241]));
-    let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
-    store(&a[1735], f8_2_1.store());
-    let f8_4_t1 = w8_1 * f8_1_t2;
-    let f8_4_t3 = f8_1_t2 * f8_1_t7;
-    let f8_4_t4 = L::load(cpu, load(&a[1249]));
-    let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
-    store(&a[1736], f8_4_2.store());
-    let f8_4_t5 = L::c(cpu, 2.0) * f8_1_t11;
-    let f8_4_0 = wd8_1 - f8_4_t5;
-    store(&a[1737], f8_4_0.store());
-    let wd8_0 = L::load(cpu, load(&a[1239]));
-    let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_0);
-    store(&a[1738], f8_4_1.store());
-    let f8_5_t1 = f8_1_t3 * f8_1_t7;
-    let f8_5_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t3);
-    let f8_5_1 = f8_5_t2 - f8_4_t4;
-    store(&a[1739], f8_5_1.store());
-    let f8_5_t3 = L::c(cpu, 2.0) * f8_1_t13;
-    let n3290 = f8_2_t1 + (f8_1_t12 + f8_5_t3);
-    store(&a[1740], n3290.store());
-    let f8_5_t4 = L::c(cpu, 2.0) * f8_1_t8;
-    let n3294 = f8_5_t1 + (f8_1_t9 - f8_5_t4);
-    store(&a[1741], n3294.store());
-    let f8_6_0 = L::c(cpu, 2.0).madd(f8_4_t1, -f8_5_t2);
-    store(&a[1742], f8_6_0.store());
-    let n3325 = L::load(cpu, load(&a[1622]));
-    let f8_1_t5 = L::load(cpu, load(&a[1621]));
-    let f8_7_0 = w8_1.madd(f8_1_t5, n3325);
-    store(&a[1743], f8_7_0.store());
-    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
-    store(&a[1744], f8_7_3.store());
-    let f8_7_t1 = L::c(cpu, 2.0) * (w8_0 * f8_1_t5);
-    let f8_7_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t4);
-    let f8_7_t3 = L::c(cpu, 2.0) * (w8_0 * f8_1_t6);
-    let wd8_5 = L::load(cpu, load(&a[1713]));
-    let f8_7_1 = L::c(cpu, -2.0).madd(f8_1_t15, -f8_7_t1) - wd8_5;
-    store(&a[1745], f8_7_1.store());
-    let wd8_4 = L::load(cpu, load(&a[1712]));
-    let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
-    store(&a[1746], f8_7_2.store());
-    let wd8_2 = L::load(cpu, load(&a[1238]));
-    let f8_7_4 = wd8_2 + f8_5_t3;
-    store(&a[1747], f8_7_4.store());
-    let wd8_t6 = L::load(cpu, load(&a[1240]));
-    let wd8_t5 = L::load(cpu, load(&a[1025]));
-    let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
-    store(&a[1748], f8_7_5.store());
-    let f8_4_t2 = L::load(cpu, load(&a[1248]));
-    let f8_8_4 = L::c(cpu, -2.0).madd(f8_4_t2, -f8_5_t2);
-    store(&a[1749], f8_8_4.store());
-    let f8_8_t1 = L::c(cpu, 2.0) * (w8_2 * f8_1_t5);
-    let n3409 = f8_1_t6.madd(f8_1_t7, f8_8_t1 - f8_1_t14);
-    store(&a[1750], n3409.store());
-    let n3410 = f8_2_t1 - f8_1_t12;
-    store(&a[1751], n3410.store());
-    let f8_8_0 = wd8_5 + ((-w8_1).madd(f8_1_t4, f8_1_t15 + f8_7_t1));
-    store(&a[1752], f8_8_0.store());
-    let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
-    store(&a[1753], f8_8_5.store());
-    let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
-    store(&a[1754], f8_9_5.store());
-    let n3457 = L::c(cpu, 2.0).madd(f8_1_t14, -f8_8_t1);
-    store(&a[1755], n3457.store());
-    let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
-    store(&a[1756], f8_9_0.store());
-    let f8_9_4 = f8_5_t4 - wd8_0;
-    store(&a[1757], f8_9_4.store());
-    let f8_10_5 = wd8_5 + (L::c(cpu, 2.0).madd(f8_1_t15, f8_7_t1));
-    store(&a[1758], f8_10_5.store());
-    let a8_3 = L::load(cpu, load(&a[396]));
-    let a8_2 = L::load(cpu, load(&a[395]));
+    let w8_0 = L::load(cpu, load(&a[1022]));
+    let v8_0 = L::load(cpu, load(&a[1019]));
+    let ebar8_0 = w8_0 - v8_0;
+    let w8_3 = L::load(cpu, load(&a[1459]));
+    let v8_3 = L::load(cpu, load(&a[1457]));
+    let ebar8_3 = w8_3 - v8_3;
+    let v8_4 = L::load(cpu, load(&a[1458]));
+    let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
+    let v8_5 = L::load(cpu, load(&a[1230]));
+    let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
+    let w8_1 = L::load(cpu, load(&a[1023]));
+    let f8_1_t1 = L::load(cpu, load(&a[1091]));
+    let f8_1_t11 = w8_1 * f8_1_t1;
+    let f8_1_t2 = L::load(cpu, load(&a[1092]));
+    let f8_1_t12 = w8_0 * f8_1_t2;
+    let f8_2_2 = f8_1_t11 + f8_1_t12;
+    store(&a[1616], f8_2_2.store());
+    let wd8_0 = L::load(cpu, load(&a[1064]));
+    let f8_1_t7 = L::load(cpu, load(&a[1093]));
+    let f8_1_t8 = L::load(cpu, load(&a[1094]));
+    let f8_1_0 = wd8_0 + (f8_1_t8 - f8_1_t7);
+    let adot8_1_t1 = L::load(cpu, load(&a[1425]));
+    let n2980 = ebar8_0.madd(f8_1_0, adot8_1_t1);
+    store(&a[1617], n2980.store());
+    let f8_3_0 = f8_1_t7 + f8_1_t8;
+    store(&a[1618], f8_3_0.store());
+    let adot8_2_t1 = ebar8_0 * f8_3_0;
+    let f8_2_1 = L::load(cpu, load(&a[1475]));
+    let ebar8_1 = L::load(cpu, load(&a[1424]));
+    let n2992 = ebar8_1.madd(f8_2_1, -adot8_2_t1);
+    store(&a[1619], n2992.store());
+    let wd8_2 = L::load(cpu, load(&a[1063]));
+    let f8_3_2 = wd8_2 + (f8_1_t12 - f8_1_t11);
+    store(&a[1620], f8_3_2.store());
+    let p8_3 = L::load(cpu, load(&a[208]));
+    let ebar8_2 = L::load(cpu, load(&a[1090]));
+    let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1));
+    store(&a[590], adot8_3.store());
+    let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t8, wd8_0);
+    let p8_4 = L::load(cpu, load(&a[209]));
+    let f8_4_2_unscaled = L::load(cpu, load(&a[1099]));
+    let f8_4_0 = L::load(cpu, load(&a[1426]));
+    let adot8_4 = p8_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar8_2 * f8_4_2_unscaled, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
+    store(&a[591], adot8_4.store());
+    let f8_5_0 = L::c(cpu, 2.0).madd(f8_1_t12, wd8_2);
+    store(&a[1621], f8_5_0.store());
+    let f8_5_2 = (-L::c(cpu, 2.0)).madd(f8_1_t7, wd8_0);
+    store(&a[1622], f8_5_2.store());
+    let f8_5_1_unscaled = L::load(cpu, load(&a[1101]));
+    let n3032 = L::c(cpu, 2.0).madd(ebar8_1 * f8_5_1_unscaled, ebar8_0 * f8_5_0);
+    store(&a[1623], n3032.store());
+    let f8_6_1 = (-L::c(cpu, 2.0)).madd(f8_1_t11, wd8_2);
+    let f8_6_0_unscaled = L::load(cpu, load(&a[1102]));
+    let n3047 = ebar8_1.madd(f8_6_1, L::c(cpu, 2.0) * (ebar8_0 * f8_6_0_unscaled));
+    store(&a[1624], n3047.store());
+    let f8_4_t1 = L::load(cpu, load(&a[1098]));
+    let f8_5_t1 = L::load(cpu, load(&a[1100]));
+    let f8_7_3_unscaled = f8_4_t1 + f8_5_t1;
+    let n3078 = L::load(cpu, load(&a[1600]));
+    let wd8_5 = L::load(cpu, load(&a[1474]));
+    let f8_7_1 = (-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t5, n3078) - wd8_5;
+    store(&a[1625], f8_7_1.store());
+    let wd8_4 = L::load(cpu, load(&a[1585]));
+    let n3081 = L::load(cpu, load(&a[1601]));
+    let f8_7_2 = wd8_4 + ((-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t6, n3081));
+    store(&a[1626], f8_7_2.store());
+    let n3089 = ebar8_1 * f8_7_1;
+    store(&a[1627], n3089.store());
+    let n3092 = ebar8_3 * f8_7_3_unscaled;
+    store(&a[1628], n3092.store());
+    let w8_2 = L::load(cpu, load(&a[1021]));
+    let wd8_3 = L::load(cpu, load(&a[1584]));
+    let f8_8_2 = (-L::c(cpu, 2.0))
+        .madd(w8_1 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t5)) - wd8_3;
+    store(&a[1629], f8_8_2.store());
+    let p8_8 = L::load(cpu, load(&a[213]));
+    let ebar8_5 = L::load(cpu, load(&a[1231]));
+    let f8_8_4_unscaled = L::load(cpu, load(&a[1103]));
+    let ebar8_4 = L::load(cpu, load(&a[1462]));
+    let adot8_8 = p8_8
+        * (ebar8_5
+            .madd(
+                f8_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar8_4 * f8_8_4_unscaled,
+                        (-ebar8_3)
+                            .madd(f8_6_1, (-ebar8_0).madd(f8_7_1, ebar8_2 * f8_8_2)),
+                    ),
+            ));
+    store(&a[595], adot8_8.store());
+    let p8_9 = L::load(cpu, load(&a[214]));
+    let f8_9_5_unscaled = L::load(cpu, load(&a[1104]));
+    let f8_6_2 = L::load(cpu, load(&a[1427]));
+    let adot8_9 = p8_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar8_5 * f8_9_5_unscaled,
+                (-ebar8_4)
+                    .madd(
+                        f8_5_2,
+                        ebar8_3.madd(f8_6_2, -(ebar8_1.madd(f8_8_2, ebar8_0 * f8_7_2))),
+                    ),
+            ));
+    store(&a[596], adot8_9.store());
+    let n3217 = (-ebar8_3).madd(f8_8_2, ebar8_4 * f8_7_2);
+    store(&a[1630], n3217.store());
     let a8_1 = L::load(cpu, load(&a[394]));
-    let a8_4 = L::load(cpu, load(&a[397]));
-    let n5802 = a8_4
-        .madd(f8_4_1, (-a8_3).madd(f8_1_1, a8_2.madd(f8_2_1, a8_1 * f8_1_1)));
-    store(&a[1759], n5802.store());
-    let a8_7 = L::load(cpu, load(&a[400]));
-    let n5819 = a8_7 * f8_7_3;
-    store(&a[1760], n5819.store());
-    let a8_9 = L::load(cpu, load(&a[402]));
+    let n5343 = a8_1 * f8_1_0;
+    store(&a[1631], n5343.store());
     let a8_8 = L::load(cpu, load(&a[401]));
-    let a8_10 = L::load(cpu, load(&a[403]));
-    let n5853 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7 * f8_7_5)));
-    store(&a[1761], n5853.store());
+    let a8_7 = L::load(cpu, load(&a[400]));
+    let n5402 = L::c(cpu, 2.0).madd(a8_7 * f8_7_3_unscaled, a8_8 * f8_6_1);
+    store(&a[1632], n5402.store());
+    let a8_6 = L::load(cpu, load(&a[399]));
+    let n5369 = L::load(cpu, load(&a[1119]));
+    let a8_4 = L::load(cpu, load(&a[397]));
+    let f8_1_1 = L::load(cpu, load(&a[1097]));
+    let a8_3 = L::load(cpu, load(&a[396]));
+    let n5352 = L::load(cpu, load(&a[1489]));
+    let a8_9 = L::load(cpu, load(&a[402]));
+    let n5417 = (-a8_9)
+        .madd(
+            f8_8_2,
+            a8_7
+                .madd(
+                    f8_7_1,
+                    a8_6
+                        .madd(
+                            f8_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(n5369, a8_4.madd(f8_4_1, (-a8_3).madd(f8_1_1, n5352))),
+                        ),
+                ),
+        );
+    store(&a[1633], n5417.store());
+    let n5414 = L::load(cpu, load(&a[1122]));
+    let n5421 = (-L::c(cpu, 2.0)).madd(n5414, (-a8_7).madd(f8_4_0, a8_8 * f8_4_1));
+    store(&a[1634], n5421.store());
 }
-/// Task 39 `adot_8^1..10+F_8+…`: 125 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `adot_8^1..2,5..7,10+F_8`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4349,196 +3858,120 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w8_2 = L::load(cpu, load(&a[860]));
-    let v8_2 = L::load(cpu, load(&a[858]));
-    let ebar8_2 = w8_2 - v8_2;
-    let w8_5 = L::load(cpu, load(&a[1310]));
-    let v8_5 = L::load(cpu, load(&a[1309]));
-    let ebar8_5 = w8_5 - v8_5;
-    let wd8_0 = L::load(cpu, load(&a[1239]));
-    let n3195 = L::load(cpu, load(&a[1729]));
-    let f8_1_0 = wd8_0 + n3195;
-    let ebar8_1 = L::load(cpu, load(&a[1728]));
-    let f8_1_1 = L::load(cpu, load(&a[1731]));
-    let adot8_1_t1 = ebar8_1 * f8_1_1;
+    let ebar8_2 = L::load(cpu, load(&a[1090]));
+    let f8_2_2 = L::load(cpu, load(&a[1616]));
+    let adot8_1_t2 = ebar8_2 * f8_2_2;
     let p8_1 = L::load(cpu, load(&a[206]));
-    let f8_1_2 = L::load(cpu, load(&a[1732]));
-    let ebar8_0 = L::load(cpu, load(&a[1244]));
-    let adot8_1 = p8_1 * (ebar8_2.madd(f8_1_2, ebar8_0.madd(f8_1_0, adot8_1_t1)));
+    let n2980 = L::load(cpu, load(&a[1617]));
+    let adot8_1 = p8_1 * (n2980 - adot8_1_t2);
     store(&a[588], adot8_1.store());
-    let f8_3_0 = L::load(cpu, load(&a[1733]));
-    let adot8_2_t1 = ebar8_0 * f8_3_0;
     let p8_2 = L::load(cpu, load(&a[207]));
-    let f8_2_2 = L::load(cpu, load(&a[1734]));
-    let f8_2_1 = L::load(cpu, load(&a[1735]));
-    let adot8_2 = p8_2 * (ebar8_2.madd(f8_2_2, ebar8_1.madd(f8_2_1, -adot8_2_t1)));
+    let n2992 = L::load(cpu, load(&a[1619]));
+    let adot8_2 = p8_2 * (adot8_1_t2 + n2992);
     store(&a[589], adot8_2.store());
-    let wd8_2 = L::load(cpu, load(&a[1238]));
-    let n3202 = L::load(cpu, load(&a[1730]));
-    let f8_3_2 = wd8_2 + n3202;
-    let p8_3 = L::load(cpu, load(&a[208]));
-    let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1));
-    store(&a[590], adot8_3.store());
-    let p8_4 = L::load(cpu, load(&a[209]));
-    let f8_4_2 = L::load(cpu, load(&a[1736]));
-    let f8_4_1 = L::load(cpu, load(&a[1738]));
-    let f8_4_0 = L::load(cpu, load(&a[1737]));
-    let adot8_4 = p8_4 * (ebar8_2.madd(f8_4_2, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
-    store(&a[591], adot8_4.store());
-    let n3290 = L::load(cpu, load(&a[1740]));
-    let f8_5_0 = wd8_2 + n3290;
-    let n3294 = L::load(cpu, load(&a[1741]));
-    let f8_5_2 = wd8_0 + n3294;
     let p8_5 = L::load(cpu, load(&a[210]));
-    let f8_5_1 = L::load(cpu, load(&a[1739]));
-    let adot8_5 = p8_5 * (ebar8_2.madd(f8_5_2, ebar8_1.madd(f8_5_1, ebar8_0 * f8_5_0)));
+    let f8_5_2 = L::load(cpu, load(&a[1622]));
+    let n3032 = L::load(cpu, load(&a[1623]));
+    let adot8_5 = p8_5 * (ebar8_2.madd(f8_5_2, n3032));
     store(&a[592], adot8_5.store());
     let p8_6 = L::load(cpu, load(&a[211]));
-    let f8_6_2 = L::load(cpu, load(&a[1251]));
-    let f8_6_1 = L::load(cpu, load(&a[1250]));
-    let f8_6_0 = L::load(cpu, load(&a[1742]));
-    let adot8_6 = p8_6 * (ebar8_2.madd(f8_6_2, ebar8_1.madd(f8_6_1, ebar8_0 * f8_6_0)));
+    let f8_6_2 = L::load(cpu, load(&a[1427]));
+    let n3047 = L::load(cpu, load(&a[1624]));
+    let adot8_6 = p8_6 * (ebar8_2.madd(f8_6_2, n3047));
     store(&a[593], adot8_6.store());
     let p8_7 = L::load(cpu, load(&a[212]));
-    let f8_7_5 = L::load(cpu, load(&a[1748]));
-    let f8_7_4 = L::load(cpu, load(&a[1747]));
-    let ebar8_4 = L::load(cpu, load(&a[1619]));
-    let f8_7_3 = L::load(cpu, load(&a[1744]));
-    let ebar8_3 = L::load(cpu, load(&a[1618]));
-    let f8_7_2 = L::load(cpu, load(&a[1746]));
-    let f8_7_1 = L::load(cpu, load(&a[1745]));
-    let f8_7_0 = L::load(cpu, load(&a[1743]));
+    let f8_4_0 = L::load(cpu, load(&a[1426]));
+    let ebar8_5 = L::load(cpu, load(&a[1231]));
+    let f8_5_0 = L::load(cpu, load(&a[1621]));
+    let ebar8_4 = L::load(cpu, load(&a[1462]));
+    let n3092 = L::load(cpu, load(&a[1628]));
+    let f8_7_2 = L::load(cpu, load(&a[1626]));
+    let n3089 = L::load(cpu, load(&a[1627]));
     let adot8_7 = p8_7
-        * (ebar8_5
+        * ((-ebar8_5)
             .madd(
-                f8_7_5,
+                f8_4_0,
                 ebar8_4
                     .madd(
-                        f8_7_4,
-                        ebar8_3
-                            .madd(
-                                f8_7_3,
-                                ebar8_2.madd(f8_7_2, ebar8_1.madd(f8_7_1, ebar8_0 * f8_7_0)),
-                            ),
+                        f8_5_0,
+                        (-L::c(cpu, 2.0)).madd(n3092, ebar8_2.madd(f8_7_2, n3089)),
                     ),
             ));
     store(&a[594], adot8_7.store());
-    let n3409 = L::load(cpu, load(&a[1750]));
-    let wd8_3 = L::load(cpu, load(&a[1195]));
-    let f8_8_2 = n3409 - wd8_3;
-    let n3410 = L::load(cpu, load(&a[1751]));
-    let f8_8_3 = n3410 - wd8_2;
-    store(&a[1776], f8_8_3.store());
-    let p8_8 = L::load(cpu, load(&a[213]));
-    let f8_8_5 = L::load(cpu, load(&a[1753]));
-    let f8_8_4 = L::load(cpu, load(&a[1749]));
-    let f8_8_0 = L::load(cpu, load(&a[1752]));
-    let adot8_8 = p8_8
-        * (ebar8_5
-            .madd(
-                f8_8_5,
-                ebar8_4
-                    .madd(
-                        f8_8_4,
-                        ebar8_3.madd(f8_8_3, ebar8_2.madd(f8_8_2, ebar8_0 * f8_8_0)),
-                    ),
-            ));
-    store(&a[595], adot8_8.store());
-    let n3457 = L::load(cpu, load(&a[1755]));
-    let f8_9_1 = wd8_3 + n3457;
-    store(&a[1777], f8_9_1.store());
-    let p8_9 = L::load(cpu, load(&a[214]));
-    let f8_9_5 = L::load(cpu, load(&a[1754]));
-    let f8_9_4 = L::load(cpu, load(&a[1757]));
-    let f8_9_0 = L::load(cpu, load(&a[1756]));
-    let adot8_9 = p8_9
-        * (ebar8_5
-            .madd(
-                f8_9_5,
-                ebar8_4
-                    .madd(
-                        f8_9_4,
-                        ebar8_3
-                            .madd(
-                                f8_6_2,
-                                (-ebar8_2)
-                                    .madd(f8_7_0, ebar8_1.madd(f8_9_1, ebar8_0 * f8_9_0)),
-                            ),
-                    ),
-            ));
-    store(&a[596], adot8_9.store());
     let p8_10 = L::load(cpu, load(&a[215]));
-    let f8_10_5 = L::load(cpu, load(&a[1758]));
-    let adot8_10 = p8_10
-        * (ebar8_5.madd(f8_10_5, ebar8_4.madd(f8_7_2, ebar8_3 * f8_9_1)));
+    let f8_7_1 = L::load(cpu, load(&a[1625]));
+    let n3217 = L::load(cpu, load(&a[1630]));
+    let adot8_10 = p8_10 * ((-ebar8_5).madd(f8_7_1, n3217));
     store(&a[597], adot8_10.store());
-    let a8_8 = L::load(cpu, load(&a[401]));
     let a8_7 = L::load(cpu, load(&a[400]));
     let a8_6 = L::load(cpu, load(&a[399]));
     let a8_5 = L::load(cpu, load(&a[398]));
-    let a8_4 = L::load(cpu, load(&a[397]));
+    let n5363 = L::load(cpu, load(&a[1118]));
+    let f8_3_2 = L::load(cpu, load(&a[1620]));
     let a8_3 = L::load(cpu, load(&a[396]));
-    let a8_2 = L::load(cpu, load(&a[395]));
     let a8_1 = L::load(cpu, load(&a[394]));
+    let a8_2 = L::load(cpu, load(&a[395]));
+    let f8_8_2 = L::load(cpu, load(&a[1629]));
+    let a8_8 = L::load(cpu, load(&a[401]));
+    let n5400 = a8_8
+        .madd(
+            f8_8_2,
+            a8_7
+                .madd(
+                    f8_7_2,
+                    a8_6
+                        .madd(
+                            f8_6_2,
+                            a8_5
+                                .madd(
+                                    f8_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            n5363,
+                                            a8_3.madd(f8_3_2, (-a8_1).madd(f8_2_2, a8_2 * f8_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1648], n5400.store());
+    let n5375 = L::load(cpu, load(&a[1120]));
+    let a8_4 = L::load(cpu, load(&a[397]));
+    let f8_3_0 = L::load(cpu, load(&a[1618]));
+    let n5343 = L::load(cpu, load(&a[1631]));
     let a8_9 = L::load(cpu, load(&a[402]));
-    let n5842 = a8_9
+    let n5416 = (-a8_9)
         .madd(
-            f8_9_0,
-            a8_8
+            f8_7_2,
+            (-a8_8)
                 .madd(
-                    f8_8_0,
-                    a8_7
+                    f8_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f8_7_0,
-                            a8_6
+                            n5375,
+                            a8_5
                                 .madd(
-                                    f8_6_0,
-                                    a8_5
+                                    f8_5_0,
+                                    a8_4
                                         .madd(
-                                            f8_5_0,
-                                            a8_4
-                                                .madd(
-                                                    f8_4_0,
-                                                    a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, a8_1 * f8_1_0)),
-                                                ),
+                                            f8_4_0,
+                                            a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, n5343)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1778], n5842.store());
-    let n5802 = L::load(cpu, load(&a[1759]));
-    let n5843 = a8_9
-        .madd(f8_9_1, a8_7.madd(f8_7_1, a8_6.madd(f8_6_1, a8_5.madd(f8_5_1, n5802))));
-    store(&a[1779], n5843.store());
-    let n5844 = (-a8_9)
+    store(&a[1649], n5416.store());
+    let n5396 = L::load(cpu, load(&a[1121]));
+    let a8_10 = L::load(cpu, load(&a[403]));
+    let n5428 = a8_10
         .madd(
-            f8_7_0,
-            a8_8
-                .madd(
-                    f8_8_2,
-                    a8_7
-                        .madd(
-                            f8_7_2,
-                            a8_6
-                                .madd(
-                                    f8_6_2,
-                                    a8_5
-                                        .madd(
-                                            f8_5_2,
-                                            a8_4
-                                                .madd(
-                                                    f8_4_2,
-                                                    a8_3.madd(f8_3_2, a8_2.madd(f8_2_2, a8_1 * f8_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
+            f8_7_2,
+            (-a8_9).madd(f8_5_2, (-L::c(cpu, 2.0)).madd(n5396, a8_7 * f8_5_0)),
         );
-    store(&a[1780], n5844.store());
+    store(&a[1650], n5428.store());
 }
-/// Task 40 `f_9^1..10+adot_9^1..6,10+F_9+…`: 128 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `f_9^1..2,6..7,10^1,4..5,7..9+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4553,166 +3986,76 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w9_2 = L::load(cpu, load(&a[1051]));
-    let v9_2 = L::load(cpu, load(&a[1267]));
-    let ebar9_2 = w9_2 - v9_2;
-    store(&a[1792], ebar9_2.store());
-    let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
-    let f9_1_t2 = L::load(cpu, load(&a[1317]));
-    let f9_1_t7 = L::load(cpu, load(&a[1319]));
-    let f9_1_t9 = f9_1_t2 * f9_1_t7;
-    let w9_t1 = L::load(cpu, load(&a[868]));
-    let f9_1_t10 = w9_t1 * f9_1_t3;
-    let f9_1_t1 = L::load(cpu, load(&a[1316]));
-    let f9_1_t11 = w9_2 * f9_1_t1;
-    let w9_0 = L::load(cpu, load(&a[1049]));
-    let f9_1_t12 = w9_0 * f9_1_t3;
-    let f9_1_t13 = w9_t1 * f9_1_t1;
-    let f9_1_t14 = w9_0 * f9_1_t2;
-    let w9_4 = L::load(cpu, load(&a[1313]));
-    let f9_1_t15 = w9_4 * f9_1_t3;
-    store(&a[1793], f9_1_t15.store());
-    let f9_1_1 = f9_1_t11 + f9_1_t12;
-    let f9_1_2 = f9_1_t13 - f9_1_t14;
-    store(&a[1794], f9_1_2.store());
-    let wd9_0 = L::load(cpu, load(&a[1253]));
-    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    let ebar9_1 = L::load(cpu, load(&a[870]));
-    let adot9_1_t1 = ebar9_1 * f9_1_1;
-    let ebar9_0 = L::load(cpu, load(&a[1314]));
-    let n3710 = ebar9_0.madd(f9_1_0, adot9_1_t1);
-    store(&a[1795], n3710.store());
-    let f9_2_0 = f9_1_t9 + f9_1_t10;
-    let f9_2_2 = f9_1_t14 - f9_1_t13;
-    store(&a[1796], f9_2_2.store());
-    let wd9_t1 = L::load(cpu, load(&a[1252]));
-    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
-    store(&a[1797], f9_2_1.store());
-    let n3718 = ebar9_0 * f9_2_0;
-    store(&a[1798], n3718.store());
-    let f9_3_t1 = w9_2 * f9_1_t2;
-    let f9_3_0 = f9_3_t1 - f9_1_t10;
-    let wd9_2 = L::load(cpu, load(&a[1696]));
-    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
-    store(&a[1799], f9_3_2.store());
-    let n3731 = ebar9_0.madd(f9_3_0, -adot9_1_t1);
-    store(&a[1800], n3731.store());
-    let f9_4_t3 = f9_1_t1 * f9_1_t7;
-    let f9_4_t1 = L::load(cpu, load(&a[1324]));
-    let f9_4_t4 = L::c(cpu, 2.0) * f9_4_t1;
-    let f9_4_t5 = L::load(cpu, load(&a[1650]));
-    let f9_4_2 = f9_4_t4 + f9_4_t5;
-    store(&a[1801], f9_4_2.store());
-    let f9_4_t6 = L::c(cpu, 2.0) * f9_1_t12;
-    let f9_4_t7 = L::c(cpu, 2.0) * f9_1_t10;
-    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
-    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
-    store(&a[1802], f9_4_1.store());
-    let n3751 = ebar9_0 * f9_4_0;
-    store(&a[1803], n3751.store());
-    let f9_5_t1 = w9_2 * f9_1_t3;
-    let f9_5_1 = L::c(cpu, 2.0).madd(f9_5_t1, -f9_4_t5);
-    store(&a[1804], f9_5_1.store());
-    let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t14, wd9_2);
-    store(&a[1805], f9_5_0.store());
-    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
-    store(&a[1806], f9_5_2.store());
-    let n3769 = ebar9_0 * f9_5_0;
-    store(&a[1807], n3769.store());
-    let f9_6_t1 = f9_1_t3 * f9_1_t7;
-    let f9_6_0 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t1, -f9_5_t1));
-    let f9_6_t2 = L::c(cpu, 2.0) * f9_1_t13;
-    let f9_6_1 = wd9_2 + f9_6_t2;
-    let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t11, -wd9_t1);
-    let p9_6 = L::load(cpu, load(&a[233]));
-    let adot9_6 = p9_6 * (ebar9_2.madd(f9_6_2, ebar9_1.madd(f9_6_1, ebar9_0 * f9_6_0)));
-    store(&a[615], adot9_6.store());
-    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    store(&a[1808], f9_7_3.store());
-    let f9_7_5 = wd9_t1 + f9_4_t6;
-    store(&a[1809], f9_7_5.store());
-    let f9_1_t8 = L::load(cpu, load(&a[1320]));
-    let f9_8_t1 = f9_1_t3 * f9_1_t8;
-    store(&a[1810], f9_8_t1.store());
-    let f9_4_t2 = L::load(cpu, load(&a[1649]));
-    let f9_8_4 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t2, -f9_5_t1));
-    store(&a[1811], f9_8_4.store());
-    let wd9_t9 = L::load(cpu, load(&a[1255]));
-    let wd9_t8 = L::load(cpu, load(&a[1254]));
-    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
-    store(&a[1812], f9_8_3.store());
-    let f9_8_5 = wd9_0 - f9_4_t7;
-    store(&a[1813], f9_8_5.store());
-    let f9_9_5 = f9_4_t4 - f9_4_t5;
-    store(&a[1814], f9_9_5.store());
-    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
-    store(&a[1815], f9_9_3.store());
-    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
-    store(&a[1816], f9_9_4.store());
-    let f9_1_t4 = L::load(cpu, load(&a[1628]));
-    let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
-    store(&a[1817], f9_10_2.store());
-    let n3998 = ebar9_2 * f9_10_2;
-    store(&a[1818], n3998.store());
-    let a9_5 = L::load(cpu, load(&a[420]));
-    let a9_4 = L::load(cpu, load(&a[419]));
-    let a9_3 = L::load(cpu, load(&a[418]));
-    let a9_2 = L::load(cpu, load(&a[417]));
-    let a9_1 = L::load(cpu, load(&a[416]));
-    let a9_6 = L::load(cpu, load(&a[421]));
-    let n5693 = a9_6
-        .madd(
-            f9_6_0,
-            a9_5
-                .madd(
-                    f9_5_0,
-                    a9_4
-                        .madd(
-                            f9_4_0,
-                            a9_3.madd(f9_3_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
-                        ),
-                ),
-        );
-    store(&a[1819], n5693.store());
-    let n5694 = a9_6
-        .madd(
-            f9_6_1,
-            a9_5
-                .madd(
-                    f9_5_1,
-                    a9_4
-                        .madd(
-                            f9_4_1,
-                            (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
-                        ),
-                ),
-        );
-    store(&a[1820], n5694.store());
-    let n5695 = a9_6
-        .madd(
-            f9_6_2,
-            a9_5
-                .madd(
-                    f9_5_2,
-                    a9_4
-                        .madd(
-                            f9_4_2,
-                            a9_3.madd(f9_3_2, a9_2.madd(f9_2_2, a9_1 * f9_1_2)),
-                        ),
-                ),
-        );
-    store(&a[1821], n5695.store());
-    let a9_8 = L::load(cpu, load(&a[423]));
-    let a9_7 = L::load(cpu, load(&a[422]));
-    let a9_9 = L::load(cpu, load(&a[424]));
-    let n5726 = a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3));
-    store(&a[1822], n5726.store());
-    let n5727 = a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0));
-    store(&a[1823], n5727.store());
-    let n5728 = a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5));
-    store(&a[1824], n5728.store());
+    let w9_0 = L::load(cpu, load(&a[1027]));
+    let v9_0 = L::load(cpu, load(&a[1026]));
+    let ebar9_0 = w9_0 - v9_0;
+    store(&a[1664], ebar9_0.store());
+    let w9_4 = L::load(cpu, load(&a[1232]));
+    let v9_4 = L::load(cpu, load(&a[1466]));
+    let ebar9_4 = w9_4 - v9_4;
+    store(&a[1665], ebar9_4.store());
+    let w9_2 = L::load(cpu, load(&a[1106]));
+    let f9_1_t1 = L::load(cpu, load(&a[1108]));
+    let f9_1_t9 = w9_2 * f9_1_t1;
+    store(&a[1666], f9_1_t9.store());
+    let f9_1_t10 = L::load(cpu, load(&a[1110]));
+    let n3382 = f9_1_t9 - f9_1_t10;
+    store(&a[1667], n3382.store());
+    let f9_1_t8 = L::load(cpu, load(&a[1432]));
+    let f9_1_t7 = L::load(cpu, load(&a[1431]));
+    let f9_2_0 = f9_1_t8 - f9_1_t7;
+    store(&a[1668], f9_2_0.store());
+    let adot9_2_t1 = ebar9_0 * f9_2_0;
+    store(&a[1669], adot9_2_t1.store());
+    let wd9_2 = L::load(cpu, load(&a[1428]));
+    let f9_1_t11 = L::load(cpu, load(&a[1433]));
+    let f9_6_1 = L::c(cpu, 2.0).madd(f9_1_t11, wd9_2);
+    store(&a[1670], f9_6_1.store());
+    let f9_1_t5 = L::load(cpu, load(&a[1478]));
+    let n3525 = L::load(cpu, load(&a[1484]));
+    let wd9_5 = L::load(cpu, load(&a[1587]));
+    let f9_7_1 = (-L::c(cpu, 2.0)).madd(w9_0 * f9_1_t5, n3525) - wd9_5;
+    store(&a[1671], f9_7_1.store());
+    let wd9_4 = L::load(cpu, load(&a[1476]));
+    let f9_1_t6 = L::load(cpu, load(&a[1605]));
+    let n3528 = L::load(cpu, load(&a[1485]));
+    let f9_7_2 = wd9_4 + ((-L::c(cpu, 2.0)).madd(w9_0 * f9_1_t6, n3528));
+    store(&a[1672], f9_7_2.store());
+    let n3655 = ebar9_4 * f9_7_2;
+    store(&a[1673], n3655.store());
+    let v10_3 = L::load(cpu, load(&a[1607]));
+    let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
+    let w10_0 = L::load(cpu, load(&a[1386]));
+    let f10_1_t1 = L::load(cpu, load(&a[1388]));
+    let f10_4_t2 = w10_0 * f10_1_t1;
+    let f10_4_t1 = L::load(cpu, load(&a[1396]));
+    let f10_4_2_unscaled = f10_4_t2 - f10_4_t1;
+    store(&a[1674], f10_4_2_unscaled.store());
+    let f10_5_t1 = L::load(cpu, load(&a[1390]));
+    let f10_5_1_unscaled = f10_5_t1 - f10_4_t2;
+    store(&a[1675], f10_5_1_unscaled.store());
+    let w10_1 = L::load(cpu, load(&a[1115]));
+    let n3930 = (-L::c(cpu, 2.0))
+        .madd(f9_1_t6 * w10_0, L::c(cpu, 2.0) * (w10_1 * f10_1_t4));
+    store(&a[1676], n3930.store());
+    let f10_1_t5 = L::load(cpu, load(&a[1572]));
+    let w10_2 = L::load(cpu, load(&a[1387]));
+    let f10_7_2 = wd9_5
+        + ((-L::c(cpu, 2.0))
+            .madd(w10_0 * f10_1_t5, L::c(cpu, 2.0) * (w10_2 * f10_1_t4)));
+    store(&a[1677], f10_7_2.store());
+    let f10_8_4_unscaled = f10_4_t2 + f10_5_t1;
+    store(&a[1678], f10_8_4_unscaled.store());
+    let n3978 = (-L::c(cpu, 2.0))
+        .madd(w10_1 * f10_1_t5, L::c(cpu, 2.0) * (f9_1_t6 * w10_2));
+    store(&a[1679], n3978.store());
+    let f10_9_5_unscaled = f10_4_t1 + f10_4_t2;
+    store(&a[1680], f10_9_5_unscaled.store());
+    let a10_5 = L::load(cpu, load(&a[430]));
+    let n5122 = a10_5 * f10_5_1_unscaled;
+    store(&a[1681], n5122.store());
 }
-/// Task 41 `f_9^1,7..10+adot_9^7..9+F_9`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `f_9^1..6,8+adot_9^1,3,5,8..10,10^8+F_9..10`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4727,63 +4070,179 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w9_2 = L::load(cpu, load(&a[1051]));
-    let f9_1_t4 = L::load(cpu, load(&a[1628]));
-    let f9_1_t17 = w9_2 * f9_1_t4;
-    let n3797 = L::load(cpu, load(&a[1651]));
-    let f9_1_t7 = L::load(cpu, load(&a[1319]));
-    let f9_1_t6 = L::load(cpu, load(&a[1648]));
-    let f9_8_1 = f9_1_t6.madd(f9_1_t7, n3797);
-    let w9_0 = L::load(cpu, load(&a[1049]));
-    let f9_7_t1 = L::c(cpu, 2.0) * (w9_0 * f9_1_t6);
-    let wd9_5 = L::load(cpu, load(&a[1717]));
-    let n3840 = L::load(cpu, load(&a[1652]));
-    let f9_8_0 = wd9_5 + n3840;
-    store(&a[1840], f9_8_0.store());
-    let wd9_4 = L::load(cpu, load(&a[1716]));
-    let f9_7_2 = wd9_4 + (L::c(cpu, 2.0).madd(f9_1_t17, -f9_7_t1));
-    store(&a[1841], f9_7_2.store());
-    let ebar9_0 = L::load(cpu, load(&a[1314]));
-    let n3850 = ebar9_0 * f9_8_1;
-    store(&a[1842], n3850.store());
-    let f9_1_t16 = L::load(cpu, load(&a[1321]));
-    let f9_8_t2 = L::c(cpu, 2.0) * f9_1_t16;
-    let w9_t1 = L::load(cpu, load(&a[868]));
-    let f9_8_t3 = L::c(cpu, 2.0) * (w9_t1 * f9_1_t6);
-    let f9_8_t1 = L::load(cpu, load(&a[1810]));
-    let f9_1_t15 = L::load(cpu, load(&a[1793]));
-    let wd9_3 = L::load(cpu, load(&a[1714]));
-    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
-    store(&a[1843], f9_8_2.store());
-    let ebar9_1 = L::load(cpu, load(&a[870]));
-    let ebar9_2 = L::load(cpu, load(&a[1792]));
-    let n3912 = ebar9_2.madd(f9_8_2, ebar9_1.madd(f9_8_1, ebar9_0 * f9_8_0));
-    store(&a[1844], n3912.store());
-    let wd9_t10 = L::load(cpu, load(&a[1715]));
-    let wd8_5 = L::load(cpu, load(&a[1713]));
-    let f9_9_0 = f9_1_t4.madd(f9_1_t7, f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
-    let f9_1_t5 = L::load(cpu, load(&a[1318]));
-    let f9_9_1 = wd9_3
-        + ((-w9_2).madd(f9_1_t5, f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3)));
-    let n3960 = ebar9_1.madd(f9_9_1, ebar9_0 * f9_9_0);
-    store(&a[1845], n3960.store());
-    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
-    store(&a[1846], f9_10_3.store());
-    let a9_8 = L::load(cpu, load(&a[423]));
+    let f9_1_t9 = L::load(cpu, load(&a[1666]));
+    let f9_1_t10 = L::load(cpu, load(&a[1110]));
+    let f9_1_1 = f9_1_t9 + f9_1_t10;
+    let ebar9_1 = L::load(cpu, load(&a[1380]));
+    let adot9_1_t1 = ebar9_1 * f9_1_1;
+    store(&a[1696], adot9_1_t1.store());
+    let n3382 = L::load(cpu, load(&a[1667]));
+    let wd9_1_neg = L::load(cpu, load(&a[1067]));
+    let f9_2_1 = n3382 - wd9_1_neg;
+    store(&a[1697], f9_2_1.store());
+    let wd9_2 = L::load(cpu, load(&a[1428]));
+    let n3385 = L::load(cpu, load(&a[1435]));
+    let f9_3_2 = wd9_2 + n3385;
+    let p9_3 = L::load(cpu, load(&a[230]));
+    let adot9_2_t1 = L::load(cpu, load(&a[1669]));
+    let ebar9_2 = L::load(cpu, load(&a[1107]));
+    let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, -(adot9_1_t1 + adot9_2_t1)));
+    store(&a[612], adot9_3.store());
+    let f9_7_5 = L::c(cpu, 2.0).madd(f9_1_t10, wd9_1_neg);
+    store(&a[1698], f9_7_5.store());
+    let f9_5_t1 = L::load(cpu, load(&a[1112]));
+    let f9_4_t2 = L::load(cpu, load(&a[1111]));
+    let f9_5_1_unscaled = f9_5_t1 - f9_4_t2;
+    let p9_5 = L::load(cpu, load(&a[232]));
+    let f9_5_2 = L::load(cpu, load(&a[1439]));
+    let f9_5_0 = L::load(cpu, load(&a[1481]));
+    let ebar9_0 = L::load(cpu, load(&a[1664]));
+    let adot9_5 = p9_5
+        * (ebar9_2
+            .madd(
+                f9_5_2,
+                L::c(cpu, 2.0).madd(ebar9_1 * f9_5_1_unscaled, ebar9_0 * f9_5_0),
+            ));
+    store(&a[614], adot9_5.store());
+    let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t9, -wd9_1_neg);
+    store(&a[1699], f9_6_2.store());
+    let n3393 = L::load(cpu, load(&a[1606]));
+    let n3390 = L::load(cpu, load(&a[1479]));
+    let wd9_3 = L::load(cpu, load(&a[1586]));
+    let f9_8_2 = L::c(cpu, 2.0).madd(n3393, L::c(cpu, 2.0) * n3390) - wd9_3;
+    let f9_7_1 = L::load(cpu, load(&a[1671]));
+    let f9_6_1 = L::load(cpu, load(&a[1670]));
+    let ebar9_3 = L::load(cpu, load(&a[1477]));
+    let n3582 = (-ebar9_3).madd(f9_6_1, (-ebar9_0).madd(f9_7_1, ebar9_2 * f9_8_2));
+    store(&a[1700], n3582.store());
+    let f9_7_2 = L::load(cpu, load(&a[1672]));
+    let n3621 = ebar9_3.madd(f9_6_2, -(ebar9_1.madd(f9_8_2, ebar9_0 * f9_7_2)));
+    store(&a[1701], n3621.store());
+    let ebar9_5 = L::load(cpu, load(&a[1604]));
+    let f9_9_5_unscaled = L::load(cpu, load(&a[1486]));
+    let n3625 = ebar9_5 * f9_9_5_unscaled;
+    store(&a[1702], n3625.store());
+    let n3655 = L::load(cpu, load(&a[1673]));
+    let n3656 = (-ebar9_3).madd(f9_8_2, n3655);
+    store(&a[1703], n3656.store());
+    let f10_8_4_unscaled = L::load(cpu, load(&a[1678]));
+    let n3991 = ebar9_5 * f10_8_4_unscaled;
+    store(&a[1704], n3991.store());
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let n5149 = a10_8 * f10_8_4_unscaled;
+    store(&a[1705], n5149.store());
     let a9_7 = L::load(cpu, load(&a[422]));
-    let n5693 = L::load(cpu, load(&a[1819]));
+    let a9_6 = L::load(cpu, load(&a[421]));
+    let a9_5 = L::load(cpu, load(&a[420]));
+    let n5235 = L::load(cpu, load(&a[1487]));
+    let a9_3 = L::load(cpu, load(&a[418]));
+    let f9_1_2 = L::load(cpu, load(&a[1436]));
+    let a9_2 = L::load(cpu, load(&a[417]));
+    let a9_1 = L::load(cpu, load(&a[416]));
+    let a9_8 = L::load(cpu, load(&a[423]));
+    let n5272 = a9_8
+        .madd(
+            f9_8_2,
+            a9_7
+                .madd(
+                    f9_7_2,
+                    a9_6
+                        .madd(
+                            f9_6_2,
+                            a9_5
+                                .madd(
+                                    f9_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            n5235,
+                                            a9_3.madd(f9_3_2, (-a9_2).madd(f9_1_2, a9_1 * f9_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1706], n5272.store());
+    let n5247 = L::load(cpu, load(&a[1488]));
+    let a9_4 = L::load(cpu, load(&a[419]));
+    let f9_2_0 = L::load(cpu, load(&a[1668]));
+    let n5214 = L::load(cpu, load(&a[1443]));
     let a9_9 = L::load(cpu, load(&a[424]));
-    let n5724 = a9_9.madd(f9_9_0, a9_8.madd(f9_8_0, (-a9_7).madd(f9_8_1, n5693)));
-    store(&a[1847], n5724.store());
-    let n5694 = L::load(cpu, load(&a[1820]));
-    let n5725 = a9_9.madd(f9_9_1, a9_8.madd(f9_8_1, (-a9_7).madd(f9_8_0, n5694)));
-    store(&a[1848], n5725.store());
-    let n5726 = L::load(cpu, load(&a[1822]));
+    let n5286 = (-a9_9)
+        .madd(
+            f9_7_2,
+            (-a9_8)
+                .madd(
+                    f9_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            n5247,
+                            a9_5
+                                .madd(
+                                    f9_5_0,
+                                    (-a9_4)
+                                        .madd(
+                                            f9_7_5,
+                                            (-a9_3).madd(f9_2_0, a9_2.madd(f9_2_0, n5214)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1707], n5286.store());
+    let f9_4_1 = L::load(cpu, load(&a[1438]));
+    let n5287 = (-a9_9)
+        .madd(
+            f9_8_2,
+            a9_7
+                .madd(
+                    f9_7_1,
+                    a9_6
+                        .madd(
+                            f9_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a9_5 * f9_5_1_unscaled,
+                                    a9_4
+                                        .madd(
+                                            f9_4_1,
+                                            (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1708], n5287.store());
+    let f9_7_3_unscaled = L::load(cpu, load(&a[1483]));
     let a9_10 = L::load(cpu, load(&a[425]));
-    let n5734 = a9_10.madd(f9_10_3, n5726);
-    store(&a[1849], n5734.store());
+    let n5296 = (-a9_10)
+        .madd(
+            f9_8_2,
+            a9_9
+                .madd(
+                    f9_6_2,
+                    (-a9_8).madd(f9_6_1, L::c(cpu, 2.0) * (a9_7 * f9_7_3_unscaled)),
+                ),
+        );
+    store(&a[1709], n5296.store());
+    let f9_8_4_unscaled = L::load(cpu, load(&a[1113]));
+    let n5297 = a9_10
+        .madd(
+            f9_7_2,
+            (-a9_9)
+                .madd(
+                    f9_5_2,
+                    (-L::c(cpu, 2.0)).madd(a9_8 * f9_8_4_unscaled, a9_7 * f9_5_0),
+                ),
+        );
+    store(&a[1710], n5297.store());
+    let n5298 = (-a9_10)
+        .madd(
+            f9_7_1,
+            L::c(cpu, 2.0).madd(a9_9 * f9_9_5_unscaled, a9_8.madd(f9_4_1, a9_7 * f9_7_5)),
+        );
+    store(&a[1711], n5298.store());
 }
-/// Task 42 `wd_10,12+f_10^1,4..10+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `f_10^1..6+adot_10^1..4+F_10+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4798,116 +4257,86 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v10_t5 = L::load(cpu, load(&a[1629]));
-    let v10_t6 = L::load(cpu, load(&a[1325]));
-    let v10_5 = v10_t5 - v10_t6;
-    let wd10_t6 = L::load(cpu, load(&a[1260]));
-    let wd10_t5 = L::load(cpu, load(&a[1259]));
-    let wd10_t3 = L::load(cpu, load(&a[1718]));
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let wd10_t9 = X10_01
-        .madd(wd10_t3, (-L::c(cpu, 0.4318)).madd(wd10_t6, L::c(cpu, 0.4318) * wd10_t5));
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let wd10_t4 = L::load(cpu, load(&a[1719]));
-    let wd10_t10 = X10_00 * wd10_t4;
-    let wd10_5 = wd10_t9 - wd10_t10;
-    store(&a[1856], wd10_5.store());
-    let w10_0 = L::load(cpu, load(&a[1269]));
-    let v10_0 = L::load(cpu, load(&a[1227]));
+    let w10_0 = L::load(cpu, load(&a[1386]));
+    let v10_0 = L::load(cpu, load(&a[1384]));
     let ebar10_0 = w10_0 - v10_0;
-    store(&a[1857], ebar10_0.store());
-    let w10_5 = L::load(cpu, load(&a[1680]));
-    let ebar10_5 = w10_5 - v10_5;
-    store(&a[1858], ebar10_5.store());
-    let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
-    store(&a[1859], f10_1_t1.store());
-    let v10_1 = L::load(cpu, load(&a[1268]));
-    let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
-    store(&a[1860], f10_1_t2.store());
-    let v10_2 = L::load(cpu, load(&a[1632]));
-    let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
-    let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    let w10_2 = L::load(cpu, load(&a[1270]));
-    let f10_1_t7 = w10_2 * f10_1_t2;
-    store(&a[1861], f10_1_t7.store());
-    let w10_1 = L::load(cpu, load(&a[1052]));
-    let f10_1_t8 = w10_1 * f10_1_t3;
-    store(&a[1862], f10_1_t8.store());
-    let f10_1_t9 = w10_2 * f10_1_t1;
-    store(&a[1863], f10_1_t9.store());
-    let f10_1_t6 = L::load(cpu, load(&a[1273]));
-    let f10_1_t10 = f10_1_t3 * f10_1_t6;
-    store(&a[1864], f10_1_t10.store());
-    let f10_1_t11 = w10_1 * f10_1_t1;
-    store(&a[1865], f10_1_t11.store());
-    let f10_1_t12 = w10_0 * f10_1_t2;
-    store(&a[1866], f10_1_t12.store());
-    let w11_4 = L::load(cpu, load(&a[1684]));
-    let f10_1_t13 = f10_1_t2 * w11_4;
-    store(&a[1867], f10_1_t13.store());
-    let n4143 = w10_1 * f10_1_t5;
-    store(&a[1868], n4143.store());
-    let f10_1_t14 = f10_1_t5 * f10_1_t6;
-    let f9_1_t6 = L::load(cpu, load(&a[1648]));
-    let f10_1_t15 = f9_1_t6 * w10_0;
-    let f10_1_t16 = w10_0 * f10_1_t3;
-    store(&a[1869], f10_1_t16.store());
-    let f10_4_t1 = w10_1 * f10_1_t2;
-    let f10_4_t3 = L::c(cpu, 2.0) * f10_4_t1;
-    store(&a[1870], f10_4_t3.store());
-    let f10_4_t4 = L::c(cpu, -2.0) * f10_4_t1;
-    store(&a[1871], f10_4_t4.store());
-    let f10_5_t2 = L::c(cpu, 2.0) * (w10_2 * f10_1_t3);
-    store(&a[1872], f10_5_t2.store());
-    let f10_5_t3 = L::c(cpu, 2.0) * f10_1_t7;
-    let wd10_0 = L::load(cpu, load(&a[1698]));
-    let f10_5_2 = wd10_0 - f10_5_t3;
-    store(&a[1873], f10_5_2.store());
-    let f10_6_0 = f10_4_t3 - f10_5_t2;
-    store(&a[1874], f10_6_0.store());
-    let f10_7_t1 = f10_1_t1 * w11_4;
-    let f10_7_3 = f10_4_t4 - f10_5_t2;
-    store(&a[1875], f10_7_3.store());
-    let f10_1_t4 = L::load(cpu, load(&a[1654]));
-    let f10_7_t2 = L::c(cpu, 2.0) * (w10_1 * f10_1_t4);
-    let f10_7_t3 = L::c(cpu, 2.0) * (w10_2 * f10_1_t4);
-    let f10_7_t4 = w10_5.madd(f10_1_t1, f10_7_t3);
-    let wd11_4 = wd10_t10 - wd10_t9;
-    store(&a[1876], wd11_4.store());
-    let f10_7_1 = f9_1_t6.madd(f10_1_t6, f10_7_t2 - f10_1_t15) + wd11_4;
-    store(&a[1877], f10_7_1.store());
-    let wd9_5 = L::load(cpu, load(&a[1717]));
-    let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
-    store(&a[1878], f10_7_2.store());
-    let f10_8_t1 = w10_5 * f10_1_t2;
-    store(&a[1879], f10_8_t1.store());
-    let f10_8_t2 = L::c(cpu, 2.0) * (f9_1_t6 * w10_2);
-    store(&a[1880], f10_8_t2.store());
-    let f10_8_0 = wd10_5 + (L::c(cpu, 2.0).madd(f10_1_t15, -f10_7_t2));
-    store(&a[1881], f10_8_0.store());
-    let f10_9_t1 = L::c(cpu, 2.0) * f10_1_t14;
-    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
-    store(&a[1882], f10_9_t2.store());
-    let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
-    store(&a[1883], f10_9_4.store());
-    let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
-    store(&a[1884], f10_10_0.store());
-    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
-    store(&a[1885], f10_10_4.store());
-    let n4456 = ebar10_0 * f10_10_0;
-    store(&a[1886], n4456.store());
-    let v11_3 = L::load(cpu, load(&a[1656]));
-    let qdr12 = L::load(cpu, load(&a[1265]));
-    let wd12_t4 = (-qdr12).madd(v11_3, wd11_4);
-    store(&a[1887], wd12_t4.store());
-    let X12_00 = L::load(cpu, load(&a[1289]));
-    let wd12_t9 = X12_00 * wd12_t4;
-    store(&a[1888], wd12_t9.store());
+    store(&a[1712], ebar10_0.store());
+    let w10_1 = L::load(cpu, load(&a[1115]));
+    let v10_1 = L::load(cpu, load(&a[1114]));
+    let ebar10_1 = w10_1 - v10_1;
+    store(&a[1713], ebar10_1.store());
+    let w10_2 = L::load(cpu, load(&a[1387]));
+    let v10_2 = L::load(cpu, load(&a[1385]));
+    let ebar10_2 = w10_2 - v10_2;
+    store(&a[1714], ebar10_2.store());
+    let f10_1_t2 = L::load(cpu, load(&a[1116]));
+    let f10_1_t6 = w10_2 * f10_1_t2;
+    let f10_1_t3 = L::load(cpu, load(&a[1389]));
+    let f10_1_t7 = w10_1 * f10_1_t3;
+    let f10_1_t1 = L::load(cpu, load(&a[1388]));
+    let f10_1_t8 = w10_2 * f10_1_t1;
+    let f10_1_t9 = w10_0 * f10_1_t3;
+    let f10_1_t10 = w10_1 * f10_1_t1;
+    let f10_1_t11 = w10_0 * f10_1_t2;
+    let f10_1_1 = f10_1_t8 + f10_1_t9;
+    let f10_2_2 = f10_1_t10 + f10_1_t11;
+    store(&a[1715], f10_2_2.store());
+    let wd10_0 = L::load(cpu, load(&a[1588]));
+    let f10_1_0 = wd10_0 + (f10_1_t7 - f10_1_t6);
+    let adot10_1_t1 = ebar10_1 * f10_1_1;
+    let n3830 = ebar10_0.madd(f10_1_0, adot10_1_t1);
+    store(&a[1716], n3830.store());
+    let f10_3_0 = f10_1_t6 + f10_1_t7;
+    let wd10_1 = L::load(cpu, load(&a[1440]));
+    let f10_2_1 = wd10_1 + (f10_1_t8 - f10_1_t9);
+    let adot10_2_t1 = ebar10_0 * f10_3_0;
+    let n3842 = ebar10_1.madd(f10_2_1, -adot10_2_t1);
+    store(&a[1717], n3842.store());
+    let wd10_2 = L::load(cpu, load(&a[1570]));
+    let f10_3_2 = wd10_2 + (f10_1_t11 - f10_1_t10);
+    let p10_3 = L::load(cpu, load(&a[240]));
+    let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, adot10_2_t1 - adot10_1_t1));
+    store(&a[622], adot10_3.store());
+    let f10_4_0 = (-L::c(cpu, 2.0)).madd(f10_1_t9, wd10_1);
+    store(&a[1718], f10_4_0.store());
+    let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t7, wd10_0);
+    store(&a[1719], f10_4_1.store());
+    let n3865 = ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0);
+    store(&a[1720], n3865.store());
+    let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t11, wd10_2);
+    store(&a[1721], f10_5_0.store());
+    let f10_5_2 = (-L::c(cpu, 2.0)).madd(f10_1_t6, wd10_0);
+    store(&a[1722], f10_5_2.store());
+    let f10_6_1 = (-L::c(cpu, 2.0)).madd(f10_1_t10, wd10_2);
+    store(&a[1723], f10_6_1.store());
+    let f10_6_2 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_1);
+    store(&a[1724], f10_6_2.store());
+    let a10_1 = L::load(cpu, load(&a[426]));
+    let a10_2 = L::load(cpu, load(&a[427]));
+    let a10_3 = L::load(cpu, load(&a[428]));
+    let n5113 = a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2));
+    store(&a[1725], n5113.store());
+    let a10_4 = L::load(cpu, load(&a[429]));
+    let n5118 = a10_4
+        .madd(f10_4_0, a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0)));
+    store(&a[1726], n5118.store());
+    let n5119 = a10_4
+        .madd(f10_4_1, (-a10_3).madd(f10_1_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1)));
+    store(&a[1727], n5119.store());
+    let a10_8 = L::load(cpu, load(&a[433]));
     let a10_7 = L::load(cpu, load(&a[432]));
-    let n5592 = a10_7 * f10_7_3;
-    store(&a[1889], n5592.store());
+    let n5159 = (-a10_7).madd(f10_4_0, a10_8 * f10_4_1);
+    store(&a[1728], n5159.store());
+    let a10_9 = L::load(cpu, load(&a[434]));
+    let f10_7_3_unscaled = L::load(cpu, load(&a[1398]));
+    let n5171 = a10_9
+        .madd(
+            f10_6_2,
+            -(L::c(cpu, 2.0).madd(a10_7 * f10_7_3_unscaled, a10_8 * f10_6_1)),
+        );
+    store(&a[1729], n5171.store());
 }
-/// Task 43 `f_11^1..10+F_11`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `X_12+v_12+w_12+f_12^1,4..9+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4922,115 +4351,83 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v11_2 = L::load(cpu, load(&a[1275]));
-    let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
-    store(&a[1904], f11_1_t3.store());
-    let w11_t4 = L::load(cpu, load(&a[1280]));
-    let w11_t5 = L::load(cpu, load(&a[1281]));
-    let f11_1_t7 = w11_t4 - w11_t5;
-    store(&a[1905], f11_1_t7.store());
-    let f11_1_t2 = L::load(cpu, load(&a[1635]));
-    let f11_1_t8 = f11_1_t2 * f11_1_t7;
-    store(&a[1906], f11_1_t8.store());
-    let w11_t1 = L::load(cpu, load(&a[1278]));
-    let f11_1_t9 = w11_t1 * f11_1_t3;
-    let w11_2 = L::load(cpu, load(&a[1282]));
-    let f11_1_t1 = L::load(cpu, load(&a[1286]));
-    let f11_1_t10 = w11_2 * f11_1_t1;
-    store(&a[1907], f11_1_t10.store());
-    let w11_0 = L::load(cpu, load(&a[1279]));
-    let f11_1_t11 = w11_0 * f11_1_t3;
-    store(&a[1908], f11_1_t11.store());
-    let f11_1_t12 = w11_t1 * f11_1_t1;
-    let f11_1_t13 = w11_0 * f11_1_t2;
-    let f11_1_2 = f11_1_t12 - f11_1_t13;
-    store(&a[1909], f11_1_2.store());
-    let wd11_0 = L::load(cpu, load(&a[1701]));
-    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
-    store(&a[1910], f11_1_0.store());
-    let f11_2_0 = f11_1_t8 + f11_1_t9;
-    store(&a[1911], f11_2_0.store());
-    let f11_2_2 = f11_1_t13 - f11_1_t12;
-    store(&a[1912], f11_2_2.store());
-    let f11_3_t1 = w11_2 * f11_1_t2;
-    store(&a[1913], f11_3_t1.store());
-    let f11_3_0 = f11_3_t1 - f11_1_t9;
-    store(&a[1914], f11_3_0.store());
-    let wd11_2 = L::load(cpu, load(&a[1704]));
-    let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
-    store(&a[1915], f11_3_2.store());
-    let f11_4_t1 = w11_t1 * f11_1_t2;
-    let f11_4_t3 = f11_1_t1 * f11_1_t7;
-    let f11_4_t4 = L::c(cpu, 2.0) * f11_4_t1;
-    let f11_4_t2 = L::load(cpu, load(&a[1287]));
-    let f11_4_t5 = L::c(cpu, 2.0) * f11_4_t2;
-    store(&a[1916], f11_4_t5.store());
-    let f11_4_2 = f11_4_t4 + f11_4_t5;
-    store(&a[1917], f11_4_2.store());
-    let f11_4_t6 = L::c(cpu, 2.0) * f11_1_t11;
-    let f11_4_t7 = L::c(cpu, 2.0) * f11_1_t9;
-    store(&a[1918], f11_4_t7.store());
-    let wd11_t1 = L::load(cpu, load(&a[1700]));
-    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
-    store(&a[1919], f11_4_0.store());
-    let f11_5_t1 = w11_2 * f11_1_t3;
-    store(&a[1920], f11_5_t1.store());
-    let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t13, wd11_2);
-    store(&a[1921], f11_5_0.store());
-    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
-    store(&a[1922], f11_5_2.store());
-    let f11_6_t1 = f11_1_t3 * f11_1_t7;
-    let f11_6_0 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t1, -f11_5_t1));
-    store(&a[1923], f11_6_0.store());
-    let f11_6_t2 = L::c(cpu, 2.0) * f11_1_t12;
-    let f11_6_1 = wd11_2 + f11_6_t2;
-    store(&a[1924], f11_6_1.store());
-    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
-    store(&a[1925], f11_7_3.store());
-    let f11_7_5 = wd11_t1 + f11_4_t6;
-    store(&a[1926], f11_7_5.store());
-    let f11_8_4 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t2, -f11_5_t1));
-    store(&a[1927], f11_8_4.store());
-    let wd11_t9 = L::load(cpu, load(&a[1703]));
-    let wd11_t8 = L::load(cpu, load(&a[1702]));
-    let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
-    store(&a[1928], f11_8_3.store());
-    let f11_8_5 = wd11_0 - f11_4_t7;
-    store(&a[1929], f11_8_5.store());
-    let f11_9_5 = f11_4_t4 - f11_4_t5;
-    store(&a[1930], f11_9_5.store());
-    let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
-    store(&a[1931], f11_9_3.store());
-    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
-    store(&a[1932], f11_9_4.store());
-    let f11_1_t4 = L::load(cpu, load(&a[1660]));
-    let w11_4 = L::load(cpu, load(&a[1684]));
-    let w10_5 = L::load(cpu, load(&a[1680]));
-    let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
-    store(&a[1933], f11_10_2.store());
-    let a11_3 = L::load(cpu, load(&a[450]));
-    let a11_2 = L::load(cpu, load(&a[449]));
-    let a11_1 = L::load(cpu, load(&a[448]));
-    let a11_4 = L::load(cpu, load(&a[451]));
-    let n5463 = a11_4
-        .madd(f11_4_0, a11_3.madd(f11_3_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)));
-    store(&a[1934], n5463.store());
-    let a11_5 = L::load(cpu, load(&a[452]));
-    let n5471 = a11_5
-        .madd(
-            f11_5_2,
-            a11_4
-                .madd(f11_4_2, a11_3.madd(f11_3_2, a11_2.madd(f11_2_2, a11_1 * f11_1_2))),
-        );
-    store(&a[1935], n5471.store());
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let n5484 = a11_7 * f11_5_0;
-    store(&a[1936], n5484.store());
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let n5500 = a11_8.madd(f11_8_5, a11_7 * f11_7_5);
-    store(&a[1937], n5500.store());
+    let q12 = L::load(cpu, load(&a[81]));
+    let sincos_q12 = q12.sin_cos();
+    let X12_01 = sincos_q12.0;
+    store(&a[1744], X12_01.store());
+    let X12_00 = sincos_q12.1;
+    store(&a[1745], X12_00.store());
+    let qd12 = L::load(cpu, load(&a[83]));
+    let v11_2 = L::load(cpu, load(&a[1402]));
+    let v12_2 = qd12 + v11_2;
+    let v11_0 = L::load(cpu, load(&a[1401]));
+    let v11_t1 = L::load(cpu, load(&a[1391]));
+    let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
+    let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
+    let v12_1 = -v12_t1;
+    let qdr12 = L::load(cpu, load(&a[1394]));
+    let w11_2 = L::load(cpu, load(&a[1406]));
+    let w12_2 = qdr12 + w11_2;
+    store(&a[1746], w12_2.store());
+    let w11_0 = L::load(cpu, load(&a[1405]));
+    let w11_1_neg = L::load(cpu, load(&a[1404]));
+    let w12_0 = (-w11_1_neg).madd(X12_01, w11_0 * X12_00);
+    store(&a[1747], w12_0.store());
+    let w12_1_neg = w11_1_neg.madd(X12_00, w11_0 * X12_01);
+    store(&a[1748], w12_1_neg.store());
+    let ebar12_0 = w12_0 - v12_0;
+    store(&a[1749], ebar12_0.store());
+    let ebar12_1 = v12_t1 - w12_1_neg;
+    store(&a[1750], ebar12_1.store());
+    let ebar12_2 = w12_2 - v12_2;
+    store(&a[1751], ebar12_2.store());
+    let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
+    let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
+    let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
+    let f12_1_t6 = w12_2 * f12_1_t2;
+    store(&a[1752], f12_1_t6.store());
+    let f12_1_t7 = w12_1_neg * f12_1_t3;
+    store(&a[1753], f12_1_t7.store());
+    let f12_1_t8 = w12_2 * f12_1_t1;
+    store(&a[1754], f12_1_t8.store());
+    let f12_1_t9 = w12_0 * f12_1_t3;
+    store(&a[1755], f12_1_t9.store());
+    let f12_1_t10 = w12_1_neg * f12_1_t1;
+    store(&a[1756], f12_1_t10.store());
+    let f12_1_t11 = w12_0 * f12_1_t2;
+    store(&a[1757], f12_1_t11.store());
+    let f12_4_t1 = w12_1_neg * f12_1_t2;
+    let f12_4_t2 = w12_0 * f12_1_t1;
+    let f12_4_2_unscaled = f12_4_t1 + f12_4_t2;
+    store(&a[1758], f12_4_2_unscaled.store());
+    let f12_5_t1 = w12_2 * f12_1_t3;
+    let f12_5_1_unscaled = f12_5_t1 - f12_4_t2;
+    store(&a[1759], f12_5_1_unscaled.store());
+    let f12_6_0_unscaled = f12_4_t1 + f12_5_t1;
+    store(&a[1760], f12_6_0_unscaled.store());
+    let f12_7_3_unscaled = f12_4_t1 - f12_5_t1;
+    store(&a[1761], f12_7_3_unscaled.store());
+    let f12_8_4_unscaled = f12_4_t2 + f12_5_t1;
+    store(&a[1762], f12_8_4_unscaled.store());
+    let f12_9_5_unscaled = f12_4_t1 - f12_4_t2;
+    store(&a[1763], f12_9_5_unscaled.store());
+    let a12_4 = L::load(cpu, load(&a[461]));
+    let n4895 = a12_4 * f12_4_2_unscaled;
+    store(&a[1764], n4895.store());
+    let a12_5 = L::load(cpu, load(&a[462]));
+    let n4901 = a12_5 * f12_5_1_unscaled;
+    store(&a[1765], n4901.store());
+    let a12_6 = L::load(cpu, load(&a[463]));
+    let n4907 = a12_6 * f12_6_0_unscaled;
+    store(&a[1766], n4907.store());
+    let a12_7 = L::load(cpu, load(&a[464]));
+    let n4918 = L::c(cpu, 2.0) * (a12_7 * f12_7_3_unscaled);
+    store(&a[1767], n4918.store());
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let n4928 = a12_8 * f12_8_4_unscaled;
+    store(&a[1768], n4928.store());
 }
-/// Task 44 `v_12+w_12+f_12^1,4..5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `f_11^1,4..6,12^1,3,5..6+F_11..12+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5045,52 +4442,101 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d12 = L::load(cpu, load(&a[89]));
+    let qd_d12 = L::load(cpu, load(&a[87]));
     let qd12 = L::load(cpu, load(&a[83]));
-    let v11_2 = L::load(cpu, load(&a[1275]));
-    let v12_2 = qd12 + v11_2;
-    let n4926 = L::load(cpu, load(&a[1290]));
-    let X12_01 = L::load(cpu, load(&a[1288]));
-    let v11_t1 = L::load(cpu, load(&a[1634]));
-    let v12_0 = (-v11_t1).madd(X12_01, n4926);
-    store(&a[1952], v12_0.store());
-    let n4930 = L::load(cpu, load(&a[1291]));
-    let X12_00 = L::load(cpu, load(&a[1289]));
-    let v12_t1 = v11_t1.madd(X12_00, n4930);
-    store(&a[1953], v12_t1.store());
-    let v12_1 = -v12_t1;
-    let w11_0 = L::load(cpu, load(&a[1279]));
-    let w12_t1 = w11_0 * X12_00;
-    let w11_t1 = L::load(cpu, load(&a[1278]));
-    let w12_t2 = w11_t1 * X12_01;
-    let w12_0 = w12_t1 - w12_t2;
-    store(&a[1954], w12_0.store());
-    let w12_t3 = w11_t1.madd(X12_00, w11_0 * X12_01);
-    store(&a[1955], w12_t3.store());
-    let w12_2 = L::load(cpu, load(&a[1292]));
-    let ebar12_2 = w12_2 - v12_2;
-    store(&a[1956], ebar12_2.store());
-    let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
-    store(&a[1957], f12_1_t1.store());
-    let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
-    store(&a[1958], f12_1_t2.store());
-    let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
-    store(&a[1959], f12_1_t3.store());
-    let f12_1_t6 = w12_t2 - w12_t1;
-    store(&a[1960], f12_1_t6.store());
-    let f12_1_t10 = w12_2 * f12_1_t1;
-    store(&a[1961], f12_1_t10.store());
-    let f12_1_t11 = f12_1_t3 * f12_1_t6;
-    store(&a[1962], f12_1_t11.store());
-    let f12_1_t12 = w12_t3 * f12_1_t1;
-    store(&a[1963], f12_1_t12.store());
-    let f12_1_t19 = w12_0 * f12_1_t3;
-    store(&a[1964], f12_1_t19.store());
-    let f12_4_t2 = w12_0 * f12_1_t1;
-    store(&a[1965], f12_4_t2.store());
-    let f12_5_t1 = f12_1_t1 * f12_1_t6;
-    store(&a[1966], f12_5_t1.store());
+    let lambda12 = L::load(cpu, load(&a[257]));
+    let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
+    let wd11_0 = L::load(cpu, load(&a[1590]));
+    let n4197 = L::load(cpu, load(&a[1541]));
+    let f11_1_0 = wd11_0 - n4197;
+    store(&a[1776], f11_1_0.store());
+    let wd11_1_neg = L::load(cpu, load(&a[1573]));
+    let f11_1_t10 = L::load(cpu, load(&a[1574]));
+    let f11_7_5 = L::c(cpu, 2.0).madd(f11_1_t10, wd11_1_neg);
+    store(&a[1777], f11_7_5.store());
+    let f11_1_t8 = L::load(cpu, load(&a[1540]));
+    let f11_4_1 = (-L::c(cpu, 2.0)).madd(f11_1_t8, wd11_0);
+    store(&a[1778], f11_4_1.store());
+    let wd11_2 = L::load(cpu, load(&a[1591]));
+    let f11_1_t12 = L::load(cpu, load(&a[1544]));
+    let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t12, wd11_2);
+    store(&a[1779], f11_5_0.store());
+    let f11_1_t11 = L::load(cpu, load(&a[1543]));
+    let f11_6_1 = L::c(cpu, 2.0).madd(f11_1_t11, wd11_2);
+    store(&a[1780], f11_6_1.store());
+    let f11_1_t9 = L::load(cpu, load(&a[1542]));
+    let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t9, -wd11_1_neg);
+    store(&a[1781], f11_6_2.store());
+    let wd12_2 = qddr12 + wd11_2;
+    let f12_1_t10 = L::load(cpu, load(&a[1756]));
+    let f12_1_t11 = L::load(cpu, load(&a[1757]));
+    let f12_1_2 = f12_1_t10 - f12_1_t11;
+    store(&a[1782], f12_1_2.store());
+    let f12_3_2 = wd12_2 + (f12_1_t10 + f12_1_t11);
+    store(&a[1783], f12_3_2.store());
+    let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t11, wd12_2);
+    store(&a[1784], f12_5_0.store());
+    let f12_6_1 = L::c(cpu, 2.0).madd(f12_1_t10, wd12_2);
+    store(&a[1785], f12_6_1.store());
+    let a12_3 = L::load(cpu, load(&a[460]));
+    let a12_2 = L::load(cpu, load(&a[459]));
+    let a12_1 = L::load(cpu, load(&a[458]));
+    let n4895 = L::load(cpu, load(&a[1764]));
+    let n4899 = L::c(cpu, 2.0)
+        .madd(n4895, a12_3.madd(f12_3_2, (-a12_2).madd(f12_1_2, a12_1 * f12_1_2)));
+    store(&a[1786], n4899.store());
+    let a12_7 = L::load(cpu, load(&a[464]));
+    let n4919 = a12_7 * f12_5_0;
+    store(&a[1787], n4919.store());
+    let n4918 = L::load(cpu, load(&a[1767]));
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let n4933 = (-a12_8).madd(f12_6_1, n4918);
+    store(&a[1788], n4933.store());
+    let a11_5 = L::load(cpu, load(&a[452]));
+    let a11_4 = L::load(cpu, load(&a[451]));
+    let f11_2_0 = L::load(cpu, load(&a[1547]));
+    let a11_3 = L::load(cpu, load(&a[450]));
+    let a11_2 = L::load(cpu, load(&a[449]));
+    let a11_1 = L::load(cpu, load(&a[448]));
+    let n5008 = L::load(cpu, load(&a[1558]));
+    let n5013 = (-L::c(cpu, 2.0))
+        .madd(
+            n5008,
+            a11_5
+                .madd(
+                    f11_5_0,
+                    (-a11_4)
+                        .madd(
+                            f11_7_5,
+                            (-a11_3).madd(f11_2_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)),
+                        ),
+                ),
+        );
+    store(&a[1789], n5013.store());
+    let f11_5_1_unscaled = L::load(cpu, load(&a[1550]));
+    let n4991 = L::load(cpu, load(&a[1579]));
+    let a11_6 = L::load(cpu, load(&a[453]));
+    let n5014 = a11_6
+        .madd(
+            f11_6_1,
+            L::c(cpu, 2.0).madd(a11_5 * f11_5_1_unscaled, a11_4.madd(f11_4_1, n4991)),
+        );
+    store(&a[1790], n5014.store());
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let n5037 = a11_8.madd(f11_4_1, a11_7 * f11_7_5);
+    store(&a[1791], n5037.store());
+    let f11_7_3_unscaled = L::load(cpu, load(&a[1553]));
+    let a11_9 = L::load(cpu, load(&a[456]));
+    let n5049 = a11_9
+        .madd(
+            f11_6_2,
+            (-a11_8).madd(f11_6_1, L::c(cpu, 2.0) * (a11_7 * f11_7_3_unscaled)),
+        );
+    store(&a[1792], n5049.store());
 }
-/// Task 45 `f_12^1,4..5,8`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `wd_10..12+f_11^1,7,12^1+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5105,34 +4551,80 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w12_2 = L::load(cpu, load(&a[1292]));
-    let f12_1_t2 = L::load(cpu, load(&a[1958]));
-    let f12_1_t8 = w12_2 * f12_1_t2;
-    store(&a[1968], f12_1_t8.store());
-    let w12_t3 = L::load(cpu, load(&a[1955]));
-    let f12_1_t3 = L::load(cpu, load(&a[1959]));
-    let f12_1_t9 = w12_t3 * f12_1_t3;
-    store(&a[1969], f12_1_t9.store());
-    let n5018 = f12_1_t8 + f12_1_t9;
-    store(&a[1970], n5018.store());
-    let f12_4_t1 = w12_t3 * f12_1_t2;
-    store(&a[1971], f12_4_t1.store());
-    let f12_4_t3 = L::c(cpu, 2.0) * f12_4_t1;
-    store(&a[1972], f12_4_t3.store());
-    let f12_4_t2 = L::load(cpu, load(&a[1965]));
-    let f12_4_2 = L::c(cpu, 2.0).madd(f12_4_t2, f12_4_t3);
-    store(&a[1973], f12_4_2.store());
-    let f12_5_t2 = L::c(cpu, 2.0) * (w12_2 * f12_1_t3);
-    store(&a[1974], f12_5_t2.store());
-    let f12_5_t1 = L::load(cpu, load(&a[1966]));
-    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
-    store(&a[1975], f12_5_1.store());
-    let f12_5_t3 = L::c(cpu, 2.0) * f12_1_t8;
-    store(&a[1976], f12_5_t3.store());
-    let n5230 = f12_4_t2 + f12_5_t2;
-    store(&a[1977], n5230.store());
+    let wd9_3 = L::load(cpu, load(&a[1586]));
+    let v9_4 = L::load(cpu, load(&a[1466]));
+    let qdr10 = L::load(cpu, load(&a[1088]));
+    let wd10_t3 = qdr10.madd(v9_4, wd9_3);
+    let wd9_4 = L::load(cpu, load(&a[1476]));
+    let v9_3 = L::load(cpu, load(&a[1465]));
+    let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
+    let wd10_2 = L::load(cpu, load(&a[1570]));
+    let X10_00 = L::load(cpu, load(&a[1383]));
+    let X10_01 = L::load(cpu, load(&a[1382]));
+    let wd10_3 = X10_01
+        .madd(wd10_t4, (-L::c(cpu, 0.4318)).madd(wd10_2, X10_00 * wd10_t3));
+    store(&a[1808], wd10_3.store());
+    let n3758 = L::load(cpu, load(&a[1589]));
+    let wd10_5 = (-X10_00).madd(wd10_t4, X10_01.madd(wd10_t3, n3758));
+    store(&a[1809], wd10_5.store());
+    let X11_00 = L::load(cpu, load(&a[1400]));
+    let v9_5 = L::load(cpu, load(&a[1602]));
+    let n4101 = L::load(cpu, load(&a[1610]));
+    let v11_5 = v9_5.madd(X11_00, -n4101);
+    store(&a[1810], v11_5.store());
+    let n4118 = L::load(cpu, load(&a[1611]));
+    let X11_01 = L::load(cpu, load(&a[1399]));
+    let w9_5 = L::load(cpu, load(&a[1603]));
+    let w11_3 = w9_5.madd(X11_01, n4118);
+    store(&a[1811], w11_3.store());
+    let qdr11 = L::load(cpu, load(&a[1392]));
+    let wd11_t3 = qdr11.madd(v9_5, wd10_3);
+    let wd9_5 = L::load(cpu, load(&a[1587]));
+    let v10_3 = L::load(cpu, load(&a[1607]));
+    let wd11_t4 = (-qdr11).madd(v10_3, wd9_5);
+    let wd11_2 = L::load(cpu, load(&a[1591]));
+    let wd11_3 = X11_01.madd(wd11_t4, X11_00.madd(wd11_t3, L::c(cpu, 0.1) * wd11_2));
+    store(&a[1812], wd11_3.store());
+    let wd11_0 = L::load(cpu, load(&a[1590]));
+    let wd11_5 = X11_00.madd(wd11_t4, -(L::c(cpu, 0.1).madd(wd11_0, X11_01 * wd11_t3)));
+    store(&a[1813], wd11_5.store());
+    let v11_3 = L::load(cpu, load(&a[1609]));
+    let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
+    let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
+    let w11_1_neg = L::load(cpu, load(&a[1404]));
+    let n4216 = w11_1_neg * f11_1_t6;
+    store(&a[1814], n4216.store());
+    let n4234 = L::load(cpu, load(&a[1576]));
+    let f11_7_1 = (-L::c(cpu, 2.0)).madd(n4234, L::c(cpu, -2.0) * (w11_1_neg * f11_1_t4))
+        - wd11_5;
+    store(&a[1815], f11_7_1.store());
+    let w11_0 = L::load(cpu, load(&a[1405]));
+    let w11_2 = L::load(cpu, load(&a[1406]));
+    let f11_7_2 = (-L::c(cpu, 2.0))
+        .madd(w11_0 * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t4)) - wd10_5;
+    store(&a[1816], f11_7_2.store());
+    let X12_00 = L::load(cpu, load(&a[1745]));
+    let n4520 = w11_3 * X12_00;
+    store(&a[1817], n4520.store());
+    let X12_01 = L::load(cpu, load(&a[1744]));
+    let n4524 = w11_3 * X12_01;
+    store(&a[1818], n4524.store());
+    let v10_5 = L::load(cpu, load(&a[1568]));
+    let qdr12 = L::load(cpu, load(&a[1394]));
+    let wd12_t3 = (-qdr12).madd(v10_5, wd11_3);
+    let wd12_t4 = qdr12.madd(v11_3, wd10_5);
+    let wd12_3 = (-X12_01).madd(wd12_t4, X12_00 * wd12_t3);
+    store(&a[1819], wd12_3.store());
+    let wd12_4_neg = X12_00.madd(wd12_t4, X12_01 * wd12_t3);
+    store(&a[1820], wd12_4_neg.store());
+    let w12_1_neg = L::load(cpu, load(&a[1748]));
+    let n4610 = f11_1_t6 * w12_1_neg;
+    store(&a[1821], n4610.store());
+    let w12_0 = L::load(cpu, load(&a[1747]));
+    let n4620 = f11_1_t6 * w12_0;
+    store(&a[1822], n4620.store());
 }
-/// Task 46 `f_12^1..9+adot_12^2..6+F_12+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `v_12+wd_12+f_12^1..2,4..7+F_12`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5147,104 +4639,72 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d12 = L::load(cpu, load(&a[89]));
-    let qd_d12 = L::load(cpu, load(&a[87]));
-    let qd12 = L::load(cpu, load(&a[83]));
-    let lambda12 = L::load(cpu, load(&a[257]));
-    let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
-    let wd11_2 = L::load(cpu, load(&a[1704]));
-    let wd12_2 = qddr12 + wd11_2;
-    let wd12_t1 = L::load(cpu, load(&a[1707]));
-    let X12_01 = L::load(cpu, load(&a[1288]));
-    let wd12_t2 = L::load(cpu, load(&a[1708]));
-    let X12_00 = L::load(cpu, load(&a[1289]));
-    let wd12_t7 = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    let w12_0 = L::load(cpu, load(&a[1954]));
-    let v12_0 = L::load(cpu, load(&a[1952]));
-    let ebar12_0 = w12_0 - v12_0;
-    store(&a[1984], ebar12_0.store());
-    let v12_t1 = L::load(cpu, load(&a[1953]));
-    let w12_t3 = L::load(cpu, load(&a[1955]));
-    let ebar12_1 = v12_t1 - w12_t3;
-    store(&a[1985], ebar12_1.store());
-    let f12_1_t2 = L::load(cpu, load(&a[1958]));
-    let f12_1_t13 = w12_0 * f12_1_t2;
-    let f12_1_t10 = L::load(cpu, load(&a[1961]));
-    let f12_1_t19 = L::load(cpu, load(&a[1964]));
-    let f12_1_1 = f12_1_t10 + f12_1_t19;
-    store(&a[1986], f12_1_1.store());
-    let f12_1_t12 = L::load(cpu, load(&a[1963]));
-    let f12_1_2 = f12_1_t12 - f12_1_t13;
-    store(&a[1987], f12_1_2.store());
-    let f12_1_t9 = L::load(cpu, load(&a[1969]));
-    let f12_1_t8 = L::load(cpu, load(&a[1968]));
-    let f12_2_0 = f12_1_t9 - f12_1_t8;
-    store(&a[1988], f12_2_0.store());
-    let f12_2_2 = f12_1_t13 - f12_1_t12;
-    let f12_1_t11 = L::load(cpu, load(&a[1962]));
-    let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
-    let p12_2 = L::load(cpu, load(&a[271]));
-    let ebar12_2 = L::load(cpu, load(&a[1956]));
-    let adot12_2 = p12_2
-        * (ebar12_2.madd(f12_2_2, ebar12_1.madd(f12_2_1, ebar12_0 * f12_2_0)));
-    store(&a[653], adot12_2.store());
-    let f12_3_0 = f12_1_t8 - f12_1_t9;
-    store(&a[1989], f12_3_0.store());
-    let f12_3_1 = f12_1_t11 - f12_1_t10;
-    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
-    let p12_3 = L::load(cpu, load(&a[272]));
-    let adot12_3 = p12_3
-        * (ebar12_2.madd(f12_3_2, ebar12_1.madd(f12_3_1, ebar12_0 * f12_3_0)));
-    store(&a[654], adot12_3.store());
-    let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
-    store(&a[1990], f12_4_0.store());
-    let n5095 = ebar12_0 * f12_4_0;
-    store(&a[1991], n5095.store());
-    let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t13, wd12_2);
-    store(&a[1992], f12_5_0.store());
-    let n5114 = ebar12_0 * f12_5_0;
-    store(&a[1993], n5114.store());
-    let f12_1_t6 = L::load(cpu, load(&a[1960]));
-    let f12_6_t1 = f12_1_t2 * f12_1_t6;
-    let f12_4_t1 = L::load(cpu, load(&a[1971]));
-    let f12_5_t2 = L::load(cpu, load(&a[1974]));
-    let f12_6_0 = L::c(cpu, -2.0).madd(f12_4_t1, -f12_5_t2);
-    store(&a[1994], f12_6_0.store());
-    let f12_6_t2 = L::c(cpu, 2.0) * f12_1_t12;
-    let f12_6_t3 = L::c(cpu, 2.0) * f12_1_t10;
-    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
-    store(&a[1995], f12_6_1.store());
-    let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
-    store(&a[1996], f12_6_2.store());
-    let p12_6 = L::load(cpu, load(&a[275]));
-    let adot12_6 = p12_6
-        * (ebar12_2.madd(f12_6_2, ebar12_1.madd(f12_6_1, ebar12_0 * f12_6_0)));
-    store(&a[657], adot12_6.store());
-    let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
-    store(&a[1997], f12_7_4.store());
-    let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
-    store(&a[1998], f12_7_5.store());
-    let f12_8_t4 = wd12_2 + f12_6_t2;
-    store(&a[1999], f12_8_t4.store());
-    let f12_9_3 = f12_6_t3 - wd12_t7;
-    store(&a[2000], f12_9_3.store());
+    let X12_00 = L::load(cpu, load(&a[1745]));
+    let v11_3 = L::load(cpu, load(&a[1609]));
+    let X12_01 = L::load(cpu, load(&a[1744]));
+    let v10_5 = L::load(cpu, load(&a[1568]));
+    let v12_3 = (-v10_5).madd(X12_01, v11_3 * X12_00);
+    store(&a[1824], v12_3.store());
+    let v12_t2 = v10_5.madd(X12_00, v11_3 * X12_01);
+    store(&a[1825], v12_t2.store());
+    let v12_4 = -v12_t2;
+    let wd11_0 = L::load(cpu, load(&a[1590]));
+    let v11_t1 = L::load(cpu, load(&a[1391]));
+    let qdr12 = L::load(cpu, load(&a[1394]));
+    let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
+    let wd11_1_neg = L::load(cpu, load(&a[1573]));
+    let v11_0 = L::load(cpu, load(&a[1401]));
+    let wd12_t2 = qdr12.madd(v11_0, wd11_1_neg);
+    let wd12_0 = (-X12_01).madd(wd12_t2, X12_00 * wd12_t1);
+    let wd12_1_neg = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
+    let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
+    let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
+    let w12_2 = L::load(cpu, load(&a[1746]));
+    let n4606 = w12_2 * f12_1_t5;
+    store(&a[1826], n4606.store());
+    let f12_1_t8 = L::load(cpu, load(&a[1754]));
+    let f12_1_t9 = L::load(cpu, load(&a[1755]));
+    let f12_1_1 = f12_1_t8 + f12_1_t9;
+    store(&a[1827], f12_1_1.store());
+    let f12_1_t7 = L::load(cpu, load(&a[1753]));
+    let f12_1_t6 = L::load(cpu, load(&a[1752]));
+    let f12_1_0 = wd12_0 - (f12_1_t6 + f12_1_t7);
+    store(&a[1828], f12_1_0.store());
+    let f12_2_0 = f12_1_t7 - f12_1_t6;
+    store(&a[1829], f12_2_0.store());
+    let f12_2_1 = f12_1_t8 - f12_1_t9 - wd12_1_neg;
+    store(&a[1830], f12_2_1.store());
+    let f12_7_5 = L::c(cpu, 2.0).madd(f12_1_t9, wd12_1_neg);
+    store(&a[1831], f12_7_5.store());
+    let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t7, wd12_0);
+    store(&a[1832], f12_4_1.store());
+    let f12_5_2 = (-L::c(cpu, 2.0)).madd(f12_1_t6, wd12_0);
+    store(&a[1833], f12_5_2.store());
+    let f12_6_2 = L::c(cpu, 2.0).madd(f12_1_t8, -wd12_1_neg);
+    store(&a[1834], f12_6_2.store());
+    let w12_1_neg = L::load(cpu, load(&a[1748]));
+    let w12_0 = L::load(cpu, load(&a[1747]));
+    let n4743 = (-L::c(cpu, 2.0))
+        .madd(w12_0 * f12_1_t5, L::c(cpu, -2.0) * (w12_1_neg * f12_1_t4));
+    store(&a[1835], n4743.store());
+    let n4744 = L::c(cpu, 2.0) * (w12_2 * f12_1_t4);
+    store(&a[1836], n4744.store());
+    let a12_3 = L::load(cpu, load(&a[460]));
     let a12_2 = L::load(cpu, load(&a[459]));
     let a12_1 = L::load(cpu, load(&a[458]));
-    let a12_3 = L::load(cpu, load(&a[460]));
-    let n5367 = a12_3.madd(f12_3_1, a12_2.madd(f12_2_1, a12_1 * f12_1_1));
-    store(&a[2001], n5367.store());
-    let f12_4_2 = L::load(cpu, load(&a[1973]));
     let a12_4 = L::load(cpu, load(&a[461]));
-    let n5374 = a12_4
-        .madd(f12_4_2, a12_3.madd(f12_3_2, a12_2.madd(f12_2_2, a12_1 * f12_1_2)));
-    store(&a[2002], n5374.store());
+    let n4897 = (-a12_4)
+        .madd(f12_7_5, (-a12_3).madd(f12_2_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)));
+    store(&a[1837], n4897.store());
+    let n4898 = a12_4
+        .madd(f12_4_1, (-a12_3).madd(f12_1_1, a12_2.madd(f12_2_1, a12_1 * f12_1_1)));
+    store(&a[1838], n4898.store());
     let a12_7 = L::load(cpu, load(&a[464]));
-    let n5390 = a12_7 * f12_7_4;
-    store(&a[2003], n5390.store());
-    let n5391 = a12_7 * f12_7_5;
-    store(&a[2004], n5391.store());
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let n4936 = a12_8.madd(f12_4_1, a12_7 * f12_7_5);
+    store(&a[1839], n4936.store());
 }
-/// Task 47 `wd_10..12+f_11^1,12^1,7..10+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `f_11^5,12^7+F_11`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5259,101 +4719,39 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4094 = L::load(cpu, load(&a[1720]));
-    let wd10_t4 = L::load(cpu, load(&a[1719]));
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let wd10_3 = X10_01.madd(wd10_t4, n4094);
-    store(&a[2016], wd10_3.store());
-    let v9_5 = L::load(cpu, load(&a[1624]));
-    let qdr11 = L::load(cpu, load(&a[1264]));
-    let wd11_t4 = qdr11.madd(v9_5, wd10_3);
-    let X11_00 = L::load(cpu, load(&a[1201]));
-    let n4549 = L::load(cpu, load(&a[1705]));
-    let wd11_t5 = L::load(cpu, load(&a[1721]));
-    let X11_01 = L::load(cpu, load(&a[1200]));
-    let wd11_3 = X11_01.madd(wd11_t5, X11_00.madd(wd11_t4, n4549));
-    store(&a[2017], wd11_3.store());
-    let n4557 = L::load(cpu, load(&a[1706]));
-    let wd11_5 = X11_00.madd(wd11_t5, (-X11_01).madd(wd11_t4, n4557));
-    store(&a[2018], wd11_5.store());
-    let v11_5 = L::load(cpu, load(&a[1699]));
-    let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    store(&a[2019], f11_1_t6.store());
-    let X12_00 = L::load(cpu, load(&a[1289]));
-    let v11_4 = L::load(cpu, load(&a[1657]));
-    let X12_01 = L::load(cpu, load(&a[1288]));
-    let v11_3 = L::load(cpu, load(&a[1656]));
-    let v12_4 = (-v11_3).madd(X12_01, v11_4 * X12_00);
-    store(&a[2020], v12_4.store());
-    let w11_4 = L::load(cpu, load(&a[1684]));
-    let w12_t5 = w11_4 * X12_00;
-    let w12_t4 = L::load(cpu, load(&a[1664]));
-    let w12_4 = w12_t5 - w12_t4;
-    store(&a[2021], w12_4.store());
-    let qdr12 = L::load(cpu, load(&a[1265]));
-    let wd12_t3 = qdr12.madd(v11_4, wd11_3);
-    let n4988 = X12_00 * wd12_t3;
-    store(&a[2022], n4988.store());
-    let wd12_t8 = X12_01 * wd12_t3;
-    store(&a[2023], wd12_t8.store());
-    let v12_3 = L::load(cpu, load(&a[1662]));
-    let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
-    let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
-    let f12_1_t7 = w12_t4 - w12_t5;
-    let f12_1_t3 = L::load(cpu, load(&a[1959]));
-    let f12_1_t14 = w12_4 * f12_1_t3;
-    let w12_2 = L::load(cpu, load(&a[1292]));
-    let f12_1_t15 = w12_2 * f12_1_t5;
-    let f12_1_t16 = w12_2 * f12_1_t4;
-    let f12_1_t6 = L::load(cpu, load(&a[1960]));
-    let f12_1_t17 = f11_1_t6 * f12_1_t6;
-    let w12_0 = L::load(cpu, load(&a[1954]));
-    let f12_1_t18 = w12_0 * f12_1_t5;
-    let f12_1_t1 = L::load(cpu, load(&a[1957]));
-    let f12_7_t1 = w12_4 * f12_1_t1;
-    let f12_4_t3 = L::load(cpu, load(&a[1972]));
-    let f12_5_t2 = L::load(cpu, load(&a[1974]));
-    let f12_7_3 = f12_4_t3 - f12_5_t2;
-    store(&a[2024], f12_7_3.store());
-    let w12_t3 = L::load(cpu, load(&a[1955]));
-    let f12_7_t2 = L::c(cpu, 2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
-    let f12_7_t3 = L::c(cpu, 2.0) * f12_1_t16;
-    let n5187 = (-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3);
-    store(&a[2025], n5187.store());
-    let f12_7_1 = f12_1_t5.madd(f12_1_t6, -(f12_7_t1 + (f12_1_t18 + f12_7_t2))) - wd11_5;
-    store(&a[2026], f12_7_1.store());
-    let f12_8_t1 = f12_1_t3 * f12_1_t7;
-    let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
-    store(&a[2027], f12_9_2.store());
-    let f12_5_t1 = L::load(cpu, load(&a[1966]));
-    let n5230 = L::load(cpu, load(&a[1977]));
-    let f12_8_4 = f12_5_t1 - n5230;
-    store(&a[2028], f12_8_4.store());
-    let f12_8_t2 = L::c(cpu, 2.0) * f12_1_t15;
-    let f12_8_t3 = L::c(cpu, 2.0) * (f11_1_t6 * w12_t3);
-    let n5243 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1;
-    store(&a[2029], n5243.store());
-    let f12_8_0 = wd11_5 + (f12_7_t1 + (L::c(cpu, 2.0).madd(f12_1_t18, f12_7_t2)));
-    store(&a[2030], f12_8_0.store());
-    let f12_4_t2 = L::load(cpu, load(&a[1965]));
-    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
-    store(&a[2031], f12_9_5.store());
-    let f12_9_t1 = L::c(cpu, 2.0) * f12_1_t17;
-    let n5290 = L::c(cpu, -2.0).madd(f12_1_t16, -f12_9_t1);
-    store(&a[2032], n5290.store());
-    let n5293 = f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3);
-    store(&a[2033], n5293.store());
-    let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
-    store(&a[2034], f12_10_2.store());
-    let n5342 = L::c(cpu, -2.0).madd(f12_1_t15, -f12_8_t3);
-    store(&a[2035], n5342.store());
-    let n5343 = f12_7_t3 + f12_9_t1;
-    store(&a[2036], n5343.store());
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let n5389 = a12_7 * f12_7_3;
-    store(&a[2037], n5389.store());
+    let wd11_0 = L::load(cpu, load(&a[1590]));
+    let f11_1_t7 = L::load(cpu, load(&a[1539]));
+    let f11_5_2 = (-L::c(cpu, 2.0)).madd(f11_1_t7, wd11_0);
+    store(&a[1840], f11_5_2.store());
+    let n4743 = L::load(cpu, load(&a[1835]));
+    let wd11_5 = L::load(cpu, load(&a[1813]));
+    let f12_7_1 = n4743 - wd11_5;
+    store(&a[1841], f12_7_1.store());
+    let f11_6_2 = L::load(cpu, load(&a[1781]));
+    let a11_6 = L::load(cpu, load(&a[453]));
+    let a11_5 = L::load(cpu, load(&a[452]));
+    let n4996 = L::load(cpu, load(&a[1557]));
+    let f11_3_2 = L::load(cpu, load(&a[1592]));
+    let a11_3 = L::load(cpu, load(&a[450]));
+    let n4984 = L::load(cpu, load(&a[1556]));
+    let f11_7_2 = L::load(cpu, load(&a[1816]));
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let n5023 = a11_7
+        .madd(
+            f11_7_2,
+            a11_6
+                .madd(
+                    f11_6_2,
+                    a11_5
+                        .madd(
+                            f11_5_2,
+                            L::c(cpu, 2.0).madd(n4996, a11_3.madd(f11_3_2, n4984)),
+                        ),
+                ),
+        );
+    store(&a[1842], n5023.store());
 }
-/// Task 48 `f_10^1..4,6..7,9,11^1,7,9+F_10..11`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `adot_10^4,9,11^8+F_10..11+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5368,106 +4766,103 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f10_1_t9 = L::load(cpu, load(&a[1863]));
-    let f10_1_t16 = L::load(cpu, load(&a[1869]));
-    let f10_1_1 = f10_1_t9 + f10_1_t16;
-    store(&a[2048], f10_1_1.store());
-    let wd10_0 = L::load(cpu, load(&a[1698]));
-    let f10_1_t7 = L::load(cpu, load(&a[1861]));
-    let f10_1_t8 = L::load(cpu, load(&a[1862]));
-    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    store(&a[2049], f10_1_0.store());
-    let f10_3_0 = f10_1_t7 + f10_1_t8;
-    store(&a[2050], f10_3_0.store());
-    let wd10_1 = L::load(cpu, load(&a[1697]));
-    let f10_1_t10 = L::load(cpu, load(&a[1864]));
-    let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
-    store(&a[2051], f10_2_1.store());
-    let f10_3_1 = f10_1_t10 - f10_1_t9;
-    store(&a[2052], f10_3_1.store());
-    let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
-    store(&a[2053], f10_4_0.store());
-    let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_0);
-    store(&a[2054], f10_4_1.store());
-    let f10_6_t3 = L::c(cpu, 2.0) * f10_1_t9;
-    let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
-    store(&a[2055], f10_6_2.store());
-    let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
-    store(&a[2056], f10_7_5.store());
-    let f10_9_3 = wd10_1 + f10_6_t3;
-    store(&a[2057], f10_9_3.store());
-    let w11_2 = L::load(cpu, load(&a[1282]));
-    let f11_1_t4 = L::load(cpu, load(&a[1660]));
-    let f11_1_t16 = w11_2 * f11_1_t4;
-    let f11_1_t6 = L::load(cpu, load(&a[2019]));
-    let f11_1_t7 = L::load(cpu, load(&a[1905]));
-    let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
-    store(&a[2058], f11_8_1.store());
-    let w11_0 = L::load(cpu, load(&a[1279]));
-    let f11_7_t1 = L::c(cpu, 2.0) * (w11_0 * f11_1_t6);
-    let wd11_5 = L::load(cpu, load(&a[2018]));
-    let f11_1_t5 = L::load(cpu, load(&a[1661]));
-    let w11_t1 = L::load(cpu, load(&a[1278]));
-    let f11_1_t1 = L::load(cpu, load(&a[1286]));
-    let w10_5 = L::load(cpu, load(&a[1680]));
-    let w11_4 = L::load(cpu, load(&a[1684]));
-    let f11_8_0 = wd11_5
-        + (w11_4
-            .madd(
-                f11_1_t1,
-                L::c(cpu, 2.0)
-                    .madd(
-                        w11_0 * f11_1_t5,
-                        L::c(cpu, 2.0).madd(w11_t1 * f11_1_t4, w10_5 * f11_1_t1),
-                    ),
-            ));
-    store(&a[2059], f11_8_0.store());
-    let wd11_4 = L::load(cpu, load(&a[1876]));
-    let f11_7_2 = wd11_4 + (L::c(cpu, 2.0).madd(f11_1_t16, -f11_7_t1));
-    store(&a[2060], f11_7_2.store());
-    let wd10_5 = L::load(cpu, load(&a[1856]));
-    let f11_9_0 = wd10_5 + (f11_1_t4.madd(f11_1_t7, f11_7_t1 - f11_1_t16));
-    store(&a[2061], f11_9_0.store());
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let f11_6_0 = L::load(cpu, load(&a[1923]));
-    let a11_6 = L::load(cpu, load(&a[453]));
-    let f11_5_0 = L::load(cpu, load(&a[1921]));
-    let a11_5 = L::load(cpu, load(&a[452]));
-    let n5463 = L::load(cpu, load(&a[1934]));
+    let p10_4 = L::load(cpu, load(&a[241]));
+    let f10_4_2_unscaled = L::load(cpu, load(&a[1674]));
+    let ebar10_2 = L::load(cpu, load(&a[1714]));
+    let n3865 = L::load(cpu, load(&a[1720]));
+    let adot10_4 = p10_4 * (L::c(cpu, 2.0).madd(ebar10_2 * f10_4_2_unscaled, n3865));
+    store(&a[623], adot10_4.store());
+    let n3930 = L::load(cpu, load(&a[1676]));
+    let wd10_5 = L::load(cpu, load(&a[1809]));
+    let f10_7_1 = n3930 - wd10_5;
+    store(&a[1856], f10_7_1.store());
+    let n3978 = L::load(cpu, load(&a[1679]));
+    let wd10_3 = L::load(cpu, load(&a[1808]));
+    let f10_8_2 = n3978 - wd10_3;
+    store(&a[1857], f10_8_2.store());
+    let ebar10_5 = L::load(cpu, load(&a[1571]));
+    let f10_9_5_unscaled = L::load(cpu, load(&a[1680]));
+    let n4034 = ebar10_5 * f10_9_5_unscaled;
+    store(&a[1858], n4034.store());
+    let f11_8_4_unscaled = L::load(cpu, load(&a[1554]));
+    let n4407 = ebar10_5 * f11_8_4_unscaled;
+    store(&a[1859], n4407.store());
+    let f11_5_2 = L::load(cpu, load(&a[1840]));
     let a11_9 = L::load(cpu, load(&a[456]));
-    let n5506 = a11_9
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let f11_5_0 = L::load(cpu, load(&a[1779]));
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let f11_7_2 = L::load(cpu, load(&a[1816]));
+    let a11_10 = L::load(cpu, load(&a[457]));
+    let n5058 = a11_10
         .madd(
-            f11_9_0,
-            a11_8
+            f11_7_2,
+            (-a11_9)
                 .madd(
-                    f11_8_0,
-                    (-a11_7)
-                        .madd(f11_8_1, a11_6.madd(f11_6_0, a11_5.madd(f11_5_0, n5463))),
+                    f11_5_2,
+                    (-L::c(cpu, 2.0)).madd(a11_8 * f11_8_4_unscaled, a11_7 * f11_5_0),
                 ),
         );
-    store(&a[2062], n5506.store());
-    let f11_9_5 = L::load(cpu, load(&a[1930]));
-    let n5500 = L::load(cpu, load(&a[1937]));
-    let a11_10 = L::load(cpu, load(&a[457]));
-    let n5518 = a11_10.madd(f11_8_0, a11_9.madd(f11_9_5, n5500));
-    store(&a[2063], n5518.store());
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let a10_2 = L::load(cpu, load(&a[427]));
-    let a10_1 = L::load(cpu, load(&a[426]));
-    let a10_4 = L::load(cpu, load(&a[429]));
-    let n5575 = a10_4
-        .madd(f10_4_0, a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0)));
-    store(&a[2064], n5575.store());
-    let n5576 = a10_4
-        .madd(f10_4_1, a10_3.madd(f10_3_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1)));
-    store(&a[2065], n5576.store());
+    store(&a[1860], n5058.store());
     let a10_7 = L::load(cpu, load(&a[432]));
+    let f10_5_0 = L::load(cpu, load(&a[1721]));
+    let n5139 = a10_7 * f10_5_0;
+    store(&a[1861], n5139.store());
+    let f10_7_2 = L::load(cpu, load(&a[1677]));
+    let f10_6_2 = L::load(cpu, load(&a[1724]));
+    let a10_6 = L::load(cpu, load(&a[431]));
+    let f10_5_2 = L::load(cpu, load(&a[1722]));
+    let a10_5 = L::load(cpu, load(&a[430]));
+    let a10_4 = L::load(cpu, load(&a[429]));
+    let n5113 = L::load(cpu, load(&a[1725]));
     let a10_8 = L::load(cpu, load(&a[433]));
-    let n5609 = a10_8.madd(f10_4_1, a10_7 * f10_7_5);
-    store(&a[2066], n5609.store());
+    let n5153 = a10_8
+        .madd(
+            f10_8_2,
+            a10_7
+                .madd(
+                    f10_7_2,
+                    a10_6
+                        .madd(
+                            f10_6_2,
+                            a10_5
+                                .madd(
+                                    f10_5_2,
+                                    L::c(cpu, 2.0).madd(a10_4 * f10_4_2_unscaled, n5113),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1862], n5153.store());
+    let n5128 = L::load(cpu, load(&a[1408]));
+    let n5118 = L::load(cpu, load(&a[1726]));
+    let a10_9 = L::load(cpu, load(&a[434]));
+    let n5169 = (-a10_9)
+        .madd(
+            f10_7_2,
+            (-a10_8)
+                .madd(f10_7_1, L::c(cpu, 2.0).madd(n5128, a10_5.madd(f10_5_0, n5118))),
+        );
+    store(&a[1863], n5169.store());
+    let f10_6_1 = L::load(cpu, load(&a[1723]));
+    let n5122 = L::load(cpu, load(&a[1681]));
+    let n5119 = L::load(cpu, load(&a[1727]));
+    let n5170 = (-a10_9)
+        .madd(
+            f10_8_2,
+            a10_7.madd(f10_7_1, a10_6.madd(f10_6_1, L::c(cpu, 2.0).madd(n5122, n5119))),
+        );
+    store(&a[1864], n5170.store());
+    let n5171 = L::load(cpu, load(&a[1729]));
+    let a10_10 = L::load(cpu, load(&a[435]));
+    let n5180 = (-a10_10).madd(f10_8_2, n5171);
+    store(&a[1865], n5180.store());
+    let n5159 = L::load(cpu, load(&a[1728]));
+    let n5182 = (-a10_10)
+        .madd(f10_7_1, (-L::c(cpu, 2.0)).madd(a10_9 * f10_9_5_unscaled, n5159));
+    store(&a[1866], n5182.store());
 }
-/// Task 49 `f_10^1,3..9,11^1,8..10+F_10..11`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `adot_9^1..2,4,6..10,10^1..2,5..10+…`: 105 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5482,102 +4877,175 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f10_1_t11 = L::load(cpu, load(&a[1865]));
-    let f10_1_t12 = L::load(cpu, load(&a[1866]));
-    let f10_2_2 = f10_1_t11 + f10_1_t12;
-    store(&a[2080], f10_2_2.store());
-    let wd10_2 = L::load(cpu, load(&a[1682]));
-    let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
-    store(&a[2081], f10_3_2.store());
-    let w10_0 = L::load(cpu, load(&a[1269]));
-    let f10_1_t1 = L::load(cpu, load(&a[1859]));
-    let f10_4_t2 = w10_0 * f10_1_t1;
-    let f10_4_t3 = L::load(cpu, load(&a[1870]));
-    let f10_4_2 = L::c(cpu, 2.0).madd(f10_4_t2, -f10_4_t3);
-    store(&a[2082], f10_4_2.store());
-    let f10_1_t6 = L::load(cpu, load(&a[1273]));
-    let f10_5_t1 = f10_1_t1 * f10_1_t6;
-    let f10_5_t2 = L::load(cpu, load(&a[1872]));
-    let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
-    store(&a[2083], f10_5_1.store());
-    let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t12, wd10_2);
-    store(&a[2084], f10_5_0.store());
-    let f10_1_t2 = L::load(cpu, load(&a[1860]));
-    let f10_6_t1 = f10_1_t2 * f10_1_t6;
-    let f10_6_t2 = L::c(cpu, 2.0) * f10_1_t11;
-    let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
-    store(&a[2085], f10_6_1.store());
-    let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
-    store(&a[2086], f10_7_4.store());
-    let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
-    store(&a[2087], f10_8_4.store());
-    let n4143 = L::load(cpu, load(&a[1868]));
-    let f10_8_t3 = L::c(cpu, 2.0) * n4143;
-    let f10_8_t1 = L::load(cpu, load(&a[1879]));
-    let f10_1_t13 = L::load(cpu, load(&a[1867]));
-    let f10_8_t2 = L::load(cpu, load(&a[1880]));
-    let wd10_3 = L::load(cpu, load(&a[2016]));
-    let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
-    store(&a[2088], f10_8_2.store());
-    let f10_8_3 = f10_6_t2 - wd10_2;
-    store(&a[2089], f10_8_3.store());
-    let f10_4_t4 = L::load(cpu, load(&a[1871]));
-    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
-    store(&a[2090], f10_9_5.store());
-    let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
-    store(&a[2091], f10_9_1.store());
-    let w11_4 = L::load(cpu, load(&a[1684]));
-    let f11_1_t3 = L::load(cpu, load(&a[1904]));
-    let f11_1_t14 = w11_4 * f11_1_t3;
-    let f11_1_t5 = L::load(cpu, load(&a[1661]));
-    let f11_1_t7 = L::load(cpu, load(&a[1905]));
-    let f11_1_t15 = f11_1_t5 * f11_1_t7;
-    let w10_5 = L::load(cpu, load(&a[1680]));
-    let f11_8_t1 = w10_5 * f11_1_t3;
-    let f11_8_t2 = L::c(cpu, 2.0) * f11_1_t15;
-    let f11_1_t6 = L::load(cpu, load(&a[2019]));
-    let w11_t1 = L::load(cpu, load(&a[1278]));
-    let f11_8_t3 = L::c(cpu, 2.0) * (w11_t1 * f11_1_t6);
-    let wd11_3 = L::load(cpu, load(&a[2017]));
-    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
-    store(&a[2092], f11_8_2.store());
-    let w11_2 = L::load(cpu, load(&a[1282]));
-    let f11_9_1 = wd11_3
-        + ((-w11_2).madd(f11_1_t5, f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3)));
-    store(&a[2093], f11_9_1.store());
-    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
-    store(&a[2094], f11_10_3.store());
-    let f11_9_3 = L::load(cpu, load(&a[1931]));
-    let a11_9 = L::load(cpu, load(&a[456]));
-    let f11_8_3 = L::load(cpu, load(&a[1928]));
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let f11_7_3 = L::load(cpu, load(&a[1925]));
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let a11_10 = L::load(cpu, load(&a[457]));
-    let n5516 = a11_10
-        .madd(f11_10_3, a11_9.madd(f11_9_3, a11_8.madd(f11_8_3, a11_7 * f11_7_3)));
-    store(&a[2095], n5516.store());
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let a10_1 = L::load(cpu, load(&a[426]));
-    let a10_2 = L::load(cpu, load(&a[427]));
-    let a10_4 = L::load(cpu, load(&a[429]));
-    let n5577 = a10_4
-        .madd(f10_4_2, a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2)));
-    store(&a[2096], n5577.store());
-    let n5592 = L::load(cpu, load(&a[1889]));
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let n5607 = a10_8.madd(f10_8_3, n5592);
-    store(&a[2097], n5607.store());
-    let f10_9_4 = L::load(cpu, load(&a[1883]));
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let f10_10_4 = L::load(cpu, load(&a[1885]));
-    let a10_10 = L::load(cpu, load(&a[435]));
-    let n5629 = a10_10
-        .madd(f10_10_4, a10_9.madd(f10_9_4, a10_8.madd(f10_8_4, a10_7 * f10_7_4)));
-    store(&a[2098], n5629.store());
+    let ebar9_2 = L::load(cpu, load(&a[1107]));
+    let f9_1_2 = L::load(cpu, load(&a[1436]));
+    let adot9_1_t2 = ebar9_2 * f9_1_2;
+    let p9_1 = L::load(cpu, load(&a[228]));
+    let adot9_1_t1 = L::load(cpu, load(&a[1696]));
+    let f9_1_0 = L::load(cpu, load(&a[1437]));
+    let ebar9_0 = L::load(cpu, load(&a[1664]));
+    let adot9_1 = p9_1 * (ebar9_0.madd(f9_1_0, adot9_1_t1) + adot9_1_t2);
+    store(&a[610], adot9_1.store());
+    let p9_2 = L::load(cpu, load(&a[229]));
+    let f9_2_1 = L::load(cpu, load(&a[1697]));
+    let ebar9_1 = L::load(cpu, load(&a[1380]));
+    let adot9_2_t1 = L::load(cpu, load(&a[1669]));
+    let adot9_2 = p9_2 * (ebar9_1.madd(f9_2_1, adot9_2_t1) - adot9_1_t2);
+    store(&a[611], adot9_2.store());
+    let p9_4 = L::load(cpu, load(&a[231]));
+    let f9_4_2_unscaled = L::load(cpu, load(&a[1480]));
+    let f9_7_5 = L::load(cpu, load(&a[1698]));
+    let f9_4_1 = L::load(cpu, load(&a[1438]));
+    let adot9_4 = p9_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar9_2 * f9_4_2_unscaled, (-ebar9_0).madd(f9_7_5, ebar9_1 * f9_4_1)));
+    store(&a[613], adot9_4.store());
+    let p9_6 = L::load(cpu, load(&a[233]));
+    let f9_6_2 = L::load(cpu, load(&a[1699]));
+    let f9_6_0_unscaled = L::load(cpu, load(&a[1482]));
+    let f9_6_1 = L::load(cpu, load(&a[1670]));
+    let adot9_6 = p9_6
+        * (ebar9_2
+            .madd(
+                f9_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar9_0 * f9_6_0_unscaled, ebar9_1 * f9_6_1),
+            ));
+    store(&a[615], adot9_6.store());
+    let p9_7 = L::load(cpu, load(&a[234]));
+    let ebar9_5 = L::load(cpu, load(&a[1604]));
+    let f9_5_0 = L::load(cpu, load(&a[1481]));
+    let ebar9_4 = L::load(cpu, load(&a[1665]));
+    let f9_7_3_unscaled = L::load(cpu, load(&a[1483]));
+    let ebar9_3 = L::load(cpu, load(&a[1477]));
+    let f9_7_2 = L::load(cpu, load(&a[1672]));
+    let f9_7_1 = L::load(cpu, load(&a[1671]));
+    let adot9_7 = p9_7
+        * (ebar9_5
+            .madd(
+                f9_7_5,
+                ebar9_4
+                    .madd(
+                        f9_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar9_3 * f9_7_3_unscaled,
+                                ebar9_2.madd(f9_7_2, ebar9_1 * f9_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[616], adot9_7.store());
+    let p9_8 = L::load(cpu, load(&a[235]));
+    let f9_8_4_unscaled = L::load(cpu, load(&a[1113]));
+    let n3582 = L::load(cpu, load(&a[1700]));
+    let adot9_8 = p9_8
+        * (ebar9_5
+            .madd(f9_4_1, (-L::c(cpu, 2.0)).madd(ebar9_4 * f9_8_4_unscaled, n3582)));
+    store(&a[617], adot9_8.store());
+    let p9_9 = L::load(cpu, load(&a[236]));
+    let n3625 = L::load(cpu, load(&a[1702]));
+    let f9_5_2 = L::load(cpu, load(&a[1439]));
+    let n3621 = L::load(cpu, load(&a[1701]));
+    let adot9_9 = p9_9 * (L::c(cpu, 2.0).madd(n3625, (-ebar9_4).madd(f9_5_2, n3621)));
+    store(&a[618], adot9_9.store());
+    let p9_10 = L::load(cpu, load(&a[237]));
+    let n3656 = L::load(cpu, load(&a[1703]));
+    let adot9_10 = p9_10 * ((-ebar9_5).madd(f9_7_1, n3656));
+    store(&a[619], adot9_10.store());
+    let w10_3 = L::load(cpu, load(&a[1608]));
+    let v10_3 = L::load(cpu, load(&a[1607]));
+    let ebar10_3 = w10_3 - v10_3;
+    let ebar10_2 = L::load(cpu, load(&a[1714]));
+    let f10_2_2 = L::load(cpu, load(&a[1715]));
+    let adot10_1_t2 = ebar10_2 * f10_2_2;
+    let p10_1 = L::load(cpu, load(&a[238]));
+    let n3830 = L::load(cpu, load(&a[1716]));
+    let adot10_1 = p10_1 * (n3830 - adot10_1_t2);
+    store(&a[620], adot10_1.store());
+    let p10_2 = L::load(cpu, load(&a[239]));
+    let n3842 = L::load(cpu, load(&a[1717]));
+    let adot10_2 = p10_2 * (adot10_1_t2 + n3842);
+    store(&a[621], adot10_2.store());
+    let p10_5 = L::load(cpu, load(&a[242]));
+    let f10_5_2 = L::load(cpu, load(&a[1722]));
+    let f10_5_1_unscaled = L::load(cpu, load(&a[1675]));
+    let ebar10_1 = L::load(cpu, load(&a[1713]));
+    let f10_5_0 = L::load(cpu, load(&a[1721]));
+    let ebar10_0 = L::load(cpu, load(&a[1712]));
+    let adot10_5 = p10_5
+        * (ebar10_2
+            .madd(
+                f10_5_2,
+                L::c(cpu, 2.0).madd(ebar10_1 * f10_5_1_unscaled, ebar10_0 * f10_5_0),
+            ));
+    store(&a[624], adot10_5.store());
+    let p10_6 = L::load(cpu, load(&a[243]));
+    let f10_6_2 = L::load(cpu, load(&a[1724]));
+    let f10_6_1 = L::load(cpu, load(&a[1723]));
+    let f10_6_0_unscaled = L::load(cpu, load(&a[1397]));
+    let adot10_6 = p10_6
+        * (ebar10_2
+            .madd(
+                f10_6_2,
+                ebar10_1.madd(f10_6_1, L::c(cpu, 2.0) * (ebar10_0 * f10_6_0_unscaled)),
+            ));
+    store(&a[625], adot10_6.store());
+    let p10_7 = L::load(cpu, load(&a[244]));
+    let f10_4_0 = L::load(cpu, load(&a[1718]));
+    let ebar10_5 = L::load(cpu, load(&a[1571]));
+    let f10_7_3_unscaled = L::load(cpu, load(&a[1398]));
+    let f10_7_2 = L::load(cpu, load(&a[1677]));
+    let f10_7_1 = L::load(cpu, load(&a[1856]));
+    let adot10_7 = p10_7
+        * ((-ebar10_5)
+            .madd(
+                f10_4_0,
+                ebar9_5
+                    .madd(
+                        f10_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar10_3 * f10_7_3_unscaled,
+                                ebar10_2.madd(f10_7_2, ebar10_1 * f10_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[626], adot10_7.store());
+    let p10_8 = L::load(cpu, load(&a[245]));
+    let f10_4_1 = L::load(cpu, load(&a[1719]));
+    let n3991 = L::load(cpu, load(&a[1704]));
+    let f10_8_2 = L::load(cpu, load(&a[1857]));
+    let adot10_8 = p10_8
+        * (ebar10_5
+            .madd(
+                f10_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        n3991,
+                        (-ebar10_3)
+                            .madd(f10_6_1, (-ebar10_0).madd(f10_7_1, ebar10_2 * f10_8_2)),
+                    ),
+            ));
+    store(&a[627], adot10_8.store());
+    let p10_9 = L::load(cpu, load(&a[246]));
+    let n4034 = L::load(cpu, load(&a[1858]));
+    let adot10_9 = p10_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                n4034,
+                (-ebar9_5)
+                    .madd(
+                        f10_5_2,
+                        ebar10_3
+                            .madd(f10_6_2, -(ebar10_1.madd(f10_8_2, ebar10_0 * f10_7_2))),
+                    ),
+            ));
+    store(&a[628], adot10_9.store());
+    let p10_10 = L::load(cpu, load(&a[247]));
+    let adot10_10 = p10_10
+        * ((-ebar10_5).madd(f10_7_1, (-ebar10_3).madd(f10_8_2, ebar9_5 * f10_7_2)));
+    store(&a[629], adot10_10.store());
 }
-/// Task 50 `adot_9^1..5,7..10,10^1..10+…`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `w_11+f_11^8+F_11..12+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5592,208 +5060,52 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w9_5 = L::load(cpu, load(&a[1626]));
-    let v9_5 = L::load(cpu, load(&a[1624]));
-    let ebar9_5 = w9_5 - v9_5;
-    let p9_1 = L::load(cpu, load(&a[228]));
-    let f9_1_2 = L::load(cpu, load(&a[1794]));
-    let ebar9_2 = L::load(cpu, load(&a[1792]));
-    let n3710 = L::load(cpu, load(&a[1795]));
-    let adot9_1 = p9_1 * (ebar9_2.madd(f9_1_2, n3710));
-    store(&a[610], adot9_1.store());
-    let p9_2 = L::load(cpu, load(&a[229]));
-    let f9_2_2 = L::load(cpu, load(&a[1796]));
-    let f9_2_1 = L::load(cpu, load(&a[1797]));
-    let ebar9_1 = L::load(cpu, load(&a[870]));
-    let n3718 = L::load(cpu, load(&a[1798]));
-    let adot9_2 = p9_2 * (ebar9_2.madd(f9_2_2, ebar9_1.madd(f9_2_1, n3718)));
-    store(&a[611], adot9_2.store());
-    let p9_3 = L::load(cpu, load(&a[230]));
-    let f9_3_2 = L::load(cpu, load(&a[1799]));
-    let n3731 = L::load(cpu, load(&a[1800]));
-    let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, n3731));
-    store(&a[612], adot9_3.store());
-    let p9_4 = L::load(cpu, load(&a[231]));
-    let f9_4_2 = L::load(cpu, load(&a[1801]));
-    let f9_4_1 = L::load(cpu, load(&a[1802]));
-    let n3751 = L::load(cpu, load(&a[1803]));
-    let adot9_4 = p9_4 * (ebar9_2.madd(f9_4_2, ebar9_1.madd(f9_4_1, n3751)));
-    store(&a[613], adot9_4.store());
-    let p9_5 = L::load(cpu, load(&a[232]));
-    let f9_5_2 = L::load(cpu, load(&a[1806]));
-    let f9_5_1 = L::load(cpu, load(&a[1804]));
-    let n3769 = L::load(cpu, load(&a[1807]));
-    let adot9_5 = p9_5 * (ebar9_2.madd(f9_5_2, ebar9_1.madd(f9_5_1, n3769)));
-    store(&a[614], adot9_5.store());
-    let p9_7 = L::load(cpu, load(&a[234]));
-    let f9_7_5 = L::load(cpu, load(&a[1809]));
-    let f9_5_0 = L::load(cpu, load(&a[1805]));
-    let ebar9_4 = L::load(cpu, load(&a[1315]));
-    let f9_7_3 = L::load(cpu, load(&a[1808]));
-    let ebar9_3 = L::load(cpu, load(&a[1627]));
-    let f9_8_0 = L::load(cpu, load(&a[1840]));
-    let n3850 = L::load(cpu, load(&a[1842]));
-    let f9_7_2 = L::load(cpu, load(&a[1841]));
-    let adot9_7 = p9_7
-        * (ebar9_5
-            .madd(
-                f9_7_5,
-                ebar9_4
-                    .madd(
-                        f9_5_0,
-                        ebar9_3
-                            .madd(
-                                f9_7_3,
-                                ebar9_2.madd(f9_7_2, -(ebar9_1.madd(f9_8_0, n3850))),
-                            ),
-                    ),
-            ));
-    store(&a[616], adot9_7.store());
-    let p9_8 = L::load(cpu, load(&a[235]));
-    let f9_8_5 = L::load(cpu, load(&a[1813]));
-    let f9_8_4 = L::load(cpu, load(&a[1811]));
-    let f9_8_3 = L::load(cpu, load(&a[1812]));
-    let n3912 = L::load(cpu, load(&a[1844]));
-    let adot9_8 = p9_8
-        * (ebar9_5.madd(f9_8_5, ebar9_4.madd(f9_8_4, ebar9_3.madd(f9_8_3, n3912))));
-    store(&a[617], adot9_8.store());
-    let p9_9 = L::load(cpu, load(&a[236]));
-    let f9_9_5 = L::load(cpu, load(&a[1814]));
-    let f9_9_4 = L::load(cpu, load(&a[1816]));
-    let f9_9_3 = L::load(cpu, load(&a[1815]));
-    let n3960 = L::load(cpu, load(&a[1845]));
-    let adot9_9 = p9_9
-        * (ebar9_5.madd(f9_9_5, ebar9_4.madd(f9_9_4, ebar9_3.madd(f9_9_3, n3960))));
-    store(&a[618], adot9_9.store());
-    let p9_10 = L::load(cpu, load(&a[237]));
-    let f9_10_3 = L::load(cpu, load(&a[1846]));
-    let n3998 = L::load(cpu, load(&a[1818]));
-    let adot9_10 = p9_10
-        * (ebar9_5.madd(f9_8_0, ebar9_4.madd(f9_7_2, ebar9_3.madd(f9_10_3, n3998))));
-    store(&a[619], adot9_10.store());
-    let w10_2 = L::load(cpu, load(&a[1270]));
-    let v10_2 = L::load(cpu, load(&a[1632]));
-    let ebar10_2 = w10_2 - v10_2;
-    let f10_2_2 = L::load(cpu, load(&a[2080]));
-    let adot10_1_t1 = ebar10_2 * f10_2_2;
-    let p10_1 = L::load(cpu, load(&a[238]));
-    let f10_1_1 = L::load(cpu, load(&a[2048]));
-    let ebar10_1 = L::load(cpu, load(&a[1272]));
-    let f10_1_0 = L::load(cpu, load(&a[2049]));
-    let ebar10_0 = L::load(cpu, load(&a[1857]));
-    let adot10_1 = p10_1 * (ebar10_1.madd(f10_1_1, ebar10_0 * f10_1_0) - adot10_1_t1);
-    store(&a[620], adot10_1.store());
-    let f10_3_0 = L::load(cpu, load(&a[2050]));
-    let adot10_2_t1 = ebar10_0 * f10_3_0;
-    let p10_2 = L::load(cpu, load(&a[239]));
-    let f10_2_1 = L::load(cpu, load(&a[2051]));
-    let adot10_2 = p10_2 * (adot10_1_t1 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
-    store(&a[621], adot10_2.store());
-    let p10_3 = L::load(cpu, load(&a[240]));
-    let f10_3_2 = L::load(cpu, load(&a[2081]));
-    let f10_3_1 = L::load(cpu, load(&a[2052]));
-    let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, ebar10_1.madd(f10_3_1, adot10_2_t1)));
-    store(&a[622], adot10_3.store());
-    let p10_4 = L::load(cpu, load(&a[241]));
-    let f10_4_2 = L::load(cpu, load(&a[2082]));
-    let f10_4_1 = L::load(cpu, load(&a[2054]));
-    let f10_4_0 = L::load(cpu, load(&a[2053]));
-    let adot10_4 = p10_4
-        * (ebar10_2.madd(f10_4_2, ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0)));
-    store(&a[623], adot10_4.store());
-    let p10_5 = L::load(cpu, load(&a[242]));
-    let f10_5_2 = L::load(cpu, load(&a[1873]));
-    let f10_5_1 = L::load(cpu, load(&a[2083]));
-    let f10_5_0 = L::load(cpu, load(&a[2084]));
-    let adot10_5 = p10_5
-        * (ebar10_2.madd(f10_5_2, ebar10_1.madd(f10_5_1, ebar10_0 * f10_5_0)));
-    store(&a[624], adot10_5.store());
-    let p10_6 = L::load(cpu, load(&a[243]));
-    let f10_6_2 = L::load(cpu, load(&a[2055]));
-    let f10_6_1 = L::load(cpu, load(&a[2085]));
-    let f10_6_0 = L::load(cpu, load(&a[1874]));
-    let adot10_6 = p10_6
-        * (ebar10_2.madd(f10_6_2, ebar10_1.madd(f10_6_1, ebar10_0 * f10_6_0)));
-    store(&a[625], adot10_6.store());
-    let p10_7 = L::load(cpu, load(&a[244]));
-    let f10_7_5 = L::load(cpu, load(&a[2056]));
-    let ebar10_5 = L::load(cpu, load(&a[1858]));
-    let f10_7_4 = L::load(cpu, load(&a[2086]));
-    let f10_7_3 = L::load(cpu, load(&a[1875]));
-    let ebar10_3 = L::load(cpu, load(&a[1653]));
-    let f10_7_2 = L::load(cpu, load(&a[1878]));
-    let f10_7_1 = L::load(cpu, load(&a[1877]));
-    let adot10_7 = p10_7
-        * (ebar10_5
-            .madd(
-                f10_7_5,
-                ebar9_5
-                    .madd(
-                        f10_7_4,
-                        ebar10_3
-                            .madd(f10_7_3, ebar10_2.madd(f10_7_2, ebar10_1 * f10_7_1)),
-                    ),
-            ));
-    store(&a[626], adot10_7.store());
-    let p10_8 = L::load(cpu, load(&a[245]));
-    let f10_8_4 = L::load(cpu, load(&a[2087]));
-    let f10_8_3 = L::load(cpu, load(&a[2089]));
-    let f10_8_2 = L::load(cpu, load(&a[2088]));
-    let f10_9_2 = L::load(cpu, load(&a[1655]));
-    let f10_8_0 = L::load(cpu, load(&a[1881]));
-    let adot10_8 = p10_8
-        * (ebar10_5
-            .madd(
-                f10_4_1,
-                ebar9_5
-                    .madd(
-                        f10_8_4,
-                        ebar10_3
-                            .madd(
-                                f10_8_3,
-                                ebar10_2
-                                    .madd(
-                                        f10_8_2,
-                                        (-ebar10_1).madd(f10_9_2, ebar10_0 * f10_8_0),
-                                    ),
-                            ),
-                    ),
-            ));
-    store(&a[627], adot10_8.store());
-    let p10_9 = L::load(cpu, load(&a[246]));
-    let f10_9_5 = L::load(cpu, load(&a[2090]));
-    let f10_9_4 = L::load(cpu, load(&a[1883]));
-    let f10_9_3 = L::load(cpu, load(&a[2057]));
-    let f10_9_t2 = L::load(cpu, load(&a[1882]));
-    let f10_9_1 = L::load(cpu, load(&a[2091]));
-    let adot10_9 = p10_9
-        * (ebar10_5
-            .madd(
-                f10_9_5,
-                ebar9_5
-                    .madd(
-                        f10_9_4,
-                        ebar10_3
-                            .madd(
-                                f10_9_3,
-                                ebar10_2
-                                    .madd(
-                                        f10_9_2,
-                                        (-ebar10_0).madd(f10_9_t2, ebar10_1 * f10_9_1),
-                                    ),
-                            ),
-                    ),
-            ));
-    store(&a[628], adot10_9.store());
-    let p10_10 = L::load(cpu, load(&a[247]));
-    let f10_10_4 = L::load(cpu, load(&a[1885]));
-    let n4456 = L::load(cpu, load(&a[1886]));
-    let adot10_10 = p10_10
-        * (ebar10_5
-            .madd(f10_8_0, ebar9_5.madd(f10_10_4, ebar10_3.madd(f10_9_1, n4456))));
-    store(&a[629], adot10_10.store());
+    let X11_00 = L::load(cpu, load(&a[1400]));
+    let w9_5 = L::load(cpu, load(&a[1603]));
+    let w11_0 = L::load(cpu, load(&a[1405]));
+    let X11_01 = L::load(cpu, load(&a[1399]));
+    let w10_3 = L::load(cpu, load(&a[1608]));
+    let w11_5 = w9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(w11_0, w10_3 * X11_01)));
+    let v11_5 = L::load(cpu, load(&a[1810]));
+    let ebar11_5 = w11_5 - v11_5;
+    store(&a[1872], ebar11_5.store());
+    let n4216 = L::load(cpu, load(&a[1814]));
+    let n4212 = L::load(cpu, load(&a[1575]));
+    let wd11_3 = L::load(cpu, load(&a[1812]));
+    let f11_8_2 = L::c(cpu, 2.0).madd(n4216, L::c(cpu, 2.0) * n4212) - wd11_3;
+    store(&a[1873], f11_8_2.store());
+    let f11_9_5_unscaled = L::load(cpu, load(&a[1555]));
+    let n4446 = ebar11_5 * f11_9_5_unscaled;
+    store(&a[1874], n4446.store());
+    let f12_9_5_unscaled = L::load(cpu, load(&a[1763]));
+    let n4839 = ebar11_5 * f12_9_5_unscaled;
+    store(&a[1875], n4839.store());
+    let a12_9 = L::load(cpu, load(&a[466]));
+    let n4936 = L::load(cpu, load(&a[1839]));
+    let f12_7_1 = L::load(cpu, load(&a[1841]));
+    let a12_10 = L::load(cpu, load(&a[467]));
+    let F12_5 = (-a12_10)
+        .madd(f12_7_1, L::c(cpu, 2.0).madd(a12_9 * f12_9_5_unscaled, n4936));
+    let f11_7_1 = L::load(cpu, load(&a[1815]));
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let n5014 = L::load(cpu, load(&a[1790]));
+    let a11_9 = L::load(cpu, load(&a[456]));
+    let n5048 = (-a11_9).madd(f11_8_2, a11_7.madd(f11_7_1, n5014));
+    store(&a[1876], n5048.store());
+    let n5049 = L::load(cpu, load(&a[1792]));
+    let a11_10 = L::load(cpu, load(&a[457]));
+    let n5057 = (-a11_10).madd(f11_8_2, n5049);
+    store(&a[1877], n5057.store());
+    let n5037 = L::load(cpu, load(&a[1791]));
+    let F11_5 = F12_5
+        + ((-a11_10)
+            .madd(f11_7_1, L::c(cpu, 2.0).madd(a11_9 * f11_9_5_unscaled, n5037)));
+    let tau11_t2 = X11_00 * F11_5;
+    store(&a[1878], tau11_t2.store());
+    let tau11_t4 = X11_01 * F11_5;
+    store(&a[1879], tau11_t4.store());
 }
-/// Task 51 `f_12^1,4..5,7..10+F_12+tau_12+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `adot_11^1..10+…`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5808,130 +5120,116 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4988 = L::load(cpu, load(&a[2022]));
-    let wd12_t4 = L::load(cpu, load(&a[1887]));
-    let X12_01 = L::load(cpu, load(&a[1288]));
-    let wd12_3 = X12_01.madd(wd12_t4, n4988);
-    let wd12_t9 = L::load(cpu, load(&a[1888]));
-    let wd12_t8 = L::load(cpu, load(&a[2023]));
-    let wd12_4 = wd12_t9 - wd12_t8;
-    let wd12_0 = L::load(cpu, load(&a[1709]));
-    let n5018 = L::load(cpu, load(&a[1970]));
-    let f12_1_0 = wd12_0 - n5018;
-    store(&a[2112], f12_1_0.store());
-    let f12_1_t9 = L::load(cpu, load(&a[1969]));
-    let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t9, wd12_0);
-    store(&a[2113], f12_4_1.store());
-    let f12_5_t3 = L::load(cpu, load(&a[1976]));
-    let f12_5_2 = wd12_0 - f12_5_t3;
-    store(&a[2114], f12_5_2.store());
-    let n5187 = L::load(cpu, load(&a[2025]));
-    let f12_7_2 = wd12_4 + n5187;
-    store(&a[2115], f12_7_2.store());
-    let n5243 = L::load(cpu, load(&a[2029]));
-    let f12_8_2 = n5243 - wd12_3;
-    store(&a[2116], f12_8_2.store());
-    let n5290 = L::load(cpu, load(&a[2032]));
-    let f12_9_0 = n5290 + (wd12_t8 - wd12_t9);
-    store(&a[2117], f12_9_0.store());
-    let n5293 = L::load(cpu, load(&a[2033]));
-    let f12_9_1 = wd12_3 + n5293;
-    store(&a[2118], f12_9_1.store());
-    let n5295 = L::load(cpu, load(&a[1710]));
-    let f12_9_4 = f12_5_t3 + n5295;
-    store(&a[2119], f12_9_4.store());
-    let n5342 = L::load(cpu, load(&a[2035]));
-    let f12_10_3 = wd12_3 + n5342;
-    store(&a[2120], f12_10_3.store());
-    let n5343 = L::load(cpu, load(&a[2036]));
-    let f12_10_4 = wd12_4 + n5343;
-    store(&a[2121], f12_10_4.store());
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let f12_6_2 = L::load(cpu, load(&a[1996]));
-    let a12_6 = L::load(cpu, load(&a[463]));
-    let a12_5 = L::load(cpu, load(&a[462]));
-    let n5374 = L::load(cpu, load(&a[2002]));
-    let a12_8 = L::load(cpu, load(&a[465]));
-    let n5404 = a12_8
-        .madd(
-            f12_8_2,
-            a12_7.madd(f12_7_2, a12_6.madd(f12_6_2, a12_5.madd(f12_5_2, n5374))),
-        );
-    store(&a[2122], n5404.store());
-    let f12_8_0 = L::load(cpu, load(&a[2030]));
-    let f12_6_0 = L::load(cpu, load(&a[1994]));
-    let f12_5_0 = L::load(cpu, load(&a[1992]));
-    let f12_4_0 = L::load(cpu, load(&a[1990]));
-    let a12_4 = L::load(cpu, load(&a[461]));
-    let f12_3_0 = L::load(cpu, load(&a[1989]));
-    let a12_3 = L::load(cpu, load(&a[460]));
-    let f12_2_0 = L::load(cpu, load(&a[1988]));
-    let a12_2 = L::load(cpu, load(&a[459]));
-    let a12_1 = L::load(cpu, load(&a[458]));
-    let a12_9 = L::load(cpu, load(&a[466]));
-    let F12_0 = a12_9
-        .madd(
-            f12_9_0,
-            a12_8
-                .madd(
-                    f12_8_0,
-                    a12_6
-                        .madd(
-                            f12_6_0,
-                            a12_5
-                                .madd(
-                                    f12_5_0,
-                                    a12_4
-                                        .madd(
-                                            f12_4_0,
-                                            a12_3.madd(f12_3_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[2123], F12_0.store());
-    let f12_9_2 = L::load(cpu, load(&a[2027]));
-    let f12_7_1 = L::load(cpu, load(&a[2026]));
-    let f12_6_1 = L::load(cpu, load(&a[1995]));
-    let f12_5_1 = L::load(cpu, load(&a[1975]));
-    let n5367 = L::load(cpu, load(&a[2001]));
-    let F12_1 = a12_9
-        .madd(
-            f12_9_1,
-            (-a12_8)
-                .madd(
-                    f12_9_2,
-                    a12_7
-                        .madd(
-                            f12_7_1,
-                            a12_6
-                                .madd(
-                                    f12_6_1,
-                                    a12_5.madd(f12_5_1, a12_4.madd(f12_4_1, n5367)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[2124], F12_1.store());
-    let f12_9_3 = L::load(cpu, load(&a[2000]));
-    let f12_8_t4 = L::load(cpu, load(&a[1999]));
-    let n5389 = L::load(cpu, load(&a[2037]));
-    let a12_10 = L::load(cpu, load(&a[467]));
-    let F12_3 = a12_10
-        .madd(f12_10_3, a12_9.madd(f12_9_3, (-a12_8).madd(f12_8_t4, n5389)));
-    let f12_8_4 = L::load(cpu, load(&a[2028]));
-    let n5390 = L::load(cpu, load(&a[2003]));
-    let F12_4 = a12_10.madd(f12_10_4, a12_9.madd(f12_9_4, a12_8.madd(f12_8_4, n5390)));
-    let X12_00 = L::load(cpu, load(&a[1289]));
-    let n5431 = (-X12_01).madd(F12_1, X12_00 * F12_0);
-    store(&a[2125], n5431.store());
-    let n5438 = (-X12_01).madd(F12_4, X12_00 * F12_3);
-    store(&a[2126], n5438.store());
-    let n5441 = X12_00.madd(F12_4, X12_01 * F12_3);
-    store(&a[2127], n5441.store());
+    let w11_2 = L::load(cpu, load(&a[1406]));
+    let v11_2 = L::load(cpu, load(&a[1402]));
+    let ebar11_2 = w11_2 - v11_2;
+    let w11_3 = L::load(cpu, load(&a[1811]));
+    let v11_3 = L::load(cpu, load(&a[1609]));
+    let ebar11_3 = w11_3 - v11_3;
+    let ebar11_1 = L::load(cpu, load(&a[1538]));
+    let f11_1_1 = L::load(cpu, load(&a[1577]));
+    let adot11_1_t1 = ebar11_1 * f11_1_1;
+    let f11_1_2 = L::load(cpu, load(&a[1546]));
+    let adot11_1_t2 = ebar11_2 * f11_1_2;
+    let p11_1 = L::load(cpu, load(&a[260]));
+    let f11_1_0 = L::load(cpu, load(&a[1776]));
+    let ebar11_0 = L::load(cpu, load(&a[1537]));
+    let adot11_1 = p11_1 * (ebar11_0.madd(f11_1_0, adot11_1_t1) + adot11_1_t2);
+    store(&a[642], adot11_1.store());
+    let p11_2 = L::load(cpu, load(&a[261]));
+    let f11_2_1 = L::load(cpu, load(&a[1578]));
+    let adot11_2_t1 = L::load(cpu, load(&a[1548]));
+    let adot11_2 = p11_2 * (ebar11_1.madd(f11_2_1, adot11_2_t1) - adot11_1_t2);
+    store(&a[643], adot11_2.store());
+    let p11_3 = L::load(cpu, load(&a[262]));
+    let f11_3_2 = L::load(cpu, load(&a[1592]));
+    let adot11_3 = p11_3 * (ebar11_2.madd(f11_3_2, -(adot11_1_t1 + adot11_2_t1)));
+    store(&a[644], adot11_3.store());
+    let p11_4 = L::load(cpu, load(&a[263]));
+    let f11_4_2_unscaled = L::load(cpu, load(&a[1549]));
+    let f11_7_5 = L::load(cpu, load(&a[1777]));
+    let f11_4_1 = L::load(cpu, load(&a[1778]));
+    let adot11_4 = p11_4
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar11_2 * f11_4_2_unscaled,
+                (-ebar11_0).madd(f11_7_5, ebar11_1 * f11_4_1),
+            ));
+    store(&a[645], adot11_4.store());
+    let p11_5 = L::load(cpu, load(&a[264]));
+    let f11_5_2 = L::load(cpu, load(&a[1840]));
+    let n4296 = L::load(cpu, load(&a[1551]));
+    let f11_5_0 = L::load(cpu, load(&a[1779]));
+    let adot11_5 = p11_5
+        * (ebar11_2.madd(f11_5_2, L::c(cpu, 2.0).madd(n4296, ebar11_0 * f11_5_0)));
+    store(&a[646], adot11_5.store());
+    let p11_6 = L::load(cpu, load(&a[265]));
+    let f11_6_2 = L::load(cpu, load(&a[1781]));
+    let f11_6_0_unscaled = L::load(cpu, load(&a[1552]));
+    let f11_6_1 = L::load(cpu, load(&a[1780]));
+    let adot11_6 = p11_6
+        * (ebar11_2
+            .madd(
+                f11_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar11_0 * f11_6_0_unscaled, ebar11_1 * f11_6_1),
+            ));
+    store(&a[647], adot11_6.store());
+    let p11_7 = L::load(cpu, load(&a[266]));
+    let ebar11_5 = L::load(cpu, load(&a[1872]));
+    let ebar10_5 = L::load(cpu, load(&a[1571]));
+    let f11_7_3_unscaled = L::load(cpu, load(&a[1553]));
+    let f11_7_2 = L::load(cpu, load(&a[1816]));
+    let f11_7_1 = L::load(cpu, load(&a[1815]));
+    let adot11_7 = p11_7
+        * (ebar11_5
+            .madd(
+                f11_7_5,
+                (-ebar10_5)
+                    .madd(
+                        f11_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar11_3 * f11_7_3_unscaled,
+                                ebar11_2.madd(f11_7_2, ebar11_1 * f11_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[648], adot11_7.store());
+    let p11_8 = L::load(cpu, load(&a[267]));
+    let n4407 = L::load(cpu, load(&a[1859]));
+    let f11_8_2 = L::load(cpu, load(&a[1873]));
+    let adot11_8 = p11_8
+        * (ebar11_5
+            .madd(
+                f11_4_1,
+                L::c(cpu, 2.0)
+                    .madd(
+                        n4407,
+                        (-ebar11_3)
+                            .madd(f11_6_1, (-ebar11_0).madd(f11_7_1, ebar11_2 * f11_8_2)),
+                    ),
+            ));
+    store(&a[649], adot11_8.store());
+    let p11_9 = L::load(cpu, load(&a[268]));
+    let n4446 = L::load(cpu, load(&a[1874]));
+    let adot11_9 = p11_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                n4446,
+                ebar10_5
+                    .madd(
+                        f11_5_2,
+                        ebar11_3
+                            .madd(f11_6_2, -(ebar11_1.madd(f11_8_2, ebar11_0 * f11_7_2))),
+                    ),
+            ));
+    store(&a[650], adot11_9.store());
+    let p11_10 = L::load(cpu, load(&a[269]));
+    let adot11_10 = -(p11_10
+        * (ebar11_5.madd(f11_7_1, ebar10_5.madd(f11_7_2, ebar11_3 * f11_8_2))));
+    store(&a[651], adot11_10.store());
 }
-/// Task 52 `f_11^1..2,4..5+tau_11..12+F_10..11+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `f_12^7..8+F_11..12+tau_12`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5946,100 +5244,65 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd11 = L::load(cpu, load(&a[82]));
-    let qdr11 = L::load(cpu, load(&a[1264]));
-    let s11 = qd11 - qdr11;
-    let v11_t1 = L::load(cpu, load(&a[1634]));
-    let w11_t1 = L::load(cpu, load(&a[1278]));
-    let ebar11_1 = v11_t1 - w11_t1;
-    store(&a[2128], ebar11_1.store());
-    let f11_1_t10 = L::load(cpu, load(&a[1907]));
-    let f11_1_t11 = L::load(cpu, load(&a[1908]));
-    let f11_1_1 = f11_1_t10 + f11_1_t11;
-    let adot11_1_t1 = ebar11_1 * f11_1_1;
-    store(&a[2129], adot11_1_t1.store());
-    let wd11_t1 = L::load(cpu, load(&a[1700]));
-    let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
-    store(&a[2130], f11_2_1.store());
-    let wd11_0 = L::load(cpu, load(&a[1701]));
-    let f11_4_t7 = L::load(cpu, load(&a[1918]));
-    let f11_1_t8 = L::load(cpu, load(&a[1906]));
-    let f11_3_t1 = L::load(cpu, load(&a[1913]));
-    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
-    store(&a[2131], f11_4_1.store());
-    let f11_5_t1 = L::load(cpu, load(&a[1920]));
-    let f11_4_t5 = L::load(cpu, load(&a[1916]));
-    let f11_5_1 = L::c(cpu, 2.0).madd(f11_5_t1, -f11_4_t5);
-    store(&a[2132], f11_5_1.store());
-    let F12_1 = L::load(cpu, load(&a[2124]));
-    let X12_00 = L::load(cpu, load(&a[1289]));
-    let F12_0 = L::load(cpu, load(&a[2123]));
-    let X12_01 = L::load(cpu, load(&a[1288]));
-    let f11_9_1 = L::load(cpu, load(&a[2093]));
-    let a11_9 = L::load(cpu, load(&a[456]));
-    let f11_8_1 = L::load(cpu, load(&a[2058]));
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let f11_8_0 = L::load(cpu, load(&a[2059]));
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let f11_6_1 = L::load(cpu, load(&a[1924]));
-    let a11_6 = L::load(cpu, load(&a[453]));
-    let a11_5 = L::load(cpu, load(&a[452]));
-    let a11_4 = L::load(cpu, load(&a[451]));
-    let a11_3 = L::load(cpu, load(&a[450]));
-    let a11_2 = L::load(cpu, load(&a[449]));
-    let a11_1 = L::load(cpu, load(&a[448]));
-    let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0)
-        + (a11_9
-            .madd(
-                f11_9_1,
-                a11_8
-                    .madd(
-                        f11_8_1,
-                        (-a11_7)
-                            .madd(
-                                f11_8_0,
-                                a11_6
-                                    .madd(
-                                        f11_6_1,
-                                        a11_5
-                                            .madd(
-                                                f11_5_1,
-                                                a11_4
-                                                    .madd(
-                                                        f11_4_1,
-                                                        (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)),
-                                                    ),
-                                            ),
-                                    ),
-                            ),
-                    ),
-            ));
-    let kd11 = L::load(cpu, load(&a[258]));
-    let tau11 = -(kd11.madd(s11, F11_1));
-    store(&a[640], tau11.store());
-    let f10_9_2 = L::load(cpu, load(&a[1655]));
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let f10_8_2 = L::load(cpu, load(&a[2088]));
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let f10_7_2 = L::load(cpu, load(&a[1878]));
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let f10_6_2 = L::load(cpu, load(&a[2055]));
-    let a10_6 = L::load(cpu, load(&a[431]));
-    let f10_5_2 = L::load(cpu, load(&a[1873]));
-    let a10_5 = L::load(cpu, load(&a[430]));
-    let n5577 = L::load(cpu, load(&a[2096]));
-    let F10_2 = a10_9
+    let n4620 = L::load(cpu, load(&a[1822]));
+    let n4744 = L::load(cpu, load(&a[1836]));
+    let wd12_4_neg = L::load(cpu, load(&a[1820]));
+    let f12_7_2 = (-L::c(cpu, 2.0)).madd(n4620, n4744) - wd12_4_neg;
+    store(&a[1888], f12_7_2.store());
+    let n4610 = L::load(cpu, load(&a[1821]));
+    let n4606 = L::load(cpu, load(&a[1826]));
+    let wd12_3 = L::load(cpu, load(&a[1819]));
+    let f12_8_2 = L::c(cpu, 2.0).madd(n4610, L::c(cpu, 2.0) * n4606) - wd12_3;
+    store(&a[1889], f12_8_2.store());
+    let f12_5_2 = L::load(cpu, load(&a[1833]));
+    let a12_5 = L::load(cpu, load(&a[462]));
+    let n4899 = L::load(cpu, load(&a[1786]));
+    let f12_6_2 = L::load(cpu, load(&a[1834]));
+    let a12_6 = L::load(cpu, load(&a[463]));
+    let n4914 = a12_6.madd(f12_6_2, a12_5.madd(f12_5_2, n4899));
+    store(&a[1890], n4914.store());
+    let f12_7_1 = L::load(cpu, load(&a[1841]));
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let n4907 = L::load(cpu, load(&a[1766]));
+    let f12_5_0 = L::load(cpu, load(&a[1784]));
+    let n4897 = L::load(cpu, load(&a[1837]));
+    let a12_9 = L::load(cpu, load(&a[466]));
+    let F12_0 = (-a12_9)
         .madd(
-            f10_9_2,
-            a10_8
-                .madd(
-                    f10_8_2,
-                    a10_7.madd(f10_7_2, a10_6.madd(f10_6_2, a10_5.madd(f10_5_2, n5577))),
-                ),
-        ) - F11_1;
-    store(&a[2133], F10_2.store());
+            f12_7_2,
+            (-a12_8)
+                .madd(f12_7_1, (-L::c(cpu, 2.0)).madd(n4907, a12_5.madd(f12_5_0, n4897))),
+        );
+    let a12_7 = L::load(cpu, load(&a[464]));
+    let f12_6_1 = L::load(cpu, load(&a[1785]));
+    let n4901 = L::load(cpu, load(&a[1765]));
+    let n4898 = L::load(cpu, load(&a[1838]));
+    let F12_1 = (-a12_9)
+        .madd(
+            f12_8_2,
+            a12_7.madd(f12_7_1, a12_6.madd(f12_6_1, L::c(cpu, 2.0).madd(n4901, n4898))),
+        );
+    let n4933 = L::load(cpu, load(&a[1788]));
+    let n4948 = a12_9.madd(f12_6_2, n4933);
+    store(&a[1891], n4948.store());
+    let n4928 = L::load(cpu, load(&a[1768]));
+    let n4919 = L::load(cpu, load(&a[1787]));
+    let n4949 = (-a12_9).madd(f12_5_2, (-L::c(cpu, 2.0)).madd(n4928, n4919));
+    store(&a[1892], n4949.store());
+    let X12_01 = L::load(cpu, load(&a[1744]));
+    let X12_00 = L::load(cpu, load(&a[1745]));
+    let n4965 = X12_00.madd(F12_1, X12_01 * F12_0);
+    store(&a[1893], n4965.store());
+    let f11_7_2 = L::load(cpu, load(&a[1816]));
+    let a11_9 = L::load(cpu, load(&a[456]));
+    let f11_7_1 = L::load(cpu, load(&a[1815]));
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let n5013 = L::load(cpu, load(&a[1789]));
+    let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0)
+        + ((-a11_9).madd(f11_7_2, (-a11_8).madd(f11_7_1, n5013)));
+    store(&a[1894], F11_0.store());
 }
-/// Task 53 `adot_12^1,4..5,7..10+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `adot_12^1..10+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6054,122 +5317,126 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4521 = L::load(cpu, load(&a[1658]));
-    let X11_00 = L::load(cpu, load(&a[1201]));
-    let w9_5 = L::load(cpu, load(&a[1626]));
-    let w11_5 = w9_5.madd(X11_00, n4521);
-    let v11_5 = L::load(cpu, load(&a[1699]));
-    let ebar11_5 = w11_5 - v11_5;
-    store(&a[2144], ebar11_5.store());
-    let n4954 = L::load(cpu, load(&a[1663]));
-    let X12_01 = L::load(cpu, load(&a[1288]));
-    let w11_4 = L::load(cpu, load(&a[1684]));
-    let w12_3 = w11_4.madd(X12_01, n4954);
-    let v12_3 = L::load(cpu, load(&a[1662]));
+    let n4520 = L::load(cpu, load(&a[1817]));
+    let X12_01 = L::load(cpu, load(&a[1744]));
+    let w10_5 = L::load(cpu, load(&a[1569]));
+    let w12_3 = (-w10_5).madd(X12_01, n4520);
+    let n4524 = L::load(cpu, load(&a[1818]));
+    let X12_00 = L::load(cpu, load(&a[1745]));
+    let w12_4_neg = w10_5.madd(X12_00, n4524);
+    let v12_3 = L::load(cpu, load(&a[1824]));
     let ebar12_3 = w12_3 - v12_3;
-    let w12_4 = L::load(cpu, load(&a[2021]));
-    let v12_4 = L::load(cpu, load(&a[2020]));
-    let ebar12_4 = w12_4 - v12_4;
+    let v12_t2 = L::load(cpu, load(&a[1825]));
+    let ebar12_4 = v12_t2 - w12_4_neg;
+    let ebar12_1 = L::load(cpu, load(&a[1750]));
+    let f12_1_1 = L::load(cpu, load(&a[1827]));
+    let adot12_1_t1 = ebar12_1 * f12_1_1;
+    let ebar12_2 = L::load(cpu, load(&a[1751]));
+    let f12_1_2 = L::load(cpu, load(&a[1782]));
+    let adot12_1_t2 = ebar12_2 * f12_1_2;
     let p12_1 = L::load(cpu, load(&a[270]));
-    let f12_1_2 = L::load(cpu, load(&a[1987]));
-    let ebar12_2 = L::load(cpu, load(&a[1956]));
-    let f12_1_1 = L::load(cpu, load(&a[1986]));
-    let ebar12_1 = L::load(cpu, load(&a[1985]));
-    let f12_1_0 = L::load(cpu, load(&a[2112]));
-    let ebar12_0 = L::load(cpu, load(&a[1984]));
-    let adot12_1 = p12_1
-        * (ebar12_2.madd(f12_1_2, ebar12_1.madd(f12_1_1, ebar12_0 * f12_1_0)));
+    let f12_1_0 = L::load(cpu, load(&a[1828]));
+    let ebar12_0 = L::load(cpu, load(&a[1749]));
+    let adot12_1 = p12_1 * (ebar12_0.madd(f12_1_0, adot12_1_t1) + adot12_1_t2);
     store(&a[652], adot12_1.store());
+    let f12_2_0 = L::load(cpu, load(&a[1829]));
+    let adot12_2_t1 = ebar12_0 * f12_2_0;
+    let p12_2 = L::load(cpu, load(&a[271]));
+    let f12_2_1 = L::load(cpu, load(&a[1830]));
+    let adot12_2 = p12_2 * (ebar12_1.madd(f12_2_1, adot12_2_t1) - adot12_1_t2);
+    store(&a[653], adot12_2.store());
+    let p12_3 = L::load(cpu, load(&a[272]));
+    let f12_3_2 = L::load(cpu, load(&a[1783]));
+    let adot12_3 = p12_3 * (ebar12_2.madd(f12_3_2, -(adot12_1_t1 + adot12_2_t1)));
+    store(&a[654], adot12_3.store());
     let p12_4 = L::load(cpu, load(&a[273]));
-    let f12_4_2 = L::load(cpu, load(&a[1973]));
-    let f12_4_1 = L::load(cpu, load(&a[2113]));
-    let n5095 = L::load(cpu, load(&a[1991]));
-    let adot12_4 = p12_4 * (ebar12_2.madd(f12_4_2, ebar12_1.madd(f12_4_1, n5095)));
+    let f12_4_2_unscaled = L::load(cpu, load(&a[1758]));
+    let f12_7_5 = L::load(cpu, load(&a[1831]));
+    let f12_4_1 = L::load(cpu, load(&a[1832]));
+    let adot12_4 = p12_4
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar12_2 * f12_4_2_unscaled,
+                (-ebar12_0).madd(f12_7_5, ebar12_1 * f12_4_1),
+            ));
     store(&a[655], adot12_4.store());
     let p12_5 = L::load(cpu, load(&a[274]));
-    let f12_5_2 = L::load(cpu, load(&a[2114]));
-    let f12_5_1 = L::load(cpu, load(&a[1975]));
-    let n5114 = L::load(cpu, load(&a[1993]));
-    let adot12_5 = p12_5 * (ebar12_2.madd(f12_5_2, ebar12_1.madd(f12_5_1, n5114)));
+    let f12_5_2 = L::load(cpu, load(&a[1833]));
+    let f12_5_1_unscaled = L::load(cpu, load(&a[1759]));
+    let f12_5_0 = L::load(cpu, load(&a[1784]));
+    let adot12_5 = p12_5
+        * (ebar12_2
+            .madd(
+                f12_5_2,
+                L::c(cpu, 2.0).madd(ebar12_1 * f12_5_1_unscaled, ebar12_0 * f12_5_0),
+            ));
     store(&a[656], adot12_5.store());
+    let p12_6 = L::load(cpu, load(&a[275]));
+    let f12_6_2 = L::load(cpu, load(&a[1834]));
+    let f12_6_0_unscaled = L::load(cpu, load(&a[1760]));
+    let f12_6_1 = L::load(cpu, load(&a[1785]));
+    let adot12_6 = p12_6
+        * (ebar12_2
+            .madd(
+                f12_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar12_0 * f12_6_0_unscaled, ebar12_1 * f12_6_1),
+            ));
+    store(&a[657], adot12_6.store());
     let p12_7 = L::load(cpu, load(&a[276]));
-    let f12_7_5 = L::load(cpu, load(&a[1998]));
-    let f12_7_4 = L::load(cpu, load(&a[1997]));
-    let f12_7_3 = L::load(cpu, load(&a[2024]));
-    let f12_7_2 = L::load(cpu, load(&a[2115]));
-    let f12_7_1 = L::load(cpu, load(&a[2026]));
+    let ebar11_5 = L::load(cpu, load(&a[1872]));
+    let f12_7_3_unscaled = L::load(cpu, load(&a[1761]));
+    let f12_7_2 = L::load(cpu, load(&a[1888]));
+    let f12_7_1 = L::load(cpu, load(&a[1841]));
     let adot12_7 = p12_7
         * (ebar11_5
             .madd(
                 f12_7_5,
                 ebar12_4
                     .madd(
-                        f12_7_4,
-                        ebar12_3
-                            .madd(f12_7_3, ebar12_2.madd(f12_7_2, ebar12_1 * f12_7_1)),
+                        f12_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar12_3 * f12_7_3_unscaled,
+                                ebar12_2.madd(f12_7_2, ebar12_1 * f12_7_1),
+                            ),
                     ),
             ));
     store(&a[658], adot12_7.store());
     let p12_8 = L::load(cpu, load(&a[277]));
-    let f12_8_4 = L::load(cpu, load(&a[2028]));
-    let f12_8_t4 = L::load(cpu, load(&a[1999]));
-    let f12_8_2 = L::load(cpu, load(&a[2116]));
-    let f12_9_2 = L::load(cpu, load(&a[2027]));
-    let f12_8_0 = L::load(cpu, load(&a[2030]));
+    let f12_8_4_unscaled = L::load(cpu, load(&a[1762]));
+    let f12_8_2 = L::load(cpu, load(&a[1889]));
     let adot12_8 = p12_8
         * (ebar11_5
             .madd(
                 f12_4_1,
-                ebar12_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f12_8_4,
+                        ebar12_4 * f12_8_4_unscaled,
                         (-ebar12_3)
-                            .madd(
-                                f12_8_t4,
-                                ebar12_2
-                                    .madd(
-                                        f12_8_2,
-                                        (-ebar12_1).madd(f12_9_2, ebar12_0 * f12_8_0),
-                                    ),
-                            ),
+                            .madd(f12_6_1, (-ebar12_0).madd(f12_7_1, ebar12_2 * f12_8_2)),
                     ),
             ));
     store(&a[659], adot12_8.store());
     let p12_9 = L::load(cpu, load(&a[278]));
-    let f12_9_5 = L::load(cpu, load(&a[2031]));
-    let f12_9_4 = L::load(cpu, load(&a[2119]));
-    let f12_9_3 = L::load(cpu, load(&a[2000]));
-    let f12_9_1 = L::load(cpu, load(&a[2118]));
-    let f12_9_0 = L::load(cpu, load(&a[2117]));
+    let n4839 = L::load(cpu, load(&a[1875]));
     let adot12_9 = p12_9
-        * (ebar11_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f12_9_5,
-                ebar12_4
+                n4839,
+                (-ebar12_4)
                     .madd(
-                        f12_9_4,
+                        f12_5_2,
                         ebar12_3
-                            .madd(
-                                f12_9_3,
-                                ebar12_2
-                                    .madd(f12_9_2, ebar12_1.madd(f12_9_1, ebar12_0 * f12_9_0)),
-                            ),
+                            .madd(f12_6_2, -(ebar12_1.madd(f12_8_2, ebar12_0 * f12_7_2))),
                     ),
             ));
     store(&a[660], adot12_9.store());
     let p12_10 = L::load(cpu, load(&a[279]));
-    let f12_10_4 = L::load(cpu, load(&a[2121]));
-    let f12_10_3 = L::load(cpu, load(&a[2120]));
-    let f12_10_2 = L::load(cpu, load(&a[2034]));
     let adot12_10 = p12_10
-        * (ebar11_5
-            .madd(
-                f12_8_0,
-                ebar12_4.madd(f12_10_4, ebar12_3.madd(f12_10_3, ebar12_2 * f12_10_2)),
-            ));
+        * ((-ebar11_5).madd(f12_7_1, (-ebar12_3).madd(f12_8_2, ebar12_4 * f12_7_2)));
     store(&a[661], adot12_10.store());
 }
-/// Task 54 `F_10..11+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `F_11..12+tau_11..12`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6184,58 +5451,50 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f11_1_t10 = L::load(cpu, load(&a[1907]));
-    let wd11_t1 = L::load(cpu, load(&a[1700]));
-    let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t10, -wd11_t1);
-    store(&a[2160], f11_6_2.store());
-    let f11_8_2 = L::load(cpu, load(&a[2092]));
+    let f12_7_2 = L::load(cpu, load(&a[1888]));
+    let a12_7 = L::load(cpu, load(&a[464]));
+    let n4914 = L::load(cpu, load(&a[1890]));
+    let f12_8_2 = L::load(cpu, load(&a[1889]));
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let F12_2 = a12_8.madd(f12_8_2, a12_7.madd(f12_7_2, n4914));
+    let n4948 = L::load(cpu, load(&a[1891]));
+    let a12_10 = L::load(cpu, load(&a[467]));
+    let F12_3 = (-a12_10).madd(f12_8_2, n4948);
+    let n4949 = L::load(cpu, load(&a[1892]));
+    let F12_4 = a12_10.madd(f12_7_2, n4949);
+    let X12_01 = L::load(cpu, load(&a[1744]));
+    let X12_00 = L::load(cpu, load(&a[1745]));
+    let n4972 = X12_00.madd(F12_4, X12_01 * F12_3);
+    store(&a[1904], n4972.store());
+    let s12 = L::load(cpu, load(&a[1395]));
+    let kd12 = L::load(cpu, load(&a[259]));
+    let tau12 = (-kd12).madd(s12, F12_2);
+    store(&a[641], tau12.store());
+    let f11_8_2 = L::load(cpu, load(&a[1873]));
     let a11_8 = L::load(cpu, load(&a[455]));
-    let f11_7_2 = L::load(cpu, load(&a[2060]));
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let a11_6 = L::load(cpu, load(&a[453]));
-    let n5471 = L::load(cpu, load(&a[1935]));
-    let f11_10_2 = L::load(cpu, load(&a[1933]));
-    let a11_10 = L::load(cpu, load(&a[457]));
-    let n5515 = a11_10
+    let n5023 = L::load(cpu, load(&a[1842]));
+    let F11_2 = F12_2 + (a11_8.madd(f11_8_2, n5023));
+    let n5057 = L::load(cpu, load(&a[1877]));
+    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5057;
+    let F11_0 = L::load(cpu, load(&a[1894]));
+    let X11_00 = L::load(cpu, load(&a[1400]));
+    let X11_01 = L::load(cpu, load(&a[1399]));
+    let n5069 = (-X11_01).madd(F11_2, X11_00 * F11_0);
+    store(&a[1905], n5069.store());
+    let tau11_t1 = X11_01 * F11_3;
+    store(&a[1906], tau11_t1.store());
+    let tau11_t3 = X11_00 * F11_3;
+    let tau11_t4 = L::load(cpu, load(&a[1879]));
+    let n5087 = (-L::c(cpu, 0.1))
         .madd(
-            f11_10_2,
-            a11_8.madd(f11_8_2, a11_7.madd(f11_7_2, a11_6.madd(f11_6_2, n5471))),
+            tau11_t4,
+            L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
         );
-    store(&a[2161], n5515.store());
-    let n5441 = L::load(cpu, load(&a[2127]));
-    let f11_9_4 = L::load(cpu, load(&a[1932]));
-    let a11_9 = L::load(cpu, load(&a[456]));
-    let f11_8_4 = L::load(cpu, load(&a[1927]));
-    let n5484 = L::load(cpu, load(&a[1936]));
-    let F11_4 = n5441
-        + (a11_10.madd(f11_7_2, a11_9.madd(f11_9_4, a11_8.madd(f11_8_4, n5484))));
-    let f10_9_t2 = L::load(cpu, load(&a[1882]));
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let f10_8_0 = L::load(cpu, load(&a[1881]));
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let f10_6_0 = L::load(cpu, load(&a[1874]));
-    let a10_6 = L::load(cpu, load(&a[431]));
-    let f10_5_0 = L::load(cpu, load(&a[2084]));
-    let a10_5 = L::load(cpu, load(&a[430]));
-    let n5575 = L::load(cpu, load(&a[2064]));
-    let f10_10_0 = L::load(cpu, load(&a[1884]));
-    let a10_10 = L::load(cpu, load(&a[435]));
-    let n5627 = a10_10
-        .madd(
-            f10_10_0,
-            (-a10_9)
-                .madd(
-                    f10_9_t2,
-                    a10_8.madd(f10_8_0, a10_6.madd(f10_6_0, a10_5.madd(f10_5_0, n5575))),
-                ),
-        );
-    store(&a[2162], n5627.store());
-    let f10_9_5 = L::load(cpu, load(&a[2090]));
-    let n5609 = L::load(cpu, load(&a[2066]));
-    let F10_5 = a10_10.madd(f10_8_0, a10_9.madd(f10_9_5, n5609)) - F11_4;
-    store(&a[2163], F10_5.store());
+    store(&a[1907], n5087.store());
+    let n5090 = tau11_t3 - tau11_t4;
+    store(&a[1908], n5090.store());
 }
-/// Task 55 `adot_11^1..10+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `tau_9..11+F_9..10`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6250,132 +5509,41 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w11_2 = L::load(cpu, load(&a[1282]));
-    let v11_2 = L::load(cpu, load(&a[1275]));
-    let ebar11_2 = w11_2 - v11_2;
-    let w11_4 = L::load(cpu, load(&a[1684]));
-    let v11_4 = L::load(cpu, load(&a[1657]));
-    let ebar11_4 = w11_4 - v11_4;
-    let p11_1 = L::load(cpu, load(&a[260]));
-    let f11_1_2 = L::load(cpu, load(&a[1909]));
-    let adot11_1_t1 = L::load(cpu, load(&a[2129]));
-    let f11_1_0 = L::load(cpu, load(&a[1910]));
-    let ebar11_0 = L::load(cpu, load(&a[1285]));
-    let adot11_1 = p11_1 * (ebar11_2.madd(f11_1_2, ebar11_0.madd(f11_1_0, adot11_1_t1)));
-    store(&a[642], adot11_1.store());
-    let p11_2 = L::load(cpu, load(&a[261]));
-    let f11_2_2 = L::load(cpu, load(&a[1912]));
-    let f11_2_1 = L::load(cpu, load(&a[2130]));
-    let ebar11_1 = L::load(cpu, load(&a[2128]));
-    let f11_2_0 = L::load(cpu, load(&a[1911]));
-    let adot11_2 = p11_2
-        * (ebar11_2.madd(f11_2_2, ebar11_1.madd(f11_2_1, ebar11_0 * f11_2_0)));
-    store(&a[643], adot11_2.store());
-    let p11_3 = L::load(cpu, load(&a[262]));
-    let f11_3_2 = L::load(cpu, load(&a[1915]));
-    let f11_3_0 = L::load(cpu, load(&a[1914]));
-    let adot11_3 = p11_3
-        * (ebar11_2.madd(f11_3_2, ebar11_0.madd(f11_3_0, -adot11_1_t1)));
-    store(&a[644], adot11_3.store());
-    let p11_4 = L::load(cpu, load(&a[263]));
-    let f11_4_2 = L::load(cpu, load(&a[1917]));
-    let f11_4_1 = L::load(cpu, load(&a[2131]));
-    let f11_4_0 = L::load(cpu, load(&a[1919]));
-    let adot11_4 = p11_4
-        * (ebar11_2.madd(f11_4_2, ebar11_1.madd(f11_4_1, ebar11_0 * f11_4_0)));
-    store(&a[645], adot11_4.store());
-    let p11_5 = L::load(cpu, load(&a[264]));
-    let f11_5_2 = L::load(cpu, load(&a[1922]));
-    let f11_5_1 = L::load(cpu, load(&a[2132]));
-    let f11_5_0 = L::load(cpu, load(&a[1921]));
-    let adot11_5 = p11_5
-        * (ebar11_2.madd(f11_5_2, ebar11_1.madd(f11_5_1, ebar11_0 * f11_5_0)));
-    store(&a[646], adot11_5.store());
-    let p11_6 = L::load(cpu, load(&a[265]));
-    let f11_6_2 = L::load(cpu, load(&a[2160]));
-    let f11_6_1 = L::load(cpu, load(&a[1924]));
-    let f11_6_0 = L::load(cpu, load(&a[1923]));
-    let adot11_6 = p11_6
-        * (ebar11_2.madd(f11_6_2, ebar11_1.madd(f11_6_1, ebar11_0 * f11_6_0)));
-    store(&a[647], adot11_6.store());
-    let p11_7 = L::load(cpu, load(&a[266]));
-    let f11_7_5 = L::load(cpu, load(&a[1926]));
-    let ebar11_5 = L::load(cpu, load(&a[2144]));
-    let f11_7_3 = L::load(cpu, load(&a[1925]));
-    let ebar11_3 = L::load(cpu, load(&a[1659]));
-    let f11_8_0 = L::load(cpu, load(&a[2059]));
-    let f11_8_1 = L::load(cpu, load(&a[2058]));
-    let f11_7_2 = L::load(cpu, load(&a[2060]));
-    let adot11_7 = p11_7
-        * (ebar11_5
+    let tau11_t2 = L::load(cpu, load(&a[1878]));
+    let tau11_t1 = L::load(cpu, load(&a[1906]));
+    let n5069 = L::load(cpu, load(&a[1905]));
+    let n5169 = L::load(cpu, load(&a[1863]));
+    let F10_0 = (-L::c(cpu, 0.1)).madd(tau11_t2, (-L::c(cpu, 0.1)).madd(tau11_t1, n5069))
+        + n5169;
+    let f10_7_2 = L::load(cpu, load(&a[1677]));
+    let a10_10 = L::load(cpu, load(&a[435]));
+    let f10_5_2 = L::load(cpu, load(&a[1722]));
+    let a10_9 = L::load(cpu, load(&a[434]));
+    let n5149 = L::load(cpu, load(&a[1705]));
+    let n5139 = L::load(cpu, load(&a[1861]));
+    let F10_4 = tau11_t1 + tau11_t2
+        + (a10_10
             .madd(
-                f11_7_5,
-                ebar11_4
-                    .madd(
-                        f11_5_0,
-                        ebar11_3
-                            .madd(
-                                f11_7_3,
-                                ebar11_2
-                                    .madd(
-                                        f11_7_2,
-                                        -(ebar11_1.madd(f11_8_0, ebar11_0 * f11_8_1)),
-                                    ),
-                            ),
-                    ),
+                f10_7_2,
+                (-a10_9).madd(f10_5_2, (-L::c(cpu, 2.0)).madd(n5149, n5139)),
             ));
-    store(&a[648], adot11_7.store());
-    let p11_8 = L::load(cpu, load(&a[267]));
-    let f11_8_5 = L::load(cpu, load(&a[1929]));
-    let f11_8_4 = L::load(cpu, load(&a[1927]));
-    let f11_8_3 = L::load(cpu, load(&a[1928]));
-    let f11_8_2 = L::load(cpu, load(&a[2092]));
-    let adot11_8 = p11_8
-        * (ebar11_5
-            .madd(
-                f11_8_5,
-                ebar11_4
-                    .madd(
-                        f11_8_4,
-                        ebar11_3
-                            .madd(
-                                f11_8_3,
-                                ebar11_2
-                                    .madd(f11_8_2, ebar11_1.madd(f11_8_1, ebar11_0 * f11_8_0)),
-                            ),
-                    ),
-            ));
-    store(&a[649], adot11_8.store());
-    let p11_9 = L::load(cpu, load(&a[268]));
-    let f11_9_5 = L::load(cpu, load(&a[1930]));
-    let f11_9_4 = L::load(cpu, load(&a[1932]));
-    let f11_9_3 = L::load(cpu, load(&a[1931]));
-    let f11_9_1 = L::load(cpu, load(&a[2093]));
-    let f11_9_0 = L::load(cpu, load(&a[2061]));
-    let adot11_9 = p11_9
-        * (ebar11_5
-            .madd(
-                f11_9_5,
-                ebar11_4
-                    .madd(
-                        f11_9_4,
-                        ebar11_3
-                            .madd(f11_9_3, ebar11_1.madd(f11_9_1, ebar11_0 * f11_9_0)),
-                    ),
-            ));
-    store(&a[650], adot11_9.store());
-    let p11_10 = L::load(cpu, load(&a[269]));
-    let f11_10_3 = L::load(cpu, load(&a[2094]));
-    let f11_10_2 = L::load(cpu, load(&a[1933]));
-    let adot11_10 = p11_10
-        * (ebar11_5
-            .madd(
-                f11_8_0,
-                ebar11_4.madd(f11_7_2, ebar11_3.madd(f11_10_3, ebar11_2 * f11_10_2)),
-            ));
-    store(&a[651], adot11_10.store());
+    let X10_00 = L::load(cpu, load(&a[1383]));
+    let n5189 = X10_00 * F10_0;
+    store(&a[1920], n5189.store());
+    let X10_01 = L::load(cpu, load(&a[1382]));
+    let n5199 = X10_01 * F10_0;
+    store(&a[1921], n5199.store());
+    let n5298 = L::load(cpu, load(&a[1711]));
+    let F9_5 = F10_4 + n5298;
+    store(&a[1922], F9_5.store());
+    let X9_00 = L::load(cpu, load(&a[1025]));
+    let tau9_t2 = X9_00 * F9_5;
+    store(&a[1923], tau9_t2.store());
+    let X9_01 = L::load(cpu, load(&a[1024]));
+    let tau9_t4 = X9_01 * F9_5;
+    store(&a[1924], tau9_t4.store());
 }
-/// Task 56 `F_10..12+tau_11`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `F_8..11+tau_9..11`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6390,66 +5558,86 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f12_9_5 = L::load(cpu, load(&a[2031]));
-    let a12_9 = L::load(cpu, load(&a[466]));
-    let f12_4_1 = L::load(cpu, load(&a[2113]));
-    let a12_8 = L::load(cpu, load(&a[465]));
-    let n5391 = L::load(cpu, load(&a[2004]));
-    let f12_8_0 = L::load(cpu, load(&a[2030]));
-    let a12_10 = L::load(cpu, load(&a[467]));
-    let F12_5 = a12_10.madd(f12_8_0, a12_9.madd(f12_9_5, a12_8.madd(f12_4_1, n5391)));
-    let n5431 = L::load(cpu, load(&a[2125]));
-    let n5506 = L::load(cpu, load(&a[2062]));
-    let F11_0 = n5431 + n5506;
-    let n5438 = L::load(cpu, load(&a[2126]));
-    let n5516 = L::load(cpu, load(&a[2095]));
-    let F11_3 = n5438 + n5516;
-    let n5518 = L::load(cpu, load(&a[2063]));
-    let F11_5 = F12_5 + n5518;
-    let X11_00 = L::load(cpu, load(&a[1201]));
-    let n5525 = X11_00 * F11_0;
-    store(&a[2176], n5525.store());
-    let X11_01 = L::load(cpu, load(&a[1200]));
-    let tau11_t1 = X11_01 * F11_3;
-    store(&a[2177], tau11_t1.store());
-    let tau11_t2 = X11_00 * F11_5;
-    store(&a[2178], tau11_t2.store());
-    let n5537 = X11_01 * F11_0;
-    store(&a[2179], n5537.store());
-    let tau11_t3 = X11_00 * F11_3;
-    store(&a[2180], tau11_t3.store());
-    let tau11_t4 = X11_01 * F11_5;
-    store(&a[2181], tau11_t4.store());
-    let n5550 = tau11_t1 + tau11_t2;
-    store(&a[2182], n5550.store());
-    let f10_9_2 = L::load(cpu, load(&a[1655]));
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let f10_7_1 = L::load(cpu, load(&a[1877]));
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let f10_6_1 = L::load(cpu, load(&a[2085]));
-    let a10_6 = L::load(cpu, load(&a[431]));
-    let f10_5_1 = L::load(cpu, load(&a[2083]));
-    let a10_5 = L::load(cpu, load(&a[430]));
-    let n5576 = L::load(cpu, load(&a[2065]));
-    let f10_9_1 = L::load(cpu, load(&a[2091]));
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let n5618 = a10_9
+    let n4965 = L::load(cpu, load(&a[1893]));
+    let n5048 = L::load(cpu, load(&a[1876]));
+    let F11_1 = n4965 + n5048;
+    let n4972 = L::load(cpu, load(&a[1904]));
+    let n5058 = L::load(cpu, load(&a[1860]));
+    let F11_4 = n4972 + n5058;
+    let s11 = L::load(cpu, load(&a[1393]));
+    let kd11 = L::load(cpu, load(&a[258]));
+    let tau11 = -(kd11.madd(s11, F11_1));
+    store(&a[640], tau11.store());
+    let n5087 = L::load(cpu, load(&a[1907]));
+    let n5170 = L::load(cpu, load(&a[1864]));
+    let F10_1 = n5087 + n5170;
+    let n5153 = L::load(cpu, load(&a[1862]));
+    let F10_2 = n5153 - F11_1;
+    let n5090 = L::load(cpu, load(&a[1908]));
+    let n5180 = L::load(cpu, load(&a[1865]));
+    let F10_3 = n5090 + n5180;
+    let n5182 = L::load(cpu, load(&a[1866]));
+    let F10_5 = n5182 - F11_4;
+    let X10_01 = L::load(cpu, load(&a[1382]));
+    let tau10_t1 = X10_01 * F10_3;
+    let X10_00 = L::load(cpu, load(&a[1383]));
+    let tau10_t2 = X10_00 * F10_5;
+    let tau10_t3 = X10_00 * F10_3;
+    let tau10_t4 = X10_01 * F10_5;
+    let s10 = L::load(cpu, load(&a[1089]));
+    let kd10 = L::load(cpu, load(&a[227]));
+    let tau10 = (-kd10).madd(s10, F10_1);
+    store(&a[609], tau10.store());
+    let n5189 = L::load(cpu, load(&a[1920]));
+    let n5286 = L::load(cpu, load(&a[1707]));
+    let F9_0 = L::c(cpu, 0.4318)
+        .madd(tau10_t2, (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, n5189)))
+        + n5286;
+    let n5199 = L::load(cpu, load(&a[1921]));
+    let n5287 = L::load(cpu, load(&a[1708]));
+    let F9_1 = L::c(cpu, 0.4318)
+        .madd(tau10_t4, L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, n5199)))
+        + n5287;
+    let n5272 = L::load(cpu, load(&a[1706]));
+    let F9_2 = F10_1 + n5272;
+    let n5296 = L::load(cpu, load(&a[1709]));
+    let F9_3 = tau10_t3 + tau10_t4 + n5296;
+    let n5297 = L::load(cpu, load(&a[1710]));
+    let F9_4 = tau10_t1 - tau10_t2 + n5297;
+    store(&a[1936], F9_4.store());
+    let X9_01 = L::load(cpu, load(&a[1024]));
+    let tau9_t1 = X9_01 * F9_3;
+    let X9_00 = L::load(cpu, load(&a[1025]));
+    let tau9_t3 = X9_00 * F9_3;
+    let n5326 = L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0));
+    store(&a[1937], n5326.store());
+    let F9_5 = L::load(cpu, load(&a[1922]));
+    let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
+    store(&a[1938], tau9_t5.store());
+    let tau9_t4 = L::load(cpu, load(&a[1924]));
+    let n5338 = tau9_t3 - tau9_t4;
+    store(&a[1939], n5338.store());
+    let tau9_t2 = L::load(cpu, load(&a[1923]));
+    let n5416 = L::load(cpu, load(&a[1649]));
+    let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
-            f10_9_1,
-            (-a10_8)
+            tau9_t2,
+            (-L::c(cpu, 0.0203))
                 .madd(
-                    f10_9_2,
-                    a10_7.madd(f10_7_1, a10_6.madd(f10_6_1, a10_5.madd(f10_5_1, n5576))),
+                    X9_01 * F9_4,
+                    (-L::c(cpu, 0.15005))
+                        .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
-        );
-    store(&a[2183], n5618.store());
-    let a10_10 = L::load(cpu, load(&a[435]));
-    let f10_9_3 = L::load(cpu, load(&a[2057]));
-    let n5607 = L::load(cpu, load(&a[2097]));
-    let F10_3 = tau11_t3 - tau11_t4 + (a10_10.madd(f10_9_1, a10_9.madd(f10_9_3, n5607)));
-    store(&a[2184], F10_3.store());
+        ) + n5416;
+    store(&a[1940], F8_0.store());
+    let n5400 = L::load(cpu, load(&a[1648]));
+    let F8_2 = tau9_t5 + n5400;
+    store(&a[1941], F8_2.store());
+    let n5428 = L::load(cpu, load(&a[1650]));
+    let F8_4 = tau9_t1 + tau9_t2 + n5428;
+    store(&a[1942], F8_4.store());
 }
-/// Task 57 `F_9..12+tau_10..12+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `tau_7..9+F_6..8+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6464,58 +5652,51 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd10 = L::load(cpu, load(&a[67]));
-    let qdr10 = L::load(cpu, load(&a[1040]));
-    let s10 = qd10 - qdr10;
-    let f12_9_2 = L::load(cpu, load(&a[2027]));
-    let a12_9 = L::load(cpu, load(&a[466]));
-    let n5404 = L::load(cpu, load(&a[2122]));
-    let f12_10_2 = L::load(cpu, load(&a[2034]));
-    let a12_10 = L::load(cpu, load(&a[467]));
-    let F12_2 = a12_10.madd(f12_10_2, a12_9.madd(f12_9_2, n5404));
-    let s12 = L::load(cpu, load(&a[1266]));
-    let kd12 = L::load(cpu, load(&a[259]));
-    let tau12 = (-kd12).madd(s12, F12_2);
-    store(&a[641], tau12.store());
-    let n5515 = L::load(cpu, load(&a[2161]));
-    let F11_2 = F12_2 + n5515;
-    let tau11_t2 = L::load(cpu, load(&a[2178]));
-    let tau11_t1 = L::load(cpu, load(&a[2177]));
-    let X11_01 = L::load(cpu, load(&a[1200]));
-    let n5525 = L::load(cpu, load(&a[2176]));
-    let n5627 = L::load(cpu, load(&a[2162]));
-    let F10_0 = (-L::c(cpu, 0.1))
-        .madd(tau11_t2, (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, n5525)))
-        + n5627;
-    let tau11_t4 = L::load(cpu, load(&a[2181]));
-    let tau11_t3 = L::load(cpu, load(&a[2180]));
-    let X11_00 = L::load(cpu, load(&a[1201]));
-    let n5537 = L::load(cpu, load(&a[2179]));
-    let n5618 = L::load(cpu, load(&a[2183]));
-    let F10_1 = (-L::c(cpu, 0.1))
-        .madd(tau11_t4, L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, n5537)))
-        + n5618;
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let n5637 = X10_00 * F10_0;
-    store(&a[2192], n5637.store());
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let n5647 = X10_01 * F10_0;
-    store(&a[2193], n5647.store());
-    let kd10 = L::load(cpu, load(&a[227]));
-    let tau10 = (-kd10).madd(s10, F10_1);
-    store(&a[609], tau10.store());
-    let f9_10_2 = L::load(cpu, load(&a[1817]));
-    let a9_10 = L::load(cpu, load(&a[425]));
-    let f9_8_2 = L::load(cpu, load(&a[1843]));
-    let a9_8 = L::load(cpu, load(&a[423]));
-    let f9_7_2 = L::load(cpu, load(&a[1841]));
-    let a9_7 = L::load(cpu, load(&a[422]));
-    let n5695 = L::load(cpu, load(&a[1821]));
-    let F9_2 = F10_1
-        + (a9_10.madd(f9_10_2, a9_8.madd(f9_8_2, a9_7.madd(f9_7_2, n5695))));
-    store(&a[2194], F9_2.store());
+    let qd7 = L::load(cpu, load(&a[50]));
+    let qdr7 = L::load(cpu, load(&a[786]));
+    let s7 = qd7 - qdr7;
+    let tau9_t4 = L::load(cpu, load(&a[1924]));
+    let F9_4 = L::load(cpu, load(&a[1936]));
+    let X9_00 = L::load(cpu, load(&a[1025]));
+    let n5326 = L::load(cpu, load(&a[1937]));
+    let n5417 = L::load(cpu, load(&a[1633]));
+    let F8_1 = (-L::c(cpu, 0.15005))
+        .madd(tau9_t4, L::c(cpu, 0.0203).madd(X9_00 * F9_4, n5326)) + n5417;
+    let f8_7_1 = L::load(cpu, load(&a[1625]));
+    let a8_10 = L::load(cpu, load(&a[403]));
+    let n5421 = L::load(cpu, load(&a[1634]));
+    let F8_5 = (-a8_10).madd(f8_7_1, n5421) - F9_4;
+    let X8_01 = L::load(cpu, load(&a[1016]));
+    let F8_0 = L::load(cpu, load(&a[1940]));
+    let X8_00 = L::load(cpu, load(&a[1017]));
+    let f7_7_2 = L::load(cpu, load(&a[1265]));
+    let a7_9 = L::load(cpu, load(&a[392]));
+    let n5517 = L::load(cpu, load(&a[1516]));
+    let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
+        + ((-a7_9).madd(f7_7_2, n5517));
+    let n5535 = L::load(cpu, load(&a[1518]));
+    let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
+        + n5535;
+    let n5547 = L::load(cpu, load(&a[1519]));
+    let F7_5 = F8_5 + n5547;
+    let X7_00 = L::load(cpu, load(&a[993]));
+    let n5554 = X7_00 * F7_0;
+    store(&a[1952], n5554.store());
+    let tau7_t2 = X7_00 * F7_5;
+    store(&a[1953], tau7_t2.store());
+    let X7_01 = L::load(cpu, load(&a[992]));
+    let n5564 = X7_01 * F7_0;
+    store(&a[1954], n5564.store());
+    let tau7_t4 = X7_01 * F7_5;
+    store(&a[1955], tau7_t4.store());
+    let kd7 = L::load(cpu, load(&a[194]));
+    let tau7 = (-kd7).madd(s7, F7_1);
+    store(&a[576], tau7.store());
+    let n5636 = L::load(cpu, load(&a[1365]));
+    let F6_2 = F7_1 + n5636;
+    store(&a[1956], F6_2.store());
 }
-/// Task 58 `F_8..10+tau_8..10`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `tau_6..9+F_6..8+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6530,69 +5711,65 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n5550 = L::load(cpu, load(&a[2182]));
-    let n5629 = L::load(cpu, load(&a[2098]));
-    let F10_4 = n5550 + n5629;
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let F10_3 = L::load(cpu, load(&a[2184]));
-    let tau10_t1 = X10_01 * F10_3;
-    store(&a[2208], tau10_t1.store());
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let F10_5 = L::load(cpu, load(&a[2163]));
-    let tau10_t2 = X10_00 * F10_5;
-    store(&a[2209], tau10_t2.store());
-    let tau10_t3 = X10_00 * F10_3;
-    store(&a[2210], tau10_t3.store());
-    let tau10_t4 = X10_01 * F10_5;
-    store(&a[2211], tau10_t4.store());
-    let n5734 = L::load(cpu, load(&a[1849]));
-    let F9_3 = tau10_t3 + tau10_t4 + n5734;
-    let f9_7_2 = L::load(cpu, load(&a[1841]));
-    let a9_10 = L::load(cpu, load(&a[425]));
-    let n5727 = L::load(cpu, load(&a[1823]));
-    let F9_4 = tau10_t1 - tau10_t2 + (a9_10.madd(f9_7_2, n5727));
-    let f9_8_0 = L::load(cpu, load(&a[1840]));
-    let n5728 = L::load(cpu, load(&a[1824]));
-    let F9_5 = F10_4 + (a9_10.madd(f9_8_0, n5728));
-    store(&a[2212], F9_5.store());
-    let X9_01 = L::load(cpu, load(&a[865]));
-    let tau9_t1 = X9_01 * F9_3;
-    store(&a[2213], tau9_t1.store());
-    let n5751 = X9_01 * F9_4;
-    store(&a[2214], n5751.store());
-    let X9_00 = L::load(cpu, load(&a[866]));
-    let tau9_t2 = X9_00 * F9_5;
-    store(&a[2215], tau9_t2.store());
-    let tau9_t3 = X9_00 * F9_3;
-    store(&a[2216], tau9_t3.store());
-    let n5765 = X9_00 * F9_4;
-    store(&a[2217], n5765.store());
-    let tau9_t4 = X9_01 * F9_5;
-    store(&a[2218], tau9_t4.store());
-    let n5776 = tau9_t3 - tau9_t4;
-    store(&a[2219], n5776.store());
-    let f8_7_2 = L::load(cpu, load(&a[1746]));
+    let qd8 = L::load(cpu, load(&a[51]));
+    let qdr8 = L::load(cpu, load(&a[1008]));
+    let s8 = qd8 - qdr8;
+    let qd9 = L::load(cpu, load(&a[66]));
+    let qdr9 = L::load(cpu, load(&a[1009]));
+    let s9 = qd9 - qdr9;
+    let tau9_t5 = L::load(cpu, load(&a[1938]));
+    let kd9 = L::load(cpu, load(&a[226]));
+    let tau9 = (-kd9).madd(s9, tau9_t5);
+    store(&a[608], tau9.store());
+    let n5338 = L::load(cpu, load(&a[1939]));
+    let f8_8_2 = L::load(cpu, load(&a[1629]));
     let a8_10 = L::load(cpu, load(&a[403]));
-    let f8_9_4 = L::load(cpu, load(&a[1757]));
+    let n5402 = L::load(cpu, load(&a[1632]));
+    let f8_6_2 = L::load(cpu, load(&a[1427]));
     let a8_9 = L::load(cpu, load(&a[402]));
-    let f8_8_4 = L::load(cpu, load(&a[1749]));
-    let a8_8 = L::load(cpu, load(&a[401]));
-    let f8_7_4 = L::load(cpu, load(&a[1747]));
-    let a8_7 = L::load(cpu, load(&a[400]));
-    let F8_4 = tau9_t1 + tau9_t2
-        + (a8_10.madd(f8_7_2, a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4))));
-    store(&a[2220], F8_4.store());
-    let n5853 = L::load(cpu, load(&a[1761]));
-    let F8_5 = n5853 - F9_4;
-    store(&a[2221], F8_5.store());
-    let X8_01 = L::load(cpu, load(&a[856]));
-    let n5864 = X8_01 * F8_5;
-    store(&a[2222], n5864.store());
-    let X8_00 = L::load(cpu, load(&a[857]));
-    let n5870 = X8_00 * F8_5;
-    store(&a[2223], n5870.store());
+    let F8_3 = n5338 + ((-a8_10).madd(f8_8_2, a8_9.madd(f8_6_2, -n5402)));
+    let F8_2 = L::load(cpu, load(&a[1941]));
+    let F8_4 = L::load(cpu, load(&a[1942]));
+    let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
+    let kd8 = L::load(cpu, load(&a[195]));
+    let tau8 = (-kd8).madd(s8, tau8_t1);
+    store(&a[577], tau8.store());
+    let n5518 = L::load(cpu, load(&a[1517]));
+    let F7_2 = tau8_t1 + n5518;
+    store(&a[1968], F7_2.store());
+    let X8_01 = L::load(cpu, load(&a[1016]));
+    let X8_00 = L::load(cpu, load(&a[1017]));
+    let f7_8_2 = L::load(cpu, load(&a[1512]));
+    let a7_10 = L::load(cpu, load(&a[393]));
+    let f7_7_3_unscaled = L::load(cpu, load(&a[1062]));
+    let a7_7 = L::load(cpu, load(&a[390]));
+    let n5512 = L::load(cpu, load(&a[1515]));
+    let f7_6_2 = L::load(cpu, load(&a[1061]));
+    let a7_9 = L::load(cpu, load(&a[392]));
+    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3)
+        + ((-a7_10)
+            .madd(
+                f7_8_2,
+                a7_9.madd(f7_6_2, -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, n5512))),
+            ));
+    let n5546 = L::load(cpu, load(&a[1520]));
+    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n5546;
+    let X7_01 = L::load(cpu, load(&a[992]));
+    let tau7_t1 = X7_01 * F7_3;
+    store(&a[1969], tau7_t1.store());
+    let X7_00 = L::load(cpu, load(&a[993]));
+    let tau7_t3 = X7_00 * F7_3;
+    store(&a[1970], tau7_t3.store());
+    let n5665 = L::load(cpu, load(&a[1268]));
+    let F6_5 = F7_4 + n5665;
+    let X6_00 = L::load(cpu, load(&a[794]));
+    let tau6_t2 = X6_00 * F6_5;
+    store(&a[1971], tau6_t2.store());
+    let X6_01 = L::load(cpu, load(&a[793]));
+    let tau6_t4 = X6_01 * F6_5;
+    store(&a[1972], tau6_t4.store());
 }
-/// Task 59 `F_4..8+tau_4..8+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `tau_7+F_6`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6607,88 +5784,22 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_10 = L::load(cpu, load(&a[151]));
-    let f4_8_0 = L::load(cpu, load(&a[1349]));
-    let ebar4_5 = L::load(cpu, load(&a[1392]));
-    let n1679 = L::load(cpu, load(&a[1403]));
-    let adot4_10 = p4_10 * (ebar4_5.madd(f4_8_0, n1679));
-    store(&a[533], adot4_10.store());
-    let n5776 = L::load(cpu, load(&a[2219]));
-    let f8_9_1 = L::load(cpu, load(&a[1777]));
-    let a8_10 = L::load(cpu, load(&a[403]));
-    let f8_6_2 = L::load(cpu, load(&a[1251]));
-    let a8_9 = L::load(cpu, load(&a[402]));
-    let f8_8_3 = L::load(cpu, load(&a[1776]));
-    let a8_8 = L::load(cpu, load(&a[401]));
-    let n5819 = L::load(cpu, load(&a[1760]));
-    let F8_3 = n5776 + (a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, n5819))));
-    let F8_4 = L::load(cpu, load(&a[2220]));
-    let X8_01 = L::load(cpu, load(&a[856]));
-    let X8_00 = L::load(cpu, load(&a[857]));
-    let n5960 = L::load(cpu, load(&a[1602]));
-    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n5960;
-    let n5961 = L::load(cpu, load(&a[1603]));
-    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n5961;
-    let F8_5 = L::load(cpu, load(&a[2221]));
-    let n5962 = L::load(cpu, load(&a[1604]));
-    let F7_5 = F8_5 + n5962;
-    let X7_01 = L::load(cpu, load(&a[817]));
-    let tau7_t1 = X7_01 * F7_3;
-    store(&a[2224], tau7_t1.store());
-    let X7_00 = L::load(cpu, load(&a[818]));
-    let tau7_t2 = X7_00 * F7_5;
-    store(&a[2225], tau7_t2.store());
-    let tau7_t3 = X7_00 * F7_3;
-    store(&a[2226], tau7_t3.store());
-    let tau7_t4 = X7_01 * F7_5;
-    store(&a[2227], tau7_t4.store());
-    let n6067 = L::load(cpu, load(&a[1526]));
-    let F6_3 = tau7_t3 + tau7_t4 + n6067;
-    let n6068 = L::load(cpu, load(&a[1492]));
-    let F6_4 = tau7_t1 - tau7_t2 + n6068;
-    let n6069 = L::load(cpu, load(&a[1527]));
-    let F6_5 = F7_4 + n6069;
-    let X6_01 = L::load(cpu, load(&a[806]));
-    let tau6_t1 = X6_01 * F6_3;
-    store(&a[2228], tau6_t1.store());
-    let X6_00 = L::load(cpu, load(&a[807]));
-    let tau6_t2 = X6_00 * F6_5;
-    store(&a[2229], tau6_t2.store());
-    let tau6_t3 = X6_00 * F6_3;
-    store(&a[2230], tau6_t3.store());
-    let tau6_t4 = X6_01 * F6_5;
-    store(&a[2231], tau6_t4.store());
-    let n6173 = L::load(cpu, load(&a[1507]));
-    let F5_3 = tau6_t3 + tau6_t4 + n6173;
-    let n6174 = L::load(cpu, load(&a[1371]));
-    let F5_4 = tau6_t1 - tau6_t2 + n6174;
-    let n6175 = L::load(cpu, load(&a[1508]));
-    let F5_5 = F6_4 + n6175;
-    let X5_01 = L::load(cpu, load(&a[726]));
-    let tau5_t1 = X5_01 * F5_3;
-    store(&a[2232], tau5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[727]));
-    let tau5_t2 = X5_00 * F5_5;
-    store(&a[2233], tau5_t2.store());
-    let tau5_t3 = X5_00 * F5_3;
-    store(&a[2234], tau5_t3.store());
-    let tau5_t4 = X5_01 * F5_5;
-    store(&a[2235], tau5_t4.store());
-    let n6285 = L::load(cpu, load(&a[1408]));
-    let F4_3 = tau5_t3 - tau5_t4 + n6285;
-    store(&a[2236], F4_3.store());
-    let a4_10 = L::load(cpu, load(&a[339]));
-    let n6279 = L::load(cpu, load(&a[1406]));
-    let F4_5 = a4_10.madd(f4_8_0, n6279) - F5_4;
-    store(&a[2237], F4_5.store());
-    let X4_01 = L::load(cpu, load(&a[705]));
-    let tau4_t1 = X4_01 * F4_3;
-    store(&a[2238], tau4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[706]));
-    let tau4_t2 = X4_00 * F4_5;
-    store(&a[2239], tau4_t2.store());
+    let tau7_t2 = L::load(cpu, load(&a[1953]));
+    let tau7_t1 = L::load(cpu, load(&a[1969]));
+    let F7_2 = L::load(cpu, load(&a[1968]));
+    let X7_01 = L::load(cpu, load(&a[992]));
+    let n5554 = L::load(cpu, load(&a[1952]));
+    let n5652 = L::load(cpu, load(&a[1303]));
+    let F6_0 = L::c(cpu, 0.2)
+        .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, n5554))) + n5652;
+    store(&a[1984], F6_0.store());
+    let tau7_t4 = L::load(cpu, load(&a[1955]));
+    let tau7_t3 = L::load(cpu, load(&a[1970]));
+    let n5663 = L::load(cpu, load(&a[1367]));
+    let F6_3 = tau7_t3 + tau7_t4 + n5663;
+    store(&a[1985], F6_3.store());
 }
-/// Task 60 `adot_3^8,10,4^8+tau_2..5+F_2..4`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `tau_4..7+F_4..6+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6703,80 +5814,55 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_8 = L::load(cpu, load(&a[139]));
-    let f3_8_5 = L::load(cpu, load(&a[1378]));
-    let ebar3_5 = L::load(cpu, load(&a[931]));
-    let f3_8_4 = L::load(cpu, load(&a[1333]));
-    let ebar3_4 = L::load(cpu, load(&a[1376]));
-    let n1139 = L::load(cpu, load(&a[1379]));
-    let adot3_8 = p3_8 * (ebar3_5.madd(f3_8_5, ebar3_4.madd(f3_8_4, n1139)));
-    store(&a[521], adot3_8.store());
-    let p3_10 = L::load(cpu, load(&a[141]));
-    let f3_8_0 = L::load(cpu, load(&a[1334]));
-    let n1221 = L::load(cpu, load(&a[1380]));
-    let adot3_10 = p3_10 * (ebar3_5.madd(f3_8_0, n1221));
-    store(&a[523], adot3_10.store());
-    let p4_8 = L::load(cpu, load(&a[149]));
-    let f4_4_1 = L::load(cpu, load(&a[1396]));
-    let ebar4_5 = L::load(cpu, load(&a[1392]));
-    let f4_8_4 = L::load(cpu, load(&a[1348]));
-    let n1584 = L::load(cpu, load(&a[1402]));
-    let adot4_8 = p4_8 * (ebar4_5.madd(f4_4_1, ebar3_5.madd(f4_8_4, n1584)));
-    store(&a[531], adot4_8.store());
-    let tau5_t2 = L::load(cpu, load(&a[2233]));
-    let tau5_t1 = L::load(cpu, load(&a[2232]));
-    let f4_10_4 = L::load(cpu, load(&a[1352]));
-    let a4_10 = L::load(cpu, load(&a[339]));
-    let f4_9_4 = L::load(cpu, load(&a[1351]));
-    let a4_9 = L::load(cpu, load(&a[338]));
-    let a4_8 = L::load(cpu, load(&a[337]));
-    let f4_7_4 = L::load(cpu, load(&a[1134]));
-    let a4_7 = L::load(cpu, load(&a[336]));
-    let F4_4 = tau5_t1 + tau5_t2
-        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4))));
-    let X4_00 = L::load(cpu, load(&a[706]));
-    let F4_3 = L::load(cpu, load(&a[2236]));
-    let tau4_t3 = X4_00 * F4_3;
-    store(&a[2240], tau4_t3.store());
-    let X4_01 = L::load(cpu, load(&a[705]));
-    let F4_5 = L::load(cpu, load(&a[2237]));
+    let p4_10 = L::load(cpu, load(&a[151]));
+    let f4_7_1 = L::load(cpu, load(&a[1177]));
+    let ebar4_5 = L::load(cpu, load(&a[1280]));
+    let n1580 = L::load(cpu, load(&a[1209]));
+    let adot4_10 = p4_10 * ((-ebar4_5).madd(f4_7_1, n1580));
+    store(&a[533], adot4_10.store());
+    let tau7_t4 = L::load(cpu, load(&a[1955]));
+    let tau7_t3 = L::load(cpu, load(&a[1970]));
+    let F7_2 = L::load(cpu, load(&a[1968]));
+    let X7_00 = L::load(cpu, load(&a[993]));
+    let n5564 = L::load(cpu, load(&a[1954]));
+    let n5653 = L::load(cpu, load(&a[1366]));
+    let F6_1 = L::c(cpu, 0.2)
+        .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, n5564))) + n5653;
+    let X6_01 = L::load(cpu, load(&a[793]));
+    let F6_3 = L::load(cpu, load(&a[1985]));
+    let tau6_t1 = X6_01 * F6_3;
+    let s6 = L::load(cpu, load(&a[785]));
+    let kd6 = L::load(cpu, load(&a[163]));
+    let tau6 = (-kd6).madd(s6, F6_1);
+    store(&a[545], tau6.store());
+    let tau6_t2 = L::load(cpu, load(&a[1971]));
+    let F6_2 = L::load(cpu, load(&a[1956]));
+    let F6_0 = L::load(cpu, load(&a[1984]));
+    let X6_00 = L::load(cpu, load(&a[794]));
+    let n5769 = L::load(cpu, load(&a[1346]));
+    let F5_0 = L::c(cpu, 0.1)
+        .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
+        + n5769;
+    let n5755 = L::load(cpu, load(&a[1345]));
+    let F5_2 = F6_1 + n5755;
+    let n5780 = L::load(cpu, load(&a[1350]));
+    let F5_4 = tau6_t1 - tau6_t2 + n5780;
+    let X5_00 = L::load(cpu, load(&a[788]));
+    let X5_01 = L::load(cpu, load(&a[787]));
+    let n5791 = (-X5_01).madd(F5_2, X5_00 * F5_0);
+    store(&a[2000], n5791.store());
+    let n5802 = X5_00.madd(F5_2, X5_01 * F5_0);
+    store(&a[2001], n5802.store());
+    let n5904 = L::load(cpu, load(&a[1184]));
+    let F4_5 = n5904 - F5_4;
+    let X4_00 = L::load(cpu, load(&a[705]));
+    let tau4_t2 = X4_00 * F4_5;
+    store(&a[2002], tau4_t2.store());
+    let X4_01 = L::load(cpu, load(&a[704]));
     let tau4_t4 = X4_01 * F4_5;
-    store(&a[2241], tau4_t4.store());
-    let f3_10_3 = L::load(cpu, load(&a[1105]));
-    let a3_10 = L::load(cpu, load(&a[329]));
-    let n6382 = L::load(cpu, load(&a[1384]));
-    let F3_3 = tau4_t3 + tau4_t4 + (a3_10.madd(f3_10_3, n6382));
-    let tau4_t2 = L::load(cpu, load(&a[2239]));
-    let tau4_t1 = L::load(cpu, load(&a[2238]));
-    let n6389 = L::load(cpu, load(&a[1375]));
-    let F3_4 = tau4_t1 - tau4_t2 + n6389;
-    let n6384 = L::load(cpu, load(&a[1385]));
-    let F3_5 = F4_4 + (a3_10.madd(f3_8_0, n6384));
-    store(&a[2242], F3_5.store());
-    let X3_01 = L::load(cpu, load(&a[683]));
-    let tau3_t1 = X3_01 * F3_3;
-    store(&a[2243], tau3_t1.store());
-    let n6405 = X3_01 * F3_4;
-    store(&a[2244], n6405.store());
-    let X3_00 = L::load(cpu, load(&a[684]));
-    let tau3_t2 = X3_00 * F3_5;
-    store(&a[2245], tau3_t2.store());
-    let n6416 = X3_00 * F3_3;
-    store(&a[2246], n6416.store());
-    let n6419 = X3_00 * F3_4;
-    store(&a[2247], n6419.store());
-    let n6422 = X3_01 * F3_5;
-    store(&a[2248], n6422.store());
-    let n6506 = L::load(cpu, load(&a[915]));
-    let F2_4 = tau3_t1 + tau3_t2 + n6506;
-    store(&a[2249], F2_4.store());
-    let n6507 = L::load(cpu, load(&a[904]));
-    let F2_5 = n6507 - F3_4;
-    let X2_00 = L::load(cpu, load(&a[678]));
-    let n6524 = X2_00 * F2_5;
-    store(&a[2250], n6524.store());
+    store(&a[2003], tau4_t4.store());
 }
-/// Task 61 `tau_7..10+F_7..9`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `tau_3..7+F_3..6`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6791,90 +5877,65 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau10_t2 = L::load(cpu, load(&a[2209]));
-    let tau10_t1 = L::load(cpu, load(&a[2208]));
-    let F10_2 = L::load(cpu, load(&a[2133]));
-    let X10_01 = L::load(cpu, load(&a[871]));
-    let n5637 = L::load(cpu, load(&a[2192]));
-    let n5724 = L::load(cpu, load(&a[1847]));
-    let F9_0 = L::c(cpu, 0.4318)
-        .madd(tau10_t2, (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, n5637)))
-        + n5724;
-    let tau10_t4 = L::load(cpu, load(&a[2211]));
-    let tau10_t3 = L::load(cpu, load(&a[2210]));
-    let X10_00 = L::load(cpu, load(&a[872]));
-    let n5647 = L::load(cpu, load(&a[2193]));
-    let n5725 = L::load(cpu, load(&a[1848]));
-    let F9_1 = L::c(cpu, 0.4318)
-        .madd(tau10_t4, L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, n5647)))
-        + n5725;
-    let F9_5 = L::load(cpu, load(&a[2212]));
-    let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
-    let s9 = L::load(cpu, load(&a[837]));
-    let kd9 = L::load(cpu, load(&a[226]));
-    let tau9 = (-kd9).madd(s9, tau9_t5);
-    store(&a[608], tau9.store());
-    let tau9_t2 = L::load(cpu, load(&a[2215]));
-    let n5751 = L::load(cpu, load(&a[2214]));
-    let tau9_t1 = L::load(cpu, load(&a[2213]));
-    let F9_2 = L::load(cpu, load(&a[2194]));
-    let X9_01 = L::load(cpu, load(&a[865]));
-    let X9_00 = L::load(cpu, load(&a[866]));
-    let n5842 = L::load(cpu, load(&a[1778]));
-    let F8_0 = (-L::c(cpu, 0.15005))
-        .madd(
-            tau9_t2,
-            (-L::c(cpu, 0.0203))
-                .madd(
-                    n5751,
-                    (-L::c(cpu, 0.15005))
-                        .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
-                ),
-        ) + n5842;
-    let tau9_t4 = L::load(cpu, load(&a[2218]));
-    let n5765 = L::load(cpu, load(&a[2217]));
-    let tau9_t3 = L::load(cpu, load(&a[2216]));
-    let n5843 = L::load(cpu, load(&a[1779]));
-    let F8_1 = (-L::c(cpu, 0.15005))
-        .madd(
-            tau9_t4,
-            L::c(cpu, 0.0203)
-                .madd(
-                    n5765,
-                    L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
-                ),
-        ) + n5843;
-    let n5844 = L::load(cpu, load(&a[1780]));
-    let F8_2 = tau9_t5 + n5844;
-    let F8_4 = L::load(cpu, load(&a[2220]));
-    let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
-    let s8 = L::load(cpu, load(&a[835]));
-    let kd8 = L::load(cpu, load(&a[195]));
-    let tau8 = (-kd8).madd(s8, tau8_t1);
-    store(&a[577], tau8.store());
-    let n5864 = L::load(cpu, load(&a[2222]));
-    let X8_01 = L::load(cpu, load(&a[856]));
-    let X8_00 = L::load(cpu, load(&a[857]));
-    let n5958 = L::load(cpu, load(&a[1600]));
-    let F7_0 = L::c(cpu, 0.4318).madd(n5864, (-X8_01).madd(F8_1, X8_00 * F8_0)) + n5958;
-    let n5870 = L::load(cpu, load(&a[2223]));
-    let n5949 = L::load(cpu, load(&a[1599]));
-    let F7_1 = (-L::c(cpu, 0.4318)).madd(n5870, X8_00.madd(F8_1, X8_01 * F8_0)) + n5949;
-    store(&a[2256], F7_1.store());
-    let n5959 = L::load(cpu, load(&a[1601]));
-    let F7_2 = tau8_t1 + n5959;
-    let X7_00 = L::load(cpu, load(&a[818]));
-    let X7_01 = L::load(cpu, load(&a[817]));
-    let n5971 = X7_01.madd(F7_2, X7_00 * F7_0);
-    store(&a[2257], n5971.store());
-    let n5982 = (-X7_00).madd(F7_2, X7_01 * F7_0);
-    store(&a[2258], n5982.store());
-    let s7 = L::load(cpu, load(&a[833]));
-    let kd7 = L::load(cpu, load(&a[194]));
-    let tau7 = (-kd7).madd(s7, F7_1);
-    store(&a[576], tau7.store());
+    let tau7_t2 = L::load(cpu, load(&a[1953]));
+    let tau7_t1 = L::load(cpu, load(&a[1969]));
+    let n5664 = L::load(cpu, load(&a[1368]));
+    let F6_4 = tau7_t1 - tau7_t2 + n5664;
+    let X6_00 = L::load(cpu, load(&a[794]));
+    let F6_3 = L::load(cpu, load(&a[1985]));
+    let tau6_t3 = X6_00 * F6_3;
+    let tau6_t4 = L::load(cpu, load(&a[1972]));
+    let F6_2 = L::load(cpu, load(&a[1956]));
+    let F6_0 = L::load(cpu, load(&a[1984]));
+    let X6_01 = L::load(cpu, load(&a[793]));
+    let n5770 = L::load(cpu, load(&a[1347]));
+    let F5_1 = L::c(cpu, 0.1)
+        .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
+        + n5770;
+    let n5779 = L::load(cpu, load(&a[1349]));
+    let F5_3 = tau6_t3 + tau6_t4 + n5779;
+    let f5_7_1 = L::load(cpu, load(&a[1138]));
+    let a5_10 = L::load(cpu, load(&a[361]));
+    let n5773 = L::load(cpu, load(&a[1348]));
+    let F5_5 = F6_4 + ((-a5_10).madd(f5_7_1, n5773));
+    let X5_01 = L::load(cpu, load(&a[787]));
+    let tau5_t1 = X5_01 * F5_3;
+    store(&a[2016], tau5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[788]));
+    let tau5_t2 = X5_00 * F5_5;
+    store(&a[2017], tau5_t2.store());
+    let tau5_t3 = X5_00 * F5_3;
+    store(&a[2018], tau5_t3.store());
+    let tau5_t4 = X5_01 * F5_5;
+    store(&a[2019], tau5_t4.store());
+    let s5 = L::load(cpu, load(&a[725]));
+    let kd5 = L::load(cpu, load(&a[162]));
+    let tau5 = -(kd5.madd(s5, F5_1));
+    store(&a[544], tau5.store());
+    let n5875 = L::load(cpu, load(&a[1328]));
+    let F4_2 = n5875 - F5_1;
+    store(&a[2020], F4_2.store());
+    let n5902 = L::load(cpu, load(&a[1331]));
+    let F4_3 = tau5_t3 - tau5_t4 + n5902;
+    let n5903 = L::load(cpu, load(&a[1332]));
+    let F4_4 = tau5_t1 + tau5_t2 + n5903;
+    let X4_01 = L::load(cpu, load(&a[704]));
+    let tau4_t1 = X4_01 * F4_3;
+    store(&a[2021], tau4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[705]));
+    let tau4_t3 = X4_00 * F4_3;
+    store(&a[2022], tau4_t3.store());
+    let n6020 = L::load(cpu, load(&a[1313]));
+    let F3_5 = F4_4 + n6020;
+    store(&a[2023], F3_5.store());
+    let X3_00 = L::load(cpu, load(&a[689]));
+    let tau3_t2 = X3_00 * F3_5;
+    store(&a[2024], tau3_t2.store());
+    let X3_01 = L::load(cpu, load(&a[688]));
+    let n6052 = X3_01 * F3_5;
+    store(&a[2025], n6052.store());
 }
-/// Task 62 `tau_3..7+F_3..6+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `tau_3..5+F_3..4+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6890,95 +5951,65 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = L::load(cpu, load(&a[19]));
-    let qdr4 = L::load(cpu, load(&a[720]));
+    let qdr4 = L::load(cpu, load(&a[736]));
     let s4 = qd4 - qdr4;
-    let qd6 = L::load(cpu, load(&a[35]));
-    let qdr6 = L::load(cpu, load(&a[721]));
-    let s6 = qd6 - qdr6;
-    let tau7_t2 = L::load(cpu, load(&a[2225]));
-    let tau7_t1 = L::load(cpu, load(&a[2224]));
-    let n5971 = L::load(cpu, load(&a[2257]));
-    let n6066 = L::load(cpu, load(&a[1525]));
-    let F6_0 = L::c(cpu, 0.2).madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, n5971))
-        + n6066;
-    let tau7_t4 = L::load(cpu, load(&a[2227]));
-    let tau7_t3 = L::load(cpu, load(&a[2226]));
-    let n5982 = L::load(cpu, load(&a[2258]));
-    let n6057 = L::load(cpu, load(&a[1523]));
-    let F6_1 = L::c(cpu, 0.2).madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, n5982)) + n6057;
-    let F7_1 = L::load(cpu, load(&a[2256]));
-    let n6058 = L::load(cpu, load(&a[1524]));
-    let F6_2 = F7_1 + n6058;
-    let kd6 = L::load(cpu, load(&a[163]));
-    let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[545], tau6.store());
-    let tau6_t2 = L::load(cpu, load(&a[2229]));
-    let tau6_t1 = L::load(cpu, load(&a[2228]));
-    let X6_01 = L::load(cpu, load(&a[806]));
-    let X6_00 = L::load(cpu, load(&a[807]));
-    let n6163 = L::load(cpu, load(&a[1504]));
-    let F5_0 = L::c(cpu, 0.1)
-        .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
-        + n6163;
-    let tau6_t4 = L::load(cpu, load(&a[2231]));
-    let tau6_t3 = L::load(cpu, load(&a[2230]));
-    let n6164 = L::load(cpu, load(&a[1505]));
-    let F5_1 = L::c(cpu, 0.1)
-        .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
-        + n6164;
-    let n6172 = L::load(cpu, load(&a[1506]));
-    let F5_2 = F6_1 + n6172;
-    let s5 = L::load(cpu, load(&a[785]));
-    let kd5 = L::load(cpu, load(&a[162]));
-    let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[544], tau5.store());
-    let tau5_t2 = L::load(cpu, load(&a[2233]));
-    let tau5_t1 = L::load(cpu, load(&a[2232]));
-    let X5_01 = L::load(cpu, load(&a[726]));
-    let X5_00 = L::load(cpu, load(&a[727]));
-    let n6284 = L::load(cpu, load(&a[1407]));
-    let F4_0 = (-L::c(cpu, 0.1))
-        .madd(
-            tau5_t2,
-            (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
-        ) + n6284;
-    store(&a[2272], F4_0.store());
-    let tau5_t4 = L::load(cpu, load(&a[2235]));
-    let tau5_t3 = L::load(cpu, load(&a[2234]));
-    let n6275 = L::load(cpu, load(&a[1405]));
-    let F4_1 = (-L::c(cpu, 0.1))
-        .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
-        + n6275;
-    let n6276 = L::load(cpu, load(&a[1424]));
-    let F4_2 = n6276 - F5_1;
-    store(&a[2273], F4_2.store());
+    let tau5_t2 = L::load(cpu, load(&a[2017]));
+    let tau5_t1 = L::load(cpu, load(&a[2016]));
+    let n5791 = L::load(cpu, load(&a[2000]));
+    let n5891 = L::load(cpu, load(&a[1329]));
+    let F4_0 = (-L::c(cpu, 0.1)).madd(tau5_t2, (-L::c(cpu, 0.1)).madd(tau5_t1, n5791))
+        + n5891;
+    store(&a[2032], F4_0.store());
+    let tau5_t4 = L::load(cpu, load(&a[2019]));
+    let tau5_t3 = L::load(cpu, load(&a[2018]));
+    let n5802 = L::load(cpu, load(&a[2001]));
+    let n5892 = L::load(cpu, load(&a[1330]));
+    let F4_1 = (-L::c(cpu, 0.1)).madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, n5802))
+        + n5892;
     let kd4 = L::load(cpu, load(&a[131]));
     let tau4 = (-kd4).madd(s4, F4_1);
     store(&a[513], tau4.store());
-    let tau4_t2 = L::load(cpu, load(&a[2239]));
-    let tau4_t1 = L::load(cpu, load(&a[2238]));
-    let X4_01 = L::load(cpu, load(&a[705]));
-    let X4_00 = L::load(cpu, load(&a[706]));
-    let n6380 = L::load(cpu, load(&a[1382]));
+    let tau4_t2 = L::load(cpu, load(&a[2002]));
+    let tau4_t1 = L::load(cpu, load(&a[2021]));
+    let F4_2 = L::load(cpu, load(&a[2020]));
+    let X4_01 = L::load(cpu, load(&a[704]));
+    let X4_00 = L::load(cpu, load(&a[705]));
+    let n6008 = L::load(cpu, load(&a[1212]));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-        ) + n6380;
-    let f3_8_2 = L::load(cpu, load(&a[1377]));
-    let a3_8 = L::load(cpu, load(&a[327]));
-    let f3_7_2 = L::load(cpu, load(&a[1331]));
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let n6352 = L::load(cpu, load(&a[1381]));
-    let F3_2 = F4_1 + (a3_8.madd(f3_8_2, a3_7.madd(f3_7_2, n6352)));
-    let X3_00 = L::load(cpu, load(&a[684]));
-    let X3_01 = L::load(cpu, load(&a[683]));
-    let n6400 = (-X3_01).madd(F3_2, X3_00 * F3_0);
-    store(&a[2274], n6400.store());
-    let n6415 = X3_00.madd(F3_2, X3_01 * F3_0);
-    store(&a[2275], n6415.store());
+        ) + n6008;
+    let n5994 = L::load(cpu, load(&a[1312]));
+    let F3_2 = F4_1 + n5994;
+    let tau4_t4 = L::load(cpu, load(&a[2003]));
+    let tau4_t3 = L::load(cpu, load(&a[2022]));
+    let n6018 = L::load(cpu, load(&a[1213]));
+    let F3_3 = tau4_t3 + tau4_t4 + n6018;
+    store(&a[2033], F3_3.store());
+    let n6019 = L::load(cpu, load(&a[1214]));
+    let F3_4 = tau4_t1 - tau4_t2 + n6019;
+    store(&a[2034], F3_4.store());
+    let X3_01 = L::load(cpu, load(&a[688]));
+    let tau3_t1 = X3_01 * F3_3;
+    store(&a[2035], tau3_t1.store());
+    let X3_00 = L::load(cpu, load(&a[689]));
+    let tau3_t2 = L::load(cpu, load(&a[2024]));
+    let n6042 = (-L::c(cpu, 0.15005))
+        .madd(
+            tau3_t2,
+            (-L::c(cpu, 0.0203))
+                .madd(
+                    X3_01 * F3_4,
+                    (-L::c(cpu, 0.15005))
+                        .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
+                ),
+        );
+    store(&a[2036], n6042.store());
+    let n6045 = X3_00.madd(F3_2, X3_01 * F3_0);
+    store(&a[2037], n6045.store());
 }
-/// Task 63 `tau_1..3+F_1..2+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `tau_2..4+F_2..3`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6993,41 +6024,38 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[2]));
-    let qdr1 = L::load(cpu, load(&a[672]));
-    let s1 = qd1 - qdr1;
-    let tau3_t2 = L::load(cpu, load(&a[2245]));
-    let n6405 = L::load(cpu, load(&a[2244]));
-    let tau3_t1 = L::load(cpu, load(&a[2243]));
-    let n6400 = L::load(cpu, load(&a[2274]));
-    let n6497 = L::load(cpu, load(&a[913]));
-    let F2_0 = (-L::c(cpu, 0.15005))
+    let tau4_t4 = L::load(cpu, load(&a[2003]));
+    let tau4_t3 = L::load(cpu, load(&a[2022]));
+    let F4_2 = L::load(cpu, load(&a[2020]));
+    let X4_00 = L::load(cpu, load(&a[705]));
+    let F4_0 = L::load(cpu, load(&a[2032]));
+    let X4_01 = L::load(cpu, load(&a[704]));
+    let f3_8_2 = L::load(cpu, load(&a[1205]));
+    let a3_9 = L::load(cpu, load(&a[328]));
+    let n5983 = L::load(cpu, load(&a[1210]));
+    let F3_1 = L::c(cpu, 0.4318)
         .madd(
-            tau3_t2,
-            (-L::c(cpu, 0.0203)).madd(n6405, (-L::c(cpu, 0.15005)).madd(tau3_t1, n6400)),
-        ) + n6497;
-    let n6422 = L::load(cpu, load(&a[2248]));
-    let n6419 = L::load(cpu, load(&a[2247]));
-    let n6416 = L::load(cpu, load(&a[2246]));
-    let n6415 = L::load(cpu, load(&a[2275]));
-    let n6498 = L::load(cpu, load(&a[914]));
-    let F2_1 = (-L::c(cpu, 0.15005))
-        .madd(
-            n6422,
-            L::c(cpu, 0.0203).madd(n6419, L::c(cpu, 0.15005).madd(n6416, n6415)),
-        ) + n6498;
-    let n6524 = L::load(cpu, load(&a[2250]));
-    let X2_00 = L::load(cpu, load(&a[678]));
-    let X2_01 = L::load(cpu, load(&a[677]));
-    let qddr1 = L::load(cpu, load(&a[673]));
-    let a1_2 = L::load(cpu, load(&a[289]));
-    let F1_1 = a1_2
-        .madd(qddr1, (-L::c(cpu, 0.4318)).madd(n6524, X2_00.madd(F2_1, X2_01 * F2_0)));
-    let kd1 = L::load(cpu, load(&a[98]));
-    let tau1 = (-kd1).madd(s1, F1_1);
-    store(&a[480], tau1.store());
+            tau4_t4,
+            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
+        ) + ((-a3_9).madd(f3_8_2, n5983));
+    let F3_5 = L::load(cpu, load(&a[2023]));
+    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
+    let s3 = L::load(cpu, load(&a[723]));
+    let kd3 = L::load(cpu, load(&a[130]));
+    let tau3 = (-kd3).madd(s3, tau3_t3);
+    store(&a[512], tau3.store());
+    let n6122 = L::load(cpu, load(&a[912]));
+    let F2_2 = tau3_t3 + n6122;
+    let tau3_t2 = L::load(cpu, load(&a[2024]));
+    let tau3_t1 = L::load(cpu, load(&a[2035]));
+    let n6151 = L::load(cpu, load(&a[900]));
+    let F2_4 = tau3_t1 + tau3_t2 + n6151;
+    let s2 = L::load(cpu, load(&a[721]));
+    let kd2 = L::load(cpu, load(&a[99]));
+    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
+    store(&a[481], tau2.store());
 }
-/// Task 64 `s_2..3+tau_2..4+F_2..3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `tau_1..3+F_1..2`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -7042,35 +6070,36 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[3]));
-    let qdr2 = L::load(cpu, load(&a[675]));
-    let s2 = qd2 - qdr2;
-    let qd3 = L::load(cpu, load(&a[18]));
-    let qdr3 = L::load(cpu, load(&a[676]));
-    let s3 = qd3 - qdr3;
-    let tau4_t4 = L::load(cpu, load(&a[2241]));
-    let tau4_t3 = L::load(cpu, load(&a[2240]));
-    let F4_2 = L::load(cpu, load(&a[2273]));
-    let X4_00 = L::load(cpu, load(&a[706]));
-    let F4_0 = L::load(cpu, load(&a[2272]));
-    let X4_01 = L::load(cpu, load(&a[705]));
-    let n6381 = L::load(cpu, load(&a[1383]));
-    let F3_1 = L::c(cpu, 0.4318)
+    let n6042 = L::load(cpu, load(&a[2036]));
+    let n6139 = L::load(cpu, load(&a[913]));
+    let F2_0 = n6042 + n6139;
+    let n6052 = L::load(cpu, load(&a[2025]));
+    let F3_4 = L::load(cpu, load(&a[2034]));
+    let X3_00 = L::load(cpu, load(&a[689]));
+    let F3_3 = L::load(cpu, load(&a[2033]));
+    let n6045 = L::load(cpu, load(&a[2037]));
+    let n6140 = L::load(cpu, load(&a[914]));
+    let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
-            tau4_t4,
-            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-        ) + n6381;
-    let F3_5 = L::load(cpu, load(&a[2242]));
-    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    let kd3 = L::load(cpu, load(&a[130]));
-    let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[512], tau3.store());
-    let n6488 = L::load(cpu, load(&a[912]));
-    let F2_2 = tau3_t3 + n6488;
-    let F2_4 = L::load(cpu, load(&a[2249]));
-    let kd2 = L::load(cpu, load(&a[99]));
-    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[481], tau2.store());
+            n6052,
+            L::c(cpu, 0.0203)
+                .madd(X3_00 * F3_4, L::c(cpu, 0.15005).madd(X3_00 * F3_3, n6045)),
+        ) + n6140;
+    let n6152 = L::load(cpu, load(&a[915]));
+    let F2_5 = n6152 - F3_4;
+    let X2_00 = L::load(cpu, load(&a[675]));
+    let X2_01 = L::load(cpu, load(&a[674]));
+    let qddr1 = L::load(cpu, load(&a[672]));
+    let a1_2 = L::load(cpu, load(&a[289]));
+    let F1_1 = a1_2
+        .madd(
+            qddr1,
+            (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
+        );
+    let s1 = L::load(cpu, load(&a[673]));
+    let kd1 = L::load(cpu, load(&a[98]));
+    let tau1 = (-kd1).madd(s1, F1_1);
+    store(&a[480], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -7078,7 +6107,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "arm12",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 171,
+    op_critical_path: 175,
     dof: 12,
     arena_len: ARENA_LEN,
     io: &[
@@ -7151,680 +6180,644 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1..3+X_2..3+v_2..3+w_2..3+…",
-            cost: 63,
+            name: "qdr_1+qddr_1+adot_1^2+X_2+…",
+            cost: 30,
             preds: &[],
             run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "v_3..4+X_4",
-            cost: 19,
+            name: "X_3+v_3",
+            cost: 18,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_4,6+w_4..5+X_5",
-            cost: 28,
-            preds: &[(0, 3), (1, 2)],
+            name: "X_4",
+            cost: 16,
+            preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..4+v_3+w_3..4+…",
-            cost: 84,
-            preds: &[(0, 16), (1, 3), (2, 3)],
+            name: "qdr_2..3,5+s_2..3,5+w_3..5+…",
+            cost: 25,
+            preds: &[(0, 2), (1, 2), (2, 2)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..6+w_4..7+X_6..7+…",
-            cost: 84,
-            preds: &[(0, 5), (1, 4), (2, 4)],
+            name: "qdr_4+v_3..5+w_3..4+…",
+            cost: 25,
+            preds: &[(0, 4), (1, 2), (2, 2)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..10+w_5..10+X_8..10+…",
-            cost: 103,
-            preds: &[(2, 3), (4, 10)],
+            name: "wd_2..5+f_2^1,3^1,4..5,4^1..2,4..5+v_3..4+…",
+            cost: 66,
+            preds: &[(0, 6), (1, 3), (2, 2), (3, 7), (4, 9)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..9+adot_2^1..4+F_2+…",
-            cost: 130,
-            preds: &[(0, 6), (3, 10)],
+            name: "X_5..6+v_5..6+w_5..7+…",
+            cost: 66,
+            preds: &[(3, 2), (4, 4)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^5..10+F_2+…",
-            cost: 86,
-            preds: &[(3, 5), (6, 24)],
+            name: "w_3..4,6+v_4,6+wd_4..7+f_5^1,6^1,5+…",
+            cost: 68,
+            preds: &[(1, 1), (2, 2), (3, 5), (4, 4), (5, 7), (6, 16)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..4+w_3..4+…",
-            cost: 27,
-            preds: &[(0, 7), (1, 3), (3, 5), (4, 2)],
+            name: "wd_2..5+f_2^1,4,6..7,3^1..2,5+…",
+            cost: 67,
+            preds: &[(0, 5), (1, 3), (2, 2), (3, 5), (4, 5), (5, 10), (6, 1)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_4,6+wd_3..6+v_5+w_5+…",
-            cost: 59,
-            preds: &[(0, 2), (1, 1), (2, 3), (3, 8), (4, 10), (8, 4)],
+            name: "f_2^1..9+F_2+…",
+            cost: 78,
+            preds: &[(0, 4), (3, 1), (5, 3), (8, 5)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..6+w_4..6+wd_4..6+…",
-            cost: 76,
-            preds: &[(1, 3), (2, 6), (3, 10), (4, 13), (8, 5)],
+            name: "adot_2^1..10+F_2+…",
+            cost: 100,
+            preds: &[(0, 2), (3, 1), (5, 1), (8, 5), (9, 20)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_7+wd_6..8+f_6^1,3+…",
-            cost: 29,
-            preds: &[(4, 8), (5, 9), (9, 3), (10, 2)],
+            name: "f_3^1..9,4^1,4..9+adot_3^1..3,5,4^7+F_3..4+…",
+            cost: 95,
+            preds: &[(3, 4), (4, 5), (5, 11), (7, 3), (8, 4)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_10+wd_5+v_7+w_7..10+…",
-            cost: 29,
-            preds: &[(2, 2), (4, 2), (5, 12), (9, 4), (10, 3)],
+            name: "v_5..6+w_5+wd_5..6+…",
+            cost: 44,
+            preds: &[(3, 1), (6, 10), (7, 5), (8, 6)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..10+…",
-            cost: 82,
-            preds: &[(0, 6), (1, 1), (3, 6), (4, 1), (8, 1)],
+            name: "X_7",
+            cost: 16,
+            preds: &[],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,5..10,5^1..6,8..10+…",
-            cost: 96,
-            preds: &[(2, 6), (4, 7), (5, 2), (8, 3), (9, 2), (10, 10)],
+            name: "v_7..9+w_7..9+X_8..9+…",
+            cost: 72,
+            preds: &[(6, 6), (13, 2)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..8+…",
-            cost: 50,
-            preds: &[(2, 3), (4, 4), (5, 4), (9, 5), (10, 9), (11, 4), (12, 2)],
+            name: "qddr_6..9+wd_6..9+f_6^1..2,4,6,7^1..2,4..7+…",
+            cost: 91,
+            preds: &[(6, 4), (7, 5), (13, 2), (14, 11)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_11",
-            cost: 16,
-            preds: &[],
+            name: "f_8^1,4..6,8..9,9^1,4..5,8,10^1+F_8+…",
+            cost: 43,
+            preds: &[(14, 10)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_8..11",
-            cost: 29,
-            preds: &[(5, 9), (16, 1)],
+            name: "v_5,7..8+f_5^1,7..8,6^1..2,7^1+wd_6,8+…",
+            cost: 51,
+            preds: &[(3, 1), (6, 7), (7, 4), (12, 7), (13, 2), (14, 6)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_8..9+wd_7..10+f_7^1,6,8,8^1..2,4,6+…",
-            cost: 51,
-            preds: &[(5, 13), (11, 5), (12, 2), (17, 3)],
+            name: "f_4^1..8,5^7+adot_4^1..4,8+F_4+…",
+            cost: 73,
+            preds: &[(3, 1), (4, 2), (5, 10), (7, 1), (8, 2), (11, 5), (17, 1)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_9..12+w_10..12+X_12+…",
-            cost: 61,
-            preds: &[(5, 1), (12, 4), (16, 2), (17, 5)],
+            name: "adot_3^1,4,6..9,4^8,10+F_3+…",
+            cost: 100,
+            preds: &[(5, 6), (7, 1), (8, 8), (11, 18), (18, 3)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,6^1,7..8,7^10,8^1,9^1,4+v_7..10+w_7..10+…",
-            cost: 50,
-            preds: &[(4, 4), (5, 9), (9, 2), (10, 4), (12, 3), (17, 4)],
+            name: "v_6..8+w_6..9+wd_6..7+f_6^1,7^1+…",
+            cost: 48,
+            preds: &[(6, 5), (7, 5), (12, 8), (13, 2), (14, 5), (16, 1)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,7..9,4^1..2,4..10,5^1..2,4..9+adot_3^7,5^1..3+F_3..5+…",
-            cost: 129,
-            preds: &[
-                (2, 2),
-                (3, 1),
-                (4, 4),
-                (8, 1),
-                (9, 4),
-                (10, 6),
-                (13, 16),
-                (14, 23),
-                (15, 1),
-                (20, 2),
-            ],
+            name: "f_6^1,3..9,7^1,7+adot_6^1..3,7^7+F_6+…",
+            cost: 65,
+            preds: &[(6, 6), (7, 7), (12, 1), (14, 1), (15, 4), (17, 8), (20, 4)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..9+adot_3^1..10+F_3+…",
-            cost: 130,
-            preds: &[(3, 6), (8, 2), (13, 26), (21, 9)],
+            name: "f_5^1..9,6^7+adot_5^1..3,5,8+F_5..6+…",
+            cost: 72,
+            preds: &[(3, 1), (4, 2), (6, 4), (7, 11), (12, 1), (17, 2), (21, 2)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..4,6..9+adot_4^1..10+F_4+…",
-            cost: 130,
-            preds: &[(4, 1), (8, 1), (9, 3), (10, 3), (14, 17), (21, 14)],
+            name: "adot_3^1..2,5,9..10,4^8+F_3",
+            cost: 41,
+            preds: &[(8, 2), (11, 8), (18, 1), (19, 9), (22, 1)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1..2,4..5+F_4+…",
-            cost: 25,
-            preds: &[(14, 2), (21, 3), (23, 9)],
+            name: "adot_4^1..2,5..7,9+F_4+…",
+            cost: 78,
+            preds: &[(4, 1), (5, 3), (8, 1), (11, 7), (18, 14), (19, 1), (22, 1)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,7..10,6^1..10+adot_6^1,5,7..8+F_6+…",
-            cost: 129,
-            preds: &[
-                (4, 4),
-                (5, 4),
-                (9, 1),
-                (10, 3),
-                (11, 5),
-                (12, 1),
-                (14, 4),
-                (15, 3),
-                (20, 6),
-            ],
+            name: "adot_5^1..2,4..10+F_5+…",
+            cost: 108,
+            preds: &[(7, 3), (12, 2), (17, 2), (18, 1), (22, 27)],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^3,6..7,6^10+F_6",
-            cost: 6,
-            preds: &[(9, 1), (12, 1), (14, 2), (21, 1), (25, 2)],
+            name: "adot_5^9,6^1,4..10+F_6+…",
+            cost: 108,
+            preds: &[(7, 4), (12, 2), (15, 5), (17, 2), (20, 1), (21, 14), (22, 2)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^2..10+F_5+…",
-            cost: 126,
-            preds: &[(9, 2), (10, 3), (14, 11), (20, 1), (21, 17), (25, 4), (26, 3)],
+            name: "v_9..11+w_9..10+X_10+…",
+            cost: 43,
+            preds: &[(14, 5)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..2,4,6..9+adot_6^1..4,6..10+F_6",
-            cost: 127,
-            preds: &[(4, 1), (9, 2), (10, 2), (11, 4), (15, 1), (25, 33), (26, 1)],
+            name: "qdr_11..12+X_11+v_11+w_11+…",
+            cost: 43,
+            preds: &[(16, 3), (27, 4)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^1..10+F_7+…",
-            cost: 104,
-            preds: &[
-                (4, 1),
-                (5, 6),
-                (10, 2),
-                (11, 1),
-                (12, 1),
-                (15, 2),
-                (18, 5),
-                (20, 4),
-            ],
+            name: "f_8^4,6,9^1,4..5+wd_9..11+…",
+            cost: 37,
+            preds: &[(14, 7), (15, 4), (16, 7), (27, 4), (28, 1)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^1,3..5,7..10+adot_7^1,3,5..10+F_7",
-            cost: 130,
-            preds: &[
-                (5, 2),
-                (10, 3),
-                (11, 3),
-                (12, 1),
-                (15, 5),
-                (18, 1),
-                (20, 3),
-                (29, 34),
-            ],
+            name: "wd_7..8,10+v_8..10+w_8..9+…",
+            cost: 37,
+            preds: &[(13, 2), (14, 7), (15, 2), (16, 3), (17, 2), (20, 6), (27, 1)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^8..9,7^1..6,8..10",
-            cost: 56,
-            preds: &[
-                (5, 1),
-                (9, 1),
-                (10, 2),
-                (11, 1),
-                (12, 1),
-                (25, 3),
-                (28, 3),
-                (29, 13),
-                (30, 15),
-            ],
+            name: "wd_7..9+f_8^1..2,9^1,4..7,9+F_7..9+…",
+            cost: 32,
+            preds: &[(13, 2), (15, 5), (16, 6), (20, 2), (27, 2), (29, 2), (30, 3)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_8..10+w_8..9+…",
-            cost: 50,
-            preds: &[(5, 11), (10, 2), (12, 5), (17, 3)],
+            name: "f_7^1,3..9+adot_7^3..10+F_7+…",
+            cost: 108,
+            preds: &[(14, 1), (15, 16), (17, 1), (20, 7), (21, 2), (30, 1), (31, 2)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_10..11+…",
-            cost: 11,
-            preds: &[(5, 3), (17, 1), (20, 1), (32, 1)],
+            name: "adot_5^9,6^7..10,7^1..2,7..8,10+F_7",
+            cost: 51,
+            preds: &[(14, 1), (15, 6), (21, 6), (25, 1), (26, 5), (31, 1), (32, 10)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_9^1,4,7,10^1,8,11^1+w_10..12+v_11..12+…",
-            cost: 39,
-            preds: &[(5, 3), (12, 2), (16, 2), (19, 8), (20, 5), (32, 5), (33, 1)],
+            name: "f_11^1..2,4..9+F_11+…",
+            cost: 31,
+            preds: &[(27, 1), (28, 5)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_10+wd_10+f_10^1",
-            cost: 10,
-            preds: &[(5, 3), (12, 1), (18, 2), (20, 1), (32, 1)],
+            name: "v_10..11+w_10+f_10^1,11^1..2+F_11+…",
+            cost: 32,
+            preds: &[(20, 1), (27, 4), (28, 3), (29, 1), (30, 4), (34, 1)],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_10..11+wd_9..12+v_11+…",
-            cost: 39,
+            name: "wd_8..11+…",
+            cost: 32,
             preds: &[
-                (5, 1),
-                (16, 2),
+                (14, 5),
+                (15, 1),
+                (16, 1),
                 (17, 1),
-                (18, 4),
-                (19, 7),
-                (32, 1),
-                (33, 2),
-                (35, 1),
+                (27, 2),
+                (28, 3),
+                (29, 4),
+                (30, 4),
+                (34, 1),
             ],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_8..11",
-            cost: 36,
-            preds: &[
-                (5, 6),
-                (12, 1),
-                (15, 4),
-                (18, 6),
-                (19, 1),
-                (20, 1),
-                (32, 3),
-                (33, 1),
-                (35, 2),
-            ],
+            name: "f_8^1,7,9^1+v_9..11+w_9..11+…",
+            cost: 32,
+            preds: &[(14, 3), (20, 1), (27, 7), (28, 4), (30, 9), (34, 1)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_8^1..2,4..10+F_8+…",
-            cost: 94,
+            name: "f_8^1..8+adot_8^1..10+F_8+…",
+            cost: 108,
             preds: &[
-                (5, 4),
-                (11, 1),
-                (12, 1),
-                (17, 1),
-                (18, 9),
-                (20, 1),
-                (32, 3),
+                (14, 4),
+                (15, 2),
+                (16, 15),
+                (20, 2),
+                (29, 4),
+                (30, 4),
+                (31, 3),
+                (36, 2),
                 (37, 2),
             ],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_8^1..10+F_8+…",
-            cost: 125,
-            preds: &[(5, 2), (15, 1), (18, 5), (20, 2), (32, 2), (38, 32)],
+            name: "adot_8^1..2,5..7,10+F_8",
+            cost: 59,
+            preds: &[(16, 4), (20, 1), (29, 2), (30, 1), (38, 16)],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_9^1..10+adot_9^1..6,10+F_9+…",
-            cost: 128,
+            name: "f_9^1..2,6..7,10^1,4..5,7..9+…",
+            cost: 40,
             preds: &[
-                (5, 2),
-                (12, 2),
-                (18, 4),
-                (19, 1),
-                (20, 7),
-                (32, 1),
-                (34, 2),
+                (14, 2),
+                (16, 4),
+                (20, 1),
+                (27, 4),
+                (28, 1),
+                (29, 4),
+                (30, 1),
+                (31, 4),
+                (35, 1),
                 (36, 1),
+                (37, 2),
             ],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_9^1,7..10+adot_9^7..9+F_9",
-            cost: 52,
-            preds: &[(5, 2), (12, 2), (20, 4), (32, 1), (34, 3), (37, 5), (40, 6)],
+            name: "f_9^1..6,8+adot_9^1,3,5,8..10,10^8+F_9..10",
+            cost: 108,
+            preds: &[
+                (15, 1),
+                (16, 5),
+                (27, 1),
+                (29, 6),
+                (31, 7),
+                (36, 1),
+                (37, 2),
+                (40, 10),
+            ],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_10,12+f_10^1,4..10+…",
-            cost: 73,
-            preds: &[
-                (5, 2),
-                (12, 1),
-                (17, 1),
-                (18, 2),
-                (19, 6),
-                (20, 1),
-                (32, 1),
-                (33, 1),
-                (34, 3),
-                (35, 2),
-                (36, 1),
-                (37, 3),
-            ],
+            name: "f_10^1..6+adot_10^1..4+F_10+…",
+            cost: 71,
+            preds: &[(16, 3), (27, 6), (28, 1), (29, 1), (35, 1), (36, 1)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_11^1..10+F_11",
-            cost: 75,
-            preds: &[(19, 8), (33, 1), (34, 1), (35, 2), (36, 5)],
+            name: "X_12+v_12+w_12+f_12^1,4..9+…",
+            cost: 58,
+            preds: &[(27, 1), (28, 6)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_12+w_12+f_12^1,4..5+…",
-            cost: 23,
-            preds: &[(19, 8), (33, 1)],
+            name: "f_11^1,4..6,12^1,3,5..6+F_11..12+…",
+            cost: 59,
+            preds: &[(34, 9), (35, 3), (36, 2), (43, 4)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_12^1,4..5,8",
-            cost: 13,
-            preds: &[(19, 1), (44, 5)],
+            name: "wd_10..12+f_11^1,7,12^1+…",
+            cost: 59,
+            preds: &[
+                (16, 1),
+                (27, 2),
+                (28, 7),
+                (30, 2),
+                (31, 1),
+                (35, 3),
+                (36, 5),
+                (37, 6),
+                (43, 4),
+            ],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_12^1..9+adot_12^2..6+F_12+…",
-            cost: 75,
-            preds: &[(19, 2), (36, 3), (44, 11), (45, 5)],
+            name: "v_12+wd_12+f_12^1..2,4..7+F_12",
+            cost: 58,
+            preds: &[(27, 1), (28, 2), (35, 2), (36, 1), (37, 1), (43, 9)],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_10..12+f_11^1,12^1,7..10+…",
-            cost: 75,
-            preds: &[
-                (5, 1),
-                (16, 2),
-                (19, 5),
-                (32, 1),
-                (34, 4),
-                (35, 1),
-                (36, 3),
-                (37, 3),
-                (44, 7),
-                (45, 3),
-            ],
+            name: "f_11^5,12^7+F_11",
+            cost: 13,
+            preds: &[(34, 3), (36, 2), (44, 1), (45, 2), (46, 1)],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_10^1..4,6..7,9,11^1,7,9+F_10..11",
-            cost: 72,
-            preds: &[(19, 4), (34, 2), (35, 2), (36, 2), (42, 7), (43, 6), (47, 2)],
+            name: "adot_10^4,9,11^8+F_10..11+…",
+            cost: 51,
+            preds: &[
+                (28, 1),
+                (34, 1),
+                (35, 1),
+                (40, 6),
+                (42, 11),
+                (44, 1),
+                (45, 3),
+                (47, 1),
+            ],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_10^1,3..9,11^1,8..10+F_10..11",
-            cost: 73,
-            preds: &[(19, 4), (34, 1), (35, 3), (42, 14), (43, 5), (47, 3)],
+            name: "adot_9^1..2,4,6..10,10^1..2,5..10+…",
+            cost: 105,
+            preds: &[
+                (16, 2),
+                (27, 1),
+                (28, 2),
+                (29, 4),
+                (31, 5),
+                (35, 1),
+                (37, 3),
+                (40, 8),
+                (41, 9),
+                (42, 12),
+                (48, 3),
+            ],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_9^1..5,7..10,10^1..10+…",
-            cost: 130,
+            name: "w_11+f_11^8+F_11..12+…",
+            cost: 31,
             preds: &[
-                (5, 1),
-                (19, 2),
-                (20, 1),
-                (32, 3),
-                (33, 1),
-                (34, 2),
-                (40, 24),
-                (41, 6),
-                (42, 12),
-                (48, 10),
-                (49, 12),
+                (28, 3),
+                (34, 1),
+                (35, 1),
+                (37, 2),
+                (43, 1),
+                (44, 3),
+                (45, 4),
+                (46, 1),
+                (47, 1),
             ],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_12^1,4..5,7..10+F_12+tau_12+…",
-            cost: 71,
-            preds: &[(19, 2), (36, 2), (42, 2), (45, 4), (46, 12), (47, 13)],
+            name: "adot_11^1..10+…",
+            cost: 74,
+            preds: &[
+                (28, 2),
+                (34, 8),
+                (35, 3),
+                (36, 1),
+                (37, 1),
+                (44, 6),
+                (45, 3),
+                (47, 1),
+                (48, 1),
+                (50, 3),
+            ],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_11^1..2,4..5+tau_11..12+F_10..11+…",
-            cost: 46,
-            preds: &[
-                (19, 4),
-                (33, 1),
-                (34, 1),
-                (36, 2),
-                (42, 2),
-                (43, 8),
-                (48, 3),
-                (49, 3),
-                (51, 2),
-            ],
+            name: "f_12^7..8+F_11..12+tau_12",
+            cost: 44,
+            preds: &[(43, 5), (44, 6), (45, 6), (46, 6), (47, 1)],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_12^1,4..5,7..10+…",
-            cost: 65,
+            name: "adot_12^1..10+…",
+            cost: 80,
             preds: &[
-                (16, 1),
-                (19, 1),
-                (32, 1),
-                (34, 3),
                 (35, 1),
-                (36, 1),
-                (44, 1),
+                (43, 10),
+                (44, 4),
                 (45, 2),
                 (46, 10),
-                (47, 9),
-                (51, 10),
+                (47, 1),
+                (50, 2),
+                (52, 2),
             ],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_10..11+…",
-            cost: 32,
-            preds: &[(36, 1), (42, 4), (43, 6), (48, 3), (49, 3), (51, 1)],
+            name: "F_11..12+tau_11..12",
+            cost: 33,
+            preds: &[(28, 3), (43, 2), (47, 1), (50, 3), (52, 6)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_11^1..10+…",
-            cost: 78,
+            name: "tau_9..11+F_9..10",
+            cost: 18,
             preds: &[
-                (19, 3),
-                (34, 2),
-                (35, 1),
-                (43, 21),
-                (48, 4),
-                (49, 3),
-                (52, 5),
-                (53, 1),
-                (54, 1),
+                (14, 2),
+                (27, 2),
+                (40, 1),
+                (41, 2),
+                (42, 1),
+                (48, 2),
+                (50, 1),
+                (54, 2),
             ],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_10..12+tau_11",
-            cost: 32,
+            name: "F_8..11+tau_9..11",
+            cost: 58,
             preds: &[
-                (16, 2),
-                (34, 1),
-                (42, 1),
-                (46, 1),
-                (47, 2),
-                (48, 4),
-                (49, 5),
-                (51, 3),
+                (14, 2),
+                (16, 1),
+                (27, 2),
+                (28, 1),
+                (39, 3),
+                (41, 5),
+                (48, 5),
+                (50, 1),
+                (52, 1),
+                (54, 3),
+                (55, 5),
             ],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_9..12+tau_10..12+…",
-            cost: 33,
+            name: "tau_7..9+F_6..8+…",
+            cost: 34,
             preds: &[
-                (5, 2),
-                (12, 1),
-                (16, 2),
-                (19, 1),
-                (40, 2),
-                (41, 2),
-                (47, 2),
-                (51, 1),
-                (54, 2),
-                (56, 7),
+                (6, 1),
+                (13, 2),
+                (14, 3),
+                (21, 1),
+                (26, 1),
+                (32, 3),
+                (38, 3),
+                (55, 1),
+                (56, 3),
             ],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_8..10+tau_8..10",
-            cost: 33,
-            preds: &[(5, 6), (38, 5), (40, 2), (41, 3), (49, 1), (54, 1), (56, 2)],
+            name: "tau_6..9+F_6..8+…",
+            cost: 34,
+            preds: &[
+                (6, 2),
+                (13, 2),
+                (14, 4),
+                (15, 2),
+                (21, 1),
+                (29, 1),
+                (32, 3),
+                (33, 1),
+                (38, 2),
+                (56, 4),
+            ],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..8+tau_4..8+…",
-            cost: 48,
-            preds: &[
-                (1, 2),
-                (2, 2),
-                (4, 4),
-                (5, 2),
-                (18, 1),
-                (21, 2),
-                (23, 4),
-                (26, 1),
-                (27, 2),
-                (28, 2),
-                (30, 3),
-                (38, 1),
-                (39, 2),
-                (58, 3),
-            ],
+            name: "tau_7+F_6",
+            cost: 9,
+            preds: &[(13, 1), (22, 1), (26, 1), (57, 3), (58, 3)],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^8,10,4^8+tau_2..5+F_2..4",
-            cost: 43,
+            name: "tau_4..7+F_4..6+…",
+            cost: 33,
             preds: &[
-                (0, 3),
-                (1, 2),
-                (6, 1),
-                (7, 1),
-                (8, 1),
+                (2, 2),
+                (6, 5),
                 (13, 1),
-                (14, 1),
-                (21, 6),
-                (22, 6),
-                (23, 3),
-                (59, 6),
+                (18, 2),
+                (19, 1),
+                (22, 1),
+                (25, 3),
+                (26, 1),
+                (57, 3),
+                (58, 3),
+                (59, 2),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_7..10+F_7..9",
-            cost: 64,
+            name: "tau_3..7+F_3..6",
+            cost: 33,
             preds: &[
-                (4, 2),
-                (5, 9),
-                (30, 3),
-                (39, 3),
-                (41, 2),
-                (52, 1),
-                (57, 3),
-                (58, 14),
+                (1, 2),
+                (2, 2),
+                (3, 1),
+                (6, 4),
+                (17, 1),
+                (23, 1),
+                (24, 3),
+                (25, 3),
+                (26, 1),
+                (57, 2),
+                (58, 2),
+                (59, 2),
             ],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_3..7+F_3..6+…",
-            cost: 73,
+            name: "tau_3..5+F_3..4+…",
+            cost: 40,
             preds: &[
-                (0, 2),
                 (1, 2),
-                (2, 4),
-                (4, 3),
-                (21, 1),
-                (22, 3),
-                (23, 2),
-                (24, 1),
-                (27, 3),
-                (28, 3),
-                (59, 14),
-                (61, 3),
+                (2, 2),
+                (4, 1),
+                (19, 3),
+                (23, 1),
+                (24, 2),
+                (60, 4),
+                (61, 8),
             ],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_1..3+F_1..2+…",
-            cost: 24,
-            preds: &[(0, 4), (7, 2), (60, 7), (62, 2)],
+            name: "tau_2..4+F_2..3",
+            cost: 21,
+            preds: &[
+                (2, 2),
+                (3, 2),
+                (9, 1),
+                (10, 1),
+                (19, 2),
+                (60, 1),
+                (61, 4),
+                (62, 2),
+            ],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "s_2..3+tau_2..4+F_2..3",
-            cost: 19,
-            preds: &[(0, 2), (1, 2), (7, 1), (22, 1), (60, 4), (62, 2)],
+            name: "tau_1..3+F_1..2",
+            cost: 21,
+            preds: &[(0, 4), (1, 1), (10, 3), (61, 1), (62, 4)],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

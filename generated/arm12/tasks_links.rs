@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1216;
-/// Task 0 `up_1-2`: 76 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 1152;
+/// Task 0 `up_1-2`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -33,81 +33,58 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[672], qddr1.store());
     let s1 = qd1 - qdr1;
     store(&a[673], s1.store());
-    let lambda2 = L::load(cpu, load(&a[97]));
+    let qd_d2 = L::load(cpu, load(&a[7]));
     let q_d2 = L::load(cpu, load(&a[5]));
     let q2 = L::load(cpu, load(&a[1]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[674], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[675], qdr2.store());
+    let lambda2 = L::load(cpu, load(&a[97]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[674], qdr2.store());
     let qdd_d2 = L::load(cpu, load(&a[9]));
     let qd2 = L::load(cpu, load(&a[3]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[676], qddr2.store());
+    store(&a[675], qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[677], s2.store());
-    let ebar1_1 = qdr1 - qd1;
-    store(&a[678], ebar1_1.store());
+    store(&a[676], s2.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[679], X2_01.store());
+    store(&a[677], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[680], X2_00.store());
+    store(&a[678], X2_00.store());
     let v2_0 = qd1 * X2_01;
-    store(&a[681], v2_0.store());
+    store(&a[679], v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[682], v2_1.store());
+    store(&a[680], v2_1.store());
     let v2_4 = L::c(cpu, 0.4318) * qd2;
-    store(&a[683], v2_4.store());
+    store(&a[681], v2_4.store());
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    store(&a[684], v2_5.store());
+    store(&a[682], v2_5.store());
     let w2_0 = qdr1 * X2_01;
-    store(&a[685], w2_0.store());
+    store(&a[683], w2_0.store());
     let w2_1 = qdr1 * X2_00;
-    store(&a[686], w2_1.store());
-    let w2_4 = L::c(cpu, 0.4318) * qdr2;
+    store(&a[684], w2_1.store());
     let wd2_t1 = qd1 * qdr2;
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[687], wd2_0.store());
-    let wd2_t2 = X2_01 * wd2_t1;
-    store(&a[688], wd2_t2.store());
-    let wd2_t3 = qddr1 * X2_00;
-    store(&a[689], wd2_t3.store());
-    let wd2_1 = wd2_t3 - wd2_t2;
-    store(&a[690], wd2_1.store());
+    store(&a[685], wd2_0.store());
+    let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
+    store(&a[686], wd2_1.store());
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[691], wd2_3.store());
+    store(&a[687], wd2_3.store());
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[692], wd2_4.store());
-    let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
-    let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
-    let wd2_5 = wd2_t4 - wd2_t5;
-    store(&a[693], wd2_5.store());
+    store(&a[688], wd2_4.store());
     let ebar2_0 = w2_0 - v2_0;
-    store(&a[694], ebar2_0.store());
+    store(&a[689], ebar2_0.store());
     let ebar2_1 = w2_1 - v2_1;
-    store(&a[695], ebar2_1.store());
-    let ebar2_2 = qdr2 - qd2;
-    store(&a[696], ebar2_2.store());
-    let ebar2_4 = w2_4 - v2_4;
-    store(&a[697], ebar2_4.store());
-    let ebar2_t1 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[698], ebar2_t1.store());
-    let ebar2_t2 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[699], ebar2_t2.store());
-    let ebar2_5 = ebar2_t1 - ebar2_t2;
-    store(&a[700], ebar2_5.store());
-    let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[701], f2_7_t3.store());
+    store(&a[690], ebar2_1.store());
+    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
+    store(&a[691], f2_7_t1.store());
     let q3 = L::load(cpu, load(&a[16]));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[702], X3_01.store());
+    store(&a[692], X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[703], X3_00.store());
+    store(&a[693], X3_00.store());
 }
-/// Task 1 `up_3-4`: 216 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `up_3-4`: 186 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -144,248 +121,140 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[705], s4.store());
     let qd2 = L::load(cpu, load(&a[3]));
     let v3_t1 = qd2 + qd3;
-    let v2_0 = L::load(cpu, load(&a[681]));
-    let X3_00 = L::load(cpu, load(&a[703]));
-    let v3_t2 = v2_0 * X3_00;
-    let v2_1 = L::load(cpu, load(&a[682]));
-    let X3_01 = L::load(cpu, load(&a[702]));
-    let v3_t3 = v2_1 * X3_01;
-    let v3_0 = v3_t2 + v3_t3;
+    let X3_00 = L::load(cpu, load(&a[693]));
+    let v2_0 = L::load(cpu, load(&a[679]));
+    let X3_01 = L::load(cpu, load(&a[692]));
+    let v2_1 = L::load(cpu, load(&a[680]));
+    let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
     store(&a[706], v3_0.store());
     let v3_1 = -v3_t1;
     store(&a[707], v3_1.store());
-    let v3_t4 = v2_0 * X3_01;
-    let v3_t5 = v2_1 * X3_00;
-    let v3_2 = v3_t5 - v3_t4;
+    let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
     store(&a[708], v3_2.store());
-    let v3_3 = L::c(cpu, 0.4318)
-        .madd(
-            qd2 * X3_01,
-            (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
-        );
+    let v3_3 = L::c(cpu, 0.4318).madd(qd2 * X3_01, L::c(cpu, 0.15005) * v3_2);
     store(&a[709], v3_3.store());
-    let ebar2_t1 = L::load(cpu, load(&a[698]));
-    let v3_4 = ebar2_t1 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
+    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
     store(&a[710], v3_4.store());
     let v3_5 = L::c(cpu, 0.4318)
-        .madd(
-            qd2 * X3_00,
-            L::c(cpu, 0.0203)
-                .madd(
-                    v3_t1,
-                    (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
-                ),
-        );
+        .madd(qd2 * X3_00, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
     store(&a[711], v3_5.store());
-    let qdr2 = L::load(cpu, load(&a[675]));
-    let w3_t1 = qdr2 + qdr3;
-    store(&a[712], w3_t1.store());
-    let w2_0 = L::load(cpu, load(&a[685]));
-    let w3_t2 = w2_0 * X3_00;
-    let w2_1 = L::load(cpu, load(&a[686]));
-    let w3_t3 = w2_1 * X3_01;
-    let w3_0 = w3_t2 + w3_t3;
+    let qdr2 = L::load(cpu, load(&a[674]));
+    let w3_1_neg = qdr2 + qdr3;
+    store(&a[712], w3_1_neg.store());
+    let w2_0 = L::load(cpu, load(&a[683]));
+    let w2_1 = L::load(cpu, load(&a[684]));
+    let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
     store(&a[713], w3_0.store());
-    let w3_t4 = w2_0 * X3_01;
-    store(&a[714], w3_t4.store());
-    let w3_t5 = w2_1 * X3_00;
-    store(&a[715], w3_t5.store());
-    let w3_2 = w3_t5 - w3_t4;
-    store(&a[716], w3_2.store());
-    let w3_3 = L::c(cpu, 0.4318)
-        .madd(
-            qdr2 * X3_01,
-            (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
-        );
-    let ebar2_t2 = L::load(cpu, load(&a[699]));
-    let w3_4 = ebar2_t2 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
+    let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
+    store(&a[714], w3_2.store());
+    let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
+    let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
-            L::c(cpu, 0.0203)
-                .madd(
-                    w3_t1,
-                    (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
-                ),
+            (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
         );
-    store(&a[717], w3_5.store());
-    let qddr2 = L::load(cpu, load(&a[676]));
-    let wd3_t1 = qddr2 + qddr3;
-    store(&a[718], wd3_t1.store());
-    let wd2_0 = L::load(cpu, load(&a[687]));
-    let wd3_t2 = qdr3.madd(v2_1, wd2_0);
-    let wd2_1 = L::load(cpu, load(&a[690]));
-    let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let wd2_3 = L::load(cpu, load(&a[691]));
-    let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
-    let wd3_t5 = X3_00 * wd3_t2;
-    let wd3_t6 = X3_01 * wd3_t3;
-    let wd3_0 = wd3_t5 + wd3_t6;
-    store(&a[719], wd3_0.store());
-    let wd3_t7 = X3_01 * wd3_t2;
-    store(&a[720], wd3_t7.store());
-    let wd3_t8 = X3_00 * wd3_t3;
-    store(&a[721], wd3_t8.store());
-    let wd3_2 = wd3_t8 - wd3_t7;
-    store(&a[722], wd3_2.store());
-    let wd2_4 = L::load(cpu, load(&a[692]));
-    let wd3_3 = wd2_4
-        .madd(
-            X3_01,
-            X3_00
-                .madd(
-                    wd3_t4,
-                    (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8),
-                ),
-        );
-    store(&a[723], wd3_3.store());
-    let f2_7_t3 = L::load(cpu, load(&a[701]));
-    let wd3_4 = f2_7_t3
-        + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
-    store(&a[724], wd3_4.store());
+    store(&a[715], w3_5.store());
+    let qddr2 = L::load(cpu, load(&a[675]));
+    let wd3_1_neg = qddr2 + qddr3;
+    store(&a[716], wd3_1_neg.store());
+    let wd2_0 = L::load(cpu, load(&a[685]));
+    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
+    let wd2_1 = L::load(cpu, load(&a[686]));
+    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
+    let wd2_3 = L::load(cpu, load(&a[687]));
+    let wd3_t3 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
+    let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
+    store(&a[717], wd3_0.store());
+    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
+    store(&a[718], wd3_2.store());
+    let wd2_4 = L::load(cpu, load(&a[688]));
+    let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
+    store(&a[719], wd3_3.store());
+    let f2_7_t1 = L::load(cpu, load(&a[691]));
+    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
+    store(&a[720], wd3_4.store());
     let wd3_5 = wd2_4
         .madd(
             X3_00,
             (-X3_01)
                 .madd(
-                    wd3_t4,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            wd3_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(wd3_t6, L::c(cpu, -0.15005) * wd3_t5),
-                        ),
+                    wd3_t3,
+                    (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
                 ),
         );
-    store(&a[725], wd3_5.store());
+    store(&a[721], wd3_5.store());
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[726], ebar3_0.store());
-    let ebar3_1 = v3_t1 - w3_t1;
-    store(&a[727], ebar3_1.store());
+    store(&a[722], ebar3_0.store());
+    let ebar3_1 = v3_t1 - w3_1_neg;
+    store(&a[723], ebar3_1.store());
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[728], ebar3_2.store());
+    store(&a[724], ebar3_2.store());
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[729], ebar3_3.store());
+    store(&a[725], ebar3_3.store());
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[730], ebar3_4.store());
+    store(&a[726], ebar3_4.store());
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[731], ebar3_5.store());
+    store(&a[727], ebar3_5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[732], f3_1_t6.store());
+    store(&a[728], f3_1_t6.store());
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[733], X4_01.store());
+    store(&a[729], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[734], X4_00.store());
+    store(&a[730], X4_00.store());
     let v4_1 = qd4 + v3_2;
-    store(&a[735], v4_1.store());
-    let v4_t1 = v3_0 * X4_00;
-    store(&a[736], v4_t1.store());
-    let v4_t2 = v3_t1 * X4_01;
-    store(&a[737], v4_t2.store());
-    let v4_0 = v4_t1 - v4_t2;
-    store(&a[738], v4_0.store());
-    let v4_t3 = v3_0 * X4_01;
-    let v4_t4 = v3_t1 * X4_00;
-    let v4_2 = v4_t3 + v4_t4;
-    store(&a[739], v4_2.store());
-    let v4_3 = v3_4
-        .madd(
-            X4_01,
-            v3_3
-                .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3),
-                ),
-        );
-    store(&a[740], v4_3.store());
-    let v4_t5 = v3_3
-        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
-    store(&a[741], v4_t5.store());
-    let v4_t6 = v3_4 * X4_00;
-    store(&a[742], v4_t6.store());
-    let v4_5 = v4_t5 - v4_t6;
-    store(&a[743], v4_5.store());
+    store(&a[731], v4_1.store());
+    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
+    store(&a[732], v4_0.store());
+    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
+    store(&a[733], v4_2.store());
+    let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
+    store(&a[734], v4_3.store());
+    let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
+    store(&a[735], v4_5.store());
     let w4_1 = qdr4 + w3_2;
-    store(&a[744], w4_1.store());
-    let w4_t1 = w3_0 * X4_00;
-    store(&a[745], w4_t1.store());
-    let w4_t2 = w3_t1 * X4_01;
-    store(&a[746], w4_t2.store());
-    let w4_0 = w4_t1 - w4_t2;
-    store(&a[747], w4_0.store());
-    let w4_t3 = w3_0 * X4_01;
-    let w4_t4 = w3_t1 * X4_00;
-    let w4_2 = w4_t3 + w4_t4;
-    store(&a[748], w4_2.store());
-    let w4_3 = w3_4
-        .madd(
-            X4_01,
-            w3_3
-                .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3),
-                ),
-        );
-    store(&a[749], w4_3.store());
-    let w4_t5 = w3_3
-        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
-    let w4_t6 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t6;
-    store(&a[750], w4_5.store());
+    store(&a[736], w4_1.store());
+    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
+    store(&a[737], w4_0.store());
+    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
+    store(&a[738], w4_2.store());
+    let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
+    store(&a[739], w4_3.store());
+    let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
+    store(&a[740], w4_5.store());
     let wd4_1 = qddr4 + wd3_2;
-    store(&a[751], wd4_1.store());
+    store(&a[741], wd4_1.store());
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
+    let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    let wd4_t5 = X4_00 * wd4_t1;
-    store(&a[752], wd4_t5.store());
-    let wd4_t6 = X4_01 * wd4_t2;
-    store(&a[753], wd4_t6.store());
-    let wd4_0 = wd4_t5 - wd4_t6;
-    store(&a[754], wd4_0.store());
-    let wd4_t7 = X4_01 * wd4_t1;
-    let wd4_t8 = X4_00 * wd4_t2;
-    let wd4_2 = wd4_t7 + wd4_t8;
-    store(&a[755], wd4_2.store());
-    let wd4_3 = X4_01
-        .madd(
-            wd4_t4,
-            X4_00
-                .madd(
-                    wd4_t3,
-                    (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
-                ),
-        );
-    store(&a[756], wd4_3.store());
-    let wd4_t9 = X4_01
-        .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
-    let wd4_t10 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t9 - wd4_t10;
-    store(&a[757], wd4_5.store());
+    let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
+    store(&a[742], wd4_0.store());
+    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
+    store(&a[743], wd4_2.store());
+    let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
+    store(&a[744], wd4_3.store());
+    let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
+    store(&a[745], wd4_5.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[758], ebar4_0.store());
+    store(&a[746], ebar4_0.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[759], ebar4_1.store());
+    store(&a[747], ebar4_1.store());
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[760], ebar4_2.store());
+    store(&a[748], ebar4_2.store());
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[761], ebar4_3.store());
+    store(&a[749], ebar4_3.store());
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[762], ebar4_5.store());
-    let w5_4 = w4_t6 - w4_t5;
-    store(&a[763], w5_4.store());
-    let wd5_4 = wd4_t10 - wd4_t9;
-    store(&a[764], wd5_4.store());
+    store(&a[750], ebar4_5.store());
     let q5 = L::load(cpu, load(&a[32]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[765], X5_01.store());
+    store(&a[751], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[766], X5_00.store());
+    store(&a[752], X5_00.store());
 }
-/// Task 2 `up_5-6`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `up_5-6`: 178 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -420,222 +289,133 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
     store(&a[769], s6.store());
-    let v4_2 = L::load(cpu, load(&a[739]));
+    let v4_2 = L::load(cpu, load(&a[733]));
     let v5_t1 = qd5 + v4_2;
-    let v4_0 = L::load(cpu, load(&a[738]));
-    let X5_00 = L::load(cpu, load(&a[766]));
-    let v5_t2 = v4_0 * X5_00;
-    let v4_1 = L::load(cpu, load(&a[735]));
-    let X5_01 = L::load(cpu, load(&a[765]));
-    let v5_t3 = v4_1 * X5_01;
-    let v5_0 = v5_t2 + v5_t3;
+    let X5_00 = L::load(cpu, load(&a[752]));
+    let v4_0 = L::load(cpu, load(&a[732]));
+    let X5_01 = L::load(cpu, load(&a[751]));
+    let v4_1 = L::load(cpu, load(&a[731]));
+    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
     store(&a[770], v5_0.store());
     let v5_1 = -v5_t1;
     store(&a[771], v5_1.store());
-    let v5_t4 = v4_0 * X5_01;
-    let v5_t5 = v4_1 * X5_00;
-    let v5_2 = v5_t5 - v5_t4;
+    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
     store(&a[772], v5_2.store());
-    let v4_3 = L::load(cpu, load(&a[740]));
+    let v4_3 = L::load(cpu, load(&a[734]));
     let v3_5 = L::load(cpu, load(&a[711]));
-    let v5_3 = v3_5
-        .madd(
-            X5_01,
-            v4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(v5_t4, L::c(cpu, 0.1) * v5_t5)),
-        );
+    let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, L::c(cpu, 0.1) * v5_2));
     store(&a[773], v5_3.store());
-    let v4_t6 = L::load(cpu, load(&a[742]));
-    let v4_t5 = L::load(cpu, load(&a[741]));
-    let v5_4 = v4_t6 - v4_t5;
+    let v4_5 = L::load(cpu, load(&a[735]));
+    let v5_4 = -v4_5;
     store(&a[774], v5_4.store());
-    let v5_5 = v3_5
-        .madd(
-            X5_00,
-            (-v4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(v5_t3, L::c(cpu, -0.1) * v5_t2)),
-        );
+    let v5_5 = v3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(v5_0, v4_3 * X5_01)));
     store(&a[775], v5_5.store());
-    let w4_2 = L::load(cpu, load(&a[748]));
-    let w5_t1 = qdr5 + w4_2;
-    store(&a[776], w5_t1.store());
-    let w4_0 = L::load(cpu, load(&a[747]));
-    let w5_t2 = w4_0 * X5_00;
-    let w4_1 = L::load(cpu, load(&a[744]));
-    let w5_t3 = w4_1 * X5_01;
-    let w5_0 = w5_t2 + w5_t3;
+    let w4_2 = L::load(cpu, load(&a[738]));
+    let w5_1_neg = qdr5 + w4_2;
+    store(&a[776], w5_1_neg.store());
+    let w4_0 = L::load(cpu, load(&a[737]));
+    let w4_1 = L::load(cpu, load(&a[736]));
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
     store(&a[777], w5_0.store());
-    let w5_t4 = w4_0 * X5_01;
-    store(&a[778], w5_t4.store());
-    let w5_t5 = w4_1 * X5_00;
-    store(&a[779], w5_t5.store());
-    let w5_2 = w5_t5 - w5_t4;
-    store(&a[780], w5_2.store());
-    let w4_3 = L::load(cpu, load(&a[749]));
-    let w3_5 = L::load(cpu, load(&a[717]));
-    let w5_3 = w3_5
-        .madd(
-            X5_01,
-            w4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(w5_t4, L::c(cpu, 0.1) * w5_t5)),
-        );
-    let w5_5 = w3_5
-        .madd(
-            X5_00,
-            (-w4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(w5_t3, L::c(cpu, -0.1) * w5_t2)),
-        );
-    store(&a[781], w5_5.store());
-    let wd4_2 = L::load(cpu, load(&a[755]));
-    let wd5_t1 = qddr5 + wd4_2;
-    store(&a[782], wd5_t1.store());
-    let wd4_0 = L::load(cpu, load(&a[754]));
-    let wd5_t2 = qdr5.madd(v4_1, wd4_0);
-    let wd4_1 = L::load(cpu, load(&a[751]));
-    let v4_t1 = L::load(cpu, load(&a[736]));
-    let v4_t2 = L::load(cpu, load(&a[737]));
-    let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
-    let wd4_3 = L::load(cpu, load(&a[756]));
-    let wd5_t4 = qdr5.madd(v3_5, wd4_3);
-    let wd3_5 = L::load(cpu, load(&a[725]));
-    let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
-    let wd5_t6 = X5_00 * wd5_t2;
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_0 = wd5_t6 + wd5_t7;
-    store(&a[783], wd5_0.store());
-    let wd5_t8 = X5_01 * wd5_t2;
-    store(&a[784], wd5_t8.store());
-    let wd5_t9 = X5_00 * wd5_t3;
-    store(&a[785], wd5_t9.store());
-    let wd5_2 = wd5_t9 - wd5_t8;
-    store(&a[786], wd5_2.store());
-    let wd5_3 = X5_01
-        .madd(
-            wd5_t5,
-            X5_00.madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t8, L::c(cpu, 0.1) * wd5_t9)),
-        );
-    store(&a[787], wd5_3.store());
-    let wd5_5 = X5_00
-        .madd(
-            wd5_t5,
-            (-X5_01)
-                .madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6)),
-        );
-    store(&a[788], wd5_5.store());
+    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    store(&a[778], w5_2.store());
+    let w4_3 = L::load(cpu, load(&a[739]));
+    let w3_5 = L::load(cpu, load(&a[715]));
+    let w5_3 = w3_5.madd(X5_01, w4_3.madd(X5_00, L::c(cpu, 0.1) * w5_2));
+    let w5_5 = w3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(w5_0, w4_3 * X5_01)));
+    store(&a[779], w5_5.store());
+    let wd4_2 = L::load(cpu, load(&a[743]));
+    let wd5_1_neg = qddr5 + wd4_2;
+    store(&a[780], wd5_1_neg.store());
+    let wd4_0 = L::load(cpu, load(&a[742]));
+    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
+    let wd4_1 = L::load(cpu, load(&a[741]));
+    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
+    let wd4_3 = L::load(cpu, load(&a[744]));
+    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
+    let wd3_5 = L::load(cpu, load(&a[721]));
+    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    store(&a[781], wd5_0.store());
+    let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
+    store(&a[782], wd5_2.store());
+    let wd5_3 = X5_01.madd(wd5_t4, X5_00.madd(wd5_t3, L::c(cpu, 0.1) * wd5_2));
+    store(&a[783], wd5_3.store());
+    let wd5_5 = X5_00.madd(wd5_t4, -(L::c(cpu, 0.1).madd(wd5_0, X5_01 * wd5_t3)));
+    store(&a[784], wd5_5.store());
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[789], ebar5_0.store());
-    let ebar5_1 = v5_t1 - w5_t1;
-    store(&a[790], ebar5_1.store());
+    store(&a[785], ebar5_0.store());
+    let ebar5_1 = v5_t1 - w5_1_neg;
+    store(&a[786], ebar5_1.store());
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[791], ebar5_2.store());
+    store(&a[787], ebar5_2.store());
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[792], ebar5_3.store());
-    let w5_4 = L::load(cpu, load(&a[763]));
-    let ebar5_4 = w5_4 - v5_4;
-    store(&a[793], ebar5_4.store());
+    store(&a[788], ebar5_3.store());
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[794], ebar5_5.store());
+    store(&a[789], ebar5_5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[795], f5_1_t6.store());
+    store(&a[790], f5_1_t6.store());
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[796], X6_01.store());
+    store(&a[791], X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[797], X6_00.store());
+    store(&a[792], X6_00.store());
     let v6_1 = qd6 + v5_2;
-    store(&a[798], v6_1.store());
-    let v6_t1 = v5_0 * X6_00;
-    store(&a[799], v6_t1.store());
-    let v6_t2 = v5_t1 * X6_01;
-    store(&a[800], v6_t2.store());
-    let v6_0 = v6_t1 - v6_t2;
-    store(&a[801], v6_0.store());
-    let v6_t3 = v5_0 * X6_01;
-    let v6_t4 = v5_t1 * X6_00;
-    let v6_2 = v6_t3 + v6_t4;
-    store(&a[802], v6_2.store());
-    let v6_3 = v5_4
-        .madd(
-            X6_01,
-            v5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(v6_t4, L::c(cpu, -0.1) * v6_t3)),
-        );
-    store(&a[803], v6_3.store());
-    let v6_5 = (-v5_4)
-        .madd(
-            X6_00,
-            v5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_t2, L::c(cpu, 0.1) * v6_t1)),
-        );
-    store(&a[804], v6_5.store());
+    store(&a[793], v6_1.store());
+    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
+    store(&a[794], v6_0.store());
+    let v6_2 = v5_t1.madd(X6_00, v5_0 * X6_01);
+    store(&a[795], v6_2.store());
+    let v6_3 = (-v4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_2, v5_3 * X6_00));
+    store(&a[796], v6_3.store());
+    let v6_5 = v4_5.madd(X6_00, v5_3.madd(X6_01, L::c(cpu, 0.1) * v6_0));
+    store(&a[797], v6_5.store());
     let w6_1 = qdr6 + w5_2;
-    store(&a[805], w6_1.store());
-    let w6_t1 = w5_0 * X6_00;
-    store(&a[806], w6_t1.store());
-    let w6_t2 = w5_t1 * X6_01;
-    store(&a[807], w6_t2.store());
-    let w6_0 = w6_t1 - w6_t2;
-    store(&a[808], w6_0.store());
-    let w6_t3 = w5_0 * X6_01;
-    let w6_t4 = w5_t1 * X6_00;
-    let w6_2 = w6_t3 + w6_t4;
-    store(&a[809], w6_2.store());
-    let w6_3 = w5_4
-        .madd(
-            X6_01,
-            w5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(w6_t4, L::c(cpu, -0.1) * w6_t3)),
-        );
-    store(&a[810], w6_3.store());
-    let w6_t5 = w5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_t2, L::c(cpu, 0.1) * w6_t1));
-    let w6_t6 = w5_4 * X6_00;
-    let w6_5 = w6_t5 - w6_t6;
-    store(&a[811], w6_5.store());
+    store(&a[798], w6_1.store());
+    let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
+    store(&a[799], w6_0.store());
+    let w6_2 = w5_1_neg.madd(X6_00, w5_0 * X6_01);
+    store(&a[800], w6_2.store());
+    let w4_5 = L::load(cpu, load(&a[740]));
+    let w6_3 = (-w4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_2, w5_3 * X6_00));
+    store(&a[801], w6_3.store());
+    let w6_5 = w4_5.madd(X6_00, w5_3.madd(X6_01, L::c(cpu, 0.1) * w6_0));
+    store(&a[802], w6_5.store());
     let wd6_1 = qddr6 + wd5_2;
-    store(&a[812], wd6_1.store());
+    store(&a[803], wd6_1.store());
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
-    let wd6_t3 = qdr6.madd(v5_4, wd5_3);
-    let wd5_4 = L::load(cpu, load(&a[764]));
-    let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
-    let wd6_t5 = X6_00 * wd6_t1;
-    store(&a[813], wd6_t5.store());
-    let wd6_t6 = X6_01 * wd6_t2;
-    store(&a[814], wd6_t6.store());
-    let wd6_0 = wd6_t5 - wd6_t6;
-    store(&a[815], wd6_0.store());
-    let wd6_t7 = X6_01 * wd6_t1;
-    let wd6_t8 = X6_00 * wd6_t2;
-    let wd6_2 = wd6_t7 + wd6_t8;
-    store(&a[816], wd6_2.store());
-    let wd6_3 = X6_01
-        .madd(
-            wd6_t4,
-            X6_00.madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t8, L::c(cpu, -0.1) * wd6_t7)),
-        );
-    store(&a[817], wd6_3.store());
-    let wd6_t9 = X6_01
-        .madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t6, L::c(cpu, 0.1) * wd6_t5));
-    let wd6_t10 = X6_00 * wd6_t4;
-    let wd6_5 = wd6_t9 - wd6_t10;
-    store(&a[818], wd6_5.store());
+    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
+    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
+    let wd4_5 = L::load(cpu, load(&a[745]));
+    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
+    let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
+    store(&a[804], wd6_0.store());
+    let wd6_2 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
+    store(&a[805], wd6_2.store());
+    let wd6_3 = (-X6_01).madd(wd6_t4, (-L::c(cpu, 0.1)).madd(wd6_2, X6_00 * wd6_t3));
+    store(&a[806], wd6_3.store());
+    let wd6_5 = X6_00.madd(wd6_t4, X6_01.madd(wd6_t3, L::c(cpu, 0.1) * wd6_0));
+    store(&a[807], wd6_5.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[819], ebar6_0.store());
+    store(&a[808], ebar6_0.store());
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[820], ebar6_1.store());
+    store(&a[809], ebar6_1.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[821], ebar6_2.store());
+    store(&a[810], ebar6_2.store());
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[822], ebar6_3.store());
+    store(&a[811], ebar6_3.store());
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[823], ebar6_5.store());
+    store(&a[812], ebar6_5.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    store(&a[824], f6_1_t5.store());
-    let f6_1_t7 = w6_t6 - w6_t5;
-    store(&a[825], f6_1_t7.store());
-    let f6_7_t5 = wd6_t10 - wd6_t9;
-    store(&a[826], f6_7_t5.store());
+    store(&a[813], f6_1_t5.store());
     let q7 = L::load(cpu, load(&a[48]));
     let sincos_q7 = q7.sin_cos();
     let X7_01 = sincos_q7.0;
-    store(&a[827], X7_01.store());
+    store(&a[814], X7_01.store());
     let X7_00 = sincos_q7.1;
-    store(&a[828], X7_00.store());
+    store(&a[815], X7_00.store());
 }
-/// Task 3 `up_7-8`: 194 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `up_7-8`: 175 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -659,7 +439,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd7 = L::load(cpu, load(&a[50]));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
-    store(&a[832], s7.store());
+    store(&a[816], s7.store());
     let qd_d8 = L::load(cpu, load(&a[55]));
     let q_d8 = L::load(cpu, load(&a[53]));
     let q8 = L::load(cpu, load(&a[49]));
@@ -669,188 +449,134 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd8 = L::load(cpu, load(&a[51]));
     let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
     let s8 = qd8 - qdr8;
-    store(&a[833], s8.store());
-    let v6_2 = L::load(cpu, load(&a[802]));
+    store(&a[817], s8.store());
+    let v6_2 = L::load(cpu, load(&a[795]));
     let v7_1 = qd7 + v6_2;
-    store(&a[834], v7_1.store());
-    let v6_0 = L::load(cpu, load(&a[801]));
-    let X7_00 = L::load(cpu, load(&a[828]));
-    let v7_t1 = v6_0 * X7_00;
-    let v6_1 = L::load(cpu, load(&a[798]));
-    let X7_01 = L::load(cpu, load(&a[827]));
-    let v7_t2 = v6_1 * X7_01;
-    let v7_0 = v7_t1 + v7_t2;
-    store(&a[835], v7_0.store());
-    let v7_t3 = v6_0 * X7_01;
-    let v7_t4 = v6_1 * X7_00;
-    let v7_2 = v7_t3 - v7_t4;
-    store(&a[836], v7_2.store());
-    let v6_3 = L::load(cpu, load(&a[803]));
+    store(&a[818], v7_1.store());
+    let X7_00 = L::load(cpu, load(&a[815]));
+    let v6_0 = L::load(cpu, load(&a[794]));
+    let X7_01 = L::load(cpu, load(&a[814]));
+    let v6_1 = L::load(cpu, load(&a[793]));
+    let v7_0 = v6_1.madd(X7_01, v6_0 * X7_00);
+    store(&a[819], v7_0.store());
+    let v7_2 = (-v6_1).madd(X7_00, v6_0 * X7_01);
+    store(&a[820], v7_2.store());
+    let v6_3 = L::load(cpu, load(&a[796]));
     let v5_5 = L::load(cpu, load(&a[775]));
-    let v7_3 = v5_5
-        .madd(
-            X7_01,
-            v6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(v7_t3, L::c(cpu, 0.2) * v7_t4)),
-        );
-    store(&a[837], v7_3.store());
-    let v7_5 = (-v5_5)
-        .madd(
-            X7_00,
-            v6_3.madd(X7_01, L::c(cpu, 0.2).madd(v7_t2, L::c(cpu, 0.2) * v7_t1)),
-        );
-    store(&a[838], v7_5.store());
-    let w6_2 = L::load(cpu, load(&a[809]));
+    let v7_3 = v5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(v7_2, v6_3 * X7_00));
+    store(&a[821], v7_3.store());
+    let v7_5 = (-v5_5).madd(X7_00, v6_3.madd(X7_01, L::c(cpu, 0.2) * v7_0));
+    store(&a[822], v7_5.store());
+    let w6_2 = L::load(cpu, load(&a[800]));
     let w7_1 = qdr7 + w6_2;
-    store(&a[839], w7_1.store());
-    let w6_0 = L::load(cpu, load(&a[808]));
-    let w7_t1 = w6_0 * X7_00;
-    let w6_1 = L::load(cpu, load(&a[805]));
-    let w7_t2 = w6_1 * X7_01;
-    let w7_0 = w7_t1 + w7_t2;
-    store(&a[840], w7_0.store());
-    let w7_t3 = w6_0 * X7_01;
-    store(&a[841], w7_t3.store());
-    let w7_t4 = w6_1 * X7_00;
-    store(&a[842], w7_t4.store());
-    let w7_2 = w7_t3 - w7_t4;
-    store(&a[843], w7_2.store());
-    let w6_3 = L::load(cpu, load(&a[810]));
-    let w5_5 = L::load(cpu, load(&a[781]));
-    let w7_3 = w5_5
-        .madd(
-            X7_01,
-            w6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(w7_t3, L::c(cpu, 0.2) * w7_t4)),
-        );
-    let w7_t5 = w6_3.madd(X7_01, L::c(cpu, 0.2).madd(w7_t2, L::c(cpu, 0.2) * w7_t1));
-    store(&a[844], w7_t5.store());
-    let w7_t6 = w5_5 * X7_00;
-    store(&a[845], w7_t6.store());
-    let w7_5 = w7_t5 - w7_t6;
-    store(&a[846], w7_5.store());
-    let wd6_2 = L::load(cpu, load(&a[816]));
+    store(&a[823], w7_1.store());
+    let w6_0 = L::load(cpu, load(&a[799]));
+    let w6_1 = L::load(cpu, load(&a[798]));
+    let w7_0 = w6_1.madd(X7_01, w6_0 * X7_00);
+    store(&a[824], w7_0.store());
+    let w7_2 = (-w6_1).madd(X7_00, w6_0 * X7_01);
+    store(&a[825], w7_2.store());
+    let w6_3 = L::load(cpu, load(&a[801]));
+    let w5_5 = L::load(cpu, load(&a[779]));
+    let w7_3 = w5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(w7_2, w6_3 * X7_00));
+    let w7_5 = (-w5_5).madd(X7_00, w6_3.madd(X7_01, L::c(cpu, 0.2) * w7_0));
+    let wd6_2 = L::load(cpu, load(&a[805]));
     let wd7_1 = qddr7 + wd6_2;
-    store(&a[847], wd7_1.store());
-    let wd6_0 = L::load(cpu, load(&a[815]));
+    store(&a[826], wd7_1.store());
+    let wd6_0 = L::load(cpu, load(&a[804]));
     let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    let wd6_1 = L::load(cpu, load(&a[812]));
-    let v6_t1 = L::load(cpu, load(&a[799]));
-    let v6_t2 = L::load(cpu, load(&a[800]));
-    let wd7_t2 = qdr7.madd(v6_t2 - v6_t1, wd6_1);
-    let wd6_3 = L::load(cpu, load(&a[817]));
+    let wd6_1 = L::load(cpu, load(&a[803]));
+    let wd7_t2 = (-qdr7).madd(v6_0, wd6_1);
+    let wd6_3 = L::load(cpu, load(&a[806]));
     let wd7_t3 = qdr7.madd(v5_5, wd6_3);
-    let wd5_5 = L::load(cpu, load(&a[788]));
+    let wd5_5 = L::load(cpu, load(&a[784]));
     let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
-    let wd7_t5 = X7_00 * wd7_t1;
-    let wd7_t6 = X7_01 * wd7_t2;
-    let wd7_0 = wd7_t5 + wd7_t6;
-    store(&a[848], wd7_0.store());
-    let wd7_t7 = X7_01 * wd7_t1;
-    store(&a[849], wd7_t7.store());
-    let wd7_t8 = X7_00 * wd7_t2;
-    store(&a[850], wd7_t8.store());
-    let wd7_2 = wd7_t7 - wd7_t8;
-    store(&a[851], wd7_2.store());
-    let wd7_3 = X7_01
-        .madd(
-            wd7_t4,
-            X7_00.madd(wd7_t3, (-L::c(cpu, 0.2)).madd(wd7_t7, L::c(cpu, 0.2) * wd7_t8)),
-        );
-    store(&a[852], wd7_3.store());
-    let wd7_t9 = X7_01
-        .madd(wd7_t3, L::c(cpu, 0.2).madd(wd7_t6, L::c(cpu, 0.2) * wd7_t5));
-    store(&a[853], wd7_t9.store());
-    let wd7_t10 = X7_00 * wd7_t4;
-    store(&a[854], wd7_t10.store());
-    let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[855], wd7_5.store());
+    let wd7_0 = X7_01.madd(wd7_t2, X7_00 * wd7_t1);
+    store(&a[827], wd7_0.store());
+    let wd7_2 = (-X7_00).madd(wd7_t2, X7_01 * wd7_t1);
+    store(&a[828], wd7_2.store());
+    let wd7_3 = X7_01.madd(wd7_t4, (-L::c(cpu, 0.2)).madd(wd7_2, X7_00 * wd7_t3));
+    store(&a[829], wd7_3.store());
+    let wd7_5 = (-X7_00).madd(wd7_t4, X7_01.madd(wd7_t3, L::c(cpu, 0.2) * wd7_0));
+    store(&a[830], wd7_5.store());
     let ebar7_0 = w7_0 - v7_0;
-    store(&a[856], ebar7_0.store());
+    store(&a[831], ebar7_0.store());
     let ebar7_1 = w7_1 - v7_1;
-    store(&a[857], ebar7_1.store());
+    store(&a[832], ebar7_1.store());
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[858], ebar7_2.store());
+    store(&a[833], ebar7_2.store());
     let ebar7_3 = w7_3 - v7_3;
-    store(&a[859], ebar7_3.store());
+    store(&a[834], ebar7_3.store());
     let ebar7_5 = w7_5 - v7_5;
-    store(&a[860], ebar7_5.store());
+    store(&a[835], ebar7_5.store());
     let sincos_q8 = q8.sin_cos();
     let X8_01 = sincos_q8.0;
-    store(&a[861], X8_01.store());
+    store(&a[836], X8_01.store());
     let X8_00 = sincos_q8.1;
-    store(&a[862], X8_00.store());
+    store(&a[837], X8_00.store());
     let v8_2 = qd8 + v7_2;
-    store(&a[863], v8_2.store());
+    store(&a[838], v8_2.store());
     let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    store(&a[864], v8_0.store());
-    let v8_t1 = v7_0 * X8_01;
-    let v8_t2 = v7_1 * X8_00;
-    let v8_1 = v8_t2 - v8_t1;
-    store(&a[865], v8_1.store());
-    let v6_5 = L::load(cpu, load(&a[804]));
+    store(&a[839], v8_0.store());
+    let v8_1 = (-v7_0).madd(X8_01, v7_1 * X8_00);
+    store(&a[840], v8_1.store());
+    let v6_5 = L::load(cpu, load(&a[797]));
     let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
-    store(&a[866], v8_3.store());
+    store(&a[841], v8_3.store());
     let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2));
-    store(&a[867], v8_4.store());
-    let v8_5 = v7_5 + ((-L::c(cpu, 0.4318)).madd(v8_t2, L::c(cpu, 0.4318) * v8_t1));
-    store(&a[868], v8_5.store());
+    store(&a[842], v8_4.store());
+    let v8_5 = (-L::c(cpu, 0.4318)).madd(v8_1, v7_5);
+    store(&a[843], v8_5.store());
     let w8_2 = qdr8 + w7_2;
-    store(&a[869], w8_2.store());
+    store(&a[844], w8_2.store());
     let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    store(&a[870], w8_0.store());
-    let w8_t1 = w7_0 * X8_01;
-    store(&a[871], w8_t1.store());
-    let w8_t2 = w7_1 * X8_00;
-    store(&a[872], w8_t2.store());
-    let w8_1 = w8_t2 - w8_t1;
-    store(&a[873], w8_1.store());
-    let w6_5 = L::load(cpu, load(&a[811]));
+    store(&a[845], w8_0.store());
+    let w8_1 = (-w7_0).madd(X8_01, w7_1 * X8_00);
+    store(&a[846], w8_1.store());
+    let w6_5 = L::load(cpu, load(&a[802]));
     let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    store(&a[874], w8_3.store());
+    store(&a[847], w8_3.store());
     let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
-    store(&a[875], w8_4.store());
-    let w8_5 = w7_5 + ((-L::c(cpu, 0.4318)).madd(w8_t2, L::c(cpu, 0.4318) * w8_t1));
-    store(&a[876], w8_5.store());
+    store(&a[848], w8_4.store());
+    let w8_5 = (-L::c(cpu, 0.4318)).madd(w8_1, w7_5);
+    store(&a[849], w8_5.store());
     let wd8_2 = qddr8 + wd7_2;
-    store(&a[877], wd8_2.store());
+    store(&a[850], wd8_2.store());
     let wd8_t1 = qdr8.madd(v7_1, wd7_0);
     let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
     let wd8_t3 = qdr8.madd(v6_5, wd7_3);
-    let wd6_5 = L::load(cpu, load(&a[818]));
+    let wd6_5 = L::load(cpu, load(&a[807]));
     let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
     let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
-    store(&a[878], wd8_0.store());
-    let wd8_t5 = X8_01 * wd8_t1;
-    store(&a[879], wd8_t5.store());
-    let wd8_t6 = X8_00 * wd8_t2;
-    store(&a[880], wd8_t6.store());
-    let wd8_1 = wd8_t6 - wd8_t5;
-    store(&a[881], wd8_1.store());
+    store(&a[851], wd8_0.store());
+    let wd8_1 = (-X8_01).madd(wd8_t1, X8_00 * wd8_t2);
+    store(&a[852], wd8_1.store());
     let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
-    store(&a[882], wd8_3.store());
+    store(&a[853], wd8_3.store());
     let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
-    store(&a[883], wd8_4.store());
-    let wd8_5 = wd7_5 + ((-L::c(cpu, 0.4318)).madd(wd8_t6, L::c(cpu, 0.4318) * wd8_t5));
-    store(&a[884], wd8_5.store());
+    store(&a[854], wd8_4.store());
+    let wd8_5 = (-L::c(cpu, 0.4318)).madd(wd8_1, wd7_5);
+    store(&a[855], wd8_5.store());
     let ebar8_0 = w8_0 - v8_0;
-    store(&a[885], ebar8_0.store());
+    store(&a[856], ebar8_0.store());
     let ebar8_1 = w8_1 - v8_1;
-    store(&a[886], ebar8_1.store());
+    store(&a[857], ebar8_1.store());
     let ebar8_2 = w8_2 - v8_2;
-    store(&a[887], ebar8_2.store());
+    store(&a[858], ebar8_2.store());
     let ebar8_3 = w8_3 - v8_3;
-    store(&a[888], ebar8_3.store());
+    store(&a[859], ebar8_3.store());
     let ebar8_4 = w8_4 - v8_4;
-    store(&a[889], ebar8_4.store());
+    store(&a[860], ebar8_4.store());
     let ebar8_5 = w8_5 - v8_5;
-    store(&a[890], ebar8_5.store());
+    store(&a[861], ebar8_5.store());
     let q9 = L::load(cpu, load(&a[64]));
     let sincos_q9 = q9.sin_cos();
     let X9_01 = sincos_q9.0;
-    store(&a[891], X9_01.store());
+    store(&a[862], X9_01.store());
     let X9_00 = sincos_q9.1;
-    store(&a[892], X9_00.store());
+    store(&a[863], X9_00.store());
 }
-/// Task 4 `up_9-10`: 221 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `up_9-10`: 189 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -874,7 +600,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd9 = L::load(cpu, load(&a[66]));
     let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
     let s9 = qd9 - qdr9;
-    store(&a[896], s9.store());
+    store(&a[864], s9.store());
     let qd_d10 = L::load(cpu, load(&a[71]));
     let q_d10 = L::load(cpu, load(&a[69]));
     let q10 = L::load(cpu, load(&a[65]));
@@ -884,278 +610,160 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd10 = L::load(cpu, load(&a[67]));
     let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
     let s10 = qd10 - qdr10;
-    store(&a[897], s10.store());
-    let v8_2 = L::load(cpu, load(&a[863]));
+    store(&a[865], s10.store());
+    let v8_2 = L::load(cpu, load(&a[838]));
     let v9_t1 = qd9 + v8_2;
-    let v8_0 = L::load(cpu, load(&a[864]));
-    let X9_00 = L::load(cpu, load(&a[892]));
-    let v9_t2 = v8_0 * X9_00;
-    let v8_1 = L::load(cpu, load(&a[865]));
-    let X9_01 = L::load(cpu, load(&a[891]));
-    let v9_t3 = v8_1 * X9_01;
-    let v9_0 = v9_t2 + v9_t3;
-    store(&a[898], v9_0.store());
+    let X9_00 = L::load(cpu, load(&a[863]));
+    let v8_0 = L::load(cpu, load(&a[839]));
+    let X9_01 = L::load(cpu, load(&a[862]));
+    let v8_1 = L::load(cpu, load(&a[840]));
+    let v9_0 = v8_1.madd(X9_01, v8_0 * X9_00);
+    store(&a[866], v9_0.store());
     let v9_1 = -v9_t1;
-    store(&a[899], v9_1.store());
-    let v9_t4 = v8_0 * X9_01;
-    let v9_t5 = v8_1 * X9_00;
-    let v9_2 = v9_t5 - v9_t4;
-    store(&a[900], v9_2.store());
-    let v8_3 = L::load(cpu, load(&a[866]));
-    let v8_4 = L::load(cpu, load(&a[867]));
-    let v9_3 = v8_4
-        .madd(
-            X9_01,
-            v8_3
-                .madd(
-                    X9_00,
-                    (-L::c(cpu, 0.15005)).madd(v9_t4, L::c(cpu, 0.15005) * v9_t5),
-                ),
-        );
-    store(&a[901], v9_3.store());
-    let v8_5 = L::load(cpu, load(&a[868]));
-    let v9_4 = (-L::c(cpu, 0.0203)).madd(v9_t4, L::c(cpu, 0.0203) * v9_t5) - v8_5;
-    store(&a[902], v9_4.store());
+    store(&a[867], v9_1.store());
+    let v9_2 = (-v8_0).madd(X9_01, v8_1 * X9_00);
+    store(&a[868], v9_2.store());
+    let v8_3 = L::load(cpu, load(&a[841]));
+    let v8_4 = L::load(cpu, load(&a[842]));
+    let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, L::c(cpu, 0.15005) * v9_2));
+    store(&a[869], v9_3.store());
+    let v8_5 = L::load(cpu, load(&a[843]));
+    let v9_4 = L::c(cpu, 0.0203).madd(v9_2, -v8_5);
+    store(&a[870], v9_4.store());
     let v9_5 = v8_4
         .madd(
             X9_00,
             (-v8_3)
-                .madd(
-                    X9_01,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            v9_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(v9_t3, L::c(cpu, -0.15005) * v9_t2),
-                        ),
-                ),
+                .madd(X9_01, (-L::c(cpu, 0.15005)).madd(v9_0, L::c(cpu, 0.0203) * v9_t1)),
         );
-    store(&a[903], v9_5.store());
-    let w8_2 = L::load(cpu, load(&a[869]));
-    let w9_t1 = qdr9 + w8_2;
-    store(&a[904], w9_t1.store());
-    let w8_0 = L::load(cpu, load(&a[870]));
-    let w9_t2 = w8_0 * X9_00;
-    let w8_1 = L::load(cpu, load(&a[873]));
-    let w9_t3 = w8_1 * X9_01;
-    let w9_0 = w9_t2 + w9_t3;
-    store(&a[905], w9_0.store());
-    let w9_t4 = w8_0 * X9_01;
-    store(&a[906], w9_t4.store());
-    let w9_t5 = w8_1 * X9_00;
-    store(&a[907], w9_t5.store());
-    let w9_2 = w9_t5 - w9_t4;
-    store(&a[908], w9_2.store());
-    let w8_3 = L::load(cpu, load(&a[874]));
-    let w8_4 = L::load(cpu, load(&a[875]));
-    let w9_3 = w8_4
-        .madd(
-            X9_01,
-            w8_3
-                .madd(
-                    X9_00,
-                    (-L::c(cpu, 0.15005)).madd(w9_t4, L::c(cpu, 0.15005) * w9_t5),
-                ),
-        );
-    let w9_t6 = (-L::c(cpu, 0.0203)).madd(w9_t4, L::c(cpu, 0.0203) * w9_t5);
-    store(&a[909], w9_t6.store());
-    let w8_5 = L::load(cpu, load(&a[876]));
-    let w9_4 = w9_t6 - w8_5;
-    store(&a[910], w9_4.store());
+    store(&a[871], v9_5.store());
+    let w8_2 = L::load(cpu, load(&a[844]));
+    let w9_1_neg = qdr9 + w8_2;
+    store(&a[872], w9_1_neg.store());
+    let w8_0 = L::load(cpu, load(&a[845]));
+    let w8_1 = L::load(cpu, load(&a[846]));
+    let w9_0 = w8_1.madd(X9_01, w8_0 * X9_00);
+    store(&a[873], w9_0.store());
+    let w9_2 = (-w8_0).madd(X9_01, w8_1 * X9_00);
+    store(&a[874], w9_2.store());
+    let w8_3 = L::load(cpu, load(&a[847]));
+    let w8_4 = L::load(cpu, load(&a[848]));
+    let w9_3 = w8_4.madd(X9_01, w8_3.madd(X9_00, L::c(cpu, 0.15005) * w9_2));
+    let w8_5 = L::load(cpu, load(&a[849]));
+    let w9_4 = L::c(cpu, 0.0203).madd(w9_2, -w8_5);
     let w9_5 = w8_4
         .madd(
             X9_00,
             (-w8_3)
                 .madd(
                     X9_01,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            w9_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(w9_t3, L::c(cpu, -0.15005) * w9_t2),
-                        ),
+                    (-L::c(cpu, 0.15005)).madd(w9_0, L::c(cpu, 0.0203) * w9_1_neg),
                 ),
         );
-    store(&a[911], w9_5.store());
-    let wd8_2 = L::load(cpu, load(&a[877]));
-    let wd9_t1 = qddr9 + wd8_2;
-    store(&a[912], wd9_t1.store());
-    let wd8_0 = L::load(cpu, load(&a[878]));
-    let wd9_t2 = qdr9.madd(v8_1, wd8_0);
-    let wd8_1 = L::load(cpu, load(&a[881]));
-    let wd9_t3 = (-qdr9).madd(v8_0, wd8_1);
-    let wd8_3 = L::load(cpu, load(&a[882]));
-    let wd9_t4 = qdr9.madd(v8_4, wd8_3);
-    let wd8_4 = L::load(cpu, load(&a[883]));
-    let wd9_t5 = (-qdr9).madd(v8_3, wd8_4);
-    let wd9_t6 = X9_00 * wd9_t2;
-    let wd9_t7 = X9_01 * wd9_t3;
-    let wd9_0 = wd9_t6 + wd9_t7;
-    store(&a[913], wd9_0.store());
-    let wd9_t8 = X9_01 * wd9_t2;
-    store(&a[914], wd9_t8.store());
-    let wd9_t9 = X9_00 * wd9_t3;
-    store(&a[915], wd9_t9.store());
-    let wd9_2 = wd9_t9 - wd9_t8;
-    store(&a[916], wd9_2.store());
-    let wd9_3 = X9_01
-        .madd(
-            wd9_t5,
-            X9_00
-                .madd(
-                    wd9_t4,
-                    (-L::c(cpu, 0.15005)).madd(wd9_t8, L::c(cpu, 0.15005) * wd9_t9),
-                ),
-        );
-    store(&a[917], wd9_3.store());
-    let wd9_t10 = (-L::c(cpu, 0.0203)).madd(wd9_t8, L::c(cpu, 0.0203) * wd9_t9);
-    store(&a[918], wd9_t10.store());
-    let wd8_5 = L::load(cpu, load(&a[884]));
-    let wd9_4 = wd9_t10 - wd8_5;
-    store(&a[919], wd9_4.store());
+    store(&a[875], w9_5.store());
+    let wd8_2 = L::load(cpu, load(&a[850]));
+    let wd9_1_neg = qddr9 + wd8_2;
+    store(&a[876], wd9_1_neg.store());
+    let wd8_0 = L::load(cpu, load(&a[851]));
+    let wd9_t1 = qdr9.madd(v8_1, wd8_0);
+    let wd8_1 = L::load(cpu, load(&a[852]));
+    let wd9_t2 = (-qdr9).madd(v8_0, wd8_1);
+    let wd8_3 = L::load(cpu, load(&a[853]));
+    let wd9_t3 = qdr9.madd(v8_4, wd8_3);
+    let wd8_4 = L::load(cpu, load(&a[854]));
+    let wd9_t4 = (-qdr9).madd(v8_3, wd8_4);
+    let wd9_0 = X9_01.madd(wd9_t2, X9_00 * wd9_t1);
+    store(&a[877], wd9_0.store());
+    let wd9_2 = (-X9_01).madd(wd9_t1, X9_00 * wd9_t2);
+    store(&a[878], wd9_2.store());
+    let wd9_3 = X9_01.madd(wd9_t4, X9_00.madd(wd9_t3, L::c(cpu, 0.15005) * wd9_2));
+    store(&a[879], wd9_3.store());
+    let wd8_5 = L::load(cpu, load(&a[855]));
+    let wd9_4 = L::c(cpu, 0.0203).madd(wd9_2, -wd8_5);
+    store(&a[880], wd9_4.store());
     let wd9_5 = X9_00
         .madd(
-            wd9_t5,
+            wd9_t4,
             (-X9_01)
                 .madd(
-                    wd9_t4,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            wd9_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(wd9_t7, L::c(cpu, -0.15005) * wd9_t6),
-                        ),
+                    wd9_t3,
+                    (-L::c(cpu, 0.15005)).madd(wd9_0, L::c(cpu, 0.0203) * wd9_1_neg),
                 ),
         );
-    store(&a[920], wd9_5.store());
+    store(&a[881], wd9_5.store());
     let ebar9_0 = w9_0 - v9_0;
-    store(&a[921], ebar9_0.store());
-    let ebar9_1 = v9_t1 - w9_t1;
-    store(&a[922], ebar9_1.store());
+    store(&a[882], ebar9_0.store());
+    let ebar9_1 = v9_t1 - w9_1_neg;
+    store(&a[883], ebar9_1.store());
     let ebar9_2 = w9_2 - v9_2;
-    store(&a[923], ebar9_2.store());
+    store(&a[884], ebar9_2.store());
     let ebar9_3 = w9_3 - v9_3;
-    store(&a[924], ebar9_3.store());
+    store(&a[885], ebar9_3.store());
     let ebar9_4 = w9_4 - v9_4;
-    store(&a[925], ebar9_4.store());
+    store(&a[886], ebar9_4.store());
     let ebar9_5 = w9_5 - v9_5;
-    store(&a[926], ebar9_5.store());
+    store(&a[887], ebar9_5.store());
     let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    store(&a[927], f9_1_t6.store());
+    store(&a[888], f9_1_t6.store());
     let sincos_q10 = q10.sin_cos();
     let X10_01 = sincos_q10.0;
-    store(&a[928], X10_01.store());
+    store(&a[889], X10_01.store());
     let X10_00 = sincos_q10.1;
-    store(&a[929], X10_00.store());
+    store(&a[890], X10_00.store());
     let v10_1 = qd10 + v9_2;
-    store(&a[930], v10_1.store());
-    let v10_t1 = v9_0 * X10_00;
-    store(&a[931], v10_t1.store());
-    let v10_t2 = v9_t1 * X10_01;
-    store(&a[932], v10_t2.store());
-    let v10_0 = v10_t1 - v10_t2;
-    store(&a[933], v10_0.store());
-    let v10_t3 = v9_0 * X10_01;
-    let v10_t4 = v9_t1 * X10_00;
-    let v10_2 = v10_t3 + v10_t4;
-    store(&a[934], v10_2.store());
-    let v10_3 = v9_4
-        .madd(
-            X10_01,
-            v9_3
-                .madd(
-                    X10_00,
-                    (-L::c(cpu, 0.4318)).madd(v10_t4, L::c(cpu, -0.4318) * v10_t3),
-                ),
-        );
-    store(&a[935], v10_3.store());
-    let v10_t5 = v9_3
-        .madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_t2, L::c(cpu, 0.4318) * v10_t1));
-    store(&a[936], v10_t5.store());
-    let v10_t6 = v9_4 * X10_00;
-    store(&a[937], v10_t6.store());
-    let v10_5 = v10_t5 - v10_t6;
-    store(&a[938], v10_5.store());
+    store(&a[891], v10_1.store());
+    let v10_0 = (-v9_t1).madd(X10_01, v9_0 * X10_00);
+    store(&a[892], v10_0.store());
+    let v10_2 = v9_t1.madd(X10_00, v9_0 * X10_01);
+    store(&a[893], v10_2.store());
+    let v10_3 = v9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_2, v9_3 * X10_00));
+    store(&a[894], v10_3.store());
+    let v10_5 = (-v9_4).madd(X10_00, v9_3.madd(X10_01, L::c(cpu, 0.4318) * v10_0));
+    store(&a[895], v10_5.store());
     let w10_1 = qdr10 + w9_2;
-    store(&a[939], w10_1.store());
-    let w10_t1 = w9_0 * X10_00;
-    store(&a[940], w10_t1.store());
-    let w10_t2 = w9_t1 * X10_01;
-    store(&a[941], w10_t2.store());
-    let w10_0 = w10_t1 - w10_t2;
-    store(&a[942], w10_0.store());
-    let w10_t3 = w9_0 * X10_01;
-    let w10_t4 = w9_t1 * X10_00;
-    let w10_2 = w10_t3 + w10_t4;
-    store(&a[943], w10_2.store());
-    let w10_3 = w9_4
-        .madd(
-            X10_01,
-            w9_3
-                .madd(
-                    X10_00,
-                    (-L::c(cpu, 0.4318)).madd(w10_t4, L::c(cpu, -0.4318) * w10_t3),
-                ),
-        );
-    store(&a[944], w10_3.store());
-    let w10_t5 = w9_3
-        .madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_t2, L::c(cpu, 0.4318) * w10_t1));
-    let w10_t6 = w9_4 * X10_00;
-    let w10_5 = w10_t5 - w10_t6;
-    store(&a[945], w10_5.store());
+    store(&a[896], w10_1.store());
+    let w10_0 = (-w9_1_neg).madd(X10_01, w9_0 * X10_00);
+    store(&a[897], w10_0.store());
+    let w10_2 = w9_1_neg.madd(X10_00, w9_0 * X10_01);
+    store(&a[898], w10_2.store());
+    let w10_3 = w9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_2, w9_3 * X10_00));
+    store(&a[899], w10_3.store());
+    let w10_5 = (-w9_4).madd(X10_00, w9_3.madd(X10_01, L::c(cpu, 0.4318) * w10_0));
+    store(&a[900], w10_5.store());
     let wd10_1 = qddr10 + wd9_2;
-    store(&a[946], wd10_1.store());
+    store(&a[901], wd10_1.store());
     let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
-    let wd10_t2 = qdr10.madd(v9_0, wd9_t1);
+    let wd10_t2 = qdr10.madd(v9_0, wd9_1_neg);
     let wd10_t3 = qdr10.madd(v9_4, wd9_3);
     let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
-    let wd10_t5 = X10_00 * wd10_t1;
-    store(&a[947], wd10_t5.store());
-    let wd10_t6 = X10_01 * wd10_t2;
-    store(&a[948], wd10_t6.store());
-    let wd10_0 = wd10_t5 - wd10_t6;
-    store(&a[949], wd10_0.store());
-    let wd10_t7 = X10_01 * wd10_t1;
-    let wd10_t8 = X10_00 * wd10_t2;
-    let wd10_2 = wd10_t7 + wd10_t8;
-    store(&a[950], wd10_2.store());
+    let wd10_0 = (-X10_01).madd(wd10_t2, X10_00 * wd10_t1);
+    store(&a[902], wd10_0.store());
+    let wd10_2 = X10_00.madd(wd10_t2, X10_01 * wd10_t1);
+    store(&a[903], wd10_2.store());
     let wd10_3 = X10_01
-        .madd(
-            wd10_t4,
-            X10_00
-                .madd(
-                    wd10_t3,
-                    (-L::c(cpu, 0.4318)).madd(wd10_t8, L::c(cpu, -0.4318) * wd10_t7),
-                ),
-        );
-    store(&a[951], wd10_3.store());
-    let wd10_t9 = X10_01
-        .madd(wd10_t3, (-L::c(cpu, 0.4318)).madd(wd10_t6, L::c(cpu, 0.4318) * wd10_t5));
-    let wd10_t10 = X10_00 * wd10_t4;
-    let wd10_5 = wd10_t9 - wd10_t10;
-    store(&a[952], wd10_5.store());
+        .madd(wd10_t4, (-L::c(cpu, 0.4318)).madd(wd10_2, X10_00 * wd10_t3));
+    store(&a[904], wd10_3.store());
+    let wd10_5 = (-X10_00)
+        .madd(wd10_t4, X10_01.madd(wd10_t3, L::c(cpu, 0.4318) * wd10_0));
+    store(&a[905], wd10_5.store());
     let ebar10_0 = w10_0 - v10_0;
-    store(&a[953], ebar10_0.store());
+    store(&a[906], ebar10_0.store());
     let ebar10_1 = w10_1 - v10_1;
-    store(&a[954], ebar10_1.store());
+    store(&a[907], ebar10_1.store());
     let ebar10_2 = w10_2 - v10_2;
-    store(&a[955], ebar10_2.store());
+    store(&a[908], ebar10_2.store());
     let ebar10_3 = w10_3 - v10_3;
-    store(&a[956], ebar10_3.store());
+    store(&a[909], ebar10_3.store());
     let ebar10_5 = w10_5 - v10_5;
-    store(&a[957], ebar10_5.store());
-    let w11_4 = w10_t6 - w10_t5;
-    store(&a[958], w11_4.store());
-    let wd11_4 = wd10_t10 - wd10_t9;
-    store(&a[959], wd11_4.store());
+    store(&a[910], ebar10_5.store());
     let q11 = L::load(cpu, load(&a[80]));
     let sincos_q11 = q11.sin_cos();
     let X11_01 = sincos_q11.0;
-    store(&a[960], X11_01.store());
+    store(&a[911], X11_01.store());
     let X11_00 = sincos_q11.1;
-    store(&a[961], X11_00.store());
+    store(&a[912], X11_00.store());
 }
-/// Task 5 `up_11-12`: 161 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `up_11-12`: 151 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1179,7 +787,7 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd11 = L::load(cpu, load(&a[82]));
     let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
     let s11 = qd11 - qdr11;
-    store(&a[976], s11.store());
+    store(&a[928], s11.store());
     let qd_d12 = L::load(cpu, load(&a[87]));
     let q_d12 = L::load(cpu, load(&a[85]));
     let q12 = L::load(cpu, load(&a[81]));
@@ -1189,192 +797,124 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd12 = L::load(cpu, load(&a[83]));
     let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
     let s12 = qd12 - qdr12;
-    store(&a[977], s12.store());
-    let v10_2 = L::load(cpu, load(&a[934]));
+    store(&a[929], s12.store());
+    let v10_2 = L::load(cpu, load(&a[893]));
     let v11_t1 = qd11 + v10_2;
-    let v10_0 = L::load(cpu, load(&a[933]));
-    let X11_00 = L::load(cpu, load(&a[961]));
-    let v11_t2 = v10_0 * X11_00;
-    let v10_1 = L::load(cpu, load(&a[930]));
-    let X11_01 = L::load(cpu, load(&a[960]));
-    let v11_t3 = v10_1 * X11_01;
-    let v11_0 = v11_t2 + v11_t3;
-    store(&a[978], v11_0.store());
+    let X11_00 = L::load(cpu, load(&a[912]));
+    let v10_0 = L::load(cpu, load(&a[892]));
+    let X11_01 = L::load(cpu, load(&a[911]));
+    let v10_1 = L::load(cpu, load(&a[891]));
+    let v11_0 = v10_1.madd(X11_01, v10_0 * X11_00);
+    store(&a[930], v11_0.store());
     let v11_1 = -v11_t1;
-    store(&a[979], v11_1.store());
-    let v11_t4 = v10_0 * X11_01;
-    let v11_t5 = v10_1 * X11_00;
-    let v11_2 = v11_t5 - v11_t4;
-    store(&a[980], v11_2.store());
-    let v10_3 = L::load(cpu, load(&a[935]));
-    let v9_5 = L::load(cpu, load(&a[903]));
-    let v11_3 = v9_5
-        .madd(
-            X11_01,
-            v10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(v11_t4, L::c(cpu, 0.1) * v11_t5)),
-        );
-    store(&a[981], v11_3.store());
-    let v10_t6 = L::load(cpu, load(&a[937]));
-    let v10_t5 = L::load(cpu, load(&a[936]));
-    let v11_4 = v10_t6 - v10_t5;
-    store(&a[982], v11_4.store());
-    let v11_5 = v9_5
-        .madd(
-            X11_00,
-            (-v10_3)
-                .madd(X11_01, (-L::c(cpu, 0.1)).madd(v11_t3, L::c(cpu, -0.1) * v11_t2)),
-        );
-    let w10_2 = L::load(cpu, load(&a[943]));
-    let w11_t1 = qdr11 + w10_2;
-    store(&a[983], w11_t1.store());
-    let w10_0 = L::load(cpu, load(&a[942]));
-    let w11_t2 = w10_0 * X11_00;
-    let w10_1 = L::load(cpu, load(&a[939]));
-    let w11_t3 = w10_1 * X11_01;
-    let w11_0 = w11_t2 + w11_t3;
-    store(&a[984], w11_0.store());
-    let w11_t4 = w10_0 * X11_01;
-    store(&a[985], w11_t4.store());
-    let w11_t5 = w10_1 * X11_00;
-    store(&a[986], w11_t5.store());
-    let w11_2 = w11_t5 - w11_t4;
-    store(&a[987], w11_2.store());
-    let w10_3 = L::load(cpu, load(&a[944]));
-    let w9_5 = L::load(cpu, load(&a[911]));
-    let w11_3 = w9_5
-        .madd(
-            X11_01,
-            w10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(w11_t4, L::c(cpu, 0.1) * w11_t5)),
-        );
-    let w11_5 = w9_5
-        .madd(
-            X11_00,
-            (-w10_3)
-                .madd(X11_01, (-L::c(cpu, 0.1)).madd(w11_t3, L::c(cpu, -0.1) * w11_t2)),
-        );
-    let wd10_2 = L::load(cpu, load(&a[950]));
-    let wd11_t1 = qddr11 + wd10_2;
-    store(&a[988], wd11_t1.store());
-    let wd10_0 = L::load(cpu, load(&a[949]));
-    let wd11_t2 = qdr11.madd(v10_1, wd10_0);
-    let wd10_1 = L::load(cpu, load(&a[946]));
-    let v10_t1 = L::load(cpu, load(&a[931]));
-    let v10_t2 = L::load(cpu, load(&a[932]));
-    let wd11_t3 = qdr11.madd(v10_t2 - v10_t1, wd10_1);
-    let wd10_3 = L::load(cpu, load(&a[951]));
-    let wd11_t4 = qdr11.madd(v9_5, wd10_3);
-    let wd9_5 = L::load(cpu, load(&a[920]));
-    let wd11_t5 = (-qdr11).madd(v10_3, wd9_5);
-    let wd11_t6 = X11_00 * wd11_t2;
-    let wd11_t7 = X11_01 * wd11_t3;
-    let wd11_0 = wd11_t6 + wd11_t7;
-    store(&a[989], wd11_0.store());
-    let wd11_t8 = X11_01 * wd11_t2;
-    store(&a[990], wd11_t8.store());
-    let wd11_t9 = X11_00 * wd11_t3;
-    store(&a[991], wd11_t9.store());
-    let wd11_2 = wd11_t9 - wd11_t8;
-    store(&a[992], wd11_2.store());
-    let wd11_3 = X11_01
-        .madd(
-            wd11_t5,
-            X11_00
-                .madd(wd11_t4, (-L::c(cpu, 0.1)).madd(wd11_t8, L::c(cpu, 0.1) * wd11_t9)),
-        );
-    store(&a[993], wd11_3.store());
-    let wd11_5 = X11_00
-        .madd(
-            wd11_t5,
-            (-X11_01)
-                .madd(
-                    wd11_t4,
-                    (-L::c(cpu, 0.1)).madd(wd11_t7, L::c(cpu, -0.1) * wd11_t6),
-                ),
-        );
-    store(&a[994], wd11_5.store());
+    store(&a[931], v11_1.store());
+    let v11_2 = (-v10_0).madd(X11_01, v10_1 * X11_00);
+    store(&a[932], v11_2.store());
+    let v10_3 = L::load(cpu, load(&a[894]));
+    let v9_5 = L::load(cpu, load(&a[871]));
+    let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, L::c(cpu, 0.1) * v11_2));
+    store(&a[933], v11_3.store());
+    let v10_5 = L::load(cpu, load(&a[895]));
+    let v11_4 = -v10_5;
+    store(&a[934], v11_4.store());
+    let v11_5 = v9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(v11_0, v10_3 * X11_01)));
+    let w10_2 = L::load(cpu, load(&a[898]));
+    let w11_1_neg = qdr11 + w10_2;
+    store(&a[935], w11_1_neg.store());
+    let w10_0 = L::load(cpu, load(&a[897]));
+    let w10_1 = L::load(cpu, load(&a[896]));
+    let w11_0 = w10_1.madd(X11_01, w10_0 * X11_00);
+    store(&a[936], w11_0.store());
+    let w11_2 = (-w10_0).madd(X11_01, w10_1 * X11_00);
+    store(&a[937], w11_2.store());
+    let w10_3 = L::load(cpu, load(&a[899]));
+    let w9_5 = L::load(cpu, load(&a[875]));
+    let w11_3 = w9_5.madd(X11_01, w10_3.madd(X11_00, L::c(cpu, 0.1) * w11_2));
+    let w11_5 = w9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(w11_0, w10_3 * X11_01)));
+    let wd10_2 = L::load(cpu, load(&a[903]));
+    let wd11_1_neg = qddr11 + wd10_2;
+    store(&a[938], wd11_1_neg.store());
+    let wd10_0 = L::load(cpu, load(&a[902]));
+    let wd11_t1 = qdr11.madd(v10_1, wd10_0);
+    let wd10_1 = L::load(cpu, load(&a[901]));
+    let wd11_t2 = (-qdr11).madd(v10_0, wd10_1);
+    let wd10_3 = L::load(cpu, load(&a[904]));
+    let wd11_t3 = qdr11.madd(v9_5, wd10_3);
+    let wd9_5 = L::load(cpu, load(&a[881]));
+    let wd11_t4 = (-qdr11).madd(v10_3, wd9_5);
+    let wd11_0 = X11_01.madd(wd11_t2, X11_00 * wd11_t1);
+    store(&a[939], wd11_0.store());
+    let wd11_2 = (-X11_01).madd(wd11_t1, X11_00 * wd11_t2);
+    store(&a[940], wd11_2.store());
+    let wd11_3 = X11_01.madd(wd11_t4, X11_00.madd(wd11_t3, L::c(cpu, 0.1) * wd11_2));
+    store(&a[941], wd11_3.store());
+    let wd11_5 = X11_00.madd(wd11_t4, -(L::c(cpu, 0.1).madd(wd11_0, X11_01 * wd11_t3)));
+    store(&a[942], wd11_5.store());
     let ebar11_0 = w11_0 - v11_0;
-    store(&a[995], ebar11_0.store());
-    let ebar11_1 = v11_t1 - w11_t1;
-    store(&a[996], ebar11_1.store());
+    store(&a[943], ebar11_0.store());
+    let ebar11_1 = v11_t1 - w11_1_neg;
+    store(&a[944], ebar11_1.store());
     let ebar11_2 = w11_2 - v11_2;
-    store(&a[997], ebar11_2.store());
+    store(&a[945], ebar11_2.store());
     let ebar11_3 = w11_3 - v11_3;
-    store(&a[998], ebar11_3.store());
-    let w11_4 = L::load(cpu, load(&a[958]));
-    let ebar11_4 = w11_4 - v11_4;
-    store(&a[999], ebar11_4.store());
+    store(&a[946], ebar11_3.store());
     let ebar11_5 = w11_5 - v11_5;
-    store(&a[1000], ebar11_5.store());
+    store(&a[947], ebar11_5.store());
     let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    store(&a[1001], f11_1_t6.store());
+    store(&a[948], f11_1_t6.store());
     let sincos_q12 = q12.sin_cos();
     let X12_01 = sincos_q12.0;
-    store(&a[1002], X12_01.store());
+    store(&a[949], X12_01.store());
     let X12_00 = sincos_q12.1;
-    store(&a[1003], X12_00.store());
+    store(&a[950], X12_00.store());
     let v12_2 = qd12 + v11_2;
-    store(&a[1004], v12_2.store());
+    store(&a[951], v12_2.store());
     let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
-    store(&a[1005], v12_0.store());
+    store(&a[952], v12_0.store());
     let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
     let v12_1 = -v12_t1;
-    store(&a[1006], v12_1.store());
-    let v12_3 = v11_4.madd(X12_01, v11_3 * X12_00);
-    store(&a[1007], v12_3.store());
-    let v12_4 = (-v11_3).madd(X12_01, v11_4 * X12_00);
-    store(&a[1008], v12_4.store());
+    store(&a[953], v12_1.store());
+    let v12_3 = (-v10_5).madd(X12_01, v11_3 * X12_00);
+    store(&a[954], v12_3.store());
+    let v12_t2 = v10_5.madd(X12_00, v11_3 * X12_01);
+    let v12_4 = -v12_t2;
+    store(&a[955], v12_4.store());
     let w12_2 = qdr12 + w11_2;
-    store(&a[1009], w12_2.store());
-    let w12_t1 = w11_0 * X12_00;
-    store(&a[1010], w12_t1.store());
-    let w12_t2 = w11_t1 * X12_01;
-    store(&a[1011], w12_t2.store());
-    let w12_0 = w12_t1 - w12_t2;
-    store(&a[1012], w12_0.store());
-    let w12_t3 = w11_t1.madd(X12_00, w11_0 * X12_01);
-    store(&a[1013], w12_t3.store());
-    let w12_3 = w11_4.madd(X12_01, w11_3 * X12_00);
-    let w12_t4 = w11_3 * X12_01;
-    store(&a[1014], w12_t4.store());
-    let w12_t5 = w11_4 * X12_00;
-    store(&a[1015], w12_t5.store());
-    let w12_4 = w12_t5 - w12_t4;
-    store(&a[1016], w12_4.store());
+    store(&a[956], w12_2.store());
+    let w12_0 = (-w11_1_neg).madd(X12_01, w11_0 * X12_00);
+    store(&a[957], w12_0.store());
+    let w12_1_neg = w11_1_neg.madd(X12_00, w11_0 * X12_01);
+    store(&a[958], w12_1_neg.store());
+    let w10_5 = L::load(cpu, load(&a[900]));
+    let w12_3 = (-w10_5).madd(X12_01, w11_3 * X12_00);
+    let w12_4_neg = w10_5.madd(X12_00, w11_3 * X12_01);
     let wd12_2 = qddr12 + wd11_2;
-    store(&a[1017], wd12_2.store());
+    store(&a[959], wd12_2.store());
     let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
-    store(&a[1018], wd12_t1.store());
-    let wd12_t2 = qdr12.madd(v11_0, wd11_t1);
-    store(&a[1019], wd12_t2.store());
-    let wd12_t3 = qdr12.madd(v11_4, wd11_3);
-    let wd11_4 = L::load(cpu, load(&a[959]));
-    let wd12_t4 = (-qdr12).madd(v11_3, wd11_4);
-    let wd12_t5 = X12_00 * wd12_t1;
-    store(&a[1020], wd12_t5.store());
-    let wd12_t6 = X12_01 * wd12_t2;
-    store(&a[1021], wd12_t6.store());
-    let wd12_0 = wd12_t5 - wd12_t6;
-    store(&a[1022], wd12_0.store());
-    let wd12_3 = X12_01.madd(wd12_t4, X12_00 * wd12_t3);
-    store(&a[1023], wd12_3.store());
-    let wd12_t8 = X12_01 * wd12_t3;
-    store(&a[1024], wd12_t8.store());
-    let wd12_t9 = X12_00 * wd12_t4;
-    store(&a[1025], wd12_t9.store());
-    let wd12_4 = wd12_t9 - wd12_t8;
-    store(&a[1026], wd12_4.store());
+    let wd12_t2 = qdr12.madd(v11_0, wd11_1_neg);
+    let wd12_t3 = (-qdr12).madd(v10_5, wd11_3);
+    let wd10_5 = L::load(cpu, load(&a[905]));
+    let wd12_t4 = qdr12.madd(v11_3, wd10_5);
+    let wd12_0 = (-X12_01).madd(wd12_t2, X12_00 * wd12_t1);
+    store(&a[960], wd12_0.store());
+    let wd12_1_neg = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
+    store(&a[961], wd12_1_neg.store());
+    let wd12_3 = (-X12_01).madd(wd12_t4, X12_00 * wd12_t3);
+    store(&a[962], wd12_3.store());
+    let wd12_4_neg = X12_00.madd(wd12_t4, X12_01 * wd12_t3);
+    store(&a[963], wd12_4_neg.store());
     let ebar12_0 = w12_0 - v12_0;
-    store(&a[1027], ebar12_0.store());
-    let ebar12_1 = v12_t1 - w12_t3;
-    store(&a[1028], ebar12_1.store());
+    store(&a[964], ebar12_0.store());
+    let ebar12_1 = v12_t1 - w12_1_neg;
+    store(&a[965], ebar12_1.store());
     let ebar12_2 = w12_2 - v12_2;
-    store(&a[1029], ebar12_2.store());
+    store(&a[966], ebar12_2.store());
     let ebar12_3 = w12_3 - v12_3;
-    store(&a[1030], ebar12_3.store());
-    let ebar12_4 = w12_4 - v12_4;
-    store(&a[1031], ebar12_4.store());
+    store(&a[967], ebar12_3.store());
+    let ebar12_4 = v12_t2 - w12_4_neg;
+    store(&a[968], ebar12_4.store());
 }
-/// Task 6 `cols_1-2`: 212 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 1 to 2: runs `update` once their `ȧ` are stored.
+/// Task 6 `cols_1-2`: 185 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 1 to 2: runs `update` once their `ȧ` are stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1393,138 +933,121 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let p1_2 = L::load(cpu, load(&a[101]));
-    let ebar1_1 = L::load(cpu, load(&a[678]));
+    let s1 = L::load(cpu, load(&a[673]));
     let qddr1 = L::load(cpu, load(&a[672]));
-    let adot1_2 = p1_2 * (qddr1 * ebar1_1);
+    let p1_2 = L::load(cpu, load(&a[101]));
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
     store(&a[483], adot1_2.store());
-    let v2_0 = L::load(cpu, load(&a[681]));
+    let v2_0 = L::load(cpu, load(&a[679]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[682]));
+    let v2_1 = L::load(cpu, load(&a[680]));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let qd2 = L::load(cpu, load(&a[3]));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let v2_4 = L::load(cpu, load(&a[683]));
+    let v2_4 = L::load(cpu, load(&a[681]));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let v2_5 = L::load(cpu, load(&a[684]));
+    let v2_5 = L::load(cpu, load(&a[682]));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[674]));
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let w2_1 = L::load(cpu, load(&a[686]));
-    let f2_1_t8 = w2_1 * f2_1_t3;
-    let qdr2 = L::load(cpu, load(&a[675]));
-    let f2_1_t9 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[685]));
-    let f2_1_t10 = w2_0 * f2_1_t3;
-    let f2_1_t11 = w2_1 * f2_1_t1;
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    let f2_1_t13 = w2_1 * f2_1_t2;
-    let f2_1_t14 = qdr2 * f2_1_t3;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_1_1 = f2_1_t9 + f2_1_t10;
-    let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let wd2_0 = L::load(cpu, load(&a[687]));
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let ebar2_1 = L::load(cpu, load(&a[695]));
+    let qdr2 = L::load(cpu, load(&a[674]));
+    let f2_1_t6 = qdr2 * f2_1_t2;
+    let w2_1 = L::load(cpu, load(&a[684]));
+    let f2_1_t7 = w2_1 * f2_1_t3;
+    let f2_1_t8 = qdr2 * f2_1_t1;
+    let w2_0 = L::load(cpu, load(&a[683]));
+    let f2_1_t9 = w2_0 * f2_1_t3;
+    let f2_1_t10 = w2_1 * f2_1_t1;
+    let f2_1_t11 = w2_0 * f2_1_t2;
+    let f2_1_t12 = w2_1 * f2_1_t2;
+    let f2_1_t13 = qdr2 * f2_1_t3;
+    let f2_1_1 = f2_1_t8 + f2_1_t9;
+    let f2_2_2 = f2_1_t10 + f2_1_t11;
+    let wd2_0 = L::load(cpu, load(&a[685]));
+    let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
+    let ebar2_1 = L::load(cpu, load(&a[690]));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let ebar2_2 = L::load(cpu, load(&a[696]));
-    let adot2_1_t2 = ebar2_2 * f2_2_2;
+    let s2 = L::load(cpu, load(&a[676]));
+    let adot2_1_t2 = s2 * f2_2_2;
     let p2_1 = L::load(cpu, load(&a[110]));
-    let ebar2_0 = L::load(cpu, load(&a[694]));
-    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2);
+    let ebar2_0 = L::load(cpu, load(&a[689]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
     store(&a[492], adot2_1.store());
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let wd2_1 = L::load(cpu, load(&a[690]));
-    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let f2_3_0 = f2_1_t6 + f2_1_t7;
+    let wd2_1 = L::load(cpu, load(&a[686]));
+    let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
+    let adot2_2_t1 = ebar2_0 * f2_3_0;
     let p2_2 = L::load(cpu, load(&a[111]));
-    let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
     store(&a[493], adot2_2.store());
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let qddr2 = L::load(cpu, load(&a[676]));
-    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let qddr2 = L::load(cpu, load(&a[675]));
+    let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
     let p2_3 = L::load(cpu, load(&a[112]));
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, -adot2_1_t1)));
+    let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
     store(&a[494], adot2_3.store());
-    let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
-    let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
-    let f2_4_2 = f2_4_t2 - f2_4_t1;
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t10;
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
-    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
-    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
+    let f2_4_t1 = w2_0 * f2_1_t1;
+    let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
+    let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    let adot2_4_t1 = ebar2_1 * f2_4_1;
     let p2_4 = L::load(cpu, load(&a[113]));
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
     store(&a[495], adot2_4.store());
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
-    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
-    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
+    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
+    let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
+    let adot2_5_t1 = s2 * f2_5_2;
     let p2_5 = L::load(cpu, load(&a[114]));
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
+    let adot2_5 = p2_5
+        * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0)
+            - adot2_5_t1);
     store(&a[496], adot2_5.store());
-    let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
+    let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
     let p2_6 = L::load(cpu, load(&a[115]));
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
-    store(&a[497], adot2_6.store());
-    let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
-    let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_t3 = L::load(cpu, load(&a[701]));
-    let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let wd2_4 = L::load(cpu, load(&a[692]));
-    let f2_7_2 = wd2_4 - f2_7_t2;
-    let wd2_t3 = L::load(cpu, load(&a[689]));
-    let wd2_t2 = L::load(cpu, load(&a[688]));
-    let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
-    let p2_7 = L::load(cpu, load(&a[116]));
-    let ebar2_5 = L::load(cpu, load(&a[700]));
-    let ebar2_4 = L::load(cpu, load(&a[697]));
-    let adot2_7 = p2_7
-        * (ebar2_5
+    let adot2_6 = p2_6
+        * ((-s2)
             .madd(
-                f2_7_5,
-                ebar2_4
-                    .madd(
-                        f2_5_0,
-                        ebar2_2.madd(f2_7_2, (-ebar2_0).madd(f2_8_1, ebar2_1 * f2_7_1)),
-                    ),
+                f2_6_2,
+                ebar2_1.madd(f2_6_1, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)),
             ));
+    store(&a[497], adot2_6.store());
+    let f2_7_t1 = L::load(cpu, load(&a[691]));
+    let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
+    let wd2_4 = L::load(cpu, load(&a[688]));
+    let f2_7_2 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t5, wd2_4);
+    let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
+    let p2_7 = L::load(cpu, load(&a[116]));
+    let adot2_7 = p2_7
+        * (L::c(cpu, 0.4318)
+            .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
     store(&a[498], adot2_7.store());
-    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
-    let wd2_5 = L::load(cpu, load(&a[693]));
-    let f2_8_0 = wd2_5 + f2_7_t1;
-    let wd2_3 = L::load(cpu, load(&a[691]));
-    let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
-    let f2_8_5 = wd2_0 + f2_4_t4;
+    let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
+    let wd2_3 = L::load(cpu, load(&a[687]));
+    let f2_8_2 = (-L::c(cpu, 2.0))
+        .madd(w2_1 * f2_1_t5, L::c(cpu, 2.0) * (qdr2 * f2_1_t4)) - wd2_3;
     let p2_8 = L::load(cpu, load(&a[117]));
     let adot2_8 = p2_8
-        * (ebar2_5
+        * ((-L::c(cpu, 0.4318))
             .madd(
-                f2_8_5,
-                ebar2_4
-                    .madd(
-                        f2_8_4,
-                        ebar2_2.madd(f2_8_2, ebar2_1.madd(f2_8_1, ebar2_0 * f2_8_0)),
-                    ),
+                adot2_4_t1,
+                L::c(cpu, 0.8636)
+                    .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
             ));
     store(&a[499], adot2_8.store());
-    let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
-    let f2_9_0 = f2_7_t2 - wd2_4;
-    let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
-    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
+    let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
     let p2_9 = L::load(cpu, load(&a[118]));
     let adot2_9 = p2_9
-        * (ebar2_5
-            .madd(f2_9_5, ebar2_4.madd(f2_9_4, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
+        * (L::c(cpu, 0.8636)
+            .madd(
+                ebar2_1 * f2_9_5_unscaled,
+                L::c(cpu, 0.4318)
+                    .madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2))),
+            ));
     store(&a[500], adot2_9.store());
     let p2_10 = L::load(cpu, load(&a[119]));
-    let adot2_10 = p2_10 * (ebar2_5.madd(f2_8_0, ebar2_4 * f2_7_2));
+    let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
     store(&a[501], adot2_10.store());
     if let Some(u) = update {
         u.update(
@@ -1559,7 +1082,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_1 = L::load(cpu, load(&a[298]));
     let a2_2 = L::load(cpu, load(&a[299]));
     let a2_8 = L::load(cpu, load(&a[305]));
-    let n6488 = a2_8
+    let n6122 = a2_8
         .madd(
             f2_8_2,
             a2_7
@@ -1571,76 +1094,81 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                             a2_5
                                 .madd(
                                     f2_5_2,
-                                    a2_4
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f2_4_2,
+                                            a2_4 * f2_4_2_unscaled,
                                             a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1040], n6488.store());
+    store(&a[976], n6122.store());
     let a2_9 = L::load(cpu, load(&a[306]));
-    let n6497 = a2_9
+    let n6139 = (-a2_9)
         .madd(
-            f2_9_0,
-            a2_8
+            f2_7_2,
+            (-a2_8)
                 .madd(
-                    f2_8_0,
-                    (-a2_7)
+                    f2_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f2_8_1,
-                            a2_6
+                            a2_6 * f2_6_0_unscaled,
+                            a2_5
                                 .madd(
-                                    f2_6_0,
-                                    a2_5
+                                    f2_5_0,
+                                    a2_4
                                         .madd(
-                                            f2_5_0,
-                                            a2_4
-                                                .madd(
-                                                    f2_4_0,
-                                                    a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                                ),
+                                            f2_4_0,
+                                            a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1041], n6497.store());
-    let n6498 = a2_9
+    store(&a[977], n6139.store());
+    let n6140 = (-a2_9)
         .madd(
-            f2_9_1,
-            a2_8
+            f2_8_2,
+            a2_7
                 .madd(
-                    f2_8_1,
-                    a2_7
+                    f2_7_1,
+                    a2_6
                         .madd(
-                            f2_7_1,
-                            a2_6
+                            f2_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f2_6_1,
-                                    a2_5
+                                    a2_5 * f2_5_1_unscaled,
+                                    a2_4
                                         .madd(
-                                            f2_5_1,
-                                            a2_4
-                                                .madd(
-                                                    f2_4_1,
-                                                    (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                                ),
+                                            f2_4_1,
+                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1042], n6498.store());
+    store(&a[978], n6140.store());
     let a2_10 = L::load(cpu, load(&a[307]));
-    let n6506 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
-    store(&a[1043], n6506.store());
-    let n6507 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[1044], n6507.store());
+    let n6151 = a2_10
+        .madd(
+            f2_7_2,
+            (-a2_9)
+                .madd(
+                    f2_5_2,
+                    (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0),
+                ),
+        );
+    store(&a[979], n6151.store());
+    let n6152 = (-a2_10)
+        .madd(
+            f2_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
+        );
+    store(&a[980], n6152.store());
 }
-/// Task 7 `cols_3-4`: 506 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 3 to 4: runs `update` once their `ȧ` are stored.
+/// Task 7 `cols_3-4`: 412 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 3 to 4: runs `update` once their `ȧ` are stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1669,88 +1197,84 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
     let v3_4 = L::load(cpu, load(&a[710]));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_t4 = L::load(cpu, load(&a[714]));
-    let w3_t5 = L::load(cpu, load(&a[715]));
-    let f3_1_t7 = w3_t4 - w3_t5;
-    let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let w3_t1 = L::load(cpu, load(&a[712]));
-    let f3_1_t9 = w3_t1 * f3_1_t3;
-    let w3_2 = L::load(cpu, load(&a[716]));
-    let f3_1_t10 = w3_2 * f3_1_t1;
+    let w3_2 = L::load(cpu, load(&a[714]));
+    let f3_1_t7 = w3_2 * f3_1_t2;
+    let w3_1_neg = L::load(cpu, load(&a[712]));
+    let f3_1_t8 = w3_1_neg * f3_1_t3;
+    let f3_1_t9 = w3_2 * f3_1_t1;
     let w3_0 = L::load(cpu, load(&a[713]));
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t12 = w3_t1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    let f3_1_t15 = w3_2 * f3_1_t4;
-    let f3_1_t16 = w3_t1 * f3_1_t4;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[719]));
-    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    let ebar3_1 = L::load(cpu, load(&a[727]));
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    let f3_1_t11 = w3_1_neg * f3_1_t1;
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_1 = f3_1_t9 + f3_1_t10;
+    let f3_1_2 = f3_1_t11 - f3_1_t12;
+    let wd3_0 = L::load(cpu, load(&a[717]));
+    let f3_1_0 = wd3_0 - (f3_1_t7 + f3_1_t8);
+    let ebar3_1 = L::load(cpu, load(&a[723]));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let ebar3_2 = L::load(cpu, load(&a[724]));
+    let adot3_1_t2 = ebar3_2 * f3_1_2;
     let p3_1 = L::load(cpu, load(&a[132]));
-    let ebar3_2 = L::load(cpu, load(&a[728]));
-    let ebar3_0 = L::load(cpu, load(&a[726]));
-    let adot3_1 = p3_1 * (ebar3_2.madd(f3_1_2, ebar3_0.madd(f3_1_0, adot3_1_t1)));
+    let ebar3_0 = L::load(cpu, load(&a[722]));
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
     store(&a[514], adot3_1.store());
-    let f3_2_0 = f3_1_t8 + f3_1_t9;
-    let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let wd3_t1 = L::load(cpu, load(&a[718]));
-    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
+    let f3_2_0 = f3_1_t8 - f3_1_t7;
+    let wd3_1_neg = L::load(cpu, load(&a[716]));
+    let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
     let p3_2 = L::load(cpu, load(&a[133]));
-    let adot3_2 = p3_2 * (ebar3_2.madd(f3_2_2, ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
+    let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
     store(&a[515], adot3_2.store());
-    let f3_3_t1 = w3_2 * f3_1_t2;
-    let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let wd3_2 = L::load(cpu, load(&a[722]));
-    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    let wd3_2 = L::load(cpu, load(&a[718]));
+    let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
     let p3_3 = L::load(cpu, load(&a[134]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_0.madd(f3_3_0, -adot3_1_t1)));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
     store(&a[516], adot3_3.store());
-    let f3_4_t1 = w3_t1 * f3_1_t2;
+    let f3_4_t1 = w3_1_neg * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t4 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
-    let f3_4_2 = f3_4_t4 + f3_4_t5;
-    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
-    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
-    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
+    let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
+    let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
     let p3_4 = L::load(cpu, load(&a[135]));
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
     store(&a[517], adot3_4.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
     let p3_5 = L::load(cpu, load(&a[136]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    let adot3_5 = p3_5
+        * (ebar3_2
+            .madd(
+                f3_5_2,
+                L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
+            ));
     store(&a[518], adot3_5.store());
-    let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
     let p3_6 = L::load(cpu, load(&a[137]));
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
+            ));
     store(&a[519], adot3_6.store());
-    let f3_1_t6 = L::load(cpu, load(&a[732]));
-    let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
-    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let wd3_5 = L::load(cpu, load(&a[725]));
-    let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[724]));
-    let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
-    let f3_7_5 = wd3_t1 + f3_4_t6;
+    let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
+    let wd3_5 = L::load(cpu, load(&a[721]));
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4)) - wd3_5;
+    let wd3_4 = L::load(cpu, load(&a[720]));
+    let f3_1_t6 = L::load(cpu, load(&a[728]));
+    let f3_7_2 = wd3_4
+        + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
     let p3_7 = L::load(cpu, load(&a[138]));
-    let ebar3_5 = L::load(cpu, load(&a[731]));
-    let ebar3_4 = L::load(cpu, load(&a[730]));
-    let ebar3_3 = L::load(cpu, load(&a[729]));
+    let ebar3_5 = L::load(cpu, load(&a[727]));
+    let ebar3_4 = L::load(cpu, load(&a[726]));
+    let ebar3_3 = L::load(cpu, load(&a[725]));
     let adot3_7 = p3_7
         * (ebar3_5
             .madd(
@@ -1758,228 +1282,181 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                 ebar3_4
                     .madd(
                         f3_5_0,
-                        ebar3_3
+                        L::c(cpu, 2.0)
                             .madd(
-                                f3_7_3,
-                                ebar3_2
-                                    .madd(f3_7_2, (-ebar3_0).madd(f3_8_1, ebar3_1 * f3_7_1)),
+                                ebar3_3 * f3_7_3_unscaled,
+                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
                             ),
                     ),
             ));
     store(&a[520], adot3_7.store());
-    let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
-    let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
-    let wd3_3 = L::load(cpu, load(&a[723]));
-    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let wd3_t8 = L::load(cpu, load(&a[721]));
-    let wd3_t7 = L::load(cpu, load(&a[720]));
-    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
-    let f3_8_5 = wd3_0 - f3_4_t7;
+    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
+    let wd3_3 = L::load(cpu, load(&a[719]));
+    let f3_8_2 = L::c(cpu, 2.0)
+        .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
     let p3_8 = L::load(cpu, load(&a[139]));
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
-                f3_8_5,
-                ebar3_4
+                f3_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f3_8_4,
-                        ebar3_3
-                            .madd(
-                                f3_8_3,
-                                ebar3_2.madd(f3_8_2, ebar3_1.madd(f3_8_1, ebar3_0 * f3_8_0)),
-                            ),
+                        ebar3_4 * f3_8_4_unscaled,
+                        (-ebar3_3)
+                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
     store(&a[521], adot3_8.store());
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
-    let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
-    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
+    let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
     let p3_9 = L::load(cpu, load(&a[140]));
     let adot3_9 = p3_9
-        * (ebar3_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f3_9_5,
-                ebar3_4
+                ebar3_5 * f3_9_5_unscaled,
+                (-ebar3_4)
                     .madd(
-                        f3_9_4,
-                        ebar3_3.madd(f3_9_3, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                        f3_5_2,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
     store(&a[522], adot3_9.store());
-    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
     let p3_10 = L::load(cpu, load(&a[141]));
     let adot3_10 = p3_10
-        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_7_2, ebar3_3 * f3_10_3)));
+        * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
     store(&a[523], adot3_10.store());
-    let v4_0 = L::load(cpu, load(&a[738]));
+    let v4_0 = L::load(cpu, load(&a[732]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[735]));
+    let v4_1 = L::load(cpu, load(&a[731]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[739]));
+    let v4_2 = L::load(cpu, load(&a[733]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[740]));
+    let v4_3 = L::load(cpu, load(&a[734]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_5 = L::load(cpu, load(&a[743]));
+    let v4_5 = L::load(cpu, load(&a[735]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_t2 = L::load(cpu, load(&a[746]));
-    let w4_t1 = L::load(cpu, load(&a[745]));
-    let f4_1_t6 = w4_t2 - w4_t1;
-    let w4_2 = L::load(cpu, load(&a[748]));
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[744]));
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[747]));
-    let f4_1_t12 = w4_0 * f4_1_t2;
-    let w5_4 = L::load(cpu, load(&a[763]));
-    let f4_1_t13 = f4_1_t2 * w5_4;
-    let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f4_1_t15 = f3_1_t6 * w4_0;
-    let f4_1_t16 = w4_0 * f4_1_t3;
-    let f4_1_1 = f4_1_t9 + f4_1_t16;
-    let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let wd4_0 = L::load(cpu, load(&a[754]));
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let ebar4_2 = L::load(cpu, load(&a[760]));
-    let adot4_1_t1 = ebar4_2 * f4_2_2;
+    let w4_2 = L::load(cpu, load(&a[738]));
+    let f4_1_t6 = w4_2 * f4_1_t2;
+    let w4_1 = L::load(cpu, load(&a[736]));
+    let f4_1_t7 = w4_1 * f4_1_t3;
+    let f4_1_t8 = w4_2 * f4_1_t1;
+    let w4_0 = L::load(cpu, load(&a[737]));
+    let f4_1_t9 = w4_0 * f4_1_t3;
+    let f4_1_t10 = w4_1 * f4_1_t1;
+    let f4_1_t11 = w4_0 * f4_1_t2;
+    let f4_1_1 = f4_1_t8 + f4_1_t9;
+    let f4_2_2 = f4_1_t10 + f4_1_t11;
+    let wd4_0 = L::load(cpu, load(&a[742]));
+    let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
+    let ebar4_1 = L::load(cpu, load(&a[747]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_2 = L::load(cpu, load(&a[748]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, load(&a[142]));
-    let ebar4_1 = L::load(cpu, load(&a[759]));
-    let ebar4_0 = L::load(cpu, load(&a[758]));
-    let adot4_1 = p4_1 * (ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0) - adot4_1_t1);
+    let ebar4_0 = L::load(cpu, load(&a[746]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
     store(&a[524], adot4_1.store());
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[751]));
-    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
+    let f4_3_0 = f4_1_t6 + f4_1_t7;
+    let wd4_1 = L::load(cpu, load(&a[741]));
+    let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, load(&a[143]));
-    let adot4_2 = p4_2 * (adot4_1_t1 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     store(&a[525], adot4_2.store());
-    let f4_3_1 = f4_1_t10 - f4_1_t9;
-    let wd4_2 = L::load(cpu, load(&a[755]));
-    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    let wd4_2 = L::load(cpu, load(&a[743]));
+    let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
     let p4_3 = L::load(cpu, load(&a[144]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
     store(&a[526], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
     let p4_4 = L::load(cpu, load(&a[145]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[527], adot4_4.store());
-    let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    let f4_5_2 = wd4_0 - f4_5_t3;
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
     let p4_5 = L::load(cpu, load(&a[146]));
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
-    store(&a[528], adot4_5.store());
-    let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
-    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
-    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    let p4_6 = L::load(cpu, load(&a[147]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
-    store(&a[529], adot4_6.store());
-    let f4_7_t1 = f4_1_t1 * w5_4;
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let w4_5 = L::load(cpu, load(&a[750]));
-    let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
-    let wd5_4 = L::load(cpu, load(&a[764]));
-    let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
-    let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
-    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let p4_7 = L::load(cpu, load(&a[148]));
-    let ebar4_5 = L::load(cpu, load(&a[762]));
-    let ebar4_3 = L::load(cpu, load(&a[761]));
-    let adot4_7 = p4_7
-        * (ebar4_5
+    let adot4_5 = p4_5
+        * (ebar4_2
             .madd(
-                f4_7_5,
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[528], adot4_5.store());
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
+    let p4_6 = L::load(cpu, load(&a[147]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[529], adot4_6.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    let wd4_5 = L::load(cpu, load(&a[745]));
+    let f4_7_1 = (-L::c(cpu, 2.0))
+        .madd(f3_1_t6 * w4_0, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
+    let f4_7_2 = wd3_5
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
+    let p4_7 = L::load(cpu, load(&a[148]));
+    let ebar4_5 = L::load(cpu, load(&a[750]));
+    let ebar4_3 = L::load(cpu, load(&a[749]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
                 ebar3_5
                     .madd(
-                        f4_7_4,
-                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
+                            ),
                     ),
             ));
     store(&a[530], adot4_7.store());
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
-    let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
-    let wd4_5 = L::load(cpu, load(&a[757]));
-    let f4_8_0 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2));
-    let wd4_3 = L::load(cpu, load(&a[756]));
-    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
-    let f4_8_3 = f4_6_t2 - wd4_2;
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    let wd4_3 = L::load(cpu, load(&a[744]));
+    let f4_8_2 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2)) - wd4_3;
     let p4_8 = L::load(cpu, load(&a[149]));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
                 f4_4_1,
-                ebar3_5
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f4_8_4,
-                        ebar4_3
-                            .madd(
-                                f4_8_3,
-                                ebar4_2
-                                    .madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)),
-                            ),
+                        ebar3_5 * f4_8_4_unscaled,
+                        (-ebar4_3)
+                            .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
     store(&a[531], adot4_8.store());
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
-    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let wd4_t5 = L::load(cpu, load(&a[752]));
-    let wd4_t6 = L::load(cpu, load(&a[753]));
-    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let p4_9 = L::load(cpu, load(&a[150]));
     let adot4_9 = p4_9
-        * (ebar4_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f4_9_5,
-                ebar3_5
+                ebar4_5 * f4_9_5_unscaled,
+                (-ebar3_5)
                     .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                ebar4_2
-                                    .madd(f4_9_2, (-ebar4_0).madd(f4_9_t2, ebar4_1 * f4_9_1)),
-                            ),
+                        f4_5_2,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
     store(&a[532], adot4_9.store());
-    let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
-    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let p4_10 = L::load(cpu, load(&a[151]));
     let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_8_0,
-                ebar3_5.madd(f4_10_4, ebar4_3.madd(f4_9_1, ebar4_0 * f4_10_0)),
-            ));
+        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2)));
     store(&a[533], adot4_10.store());
     if let Some(u) = update {
         u.update(
@@ -2017,100 +1494,109 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_8 = L::load(cpu, load(&a[337]));
     let a4_7 = L::load(cpu, load(&a[336]));
     let a4_6 = L::load(cpu, load(&a[335]));
     let a4_5 = L::load(cpu, load(&a[334]));
     let a4_4 = L::load(cpu, load(&a[333]));
     let a4_3 = L::load(cpu, load(&a[332]));
-    let a4_2 = L::load(cpu, load(&a[331]));
     let a4_1 = L::load(cpu, load(&a[330]));
-    let a4_9 = L::load(cpu, load(&a[338]));
-    let n6275 = a4_9
+    let a4_2 = L::load(cpu, load(&a[331]));
+    let a4_8 = L::load(cpu, load(&a[337]));
+    let n5875 = a4_8
         .madd(
-            f4_9_1,
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            a4_5
+                                .madd(
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a4_4 * f4_4_2_unscaled,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[992], n5875.store());
+    let a4_9 = L::load(cpu, load(&a[338]));
+    let n5891 = (-a4_9)
+        .madd(
+            f4_7_2,
             (-a4_8)
                 .madd(
-                    f4_9_2,
-                    a4_7
+                    f4_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f4_7_1,
-                            a4_6
+                            a4_6 * f4_6_0_unscaled,
+                            a4_5
                                 .madd(
-                                    f4_6_1,
-                                    a4_5
+                                    f4_5_0,
+                                    a4_4
                                         .madd(
-                                            f4_5_1,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_1,
-                                                    a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                ),
+                                            f4_4_0,
+                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1056], n6275.store());
-    let n6276 = a4_9
+    store(&a[993], n5891.store());
+    let n5892 = (-a4_9)
         .madd(
-            f4_9_2,
-            a4_8
+            f4_8_2,
+            a4_7
                 .madd(
-                    f4_8_2,
-                    a4_7
+                    f4_7_1,
+                    a4_6
                         .madd(
-                            f4_7_2,
-                            a4_6
+                            f4_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f4_6_2,
-                                    a4_5
+                                    a4_5 * f4_5_1_unscaled,
+                                    a4_4
                                         .madd(
-                                            f4_5_2,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_2,
-                                                    a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
-                                                ),
+                                            f4_4_1,
+                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1057], n6276.store());
+    store(&a[994], n5892.store());
     let a4_10 = L::load(cpu, load(&a[339]));
-    let n6284 = a4_10
+    let n5902 = (-a4_10)
         .madd(
-            f4_10_0,
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
+                ),
+        );
+    store(&a[995], n5902.store());
+    let n5903 = a4_10
+        .madd(
+            f4_7_2,
             (-a4_9)
                 .madd(
-                    f4_9_t2,
-                    a4_8
-                        .madd(
-                            f4_8_0,
-                            a4_6
-                                .madd(
-                                    f4_6_0,
-                                    a4_5
-                                        .madd(
-                                            f4_5_0,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_0,
-                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f4_5_2,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[1058], n6284.store());
-    let n6285 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[1059], n6285.store());
-    let n6286 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[1060], n6286.store());
-    let n6287 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[1061], n6287.store());
+    store(&a[996], n5903.store());
+    let n5904 = (-a4_10)
+        .madd(
+            f4_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        );
+    store(&a[997], n5904.store());
     let a3_7 = L::load(cpu, load(&a[326]));
     let a3_6 = L::load(cpu, load(&a[325]));
     let a3_5 = L::load(cpu, load(&a[324]));
@@ -2119,7 +1605,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_2 = L::load(cpu, load(&a[321]));
     let a3_1 = L::load(cpu, load(&a[320]));
     let a3_8 = L::load(cpu, load(&a[327]));
-    let n6371 = a3_8
+    let n5994 = a3_8
         .madd(
             f3_8_2,
             a3_7
@@ -2131,78 +1617,90 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             a3_5
                                 .madd(
                                     f3_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a3_4 * f3_4_2_unscaled,
+                                            a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[998], n5994.store());
+    let a3_9 = L::load(cpu, load(&a[328]));
+    let n6008 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8)
+                .madd(
+                    f3_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            a3_6 * f3_6_0_unscaled,
+                            a3_5
+                                .madd(
+                                    f3_5_0,
+                                    (-a3_4)
+                                        .madd(
+                                            f3_7_5,
+                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[999], n6008.store());
+    let n6009 = (-a3_9)
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_1,
+                    a3_6
+                        .madd(
+                            f3_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a3_5 * f3_5_1_unscaled,
                                     a3_4
                                         .madd(
-                                            f3_4_2,
-                                            a3_3.madd(f3_3_2, a3_2.madd(f3_2_2, a3_1 * f3_1_2)),
+                                            f3_4_1,
+                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1062], n6371.store());
-    let a3_9 = L::load(cpu, load(&a[328]));
-    let n6380 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    (-a3_7)
-                        .madd(
-                            f3_8_1,
-                            a3_6
-                                .madd(
-                                    f3_6_0,
-                                    a3_5
-                                        .madd(
-                                            f3_5_0,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_0,
-                                                    a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1063], n6380.store());
-    let n6381 = a3_9
-        .madd(
-            f3_9_1,
-            a3_8
-                .madd(
-                    f3_8_1,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(
-                                    f3_6_1,
-                                    a3_5
-                                        .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_1,
-                                                    (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1064], n6381.store());
+    store(&a[1000], n6009.store());
     let a3_10 = L::load(cpu, load(&a[329]));
-    let n6388 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[1065], n6388.store());
-    let n6389 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
-    store(&a[1066], n6389.store());
-    let n6390 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5)));
-    store(&a[1067], n6390.store());
+    let n6018 = (-a3_10)
+        .madd(
+            f3_8_2,
+            a3_9
+                .madd(
+                    f3_6_2,
+                    (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
+                ),
+        );
+    store(&a[1001], n6018.store());
+    let n6019 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9)
+                .madd(
+                    f3_5_2,
+                    (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
+                ),
+        );
+    store(&a[1002], n6019.store());
+    let n6020 = (-a3_10)
+        .madd(
+            f3_7_1,
+            L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5)),
+        );
+    store(&a[1003], n6020.store());
 }
-/// Task 8 `cols_5-6`: 519 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 5 to 6: runs `update` once their `ȧ` are stored.
+/// Task 8 `cols_5-6`: 412 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 5 to 6: runs `update` once their `ȧ` are stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2231,333 +1729,265 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
     let v5_4 = L::load(cpu, load(&a[774]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let w5_t4 = L::load(cpu, load(&a[778]));
-    let w5_t5 = L::load(cpu, load(&a[779]));
-    let f5_1_t7 = w5_t4 - w5_t5;
-    let f5_1_t8 = f5_1_t2 * f5_1_t7;
-    let w5_t1 = L::load(cpu, load(&a[776]));
-    let f5_1_t9 = w5_t1 * f5_1_t3;
-    let w5_2 = L::load(cpu, load(&a[780]));
-    let f5_1_t10 = w5_2 * f5_1_t1;
+    let w5_2 = L::load(cpu, load(&a[778]));
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    let w5_1_neg = L::load(cpu, load(&a[776]));
+    let f5_1_t8 = w5_1_neg * f5_1_t3;
+    let f5_1_t9 = w5_2 * f5_1_t1;
     let w5_0 = L::load(cpu, load(&a[777]));
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let f5_1_t12 = w5_t1 * f5_1_t1;
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    let w5_4 = L::load(cpu, load(&a[763]));
-    let f5_1_t14 = w5_4 * f5_1_t3;
-    let f5_1_t15 = f5_1_t5 * f5_1_t7;
-    let f5_1_t16 = w5_2 * f5_1_t4;
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    let f5_1_2 = f5_1_t12 - f5_1_t13;
-    let wd5_0 = L::load(cpu, load(&a[783]));
-    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
-    let ebar5_1 = L::load(cpu, load(&a[790]));
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    let f5_1_t11 = w5_1_neg * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    let f5_1_2 = f5_1_t11 - f5_1_t12;
+    let wd5_0 = L::load(cpu, load(&a[781]));
+    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
+    let ebar5_1 = L::load(cpu, load(&a[786]));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[787]));
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
     let p5_1 = L::load(cpu, load(&a[164]));
-    let ebar5_2 = L::load(cpu, load(&a[791]));
-    let ebar5_0 = L::load(cpu, load(&a[789]));
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
+    let ebar5_0 = L::load(cpu, load(&a[785]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
     store(&a[546], adot5_1.store());
-    let f5_2_0 = f5_1_t8 + f5_1_t9;
-    let f5_2_2 = f5_1_t13 - f5_1_t12;
-    let wd5_t1 = L::load(cpu, load(&a[782]));
-    let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
+    let f5_2_0 = f5_1_t8 - f5_1_t7;
+    let wd5_1_neg = L::load(cpu, load(&a[780]));
+    let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
+    let adot5_2_t1 = ebar5_0 * f5_2_0;
     let p5_2 = L::load(cpu, load(&a[165]));
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
+    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
     store(&a[547], adot5_2.store());
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_3_0 = f5_3_t1 - f5_1_t9;
-    let wd5_2 = L::load(cpu, load(&a[786]));
-    let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
+    let wd5_2 = L::load(cpu, load(&a[782]));
+    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
     let p5_3 = L::load(cpu, load(&a[166]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
     store(&a[548], adot5_3.store());
-    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t1 = w5_1_neg * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_t6 = L::c(cpu, 2.0) * f5_1_t11;
-    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
+    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
+    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
     let p5_4 = L::load(cpu, load(&a[167]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
     store(&a[549], adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
     let p5_5 = L::load(cpu, load(&a[168]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
-    store(&a[550], adot5_5.store());
-    let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, -wd5_t1);
-    let p5_6 = L::load(cpu, load(&a[169]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
-    store(&a[551], adot5_6.store());
-    let f5_1_t6 = L::load(cpu, load(&a[795]));
-    let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
-    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let f5_7_t1 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let wd5_5 = L::load(cpu, load(&a[788]));
-    let w4_5 = L::load(cpu, load(&a[750]));
-    let f5_8_0 = wd5_5
-        + (w5_4
+    let adot5_5 = p5_5
+        * (ebar5_2
             .madd(
-                f5_1_t1,
-                L::c(cpu, 2.0)
-                    .madd(
-                        w5_0 * f5_1_t5,
-                        L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1),
-                    ),
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    let wd5_4 = L::load(cpu, load(&a[764]));
-    let f5_7_2 = wd5_4 + (L::c(cpu, 2.0).madd(f5_1_t16, -f5_7_t1));
-    let f5_7_5 = wd5_t1 + f5_4_t6;
+    store(&a[550], adot5_5.store());
+    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
+    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
+    let p5_6 = L::load(cpu, load(&a[169]));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
+            ));
+    store(&a[551], adot5_6.store());
+    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
+    let wd5_5 = L::load(cpu, load(&a[784]));
+    let f5_7_1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
+    let f5_1_t6 = L::load(cpu, load(&a[790]));
+    let wd4_5 = L::load(cpu, load(&a[745]));
+    let f5_7_2 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)) - wd4_5;
     let p5_7 = L::load(cpu, load(&a[170]));
-    let ebar5_5 = L::load(cpu, load(&a[794]));
-    let ebar5_4 = L::load(cpu, load(&a[793]));
-    let ebar5_3 = L::load(cpu, load(&a[792]));
+    let ebar5_5 = L::load(cpu, load(&a[789]));
+    let ebar4_5 = L::load(cpu, load(&a[750]));
+    let ebar5_3 = L::load(cpu, load(&a[788]));
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(
                 f5_7_5,
-                ebar5_4
+                (-ebar4_5)
                     .madd(
                         f5_5_0,
-                        ebar5_3
+                        L::c(cpu, 2.0)
                             .madd(
-                                f5_7_3,
-                                ebar5_2
-                                    .madd(f5_7_2, -(ebar5_1.madd(f5_8_0, ebar5_0 * f5_8_1))),
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
                             ),
                     ),
             ));
     store(&a[552], adot5_7.store());
-    let f5_8_t1 = w4_5 * f5_1_t3;
-    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
-    let f5_8_t3 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
-    let wd5_3 = L::load(cpu, load(&a[787]));
-    let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
-    let wd5_t9 = L::load(cpu, load(&a[785]));
-    let wd5_t8 = L::load(cpu, load(&a[784]));
-    let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
-    let f5_8_5 = wd5_0 - f5_4_t7;
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let wd5_3 = L::load(cpu, load(&a[783]));
+    let f5_8_2 = L::c(cpu, 2.0)
+        .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
     let p5_8 = L::load(cpu, load(&a[171]));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
-                f5_8_5,
-                ebar5_4
+                f5_4_1,
+                L::c(cpu, 2.0)
                     .madd(
-                        f5_8_4,
-                        ebar5_3
-                            .madd(
-                                f5_8_3,
-                                ebar5_2.madd(f5_8_2, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
-                            ),
+                        ebar4_5 * f5_8_4_unscaled,
+                        (-ebar5_3)
+                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
     store(&a[553], adot5_8.store());
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let wd4_5 = L::load(cpu, load(&a[757]));
-    let f5_9_0 = wd4_5 + (f5_1_t4.madd(f5_1_t7, f5_7_t1 - f5_1_t16));
-    let f5_9_1 = wd5_3
-        + ((-w5_2).madd(f5_1_t5, f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3)));
-    let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
-    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
+    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
     let p5_9 = L::load(cpu, load(&a[172]));
     let adot5_9 = p5_9
-        * (ebar5_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f5_9_5,
-                ebar5_4
+                ebar5_5 * f5_9_5_unscaled,
+                ebar4_5
                     .madd(
-                        f5_9_4,
-                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
     store(&a[554], adot5_9.store());
-    let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
-    let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
     let p5_10 = L::load(cpu, load(&a[173]));
-    let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_8_0,
-                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_10_3, ebar5_2 * f5_10_2)),
-            ));
+    let adot5_10 = -(p5_10
+        * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
     store(&a[555], adot5_10.store());
-    let v6_0 = L::load(cpu, load(&a[801]));
+    let v6_0 = L::load(cpu, load(&a[794]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[798]));
+    let v6_1 = L::load(cpu, load(&a[793]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[802]));
+    let v6_2 = L::load(cpu, load(&a[795]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[803]));
+    let v6_3 = L::load(cpu, load(&a[796]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let w6_t2 = L::load(cpu, load(&a[807]));
-    let w6_t1 = L::load(cpu, load(&a[806]));
-    let f6_1_t6 = w6_t2 - w6_t1;
-    let w6_2 = L::load(cpu, load(&a[809]));
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[805]));
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    let f6_1_t12 = w6_1 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[808]));
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_1_t7 = L::load(cpu, load(&a[825]));
-    let f6_1_t14 = f6_1_t2 * f6_1_t7;
-    let f6_1_t5 = L::load(cpu, load(&a[824]));
-    let f6_1_t15 = f6_1_t5 * f6_1_t6;
-    let f6_1_t16 = f5_1_t6 * w6_0;
-    let f6_1_t17 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t10 + f6_1_t17;
-    let f6_2_2 = f6_1_t12 + f6_1_t13;
-    let wd6_0 = L::load(cpu, load(&a[815]));
-    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let ebar6_2 = L::load(cpu, load(&a[821]));
-    let adot6_1_t1 = ebar6_2 * f6_2_2;
+    let w6_2 = L::load(cpu, load(&a[800]));
+    let f6_1_t6 = w6_2 * f6_1_t2;
+    let w6_1 = L::load(cpu, load(&a[798]));
+    let f6_1_t7 = w6_1 * f6_1_t3;
+    let f6_1_t8 = w6_2 * f6_1_t1;
+    let w6_0 = L::load(cpu, load(&a[799]));
+    let f6_1_t9 = w6_0 * f6_1_t3;
+    let f6_1_t10 = w6_1 * f6_1_t1;
+    let f6_1_t11 = w6_0 * f6_1_t2;
+    let f6_1_1 = f6_1_t8 + f6_1_t9;
+    let f6_2_2 = f6_1_t10 + f6_1_t11;
+    let wd6_0 = L::load(cpu, load(&a[804]));
+    let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
+    let ebar6_1 = L::load(cpu, load(&a[809]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let ebar6_2 = L::load(cpu, load(&a[810]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, load(&a[174]));
-    let ebar6_1 = L::load(cpu, load(&a[820]));
-    let ebar6_0 = L::load(cpu, load(&a[819]));
-    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0) - adot6_1_t1);
+    let ebar6_0 = L::load(cpu, load(&a[808]));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
     store(&a[556], adot6_1.store());
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let wd6_1 = L::load(cpu, load(&a[812]));
-    let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
+    let f6_3_0 = f6_1_t6 + f6_1_t7;
+    let wd6_1 = L::load(cpu, load(&a[803]));
+    let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[175]));
-    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[557], adot6_2.store());
-    let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let wd6_2 = L::load(cpu, load(&a[816]));
-    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
+    let wd6_2 = L::load(cpu, load(&a[805]));
+    let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
     let p6_3 = L::load(cpu, load(&a[176]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     store(&a[558], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
-    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
-    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
     let p6_4 = L::load(cpu, load(&a[177]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     store(&a[559], adot6_4.store());
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
-    let f6_5_2 = wd6_0 - f6_5_t3;
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
     let p6_5 = L::load(cpu, load(&a[178]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
-    store(&a[560], adot6_5.store());
-    let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
-    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
-    let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
-    let p6_6 = L::load(cpu, load(&a[179]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
-    store(&a[561], adot6_6.store());
-    let f6_7_t1 = f6_1_t1 * f6_1_t7;
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let f6_7_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
-    let f6_7_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w6_5 = L::load(cpu, load(&a[811]));
-    let f6_7_t4 = w6_5.madd(f6_1_t1, f6_7_t3);
-    let f6_7_t5 = L::load(cpu, load(&a[826]));
-    let f6_7_1 = f5_1_t6.madd(f6_1_t6, f6_7_t2 - f6_1_t16) + f6_7_t5;
-    let f6_7_2 = wd5_5 + ((-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4)));
-    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
-    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
-    let p6_7 = L::load(cpu, load(&a[180]));
-    let ebar6_5 = L::load(cpu, load(&a[823]));
-    let ebar6_3 = L::load(cpu, load(&a[822]));
-    let adot6_7 = p6_7
-        * (ebar6_5
+    let adot6_5 = p6_5
+        * (ebar6_2
             .madd(
-                f6_7_5,
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
+    store(&a[560], adot6_5.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
+    let p6_6 = L::load(cpu, load(&a[179]));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
+    store(&a[561], adot6_6.store());
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    let wd6_5 = L::load(cpu, load(&a[807]));
+    let f6_7_1 = (-L::c(cpu, 2.0))
+        .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd6_5;
+    let f6_1_t5 = L::load(cpu, load(&a[813]));
+    let f6_7_2 = wd5_5
+        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
+    let p6_7 = L::load(cpu, load(&a[180]));
+    let ebar6_5 = L::load(cpu, load(&a[812]));
+    let ebar6_3 = L::load(cpu, load(&a[811]));
+    let adot6_7 = p6_7
+        * ((-ebar6_5)
+            .madd(
+                f6_4_0,
                 ebar5_5
                     .madd(
-                        f6_7_4,
-                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
+                            ),
                     ),
             ));
     store(&a[562], adot6_7.store());
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t2 = L::c(cpu, 2.0) * (f5_1_t6 * w6_2);
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_1 * f6_1_t5);
-    let wd6_5 = L::load(cpu, load(&a[818]));
-    let f6_8_0 = wd6_5 + (L::c(cpu, 2.0).madd(f6_1_t16, -f6_7_t2));
-    let wd6_3 = L::load(cpu, load(&a[817]));
-    let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
-    let f6_8_3 = f6_6_t2 - wd6_2;
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    let wd6_3 = L::load(cpu, load(&a[806]));
+    let f6_8_2 = (-L::c(cpu, 2.0))
+        .madd(w6_1 * f6_1_t5, L::c(cpu, 2.0) * (f5_1_t6 * w6_2)) - wd6_3;
     let p6_8 = L::load(cpu, load(&a[181]));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
                 f6_4_1,
-                ebar5_5
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f6_8_4,
-                        ebar6_3
-                            .madd(
-                                f6_8_3,
-                                ebar6_2
-                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
-                            ),
+                        ebar5_5 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
     store(&a[563], adot6_8.store());
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
-    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    let wd6_t5 = L::load(cpu, load(&a[813]));
-    let wd6_t6 = L::load(cpu, load(&a[814]));
-    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
     let p6_9 = L::load(cpu, load(&a[182]));
     let adot6_9 = p6_9
-        * (ebar6_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f6_9_5,
-                ebar5_5
+                ebar6_5 * f6_9_5_unscaled,
+                (-ebar5_5)
                     .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_9_3,
-                                ebar6_2
-                                    .madd(f6_9_2, (-ebar6_0).madd(f6_9_t2, ebar6_1 * f6_9_1)),
-                            ),
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
     store(&a[564], adot6_9.store());
-    let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
-    let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
     let p6_10 = L::load(cpu, load(&a[183]));
     let adot6_10 = p6_10
-        * (ebar6_5
-            .madd(
-                f6_8_0,
-                ebar5_5.madd(f6_10_4, ebar6_3.madd(f6_9_1, ebar6_0 * f6_10_0)),
-            ));
+        * ((-ebar6_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar5_5 * f6_7_2)));
     store(&a[565], adot6_10.store());
     if let Some(u) = update {
         u.update(
@@ -2595,101 +2025,109 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_8 = L::load(cpu, load(&a[369]));
     let a6_7 = L::load(cpu, load(&a[368]));
     let a6_6 = L::load(cpu, load(&a[367]));
     let a6_5 = L::load(cpu, load(&a[366]));
     let a6_4 = L::load(cpu, load(&a[365]));
     let a6_3 = L::load(cpu, load(&a[364]));
-    let a6_2 = L::load(cpu, load(&a[363]));
     let a6_1 = L::load(cpu, load(&a[362]));
-    let a6_9 = L::load(cpu, load(&a[370]));
-    let n6057 = a6_9
+    let a6_2 = L::load(cpu, load(&a[363]));
+    let a6_8 = L::load(cpu, load(&a[369]));
+    let n5636 = a6_8
         .madd(
-            f6_9_1,
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_2,
+                    a6_6
+                        .madd(
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a6_4 * f6_4_2_unscaled,
+                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1008], n5636.store());
+    let a6_9 = L::load(cpu, load(&a[370]));
+    let n5652 = (-a6_9)
+        .madd(
+            f6_7_2,
             (-a6_8)
                 .madd(
-                    f6_9_2,
-                    a6_7
+                    f6_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f6_7_1,
-                            a6_6
+                            a6_6 * f6_6_0_unscaled,
+                            a6_5
                                 .madd(
-                                    f6_6_1,
-                                    a6_5
+                                    f6_5_0,
+                                    a6_4
                                         .madd(
-                                            f6_5_1,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_1,
-                                                    a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                ),
+                                            f6_4_0,
+                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1072], n6057.store());
-    let n6058 = a6_9
+    store(&a[1009], n5652.store());
+    let n5653 = (-a6_9)
         .madd(
-            f6_9_2,
-            a6_8
+            f6_8_2,
+            a6_7
                 .madd(
-                    f6_8_2,
-                    a6_7
+                    f6_7_1,
+                    a6_6
                         .madd(
-                            f6_7_2,
-                            a6_6
+                            f6_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f6_6_2,
-                                    a6_5
+                                    a6_5 * f6_5_1_unscaled,
+                                    a6_4
                                         .madd(
-                                            f6_5_2,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_2,
-                                                    a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
-                                                ),
+                                            f6_4_1,
+                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1073], n6058.store());
+    store(&a[1010], n5653.store());
     let a6_10 = L::load(cpu, load(&a[371]));
-    let n6066 = a6_10
+    let n5663 = (-a6_10)
         .madd(
-            f6_10_0,
+            f6_8_2,
+            a6_9
+                .madd(
+                    f6_6_2,
+                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
+                ),
+        );
+    store(&a[1011], n5663.store());
+    let n5664 = a6_10
+        .madd(
+            f6_7_2,
             (-a6_9)
                 .madd(
-                    f6_9_t2,
-                    a6_8
-                        .madd(
-                            f6_8_0,
-                            a6_6
-                                .madd(
-                                    f6_6_0,
-                                    a6_5
-                                        .madd(
-                                            f6_5_0,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_0,
-                                                    a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[1074], n6066.store());
-    let n6067 = a6_10.madd(f6_9_1, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[1075], n6067.store());
-    let n6068 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[1076], n6068.store());
-    let n6069 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    store(&a[1077], n6069.store());
-    let a5_8 = L::load(cpu, load(&a[359]));
+    store(&a[1012], n5664.store());
+    let n5665 = (-a6_10)
+        .madd(
+            f6_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
+        );
+    store(&a[1013], n5665.store());
     let a5_7 = L::load(cpu, load(&a[358]));
     let a5_6 = L::load(cpu, load(&a[357]));
     let a5_5 = L::load(cpu, load(&a[356]));
@@ -2697,94 +2135,103 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_3 = L::load(cpu, load(&a[354]));
     let a5_2 = L::load(cpu, load(&a[353]));
     let a5_1 = L::load(cpu, load(&a[352]));
+    let a5_8 = L::load(cpu, load(&a[359]));
+    let n5755 = a5_8
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_2,
+                    a5_6
+                        .madd(
+                            f5_6_2,
+                            a5_5
+                                .madd(
+                                    f5_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a5_4 * f5_4_2_unscaled,
+                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1014], n5755.store());
     let a5_9 = L::load(cpu, load(&a[360]));
-    let n6163 = a5_9
+    let n5769 = (-a5_9)
         .madd(
-            f5_9_0,
-            a5_8
+            f5_7_2,
+            (-a5_8)
                 .madd(
-                    f5_8_0,
-                    (-a5_7)
+                    f5_7_1,
+                    (-L::c(cpu, 2.0))
                         .madd(
-                            f5_8_1,
-                            a5_6
+                            a5_6 * f5_6_0_unscaled,
+                            a5_5
                                 .madd(
-                                    f5_6_0,
-                                    a5_5
+                                    f5_5_0,
+                                    (-a5_4)
                                         .madd(
-                                            f5_5_0,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_0,
-                                                    a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                                ),
+                                            f5_7_5,
+                                            (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1078], n6163.store());
-    let n6164 = a5_9
+    store(&a[1015], n5769.store());
+    let n5770 = (-a5_9)
         .madd(
-            f5_9_1,
-            a5_8
+            f5_8_2,
+            a5_7
                 .madd(
-                    f5_8_1,
-                    (-a5_7)
+                    f5_7_1,
+                    a5_6
                         .madd(
-                            f5_8_0,
-                            a5_6
+                            f5_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f5_6_1,
-                                    a5_5
+                                    a5_5 * f5_5_1_unscaled,
+                                    a5_4
                                         .madd(
-                                            f5_5_1,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_1,
-                                                    (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                                ),
+                                            f5_4_1,
+                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1079], n6164.store());
+    store(&a[1016], n5770.store());
     let a5_10 = L::load(cpu, load(&a[361]));
-    let n6172 = a5_10
+    let n5779 = (-a5_10)
         .madd(
-            f5_10_2,
-            a5_8
+            f5_8_2,
+            a5_9
                 .madd(
-                    f5_8_2,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(
-                                    f5_6_2,
-                                    a5_5
-                                        .madd(
-                                            f5_5_2,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f5_6_2,
+                    (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    store(&a[1080], n6172.store());
-    let n6173 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[1081], n6173.store());
-    let n6174 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[1082], n6174.store());
-    let n6175 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[1083], n6175.store());
+    store(&a[1017], n5779.store());
+    let n5780 = a5_10
+        .madd(
+            f5_7_2,
+            (-a5_9)
+                .madd(
+                    f5_5_2,
+                    (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
+                ),
+        );
+    store(&a[1018], n5780.store());
+    let n5781 = (-a5_10)
+        .madd(
+            f5_7_1,
+            L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
+        );
+    store(&a[1019], n5781.store());
 }
-/// Task 9 `cols_7-8`: 530 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 7 to 8: runs `update` once their `ȧ` are stored.
+/// Task 9 `cols_7-8`: 413 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 7 to 8: runs `update` once their `ȧ` are stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2803,349 +2250,280 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v7_0 = L::load(cpu, load(&a[835]));
+    let v7_0 = L::load(cpu, load(&a[819]));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let v7_1 = L::load(cpu, load(&a[834]));
+    let v7_1 = L::load(cpu, load(&a[818]));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[836]));
+    let v7_2 = L::load(cpu, load(&a[820]));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    let v7_3 = L::load(cpu, load(&a[837]));
+    let v7_3 = L::load(cpu, load(&a[821]));
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_5 = L::load(cpu, load(&a[838]));
+    let v7_5 = L::load(cpu, load(&a[822]));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    let w7_t4 = L::load(cpu, load(&a[842]));
-    let w7_t3 = L::load(cpu, load(&a[841]));
-    let f7_1_t6 = w7_t4 - w7_t3;
-    let w7_t6 = L::load(cpu, load(&a[845]));
-    let w7_t5 = L::load(cpu, load(&a[844]));
-    let f7_1_t7 = w7_t6 - w7_t5;
-    let f7_1_t8 = f7_1_t2 * f7_1_t6;
-    let w7_1 = L::load(cpu, load(&a[839]));
-    let f7_1_t9 = w7_1 * f7_1_t3;
-    let w7_2 = L::load(cpu, load(&a[843]));
-    let f7_1_t10 = w7_2 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[840]));
-    let f7_1_t11 = w7_0 * f7_1_t3;
-    let f7_1_t12 = w7_1 * f7_1_t1;
-    let f7_1_t13 = w7_0 * f7_1_t2;
-    let f7_1_t14 = f7_1_t2 * f7_1_t7;
-    let w6_5 = L::load(cpu, load(&a[811]));
-    let f7_1_t15 = w6_5.madd(f7_1_t3, f7_1_t14);
-    let f6_1_t5 = L::load(cpu, load(&a[824]));
-    let f7_1_t16 = f6_1_t5 * f7_1_t6;
-    let w7_5 = L::load(cpu, load(&a[846]));
-    let f7_1_t17 = w7_5 * f7_1_t1;
-    let f7_1_t18 = w7_2 * f7_1_t4;
-    let f6_1_t7 = L::load(cpu, load(&a[825]));
-    let f7_1_t19 = f6_1_t7 * f7_1_t1;
-    let f7_1_1 = f7_1_t10 + f7_1_t11;
-    let f7_2_2 = f7_1_t12 + f7_1_t13;
-    let wd7_0 = L::load(cpu, load(&a[848]));
-    let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
-    let ebar7_1 = L::load(cpu, load(&a[857]));
+    let w7_2 = L::load(cpu, load(&a[825]));
+    let f7_1_t6 = w7_2 * f7_1_t2;
+    let w7_1 = L::load(cpu, load(&a[823]));
+    let f7_1_t7 = w7_1 * f7_1_t3;
+    let f7_1_t8 = w7_2 * f7_1_t1;
+    let w7_0 = L::load(cpu, load(&a[824]));
+    let f7_1_t9 = w7_0 * f7_1_t3;
+    let f7_1_t10 = w7_1 * f7_1_t1;
+    let f7_1_t11 = w7_0 * f7_1_t2;
+    let f7_1_1 = f7_1_t8 + f7_1_t9;
+    let f7_2_2 = f7_1_t10 + f7_1_t11;
+    let wd7_0 = L::load(cpu, load(&a[827]));
+    let f7_1_0 = wd7_0 + (f7_1_t7 - f7_1_t6);
+    let ebar7_1 = L::load(cpu, load(&a[832]));
     let adot7_1_t1 = ebar7_1 * f7_1_1;
-    let ebar7_2 = L::load(cpu, load(&a[858]));
+    let ebar7_2 = L::load(cpu, load(&a[833]));
     let adot7_1_t2 = ebar7_2 * f7_2_2;
     let p7_1 = L::load(cpu, load(&a[196]));
-    let ebar7_0 = L::load(cpu, load(&a[856]));
+    let ebar7_0 = L::load(cpu, load(&a[831]));
     let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2);
     store(&a[578], adot7_1.store());
-    let f7_2_0 = f7_1_t8 - f7_1_t9;
-    let wd7_1 = L::load(cpu, load(&a[847]));
-    let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
+    let f7_3_0 = f7_1_t6 + f7_1_t7;
+    let wd7_1 = L::load(cpu, load(&a[826]));
+    let f7_2_1 = wd7_1 + (f7_1_t8 - f7_1_t9);
+    let adot7_2_t1 = ebar7_0 * f7_3_0;
     let p7_2 = L::load(cpu, load(&a[197]));
-    let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
+    let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, -adot7_2_t1)));
     store(&a[579], adot7_2.store());
-    let f7_3_t1 = w7_2 * f7_1_t2;
-    let f7_3_0 = f7_1_t9 + f7_3_t1;
-    let wd7_2 = L::load(cpu, load(&a[851]));
-    let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
+    let wd7_2 = L::load(cpu, load(&a[828]));
+    let f7_3_2 = wd7_2 + (f7_1_t11 - f7_1_t10);
     let p7_3 = L::load(cpu, load(&a[198]));
-    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, ebar7_0.madd(f7_3_0, -adot7_1_t1)));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
     store(&a[580], adot7_3.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = f7_1_t1 * f7_1_t6;
-    let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t1;
-    let f7_4_t5 = L::c(cpu, -2.0) * f7_4_t1;
-    let f7_4_t6 = L::c(cpu, 2.0) * f7_4_t2;
-    let f7_4_2 = f7_4_t6 - f7_4_t4;
-    let f7_4_t7 = L::c(cpu, 2.0) * f7_1_t11;
-    let f7_4_t8 = L::c(cpu, 2.0) * f7_1_t9;
-    let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
-    let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
+    let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
+    let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_1);
+    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t7, wd7_0);
     let p7_4 = L::load(cpu, load(&a[199]));
-    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    let adot7_4 = p7_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar7_2 * f7_4_2_unscaled, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
     store(&a[581], adot7_4.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
-    let f7_5_1 = L::c(cpu, 2.0).madd(f7_5_t1, -f7_4_t6);
-    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
-    let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
+    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_2);
+    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t6, wd7_0);
     let p7_5 = L::load(cpu, load(&a[200]));
-    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
-    store(&a[582], adot7_5.store());
-    let f7_6_t1 = f7_1_t3 * f7_1_t6;
-    let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
-    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t12;
-    let f7_6_1 = wd7_2 - f7_6_t2;
-    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, wd7_1);
-    let p7_6 = L::load(cpu, load(&a[201]));
-    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
-    store(&a[583], adot7_6.store());
-    let f7_7_t1 = w6_5 * f7_1_t1;
-    let f7_7_t2 = f7_1_t1 * f7_1_t7;
-    let f7_8_1 = f7_1_t5.madd(f7_1_t6, w7_2 * f7_1_t5);
-    let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
-    let f7_7_t3 = L::c(cpu, 2.0) * (w7_1 * f7_1_t4);
-    let f7_7_t4 = L::c(cpu, 2.0) * (f6_1_t5 * w7_0);
-    let f7_7_t5 = L::c(cpu, 2.0) * f7_1_t18;
-    let f7_7_t6 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    let wd7_t9 = L::load(cpu, load(&a[853]));
-    let wd7_t10 = L::load(cpu, load(&a[854]));
-    let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + (wd7_t10 - wd7_t9);
-    let wd6_5 = L::load(cpu, load(&a[818]));
-    let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
-    let f7_7_5 = f7_4_t7 - wd7_1;
-    let p7_7 = L::load(cpu, load(&a[202]));
-    let ebar7_5 = L::load(cpu, load(&a[860]));
-    let ebar6_5 = L::load(cpu, load(&a[823]));
-    let ebar7_3 = L::load(cpu, load(&a[859]));
-    let adot7_7 = p7_7
-        * (ebar7_5
+    let adot7_5 = p7_5
+        * (ebar7_2
             .madd(
-                f7_7_5,
+                f7_5_2,
+                L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
+            ));
+    store(&a[582], adot7_5.store());
+    let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
+    let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_2);
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_1);
+    let p7_6 = L::load(cpu, load(&a[201]));
+    let adot7_6 = p7_6
+        * (ebar7_2
+            .madd(
+                f7_6_2,
+                ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled)),
+            ));
+    store(&a[583], adot7_6.store());
+    let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
+    let f6_1_t5 = L::load(cpu, load(&a[813]));
+    let wd7_5 = L::load(cpu, load(&a[830]));
+    let f7_7_1 = (-L::c(cpu, 2.0))
+        .madd(f6_1_t5 * w7_0, L::c(cpu, 2.0) * (w7_1 * f7_1_t4)) - wd7_5;
+    let wd6_5 = L::load(cpu, load(&a[807]));
+    let f7_7_2 = wd6_5
+        + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_2 * f7_1_t4)));
+    let p7_7 = L::load(cpu, load(&a[202]));
+    let ebar7_5 = L::load(cpu, load(&a[835]));
+    let ebar6_5 = L::load(cpu, load(&a[812]));
+    let ebar7_3 = L::load(cpu, load(&a[834]));
+    let adot7_7 = p7_7
+        * ((-ebar7_5)
+            .madd(
+                f7_4_0,
                 ebar6_5
                     .madd(
                         f7_5_0,
-                        ebar7_3
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f7_7_3,
-                                ebar7_2
-                                    .madd(f7_7_2, (-ebar7_0).madd(f7_8_1, ebar7_1 * f7_7_1)),
+                                ebar7_3 * f7_7_3_unscaled,
+                                ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1),
                             ),
                     ),
             ));
     store(&a[584], adot7_7.store());
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f6_1_t7 * f7_1_t3;
-    let f7_8_4 = f7_6_t1 + (L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t1));
-    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t16;
-    let f7_8_t4 = L::c(cpu, 2.0) * (w7_1 * f7_1_t5);
-    let wd7_5 = L::load(cpu, load(&a[855]));
-    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
-    let wd7_3 = L::load(cpu, load(&a[852]));
-    let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
-    let wd7_t7 = L::load(cpu, load(&a[849]));
-    let wd7_t8 = L::load(cpu, load(&a[850]));
-    let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
-    let f7_8_5 = wd7_0 + f7_4_t8;
+    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
+    let wd7_3 = L::load(cpu, load(&a[829]));
+    let f7_8_2 = (-L::c(cpu, 2.0))
+        .madd(w7_1 * f7_1_t5, L::c(cpu, 2.0) * (f6_1_t5 * w7_2)) - wd7_3;
     let p7_8 = L::load(cpu, load(&a[203]));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
-                f7_8_5,
-                ebar6_5
+                f7_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f7_8_4,
-                        ebar7_3
-                            .madd(
-                                f7_8_3,
-                                (-ebar7_2)
-                                    .madd(f7_8_t5, ebar7_1.madd(f7_8_1, ebar7_0 * f7_8_0)),
-                            ),
+                        ebar6_5 * f7_8_4_unscaled,
+                        (-ebar7_3)
+                            .madd(f7_6_1, (-ebar7_0).madd(f7_7_1, ebar7_2 * f7_8_2)),
                     ),
             ));
     store(&a[585], adot7_8.store());
-    let f7_9_5 = f7_4_t5 - f7_4_t6;
-    let f6_7_t5 = L::load(cpu, load(&a[826]));
-    let f7_9_0 = f6_7_t5
-        + (f7_1_t4.madd(f7_1_t6, f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
-    let f7_9_1 = wd7_3
-        + ((-f6_1_t5).madd(w7_2, f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4))));
-    let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
-    let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
+    let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
     let p7_9 = L::load(cpu, load(&a[204]));
     let adot7_9 = p7_9
-        * (ebar7_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f7_9_5,
-                ebar6_5
+                ebar7_5 * f7_9_5_unscaled,
+                (-ebar6_5)
                     .madd(
-                        f7_9_4,
-                        ebar7_3.madd(f7_9_3, ebar7_1.madd(f7_9_1, ebar7_0 * f7_9_0)),
+                        f7_5_2,
+                        ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
     store(&a[586], adot7_9.store());
-    let f7_10_0 = f6_1_t5.madd(f7_1_t7, f6_1_t5 * w7_5);
-    let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
-    let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
     let p7_10 = L::load(cpu, load(&a[205]));
     let adot7_10 = p7_10
-        * (ebar7_5
-            .madd(
-                f7_8_0,
-                ebar6_5
-                    .madd(
-                        f7_10_4,
-                        ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, ebar7_0 * f7_10_0)),
-                    ),
-            ));
+        * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar6_5 * f7_7_2)));
     store(&a[587], adot7_10.store());
-    let v8_0 = L::load(cpu, load(&a[864]));
+    let v8_0 = L::load(cpu, load(&a[839]));
     let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
-    let v8_1 = L::load(cpu, load(&a[865]));
+    let v8_1 = L::load(cpu, load(&a[840]));
     let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
-    let v8_2 = L::load(cpu, load(&a[863]));
+    let v8_2 = L::load(cpu, load(&a[838]));
     let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
-    let v8_3 = L::load(cpu, load(&a[866]));
+    let v8_3 = L::load(cpu, load(&a[841]));
     let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
-    let v8_4 = L::load(cpu, load(&a[867]));
+    let v8_4 = L::load(cpu, load(&a[842]));
     let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
-    let v8_5 = L::load(cpu, load(&a[868]));
+    let v8_5 = L::load(cpu, load(&a[843]));
     let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    let w8_t1 = L::load(cpu, load(&a[871]));
-    let w8_t2 = L::load(cpu, load(&a[872]));
-    let f8_1_t7 = w8_t1 - w8_t2;
-    let w8_2 = L::load(cpu, load(&a[869]));
-    let f8_1_t8 = w8_2 * f8_1_t2;
-    let w8_1 = L::load(cpu, load(&a[873]));
-    let f8_1_t9 = w8_1 * f8_1_t3;
-    let f8_1_t10 = w8_2 * f8_1_t1;
-    let w8_0 = L::load(cpu, load(&a[870]));
-    let f8_1_t11 = w8_0 * f8_1_t3;
-    let f8_1_t12 = f8_1_t1 * f8_1_t7;
-    let f8_1_t13 = w8_0 * f8_1_t2;
-    let f8_1_t14 = w8_1 * f8_1_t6;
-    let f8_1_t15 = f8_1_t4 * f8_1_t7;
-    let f8_1_1 = f8_1_t10 + f8_1_t11;
-    let f8_1_2 = f8_1_t12 - f8_1_t13;
-    let wd8_0 = L::load(cpu, load(&a[878]));
-    let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
-    let ebar8_1 = L::load(cpu, load(&a[886]));
+    let w8_2 = L::load(cpu, load(&a[844]));
+    let f8_1_t7 = w8_2 * f8_1_t2;
+    let w8_1 = L::load(cpu, load(&a[846]));
+    let f8_1_t8 = w8_1 * f8_1_t3;
+    let f8_1_t9 = w8_2 * f8_1_t1;
+    let w8_0 = L::load(cpu, load(&a[845]));
+    let f8_1_t10 = w8_0 * f8_1_t3;
+    let f8_1_t11 = w8_1 * f8_1_t1;
+    let f8_1_t12 = w8_0 * f8_1_t2;
+    let f8_1_1 = f8_1_t9 + f8_1_t10;
+    let f8_2_2 = f8_1_t11 + f8_1_t12;
+    let wd8_0 = L::load(cpu, load(&a[851]));
+    let f8_1_0 = wd8_0 + (f8_1_t8 - f8_1_t7);
+    let ebar8_1 = L::load(cpu, load(&a[857]));
     let adot8_1_t1 = ebar8_1 * f8_1_1;
+    let ebar8_2 = L::load(cpu, load(&a[858]));
+    let adot8_1_t2 = ebar8_2 * f8_2_2;
     let p8_1 = L::load(cpu, load(&a[206]));
-    let ebar8_2 = L::load(cpu, load(&a[887]));
-    let ebar8_0 = L::load(cpu, load(&a[885]));
-    let adot8_1 = p8_1 * (ebar8_2.madd(f8_1_2, ebar8_0.madd(f8_1_0, adot8_1_t1)));
+    let ebar8_0 = L::load(cpu, load(&a[856]));
+    let adot8_1 = p8_1 * (ebar8_0.madd(f8_1_0, adot8_1_t1) - adot8_1_t2);
     store(&a[588], adot8_1.store());
-    let f8_2_t1 = w8_1 * f8_1_t1;
-    let f8_3_0 = f8_1_t8 + f8_1_t9;
-    let f8_2_2 = f8_1_t13 + f8_2_t1;
-    let wd8_1 = L::load(cpu, load(&a[881]));
-    let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
+    let f8_3_0 = f8_1_t7 + f8_1_t8;
+    let wd8_1 = L::load(cpu, load(&a[852]));
+    let f8_2_1 = wd8_1 + (f8_1_t9 - f8_1_t10);
     let adot8_2_t1 = ebar8_0 * f8_3_0;
     let p8_2 = L::load(cpu, load(&a[207]));
-    let adot8_2 = p8_2 * (ebar8_2.madd(f8_2_2, ebar8_1.madd(f8_2_1, -adot8_2_t1)));
+    let adot8_2 = p8_2 * (adot8_1_t2 + (ebar8_1.madd(f8_2_1, -adot8_2_t1)));
     store(&a[589], adot8_2.store());
-    let wd8_2 = L::load(cpu, load(&a[877]));
-    let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
+    let wd8_2 = L::load(cpu, load(&a[850]));
+    let f8_3_2 = wd8_2 + (f8_1_t12 - f8_1_t11);
     let p8_3 = L::load(cpu, load(&a[208]));
     let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1));
     store(&a[590], adot8_3.store());
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
-    let f8_4_t3 = f8_1_t2 * f8_1_t7;
-    let f8_4_t4 = L::c(cpu, 2.0) * f8_4_t2;
-    let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
-    let f8_4_t5 = L::c(cpu, 2.0) * f8_1_t11;
-    let f8_4_0 = wd8_1 - f8_4_t5;
-    let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_0);
+    let f8_4_2_unscaled = f8_4_t2 - f8_4_t1;
+    let f8_4_0 = (-L::c(cpu, 2.0)).madd(f8_1_t10, wd8_1);
+    let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t8, wd8_0);
     let p8_4 = L::load(cpu, load(&a[209]));
-    let adot8_4 = p8_4 * (ebar8_2.madd(f8_4_2, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
+    let adot8_4 = p8_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar8_2 * f8_4_2_unscaled, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
     store(&a[591], adot8_4.store());
-    let f8_5_t1 = f8_1_t3 * f8_1_t7;
-    let f8_5_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t3);
-    let f8_5_1 = f8_5_t2 - f8_4_t4;
-    let f8_5_t3 = L::c(cpu, 2.0) * f8_1_t13;
-    let f8_5_t4 = L::c(cpu, 2.0) * f8_1_t8;
-    let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
-    let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
+    let f8_5_t1 = w8_2 * f8_1_t3;
+    let f8_5_1_unscaled = f8_5_t1 - f8_4_t2;
+    let f8_5_0 = L::c(cpu, 2.0).madd(f8_1_t12, wd8_2);
+    let f8_5_2 = (-L::c(cpu, 2.0)).madd(f8_1_t7, wd8_0);
     let p8_5 = L::load(cpu, load(&a[210]));
-    let adot8_5 = p8_5 * (ebar8_2.madd(f8_5_2, ebar8_1.madd(f8_5_1, ebar8_0 * f8_5_0)));
-    store(&a[592], adot8_5.store());
-    let f8_6_0 = L::c(cpu, 2.0).madd(f8_4_t1, -f8_5_t2);
-    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
-    let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t10, wd8_1);
-    let p8_6 = L::load(cpu, load(&a[211]));
-    let adot8_6 = p8_6 * (ebar8_2.madd(f8_6_2, ebar8_1.madd(f8_6_1, ebar8_0 * f8_6_0)));
-    store(&a[593], adot8_6.store());
-    let f8_7_0 = w8_1.madd(f8_1_t5, f8_1_t5 * f8_1_t7);
-    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
-    let f8_7_t1 = L::c(cpu, 2.0) * (w8_0 * f8_1_t5);
-    let f8_7_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t4);
-    let f8_7_t3 = L::c(cpu, 2.0) * (w8_0 * f8_1_t6);
-    let wd8_5 = L::load(cpu, load(&a[884]));
-    let f8_7_1 = L::c(cpu, -2.0).madd(f8_1_t15, -f8_7_t1) - wd8_5;
-    let wd8_4 = L::load(cpu, load(&a[883]));
-    let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
-    let f8_7_4 = wd8_2 + f8_5_t3;
-    let wd8_t6 = L::load(cpu, load(&a[880]));
-    let wd8_t5 = L::load(cpu, load(&a[879]));
-    let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
-    let p8_7 = L::load(cpu, load(&a[212]));
-    let ebar8_5 = L::load(cpu, load(&a[890]));
-    let ebar8_4 = L::load(cpu, load(&a[889]));
-    let ebar8_3 = L::load(cpu, load(&a[888]));
-    let adot8_7 = p8_7
-        * (ebar8_5
+    let adot8_5 = p8_5
+        * (ebar8_2
             .madd(
-                f8_7_5,
+                f8_5_2,
+                L::c(cpu, 2.0).madd(ebar8_1 * f8_5_1_unscaled, ebar8_0 * f8_5_0),
+            ));
+    store(&a[592], adot8_5.store());
+    let f8_6_0_unscaled = f8_4_t1 - f8_5_t1;
+    let f8_6_1 = (-L::c(cpu, 2.0)).madd(f8_1_t11, wd8_2);
+    let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_1);
+    let p8_6 = L::load(cpu, load(&a[211]));
+    let adot8_6 = p8_6
+        * (ebar8_2
+            .madd(
+                f8_6_2,
+                ebar8_1.madd(f8_6_1, L::c(cpu, 2.0) * (ebar8_0 * f8_6_0_unscaled)),
+            ));
+    store(&a[593], adot8_6.store());
+    let f8_7_3_unscaled = f8_4_t1 + f8_5_t1;
+    let wd8_5 = L::load(cpu, load(&a[855]));
+    let f8_7_1 = (-L::c(cpu, 2.0))
+        .madd(w8_0 * f8_1_t5, L::c(cpu, 2.0) * (w8_1 * f8_1_t4)) - wd8_5;
+    let wd8_4 = L::load(cpu, load(&a[854]));
+    let f8_7_2 = wd8_4
+        + ((-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t4)));
+    let p8_7 = L::load(cpu, load(&a[212]));
+    let ebar8_5 = L::load(cpu, load(&a[861]));
+    let ebar8_4 = L::load(cpu, load(&a[860]));
+    let ebar8_3 = L::load(cpu, load(&a[859]));
+    let adot8_7 = p8_7
+        * ((-ebar8_5)
+            .madd(
+                f8_4_0,
                 ebar8_4
                     .madd(
-                        f8_7_4,
-                        ebar8_3
+                        f8_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f8_7_3,
-                                ebar8_2.madd(f8_7_2, ebar8_1.madd(f8_7_1, ebar8_0 * f8_7_0)),
+                                ebar8_3 * f8_7_3_unscaled,
+                                ebar8_2.madd(f8_7_2, ebar8_1 * f8_7_1),
                             ),
                     ),
             ));
     store(&a[594], adot8_7.store());
-    let f8_8_4 = L::c(cpu, -2.0).madd(f8_4_t2, -f8_5_t2);
-    let f8_8_t1 = L::c(cpu, 2.0) * (w8_2 * f8_1_t5);
-    let f8_8_0 = wd8_5 + ((-w8_1).madd(f8_1_t4, f8_1_t15 + f8_7_t1));
-    let wd8_3 = L::load(cpu, load(&a[882]));
-    let f8_8_2 = f8_1_t6.madd(f8_1_t7, f8_8_t1 - f8_1_t14) - wd8_3;
-    let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
-    let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
+    let f8_8_4_unscaled = f8_4_t2 + f8_5_t1;
+    let wd8_3 = L::load(cpu, load(&a[853]));
+    let f8_8_2 = (-L::c(cpu, 2.0))
+        .madd(w8_1 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t5)) - wd8_3;
     let p8_8 = L::load(cpu, load(&a[213]));
     let adot8_8 = p8_8
         * (ebar8_5
             .madd(
-                f8_8_5,
-                ebar8_4
+                f8_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f8_8_4,
-                        ebar8_3.madd(f8_8_3, ebar8_2.madd(f8_8_2, ebar8_0 * f8_8_0)),
+                        ebar8_4 * f8_8_4_unscaled,
+                        (-ebar8_3)
+                            .madd(f8_6_1, (-ebar8_0).madd(f8_7_1, ebar8_2 * f8_8_2)),
                     ),
             ));
     store(&a[595], adot8_8.store());
-    let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
-    let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
-    let f8_9_1 = wd8_3 + (L::c(cpu, 2.0).madd(f8_1_t14, -f8_8_t1));
-    let f8_9_4 = f8_5_t4 - wd8_0;
+    let f8_9_5_unscaled = f8_4_t1 + f8_4_t2;
     let p8_9 = L::load(cpu, load(&a[214]));
     let adot8_9 = p8_9
-        * (ebar8_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f8_9_5,
-                ebar8_4
+                ebar8_5 * f8_9_5_unscaled,
+                (-ebar8_4)
                     .madd(
-                        f8_9_4,
-                        ebar8_3
-                            .madd(
-                                f8_6_2,
-                                (-ebar8_2)
-                                    .madd(f8_7_0, ebar8_1.madd(f8_9_1, ebar8_0 * f8_9_0)),
-                            ),
+                        f8_5_2,
+                        ebar8_3.madd(f8_6_2, -(ebar8_1.madd(f8_8_2, ebar8_0 * f8_7_2))),
                     ),
             ));
     store(&a[596], adot8_9.store());
-    let f8_10_5 = wd8_5 + (L::c(cpu, 2.0).madd(f8_1_t15, f8_7_t1));
     let p8_10 = L::load(cpu, load(&a[215]));
     let adot8_10 = p8_10
-        * (ebar8_5.madd(f8_10_5, ebar8_4.madd(f8_7_2, ebar8_3 * f8_9_1)));
+        * ((-ebar8_5).madd(f8_7_1, (-ebar8_3).madd(f8_8_2, ebar8_4 * f8_7_2)));
     store(&a[597], adot8_10.store());
     if let Some(u) = update {
         u.update(
@@ -3183,53 +2561,71 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a8_8 = L::load(cpu, load(&a[401]));
     let a8_7 = L::load(cpu, load(&a[400]));
     let a8_6 = L::load(cpu, load(&a[399]));
     let a8_5 = L::load(cpu, load(&a[398]));
     let a8_4 = L::load(cpu, load(&a[397]));
     let a8_3 = L::load(cpu, load(&a[396]));
-    let a8_2 = L::load(cpu, load(&a[395]));
     let a8_1 = L::load(cpu, load(&a[394]));
-    let a8_9 = L::load(cpu, load(&a[402]));
-    let n5842 = a8_9
+    let a8_2 = L::load(cpu, load(&a[395]));
+    let a8_8 = L::load(cpu, load(&a[401]));
+    let n5400 = a8_8
         .madd(
-            f8_9_0,
-            a8_8
+            f8_8_2,
+            a8_7
                 .madd(
-                    f8_8_0,
-                    a8_7
+                    f8_7_2,
+                    a8_6
                         .madd(
-                            f8_7_0,
-                            a8_6
+                            f8_6_2,
+                            a8_5
                                 .madd(
-                                    f8_6_0,
-                                    a8_5
+                                    f8_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f8_5_0,
-                                            a8_4
-                                                .madd(
-                                                    f8_4_0,
-                                                    a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, a8_1 * f8_1_0)),
-                                                ),
+                                            a8_4 * f8_4_2_unscaled,
+                                            a8_3.madd(f8_3_2, (-a8_1).madd(f8_2_2, a8_2 * f8_2_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1088], n5842.store());
-    let n5843 = a8_9
+    store(&a[1024], n5400.store());
+    let a8_9 = L::load(cpu, load(&a[402]));
+    let n5416 = (-a8_9)
         .madd(
-            f8_9_1,
+            f8_7_2,
+            (-a8_8)
+                .madd(
+                    f8_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a8_6 * f8_6_0_unscaled,
+                            a8_5
+                                .madd(
+                                    f8_5_0,
+                                    a8_4
+                                        .madd(
+                                            f8_4_0,
+                                            a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, a8_1 * f8_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1025], n5416.store());
+    let n5417 = (-a8_9)
+        .madd(
+            f8_8_2,
             a8_7
                 .madd(
                     f8_7_1,
                     a8_6
                         .madd(
                             f8_6_1,
-                            a8_5
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f8_5_1,
+                                    a8_5 * f8_5_1_unscaled,
                                     a8_4
                                         .madd(
                                             f8_4_1,
@@ -3239,140 +2635,140 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1089], n5843.store());
-    let n5844 = (-a8_9)
+    store(&a[1026], n5417.store());
+    let a8_10 = L::load(cpu, load(&a[403]));
+    let n5427 = (-a8_10)
         .madd(
-            f8_7_0,
-            a8_8
+            f8_8_2,
+            a8_9
                 .madd(
-                    f8_8_2,
-                    a8_7
-                        .madd(
-                            f8_7_2,
-                            a8_6
-                                .madd(
-                                    f8_6_2,
-                                    a8_5
-                                        .madd(
-                                            f8_5_2,
-                                            a8_4
-                                                .madd(
-                                                    f8_4_2,
-                                                    a8_3.madd(f8_3_2, a8_2.madd(f8_2_2, a8_1 * f8_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f8_6_2,
+                    -(L::c(cpu, 2.0).madd(a8_7 * f8_7_3_unscaled, a8_8 * f8_6_1)),
                 ),
         );
-    store(&a[1090], n5844.store());
-    let a8_10 = L::load(cpu, load(&a[403]));
-    let n5851 = a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3)));
-    store(&a[1091], n5851.store());
-    let n5852 = a8_10.madd(f8_7_2, a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4)));
-    store(&a[1092], n5852.store());
-    let n5853 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7 * f8_7_5)));
-    store(&a[1093], n5853.store());
-    let a7_8 = L::load(cpu, load(&a[391]));
+    store(&a[1027], n5427.store());
+    let n5428 = a8_10
+        .madd(
+            f8_7_2,
+            (-a8_9)
+                .madd(
+                    f8_5_2,
+                    (-L::c(cpu, 2.0)).madd(a8_8 * f8_8_4_unscaled, a8_7 * f8_5_0),
+                ),
+        );
+    store(&a[1028], n5428.store());
+    let n5429 = (-a8_10)
+        .madd(
+            f8_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a8_9 * f8_9_5_unscaled, (-a8_7).madd(f8_4_0, a8_8 * f8_4_1)),
+        );
+    store(&a[1029], n5429.store());
     let a7_7 = L::load(cpu, load(&a[390]));
     let a7_6 = L::load(cpu, load(&a[389]));
     let a7_5 = L::load(cpu, load(&a[388]));
     let a7_4 = L::load(cpu, load(&a[387]));
     let a7_3 = L::load(cpu, load(&a[386]));
-    let a7_2 = L::load(cpu, load(&a[385]));
     let a7_1 = L::load(cpu, load(&a[384]));
+    let a7_2 = L::load(cpu, load(&a[385]));
+    let a7_8 = L::load(cpu, load(&a[391]));
+    let n5518 = a7_8
+        .madd(
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_2,
+                    a7_6
+                        .madd(
+                            f7_6_2,
+                            a7_5
+                                .madd(
+                                    f7_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a7_4 * f7_4_2_unscaled,
+                                            a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1030], n5518.store());
     let a7_9 = L::load(cpu, load(&a[392]));
-    let n5949 = a7_9
+    let n5534 = (-a7_9)
         .madd(
-            f7_9_1,
-            a7_8
-                .madd(
-                    f7_8_1,
-                    a7_7
-                        .madd(
-                            f7_7_1,
-                            a7_6
-                                .madd(
-                                    f7_6_1,
-                                    a7_5
-                                        .madd(
-                                            f7_5_1,
-                                            a7_4
-                                                .madd(
-                                                    f7_4_1,
-                                                    (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1094], n5949.store());
-    let a7_10 = L::load(cpu, load(&a[393]));
-    let n5958 = a7_10
-        .madd(
-            f7_10_0,
-            a7_9
-                .madd(
-                    f7_9_0,
-                    a7_8
-                        .madd(
-                            f7_8_0,
-                            (-a7_7)
-                                .madd(
-                                    f7_8_1,
-                                    a7_6
-                                        .madd(
-                                            f7_6_0,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_0,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_0,
-                                                            a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1095], n5958.store());
-    let n5959 = a7_10
-        .madd(
-            f7_10_2,
+            f7_7_2,
             (-a7_8)
                 .madd(
-                    f7_8_t5,
-                    a7_7
+                    f7_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f7_7_2,
-                            a7_6
+                            a7_6 * f7_6_0_unscaled,
+                            a7_5
                                 .madd(
-                                    f7_6_2,
-                                    a7_5
+                                    f7_5_0,
+                                    a7_4
                                         .madd(
-                                            f7_5_2,
-                                            a7_4
-                                                .madd(
-                                                    f7_4_2,
-                                                    a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
-                                                ),
+                                            f7_4_0,
+                                            a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1096], n5959.store());
-    let n5960 = a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3)));
-    store(&a[1097], n5960.store());
-    let n5961 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_5_0)));
-    store(&a[1098], n5961.store());
-    let n5962 = a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
-    store(&a[1099], n5962.store());
+    store(&a[1031], n5534.store());
+    let n5535 = (-a7_9)
+        .madd(
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_1,
+                    a7_6
+                        .madd(
+                            f7_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a7_5 * f7_5_1_unscaled,
+                                    a7_4
+                                        .madd(
+                                            f7_4_1,
+                                            (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1032], n5535.store());
+    let a7_10 = L::load(cpu, load(&a[393]));
+    let n5545 = (-a7_10)
+        .madd(
+            f7_8_2,
+            a7_9
+                .madd(
+                    f7_6_2,
+                    -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)),
+                ),
+        );
+    store(&a[1033], n5545.store());
+    let n5546 = a7_10
+        .madd(
+            f7_7_2,
+            (-a7_9)
+                .madd(
+                    f7_5_2,
+                    (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
+                ),
+        );
+    store(&a[1034], n5546.store());
+    let n5547 = (-a7_10)
+        .madd(
+            f7_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, a7_8 * f7_4_1)),
+        );
+    store(&a[1035], n5547.store());
 }
-/// Task 10 `cols_9-10`: 522 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 9 to 10: runs `update` once their `ȧ` are stored.
+/// Task 10 `cols_9-10`: 412 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 9 to 10: runs `update` once their `ȧ` are stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3391,110 +2787,94 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v9_0 = L::load(cpu, load(&a[898]));
+    let v9_0 = L::load(cpu, load(&a[866]));
     let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
-    let v9_1 = L::load(cpu, load(&a[899]));
+    let v9_1 = L::load(cpu, load(&a[867]));
     let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
-    let v9_2 = L::load(cpu, load(&a[900]));
+    let v9_2 = L::load(cpu, load(&a[868]));
     let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
-    let v9_3 = L::load(cpu, load(&a[901]));
+    let v9_3 = L::load(cpu, load(&a[869]));
     let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
-    let v9_4 = L::load(cpu, load(&a[902]));
+    let v9_4 = L::load(cpu, load(&a[870]));
     let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
-    let w9_t4 = L::load(cpu, load(&a[906]));
-    let w9_t5 = L::load(cpu, load(&a[907]));
-    let f9_1_t7 = w9_t4 - w9_t5;
-    let w8_5 = L::load(cpu, load(&a[876]));
-    let w9_t6 = L::load(cpu, load(&a[909]));
-    let f9_1_t8 = w8_5 - w9_t6;
-    let f9_1_t9 = f9_1_t2 * f9_1_t7;
-    let w9_t1 = L::load(cpu, load(&a[904]));
-    let f9_1_t10 = w9_t1 * f9_1_t3;
-    let w9_2 = L::load(cpu, load(&a[908]));
-    let f9_1_t11 = w9_2 * f9_1_t1;
-    let w9_0 = L::load(cpu, load(&a[905]));
-    let f9_1_t12 = w9_0 * f9_1_t3;
-    let f9_1_t13 = w9_t1 * f9_1_t1;
-    let f9_1_t14 = w9_0 * f9_1_t2;
-    let w9_4 = L::load(cpu, load(&a[910]));
-    let f9_1_t15 = w9_4 * f9_1_t3;
-    let f9_1_t16 = f9_1_t5 * f9_1_t7;
-    let f9_1_t17 = w9_2 * f9_1_t4;
-    let f9_1_1 = f9_1_t11 + f9_1_t12;
-    let f9_1_2 = f9_1_t13 - f9_1_t14;
-    let wd9_0 = L::load(cpu, load(&a[913]));
-    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    let ebar9_1 = L::load(cpu, load(&a[922]));
+    let w9_2 = L::load(cpu, load(&a[874]));
+    let f9_1_t7 = w9_2 * f9_1_t2;
+    let w9_1_neg = L::load(cpu, load(&a[872]));
+    let f9_1_t8 = w9_1_neg * f9_1_t3;
+    let f9_1_t9 = w9_2 * f9_1_t1;
+    let w9_0 = L::load(cpu, load(&a[873]));
+    let f9_1_t10 = w9_0 * f9_1_t3;
+    let f9_1_t11 = w9_1_neg * f9_1_t1;
+    let f9_1_t12 = w9_0 * f9_1_t2;
+    let f9_1_1 = f9_1_t9 + f9_1_t10;
+    let f9_1_2 = f9_1_t11 - f9_1_t12;
+    let wd9_0 = L::load(cpu, load(&a[877]));
+    let f9_1_0 = wd9_0 - (f9_1_t7 + f9_1_t8);
+    let ebar9_1 = L::load(cpu, load(&a[883]));
     let adot9_1_t1 = ebar9_1 * f9_1_1;
+    let ebar9_2 = L::load(cpu, load(&a[884]));
+    let adot9_1_t2 = ebar9_2 * f9_1_2;
     let p9_1 = L::load(cpu, load(&a[228]));
-    let ebar9_2 = L::load(cpu, load(&a[923]));
-    let ebar9_0 = L::load(cpu, load(&a[921]));
-    let adot9_1 = p9_1 * (ebar9_2.madd(f9_1_2, ebar9_0.madd(f9_1_0, adot9_1_t1)));
+    let ebar9_0 = L::load(cpu, load(&a[882]));
+    let adot9_1 = p9_1 * (ebar9_0.madd(f9_1_0, adot9_1_t1) + adot9_1_t2);
     store(&a[610], adot9_1.store());
-    let f9_2_0 = f9_1_t9 + f9_1_t10;
-    let f9_2_2 = f9_1_t14 - f9_1_t13;
-    let wd9_t1 = L::load(cpu, load(&a[912]));
-    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
+    let f9_2_0 = f9_1_t8 - f9_1_t7;
+    let wd9_1_neg = L::load(cpu, load(&a[876]));
+    let f9_2_1 = f9_1_t9 - f9_1_t10 - wd9_1_neg;
+    let adot9_2_t1 = ebar9_0 * f9_2_0;
     let p9_2 = L::load(cpu, load(&a[229]));
-    let adot9_2 = p9_2 * (ebar9_2.madd(f9_2_2, ebar9_1.madd(f9_2_1, ebar9_0 * f9_2_0)));
+    let adot9_2 = p9_2 * (ebar9_1.madd(f9_2_1, adot9_2_t1) - adot9_1_t2);
     store(&a[611], adot9_2.store());
-    let f9_3_t1 = w9_2 * f9_1_t2;
-    let f9_3_0 = f9_3_t1 - f9_1_t10;
-    let wd9_2 = L::load(cpu, load(&a[916]));
-    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
+    let wd9_2 = L::load(cpu, load(&a[878]));
+    let f9_3_2 = wd9_2 + (f9_1_t11 + f9_1_t12);
     let p9_3 = L::load(cpu, load(&a[230]));
-    let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, ebar9_0.madd(f9_3_0, -adot9_1_t1)));
+    let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, -(adot9_1_t1 + adot9_2_t1)));
     store(&a[612], adot9_3.store());
-    let f9_4_t1 = w9_t1 * f9_1_t2;
+    let f9_4_t1 = w9_1_neg * f9_1_t2;
     let f9_4_t2 = w9_0 * f9_1_t1;
-    let f9_4_t3 = f9_1_t1 * f9_1_t7;
-    let f9_4_t4 = L::c(cpu, 2.0) * f9_4_t1;
-    let f9_4_t5 = L::c(cpu, 2.0) * f9_4_t2;
-    let f9_4_2 = f9_4_t4 + f9_4_t5;
-    let f9_4_t6 = L::c(cpu, 2.0) * f9_1_t12;
-    let f9_4_t7 = L::c(cpu, 2.0) * f9_1_t10;
-    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
-    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
+    let f9_4_2_unscaled = f9_4_t1 + f9_4_t2;
+    let f9_7_5 = L::c(cpu, 2.0).madd(f9_1_t10, wd9_1_neg);
+    let f9_4_1 = (-L::c(cpu, 2.0)).madd(f9_1_t8, wd9_0);
     let p9_4 = L::load(cpu, load(&a[231]));
-    let adot9_4 = p9_4 * (ebar9_2.madd(f9_4_2, ebar9_1.madd(f9_4_1, ebar9_0 * f9_4_0)));
+    let adot9_4 = p9_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar9_2 * f9_4_2_unscaled, (-ebar9_0).madd(f9_7_5, ebar9_1 * f9_4_1)));
     store(&a[613], adot9_4.store());
     let f9_5_t1 = w9_2 * f9_1_t3;
-    let f9_5_1 = L::c(cpu, 2.0).madd(f9_5_t1, -f9_4_t5);
-    let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t14, wd9_2);
-    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
+    let f9_5_1_unscaled = f9_5_t1 - f9_4_t2;
+    let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t12, wd9_2);
+    let f9_5_2 = (-L::c(cpu, 2.0)).madd(f9_1_t7, wd9_0);
     let p9_5 = L::load(cpu, load(&a[232]));
-    let adot9_5 = p9_5 * (ebar9_2.madd(f9_5_2, ebar9_1.madd(f9_5_1, ebar9_0 * f9_5_0)));
-    store(&a[614], adot9_5.store());
-    let f9_6_t1 = f9_1_t3 * f9_1_t7;
-    let f9_6_0 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t1, -f9_5_t1));
-    let f9_6_t2 = L::c(cpu, 2.0) * f9_1_t13;
-    let f9_6_1 = wd9_2 + f9_6_t2;
-    let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t11, -wd9_t1);
-    let p9_6 = L::load(cpu, load(&a[233]));
-    let adot9_6 = p9_6 * (ebar9_2.madd(f9_6_2, ebar9_1.madd(f9_6_1, ebar9_0 * f9_6_0)));
-    store(&a[615], adot9_6.store());
-    let f9_1_t6 = L::load(cpu, load(&a[927]));
-    let f9_8_1 = f9_1_t6.madd(f9_1_t7, w9_2 * f9_1_t6);
-    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    let f9_7_t1 = L::c(cpu, 2.0) * (w9_0 * f9_1_t6);
-    let wd9_5 = L::load(cpu, load(&a[920]));
-    let f9_8_0 = wd9_5
-        + (w9_4
+    let adot9_5 = p9_5
+        * (ebar9_2
             .madd(
-                f9_1_t1,
-                L::c(cpu, 2.0)
-                    .madd(
-                        w9_0 * f9_1_t5,
-                        L::c(cpu, 2.0).madd(w9_t1 * f9_1_t4, f9_1_t1 * f9_1_t8),
-                    ),
+                f9_5_2,
+                L::c(cpu, 2.0).madd(ebar9_1 * f9_5_1_unscaled, ebar9_0 * f9_5_0),
             ));
-    let wd9_4 = L::load(cpu, load(&a[919]));
-    let f9_7_2 = wd9_4 + (L::c(cpu, 2.0).madd(f9_1_t17, -f9_7_t1));
-    let f9_7_5 = wd9_t1 + f9_4_t6;
+    store(&a[614], adot9_5.store());
+    let f9_6_0_unscaled = f9_4_t1 + f9_5_t1;
+    let f9_6_1 = L::c(cpu, 2.0).madd(f9_1_t11, wd9_2);
+    let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t9, -wd9_1_neg);
+    let p9_6 = L::load(cpu, load(&a[233]));
+    let adot9_6 = p9_6
+        * (ebar9_2
+            .madd(
+                f9_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar9_0 * f9_6_0_unscaled, ebar9_1 * f9_6_1),
+            ));
+    store(&a[615], adot9_6.store());
+    let f9_7_3_unscaled = f9_4_t1 - f9_5_t1;
+    let wd9_5 = L::load(cpu, load(&a[881]));
+    let f9_7_1 = (-L::c(cpu, 2.0))
+        .madd(w9_0 * f9_1_t5, L::c(cpu, -2.0) * (w9_1_neg * f9_1_t4)) - wd9_5;
+    let wd9_4 = L::load(cpu, load(&a[880]));
+    let f9_1_t6 = L::load(cpu, load(&a[888]));
+    let f9_7_2 = wd9_4
+        + ((-L::c(cpu, 2.0)).madd(w9_0 * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t4)));
     let p9_7 = L::load(cpu, load(&a[234]));
-    let ebar9_5 = L::load(cpu, load(&a[926]));
-    let ebar9_4 = L::load(cpu, load(&a[925]));
-    let ebar9_3 = L::load(cpu, load(&a[924]));
+    let ebar9_5 = L::load(cpu, load(&a[887]));
+    let ebar9_4 = L::load(cpu, load(&a[886]));
+    let ebar9_3 = L::load(cpu, load(&a[885]));
     let adot9_7 = p9_7
         * (ebar9_5
             .madd(
@@ -3502,246 +2882,186 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                 ebar9_4
                     .madd(
                         f9_5_0,
-                        ebar9_3
+                        L::c(cpu, 2.0)
                             .madd(
-                                f9_7_3,
-                                ebar9_2
-                                    .madd(f9_7_2, -(ebar9_1.madd(f9_8_0, ebar9_0 * f9_8_1))),
+                                ebar9_3 * f9_7_3_unscaled,
+                                ebar9_2.madd(f9_7_2, ebar9_1 * f9_7_1),
                             ),
                     ),
             ));
     store(&a[616], adot9_7.store());
-    let f9_8_t1 = f9_1_t3 * f9_1_t8;
-    let f9_8_4 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t2, -f9_5_t1));
-    let f9_8_t2 = L::c(cpu, 2.0) * f9_1_t16;
-    let f9_8_t3 = L::c(cpu, 2.0) * (w9_t1 * f9_1_t6);
-    let wd9_3 = L::load(cpu, load(&a[917]));
-    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
-    let wd9_t9 = L::load(cpu, load(&a[915]));
-    let wd9_t8 = L::load(cpu, load(&a[914]));
-    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
-    let f9_8_5 = wd9_0 - f9_4_t7;
+    let f9_8_4_unscaled = f9_4_t2 + f9_5_t1;
+    let wd9_3 = L::load(cpu, load(&a[879]));
+    let f9_8_2 = L::c(cpu, 2.0)
+        .madd(w9_1_neg * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t5)) - wd9_3;
     let p9_8 = L::load(cpu, load(&a[235]));
     let adot9_8 = p9_8
         * (ebar9_5
             .madd(
-                f9_8_5,
-                ebar9_4
+                f9_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f9_8_4,
-                        ebar9_3
-                            .madd(
-                                f9_8_3,
-                                ebar9_2.madd(f9_8_2, ebar9_1.madd(f9_8_1, ebar9_0 * f9_8_0)),
-                            ),
+                        ebar9_4 * f9_8_4_unscaled,
+                        (-ebar9_3)
+                            .madd(f9_6_1, (-ebar9_0).madd(f9_7_1, ebar9_2 * f9_8_2)),
                     ),
             ));
     store(&a[617], adot9_8.store());
-    let f9_9_5 = f9_4_t4 - f9_4_t5;
-    let wd9_t10 = L::load(cpu, load(&a[918]));
-    let wd8_5 = L::load(cpu, load(&a[884]));
-    let f9_9_0 = f9_1_t4.madd(f9_1_t7, f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
-    let f9_9_1 = wd9_3
-        + ((-w9_2).madd(f9_1_t5, f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3)));
-    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
-    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
+    let f9_9_5_unscaled = f9_4_t1 - f9_4_t2;
     let p9_9 = L::load(cpu, load(&a[236]));
     let adot9_9 = p9_9
-        * (ebar9_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f9_9_5,
-                ebar9_4
+                ebar9_5 * f9_9_5_unscaled,
+                (-ebar9_4)
                     .madd(
-                        f9_9_4,
-                        ebar9_3.madd(f9_9_3, ebar9_1.madd(f9_9_1, ebar9_0 * f9_9_0)),
+                        f9_5_2,
+                        ebar9_3.madd(f9_6_2, -(ebar9_1.madd(f9_8_2, ebar9_0 * f9_7_2))),
                     ),
             ));
     store(&a[618], adot9_9.store());
-    let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
-    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
     let p9_10 = L::load(cpu, load(&a[237]));
     let adot9_10 = p9_10
-        * (ebar9_5
-            .madd(
-                f9_8_0,
-                ebar9_4.madd(f9_7_2, ebar9_3.madd(f9_10_3, ebar9_2 * f9_10_2)),
-            ));
+        * ((-ebar9_5).madd(f9_7_1, (-ebar9_3).madd(f9_8_2, ebar9_4 * f9_7_2)));
     store(&a[619], adot9_10.store());
-    let v10_0 = L::load(cpu, load(&a[933]));
+    let v10_0 = L::load(cpu, load(&a[892]));
     let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
-    let v10_1 = L::load(cpu, load(&a[930]));
+    let v10_1 = L::load(cpu, load(&a[891]));
     let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
-    let v10_2 = L::load(cpu, load(&a[934]));
+    let v10_2 = L::load(cpu, load(&a[893]));
     let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
-    let v10_3 = L::load(cpu, load(&a[935]));
+    let v10_3 = L::load(cpu, load(&a[894]));
     let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
-    let v10_5 = L::load(cpu, load(&a[938]));
+    let v10_5 = L::load(cpu, load(&a[895]));
     let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    let w10_t2 = L::load(cpu, load(&a[941]));
-    let w10_t1 = L::load(cpu, load(&a[940]));
-    let f10_1_t6 = w10_t2 - w10_t1;
-    let w10_2 = L::load(cpu, load(&a[943]));
-    let f10_1_t7 = w10_2 * f10_1_t2;
-    let w10_1 = L::load(cpu, load(&a[939]));
-    let f10_1_t8 = w10_1 * f10_1_t3;
-    let f10_1_t9 = w10_2 * f10_1_t1;
-    let f10_1_t10 = f10_1_t3 * f10_1_t6;
-    let f10_1_t11 = w10_1 * f10_1_t1;
-    let w10_0 = L::load(cpu, load(&a[942]));
-    let f10_1_t12 = w10_0 * f10_1_t2;
-    let w11_4 = L::load(cpu, load(&a[958]));
-    let f10_1_t13 = f10_1_t2 * w11_4;
-    let f10_1_t14 = f10_1_t5 * f10_1_t6;
-    let f10_1_t15 = f9_1_t6 * w10_0;
-    let f10_1_t16 = w10_0 * f10_1_t3;
-    let f10_1_1 = f10_1_t9 + f10_1_t16;
-    let f10_2_2 = f10_1_t11 + f10_1_t12;
-    let wd10_0 = L::load(cpu, load(&a[949]));
-    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    let ebar10_2 = L::load(cpu, load(&a[955]));
-    let adot10_1_t1 = ebar10_2 * f10_2_2;
+    let w10_2 = L::load(cpu, load(&a[898]));
+    let f10_1_t6 = w10_2 * f10_1_t2;
+    let w10_1 = L::load(cpu, load(&a[896]));
+    let f10_1_t7 = w10_1 * f10_1_t3;
+    let f10_1_t8 = w10_2 * f10_1_t1;
+    let w10_0 = L::load(cpu, load(&a[897]));
+    let f10_1_t9 = w10_0 * f10_1_t3;
+    let f10_1_t10 = w10_1 * f10_1_t1;
+    let f10_1_t11 = w10_0 * f10_1_t2;
+    let f10_1_1 = f10_1_t8 + f10_1_t9;
+    let f10_2_2 = f10_1_t10 + f10_1_t11;
+    let wd10_0 = L::load(cpu, load(&a[902]));
+    let f10_1_0 = wd10_0 + (f10_1_t7 - f10_1_t6);
+    let ebar10_1 = L::load(cpu, load(&a[907]));
+    let adot10_1_t1 = ebar10_1 * f10_1_1;
+    let ebar10_2 = L::load(cpu, load(&a[908]));
+    let adot10_1_t2 = ebar10_2 * f10_2_2;
     let p10_1 = L::load(cpu, load(&a[238]));
-    let ebar10_1 = L::load(cpu, load(&a[954]));
-    let ebar10_0 = L::load(cpu, load(&a[953]));
-    let adot10_1 = p10_1 * (ebar10_1.madd(f10_1_1, ebar10_0 * f10_1_0) - adot10_1_t1);
+    let ebar10_0 = L::load(cpu, load(&a[906]));
+    let adot10_1 = p10_1 * (ebar10_0.madd(f10_1_0, adot10_1_t1) - adot10_1_t2);
     store(&a[620], adot10_1.store());
-    let f10_3_0 = f10_1_t7 + f10_1_t8;
-    let wd10_1 = L::load(cpu, load(&a[946]));
-    let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
+    let f10_3_0 = f10_1_t6 + f10_1_t7;
+    let wd10_1 = L::load(cpu, load(&a[901]));
+    let f10_2_1 = wd10_1 + (f10_1_t8 - f10_1_t9);
     let adot10_2_t1 = ebar10_0 * f10_3_0;
     let p10_2 = L::load(cpu, load(&a[239]));
-    let adot10_2 = p10_2 * (adot10_1_t1 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
+    let adot10_2 = p10_2 * (adot10_1_t2 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
     store(&a[621], adot10_2.store());
-    let f10_3_1 = f10_1_t10 - f10_1_t9;
-    let wd10_2 = L::load(cpu, load(&a[950]));
-    let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
+    let wd10_2 = L::load(cpu, load(&a[903]));
+    let f10_3_2 = wd10_2 + (f10_1_t11 - f10_1_t10);
     let p10_3 = L::load(cpu, load(&a[240]));
-    let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, ebar10_1.madd(f10_3_1, adot10_2_t1)));
+    let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, adot10_2_t1 - adot10_1_t1));
     store(&a[622], adot10_3.store());
     let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t2 = w10_0 * f10_1_t1;
-    let f10_4_t3 = L::c(cpu, 2.0) * f10_4_t1;
-    let f10_4_t4 = L::c(cpu, -2.0) * f10_4_t1;
-    let f10_4_2 = L::c(cpu, 2.0).madd(f10_4_t2, -f10_4_t3);
-    let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
-    let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_0);
+    let f10_4_2_unscaled = f10_4_t2 - f10_4_t1;
+    let f10_4_0 = (-L::c(cpu, 2.0)).madd(f10_1_t9, wd10_1);
+    let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t7, wd10_0);
     let p10_4 = L::load(cpu, load(&a[241]));
     let adot10_4 = p10_4
-        * (ebar10_2.madd(f10_4_2, ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0)));
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar10_2 * f10_4_2_unscaled,
+                ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0),
+            ));
     store(&a[623], adot10_4.store());
-    let f10_5_t1 = f10_1_t1 * f10_1_t6;
-    let f10_5_t2 = L::c(cpu, 2.0) * (w10_2 * f10_1_t3);
-    let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
-    let f10_5_t3 = L::c(cpu, 2.0) * f10_1_t7;
-    let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t12, wd10_2);
-    let f10_5_2 = wd10_0 - f10_5_t3;
+    let f10_5_t1 = w10_2 * f10_1_t3;
+    let f10_5_1_unscaled = f10_5_t1 - f10_4_t2;
+    let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t11, wd10_2);
+    let f10_5_2 = (-L::c(cpu, 2.0)).madd(f10_1_t6, wd10_0);
     let p10_5 = L::load(cpu, load(&a[242]));
     let adot10_5 = p10_5
-        * (ebar10_2.madd(f10_5_2, ebar10_1.madd(f10_5_1, ebar10_0 * f10_5_0)));
+        * (ebar10_2
+            .madd(
+                f10_5_2,
+                L::c(cpu, 2.0).madd(ebar10_1 * f10_5_1_unscaled, ebar10_0 * f10_5_0),
+            ));
     store(&a[624], adot10_5.store());
-    let f10_6_t1 = f10_1_t2 * f10_1_t6;
-    let f10_6_0 = f10_4_t3 - f10_5_t2;
-    let f10_6_t2 = L::c(cpu, 2.0) * f10_1_t11;
-    let f10_6_t3 = L::c(cpu, 2.0) * f10_1_t9;
-    let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
-    let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
+    let f10_6_0_unscaled = f10_4_t1 - f10_5_t1;
+    let f10_6_1 = (-L::c(cpu, 2.0)).madd(f10_1_t10, wd10_2);
+    let f10_6_2 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_1);
     let p10_6 = L::load(cpu, load(&a[243]));
     let adot10_6 = p10_6
-        * (ebar10_2.madd(f10_6_2, ebar10_1.madd(f10_6_1, ebar10_0 * f10_6_0)));
-    store(&a[625], adot10_6.store());
-    let f10_7_t1 = f10_1_t1 * w11_4;
-    let f10_7_3 = f10_4_t4 - f10_5_t2;
-    let f10_7_t2 = L::c(cpu, 2.0) * (w10_1 * f10_1_t4);
-    let f10_7_t3 = L::c(cpu, 2.0) * (w10_2 * f10_1_t4);
-    let w10_5 = L::load(cpu, load(&a[945]));
-    let f10_7_t4 = w10_5.madd(f10_1_t1, f10_7_t3);
-    let wd11_4 = L::load(cpu, load(&a[959]));
-    let f10_7_1 = f9_1_t6.madd(f10_1_t6, f10_7_t2 - f10_1_t15) + wd11_4;
-    let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
-    let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
-    let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
-    let p10_7 = L::load(cpu, load(&a[244]));
-    let ebar10_5 = L::load(cpu, load(&a[957]));
-    let ebar10_3 = L::load(cpu, load(&a[956]));
-    let adot10_7 = p10_7
-        * (ebar10_5
+        * (ebar10_2
             .madd(
-                f10_7_5,
+                f10_6_2,
+                ebar10_1.madd(f10_6_1, L::c(cpu, 2.0) * (ebar10_0 * f10_6_0_unscaled)),
+            ));
+    store(&a[625], adot10_6.store());
+    let f10_7_3_unscaled = f10_4_t1 + f10_5_t1;
+    let wd10_5 = L::load(cpu, load(&a[905]));
+    let f10_7_1 = (-L::c(cpu, 2.0))
+        .madd(f9_1_t6 * w10_0, L::c(cpu, 2.0) * (w10_1 * f10_1_t4)) - wd10_5;
+    let f10_7_2 = wd9_5
+        + ((-L::c(cpu, 2.0))
+            .madd(w10_0 * f10_1_t5, L::c(cpu, 2.0) * (w10_2 * f10_1_t4)));
+    let p10_7 = L::load(cpu, load(&a[244]));
+    let ebar10_5 = L::load(cpu, load(&a[910]));
+    let ebar10_3 = L::load(cpu, load(&a[909]));
+    let adot10_7 = p10_7
+        * ((-ebar10_5)
+            .madd(
+                f10_4_0,
                 ebar9_5
                     .madd(
-                        f10_7_4,
-                        ebar10_3
-                            .madd(f10_7_3, ebar10_2.madd(f10_7_2, ebar10_1 * f10_7_1)),
+                        f10_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar10_3 * f10_7_3_unscaled,
+                                ebar10_2.madd(f10_7_2, ebar10_1 * f10_7_1),
+                            ),
                     ),
             ));
     store(&a[626], adot10_7.store());
-    let f10_8_t1 = w10_5 * f10_1_t2;
-    let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
-    let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
-    let f10_8_t2 = L::c(cpu, 2.0) * (f9_1_t6 * w10_2);
-    let f10_8_t3 = L::c(cpu, 2.0) * (w10_1 * f10_1_t5);
-    let wd10_5 = L::load(cpu, load(&a[952]));
-    let f10_8_0 = wd10_5 + (L::c(cpu, 2.0).madd(f10_1_t15, -f10_7_t2));
-    let wd10_3 = L::load(cpu, load(&a[951]));
-    let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
-    let f10_8_3 = f10_6_t2 - wd10_2;
+    let f10_8_4_unscaled = f10_4_t2 + f10_5_t1;
+    let wd10_3 = L::load(cpu, load(&a[904]));
+    let f10_8_2 = (-L::c(cpu, 2.0))
+        .madd(w10_1 * f10_1_t5, L::c(cpu, 2.0) * (f9_1_t6 * w10_2)) - wd10_3;
     let p10_8 = L::load(cpu, load(&a[245]));
     let adot10_8 = p10_8
         * (ebar10_5
             .madd(
                 f10_4_1,
-                ebar9_5
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f10_8_4,
-                        ebar10_3
-                            .madd(
-                                f10_8_3,
-                                ebar10_2
-                                    .madd(
-                                        f10_8_2,
-                                        (-ebar10_1).madd(f10_9_2, ebar10_0 * f10_8_0),
-                                    ),
-                            ),
+                        ebar9_5 * f10_8_4_unscaled,
+                        (-ebar10_3)
+                            .madd(f10_6_1, (-ebar10_0).madd(f10_7_1, ebar10_2 * f10_8_2)),
                     ),
             ));
     store(&a[627], adot10_8.store());
-    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
-    let f10_9_t1 = L::c(cpu, 2.0) * f10_1_t14;
-    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
-    let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
-    let f10_9_3 = wd10_1 + f10_6_t3;
-    let wd10_t5 = L::load(cpu, load(&a[947]));
-    let wd10_t6 = L::load(cpu, load(&a[948]));
-    let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
+    let f10_9_5_unscaled = f10_4_t1 + f10_4_t2;
     let p10_9 = L::load(cpu, load(&a[246]));
     let adot10_9 = p10_9
-        * (ebar10_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f10_9_5,
-                ebar9_5
+                ebar10_5 * f10_9_5_unscaled,
+                (-ebar9_5)
                     .madd(
-                        f10_9_4,
+                        f10_5_2,
                         ebar10_3
-                            .madd(
-                                f10_9_3,
-                                ebar10_2
-                                    .madd(
-                                        f10_9_2,
-                                        (-ebar10_0).madd(f10_9_t2, ebar10_1 * f10_9_1),
-                                    ),
-                            ),
+                            .madd(f10_6_2, -(ebar10_1.madd(f10_8_2, ebar10_0 * f10_7_2))),
                     ),
             ));
     store(&a[628], adot10_9.store());
-    let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
-    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
     let p10_10 = L::load(cpu, load(&a[247]));
     let adot10_10 = p10_10
-        * (ebar10_5
-            .madd(
-                f10_8_0,
-                ebar9_5.madd(f10_10_4, ebar10_3.madd(f10_9_1, ebar10_0 * f10_10_0)),
-            ));
+        * ((-ebar10_5).madd(f10_7_1, (-ebar10_3).madd(f10_8_2, ebar9_5 * f10_7_2)));
     store(&a[629], adot10_10.store());
     if let Some(u) = update {
         u.update(
@@ -3779,104 +3099,109 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a10_8 = L::load(cpu, load(&a[433]));
     let a10_7 = L::load(cpu, load(&a[432]));
     let a10_6 = L::load(cpu, load(&a[431]));
     let a10_5 = L::load(cpu, load(&a[430]));
     let a10_4 = L::load(cpu, load(&a[429]));
     let a10_3 = L::load(cpu, load(&a[428]));
-    let a10_2 = L::load(cpu, load(&a[427]));
     let a10_1 = L::load(cpu, load(&a[426]));
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let n5618 = a10_9
+    let a10_2 = L::load(cpu, load(&a[427]));
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let n5153 = a10_8
         .madd(
-            f10_9_1,
+            f10_8_2,
+            a10_7
+                .madd(
+                    f10_7_2,
+                    a10_6
+                        .madd(
+                            f10_6_2,
+                            a10_5
+                                .madd(
+                                    f10_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a10_4 * f10_4_2_unscaled,
+                                            a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1040], n5153.store());
+    let a10_9 = L::load(cpu, load(&a[434]));
+    let n5169 = (-a10_9)
+        .madd(
+            f10_7_2,
             (-a10_8)
                 .madd(
-                    f10_9_2,
-                    a10_7
+                    f10_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f10_7_1,
-                            a10_6
+                            a10_6 * f10_6_0_unscaled,
+                            a10_5
                                 .madd(
-                                    f10_6_1,
-                                    a10_5
+                                    f10_5_0,
+                                    a10_4
                                         .madd(
-                                            f10_5_1,
-                                            a10_4
-                                                .madd(
-                                                    f10_4_1,
-                                                    a10_3.madd(f10_3_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1)),
-                                                ),
+                                            f10_4_0,
+                                            a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1104], n5618.store());
-    let n5619 = a10_9
+    store(&a[1041], n5169.store());
+    let n5170 = (-a10_9)
         .madd(
-            f10_9_2,
-            a10_8
+            f10_8_2,
+            a10_7
                 .madd(
-                    f10_8_2,
-                    a10_7
+                    f10_7_1,
+                    a10_6
                         .madd(
-                            f10_7_2,
-                            a10_6
+                            f10_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f10_6_2,
-                                    a10_5
+                                    a10_5 * f10_5_1_unscaled,
+                                    a10_4
                                         .madd(
-                                            f10_5_2,
-                                            a10_4
-                                                .madd(
-                                                    f10_4_2,
-                                                    a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2)),
-                                                ),
+                                            f10_4_1,
+                                            (-a10_3).madd(f10_1_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1105], n5619.store());
+    store(&a[1042], n5170.store());
     let a10_10 = L::load(cpu, load(&a[435]));
-    let n5627 = a10_10
+    let n5180 = (-a10_10)
         .madd(
-            f10_10_0,
+            f10_8_2,
+            a10_9
+                .madd(
+                    f10_6_2,
+                    -(L::c(cpu, 2.0).madd(a10_7 * f10_7_3_unscaled, a10_8 * f10_6_1)),
+                ),
+        );
+    store(&a[1043], n5180.store());
+    let n5181 = a10_10
+        .madd(
+            f10_7_2,
             (-a10_9)
                 .madd(
-                    f10_9_t2,
-                    a10_8
-                        .madd(
-                            f10_8_0,
-                            a10_6
-                                .madd(
-                                    f10_6_0,
-                                    a10_5
-                                        .madd(
-                                            f10_5_0,
-                                            a10_4
-                                                .madd(
-                                                    f10_4_0,
-                                                    a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f10_5_2,
+                    (-L::c(cpu, 2.0)).madd(a10_8 * f10_8_4_unscaled, a10_7 * f10_5_0),
                 ),
         );
-    store(&a[1106], n5627.store());
-    let n5628 = a10_10
-        .madd(f10_9_1, a10_9.madd(f10_9_3, a10_8.madd(f10_8_3, a10_7 * f10_7_3)));
-    store(&a[1107], n5628.store());
-    let n5629 = a10_10
-        .madd(f10_10_4, a10_9.madd(f10_9_4, a10_8.madd(f10_8_4, a10_7 * f10_7_4)));
-    store(&a[1108], n5629.store());
-    let n5630 = a10_10
-        .madd(f10_8_0, a10_9.madd(f10_9_5, a10_8.madd(f10_4_1, a10_7 * f10_7_5)));
-    store(&a[1109], n5630.store());
-    let a9_8 = L::load(cpu, load(&a[423]));
+    store(&a[1044], n5181.store());
+    let n5182 = (-a10_10)
+        .madd(
+            f10_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a10_9 * f10_9_5_unscaled, (-a10_7).madd(f10_4_0, a10_8 * f10_4_1)),
+        );
+    store(&a[1045], n5182.store());
     let a9_7 = L::load(cpu, load(&a[422]));
     let a9_6 = L::load(cpu, load(&a[421]));
     let a9_5 = L::load(cpu, load(&a[420]));
@@ -3884,94 +3209,103 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a9_3 = L::load(cpu, load(&a[418]));
     let a9_2 = L::load(cpu, load(&a[417]));
     let a9_1 = L::load(cpu, load(&a[416]));
+    let a9_8 = L::load(cpu, load(&a[423]));
+    let n5272 = a9_8
+        .madd(
+            f9_8_2,
+            a9_7
+                .madd(
+                    f9_7_2,
+                    a9_6
+                        .madd(
+                            f9_6_2,
+                            a9_5
+                                .madd(
+                                    f9_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a9_4 * f9_4_2_unscaled,
+                                            a9_3.madd(f9_3_2, (-a9_2).madd(f9_1_2, a9_1 * f9_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1046], n5272.store());
     let a9_9 = L::load(cpu, load(&a[424]));
-    let n5724 = a9_9
+    let n5286 = (-a9_9)
         .madd(
-            f9_9_0,
-            a9_8
+            f9_7_2,
+            (-a9_8)
                 .madd(
-                    f9_8_0,
-                    (-a9_7)
+                    f9_7_1,
+                    (-L::c(cpu, 2.0))
                         .madd(
-                            f9_8_1,
-                            a9_6
+                            a9_6 * f9_6_0_unscaled,
+                            a9_5
                                 .madd(
-                                    f9_6_0,
-                                    a9_5
+                                    f9_5_0,
+                                    (-a9_4)
                                         .madd(
-                                            f9_5_0,
-                                            a9_4
-                                                .madd(
-                                                    f9_4_0,
-                                                    a9_3.madd(f9_3_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
-                                                ),
+                                            f9_7_5,
+                                            (-a9_3).madd(f9_2_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1110], n5724.store());
-    let n5725 = a9_9
+    store(&a[1047], n5286.store());
+    let n5287 = (-a9_9)
         .madd(
-            f9_9_1,
-            a9_8
+            f9_8_2,
+            a9_7
                 .madd(
-                    f9_8_1,
-                    (-a9_7)
+                    f9_7_1,
+                    a9_6
                         .madd(
-                            f9_8_0,
-                            a9_6
+                            f9_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f9_6_1,
-                                    a9_5
+                                    a9_5 * f9_5_1_unscaled,
+                                    a9_4
                                         .madd(
-                                            f9_5_1,
-                                            a9_4
-                                                .madd(
-                                                    f9_4_1,
-                                                    (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
-                                                ),
+                                            f9_4_1,
+                                            (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1111], n5725.store());
+    store(&a[1048], n5287.store());
     let a9_10 = L::load(cpu, load(&a[425]));
-    let n5733 = a9_10
+    let n5296 = (-a9_10)
         .madd(
-            f9_10_2,
-            a9_8
+            f9_8_2,
+            a9_9
                 .madd(
-                    f9_8_2,
-                    a9_7
-                        .madd(
-                            f9_7_2,
-                            a9_6
-                                .madd(
-                                    f9_6_2,
-                                    a9_5
-                                        .madd(
-                                            f9_5_2,
-                                            a9_4
-                                                .madd(
-                                                    f9_4_2,
-                                                    a9_3.madd(f9_3_2, a9_2.madd(f9_2_2, a9_1 * f9_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f9_6_2,
+                    (-a9_8).madd(f9_6_1, L::c(cpu, 2.0) * (a9_7 * f9_7_3_unscaled)),
                 ),
         );
-    store(&a[1112], n5733.store());
-    let n5734 = a9_10.madd(f9_10_3, a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3)));
-    store(&a[1113], n5734.store());
-    let n5735 = a9_10.madd(f9_7_2, a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0)));
-    store(&a[1114], n5735.store());
-    let n5736 = a9_10.madd(f9_8_0, a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5)));
-    store(&a[1115], n5736.store());
+    store(&a[1049], n5296.store());
+    let n5297 = a9_10
+        .madd(
+            f9_7_2,
+            (-a9_9)
+                .madd(
+                    f9_5_2,
+                    (-L::c(cpu, 2.0)).madd(a9_8 * f9_8_4_unscaled, a9_7 * f9_5_0),
+                ),
+        );
+    store(&a[1050], n5297.store());
+    let n5298 = (-a9_10)
+        .madd(
+            f9_7_1,
+            L::c(cpu, 2.0).madd(a9_9 * f9_9_5_unscaled, a9_8.madd(f9_4_1, a9_7 * f9_7_5)),
+        );
+    store(&a[1051], n5298.store());
 }
-/// Task 11 `cols_11-12`: 533 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 11 to 12: runs `update` once their `ȧ` are stored.
+/// Task 11 `cols_11-12`: 413 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 11 to 12: runs `update` once their `ȧ` are stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3990,372 +3324,284 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v11_0 = L::load(cpu, load(&a[978]));
+    let v11_0 = L::load(cpu, load(&a[930]));
     let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
-    let v11_1 = L::load(cpu, load(&a[979]));
+    let v11_1 = L::load(cpu, load(&a[931]));
     let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
-    let v11_2 = L::load(cpu, load(&a[980]));
+    let v11_2 = L::load(cpu, load(&a[932]));
     let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
-    let v11_3 = L::load(cpu, load(&a[981]));
+    let v11_3 = L::load(cpu, load(&a[933]));
     let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
-    let v11_4 = L::load(cpu, load(&a[982]));
+    let v11_4 = L::load(cpu, load(&a[934]));
     let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
-    let w11_t4 = L::load(cpu, load(&a[985]));
-    let w11_t5 = L::load(cpu, load(&a[986]));
-    let f11_1_t7 = w11_t4 - w11_t5;
-    let f11_1_t8 = f11_1_t2 * f11_1_t7;
-    let w11_t1 = L::load(cpu, load(&a[983]));
-    let f11_1_t9 = w11_t1 * f11_1_t3;
-    let w11_2 = L::load(cpu, load(&a[987]));
-    let f11_1_t10 = w11_2 * f11_1_t1;
-    let w11_0 = L::load(cpu, load(&a[984]));
-    let f11_1_t11 = w11_0 * f11_1_t3;
-    let f11_1_t12 = w11_t1 * f11_1_t1;
-    let f11_1_t13 = w11_0 * f11_1_t2;
-    let w11_4 = L::load(cpu, load(&a[958]));
-    let f11_1_t14 = w11_4 * f11_1_t3;
-    let f11_1_t15 = f11_1_t5 * f11_1_t7;
-    let f11_1_t16 = w11_2 * f11_1_t4;
-    let f11_1_1 = f11_1_t10 + f11_1_t11;
-    let f11_1_2 = f11_1_t12 - f11_1_t13;
-    let wd11_0 = L::load(cpu, load(&a[989]));
-    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
-    let ebar11_1 = L::load(cpu, load(&a[996]));
+    let w11_2 = L::load(cpu, load(&a[937]));
+    let f11_1_t7 = w11_2 * f11_1_t2;
+    let w11_1_neg = L::load(cpu, load(&a[935]));
+    let f11_1_t8 = w11_1_neg * f11_1_t3;
+    let f11_1_t9 = w11_2 * f11_1_t1;
+    let w11_0 = L::load(cpu, load(&a[936]));
+    let f11_1_t10 = w11_0 * f11_1_t3;
+    let f11_1_t11 = w11_1_neg * f11_1_t1;
+    let f11_1_t12 = w11_0 * f11_1_t2;
+    let f11_1_1 = f11_1_t9 + f11_1_t10;
+    let f11_1_2 = f11_1_t11 - f11_1_t12;
+    let wd11_0 = L::load(cpu, load(&a[939]));
+    let f11_1_0 = wd11_0 - (f11_1_t7 + f11_1_t8);
+    let ebar11_1 = L::load(cpu, load(&a[944]));
     let adot11_1_t1 = ebar11_1 * f11_1_1;
+    let ebar11_2 = L::load(cpu, load(&a[945]));
+    let adot11_1_t2 = ebar11_2 * f11_1_2;
     let p11_1 = L::load(cpu, load(&a[260]));
-    let ebar11_2 = L::load(cpu, load(&a[997]));
-    let ebar11_0 = L::load(cpu, load(&a[995]));
-    let adot11_1 = p11_1 * (ebar11_2.madd(f11_1_2, ebar11_0.madd(f11_1_0, adot11_1_t1)));
+    let ebar11_0 = L::load(cpu, load(&a[943]));
+    let adot11_1 = p11_1 * (ebar11_0.madd(f11_1_0, adot11_1_t1) + adot11_1_t2);
     store(&a[642], adot11_1.store());
-    let f11_2_0 = f11_1_t8 + f11_1_t9;
-    let f11_2_2 = f11_1_t13 - f11_1_t12;
-    let wd11_t1 = L::load(cpu, load(&a[988]));
-    let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
+    let f11_2_0 = f11_1_t8 - f11_1_t7;
+    let wd11_1_neg = L::load(cpu, load(&a[938]));
+    let f11_2_1 = f11_1_t9 - f11_1_t10 - wd11_1_neg;
+    let adot11_2_t1 = ebar11_0 * f11_2_0;
     let p11_2 = L::load(cpu, load(&a[261]));
-    let adot11_2 = p11_2
-        * (ebar11_2.madd(f11_2_2, ebar11_1.madd(f11_2_1, ebar11_0 * f11_2_0)));
+    let adot11_2 = p11_2 * (ebar11_1.madd(f11_2_1, adot11_2_t1) - adot11_1_t2);
     store(&a[643], adot11_2.store());
-    let f11_3_t1 = w11_2 * f11_1_t2;
-    let f11_3_0 = f11_3_t1 - f11_1_t9;
-    let wd11_2 = L::load(cpu, load(&a[992]));
-    let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
+    let wd11_2 = L::load(cpu, load(&a[940]));
+    let f11_3_2 = wd11_2 + (f11_1_t11 + f11_1_t12);
     let p11_3 = L::load(cpu, load(&a[262]));
-    let adot11_3 = p11_3
-        * (ebar11_2.madd(f11_3_2, ebar11_0.madd(f11_3_0, -adot11_1_t1)));
+    let adot11_3 = p11_3 * (ebar11_2.madd(f11_3_2, -(adot11_1_t1 + adot11_2_t1)));
     store(&a[644], adot11_3.store());
-    let f11_4_t1 = w11_t1 * f11_1_t2;
+    let f11_4_t1 = w11_1_neg * f11_1_t2;
     let f11_4_t2 = w11_0 * f11_1_t1;
-    let f11_4_t3 = f11_1_t1 * f11_1_t7;
-    let f11_4_t4 = L::c(cpu, 2.0) * f11_4_t1;
-    let f11_4_t5 = L::c(cpu, 2.0) * f11_4_t2;
-    let f11_4_2 = f11_4_t4 + f11_4_t5;
-    let f11_4_t6 = L::c(cpu, 2.0) * f11_1_t11;
-    let f11_4_t7 = L::c(cpu, 2.0) * f11_1_t9;
-    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
-    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
+    let f11_4_2_unscaled = f11_4_t1 + f11_4_t2;
+    let f11_7_5 = L::c(cpu, 2.0).madd(f11_1_t10, wd11_1_neg);
+    let f11_4_1 = (-L::c(cpu, 2.0)).madd(f11_1_t8, wd11_0);
     let p11_4 = L::load(cpu, load(&a[263]));
     let adot11_4 = p11_4
-        * (ebar11_2.madd(f11_4_2, ebar11_1.madd(f11_4_1, ebar11_0 * f11_4_0)));
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar11_2 * f11_4_2_unscaled,
+                (-ebar11_0).madd(f11_7_5, ebar11_1 * f11_4_1),
+            ));
     store(&a[645], adot11_4.store());
     let f11_5_t1 = w11_2 * f11_1_t3;
-    let f11_5_1 = L::c(cpu, 2.0).madd(f11_5_t1, -f11_4_t5);
-    let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t13, wd11_2);
-    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
+    let f11_5_1_unscaled = f11_5_t1 - f11_4_t2;
+    let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t12, wd11_2);
+    let f11_5_2 = (-L::c(cpu, 2.0)).madd(f11_1_t7, wd11_0);
     let p11_5 = L::load(cpu, load(&a[264]));
     let adot11_5 = p11_5
-        * (ebar11_2.madd(f11_5_2, ebar11_1.madd(f11_5_1, ebar11_0 * f11_5_0)));
+        * (ebar11_2
+            .madd(
+                f11_5_2,
+                L::c(cpu, 2.0).madd(ebar11_1 * f11_5_1_unscaled, ebar11_0 * f11_5_0),
+            ));
     store(&a[646], adot11_5.store());
-    let f11_6_t1 = f11_1_t3 * f11_1_t7;
-    let f11_6_0 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t1, -f11_5_t1));
-    let f11_6_t2 = L::c(cpu, 2.0) * f11_1_t12;
-    let f11_6_1 = wd11_2 + f11_6_t2;
-    let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t10, -wd11_t1);
+    let f11_6_0_unscaled = f11_4_t1 + f11_5_t1;
+    let f11_6_1 = L::c(cpu, 2.0).madd(f11_1_t11, wd11_2);
+    let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t9, -wd11_1_neg);
     let p11_6 = L::load(cpu, load(&a[265]));
     let adot11_6 = p11_6
-        * (ebar11_2.madd(f11_6_2, ebar11_1.madd(f11_6_1, ebar11_0 * f11_6_0)));
-    store(&a[647], adot11_6.store());
-    let f11_1_t6 = L::load(cpu, load(&a[1001]));
-    let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
-    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
-    let f11_7_t1 = L::c(cpu, 2.0) * (w11_0 * f11_1_t6);
-    let wd11_5 = L::load(cpu, load(&a[994]));
-    let w10_5 = L::load(cpu, load(&a[945]));
-    let f11_8_0 = wd11_5
-        + (w11_4
+        * (ebar11_2
             .madd(
-                f11_1_t1,
-                L::c(cpu, 2.0)
-                    .madd(
-                        w11_0 * f11_1_t5,
-                        L::c(cpu, 2.0).madd(w11_t1 * f11_1_t4, w10_5 * f11_1_t1),
-                    ),
+                f11_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar11_0 * f11_6_0_unscaled, ebar11_1 * f11_6_1),
             ));
-    let wd11_4 = L::load(cpu, load(&a[959]));
-    let f11_7_2 = wd11_4 + (L::c(cpu, 2.0).madd(f11_1_t16, -f11_7_t1));
-    let f11_7_5 = wd11_t1 + f11_4_t6;
+    store(&a[647], adot11_6.store());
+    let f11_7_3_unscaled = f11_4_t1 - f11_5_t1;
+    let wd11_5 = L::load(cpu, load(&a[942]));
+    let f11_7_1 = (-L::c(cpu, 2.0))
+        .madd(w11_0 * f11_1_t5, L::c(cpu, -2.0) * (w11_1_neg * f11_1_t4)) - wd11_5;
+    let f11_1_t6 = L::load(cpu, load(&a[948]));
+    let wd10_5 = L::load(cpu, load(&a[905]));
+    let f11_7_2 = (-L::c(cpu, 2.0))
+        .madd(w11_0 * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t4)) - wd10_5;
     let p11_7 = L::load(cpu, load(&a[266]));
-    let ebar11_5 = L::load(cpu, load(&a[1000]));
-    let ebar11_4 = L::load(cpu, load(&a[999]));
-    let ebar11_3 = L::load(cpu, load(&a[998]));
+    let ebar11_5 = L::load(cpu, load(&a[947]));
+    let ebar10_5 = L::load(cpu, load(&a[910]));
+    let ebar11_3 = L::load(cpu, load(&a[946]));
     let adot11_7 = p11_7
         * (ebar11_5
             .madd(
                 f11_7_5,
-                ebar11_4
+                (-ebar10_5)
                     .madd(
                         f11_5_0,
-                        ebar11_3
+                        L::c(cpu, 2.0)
                             .madd(
-                                f11_7_3,
-                                ebar11_2
-                                    .madd(
-                                        f11_7_2,
-                                        -(ebar11_1.madd(f11_8_0, ebar11_0 * f11_8_1)),
-                                    ),
+                                ebar11_3 * f11_7_3_unscaled,
+                                ebar11_2.madd(f11_7_2, ebar11_1 * f11_7_1),
                             ),
                     ),
             ));
     store(&a[648], adot11_7.store());
-    let f11_8_t1 = w10_5 * f11_1_t3;
-    let f11_8_4 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t2, -f11_5_t1));
-    let f11_8_t2 = L::c(cpu, 2.0) * f11_1_t15;
-    let f11_8_t3 = L::c(cpu, 2.0) * (w11_t1 * f11_1_t6);
-    let wd11_3 = L::load(cpu, load(&a[993]));
-    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
-    let wd11_t9 = L::load(cpu, load(&a[991]));
-    let wd11_t8 = L::load(cpu, load(&a[990]));
-    let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
-    let f11_8_5 = wd11_0 - f11_4_t7;
+    let f11_8_4_unscaled = f11_4_t2 + f11_5_t1;
+    let wd11_3 = L::load(cpu, load(&a[941]));
+    let f11_8_2 = L::c(cpu, 2.0)
+        .madd(w11_1_neg * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t5)) - wd11_3;
     let p11_8 = L::load(cpu, load(&a[267]));
     let adot11_8 = p11_8
         * (ebar11_5
             .madd(
-                f11_8_5,
-                ebar11_4
+                f11_4_1,
+                L::c(cpu, 2.0)
                     .madd(
-                        f11_8_4,
-                        ebar11_3
-                            .madd(
-                                f11_8_3,
-                                ebar11_2
-                                    .madd(f11_8_2, ebar11_1.madd(f11_8_1, ebar11_0 * f11_8_0)),
-                            ),
+                        ebar10_5 * f11_8_4_unscaled,
+                        (-ebar11_3)
+                            .madd(f11_6_1, (-ebar11_0).madd(f11_7_1, ebar11_2 * f11_8_2)),
                     ),
             ));
     store(&a[649], adot11_8.store());
-    let f11_9_5 = f11_4_t4 - f11_4_t5;
-    let wd10_5 = L::load(cpu, load(&a[952]));
-    let f11_9_0 = wd10_5 + (f11_1_t4.madd(f11_1_t7, f11_7_t1 - f11_1_t16));
-    let f11_9_1 = wd11_3
-        + ((-w11_2).madd(f11_1_t5, f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3)));
-    let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
-    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
+    let f11_9_5_unscaled = f11_4_t1 - f11_4_t2;
     let p11_9 = L::load(cpu, load(&a[268]));
     let adot11_9 = p11_9
-        * (ebar11_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f11_9_5,
-                ebar11_4
+                ebar11_5 * f11_9_5_unscaled,
+                ebar10_5
                     .madd(
-                        f11_9_4,
+                        f11_5_2,
                         ebar11_3
-                            .madd(f11_9_3, ebar11_1.madd(f11_9_1, ebar11_0 * f11_9_0)),
+                            .madd(f11_6_2, -(ebar11_1.madd(f11_8_2, ebar11_0 * f11_7_2))),
                     ),
             ));
     store(&a[650], adot11_9.store());
-    let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
-    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
     let p11_10 = L::load(cpu, load(&a[269]));
-    let adot11_10 = p11_10
-        * (ebar11_5
-            .madd(
-                f11_8_0,
-                ebar11_4.madd(f11_7_2, ebar11_3.madd(f11_10_3, ebar11_2 * f11_10_2)),
-            ));
+    let adot11_10 = -(p11_10
+        * (ebar11_5.madd(f11_7_1, ebar10_5.madd(f11_7_2, ebar11_3 * f11_8_2))));
     store(&a[651], adot11_10.store());
-    let wd12_t1 = L::load(cpu, load(&a[1018]));
-    let X12_01 = L::load(cpu, load(&a[1002]));
-    let wd12_t2 = L::load(cpu, load(&a[1019]));
-    let X12_00 = L::load(cpu, load(&a[1003]));
-    let wd12_t7 = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    let v12_0 = L::load(cpu, load(&a[1005]));
+    let v12_0 = L::load(cpu, load(&a[952]));
     let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
-    let v12_1 = L::load(cpu, load(&a[1006]));
+    let v12_1 = L::load(cpu, load(&a[953]));
     let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
-    let v12_2 = L::load(cpu, load(&a[1004]));
+    let v12_2 = L::load(cpu, load(&a[951]));
     let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
-    let v12_3 = L::load(cpu, load(&a[1007]));
+    let v12_3 = L::load(cpu, load(&a[954]));
     let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
-    let v12_4 = L::load(cpu, load(&a[1008]));
+    let v12_4 = L::load(cpu, load(&a[955]));
     let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
-    let w12_t2 = L::load(cpu, load(&a[1011]));
-    let w12_t1 = L::load(cpu, load(&a[1010]));
-    let f12_1_t6 = w12_t2 - w12_t1;
-    let w12_t4 = L::load(cpu, load(&a[1014]));
-    let w12_t5 = L::load(cpu, load(&a[1015]));
-    let f12_1_t7 = w12_t4 - w12_t5;
-    let w12_2 = L::load(cpu, load(&a[1009]));
-    let f12_1_t8 = w12_2 * f12_1_t2;
-    let w12_t3 = L::load(cpu, load(&a[1013]));
-    let f12_1_t9 = w12_t3 * f12_1_t3;
-    let f12_1_t10 = w12_2 * f12_1_t1;
-    let f12_1_t11 = f12_1_t3 * f12_1_t6;
-    let f12_1_t12 = w12_t3 * f12_1_t1;
-    let w12_0 = L::load(cpu, load(&a[1012]));
-    let f12_1_t13 = w12_0 * f12_1_t2;
-    let w12_4 = L::load(cpu, load(&a[1016]));
-    let f12_1_t14 = w12_4 * f12_1_t3;
-    let f12_1_t15 = w12_2 * f12_1_t5;
-    let f12_1_t16 = w12_2 * f12_1_t4;
-    let f12_1_t17 = f11_1_t6 * f12_1_t6;
-    let f12_1_t18 = w12_0 * f12_1_t5;
-    let f12_1_t19 = w12_0 * f12_1_t3;
-    let f12_1_1 = f12_1_t10 + f12_1_t19;
-    let f12_1_2 = f12_1_t12 - f12_1_t13;
-    let wd12_0 = L::load(cpu, load(&a[1022]));
-    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
+    let w12_2 = L::load(cpu, load(&a[956]));
+    let f12_1_t6 = w12_2 * f12_1_t2;
+    let w12_1_neg = L::load(cpu, load(&a[958]));
+    let f12_1_t7 = w12_1_neg * f12_1_t3;
+    let f12_1_t8 = w12_2 * f12_1_t1;
+    let w12_0 = L::load(cpu, load(&a[957]));
+    let f12_1_t9 = w12_0 * f12_1_t3;
+    let f12_1_t10 = w12_1_neg * f12_1_t1;
+    let f12_1_t11 = w12_0 * f12_1_t2;
+    let f12_1_1 = f12_1_t8 + f12_1_t9;
+    let f12_1_2 = f12_1_t10 - f12_1_t11;
+    let wd12_0 = L::load(cpu, load(&a[960]));
+    let f12_1_0 = wd12_0 - (f12_1_t6 + f12_1_t7);
+    let ebar12_1 = L::load(cpu, load(&a[965]));
+    let adot12_1_t1 = ebar12_1 * f12_1_1;
+    let ebar12_2 = L::load(cpu, load(&a[966]));
+    let adot12_1_t2 = ebar12_2 * f12_1_2;
     let p12_1 = L::load(cpu, load(&a[270]));
-    let ebar12_2 = L::load(cpu, load(&a[1029]));
-    let ebar12_1 = L::load(cpu, load(&a[1028]));
-    let ebar12_0 = L::load(cpu, load(&a[1027]));
-    let adot12_1 = p12_1
-        * (ebar12_2.madd(f12_1_2, ebar12_1.madd(f12_1_1, ebar12_0 * f12_1_0)));
+    let ebar12_0 = L::load(cpu, load(&a[964]));
+    let adot12_1 = p12_1 * (ebar12_0.madd(f12_1_0, adot12_1_t1) + adot12_1_t2);
     store(&a[652], adot12_1.store());
-    let f12_2_0 = f12_1_t9 - f12_1_t8;
-    let f12_2_2 = f12_1_t13 - f12_1_t12;
-    let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
+    let f12_2_0 = f12_1_t7 - f12_1_t6;
+    let wd12_1_neg = L::load(cpu, load(&a[961]));
+    let f12_2_1 = f12_1_t8 - f12_1_t9 - wd12_1_neg;
+    let adot12_2_t1 = ebar12_0 * f12_2_0;
     let p12_2 = L::load(cpu, load(&a[271]));
-    let adot12_2 = p12_2
-        * (ebar12_2.madd(f12_2_2, ebar12_1.madd(f12_2_1, ebar12_0 * f12_2_0)));
+    let adot12_2 = p12_2 * (ebar12_1.madd(f12_2_1, adot12_2_t1) - adot12_1_t2);
     store(&a[653], adot12_2.store());
-    let f12_3_0 = f12_1_t8 - f12_1_t9;
-    let f12_3_1 = f12_1_t11 - f12_1_t10;
-    let wd12_2 = L::load(cpu, load(&a[1017]));
-    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
+    let wd12_2 = L::load(cpu, load(&a[959]));
+    let f12_3_2 = wd12_2 + (f12_1_t10 + f12_1_t11);
     let p12_3 = L::load(cpu, load(&a[272]));
-    let adot12_3 = p12_3
-        * (ebar12_2.madd(f12_3_2, ebar12_1.madd(f12_3_1, ebar12_0 * f12_3_0)));
+    let adot12_3 = p12_3 * (ebar12_2.madd(f12_3_2, -(adot12_1_t1 + adot12_2_t1)));
     store(&a[654], adot12_3.store());
-    let f12_4_t1 = w12_t3 * f12_1_t2;
+    let f12_4_t1 = w12_1_neg * f12_1_t2;
     let f12_4_t2 = w12_0 * f12_1_t1;
-    let f12_4_t3 = L::c(cpu, 2.0) * f12_4_t1;
-    let f12_4_2 = L::c(cpu, 2.0).madd(f12_4_t2, f12_4_t3);
-    let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
-    let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t9, wd12_0);
+    let f12_4_2_unscaled = f12_4_t1 + f12_4_t2;
+    let f12_7_5 = L::c(cpu, 2.0).madd(f12_1_t9, wd12_1_neg);
+    let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t7, wd12_0);
     let p12_4 = L::load(cpu, load(&a[273]));
     let adot12_4 = p12_4
-        * (ebar12_2.madd(f12_4_2, ebar12_1.madd(f12_4_1, ebar12_0 * f12_4_0)));
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar12_2 * f12_4_2_unscaled,
+                (-ebar12_0).madd(f12_7_5, ebar12_1 * f12_4_1),
+            ));
     store(&a[655], adot12_4.store());
-    let f12_5_t1 = f12_1_t1 * f12_1_t6;
-    let f12_5_t2 = L::c(cpu, 2.0) * (w12_2 * f12_1_t3);
-    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
-    let f12_5_t3 = L::c(cpu, 2.0) * f12_1_t8;
-    let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t13, wd12_2);
-    let f12_5_2 = wd12_0 - f12_5_t3;
+    let f12_5_t1 = w12_2 * f12_1_t3;
+    let f12_5_1_unscaled = f12_5_t1 - f12_4_t2;
+    let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t11, wd12_2);
+    let f12_5_2 = (-L::c(cpu, 2.0)).madd(f12_1_t6, wd12_0);
     let p12_5 = L::load(cpu, load(&a[274]));
     let adot12_5 = p12_5
-        * (ebar12_2.madd(f12_5_2, ebar12_1.madd(f12_5_1, ebar12_0 * f12_5_0)));
+        * (ebar12_2
+            .madd(
+                f12_5_2,
+                L::c(cpu, 2.0).madd(ebar12_1 * f12_5_1_unscaled, ebar12_0 * f12_5_0),
+            ));
     store(&a[656], adot12_5.store());
-    let f12_6_t1 = f12_1_t2 * f12_1_t6;
-    let f12_6_0 = L::c(cpu, -2.0).madd(f12_4_t1, -f12_5_t2);
-    let f12_6_t2 = L::c(cpu, 2.0) * f12_1_t12;
-    let f12_6_t3 = L::c(cpu, 2.0) * f12_1_t10;
-    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
-    let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
+    let f12_6_0_unscaled = f12_4_t1 + f12_5_t1;
+    let f12_6_1 = L::c(cpu, 2.0).madd(f12_1_t10, wd12_2);
+    let f12_6_2 = L::c(cpu, 2.0).madd(f12_1_t8, -wd12_1_neg);
     let p12_6 = L::load(cpu, load(&a[275]));
     let adot12_6 = p12_6
-        * (ebar12_2.madd(f12_6_2, ebar12_1.madd(f12_6_1, ebar12_0 * f12_6_0)));
+        * (ebar12_2
+            .madd(
+                f12_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar12_0 * f12_6_0_unscaled, ebar12_1 * f12_6_1),
+            ));
     store(&a[657], adot12_6.store());
-    let f12_7_t1 = w12_4 * f12_1_t1;
-    let f12_7_3 = f12_4_t3 - f12_5_t2;
-    let f12_7_t2 = L::c(cpu, 2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
-    let f12_7_t3 = L::c(cpu, 2.0) * f12_1_t16;
-    let f12_7_1 = f12_1_t5.madd(f12_1_t6, -(f12_7_t1 + (f12_1_t18 + f12_7_t2))) - wd11_5;
-    let wd12_4 = L::load(cpu, load(&a[1026]));
-    let f12_7_2 = wd12_4 + ((-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3));
-    let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
-    let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
+    let f12_7_3_unscaled = f12_4_t1 - f12_5_t1;
+    let f12_7_1 = (-L::c(cpu, 2.0))
+        .madd(w12_0 * f12_1_t5, L::c(cpu, -2.0) * (w12_1_neg * f12_1_t4)) - wd11_5;
+    let wd12_4_neg = L::load(cpu, load(&a[963]));
+    let f12_7_2 = (-L::c(cpu, 2.0))
+        .madd(f11_1_t6 * w12_0, L::c(cpu, 2.0) * (w12_2 * f12_1_t4)) - wd12_4_neg;
     let p12_7 = L::load(cpu, load(&a[276]));
-    let ebar12_4 = L::load(cpu, load(&a[1031]));
-    let ebar12_3 = L::load(cpu, load(&a[1030]));
+    let ebar12_4 = L::load(cpu, load(&a[968]));
+    let ebar12_3 = L::load(cpu, load(&a[967]));
     let adot12_7 = p12_7
         * (ebar11_5
             .madd(
                 f12_7_5,
                 ebar12_4
                     .madd(
-                        f12_7_4,
-                        ebar12_3
-                            .madd(f12_7_3, ebar12_2.madd(f12_7_2, ebar12_1 * f12_7_1)),
+                        f12_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar12_3 * f12_7_3_unscaled,
+                                ebar12_2.madd(f12_7_2, ebar12_1 * f12_7_1),
+                            ),
                     ),
             ));
     store(&a[658], adot12_7.store());
-    let f12_8_t1 = f12_1_t3 * f12_1_t7;
-    let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
-    let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
-    let f12_8_t2 = L::c(cpu, 2.0) * f12_1_t15;
-    let f12_8_t3 = L::c(cpu, 2.0) * (f11_1_t6 * w12_t3);
-    let f12_8_0 = wd11_5 + (f12_7_t1 + (L::c(cpu, 2.0).madd(f12_1_t18, f12_7_t2)));
-    let wd12_3 = L::load(cpu, load(&a[1023]));
-    let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
-    let f12_8_t4 = wd12_2 + f12_6_t2;
+    let f12_8_4_unscaled = f12_4_t2 + f12_5_t1;
+    let wd12_3 = L::load(cpu, load(&a[962]));
+    let f12_8_2 = L::c(cpu, 2.0)
+        .madd(f11_1_t6 * w12_1_neg, L::c(cpu, 2.0) * (w12_2 * f12_1_t5)) - wd12_3;
     let p12_8 = L::load(cpu, load(&a[277]));
     let adot12_8 = p12_8
         * (ebar11_5
             .madd(
                 f12_4_1,
-                ebar12_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f12_8_4,
+                        ebar12_4 * f12_8_4_unscaled,
                         (-ebar12_3)
-                            .madd(
-                                f12_8_t4,
-                                ebar12_2
-                                    .madd(
-                                        f12_8_2,
-                                        (-ebar12_1).madd(f12_9_2, ebar12_0 * f12_8_0),
-                                    ),
-                            ),
+                            .madd(f12_6_1, (-ebar12_0).madd(f12_7_1, ebar12_2 * f12_8_2)),
                     ),
             ));
     store(&a[659], adot12_8.store());
-    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
-    let f12_9_t1 = L::c(cpu, 2.0) * f12_1_t17;
-    let wd12_t9 = L::load(cpu, load(&a[1025]));
-    let wd12_t8 = L::load(cpu, load(&a[1024]));
-    let f12_9_0 = L::c(cpu, -2.0).madd(f12_1_t16, -f12_9_t1) + (wd12_t8 - wd12_t9);
-    let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
-    let f12_9_3 = f12_6_t3 - wd12_t7;
-    let wd12_t5 = L::load(cpu, load(&a[1020]));
-    let wd12_t6 = L::load(cpu, load(&a[1021]));
-    let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
+    let f12_9_5_unscaled = f12_4_t1 - f12_4_t2;
     let p12_9 = L::load(cpu, load(&a[278]));
     let adot12_9 = p12_9
-        * (ebar11_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f12_9_5,
-                ebar12_4
+                ebar11_5 * f12_9_5_unscaled,
+                (-ebar12_4)
                     .madd(
-                        f12_9_4,
+                        f12_5_2,
                         ebar12_3
-                            .madd(
-                                f12_9_3,
-                                ebar12_2
-                                    .madd(f12_9_2, ebar12_1.madd(f12_9_1, ebar12_0 * f12_9_0)),
-                            ),
+                            .madd(f12_6_2, -(ebar12_1.madd(f12_8_2, ebar12_0 * f12_7_2))),
                     ),
             ));
     store(&a[660], adot12_9.store());
-    let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
-    let f12_10_3 = wd12_3 + (L::c(cpu, -2.0).madd(f12_1_t15, -f12_8_t3));
-    let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
     let p12_10 = L::load(cpu, load(&a[279]));
     let adot12_10 = p12_10
-        * (ebar11_5
-            .madd(
-                f12_8_0,
-                ebar12_4.madd(f12_10_4, ebar12_3.madd(f12_10_3, ebar12_2 * f12_10_2)),
-            ));
+        * ((-ebar11_5).madd(f12_7_1, (-ebar12_3).madd(f12_8_2, ebar12_4 * f12_7_2)));
     store(&a[661], adot12_10.store());
     if let Some(u) = update {
         u.update(
@@ -4393,104 +3639,109 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a12_8 = L::load(cpu, load(&a[465]));
+    let a12_7 = L::load(cpu, load(&a[464]));
     let a12_6 = L::load(cpu, load(&a[463]));
     let a12_5 = L::load(cpu, load(&a[462]));
     let a12_4 = L::load(cpu, load(&a[461]));
     let a12_3 = L::load(cpu, load(&a[460]));
     let a12_2 = L::load(cpu, load(&a[459]));
     let a12_1 = L::load(cpu, load(&a[458]));
-    let a12_9 = L::load(cpu, load(&a[466]));
-    let F12_0 = a12_9
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let F12_2 = a12_8
         .madd(
-            f12_9_0,
-            a12_8
+            f12_8_2,
+            a12_7
                 .madd(
-                    f12_8_0,
+                    f12_7_2,
                     a12_6
                         .madd(
-                            f12_6_0,
+                            f12_6_2,
+                            a12_5
+                                .madd(
+                                    f12_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a12_4 * f12_4_2_unscaled,
+                                            a12_3.madd(f12_3_2, (-a12_2).madd(f12_1_2, a12_1 * f12_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1056], F12_2.store());
+    let a12_9 = L::load(cpu, load(&a[466]));
+    let F12_0 = (-a12_9)
+        .madd(
+            f12_7_2,
+            (-a12_8)
+                .madd(
+                    f12_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            a12_6 * f12_6_0_unscaled,
                             a12_5
                                 .madd(
                                     f12_5_0,
+                                    (-a12_4)
+                                        .madd(
+                                            f12_7_5,
+                                            (-a12_3).madd(f12_2_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1057], F12_0.store());
+    let F12_1 = (-a12_9)
+        .madd(
+            f12_8_2,
+            a12_7
+                .madd(
+                    f12_7_1,
+                    a12_6
+                        .madd(
+                            f12_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a12_5 * f12_5_1_unscaled,
                                     a12_4
                                         .madd(
-                                            f12_4_0,
-                                            a12_3.madd(f12_3_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)),
+                                            f12_4_1,
+                                            (-a12_3).madd(f12_1_1, a12_2.madd(f12_2_1, a12_1 * f12_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1120], F12_0.store());
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let F12_1 = a12_9
-        .madd(
-            f12_9_1,
-            (-a12_8)
-                .madd(
-                    f12_9_2,
-                    a12_7
-                        .madd(
-                            f12_7_1,
-                            a12_6
-                                .madd(
-                                    f12_6_1,
-                                    a12_5
-                                        .madd(
-                                            f12_5_1,
-                                            a12_4
-                                                .madd(
-                                                    f12_4_1,
-                                                    a12_3.madd(f12_3_1, a12_2.madd(f12_2_1, a12_1 * f12_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1121], F12_1.store());
+    store(&a[1058], F12_1.store());
     let a12_10 = L::load(cpu, load(&a[467]));
-    let F12_2 = a12_10
+    let F12_3 = (-a12_10)
         .madd(
-            f12_10_2,
+            f12_8_2,
             a12_9
                 .madd(
-                    f12_9_2,
-                    a12_8
-                        .madd(
-                            f12_8_2,
-                            a12_7
-                                .madd(
-                                    f12_7_2,
-                                    a12_6
-                                        .madd(
-                                            f12_6_2,
-                                            a12_5
-                                                .madd(
-                                                    f12_5_2,
-                                                    a12_4
-                                                        .madd(
-                                                            f12_4_2,
-                                                            a12_3.madd(f12_3_2, a12_2.madd(f12_2_2, a12_1 * f12_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f12_6_2,
+                    (-a12_8).madd(f12_6_1, L::c(cpu, 2.0) * (a12_7 * f12_7_3_unscaled)),
                 ),
         );
-    store(&a[1122], F12_2.store());
-    let F12_3 = a12_10
-        .madd(f12_10_3, a12_9.madd(f12_9_3, (-a12_8).madd(f12_8_t4, a12_7 * f12_7_3)));
-    store(&a[1123], F12_3.store());
+    store(&a[1059], F12_3.store());
     let F12_4 = a12_10
-        .madd(f12_10_4, a12_9.madd(f12_9_4, a12_8.madd(f12_8_4, a12_7 * f12_7_4)));
-    store(&a[1124], F12_4.store());
-    let F12_5 = a12_10
-        .madd(f12_8_0, a12_9.madd(f12_9_5, a12_8.madd(f12_4_1, a12_7 * f12_7_5)));
-    store(&a[1125], F12_5.store());
-    let a11_8 = L::load(cpu, load(&a[455]));
+        .madd(
+            f12_7_2,
+            (-a12_9)
+                .madd(
+                    f12_5_2,
+                    (-L::c(cpu, 2.0)).madd(a12_8 * f12_8_4_unscaled, a12_7 * f12_5_0),
+                ),
+        );
+    store(&a[1060], F12_4.store());
+    let F12_5 = (-a12_10)
+        .madd(
+            f12_7_1,
+            L::c(cpu, 2.0)
+                .madd(a12_9 * f12_9_5_unscaled, a12_8.madd(f12_4_1, a12_7 * f12_7_5)),
+        );
+    store(&a[1061], F12_5.store());
     let a11_7 = L::load(cpu, load(&a[454]));
     let a11_6 = L::load(cpu, load(&a[453]));
     let a11_5 = L::load(cpu, load(&a[452]));
@@ -4498,95 +3749,102 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a11_3 = L::load(cpu, load(&a[450]));
     let a11_2 = L::load(cpu, load(&a[449]));
     let a11_1 = L::load(cpu, load(&a[448]));
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let n5033 = a11_8
+        .madd(
+            f11_8_2,
+            a11_7
+                .madd(
+                    f11_7_2,
+                    a11_6
+                        .madd(
+                            f11_6_2,
+                            a11_5
+                                .madd(
+                                    f11_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a11_4 * f11_4_2_unscaled,
+                                            a11_3.madd(f11_3_2, (-a11_2).madd(f11_1_2, a11_1 * f11_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1062], n5033.store());
     let a11_9 = L::load(cpu, load(&a[456]));
-    let n5506 = a11_9
+    let n5047 = (-a11_9)
         .madd(
-            f11_9_0,
-            a11_8
+            f11_7_2,
+            (-a11_8)
                 .madd(
-                    f11_8_0,
-                    (-a11_7)
+                    f11_7_1,
+                    (-L::c(cpu, 2.0))
                         .madd(
-                            f11_8_1,
-                            a11_6
+                            a11_6 * f11_6_0_unscaled,
+                            a11_5
                                 .madd(
-                                    f11_6_0,
-                                    a11_5
+                                    f11_5_0,
+                                    (-a11_4)
                                         .madd(
-                                            f11_5_0,
-                                            a11_4
-                                                .madd(
-                                                    f11_4_0,
-                                                    a11_3.madd(f11_3_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)),
-                                                ),
+                                            f11_7_5,
+                                            (-a11_3).madd(f11_2_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1126], n5506.store());
-    let n5507 = a11_9
+    store(&a[1063], n5047.store());
+    let n5048 = (-a11_9)
         .madd(
-            f11_9_1,
-            a11_8
+            f11_8_2,
+            a11_7
                 .madd(
-                    f11_8_1,
-                    (-a11_7)
+                    f11_7_1,
+                    a11_6
                         .madd(
-                            f11_8_0,
-                            a11_6
+                            f11_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f11_6_1,
-                                    a11_5
+                                    a11_5 * f11_5_1_unscaled,
+                                    a11_4
                                         .madd(
-                                            f11_5_1,
-                                            a11_4
-                                                .madd(
-                                                    f11_4_1,
-                                                    (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)),
-                                                ),
+                                            f11_4_1,
+                                            (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1127], n5507.store());
+    store(&a[1064], n5048.store());
     let a11_10 = L::load(cpu, load(&a[457]));
-    let n5515 = a11_10
+    let n5057 = (-a11_10)
         .madd(
-            f11_10_2,
-            a11_8
+            f11_8_2,
+            a11_9
                 .madd(
-                    f11_8_2,
-                    a11_7
-                        .madd(
-                            f11_7_2,
-                            a11_6
-                                .madd(
-                                    f11_6_2,
-                                    a11_5
-                                        .madd(
-                                            f11_5_2,
-                                            a11_4
-                                                .madd(
-                                                    f11_4_2,
-                                                    a11_3.madd(f11_3_2, a11_2.madd(f11_2_2, a11_1 * f11_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f11_6_2,
+                    (-a11_8).madd(f11_6_1, L::c(cpu, 2.0) * (a11_7 * f11_7_3_unscaled)),
                 ),
         );
-    store(&a[1128], n5515.store());
-    let n5516 = a11_10
-        .madd(f11_10_3, a11_9.madd(f11_9_3, a11_8.madd(f11_8_3, a11_7 * f11_7_3)));
-    store(&a[1129], n5516.store());
-    let n5517 = a11_10
-        .madd(f11_7_2, a11_9.madd(f11_9_4, a11_8.madd(f11_8_4, a11_7 * f11_5_0)));
-    store(&a[1130], n5517.store());
-    let n5518 = a11_10
-        .madd(f11_8_0, a11_9.madd(f11_9_5, a11_8.madd(f11_8_5, a11_7 * f11_7_5)));
-    store(&a[1131], n5518.store());
+    store(&a[1065], n5057.store());
+    let n5058 = a11_10
+        .madd(
+            f11_7_2,
+            (-a11_9)
+                .madd(
+                    f11_5_2,
+                    (-L::c(cpu, 2.0)).madd(a11_8 * f11_8_4_unscaled, a11_7 * f11_5_0),
+                ),
+        );
+    store(&a[1066], n5058.store());
+    let n5059 = (-a11_10)
+        .madd(
+            f11_7_1,
+            L::c(cpu, 2.0)
+                .madd(a11_9 * f11_9_5_unscaled, a11_8.madd(f11_4_1, a11_7 * f11_7_5)),
+        );
+    store(&a[1067], n5059.store());
 }
 /// Task 12 `down_11-12`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -4603,37 +3861,37 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F12_2 = L::load(cpu, load(&a[1122]));
-    let s12 = L::load(cpu, load(&a[977]));
+    let F12_2 = L::load(cpu, load(&a[1056]));
+    let s12 = L::load(cpu, load(&a[929]));
     let kd12 = L::load(cpu, load(&a[259]));
     let tau12 = (-kd12).madd(s12, F12_2);
     store(&a[641], tau12.store());
-    let F12_1 = L::load(cpu, load(&a[1121]));
-    let X12_01 = L::load(cpu, load(&a[1002]));
-    let F12_0 = L::load(cpu, load(&a[1120]));
-    let X12_00 = L::load(cpu, load(&a[1003]));
-    let n5506 = L::load(cpu, load(&a[1126]));
-    let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0) + n5506;
-    store(&a[1136], F11_0.store());
-    let n5507 = L::load(cpu, load(&a[1127]));
-    let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5507;
-    store(&a[1137], F11_1.store());
-    let n5515 = L::load(cpu, load(&a[1128]));
-    let F11_2 = F12_2 + n5515;
-    store(&a[1138], F11_2.store());
-    let F12_4 = L::load(cpu, load(&a[1124]));
-    let F12_3 = L::load(cpu, load(&a[1123]));
-    let n5516 = L::load(cpu, load(&a[1129]));
-    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5516;
-    store(&a[1139], F11_3.store());
-    let n5517 = L::load(cpu, load(&a[1130]));
-    let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3) + n5517;
-    store(&a[1140], F11_4.store());
-    let F12_5 = L::load(cpu, load(&a[1125]));
-    let n5518 = L::load(cpu, load(&a[1131]));
-    let F11_5 = F12_5 + n5518;
-    store(&a[1141], F11_5.store());
-    let s11 = L::load(cpu, load(&a[976]));
+    let F12_1 = L::load(cpu, load(&a[1058]));
+    let X12_01 = L::load(cpu, load(&a[949]));
+    let F12_0 = L::load(cpu, load(&a[1057]));
+    let X12_00 = L::load(cpu, load(&a[950]));
+    let n5047 = L::load(cpu, load(&a[1063]));
+    let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0) + n5047;
+    store(&a[1072], F11_0.store());
+    let n5048 = L::load(cpu, load(&a[1064]));
+    let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5048;
+    store(&a[1073], F11_1.store());
+    let n5033 = L::load(cpu, load(&a[1062]));
+    let F11_2 = F12_2 + n5033;
+    store(&a[1074], F11_2.store());
+    let F12_4 = L::load(cpu, load(&a[1060]));
+    let F12_3 = L::load(cpu, load(&a[1059]));
+    let n5057 = L::load(cpu, load(&a[1065]));
+    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5057;
+    store(&a[1075], F11_3.store());
+    let n5058 = L::load(cpu, load(&a[1066]));
+    let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3) + n5058;
+    store(&a[1076], F11_4.store());
+    let F12_5 = L::load(cpu, load(&a[1061]));
+    let n5059 = L::load(cpu, load(&a[1067]));
+    let F11_5 = F12_5 + n5059;
+    store(&a[1077], F11_5.store());
+    let s11 = L::load(cpu, load(&a[928]));
     let kd11 = L::load(cpu, load(&a[258]));
     let tau11 = -(kd11.madd(s11, F11_1));
     store(&a[640], tau11.store());
@@ -4653,76 +3911,76 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X11_01 = L::load(cpu, load(&a[960]));
-    let F11_3 = L::load(cpu, load(&a[1139]));
+    let X11_01 = L::load(cpu, load(&a[911]));
+    let F11_3 = L::load(cpu, load(&a[1075]));
     let tau11_t1 = X11_01 * F11_3;
-    let X11_00 = L::load(cpu, load(&a[961]));
-    let F11_5 = L::load(cpu, load(&a[1141]));
+    let X11_00 = L::load(cpu, load(&a[912]));
+    let F11_5 = L::load(cpu, load(&a[1077]));
     let tau11_t2 = X11_00 * F11_5;
     let tau11_t3 = X11_00 * F11_3;
     let tau11_t4 = X11_01 * F11_5;
-    let F11_2 = L::load(cpu, load(&a[1138]));
-    let F11_0 = L::load(cpu, load(&a[1136]));
-    let n5627 = L::load(cpu, load(&a[1106]));
+    let F11_2 = L::load(cpu, load(&a[1074]));
+    let F11_0 = L::load(cpu, load(&a[1072]));
+    let n5169 = L::load(cpu, load(&a[1041]));
     let F10_0 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t2,
             (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
-        ) + n5627;
-    let n5618 = L::load(cpu, load(&a[1104]));
+        ) + n5169;
+    let n5170 = L::load(cpu, load(&a[1042]));
     let F10_1 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t4,
             L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
-        ) + n5618;
-    let n5619 = L::load(cpu, load(&a[1105]));
-    let F11_1 = L::load(cpu, load(&a[1137]));
-    let F10_2 = n5619 - F11_1;
-    let n5628 = L::load(cpu, load(&a[1107]));
-    let F10_3 = tau11_t3 - tau11_t4 + n5628;
-    let n5629 = L::load(cpu, load(&a[1108]));
-    let F10_4 = tau11_t1 + tau11_t2 + n5629;
-    let n5630 = L::load(cpu, load(&a[1109]));
-    let F11_4 = L::load(cpu, load(&a[1140]));
-    let F10_5 = n5630 - F11_4;
-    let X10_01 = L::load(cpu, load(&a[928]));
+        ) + n5170;
+    let n5153 = L::load(cpu, load(&a[1040]));
+    let F11_1 = L::load(cpu, load(&a[1073]));
+    let F10_2 = n5153 - F11_1;
+    let n5180 = L::load(cpu, load(&a[1043]));
+    let F10_3 = tau11_t3 - tau11_t4 + n5180;
+    let n5181 = L::load(cpu, load(&a[1044]));
+    let F10_4 = tau11_t1 + tau11_t2 + n5181;
+    let n5182 = L::load(cpu, load(&a[1045]));
+    let F11_4 = L::load(cpu, load(&a[1076]));
+    let F10_5 = n5182 - F11_4;
+    let X10_01 = L::load(cpu, load(&a[889]));
     let tau10_t1 = X10_01 * F10_3;
-    let X10_00 = L::load(cpu, load(&a[929]));
+    let X10_00 = L::load(cpu, load(&a[890]));
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
-    let s10 = L::load(cpu, load(&a[897]));
+    let s10 = L::load(cpu, load(&a[865]));
     let kd10 = L::load(cpu, load(&a[227]));
     let tau10 = (-kd10).madd(s10, F10_1);
     store(&a[609], tau10.store());
-    let n5724 = L::load(cpu, load(&a[1110]));
+    let n5286 = L::load(cpu, load(&a[1047]));
     let F9_0 = L::c(cpu, 0.4318)
         .madd(
             tau10_t2,
             (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
-        ) + n5724;
-    store(&a[1152], F9_0.store());
-    let n5725 = L::load(cpu, load(&a[1111]));
+        ) + n5286;
+    store(&a[1088], F9_0.store());
+    let n5287 = L::load(cpu, load(&a[1048]));
     let F9_1 = L::c(cpu, 0.4318)
         .madd(
             tau10_t4,
             L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
-        ) + n5725;
-    let n5733 = L::load(cpu, load(&a[1112]));
-    let F9_2 = F10_1 + n5733;
-    store(&a[1153], F9_2.store());
-    let n5734 = L::load(cpu, load(&a[1113]));
-    let F9_3 = tau10_t3 + tau10_t4 + n5734;
-    store(&a[1154], F9_3.store());
-    let n5735 = L::load(cpu, load(&a[1114]));
-    let F9_4 = tau10_t1 - tau10_t2 + n5735;
-    store(&a[1155], F9_4.store());
-    let n5736 = L::load(cpu, load(&a[1115]));
-    let F9_5 = F10_4 + n5736;
-    store(&a[1156], F9_5.store());
+        ) + n5287;
+    let n5272 = L::load(cpu, load(&a[1046]));
+    let F9_2 = F10_1 + n5272;
+    store(&a[1089], F9_2.store());
+    let n5296 = L::load(cpu, load(&a[1049]));
+    let F9_3 = tau10_t3 + tau10_t4 + n5296;
+    store(&a[1090], F9_3.store());
+    let n5297 = L::load(cpu, load(&a[1050]));
+    let F9_4 = tau10_t1 - tau10_t2 + n5297;
+    store(&a[1091], F9_4.store());
+    let n5298 = L::load(cpu, load(&a[1051]));
+    let F9_5 = F10_4 + n5298;
+    store(&a[1092], F9_5.store());
     let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
-    store(&a[1157], tau9_t5.store());
-    let s9 = L::load(cpu, load(&a[896]));
+    store(&a[1093], tau9_t5.store());
+    let s9 = L::load(cpu, load(&a[864]));
     let kd9 = L::load(cpu, load(&a[226]));
     let tau9 = (-kd9).madd(s9, tau9_t5);
     store(&a[608], tau9.store());
@@ -4742,18 +4000,18 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X9_01 = L::load(cpu, load(&a[891]));
-    let F9_3 = L::load(cpu, load(&a[1154]));
+    let X9_01 = L::load(cpu, load(&a[862]));
+    let F9_3 = L::load(cpu, load(&a[1090]));
     let tau9_t1 = X9_01 * F9_3;
-    let X9_00 = L::load(cpu, load(&a[892]));
-    let F9_5 = L::load(cpu, load(&a[1156]));
+    let X9_00 = L::load(cpu, load(&a[863]));
+    let F9_5 = L::load(cpu, load(&a[1092]));
     let tau9_t2 = X9_00 * F9_5;
     let tau9_t3 = X9_00 * F9_3;
     let tau9_t4 = X9_01 * F9_5;
-    let F9_4 = L::load(cpu, load(&a[1155]));
-    let F9_2 = L::load(cpu, load(&a[1153]));
-    let F9_0 = L::load(cpu, load(&a[1152]));
-    let n5842 = L::load(cpu, load(&a[1088]));
+    let F9_4 = L::load(cpu, load(&a[1091]));
+    let F9_2 = L::load(cpu, load(&a[1089]));
+    let F9_0 = L::load(cpu, load(&a[1088]));
+    let n5416 = L::load(cpu, load(&a[1025]));
     let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
@@ -4763,8 +4021,8 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005))
                         .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
-        ) + n5842;
-    let n5843 = L::load(cpu, load(&a[1089]));
+        ) + n5416;
+    let n5417 = L::load(cpu, load(&a[1026]));
     let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
@@ -4773,44 +4031,44 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     X9_00 * F9_4,
                     L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
-        ) + n5843;
-    let tau9_t5 = L::load(cpu, load(&a[1157]));
-    let n5844 = L::load(cpu, load(&a[1090]));
-    let F8_2 = tau9_t5 + n5844;
-    let n5851 = L::load(cpu, load(&a[1091]));
-    let F8_3 = tau9_t3 - tau9_t4 + n5851;
-    let n5852 = L::load(cpu, load(&a[1092]));
-    let F8_4 = tau9_t1 + tau9_t2 + n5852;
-    let n5853 = L::load(cpu, load(&a[1093]));
-    let F8_5 = n5853 - F9_4;
+        ) + n5417;
+    let tau9_t5 = L::load(cpu, load(&a[1093]));
+    let n5400 = L::load(cpu, load(&a[1024]));
+    let F8_2 = tau9_t5 + n5400;
+    let n5427 = L::load(cpu, load(&a[1027]));
+    let F8_3 = tau9_t3 - tau9_t4 + n5427;
+    let n5428 = L::load(cpu, load(&a[1028]));
+    let F8_4 = tau9_t1 + tau9_t2 + n5428;
+    let n5429 = L::load(cpu, load(&a[1029]));
+    let F8_5 = n5429 - F9_4;
     let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
-    let s8 = L::load(cpu, load(&a[833]));
+    let s8 = L::load(cpu, load(&a[817]));
     let kd8 = L::load(cpu, load(&a[195]));
     let tau8 = (-kd8).madd(s8, tau8_t1);
     store(&a[577], tau8.store());
-    let X8_01 = L::load(cpu, load(&a[861]));
-    let X8_00 = L::load(cpu, load(&a[862]));
-    let n5958 = L::load(cpu, load(&a[1095]));
+    let X8_01 = L::load(cpu, load(&a[836]));
+    let X8_00 = L::load(cpu, load(&a[837]));
+    let n5534 = L::load(cpu, load(&a[1031]));
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
-        + n5958;
-    store(&a[1168], F7_0.store());
-    let n5949 = L::load(cpu, load(&a[1094]));
+        + n5534;
+    store(&a[1104], F7_0.store());
+    let n5535 = L::load(cpu, load(&a[1032]));
     let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
-        + n5949;
-    store(&a[1169], F7_1.store());
-    let n5959 = L::load(cpu, load(&a[1096]));
-    let F7_2 = tau8_t1 + n5959;
-    store(&a[1170], F7_2.store());
-    let n5960 = L::load(cpu, load(&a[1097]));
-    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n5960;
-    store(&a[1171], F7_3.store());
-    let n5961 = L::load(cpu, load(&a[1098]));
-    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n5961;
-    store(&a[1172], F7_4.store());
-    let n5962 = L::load(cpu, load(&a[1099]));
-    let F7_5 = F8_5 + n5962;
-    store(&a[1173], F7_5.store());
-    let s7 = L::load(cpu, load(&a[832]));
+        + n5535;
+    store(&a[1105], F7_1.store());
+    let n5518 = L::load(cpu, load(&a[1030]));
+    let F7_2 = tau8_t1 + n5518;
+    store(&a[1106], F7_2.store());
+    let n5545 = L::load(cpu, load(&a[1033]));
+    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n5545;
+    store(&a[1107], F7_3.store());
+    let n5546 = L::load(cpu, load(&a[1034]));
+    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n5546;
+    store(&a[1108], F7_4.store());
+    let n5547 = L::load(cpu, load(&a[1035]));
+    let F7_5 = F8_5 + n5547;
+    store(&a[1109], F7_5.store());
+    let s7 = L::load(cpu, load(&a[816]));
     let kd7 = L::load(cpu, load(&a[194]));
     let tau7 = (-kd7).madd(s7, F7_1);
     store(&a[576], tau7.store());
@@ -4830,37 +4088,37 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_01 = L::load(cpu, load(&a[827]));
-    let F7_3 = L::load(cpu, load(&a[1171]));
+    let X7_01 = L::load(cpu, load(&a[814]));
+    let F7_3 = L::load(cpu, load(&a[1107]));
     let tau7_t1 = X7_01 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[828]));
-    let F7_5 = L::load(cpu, load(&a[1173]));
+    let X7_00 = L::load(cpu, load(&a[815]));
+    let F7_5 = L::load(cpu, load(&a[1109]));
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
     let tau7_t4 = X7_01 * F7_5;
-    let F7_2 = L::load(cpu, load(&a[1170]));
-    let F7_0 = L::load(cpu, load(&a[1168]));
-    let n6066 = L::load(cpu, load(&a[1074]));
+    let F7_2 = L::load(cpu, load(&a[1106]));
+    let F7_0 = L::load(cpu, load(&a[1104]));
+    let n5652 = L::load(cpu, load(&a[1009]));
     let F6_0 = L::c(cpu, 0.2)
         .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
-        + n6066;
-    let n6057 = L::load(cpu, load(&a[1072]));
+        + n5652;
+    let n5653 = L::load(cpu, load(&a[1010]));
     let F6_1 = L::c(cpu, 0.2)
         .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
-        + n6057;
-    let F7_1 = L::load(cpu, load(&a[1169]));
-    let n6058 = L::load(cpu, load(&a[1073]));
-    let F6_2 = F7_1 + n6058;
-    let n6067 = L::load(cpu, load(&a[1075]));
-    let F6_3 = tau7_t3 + tau7_t4 + n6067;
-    let n6068 = L::load(cpu, load(&a[1076]));
-    let F6_4 = tau7_t1 - tau7_t2 + n6068;
-    let F7_4 = L::load(cpu, load(&a[1172]));
-    let n6069 = L::load(cpu, load(&a[1077]));
-    let F6_5 = F7_4 + n6069;
-    let X6_01 = L::load(cpu, load(&a[796]));
+        + n5653;
+    let F7_1 = L::load(cpu, load(&a[1105]));
+    let n5636 = L::load(cpu, load(&a[1008]));
+    let F6_2 = F7_1 + n5636;
+    let n5663 = L::load(cpu, load(&a[1011]));
+    let F6_3 = tau7_t3 + tau7_t4 + n5663;
+    let n5664 = L::load(cpu, load(&a[1012]));
+    let F6_4 = tau7_t1 - tau7_t2 + n5664;
+    let F7_4 = L::load(cpu, load(&a[1108]));
+    let n5665 = L::load(cpu, load(&a[1013]));
+    let F6_5 = F7_4 + n5665;
+    let X6_01 = L::load(cpu, load(&a[791]));
     let tau6_t1 = X6_01 * F6_3;
-    let X6_00 = L::load(cpu, load(&a[797]));
+    let X6_00 = L::load(cpu, load(&a[792]));
     let tau6_t2 = X6_00 * F6_5;
     let tau6_t3 = X6_00 * F6_3;
     let tau6_t4 = X6_01 * F6_5;
@@ -4868,28 +4126,28 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let kd6 = L::load(cpu, load(&a[163]));
     let tau6 = (-kd6).madd(s6, F6_1);
     store(&a[545], tau6.store());
-    let n6163 = L::load(cpu, load(&a[1078]));
+    let n5769 = L::load(cpu, load(&a[1015]));
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
-        + n6163;
-    store(&a[1184], F5_0.store());
-    let n6164 = L::load(cpu, load(&a[1079]));
+        + n5769;
+    store(&a[1120], F5_0.store());
+    let n5770 = L::load(cpu, load(&a[1016]));
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
-        + n6164;
-    store(&a[1185], F5_1.store());
-    let n6172 = L::load(cpu, load(&a[1080]));
-    let F5_2 = F6_1 + n6172;
-    store(&a[1186], F5_2.store());
-    let n6173 = L::load(cpu, load(&a[1081]));
-    let F5_3 = tau6_t3 + tau6_t4 + n6173;
-    store(&a[1187], F5_3.store());
-    let n6174 = L::load(cpu, load(&a[1082]));
-    let F5_4 = tau6_t1 - tau6_t2 + n6174;
-    store(&a[1188], F5_4.store());
-    let n6175 = L::load(cpu, load(&a[1083]));
-    let F5_5 = F6_4 + n6175;
-    store(&a[1189], F5_5.store());
+        + n5770;
+    store(&a[1121], F5_1.store());
+    let n5755 = L::load(cpu, load(&a[1014]));
+    let F5_2 = F6_1 + n5755;
+    store(&a[1122], F5_2.store());
+    let n5779 = L::load(cpu, load(&a[1017]));
+    let F5_3 = tau6_t3 + tau6_t4 + n5779;
+    store(&a[1123], F5_3.store());
+    let n5780 = L::load(cpu, load(&a[1018]));
+    let F5_4 = tau6_t1 - tau6_t2 + n5780;
+    store(&a[1124], F5_4.store());
+    let n5781 = L::load(cpu, load(&a[1019]));
+    let F5_5 = F6_4 + n5781;
+    store(&a[1125], F5_5.store());
     let s5 = L::load(cpu, load(&a[768]));
     let kd5 = L::load(cpu, load(&a[162]));
     let tau5 = -(kd5.madd(s5, F5_1));
@@ -4910,39 +4168,39 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_01 = L::load(cpu, load(&a[765]));
-    let F5_3 = L::load(cpu, load(&a[1187]));
+    let X5_01 = L::load(cpu, load(&a[751]));
+    let F5_3 = L::load(cpu, load(&a[1123]));
     let tau5_t1 = X5_01 * F5_3;
-    let X5_00 = L::load(cpu, load(&a[766]));
-    let F5_5 = L::load(cpu, load(&a[1189]));
+    let X5_00 = L::load(cpu, load(&a[752]));
+    let F5_5 = L::load(cpu, load(&a[1125]));
     let tau5_t2 = X5_00 * F5_5;
     let tau5_t3 = X5_00 * F5_3;
     let tau5_t4 = X5_01 * F5_5;
-    let F5_2 = L::load(cpu, load(&a[1186]));
-    let F5_0 = L::load(cpu, load(&a[1184]));
-    let n6284 = L::load(cpu, load(&a[1058]));
+    let F5_2 = L::load(cpu, load(&a[1122]));
+    let F5_0 = L::load(cpu, load(&a[1120]));
+    let n5891 = L::load(cpu, load(&a[993]));
     let F4_0 = (-L::c(cpu, 0.1))
         .madd(
             tau5_t2,
             (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
-        ) + n6284;
-    let n6275 = L::load(cpu, load(&a[1056]));
+        ) + n5891;
+    let n5892 = L::load(cpu, load(&a[994]));
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
-        + n6275;
-    let n6276 = L::load(cpu, load(&a[1057]));
-    let F5_1 = L::load(cpu, load(&a[1185]));
-    let F4_2 = n6276 - F5_1;
-    let n6285 = L::load(cpu, load(&a[1059]));
-    let F4_3 = tau5_t3 - tau5_t4 + n6285;
-    let n6286 = L::load(cpu, load(&a[1060]));
-    let F4_4 = tau5_t1 + tau5_t2 + n6286;
-    let n6287 = L::load(cpu, load(&a[1061]));
-    let F5_4 = L::load(cpu, load(&a[1188]));
-    let F4_5 = n6287 - F5_4;
-    let X4_01 = L::load(cpu, load(&a[733]));
+        + n5892;
+    let n5875 = L::load(cpu, load(&a[992]));
+    let F5_1 = L::load(cpu, load(&a[1121]));
+    let F4_2 = n5875 - F5_1;
+    let n5902 = L::load(cpu, load(&a[995]));
+    let F4_3 = tau5_t3 - tau5_t4 + n5902;
+    let n5903 = L::load(cpu, load(&a[996]));
+    let F4_4 = tau5_t1 + tau5_t2 + n5903;
+    let n5904 = L::load(cpu, load(&a[997]));
+    let F5_4 = L::load(cpu, load(&a[1124]));
+    let F4_5 = n5904 - F5_4;
+    let X4_01 = L::load(cpu, load(&a[729]));
     let tau4_t1 = X4_01 * F4_3;
-    let X4_00 = L::load(cpu, load(&a[734]));
+    let X4_00 = L::load(cpu, load(&a[730]));
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
@@ -4950,33 +4208,33 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let kd4 = L::load(cpu, load(&a[131]));
     let tau4 = (-kd4).madd(s4, F4_1);
     store(&a[513], tau4.store());
-    let n6380 = L::load(cpu, load(&a[1063]));
+    let n6008 = L::load(cpu, load(&a[999]));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-        ) + n6380;
-    store(&a[1200], F3_0.store());
-    let n6381 = L::load(cpu, load(&a[1064]));
+        ) + n6008;
+    store(&a[1136], F3_0.store());
+    let n6009 = L::load(cpu, load(&a[1000]));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-        ) + n6381;
-    let n6371 = L::load(cpu, load(&a[1062]));
-    let F3_2 = F4_1 + n6371;
-    store(&a[1201], F3_2.store());
-    let n6388 = L::load(cpu, load(&a[1065]));
-    let F3_3 = tau4_t3 + tau4_t4 + n6388;
-    store(&a[1202], F3_3.store());
-    let n6389 = L::load(cpu, load(&a[1066]));
-    let F3_4 = tau4_t1 - tau4_t2 + n6389;
-    store(&a[1203], F3_4.store());
-    let n6390 = L::load(cpu, load(&a[1067]));
-    let F3_5 = F4_4 + n6390;
-    store(&a[1204], F3_5.store());
+        ) + n6009;
+    let n5994 = L::load(cpu, load(&a[998]));
+    let F3_2 = F4_1 + n5994;
+    store(&a[1137], F3_2.store());
+    let n6018 = L::load(cpu, load(&a[1001]));
+    let F3_3 = tau4_t3 + tau4_t4 + n6018;
+    store(&a[1138], F3_3.store());
+    let n6019 = L::load(cpu, load(&a[1002]));
+    let F3_4 = tau4_t1 - tau4_t2 + n6019;
+    store(&a[1139], F3_4.store());
+    let n6020 = L::load(cpu, load(&a[1003]));
+    let F3_5 = F4_4 + n6020;
+    store(&a[1140], F3_5.store());
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    store(&a[1205], tau3_t3.store());
+    store(&a[1141], tau3_t3.store());
     let s3 = L::load(cpu, load(&a[704]));
     let kd3 = L::load(cpu, load(&a[130]));
     let tau3 = (-kd3).madd(s3, tau3_t3);
@@ -4997,16 +4255,16 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_01 = L::load(cpu, load(&a[702]));
-    let F3_3 = L::load(cpu, load(&a[1202]));
+    let X3_01 = L::load(cpu, load(&a[692]));
+    let F3_3 = L::load(cpu, load(&a[1138]));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[703]));
-    let F3_5 = L::load(cpu, load(&a[1204]));
+    let X3_00 = L::load(cpu, load(&a[693]));
+    let F3_5 = L::load(cpu, load(&a[1140]));
     let tau3_t2 = X3_00 * F3_5;
-    let F3_4 = L::load(cpu, load(&a[1203]));
-    let F3_2 = L::load(cpu, load(&a[1201]));
-    let F3_0 = L::load(cpu, load(&a[1200]));
-    let n6497 = L::load(cpu, load(&a[1041]));
+    let F3_4 = L::load(cpu, load(&a[1139]));
+    let F3_2 = L::load(cpu, load(&a[1137]));
+    let F3_0 = L::load(cpu, load(&a[1136]));
+    let n6139 = L::load(cpu, load(&a[977]));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -5016,8 +4274,8 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005))
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
-        ) + n6497;
-    let n6498 = L::load(cpu, load(&a[1042]));
+        ) + n6139;
+    let n6140 = L::load(cpu, load(&a[978]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -5026,20 +4284,20 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     X3_00 * F3_4,
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
-        ) + n6498;
-    let tau3_t3 = L::load(cpu, load(&a[1205]));
-    let n6488 = L::load(cpu, load(&a[1040]));
-    let F2_2 = tau3_t3 + n6488;
-    let n6506 = L::load(cpu, load(&a[1043]));
-    let F2_4 = tau3_t1 + tau3_t2 + n6506;
-    let n6507 = L::load(cpu, load(&a[1044]));
-    let F2_5 = n6507 - F3_4;
-    let s2 = L::load(cpu, load(&a[677]));
+        ) + n6140;
+    let tau3_t3 = L::load(cpu, load(&a[1141]));
+    let n6122 = L::load(cpu, load(&a[976]));
+    let F2_2 = tau3_t3 + n6122;
+    let n6151 = L::load(cpu, load(&a[979]));
+    let F2_4 = tau3_t1 + tau3_t2 + n6151;
+    let n6152 = L::load(cpu, load(&a[980]));
+    let F2_5 = n6152 - F3_4;
+    let s2 = L::load(cpu, load(&a[676]));
     let kd2 = L::load(cpu, load(&a[99]));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
     store(&a[481], tau2.store());
-    let X2_00 = L::load(cpu, load(&a[680]));
-    let X2_01 = L::load(cpu, load(&a[679]));
+    let X2_00 = L::load(cpu, load(&a[678]));
+    let X2_01 = L::load(cpu, load(&a[677]));
     let qddr1 = L::load(cpu, load(&a[672]));
     let a1_2 = L::load(cpu, load(&a[289]));
     let F1_1 = a1_2
@@ -5058,7 +4316,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "arm12",
     preset: "links",
     grain_tasks: 18,
-    op_critical_path: 171,
+    op_critical_path: 175,
     dof: 12,
     arena_len: ARENA_LEN,
     io: &[
@@ -5132,78 +4390,78 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1-2",
-            cost: 76,
+            cost: 66,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_3-4",
-            cost: 216,
-            preds: &[(0, 15)],
+            cost: 186,
+            preds: &[(0, 13)],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_5-6",
-            cost: 206,
-            preds: &[(1, 23)],
+            cost: 178,
+            preds: &[(1, 20)],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_7-8",
-            cost: 194,
-            preds: &[(2, 22)],
+            cost: 175,
+            preds: &[(2, 20)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_9-10",
-            cost: 221,
+            cost: 189,
             preds: &[(3, 20)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_11-12",
-            cost: 161,
-            preds: &[(4, 23)],
+            cost: 151,
+            preds: &[(4, 20)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "cols_1-2",
-            cost: 212,
-            preds: &[(0, 24)],
+            cost: 185,
+            preds: &[(0, 18)],
             run: |a, update| task_6(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0, 1],
         },
         TaskSpec {
             name: "cols_3-4",
-            cost: 506,
-            preds: &[(1, 50)],
+            cost: 412,
+            preds: &[(1, 39)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2, 3],
         },
         TaskSpec {
             name: "cols_5-6",
-            cost: 519,
-            preds: &[(1, 4), (2, 49)],
+            cost: 412,
+            preds: &[(1, 2), (2, 37)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[4, 5],
         },
         TaskSpec {
             name: "cols_7-8",
-            cost: 530,
-            preds: &[(2, 6), (3, 52)],
+            cost: 413,
+            preds: &[(2, 3), (3, 39)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[6, 7],
         },
         TaskSpec {
             name: "cols_9-10",
-            cost: 522,
-            preds: &[(3, 2), (4, 53)],
+            cost: 412,
+            preds: &[(4, 39)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -5212,8 +4470,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_11-12",
-            cost: 533,
-            preds: &[(4, 4), (5, 54)],
+            cost: 413,
+            preds: &[(4, 2), (5, 37)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,

@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 189;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 77;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [1080, 1050, 6, 12];
+pub const OPS: [u64; 4] = [973, 714, 8, 12];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [18283, 16561, 756, 14];
 /// One cycle of the Slotine–Li adaptive law specialised to `panda`: reads the flat input (layout `arcgen_controller::law::Layout { n: 7 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -153,11 +153,10 @@ fn law<
     let qd1 = L::load(cpu, input[7]);
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     let s1 = qd1 - qdr1;
-    let lambda2 = L::load(cpu, input[36]);
-    let q_d2 = L::load(cpu, input[15]);
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qd_d2 = L::load(cpu, input[22]);
-    let qdr2 = qd_d2 - qdr2_t1;
+    let q_d2 = L::load(cpu, input[15]);
+    let lambda2 = L::load(cpu, input[36]);
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
     let qdd_d2 = L::load(cpu, input[29]);
     let qd2 = L::load(cpu, input[8]);
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
@@ -204,259 +203,223 @@ fn law<
     let s7 = qd7 - qdr7;
     // link 1, upward pass
     arcgen_controller::lane::section_boundary();
-    let ebar1_2 = qdr1 - qd1;
     let p1_3 = L::load(cpu, input[51]);
-    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     out[9] = L::store(adot1_3);
     // link 2, upward pass
     arcgen_controller::lane::section_boundary();
-    let sin_q2 = sincos_q2.0;
+    let X2_02_neg = sincos_q2.0;
     let X2_00 = sincos_q2.1;
-    let v2_t1 = qd1 * sin_q2;
+    let v2_t1 = qd1 * X2_02_neg;
     let v2_0 = -v2_t1;
     let v2_t2 = qd1 * X2_00;
     let v2_1 = -v2_t2;
-    let w2_t1 = qdr1 * sin_q2;
-    let w2_t2 = qdr1 * X2_00;
-    let wd2_t1 = qdr2 * v2_t1;
-    let wd2_t2 = qddr1 * X2_00;
+    let w2_0_neg = qdr1 * X2_02_neg;
+    let w2_1_neg = qdr1 * X2_00;
     let f2_9_0 = L::c(cpu, 9.81) * X2_00;
-    let wd2_t3 = qddr1.madd(sin_q2, qdr2 * v2_t2);
-    let wd2_1 = wd2_t1 - wd2_t2;
-    let ebar2_0 = v2_t1 - w2_t1;
-    let ebar2_1 = v2_t2 - w2_t2;
-    let ebar2_2 = qdr2 - qd2;
+    let wd2_0_neg = qddr1.madd(X2_02_neg, qdr2 * v2_t2);
+    let wd2_1 = (-qddr1).madd(X2_00, qdr2 * v2_t1);
+    let ebar2_0 = v2_t1 - w2_0_neg;
+    let ebar2_1 = v2_t2 - w2_1_neg;
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let f2_1_t4 = qdr2_t1 - qd_d2;
-    let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    let f2_1_t6 = w2_t2 * f2_1_t3;
-    let f2_1_t7 = qdr2 * f2_1_t1;
-    let f2_1_t8 = w2_t1 * f2_1_t3;
-    let f2_1_t9 = w2_t2 * f2_1_t1;
-    let f2_1_t10 = w2_t1 * f2_1_t2;
-    let f2_1_1 = f2_1_t7 - f2_1_t8;
-    let f2_1_2 = f2_1_t9 + f2_1_t10;
-    let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
-    let adot2_1_t1 = ebar2_2 * f2_1_2;
+    let f2_1_t4 = qdr2 * f2_1_t2;
+    let f2_1_t5 = w2_1_neg * f2_1_t3;
+    let f2_1_t6 = qdr2 * f2_1_t1;
+    let f2_1_t7 = w2_0_neg * f2_1_t3;
+    let f2_1_t8 = w2_1_neg * f2_1_t1;
+    let f2_1_t9 = w2_0_neg * f2_1_t2;
+    let f2_1_1 = f2_1_t6 - f2_1_t7;
+    let f2_1_2 = f2_1_t8 + f2_1_t9;
+    let f2_1_0_neg = wd2_0_neg + (f2_1_t4 + f2_1_t5);
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let adot2_1_t2 = s2 * f2_1_2;
     let p2_1 = L::load(cpu, input[59]);
-    let adot2_1 = p2_1 * (ebar2_1.madd(f2_1_1, ebar2_0 * f2_1_0) + adot2_1_t1);
+    let adot2_1 = p2_1 * ((-ebar2_0).madd(f2_1_0_neg, adot2_1_t1) - adot2_1_t2);
     out[17] = L::store(adot2_1);
-    let f2_2_0 = f2_1_t5 + f2_1_t6;
-    let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
+    let f2_2_0 = f2_1_t5 - f2_1_t4;
+    let f2_2_1 = wd2_1 + (f2_1_t6 + f2_1_t7);
+    let adot2_2_t1 = ebar2_0 * f2_2_0;
     let p2_2 = L::load(cpu, input[60]);
-    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0) - adot2_1_t1);
+    let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, adot2_2_t1)));
     out[18] = L::store(adot2_2);
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_3_t1 - f2_1_t6;
-    let f2_3_1 = f2_1_t8 - f2_1_t7;
-    let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
+    let f2_3_2 = qddr2 + (f2_1_t8 - f2_1_t9);
     let p2_3 = L::load(cpu, input[61]);
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, ebar2_0 * f2_3_0)));
+    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, adot2_1_t1 + adot2_2_t1)));
     out[19] = L::store(adot2_3);
-    let f2_4_t1 = w2_t2 * f2_1_t2;
-    let f2_4_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t1);
-    let f2_4_2 = L::c(cpu, 2.0).madd(f2_4_t1, -f2_4_t2);
-    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 2.0).madd(f2_1_t8, f2_1_t7)));
-    let f2_4_1 = f2_3_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t6, f2_1_t5)) - wd2_t3;
+    let f2_4_t1 = w2_1_neg * f2_1_t2;
+    let f2_4_t2 = w2_0_neg * f2_1_t1;
+    let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
+    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
+    let f2_4_1_neg = L::c(cpu, 2.0).madd(f2_1_t5, wd2_0_neg);
     let p2_4 = L::load(cpu, input[62]);
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(s2 * f2_4_2_unscaled, (-ebar2_1).madd(f2_4_1_neg, ebar2_0 * f2_4_0)));
     out[20] = L::store(adot2_4);
     let f2_5_t1 = qdr2 * f2_1_t3;
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
-    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
-    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
+    let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
+    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
+    let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t4, wd2_0_neg);
     let p2_5 = L::load(cpu, input[63]);
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
+    let adot2_5 = p2_5
+        * (s2
+            .madd(
+                f2_9_4,
+                L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0),
+            ));
     out[21] = L::store(adot2_5);
-    let f2_6_0 = f2_1_t3.madd(f2_1_t4, L::c(cpu, -2.0).madd(f2_4_t1, -f2_5_t1));
-    let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
+    let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
+    let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_1);
     let p2_6 = L::load(cpu, input[64]);
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
+    let adot2_6 = p2_6
+        * ((-s2)
+            .madd(
+                f2_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar2_0 * f2_6_0_unscaled, ebar2_1 * f2_6_1),
+            ));
     out[22] = L::store(adot2_6);
     let p2_7 = L::load(cpu, input[65]);
-    let adot2_7 = L::c(cpu, -9.81) * (p2_7 * (X2_00 * ebar2_2));
+    let adot2_7 = L::c(cpu, 9.81) * (p2_7 * (s2 * X2_00));
     out[23] = L::store(adot2_7);
     let p2_8 = L::load(cpu, input[66]);
-    let adot2_8 = L::c(cpu, 9.81) * (p2_8 * (sin_q2 * ebar2_2));
+    let adot2_8 = L::c(cpu, -9.81) * (p2_8 * (s2 * X2_02_neg));
     out[24] = L::store(adot2_8);
     let p2_9 = L::load(cpu, input[67]);
     let adot2_9 = p2_9
         * ((-L::c(cpu, 9.81))
-            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.81) * (X2_00 * ebar2_0)));
+            .madd(X2_02_neg * ebar2_1, L::c(cpu, 9.81) * (X2_00 * ebar2_0)));
     out[25] = L::store(adot2_9);
     // link 3, upward pass
     arcgen_controller::lane::section_boundary();
     let X3_02 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
-    let v3_t1 = v2_t1 * X3_00;
-    let v3_t2 = qd2 * X3_02;
-    let v3_0 = v3_t2 - v3_t1;
-    let v3_t3 = v2_t1 * X3_02;
-    let v3_t4 = qd2 * X3_00;
-    let v3_1 = v3_t3 + v3_t4;
-    let v3_3 = L::c(cpu, 0.316).madd(v3_t4, L::c(cpu, 0.316) * v3_t3);
-    let v3_t5 = L::c(cpu, 0.316) * v3_t1;
-    let v3_t6 = L::c(cpu, 0.316) * v3_t2;
-    let v3_4 = v3_t5 - v3_t6;
+    let v3_0 = (-v2_t1).madd(X3_00, qd2 * X3_02);
+    let v3_1 = qd2.madd(X3_00, v2_t1 * X3_02);
+    let v3_3 = L::c(cpu, 0.316) * v3_1;
+    let v3_4 = L::c(cpu, -0.316) * v3_0;
     let v3_2 = qd3 + v2_t2;
-    let w3_t1 = w2_t1 * X3_00;
-    let w3_t2 = qdr2 * X3_02;
-    let w3_0 = w3_t2 - w3_t1;
-    let w3_t3 = w2_t1 * X3_02;
-    let w3_t4 = qdr2 * X3_00;
-    let w3_1 = w3_t3 + w3_t4;
-    let w3_3 = L::c(cpu, 0.316).madd(w3_t4, L::c(cpu, 0.316) * w3_t3);
-    let w3_t5 = L::c(cpu, 0.316) * w3_t1;
-    let w3_t6 = L::c(cpu, 0.316) * w3_t2;
-    let w3_4 = w3_t5 - w3_t6;
-    let w3_2 = qdr3 + w2_t2;
-    let wd3_t1 = qdr3 * v3_3;
-    let wd3_t2 = wd2_t3 * X3_00;
-    let wd3_t3 = qddr2 * X3_02;
-    let wd3_t4 = wd2_t3 * X3_02;
-    let wd3_t5 = qddr2 * X3_00;
-    let wd3_t6 = L::c(cpu, 9.81)
+    let w3_0 = (-w2_0_neg).madd(X3_00, qdr2 * X3_02);
+    let w3_1 = qdr2.madd(X3_00, w2_0_neg * X3_02);
+    let w3_2 = qdr3 + w2_1_neg;
+    let wd3_t1 = qdr3 * v3_1;
+    let wd3_t2 = qdr3 * v3_0;
+    let wd3_t3 = (-wd2_0_neg).madd(X3_00, qddr2 * X3_02);
+    let wd3_t4 = qddr2.madd(X3_00, wd2_0_neg * X3_02);
+    let wd3_2 = qddr3 - wd2_1;
+    let wd3_0 = wd3_t1 + wd3_t3;
+    let wd3_1 = wd3_t4 - wd3_t2;
+    let wd3_3 = (-L::c(cpu, 0.316))
         .madd(
-            sin_q2 * X3_02,
-            (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 0.316) * wd3_t2),
+            wd3_t2,
+            (-L::c(cpu, 9.81)).madd(X2_02_neg * X3_00, L::c(cpu, 0.316) * wd3_t4),
         );
-    let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
-    let wd3_0 = qdr3.madd(v3_1, wd3_t3 - wd3_t2);
-    let wd3_1 = qdr3.madd(v3_t1 - v3_t2, wd3_t4 + wd3_t5);
-    let wd3_3 = qdr3
+    let wd3_4 = (-L::c(cpu, 0.316))
         .madd(
-            v3_4,
-            (-L::c(cpu, 9.81))
-                .madd(
-                    sin_q2 * X3_00,
-                    L::c(cpu, 0.316).madd(wd3_t5, L::c(cpu, 0.316) * wd3_t4),
-                ),
+            wd3_t1,
+            (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 9.81) * (X2_02_neg * X3_02)),
         );
-    let wd3_4 = wd3_t6 - wd3_t1;
     let ebar3_0 = w3_0 - v3_0;
     let ebar3_1 = w3_1 - v3_1;
     let ebar3_2 = w3_2 - v3_2;
-    let ebar3_3 = w3_3 - v3_3;
-    let ebar3_4 = w3_4 - v3_4;
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let f3_1_t6 = w3_t1 - w3_t2;
-    let f3_1_t7 = w3_t6 - w3_t5;
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    let f3_1_t11 = f3_1_t3 * f3_1_t6;
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_1 = f3_1_t10 + f3_1_t17;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let adot3_1_t1 = ebar3_2 * f3_2_2;
+    let f3_1_t6 = w3_2 * f3_1_t2;
+    let f3_1_t7 = w3_1 * f3_1_t3;
+    let f3_1_t8 = w3_2 * f3_1_t1;
+    let f3_1_t9 = w3_0 * f3_1_t3;
+    let f3_1_t10 = w3_1 * f3_1_t1;
+    let f3_1_t11 = w3_0 * f3_1_t2;
+    let f3_1_t12 = w3_0 * f3_1_t1;
+    let f3_1_t13 = w3_1 * f3_1_t2;
+    let f3_1_1 = f3_1_t8 + f3_1_t9;
+    let f3_2_2 = f3_1_t10 + f3_1_t11;
+    let f3_1_0 = wd3_0 + (f3_1_t7 - f3_1_t6);
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, input[69]);
-    let adot3_1 = p3_1 * (ebar3_1.madd(f3_1_1, ebar3_0 * f3_1_0) - adot3_1_t1);
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
     out[27] = L::store(adot3_1);
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
+    let f3_3_0 = f3_1_t6 + f3_1_t7;
+    let f3_2_1 = wd3_1 + (f3_1_t8 - f3_1_t9);
     let adot3_2_t1 = ebar3_0 * f3_3_0;
     let p3_2 = L::load(cpu, input[70]);
-    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
+    let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
     out[28] = L::store(adot3_2);
-    let f3_3_1 = f3_1_t11 - f3_1_t10;
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let f3_3_2 = wd3_2 + (f3_1_t11 - f3_1_t10);
     let p3_3 = L::load(cpu, input[71]);
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, adot3_2_t1)));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
     out[29] = L::store(adot3_3);
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
+    let f3_4_2_unscaled = f3_1_t12 - f3_1_t13;
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
     let p3_4 = L::load(cpu, input[72]);
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     out[30] = L::store(adot3_4);
-    let f3_5_t1 = f3_1_t1 * f3_1_t6;
-    let f3_5_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    let f3_5_t3 = L::c(cpu, 2.0) * f3_1_t8;
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    let f3_5_2 = wd3_0 - f3_5_t3;
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_1_unscaled = f3_5_t1 - f3_1_t12;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t6, wd3_0);
+    let adot3_5_t1 = ebar3_0 * f3_5_0;
     let p3_5 = L::load(cpu, input[73]);
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    let adot3_5 = p3_5
+        * (ebar3_2
+            .madd(f3_5_2, L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, adot3_5_t1)));
     out[31] = L::store(adot3_5);
-    let f3_6_t1 = f3_1_t2 * f3_1_t6;
-    let f3_6_0 = f3_4_t3 - f3_5_t2;
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
+    let f3_6_0_unscaled = f3_1_t13 - f3_5_t1;
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_2);
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_1);
+    let adot3_6_t1 = ebar3_1 * f3_6_1;
     let p3_6 = L::load(cpu, input[74]);
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(f3_6_2, L::c(cpu, 2.0).madd(ebar3_0 * f3_6_0_unscaled, adot3_6_t1)));
     out[32] = L::store(adot3_6);
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    let f3_7_3 = L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t2);
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f3_7_t3 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
-    let f3_7_1 = f3_1_t5.madd(f3_1_t6, f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
-    let f3_7_2 = wd3_4 + f3_7_t3;
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
+    let f3_7_3_unscaled = f3_1_t13 + f3_5_t1;
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - f2_9_0;
+    let f3_7_2 = L::c(cpu, 2.0).madd(w3_2 * f3_1_t4, wd3_4);
     let p3_7 = L::load(cpu, input[75]);
     let adot3_7 = p3_7
-        * (ebar3_4
-            .madd(f3_7_4, ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1))));
+        * ((-L::c(cpu, 0.316))
+            .madd(
+                adot3_5_t1,
+                (-L::c(cpu, 0.632))
+                    .madd(
+                        ebar3_1 * f3_7_3_unscaled,
+                        ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
+                    ),
+            ));
     out[33] = L::store(adot3_7);
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_9_2 = f3_1_t4.madd(f3_1_t6, w3_0 * f3_1_t4);
-    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
-    let f3_8_0 = f2_9_0
-        + (f3_7_t1 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_1_t15 - f3_7_t2)));
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
-    let f3_8_3 = f3_6_t2 - wd3_2;
+    let f3_8_4_unscaled = f3_1_t12 + f3_5_t1;
+    let f3_8_2 = L::c(cpu, 2.0).madd(w3_2 * f3_1_t5, -wd3_3);
     let p3_8 = L::load(cpu, input[76]);
     let adot3_8 = p3_8
-        * (ebar3_4
+        * (L::c(cpu, 0.632)
             .madd(
-                f3_8_4,
-                ebar3_3
-                    .madd(
-                        f3_8_3,
-                        ebar3_2.madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
-                    ),
+                ebar3_0 * f3_8_4_unscaled,
+                (-L::c(cpu, 0.316))
+                    .madd(adot3_6_t1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
             ));
     out[34] = L::store(adot3_8);
-    let f3_9_t1 = wd3_t1 - wd3_t6;
-    let f3_9_0 = f3_9_t1 - f3_7_t3;
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_1_t14 - f3_8_t2));
-    let f3_9_3 = wd3_1 + f3_6_t3;
-    let f3_9_4 = f3_5_t3 - wd3_0;
+    let adot3_9_t1 = ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2);
     let p3_9 = L::load(cpu, input[77]);
     let adot3_9 = p3_9
-        * (ebar3_4
+        * (L::c(cpu, 0.316)
             .madd(
-                f3_9_4,
-                ebar3_3
-                    .madd(
-                        f3_9_3,
-                        ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
-                    ),
+                ebar3_0 * f3_5_2,
+                L::c(cpu, 0.316).madd(ebar3_1 * f3_6_2, -adot3_9_t1),
             ));
     out[35] = L::store(adot3_9);
-    let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
-    let f3_10_3 = wd3_3 - f3_8_t2;
     let p3_10 = L::load(cpu, input[78]);
-    let adot3_10 = p3_10
-        * (ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)));
+    let adot3_10 = L::c(cpu, -0.316) * (p3_10 * adot3_9_t1);
     out[36] = L::store(adot3_10);
     // link 4, upward pass
     arcgen_controller::lane::section_boundary();
@@ -464,38 +427,36 @@ fn law<
     let X4_00 = sincos_q4.1;
     let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
     let v4_1 = (-v3_0).madd(X4_02, v3_2 * X4_00);
-    let v4_t1 = v3_3 * X4_00;
-    let v4_t2 = L::c(cpu, 0.0825) * (v3_1 * X4_02);
-    let v4_3 = v4_t1 - v4_t2;
-    let v4_t3 = L::c(cpu, 0.0825).madd(v3_1 * X4_00, v3_3 * X4_02);
-    let v4_4 = -v4_t3;
-    let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, v3_t6 - v3_t5);
+    let v4_t1 = v3_1 * X4_02;
+    let v4_t2 = v3_1 * X4_00;
+    let v4_3 = (-L::c(cpu, 0.0825)).madd(v4_t1, L::c(cpu, 0.316) * v4_t2);
+    let v4_4 = (-L::c(cpu, 0.316)).madd(v4_t1, L::c(cpu, -0.0825) * v4_t2);
+    let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, L::c(cpu, 0.316) * v3_0);
     let v4_2 = qd4 - v3_1;
     let w4_0 = w3_2.madd(X4_02, w3_0 * X4_00);
-    let w4_t1 = w3_0 * X4_02;
-    let w4_t2 = w3_2 * X4_00;
-    let w4_1 = w4_t2 - w4_t1;
-    let w4_t3 = w3_3 * X4_00;
-    let w4_t4 = L::c(cpu, 0.0825) * (w3_1 * X4_02);
-    let w4_3 = w4_t3 - w4_t4;
-    let w4_t5 = L::c(cpu, 0.0825).madd(w3_1 * X4_00, w3_3 * X4_02);
-    let w4_t6 = L::c(cpu, 0.0825) * w3_2;
-    let w4_5 = f3_1_t7 - w4_t6;
+    let w4_1 = (-w3_0).madd(X4_02, w3_2 * X4_00);
+    let w4_t1 = w3_1 * X4_02;
+    let w4_t2 = w3_1 * X4_00;
+    let w4_3 = (-L::c(cpu, 0.0825)).madd(w4_t1, L::c(cpu, 0.316) * w4_t2);
+    let w4_4 = (-L::c(cpu, 0.316)).madd(w4_t1, L::c(cpu, -0.0825) * w4_t2);
+    let w4_5 = (-L::c(cpu, 0.0825)).madd(w3_2, L::c(cpu, 0.316) * w3_0);
     let w4_2 = qdr4 - w3_1;
-    let wd4_t1 = qdr4 * v4_0;
-    let wd4_t2 = qdr4 * v4_t3;
-    let wd4_t3 = (-wd3_0).madd(X4_02, wd3_2 * X4_00);
-    let wd4_t4 = L::c(cpu, 9.81)
-        .madd(X2_00 * X4_02, (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00));
-    let wd4_t5 = L::c(cpu, 0.0825) * wd3_2;
-    let wd4_5 = f3_9_t1 - wd4_t5;
+    let wd4_5_neg = L::c(cpu, 0.0825).madd(wd3_2, wd3_4);
     let wd4_2 = qddr4 - wd3_1;
     let wd4_0 = qdr4.madd(v4_1, wd3_2.madd(X4_02, wd3_0 * X4_00));
-    let wd4_1 = wd4_t3 - wd4_t1;
-    let wd4_3 = wd4_t4 - wd4_t2;
-    let wd4_4 = qdr4
+    let wd4_1 = (-qdr4).madd(v4_0, (-wd3_0).madd(X4_02, wd3_2 * X4_00));
+    let wd4_3 = qdr4
         .madd(
-            v4_t2 - v4_t1,
+            v4_4,
+            L::c(cpu, 9.81)
+                .madd(
+                    X2_00 * X4_02,
+                    (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00),
+                ),
+        );
+    let wd4_4 = (-qdr4)
+        .madd(
+            v4_3,
             L::c(cpu, 9.81)
                 .madd(
                     X2_00 * X4_00,
@@ -506,7 +467,7 @@ fn law<
     let ebar4_1 = w4_1 - v4_1;
     let ebar4_2 = w4_2 - v4_2;
     let ebar4_3 = w4_3 - v4_3;
-    let ebar4_4 = v4_t3 - w4_t5;
+    let ebar4_4 = w4_4 - v4_4;
     let ebar4_5 = w4_5 - v4_5;
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
@@ -514,376 +475,313 @@ fn law<
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let f4_1_t7 = w3_1 - qdr4;
-    let f4_1_t8 = w4_t1 - w4_t2;
-    let f4_1_t9 = w4_t6 - f3_1_t7;
-    let f4_1_t10 = w4_t4 - w4_t3;
-    let f4_1_t11 = f4_1_t2 * f4_1_t7;
-    let f4_1_t12 = w4_1 * f4_1_t3;
-    let f4_1_t13 = f4_1_t11 + f4_1_t12;
-    let f4_1_t14 = w4_2 * f4_1_t1;
-    let f4_1_t15 = w4_0 * f4_1_t3;
-    let f4_1_t16 = f4_1_t1 * f4_1_t8;
-    let f4_1_t17 = w4_0 * f4_1_t2;
-    let f4_1_t18 = f4_1_t2 * f4_1_t9;
-    let f4_1_t19 = f4_1_t5 * f4_1_t7;
-    let f4_1_t20 = w4_1 * f4_1_t6;
-    let f4_1_t21 = f4_1_t3 * f4_1_t10;
-    let f4_1_t22 = w4_5.madd(f4_1_t1, f4_1_t21);
-    let f4_1_t23 = w4_2 * f4_1_t4;
-    let f4_1_t24 = w4_3 * f4_1_t2;
-    let f4_1_t25 = f4_1_t4 * f4_1_t8;
-    let f4_1_1 = f4_1_t14 + f4_1_t15;
-    let f4_1_2 = f4_1_t16 - f4_1_t17;
-    let f4_1_0 = wd4_0 + f4_1_t13;
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_1 = f4_1_t9 + f4_1_t10;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
     let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, input[79]);
-    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
     out[37] = L::store(adot4_1);
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_0 = f4_1_t11 - f4_1_t12;
-    let f4_2_2 = f4_1_t17 + f4_2_t1;
-    let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, input[80]);
-    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, ebar4_1.madd(f4_2_1, ebar4_0 * f4_2_0)));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     out[38] = L::store(adot4_2);
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_3_0 = f4_1_t12 + f4_3_t1;
-    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
     let p4_3 = L::load(cpu, input[81]);
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_0.madd(f4_3_0, -adot4_1_t1)));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
     out[39] = L::store(adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t4 = f4_1_t2 * f4_1_t8;
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t15;
-    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t12, f4_1_t11)));
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
     let p4_4 = L::load(cpu, input[82]);
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     out[40] = L::store(adot4_4);
     let f4_5_t1 = w4_2 * f4_1_t3;
-    let f4_5_t2 = f4_1_t3 * f4_1_t8;
-    let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t17;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
-    let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
     let p4_5 = L::load(cpu, input[83]);
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
+    let adot4_5 = p4_5
+        * (ebar4_2
+            .madd(
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
     out[41] = L::store(adot4_5);
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
-    let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t14, wd4_1);
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
     let p4_6 = L::load(cpu, input[84]);
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
     out[42] = L::store(adot4_6);
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_7_t2 = f4_1_t5 * f4_1_t8;
-    let f4_7_t3 = f4_1_t1 * f4_1_t9;
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    let f4_7_t6 = f4_1_t2 * f4_1_t10;
-    let f4_7_t7 = w4_3 * f4_1_t3;
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    let f4_7_t8 = L::c(cpu, 2.0) * f4_1_t25;
-    let f4_7_t9 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
-    let f4_7_t10 = L::c(cpu, 2.0) * f4_1_t23;
-    let f4_7_t11 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    let f4_7_1 = wd4_t5 - f3_9_t1 - (f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9));
-    let f4_7_2 = wd4_4 + (f4_7_t7 + (f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11)));
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    let f4_7_1 = wd4_5_neg
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)));
+    let f4_7_2 = wd4_4
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
     let p4_7 = L::load(cpu, input[85]);
     let adot4_7 = p4_7
-        * (ebar4_5
+        * ((-ebar4_5)
             .madd(
-                f4_7_5,
+                f4_4_0,
                 ebar4_4
                     .madd(
-                        f4_7_4,
-                        ebar4_3
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f4_7_3,
-                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0)),
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
                             ),
                     ),
             ));
     out[43] = L::store(adot4_7);
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
-    let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t19, f4_1_t18);
-    let f4_8_0 = wd4_5
-        + ((-w4_1).madd(f4_1_t4, f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25))));
-    let f4_8_2 = f4_1_t6.madd(f4_1_t8, -(f4_8_t1 + (f4_1_t20 + f4_8_t2)))
-        + (wd4_t2 - wd4_t4);
-    let f4_8_3 = f4_2_t1 - f4_1_t16 + (wd3_1 - qddr4);
-    let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    let f4_8_2 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
     let p4_8 = L::load(cpu, input[86]);
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
-                f4_8_5,
-                ebar4_4
+                f4_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f4_8_4,
-                        ebar4_3
-                            .madd(
-                                f4_8_3,
-                                ebar4_2.madd(f4_8_2, ebar4_1.madd(f4_8_1, ebar4_0 * f4_8_0)),
-                            ),
+                        ebar4_4 * f4_8_4_unscaled,
+                        (-ebar4_3)
+                            .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
     out[44] = L::store(adot4_8);
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t20;
-    let f4_9_0 = f4_1_t4
-        .madd(f4_1_t7, f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3 - f4_7_t7) - wd4_4;
-    let f4_9_1 = wd4_3
-        + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2)));
-    let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
-    let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let p4_9 = L::load(cpu, input[87]);
     let adot4_9 = p4_9
-        * (ebar4_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f4_9_5,
-                ebar4_4
+                ebar4_5 * f4_9_5_unscaled,
+                (-ebar4_4)
                     .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                (-ebar4_2)
-                                    .madd(f4_9_t1, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
-                            ),
+                        f4_5_2,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
     out[45] = L::store(adot4_9);
-    let f4_10_0 = f4_1_t5.madd(f4_1_t9, w4_5 * f4_1_t5);
-    let f4_10_1 = f4_1_t6.madd(f4_1_t10, w4_3 * f4_1_t6);
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    let f4_10_4 = wd4_4 + (f4_7_t7 + (f4_1_t21 + f4_7_t10 - f4_7_t11));
-    let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
     let p4_10 = L::load(cpu, input[88]);
     let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_10_5,
-                ebar4_4
-                    .madd(
-                        f4_10_4,
-                        ebar4_3.madd(f4_10_3, ebar4_1.madd(f4_10_1, ebar4_0 * f4_10_0)),
-                    ),
-            ));
+        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
     out[46] = L::store(adot4_10);
     // link 5, upward pass
     arcgen_controller::lane::section_boundary();
-    let sin_q5 = sincos_q5.0;
+    let X5_02_neg = sincos_q5.0;
     let X5_00 = sincos_q5.1;
     let v5_t1 = v4_0 * X5_00;
-    let v5_t2 = v4_2 * sin_q5;
+    let v5_t2 = v4_2 * X5_02_neg;
     let v5_0 = v5_t1 - v5_t2;
-    let v5_t3 = v4_0 * sin_q5;
+    let v5_t3 = v4_0 * X5_02_neg;
     let v5_t4 = v4_2 * X5_00;
     let v5_t5 = v5_t3 + v5_t4;
     let v5_1 = -v5_t5;
-    let v5_t6 = v4_3
+    let v5_3 = (-v4_5)
+        .madd(
+            X5_02_neg,
+            v4_3
+                .madd(
+                    X5_00,
+                    (-L::c(cpu, 0.384))
+                        .madd(
+                            v5_t4,
+                            (-L::c(cpu, 0.0825))
+                                .madd(v4_1 * X5_02_neg, L::c(cpu, -0.384) * v5_t3),
+                        ),
+                ),
+        );
+    let v5_4 = (-v4_5)
         .madd(
             X5_00,
-            (-L::c(cpu, 0.384))
+            (-v4_3)
                 .madd(
-                    v5_t4,
-                    (-L::c(cpu, 0.0825)).madd(v4_1 * sin_q5, L::c(cpu, -0.384) * v5_t3),
+                    X5_02_neg,
+                    L::c(cpu, 0.384)
+                        .madd(
+                            v5_t2,
+                            (-L::c(cpu, 0.0825))
+                                .madd(v4_1 * X5_00, L::c(cpu, -0.384) * v5_t1),
+                        ),
                 ),
         );
-    let v5_t7 = v4_5 * sin_q5;
-    let v5_3 = v5_t6 - v5_t7;
-    let v5_t8 = (-v4_3)
-        .madd(
-            sin_q5,
-            L::c(cpu, 0.384)
-                .madd(
-                    v5_t2,
-                    (-L::c(cpu, 0.0825)).madd(v4_1 * X5_00, L::c(cpu, -0.384) * v5_t1),
-                ),
-        );
-    let v5_t9 = v4_5 * X5_00;
-    let v5_4 = v5_t8 - v5_t9;
-    let v5_t10 = L::c(cpu, 0.0825).madd(v4_2, v4_t3);
-    let v5_5 = -v5_t10;
+    let v5_5 = (-L::c(cpu, 0.0825)).madd(v4_2, v4_4);
     let v5_2 = qd5 + v4_1;
     let w5_t1 = w4_0 * X5_00;
-    let w5_t2 = w4_2 * sin_q5;
+    let w5_t2 = w4_2 * X5_02_neg;
     let w5_0 = w5_t1 - w5_t2;
-    let w5_t3 = w4_0 * sin_q5;
+    let w5_t3 = w4_0 * X5_02_neg;
     let w5_t4 = w4_2 * X5_00;
-    let w5_t5 = w5_t3 + w5_t4;
-    let w5_t6 = w4_3
+    let w5_1_neg = w5_t3 + w5_t4;
+    let w5_3 = (-w4_5)
+        .madd(
+            X5_02_neg,
+            w4_3
+                .madd(
+                    X5_00,
+                    (-L::c(cpu, 0.384))
+                        .madd(
+                            w5_t4,
+                            (-L::c(cpu, 0.0825))
+                                .madd(w4_1 * X5_02_neg, L::c(cpu, -0.384) * w5_t3),
+                        ),
+                ),
+        );
+    let w5_4 = (-w4_5)
         .madd(
             X5_00,
-            (-L::c(cpu, 0.384))
+            (-w4_3)
                 .madd(
-                    w5_t4,
-                    (-L::c(cpu, 0.0825)).madd(w4_1 * sin_q5, L::c(cpu, -0.384) * w5_t3),
+                    X5_02_neg,
+                    L::c(cpu, 0.384)
+                        .madd(
+                            w5_t2,
+                            (-L::c(cpu, 0.0825))
+                                .madd(w4_1 * X5_00, L::c(cpu, -0.384) * w5_t1),
+                        ),
                 ),
         );
-    let w5_t7 = w4_5 * sin_q5;
-    let w5_3 = w5_t6 - w5_t7;
-    let w5_t8 = (-w4_3)
-        .madd(
-            sin_q5,
-            L::c(cpu, 0.384)
-                .madd(
-                    w5_t2,
-                    (-L::c(cpu, 0.0825)).madd(w4_1 * X5_00, L::c(cpu, -0.384) * w5_t1),
-                ),
-        );
-    let w5_t9 = w4_5 * X5_00;
-    let w5_4 = w5_t8 - w5_t9;
-    let w5_t10 = L::c(cpu, 0.0825).madd(w4_2, w4_t5);
+    let w5_5 = (-L::c(cpu, 0.0825)).madd(w4_2, w4_4);
     let w5_2 = qdr5 + w4_1;
-    let v6_5 = v5_t9 - v5_t8;
-    let wd5_t1 = qdr5 * v5_t5;
-    let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
-    let wd5_t3 = wd4_0 * X5_00;
-    let wd5_t4 = wd4_2 * sin_q5;
-    let wd5_t5 = wd5_t3 - wd5_t4;
-    let wd5_t6 = wd4_0 * sin_q5;
-    let wd5_t7 = wd4_2 * X5_00;
-    let wd5_t8 = wd5_t6 + wd5_t7;
-    let wd5_t9 = L::c(cpu, 0.0825) * wd4_2;
-    let wd5_5 = wd4_4 - wd5_t9;
+    let v6_5 = -v5_4;
+    let wd5_t1 = wd4_0 * X5_00;
+    let wd5_t2 = wd4_2 * X5_02_neg;
+    let wd5_t3 = wd4_0 * X5_02_neg;
+    let wd5_t4 = wd4_2 * X5_00;
+    let wd5_5 = (-L::c(cpu, 0.0825)).madd(wd4_2, wd4_4);
     let wd5_2 = qddr5 + wd4_1;
-    let wd5_0 = wd5_t5 - wd5_t1;
-    let wd5_1 = wd5_t2 - wd5_t8;
+    let wd5_0 = (-qdr5).madd(v5_t5, wd5_t1 - wd5_t2);
+    let wd5_1_neg = qdr5.madd(v5_0, wd5_t3 + wd5_t4);
     let wd5_3 = qdr5
         .madd(
             v5_4,
-            (-wd4_5)
+            wd4_5_neg
                 .madd(
-                    sin_q5,
+                    X5_02_neg,
                     wd4_3
                         .madd(
                             X5_00,
                             (-L::c(cpu, 0.384))
                                 .madd(
-                                    wd5_t7,
+                                    wd5_t4,
                                     (-L::c(cpu, 0.0825))
-                                        .madd(wd4_1 * sin_q5, L::c(cpu, -0.384) * wd5_t6),
+                                        .madd(wd4_1 * X5_02_neg, L::c(cpu, -0.384) * wd5_t3),
                                 ),
                         ),
                 ),
         );
-    let wd5_4 = qdr5
+    let wd5_4 = (-qdr5)
         .madd(
-            v5_t7 - v5_t6,
-            (-wd4_5)
+            v5_3,
+            wd4_5_neg
                 .madd(
                     X5_00,
                     (-wd4_3)
                         .madd(
-                            sin_q5,
+                            X5_02_neg,
                             L::c(cpu, 0.384)
                                 .madd(
-                                    wd5_t4,
+                                    wd5_t2,
                                     (-L::c(cpu, 0.0825))
-                                        .madd(wd4_1 * X5_00, L::c(cpu, -0.384) * wd5_t3),
+                                        .madd(wd4_1 * X5_00, L::c(cpu, -0.384) * wd5_t1),
                                 ),
                         ),
                 ),
         );
     let ebar5_0 = w5_0 - v5_0;
-    let ebar5_1 = v5_t5 - w5_t5;
+    let ebar5_1 = v5_t5 - w5_1_neg;
     let ebar5_2 = w5_2 - v5_2;
     let ebar5_3 = w5_3 - v5_3;
     let ebar5_4 = w5_4 - v5_4;
-    let ebar5_5 = v5_t10 - w5_t10;
+    let ebar5_5 = w5_5 - v5_5;
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let f5_1_t7 = w5_t2 - w5_t1;
-    let f5_1_t8 = w5_t7 - w5_t6;
-    let w6_5 = w5_t9 - w5_t8;
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let f5_1_t10 = w5_t5 * f5_1_t3;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t12 = f5_1_t3 * f5_1_t7;
-    let f5_1_t13 = w5_t5 * f5_1_t1;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = w5_4 * f5_1_t3;
-    let f5_1_t16 = w5_2 * f5_1_t5;
-    let f5_1_t17 = f5_1_t6 * f5_1_t7;
-    let f5_1_t18 = f5_1_t1 * w6_5;
-    let f5_1_t19 = w5_0 * f5_1_t5;
-    let f5_1_t20 = w5_0 * f5_1_t3;
-    let f5_1_1 = f5_1_t11 + f5_1_t20;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    let f5_1_t8 = w5_1_neg * f5_1_t3;
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    let f5_1_t11 = w5_1_neg * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    let f5_1_2 = f5_1_t11 - f5_1_t12;
+    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
     let p5_1 = L::load(cpu, input[89]);
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_1.madd(f5_1_1, ebar5_0 * f5_1_0)));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
     out[47] = L::store(adot5_1);
-    let f5_2_0 = f5_1_t10 - f5_1_t9;
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
+    let f5_2_0 = f5_1_t8 - f5_1_t7;
+    let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
+    let adot5_2_t1 = ebar5_0 * f5_2_0;
     let p5_2 = L::load(cpu, input[90]);
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
+    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
     out[48] = L::store(adot5_2);
-    let f5_3_0 = f5_1_t9 - f5_1_t10;
-    let f5_3_1 = f5_1_t12 - f5_1_t11;
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
     let p5_3 = L::load(cpu, input[91]);
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_1.madd(f5_3_1, ebar5_0 * f5_3_0)));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
     out[49] = L::store(adot5_3);
-    let f5_4_t1 = w5_t5 * f5_1_t2;
+    let f5_4_t1 = w5_1_neg * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_2 = L::c(cpu, 2.0).madd(f5_4_t2, f5_4_t3);
-    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
-    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_0);
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
+    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
+    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
     let p5_4 = L::load(cpu, input[92]);
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
     out[50] = L::store(adot5_4);
-    let f5_5_t1 = f5_1_t1 * f5_1_t7;
-    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
-    let f5_5_2 = wd5_0 - f5_5_t3;
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
     let p5_5 = L::load(cpu, input[93]);
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
+    let adot5_5 = p5_5
+        * (ebar5_2
+            .madd(
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
     out[51] = L::store(adot5_5);
-    let f5_6_t1 = f5_1_t2 * f5_1_t7;
-    let f5_6_0 = L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t2);
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
-    let f5_6_t3 = L::c(cpu, 2.0) * f5_1_t11;
-    let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
-    let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
+    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
+    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
     let p5_6 = L::load(cpu, input[94]);
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
+            ));
     out[52] = L::store(adot5_6);
-    let f5_7_t1 = w5_4 * f5_1_t1;
-    let f5_7_t2 = f5_1_t2 * f5_1_t8;
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_7_3 = f5_4_t3 - f5_5_t2;
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_t5 * f5_1_t4);
-    let f5_7_t5 = w5_3.madd(f5_1_t2, f5_1_t18) + f5_7_t4;
-    let f5_7_t6 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, f5_1_t3 * f5_1_t8);
-    let f5_7_t7 = wd5_t8 - wd5_t2;
-    let f5_7_1 = f5_1_t5.madd(f5_1_t7, -(f5_7_t1 + (f5_1_t19 + f5_7_t5))) - f5_7_t2
-        + (wd5_t9 - wd4_4);
-    let f5_7_2 = wd5_4 + (f5_7_t3 + ((-w5_0).madd(f5_1_t6, f5_1_t17 + f5_7_t6)));
-    let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
-    let f5_7_5 = f5_1_t20 - f5_1_t12 + f5_7_t7;
+    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
+    let f5_7_1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
+    let f5_7_2 = wd5_4
+        + ((-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)));
     let p5_7 = L::load(cpu, input[95]);
     let adot5_7 = p5_7
         * (ebar5_5
@@ -891,266 +789,188 @@ fn law<
                 f5_7_5,
                 ebar5_4
                     .madd(
-                        f5_7_4,
-                        ebar5_3.madd(f5_7_3, ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1)),
+                        f5_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
+                            ),
                     ),
             ));
     out[53] = L::store(adot5_7);
-    let f5_8_t1 = f5_1_t3 * w6_5;
-    let f5_9_2 = f5_1_t4.madd(f5_1_t7, w5_0 * f5_1_t4);
-    let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
-    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t19;
-    let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t16;
-    let f5_8_t4 = L::c(cpu, 2.0) * (w5_t5 * f5_1_t6);
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
-    let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
-    let f5_8_t5 = wd5_2 + f5_6_t2;
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let f5_8_2 = L::c(cpu, 2.0)
+        .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
     let p5_8 = L::load(cpu, input[96]);
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
                 f5_4_1,
-                ebar5_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f5_8_4,
+                        ebar5_4 * f5_8_4_unscaled,
                         (-ebar5_3)
-                            .madd(
-                                f5_8_t5,
-                                ebar5_2
-                                    .madd(f5_8_2, (-ebar5_1).madd(f5_9_2, ebar5_0 * f5_8_0)),
-                            ),
+                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
     out[54] = L::store(adot5_8);
-    let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
-    let f5_10_4 = wd5_4 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t6)));
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
-    let f5_9_3 = wd5_1 + f5_6_t3;
-    let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
+    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
     let p5_9 = L::load(cpu, input[97]);
     let adot5_9 = p5_9
-        * (ebar5_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f5_9_5,
-                ebar5_4
+                ebar5_5 * f5_9_5_unscaled,
+                (-ebar5_4)
                     .madd(
-                        f5_9_4,
-                        ebar5_3
-                            .madd(
-                                f5_9_3,
-                                ebar5_2
-                                    .madd(f5_9_2, (-ebar5_0).madd(f5_10_4, ebar5_1 * f5_9_1)),
-                            ),
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
     out[55] = L::store(adot5_9);
-    let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
-    let f5_10_2 = f5_1_t4.madd(w6_5, w5_4 * f5_1_t4);
-    let f5_10_3 = wd5_3 + (L::c(cpu, -2.0).madd(f5_1_t16, -f5_8_t4));
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
     let p5_10 = L::load(cpu, input[98]);
     let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_10_5,
-                ebar5_4
-                    .madd(
-                        f5_10_4,
-                        ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, ebar5_1 * f5_10_1)),
-                    ),
-            ));
+        * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar5_4 * f5_7_2)));
     out[56] = L::store(adot5_10);
     // link 6, upward pass
     arcgen_controller::lane::section_boundary();
     let X6_02 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
     let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
-    let v6_t1 = v5_0 * X6_02;
-    let v6_t2 = v5_2 * X6_00;
-    let v6_1 = v6_t2 - v6_t1;
-    let v6_t3 = v5_3 * X6_00;
-    let v6_t4 = v5_t10 * X6_02;
-    let v6_3 = v6_t3 - v6_t4;
-    let v6_t5 = v5_t10.madd(X6_00, v5_3 * X6_02);
-    let v6_4 = -v6_t5;
+    let v6_1 = (-v5_0).madd(X6_02, v5_2 * X6_00);
+    let v6_3 = v5_5.madd(X6_02, v5_3 * X6_00);
+    let v6_4 = (-v5_3).madd(X6_02, v5_5 * X6_00);
     let v6_2 = qd6 + v5_t5;
     let w6_0 = w5_2.madd(X6_02, w5_0 * X6_00);
-    let w6_t1 = w5_0 * X6_02;
-    let w6_t2 = w5_2 * X6_00;
-    let w6_1 = w6_t2 - w6_t1;
-    let w6_t3 = w5_3 * X6_00;
-    let w6_t4 = w5_t10 * X6_02;
-    let w6_3 = w6_t3 - w6_t4;
-    let w6_t5 = w5_t10.madd(X6_00, w5_3 * X6_02);
-    let w6_2 = qdr6 + w5_t5;
-    let wd6_t1 = qdr6 * v6_0;
-    let wd6_t2 = qdr6 * v6_t5;
-    let wd6_t3 = (-wd5_0).madd(X6_02, wd5_2 * X6_00);
-    let wd6_t4 = wd5_5.madd(X6_02, wd5_3 * X6_00);
-    let wd6_2 = qddr6 + f5_7_t7;
+    let w6_1 = (-w5_0).madd(X6_02, w5_2 * X6_00);
+    let w6_3 = w5_5.madd(X6_02, w5_3 * X6_00);
+    let w6_4 = (-w5_3).madd(X6_02, w5_5 * X6_00);
+    let w6_2 = qdr6 + w5_1_neg;
+    let wd6_2 = qddr6 + wd5_1_neg;
     let wd6_0 = qdr6.madd(v6_1, wd5_2.madd(X6_02, wd5_0 * X6_00));
-    let wd6_1 = wd6_t3 - wd6_t1;
-    let wd6_3 = wd6_t4 - wd6_t2;
-    let wd6_4 = qdr6.madd(v6_t4 - v6_t3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
+    let wd6_1 = (-qdr6).madd(v6_0, (-wd5_0).madd(X6_02, wd5_2 * X6_00));
+    let wd6_3 = qdr6.madd(v6_4, wd5_5.madd(X6_02, wd5_3 * X6_00));
+    let wd6_4 = (-qdr6).madd(v6_3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
     let ebar6_0 = w6_0 - v6_0;
     let ebar6_1 = w6_1 - v6_1;
     let ebar6_2 = w6_2 - v6_2;
     let ebar6_3 = w6_3 - v6_3;
-    let ebar6_4 = v6_t5 - w6_t5;
-    let ebar6_5 = w6_5 - v6_5;
+    let ebar6_4 = w6_4 - v6_4;
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let f6_1_t7 = w6_t1 - w6_t2;
-    let f6_1_t8 = w6_t4 - w6_t3;
-    let f6_1_t9 = w6_2 * f6_1_t2;
-    let f6_1_t10 = w6_1 * f6_1_t3;
-    let f6_1_t11 = w6_2 * f6_1_t1;
-    let f6_1_t12 = w6_0 * f6_1_t3;
-    let f6_1_t13 = f6_1_t1 * f6_1_t7;
-    let f6_1_t14 = w6_0 * f6_1_t2;
-    let f6_1_t15 = w5_4 * f6_1_t2;
-    let f6_1_t16 = w6_1 * f6_1_t6;
-    let f6_1_t17 = f6_1_t3 * f6_1_t8;
-    let f6_1_t18 = w6_3 * f6_1_t2;
-    let f6_1_t19 = f6_1_t4 * f6_1_t7;
-    let f6_1_1 = f6_1_t11 + f6_1_t12;
-    let f6_1_2 = f6_1_t13 - f6_1_t14;
-    let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
+    let f6_1_t7 = w6_2 * f6_1_t2;
+    let f6_1_t8 = w6_1 * f6_1_t3;
+    let f6_1_t9 = w6_2 * f6_1_t1;
+    let f6_1_t10 = w6_0 * f6_1_t3;
+    let f6_1_t11 = w6_1 * f6_1_t1;
+    let f6_1_t12 = w6_0 * f6_1_t2;
+    let f6_1_1 = f6_1_t9 + f6_1_t10;
+    let f6_2_2 = f6_1_t11 + f6_1_t12;
+    let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
     let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, input[99]);
-    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
     out[57] = L::store(adot6_1);
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_3_0 = f6_1_t9 + f6_1_t10;
-    let f6_2_2 = f6_1_t14 + f6_2_t1;
-    let f6_2_1 = wd6_1 + (f6_1_t11 - f6_1_t12);
+    let f6_3_0 = f6_1_t7 + f6_1_t8;
+    let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, input[100]);
-    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     out[58] = L::store(adot6_2);
-    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
+    let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
     let p6_3 = L::load(cpu, input[101]);
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     out[59] = L::store(adot6_3);
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t12;
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_0);
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
     let p6_4 = L::load(cpu, input[102]);
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     out[60] = L::store(adot6_4);
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t14;
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t9;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
     let p6_5 = L::load(cpu, input[103]);
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    let adot6_5 = p6_5
+        * (ebar6_2
+            .madd(
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
     out[61] = L::store(adot6_5);
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_1);
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
     let p6_6 = L::load(cpu, input[104]);
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
     out[62] = L::store(adot6_6);
-    let f6_7_t1 = w5_4 * f6_1_t1;
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let f6_7_t4 = L::c(cpu, 2.0) * f6_1_t19;
-    let f6_7_t5 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    let f6_7_t6 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let f6_7_t7 = w6_5.madd(f6_1_t1, f6_1_t17) + f6_7_t6;
-    let f6_7_t8 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
-    let f6_7_t9 = wd6_t1 - wd6_t3;
-    let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
-    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    let f6_7_5 = f6_4_t5 + f6_7_t9;
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    let f6_7_1 = wd5_4
+        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)));
+    let f6_7_2 = wd6_4
+        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
     let p6_7 = L::load(cpu, input[105]);
     let adot6_7 = p6_7
-        * (ebar6_5
+        * (ebar5_4
             .madd(
-                f6_7_5,
+                f6_4_0,
                 ebar6_4
                     .madd(
-                        f6_7_4,
-                        ebar6_3
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f6_7_3,
-                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
                             ),
                     ),
             ));
     out[63] = L::store(adot6_7);
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let f6_8_0 = (-w6_1).madd(f6_1_t4, f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)))
-        - wd5_4;
-    let f6_8_2 = f6_1_t6.madd(f6_1_t7, f6_8_t2 - f6_1_t15 - f6_1_t16 - f6_8_t1)
-        + (wd6_t2 - wd6_t4);
-    let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
-    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    let f6_8_2 = (-L::c(cpu, 2.0))
+        .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5)) - wd6_3;
     let p6_8 = L::load(cpu, input[106]);
     let adot6_8 = p6_8
-        * (ebar6_5
+        * ((-ebar5_4)
             .madd(
-                f6_8_5,
-                ebar6_4
+                f6_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f6_8_4,
-                        ebar6_3.madd(f6_8_3, ebar6_2.madd(f6_8_2, ebar6_0 * f6_8_0)),
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
     out[64] = L::store(adot6_8);
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (L::c(cpu, 2.0).madd(f6_1_t16, f6_1_t15 - f6_8_t2)));
-    let f6_9_4 = f6_5_t4 - wd6_0;
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
     let p6_9 = L::load(cpu, input[107]);
     let adot6_9 = p6_9
-        * (ebar6_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f6_9_5,
-                ebar6_4
+                ebar5_4 * f6_9_5_unscaled,
+                (-ebar6_4)
                     .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_6_2,
-                                (-ebar6_2)
-                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
-                            ),
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
     out[65] = L::store(adot6_9);
-    let f6_10_0 = w5_4.madd(f6_1_t5, w6_5 * f6_1_t5);
-    let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
-    let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
-    let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
     let p6_10 = L::load(cpu, input[108]);
     let adot6_10 = p6_10
-        * (ebar6_5
-            .madd(
-                f6_10_5,
-                ebar6_4
-                    .madd(
-                        f6_10_4,
-                        ebar6_3.madd(f6_9_1, ebar6_1.madd(f6_10_1, ebar6_0 * f6_10_0)),
-                    ),
-            ));
+        * (ebar5_4.madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
     out[66] = L::store(adot6_10);
     // link 7, upward pass
     arcgen_controller::lane::section_boundary();
@@ -1158,33 +978,28 @@ fn law<
     let X7_00 = sincos_q7.1;
     let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
     let v7_1 = (-v6_0).madd(X7_02, v6_2 * X7_00);
-    let v7_3 = v6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(v6_1 * X7_02, v6_3 * X7_00));
-    let v7_4 = v6_5.madd(X7_00, -(L::c(cpu, 0.088).madd(v6_1 * X7_00, v6_3 * X7_02)));
-    let v7_5 = (-L::c(cpu, 0.088)).madd(v6_2, v6_t5);
-    let v7_2 = qd7 + (v6_t1 - v6_t2);
+    let v7_3 = (-v5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(v6_1 * X7_02, v6_3 * X7_00));
+    let v7_t1 = v5_4.madd(X7_00, L::c(cpu, 0.088).madd(v6_1 * X7_00, v6_3 * X7_02));
+    let v7_4 = -v7_t1;
+    let v7_t2 = L::c(cpu, 0.088).madd(v6_2, v6_4);
+    let v7_5 = -v7_t2;
+    let v7_2 = qd7 - v6_1;
     let w7_0 = w6_2.madd(X7_02, w6_0 * X7_00);
-    let w7_t1 = w6_0 * X7_02;
-    let w7_t2 = w6_2 * X7_00;
-    let w7_1 = w7_t2 - w7_t1;
-    let w7_3 = w6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(w6_1 * X7_02, w6_3 * X7_00));
-    let w7_t3 = L::c(cpu, 0.088).madd(w6_1 * X7_00, w6_3 * X7_02);
-    let w7_t4 = w6_5 * X7_00;
-    let w7_4 = w7_t4 - w7_t3;
-    let w7_t5 = L::c(cpu, 0.088) * w6_2;
-    let w7_5 = w6_t5 - w7_t5;
-    let w7_2 = qdr7 + f6_1_t7;
-    let wd7_t1 = qdr7 * v7_0;
-    let wd7_t2 = (-wd6_0).madd(X7_02, wd6_2 * X7_00);
-    let wd7_t3 = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
-    let wd7_2 = qddr7 + f6_7_t9;
+    let w7_1 = (-w6_0).madd(X7_02, w6_2 * X7_00);
+    let w7_3 = (-w5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(w6_1 * X7_02, w6_3 * X7_00));
+    let w7_4_neg = w5_4.madd(X7_00, L::c(cpu, 0.088).madd(w6_1 * X7_00, w6_3 * X7_02));
+    let w7_5_neg = L::c(cpu, 0.088).madd(w6_2, w6_4);
+    let w7_2 = qdr7 - w6_1;
+    let wd7_5_neg = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
+    let wd7_2 = qddr7 - wd6_1;
     let wd7_0 = qdr7.madd(v7_1, wd6_2.madd(X7_02, wd6_0 * X7_00));
-    let wd7_1 = wd7_t2 - wd7_t1;
-    let wd7_3 = qdr7
+    let wd7_1 = (-qdr7).madd(v7_0, (-wd6_0).madd(X7_02, wd6_2 * X7_00));
+    let wd7_3 = (-qdr7)
         .madd(
-            v7_4,
+            v7_t1,
             (-wd5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(wd6_1 * X7_02, wd6_3 * X7_00)),
         );
-    let wd7_t4 = qdr7
+    let wd7_4_neg = qdr7
         .madd(
             v7_3,
             wd5_4.madd(X7_00, L::c(cpu, 0.088).madd(wd6_1 * X7_00, wd6_3 * X7_02)),
@@ -1193,163 +1008,124 @@ fn law<
     let ebar7_1 = w7_1 - v7_1;
     let ebar7_2 = w7_2 - v7_2;
     let ebar7_3 = w7_3 - v7_3;
-    let ebar7_4 = w7_4 - v7_4;
-    let ebar7_5 = w7_5 - v7_5;
+    let ebar7_4 = v7_t1 - w7_4_neg;
+    let ebar7_5 = v7_t2 - w7_5_neg;
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    let f7_1_t7 = w7_t1 - w7_t2;
-    let f7_1_t8 = w7_t5 - w6_t5;
-    let f7_1_t9 = w7_t3 - w7_t4;
-    let f7_1_t10 = w7_2 * f7_1_t2;
-    let f7_1_t11 = w7_1 * f7_1_t3;
-    let f7_1_t12 = w7_2 * f7_1_t1;
-    let f7_1_t13 = w7_0 * f7_1_t3;
-    let f7_1_t14 = f7_1_t1 * f7_1_t7;
-    let f7_1_t15 = w7_0 * f7_1_t2;
-    let f7_1_t16 = f7_1_t2 * f7_1_t8;
-    let f7_1_t17 = w7_4.madd(f7_1_t3, f7_1_t16);
-    let f7_1_t18 = w7_1 * f7_1_t6;
-    let f7_1_t19 = f7_1_t1 * f7_1_t9;
-    let f7_1_t20 = f7_1_t4 * f7_1_t7;
-    let f7_1_1 = f7_1_t12 + f7_1_t13;
-    let f7_1_2 = f7_1_t14 - f7_1_t15;
-    let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
+    let f7_1_t7 = w7_2 * f7_1_t2;
+    let f7_1_t8 = w7_1 * f7_1_t3;
+    let f7_1_t9 = w7_2 * f7_1_t1;
+    let f7_1_t10 = w7_0 * f7_1_t3;
+    let f7_1_t11 = w7_1 * f7_1_t1;
+    let f7_1_t12 = w7_0 * f7_1_t2;
+    let f7_1_1 = f7_1_t9 + f7_1_t10;
+    let f7_2_2 = f7_1_t11 + f7_1_t12;
+    let f7_1_0 = wd7_0 + (f7_1_t8 - f7_1_t7);
     let adot7_1_t1 = ebar7_1 * f7_1_1;
+    let adot7_1_t2 = ebar7_2 * f7_2_2;
     let p7_1 = L::load(cpu, input[109]);
-    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_0.madd(f7_1_0, adot7_1_t1)));
+    let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2);
     out[67] = L::store(adot7_1);
-    let f7_2_t1 = w7_1 * f7_1_t1;
-    let f7_3_0 = f7_1_t10 + f7_1_t11;
-    let f7_2_2 = f7_1_t15 + f7_2_t1;
-    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
+    let f7_3_0 = f7_1_t7 + f7_1_t8;
+    let f7_2_1 = wd7_1 + (f7_1_t9 - f7_1_t10);
     let adot7_2_t1 = ebar7_0 * f7_3_0;
     let p7_2 = L::load(cpu, input[110]);
-    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, -adot7_2_t1)));
+    let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, -adot7_2_t1)));
     out[68] = L::store(adot7_2);
-    let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
+    let f7_3_2 = wd7_2 + (f7_1_t12 - f7_1_t11);
     let p7_3 = L::load(cpu, input[111]);
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
     out[69] = L::store(adot7_3);
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = f7_1_t2 * f7_1_t7;
-    let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t2;
-    let f7_4_2 = f7_4_t3 + (f7_4_t4 - f7_4_t1);
-    let f7_4_t5 = L::c(cpu, 2.0) * f7_1_t13;
-    let f7_4_0 = wd7_1 - f7_4_t5;
-    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_0);
+    let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
+    let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_1);
+    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_0);
     let p7_4 = L::load(cpu, input[112]);
-    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    let adot7_4 = p7_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar7_2 * f7_4_2_unscaled, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
     out[70] = L::store(adot7_4);
-    let f7_5_t1 = f7_1_t3 * f7_1_t7;
-    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
-    let f7_5_1 = f7_5_t2 - f7_4_t4;
-    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t15;
-    let f7_5_t4 = L::c(cpu, 2.0) * f7_1_t10;
-    let f7_5_0 = wd7_2 + (f7_2_t1 + (f7_1_t14 + f7_5_t3));
-    let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
+    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t7, wd7_0);
     let p7_5 = L::load(cpu, input[113]);
-    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
+    let adot7_5 = p7_5
+        * (ebar7_2
+            .madd(
+                f7_5_2,
+                L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
+            ));
     out[71] = L::store(adot7_5);
-    let f7_6_0 = L::c(cpu, 2.0).madd(f7_4_t1, -f7_5_t2);
-    let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
-    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_1);
+    let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
+    let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t11, wd7_2);
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t9, wd7_1);
     let p7_6 = L::load(cpu, input[114]);
-    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
+    let adot7_6 = p7_6
+        * (ebar7_2
+            .madd(
+                f7_6_2,
+                ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled)),
+            ));
     out[72] = L::store(adot7_6);
-    let f7_7_t1 = w7_4 * f7_1_t1;
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    let f7_7_0 = w7_1.madd(f7_1_t5, f7_1_t5 * f7_1_t7);
-    let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
-    let f7_7_t3 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    let f7_7_t4 = f7_7_t1 + (L::c(cpu, 2.0).madd(f7_1_t20, f7_1_t19) + f7_7_t3);
-    let f7_7_t5 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    let f7_7_t6 = w7_5.madd(f7_1_t1, f7_7_t5);
-    let f7_7_t7 = L::c(cpu, 2.0) * (w7_0 * f7_1_t6);
-    let f7_7_1 = wd7_t3 - f7_7_t4;
-    let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
-    let f7_7_4 = wd7_2 + f7_5_t3;
-    let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
+    let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
+    let f7_7_1 = wd7_5_neg
+        + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_1 * f7_1_t4)));
+    let f7_7_2 = (-L::c(cpu, 2.0))
+        .madd(w7_0 * f7_1_t6, L::c(cpu, 2.0) * (w7_2 * f7_1_t4)) - wd7_4_neg;
     let p7_7 = L::load(cpu, input[115]);
     let adot7_7 = p7_7
-        * (ebar7_5
+        * ((-ebar7_5)
             .madd(
-                f7_7_5,
+                f7_4_0,
                 ebar7_4
                     .madd(
-                        f7_7_4,
-                        ebar7_3
+                        f7_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f7_7_3,
-                                ebar7_2.madd(f7_7_2, ebar7_1.madd(f7_7_1, ebar7_0 * f7_7_0)),
+                                ebar7_3 * f7_7_3_unscaled,
+                                ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1),
                             ),
                     ),
             ));
     out[73] = L::store(adot7_7);
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f7_1_t3 * f7_1_t9;
-    let f7_8_4 = L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t2);
-    let f7_8_t3 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
-    let f7_8_0 = (-w7_1).madd(f7_1_t4, f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)))
-        - wd7_t3;
-    let f7_8_2 = f7_1_t6.madd(f7_1_t7, f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1) - f7_8_t2
-        - wd7_3;
-    let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
-    let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
+    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
+    let f7_8_2 = (-L::c(cpu, 2.0))
+        .madd(w7_1 * f7_1_t6, L::c(cpu, 2.0) * (w7_2 * f7_1_t5)) - wd7_3;
     let p7_8 = L::load(cpu, input[116]);
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
-                f7_8_5,
-                ebar7_4
+                f7_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f7_8_4,
-                        ebar7_3.madd(f7_8_3, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
+                        ebar7_4 * f7_8_4_unscaled,
+                        (-ebar7_3)
+                            .madd(f7_6_1, (-ebar7_0).madd(f7_7_1, ebar7_2 * f7_8_2)),
                     ),
             ));
     out[74] = L::store(adot7_8);
-    let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
-    let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t18;
-    let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
-    let f7_9_4 = f7_5_t4 - wd7_0;
+    let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
     let p7_9 = L::load(cpu, input[117]);
     let adot7_9 = p7_9
-        * (ebar7_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f7_9_5,
-                ebar7_4
+                ebar7_5 * f7_9_5_unscaled,
+                (-ebar7_4)
                     .madd(
-                        f7_9_4,
-                        ebar7_3
-                            .madd(
-                                f7_6_2,
-                                (-ebar7_2)
-                                    .madd(f7_7_0, ebar7_1.madd(f7_9_1, ebar7_0 * f7_9_0)),
-                            ),
+                        f7_5_2,
+                        ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
     out[75] = L::store(adot7_9);
-    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    let f7_10_2 = f7_1_t4.madd(f7_1_t9, w7_4 * f7_1_t4);
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_9_t1 + (f7_1_t16 - f7_8_t3)));
-    let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
-    let f7_10_5 = f7_7_t4 - wd7_t3;
     let p7_10 = L::load(cpu, input[118]);
     let adot7_10 = p7_10
-        * (ebar7_5
-            .madd(
-                f7_10_5,
-                ebar7_4
-                    .madd(
-                        f7_10_4,
-                        ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, ebar7_0 * f7_10_0)),
-                    ),
-            ));
+        * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar7_4 * f7_7_2)));
     out[76] = L::store(adot7_10);
     // link 7, downward pass
     arcgen_controller::lane::section_boundary();
@@ -1359,21 +1135,64 @@ fn law<
     let a7_5 = L::load(cpu, est[64]);
     let a7_4 = L::load(cpu, est[63]);
     let a7_3 = L::load(cpu, est[62]);
-    let a7_2 = L::load(cpu, est[61]);
     let a7_1 = L::load(cpu, est[60]);
-    let a7_9 = L::load(cpu, est[68]);
-    let F7_1 = a7_9
+    let a7_2 = L::load(cpu, est[61]);
+    let a7_8 = L::load(cpu, est[67]);
+    let F7_2 = a7_8
         .madd(
-            f7_9_1,
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_2,
+                    a7_6
+                        .madd(
+                            f7_6_2,
+                            a7_5
+                                .madd(
+                                    f7_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a7_4 * f7_4_2_unscaled,
+                                            a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let a7_9 = L::load(cpu, est[68]);
+    let F7_0 = (-a7_9)
+        .madd(
+            f7_7_2,
+            (-a7_8)
+                .madd(
+                    f7_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a7_6 * f7_6_0_unscaled,
+                            a7_5
+                                .madd(
+                                    f7_5_0,
+                                    a7_4
+                                        .madd(
+                                            f7_4_0,
+                                            a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F7_1 = (-a7_9)
+        .madd(
+            f7_8_2,
             a7_7
                 .madd(
                     f7_7_1,
                     a7_6
                         .madd(
                             f7_6_1,
-                            a7_5
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f7_5_1,
+                                    a7_5 * f7_5_1_unscaled,
                                     a7_4
                                         .madd(
                                             f7_4_1,
@@ -1383,69 +1202,31 @@ fn law<
                         ),
                 ),
         );
-    let a7_8 = L::load(cpu, est[67]);
     let a7_10 = L::load(cpu, est[69]);
-    let F7_0 = a7_10
+    let F7_3 = (-a7_10)
         .madd(
-            f7_10_0,
+            f7_8_2,
             a7_9
                 .madd(
-                    f7_9_0,
-                    a7_8
-                        .madd(
-                            f7_8_0,
-                            a7_7
-                                .madd(
-                                    f7_7_0,
-                                    a7_6
-                                        .madd(
-                                            f7_6_0,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_0,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_0,
-                                                            a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f7_6_2,
+                    -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)),
                 ),
         );
-    let F7_2 = a7_10
+    let F7_4 = a7_10
         .madd(
-            f7_10_2,
+            f7_7_2,
             (-a7_9)
                 .madd(
-                    f7_7_0,
-                    a7_8
-                        .madd(
-                            f7_8_2,
-                            a7_7
-                                .madd(
-                                    f7_7_2,
-                                    a7_6
-                                        .madd(
-                                            f7_6_2,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_2,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_2,
-                                                            a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f7_5_2,
+                    (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    let F7_3 = a7_10.madd(f7_10_3, a7_9.madd(f7_6_2, a7_8.madd(f7_8_3, a7_7 * f7_7_3)));
-    let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_7_4)));
-    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
+    let F7_5 = (-a7_10)
+        .madd(
+            f7_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, a7_8 * f7_4_1)),
+        );
     let kd7 = L::load(cpu, input[48]);
     let tau7 = (-kd7).madd(s7, F7_2);
     out[6] = L::store(tau7);
@@ -1453,101 +1234,103 @@ fn law<
     arcgen_controller::lane::section_boundary();
     let F6_t1 = X7_02 * F7_3;
     let F6_t2 = X7_00 * F7_4;
-    let a6_10 = L::load(cpu, est[59]);
     let a6_9 = L::load(cpu, est[58]);
     let a6_8 = L::load(cpu, est[57]);
-    let a6_7 = L::load(cpu, est[56]);
     let a6_6 = L::load(cpu, est[55]);
     let a6_5 = L::load(cpu, est[54]);
     let a6_4 = L::load(cpu, est[53]);
     let a6_3 = L::load(cpu, est[52]);
     let a6_2 = L::load(cpu, est[51]);
     let a6_1 = L::load(cpu, est[50]);
-    let F6_0 = a6_10
+    let F6_0 = (-a6_9)
         .madd(
-            f6_10_0,
-            a6_9
+            f6_7_2,
+            (-a6_8)
                 .madd(
-                    f6_9_0,
-                    a6_8
+                    f6_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f6_8_0,
-                            a6_7
+                            a6_6 * f6_6_0_unscaled,
+                            a6_5
                                 .madd(
-                                    f6_7_0,
-                                    a6_6
+                                    f6_5_0,
+                                    a6_4
                                         .madd(
-                                            f6_6_0,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_0,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_0,
-                                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                                        ),
-                                                ),
+                                            f6_4_0,
+                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         ) + ((-X7_02).madd(F7_1, X7_00 * F7_0));
-    let F6_1 = a6_10
+    let a6_7 = L::load(cpu, est[56]);
+    let F6_1 = (-a6_9)
         .madd(
-            f6_10_1,
-            a6_9
+            f6_8_2,
+            a6_7
                 .madd(
-                    f6_9_1,
-                    a6_7
+                    f6_7_1,
+                    a6_6
                         .madd(
-                            f6_7_1,
-                            a6_6
+                            f6_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f6_6_1,
-                                    a6_5
+                                    a6_5 * f6_5_1_unscaled,
+                                    a6_4
                                         .madd(
-                                            f6_5_1,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_1,
-                                                    (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                ),
+                                            f6_4_1,
+                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         ) - (L::c(cpu, 0.088).madd(F6_t2, L::c(cpu, 0.088).madd(F6_t1, F7_2)));
-    let F6_2 = (-a6_9)
+    let F6_2 = a6_8
         .madd(
-            f6_7_0,
-            a6_8
+            f6_8_2,
+            a6_7
                 .madd(
-                    f6_8_2,
-                    a6_7
+                    f6_7_2,
+                    a6_6
                         .madd(
-                            f6_7_2,
-                            a6_6
+                            f6_6_2,
+                            a6_5
                                 .madd(
-                                    f6_6_2,
-                                    a6_5
+                                    f6_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f6_5_2,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_2,
-                                                    a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
-                                                ),
+                                            a6_4 * f6_4_2_unscaled,
+                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
                                         ),
                                 ),
                         ),
                 ),
         ) + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
-    let F6_3 = a6_10.madd(f6_9_1, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)))
-        + ((-X7_02).madd(F7_4, X7_00 * F7_3));
-    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)))
-        - F7_5;
-    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)))
-        + (F6_t1 + F6_t2);
+    let a6_10 = L::load(cpu, est[59]);
+    let F6_3 = (-a6_10)
+        .madd(
+            f6_8_2,
+            a6_9
+                .madd(
+                    f6_6_2,
+                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
+                ),
+        ) + ((-X7_02).madd(F7_4, X7_00 * F7_3));
+    let F6_4 = a6_10
+        .madd(
+            f6_7_2,
+            (-a6_9)
+                .madd(
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
+                ),
+        ) - F7_5;
+    let F6_5 = (-a6_10)
+        .madd(
+            f6_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
+        ) + (F6_t1 + F6_t2);
     let kd6 = L::load(cpu, input[47]);
     let tau6 = (-kd6).madd(s6, F6_2);
     out[5] = L::store(tau6);
@@ -1563,137 +1346,125 @@ fn law<
     let a5_1 = L::load(cpu, est[40]);
     let F5_0 = (-a5_9)
         .madd(
-            f5_10_4,
-            a5_8
+            f5_7_2,
+            (-a5_8)
                 .madd(
-                    f5_8_0,
-                    a5_6
+                    f5_7_1,
+                    (-L::c(cpu, 2.0))
                         .madd(
-                            f5_6_0,
+                            a5_6 * f5_6_0_unscaled,
                             a5_5
                                 .madd(
                                     f5_5_0,
-                                    a5_4
+                                    (-a5_4)
                                         .madd(
-                                            f5_4_0,
-                                            a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
+                                            f5_7_5,
+                                            (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         ) + ((-X6_02).madd(F6_1, X6_00 * F6_0));
-    let a5_10 = L::load(cpu, est[49]);
     let a5_7 = L::load(cpu, est[46]);
-    let F5_1 = a5_10
+    let F5_1 = (-a5_9)
         .madd(
-            f5_10_1,
-            a5_9
+            f5_8_2,
+            a5_7
                 .madd(
-                    f5_9_1,
-                    (-a5_8)
+                    f5_7_1,
+                    a5_6
                         .madd(
-                            f5_9_2,
-                            a5_7
+                            f5_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f5_7_1,
-                                    a5_6
+                                    a5_5 * f5_5_1_unscaled,
+                                    a5_4
                                         .madd(
-                                            f5_6_1,
-                                            a5_5
-                                                .madd(
-                                                    f5_5_1,
-                                                    a5_4
-                                                        .madd(
-                                                            f5_4_1,
-                                                            a5_3.madd(f5_3_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                                        ),
-                                                ),
+                                            f5_4_1,
+                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         ) - F6_2;
-    let F5_2 = a5_10
+    let F5_2 = a5_8
         .madd(
-            f5_10_2,
-            a5_9
+            f5_8_2,
+            a5_7
                 .madd(
-                    f5_9_2,
-                    a5_8
+                    f5_7_2,
+                    a5_6
                         .madd(
-                            f5_8_2,
-                            a5_7
+                            f5_6_2,
+                            a5_5
                                 .madd(
-                                    f5_7_2,
-                                    a5_6
+                                    f5_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f5_6_2,
-                                            a5_5
-                                                .madd(
-                                                    f5_5_2,
-                                                    a5_4
-                                                        .madd(
-                                                            f5_4_2,
-                                                            a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                        ),
-                                                ),
+                                            a5_4 * f5_4_2_unscaled,
+                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
                                         ),
                                 ),
                         ),
                 ),
         ) + (X6_00.madd(F6_1, X6_02 * F6_0));
-    let F5_3 = a5_10
-        .madd(f5_10_3, a5_9.madd(f5_9_3, (-a5_8).madd(f5_8_t5, a5_7 * f5_7_3)))
-        + ((-X6_02).madd(F6_4, X6_00 * F6_3));
-    let F5_4 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)))
-        - F6_5;
-    let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_4_1, a5_7 * f5_7_5)))
-        + (X6_00.madd(F6_4, X6_02 * F6_3));
+    let a5_10 = L::load(cpu, est[49]);
+    let F5_3 = (-a5_10)
+        .madd(
+            f5_8_2,
+            a5_9
+                .madd(
+                    f5_6_2,
+                    (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
+                ),
+        ) + ((-X6_02).madd(F6_4, X6_00 * F6_3));
+    let F5_4 = a5_10
+        .madd(
+            f5_7_2,
+            (-a5_9)
+                .madd(
+                    f5_5_2,
+                    (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
+                ),
+        ) - F6_5;
+    let F5_5 = (-a5_10)
+        .madd(
+            f5_7_1,
+            L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
+        ) + (X6_00.madd(F6_4, X6_02 * F6_3));
     let kd5 = L::load(cpu, input[46]);
     let tau5 = (-kd5).madd(s5, F5_2);
     out[4] = L::store(tau5);
     // link 4, downward pass
     arcgen_controller::lane::section_boundary();
+    let F4_t1 = X5_02_neg * F5_3;
+    let F4_t2 = X5_00 * F5_4;
+    let F4_t3 = X5_00 * F5_3;
+    let F4_t4 = X5_02_neg * F5_4;
     let a4_9 = L::load(cpu, est[38]);
     let a4_8 = L::load(cpu, est[37]);
-    let a4_7 = L::load(cpu, est[36]);
-    let a4_10 = L::load(cpu, est[39]);
-    let F4_t1 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
-    let F4_t2 = sin_q5 * F5_3;
-    let F4_t3 = X5_00 * F5_4;
-    let F4_t4 = X5_00 * F5_3;
-    let F4_t5 = sin_q5 * F5_4;
-    let F4_t6 = F4_t2 + F4_t3;
     let a4_6 = L::load(cpu, est[35]);
     let a4_5 = L::load(cpu, est[34]);
     let a4_4 = L::load(cpu, est[33]);
     let a4_3 = L::load(cpu, est[32]);
     let a4_2 = L::load(cpu, est[31]);
     let a4_1 = L::load(cpu, est[30]);
-    let F4_0 = a4_10
+    let F4_0 = (-a4_9)
         .madd(
-            f4_10_0,
-            a4_9
+            f4_7_2,
+            (-a4_8)
                 .madd(
-                    f4_9_0,
-                    a4_8
+                    f4_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f4_8_0,
-                            a4_7
+                            a4_6 * f4_6_0_unscaled,
+                            a4_5
                                 .madd(
-                                    f4_7_0,
-                                    a4_6
+                                    f4_5_0,
+                                    a4_4
                                         .madd(
-                                            f4_6_0,
-                                            a4_5
-                                                .madd(
-                                                    f4_5_0,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_0,
-                                                            a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)),
-                                                        ),
-                                                ),
+                                            f4_4_0,
+                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
                                         ),
                                 ),
                         ),
@@ -1701,58 +1472,47 @@ fn law<
         )
         + ((-L::c(cpu, 0.384))
             .madd(
-                F4_t3,
-                (-L::c(cpu, 0.384)).madd(F4_t2, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
+                F4_t2,
+                (-L::c(cpu, 0.384)).madd(F4_t1, (-X5_02_neg).madd(F5_1, X5_00 * F5_0)),
             ));
-    let F4_1 = a4_10
+    let a4_7 = L::load(cpu, est[36]);
+    let F4_1 = (-a4_9)
         .madd(
-            f4_10_1,
-            a4_9
+            f4_8_2,
+            a4_7
                 .madd(
-                    f4_9_1,
-                    a4_8
+                    f4_7_1,
+                    a4_6
                         .madd(
-                            f4_8_1,
-                            a4_7
+                            f4_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f4_7_1,
-                                    a4_6
+                                    a4_5 * f4_5_1_unscaled,
+                                    a4_4
                                         .madd(
-                                            f4_6_1,
-                                            a4_5
-                                                .madd(
-                                                    f4_5_1,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_1,
-                                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                        ),
-                                                ),
+                                            f4_4_1,
+                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
                                         ),
                                 ),
                         ),
                 ),
-        ) + ((-L::c(cpu, 0.0825)).madd(F4_t3, (-L::c(cpu, 0.0825)).madd(F4_t2, F5_2)));
-    let F4_2 = (-a4_9)
+        ) + ((-L::c(cpu, 0.0825)).madd(F4_t2, (-L::c(cpu, 0.0825)).madd(F4_t1, F5_2)));
+    let F4_2 = a4_8
         .madd(
-            f4_9_t1,
-            a4_8
+            f4_8_2,
+            a4_7
                 .madd(
-                    f4_8_2,
-                    a4_7
+                    f4_7_2,
+                    a4_6
                         .madd(
-                            f4_7_2,
-                            a4_6
+                            f4_6_2,
+                            a4_5
                                 .madd(
-                                    f4_6_2,
-                                    a4_5
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f4_5_2,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_2,
-                                                    a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)),
-                                                ),
+                                            a4_4 * f4_4_2_unscaled,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
                                         ),
                                 ),
                         ),
@@ -1763,15 +1523,37 @@ fn law<
                 F5_5,
                 L::c(cpu, 0.384)
                     .madd(
-                        F4_t5,
-                        -(L::c(cpu, 0.384).madd(F4_t4, X5_00.madd(F5_1, sin_q5 * F5_0))),
+                        F4_t4,
+                        -(L::c(cpu, 0.384)
+                            .madd(F4_t3, X5_00.madd(F5_1, X5_02_neg * F5_0))),
                     ),
             ));
-    let F4_3 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)))
-        + (F4_t4 - F4_t5);
+    let a4_10 = L::load(cpu, est[39]);
+    let F4_3 = (-a4_10)
+        .madd(
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
+                ),
+        ) + (F4_t3 - F4_t4);
     let F4_4 = F5_5
-        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4))));
-    let F4_5 = F4_t1 - F4_t6;
+        + (a4_10
+            .madd(
+                f4_7_2,
+                (-a4_9)
+                    .madd(
+                        f4_5_2,
+                        (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
+                    ),
+            ));
+    let F4_5 = (-a4_10)
+        .madd(
+            f4_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        ) - (F4_t1 + F4_t2);
     let kd4 = L::load(cpu, input[45]);
     let tau4 = (-kd4).madd(s4, F4_2);
     out[3] = L::store(tau4);
@@ -1785,15 +1567,15 @@ fn law<
     let a3_3 = L::load(cpu, est[22]);
     let a3_2 = L::load(cpu, est[21]);
     let a3_1 = L::load(cpu, est[20]);
-    let F3_0 = a3_9
+    let F3_0 = (-a3_9)
         .madd(
-            f3_9_0,
-            a3_8
+            f3_7_2,
+            (-a3_8)
                 .madd(
-                    f3_8_0,
-                    a3_6
+                    f3_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f3_6_0,
+                            a3_6 * f3_6_0_unscaled,
                             a3_5
                                 .madd(
                                     f3_5_0,
@@ -1807,26 +1589,22 @@ fn law<
                 ),
         ) + ((-X4_02).madd(F4_1, X4_00 * F4_0));
     let a3_7 = L::load(cpu, est[26]);
-    let F3_1 = a3_9
+    let F3_1 = (-a3_9)
         .madd(
-            f3_9_1,
-            (-a3_8)
+            f3_8_2,
+            a3_7
                 .madd(
-                    f3_9_2,
-                    a3_7
+                    f3_7_1,
+                    a3_6
                         .madd(
-                            f3_7_1,
-                            a3_6
+                            f3_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f3_6_1,
-                                    a3_5
+                                    a3_5 * f3_5_1_unscaled,
+                                    a3_4
                                         .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_1,
-                                                    a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                                ),
+                                            f3_4_1,
+                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
                                         ),
                                 ),
                         ),
@@ -1834,40 +1612,46 @@ fn law<
         )
         - (L::c(cpu, 0.0825)
             .madd(X4_00 * F4_4, L::c(cpu, 0.0825).madd(X4_02 * F4_3, F4_2)));
-    let a3_10 = L::load(cpu, est[29]);
-    let F3_2 = a3_10
+    let F3_2 = a3_8
         .madd(
-            f3_10_2,
-            a3_9
+            f3_8_2,
+            a3_7
                 .madd(
-                    f3_9_2,
-                    a3_8
+                    f3_7_2,
+                    a3_6
                         .madd(
-                            f3_8_2,
-                            a3_7
+                            f3_6_2,
+                            a3_5
                                 .madd(
-                                    f3_7_2,
-                                    a3_6
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f3_6_2,
-                                            a3_5
-                                                .madd(
-                                                    f3_5_2,
-                                                    a3_4
-                                                        .madd(
-                                                            f3_4_2,
-                                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
-                                                        ),
-                                                ),
+                                            a3_4 * f3_4_2_unscaled,
+                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
                                         ),
                                 ),
                         ),
                 ),
         ) + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
-    let F3_3 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)))
-        + ((-X4_02).madd(F4_4, X4_00 * F4_3));
-    let F3_4 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_7_4)))
-        + (F4_t6 - F4_t1);
+    let a3_10 = L::load(cpu, est[29]);
+    let F3_3 = (-a3_10)
+        .madd(
+            f3_8_2,
+            a3_9
+                .madd(
+                    f3_6_2,
+                    -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)),
+                ),
+        ) + ((-X4_02).madd(F4_4, X4_00 * F4_3));
+    let F3_4 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9)
+                .madd(
+                    f3_5_2,
+                    (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
+                ),
+        ) - F4_5;
     let kd3 = L::load(cpu, input[44]);
     let tau3 = (-kd3).madd(s3, F3_2);
     out[2] = L::store(tau3);
@@ -1878,21 +1662,22 @@ fn law<
     let a2_5 = L::load(cpu, est[14]);
     let a2_4 = L::load(cpu, est[13]);
     let a2_3 = L::load(cpu, est[12]);
-    let a2_2 = L::load(cpu, est[11]);
     let a2_1 = L::load(cpu, est[10]);
+    let a2_2 = L::load(cpu, est[11]);
     let F2_0 = L::c(cpu, 9.81)
         .madd(
             a2_9 * X2_00,
-            a2_6
+            (-L::c(cpu, 2.0))
                 .madd(
-                    f2_6_0,
+                    a2_6 * f2_6_0_unscaled,
                     a2_5
                         .madd(
                             f2_5_0,
                             a2_4
                                 .madd(
                                     f2_4_0,
-                                    a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
+                                    (-a2_3)
+                                        .madd(f2_2_0, (-a2_1).madd(f2_1_0_neg, a2_2 * f2_2_0)),
                                 ),
                         ),
                 ),
@@ -1904,17 +1689,17 @@ fn law<
             ));
     let F2_1 = (-L::c(cpu, 9.81))
         .madd(
-            a2_9 * sin_q2,
+            a2_9 * X2_02_neg,
             a2_6
                 .madd(
                     f2_6_1,
-                    a2_5
+                    L::c(cpu, 2.0)
                         .madd(
-                            f2_5_1,
-                            a2_4
+                            a2_5 * f2_5_1_unscaled,
+                            (-a2_4)
                                 .madd(
-                                    f2_4_1,
-                                    a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                    f2_4_1_neg,
+                                    (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
                                 ),
                         ),
                 ),
@@ -1923,19 +1708,19 @@ fn law<
     let a2_7 = L::load(cpu, est[16]);
     let F2_2 = L::c(cpu, 9.81)
         .madd(
-            a2_8 * sin_q2,
+            a2_8 * X2_02_neg,
             (-L::c(cpu, 9.81))
                 .madd(
                     a2_7 * X2_00,
                     a2_6
                         .madd(
                             f2_6_2,
-                            a2_5
+                            (-a2_5)
                                 .madd(
-                                    f2_5_2,
-                                    a2_4
+                                    f2_9_4,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f2_4_2,
+                                            a2_4 * f2_4_2_unscaled,
                                             a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
                                         ),
                                 ),
@@ -1953,7 +1738,7 @@ fn law<
     // link 1, downward pass
     arcgen_controller::lane::section_boundary();
     let a1_3 = L::load(cpu, est[2]);
-    let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, sin_q2 * F2_0)));
+    let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, X2_02_neg * F2_0)));
     let kd1 = L::load(cpu, input[42]);
     let tau1 = (-kd1).madd(s1, F1_2);
     out[0] = L::store(tau1);

@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1616;
-/// Task 0 `qdr_1+qddr_1+s_1+adot_1^3+…`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub const ARENA_LEN: usize = 1472;
+/// Task 0 `qdr_1+qddr_1+s_1+adot_1^3`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -38,9 +38,8 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     store(&a[449], qddr1.store());
     let s1 = qd1 - qdr1;
     store(&a[450], s1.store());
-    let ebar1_2 = qdr1 - qd1;
     let p1_3 = L::load(cpu, load(&a[116]));
-    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     store(&a[339], adot1_3.store());
     if let Some(u) = update {
         u.update(
@@ -51,7 +50,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `X_2+v_2..3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_2+s_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -66,22 +65,17 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q_d2 = L::load(cpu, load(&a[18]));
     let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let sin_q2 = sincos_q2.0;
-    store(&a[464], sin_q2.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[465], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let v2_t1 = qd1 * sin_q2;
-    store(&a[466], v2_t1.store());
-    let v2_t2 = qd1 * X2_00;
-    store(&a[467], v2_t2.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v3_2 = qd3 + v2_t2;
-    store(&a[468], v3_2.store());
+    let lambda2 = L::load(cpu, load(&a[128]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[464], qdr2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let s2 = qd2 - qdr2;
+    store(&a[465], s2.store());
 }
-/// Task 2 `X_3+v_3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `qdr_3+s_3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -96,21 +90,17 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
     let q3 = L::load(cpu, load(&a[32]));
-    let sincos_q3 = q3.sin_cos();
-    let X3_02 = sincos_q3.0;
-    store(&a[480], X3_02.store());
-    let X3_00 = sincos_q3.1;
-    store(&a[481], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v3_t2 = qd2 * X3_02;
-    store(&a[482], v3_t2.store());
-    let v3_t4 = qd2 * X3_00;
-    store(&a[483], v3_t4.store());
-    let v3_t6 = L::c(cpu, 0.316) * v3_t2;
-    store(&a[484], v3_t6.store());
+    let lambda3 = L::load(cpu, load(&a[144]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[480], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let s3 = qd3 - qdr3;
+    store(&a[481], s3.store());
 }
-/// Task 3 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `X_2+v_2..3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -125,14 +115,20 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let X4_02 = sincos_q4.0;
-    store(&a[496], X4_02.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[497], X4_00.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_02_neg = sincos_q2.0;
+    store(&a[496], X2_02_neg.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[497], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let v2_t2 = qd1 * X2_00;
+    store(&a[498], v2_t2.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v3_2 = qd3 + v2_t2;
+    store(&a[499], v3_2.store());
 }
-/// Task 4 `qdr_2,4+v_3..4+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `X_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -147,39 +143,14 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[128]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[512], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[513], qdr2.store());
-    let q4 = L::load(cpu, load(&a[48]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let n210 = q4 - q_d4;
-    store(&a[514], n210.store());
-    let v2_t1 = L::load(cpu, load(&a[466]));
-    let wd2_t1 = qdr2 * v2_t1;
-    store(&a[515], wd2_t1.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let v3_t1 = v2_t1 * X3_00;
-    store(&a[516], v3_t1.store());
-    let v3_t2 = L::load(cpu, load(&a[482]));
-    let v3_0 = v3_t2 - v3_t1;
-    store(&a[517], v3_0.store());
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let v3_t3 = v2_t1 * X3_02;
-    store(&a[518], v3_t3.store());
-    let w3_t2 = qdr2 * X3_02;
-    store(&a[519], w3_t2.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let v3_2 = L::load(cpu, load(&a[468]));
-    let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
-    store(&a[520], v4_0.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let sincos_q3 = q3.sin_cos();
+    let X3_02 = sincos_q3.0;
+    store(&a[512], X3_02.store());
+    let X3_00 = sincos_q3.1;
+    store(&a[513], X3_00.store());
 }
-/// Task 5 `qdr_3+w_2..4+wd_4+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `qddr_2+w_2..3+wd_2`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -194,40 +165,33 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[144]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[528], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let s3 = qd3 - qdr3;
-    store(&a[529], s3.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[128]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[528], qddr2.store());
     let qdr1 = L::load(cpu, load(&a[448]));
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let w2_t1 = qdr1 * sin_q2;
-    store(&a[530], w2_t1.store());
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let w2_t2 = qdr1 * X2_00;
-    store(&a[531], w2_t2.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let w3_t1 = w2_t1 * X3_00;
-    store(&a[532], w3_t1.store());
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let w3_t3 = w2_t1 * X3_02;
-    store(&a[533], w3_t3.store());
-    let w3_2 = qdr3 + w2_t2;
-    store(&a[534], w3_2.store());
-    let w4_t6 = L::c(cpu, 0.0825) * w3_2;
-    store(&a[535], w4_t6.store());
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let n899 = X2_00 * X4_02;
-    store(&a[536], n899.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let n909 = X2_00 * X4_00;
-    store(&a[537], n909.store());
+    let X2_02_neg = L::load(cpu, load(&a[496]));
+    let w2_0_neg = qdr1 * X2_02_neg;
+    store(&a[529], w2_0_neg.store());
+    let X2_00 = L::load(cpu, load(&a[497]));
+    let w2_1_neg = qdr1 * X2_00;
+    store(&a[530], w2_1_neg.store());
+    let v2_t2 = L::load(cpu, load(&a[498]));
+    let qdr2 = L::load(cpu, load(&a[464]));
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let wd2_0_neg = qddr1.madd(X2_02_neg, qdr2 * v2_t2);
+    store(&a[531], wd2_0_neg.store());
+    let X3_02 = L::load(cpu, load(&a[512]));
+    let X3_00 = L::load(cpu, load(&a[513]));
+    let w3_1 = qdr2.madd(X3_00, w2_0_neg * X3_02);
+    store(&a[532], w3_1.store());
+    let qdr3 = L::load(cpu, load(&a[480]));
+    let w3_2 = qdr3 + w2_1_neg;
+    store(&a[533], w3_2.store());
 }
-/// Task 6 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `v_2..3+wd_2..3+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -242,14 +206,29 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let sin_q5 = sincos_q5.0;
-    store(&a[544], sin_q5.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[545], X5_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_02_neg = L::load(cpu, load(&a[496]));
+    let v2_t1 = qd1 * X2_02_neg;
+    store(&a[544], v2_t1.store());
+    let qdr2 = L::load(cpu, load(&a[464]));
+    let X2_00 = L::load(cpu, load(&a[497]));
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let wd2_1 = (-qddr1).madd(X2_00, qdr2 * v2_t1);
+    store(&a[545], wd2_1.store());
+    let X3_02 = L::load(cpu, load(&a[512]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let X3_00 = L::load(cpu, load(&a[513]));
+    let v3_0 = (-v2_t1).madd(X3_00, qd2 * X3_02);
+    store(&a[546], v3_0.store());
+    let v3_1 = qd2.madd(X3_00, v2_t1 * X3_02);
+    store(&a[547], v3_1.store());
+    let qdr3 = L::load(cpu, load(&a[480]));
+    let wd3_t1 = qdr3 * v3_1;
+    store(&a[548], wd3_t1.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    store(&a[549], f3_1_t1.store());
 }
-/// Task 7 `qddr_2+qdr_5+wd_2..3,5+v_3..5+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `qddr_4+v_3..4+wd_3..4+f_3^1,7+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -264,70 +243,57 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[128]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[560], qddr2.store());
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[561], qdr5.store());
-    let v2_t2 = L::load(cpu, load(&a[467]));
-    let qdr2 = L::load(cpu, load(&a[513]));
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let qddr1 = L::load(cpu, load(&a[449]));
-    let wd2_t3 = qddr1.madd(sin_q2, qdr2 * v2_t2);
-    store(&a[562], wd2_t3.store());
-    let v3_t3 = L::load(cpu, load(&a[518]));
-    let v3_t4 = L::load(cpu, load(&a[483]));
-    let v3_1 = v3_t3 + v3_t4;
-    store(&a[563], v3_1.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let wd3_t2 = wd2_t3 * X3_00;
-    store(&a[564], wd3_t2.store());
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let wd3_t3 = qddr2 * X3_02;
-    store(&a[565], wd3_t3.store());
-    let n507 = wd3_t3 - wd3_t2;
-    store(&a[566], n507.store());
-    let wd3_t4 = wd2_t3 * X3_02;
-    store(&a[567], wd3_t4.store());
-    let wd3_t5 = qddr2 * X3_00;
-    store(&a[568], wd3_t5.store());
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let n837 = v3_1 * X4_02;
-    store(&a[569], n837.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let n842 = v3_1 * X4_00;
-    store(&a[570], n842.store());
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
     let qd4 = L::load(cpu, load(&a[49]));
-    let v4_2 = qd4 - v3_1;
-    store(&a[571], v4_2.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[572], f4_1_t3.store());
-    let v4_0 = L::load(cpu, load(&a[520]));
-    let X5_00 = L::load(cpu, load(&a[545]));
-    let v5_t1 = v4_0 * X5_00;
-    store(&a[573], v5_t1.store());
-    let sin_q5 = L::load(cpu, load(&a[544]));
-    let v5_t2 = v4_2 * sin_q5;
-    store(&a[574], v5_t2.store());
-    let v5_t3 = v4_0 * sin_q5;
-    store(&a[575], v5_t3.store());
-    let v5_t4 = v4_2 * X5_00;
-    store(&a[576], v5_t4.store());
-    let v5_t5 = v5_t3 + v5_t4;
-    store(&a[577], v5_t5.store());
-    let wd5_t1 = qdr5 * v5_t5;
-    store(&a[578], wd5_t1.store());
-    let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
-    store(&a[579], wd5_t2.store());
+    let lambda4 = L::load(cpu, load(&a[160]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let v3_1 = L::load(cpu, load(&a[547]));
+    let v3_3 = L::c(cpu, 0.316) * v3_1;
+    let v3_0 = L::load(cpu, load(&a[546]));
+    let v3_4 = L::c(cpu, -0.316) * v3_0;
+    let qdr3 = L::load(cpu, load(&a[480]));
+    let wd3_t2 = qdr3 * v3_0;
+    let X3_02 = L::load(cpu, load(&a[512]));
+    let wd2_0_neg = L::load(cpu, load(&a[531]));
+    let X3_00 = L::load(cpu, load(&a[513]));
+    let qddr2 = L::load(cpu, load(&a[528]));
+    let wd3_t4 = qddr2.madd(X3_00, wd2_0_neg * X3_02);
+    let wd3_1 = wd3_t4 - wd3_t2;
+    store(&a[560], wd3_1.store());
+    let X2_02_neg = L::load(cpu, load(&a[496]));
+    let wd3_3 = (-L::c(cpu, 0.316))
+        .madd(
+            wd3_t2,
+            (-L::c(cpu, 9.81)).madd(X2_02_neg * X3_00, L::c(cpu, 0.316) * wd3_t4),
+        );
+    store(&a[561], wd3_3.store());
+    let w3_1 = L::load(cpu, load(&a[532]));
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[562], ebar3_1.store());
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    store(&a[563], f3_1_t2.store());
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    store(&a[564], f3_1_t5.store());
+    let w3_2 = L::load(cpu, load(&a[533]));
+    let f3_1_t6 = w3_2 * f3_1_t2;
+    store(&a[565], f3_1_t6.store());
+    let n556 = w3_2 * f3_1_t5;
+    store(&a[566], n556.store());
+    let n562 = w3_2 * f3_1_t4;
+    store(&a[567], n562.store());
+    let f3_1_t13 = w3_1 * f3_1_t2;
+    store(&a[568], f3_1_t13.store());
+    let n669 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
+    store(&a[569], n669.store());
+    let v3_2 = L::load(cpu, load(&a[499]));
+    let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, L::c(cpu, 0.316) * v3_0);
+    store(&a[570], v4_5.store());
+    let wd4_2 = qddr4 - wd3_1;
+    store(&a[571], wd4_2.store());
 }
-/// Task 8 `v_3..5+w_3..5+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `f_2^1..2,4..6+adot_2^1..6+F_2+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -342,61 +308,80 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let n210 = L::load(cpu, load(&a[514]));
-    let lambda4 = L::load(cpu, load(&a[160]));
-    let qdr4 = (-lambda4).madd(n210, qd_d4);
-    store(&a[592], qdr4.store());
-    let v3_t1 = L::load(cpu, load(&a[516]));
-    let v3_t5 = L::c(cpu, 0.316) * v3_t1;
-    let v3_t6 = L::load(cpu, load(&a[484]));
-    let v3_4 = v3_t5 - v3_t6;
-    store(&a[593], v3_4.store());
-    let qdr2 = L::load(cpu, load(&a[513]));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let w3_t4 = qdr2 * X3_00;
-    let w3_t3 = L::load(cpu, load(&a[533]));
-    let w3_1 = w3_t3 + w3_t4;
-    store(&a[594], w3_1.store());
-    let w3_3 = L::c(cpu, 0.316).madd(w3_t4, L::c(cpu, 0.316) * w3_t3);
-    store(&a[595], w3_3.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let v3_2 = L::load(cpu, load(&a[468]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let v3_0 = L::load(cpu, load(&a[517]));
-    let v4_1 = (-v3_0).madd(X4_02, v3_2 * X4_00);
-    store(&a[596], v4_1.store());
-    let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, v3_t6 - v3_t5);
-    store(&a[597], v4_5.store());
-    let n860 = w3_1 * X4_02;
-    store(&a[598], n860.store());
-    let n865 = w3_1 * X4_00;
-    store(&a[599], n865.store());
-    let n867 = w3_3 * X4_02;
-    store(&a[600], n867.store());
-    let w4_2 = qdr4 - w3_1;
-    store(&a[601], w4_2.store());
-    let f4_1_t7 = w3_1 - qdr4;
-    store(&a[602], f4_1_t7.store());
-    let sin_q5 = L::load(cpu, load(&a[544]));
-    let n1357 = v4_1 * sin_q5;
-    store(&a[603], n1357.store());
-    let v5_t7 = v4_5 * sin_q5;
-    store(&a[604], v5_t7.store());
-    let X5_00 = L::load(cpu, load(&a[545]));
-    let n1370 = v4_1 * X5_00;
-    store(&a[605], n1370.store());
-    let v5_t9 = v4_5 * X5_00;
-    store(&a[606], v5_t9.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v5_2 = qd5 + v4_1;
-    store(&a[607], v5_2.store());
-    let w5_t2 = w4_2 * sin_q5;
-    store(&a[608], w5_t2.store());
-    let w5_t4 = w4_2 * X5_00;
-    store(&a[609], w5_t4.store());
+    let v2_t1 = L::load(cpu, load(&a[544]));
+    let v2_0 = -v2_t1;
+    let v2_t2 = L::load(cpu, load(&a[498]));
+    let v2_1 = -v2_t2;
+    let w2_0_neg = L::load(cpu, load(&a[529]));
+    let ebar2_0 = v2_t1 - w2_0_neg;
+    store(&a[576], ebar2_0.store());
+    let w2_1_neg = L::load(cpu, load(&a[530]));
+    let ebar2_1 = v2_t2 - w2_1_neg;
+    store(&a[577], ebar2_1.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    let qd2 = L::load(cpu, load(&a[17]));
+    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
+    let qdr2 = L::load(cpu, load(&a[464]));
+    let f2_1_t4 = qdr2 * f2_1_t2;
+    let f2_1_t5 = w2_1_neg * f2_1_t3;
+    let f2_1_t6 = qdr2 * f2_1_t1;
+    let f2_1_t7 = w2_0_neg * f2_1_t3;
+    let f2_1_t8 = w2_1_neg * f2_1_t1;
+    store(&a[578], f2_1_t8.store());
+    let f2_1_t9 = w2_0_neg * f2_1_t2;
+    store(&a[579], f2_1_t9.store());
+    let n318 = f2_1_t8 - f2_1_t9;
+    store(&a[580], n318.store());
+    let f2_1_1 = f2_1_t6 - f2_1_t7;
+    store(&a[581], f2_1_1.store());
+    let f2_1_2 = f2_1_t8 + f2_1_t9;
+    store(&a[582], f2_1_2.store());
+    let wd2_0_neg = L::load(cpu, load(&a[531]));
+    let f2_1_0_neg = wd2_0_neg + (f2_1_t4 + f2_1_t5);
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let n327 = (-ebar2_0).madd(f2_1_0_neg, adot2_1_t1);
+    store(&a[583], n327.store());
+    let f2_2_0 = f2_1_t5 - f2_1_t4;
+    let wd2_1 = L::load(cpu, load(&a[545]));
+    let f2_2_1 = wd2_1 + (f2_1_t6 + f2_1_t7);
+    store(&a[584], f2_2_1.store());
+    let adot2_2_t1 = ebar2_0 * f2_2_0;
+    let n338 = ebar2_1.madd(f2_2_1, adot2_2_t1);
+    store(&a[585], n338.store());
+    let n347 = adot2_1_t1 + adot2_2_t1;
+    store(&a[586], n347.store());
+    let f2_4_t1 = w2_1_neg * f2_1_t2;
+    let f2_4_t2 = w2_0_neg * f2_1_t1;
+    let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
+    store(&a[587], f2_4_2_unscaled.store());
+    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
+    let f2_4_1_neg = L::c(cpu, 2.0).madd(f2_1_t5, wd2_0_neg);
+    store(&a[588], f2_4_1_neg.store());
+    let n369 = (-ebar2_1).madd(f2_4_1_neg, ebar2_0 * f2_4_0);
+    store(&a[589], n369.store());
+    let f2_5_t1 = qdr2 * f2_1_t3;
+    let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
+    store(&a[590], f2_5_1_unscaled.store());
+    let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t4, wd2_0_neg);
+    store(&a[591], f2_9_4.store());
+    let n386 = ebar2_1 * f2_5_1_unscaled;
+    store(&a[592], n386.store());
+    let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
+    store(&a[593], f2_6_0_unscaled.store());
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_1);
+    store(&a[594], f2_6_2.store());
+    let n401 = ebar2_0 * f2_6_0_unscaled;
+    store(&a[595], n401.store());
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let a2_4 = L::load(cpu, load(&a[243]));
+    let n3048 = a2_4
+        .madd(f2_4_0, (-a2_3).madd(f2_2_0, (-a2_1).madd(f2_1_0_neg, a2_2 * f2_2_0)));
+    store(&a[596], n3048.store());
 }
-/// Task 9 `v_3..4+w_3..5+f_3^1,10,4^1+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -411,57 +396,14 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t3 = L::load(cpu, load(&a[518]));
-    let v3_t4 = L::load(cpu, load(&a[483]));
-    let v3_3 = L::c(cpu, 0.316).madd(v3_t4, L::c(cpu, 0.316) * v3_t3);
-    store(&a[624], v3_3.store());
-    let w3_t2 = L::load(cpu, load(&a[519]));
-    let w3_t1 = L::load(cpu, load(&a[532]));
-    let w3_0 = w3_t2 - w3_t1;
-    store(&a[625], w3_0.store());
-    let w3_t5 = L::c(cpu, 0.316) * w3_t1;
-    let w3_t6 = L::c(cpu, 0.316) * w3_t2;
-    let w3_4 = w3_t5 - w3_t6;
-    store(&a[626], w3_4.store());
-    let qdr3 = L::load(cpu, load(&a[528]));
-    let wd3_t1 = qdr3 * v3_3;
-    store(&a[627], wd3_t1.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[628], f3_1_t4.store());
-    let f3_1_t7 = w3_t6 - w3_t5;
-    store(&a[629], f3_1_t7.store());
-    let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
-    store(&a[630], f3_10_2.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let v4_t1 = v3_3 * X4_00;
-    store(&a[631], v4_t1.store());
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let n844 = v3_3 * X4_02;
-    store(&a[632], n844.store());
-    let w3_2 = L::load(cpu, load(&a[534]));
-    let w4_0 = w3_2.madd(X4_02, w3_0 * X4_00);
-    store(&a[633], w4_0.store());
-    let w4_t1 = w3_0 * X4_02;
-    let w4_t2 = w3_2 * X4_00;
-    let w4_1 = w4_t2 - w4_t1;
-    store(&a[634], w4_1.store());
-    let w4_t6 = L::load(cpu, load(&a[535]));
-    let w4_5 = f3_1_t7 - w4_t6;
-    store(&a[635], w4_5.store());
-    let f4_1_t8 = w4_t1 - w4_t2;
-    store(&a[636], f4_1_t8.store());
-    let X5_00 = L::load(cpu, load(&a[545]));
-    let w5_t1 = w4_0 * X5_00;
-    store(&a[637], w5_t1.store());
-    let sin_q5 = L::load(cpu, load(&a[544]));
-    let w5_t3 = w4_0 * sin_q5;
-    store(&a[638], w5_t3.store());
-    let n1398 = w4_1 * sin_q5;
-    store(&a[639], n1398.store());
-    let n1411 = w4_1 * X5_00;
-    store(&a[640], n1411.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let X4_02 = sincos_q4.0;
+    store(&a[608], X4_02.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[609], X4_00.store());
 }
-/// Task 10 `wd_2..4+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -476,69 +418,14 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[144]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qddr1 = L::load(cpu, load(&a[449]));
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let wd2_t2 = qddr1 * X2_00;
-    store(&a[656], wd2_t2.store());
-    let f2_9_0 = L::c(cpu, 9.81) * X2_00;
-    store(&a[657], f2_9_0.store());
-    let wd3_t4 = L::load(cpu, load(&a[567]));
-    let wd3_t5 = L::load(cpu, load(&a[568]));
-    let n514 = L::c(cpu, 0.316).madd(wd3_t5, L::c(cpu, 0.316) * wd3_t4);
-    store(&a[658], n514.store());
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let n515 = sin_q2 * X3_00;
-    store(&a[659], n515.store());
-    let wd3_t3 = L::load(cpu, load(&a[565]));
-    let wd3_t2 = L::load(cpu, load(&a[564]));
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let wd3_t6 = L::c(cpu, 9.81)
-        .madd(
-            sin_q2 * X3_02,
-            (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 0.316) * wd3_t2),
-        );
-    let wd2_t1 = L::load(cpu, load(&a[515]));
-    let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
-    store(&a[660], wd3_2.store());
-    let v3_1 = L::load(cpu, load(&a[563]));
-    let qdr3 = L::load(cpu, load(&a[528]));
-    let n507 = L::load(cpu, load(&a[566]));
-    let wd3_0 = qdr3.madd(v3_1, n507);
-    store(&a[661], wd3_0.store());
-    let wd3_t1 = L::load(cpu, load(&a[627]));
-    let wd3_4 = wd3_t6 - wd3_t1;
-    store(&a[662], wd3_4.store());
-    let w3_4 = L::load(cpu, load(&a[626]));
-    let v3_4 = L::load(cpu, load(&a[593]));
-    let ebar3_4 = w3_4 - v3_4;
-    store(&a[663], ebar3_4.store());
-    let f3_9_t1 = wd3_t1 - wd3_t6;
-    store(&a[664], f3_9_t1.store());
-    let qdr4 = L::load(cpu, load(&a[592]));
-    let v4_0 = L::load(cpu, load(&a[520]));
-    let wd4_t1 = qdr4 * v4_0;
-    store(&a[665], wd4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let wd4_t3 = (-wd3_0).madd(X4_02, wd3_2 * X4_00);
-    store(&a[666], wd4_t3.store());
-    let wd4_t5 = L::c(cpu, 0.0825) * wd3_2;
-    store(&a[667], wd4_t5.store());
-    let wd4_5 = f3_9_t1 - wd4_t5;
-    store(&a[668], wd4_5.store());
-    let v4_1 = L::load(cpu, load(&a[596]));
-    let wd4_0 = qdr4.madd(v4_1, wd3_2.madd(X4_02, wd3_0 * X4_00));
-    store(&a[669], wd4_0.store());
-    let wd4_1 = wd4_t3 - wd4_t1;
-    store(&a[670], wd4_1.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_02_neg = sincos_q5.0;
+    store(&a[624], X5_02_neg.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[625], X5_00.store());
 }
-/// Task 11 `wd_3..5+v_4..5+w_4..5+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `qdr_4+v_4..5+w_4..5+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -553,71 +440,35 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
     let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
     let lambda4 = L::load(cpu, load(&a[160]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    store(&a[672], qddr4.store());
-    let v3_t2 = L::load(cpu, load(&a[482]));
-    let v3_t1 = L::load(cpu, load(&a[516]));
-    let qdr3 = L::load(cpu, load(&a[528]));
-    let wd3_t5 = L::load(cpu, load(&a[568]));
-    let wd3_t4 = L::load(cpu, load(&a[567]));
-    let wd3_1 = qdr3.madd(v3_t1 - v3_t2, wd3_t4 + wd3_t5);
-    store(&a[673], wd3_1.store());
-    let n837 = L::load(cpu, load(&a[569]));
-    let v4_t2 = L::c(cpu, 0.0825) * n837;
-    let v4_t1 = L::load(cpu, load(&a[631]));
-    let v4_3 = v4_t1 - v4_t2;
-    store(&a[674], v4_3.store());
-    let n844 = L::load(cpu, load(&a[632]));
-    let n842 = L::load(cpu, load(&a[570]));
-    let v4_t3 = L::c(cpu, 0.0825).madd(n842, n844);
-    store(&a[675], v4_t3.store());
-    let w3_3 = L::load(cpu, load(&a[595]));
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let w4_t3 = w3_3 * X4_00;
-    store(&a[676], w4_t3.store());
-    let n860 = L::load(cpu, load(&a[598]));
-    let w4_t4 = L::c(cpu, 0.0825) * n860;
-    store(&a[677], w4_t4.store());
-    let w4_3 = w4_t3 - w4_t4;
-    store(&a[678], w4_3.store());
-    let n867 = L::load(cpu, load(&a[600]));
-    let n865 = L::load(cpu, load(&a[599]));
-    let w4_t5 = L::c(cpu, 0.0825).madd(n865, n867);
-    store(&a[679], w4_t5.store());
-    let n880 = v4_t2 - v4_t1;
-    store(&a[680], n880.store());
-    let wd4_2 = qddr4 - wd3_1;
-    store(&a[681], wd4_2.store());
-    let v5_t4 = L::load(cpu, load(&a[576]));
-    let n1357 = L::load(cpu, load(&a[603]));
-    let v5_t3 = L::load(cpu, load(&a[575]));
-    let X5_00 = L::load(cpu, load(&a[545]));
-    let v5_t6 = v4_3
-        .madd(
-            X5_00,
-            (-L::c(cpu, 0.384))
-                .madd(v5_t4, (-L::c(cpu, 0.0825)).madd(n1357, L::c(cpu, -0.384) * v5_t3)),
-        );
-    store(&a[682], v5_t6.store());
-    let v5_t7 = L::load(cpu, load(&a[604]));
-    let v5_3 = v5_t6 - v5_t7;
-    store(&a[683], v5_3.store());
-    let v4_2 = L::load(cpu, load(&a[571]));
-    let v5_t10 = L::c(cpu, 0.0825).madd(v4_2, v4_t3);
-    store(&a[684], v5_t10.store());
-    let w4_2 = L::load(cpu, load(&a[601]));
-    let w5_t10 = L::c(cpu, 0.0825).madd(w4_2, w4_t5);
-    store(&a[685], w5_t10.store());
-    let wd5_t7 = wd4_2 * X5_00;
-    store(&a[686], wd5_t7.store());
-    let ebar5_5 = v5_t10 - w5_t10;
-    store(&a[687], ebar5_5.store());
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[640], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let s4 = qd4 - qdr4;
+    store(&a[641], s4.store());
+    let v3_1 = L::load(cpu, load(&a[547]));
+    let v4_2 = qd4 - v3_1;
+    store(&a[642], v4_2.store());
+    let w3_1 = L::load(cpu, load(&a[532]));
+    let w4_2 = qdr4 - w3_1;
+    store(&a[643], w4_2.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[644], f4_1_t3.store());
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let v5_t2 = v4_2 * X5_02_neg;
+    store(&a[645], v5_t2.store());
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let v5_t4 = v4_2 * X5_00;
+    store(&a[646], v5_t4.store());
+    let w5_t2 = w4_2 * X5_02_neg;
+    store(&a[647], w5_t2.store());
+    let w5_t4 = w4_2 * X5_00;
+    store(&a[648], w5_t4.store());
 }
-/// Task 12 `w_5..7+X_7+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `v_4..5+w_4+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -632,46 +483,31 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[688], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let s6 = qd6 - qdr6;
-    store(&a[689], s6.store());
-    let w5_t3 = L::load(cpu, load(&a[638]));
-    let w5_t4 = L::load(cpu, load(&a[609]));
-    let w5_t5 = w5_t3 + w5_t4;
-    store(&a[690], w5_t5.store());
-    let n1398 = L::load(cpu, load(&a[639]));
-    let n1404 = (-L::c(cpu, 0.384))
-        .madd(w5_t4, (-L::c(cpu, 0.0825)).madd(n1398, L::c(cpu, -0.384) * w5_t3));
-    store(&a[691], n1404.store());
-    let v5_t5 = L::load(cpu, load(&a[577]));
-    let v6_2 = qd6 + v5_t5;
-    store(&a[692], v6_2.store());
-    let w6_2 = qdr6 + w5_t5;
-    store(&a[693], w6_2.store());
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[694], ebar6_2.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[695], f6_1_t3.store());
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[696], f6_5_t2.store());
-    let q7 = L::load(cpu, load(&a[96]));
-    let sincos_q7 = q7.sin_cos();
-    let X7_02 = sincos_q7.0;
-    store(&a[697], X7_02.store());
-    let X7_00 = sincos_q7.1;
-    store(&a[698], X7_00.store());
-    let w7_t2 = w6_2 * X7_00;
-    store(&a[699], w7_t2.store());
-    let w7_t5 = L::c(cpu, 0.088) * w6_2;
-    store(&a[700], w7_t5.store());
+    let v3_1 = L::load(cpu, load(&a[547]));
+    let X4_02 = L::load(cpu, load(&a[608]));
+    let v4_t1 = v3_1 * X4_02;
+    let X4_00 = L::load(cpu, load(&a[609]));
+    let v4_t2 = v3_1 * X4_00;
+    let v4_3 = (-L::c(cpu, 0.0825)).madd(v4_t1, L::c(cpu, 0.316) * v4_t2);
+    store(&a[656], v4_3.store());
+    let v4_4 = (-L::c(cpu, 0.316)).madd(v4_t1, L::c(cpu, -0.0825) * v4_t2);
+    store(&a[657], v4_4.store());
+    let w3_1 = L::load(cpu, load(&a[532]));
+    let w4_t1 = w3_1 * X4_02;
+    let w4_t2 = w3_1 * X4_00;
+    let w4_3 = (-L::c(cpu, 0.0825)).madd(w4_t1, L::c(cpu, 0.316) * w4_t2);
+    store(&a[658], w4_3.store());
+    let w4_4 = (-L::c(cpu, 0.316)).madd(w4_t1, L::c(cpu, -0.0825) * w4_t2);
+    store(&a[659], w4_4.store());
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[660], ebar4_4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[661], f4_1_t5.store());
+    let v4_2 = L::load(cpu, load(&a[642]));
+    let v5_5 = (-L::c(cpu, 0.0825)).madd(v4_2, v4_4);
+    store(&a[662], v5_5.store());
 }
-/// Task 13 `f_2^1..6+adot_2^1..3,6,9+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -686,90 +522,14 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[466]));
-    let v2_0 = -v2_t1;
-    let v2_t2 = L::load(cpu, load(&a[467]));
-    let v2_1 = -v2_t2;
-    let wd2_t1 = L::load(cpu, load(&a[515]));
-    let wd2_t2 = L::load(cpu, load(&a[656]));
-    let wd2_1 = wd2_t1 - wd2_t2;
-    store(&a[704], wd2_1.store());
-    let w2_t1 = L::load(cpu, load(&a[530]));
-    let ebar2_0 = v2_t1 - w2_t1;
-    store(&a[705], ebar2_0.store());
-    let w2_t2 = L::load(cpu, load(&a[531]));
-    let ebar2_1 = v2_t2 - w2_t2;
-    store(&a[706], ebar2_1.store());
-    let qdr2 = L::load(cpu, load(&a[513]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let ebar2_2 = qdr2 - qd2;
-    store(&a[707], ebar2_2.store());
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let qdr2_t1 = L::load(cpu, load(&a[512]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let f2_1_t4 = qdr2_t1 - qd_d2;
-    let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    let f2_1_t6 = w2_t2 * f2_1_t3;
-    let f2_1_t7 = qdr2 * f2_1_t1;
-    store(&a[708], f2_1_t7.store());
-    let f2_1_t8 = w2_t1 * f2_1_t3;
-    let f2_1_t9 = w2_t2 * f2_1_t1;
-    store(&a[709], f2_1_t9.store());
-    let f2_1_t10 = w2_t1 * f2_1_t2;
-    store(&a[710], f2_1_t10.store());
-    let f2_1_1 = f2_1_t7 - f2_1_t8;
-    store(&a[711], f2_1_1.store());
-    let wd2_t3 = L::load(cpu, load(&a[562]));
-    let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
-    let n319 = ebar2_0 * f2_1_0;
-    store(&a[712], n319.store());
-    let f2_2_0 = f2_1_t5 + f2_1_t6;
-    let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
-    store(&a[713], f2_2_1.store());
-    let n329 = ebar2_0 * f2_2_0;
-    store(&a[714], n329.store());
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_3_t1 - f2_1_t6;
-    let f2_3_1 = f2_1_t8 - f2_1_t7;
-    store(&a[715], f2_3_1.store());
-    let n340 = ebar2_0 * f2_3_0;
-    store(&a[716], n340.store());
-    let f2_4_t1 = w2_t2 * f2_1_t2;
-    let f2_4_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t1);
-    let f2_4_2 = L::c(cpu, 2.0).madd(f2_4_t1, -f2_4_t2);
-    store(&a[717], f2_4_2.store());
-    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 2.0).madd(f2_1_t8, f2_1_t7)));
-    store(&a[718], f2_4_0.store());
-    let f2_4_1 = f2_3_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t6, f2_1_t5)) - wd2_t3;
-    store(&a[719], f2_4_1.store());
-    let f2_5_t1 = qdr2 * f2_1_t3;
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
-    store(&a[720], f2_5_1.store());
-    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
-    store(&a[721], f2_5_2.store());
-    let f2_6_0 = f2_1_t3.madd(f2_1_t4, L::c(cpu, -2.0).madd(f2_4_t1, -f2_5_t1));
-    store(&a[722], f2_6_0.store());
-    let qddr2 = L::load(cpu, load(&a[560]));
-    let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
-    store(&a[723], f2_6_1.store());
-    let n402 = ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0);
-    store(&a[724], n402.store());
-    let p2_9 = L::load(cpu, load(&a[138]));
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let adot2_9 = p2_9
-        * ((-L::c(cpu, 9.81))
-            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.81) * (X2_00 * ebar2_0)));
-    store(&a[361], adot2_9.store());
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let n3349 = a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0));
-    store(&a[725], n3349.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_02 = sincos_q6.0;
+    store(&a[672], X6_02.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[673], X6_00.store());
 }
-/// Task 14 `f_2^1,3,5..6+adot_2^1..8+F_2`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `qddr_3+wd_3..4+v_4..6+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -784,98 +544,49 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t9 = L::load(cpu, load(&a[709]));
-    let f2_1_t10 = L::load(cpu, load(&a[710]));
-    let f2_1_2 = f2_1_t9 + f2_1_t10;
-    let ebar2_2 = L::load(cpu, load(&a[707]));
-    let adot2_1_t1 = ebar2_2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[130]));
-    let f2_1_1 = L::load(cpu, load(&a[711]));
-    let ebar2_1 = L::load(cpu, load(&a[706]));
-    let n319 = L::load(cpu, load(&a[712]));
-    let adot2_1 = p2_1 * (ebar2_1.madd(f2_1_1, n319) + adot2_1_t1);
-    store(&a[353], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[131]));
-    let f2_2_1 = L::load(cpu, load(&a[713]));
-    let n329 = L::load(cpu, load(&a[714]));
-    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, n329) - adot2_1_t1);
-    store(&a[354], adot2_2.store());
-    let qddr2 = L::load(cpu, load(&a[560]));
-    let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
-    let p2_3 = L::load(cpu, load(&a[132]));
-    let f2_3_1 = L::load(cpu, load(&a[715]));
-    let n340 = L::load(cpu, load(&a[716]));
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, n340)));
-    store(&a[355], adot2_3.store());
-    let p2_4 = L::load(cpu, load(&a[133]));
-    let f2_4_2 = L::load(cpu, load(&a[717]));
-    let f2_4_1 = L::load(cpu, load(&a[719]));
-    let f2_4_0 = L::load(cpu, load(&a[718]));
-    let ebar2_0 = L::load(cpu, load(&a[705]));
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
-    store(&a[356], adot2_4.store());
-    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
-    let p2_5 = L::load(cpu, load(&a[134]));
-    let f2_5_2 = L::load(cpu, load(&a[721]));
-    let f2_5_1 = L::load(cpu, load(&a[720]));
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
-    store(&a[357], adot2_5.store());
-    let wd2_1 = L::load(cpu, load(&a[704]));
-    let f2_1_t7 = L::load(cpu, load(&a[708]));
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[135]));
-    let n402 = L::load(cpu, load(&a[724]));
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, n402));
-    store(&a[358], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let p2_7 = L::load(cpu, load(&a[136]));
-    let adot2_7 = L::c(cpu, -9.81) * (p2_7 * (X2_00 * ebar2_2));
-    store(&a[359], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let p2_8 = L::load(cpu, load(&a[137]));
-    let adot2_8 = L::c(cpu, 9.81) * (p2_8 * (sin_q2 * ebar2_2));
-    store(&a[360], adot2_8.store());
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_8 = L::load(cpu, load(&a[247]));
-    let n3383 = L::c(cpu, 9.81)
-        .madd(
-            a2_8 * sin_q2,
-            (-L::c(cpu, 9.81))
-                .madd(
-                    a2_7 * X2_00,
-                    a2_6
-                        .madd(
-                            f2_6_2,
-                            a2_5
-                                .madd(
-                                    f2_5_2,
-                                    a2_4
-                                        .madd(
-                                            f2_4_2,
-                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[736], n3383.store());
-    let f2_6_0 = L::load(cpu, load(&a[722]));
-    let n3349 = L::load(cpu, load(&a[725]));
-    let a2_9 = L::load(cpu, load(&a[248]));
-    let n3394 = L::c(cpu, 9.81)
-        .madd(
-            a2_9 * X2_00,
-            a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, n3349))),
-        );
-    store(&a[737], n3394.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[144]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let X3_02 = L::load(cpu, load(&a[512]));
+    let qddr2 = L::load(cpu, load(&a[528]));
+    let X3_00 = L::load(cpu, load(&a[513]));
+    let wd2_0_neg = L::load(cpu, load(&a[531]));
+    let wd3_t3 = (-wd2_0_neg).madd(X3_00, qddr2 * X3_02);
+    store(&a[688], wd3_t3.store());
+    let wd2_1 = L::load(cpu, load(&a[545]));
+    let wd3_2 = qddr3 - wd2_1;
+    store(&a[689], wd3_2.store());
+    let wd3_t1 = L::load(cpu, load(&a[548]));
+    let wd3_0 = wd3_t1 + wd3_t3;
+    store(&a[690], wd3_0.store());
+    let X4_00 = L::load(cpu, load(&a[609]));
+    let v3_0 = L::load(cpu, load(&a[546]));
+    let X4_02 = L::load(cpu, load(&a[608]));
+    let v3_2 = L::load(cpu, load(&a[499]));
+    let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
+    store(&a[691], v4_0.store());
+    let v4_1 = (-v3_0).madd(X4_02, v3_2 * X4_00);
+    store(&a[692], v4_1.store());
+    let n842 = wd3_2.madd(X4_02, wd3_0 * X4_00);
+    store(&a[693], n842.store());
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let v5_t1 = v4_0 * X5_00;
+    store(&a[694], v5_t1.store());
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let v5_t3 = v4_0 * X5_02_neg;
+    store(&a[695], v5_t3.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let v5_2 = qd5 + v4_1;
+    store(&a[696], v5_2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[697], f5_1_t3.store());
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let n1653 = v5_2 * X6_00;
+    store(&a[698], n1653.store());
 }
-/// Task 15 `f_3^1,3..5,7..8+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `qdr_5+w_3..6+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -890,78 +601,45 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[625]));
-    let v3_0 = L::load(cpu, load(&a[517]));
-    let ebar3_0 = w3_0 - v3_0;
-    store(&a[752], ebar3_0.store());
-    let w3_2 = L::load(cpu, load(&a[534]));
-    let v3_2 = L::load(cpu, load(&a[468]));
-    let ebar3_2 = w3_2 - v3_2;
-    store(&a[753], ebar3_2.store());
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[563]));
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[754], f3_1_t2.store());
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let w3_t1 = L::load(cpu, load(&a[532]));
-    let w3_t2 = L::load(cpu, load(&a[519]));
-    let f3_1_t6 = w3_t1 - w3_t2;
-    store(&a[755], f3_1_t6.store());
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    store(&a[756], f3_1_t8.store());
-    let w3_1 = L::load(cpu, load(&a[594]));
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    store(&a[757], f3_1_t9.store());
-    let n556 = f3_1_t9 - f3_1_t8;
-    store(&a[758], n556.store());
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    store(&a[759], f3_1_t10.store());
-    let f3_1_t11 = f3_1_t3 * f3_1_t6;
-    store(&a[760], f3_1_t11.store());
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    store(&a[761], f3_1_t12.store());
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    store(&a[762], f3_1_t13.store());
-    let n563 = f3_1_t13 - f3_1_t12;
-    store(&a[763], n563.store());
-    let w3_4 = L::load(cpu, load(&a[626]));
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    store(&a[764], f3_1_t14.store());
-    let f3_1_t7 = L::load(cpu, load(&a[629]));
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    store(&a[765], f3_1_t15.store());
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    store(&a[766], f3_1_t17.store());
-    let f3_1_1 = f3_1_t10 + f3_1_t17;
-    store(&a[767], f3_1_1.store());
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[768], f3_2_2.store());
-    let adot3_1_t1 = ebar3_2 * f3_2_2;
-    store(&a[769], adot3_1_t1.store());
-    let f3_3_1 = f3_1_t11 - f3_1_t10;
-    store(&a[770], f3_3_1.store());
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[771], f3_4_t2.store());
-    let n621 = f3_1_t11 - f3_1_t17;
-    store(&a[772], n621.store());
-    let f3_5_t1 = f3_1_t1 * f3_1_t6;
-    let f3_5_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
-    store(&a[773], f3_5_t2.store());
-    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    store(&a[774], f3_5_1.store());
-    let f3_5_t3 = L::c(cpu, 2.0) * f3_1_t8;
-    store(&a[775], f3_5_t3.store());
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    store(&a[776], f3_7_t1.store());
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    store(&a[777], f3_8_t1.store());
-    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    store(&a[778], f3_8_4.store());
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let n3227 = a3_1 * f3_1_1;
-    store(&a[779], n3227.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[704], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[705], s5.store());
+    let X3_02 = L::load(cpu, load(&a[512]));
+    let qdr2 = L::load(cpu, load(&a[464]));
+    let X3_00 = L::load(cpu, load(&a[513]));
+    let w2_0_neg = L::load(cpu, load(&a[529]));
+    let w3_0 = (-w2_0_neg).madd(X3_00, qdr2 * X3_02);
+    store(&a[706], w3_0.store());
+    let X4_00 = L::load(cpu, load(&a[609]));
+    let X4_02 = L::load(cpu, load(&a[608]));
+    let w3_2 = L::load(cpu, load(&a[533]));
+    let w4_0 = w3_2.madd(X4_02, w3_0 * X4_00);
+    store(&a[707], w4_0.store());
+    let w4_1 = (-w3_0).madd(X4_02, w3_2 * X4_00);
+    store(&a[708], w4_1.store());
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let w5_t1 = w4_0 * X5_00;
+    store(&a[709], w5_t1.store());
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let w5_t3 = w4_0 * X5_02_neg;
+    store(&a[710], w5_t3.store());
+    let n1253 = (-L::c(cpu, 0.0825)).madd(w4_1 * X5_02_neg, L::c(cpu, -0.384) * w5_t3);
+    store(&a[711], n1253.store());
+    let n1263 = w4_1 * X5_00;
+    store(&a[712], n1263.store());
+    let w5_2 = qdr5 + w4_1;
+    store(&a[713], w5_2.store());
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let n1668 = w5_2 * X6_00;
+    store(&a[714], n1668.store());
 }
-/// Task 16 `wd_3..4+f_3^1..2,4,6,8..10`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `qdr_6+v_5..6+w_5..6+f_6^1`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -976,60 +654,29 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_4 = L::load(cpu, load(&a[593]));
-    let qdr3 = L::load(cpu, load(&a[528]));
-    let n515 = L::load(cpu, load(&a[659]));
-    let n514 = L::load(cpu, load(&a[658]));
-    let wd3_3 = qdr3.madd(v3_4, (-L::c(cpu, 9.81)).madd(n515, n514));
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[784], f3_1_t5.store());
-    let wd3_1 = L::load(cpu, load(&a[673]));
-    let f3_1_t11 = L::load(cpu, load(&a[760]));
-    let f3_1_t10 = L::load(cpu, load(&a[759]));
-    let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
-    store(&a[785], f3_2_1.store());
-    let n621 = L::load(cpu, load(&a[772]));
-    let f3_4_0 = wd3_1 + n621;
-    store(&a[786], f3_4_0.store());
-    let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
-    let f3_1_t17 = L::load(cpu, load(&a[766]));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
-    store(&a[787], f3_6_2.store());
-    let w3_2 = L::load(cpu, load(&a[534]));
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
-    let f3_8_t1 = L::load(cpu, load(&a[777]));
-    let f3_1_t14 = L::load(cpu, load(&a[764]));
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
-    store(&a[788], f3_8_2.store());
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_1_t14 - f3_8_t2));
-    store(&a[789], f3_9_1.store());
-    let f3_9_3 = wd3_1 + f3_6_t3;
-    store(&a[790], f3_9_3.store());
-    let f3_10_3 = wd3_3 - f3_8_t2;
-    store(&a[791], f3_10_3.store());
-    let qdr4 = L::load(cpu, load(&a[592]));
-    let v4_t3 = L::load(cpu, load(&a[675]));
-    let wd4_t2 = qdr4 * v4_t3;
-    store(&a[792], wd4_t2.store());
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let n899 = L::load(cpu, load(&a[536]));
-    let wd4_t4 = L::c(cpu, 9.81)
-        .madd(n899, (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00));
-    store(&a[793], wd4_t4.store());
-    let wd4_3 = wd4_t4 - wd4_t2;
-    store(&a[794], wd4_3.store());
-    let n880 = L::load(cpu, load(&a[680]));
-    let n909 = L::load(cpu, load(&a[537]));
-    let wd4_4 = qdr4
-        .madd(
-            n880,
-            L::c(cpu, 9.81)
-                .madd(n909, -(L::c(cpu, 0.0825).madd(wd3_1 * X4_00, wd3_3 * X4_02))),
-        );
-    store(&a[795], wd4_4.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[192]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[720], qdr6.store());
+    let v5_t3 = L::load(cpu, load(&a[695]));
+    let v5_t4 = L::load(cpu, load(&a[646]));
+    let v5_t5 = v5_t3 + v5_t4;
+    store(&a[721], v5_t5.store());
+    let w5_t3 = L::load(cpu, load(&a[710]));
+    let w5_t4 = L::load(cpu, load(&a[648]));
+    let w5_1_neg = w5_t3 + w5_t4;
+    store(&a[722], w5_1_neg.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v6_2 = qd6 + v5_t5;
+    store(&a[723], v6_2.store());
+    let w6_2 = qdr6 + w5_1_neg;
+    store(&a[724], w6_2.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[725], f6_1_t3.store());
 }
-/// Task 17 `f_3^1..9+F_3+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `qddr_5+wd_4..5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1044,123 +691,38 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_1 = L::load(cpu, load(&a[594]));
-    let v3_1 = L::load(cpu, load(&a[563]));
-    let ebar3_1 = w3_1 - v3_1;
-    store(&a[800], ebar3_1.store());
-    let w3_0 = L::load(cpu, load(&a[625]));
-    let f3_1_t5 = L::load(cpu, load(&a[784]));
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let wd3_0 = L::load(cpu, load(&a[661]));
-    let n556 = L::load(cpu, load(&a[758]));
-    let f3_1_0 = wd3_0 + n556;
-    store(&a[801], f3_1_0.store());
-    let f3_1_t8 = L::load(cpu, load(&a[756]));
-    let f3_1_t9 = L::load(cpu, load(&a[757]));
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    store(&a[802], f3_3_0.store());
-    let wd3_2 = L::load(cpu, load(&a[660]));
-    let n563 = L::load(cpu, load(&a[763]));
-    let f3_3_2 = wd3_2 + n563;
-    store(&a[803], f3_3_2.store());
-    let f3_1_t2 = L::load(cpu, load(&a[754]));
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    store(&a[804], f3_4_t3.store());
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    store(&a[805], f3_4_1.store());
-    let f3_1_t13 = L::load(cpu, load(&a[762]));
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[806], f3_5_0.store());
-    let f3_5_t3 = L::load(cpu, load(&a[775]));
-    let f3_5_2 = wd3_0 - f3_5_t3;
-    store(&a[807], f3_5_2.store());
-    let f3_1_t6 = L::load(cpu, load(&a[755]));
-    let f3_6_t1 = f3_1_t2 * f3_1_t6;
-    let f3_5_t2 = L::load(cpu, load(&a[773]));
-    let f3_6_0 = f3_4_t3 - f3_5_t2;
-    store(&a[808], f3_6_0.store());
-    let f3_1_t12 = L::load(cpu, load(&a[761]));
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    store(&a[809], f3_6_1.store());
-    let f3_7_3 = L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t2);
-    store(&a[810], f3_7_3.store());
-    let f3_1_t4 = L::load(cpu, load(&a[628]));
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f3_7_t1 = L::load(cpu, load(&a[776]));
-    let f3_1_t15 = L::load(cpu, load(&a[765]));
-    let f2_9_0 = L::load(cpu, load(&a[657]));
-    let f3_7_1 = f3_1_t5.madd(f3_1_t6, f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    store(&a[811], f3_7_4.store());
-    let n705 = ebar3_1 * f3_7_1;
-    store(&a[812], n705.store());
-    let f3_9_2 = f3_1_t4.madd(f3_1_t6, w3_0 * f3_1_t4);
-    store(&a[813], f3_9_2.store());
-    let f3_8_0 = f2_9_0
-        + (f3_7_t1 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_1_t15 - f3_7_t2)));
-    store(&a[814], f3_8_0.store());
-    let f3_8_3 = f3_6_t2 - wd3_2;
-    store(&a[815], f3_8_3.store());
-    let f3_9_4 = f3_5_t3 - wd3_0;
-    store(&a[816], f3_9_4.store());
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let f3_4_0 = L::load(cpu, load(&a[786]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let n3258 = a3_6
-        .madd(
-            f3_6_0,
-            a3_5
-                .madd(
-                    f3_5_0,
-                    a3_4
-                        .madd(
-                            f3_4_0,
-                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
-                        ),
-                ),
-        );
-    store(&a[817], n3258.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let n3264 = a3_7 * f3_7_4;
-    store(&a[818], n3264.store());
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let f3_5_1 = L::load(cpu, load(&a[774]));
-    let f3_3_1 = L::load(cpu, load(&a[770]));
-    let f3_2_1 = L::load(cpu, load(&a[785]));
-    let n3227 = L::load(cpu, load(&a[779]));
-    let f3_9_1 = L::load(cpu, load(&a[789]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n3288 = a3_9
-        .madd(
-            f3_9_1,
-            (-a3_8)
-                .madd(
-                    f3_9_2,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(
-                                    f3_6_1,
-                                    a3_5
-                                        .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(f3_4_1, a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, n3227))),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[819], n3288.store());
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let v4_1 = L::load(cpu, load(&a[692]));
+    let qdr4 = L::load(cpu, load(&a[640]));
+    let n842 = L::load(cpu, load(&a[693]));
+    let wd4_0 = qdr4.madd(v4_1, n842);
+    store(&a[736], wd4_0.store());
+    let X4_02 = L::load(cpu, load(&a[608]));
+    let wd3_0 = L::load(cpu, load(&a[690]));
+    let X4_00 = L::load(cpu, load(&a[609]));
+    let wd3_2 = L::load(cpu, load(&a[689]));
+    let v4_0 = L::load(cpu, load(&a[691]));
+    let wd4_1 = (-qdr4).madd(v4_0, (-wd3_0).madd(X4_02, wd3_2 * X4_00));
+    store(&a[737], wd4_1.store());
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let wd5_t1 = wd4_0 * X5_00;
+    store(&a[738], wd5_t1.store());
+    let wd4_2 = L::load(cpu, load(&a[571]));
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let wd5_t2 = wd4_2 * X5_02_neg;
+    store(&a[739], wd5_t2.store());
+    let wd5_2 = qddr5 + wd4_1;
+    store(&a[740], wd5_2.store());
+    let v5_t5 = L::load(cpu, load(&a[721]));
+    let qdr5 = L::load(cpu, load(&a[704]));
+    let wd5_0 = (-qdr5).madd(v5_t5, wd5_t1 - wd5_t2);
+    store(&a[741], wd5_0.store());
 }
-/// Task 18 `adot_3^7..10+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `qdr_7+v_5..6+w_5..6+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1175,73 +737,39 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_3 = L::load(cpu, load(&a[595]));
-    let v3_3 = L::load(cpu, load(&a[624]));
-    let ebar3_3 = w3_3 - v3_3;
-    let f3_1_t4 = L::load(cpu, load(&a[628]));
-    let w3_2 = L::load(cpu, load(&a[534]));
-    let f3_7_t3 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
-    let wd3_4 = L::load(cpu, load(&a[662]));
-    let f3_7_2 = wd3_4 + f3_7_t3;
-    store(&a[832], f3_7_2.store());
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let f3_7_4 = L::load(cpu, load(&a[811]));
-    let ebar3_4 = L::load(cpu, load(&a[663]));
-    let f3_7_3 = L::load(cpu, load(&a[810]));
-    let ebar3_2 = L::load(cpu, load(&a[753]));
-    let n705 = L::load(cpu, load(&a[812]));
-    let adot3_7 = p3_7
-        * (ebar3_4.madd(f3_7_4, ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, n705))));
-    store(&a[375], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[153]));
-    let f3_8_4 = L::load(cpu, load(&a[778]));
-    let f3_8_3 = L::load(cpu, load(&a[815]));
-    let f3_8_2 = L::load(cpu, load(&a[788]));
-    let f3_9_2 = L::load(cpu, load(&a[813]));
-    let ebar3_1 = L::load(cpu, load(&a[800]));
-    let f3_8_0 = L::load(cpu, load(&a[814]));
-    let ebar3_0 = L::load(cpu, load(&a[752]));
-    let adot3_8 = p3_8
-        * (ebar3_4
-            .madd(
-                f3_8_4,
-                ebar3_3
-                    .madd(
-                        f3_8_3,
-                        ebar3_2.madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
-                    ),
-            ));
-    store(&a[376], adot3_8.store());
-    let f3_9_t1 = L::load(cpu, load(&a[664]));
-    let f3_9_0 = f3_9_t1 - f3_7_t3;
-    let p3_9 = L::load(cpu, load(&a[154]));
-    let f3_9_4 = L::load(cpu, load(&a[816]));
-    let f3_9_3 = L::load(cpu, load(&a[790]));
-    let f3_9_1 = L::load(cpu, load(&a[789]));
-    let adot3_9 = p3_9
-        * (ebar3_4
-            .madd(
-                f3_9_4,
-                ebar3_3
-                    .madd(
-                        f3_9_3,
-                        ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
-                    ),
-            ));
-    store(&a[377], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[155]));
-    let f3_10_3 = L::load(cpu, load(&a[791]));
-    let f3_10_2 = L::load(cpu, load(&a[630]));
-    let adot3_10 = p3_10
-        * (ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)));
-    store(&a[378], adot3_10.store());
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let n3258 = L::load(cpu, load(&a[817]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n3287 = a3_9.madd(f3_9_0, a3_8.madd(f3_8_0, n3258));
-    store(&a[833], n3287.store());
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let q_d7 = L::load(cpu, load(&a[98]));
+    let q7 = L::load(cpu, load(&a[96]));
+    let lambda7 = L::load(cpu, load(&a[208]));
+    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    store(&a[752], qdr7.store());
+    let v5_t1 = L::load(cpu, load(&a[694]));
+    let v5_t2 = L::load(cpu, load(&a[645]));
+    let v5_0 = v5_t1 - v5_t2;
+    store(&a[753], v5_0.store());
+    let w5_t1 = L::load(cpu, load(&a[709]));
+    let w5_t2 = L::load(cpu, load(&a[647]));
+    let w5_0 = w5_t1 - w5_t2;
+    store(&a[754], w5_0.store());
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let X6_02 = L::load(cpu, load(&a[672]));
+    let v5_2 = L::load(cpu, load(&a[696]));
+    let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
+    store(&a[755], v6_0.store());
+    let n1653 = L::load(cpu, load(&a[698]));
+    let v6_1 = (-v5_0).madd(X6_02, n1653);
+    store(&a[756], v6_1.store());
+    let w5_2 = L::load(cpu, load(&a[713]));
+    let w6_0 = w5_2.madd(X6_02, w5_0 * X6_00);
+    store(&a[757], w6_0.store());
+    let n1668 = L::load(cpu, load(&a[714]));
+    let w6_1 = (-w5_0).madd(X6_02, n1668);
+    store(&a[758], w6_1.store());
+    let f6_1_t3 = L::load(cpu, load(&a[725]));
+    let f6_1_t8 = w6_1 * f6_1_t3;
+    store(&a[759], f6_1_t8.store());
 }
-/// Task 19 `adot_3^1..6+F_3+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `wd_3..6+f_3^7..8+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1256,93 +784,70 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = L::load(cpu, load(&a[146]));
-    let adot3_1_t1 = L::load(cpu, load(&a[769]));
-    let f3_1_1 = L::load(cpu, load(&a[767]));
-    let ebar3_1 = L::load(cpu, load(&a[800]));
-    let f3_1_0 = L::load(cpu, load(&a[801]));
-    let ebar3_0 = L::load(cpu, load(&a[752]));
-    let adot3_1 = p3_1 * (ebar3_1.madd(f3_1_1, ebar3_0 * f3_1_0) - adot3_1_t1);
-    store(&a[369], adot3_1.store());
-    let f3_3_0 = L::load(cpu, load(&a[802]));
-    let adot3_2_t1 = ebar3_0 * f3_3_0;
-    let p3_2 = L::load(cpu, load(&a[147]));
-    let f3_2_1 = L::load(cpu, load(&a[785]));
-    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
-    store(&a[370], adot3_2.store());
-    let p3_3 = L::load(cpu, load(&a[148]));
-    let f3_3_2 = L::load(cpu, load(&a[803]));
-    let ebar3_2 = L::load(cpu, load(&a[753]));
-    let f3_3_1 = L::load(cpu, load(&a[770]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, adot3_2_t1)));
-    store(&a[371], adot3_3.store());
-    let f3_4_t2 = L::load(cpu, load(&a[771]));
-    let f3_4_t3 = L::load(cpu, load(&a[804]));
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
-    let p3_4 = L::load(cpu, load(&a[149]));
-    let f3_4_1 = L::load(cpu, load(&a[805]));
-    let f3_4_0 = L::load(cpu, load(&a[786]));
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[372], adot3_4.store());
-    let p3_5 = L::load(cpu, load(&a[150]));
-    let f3_5_2 = L::load(cpu, load(&a[807]));
-    let f3_5_1 = L::load(cpu, load(&a[774]));
-    let f3_5_0 = L::load(cpu, load(&a[806]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
-    store(&a[373], adot3_5.store());
-    let p3_6 = L::load(cpu, load(&a[151]));
-    let f3_6_2 = L::load(cpu, load(&a[787]));
-    let f3_6_1 = L::load(cpu, load(&a[809]));
-    let f3_6_0 = L::load(cpu, load(&a[808]));
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
-    store(&a[374], adot3_6.store());
-    let f3_9_2 = L::load(cpu, load(&a[813]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let f3_8_2 = L::load(cpu, load(&a[788]));
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let f3_7_2 = L::load(cpu, load(&a[832]));
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let f3_2_2 = L::load(cpu, load(&a[768]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let f3_10_2 = L::load(cpu, load(&a[630]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let n3297 = a3_10
+    let wd3_t3 = L::load(cpu, load(&a[688]));
+    let X3_02 = L::load(cpu, load(&a[512]));
+    let X2_02_neg = L::load(cpu, load(&a[496]));
+    let wd3_t1 = L::load(cpu, load(&a[548]));
+    let wd3_4 = (-L::c(cpu, 0.316))
         .madd(
-            f3_10_2,
-            a3_9
+            wd3_t1,
+            (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 9.81) * (X2_02_neg * X3_02)),
+        );
+    let w3_2 = L::load(cpu, load(&a[533]));
+    let v3_2 = L::load(cpu, load(&a[499]));
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[768], ebar3_2.store());
+    let n562 = L::load(cpu, load(&a[567]));
+    let f3_7_2 = L::c(cpu, 2.0).madd(n562, wd3_4);
+    store(&a[769], f3_7_2.store());
+    let n556 = L::load(cpu, load(&a[566]));
+    let wd3_3 = L::load(cpu, load(&a[561]));
+    let f3_8_2 = L::c(cpu, 2.0).madd(n556, -wd3_3);
+    store(&a[770], f3_8_2.store());
+    let wd3_2 = L::load(cpu, load(&a[689]));
+    let wd4_5_neg = L::c(cpu, 0.0825).madd(wd3_2, wd3_4);
+    store(&a[771], wd4_5_neg.store());
+    let v4_4 = L::load(cpu, load(&a[657]));
+    let qdr4 = L::load(cpu, load(&a[640]));
+    let X4_02 = L::load(cpu, load(&a[608]));
+    let X2_00 = L::load(cpu, load(&a[497]));
+    let wd3_1 = L::load(cpu, load(&a[560]));
+    let X4_00 = L::load(cpu, load(&a[609]));
+    let wd4_3 = qdr4
+        .madd(
+            v4_4,
+            L::c(cpu, 9.81)
                 .madd(
-                    f3_9_2,
-                    a3_8
-                        .madd(
-                            f3_8_2,
-                            a3_7
-                                .madd(
-                                    f3_7_2,
-                                    a3_6
-                                        .madd(
-                                            f3_6_2,
-                                            a3_5
-                                                .madd(
-                                                    f3_5_2,
-                                                    a3_4
-                                                        .madd(
-                                                            f3_4_2,
-                                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    X2_00 * X4_02,
+                    (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00),
                 ),
         );
-    store(&a[848], n3297.store());
+    store(&a[772], wd4_3.store());
+    let v4_3 = L::load(cpu, load(&a[656]));
+    let wd4_4 = (-qdr4)
+        .madd(
+            v4_3,
+            L::c(cpu, 9.81)
+                .madd(
+                    X2_00 * X4_00,
+                    -(L::c(cpu, 0.0825).madd(wd3_1 * X4_00, wd3_3 * X4_02)),
+                ),
+        );
+    store(&a[773], wd4_4.store());
+    let wd4_2 = L::load(cpu, load(&a[571]));
+    let wd5_5 = (-L::c(cpu, 0.0825)).madd(wd4_2, wd4_4);
+    store(&a[774], wd5_5.store());
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let n1701 = wd5_5 * X6_00;
+    store(&a[775], n1701.store());
+    let a2_7 = L::load(cpu, load(&a[246]));
+    let n3067 = a2_7 * X2_00;
+    store(&a[776], n3067.store());
+    let a2_8 = L::load(cpu, load(&a[247]));
+    let n3076 = a2_8 * X2_02_neg;
+    store(&a[777], n3076.store());
 }
-/// Task 20 `f_4^1,4,7..10+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `f_3^1,5,7,4^1+w_4..6+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1357,72 +862,75 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t3 = L::load(cpu, load(&a[675]));
-    let v4_4 = -v4_t3;
-    let w4_0 = L::load(cpu, load(&a[633]));
-    let v4_0 = L::load(cpu, load(&a[520]));
-    let ebar4_0 = w4_0 - v4_0;
-    store(&a[864], ebar4_0.store());
-    let w4_2 = L::load(cpu, load(&a[601]));
-    let v4_2 = L::load(cpu, load(&a[571]));
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[865], ebar4_2.store());
-    let w4_3 = L::load(cpu, load(&a[678]));
-    let v4_3 = L::load(cpu, load(&a[674]));
-    let ebar4_3 = w4_3 - v4_3;
-    store(&a[866], ebar4_3.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[867], f4_1_t1.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[868], f4_1_t4.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[869], f4_1_t5.store());
-    let v4_5 = L::load(cpu, load(&a[597]));
+    let w3_0 = L::load(cpu, load(&a[706]));
+    let v3_0 = L::load(cpu, load(&a[546]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[784], ebar3_0.store());
+    let v3_2 = L::load(cpu, load(&a[499]));
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    let w3_1 = L::load(cpu, load(&a[532]));
+    let f3_1_t7 = w3_1 * f3_1_t3;
+    store(&a[785], f3_1_t7.store());
+    let w3_2 = L::load(cpu, load(&a[533]));
+    let f3_1_t1 = L::load(cpu, load(&a[549]));
+    let f3_1_t8 = w3_2 * f3_1_t1;
+    store(&a[786], f3_1_t8.store());
+    let f3_1_t9 = w3_0 * f3_1_t3;
+    store(&a[787], f3_1_t9.store());
+    let f3_1_t10 = w3_1 * f3_1_t1;
+    store(&a[788], f3_1_t10.store());
+    let f3_1_t2 = L::load(cpu, load(&a[563]));
+    let f3_1_t11 = w3_0 * f3_1_t2;
+    store(&a[789], f3_1_t11.store());
+    let f3_1_t12 = w3_0 * f3_1_t1;
+    store(&a[790], f3_1_t12.store());
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    store(&a[791], f3_5_t1.store());
+    let n669 = L::load(cpu, load(&a[569]));
+    let f3_1_t5 = L::load(cpu, load(&a[564]));
+    let n671 = (-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t5, n669);
+    store(&a[792], n671.store());
+    let w4_5 = (-L::c(cpu, 0.0825)).madd(w3_2, L::c(cpu, 0.316) * w3_0);
+    let v4_5 = L::load(cpu, load(&a[570]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[793], ebar4_5.store());
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[870], f4_1_t6.store());
-    let w4_t6 = L::load(cpu, load(&a[535]));
-    let f3_1_t7 = L::load(cpu, load(&a[629]));
-    let f4_1_t9 = w4_t6 - f3_1_t7;
-    store(&a[871], f4_1_t9.store());
-    let w4_t4 = L::load(cpu, load(&a[677]));
-    let w4_t3 = L::load(cpu, load(&a[676]));
-    let f4_1_t10 = w4_t4 - w4_t3;
-    store(&a[872], f4_1_t10.store());
-    let f4_1_t3 = L::load(cpu, load(&a[572]));
-    let f4_1_t21 = f4_1_t3 * f4_1_t10;
-    let w4_5 = L::load(cpu, load(&a[635]));
-    let f4_1_t22 = w4_5.madd(f4_1_t1, f4_1_t21);
-    let f4_1_t23 = w4_2 * f4_1_t4;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[873], f4_4_t2.store());
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_1_t8 = L::load(cpu, load(&a[636]));
-    let f4_7_t2 = f4_1_t5 * f4_1_t8;
-    let f4_7_t3 = f4_1_t1 * f4_1_t9;
-    let f4_1_t7 = L::load(cpu, load(&a[602]));
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let w4_1 = L::load(cpu, load(&a[634]));
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    store(&a[874], f4_7_0.store());
-    let f4_7_t10 = L::c(cpu, 2.0) * f4_1_t23;
-    let f4_7_t11 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    let n1127 = f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11);
-    store(&a[875], n1127.store());
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    store(&a[876], f4_8_1.store());
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    store(&a[877], f4_9_t1.store());
-    let n1255 = f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3;
-    store(&a[878], n1255.store());
-    let f4_10_0 = f4_1_t5.madd(f4_1_t9, w4_5 * f4_1_t5);
-    store(&a[879], f4_10_0.store());
-    let f4_10_1 = f4_1_t6.madd(f4_1_t10, w4_3 * f4_1_t6);
-    store(&a[880], f4_10_1.store());
-    let n1316 = f4_1_t21 + f4_7_t10 - f4_7_t11;
-    store(&a[881], n1316.store());
+    let w4_1 = L::load(cpu, load(&a[708]));
+    let n917 = w4_1 * f4_1_t6;
+    store(&a[794], n917.store());
+    let w4_0 = L::load(cpu, load(&a[707]));
+    let n925 = w4_0 * f4_1_t6;
+    store(&a[795], n925.store());
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let w4_3 = L::load(cpu, load(&a[658]));
+    let w5_t4 = L::load(cpu, load(&a[648]));
+    let n1253 = L::load(cpu, load(&a[711]));
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let w5_3 = (-w4_5)
+        .madd(X5_02_neg, w4_3.madd(X5_00, (-L::c(cpu, 0.384)).madd(w5_t4, n1253)));
+    store(&a[796], w5_3.store());
+    let w5_t2 = L::load(cpu, load(&a[647]));
+    let n1263 = L::load(cpu, load(&a[712]));
+    let w5_t1 = L::load(cpu, load(&a[709]));
+    let w5_4 = (-w4_5)
+        .madd(
+            X5_00,
+            (-w4_3)
+                .madd(
+                    X5_02_neg,
+                    L::c(cpu, 0.384)
+                        .madd(
+                            w5_t2,
+                            (-L::c(cpu, 0.0825)).madd(n1263, L::c(cpu, -0.384) * w5_t1),
+                        ),
+                ),
+        );
+    store(&a[797], w5_4.store());
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let n1670 = w5_3 * X6_00;
+    store(&a[798], n1670.store());
 }
-/// Task 21 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `f_2^5,3^1,3,5..8+adot_2^5,9,3^5..6,8..9+F_3+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1437,14 +945,67 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_02 = sincos_q6.0;
-    store(&a[896], X6_02.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[897], X6_00.store());
+    let X2_00 = L::load(cpu, load(&a[497]));
+    let f2_9_0 = L::c(cpu, 9.81) * X2_00;
+    let qddr2 = L::load(cpu, load(&a[528]));
+    let f2_1_t9 = L::load(cpu, load(&a[579]));
+    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
+    store(&a[800], f2_5_0.store());
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let n385 = ebar2_0 * f2_5_0;
+    store(&a[801], n385.store());
+    let n434 = X2_00 * ebar2_0;
+    store(&a[802], n434.store());
+    let f3_1_t10 = L::load(cpu, load(&a[788]));
+    let f3_1_t11 = L::load(cpu, load(&a[789]));
+    let f3_2_2 = f3_1_t10 + f3_1_t11;
+    store(&a[803], f3_2_2.store());
+    let wd3_2 = L::load(cpu, load(&a[689]));
+    let f3_3_2 = wd3_2 + (f3_1_t11 - f3_1_t10);
+    store(&a[804], f3_3_2.store());
+    let f3_5_t1 = L::load(cpu, load(&a[791]));
+    let f3_1_t12 = L::load(cpu, load(&a[790]));
+    let f3_5_1_unscaled = f3_5_t1 - f3_1_t12;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
+    store(&a[805], f3_5_0.store());
+    let ebar3_0 = L::load(cpu, load(&a[784]));
+    let adot3_5_t1 = ebar3_0 * f3_5_0;
+    store(&a[806], adot3_5_t1.store());
+    let ebar3_1 = L::load(cpu, load(&a[562]));
+    let n632 = L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, adot3_5_t1);
+    store(&a[807], n632.store());
+    let f3_1_t13 = L::load(cpu, load(&a[568]));
+    let f3_6_0_unscaled = f3_1_t13 - f3_5_t1;
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_2);
+    store(&a[808], f3_6_1.store());
+    let n644 = ebar3_0 * f3_6_0_unscaled;
+    store(&a[809], n644.store());
+    let f3_7_3_unscaled = f3_1_t13 + f3_5_t1;
+    store(&a[810], f3_7_3_unscaled.store());
+    let n671 = L::load(cpu, load(&a[792]));
+    let f3_7_1 = n671 - f2_9_0;
+    store(&a[811], f3_7_1.store());
+    let f3_8_4_unscaled = f3_1_t12 + f3_5_t1;
+    let n719 = ebar3_0 * f3_8_4_unscaled;
+    store(&a[812], n719.store());
+    let f3_7_2 = L::load(cpu, load(&a[769]));
+    let n748 = ebar3_0 * f3_7_2;
+    store(&a[813], n748.store());
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let n2911 = (-a3_1).madd(f3_2_2, a3_2 * f3_2_2);
+    store(&a[814], n2911.store());
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let n2927 = a3_5 * f3_5_1_unscaled;
+    store(&a[815], n2927.store());
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let n2933 = a3_6 * f3_6_0_unscaled;
+    store(&a[816], n2933.store());
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n2954 = a3_8 * f3_8_4_unscaled;
+    store(&a[817], n2954.store());
 }
-/// Task 22 `v_5..7+w_5..7+f_5^1,5,7,6^1,7^1+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `adot_2^3..4,6..9+F_2+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1459,70 +1020,80 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let q_d7 = L::load(cpu, load(&a[98]));
-    let q7 = L::load(cpu, load(&a[96]));
-    let lambda7 = L::load(cpu, load(&a[208]));
-    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[912], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[97]));
-    let s7 = qd7 - qdr7;
-    store(&a[913], s7.store());
-    let v5_t1 = L::load(cpu, load(&a[573]));
-    let v5_t2 = L::load(cpu, load(&a[574]));
-    let v5_0 = v5_t1 - v5_t2;
-    store(&a[914], v5_0.store());
-    let w5_t1 = L::load(cpu, load(&a[637]));
-    let w5_t2 = L::load(cpu, load(&a[608]));
-    let w5_0 = w5_t1 - w5_t2;
-    store(&a[915], w5_0.store());
-    let qdr5 = L::load(cpu, load(&a[561]));
-    let w4_1 = L::load(cpu, load(&a[634]));
-    let w5_2 = qdr5 + w4_1;
-    store(&a[916], w5_2.store());
-    let v5_2 = L::load(cpu, load(&a[607]));
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[917], ebar5_2.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[918], f5_1_t3.store());
-    let f5_1_t7 = w5_t2 - w5_t1;
-    store(&a[919], f5_1_t7.store());
-    let f5_1_t12 = f5_1_t3 * f5_1_t7;
-    store(&a[920], f5_1_t12.store());
-    let f5_1_t20 = w5_0 * f5_1_t3;
-    store(&a[921], f5_1_t20.store());
-    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    store(&a[922], f5_5_t2.store());
-    let n1684 = f5_1_t20 - f5_1_t12;
-    store(&a[923], n1684.store());
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let X6_02 = L::load(cpu, load(&a[896]));
-    let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
-    store(&a[924], v6_0.store());
-    let v6_t1 = v5_0 * X6_02;
-    let v6_t2 = v5_2 * X6_00;
-    let v6_1 = v6_t2 - v6_t1;
-    store(&a[925], v6_1.store());
-    let w6_0 = w5_2.madd(X6_02, w5_0 * X6_00);
-    store(&a[926], w6_0.store());
-    let w6_t1 = w5_0 * X6_02;
-    let w6_t2 = w5_2 * X6_00;
-    let w6_1 = w6_t2 - w6_t1;
-    store(&a[927], w6_1.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[928], f6_1_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[929], f6_1_t2.store());
-    let f6_1_t7 = w6_t1 - w6_t2;
-    store(&a[930], f6_1_t7.store());
-    let v7_2 = qd7 + (v6_t1 - v6_t2);
-    store(&a[931], v7_2.store());
-    let w7_2 = qdr7 + f6_1_t7;
-    store(&a[932], w7_2.store());
-    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[933], f7_1_t3.store());
+    let qddr2 = L::load(cpu, load(&a[528]));
+    let n318 = L::load(cpu, load(&a[580]));
+    let f2_3_2 = qddr2 + n318;
+    store(&a[832], f2_3_2.store());
+    let s2 = L::load(cpu, load(&a[465]));
+    let n347 = L::load(cpu, load(&a[586]));
+    let p2_3 = L::load(cpu, load(&a[132]));
+    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, n347)));
+    store(&a[355], adot2_3.store());
+    let p2_4 = L::load(cpu, load(&a[133]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[587]));
+    let n369 = L::load(cpu, load(&a[589]));
+    let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(s2 * f2_4_2_unscaled, n369));
+    store(&a[356], adot2_4.store());
+    let f2_1_t8 = L::load(cpu, load(&a[578]));
+    let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
+    let ebar2_1 = L::load(cpu, load(&a[577]));
+    let n403 = ebar2_1 * f2_6_1;
+    store(&a[833], n403.store());
+    let X2_00 = L::load(cpu, load(&a[497]));
+    let p2_7 = L::load(cpu, load(&a[136]));
+    let adot2_7 = L::c(cpu, 9.81) * (p2_7 * (s2 * X2_00));
+    store(&a[359], adot2_7.store());
+    let X2_02_neg = L::load(cpu, load(&a[496]));
+    let p2_8 = L::load(cpu, load(&a[137]));
+    let adot2_8 = L::c(cpu, -9.81) * (p2_8 * (s2 * X2_02_neg));
+    store(&a[360], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[138]));
+    let n434 = L::load(cpu, load(&a[802]));
+    let adot2_9 = p2_9
+        * ((-L::c(cpu, 9.81)).madd(X2_02_neg * ebar2_1, L::c(cpu, 9.81) * n434));
+    store(&a[361], adot2_9.store());
+    let a2_4 = L::load(cpu, load(&a[243]));
+    let n3046 = a2_4 * f2_4_2_unscaled;
+    store(&a[834], n3046.store());
+    let f2_6_0_unscaled = L::load(cpu, load(&a[593]));
+    let a2_6 = L::load(cpu, load(&a[245]));
+    let f2_5_0 = L::load(cpu, load(&a[800]));
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let n3048 = L::load(cpu, load(&a[596]));
+    let a2_9 = L::load(cpu, load(&a[248]));
+    let n3097 = L::c(cpu, 9.81)
+        .madd(
+            a2_9 * X2_00,
+            (-L::c(cpu, 2.0)).madd(a2_6 * f2_6_0_unscaled, a2_5.madd(f2_5_0, n3048)),
+        );
+    store(&a[835], n3097.store());
+    let f2_5_1_unscaled = L::load(cpu, load(&a[590]));
+    let f2_4_1_neg = L::load(cpu, load(&a[588]));
+    let f2_1_1 = L::load(cpu, load(&a[581]));
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let f2_2_1 = L::load(cpu, load(&a[584]));
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let n3099 = (-L::c(cpu, 9.81))
+        .madd(
+            a2_9 * X2_02_neg,
+            a2_6
+                .madd(
+                    f2_6_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a2_5 * f2_5_1_unscaled,
+                            (-a2_4)
+                                .madd(
+                                    f2_4_1_neg,
+                                    (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[836], n3099.store());
 }
-/// Task 23 `v_5+w_5,7+wd_5..7+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `adot_2^1..2,5..6+F_2`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1537,68 +1108,57 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let v5_t2 = L::load(cpu, load(&a[574]));
-    let n1370 = L::load(cpu, load(&a[605]));
-    let v5_t1 = L::load(cpu, load(&a[573]));
-    let sin_q5 = L::load(cpu, load(&a[544]));
-    let v4_3 = L::load(cpu, load(&a[674]));
-    let v5_t8 = (-v4_3)
+    let s2 = L::load(cpu, load(&a[465]));
+    let f2_1_2 = L::load(cpu, load(&a[582]));
+    let adot2_1_t2 = s2 * f2_1_2;
+    let p2_1 = L::load(cpu, load(&a[130]));
+    let n327 = L::load(cpu, load(&a[583]));
+    let adot2_1 = p2_1 * (n327 - adot2_1_t2);
+    store(&a[353], adot2_1.store());
+    let p2_2 = L::load(cpu, load(&a[131]));
+    let n338 = L::load(cpu, load(&a[585]));
+    let adot2_2 = p2_2 * (adot2_1_t2 + n338);
+    store(&a[354], adot2_2.store());
+    let p2_5 = L::load(cpu, load(&a[134]));
+    let f2_9_4 = L::load(cpu, load(&a[591]));
+    let n386 = L::load(cpu, load(&a[592]));
+    let n385 = L::load(cpu, load(&a[801]));
+    let adot2_5 = p2_5 * (s2.madd(f2_9_4, L::c(cpu, 2.0).madd(n386, n385)));
+    store(&a[357], adot2_5.store());
+    let p2_6 = L::load(cpu, load(&a[135]));
+    let f2_6_2 = L::load(cpu, load(&a[594]));
+    let n401 = L::load(cpu, load(&a[595]));
+    let n403 = L::load(cpu, load(&a[833]));
+    let adot2_6 = p2_6 * ((-s2).madd(f2_6_2, (-L::c(cpu, 2.0)).madd(n401, n403)));
+    store(&a[358], adot2_6.store());
+    let a2_6 = L::load(cpu, load(&a[245]));
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let n3046 = L::load(cpu, load(&a[834]));
+    let f2_3_2 = L::load(cpu, load(&a[832]));
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let n3067 = L::load(cpu, load(&a[776]));
+    let n3075 = (-L::c(cpu, 9.81))
         .madd(
-            sin_q5,
-            L::c(cpu, 0.384)
-                .madd(v5_t2, (-L::c(cpu, 0.0825)).madd(n1370, L::c(cpu, -0.384) * v5_t1)),
+            n3067,
+            a2_6
+                .madd(
+                    f2_6_2,
+                    (-a2_5)
+                        .madd(
+                            f2_9_4,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    n3046,
+                                    a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                ),
+                        ),
+                ),
         );
-    let v5_t9 = L::load(cpu, load(&a[606]));
-    let v5_4 = v5_t8 - v5_t9;
-    store(&a[944], v5_4.store());
-    let w5_t2 = L::load(cpu, load(&a[608]));
-    let n1411 = L::load(cpu, load(&a[640]));
-    let w5_t1 = L::load(cpu, load(&a[637]));
-    let w4_3 = L::load(cpu, load(&a[678]));
-    let w5_t8 = (-w4_3)
-        .madd(
-            sin_q5,
-            L::c(cpu, 0.384)
-                .madd(w5_t2, (-L::c(cpu, 0.0825)).madd(n1411, L::c(cpu, -0.384) * w5_t1)),
-        );
-    store(&a[945], w5_t8.store());
-    let v6_5 = v5_t9 - v5_t8;
-    store(&a[946], v6_5.store());
-    let wd4_0 = L::load(cpu, load(&a[669]));
-    let X5_00 = L::load(cpu, load(&a[545]));
-    let wd5_t3 = wd4_0 * X5_00;
-    store(&a[947], wd5_t3.store());
-    let wd4_2 = L::load(cpu, load(&a[681]));
-    let wd5_t4 = wd4_2 * sin_q5;
-    store(&a[948], wd5_t4.store());
-    let wd5_t5 = wd5_t3 - wd5_t4;
-    store(&a[949], wd5_t5.store());
-    let wd4_1 = L::load(cpu, load(&a[670]));
-    let wd5_2 = qddr5 + wd4_1;
-    store(&a[950], wd5_2.store());
-    let wd5_t1 = L::load(cpu, load(&a[578]));
-    let wd5_0 = wd5_t5 - wd5_t1;
-    store(&a[951], wd5_0.store());
-    let v6_1 = L::load(cpu, load(&a[925]));
-    let qdr6 = L::load(cpu, load(&a[688]));
-    let X6_02 = L::load(cpu, load(&a[896]));
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let wd6_0 = qdr6.madd(v6_1, wd5_2.madd(X6_02, wd5_0 * X6_00));
-    store(&a[952], wd6_0.store());
-    let w6_1 = L::load(cpu, load(&a[927]));
-    let X7_02 = L::load(cpu, load(&a[697]));
-    let n2360 = w6_1 * X7_02;
-    store(&a[953], n2360.store());
-    let X7_00 = L::load(cpu, load(&a[698]));
-    let n2392 = wd6_0 * X7_00;
-    store(&a[954], n2392.store());
+    store(&a[848], n3075.store());
 }
-/// Task 24 `f_4^1..5,8..9,5^7+wd_5..7+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `f_3^1..2,4..6+adot_3^1..4+F_3`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1613,68 +1173,46 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[192]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let v4_1 = L::load(cpu, load(&a[596]));
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[960], f4_1_t2.store());
-    let f4_1_t7 = L::load(cpu, load(&a[602]));
-    let f4_1_t11 = f4_1_t2 * f4_1_t7;
-    let w4_1 = L::load(cpu, load(&a[634]));
-    let f4_1_t3 = L::load(cpu, load(&a[572]));
-    let f4_1_t12 = w4_1 * f4_1_t3;
-    let f4_1_t13 = f4_1_t11 + f4_1_t12;
-    let wd4_0 = L::load(cpu, load(&a[669]));
-    let f4_1_0 = wd4_0 + f4_1_t13;
-    store(&a[961], f4_1_0.store());
-    let f4_2_0 = f4_1_t11 - f4_1_t12;
-    store(&a[962], f4_2_0.store());
-    let w4_2 = L::load(cpu, load(&a[601]));
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_3_0 = f4_1_t12 + f4_3_t1;
-    store(&a[963], f4_3_0.store());
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t12, f4_1_t11)));
-    store(&a[964], f4_4_1.store());
-    let f4_1_t8 = L::load(cpu, load(&a[636]));
-    let f4_5_t2 = f4_1_t3 * f4_1_t8;
-    let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
-    store(&a[965], f4_5_2.store());
-    let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
-    store(&a[966], f4_8_5.store());
-    let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
-    store(&a[967], f4_9_4.store());
-    let sin_q5 = L::load(cpu, load(&a[544]));
-    let wd5_t6 = wd4_0 * sin_q5;
-    let wd5_t7 = L::load(cpu, load(&a[686]));
-    let wd5_t8 = wd5_t6 + wd5_t7;
-    let wd4_1 = L::load(cpu, load(&a[670]));
-    let n1454 = (-L::c(cpu, 0.384))
-        .madd(
-            wd5_t7,
-            (-L::c(cpu, 0.0825)).madd(wd4_1 * sin_q5, L::c(cpu, -0.384) * wd5_t6),
-        );
-    store(&a[968], n1454.store());
-    let wd5_t2 = L::load(cpu, load(&a[579]));
-    let wd5_1 = wd5_t2 - wd5_t8;
-    store(&a[969], wd5_1.store());
-    let f5_7_t7 = wd5_t8 - wd5_t2;
-    let n1684 = L::load(cpu, load(&a[923]));
-    let f5_7_5 = n1684 + f5_7_t7;
-    store(&a[970], f5_7_5.store());
-    let wd6_2 = qddr6 + f5_7_t7;
-    store(&a[971], wd6_2.store());
-    let X7_00 = L::load(cpu, load(&a[698]));
-    let n2397 = wd6_2 * X7_00;
-    store(&a[972], n2397.store());
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let n3105 = a4_2.madd(f4_2_0, a4_1 * f4_1_0);
-    store(&a[973], n3105.store());
+    let f3_1_t8 = L::load(cpu, load(&a[786]));
+    let f3_1_t9 = L::load(cpu, load(&a[787]));
+    let f3_1_1 = f3_1_t8 + f3_1_t9;
+    let wd3_0 = L::load(cpu, load(&a[690]));
+    let f3_1_t6 = L::load(cpu, load(&a[565]));
+    let f3_1_t7 = L::load(cpu, load(&a[785]));
+    let f3_1_0 = wd3_0 + (f3_1_t7 - f3_1_t6);
+    store(&a[864], f3_1_0.store());
+    let ebar3_1 = L::load(cpu, load(&a[562]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let ebar3_0 = L::load(cpu, load(&a[784]));
+    let n582 = ebar3_0.madd(f3_1_0, adot3_1_t1);
+    store(&a[865], n582.store());
+    let f3_3_0 = f3_1_t6 + f3_1_t7;
+    store(&a[866], f3_3_0.store());
+    let wd3_1 = L::load(cpu, load(&a[560]));
+    let f3_2_1 = wd3_1 + (f3_1_t8 - f3_1_t9);
+    let adot3_2_t1 = ebar3_0 * f3_3_0;
+    let n594 = ebar3_1.madd(f3_2_1, -adot3_2_t1);
+    store(&a[867], n594.store());
+    let n601 = adot3_2_t1 - adot3_1_t1;
+    store(&a[868], n601.store());
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
+    store(&a[869], f3_4_0.store());
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
+    let n615 = ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0);
+    store(&a[870], n615.store());
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t6, wd3_0);
+    store(&a[871], f3_5_2.store());
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_1);
+    store(&a[872], f3_6_2.store());
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let n2924 = a3_4
+        .madd(f3_4_1, (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)));
+    store(&a[873], n2924.store());
 }
-/// Task 25 `f_4^1..10+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `adot_3^1..2,5..10+F_3`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1689,99 +1227,88 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_1 = L::load(cpu, load(&a[634]));
-    let v4_1 = L::load(cpu, load(&a[596]));
-    let ebar4_1 = w4_1 - v4_1;
-    store(&a[976], ebar4_1.store());
-    let w4_2 = L::load(cpu, load(&a[601]));
-    let f4_1_t1 = L::load(cpu, load(&a[867]));
-    let f4_1_t14 = w4_2 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[633]));
-    let f4_1_t3 = L::load(cpu, load(&a[572]));
-    let f4_1_t15 = w4_0 * f4_1_t3;
-    let f4_1_t8 = L::load(cpu, load(&a[636]));
-    let f4_1_t16 = f4_1_t1 * f4_1_t8;
-    let f4_1_t2 = L::load(cpu, load(&a[960]));
-    let f4_1_t17 = w4_0 * f4_1_t2;
-    let w4_3 = L::load(cpu, load(&a[678]));
-    let f4_1_t24 = w4_3 * f4_1_t2;
-    let f4_1_t4 = L::load(cpu, load(&a[868]));
-    let f4_1_t25 = f4_1_t4 * f4_1_t8;
-    let f4_1_1 = f4_1_t14 + f4_1_t15;
-    store(&a[977], f4_1_1.store());
-    let f4_1_2 = f4_1_t16 - f4_1_t17;
-    store(&a[978], f4_1_2.store());
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_2 = f4_1_t17 + f4_2_t1;
-    store(&a[979], f4_2_2.store());
-    let wd4_1 = L::load(cpu, load(&a[670]));
-    let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
-    store(&a[980], f4_2_1.store());
-    let wd4_2 = L::load(cpu, load(&a[681]));
-    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
-    store(&a[981], f4_3_2.store());
-    let f4_1_t7 = L::load(cpu, load(&a[602]));
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t15;
-    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
-    store(&a[982], f4_4_0.store());
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t17;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
-    store(&a[983], f4_5_0.store());
-    let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
-    store(&a[984], f4_6_1.store());
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t14, wd4_1);
-    store(&a[985], f4_6_2.store());
-    let f4_1_t10 = L::load(cpu, load(&a[872]));
-    let f4_7_t6 = f4_1_t2 * f4_1_t10;
-    let f4_7_t7 = w4_3 * f4_1_t3;
-    let f4_7_t8 = L::c(cpu, 2.0) * f4_1_t25;
-    let f4_1_t5 = L::load(cpu, load(&a[869]));
-    let f4_7_t9 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
-    let f3_9_t1 = L::load(cpu, load(&a[664]));
-    let wd4_t5 = L::load(cpu, load(&a[667]));
-    let f4_7_1 = wd4_t5 - f3_9_t1 - (f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9));
-    store(&a[986], f4_7_1.store());
-    let wd4_4 = L::load(cpu, load(&a[795]));
-    let n1127 = L::load(cpu, load(&a[875]));
-    let f4_7_2 = wd4_4 + (f4_7_t7 + n1127);
-    store(&a[987], f4_7_2.store());
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[988], f4_7_4.store());
-    let wd4_t3 = L::load(cpu, load(&a[666]));
-    let wd4_t1 = L::load(cpu, load(&a[665]));
-    let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
-    store(&a[989], f4_7_5.store());
-    let f4_7_0 = L::load(cpu, load(&a[874]));
-    let ebar4_0 = L::load(cpu, load(&a[864]));
-    let n1137 = ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0);
-    store(&a[990], n1137.store());
-    let n1198 = f4_2_t1 - f4_1_t16;
-    store(&a[991], n1198.store());
-    let wd4_5 = L::load(cpu, load(&a[668]));
-    let f4_8_0 = wd4_5
-        + ((-w4_1).madd(f4_1_t4, f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25))));
-    store(&a[992], f4_8_0.store());
-    let f4_8_1 = L::load(cpu, load(&a[876]));
-    let n1208 = ebar4_1.madd(f4_8_1, ebar4_0 * f4_8_0);
-    store(&a[993], n1208.store());
-    let n1255 = L::load(cpu, load(&a[878]));
-    let f4_9_0 = f4_1_t4.madd(f4_1_t7, n1255 - f4_7_t7) - wd4_4;
-    store(&a[994], f4_9_0.store());
-    let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
-    store(&a[995], f4_9_3.store());
-    let n1316 = L::load(cpu, load(&a[881]));
-    let f4_10_4 = wd4_4 + (f4_7_t7 + n1316);
-    store(&a[996], f4_10_4.store());
-    let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
-    store(&a[997], f4_10_5.store());
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let f4_8_5 = L::load(cpu, load(&a[966]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let n3153 = a4_8.madd(f4_8_5, a4_7 * f4_7_5);
-    store(&a[998], n3153.store());
+    let ebar3_2 = L::load(cpu, load(&a[768]));
+    let f3_2_2 = L::load(cpu, load(&a[803]));
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
+    let p3_1 = L::load(cpu, load(&a[146]));
+    let n582 = L::load(cpu, load(&a[865]));
+    let adot3_1 = p3_1 * (n582 - adot3_1_t2);
+    store(&a[369], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[147]));
+    let n594 = L::load(cpu, load(&a[867]));
+    let adot3_2 = p3_2 * (adot3_1_t2 + n594);
+    store(&a[370], adot3_2.store());
+    let p3_5 = L::load(cpu, load(&a[150]));
+    let f3_5_2 = L::load(cpu, load(&a[871]));
+    let n632 = L::load(cpu, load(&a[807]));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n632));
+    store(&a[373], adot3_5.store());
+    let ebar3_1 = L::load(cpu, load(&a[562]));
+    let f3_6_1 = L::load(cpu, load(&a[808]));
+    let adot3_6_t1 = ebar3_1 * f3_6_1;
+    let p3_6 = L::load(cpu, load(&a[151]));
+    let f3_6_2 = L::load(cpu, load(&a[872]));
+    let n644 = L::load(cpu, load(&a[809]));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, L::c(cpu, 2.0).madd(n644, adot3_6_t1)));
+    store(&a[374], adot3_6.store());
+    let p3_7 = L::load(cpu, load(&a[152]));
+    let adot3_5_t1 = L::load(cpu, load(&a[806]));
+    let f3_7_3_unscaled = L::load(cpu, load(&a[810]));
+    let f3_7_2 = L::load(cpu, load(&a[769]));
+    let f3_7_1 = L::load(cpu, load(&a[811]));
+    let adot3_7 = p3_7
+        * ((-L::c(cpu, 0.316))
+            .madd(
+                adot3_5_t1,
+                (-L::c(cpu, 0.632))
+                    .madd(
+                        ebar3_1 * f3_7_3_unscaled,
+                        ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
+                    ),
+            ));
+    store(&a[375], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[153]));
+    let n719 = L::load(cpu, load(&a[812]));
+    let ebar3_0 = L::load(cpu, load(&a[784]));
+    let f3_8_2 = L::load(cpu, load(&a[770]));
+    let adot3_8 = p3_8
+        * (L::c(cpu, 0.632)
+            .madd(
+                n719,
+                (-L::c(cpu, 0.316))
+                    .madd(adot3_6_t1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
+            ));
+    store(&a[376], adot3_8.store());
+    let n748 = L::load(cpu, load(&a[813]));
+    let adot3_9_t1 = ebar3_1.madd(f3_8_2, n748);
+    let p3_9 = L::load(cpu, load(&a[154]));
+    let adot3_9 = p3_9
+        * (L::c(cpu, 0.316)
+            .madd(
+                ebar3_0 * f3_5_2,
+                L::c(cpu, 0.316).madd(ebar3_1 * f3_6_2, -adot3_9_t1),
+            ));
+    store(&a[377], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[155]));
+    let adot3_10 = L::c(cpu, -0.316) * (p3_10 * adot3_9_t1);
+    store(&a[378], adot3_10.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let n2927 = L::load(cpu, load(&a[815]));
+    let n2924 = L::load(cpu, load(&a[873]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n2975 = (-a3_9)
+        .madd(
+            f3_8_2,
+            a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, L::c(cpu, 2.0).madd(n2927, n2924))),
+        );
+    store(&a[880], n2975.store());
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n2976 = a3_9
+        .madd(f3_6_2, -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)));
+    store(&a[881], n2976.store());
 }
-/// Task 26 `f_4^1,4..10`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `adot_3^3..4+F_3+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1796,53 +1323,90 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t2 = L::load(cpu, load(&a[960]));
-    let f4_1_t9 = L::load(cpu, load(&a[871]));
-    let f4_1_t18 = f4_1_t2 * f4_1_t9;
-    let f4_1_t5 = L::load(cpu, load(&a[869]));
-    let f4_1_t7 = L::load(cpu, load(&a[602]));
-    let f4_1_t19 = f4_1_t5 * f4_1_t7;
-    let w4_1 = L::load(cpu, load(&a[634]));
-    let f4_1_t6 = L::load(cpu, load(&a[870]));
-    let f4_1_t20 = w4_1 * f4_1_t6;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_1_t8 = L::load(cpu, load(&a[636]));
-    let f4_4_t4 = f4_1_t2 * f4_1_t8;
-    let f4_4_t2 = L::load(cpu, load(&a[873]));
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    store(&a[1008], f4_4_2.store());
-    let w4_2 = L::load(cpu, load(&a[601]));
-    let f4_1_t3 = L::load(cpu, load(&a[572]));
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
-    store(&a[1009], f4_5_1.store());
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
-    store(&a[1010], f4_6_0.store());
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    store(&a[1011], f4_7_3.store());
-    let w4_5 = L::load(cpu, load(&a[635]));
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
-    store(&a[1012], f4_8_4.store());
-    let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t19, f4_1_t18);
-    let wd4_t4 = L::load(cpu, load(&a[793]));
-    let wd4_t2 = L::load(cpu, load(&a[792]));
-    let f4_8_2 = f4_1_t6.madd(f4_1_t8, -(f4_8_t1 + (f4_1_t20 + f4_8_t2)))
-        + (wd4_t2 - wd4_t4);
-    store(&a[1013], f4_8_2.store());
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    store(&a[1014], f4_9_5.store());
-    let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t20;
-    let wd4_3 = L::load(cpu, load(&a[794]));
-    let f4_9_1 = wd4_3
-        + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2)));
-    store(&a[1015], f4_9_1.store());
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    store(&a[1016], f4_10_3.store());
+    let p3_3 = L::load(cpu, load(&a[148]));
+    let f3_3_2 = L::load(cpu, load(&a[804]));
+    let ebar3_2 = L::load(cpu, load(&a[768]));
+    let n601 = L::load(cpu, load(&a[868]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, n601));
+    store(&a[371], adot3_3.store());
+    let f3_1_t12 = L::load(cpu, load(&a[790]));
+    let f3_1_t13 = L::load(cpu, load(&a[568]));
+    let f3_4_2_unscaled = f3_1_t12 - f3_1_t13;
+    let p3_4 = L::load(cpu, load(&a[149]));
+    let n615 = L::load(cpu, load(&a[870]));
+    let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(ebar3_2 * f3_4_2_unscaled, n615));
+    store(&a[372], adot3_4.store());
+    let f3_7_2 = L::load(cpu, load(&a[769]));
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let f3_6_2 = L::load(cpu, load(&a[872]));
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let f3_5_2 = L::load(cpu, load(&a[871]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let n2911 = L::load(cpu, load(&a[814]));
+    let f3_8_2 = L::load(cpu, load(&a[770]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n2958 = a3_8
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_2,
+                    a3_6
+                        .madd(
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(a3_4 * f3_4_2_unscaled, a3_3.madd(f3_3_2, n2911)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[896], n2958.store());
+    let f3_7_1 = L::load(cpu, load(&a[811]));
+    let n2933 = L::load(cpu, load(&a[816]));
+    let f3_5_0 = L::load(cpu, load(&a[805]));
+    let f3_4_0 = L::load(cpu, load(&a[869]));
+    let f3_3_0 = L::load(cpu, load(&a[866]));
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let f3_1_0 = L::load(cpu, load(&a[864]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n2974 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8)
+                .madd(
+                    f3_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            n2933,
+                            a3_5
+                                .madd(
+                                    f3_5_0,
+                                    a3_4
+                                        .madd(
+                                            f3_4_0,
+                                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[897], n2974.store());
+    let n2954 = L::load(cpu, load(&a[817]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n2987 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9).madd(f3_5_2, (-L::c(cpu, 2.0)).madd(n2954, a3_7 * f3_5_0)),
+        );
+    store(&a[898], n2987.store());
 }
-/// Task 27 `adot_4^1..2,4..6,9..10+F_4`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `ebar_4+f_4^1..2,4..7+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1857,106 +1421,61 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar4_1 = L::load(cpu, load(&a[976]));
-    let f4_1_1 = L::load(cpu, load(&a[977]));
-    let adot4_1_t1 = ebar4_1 * f4_1_1;
-    store(&a[1024], adot4_1_t1.store());
-    let f4_2_0 = L::load(cpu, load(&a[962]));
-    let ebar4_0 = L::load(cpu, load(&a[864]));
-    let f4_2_1 = L::load(cpu, load(&a[980]));
-    let n993 = ebar4_1.madd(f4_2_1, ebar4_0 * f4_2_0);
-    store(&a[1025], n993.store());
-    let f4_4_0 = L::load(cpu, load(&a[982]));
-    let f4_4_1 = L::load(cpu, load(&a[964]));
-    let n1029 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
-    store(&a[1026], n1029.store());
-    let f4_5_0 = L::load(cpu, load(&a[983]));
-    let f4_5_1 = L::load(cpu, load(&a[1009]));
-    let n1050 = ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0);
-    store(&a[1027], n1050.store());
-    let f4_6_0 = L::load(cpu, load(&a[1010]));
-    let f4_6_1 = L::load(cpu, load(&a[984]));
-    let n1069 = ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0);
-    store(&a[1028], n1069.store());
-    let f4_9_0 = L::load(cpu, load(&a[994]));
-    let f4_9_1 = L::load(cpu, load(&a[1015]));
-    let n1273 = ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0);
-    store(&a[1029], n1273.store());
-    let f4_10_0 = L::load(cpu, load(&a[879]));
-    let f4_10_1 = L::load(cpu, load(&a[880]));
-    let n1324 = ebar4_1.madd(f4_10_1, ebar4_0 * f4_10_0);
-    store(&a[1030], n1324.store());
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let f4_8_0 = L::load(cpu, load(&a[992]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let f4_7_0 = L::load(cpu, load(&a[874]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let a4_4 = L::load(cpu, load(&a[275]));
-    let f4_3_0 = L::load(cpu, load(&a[963]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let n3105 = L::load(cpu, load(&a[973]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3172 = a4_10
-        .madd(
-            f4_10_0,
-            a4_9
-                .madd(
-                    f4_9_0,
-                    a4_8
-                        .madd(
-                            f4_8_0,
-                            a4_7
-                                .madd(
-                                    f4_7_0,
-                                    a4_6
-                                        .madd(
-                                            f4_6_0,
-                                            a4_5
-                                                .madd(f4_5_0, a4_4.madd(f4_4_0, a4_3.madd(f4_3_0, n3105))),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1031], n3172.store());
-    let f4_8_1 = L::load(cpu, load(&a[876]));
-    let f4_7_1 = L::load(cpu, load(&a[986]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let n3173 = a4_10
-        .madd(
-            f4_10_1,
-            a4_9
-                .madd(
-                    f4_9_1,
-                    a4_8
-                        .madd(
-                            f4_8_1,
-                            a4_7
-                                .madd(
-                                    f4_7_1,
-                                    a4_6
-                                        .madd(
-                                            f4_6_1,
-                                            a4_5
-                                                .madd(
-                                                    f4_5_1,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_1,
-                                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1032], n3173.store());
+    let w4_0 = L::load(cpu, load(&a[707]));
+    let v4_0 = L::load(cpu, load(&a[691]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[912], ebar4_0.store());
+    let w4_1 = L::load(cpu, load(&a[708]));
+    let v4_1 = L::load(cpu, load(&a[692]));
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[913], ebar4_1.store());
+    let w4_3 = L::load(cpu, load(&a[658]));
+    let v4_3 = L::load(cpu, load(&a[656]));
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[914], ebar4_3.store());
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[915], f4_1_t2.store());
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    store(&a[916], f4_1_t4.store());
+    let w4_2 = L::load(cpu, load(&a[643]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let f4_1_t3 = L::load(cpu, load(&a[644]));
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    store(&a[917], f4_1_t11.store());
+    let f4_1_1 = f4_1_t9 + f4_1_t10;
+    store(&a[918], f4_1_1.store());
+    let wd4_0 = L::load(cpu, load(&a[736]));
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    store(&a[919], f4_1_0.store());
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    store(&a[920], f4_3_0.store());
+    let wd4_1 = L::load(cpu, load(&a[737]));
+    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
+    store(&a[921], f4_2_1.store());
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    store(&a[922], f4_4_t1.store());
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    store(&a[923], f4_4_t2.store());
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
+    store(&a[924], f4_4_0.store());
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
+    store(&a[925], f4_4_1.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[926], f4_5_t1.store());
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
+    store(&a[927], f4_5_2.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
+    store(&a[928], f4_6_2.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    store(&a[929], f4_7_3_unscaled.store());
+    let n1055 = ebar4_3 * f4_7_3_unscaled;
+    store(&a[930], n1055.store());
 }
-/// Task 28 `F_4+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `f_4^1,3..9+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1971,63 +1490,61 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1198 = L::load(cpu, load(&a[991]));
-    let qddr4 = L::load(cpu, load(&a[672]));
-    let wd3_1 = L::load(cpu, load(&a[673]));
-    let f4_8_3 = n1198 + (wd3_1 - qddr4);
-    store(&a[1040], f4_8_3.store());
-    let f4_8_2 = L::load(cpu, load(&a[1013]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let f4_7_2 = L::load(cpu, load(&a[987]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let f4_6_2 = L::load(cpu, load(&a[985]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let f4_5_2 = L::load(cpu, load(&a[965]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let f4_4_2 = L::load(cpu, load(&a[1008]));
+    let w4_2 = L::load(cpu, load(&a[643]));
+    let v4_2 = L::load(cpu, load(&a[642]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[944], ebar4_2.store());
+    let w4_0 = L::load(cpu, load(&a[707]));
+    let f4_1_t2 = L::load(cpu, load(&a[915]));
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_t11 = L::load(cpu, load(&a[917]));
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    store(&a[945], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[571]));
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    store(&a[946], f4_3_2.store());
+    let f4_4_t2 = L::load(cpu, load(&a[923]));
+    let f4_4_t1 = L::load(cpu, load(&a[922]));
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let n980 = ebar4_2 * f4_4_2_unscaled;
+    store(&a[947], n980.store());
+    let f4_5_t1 = L::load(cpu, load(&a[926]));
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    store(&a[948], f4_5_1_unscaled.store());
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    store(&a[949], f4_5_0.store());
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
+    store(&a[950], f4_6_1.store());
+    let wd4_5_neg = L::load(cpu, load(&a[771]));
+    let f4_1_t5 = L::load(cpu, load(&a[661]));
+    let f4_1_t4 = L::load(cpu, load(&a[916]));
+    let w4_1 = L::load(cpu, load(&a[708]));
+    let f4_7_1 = wd4_5_neg
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)));
+    store(&a[951], f4_7_1.store());
+    let wd4_4 = L::load(cpu, load(&a[773]));
+    let n925 = L::load(cpu, load(&a[795]));
+    let f4_7_2 = wd4_4
+        + ((-L::c(cpu, 2.0)).madd(n925, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
+    store(&a[952], f4_7_2.store());
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[953], f4_8_4_unscaled.store());
+    let n917 = L::load(cpu, load(&a[794]));
+    let wd4_3 = L::load(cpu, load(&a[772]));
+    let f4_8_2 = (-L::c(cpu, 2.0)).madd(n917, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
+    store(&a[954], f4_8_2.store());
+    let n1099 = ebar4_2 * f4_8_2;
+    store(&a[955], n1099.store());
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    store(&a[956], f4_9_5_unscaled.store());
     let a4_4 = L::load(cpu, load(&a[275]));
-    let f4_3_2 = L::load(cpu, load(&a[981]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let f4_2_2 = L::load(cpu, load(&a[979]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let f4_1_2 = L::load(cpu, load(&a[978]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let f4_9_t1 = L::load(cpu, load(&a[877]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let n3163 = (-a4_9)
-        .madd(
-            f4_9_t1,
-            a4_8
-                .madd(
-                    f4_8_2,
-                    a4_7
-                        .madd(
-                            f4_7_2,
-                            a4_6
-                                .madd(
-                                    f4_6_2,
-                                    a4_5
-                                        .madd(
-                                            f4_5_2,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_2,
-                                                    a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1041], n3163.store());
-    let f4_9_3 = L::load(cpu, load(&a[995]));
-    let f4_7_3 = L::load(cpu, load(&a[1011]));
-    let f4_10_3 = L::load(cpu, load(&a[1016]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3174 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[1042], n3174.store());
+    let n2785 = a4_4 * f4_4_2_unscaled;
+    store(&a[957], n2785.store());
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let n2791 = a4_5 * f4_5_1_unscaled;
+    store(&a[958], n2791.store());
 }
-/// Task 29 `adot_4^1..10+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `adot_4^1..4,9..10+F_4`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2042,96 +1559,101 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t3 = L::load(cpu, load(&a[675]));
-    let w4_t5 = L::load(cpu, load(&a[679]));
-    let ebar4_4 = v4_t3 - w4_t5;
-    let w4_5 = L::load(cpu, load(&a[635]));
-    let v4_5 = L::load(cpu, load(&a[597]));
-    let ebar4_5 = w4_5 - v4_5;
-    let p4_1 = L::load(cpu, load(&a[162]));
-    let f4_1_2 = L::load(cpu, load(&a[978]));
-    let ebar4_2 = L::load(cpu, load(&a[865]));
-    let adot4_1_t1 = L::load(cpu, load(&a[1024]));
-    let f4_1_0 = L::load(cpu, load(&a[961]));
-    let ebar4_0 = L::load(cpu, load(&a[864]));
-    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
-    store(&a[385], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[163]));
-    let f4_2_2 = L::load(cpu, load(&a[979]));
-    let n993 = L::load(cpu, load(&a[1025]));
-    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, n993));
-    store(&a[386], adot4_2.store());
+    let ebar4_1 = L::load(cpu, load(&a[913]));
+    let f4_1_1 = L::load(cpu, load(&a[918]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let f4_1_0 = L::load(cpu, load(&a[919]));
+    let ebar4_0 = L::load(cpu, load(&a[912]));
+    let n944 = ebar4_0.madd(f4_1_0, adot4_1_t1);
+    store(&a[960], n944.store());
+    let f4_3_0 = L::load(cpu, load(&a[920]));
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    let f4_2_1 = L::load(cpu, load(&a[921]));
+    let n956 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
+    store(&a[961], n956.store());
     let p4_3 = L::load(cpu, load(&a[164]));
-    let f4_3_2 = L::load(cpu, load(&a[981]));
-    let f4_3_0 = L::load(cpu, load(&a[963]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_0.madd(f4_3_0, -adot4_1_t1)));
+    let f4_3_2 = L::load(cpu, load(&a[946]));
+    let ebar4_2 = L::load(cpu, load(&a[944]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
     store(&a[387], adot4_3.store());
     let p4_4 = L::load(cpu, load(&a[165]));
-    let f4_4_2 = L::load(cpu, load(&a[1008]));
-    let n1029 = L::load(cpu, load(&a[1026]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, n1029));
+    let n980 = L::load(cpu, load(&a[947]));
+    let f4_4_1 = L::load(cpu, load(&a[925]));
+    let f4_4_0 = L::load(cpu, load(&a[924]));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0).madd(n980, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[388], adot4_4.store());
-    let p4_5 = L::load(cpu, load(&a[166]));
-    let f4_5_2 = L::load(cpu, load(&a[965]));
-    let n1050 = L::load(cpu, load(&a[1027]));
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, n1050));
-    store(&a[389], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let f4_6_2 = L::load(cpu, load(&a[985]));
-    let n1069 = L::load(cpu, load(&a[1028]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, n1069));
-    store(&a[390], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let f4_7_5 = L::load(cpu, load(&a[989]));
-    let f4_7_4 = L::load(cpu, load(&a[988]));
-    let f4_7_3 = L::load(cpu, load(&a[1011]));
-    let ebar4_3 = L::load(cpu, load(&a[866]));
-    let f4_7_2 = L::load(cpu, load(&a[987]));
-    let n1137 = L::load(cpu, load(&a[990]));
-    let adot4_7 = p4_7
-        * (ebar4_5
-            .madd(
-                f4_7_5,
-                ebar4_4.madd(f4_7_4, ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, n1137))),
-            ));
-    store(&a[391], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[169]));
-    let f4_8_5 = L::load(cpu, load(&a[966]));
-    let f4_8_4 = L::load(cpu, load(&a[1012]));
-    let f4_8_3 = L::load(cpu, load(&a[1040]));
-    let f4_8_2 = L::load(cpu, load(&a[1013]));
-    let n1208 = L::load(cpu, load(&a[993]));
-    let adot4_8 = p4_8
-        * (ebar4_5
-            .madd(
-                f4_8_5,
-                ebar4_4.madd(f4_8_4, ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, n1208))),
-            ));
-    store(&a[392], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[170]));
-    let f4_9_5 = L::load(cpu, load(&a[1014]));
-    let f4_9_4 = L::load(cpu, load(&a[967]));
-    let f4_9_3 = L::load(cpu, load(&a[995]));
-    let f4_9_t1 = L::load(cpu, load(&a[877]));
-    let n1273 = L::load(cpu, load(&a[1029]));
-    let adot4_9 = p4_9
-        * (ebar4_5
-            .madd(
-                f4_9_5,
-                ebar4_4
-                    .madd(f4_9_4, ebar4_3.madd(f4_9_3, (-ebar4_2).madd(f4_9_t1, n1273))),
-            ));
-    store(&a[393], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[171]));
-    let f4_10_5 = L::load(cpu, load(&a[997]));
-    let f4_10_4 = L::load(cpu, load(&a[996]));
-    let f4_10_3 = L::load(cpu, load(&a[1016]));
-    let n1324 = L::load(cpu, load(&a[1030]));
-    let adot4_10 = p4_10
-        * (ebar4_5.madd(f4_10_5, ebar4_4.madd(f4_10_4, ebar4_3.madd(f4_10_3, n1324))));
-    store(&a[394], adot4_10.store());
+    let f4_8_2 = L::load(cpu, load(&a[954]));
+    let f4_7_2 = L::load(cpu, load(&a[952]));
+    let f4_6_2 = L::load(cpu, load(&a[928]));
+    let ebar4_3 = L::load(cpu, load(&a[914]));
+    let f4_5_2 = L::load(cpu, load(&a[927]));
+    let ebar4_4 = L::load(cpu, load(&a[660]));
+    let n1147 = (-ebar4_4)
+        .madd(f4_5_2, ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))));
+    store(&a[962], n1147.store());
+    let n1180 = (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2);
+    store(&a[963], n1180.store());
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let n2785 = L::load(cpu, load(&a[957]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let f4_2_2 = L::load(cpu, load(&a[945]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let n2822 = a4_8
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            a4_5
+                                .madd(
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            n2785,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[964], n2822.store());
+    let f4_7_1 = L::load(cpu, load(&a[951]));
+    let f4_6_1 = L::load(cpu, load(&a[950]));
+    let n2791 = L::load(cpu, load(&a[958]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let n2839 = (-a4_9)
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_1,
+                    a4_6
+                        .madd(
+                            f4_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    n2791,
+                                    a4_4
+                                        .madd(
+                                            f4_4_1,
+                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[965], n2839.store());
 }
-/// Task 30 `w_5..6+f_5^1,7,6^1+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `adot_4^5+F_4+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2146,68 +1668,88 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t5 = L::load(cpu, load(&a[577]));
-    let v5_1 = -v5_t5;
-    let v5_t10 = L::load(cpu, load(&a[684]));
-    let v5_5 = -v5_t10;
-    let n1404 = L::load(cpu, load(&a[691]));
-    let X5_00 = L::load(cpu, load(&a[545]));
-    let w4_3 = L::load(cpu, load(&a[678]));
-    let w5_t6 = w4_3.madd(X5_00, n1404);
-    let w4_5 = L::load(cpu, load(&a[635]));
-    let sin_q5 = L::load(cpu, load(&a[544]));
-    let w5_t7 = w4_5 * sin_q5;
-    let w5_3 = w5_t6 - w5_t7;
-    store(&a[1056], w5_3.store());
-    let w5_t9 = w4_5 * X5_00;
-    store(&a[1057], w5_t9.store());
-    let w5_0 = L::load(cpu, load(&a[915]));
-    let v5_0 = L::load(cpu, load(&a[914]));
-    let ebar5_0 = w5_0 - v5_0;
-    store(&a[1058], ebar5_0.store());
-    let v5_3 = L::load(cpu, load(&a[683]));
-    let ebar5_3 = w5_3 - v5_3;
-    store(&a[1059], ebar5_3.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[1060], f5_1_t1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[1061], f5_1_t2.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[1062], f5_1_t4.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[1063], f5_1_t6.store());
-    let f5_1_t8 = w5_t7 - w5_t6;
-    store(&a[1064], f5_1_t8.store());
-    let w5_2 = L::load(cpu, load(&a[916]));
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    store(&a[1065], f5_1_t9.store());
-    let w5_t5 = L::load(cpu, load(&a[690]));
-    let f5_1_t3 = L::load(cpu, load(&a[918]));
-    let f5_1_t10 = w5_t5 * f5_1_t3;
-    store(&a[1066], f5_1_t10.store());
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[1067], f5_1_t11.store());
-    let n1521 = w5_t5 * f5_1_t6;
-    store(&a[1068], n1521.store());
-    let n1535 = w5_t5 * f5_1_t4;
-    store(&a[1069], n1535.store());
-    let f5_7_t2 = f5_1_t2 * f5_1_t8;
-    store(&a[1070], f5_7_t2.store());
-    let f5_7_t6 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, f5_1_t3 * f5_1_t8);
-    store(&a[1071], f5_7_t6.store());
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let w6_t3 = w5_3 * X6_00;
-    let w5_t10 = L::load(cpu, load(&a[685]));
-    let X6_02 = L::load(cpu, load(&a[896]));
-    let w6_t4 = w5_t10 * X6_02;
-    let w6_3 = w6_t3 - w6_t4;
-    store(&a[1072], w6_3.store());
-    let w6_t5 = w5_t10.madd(X6_00, w5_3 * X6_02);
-    store(&a[1073], w6_t5.store());
-    let f6_1_t8 = w6_t4 - w6_t3;
-    store(&a[1074], f6_1_t8.store());
+    let p4_5 = L::load(cpu, load(&a[166]));
+    let f4_5_2 = L::load(cpu, load(&a[927]));
+    let ebar4_2 = L::load(cpu, load(&a[944]));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[948]));
+    let ebar4_1 = L::load(cpu, load(&a[913]));
+    let f4_5_0 = L::load(cpu, load(&a[949]));
+    let ebar4_0 = L::load(cpu, load(&a[912]));
+    let adot4_5 = p4_5
+        * (ebar4_2
+            .madd(
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[389], adot4_5.store());
+    let f4_4_t1 = L::load(cpu, load(&a[922]));
+    let f4_5_t1 = L::load(cpu, load(&a[926]));
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    store(&a[976], f4_6_0_unscaled.store());
+    let f4_7_1 = L::load(cpu, load(&a[951]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let f4_4_0 = L::load(cpu, load(&a[924]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let f4_3_0 = L::load(cpu, load(&a[920]));
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let f4_1_0 = L::load(cpu, load(&a[919]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let f4_7_2 = L::load(cpu, load(&a[952]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let n2838 = (-a4_9)
+        .madd(
+            f4_7_2,
+            (-a4_8)
+                .madd(
+                    f4_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a4_6 * f4_6_0_unscaled,
+                            a4_5
+                                .madd(
+                                    f4_5_0,
+                                    a4_4
+                                        .madd(
+                                            f4_4_0,
+                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[977], n2838.store());
+    let f4_7_3_unscaled = L::load(cpu, load(&a[929]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let f4_6_1 = L::load(cpu, load(&a[950]));
+    let f4_6_2 = L::load(cpu, load(&a[928]));
+    let f4_8_2 = L::load(cpu, load(&a[954]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n2849 = (-a4_10)
+        .madd(
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
+                ),
+        );
+    store(&a[978], n2849.store());
+    let f4_8_4_unscaled = L::load(cpu, load(&a[953]));
+    let n2850 = a4_10
+        .madd(
+            f4_7_2,
+            (-a4_9)
+                .madd(
+                    f4_5_2,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
+                ),
+        );
+    store(&a[979], n2850.store());
 }
-/// Task 31 `wd_6..7+f_6^1..2,4..9+F_6+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `adot_4^1..2,6..10`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2222,88 +1764,77 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let qd7 = L::load(cpu, load(&a[97]));
-    let lambda7 = L::load(cpu, load(&a[208]));
-    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let qdr6 = L::load(cpu, load(&a[688]));
-    let v6_0 = L::load(cpu, load(&a[924]));
-    let wd6_t1 = qdr6 * v6_0;
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let wd5_2 = L::load(cpu, load(&a[950]));
-    let X6_02 = L::load(cpu, load(&a[896]));
-    let wd5_0 = L::load(cpu, load(&a[951]));
-    let wd6_t3 = (-wd5_0).madd(X6_02, wd5_2 * X6_00);
-    let wd6_1 = wd6_t3 - wd6_t1;
-    let w6_0 = L::load(cpu, load(&a[926]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[1088], ebar6_0.store());
-    let w6_2 = L::load(cpu, load(&a[693]));
-    let f6_1_t2 = L::load(cpu, load(&a[929]));
-    let f6_1_t9 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[927]));
-    let f6_1_t3 = L::load(cpu, load(&a[695]));
-    let f6_1_t10 = w6_1 * f6_1_t3;
-    let f6_1_t1 = L::load(cpu, load(&a[928]));
-    let f6_1_t11 = w6_2 * f6_1_t1;
-    store(&a[1089], f6_1_t11.store());
-    let f6_1_t12 = w6_0 * f6_1_t3;
-    store(&a[1090], f6_1_t12.store());
-    let f6_1_t8 = L::load(cpu, load(&a[1074]));
-    let f6_1_t17 = f6_1_t3 * f6_1_t8;
-    store(&a[1091], f6_1_t17.store());
-    let wd6_0 = L::load(cpu, load(&a[952]));
-    let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
-    store(&a[1092], f6_1_0.store());
-    let f6_3_0 = f6_1_t9 + f6_1_t10;
-    let f6_2_1 = wd6_1 + (f6_1_t11 - f6_1_t12);
-    store(&a[1093], f6_2_1.store());
-    let adot6_2_t1 = ebar6_0 * f6_3_0;
-    store(&a[1094], adot6_2_t1.store());
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t12;
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    store(&a[1095], f6_4_0.store());
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_0);
-    store(&a[1096], f6_4_1.store());
-    let f6_1_t7 = L::load(cpu, load(&a[930]));
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t9;
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
-    store(&a[1097], f6_5_2.store());
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_1);
-    store(&a[1098], f6_6_2.store());
-    let w6_3 = L::load(cpu, load(&a[1072]));
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    store(&a[1099], f6_7_t3.store());
-    let f6_7_t9 = wd6_t1 - wd6_t3;
-    let f6_7_5 = f6_4_t5 + f6_7_t9;
-    store(&a[1100], f6_7_5.store());
-    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
-    store(&a[1101], f6_8_5.store());
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[1102], f6_9_4.store());
-    let X7_02 = L::load(cpu, load(&a[697]));
-    let n2399 = wd6_1 * X7_02;
-    store(&a[1103], n2399.store());
-    let X7_00 = L::load(cpu, load(&a[698]));
-    let n2407 = wd6_1 * X7_00;
-    store(&a[1104], n2407.store());
-    let wd7_2 = qddr7 + f6_7_t9;
-    store(&a[1105], wd7_2.store());
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let n2906 = a6_4
-        .madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)));
-    store(&a[1106], n2906.store());
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let n2939 = a6_8.madd(f6_8_5, a6_7 * f6_7_5);
-    store(&a[1107], n2939.store());
+    let ebar4_2 = L::load(cpu, load(&a[944]));
+    let f4_2_2 = L::load(cpu, load(&a[945]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[162]));
+    let n944 = L::load(cpu, load(&a[960]));
+    let adot4_1 = p4_1 * (n944 - adot4_1_t2);
+    store(&a[385], adot4_1.store());
+    let p4_2 = L::load(cpu, load(&a[163]));
+    let n956 = L::load(cpu, load(&a[961]));
+    let adot4_2 = p4_2 * (adot4_1_t2 + n956);
+    store(&a[386], adot4_2.store());
+    let p4_6 = L::load(cpu, load(&a[167]));
+    let f4_6_2 = L::load(cpu, load(&a[928]));
+    let f4_6_1 = L::load(cpu, load(&a[950]));
+    let ebar4_1 = L::load(cpu, load(&a[913]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[976]));
+    let ebar4_0 = L::load(cpu, load(&a[912]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[390], adot4_6.store());
+    let p4_7 = L::load(cpu, load(&a[168]));
+    let f4_4_0 = L::load(cpu, load(&a[924]));
+    let ebar4_5 = L::load(cpu, load(&a[793]));
+    let f4_5_0 = L::load(cpu, load(&a[949]));
+    let ebar4_4 = L::load(cpu, load(&a[660]));
+    let n1055 = L::load(cpu, load(&a[930]));
+    let f4_7_2 = L::load(cpu, load(&a[952]));
+    let f4_7_1 = L::load(cpu, load(&a[951]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
+                ebar4_4
+                    .madd(
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(n1055, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                    ),
+            ));
+    store(&a[391], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[169]));
+    let f4_4_1 = L::load(cpu, load(&a[925]));
+    let f4_8_4_unscaled = L::load(cpu, load(&a[953]));
+    let ebar4_3 = L::load(cpu, load(&a[914]));
+    let n1099 = L::load(cpu, load(&a[955]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar4_4 * f4_8_4_unscaled,
+                        (-ebar4_3).madd(f4_6_1, (-ebar4_0).madd(f4_7_1, n1099)),
+                    ),
+            ));
+    store(&a[392], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[170]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[956]));
+    let n1147 = L::load(cpu, load(&a[962]));
+    let adot4_9 = p4_9 * ((-L::c(cpu, 2.0)).madd(ebar4_5 * f4_9_5_unscaled, n1147));
+    store(&a[393], adot4_9.store());
+    let p4_10 = L::load(cpu, load(&a[171]));
+    let n1180 = L::load(cpu, load(&a[963]));
+    let adot4_10 = p4_10 * ((-ebar4_5).madd(f4_7_1, n1180));
+    store(&a[394], adot4_10.store());
 }
-/// Task 32 `f_5^1..6,9+adot_5^1..4+F_5+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `v_5..6+f_5^1,6^1,7+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2318,57 +1849,64 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t5 = L::load(cpu, load(&a[577]));
-    let w5_t5 = L::load(cpu, load(&a[690]));
-    let ebar5_1 = v5_t5 - w5_t5;
-    store(&a[1120], ebar5_1.store());
-    let f5_1_t11 = L::load(cpu, load(&a[1067]));
-    let f5_1_t20 = L::load(cpu, load(&a[921]));
-    let f5_1_1 = f5_1_t11 + f5_1_t20;
-    let wd5_0 = L::load(cpu, load(&a[951]));
-    let f5_1_t10 = L::load(cpu, load(&a[1066]));
-    let f5_1_t9 = L::load(cpu, load(&a[1065]));
-    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
-    let ebar5_0 = L::load(cpu, load(&a[1058]));
-    let n1546 = ebar5_1.madd(f5_1_1, ebar5_0 * f5_1_0);
-    store(&a[1121], n1546.store());
-    let f5_2_0 = f5_1_t10 - f5_1_t9;
-    let wd5_1 = L::load(cpu, load(&a[969]));
-    let f5_1_t12 = L::load(cpu, load(&a[920]));
-    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
-    let n1556 = ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0);
-    store(&a[1122], n1556.store());
-    let f5_3_0 = f5_1_t9 - f5_1_t10;
-    let f5_3_1 = f5_1_t12 - f5_1_t11;
-    let n1566 = ebar5_1.madd(f5_3_1, ebar5_0 * f5_3_0);
-    store(&a[1123], n1566.store());
-    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
-    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_0);
-    store(&a[1124], f5_4_1.store());
-    let n1585 = ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0);
-    store(&a[1125], n1585.store());
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_2 = wd5_0 - f5_5_t3;
-    store(&a[1126], f5_5_2.store());
-    let f5_6_t3 = L::c(cpu, 2.0) * f5_1_t11;
-    let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
-    store(&a[1127], f5_6_2.store());
-    let f5_9_3 = wd5_1 + f5_6_t3;
-    store(&a[1128], f5_9_3.store());
-    let wd5_t5 = L::load(cpu, load(&a[949]));
-    let wd5_t1 = L::load(cpu, load(&a[578]));
-    let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
-    store(&a[1129], f5_9_4.store());
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let n3011 = a5_3.madd(f5_3_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
-    store(&a[1130], n3011.store());
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3016 = a5_4.madd(f5_4_0, a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)));
-    store(&a[1131], n3016.store());
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let v4_3 = L::load(cpu, load(&a[656]));
+    let v5_t4 = L::load(cpu, load(&a[646]));
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let v4_1 = L::load(cpu, load(&a[692]));
+    let v5_t3 = L::load(cpu, load(&a[695]));
+    let v4_5 = L::load(cpu, load(&a[570]));
+    let v5_3 = (-v4_5)
+        .madd(
+            X5_02_neg,
+            v4_3
+                .madd(
+                    X5_00,
+                    (-L::c(cpu, 0.384))
+                        .madd(
+                            v5_t4,
+                            (-L::c(cpu, 0.0825))
+                                .madd(v4_1 * X5_02_neg, L::c(cpu, -0.384) * v5_t3),
+                        ),
+                ),
+        );
+    store(&a[992], v5_3.store());
+    let v5_t2 = L::load(cpu, load(&a[645]));
+    let v5_t1 = L::load(cpu, load(&a[694]));
+    let v5_4 = (-v4_5)
+        .madd(
+            X5_00,
+            (-v4_3)
+                .madd(
+                    X5_02_neg,
+                    L::c(cpu, 0.384)
+                        .madd(
+                            v5_t2,
+                            (-L::c(cpu, 0.0825))
+                                .madd(v4_1 * X5_00, L::c(cpu, -0.384) * v5_t1),
+                        ),
+                ),
+        );
+    store(&a[993], v5_4.store());
+    let v6_5 = -v5_4;
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[994], f5_1_t4.store());
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let X6_02 = L::load(cpu, load(&a[672]));
+    let v5_5 = L::load(cpu, load(&a[662]));
+    let v6_3 = v5_5.madd(X6_02, v5_3 * X6_00);
+    store(&a[995], v6_3.store());
+    let v6_4 = (-v5_3).madd(X6_02, v5_5 * X6_00);
+    store(&a[996], v6_4.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[997], f6_1_t4.store());
+    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
+    store(&a[998], f6_1_t6.store());
+    let w6_2 = L::load(cpu, load(&a[724]));
+    let n1878 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
+    store(&a[999], n1878.store());
 }
-/// Task 33 `f_5^1..10+F_5`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `wd_6+f_6^1,4,7^1,5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2383,72 +1921,47 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_t5 = L::load(cpu, load(&a[690]));
-    let f5_1_t1 = L::load(cpu, load(&a[1060]));
-    let f5_1_t13 = w5_t5 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[915]));
-    let f5_1_t2 = L::load(cpu, load(&a[1061]));
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t6 = L::load(cpu, load(&a[1063]));
-    let f5_1_t7 = L::load(cpu, load(&a[919]));
-    let f5_1_t17 = f5_1_t6 * f5_1_t7;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[1136], f5_1_2.store());
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    store(&a[1137], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[950]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    store(&a[1138], f5_3_2.store());
-    let f5_4_t1 = w5_t5 * f5_1_t2;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_2 = L::c(cpu, 2.0).madd(f5_4_t2, f5_4_t3);
-    store(&a[1139], f5_4_2.store());
-    let f5_5_t1 = f5_1_t1 * f5_1_t7;
-    let f5_5_t2 = L::load(cpu, load(&a[922]));
-    let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
-    store(&a[1140], f5_5_1.store());
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
-    store(&a[1141], f5_5_0.store());
-    let f5_6_t1 = f5_1_t2 * f5_1_t7;
-    let f5_6_0 = L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[1142], f5_6_0.store());
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
-    let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
-    store(&a[1143], f5_6_1.store());
-    let f5_7_3 = f5_4_t3 - f5_5_t2;
-    store(&a[1144], f5_7_3.store());
-    let f5_7_t6 = L::load(cpu, load(&a[1071]));
-    let n1680 = (-w5_0).madd(f5_1_t6, f5_1_t17 + f5_7_t6);
-    store(&a[1145], n1680.store());
-    let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
-    store(&a[1146], f5_7_4.store());
-    let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
-    store(&a[1147], f5_8_4.store());
-    let f5_8_t5 = wd5_2 + f5_6_t2;
-    store(&a[1148], f5_8_t5.store());
-    let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
-    store(&a[1149], f5_9_5.store());
-    let n1795 = L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t6);
-    store(&a[1150], n1795.store());
-    let w5_3 = L::load(cpu, load(&a[1056]));
-    let f5_1_t8 = L::load(cpu, load(&a[1064]));
-    let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
-    store(&a[1151], f5_10_1.store());
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3018 = a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)));
-    store(&a[1152], n3018.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let n3049 = (-a5_8).madd(f5_8_t5, a5_7 * f5_7_3);
-    store(&a[1153], n3049.store());
-    let n3050 = a5_8.madd(f5_8_4, a5_7 * f5_7_4);
-    store(&a[1154], n3050.store());
+    let v6_1 = L::load(cpu, load(&a[756]));
+    let qdr6 = L::load(cpu, load(&a[720]));
+    let X6_02 = L::load(cpu, load(&a[672]));
+    let wd5_2 = L::load(cpu, load(&a[740]));
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let wd5_0 = L::load(cpu, load(&a[741]));
+    let wd6_0 = qdr6.madd(v6_1, wd5_2.madd(X6_02, wd5_0 * X6_00));
+    store(&a[1008], wd6_0.store());
+    let v6_0 = L::load(cpu, load(&a[755]));
+    let wd6_1 = (-qdr6).madd(v6_0, (-wd5_0).madd(X6_02, wd5_2 * X6_00));
+    store(&a[1009], wd6_1.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[1010], f6_1_t1.store());
+    let w6_2 = L::load(cpu, load(&a[724]));
+    let f6_1_t9 = w6_2 * f6_1_t1;
+    store(&a[1011], f6_1_t9.store());
+    let w6_0 = L::load(cpu, load(&a[757]));
+    let f6_1_t3 = L::load(cpu, load(&a[725]));
+    let f6_1_t10 = w6_0 * f6_1_t3;
+    store(&a[1012], f6_1_t10.store());
+    let w6_1 = L::load(cpu, load(&a[758]));
+    let f6_1_t11 = w6_1 * f6_1_t1;
+    store(&a[1013], f6_1_t11.store());
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
+    store(&a[1014], f6_4_0.store());
+    let f6_1_t8 = L::load(cpu, load(&a[759]));
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
+    store(&a[1015], f6_4_1.store());
+    let qd7 = L::load(cpu, load(&a[97]));
+    let v7_2 = qd7 - v6_1;
+    let qdr7 = L::load(cpu, load(&a[752]));
+    let w7_2 = qdr7 - w6_1;
+    store(&a[1016], w7_2.store());
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[1017], ebar7_2.store());
+    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
+    store(&a[1018], f7_1_t3.store());
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    store(&a[1019], f7_5_t1.store());
 }
-/// Task 34 `v_6..7+f_6^1,4,7^1+w_7`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `X_7`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2463,65 +1976,14 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_3 = L::load(cpu, load(&a[683]));
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let v6_t3 = v5_3 * X6_00;
-    store(&a[1168], v6_t3.store());
-    let v5_t10 = L::load(cpu, load(&a[684]));
-    let X6_02 = L::load(cpu, load(&a[896]));
-    let v6_t4 = v5_t10 * X6_02;
-    store(&a[1169], v6_t4.store());
-    let v6_3 = v6_t3 - v6_t4;
-    store(&a[1170], v6_3.store());
-    let v6_t5 = v5_t10.madd(X6_00, v5_3 * X6_02);
-    store(&a[1171], v6_t5.store());
-    let v6_4 = -v6_t5;
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[1172], f6_1_t5.store());
-    let w6_0 = L::load(cpu, load(&a[926]));
-    let f6_1_t2 = L::load(cpu, load(&a[929]));
-    let f6_1_t14 = w6_0 * f6_1_t2;
-    store(&a[1173], f6_1_t14.store());
-    let n1994 = w6_0 * f6_1_t5;
-    store(&a[1174], n1994.store());
-    let w6_1 = L::load(cpu, load(&a[927]));
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1175], f6_4_t1.store());
-    let f6_1_t1 = L::load(cpu, load(&a[928]));
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1176], f6_4_t2.store());
-    let f6_1_t7 = L::load(cpu, load(&a[930]));
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    store(&a[1177], f6_4_t3.store());
-    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    store(&a[1178], f6_4_t4.store());
-    let X7_00 = L::load(cpu, load(&a[698]));
-    let v6_0 = L::load(cpu, load(&a[924]));
-    let X7_02 = L::load(cpu, load(&a[697]));
-    let v6_2 = L::load(cpu, load(&a[692]));
-    let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
-    store(&a[1179], v7_0.store());
-    let v7_1 = (-v6_0).madd(X7_02, v6_2 * X7_00);
-    store(&a[1180], v7_1.store());
-    let n2335 = v6_3 * X7_00;
-    store(&a[1181], n2335.store());
-    let n2342 = v6_3 * X7_02;
-    store(&a[1182], n2342.store());
-    let v7_5 = (-L::c(cpu, 0.088)).madd(v6_2, v6_t5);
-    store(&a[1183], v7_5.store());
-    let w6_2 = L::load(cpu, load(&a[693]));
-    let w7_0 = w6_2.madd(X7_02, w6_0 * X7_00);
-    store(&a[1184], w7_0.store());
-    let w7_t1 = w6_0 * X7_02;
-    let w7_t2 = L::load(cpu, load(&a[699]));
-    let w7_1 = w7_t2 - w7_t1;
-    store(&a[1185], w7_1.store());
-    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[1186], f7_1_t2.store());
-    let f7_1_t7 = w7_t1 - w7_t2;
-    store(&a[1187], f7_1_t7.store());
+    let q7 = L::load(cpu, load(&a[96]));
+    let sincos_q7 = q7.sin_cos();
+    let X7_02 = sincos_q7.0;
+    store(&a[1024], X7_02.store());
+    let X7_00 = sincos_q7.1;
+    store(&a[1025], X7_00.store());
 }
-/// Task 35 `w_5,7+f_5^1,7^1,8+v_7+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `qddr_6+wd_5..7+f_5^1..2+F_5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2536,44 +1998,55 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_t8 = L::load(cpu, load(&a[945]));
-    let w5_t9 = L::load(cpu, load(&a[1057]));
-    let w5_4 = w5_t8 - w5_t9;
-    store(&a[1200], w5_4.store());
-    let w6_5 = w5_t9 - w5_t8;
-    store(&a[1201], w6_5.store());
-    let X7_02 = L::load(cpu, load(&a[697]));
-    let v6_1 = L::load(cpu, load(&a[925]));
-    let n2335 = L::load(cpu, load(&a[1181]));
-    let v6_5 = L::load(cpu, load(&a[946]));
-    let v7_3 = v6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(v6_1 * X7_02, n2335));
-    store(&a[1202], v7_3.store());
-    let X7_00 = L::load(cpu, load(&a[698]));
-    let n2342 = L::load(cpu, load(&a[1182]));
-    let v7_4 = v6_5.madd(X7_00, -(L::c(cpu, 0.088).madd(v6_1 * X7_00, n2342)));
-    store(&a[1203], v7_4.store());
-    let w6_3 = L::load(cpu, load(&a[1072]));
-    let w6_1 = L::load(cpu, load(&a[927]));
-    let w7_t3 = L::c(cpu, 0.088).madd(w6_1 * X7_00, w6_3 * X7_02);
-    let w7_t4 = w6_5 * X7_00;
-    let w7_4 = w7_t4 - w7_t3;
-    store(&a[1204], w7_4.store());
-    let ebar7_4 = w7_4 - v7_4;
-    store(&a[1205], ebar7_4.store());
-    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    store(&a[1206], f7_1_t4.store());
-    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    store(&a[1207], f7_1_t5.store());
-    let f7_1_t9 = w7_t3 - w7_t4;
-    store(&a[1208], f7_1_t9.store());
-    let w7_2 = L::load(cpu, load(&a[932]));
-    let n2466 = w7_2 * f7_1_t5;
-    store(&a[1209], n2466.store());
-    let f7_1_t3 = L::load(cpu, load(&a[933]));
-    let f7_8_t2 = f7_1_t3 * f7_1_t9;
-    store(&a[1210], f7_8_t2.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[192]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let w4_4 = L::load(cpu, load(&a[659]));
+    let w4_2 = L::load(cpu, load(&a[643]));
+    let w5_5 = (-L::c(cpu, 0.0825)).madd(w4_2, w4_4);
+    store(&a[1040], w5_5.store());
+    let wd4_0 = L::load(cpu, load(&a[736]));
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let wd5_t3 = wd4_0 * X5_02_neg;
+    let wd4_2 = L::load(cpu, load(&a[571]));
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let wd5_t4 = wd4_2 * X5_00;
+    store(&a[1041], wd5_t4.store());
+    let n1301 = L::c(cpu, -0.384) * wd5_t3;
+    store(&a[1042], n1301.store());
+    let v5_0 = L::load(cpu, load(&a[753]));
+    let qdr5 = L::load(cpu, load(&a[704]));
+    let wd5_1_neg = qdr5.madd(v5_0, wd5_t3 + wd5_t4);
+    store(&a[1043], wd5_1_neg.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[1044], f5_1_t1.store());
+    let v5_5 = L::load(cpu, load(&a[662]));
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[1045], f5_1_t6.store());
+    let w5_2 = L::load(cpu, load(&a[713]));
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    store(&a[1046], f5_1_t9.store());
+    let w5_0 = L::load(cpu, load(&a[754]));
+    let f5_1_t3 = L::load(cpu, load(&a[697]));
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    store(&a[1047], f5_1_t10.store());
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    store(&a[1048], f5_1_1.store());
+    let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
+    store(&a[1049], f5_2_1.store());
+    let wd6_2 = qddr6 + wd5_1_neg;
+    store(&a[1050], wd6_2.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let n2104 = wd6_2 * X7_00;
+    store(&a[1051], n2104.store());
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let n2664 = a5_2.madd(f5_2_1, a5_1 * f5_1_1);
+    store(&a[1052], n2664.store());
 }
-/// Task 36 `wd_5..7+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `f_5^1..9+F_5+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2588,68 +2061,82 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_2 = L::load(cpu, load(&a[681]));
-    let wd5_t9 = L::c(cpu, 0.0825) * wd4_2;
-    let wd4_4 = L::load(cpu, load(&a[795]));
-    let wd5_5 = wd4_4 - wd5_t9;
-    store(&a[1216], wd5_5.store());
-    let v5_4 = L::load(cpu, load(&a[944]));
-    let qdr5 = L::load(cpu, load(&a[561]));
-    let sin_q5 = L::load(cpu, load(&a[544]));
-    let wd4_5 = L::load(cpu, load(&a[668]));
-    let X5_00 = L::load(cpu, load(&a[545]));
-    let wd4_3 = L::load(cpu, load(&a[794]));
-    let n1454 = L::load(cpu, load(&a[968]));
-    let wd5_3 = qdr5.madd(v5_4, (-wd4_5).madd(sin_q5, wd4_3.madd(X5_00, n1454)));
-    store(&a[1217], wd5_3.store());
-    let v5_t6 = L::load(cpu, load(&a[682]));
-    let v5_t7 = L::load(cpu, load(&a[604]));
-    let wd5_t4 = L::load(cpu, load(&a[948]));
-    let wd4_1 = L::load(cpu, load(&a[670]));
-    let wd5_t3 = L::load(cpu, load(&a[947]));
-    let wd5_4 = qdr5
-        .madd(
-            v5_t7 - v5_t6,
-            (-wd4_5)
-                .madd(
-                    X5_00,
-                    (-wd4_3)
-                        .madd(
-                            sin_q5,
-                            L::c(cpu, 0.384)
-                                .madd(
-                                    wd5_t4,
-                                    (-L::c(cpu, 0.0825))
-                                        .madd(wd4_1 * X5_00, L::c(cpu, -0.384) * wd5_t3),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1218], wd5_4.store());
-    let n1685 = wd5_t9 - wd4_4;
-    store(&a[1219], n1685.store());
-    let qdr6 = L::load(cpu, load(&a[688]));
-    let v6_t5 = L::load(cpu, load(&a[1171]));
-    let wd6_t2 = qdr6 * v6_t5;
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let X6_02 = L::load(cpu, load(&a[896]));
-    let wd6_t4 = wd5_5.madd(X6_02, wd5_3 * X6_00);
-    let wd6_3 = wd6_t4 - wd6_t2;
-    store(&a[1220], wd6_3.store());
-    let v6_t3 = L::load(cpu, load(&a[1168]));
-    let v6_t4 = L::load(cpu, load(&a[1169]));
-    let wd6_4 = qdr6.madd(v6_t4 - v6_t3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
-    store(&a[1221], wd6_4.store());
-    let n2200 = wd6_t2 - wd6_t4;
-    store(&a[1222], n2200.store());
-    let X7_00 = L::load(cpu, load(&a[698]));
-    let n2401 = wd6_3 * X7_00;
-    store(&a[1223], n2401.store());
-    let wd6_2 = L::load(cpu, load(&a[971]));
-    let wd7_t3 = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
-    store(&a[1224], wd7_t3.store());
+    let v5_t5 = L::load(cpu, load(&a[721]));
+    let v5_1 = -v5_t5;
+    let w5_1_neg = L::load(cpu, load(&a[722]));
+    let ebar5_1 = v5_t5 - w5_1_neg;
+    store(&a[1056], ebar5_1.store());
+    let w5_3 = L::load(cpu, load(&a[796]));
+    let v5_3 = L::load(cpu, load(&a[992]));
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[1057], ebar5_3.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    let v5_4 = L::load(cpu, load(&a[993]));
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    let w5_2 = L::load(cpu, load(&a[713]));
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    let f5_1_t3 = L::load(cpu, load(&a[697]));
+    let f5_1_t8 = w5_1_neg * f5_1_t3;
+    let f5_1_t1 = L::load(cpu, load(&a[1044]));
+    let f5_1_t11 = w5_1_neg * f5_1_t1;
+    let w5_0 = L::load(cpu, load(&a[754]));
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    let n1395 = w5_0 * f5_1_t5;
+    store(&a[1058], n1395.store());
+    let f5_1_2 = f5_1_t11 - f5_1_t12;
+    store(&a[1059], f5_1_2.store());
+    let wd5_0 = L::load(cpu, load(&a[741]));
+    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
+    store(&a[1060], f5_1_0.store());
+    let f5_2_0 = f5_1_t8 - f5_1_t7;
+    store(&a[1061], f5_2_0.store());
+    let wd5_2 = L::load(cpu, load(&a[740]));
+    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
+    store(&a[1062], f5_3_2.store());
+    let f5_4_t1 = w5_1_neg * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
+    store(&a[1063], f5_4_2_unscaled.store());
+    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
+    store(&a[1064], f5_4_1.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    store(&a[1065], f5_5_0.store());
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
+    store(&a[1066], f5_5_2.store());
+    let n1457 = ebar5_1 * f5_5_1_unscaled;
+    store(&a[1067], n1457.store());
+    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
+    store(&a[1068], f5_6_0_unscaled.store());
+    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
+    store(&a[1069], f5_6_1.store());
+    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
+    store(&a[1070], f5_7_3_unscaled.store());
+    let f5_1_t4 = L::load(cpu, load(&a[994]));
+    let n1512 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
+    store(&a[1071], n1512.store());
+    let n1521 = ebar5_3 * f5_7_3_unscaled;
+    store(&a[1072], n1521.store());
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    store(&a[1073], f5_8_4_unscaled.store());
+    let n1551 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
+    store(&a[1074], n1551.store());
+    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
+    store(&a[1075], f5_9_5_unscaled.store());
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let n2671 = (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0));
+    store(&a[1076], n2671.store());
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let n2683 = a5_5 * f5_5_1_unscaled;
+    store(&a[1077], n2683.store());
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let n2689 = a5_6 * f5_6_0_unscaled;
+    store(&a[1078], n2689.store());
 }
-/// Task 37 `f_5^1,8,6^1,7..9+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `f_6^1..2,4,7^1,4+v_7+w_7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2664,47 +2151,47 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = L::load(cpu, load(&a[1200]));
-    let v5_4 = L::load(cpu, load(&a[944]));
-    let ebar5_4 = w5_4 - v5_4;
-    store(&a[1232], ebar5_4.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[1233], f5_1_t5.store());
-    let w5_2 = L::load(cpu, load(&a[916]));
-    let f5_1_t16 = w5_2 * f5_1_t5;
-    store(&a[1234], f5_1_t16.store());
-    let w5_0 = L::load(cpu, load(&a[915]));
-    let f5_1_t19 = w5_0 * f5_1_t5;
-    store(&a[1235], f5_1_t19.store());
-    let f5_1_t4 = L::load(cpu, load(&a[1062]));
-    let f5_1_t7 = L::load(cpu, load(&a[919]));
-    let f5_9_2 = f5_1_t4.madd(f5_1_t7, w5_0 * f5_1_t4);
-    store(&a[1236], f5_9_2.store());
-    let w6_5 = L::load(cpu, load(&a[1201]));
-    let v6_5 = L::load(cpu, load(&a[946]));
-    let ebar6_5 = w6_5 - v6_5;
-    store(&a[1237], ebar6_5.store());
-    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1238], f6_1_t6.store());
-    let f6_1_t2 = L::load(cpu, load(&a[929]));
-    let f6_1_t15 = w5_4 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[927]));
-    let f6_1_t16 = w6_1 * f6_1_t6;
-    let w6_3 = L::load(cpu, load(&a[1072]));
-    let f6_1_t18 = w6_3 * f6_1_t2;
-    store(&a[1239], f6_1_t18.store());
-    let w6_0 = L::load(cpu, load(&a[926]));
-    let f6_7_t8 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
-    store(&a[1240], f6_7_t8.store());
-    let f6_1_t5 = L::load(cpu, load(&a[1172]));
-    let w6_2 = L::load(cpu, load(&a[693]));
-    let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let n2195 = f6_8_t2 - f6_1_t15 - f6_1_t16;
-    store(&a[1241], n2195.store());
-    let n2252 = L::c(cpu, 2.0).madd(f6_1_t16, f6_1_t15 - f6_8_t2);
-    store(&a[1242], n2252.store());
+    let v6_1 = L::load(cpu, load(&a[756]));
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[1088], f6_1_t2.store());
+    let w6_2 = L::load(cpu, load(&a[724]));
+    let f6_1_t7 = w6_2 * f6_1_t2;
+    store(&a[1089], f6_1_t7.store());
+    let f6_1_t8 = L::load(cpu, load(&a[759]));
+    let f6_3_0 = f6_1_t7 + f6_1_t8;
+    store(&a[1090], f6_3_0.store());
+    let w6_1 = L::load(cpu, load(&a[758]));
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[1091], f6_4_t1.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let v6_0 = L::load(cpu, load(&a[755]));
+    let X7_02 = L::load(cpu, load(&a[1024]));
+    let v6_2 = L::load(cpu, load(&a[723]));
+    let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
+    store(&a[1092], v7_0.store());
+    let v7_1 = (-v6_0).madd(X7_02, v6_2 * X7_00);
+    store(&a[1093], v7_1.store());
+    let w6_0 = L::load(cpu, load(&a[757]));
+    let w7_0 = w6_2.madd(X7_02, w6_0 * X7_00);
+    store(&a[1094], w7_0.store());
+    let w7_1 = (-w6_0).madd(X7_02, w6_2 * X7_00);
+    store(&a[1095], w7_1.store());
+    let n2064 = w6_1 * X7_02;
+    store(&a[1096], n2064.store());
+    let n2072 = w6_1 * X7_00;
+    store(&a[1097], n2072.store());
+    let ebar7_0 = w7_0 - v7_0;
+    store(&a[1098], ebar7_0.store());
+    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
+    store(&a[1099], f7_1_t1.store());
+    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
+    store(&a[1100], f7_1_t2.store());
+    let f7_1_t12 = w7_0 * f7_1_t2;
+    store(&a[1101], f7_1_t12.store());
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    store(&a[1102], f7_4_t1.store());
 }
-/// Task 38 `f_5^1,7..10`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `f_6^1..2,7^1,3..9+F_7+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2719,33 +2206,72 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = L::load(cpu, load(&a[1200]));
-    let f5_1_t3 = L::load(cpu, load(&a[918]));
-    let f5_1_t15 = w5_4 * f5_1_t3;
-    let w5_3 = L::load(cpu, load(&a[1056]));
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let wd5_4 = L::load(cpu, load(&a[1218]));
-    let n1680 = L::load(cpu, load(&a[1145]));
-    let f5_7_2 = wd5_4 + (f5_7_t3 + n1680);
-    store(&a[1248], f5_7_2.store());
-    let w6_5 = L::load(cpu, load(&a[1201]));
-    let f5_8_t1 = f5_1_t3 * w6_5;
-    let f5_1_t16 = L::load(cpu, load(&a[1234]));
-    let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t16;
-    let n1521 = L::load(cpu, load(&a[1068]));
-    let f5_8_t4 = L::c(cpu, 2.0) * n1521;
-    let wd5_3 = L::load(cpu, load(&a[1217]));
-    let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
-    store(&a[1249], f5_8_2.store());
-    let n1795 = L::load(cpu, load(&a[1150]));
-    let f5_10_4 = wd5_4 + (f5_7_t3 + n1795);
-    store(&a[1250], f5_10_4.store());
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
-    store(&a[1251], f5_9_1.store());
-    let f5_10_3 = wd5_3 + (L::c(cpu, -2.0).madd(f5_1_t16, -f5_8_t4));
-    store(&a[1252], f5_10_3.store());
+    let qdd_d7 = L::load(cpu, load(&a[100]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let lambda7 = L::load(cpu, load(&a[208]));
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
+    let wd6_1 = L::load(cpu, load(&a[1009]));
+    let f6_1_t10 = L::load(cpu, load(&a[1012]));
+    let f6_1_t9 = L::load(cpu, load(&a[1011]));
+    let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
+    store(&a[1104], f6_2_1.store());
+    let wd7_2 = qddr7 - wd6_1;
+    let w7_1 = L::load(cpu, load(&a[1095]));
+    let v7_1 = L::load(cpu, load(&a[1093]));
+    let ebar7_1 = w7_1 - v7_1;
+    store(&a[1105], ebar7_1.store());
+    let f7_1_t1 = L::load(cpu, load(&a[1099]));
+    let f7_1_t11 = w7_1 * f7_1_t1;
+    let f7_1_t12 = L::load(cpu, load(&a[1101]));
+    let f7_2_2 = f7_1_t11 + f7_1_t12;
+    store(&a[1106], f7_2_2.store());
+    let f7_3_2 = wd7_2 + (f7_1_t12 - f7_1_t11);
+    store(&a[1107], f7_3_2.store());
+    let w7_0 = L::load(cpu, load(&a[1094]));
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t1 = L::load(cpu, load(&a[1102]));
+    let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
+    store(&a[1108], f7_4_2_unscaled.store());
+    let f7_5_t1 = L::load(cpu, load(&a[1019]));
+    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
+    store(&a[1109], f7_5_1_unscaled.store());
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
+    store(&a[1110], f7_5_0.store());
+    let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
+    store(&a[1111], f7_6_0_unscaled.store());
+    let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t11, wd7_2);
+    store(&a[1112], f7_6_1.store());
+    let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
+    store(&a[1113], f7_7_3_unscaled.store());
+    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
+    store(&a[1114], f7_8_4_unscaled.store());
+    let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
+    store(&a[1115], f7_9_5_unscaled.store());
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n2469 = L::c(cpu, 2.0)
+        .madd(
+            a7_4 * f7_4_2_unscaled,
+            a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
+        );
+    store(&a[1116], n2469.store());
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let n2471 = a7_5 * f7_5_1_unscaled;
+    store(&a[1117], n2471.store());
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let n2477 = a7_6 * f7_6_0_unscaled;
+    store(&a[1118], n2477.store());
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let n2504 = L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1);
+    store(&a[1119], n2504.store());
+    let n2507 = (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0);
+    store(&a[1120], n2507.store());
 }
-/// Task 39 `f_5^1,7..8,10+F_5+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `wd_5..6+w_6..7+f_6^1,6..7+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2760,72 +2286,75 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t1 = L::load(cpu, load(&a[1060]));
-    let w6_5 = L::load(cpu, load(&a[1201]));
-    let f5_1_t18 = f5_1_t1 * w6_5;
-    let w5_4 = L::load(cpu, load(&a[1200]));
-    let f5_7_t1 = w5_4 * f5_1_t1;
-    let n1535 = L::load(cpu, load(&a[1069]));
-    let f5_7_t4 = L::c(cpu, 2.0) * n1535;
-    let f5_1_t2 = L::load(cpu, load(&a[1061]));
-    let w5_3 = L::load(cpu, load(&a[1056]));
-    let f5_7_t5 = w5_3.madd(f5_1_t2, f5_1_t18) + f5_7_t4;
-    let f5_7_t2 = L::load(cpu, load(&a[1070]));
-    let f5_1_t19 = L::load(cpu, load(&a[1235]));
-    let f5_1_t7 = L::load(cpu, load(&a[919]));
-    let f5_1_t5 = L::load(cpu, load(&a[1233]));
-    let n1685 = L::load(cpu, load(&a[1219]));
-    let f5_7_1 = f5_1_t5.madd(f5_1_t7, -(f5_7_t1 + (f5_1_t19 + f5_7_t5))) - f5_7_t2
-        + n1685;
-    store(&a[1264], f5_7_1.store());
-    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t19;
-    let wd5_5 = L::load(cpu, load(&a[1216]));
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
-    store(&a[1265], f5_8_0.store());
-    let ebar5_0 = L::load(cpu, load(&a[1058]));
-    let n1750 = ebar5_0 * f5_8_0;
-    store(&a[1266], n1750.store());
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
-    store(&a[1267], f5_10_5.store());
-    let f5_9_1 = L::load(cpu, load(&a[1251]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let f5_9_2 = L::load(cpu, load(&a[1236]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_6_1 = L::load(cpu, load(&a[1143]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let f5_5_1 = L::load(cpu, load(&a[1140]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let f5_4_1 = L::load(cpu, load(&a[1124]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3011 = L::load(cpu, load(&a[1130]));
-    let f5_10_1 = L::load(cpu, load(&a[1151]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n3070 = a5_10
+    let v5_4 = L::load(cpu, load(&a[993]));
+    let qdr5 = L::load(cpu, load(&a[704]));
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let wd4_5_neg = L::load(cpu, load(&a[771]));
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let wd4_3 = L::load(cpu, load(&a[772]));
+    let wd5_t4 = L::load(cpu, load(&a[1041]));
+    let wd4_1 = L::load(cpu, load(&a[737]));
+    let n1301 = L::load(cpu, load(&a[1042]));
+    let wd5_3 = qdr5
         .madd(
-            f5_10_1,
-            a5_9
+            v5_4,
+            wd4_5_neg
                 .madd(
-                    f5_9_1,
-                    (-a5_8)
+                    X5_02_neg,
+                    wd4_3
                         .madd(
-                            f5_9_2,
-                            a5_7
+                            X5_00,
+                            (-L::c(cpu, 0.384))
                                 .madd(
-                                    f5_7_1,
-                                    a5_6
-                                        .madd(f5_6_1, a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n3011))),
+                                    wd5_t4,
+                                    (-L::c(cpu, 0.0825)).madd(wd4_1 * X5_02_neg, n1301),
                                 ),
                         ),
                 ),
         );
-    store(&a[1268], n3070.store());
-    let f5_9_5 = L::load(cpu, load(&a[1149]));
-    let f5_7_5 = L::load(cpu, load(&a[970]));
-    let n3074 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_4_1, a5_7 * f5_7_5)));
-    store(&a[1269], n3074.store());
+    store(&a[1136], wd5_3.store());
+    let n1670 = L::load(cpu, load(&a[798]));
+    let X6_02 = L::load(cpu, load(&a[672]));
+    let w5_5 = L::load(cpu, load(&a[1040]));
+    let w6_3 = w5_5.madd(X6_02, n1670);
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let w5_3 = L::load(cpu, load(&a[796]));
+    let w6_4 = (-w5_3).madd(X6_02, w5_5 * X6_00);
+    store(&a[1137], w6_4.store());
+    let v6_4 = L::load(cpu, load(&a[996]));
+    let qdr6 = L::load(cpu, load(&a[720]));
+    let wd5_5 = L::load(cpu, load(&a[774]));
+    let wd6_3 = qdr6.madd(v6_4, wd5_5.madd(X6_02, wd5_3 * X6_00));
+    store(&a[1138], wd6_3.store());
+    let n1701 = L::load(cpu, load(&a[775]));
+    let v6_3 = L::load(cpu, load(&a[995]));
+    let wd6_4 = (-qdr6).madd(v6_3, (-wd5_3).madd(X6_02, n1701));
+    store(&a[1139], wd6_4.store());
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[1140], ebar6_3.store());
+    let w6_1 = L::load(cpu, load(&a[758]));
+    let f6_1_t6 = L::load(cpu, load(&a[998]));
+    let n1749 = w6_1 * f6_1_t6;
+    store(&a[1141], n1749.store());
+    let wd6_2 = L::load(cpu, load(&a[1050]));
+    let f6_1_t11 = L::load(cpu, load(&a[1013]));
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
+    store(&a[1142], f6_6_1.store());
+    let n1878 = L::load(cpu, load(&a[999]));
+    let w6_0 = L::load(cpu, load(&a[757]));
+    let n1880 = (-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t6, n1878);
+    store(&a[1143], n1880.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let n2064 = L::load(cpu, load(&a[1096]));
+    let n2068 = (-L::c(cpu, 0.088)).madd(n2064, w6_3 * X7_00);
+    store(&a[1144], n2068.store());
+    let n2072 = L::load(cpu, load(&a[1097]));
+    let X7_02 = L::load(cpu, load(&a[1024]));
+    let w5_4 = L::load(cpu, load(&a[797]));
+    let w7_4_neg = w5_4.madd(X7_00, L::c(cpu, 0.088).madd(n2072, w6_3 * X7_02));
+    store(&a[1145], w7_4_neg.store());
 }
-/// Task 40 `adot_5^5..6,9..10+F_5`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `wd_5+f_6^1,3,5,7..8+F_6`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2840,34 +2369,65 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_5_0 = L::load(cpu, load(&a[1141]));
-    let ebar5_0 = L::load(cpu, load(&a[1058]));
-    let f5_5_1 = L::load(cpu, load(&a[1140]));
-    let ebar5_1 = L::load(cpu, load(&a[1120]));
-    let n1604 = ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0);
-    store(&a[1280], n1604.store());
-    let f5_6_0 = L::load(cpu, load(&a[1142]));
-    let f5_6_1 = L::load(cpu, load(&a[1143]));
-    let n1626 = ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0);
-    store(&a[1281], n1626.store());
-    let f5_9_1 = L::load(cpu, load(&a[1251]));
-    let f5_10_4 = L::load(cpu, load(&a[1250]));
-    let n1812 = (-ebar5_0).madd(f5_10_4, ebar5_1 * f5_9_1);
-    store(&a[1282], n1812.store());
-    let f5_10_1 = L::load(cpu, load(&a[1151]));
-    let n1861 = ebar5_1 * f5_10_1;
-    store(&a[1283], n1861.store());
-    let f5_8_0 = L::load(cpu, load(&a[1265]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let n3016 = L::load(cpu, load(&a[1131]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3059 = (-a5_9)
-        .madd(f5_10_4, a5_8.madd(f5_8_0, a5_6.madd(f5_6_0, a5_5.madd(f5_5_0, n3016))));
-    store(&a[1284], n3059.store());
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let wd4_5_neg = L::load(cpu, load(&a[771]));
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let wd4_3 = L::load(cpu, load(&a[772]));
+    let wd5_t2 = L::load(cpu, load(&a[739]));
+    let wd4_1 = L::load(cpu, load(&a[737]));
+    let wd5_t1 = L::load(cpu, load(&a[738]));
+    let v5_3 = L::load(cpu, load(&a[992]));
+    let qdr5 = L::load(cpu, load(&a[704]));
+    let wd5_4 = (-qdr5)
+        .madd(
+            v5_3,
+            wd4_5_neg
+                .madd(
+                    X5_00,
+                    (-wd4_3)
+                        .madd(
+                            X5_02_neg,
+                            L::c(cpu, 0.384)
+                                .madd(
+                                    wd5_t2,
+                                    (-L::c(cpu, 0.0825))
+                                        .madd(wd4_1 * X5_00, L::c(cpu, -0.384) * wd5_t1),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1152], wd5_4.store());
+    let v6_4 = L::load(cpu, load(&a[996]));
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    let w6_0 = L::load(cpu, load(&a[757]));
+    let f6_1_t2 = L::load(cpu, load(&a[1088]));
+    let f6_1_t12 = w6_0 * f6_1_t2;
+    let f6_1_t11 = L::load(cpu, load(&a[1013]));
+    let f6_2_2 = f6_1_t11 + f6_1_t12;
+    store(&a[1153], f6_2_2.store());
+    let wd6_2 = L::load(cpu, load(&a[1050]));
+    let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
+    store(&a[1154], f6_3_2.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
+    store(&a[1155], f6_5_0.store());
+    let f6_1_t4 = L::load(cpu, load(&a[997]));
+    let w6_1 = L::load(cpu, load(&a[758]));
+    let f6_7_1 = wd5_4
+        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)));
+    store(&a[1156], f6_7_1.store());
+    let w6_2 = L::load(cpu, load(&a[724]));
+    let n1921 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    store(&a[1157], n1921.store());
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let n2551 = a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2));
+    store(&a[1158], n2551.store());
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let n2577 = a6_7 * f6_5_0;
+    store(&a[1159], n2577.store());
 }
-/// Task 41 `adot_5^1..9`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `f_5^1,4,7..8+adot_5^4,7..8+F_5+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2882,94 +2442,66 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = L::load(cpu, load(&a[178]));
-    let f5_1_2 = L::load(cpu, load(&a[1136]));
-    let ebar5_2 = L::load(cpu, load(&a[917]));
-    let n1546 = L::load(cpu, load(&a[1121]));
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, n1546));
-    store(&a[401], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[179]));
-    let f5_2_2 = L::load(cpu, load(&a[1137]));
-    let n1556 = L::load(cpu, load(&a[1122]));
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, n1556));
-    store(&a[402], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[180]));
-    let f5_3_2 = L::load(cpu, load(&a[1138]));
-    let n1566 = L::load(cpu, load(&a[1123]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, n1566));
-    store(&a[403], adot5_3.store());
+    let w5_0 = L::load(cpu, load(&a[754]));
+    let v5_0 = L::load(cpu, load(&a[753]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[1168], ebar5_0.store());
+    let w5_2 = L::load(cpu, load(&a[713]));
+    let v5_2 = L::load(cpu, load(&a[696]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[1169], ebar5_2.store());
+    let wd5_1_neg = L::load(cpu, load(&a[1043]));
+    let f5_1_t10 = L::load(cpu, load(&a[1047]));
+    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
+    store(&a[1170], f5_7_5.store());
     let p5_4 = L::load(cpu, load(&a[181]));
-    let f5_4_2 = L::load(cpu, load(&a[1139]));
-    let n1585 = L::load(cpu, load(&a[1125]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, n1585));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[1063]));
+    let f5_4_1 = L::load(cpu, load(&a[1064]));
+    let ebar5_1 = L::load(cpu, load(&a[1056]));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
     store(&a[404], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[182]));
-    let f5_5_2 = L::load(cpu, load(&a[1126]));
-    let n1604 = L::load(cpu, load(&a[1280]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, n1604));
-    store(&a[405], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[183]));
-    let f5_6_2 = L::load(cpu, load(&a[1127]));
-    let n1626 = L::load(cpu, load(&a[1281]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1626));
-    store(&a[406], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let f5_7_5 = L::load(cpu, load(&a[970]));
-    let ebar5_5 = L::load(cpu, load(&a[687]));
-    let f5_7_4 = L::load(cpu, load(&a[1146]));
-    let ebar5_4 = L::load(cpu, load(&a[1232]));
-    let f5_7_3 = L::load(cpu, load(&a[1144]));
-    let ebar5_3 = L::load(cpu, load(&a[1059]));
-    let f5_7_2 = L::load(cpu, load(&a[1248]));
-    let f5_7_1 = L::load(cpu, load(&a[1264]));
-    let ebar5_1 = L::load(cpu, load(&a[1120]));
-    let adot5_7 = p5_7
-        * (ebar5_5
-            .madd(
-                f5_7_5,
-                ebar5_4
-                    .madd(
-                        f5_7_4,
-                        ebar5_3.madd(f5_7_3, ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1)),
-                    ),
-            ));
-    store(&a[407], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[185]));
-    let f5_4_1 = L::load(cpu, load(&a[1124]));
-    let f5_8_4 = L::load(cpu, load(&a[1147]));
-    let f5_8_t5 = L::load(cpu, load(&a[1148]));
-    let f5_8_2 = L::load(cpu, load(&a[1249]));
-    let f5_9_2 = L::load(cpu, load(&a[1236]));
-    let n1750 = L::load(cpu, load(&a[1266]));
-    let adot5_8 = p5_8
-        * (ebar5_5
-            .madd(
-                f5_4_1,
-                ebar5_4
-                    .madd(
-                        f5_8_4,
-                        (-ebar5_3)
-                            .madd(
-                                f5_8_t5,
-                                ebar5_2.madd(f5_8_2, (-ebar5_1).madd(f5_9_2, n1750)),
-                            ),
-                    ),
-            ));
-    store(&a[408], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[186]));
-    let f5_9_5 = L::load(cpu, load(&a[1149]));
-    let f5_9_4 = L::load(cpu, load(&a[1129]));
-    let f5_9_3 = L::load(cpu, load(&a[1128]));
-    let n1812 = L::load(cpu, load(&a[1282]));
-    let adot5_9 = p5_9
-        * (ebar5_5
-            .madd(
-                f5_9_5,
-                ebar5_4.madd(f5_9_4, ebar5_3.madd(f5_9_3, ebar5_2.madd(f5_9_2, n1812))),
-            ));
-    store(&a[409], adot5_9.store());
+    let n1395 = L::load(cpu, load(&a[1058]));
+    let f5_1_t4 = L::load(cpu, load(&a[994]));
+    let w5_1_neg = L::load(cpu, load(&a[722]));
+    let wd5_5 = L::load(cpu, load(&a[774]));
+    let f5_7_1 = (-L::c(cpu, 2.0)).madd(n1395, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4))
+        - wd5_5;
+    store(&a[1171], f5_7_1.store());
+    let n1518 = ebar5_1 * f5_7_1;
+    store(&a[1172], n1518.store());
+    let f5_1_t6 = L::load(cpu, load(&a[1045]));
+    let n1551 = L::load(cpu, load(&a[1074]));
+    let wd5_3 = L::load(cpu, load(&a[1136]));
+    let f5_8_2 = L::c(cpu, 2.0).madd(w5_1_neg * f5_1_t6, n1551) - wd5_3;
+    store(&a[1173], f5_8_2.store());
+    let n1562 = ebar5_2 * f5_8_2;
+    store(&a[1174], n1562.store());
+    let n2689 = L::load(cpu, load(&a[1078]));
+    let f5_5_0 = L::load(cpu, load(&a[1065]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let n2671 = L::load(cpu, load(&a[1076]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n2713 = (-a5_8)
+        .madd(
+            f5_7_1,
+            (-L::c(cpu, 2.0)).madd(n2689, a5_5.madd(f5_5_0, (-a5_4).madd(f5_7_5, n2671))),
+        );
+    store(&a[1175], n2713.store());
+    let f5_9_5_unscaled = L::load(cpu, load(&a[1075]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let n2740 = (-a5_10)
+        .madd(
+            f5_7_1,
+            L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
+        );
+    store(&a[1176], n2740.store());
 }
-/// Task 42 `f_6^1..3,5..8,10+F_6`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `f_5^1,6..7+F_5+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2984,52 +2516,75 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_3 = L::load(cpu, load(&a[1170]));
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1296], f6_1_t4.store());
-    let f6_1_t1 = L::load(cpu, load(&a[928]));
-    let f6_1_t7 = L::load(cpu, load(&a[930]));
-    let f6_1_t13 = f6_1_t1 * f6_1_t7;
-    let f6_1_t19 = f6_1_t4 * f6_1_t7;
-    store(&a[1297], f6_1_t19.store());
-    let f6_1_t14 = L::load(cpu, load(&a[1173]));
-    let f6_1_2 = f6_1_t13 - f6_1_t14;
-    store(&a[1298], f6_1_2.store());
-    let w6_1 = L::load(cpu, load(&a[927]));
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_2_2 = f6_1_t14 + f6_2_t1;
-    store(&a[1299], f6_2_2.store());
-    let wd6_2 = L::load(cpu, load(&a[971]));
-    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
-    store(&a[1300], f6_3_2.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t14;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
-    store(&a[1301], f6_5_0.store());
-    let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
-    store(&a[1302], f6_6_1.store());
-    let f6_1_t5 = L::load(cpu, load(&a[1172]));
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    store(&a[1303], f6_7_0.store());
-    let f6_7_t4 = L::c(cpu, 2.0) * f6_1_t19;
-    store(&a[1304], f6_7_t4.store());
-    let w6_2 = L::load(cpu, load(&a[693]));
-    let f6_7_t6 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[1305], f6_7_t6.store());
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[1306], f6_7_4.store());
-    let n2198 = f6_2_t1 - f6_1_t13;
-    store(&a[1307], n2198.store());
-    let w6_5 = L::load(cpu, load(&a[1201]));
-    let w5_4 = L::load(cpu, load(&a[1200]));
-    let f6_10_0 = w5_4.madd(f6_1_t5, w6_5 * f6_1_t5);
-    store(&a[1308], f6_10_0.store());
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let n2902 = a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2));
-    store(&a[1309], n2902.store());
+    let w5_4 = L::load(cpu, load(&a[797]));
+    let v5_4 = L::load(cpu, load(&a[993]));
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[1184], ebar5_4.store());
+    let f5_1_t9 = L::load(cpu, load(&a[1046]));
+    let wd5_1_neg = L::load(cpu, load(&a[1043]));
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
+    store(&a[1185], f5_6_2.store());
+    let wd5_4 = L::load(cpu, load(&a[1152]));
+    let f5_1_t6 = L::load(cpu, load(&a[1045]));
+    let w5_0 = L::load(cpu, load(&a[754]));
+    let n1512 = L::load(cpu, load(&a[1071]));
+    let f5_7_2 = wd5_4 + ((-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t6, n1512));
+    store(&a[1186], f5_7_2.store());
+    let f5_8_4_unscaled = L::load(cpu, load(&a[1073]));
+    let n1567 = ebar5_4 * f5_8_4_unscaled;
+    store(&a[1187], n1567.store());
+    let n1639 = ebar5_4 * f5_7_2;
+    store(&a[1188], n1639.store());
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let f5_5_2 = L::load(cpu, load(&a[1066]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[1063]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let f5_3_2 = L::load(cpu, load(&a[1062]));
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let f5_1_2 = L::load(cpu, load(&a[1059]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let n2704 = a5_7
+        .madd(
+            f5_7_2,
+            a5_6
+                .madd(
+                    f5_6_2,
+                    a5_5
+                        .madd(
+                            f5_5_2,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a5_4 * f5_4_2_unscaled,
+                                    a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1189], n2704.store());
+    let f5_6_1 = L::load(cpu, load(&a[1069]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let f5_7_3_unscaled = L::load(cpu, load(&a[1070]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n2730 = a5_9
+        .madd(f5_6_2, (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)));
+    store(&a[1190], n2730.store());
+    let f5_5_0 = L::load(cpu, load(&a[1065]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let n2739 = a5_10
+        .madd(
+            f5_7_2,
+            (-a5_9)
+                .madd(
+                    f5_5_2,
+                    (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
+                ),
+        );
+    store(&a[1191], n2739.store());
 }
-/// Task 43 `f_6^5,7..9`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `adot_5^1..3,5..7,9..10`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3044,26 +2599,59 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t2 = L::load(cpu, load(&a[929]));
-    let f6_1_t8 = L::load(cpu, load(&a[1074]));
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    store(&a[1312], f6_7_t2.store());
-    let n1994 = L::load(cpu, load(&a[1174]));
-    let f6_7_t5 = L::c(cpu, 2.0) * n1994;
-    store(&a[1313], f6_7_t5.store());
-    let w6_5 = L::load(cpu, load(&a[1201]));
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    store(&a[1314], f6_8_t1.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1176]));
-    let f6_5_t2 = L::load(cpu, load(&a[696]));
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[1315], f6_8_4.store());
-    let wd6_3 = L::load(cpu, load(&a[1220]));
-    let n2252 = L::load(cpu, load(&a[1242]));
-    let f6_9_1 = wd6_3 + (f6_8_t1 + n2252);
-    store(&a[1316], f6_9_1.store());
+    let ebar5_1 = L::load(cpu, load(&a[1056]));
+    let f5_1_1 = L::load(cpu, load(&a[1048]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[1169]));
+    let f5_1_2 = L::load(cpu, load(&a[1059]));
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
+    let p5_1 = L::load(cpu, load(&a[178]));
+    let f5_1_0 = L::load(cpu, load(&a[1060]));
+    let ebar5_0 = L::load(cpu, load(&a[1168]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
+    store(&a[401], adot5_1.store());
+    let f5_2_0 = L::load(cpu, load(&a[1061]));
+    let adot5_2_t1 = ebar5_0 * f5_2_0;
+    let p5_2 = L::load(cpu, load(&a[179]));
+    let f5_2_1 = L::load(cpu, load(&a[1049]));
+    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
+    store(&a[402], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[180]));
+    let f5_3_2 = L::load(cpu, load(&a[1062]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
+    store(&a[403], adot5_3.store());
+    let p5_5 = L::load(cpu, load(&a[182]));
+    let f5_5_2 = L::load(cpu, load(&a[1066]));
+    let n1457 = L::load(cpu, load(&a[1067]));
+    let f5_5_0 = L::load(cpu, load(&a[1065]));
+    let adot5_5 = p5_5
+        * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1457, ebar5_0 * f5_5_0)));
+    store(&a[405], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[183]));
+    let f5_6_2 = L::load(cpu, load(&a[1185]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[1068]));
+    let f5_6_1 = L::load(cpu, load(&a[1069]));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
+            ));
+    store(&a[406], adot5_6.store());
+    let f5_7_2 = L::load(cpu, load(&a[1186]));
+    let n1518 = L::load(cpu, load(&a[1172]));
+    let n1521 = L::load(cpu, load(&a[1072]));
+    let n1523 = L::c(cpu, 2.0).madd(n1521, ebar5_2.madd(f5_7_2, n1518));
+    store(&a[1200], n1523.store());
+    let ebar5_3 = L::load(cpu, load(&a[1057]));
+    let f5_8_2 = L::load(cpu, load(&a[1173]));
+    let n1605 = ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2)));
+    store(&a[1201], n1605.store());
+    let n1639 = L::load(cpu, load(&a[1188]));
+    let n1640 = (-ebar5_3).madd(f5_8_2, n1639);
+    store(&a[1202], n1640.store());
 }
-/// Task 44 `f_6^1,5,7,10+adot_6^1..3,5,10+F_6+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `adot_5^7..10+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3078,96 +2666,46 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_1 = L::load(cpu, load(&a[927]));
-    let v6_1 = L::load(cpu, load(&a[925]));
-    let ebar6_1 = w6_1 - v6_1;
-    store(&a[1328], ebar6_1.store());
-    let w6_3 = L::load(cpu, load(&a[1072]));
-    let v6_3 = L::load(cpu, load(&a[1170]));
-    let ebar6_3 = w6_3 - v6_3;
-    store(&a[1329], ebar6_3.store());
-    let f6_1_t11 = L::load(cpu, load(&a[1089]));
-    let f6_1_t12 = L::load(cpu, load(&a[1090]));
-    let f6_1_1 = f6_1_t11 + f6_1_t12;
-    let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let p6_1 = L::load(cpu, load(&a[194]));
-    let f6_1_2 = L::load(cpu, load(&a[1298]));
-    let ebar6_2 = L::load(cpu, load(&a[694]));
-    let f6_1_0 = L::load(cpu, load(&a[1092]));
-    let ebar6_0 = L::load(cpu, load(&a[1088]));
-    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
-    store(&a[417], adot6_1.store());
-    let p6_2 = L::load(cpu, load(&a[195]));
-    let f6_2_2 = L::load(cpu, load(&a[1299]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1094]));
-    let f6_2_1 = L::load(cpu, load(&a[1093]));
-    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[418], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[196]));
-    let f6_3_2 = L::load(cpu, load(&a[1300]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[419], adot6_3.store());
-    let f6_5_t2 = L::load(cpu, load(&a[696]));
-    let f6_4_t4 = L::load(cpu, load(&a[1178]));
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let p6_5 = L::load(cpu, load(&a[198]));
-    let f6_5_2 = L::load(cpu, load(&a[1097]));
-    let f6_5_0 = L::load(cpu, load(&a[1301]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
-    store(&a[421], adot6_5.store());
-    let wd5_4 = L::load(cpu, load(&a[1218]));
-    let f6_7_t5 = L::load(cpu, load(&a[1313]));
-    let f6_7_t4 = L::load(cpu, load(&a[1304]));
-    let f6_1_t18 = L::load(cpu, load(&a[1239]));
-    let f6_7_t2 = L::load(cpu, load(&a[1312]));
-    let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
-    store(&a[1330], f6_7_1.store());
-    let f6_1_t6 = L::load(cpu, load(&a[1238]));
-    let f6_1_t8 = L::load(cpu, load(&a[1074]));
-    let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
-    let f6_10_0 = L::load(cpu, load(&a[1308]));
-    let f6_9_1 = L::load(cpu, load(&a[1316]));
-    let n2311 = ebar6_3.madd(f6_9_1, ebar6_1.madd(f6_10_1, ebar6_0 * f6_10_0));
-    store(&a[1331], n2311.store());
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let f6_6_1 = L::load(cpu, load(&a[1302]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let f6_4_1 = L::load(cpu, load(&a[1096]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n2959 = a6_10
-        .madd(
-            f6_10_1,
-            a6_9
-                .madd(
-                    f6_9_1,
-                    a6_7
-                        .madd(
-                            f6_7_1,
-                            a6_6
-                                .madd(
-                                    f6_6_1,
-                                    a6_5
-                                        .madd(
-                                            f6_5_1,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_1,
-                                                    (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1332], n2959.store());
+    let w5_5 = L::load(cpu, load(&a[1040]));
+    let v5_5 = L::load(cpu, load(&a[662]));
+    let ebar5_5 = w5_5 - v5_5;
+    let p5_7 = L::load(cpu, load(&a[184]));
+    let f5_7_5 = L::load(cpu, load(&a[1170]));
+    let f5_5_0 = L::load(cpu, load(&a[1065]));
+    let ebar5_4 = L::load(cpu, load(&a[1184]));
+    let n1523 = L::load(cpu, load(&a[1200]));
+    let adot5_7 = p5_7 * (ebar5_5.madd(f5_7_5, ebar5_4.madd(f5_5_0, n1523)));
+    store(&a[407], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[185]));
+    let f5_4_1 = L::load(cpu, load(&a[1064]));
+    let n1567 = L::load(cpu, load(&a[1187]));
+    let f5_6_1 = L::load(cpu, load(&a[1069]));
+    let ebar5_3 = L::load(cpu, load(&a[1057]));
+    let f5_7_1 = L::load(cpu, load(&a[1171]));
+    let ebar5_0 = L::load(cpu, load(&a[1168]));
+    let n1562 = L::load(cpu, load(&a[1174]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(
+                f5_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(n1567, (-ebar5_3).madd(f5_6_1, (-ebar5_0).madd(f5_7_1, n1562))),
+            ));
+    store(&a[408], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[186]));
+    let f5_9_5_unscaled = L::load(cpu, load(&a[1075]));
+    let f5_5_2 = L::load(cpu, load(&a[1066]));
+    let n1605 = L::load(cpu, load(&a[1201]));
+    let adot5_9 = p5_9
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_5 * f5_9_5_unscaled, (-ebar5_4).madd(f5_5_2, n1605)));
+    store(&a[409], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[187]));
+    let n1640 = L::load(cpu, load(&a[1202]));
+    let adot5_10 = p5_10 * ((-ebar5_5).madd(f5_7_1, n1640));
+    store(&a[410], adot5_10.store());
 }
-/// Task 45 `f_6^1,4,6..10+F_6`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `f_6^1,7^1,4..5+wd_7+F_6..7`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3182,93 +2720,63 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t3 = L::load(cpu, load(&a[1177]));
-    let f6_4_t1 = L::load(cpu, load(&a[1175]));
-    let f6_4_t4 = L::load(cpu, load(&a[1178]));
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    store(&a[1344], f6_4_2.store());
-    let f6_5_t2 = L::load(cpu, load(&a[696]));
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    store(&a[1345], f6_6_0.store());
-    let w5_4 = L::load(cpu, load(&a[1200]));
-    let f6_1_t1 = L::load(cpu, load(&a[928]));
-    let f6_7_t1 = w5_4 * f6_1_t1;
-    let f6_1_t17 = L::load(cpu, load(&a[1091]));
-    let w6_5 = L::load(cpu, load(&a[1201]));
-    let f6_7_t6 = L::load(cpu, load(&a[1305]));
-    let f6_7_t7 = w6_5.madd(f6_1_t1, f6_1_t17) + f6_7_t6;
-    let wd6_4 = L::load(cpu, load(&a[1221]));
-    let f6_7_t8 = L::load(cpu, load(&a[1240]));
-    let f6_7_t3 = L::load(cpu, load(&a[1099]));
-    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
-    store(&a[1346], f6_7_2.store());
-    let f6_1_t4 = L::load(cpu, load(&a[1296]));
-    let w6_1 = L::load(cpu, load(&a[927]));
-    let f6_1_t19 = L::load(cpu, load(&a[1297]));
-    let f6_1_t18 = L::load(cpu, load(&a[1239]));
-    let f6_7_t5 = L::load(cpu, load(&a[1313]));
-    let f6_7_t2 = L::load(cpu, load(&a[1312]));
-    let wd5_4 = L::load(cpu, load(&a[1218]));
-    let f6_8_0 = (-w6_1).madd(f6_1_t4, f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)))
-        - wd5_4;
-    store(&a[1347], f6_8_0.store());
-    let f6_8_t1 = L::load(cpu, load(&a[1314]));
-    let n2195 = L::load(cpu, load(&a[1241]));
-    let f6_1_t7 = L::load(cpu, load(&a[930]));
-    let f6_1_t6 = L::load(cpu, load(&a[1238]));
-    let n2200 = L::load(cpu, load(&a[1222]));
-    let f6_8_2 = f6_1_t6.madd(f6_1_t7, n2195 - f6_8_t1) + n2200;
-    store(&a[1348], f6_8_2.store());
-    let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
-    store(&a[1349], f6_9_0.store());
-    let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
-    store(&a[1350], f6_10_4.store());
+    let wd6_0 = L::load(cpu, load(&a[1008]));
+    let f6_1_t7 = L::load(cpu, load(&a[1089]));
+    let f6_1_t8 = L::load(cpu, load(&a[759]));
+    let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
+    store(&a[1216], f6_1_0.store());
+    let v7_1 = L::load(cpu, load(&a[1093]));
+    let qdr7 = L::load(cpu, load(&a[752]));
+    let X7_02 = L::load(cpu, load(&a[1024]));
+    let wd6_2 = L::load(cpu, load(&a[1050]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let wd7_0 = qdr7.madd(v7_1, wd6_2.madd(X7_02, wd6_0 * X7_00));
+    store(&a[1217], wd7_0.store());
+    let n2104 = L::load(cpu, load(&a[1051]));
+    let v7_0 = L::load(cpu, load(&a[1092]));
+    let wd7_1 = (-qdr7).madd(v7_0, (-wd6_0).madd(X7_02, n2104));
+    store(&a[1218], wd7_1.store());
+    let w7_2 = L::load(cpu, load(&a[1016]));
+    let f7_1_t2 = L::load(cpu, load(&a[1100]));
+    let f7_1_t7 = w7_2 * f7_1_t2;
+    store(&a[1219], f7_1_t7.store());
+    let w7_1 = L::load(cpu, load(&a[1095]));
+    let f7_1_t3 = L::load(cpu, load(&a[1018]));
+    let f7_1_t8 = w7_1 * f7_1_t3;
+    store(&a[1220], f7_1_t8.store());
+    let f7_1_t1 = L::load(cpu, load(&a[1099]));
+    let f7_1_t9 = w7_2 * f7_1_t1;
+    store(&a[1221], f7_1_t9.store());
+    let w7_0 = L::load(cpu, load(&a[1094]));
+    let f7_1_t10 = w7_0 * f7_1_t3;
+    store(&a[1222], f7_1_t10.store());
+    let n2164 = f7_1_t9 - f7_1_t10;
+    store(&a[1223], n2164.store());
+    let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_1);
+    store(&a[1224], f7_4_0.store());
+    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_0);
+    store(&a[1225], f7_4_1.store());
+    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t7, wd7_0);
+    store(&a[1226], f7_5_2.store());
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n2500 = a7_8 * f7_4_1;
+    store(&a[1227], n2500.store());
+    let f6_3_0 = L::load(cpu, load(&a[1090]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let f6_4_0 = L::load(cpu, load(&a[1014]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let n2556 = a6_4
+        .madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)));
+    store(&a[1228], n2556.store());
+    let f6_4_1 = L::load(cpu, load(&a[1015]));
     let a6_8 = L::load(cpu, load(&a[311]));
     let a6_7 = L::load(cpu, load(&a[310]));
-    let f6_6_2 = L::load(cpu, load(&a[1098]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let f6_5_2 = L::load(cpu, load(&a[1097]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let n2902 = L::load(cpu, load(&a[1309]));
-    let f6_7_0 = L::load(cpu, load(&a[1303]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let n2949 = (-a6_9)
-        .madd(
-            f6_7_0,
-            a6_8
-                .madd(
-                    f6_8_2,
-                    a6_7
-                        .madd(
-                            f6_7_2,
-                            a6_6
-                                .madd(f6_6_2, a6_5.madd(f6_5_2, a6_4.madd(f6_4_2, n2902))),
-                        ),
-                ),
-        );
-    store(&a[1351], n2949.store());
-    let f6_5_0 = L::load(cpu, load(&a[1301]));
-    let n2906 = L::load(cpu, load(&a[1106]));
-    let f6_10_0 = L::load(cpu, load(&a[1308]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n2958 = a6_10
-        .madd(
-            f6_10_0,
-            a6_9
-                .madd(
-                    f6_9_0,
-                    a6_8
-                        .madd(
-                            f6_8_0,
-                            a6_7
-                                .madd(f6_7_0, a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, n2906))),
-                        ),
-                ),
-        );
-    store(&a[1352], n2958.store());
+    let n2597 = (-a6_7).madd(f6_4_0, a6_8 * f6_4_1);
+    store(&a[1229], n2597.store());
 }
-/// Task 46 `f_7^1,4..9+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `f_6^4..9+F_6`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3283,51 +2791,54 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_0 = L::load(cpu, load(&a[1184]));
-    let v7_0 = L::load(cpu, load(&a[1179]));
-    let ebar7_0 = w7_0 - v7_0;
-    store(&a[1360], ebar7_0.store());
-    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[1361], f7_1_t1.store());
-    let w7_t5 = L::load(cpu, load(&a[700]));
-    let w6_t5 = L::load(cpu, load(&a[1073]));
-    let f7_1_t8 = w7_t5 - w6_t5;
-    store(&a[1362], f7_1_t8.store());
-    let w7_2 = L::load(cpu, load(&a[932]));
-    let f7_1_t2 = L::load(cpu, load(&a[1186]));
-    let f7_1_t10 = w7_2 * f7_1_t2;
-    store(&a[1363], f7_1_t10.store());
-    let w7_1 = L::load(cpu, load(&a[1185]));
-    let f7_1_t3 = L::load(cpu, load(&a[933]));
-    let f7_1_t11 = w7_1 * f7_1_t3;
-    store(&a[1364], f7_1_t11.store());
-    let f7_1_t13 = w7_0 * f7_1_t3;
-    store(&a[1365], f7_1_t13.store());
-    let f7_1_t15 = w7_0 * f7_1_t2;
-    store(&a[1366], f7_1_t15.store());
-    let f7_4_t1 = w7_1 * f7_1_t2;
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_1_t7 = L::load(cpu, load(&a[1187]));
-    let f7_4_t3 = f7_1_t2 * f7_1_t7;
-    store(&a[1367], f7_4_t3.store());
-    let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t2;
-    let n2525 = f7_4_t4 - f7_4_t1;
-    store(&a[1368], n2525.store());
-    let f7_5_t1 = f7_1_t3 * f7_1_t7;
-    store(&a[1369], f7_5_t1.store());
-    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
-    let f7_5_1 = f7_5_t2 - f7_4_t4;
-    store(&a[1370], f7_5_1.store());
-    let f7_6_0 = L::c(cpu, 2.0).madd(f7_4_t1, -f7_5_t2);
-    store(&a[1371], f7_6_0.store());
-    let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
-    store(&a[1372], f7_7_3.store());
-    let f7_8_4 = L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t2);
-    store(&a[1373], f7_8_4.store());
-    let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
-    store(&a[1374], f7_9_5.store());
+    let w6_0 = L::load(cpu, load(&a[757]));
+    let f6_1_t1 = L::load(cpu, load(&a[1010]));
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t1 = L::load(cpu, load(&a[1091]));
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    store(&a[1232], f6_4_2_unscaled.store());
+    let w6_2 = L::load(cpu, load(&a[724]));
+    let f6_1_t3 = L::load(cpu, load(&a[725]));
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    store(&a[1233], f6_5_1_unscaled.store());
+    let wd6_0 = L::load(cpu, load(&a[1008]));
+    let f6_1_t7 = L::load(cpu, load(&a[1089]));
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
+    store(&a[1234], f6_5_2.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[1235], f6_6_0_unscaled.store());
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    store(&a[1236], f6_7_3_unscaled.store());
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[1237], f6_8_4_unscaled.store());
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[1238], f6_9_5_unscaled.store());
+    let n2551 = L::load(cpu, load(&a[1158]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let n2558 = L::c(cpu, 2.0).madd(a6_4 * f6_4_2_unscaled, n2551);
+    store(&a[1239], n2558.store());
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let n2560 = a6_5 * f6_5_1_unscaled;
+    store(&a[1240], n2560.store());
+    let n2556 = L::load(cpu, load(&a[1228]));
+    let f6_5_0 = L::load(cpu, load(&a[1155]));
+    let n2563 = a6_5.madd(f6_5_0, n2556);
+    store(&a[1241], n2563.store());
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let n2566 = a6_6 * f6_6_0_unscaled;
+    store(&a[1242], n2566.store());
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let n2577 = L::load(cpu, load(&a[1159]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let n2610 = (-a6_9)
+        .madd(f6_5_2, (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, n2577));
+    store(&a[1243], n2610.store());
+    let n2597 = L::load(cpu, load(&a[1229]));
+    let n2612 = (-L::c(cpu, 2.0)).madd(a6_9 * f6_9_5_unscaled, n2597);
+    store(&a[1244], n2612.store());
 }
-/// Task 47 `wd_7+f_7^1..2,4..5,8..10+F_7+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `f_6^6,7^1,7..8+v_7+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3342,58 +2853,46 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_t5 = L::load(cpu, load(&a[1073]));
-    let w7_t5 = L::load(cpu, load(&a[700]));
-    let w7_5 = w6_t5 - w7_t5;
-    store(&a[1376], w7_5.store());
-    let v7_1 = L::load(cpu, load(&a[1180]));
-    let qdr7 = L::load(cpu, load(&a[912]));
-    let X7_02 = L::load(cpu, load(&a[697]));
-    let wd6_2 = L::load(cpu, load(&a[971]));
-    let n2392 = L::load(cpu, load(&a[954]));
-    let wd7_0 = qdr7.madd(v7_1, wd6_2.madd(X7_02, n2392));
-    store(&a[1377], wd7_0.store());
-    let v7_5 = L::load(cpu, load(&a[1183]));
-    let ebar7_5 = w7_5 - v7_5;
-    store(&a[1378], ebar7_5.store());
+    let wd6_1 = L::load(cpu, load(&a[1009]));
+    let f6_1_t9 = L::load(cpu, load(&a[1011]));
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
+    store(&a[1248], f6_6_2.store());
+    let X7_02 = L::load(cpu, load(&a[1024]));
+    let v6_1 = L::load(cpu, load(&a[756]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let v6_3 = L::load(cpu, load(&a[995]));
+    let v5_4 = L::load(cpu, load(&a[993]));
+    let v7_3 = (-v5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(v6_1 * X7_02, v6_3 * X7_00));
+    store(&a[1249], v7_3.store());
+    let v7_t1 = v5_4.madd(X7_00, L::c(cpu, 0.088).madd(v6_1 * X7_00, v6_3 * X7_02));
+    store(&a[1250], v7_t1.store());
+    let v7_4 = -v7_t1;
+    let v6_4 = L::load(cpu, load(&a[996]));
+    let v6_2 = L::load(cpu, load(&a[723]));
+    let v7_t2 = L::c(cpu, 0.088).madd(v6_2, v6_4);
+    store(&a[1251], v7_t2.store());
+    let v7_5 = -v7_t2;
+    let n2106 = wd6_1 * X7_02;
+    store(&a[1252], n2106.store());
+    let n2114 = wd6_1 * X7_00;
+    store(&a[1253], n2114.store());
+    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
+    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    store(&a[1379], f7_1_t6.store());
-    let f7_1_t2 = L::load(cpu, load(&a[1186]));
-    let f7_1_t8 = L::load(cpu, load(&a[1362]));
-    let f7_1_t16 = f7_1_t2 * f7_1_t8;
-    store(&a[1380], f7_1_t16.store());
-    let w7_1 = L::load(cpu, load(&a[1185]));
-    let f7_1_t18 = w7_1 * f7_1_t6;
-    store(&a[1381], f7_1_t18.store());
-    let f7_1_t10 = L::load(cpu, load(&a[1363]));
-    let f7_1_t11 = L::load(cpu, load(&a[1364]));
-    let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
-    store(&a[1382], f7_1_0.store());
-    let f7_3_0 = f7_1_t10 + f7_1_t11;
-    store(&a[1383], f7_3_0.store());
-    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_0);
-    store(&a[1384], f7_4_1.store());
-    let f7_5_t4 = L::c(cpu, 2.0) * f7_1_t10;
-    store(&a[1385], f7_5_t4.store());
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    store(&a[1386], f7_8_t1.store());
-    let n2466 = L::load(cpu, load(&a[1209]));
-    let f7_8_t3 = L::c(cpu, 2.0) * n2466;
-    store(&a[1387], f7_8_t3.store());
-    let f7_5_t1 = L::load(cpu, load(&a[1369]));
-    let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
-    store(&a[1388], f7_8_5.store());
-    let f7_9_4 = f7_5_t4 - wd7_0;
-    store(&a[1389], f7_9_4.store());
-    let n2790 = f7_1_t16 - f7_8_t3;
-    store(&a[1390], n2790.store());
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let n2821 = a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0));
-    store(&a[1391], n2821.store());
+    let w7_1 = L::load(cpu, load(&a[1095]));
+    let w7_0 = L::load(cpu, load(&a[1094]));
+    let n2305 = (-L::c(cpu, 2.0))
+        .madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_1 * f7_1_t4));
+    store(&a[1254], n2305.store());
+    let w7_2 = L::load(cpu, load(&a[1016]));
+    let n2308 = (-L::c(cpu, 2.0))
+        .madd(w7_0 * f7_1_t6, L::c(cpu, 2.0) * (w7_2 * f7_1_t4));
+    store(&a[1255], n2308.store());
+    let n2354 = (-L::c(cpu, 2.0))
+        .madd(w7_1 * f7_1_t6, L::c(cpu, 2.0) * (w7_2 * f7_1_t5));
+    store(&a[1256], n2354.store());
 }
-/// Task 48 `w_7+wd_7+f_7^1,8..10`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `f_6^1,8+F_6+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3408,41 +2907,69 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2360 = L::load(cpu, load(&a[953]));
-    let X7_00 = L::load(cpu, load(&a[698]));
-    let w6_3 = L::load(cpu, load(&a[1072]));
-    let X7_02 = L::load(cpu, load(&a[697]));
-    let w6_5 = L::load(cpu, load(&a[1201]));
-    let w7_3 = w6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(n2360, w6_3 * X7_00));
-    store(&a[1392], w7_3.store());
-    let v7_4 = L::load(cpu, load(&a[1203]));
-    let qdr7 = L::load(cpu, load(&a[912]));
-    let wd5_4 = L::load(cpu, load(&a[1218]));
-    let n2399 = L::load(cpu, load(&a[1103]));
-    let n2401 = L::load(cpu, load(&a[1223]));
-    let wd7_3 = qdr7
-        .madd(v7_4, (-wd5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(n2399, n2401)));
-    store(&a[1393], wd7_3.store());
-    let f7_1_t16 = L::load(cpu, load(&a[1380]));
-    let f7_1_t3 = L::load(cpu, load(&a[933]));
-    let w7_4 = L::load(cpu, load(&a[1204]));
-    let f7_1_t17 = w7_4.madd(f7_1_t3, f7_1_t16);
-    let f7_1_t7 = L::load(cpu, load(&a[1187]));
-    let f7_1_t6 = L::load(cpu, load(&a[1379]));
-    let f7_8_t1 = L::load(cpu, load(&a[1386]));
-    let f7_1_t18 = L::load(cpu, load(&a[1381]));
-    let f7_8_t3 = L::load(cpu, load(&a[1387]));
-    let n2687 = f7_1_t6.madd(f7_1_t7, f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1);
-    store(&a[1394], n2687.store());
-    let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t18;
-    let f7_8_t2 = L::load(cpu, load(&a[1210]));
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
-    store(&a[1395], f7_9_1.store());
-    let n2790 = L::load(cpu, load(&a[1390]));
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_9_t1 + n2790));
-    store(&a[1396], f7_10_3.store());
+    let w6_2 = L::load(cpu, load(&a[724]));
+    let v6_2 = L::load(cpu, load(&a[723]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1264], ebar6_2.store());
+    let f6_1_t9 = L::load(cpu, load(&a[1011]));
+    let f6_1_t10 = L::load(cpu, load(&a[1012]));
+    let f6_1_1 = f6_1_t9 + f6_1_t10;
+    store(&a[1265], f6_1_1.store());
+    let n1749 = L::load(cpu, load(&a[1141]));
+    let n1921 = L::load(cpu, load(&a[1157]));
+    let wd6_3 = L::load(cpu, load(&a[1138]));
+    let f6_8_2 = (-L::c(cpu, 2.0)).madd(n1749, n1921) - wd6_3;
+    store(&a[1266], f6_8_2.store());
+    let f6_7_1 = L::load(cpu, load(&a[1156]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let f6_6_1 = L::load(cpu, load(&a[1142]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let n2560 = L::load(cpu, load(&a[1240]));
+    let f6_4_1 = L::load(cpu, load(&a[1015]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let f6_2_1 = L::load(cpu, load(&a[1104]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let n2608 = (-a6_9)
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_1,
+                    a6_6
+                        .madd(
+                            f6_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    n2560,
+                                    a6_4
+                                        .madd(
+                                            f6_4_1,
+                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1267], n2608.store());
+    let f6_7_3_unscaled = L::load(cpu, load(&a[1236]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_6_2 = L::load(cpu, load(&a[1248]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let n2618 = (-a6_10)
+        .madd(
+            f6_8_2,
+            a6_9
+                .madd(
+                    f6_6_2,
+                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
+                ),
+        );
+    store(&a[1268], n2618.store());
 }
-/// Task 49 `wd_7+f_7^1..2,4..5,7+F_7+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `f_7^1..2+F_7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3457,53 +2984,52 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = L::load(cpu, load(&a[912]));
-    let v7_0 = L::load(cpu, load(&a[1179]));
-    let wd7_t1 = qdr7 * v7_0;
-    let n2397 = L::load(cpu, load(&a[972]));
-    let X7_02 = L::load(cpu, load(&a[697]));
-    let wd6_0 = L::load(cpu, load(&a[952]));
-    let wd7_t2 = (-wd6_0).madd(X7_02, n2397);
-    let wd7_1 = wd7_t2 - wd7_t1;
-    store(&a[1408], wd7_1.store());
-    let w7_2 = L::load(cpu, load(&a[932]));
-    let v7_2 = L::load(cpu, load(&a[931]));
-    let ebar7_2 = w7_2 - v7_2;
-    store(&a[1409], ebar7_2.store());
-    let f7_1_t1 = L::load(cpu, load(&a[1361]));
-    let f7_1_t12 = w7_2 * f7_1_t1;
-    store(&a[1410], f7_1_t12.store());
-    let f7_1_t7 = L::load(cpu, load(&a[1187]));
-    let f7_1_t14 = f7_1_t1 * f7_1_t7;
-    store(&a[1411], f7_1_t14.store());
-    let f7_1_t13 = L::load(cpu, load(&a[1365]));
-    let f7_1_1 = f7_1_t12 + f7_1_t13;
-    store(&a[1412], f7_1_1.store());
-    let w7_1 = L::load(cpu, load(&a[1185]));
-    let f7_2_t1 = w7_1 * f7_1_t1;
-    store(&a[1413], f7_2_t1.store());
-    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
-    store(&a[1414], f7_2_1.store());
-    let f7_4_t5 = L::c(cpu, 2.0) * f7_1_t13;
-    let f7_4_0 = wd7_1 - f7_4_t5;
-    store(&a[1415], f7_4_0.store());
-    let f7_1_t15 = L::load(cpu, load(&a[1366]));
-    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t15;
-    store(&a[1416], f7_5_t3.store());
-    let n2548 = f7_2_t1 + (f7_1_t14 + f7_5_t3);
-    store(&a[1417], n2548.store());
-    let f7_1_t5 = L::load(cpu, load(&a[1207]));
-    let f7_7_0 = w7_1.madd(f7_1_t5, f7_1_t5 * f7_1_t7);
-    store(&a[1418], f7_7_0.store());
-    let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
-    store(&a[1419], f7_7_5.store());
+    let w6_4 = L::load(cpu, load(&a[1137]));
+    let w6_2 = L::load(cpu, load(&a[724]));
+    let w7_5_neg = L::c(cpu, 0.088).madd(w6_2, w6_4);
+    let v7_t2 = L::load(cpu, load(&a[1251]));
+    let ebar7_5 = v7_t2 - w7_5_neg;
+    store(&a[1280], ebar7_5.store());
+    let wd7_0 = L::load(cpu, load(&a[1217]));
+    let f7_1_t7 = L::load(cpu, load(&a[1219]));
+    let f7_1_t8 = L::load(cpu, load(&a[1220]));
+    let f7_1_0 = wd7_0 + (f7_1_t8 - f7_1_t7);
+    store(&a[1281], f7_1_0.store());
+    let f7_3_0 = f7_1_t7 + f7_1_t8;
+    store(&a[1282], f7_3_0.store());
+    let f7_9_5_unscaled = L::load(cpu, load(&a[1115]));
+    let n2409 = ebar7_5 * f7_9_5_unscaled;
+    store(&a[1283], n2409.store());
+    let f7_5_0 = L::load(cpu, load(&a[1110]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let f7_4_0 = L::load(cpu, load(&a[1224]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let a7_3 = L::load(cpu, load(&a[322]));
     let a7_2 = L::load(cpu, load(&a[321]));
     let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let n2822 = (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1));
-    store(&a[1420], n2822.store());
+    let n2477 = L::load(cpu, load(&a[1118]));
+    let n2481 = L::c(cpu, 2.0)
+        .madd(
+            n2477,
+            a7_5
+                .madd(
+                    f7_5_0,
+                    a7_4
+                        .madd(
+                            f7_4_0,
+                            a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0)),
+                        ),
+                ),
+        );
+    store(&a[1284], n2481.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let n2500 = L::load(cpu, load(&a[1227]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let n2523 = (-L::c(cpu, 2.0))
+        .madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, n2500));
+    store(&a[1285], n2523.store());
 }
-/// Task 50 `wd_7+f_7^1,7,9..10+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `wd_7+f_7^6..8+F_6..7`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3518,42 +3044,41 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_3 = L::load(cpu, load(&a[1202]));
-    let qdr7 = L::load(cpu, load(&a[912]));
-    let X7_00 = L::load(cpu, load(&a[698]));
-    let wd5_4 = L::load(cpu, load(&a[1218]));
-    let n2407 = L::load(cpu, load(&a[1104]));
-    let X7_02 = L::load(cpu, load(&a[697]));
-    let wd6_3 = L::load(cpu, load(&a[1220]));
-    let wd7_t4 = qdr7
-        .madd(v7_3, wd5_4.madd(X7_00, L::c(cpu, 0.088).madd(n2407, wd6_3 * X7_02)));
-    let f7_1_t1 = L::load(cpu, load(&a[1361]));
-    let f7_1_t8 = L::load(cpu, load(&a[1362]));
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    let f7_1_t4 = L::load(cpu, load(&a[1206]));
-    let w7_2 = L::load(cpu, load(&a[932]));
-    let f7_7_t5 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    let w7_5 = L::load(cpu, load(&a[1376]));
-    let f7_7_t6 = w7_5.madd(f7_1_t1, f7_7_t5);
-    let f7_1_t6 = L::load(cpu, load(&a[1379]));
-    let w7_0 = L::load(cpu, load(&a[1184]));
-    let f7_7_t7 = L::c(cpu, 2.0) * (w7_0 * f7_1_t6);
-    let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
-    store(&a[1424], f7_7_2.store());
-    let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
-    store(&a[1425], f7_9_0.store());
-    let ebar7_0 = L::load(cpu, load(&a[1360]));
-    let n2747 = ebar7_0 * f7_9_0;
-    store(&a[1426], n2747.store());
-    let f7_1_t5 = L::load(cpu, load(&a[1207]));
-    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    store(&a[1427], f7_10_0.store());
-    let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
-    store(&a[1428], f7_10_4.store());
-    let n2797 = ebar7_0 * f7_10_0;
-    store(&a[1429], n2797.store());
+    let X7_02 = L::load(cpu, load(&a[1024]));
+    let wd5_4 = L::load(cpu, load(&a[1152]));
+    let n2106 = L::load(cpu, load(&a[1252]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let wd6_3 = L::load(cpu, load(&a[1138]));
+    let v7_t1 = L::load(cpu, load(&a[1250]));
+    let qdr7 = L::load(cpu, load(&a[752]));
+    let wd7_3 = (-qdr7)
+        .madd(
+            v7_t1,
+            (-wd5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(n2106, wd6_3 * X7_00)),
+        );
+    let v7_3 = L::load(cpu, load(&a[1249]));
+    let n2114 = L::load(cpu, load(&a[1253]));
+    let wd7_4_neg = qdr7
+        .madd(v7_3, wd5_4.madd(X7_00, L::c(cpu, 0.088).madd(n2114, wd6_3 * X7_02)));
+    let wd7_1 = L::load(cpu, load(&a[1218]));
+    let f7_1_t9 = L::load(cpu, load(&a[1221]));
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t9, wd7_1);
+    store(&a[1296], f7_6_2.store());
+    let n2308 = L::load(cpu, load(&a[1255]));
+    let f7_7_2 = n2308 - wd7_4_neg;
+    store(&a[1297], f7_7_2.store());
+    let n2354 = L::load(cpu, load(&a[1256]));
+    let f7_8_2 = n2354 - wd7_3;
+    store(&a[1298], f7_8_2.store());
+    let n2504 = L::load(cpu, load(&a[1119]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let a7_10 = L::load(cpu, load(&a[329]));
+    let F7_3 = (-a7_10).madd(f7_8_2, a7_9.madd(f7_6_2, -n2504));
+    store(&a[1299], F7_3.store());
+    let F6_t1 = X7_02 * F7_3;
+    store(&a[1300], F6_t1.store());
 }
-/// Task 51 `f_7^1..3,5..8+F_7`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `f_7^1..2,7+adot_7^1,4,7+F_7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3568,47 +3093,57 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_1_t14 = L::load(cpu, load(&a[1411]));
-    let f7_1_t15 = L::load(cpu, load(&a[1366]));
-    let f7_1_2 = f7_1_t14 - f7_1_t15;
-    store(&a[1440], f7_1_2.store());
-    let f7_2_t1 = L::load(cpu, load(&a[1413]));
-    let f7_2_2 = f7_1_t15 + f7_2_t1;
-    store(&a[1441], f7_2_2.store());
-    let wd7_2 = L::load(cpu, load(&a[1105]));
-    let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
-    store(&a[1442], f7_3_2.store());
-    let n2548 = L::load(cpu, load(&a[1417]));
-    let f7_5_0 = wd7_2 + n2548;
-    store(&a[1443], f7_5_0.store());
-    let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
-    store(&a[1444], f7_6_1.store());
-    let wd7_1 = L::load(cpu, load(&a[1408]));
-    let f7_1_t12 = L::load(cpu, load(&a[1410]));
-    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_1);
-    store(&a[1445], f7_6_2.store());
-    let f7_5_t3 = L::load(cpu, load(&a[1416]));
-    let f7_7_4 = wd7_2 + f7_5_t3;
-    store(&a[1446], f7_7_4.store());
-    let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
-    store(&a[1447], f7_8_3.store());
+    let wd6_4 = L::load(cpu, load(&a[1139]));
+    let wd6_2 = L::load(cpu, load(&a[1050]));
+    let wd7_5_neg = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
+    let f7_1_t9 = L::load(cpu, load(&a[1221]));
+    let f7_1_t10 = L::load(cpu, load(&a[1222]));
+    let f7_1_1 = f7_1_t9 + f7_1_t10;
+    let ebar7_1 = L::load(cpu, load(&a[1105]));
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
+    store(&a[1312], adot7_1_t1.store());
+    let wd7_1 = L::load(cpu, load(&a[1218]));
+    let n2164 = L::load(cpu, load(&a[1223]));
+    let f7_2_1 = wd7_1 + n2164;
+    store(&a[1313], f7_2_1.store());
+    let f7_4_0 = L::load(cpu, load(&a[1224]));
+    let ebar7_0 = L::load(cpu, load(&a[1098]));
+    let f7_4_1 = L::load(cpu, load(&a[1225]));
+    let n2239 = ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0);
+    store(&a[1314], n2239.store());
+    let n2305 = L::load(cpu, load(&a[1254]));
+    let f7_7_1 = wd7_5_neg + n2305;
+    store(&a[1315], f7_7_1.store());
+    let n2313 = ebar7_1 * f7_7_1;
+    store(&a[1316], n2313.store());
+    let f7_6_1 = L::load(cpu, load(&a[1112]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let n2471 = L::load(cpu, load(&a[1117]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let a7_3 = L::load(cpu, load(&a[322]));
     let a7_2 = L::load(cpu, load(&a[321]));
     let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let n2823 = a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2));
-    store(&a[1448], n2823.store());
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let f7_7_3 = L::load(cpu, load(&a[1372]));
     let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let n2871 = a7_9.madd(f7_6_2, a7_8.madd(f7_8_3, a7_7 * f7_7_3));
-    store(&a[1449], n2871.store());
-    let f7_8_4 = L::load(cpu, load(&a[1373]));
-    let f7_9_4 = L::load(cpu, load(&a[1389]));
-    let n2872 = a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_7_4));
-    store(&a[1450], n2872.store());
+    let n2491 = a7_7
+        .madd(
+            f7_7_1,
+            a7_6
+                .madd(
+                    f7_6_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            n2471,
+                            a7_4
+                                .madd(
+                                    f7_4_1,
+                                    (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1317], n2491.store());
 }
-/// Task 52 `f_6^7..10+F_4..7`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `adot_7^2..3+F_6..7+tau_7+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3623,58 +3158,42 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t1 = L::load(cpu, load(&a[1175]));
-    let f6_4_t3 = L::load(cpu, load(&a[1177]));
-    let f6_5_t2 = L::load(cpu, load(&a[696]));
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    store(&a[1456], f6_7_3.store());
-    let n2198 = L::load(cpu, load(&a[1307]));
-    let wd6_2 = L::load(cpu, load(&a[971]));
-    let f6_8_3 = n2198 - wd6_2;
-    store(&a[1457], f6_8_3.store());
-    let f6_4_t4 = L::load(cpu, load(&a[1178]));
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    store(&a[1458], f6_9_5.store());
-    let f6_7_t5 = L::load(cpu, load(&a[1313]));
-    let f6_7_t4 = L::load(cpu, load(&a[1304]));
-    let wd5_4 = L::load(cpu, load(&a[1218]));
-    let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
-    store(&a[1459], f6_10_5.store());
-    let n2871 = L::load(cpu, load(&a[1449]));
-    let f7_10_3 = L::load(cpu, load(&a[1396]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_3 = a7_10.madd(f7_10_3, n2871);
-    let n2872 = L::load(cpu, load(&a[1450]));
-    let f7_10_4 = L::load(cpu, load(&a[1428]));
-    let F7_4 = a7_10.madd(f7_10_4, n2872);
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let n2937 = a6_8.madd(f6_8_3, a6_7 * f6_7_3);
-    store(&a[1460], n2937.store());
-    let X7_02 = L::load(cpu, load(&a[697]));
-    let F6_t1 = X7_02 * F7_3;
-    store(&a[1461], F6_t1.store());
-    let X7_00 = L::load(cpu, load(&a[698]));
-    let F6_t2 = X7_00 * F7_4;
-    store(&a[1462], F6_t2.store());
-    let n2987 = (-X7_02).madd(F7_4, X7_00 * F7_3);
-    store(&a[1463], n2987.store());
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let n2939 = L::load(cpu, load(&a[1107]));
-    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, n2939)) + (F6_t1 + F6_t2);
-    let f5_10_4 = L::load(cpu, load(&a[1250]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let f5_9_4 = L::load(cpu, load(&a[1129]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3050 = L::load(cpu, load(&a[1154]));
-    let F5_4 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, n3050)) - F6_5;
-    store(&a[1464], F5_4.store());
-    let sin_q5 = L::load(cpu, load(&a[544]));
-    let F4_t5 = sin_q5 * F5_4;
-    store(&a[1465], F4_t5.store());
+    let qd7 = L::load(cpu, load(&a[97]));
+    let qdr7 = L::load(cpu, load(&a[752]));
+    let s7 = qd7 - qdr7;
+    let ebar7_0 = L::load(cpu, load(&a[1098]));
+    let f7_3_0 = L::load(cpu, load(&a[1282]));
+    let adot7_2_t1 = ebar7_0 * f7_3_0;
+    store(&a[1328], adot7_2_t1.store());
+    let p7_3 = L::load(cpu, load(&a[212]));
+    let f7_3_2 = L::load(cpu, load(&a[1107]));
+    let ebar7_2 = L::load(cpu, load(&a[1017]));
+    let adot7_1_t1 = L::load(cpu, load(&a[1312]));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
+    store(&a[435], adot7_3.store());
+    let f7_7_2 = L::load(cpu, load(&a[1297]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let f7_6_2 = L::load(cpu, load(&a[1296]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let f7_5_2 = L::load(cpu, load(&a[1226]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let n2469 = L::load(cpu, load(&a[1116]));
+    let f7_8_2 = L::load(cpu, load(&a[1298]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let F7_2 = a7_8
+        .madd(f7_8_2, a7_7.madd(f7_7_2, a7_6.madd(f7_6_2, a7_5.madd(f7_5_2, n2469))));
+    let n2491 = L::load(cpu, load(&a[1317]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let F7_1 = (-a7_9).madd(f7_8_2, n2491);
+    store(&a[1329], F7_1.store());
+    let kd7 = L::load(cpu, load(&a[209]));
+    let tau7 = (-kd7).madd(s7, F7_2);
+    store(&a[432], tau7.store());
+    let F6_t1 = L::load(cpu, load(&a[1300]));
+    let n2629 = L::c(cpu, 0.088).madd(F6_t1, F7_2);
+    store(&a[1330], n2629.store());
 }
-/// Task 53 `adot_6^4,6..10+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `F_6..7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3689,94 +3208,44 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_t5 = L::load(cpu, load(&a[1171]));
-    let w6_t5 = L::load(cpu, load(&a[1073]));
-    let ebar6_4 = v6_t5 - w6_t5;
-    let p6_4 = L::load(cpu, load(&a[197]));
-    let f6_4_2 = L::load(cpu, load(&a[1344]));
-    let ebar6_2 = L::load(cpu, load(&a[694]));
-    let f6_4_1 = L::load(cpu, load(&a[1096]));
-    let ebar6_1 = L::load(cpu, load(&a[1328]));
-    let f6_4_0 = L::load(cpu, load(&a[1095]));
-    let ebar6_0 = L::load(cpu, load(&a[1088]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[420], adot6_4.store());
-    let p6_6 = L::load(cpu, load(&a[199]));
-    let f6_6_2 = L::load(cpu, load(&a[1098]));
-    let f6_6_1 = L::load(cpu, load(&a[1302]));
-    let f6_6_0 = L::load(cpu, load(&a[1345]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
-    store(&a[422], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let f6_7_5 = L::load(cpu, load(&a[1100]));
-    let ebar6_5 = L::load(cpu, load(&a[1237]));
-    let f6_7_4 = L::load(cpu, load(&a[1306]));
-    let f6_7_3 = L::load(cpu, load(&a[1456]));
-    let ebar6_3 = L::load(cpu, load(&a[1329]));
-    let f6_7_2 = L::load(cpu, load(&a[1346]));
-    let f6_7_1 = L::load(cpu, load(&a[1330]));
-    let f6_7_0 = L::load(cpu, load(&a[1303]));
-    let adot6_7 = p6_7
-        * (ebar6_5
-            .madd(
-                f6_7_5,
-                ebar6_4
-                    .madd(
-                        f6_7_4,
-                        ebar6_3
-                            .madd(
-                                f6_7_3,
-                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
-                            ),
-                    ),
-            ));
-    store(&a[423], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[201]));
-    let f6_8_5 = L::load(cpu, load(&a[1101]));
-    let f6_8_4 = L::load(cpu, load(&a[1315]));
-    let f6_8_3 = L::load(cpu, load(&a[1457]));
-    let f6_8_2 = L::load(cpu, load(&a[1348]));
-    let f6_8_0 = L::load(cpu, load(&a[1347]));
-    let adot6_8 = p6_8
-        * (ebar6_5
-            .madd(
-                f6_8_5,
-                ebar6_4
-                    .madd(
-                        f6_8_4,
-                        ebar6_3.madd(f6_8_3, ebar6_2.madd(f6_8_2, ebar6_0 * f6_8_0)),
-                    ),
-            ));
-    store(&a[424], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[202]));
-    let f6_9_5 = L::load(cpu, load(&a[1458]));
-    let f6_9_4 = L::load(cpu, load(&a[1102]));
-    let f6_9_1 = L::load(cpu, load(&a[1316]));
-    let f6_9_0 = L::load(cpu, load(&a[1349]));
-    let adot6_9 = p6_9
-        * (ebar6_5
-            .madd(
-                f6_9_5,
-                ebar6_4
-                    .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_6_2,
-                                (-ebar6_2)
-                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
-                            ),
-                    ),
-            ));
-    store(&a[425], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[203]));
-    let f6_10_5 = L::load(cpu, load(&a[1459]));
-    let f6_10_4 = L::load(cpu, load(&a[1350]));
-    let n2311 = L::load(cpu, load(&a[1331]));
-    let adot6_10 = p6_10 * (ebar6_5.madd(f6_10_5, ebar6_4.madd(f6_10_4, n2311)));
-    store(&a[426], adot6_10.store());
+    let wd6_4 = L::load(cpu, load(&a[1139]));
+    let n1880 = L::load(cpu, load(&a[1143]));
+    let f6_7_2 = wd6_4 + n1880;
+    store(&a[1344], f6_7_2.store());
+    let f7_7_1 = L::load(cpu, load(&a[1315]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n2481 = L::load(cpu, load(&a[1284]));
+    let f7_7_2 = L::load(cpu, load(&a[1297]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let F7_0 = (-a7_9).madd(f7_7_2, (-a7_8).madd(f7_7_1, n2481));
+    store(&a[1345], F7_0.store());
+    let f7_5_2 = L::load(cpu, load(&a[1226]));
+    let n2507 = L::load(cpu, load(&a[1120]));
+    let a7_10 = L::load(cpu, load(&a[329]));
+    let F7_4 = a7_10.madd(f7_7_2, (-a7_9).madd(f7_5_2, n2507));
+    let n2523 = L::load(cpu, load(&a[1285]));
+    let F7_5 = (-a7_10).madd(f7_7_1, n2523);
+    store(&a[1346], F7_5.store());
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let F6_t2 = X7_00 * F7_4;
+    store(&a[1347], F6_t2.store());
+    let X7_02 = L::load(cpu, load(&a[1024]));
+    let n2636 = X7_02 * F7_0;
+    store(&a[1348], n2636.store());
+    let F7_3 = L::load(cpu, load(&a[1299]));
+    let n2645 = (-X7_02).madd(F7_4, X7_00 * F7_3);
+    store(&a[1349], n2645.store());
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let n2610 = L::load(cpu, load(&a[1243]));
+    let F6_4 = a6_10.madd(f6_7_2, n2610) - F7_5;
+    store(&a[1350], F6_4.store());
+    let f6_7_1 = L::load(cpu, load(&a[1156]));
+    let n2612 = L::load(cpu, load(&a[1244]));
+    let F6_t1 = L::load(cpu, load(&a[1300]));
+    let F6_5 = (-a6_10).madd(f6_7_1, n2612) + (F6_t1 + F6_t2);
+    store(&a[1351], F6_5.store());
 }
-/// Task 54 `f_7^1,7..8,10+F_7`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `F_5..6+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3791,40 +3260,57 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_1_t1 = L::load(cpu, load(&a[1361]));
-    let f7_1_t9 = L::load(cpu, load(&a[1208]));
-    let f7_1_t19 = f7_1_t1 * f7_1_t9;
-    let f7_1_t4 = L::load(cpu, load(&a[1206]));
-    let f7_1_t7 = L::load(cpu, load(&a[1187]));
-    let f7_1_t20 = f7_1_t4 * f7_1_t7;
-    let w7_4 = L::load(cpu, load(&a[1204]));
-    let f7_7_t1 = w7_4 * f7_1_t1;
-    let f7_1_t5 = L::load(cpu, load(&a[1207]));
-    let w7_0 = L::load(cpu, load(&a[1184]));
-    let f7_7_t3 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    let f7_7_t4 = f7_7_t1 + (L::c(cpu, 2.0).madd(f7_1_t20, f7_1_t19) + f7_7_t3);
-    let wd7_t3 = L::load(cpu, load(&a[1224]));
-    let f7_7_1 = wd7_t3 - f7_7_t4;
-    store(&a[1472], f7_7_1.store());
-    let w7_1 = L::load(cpu, load(&a[1185]));
-    let f7_8_0 = (-w7_1).madd(f7_1_t4, f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)))
-        - wd7_t3;
-    store(&a[1473], f7_8_0.store());
-    let f7_10_2 = f7_1_t4.madd(f7_1_t9, w7_4 * f7_1_t4);
-    store(&a[1474], f7_10_2.store());
-    let f7_10_5 = f7_7_t4 - wd7_t3;
-    store(&a[1475], f7_10_5.store());
-    let f7_9_5 = L::load(cpu, load(&a[1374]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_8_5 = L::load(cpu, load(&a[1388]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let f7_7_5 = L::load(cpu, load(&a[1419]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
-    store(&a[1476], F7_5.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let qdr6 = L::load(cpu, load(&a[720]));
+    let s6 = qd6 - qdr6;
+    let f6_8_2 = L::load(cpu, load(&a[1266]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let f6_7_2 = L::load(cpu, load(&a[1344]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let f6_6_2 = L::load(cpu, load(&a[1248]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let f6_5_2 = L::load(cpu, load(&a[1234]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let n2558 = L::load(cpu, load(&a[1239]));
+    let F7_5 = L::load(cpu, load(&a[1346]));
+    let F7_1 = L::load(cpu, load(&a[1329]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let n2636 = L::load(cpu, load(&a[1348]));
+    let F6_2 = a6_8
+        .madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2558))))
+        + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, n2636)));
+    let kd6 = L::load(cpu, load(&a[193]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[416], tau6.store());
+    let f5_8_2 = L::load(cpu, load(&a[1173]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let f5_7_1 = L::load(cpu, load(&a[1171]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let f5_6_1 = L::load(cpu, load(&a[1069]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let n2683 = L::load(cpu, load(&a[1077]));
+    let f5_4_1 = L::load(cpu, load(&a[1064]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let f5_1_1 = L::load(cpu, load(&a[1048]));
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let n2664 = L::load(cpu, load(&a[1052]));
+    let F5_1 = (-a5_9)
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_1,
+                    a5_6
+                        .madd(
+                            f5_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(n2683, a5_4.madd(f5_4_1, (-a5_3).madd(f5_1_1, n2664))),
+                        ),
+                ),
+        ) - F6_2;
+    store(&a[1360], F5_1.store());
 }
-/// Task 55 `adot_7^9..10+F_7+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `adot_6^1..10+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3839,75 +3325,83 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_1 = L::load(cpu, load(&a[1185]));
-    let v7_1 = L::load(cpu, load(&a[1180]));
-    let ebar7_1 = w7_1 - v7_1;
-    store(&a[1488], ebar7_1.store());
-    let w7_3 = L::load(cpu, load(&a[1392]));
-    let v7_3 = L::load(cpu, load(&a[1202]));
-    let ebar7_3 = w7_3 - v7_3;
-    store(&a[1489], ebar7_3.store());
-    let p7_9 = L::load(cpu, load(&a[218]));
-    let f7_9_5 = L::load(cpu, load(&a[1374]));
-    let ebar7_5 = L::load(cpu, load(&a[1378]));
-    let f7_9_4 = L::load(cpu, load(&a[1389]));
-    let ebar7_4 = L::load(cpu, load(&a[1205]));
-    let f7_6_2 = L::load(cpu, load(&a[1445]));
-    let f7_7_0 = L::load(cpu, load(&a[1418]));
-    let ebar7_2 = L::load(cpu, load(&a[1409]));
-    let f7_9_1 = L::load(cpu, load(&a[1395]));
-    let n2747 = L::load(cpu, load(&a[1426]));
-    let adot7_9 = p7_9
-        * (ebar7_5
+    let w6_0 = L::load(cpu, load(&a[757]));
+    let v6_0 = L::load(cpu, load(&a[755]));
+    let ebar6_0 = w6_0 - v6_0;
+    let w6_1 = L::load(cpu, load(&a[758]));
+    let v6_1 = L::load(cpu, load(&a[756]));
+    let ebar6_1 = w6_1 - v6_1;
+    let w6_4 = L::load(cpu, load(&a[1137]));
+    let v6_4 = L::load(cpu, load(&a[996]));
+    let ebar6_4 = w6_4 - v6_4;
+    store(&a[1376], ebar6_4.store());
+    let f6_1_1 = L::load(cpu, load(&a[1265]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let f6_1_0 = L::load(cpu, load(&a[1216]));
+    let n1778 = ebar6_0.madd(f6_1_0, adot6_1_t1);
+    store(&a[1377], n1778.store());
+    let f6_3_0 = L::load(cpu, load(&a[1090]));
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    let f6_2_1 = L::load(cpu, load(&a[1104]));
+    let n1790 = ebar6_1.madd(f6_2_1, -adot6_2_t1);
+    store(&a[1378], n1790.store());
+    let p6_3 = L::load(cpu, load(&a[196]));
+    let f6_3_2 = L::load(cpu, load(&a[1154]));
+    let ebar6_2 = L::load(cpu, load(&a[1264]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[419], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[197]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[1232]));
+    let f6_4_1 = L::load(cpu, load(&a[1015]));
+    let f6_4_0 = L::load(cpu, load(&a[1014]));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[420], adot6_4.store());
+    let f6_5_0 = L::load(cpu, load(&a[1155]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[1233]));
+    let n1830 = L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0);
+    store(&a[1379], n1830.store());
+    let p6_6 = L::load(cpu, load(&a[199]));
+    let f6_6_2 = L::load(cpu, load(&a[1248]));
+    let f6_6_1 = L::load(cpu, load(&a[1142]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[1235]));
+    let adot6_6 = p6_6
+        * (ebar6_2
             .madd(
-                f7_9_5,
-                ebar7_4
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
+    store(&a[422], adot6_6.store());
+    let f6_7_1 = L::load(cpu, load(&a[1156]));
+    let f6_7_2 = L::load(cpu, load(&a[1344]));
+    let n1887 = ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1);
+    store(&a[1380], n1887.store());
+    let p6_8 = L::load(cpu, load(&a[201]));
+    let ebar5_4 = L::load(cpu, load(&a[1184]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1237]));
+    let ebar6_3 = L::load(cpu, load(&a[1140]));
+    let f6_8_2 = L::load(cpu, load(&a[1266]));
+    let adot6_8 = p6_8
+        * ((-ebar5_4)
+            .madd(
+                f6_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f7_9_4,
-                        ebar7_3
-                            .madd(
-                                f7_6_2,
-                                (-ebar7_2).madd(f7_7_0, ebar7_1.madd(f7_9_1, n2747)),
-                            ),
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[441], adot7_9.store());
-    let p7_10 = L::load(cpu, load(&a[219]));
-    let f7_10_5 = L::load(cpu, load(&a[1475]));
-    let f7_10_4 = L::load(cpu, load(&a[1428]));
-    let f7_10_3 = L::load(cpu, load(&a[1396]));
-    let f7_10_2 = L::load(cpu, load(&a[1474]));
-    let n2797 = L::load(cpu, load(&a[1429]));
-    let adot7_10 = p7_10
-        * (ebar7_5
-            .madd(
-                f7_10_5,
-                ebar7_4
-                    .madd(f7_10_4, ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, n2797))),
-            ));
-    store(&a[442], adot7_10.store());
-    let f7_7_1 = L::load(cpu, load(&a[1472]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_6_1 = L::load(cpu, load(&a[1444]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_1 = L::load(cpu, load(&a[1370]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_1 = L::load(cpu, load(&a[1384]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n2822 = L::load(cpu, load(&a[1420]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let F7_1 = a7_9
-        .madd(
-            f7_9_1,
-            a7_7
-                .madd(
-                    f7_7_1,
-                    a7_6.madd(f7_6_1, a7_5.madd(f7_5_1, a7_4.madd(f7_4_1, n2822))),
-                ),
-        );
-    store(&a[1490], F7_1.store());
+    store(&a[424], adot6_8.store());
+    let n1978 = ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2)));
+    store(&a[1381], n1978.store());
+    let p6_10 = L::load(cpu, load(&a[203]));
+    let adot6_10 = p6_10
+        * (ebar5_4.madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
+    store(&a[426], adot6_10.store());
 }
-/// Task 56 `f_7^4..5,8+F_6..7+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `adot_6^1..2,5,7,9`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3922,63 +3416,50 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_4_t3 = L::load(cpu, load(&a[1367]));
-    let n2525 = L::load(cpu, load(&a[1368]));
-    let f7_4_2 = f7_4_t3 + n2525;
-    store(&a[1504], f7_4_2.store());
-    let wd7_0 = L::load(cpu, load(&a[1377]));
-    let f7_5_t4 = L::load(cpu, load(&a[1385]));
-    let f7_1_t11 = L::load(cpu, load(&a[1364]));
-    let f7_5_t1 = L::load(cpu, load(&a[1369]));
-    let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
-    store(&a[1505], f7_5_2.store());
-    let f7_8_t2 = L::load(cpu, load(&a[1210]));
-    let n2687 = L::load(cpu, load(&a[1394]));
-    let wd7_3 = L::load(cpu, load(&a[1393]));
-    let f7_8_2 = n2687 - f7_8_t2 - wd7_3;
-    store(&a[1506], f7_8_2.store());
-    let f7_7_0 = L::load(cpu, load(&a[1418]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let f7_7_2 = L::load(cpu, load(&a[1424]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_6_2 = L::load(cpu, load(&a[1445]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n2823 = L::load(cpu, load(&a[1448]));
-    let f7_10_2 = L::load(cpu, load(&a[1474]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_2 = a7_10
-        .madd(
-            f7_10_2,
-            (-a7_9)
-                .madd(
-                    f7_7_0,
-                    a7_8
-                        .madd(
-                            f7_8_2,
-                            a7_7
-                                .madd(
-                                    f7_7_2,
-                                    a7_6
-                                        .madd(f7_6_2, a7_5.madd(f7_5_2, a7_4.madd(f7_4_2, n2823))),
-                                ),
-                        ),
-                ),
-        );
-    let s7 = L::load(cpu, load(&a[913]));
-    let kd7 = L::load(cpu, load(&a[209]));
-    let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
-    let n2959 = L::load(cpu, load(&a[1332]));
-    let F6_t2 = L::load(cpu, load(&a[1462]));
-    let F6_t1 = L::load(cpu, load(&a[1461]));
-    let F6_1 = n2959
-        - (L::c(cpu, 0.088).madd(F6_t2, L::c(cpu, 0.088).madd(F6_t1, F7_2)));
-    store(&a[1507], F6_1.store());
+    let ebar6_2 = L::load(cpu, load(&a[1264]));
+    let f6_2_2 = L::load(cpu, load(&a[1153]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
+    let p6_1 = L::load(cpu, load(&a[194]));
+    let n1778 = L::load(cpu, load(&a[1377]));
+    let adot6_1 = p6_1 * (n1778 - adot6_1_t2);
+    store(&a[417], adot6_1.store());
+    let p6_2 = L::load(cpu, load(&a[195]));
+    let n1790 = L::load(cpu, load(&a[1378]));
+    let adot6_2 = p6_2 * (adot6_1_t2 + n1790);
+    store(&a[418], adot6_2.store());
+    let p6_5 = L::load(cpu, load(&a[198]));
+    let f6_5_2 = L::load(cpu, load(&a[1234]));
+    let n1830 = L::load(cpu, load(&a[1379]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, n1830));
+    store(&a[421], adot6_5.store());
+    let p6_7 = L::load(cpu, load(&a[200]));
+    let f6_4_0 = L::load(cpu, load(&a[1014]));
+    let ebar5_4 = L::load(cpu, load(&a[1184]));
+    let f6_5_0 = L::load(cpu, load(&a[1155]));
+    let ebar6_4 = L::load(cpu, load(&a[1376]));
+    let f6_7_3_unscaled = L::load(cpu, load(&a[1236]));
+    let ebar6_3 = L::load(cpu, load(&a[1140]));
+    let n1887 = L::load(cpu, load(&a[1380]));
+    let adot6_7 = p6_7
+        * (ebar5_4
+            .madd(
+                f6_4_0,
+                ebar6_4
+                    .madd(
+                        f6_5_0,
+                        (-L::c(cpu, 2.0)).madd(ebar6_3 * f6_7_3_unscaled, n1887),
+                    ),
+            ));
+    store(&a[423], adot6_7.store());
+    let p6_9 = L::load(cpu, load(&a[202]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[1238]));
+    let n1978 = L::load(cpu, load(&a[1381]));
+    let adot6_9 = p6_9
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_4 * f6_9_5_unscaled, (-ebar6_4).madd(f6_5_2, n1978)));
+    store(&a[425], adot6_9.store());
 }
-/// Task 57 `adot_7^1..8`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `adot_7^1,4..10+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3993,89 +3474,96 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar7_1 = L::load(cpu, load(&a[1488]));
-    let f7_1_1 = L::load(cpu, load(&a[1412]));
-    let adot7_1_t1 = ebar7_1 * f7_1_1;
-    let p7_1 = L::load(cpu, load(&a[210]));
-    let f7_1_2 = L::load(cpu, load(&a[1440]));
-    let ebar7_2 = L::load(cpu, load(&a[1409]));
-    let f7_1_0 = L::load(cpu, load(&a[1382]));
-    let ebar7_0 = L::load(cpu, load(&a[1360]));
-    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_0.madd(f7_1_0, adot7_1_t1)));
-    store(&a[433], adot7_1.store());
-    let f7_3_0 = L::load(cpu, load(&a[1383]));
-    let adot7_2_t1 = ebar7_0 * f7_3_0;
-    let p7_2 = L::load(cpu, load(&a[211]));
-    let f7_2_2 = L::load(cpu, load(&a[1441]));
-    let f7_2_1 = L::load(cpu, load(&a[1414]));
-    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, -adot7_2_t1)));
-    store(&a[434], adot7_2.store());
-    let p7_3 = L::load(cpu, load(&a[212]));
-    let f7_3_2 = L::load(cpu, load(&a[1442]));
-    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
-    store(&a[435], adot7_3.store());
+    let n2068 = L::load(cpu, load(&a[1144]));
+    let X7_02 = L::load(cpu, load(&a[1024]));
+    let w5_4 = L::load(cpu, load(&a[797]));
+    let w7_3 = (-w5_4).madd(X7_02, n2068);
+    let v7_3 = L::load(cpu, load(&a[1249]));
+    let ebar7_3 = w7_3 - v7_3;
+    let v7_t1 = L::load(cpu, load(&a[1250]));
+    let w7_4_neg = L::load(cpu, load(&a[1145]));
+    let ebar7_4 = v7_t1 - w7_4_neg;
+    let f7_1_0 = L::load(cpu, load(&a[1281]));
+    let ebar7_0 = L::load(cpu, load(&a[1098]));
+    let adot7_1_t1 = L::load(cpu, load(&a[1312]));
+    let n2204 = ebar7_0.madd(f7_1_0, adot7_1_t1);
+    store(&a[1392], n2204.store());
     let p7_4 = L::load(cpu, load(&a[213]));
-    let f7_4_2 = L::load(cpu, load(&a[1504]));
-    let f7_4_1 = L::load(cpu, load(&a[1384]));
-    let f7_4_0 = L::load(cpu, load(&a[1415]));
-    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    let f7_4_2_unscaled = L::load(cpu, load(&a[1108]));
+    let ebar7_2 = L::load(cpu, load(&a[1017]));
+    let n2239 = L::load(cpu, load(&a[1314]));
+    let adot7_4 = p7_4 * (L::c(cpu, 2.0).madd(ebar7_2 * f7_4_2_unscaled, n2239));
     store(&a[436], adot7_4.store());
-    let p7_5 = L::load(cpu, load(&a[214]));
-    let f7_5_2 = L::load(cpu, load(&a[1505]));
-    let f7_5_1 = L::load(cpu, load(&a[1370]));
-    let f7_5_0 = L::load(cpu, load(&a[1443]));
-    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
-    store(&a[437], adot7_5.store());
+    let f7_5_0 = L::load(cpu, load(&a[1110]));
+    let n2253 = ebar7_0 * f7_5_0;
+    store(&a[1393], n2253.store());
     let p7_6 = L::load(cpu, load(&a[215]));
-    let f7_6_2 = L::load(cpu, load(&a[1445]));
-    let f7_6_1 = L::load(cpu, load(&a[1444]));
-    let f7_6_0 = L::load(cpu, load(&a[1371]));
-    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
+    let f7_6_2 = L::load(cpu, load(&a[1296]));
+    let f7_6_1 = L::load(cpu, load(&a[1112]));
+    let ebar7_1 = L::load(cpu, load(&a[1105]));
+    let f7_6_0_unscaled = L::load(cpu, load(&a[1111]));
+    let adot7_6 = p7_6
+        * (ebar7_2
+            .madd(
+                f7_6_2,
+                ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled)),
+            ));
     store(&a[438], adot7_6.store());
     let p7_7 = L::load(cpu, load(&a[216]));
-    let f7_7_5 = L::load(cpu, load(&a[1419]));
-    let ebar7_5 = L::load(cpu, load(&a[1378]));
-    let f7_7_4 = L::load(cpu, load(&a[1446]));
-    let ebar7_4 = L::load(cpu, load(&a[1205]));
-    let f7_7_3 = L::load(cpu, load(&a[1372]));
-    let ebar7_3 = L::load(cpu, load(&a[1489]));
-    let f7_7_2 = L::load(cpu, load(&a[1424]));
-    let f7_7_1 = L::load(cpu, load(&a[1472]));
-    let f7_7_0 = L::load(cpu, load(&a[1418]));
+    let f7_4_0 = L::load(cpu, load(&a[1224]));
+    let ebar7_5 = L::load(cpu, load(&a[1280]));
+    let f7_7_3_unscaled = L::load(cpu, load(&a[1113]));
+    let f7_7_2 = L::load(cpu, load(&a[1297]));
+    let n2313 = L::load(cpu, load(&a[1316]));
     let adot7_7 = p7_7
-        * (ebar7_5
+        * ((-ebar7_5)
             .madd(
-                f7_7_5,
+                f7_4_0,
                 ebar7_4
                     .madd(
-                        f7_7_4,
-                        ebar7_3
-                            .madd(
-                                f7_7_3,
-                                ebar7_2.madd(f7_7_2, ebar7_1.madd(f7_7_1, ebar7_0 * f7_7_0)),
-                            ),
+                        f7_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(ebar7_3 * f7_7_3_unscaled, ebar7_2.madd(f7_7_2, n2313)),
                     ),
             ));
     store(&a[439], adot7_7.store());
     let p7_8 = L::load(cpu, load(&a[217]));
-    let f7_8_5 = L::load(cpu, load(&a[1388]));
-    let f7_8_4 = L::load(cpu, load(&a[1373]));
-    let f7_8_3 = L::load(cpu, load(&a[1447]));
-    let f7_8_2 = L::load(cpu, load(&a[1506]));
-    let f7_8_0 = L::load(cpu, load(&a[1473]));
+    let f7_4_1 = L::load(cpu, load(&a[1225]));
+    let f7_8_4_unscaled = L::load(cpu, load(&a[1114]));
+    let f7_7_1 = L::load(cpu, load(&a[1315]));
+    let f7_8_2 = L::load(cpu, load(&a[1298]));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
-                f7_8_5,
-                ebar7_4
+                f7_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f7_8_4,
-                        ebar7_3.madd(f7_8_3, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
+                        ebar7_4 * f7_8_4_unscaled,
+                        (-ebar7_3)
+                            .madd(f7_6_1, (-ebar7_0).madd(f7_7_1, ebar7_2 * f7_8_2)),
                     ),
             ));
     store(&a[440], adot7_8.store());
+    let p7_9 = L::load(cpu, load(&a[218]));
+    let n2409 = L::load(cpu, load(&a[1283]));
+    let f7_5_2 = L::load(cpu, load(&a[1226]));
+    let adot7_9 = p7_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                n2409,
+                (-ebar7_4)
+                    .madd(
+                        f7_5_2,
+                        ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
+                    ),
+            ));
+    store(&a[441], adot7_9.store());
+    let p7_10 = L::load(cpu, load(&a[219]));
+    let adot7_10 = p7_10
+        * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar7_4 * f7_7_2)));
+    store(&a[442], adot7_10.store());
 }
-/// Task 58 `F_5..7+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `adot_7^1..2,5`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4090,58 +3578,28 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_9_0 = L::load(cpu, load(&a[1425]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_8_0 = L::load(cpu, load(&a[1473]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let f7_7_0 = L::load(cpu, load(&a[1418]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_6_0 = L::load(cpu, load(&a[1371]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_0 = L::load(cpu, load(&a[1443]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_0 = L::load(cpu, load(&a[1415]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n2821 = L::load(cpu, load(&a[1391]));
-    let f7_10_0 = L::load(cpu, load(&a[1427]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_0 = a7_10
-        .madd(
-            f7_10_0,
-            a7_9
-                .madd(
-                    f7_9_0,
-                    a7_8
-                        .madd(
-                            f7_8_0,
-                            a7_7
-                                .madd(
-                                    f7_7_0,
-                                    a7_6
-                                        .madd(f7_6_0, a7_5.madd(f7_5_0, a7_4.madd(f7_4_0, n2821))),
-                                ),
-                        ),
-                ),
-        );
-    let n2958 = L::load(cpu, load(&a[1352]));
-    let F7_1 = L::load(cpu, load(&a[1490]));
-    let X7_02 = L::load(cpu, load(&a[697]));
-    let X7_00 = L::load(cpu, load(&a[698]));
-    let F6_0 = n2958 + ((-X7_02).madd(F7_1, X7_00 * F7_0));
-    store(&a[1520], F6_0.store());
-    let n2949 = L::load(cpu, load(&a[1351]));
-    let F7_5 = L::load(cpu, load(&a[1476]));
-    let F6_2 = n2949 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
-    store(&a[1521], F6_2.store());
-    let s6 = L::load(cpu, load(&a[689]));
-    let kd6 = L::load(cpu, load(&a[193]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[416], tau6.store());
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let n3075 = X6_00 * F6_0;
-    store(&a[1522], n3075.store());
+    let ebar7_2 = L::load(cpu, load(&a[1017]));
+    let f7_2_2 = L::load(cpu, load(&a[1106]));
+    let adot7_1_t2 = ebar7_2 * f7_2_2;
+    let p7_1 = L::load(cpu, load(&a[210]));
+    let n2204 = L::load(cpu, load(&a[1392]));
+    let adot7_1 = p7_1 * (n2204 - adot7_1_t2);
+    store(&a[433], adot7_1.store());
+    let p7_2 = L::load(cpu, load(&a[211]));
+    let adot7_2_t1 = L::load(cpu, load(&a[1328]));
+    let f7_2_1 = L::load(cpu, load(&a[1313]));
+    let ebar7_1 = L::load(cpu, load(&a[1105]));
+    let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, -adot7_2_t1)));
+    store(&a[434], adot7_2.store());
+    let p7_5 = L::load(cpu, load(&a[214]));
+    let f7_5_2 = L::load(cpu, load(&a[1226]));
+    let f7_5_1_unscaled = L::load(cpu, load(&a[1109]));
+    let n2253 = L::load(cpu, load(&a[1393]));
+    let adot7_5 = p7_5
+        * (ebar7_2.madd(f7_5_2, L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, n2253)));
+    store(&a[437], adot7_5.store());
 }
-/// Task 59 `F_4..6`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `F_4..6+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4156,47 +3614,46 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_9_1 = L::load(cpu, load(&a[1316]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let f6_6_2 = L::load(cpu, load(&a[1098]));
+    let f6_7_2 = L::load(cpu, load(&a[1344]));
     let a6_9 = L::load(cpu, load(&a[312]));
-    let n2937 = L::load(cpu, load(&a[1460]));
-    let n2987 = L::load(cpu, load(&a[1463]));
-    let F6_3 = a6_10.madd(f6_9_1, a6_9.madd(f6_6_2, n2937)) + n2987;
-    let f6_10_4 = L::load(cpu, load(&a[1350]));
-    let f6_9_4 = L::load(cpu, load(&a[1102]));
-    let f6_8_4 = L::load(cpu, load(&a[1315]));
+    let f6_7_1 = L::load(cpu, load(&a[1156]));
     let a6_8 = L::load(cpu, load(&a[311]));
-    let f6_7_4 = L::load(cpu, load(&a[1306]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let F7_5 = L::load(cpu, load(&a[1476]));
-    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)))
-        - F7_5;
-    store(&a[1536], F6_4.store());
-    let X6_02 = L::load(cpu, load(&a[896]));
-    let n3088 = X6_02 * F6_3;
-    store(&a[1537], n3088.store());
-    let f5_10_3 = L::load(cpu, load(&a[1252]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let f5_9_3 = L::load(cpu, load(&a[1128]));
+    let n2566 = L::load(cpu, load(&a[1242]));
+    let n2563 = L::load(cpu, load(&a[1241]));
+    let F7_1 = L::load(cpu, load(&a[1329]));
+    let X7_02 = L::load(cpu, load(&a[1024]));
+    let F7_0 = L::load(cpu, load(&a[1345]));
+    let X7_00 = L::load(cpu, load(&a[1025]));
+    let F6_0 = (-a6_9)
+        .madd(f6_7_2, (-a6_8).madd(f6_7_1, L::c(cpu, 2.0).madd(n2566, n2563)))
+        + ((-X7_02).madd(F7_1, X7_00 * F7_0));
+    let n2608 = L::load(cpu, load(&a[1267]));
+    let F6_t2 = L::load(cpu, load(&a[1347]));
+    let n2629 = L::load(cpu, load(&a[1330]));
+    let F6_1 = n2608 - (L::c(cpu, 0.088).madd(F6_t2, n2629));
+    let f5_7_2 = L::load(cpu, load(&a[1186]));
     let a5_9 = L::load(cpu, load(&a[296]));
-    let n3049 = L::load(cpu, load(&a[1153]));
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let F5_3 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, n3049))
-        + ((-X6_02).madd(F6_4, X6_00 * F6_3));
-    let sin_q5 = L::load(cpu, load(&a[544]));
-    let F4_t2 = sin_q5 * F5_3;
-    store(&a[1538], F4_t2.store());
-    let X5_00 = L::load(cpu, load(&a[545]));
-    let F5_4 = L::load(cpu, load(&a[1464]));
-    let F4_t3 = X5_00 * F5_4;
-    store(&a[1539], F4_t3.store());
-    let F4_t4 = X5_00 * F5_3;
-    store(&a[1540], F4_t4.store());
-    let F4_t6 = F4_t2 + F4_t3;
-    store(&a[1541], F4_t6.store());
+    let n2713 = L::load(cpu, load(&a[1175]));
+    let X6_02 = L::load(cpu, load(&a[672]));
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let F5_0 = (-a5_9).madd(f5_7_2, n2713) + ((-X6_02).madd(F6_1, X6_00 * F6_0));
+    let f5_8_2 = L::load(cpu, load(&a[1173]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n2704 = L::load(cpu, load(&a[1189]));
+    let F5_2 = a5_8.madd(f5_8_2, n2704) + (X6_00.madd(F6_1, X6_02 * F6_0));
+    store(&a[1408], F5_2.store());
+    let s5 = L::load(cpu, load(&a[705]));
+    let kd5 = L::load(cpu, load(&a[177]));
+    let tau5 = (-kd5).madd(s5, F5_2);
+    store(&a[400], tau5.store());
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let n2852 = X5_00 * F5_0;
+    store(&a[1409], n2852.store());
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let n2870 = X5_02_neg * F5_0;
+    store(&a[1410], n2870.store());
 }
-/// Task 60 `adot_5^10+F_4..5+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `F_2..6`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4211,71 +3668,52 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[65]));
-    let qdr5 = L::load(cpu, load(&a[561]));
-    let s5 = qd5 - qdr5;
-    let f5_1_t4 = L::load(cpu, load(&a[1062]));
-    let w5_4 = L::load(cpu, load(&a[1200]));
-    let w6_5 = L::load(cpu, load(&a[1201]));
-    let f5_10_2 = f5_1_t4.madd(w6_5, w5_4 * f5_1_t4);
-    let p5_10 = L::load(cpu, load(&a[187]));
-    let f5_10_5 = L::load(cpu, load(&a[1267]));
-    let ebar5_5 = L::load(cpu, load(&a[687]));
-    let f5_10_4 = L::load(cpu, load(&a[1250]));
-    let ebar5_4 = L::load(cpu, load(&a[1232]));
-    let f5_10_3 = L::load(cpu, load(&a[1252]));
-    let ebar5_3 = L::load(cpu, load(&a[1059]));
-    let ebar5_2 = L::load(cpu, load(&a[917]));
-    let n1861 = L::load(cpu, load(&a[1283]));
-    let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_10_5,
-                ebar5_4
-                    .madd(f5_10_4, ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, n1861))),
-            ));
-    store(&a[410], adot5_10.store());
+    let n2618 = L::load(cpu, load(&a[1268]));
+    let n2645 = L::load(cpu, load(&a[1349]));
+    let F6_3 = n2618 + n2645;
+    let f5_8_2 = L::load(cpu, load(&a[1173]));
     let a5_10 = L::load(cpu, load(&a[297]));
-    let f5_9_2 = L::load(cpu, load(&a[1236]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let f5_8_2 = L::load(cpu, load(&a[1249]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let f5_7_2 = L::load(cpu, load(&a[1248]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_6_2 = L::load(cpu, load(&a[1127]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let f5_5_2 = L::load(cpu, load(&a[1126]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let n3018 = L::load(cpu, load(&a[1152]));
-    let F6_1 = L::load(cpu, load(&a[1507]));
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let F6_0 = L::load(cpu, load(&a[1520]));
-    let X6_02 = L::load(cpu, load(&a[896]));
-    let F5_2 = a5_10
-        .madd(
-            f5_10_2,
-            a5_9
-                .madd(
-                    f5_9_2,
-                    a5_8
-                        .madd(
-                            f5_8_2,
-                            a5_7
-                                .madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, n3018))),
-                        ),
-                ),
-        ) + (X6_00.madd(F6_1, X6_02 * F6_0));
-    let kd5 = L::load(cpu, load(&a[177]));
-    let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
-    let n3173 = L::load(cpu, load(&a[1032]));
-    let F4_t3 = L::load(cpu, load(&a[1539]));
-    let F4_t2 = L::load(cpu, load(&a[1538]));
-    let F4_1 = n3173
-        + ((-L::c(cpu, 0.0825)).madd(F4_t3, (-L::c(cpu, 0.0825)).madd(F4_t2, F5_2)));
-    store(&a[1552], F4_1.store());
+    let n2730 = L::load(cpu, load(&a[1190]));
+    let F6_4 = L::load(cpu, load(&a[1350]));
+    let X6_02 = L::load(cpu, load(&a[672]));
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let F5_3 = (-a5_10).madd(f5_8_2, n2730) + ((-X6_02).madd(F6_4, X6_00 * F6_3));
+    let n2739 = L::load(cpu, load(&a[1191]));
+    let F6_5 = L::load(cpu, load(&a[1351]));
+    let F5_4 = n2739 - F6_5;
+    let n2740 = L::load(cpu, load(&a[1176]));
+    let F5_5 = n2740 + (X6_00.madd(F6_4, X6_02 * F6_3));
+    store(&a[1424], F5_5.store());
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let F4_t1 = X5_02_neg * F5_3;
+    store(&a[1425], F4_t1.store());
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let F4_t2 = X5_00 * F5_4;
+    store(&a[1426], F4_t2.store());
+    let F4_t3 = X5_00 * F5_3;
+    store(&a[1427], F4_t3.store());
+    let F4_t4 = X5_02_neg * F5_4;
+    store(&a[1428], F4_t4.store());
+    let n2849 = L::load(cpu, load(&a[978]));
+    let F4_3 = n2849 + (F4_t3 - F4_t4);
+    let n2850 = L::load(cpu, load(&a[979]));
+    let F4_4 = F5_5 + n2850;
+    let X4_02 = L::load(cpu, load(&a[608]));
+    let n2994 = X4_02 * F4_3;
+    store(&a[1429], n2994.store());
+    let X4_00 = L::load(cpu, load(&a[609]));
+    let n2999 = X4_00 * F4_4;
+    store(&a[1430], n2999.store());
+    let f3_8_2 = L::load(cpu, load(&a[770]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n2976 = L::load(cpu, load(&a[881]));
+    let F3_3 = (-a3_10).madd(f3_8_2, n2976) + ((-X4_02).madd(F4_4, X4_00 * F4_3));
+    store(&a[1431], F3_3.store());
+    let X3_02 = L::load(cpu, load(&a[512]));
+    let n3115 = X3_02 * F3_3;
+    store(&a[1432], n3115.store());
 }
-/// Task 61 `F_2..5.1`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `F_2..4`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4290,62 +3728,31 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3059 = L::load(cpu, load(&a[1284]));
-    let F6_1 = L::load(cpu, load(&a[1507]));
-    let X6_02 = L::load(cpu, load(&a[896]));
-    let n3075 = L::load(cpu, load(&a[1522]));
-    let F5_0 = n3059 + ((-X6_02).madd(F6_1, n3075));
-    let n3070 = L::load(cpu, load(&a[1268]));
-    let F6_2 = L::load(cpu, load(&a[1521]));
-    let F5_1 = n3070 - F6_2;
-    let f4_9_5 = L::load(cpu, load(&a[1014]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let n3153 = L::load(cpu, load(&a[998]));
-    let f4_10_5 = L::load(cpu, load(&a[997]));
+    let f4_7_1 = L::load(cpu, load(&a[951]));
     let a4_10 = L::load(cpu, load(&a[281]));
-    let F4_t1 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, n3153));
-    let F4_t5 = L::load(cpu, load(&a[1465]));
-    let F4_t4 = L::load(cpu, load(&a[1540]));
-    let X5_00 = L::load(cpu, load(&a[545]));
-    let sin_q5 = L::load(cpu, load(&a[544]));
-    let n3208 = L::c(cpu, 0.384)
-        .madd(F4_t5, -(L::c(cpu, 0.384).madd(F4_t4, X5_00.madd(F5_1, sin_q5 * F5_0))));
-    store(&a[1568], n3208.store());
-    let n3172 = L::load(cpu, load(&a[1031]));
-    let F4_t3 = L::load(cpu, load(&a[1539]));
-    let F4_t2 = L::load(cpu, load(&a[1538]));
-    let F4_0 = n3172
-        + ((-L::c(cpu, 0.384))
-            .madd(
-                F4_t3,
-                (-L::c(cpu, 0.384)).madd(F4_t2, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
-            ));
-    let F4_t6 = L::load(cpu, load(&a[1541]));
-    let F4_5 = F4_t1 - F4_t6;
-    store(&a[1569], F4_5.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let n3301 = X4_00 * F4_0;
-    store(&a[1570], n3301.store());
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let n3316 = X4_02 * F4_0;
-    store(&a[1571], n3316.store());
-    let f3_7_2 = L::load(cpu, load(&a[832]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let f3_9_4 = L::load(cpu, load(&a[816]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let f3_8_4 = L::load(cpu, load(&a[778]));
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let n3264 = L::load(cpu, load(&a[818]));
-    let F3_4 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, n3264)))
-        + (F4_t6 - F4_t1);
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let n3416 = X3_00 * F3_4;
-    store(&a[1572], n3416.store());
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let n3427 = X3_02 * F3_4;
-    store(&a[1573], n3427.store());
+    let f4_9_5_unscaled = L::load(cpu, load(&a[956]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let f4_4_0 = L::load(cpu, load(&a[924]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let f4_4_1 = L::load(cpu, load(&a[925]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let F4_t2 = L::load(cpu, load(&a[1426]));
+    let F4_t1 = L::load(cpu, load(&a[1425]));
+    let F4_5 = (-a4_10)
+        .madd(
+            f4_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        ) - (F4_t1 + F4_t2);
+    store(&a[1440], F4_5.store());
+    let n2987 = L::load(cpu, load(&a[898]));
+    let F3_4 = n2987 - F4_5;
+    store(&a[1441], F3_4.store());
+    let X3_00 = L::load(cpu, load(&a[513]));
+    let n3119 = X3_00 * F3_4;
+    store(&a[1442], n3119.store());
 }
-/// Task 62 `F_2..5.2`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_2..4+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4360,50 +3767,62 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3074 = L::load(cpu, load(&a[1269]));
-    let F6_4 = L::load(cpu, load(&a[1536]));
-    let X6_00 = L::load(cpu, load(&a[897]));
-    let n3088 = L::load(cpu, load(&a[1537]));
-    let F5_5 = n3074 + (X6_00.madd(F6_4, n3088));
-    store(&a[1584], F5_5.store());
-    let n3174 = L::load(cpu, load(&a[1042]));
-    let F4_t5 = L::load(cpu, load(&a[1465]));
-    let F4_t4 = L::load(cpu, load(&a[1540]));
-    let F4_3 = n3174 + (F4_t4 - F4_t5);
-    let f4_10_4 = L::load(cpu, load(&a[996]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let f4_9_4 = L::load(cpu, load(&a[967]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let f4_8_4 = L::load(cpu, load(&a[1012]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let f4_7_4 = L::load(cpu, load(&a[988]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let F4_4 = F5_5
-        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4))));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let n3306 = X4_02 * F4_3;
-    store(&a[1585], n3306.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let n3311 = X4_00 * F4_4;
-    store(&a[1586], n3311.store());
-    let f3_10_3 = L::load(cpu, load(&a[791]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let f3_9_3 = L::load(cpu, load(&a[790]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let f3_8_3 = L::load(cpu, load(&a[815]));
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let f3_7_3 = L::load(cpu, load(&a[810]));
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let F3_3 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)))
-        + ((-X4_02).madd(F4_4, X4_00 * F4_3));
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let n3412 = X3_02 * F3_3;
-    store(&a[1587], n3412.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let n3424 = X3_00 * F3_3;
-    store(&a[1588], n3424.store());
+    let n2838 = L::load(cpu, load(&a[977]));
+    let F4_t2 = L::load(cpu, load(&a[1426]));
+    let F4_t1 = L::load(cpu, load(&a[1425]));
+    let F5_1 = L::load(cpu, load(&a[1360]));
+    let X5_02_neg = L::load(cpu, load(&a[624]));
+    let n2852 = L::load(cpu, load(&a[1409]));
+    let F4_0 = n2838
+        + ((-L::c(cpu, 0.384))
+            .madd(
+                F4_t2,
+                (-L::c(cpu, 0.384)).madd(F4_t1, (-X5_02_neg).madd(F5_1, n2852)),
+            ));
+    let n2839 = L::load(cpu, load(&a[965]));
+    let F5_2 = L::load(cpu, load(&a[1408]));
+    let F4_1 = n2839
+        + ((-L::c(cpu, 0.0825)).madd(F4_t2, (-L::c(cpu, 0.0825)).madd(F4_t1, F5_2)));
+    let n2822 = L::load(cpu, load(&a[964]));
+    let F5_5 = L::load(cpu, load(&a[1424]));
+    let F4_t3 = L::load(cpu, load(&a[1427]));
+    let X5_00 = L::load(cpu, load(&a[625]));
+    let n2870 = L::load(cpu, load(&a[1410]));
+    let F4_t4 = L::load(cpu, load(&a[1428]));
+    let F4_2 = n2822
+        + ((-L::c(cpu, 0.0825))
+            .madd(
+                F5_5,
+                L::c(cpu, 0.384)
+                    .madd(
+                        F4_t4,
+                        -(L::c(cpu, 0.384).madd(F4_t3, X5_00.madd(F5_1, n2870))),
+                    ),
+            ));
+    let s4 = L::load(cpu, load(&a[641]));
+    let kd4 = L::load(cpu, load(&a[161]));
+    let tau4 = (-kd4).madd(s4, F4_2);
+    store(&a[384], tau4.store());
+    let X4_02 = L::load(cpu, load(&a[608]));
+    let X4_00 = L::load(cpu, load(&a[609]));
+    let n3006 = X4_00.madd(F4_1, X4_02 * F4_0);
+    store(&a[1456], n3006.store());
+    let n2974 = L::load(cpu, load(&a[897]));
+    let F3_0 = n2974 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
+    store(&a[1457], F3_0.store());
+    let n2975 = L::load(cpu, load(&a[880]));
+    let n2999 = L::load(cpu, load(&a[1430]));
+    let n2994 = L::load(cpu, load(&a[1429]));
+    let F3_1 = n2975
+        - (L::c(cpu, 0.0825).madd(n2999, L::c(cpu, 0.0825).madd(n2994, F4_2)));
+    store(&a[1458], F3_1.store());
+    let X3_02 = L::load(cpu, load(&a[512]));
+    let X3_00 = L::load(cpu, load(&a[513]));
+    let n3115 = L::load(cpu, load(&a[1432]));
+    let n3118 = (-L::c(cpu, 0.316)).madd(n3115, (-X3_02).madd(F3_1, X3_00 * F3_0));
+    store(&a[1459], n3118.store());
 }
-/// Task 63 `F_2`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `F_1..3+tau_1,3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4418,40 +3837,31 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_6_1 = L::load(cpu, load(&a[723]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let f2_5_1 = L::load(cpu, load(&a[720]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let f2_4_1 = L::load(cpu, load(&a[719]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let f2_3_1 = L::load(cpu, load(&a[715]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let f2_2_1 = L::load(cpu, load(&a[713]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let f2_1_1 = L::load(cpu, load(&a[711]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let a2_9 = L::load(cpu, load(&a[248]));
-    let n3396 = (-L::c(cpu, 9.81))
-        .madd(
-            a2_9 * sin_q2,
-            a2_6
-                .madd(
-                    f2_6_1,
-                    a2_5
-                        .madd(
-                            f2_5_1,
-                            a2_4
-                                .madd(
-                                    f2_4_1,
-                                    a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1600], n3396.store());
+    let n2958 = L::load(cpu, load(&a[896]));
+    let F4_5 = L::load(cpu, load(&a[1440]));
+    let n3006 = L::load(cpu, load(&a[1456]));
+    let F3_2 = n2958 + ((-L::c(cpu, 0.0825)).madd(F4_5, n3006));
+    let s3 = L::load(cpu, load(&a[481]));
+    let kd3 = L::load(cpu, load(&a[145]));
+    let tau3 = (-kd3).madd(s3, F3_2);
+    store(&a[368], tau3.store());
+    let n3097 = L::load(cpu, load(&a[835]));
+    let n3119 = L::load(cpu, load(&a[1442]));
+    let n3118 = L::load(cpu, load(&a[1459]));
+    let F2_0 = n3097 + ((-L::c(cpu, 0.316)).madd(n3119, n3118));
+    let n3099 = L::load(cpu, load(&a[836]));
+    let F2_1 = n3099 - F3_2;
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let a1_3 = L::load(cpu, load(&a[226]));
+    let X2_00 = L::load(cpu, load(&a[497]));
+    let X2_02_neg = L::load(cpu, load(&a[496]));
+    let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, X2_02_neg * F2_0)));
+    let s1 = L::load(cpu, load(&a[450]));
+    let kd1 = L::load(cpu, load(&a[113]));
+    let tau1 = (-kd1).madd(s1, F1_2);
+    store(&a[336], tau1.store());
 }
-/// Task 64 `F_1..4+tau_1..4+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `F_2+tau_2`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4466,69 +3876,24 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[513]));
-    let s2 = qd2 - qdr2;
-    let qd4 = L::load(cpu, load(&a[49]));
-    let qdr4 = L::load(cpu, load(&a[592]));
-    let s4 = qd4 - qdr4;
-    let n3163 = L::load(cpu, load(&a[1041]));
-    let F5_5 = L::load(cpu, load(&a[1584]));
-    let n3208 = L::load(cpu, load(&a[1568]));
-    let F4_2 = n3163 + ((-L::c(cpu, 0.0825)).madd(F5_5, n3208));
-    let kd4 = L::load(cpu, load(&a[161]));
-    let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
-    let n3287 = L::load(cpu, load(&a[833]));
-    let F4_1 = L::load(cpu, load(&a[1552]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let n3301 = L::load(cpu, load(&a[1570]));
-    let F3_0 = n3287 + ((-X4_02).madd(F4_1, n3301));
-    let n3288 = L::load(cpu, load(&a[819]));
-    let n3311 = L::load(cpu, load(&a[1586]));
-    let n3306 = L::load(cpu, load(&a[1585]));
-    let F3_1 = n3288
-        - (L::c(cpu, 0.0825).madd(n3311, L::c(cpu, 0.0825).madd(n3306, F4_2)));
-    let n3297 = L::load(cpu, load(&a[848]));
-    let F4_5 = L::load(cpu, load(&a[1569]));
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let n3316 = L::load(cpu, load(&a[1571]));
-    let F3_2 = n3297 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, n3316)));
-    let s3 = L::load(cpu, load(&a[529]));
-    let kd3 = L::load(cpu, load(&a[145]));
-    let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
-    let n3394 = L::load(cpu, load(&a[737]));
-    let n3416 = L::load(cpu, load(&a[1572]));
-    let n3412 = L::load(cpu, load(&a[1587]));
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let F2_0 = n3394
+    let n3076 = L::load(cpu, load(&a[777]));
+    let n3075 = L::load(cpu, load(&a[848]));
+    let F3_4 = L::load(cpu, load(&a[1441]));
+    let X3_02 = L::load(cpu, load(&a[512]));
+    let F3_3 = L::load(cpu, load(&a[1431]));
+    let X3_00 = L::load(cpu, load(&a[513]));
+    let F3_1 = L::load(cpu, load(&a[1458]));
+    let F3_0 = L::load(cpu, load(&a[1457]));
+    let F2_2 = L::c(cpu, 9.81).madd(n3076, n3075)
         + ((-L::c(cpu, 0.316))
             .madd(
-                n3416,
-                (-L::c(cpu, 0.316)).madd(n3412, (-X3_02).madd(F3_1, X3_00 * F3_0)),
+                X3_02 * F3_4,
+                L::c(cpu, 0.316).madd(X3_00 * F3_3, X3_00.madd(F3_1, X3_02 * F3_0)),
             ));
-    let n3396 = L::load(cpu, load(&a[1600]));
-    let F2_1 = n3396 - F3_2;
-    let n3383 = L::load(cpu, load(&a[736]));
-    let n3427 = L::load(cpu, load(&a[1573]));
-    let n3424 = L::load(cpu, load(&a[1588]));
-    let F2_2 = n3383
-        + ((-L::c(cpu, 0.316))
-            .madd(n3427, L::c(cpu, 0.316).madd(n3424, X3_00.madd(F3_1, X3_02 * F3_0))));
+    let s2 = L::load(cpu, load(&a[465]));
     let kd2 = L::load(cpu, load(&a[129]));
     let tau2 = (-kd2).madd(s2, F2_2);
     store(&a[352], tau2.store());
-    let qddr1 = L::load(cpu, load(&a[449]));
-    let a1_3 = L::load(cpu, load(&a[226]));
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, sin_q2 * F2_0)));
-    let s1 = L::load(cpu, load(&a[450]));
-    let kd1 = L::load(cpu, load(&a[113]));
-    let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[336], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -4536,7 +3901,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "panda",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 99,
+    op_critical_path: 95,
     dof: 7,
     arena_len: ARENA_LEN,
     io: &[
@@ -4620,722 +3985,624 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1+qddr_1+s_1+adot_1^3+…",
+            name: "qdr_1+qddr_1+s_1+adot_1^3",
             cost: 10,
             preds: &[],
             run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "X_2+v_2..3",
-            cost: 19,
+            name: "qdr_2+s_2",
+            cost: 4,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_3+v_3",
-            cost: 19,
+            name: "qdr_3+s_3",
+            cost: 4,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "X_2+v_2..3",
+            cost: 18,
+            preds: &[],
+            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "X_3",
+            cost: 16,
+            preds: &[],
+            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_2+w_2..3+wd_2",
+            cost: 12,
+            preds: &[(0, 2), (1, 1), (2, 1), (3, 3), (4, 2)],
+            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_2..3+wd_2..3+…",
+            cost: 12,
+            preds: &[(0, 1), (1, 1), (2, 1), (3, 2), (4, 2)],
+            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_4+v_3..4+wd_3..4+f_3^1,7+…",
+            cost: 30,
+            preds: &[(2, 1), (3, 2), (4, 2), (5, 4), (6, 2)],
+            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1..2,4..6+adot_2^1..6+F_2+…",
+            cost: 54,
+            preds: &[(1, 1), (3, 1), (5, 3), (6, 2)],
+            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4",
             cost: 16,
             preds: &[],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qdr_2,4+v_3..4+…",
-            cost: 12,
-            preds: &[(1, 2), (2, 3), (3, 2)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qdr_3+w_2..4+wd_4+…",
-            cost: 12,
-            preds: &[(0, 1), (1, 2), (2, 2), (3, 2)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 16,
             preds: &[],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_2+qdr_5+wd_2..3,5+v_3..5+…",
-            cost: 27,
-            preds: &[(0, 1), (1, 2), (2, 3), (3, 2), (4, 3), (6, 2)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_3..5+w_3..5+…",
-            cost: 27,
-            preds: &[(1, 1), (2, 2), (3, 2), (4, 4), (5, 1), (6, 2)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_3..4+w_3..5+f_3^1,10,4^1+…",
-            cost: 27,
-            preds: &[(2, 1), (3, 2), (4, 2), (5, 4), (6, 2)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_2..4+…",
-            cost: 34,
-            preds: &[
-                (0, 1),
-                (1, 2),
-                (2, 2),
-                (3, 2),
-                (4, 2),
-                (5, 1),
-                (7, 6),
-                (8, 3),
-                (9, 2),
-            ],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_3..5+v_4..5+w_4..5+…",
-            cost: 32,
-            preds: &[(2, 1), (3, 1), (4, 1), (5, 1), (6, 1), (7, 7), (8, 7), (9, 2)],
+            name: "qdr_4+v_4..5+w_4..5+…",
+            cost: 11,
+            preds: &[(5, 1), (6, 1), (10, 2)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5..7+X_7+…",
-            cost: 34,
-            preds: &[(7, 1), (8, 1), (9, 2)],
+            name: "v_4..5+w_4+…",
+            cost: 20,
+            preds: &[(5, 1), (6, 1), (9, 2), (11, 1)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1..6+adot_2^1..3,6,9+…",
-            cost: 67,
-            preds: &[(1, 4), (4, 3), (5, 2), (7, 2), (10, 1)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1,3,5..6+adot_2^1..8+F_2",
-            cost: 68,
-            preds: &[(1, 2), (7, 1), (13, 21)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_3^1,3..5,7..8+…",
-            cost: 34,
-            preds: &[(1, 1), (4, 2), (5, 2), (7, 1), (8, 1), (9, 3)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_3..4+f_3^1..2,4,6,8..10",
-            cost: 38,
-            preds: &[(3, 2), (5, 4), (8, 2), (10, 2), (11, 3), (15, 6)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_3^1..9+F_3+…",
-            cost: 69,
-            preds: &[(7, 1), (8, 1), (9, 2), (10, 3), (15, 15), (16, 4)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_3^7..10+…",
-            cost: 42,
-            preds: &[(5, 1), (8, 1), (9, 3), (10, 3), (15, 3), (16, 4), (17, 9)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_3^1..6+F_3+…",
-            cost: 54,
-            preds: &[(9, 1), (15, 8), (16, 4), (17, 11), (18, 1)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_4^1,4,7..10+…",
-            cost: 42,
-            preds: &[(4, 1), (5, 1), (7, 2), (8, 3), (9, 5), (11, 5)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_3+wd_3..4+v_4..6+…",
+            cost: 22,
+            preds: &[(3, 1), (4, 2), (5, 2), (6, 3), (9, 2), (10, 2), (13, 1)],
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qdr_5+w_3..6+…",
+            cost: 22,
+            preds: &[(1, 1), (4, 2), (5, 2), (9, 2), (10, 2), (13, 1)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qdr_6+v_5..6+w_5..6+f_6^1",
+            cost: 8,
+            preds: &[(11, 2), (14, 1), (15, 1)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_5+wd_4..5",
+            cost: 16,
+            preds: &[(7, 1), (9, 2), (10, 2), (11, 1), (14, 5), (15, 1), (16, 1)],
+            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qdr_7+v_5..6+w_5..6+…",
+            cost: 16,
+            preds: &[(11, 2), (13, 2), (14, 3), (15, 3), (16, 1)],
+            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_3..6+f_3^7..8+…",
+            cost: 36,
+            preds: &[
+                (3, 3),
+                (4, 1),
+                (5, 1),
+                (6, 1),
+                (7, 5),
+                (9, 2),
+                (11, 1),
+                (12, 2),
+                (13, 1),
+                (14, 2),
+            ],
+            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_3^1,5,7,4^1+w_4..6+…",
+            cost: 35,
+            preds: &[
+                (3, 1),
+                (5, 2),
+                (6, 2),
+                (7, 4),
+                (10, 2),
+                (11, 2),
+                (12, 1),
+                (13, 1),
+                (15, 6),
+            ],
+            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^5,3^1,3,5..8+adot_2^5,9,3^5..6,8..9+F_3+…",
+            cost: 30,
+            preds: &[(3, 1), (5, 1), (7, 2), (8, 2), (14, 1), (19, 1), (20, 6)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..7+w_5..7+f_5^1,5,7,6^1,7^1+…",
-            cost: 34,
-            preds: &[(7, 3), (8, 2), (9, 2), (21, 2)],
+            name: "adot_2^3..4,6..9+F_2+…",
+            cost: 47,
+            preds: &[(1, 1), (3, 2), (5, 1), (8, 12), (21, 2)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5+w_5,7+wd_5..7+…",
-            cost: 31,
-            preds: &[
-                (6, 2),
-                (7, 3),
-                (8, 3),
-                (9, 2),
-                (10, 2),
-                (11, 3),
-                (12, 3),
-                (21, 2),
-                (22, 2),
-            ],
+            name: "adot_2^1..2,5..6+F_2",
+            cost: 28,
+            preds: &[(1, 1), (8, 7), (19, 1), (21, 1), (22, 3)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..5,8..9,5^7+wd_5..7+…",
-            cost: 39,
-            preds: &[(6, 1), (7, 2), (8, 3), (9, 2), (10, 2), (11, 1), (12, 1), (22, 1)],
+            name: "f_3^1..2,4..6+adot_3^1..4+F_3",
+            cost: 31,
+            preds: &[(7, 3), (14, 1), (20, 4)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..10+…",
-            cost: 69,
-            preds: &[
-                (7, 1),
-                (8, 3),
-                (9, 3),
-                (10, 6),
-                (11, 2),
-                (16, 1),
-                (20, 10),
-                (24, 2),
-            ],
+            name: "adot_3^1..2,5..10+F_3",
+            cost: 56,
+            preds: &[(7, 1), (19, 3), (20, 1), (21, 10), (24, 5)],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,4..10",
-            cost: 42,
-            preds: &[(7, 1), (8, 2), (9, 3), (16, 3), (20, 4), (24, 1)],
+            name: "adot_3^3..4+F_3+…",
+            cost: 43,
+            preds: &[(7, 1), (19, 3), (20, 1), (21, 6), (24, 7)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1..2,4..6,9..10+F_4",
-            cost: 54,
-            preds: &[(20, 5), (24, 4), (25, 9), (26, 3)],
+            name: "ebar_4+f_4^1..2,4..7+…",
+            cost: 30,
+            preds: &[(11, 2), (12, 2), (14, 2), (15, 2), (17, 2)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4+…",
-            cost: 26,
-            preds: &[(11, 2), (20, 1), (24, 1), (25, 7), (26, 4)],
+            name: "f_4^1,3..9+…",
+            cost: 33,
+            preds: &[(7, 1), (11, 2), (12, 1), (15, 2), (19, 3), (20, 2), (27, 6)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1..10+…",
-            cost: 58,
-            preds: &[
-                (8, 1),
-                (9, 1),
-                (11, 2),
-                (20, 4),
-                (24, 5),
-                (25, 12),
-                (26, 6),
-                (27, 7),
-                (28, 1),
-            ],
+            name: "adot_4^1..4,9..10+F_4",
+            cost: 56,
+            preds: &[(12, 1), (27, 11), (28, 10)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5..6+f_5^1,7,6^1+…",
-            cost: 31,
-            preds: &[(6, 2), (7, 1), (9, 1), (11, 4), (12, 2), (21, 2), (22, 4)],
+            name: "adot_4^5+F_4+…",
+            cost: 40,
+            preds: &[(27, 10), (28, 8)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6..7+f_6^1..2,4..9+F_6+…",
-            cost: 50,
-            preds: &[(12, 5), (21, 2), (22, 6), (23, 3), (30, 2)],
+            name: "adot_4^1..2,6..10",
+            cost: 39,
+            preds: &[(12, 1), (20, 1), (27, 7), (28, 9), (29, 4), (30, 1)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..6,9+adot_5^1..4+F_5+…",
-            cost: 46,
-            preds: &[(7, 2), (12, 1), (22, 2), (23, 2), (24, 1), (30, 4)],
+            name: "v_5..6+f_5^1,6^1,7+…",
+            cost: 32,
+            preds: &[(7, 1), (10, 2), (11, 2), (12, 2), (13, 2), (14, 3), (16, 1)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..10+F_5",
-            cost: 53,
-            preds: &[(12, 1), (22, 3), (23, 1), (30, 6)],
+            name: "wd_6+f_6^1,4,7^1,5+…",
+            cost: 23,
+            preds: &[(13, 2), (16, 3), (17, 2), (18, 6)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6..7+f_6^1,4,7^1+w_7",
-            cost: 31,
-            preds: &[(11, 2), (12, 5), (21, 2), (22, 6)],
+            name: "X_7",
+            cost: 16,
+            preds: &[],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5,7+f_5^1,7^1,8+v_7+…",
-            cost: 24,
-            preds: &[(12, 2), (22, 4), (23, 2), (30, 2), (34, 2)],
+            name: "qddr_6+wd_5..7+f_5^1..2+F_5+…",
+            cost: 23,
+            preds: &[
+                (7, 1),
+                (10, 2),
+                (11, 1),
+                (12, 2),
+                (14, 1),
+                (15, 2),
+                (17, 1),
+                (18, 2),
+                (34, 1),
+            ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..7+…",
-            cost: 37,
+            name: "f_5^1..9+F_5+…",
+            cost: 46,
             preds: &[
-                (6, 2),
-                (7, 1),
-                (8, 1),
-                (10, 2),
-                (11, 2),
-                (12, 2),
+                (14, 1),
+                (15, 1),
                 (16, 2),
-                (21, 2),
-                (23, 3),
-                (24, 2),
-                (34, 3),
+                (17, 2),
+                (18, 1),
+                (20, 1),
+                (32, 3),
+                (35, 1),
             ],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,8,6^1,7..9+…",
-            cost: 21,
-            preds: &[(12, 1), (22, 6), (23, 2), (30, 2), (34, 1), (35, 2)],
+            name: "f_6^1..2,4,7^1,4+v_7+w_7+…",
+            cost: 23,
+            preds: &[(16, 2), (18, 5), (34, 2)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,7..10",
-            cost: 20,
-            preds: &[(22, 1), (30, 2), (33, 2), (35, 2), (36, 2), (37, 1)],
+            name: "f_6^1..2,7^1,3..9+F_7+…",
+            cost: 40,
+            preds: &[(33, 4), (37, 6)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,7..8,10+F_5+…",
-            cost: 43,
+            name: "wd_5..6+w_6..7+f_6^1,6..7+…",
+            cost: 40,
             preds: &[
-                (22, 1),
-                (24, 1),
-                (30, 6),
-                (32, 2),
-                (33, 4),
-                (35, 2),
-                (36, 2),
-                (37, 3),
-                (38, 1),
+                (10, 2),
+                (13, 2),
+                (15, 1),
+                (16, 1),
+                (17, 1),
+                (18, 2),
+                (19, 4),
+                (20, 3),
+                (32, 5),
+                (33, 1),
+                (34, 2),
+                (35, 4),
+                (37, 2),
             ],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^5..6,9..10+F_5",
-            cost: 18,
-            preds: &[(30, 1), (32, 2), (33, 5), (38, 2), (39, 1)],
+            name: "wd_5+f_6^1,3,5,7..8+F_6",
+            cost: 33,
+            preds: &[
+                (10, 2),
+                (15, 1),
+                (16, 1),
+                (17, 3),
+                (18, 2),
+                (19, 2),
+                (32, 3),
+                (33, 1),
+                (35, 1),
+                (37, 1),
+            ],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..9",
-            cost: 48,
+            name: "f_5^1,4,7..8+adot_5^4,7..8+F_5+…",
+            cost: 38,
             preds: &[
-                (11, 1),
-                (22, 1),
-                (24, 1),
-                (30, 1),
-                (32, 10),
-                (33, 9),
-                (37, 2),
-                (38, 2),
-                (39, 2),
-                (40, 3),
+                (14, 1),
+                (15, 1),
+                (16, 1),
+                (18, 2),
+                (19, 1),
+                (32, 1),
+                (35, 3),
+                (36, 9),
+                (39, 1),
             ],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..3,5..8,10+F_6",
-            cost: 30,
-            preds: &[(12, 1), (22, 3), (24, 1), (34, 3), (35, 2)],
+            name: "f_5^1,6..7+F_5+…",
+            cost: 37,
+            preds: &[(18, 1), (20, 1), (32, 1), (35, 3), (36, 9), (40, 1)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^5,7..9",
-            cost: 7,
-            preds: &[(12, 1), (22, 1), (30, 1), (34, 2), (35, 1), (36, 1), (37, 1)],
+            name: "adot_5^1..3,5..7,9..10",
+            cost: 39,
+            preds: &[(35, 2), (36, 12), (41, 4), (42, 3)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,5,7,10+adot_6^1..3,5,10+F_6+…",
-            cost: 54,
-            preds: &[
-                (12, 2),
-                (22, 2),
-                (30, 2),
-                (31, 8),
-                (34, 2),
-                (36, 1),
-                (37, 2),
-                (42, 7),
-                (43, 3),
-            ],
+            name: "adot_5^7..10+…",
+            cost: 24,
+            preds: &[(12, 1), (35, 1), (36, 6), (41, 4), (42, 2), (43, 3)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,4,6..10+F_6",
-            cost: 54,
-            preds: &[
-                (12, 1),
-                (22, 3),
-                (31, 5),
-                (34, 3),
-                (35, 2),
-                (36, 3),
-                (37, 4),
-                (42, 7),
-                (43, 3),
-            ],
+            name: "f_6^1,7^1,4..5+wd_7+F_6..7",
+            cost: 33,
+            preds: &[(18, 2), (33, 5), (34, 2), (35, 2), (37, 8)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^1,4..9+…",
-            cost: 24,
-            preds: &[(12, 1), (22, 2), (30, 1), (34, 5)],
+            name: "f_6^4..9+F_6",
+            cost: 25,
+            preds: &[(16, 2), (18, 1), (33, 2), (37, 2), (40, 3), (45, 2)],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^1..2,4..5,8..10+F_7+…",
-            cost: 26,
-            preds: &[
-                (12, 2),
-                (22, 1),
-                (23, 1),
-                (24, 1),
-                (30, 1),
-                (34, 4),
-                (35, 1),
-                (46, 4),
-            ],
+            name: "f_6^6,7^1,7..8+v_7+…",
+            cost: 38,
+            preds: &[(16, 1), (18, 1), (32, 3), (33, 3), (34, 2), (37, 2)],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_7+wd_7+f_7^1,8..10",
-            cost: 27,
-            preds: &[
-                (12, 2),
-                (22, 2),
-                (23, 1),
-                (30, 1),
-                (31, 1),
-                (34, 1),
-                (35, 4),
-                (36, 2),
-                (47, 6),
-            ],
+            name: "f_6^1,8+F_6+…",
+            cost: 28,
+            preds: &[(16, 2), (33, 3), (38, 1), (39, 3), (40, 2), (46, 2), (47, 1)],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^1..2,4..5,7+F_7+…",
-            cost: 26,
-            preds: &[(12, 1), (22, 3), (23, 1), (24, 1), (34, 3), (35, 1), (46, 3)],
+            name: "f_7^1..2+F_7+…",
+            cost: 23,
+            preds: &[(16, 1), (38, 3), (39, 1), (45, 5), (47, 1)],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^1,7,9..10+…",
-            cost: 27,
-            preds: &[
-                (12, 2),
-                (22, 2),
-                (31, 1),
-                (34, 1),
-                (35, 3),
-                (36, 2),
-                (46, 3),
-                (47, 2),
-            ],
+            name: "wd_7+f_7^6..8+F_6..7",
+            cost: 23,
+            preds: &[(18, 1), (34, 2), (38, 1), (39, 1), (40, 1), (45, 2), (47, 6)],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^1..3,5..8+F_7",
-            cost: 27,
-            preds: &[(31, 1), (46, 3), (47, 1), (49, 6)],
+            name: "f_7^1..2,7+adot_7^1,4,7+F_7+…",
+            cost: 23,
+            preds: &[(35, 1), (37, 1), (38, 3), (39, 1), (45, 6), (47, 1)],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^7..10+F_4..7",
-            cost: 31,
+            name: "adot_7^2..3+F_6..7+tau_7+…",
+            cost: 20,
             preds: &[
-                (6, 1),
-                (12, 3),
-                (24, 1),
-                (31, 1),
-                (32, 1),
+                (18, 1),
                 (33, 1),
-                (34, 3),
-                (36, 1),
-                (38, 1),
-                (42, 2),
-                (43, 1),
-                (48, 1),
-                (50, 1),
+                (37, 1),
+                (38, 2),
+                (45, 1),
+                (49, 1),
+                (50, 4),
                 (51, 2),
             ],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^4,6..10+…",
-            cost: 52,
+            name: "F_6..7+…",
+            cost: 23,
             preds: &[
-                (12, 1),
-                (30, 1),
-                (31, 7),
-                (34, 1),
-                (37, 1),
-                (42, 3),
-                (43, 2),
-                (44, 4),
-                (45, 7),
-                (52, 4),
+                (34, 2),
+                (38, 1),
+                (39, 2),
+                (40, 1),
+                (45, 1),
+                (46, 2),
+                (49, 2),
+                (50, 3),
+                (51, 1),
             ],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^1,7..8,10+F_7",
-            cost: 27,
-            preds: &[(34, 3), (35, 4), (36, 1), (46, 2), (47, 1), (49, 1)],
+            name: "F_5..6+…",
+            cost: 29,
+            preds: &[
+                (16, 1),
+                (34, 1),
+                (35, 2),
+                (36, 3),
+                (41, 2),
+                (46, 2),
+                (47, 1),
+                (48, 1),
+                (52, 1),
+                (53, 3),
+            ],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_7^9..10+F_7+…",
-            cost: 32,
+            name: "adot_6^1..10+…",
+            cost: 56,
             preds: &[
-                (34, 2),
-                (35, 2),
-                (46, 2),
-                (47, 3),
+                (18, 4),
+                (32, 1),
+                (33, 2),
+                (37, 1),
+                (38, 1),
+                (39, 3),
+                (40, 3),
+                (42, 1),
+                (45, 1),
+                (46, 4),
+                (47, 1),
                 (48, 3),
-                (49, 3),
-                (50, 3),
-                (51, 2),
-                (54, 3),
+                (53, 1),
             ],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^4..5,8+F_6..7+…",
-            cost: 27,
-            preds: &[
-                (22, 1),
-                (35, 1),
-                (44, 1),
-                (46, 4),
-                (47, 2),
-                (48, 2),
-                (49, 1),
-                (50, 1),
-                (51, 2),
-                (52, 2),
-                (54, 1),
-            ],
+            name: "adot_6^1..2,5,7,9",
+            cost: 22,
+            preds: &[(33, 1), (39, 1), (40, 2), (42, 1), (46, 3), (48, 1), (55, 6)],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_7^1..8",
-            cost: 56,
+            name: "adot_7^1,4..10+…",
+            cost: 55,
             preds: &[
-                (35, 1),
-                (46, 5),
-                (47, 5),
-                (49, 6),
-                (50, 1),
-                (51, 8),
-                (54, 2),
-                (55, 2),
-                (56, 3),
+                (20, 1),
+                (33, 1),
+                (34, 1),
+                (37, 1),
+                (38, 7),
+                (39, 2),
+                (45, 3),
+                (47, 2),
+                (49, 3),
+                (50, 3),
+                (51, 4),
             ],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..7+…",
-            cost: 27,
-            preds: &[
-                (12, 3),
-                (21, 1),
-                (45, 2),
-                (46, 1),
-                (47, 1),
-                (49, 2),
-                (50, 2),
-                (51, 1),
-                (54, 2),
-                (55, 1),
-            ],
+            name: "adot_7^1..2,5",
+            cost: 13,
+            preds: &[(33, 1), (38, 3), (45, 1), (51, 1), (52, 1), (57, 2)],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..6",
-            cost: 26,
+            name: "F_4..6+…",
+            cost: 29,
             preds: &[
-                (6, 2),
-                (21, 2),
-                (31, 2),
-                (32, 1),
-                (33, 1),
-                (38, 1),
-                (42, 1),
-                (43, 2),
-                (45, 1),
-                (52, 3),
-                (54, 1),
+                (10, 2),
+                (13, 2),
+                (15, 1),
+                (34, 2),
+                (40, 1),
+                (41, 2),
+                (42, 2),
+                (46, 2),
+                (48, 1),
+                (52, 2),
+                (53, 3),
             ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^10+F_4..5+…",
-            cost: 36,
+            name: "F_2..6",
+            cost: 28,
             preds: &[
-                (7, 1),
-                (11, 1),
-                (21, 2),
-                (22, 1),
-                (27, 1),
+                (4, 1),
+                (9, 2),
+                (10, 2),
+                (13, 2),
+                (19, 1),
+                (25, 1),
                 (30, 2),
-                (32, 2),
-                (33, 1),
-                (35, 2),
-                (37, 2),
-                (38, 4),
-                (39, 1),
-                (40, 1),
-                (56, 1),
-                (58, 1),
-                (59, 2),
+                (41, 2),
+                (42, 2),
+                (48, 1),
+                (53, 3),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..5.1",
-            cost: 36,
-            preds: &[
-                (2, 2),
-                (3, 2),
-                (6, 2),
-                (15, 1),
-                (17, 2),
-                (18, 1),
-                (21, 1),
-                (25, 2),
-                (26, 1),
-                (27, 1),
-                (39, 1),
-                (40, 1),
-                (52, 1),
-                (56, 1),
-                (58, 2),
-                (59, 4),
-            ],
+            name: "F_2..4",
+            cost: 12,
+            preds: &[(4, 1), (26, 1), (27, 2), (28, 2), (60, 2)],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..5.2",
-            cost: 28,
+            name: "F_2..4+…",
+            cost: 40,
             preds: &[
-                (2, 2),
-                (3, 2),
-                (16, 2),
-                (17, 2),
-                (21, 1),
-                (24, 1),
-                (25, 2),
+                (4, 2),
+                (9, 2),
+                (10, 2),
+                (11, 1),
+                (25, 1),
                 (26, 1),
-                (28, 1),
-                (39, 1),
-                (52, 1),
+                (29, 2),
+                (30, 1),
+                (54, 1),
                 (59, 3),
+                (60, 8),
             ],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2",
-            cost: 14,
-            preds: &[(1, 1), (13, 6)],
+            name: "F_1..3+tau_1,3",
+            cost: 16,
+            preds: &[(0, 2), (2, 1), (3, 2), (22, 2), (26, 1), (61, 2), (62, 2)],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..4+tau_1..4+…",
-            cost: 48,
-            preds: &[
-                (0, 2),
-                (1, 2),
-                (2, 2),
-                (3, 2),
-                (4, 1),
-                (5, 1),
-                (8, 1),
-                (14, 2),
-                (17, 1),
-                (18, 1),
-                (19, 1),
-                (28, 1),
-                (60, 1),
-                (61, 6),
-                (62, 5),
-                (63, 1),
-            ],
+            name: "F_2+tau_2",
+            cost: 14,
+            preds: &[(1, 1), (4, 2), (19, 1), (23, 1), (60, 1), (61, 1), (62, 2)],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

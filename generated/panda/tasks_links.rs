@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 880;
-/// Task 0 `up_1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 816;
+/// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -34,16 +34,14 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[449], qddr1.store());
     let s1 = qd1 - qdr1;
     store(&a[450], s1.store());
-    let ebar1_2 = qdr1 - qd1;
-    store(&a[451], ebar1_2.store());
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
-    let sin_q2 = sincos_q2.0;
-    store(&a[452], sin_q2.store());
+    let X2_02_neg = sincos_q2.0;
+    store(&a[451], X2_02_neg.store());
     let X2_00 = sincos_q2.1;
-    store(&a[453], X2_00.store());
+    store(&a[452], X2_00.store());
 }
-/// Task 1 `up_2`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `up_2`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -58,61 +56,53 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[128]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let q_d2 = L::load(cpu, load(&a[18]));
     let q2 = L::load(cpu, load(&a[16]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[464], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[465], qdr2.store());
+    let lambda2 = L::load(cpu, load(&a[128]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[464], qdr2.store());
     let qdd_d2 = L::load(cpu, load(&a[20]));
     let qd2 = L::load(cpu, load(&a[17]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[466], qddr2.store());
+    store(&a[465], qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[467], s2.store());
+    store(&a[466], s2.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let sin_q2 = L::load(cpu, load(&a[452]));
-    let v2_t1 = qd1 * sin_q2;
-    store(&a[468], v2_t1.store());
+    let X2_02_neg = L::load(cpu, load(&a[451]));
+    let v2_t1 = qd1 * X2_02_neg;
+    store(&a[467], v2_t1.store());
     let v2_0 = -v2_t1;
-    store(&a[469], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[453]));
+    store(&a[468], v2_0.store());
+    let X2_00 = L::load(cpu, load(&a[452]));
     let v2_t2 = qd1 * X2_00;
-    store(&a[470], v2_t2.store());
+    store(&a[469], v2_t2.store());
     let v2_1 = -v2_t2;
-    store(&a[471], v2_1.store());
+    store(&a[470], v2_1.store());
     let qdr1 = L::load(cpu, load(&a[448]));
-    let w2_t1 = qdr1 * sin_q2;
-    store(&a[472], w2_t1.store());
-    let w2_t2 = qdr1 * X2_00;
-    store(&a[473], w2_t2.store());
-    let wd2_t1 = qdr2 * v2_t1;
-    store(&a[474], wd2_t1.store());
-    let qddr1 = L::load(cpu, load(&a[449]));
-    let wd2_t2 = qddr1 * X2_00;
-    store(&a[475], wd2_t2.store());
+    let w2_0_neg = qdr1 * X2_02_neg;
+    store(&a[471], w2_0_neg.store());
+    let w2_1_neg = qdr1 * X2_00;
+    store(&a[472], w2_1_neg.store());
     let f2_9_0 = L::c(cpu, 9.81) * X2_00;
-    store(&a[476], f2_9_0.store());
-    let wd2_t3 = qddr1.madd(sin_q2, qdr2 * v2_t2);
-    store(&a[477], wd2_t3.store());
-    let wd2_1 = wd2_t1 - wd2_t2;
-    store(&a[478], wd2_1.store());
-    let ebar2_0 = v2_t1 - w2_t1;
-    store(&a[479], ebar2_0.store());
-    let ebar2_1 = v2_t2 - w2_t2;
-    store(&a[480], ebar2_1.store());
-    let ebar2_2 = qdr2 - qd2;
-    store(&a[481], ebar2_2.store());
+    store(&a[473], f2_9_0.store());
+    let qddr1 = L::load(cpu, load(&a[449]));
+    let wd2_0_neg = qddr1.madd(X2_02_neg, qdr2 * v2_t2);
+    store(&a[474], wd2_0_neg.store());
+    let wd2_1 = (-qddr1).madd(X2_00, qdr2 * v2_t1);
+    store(&a[475], wd2_1.store());
+    let ebar2_0 = v2_t1 - w2_0_neg;
+    store(&a[476], ebar2_0.store());
+    let ebar2_1 = v2_t2 - w2_1_neg;
+    store(&a[477], ebar2_1.store());
     let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let X3_02 = sincos_q3.0;
-    store(&a[482], X3_02.store());
+    store(&a[478], X3_02.store());
     let X3_00 = sincos_q3.1;
-    store(&a[483], X3_00.store());
+    store(&a[479], X3_00.store());
 }
-/// Task 2 `up_3`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `up_3`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -136,106 +126,71 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd3 = L::load(cpu, load(&a[33]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[496], s3.store());
-    let v2_t1 = L::load(cpu, load(&a[468]));
-    let X3_00 = L::load(cpu, load(&a[483]));
-    let v3_t1 = v2_t1 * X3_00;
+    store(&a[480], s3.store());
+    let X3_02 = L::load(cpu, load(&a[478]));
     let qd2 = L::load(cpu, load(&a[17]));
-    let X3_02 = L::load(cpu, load(&a[482]));
-    let v3_t2 = qd2 * X3_02;
-    let v3_0 = v3_t2 - v3_t1;
-    store(&a[497], v3_0.store());
-    let v3_t3 = v2_t1 * X3_02;
-    let v3_t4 = qd2 * X3_00;
-    let v3_1 = v3_t3 + v3_t4;
-    store(&a[498], v3_1.store());
-    let v3_3 = L::c(cpu, 0.316).madd(v3_t4, L::c(cpu, 0.316) * v3_t3);
-    store(&a[499], v3_3.store());
-    let v3_t5 = L::c(cpu, 0.316) * v3_t1;
-    store(&a[500], v3_t5.store());
-    let v3_t6 = L::c(cpu, 0.316) * v3_t2;
-    store(&a[501], v3_t6.store());
-    let v3_4 = v3_t5 - v3_t6;
-    store(&a[502], v3_4.store());
-    let v2_t2 = L::load(cpu, load(&a[470]));
+    let X3_00 = L::load(cpu, load(&a[479]));
+    let v2_t1 = L::load(cpu, load(&a[467]));
+    let v3_0 = (-v2_t1).madd(X3_00, qd2 * X3_02);
+    store(&a[481], v3_0.store());
+    let v3_1 = qd2.madd(X3_00, v2_t1 * X3_02);
+    store(&a[482], v3_1.store());
+    let v3_3 = L::c(cpu, 0.316) * v3_1;
+    store(&a[483], v3_3.store());
+    let v3_4 = L::c(cpu, -0.316) * v3_0;
+    store(&a[484], v3_4.store());
+    let v2_t2 = L::load(cpu, load(&a[469]));
     let v3_2 = qd3 + v2_t2;
-    store(&a[503], v3_2.store());
-    let w2_t1 = L::load(cpu, load(&a[472]));
-    let w3_t1 = w2_t1 * X3_00;
-    store(&a[504], w3_t1.store());
-    let qdr2 = L::load(cpu, load(&a[465]));
-    let w3_t2 = qdr2 * X3_02;
-    store(&a[505], w3_t2.store());
-    let w3_0 = w3_t2 - w3_t1;
-    store(&a[506], w3_0.store());
-    let w3_t3 = w2_t1 * X3_02;
-    let w3_t4 = qdr2 * X3_00;
-    let w3_1 = w3_t3 + w3_t4;
-    store(&a[507], w3_1.store());
-    let w3_3 = L::c(cpu, 0.316).madd(w3_t4, L::c(cpu, 0.316) * w3_t3);
-    store(&a[508], w3_3.store());
-    let w3_t5 = L::c(cpu, 0.316) * w3_t1;
-    let w3_t6 = L::c(cpu, 0.316) * w3_t2;
-    let w3_4 = w3_t5 - w3_t6;
-    store(&a[509], w3_4.store());
-    let w2_t2 = L::load(cpu, load(&a[473]));
-    let w3_2 = qdr3 + w2_t2;
-    store(&a[510], w3_2.store());
-    let wd3_t1 = qdr3 * v3_3;
-    let wd2_t3 = L::load(cpu, load(&a[477]));
-    let wd3_t2 = wd2_t3 * X3_00;
-    let qddr2 = L::load(cpu, load(&a[466]));
-    let wd3_t3 = qddr2 * X3_02;
-    let wd3_t4 = wd2_t3 * X3_02;
-    let wd3_t5 = qddr2 * X3_00;
-    let sin_q2 = L::load(cpu, load(&a[452]));
-    let wd3_t6 = L::c(cpu, 9.81)
+    store(&a[485], v3_2.store());
+    let qdr2 = L::load(cpu, load(&a[464]));
+    let w2_0_neg = L::load(cpu, load(&a[471]));
+    let w3_0 = (-w2_0_neg).madd(X3_00, qdr2 * X3_02);
+    store(&a[486], w3_0.store());
+    let w3_1 = qdr2.madd(X3_00, w2_0_neg * X3_02);
+    store(&a[487], w3_1.store());
+    let w2_1_neg = L::load(cpu, load(&a[472]));
+    let w3_2 = qdr3 + w2_1_neg;
+    store(&a[488], w3_2.store());
+    let wd3_t1 = qdr3 * v3_1;
+    let wd3_t2 = qdr3 * v3_0;
+    let qddr2 = L::load(cpu, load(&a[465]));
+    let wd2_0_neg = L::load(cpu, load(&a[474]));
+    let wd3_t3 = (-wd2_0_neg).madd(X3_00, qddr2 * X3_02);
+    let wd3_t4 = qddr2.madd(X3_00, wd2_0_neg * X3_02);
+    let wd2_1 = L::load(cpu, load(&a[475]));
+    let wd3_2 = qddr3 - wd2_1;
+    store(&a[489], wd3_2.store());
+    let wd3_0 = wd3_t1 + wd3_t3;
+    store(&a[490], wd3_0.store());
+    let wd3_1 = wd3_t4 - wd3_t2;
+    store(&a[491], wd3_1.store());
+    let X2_02_neg = L::load(cpu, load(&a[451]));
+    let wd3_3 = (-L::c(cpu, 0.316))
         .madd(
-            sin_q2 * X3_02,
-            (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 0.316) * wd3_t2),
+            wd3_t2,
+            (-L::c(cpu, 9.81)).madd(X2_02_neg * X3_00, L::c(cpu, 0.316) * wd3_t4),
         );
-    let wd2_t1 = L::load(cpu, load(&a[474]));
-    let wd2_t2 = L::load(cpu, load(&a[475]));
-    let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
-    store(&a[511], wd3_2.store());
-    let wd3_0 = qdr3.madd(v3_1, wd3_t3 - wd3_t2);
-    store(&a[512], wd3_0.store());
-    let wd3_1 = qdr3.madd(v3_t1 - v3_t2, wd3_t4 + wd3_t5);
-    store(&a[513], wd3_1.store());
-    let wd3_3 = qdr3
+    store(&a[492], wd3_3.store());
+    let wd3_4 = (-L::c(cpu, 0.316))
         .madd(
-            v3_4,
-            (-L::c(cpu, 9.81))
-                .madd(
-                    sin_q2 * X3_00,
-                    L::c(cpu, 0.316).madd(wd3_t5, L::c(cpu, 0.316) * wd3_t4),
-                ),
+            wd3_t1,
+            (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 9.81) * (X2_02_neg * X3_02)),
         );
-    store(&a[514], wd3_3.store());
-    let wd3_4 = wd3_t6 - wd3_t1;
-    store(&a[515], wd3_4.store());
+    store(&a[493], wd3_4.store());
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[516], ebar3_0.store());
+    store(&a[494], ebar3_0.store());
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[517], ebar3_1.store());
+    store(&a[495], ebar3_1.store());
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[518], ebar3_2.store());
-    let ebar3_3 = w3_3 - v3_3;
-    store(&a[519], ebar3_3.store());
-    let ebar3_4 = w3_4 - v3_4;
-    store(&a[520], ebar3_4.store());
-    let f3_1_t7 = w3_t6 - w3_t5;
-    store(&a[521], f3_1_t7.store());
-    let f3_9_t1 = wd3_t1 - wd3_t6;
-    store(&a[522], f3_9_t1.store());
+    store(&a[496], ebar3_2.store());
     let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let X4_02 = sincos_q4.0;
-    store(&a[523], X4_02.store());
+    store(&a[497], X4_02.store());
     let X4_00 = sincos_q4.1;
-    store(&a[524], X4_00.store());
+    store(&a[498], X4_00.store());
 }
-/// Task 3 `up_4`: 97 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `up_4`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -255,121 +210,101 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q4 = L::load(cpu, load(&a[48]));
     let lambda4 = L::load(cpu, load(&a[160]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[528], qdr4.store());
     let qdd_d4 = L::load(cpu, load(&a[52]));
     let qd4 = L::load(cpu, load(&a[49]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    store(&a[529], qddr4.store());
     let s4 = qd4 - qdr4;
-    store(&a[530], s4.store());
-    let X4_00 = L::load(cpu, load(&a[524]));
-    let v3_0 = L::load(cpu, load(&a[497]));
-    let X4_02 = L::load(cpu, load(&a[523]));
-    let v3_2 = L::load(cpu, load(&a[503]));
+    store(&a[512], s4.store());
+    let X4_00 = L::load(cpu, load(&a[498]));
+    let v3_0 = L::load(cpu, load(&a[481]));
+    let X4_02 = L::load(cpu, load(&a[497]));
+    let v3_2 = L::load(cpu, load(&a[485]));
     let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
-    store(&a[531], v4_0.store());
+    store(&a[513], v4_0.store());
     let v4_1 = (-v3_0).madd(X4_02, v3_2 * X4_00);
-    store(&a[532], v4_1.store());
-    let v3_3 = L::load(cpu, load(&a[499]));
-    let v4_t1 = v3_3 * X4_00;
-    let v3_1 = L::load(cpu, load(&a[498]));
-    let v4_t2 = L::c(cpu, 0.0825) * (v3_1 * X4_02);
-    let v4_3 = v4_t1 - v4_t2;
-    store(&a[533], v4_3.store());
-    let v4_t3 = L::c(cpu, 0.0825).madd(v3_1 * X4_00, v3_3 * X4_02);
-    store(&a[534], v4_t3.store());
-    let v4_4 = -v4_t3;
-    store(&a[535], v4_4.store());
-    let v3_t5 = L::load(cpu, load(&a[500]));
-    let v3_t6 = L::load(cpu, load(&a[501]));
-    let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, v3_t6 - v3_t5);
-    store(&a[536], v4_5.store());
+    store(&a[514], v4_1.store());
+    let v3_1 = L::load(cpu, load(&a[482]));
+    let v4_t1 = v3_1 * X4_02;
+    let v4_t2 = v3_1 * X4_00;
+    let v4_3 = (-L::c(cpu, 0.0825)).madd(v4_t1, L::c(cpu, 0.316) * v4_t2);
+    store(&a[515], v4_3.store());
+    let v4_4 = (-L::c(cpu, 0.316)).madd(v4_t1, L::c(cpu, -0.0825) * v4_t2);
+    store(&a[516], v4_4.store());
+    let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, L::c(cpu, 0.316) * v3_0);
+    store(&a[517], v4_5.store());
     let v4_2 = qd4 - v3_1;
-    store(&a[537], v4_2.store());
-    let w3_0 = L::load(cpu, load(&a[506]));
-    let w3_2 = L::load(cpu, load(&a[510]));
+    store(&a[518], v4_2.store());
+    let w3_0 = L::load(cpu, load(&a[486]));
+    let w3_2 = L::load(cpu, load(&a[488]));
     let w4_0 = w3_2.madd(X4_02, w3_0 * X4_00);
-    store(&a[538], w4_0.store());
-    let w4_t1 = w3_0 * X4_02;
-    store(&a[539], w4_t1.store());
-    let w4_t2 = w3_2 * X4_00;
-    store(&a[540], w4_t2.store());
-    let w4_1 = w4_t2 - w4_t1;
-    store(&a[541], w4_1.store());
-    let w3_3 = L::load(cpu, load(&a[508]));
-    let w4_t3 = w3_3 * X4_00;
-    store(&a[542], w4_t3.store());
-    let w3_1 = L::load(cpu, load(&a[507]));
-    let w4_t4 = L::c(cpu, 0.0825) * (w3_1 * X4_02);
-    store(&a[543], w4_t4.store());
-    let w4_3 = w4_t3 - w4_t4;
-    store(&a[544], w4_3.store());
-    let w4_t5 = L::c(cpu, 0.0825).madd(w3_1 * X4_00, w3_3 * X4_02);
-    store(&a[545], w4_t5.store());
-    let w4_t6 = L::c(cpu, 0.0825) * w3_2;
-    store(&a[546], w4_t6.store());
-    let f3_1_t7 = L::load(cpu, load(&a[521]));
-    let w4_5 = f3_1_t7 - w4_t6;
-    store(&a[547], w4_5.store());
+    store(&a[519], w4_0.store());
+    let w4_1 = (-w3_0).madd(X4_02, w3_2 * X4_00);
+    store(&a[520], w4_1.store());
+    let w3_1 = L::load(cpu, load(&a[487]));
+    let w4_t1 = w3_1 * X4_02;
+    let w4_t2 = w3_1 * X4_00;
+    let w4_3 = (-L::c(cpu, 0.0825)).madd(w4_t1, L::c(cpu, 0.316) * w4_t2);
+    store(&a[521], w4_3.store());
+    let w4_4 = (-L::c(cpu, 0.316)).madd(w4_t1, L::c(cpu, -0.0825) * w4_t2);
+    store(&a[522], w4_4.store());
+    let w4_5 = (-L::c(cpu, 0.0825)).madd(w3_2, L::c(cpu, 0.316) * w3_0);
+    store(&a[523], w4_5.store());
     let w4_2 = qdr4 - w3_1;
-    store(&a[548], w4_2.store());
-    let wd4_t1 = qdr4 * v4_0;
-    store(&a[549], wd4_t1.store());
-    let wd4_t2 = qdr4 * v4_t3;
-    store(&a[550], wd4_t2.store());
-    let wd3_2 = L::load(cpu, load(&a[511]));
-    let wd3_0 = L::load(cpu, load(&a[512]));
-    let wd4_t3 = (-wd3_0).madd(X4_02, wd3_2 * X4_00);
-    store(&a[551], wd4_t3.store());
-    let wd3_1 = L::load(cpu, load(&a[513]));
-    let wd3_3 = L::load(cpu, load(&a[514]));
-    let X2_00 = L::load(cpu, load(&a[453]));
-    let wd4_t4 = L::c(cpu, 9.81)
-        .madd(X2_00 * X4_02, (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00));
-    store(&a[552], wd4_t4.store());
-    let wd4_t5 = L::c(cpu, 0.0825) * wd3_2;
-    store(&a[553], wd4_t5.store());
-    let f3_9_t1 = L::load(cpu, load(&a[522]));
-    let wd4_5 = f3_9_t1 - wd4_t5;
-    store(&a[554], wd4_5.store());
+    store(&a[524], w4_2.store());
+    let wd3_4 = L::load(cpu, load(&a[493]));
+    let wd3_2 = L::load(cpu, load(&a[489]));
+    let wd4_5_neg = L::c(cpu, 0.0825).madd(wd3_2, wd3_4);
+    store(&a[525], wd4_5_neg.store());
+    let wd3_1 = L::load(cpu, load(&a[491]));
     let wd4_2 = qddr4 - wd3_1;
-    store(&a[555], wd4_2.store());
+    store(&a[526], wd4_2.store());
+    let wd3_0 = L::load(cpu, load(&a[490]));
     let wd4_0 = qdr4.madd(v4_1, wd3_2.madd(X4_02, wd3_0 * X4_00));
-    store(&a[556], wd4_0.store());
-    let wd4_1 = wd4_t3 - wd4_t1;
-    store(&a[557], wd4_1.store());
-    let wd4_3 = wd4_t4 - wd4_t2;
-    store(&a[558], wd4_3.store());
-    let wd4_4 = qdr4
+    store(&a[527], wd4_0.store());
+    let wd4_1 = (-qdr4).madd(v4_0, (-wd3_0).madd(X4_02, wd3_2 * X4_00));
+    store(&a[528], wd4_1.store());
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let wd3_3 = L::load(cpu, load(&a[492]));
+    let wd4_3 = qdr4
         .madd(
-            v4_t2 - v4_t1,
+            v4_4,
+            L::c(cpu, 9.81)
+                .madd(
+                    X2_00 * X4_02,
+                    (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00),
+                ),
+        );
+    store(&a[529], wd4_3.store());
+    let wd4_4 = (-qdr4)
+        .madd(
+            v4_3,
             L::c(cpu, 9.81)
                 .madd(
                     X2_00 * X4_00,
                     -(L::c(cpu, 0.0825).madd(wd3_1 * X4_00, wd3_3 * X4_02)),
                 ),
         );
-    store(&a[559], wd4_4.store());
+    store(&a[530], wd4_4.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[560], ebar4_0.store());
+    store(&a[531], ebar4_0.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[561], ebar4_1.store());
+    store(&a[532], ebar4_1.store());
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[562], ebar4_2.store());
+    store(&a[533], ebar4_2.store());
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[563], ebar4_3.store());
-    let ebar4_4 = v4_t3 - w4_t5;
-    store(&a[564], ebar4_4.store());
+    store(&a[534], ebar4_3.store());
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[535], ebar4_4.store());
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[565], ebar4_5.store());
+    store(&a[536], ebar4_5.store());
     let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
-    let sin_q5 = sincos_q5.0;
-    store(&a[566], sin_q5.store());
+    let X5_02_neg = sincos_q5.0;
+    store(&a[537], X5_02_neg.store());
     let X5_00 = sincos_q5.1;
-    store(&a[567], X5_00.store());
+    store(&a[538], X5_00.store());
 }
-/// Task 4 `up_5`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `up_5`: 125 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -393,191 +328,183 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd5 = L::load(cpu, load(&a[65]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[576], s5.store());
-    let v4_0 = L::load(cpu, load(&a[531]));
-    let X5_00 = L::load(cpu, load(&a[567]));
+    store(&a[544], s5.store());
+    let v4_0 = L::load(cpu, load(&a[513]));
+    let X5_00 = L::load(cpu, load(&a[538]));
     let v5_t1 = v4_0 * X5_00;
-    let v4_2 = L::load(cpu, load(&a[537]));
-    let sin_q5 = L::load(cpu, load(&a[566]));
-    let v5_t2 = v4_2 * sin_q5;
+    let v4_2 = L::load(cpu, load(&a[518]));
+    let X5_02_neg = L::load(cpu, load(&a[537]));
+    let v5_t2 = v4_2 * X5_02_neg;
     let v5_0 = v5_t1 - v5_t2;
-    store(&a[577], v5_0.store());
-    let v5_t3 = v4_0 * sin_q5;
+    store(&a[545], v5_0.store());
+    let v5_t3 = v4_0 * X5_02_neg;
     let v5_t4 = v4_2 * X5_00;
     let v5_t5 = v5_t3 + v5_t4;
-    store(&a[578], v5_t5.store());
+    store(&a[546], v5_t5.store());
     let v5_1 = -v5_t5;
-    store(&a[579], v5_1.store());
-    let v4_1 = L::load(cpu, load(&a[532]));
-    let v4_3 = L::load(cpu, load(&a[533]));
-    let v5_t6 = v4_3
+    store(&a[547], v5_1.store());
+    let v4_3 = L::load(cpu, load(&a[515]));
+    let v4_1 = L::load(cpu, load(&a[514]));
+    let v4_5 = L::load(cpu, load(&a[517]));
+    let v5_3 = (-v4_5)
+        .madd(
+            X5_02_neg,
+            v4_3
+                .madd(
+                    X5_00,
+                    (-L::c(cpu, 0.384))
+                        .madd(
+                            v5_t4,
+                            (-L::c(cpu, 0.0825))
+                                .madd(v4_1 * X5_02_neg, L::c(cpu, -0.384) * v5_t3),
+                        ),
+                ),
+        );
+    store(&a[548], v5_3.store());
+    let v5_4 = (-v4_5)
         .madd(
             X5_00,
-            (-L::c(cpu, 0.384))
+            (-v4_3)
                 .madd(
-                    v5_t4,
-                    (-L::c(cpu, 0.0825)).madd(v4_1 * sin_q5, L::c(cpu, -0.384) * v5_t3),
+                    X5_02_neg,
+                    L::c(cpu, 0.384)
+                        .madd(
+                            v5_t2,
+                            (-L::c(cpu, 0.0825))
+                                .madd(v4_1 * X5_00, L::c(cpu, -0.384) * v5_t1),
+                        ),
                 ),
         );
-    let v4_5 = L::load(cpu, load(&a[536]));
-    let v5_t7 = v4_5 * sin_q5;
-    let v5_3 = v5_t6 - v5_t7;
-    store(&a[580], v5_3.store());
-    let v5_t8 = (-v4_3)
-        .madd(
-            sin_q5,
-            L::c(cpu, 0.384)
-                .madd(
-                    v5_t2,
-                    (-L::c(cpu, 0.0825)).madd(v4_1 * X5_00, L::c(cpu, -0.384) * v5_t1),
-                ),
-        );
-    store(&a[581], v5_t8.store());
-    let v5_t9 = v4_5 * X5_00;
-    store(&a[582], v5_t9.store());
-    let v5_4 = v5_t8 - v5_t9;
-    store(&a[583], v5_4.store());
-    let v4_t3 = L::load(cpu, load(&a[534]));
-    let v5_t10 = L::c(cpu, 0.0825).madd(v4_2, v4_t3);
-    store(&a[584], v5_t10.store());
-    let v5_5 = -v5_t10;
-    store(&a[585], v5_5.store());
+    store(&a[549], v5_4.store());
+    let v4_4 = L::load(cpu, load(&a[516]));
+    let v5_5 = (-L::c(cpu, 0.0825)).madd(v4_2, v4_4);
+    store(&a[550], v5_5.store());
     let v5_2 = qd5 + v4_1;
-    store(&a[586], v5_2.store());
-    let w4_0 = L::load(cpu, load(&a[538]));
+    store(&a[551], v5_2.store());
+    let w4_0 = L::load(cpu, load(&a[519]));
     let w5_t1 = w4_0 * X5_00;
-    store(&a[587], w5_t1.store());
-    let w4_2 = L::load(cpu, load(&a[548]));
-    let w5_t2 = w4_2 * sin_q5;
-    store(&a[588], w5_t2.store());
+    let w4_2 = L::load(cpu, load(&a[524]));
+    let w5_t2 = w4_2 * X5_02_neg;
     let w5_0 = w5_t1 - w5_t2;
-    store(&a[589], w5_0.store());
-    let w5_t3 = w4_0 * sin_q5;
+    store(&a[552], w5_0.store());
+    let w5_t3 = w4_0 * X5_02_neg;
     let w5_t4 = w4_2 * X5_00;
-    let w5_t5 = w5_t3 + w5_t4;
-    store(&a[590], w5_t5.store());
-    let w4_1 = L::load(cpu, load(&a[541]));
-    let w4_3 = L::load(cpu, load(&a[544]));
-    let w5_t6 = w4_3
+    let w5_1_neg = w5_t3 + w5_t4;
+    store(&a[553], w5_1_neg.store());
+    let w4_3 = L::load(cpu, load(&a[521]));
+    let w4_1 = L::load(cpu, load(&a[520]));
+    let w4_5 = L::load(cpu, load(&a[523]));
+    let w5_3 = (-w4_5)
+        .madd(
+            X5_02_neg,
+            w4_3
+                .madd(
+                    X5_00,
+                    (-L::c(cpu, 0.384))
+                        .madd(
+                            w5_t4,
+                            (-L::c(cpu, 0.0825))
+                                .madd(w4_1 * X5_02_neg, L::c(cpu, -0.384) * w5_t3),
+                        ),
+                ),
+        );
+    store(&a[554], w5_3.store());
+    let w5_4 = (-w4_5)
         .madd(
             X5_00,
-            (-L::c(cpu, 0.384))
+            (-w4_3)
                 .madd(
-                    w5_t4,
-                    (-L::c(cpu, 0.0825)).madd(w4_1 * sin_q5, L::c(cpu, -0.384) * w5_t3),
+                    X5_02_neg,
+                    L::c(cpu, 0.384)
+                        .madd(
+                            w5_t2,
+                            (-L::c(cpu, 0.0825))
+                                .madd(w4_1 * X5_00, L::c(cpu, -0.384) * w5_t1),
+                        ),
                 ),
         );
-    store(&a[591], w5_t6.store());
-    let w4_5 = L::load(cpu, load(&a[547]));
-    let w5_t7 = w4_5 * sin_q5;
-    store(&a[592], w5_t7.store());
-    let w5_3 = w5_t6 - w5_t7;
-    store(&a[593], w5_3.store());
-    let w5_t8 = (-w4_3)
-        .madd(
-            sin_q5,
-            L::c(cpu, 0.384)
-                .madd(
-                    w5_t2,
-                    (-L::c(cpu, 0.0825)).madd(w4_1 * X5_00, L::c(cpu, -0.384) * w5_t1),
-                ),
-        );
-    let w5_t9 = w4_5 * X5_00;
-    let w5_4 = w5_t8 - w5_t9;
-    store(&a[594], w5_4.store());
-    let w4_t5 = L::load(cpu, load(&a[545]));
-    let w5_t10 = L::c(cpu, 0.0825).madd(w4_2, w4_t5);
-    store(&a[595], w5_t10.store());
+    store(&a[555], w5_4.store());
+    let w4_4 = L::load(cpu, load(&a[522]));
+    let w5_5 = (-L::c(cpu, 0.0825)).madd(w4_2, w4_4);
+    store(&a[556], w5_5.store());
     let w5_2 = qdr5 + w4_1;
-    store(&a[596], w5_2.store());
-    let wd5_t1 = qdr5 * v5_t5;
-    store(&a[597], wd5_t1.store());
-    let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
-    let wd4_0 = L::load(cpu, load(&a[556]));
-    let wd5_t3 = wd4_0 * X5_00;
-    let wd4_2 = L::load(cpu, load(&a[555]));
-    let wd5_t4 = wd4_2 * sin_q5;
-    let wd5_t5 = wd5_t3 - wd5_t4;
-    store(&a[598], wd5_t5.store());
-    let wd5_t6 = wd4_0 * sin_q5;
-    let wd5_t7 = wd4_2 * X5_00;
-    let wd5_t8 = wd5_t6 + wd5_t7;
-    let wd5_t9 = L::c(cpu, 0.0825) * wd4_2;
-    store(&a[599], wd5_t9.store());
-    let wd4_4 = L::load(cpu, load(&a[559]));
-    let wd5_5 = wd4_4 - wd5_t9;
-    store(&a[600], wd5_5.store());
-    let wd4_1 = L::load(cpu, load(&a[557]));
+    store(&a[557], w5_2.store());
+    let wd4_0 = L::load(cpu, load(&a[527]));
+    let wd5_t1 = wd4_0 * X5_00;
+    let wd4_2 = L::load(cpu, load(&a[526]));
+    let wd5_t2 = wd4_2 * X5_02_neg;
+    let wd5_t3 = wd4_0 * X5_02_neg;
+    let wd5_t4 = wd4_2 * X5_00;
+    let wd4_4 = L::load(cpu, load(&a[530]));
+    let wd5_5 = (-L::c(cpu, 0.0825)).madd(wd4_2, wd4_4);
+    store(&a[558], wd5_5.store());
+    let wd4_1 = L::load(cpu, load(&a[528]));
     let wd5_2 = qddr5 + wd4_1;
-    store(&a[601], wd5_2.store());
-    let wd5_0 = wd5_t5 - wd5_t1;
-    store(&a[602], wd5_0.store());
-    let wd5_1 = wd5_t2 - wd5_t8;
-    store(&a[603], wd5_1.store());
-    let wd4_5 = L::load(cpu, load(&a[554]));
-    let wd4_3 = L::load(cpu, load(&a[558]));
+    store(&a[559], wd5_2.store());
+    let wd5_0 = (-qdr5).madd(v5_t5, wd5_t1 - wd5_t2);
+    store(&a[560], wd5_0.store());
+    let wd5_1_neg = qdr5.madd(v5_0, wd5_t3 + wd5_t4);
+    store(&a[561], wd5_1_neg.store());
+    let wd4_5_neg = L::load(cpu, load(&a[525]));
+    let wd4_3 = L::load(cpu, load(&a[529]));
     let wd5_3 = qdr5
         .madd(
             v5_4,
-            (-wd4_5)
+            wd4_5_neg
                 .madd(
-                    sin_q5,
+                    X5_02_neg,
                     wd4_3
                         .madd(
                             X5_00,
                             (-L::c(cpu, 0.384))
                                 .madd(
-                                    wd5_t7,
+                                    wd5_t4,
                                     (-L::c(cpu, 0.0825))
-                                        .madd(wd4_1 * sin_q5, L::c(cpu, -0.384) * wd5_t6),
+                                        .madd(wd4_1 * X5_02_neg, L::c(cpu, -0.384) * wd5_t3),
                                 ),
                         ),
                 ),
         );
-    store(&a[604], wd5_3.store());
-    let wd5_4 = qdr5
+    store(&a[562], wd5_3.store());
+    let wd5_4 = (-qdr5)
         .madd(
-            v5_t7 - v5_t6,
-            (-wd4_5)
+            v5_3,
+            wd4_5_neg
                 .madd(
                     X5_00,
                     (-wd4_3)
                         .madd(
-                            sin_q5,
+                            X5_02_neg,
                             L::c(cpu, 0.384)
                                 .madd(
-                                    wd5_t4,
+                                    wd5_t2,
                                     (-L::c(cpu, 0.0825))
-                                        .madd(wd4_1 * X5_00, L::c(cpu, -0.384) * wd5_t3),
+                                        .madd(wd4_1 * X5_00, L::c(cpu, -0.384) * wd5_t1),
                                 ),
                         ),
                 ),
         );
-    store(&a[605], wd5_4.store());
+    store(&a[563], wd5_4.store());
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[606], ebar5_0.store());
-    let ebar5_1 = v5_t5 - w5_t5;
-    store(&a[607], ebar5_1.store());
+    store(&a[564], ebar5_0.store());
+    let ebar5_1 = v5_t5 - w5_1_neg;
+    store(&a[565], ebar5_1.store());
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[608], ebar5_2.store());
+    store(&a[566], ebar5_2.store());
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[609], ebar5_3.store());
+    store(&a[567], ebar5_3.store());
     let ebar5_4 = w5_4 - v5_4;
-    store(&a[610], ebar5_4.store());
-    let ebar5_5 = v5_t10 - w5_t10;
-    store(&a[611], ebar5_5.store());
-    let w6_5 = w5_t9 - w5_t8;
-    store(&a[612], w6_5.store());
-    let f5_7_t7 = wd5_t8 - wd5_t2;
-    store(&a[613], f5_7_t7.store());
+    store(&a[568], ebar5_4.store());
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[569], ebar5_5.store());
     let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_02 = sincos_q6.0;
-    store(&a[614], X6_02.store());
+    store(&a[570], X6_02.store());
     let X6_00 = sincos_q6.1;
-    store(&a[615], X6_00.store());
+    store(&a[571], X6_00.store());
 }
-/// Task 5 `up_6`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `up_6`: 76 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -601,103 +528,75 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd6 = L::load(cpu, load(&a[81]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[624], s6.store());
-    let v5_t9 = L::load(cpu, load(&a[582]));
-    let v5_t8 = L::load(cpu, load(&a[581]));
-    let v6_5 = v5_t9 - v5_t8;
-    store(&a[625], v6_5.store());
-    let X6_00 = L::load(cpu, load(&a[615]));
-    let v5_0 = L::load(cpu, load(&a[577]));
-    let X6_02 = L::load(cpu, load(&a[614]));
-    let v5_2 = L::load(cpu, load(&a[586]));
+    store(&a[576], s6.store());
+    let v5_4 = L::load(cpu, load(&a[549]));
+    let v6_5 = -v5_4;
+    store(&a[577], v6_5.store());
+    let X6_00 = L::load(cpu, load(&a[571]));
+    let v5_0 = L::load(cpu, load(&a[545]));
+    let X6_02 = L::load(cpu, load(&a[570]));
+    let v5_2 = L::load(cpu, load(&a[551]));
     let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
-    store(&a[626], v6_0.store());
-    let v6_t1 = v5_0 * X6_02;
-    store(&a[627], v6_t1.store());
-    let v6_t2 = v5_2 * X6_00;
-    store(&a[628], v6_t2.store());
-    let v6_1 = v6_t2 - v6_t1;
-    store(&a[629], v6_1.store());
-    let v5_3 = L::load(cpu, load(&a[580]));
-    let v6_t3 = v5_3 * X6_00;
-    let v5_t10 = L::load(cpu, load(&a[584]));
-    let v6_t4 = v5_t10 * X6_02;
-    let v6_3 = v6_t3 - v6_t4;
-    store(&a[630], v6_3.store());
-    let v6_t5 = v5_t10.madd(X6_00, v5_3 * X6_02);
-    store(&a[631], v6_t5.store());
-    let v6_4 = -v6_t5;
-    store(&a[632], v6_4.store());
-    let v5_t5 = L::load(cpu, load(&a[578]));
+    store(&a[578], v6_0.store());
+    let v6_1 = (-v5_0).madd(X6_02, v5_2 * X6_00);
+    store(&a[579], v6_1.store());
+    let v5_3 = L::load(cpu, load(&a[548]));
+    let v5_5 = L::load(cpu, load(&a[550]));
+    let v6_3 = v5_5.madd(X6_02, v5_3 * X6_00);
+    store(&a[580], v6_3.store());
+    let v6_4 = (-v5_3).madd(X6_02, v5_5 * X6_00);
+    store(&a[581], v6_4.store());
+    let v5_t5 = L::load(cpu, load(&a[546]));
     let v6_2 = qd6 + v5_t5;
-    store(&a[633], v6_2.store());
-    let w5_0 = L::load(cpu, load(&a[589]));
-    let w5_2 = L::load(cpu, load(&a[596]));
+    store(&a[582], v6_2.store());
+    let w5_0 = L::load(cpu, load(&a[552]));
+    let w5_2 = L::load(cpu, load(&a[557]));
     let w6_0 = w5_2.madd(X6_02, w5_0 * X6_00);
-    store(&a[634], w6_0.store());
-    let w6_t1 = w5_0 * X6_02;
-    let w6_t2 = w5_2 * X6_00;
-    let w6_1 = w6_t2 - w6_t1;
-    store(&a[635], w6_1.store());
-    let w5_3 = L::load(cpu, load(&a[593]));
-    let w6_t3 = w5_3 * X6_00;
-    store(&a[636], w6_t3.store());
-    let w5_t10 = L::load(cpu, load(&a[595]));
-    let w6_t4 = w5_t10 * X6_02;
-    store(&a[637], w6_t4.store());
-    let w6_3 = w6_t3 - w6_t4;
-    store(&a[638], w6_3.store());
-    let w6_t5 = w5_t10.madd(X6_00, w5_3 * X6_02);
-    store(&a[639], w6_t5.store());
-    let w5_t5 = L::load(cpu, load(&a[590]));
-    let w6_2 = qdr6 + w5_t5;
-    store(&a[640], w6_2.store());
-    let wd6_t1 = qdr6 * v6_0;
-    let wd6_t2 = qdr6 * v6_t5;
-    store(&a[641], wd6_t2.store());
-    let wd5_2 = L::load(cpu, load(&a[601]));
-    let wd5_0 = L::load(cpu, load(&a[602]));
-    let wd6_t3 = (-wd5_0).madd(X6_02, wd5_2 * X6_00);
-    let wd5_3 = L::load(cpu, load(&a[604]));
-    let wd5_5 = L::load(cpu, load(&a[600]));
-    let wd6_t4 = wd5_5.madd(X6_02, wd5_3 * X6_00);
-    store(&a[642], wd6_t4.store());
-    let f5_7_t7 = L::load(cpu, load(&a[613]));
-    let wd6_2 = qddr6 + f5_7_t7;
-    store(&a[643], wd6_2.store());
+    store(&a[583], w6_0.store());
+    let w6_1 = (-w5_0).madd(X6_02, w5_2 * X6_00);
+    store(&a[584], w6_1.store());
+    let w5_3 = L::load(cpu, load(&a[554]));
+    let w5_5 = L::load(cpu, load(&a[556]));
+    let w6_3 = w5_5.madd(X6_02, w5_3 * X6_00);
+    store(&a[585], w6_3.store());
+    let w6_4 = (-w5_3).madd(X6_02, w5_5 * X6_00);
+    store(&a[586], w6_4.store());
+    let w5_1_neg = L::load(cpu, load(&a[553]));
+    let w6_2 = qdr6 + w5_1_neg;
+    store(&a[587], w6_2.store());
+    let wd5_1_neg = L::load(cpu, load(&a[561]));
+    let wd6_2 = qddr6 + wd5_1_neg;
+    store(&a[588], wd6_2.store());
+    let wd5_2 = L::load(cpu, load(&a[559]));
+    let wd5_0 = L::load(cpu, load(&a[560]));
     let wd6_0 = qdr6.madd(v6_1, wd5_2.madd(X6_02, wd5_0 * X6_00));
-    store(&a[644], wd6_0.store());
-    let wd6_1 = wd6_t3 - wd6_t1;
-    store(&a[645], wd6_1.store());
-    let wd6_3 = wd6_t4 - wd6_t2;
-    store(&a[646], wd6_3.store());
-    let wd6_4 = qdr6.madd(v6_t4 - v6_t3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
-    store(&a[647], wd6_4.store());
+    store(&a[589], wd6_0.store());
+    let wd6_1 = (-qdr6).madd(v6_0, (-wd5_0).madd(X6_02, wd5_2 * X6_00));
+    store(&a[590], wd6_1.store());
+    let wd5_5 = L::load(cpu, load(&a[558]));
+    let wd5_3 = L::load(cpu, load(&a[562]));
+    let wd6_3 = qdr6.madd(v6_4, wd5_5.madd(X6_02, wd5_3 * X6_00));
+    store(&a[591], wd6_3.store());
+    let wd6_4 = (-qdr6).madd(v6_3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
+    store(&a[592], wd6_4.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[648], ebar6_0.store());
+    store(&a[593], ebar6_0.store());
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[649], ebar6_1.store());
+    store(&a[594], ebar6_1.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[650], ebar6_2.store());
+    store(&a[595], ebar6_2.store());
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[651], ebar6_3.store());
-    let ebar6_4 = v6_t5 - w6_t5;
-    store(&a[652], ebar6_4.store());
-    let w6_5 = L::load(cpu, load(&a[612]));
-    let ebar6_5 = w6_5 - v6_5;
-    store(&a[653], ebar6_5.store());
-    let f6_1_t7 = w6_t1 - w6_t2;
-    store(&a[654], f6_1_t7.store());
-    let f6_7_t9 = wd6_t1 - wd6_t3;
-    store(&a[655], f6_7_t9.store());
+    store(&a[596], ebar6_3.store());
+    let ebar6_4 = w6_4 - v6_4;
+    store(&a[597], ebar6_4.store());
     let q7 = L::load(cpu, load(&a[96]));
     let sincos_q7 = q7.sin_cos();
     let X7_02 = sincos_q7.0;
-    store(&a[656], X7_02.store());
+    store(&a[598], X7_02.store());
     let X7_00 = sincos_q7.1;
-    store(&a[657], X7_00.store());
+    store(&a[599], X7_00.store());
 }
-/// Task 6 `up_7`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `up_7`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -717,98 +616,88 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q7 = L::load(cpu, load(&a[96]));
     let lambda7 = L::load(cpu, load(&a[208]));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[672], qdr7.store());
     let qdd_d7 = L::load(cpu, load(&a[100]));
     let qd7 = L::load(cpu, load(&a[97]));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
-    store(&a[673], s7.store());
-    let X7_00 = L::load(cpu, load(&a[657]));
-    let v6_0 = L::load(cpu, load(&a[626]));
-    let X7_02 = L::load(cpu, load(&a[656]));
-    let v6_2 = L::load(cpu, load(&a[633]));
+    store(&a[608], s7.store());
+    let X7_00 = L::load(cpu, load(&a[599]));
+    let v6_0 = L::load(cpu, load(&a[578]));
+    let X7_02 = L::load(cpu, load(&a[598]));
+    let v6_2 = L::load(cpu, load(&a[582]));
     let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
-    store(&a[674], v7_0.store());
+    store(&a[609], v7_0.store());
     let v7_1 = (-v6_0).madd(X7_02, v6_2 * X7_00);
-    store(&a[675], v7_1.store());
-    let v6_1 = L::load(cpu, load(&a[629]));
-    let v6_3 = L::load(cpu, load(&a[630]));
-    let v6_5 = L::load(cpu, load(&a[625]));
-    let v7_3 = v6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(v6_1 * X7_02, v6_3 * X7_00));
-    store(&a[676], v7_3.store());
-    let v7_4 = v6_5.madd(X7_00, -(L::c(cpu, 0.088).madd(v6_1 * X7_00, v6_3 * X7_02)));
-    store(&a[677], v7_4.store());
-    let v6_t5 = L::load(cpu, load(&a[631]));
-    let v7_5 = (-L::c(cpu, 0.088)).madd(v6_2, v6_t5);
-    store(&a[678], v7_5.store());
-    let v6_t2 = L::load(cpu, load(&a[628]));
-    let v6_t1 = L::load(cpu, load(&a[627]));
-    let v7_2 = qd7 + (v6_t1 - v6_t2);
-    store(&a[679], v7_2.store());
-    let w6_0 = L::load(cpu, load(&a[634]));
-    let w6_2 = L::load(cpu, load(&a[640]));
+    store(&a[610], v7_1.store());
+    let v6_1 = L::load(cpu, load(&a[579]));
+    let v6_3 = L::load(cpu, load(&a[580]));
+    let v5_4 = L::load(cpu, load(&a[549]));
+    let v7_3 = (-v5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(v6_1 * X7_02, v6_3 * X7_00));
+    store(&a[611], v7_3.store());
+    let v7_t1 = v5_4.madd(X7_00, L::c(cpu, 0.088).madd(v6_1 * X7_00, v6_3 * X7_02));
+    let v7_4 = -v7_t1;
+    store(&a[612], v7_4.store());
+    let v6_4 = L::load(cpu, load(&a[581]));
+    let v7_t2 = L::c(cpu, 0.088).madd(v6_2, v6_4);
+    let v7_5 = -v7_t2;
+    store(&a[613], v7_5.store());
+    let v7_2 = qd7 - v6_1;
+    store(&a[614], v7_2.store());
+    let w6_0 = L::load(cpu, load(&a[583]));
+    let w6_2 = L::load(cpu, load(&a[587]));
     let w7_0 = w6_2.madd(X7_02, w6_0 * X7_00);
-    store(&a[680], w7_0.store());
-    let w7_t1 = w6_0 * X7_02;
-    store(&a[681], w7_t1.store());
-    let w7_t2 = w6_2 * X7_00;
-    store(&a[682], w7_t2.store());
-    let w7_1 = w7_t2 - w7_t1;
-    store(&a[683], w7_1.store());
-    let w6_1 = L::load(cpu, load(&a[635]));
-    let w6_3 = L::load(cpu, load(&a[638]));
-    let w6_5 = L::load(cpu, load(&a[612]));
-    let w7_3 = w6_5.madd(X7_02, (-L::c(cpu, 0.088)).madd(w6_1 * X7_02, w6_3 * X7_00));
-    let w7_t3 = L::c(cpu, 0.088).madd(w6_1 * X7_00, w6_3 * X7_02);
-    store(&a[684], w7_t3.store());
-    let w7_t4 = w6_5 * X7_00;
-    store(&a[685], w7_t4.store());
-    let w7_4 = w7_t4 - w7_t3;
-    store(&a[686], w7_4.store());
-    let w7_t5 = L::c(cpu, 0.088) * w6_2;
-    store(&a[687], w7_t5.store());
-    let w6_t5 = L::load(cpu, load(&a[639]));
-    let w7_5 = w6_t5 - w7_t5;
-    store(&a[688], w7_5.store());
-    let f6_1_t7 = L::load(cpu, load(&a[654]));
-    let w7_2 = qdr7 + f6_1_t7;
-    store(&a[689], w7_2.store());
-    let wd7_t1 = qdr7 * v7_0;
-    store(&a[690], wd7_t1.store());
-    let wd6_2 = L::load(cpu, load(&a[643]));
-    let wd6_0 = L::load(cpu, load(&a[644]));
-    let wd7_t2 = (-wd6_0).madd(X7_02, wd6_2 * X7_00);
-    store(&a[691], wd7_t2.store());
-    let f6_7_t9 = L::load(cpu, load(&a[655]));
-    let wd7_2 = qddr7 + f6_7_t9;
-    store(&a[692], wd7_2.store());
+    store(&a[615], w7_0.store());
+    let w7_1 = (-w6_0).madd(X7_02, w6_2 * X7_00);
+    store(&a[616], w7_1.store());
+    let w6_1 = L::load(cpu, load(&a[584]));
+    let w6_3 = L::load(cpu, load(&a[585]));
+    let w5_4 = L::load(cpu, load(&a[555]));
+    let w7_3 = (-w5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(w6_1 * X7_02, w6_3 * X7_00));
+    let w7_4_neg = w5_4.madd(X7_00, L::c(cpu, 0.088).madd(w6_1 * X7_00, w6_3 * X7_02));
+    let w6_4 = L::load(cpu, load(&a[586]));
+    let w7_5_neg = L::c(cpu, 0.088).madd(w6_2, w6_4);
+    let w7_2 = qdr7 - w6_1;
+    store(&a[617], w7_2.store());
+    let wd6_4 = L::load(cpu, load(&a[592]));
+    let wd6_2 = L::load(cpu, load(&a[588]));
+    let wd7_5_neg = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
+    store(&a[618], wd7_5_neg.store());
+    let wd6_1 = L::load(cpu, load(&a[590]));
+    let wd7_2 = qddr7 - wd6_1;
+    store(&a[619], wd7_2.store());
+    let wd6_0 = L::load(cpu, load(&a[589]));
     let wd7_0 = qdr7.madd(v7_1, wd6_2.madd(X7_02, wd6_0 * X7_00));
-    store(&a[693], wd7_0.store());
-    let wd7_1 = wd7_t2 - wd7_t1;
-    store(&a[694], wd7_1.store());
-    let wd5_4 = L::load(cpu, load(&a[605]));
-    let wd6_1 = L::load(cpu, load(&a[645]));
-    let wd6_3 = L::load(cpu, load(&a[646]));
-    let wd7_3 = qdr7
+    store(&a[620], wd7_0.store());
+    let wd7_1 = (-qdr7).madd(v7_0, (-wd6_0).madd(X7_02, wd6_2 * X7_00));
+    store(&a[621], wd7_1.store());
+    let wd5_4 = L::load(cpu, load(&a[563]));
+    let wd6_3 = L::load(cpu, load(&a[591]));
+    let wd7_3 = (-qdr7)
         .madd(
-            v7_4,
+            v7_t1,
             (-wd5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(wd6_1 * X7_02, wd6_3 * X7_00)),
         );
-    store(&a[695], wd7_3.store());
+    store(&a[622], wd7_3.store());
+    let wd7_4_neg = qdr7
+        .madd(
+            v7_3,
+            wd5_4.madd(X7_00, L::c(cpu, 0.088).madd(wd6_1 * X7_00, wd6_3 * X7_02)),
+        );
+    store(&a[623], wd7_4_neg.store());
     let ebar7_0 = w7_0 - v7_0;
-    store(&a[696], ebar7_0.store());
+    store(&a[624], ebar7_0.store());
     let ebar7_1 = w7_1 - v7_1;
-    store(&a[697], ebar7_1.store());
+    store(&a[625], ebar7_1.store());
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[698], ebar7_2.store());
+    store(&a[626], ebar7_2.store());
     let ebar7_3 = w7_3 - v7_3;
-    store(&a[699], ebar7_3.store());
-    let ebar7_4 = w7_4 - v7_4;
-    store(&a[700], ebar7_4.store());
-    let ebar7_5 = w7_5 - v7_5;
-    store(&a[701], ebar7_5.store());
+    store(&a[627], ebar7_3.store());
+    let ebar7_4 = v7_t1 - w7_4_neg;
+    store(&a[628], ebar7_4.store());
+    let ebar7_5 = v7_t2 - w7_5_neg;
+    store(&a[629], ebar7_5.store());
 }
-/// Task 7 `cols_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -827,10 +716,10 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let p1_3 = L::load(cpu, load(&a[116]));
-    let ebar1_2 = L::load(cpu, load(&a[451]));
+    let s1 = L::load(cpu, load(&a[450]));
     let qddr1 = L::load(cpu, load(&a[449]));
-    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
+    let p1_3 = L::load(cpu, load(&a[116]));
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     store(&a[339], adot1_3.store());
     if let Some(u) = update {
         u.update(
@@ -841,7 +730,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 8 `cols_2`: 143 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_2`: 133 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -860,82 +749,90 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v2_0 = L::load(cpu, load(&a[469]));
+    let v2_0 = L::load(cpu, load(&a[468]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[471]));
+    let v2_1 = L::load(cpu, load(&a[470]));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let qd2 = L::load(cpu, load(&a[17]));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let qdr2_t1 = L::load(cpu, load(&a[464]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let f2_1_t4 = qdr2_t1 - qd_d2;
-    let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    let w2_t2 = L::load(cpu, load(&a[473]));
-    let f2_1_t6 = w2_t2 * f2_1_t3;
-    let qdr2 = L::load(cpu, load(&a[465]));
-    let f2_1_t7 = qdr2 * f2_1_t1;
-    let w2_t1 = L::load(cpu, load(&a[472]));
-    let f2_1_t8 = w2_t1 * f2_1_t3;
-    let f2_1_t9 = w2_t2 * f2_1_t1;
-    let f2_1_t10 = w2_t1 * f2_1_t2;
-    let f2_1_1 = f2_1_t7 - f2_1_t8;
-    let f2_1_2 = f2_1_t9 + f2_1_t10;
-    let wd2_t3 = L::load(cpu, load(&a[477]));
-    let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
-    let ebar2_2 = L::load(cpu, load(&a[481]));
-    let adot2_1_t1 = ebar2_2 * f2_1_2;
+    let qdr2 = L::load(cpu, load(&a[464]));
+    let f2_1_t4 = qdr2 * f2_1_t2;
+    let w2_1_neg = L::load(cpu, load(&a[472]));
+    let f2_1_t5 = w2_1_neg * f2_1_t3;
+    let f2_1_t6 = qdr2 * f2_1_t1;
+    let w2_0_neg = L::load(cpu, load(&a[471]));
+    let f2_1_t7 = w2_0_neg * f2_1_t3;
+    let f2_1_t8 = w2_1_neg * f2_1_t1;
+    let f2_1_t9 = w2_0_neg * f2_1_t2;
+    let f2_1_1 = f2_1_t6 - f2_1_t7;
+    let f2_1_2 = f2_1_t8 + f2_1_t9;
+    let wd2_0_neg = L::load(cpu, load(&a[474]));
+    let f2_1_0_neg = wd2_0_neg + (f2_1_t4 + f2_1_t5);
+    let ebar2_1 = L::load(cpu, load(&a[477]));
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let s2 = L::load(cpu, load(&a[466]));
+    let adot2_1_t2 = s2 * f2_1_2;
     let p2_1 = L::load(cpu, load(&a[130]));
-    let ebar2_1 = L::load(cpu, load(&a[480]));
-    let ebar2_0 = L::load(cpu, load(&a[479]));
-    let adot2_1 = p2_1 * (ebar2_1.madd(f2_1_1, ebar2_0 * f2_1_0) + adot2_1_t1);
+    let ebar2_0 = L::load(cpu, load(&a[476]));
+    let adot2_1 = p2_1 * ((-ebar2_0).madd(f2_1_0_neg, adot2_1_t1) - adot2_1_t2);
     store(&a[353], adot2_1.store());
-    let f2_2_0 = f2_1_t5 + f2_1_t6;
-    let wd2_1 = L::load(cpu, load(&a[478]));
-    let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
+    let f2_2_0 = f2_1_t5 - f2_1_t4;
+    let wd2_1 = L::load(cpu, load(&a[475]));
+    let f2_2_1 = wd2_1 + (f2_1_t6 + f2_1_t7);
+    let adot2_2_t1 = ebar2_0 * f2_2_0;
     let p2_2 = L::load(cpu, load(&a[131]));
-    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0) - adot2_1_t1);
+    let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, adot2_2_t1)));
     store(&a[354], adot2_2.store());
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_3_t1 - f2_1_t6;
-    let f2_3_1 = f2_1_t8 - f2_1_t7;
-    let qddr2 = L::load(cpu, load(&a[466]));
-    let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
+    let qddr2 = L::load(cpu, load(&a[465]));
+    let f2_3_2 = qddr2 + (f2_1_t8 - f2_1_t9);
     let p2_3 = L::load(cpu, load(&a[132]));
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, ebar2_0 * f2_3_0)));
+    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, adot2_1_t1 + adot2_2_t1)));
     store(&a[355], adot2_3.store());
-    let f2_4_t1 = w2_t2 * f2_1_t2;
-    let f2_4_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t1);
-    let f2_4_2 = L::c(cpu, 2.0).madd(f2_4_t1, -f2_4_t2);
-    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 2.0).madd(f2_1_t8, f2_1_t7)));
-    let f2_4_1 = f2_3_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t6, f2_1_t5)) - wd2_t3;
+    let f2_4_t1 = w2_1_neg * f2_1_t2;
+    let f2_4_t2 = w2_0_neg * f2_1_t1;
+    let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
+    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
+    let f2_4_1_neg = L::c(cpu, 2.0).madd(f2_1_t5, wd2_0_neg);
     let p2_4 = L::load(cpu, load(&a[133]));
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(s2 * f2_4_2_unscaled, (-ebar2_1).madd(f2_4_1_neg, ebar2_0 * f2_4_0)));
     store(&a[356], adot2_4.store());
     let f2_5_t1 = qdr2 * f2_1_t3;
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
-    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
-    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
+    let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
+    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
+    let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t4, wd2_0_neg);
     let p2_5 = L::load(cpu, load(&a[134]));
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
+    let adot2_5 = p2_5
+        * (s2
+            .madd(
+                f2_9_4,
+                L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0),
+            ));
     store(&a[357], adot2_5.store());
-    let f2_6_0 = f2_1_t3.madd(f2_1_t4, L::c(cpu, -2.0).madd(f2_4_t1, -f2_5_t1));
-    let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
+    let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
+    let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_1);
     let p2_6 = L::load(cpu, load(&a[135]));
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
+    let adot2_6 = p2_6
+        * ((-s2)
+            .madd(
+                f2_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar2_0 * f2_6_0_unscaled, ebar2_1 * f2_6_1),
+            ));
     store(&a[358], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[453]));
+    let X2_00 = L::load(cpu, load(&a[452]));
     let p2_7 = L::load(cpu, load(&a[136]));
-    let adot2_7 = L::c(cpu, -9.81) * (p2_7 * (X2_00 * ebar2_2));
+    let adot2_7 = L::c(cpu, 9.81) * (p2_7 * (s2 * X2_00));
     store(&a[359], adot2_7.store());
-    let sin_q2 = L::load(cpu, load(&a[452]));
+    let X2_02_neg = L::load(cpu, load(&a[451]));
     let p2_8 = L::load(cpu, load(&a[137]));
-    let adot2_8 = L::c(cpu, 9.81) * (p2_8 * (sin_q2 * ebar2_2));
+    let adot2_8 = L::c(cpu, -9.81) * (p2_8 * (s2 * X2_02_neg));
     store(&a[360], adot2_8.store());
     let p2_9 = L::load(cpu, load(&a[138]));
     let adot2_9 = p2_9
         * ((-L::c(cpu, 9.81))
-            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.81) * (X2_00 * ebar2_0)));
+            .madd(X2_02_neg * ebar2_1, L::c(cpu, 9.81) * (X2_00 * ebar2_0)));
     store(&a[361], adot2_9.store());
     if let Some(u) = update {
         u.update(
@@ -964,67 +861,68 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_2 = L::load(cpu, load(&a[241]));
     let a2_1 = L::load(cpu, load(&a[240]));
     let a2_8 = L::load(cpu, load(&a[247]));
-    let n3383 = L::c(cpu, 9.81)
+    let n3084 = L::c(cpu, 9.81)
         .madd(
-            a2_8 * sin_q2,
+            a2_8 * X2_02_neg,
             (-L::c(cpu, 9.81))
                 .madd(
                     a2_7 * X2_00,
                     a2_6
                         .madd(
                             f2_6_2,
-                            a2_5
+                            (-a2_5)
                                 .madd(
-                                    f2_5_2,
-                                    a2_4
+                                    f2_9_4,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f2_4_2,
+                                            a2_4 * f2_4_2_unscaled,
                                             a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[704], n3383.store());
+    store(&a[640], n3084.store());
     let a2_9 = L::load(cpu, load(&a[248]));
-    let n3394 = L::c(cpu, 9.81)
+    let n3097 = L::c(cpu, 9.81)
         .madd(
             a2_9 * X2_00,
-            a2_6
+            (-L::c(cpu, 2.0))
                 .madd(
-                    f2_6_0,
+                    a2_6 * f2_6_0_unscaled,
                     a2_5
                         .madd(
                             f2_5_0,
                             a2_4
                                 .madd(
                                     f2_4_0,
-                                    a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
+                                    (-a2_3)
+                                        .madd(f2_2_0, (-a2_1).madd(f2_1_0_neg, a2_2 * f2_2_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[705], n3394.store());
-    let n3396 = (-L::c(cpu, 9.81))
+    store(&a[641], n3097.store());
+    let n3099 = (-L::c(cpu, 9.81))
         .madd(
-            a2_9 * sin_q2,
+            a2_9 * X2_02_neg,
             a2_6
                 .madd(
                     f2_6_1,
-                    a2_5
+                    L::c(cpu, 2.0)
                         .madd(
-                            f2_5_1,
-                            a2_4
+                            a2_5 * f2_5_1_unscaled,
+                            (-a2_4)
                                 .madd(
-                                    f2_4_1,
-                                    a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                    f2_4_1_neg,
+                                    (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[706], n3396.store());
+    store(&a[642], n3099.store());
 }
-/// Task 9 `cols_3`: 230 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_3`: 182 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1043,144 +941,119 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, load(&a[497]));
+    let v3_0 = L::load(cpu, load(&a[481]));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[498]));
+    let v3_1 = L::load(cpu, load(&a[482]));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[503]));
+    let v3_2 = L::load(cpu, load(&a[485]));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[499]));
+    let v3_3 = L::load(cpu, load(&a[483]));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[502]));
+    let v3_4 = L::load(cpu, load(&a[484]));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_t1 = L::load(cpu, load(&a[504]));
-    let w3_t2 = L::load(cpu, load(&a[505]));
-    let f3_1_t6 = w3_t1 - w3_t2;
-    let w3_2 = L::load(cpu, load(&a[510]));
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[507]));
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    let f3_1_t11 = f3_1_t3 * f3_1_t6;
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[506]));
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let w3_4 = L::load(cpu, load(&a[509]));
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    let f3_1_t7 = L::load(cpu, load(&a[521]));
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_1 = f3_1_t10 + f3_1_t17;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[512]));
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let ebar3_2 = L::load(cpu, load(&a[518]));
-    let adot3_1_t1 = ebar3_2 * f3_2_2;
+    let w3_2 = L::load(cpu, load(&a[488]));
+    let f3_1_t6 = w3_2 * f3_1_t2;
+    let w3_1 = L::load(cpu, load(&a[487]));
+    let f3_1_t7 = w3_1 * f3_1_t3;
+    let f3_1_t8 = w3_2 * f3_1_t1;
+    let w3_0 = L::load(cpu, load(&a[486]));
+    let f3_1_t9 = w3_0 * f3_1_t3;
+    let f3_1_t10 = w3_1 * f3_1_t1;
+    let f3_1_t11 = w3_0 * f3_1_t2;
+    let f3_1_t12 = w3_0 * f3_1_t1;
+    let f3_1_t13 = w3_1 * f3_1_t2;
+    let f3_1_1 = f3_1_t8 + f3_1_t9;
+    let f3_2_2 = f3_1_t10 + f3_1_t11;
+    let wd3_0 = L::load(cpu, load(&a[490]));
+    let f3_1_0 = wd3_0 + (f3_1_t7 - f3_1_t6);
+    let ebar3_1 = L::load(cpu, load(&a[495]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let ebar3_2 = L::load(cpu, load(&a[496]));
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, load(&a[146]));
-    let ebar3_1 = L::load(cpu, load(&a[517]));
-    let ebar3_0 = L::load(cpu, load(&a[516]));
-    let adot3_1 = p3_1 * (ebar3_1.madd(f3_1_1, ebar3_0 * f3_1_0) - adot3_1_t1);
+    let ebar3_0 = L::load(cpu, load(&a[494]));
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
     store(&a[369], adot3_1.store());
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let wd3_1 = L::load(cpu, load(&a[513]));
-    let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
+    let f3_3_0 = f3_1_t6 + f3_1_t7;
+    let wd3_1 = L::load(cpu, load(&a[491]));
+    let f3_2_1 = wd3_1 + (f3_1_t8 - f3_1_t9);
     let adot3_2_t1 = ebar3_0 * f3_3_0;
     let p3_2 = L::load(cpu, load(&a[147]));
-    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
+    let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
     store(&a[370], adot3_2.store());
-    let f3_3_1 = f3_1_t11 - f3_1_t10;
-    let wd3_2 = L::load(cpu, load(&a[511]));
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let wd3_2 = L::load(cpu, load(&a[489]));
+    let f3_3_2 = wd3_2 + (f3_1_t11 - f3_1_t10);
     let p3_3 = L::load(cpu, load(&a[148]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, adot3_2_t1)));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
     store(&a[371], adot3_3.store());
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
+    let f3_4_2_unscaled = f3_1_t12 - f3_1_t13;
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
     let p3_4 = L::load(cpu, load(&a[149]));
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     store(&a[372], adot3_4.store());
-    let f3_5_t1 = f3_1_t1 * f3_1_t6;
-    let f3_5_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    let f3_5_t3 = L::c(cpu, 2.0) * f3_1_t8;
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    let f3_5_2 = wd3_0 - f3_5_t3;
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_1_unscaled = f3_5_t1 - f3_1_t12;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t6, wd3_0);
+    let adot3_5_t1 = ebar3_0 * f3_5_0;
     let p3_5 = L::load(cpu, load(&a[150]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    let adot3_5 = p3_5
+        * (ebar3_2
+            .madd(f3_5_2, L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, adot3_5_t1)));
     store(&a[373], adot3_5.store());
-    let f3_6_t1 = f3_1_t2 * f3_1_t6;
-    let f3_6_0 = f3_4_t3 - f3_5_t2;
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
+    let f3_6_0_unscaled = f3_1_t13 - f3_5_t1;
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_2);
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_1);
+    let adot3_6_t1 = ebar3_1 * f3_6_1;
     let p3_6 = L::load(cpu, load(&a[151]));
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(f3_6_2, L::c(cpu, 2.0).madd(ebar3_0 * f3_6_0_unscaled, adot3_6_t1)));
     store(&a[374], adot3_6.store());
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    let f3_7_3 = L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t2);
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f3_7_t3 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
-    let f2_9_0 = L::load(cpu, load(&a[476]));
-    let f3_7_1 = f3_1_t5.madd(f3_1_t6, f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
-    let wd3_4 = L::load(cpu, load(&a[515]));
-    let f3_7_2 = wd3_4 + f3_7_t3;
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
+    let f3_7_3_unscaled = f3_1_t13 + f3_5_t1;
+    let f2_9_0 = L::load(cpu, load(&a[473]));
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - f2_9_0;
+    let wd3_4 = L::load(cpu, load(&a[493]));
+    let f3_7_2 = L::c(cpu, 2.0).madd(w3_2 * f3_1_t4, wd3_4);
     let p3_7 = L::load(cpu, load(&a[152]));
-    let ebar3_4 = L::load(cpu, load(&a[520]));
-    let ebar3_3 = L::load(cpu, load(&a[519]));
     let adot3_7 = p3_7
-        * (ebar3_4
-            .madd(f3_7_4, ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1))));
+        * ((-L::c(cpu, 0.316))
+            .madd(
+                adot3_5_t1,
+                (-L::c(cpu, 0.632))
+                    .madd(
+                        ebar3_1 * f3_7_3_unscaled,
+                        ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
+                    ),
+            ));
     store(&a[375], adot3_7.store());
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_9_2 = f3_1_t4.madd(f3_1_t6, w3_0 * f3_1_t4);
-    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
-    let f3_8_0 = f2_9_0
-        + (f3_7_t1 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_1_t15 - f3_7_t2)));
-    let wd3_3 = L::load(cpu, load(&a[514]));
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
-    let f3_8_3 = f3_6_t2 - wd3_2;
+    let f3_8_4_unscaled = f3_1_t12 + f3_5_t1;
+    let wd3_3 = L::load(cpu, load(&a[492]));
+    let f3_8_2 = L::c(cpu, 2.0).madd(w3_2 * f3_1_t5, -wd3_3);
     let p3_8 = L::load(cpu, load(&a[153]));
     let adot3_8 = p3_8
-        * (ebar3_4
+        * (L::c(cpu, 0.632)
             .madd(
-                f3_8_4,
-                ebar3_3
-                    .madd(
-                        f3_8_3,
-                        ebar3_2.madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
-                    ),
+                ebar3_0 * f3_8_4_unscaled,
+                (-L::c(cpu, 0.316))
+                    .madd(adot3_6_t1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
             ));
     store(&a[376], adot3_8.store());
-    let f3_9_t1 = L::load(cpu, load(&a[522]));
-    let f3_9_0 = f3_9_t1 - f3_7_t3;
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_1_t14 - f3_8_t2));
-    let f3_9_3 = wd3_1 + f3_6_t3;
-    let f3_9_4 = f3_5_t3 - wd3_0;
+    let adot3_9_t1 = ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2);
     let p3_9 = L::load(cpu, load(&a[154]));
     let adot3_9 = p3_9
-        * (ebar3_4
+        * (L::c(cpu, 0.316)
             .madd(
-                f3_9_4,
-                ebar3_3
-                    .madd(
-                        f3_9_3,
-                        ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
-                    ),
+                ebar3_0 * f3_5_2,
+                L::c(cpu, 0.316).madd(ebar3_1 * f3_6_2, -adot3_9_t1),
             ));
     store(&a[377], adot3_9.store());
-    let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
-    let f3_10_3 = wd3_3 - f3_8_t2;
     let p3_10 = L::load(cpu, load(&a[155]));
-    let adot3_10 = p3_10
-        * (ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)));
+    let adot3_10 = L::c(cpu, -0.316) * (p3_10 * adot3_9_t1);
     store(&a[378], adot3_10.store());
     if let Some(u) = update {
         u.update(
@@ -1201,23 +1074,46 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_8 = L::load(cpu, load(&a[263]));
+    let a3_7 = L::load(cpu, load(&a[262]));
     let a3_6 = L::load(cpu, load(&a[261]));
     let a3_5 = L::load(cpu, load(&a[260]));
     let a3_4 = L::load(cpu, load(&a[259]));
     let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_2 = L::load(cpu, load(&a[257]));
     let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n3287 = a3_9
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n2958 = a3_8
         .madd(
-            f3_9_0,
-            a3_8
+            f3_8_2,
+            a3_7
                 .madd(
-                    f3_8_0,
+                    f3_7_2,
                     a3_6
                         .madd(
-                            f3_6_0,
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a3_4 * f3_4_2_unscaled,
+                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[656], n2958.store());
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n2974 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8)
+                .madd(
+                    f3_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a3_6 * f3_6_0_unscaled,
                             a3_5
                                 .madd(
                                     f3_5_0,
@@ -1230,71 +1126,52 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[720], n3287.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let n3288 = a3_9
+    store(&a[657], n2974.store());
+    let n2975 = (-a3_9)
         .madd(
-            f3_9_1,
-            (-a3_8)
+            f3_8_2,
+            a3_7
                 .madd(
-                    f3_9_2,
-                    a3_7
+                    f3_7_1,
+                    a3_6
                         .madd(
-                            f3_7_1,
-                            a3_6
+                            f3_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f3_6_1,
-                                    a3_5
+                                    a3_5 * f3_5_1_unscaled,
+                                    a3_4
                                         .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_1,
-                                                    a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                                ),
+                                            f3_4_1,
+                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[721], n3288.store());
+    store(&a[658], n2975.store());
     let a3_10 = L::load(cpu, load(&a[265]));
-    let n3297 = a3_10
+    let n2986 = (-a3_10)
         .madd(
-            f3_10_2,
+            f3_8_2,
             a3_9
                 .madd(
-                    f3_9_2,
-                    a3_8
-                        .madd(
-                            f3_8_2,
-                            a3_7
-                                .madd(
-                                    f3_7_2,
-                                    a3_6
-                                        .madd(
-                                            f3_6_2,
-                                            a3_5
-                                                .madd(
-                                                    f3_5_2,
-                                                    a3_4
-                                                        .madd(
-                                                            f3_4_2,
-                                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f3_6_2,
+                    -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)),
                 ),
         );
-    store(&a[722], n3297.store());
-    let n3298 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[723], n3298.store());
-    let n3299 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_7_4)));
-    store(&a[724], n3299.store());
+    store(&a[659], n2986.store());
+    let n2987 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9)
+                .madd(
+                    f3_5_2,
+                    (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
+                ),
+        );
+    store(&a[660], n2987.store());
 }
-/// Task 10 `cols_4`: 321 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_4`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1313,219 +1190,143 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v4_0 = L::load(cpu, load(&a[531]));
+    let v4_0 = L::load(cpu, load(&a[513]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[532]));
+    let v4_1 = L::load(cpu, load(&a[514]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[537]));
+    let v4_2 = L::load(cpu, load(&a[518]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[533]));
+    let v4_3 = L::load(cpu, load(&a[515]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[535]));
+    let v4_4 = L::load(cpu, load(&a[516]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let v4_5 = L::load(cpu, load(&a[536]));
+    let v4_5 = L::load(cpu, load(&a[517]));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w3_1 = L::load(cpu, load(&a[507]));
-    let qdr4 = L::load(cpu, load(&a[528]));
-    let f4_1_t7 = w3_1 - qdr4;
-    let w4_t1 = L::load(cpu, load(&a[539]));
-    let w4_t2 = L::load(cpu, load(&a[540]));
-    let f4_1_t8 = w4_t1 - w4_t2;
-    let w4_t6 = L::load(cpu, load(&a[546]));
-    let f3_1_t7 = L::load(cpu, load(&a[521]));
-    let f4_1_t9 = w4_t6 - f3_1_t7;
-    let w4_t4 = L::load(cpu, load(&a[543]));
-    let w4_t3 = L::load(cpu, load(&a[542]));
-    let f4_1_t10 = w4_t4 - w4_t3;
-    let f4_1_t11 = f4_1_t2 * f4_1_t7;
-    let w4_1 = L::load(cpu, load(&a[541]));
-    let f4_1_t12 = w4_1 * f4_1_t3;
-    let f4_1_t13 = f4_1_t11 + f4_1_t12;
-    let w4_2 = L::load(cpu, load(&a[548]));
-    let f4_1_t14 = w4_2 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[538]));
-    let f4_1_t15 = w4_0 * f4_1_t3;
-    let f4_1_t16 = f4_1_t1 * f4_1_t8;
-    let f4_1_t17 = w4_0 * f4_1_t2;
-    let f4_1_t18 = f4_1_t2 * f4_1_t9;
-    let f4_1_t19 = f4_1_t5 * f4_1_t7;
-    let f4_1_t20 = w4_1 * f4_1_t6;
-    let f4_1_t21 = f4_1_t3 * f4_1_t10;
-    let w4_5 = L::load(cpu, load(&a[547]));
-    let f4_1_t22 = w4_5.madd(f4_1_t1, f4_1_t21);
-    let f4_1_t23 = w4_2 * f4_1_t4;
-    let w4_3 = L::load(cpu, load(&a[544]));
-    let f4_1_t24 = w4_3 * f4_1_t2;
-    let f4_1_t25 = f4_1_t4 * f4_1_t8;
-    let f4_1_1 = f4_1_t14 + f4_1_t15;
-    let f4_1_2 = f4_1_t16 - f4_1_t17;
-    let wd4_0 = L::load(cpu, load(&a[556]));
-    let f4_1_0 = wd4_0 + f4_1_t13;
-    let ebar4_1 = L::load(cpu, load(&a[561]));
+    let w4_2 = L::load(cpu, load(&a[524]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let w4_1 = L::load(cpu, load(&a[520]));
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let w4_0 = L::load(cpu, load(&a[519]));
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_1 = f4_1_t9 + f4_1_t10;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let wd4_0 = L::load(cpu, load(&a[527]));
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    let ebar4_1 = L::load(cpu, load(&a[532]));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_2 = L::load(cpu, load(&a[533]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, load(&a[162]));
-    let ebar4_2 = L::load(cpu, load(&a[562]));
-    let ebar4_0 = L::load(cpu, load(&a[560]));
-    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
+    let ebar4_0 = L::load(cpu, load(&a[531]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
     store(&a[385], adot4_1.store());
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_0 = f4_1_t11 - f4_1_t12;
-    let f4_2_2 = f4_1_t17 + f4_2_t1;
-    let wd4_1 = L::load(cpu, load(&a[557]));
-    let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let wd4_1 = L::load(cpu, load(&a[528]));
+    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, load(&a[163]));
-    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, ebar4_1.madd(f4_2_1, ebar4_0 * f4_2_0)));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     store(&a[386], adot4_2.store());
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_3_0 = f4_1_t12 + f4_3_t1;
-    let wd4_2 = L::load(cpu, load(&a[555]));
-    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
+    let wd4_2 = L::load(cpu, load(&a[526]));
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
     let p4_3 = L::load(cpu, load(&a[164]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_0.madd(f4_3_0, -adot4_1_t1)));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
     store(&a[387], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t4 = f4_1_t2 * f4_1_t8;
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t15;
-    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t12, f4_1_t11)));
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
     let p4_4 = L::load(cpu, load(&a[165]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[388], adot4_4.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
-    let f4_5_t2 = f4_1_t3 * f4_1_t8;
-    let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t17;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
-    let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
     let p4_5 = L::load(cpu, load(&a[166]));
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
-    store(&a[389], adot4_5.store());
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
-    let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t14, wd4_1);
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
-    store(&a[390], adot4_6.store());
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_7_t2 = f4_1_t5 * f4_1_t8;
-    let f4_7_t3 = f4_1_t1 * f4_1_t9;
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    let f4_7_t6 = f4_1_t2 * f4_1_t10;
-    let f4_7_t7 = w4_3 * f4_1_t3;
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    let f4_7_t8 = L::c(cpu, 2.0) * f4_1_t25;
-    let f4_7_t9 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
-    let f4_7_t10 = L::c(cpu, 2.0) * f4_1_t23;
-    let f4_7_t11 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    let f3_9_t1 = L::load(cpu, load(&a[522]));
-    let wd4_t5 = L::load(cpu, load(&a[553]));
-    let f4_7_1 = wd4_t5 - f3_9_t1 - (f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9));
-    let wd4_4 = L::load(cpu, load(&a[559]));
-    let f4_7_2 = wd4_4 + (f4_7_t7 + (f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11)));
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let wd4_t3 = L::load(cpu, load(&a[551]));
-    let wd4_t1 = L::load(cpu, load(&a[549]));
-    let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let ebar4_5 = L::load(cpu, load(&a[565]));
-    let ebar4_4 = L::load(cpu, load(&a[564]));
-    let ebar4_3 = L::load(cpu, load(&a[563]));
-    let adot4_7 = p4_7
-        * (ebar4_5
+    let adot4_5 = p4_5
+        * (ebar4_2
             .madd(
-                f4_7_5,
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[389], adot4_5.store());
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
+    let p4_6 = L::load(cpu, load(&a[167]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[390], adot4_6.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    let wd4_5_neg = L::load(cpu, load(&a[525]));
+    let f4_7_1 = wd4_5_neg
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)));
+    let wd4_4 = L::load(cpu, load(&a[530]));
+    let f4_7_2 = wd4_4
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
+    let p4_7 = L::load(cpu, load(&a[168]));
+    let ebar4_5 = L::load(cpu, load(&a[536]));
+    let ebar4_4 = L::load(cpu, load(&a[535]));
+    let ebar4_3 = L::load(cpu, load(&a[534]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
                 ebar4_4
                     .madd(
-                        f4_7_4,
-                        ebar4_3
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f4_7_3,
-                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0)),
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
                             ),
                     ),
             ));
     store(&a[391], adot4_7.store());
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
-    let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t19, f4_1_t18);
-    let wd4_5 = L::load(cpu, load(&a[554]));
-    let f4_8_0 = wd4_5
-        + ((-w4_1).madd(f4_1_t4, f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25))));
-    let wd4_t4 = L::load(cpu, load(&a[552]));
-    let wd4_t2 = L::load(cpu, load(&a[550]));
-    let f4_8_2 = f4_1_t6.madd(f4_1_t8, -(f4_8_t1 + (f4_1_t20 + f4_8_t2)))
-        + (wd4_t2 - wd4_t4);
-    let qddr4 = L::load(cpu, load(&a[529]));
-    let wd3_1 = L::load(cpu, load(&a[513]));
-    let f4_8_3 = f4_2_t1 - f4_1_t16 + (wd3_1 - qddr4);
-    let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    let wd4_3 = L::load(cpu, load(&a[529]));
+    let f4_8_2 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
     let p4_8 = L::load(cpu, load(&a[169]));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
-                f4_8_5,
-                ebar4_4
+                f4_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f4_8_4,
-                        ebar4_3
-                            .madd(
-                                f4_8_3,
-                                ebar4_2.madd(f4_8_2, ebar4_1.madd(f4_8_1, ebar4_0 * f4_8_0)),
-                            ),
+                        ebar4_4 * f4_8_4_unscaled,
+                        (-ebar4_3)
+                            .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
     store(&a[392], adot4_8.store());
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t20;
-    let f4_9_0 = f4_1_t4
-        .madd(f4_1_t7, f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3 - f4_7_t7) - wd4_4;
-    let wd4_3 = L::load(cpu, load(&a[558]));
-    let f4_9_1 = wd4_3
-        + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2)));
-    let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
-    let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let p4_9 = L::load(cpu, load(&a[170]));
     let adot4_9 = p4_9
-        * (ebar4_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f4_9_5,
-                ebar4_4
+                ebar4_5 * f4_9_5_unscaled,
+                (-ebar4_4)
                     .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                (-ebar4_2)
-                                    .madd(f4_9_t1, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
-                            ),
+                        f4_5_2,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
     store(&a[393], adot4_9.store());
-    let f4_10_0 = f4_1_t5.madd(f4_1_t9, w4_5 * f4_1_t5);
-    let f4_10_1 = f4_1_t6.madd(f4_1_t10, w4_3 * f4_1_t6);
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    let f4_10_4 = wd4_4 + (f4_7_t7 + (f4_1_t21 + f4_7_t10 - f4_7_t11));
-    let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
     let p4_10 = L::load(cpu, load(&a[171]));
     let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_10_5,
-                ebar4_4
-                    .madd(
-                        f4_10_4,
-                        ebar4_3.madd(f4_10_3, ebar4_1.madd(f4_10_1, ebar4_0 * f4_10_0)),
-                    ),
-            ));
+        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
     store(&a[394], adot4_10.store());
     if let Some(u) = update {
         u.update(
@@ -1546,110 +1347,111 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_8 = L::load(cpu, load(&a[279]));
     let a4_7 = L::load(cpu, load(&a[278]));
     let a4_6 = L::load(cpu, load(&a[277]));
     let a4_5 = L::load(cpu, load(&a[276]));
     let a4_4 = L::load(cpu, load(&a[275]));
     let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_2 = L::load(cpu, load(&a[273]));
     let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let n2822 = a4_8
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            a4_5
+                                .madd(
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a4_4 * f4_4_2_unscaled,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[672], n2822.store());
     let a4_9 = L::load(cpu, load(&a[280]));
-    let n3163 = (-a4_9)
+    let n2838 = (-a4_9)
         .madd(
-            f4_9_t1,
-            a4_8
+            f4_7_2,
+            (-a4_8)
                 .madd(
-                    f4_8_2,
-                    a4_7
+                    f4_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f4_7_2,
-                            a4_6
+                            a4_6 * f4_6_0_unscaled,
+                            a4_5
                                 .madd(
-                                    f4_6_2,
-                                    a4_5
+                                    f4_5_0,
+                                    a4_4
                                         .madd(
-                                            f4_5_2,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_2,
-                                                    a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)),
-                                                ),
+                                            f4_4_0,
+                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[736], n3163.store());
+    store(&a[673], n2838.store());
+    let n2839 = (-a4_9)
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_1,
+                    a4_6
+                        .madd(
+                            f4_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a4_5 * f4_5_1_unscaled,
+                                    a4_4
+                                        .madd(
+                                            f4_4_1,
+                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[674], n2839.store());
     let a4_10 = L::load(cpu, load(&a[281]));
-    let n3172 = a4_10
+    let n2849 = (-a4_10)
         .madd(
-            f4_10_0,
+            f4_8_2,
             a4_9
                 .madd(
-                    f4_9_0,
-                    a4_8
-                        .madd(
-                            f4_8_0,
-                            a4_7
-                                .madd(
-                                    f4_7_0,
-                                    a4_6
-                                        .madd(
-                                            f4_6_0,
-                                            a4_5
-                                                .madd(
-                                                    f4_5_0,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_0,
-                                                            a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f4_6_2,
+                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[737], n3172.store());
-    let n3173 = a4_10
+    store(&a[675], n2849.store());
+    let n2850 = a4_10
         .madd(
-            f4_10_1,
-            a4_9
+            f4_7_2,
+            (-a4_9)
                 .madd(
-                    f4_9_1,
-                    a4_8
-                        .madd(
-                            f4_8_1,
-                            a4_7
-                                .madd(
-                                    f4_7_1,
-                                    a4_6
-                                        .madd(
-                                            f4_6_1,
-                                            a4_5
-                                                .madd(
-                                                    f4_5_1,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_1,
-                                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f4_5_2,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[738], n3173.store());
-    let n3174 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[739], n3174.store());
-    let n3175 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[740], n3175.store());
-    let F4_t1 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
-    store(&a[741], F4_t1.store());
+    store(&a[676], n2850.store());
+    let n2851 = (-a4_10)
+        .madd(
+            f4_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        );
+    store(&a[677], n2851.store());
 }
-/// Task 11 `cols_5`: 289 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_5`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1668,191 +1470,143 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[577]));
+    let v5_0 = L::load(cpu, load(&a[545]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[579]));
+    let v5_1 = L::load(cpu, load(&a[547]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[586]));
+    let v5_2 = L::load(cpu, load(&a[551]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[580]));
+    let v5_3 = L::load(cpu, load(&a[548]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[583]));
+    let v5_4 = L::load(cpu, load(&a[549]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let v5_5 = L::load(cpu, load(&a[585]));
+    let v5_5 = L::load(cpu, load(&a[550]));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let w5_t2 = L::load(cpu, load(&a[588]));
-    let w5_t1 = L::load(cpu, load(&a[587]));
-    let f5_1_t7 = w5_t2 - w5_t1;
-    let w5_t7 = L::load(cpu, load(&a[592]));
-    let w5_t6 = L::load(cpu, load(&a[591]));
-    let f5_1_t8 = w5_t7 - w5_t6;
-    let w5_2 = L::load(cpu, load(&a[596]));
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let w5_t5 = L::load(cpu, load(&a[590]));
-    let f5_1_t10 = w5_t5 * f5_1_t3;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t12 = f5_1_t3 * f5_1_t7;
-    let f5_1_t13 = w5_t5 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[589]));
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let w5_4 = L::load(cpu, load(&a[594]));
-    let f5_1_t15 = w5_4 * f5_1_t3;
-    let f5_1_t16 = w5_2 * f5_1_t5;
-    let f5_1_t17 = f5_1_t6 * f5_1_t7;
-    let w6_5 = L::load(cpu, load(&a[612]));
-    let f5_1_t18 = f5_1_t1 * w6_5;
-    let f5_1_t19 = w5_0 * f5_1_t5;
-    let f5_1_t20 = w5_0 * f5_1_t3;
-    let f5_1_1 = f5_1_t11 + f5_1_t20;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let wd5_0 = L::load(cpu, load(&a[602]));
-    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
+    let w5_2 = L::load(cpu, load(&a[557]));
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    let w5_1_neg = L::load(cpu, load(&a[553]));
+    let f5_1_t8 = w5_1_neg * f5_1_t3;
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    let w5_0 = L::load(cpu, load(&a[552]));
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    let f5_1_t11 = w5_1_neg * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    let f5_1_2 = f5_1_t11 - f5_1_t12;
+    let wd5_0 = L::load(cpu, load(&a[560]));
+    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
+    let ebar5_1 = L::load(cpu, load(&a[565]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[566]));
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
     let p5_1 = L::load(cpu, load(&a[178]));
-    let ebar5_2 = L::load(cpu, load(&a[608]));
-    let ebar5_1 = L::load(cpu, load(&a[607]));
-    let ebar5_0 = L::load(cpu, load(&a[606]));
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_1.madd(f5_1_1, ebar5_0 * f5_1_0)));
+    let ebar5_0 = L::load(cpu, load(&a[564]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
     store(&a[401], adot5_1.store());
-    let f5_2_0 = f5_1_t10 - f5_1_t9;
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    let wd5_1 = L::load(cpu, load(&a[603]));
-    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
+    let f5_2_0 = f5_1_t8 - f5_1_t7;
+    let wd5_1_neg = L::load(cpu, load(&a[561]));
+    let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
+    let adot5_2_t1 = ebar5_0 * f5_2_0;
     let p5_2 = L::load(cpu, load(&a[179]));
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
+    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
     store(&a[402], adot5_2.store());
-    let f5_3_0 = f5_1_t9 - f5_1_t10;
-    let f5_3_1 = f5_1_t12 - f5_1_t11;
-    let wd5_2 = L::load(cpu, load(&a[601]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let wd5_2 = L::load(cpu, load(&a[559]));
+    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
     let p5_3 = L::load(cpu, load(&a[180]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_1.madd(f5_3_1, ebar5_0 * f5_3_0)));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
     store(&a[403], adot5_3.store());
-    let f5_4_t1 = w5_t5 * f5_1_t2;
+    let f5_4_t1 = w5_1_neg * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_2 = L::c(cpu, 2.0).madd(f5_4_t2, f5_4_t3);
-    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
-    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_0);
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
+    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
+    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
     let p5_4 = L::load(cpu, load(&a[181]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
     store(&a[404], adot5_4.store());
-    let f5_5_t1 = f5_1_t1 * f5_1_t7;
-    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
-    let f5_5_2 = wd5_0 - f5_5_t3;
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
     let p5_5 = L::load(cpu, load(&a[182]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
+    let adot5_5 = p5_5
+        * (ebar5_2
+            .madd(
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
     store(&a[405], adot5_5.store());
-    let f5_6_t1 = f5_1_t2 * f5_1_t7;
-    let f5_6_0 = L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t2);
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
-    let f5_6_t3 = L::c(cpu, 2.0) * f5_1_t11;
-    let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
-    let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
+    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
+    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
     let p5_6 = L::load(cpu, load(&a[183]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
+            ));
     store(&a[406], adot5_6.store());
-    let f5_7_t1 = w5_4 * f5_1_t1;
-    let f5_7_t2 = f5_1_t2 * f5_1_t8;
-    let w5_3 = L::load(cpu, load(&a[593]));
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_7_3 = f5_4_t3 - f5_5_t2;
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_t5 * f5_1_t4);
-    let f5_7_t5 = w5_3.madd(f5_1_t2, f5_1_t18) + f5_7_t4;
-    let f5_7_t6 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, f5_1_t3 * f5_1_t8);
-    let wd4_4 = L::load(cpu, load(&a[559]));
-    let wd5_t9 = L::load(cpu, load(&a[599]));
-    let f5_7_1 = f5_1_t5.madd(f5_1_t7, -(f5_7_t1 + (f5_1_t19 + f5_7_t5))) - f5_7_t2
-        + (wd5_t9 - wd4_4);
-    let wd5_4 = L::load(cpu, load(&a[605]));
-    let f5_7_2 = wd5_4 + (f5_7_t3 + ((-w5_0).madd(f5_1_t6, f5_1_t17 + f5_7_t6)));
-    let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
-    let f5_7_t7 = L::load(cpu, load(&a[613]));
-    let f5_7_5 = f5_1_t20 - f5_1_t12 + f5_7_t7;
+    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
+    let wd5_5 = L::load(cpu, load(&a[558]));
+    let f5_7_1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
+    let wd5_4 = L::load(cpu, load(&a[563]));
+    let f5_7_2 = wd5_4
+        + ((-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)));
     let p5_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[611]));
-    let ebar5_4 = L::load(cpu, load(&a[610]));
-    let ebar5_3 = L::load(cpu, load(&a[609]));
+    let ebar5_5 = L::load(cpu, load(&a[569]));
+    let ebar5_4 = L::load(cpu, load(&a[568]));
+    let ebar5_3 = L::load(cpu, load(&a[567]));
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(
                 f5_7_5,
                 ebar5_4
                     .madd(
-                        f5_7_4,
-                        ebar5_3.madd(f5_7_3, ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1)),
+                        f5_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
+                            ),
                     ),
             ));
     store(&a[407], adot5_7.store());
-    let f5_8_t1 = f5_1_t3 * w6_5;
-    let f5_9_2 = f5_1_t4.madd(f5_1_t7, w5_0 * f5_1_t4);
-    let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
-    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t19;
-    let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t16;
-    let f5_8_t4 = L::c(cpu, 2.0) * (w5_t5 * f5_1_t6);
-    let wd5_5 = L::load(cpu, load(&a[600]));
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
-    let wd5_3 = L::load(cpu, load(&a[604]));
-    let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
-    let f5_8_t5 = wd5_2 + f5_6_t2;
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let wd5_3 = L::load(cpu, load(&a[562]));
+    let f5_8_2 = L::c(cpu, 2.0)
+        .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
     let p5_8 = L::load(cpu, load(&a[185]));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
                 f5_4_1,
-                ebar5_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f5_8_4,
+                        ebar5_4 * f5_8_4_unscaled,
                         (-ebar5_3)
-                            .madd(
-                                f5_8_t5,
-                                ebar5_2
-                                    .madd(f5_8_2, (-ebar5_1).madd(f5_9_2, ebar5_0 * f5_8_0)),
-                            ),
+                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
     store(&a[408], adot5_8.store());
-    let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
-    let f5_10_4 = wd5_4 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t6)));
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
-    let f5_9_3 = wd5_1 + f5_6_t3;
-    let wd5_t5 = L::load(cpu, load(&a[598]));
-    let wd5_t1 = L::load(cpu, load(&a[597]));
-    let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
+    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
     let p5_9 = L::load(cpu, load(&a[186]));
     let adot5_9 = p5_9
-        * (ebar5_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f5_9_5,
-                ebar5_4
+                ebar5_5 * f5_9_5_unscaled,
+                (-ebar5_4)
                     .madd(
-                        f5_9_4,
-                        ebar5_3
-                            .madd(
-                                f5_9_3,
-                                ebar5_2
-                                    .madd(f5_9_2, (-ebar5_0).madd(f5_10_4, ebar5_1 * f5_9_1)),
-                            ),
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
     store(&a[409], adot5_9.store());
-    let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
-    let f5_10_2 = f5_1_t4.madd(w6_5, w5_4 * f5_1_t4);
-    let f5_10_3 = wd5_3 + (L::c(cpu, -2.0).madd(f5_1_t16, -f5_8_t4));
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
     let p5_10 = L::load(cpu, load(&a[187]));
     let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_10_5,
-                ebar5_4
-                    .madd(
-                        f5_10_4,
-                        ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, ebar5_1 * f5_10_1)),
-                    ),
-            ));
+        * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar5_4 * f5_7_2)));
     store(&a[410], adot5_10.store());
     if let Some(u) = update {
         u.update(
@@ -1873,107 +1627,110 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a5_8 = L::load(cpu, load(&a[295]));
+    let a5_7 = L::load(cpu, load(&a[294]));
     let a5_6 = L::load(cpu, load(&a[293]));
     let a5_5 = L::load(cpu, load(&a[292]));
     let a5_4 = L::load(cpu, load(&a[291]));
     let a5_3 = L::load(cpu, load(&a[290]));
     let a5_2 = L::load(cpu, load(&a[289]));
     let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3059 = (-a5_9)
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n2714 = a5_8
         .madd(
-            f5_10_4,
-            a5_8
+            f5_8_2,
+            a5_7
                 .madd(
-                    f5_8_0,
+                    f5_7_2,
                     a5_6
                         .madd(
-                            f5_6_0,
+                            f5_6_2,
+                            a5_5
+                                .madd(
+                                    f5_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a5_4 * f5_4_2_unscaled,
+                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[688], n2714.store());
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n2728 = (-a5_9)
+        .madd(
+            f5_7_2,
+            (-a5_8)
+                .madd(
+                    f5_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            a5_6 * f5_6_0_unscaled,
                             a5_5
                                 .madd(
                                     f5_5_0,
+                                    (-a5_4)
+                                        .madd(
+                                            f5_7_5,
+                                            (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[689], n2728.store());
+    let n2729 = (-a5_9)
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_1,
+                    a5_6
+                        .madd(
+                            f5_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a5_5 * f5_5_1_unscaled,
                                     a5_4
                                         .madd(
-                                            f5_4_0,
-                                            a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
+                                            f5_4_1,
+                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[752], n3059.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
+    store(&a[690], n2729.store());
     let a5_10 = L::load(cpu, load(&a[297]));
-    let n3070 = a5_10
+    let n2738 = (-a5_10)
         .madd(
-            f5_10_1,
+            f5_8_2,
             a5_9
                 .madd(
-                    f5_9_1,
-                    (-a5_8)
-                        .madd(
-                            f5_9_2,
-                            a5_7
-                                .madd(
-                                    f5_7_1,
-                                    a5_6
-                                        .madd(
-                                            f5_6_1,
-                                            a5_5
-                                                .madd(
-                                                    f5_5_1,
-                                                    a5_4
-                                                        .madd(
-                                                            f5_4_1,
-                                                            a5_3.madd(f5_3_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f5_6_2,
+                    (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    store(&a[753], n3070.store());
-    let n3071 = a5_10
+    store(&a[691], n2738.store());
+    let n2739 = a5_10
         .madd(
-            f5_10_2,
-            a5_9
+            f5_7_2,
+            (-a5_9)
                 .madd(
-                    f5_9_2,
-                    a5_8
-                        .madd(
-                            f5_8_2,
-                            a5_7
-                                .madd(
-                                    f5_7_2,
-                                    a5_6
-                                        .madd(
-                                            f5_6_2,
-                                            a5_5
-                                                .madd(
-                                                    f5_5_2,
-                                                    a5_4
-                                                        .madd(
-                                                            f5_4_2,
-                                                            a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f5_5_2,
+                    (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[754], n3071.store());
-    let n3072 = a5_10
-        .madd(f5_10_3, a5_9.madd(f5_9_3, (-a5_8).madd(f5_8_t5, a5_7 * f5_7_3)));
-    store(&a[755], n3072.store());
-    let n3073 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
-    store(&a[756], n3073.store());
-    let n3074 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_4_1, a5_7 * f5_7_5)));
-    store(&a[757], n3074.store());
+    store(&a[692], n2739.store());
+    let n2740 = (-a5_10)
+        .madd(
+            f5_7_1,
+            L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
+        );
+    store(&a[693], n2740.store());
 }
-/// Task 12 `cols_6`: 283 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 12 `cols_6`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1992,187 +1749,143 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v6_0 = L::load(cpu, load(&a[626]));
+    let v6_0 = L::load(cpu, load(&a[578]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[629]));
+    let v6_1 = L::load(cpu, load(&a[579]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[633]));
+    let v6_2 = L::load(cpu, load(&a[582]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[630]));
+    let v6_3 = L::load(cpu, load(&a[580]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[632]));
+    let v6_4 = L::load(cpu, load(&a[581]));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[625]));
+    let v6_5 = L::load(cpu, load(&a[577]));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_t4 = L::load(cpu, load(&a[637]));
-    let w6_t3 = L::load(cpu, load(&a[636]));
-    let f6_1_t8 = w6_t4 - w6_t3;
-    let w6_2 = L::load(cpu, load(&a[640]));
-    let f6_1_t9 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[635]));
-    let f6_1_t10 = w6_1 * f6_1_t3;
-    let f6_1_t11 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[634]));
-    let f6_1_t12 = w6_0 * f6_1_t3;
-    let f6_1_t7 = L::load(cpu, load(&a[654]));
-    let f6_1_t13 = f6_1_t1 * f6_1_t7;
-    let f6_1_t14 = w6_0 * f6_1_t2;
-    let w5_4 = L::load(cpu, load(&a[594]));
-    let f6_1_t15 = w5_4 * f6_1_t2;
-    let f6_1_t16 = w6_1 * f6_1_t6;
-    let f6_1_t17 = f6_1_t3 * f6_1_t8;
-    let w6_3 = L::load(cpu, load(&a[638]));
-    let f6_1_t18 = w6_3 * f6_1_t2;
-    let f6_1_t19 = f6_1_t4 * f6_1_t7;
-    let f6_1_1 = f6_1_t11 + f6_1_t12;
-    let f6_1_2 = f6_1_t13 - f6_1_t14;
-    let wd6_0 = L::load(cpu, load(&a[644]));
-    let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
-    let ebar6_1 = L::load(cpu, load(&a[649]));
+    let w6_2 = L::load(cpu, load(&a[587]));
+    let f6_1_t7 = w6_2 * f6_1_t2;
+    let w6_1 = L::load(cpu, load(&a[584]));
+    let f6_1_t8 = w6_1 * f6_1_t3;
+    let f6_1_t9 = w6_2 * f6_1_t1;
+    let w6_0 = L::load(cpu, load(&a[583]));
+    let f6_1_t10 = w6_0 * f6_1_t3;
+    let f6_1_t11 = w6_1 * f6_1_t1;
+    let f6_1_t12 = w6_0 * f6_1_t2;
+    let f6_1_1 = f6_1_t9 + f6_1_t10;
+    let f6_2_2 = f6_1_t11 + f6_1_t12;
+    let wd6_0 = L::load(cpu, load(&a[589]));
+    let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
+    let ebar6_1 = L::load(cpu, load(&a[594]));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let ebar6_2 = L::load(cpu, load(&a[595]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, load(&a[194]));
-    let ebar6_2 = L::load(cpu, load(&a[650]));
-    let ebar6_0 = L::load(cpu, load(&a[648]));
-    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
+    let ebar6_0 = L::load(cpu, load(&a[593]));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
     store(&a[417], adot6_1.store());
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_3_0 = f6_1_t9 + f6_1_t10;
-    let f6_2_2 = f6_1_t14 + f6_2_t1;
-    let wd6_1 = L::load(cpu, load(&a[645]));
-    let f6_2_1 = wd6_1 + (f6_1_t11 - f6_1_t12);
+    let f6_3_0 = f6_1_t7 + f6_1_t8;
+    let wd6_1 = L::load(cpu, load(&a[590]));
+    let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[195]));
-    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[418], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[643]));
-    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
+    let wd6_2 = L::load(cpu, load(&a[588]));
+    let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
     let p6_3 = L::load(cpu, load(&a[196]));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     store(&a[419], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t12;
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_0);
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
     let p6_4 = L::load(cpu, load(&a[197]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     store(&a[420], adot6_4.store());
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t14;
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t9;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
     let p6_5 = L::load(cpu, load(&a[198]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
-    store(&a[421], adot6_5.store());
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_1);
-    let p6_6 = L::load(cpu, load(&a[199]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
-    store(&a[422], adot6_6.store());
-    let f6_7_t1 = w5_4 * f6_1_t1;
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let f6_7_t4 = L::c(cpu, 2.0) * f6_1_t19;
-    let f6_7_t5 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    let f6_7_t6 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w6_5 = L::load(cpu, load(&a[612]));
-    let f6_7_t7 = w6_5.madd(f6_1_t1, f6_1_t17) + f6_7_t6;
-    let f6_7_t8 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
-    let wd5_4 = L::load(cpu, load(&a[605]));
-    let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
-    let wd6_4 = L::load(cpu, load(&a[647]));
-    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    let f6_7_t9 = L::load(cpu, load(&a[655]));
-    let f6_7_5 = f6_4_t5 + f6_7_t9;
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let ebar6_5 = L::load(cpu, load(&a[653]));
-    let ebar6_4 = L::load(cpu, load(&a[652]));
-    let ebar6_3 = L::load(cpu, load(&a[651]));
-    let adot6_7 = p6_7
-        * (ebar6_5
+    let adot6_5 = p6_5
+        * (ebar6_2
             .madd(
-                f6_7_5,
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
+    store(&a[421], adot6_5.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
+    let p6_6 = L::load(cpu, load(&a[199]));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
+    store(&a[422], adot6_6.store());
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    let wd5_4 = L::load(cpu, load(&a[563]));
+    let f6_7_1 = wd5_4
+        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)));
+    let wd6_4 = L::load(cpu, load(&a[592]));
+    let f6_7_2 = wd6_4
+        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
+    let p6_7 = L::load(cpu, load(&a[200]));
+    let ebar5_4 = L::load(cpu, load(&a[568]));
+    let ebar6_4 = L::load(cpu, load(&a[597]));
+    let ebar6_3 = L::load(cpu, load(&a[596]));
+    let adot6_7 = p6_7
+        * (ebar5_4
+            .madd(
+                f6_4_0,
                 ebar6_4
                     .madd(
-                        f6_7_4,
-                        ebar6_3
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f6_7_3,
-                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
                             ),
                     ),
             ));
     store(&a[423], adot6_7.store());
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let f6_8_0 = (-w6_1).madd(f6_1_t4, f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)))
-        - wd5_4;
-    let wd6_t4 = L::load(cpu, load(&a[642]));
-    let wd6_t2 = L::load(cpu, load(&a[641]));
-    let f6_8_2 = f6_1_t6.madd(f6_1_t7, f6_8_t2 - f6_1_t15 - f6_1_t16 - f6_8_t1)
-        + (wd6_t2 - wd6_t4);
-    let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
-    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    let wd6_3 = L::load(cpu, load(&a[591]));
+    let f6_8_2 = (-L::c(cpu, 2.0))
+        .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5)) - wd6_3;
     let p6_8 = L::load(cpu, load(&a[201]));
     let adot6_8 = p6_8
-        * (ebar6_5
+        * ((-ebar5_4)
             .madd(
-                f6_8_5,
-                ebar6_4
+                f6_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f6_8_4,
-                        ebar6_3.madd(f6_8_3, ebar6_2.madd(f6_8_2, ebar6_0 * f6_8_0)),
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
     store(&a[424], adot6_8.store());
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
-    let wd6_3 = L::load(cpu, load(&a[646]));
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (L::c(cpu, 2.0).madd(f6_1_t16, f6_1_t15 - f6_8_t2)));
-    let f6_9_4 = f6_5_t4 - wd6_0;
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
     let p6_9 = L::load(cpu, load(&a[202]));
     let adot6_9 = p6_9
-        * (ebar6_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f6_9_5,
-                ebar6_4
+                ebar5_4 * f6_9_5_unscaled,
+                (-ebar6_4)
                     .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_6_2,
-                                (-ebar6_2)
-                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
-                            ),
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
     store(&a[425], adot6_9.store());
-    let f6_10_0 = w5_4.madd(f6_1_t5, w6_5 * f6_1_t5);
-    let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
-    let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
-    let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
     let p6_10 = L::load(cpu, load(&a[203]));
     let adot6_10 = p6_10
-        * (ebar6_5
-            .madd(
-                f6_10_5,
-                ebar6_4
-                    .madd(
-                        f6_10_4,
-                        ebar6_3.madd(f6_9_1, ebar6_1.madd(f6_10_1, ebar6_0 * f6_10_0)),
-                    ),
-            ));
+        * (ebar5_4.madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
     store(&a[426], adot6_10.store());
     if let Some(u) = update {
         u.update(
@@ -2193,106 +1906,111 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_8 = L::load(cpu, load(&a[311]));
     let a6_7 = L::load(cpu, load(&a[310]));
     let a6_6 = L::load(cpu, load(&a[309]));
     let a6_5 = L::load(cpu, load(&a[308]));
     let a6_4 = L::load(cpu, load(&a[307]));
     let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_2 = L::load(cpu, load(&a[305]));
     let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let n2591 = a6_8
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_2,
+                    a6_6
+                        .madd(
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a6_4 * f6_4_2_unscaled,
+                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[704], n2591.store());
     let a6_9 = L::load(cpu, load(&a[312]));
-    let n2949 = (-a6_9)
+    let n2607 = (-a6_9)
         .madd(
-            f6_7_0,
-            a6_8
+            f6_7_2,
+            (-a6_8)
                 .madd(
-                    f6_8_2,
-                    a6_7
+                    f6_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f6_7_2,
-                            a6_6
+                            a6_6 * f6_6_0_unscaled,
+                            a6_5
                                 .madd(
-                                    f6_6_2,
-                                    a6_5
+                                    f6_5_0,
+                                    a6_4
                                         .madd(
-                                            f6_5_2,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_2,
-                                                    a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
-                                                ),
+                                            f6_4_0,
+                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[768], n2949.store());
+    store(&a[705], n2607.store());
+    let n2608 = (-a6_9)
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_1,
+                    a6_6
+                        .madd(
+                            f6_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a6_5 * f6_5_1_unscaled,
+                                    a6_4
+                                        .madd(
+                                            f6_4_1,
+                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[706], n2608.store());
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n2958 = a6_10
+    let n2618 = (-a6_10)
         .madd(
-            f6_10_0,
+            f6_8_2,
             a6_9
                 .madd(
-                    f6_9_0,
-                    a6_8
-                        .madd(
-                            f6_8_0,
-                            a6_7
-                                .madd(
-                                    f6_7_0,
-                                    a6_6
-                                        .madd(
-                                            f6_6_0,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_0,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_0,
-                                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f6_6_2,
+                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
                 ),
         );
-    store(&a[769], n2958.store());
-    let n2959 = a6_10
+    store(&a[707], n2618.store());
+    let n2619 = a6_10
         .madd(
-            f6_10_1,
-            a6_9
+            f6_7_2,
+            (-a6_9)
                 .madd(
-                    f6_9_1,
-                    a6_7
-                        .madd(
-                            f6_7_1,
-                            a6_6
-                                .madd(
-                                    f6_6_1,
-                                    a6_5
-                                        .madd(
-                                            f6_5_1,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_1,
-                                                    (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[770], n2959.store());
-    let n2960 = a6_10.madd(f6_9_1, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[771], n2960.store());
-    let n2961 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[772], n2961.store());
-    let n2962 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
-    store(&a[773], n2962.store());
+    store(&a[708], n2619.store());
+    let n2620 = (-a6_10)
+        .madd(
+            f6_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
+        );
+    store(&a[709], n2620.store());
 }
-/// Task 13 `cols_7`: 296 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 13 `cols_7`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2311,204 +2029,143 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let wd6_4 = L::load(cpu, load(&a[647]));
-    let wd6_2 = L::load(cpu, load(&a[643]));
-    let wd7_t3 = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
-    let v7_3 = L::load(cpu, load(&a[676]));
-    let qdr7 = L::load(cpu, load(&a[672]));
-    let X7_00 = L::load(cpu, load(&a[657]));
-    let wd5_4 = L::load(cpu, load(&a[605]));
-    let wd6_1 = L::load(cpu, load(&a[645]));
-    let X7_02 = L::load(cpu, load(&a[656]));
-    let wd6_3 = L::load(cpu, load(&a[646]));
-    let wd7_t4 = qdr7
-        .madd(
-            v7_3,
-            wd5_4.madd(X7_00, L::c(cpu, 0.088).madd(wd6_1 * X7_00, wd6_3 * X7_02)),
-        );
-    let v7_0 = L::load(cpu, load(&a[674]));
+    let v7_0 = L::load(cpu, load(&a[609]));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let v7_1 = L::load(cpu, load(&a[675]));
+    let v7_1 = L::load(cpu, load(&a[610]));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[679]));
+    let v7_2 = L::load(cpu, load(&a[614]));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
+    let v7_3 = L::load(cpu, load(&a[611]));
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_4 = L::load(cpu, load(&a[677]));
+    let v7_4 = L::load(cpu, load(&a[612]));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    let v7_5 = L::load(cpu, load(&a[678]));
+    let v7_5 = L::load(cpu, load(&a[613]));
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    let w7_t1 = L::load(cpu, load(&a[681]));
-    let w7_t2 = L::load(cpu, load(&a[682]));
-    let f7_1_t7 = w7_t1 - w7_t2;
-    let w7_t5 = L::load(cpu, load(&a[687]));
-    let w6_t5 = L::load(cpu, load(&a[639]));
-    let f7_1_t8 = w7_t5 - w6_t5;
-    let w7_t3 = L::load(cpu, load(&a[684]));
-    let w7_t4 = L::load(cpu, load(&a[685]));
-    let f7_1_t9 = w7_t3 - w7_t4;
-    let w7_2 = L::load(cpu, load(&a[689]));
-    let f7_1_t10 = w7_2 * f7_1_t2;
-    let w7_1 = L::load(cpu, load(&a[683]));
-    let f7_1_t11 = w7_1 * f7_1_t3;
-    let f7_1_t12 = w7_2 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[680]));
-    let f7_1_t13 = w7_0 * f7_1_t3;
-    let f7_1_t14 = f7_1_t1 * f7_1_t7;
-    let f7_1_t15 = w7_0 * f7_1_t2;
-    let f7_1_t16 = f7_1_t2 * f7_1_t8;
-    let w7_4 = L::load(cpu, load(&a[686]));
-    let f7_1_t17 = w7_4.madd(f7_1_t3, f7_1_t16);
-    let f7_1_t18 = w7_1 * f7_1_t6;
-    let f7_1_t19 = f7_1_t1 * f7_1_t9;
-    let f7_1_t20 = f7_1_t4 * f7_1_t7;
-    let f7_1_1 = f7_1_t12 + f7_1_t13;
-    let f7_1_2 = f7_1_t14 - f7_1_t15;
-    let wd7_0 = L::load(cpu, load(&a[693]));
-    let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
-    let ebar7_1 = L::load(cpu, load(&a[697]));
+    let w7_2 = L::load(cpu, load(&a[617]));
+    let f7_1_t7 = w7_2 * f7_1_t2;
+    let w7_1 = L::load(cpu, load(&a[616]));
+    let f7_1_t8 = w7_1 * f7_1_t3;
+    let f7_1_t9 = w7_2 * f7_1_t1;
+    let w7_0 = L::load(cpu, load(&a[615]));
+    let f7_1_t10 = w7_0 * f7_1_t3;
+    let f7_1_t11 = w7_1 * f7_1_t1;
+    let f7_1_t12 = w7_0 * f7_1_t2;
+    let f7_1_1 = f7_1_t9 + f7_1_t10;
+    let f7_2_2 = f7_1_t11 + f7_1_t12;
+    let wd7_0 = L::load(cpu, load(&a[620]));
+    let f7_1_0 = wd7_0 + (f7_1_t8 - f7_1_t7);
+    let ebar7_1 = L::load(cpu, load(&a[625]));
     let adot7_1_t1 = ebar7_1 * f7_1_1;
+    let ebar7_2 = L::load(cpu, load(&a[626]));
+    let adot7_1_t2 = ebar7_2 * f7_2_2;
     let p7_1 = L::load(cpu, load(&a[210]));
-    let ebar7_2 = L::load(cpu, load(&a[698]));
-    let ebar7_0 = L::load(cpu, load(&a[696]));
-    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_0.madd(f7_1_0, adot7_1_t1)));
+    let ebar7_0 = L::load(cpu, load(&a[624]));
+    let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2);
     store(&a[433], adot7_1.store());
-    let f7_2_t1 = w7_1 * f7_1_t1;
-    let f7_3_0 = f7_1_t10 + f7_1_t11;
-    let f7_2_2 = f7_1_t15 + f7_2_t1;
-    let wd7_1 = L::load(cpu, load(&a[694]));
-    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
+    let f7_3_0 = f7_1_t7 + f7_1_t8;
+    let wd7_1 = L::load(cpu, load(&a[621]));
+    let f7_2_1 = wd7_1 + (f7_1_t9 - f7_1_t10);
     let adot7_2_t1 = ebar7_0 * f7_3_0;
     let p7_2 = L::load(cpu, load(&a[211]));
-    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, -adot7_2_t1)));
+    let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, -adot7_2_t1)));
     store(&a[434], adot7_2.store());
-    let wd7_2 = L::load(cpu, load(&a[692]));
-    let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
+    let wd7_2 = L::load(cpu, load(&a[619]));
+    let f7_3_2 = wd7_2 + (f7_1_t12 - f7_1_t11);
     let p7_3 = L::load(cpu, load(&a[212]));
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
     store(&a[435], adot7_3.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = f7_1_t2 * f7_1_t7;
-    let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t2;
-    let f7_4_2 = f7_4_t3 + (f7_4_t4 - f7_4_t1);
-    let f7_4_t5 = L::c(cpu, 2.0) * f7_1_t13;
-    let f7_4_0 = wd7_1 - f7_4_t5;
-    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_0);
+    let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
+    let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_1);
+    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_0);
     let p7_4 = L::load(cpu, load(&a[213]));
-    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    let adot7_4 = p7_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar7_2 * f7_4_2_unscaled, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
     store(&a[436], adot7_4.store());
-    let f7_5_t1 = f7_1_t3 * f7_1_t7;
-    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
-    let f7_5_1 = f7_5_t2 - f7_4_t4;
-    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t15;
-    let f7_5_t4 = L::c(cpu, 2.0) * f7_1_t10;
-    let f7_5_0 = wd7_2 + (f7_2_t1 + (f7_1_t14 + f7_5_t3));
-    let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
+    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t7, wd7_0);
     let p7_5 = L::load(cpu, load(&a[214]));
-    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
-    store(&a[437], adot7_5.store());
-    let f7_6_0 = L::c(cpu, 2.0).madd(f7_4_t1, -f7_5_t2);
-    let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
-    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_1);
-    let p7_6 = L::load(cpu, load(&a[215]));
-    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
-    store(&a[438], adot7_6.store());
-    let f7_7_t1 = w7_4 * f7_1_t1;
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    let f7_7_0 = w7_1.madd(f7_1_t5, f7_1_t5 * f7_1_t7);
-    let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
-    let f7_7_t3 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    let f7_7_t4 = f7_7_t1 + (L::c(cpu, 2.0).madd(f7_1_t20, f7_1_t19) + f7_7_t3);
-    let f7_7_t5 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    let w7_5 = L::load(cpu, load(&a[688]));
-    let f7_7_t6 = w7_5.madd(f7_1_t1, f7_7_t5);
-    let f7_7_t7 = L::c(cpu, 2.0) * (w7_0 * f7_1_t6);
-    let f7_7_1 = wd7_t3 - f7_7_t4;
-    let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
-    let f7_7_4 = wd7_2 + f7_5_t3;
-    let wd7_t2 = L::load(cpu, load(&a[691]));
-    let wd7_t1 = L::load(cpu, load(&a[690]));
-    let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
-    let p7_7 = L::load(cpu, load(&a[216]));
-    let ebar7_5 = L::load(cpu, load(&a[701]));
-    let ebar7_4 = L::load(cpu, load(&a[700]));
-    let ebar7_3 = L::load(cpu, load(&a[699]));
-    let adot7_7 = p7_7
-        * (ebar7_5
+    let adot7_5 = p7_5
+        * (ebar7_2
             .madd(
-                f7_7_5,
+                f7_5_2,
+                L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
+            ));
+    store(&a[437], adot7_5.store());
+    let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
+    let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t11, wd7_2);
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t9, wd7_1);
+    let p7_6 = L::load(cpu, load(&a[215]));
+    let adot7_6 = p7_6
+        * (ebar7_2
+            .madd(
+                f7_6_2,
+                ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled)),
+            ));
+    store(&a[438], adot7_6.store());
+    let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
+    let wd7_5_neg = L::load(cpu, load(&a[618]));
+    let f7_7_1 = wd7_5_neg
+        + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_1 * f7_1_t4)));
+    let wd7_4_neg = L::load(cpu, load(&a[623]));
+    let f7_7_2 = (-L::c(cpu, 2.0))
+        .madd(w7_0 * f7_1_t6, L::c(cpu, 2.0) * (w7_2 * f7_1_t4)) - wd7_4_neg;
+    let p7_7 = L::load(cpu, load(&a[216]));
+    let ebar7_5 = L::load(cpu, load(&a[629]));
+    let ebar7_4 = L::load(cpu, load(&a[628]));
+    let ebar7_3 = L::load(cpu, load(&a[627]));
+    let adot7_7 = p7_7
+        * ((-ebar7_5)
+            .madd(
+                f7_4_0,
                 ebar7_4
                     .madd(
-                        f7_7_4,
-                        ebar7_3
+                        f7_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f7_7_3,
-                                ebar7_2.madd(f7_7_2, ebar7_1.madd(f7_7_1, ebar7_0 * f7_7_0)),
+                                ebar7_3 * f7_7_3_unscaled,
+                                ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1),
                             ),
                     ),
             ));
     store(&a[439], adot7_7.store());
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f7_1_t3 * f7_1_t9;
-    let f7_8_4 = L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t2);
-    let f7_8_t3 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
-    let f7_8_0 = (-w7_1).madd(f7_1_t4, f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)))
-        - wd7_t3;
-    let wd7_3 = L::load(cpu, load(&a[695]));
-    let f7_8_2 = f7_1_t6.madd(f7_1_t7, f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1) - f7_8_t2
-        - wd7_3;
-    let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
-    let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
+    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
+    let wd7_3 = L::load(cpu, load(&a[622]));
+    let f7_8_2 = (-L::c(cpu, 2.0))
+        .madd(w7_1 * f7_1_t6, L::c(cpu, 2.0) * (w7_2 * f7_1_t5)) - wd7_3;
     let p7_8 = L::load(cpu, load(&a[217]));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
-                f7_8_5,
-                ebar7_4
+                f7_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f7_8_4,
-                        ebar7_3.madd(f7_8_3, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
+                        ebar7_4 * f7_8_4_unscaled,
+                        (-ebar7_3)
+                            .madd(f7_6_1, (-ebar7_0).madd(f7_7_1, ebar7_2 * f7_8_2)),
                     ),
             ));
     store(&a[440], adot7_8.store());
-    let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
-    let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t18;
-    let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
-    let f7_9_4 = f7_5_t4 - wd7_0;
+    let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
     let p7_9 = L::load(cpu, load(&a[218]));
     let adot7_9 = p7_9
-        * (ebar7_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f7_9_5,
-                ebar7_4
+                ebar7_5 * f7_9_5_unscaled,
+                (-ebar7_4)
                     .madd(
-                        f7_9_4,
-                        ebar7_3
-                            .madd(
-                                f7_6_2,
-                                (-ebar7_2)
-                                    .madd(f7_7_0, ebar7_1.madd(f7_9_1, ebar7_0 * f7_9_0)),
-                            ),
+                        f7_5_2,
+                        ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
     store(&a[441], adot7_9.store());
-    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    let f7_10_2 = f7_1_t4.madd(f7_1_t9, w7_4 * f7_1_t4);
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_9_t1 + (f7_1_t16 - f7_8_t3)));
-    let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
-    let f7_10_5 = f7_7_t4 - wd7_t3;
     let p7_10 = L::load(cpu, load(&a[219]));
     let adot7_10 = p7_10
-        * (ebar7_5
-            .madd(
-                f7_10_5,
-                ebar7_4
-                    .madd(
-                        f7_10_4,
-                        ebar7_3.madd(f7_10_3, ebar7_2.madd(f7_10_2, ebar7_0 * f7_10_0)),
-                    ),
-            ));
+        * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar7_4 * f7_7_2)));
     store(&a[442], adot7_10.store());
     if let Some(u) = update {
         u.update(
@@ -2534,21 +2191,66 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a7_5 = L::load(cpu, load(&a[324]));
     let a7_4 = L::load(cpu, load(&a[323]));
     let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_2 = L::load(cpu, load(&a[321]));
     let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let F7_1 = a7_9
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let F7_2 = a7_8
         .madd(
-            f7_9_1,
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_2,
+                    a7_6
+                        .madd(
+                            f7_6_2,
+                            a7_5
+                                .madd(
+                                    f7_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a7_4 * f7_4_2_unscaled,
+                                            a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[720], F7_2.store());
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let F7_0 = (-a7_9)
+        .madd(
+            f7_7_2,
+            (-a7_8)
+                .madd(
+                    f7_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a7_6 * f7_6_0_unscaled,
+                            a7_5
+                                .madd(
+                                    f7_5_0,
+                                    a7_4
+                                        .madd(
+                                            f7_4_0,
+                                            a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[721], F7_0.store());
+    let F7_1 = (-a7_9)
+        .madd(
+            f7_8_2,
             a7_7
                 .madd(
                     f7_7_1,
                     a7_6
                         .madd(
                             f7_6_1,
-                            a7_5
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f7_5_1,
+                                    a7_5 * f7_5_1_unscaled,
                                     a7_4
                                         .madd(
                                             f7_4_1,
@@ -2558,75 +2260,35 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[784], F7_1.store());
-    let a7_8 = L::load(cpu, load(&a[327]));
+    store(&a[722], F7_1.store());
     let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_0 = a7_10
+    let F7_3 = (-a7_10)
         .madd(
-            f7_10_0,
+            f7_8_2,
             a7_9
                 .madd(
-                    f7_9_0,
-                    a7_8
-                        .madd(
-                            f7_8_0,
-                            a7_7
-                                .madd(
-                                    f7_7_0,
-                                    a7_6
-                                        .madd(
-                                            f7_6_0,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_0,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_0,
-                                                            a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f7_6_2,
+                    -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)),
                 ),
         );
-    store(&a[785], F7_0.store());
-    let F7_2 = a7_10
+    store(&a[723], F7_3.store());
+    let F7_4 = a7_10
         .madd(
-            f7_10_2,
+            f7_7_2,
             (-a7_9)
                 .madd(
-                    f7_7_0,
-                    a7_8
-                        .madd(
-                            f7_8_2,
-                            a7_7
-                                .madd(
-                                    f7_7_2,
-                                    a7_6
-                                        .madd(
-                                            f7_6_2,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_2,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_2,
-                                                            a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f7_5_2,
+                    (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    store(&a[786], F7_2.store());
-    let F7_3 = a7_10.madd(f7_10_3, a7_9.madd(f7_6_2, a7_8.madd(f7_8_3, a7_7 * f7_7_3)));
-    store(&a[787], F7_3.store());
-    let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_7_4)));
-    store(&a[788], F7_4.store());
-    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
-    store(&a[789], F7_5.store());
+    store(&a[724], F7_4.store());
+    let F7_5 = (-a7_10)
+        .madd(
+            f7_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, a7_8 * f7_4_1)),
+        );
+    store(&a[725], F7_5.store());
 }
 /// Task 14 `down_7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -2643,8 +2305,8 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F7_2 = L::load(cpu, load(&a[786]));
-    let s7 = L::load(cpu, load(&a[673]));
+    let F7_2 = L::load(cpu, load(&a[720]));
+    let s7 = L::load(cpu, load(&a[608]));
     let kd7 = L::load(cpu, load(&a[209]));
     let tau7 = (-kd7).madd(s7, F7_2);
     store(&a[432], tau7.store());
@@ -2664,36 +2326,36 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_02 = L::load(cpu, load(&a[656]));
-    let F7_3 = L::load(cpu, load(&a[787]));
+    let X7_02 = L::load(cpu, load(&a[598]));
+    let F7_3 = L::load(cpu, load(&a[723]));
     let F6_t1 = X7_02 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[657]));
-    let F7_4 = L::load(cpu, load(&a[788]));
+    let X7_00 = L::load(cpu, load(&a[599]));
+    let F7_4 = L::load(cpu, load(&a[724]));
     let F6_t2 = X7_00 * F7_4;
-    let n2958 = L::load(cpu, load(&a[769]));
-    let F7_1 = L::load(cpu, load(&a[784]));
-    let F7_0 = L::load(cpu, load(&a[785]));
-    let F6_0 = n2958 + ((-X7_02).madd(F7_1, X7_00 * F7_0));
-    store(&a[800], F6_0.store());
-    let n2959 = L::load(cpu, load(&a[770]));
-    let F7_2 = L::load(cpu, load(&a[786]));
-    let F6_1 = n2959
+    let n2607 = L::load(cpu, load(&a[705]));
+    let F7_1 = L::load(cpu, load(&a[722]));
+    let F7_0 = L::load(cpu, load(&a[721]));
+    let F6_0 = n2607 + ((-X7_02).madd(F7_1, X7_00 * F7_0));
+    store(&a[736], F6_0.store());
+    let n2608 = L::load(cpu, load(&a[706]));
+    let F7_2 = L::load(cpu, load(&a[720]));
+    let F6_1 = n2608
         - (L::c(cpu, 0.088).madd(F6_t2, L::c(cpu, 0.088).madd(F6_t1, F7_2)));
-    store(&a[801], F6_1.store());
-    let n2949 = L::load(cpu, load(&a[768]));
-    let F7_5 = L::load(cpu, load(&a[789]));
-    let F6_2 = n2949 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
-    store(&a[802], F6_2.store());
-    let n2960 = L::load(cpu, load(&a[771]));
-    let F6_3 = n2960 + ((-X7_02).madd(F7_4, X7_00 * F7_3));
-    store(&a[803], F6_3.store());
-    let n2961 = L::load(cpu, load(&a[772]));
-    let F6_4 = n2961 - F7_5;
-    store(&a[804], F6_4.store());
-    let n2962 = L::load(cpu, load(&a[773]));
-    let F6_5 = n2962 + (F6_t1 + F6_t2);
-    store(&a[805], F6_5.store());
-    let s6 = L::load(cpu, load(&a[624]));
+    store(&a[737], F6_1.store());
+    let n2591 = L::load(cpu, load(&a[704]));
+    let F7_5 = L::load(cpu, load(&a[725]));
+    let F6_2 = n2591 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
+    store(&a[738], F6_2.store());
+    let n2618 = L::load(cpu, load(&a[707]));
+    let F6_3 = n2618 + ((-X7_02).madd(F7_4, X7_00 * F7_3));
+    store(&a[739], F6_3.store());
+    let n2619 = L::load(cpu, load(&a[708]));
+    let F6_4 = n2619 - F7_5;
+    store(&a[740], F6_4.store());
+    let n2620 = L::load(cpu, load(&a[709]));
+    let F6_5 = n2620 + (F6_t1 + F6_t2);
+    store(&a[741], F6_5.store());
+    let s6 = L::load(cpu, load(&a[576]));
     let kd6 = L::load(cpu, load(&a[193]));
     let tau6 = (-kd6).madd(s6, F6_2);
     store(&a[416], tau6.store());
@@ -2713,33 +2375,33 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3059 = L::load(cpu, load(&a[752]));
-    let F6_1 = L::load(cpu, load(&a[801]));
-    let X6_02 = L::load(cpu, load(&a[614]));
-    let F6_0 = L::load(cpu, load(&a[800]));
-    let X6_00 = L::load(cpu, load(&a[615]));
-    let F5_0 = n3059 + ((-X6_02).madd(F6_1, X6_00 * F6_0));
-    store(&a[816], F5_0.store());
-    let n3070 = L::load(cpu, load(&a[753]));
-    let F6_2 = L::load(cpu, load(&a[802]));
-    let F5_1 = n3070 - F6_2;
-    store(&a[817], F5_1.store());
-    let n3071 = L::load(cpu, load(&a[754]));
-    let F5_2 = n3071 + (X6_00.madd(F6_1, X6_02 * F6_0));
-    store(&a[818], F5_2.store());
-    let n3072 = L::load(cpu, load(&a[755]));
-    let F6_4 = L::load(cpu, load(&a[804]));
-    let F6_3 = L::load(cpu, load(&a[803]));
-    let F5_3 = n3072 + ((-X6_02).madd(F6_4, X6_00 * F6_3));
-    store(&a[819], F5_3.store());
-    let n3073 = L::load(cpu, load(&a[756]));
-    let F6_5 = L::load(cpu, load(&a[805]));
-    let F5_4 = n3073 - F6_5;
-    store(&a[820], F5_4.store());
-    let n3074 = L::load(cpu, load(&a[757]));
-    let F5_5 = n3074 + (X6_00.madd(F6_4, X6_02 * F6_3));
-    store(&a[821], F5_5.store());
-    let s5 = L::load(cpu, load(&a[576]));
+    let n2728 = L::load(cpu, load(&a[689]));
+    let F6_1 = L::load(cpu, load(&a[737]));
+    let X6_02 = L::load(cpu, load(&a[570]));
+    let F6_0 = L::load(cpu, load(&a[736]));
+    let X6_00 = L::load(cpu, load(&a[571]));
+    let F5_0 = n2728 + ((-X6_02).madd(F6_1, X6_00 * F6_0));
+    store(&a[752], F5_0.store());
+    let n2729 = L::load(cpu, load(&a[690]));
+    let F6_2 = L::load(cpu, load(&a[738]));
+    let F5_1 = n2729 - F6_2;
+    store(&a[753], F5_1.store());
+    let n2714 = L::load(cpu, load(&a[688]));
+    let F5_2 = n2714 + (X6_00.madd(F6_1, X6_02 * F6_0));
+    store(&a[754], F5_2.store());
+    let n2738 = L::load(cpu, load(&a[691]));
+    let F6_4 = L::load(cpu, load(&a[740]));
+    let F6_3 = L::load(cpu, load(&a[739]));
+    let F5_3 = n2738 + ((-X6_02).madd(F6_4, X6_00 * F6_3));
+    store(&a[755], F5_3.store());
+    let n2739 = L::load(cpu, load(&a[692]));
+    let F6_5 = L::load(cpu, load(&a[741]));
+    let F5_4 = n2739 - F6_5;
+    store(&a[756], F5_4.store());
+    let n2740 = L::load(cpu, load(&a[693]));
+    let F5_5 = n2740 + (X6_00.madd(F6_4, X6_02 * F6_3));
+    store(&a[757], F5_5.store());
+    let s5 = L::load(cpu, load(&a[544]));
     let kd5 = L::load(cpu, load(&a[177]));
     let tau5 = (-kd5).madd(s5, F5_2);
     store(&a[400], tau5.store());
@@ -2759,59 +2421,58 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q5 = L::load(cpu, load(&a[566]));
-    let F5_3 = L::load(cpu, load(&a[819]));
-    let F4_t2 = sin_q5 * F5_3;
-    let X5_00 = L::load(cpu, load(&a[567]));
-    let F5_4 = L::load(cpu, load(&a[820]));
-    let F4_t3 = X5_00 * F5_4;
-    let F4_t4 = X5_00 * F5_3;
-    let F4_t5 = sin_q5 * F5_4;
-    let F4_t6 = F4_t2 + F4_t3;
-    store(&a[832], F4_t6.store());
-    let n3172 = L::load(cpu, load(&a[737]));
-    let F5_1 = L::load(cpu, load(&a[817]));
-    let F5_0 = L::load(cpu, load(&a[816]));
-    let F4_0 = n3172
+    let X5_02_neg = L::load(cpu, load(&a[537]));
+    let F5_3 = L::load(cpu, load(&a[755]));
+    let F4_t1 = X5_02_neg * F5_3;
+    let X5_00 = L::load(cpu, load(&a[538]));
+    let F5_4 = L::load(cpu, load(&a[756]));
+    let F4_t2 = X5_00 * F5_4;
+    let F4_t3 = X5_00 * F5_3;
+    let F4_t4 = X5_02_neg * F5_4;
+    let n2838 = L::load(cpu, load(&a[673]));
+    let F5_1 = L::load(cpu, load(&a[753]));
+    let F5_0 = L::load(cpu, load(&a[752]));
+    let F4_0 = n2838
         + ((-L::c(cpu, 0.384))
             .madd(
-                F4_t3,
-                (-L::c(cpu, 0.384)).madd(F4_t2, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
+                F4_t2,
+                (-L::c(cpu, 0.384)).madd(F4_t1, (-X5_02_neg).madd(F5_1, X5_00 * F5_0)),
             ));
-    store(&a[833], F4_0.store());
-    let n3173 = L::load(cpu, load(&a[738]));
-    let F5_2 = L::load(cpu, load(&a[818]));
-    let F4_1 = n3173
-        + ((-L::c(cpu, 0.0825)).madd(F4_t3, (-L::c(cpu, 0.0825)).madd(F4_t2, F5_2)));
-    store(&a[834], F4_1.store());
-    let n3163 = L::load(cpu, load(&a[736]));
-    let F5_5 = L::load(cpu, load(&a[821]));
-    let F4_2 = n3163
+    store(&a[768], F4_0.store());
+    let n2839 = L::load(cpu, load(&a[674]));
+    let F5_2 = L::load(cpu, load(&a[754]));
+    let F4_1 = n2839
+        + ((-L::c(cpu, 0.0825)).madd(F4_t2, (-L::c(cpu, 0.0825)).madd(F4_t1, F5_2)));
+    store(&a[769], F4_1.store());
+    let n2822 = L::load(cpu, load(&a[672]));
+    let F5_5 = L::load(cpu, load(&a[757]));
+    let F4_2 = n2822
         + ((-L::c(cpu, 0.0825))
             .madd(
                 F5_5,
                 L::c(cpu, 0.384)
                     .madd(
-                        F4_t5,
-                        -(L::c(cpu, 0.384).madd(F4_t4, X5_00.madd(F5_1, sin_q5 * F5_0))),
+                        F4_t4,
+                        -(L::c(cpu, 0.384)
+                            .madd(F4_t3, X5_00.madd(F5_1, X5_02_neg * F5_0))),
                     ),
             ));
-    store(&a[835], F4_2.store());
-    let n3174 = L::load(cpu, load(&a[739]));
-    let F4_3 = n3174 + (F4_t4 - F4_t5);
-    store(&a[836], F4_3.store());
-    let n3175 = L::load(cpu, load(&a[740]));
-    let F4_4 = F5_5 + n3175;
-    store(&a[837], F4_4.store());
-    let F4_t1 = L::load(cpu, load(&a[741]));
-    let F4_5 = F4_t1 - F4_t6;
-    store(&a[838], F4_5.store());
-    let s4 = L::load(cpu, load(&a[530]));
+    store(&a[770], F4_2.store());
+    let n2849 = L::load(cpu, load(&a[675]));
+    let F4_3 = n2849 + (F4_t3 - F4_t4);
+    store(&a[771], F4_3.store());
+    let n2850 = L::load(cpu, load(&a[676]));
+    let F4_4 = F5_5 + n2850;
+    store(&a[772], F4_4.store());
+    let n2851 = L::load(cpu, load(&a[677]));
+    let F4_5 = n2851 - (F4_t1 + F4_t2);
+    store(&a[773], F4_5.store());
+    let s4 = L::load(cpu, load(&a[512]));
     let kd4 = L::load(cpu, load(&a[161]));
     let tau4 = (-kd4).madd(s4, F4_2);
     store(&a[384], tau4.store());
 }
-/// Task 18 `down_3`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `down_3`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2826,34 +2487,32 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3287 = L::load(cpu, load(&a[720]));
-    let F4_1 = L::load(cpu, load(&a[834]));
-    let X4_02 = L::load(cpu, load(&a[523]));
-    let F4_0 = L::load(cpu, load(&a[833]));
-    let X4_00 = L::load(cpu, load(&a[524]));
-    let F3_0 = n3287 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
-    store(&a[848], F3_0.store());
-    let n3288 = L::load(cpu, load(&a[721]));
-    let F4_4 = L::load(cpu, load(&a[837]));
-    let F4_3 = L::load(cpu, load(&a[836]));
-    let F4_2 = L::load(cpu, load(&a[835]));
-    let F3_1 = n3288
+    let n2974 = L::load(cpu, load(&a[657]));
+    let F4_1 = L::load(cpu, load(&a[769]));
+    let X4_02 = L::load(cpu, load(&a[497]));
+    let F4_0 = L::load(cpu, load(&a[768]));
+    let X4_00 = L::load(cpu, load(&a[498]));
+    let F3_0 = n2974 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
+    store(&a[784], F3_0.store());
+    let n2975 = L::load(cpu, load(&a[658]));
+    let F4_4 = L::load(cpu, load(&a[772]));
+    let F4_3 = L::load(cpu, load(&a[771]));
+    let F4_2 = L::load(cpu, load(&a[770]));
+    let F3_1 = n2975
         - (L::c(cpu, 0.0825)
             .madd(X4_00 * F4_4, L::c(cpu, 0.0825).madd(X4_02 * F4_3, F4_2)));
-    store(&a[849], F3_1.store());
-    let n3297 = L::load(cpu, load(&a[722]));
-    let F4_5 = L::load(cpu, load(&a[838]));
-    let F3_2 = n3297 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
-    store(&a[850], F3_2.store());
-    let n3298 = L::load(cpu, load(&a[723]));
-    let F3_3 = n3298 + ((-X4_02).madd(F4_4, X4_00 * F4_3));
-    store(&a[851], F3_3.store());
-    let n3299 = L::load(cpu, load(&a[724]));
-    let F4_t1 = L::load(cpu, load(&a[741]));
-    let F4_t6 = L::load(cpu, load(&a[832]));
-    let F3_4 = n3299 + (F4_t6 - F4_t1);
-    store(&a[852], F3_4.store());
-    let s3 = L::load(cpu, load(&a[496]));
+    store(&a[785], F3_1.store());
+    let n2958 = L::load(cpu, load(&a[656]));
+    let F4_5 = L::load(cpu, load(&a[773]));
+    let F3_2 = n2958 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
+    store(&a[786], F3_2.store());
+    let n2986 = L::load(cpu, load(&a[659]));
+    let F3_3 = n2986 + ((-X4_02).madd(F4_4, X4_00 * F4_3));
+    store(&a[787], F3_3.store());
+    let n2987 = L::load(cpu, load(&a[660]));
+    let F3_4 = n2987 - F4_5;
+    store(&a[788], F3_4.store());
+    let s3 = L::load(cpu, load(&a[480]));
     let kd3 = L::load(cpu, load(&a[145]));
     let tau3 = (-kd3).madd(s3, F3_2);
     store(&a[368], tau3.store());
@@ -2873,32 +2532,32 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3394 = L::load(cpu, load(&a[705]));
-    let F3_4 = L::load(cpu, load(&a[852]));
-    let X3_00 = L::load(cpu, load(&a[483]));
-    let F3_3 = L::load(cpu, load(&a[851]));
-    let X3_02 = L::load(cpu, load(&a[482]));
-    let F3_1 = L::load(cpu, load(&a[849]));
-    let F3_0 = L::load(cpu, load(&a[848]));
-    let F2_0 = n3394
+    let n3097 = L::load(cpu, load(&a[641]));
+    let F3_4 = L::load(cpu, load(&a[788]));
+    let X3_00 = L::load(cpu, load(&a[479]));
+    let F3_3 = L::load(cpu, load(&a[787]));
+    let X3_02 = L::load(cpu, load(&a[478]));
+    let F3_1 = L::load(cpu, load(&a[785]));
+    let F3_0 = L::load(cpu, load(&a[784]));
+    let F2_0 = n3097
         + ((-L::c(cpu, 0.316))
             .madd(
                 X3_00 * F3_4,
                 (-L::c(cpu, 0.316)).madd(X3_02 * F3_3, (-X3_02).madd(F3_1, X3_00 * F3_0)),
             ));
-    store(&a[864], F2_0.store());
-    let n3396 = L::load(cpu, load(&a[706]));
-    let F3_2 = L::load(cpu, load(&a[850]));
-    let F2_1 = n3396 - F3_2;
-    store(&a[865], F2_1.store());
-    let n3383 = L::load(cpu, load(&a[704]));
-    let F2_2 = n3383
+    store(&a[800], F2_0.store());
+    let n3099 = L::load(cpu, load(&a[642]));
+    let F3_2 = L::load(cpu, load(&a[786]));
+    let F2_1 = n3099 - F3_2;
+    store(&a[801], F2_1.store());
+    let n3084 = L::load(cpu, load(&a[640]));
+    let F2_2 = n3084
         + ((-L::c(cpu, 0.316))
             .madd(
                 X3_02 * F3_4,
                 L::c(cpu, 0.316).madd(X3_00 * F3_3, X3_00.madd(F3_1, X3_02 * F3_0)),
             ));
-    let s2 = L::load(cpu, load(&a[467]));
+    let s2 = L::load(cpu, load(&a[466]));
     let kd2 = L::load(cpu, load(&a[129]));
     let tau2 = (-kd2).madd(s2, F2_2);
     store(&a[352], tau2.store());
@@ -2920,11 +2579,11 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = L::load(cpu, load(&a[449]));
     let a1_3 = L::load(cpu, load(&a[226]));
-    let F2_1 = L::load(cpu, load(&a[865]));
-    let X2_00 = L::load(cpu, load(&a[453]));
-    let F2_0 = L::load(cpu, load(&a[864]));
-    let sin_q2 = L::load(cpu, load(&a[452]));
-    let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, sin_q2 * F2_0)));
+    let F2_1 = L::load(cpu, load(&a[801]));
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let F2_0 = L::load(cpu, load(&a[800]));
+    let X2_02_neg = L::load(cpu, load(&a[451]));
+    let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, X2_02_neg * F2_0)));
     let s1 = L::load(cpu, load(&a[450]));
     let kd1 = L::load(cpu, load(&a[113]));
     let tau1 = (-kd1).madd(s1, F1_2);
@@ -2936,7 +2595,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "panda",
     preset: "links",
     grain_tasks: 21,
-    op_critical_path: 99,
+    op_critical_path: 95,
     dof: 7,
     arena_len: ARENA_LEN,
     io: &[
@@ -3021,78 +2680,78 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 24,
+            cost: 23,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_2",
-            cost: 39,
+            cost: 38,
             preds: &[(0, 4)],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_3",
-            cost: 85,
-            preds: &[(0, 1), (1, 11)],
+            cost: 65,
+            preds: &[(0, 1), (1, 10)],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_4",
-            cost: 97,
-            preds: &[(0, 1), (2, 18)],
+            cost: 96,
+            preds: &[(0, 1), (2, 13)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_5",
-            cost: 130,
+            cost: 125,
             preds: &[(3, 20)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_6",
-            cost: 81,
-            preds: &[(4, 20)],
+            cost: 76,
+            preds: &[(4, 18)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_7",
-            cost: 75,
-            preds: &[(4, 2), (5, 21)],
+            cost: 86,
+            preds: &[(4, 3), (5, 17)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "cols_1",
-            cost: 2,
+            cost: 3,
             preds: &[(0, 2)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 143,
-            preds: &[(0, 2), (1, 12)],
+            cost: 133,
+            preds: &[(0, 2), (1, 11)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 230,
-            preds: &[(1, 1), (2, 23)],
+            cost: 182,
+            preds: &[(1, 1), (2, 16)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 321,
-            preds: &[(2, 4), (3, 35)],
+            cost: 207,
+            preds: &[(3, 21)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -3101,8 +2760,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_5",
-            cost: 289,
-            preds: &[(3, 1), (4, 32)],
+            cost: 207,
+            preds: &[(4, 21)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -3111,8 +2770,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 283,
-            preds: &[(4, 3), (5, 27)],
+            cost: 207,
+            preds: &[(4, 2), (5, 19)],
             run: |a, update| task_12(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -3121,8 +2780,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_7",
-            cost: 296,
-            preds: &[(4, 1), (5, 7), (6, 29)],
+            cost: 207,
+            preds: &[(6, 21)],
             run: |a, update| task_13(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -3159,8 +2818,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "down_3",
-            cost: 25,
-            preds: &[(2, 3), (9, 5), (10, 1), (17, 7)],
+            cost: 24,
+            preds: &[(2, 3), (9, 5), (17, 6)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

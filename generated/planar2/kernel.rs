@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 54;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 22;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [75, 55, 0, 4];
+pub const OPS: [u64; 4] = [76, 50, 3, 4];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [5238, 4732, 220, 4];
 /// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -138,11 +138,10 @@ fn law<
     out[20] = L::store(L::c(cpu, 0.0));
     // reference motion
     arcgen_controller::lane::section_boundary();
-    let lambda1 = L::load(cpu, input[10]);
-    let q_d1 = L::load(cpu, input[4]);
-    let qdr1_t1 = lambda1 * (q1 - q_d1);
     let qd_d1 = L::load(cpu, input[6]);
-    let qdr1 = qd_d1 - qdr1_t1;
+    let q_d1 = L::load(cpu, input[4]);
+    let lambda1 = L::load(cpu, input[10]);
+    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
     let qdd_d1 = L::load(cpu, input[8]);
     let qd1 = L::load(cpu, input[2]);
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
@@ -161,25 +160,22 @@ fn law<
     let X1_00 = sincos_q1.1;
     let wd1_3 = L::c(cpu, 9.81) * X1_01;
     let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
-    let ebar1_2 = qdr1 - qd1;
-    let f1_1_t1 = L::c(cpu, 0.5) * qd1;
-    let f1_1_t2 = qdr1 * f1_1_t1;
-    let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
-    let adot1_3_t1 = qddr1 * ebar1_2;
+    let f1_6_0_unscaled = qdr1 * L::c(cpu, 0.5) * qd1;
+    let adot1_3_t1 = qddr1 * s1;
     let p1_3 = L::load(cpu, input[16]);
-    let adot1_3 = p1_3 * adot1_3_t1;
+    let adot1_3 = -(p1_3 * adot1_3_t1);
     out[4] = L::store(adot1_3);
-    let f1_6_0 = f1_1_t3 - f1_1_t2;
-    let adot1_7_t1 = wd1_4 * ebar1_2;
+    let f1_5_1 = L::c(cpu, 2.0) * f1_6_0_unscaled;
+    let adot1_7_t1 = s1 * wd1_4;
     let p1_7 = L::load(cpu, input[20]);
-    let adot1_7 = p1_7 * (adot1_3_t1 + adot1_7_t1);
+    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
     out[8] = L::store(adot1_7);
-    let f1_8_t1 = wd1_3 + (L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2));
+    let f1_8_2 = f1_5_1 - wd1_3;
     let p1_8 = L::load(cpu, input[21]);
-    let adot1_8 = p1_8 * ((-ebar1_2).madd(f1_8_t1, ebar1_2 * f1_6_0));
+    let adot1_8 = p1_8 * ((-s1).madd(f1_8_2, L::c(cpu, 2.0) * (s1 * f1_6_0_unscaled)));
     out[9] = L::store(adot1_8);
     let p1_10 = L::load(cpu, input[23]);
-    let adot1_10 = p1_10 * adot1_7_t1;
+    let adot1_10 = -(p1_10 * adot1_7_t1);
     out[11] = L::store(adot1_10);
     // link 2, upward pass
     arcgen_controller::lane::section_boundary();
@@ -201,23 +197,24 @@ fn law<
     let p2_3 = L::load(cpu, input[26]);
     let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
     out[14] = L::store(adot2_3);
-    let f2_5_t1 = w2_2 * L::c(cpu, 0.5) * v2_2;
+    let f2_5_1_unscaled = w2_2 * L::c(cpu, 0.5) * v2_2;
     let f2_7_2 = L::c(cpu, 2.0).madd(w2_2 * L::c(cpu, 0.5) * v2_3, wd2_4);
     let p2_7 = L::load(cpu, input[30]);
     let adot2_7 = p2_7
         * (wd2_2
-            .madd(ebar2_4, (-L::c(cpu, 2.0)).madd(ebar2_3 * f2_5_t1, ebar2_2 * f2_7_2)));
+            .madd(
+                ebar2_4,
+                (-L::c(cpu, 2.0)).madd(ebar2_3 * f2_5_1_unscaled, ebar2_2 * f2_7_2),
+            ));
     out[18] = L::store(adot2_7);
-    let f2_8_t1 = L::c(cpu, 2.0) * (w2_2 * L::c(cpu, 0.5) * v2_4);
-    let f2_8_2 = f2_8_t1 - wd2_3;
+    let f2_8_2 = L::c(cpu, 2.0).madd(w2_2 * L::c(cpu, 0.5) * v2_4, -wd2_3);
     let p2_8 = L::load(cpu, input[31]);
     let adot2_8 = p2_8
         * ((-L::c(cpu, 2.0))
-            .madd(ebar2_4 * f2_5_t1, (-wd2_2).madd(ebar2_3, ebar2_2 * f2_8_2)));
+            .madd(ebar2_4 * f2_5_1_unscaled, (-wd2_2).madd(ebar2_3, ebar2_2 * f2_8_2)));
     out[19] = L::store(adot2_8);
-    let f2_9_1 = wd2_3 - f2_8_t1;
     let p2_10 = L::load(cpu, input[33]);
-    let adot2_10 = p2_10 * (ebar2_4.madd(f2_7_2, ebar2_3 * f2_9_1));
+    let adot2_10 = p2_10 * ((-ebar2_3).madd(f2_8_2, ebar2_4 * f2_7_2));
     out[21] = L::store(adot2_10);
     // link 2, downward pass
     arcgen_controller::lane::section_boundary();
@@ -227,8 +224,10 @@ fn law<
     let a2_8 = L::load(cpu, est[17]);
     let F2_2 = a2_8.madd(f2_8_2, a2_7.madd(f2_7_2, a2_3 * wd2_2));
     let a2_10 = L::load(cpu, est[19]);
-    let F2_3 = a2_10.madd(f2_9_1, -(L::c(cpu, 2.0).madd(a2_7 * f2_5_t1, a2_8 * wd2_2)));
-    let F2_4 = a2_10.madd(f2_7_2, (-L::c(cpu, 2.0)).madd(a2_8 * f2_5_t1, a2_7 * wd2_2));
+    let F2_3_neg = a2_10
+        .madd(f2_8_2, L::c(cpu, 2.0).madd(a2_7 * f2_5_1_unscaled, a2_8 * wd2_2));
+    let F2_4 = a2_10
+        .madd(f2_7_2, (-L::c(cpu, 2.0)).madd(a2_8 * f2_5_1_unscaled, a2_7 * wd2_2));
     let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
     let kd2 = L::load(cpu, input[13]);
     let tau2 = (-kd2).madd(s2, tau2_t1);
@@ -238,10 +237,11 @@ fn law<
     let a1_8 = L::load(cpu, est[7]);
     let a1_7 = L::load(cpu, est[6]);
     let a1_3 = L::load(cpu, est[2]);
-    let F1_2 = tau2_t1 + ((-a1_8).madd(f1_8_t1, a1_7.madd(wd1_4, a1_3 * qddr1)));
+    let F1_2 = tau2_t1 + (a1_8.madd(f1_8_2, a1_7.madd(wd1_4, a1_3 * qddr1)));
     let a1_10 = L::load(cpu, est[9]);
-    let F1_4 = X2_00.madd(F2_4, X2_01 * F2_3)
-        + (a1_10.madd(wd1_4, a1_8.madd(f1_6_0, a1_7 * qddr1)));
+    let F1_4 = (-X2_01).madd(F2_3_neg, X2_00 * F2_4)
+        + (a1_10
+            .madd(wd1_4, (-L::c(cpu, 2.0)).madd(a1_8 * f1_6_0_unscaled, a1_7 * qddr1)));
     let kd1 = L::load(cpu, input[12]);
     let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
     out[0] = L::store(tau1);

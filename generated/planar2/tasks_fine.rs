@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1024;
-/// Task 0 `qdr_1+f_1^1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 1008;
+/// Task 0 `qdr_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -22,16 +22,14 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda1 = L::load(cpu, load(&a[32]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
     let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let qdr1_t1 = lambda1 * (q1 - q_d1);
-    store(&a[128], qdr1_t1.store());
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let n89 = qdr1_t1 - qd_d1;
-    store(&a[129], n89.store());
+    let lambda1 = L::load(cpu, load(&a[32]));
+    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    store(&a[128], qdr1.store());
 }
-/// Task 1 `qdr_1+s_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qddr_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -46,15 +44,14 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d1 = L::load(cpu, load(&a[4]));
     let qd_d1 = L::load(cpu, load(&a[3]));
-    let qdr1_t1 = L::load(cpu, load(&a[128]));
-    let qdr1 = qd_d1 - qdr1_t1;
-    store(&a[144], qdr1.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let s1 = qd1 - qdr1;
-    store(&a[145], s1.store());
+    let lambda1 = L::load(cpu, load(&a[32]));
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
+    store(&a[144], qddr1.store());
 }
-/// Task 2 `qddr_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `qdr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -69,14 +66,14 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let lambda1 = L::load(cpu, load(&a[32]));
-    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[160], qddr1.store());
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
+    let lambda2 = L::load(cpu, load(&a[48]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[160], qdr2.store());
 }
-/// Task 3 `qdr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `qddr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -91,14 +88,14 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d2 = L::load(cpu, load(&a[20]));
     let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
+    let qd2 = L::load(cpu, load(&a[17]));
     let lambda2 = L::load(cpu, load(&a[48]));
-    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[176], qdr2.store());
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[176], qddr2.store());
 }
-/// Task 4 `qddr_2.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `s_2+w_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -114,11 +111,14 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = L::load(cpu, load(&a[17]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let n64 = qd2 - qd_d2;
-    store(&a[192], n64.store());
+    let qdr2 = L::load(cpu, load(&a[160]));
+    let s2 = qd2 - qdr2;
+    store(&a[192], s2.store());
+    let qdr1 = L::load(cpu, load(&a[128]));
+    let w2_2 = qdr1 + qdr2;
+    store(&a[193], w2_2.store());
 }
-/// Task 5 `qddr_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `X_1`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -133,13 +133,14 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let n64 = L::load(cpu, load(&a[192]));
-    let lambda2 = L::load(cpu, load(&a[48]));
-    let qddr2 = (-lambda2).madd(n64, qdd_d2);
-    store(&a[208], qddr2.store());
+    let q1 = L::load(cpu, load(&a[0]));
+    let sincos_q1 = q1.sin_cos();
+    let X1_01 = sincos_q1.0;
+    store(&a[208], X1_01.store());
+    let X1_00 = sincos_q1.1;
+    store(&a[209], X1_00.store());
 }
-/// Task 6 `s_2+w_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `wd_1..2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -154,15 +155,15 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[176]));
-    let s2 = qd2 - qdr2;
-    store(&a[224], s2.store());
-    let qdr1 = L::load(cpu, load(&a[144]));
-    let w2_2 = qdr1 + qdr2;
-    store(&a[225], w2_2.store());
+    let X1_01 = L::load(cpu, load(&a[208]));
+    let wd1_3 = L::c(cpu, 9.81) * X1_01;
+    store(&a[224], wd1_3.store());
+    let qdr2 = L::load(cpu, load(&a[160]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let wd2_t1 = qd1.madd(qdr2, wd1_3);
+    store(&a[225], wd2_t1.store());
 }
-/// Task 7 `X_1`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `wd_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -177,14 +178,12 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = L::load(cpu, load(&a[0]));
-    let sincos_q1 = q1.sin_cos();
-    let X1_01 = sincos_q1.0;
-    store(&a[240], X1_01.store());
-    let X1_00 = sincos_q1.1;
-    store(&a[241], X1_00.store());
+    let qddr1 = L::load(cpu, load(&a[144]));
+    let X1_00 = L::load(cpu, load(&a[209]));
+    let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
+    store(&a[240], wd1_4.store());
 }
-/// Task 8 `wd_1.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `f_1^1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -199,11 +198,11 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X1_01 = L::load(cpu, load(&a[240]));
-    let wd1_3 = L::c(cpu, 9.81) * X1_01;
-    store(&a[256], wd1_3.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let n87 = L::c(cpu, 0.5) * qd1;
+    store(&a[256], n87.store());
 }
-/// Task 9 `wd_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `s_1+f_1^1+adot_1^8`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -218,12 +217,17 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[160]));
-    let X1_00 = L::load(cpu, load(&a[241]));
-    let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
-    store(&a[272], wd1_4.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qdr1 = L::load(cpu, load(&a[128]));
+    let s1 = qd1 - qdr1;
+    store(&a[272], s1.store());
+    let n87 = L::load(cpu, load(&a[256]));
+    let f1_6_0_unscaled = qdr1 * n87;
+    store(&a[273], f1_6_0_unscaled.store());
+    let n112 = s1 * f1_6_0_unscaled;
+    store(&a[274], n112.store());
 }
-/// Task 10 `f_1^1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `adot_1^3,7`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -238,14 +242,19 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let f1_1_t1 = L::c(cpu, 0.5) * qd1;
-    store(&a[288], f1_1_t1.store());
-    let n89 = L::load(cpu, load(&a[129]));
-    let f1_1_t3 = f1_1_t1 * n89;
-    store(&a[289], f1_1_t3.store());
+    let qddr1 = L::load(cpu, load(&a[144]));
+    let s1 = L::load(cpu, load(&a[272]));
+    let adot1_3_t1 = qddr1 * s1;
+    let p1_3 = L::load(cpu, load(&a[36]));
+    let n94 = p1_3 * adot1_3_t1;
+    store(&a[288], n94.store());
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let adot1_7_t1 = s1 * wd1_4;
+    store(&a[289], adot1_7_t1.store());
+    let n102 = adot1_3_t1 + adot1_7_t1;
+    store(&a[290], n102.store());
 }
-/// Task 11 `ebar_1+f_1^1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `adot_1^3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -260,15 +269,11 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[144]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let ebar1_2 = qdr1 - qd1;
-    store(&a[304], ebar1_2.store());
-    let f1_1_t1 = L::load(cpu, load(&a[288]));
-    let f1_1_t2 = qdr1 * f1_1_t1;
-    store(&a[305], f1_1_t2.store());
+    let n94 = L::load(cpu, load(&a[288]));
+    let adot1_3 = -n94;
+    store(&a[99], adot1_3.store());
 }
-/// Task 12 `adot_1^3,7`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `f_1^5,8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -283,19 +288,13 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[160]));
-    let ebar1_2 = L::load(cpu, load(&a[304]));
-    let adot1_3_t1 = qddr1 * ebar1_2;
-    let p1_3 = L::load(cpu, load(&a[36]));
-    let adot1_3 = p1_3 * adot1_3_t1;
-    store(&a[99], adot1_3.store());
-    let wd1_4 = L::load(cpu, load(&a[272]));
-    let adot1_7_t1 = wd1_4 * ebar1_2;
-    store(&a[320], adot1_7_t1.store());
-    let n100 = adot1_3_t1 + adot1_7_t1;
-    store(&a[321], n100.store());
+    let f1_6_0_unscaled = L::load(cpu, load(&a[273]));
+    let f1_5_1 = L::c(cpu, 2.0) * f1_6_0_unscaled;
+    let wd1_3 = L::load(cpu, load(&a[224]));
+    let f1_8_2 = f1_5_1 - wd1_3;
+    store(&a[304], f1_8_2.store());
 }
-/// Task 13 `f_1^6,8`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `adot_1^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -310,14 +309,12 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_1_t3 = L::load(cpu, load(&a[289]));
-    let f1_1_t2 = L::load(cpu, load(&a[305]));
-    let f1_6_0 = f1_1_t3 - f1_1_t2;
-    store(&a[336], f1_6_0.store());
-    let n109 = L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2);
-    store(&a[337], n109.store());
+    let n102 = L::load(cpu, load(&a[290]));
+    let p1_7 = L::load(cpu, load(&a[40]));
+    let adot1_7 = -(p1_7 * n102);
+    store(&a[103], adot1_7.store());
 }
-/// Task 14 `adot_1^7`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `adot_1^8.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -332,12 +329,11 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p1_7 = L::load(cpu, load(&a[40]));
-    let n100 = L::load(cpu, load(&a[321]));
-    let adot1_7 = p1_7 * n100;
-    store(&a[103], adot1_7.store());
+    let n112 = L::load(cpu, load(&a[274]));
+    let n114 = L::c(cpu, 2.0) * n112;
+    store(&a[320], n114.store());
 }
-/// Task 15 `f_1^8`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `adot_1^8.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -352,12 +348,13 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_3 = L::load(cpu, load(&a[256]));
-    let n109 = L::load(cpu, load(&a[337]));
-    let f1_8_t1 = wd1_3 + n109;
-    store(&a[352], f1_8_t1.store());
+    let n114 = L::load(cpu, load(&a[320]));
+    let f1_8_2 = L::load(cpu, load(&a[304]));
+    let s1 = L::load(cpu, load(&a[272]));
+    let n115 = (-s1).madd(f1_8_2, n114);
+    store(&a[336], n115.store());
 }
-/// Task 16 `adot_1^8.1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `adot_1^8.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -372,13 +369,12 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_6_0 = L::load(cpu, load(&a[336]));
-    let ebar1_2 = L::load(cpu, load(&a[304]));
-    let f1_8_t1 = L::load(cpu, load(&a[352]));
-    let n119 = (-ebar1_2).madd(f1_8_t1, ebar1_2 * f1_6_0);
-    store(&a[368], n119.store());
+    let p1_8 = L::load(cpu, load(&a[41]));
+    let n115 = L::load(cpu, load(&a[336]));
+    let adot1_8 = p1_8 * n115;
+    store(&a[104], adot1_8.store());
 }
-/// Task 17 `adot_1^8.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `adot_1^10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -393,12 +389,12 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p1_8 = L::load(cpu, load(&a[41]));
-    let n119 = L::load(cpu, load(&a[368]));
-    let adot1_8 = p1_8 * n119;
-    store(&a[104], adot1_8.store());
+    let adot1_7_t1 = L::load(cpu, load(&a[289]));
+    let p1_10 = L::load(cpu, load(&a[43]));
+    let adot1_10 = -(p1_10 * adot1_7_t1);
+    store(&a[106], adot1_10.store());
 }
-/// Task 18 `adot_1^10`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -413,12 +409,14 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p1_10 = L::load(cpu, load(&a[43]));
-    let adot1_7_t1 = L::load(cpu, load(&a[320]));
-    let adot1_10 = p1_10 * adot1_7_t1;
-    store(&a[106], adot1_10.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[352], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[353], X2_00.store());
 }
-/// Task 19 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `v_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -433,14 +431,14 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[384], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[385], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v2_2 = qd1 + qd2;
+    store(&a[368], v2_2.store());
+    let n140 = L::c(cpu, 0.8) * v2_2;
+    store(&a[369], n140.store());
 }
-/// Task 20 `v_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `v_2.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -456,13 +454,11 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = L::load(cpu, load(&a[1]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v2_2 = qd1 + qd2;
-    store(&a[400], v2_2.store());
-    let n143 = L::c(cpu, 0.8) * v2_2;
-    store(&a[401], n143.store());
+    let X2_01 = L::load(cpu, load(&a[352]));
+    let v2_3 = qd1 * X2_01;
+    store(&a[384], v2_3.store());
 }
-/// Task 21 `v_2+f_2^1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `v_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -477,15 +473,13 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let n140 = L::load(cpu, load(&a[369]));
+    let X2_00 = L::load(cpu, load(&a[353]));
     let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01 = L::load(cpu, load(&a[384]));
-    let v2_3 = qd1 * X2_01;
-    store(&a[416], v2_3.store());
-    let w2_2 = L::load(cpu, load(&a[225]));
-    let n182 = w2_2 * L::c(cpu, 0.5) * v2_3;
-    store(&a[417], n182.store());
+    let v2_4 = qd1.madd(X2_00, n140);
+    store(&a[400], v2_4.store());
 }
-/// Task 22 `v_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `w_2+ebar_2+f_2^1,5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -500,13 +494,16 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n143 = L::load(cpu, load(&a[401]));
-    let X2_00 = L::load(cpu, load(&a[385]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let v2_4 = qd1.madd(X2_00, n143);
-    store(&a[432], v2_4.store());
+    let w2_2 = L::load(cpu, load(&a[193]));
+    let n145 = L::c(cpu, 0.8) * w2_2;
+    store(&a[416], n145.store());
+    let v2_2 = L::load(cpu, load(&a[368]));
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[417], ebar2_2.store());
+    let f2_5_1_unscaled = w2_2 * L::c(cpu, 0.5) * v2_2;
+    store(&a[418], f2_5_1_unscaled.store());
 }
-/// Task 23 `w_2+ebar_2+f_2^1,5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `w_2+ebar_2+adot_2^7..8`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -521,16 +518,25 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[225]));
-    let n148 = L::c(cpu, 0.8) * w2_2;
-    store(&a[448], n148.store());
-    let v2_2 = L::load(cpu, load(&a[400]));
-    let ebar2_2 = w2_2 - v2_2;
-    store(&a[449], ebar2_2.store());
-    let f2_5_t1 = w2_2 * L::c(cpu, 0.5) * v2_2;
-    store(&a[450], f2_5_t1.store());
+    let qdr1 = L::load(cpu, load(&a[128]));
+    let X2_01 = L::load(cpu, load(&a[352]));
+    let w2_3 = qdr1 * X2_01;
+    let n145 = L::load(cpu, load(&a[416]));
+    let X2_00 = L::load(cpu, load(&a[353]));
+    let w2_4 = qdr1.madd(X2_00, n145);
+    let v2_3 = L::load(cpu, load(&a[384]));
+    let ebar2_3 = w2_3 - v2_3;
+    store(&a[432], ebar2_3.store());
+    let v2_4 = L::load(cpu, load(&a[400]));
+    let ebar2_4 = w2_4 - v2_4;
+    store(&a[433], ebar2_4.store());
+    let f2_5_1_unscaled = L::load(cpu, load(&a[418]));
+    let n191 = ebar2_3 * f2_5_1_unscaled;
+    store(&a[434], n191.store());
+    let n208 = ebar2_4 * f2_5_1_unscaled;
+    store(&a[435], n208.store());
 }
-/// Task 24 `w_2+ebar_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `wd_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -545,18 +551,14 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[144]));
-    let X2_01 = L::load(cpu, load(&a[384]));
-    let w2_3 = qdr1 * X2_01;
-    let n148 = L::load(cpu, load(&a[448]));
-    let X2_00 = L::load(cpu, load(&a[385]));
-    let w2_4 = qdr1.madd(X2_00, n148);
-    store(&a[464], w2_4.store());
-    let v2_3 = L::load(cpu, load(&a[416]));
-    let ebar2_3 = w2_3 - v2_3;
-    store(&a[465], ebar2_3.store());
+    let qddr1 = L::load(cpu, load(&a[144]));
+    let qddr2 = L::load(cpu, load(&a[176]));
+    let wd2_2 = qddr1 + qddr2;
+    store(&a[448], wd2_2.store());
+    let n155 = L::c(cpu, 0.8) * wd2_2;
+    store(&a[449], n155.store());
 }
-/// Task 25 `wd_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `wd_2.2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -571,13 +573,14 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_3 = L::load(cpu, load(&a[256]));
-    let qdr2 = L::load(cpu, load(&a[176]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let wd2_t1 = qd1.madd(qdr2, wd1_3);
-    store(&a[480], wd2_t1.store());
+    let wd2_t1 = L::load(cpu, load(&a[225]));
+    let X2_00 = L::load(cpu, load(&a[353]));
+    let X2_01 = L::load(cpu, load(&a[352]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
+    store(&a[464], wd2_3.store());
 }
-/// Task 26 `wd_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `wd_2.3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -592,14 +595,15 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[160]));
-    let qddr2 = L::load(cpu, load(&a[208]));
-    let wd2_2 = qddr1 + qddr2;
-    store(&a[496], wd2_2.store());
-    let n158 = L::c(cpu, 0.8) * wd2_2;
-    store(&a[497], n158.store());
+    let wd2_t1 = L::load(cpu, load(&a[225]));
+    let X2_01 = L::load(cpu, load(&a[352]));
+    let n155 = L::load(cpu, load(&a[449]));
+    let X2_00 = L::load(cpu, load(&a[353]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n155));
+    store(&a[480], wd2_4.store());
 }
-/// Task 27 `wd_2.3`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `f_2^1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -614,14 +618,12 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[480]));
-    let X2_00 = L::load(cpu, load(&a[385]));
-    let X2_01 = L::load(cpu, load(&a[384]));
-    let wd1_4 = L::load(cpu, load(&a[272]));
-    let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[512], wd2_3.store());
+    let w2_2 = L::load(cpu, load(&a[193]));
+    let v2_3 = L::load(cpu, load(&a[384]));
+    let n179 = w2_2 * L::c(cpu, 0.5) * v2_3;
+    store(&a[496], n179.store());
 }
-/// Task 28 `wd_2.4`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `f_2^1.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -636,15 +638,11 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[480]));
-    let X2_01 = L::load(cpu, load(&a[384]));
-    let n158 = L::load(cpu, load(&a[497]));
-    let X2_00 = L::load(cpu, load(&a[385]));
-    let wd1_4 = L::load(cpu, load(&a[272]));
-    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n158));
-    store(&a[528], wd2_4.store());
+    let v2_4 = L::load(cpu, load(&a[400]));
+    let n166 = L::c(cpu, 0.5) * v2_4;
+    store(&a[512], n166.store());
 }
-/// Task 29 `ebar_2+adot_2^8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `f_2^1.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -659,15 +657,12 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_4 = L::load(cpu, load(&a[464]));
-    let v2_4 = L::load(cpu, load(&a[432]));
-    let ebar2_4 = w2_4 - v2_4;
-    store(&a[544], ebar2_4.store());
-    let f2_5_t1 = L::load(cpu, load(&a[450]));
-    let n211 = ebar2_4 * f2_5_t1;
-    store(&a[545], n211.store());
+    let w2_2 = L::load(cpu, load(&a[193]));
+    let n166 = L::load(cpu, load(&a[512]));
+    let n174 = w2_2 * n166;
+    store(&a[528], n174.store());
 }
-/// Task 30 `f_2^1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `adot_2^3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -682,12 +677,13 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[225]));
-    let v2_4 = L::load(cpu, load(&a[432]));
-    let n177 = w2_2 * L::c(cpu, 0.5) * v2_4;
-    store(&a[560], n177.store());
+    let p2_3 = L::load(cpu, load(&a[52]));
+    let ebar2_2 = L::load(cpu, load(&a[417]));
+    let wd2_2 = L::load(cpu, load(&a[448]));
+    let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
+    store(&a[115], adot2_3.store());
 }
-/// Task 31 `adot_2^3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -702,13 +698,12 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = L::load(cpu, load(&a[52]));
-    let ebar2_2 = L::load(cpu, load(&a[449]));
-    let wd2_2 = L::load(cpu, load(&a[496]));
-    let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
-    store(&a[115], adot2_3.store());
+    let wd2_4 = L::load(cpu, load(&a[480]));
+    let n179 = L::load(cpu, load(&a[496]));
+    let f2_7_2 = L::c(cpu, 2.0).madd(n179, wd2_4);
+    store(&a[544], f2_7_2.store());
 }
-/// Task 32 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `f_2^8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -723,12 +718,12 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_4 = L::load(cpu, load(&a[528]));
-    let n182 = L::load(cpu, load(&a[417]));
-    let f2_7_2 = L::c(cpu, 2.0).madd(n182, wd2_4);
-    store(&a[576], f2_7_2.store());
+    let n174 = L::load(cpu, load(&a[528]));
+    let wd2_3 = L::load(cpu, load(&a[464]));
+    let f2_8_2 = L::c(cpu, 2.0).madd(n174, -wd2_3);
+    store(&a[560], f2_8_2.store());
 }
-/// Task 33 `f_2^8..9`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `adot_2^7..8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -743,14 +738,15 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n177 = L::load(cpu, load(&a[560]));
-    let f2_8_t1 = L::c(cpu, 2.0) * n177;
-    store(&a[592], f2_8_t1.store());
-    let wd2_3 = L::load(cpu, load(&a[512]));
-    let f2_9_1 = wd2_3 - f2_8_t1;
-    store(&a[593], f2_9_1.store());
+    let ebar2_2 = L::load(cpu, load(&a[417]));
+    let f2_7_2 = L::load(cpu, load(&a[544]));
+    let n190 = ebar2_2 * f2_7_2;
+    store(&a[576], n190.store());
+    let f2_8_2 = L::load(cpu, load(&a[560]));
+    let n204 = ebar2_2 * f2_8_2;
+    store(&a[577], n204.store());
 }
-/// Task 34 `adot_2^7,10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `adot_2^7.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -765,15 +761,12 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_3 = L::load(cpu, load(&a[465]));
-    let f2_5_t1 = L::load(cpu, load(&a[450]));
-    let n194 = ebar2_3 * f2_5_t1;
-    store(&a[608], n194.store());
-    let f2_9_1 = L::load(cpu, load(&a[593]));
-    let n232 = ebar2_3 * f2_9_1;
-    store(&a[609], n232.store());
+    let n190 = L::load(cpu, load(&a[576]));
+    let n191 = L::load(cpu, load(&a[434]));
+    let n194 = (-L::c(cpu, 2.0)).madd(n191, n190);
+    store(&a[592], n194.store());
 }
-/// Task 35 `f_2^8`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `adot_2^7.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -788,12 +781,13 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_8_t1 = L::load(cpu, load(&a[592]));
-    let wd2_3 = L::load(cpu, load(&a[512]));
-    let f2_8_2 = f2_8_t1 - wd2_3;
-    store(&a[624], f2_8_2.store());
+    let n194 = L::load(cpu, load(&a[592]));
+    let ebar2_4 = L::load(cpu, load(&a[433]));
+    let wd2_2 = L::load(cpu, load(&a[448]));
+    let n196 = wd2_2.madd(ebar2_4, n194);
+    store(&a[608], n196.store());
 }
-/// Task 36 `adot_2^7..8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `adot_2^7.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -808,15 +802,12 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_2 = L::load(cpu, load(&a[449]));
-    let f2_7_2 = L::load(cpu, load(&a[576]));
-    let n193 = ebar2_2 * f2_7_2;
-    store(&a[640], n193.store());
-    let f2_8_2 = L::load(cpu, load(&a[624]));
-    let n207 = ebar2_2 * f2_8_2;
-    store(&a[641], n207.store());
+    let p2_7 = L::load(cpu, load(&a[56]));
+    let n196 = L::load(cpu, load(&a[608]));
+    let adot2_7 = p2_7 * n196;
+    store(&a[119], adot2_7.store());
 }
-/// Task 37 `adot_2^7.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `adot_2^8.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -831,12 +822,13 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n193 = L::load(cpu, load(&a[640]));
-    let n194 = L::load(cpu, load(&a[608]));
-    let n197 = (-L::c(cpu, 2.0)).madd(n194, n193);
-    store(&a[656], n197.store());
+    let n204 = L::load(cpu, load(&a[577]));
+    let ebar2_3 = L::load(cpu, load(&a[432]));
+    let wd2_2 = L::load(cpu, load(&a[448]));
+    let n207 = (-wd2_2).madd(ebar2_3, n204);
+    store(&a[624], n207.store());
 }
-/// Task 38 `adot_2^7.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `adot_2^8.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -851,13 +843,12 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n197 = L::load(cpu, load(&a[656]));
-    let ebar2_4 = L::load(cpu, load(&a[544]));
-    let wd2_2 = L::load(cpu, load(&a[496]));
-    let n199 = wd2_2.madd(ebar2_4, n197);
-    store(&a[672], n199.store());
+    let n207 = L::load(cpu, load(&a[624]));
+    let n208 = L::load(cpu, load(&a[435]));
+    let n211 = (-L::c(cpu, 2.0)).madd(n208, n207);
+    store(&a[640], n211.store());
 }
-/// Task 39 `adot_2^7.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `adot_2^8.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -872,12 +863,12 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_7 = L::load(cpu, load(&a[56]));
-    let n199 = L::load(cpu, load(&a[672]));
-    let adot2_7 = p2_7 * n199;
-    store(&a[119], adot2_7.store());
+    let p2_8 = L::load(cpu, load(&a[57]));
+    let n211 = L::load(cpu, load(&a[640]));
+    let adot2_8 = p2_8 * n211;
+    store(&a[120], adot2_8.store());
 }
-/// Task 40 `adot_2^8.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `adot_2^10.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -892,13 +883,12 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n207 = L::load(cpu, load(&a[641]));
-    let ebar2_3 = L::load(cpu, load(&a[465]));
-    let wd2_2 = L::load(cpu, load(&a[496]));
-    let n210 = (-wd2_2).madd(ebar2_3, n207);
-    store(&a[688], n210.store());
+    let ebar2_4 = L::load(cpu, load(&a[433]));
+    let f2_7_2 = L::load(cpu, load(&a[544]));
+    let n231 = ebar2_4 * f2_7_2;
+    store(&a[656], n231.store());
 }
-/// Task 41 `adot_2^8.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `adot_2^10.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -913,12 +903,13 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n210 = L::load(cpu, load(&a[688]));
-    let n211 = L::load(cpu, load(&a[545]));
-    let n214 = (-L::c(cpu, 2.0)).madd(n211, n210);
-    store(&a[704], n214.store());
+    let n231 = L::load(cpu, load(&a[656]));
+    let f2_8_2 = L::load(cpu, load(&a[560]));
+    let ebar2_3 = L::load(cpu, load(&a[432]));
+    let n232 = (-ebar2_3).madd(f2_8_2, n231);
+    store(&a[672], n232.store());
 }
-/// Task 42 `adot_2^8.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `adot_2^10.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -933,12 +924,12 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_8 = L::load(cpu, load(&a[57]));
-    let n214 = L::load(cpu, load(&a[704]));
-    let adot2_8 = p2_8 * n214;
-    store(&a[120], adot2_8.store());
+    let p2_10 = L::load(cpu, load(&a[59]));
+    let n232 = L::load(cpu, load(&a[672]));
+    let adot2_10 = p2_10 * n232;
+    store(&a[122], adot2_10.store());
 }
-/// Task 43 `adot_2^10.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `F_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -953,13 +944,15 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n232 = L::load(cpu, load(&a[609]));
-    let f2_7_2 = L::load(cpu, load(&a[576]));
-    let ebar2_4 = L::load(cpu, load(&a[544]));
-    let n234 = ebar2_4.madd(f2_7_2, n232);
-    store(&a[720], n234.store());
+    let a2_3 = L::load(cpu, load(&a[82]));
+    let wd2_2 = L::load(cpu, load(&a[448]));
+    let n234 = a2_3 * wd2_2;
+    store(&a[688], n234.store());
+    let a2_7 = L::load(cpu, load(&a[86]));
+    let n247 = a2_7 * wd2_2;
+    store(&a[689], n247.store());
 }
-/// Task 44 `adot_2^10.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `F_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -974,12 +967,13 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_10 = L::load(cpu, load(&a[59]));
-    let n234 = L::load(cpu, load(&a[720]));
-    let adot2_10 = p2_10 * n234;
-    store(&a[122], adot2_10.store());
+    let n234 = L::load(cpu, load(&a[688]));
+    let f2_7_2 = L::load(cpu, load(&a[544]));
+    let a2_7 = L::load(cpu, load(&a[86]));
+    let n248 = a2_7.madd(f2_7_2, n234);
+    store(&a[704], n248.store());
 }
-/// Task 45 `F_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `F_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -994,15 +988,15 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_3 = L::load(cpu, load(&a[82]));
-    let wd2_2 = L::load(cpu, load(&a[496]));
-    let n236 = a2_3 * wd2_2;
-    store(&a[736], n236.store());
     let a2_7 = L::load(cpu, load(&a[86]));
-    let n249 = a2_7 * wd2_2;
-    store(&a[737], n249.store());
+    let f2_5_1_unscaled = L::load(cpu, load(&a[418]));
+    let n245 = a2_7 * f2_5_1_unscaled;
+    store(&a[720], n245.store());
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let n252 = a2_8 * f2_5_1_unscaled;
+    store(&a[721], n252.store());
 }
-/// Task 46 `F_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `F_2.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1017,13 +1011,13 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n236 = L::load(cpu, load(&a[736]));
-    let f2_7_2 = L::load(cpu, load(&a[576]));
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let n250 = a2_7.madd(f2_7_2, n236);
-    store(&a[752], n250.store());
+    let n248 = L::load(cpu, load(&a[704]));
+    let f2_8_2 = L::load(cpu, load(&a[560]));
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let F2_2 = a2_8.madd(f2_8_2, n248);
+    store(&a[736], F2_2.store());
 }
-/// Task 47 `F_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `F_2.4`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1038,15 +1032,12 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let f2_5_t1 = L::load(cpu, load(&a[450]));
-    let n247 = a2_7 * f2_5_t1;
-    store(&a[768], n247.store());
     let a2_8 = L::load(cpu, load(&a[87]));
-    let n254 = a2_8 * f2_5_t1;
-    store(&a[769], n254.store());
+    let wd2_2 = L::load(cpu, load(&a[448]));
+    let n250 = a2_8 * wd2_2;
+    store(&a[752], n250.store());
 }
-/// Task 48 `F_2.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `F_2.6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1062,12 +1053,11 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let n250 = L::load(cpu, load(&a[752]));
-    let f2_8_2 = L::load(cpu, load(&a[624]));
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let F2_2 = a2_8.madd(f2_8_2, n250);
-    store(&a[784], F2_2.store());
+    let n245 = L::load(cpu, load(&a[720]));
+    let n256 = L::c(cpu, 2.0).madd(n245, n250);
+    store(&a[768], n256.store());
 }
-/// Task 49 `F_2.4`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `F_2.7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1082,12 +1072,12 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let wd2_2 = L::load(cpu, load(&a[496]));
-    let n252 = a2_8 * wd2_2;
-    store(&a[800], n252.store());
+    let n247 = L::load(cpu, load(&a[689]));
+    let n252 = L::load(cpu, load(&a[721]));
+    let n259 = (-L::c(cpu, 2.0)).madd(n252, n247);
+    store(&a[784], n259.store());
 }
-/// Task 50 `F_2.6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `F_2.8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1102,12 +1092,13 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n252 = L::load(cpu, load(&a[800]));
-    let n247 = L::load(cpu, load(&a[768]));
-    let n258 = L::c(cpu, 2.0).madd(n247, n252);
-    store(&a[816], n258.store());
+    let n256 = L::load(cpu, load(&a[768]));
+    let f2_8_2 = L::load(cpu, load(&a[560]));
+    let a2_10 = L::load(cpu, load(&a[89]));
+    let F2_3_neg = a2_10.madd(f2_8_2, n256);
+    store(&a[800], F2_3_neg.store());
 }
-/// Task 51 `F_2.7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `F_2+tau_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1122,12 +1113,16 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n249 = L::load(cpu, load(&a[737]));
-    let n254 = L::load(cpu, load(&a[769]));
-    let n261 = (-L::c(cpu, 2.0)).madd(n254, n249);
-    store(&a[832], n261.store());
+    let n259 = L::load(cpu, load(&a[784]));
+    let f2_7_2 = L::load(cpu, load(&a[544]));
+    let a2_10 = L::load(cpu, load(&a[89]));
+    let F2_4 = a2_10.madd(f2_7_2, n259);
+    store(&a[816], F2_4.store());
+    let X2_00 = L::load(cpu, load(&a[353]));
+    let n289 = X2_00 * F2_4;
+    store(&a[817], n289.store());
 }
-/// Task 52 `F_2+tau_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `tau_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1142,15 +1137,12 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_9_1 = L::load(cpu, load(&a[593]));
-    let a2_10 = L::load(cpu, load(&a[89]));
-    let n258 = L::load(cpu, load(&a[816]));
-    let F2_3 = a2_10.madd(f2_9_1, -n258);
-    let X2_01 = L::load(cpu, load(&a[384]));
-    let n284 = X2_01 * F2_3;
-    store(&a[848], n284.store());
+    let F2_2 = L::load(cpu, load(&a[736]));
+    let F2_4 = L::load(cpu, load(&a[816]));
+    let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
+    store(&a[832], tau2_t1.store());
 }
-/// Task 53 `F_2.8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `tau_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1165,13 +1157,13 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n261 = L::load(cpu, load(&a[832]));
-    let f2_7_2 = L::load(cpu, load(&a[576]));
-    let a2_10 = L::load(cpu, load(&a[89]));
-    let F2_4 = a2_10.madd(f2_7_2, n261);
-    store(&a[864], F2_4.store());
+    let n289 = L::load(cpu, load(&a[817]));
+    let F2_3_neg = L::load(cpu, load(&a[800]));
+    let X2_01 = L::load(cpu, load(&a[352]));
+    let n290 = (-X2_01).madd(F2_3_neg, n289);
+    store(&a[848], n290.store());
 }
-/// Task 54 `tau_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `tau_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1186,11 +1178,11 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n284 = L::load(cpu, load(&a[848]));
-    let F2_4 = L::load(cpu, load(&a[864]));
-    let X2_00 = L::load(cpu, load(&a[385]));
-    let n286 = X2_00.madd(F2_4, n284);
-    store(&a[880], n286.store());
+    let tau2_t1 = L::load(cpu, load(&a[832]));
+    let s2 = L::load(cpu, load(&a[192]));
+    let kd2 = L::load(cpu, load(&a[49]));
+    let tau2 = (-kd2).madd(s2, tau2_t1);
+    store(&a[112], tau2.store());
 }
 /// Task 55 `F_1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
@@ -1208,12 +1200,12 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let a1_3 = L::load(cpu, load(&a[66]));
-    let qddr1 = L::load(cpu, load(&a[160]));
-    let n289 = a1_3 * qddr1;
-    store(&a[896], n289.store());
+    let qddr1 = L::load(cpu, load(&a[144]));
+    let n293 = a1_3 * qddr1;
+    store(&a[864], n293.store());
     let a1_7 = L::load(cpu, load(&a[70]));
-    let n299 = a1_7 * qddr1;
-    store(&a[897], n299.store());
+    let n306 = a1_7 * qddr1;
+    store(&a[865], n306.store());
 }
 /// Task 56 `F_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
@@ -1230,13 +1222,13 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n289 = L::load(cpu, load(&a[896]));
-    let wd1_4 = L::load(cpu, load(&a[272]));
+    let n293 = L::load(cpu, load(&a[864]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
     let a1_7 = L::load(cpu, load(&a[70]));
-    let n300 = a1_7.madd(wd1_4, n289);
-    store(&a[912], n300.store());
+    let n307 = a1_7.madd(wd1_4, n293);
+    store(&a[880], n307.store());
 }
-/// Task 57 `F_1.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `F_1.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1251,13 +1243,13 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n300 = L::load(cpu, load(&a[912]));
-    let f1_8_t1 = L::load(cpu, load(&a[352]));
+    let n307 = L::load(cpu, load(&a[880]));
+    let f1_8_2 = L::load(cpu, load(&a[304]));
     let a1_8 = L::load(cpu, load(&a[71]));
-    let n305 = (-a1_8).madd(f1_8_t1, n300);
-    store(&a[928], n305.store());
+    let n313 = a1_8.madd(f1_8_2, n307);
+    store(&a[896], n313.store());
 }
-/// Task 58 `tau_2+F_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `F_1.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1272,15 +1264,12 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_2 = L::load(cpu, load(&a[784]));
-    let F2_4 = L::load(cpu, load(&a[864]));
-    let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
-    store(&a[944], tau2_t1.store());
-    let n305 = L::load(cpu, load(&a[928]));
-    let F1_2 = tau2_t1 + n305;
-    store(&a[945], F1_2.store());
+    let a1_8 = L::load(cpu, load(&a[71]));
+    let f1_6_0_unscaled = L::load(cpu, load(&a[273]));
+    let n311 = a1_8 * f1_6_0_unscaled;
+    store(&a[912], n311.store());
 }
-/// Task 59 `tau_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `F_1.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1295,13 +1284,12 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = L::load(cpu, load(&a[944]));
-    let s2 = L::load(cpu, load(&a[224]));
-    let kd2 = L::load(cpu, load(&a[49]));
-    let tau2 = (-kd2).madd(s2, tau2_t1);
-    store(&a[112], tau2.store());
+    let n306 = L::load(cpu, load(&a[865]));
+    let n311 = L::load(cpu, load(&a[912]));
+    let n318 = (-L::c(cpu, 2.0)).madd(n311, n306);
+    store(&a[928], n318.store());
 }
-/// Task 60 `F_1.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `F_1.6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1316,13 +1304,13 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n299 = L::load(cpu, load(&a[897]));
-    let f1_6_0 = L::load(cpu, load(&a[336]));
-    let a1_8 = L::load(cpu, load(&a[71]));
-    let n307 = a1_8.madd(f1_6_0, n299);
-    store(&a[960], n307.store());
+    let n318 = L::load(cpu, load(&a[928]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let a1_10 = L::load(cpu, load(&a[73]));
+    let n330 = a1_10.madd(wd1_4, n318);
+    store(&a[944], n330.store());
 }
-/// Task 61 `F_1.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `F_1.7`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1337,13 +1325,12 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n307 = L::load(cpu, load(&a[960]));
-    let wd1_4 = L::load(cpu, load(&a[272]));
-    let a1_10 = L::load(cpu, load(&a[73]));
-    let n316 = a1_10.madd(wd1_4, n307);
-    store(&a[976], n316.store());
+    let tau2_t1 = L::load(cpu, load(&a[832]));
+    let n313 = L::load(cpu, load(&a[896]));
+    let F1_2 = tau2_t1 + n313;
+    store(&a[960], F1_2.store());
 }
-/// Task 62 `F_1.6`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_1.8`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1358,10 +1345,10 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n286 = L::load(cpu, load(&a[880]));
-    let n316 = L::load(cpu, load(&a[976]));
-    let F1_4 = n286 + n316;
-    store(&a[992], F1_4.store());
+    let n290 = L::load(cpu, load(&a[848]));
+    let n330 = L::load(cpu, load(&a[944]));
+    let F1_4 = n290 + n330;
+    store(&a[976], F1_4.store());
 }
 /// Task 63 `tau_1.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
@@ -1378,10 +1365,10 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F1_2 = L::load(cpu, load(&a[945]));
-    let F1_4 = L::load(cpu, load(&a[992]));
-    let n329 = F1_2 + F1_4;
-    store(&a[1008], n329.store());
+    let F1_2 = L::load(cpu, load(&a[960]));
+    let F1_4 = L::load(cpu, load(&a[976]));
+    let n344 = F1_2 + F1_4;
+    store(&a[992], n344.store());
 }
 /// Task 64 `tau_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
@@ -1398,10 +1385,10 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n329 = L::load(cpu, load(&a[1008]));
-    let s1 = L::load(cpu, load(&a[145]));
+    let n344 = L::load(cpu, load(&a[992]));
+    let s1 = L::load(cpu, load(&a[272]));
     let kd1 = L::load(cpu, load(&a[33]));
-    let tau1 = (-kd1).madd(s1, n329);
+    let tau1 = (-kd1).madd(s1, n344);
     store(&a[96], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
@@ -1439,457 +1426,457 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1+f_1^1",
+            name: "qdr_1",
             cost: 3,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_1+s_1",
-            cost: 2,
-            preds: &[(0, 1)],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
             name: "qddr_1",
             cost: 3,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_2",
             cost: 3,
             preds: &[],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_2.1",
-            cost: 1,
+            name: "qddr_2",
+            cost: 3,
             preds: &[],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_2.2",
-            cost: 2,
-            preds: &[(4, 1)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "s_2+w_2",
             cost: 2,
-            preds: &[(1, 1), (3, 1)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 1), (2, 1)],
+            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_1",
             cost: 16,
             preds: &[],
+            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_1..2",
+            cost: 3,
+            preds: &[(2, 1), (5, 1)],
+            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_1",
+            cost: 2,
+            preds: &[(1, 1), (5, 1)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_1.1",
+            name: "f_1^1",
             cost: 1,
-            preds: &[(7, 1)],
+            preds: &[],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_1.2",
-            cost: 2,
-            preds: &[(2, 1), (7, 1)],
+            name: "s_1+f_1^1+adot_1^8",
+            cost: 3,
+            preds: &[(0, 1), (8, 1)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_1^1",
-            cost: 2,
-            preds: &[(0, 1)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "ebar_1+f_1^1",
-            cost: 2,
-            preds: &[(1, 1), (10, 1)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^3,7",
             cost: 4,
-            preds: &[(2, 1), (9, 1), (11, 1)],
+            preds: &[(1, 1), (7, 1), (9, 1)],
+            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_1^3",
+            cost: 1,
+            preds: &[(10, 1)],
+            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_1^5,8",
+            cost: 2,
+            preds: &[(6, 1), (9, 1)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_1^6,8",
-            cost: 3,
-            preds: &[(10, 1), (11, 1)],
+            name: "adot_1^7",
+            cost: 2,
+            preds: &[(10, 1)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_1^7",
+            name: "adot_1^8.1",
             cost: 1,
-            preds: &[(12, 1)],
+            preds: &[(9, 1)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_1^8",
-            cost: 1,
-            preds: &[(8, 1), (13, 1)],
+            name: "adot_1^8.2",
+            cost: 2,
+            preds: &[(9, 1), (12, 1), (14, 1)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_1^8.1",
-            cost: 3,
-            preds: &[(11, 1), (13, 1), (15, 1)],
+            name: "adot_1^8.3",
+            cost: 1,
+            preds: &[(15, 1)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_1^8.2",
-            cost: 1,
-            preds: &[(16, 1)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
             name: "adot_1^10",
-            cost: 1,
-            preds: &[(12, 1)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            cost: 2,
+            preds: &[(10, 1)],
+            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2",
             cost: 16,
             preds: &[],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2.1",
             cost: 2,
             preds: &[],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_2+f_2^1",
-            cost: 3,
-            preds: &[(6, 1), (19, 1)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2.2",
+            cost: 1,
+            preds: &[(18, 1)],
+            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_2.3",
             cost: 2,
-            preds: &[(19, 1), (20, 1)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(18, 1), (19, 1)],
+            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_2+ebar_2+f_2^1,5",
             cost: 4,
-            preds: &[(6, 1), (20, 1)],
+            preds: &[(4, 1), (19, 1)],
+            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "w_2+ebar_2+adot_2^7..8",
+            cost: 7,
+            preds: &[(0, 1), (18, 2), (20, 1), (21, 1), (22, 2)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "w_2+ebar_2",
-            cost: 4,
-            preds: &[(1, 1), (19, 2), (21, 1), (23, 1)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_2.2",
-            cost: 2,
-            preds: &[(3, 1), (8, 1)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.1",
             cost: 2,
-            preds: &[(2, 1), (5, 1)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 1), (3, 1)],
+            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_2.2",
+            cost: 3,
+            preds: &[(6, 1), (7, 1), (18, 2)],
+            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.3",
-            cost: 3,
-            preds: &[(9, 1), (19, 2), (25, 1)],
+            cost: 4,
+            preds: &[(6, 1), (7, 1), (18, 2), (24, 1)],
+            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1.1",
+            cost: 2,
+            preds: &[(4, 1), (20, 1)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2.4",
-            cost: 4,
-            preds: &[(9, 1), (19, 2), (25, 1), (26, 1)],
+            name: "f_2^1.2",
+            cost: 1,
+            preds: &[(21, 1)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "ebar_2+adot_2^8",
-            cost: 2,
-            preds: &[(22, 1), (23, 1), (24, 1)],
+            name: "f_2^1.3",
+            cost: 1,
+            preds: &[(4, 1), (28, 1)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1",
-            cost: 2,
-            preds: &[(6, 1), (22, 1)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^3",
             cost: 2,
-            preds: &[(23, 1), (26, 1)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(22, 1), (24, 1)],
+            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^7",
             cost: 2,
-            preds: &[(21, 1), (28, 1)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^8..9",
-            cost: 2,
-            preds: &[(27, 1), (30, 1)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^7,10",
-            cost: 2,
-            preds: &[(23, 1), (24, 1), (33, 1)],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(26, 1), (27, 1)],
+            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^8",
-            cost: 1,
-            preds: &[(27, 1), (33, 1)],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            cost: 2,
+            preds: &[(25, 1), (29, 1)],
+            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7..8",
             cost: 2,
-            preds: &[(23, 1), (32, 1), (35, 1)],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(22, 1), (31, 1), (32, 1)],
+            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7.1",
             cost: 2,
-            preds: &[(34, 1), (36, 1)],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(23, 1), (33, 1)],
+            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7.2",
             cost: 2,
-            preds: &[(26, 1), (29, 1), (37, 1)],
-            run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(23, 1), (24, 1), (34, 1)],
+            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7.3",
+            cost: 1,
+            preds: &[(35, 1)],
+            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^8.1",
+            cost: 2,
+            preds: &[(23, 1), (24, 1), (33, 1)],
+            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^8.2",
+            cost: 2,
+            preds: &[(23, 1), (37, 1)],
+            run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^8.3",
             cost: 1,
             preds: &[(38, 1)],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^8.1",
-            cost: 2,
-            preds: &[(24, 1), (26, 1), (36, 1)],
+            name: "adot_2^10.1",
+            cost: 1,
+            preds: &[(23, 1), (31, 1)],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^8.2",
+            name: "adot_2^10.2",
             cost: 2,
-            preds: &[(29, 1), (40, 1)],
+            preds: &[(23, 1), (32, 1), (40, 1)],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^8.3",
+            name: "adot_2^10.3",
             cost: 1,
             preds: &[(41, 1)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^10.1",
-            cost: 2,
-            preds: &[(29, 1), (32, 1), (34, 1)],
-            run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^10.2",
-            cost: 1,
-            preds: &[(43, 1)],
-            run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
             name: "F_2.1",
             cost: 2,
-            preds: &[(26, 1)],
-            run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(24, 1)],
+            run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.3",
             cost: 2,
-            preds: &[(32, 1), (45, 1)],
-            run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(31, 1), (43, 1)],
+            run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.2",
             cost: 2,
-            preds: &[(23, 1)],
-            run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(22, 1)],
+            run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.5",
             cost: 2,
-            preds: &[(35, 1), (46, 1)],
-            run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(32, 1), (44, 1)],
+            run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.4",
             cost: 1,
-            preds: &[(26, 1)],
-            run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(24, 1)],
+            run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.6",
             cost: 2,
-            preds: &[(47, 1), (49, 1)],
-            run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(45, 1), (47, 1)],
+            run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.7",
             cost: 2,
-            preds: &[(45, 1), (47, 1)],
-            run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_2+tau_2",
-            cost: 3,
-            preds: &[(19, 1), (33, 1), (50, 1)],
-            run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(43, 1), (45, 1)],
+            run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.8",
             cost: 2,
-            preds: &[(32, 1), (51, 1)],
-            run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(32, 1), (48, 1)],
+            run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "F_2+tau_2",
+            cost: 3,
+            preds: &[(18, 1), (31, 1), (49, 1)],
+            run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.1",
             cost: 2,
-            preds: &[(19, 1), (52, 1), (53, 1)],
+            preds: &[(46, 1), (51, 1)],
+            run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "tau_2.2",
+            cost: 2,
+            preds: &[(18, 1), (50, 1), (51, 1)],
+            run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "tau_2.3",
+            cost: 2,
+            preds: &[(4, 1), (52, 1)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1.1",
             cost: 2,
-            preds: &[(2, 1)],
+            preds: &[(1, 1)],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1.2",
             cost: 2,
-            preds: &[(9, 1), (55, 1)],
+            preds: &[(7, 1), (55, 1)],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_1.3",
-            cost: 2,
-            preds: &[(15, 1), (56, 1)],
-            run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "tau_2+F_1",
-            cost: 3,
-            preds: &[(48, 1), (53, 1), (57, 1)],
-            run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "tau_2.2",
-            cost: 2,
-            preds: &[(6, 1), (58, 1)],
-            run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1.4",
             cost: 2,
-            preds: &[(13, 1), (55, 1)],
-            run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(12, 1), (56, 1)],
+            run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "F_1.3",
+            cost: 1,
+            preds: &[(9, 1)],
+            run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1.5",
             cost: 2,
-            preds: &[(9, 1), (60, 1)],
-            run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(55, 1), (58, 1)],
+            run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1.6",
+            cost: 2,
+            preds: &[(7, 1), (59, 1)],
+            run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "F_1.7",
             cost: 1,
-            preds: &[(54, 1), (61, 1)],
+            preds: &[(52, 1), (57, 1)],
+            run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "F_1.8",
+            cost: 1,
+            preds: &[(53, 1), (60, 1)],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.1",
             cost: 1,
-            preds: &[(58, 1), (62, 1)],
+            preds: &[(61, 1), (62, 1)],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.2",
             cost: 2,
-            preds: &[(1, 1), (63, 1)],
+            preds: &[(9, 1), (63, 1)],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -7,7 +7,7 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 208;
-/// Task 0 `up_1`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 0 `up_1`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -22,35 +22,31 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda1 = L::load(cpu, load(&a[32]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
     let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let qdr1_t1 = lambda1 * (q1 - q_d1);
-    store(&a[128], qdr1_t1.store());
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qdr1 = qd_d1 - qdr1_t1;
-    store(&a[129], qdr1.store());
+    let lambda1 = L::load(cpu, load(&a[32]));
+    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    store(&a[128], qdr1.store());
     let qdd_d1 = L::load(cpu, load(&a[4]));
     let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[130], qddr1.store());
+    store(&a[129], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[131], s1.store());
+    store(&a[130], s1.store());
     let sincos_q1 = q1.sin_cos();
     let X1_01 = sincos_q1.0;
     let X1_00 = sincos_q1.1;
     let wd1_3 = L::c(cpu, 9.81) * X1_01;
-    store(&a[132], wd1_3.store());
+    store(&a[131], wd1_3.store());
     let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
-    store(&a[133], wd1_4.store());
-    let ebar1_2 = qdr1 - qd1;
-    store(&a[134], ebar1_2.store());
+    store(&a[132], wd1_4.store());
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[135], X2_01.store());
+    store(&a[133], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[136], X2_00.store());
+    store(&a[134], X2_00.store());
 }
 /// Task 1 `up_2`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -80,23 +76,23 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd1 = L::load(cpu, load(&a[1]));
     let v2_2 = qd1 + qd2;
     store(&a[145], v2_2.store());
-    let X2_01 = L::load(cpu, load(&a[135]));
+    let X2_01 = L::load(cpu, load(&a[133]));
     let v2_3 = qd1 * X2_01;
     store(&a[146], v2_3.store());
-    let X2_00 = L::load(cpu, load(&a[136]));
+    let X2_00 = L::load(cpu, load(&a[134]));
     let v2_4 = qd1.madd(X2_00, L::c(cpu, 0.8) * v2_2);
     store(&a[147], v2_4.store());
-    let qdr1 = L::load(cpu, load(&a[129]));
+    let qdr1 = L::load(cpu, load(&a[128]));
     let w2_2 = qdr1 + qdr2;
     store(&a[148], w2_2.store());
     let w2_3 = qdr1 * X2_01;
     let w2_4 = qdr1.madd(X2_00, L::c(cpu, 0.8) * w2_2);
-    let qddr1 = L::load(cpu, load(&a[130]));
+    let qddr1 = L::load(cpu, load(&a[129]));
     let wd2_2 = qddr1 + qddr2;
     store(&a[149], wd2_2.store());
-    let wd1_3 = L::load(cpu, load(&a[132]));
+    let wd1_3 = L::load(cpu, load(&a[131]));
     let wd2_t1 = qd1.madd(qdr2, wd1_3);
-    let wd1_4 = L::load(cpu, load(&a[133]));
+    let wd1_4 = L::load(cpu, load(&a[132]));
     let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
     store(&a[150], wd2_3.store());
     let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, L::c(cpu, 0.8) * wd2_2));
@@ -108,7 +104,7 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let ebar2_4 = w2_4 - v2_4;
     store(&a[154], ebar2_4.store());
 }
-/// Task 2 `cols_1`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 2 `cols_1`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -127,32 +123,28 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
+    let qdr1 = L::load(cpu, load(&a[128]));
     let qd1 = L::load(cpu, load(&a[1]));
-    let f1_1_t1 = L::c(cpu, 0.5) * qd1;
-    let qdr1 = L::load(cpu, load(&a[129]));
-    let f1_1_t2 = qdr1 * f1_1_t1;
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qdr1_t1 = L::load(cpu, load(&a[128]));
-    let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
-    let qddr1 = L::load(cpu, load(&a[130]));
-    let ebar1_2 = L::load(cpu, load(&a[134]));
-    let adot1_3_t1 = qddr1 * ebar1_2;
+    let f1_6_0_unscaled = qdr1 * L::c(cpu, 0.5) * qd1;
+    let qddr1 = L::load(cpu, load(&a[129]));
+    let s1 = L::load(cpu, load(&a[130]));
+    let adot1_3_t1 = qddr1 * s1;
     let p1_3 = L::load(cpu, load(&a[36]));
-    let adot1_3 = p1_3 * adot1_3_t1;
+    let adot1_3 = -(p1_3 * adot1_3_t1);
     store(&a[99], adot1_3.store());
-    let f1_6_0 = f1_1_t3 - f1_1_t2;
-    let wd1_4 = L::load(cpu, load(&a[133]));
-    let adot1_7_t1 = wd1_4 * ebar1_2;
+    let f1_5_1 = L::c(cpu, 2.0) * f1_6_0_unscaled;
+    let wd1_4 = L::load(cpu, load(&a[132]));
+    let adot1_7_t1 = s1 * wd1_4;
     let p1_7 = L::load(cpu, load(&a[40]));
-    let adot1_7 = p1_7 * (adot1_3_t1 + adot1_7_t1);
+    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
     store(&a[103], adot1_7.store());
-    let wd1_3 = L::load(cpu, load(&a[132]));
-    let f1_8_t1 = wd1_3 + (L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2));
+    let wd1_3 = L::load(cpu, load(&a[131]));
+    let f1_8_2 = f1_5_1 - wd1_3;
     let p1_8 = L::load(cpu, load(&a[41]));
-    let adot1_8 = p1_8 * ((-ebar1_2).madd(f1_8_t1, ebar1_2 * f1_6_0));
+    let adot1_8 = p1_8 * ((-s1).madd(f1_8_2, L::c(cpu, 2.0) * (s1 * f1_6_0_unscaled)));
     store(&a[104], adot1_8.store());
     let p1_10 = L::load(cpu, load(&a[43]));
-    let adot1_10 = p1_10 * adot1_7_t1;
+    let adot1_10 = -(p1_10 * adot1_7_t1);
     store(&a[106], adot1_10.store());
     if let Some(u) = update {
         u.update(
@@ -176,13 +168,14 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a1_7 = L::load(cpu, load(&a[70]));
     let a1_3 = L::load(cpu, load(&a[66]));
     let a1_8 = L::load(cpu, load(&a[71]));
-    let n305 = (-a1_8).madd(f1_8_t1, a1_7.madd(wd1_4, a1_3 * qddr1));
-    store(&a[160], n305.store());
+    let n313 = a1_8.madd(f1_8_2, a1_7.madd(wd1_4, a1_3 * qddr1));
+    store(&a[160], n313.store());
     let a1_10 = L::load(cpu, load(&a[73]));
-    let n316 = a1_10.madd(wd1_4, a1_8.madd(f1_6_0, a1_7 * qddr1));
-    store(&a[161], n316.store());
+    let n330 = a1_10
+        .madd(wd1_4, (-L::c(cpu, 2.0)).madd(a1_8 * f1_6_0_unscaled, a1_7 * qddr1));
+    store(&a[161], n330.store());
 }
-/// Task 3 `cols_2`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 3 `cols_2`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -208,7 +201,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     store(&a[115], adot2_3.store());
     let w2_2 = L::load(cpu, load(&a[148]));
     let v2_2 = L::load(cpu, load(&a[145]));
-    let f2_5_t1 = w2_2 * L::c(cpu, 0.5) * v2_2;
+    let f2_5_1_unscaled = w2_2 * L::c(cpu, 0.5) * v2_2;
     let wd2_4 = L::load(cpu, load(&a[151]));
     let v2_3 = L::load(cpu, load(&a[146]));
     let f2_7_2 = L::c(cpu, 2.0).madd(w2_2 * L::c(cpu, 0.5) * v2_3, wd2_4);
@@ -217,20 +210,21 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     let ebar2_3 = L::load(cpu, load(&a[153]));
     let adot2_7 = p2_7
         * (wd2_2
-            .madd(ebar2_4, (-L::c(cpu, 2.0)).madd(ebar2_3 * f2_5_t1, ebar2_2 * f2_7_2)));
+            .madd(
+                ebar2_4,
+                (-L::c(cpu, 2.0)).madd(ebar2_3 * f2_5_1_unscaled, ebar2_2 * f2_7_2),
+            ));
     store(&a[119], adot2_7.store());
     let v2_4 = L::load(cpu, load(&a[147]));
-    let f2_8_t1 = L::c(cpu, 2.0) * (w2_2 * L::c(cpu, 0.5) * v2_4);
     let wd2_3 = L::load(cpu, load(&a[150]));
-    let f2_8_2 = f2_8_t1 - wd2_3;
+    let f2_8_2 = L::c(cpu, 2.0).madd(w2_2 * L::c(cpu, 0.5) * v2_4, -wd2_3);
     let p2_8 = L::load(cpu, load(&a[57]));
     let adot2_8 = p2_8
         * ((-L::c(cpu, 2.0))
-            .madd(ebar2_4 * f2_5_t1, (-wd2_2).madd(ebar2_3, ebar2_2 * f2_8_2)));
+            .madd(ebar2_4 * f2_5_1_unscaled, (-wd2_2).madd(ebar2_3, ebar2_2 * f2_8_2)));
     store(&a[120], adot2_8.store());
-    let f2_9_1 = wd2_3 - f2_8_t1;
     let p2_10 = L::load(cpu, load(&a[59]));
-    let adot2_10 = p2_10 * (ebar2_4.madd(f2_7_2, ebar2_3 * f2_9_1));
+    let adot2_10 = p2_10 * ((-ebar2_3).madd(f2_8_2, ebar2_4 * f2_7_2));
     store(&a[122], adot2_10.store());
     if let Some(u) = update {
         u.update(
@@ -257,9 +251,11 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     let F2_2 = a2_8.madd(f2_8_2, a2_7.madd(f2_7_2, a2_3 * wd2_2));
     store(&a[176], F2_2.store());
     let a2_10 = L::load(cpu, load(&a[89]));
-    let F2_3 = a2_10.madd(f2_9_1, -(L::c(cpu, 2.0).madd(a2_7 * f2_5_t1, a2_8 * wd2_2)));
-    store(&a[177], F2_3.store());
-    let F2_4 = a2_10.madd(f2_7_2, (-L::c(cpu, 2.0)).madd(a2_8 * f2_5_t1, a2_7 * wd2_2));
+    let F2_3_neg = a2_10
+        .madd(f2_8_2, L::c(cpu, 2.0).madd(a2_7 * f2_5_1_unscaled, a2_8 * wd2_2));
+    store(&a[177], F2_3_neg.store());
+    let F2_4 = a2_10
+        .madd(f2_7_2, (-L::c(cpu, 2.0)).madd(a2_8 * f2_5_1_unscaled, a2_7 * wd2_2));
     store(&a[178], F2_4.store());
 }
 /// Task 4 `down_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
@@ -302,15 +298,15 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let tau2_t1 = L::load(cpu, load(&a[192]));
-    let n305 = L::load(cpu, load(&a[160]));
-    let F1_2 = tau2_t1 + n305;
+    let n313 = L::load(cpu, load(&a[160]));
+    let F1_2 = tau2_t1 + n313;
+    let F2_3_neg = L::load(cpu, load(&a[177]));
+    let X2_01 = L::load(cpu, load(&a[133]));
     let F2_4 = L::load(cpu, load(&a[178]));
-    let X2_00 = L::load(cpu, load(&a[136]));
-    let F2_3 = L::load(cpu, load(&a[177]));
-    let X2_01 = L::load(cpu, load(&a[135]));
-    let n316 = L::load(cpu, load(&a[161]));
-    let F1_4 = X2_00.madd(F2_4, X2_01 * F2_3) + n316;
-    let s1 = L::load(cpu, load(&a[131]));
+    let X2_00 = L::load(cpu, load(&a[134]));
+    let n330 = L::load(cpu, load(&a[161]));
+    let F1_4 = (-X2_01).madd(F2_3_neg, X2_00 * F2_4) + n330;
+    let s1 = L::load(cpu, load(&a[130]));
     let kd1 = L::load(cpu, load(&a[33]));
     let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
     store(&a[96], tau1.store());
@@ -351,7 +347,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 43,
+            cost: 42,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -365,14 +361,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_1",
-            cost: 28,
-            preds: &[(0, 6)],
+            cost: 29,
+            preds: &[(0, 5)],
             run: |a, update| task_2(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 48,
+            cost: 47,
             preds: &[(1, 10)],
             run: |a, update| task_3(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],

@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 736;
-/// Task 0 `up_1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 704;
+/// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -34,16 +34,14 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[385], qddr1.store());
     let s1 = qd1 - qdr1;
     store(&a[386], s1.store());
-    let ebar1_1 = qdr1 - qd1;
-    store(&a[387], ebar1_1.store());
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[388], X2_01.store());
+    store(&a[387], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[389], X2_00.store());
+    store(&a[388], X2_00.store());
 }
-/// Task 1 `up_2`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `up_2`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -58,79 +56,58 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let q_d2 = L::load(cpu, load(&a[18]));
     let q2 = L::load(cpu, load(&a[16]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[400], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[401], qdr2.store());
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[400], qdr2.store());
     let qdd_d2 = L::load(cpu, load(&a[20]));
     let qd2 = L::load(cpu, load(&a[17]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[402], qddr2.store());
+    store(&a[401], qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[403], s2.store());
+    store(&a[402], s2.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01 = L::load(cpu, load(&a[388]));
+    let X2_01 = L::load(cpu, load(&a[387]));
     let v2_0 = qd1 * X2_01;
-    store(&a[404], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[389]));
+    store(&a[403], v2_0.store());
+    let X2_00 = L::load(cpu, load(&a[388]));
     let v2_1 = qd1 * X2_00;
-    store(&a[405], v2_1.store());
+    store(&a[404], v2_1.store());
     let v2_4 = L::c(cpu, 0.4318) * qd2;
-    store(&a[406], v2_4.store());
+    store(&a[405], v2_4.store());
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    store(&a[407], v2_5.store());
+    store(&a[406], v2_5.store());
     let qdr1 = L::load(cpu, load(&a[384]));
     let w2_0 = qdr1 * X2_01;
-    store(&a[408], w2_0.store());
+    store(&a[407], w2_0.store());
     let w2_1 = qdr1 * X2_00;
-    store(&a[409], w2_1.store());
-    let w2_4 = L::c(cpu, 0.4318) * qdr2;
+    store(&a[408], w2_1.store());
     let wd2_t1 = qd1 * qdr2;
     let qddr1 = L::load(cpu, load(&a[385]));
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[410], wd2_0.store());
-    let wd2_t2 = X2_01 * wd2_t1;
-    store(&a[411], wd2_t2.store());
-    let wd2_t3 = qddr1 * X2_00;
-    store(&a[412], wd2_t3.store());
-    let wd2_1 = wd2_t3 - wd2_t2;
-    store(&a[413], wd2_1.store());
+    store(&a[409], wd2_0.store());
+    let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
+    store(&a[410], wd2_1.store());
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[414], wd2_3.store());
+    store(&a[411], wd2_3.store());
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[415], wd2_4.store());
-    let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
-    let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
-    let wd2_5 = wd2_t4 - wd2_t5;
-    store(&a[416], wd2_5.store());
+    store(&a[412], wd2_4.store());
     let ebar2_0 = w2_0 - v2_0;
-    store(&a[417], ebar2_0.store());
+    store(&a[413], ebar2_0.store());
     let ebar2_1 = w2_1 - v2_1;
-    store(&a[418], ebar2_1.store());
-    let ebar2_2 = qdr2 - qd2;
-    store(&a[419], ebar2_2.store());
-    let ebar2_4 = w2_4 - v2_4;
-    store(&a[420], ebar2_4.store());
-    let ebar2_t1 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[421], ebar2_t1.store());
-    let ebar2_t2 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[422], ebar2_t2.store());
-    let ebar2_5 = ebar2_t1 - ebar2_t2;
-    store(&a[423], ebar2_5.store());
-    let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[424], f2_7_t3.store());
+    store(&a[414], ebar2_1.store());
+    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
+    store(&a[415], f2_7_t1.store());
     let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[425], X3_01.store());
+    store(&a[416], X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[426], X3_00.store());
+    store(&a[417], X3_00.store());
 }
-/// Task 2 `up_3`: 115 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `up_3`: 99 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -158,144 +135,93 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd2 = L::load(cpu, load(&a[17]));
     let v3_t1 = qd2 + qd3;
     store(&a[433], v3_t1.store());
-    let v2_0 = L::load(cpu, load(&a[404]));
-    let X3_00 = L::load(cpu, load(&a[426]));
-    let v3_t2 = v2_0 * X3_00;
-    let v2_1 = L::load(cpu, load(&a[405]));
-    let X3_01 = L::load(cpu, load(&a[425]));
-    let v3_t3 = v2_1 * X3_01;
-    let v3_0 = v3_t2 + v3_t3;
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let v2_0 = L::load(cpu, load(&a[403]));
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let v2_1 = L::load(cpu, load(&a[404]));
+    let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
     store(&a[434], v3_0.store());
     let v3_1 = -v3_t1;
     store(&a[435], v3_1.store());
-    let v3_t4 = v2_0 * X3_01;
-    let v3_t5 = v2_1 * X3_00;
-    let v3_2 = v3_t5 - v3_t4;
+    let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
     store(&a[436], v3_2.store());
-    let v3_3 = L::c(cpu, 0.4318)
-        .madd(
-            qd2 * X3_01,
-            (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
-        );
+    let v3_3 = L::c(cpu, 0.4318).madd(qd2 * X3_01, L::c(cpu, 0.15005) * v3_2);
     store(&a[437], v3_3.store());
-    let ebar2_t1 = L::load(cpu, load(&a[421]));
-    let v3_4 = ebar2_t1 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
+    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
     store(&a[438], v3_4.store());
     let v3_5 = L::c(cpu, 0.4318)
-        .madd(
-            qd2 * X3_00,
-            L::c(cpu, 0.0203)
-                .madd(
-                    v3_t1,
-                    (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
-                ),
-        );
+        .madd(qd2 * X3_00, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
     store(&a[439], v3_5.store());
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let w3_t1 = qdr2 + qdr3;
-    store(&a[440], w3_t1.store());
-    let w2_0 = L::load(cpu, load(&a[408]));
-    let w3_t2 = w2_0 * X3_00;
-    let w2_1 = L::load(cpu, load(&a[409]));
-    let w3_t3 = w2_1 * X3_01;
-    let w3_0 = w3_t2 + w3_t3;
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let w3_1_neg = qdr2 + qdr3;
+    store(&a[440], w3_1_neg.store());
+    let w2_0 = L::load(cpu, load(&a[407]));
+    let w2_1 = L::load(cpu, load(&a[408]));
+    let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
     store(&a[441], w3_0.store());
-    let w3_t4 = w2_0 * X3_01;
-    store(&a[442], w3_t4.store());
-    let w3_t5 = w2_1 * X3_00;
-    store(&a[443], w3_t5.store());
-    let w3_2 = w3_t5 - w3_t4;
-    store(&a[444], w3_2.store());
-    let w3_3 = L::c(cpu, 0.4318)
-        .madd(
-            qdr2 * X3_01,
-            (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
-        );
-    store(&a[445], w3_3.store());
-    let ebar2_t2 = L::load(cpu, load(&a[422]));
-    let w3_4 = ebar2_t2 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
-    store(&a[446], w3_4.store());
+    let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
+    store(&a[442], w3_2.store());
+    let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
+    store(&a[443], w3_3.store());
+    let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
+    store(&a[444], w3_4.store());
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
-            L::c(cpu, 0.0203)
-                .madd(
-                    w3_t1,
-                    (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
-                ),
+            (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
         );
-    store(&a[447], w3_5.store());
-    let qddr2 = L::load(cpu, load(&a[402]));
-    let wd3_t1 = qddr2 + qddr3;
-    store(&a[448], wd3_t1.store());
-    let wd2_0 = L::load(cpu, load(&a[410]));
-    let wd3_t2 = qdr3.madd(v2_1, wd2_0);
-    let wd2_1 = L::load(cpu, load(&a[413]));
-    let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let wd2_3 = L::load(cpu, load(&a[414]));
-    let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
-    let wd3_t5 = X3_00 * wd3_t2;
-    let wd3_t6 = X3_01 * wd3_t3;
-    let wd3_0 = wd3_t5 + wd3_t6;
-    store(&a[449], wd3_0.store());
-    let wd3_t7 = X3_01 * wd3_t2;
-    store(&a[450], wd3_t7.store());
-    let wd3_t8 = X3_00 * wd3_t3;
-    store(&a[451], wd3_t8.store());
-    let wd3_2 = wd3_t8 - wd3_t7;
-    store(&a[452], wd3_2.store());
-    let wd2_4 = L::load(cpu, load(&a[415]));
-    let wd3_3 = wd2_4
-        .madd(
-            X3_01,
-            X3_00
-                .madd(
-                    wd3_t4,
-                    (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8),
-                ),
-        );
-    store(&a[453], wd3_3.store());
-    let f2_7_t3 = L::load(cpu, load(&a[424]));
-    let wd3_4 = f2_7_t3
-        + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
-    store(&a[454], wd3_4.store());
+    store(&a[445], w3_5.store());
+    let qddr2 = L::load(cpu, load(&a[401]));
+    let wd3_1_neg = qddr2 + qddr3;
+    store(&a[446], wd3_1_neg.store());
+    let wd2_0 = L::load(cpu, load(&a[409]));
+    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
+    let wd2_1 = L::load(cpu, load(&a[410]));
+    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
+    let wd2_3 = L::load(cpu, load(&a[411]));
+    let wd3_t3 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
+    let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
+    store(&a[447], wd3_0.store());
+    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
+    store(&a[448], wd3_2.store());
+    let wd2_4 = L::load(cpu, load(&a[412]));
+    let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
+    store(&a[449], wd3_3.store());
+    let f2_7_t1 = L::load(cpu, load(&a[415]));
+    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
+    store(&a[450], wd3_4.store());
     let wd3_5 = wd2_4
         .madd(
             X3_00,
             (-X3_01)
                 .madd(
-                    wd3_t4,
-                    L::c(cpu, 0.0203)
-                        .madd(
-                            wd3_t1,
-                            (-L::c(cpu, 0.15005))
-                                .madd(wd3_t6, L::c(cpu, -0.15005) * wd3_t5),
-                        ),
+                    wd3_t3,
+                    (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
                 ),
         );
-    store(&a[455], wd3_5.store());
+    store(&a[451], wd3_5.store());
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[456], ebar3_0.store());
-    let ebar3_1 = v3_t1 - w3_t1;
-    store(&a[457], ebar3_1.store());
+    store(&a[452], ebar3_0.store());
+    let ebar3_1 = v3_t1 - w3_1_neg;
+    store(&a[453], ebar3_1.store());
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[458], ebar3_2.store());
+    store(&a[454], ebar3_2.store());
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[459], ebar3_3.store());
+    store(&a[455], ebar3_3.store());
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[460], ebar3_4.store());
+    store(&a[456], ebar3_4.store());
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[461], ebar3_5.store());
+    store(&a[457], ebar3_5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[462], f3_1_t6.store());
+    store(&a[458], f3_1_t6.store());
     let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[463], X4_01.store());
+    store(&a[459], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[464], X4_00.store());
+    store(&a[460], X4_00.store());
 }
-/// Task 3 `up_4`: 101 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `up_4`: 87 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -319,133 +245,76 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd4 = L::load(cpu, load(&a[49]));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    store(&a[480], s4.store());
+    store(&a[464], s4.store());
     let v3_2 = L::load(cpu, load(&a[436]));
     let v4_1 = qd4 + v3_2;
-    store(&a[481], v4_1.store());
+    store(&a[465], v4_1.store());
+    let X4_00 = L::load(cpu, load(&a[460]));
     let v3_0 = L::load(cpu, load(&a[434]));
-    let X4_00 = L::load(cpu, load(&a[464]));
-    let v4_t1 = v3_0 * X4_00;
-    store(&a[482], v4_t1.store());
+    let X4_01 = L::load(cpu, load(&a[459]));
     let v3_t1 = L::load(cpu, load(&a[433]));
-    let X4_01 = L::load(cpu, load(&a[463]));
-    let v4_t2 = v3_t1 * X4_01;
-    store(&a[483], v4_t2.store());
-    let v4_0 = v4_t1 - v4_t2;
-    store(&a[484], v4_0.store());
-    let v4_t3 = v3_0 * X4_01;
-    let v4_t4 = v3_t1 * X4_00;
-    let v4_2 = v4_t3 + v4_t4;
-    store(&a[485], v4_2.store());
+    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
+    store(&a[466], v4_0.store());
+    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
+    store(&a[467], v4_2.store());
     let v3_3 = L::load(cpu, load(&a[437]));
     let v3_4 = L::load(cpu, load(&a[438]));
-    let v4_3 = v3_4
-        .madd(
-            X4_01,
-            v3_3
-                .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3),
-                ),
-        );
-    store(&a[486], v4_3.store());
-    let v4_t5 = v3_3
-        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
-    store(&a[487], v4_t5.store());
-    let v4_t6 = v3_4 * X4_00;
-    store(&a[488], v4_t6.store());
-    let v4_5 = v4_t5 - v4_t6;
-    store(&a[489], v4_5.store());
-    let w3_2 = L::load(cpu, load(&a[444]));
+    let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
+    store(&a[468], v4_3.store());
+    let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
+    store(&a[469], v4_5.store());
+    let w3_2 = L::load(cpu, load(&a[442]));
     let w4_1 = qdr4 + w3_2;
-    store(&a[490], w4_1.store());
+    store(&a[470], w4_1.store());
     let w3_0 = L::load(cpu, load(&a[441]));
-    let w4_t1 = w3_0 * X4_00;
-    store(&a[491], w4_t1.store());
-    let w3_t1 = L::load(cpu, load(&a[440]));
-    let w4_t2 = w3_t1 * X4_01;
-    store(&a[492], w4_t2.store());
-    let w4_0 = w4_t1 - w4_t2;
-    store(&a[493], w4_0.store());
-    let w4_t3 = w3_0 * X4_01;
-    let w4_t4 = w3_t1 * X4_00;
-    let w4_2 = w4_t3 + w4_t4;
-    store(&a[494], w4_2.store());
-    let w3_3 = L::load(cpu, load(&a[445]));
-    let w3_4 = L::load(cpu, load(&a[446]));
-    let w4_3 = w3_4
-        .madd(
-            X4_01,
-            w3_3
-                .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3),
-                ),
-        );
-    store(&a[495], w4_3.store());
-    let w4_t5 = w3_3
-        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
-    let w4_t6 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t6;
-    store(&a[496], w4_5.store());
-    let wd3_2 = L::load(cpu, load(&a[452]));
+    let w3_1_neg = L::load(cpu, load(&a[440]));
+    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
+    store(&a[471], w4_0.store());
+    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
+    store(&a[472], w4_2.store());
+    let w3_3 = L::load(cpu, load(&a[443]));
+    let w3_4 = L::load(cpu, load(&a[444]));
+    let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
+    store(&a[473], w4_3.store());
+    let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
+    store(&a[474], w4_5.store());
+    let wd3_2 = L::load(cpu, load(&a[448]));
     let wd4_1 = qddr4 + wd3_2;
-    store(&a[497], wd4_1.store());
-    let wd3_0 = L::load(cpu, load(&a[449]));
+    store(&a[475], wd4_1.store());
+    let wd3_0 = L::load(cpu, load(&a[447]));
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    let wd3_t1 = L::load(cpu, load(&a[448]));
-    let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
-    let wd3_3 = L::load(cpu, load(&a[453]));
+    let wd3_1_neg = L::load(cpu, load(&a[446]));
+    let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
+    let wd3_3 = L::load(cpu, load(&a[449]));
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let wd3_4 = L::load(cpu, load(&a[454]));
+    let wd3_4 = L::load(cpu, load(&a[450]));
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    let wd4_t5 = X4_00 * wd4_t1;
-    store(&a[498], wd4_t5.store());
-    let wd4_t6 = X4_01 * wd4_t2;
-    store(&a[499], wd4_t6.store());
-    let wd4_0 = wd4_t5 - wd4_t6;
-    store(&a[500], wd4_0.store());
-    let wd4_t7 = X4_01 * wd4_t1;
-    let wd4_t8 = X4_00 * wd4_t2;
-    let wd4_2 = wd4_t7 + wd4_t8;
-    store(&a[501], wd4_2.store());
-    let wd4_3 = X4_01
-        .madd(
-            wd4_t4,
-            X4_00
-                .madd(
-                    wd4_t3,
-                    (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
-                ),
-        );
-    store(&a[502], wd4_3.store());
-    let wd4_t9 = X4_01
-        .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
-    let wd4_t10 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t9 - wd4_t10;
-    store(&a[503], wd4_5.store());
+    let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
+    store(&a[476], wd4_0.store());
+    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
+    store(&a[477], wd4_2.store());
+    let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
+    store(&a[478], wd4_3.store());
+    let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
+    store(&a[479], wd4_5.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[504], ebar4_0.store());
+    store(&a[480], ebar4_0.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[505], ebar4_1.store());
+    store(&a[481], ebar4_1.store());
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[506], ebar4_2.store());
+    store(&a[482], ebar4_2.store());
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[507], ebar4_3.store());
+    store(&a[483], ebar4_3.store());
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[508], ebar4_5.store());
-    let w5_4 = w4_t6 - w4_t5;
-    store(&a[509], w5_4.store());
-    let wd5_4 = wd4_t10 - wd4_t9;
-    store(&a[510], wd5_4.store());
+    store(&a[484], ebar4_5.store());
     let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[511], X5_01.store());
+    store(&a[485], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[512], X5_00.store());
+    store(&a[486], X5_00.store());
 }
-/// Task 4 `up_5`: 82 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `up_5`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -469,104 +338,81 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd5 = L::load(cpu, load(&a[65]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[528], s5.store());
-    let v4_2 = L::load(cpu, load(&a[485]));
+    store(&a[496], s5.store());
+    let v4_2 = L::load(cpu, load(&a[467]));
     let v5_t1 = qd5 + v4_2;
-    store(&a[529], v5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[512]));
-    let v4_0 = L::load(cpu, load(&a[484]));
-    let X5_01 = L::load(cpu, load(&a[511]));
-    let v4_1 = L::load(cpu, load(&a[481]));
+    store(&a[497], v5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[486]));
+    let v4_0 = L::load(cpu, load(&a[466]));
+    let X5_01 = L::load(cpu, load(&a[485]));
+    let v4_1 = L::load(cpu, load(&a[465]));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[530], v5_0.store());
+    store(&a[498], v5_0.store());
     let v5_1 = -v5_t1;
-    store(&a[531], v5_1.store());
+    store(&a[499], v5_1.store());
     let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[532], v5_2.store());
-    let v4_3 = L::load(cpu, load(&a[486]));
+    store(&a[500], v5_2.store());
+    let v4_3 = L::load(cpu, load(&a[468]));
     let v3_5 = L::load(cpu, load(&a[439]));
     let v5_3 = v3_5.madd(X5_01, v4_3 * X5_00);
-    store(&a[533], v5_3.store());
-    let v4_t6 = L::load(cpu, load(&a[488]));
-    let v4_t5 = L::load(cpu, load(&a[487]));
-    let v5_4 = v4_t6 - v4_t5;
-    store(&a[534], v5_4.store());
+    store(&a[501], v5_3.store());
+    let v4_5 = L::load(cpu, load(&a[469]));
+    let v5_4 = -v4_5;
+    store(&a[502], v5_4.store());
     let v5_5 = (-v4_3).madd(X5_01, v3_5 * X5_00);
-    let w4_2 = L::load(cpu, load(&a[494]));
-    let w5_t1 = qdr5 + w4_2;
-    store(&a[535], w5_t1.store());
-    let w4_0 = L::load(cpu, load(&a[493]));
-    let w4_1 = L::load(cpu, load(&a[490]));
+    let w4_2 = L::load(cpu, load(&a[472]));
+    let w5_1_neg = qdr5 + w4_2;
+    store(&a[503], w5_1_neg.store());
+    let w4_0 = L::load(cpu, load(&a[471]));
+    let w4_1 = L::load(cpu, load(&a[470]));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[536], w5_0.store());
-    let w5_t2 = w4_0 * X5_01;
-    store(&a[537], w5_t2.store());
-    let w5_t3 = w4_1 * X5_00;
-    store(&a[538], w5_t3.store());
-    let w5_2 = w5_t3 - w5_t2;
-    store(&a[539], w5_2.store());
-    let w4_3 = L::load(cpu, load(&a[495]));
-    let w3_5 = L::load(cpu, load(&a[447]));
+    store(&a[504], w5_0.store());
+    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    store(&a[505], w5_2.store());
+    let w4_3 = L::load(cpu, load(&a[473]));
+    let w3_5 = L::load(cpu, load(&a[445]));
     let w5_3 = w3_5.madd(X5_01, w4_3 * X5_00);
-    store(&a[540], w5_3.store());
-    let w5_t4 = w4_3 * X5_01;
-    let w5_t5 = w3_5 * X5_00;
-    let w5_5 = w5_t5 - w5_t4;
-    store(&a[541], w5_5.store());
-    let wd4_2 = L::load(cpu, load(&a[501]));
-    let wd5_t1 = qddr5 + wd4_2;
-    store(&a[542], wd5_t1.store());
-    let wd4_0 = L::load(cpu, load(&a[500]));
-    let wd5_t2 = qdr5.madd(v4_1, wd4_0);
-    let wd4_1 = L::load(cpu, load(&a[497]));
-    let v4_t1 = L::load(cpu, load(&a[482]));
-    let v4_t2 = L::load(cpu, load(&a[483]));
-    let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
-    let wd4_3 = L::load(cpu, load(&a[502]));
-    let wd5_t4 = qdr5.madd(v3_5, wd4_3);
-    let wd3_5 = L::load(cpu, load(&a[455]));
-    let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
-    let wd5_0 = X5_01.madd(wd5_t3, X5_00 * wd5_t2);
-    store(&a[543], wd5_0.store());
-    let wd5_t6 = X5_01 * wd5_t2;
-    store(&a[544], wd5_t6.store());
-    let wd5_t7 = X5_00 * wd5_t3;
-    store(&a[545], wd5_t7.store());
-    let wd5_2 = wd5_t7 - wd5_t6;
-    store(&a[546], wd5_2.store());
-    let wd5_3 = X5_01.madd(wd5_t5, X5_00 * wd5_t4);
-    store(&a[547], wd5_3.store());
-    let wd5_t8 = X5_01 * wd5_t4;
-    let wd5_t9 = X5_00 * wd5_t5;
-    let wd5_5 = wd5_t9 - wd5_t8;
-    store(&a[548], wd5_5.store());
+    store(&a[506], w5_3.store());
+    let w5_5 = (-w4_3).madd(X5_01, w3_5 * X5_00);
+    let wd4_2 = L::load(cpu, load(&a[477]));
+    let wd5_1_neg = qddr5 + wd4_2;
+    store(&a[507], wd5_1_neg.store());
+    let wd4_0 = L::load(cpu, load(&a[476]));
+    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
+    let wd4_1 = L::load(cpu, load(&a[475]));
+    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
+    let wd4_3 = L::load(cpu, load(&a[478]));
+    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
+    let wd3_5 = L::load(cpu, load(&a[451]));
+    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    store(&a[508], wd5_0.store());
+    let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
+    store(&a[509], wd5_2.store());
+    let wd5_3 = X5_01.madd(wd5_t4, X5_00 * wd5_t3);
+    store(&a[510], wd5_3.store());
+    let wd5_5 = (-X5_01).madd(wd5_t3, X5_00 * wd5_t4);
+    store(&a[511], wd5_5.store());
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[549], ebar5_0.store());
-    let ebar5_1 = v5_t1 - w5_t1;
-    store(&a[550], ebar5_1.store());
+    store(&a[512], ebar5_0.store());
+    let ebar5_1 = v5_t1 - w5_1_neg;
+    store(&a[513], ebar5_1.store());
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[551], ebar5_2.store());
+    store(&a[514], ebar5_2.store());
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[552], ebar5_3.store());
-    let w5_4 = L::load(cpu, load(&a[509]));
-    let ebar5_4 = w5_4 - v5_4;
-    store(&a[553], ebar5_4.store());
+    store(&a[515], ebar5_3.store());
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[554], ebar5_5.store());
+    store(&a[516], ebar5_5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[555], f5_1_t6.store());
-    let f5_1_t8 = w5_t4 - w5_t5;
-    store(&a[556], f5_1_t8.store());
-    let f5_7_t5 = wd5_t8 - wd5_t9;
-    store(&a[557], f5_7_t5.store());
+    store(&a[517], f5_1_t6.store());
     let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[558], X6_01.store());
+    store(&a[518], X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[559], X6_00.store());
+    store(&a[519], X6_00.store());
 }
-/// Task 5 `up_6`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `up_6`: 61 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -590,86 +436,70 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd6 = L::load(cpu, load(&a[81]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[560], s6.store());
-    let v5_2 = L::load(cpu, load(&a[532]));
+    store(&a[528], s6.store());
+    let v5_2 = L::load(cpu, load(&a[500]));
     let v6_2 = qd6 + v5_2;
-    store(&a[561], v6_2.store());
-    let X6_00 = L::load(cpu, load(&a[559]));
-    let v5_0 = L::load(cpu, load(&a[530]));
-    let X6_01 = L::load(cpu, load(&a[558]));
-    let v5_t1 = L::load(cpu, load(&a[529]));
+    store(&a[529], v6_2.store());
+    let X6_00 = L::load(cpu, load(&a[519]));
+    let v5_0 = L::load(cpu, load(&a[498]));
+    let X6_01 = L::load(cpu, load(&a[518]));
+    let v5_t1 = L::load(cpu, load(&a[497]));
     let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    store(&a[562], v6_0.store());
+    store(&a[530], v6_0.store());
     let v6_t1 = v5_t1.madd(X6_00, v5_0 * X6_01);
     let v6_1 = -v6_t1;
-    store(&a[563], v6_1.store());
-    let v5_3 = L::load(cpu, load(&a[533]));
-    let v5_4 = L::load(cpu, load(&a[534]));
-    let v6_3 = v5_4.madd(X6_01, v5_3 * X6_00);
-    store(&a[564], v6_3.store());
-    let v6_4 = (-v5_3).madd(X6_01, v5_4 * X6_00);
-    store(&a[565], v6_4.store());
-    let w5_2 = L::load(cpu, load(&a[539]));
+    store(&a[531], v6_1.store());
+    let v5_3 = L::load(cpu, load(&a[501]));
+    let v4_5 = L::load(cpu, load(&a[469]));
+    let v6_3 = (-v4_5).madd(X6_01, v5_3 * X6_00);
+    store(&a[532], v6_3.store());
+    let v6_t2 = v4_5.madd(X6_00, v5_3 * X6_01);
+    let v6_4 = -v6_t2;
+    store(&a[533], v6_4.store());
+    let w5_2 = L::load(cpu, load(&a[505]));
     let w6_2 = qdr6 + w5_2;
-    store(&a[566], w6_2.store());
-    let w5_0 = L::load(cpu, load(&a[536]));
-    let w6_t1 = w5_0 * X6_00;
-    store(&a[567], w6_t1.store());
-    let w5_t1 = L::load(cpu, load(&a[535]));
-    let w6_t2 = w5_t1 * X6_01;
-    store(&a[568], w6_t2.store());
-    let w6_0 = w6_t1 - w6_t2;
-    store(&a[569], w6_0.store());
-    let w6_t3 = w5_t1.madd(X6_00, w5_0 * X6_01);
-    store(&a[570], w6_t3.store());
-    let w5_3 = L::load(cpu, load(&a[540]));
-    let w5_4 = L::load(cpu, load(&a[509]));
-    let w6_3 = w5_4.madd(X6_01, w5_3 * X6_00);
-    let w6_t4 = w5_3 * X6_01;
-    store(&a[571], w6_t4.store());
-    let w6_t5 = w5_4 * X6_00;
-    store(&a[572], w6_t5.store());
-    let w6_4 = w6_t5 - w6_t4;
-    store(&a[573], w6_4.store());
-    let wd5_2 = L::load(cpu, load(&a[546]));
+    store(&a[534], w6_2.store());
+    let w5_0 = L::load(cpu, load(&a[504]));
+    let w5_1_neg = L::load(cpu, load(&a[503]));
+    let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
+    store(&a[535], w6_0.store());
+    let w6_1_neg = w5_1_neg.madd(X6_00, w5_0 * X6_01);
+    store(&a[536], w6_1_neg.store());
+    let w5_3 = L::load(cpu, load(&a[506]));
+    let w4_5 = L::load(cpu, load(&a[474]));
+    let w6_3 = (-w4_5).madd(X6_01, w5_3 * X6_00);
+    let w6_4_neg = w4_5.madd(X6_00, w5_3 * X6_01);
+    let wd5_2 = L::load(cpu, load(&a[509]));
     let wd6_2 = qddr6 + wd5_2;
-    store(&a[574], wd6_2.store());
-    let wd5_0 = L::load(cpu, load(&a[543]));
+    store(&a[537], wd6_2.store());
+    let wd5_0 = L::load(cpu, load(&a[508]));
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    store(&a[575], wd6_t1.store());
-    let wd5_t1 = L::load(cpu, load(&a[542]));
-    let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
-    store(&a[576], wd6_t2.store());
-    let wd5_3 = L::load(cpu, load(&a[547]));
-    let wd6_t3 = qdr6.madd(v5_4, wd5_3);
-    let wd5_4 = L::load(cpu, load(&a[510]));
-    let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
-    let wd6_t5 = X6_00 * wd6_t1;
-    store(&a[577], wd6_t5.store());
-    let wd6_t6 = X6_01 * wd6_t2;
-    store(&a[578], wd6_t6.store());
-    let wd6_0 = wd6_t5 - wd6_t6;
-    store(&a[579], wd6_0.store());
-    let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
-    store(&a[580], wd6_3.store());
-    let wd6_t8 = X6_01 * wd6_t3;
-    store(&a[581], wd6_t8.store());
-    let wd6_t9 = X6_00 * wd6_t4;
-    store(&a[582], wd6_t9.store());
-    let wd6_4 = wd6_t9 - wd6_t8;
-    store(&a[583], wd6_4.store());
+    let wd5_1_neg = L::load(cpu, load(&a[507]));
+    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
+    let wd5_3 = L::load(cpu, load(&a[510]));
+    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
+    let wd4_5 = L::load(cpu, load(&a[479]));
+    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
+    let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
+    store(&a[538], wd6_0.store());
+    let wd6_1_neg = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
+    store(&a[539], wd6_1_neg.store());
+    let wd6_3 = (-X6_01).madd(wd6_t4, X6_00 * wd6_t3);
+    store(&a[540], wd6_3.store());
+    let wd6_4_neg = X6_00.madd(wd6_t4, X6_01 * wd6_t3);
+    store(&a[541], wd6_4_neg.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[584], ebar6_0.store());
-    let ebar6_1 = v6_t1 - w6_t3;
-    store(&a[585], ebar6_1.store());
+    store(&a[542], ebar6_0.store());
+    let ebar6_1 = v6_t1 - w6_1_neg;
+    store(&a[543], ebar6_1.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[586], ebar6_2.store());
+    store(&a[544], ebar6_2.store());
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[587], ebar6_3.store());
-    let ebar6_4 = w6_4 - v6_4;
-    store(&a[588], ebar6_4.store());
+    store(&a[545], ebar6_3.store());
+    let ebar6_4 = v6_t2 - w6_4_neg;
+    store(&a[546], ebar6_4.store());
 }
-/// Task 6 `cols_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 6 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -688,10 +518,10 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let p1_2 = L::load(cpu, load(&a[99]));
-    let ebar1_1 = L::load(cpu, load(&a[387]));
+    let s1 = L::load(cpu, load(&a[386]));
     let qddr1 = L::load(cpu, load(&a[385]));
-    let adot1_2 = p1_2 * (qddr1 * ebar1_1);
+    let p1_2 = L::load(cpu, load(&a[99]));
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
     store(&a[290], adot1_2.store());
     if let Some(u) = update {
         u.update(
@@ -702,7 +532,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 7 `cols_2`: 210 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_2`: 182 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -721,133 +551,116 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v2_0 = L::load(cpu, load(&a[404]));
+    let v2_0 = L::load(cpu, load(&a[403]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[405]));
+    let v2_1 = L::load(cpu, load(&a[404]));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let qd2 = L::load(cpu, load(&a[17]));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let v2_4 = L::load(cpu, load(&a[406]));
+    let v2_4 = L::load(cpu, load(&a[405]));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let v2_5 = L::load(cpu, load(&a[407]));
+    let v2_5 = L::load(cpu, load(&a[406]));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[400]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let w2_1 = L::load(cpu, load(&a[409]));
-    let f2_1_t8 = w2_1 * f2_1_t3;
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let f2_1_t9 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[408]));
-    let f2_1_t10 = w2_0 * f2_1_t3;
-    let f2_1_t11 = w2_1 * f2_1_t1;
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    let f2_1_t13 = w2_1 * f2_1_t2;
-    let f2_1_t14 = qdr2 * f2_1_t3;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_1_1 = f2_1_t9 + f2_1_t10;
-    let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let wd2_0 = L::load(cpu, load(&a[410]));
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let ebar2_1 = L::load(cpu, load(&a[418]));
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t6 = qdr2 * f2_1_t2;
+    let w2_1 = L::load(cpu, load(&a[408]));
+    let f2_1_t7 = w2_1 * f2_1_t3;
+    let f2_1_t8 = qdr2 * f2_1_t1;
+    let w2_0 = L::load(cpu, load(&a[407]));
+    let f2_1_t9 = w2_0 * f2_1_t3;
+    let f2_1_t10 = w2_1 * f2_1_t1;
+    let f2_1_t11 = w2_0 * f2_1_t2;
+    let f2_1_t12 = w2_1 * f2_1_t2;
+    let f2_1_t13 = qdr2 * f2_1_t3;
+    let f2_1_1 = f2_1_t8 + f2_1_t9;
+    let f2_2_2 = f2_1_t10 + f2_1_t11;
+    let wd2_0 = L::load(cpu, load(&a[409]));
+    let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
+    let ebar2_1 = L::load(cpu, load(&a[414]));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let ebar2_2 = L::load(cpu, load(&a[419]));
-    let adot2_1_t2 = ebar2_2 * f2_2_2;
+    let s2 = L::load(cpu, load(&a[402]));
+    let adot2_1_t2 = s2 * f2_2_2;
     let p2_1 = L::load(cpu, load(&a[114]));
-    let ebar2_0 = L::load(cpu, load(&a[417]));
-    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2);
+    let ebar2_0 = L::load(cpu, load(&a[413]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
     store(&a[305], adot2_1.store());
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let wd2_1 = L::load(cpu, load(&a[413]));
-    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let f2_3_0 = f2_1_t6 + f2_1_t7;
+    let wd2_1 = L::load(cpu, load(&a[410]));
+    let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
+    let adot2_2_t1 = ebar2_0 * f2_3_0;
     let p2_2 = L::load(cpu, load(&a[115]));
-    let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
     store(&a[306], adot2_2.store());
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let qddr2 = L::load(cpu, load(&a[402]));
-    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let qddr2 = L::load(cpu, load(&a[401]));
+    let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
     let p2_3 = L::load(cpu, load(&a[116]));
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, -adot2_1_t1)));
+    let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
     store(&a[307], adot2_3.store());
-    let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
-    let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
-    let f2_4_2 = f2_4_t2 - f2_4_t1;
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t10;
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
-    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
-    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
+    let f2_4_t1 = w2_0 * f2_1_t1;
+    let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
+    let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    let adot2_4_t1 = ebar2_1 * f2_4_1;
     let p2_4 = L::load(cpu, load(&a[117]));
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
     store(&a[308], adot2_4.store());
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
-    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
-    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
+    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
+    let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
+    let adot2_5_t1 = s2 * f2_5_2;
     let p2_5 = L::load(cpu, load(&a[118]));
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
+    let adot2_5 = p2_5
+        * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0)
+            - adot2_5_t1);
     store(&a[309], adot2_5.store());
-    let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
+    let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
     let p2_6 = L::load(cpu, load(&a[119]));
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
-    store(&a[310], adot2_6.store());
-    let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
-    let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_t3 = L::load(cpu, load(&a[424]));
-    let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let wd2_4 = L::load(cpu, load(&a[415]));
-    let f2_7_2 = wd2_4 - f2_7_t2;
-    let wd2_t3 = L::load(cpu, load(&a[412]));
-    let wd2_t2 = L::load(cpu, load(&a[411]));
-    let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let ebar2_5 = L::load(cpu, load(&a[423]));
-    let ebar2_4 = L::load(cpu, load(&a[420]));
-    let adot2_7 = p2_7
-        * (ebar2_5
+    let adot2_6 = p2_6
+        * ((-s2)
             .madd(
-                f2_7_5,
-                ebar2_4
-                    .madd(
-                        f2_5_0,
-                        ebar2_2.madd(f2_7_2, (-ebar2_0).madd(f2_8_1, ebar2_1 * f2_7_1)),
-                    ),
+                f2_6_2,
+                ebar2_1.madd(f2_6_1, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)),
             ));
+    store(&a[310], adot2_6.store());
+    let f2_7_t1 = L::load(cpu, load(&a[415]));
+    let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
+    let wd2_4 = L::load(cpu, load(&a[412]));
+    let f2_7_2 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t5, wd2_4);
+    let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let adot2_7 = p2_7
+        * (L::c(cpu, 0.4318)
+            .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
     store(&a[311], adot2_7.store());
-    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
-    let wd2_5 = L::load(cpu, load(&a[416]));
-    let f2_8_0 = wd2_5 + f2_7_t1;
-    let wd2_3 = L::load(cpu, load(&a[414]));
-    let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
-    let f2_8_5 = wd2_0 + f2_4_t4;
+    let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
+    let wd2_3 = L::load(cpu, load(&a[411]));
+    let f2_8_2 = (-L::c(cpu, 2.0))
+        .madd(w2_1 * f2_1_t5, L::c(cpu, 2.0) * (qdr2 * f2_1_t4)) - wd2_3;
     let p2_8 = L::load(cpu, load(&a[121]));
     let adot2_8 = p2_8
-        * (ebar2_5
+        * ((-L::c(cpu, 0.4318))
             .madd(
-                f2_8_5,
-                ebar2_4
-                    .madd(
-                        f2_8_4,
-                        ebar2_2.madd(f2_8_2, ebar2_1.madd(f2_8_1, ebar2_0 * f2_8_0)),
-                    ),
+                adot2_4_t1,
+                L::c(cpu, 0.8636)
+                    .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
             ));
     store(&a[312], adot2_8.store());
-    let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
-    let f2_9_0 = f2_7_t2 - wd2_4;
-    let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
-    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
+    let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
     let p2_9 = L::load(cpu, load(&a[122]));
     let adot2_9 = p2_9
-        * (ebar2_5
-            .madd(f2_9_5, ebar2_4.madd(f2_9_4, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
+        * (L::c(cpu, 0.8636)
+            .madd(
+                ebar2_1 * f2_9_5_unscaled,
+                L::c(cpu, 0.4318)
+                    .madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2))),
+            ));
     store(&a[313], adot2_9.store());
     let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = p2_10 * (ebar2_5.madd(f2_8_0, ebar2_4 * f2_7_2));
+    let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
     store(&a[314], adot2_10.store());
     if let Some(u) = update {
         u.update(
@@ -876,7 +689,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_1 = L::load(cpu, load(&a[208]));
     let a2_2 = L::load(cpu, load(&a[209]));
     let a2_8 = L::load(cpu, load(&a[215]));
-    let n2838 = a2_8
+    let n2665 = a2_8
         .madd(
             f2_8_2,
             a2_7
@@ -888,76 +701,81 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             a2_5
                                 .madd(
                                     f2_5_2,
-                                    a2_4
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f2_4_2,
+                                            a2_4 * f2_4_2_unscaled,
                                             a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[592], n2838.store());
+    store(&a[560], n2665.store());
     let a2_9 = L::load(cpu, load(&a[216]));
-    let n2847 = a2_9
+    let n2682 = (-a2_9)
         .madd(
-            f2_9_0,
-            a2_8
+            f2_7_2,
+            (-a2_8)
                 .madd(
-                    f2_8_0,
-                    (-a2_7)
+                    f2_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f2_8_1,
-                            a2_6
+                            a2_6 * f2_6_0_unscaled,
+                            a2_5
                                 .madd(
-                                    f2_6_0,
-                                    a2_5
+                                    f2_5_0,
+                                    a2_4
                                         .madd(
-                                            f2_5_0,
-                                            a2_4
-                                                .madd(
-                                                    f2_4_0,
-                                                    a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                                ),
+                                            f2_4_0,
+                                            a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[593], n2847.store());
-    let n2848 = a2_9
+    store(&a[561], n2682.store());
+    let n2683 = (-a2_9)
         .madd(
-            f2_9_1,
-            a2_8
+            f2_8_2,
+            a2_7
                 .madd(
-                    f2_8_1,
-                    a2_7
+                    f2_7_1,
+                    a2_6
                         .madd(
-                            f2_7_1,
-                            a2_6
+                            f2_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f2_6_1,
-                                    a2_5
+                                    a2_5 * f2_5_1_unscaled,
+                                    a2_4
                                         .madd(
-                                            f2_5_1,
-                                            a2_4
-                                                .madd(
-                                                    f2_4_1,
-                                                    (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                                ),
+                                            f2_4_1,
+                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[594], n2848.store());
+    store(&a[562], n2683.store());
     let a2_10 = L::load(cpu, load(&a[217]));
-    let n2856 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
-    store(&a[595], n2856.store());
-    let n2857 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[596], n2857.store());
+    let n2694 = a2_10
+        .madd(
+            f2_7_2,
+            (-a2_9)
+                .madd(
+                    f2_5_2,
+                    (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0),
+                ),
+        );
+    store(&a[563], n2694.store());
+    let n2695 = (-a2_10)
+        .madd(
+            f2_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
+        );
+    store(&a[564], n2695.store());
 }
-/// Task 8 `cols_3`: 246 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_3`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -986,88 +804,84 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
     let v3_4 = L::load(cpu, load(&a[438]));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_t4 = L::load(cpu, load(&a[442]));
-    let w3_t5 = L::load(cpu, load(&a[443]));
-    let f3_1_t7 = w3_t4 - w3_t5;
-    let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let w3_t1 = L::load(cpu, load(&a[440]));
-    let f3_1_t9 = w3_t1 * f3_1_t3;
-    let w3_2 = L::load(cpu, load(&a[444]));
-    let f3_1_t10 = w3_2 * f3_1_t1;
+    let w3_2 = L::load(cpu, load(&a[442]));
+    let f3_1_t7 = w3_2 * f3_1_t2;
+    let w3_1_neg = L::load(cpu, load(&a[440]));
+    let f3_1_t8 = w3_1_neg * f3_1_t3;
+    let f3_1_t9 = w3_2 * f3_1_t1;
     let w3_0 = L::load(cpu, load(&a[441]));
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t12 = w3_t1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    let f3_1_t15 = w3_2 * f3_1_t4;
-    let f3_1_t16 = w3_t1 * f3_1_t4;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[449]));
-    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    let ebar3_1 = L::load(cpu, load(&a[457]));
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    let f3_1_t11 = w3_1_neg * f3_1_t1;
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_1 = f3_1_t9 + f3_1_t10;
+    let f3_1_2 = f3_1_t11 - f3_1_t12;
+    let wd3_0 = L::load(cpu, load(&a[447]));
+    let f3_1_0 = wd3_0 - (f3_1_t7 + f3_1_t8);
+    let ebar3_1 = L::load(cpu, load(&a[453]));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let ebar3_2 = L::load(cpu, load(&a[454]));
+    let adot3_1_t2 = ebar3_2 * f3_1_2;
     let p3_1 = L::load(cpu, load(&a[130]));
-    let ebar3_2 = L::load(cpu, load(&a[458]));
-    let ebar3_0 = L::load(cpu, load(&a[456]));
-    let adot3_1 = p3_1 * (ebar3_2.madd(f3_1_2, ebar3_0.madd(f3_1_0, adot3_1_t1)));
+    let ebar3_0 = L::load(cpu, load(&a[452]));
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
     store(&a[321], adot3_1.store());
-    let f3_2_0 = f3_1_t8 + f3_1_t9;
-    let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let wd3_t1 = L::load(cpu, load(&a[448]));
-    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
+    let f3_2_0 = f3_1_t8 - f3_1_t7;
+    let wd3_1_neg = L::load(cpu, load(&a[446]));
+    let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
     let p3_2 = L::load(cpu, load(&a[131]));
-    let adot3_2 = p3_2 * (ebar3_2.madd(f3_2_2, ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
+    let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
     store(&a[322], adot3_2.store());
-    let f3_3_t1 = w3_2 * f3_1_t2;
-    let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let wd3_2 = L::load(cpu, load(&a[452]));
-    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    let wd3_2 = L::load(cpu, load(&a[448]));
+    let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
     let p3_3 = L::load(cpu, load(&a[132]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_0.madd(f3_3_0, -adot3_1_t1)));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
     store(&a[323], adot3_3.store());
-    let f3_4_t1 = w3_t1 * f3_1_t2;
+    let f3_4_t1 = w3_1_neg * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t4 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
-    let f3_4_2 = f3_4_t4 + f3_4_t5;
-    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
-    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
-    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
+    let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
+    let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
     let p3_4 = L::load(cpu, load(&a[133]));
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
     store(&a[324], adot3_4.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
     let p3_5 = L::load(cpu, load(&a[134]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    let adot3_5 = p3_5
+        * (ebar3_2
+            .madd(
+                f3_5_2,
+                L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
+            ));
     store(&a[325], adot3_5.store());
-    let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
     let p3_6 = L::load(cpu, load(&a[135]));
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
+            ));
     store(&a[326], adot3_6.store());
-    let f3_1_t6 = L::load(cpu, load(&a[462]));
-    let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
-    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let wd3_5 = L::load(cpu, load(&a[455]));
-    let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[454]));
-    let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
-    let f3_7_5 = wd3_t1 + f3_4_t6;
+    let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
+    let wd3_5 = L::load(cpu, load(&a[451]));
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4)) - wd3_5;
+    let wd3_4 = L::load(cpu, load(&a[450]));
+    let f3_1_t6 = L::load(cpu, load(&a[458]));
+    let f3_7_2 = wd3_4
+        + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
     let p3_7 = L::load(cpu, load(&a[136]));
-    let ebar3_5 = L::load(cpu, load(&a[461]));
-    let ebar3_4 = L::load(cpu, load(&a[460]));
-    let ebar3_3 = L::load(cpu, load(&a[459]));
+    let ebar3_5 = L::load(cpu, load(&a[457]));
+    let ebar3_4 = L::load(cpu, load(&a[456]));
+    let ebar3_3 = L::load(cpu, load(&a[455]));
     let adot3_7 = p3_7
         * (ebar3_5
             .madd(
@@ -1075,62 +889,47 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                 ebar3_4
                     .madd(
                         f3_5_0,
-                        ebar3_3
+                        L::c(cpu, 2.0)
                             .madd(
-                                f3_7_3,
-                                ebar3_2
-                                    .madd(f3_7_2, (-ebar3_0).madd(f3_8_1, ebar3_1 * f3_7_1)),
+                                ebar3_3 * f3_7_3_unscaled,
+                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
                             ),
                     ),
             ));
     store(&a[327], adot3_7.store());
-    let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
-    let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
-    let wd3_3 = L::load(cpu, load(&a[453]));
-    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let wd3_t8 = L::load(cpu, load(&a[451]));
-    let wd3_t7 = L::load(cpu, load(&a[450]));
-    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
-    let f3_8_5 = wd3_0 - f3_4_t7;
+    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
+    let wd3_3 = L::load(cpu, load(&a[449]));
+    let f3_8_2 = L::c(cpu, 2.0)
+        .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
     let p3_8 = L::load(cpu, load(&a[137]));
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
-                f3_8_5,
-                ebar3_4
+                f3_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f3_8_4,
-                        ebar3_3
-                            .madd(
-                                f3_8_3,
-                                ebar3_2.madd(f3_8_2, ebar3_1.madd(f3_8_1, ebar3_0 * f3_8_0)),
-                            ),
+                        ebar3_4 * f3_8_4_unscaled,
+                        (-ebar3_3)
+                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
     store(&a[328], adot3_8.store());
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
-    let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
-    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
+    let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
     let p3_9 = L::load(cpu, load(&a[138]));
     let adot3_9 = p3_9
-        * (ebar3_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f3_9_5,
-                ebar3_4
+                ebar3_5 * f3_9_5_unscaled,
+                (-ebar3_4)
                     .madd(
-                        f3_9_4,
-                        ebar3_3.madd(f3_9_3, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                        f3_5_2,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
     store(&a[329], adot3_9.store());
-    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
     let p3_10 = L::load(cpu, load(&a[139]));
     let adot3_10 = p3_10
-        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_7_2, ebar3_3 * f3_10_3)));
+        * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
     store(&a[330], adot3_10.store());
     if let Some(u) = update {
         u.update(
@@ -1159,7 +958,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_2 = L::load(cpu, load(&a[225]));
     let a3_1 = L::load(cpu, load(&a[224]));
     let a3_8 = L::load(cpu, load(&a[231]));
-    let n2721 = a3_8
+    let n2537 = a3_8
         .madd(
             f3_8_2,
             a3_7
@@ -1171,78 +970,90 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             a3_5
                                 .madd(
                                     f3_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a3_4 * f3_4_2_unscaled,
+                                            a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[576], n2537.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2551 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8)
+                .madd(
+                    f3_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            a3_6 * f3_6_0_unscaled,
+                            a3_5
+                                .madd(
+                                    f3_5_0,
+                                    (-a3_4)
+                                        .madd(
+                                            f3_7_5,
+                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[577], n2551.store());
+    let n2552 = (-a3_9)
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_1,
+                    a3_6
+                        .madd(
+                            f3_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a3_5 * f3_5_1_unscaled,
                                     a3_4
                                         .madd(
-                                            f3_4_2,
-                                            a3_3.madd(f3_3_2, a3_2.madd(f3_2_2, a3_1 * f3_1_2)),
+                                            f3_4_1,
+                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[608], n2721.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2730 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    (-a3_7)
-                        .madd(
-                            f3_8_1,
-                            a3_6
-                                .madd(
-                                    f3_6_0,
-                                    a3_5
-                                        .madd(
-                                            f3_5_0,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_0,
-                                                    a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[609], n2730.store());
-    let n2731 = a3_9
-        .madd(
-            f3_9_1,
-            a3_8
-                .madd(
-                    f3_8_1,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(
-                                    f3_6_1,
-                                    a3_5
-                                        .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_1,
-                                                    (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[610], n2731.store());
+    store(&a[578], n2552.store());
     let a3_10 = L::load(cpu, load(&a[233]));
-    let n2738 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[611], n2738.store());
-    let n2739 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
-    store(&a[612], n2739.store());
-    let n2740 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5)));
-    store(&a[613], n2740.store());
+    let n2561 = (-a3_10)
+        .madd(
+            f3_8_2,
+            a3_9
+                .madd(
+                    f3_6_2,
+                    (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
+                ),
+        );
+    store(&a[579], n2561.store());
+    let n2562 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9)
+                .madd(
+                    f3_5_2,
+                    (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
+                ),
+        );
+    store(&a[580], n2562.store());
+    let n2563 = (-a3_10)
+        .madd(
+            f3_7_1,
+            L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5)),
+        );
+    store(&a[581], n2563.store());
 }
-/// Task 9 `cols_4`: 260 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_4`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1261,174 +1072,142 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v4_0 = L::load(cpu, load(&a[484]));
+    let v4_0 = L::load(cpu, load(&a[466]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[481]));
+    let v4_1 = L::load(cpu, load(&a[465]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[485]));
+    let v4_2 = L::load(cpu, load(&a[467]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[486]));
+    let v4_3 = L::load(cpu, load(&a[468]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_5 = L::load(cpu, load(&a[489]));
+    let v4_5 = L::load(cpu, load(&a[469]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_t2 = L::load(cpu, load(&a[492]));
-    let w4_t1 = L::load(cpu, load(&a[491]));
-    let f4_1_t6 = w4_t2 - w4_t1;
-    let w4_2 = L::load(cpu, load(&a[494]));
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[490]));
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[493]));
-    let f4_1_t12 = w4_0 * f4_1_t2;
-    let w5_4 = L::load(cpu, load(&a[509]));
-    let f4_1_t13 = f4_1_t2 * w5_4;
-    let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f3_1_t6 = L::load(cpu, load(&a[462]));
-    let f4_1_t15 = f3_1_t6 * w4_0;
-    let f4_1_t16 = w4_0 * f4_1_t3;
-    let f4_1_1 = f4_1_t9 + f4_1_t16;
-    let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let wd4_0 = L::load(cpu, load(&a[500]));
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let ebar4_2 = L::load(cpu, load(&a[506]));
-    let adot4_1_t1 = ebar4_2 * f4_2_2;
+    let w4_2 = L::load(cpu, load(&a[472]));
+    let f4_1_t6 = w4_2 * f4_1_t2;
+    let w4_1 = L::load(cpu, load(&a[470]));
+    let f4_1_t7 = w4_1 * f4_1_t3;
+    let f4_1_t8 = w4_2 * f4_1_t1;
+    let w4_0 = L::load(cpu, load(&a[471]));
+    let f4_1_t9 = w4_0 * f4_1_t3;
+    let f4_1_t10 = w4_1 * f4_1_t1;
+    let f4_1_t11 = w4_0 * f4_1_t2;
+    let f4_1_1 = f4_1_t8 + f4_1_t9;
+    let f4_2_2 = f4_1_t10 + f4_1_t11;
+    let wd4_0 = L::load(cpu, load(&a[476]));
+    let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
+    let ebar4_1 = L::load(cpu, load(&a[481]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_2 = L::load(cpu, load(&a[482]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, load(&a[146]));
-    let ebar4_1 = L::load(cpu, load(&a[505]));
-    let ebar4_0 = L::load(cpu, load(&a[504]));
-    let adot4_1 = p4_1 * (ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0) - adot4_1_t1);
+    let ebar4_0 = L::load(cpu, load(&a[480]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
     store(&a[337], adot4_1.store());
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[497]));
-    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
+    let f4_3_0 = f4_1_t6 + f4_1_t7;
+    let wd4_1 = L::load(cpu, load(&a[475]));
+    let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, load(&a[147]));
-    let adot4_2 = p4_2 * (adot4_1_t1 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     store(&a[338], adot4_2.store());
-    let f4_3_1 = f4_1_t10 - f4_1_t9;
-    let wd4_2 = L::load(cpu, load(&a[501]));
-    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    let wd4_2 = L::load(cpu, load(&a[477]));
+    let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
     let p4_3 = L::load(cpu, load(&a[148]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
     store(&a[339], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
     let p4_4 = L::load(cpu, load(&a[149]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[340], adot4_4.store());
-    let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    let f4_5_2 = wd4_0 - f4_5_t3;
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
     let p4_5 = L::load(cpu, load(&a[150]));
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
-    store(&a[341], adot4_5.store());
-    let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
-    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
-    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
-    store(&a[342], adot4_6.store());
-    let f4_7_t1 = f4_1_t1 * w5_4;
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let w4_5 = L::load(cpu, load(&a[496]));
-    let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
-    let wd5_4 = L::load(cpu, load(&a[510]));
-    let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
-    let wd3_5 = L::load(cpu, load(&a[455]));
-    let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
-    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let ebar4_5 = L::load(cpu, load(&a[508]));
-    let ebar3_5 = L::load(cpu, load(&a[461]));
-    let ebar4_3 = L::load(cpu, load(&a[507]));
-    let adot4_7 = p4_7
-        * (ebar4_5
+    let adot4_5 = p4_5
+        * (ebar4_2
             .madd(
-                f4_7_5,
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[341], adot4_5.store());
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[342], adot4_6.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    let f3_1_t6 = L::load(cpu, load(&a[458]));
+    let wd4_5 = L::load(cpu, load(&a[479]));
+    let f4_7_1 = (-L::c(cpu, 2.0))
+        .madd(f3_1_t6 * w4_0, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
+    let wd3_5 = L::load(cpu, load(&a[451]));
+    let f4_7_2 = wd3_5
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let ebar4_5 = L::load(cpu, load(&a[484]));
+    let ebar3_5 = L::load(cpu, load(&a[457]));
+    let ebar4_3 = L::load(cpu, load(&a[483]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
                 ebar3_5
                     .madd(
-                        f4_7_4,
-                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
+                            ),
                     ),
             ));
     store(&a[343], adot4_7.store());
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
-    let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
-    let wd4_5 = L::load(cpu, load(&a[503]));
-    let f4_8_0 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2));
-    let wd4_3 = L::load(cpu, load(&a[502]));
-    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
-    let f4_8_3 = f4_6_t2 - wd4_2;
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    let wd4_3 = L::load(cpu, load(&a[478]));
+    let f4_8_2 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2)) - wd4_3;
     let p4_8 = L::load(cpu, load(&a[153]));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
                 f4_4_1,
-                ebar3_5
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f4_8_4,
-                        ebar4_3
-                            .madd(
-                                f4_8_3,
-                                ebar4_2
-                                    .madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)),
-                            ),
+                        ebar3_5 * f4_8_4_unscaled,
+                        (-ebar4_3)
+                            .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
     store(&a[344], adot4_8.store());
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
-    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let wd4_t5 = L::load(cpu, load(&a[498]));
-    let wd4_t6 = L::load(cpu, load(&a[499]));
-    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let p4_9 = L::load(cpu, load(&a[154]));
     let adot4_9 = p4_9
-        * (ebar4_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f4_9_5,
-                ebar3_5
+                ebar4_5 * f4_9_5_unscaled,
+                (-ebar3_5)
                     .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                ebar4_2
-                                    .madd(f4_9_2, (-ebar4_0).madd(f4_9_t2, ebar4_1 * f4_9_1)),
-                            ),
+                        f4_5_2,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
     store(&a[345], adot4_9.store());
-    let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
-    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let p4_10 = L::load(cpu, load(&a[155]));
     let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_8_0,
-                ebar3_5.madd(f4_10_4, ebar4_3.madd(f4_9_1, ebar4_0 * f4_10_0)),
-            ));
+        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2)));
     store(&a[346], adot4_10.store());
     if let Some(u) = update {
         u.update(
@@ -1449,102 +1228,111 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_8 = L::load(cpu, load(&a[247]));
     let a4_7 = L::load(cpu, load(&a[246]));
     let a4_6 = L::load(cpu, load(&a[245]));
     let a4_5 = L::load(cpu, load(&a[244]));
     let a4_4 = L::load(cpu, load(&a[243]));
     let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
     let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2625 = a4_9
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2418 = a4_8
         .madd(
-            f4_9_1,
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            a4_5
+                                .madd(
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a4_4 * f4_4_2_unscaled,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[592], n2418.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2434 = (-a4_9)
+        .madd(
+            f4_7_2,
             (-a4_8)
                 .madd(
-                    f4_9_2,
-                    a4_7
+                    f4_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f4_7_1,
-                            a4_6
+                            a4_6 * f4_6_0_unscaled,
+                            a4_5
                                 .madd(
-                                    f4_6_1,
-                                    a4_5
+                                    f4_5_0,
+                                    a4_4
                                         .madd(
-                                            f4_5_1,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_1,
-                                                    a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                ),
+                                            f4_4_0,
+                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[624], n2625.store());
-    let n2626 = a4_9
+    store(&a[593], n2434.store());
+    let n2435 = (-a4_9)
         .madd(
-            f4_9_2,
-            a4_8
+            f4_8_2,
+            a4_7
                 .madd(
-                    f4_8_2,
-                    a4_7
+                    f4_7_1,
+                    a4_6
                         .madd(
-                            f4_7_2,
-                            a4_6
+                            f4_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f4_6_2,
-                                    a4_5
+                                    a4_5 * f4_5_1_unscaled,
+                                    a4_4
                                         .madd(
-                                            f4_5_2,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_2,
-                                                    a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
-                                                ),
+                                            f4_4_1,
+                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[625], n2626.store());
+    store(&a[594], n2435.store());
     let a4_10 = L::load(cpu, load(&a[249]));
-    let n2634 = a4_10
+    let n2445 = (-a4_10)
         .madd(
-            f4_10_0,
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
+                ),
+        );
+    store(&a[595], n2445.store());
+    let n2446 = a4_10
+        .madd(
+            f4_7_2,
             (-a4_9)
                 .madd(
-                    f4_9_t2,
-                    a4_8
-                        .madd(
-                            f4_8_0,
-                            a4_6
-                                .madd(
-                                    f4_6_0,
-                                    a4_5
-                                        .madd(
-                                            f4_5_0,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_0,
-                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f4_5_2,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[626], n2634.store());
-    let n2635 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[627], n2635.store());
-    let n2636 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[628], n2636.store());
-    let n2637 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[629], n2637.store());
+    store(&a[596], n2446.store());
+    let n2447 = (-a4_10)
+        .madd(
+            f4_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        );
+    store(&a[597], n2447.store());
 }
-/// Task 10 `cols_5`: 283 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_5`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1563,194 +1351,142 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[530]));
+    let v5_0 = L::load(cpu, load(&a[498]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[531]));
+    let v5_1 = L::load(cpu, load(&a[499]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[532]));
+    let v5_2 = L::load(cpu, load(&a[500]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[533]));
+    let v5_3 = L::load(cpu, load(&a[501]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[534]));
+    let v5_4 = L::load(cpu, load(&a[502]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let w5_t2 = L::load(cpu, load(&a[537]));
-    let w5_t3 = L::load(cpu, load(&a[538]));
-    let f5_1_t7 = w5_t2 - w5_t3;
-    let f5_1_t9 = f5_1_t2 * f5_1_t7;
-    let w5_t1 = L::load(cpu, load(&a[535]));
-    let f5_1_t10 = w5_t1 * f5_1_t3;
-    let w5_2 = L::load(cpu, load(&a[539]));
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[536]));
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t13 = w5_t1 * f5_1_t1;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t8 = L::load(cpu, load(&a[556]));
-    let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let w5_4 = L::load(cpu, load(&a[509]));
-    let f5_1_t16 = w5_4.madd(f5_1_t3, f5_1_t15);
-    let f5_1_t17 = f5_1_t5 * f5_1_t7;
-    let w5_5 = L::load(cpu, load(&a[541]));
-    let f5_1_t18 = w5_5 * f5_1_t1;
-    let f5_1_t19 = w5_2 * f5_1_t4;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let wd5_0 = L::load(cpu, load(&a[543]));
-    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
-    let ebar5_1 = L::load(cpu, load(&a[550]));
+    let w5_2 = L::load(cpu, load(&a[505]));
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    let w5_1_neg = L::load(cpu, load(&a[503]));
+    let f5_1_t8 = w5_1_neg * f5_1_t3;
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    let w5_0 = L::load(cpu, load(&a[504]));
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    let f5_1_t11 = w5_1_neg * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    let f5_1_2 = f5_1_t11 - f5_1_t12;
+    let wd5_0 = L::load(cpu, load(&a[508]));
+    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
+    let ebar5_1 = L::load(cpu, load(&a[513]));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[514]));
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
     let p5_1 = L::load(cpu, load(&a[162]));
-    let ebar5_2 = L::load(cpu, load(&a[551]));
-    let ebar5_0 = L::load(cpu, load(&a[549]));
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
+    let ebar5_0 = L::load(cpu, load(&a[512]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
     store(&a[353], adot5_1.store());
-    let f5_2_0 = f5_1_t9 + f5_1_t10;
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    let wd5_t1 = L::load(cpu, load(&a[542]));
-    let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
+    let f5_2_0 = f5_1_t8 - f5_1_t7;
+    let wd5_1_neg = L::load(cpu, load(&a[507]));
+    let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
+    let adot5_2_t1 = ebar5_0 * f5_2_0;
     let p5_2 = L::load(cpu, load(&a[163]));
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
+    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
     store(&a[354], adot5_2.store());
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_3_0 = f5_3_t1 - f5_1_t10;
-    let wd5_2 = L::load(cpu, load(&a[546]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let wd5_2 = L::load(cpu, load(&a[509]));
+    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
     let p5_3 = L::load(cpu, load(&a[164]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
     store(&a[355], adot5_3.store());
-    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t1 = w5_1_neg * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_t6 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t10;
-    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
+    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
+    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
     let p5_4 = L::load(cpu, load(&a[165]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
     store(&a[356], adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
-    let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
     let p5_5 = L::load(cpu, load(&a[166]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
+    let adot5_5 = p5_5
+        * (ebar5_2
+            .madd(
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
     store(&a[357], adot5_5.store());
-    let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
-    let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, -wd5_t1);
+    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
+    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
     let p5_6 = L::load(cpu, load(&a[167]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
+            ));
     store(&a[358], adot5_6.store());
-    let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let f5_1_t6 = L::load(cpu, load(&a[555]));
-    let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
-    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let w4_5 = L::load(cpu, load(&a[496]));
-    let f5_7_t2 = w5_4
-        .madd(
-            f5_1_t1,
-            L::c(cpu, 2.0)
-                .madd(
-                    w5_0 * f5_1_t5,
-                    L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1),
-                ),
-        );
-    let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t19;
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let f5_7_t5 = L::load(cpu, load(&a[557]));
-    let f5_7_1 = f5_7_t5 - f5_7_t2;
-    let wd5_4 = L::load(cpu, load(&a[510]));
-    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
-    let f5_7_5 = wd5_t1 + f5_4_t6;
+    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
+    let wd5_5 = L::load(cpu, load(&a[511]));
+    let f5_7_1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
+    let f5_1_t6 = L::load(cpu, load(&a[517]));
+    let wd4_5 = L::load(cpu, load(&a[479]));
+    let f5_7_2 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)) - wd4_5;
     let p5_7 = L::load(cpu, load(&a[168]));
-    let ebar5_5 = L::load(cpu, load(&a[554]));
-    let ebar5_4 = L::load(cpu, load(&a[553]));
-    let ebar5_3 = L::load(cpu, load(&a[552]));
+    let ebar5_5 = L::load(cpu, load(&a[516]));
+    let ebar4_5 = L::load(cpu, load(&a[484]));
+    let ebar5_3 = L::load(cpu, load(&a[515]));
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(
                 f5_7_5,
-                ebar5_4
+                (-ebar4_5)
                     .madd(
                         f5_5_0,
-                        ebar5_3
+                        L::c(cpu, 2.0)
                             .madd(
-                                f5_7_3,
-                                ebar5_2
-                                    .madd(f5_7_2, (-ebar5_0).madd(f5_8_1, ebar5_1 * f5_7_1)),
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
                             ),
                     ),
             ));
     store(&a[359], adot5_7.store());
-    let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_8_t2 = w4_5 * f5_1_t3;
-    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t17;
-    let f5_8_t4 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
-    let wd5_5 = L::load(cpu, load(&a[548]));
-    let f5_8_0 = wd5_5 + f5_7_t2;
-    let wd5_3 = L::load(cpu, load(&a[547]));
-    let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
-    let wd5_t7 = L::load(cpu, load(&a[545]));
-    let wd5_t6 = L::load(cpu, load(&a[544]));
-    let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
-    let f5_8_5 = wd5_0 - f5_4_t7;
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let wd5_3 = L::load(cpu, load(&a[510]));
+    let f5_8_2 = L::c(cpu, 2.0)
+        .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
     let p5_8 = L::load(cpu, load(&a[169]));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
-                f5_8_5,
-                ebar5_4
+                f5_4_1,
+                L::c(cpu, 2.0)
                     .madd(
-                        f5_8_4,
-                        ebar5_3
-                            .madd(
-                                f5_8_3,
-                                ebar5_2.madd(f5_8_2, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
-                            ),
+                        ebar4_5 * f5_8_4_unscaled,
+                        (-ebar5_3)
+                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
     store(&a[360], adot5_8.store());
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let wd4_5 = L::load(cpu, load(&a[503]));
-    let f5_9_0 = wd4_5
-        + (f5_1_t4.madd(f5_1_t7, f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
-    let f5_9_1 = wd5_3
-        + ((-w5_2).madd(f5_1_t5, f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4))));
-    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
-    let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
+    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
     let p5_9 = L::load(cpu, load(&a[170]));
     let adot5_9 = p5_9
-        * (ebar5_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f5_9_5,
-                ebar5_4
+                ebar5_5 * f5_9_5_unscaled,
+                ebar4_5
                     .madd(
-                        f5_9_4,
-                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
     store(&a[361], adot5_9.store());
-    let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
-    let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
-    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
     let p5_10 = L::load(cpu, load(&a[171]));
-    let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_8_0,
-                ebar5_4
-                    .madd(
-                        f5_10_4,
-                        ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, ebar5_0 * f5_10_0)),
-                    ),
-            ));
+    let adot5_10 = -(p5_10
+        * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
     store(&a[362], adot5_10.store());
     if let Some(u) = update {
         u.update(
@@ -1771,7 +1507,6 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a5_8 = L::load(cpu, load(&a[263]));
     let a5_7 = L::load(cpu, load(&a[262]));
     let a5_6 = L::load(cpu, load(&a[261]));
     let a5_5 = L::load(cpu, load(&a[260]));
@@ -1779,98 +1514,103 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_3 = L::load(cpu, load(&a[258]));
     let a5_2 = L::load(cpu, load(&a[257]));
     let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2523 = a5_9
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2309 = a5_8
         .madd(
-            f5_9_1,
-            a5_8
+            f5_8_2,
+            a5_7
                 .madd(
-                    f5_8_1,
-                    a5_7
+                    f5_7_2,
+                    a5_6
                         .madd(
-                            f5_7_1,
-                            a5_6
+                            f5_6_2,
+                            a5_5
                                 .madd(
-                                    f5_6_1,
-                                    a5_5
+                                    f5_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f5_5_1,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_1,
-                                                    (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                                ),
+                                            a5_4 * f5_4_2_unscaled,
+                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[640], n2523.store());
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2532 = a5_10
+    store(&a[608], n2309.store());
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2323 = (-a5_9)
         .madd(
-            f5_10_0,
+            f5_7_2,
+            (-a5_8)
+                .madd(
+                    f5_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            a5_6 * f5_6_0_unscaled,
+                            a5_5
+                                .madd(
+                                    f5_5_0,
+                                    (-a5_4)
+                                        .madd(
+                                            f5_7_5,
+                                            (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[609], n2323.store());
+    let n2324 = (-a5_9)
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_1,
+                    a5_6
+                        .madd(
+                            f5_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a5_5 * f5_5_1_unscaled,
+                                    a5_4
+                                        .madd(
+                                            f5_4_1,
+                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[610], n2324.store());
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2333 = (-a5_10)
+        .madd(
+            f5_8_2,
             a5_9
                 .madd(
-                    f5_9_0,
-                    a5_8
-                        .madd(
-                            f5_8_0,
-                            (-a5_7)
-                                .madd(
-                                    f5_8_1,
-                                    a5_6
-                                        .madd(
-                                            f5_6_0,
-                                            a5_5
-                                                .madd(
-                                                    f5_5_0,
-                                                    a5_4
-                                                        .madd(
-                                                            f5_4_0,
-                                                            a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f5_6_2,
+                    (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    store(&a[641], n2532.store());
-    let n2533 = a5_10
+    store(&a[611], n2333.store());
+    let n2334 = a5_10
         .madd(
-            f5_10_2,
-            a5_8
+            f5_7_2,
+            (-a5_9)
                 .madd(
-                    f5_8_2,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(
-                                    f5_6_2,
-                                    a5_5
-                                        .madd(
-                                            f5_5_2,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f5_5_2,
+                    (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[642], n2533.store());
-    let n2534 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[643], n2534.store());
-    let n2535 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[644], n2535.store());
-    let n2536 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[645], n2536.store());
+    store(&a[612], n2334.store());
+    let n2335 = (-a5_10)
+        .madd(
+            f5_7_1,
+            L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
+        );
+    store(&a[613], n2335.store());
 }
-/// Task 11 `cols_6`: 290 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_6`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1889,191 +1629,142 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let wd6_t1 = L::load(cpu, load(&a[575]));
-    let X6_01 = L::load(cpu, load(&a[558]));
-    let wd6_t2 = L::load(cpu, load(&a[576]));
-    let X6_00 = L::load(cpu, load(&a[559]));
-    let wd6_t7 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
-    let v6_0 = L::load(cpu, load(&a[562]));
+    let v6_0 = L::load(cpu, load(&a[530]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[563]));
+    let v6_1 = L::load(cpu, load(&a[531]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[561]));
+    let v6_2 = L::load(cpu, load(&a[529]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[564]));
+    let v6_3 = L::load(cpu, load(&a[532]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[565]));
+    let v6_4 = L::load(cpu, load(&a[533]));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let w6_t2 = L::load(cpu, load(&a[568]));
-    let w6_t1 = L::load(cpu, load(&a[567]));
-    let f6_1_t6 = w6_t2 - w6_t1;
-    let w6_t4 = L::load(cpu, load(&a[571]));
-    let w6_t5 = L::load(cpu, load(&a[572]));
-    let f6_1_t7 = w6_t4 - w6_t5;
-    let w6_2 = L::load(cpu, load(&a[566]));
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    let w6_t3 = L::load(cpu, load(&a[570]));
-    let f6_1_t9 = w6_t3 * f6_1_t3;
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    let f6_1_t12 = w6_t3 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[569]));
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let f5_1_t8 = L::load(cpu, load(&a[556]));
-    let f6_1_t14 = f5_1_t8 * f6_1_t2;
-    let w6_4 = L::load(cpu, load(&a[573]));
-    let f6_1_t15 = w6_4.madd(f6_1_t3, f6_1_t14);
-    let f5_1_t6 = L::load(cpu, load(&a[555]));
-    let f6_1_t16 = f5_1_t6 * f6_1_t6;
-    let f6_1_t17 = w6_0 * f6_1_t5;
-    let f6_1_t18 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t10 + f6_1_t18;
-    let f6_1_2 = f6_1_t12 - f6_1_t13;
-    let wd6_0 = L::load(cpu, load(&a[579]));
-    let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
+    let w6_2 = L::load(cpu, load(&a[534]));
+    let f6_1_t6 = w6_2 * f6_1_t2;
+    let w6_1_neg = L::load(cpu, load(&a[536]));
+    let f6_1_t7 = w6_1_neg * f6_1_t3;
+    let f6_1_t8 = w6_2 * f6_1_t1;
+    let w6_0 = L::load(cpu, load(&a[535]));
+    let f6_1_t9 = w6_0 * f6_1_t3;
+    let f6_1_t10 = w6_1_neg * f6_1_t1;
+    let f6_1_t11 = w6_0 * f6_1_t2;
+    let f6_1_1 = f6_1_t8 + f6_1_t9;
+    let f6_1_2 = f6_1_t10 - f6_1_t11;
+    let wd6_0 = L::load(cpu, load(&a[538]));
+    let f6_1_0 = wd6_0 - (f6_1_t6 + f6_1_t7);
+    let ebar6_1 = L::load(cpu, load(&a[543]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let ebar6_2 = L::load(cpu, load(&a[544]));
+    let adot6_1_t2 = ebar6_2 * f6_1_2;
     let p6_1 = L::load(cpu, load(&a[178]));
-    let ebar6_2 = L::load(cpu, load(&a[586]));
-    let ebar6_1 = L::load(cpu, load(&a[585]));
-    let ebar6_0 = L::load(cpu, load(&a[584]));
-    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0)));
+    let ebar6_0 = L::load(cpu, load(&a[542]));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) + adot6_1_t2);
     store(&a[369], adot6_1.store());
-    let f6_2_0 = f6_1_t9 - f6_1_t8;
-    let f6_2_2 = f6_1_t13 - f6_1_t12;
-    let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
+    let f6_2_0 = f6_1_t7 - f6_1_t6;
+    let wd6_1_neg = L::load(cpu, load(&a[539]));
+    let f6_2_1 = f6_1_t8 - f6_1_t9 - wd6_1_neg;
+    let adot6_2_t1 = ebar6_0 * f6_2_0;
     let p6_2 = L::load(cpu, load(&a[179]));
-    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, ebar6_0 * f6_2_0)));
+    let adot6_2 = p6_2 * (ebar6_1.madd(f6_2_1, adot6_2_t1) - adot6_1_t2);
     store(&a[370], adot6_2.store());
-    let f6_3_0 = f6_1_t8 - f6_1_t9;
-    let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let wd6_2 = L::load(cpu, load(&a[574]));
-    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
+    let wd6_2 = L::load(cpu, load(&a[537]));
+    let f6_3_2 = wd6_2 + (f6_1_t10 + f6_1_t11);
     let p6_3 = L::load(cpu, load(&a[180]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, ebar6_0 * f6_3_0)));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, -(adot6_1_t1 + adot6_2_t1)));
     store(&a[371], adot6_3.store());
-    let f6_4_t1 = w6_t3 * f6_1_t2;
+    let f6_4_t1 = w6_1_neg * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, f6_4_t3);
-    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
-    let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_0);
+    let f6_4_2_unscaled = f6_4_t1 + f6_4_t2;
+    let f6_7_5 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1_neg);
+    let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
     let p6_4 = L::load(cpu, load(&a[181]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, (-ebar6_0).madd(f6_7_5, ebar6_1 * f6_4_1)));
     store(&a[372], adot6_4.store());
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
-    let f6_5_2 = wd6_0 - f6_5_t3;
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
     let p6_5 = L::load(cpu, load(&a[182]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    let adot6_5 = p6_5
+        * (ebar6_2
+            .madd(
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
     store(&a[373], adot6_5.store());
-    let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_0 = L::c(cpu, -2.0).madd(f6_4_t1, -f6_5_t2);
-    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
-    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
-    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
+    let f6_6_0_unscaled = f6_4_t1 + f6_5_t1;
+    let f6_6_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_2);
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, -wd6_1_neg);
     let p6_6 = L::load(cpu, load(&a[183]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar6_0 * f6_6_0_unscaled, ebar6_1 * f6_6_1),
+            ));
     store(&a[374], adot6_6.store());
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = f5_1_t8 * f6_1_t1;
-    let f6_7_3 = f6_4_t3 - f6_5_t2;
-    let f6_7_t3 = L::c(cpu, 2.0).madd(w6_t3 * f6_1_t4, f6_1_t1 * f6_1_t7);
-    let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w5_5 = L::load(cpu, load(&a[541]));
-    let f6_7_t5 = w5_5.madd(f6_1_t1, f6_7_t4);
-    let f5_7_t5 = L::load(cpu, load(&a[557]));
-    let f6_7_1 = f5_7_t5 + (f6_1_t5.madd(f6_1_t6, -(f6_7_t1 + (f6_1_t17 + f6_7_t3))));
-    let wd6_4 = L::load(cpu, load(&a[583]));
-    let f6_7_2 = wd6_4 + ((-f5_1_t6).madd(w6_0, f6_7_t2 + (f6_1_t16 + f6_7_t5)));
-    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
-    let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
+    let f6_7_3_unscaled = f6_4_t1 - f6_5_t1;
+    let wd5_5 = L::load(cpu, load(&a[511]));
+    let f6_7_1 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t5, L::c(cpu, -2.0) * (w6_1_neg * f6_1_t4)) - wd5_5;
+    let f5_1_t6 = L::load(cpu, load(&a[517]));
+    let wd6_4_neg = L::load(cpu, load(&a[541]));
+    let f6_7_2 = (-L::c(cpu, 2.0))
+        .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)) - wd6_4_neg;
     let p6_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[554]));
-    let ebar6_4 = L::load(cpu, load(&a[588]));
-    let ebar6_3 = L::load(cpu, load(&a[587]));
+    let ebar5_5 = L::load(cpu, load(&a[516]));
+    let ebar6_4 = L::load(cpu, load(&a[546]));
+    let ebar6_3 = L::load(cpu, load(&a[545]));
     let adot6_7 = p6_7
         * (ebar5_5
             .madd(
                 f6_7_5,
                 ebar6_4
                     .madd(
-                        f6_7_4,
-                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                        f6_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
+                            ),
                     ),
             ));
     store(&a[375], adot6_7.store());
-    let f6_8_t1 = w5_5 * f6_1_t2;
-    let f6_8_t2 = f6_1_t3 * f6_1_t7;
-    let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let f6_8_t4 = L::c(cpu, 2.0) * (f5_1_t6 * w6_t3);
-    let wd5_5 = L::load(cpu, load(&a[548]));
-    let f6_8_0 = wd5_5 + (f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t3)));
-    let wd6_3 = L::load(cpu, load(&a[580]));
-    let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
-    let f6_8_t5 = wd6_2 + f6_6_t2;
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    let wd6_3 = L::load(cpu, load(&a[540]));
+    let f6_8_2 = L::c(cpu, 2.0)
+        .madd(f5_1_t6 * w6_1_neg, L::c(cpu, 2.0) * (w6_2 * f6_1_t5)) - wd6_3;
     let p6_8 = L::load(cpu, load(&a[185]));
     let adot6_8 = p6_8
         * (ebar5_5
             .madd(
                 f6_4_1,
-                ebar6_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f6_8_4,
+                        ebar6_4 * f6_8_4_unscaled,
                         (-ebar6_3)
-                            .madd(
-                                f6_8_t5,
-                                ebar6_2
-                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
-                            ),
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
     store(&a[376], adot6_8.store());
-    let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t16;
-    let wd6_t9 = L::load(cpu, load(&a[582]));
-    let wd6_t8 = L::load(cpu, load(&a[581]));
-    let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
-    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
-    let f6_9_3 = f6_6_t3 - wd6_t7;
-    let wd6_t5 = L::load(cpu, load(&a[577]));
-    let wd6_t6 = L::load(cpu, load(&a[578]));
-    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    let f6_9_5_unscaled = f6_4_t1 - f6_4_t2;
     let p6_9 = L::load(cpu, load(&a[186]));
     let adot6_9 = p6_9
-        * (ebar5_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f6_9_5,
-                ebar6_4
+                ebar5_5 * f6_9_5_unscaled,
+                (-ebar6_4)
                     .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_9_3,
-                                ebar6_2.madd(f6_9_2, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
-                            ),
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
     store(&a[377], adot6_9.store());
-    let f6_10_0 = f5_1_t8.madd(f6_1_t5, w5_5 * f6_1_t5);
-    let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
-    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
-    let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
     let p6_10 = L::load(cpu, load(&a[187]));
     let adot6_10 = p6_10
-        * (ebar5_5
-            .madd(
-                f6_8_0,
-                ebar6_4
-                    .madd(
-                        f6_10_4,
-                        ebar6_3.madd(f6_10_3, ebar6_2.madd(f6_10_2, ebar6_0 * f6_10_0)),
-                    ),
-            ));
+        * ((-ebar5_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
     store(&a[378], adot6_10.store());
     if let Some(u) = update {
         u.update(
@@ -2094,7 +1785,6 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_8 = L::load(cpu, load(&a[279]));
     let a6_7 = L::load(cpu, load(&a[278]));
     let a6_6 = L::load(cpu, load(&a[277]));
     let a6_5 = L::load(cpu, load(&a[276]));
@@ -2102,97 +1792,101 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a6_3 = L::load(cpu, load(&a[274]));
     let a6_2 = L::load(cpu, load(&a[273]));
     let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_1 = a6_9
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let F6_2 = a6_8
         .madd(
-            f6_9_1,
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_2,
+                    a6_6
+                        .madd(
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a6_4 * f6_4_2_unscaled,
+                                            a6_3.madd(f6_3_2, (-a6_2).madd(f6_1_2, a6_1 * f6_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[624], F6_2.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = (-a6_9)
+        .madd(
+            f6_7_2,
             (-a6_8)
                 .madd(
-                    f6_9_2,
-                    a6_7
+                    f6_7_1,
+                    (-L::c(cpu, 2.0))
                         .madd(
-                            f6_7_1,
-                            a6_6
+                            a6_6 * f6_6_0_unscaled,
+                            a6_5
                                 .madd(
-                                    f6_6_1,
-                                    a6_5
+                                    f6_5_0,
+                                    (-a6_4)
                                         .madd(
-                                            f6_5_1,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_1,
-                                                    a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                ),
+                                            f6_7_5,
+                                            (-a6_3).madd(f6_2_0, a6_2.madd(f6_2_0, a6_1 * f6_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[656], F6_1.store());
+    store(&a[625], F6_0.store());
+    let F6_1 = (-a6_9)
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_1,
+                    a6_6
+                        .madd(
+                            f6_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a6_5 * f6_5_1_unscaled,
+                                    a6_4
+                                        .madd(
+                                            f6_4_1,
+                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[626], F6_1.store());
     let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_0 = a6_10
+    let F6_3 = (-a6_10)
         .madd(
-            f6_10_0,
+            f6_8_2,
             a6_9
                 .madd(
-                    f6_9_0,
-                    a6_8
-                        .madd(
-                            f6_8_0,
-                            a6_6
-                                .madd(
-                                    f6_6_0,
-                                    a6_5
-                                        .madd(
-                                            f6_5_0,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_0,
-                                                    a6_3.madd(f6_3_0, a6_2.madd(f6_2_0, a6_1 * f6_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f6_6_2,
+                    (-a6_8).madd(f6_6_1, L::c(cpu, 2.0) * (a6_7 * f6_7_3_unscaled)),
                 ),
         );
-    store(&a[657], F6_0.store());
-    let F6_2 = a6_10
+    store(&a[627], F6_3.store());
+    let F6_4 = a6_10
         .madd(
-            f6_10_2,
-            a6_9
+            f6_7_2,
+            (-a6_9)
                 .madd(
-                    f6_9_2,
-                    a6_8
-                        .madd(
-                            f6_8_2,
-                            a6_7
-                                .madd(
-                                    f6_7_2,
-                                    a6_6
-                                        .madd(
-                                            f6_6_2,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_2,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_2,
-                                                            a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[658], F6_2.store());
-    let F6_3 = a6_10
-        .madd(f6_10_3, a6_9.madd(f6_9_3, (-a6_8).madd(f6_8_t5, a6_7 * f6_7_3)));
-    store(&a[659], F6_3.store());
-    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[660], F6_4.store());
-    let F6_5 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    store(&a[661], F6_5.store());
+    store(&a[628], F6_4.store());
+    let F6_5 = (-a6_10)
+        .madd(
+            f6_7_1,
+            L::c(cpu, 2.0).madd(a6_9 * f6_9_5_unscaled, a6_8.madd(f6_4_1, a6_7 * f6_7_5)),
+        );
+    store(&a[629], F6_5.store());
 }
 /// Task 12 `down_5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -2209,33 +1903,33 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_1 = L::load(cpu, load(&a[656]));
-    let X6_01 = L::load(cpu, load(&a[558]));
-    let F6_0 = L::load(cpu, load(&a[657]));
-    let X6_00 = L::load(cpu, load(&a[559]));
-    let n2532 = L::load(cpu, load(&a[641]));
-    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2532;
-    store(&a[672], F5_0.store());
-    let n2523 = L::load(cpu, load(&a[640]));
-    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2523;
-    store(&a[673], F5_1.store());
-    let F6_2 = L::load(cpu, load(&a[658]));
-    let n2533 = L::load(cpu, load(&a[642]));
-    let F5_2 = F6_2 + n2533;
-    store(&a[674], F5_2.store());
-    let F6_4 = L::load(cpu, load(&a[660]));
-    let F6_3 = L::load(cpu, load(&a[659]));
-    let n2534 = L::load(cpu, load(&a[643]));
-    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2534;
-    store(&a[675], F5_3.store());
-    let n2535 = L::load(cpu, load(&a[644]));
-    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2535;
-    store(&a[676], F5_4.store());
-    let F6_5 = L::load(cpu, load(&a[661]));
-    let n2536 = L::load(cpu, load(&a[645]));
-    let F5_5 = F6_5 + n2536;
-    store(&a[677], F5_5.store());
-    let s5 = L::load(cpu, load(&a[528]));
+    let F6_1 = L::load(cpu, load(&a[626]));
+    let X6_01 = L::load(cpu, load(&a[518]));
+    let F6_0 = L::load(cpu, load(&a[625]));
+    let X6_00 = L::load(cpu, load(&a[519]));
+    let n2323 = L::load(cpu, load(&a[609]));
+    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2323;
+    store(&a[640], F5_0.store());
+    let n2324 = L::load(cpu, load(&a[610]));
+    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2324;
+    store(&a[641], F5_1.store());
+    let F6_2 = L::load(cpu, load(&a[624]));
+    let n2309 = L::load(cpu, load(&a[608]));
+    let F5_2 = F6_2 + n2309;
+    store(&a[642], F5_2.store());
+    let F6_4 = L::load(cpu, load(&a[628]));
+    let F6_3 = L::load(cpu, load(&a[627]));
+    let n2333 = L::load(cpu, load(&a[611]));
+    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2333;
+    store(&a[643], F5_3.store());
+    let n2334 = L::load(cpu, load(&a[612]));
+    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2334;
+    store(&a[644], F5_4.store());
+    let F6_5 = L::load(cpu, load(&a[629]));
+    let n2335 = L::load(cpu, load(&a[613]));
+    let F5_5 = F6_5 + n2335;
+    store(&a[645], F5_5.store());
+    let s5 = L::load(cpu, load(&a[496]));
     let kd5 = L::load(cpu, load(&a[161]));
     let tau5 = -(kd5.madd(s5, F5_1));
     store(&a[352], tau5.store());
@@ -2255,8 +1949,8 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_2 = L::load(cpu, load(&a[658]));
-    let s6 = L::load(cpu, load(&a[560]));
+    let F6_2 = L::load(cpu, load(&a[624]));
+    let s6 = L::load(cpu, load(&a[528]));
     let kd6 = L::load(cpu, load(&a[177]));
     let tau6 = (-kd6).madd(s6, F6_2);
     store(&a[368], tau6.store());
@@ -2276,33 +1970,33 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F5_2 = L::load(cpu, load(&a[674]));
-    let X5_01 = L::load(cpu, load(&a[511]));
-    let F5_0 = L::load(cpu, load(&a[672]));
-    let X5_00 = L::load(cpu, load(&a[512]));
-    let n2634 = L::load(cpu, load(&a[626]));
-    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2634;
-    store(&a[688], F4_0.store());
-    let n2625 = L::load(cpu, load(&a[624]));
-    let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0) + n2625;
-    store(&a[689], F4_1.store());
-    let n2626 = L::load(cpu, load(&a[625]));
-    let F5_1 = L::load(cpu, load(&a[673]));
-    let F4_2 = n2626 - F5_1;
-    store(&a[690], F4_2.store());
-    let F5_5 = L::load(cpu, load(&a[677]));
-    let F5_3 = L::load(cpu, load(&a[675]));
-    let n2635 = L::load(cpu, load(&a[627]));
-    let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + n2635;
-    store(&a[691], F4_3.store());
-    let n2636 = L::load(cpu, load(&a[628]));
-    let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + n2636;
-    store(&a[692], F4_4.store());
-    let n2637 = L::load(cpu, load(&a[629]));
-    let F5_4 = L::load(cpu, load(&a[676]));
-    let F4_5 = n2637 - F5_4;
-    store(&a[693], F4_5.store());
-    let s4 = L::load(cpu, load(&a[480]));
+    let F5_2 = L::load(cpu, load(&a[642]));
+    let X5_01 = L::load(cpu, load(&a[485]));
+    let F5_0 = L::load(cpu, load(&a[640]));
+    let X5_00 = L::load(cpu, load(&a[486]));
+    let n2434 = L::load(cpu, load(&a[593]));
+    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2434;
+    store(&a[656], F4_0.store());
+    let n2435 = L::load(cpu, load(&a[594]));
+    let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0) + n2435;
+    store(&a[657], F4_1.store());
+    let n2418 = L::load(cpu, load(&a[592]));
+    let F5_1 = L::load(cpu, load(&a[641]));
+    let F4_2 = n2418 - F5_1;
+    store(&a[658], F4_2.store());
+    let F5_5 = L::load(cpu, load(&a[645]));
+    let F5_3 = L::load(cpu, load(&a[643]));
+    let n2445 = L::load(cpu, load(&a[595]));
+    let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + n2445;
+    store(&a[659], F4_3.store());
+    let n2446 = L::load(cpu, load(&a[596]));
+    let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + n2446;
+    store(&a[660], F4_4.store());
+    let n2447 = L::load(cpu, load(&a[597]));
+    let F5_4 = L::load(cpu, load(&a[644]));
+    let F4_5 = n2447 - F5_4;
+    store(&a[661], F4_5.store());
+    let s4 = L::load(cpu, load(&a[464]));
     let kd4 = L::load(cpu, load(&a[145]));
     let tau4 = (-kd4).madd(s4, F4_1);
     store(&a[336], tau4.store());
@@ -2322,45 +2016,45 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_01 = L::load(cpu, load(&a[463]));
-    let F4_3 = L::load(cpu, load(&a[691]));
+    let X4_01 = L::load(cpu, load(&a[459]));
+    let F4_3 = L::load(cpu, load(&a[659]));
     let tau4_t1 = X4_01 * F4_3;
-    let X4_00 = L::load(cpu, load(&a[464]));
-    let F4_5 = L::load(cpu, load(&a[693]));
+    let X4_00 = L::load(cpu, load(&a[460]));
+    let F4_5 = L::load(cpu, load(&a[661]));
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let F4_2 = L::load(cpu, load(&a[690]));
-    let F4_0 = L::load(cpu, load(&a[688]));
-    let n2730 = L::load(cpu, load(&a[609]));
+    let F4_2 = L::load(cpu, load(&a[658]));
+    let F4_0 = L::load(cpu, load(&a[656]));
+    let n2551 = L::load(cpu, load(&a[577]));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-        ) + n2730;
-    store(&a[704], F3_0.store());
-    let n2731 = L::load(cpu, load(&a[610]));
+        ) + n2551;
+    store(&a[672], F3_0.store());
+    let n2552 = L::load(cpu, load(&a[578]));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-        ) + n2731;
-    let F4_1 = L::load(cpu, load(&a[689]));
-    let n2721 = L::load(cpu, load(&a[608]));
-    let F3_2 = F4_1 + n2721;
-    store(&a[705], F3_2.store());
-    let n2738 = L::load(cpu, load(&a[611]));
-    let F3_3 = tau4_t3 + tau4_t4 + n2738;
-    store(&a[706], F3_3.store());
-    let n2739 = L::load(cpu, load(&a[612]));
-    let F3_4 = tau4_t1 - tau4_t2 + n2739;
-    store(&a[707], F3_4.store());
-    let F4_4 = L::load(cpu, load(&a[692]));
-    let n2740 = L::load(cpu, load(&a[613]));
-    let F3_5 = F4_4 + n2740;
-    store(&a[708], F3_5.store());
+        ) + n2552;
+    let F4_1 = L::load(cpu, load(&a[657]));
+    let n2537 = L::load(cpu, load(&a[576]));
+    let F3_2 = F4_1 + n2537;
+    store(&a[673], F3_2.store());
+    let n2561 = L::load(cpu, load(&a[579]));
+    let F3_3 = tau4_t3 + tau4_t4 + n2561;
+    store(&a[674], F3_3.store());
+    let n2562 = L::load(cpu, load(&a[580]));
+    let F3_4 = tau4_t1 - tau4_t2 + n2562;
+    store(&a[675], F3_4.store());
+    let F4_4 = L::load(cpu, load(&a[660]));
+    let n2563 = L::load(cpu, load(&a[581]));
+    let F3_5 = F4_4 + n2563;
+    store(&a[676], F3_5.store());
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    store(&a[709], tau3_t3.store());
+    store(&a[677], tau3_t3.store());
     let s3 = L::load(cpu, load(&a[432]));
     let kd3 = L::load(cpu, load(&a[129]));
     let tau3 = (-kd3).madd(s3, tau3_t3);
@@ -2381,16 +2075,16 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_01 = L::load(cpu, load(&a[425]));
-    let F3_3 = L::load(cpu, load(&a[706]));
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let F3_3 = L::load(cpu, load(&a[674]));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[426]));
-    let F3_5 = L::load(cpu, load(&a[708]));
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let F3_5 = L::load(cpu, load(&a[676]));
     let tau3_t2 = X3_00 * F3_5;
-    let F3_4 = L::load(cpu, load(&a[707]));
-    let F3_2 = L::load(cpu, load(&a[705]));
-    let F3_0 = L::load(cpu, load(&a[704]));
-    let n2847 = L::load(cpu, load(&a[593]));
+    let F3_4 = L::load(cpu, load(&a[675]));
+    let F3_2 = L::load(cpu, load(&a[673]));
+    let F3_0 = L::load(cpu, load(&a[672]));
+    let n2682 = L::load(cpu, load(&a[561]));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -2400,9 +2094,9 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005))
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
-        ) + n2847;
-    store(&a[720], F2_0.store());
-    let n2848 = L::load(cpu, load(&a[594]));
+        ) + n2682;
+    store(&a[688], F2_0.store());
+    let n2683 = L::load(cpu, load(&a[562]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -2411,17 +2105,17 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     X3_00 * F3_4,
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
-        ) + n2848;
-    store(&a[721], F2_1.store());
-    let tau3_t3 = L::load(cpu, load(&a[709]));
-    let n2838 = L::load(cpu, load(&a[592]));
-    let F2_2 = tau3_t3 + n2838;
-    let n2856 = L::load(cpu, load(&a[595]));
-    let F2_4 = tau3_t1 + tau3_t2 + n2856;
-    let n2857 = L::load(cpu, load(&a[596]));
-    let F2_5 = n2857 - F3_4;
-    store(&a[722], F2_5.store());
-    let s2 = L::load(cpu, load(&a[403]));
+        ) + n2683;
+    store(&a[689], F2_1.store());
+    let tau3_t3 = L::load(cpu, load(&a[677]));
+    let n2665 = L::load(cpu, load(&a[560]));
+    let F2_2 = tau3_t3 + n2665;
+    let n2694 = L::load(cpu, load(&a[563]));
+    let F2_4 = tau3_t1 + tau3_t2 + n2694;
+    let n2695 = L::load(cpu, load(&a[564]));
+    let F2_5 = n2695 - F3_4;
+    store(&a[690], F2_5.store());
+    let s2 = L::load(cpu, load(&a[402]));
     let kd2 = L::load(cpu, load(&a[113]));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
     store(&a[304], tau2.store());
@@ -2441,11 +2135,11 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_5 = L::load(cpu, load(&a[722]));
-    let X2_00 = L::load(cpu, load(&a[389]));
-    let F2_1 = L::load(cpu, load(&a[721]));
-    let F2_0 = L::load(cpu, load(&a[720]));
-    let X2_01 = L::load(cpu, load(&a[388]));
+    let F2_5 = L::load(cpu, load(&a[690]));
+    let X2_00 = L::load(cpu, load(&a[388]));
+    let F2_1 = L::load(cpu, load(&a[689]));
+    let F2_0 = L::load(cpu, load(&a[688]));
+    let X2_01 = L::load(cpu, load(&a[387]));
     let qddr1 = L::load(cpu, load(&a[385]));
     let a1_2 = L::load(cpu, load(&a[193]));
     let F1_1 = a1_2
@@ -2464,7 +2158,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "puma560",
     preset: "links",
     grain_tasks: 18,
-    op_critical_path: 89,
+    op_critical_path: 90,
     dof: 6,
     arena_len: ARENA_LEN,
     io: &[
@@ -2538,78 +2232,78 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 24,
+            cost: 23,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_2",
-            cost: 52,
+            cost: 43,
             preds: &[(0, 4)],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_3",
-            cost: 115,
-            preds: &[(1, 15)],
+            cost: 99,
+            preds: &[(1, 13)],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_4",
-            cost: 101,
+            cost: 87,
             preds: &[(2, 17)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_5",
-            cost: 82,
-            preds: &[(2, 3), (3, 19)],
+            cost: 78,
+            preds: &[(2, 3), (3, 15)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_6",
-            cost: 57,
-            preds: &[(3, 2), (4, 15)],
+            cost: 61,
+            preds: &[(3, 3), (4, 14)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "cols_1",
-            cost: 2,
+            cost: 3,
             preds: &[(0, 2)],
             run: |a, update| task_6(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 210,
-            preds: &[(1, 22)],
+            cost: 182,
+            preds: &[(1, 16)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 246,
-            preds: &[(2, 25)],
+            cost: 206,
+            preds: &[(2, 21)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 260,
-            preds: &[(2, 3), (3, 25)],
+            cost: 206,
+            preds: &[(2, 3), (3, 18)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[3],
         },
         TaskSpec {
             name: "cols_5",
-            cost: 283,
-            preds: &[(3, 4), (4, 27)],
+            cost: 207,
+            preds: &[(3, 2), (4, 19)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -2618,8 +2312,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 290,
-            preds: &[(4, 8), (5, 28)],
+            cost: 206,
+            preds: &[(4, 3), (5, 18)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,

@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1120;
-/// Task 0 `w_1..2+X_2+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub const ARENA_LEN: usize = 1040;
+/// Task 0 `qdr_1+qddr_1+s_1+adot_1^2`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -26,33 +26,21 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let lambda1 = L::load(cpu, load(&a[96]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
     let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let qdr1_t1 = lambda1 * (q1 - q_d1);
-    store(&a[384], qdr1_t1.store());
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let w1_1 = qdr1_t1 - qd_d1;
-    let qd1 = L::load(cpu, load(&a[1]));
+    let lambda1 = L::load(cpu, load(&a[96]));
+    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    store(&a[384], qdr1.store());
     let qdd_d1 = L::load(cpu, load(&a[4]));
-    let wd1_1 = lambda1.madd(qd1 - qd_d1, -qdd_d1);
-    store(&a[385], wd1_1.store());
-    let ebar1_1 = qd1 + w1_1;
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
+    store(&a[385], qddr1.store());
+    let s1 = qd1 - qdr1;
+    store(&a[386], s1.store());
     let p1_2 = L::load(cpu, load(&a[99]));
-    let adot1_2 = p1_2 * (wd1_1 * ebar1_1);
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
     store(&a[290], adot1_2.store());
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[386], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[387], X2_00.store());
-    let v2_t1 = qd1 * X2_01;
-    store(&a[388], v2_t1.store());
-    let w2_0 = w1_1 * X2_01;
-    store(&a[389], w2_0.store());
-    let w2_t1 = w1_1 * X2_00;
-    store(&a[390], w2_t1.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -62,7 +50,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `qdr_2+ebar_2..3+f_2^1,3^1,4..5+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_2+s_2+wd_2+f_3^1,4+…`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -77,34 +65,28 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let q_d2 = L::load(cpu, load(&a[18]));
     let q2 = L::load(cpu, load(&a[16]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qdr2 = qd_d2 - qdr2_t1;
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
     store(&a[400], qdr2.store());
     let qd2 = L::load(cpu, load(&a[17]));
     let s2 = qd2 - qdr2;
     store(&a[401], s2.store());
-    let ebar2_1 = qdr2 - qd2;
-    store(&a[402], ebar2_1.store());
-    let w3_0 = qdr2_t1 - qd_d2;
-    store(&a[403], w3_0.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let wd2_t1 = qd1 * qdr2;
+    store(&a[402], wd2_t1.store());
     let v3_0 = -qd2;
     let q3 = L::load(cpu, load(&a[32]));
-    let n575 = q3 * qdr2;
-    store(&a[404], n575.store());
-    let ebar3_0 = qd2 + w3_0;
-    store(&a[405], ebar3_0.store());
+    let n568 = q3 * qdr2;
+    store(&a[403], n568.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[406], f3_1_t1.store());
-    let f3_4_t1 = w3_0 * f3_1_t1;
-    store(&a[407], f3_4_t1.store());
-    let f3_5_t1 = qdr2 * f3_1_t1;
-    store(&a[408], f3_5_t1.store());
+    store(&a[404], f3_1_t1.store());
+    let f3_4_t1 = qdr2 * f3_1_t1;
+    store(&a[405], f3_4_t1.store());
 }
-/// Task 2 `qdr_4+s_4`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -119,17 +101,19 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[416], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let s4 = qd4 - qdr4;
-    store(&a[417], s4.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[416], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[417], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let v2_t1 = qd1 * X2_01;
+    store(&a[418], v2_t1.store());
+    let v2_2 = qd1 * X2_00;
+    store(&a[419], v2_2.store());
 }
-/// Task 3 `v_2..4+wd_2..3+f_2^1,4,8,4^1+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `qdr_4+v_2..4+wd_2+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -144,61 +128,40 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_00 = L::load(cpu, load(&a[387]));
-    let v2_2 = qd1 * X2_00;
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[432], qdr4.store());
+    let v2_2 = L::load(cpu, load(&a[419]));
     let v2_3 = L::c(cpu, -0.154) * v2_2;
-    store(&a[432], v2_3.store());
-    let w2_t1 = L::load(cpu, load(&a[390]));
-    let w2_3 = L::c(cpu, 0.154) * w2_t1;
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let wd2_t1 = qd1 * qdr2;
+    store(&a[433], v2_3.store());
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let wd2_t1 = L::load(cpu, load(&a[402]));
     let wd2_t2 = X2_00 * wd2_t1;
-    store(&a[433], wd2_t2.store());
-    let wd1_1 = L::load(cpu, load(&a[385]));
-    let X2_01 = L::load(cpu, load(&a[386]));
-    let wd2_t3 = wd1_1 * X2_01;
-    store(&a[434], wd2_t3.store());
-    let wd2_0 = wd2_t3 - wd2_t2;
-    store(&a[435], wd2_0.store());
+    store(&a[434], wd2_t2.store());
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let wd2_t3 = qddr1 * X2_01;
+    store(&a[435], wd2_t3.store());
+    let wd2_0_neg = wd2_t2 + wd2_t3;
+    store(&a[436], wd2_0_neg.store());
     let wd2_t4 = X2_01 * wd2_t1;
-    let wd2_t5 = wd1_1 * X2_00;
-    let wd2_t6 = wd2_t4 + wd2_t5;
-    store(&a[436], wd2_t6.store());
-    let wd2_t7 = L::c(cpu, 0.154).madd(wd2_t5, L::c(cpu, 0.154) * wd2_t4);
-    let wd2_t8 = L::c(cpu, 9.81) * X2_01;
-    let wd2_3 = wd2_t7 - wd2_t8;
-    store(&a[437], wd2_3.store());
-    let wd2_t9 = L::c(cpu, 9.81) * X2_00;
-    store(&a[438], wd2_t9.store());
-    let ebar2_t1 = v2_2 + w2_t1;
-    store(&a[439], ebar2_t1.store());
-    let ebar2_3 = L::c(cpu, 0.154).madd(v2_2, w2_3);
-    store(&a[440], ebar2_3.store());
+    store(&a[437], wd2_t4.store());
+    let wd2_t7 = L::c(cpu, 9.81) * X2_00;
+    store(&a[438], wd2_t7.store());
+    let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_0_neg, wd2_t7);
+    store(&a[439], wd2_5.store());
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[441], f2_1_t3.store());
-    let f2_1_t7 = qdr2 * f2_1_t3;
-    store(&a[442], f2_1_t7.store());
-    let w2_0 = L::load(cpu, load(&a[389]));
-    let f2_1_t9 = w2_0 * f2_1_t3;
-    store(&a[443], f2_1_t9.store());
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t9;
-    store(&a[444], f2_4_t4.store());
-    let n499 = wd2_t8 - wd2_t7;
-    store(&a[445], n499.store());
+    store(&a[440], f2_1_t3.store());
     let qd2 = L::load(cpu, load(&a[17]));
     let q3 = L::load(cpu, load(&a[32]));
     let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
-    store(&a[446], v3_4.store());
-    let n599 = L::c(cpu, 0.13369999999999999)
-        .madd(wd2_t5, L::c(cpu, 0.13369999999999999).madd(wd2_t4, -wd2_t8));
-    store(&a[447], n599.store());
+    store(&a[441], v3_4.store());
     let qd4 = L::load(cpu, load(&a[49]));
     let v4_t1 = qd4 + v2_2;
-    store(&a[448], v4_t1.store());
-    let v4_1 = -v4_t1;
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[449], f4_1_t2.store());
+    store(&a[442], v4_t1.store());
 }
 /// Task 4 `X_4+v_4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -218,16 +181,16 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[464], X4_01.store());
+    store(&a[448], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[465], X4_00.store());
+    store(&a[449], X4_00.store());
     let qd2 = L::load(cpu, load(&a[17]));
-    let n917 = qd2 * X4_00;
-    store(&a[466], n917.store());
-    let n924 = qd2 * X4_01;
-    store(&a[467], n924.store());
+    let n872 = qd2 * X4_00;
+    store(&a[450], n872.store());
+    let n879 = qd2 * X4_01;
+    store(&a[451], n879.store());
 }
-/// Task 5 `v_2..5+f_2^1,7,3^1,6,4^1,5^1+w_3..4+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `qdr_3+w_2,4+v_3..4+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -242,75 +205,40 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    store(&a[480], qddr2_t1.store());
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let v2_0 = -v2_t1;
-    let v2_5 = L::c(cpu, -0.154) * v2_t1;
-    store(&a[481], v2_5.store());
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[482], f2_1_t1.store());
-    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[483], f2_1_t2.store());
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let wd3_0 = qddr2_t1 - qdd_d2;
-    store(&a[484], wd3_0.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
     let q3 = L::load(cpu, load(&a[32]));
-    let v3_t1 = q3 * v2_t1;
-    store(&a[485], v3_t1.store());
-    let w2_0 = L::load(cpu, load(&a[389]));
-    let w3_3 = q3 * w2_0;
-    store(&a[486], w3_3.store());
-    let n575 = L::load(cpu, load(&a[404]));
-    let w2_t1 = L::load(cpu, load(&a[390]));
-    let w3_4 = L::c(cpu, 0.13369999999999999).madd(w2_t1, n575);
-    store(&a[487], w3_4.store());
-    let f3_1_t1 = L::load(cpu, load(&a[406]));
-    let f3_1_t5 = w2_t1 * f3_1_t1;
-    store(&a[488], f3_1_t5.store());
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t5;
-    store(&a[489], f3_6_t2.store());
-    let n917 = L::load(cpu, load(&a[466]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let v4_t2 = v2_t1.madd(X4_01, n917);
-    store(&a[490], v4_t2.store());
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[464], qdr3.store());
+    let qdr1 = L::load(cpu, load(&a[384]));
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let w2_0_neg = qdr1 * X2_01;
+    store(&a[465], w2_0_neg.store());
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let w2_2 = qdr1 * X2_00;
+    store(&a[466], w2_2.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let v3_5 = (-L::c(cpu, 0.13369999999999999)).madd(v2_t1, qd3);
+    store(&a[467], v3_5.store());
+    let n872 = L::load(cpu, load(&a[450]));
+    let X4_01 = L::load(cpu, load(&a[448]));
+    let v4_t2 = v2_t1.madd(X4_01, n872);
+    store(&a[468], v4_t2.store());
     let v4_0 = -v4_t2;
-    store(&a[491], v4_0.store());
-    let n924 = L::load(cpu, load(&a[467]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let v4_2 = (-v2_t1).madd(X4_00, n924);
-    store(&a[492], v4_2.store());
-    let v4_t3 = v3_t1 * X4_00;
-    store(&a[493], v4_t3.store());
-    let n933 = v3_t1 * X4_01;
-    store(&a[494], n933.store());
-    let qdr4 = L::load(cpu, load(&a[416]));
-    let w4_t1 = qdr4 - w2_t1;
-    store(&a[495], w4_t1.store());
-    let w4_1 = w2_t1 - qdr4;
-    store(&a[496], w4_1.store());
-    let w4_3 = w3_4.madd(X4_01, w3_3 * X4_00);
-    store(&a[497], w4_3.store());
-    let w4_t4 = w3_3 * X4_01;
-    let w4_t5 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t4;
-    store(&a[498], w4_5.store());
-    let wd4_t1 = (-qdr4).madd(v2_t1, wd3_0);
-    store(&a[499], wd4_t1.store());
-    let wd4_t5 = X4_01 * wd4_t1;
-    store(&a[500], wd4_t5.store());
-    let f4_1_t8 = w4_t4 - w4_t5;
-    store(&a[501], f4_1_t8.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v5_1 = qd5 + v4_2;
-    store(&a[502], v5_1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[503], f5_1_t2.store());
+    store(&a[469], v4_0.store());
+    let v4_4 = -v3_5;
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let X4_00 = L::load(cpu, load(&a[449]));
+    let n892 = qdr2 * X4_00;
+    store(&a[470], n892.store());
+    let w4_2 = (-w2_0_neg).madd(X4_00, qdr2 * X4_01);
+    store(&a[471], w4_2.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[472], f4_1_t5.store());
 }
-/// Task 6 `qdr_3,5+w_3..6+X_6+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `qddr_2,4+wd_2..5+f_2^1,4^1,5,5^1,4+…`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -325,47 +253,87 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[512], qdr3.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[480], qddr2.store());
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let qd_d5 = L::load(cpu, load(&a[67]));
     let q_d5 = L::load(cpu, load(&a[66]));
     let q5 = L::load(cpu, load(&a[64]));
     let lambda5 = L::load(cpu, load(&a[160]));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[513], qdr5.store());
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let v3_t2 = L::c(cpu, 0.13369999999999999) * v2_t1;
-    store(&a[514], v3_t2.store());
-    let w2_0 = L::load(cpu, load(&a[389]));
-    let w3_5 = L::c(cpu, 0.13369999999999999).madd(w2_0, qdr3);
-    store(&a[515], w3_5.store());
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let w3_0 = L::load(cpu, load(&a[403]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let w4_0 = w2_0.madd(X4_01, w3_0 * X4_00);
-    store(&a[516], w4_0.store());
-    let w4_t2 = w3_0 * X4_01;
-    let w4_t3 = w2_0 * X4_00;
-    let w4_2 = w4_t3 - w4_t2;
-    store(&a[517], w4_2.store());
-    let f4_1_t7 = w4_t2 - w4_t3;
-    store(&a[518], f4_1_t7.store());
+    store(&a[481], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[482], s5.store());
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let wd2_t5 = qddr1 * X2_00;
+    let wd2_t4 = L::load(cpu, load(&a[437]));
+    let wd2_2 = wd2_t5 - wd2_t4;
+    store(&a[483], wd2_2.store());
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let wd2_t6 = L::c(cpu, 9.81) * X2_01;
+    let wd2_3 = L::c(cpu, -0.154).madd(wd2_2, -wd2_t6);
+    store(&a[484], wd2_3.store());
+    let w2_2 = L::load(cpu, load(&a[466]));
+    let f2_1_t3 = L::load(cpu, load(&a[440]));
+    let f2_1_t13 = w2_2 * f2_1_t3;
+    store(&a[485], f2_1_t13.store());
+    let n594 = (-L::c(cpu, 0.13369999999999999))
+        .madd(wd2_t5, L::c(cpu, 0.13369999999999999).madd(wd2_t4, -wd2_t6));
+    store(&a[486], n594.store());
+    let v4_t1 = L::load(cpu, load(&a[442]));
+    let v4_1 = -v4_t1;
+    let n879 = L::load(cpu, load(&a[451]));
+    let X4_00 = L::load(cpu, load(&a[449]));
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let v4_2 = (-v2_t1).madd(X4_00, n879);
+    store(&a[487], v4_2.store());
+    let wd4_1_neg = qddr4 + wd2_2;
+    store(&a[488], wd4_1_neg.store());
+    let qdr4 = L::load(cpu, load(&a[432]));
+    let wd4_t1 = qdr4.madd(v2_t1, qddr2);
+    store(&a[489], wd4_t1.store());
+    let wd2_0_neg = L::load(cpu, load(&a[436]));
+    let wd4_t2 = qd2.madd(qdr4, -wd2_0_neg);
+    store(&a[490], wd4_t2.store());
+    let X4_01 = L::load(cpu, load(&a[448]));
+    let wd4_0 = (-X4_00).madd(wd4_t1, X4_01 * wd4_t2);
+    store(&a[491], wd4_0.store());
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[492], f4_1_t2.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[493], f4_1_t3.store());
+    let w4_2 = L::load(cpu, load(&a[471]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    store(&a[494], f4_1_t7.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[495], f4_5_t1.store());
+    let v5_1 = qd5 + v4_2;
+    store(&a[496], v5_1.store());
     let w5_1 = qdr5 + w4_2;
-    store(&a[519], w5_1.store());
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    store(&a[520], X6_01.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[521], X6_00.store());
-    let w6_t2 = w5_1 * X6_00;
-    store(&a[522], w6_t2.store());
+    store(&a[497], w5_1.store());
+    let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
+    store(&a[498], wd5_t1.store());
+    let v4_t2 = L::load(cpu, load(&a[468]));
+    let wd5_t2 = qdr5.madd(v4_t2, -wd4_1_neg);
+    store(&a[499], wd5_t2.store());
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[500], ebar5_1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[501], f5_1_t2.store());
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    store(&a[502], f5_4_t1.store());
 }
-/// Task 7 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `f_2^1,3^1,7..8+w_3..4+…`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -380,14 +348,79 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[528], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[529], X5_00.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[464]));
+    let s3 = qd3 - qdr3;
+    store(&a[512], s3.store());
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let v2_0 = -v2_t1;
+    let v2_5 = L::c(cpu, -0.154) * v2_t1;
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[513], f2_1_t1.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
+    store(&a[514], f2_1_t2.store());
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    let w2_2 = L::load(cpu, load(&a[466]));
+    let f2_1_t6 = w2_2 * f2_1_t2;
+    store(&a[515], f2_1_t6.store());
+    let f2_1_t8 = w2_2 * f2_1_t1;
+    store(&a[516], f2_1_t8.store());
+    let w2_0_neg = L::load(cpu, load(&a[465]));
+    let f2_1_t11 = w2_0_neg * f2_1_t2;
+    store(&a[517], f2_1_t11.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let n318 = qdr2 * f2_1_t5;
+    store(&a[518], n318.store());
+    let f2_1_t12 = w2_0_neg * f2_1_t1;
+    store(&a[519], f2_1_t12.store());
+    let n328 = w2_0_neg * f2_1_t5;
+    store(&a[520], n328.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let v3_t1 = q3 * v2_t1;
+    store(&a[521], v3_t1.store());
+    let v3_3 = -v3_t1;
+    let w3_3_neg = q3 * w2_0_neg;
+    store(&a[522], w3_3_neg.store());
+    let n568 = L::load(cpu, load(&a[403]));
+    let w3_4 = (-L::c(cpu, 0.13369999999999999)).madd(w2_2, n568);
+    let w3_5 = (-L::c(cpu, 0.13369999999999999)).madd(w2_0_neg, qdr3);
+    store(&a[523], w3_5.store());
+    let n580 = qdr3 * v2_t1;
+    store(&a[524], n580.store());
+    let v3_4 = L::load(cpu, load(&a[441]));
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[525], ebar3_4.store());
+    let v3_5 = L::load(cpu, load(&a[467]));
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[526], ebar3_5.store());
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
+    let f3_1_t1 = L::load(cpu, load(&a[404]));
+    let f3_1_t5 = w2_2 * f3_1_t1;
+    store(&a[527], f3_1_t5.store());
+    let f3_1_t6 = w2_0_neg * f3_1_t1;
+    store(&a[528], f3_1_t6.store());
+    let n636 = qdr2 * f3_1_t4;
+    store(&a[529], n636.store());
+    let n644 = w2_0_neg * f3_1_t2;
+    store(&a[530], n644.store());
+    let n732 = L::c(cpu, 2.0) * (qdr2 * f3_1_t3);
+    store(&a[531], n732.store());
+    let n734 = L::c(cpu, 2.0) * (w2_2 * f3_1_t2);
+    store(&a[532], n734.store());
+    let n778 = L::c(cpu, 2.0)
+        .madd(w2_0_neg * f3_1_t4, L::c(cpu, 2.0) * (w2_2 * f3_1_t3));
+    store(&a[533], n778.store());
+    let X4_01 = L::load(cpu, load(&a[448]));
+    let X4_00 = L::load(cpu, load(&a[449]));
+    let w4_3 = (-w3_3_neg).madd(X4_00, w3_4 * X4_01);
+    store(&a[534], w4_3.store());
+    let w4_5 = w3_4.madd(X4_00, w3_3_neg * X4_01);
+    store(&a[535], w4_5.store());
 }
-/// Task 8 `w_2,5+f_2^4,3^1,8,5^1+wd_3..6+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `w_4..5+f_4^1,4,5^1,4..5+X_5+v_5..6+…`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -402,97 +435,62 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qddr2_t1 = L::load(cpu, load(&a[480]));
-    let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[544], qddr2.store());
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
     let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[545], qdr6.store());
+    let qdr4 = L::load(cpu, load(&a[432]));
+    let s4 = qd4 - qdr4;
+    store(&a[544], s4.store());
+    let w2_2 = L::load(cpu, load(&a[466]));
+    let w4_1_neg = qdr4 + w2_2;
+    store(&a[545], w4_1_neg.store());
+    let n892 = L::load(cpu, load(&a[470]));
+    let X4_01 = L::load(cpu, load(&a[448]));
+    let w2_0_neg = L::load(cpu, load(&a[465]));
+    let w4_0_neg = w2_0_neg.madd(X4_01, n892);
+    store(&a[546], w4_0_neg.store());
+    let v4_t2 = L::load(cpu, load(&a[468]));
+    let ebar4_0 = v4_t2 - w4_0_neg;
+    store(&a[547], ebar4_0.store());
+    let v4_t1 = L::load(cpu, load(&a[442]));
+    let ebar4_1 = v4_t1 - w4_1_neg;
+    store(&a[548], ebar4_1.store());
+    let v4_0 = L::load(cpu, load(&a[469]));
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[549], f4_1_t1.store());
+    let w4_2 = L::load(cpu, load(&a[471]));
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    store(&a[550], f4_1_t9.store());
+    let f4_4_t2 = w4_0_neg * f4_1_t1;
+    store(&a[551], f4_4_t2.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[552], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[553], X5_00.store());
+    let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
+    store(&a[554], v5_t1.store());
+    let v5_0 = -v5_t1;
+    let v5_2 = (-v4_t2).madd(X5_01, v4_t1 * X5_00);
+    store(&a[555], v5_2.store());
+    let w5_0_neg = w4_1_neg.madd(X5_01, w4_0_neg * X5_00);
+    store(&a[556], w5_0_neg.store());
+    let w5_2 = (-w4_0_neg).madd(X5_01, w4_1_neg * X5_00);
+    store(&a[557], w5_2.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[558], f5_1_t1.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[559], f5_1_t3.store());
+    let f5_4_t2 = w5_0_neg * f5_1_t1;
+    store(&a[560], f5_4_t2.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    store(&a[561], f5_5_t1.store());
+    let f5_5_1_unscaled = f5_4_t2 + f5_5_t1;
+    store(&a[562], f5_5_1_unscaled.store());
     let qd6 = L::load(cpu, load(&a[81]));
-    let s6 = qd6 - qdr6;
-    store(&a[546], s6.store());
-    let w2_0 = L::load(cpu, load(&a[389]));
-    let w2_5 = L::c(cpu, 0.154) * w2_0;
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let ebar2_5 = L::c(cpu, 0.154).madd(v2_t1, w2_5);
-    store(&a[547], ebar2_5.store());
-    let f2_4_t4 = L::load(cpu, load(&a[444]));
-    let f2_4_0 = qddr2 - f2_4_t4;
-    store(&a[548], f2_4_0.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v3_t2 = L::load(cpu, load(&a[514]));
-    let v3_5 = qd3 - v3_t2;
-    let q3 = L::load(cpu, load(&a[32]));
-    let n599 = L::load(cpu, load(&a[447]));
-    let qdr3 = L::load(cpu, load(&a[512]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let wd3_4 = q3.madd(qddr2, qd2.madd(qdr3, n599));
-    store(&a[549], wd3_4.store());
-    let w3_5 = L::load(cpu, load(&a[515]));
-    let ebar3_5 = w3_5 - v3_5;
-    store(&a[550], ebar3_5.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
-    store(&a[551], f3_1_t4.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f3_1_t8 = qdr2 * f3_1_t4;
-    store(&a[552], f3_1_t8.store());
-    let f3_8_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t4);
-    store(&a[553], f3_8_t1.store());
-    let wd2_t6 = L::load(cpu, load(&a[436]));
-    let n958 = qddr4 - wd2_t6;
-    store(&a[554], n958.store());
-    let wd2_0 = L::load(cpu, load(&a[435]));
-    let qdr4 = L::load(cpu, load(&a[416]));
-    let wd4_t2 = qd2.madd(qdr4, wd2_0);
-    let v3_t1 = L::load(cpu, load(&a[485]));
-    let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
-    store(&a[555], wd4_t4.store());
-    let wd4_t1 = L::load(cpu, load(&a[499]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let wd4_0 = X4_01.madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[556], wd4_0.store());
-    let wd4_1 = wd2_t6 - qddr4;
-    store(&a[557], wd4_1.store());
-    let wd4_t6 = X4_00 * wd4_t2;
-    store(&a[558], wd4_t6.store());
-    let wd4_t5 = L::load(cpu, load(&a[500]));
-    let wd4_2 = wd4_t6 - wd4_t5;
-    store(&a[559], wd4_2.store());
-    let w4_3 = L::load(cpu, load(&a[497]));
-    let X5_00 = L::load(cpu, load(&a[529]));
-    let w5_t3 = w4_3 * X5_00;
-    let X5_01 = L::load(cpu, load(&a[528]));
-    let w5_t4 = w3_5 * X5_01;
-    let w5_3 = w5_t3 - w5_t4;
-    store(&a[560], w5_3.store());
-    let n1408 = w4_3 * X5_01;
-    store(&a[561], n1408.store());
-    let v4_t1 = L::load(cpu, load(&a[448]));
-    let qdr5 = L::load(cpu, load(&a[513]));
-    let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
-    store(&a[562], wd5_t1.store());
-    let v4_t2 = L::load(cpu, load(&a[490]));
-    let wd5_t2 = qdr5.madd(v4_t2, wd4_1);
-    store(&a[563], wd5_t2.store());
-    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[564], wd5_0.store());
-    let f5_1_t7 = w5_t4 - w5_t3;
-    store(&a[565], f5_1_t7.store());
-    let v5_1 = L::load(cpu, load(&a[502]));
-    let wd6_t1 = qdr6.madd(v5_1, wd5_0);
-    store(&a[566], wd6_t1.store());
+    let v6_2 = qd6 + v5_2;
+    store(&a[563], v6_2.store());
 }
-/// Task 9 `f_2^1,3^1,8..9,4^1,7,10,5^1,10+wd_3..5+v_4..5+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `f_2^1,4..7,9,3^4..5,8..9,4^5,8+adot_2^6,9,3^9,4^8+F_2..4+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -507,102 +505,82 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_t1 = L::load(cpu, load(&a[390]));
-    let f2_1_t3 = L::load(cpu, load(&a[441]));
-    let f2_1_t15 = w2_t1 * f2_1_t3;
-    store(&a[576], f2_1_t15.store());
-    let qdr3 = L::load(cpu, load(&a[512]));
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let wd3_t1 = qdr3 * v2_t1;
-    let q3 = L::load(cpu, load(&a[32]));
-    let wd2_0 = L::load(cpu, load(&a[435]));
-    let wd3_t2 = q3 * wd2_0;
-    let wd3_3 = wd3_t2 - wd3_t1;
-    store(&a[577], wd3_3.store());
-    let v3_4 = L::load(cpu, load(&a[446]));
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
-    store(&a[578], f3_1_t3.store());
-    let f3_1_t7 = w2_t1 * f3_1_t3;
-    store(&a[579], f3_1_t7.store());
-    let n819 = wd3_t1 - wd3_t2;
-    store(&a[580], n819.store());
-    let f3_6_t2 = L::load(cpu, load(&a[489]));
-    let f3_9_3 = wd2_0 - f3_6_t2;
-    store(&a[581], f3_9_3.store());
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let v4_t4 = v3_4 * X4_01;
-    let v4_t3 = L::load(cpu, load(&a[493]));
-    let v4_3 = v4_t4 - v4_t3;
-    store(&a[582], v4_3.store());
-    let v3_t2 = L::load(cpu, load(&a[514]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v4_4 = v3_t2 - qd3;
-    store(&a[583], v4_4.store());
-    let n933 = L::load(cpu, load(&a[494]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let v4_5 = v3_4.madd(X4_00, n933);
-    store(&a[584], v4_5.store());
-    let qdr4 = L::load(cpu, load(&a[416]));
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    store(&a[585], wd4_t3.store());
-    let wd4_t7 = X4_01 * wd4_t3;
-    store(&a[586], wd4_t7.store());
-    let w4_5 = L::load(cpu, load(&a[498]));
-    let ebar4_5 = w4_5 - v4_5;
-    store(&a[587], ebar4_5.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[588], f4_1_t4.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[589], f4_1_t5.store());
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[590], f4_1_t6.store());
-    let f4_1_t2 = L::load(cpu, load(&a[449]));
-    let f4_1_t7 = L::load(cpu, load(&a[518]));
-    let f4_1_t9 = f4_1_t2 * f4_1_t7;
-    store(&a[591], f4_1_t9.store());
-    let f4_1_t17 = f4_1_t5 * f4_1_t7;
-    store(&a[592], f4_1_t17.store());
-    let w4_1 = L::load(cpu, load(&a[496]));
-    let f4_1_t18 = w4_1 * f4_1_t6;
-    store(&a[593], f4_1_t18.store());
-    let w4_2 = L::load(cpu, load(&a[517]));
-    let f4_1_t20 = w4_2 * f4_1_t4;
-    store(&a[594], f4_1_t20.store());
-    let w4_0 = L::load(cpu, load(&a[516]));
-    let n1025 = w4_0 * f4_1_t6;
-    store(&a[595], n1025.store());
-    let w4_t1 = L::load(cpu, load(&a[495]));
-    let f4_1_t21 = w4_t1 * f4_1_t4;
-    store(&a[596], f4_1_t21.store());
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    store(&a[597], f4_7_t1.store());
-    let f4_7_t2 = w4_t1 * f4_1_t5;
-    store(&a[598], f4_7_t2.store());
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    store(&a[599], f4_7_t4.store());
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    store(&a[600], f4_7_t5.store());
-    let n1160 = f4_7_t2 - f4_7_t1;
-    store(&a[601], n1160.store());
-    let f4_7_t6 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
-    store(&a[602], f4_7_t6.store());
-    let f4_1_t8 = L::load(cpu, load(&a[501]));
-    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
-    store(&a[603], f4_10_0.store());
-    let X5_00 = L::load(cpu, load(&a[529]));
-    let X5_01 = L::load(cpu, load(&a[528]));
-    let v5_3 = v4_4.madd(X5_01, v4_3 * X5_00);
-    store(&a[604], v5_3.store());
-    let v5_5 = (-v4_4).madd(X5_00, v4_3 * X5_01);
-    store(&a[605], v5_5.store());
-    let n1413 = v4_t3 - v4_t4;
-    store(&a[606], n1413.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[607], f5_1_t4.store());
-    let f5_10_2 = f4_1_t8.madd(f5_1_t4, w4_5 * f5_1_t4);
-    store(&a[608], f5_10_2.store());
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let w2_0_neg = L::load(cpu, load(&a[465]));
+    let ebar2_0 = v2_t1 - w2_0_neg;
+    store(&a[576], ebar2_0.store());
+    let v2_3 = L::load(cpu, load(&a[433]));
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
+    store(&a[577], f2_1_t4.store());
+    let f2_1_t3 = L::load(cpu, load(&a[440]));
+    let f2_1_t9 = w2_0_neg * f2_1_t3;
+    store(&a[578], f2_1_t9.store());
+    let f2_1_t13 = L::load(cpu, load(&a[485]));
+    let f2_1_t12 = L::load(cpu, load(&a[519]));
+    let f2_8_4_unscaled = (-L::c(cpu, 0.154))
+        .madd(f2_1_t12, L::c(cpu, 0.154) * f2_1_t13);
+    store(&a[579], f2_8_4_unscaled.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t2 = L::load(cpu, load(&a[514]));
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
+    store(&a[580], f2_4_2_unscaled.store());
+    let qddr2 = L::load(cpu, load(&a[480]));
+    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
+    store(&a[581], f2_4_0.store());
+    let f2_5_1_unscaled = f2_1_t12 + f2_1_t13;
+    store(&a[582], f2_5_1_unscaled.store());
+    let f2_6_0_unscaled = f2_4_t1 - f2_1_t13;
+    let f2_1_t8 = L::load(cpu, load(&a[516]));
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
+    store(&a[583], f2_6_2.store());
+    let n415 = ebar2_0 * f2_6_0_unscaled;
+    store(&a[584], n415.store());
+    let f2_7_3_unscaled = f2_1_t13 + f2_4_t1;
+    store(&a[585], f2_7_3_unscaled.store());
+    let wd2_5 = L::load(cpu, load(&a[439]));
+    let f2_7_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t4, -wd2_5);
+    store(&a[586], f2_7_1.store());
+    let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
+    store(&a[587], f2_9_5_unscaled.store());
+    let n527 = ebar2_0 * f2_9_5_unscaled;
+    store(&a[588], n527.store());
+    let f3_4_t1 = L::load(cpu, load(&a[405]));
+    let f3_4_2_unscaled = f2_1_t12 - f3_4_t1;
+    store(&a[589], f3_4_2_unscaled.store());
+    let f3_5_1_unscaled = f2_1_t13 + f3_4_t1;
+    store(&a[590], f3_5_1_unscaled.store());
+    let f3_8_4_unscaled = f3_4_t1 - f2_1_t13;
+    store(&a[591], f3_8_4_unscaled.store());
+    let f3_9_5_unscaled = f2_1_t12 + f3_4_t1;
+    store(&a[592], f3_9_5_unscaled.store());
+    let ebar3_5 = L::load(cpu, load(&a[526]));
+    let n832 = ebar3_5 * f3_9_5_unscaled;
+    store(&a[593], n832.store());
+    let f4_4_t2 = L::load(cpu, load(&a[551]));
+    let f4_5_t1 = L::load(cpu, load(&a[495]));
+    let f4_5_1_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[594], f4_5_1_unscaled.store());
+    let f4_8_4_unscaled = f4_4_t2 - f4_5_t1;
+    let n1171 = ebar3_5 * f4_8_4_unscaled;
+    store(&a[595], n1171.store());
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2231 = a4_5 * f4_5_1_unscaled;
+    store(&a[596], n2231.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2259 = a4_8 * f4_8_4_unscaled;
+    store(&a[597], n2259.store());
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2350 = a3_6 * f2_5_1_unscaled;
+    store(&a[598], n2350.store());
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let n2458 = a2_6 * f2_6_0_unscaled;
+    store(&a[599], n2458.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2467 = a2_7 * f2_7_3_unscaled;
+    store(&a[600], n2467.store());
 }
-/// Task 10 `f_2^1..8,3^1..3,5..7+F_2..3+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `f_2^1,3,5..7,3^1,3,6+adot_2^6,3^7+F_2..3+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -617,89 +595,69 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let w2_0 = L::load(cpu, load(&a[389]));
-    let ebar2_0 = v2_t1 + w2_0;
-    store(&a[624], ebar2_0.store());
-    let w2_t1 = L::load(cpu, load(&a[390]));
-    let f2_1_t2 = L::load(cpu, load(&a[483]));
-    let f2_1_t6 = w2_t1 * f2_1_t2;
-    let f2_1_t1 = L::load(cpu, load(&a[482]));
-    let f2_1_t8 = w2_t1 * f2_1_t1;
-    let f2_1_t9 = L::load(cpu, load(&a[443]));
-    let f2_1_t10 = f2_1_t8 + f2_1_t9;
-    store(&a[625], f2_1_t10.store());
-    let f2_1_1 = f2_1_t9 - f2_1_t8;
-    store(&a[626], f2_1_1.store());
-    let wd2_0 = L::load(cpu, load(&a[435]));
-    let f2_1_t7 = L::load(cpu, load(&a[442]));
-    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
-    let n336 = ebar2_0 * f2_1_0;
-    store(&a[627], n336.store());
-    let f2_2_0 = f2_1_t6 - f2_1_t7;
-    let n348 = ebar2_0 * f2_2_0;
-    store(&a[628], n348.store());
-    let f2_3_0 = f2_1_t7 - f2_1_t6;
-    let f2_3_1 = f2_1_t8 - f2_1_t9;
-    store(&a[629], f2_3_1.store());
-    let n359 = ebar2_0 * f2_3_0;
-    store(&a[630], n359.store());
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[631], f2_4_1.store());
-    let f2_1_t3 = L::load(cpu, load(&a[441]));
-    let w3_0 = L::load(cpu, load(&a[403]));
-    let f2_5_t1 = f2_1_t3 * w3_0;
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t6, f2_1_t7)));
-    store(&a[632], f2_5_2.store());
-    let f2_6_t1 = L::c(cpu, 2.0) * f2_1_t8;
-    store(&a[633], f2_6_t1.store());
-    let f2_4_t4 = L::load(cpu, load(&a[444]));
-    let wd3_0 = L::load(cpu, load(&a[484]));
-    let f2_7_5 = f2_4_t4 + wd3_0;
-    store(&a[634], f2_7_5.store());
-    let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
-    store(&a[635], f2_8_5.store());
-    let f3_1_t5 = L::load(cpu, load(&a[488]));
-    let f3_1_1 = f2_5_t1 - f3_1_t5;
-    store(&a[636], f3_1_1.store());
-    let f3_1_0 = f2_1_t10 + wd3_0;
-    store(&a[637], f3_1_0.store());
-    let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
-    store(&a[638], f3_2_1.store());
-    let f3_3_1 = f2_1_t7 + f3_1_t5;
-    store(&a[639], f3_3_1.store());
-    let f3_5_t1 = L::load(cpu, load(&a[408]));
-    let f3_4_t1 = L::load(cpu, load(&a[407]));
-    let f2_1_t15 = L::load(cpu, load(&a[576]));
-    let f3_5_1 = f3_5_t1 + (L::c(cpu, -2.0).madd(f2_1_t15, -f3_4_t1));
-    store(&a[640], f3_5_1.store());
-    let f3_5_2 = f2_6_t1 + wd3_0;
-    store(&a[641], f3_5_2.store());
-    let f3_6_t2 = L::load(cpu, load(&a[489]));
-    let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
-    store(&a[642], f3_6_2.store());
-    let n763 = f2_5_t1 - f2_1_t7;
-    store(&a[643], n763.store());
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2546 = a3_4.madd(f2_8_5, a3_3.madd(f2_1_1, a3_2.madd(f2_3_1, a3_1 * f3_1_0)));
-    store(&a[644], n2546.store());
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2553 = a3_5
-        .madd(
-            f3_5_1,
-            a3_4.madd(f2_7_5, a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1))),
-        );
-    store(&a[645], n2553.store());
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2630 = a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0));
-    store(&a[646], n2630.store());
+    let w2_2 = L::load(cpu, load(&a[466]));
+    let v2_2 = L::load(cpu, load(&a[419]));
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[608], ebar2_2.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t1 = L::load(cpu, load(&a[513]));
+    let f2_1_t10 = qdr2 * f2_1_t1;
+    store(&a[609], f2_1_t10.store());
+    let wd2_2 = L::load(cpu, load(&a[483]));
+    let f2_1_t11 = L::load(cpu, load(&a[517]));
+    let f2_3_2 = wd2_2 - (f2_1_t10 + f2_1_t11);
+    store(&a[610], f2_3_2.store());
+    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t11, wd2_2);
+    store(&a[611], f2_5_0.store());
+    let wd2_0_neg = L::load(cpu, load(&a[436]));
+    let f2_1_t6 = L::load(cpu, load(&a[515]));
+    let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0_neg);
+    store(&a[612], f2_9_4.store());
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, wd2_2);
+    store(&a[613], f2_6_1.store());
+    let s2 = L::load(cpu, load(&a[401]));
+    let adot2_6_t1 = s2 * f2_6_1;
+    store(&a[614], adot2_6_t1.store());
+    let f2_6_2 = L::load(cpu, load(&a[583]));
+    let adot2_6_t2 = ebar2_2 * f2_6_2;
+    store(&a[615], adot2_6_t2.store());
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let n415 = L::load(cpu, load(&a[584]));
+    let adot2_6 = p2_6 * (L::c(cpu, 2.0).madd(n415, -adot2_6_t1) + adot2_6_t2);
+    store(&a[310], adot2_6.store());
+    let f2_1_t4 = L::load(cpu, load(&a[577]));
+    let n328 = L::load(cpu, load(&a[520]));
+    let f2_7_2 = L::c(cpu, 2.0).madd(n328, L::c(cpu, 2.0) * (w2_2 * f2_1_t4));
+    store(&a[616], f2_7_2.store());
+    let v3_t1 = L::load(cpu, load(&a[521]));
+    let w3_3_neg = L::load(cpu, load(&a[522]));
+    let ebar3_3 = v3_t1 - w3_3_neg;
+    store(&a[617], ebar3_3.store());
+    let f3_1_t6 = L::load(cpu, load(&a[528]));
+    let f3_3_2 = wd2_2 + (f3_1_t6 - f2_1_t10);
+    store(&a[618], f3_3_2.store());
+    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t6, wd2_2);
+    store(&a[619], f3_6_1.store());
+    let f3_1_t5 = L::load(cpu, load(&a[527]));
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t5, -wd2_0_neg);
+    store(&a[620], f3_6_2.store());
+    let f2_8_4_unscaled = L::load(cpu, load(&a[579]));
+    let n745 = f2_8_4_unscaled * ebar3_3;
+    store(&a[621], n745.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2362 = a3_7 * f2_6_1;
+    store(&a[622], n2362.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2379 = L::c(cpu, 12.987012987012987)
+        .madd(a3_7 * f2_8_4_unscaled, a3_8 * f3_6_1);
+    store(&a[623], n2379.store());
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2467 = L::load(cpu, load(&a[600]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2500 = a2_9.madd(f2_6_2, -(L::c(cpu, 2.0).madd(n2467, a2_8 * f2_6_1)));
+    store(&a[624], n2500.store());
 }
-/// Task 11 `f_2^1..6,8..9,3^1,3..6,8..9+F_2..3`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `f_2^1,3^8,5^1+wd_3+v_4..5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -714,82 +672,37 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t1 = L::load(cpu, load(&a[482]));
-    let w3_0 = L::load(cpu, load(&a[403]));
-    let f2_1_t11 = f2_1_t1 * w3_0;
-    let w2_0 = L::load(cpu, load(&a[389]));
-    let f2_1_t2 = L::load(cpu, load(&a[483]));
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    let f2_1_t14 = w2_0 * f2_1_t1;
-    let f2_1_2 = f2_1_t11 - f2_1_t12;
-    store(&a[656], f2_1_2.store());
     let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    let f2_2_2 = f2_1_t12 + f2_2_t1;
-    store(&a[657], f2_2_2.store());
-    let wd2_t6 = L::load(cpu, load(&a[436]));
-    let f2_3_2 = f2_1_t11 + f2_1_t12 - wd2_t6;
-    store(&a[658], f2_3_2.store());
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    store(&a[659], f2_4_t1.store());
-    let f2_4_t2 = f2_1_t2 * w3_0;
-    store(&a[660], f2_4_t2.store());
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    let n372 = f2_4_t3 - f2_4_t1;
-    store(&a[661], n372.store());
-    let f2_5_t2 = L::c(cpu, -2.0) * f2_1_t14;
-    let f2_1_t15 = L::load(cpu, load(&a[576]));
-    let f2_5_t3 = L::c(cpu, 2.0) * f2_1_t15;
-    store(&a[662], f2_5_t3.store());
-    let f2_5_1 = f2_5_t2 - f2_5_t3;
-    store(&a[663], f2_5_1.store());
-    let f2_5_0 = f2_2_t1 + (L::c(cpu, 2.0).madd(f2_1_t12, f2_1_t11)) - wd2_t6;
-    store(&a[664], f2_5_0.store());
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
-    store(&a[665], f2_6_1.store());
-    let f2_8_4 = f2_5_t3 - f2_4_t3;
-    store(&a[666], f2_8_4.store());
-    let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
-    store(&a[667], f2_8_3.store());
-    let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    store(&a[668], f2_9_5.store());
-    let f3_1_t1 = L::load(cpu, load(&a[406]));
-    let f3_1_t6 = w2_0 * f3_1_t1;
-    let f3_2_2 = f2_1_t11 + f3_1_t6;
-    store(&a[669], f3_2_2.store());
-    let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
-    store(&a[670], f3_3_2.store());
-    let f3_4_t1 = L::load(cpu, load(&a[407]));
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t1, -f2_4_t3);
-    store(&a[671], f3_4_2.store());
-    let f3_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, -wd2_t6);
-    store(&a[672], f3_5_0.store());
-    let f3_6_0 = f2_4_t3 + f2_5_t3;
-    store(&a[673], f3_6_0.store());
-    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t6;
-    let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
-    store(&a[674], f3_6_1.store());
-    let f3_8_3 = wd2_t6 + f3_6_t1;
-    store(&a[675], f3_8_3.store());
-    let n854 = f2_5_t2 - f3_4_t1;
-    store(&a[676], n854.store());
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2548 = a3_4
-        .madd(f3_4_2, a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)));
-    store(&a[677], n2548.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2563 = a3_7 * f2_8_4;
-    store(&a[678], n2563.store());
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2632 = a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2));
-    store(&a[679], n2632.store());
+    let f2_1_t3 = L::load(cpu, load(&a[440]));
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    store(&a[640], f2_1_t7.store());
+    let n580 = L::load(cpu, load(&a[524]));
+    let wd2_0_neg = L::load(cpu, load(&a[436]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let wd3_3_neg = q3.madd(wd2_0_neg, n580);
+    store(&a[641], wd3_3_neg.store());
+    let n778 = L::load(cpu, load(&a[533]));
+    let f3_8_2 = wd3_3_neg + n778;
+    store(&a[642], f3_8_2.store());
+    let X4_01 = L::load(cpu, load(&a[448]));
+    let v3_4 = L::load(cpu, load(&a[441]));
+    let X4_00 = L::load(cpu, load(&a[449]));
+    let v3_t1 = L::load(cpu, load(&a[521]));
+    let v4_3 = (-v3_t1).madd(X4_00, v3_4 * X4_01);
+    store(&a[643], v4_3.store());
+    let v4_5 = v3_4.madd(X4_00, v3_t1 * X4_01);
+    store(&a[644], v4_5.store());
+    let X5_00 = L::load(cpu, load(&a[553]));
+    let X5_01 = L::load(cpu, load(&a[552]));
+    let v3_5 = L::load(cpu, load(&a[467]));
+    let v5_3 = (-v3_5).madd(X5_01, v4_3 * X5_00);
+    store(&a[645], v5_3.store());
+    let v5_5 = v3_5.madd(X5_00, v4_3 * X5_01);
+    store(&a[646], v5_5.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
+    store(&a[647], f5_1_t5.store());
 }
-/// Task 12 `f_4^1,5,5^1,3..5,6^1+v_5..6+w_5..6+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -804,89 +717,14 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t2 = L::load(cpu, load(&a[490]));
-    let w4_0 = L::load(cpu, load(&a[516]));
-    let ebar4_0 = v4_t2 + w4_0;
-    store(&a[688], ebar4_0.store());
-    let v4_t1 = L::load(cpu, load(&a[448]));
-    let w4_1 = L::load(cpu, load(&a[496]));
-    let ebar4_1 = v4_t1 + w4_1;
-    store(&a[689], ebar4_1.store());
-    let w4_2 = L::load(cpu, load(&a[517]));
-    let v4_2 = L::load(cpu, load(&a[492]));
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[690], ebar4_2.store());
-    let v4_0 = L::load(cpu, load(&a[491]));
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[691], f4_1_t1.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[692], f4_1_t3.store());
-    let f4_1_t10 = w4_1 * f4_1_t3;
-    store(&a[693], f4_1_t10.store());
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    store(&a[694], f4_1_t12.store());
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[695], f4_5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[529]));
-    let X5_01 = L::load(cpu, load(&a[528]));
-    let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
-    store(&a[696], v5_t1.store());
-    let v5_0 = -v5_t1;
-    let v5_2 = (-v4_t2).madd(X5_01, v4_t1 * X5_00);
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[697], w5_0.store());
-    let w5_t1 = w4_0 * X5_01;
-    let w5_t2 = w4_1 * X5_00;
-    let w5_2 = w5_t1 - w5_t2;
-    store(&a[698], w5_2.store());
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[699], ebar5_2.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[700], f5_1_t1.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[701], f5_1_t3.store());
-    let f5_1_t6 = w5_t2 - w5_t1;
-    store(&a[702], f5_1_t6.store());
-    let f5_1_t2 = L::load(cpu, load(&a[503]));
-    let f5_1_t8 = f5_1_t2 * f5_1_t6;
-    store(&a[703], f5_1_t8.store());
-    let w5_1 = L::load(cpu, load(&a[519]));
-    let f5_1_t9 = w5_1 * f5_1_t3;
-    store(&a[704], f5_1_t9.store());
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    store(&a[705], f5_1_t10.store());
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    store(&a[706], f5_1_t13.store());
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    store(&a[707], f5_3_t1.store());
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[708], f5_4_t1.store());
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[709], f5_4_t2.store());
-    let f5_4_t3 = f5_1_t1 * f5_1_t6;
-    store(&a[710], f5_4_t3.store());
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[711], f5_5_t1.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v6_2 = qd6 + v5_2;
-    store(&a[712], v6_2.store());
-    let X6_01 = L::load(cpu, load(&a[520]));
-    let v5_1 = L::load(cpu, load(&a[502]));
-    let X6_00 = L::load(cpu, load(&a[521]));
-    let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
-    store(&a[713], v6_0.store());
-    let v6_1 = v5_1.madd(X6_00, v5_t1 * X6_01);
-    store(&a[714], v6_1.store());
-    let w6_0 = w5_1.madd(X6_01, w5_0 * X6_00);
-    store(&a[715], w6_0.store());
-    let w6_t1 = w5_0 * X6_01;
-    store(&a[716], w6_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[717], f6_1_t2.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[718], f6_1_t3.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    store(&a[656], X6_01.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[657], X6_00.store());
 }
-/// Task 13 `f_2^1,8,3^1,7..10,4^7..8,5^1,7+wd_3..6+…`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `qdr_6+v_6+w_6+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -901,111 +739,32 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let v2_3 = L::load(cpu, load(&a[432]));
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    store(&a[720], f2_1_t4.store());
-    let v2_5 = L::load(cpu, load(&a[481]));
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    store(&a[721], f2_1_t13.store());
-    let w2_0 = L::load(cpu, load(&a[389]));
-    let n326 = w2_0 * f2_1_t5;
-    store(&a[722], n326.store());
-    let w3_0 = L::load(cpu, load(&a[403]));
-    let f2_1_t17 = f2_1_t4 * w3_0;
-    store(&a[723], f2_1_t17.store());
-    let n499 = L::load(cpu, load(&a[445]));
-    let f2_8_2 = f2_1_t5.madd(w3_0, -f2_1_t13) + n499;
-    store(&a[724], f2_8_2.store());
-    let v3_t1 = L::load(cpu, load(&a[485]));
-    let v3_3 = -v3_t1;
-    let wd2_t2 = L::load(cpu, load(&a[433]));
-    let wd2_t9 = L::load(cpu, load(&a[438]));
-    let wd2_t3 = L::load(cpu, load(&a[434]));
-    let wd3_5 = L::c(cpu, 0.13369999999999999)
-        .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t9));
-    store(&a[725], wd3_5.store());
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
-    let f3_7_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t2);
-    store(&a[726], f3_7_t1.store());
-    let w2_t1 = L::load(cpu, load(&a[390]));
-    let f3_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f3_1_t2);
-    let wd3_4 = L::load(cpu, load(&a[549]));
-    let f3_1_t4 = L::load(cpu, load(&a[551]));
-    let f3_1_t8 = L::load(cpu, load(&a[552]));
-    let f3_7_2 = wd3_4 + ((-w3_0).madd(f3_1_t4, f3_1_t8 - f3_7_t2));
-    store(&a[727], f3_7_2.store());
-    let f3_9_2 = qdr2.madd(f3_1_t2, w3_0 * f3_1_t2);
-    store(&a[728], f3_9_2.store());
-    let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t8;
-    let f3_9_0 = f3_7_t2 - f3_9_t1 - wd3_4;
-    store(&a[729], f3_9_0.store());
-    let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
-    store(&a[730], f3_10_4.store());
-    let wd4_t3 = L::load(cpu, load(&a[585]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let wd4_t4 = L::load(cpu, load(&a[555]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
-    store(&a[731], wd4_3.store());
-    let wd4_t8 = X4_00 * wd4_t4;
-    let wd4_t7 = L::load(cpu, load(&a[586]));
-    let wd4_5 = wd4_t8 - wd4_t7;
-    store(&a[732], wd4_5.store());
-    let f4_7_t9 = wd4_t7 - wd4_t8;
-    store(&a[733], f4_7_t9.store());
-    let f4_1_t4 = L::load(cpu, load(&a[588]));
-    let w4_1 = L::load(cpu, load(&a[496]));
-    let f4_7_t6 = L::load(cpu, load(&a[602]));
-    let f4_1_t21 = L::load(cpu, load(&a[596]));
-    let f4_8_0 = wd4_5 + ((-w4_1).madd(f4_1_t4, f4_1_t21 + f4_7_t6));
-    store(&a[734], f4_8_0.store());
-    let v4_4 = L::load(cpu, load(&a[583]));
-    let qdr5 = L::load(cpu, load(&a[513]));
-    let wd5_t3 = qdr5.madd(v4_4, wd4_3);
-    let n1413 = L::load(cpu, load(&a[606]));
-    let wd5_t4 = qdr5.madd(n1413, -wd3_5);
-    let X5_00 = L::load(cpu, load(&a[529]));
-    let X5_01 = L::load(cpu, load(&a[528]));
-    let wd5_3 = X5_01.madd(wd5_t4, X5_00 * wd5_t3);
-    store(&a[735], wd5_3.store());
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_t8 = X5_00 * wd5_t4;
-    let wd5_5 = wd5_t7 - wd5_t8;
-    store(&a[736], wd5_5.store());
-    let f4_1_t8 = L::load(cpu, load(&a[501]));
-    let f5_1_t1 = L::load(cpu, load(&a[700]));
-    let f5_1_t18 = f4_1_t8 * f5_1_t1;
-    store(&a[737], f5_1_t18.store());
-    let f5_1_t4 = L::load(cpu, load(&a[607]));
-    let w5_1 = L::load(cpu, load(&a[519]));
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
-    store(&a[738], f5_7_t4.store());
-    let f5_7_t7 = wd5_t8 - wd5_t7;
-    store(&a[739], f5_7_t7.store());
-    let v4_5 = L::load(cpu, load(&a[584]));
-    let qdr6 = L::load(cpu, load(&a[545]));
-    let wd6_t3 = qdr6.madd(v4_5, wd5_3);
-    let v5_3 = L::load(cpu, load(&a[604]));
-    let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
-    let X6_00 = L::load(cpu, load(&a[521]));
-    let X6_01 = L::load(cpu, load(&a[520]));
-    let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
-    store(&a[740], wd6_3.store());
-    let wd6_t7 = X6_01 * wd6_t3;
-    store(&a[741], wd6_t7.store());
-    let wd6_t8 = X6_00 * wd6_t4;
-    store(&a[742], wd6_t8.store());
-    let wd6_4 = wd6_t8 - wd6_t7;
-    store(&a[743], wd6_4.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[672], qdr6.store());
+    let X6_01 = L::load(cpu, load(&a[656]));
+    let v5_t1 = L::load(cpu, load(&a[554]));
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let v5_1 = L::load(cpu, load(&a[496]));
+    let v6_1 = v5_1.madd(X6_00, v5_t1 * X6_01);
+    let w5_2 = L::load(cpu, load(&a[557]));
+    let w6_2 = qdr6 + w5_2;
+    store(&a[673], w6_2.store());
+    let w5_1 = L::load(cpu, load(&a[497]));
+    let w5_0_neg = L::load(cpu, load(&a[556]));
+    let w6_0 = (-w5_0_neg).madd(X6_00, w5_1 * X6_01);
+    store(&a[674], w6_0.store());
+    let w6_1 = w5_1.madd(X6_00, w5_0_neg * X6_01);
+    store(&a[675], w6_1.store());
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[676], ebar6_1.store());
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[677], f6_1_t2.store());
 }
-/// Task 14 `qddr_5+wd_5+w_6+f_6^1,4`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `wd_3..6+f_4^1,4,7,9+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1020,34 +779,81 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd4_2 = L::load(cpu, load(&a[559]));
-    let wd5_1 = qddr5 + wd4_2;
-    store(&a[752], wd5_1.store());
-    let qdr6 = L::load(cpu, load(&a[545]));
-    let w5_2 = L::load(cpu, load(&a[698]));
-    let w6_2 = qdr6 + w5_2;
-    store(&a[753], w6_2.store());
-    let w6_t2 = L::load(cpu, load(&a[522]));
-    let w6_t1 = L::load(cpu, load(&a[716]));
-    let w6_1 = w6_t2 - w6_t1;
-    store(&a[754], w6_1.store());
-    let v6_0 = L::load(cpu, load(&a[713]));
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[755], f6_1_t1.store());
-    let f6_1_t6 = w6_t1 - w6_t2;
-    store(&a[756], f6_1_t6.store());
-    let w6_0 = L::load(cpu, load(&a[715]));
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[757], f6_4_t2.store());
-    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    store(&a[758], f6_4_t4.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let qddr2 = L::load(cpu, load(&a[480]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let n594 = L::load(cpu, load(&a[486]));
+    let qdr3 = L::load(cpu, load(&a[464]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let wd3_4 = q3.madd(qddr2, qd2.madd(qdr3, n594));
+    store(&a[688], wd3_4.store());
+    let wd2_t2 = L::load(cpu, load(&a[434]));
+    let wd2_t7 = L::load(cpu, load(&a[438]));
+    let wd2_t3 = L::load(cpu, load(&a[435]));
+    let wd3_5 = (-L::c(cpu, 0.13369999999999999))
+        .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t7));
+    store(&a[689], wd3_5.store());
+    let v3_4 = L::load(cpu, load(&a[441]));
+    let qdr4 = L::load(cpu, load(&a[432]));
+    let wd3_3_neg = L::load(cpu, load(&a[641]));
+    let wd4_t3 = qdr4.madd(v3_4, -wd3_3_neg);
+    let v3_t1 = L::load(cpu, load(&a[521]));
+    let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
+    let X4_00 = L::load(cpu, load(&a[449]));
+    let X4_01 = L::load(cpu, load(&a[448]));
+    let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
+    store(&a[690], wd4_3.store());
+    let wd4_5 = (-X4_01).madd(wd4_t3, X4_00 * wd4_t4);
+    store(&a[691], wd4_5.store());
+    let w4_3 = L::load(cpu, load(&a[534]));
+    let v4_3 = L::load(cpu, load(&a[643]));
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[692], ebar4_3.store());
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let w4_1_neg = L::load(cpu, load(&a[545]));
+    let n996 = w4_1_neg * f4_1_t4;
+    store(&a[693], n996.store());
+    let f4_1_t2 = L::load(cpu, load(&a[492]));
+    let f4_4_t1 = w4_1_neg * f4_1_t2;
+    store(&a[694], f4_4_t1.store());
+    let f4_4_t2 = L::load(cpu, load(&a[551]));
+    let f4_4_2_unscaled = f4_4_t1 - f4_4_t2;
+    store(&a[695], f4_4_2_unscaled.store());
+    let w4_2 = L::load(cpu, load(&a[471]));
+    let n1112 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
+    store(&a[696], n1112.store());
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    store(&a[697], f4_9_5_unscaled.store());
+    let v3_5 = L::load(cpu, load(&a[467]));
+    let qdr5 = L::load(cpu, load(&a[481]));
+    let wd5_t3 = (-qdr5).madd(v3_5, wd4_3);
+    let wd5_t4 = qdr5.madd(v4_3, wd3_5);
+    let X5_00 = L::load(cpu, load(&a[553]));
+    let X5_01 = L::load(cpu, load(&a[552]));
+    let wd5_3 = (-X5_01).madd(wd5_t4, X5_00 * wd5_t3);
+    store(&a[698], wd5_3.store());
+    let wd5_5 = X5_00.madd(wd5_t4, X5_01 * wd5_t3);
+    store(&a[699], wd5_5.store());
+    let v4_5 = L::load(cpu, load(&a[644]));
+    let qdr6 = L::load(cpu, load(&a[672]));
+    let wd6_t3 = qdr6.madd(v4_5, wd5_3);
+    let v5_3 = L::load(cpu, load(&a[645]));
+    let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let X6_01 = L::load(cpu, load(&a[656]));
+    let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
+    store(&a[700], wd6_3.store());
+    let wd6_4 = (-X6_01).madd(wd6_t3, X6_00 * wd6_t4);
+    store(&a[701], wd6_4.store());
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2225 = a4_4 * f4_4_2_unscaled;
+    store(&a[702], n2225.store());
 }
-/// Task 15 `f_5^1,5,7..8,6^1..3,5..10+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `qddr_5+wd_4..6+f_5^1,4..6,9+F_5`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1062,106 +868,65 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let n1408 = L::load(cpu, load(&a[561]));
-    let X5_00 = L::load(cpu, load(&a[529]));
-    let w3_5 = L::load(cpu, load(&a[515]));
-    let w5_5 = w3_5.madd(X5_00, n1408);
-    let X5_01 = L::load(cpu, load(&a[528]));
-    let wd5_t1 = L::load(cpu, load(&a[562]));
-    let wd5_t5 = X5_01 * wd5_t1;
-    let wd5_t2 = L::load(cpu, load(&a[563]));
-    let wd5_t6 = X5_00 * wd5_t2;
-    let wd5_2 = wd5_t5 - wd5_t6;
-    store(&a[768], wd5_2.store());
-    let v5_5 = L::load(cpu, load(&a[605]));
-    let ebar5_5 = w5_5 - v5_5;
-    store(&a[769], ebar5_5.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
-    store(&a[770], f5_1_t5.store());
-    let w5_1 = L::load(cpu, load(&a[519]));
-    let n1475 = w5_1 * f5_1_t5;
-    store(&a[771], n1475.store());
-    let f5_1_t13 = L::load(cpu, load(&a[706]));
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    store(&a[772], f5_5_0.store());
-    let w5_2 = L::load(cpu, load(&a[698]));
-    let f5_1_t6 = L::load(cpu, load(&a[702]));
-    let f5_8_1 = f5_1_t5.madd(f5_1_t6, w5_2 * f5_1_t5);
-    store(&a[773], f5_8_1.store());
-    let w5_0 = L::load(cpu, load(&a[697]));
-    let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    store(&a[774], f5_7_t6.store());
-    let n1698 = wd5_t6 - wd5_t5;
-    store(&a[775], n1698.store());
-    let X6_00 = L::load(cpu, load(&a[521]));
-    let v5_3 = L::load(cpu, load(&a[604]));
-    let X6_01 = L::load(cpu, load(&a[520]));
-    let v4_5 = L::load(cpu, load(&a[584]));
-    let v6_3 = v4_5.madd(X6_01, v5_3 * X6_00);
-    store(&a[776], v6_3.store());
-    let v6_4 = (-v5_3).madd(X6_01, v4_5 * X6_00);
-    store(&a[777], v6_4.store());
-    let wd6_2 = qddr6 + wd5_2;
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[778], f6_1_t4.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let f6_1_t1 = L::load(cpu, load(&a[755]));
-    let f6_1_t6 = L::load(cpu, load(&a[756]));
-    let f6_1_t12 = f6_1_t1 * f6_1_t6;
-    let w6_0 = L::load(cpu, load(&a[715]));
-    let f6_1_t2 = L::load(cpu, load(&a[717]));
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[754]));
-    let f6_1_t15 = f5_1_t5 * w6_1;
-    store(&a[779], f6_1_t15.store());
-    let f6_1_t17 = f6_1_t4 * f6_1_t6;
-    store(&a[780], f6_1_t17.store());
-    let f6_1_2 = f6_1_t12 - f6_1_t13;
-    store(&a[781], f6_1_2.store());
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_2_2 = f6_1_t13 + f6_2_t1;
-    store(&a[782], f6_2_2.store());
-    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    store(&a[783], f6_3_2.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t13;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
-    store(&a[784], f6_5_0.store());
-    let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
-    store(&a[785], f6_6_1.store());
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t6);
-    store(&a[786], f6_7_0.store());
-    let f6_7_t2 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    store(&a[787], f6_7_t2.store());
-    let w6_2 = L::load(cpu, load(&a[753]));
-    let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let f6_7_t5 = L::c(cpu, 2.0) * (f5_1_t5 * w6_0);
-    let n2070 = f6_7_t4 - f6_7_t5;
-    store(&a[788], n2070.store());
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[789], f6_7_4.store());
-    let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[790], f6_8_t2.store());
-    let f6_8_3 = f6_2_t1 - f6_1_t12 - wd6_2;
-    store(&a[791], f6_8_3.store());
-    let n2172 = f6_7_t5 - f6_7_t4;
-    store(&a[792], n2172.store());
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
-    store(&a[793], f6_9_t1.store());
-    let n2224 = f6_9_t1 - f6_8_t2;
-    store(&a[794], n2224.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2274 = a6_7 * f6_7_4;
-    store(&a[795], n2274.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2366 = a5_7 * f5_5_0;
-    store(&a[796], n2366.store());
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let wd4_t1 = L::load(cpu, load(&a[489]));
+    let X4_01 = L::load(cpu, load(&a[448]));
+    let wd4_t2 = L::load(cpu, load(&a[490]));
+    let X4_00 = L::load(cpu, load(&a[449]));
+    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
+    store(&a[704], wd4_2.store());
+    let wd5_1 = qddr5 + wd4_2;
+    store(&a[705], wd5_1.store());
+    let wd5_t1 = L::load(cpu, load(&a[498]));
+    let X5_00 = L::load(cpu, load(&a[553]));
+    let wd5_t2 = L::load(cpu, load(&a[499]));
+    let X5_01 = L::load(cpu, load(&a[552]));
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    store(&a[706], wd5_0.store());
+    let wd5_2 = (-X5_00).madd(wd5_t2, X5_01 * wd5_t1);
+    store(&a[707], wd5_2.store());
+    let w5_1 = L::load(cpu, load(&a[497]));
+    let f5_1_t1 = L::load(cpu, load(&a[558]));
+    let f5_1_t10 = w5_1 * f5_1_t1;
+    let w5_0_neg = L::load(cpu, load(&a[556]));
+    let f5_1_t2 = L::load(cpu, load(&a[501]));
+    let f5_1_t11 = w5_0_neg * f5_1_t2;
+    let n1351 = f5_1_t10 + f5_1_t11;
+    store(&a[708], n1351.store());
+    let f5_1_2 = f5_1_t11 - f5_1_t10;
+    store(&a[709], f5_1_2.store());
+    let f5_4_t1 = L::load(cpu, load(&a[502]));
+    let f5_4_t2 = L::load(cpu, load(&a[560]));
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
+    store(&a[710], f5_4_2_unscaled.store());
+    let f5_5_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
+    store(&a[711], f5_5_0.store());
+    let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_2);
+    store(&a[712], f5_6_1.store());
+    let f5_9_5_unscaled = f5_4_t2 - f5_4_t1;
+    store(&a[713], f5_9_5_unscaled.store());
+    let v5_1 = L::load(cpu, load(&a[496]));
+    let qdr6 = L::load(cpu, load(&a[672]));
+    let wd6_t1 = qdr6.madd(v5_1, wd5_0);
+    store(&a[714], wd6_t1.store());
+    let v5_t1 = L::load(cpu, load(&a[554]));
+    let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
+    store(&a[715], wd6_t2.store());
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2117 = a5_4 * f5_4_2_unscaled;
+    store(&a[716], n2117.store());
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2149 = a5_8 * f5_6_1;
+    store(&a[717], n2149.store());
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2168 = a5_9 * f5_9_5_unscaled;
+    store(&a[718], n2168.store());
 }
-/// Task 16 `f_2^1..2,4,6..9,3^8+adot_2^6,8..9,3^1..2+F_2..3+…`: 83 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `qddr_6+wd_6`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1176,117 +941,16 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t2 = L::load(cpu, load(&a[433]));
-    let wd2_t3 = L::load(cpu, load(&a[434]));
-    let wd2_t9 = L::load(cpu, load(&a[438]));
-    let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_t2, L::c(cpu, 0.154) * wd2_t3) + wd2_t9;
-    store(&a[800], wd2_5.store());
-    let w2_t1 = L::load(cpu, load(&a[390]));
-    let f2_1_t4 = L::load(cpu, load(&a[720]));
-    let f2_1_t16 = w2_t1 * f2_1_t4;
-    let qddr2 = L::load(cpu, load(&a[544]));
-    let f2_1_t10 = L::load(cpu, load(&a[625]));
-    let f2_2_1 = qddr2 - f2_1_t10;
-    store(&a[801], f2_2_1.store());
-    let f2_4_t2 = L::load(cpu, load(&a[660]));
-    let n372 = L::load(cpu, load(&a[661]));
-    let f2_4_2 = f2_4_t2 + n372;
-    store(&a[802], f2_4_2.store());
-    let f2_5_t3 = L::load(cpu, load(&a[662]));
-    let f2_4_t1 = L::load(cpu, load(&a[659]));
-    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t3);
-    let f2_6_t1 = L::load(cpu, load(&a[633]));
-    let f2_6_2 = qddr2 - f2_6_t1;
-    store(&a[803], f2_6_2.store());
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let ebar2_t1 = L::load(cpu, load(&a[439]));
-    let f2_6_1 = L::load(cpu, load(&a[665]));
-    let ebar2_1 = L::load(cpu, load(&a[402]));
-    let ebar2_0 = L::load(cpu, load(&a[624]));
-    let adot2_6 = p2_6
-        * ((-ebar2_t1).madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
-    store(&a[310], adot2_6.store());
-    let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
-    store(&a[804], f2_7_3.store());
-    let n326 = L::load(cpu, load(&a[722]));
-    let f2_7_t1 = L::c(cpu, 2.0) * n326;
-    let f2_7_2 = L::c(cpu, -2.0).madd(f2_1_t16, -f2_7_t1);
-    store(&a[805], f2_7_2.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t17 = L::load(cpu, load(&a[723]));
-    let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t17));
-    let f2_8_2 = L::load(cpu, load(&a[724]));
-    let f2_8_3 = L::load(cpu, load(&a[667]));
-    let ebar2_3 = L::load(cpu, load(&a[440]));
-    let n509 = ebar2_3.madd(f2_8_3, (-ebar2_t1).madd(f2_8_2, ebar2_0 * f2_8_0));
-    store(&a[806], n509.store());
-    let f2_9_0 = L::c(cpu, 2.0).madd(f2_1_t16, f2_7_t1);
-    let wd2_3 = L::load(cpu, load(&a[437]));
-    let f2_1_t13 = L::load(cpu, load(&a[721]));
-    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
-    store(&a[807], f2_9_1.store());
-    let n533 = ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0);
-    store(&a[808], n533.store());
-    let f3_2_2 = L::load(cpu, load(&a[669]));
-    let adot3_1_t1 = ebar2_t1 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let f3_1_1 = L::load(cpu, load(&a[636]));
-    let f3_1_0 = L::load(cpu, load(&a[637]));
-    let ebar3_0 = L::load(cpu, load(&a[405]));
-    let adot3_1 = p3_1 * (ebar2_0.madd(f3_1_1, ebar3_0 * f3_1_0) + adot3_1_t1);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let f3_2_1 = L::load(cpu, load(&a[638]));
-    let f2_3_1 = L::load(cpu, load(&a[629]));
-    let adot3_2 = p3_2 * (ebar2_0.madd(f3_2_1, f2_3_1 * ebar3_0) - adot3_1_t1);
-    store(&a[322], adot3_2.store());
-    let f3_5_t1 = L::load(cpu, load(&a[408]));
-    let f3_4_t1 = L::load(cpu, load(&a[407]));
-    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
-    store(&a[809], f3_8_4.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_10_4 = L::load(cpu, load(&a[730]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2597 = a3_10.madd(f3_10_4, a3_9.madd(f2_6_2, a3_8.madd(f3_8_4, a3_7 * f2_6_1)));
-    store(&a[810], n2597.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_2 = L::load(cpu, load(&a[632]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2632 = L::load(cpu, load(&a[679]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2665 = a2_8
-        .madd(
-            f2_8_2,
-            a2_7
-                .madd(
-                    f2_7_2,
-                    a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, a2_4.madd(f2_4_2, n2632))),
-                ),
-        );
-    store(&a[811], n2665.store());
-    let f2_5_0 = L::load(cpu, load(&a[664]));
-    let f2_4_0 = L::load(cpu, load(&a[548]));
-    let n2630 = L::load(cpu, load(&a[646]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2674 = a2_9
-        .madd(
-            f2_9_0,
-            a2_8
-                .madd(
-                    f2_8_0,
-                    a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, n2630))),
-                ),
-        );
-    store(&a[812], n2674.store());
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2682 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
-    store(&a[813], n2682.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let wd5_2 = L::load(cpu, load(&a[707]));
+    let wd6_2 = qddr6 + wd5_2;
+    store(&a[720], wd6_2.store());
 }
-/// Task 17 `f_2^9,3^1,7..9+adot_3^4,8..10+F_2..3+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `f_2^1..2,3^1..2,7+adot_2^1..3,3^1,3,8+F_2..3`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1301,98 +965,70 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = L::load(cpu, load(&a[485]));
-    let w3_3 = L::load(cpu, load(&a[486]));
-    let ebar3_3 = v3_t1 + w3_3;
-    store(&a[816], ebar3_3.store());
-    let w3_0 = L::load(cpu, load(&a[403]));
-    let f3_1_t3 = L::load(cpu, load(&a[578]));
-    let f3_1_t9 = w3_0 * f3_1_t3;
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let f3_4_2 = L::load(cpu, load(&a[671]));
-    let ebar2_t1 = L::load(cpu, load(&a[439]));
-    let f2_7_5 = L::load(cpu, load(&a[634]));
-    let ebar2_0 = L::load(cpu, load(&a[624]));
-    let ebar3_0 = L::load(cpu, load(&a[405]));
-    let f2_8_5 = L::load(cpu, load(&a[635]));
-    let adot3_4 = p3_4
-        * ((-ebar2_t1).madd(f3_4_2, ebar2_0.madd(f2_7_5, f2_8_5 * ebar3_0)));
-    store(&a[324], adot3_4.store());
-    let f3_7_t1 = L::load(cpu, load(&a[726]));
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let wd3_5 = L::load(cpu, load(&a[725]));
-    let f3_7_1 = qdr2.madd(f3_1_t3, f3_7_t1 - f3_1_t9) - wd3_5;
-    store(&a[817], f3_7_1.store());
-    let wd2_t3 = L::load(cpu, load(&a[434]));
-    let wd2_t2 = L::load(cpu, load(&a[433]));
-    let n763 = L::load(cpu, load(&a[643]));
-    let f3_7_5 = wd2_t2 - wd2_t3 + n763;
-    store(&a[818], f3_7_5.store());
-    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t9, -f3_7_t1));
-    store(&a[819], f3_8_0.store());
-    let f3_8_t1 = L::load(cpu, load(&a[553]));
-    let f3_1_t7 = L::load(cpu, load(&a[579]));
-    let n819 = L::load(cpu, load(&a[580]));
-    let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t7, -f3_8_t1) + n819;
-    let f3_9_2 = L::load(cpu, load(&a[728]));
-    let f3_8_3 = L::load(cpu, load(&a[675]));
-    let n831 = ebar3_3
-        .madd(
-            f3_8_3,
-            (-ebar2_t1).madd(f3_8_2, (-ebar2_0).madd(f3_9_2, ebar3_0 * f3_8_0)),
-        );
-    store(&a[820], n831.store());
-    let f3_5_t1 = L::load(cpu, load(&a[408]));
-    let n854 = L::load(cpu, load(&a[676]));
-    let f3_9_5 = f3_5_t1 + n854;
-    store(&a[821], f3_9_5.store());
-    let wd3_3 = L::load(cpu, load(&a[577]));
-    let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t7, f3_8_t1));
-    let f3_9_0 = L::load(cpu, load(&a[729]));
-    let f3_9_3 = L::load(cpu, load(&a[581]));
-    let n872 = ebar3_3
-        .madd(f3_9_3, (-ebar2_t1).madd(f3_9_2, ebar2_0.madd(f3_9_1, ebar3_0 * f3_9_0)));
-    store(&a[822], n872.store());
-    let n907 = ebar3_3 * f3_9_1;
-    store(&a[823], n907.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_1 = L::load(cpu, load(&a[674]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2553 = L::load(cpu, load(&a[645]));
+    let f2_1_t8 = L::load(cpu, load(&a[516]));
+    let f2_1_t9 = L::load(cpu, load(&a[578]));
+    let f2_1_1 = f2_1_t8 - f2_1_t9;
+    let f2_1_t6 = L::load(cpu, load(&a[515]));
+    let f2_1_t7 = L::load(cpu, load(&a[640]));
+    let wd2_0_neg = L::load(cpu, load(&a[436]));
+    let f2_1_0 = f2_1_t7 - f2_1_t6 - wd2_0_neg;
+    store(&a[736], f2_1_0.store());
+    let s2 = L::load(cpu, load(&a[401]));
+    let adot2_1_t1 = s2 * f2_1_1;
+    store(&a[737], adot2_1_t1.store());
+    let f2_3_0 = f2_1_t6 + f2_1_t7;
+    store(&a[738], f2_3_0.store());
+    let qddr2 = L::load(cpu, load(&a[480]));
+    let f2_2_1 = qddr2 + (f2_1_t8 + f2_1_t9);
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let adot2_2_t1 = ebar2_0 * f2_3_0;
+    store(&a[739], adot2_2_t1.store());
+    let adot2_2_t2 = s2 * f2_2_1;
+    store(&a[740], adot2_2_t2.store());
+    let n366 = adot2_1_t1 + adot2_2_t1;
+    store(&a[741], n366.store());
+    let f3_1_t5 = L::load(cpu, load(&a[527]));
+    let f3_1_1 = f3_1_t5 - f2_1_t7;
+    let adot3_1_t1 = ebar2_0 * f3_1_1;
+    store(&a[742], adot3_1_t1.store());
+    let f3_2_1 = f2_1_t7 + f3_1_t5 - wd2_0_neg;
+    store(&a[743], f3_2_1.store());
+    let n669 = adot2_1_t1 - adot3_1_t1;
+    store(&a[744], n669.store());
+    let wd3_4 = L::load(cpu, load(&a[688]));
+    let n636 = L::load(cpu, load(&a[529]));
+    let n734 = L::load(cpu, load(&a[532]));
+    let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(n636, n734));
+    store(&a[745], f3_7_2.store());
+    let ebar3_4 = L::load(cpu, load(&a[525]));
+    let f3_8_4_unscaled = L::load(cpu, load(&a[591]));
+    let n790 = ebar3_4 * f3_8_4_unscaled;
+    store(&a[746], n790.store());
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let n2331 = a3_3.madd(f2_1_1, -(a3_2.madd(f2_1_1, a3_1 * f2_2_1)));
+    store(&a[747], n2331.store());
+    let n2332 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
+    store(&a[748], n2332.store());
+    let f2_6_2 = L::load(cpu, load(&a[583]));
     let a3_9 = L::load(cpu, load(&a[232]));
-    let n2588 = a3_9
-        .madd(f3_9_1, (-a3_8).madd(f3_9_2, a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, n2553))));
-    store(&a[824], n2588.store());
-    let f3_7_2 = L::load(cpu, load(&a[727]));
-    let f3_6_2 = L::load(cpu, load(&a[642]));
-    let f3_5_2 = L::load(cpu, load(&a[641]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2548 = L::load(cpu, load(&a[677]));
-    let n2589 = a3_9
-        .madd(
-            f3_9_2,
-            a3_8
-                .madd(
-                    f3_8_2,
-                    a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, n2548))),
-                ),
-        );
-    store(&a[825], n2589.store());
-    let n2563 = L::load(cpu, load(&a[678]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2362 = L::load(cpu, load(&a[622]));
     let a3_10 = L::load(cpu, load(&a[233]));
-    let n2596 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, n2563)));
-    store(&a[826], n2596.store());
-    let n2598 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7 * f3_7_5)));
-    store(&a[827], n2598.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let f2_9_5 = L::load(cpu, load(&a[668]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2678 = a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5));
-    store(&a[828], n2678.store());
+    let n2403 = a3_10
+        .madd(
+            f3_7_2,
+            a3_9.madd(f2_6_2, L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, n2362)),
+        );
+    store(&a[749], n2403.store());
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let n2440 = (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1));
+    store(&a[750], n2440.store());
 }
-/// Task 18 `adot_2^1..2,7,10+F_2+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `adot_2^1..2,3^1..2+F_2..3+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1407,80 +1043,100 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f2_1_t11 = L::load(cpu, load(&a[517]));
+    let f2_1_t10 = L::load(cpu, load(&a[609]));
+    let f2_1_2 = f2_1_t11 - f2_1_t10;
+    let ebar2_2 = L::load(cpu, load(&a[608]));
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
     let p2_1 = L::load(cpu, load(&a[114]));
-    let f2_1_2 = L::load(cpu, load(&a[656]));
-    let ebar2_t1 = L::load(cpu, load(&a[439]));
-    let f2_1_1 = L::load(cpu, load(&a[626]));
-    let ebar2_1 = L::load(cpu, load(&a[402]));
-    let n336 = L::load(cpu, load(&a[627]));
-    let adot2_1 = p2_1 * ((-ebar2_t1).madd(f2_1_2, ebar2_1.madd(f2_1_1, n336)));
+    let adot2_1_t1 = L::load(cpu, load(&a[737]));
+    let f2_1_0 = L::load(cpu, load(&a[736]));
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, -adot2_1_t1) + adot2_1_t2);
     store(&a[305], adot2_1.store());
+    let adot2_2_t2 = L::load(cpu, load(&a[740]));
+    let adot2_2_t1 = L::load(cpu, load(&a[739]));
     let p2_2 = L::load(cpu, load(&a[115]));
-    let f2_2_2 = L::load(cpu, load(&a[657]));
-    let f2_2_1 = L::load(cpu, load(&a[801]));
-    let n348 = L::load(cpu, load(&a[628]));
-    let adot2_2 = p2_2 * ((-ebar2_t1).madd(f2_2_2, ebar2_1.madd(f2_2_1, n348)));
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (adot2_2_t1 + adot2_2_t2)));
     store(&a[306], adot2_2.store());
-    let wd2_5 = L::load(cpu, load(&a[800]));
-    let f2_1_t17 = L::load(cpu, load(&a[723]));
-    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t17, wd2_5);
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let f2_7_5 = L::load(cpu, load(&a[634]));
-    let ebar2_5 = L::load(cpu, load(&a[547]));
-    let f2_7_2 = L::load(cpu, load(&a[805]));
-    let f2_7_3 = L::load(cpu, load(&a[804]));
-    let ebar2_3 = L::load(cpu, load(&a[440]));
-    let adot2_7 = p2_7
-        * (ebar2_5
-            .madd(
-                f2_7_5,
-                ebar2_3.madd(f2_7_3, -(ebar2_t1.madd(f2_7_2, ebar2_1 * f2_10_5))),
-            ));
-    store(&a[311], adot2_7.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
-    let f2_9_1 = L::load(cpu, load(&a[807]));
-    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
-    store(&a[314], adot2_10.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let f2_6_1 = L::load(cpu, load(&a[665]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_1 = L::load(cpu, load(&a[663]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let f2_4_1 = L::load(cpu, load(&a[631]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let f2_3_1 = L::load(cpu, load(&a[629]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2675 = a2_9
+    let f3_1_t6 = L::load(cpu, load(&a[528]));
+    let f3_1_2 = f2_1_t10 + f3_1_t6;
+    let adot3_1_t2 = ebar2_2 * f3_1_2;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let adot3_1_t1 = L::load(cpu, load(&a[742]));
+    let adot3_1 = p3_1 * (adot3_1_t1 - adot2_2_t2 + adot3_1_t2);
+    store(&a[321], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let f3_2_1 = L::load(cpu, load(&a[743]));
+    let adot3_2 = p3_2 * (ebar2_0.madd(f3_2_1, -adot2_1_t1) - adot3_1_t2);
+    store(&a[322], adot3_2.store());
+    let f3_7_2 = L::load(cpu, load(&a[745]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_6_2 = L::load(cpu, load(&a[620]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f2_6_2 = L::load(cpu, load(&a[583]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f3_4_2_unscaled = L::load(cpu, load(&a[589]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let f3_3_2 = L::load(cpu, load(&a[618]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let f3_8_2 = L::load(cpu, load(&a[642]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2377 = a3_8
         .madd(
-            f2_9_1,
-            (-a2_7)
+            f3_8_2,
+            a3_7
                 .madd(
-                    f2_10_5,
-                    a2_6
+                    f3_7_2,
+                    a3_6
                         .madd(
-                            f2_6_1,
-                            a2_5
+                            f3_6_2,
+                            (-a3_5)
                                 .madd(
-                                    f2_5_1,
-                                    a2_4
+                                    f2_6_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f2_4_1,
-                                            a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                            a3_4 * f3_4_2_unscaled,
+                                            a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[832], n2675.store());
-    let n2678 = L::load(cpu, load(&a[828]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2684 = a2_10.madd(f2_10_5, n2678);
-    store(&a[833], n2684.store());
+    store(&a[752], n2377.store());
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_9_4 = L::load(cpu, load(&a[612]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[580]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let f2_3_2 = L::load(cpu, load(&a[610]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let f2_7_2 = L::load(cpu, load(&a[616]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2473 = a2_7
+        .madd(
+            f2_7_2,
+            a2_6
+                .madd(
+                    f2_6_2,
+                    (-a2_5)
+                        .madd(
+                            f2_9_4,
+                            (-L::c(cpu, 2.0))
+                                .madd(
+                                    a2_4 * f2_4_2_unscaled,
+                                    a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[753], n2473.store());
 }
-/// Task 19 `adot_2^3..5,8..9,3^3,5..10+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `f_4^1..2,4..5,5^1,7,6^1,8+w_5..6+v_6+F_4+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1495,105 +1151,89 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let f2_3_2 = L::load(cpu, load(&a[658]));
-    let ebar2_t1 = L::load(cpu, load(&a[439]));
-    let f2_3_1 = L::load(cpu, load(&a[629]));
-    let ebar2_1 = L::load(cpu, load(&a[402]));
-    let n359 = L::load(cpu, load(&a[630]));
-    let adot2_3 = p2_3 * ((-ebar2_t1).madd(f2_3_2, ebar2_1.madd(f2_3_1, n359)));
-    store(&a[307], adot2_3.store());
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let f2_4_2 = L::load(cpu, load(&a[802]));
-    let f2_4_1 = L::load(cpu, load(&a[631]));
-    let f2_4_0 = L::load(cpu, load(&a[548]));
-    let ebar2_0 = L::load(cpu, load(&a[624]));
-    let adot2_4 = p2_4
-        * ((-ebar2_t1).madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
-    store(&a[308], adot2_4.store());
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let f2_5_2 = L::load(cpu, load(&a[632]));
-    let f2_5_1 = L::load(cpu, load(&a[663]));
-    let f2_5_0 = L::load(cpu, load(&a[664]));
-    let adot2_5 = p2_5
-        * ((-ebar2_t1).madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
-    store(&a[309], adot2_5.store());
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let f2_8_5 = L::load(cpu, load(&a[635]));
-    let ebar2_5 = L::load(cpu, load(&a[547]));
-    let n509 = L::load(cpu, load(&a[806]));
-    let adot2_8 = p2_8 * (ebar2_5.madd(f2_8_5, n509));
-    store(&a[312], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let f2_9_5 = L::load(cpu, load(&a[668]));
-    let f2_6_2 = L::load(cpu, load(&a[803]));
-    let ebar2_3 = L::load(cpu, load(&a[440]));
-    let n533 = L::load(cpu, load(&a[808]));
-    let adot2_9 = p2_9 * (ebar2_5.madd(f2_9_5, ebar2_3.madd(f2_6_2, n533)));
-    store(&a[313], adot2_9.store());
-    let w3_4 = L::load(cpu, load(&a[487]));
-    let v3_4 = L::load(cpu, load(&a[446]));
-    let ebar3_4 = w3_4 - v3_4;
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let f3_3_2 = L::load(cpu, load(&a[670]));
-    let f3_3_1 = L::load(cpu, load(&a[639]));
-    let ebar3_0 = L::load(cpu, load(&a[405]));
-    let f2_1_1 = L::load(cpu, load(&a[626]));
-    let adot3_3 = p3_3
-        * ((-ebar2_t1).madd(f3_3_2, ebar2_0.madd(f3_3_1, f2_1_1 * ebar3_0)));
-    store(&a[323], adot3_3.store());
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_2 = L::load(cpu, load(&a[641]));
-    let f3_5_1 = L::load(cpu, load(&a[640]));
-    let f3_5_0 = L::load(cpu, load(&a[672]));
-    let adot3_5 = p3_5
-        * ((-ebar2_t1).madd(f3_5_2, ebar2_0.madd(f3_5_1, ebar3_0 * f3_5_0)));
-    store(&a[325], adot3_5.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[642]));
-    let f3_6_1 = L::load(cpu, load(&a[674]));
-    let f3_6_0 = L::load(cpu, load(&a[673]));
-    let adot3_6 = p3_6
-        * ((-ebar2_t1).madd(f3_6_2, ebar2_0.madd(f3_6_1, ebar3_0 * f3_6_0)));
-    store(&a[326], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let f3_7_5 = L::load(cpu, load(&a[818]));
-    let ebar3_5 = L::load(cpu, load(&a[550]));
-    let f2_6_1 = L::load(cpu, load(&a[665]));
-    let ebar3_3 = L::load(cpu, load(&a[816]));
-    let f2_8_4 = L::load(cpu, load(&a[666]));
-    let f3_7_2 = L::load(cpu, load(&a[727]));
-    let f3_7_1 = L::load(cpu, load(&a[817]));
-    let adot3_7 = p3_7
-        * (ebar3_5
-            .madd(
-                f3_7_5,
-                f2_6_1
-                    .madd(
-                        ebar3_4,
-                        f2_8_4.madd(ebar3_3, (-ebar2_t1).madd(f3_7_2, ebar2_0 * f3_7_1)),
-                    ),
-            ));
-    store(&a[327], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let f2_7_5 = L::load(cpu, load(&a[634]));
-    let f3_8_4 = L::load(cpu, load(&a[809]));
-    let n831 = L::load(cpu, load(&a[820]));
-    let adot3_8 = p3_8 * (f2_7_5.madd(ebar3_5, ebar3_4.madd(f3_8_4, n831)));
-    store(&a[328], adot3_8.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_9_5 = L::load(cpu, load(&a[821]));
-    let n872 = L::load(cpu, load(&a[822]));
-    let adot3_9 = p3_9 * (ebar3_5.madd(f3_9_5, f2_6_2.madd(ebar3_4, n872)));
-    store(&a[329], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let f3_8_0 = L::load(cpu, load(&a[819]));
-    let f3_10_4 = L::load(cpu, load(&a[730]));
-    let n907 = L::load(cpu, load(&a[823]));
-    let adot3_10 = p3_10 * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, n907)));
-    store(&a[330], adot3_10.store());
+    let w4_5 = L::load(cpu, load(&a[535]));
+    let v4_5 = L::load(cpu, load(&a[644]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[768], ebar4_5.store());
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    store(&a[769], f4_1_t6.store());
+    let w4_1_neg = L::load(cpu, load(&a[545]));
+    let f4_1_t3 = L::load(cpu, load(&a[493]));
+    let f4_1_t8 = w4_1_neg * f4_1_t3;
+    let f4_1_t1 = L::load(cpu, load(&a[549]));
+    let f4_1_t11 = w4_1_neg * f4_1_t1;
+    store(&a[770], f4_1_t11.store());
+    let n981 = w4_1_neg * f4_1_t6;
+    store(&a[771], n981.store());
+    let w4_0_neg = L::load(cpu, load(&a[546]));
+    let n991 = w4_0_neg * f4_1_t6;
+    store(&a[772], n991.store());
+    let wd4_0 = L::load(cpu, load(&a[491]));
+    let f4_1_t7 = L::load(cpu, load(&a[494]));
+    let f4_1_0 = wd4_0 - (f4_1_t7 + f4_1_t8);
+    store(&a[773], f4_1_0.store());
+    let f4_2_0 = f4_1_t8 - f4_1_t7;
+    store(&a[774], f4_2_0.store());
+    let f4_4_1 = (-L::c(cpu, 2.0)).madd(f4_1_t8, wd4_0);
+    store(&a[775], f4_4_1.store());
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
+    store(&a[776], f4_5_2.store());
+    let X5_00 = L::load(cpu, load(&a[553]));
+    let w4_3 = L::load(cpu, load(&a[534]));
+    let X5_01 = L::load(cpu, load(&a[552]));
+    let w3_5 = L::load(cpu, load(&a[523]));
+    let w5_3 = (-w3_5).madd(X5_01, w4_3 * X5_00);
+    let w5_5 = w3_5.madd(X5_00, w4_3 * X5_01);
+    store(&a[777], w5_5.store());
+    let v5_3 = L::load(cpu, load(&a[645]));
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[778], ebar5_3.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[779], f5_1_t4.store());
+    let w5_1 = L::load(cpu, load(&a[497]));
+    let f5_1_t3 = L::load(cpu, load(&a[559]));
+    let f5_1_t7 = w5_1 * f5_1_t3;
+    store(&a[780], f5_1_t7.store());
+    let w5_0_neg = L::load(cpu, load(&a[556]));
+    let f5_1_t9 = w5_0_neg * f5_1_t3;
+    store(&a[781], f5_1_t9.store());
+    let n1377 = f4_1_t6 * w5_0_neg;
+    store(&a[782], n1377.store());
+    let n1486 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
+    store(&a[783], n1486.store());
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let X6_01 = L::load(cpu, load(&a[656]));
+    let v6_3 = v4_5.madd(X6_01, v5_3 * X6_00);
+    store(&a[784], v6_3.store());
+    let v6_4 = (-v5_3).madd(X6_01, v4_5 * X6_00);
+    store(&a[785], v6_4.store());
+    let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
+    store(&a[786], w6_3.store());
+    let w6_4 = (-w5_3).madd(X6_01, w4_5 * X6_00);
+    store(&a[787], w6_4.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    let w6_2 = L::load(cpu, load(&a[673]));
+    let n1732 = w6_2 * f6_1_t4;
+    store(&a[788], n1732.store());
+    let w6_1 = L::load(cpu, load(&a[675]));
+    let n1741 = w6_1 * f6_1_t4;
+    store(&a[789], n1741.store());
+    let w6_0 = L::load(cpu, load(&a[674]));
+    let n1744 = w6_0 * f6_1_t5;
+    store(&a[790], n1744.store());
+    let n1898 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    store(&a[791], n1898.store());
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let n2220 = (-a4_3).madd(f4_2_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0));
+    store(&a[792], n2220.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2261 = a4_8 * f4_4_1;
+    store(&a[793], n2261.store());
 }
-/// Task 20 `f_4^1..10+F_4`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `f_4^1,6..8+adot_4^4,6..8,10+F_4+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1608,102 +1248,40 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t9 = L::load(cpu, load(&a[591]));
-    let f4_1_t10 = L::load(cpu, load(&a[693]));
-    let f4_1_t11 = f4_1_t9 + f4_1_t10;
-    let w4_0 = L::load(cpu, load(&a[516]));
-    let f4_1_t3 = L::load(cpu, load(&a[692]));
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    let w4_t1 = L::load(cpu, load(&a[495]));
-    let f4_1_t1 = L::load(cpu, load(&a[691]));
-    let f4_1_t14 = w4_t1 * f4_1_t1;
-    let f4_1_t2 = L::load(cpu, load(&a[449]));
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t8 = L::load(cpu, load(&a[501]));
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t12 = L::load(cpu, load(&a[694]));
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    store(&a[848], f4_1_1.store());
-    let f4_1_2 = f4_1_t14 - f4_1_t15;
-    store(&a[849], f4_1_2.store());
-    let wd4_0 = L::load(cpu, load(&a[556]));
-    let f4_1_0 = wd4_0 + f4_1_t11;
-    store(&a[850], f4_1_0.store());
-    let w4_1 = L::load(cpu, load(&a[496]));
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_0 = f4_1_t9 - f4_1_t10;
-    store(&a[851], f4_2_0.store());
-    let f4_2_2 = f4_1_t15 + f4_2_t1;
-    store(&a[852], f4_2_2.store());
-    let wd4_1 = L::load(cpu, load(&a[557]));
-    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    store(&a[853], f4_2_1.store());
-    let w4_2 = L::load(cpu, load(&a[517]));
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_3_0 = f4_1_t10 + f4_3_t1;
-    store(&a[854], f4_3_0.store());
-    let wd4_2 = L::load(cpu, load(&a[559]));
-    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    store(&a[855], f4_3_2.store());
-    let f4_1_t7 = L::load(cpu, load(&a[518]));
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t13;
-    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
-    store(&a[856], f4_4_0.store());
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t10, f4_1_t9)));
-    store(&a[857], f4_4_1.store());
-    let f4_5_t2 = w4_t1 * f4_1_t3;
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    store(&a[858], f4_5_0.store());
-    let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
-    store(&a[859], f4_5_2.store());
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    store(&a[860], f4_6_1.store());
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    store(&a[861], f4_6_2.store());
-    let f4_1_t21 = L::load(cpu, load(&a[596]));
-    let f4_7_t6 = L::load(cpu, load(&a[602]));
-    let n1172 = L::c(cpu, -2.0).madd(f4_1_t21, -f4_7_t6);
-    store(&a[862], n1172.store());
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[863], f4_7_4.store());
-    let n958 = L::load(cpu, load(&a[554]));
-    let f4_7_5 = n958 + f4_4_t6;
-    store(&a[864], f4_7_5.store());
-    let f4_1_t17 = L::load(cpu, load(&a[592]));
-    let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t17, f4_1_t16);
-    store(&a[865], f4_8_t2.store());
-    let wd4_t6 = L::load(cpu, load(&a[558]));
-    let wd4_t5 = L::load(cpu, load(&a[500]));
-    let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
-    store(&a[866], f4_8_3.store());
-    let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
-    store(&a[867], f4_8_5.store());
-    let n1304 = f4_1_t16 + f4_1_t17;
-    store(&a[868], n1304.store());
-    let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
-    store(&a[869], f4_9_3.store());
-    let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
-    store(&a[870], f4_9_4.store());
-    let n1361 = L::c(cpu, 2.0).madd(f4_1_t21, f4_7_t6);
-    store(&a[871], n1361.store());
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let n2441 = a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2));
-    store(&a[872], n2441.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2446 = a4_4
-        .madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)));
-    store(&a[873], n2446.store());
+    let w4_2 = L::load(cpu, load(&a[471]));
+    let v4_2 = L::load(cpu, load(&a[487]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[800], ebar4_2.store());
+    let f4_4_2_unscaled = L::load(cpu, load(&a[695]));
+    let n1045 = ebar4_2 * f4_4_2_unscaled;
+    store(&a[801], n1045.store());
+    let f4_4_t1 = L::load(cpu, load(&a[694]));
+    let f4_5_t1 = L::load(cpu, load(&a[495]));
+    let f4_6_0_unscaled = f4_4_t1 + f4_5_t1;
+    let ebar4_0 = L::load(cpu, load(&a[547]));
+    let n1074 = ebar4_0 * f4_6_0_unscaled;
+    store(&a[802], n1074.store());
+    let f4_7_3_unscaled = f4_4_t1 - f4_5_t1;
+    let ebar4_3 = L::load(cpu, load(&a[692]));
+    let n1123 = ebar4_3 * f4_7_3_unscaled;
+    store(&a[803], n1123.store());
+    let n981 = L::load(cpu, load(&a[771]));
+    let f4_1_t5 = L::load(cpu, load(&a[472]));
+    let wd4_3 = L::load(cpu, load(&a[690]));
+    let f4_8_2 = L::c(cpu, 2.0).madd(n981, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
+    store(&a[804], f4_8_2.store());
+    let n1166 = ebar4_2 * f4_8_2;
+    store(&a[805], n1166.store());
+    let n1239 = ebar4_3 * f4_8_2;
+    store(&a[806], n1239.store());
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let n2237 = a4_6 * f4_6_0_unscaled;
+    store(&a[807], n2237.store());
     let a4_7 = L::load(cpu, load(&a[246]));
-    let n2464 = a4_7 * f4_7_4;
-    store(&a[874], n2464.store());
-    let n2465 = a4_7 * f4_7_5;
-    store(&a[875], n2465.store());
+    let n2248 = L::c(cpu, 2.0) * (a4_7 * f4_7_3_unscaled);
+    store(&a[808], n2248.store());
 }
-/// Task 21 `f_4^1,4..10+F_4`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `f_2^4,3^7,4^7+adot_4^9..10+F_2..3`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1718,96 +1296,56 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[498]));
-    let f4_1_t1 = L::load(cpu, load(&a[691]));
-    let f4_1_t19 = w4_5 * f4_1_t1;
-    let w4_1 = L::load(cpu, load(&a[496]));
-    let f4_1_t2 = L::load(cpu, load(&a[449]));
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let w4_0 = L::load(cpu, load(&a[516]));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let w4_t1 = L::load(cpu, load(&a[495]));
-    let f4_4_t4 = w4_t1 * f4_1_t2;
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    store(&a[880], f4_4_2.store());
-    let f4_5_t1 = L::load(cpu, load(&a[695]));
-    let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
-    store(&a[881], f4_5_1.store());
-    let f4_1_t3 = L::load(cpu, load(&a[692]));
-    let f4_1_t7 = L::load(cpu, load(&a[518]));
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_6_0 = f4_6_t1 + (L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1));
-    store(&a[882], f4_6_0.store());
-    let f4_1_t8 = L::load(cpu, load(&a[501]));
-    let f4_7_t3 = f4_1_t1 * f4_1_t8;
-    let f4_7_t5 = L::load(cpu, load(&a[600]));
-    let f4_7_t4 = L::load(cpu, load(&a[599]));
-    let n1160 = L::load(cpu, load(&a[601]));
-    let f4_7_0 = f4_7_t5 + (n1160 - f4_7_t4);
-    store(&a[883], f4_7_0.store());
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    store(&a[884], f4_7_3.store());
-    let f4_1_t20 = L::load(cpu, load(&a[594]));
-    let f4_7_t7 = L::c(cpu, 2.0) * f4_1_t20;
-    let n1025 = L::load(cpu, load(&a[595]));
-    let f4_7_t8 = L::c(cpu, 2.0) * n1025;
-    let wd3_5 = L::load(cpu, load(&a[725]));
-    let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
-    store(&a[885], f4_7_2.store());
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_7_t1 = L::load(cpu, load(&a[597]));
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    store(&a[886], f4_8_1.store());
-    let f4_8_4 = f4_6_t1 + (L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1));
-    store(&a[887], f4_8_4.store());
-    let f4_8_t2 = L::load(cpu, load(&a[865]));
-    let f4_1_t18 = L::load(cpu, load(&a[593]));
-    let f4_1_t6 = L::load(cpu, load(&a[590]));
-    let wd4_3 = L::load(cpu, load(&a[731]));
-    let f4_8_2 = w4_t1.madd(f4_1_t6, -(f4_8_t1 + (f4_1_t18 + f4_8_t2))) - wd4_3;
-    store(&a[888], f4_8_2.store());
-    let f4_7_t2 = L::load(cpu, load(&a[598]));
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    store(&a[889], f4_9_t1.store());
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    store(&a[890], f4_9_5.store());
-    let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t18;
-    let f4_1_t4 = L::load(cpu, load(&a[588]));
-    let f4_9_0 = wd3_5
-        + (f4_1_t4.madd(f4_1_t7, f4_7_t8 - (f4_1_t19 + f4_1_t20) - f4_7_t3));
-    store(&a[891], f4_9_0.store());
-    let f4_1_t5 = L::load(cpu, load(&a[589]));
-    let w4_2 = L::load(cpu, load(&a[517]));
-    let n1304 = L::load(cpu, load(&a[868]));
-    let f4_9_1 = wd4_3 + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (n1304 + f4_9_t2)));
-    store(&a[892], f4_9_1.store());
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    store(&a[893], f4_10_3.store());
-    let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
-    store(&a[894], f4_10_4.store());
-    let f4_6_2 = L::load(cpu, load(&a[861]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_2 = L::load(cpu, load(&a[859]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2441 = L::load(cpu, load(&a[872]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2468 = a4_7
-        .madd(f4_7_2, a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, a4_4.madd(f4_4_2, n2441))));
-    store(&a[895], n2468.store());
-    let n2464 = L::load(cpu, load(&a[874]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2479 = a4_8.madd(f4_8_4, n2464);
-    store(&a[896], n2479.store());
-    let f4_9_3 = L::load(cpu, load(&a[869]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_3 = L::load(cpu, load(&a[866]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2499 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[897], n2499.store());
+    let f2_1_t7 = L::load(cpu, load(&a[640]));
+    let wd2_0_neg = L::load(cpu, load(&a[436]));
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, -wd2_0_neg);
+    store(&a[816], f2_4_1.store());
+    let n644 = L::load(cpu, load(&a[530]));
+    let n732 = L::load(cpu, load(&a[531]));
+    let wd3_5 = L::load(cpu, load(&a[689]));
+    let f3_7_1 = (-L::c(cpu, 2.0)).madd(n644, n732) - wd3_5;
+    store(&a[817], f3_7_1.store());
+    let n991 = L::load(cpu, load(&a[772]));
+    let n1112 = L::load(cpu, load(&a[696]));
+    let f4_7_2 = L::c(cpu, 2.0).madd(n991, n1112) - wd3_5;
+    store(&a[818], f4_7_2.store());
+    let ebar4_0 = L::load(cpu, load(&a[547]));
+    let f4_8_2 = L::load(cpu, load(&a[804]));
+    let ebar4_1 = L::load(cpu, load(&a[548]));
+    let n1206 = ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2);
+    store(&a[819], n1206.store());
+    let n1239 = L::load(cpu, load(&a[806]));
+    let ebar3_5 = L::load(cpu, load(&a[526]));
+    let n1243 = ebar3_5.madd(f4_7_2, n1239);
+    store(&a[820], n1243.store());
+    let f2_4_0 = L::load(cpu, load(&a[581]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_9_5_unscaled = L::load(cpu, load(&a[592]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2404 = (-a3_10)
+        .madd(
+            f3_7_1,
+            L::c(cpu, 2.0)
+                .madd(a3_9 * f3_9_5_unscaled, -(a3_8.madd(f2_4_0, a3_7 * f2_4_1))),
+        );
+    store(&a[821], n2404.store());
+    let f2_9_5_unscaled = L::load(cpu, load(&a[587]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let f2_7_1 = L::load(cpu, load(&a[586]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2509 = (-a2_10)
+        .madd(
+            f2_7_1,
+            L::c(cpu, 2.0)
+                .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
+        );
+    store(&a[822], n2509.store());
 }
-/// Task 22 `f_5^1..9+F_5`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `adot_2^3..5,7,3^3..4,6,8+F_2..3`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1822,86 +1360,131 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_0 = L::load(cpu, load(&a[697]));
-    let f5_1_t3 = L::load(cpu, load(&a[701]));
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let f5_1_t10 = L::load(cpu, load(&a[705]));
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    store(&a[912], f5_1_1.store());
-    let wd5_0 = L::load(cpu, load(&a[564]));
-    let f5_1_t9 = L::load(cpu, load(&a[704]));
-    let f5_1_t8 = L::load(cpu, load(&a[703]));
-    let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
-    store(&a[913], f5_1_0.store());
-    let f5_2_0 = f5_1_t8 - f5_1_t9;
-    store(&a[914], f5_2_0.store());
-    let wd5_1 = L::load(cpu, load(&a[752]));
-    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
-    store(&a[915], f5_2_1.store());
-    let f5_3_t1 = L::load(cpu, load(&a[707]));
-    let f5_3_0 = f5_1_t9 + f5_3_t1;
-    store(&a[916], f5_3_0.store());
-    let f5_4_t1 = L::load(cpu, load(&a[708]));
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    let f5_4_t5 = L::c(cpu, -2.0) * f5_4_t1;
-    let f5_4_t2 = L::load(cpu, load(&a[709]));
-    let f5_4_t6 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_2 = f5_4_t6 - f5_4_t4;
-    store(&a[917], f5_4_2.store());
-    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t11;
-    let f5_4_t8 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_4_t3 = L::load(cpu, load(&a[710]));
-    let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
-    store(&a[918], f5_4_0.store());
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
-    store(&a[919], f5_4_1.store());
-    let f5_5_t1 = L::load(cpu, load(&a[711]));
-    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t6);
-    store(&a[920], f5_5_1.store());
-    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    store(&a[921], f5_5_2.store());
-    let f5_1_t6 = L::load(cpu, load(&a[702]));
-    let f5_6_t1 = f5_1_t3 * f5_1_t6;
-    let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    store(&a[922], f5_6_0.store());
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
-    store(&a[923], f5_6_2.store());
-    let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
-    store(&a[924], f5_7_3.store());
-    let f5_7_5 = f5_4_t7 - wd5_1;
-    store(&a[925], f5_7_5.store());
-    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    store(&a[926], f5_8_4.store());
-    let f5_8_5 = wd5_0 + f5_4_t8;
-    store(&a[927], f5_8_5.store());
-    let f5_9_5 = f5_4_t5 - f5_4_t6;
-    store(&a[928], f5_9_5.store());
-    let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
-    store(&a[929], f5_9_3.store());
-    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    store(&a[930], f5_9_4.store());
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2346 = a5_4.madd(f5_4_0, a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)));
-    store(&a[931], n2346.store());
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let n2353 = a5_5
+    let p2_3 = L::load(cpu, load(&a[116]));
+    let f2_3_2 = L::load(cpu, load(&a[610]));
+    let ebar2_2 = L::load(cpu, load(&a[608]));
+    let n366 = L::load(cpu, load(&a[741]));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, n366));
+    store(&a[307], adot2_3.store());
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let f2_4_0 = L::load(cpu, load(&a[581]));
+    let adot2_4_t1 = ebar2_0 * f2_4_0;
+    let f2_4_1 = L::load(cpu, load(&a[816]));
+    let s2 = L::load(cpu, load(&a[401]));
+    let adot2_4_t2 = (-s2).madd(f2_4_1, adot2_4_t1);
+    let p2_4 = L::load(cpu, load(&a[117]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[580]));
+    let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(ebar2_2 * f2_4_2_unscaled, adot2_4_t2));
+    store(&a[308], adot2_4.store());
+    let f2_5_1_unscaled = L::load(cpu, load(&a[582]));
+    let adot2_5_t1 = L::c(cpu, 2.0) * (s2 * f2_5_1_unscaled);
+    let p2_5 = L::load(cpu, load(&a[118]));
+    let f2_9_4 = L::load(cpu, load(&a[612]));
+    let f2_5_0 = L::load(cpu, load(&a[611]));
+    let adot2_5 = p2_5 * ((-ebar2_2).madd(f2_9_4, ebar2_0.madd(f2_5_0, -adot2_5_t1)));
+    store(&a[309], adot2_5.store());
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let f2_7_3_unscaled = L::load(cpu, load(&a[585]));
+    let f2_7_1 = L::load(cpu, load(&a[586]));
+    let f2_7_2 = L::load(cpu, load(&a[616]));
+    let adot2_7 = p2_7
+        * ((-L::c(cpu, 0.154))
+            .madd(
+                adot2_4_t1,
+                L::c(cpu, 0.308)
+                    .madd(
+                        ebar2_2 * f2_7_3_unscaled,
+                        (-s2).madd(f2_7_1, ebar2_2 * f2_7_2),
+                    ),
+            ));
+    store(&a[311], adot2_7.store());
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let f3_3_2 = L::load(cpu, load(&a[618]));
+    let n669 = L::load(cpu, load(&a[744]));
+    let adot3_3 = p3_3 * (ebar2_2.madd(f3_3_2, n669));
+    store(&a[323], adot3_3.store());
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let f3_4_2_unscaled = L::load(cpu, load(&a[589]));
+    let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(ebar2_2 * f3_4_2_unscaled, -adot2_4_t2));
+    store(&a[324], adot3_4.store());
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[620]));
+    let f3_6_1 = L::load(cpu, load(&a[619]));
+    let adot3_6 = p3_6 * (ebar2_2.madd(f3_6_2, ebar2_0.madd(f3_6_1, -adot2_5_t1)));
+    store(&a[326], adot3_6.store());
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let ebar3_5 = L::load(cpu, load(&a[526]));
+    let n790 = L::load(cpu, load(&a[746]));
+    let ebar3_3 = L::load(cpu, load(&a[617]));
+    let f3_7_1 = L::load(cpu, load(&a[817]));
+    let f3_8_2 = L::load(cpu, load(&a[642]));
+    let adot3_8 = p3_8
+        * ((-f2_4_0)
+            .madd(
+                ebar3_5,
+                L::c(cpu, 2.0)
+                    .madd(
+                        n790,
+                        (-ebar3_3).madd(f3_6_1, (-s2).madd(f3_7_1, ebar2_2 * f3_8_2)),
+                    ),
+            ));
+    store(&a[328], adot3_8.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_1_unscaled = L::load(cpu, load(&a[590]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2332 = L::load(cpu, load(&a[748]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2393 = (-a3_9)
         .madd(
-            f5_5_1,
-            a5_4.madd(f5_4_1, (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1))),
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_1,
+                    a3_6
+                        .madd(
+                            f3_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(a3_5 * f3_5_1_unscaled, (-a3_4).madd(f2_4_0, n2332)),
+                        ),
+                ),
         );
-    store(&a[932], n2353.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2365 = a5_7 * f5_7_3;
-    store(&a[933], n2365.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2393 = a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5));
-    store(&a[934], n2393.store());
+    store(&a[832], n2393.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2458 = L::load(cpu, load(&a[599]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let f2_3_0 = L::load(cpu, load(&a[738]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let f2_1_0 = L::load(cpu, load(&a[736]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2498 = (-a2_9)
+        .madd(
+            f2_7_2,
+            (-a2_8)
+                .madd(
+                    f2_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            n2458,
+                            a2_5
+                                .madd(
+                                    f2_5_0,
+                                    a2_4
+                                        .madd(
+                                            f2_4_0,
+                                            a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[833], n2498.store());
 }
-/// Task 23 `f_4^7,10,5^1,3,6..9+F_5`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `adot_2^8..10,3^5,7,9..10+F_2..3+…`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1916,85 +1499,123 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1172 = L::load(cpu, load(&a[862]));
-    let f4_7_t9 = L::load(cpu, load(&a[733]));
-    let f4_7_1 = n1172 + f4_7_t9;
-    store(&a[944], f4_7_1.store());
-    let wd4_5 = L::load(cpu, load(&a[732]));
-    let n1361 = L::load(cpu, load(&a[871]));
-    let f4_10_5 = wd4_5 + n1361;
-    store(&a[945], f4_10_5.store());
-    let w5_1 = L::load(cpu, load(&a[519]));
-    let f5_1_t1 = L::load(cpu, load(&a[700]));
-    let f5_1_t12 = w5_1 * f5_1_t1;
-    let f5_1_t3 = L::load(cpu, load(&a[701]));
-    let f5_1_t7 = L::load(cpu, load(&a[565]));
-    let f5_1_t16 = f5_1_t3 * f5_1_t7;
-    let w5_2 = L::load(cpu, load(&a[698]));
-    let f5_1_t4 = L::load(cpu, load(&a[607]));
-    let f5_1_t17 = w5_2 * f5_1_t4;
-    let f5_1_t13 = L::load(cpu, load(&a[706]));
-    let f5_2_2 = f5_1_t12 + f5_1_t13;
-    store(&a[946], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[768]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
-    store(&a[947], f5_3_2.store());
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_6_1 = wd5_2 - f5_6_t2;
-    store(&a[948], f5_6_1.store());
-    let w5_3 = L::load(cpu, load(&a[560]));
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_7_t6 = L::load(cpu, load(&a[774]));
-    let f5_7_2 = wd4_5 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_1_t16) - f5_7_t6));
-    store(&a[949], f5_7_2.store());
-    let n1698 = L::load(cpu, load(&a[775]));
-    let f5_8_3 = f5_6_t2 + n1698;
-    store(&a[950], f5_8_3.store());
-    let f5_1_t6 = L::load(cpu, load(&a[702]));
-    let f5_9_0 = f4_7_t9
-        + (f5_1_t4.madd(f5_1_t6, f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
-    store(&a[951], f5_9_0.store());
-    let n2353 = L::load(cpu, load(&a[932]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let n2359 = a5_6.madd(f5_6_1, n2353);
-    store(&a[952], n2359.store());
-    let f5_6_2 = L::load(cpu, load(&a[923]));
-    let f5_5_2 = L::load(cpu, load(&a[921]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_2 = L::load(cpu, load(&a[917]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2370 = a5_7
+    let wd2_3 = L::load(cpu, load(&a[484]));
+    let n318 = L::load(cpu, load(&a[518]));
+    let f2_9_1 = L::c(cpu, 2.0).madd(n318, wd2_3);
+    store(&a[848], f2_9_1.store());
+    let f2_7_1 = L::load(cpu, load(&a[586]));
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let ebar2_2 = L::load(cpu, load(&a[608]));
+    let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
+    let p2_8 = L::load(cpu, load(&a[121]));
+    let f2_4_1 = L::load(cpu, load(&a[816]));
+    let f2_6_1 = L::load(cpu, load(&a[613]));
+    let adot2_8 = p2_8
+        * (L::c(cpu, 0.154)
+            .madd(
+                ebar2_0 * f2_4_1,
+                L::c(cpu, 0.154).madd(ebar2_2 * f2_6_1, -adot2_8_t1),
+            ));
+    store(&a[312], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let adot2_6_t2 = L::load(cpu, load(&a[615]));
+    let s2 = L::load(cpu, load(&a[401]));
+    let f2_7_2 = L::load(cpu, load(&a[616]));
+    let n527 = L::load(cpu, load(&a[588]));
+    let adot2_9 = p2_9
+        * (L::c(cpu, 0.308)
+            .madd(
+                n527,
+                -(L::c(cpu, 0.154).madd(adot2_6_t2, s2.madd(f2_9_1, ebar2_0 * f2_7_2))),
+            ));
+    store(&a[313], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
+    let adot2_10 = L::c(cpu, -0.154) * (p2_10 * adot2_8_t1);
+    store(&a[314], adot2_10.store());
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_1_unscaled = L::load(cpu, load(&a[590]));
+    let adot2_6_t1 = L::load(cpu, load(&a[614]));
+    let adot3_5 = p3_5
+        * (L::c(cpu, 2.0).madd(ebar2_0 * f3_5_1_unscaled, adot2_6_t1) - adot2_6_t2);
+    store(&a[325], adot3_5.store());
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let ebar3_5 = L::load(cpu, load(&a[526]));
+    let ebar3_4 = L::load(cpu, load(&a[525]));
+    let n745 = L::load(cpu, load(&a[621]));
+    let f3_7_2 = L::load(cpu, load(&a[745]));
+    let f3_7_1 = L::load(cpu, load(&a[817]));
+    let adot3_7 = p3_7
+        * ((-f2_4_1)
+            .madd(
+                ebar3_5,
+                f2_6_1
+                    .madd(
+                        ebar3_4,
+                        (-L::c(cpu, 12.987012987012987))
+                            .madd(n745, ebar2_2.madd(f3_7_2, ebar2_0 * f3_7_1)),
+                    ),
+            ));
+    store(&a[327], adot3_7.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let n832 = L::load(cpu, load(&a[593]));
+    let f2_6_2 = L::load(cpu, load(&a[583]));
+    let f3_8_2 = L::load(cpu, load(&a[642]));
+    let f3_6_2 = L::load(cpu, load(&a[620]));
+    let ebar3_3 = L::load(cpu, load(&a[617]));
+    let adot3_9 = p3_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                n832,
+                f2_6_2
+                    .madd(
+                        ebar3_4,
+                        ebar3_3.madd(f3_6_2, -(ebar2_0.madd(f3_8_2, s2 * f3_7_2))),
+                    ),
+            ));
+    store(&a[329], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let adot3_10 = p3_10
+        * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
+    store(&a[330], adot3_10.store());
+    let n2350 = L::load(cpu, load(&a[598]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2331 = L::load(cpu, load(&a[747]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2376 = (-a3_8)
         .madd(
-            f5_7_2,
-            a5_6
+            f3_7_1,
+            (-L::c(cpu, 2.0)).madd(n2350, a3_5.madd(f2_6_1, a3_4.madd(f2_4_1, n2331))),
+        );
+    store(&a[849], n2376.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_5_1_unscaled = L::load(cpu, load(&a[582]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2440 = L::load(cpu, load(&a[750]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2499 = a2_9
+        .madd(
+            f2_9_1,
+            a2_7
                 .madd(
-                    f5_6_2,
-                    a5_5
+                    f2_7_1,
+                    a2_6
                         .madd(
-                            f5_5_2,
-                            a5_4
-                                .madd(
-                                    f5_4_2,
-                                    a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
-                                ),
+                            f2_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(a2_5 * f2_5_1_unscaled, a2_4.madd(f2_4_1, n2440)),
                         ),
                 ),
         );
-    store(&a[953], n2370.store());
-    let f5_9_4 = L::load(cpu, load(&a[930]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_4 = L::load(cpu, load(&a[926]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2366 = L::load(cpu, load(&a[796]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2402 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, n2366)));
-    store(&a[954], n2402.store());
+    store(&a[850], n2499.store());
+    let n2500 = L::load(cpu, load(&a[624]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2507 = a2_10.madd(f2_9_1, n2500);
+    store(&a[851], n2507.store());
 }
-/// Task 24 `adot_4^1..10+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `f_4^1..2,4,6..7,5^1,7+adot_4^1,4,7,5^9..10+F_4+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2009,133 +1630,80 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_3 = L::load(cpu, load(&a[497]));
-    let v4_3 = L::load(cpu, load(&a[582]));
-    let ebar4_3 = w4_3 - v4_3;
-    let w3_5 = L::load(cpu, load(&a[515]));
-    let v4_4 = L::load(cpu, load(&a[583]));
-    let ebar4_t1 = w3_5 + v4_4;
-    let ebar4_1 = L::load(cpu, load(&a[689]));
-    let f4_1_1 = L::load(cpu, load(&a[848]));
+    let w4_0_neg = L::load(cpu, load(&a[546]));
+    let f4_1_t3 = L::load(cpu, load(&a[493]));
+    let f4_1_t10 = w4_0_neg * f4_1_t3;
+    let f4_1_t9 = L::load(cpu, load(&a[550]));
+    let f4_1_1 = f4_1_t9 - f4_1_t10;
+    let ebar4_1 = L::load(cpu, load(&a[548]));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let f4_1_2 = L::load(cpu, load(&a[849]));
-    let ebar4_2 = L::load(cpu, load(&a[690]));
-    let f4_1_0 = L::load(cpu, load(&a[850]));
-    let ebar4_0 = L::load(cpu, load(&a[688]));
-    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
-    store(&a[337], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let f4_2_2 = L::load(cpu, load(&a[852]));
-    let f4_2_1 = L::load(cpu, load(&a[853]));
-    let f4_2_0 = L::load(cpu, load(&a[851]));
-    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, ebar4_1.madd(f4_2_1, ebar4_0 * f4_2_0)));
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[855]));
-    let f4_3_0 = L::load(cpu, load(&a[854]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_0.madd(f4_3_0, -adot4_1_t1)));
-    store(&a[339], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2 = L::load(cpu, load(&a[880]));
-    let f4_4_1 = L::load(cpu, load(&a[857]));
-    let f4_4_0 = L::load(cpu, load(&a[856]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[340], adot4_4.store());
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_5_2 = L::load(cpu, load(&a[859]));
-    let f4_5_1 = L::load(cpu, load(&a[881]));
-    let f4_5_0 = L::load(cpu, load(&a[858]));
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
-    store(&a[341], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[861]));
-    let f4_6_1 = L::load(cpu, load(&a[860]));
-    let f4_6_0 = L::load(cpu, load(&a[882]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
-    store(&a[342], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let f4_7_5 = L::load(cpu, load(&a[864]));
-    let ebar4_5 = L::load(cpu, load(&a[587]));
-    let f4_7_4 = L::load(cpu, load(&a[863]));
-    let f4_7_3 = L::load(cpu, load(&a[884]));
-    let f4_7_2 = L::load(cpu, load(&a[885]));
-    let f4_7_1 = L::load(cpu, load(&a[944]));
-    let f4_7_0 = L::load(cpu, load(&a[883]));
-    let adot4_7 = p4_7
-        * (ebar4_5
-            .madd(
-                f4_7_5,
-                (-ebar4_t1)
-                    .madd(
-                        f4_7_4,
-                        ebar4_3
-                            .madd(
-                                f4_7_3,
-                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0)),
-                            ),
-                    ),
-            ));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_8_5 = L::load(cpu, load(&a[867]));
-    let f4_8_4 = L::load(cpu, load(&a[887]));
-    let f4_8_3 = L::load(cpu, load(&a[866]));
-    let f4_8_2 = L::load(cpu, load(&a[888]));
-    let f4_8_1 = L::load(cpu, load(&a[886]));
-    let f4_8_0 = L::load(cpu, load(&a[734]));
-    let adot4_8 = p4_8
-        * (ebar4_5
-            .madd(
-                f4_8_5,
-                (-ebar4_t1)
-                    .madd(
-                        f4_8_4,
-                        ebar4_3
-                            .madd(
-                                f4_8_3,
-                                ebar4_2.madd(f4_8_2, ebar4_1.madd(f4_8_1, ebar4_0 * f4_8_0)),
-                            ),
-                    ),
-            ));
-    store(&a[344], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let f4_9_5 = L::load(cpu, load(&a[890]));
-    let f4_9_4 = L::load(cpu, load(&a[870]));
-    let f4_9_3 = L::load(cpu, load(&a[869]));
-    let f4_9_t1 = L::load(cpu, load(&a[889]));
-    let f4_9_1 = L::load(cpu, load(&a[892]));
-    let f4_9_0 = L::load(cpu, load(&a[891]));
-    let adot4_9 = p4_9
-        * (ebar4_5
-            .madd(
-                f4_9_5,
-                (-ebar4_t1)
-                    .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                (-ebar4_2)
-                                    .madd(f4_9_t1, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
-                            ),
-                    ),
-            ));
-    store(&a[345], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let f4_10_5 = L::load(cpu, load(&a[945]));
-    let f4_10_4 = L::load(cpu, load(&a[894]));
-    let f4_10_3 = L::load(cpu, load(&a[893]));
-    let f4_10_0 = L::load(cpu, load(&a[603]));
-    let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_10_5,
-                (-ebar4_t1).madd(f4_10_4, ebar4_3.madd(f4_10_3, ebar4_0 * f4_10_0)),
-            ));
-    store(&a[346], adot4_10.store());
+    store(&a[864], adot4_1_t1.store());
+    let f4_1_0 = L::load(cpu, load(&a[773]));
+    let ebar4_0 = L::load(cpu, load(&a[547]));
+    let n1007 = ebar4_0.madd(f4_1_0, adot4_1_t1);
+    store(&a[865], n1007.store());
+    let wd4_1_neg = L::load(cpu, load(&a[488]));
+    let f4_2_1 = f4_1_t9 + f4_1_t10 - wd4_1_neg;
+    store(&a[866], f4_2_1.store());
+    let f4_4_0 = L::c(cpu, 2.0).madd(f4_1_t10, -wd4_1_neg);
+    store(&a[867], f4_4_0.store());
+    let f4_4_1 = L::load(cpu, load(&a[775]));
+    let n1044 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
+    store(&a[868], n1044.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, -wd4_1_neg);
+    store(&a[869], f4_6_2.store());
+    let n996 = L::load(cpu, load(&a[693]));
+    let f4_1_t5 = L::load(cpu, load(&a[472]));
+    let wd4_5 = L::load(cpu, load(&a[691]));
+    let f4_7_1 = (-L::c(cpu, 2.0)).madd(n996, L::c(cpu, 2.0) * (w4_0_neg * f4_1_t5))
+        - wd4_5;
+    store(&a[870], f4_7_1.store());
+    let n1120 = ebar4_1 * f4_7_1;
+    store(&a[871], n1120.store());
+    let v5_t1 = L::load(cpu, load(&a[554]));
+    let w5_0_neg = L::load(cpu, load(&a[556]));
+    let ebar5_0 = v5_t1 - w5_0_neg;
+    store(&a[872], ebar5_0.store());
+    let w5_5 = L::load(cpu, load(&a[777]));
+    let v5_5 = L::load(cpu, load(&a[646]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[873], ebar5_5.store());
+    let f5_1_t5 = L::load(cpu, load(&a[647]));
+    let f5_1_t4 = L::load(cpu, load(&a[779]));
+    let w5_2 = L::load(cpu, load(&a[557]));
+    let f5_7_2 = wd4_5
+        + (L::c(cpu, 2.0).madd(w5_0_neg * f5_1_t5, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)));
+    store(&a[874], f5_7_2.store());
+    let n1579 = ebar5_0 * f5_7_2;
+    store(&a[875], n1579.store());
+    let f5_9_5_unscaled = L::load(cpu, load(&a[713]));
+    let n1590 = ebar5_5 * f5_9_5_unscaled;
+    store(&a[876], n1590.store());
+    let ebar4_5 = L::load(cpu, load(&a[768]));
+    let n1620 = ebar4_5 * f5_7_2;
+    store(&a[877], n1620.store());
+    let n2220 = L::load(cpu, load(&a[792]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2227 = a4_4.madd(f4_4_0, n2220);
+    store(&a[878], n2227.store());
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let n2231 = L::load(cpu, load(&a[596]));
+    let n2235 = L::c(cpu, 2.0)
+        .madd(
+            n2231,
+            a4_4.madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1))),
+        );
+    store(&a[879], n2235.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2261 = L::load(cpu, load(&a[793]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[697]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2280 = L::c(cpu, 2.0).madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, n2261));
+    store(&a[880], n2280.store());
 }
-/// Task 25 `f_5^1,8..10+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `f_4^1,3,5..6+adot_4^2..4+F_4`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2150,46 +1718,84 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[498]));
-    let f5_1_t3 = L::load(cpu, load(&a[701]));
-    let f5_1_t14 = w4_5 * f5_1_t3;
-    let f4_1_t6 = L::load(cpu, load(&a[590]));
-    let f5_1_t6 = L::load(cpu, load(&a[702]));
-    let f5_1_t15 = f4_1_t6 * f5_1_t6;
-    let f4_1_t8 = L::load(cpu, load(&a[501]));
-    let f5_8_t1 = f4_1_t8 * f5_1_t3;
-    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
-    let n1475 = L::load(cpu, load(&a[771]));
-    let f5_8_t3 = L::c(cpu, 2.0) * n1475;
-    let wd5_3 = L::load(cpu, load(&a[735]));
-    let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
-    store(&a[960], f5_8_t4.store());
-    let w5_2 = L::load(cpu, load(&a[698]));
-    let f5_9_1 = wd5_3
-        + ((-f4_1_t6).madd(w5_2, f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15))));
-    store(&a[961], f5_9_1.store());
-    let f5_1_t5 = L::load(cpu, load(&a[770]));
-    let w5_3 = L::load(cpu, load(&a[560]));
-    let f5_1_t7 = L::load(cpu, load(&a[565]));
-    let f5_10_1 = f5_1_t5.madd(f5_1_t7, w5_3 * f5_1_t5);
-    store(&a[962], f5_10_1.store());
-    let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
-    store(&a[963], f5_10_3.store());
-    let n2346 = L::load(cpu, load(&a[931]));
-    let f5_5_0 = L::load(cpu, load(&a[772]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let n2352 = a5_5.madd(f5_5_0, n2346);
-    store(&a[964], n2352.store());
-    let f5_9_3 = L::load(cpu, load(&a[929]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_3 = L::load(cpu, load(&a[950]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2365 = L::load(cpu, load(&a[933]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2401 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, n2365)));
-    store(&a[965], n2401.store());
+    let w4_0_neg = L::load(cpu, load(&a[546]));
+    let f4_1_t2 = L::load(cpu, load(&a[492]));
+    let f4_1_t12 = w4_0_neg * f4_1_t2;
+    let f4_1_t11 = L::load(cpu, load(&a[770]));
+    let f4_1_2 = f4_1_t11 + f4_1_t12;
+    store(&a[896], f4_1_2.store());
+    let ebar4_0 = L::load(cpu, load(&a[547]));
+    let f4_2_0 = L::load(cpu, load(&a[774]));
+    let adot4_2_t1 = ebar4_0 * f4_2_0;
+    store(&a[897], adot4_2_t1.store());
+    let wd4_2 = L::load(cpu, load(&a[704]));
+    let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t12);
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let adot4_1_t1 = L::load(cpu, load(&a[864]));
+    let ebar4_2 = L::load(cpu, load(&a[800]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, -(adot4_1_t1 + adot4_2_t1)));
+    store(&a[339], adot4_3.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let n1045 = L::load(cpu, load(&a[801]));
+    let n1044 = L::load(cpu, load(&a[868]));
+    let adot4_4 = p4_4 * (L::c(cpu, 2.0).madd(n1045, n1044));
+    store(&a[340], adot4_4.store());
+    let f4_5_0 = (-L::c(cpu, 2.0)).madd(f4_1_t12, wd4_2);
+    store(&a[898], f4_5_0.store());
+    let f4_6_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
+    store(&a[899], f4_6_1.store());
+    let f4_6_2 = L::load(cpu, load(&a[869]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_2 = L::load(cpu, load(&a[776]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2225 = L::load(cpu, load(&a[702]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let f4_7_2 = L::load(cpu, load(&a[818]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2253 = a4_7
+        .madd(
+            f4_7_2,
+            a4_6
+                .madd(
+                    f4_6_2,
+                    a4_5
+                        .madd(
+                            f4_5_2,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    n2225,
+                                    a4_3.madd(f4_3_2, (-a4_2).madd(f4_1_2, a4_1 * f4_1_2)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[900], n2253.store());
+    let f4_7_1 = L::load(cpu, load(&a[870]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2237 = L::load(cpu, load(&a[807]));
+    let n2227 = L::load(cpu, load(&a[878]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2276 = (-a4_9)
+        .madd(
+            f4_7_2,
+            (-a4_8).madd(f4_7_1, (-L::c(cpu, 2.0)).madd(n2237, a4_5.madd(f4_5_0, n2227))),
+        );
+    store(&a[901], n2276.store());
+    let n2235 = L::load(cpu, load(&a[879]));
+    let f4_8_2 = L::load(cpu, load(&a[804]));
+    let n2277 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n2235)));
+    store(&a[902], n2277.store());
+    let n2259 = L::load(cpu, load(&a[597]));
+    let n2279 = (-a4_9).madd(f4_5_2, L::c(cpu, 2.0).madd(n2259, a4_7 * f4_5_0));
+    store(&a[903], n2279.store());
+    let n2248 = L::load(cpu, load(&a[808]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2286 = (-a4_10).madd(f4_8_2, a4_9.madd(f4_6_2, (-a4_8).madd(f4_6_1, n2248)));
+    store(&a[904], n2286.store());
 }
-/// Task 26 `wd_6+f_6^1..2,4..9+F_6+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `f_5^1..8+F_5+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2204,99 +1810,100 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[521]));
-    let w5_3 = L::load(cpu, load(&a[560]));
-    let X6_01 = L::load(cpu, load(&a[520]));
-    let w4_5 = L::load(cpu, load(&a[498]));
-    let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
-    store(&a[976], w6_3.store());
-    let w6_t3 = w5_3 * X6_01;
-    let w6_t4 = w4_5 * X6_00;
-    let w6_4 = w6_t4 - w6_t3;
-    store(&a[977], w6_4.store());
-    let wd5_1 = L::load(cpu, load(&a[752]));
-    let v5_t1 = L::load(cpu, load(&a[696]));
-    let qdr6 = L::load(cpu, load(&a[545]));
-    let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
-    let wd6_t1 = L::load(cpu, load(&a[566]));
-    let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
-    let wd6_t5 = X6_01 * wd6_t1;
-    let wd6_t6 = X6_00 * wd6_t2;
-    let wd6_1 = wd6_t6 - wd6_t5;
-    store(&a[978], wd6_1.store());
-    let w6_0 = L::load(cpu, load(&a[715]));
-    let v6_0 = L::load(cpu, load(&a[713]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[979], ebar6_0.store());
-    let f6_1_t7 = w6_t3 - w6_t4;
-    store(&a[980], f6_1_t7.store());
-    let w6_2 = L::load(cpu, load(&a[753]));
-    let f6_1_t2 = L::load(cpu, load(&a[717]));
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[754]));
-    let f6_1_t3 = L::load(cpu, load(&a[718]));
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    let f6_1_t1 = L::load(cpu, load(&a[755]));
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    let f6_1_t11 = w6_0 * f6_1_t3;
-    let f6_1_t14 = w6_4 * f6_1_t3;
-    store(&a[981], f6_1_t14.store());
-    let f6_1_t16 = f6_1_t1 * f6_1_t7;
-    store(&a[982], f6_1_t16.store());
-    let f6_1_1 = f6_1_t10 + f6_1_t11;
-    store(&a[983], f6_1_1.store());
-    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    store(&a[984], f6_1_0.store());
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
-    store(&a[985], f6_3_0.store());
-    let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
-    store(&a[986], f6_2_1.store());
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[987], f6_4_t1.store());
-    let f6_1_t6 = L::load(cpu, load(&a[756]));
-    let f6_4_t3 = f6_1_t2 * f6_1_t6;
-    store(&a[988], f6_4_t3.store());
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t11;
-    store(&a[989], f6_4_t5.store());
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    store(&a[990], f6_4_1.store());
-    let f6_5_t1 = f6_1_t3 * f6_1_t6;
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[991], f6_5_t2.store());
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t8;
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
-    store(&a[992], f6_5_2.store());
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    store(&a[993], f6_6_0.store());
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
-    store(&a[994], f6_6_2.store());
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    store(&a[995], f6_7_t1.store());
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    store(&a[996], f6_7_3.store());
-    let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
-    store(&a[997], f6_7_5.store());
-    let f6_8_t1 = f6_1_t3 * f6_1_t7;
-    store(&a[998], f6_8_t1.store());
-    let f6_8_5 = wd6_0 + (f6_1_t9 - f6_5_t1);
-    store(&a[999], f6_8_5.store());
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[1000], f6_9_4.store());
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let n2242 = (-a6_2).madd(f6_3_0, a6_1 * f6_1_0);
-    store(&a[1001], n2242.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2250 = (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1));
-    store(&a[1002], n2250.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2273 = a6_7 * f6_7_3;
-    store(&a[1003], n2273.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2288 = a6_8.madd(f6_8_5, a6_7 * f6_7_5);
-    store(&a[1004], n2288.store());
+    let w5_2 = L::load(cpu, load(&a[557]));
+    let f5_1_t2 = L::load(cpu, load(&a[501]));
+    let f5_1_t6 = w5_2 * f5_1_t2;
+    let f5_1_t1 = L::load(cpu, load(&a[558]));
+    let f5_1_t8 = w5_2 * f5_1_t1;
+    store(&a[912], f5_1_t8.store());
+    let wd5_0 = L::load(cpu, load(&a[706]));
+    let f5_1_t7 = L::load(cpu, load(&a[780]));
+    let f5_1_0 = wd5_0 + (f5_1_t7 - f5_1_t6);
+    store(&a[913], f5_1_0.store());
+    let f5_3_0 = f5_1_t6 + f5_1_t7;
+    store(&a[914], f5_3_0.store());
+    let wd5_2 = L::load(cpu, load(&a[707]));
+    let n1351 = L::load(cpu, load(&a[708]));
+    let f5_3_2 = wd5_2 - n1351;
+    store(&a[915], f5_3_2.store());
+    let wd5_1 = L::load(cpu, load(&a[705]));
+    let f5_1_t9 = L::load(cpu, load(&a[781]));
+    let f5_4_0 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
+    store(&a[916], f5_4_0.store());
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t7, wd5_0);
+    store(&a[917], f5_4_1.store());
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t6, wd5_0);
+    store(&a[918], f5_5_2.store());
+    let f5_4_t1 = L::load(cpu, load(&a[502]));
+    let f5_5_t1 = L::load(cpu, load(&a[561]));
+    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
+    store(&a[919], f5_6_0_unscaled.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_1);
+    store(&a[920], f5_6_2.store());
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    let ebar5_3 = L::load(cpu, load(&a[778]));
+    let n1501 = ebar5_3 * f5_7_3_unscaled;
+    store(&a[921], n1501.store());
+    let f5_1_t5 = L::load(cpu, load(&a[647]));
+    let w5_1 = L::load(cpu, load(&a[497]));
+    let f4_1_t6 = L::load(cpu, load(&a[769]));
+    let wd5_3 = L::load(cpu, load(&a[698]));
+    let f5_8_2 = (-L::c(cpu, 2.0))
+        .madd(w5_1 * f5_1_t5, L::c(cpu, 2.0) * (f4_1_t6 * w5_2)) - wd5_3;
+    store(&a[922], f5_8_2.store());
+    let f5_5_0 = L::load(cpu, load(&a[711]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let n2134 = L::c(cpu, 2.0)
+        .madd(
+            a5_6 * f5_6_0_unscaled,
+            a5_5
+                .madd(
+                    f5_5_0,
+                    a5_4
+                        .madd(
+                            f5_4_0,
+                            a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
+                        ),
+                ),
+        );
+    store(&a[923], n2134.store());
+    let n2117 = L::load(cpu, load(&a[716]));
+    let f5_1_2 = L::load(cpu, load(&a[709]));
+    let n2136 = a5_6
+        .madd(
+            f5_6_2,
+            a5_5
+                .madd(
+                    f5_5_2,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            n2117,
+                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                        ),
+                ),
+        );
+    store(&a[924], n2136.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2168 = L::load(cpu, load(&a[718]));
+    let n2174 = L::c(cpu, 2.0).madd(n2168, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
+    store(&a[925], n2174.store());
+    let n2149 = L::load(cpu, load(&a[717]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2180 = (-a5_10)
+        .madd(
+            f5_8_2,
+            a5_9.madd(f5_6_2, -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, n2149))),
+        );
+    store(&a[926], n2180.store());
 }
-/// Task 27 `f_6^7,10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `v_6+wd_6+f_6^1,4..6+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2311,16 +1918,49 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_4 = L::load(cpu, load(&a[743]));
-    let n2070 = L::load(cpu, load(&a[788]));
-    let f6_7_2 = wd6_4 + n2070;
-    store(&a[1008], f6_7_2.store());
-    let wd6_3 = L::load(cpu, load(&a[740]));
-    let n2224 = L::load(cpu, load(&a[794]));
-    let f6_10_3 = wd6_3 + n2224;
-    store(&a[1009], f6_10_3.store());
+    let X6_01 = L::load(cpu, load(&a[656]));
+    let v5_1 = L::load(cpu, load(&a[496]));
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let v5_t1 = L::load(cpu, load(&a[554]));
+    let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
+    let wd6_t1 = L::load(cpu, load(&a[714]));
+    let wd6_t2 = L::load(cpu, load(&a[715]));
+    let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
+    store(&a[928], wd6_0.store());
+    let wd6_1 = (-X6_01).madd(wd6_t1, X6_00 * wd6_t2);
+    store(&a[929], wd6_1.store());
+    let w6_0 = L::load(cpu, load(&a[674]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[930], ebar6_0.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    let v6_2 = L::load(cpu, load(&a[563]));
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[931], f6_1_t3.store());
+    let w6_2 = L::load(cpu, load(&a[673]));
+    let f6_1_t2 = L::load(cpu, load(&a[677]));
+    let f6_1_t6 = w6_2 * f6_1_t2;
+    store(&a[932], f6_1_t6.store());
+    let f6_1_t8 = w6_2 * f6_1_t1;
+    store(&a[933], f6_1_t8.store());
+    let w6_1 = L::load(cpu, load(&a[675]));
+    let f6_1_t10 = w6_1 * f6_1_t1;
+    store(&a[934], f6_1_t10.store());
+    let f6_1_t11 = w6_0 * f6_1_t2;
+    store(&a[935], f6_1_t11.store());
+    let f6_2_2 = f6_1_t10 + f6_1_t11;
+    store(&a[936], f6_2_2.store());
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[937], f6_4_t1.store());
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    store(&a[938], f6_4_t2.store());
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    store(&a[939], f6_5_t1.store());
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
+    store(&a[940], f6_5_2.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[941], f6_6_0_unscaled.store());
 }
-/// Task 28 `f_5^1,7..8,10,6^5,7..10+F_5..6+…`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `f_6^1,3..8+F_6+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2335,97 +1975,102 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t18 = L::load(cpu, load(&a[737]));
-    let f5_1_t2 = L::load(cpu, load(&a[503]));
-    let w5_3 = L::load(cpu, load(&a[560]));
-    let f5_1_t19 = w5_3.madd(f5_1_t2, f5_1_t18);
-    let w4_5 = L::load(cpu, load(&a[498]));
-    let f5_1_t1 = L::load(cpu, load(&a[700]));
-    let f5_7_t1 = w4_5 * f5_1_t1;
-    let f5_1_t7 = L::load(cpu, load(&a[565]));
-    let f5_7_t2 = f5_1_t2 * f5_1_t7;
-    let w5_0 = L::load(cpu, load(&a[697]));
-    let f4_1_t6 = L::load(cpu, load(&a[590]));
-    let f5_7_t5 = L::c(cpu, 2.0) * (f4_1_t6 * w5_0);
-    let f5_7_t4 = L::load(cpu, load(&a[738]));
-    let f5_7_t7 = L::load(cpu, load(&a[739]));
-    let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
-    store(&a[1024], f5_7_1.store());
-    let wd5_5 = L::load(cpu, load(&a[736]));
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
-    store(&a[1025], f5_8_0.store());
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
-    store(&a[1026], f5_10_5.store());
-    let f6_5_t2 = L::load(cpu, load(&a[991]));
-    let f6_4_t4 = L::load(cpu, load(&a[758]));
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    store(&a[1027], f6_5_1.store());
-    let f6_7_t1 = L::load(cpu, load(&a[995]));
-    let f6_7_t2 = L::load(cpu, load(&a[787]));
-    let f6_1_t17 = L::load(cpu, load(&a[780]));
-    let f6_1_t16 = L::load(cpu, load(&a[982]));
-    let f6_7_t3 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_1_t16) + f6_7_t2);
-    let f6_7_1 = f5_7_t7 - f6_7_t3;
-    store(&a[1028], f6_7_1.store());
-    let f6_4_t2 = L::load(cpu, load(&a[757]));
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[1029], f6_8_4.store());
-    let f6_4_t3 = L::load(cpu, load(&a[988]));
-    let f6_4_t1 = L::load(cpu, load(&a[987]));
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    store(&a[1030], f6_9_5.store());
-    let wd6_3 = L::load(cpu, load(&a[740]));
-    let f6_9_t1 = L::load(cpu, load(&a[793]));
-    let f6_8_t2 = L::load(cpu, load(&a[790]));
-    let f6_1_t14 = L::load(cpu, load(&a[981]));
-    let f6_8_t1 = L::load(cpu, load(&a[998]));
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
-    store(&a[1031], f6_9_1.store());
-    let f6_10_5 = wd5_5 + f6_7_t3;
-    store(&a[1032], f6_10_5.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let qdr6 = L::load(cpu, load(&a[672]));
+    let s6 = qd6 - qdr6;
+    let wd6_2 = L::load(cpu, load(&a[720]));
+    let f6_1_t10 = L::load(cpu, load(&a[934]));
+    let f6_1_t11 = L::load(cpu, load(&a[935]));
+    let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
+    store(&a[944], f6_3_2.store());
+    let f6_4_t2 = L::load(cpu, load(&a[938]));
+    let f6_4_t1 = L::load(cpu, load(&a[937]));
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    store(&a[945], f6_4_2_unscaled.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
+    store(&a[946], f6_5_0.store());
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
+    store(&a[947], f6_6_1.store());
+    let wd6_1 = L::load(cpu, load(&a[929]));
+    let f6_1_t8 = L::load(cpu, load(&a[933]));
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
+    store(&a[948], f6_6_2.store());
+    let f6_5_t1 = L::load(cpu, load(&a[939]));
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    store(&a[949], f6_7_3_unscaled.store());
+    let wd6_4 = L::load(cpu, load(&a[701]));
+    let w6_0 = L::load(cpu, load(&a[674]));
+    let f5_1_t5 = L::load(cpu, load(&a[647]));
+    let n1732 = L::load(cpu, load(&a[788]));
+    let f6_7_2 = wd6_4
+        + ((-L::c(cpu, 2.0)).madd(f5_1_t5 * w6_0, L::c(cpu, 2.0) * n1732));
+    store(&a[950], f6_7_2.store());
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[951], f6_8_4_unscaled.store());
+    let w6_1 = L::load(cpu, load(&a[675]));
+    let n1898 = L::load(cpu, load(&a[791]));
+    let wd6_3 = L::load(cpu, load(&a[700]));
+    let f6_8_2 = (-L::c(cpu, 2.0)).madd(f5_1_t5 * w6_1, n1898) - wd6_3;
+    store(&a[952], f6_8_2.store());
     let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[785]));
     let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[940]));
     let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_1 = L::load(cpu, load(&a[990]));
     let a6_4 = L::load(cpu, load(&a[275]));
-    let n2250 = L::load(cpu, load(&a[1002]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_1 = a6_9
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let f6_2_2 = L::load(cpu, load(&a[936]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let F6_2 = a6_8
         .madd(
-            f6_9_1,
+            f6_8_2,
             a6_7
                 .madd(
-                    f6_7_1,
-                    a6_6.madd(f6_6_1, a6_5.madd(f6_5_1, a6_4.madd(f6_4_1, n2250))),
+                    f6_7_2,
+                    a6_6
+                        .madd(
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a6_4 * f6_4_2_unscaled,
+                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                        ),
+                                ),
+                        ),
                 ),
         );
-    store(&a[1033], F6_1.store());
-    let f6_6_2 = L::load(cpu, load(&a[994]));
-    let f6_8_3 = L::load(cpu, load(&a[791]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2273 = L::load(cpu, load(&a[1003]));
-    let f6_10_3 = L::load(cpu, load(&a[1009]));
+    store(&a[953], F6_2.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
     let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, n2273)));
-    let f6_9_4 = L::load(cpu, load(&a[1000]));
-    let n2274 = L::load(cpu, load(&a[795]));
-    let f6_7_2 = L::load(cpu, load(&a[1008]));
-    let F6_4 = a6_10.madd(f6_7_2, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, n2274)));
-    let n2288 = L::load(cpu, load(&a[1004]));
-    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, n2288));
-    let X6_00 = L::load(cpu, load(&a[521]));
-    let X6_01 = L::load(cpu, load(&a[520]));
-    let n2320 = (-X6_01).madd(F6_4, X6_00 * F6_3);
-    store(&a[1034], n2320.store());
-    let n2323 = X6_00.madd(F6_4, X6_01 * F6_3);
-    store(&a[1035], n2323.store());
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2393 = L::load(cpu, load(&a[934]));
-    let F5_5 = F6_5 + (a5_10.madd(f5_10_5, n2393));
-    store(&a[1036], F5_5.store());
+    let F6_3 = (-a6_10)
+        .madd(
+            f6_8_2,
+            a6_9
+                .madd(
+                    f6_6_2,
+                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
+                ),
+        );
+    store(&a[954], F6_3.store());
+    let F6_4 = a6_10
+        .madd(
+            f6_7_2,
+            (-a6_9)
+                .madd(
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
+                ),
+        );
+    store(&a[955], F6_4.store());
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[368], tau6.store());
 }
-/// Task 29 `F_3..5+tau_3,5+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `f_5^7,6^1..2,4..5,7,9+adot_6^1..2+F_6+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2440,33 +2085,83 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[512]));
-    let s3 = qd3 - qdr3;
-    let n2320 = L::load(cpu, load(&a[1034]));
-    let n2401 = L::load(cpu, load(&a[965]));
-    let F5_3 = n2320 + n2401;
-    let F5_5 = L::load(cpu, load(&a[1036]));
-    let X5_01 = L::load(cpu, load(&a[528]));
-    let X5_00 = L::load(cpu, load(&a[529]));
-    let n2499 = L::load(cpu, load(&a[897]));
-    let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + n2499;
-    store(&a[1040], F4_3.store());
-    let f4_10_4 = L::load(cpu, load(&a[894]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_4 = L::load(cpu, load(&a[870]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2479 = L::load(cpu, load(&a[896]));
-    let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3)
-        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, n2479)));
-    let n2598 = L::load(cpu, load(&a[827]));
-    let F3_5 = n2598 - F4_4;
-    store(&a[1041], F3_5.store());
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, F3_5);
-    store(&a[320], tau3.store());
+    let n1377 = L::load(cpu, load(&a[782]));
+    let n1486 = L::load(cpu, load(&a[783]));
+    let wd5_5 = L::load(cpu, load(&a[699]));
+    let f5_7_1 = L::c(cpu, 2.0).madd(n1377, n1486) - wd5_5;
+    store(&a[960], f5_7_1.store());
+    let w6_2 = L::load(cpu, load(&a[673]));
+    let v6_2 = L::load(cpu, load(&a[563]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[961], ebar6_2.store());
+    let w6_1 = L::load(cpu, load(&a[675]));
+    let f6_1_t3 = L::load(cpu, load(&a[931]));
+    let f6_1_t7 = w6_1 * f6_1_t3;
+    let w6_0 = L::load(cpu, load(&a[674]));
+    let f6_1_t9 = w6_0 * f6_1_t3;
+    let f6_1_t8 = L::load(cpu, load(&a[933]));
+    let f6_1_1 = f6_1_t8 + f6_1_t9;
+    let wd6_0 = L::load(cpu, load(&a[928]));
+    let f6_1_t6 = L::load(cpu, load(&a[932]));
+    let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
+    let ebar6_1 = L::load(cpu, load(&a[676]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    store(&a[962], adot6_1_t1.store());
+    let f6_2_2 = L::load(cpu, load(&a[936]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
+    let p6_1 = L::load(cpu, load(&a[178]));
+    let ebar6_0 = L::load(cpu, load(&a[930]));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
+    store(&a[369], adot6_1.store());
+    let f6_3_0 = f6_1_t6 + f6_1_t7;
+    let wd6_1 = L::load(cpu, load(&a[929]));
+    let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    store(&a[963], adot6_2_t1.store());
+    let p6_2 = L::load(cpu, load(&a[179]));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    store(&a[370], adot6_2.store());
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
+    store(&a[964], f6_4_0.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
+    store(&a[965], f6_4_1.store());
+    let f6_5_t1 = L::load(cpu, load(&a[939]));
+    let f6_4_t2 = L::load(cpu, load(&a[938]));
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    store(&a[966], f6_5_1_unscaled.store());
+    let n1744 = L::load(cpu, load(&a[790]));
+    let n1741 = L::load(cpu, load(&a[789]));
+    let f6_7_1 = (-L::c(cpu, 2.0)).madd(n1744, L::c(cpu, 2.0) * n1741) - wd5_5;
+    store(&a[967], f6_7_1.store());
+    let f6_4_t1 = L::load(cpu, load(&a[937]));
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[968], f6_9_5_unscaled.store());
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let n2009 = a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0));
+    store(&a[969], n2009.store());
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2024 = L::c(cpu, 2.0)
+        .madd(
+            a6_5 * f6_5_1_unscaled,
+            a6_4.madd(f6_4_1, (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1))),
+        );
+    store(&a[970], n2024.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_5 = (-a6_10)
+        .madd(
+            f6_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
+        );
+    store(&a[971], F6_5.store());
 }
-/// Task 30 `adot_5^1..10+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `adot_4^1..2,5..10,5^9..10`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2481,133 +2176,108 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t1 = L::load(cpu, load(&a[696]));
-    let w5_0 = L::load(cpu, load(&a[697]));
-    let ebar5_0 = v5_t1 + w5_0;
-    let w5_1 = L::load(cpu, load(&a[519]));
-    let v5_1 = L::load(cpu, load(&a[502]));
-    let ebar5_1 = w5_1 - v5_1;
-    let w5_3 = L::load(cpu, load(&a[560]));
-    let v5_3 = L::load(cpu, load(&a[604]));
-    let ebar5_3 = w5_3 - v5_3;
-    let f5_1_1 = L::load(cpu, load(&a[912]));
-    let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[699]));
-    let f5_2_2 = L::load(cpu, load(&a[946]));
-    let adot5_1_t2 = ebar5_2 * f5_2_2;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let f5_1_0 = L::load(cpu, load(&a[913]));
-    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let f5_2_1 = L::load(cpu, load(&a[915]));
-    let f5_2_0 = L::load(cpu, load(&a[914]));
-    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
-    store(&a[354], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[947]));
-    let f5_3_0 = L::load(cpu, load(&a[916]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
-    store(&a[355], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let f5_4_2 = L::load(cpu, load(&a[917]));
-    let f5_4_1 = L::load(cpu, load(&a[919]));
-    let f5_4_0 = L::load(cpu, load(&a[918]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[356], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[921]));
-    let f5_5_1 = L::load(cpu, load(&a[920]));
-    let f5_5_0 = L::load(cpu, load(&a[772]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
-    store(&a[357], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[923]));
-    let f5_6_1 = L::load(cpu, load(&a[948]));
-    let f5_6_0 = L::load(cpu, load(&a[922]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
-    store(&a[358], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_7_5 = L::load(cpu, load(&a[925]));
-    let ebar5_5 = L::load(cpu, load(&a[769]));
-    let ebar4_5 = L::load(cpu, load(&a[587]));
-    let f5_7_3 = L::load(cpu, load(&a[924]));
-    let f5_7_2 = L::load(cpu, load(&a[949]));
-    let f5_8_1 = L::load(cpu, load(&a[773]));
-    let f5_7_1 = L::load(cpu, load(&a[1024]));
-    let adot5_7 = p5_7
-        * (ebar5_5
+    let ebar4_2 = L::load(cpu, load(&a[800]));
+    let f4_1_2 = L::load(cpu, load(&a[896]));
+    let adot4_1_t2 = ebar4_2 * f4_1_2;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let n1007 = L::load(cpu, load(&a[865]));
+    let adot4_1 = p4_1 * (n1007 + adot4_1_t2);
+    store(&a[337], adot4_1.store());
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let f4_2_1 = L::load(cpu, load(&a[866]));
+    let ebar4_1 = L::load(cpu, load(&a[548]));
+    let adot4_2_t1 = L::load(cpu, load(&a[897]));
+    let adot4_2 = p4_2 * (ebar4_1.madd(f4_2_1, adot4_2_t1) - adot4_1_t2);
+    store(&a[338], adot4_2.store());
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_5_2 = L::load(cpu, load(&a[776]));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[594]));
+    let f4_5_0 = L::load(cpu, load(&a[898]));
+    let ebar4_0 = L::load(cpu, load(&a[547]));
+    let adot4_5 = p4_5
+        * (ebar4_2
             .madd(
-                f5_7_5,
-                ebar4_5
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[341], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[869]));
+    let n1074 = L::load(cpu, load(&a[802]));
+    let f4_6_1 = L::load(cpu, load(&a[899]));
+    let adot4_6 = p4_6
+        * (ebar4_2.madd(f4_6_2, (-L::c(cpu, 2.0)).madd(n1074, ebar4_1 * f4_6_1)));
+    store(&a[342], adot4_6.store());
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let f4_4_0 = L::load(cpu, load(&a[867]));
+    let ebar4_5 = L::load(cpu, load(&a[768]));
+    let ebar3_5 = L::load(cpu, load(&a[526]));
+    let n1123 = L::load(cpu, load(&a[803]));
+    let f4_7_2 = L::load(cpu, load(&a[818]));
+    let n1120 = L::load(cpu, load(&a[871]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
+                (-ebar3_5)
                     .madd(
-                        f5_5_0,
-                        ebar5_3
-                            .madd(
-                                f5_7_3,
-                                ebar5_2
-                                    .madd(f5_7_2, (-ebar5_0).madd(f5_8_1, ebar5_1 * f5_7_1)),
-                            ),
+                        f4_5_0,
+                        L::c(cpu, 2.0).madd(n1123, ebar4_2.madd(f4_7_2, n1120)),
                     ),
             ));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_8_5 = L::load(cpu, load(&a[927]));
-    let f5_8_4 = L::load(cpu, load(&a[926]));
-    let f5_8_3 = L::load(cpu, load(&a[950]));
-    let f5_8_t4 = L::load(cpu, load(&a[960]));
-    let f5_8_0 = L::load(cpu, load(&a[1025]));
-    let adot5_8 = p5_8
-        * (ebar5_5
+    store(&a[343], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[153]));
+    let f4_4_1 = L::load(cpu, load(&a[775]));
+    let n1171 = L::load(cpu, load(&a[595]));
+    let ebar4_3 = L::load(cpu, load(&a[692]));
+    let f4_7_1 = L::load(cpu, load(&a[870]));
+    let n1166 = L::load(cpu, load(&a[805]));
+    let adot4_8 = p4_8
+        * (ebar4_5
             .madd(
-                f5_8_5,
-                ebar4_5
-                    .madd(
-                        f5_8_4,
-                        ebar5_3
-                            .madd(
-                                f5_8_3,
-                                (-ebar5_2)
-                                    .madd(f5_8_t4, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
-                            ),
-                    ),
+                f4_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(n1171, (-ebar4_3).madd(f4_6_1, (-ebar4_0).madd(f4_7_1, n1166))),
             ));
-    store(&a[360], adot5_8.store());
+    store(&a[344], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[697]));
+    let n1206 = L::load(cpu, load(&a[819]));
+    let adot4_9 = p4_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar4_5 * f4_9_5_unscaled,
+                ebar3_5.madd(f4_5_2, ebar4_3.madd(f4_6_2, -n1206)),
+            ));
+    store(&a[345], adot4_9.store());
+    let n1243 = L::load(cpu, load(&a[820]));
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let adot4_10 = -(p4_10 * (ebar4_5.madd(f4_7_1, n1243)));
+    store(&a[346], adot4_10.store());
     let p5_9 = L::load(cpu, load(&a[170]));
-    let f5_9_5 = L::load(cpu, load(&a[928]));
-    let f5_9_4 = L::load(cpu, load(&a[930]));
-    let f5_9_3 = L::load(cpu, load(&a[929]));
-    let f5_9_1 = L::load(cpu, load(&a[961]));
-    let f5_9_0 = L::load(cpu, load(&a[951]));
+    let n1590 = L::load(cpu, load(&a[876]));
+    let f5_5_2 = L::load(cpu, load(&a[918]));
+    let f5_8_2 = L::load(cpu, load(&a[922]));
+    let ebar5_1 = L::load(cpu, load(&a[500]));
+    let n1579 = L::load(cpu, load(&a[875]));
+    let f5_6_2 = L::load(cpu, load(&a[920]));
+    let ebar5_3 = L::load(cpu, load(&a[778]));
     let adot5_9 = p5_9
-        * (ebar5_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f5_9_5,
-                ebar4_5
-                    .madd(
-                        f5_9_4,
-                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
-                    ),
+                n1590,
+                (-ebar4_5)
+                    .madd(f5_5_2, ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, n1579)))),
             ));
     store(&a[361], adot5_9.store());
     let p5_10 = L::load(cpu, load(&a[171]));
-    let f5_10_5 = L::load(cpu, load(&a[1026]));
-    let f5_10_3 = L::load(cpu, load(&a[963]));
-    let f5_10_2 = L::load(cpu, load(&a[608]));
-    let f5_10_1 = L::load(cpu, load(&a[962]));
-    let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_10_5,
-                ebar4_5
-                    .madd(
-                        f5_7_2,
-                        ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, ebar5_1 * f5_10_1)),
-                    ),
-            ));
+    let f5_7_1 = L::load(cpu, load(&a[960]));
+    let ebar5_5 = L::load(cpu, load(&a[873]));
+    let n1620 = L::load(cpu, load(&a[877]));
+    let adot5_10 = p5_10 * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, n1620)));
     store(&a[362], adot5_10.store());
 }
-/// Task 31 `adot_6^1..4+f_6^4,8..10+F_6+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `adot_5^7+F_5+…`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2622,148 +2292,92 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_1 = L::load(cpu, load(&a[754]));
-    let v6_1 = L::load(cpu, load(&a[714]));
-    let ebar6_1 = w6_1 - v6_1;
-    store(&a[1056], ebar6_1.store());
-    let w6_2 = L::load(cpu, load(&a[753]));
-    let v6_2 = L::load(cpu, load(&a[712]));
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[1057], ebar6_2.store());
-    let f6_1_1 = L::load(cpu, load(&a[983]));
-    let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let f6_1_2 = L::load(cpu, load(&a[781]));
-    let f6_1_0 = L::load(cpu, load(&a[984]));
-    let ebar6_0 = L::load(cpu, load(&a[979]));
-    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
-    store(&a[369], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[985]));
-    let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let f6_2_2 = L::load(cpu, load(&a[782]));
-    let f6_2_1 = L::load(cpu, load(&a[986]));
-    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[370], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[783]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[371], adot6_3.store());
-    let f6_4_t3 = L::load(cpu, load(&a[988]));
-    let f6_4_t1 = L::load(cpu, load(&a[987]));
-    let f6_4_t4 = L::load(cpu, load(&a[758]));
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let wd6_1 = L::load(cpu, load(&a[978]));
-    let f6_4_t5 = L::load(cpu, load(&a[989]));
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_1 = L::load(cpu, load(&a[990]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[372], adot6_4.store());
-    let wd5_5 = L::load(cpu, load(&a[736]));
-    let f6_1_t4 = L::load(cpu, load(&a[778]));
-    let f6_1_t17 = L::load(cpu, load(&a[780]));
-    let f6_1_t16 = L::load(cpu, load(&a[982]));
-    let f6_7_t2 = L::load(cpu, load(&a[787]));
-    let f6_7_t1 = L::load(cpu, load(&a[995]));
-    let f6_8_0 = wd5_5
-        + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17))));
-    store(&a[1058], f6_8_0.store());
-    let f6_8_t1 = L::load(cpu, load(&a[998]));
-    let f6_1_t15 = L::load(cpu, load(&a[779]));
-    let f6_1_t14 = L::load(cpu, load(&a[981]));
-    let f6_8_t2 = L::load(cpu, load(&a[790]));
-    let f6_1_t6 = L::load(cpu, load(&a[756]));
-    let f5_1_t5 = L::load(cpu, load(&a[770]));
-    let wd6_3 = L::load(cpu, load(&a[740]));
-    let f6_8_2 = f5_1_t5.madd(f6_1_t6, f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1 - wd6_3;
-    store(&a[1059], f6_8_2.store());
-    let n2172 = L::load(cpu, load(&a[792]));
-    let wd6_t8 = L::load(cpu, load(&a[742]));
-    let wd6_t7 = L::load(cpu, load(&a[741]));
-    let f6_9_0 = n2172 + (wd6_t7 - wd6_t8);
-    store(&a[1060], f6_9_0.store());
-    let w6_4 = L::load(cpu, load(&a[977]));
-    let f6_1_t7 = L::load(cpu, load(&a[980]));
-    let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
-    store(&a[1061], f6_10_2.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_7_0 = L::load(cpu, load(&a[786]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_0 = L::load(cpu, load(&a[993]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_0 = L::load(cpu, load(&a[784]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2242 = L::load(cpu, load(&a[1001]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_0 = a6_9
+    let w5_2 = L::load(cpu, load(&a[557]));
+    let v5_2 = L::load(cpu, load(&a[555]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[976], ebar5_2.store());
+    let f5_1_t8 = L::load(cpu, load(&a[912]));
+    let f5_1_t9 = L::load(cpu, load(&a[781]));
+    let f5_1_1 = f5_1_t8 - f5_1_t9;
+    store(&a[977], f5_1_1.store());
+    let wd5_1 = L::load(cpu, load(&a[705]));
+    let f5_2_1 = wd5_1 + (f5_1_t8 + f5_1_t9);
+    store(&a[978], f5_2_1.store());
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let f5_4_0 = L::load(cpu, load(&a[916]));
+    let ebar5_5 = L::load(cpu, load(&a[873]));
+    let f5_5_0 = L::load(cpu, load(&a[711]));
+    let ebar4_5 = L::load(cpu, load(&a[768]));
+    let n1501 = L::load(cpu, load(&a[921]));
+    let f5_7_2 = L::load(cpu, load(&a[874]));
+    let f5_7_1 = L::load(cpu, load(&a[960]));
+    let ebar5_1 = L::load(cpu, load(&a[500]));
+    let adot5_7 = p5_7
+        * ((-ebar5_5)
+            .madd(
+                f5_4_0,
+                ebar4_5
+                    .madd(
+                        f5_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(n1501, ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1)),
+                    ),
+            ));
+    store(&a[359], adot5_7.store());
+    let f5_4_t2 = L::load(cpu, load(&a[560]));
+    let f5_5_t1 = L::load(cpu, load(&a[561]));
+    let f5_8_4_unscaled = f5_4_t2 - f5_5_t1;
+    store(&a[979], f5_8_4_unscaled.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[712]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_1_unscaled = L::load(cpu, load(&a[562]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_1 = L::load(cpu, load(&a[917]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let f5_8_2 = L::load(cpu, load(&a[922]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2171 = (-a5_9)
         .madd(
-            f6_9_0,
-            a6_8
+            f5_8_2,
+            a5_7
                 .madd(
-                    f6_8_0,
-                    a6_7
+                    f5_7_1,
+                    a5_6
                         .madd(
-                            f6_7_0,
-                            a6_6
+                            f5_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f6_6_0,
-                                    a6_5
-                                        .madd(f6_5_0, a6_4.madd(f6_4_0, a6_3.madd(f6_3_0, n2242))),
-                                ),
-                        ),
-                ),
-        );
-    let f6_7_2 = L::load(cpu, load(&a[1008]));
-    let f6_6_2 = L::load(cpu, load(&a[994]));
-    let f6_5_2 = L::load(cpu, load(&a[992]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_2 = a6_10
-        .madd(
-            f6_10_2,
-            (-a6_9)
-                .madd(
-                    f6_7_0,
-                    a6_8
-                        .madd(
-                            f6_8_2,
-                            a6_7
-                                .madd(
-                                    f6_7_2,
-                                    a6_6
+                                    a5_5 * f5_5_1_unscaled,
+                                    a5_4
                                         .madd(
-                                            f6_6_2,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_2,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_2,
-                                                            a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
-                                                        ),
-                                                ),
+                                            f5_4_1,
+                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1062], F6_2.store());
-    let X6_00 = L::load(cpu, load(&a[521]));
-    let n2310 = X6_00 * F6_0;
-    store(&a[1063], n2310.store());
-    let X6_01 = L::load(cpu, load(&a[520]));
-    let n2314 = X6_01 * F6_0;
-    store(&a[1064], n2314.store());
-    let s6 = L::load(cpu, load(&a[546]));
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
+    store(&a[980], n2171.store());
+    let f5_5_2 = L::load(cpu, load(&a[918]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2181 = a5_10
+        .madd(
+            f5_7_2,
+            (-a5_9)
+                .madd(f5_5_2, L::c(cpu, 2.0).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0)),
+        );
+    store(&a[981], n2181.store());
+    let F6_2 = L::load(cpu, load(&a[953]));
+    let n2136 = L::load(cpu, load(&a[924]));
+    let F5_2 = F6_2 + (a5_8.madd(f5_8_2, a5_7.madd(f5_7_2, n2136)));
+    store(&a[982], F5_2.store());
 }
-/// Task 32 `tau_2,4..6+F_2..5+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `adot_5^1..6,8`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2778,62 +2392,78 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[65]));
-    let qdr5 = L::load(cpu, load(&a[513]));
-    let s5 = qd5 - qdr5;
-    let F6_1 = L::load(cpu, load(&a[1033]));
-    let X6_00 = L::load(cpu, load(&a[521]));
-    let n2314 = L::load(cpu, load(&a[1064]));
-    let f5_10_1 = L::load(cpu, load(&a[962]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_1 = L::load(cpu, load(&a[961]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_1 = L::load(cpu, load(&a[773]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_1 = L::load(cpu, load(&a[1024]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2359 = L::load(cpu, load(&a[952]));
-    let F5_1 = X6_00.madd(F6_1, n2314)
-        + (a5_10
+    let ebar5_1 = L::load(cpu, load(&a[500]));
+    let f5_1_1 = L::load(cpu, load(&a[977]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[976]));
+    let f5_1_2 = L::load(cpu, load(&a[709]));
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let f5_1_0 = L::load(cpu, load(&a[913]));
+    let ebar5_0 = L::load(cpu, load(&a[872]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
+    store(&a[353], adot5_1.store());
+    let f5_3_0 = L::load(cpu, load(&a[914]));
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let f5_2_1 = L::load(cpu, load(&a[978]));
+    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, -adot5_2_t1) - adot5_1_t2);
+    store(&a[354], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[915]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
+    store(&a[355], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[710]));
+    let f5_4_1 = L::load(cpu, load(&a[917]));
+    let f5_4_0 = L::load(cpu, load(&a[916]));
+    let adot5_4 = p5_4
+        * ((-L::c(cpu, 2.0))
+            .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    store(&a[356], adot5_4.store());
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[918]));
+    let f5_5_1_unscaled = L::load(cpu, load(&a[562]));
+    let f5_5_0 = L::load(cpu, load(&a[711]));
+    let adot5_5 = p5_5
+        * (ebar5_2
             .madd(
-                f5_10_1,
-                a5_9.madd(f5_9_1, a5_8.madd(f5_8_1, a5_7.madd(f5_7_1, n2359))),
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    let n2323 = L::load(cpu, load(&a[1035]));
-    let n2402 = L::load(cpu, load(&a[954]));
-    let F5_4 = n2323 + n2402;
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = (-kd5).madd(s5, F5_1);
-    store(&a[352], tau5.store());
-    let f4_9_t1 = L::load(cpu, load(&a[889]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_2 = L::load(cpu, load(&a[888]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2468 = L::load(cpu, load(&a[895]));
-    let F4_2 = F5_1 + ((-a4_9).madd(f4_9_t1, a4_8.madd(f4_8_2, n2468)));
-    store(&a[1072], F4_2.store());
-    let f4_10_5 = L::load(cpu, load(&a[945]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_5 = L::load(cpu, load(&a[890]));
-    let f4_8_5 = L::load(cpu, load(&a[867]));
-    let n2465 = L::load(cpu, load(&a[875]));
-    let F4_5 = F5_4 + (a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, n2465))));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let F4_3 = L::load(cpu, load(&a[1040]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let n2596 = L::load(cpu, load(&a[826]));
-    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2596;
-    store(&a[1073], F3_3.store());
-    let n2597 = L::load(cpu, load(&a[810]));
-    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2597;
-    store(&a[1074], F3_4.store());
-    let n2682 = L::load(cpu, load(&a[813]));
-    let F2_3 = F3_4 + n2682;
-    let X2_00 = L::load(cpu, load(&a[387]));
-    let n2705 = X2_00 * F2_3;
-    store(&a[1075], n2705.store());
+    store(&a[357], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[920]));
+    let f5_6_1 = L::load(cpu, load(&a[712]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[919]));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
+            ));
+    store(&a[358], adot5_6.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let ebar5_5 = L::load(cpu, load(&a[873]));
+    let f5_8_4_unscaled = L::load(cpu, load(&a[979]));
+    let ebar4_5 = L::load(cpu, load(&a[768]));
+    let ebar5_3 = L::load(cpu, load(&a[778]));
+    let f5_7_1 = L::load(cpu, load(&a[960]));
+    let f5_8_2 = L::load(cpu, load(&a[922]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(
+                f5_4_1,
+                L::c(cpu, 2.0)
+                    .madd(
+                        ebar4_5 * f5_8_4_unscaled,
+                        (-ebar5_3)
+                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
+                    ),
+            ));
+    store(&a[360], adot5_8.store());
 }
-/// Task 33 `adot_6^5..10+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `adot_6^3..10+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2848,101 +2478,105 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_3 = L::load(cpu, load(&a[976]));
-    let v6_3 = L::load(cpu, load(&a[776]));
+    let w6_3 = L::load(cpu, load(&a[786]));
+    let v6_3 = L::load(cpu, load(&a[784]));
     let ebar6_3 = w6_3 - v6_3;
-    let w6_4 = L::load(cpu, load(&a[977]));
-    let v6_4 = L::load(cpu, load(&a[777]));
+    let w6_4 = L::load(cpu, load(&a[787]));
+    let v6_4 = L::load(cpu, load(&a[785]));
     let ebar6_4 = w6_4 - v6_4;
+    let p6_3 = L::load(cpu, load(&a[180]));
+    let f6_3_2 = L::load(cpu, load(&a[944]));
+    let ebar6_2 = L::load(cpu, load(&a[961]));
+    let adot6_1_t1 = L::load(cpu, load(&a[962]));
+    let adot6_2_t1 = L::load(cpu, load(&a[963]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[371], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[181]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[945]));
+    let f6_4_1 = L::load(cpu, load(&a[965]));
+    let ebar6_1 = L::load(cpu, load(&a[676]));
+    let f6_4_0 = L::load(cpu, load(&a[964]));
+    let ebar6_0 = L::load(cpu, load(&a[930]));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[372], adot6_4.store());
     let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[992]));
-    let ebar6_2 = L::load(cpu, load(&a[1057]));
-    let f6_5_1 = L::load(cpu, load(&a[1027]));
-    let ebar6_1 = L::load(cpu, load(&a[1056]));
-    let f6_5_0 = L::load(cpu, load(&a[784]));
-    let ebar6_0 = L::load(cpu, load(&a[979]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    let f6_5_2 = L::load(cpu, load(&a[940]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[966]));
+    let f6_5_0 = L::load(cpu, load(&a[946]));
+    let adot6_5 = p6_5
+        * (ebar6_2
+            .madd(
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
     store(&a[373], adot6_5.store());
     let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[994]));
-    let f6_6_1 = L::load(cpu, load(&a[785]));
-    let f6_6_0 = L::load(cpu, load(&a[993]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
+    let f6_6_2 = L::load(cpu, load(&a[948]));
+    let f6_6_1 = L::load(cpu, load(&a[947]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[941]));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
     store(&a[374], adot6_6.store());
     let p6_7 = L::load(cpu, load(&a[184]));
-    let f6_7_5 = L::load(cpu, load(&a[997]));
-    let ebar5_5 = L::load(cpu, load(&a[769]));
-    let f6_7_4 = L::load(cpu, load(&a[789]));
-    let f6_7_3 = L::load(cpu, load(&a[996]));
-    let f6_7_2 = L::load(cpu, load(&a[1008]));
-    let f6_7_1 = L::load(cpu, load(&a[1028]));
-    let f6_7_0 = L::load(cpu, load(&a[786]));
+    let ebar5_5 = L::load(cpu, load(&a[873]));
+    let f6_7_3_unscaled = L::load(cpu, load(&a[949]));
+    let f6_7_2 = L::load(cpu, load(&a[950]));
+    let f6_7_1 = L::load(cpu, load(&a[967]));
     let adot6_7 = p6_7
-        * (ebar5_5
+        * ((-ebar5_5)
             .madd(
-                f6_7_5,
+                f6_4_0,
                 ebar6_4
                     .madd(
-                        f6_7_4,
-                        ebar6_3
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f6_7_3,
-                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
                             ),
                     ),
             ));
     store(&a[375], adot6_7.store());
     let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_8_5 = L::load(cpu, load(&a[999]));
-    let f6_8_4 = L::load(cpu, load(&a[1029]));
-    let f6_8_3 = L::load(cpu, load(&a[791]));
-    let f6_8_2 = L::load(cpu, load(&a[1059]));
-    let f6_8_0 = L::load(cpu, load(&a[1058]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[951]));
+    let f6_8_2 = L::load(cpu, load(&a[952]));
     let adot6_8 = p6_8
         * (ebar5_5
             .madd(
-                f6_8_5,
-                ebar6_4
+                f6_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f6_8_4,
-                        ebar6_3.madd(f6_8_3, ebar6_2.madd(f6_8_2, ebar6_0 * f6_8_0)),
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
     store(&a[376], adot6_8.store());
     let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5 = L::load(cpu, load(&a[1030]));
-    let f6_9_4 = L::load(cpu, load(&a[1000]));
-    let f6_9_1 = L::load(cpu, load(&a[1031]));
-    let f6_9_0 = L::load(cpu, load(&a[1060]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[968]));
     let adot6_9 = p6_9
-        * (ebar5_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f6_9_5,
-                ebar6_4
+                ebar5_5 * f6_9_5_unscaled,
+                (-ebar6_4)
                     .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_6_2,
-                                (-ebar6_2)
-                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
-                            ),
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
     store(&a[377], adot6_9.store());
     let p6_10 = L::load(cpu, load(&a[187]));
-    let f6_10_5 = L::load(cpu, load(&a[1032]));
-    let f6_10_3 = L::load(cpu, load(&a[1009]));
-    let f6_10_2 = L::load(cpu, load(&a[1061]));
     let adot6_10 = p6_10
-        * (ebar5_5
-            .madd(
-                f6_10_5,
-                ebar6_4.madd(f6_7_2, ebar6_3.madd(f6_10_3, ebar6_2 * f6_10_2)),
-            ));
+        * ((-ebar5_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
     store(&a[378], adot6_10.store());
 }
-/// Task 34 `F_4`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `F_5..6+tau_5..6`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2957,58 +2591,68 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_9_0 = L::load(cpu, load(&a[891]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_0 = L::load(cpu, load(&a[734]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_0 = L::load(cpu, load(&a[883]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_0 = L::load(cpu, load(&a[882]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_0 = L::load(cpu, load(&a[858]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_0 = L::load(cpu, load(&a[856]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let f4_3_0 = L::load(cpu, load(&a[854]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let f4_2_0 = L::load(cpu, load(&a[851]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let f4_1_0 = L::load(cpu, load(&a[850]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let f4_10_0 = L::load(cpu, load(&a[603]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2498 = a4_10
+    let f6_7_1 = L::load(cpu, load(&a[967]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[941]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_0 = L::load(cpu, load(&a[946]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let f6_4_0 = L::load(cpu, load(&a[964]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2009 = L::load(cpu, load(&a[969]));
+    let f6_7_2 = L::load(cpu, load(&a[950]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = (-a6_9)
         .madd(
-            f4_10_0,
-            a4_9
+            f6_7_2,
+            (-a6_8)
                 .madd(
-                    f4_9_0,
-                    a4_8
+                    f6_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f4_8_0,
-                            a4_7
-                                .madd(
-                                    f4_7_0,
-                                    a4_6
-                                        .madd(
-                                            f4_6_0,
-                                            a4_5
-                                                .madd(
-                                                    f4_5_0,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_0,
-                                                            a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
+                            a6_6 * f6_6_0_unscaled,
+                            a6_5.madd(f6_5_0, a6_4.madd(f6_4_0, n2009)),
                         ),
                 ),
         );
-    store(&a[1088], n2498.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_1 = L::load(cpu, load(&a[947]));
+    let n2024 = L::load(cpu, load(&a[970]));
+    let f6_8_2 = L::load(cpu, load(&a[952]));
+    let F6_1 = (-a6_9).madd(f6_8_2, a6_7.madd(f6_7_1, a6_6.madd(f6_6_1, n2024)));
+    let X6_01 = L::load(cpu, load(&a[656]));
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let n2087 = X6_00.madd(F6_1, X6_01 * F6_0);
+    store(&a[992], n2087.store());
+    let F6_3 = L::load(cpu, load(&a[954]));
+    let n2092 = X6_01 * F6_3;
+    store(&a[993], n2092.store());
+    let f5_7_2 = L::load(cpu, load(&a[874]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_7_1 = L::load(cpu, load(&a[960]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2134 = L::load(cpu, load(&a[923]));
+    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0)
+        + ((-a5_9).madd(f5_7_2, (-a5_8).madd(f5_7_1, n2134)));
+    let F6_4 = L::load(cpu, load(&a[955]));
+    let n2180 = L::load(cpu, load(&a[926]));
+    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2180;
+    let F6_5 = L::load(cpu, load(&a[971]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2174 = L::load(cpu, load(&a[925]));
+    let F5_5 = F6_5 + ((-a5_10).madd(f5_7_1, n2174));
+    let X5_00 = L::load(cpu, load(&a[553]));
+    let n2189 = X5_00 * F5_0;
+    store(&a[994], n2189.store());
+    let X5_01 = L::load(cpu, load(&a[552]));
+    let n2192 = X5_01 * F5_0;
+    store(&a[995], n2192.store());
+    let n2198 = X5_01.madd(F5_5, X5_00 * F5_3);
+    store(&a[996], n2198.store());
+    let n2202 = (-X5_00).madd(F5_5, X5_01 * F5_3);
+    store(&a[997], n2202.store());
 }
-/// Task 35 `tau_4..6+F_3..5`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `tau_4,6+F_3..5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3023,68 +2667,33 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_1 = L::load(cpu, load(&a[1033]));
-    let X6_01 = L::load(cpu, load(&a[520]));
-    let n2310 = L::load(cpu, load(&a[1063]));
-    let f5_9_0 = L::load(cpu, load(&a[951]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_0 = L::load(cpu, load(&a[1025]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_8_1 = L::load(cpu, load(&a[773]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_0 = L::load(cpu, load(&a[922]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let n2352 = L::load(cpu, load(&a[964]));
-    let F5_0 = (-X6_01).madd(F6_1, n2310)
-        + (a5_9
-            .madd(
-                f5_9_0,
-                a5_8.madd(f5_8_0, (-a5_7).madd(f5_8_1, a5_6.madd(f5_6_0, n2352))),
-            ));
-    let F6_2 = L::load(cpu, load(&a[1062]));
-    let f5_10_2 = L::load(cpu, load(&a[608]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_8_t4 = L::load(cpu, load(&a[960]));
-    let n2370 = L::load(cpu, load(&a[953]));
-    let F5_2 = F6_2 + (a5_10.madd(f5_10_2, (-a5_8).madd(f5_8_t4, n2370)));
-    let X5_01 = L::load(cpu, load(&a[528]));
-    let X5_00 = L::load(cpu, load(&a[529]));
-    let n2498 = L::load(cpu, load(&a[1088]));
-    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + n2498;
-    store(&a[1104], F4_0.store());
-    let f4_9_1 = L::load(cpu, load(&a[892]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_1 = L::load(cpu, load(&a[886]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_1 = L::load(cpu, load(&a[944]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_1 = L::load(cpu, load(&a[860]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_1 = L::load(cpu, load(&a[881]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2446 = L::load(cpu, load(&a[873]));
-    let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0)
-        + (a4_9
-            .madd(
-                f4_9_1,
-                a4_8
-                    .madd(
-                        f4_8_1,
-                        a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, n2446))),
-                    ),
-            ));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let n2512 = X4_01 * F4_0;
-    store(&a[1105], n2512.store());
-    let s4 = L::load(cpu, load(&a[417]));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let tau4 = -(kd4.madd(s4, F4_1));
-    store(&a[336], tau4.store());
-    let n2589 = L::load(cpu, load(&a[825]));
-    let F3_2 = n2589 - F4_1;
-    store(&a[1106], F3_2.store());
+    let F6_4 = L::load(cpu, load(&a[955]));
+    let X6_00 = L::load(cpu, load(&a[657]));
+    let n2092 = L::load(cpu, load(&a[993]));
+    let n2181 = L::load(cpu, load(&a[981]));
+    let F5_4 = X6_00.madd(F6_4, n2092) + n2181;
+    let n2198 = L::load(cpu, load(&a[996]));
+    let n2286 = L::load(cpu, load(&a[904]));
+    let F4_3 = n2198 + n2286;
+    let f4_7_1 = L::load(cpu, load(&a[870]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2280 = L::load(cpu, load(&a[880]));
+    let F4_5 = F5_4 + ((-a4_10).madd(f4_7_1, n2280));
+    let X4_01 = L::load(cpu, load(&a[448]));
+    let X4_00 = L::load(cpu, load(&a[449]));
+    let f3_8_2 = L::load(cpu, load(&a[642]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2379 = L::load(cpu, load(&a[623]));
+    let f3_6_2 = L::load(cpu, load(&a[620]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3)
+        + ((-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, -n2379)));
+    store(&a[1008], F3_3.store());
+    let n2403 = L::load(cpu, load(&a[749]));
+    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2403;
+    store(&a[1009], F3_4.store());
 }
-/// Task 36 `tau_1..4+F_1..3+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `tau_2..5+F_2..4`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3099,46 +2708,45 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qdr1_t1 = L::load(cpu, load(&a[384]));
-    let qdr1 = qd_d1 - qdr1_t1;
-    let qd1 = L::load(cpu, load(&a[1]));
-    let s1 = qd1 - qdr1;
-    let F4_2 = L::load(cpu, load(&a[1072]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let n2512 = L::load(cpu, load(&a[1105]));
-    let n2588 = L::load(cpu, load(&a[824]));
-    let F3_1 = X4_00.madd(F4_2, n2512) + n2588;
-    let F3_5 = L::load(cpu, load(&a[1041]));
-    let F3_3 = L::load(cpu, load(&a[1073]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let n2674 = L::load(cpu, load(&a[812]));
-    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2674;
-    let F3_4 = L::load(cpu, load(&a[1074]));
-    let F3_2 = L::load(cpu, load(&a[1106]));
-    let n2665 = L::load(cpu, load(&a[811]));
-    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2665;
-    let n2684 = L::load(cpu, load(&a[833]));
-    let F2_5 = F3_5 + n2684;
-    let X2_01 = L::load(cpu, load(&a[386]));
-    let n2705 = L::load(cpu, load(&a[1075]));
-    let X2_00 = L::load(cpu, load(&a[387]));
-    let wd1_1 = L::load(cpu, load(&a[385]));
-    let a1_2 = L::load(cpu, load(&a[193]));
-    let F1_1 = a1_2
-        .madd(
-            wd1_1,
-            L::c(cpu, 0.154)
-                .madd(
-                    X2_01 * F2_5,
-                    L::c(cpu, 0.154).madd(n2705, (-X2_00).madd(F2_2, X2_01 * F2_0)),
-                ),
-        );
-    let kd1 = L::load(cpu, load(&a[97]));
-    let tau1 = -(kd1.madd(s1, F1_1));
-    store(&a[288], tau1.store());
+    let F5_2 = L::load(cpu, load(&a[982]));
+    let X5_01 = L::load(cpu, load(&a[552]));
+    let n2189 = L::load(cpu, load(&a[994]));
+    let n2276 = L::load(cpu, load(&a[901]));
+    let F4_0 = X5_01.madd(F5_2, n2189) + n2276;
+    let X5_00 = L::load(cpu, load(&a[553]));
+    let n2192 = L::load(cpu, load(&a[995]));
+    let n2277 = L::load(cpu, load(&a[902]));
+    let F4_1 = (-X5_00).madd(F5_2, n2192) + n2277;
+    store(&a[1024], F4_1.store());
+    let n2202 = L::load(cpu, load(&a[997]));
+    let f4_7_2 = L::load(cpu, load(&a[818]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2279 = L::load(cpu, load(&a[903]));
+    let F4_4 = n2202 + (a4_10.madd(f4_7_2, n2279));
+    let X4_00 = L::load(cpu, load(&a[449]));
+    let n2295 = X4_00 * F4_0;
+    store(&a[1025], n2295.store());
+    let X4_01 = L::load(cpu, load(&a[448]));
+    let n2299 = X4_01 * F4_0;
+    store(&a[1026], n2299.store());
+    let s4 = L::load(cpu, load(&a[544]));
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = -(kd4.madd(s4, F4_1));
+    store(&a[336], tau4.store());
+    let n2404 = L::load(cpu, load(&a[821]));
+    let F3_5 = n2404 - F4_4;
+    store(&a[1027], F3_5.store());
+    let s3 = L::load(cpu, load(&a[512]));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, F3_5);
+    store(&a[320], tau3.store());
+    let n2509 = L::load(cpu, load(&a[822]));
+    let F2_5 = F3_5 + n2509;
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let n2533 = X2_01 * F2_5;
+    store(&a[1028], n2533.store());
 }
-/// Task 37 `tau_2..4+F_2..3`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `F_1..5+tau_1..5`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3153,33 +2761,67 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_2 = L::load(cpu, load(&a[1072]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let F4_0 = L::load(cpu, load(&a[1104]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let f3_9_0 = L::load(cpu, load(&a[729]));
+    let n2087 = L::load(cpu, load(&a[992]));
+    let n2171 = L::load(cpu, load(&a[980]));
+    let F5_1 = n2087 + n2171;
+    let s5 = L::load(cpu, load(&a[482]));
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = (-kd5).madd(s5, F5_1);
+    store(&a[352], tau5.store());
+    let f4_8_2 = L::load(cpu, load(&a[804]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2253 = L::load(cpu, load(&a[900]));
+    let F4_2 = F5_1 + (a4_8.madd(f4_8_2, n2253));
+    let X4_01 = L::load(cpu, load(&a[448]));
+    let n2295 = L::load(cpu, load(&a[1025]));
+    let f3_7_2 = L::load(cpu, load(&a[745]));
     let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_8_0 = L::load(cpu, load(&a[819]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_6_0 = L::load(cpu, load(&a[673]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_0 = L::load(cpu, load(&a[672]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2546 = L::load(cpu, load(&a[644]));
-    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
-        + (a3_9
-            .madd(
-                f3_9_0,
-                a3_8.madd(f3_8_0, a3_6.madd(f3_6_0, a3_5.madd(f3_5_0, n2546))),
-            ));
-    let F3_4 = L::load(cpu, load(&a[1074]));
+    let n2376 = L::load(cpu, load(&a[849]));
+    let F3_0 = (-X4_01).madd(F4_2, n2295) + ((-a3_9).madd(f3_7_2, n2376));
+    let X4_00 = L::load(cpu, load(&a[449]));
+    let n2299 = L::load(cpu, load(&a[1026]));
+    let n2393 = L::load(cpu, load(&a[832]));
+    let F3_1 = X4_00.madd(F4_2, n2299) + n2393;
+    let n2377 = L::load(cpu, load(&a[752]));
+    let F4_1 = L::load(cpu, load(&a[1024]));
+    let F3_2 = n2377 - F4_1;
+    let F3_5 = L::load(cpu, load(&a[1027]));
+    let F3_3 = L::load(cpu, load(&a[1008]));
     let q3 = L::load(cpu, load(&a[32]));
-    let n2675 = L::load(cpu, load(&a[832]));
-    let F2_1 = q3.madd(F3_4, -F3_0) + n2675;
+    let n2498 = L::load(cpu, load(&a[833]));
+    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2498;
+    let F3_4 = L::load(cpu, load(&a[1009]));
+    let n2499 = L::load(cpu, load(&a[850]));
+    let F2_1 = q3.madd(F3_4, -F3_0) + n2499;
+    let f2_9_1 = L::load(cpu, load(&a[848]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2473 = L::load(cpu, load(&a[753]));
+    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + ((-a2_8).madd(f2_9_1, n2473));
+    let n2507 = L::load(cpu, load(&a[851]));
+    let F2_3 = F3_4 + n2507;
     let s2 = L::load(cpu, load(&a[401]));
     let kd2 = L::load(cpu, load(&a[113]));
     let tau2 = (-kd2).madd(s2, F2_1);
     store(&a[304], tau2.store());
+    let n2533 = L::load(cpu, load(&a[1028]));
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let a1_2 = L::load(cpu, load(&a[193]));
+    let F1_1 = (-a1_2)
+        .madd(
+            qddr1,
+            L::c(cpu, 0.154)
+                .madd(
+                    n2533,
+                    L::c(cpu, 0.154)
+                        .madd(X2_00 * F2_3, (-X2_00).madd(F2_2, X2_01 * F2_0)),
+                ),
+        );
+    let s1 = L::load(cpu, load(&a[386]));
+    let kd1 = L::load(cpu, load(&a[97]));
+    let tau1 = -(kd1.madd(s1, F1_1));
+    store(&a[288], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3187,7 +2829,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "stanford",
     preset: "coarse",
     grain_tasks: 38,
-    op_critical_path: 79,
+    op_critical_path: 78,
     dof: 6,
     arena_len: ARENA_LEN,
     io: &[
@@ -3260,30 +2902,30 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "w_1..2+X_2+…",
-            cost: 28,
+            name: "qdr_1+qddr_1+s_1+adot_1^2",
+            cost: 10,
             preds: &[],
             run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "qdr_2+ebar_2..3+f_2^1,3^1,4..5+…",
-            cost: 12,
+            name: "qdr_2+s_2+wd_2+f_3^1,4+…",
+            cost: 9,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_4+s_4",
-            cost: 4,
+            name: "X_2+v_2",
+            cost: 18,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2..4+wd_2..3+f_2^1,4,8,4^1+…",
-            cost: 34,
-            preds: &[(0, 5), (1, 1)],
+            name: "qdr_4+v_2..4+wd_2+…",
+            cost: 16,
+            preds: &[(0, 1), (1, 1), (2, 3)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -3295,370 +2937,310 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[],
         },
         TaskSpec {
-            name: "v_2..5+f_2^1,7,3^1,6,4^1,5^1+w_3..4+…",
-            cost: 34,
-            preds: &[(0, 3), (1, 2), (2, 1), (4, 4)],
+            name: "qdr_3+w_2,4+v_3..4+…",
+            cost: 16,
+            preds: &[(0, 1), (1, 1), (2, 3), (4, 3)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_3,5+w_3..6+X_6+…",
-            cost: 34,
-            preds: &[(0, 2), (1, 1), (4, 2)],
+            name: "qddr_2,4+wd_2..5+f_2^1,4^1,5,5^1,4+…",
+            cost: 44,
+            preds: &[(0, 1), (2, 3), (3, 5), (4, 3), (5, 3)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_5",
-            cost: 16,
-            preds: &[],
+            name: "f_2^1,3^1,7..8+w_3..4+…",
+            cost: 44,
+            preds: &[(1, 3), (2, 1), (3, 1), (4, 2), (5, 4)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_2,5+f_2^4,3^1,8,5^1+wd_3..6+…",
-            cost: 47,
-            preds: &[(0, 2), (1, 1), (2, 1), (3, 5), (4, 2), (5, 7), (6, 4), (7, 2)],
+            name: "w_4..5+f_4^1,4,5^1,4..5+X_5+v_5..6+…",
+            cost: 44,
+            preds: &[(3, 2), (4, 1), (5, 6)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1,3^1,8..9,4^1,7,10,5^1,10+wd_3..5+v_4..5+…",
-            cost: 47,
-            preds: &[(0, 2), (2, 1), (3, 4), (4, 2), (5, 7), (6, 5), (7, 2)],
+            name: "f_2^1,4..7,9,3^4..5,8..9,4^5,8+adot_2^6,9,3^9,4^8+F_2..4+…",
+            cost: 34,
+            preds: &[(1, 2), (2, 1), (3, 3), (5, 1), (6, 3), (7, 4), (8, 1)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..8,3^1..3,5..7+F_2..3+…",
-            cost: 58,
-            preds: &[(0, 3), (1, 3), (3, 5), (5, 5), (9, 1)],
+            name: "f_2^1,3,5..7,3^1,3,6+adot_2^6,3^7+F_2..3+…",
+            cost: 38,
+            preds: &[(1, 2), (2, 1), (3, 1), (5, 1), (6, 1), (7, 8), (9, 5)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..6,8..9,3^1,3..6,8..9+F_2..3",
-            cost: 54,
-            preds: &[(0, 1), (1, 4), (3, 1), (5, 2), (9, 1)],
+            name: "f_2^1,3^8,5^1+wd_3+v_4..5",
+            cost: 17,
+            preds: &[(1, 1), (3, 3), (4, 2), (5, 1), (7, 3), (8, 2)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,5,5^1,3..5,6^1+v_5..6+w_5..6+…",
-            cost: 47,
-            preds: &[(3, 1), (5, 6), (6, 5), (7, 2)],
+            name: "X_6",
+            cost: 16,
+            preds: &[],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1,8,3^1,7..10,4^7..8,5^1,7+wd_3..6+…",
-            cost: 68,
-            preds: &[
-                (0, 2),
-                (1, 2),
-                (3, 5),
-                (4, 2),
-                (5, 4),
-                (6, 4),
-                (7, 2),
-                (8, 5),
-                (9, 10),
-                (12, 1),
-            ],
+            name: "qdr_6+v_6+w_6+…",
+            cost: 15,
+            preds: &[(6, 2), (8, 3), (12, 2)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_5+wd_5+w_6+f_6^1,4",
-            cost: 10,
-            preds: &[(6, 1), (8, 2), (12, 4)],
+            name: "wd_3..6+f_4^1,4,7,9+…",
+            cost: 51,
+            preds: &[
+                (3, 5),
+                (4, 2),
+                (5, 3),
+                (6, 4),
+                (7, 2),
+                (8, 4),
+                (11, 4),
+                (12, 2),
+                (13, 1),
+            ],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,5,7..8,6^1..3,5..10+…",
-            cost: 63,
-            preds: &[(6, 4), (7, 2), (8, 3), (9, 3), (12, 6), (14, 4)],
+            name: "qddr_5+wd_4..6+f_5^1,4..6,9+F_5",
+            cost: 30,
+            preds: &[(4, 2), (6, 8), (8, 6), (13, 1)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..2,4,6..9,3^8+adot_2^6,8..9,3^1..2+F_2..3+…",
-            cost: 83,
-            preds: &[(0, 1), (1, 5), (3, 6), (8, 2), (10, 9), (11, 9), (13, 6)],
+            name: "qddr_6+wd_6",
+            cost: 4,
+            preds: &[(15, 1)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^9,3^1,7..9+adot_3^4,8..10+F_2..3+…",
-            cost: 75,
-            preds: &[(1, 4), (3, 3), (5, 2), (8, 1), (9, 5), (10, 7), (11, 7), (13, 5)],
+            name: "f_2^1..2,3^1..2,7+adot_2^1..3,3^1,3,8+F_2..3",
+            cost: 41,
+            preds: &[(1, 1), (3, 1), (6, 1), (7, 6), (9, 4), (10, 1), (11, 1), (14, 1)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1..2,7,10+F_2+…",
-            cost: 41,
-            preds: &[
-                (1, 1),
-                (3, 2),
-                (8, 1),
-                (10, 6),
-                (11, 4),
-                (13, 1),
-                (16, 5),
-                (17, 1),
-            ],
+            name: "adot_2^1..2,3^1..2+F_2..3+…",
+            cost: 49,
+            preds: &[(7, 2), (9, 4), (10, 7), (11, 1), (17, 7)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^3..5,8..9,3^3,5..10+…",
-            cost: 69,
-            preds: &[
-                (1, 2),
-                (3, 3),
-                (5, 1),
-                (8, 3),
-                (10, 12),
-                (11, 10),
-                (13, 2),
-                (16, 5),
-                (17, 8),
-            ],
+            name: "f_4^1..2,4..5,5^1,7,6^1,8+w_5..6+v_6+F_4+…",
+            cost: 51,
+            preds: &[(6, 4), (7, 3), (8, 7), (11, 2), (12, 2), (13, 3)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..10+F_4",
-            cost: 70,
-            preds: &[(3, 1), (5, 4), (6, 3), (8, 5), (9, 4), (12, 4)],
+            name: "f_4^1,6..8+adot_4^4,6..8,10+F_4+…",
+            cost: 16,
+            preds: &[(5, 2), (6, 2), (8, 1), (14, 4), (19, 1)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,4..10+F_4",
-            cost: 72,
-            preds: &[(3, 1), (5, 4), (6, 3), (9, 11), (12, 3), (13, 2), (20, 8)],
+            name: "f_2^4,3^7,4^7+adot_4^9..10+F_2..3",
+            cost: 29,
+            preds: &[(3, 1), (7, 3), (8, 2), (9, 4), (11, 1), (14, 2), (19, 1), (20, 2)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..9+F_5",
-            cost: 63,
-            preds: &[(8, 1), (12, 11), (14, 1)],
+            name: "adot_2^3..5,7,3^3..4,6,8+F_2..3",
+            cost: 74,
+            preds: &[(1, 1), (7, 1), (9, 9), (10, 9), (11, 1), (17, 6), (21, 2)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^7,10,5^1,3,6..9+F_5",
-            cost: 44,
-            preds: &[
-                (6, 1),
-                (8, 2),
-                (9, 1),
-                (12, 5),
-                (13, 2),
-                (15, 4),
-                (20, 2),
-                (22, 6),
-            ],
+            name: "adot_2^8..10,3^5,7,9..10+F_2..3+…",
+            cost: 74,
+            preds: &[(1, 1), (6, 1), (7, 3), (9, 8), (10, 9), (11, 1), (17, 3), (21, 2)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1..10+…",
-            cost: 81,
-            preds: &[
-                (5, 1),
-                (6, 1),
-                (9, 4),
-                (12, 3),
-                (13, 1),
-                (20, 20),
-                (21, 15),
-                (23, 2),
-            ],
+            name: "f_4^1..2,4,6..7,5^1,7+adot_4^1,4,7,5^9..10+F_4+…",
+            cost: 47,
+            preds: &[(5, 1), (6, 2), (8, 7), (9, 1), (11, 2), (14, 3), (15, 1), (19, 7)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,8..10+F_5",
-            cost: 28,
+            name: "f_4^1,3,5..6+adot_4^2..4+F_4",
+            cost: 54,
             preds: &[
-                (5, 2),
+                (6, 1),
                 (8, 2),
                 (9, 1),
-                (12, 3),
-                (13, 1),
-                (15, 3),
-                (22, 3),
-                (23, 1),
+                (14, 1),
+                (15, 1),
+                (19, 3),
+                (20, 5),
+                (21, 1),
+                (24, 6),
             ],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6+f_6^1..2,4..9+F_6+…",
-            cost: 65,
-            preds: &[(5, 1), (6, 2), (8, 3), (12, 5), (14, 5)],
+            name: "f_5^1..8+F_5+…",
+            cost: 58,
+            preds: &[(6, 3), (8, 3), (11, 1), (14, 1), (15, 9), (19, 4)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^7,10",
-            cost: 2,
-            preds: &[(13, 2), (15, 2)],
+            name: "v_6+wd_6+f_6^1,4..6+…",
+            cost: 23,
+            preds: &[(6, 1), (8, 2), (12, 2), (13, 4), (15, 2)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,7..8,10,6^5,7..10+F_5..6+…",
-            cost: 70,
-            preds: &[
-                (5, 2),
-                (6, 2),
-                (8, 2),
-                (9, 1),
-                (12, 2),
-                (13, 5),
-                (14, 2),
-                (15, 7),
-                (22, 1),
-                (26, 13),
-                (27, 2),
-            ],
+            name: "f_6^1,3..8+F_6+…",
+            cost: 55,
+            preds: &[(11, 1), (13, 3), (14, 2), (16, 1), (19, 2), (27, 9)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..5+tau_3,5+…",
-            cost: 17,
-            preds: &[(6, 1), (7, 2), (17, 1), (20, 1), (21, 3), (25, 1), (28, 2)],
+            name: "f_5^7,6^1..2,4..5,7,9+adot_6^1..2+F_6+…",
+            cost: 56,
+            preds: &[(8, 1), (13, 4), (14, 1), (19, 4), (27, 10)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..10+…",
-            cost: 81,
+            name: "adot_4^1..2,5..10,5^9..10",
+            cost: 64,
             preds: &[
-                (5, 1),
                 (6, 1),
-                (8, 1),
-                (9, 3),
-                (12, 3),
-                (15, 3),
-                (22, 19),
-                (23, 6),
+                (7, 1),
+                (8, 2),
+                (9, 2),
+                (14, 2),
+                (19, 4),
+                (20, 4),
+                (21, 3),
+                (24, 10),
                 (25, 4),
-                (28, 3),
+                (26, 3),
+                (29, 1),
             ],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..4+f_6^4,8..10+F_6+…",
-            cost: 81,
+            name: "adot_5^7+F_5+…",
+            cost: 44,
             preds: &[
-                (6, 2),
-                (8, 1),
-                (12, 2),
-                (13, 4),
-                (14, 4),
-                (15, 12),
-                (26, 20),
-                (27, 1),
+                (6, 1),
+                (8, 5),
+                (15, 3),
+                (19, 2),
+                (24, 2),
+                (26, 7),
+                (28, 1),
+                (29, 1),
             ],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2,4..6+F_2..5+…",
-            cost: 37,
+            name: "adot_5^1..6,8",
+            cost: 47,
             preds: &[
-                (0, 1),
-                (4, 2),
-                (6, 2),
-                (15, 1),
-                (16, 2),
-                (17, 1),
-                (20, 2),
-                (21, 4),
-                (23, 3),
-                (25, 2),
-                (28, 3),
+                (6, 1),
+                (8, 1),
+                (15, 4),
+                (19, 2),
+                (24, 2),
+                (26, 9),
                 (29, 1),
-                (31, 1),
+                (31, 4),
             ],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^5..10+…",
-            cost: 56,
-            preds: &[(15, 8), (26, 10), (27, 2), (28, 6), (31, 6)],
+            name: "adot_6^3..10+…",
+            cost: 66,
+            preds: &[(13, 1), (19, 4), (24, 1), (27, 3), (28, 9), (29, 8)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4",
-            cost: 19,
-            preds: &[(9, 1), (13, 1), (20, 5), (21, 3)],
+            name: "F_5..6+tau_5..6",
+            cost: 44,
+            preds: &[(8, 2), (12, 2), (24, 1), (26, 3), (27, 1), (28, 6), (29, 6)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_4..6+F_3..5",
-            cost: 39,
+            name: "tau_4,6+F_3..5",
+            cost: 19,
             preds: &[
-                (2, 1),
-                (4, 1),
-                (6, 1),
-                (7, 2),
-                (9, 1),
-                (15, 1),
+                (4, 2),
+                (10, 2),
+                (11, 1),
+                (12, 1),
                 (17, 1),
-                (20, 2),
-                (21, 3),
-                (22, 1),
-                (23, 3),
-                (25, 2),
-                (28, 2),
-                (31, 2),
-                (34, 1),
+                (24, 2),
+                (25, 1),
+                (28, 1),
+                (31, 1),
+                (34, 2),
             ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_1..4+F_1..3+…",
-            cost: 27,
-            preds: &[
-                (0, 4),
-                (4, 1),
-                (16, 2),
-                (17, 1),
-                (18, 1),
-                (29, 1),
-                (32, 4),
-                (35, 2),
-            ],
+            name: "tau_2..5+F_2..4",
+            cost: 19,
+            preds: &[(2, 1), (4, 2), (7, 1), (8, 3), (21, 3), (25, 3), (31, 1), (34, 3)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3",
-            cost: 17,
+            name: "F_1..5+tau_1..5",
+            cost: 44,
             preds: &[
+                (0, 2),
                 (1, 1),
+                (2, 2),
                 (4, 2),
-                (10, 1),
-                (11, 2),
-                (13, 1),
+                (6, 1),
                 (17, 1),
-                (18, 1),
-                (32, 2),
-                (35, 1),
+                (18, 2),
+                (20, 1),
+                (22, 2),
+                (23, 4),
+                (25, 1),
+                (31, 1),
+                (34, 1),
+                (35, 2),
+                (36, 5),
             ],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],

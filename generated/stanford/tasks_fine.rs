@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1376;
-/// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub const ARENA_LEN: usize = 1328;
+/// Task 0 `qdr_1+qddr_1+s_1+adot_1^2`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -26,23 +26,20 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let lambda1 = L::load(cpu, load(&a[96]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
     let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
-    let qdr1_t1 = lambda1 * (q1 - q_d1);
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qdr1 = qd_d1 - qdr1_t1;
-    let qd1 = L::load(cpu, load(&a[1]));
-    let s1 = qd1 - qdr1;
-    store(&a[384], s1.store());
-    let w1_1 = qdr1_t1 - qd_d1;
-    store(&a[385], w1_1.store());
+    let lambda1 = L::load(cpu, load(&a[96]));
+    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    store(&a[384], qdr1.store());
     let qdd_d1 = L::load(cpu, load(&a[4]));
-    let wd1_1 = lambda1.madd(qd1 - qd_d1, -qdd_d1);
-    store(&a[386], wd1_1.store());
-    let ebar1_1 = qd1 + w1_1;
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
+    store(&a[385], qddr1.store());
+    let s1 = qd1 - qdr1;
+    store(&a[386], s1.store());
     let p1_2 = L::load(cpu, load(&a[99]));
-    let adot1_2 = p1_2 * (wd1_1 * ebar1_1);
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
     store(&a[290], adot1_2.store());
     if let Some(u) = update {
         u.update(
@@ -53,7 +50,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `qdr_2+ebar_2..3+f_2^1,3^1,4..5+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_2+X_4+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -68,37 +65,30 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let q_d2 = L::load(cpu, load(&a[18]));
     let q2 = L::load(cpu, load(&a[16]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qdr2 = qd_d2 - qdr2_t1;
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
     store(&a[400], qdr2.store());
     let qd2 = L::load(cpu, load(&a[17]));
-    let s2 = qd2 - qdr2;
-    store(&a[401], s2.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let wd2_t1 = qd1 * qdr2;
-    store(&a[402], wd2_t1.store());
-    let ebar2_1 = qdr2 - qd2;
-    store(&a[403], ebar2_1.store());
-    let w3_0 = qdr2_t1 - qd_d2;
-    store(&a[404], w3_0.store());
     let v3_0 = -qd2;
-    let q3 = L::load(cpu, load(&a[32]));
-    let n575 = q3 * qdr2;
-    store(&a[405], n575.store());
-    let ebar3_0 = qd2 + w3_0;
-    store(&a[406], ebar3_0.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[407], f3_1_t1.store());
-    let f3_4_t1 = w3_0 * f3_1_t1;
-    store(&a[408], f3_4_t1.store());
-    let f3_5_t1 = qdr2 * f3_1_t1;
-    store(&a[409], f3_5_t1.store());
+    store(&a[401], f3_1_t1.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let X4_01 = sincos_q4.0;
+    store(&a[402], X4_01.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[403], X4_00.store());
+    let n879 = qd2 * X4_01;
+    store(&a[404], n879.store());
+    let n892 = qdr2 * X4_00;
+    store(&a[405], n892.store());
+    let n899 = qdr2 * X4_01;
+    store(&a[406], n899.store());
 }
-/// Task 2 `qdr_3+s_3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -113,17 +103,14 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[416], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let s3 = qd3 - qdr3;
-    store(&a[417], s3.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[416], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[417], X2_00.store());
 }
-/// Task 3 `qdr_5+s_5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `qdr_3+s_3+v_2+w_2+…`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -138,17 +125,28 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[432], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let s5 = qd5 - qdr5;
-    store(&a[433], s5.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[432], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let s3 = qd3 - qdr3;
+    store(&a[433], s3.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let v2_t1 = qd1 * X2_01;
+    store(&a[434], v2_t1.store());
+    let v2_5 = L::c(cpu, -0.154) * v2_t1;
+    store(&a[435], v2_5.store());
+    let qdr1 = L::load(cpu, load(&a[384]));
+    let w2_0_neg = qdr1 * X2_01;
+    store(&a[436], w2_0_neg.store());
+    let ebar2_0 = v2_t1 - w2_0_neg;
+    store(&a[437], ebar2_0.store());
 }
-/// Task 4 `X_2+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `qddr_3+wd_2..3`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -163,17 +161,36 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[448], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[449], X2_00.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    store(&a[448], qddr3.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let v2_t1 = qd1 * X2_01;
-    store(&a[450], v2_t1.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let wd2_t1 = qd1 * qdr2;
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let wd2_t2 = X2_00 * wd2_t1;
+    store(&a[449], wd2_t2.store());
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let wd2_t3 = qddr1 * X2_01;
+    store(&a[450], wd2_t3.store());
+    let wd2_0_neg = wd2_t2 + wd2_t3;
+    store(&a[451], wd2_0_neg.store());
+    let wd2_t4 = X2_01 * wd2_t1;
+    store(&a[452], wd2_t4.store());
+    let wd2_t5 = qddr1 * X2_00;
+    store(&a[453], wd2_t5.store());
+    let wd2_t6 = L::c(cpu, 9.81) * X2_01;
+    store(&a[454], wd2_t6.store());
+    let wd2_t7 = L::c(cpu, 9.81) * X2_00;
+    store(&a[455], wd2_t7.store());
+    let n592 = L::c(cpu, 0.13369999999999999).madd(wd2_t4, -wd2_t6);
+    store(&a[456], n592.store());
 }
-/// Task 5 `w_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `qdr_4+s_4+v_2,4+w_2,4+…`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -188,17 +205,31 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w1_1 = L::load(cpu, load(&a[385]));
-    let X2_01 = L::load(cpu, load(&a[448]));
-    let w2_0 = w1_1 * X2_01;
-    store(&a[464], w2_0.store());
-    let X2_00 = L::load(cpu, load(&a[449]));
-    let w2_t1 = w1_1 * X2_00;
-    store(&a[465], w2_t1.store());
-    let w2_3 = L::c(cpu, 0.154) * w2_t1;
-    store(&a[466], w2_3.store());
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[464], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let s4 = qd4 - qdr4;
+    store(&a[465], s4.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let v2_2 = qd1 * X2_00;
+    store(&a[466], v2_2.store());
+    let qdr1 = L::load(cpu, load(&a[384]));
+    let w2_2 = qdr1 * X2_00;
+    store(&a[467], w2_2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
+    store(&a[468], f2_1_t2.store());
+    let v4_t1 = qd4 + v2_2;
+    store(&a[469], v4_t1.store());
+    let w4_1_neg = qdr4 + w2_2;
+    store(&a[470], w4_1_neg.store());
 }
-/// Task 6 `X_4+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `qddr_2+v_3..4+wd_4`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -213,17 +244,28 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let X4_01 = sincos_q4.0;
-    store(&a[480], X4_01.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[481], X4_00.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let qd2 = L::load(cpu, load(&a[17]));
-    let n917 = qd2 * X4_00;
-    store(&a[482], n917.store());
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[480], qddr2.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let v2_t1 = L::load(cpu, load(&a[434]));
+    let v3_t1 = q3 * v2_t1;
+    store(&a[481], v3_t1.store());
+    let v2_2 = L::load(cpu, load(&a[466]));
+    let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
+    store(&a[482], v3_4.store());
+    let X4_01 = L::load(cpu, load(&a[402]));
+    let X4_00 = L::load(cpu, load(&a[403]));
+    let v4_3 = (-v3_t1).madd(X4_00, v3_4 * X4_01);
+    store(&a[483], v4_3.store());
+    let qdr4 = L::load(cpu, load(&a[464]));
+    let wd4_t1 = qdr4.madd(v2_t1, qddr2);
+    store(&a[484], wd4_t1.store());
 }
-/// Task 7 `v_2,4`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `qdr_5+v_4..5+w_4+f_4^1,5,5^1+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -238,17 +280,33 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_00 = L::load(cpu, load(&a[449]));
-    let v2_2 = qd1 * X2_00;
-    store(&a[496], v2_2.store());
-    let n917 = L::load(cpu, load(&a[482]));
-    let X4_01 = L::load(cpu, load(&a[480]));
-    let v2_t1 = L::load(cpu, load(&a[450]));
-    let v4_t2 = v2_t1.madd(X4_01, n917);
-    store(&a[497], v4_t2.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[496], qdr5.store());
+    let n879 = L::load(cpu, load(&a[404]));
+    let X4_00 = L::load(cpu, load(&a[403]));
+    let v2_t1 = L::load(cpu, load(&a[434]));
+    let v4_2 = (-v2_t1).madd(X4_00, n879);
+    let n899 = L::load(cpu, load(&a[406]));
+    let w2_0_neg = L::load(cpu, load(&a[436]));
+    let w4_2 = (-w2_0_neg).madd(X4_00, n899);
+    store(&a[497], w4_2.store());
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[498], ebar4_2.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[499], f4_1_t3.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[500], f4_5_t1.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let v5_1 = qd5 + v4_2;
+    store(&a[501], v5_1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[502], f5_1_t2.store());
 }
-/// Task 8 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `f_2^1,3^4..5,9+w_3+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -263,14 +321,34 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[512], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[513], X5_00.store());
+    let v2_t1 = L::load(cpu, load(&a[434]));
+    let v2_0 = -v2_t1;
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[512], f2_1_t1.store());
+    let v2_2 = L::load(cpu, load(&a[466]));
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    store(&a[513], f2_1_t3.store());
+    let w2_0_neg = L::load(cpu, load(&a[436]));
+    let f2_1_t12 = w2_0_neg * f2_1_t1;
+    store(&a[514], f2_1_t12.store());
+    let w2_2 = L::load(cpu, load(&a[467]));
+    let f2_1_t13 = w2_2 * f2_1_t3;
+    store(&a[515], f2_1_t13.store());
+    let n323 = L::c(cpu, 0.154) * f2_1_t13;
+    store(&a[516], n323.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let w3_4 = (-L::c(cpu, 0.13369999999999999)).madd(w2_2, q3 * qdr2);
+    store(&a[517], w3_4.store());
+    let f3_1_t1 = L::load(cpu, load(&a[401]));
+    let f3_4_t1 = qdr2 * f3_1_t1;
+    store(&a[518], f3_4_t1.store());
+    let f3_5_1_unscaled = f2_1_t13 + f3_4_t1;
+    store(&a[519], f3_5_1_unscaled.store());
+    let f3_9_5_unscaled = f2_1_t12 + f3_4_t1;
+    store(&a[520], f3_9_5_unscaled.store());
 }
-/// Task 9 `qdr_4,6+w_4..5+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `f_2^1..2,4,6+F_2..3+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -285,40 +363,39 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[528], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let s4 = qd4 - qdr4;
-    store(&a[529], s4.store());
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[530], qdr6.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let X4_01 = L::load(cpu, load(&a[480]));
-    let w2_0 = L::load(cpu, load(&a[464]));
-    let w4_0 = w2_0.madd(X4_01, w3_0 * X4_00);
-    store(&a[531], w4_0.store());
-    let w2_t1 = L::load(cpu, load(&a[465]));
-    let w4_1 = w2_t1 - qdr4;
-    store(&a[532], w4_1.store());
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let w5_t1 = w4_0 * X5_01;
-    store(&a[533], w5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let w5_t2 = w4_1 * X5_00;
-    store(&a[534], w5_t2.store());
-    let w5_2 = w5_t1 - w5_t2;
-    store(&a[535], w5_2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let s2 = qd2 - qdr2;
+    store(&a[528], s2.store());
+    let w2_2 = L::load(cpu, load(&a[467]));
+    let f2_1_t1 = L::load(cpu, load(&a[512]));
+    let f2_1_t8 = w2_2 * f2_1_t1;
+    let w2_0_neg = L::load(cpu, load(&a[436]));
+    let f2_1_t3 = L::load(cpu, load(&a[513]));
+    let f2_1_t9 = w2_0_neg * f2_1_t3;
+    let f2_1_1 = f2_1_t8 - f2_1_t9;
+    let adot2_1_t1 = s2 * f2_1_1;
+    store(&a[529], adot2_1_t1.store());
+    let qddr2 = L::load(cpu, load(&a[480]));
+    let f2_2_1 = qddr2 + (f2_1_t8 + f2_1_t9);
+    let adot2_2_t2 = s2 * f2_2_1;
+    store(&a[530], adot2_2_t2.store());
+    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
+    store(&a[531], f2_4_0.store());
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
+    store(&a[532], f2_6_2.store());
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let n2331 = a3_3.madd(f2_1_1, -(a3_2.madd(f2_1_1, a3_1 * f2_2_1)));
+    store(&a[533], n2331.store());
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let n2440 = (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1));
+    store(&a[534], n2440.store());
 }
-/// Task 10 `qddr_2+wd_2,4+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `wd_2+f_2^1..2,4..5,3^1,6+F_3+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -333,33 +410,43 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[544], qddr2.store());
-    let X2_00 = L::load(cpu, load(&a[449]));
-    let wd2_t1 = L::load(cpu, load(&a[402]));
-    let wd2_t2 = X2_00 * wd2_t1;
-    store(&a[545], wd2_t2.store());
-    let wd1_1 = L::load(cpu, load(&a[386]));
-    let X2_01 = L::load(cpu, load(&a[448]));
-    let wd2_t3 = wd1_1 * X2_01;
-    store(&a[546], wd2_t3.store());
-    let wd2_0 = wd2_t3 - wd2_t2;
-    store(&a[547], wd2_0.store());
-    let wd3_0 = qddr2_t1 - qdd_d2;
-    store(&a[548], wd3_0.store());
-    let v2_t1 = L::load(cpu, load(&a[450]));
-    let qdr4 = L::load(cpu, load(&a[528]));
-    let wd4_t1 = (-qdr4).madd(v2_t1, wd3_0);
-    store(&a[549], wd4_t1.store());
-    let wd4_t2 = qd2.madd(qdr4, wd2_0);
-    store(&a[550], wd4_t2.store());
+    let wd2_t7 = L::load(cpu, load(&a[455]));
+    let wd2_0_neg = L::load(cpu, load(&a[451]));
+    let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_0_neg, wd2_t7);
+    store(&a[544], wd2_5.store());
+    let w2_2 = L::load(cpu, load(&a[467]));
+    let f2_1_t2 = L::load(cpu, load(&a[468]));
+    let f2_1_t6 = w2_2 * f2_1_t2;
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t3 = L::load(cpu, load(&a[513]));
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    let n307 = f2_1_t7 - f2_1_t6;
+    store(&a[545], n307.store());
+    let f2_3_0 = f2_1_t6 + f2_1_t7;
+    store(&a[546], f2_3_0.store());
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, -wd2_0_neg);
+    store(&a[547], f2_4_1.store());
+    let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0_neg);
+    store(&a[548], f2_9_4.store());
+    let ebar2_0 = L::load(cpu, load(&a[437]));
+    let n500 = ebar2_0 * f2_4_1;
+    store(&a[549], n500.store());
+    let f3_1_t1 = L::load(cpu, load(&a[401]));
+    let f3_1_t5 = w2_2 * f3_1_t1;
+    let n618 = f2_1_t7 + f3_1_t5;
+    store(&a[550], n618.store());
+    let f3_1_1 = f3_1_t5 - f2_1_t7;
+    store(&a[551], f3_1_1.store());
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t5, -wd2_0_neg);
+    store(&a[552], f3_6_2.store());
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let n2316 = a3_1 * f3_1_1;
+    store(&a[553], n2316.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2363 = a3_7 * f2_4_1;
+    store(&a[554], n2363.store());
 }
-/// Task 11 `qddr_4+wd_2..5+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `v_3..4+w_4+f_4^1+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -374,41 +461,28 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let X2_01 = L::load(cpu, load(&a[448]));
-    let wd2_t1 = L::load(cpu, load(&a[402]));
-    let wd2_t4 = X2_01 * wd2_t1;
-    let wd1_1 = L::load(cpu, load(&a[386]));
-    let X2_00 = L::load(cpu, load(&a[449]));
-    let wd2_t5 = wd1_1 * X2_00;
-    let wd2_t6 = wd2_t4 + wd2_t5;
-    store(&a[560], wd2_t6.store());
-    let wd2_t7 = L::c(cpu, 0.154).madd(wd2_t5, L::c(cpu, 0.154) * wd2_t4);
-    let wd2_t8 = L::c(cpu, 9.81) * X2_01;
-    let wd2_3 = wd2_t7 - wd2_t8;
-    store(&a[561], wd2_3.store());
-    let n499 = wd2_t8 - wd2_t7;
-    store(&a[562], n499.store());
-    let n599 = L::c(cpu, 0.13369999999999999)
-        .madd(wd2_t5, L::c(cpu, 0.13369999999999999).madd(wd2_t4, -wd2_t8));
-    store(&a[563], n599.store());
-    let n958 = qddr4 - wd2_t6;
-    store(&a[564], n958.store());
-    let wd4_1 = wd2_t6 - qddr4;
-    store(&a[565], wd4_1.store());
-    let v4_t2 = L::load(cpu, load(&a[497]));
-    let qdr5 = L::load(cpu, load(&a[432]));
-    let wd5_t2 = qdr5.madd(v4_t2, wd4_1);
-    store(&a[566], wd5_t2.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let wd5_t6 = X5_00 * wd5_t2;
-    store(&a[567], wd5_t6.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v2_t1 = L::load(cpu, load(&a[434]));
+    let v3_5 = (-L::c(cpu, 0.13369999999999999)).madd(v2_t1, qd3);
+    store(&a[560], v3_5.store());
+    let X4_00 = L::load(cpu, load(&a[403]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let X4_01 = L::load(cpu, load(&a[402]));
+    let v4_t2 = v2_t1.madd(X4_01, qd2 * X4_00);
+    store(&a[561], v4_t2.store());
+    let v4_4 = -v3_5;
+    let n892 = L::load(cpu, load(&a[405]));
+    let w2_0_neg = L::load(cpu, load(&a[436]));
+    let w4_0_neg = w2_0_neg.madd(X4_01, n892);
+    store(&a[562], w4_0_neg.store());
+    let ebar4_0 = v4_t2 - w4_0_neg;
+    store(&a[563], ebar4_0.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[564], f4_1_t5.store());
+    let n998 = w4_0_neg * f4_1_t5;
+    store(&a[565], n998.store());
 }
-/// Task 12 `f_2^1..2,3^1,4^1+w_3..5+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `qddr_4..5+wd_2,4..5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -423,55 +497,44 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[450]));
-    let v2_0 = -v2_t1;
-    let v2_2 = L::load(cpu, load(&a[496]));
-    let v2_3 = L::c(cpu, -0.154) * v2_2;
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[576], f2_1_t1.store());
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let wd2_t5 = L::load(cpu, load(&a[453]));
+    let wd2_t4 = L::load(cpu, load(&a[452]));
+    let wd2_2 = wd2_t5 - wd2_t4;
+    store(&a[576], wd2_2.store());
+    let wd4_1_neg = qddr4 + wd2_2;
+    store(&a[577], wd4_1_neg.store());
+    let qdr4 = L::load(cpu, load(&a[464]));
     let qd2 = L::load(cpu, load(&a[17]));
-    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[577], f2_1_t2.store());
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    store(&a[578], f2_1_t4.store());
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let f2_1_t11 = f2_1_t1 * w3_0;
-    store(&a[579], f2_1_t11.store());
-    let w2_0 = L::load(cpu, load(&a[464]));
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    store(&a[580], f2_1_t12.store());
-    let n312 = f2_1_t11 + f2_1_t12;
-    store(&a[581], n312.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    store(&a[582], f2_2_t1.store());
-    let q3 = L::load(cpu, load(&a[32]));
-    let w3_3 = q3 * w2_0;
-    store(&a[583], w3_3.store());
-    let n575 = L::load(cpu, load(&a[405]));
-    let w2_t1 = L::load(cpu, load(&a[465]));
-    let w3_4 = L::c(cpu, 0.13369999999999999).madd(w2_t1, n575);
-    store(&a[584], w3_4.store());
-    let f3_1_t1 = L::load(cpu, load(&a[407]));
-    let f3_1_t6 = w2_0 * f3_1_t1;
-    store(&a[585], f3_1_t6.store());
-    let f3_2_2 = f2_1_t11 + f3_1_t6;
-    store(&a[586], f3_2_2.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let X4_01 = L::load(cpu, load(&a[480]));
-    let w4_3 = w3_4.madd(X4_01, w3_3 * X4_00);
-    store(&a[587], w4_3.store());
-    let w4_t4 = w3_3 * X4_01;
-    let w4_t5 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t4;
-    store(&a[588], w4_5.store());
-    let f4_1_t8 = w4_t4 - w4_t5;
-    store(&a[589], f4_1_t8.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let w5_t3 = w4_3 * X5_00;
-    store(&a[590], w5_t3.store());
+    let wd2_0_neg = L::load(cpu, load(&a[451]));
+    let wd4_t2 = qd2.madd(qdr4, -wd2_0_neg);
+    let X4_01 = L::load(cpu, load(&a[402]));
+    let wd4_t1 = L::load(cpu, load(&a[484]));
+    let X4_00 = L::load(cpu, load(&a[403]));
+    let wd4_0 = (-X4_00).madd(wd4_t1, X4_01 * wd4_t2);
+    store(&a[578], wd4_0.store());
+    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
+    store(&a[579], wd4_2.store());
+    let wd5_1 = qddr5 + wd4_2;
+    store(&a[580], wd5_1.store());
+    let v4_t1 = L::load(cpu, load(&a[469]));
+    let qdr5 = L::load(cpu, load(&a[496]));
+    let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
+    store(&a[581], wd5_t1.store());
+    let v4_t2 = L::load(cpu, load(&a[561]));
+    let wd5_t2 = qdr5.madd(v4_t2, -wd4_1_neg);
+    store(&a[582], wd5_t2.store());
 }
-/// Task 13 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `f_2^1,4,6..7,9,3^1,7+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -486,14 +549,58 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    store(&a[592], X6_01.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[593], X6_00.store());
+    let v2_2 = L::load(cpu, load(&a[466]));
+    let v2_3 = L::c(cpu, -0.154) * v2_2;
+    let w2_2 = L::load(cpu, load(&a[467]));
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[592], ebar2_2.store());
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
+    let v2_5 = L::load(cpu, load(&a[435]));
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let n318 = qdr2 * f2_1_t5;
+    store(&a[593], n318.store());
+    let n331 = qdr2 * f2_1_t4;
+    store(&a[594], n331.store());
+    let f2_1_t2 = L::load(cpu, load(&a[468]));
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    let f2_1_t12 = L::load(cpu, load(&a[514]));
+    let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
+    store(&a[595], f2_4_2_unscaled.store());
+    let f2_1_t13 = L::load(cpu, load(&a[515]));
+    let f2_6_0_unscaled = f2_4_t1 - f2_1_t13;
+    store(&a[596], f2_6_0_unscaled.store());
+    let f2_7_3_unscaled = f2_1_t13 + f2_4_t1;
+    store(&a[597], f2_7_3_unscaled.store());
+    let w2_0_neg = L::load(cpu, load(&a[436]));
+    let f2_7_2 = L::c(cpu, 2.0)
+        .madd(w2_0_neg * f2_1_t5, L::c(cpu, 2.0) * (w2_2 * f2_1_t4));
+    store(&a[598], f2_7_2.store());
+    let n449 = ebar2_2 * f2_7_2;
+    store(&a[599], n449.store());
+    let n451 = ebar2_2 * f2_7_3_unscaled;
+    store(&a[600], n451.store());
+    let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
+    store(&a[601], f2_9_5_unscaled.store());
+    let v3_t1 = L::load(cpu, load(&a[481]));
+    let v3_3 = -v3_t1;
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
+    let v3_4 = L::load(cpu, load(&a[482]));
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
+    let v3_5 = L::load(cpu, load(&a[560]));
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
+    store(&a[602], f3_1_t4.store());
+    let n625 = w2_2 * f3_1_t3;
+    store(&a[603], n625.store());
+    let n628 = w2_0_neg * f3_1_t4;
+    store(&a[604], n628.store());
+    let n733 = (-L::c(cpu, 2.0))
+        .madd(w2_0_neg * f3_1_t2, L::c(cpu, 2.0) * (qdr2 * f3_1_t3));
+    store(&a[605], n733.store());
+    let n734 = L::c(cpu, 2.0) * (w2_2 * f3_1_t2);
+    store(&a[606], n734.store());
 }
-/// Task 14 `v_3..6+f_4^1,5^1`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `f_2^1,3,5..6,3^1,3,6+F_2..3`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -508,46 +615,61 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
-    let v2_t1 = L::load(cpu, load(&a[450]));
-    let v3_t1 = q3 * v2_t1;
-    store(&a[608], v3_t1.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v2_2 = L::load(cpu, load(&a[496]));
-    let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
-    store(&a[609], v3_4.store());
-    let v3_t2 = L::c(cpu, 0.13369999999999999) * v2_t1;
-    store(&a[610], v3_t2.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let v4_t3 = v3_t1 * X4_00;
-    store(&a[611], v4_t3.store());
-    let X4_01 = L::load(cpu, load(&a[480]));
-    let v4_t4 = v3_4 * X4_01;
-    store(&a[612], v4_t4.store());
-    let v4_3 = v4_t4 - v4_t3;
-    store(&a[613], v4_3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v4_4 = v3_t2 - qd3;
-    store(&a[614], v4_4.store());
-    let n933 = v3_t1 * X4_01;
-    store(&a[615], n933.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[616], f4_1_t4.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[617], f4_1_t5.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let v5_3 = v4_4.madd(X5_01, v4_3 * X5_00);
-    store(&a[618], v5_3.store());
-    let v5_5 = (-v4_4).madd(X5_00, v4_3 * X5_01);
-    store(&a[619], v5_5.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[620], f5_1_t4.store());
-    let X6_00 = L::load(cpu, load(&a[593]));
-    let n1827 = v5_3 * X6_00;
-    store(&a[621], n1827.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t1 = L::load(cpu, load(&a[512]));
+    let f2_1_t10 = qdr2 * f2_1_t1;
+    let w2_0_neg = L::load(cpu, load(&a[436]));
+    let f2_1_t2 = L::load(cpu, load(&a[468]));
+    let f2_1_t11 = w2_0_neg * f2_1_t2;
+    let n323 = L::load(cpu, load(&a[516]));
+    let f2_1_t12 = L::load(cpu, load(&a[514]));
+    let f2_8_4_unscaled = (-L::c(cpu, 0.154)).madd(f2_1_t12, n323);
+    store(&a[608], f2_8_4_unscaled.store());
+    let f2_1_2 = f2_1_t11 - f2_1_t10;
+    store(&a[609], f2_1_2.store());
+    let wd2_2 = L::load(cpu, load(&a[576]));
+    let f2_3_2 = wd2_2 - (f2_1_t10 + f2_1_t11);
+    store(&a[610], f2_3_2.store());
+    let f2_1_t13 = L::load(cpu, load(&a[515]));
+    let f2_5_1_unscaled = f2_1_t12 + f2_1_t13;
+    store(&a[611], f2_5_1_unscaled.store());
+    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t11, wd2_2);
+    store(&a[612], f2_5_0.store());
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, wd2_2);
+    store(&a[613], f2_6_1.store());
+    let f3_1_t1 = L::load(cpu, load(&a[401]));
+    let f3_1_t6 = w2_0_neg * f3_1_t1;
+    let f3_1_2 = f2_1_t10 + f3_1_t6;
+    store(&a[614], f3_1_2.store());
+    let f3_3_2 = wd2_2 + (f3_1_t6 - f2_1_t10);
+    store(&a[615], f3_3_2.store());
+    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t6, wd2_2);
+    store(&a[616], f3_6_1.store());
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let n2333 = a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2));
+    store(&a[617], n2333.store());
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f2_4_1 = L::load(cpu, load(&a[547]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2331 = L::load(cpu, load(&a[533]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2355 = (-L::c(cpu, 2.0))
+        .madd(a3_6 * f2_5_1_unscaled, a3_5.madd(f2_6_1, a3_4.madd(f2_4_1, n2331)));
+    store(&a[618], n2355.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2379 = L::c(cpu, 12.987012987012987)
+        .madd(a3_7 * f2_8_4_unscaled, a3_8 * f3_6_1);
+    store(&a[619], n2379.store());
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2440 = L::load(cpu, load(&a[534]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2456 = L::c(cpu, 2.0).madd(a2_5 * f2_5_1_unscaled, a2_4.madd(f2_4_1, n2440));
+    store(&a[620], n2456.store());
 }
-/// Task 15 `qddr_3+wd_2..3,5+f_2^1,7..9+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `adot_2^1,4,6,9,3^2+F_2..3+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -562,39 +684,63 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let X2_00 = L::load(cpu, load(&a[449]));
-    let wd2_t9 = L::c(cpu, 9.81) * X2_00;
-    let wd2_t2 = L::load(cpu, load(&a[545]));
-    let wd2_t3 = L::load(cpu, load(&a[546]));
-    let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_t2, L::c(cpu, 0.154) * wd2_t3) + wd2_t9;
-    let f2_1_t4 = L::load(cpu, load(&a[578]));
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let f2_1_t17 = f2_1_t4 * w3_0;
-    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t17, wd2_5);
-    store(&a[624], f2_10_5.store());
-    let ebar2_1 = L::load(cpu, load(&a[403]));
-    let n461 = ebar2_1 * f2_10_5;
-    store(&a[625], n461.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t17));
-    store(&a[626], f2_8_0.store());
-    let n528 = wd2_t2 - wd2_t3;
-    store(&a[627], n528.store());
-    let wd3_5 = L::c(cpu, 0.13369999999999999)
-        .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t9));
-    store(&a[628], wd3_5.store());
-    let v4_t4 = L::load(cpu, load(&a[612]));
-    let v4_t3 = L::load(cpu, load(&a[611]));
-    let qdr5 = L::load(cpu, load(&a[432]));
-    let wd5_t4 = qdr5.madd(v4_t3 - v4_t4, -wd3_5);
-    store(&a[629], wd5_t4.store());
+    let n307 = L::load(cpu, load(&a[545]));
+    let wd2_0_neg = L::load(cpu, load(&a[451]));
+    let f2_1_0 = n307 - wd2_0_neg;
+    let ebar2_0 = L::load(cpu, load(&a[437]));
+    let adot2_1_t1 = L::load(cpu, load(&a[529]));
+    let n343 = ebar2_0.madd(f2_1_0, -adot2_1_t1);
+    store(&a[624], n343.store());
+    let f2_4_0 = L::load(cpu, load(&a[531]));
+    let adot2_4_t1 = ebar2_0 * f2_4_0;
+    store(&a[625], adot2_4_t1.store());
+    let f2_6_0_unscaled = L::load(cpu, load(&a[596]));
+    let n415 = ebar2_0 * f2_6_0_unscaled;
+    store(&a[626], n415.store());
+    let f2_7_2 = L::load(cpu, load(&a[598]));
+    let n517 = ebar2_0 * f2_7_2;
+    store(&a[627], n517.store());
+    let f2_9_5_unscaled = L::load(cpu, load(&a[601]));
+    let n527 = ebar2_0 * f2_9_5_unscaled;
+    store(&a[628], n527.store());
+    let n618 = L::load(cpu, load(&a[550]));
+    let f3_2_1 = n618 - wd2_0_neg;
+    let n661 = ebar2_0.madd(f3_2_1, -adot2_1_t1);
+    store(&a[629], n661.store());
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let f3_1_1 = L::load(cpu, load(&a[551]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let n2316 = L::load(cpu, load(&a[553]));
+    let f3_5_1_unscaled = L::load(cpu, load(&a[519]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2348 = L::c(cpu, 2.0)
+        .madd(
+            a3_5 * f3_5_1_unscaled,
+            (-a3_4).madd(f2_4_0, (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, n2316))),
+        );
+    store(&a[630], n2348.store());
+    let f3_9_5_unscaled = L::load(cpu, load(&a[520]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2363 = L::load(cpu, load(&a[554]));
+    let n2396 = L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, -(a3_8.madd(f2_4_0, n2363)));
+    store(&a[631], n2396.store());
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let n2424 = a2_1 * f2_1_0;
+    store(&a[632], n2424.store());
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let n2458 = a2_6 * f2_6_0_unscaled;
+    store(&a[633], n2458.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let f2_4_1 = L::load(cpu, load(&a[547]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2502 = L::c(cpu, 2.0)
+        .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1));
+    store(&a[634], n2502.store());
 }
-/// Task 16 `v_2..3+f_2^1..2,6..7,9,3^1,6..8+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -609,65 +755,14 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[450]));
-    let v2_5 = L::c(cpu, -0.154) * v2_t1;
-    let v2_2 = L::load(cpu, load(&a[496]));
-    let w2_t1 = L::load(cpu, load(&a[465]));
-    let ebar2_t1 = v2_2 + w2_t1;
-    store(&a[640], ebar2_t1.store());
-    let w2_3 = L::load(cpu, load(&a[466]));
-    let ebar2_3 = L::c(cpu, 0.154).madd(v2_2, w2_3);
-    store(&a[641], ebar2_3.store());
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    store(&a[642], f2_1_t5.store());
-    let w2_0 = L::load(cpu, load(&a[464]));
-    let f2_1_t1 = L::load(cpu, load(&a[576]));
-    let f2_1_t14 = w2_0 * f2_1_t1;
-    store(&a[643], f2_1_t14.store());
-    let f2_1_t4 = L::load(cpu, load(&a[578]));
-    let f2_1_t16 = w2_t1 * f2_1_t4;
-    let f2_1_t12 = L::load(cpu, load(&a[580]));
-    let f2_2_t1 = L::load(cpu, load(&a[582]));
-    let f2_2_2 = f2_1_t12 + f2_2_t1;
-    store(&a[644], f2_2_2.store());
-    let f2_1_t11 = L::load(cpu, load(&a[579]));
-    let wd2_t6 = L::load(cpu, load(&a[560]));
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
-    store(&a[645], f2_6_1.store());
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_2 = L::c(cpu, -2.0).madd(f2_1_t16, -f2_7_t1);
-    store(&a[646], f2_7_2.store());
-    let f2_9_0 = L::c(cpu, 2.0).madd(f2_1_t16, f2_7_t1);
-    store(&a[647], f2_9_0.store());
-    let v3_t1 = L::load(cpu, load(&a[608]));
-    let v3_3 = -v3_t1;
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v3_t2 = L::load(cpu, load(&a[610]));
-    let v3_5 = qd3 - v3_t2;
-    store(&a[648], v3_5.store());
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
-    store(&a[649], f3_1_t2.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
-    store(&a[650], f3_1_t4.store());
-    let n641 = w2_t1 * f3_1_t2;
-    store(&a[651], n641.store());
-    let f3_1_t6 = L::load(cpu, load(&a[585]));
-    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t6;
-    let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
-    store(&a[652], f3_6_1.store());
-    let f3_7_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t2);
-    store(&a[653], f3_7_t1.store());
-    let f3_8_t1 = L::c(cpu, 2.0) * (w2_0 * f3_1_t4);
-    store(&a[654], f3_8_t1.store());
-    let f3_8_3 = wd2_t6 + f3_6_t1;
-    store(&a[655], f3_8_3.store());
-    let f3_2_2 = L::load(cpu, load(&a[586]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let n2536 = (-a3_1).madd(f3_2_2, a3_2 * f3_2_2);
-    store(&a[656], n2536.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[640], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[641], X5_00.store());
 }
-/// Task 17 `f_2^1,5,3^1,5`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `qdr_6+v_5..6+w_5..6+f_5^1,5,6^1,5+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -682,29 +777,43 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_2 = L::load(cpu, load(&a[496]));
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[672], f2_1_t3.store());
-    let w2_t1 = L::load(cpu, load(&a[465]));
-    let f2_1_t15 = w2_t1 * f2_1_t3;
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let f2_5_t1 = f2_1_t3 * w3_0;
-    store(&a[673], f2_5_t1.store());
-    let f2_5_t3 = L::c(cpu, 2.0) * f2_1_t15;
-    store(&a[674], f2_5_t3.store());
-    let v3_4 = L::load(cpu, load(&a[609]));
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
-    store(&a[675], f3_1_t3.store());
-    let f3_1_t7 = w2_t1 * f3_1_t3;
-    store(&a[676], f3_1_t7.store());
-    let f3_1_t9 = w3_0 * f3_1_t3;
-    store(&a[677], f3_1_t9.store());
-    let f3_5_t1 = L::load(cpu, load(&a[409]));
-    let f3_4_t1 = L::load(cpu, load(&a[408]));
-    let f3_5_1 = f3_5_t1 + (L::c(cpu, -2.0).madd(f2_1_t15, -f3_4_t1));
-    store(&a[678], f3_5_1.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[656], qdr6.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let v4_t2 = L::load(cpu, load(&a[561]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let v4_t1 = L::load(cpu, load(&a[469]));
+    let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
+    store(&a[657], v5_t1.store());
+    let v5_0 = -v5_t1;
+    let v5_2 = (-v4_t2).madd(X5_01, v4_t1 * X5_00);
+    let w4_1_neg = L::load(cpu, load(&a[470]));
+    let w4_0_neg = L::load(cpu, load(&a[562]));
+    let w5_2 = (-w4_0_neg).madd(X5_01, w4_1_neg * X5_00);
+    store(&a[658], w5_2.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[659], ebar5_2.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[660], f5_1_t1.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[661], f5_1_t3.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    store(&a[662], f5_5_t1.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v6_2 = qd6 + v5_2;
+    store(&a[663], v6_2.store());
+    let w6_2 = qdr6 + w5_2;
+    store(&a[664], w6_2.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[665], f6_1_t3.store());
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    store(&a[666], f6_5_t1.store());
 }
-/// Task 18 `f_2^1..7,3^1..3,5..7,9+F_2..3+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `w_3..5+ebar_3..4+v_4+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -719,87 +828,39 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[450]));
-    let w2_0 = L::load(cpu, load(&a[464]));
-    let ebar2_0 = v2_t1 + w2_0;
-    store(&a[688], ebar2_0.store());
-    let w2_t1 = L::load(cpu, load(&a[465]));
-    let f2_1_t2 = L::load(cpu, load(&a[577]));
-    let f2_1_t6 = w2_t1 * f2_1_t2;
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t3 = L::load(cpu, load(&a[672]));
-    let f2_1_t7 = qdr2 * f2_1_t3;
-    store(&a[689], f2_1_t7.store());
-    let f2_1_t1 = L::load(cpu, load(&a[576]));
-    let f2_1_t8 = w2_t1 * f2_1_t1;
-    let f2_1_t9 = w2_0 * f2_1_t3;
-    let f2_1_t10 = f2_1_t8 + f2_1_t9;
-    let f2_1_1 = f2_1_t9 - f2_1_t8;
-    store(&a[690], f2_1_1.store());
-    let wd2_0 = L::load(cpu, load(&a[547]));
-    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
-    store(&a[691], f2_1_0.store());
-    let f2_2_0 = f2_1_t6 - f2_1_t7;
-    store(&a[692], f2_2_0.store());
-    let qddr2 = L::load(cpu, load(&a[544]));
-    let f2_2_1 = qddr2 - f2_1_t10;
-    store(&a[693], f2_2_1.store());
-    let f2_3_0 = f2_1_t7 - f2_1_t6;
-    let f2_3_1 = f2_1_t8 - f2_1_t9;
-    store(&a[694], f2_3_1.store());
-    let n359 = ebar2_0 * f2_3_0;
-    store(&a[695], n359.store());
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t9;
-    let f2_4_0 = qddr2 - f2_4_t4;
-    store(&a[696], f2_4_0.store());
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[697], f2_4_1.store());
-    let n380 = ebar2_0 * f2_4_0;
-    store(&a[698], n380.store());
-    let f2_5_t1 = L::load(cpu, load(&a[673]));
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t6, f2_1_t7)));
-    store(&a[699], f2_5_2.store());
-    let f2_6_t1 = L::c(cpu, 2.0) * f2_1_t8;
-    let f2_6_2 = qddr2 - f2_6_t1;
-    store(&a[700], f2_6_2.store());
-    let wd3_0 = L::load(cpu, load(&a[548]));
-    let f2_7_5 = f2_4_t4 + wd3_0;
-    store(&a[701], f2_7_5.store());
-    let f3_1_t1 = L::load(cpu, load(&a[407]));
-    let f3_1_t5 = w2_t1 * f3_1_t1;
-    let f3_1_1 = f2_5_t1 - f3_1_t5;
-    store(&a[702], f3_1_1.store());
-    let f3_1_0 = f2_1_t10 + wd3_0;
-    store(&a[703], f3_1_0.store());
-    let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
-    store(&a[704], f3_2_1.store());
-    let f3_3_1 = f2_1_t7 + f3_1_t5;
-    store(&a[705], f3_3_1.store());
-    let f3_5_2 = f2_6_t1 + wd3_0;
-    store(&a[706], f3_5_2.store());
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t5;
-    let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
-    store(&a[707], f3_6_2.store());
-    let n763 = f2_5_t1 - f2_1_t7;
-    store(&a[708], n763.store());
-    let f3_9_3 = wd2_0 - f3_6_t2;
-    store(&a[709], f3_9_3.store());
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let n2534 = a3_2.madd(f2_3_1, a3_1 * f3_1_0);
-    store(&a[710], n2534.store());
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let n2541 = a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
-    store(&a[711], n2541.store());
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let n2619 = a2_1 * f2_1_1;
-    store(&a[712], n2619.store());
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2630 = a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0));
-    store(&a[713], n2630.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let w2_0_neg = L::load(cpu, load(&a[436]));
+    let w3_3_neg = q3 * w2_0_neg;
+    store(&a[672], w3_3_neg.store());
+    let qdr3 = L::load(cpu, load(&a[432]));
+    let w3_5 = (-L::c(cpu, 0.13369999999999999)).madd(w2_0_neg, qdr3);
+    store(&a[673], w3_5.store());
+    let v3_5 = L::load(cpu, load(&a[560]));
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[674], ebar3_5.store());
+    let X4_01 = L::load(cpu, load(&a[402]));
+    let v3_t1 = L::load(cpu, load(&a[481]));
+    let X4_00 = L::load(cpu, load(&a[403]));
+    let v3_4 = L::load(cpu, load(&a[482]));
+    let v4_5 = v3_4.madd(X4_00, v3_t1 * X4_01);
+    store(&a[675], v4_5.store());
+    let w3_4 = L::load(cpu, load(&a[517]));
+    let w4_3 = (-w3_3_neg).madd(X4_00, w3_4 * X4_01);
+    let w4_5 = w3_4.madd(X4_00, w3_3_neg * X4_01);
+    store(&a[676], w4_5.store());
+    let v4_3 = L::load(cpu, load(&a[483]));
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[677], ebar4_3.store());
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    store(&a[678], f4_1_t6.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let w5_3 = (-w3_5).madd(X5_01, w4_3 * X5_00);
+    store(&a[679], w5_3.store());
+    let n1288 = w4_3 * X5_01;
+    store(&a[680], n1288.store());
 }
-/// Task 19 `wd_3..6+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `wd_3..4+v_5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -814,49 +875,41 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr3 = L::load(cpu, load(&a[416]));
-    let v2_t1 = L::load(cpu, load(&a[450]));
-    let wd3_t1 = qdr3 * v2_t1;
+    let v2_t1 = L::load(cpu, load(&a[434]));
+    let qdr3 = L::load(cpu, load(&a[432]));
+    let wd2_0_neg = L::load(cpu, load(&a[451]));
     let q3 = L::load(cpu, load(&a[32]));
-    let wd2_0 = L::load(cpu, load(&a[547]));
-    let wd3_t2 = q3 * wd2_0;
-    let wd3_3 = wd3_t2 - wd3_t1;
-    store(&a[720], wd3_3.store());
-    let qddr2 = L::load(cpu, load(&a[544]));
-    let n599 = L::load(cpu, load(&a[563]));
+    let wd3_3_neg = q3.madd(wd2_0_neg, qdr3 * v2_t1);
+    store(&a[688], wd3_3_neg.store());
+    let qddr2 = L::load(cpu, load(&a[480]));
+    let wd2_t5 = L::load(cpu, load(&a[453]));
+    let n592 = L::load(cpu, load(&a[456]));
     let qd2 = L::load(cpu, load(&a[17]));
-    let wd3_4 = q3.madd(qddr2, qd2.madd(qdr3, n599));
-    store(&a[721], wd3_4.store());
-    let n819 = wd3_t1 - wd3_t2;
-    store(&a[722], n819.store());
-    let v3_4 = L::load(cpu, load(&a[609]));
-    let qdr4 = L::load(cpu, load(&a[528]));
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let v3_t1 = L::load(cpu, load(&a[608]));
+    let wd3_4 = q3
+        .madd(
+            qddr2,
+            qd2.madd(qdr3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t5, n592)),
+        );
+    store(&a[689], wd3_4.store());
+    let v3_4 = L::load(cpu, load(&a[482]));
+    let qdr4 = L::load(cpu, load(&a[464]));
+    let wd4_t3 = qdr4.madd(v3_4, -wd3_3_neg);
+    store(&a[690], wd4_t3.store());
+    let v3_t1 = L::load(cpu, load(&a[481]));
     let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let X4_01 = L::load(cpu, load(&a[480]));
+    store(&a[691], wd4_t4.store());
+    let X4_00 = L::load(cpu, load(&a[403]));
+    let X4_01 = L::load(cpu, load(&a[402]));
     let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
-    store(&a[723], wd4_3.store());
-    let wd4_t7 = X4_01 * wd4_t3;
-    let wd4_t8 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t8 - wd4_t7;
-    store(&a[724], wd4_5.store());
-    let f4_7_t9 = wd4_t7 - wd4_t8;
-    store(&a[725], f4_7_t9.store());
-    let v4_4 = L::load(cpu, load(&a[614]));
-    let qdr5 = L::load(cpu, load(&a[432]));
-    let wd5_t3 = qdr5.madd(v4_4, wd4_3);
-    store(&a[726], wd5_t3.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let n1431 = X5_00 * wd5_t3;
-    store(&a[727], n1431.store());
-    let v5_3 = L::load(cpu, load(&a[618]));
-    let qdr6 = L::load(cpu, load(&a[530]));
-    let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
-    store(&a[728], wd6_t4.store());
+    store(&a[692], wd4_3.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let v4_3 = L::load(cpu, load(&a[483]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let v3_5 = L::load(cpu, load(&a[560]));
+    let v5_3 = (-v3_5).madd(X5_01, v4_3 * X5_00);
+    store(&a[693], v5_3.store());
 }
-/// Task 20 `f_2^1,4..5,3^1,4,7..10`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `f_3^1,4,7..8+adot_3^4,8..10+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -871,52 +924,52 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v3_t1 = L::load(cpu, load(&a[481]));
+    let w3_3_neg = L::load(cpu, load(&a[672]));
+    let ebar3_3 = v3_t1 - w3_3_neg;
+    store(&a[704], ebar3_3.store());
+    let w3_4 = L::load(cpu, load(&a[517]));
+    let v3_4 = L::load(cpu, load(&a[482]));
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[705], ebar3_4.store());
+    let f2_1_t12 = L::load(cpu, load(&a[514]));
+    let f3_4_t1 = L::load(cpu, load(&a[518]));
+    let f3_4_2_unscaled = f2_1_t12 - f3_4_t1;
+    let ebar2_2 = L::load(cpu, load(&a[592]));
+    let n679 = ebar2_2 * f3_4_2_unscaled;
+    store(&a[706], n679.store());
+    let wd3_4 = L::load(cpu, load(&a[689]));
+    let f3_1_t4 = L::load(cpu, load(&a[602]));
     let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t5 = L::load(cpu, load(&a[642]));
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    store(&a[736], f2_1_t13.store());
-    let f2_1_t2 = L::load(cpu, load(&a[577]));
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    store(&a[737], f2_4_t1.store());
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let f2_4_t2 = f2_1_t2 * w3_0;
-    store(&a[738], f2_4_t2.store());
-    let f2_1_t14 = L::load(cpu, load(&a[643]));
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    store(&a[739], f2_4_t3.store());
-    let f2_5_t2 = L::c(cpu, -2.0) * f2_1_t14;
-    store(&a[740], f2_5_t2.store());
-    let f2_5_t3 = L::load(cpu, load(&a[674]));
-    let f2_5_1 = f2_5_t2 - f2_5_t3;
-    store(&a[741], f2_5_1.store());
-    let f3_1_t4 = L::load(cpu, load(&a[650]));
-    let f3_1_t8 = qdr2 * f3_1_t4;
-    let f3_4_t1 = L::load(cpu, load(&a[408]));
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t1, -f2_4_t3);
-    store(&a[742], f3_4_2.store());
-    let n641 = L::load(cpu, load(&a[651]));
-    let f3_7_t2 = L::c(cpu, 2.0) * n641;
-    let f3_1_t9 = L::load(cpu, load(&a[677]));
-    let f3_7_t1 = L::load(cpu, load(&a[653]));
-    let f3_1_t3 = L::load(cpu, load(&a[675]));
-    let wd3_5 = L::load(cpu, load(&a[628]));
-    let f3_7_1 = qdr2.madd(f3_1_t3, f3_7_t1 - f3_1_t9) - wd3_5;
-    store(&a[743], f3_7_1.store());
-    let wd3_4 = L::load(cpu, load(&a[721]));
-    let f3_7_2 = wd3_4 + ((-w3_0).madd(f3_1_t4, f3_1_t8 - f3_7_t2));
-    store(&a[744], f3_7_2.store());
-    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t9, -f3_7_t1));
-    store(&a[745], f3_8_0.store());
-    let f3_5_t1 = L::load(cpu, load(&a[409]));
-    let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
-    store(&a[746], f3_9_5.store());
-    let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t8;
-    let f3_9_0 = f3_7_t2 - f3_9_t1 - wd3_4;
-    store(&a[747], f3_9_0.store());
-    let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
-    store(&a[748], f3_10_4.store());
+    let n734 = L::load(cpu, load(&a[606]));
+    let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(qdr2 * f3_1_t4, n734));
+    store(&a[707], f3_7_2.store());
+    let f2_1_t13 = L::load(cpu, load(&a[515]));
+    let f3_8_4_unscaled = f3_4_t1 - f2_1_t13;
+    let wd3_3_neg = L::load(cpu, load(&a[688]));
+    let n628 = L::load(cpu, load(&a[604]));
+    let n625 = L::load(cpu, load(&a[603]));
+    let f3_8_2 = wd3_3_neg + (L::c(cpu, 2.0).madd(n628, L::c(cpu, 2.0) * n625));
+    store(&a[708], f3_8_2.store());
+    let n785 = ebar2_2 * f3_8_2;
+    store(&a[709], n785.store());
+    let n790 = ebar3_4 * f3_8_4_unscaled;
+    store(&a[710], n790.store());
+    let f3_6_2 = L::load(cpu, load(&a[552]));
+    let ebar2_0 = L::load(cpu, load(&a[437]));
+    let s2 = L::load(cpu, load(&a[528]));
+    let n829 = ebar3_3.madd(f3_6_2, -(ebar2_0.madd(f3_8_2, s2 * f3_7_2)));
+    store(&a[711], n829.store());
+    let n863 = (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2);
+    store(&a[712], n863.store());
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2337 = a3_4 * f3_4_2_unscaled;
+    store(&a[713], n2337.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2372 = a3_8 * f3_8_4_unscaled;
+    store(&a[714], n2372.store());
 }
-/// Task 21 `f_2^1,5..6,8,3^1,3,8+adot_2^5..6,8+F_2..3`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -931,87 +984,14 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t11 = L::load(cpu, load(&a[579]));
-    let f2_1_t12 = L::load(cpu, load(&a[580]));
-    let f2_1_2 = f2_1_t11 - f2_1_t12;
-    store(&a[752], f2_1_2.store());
-    let f2_2_t1 = L::load(cpu, load(&a[582]));
-    let wd2_t6 = L::load(cpu, load(&a[560]));
-    let f2_5_0 = f2_2_t1 + (L::c(cpu, 2.0).madd(f2_1_t12, f2_1_t11)) - wd2_t6;
-    let ebar2_0 = L::load(cpu, load(&a[688]));
-    let n404 = ebar2_0 * f2_5_0;
-    store(&a[753], n404.store());
-    let f2_5_t3 = L::load(cpu, load(&a[674]));
-    let f2_4_t1 = L::load(cpu, load(&a[737]));
-    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t3);
-    let f2_6_1 = L::load(cpu, load(&a[645]));
-    let ebar2_1 = L::load(cpu, load(&a[403]));
-    let n423 = ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0);
-    store(&a[754], n423.store());
-    let f2_1_t13 = L::load(cpu, load(&a[736]));
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let f2_1_t5 = L::load(cpu, load(&a[642]));
-    let n499 = L::load(cpu, load(&a[562]));
-    let f2_8_2 = f2_1_t5.madd(w3_0, -f2_1_t13) + n499;
-    store(&a[755], f2_8_2.store());
-    let f2_8_0 = L::load(cpu, load(&a[626]));
-    let ebar2_t1 = L::load(cpu, load(&a[640]));
-    let n507 = (-ebar2_t1).madd(f2_8_2, ebar2_0 * f2_8_0);
-    store(&a[756], n507.store());
-    let f3_1_t6 = L::load(cpu, load(&a[585]));
-    let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
-    store(&a[757], f3_3_2.store());
-    let f3_5_t1 = L::load(cpu, load(&a[409]));
-    let f3_4_t1 = L::load(cpu, load(&a[408]));
-    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
-    store(&a[758], f3_8_4.store());
-    let f3_6_2 = L::load(cpu, load(&a[707]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_2 = L::load(cpu, load(&a[706]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_2 = L::load(cpu, load(&a[742]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let n2536 = L::load(cpu, load(&a[656]));
-    let f3_7_2 = L::load(cpu, load(&a[744]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2567 = a3_7
-        .madd(
-            f3_7_2,
-            a3_6
-                .madd(
-                    f3_6_2,
-                    a3_5.madd(f3_5_2, a3_4.madd(f3_4_2, a3_3.madd(f3_3_2, n2536))),
-                ),
-        );
-    store(&a[759], n2567.store());
-    let f2_6_2 = L::load(cpu, load(&a[700]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_10_4 = L::load(cpu, load(&a[748]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2597 = a3_10.madd(f3_10_4, a3_9.madd(f2_6_2, a3_8.madd(f3_8_4, a3_7 * f2_6_1)));
-    store(&a[760], n2597.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let f2_4_0 = L::load(cpu, load(&a[696]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2630 = L::load(cpu, load(&a[713]));
-    let f2_9_0 = L::load(cpu, load(&a[647]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2674 = a2_9
-        .madd(
-            f2_9_0,
-            a2_8
-                .madd(
-                    f2_8_0,
-                    a2_6.madd(f2_6_0, a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, n2630))),
-                ),
-        );
-    store(&a[761], n2674.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    store(&a[720], X6_01.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[721], X6_00.store());
 }
-/// Task 22 `adot_2^3..5+F_2+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `v_4+f_4^1+w_5..6`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1026,68 +1006,44 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n312 = L::load(cpu, load(&a[581]));
-    let wd2_t6 = L::load(cpu, load(&a[560]));
-    let f2_3_2 = n312 - wd2_t6;
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let ebar2_t1 = L::load(cpu, load(&a[640]));
-    let f2_3_1 = L::load(cpu, load(&a[694]));
-    let ebar2_1 = L::load(cpu, load(&a[403]));
-    let n359 = L::load(cpu, load(&a[695]));
-    let adot2_3 = p2_3 * ((-ebar2_t1).madd(f2_3_2, ebar2_1.madd(f2_3_1, n359)));
-    store(&a[307], adot2_3.store());
-    let f2_4_t2 = L::load(cpu, load(&a[738]));
-    let f2_4_t1 = L::load(cpu, load(&a[737]));
-    let f2_4_t3 = L::load(cpu, load(&a[739]));
-    let f2_4_2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let f2_4_1 = L::load(cpu, load(&a[697]));
-    let n380 = L::load(cpu, load(&a[698]));
-    let adot2_4 = p2_4 * ((-ebar2_t1).madd(f2_4_2, ebar2_1.madd(f2_4_1, n380)));
-    store(&a[308], adot2_4.store());
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let f2_5_2 = L::load(cpu, load(&a[699]));
-    let f2_5_1 = L::load(cpu, load(&a[741]));
-    let n404 = L::load(cpu, load(&a[753]));
-    let adot2_5 = p2_5 * ((-ebar2_t1).madd(f2_5_2, ebar2_1.madd(f2_5_1, n404)));
-    store(&a[309], adot2_5.store());
-    let f2_7_2 = L::load(cpu, load(&a[646]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let f2_6_2 = L::load(cpu, load(&a[700]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let f2_2_2 = L::load(cpu, load(&a[644]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let f2_1_2 = L::load(cpu, load(&a[752]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let f2_8_2 = L::load(cpu, load(&a[755]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2665 = a2_8
-        .madd(
-            f2_8_2,
-            a2_7
-                .madd(
-                    f2_7_2,
-                    a2_6
-                        .madd(
-                            f2_6_2,
-                            a2_5
-                                .madd(
-                                    f2_5_2,
-                                    a2_4
-                                        .madd(
-                                            f2_4_2,
-                                            a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[768], n2665.store());
+    let v4_t2 = L::load(cpu, load(&a[561]));
+    let v4_0 = -v4_t2;
+    let v4_t1 = L::load(cpu, load(&a[469]));
+    let v4_1 = -v4_t1;
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[736], f4_1_t1.store());
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[737], f4_1_t2.store());
+    let w4_2 = L::load(cpu, load(&a[497]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    store(&a[738], f4_1_t7.store());
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    store(&a[739], f4_1_t9.store());
+    let w4_1_neg = L::load(cpu, load(&a[470]));
+    let f4_1_t11 = w4_1_neg * f4_1_t1;
+    store(&a[740], f4_1_t11.store());
+    let w4_0_neg = L::load(cpu, load(&a[562]));
+    let f4_1_t12 = w4_0_neg * f4_1_t2;
+    store(&a[741], f4_1_t12.store());
+    let n970 = f4_1_t11 - f4_1_t12;
+    store(&a[742], n970.store());
+    let f4_1_2 = f4_1_t11 + f4_1_t12;
+    store(&a[743], f4_1_2.store());
+    let qdr5 = L::load(cpu, load(&a[496]));
+    let w5_1 = qdr5 + w4_2;
+    store(&a[744], w5_1.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let w5_0_neg = w4_1_neg.madd(X5_01, w4_0_neg * X5_00);
+    store(&a[745], w5_0_neg.store());
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let w6_0 = (-w5_0_neg).madd(X6_00, w5_1 * X6_01);
+    store(&a[746], w6_0.store());
+    let w6_1 = w5_1.madd(X6_00, w5_0_neg * X6_01);
+    store(&a[747], w6_1.store());
 }
-/// Task 23 `f_2^7..9+adot_2^9,3^2,4,7+F_2`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `wd_3..6+f_5^1,7..8+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1102,85 +1058,54 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_4_t2 = L::load(cpu, load(&a[738]));
-    let f2_4_t1 = L::load(cpu, load(&a[737]));
-    let f2_5_t3 = L::load(cpu, load(&a[674]));
-    let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
-    store(&a[784], f2_7_3.store());
-    let wd2_t6 = L::load(cpu, load(&a[560]));
-    let f2_1_t11 = L::load(cpu, load(&a[579]));
-    let f2_2_t1 = L::load(cpu, load(&a[582]));
-    let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
-    store(&a[785], f2_8_3.store());
-    let wd2_0 = L::load(cpu, load(&a[547]));
-    let f2_5_t1 = L::load(cpu, load(&a[673]));
-    let f2_1_t7 = L::load(cpu, load(&a[689]));
-    let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
-    store(&a[786], f2_8_5.store());
-    let f2_5_t2 = L::load(cpu, load(&a[740]));
-    let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    store(&a[787], f2_9_5.store());
-    let wd2_3 = L::load(cpu, load(&a[561]));
-    let f2_1_t13 = L::load(cpu, load(&a[736]));
-    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
-    store(&a[788], f2_9_1.store());
-    let f2_9_0 = L::load(cpu, load(&a[647]));
-    let ebar2_0 = L::load(cpu, load(&a[688]));
-    let ebar2_1 = L::load(cpu, load(&a[403]));
-    let n533 = ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0);
-    store(&a[789], n533.store());
-    let ebar3_0 = L::load(cpu, load(&a[406]));
-    let f2_3_1 = L::load(cpu, load(&a[694]));
-    let f3_2_1 = L::load(cpu, load(&a[704]));
-    let n668 = ebar2_0.madd(f3_2_1, f2_3_1 * ebar3_0);
-    store(&a[790], n668.store());
-    let f2_7_5 = L::load(cpu, load(&a[701]));
-    let n688 = ebar2_0.madd(f2_7_5, f2_8_5 * ebar3_0);
-    store(&a[791], n688.store());
-    let f3_7_1 = L::load(cpu, load(&a[743]));
-    let n768 = ebar2_0 * f3_7_1;
-    store(&a[792], n768.store());
-    let f2_10_5 = L::load(cpu, load(&a[624]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let f2_6_1 = L::load(cpu, load(&a[645]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_1 = L::load(cpu, load(&a[741]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let f2_4_1 = L::load(cpu, load(&a[697]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let f2_2_1 = L::load(cpu, load(&a[693]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let n2619 = L::load(cpu, load(&a[712]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2675 = a2_9
-        .madd(
-            f2_9_1,
-            (-a2_7)
-                .madd(
-                    f2_10_5,
-                    a2_6
-                        .madd(
-                            f2_6_1,
-                            a2_5
-                                .madd(
-                                    f2_5_1,
-                                    a2_4
-                                        .madd(f2_4_1, a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, n2619))),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[793], n2675.store());
-    let f2_6_2 = L::load(cpu, load(&a[700]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2682 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
-    store(&a[794], n2682.store());
-    let n2684 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[795], n2684.store());
+    let wd2_t2 = L::load(cpu, load(&a[449]));
+    let wd2_t7 = L::load(cpu, load(&a[455]));
+    let qddr3 = L::load(cpu, load(&a[448]));
+    let wd2_t3 = L::load(cpu, load(&a[450]));
+    let wd3_5 = (-L::c(cpu, 0.13369999999999999))
+        .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t7));
+    store(&a[752], wd3_5.store());
+    let wd4_t4 = L::load(cpu, load(&a[691]));
+    let X4_00 = L::load(cpu, load(&a[403]));
+    let wd4_t3 = L::load(cpu, load(&a[690]));
+    let X4_01 = L::load(cpu, load(&a[402]));
+    let wd4_5 = (-X4_01).madd(wd4_t3, X4_00 * wd4_t4);
+    store(&a[753], wd4_5.store());
+    let wd4_3 = L::load(cpu, load(&a[692]));
+    let v3_5 = L::load(cpu, load(&a[560]));
+    let qdr5 = L::load(cpu, load(&a[496]));
+    let wd5_t3 = (-qdr5).madd(v3_5, wd4_3);
+    let v4_3 = L::load(cpu, load(&a[483]));
+    let wd5_t4 = qdr5.madd(v4_3, wd3_5);
+    store(&a[754], wd5_t4.store());
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let wd5_3 = (-X5_01).madd(wd5_t4, X5_00 * wd5_t3);
+    store(&a[755], wd5_3.store());
+    let n1318 = X5_01 * wd5_t3;
+    store(&a[756], n1318.store());
+    let w5_3 = L::load(cpu, load(&a[679]));
+    let v5_3 = L::load(cpu, load(&a[693]));
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[757], ebar5_3.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let w5_1 = L::load(cpu, load(&a[744]));
+    let n1486 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
+    store(&a[758], n1486.store());
+    let w5_2 = L::load(cpu, load(&a[658]));
+    let n1489 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
+    store(&a[759], n1489.store());
+    let f4_1_t6 = L::load(cpu, load(&a[678]));
+    let n1533 = L::c(cpu, 2.0) * (f4_1_t6 * w5_2);
+    store(&a[760], n1533.store());
+    let v4_5 = L::load(cpu, load(&a[675]));
+    let qdr6 = L::load(cpu, load(&a[656]));
+    let wd6_t3 = qdr6.madd(v4_5, wd5_3);
+    store(&a[761], wd6_t3.store());
+    let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
+    store(&a[762], wd6_t4.store());
 }
-/// Task 24 `adot_2^1..2,3^1..6+F_3+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `f_4^1,4..9+adot_4^4,7..8,10+F_4`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1195,75 +1120,66 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let f2_1_2 = L::load(cpu, load(&a[752]));
-    let ebar2_t1 = L::load(cpu, load(&a[640]));
-    let f2_1_1 = L::load(cpu, load(&a[690]));
-    let ebar2_1 = L::load(cpu, load(&a[403]));
-    let f2_1_0 = L::load(cpu, load(&a[691]));
-    let ebar2_0 = L::load(cpu, load(&a[688]));
-    let adot2_1 = p2_1
-        * ((-ebar2_t1).madd(f2_1_2, ebar2_1.madd(f2_1_1, ebar2_0 * f2_1_0)));
-    store(&a[305], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let f2_2_2 = L::load(cpu, load(&a[644]));
-    let f2_2_1 = L::load(cpu, load(&a[693]));
-    let f2_2_0 = L::load(cpu, load(&a[692]));
-    let adot2_2 = p2_2
-        * ((-ebar2_t1).madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
-    store(&a[306], adot2_2.store());
-    let f3_2_2 = L::load(cpu, load(&a[586]));
-    let adot3_1_t1 = ebar2_t1 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let f3_1_1 = L::load(cpu, load(&a[702]));
-    let f3_1_0 = L::load(cpu, load(&a[703]));
-    let ebar3_0 = L::load(cpu, load(&a[406]));
-    let adot3_1 = p3_1 * (ebar2_0.madd(f3_1_1, ebar3_0 * f3_1_0) + adot3_1_t1);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let n668 = L::load(cpu, load(&a[790]));
-    let adot3_2 = p3_2 * (n668 - adot3_1_t1);
-    store(&a[322], adot3_2.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let f3_3_2 = L::load(cpu, load(&a[757]));
-    let f3_3_1 = L::load(cpu, load(&a[705]));
-    let adot3_3 = p3_3
-        * ((-ebar2_t1).madd(f3_3_2, ebar2_0.madd(f3_3_1, f2_1_1 * ebar3_0)));
-    store(&a[323], adot3_3.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let f3_4_2 = L::load(cpu, load(&a[742]));
-    let n688 = L::load(cpu, load(&a[791]));
-    let adot3_4 = p3_4 * ((-ebar2_t1).madd(f3_4_2, n688));
-    store(&a[324], adot3_4.store());
-    let f2_1_t11 = L::load(cpu, load(&a[579]));
-    let wd2_t6 = L::load(cpu, load(&a[560]));
-    let f3_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, -wd2_t6);
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_2 = L::load(cpu, load(&a[706]));
-    let f3_5_1 = L::load(cpu, load(&a[678]));
-    let adot3_5 = p3_5
-        * ((-ebar2_t1).madd(f3_5_2, ebar2_0.madd(f3_5_1, ebar3_0 * f3_5_0)));
-    store(&a[325], adot3_5.store());
-    let f2_4_t3 = L::load(cpu, load(&a[739]));
-    let f2_5_t3 = L::load(cpu, load(&a[674]));
-    let f3_6_0 = f2_4_t3 + f2_5_t3;
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[707]));
-    let f3_6_1 = L::load(cpu, load(&a[652]));
-    let adot3_6 = p3_6
-        * ((-ebar2_t1).madd(f3_6_2, ebar2_0.madd(f3_6_1, ebar3_0 * f3_6_0)));
-    store(&a[326], adot3_6.store());
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f2_8_5 = L::load(cpu, load(&a[786]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let n2534 = L::load(cpu, load(&a[710]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2558 = a3_6
-        .madd(f3_6_0, a3_5.madd(f3_5_0, a3_4.madd(f2_8_5, a3_3.madd(f2_1_1, n2534))));
-    store(&a[800], n2558.store());
+    let v4_3 = L::load(cpu, load(&a[483]));
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let w4_2 = L::load(cpu, load(&a[497]));
+    let n989 = w4_2 * f4_1_t4;
+    store(&a[768], n989.store());
+    let w4_1_neg = L::load(cpu, load(&a[470]));
+    let n996 = w4_1_neg * f4_1_t4;
+    store(&a[769], n996.store());
+    let f4_1_t2 = L::load(cpu, load(&a[737]));
+    let f4_4_t1 = w4_1_neg * f4_1_t2;
+    let w4_0_neg = L::load(cpu, load(&a[562]));
+    let f4_1_t1 = L::load(cpu, load(&a[736]));
+    let f4_4_t2 = w4_0_neg * f4_1_t1;
+    let f4_4_2_unscaled = f4_4_t1 - f4_4_t2;
+    let ebar4_2 = L::load(cpu, load(&a[498]));
+    let n1045 = ebar4_2 * f4_4_2_unscaled;
+    store(&a[770], n1045.store());
+    let f4_5_t1 = L::load(cpu, load(&a[500]));
+    let f4_5_1_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[771], f4_5_1_unscaled.store());
+    let f4_6_0_unscaled = f4_4_t1 + f4_5_t1;
+    store(&a[772], f4_6_0_unscaled.store());
+    let f4_7_3_unscaled = f4_4_t1 - f4_5_t1;
+    let ebar4_3 = L::load(cpu, load(&a[677]));
+    let n1123 = ebar4_3 * f4_7_3_unscaled;
+    store(&a[773], n1123.store());
+    let f4_8_4_unscaled = f4_4_t2 - f4_5_t1;
+    store(&a[774], f4_8_4_unscaled.store());
+    let f4_1_t6 = L::load(cpu, load(&a[678]));
+    let f4_1_t5 = L::load(cpu, load(&a[564]));
+    let wd4_3 = L::load(cpu, load(&a[692]));
+    let f4_8_2 = L::c(cpu, 2.0)
+        .madd(w4_1_neg * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
+    store(&a[775], f4_8_2.store());
+    let n1166 = ebar4_2 * f4_8_2;
+    store(&a[776], n1166.store());
+    let ebar3_5 = L::load(cpu, load(&a[674]));
+    let n1171 = ebar3_5 * f4_8_4_unscaled;
+    store(&a[777], n1171.store());
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    store(&a[778], f4_9_5_unscaled.store());
+    let n1239 = ebar4_3 * f4_8_2;
+    store(&a[779], n1239.store());
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2225 = a4_4 * f4_4_2_unscaled;
+    store(&a[780], n2225.store());
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2231 = a4_5 * f4_5_1_unscaled;
+    store(&a[781], n2231.store());
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let n2237 = a4_6 * f4_6_0_unscaled;
+    store(&a[782], n2237.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2248 = L::c(cpu, 2.0) * (a4_7 * f4_7_3_unscaled);
+    store(&a[783], n2248.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2274 = a4_9 * f4_9_5_unscaled;
+    store(&a[784], n2274.store());
 }
-/// Task 25 `f_2^8,3^7..9+adot_3^8..10+F_3+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `f_2^7,3^7,4^1,7+adot_4^9`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1278,82 +1194,24 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_5_t3 = L::load(cpu, load(&a[674]));
-    let f2_4_t3 = L::load(cpu, load(&a[739]));
-    let f2_8_4 = f2_5_t3 - f2_4_t3;
-    store(&a[816], f2_8_4.store());
-    let v3_t1 = L::load(cpu, load(&a[608]));
-    let w3_3 = L::load(cpu, load(&a[583]));
-    let ebar3_3 = v3_t1 + w3_3;
-    store(&a[817], ebar3_3.store());
-    let n528 = L::load(cpu, load(&a[627]));
-    let n763 = L::load(cpu, load(&a[708]));
-    let f3_7_5 = n528 + n763;
-    store(&a[818], f3_7_5.store());
-    let f3_1_t2 = L::load(cpu, load(&a[649]));
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f3_9_2 = qdr2.madd(f3_1_t2, w3_0 * f3_1_t2);
-    store(&a[819], f3_9_2.store());
-    let f3_8_t1 = L::load(cpu, load(&a[654]));
-    let f3_1_t7 = L::load(cpu, load(&a[676]));
-    let n819 = L::load(cpu, load(&a[722]));
-    let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t7, -f3_8_t1) + n819;
-    store(&a[820], f3_8_2.store());
-    let ebar2_t1 = L::load(cpu, load(&a[640]));
-    let ebar2_0 = L::load(cpu, load(&a[688]));
-    let f3_8_0 = L::load(cpu, load(&a[745]));
-    let ebar3_0 = L::load(cpu, load(&a[406]));
-    let f3_8_3 = L::load(cpu, load(&a[655]));
-    let n831 = ebar3_3
-        .madd(
-            f3_8_3,
-            (-ebar2_t1).madd(f3_8_2, (-ebar2_0).madd(f3_9_2, ebar3_0 * f3_8_0)),
-        );
-    store(&a[821], n831.store());
-    let wd3_3 = L::load(cpu, load(&a[720]));
-    let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t7, f3_8_t1));
-    let f3_9_0 = L::load(cpu, load(&a[747]));
-    let f3_9_3 = L::load(cpu, load(&a[709]));
-    let n872 = ebar3_3
-        .madd(f3_9_3, (-ebar2_t1).madd(f3_9_2, ebar2_0.madd(f3_9_1, ebar3_0 * f3_9_0)));
-    store(&a[822], n872.store());
-    let n907 = ebar3_3 * f3_9_1;
-    store(&a[823], n907.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_1 = L::load(cpu, load(&a[743]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_1 = L::load(cpu, load(&a[652]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_1 = L::load(cpu, load(&a[678]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f2_7_5 = L::load(cpu, load(&a[701]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2541 = L::load(cpu, load(&a[711]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2588 = a3_9
-        .madd(
-            f3_9_1,
-            (-a3_8)
-                .madd(
-                    f3_9_2,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(f3_6_1, a3_5.madd(f3_5_1, a3_4.madd(f2_7_5, n2541))),
-                        ),
-                ),
-        );
-    store(&a[824], n2588.store());
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2596 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f2_8_4)));
-    store(&a[825], n2596.store());
-    let f3_9_5 = L::load(cpu, load(&a[746]));
-    let n2598 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7 * f3_7_5)));
-    store(&a[826], n2598.store());
+    let n331 = L::load(cpu, load(&a[594]));
+    let wd2_5 = L::load(cpu, load(&a[544]));
+    let f2_7_1 = L::c(cpu, 2.0).madd(n331, -wd2_5);
+    store(&a[800], f2_7_1.store());
+    let n733 = L::load(cpu, load(&a[605]));
+    let wd3_5 = L::load(cpu, load(&a[752]));
+    let f3_7_1 = n733 - wd3_5;
+    store(&a[801], f3_7_1.store());
+    let f4_1_t6 = L::load(cpu, load(&a[678]));
+    let w4_0_neg = L::load(cpu, load(&a[562]));
+    let n989 = L::load(cpu, load(&a[768]));
+    let f4_7_2 = L::c(cpu, 2.0).madd(w4_0_neg * f4_1_t6, L::c(cpu, 2.0) * n989) - wd3_5;
+    store(&a[802], f4_7_2.store());
+    let ebar4_0 = L::load(cpu, load(&a[563]));
+    let n1202 = ebar4_0 * f4_7_2;
+    store(&a[803], n1202.store());
 }
-/// Task 26 `v_4..6+w_4..6+f_4^1,5^1+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `F_2..3+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1368,55 +1226,77 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = L::load(cpu, load(&a[49]));
-    let v2_2 = L::load(cpu, load(&a[496]));
-    let v4_t1 = qd4 + v2_2;
-    store(&a[832], v4_t1.store());
-    let v4_1 = -v4_t1;
-    let X4_01 = L::load(cpu, load(&a[480]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let v2_t1 = L::load(cpu, load(&a[450]));
-    let v4_2 = (-v2_t1).madd(X4_00, qd2 * X4_01);
-    let w3_0 = L::load(cpu, load(&a[404]));
-    let w4_t2 = w3_0 * X4_01;
-    let w2_0 = L::load(cpu, load(&a[464]));
-    let w4_t3 = w2_0 * X4_00;
-    let w4_2 = w4_t3 - w4_t2;
-    store(&a[833], w4_2.store());
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[834], ebar4_2.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[835], f4_1_t2.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[836], f4_1_t3.store());
-    let f4_1_t7 = w4_t2 - w4_t3;
-    store(&a[837], f4_1_t7.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v5_1 = qd5 + v4_2;
-    store(&a[838], v5_1.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let v4_t2 = L::load(cpu, load(&a[497]));
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
-    store(&a[839], v5_t1.store());
-    let n1387 = v4_t1 * X5_00;
-    store(&a[840], n1387.store());
-    let qdr5 = L::load(cpu, load(&a[432]));
-    let w5_1 = qdr5 + w4_2;
-    store(&a[841], w5_1.store());
-    let ebar5_1 = w5_1 - v5_1;
-    store(&a[842], ebar5_1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[843], f5_1_t2.store());
-    let X6_01 = L::load(cpu, load(&a[592]));
-    let n1824 = v5_t1 * X6_01;
-    store(&a[844], n1824.store());
-    let X6_00 = L::load(cpu, load(&a[593]));
-    let w6_t2 = w5_1 * X6_00;
-    store(&a[845], w6_t2.store());
+    let wd2_2 = L::load(cpu, load(&a[576]));
+    let wd2_t6 = L::load(cpu, load(&a[454]));
+    let wd2_3 = L::c(cpu, -0.154).madd(wd2_2, -wd2_t6);
+    let n318 = L::load(cpu, load(&a[593]));
+    let f2_9_1 = L::c(cpu, 2.0).madd(n318, wd2_3);
+    store(&a[816], f2_9_1.store());
+    let f2_7_1 = L::load(cpu, load(&a[800]));
+    let ebar2_0 = L::load(cpu, load(&a[437]));
+    let ebar2_2 = L::load(cpu, load(&a[592]));
+    let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
+    store(&a[817], adot2_8_t1.store());
+    let f2_6_2 = L::load(cpu, load(&a[532]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2372 = L::load(cpu, load(&a[714]));
+    let f2_6_1 = L::load(cpu, load(&a[613]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_7_2 = L::load(cpu, load(&a[707]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2403 = a3_10
+        .madd(f3_7_2, a3_9.madd(f2_6_2, L::c(cpu, 2.0).madd(n2372, a3_7 * f2_6_1)));
+    store(&a[818], n2403.store());
+    let f2_7_2 = L::load(cpu, load(&a[598]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_9_4 = L::load(cpu, load(&a[548]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[595]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let f2_3_2 = L::load(cpu, load(&a[610]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let f2_1_2 = L::load(cpu, load(&a[609]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2484 = (-a2_8)
+        .madd(
+            f2_9_1,
+            a2_7
+                .madd(
+                    f2_7_2,
+                    a2_6
+                        .madd(
+                            f2_6_2,
+                            (-a2_5)
+                                .madd(
+                                    f2_9_4,
+                                    (-L::c(cpu, 2.0))
+                                        .madd(
+                                            a2_4 * f2_4_2_unscaled,
+                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[819], n2484.store());
+    let f2_7_3_unscaled = L::load(cpu, load(&a[597]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2507 = a2_10
+        .madd(
+            f2_9_1,
+            a2_9
+                .madd(
+                    f2_6_2,
+                    -(L::c(cpu, 2.0).madd(a2_7 * f2_7_3_unscaled, a2_8 * f2_6_1)),
+                ),
+        );
+    store(&a[820], n2507.store());
 }
-/// Task 27 `w_3,5..6+wd_4..5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `adot_2^1..4,6,8,3^1..3,5+F_2`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1431,51 +1311,72 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr3 = L::load(cpu, load(&a[416]));
-    let w2_0 = L::load(cpu, load(&a[464]));
-    let w3_5 = L::c(cpu, 0.13369999999999999).madd(w2_0, qdr3);
-    store(&a[848], w3_5.store());
-    let wd4_t1 = L::load(cpu, load(&a[549]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let wd4_t2 = L::load(cpu, load(&a[550]));
-    let X4_01 = L::load(cpu, load(&a[480]));
-    let wd4_0 = X4_01.madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[849], wd4_0.store());
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let w5_t4 = w3_5 * X5_01;
-    let w5_t3 = L::load(cpu, load(&a[590]));
-    let w5_3 = w5_t3 - w5_t4;
-    store(&a[850], w5_3.store());
-    let w4_3 = L::load(cpu, load(&a[587]));
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let w5_5 = w3_5.madd(X5_00, w4_3 * X5_01);
-    let v4_t1 = L::load(cpu, load(&a[832]));
-    let qdr5 = L::load(cpu, load(&a[432]));
-    let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
-    let wd5_t2 = L::load(cpu, load(&a[566]));
-    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[851], wd5_0.store());
-    let wd5_t5 = X5_01 * wd5_t1;
-    store(&a[852], wd5_t5.store());
-    let wd5_t6 = L::load(cpu, load(&a[567]));
-    let wd5_2 = wd5_t5 - wd5_t6;
-    store(&a[853], wd5_2.store());
-    let v5_5 = L::load(cpu, load(&a[619]));
-    let ebar5_5 = w5_5 - v5_5;
-    store(&a[854], ebar5_5.store());
-    let f5_1_t7 = w5_t4 - w5_t3;
-    store(&a[855], f5_1_t7.store());
-    let X6_01 = L::load(cpu, load(&a[592]));
-    let w6_t3 = w5_3 * X6_01;
-    let w4_5 = L::load(cpu, load(&a[588]));
-    let X6_00 = L::load(cpu, load(&a[593]));
-    let w6_t4 = w4_5 * X6_00;
-    let w6_4 = w6_t4 - w6_t3;
-    store(&a[856], w6_4.store());
-    let f6_1_t7 = w6_t3 - w6_t4;
-    store(&a[857], f6_1_t7.store());
+    let ebar2_2 = L::load(cpu, load(&a[592]));
+    let f2_1_2 = L::load(cpu, load(&a[609]));
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
+    let p2_1 = L::load(cpu, load(&a[114]));
+    let n343 = L::load(cpu, load(&a[624]));
+    let adot2_1 = p2_1 * (n343 + adot2_1_t2);
+    store(&a[305], adot2_1.store());
+    let ebar2_0 = L::load(cpu, load(&a[437]));
+    let f2_3_0 = L::load(cpu, load(&a[546]));
+    let adot2_2_t1 = ebar2_0 * f2_3_0;
+    let adot2_2_t2 = L::load(cpu, load(&a[530]));
+    let p2_2 = L::load(cpu, load(&a[115]));
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (adot2_2_t1 + adot2_2_t2)));
+    store(&a[306], adot2_2.store());
+    let p2_3 = L::load(cpu, load(&a[116]));
+    let f2_3_2 = L::load(cpu, load(&a[610]));
+    let adot2_1_t1 = L::load(cpu, load(&a[529]));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, adot2_1_t1 + adot2_2_t1));
+    store(&a[307], adot2_3.store());
+    let f2_4_2_unscaled = L::load(cpu, load(&a[595]));
+    let n384 = ebar2_2 * f2_4_2_unscaled;
+    store(&a[832], n384.store());
+    let s2 = L::load(cpu, load(&a[528]));
+    let f2_6_1 = L::load(cpu, load(&a[613]));
+    let adot2_6_t1 = s2 * f2_6_1;
+    let f2_6_2 = L::load(cpu, load(&a[532]));
+    let adot2_6_t2 = ebar2_2 * f2_6_2;
+    store(&a[833], adot2_6_t2.store());
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let n415 = L::load(cpu, load(&a[626]));
+    let adot2_6 = p2_6 * (L::c(cpu, 2.0).madd(n415, -adot2_6_t1) + adot2_6_t2);
+    store(&a[310], adot2_6.store());
+    let n496 = ebar2_2 * f2_6_1;
+    store(&a[834], n496.store());
+    let f3_1_1 = L::load(cpu, load(&a[551]));
+    let adot3_1_t1 = ebar2_0 * f3_1_1;
+    let f3_1_2 = L::load(cpu, load(&a[614]));
+    let adot3_1_t2 = ebar2_2 * f3_1_2;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let adot3_1 = p3_1 * (adot3_1_t1 - adot2_2_t2 + adot3_1_t2);
+    store(&a[321], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let n661 = L::load(cpu, load(&a[629]));
+    let adot3_2 = p3_2 * (n661 - adot3_1_t2);
+    store(&a[322], adot3_2.store());
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let f3_3_2 = L::load(cpu, load(&a[615]));
+    let adot3_3 = p3_3 * (ebar2_2.madd(f3_3_2, adot2_1_t1 - adot3_1_t1));
+    store(&a[323], adot3_3.store());
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_1_unscaled = L::load(cpu, load(&a[519]));
+    let adot3_5 = p3_5
+        * (L::c(cpu, 2.0).madd(ebar2_0 * f3_5_1_unscaled, adot2_6_t1) - adot2_6_t2);
+    store(&a[325], adot3_5.store());
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let n2456 = L::load(cpu, load(&a[620]));
+    let f2_7_1 = L::load(cpu, load(&a[800]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2472 = a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, n2456));
+    store(&a[835], n2472.store());
+    let n2502 = L::load(cpu, load(&a[634]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2509 = (-a2_10).madd(f2_7_1, n2502);
+    store(&a[836], n2509.store());
 }
-/// Task 28 `adot_2^6..10,3^7..10+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `adot_2^8,10`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1490,80 +1391,18 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_0 = L::load(cpu, load(&a[464]));
-    let w2_5 = L::c(cpu, 0.154) * w2_0;
-    let v2_t1 = L::load(cpu, load(&a[450]));
-    let ebar2_5 = L::c(cpu, 0.154).madd(v2_t1, w2_5);
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let f2_6_2 = L::load(cpu, load(&a[700]));
-    let ebar2_t1 = L::load(cpu, load(&a[640]));
-    let n423 = L::load(cpu, load(&a[754]));
-    let adot2_6 = p2_6 * ((-ebar2_t1).madd(f2_6_2, n423));
-    store(&a[310], adot2_6.store());
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let f2_7_5 = L::load(cpu, load(&a[701]));
-    let f2_7_2 = L::load(cpu, load(&a[646]));
-    let n461 = L::load(cpu, load(&a[625]));
-    let f2_7_3 = L::load(cpu, load(&a[784]));
-    let ebar2_3 = L::load(cpu, load(&a[641]));
-    let adot2_7 = p2_7
-        * (ebar2_5.madd(f2_7_5, ebar2_3.madd(f2_7_3, -(ebar2_t1.madd(f2_7_2, n461)))));
-    store(&a[311], adot2_7.store());
     let p2_8 = L::load(cpu, load(&a[121]));
-    let f2_8_5 = L::load(cpu, load(&a[786]));
-    let f2_8_3 = L::load(cpu, load(&a[785]));
-    let n507 = L::load(cpu, load(&a[756]));
-    let adot2_8 = p2_8 * (ebar2_5.madd(f2_8_5, ebar2_3.madd(f2_8_3, n507)));
+    let n500 = L::load(cpu, load(&a[549]));
+    let adot2_8_t1 = L::load(cpu, load(&a[817]));
+    let n496 = L::load(cpu, load(&a[834]));
+    let adot2_8 = p2_8
+        * (L::c(cpu, 0.154).madd(n500, L::c(cpu, 0.154).madd(n496, -adot2_8_t1)));
     store(&a[312], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let f2_9_5 = L::load(cpu, load(&a[787]));
-    let n533 = L::load(cpu, load(&a[789]));
-    let adot2_9 = p2_9 * (ebar2_5.madd(f2_9_5, ebar2_3.madd(f2_6_2, n533)));
-    store(&a[313], adot2_9.store());
     let p2_10 = L::load(cpu, load(&a[123]));
-    let f2_10_5 = L::load(cpu, load(&a[624]));
-    let f2_9_1 = L::load(cpu, load(&a[788]));
-    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
+    let adot2_10 = L::c(cpu, -0.154) * (p2_10 * adot2_8_t1);
     store(&a[314], adot2_10.store());
-    let w3_4 = L::load(cpu, load(&a[584]));
-    let v3_4 = L::load(cpu, load(&a[609]));
-    let ebar3_4 = w3_4 - v3_4;
-    let w3_5 = L::load(cpu, load(&a[848]));
-    let v3_5 = L::load(cpu, load(&a[648]));
-    let ebar3_5 = w3_5 - v3_5;
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let f3_7_5 = L::load(cpu, load(&a[818]));
-    let f2_6_1 = L::load(cpu, load(&a[645]));
-    let ebar3_3 = L::load(cpu, load(&a[817]));
-    let f2_8_4 = L::load(cpu, load(&a[816]));
-    let f3_7_2 = L::load(cpu, load(&a[744]));
-    let n768 = L::load(cpu, load(&a[792]));
-    let adot3_7 = p3_7
-        * (ebar3_5
-            .madd(
-                f3_7_5,
-                f2_6_1
-                    .madd(ebar3_4, f2_8_4.madd(ebar3_3, (-ebar2_t1).madd(f3_7_2, n768))),
-            ));
-    store(&a[327], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let f3_8_4 = L::load(cpu, load(&a[758]));
-    let n831 = L::load(cpu, load(&a[821]));
-    let adot3_8 = p3_8 * (f2_7_5.madd(ebar3_5, ebar3_4.madd(f3_8_4, n831)));
-    store(&a[328], adot3_8.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_9_5 = L::load(cpu, load(&a[746]));
-    let n872 = L::load(cpu, load(&a[822]));
-    let adot3_9 = p3_9 * (ebar3_5.madd(f3_9_5, f2_6_2.madd(ebar3_4, n872)));
-    store(&a[329], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let f3_8_0 = L::load(cpu, load(&a[745]));
-    let f3_10_4 = L::load(cpu, load(&a[748]));
-    let n907 = L::load(cpu, load(&a[823]));
-    let adot3_10 = p3_10 * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, n907)));
-    store(&a[330], adot3_10.store());
 }
-/// Task 29 `v_4,6+ebar_4+f_4^1,7,9+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `adot_3^7..8+F_3`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1578,46 +1417,53 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t2 = L::load(cpu, load(&a[497]));
-    let v4_0 = -v4_t2;
-    let n933 = L::load(cpu, load(&a[615]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let v3_4 = L::load(cpu, load(&a[609]));
-    let v4_5 = v3_4.madd(X4_00, n933);
-    store(&a[864], v4_5.store());
-    let qdr4 = L::load(cpu, load(&a[528]));
-    let w2_t1 = L::load(cpu, load(&a[465]));
-    let w4_t1 = qdr4 - w2_t1;
-    store(&a[865], w4_t1.store());
-    let w4_0 = L::load(cpu, load(&a[531]));
-    let ebar4_0 = v4_t2 + w4_0;
-    store(&a[866], ebar4_0.store());
-    let w4_5 = L::load(cpu, load(&a[588]));
-    let ebar4_5 = w4_5 - v4_5;
-    store(&a[867], ebar4_5.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[868], f4_1_t1.store());
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[869], f4_1_t6.store());
-    let f4_1_t19 = w4_5 * f4_1_t1;
-    let w4_2 = L::load(cpu, load(&a[833]));
-    let f4_1_t4 = L::load(cpu, load(&a[616]));
-    let f4_1_t20 = w4_2 * f4_1_t4;
-    let f4_1_t21 = w4_t1 * f4_1_t4;
-    store(&a[870], f4_1_t21.store());
-    let f4_7_t7 = L::c(cpu, 2.0) * f4_1_t20;
-    store(&a[871], f4_7_t7.store());
-    let f4_7_t8 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    store(&a[872], f4_7_t8.store());
-    let n1176 = f4_1_t19 + f4_7_t7 - f4_7_t8;
-    store(&a[873], n1176.store());
-    let n1301 = f4_7_t8 - (f4_1_t19 + f4_1_t20);
-    store(&a[874], n1301.store());
-    let X6_00 = L::load(cpu, load(&a[593]));
-    let n1832 = v4_5 * X6_00;
-    store(&a[875], n1832.store());
+    let f2_8_4_unscaled = L::load(cpu, load(&a[608]));
+    let ebar3_3 = L::load(cpu, load(&a[704]));
+    let n745 = f2_8_4_unscaled * ebar3_3;
+    store(&a[848], n745.store());
+    let f3_7_1 = L::load(cpu, load(&a[801]));
+    let s2 = L::load(cpu, load(&a[528]));
+    let n785 = L::load(cpu, load(&a[709]));
+    let f3_6_1 = L::load(cpu, load(&a[616]));
+    let n789 = (-ebar3_3).madd(f3_6_1, (-s2).madd(f3_7_1, n785));
+    store(&a[849], n789.store());
+    let f3_7_2 = L::load(cpu, load(&a[707]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_6_2 = L::load(cpu, load(&a[552]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f2_6_2 = L::load(cpu, load(&a[532]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2337 = L::load(cpu, load(&a[713]));
+    let n2333 = L::load(cpu, load(&a[617]));
+    let f3_8_2 = L::load(cpu, load(&a[708]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2377 = a3_8
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_2,
+                    a3_6
+                        .madd(
+                            f3_6_2,
+                            (-a3_5).madd(f2_6_2, L::c(cpu, 2.0).madd(n2337, n2333)),
+                        ),
+                ),
+        );
+    store(&a[850], n2377.store());
+    let n2348 = L::load(cpu, load(&a[630]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2393 = (-a3_9).madd(f3_8_2, a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, n2348)));
+    store(&a[851], n2393.store());
+    let n2379 = L::load(cpu, load(&a[619]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2402 = (-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, -n2379));
+    store(&a[852], n2402.store());
+    let n2396 = L::load(cpu, load(&a[631]));
+    let n2404 = (-a3_10).madd(f3_7_1, n2396);
+    store(&a[853], n2404.store());
 }
-/// Task 30 `f_4^1,3..10`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `adot_2^4..5,7,3^6..7,9`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1632,51 +1478,61 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[531]));
-    let f4_1_t2 = L::load(cpu, load(&a[835]));
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    store(&a[880], f4_1_t15.store());
-    let w4_2 = L::load(cpu, load(&a[833]));
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    store(&a[881], f4_3_t1.store());
-    let w4_1 = L::load(cpu, load(&a[532]));
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[882], f4_4_t1.store());
-    let f4_1_t1 = L::load(cpu, load(&a[868]));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let w4_t1 = L::load(cpu, load(&a[865]));
-    let f4_4_t4 = w4_t1 * f4_1_t2;
-    store(&a[883], f4_4_t4.store());
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_4_t2;
-    store(&a[884], f4_4_t5.store());
-    let f4_1_t3 = L::load(cpu, load(&a[836]));
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[885], f4_5_t1.store());
-    let f4_5_t2 = w4_t1 * f4_1_t3;
-    store(&a[886], f4_5_t2.store());
-    let n1100 = f4_5_t2 - f4_3_t1;
-    store(&a[887], n1100.store());
-    let n1119 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t1);
-    store(&a[888], n1119.store());
-    let f4_1_t5 = L::load(cpu, load(&a[617]));
-    let f4_7_t2 = w4_t1 * f4_1_t5;
-    store(&a[889], f4_7_t2.store());
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    store(&a[890], f4_7_t5.store());
-    let f4_7_t6 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
-    let f4_1_t21 = L::load(cpu, load(&a[870]));
-    let n1172 = L::c(cpu, -2.0).madd(f4_1_t21, -f4_7_t6);
-    store(&a[891], n1172.store());
-    let n1230 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t1);
-    store(&a[892], n1230.store());
-    let n1236 = f4_1_t21 + f4_7_t6;
-    store(&a[893], n1236.store());
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    store(&a[894], f4_9_t1.store());
-    let n1361 = L::c(cpu, 2.0).madd(f4_1_t21, f4_7_t6);
-    store(&a[895], n1361.store());
+    let adot2_4_t1 = L::load(cpu, load(&a[625]));
+    let f2_4_1 = L::load(cpu, load(&a[547]));
+    let s2 = L::load(cpu, load(&a[528]));
+    let adot2_4_t2 = (-s2).madd(f2_4_1, adot2_4_t1);
+    store(&a[864], adot2_4_t2.store());
+    let f2_5_1_unscaled = L::load(cpu, load(&a[611]));
+    let adot2_5_t1 = L::c(cpu, 2.0) * (s2 * f2_5_1_unscaled);
+    let p2_5 = L::load(cpu, load(&a[118]));
+    let f2_9_4 = L::load(cpu, load(&a[548]));
+    let ebar2_2 = L::load(cpu, load(&a[592]));
+    let f2_5_0 = L::load(cpu, load(&a[612]));
+    let ebar2_0 = L::load(cpu, load(&a[437]));
+    let adot2_5 = p2_5 * ((-ebar2_2).madd(f2_9_4, ebar2_0.madd(f2_5_0, -adot2_5_t1)));
+    store(&a[309], adot2_5.store());
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let n451 = L::load(cpu, load(&a[600]));
+    let f2_7_1 = L::load(cpu, load(&a[800]));
+    let n449 = L::load(cpu, load(&a[599]));
+    let adot2_7 = p2_7
+        * ((-L::c(cpu, 0.154))
+            .madd(adot2_4_t1, L::c(cpu, 0.308).madd(n451, (-s2).madd(f2_7_1, n449))));
+    store(&a[311], adot2_7.store());
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[552]));
+    let f3_6_1 = L::load(cpu, load(&a[616]));
+    let adot3_6 = p3_6 * (ebar2_2.madd(f3_6_2, ebar2_0.madd(f3_6_1, -adot2_5_t1)));
+    store(&a[326], adot3_6.store());
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let ebar3_5 = L::load(cpu, load(&a[674]));
+    let ebar3_4 = L::load(cpu, load(&a[705]));
+    let f2_6_1 = L::load(cpu, load(&a[613]));
+    let n745 = L::load(cpu, load(&a[848]));
+    let f3_7_2 = L::load(cpu, load(&a[707]));
+    let f3_7_1 = L::load(cpu, load(&a[801]));
+    let adot3_7 = p3_7
+        * ((-f2_4_1)
+            .madd(
+                ebar3_5,
+                f2_6_1
+                    .madd(
+                        ebar3_4,
+                        (-L::c(cpu, 12.987012987012987))
+                            .madd(n745, ebar2_2.madd(f3_7_2, ebar2_0 * f3_7_1)),
+                    ),
+            ));
+    store(&a[327], adot3_7.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let f3_9_5_unscaled = L::load(cpu, load(&a[520]));
+    let f2_6_2 = L::load(cpu, load(&a[532]));
+    let n829 = L::load(cpu, load(&a[711]));
+    let adot3_9 = p3_9
+        * (L::c(cpu, 2.0).madd(ebar3_5 * f3_9_5_unscaled, f2_6_2.madd(ebar3_4, n829)));
+    store(&a[329], adot3_9.store());
 }
-/// Task 31 `f_4^1..6,9+adot_4^1..4+F_4+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `adot_2^4,3^4`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1691,64 +1547,17 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = L::load(cpu, load(&a[832]));
-    let w4_1 = L::load(cpu, load(&a[532]));
-    let ebar4_1 = v4_t1 + w4_1;
-    store(&a[896], ebar4_1.store());
-    let f4_1_t2 = L::load(cpu, load(&a[835]));
-    let f4_1_t7 = L::load(cpu, load(&a[837]));
-    let f4_1_t9 = f4_1_t2 * f4_1_t7;
-    store(&a[897], f4_1_t9.store());
-    let f4_1_t3 = L::load(cpu, load(&a[836]));
-    let f4_1_t10 = w4_1 * f4_1_t3;
-    store(&a[898], f4_1_t10.store());
-    let f4_1_t11 = f4_1_t9 + f4_1_t10;
-    let w4_2 = L::load(cpu, load(&a[833]));
-    let f4_1_t1 = L::load(cpu, load(&a[868]));
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[531]));
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    let wd4_0 = L::load(cpu, load(&a[849]));
-    let f4_1_0 = wd4_0 + f4_1_t11;
-    let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_0 = L::load(cpu, load(&a[866]));
-    let n1041 = ebar4_0.madd(f4_1_0, adot4_1_t1);
-    store(&a[899], n1041.store());
-    let f4_2_0 = f4_1_t9 - f4_1_t10;
-    let wd4_1 = L::load(cpu, load(&a[565]));
-    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    let n1052 = ebar4_1.madd(f4_2_1, ebar4_0 * f4_2_0);
-    store(&a[900], n1052.store());
-    let f4_3_t1 = L::load(cpu, load(&a[881]));
-    let f4_3_0 = f4_1_t10 + f4_3_t1;
-    let n1063 = ebar4_0.madd(f4_3_0, -adot4_1_t1);
-    store(&a[901], n1063.store());
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t6 = L::c(cpu, 2.0) * f4_1_t13;
-    store(&a[902], f4_4_t6.store());
-    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (L::c(cpu, 2.0).madd(f4_1_t10, f4_1_t9)));
-    let n1088 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
-    store(&a[903], n1088.store());
-    let n1100 = L::load(cpu, load(&a[887]));
-    let f4_5_2 = wd4_0 + (f4_1_t11 + n1100);
-    store(&a[904], f4_5_2.store());
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    store(&a[905], f4_6_2.store());
-    let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
-    store(&a[906], f4_9_3.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2445 = a4_4.madd(f4_4_0, a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)));
-    store(&a[907], n2445.store());
-    let n2446 = a4_4
-        .madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)));
-    store(&a[908], n2446.store());
+    let p2_4 = L::load(cpu, load(&a[117]));
+    let n384 = L::load(cpu, load(&a[832]));
+    let adot2_4_t2 = L::load(cpu, load(&a[864]));
+    let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(n384, adot2_4_t2));
+    store(&a[308], adot2_4.store());
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let n679 = L::load(cpu, load(&a[706]));
+    let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(n679, -adot2_4_t2));
+    store(&a[324], adot3_4.store());
 }
-/// Task 32 `w_5..6`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `adot_3^8,10+F_2`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1763,20 +1572,54 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let w4_0 = L::load(cpu, load(&a[531]));
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let w4_1 = L::load(cpu, load(&a[532]));
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[912], w5_0.store());
-    let X6_00 = L::load(cpu, load(&a[593]));
-    let n1835 = w5_0 * X6_00;
-    store(&a[913], n1835.store());
-    let X6_01 = L::load(cpu, load(&a[592]));
-    let w6_t1 = w5_0 * X6_01;
-    store(&a[914], w6_t1.store());
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let ebar3_5 = L::load(cpu, load(&a[674]));
+    let f2_4_0 = L::load(cpu, load(&a[531]));
+    let n790 = L::load(cpu, load(&a[710]));
+    let n789 = L::load(cpu, load(&a[849]));
+    let adot3_8 = p3_8 * ((-f2_4_0).madd(ebar3_5, L::c(cpu, 2.0).madd(n790, n789)));
+    store(&a[328], adot3_8.store());
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let f3_7_1 = L::load(cpu, load(&a[801]));
+    let n863 = L::load(cpu, load(&a[712]));
+    let adot3_10 = p3_10 * ((-ebar3_5).madd(f3_7_1, n863));
+    store(&a[330], adot3_10.store());
+    let f2_7_1 = L::load(cpu, load(&a[800]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2458 = L::load(cpu, load(&a[633]));
+    let f2_5_0 = L::load(cpu, load(&a[612]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let f2_3_0 = L::load(cpu, load(&a[546]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let n2424 = L::load(cpu, load(&a[632]));
+    let f2_7_2 = L::load(cpu, load(&a[598]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2498 = (-a2_9)
+        .madd(
+            f2_7_2,
+            (-a2_8)
+                .madd(
+                    f2_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            n2458,
+                            a2_5
+                                .madd(
+                                    f2_5_0,
+                                    a2_4
+                                        .madd(
+                                            f2_4_0,
+                                            a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, n2424)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[880], n2498.store());
 }
-/// Task 33 `qddr_5+wd_4..6+f_5^1,4,7+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `f_4^1..6+F_4`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1791,57 +1634,60 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let X4_01 = L::load(cpu, load(&a[480]));
-    let wd4_t1 = L::load(cpu, load(&a[549]));
-    let wd4_t5 = X4_01 * wd4_t1;
-    store(&a[928], wd4_t5.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let wd4_t2 = L::load(cpu, load(&a[550]));
-    let wd4_t6 = X4_00 * wd4_t2;
-    store(&a[929], wd4_t6.store());
-    let wd4_2 = wd4_t6 - wd4_t5;
-    store(&a[930], wd4_2.store());
-    let v5_t1 = L::load(cpu, load(&a[839]));
-    let v5_0 = -v5_t1;
-    let wd5_1 = qddr5 + wd4_2;
-    store(&a[931], wd5_1.store());
-    let w5_0 = L::load(cpu, load(&a[912]));
-    let ebar5_0 = v5_t1 + w5_0;
-    store(&a[932], ebar5_0.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[933], f5_1_t1.store());
-    let v5_5 = L::load(cpu, load(&a[619]));
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
-    store(&a[934], f5_1_t5.store());
-    let w5_t2 = L::load(cpu, load(&a[534]));
-    let w5_t1 = L::load(cpu, load(&a[533]));
-    let f5_1_t6 = w5_t2 - w5_t1;
-    store(&a[935], f5_1_t6.store());
-    let w5_1 = L::load(cpu, load(&a[841]));
-    let f5_1_t12 = w5_1 * f5_1_t1;
-    store(&a[936], f5_1_t12.store());
-    let f5_1_t2 = L::load(cpu, load(&a[843]));
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    store(&a[937], f5_1_t13.store());
-    let n1468 = f5_1_t13 - f5_1_t12;
-    store(&a[938], n1468.store());
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[939], f5_4_t1.store());
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
-    store(&a[940], f5_4_t4.store());
-    let w5_2 = L::load(cpu, load(&a[535]));
-    let f5_8_1 = f5_1_t5.madd(f5_1_t6, w5_2 * f5_1_t5);
-    store(&a[941], f5_8_1.store());
-    let qdr6 = L::load(cpu, load(&a[530]));
-    let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
-    store(&a[942], wd6_t2.store());
+    let w4_1_neg = L::load(cpu, load(&a[470]));
+    let f4_1_t3 = L::load(cpu, load(&a[499]));
+    let f4_1_t8 = w4_1_neg * f4_1_t3;
+    let w4_0_neg = L::load(cpu, load(&a[562]));
+    let f4_1_t10 = w4_0_neg * f4_1_t3;
+    let f4_1_t9 = L::load(cpu, load(&a[739]));
+    let f4_1_1 = f4_1_t9 - f4_1_t10;
+    store(&a[896], f4_1_1.store());
+    let wd4_0 = L::load(cpu, load(&a[578]));
+    let f4_1_t7 = L::load(cpu, load(&a[738]));
+    let f4_1_0 = wd4_0 - (f4_1_t7 + f4_1_t8);
+    store(&a[897], f4_1_0.store());
+    let f4_2_0 = f4_1_t8 - f4_1_t7;
+    store(&a[898], f4_2_0.store());
+    let wd4_1_neg = L::load(cpu, load(&a[577]));
+    let f4_2_1 = f4_1_t9 + f4_1_t10 - wd4_1_neg;
+    store(&a[899], f4_2_1.store());
+    let wd4_2 = L::load(cpu, load(&a[579]));
+    let n970 = L::load(cpu, load(&a[742]));
+    let f4_3_2 = wd4_2 + n970;
+    store(&a[900], f4_3_2.store());
+    let f4_4_0 = L::c(cpu, 2.0).madd(f4_1_t10, -wd4_1_neg);
+    store(&a[901], f4_4_0.store());
+    let f4_4_1 = (-L::c(cpu, 2.0)).madd(f4_1_t8, wd4_0);
+    store(&a[902], f4_4_1.store());
+    let f4_1_t12 = L::load(cpu, load(&a[741]));
+    let f4_5_0 = (-L::c(cpu, 2.0)).madd(f4_1_t12, wd4_2);
+    store(&a[903], f4_5_0.store());
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
+    store(&a[904], f4_5_2.store());
+    let f4_1_t11 = L::load(cpu, load(&a[740]));
+    let f4_6_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
+    store(&a[905], f4_6_1.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, -wd4_1_neg);
+    store(&a[906], f4_6_2.store());
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let n2213 = a4_2.madd(f4_2_1, a4_1 * f4_1_1);
+    store(&a[907], n2213.store());
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2234 = a4_5
+        .madd(
+            f4_5_0,
+            a4_4.madd(f4_4_0, (-a4_3).madd(f4_2_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0))),
+        );
+    store(&a[908], n2234.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2266 = (-a4_7).madd(f4_4_0, a4_8 * f4_4_1);
+    store(&a[909], n2266.store());
 }
-/// Task 34 `f_4^1..3,5..10+F_4+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `f_4^7,5^1,3..6,8..9+wd_5+F_5+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1856,88 +1702,57 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_t1 = L::load(cpu, load(&a[865]));
-    let f4_1_t1 = L::load(cpu, load(&a[868]));
-    let f4_1_t14 = w4_t1 * f4_1_t1;
-    let f4_1_t15 = L::load(cpu, load(&a[880]));
-    let f4_1_2 = f4_1_t14 - f4_1_t15;
-    store(&a[944], f4_1_2.store());
-    let w4_1 = L::load(cpu, load(&a[532]));
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_2 = f4_1_t15 + f4_2_t1;
-    store(&a[945], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[930]));
-    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    store(&a[946], f4_3_2.store());
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    store(&a[947], f4_5_0.store());
-    let ebar4_0 = L::load(cpu, load(&a[866]));
-    let n1107 = ebar4_0 * f4_5_0;
-    store(&a[948], n1107.store());
-    let f4_1_t3 = L::load(cpu, load(&a[836]));
-    let f4_1_t7 = L::load(cpu, load(&a[837]));
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    store(&a[949], f4_6_t1.store());
-    let n1119 = L::load(cpu, load(&a[888]));
-    let f4_6_0 = f4_6_t1 + n1119;
-    store(&a[950], f4_6_0.store());
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    store(&a[951], f4_6_1.store());
-    let n1126 = ebar4_0 * f4_6_0;
-    store(&a[952], n1126.store());
-    let w4_2 = L::load(cpu, load(&a[833]));
-    let f4_1_t6 = L::load(cpu, load(&a[869]));
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_1_t8 = L::load(cpu, load(&a[589]));
-    let f4_7_t3 = f4_1_t1 * f4_1_t8;
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let f4_7_t5 = L::load(cpu, load(&a[890]));
-    let f4_7_t2 = L::load(cpu, load(&a[889]));
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    store(&a[953], f4_7_0.store());
-    let n1176 = L::load(cpu, load(&a[873]));
-    let wd3_5 = L::load(cpu, load(&a[628]));
-    let f4_7_2 = f4_7_t3 + n1176 - wd3_5;
-    store(&a[954], f4_7_2.store());
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    store(&a[955], f4_7_4.store());
-    let n1183 = ebar4_0 * f4_7_0;
-    store(&a[956], n1183.store());
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    store(&a[957], f4_8_1.store());
-    let n1230 = L::load(cpu, load(&a[892]));
-    let f4_8_4 = f4_6_t1 + n1230;
-    store(&a[958], f4_8_4.store());
-    let wd4_5 = L::load(cpu, load(&a[724]));
-    let f4_1_t4 = L::load(cpu, load(&a[616]));
-    let n1236 = L::load(cpu, load(&a[893]));
-    let f4_8_0 = wd4_5 + ((-w4_1).madd(f4_1_t4, n1236));
-    store(&a[959], f4_8_0.store());
-    let wd4_t6 = L::load(cpu, load(&a[929]));
-    let wd4_t5 = L::load(cpu, load(&a[928]));
-    let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
-    store(&a[960], f4_8_3.store());
-    let n1255 = ebar4_0 * f4_8_0;
-    store(&a[961], n1255.store());
-    let n1301 = L::load(cpu, load(&a[874]));
-    let f4_9_0 = wd3_5 + (f4_1_t4.madd(f4_1_t7, n1301 - f4_7_t3));
-    store(&a[962], f4_9_0.store());
-    let f4_1_t5 = L::load(cpu, load(&a[617]));
-    let w4_5 = L::load(cpu, load(&a[588]));
-    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
-    store(&a[963], f4_10_0.store());
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let n2441 = a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2));
-    store(&a[964], n2441.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2479 = a4_8.madd(f4_8_4, a4_7 * f4_7_4);
-    store(&a[965], n2479.store());
+    let n998 = L::load(cpu, load(&a[565]));
+    let n1110 = L::c(cpu, 2.0) * n998;
+    store(&a[912], n1110.store());
+    let wd5_t1 = L::load(cpu, load(&a[581]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let wd5_t2 = L::load(cpu, load(&a[582]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let wd5_2 = (-X5_00).madd(wd5_t2, X5_01 * wd5_t1);
+    store(&a[913], wd5_2.store());
+    let w5_1 = L::load(cpu, load(&a[744]));
+    let f5_1_t1 = L::load(cpu, load(&a[660]));
+    let f5_1_t10 = w5_1 * f5_1_t1;
+    let w5_0_neg = L::load(cpu, load(&a[745]));
+    let f5_1_t2 = L::load(cpu, load(&a[502]));
+    let f5_1_t11 = w5_0_neg * f5_1_t2;
+    let f5_1_2 = f5_1_t11 - f5_1_t10;
+    store(&a[914], f5_1_2.store());
+    let f5_3_2 = wd5_2 - (f5_1_t10 + f5_1_t11);
+    store(&a[915], f5_3_2.store());
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    store(&a[916], f5_4_t1.store());
+    let f5_4_t2 = w5_0_neg * f5_1_t1;
+    store(&a[917], f5_4_t2.store());
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
+    let ebar5_2 = L::load(cpu, load(&a[659]));
+    let n1424 = ebar5_2 * f5_4_2_unscaled;
+    store(&a[918], n1424.store());
+    let f5_5_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
+    store(&a[919], f5_5_0.store());
+    let f5_5_t1 = L::load(cpu, load(&a[662]));
+    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
+    store(&a[920], f5_6_0_unscaled.store());
+    let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_2);
+    store(&a[921], f5_6_1.store());
+    let f5_8_4_unscaled = f5_4_t2 - f5_5_t1;
+    store(&a[922], f5_8_4_unscaled.store());
+    let f5_9_5_unscaled = f5_4_t2 - f5_4_t1;
+    store(&a[923], f5_9_5_unscaled.store());
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let n2114 = a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2));
+    store(&a[924], n2114.store());
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2117 = a5_4 * f5_4_2_unscaled;
+    store(&a[925], n2117.store());
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let n2130 = a5_6 * f5_6_0_unscaled;
+    store(&a[926], n2130.store());
 }
-/// Task 35 `f_4^1,8..10,5^1,7..8,10+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `v_5..6+f_5^1,6^1,7+w_6+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1952,60 +1767,48 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t2 = L::load(cpu, load(&a[835]));
-    let f4_1_t8 = L::load(cpu, load(&a[589]));
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t5 = L::load(cpu, load(&a[617]));
-    let f4_1_t7 = L::load(cpu, load(&a[837]));
-    let f4_1_t17 = f4_1_t5 * f4_1_t7;
-    let w4_1 = L::load(cpu, load(&a[532]));
-    let f4_1_t6 = L::load(cpu, load(&a[869]));
-    let f4_1_t18 = w4_1 * f4_1_t6;
-    let w4_5 = L::load(cpu, load(&a[588]));
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = L::c(cpu, 2.0).madd(f4_1_t17, f4_1_t16);
-    let w4_t1 = L::load(cpu, load(&a[865]));
-    let wd4_3 = L::load(cpu, load(&a[723]));
-    let f4_8_2 = w4_t1.madd(f4_1_t6, -(f4_8_t1 + (f4_1_t18 + f4_8_t2))) - wd4_3;
-    store(&a[976], f4_8_2.store());
-    let f4_9_t2 = L::c(cpu, 2.0) * f4_1_t18;
-    let w4_2 = L::load(cpu, load(&a[833]));
-    let f4_9_1 = wd4_3
-        + ((-w4_2).madd(f4_1_t5, f4_8_t1 + (f4_1_t16 + f4_1_t17 + f4_9_t2)));
-    store(&a[977], f4_9_1.store());
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    store(&a[978], f4_10_3.store());
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let wd5_t3 = L::load(cpu, load(&a[726]));
-    let wd5_t7 = X5_01 * wd5_t3;
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let wd5_t4 = L::load(cpu, load(&a[629]));
-    let wd5_t8 = X5_00 * wd5_t4;
-    let wd5_5 = wd5_t7 - wd5_t8;
-    store(&a[979], wd5_5.store());
-    let f5_1_t1 = L::load(cpu, load(&a[933]));
-    let f5_1_t18 = f4_1_t8 * f5_1_t1;
-    let f5_1_t2 = L::load(cpu, load(&a[843]));
-    let w5_3 = L::load(cpu, load(&a[850]));
-    let f5_1_t19 = w5_3.madd(f5_1_t2, f5_1_t18);
-    let f5_7_t1 = w4_5 * f5_1_t1;
-    let f5_1_t7 = L::load(cpu, load(&a[855]));
-    let f5_7_t2 = f5_1_t2 * f5_1_t7;
-    let f5_1_t4 = L::load(cpu, load(&a[620]));
-    let w5_1 = L::load(cpu, load(&a[841]));
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
-    let w5_0 = L::load(cpu, load(&a[912]));
-    let f5_7_t5 = L::c(cpu, 2.0) * (f4_1_t6 * w5_0);
-    let f5_7_t7 = wd5_t8 - wd5_t7;
-    store(&a[980], f5_7_t7.store());
-    let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
-    store(&a[981], f5_7_1.store());
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
-    store(&a[982], f5_8_0.store());
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
-    store(&a[983], f5_10_5.store());
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let v4_3 = L::load(cpu, load(&a[483]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let v3_5 = L::load(cpu, load(&a[560]));
+    let v5_5 = v3_5.madd(X5_00, v4_3 * X5_01);
+    store(&a[928], v5_5.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
+    let w5_1 = L::load(cpu, load(&a[744]));
+    let n1360 = w5_1 * f5_1_t5;
+    store(&a[929], n1360.store());
+    let w5_0_neg = L::load(cpu, load(&a[745]));
+    let n1368 = w5_0_neg * f5_1_t5;
+    store(&a[930], n1368.store());
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let v5_3 = L::load(cpu, load(&a[693]));
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let v4_5 = L::load(cpu, load(&a[675]));
+    let v6_3 = v4_5.madd(X6_01, v5_3 * X6_00);
+    store(&a[931], v6_3.store());
+    let v6_4 = (-v5_3).madd(X6_01, v4_5 * X6_00);
+    let w5_3 = L::load(cpu, load(&a[679]));
+    let w4_5 = L::load(cpu, load(&a[676]));
+    let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
+    store(&a[932], w6_3.store());
+    let w6_4 = (-w5_3).madd(X6_01, w4_5 * X6_00);
+    let ebar6_4 = w6_4 - v6_4;
+    store(&a[933], ebar6_4.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[934], f6_1_t4.store());
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    store(&a[935], f6_1_t5.store());
+    let w6_1 = L::load(cpu, load(&a[747]));
+    let n1726 = f5_1_t5 * w6_1;
+    store(&a[936], n1726.store());
+    let w6_0 = L::load(cpu, load(&a[746]));
+    let n1734 = f5_1_t5 * w6_0;
+    store(&a[937], n1734.store());
+    let n1853 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
+    store(&a[938], n1853.store());
 }
-/// Task 36 `f_4^4..5,7,9+F_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `wd_5..6+f_5^1..2,4..5+F_5`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2020,30 +1823,44 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_4_t4 = L::load(cpu, load(&a[883]));
-    let f4_4_t1 = L::load(cpu, load(&a[882]));
-    let f4_4_t5 = L::load(cpu, load(&a[884]));
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    store(&a[992], f4_4_2.store());
-    let f4_5_t1 = L::load(cpu, load(&a[885]));
-    let f4_5_1 = L::c(cpu, 2.0).madd(f4_5_t1, -f4_4_t5);
-    store(&a[993], f4_5_1.store());
-    let f4_6_t1 = L::load(cpu, load(&a[949]));
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    store(&a[994], f4_7_3.store());
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    store(&a[995], f4_9_5.store());
-    let f4_9_3 = L::load(cpu, load(&a[906]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_3 = L::load(cpu, load(&a[960]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_10_3 = L::load(cpu, load(&a[978]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2499 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[996], n2499.store());
+    let wd5_t1 = L::load(cpu, load(&a[581]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let wd5_t2 = L::load(cpu, load(&a[582]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    let w5_2 = L::load(cpu, load(&a[658]));
+    let f5_1_t2 = L::load(cpu, load(&a[502]));
+    let f5_1_t6 = w5_2 * f5_1_t2;
+    let w5_1 = L::load(cpu, load(&a[744]));
+    let f5_1_t3 = L::load(cpu, load(&a[661]));
+    let f5_1_t7 = w5_1 * f5_1_t3;
+    let f5_1_0 = wd5_0 + (f5_1_t7 - f5_1_t6);
+    store(&a[944], f5_1_0.store());
+    let f5_3_0 = f5_1_t6 + f5_1_t7;
+    store(&a[945], f5_3_0.store());
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t7, wd5_0);
+    store(&a[946], f5_4_1.store());
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t6, wd5_0);
+    store(&a[947], f5_5_2.store());
+    let v5_1 = L::load(cpu, load(&a[501]));
+    let qdr6 = L::load(cpu, load(&a[656]));
+    let wd6_t1 = qdr6.madd(v5_1, wd5_0);
+    let wd5_1 = L::load(cpu, load(&a[580]));
+    let v5_t1 = L::load(cpu, load(&a[657]));
+    let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
+    store(&a[948], wd6_0.store());
+    let wd6_1 = (-X6_01).madd(wd6_t1, X6_00 * wd6_t2);
+    store(&a[949], wd6_1.store());
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let n2112 = a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0));
+    store(&a[950], n2112.store());
 }
-/// Task 37 `f_4^7..10+F_4`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `f_5^1..2,4,6+F_5+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2058,35 +1875,33 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n958 = L::load(cpu, load(&a[564]));
-    let f4_4_t6 = L::load(cpu, load(&a[902]));
-    let f4_7_5 = n958 + f4_4_t6;
-    store(&a[1008], f4_7_5.store());
-    let wd4_0 = L::load(cpu, load(&a[849]));
-    let f4_5_t2 = L::load(cpu, load(&a[886]));
-    let f4_1_t10 = L::load(cpu, load(&a[898]));
-    let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
-    store(&a[1009], f4_8_5.store());
-    let f4_1_t9 = L::load(cpu, load(&a[897]));
-    let f4_3_t1 = L::load(cpu, load(&a[881]));
-    let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
-    store(&a[1010], f4_9_4.store());
-    let f4_7_t8 = L::load(cpu, load(&a[872]));
-    let f4_7_t7 = L::load(cpu, load(&a[871]));
-    let wd3_5 = L::load(cpu, load(&a[628]));
-    let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
-    store(&a[1011], f4_10_4.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2480 = a4_8.madd(f4_8_5, a4_7 * f4_7_5);
-    store(&a[1012], n2480.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2479 = L::load(cpu, load(&a[965]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2500 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, n2479));
-    store(&a[1013], n2500.store());
+    let w5_1 = L::load(cpu, load(&a[744]));
+    let v5_1 = L::load(cpu, load(&a[501]));
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[960], ebar5_1.store());
+    let w5_2 = L::load(cpu, load(&a[658]));
+    let f5_1_t1 = L::load(cpu, load(&a[660]));
+    let f5_1_t8 = w5_2 * f5_1_t1;
+    let w5_0_neg = L::load(cpu, load(&a[745]));
+    let f5_1_t3 = L::load(cpu, load(&a[661]));
+    let f5_1_t9 = w5_0_neg * f5_1_t3;
+    let f5_1_1 = f5_1_t8 - f5_1_t9;
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    store(&a[961], adot5_1_t1.store());
+    let wd5_1 = L::load(cpu, load(&a[580]));
+    let f5_2_1 = wd5_1 + (f5_1_t8 + f5_1_t9);
+    store(&a[962], f5_2_1.store());
+    let f5_4_0 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
+    store(&a[963], f5_4_0.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_1);
+    store(&a[964], f5_6_2.store());
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let n2113 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
+    store(&a[965], n2113.store());
 }
-/// Task 38 `v_5..6+f_5^1,5,8,6^1,5+w_6+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `f_4^7,5^7+ebar_5+adot_5^1`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2101,64 +1916,25 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1387 = L::load(cpu, load(&a[840]));
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let v4_t2 = L::load(cpu, load(&a[497]));
-    let v5_2 = (-v4_t2).madd(X5_01, n1387);
-    let w5_2 = L::load(cpu, load(&a[535]));
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[1024], ebar5_2.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[1025], f5_1_t3.store());
-    let w5_1 = L::load(cpu, load(&a[841]));
-    let f5_1_t9 = w5_1 * f5_1_t3;
-    store(&a[1026], f5_1_t9.store());
-    let w4_5 = L::load(cpu, load(&a[588]));
-    let f5_1_t14 = w4_5 * f5_1_t3;
-    store(&a[1027], f5_1_t14.store());
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[1028], f5_5_t1.store());
-    let f4_1_t8 = L::load(cpu, load(&a[589]));
-    let f5_8_t1 = f4_1_t8 * f5_1_t3;
-    store(&a[1029], f5_8_t1.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v6_2 = qd6 + v5_2;
-    store(&a[1030], v6_2.store());
-    let X6_01 = L::load(cpu, load(&a[592]));
-    let v5_1 = L::load(cpu, load(&a[838]));
-    let X6_00 = L::load(cpu, load(&a[593]));
-    let v5_t1 = L::load(cpu, load(&a[839]));
-    let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
-    store(&a[1031], v6_0.store());
-    let n1824 = L::load(cpu, load(&a[844]));
-    let v6_1 = v5_1.madd(X6_00, n1824);
-    store(&a[1032], v6_1.store());
-    let qdr6 = L::load(cpu, load(&a[530]));
-    let w6_2 = qdr6 + w5_2;
-    store(&a[1033], w6_2.store());
-    let n1835 = L::load(cpu, load(&a[913]));
-    let w6_0 = w5_1.madd(X6_01, n1835);
-    store(&a[1034], w6_0.store());
-    let w6_t2 = L::load(cpu, load(&a[845]));
-    let w6_t1 = L::load(cpu, load(&a[914]));
-    let w6_1 = w6_t2 - w6_t1;
-    store(&a[1035], w6_1.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1036], f6_1_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1037], f6_1_t2.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[1038], f6_1_t3.store());
-    let f6_1_t6 = w6_t1 - w6_t2;
-    store(&a[1039], f6_1_t6.store());
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    store(&a[1040], f6_1_t8.store());
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    store(&a[1041], f6_1_t9.store());
-    let f6_5_t1 = f6_1_t3 * f6_1_t6;
-    store(&a[1042], f6_5_t1.store());
+    let n996 = L::load(cpu, load(&a[769]));
+    let n1110 = L::load(cpu, load(&a[912]));
+    let wd4_5 = L::load(cpu, load(&a[753]));
+    let f4_7_1 = (-L::c(cpu, 2.0)).madd(n996, n1110) - wd4_5;
+    store(&a[976], f4_7_1.store());
+    let v5_t1 = L::load(cpu, load(&a[657]));
+    let w5_0_neg = L::load(cpu, load(&a[745]));
+    let ebar5_0 = v5_t1 - w5_0_neg;
+    store(&a[977], ebar5_0.store());
+    let f5_1_0 = L::load(cpu, load(&a[944]));
+    let adot5_1_t1 = L::load(cpu, load(&a[961]));
+    let n1386 = ebar5_0.madd(f5_1_0, adot5_1_t1);
+    store(&a[978], n1386.store());
+    let n1368 = L::load(cpu, load(&a[930]));
+    let n1489 = L::load(cpu, load(&a[759]));
+    let f5_7_2 = wd4_5 + (L::c(cpu, 2.0).madd(n1368, n1489));
+    store(&a[979], f5_7_2.store());
 }
-/// Task 39 `wd_5..6+v_6+f_6^1,7,9`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `adot_4^1..4,7+F_4+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2173,38 +1949,58 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1431 = L::load(cpu, load(&a[727]));
-    let wd5_t4 = L::load(cpu, load(&a[629]));
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let wd5_3 = X5_01.madd(wd5_t4, n1431);
-    store(&a[1056], wd5_3.store());
-    let n1827 = L::load(cpu, load(&a[621]));
-    let X6_01 = L::load(cpu, load(&a[592]));
-    let v4_5 = L::load(cpu, load(&a[864]));
-    let v6_3 = v4_5.madd(X6_01, n1827);
-    store(&a[1057], v6_3.store());
-    let qdr6 = L::load(cpu, load(&a[530]));
-    let wd6_t3 = qdr6.madd(v4_5, wd5_3);
-    let X6_00 = L::load(cpu, load(&a[593]));
-    let wd6_t4 = L::load(cpu, load(&a[728]));
-    let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
-    store(&a[1058], wd6_3.store());
-    let wd6_t7 = X6_01 * wd6_t3;
-    store(&a[1059], wd6_t7.store());
-    let wd6_t8 = X6_00 * wd6_t4;
-    store(&a[1060], wd6_t8.store());
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1061], f6_1_t4.store());
-    let f6_1_t6 = L::load(cpu, load(&a[1039]));
-    let f6_1_t17 = f6_1_t4 * f6_1_t6;
-    store(&a[1062], f6_1_t17.store());
-    let w6_2 = L::load(cpu, load(&a[1033]));
-    let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[1063], f6_7_t4.store());
-    let n2177 = wd6_t7 - wd6_t8;
-    store(&a[1064], n2177.store());
+    let v4_t1 = L::load(cpu, load(&a[469]));
+    let w4_1_neg = L::load(cpu, load(&a[470]));
+    let ebar4_1 = v4_t1 - w4_1_neg;
+    store(&a[992], ebar4_1.store());
+    let f4_1_1 = L::load(cpu, load(&a[896]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_2 = L::load(cpu, load(&a[498]));
+    let f4_1_2 = L::load(cpu, load(&a[743]));
+    let adot4_1_t2 = ebar4_2 * f4_1_2;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let f4_1_0 = L::load(cpu, load(&a[897]));
+    let ebar4_0 = L::load(cpu, load(&a[563]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) + adot4_1_t2);
+    store(&a[337], adot4_1.store());
+    let f4_2_0 = L::load(cpu, load(&a[898]));
+    let adot4_2_t1 = ebar4_0 * f4_2_0;
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let f4_2_1 = L::load(cpu, load(&a[899]));
+    let adot4_2 = p4_2 * (ebar4_1.madd(f4_2_1, adot4_2_t1) - adot4_1_t2);
+    store(&a[338], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let f4_3_2 = L::load(cpu, load(&a[900]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, -(adot4_1_t1 + adot4_2_t1)));
+    store(&a[339], adot4_3.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let n1045 = L::load(cpu, load(&a[770]));
+    let f4_4_1 = L::load(cpu, load(&a[902]));
+    let f4_4_0 = L::load(cpu, load(&a[901]));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0).madd(n1045, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    store(&a[340], adot4_4.store());
+    let f4_7_2 = L::load(cpu, load(&a[802]));
+    let f4_7_1 = L::load(cpu, load(&a[976]));
+    let n1123 = L::load(cpu, load(&a[773]));
+    let n1125 = L::c(cpu, 2.0).madd(n1123, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1));
+    store(&a[993], n1125.store());
+    let f4_5_2 = L::load(cpu, load(&a[904]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_8_4_unscaled = L::load(cpu, load(&a[774]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_5_0 = L::load(cpu, load(&a[903]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2287 = a4_10
+        .madd(
+            f4_7_2,
+            (-a4_9)
+                .madd(f4_5_2, L::c(cpu, 2.0).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0)),
+        );
+    store(&a[994], n2287.store());
 }
-/// Task 40 `f_4^7,10,5^1,3,5..10+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `wd_5+f_5^1,7,6^7+adot_5^7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2219,73 +2015,23 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1172 = L::load(cpu, load(&a[891]));
-    let f4_7_t9 = L::load(cpu, load(&a[725]));
-    let f4_7_1 = n1172 + f4_7_t9;
-    store(&a[1072], f4_7_1.store());
-    let wd4_5 = L::load(cpu, load(&a[724]));
-    let n1361 = L::load(cpu, load(&a[895]));
-    let f4_10_5 = wd4_5 + n1361;
-    store(&a[1073], f4_10_5.store());
-    let f4_1_t6 = L::load(cpu, load(&a[869]));
-    let f5_1_t6 = L::load(cpu, load(&a[935]));
-    let f5_1_t15 = f4_1_t6 * f5_1_t6;
-    let f5_1_t3 = L::load(cpu, load(&a[1025]));
-    let f5_1_t7 = L::load(cpu, load(&a[855]));
-    let f5_1_t16 = f5_1_t3 * f5_1_t7;
-    let w5_2 = L::load(cpu, load(&a[535]));
-    let f5_1_t4 = L::load(cpu, load(&a[620]));
-    let f5_1_t17 = w5_2 * f5_1_t4;
-    let f5_1_t12 = L::load(cpu, load(&a[936]));
-    let f5_1_t13 = L::load(cpu, load(&a[937]));
-    let f5_2_2 = f5_1_t12 + f5_1_t13;
-    store(&a[1074], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[853]));
-    let n1468 = L::load(cpu, load(&a[938]));
-    let f5_3_2 = wd5_2 + n1468;
-    store(&a[1075], f5_3_2.store());
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    store(&a[1076], f5_5_0.store());
-    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_6_1 = wd5_2 - f5_6_t2;
-    store(&a[1077], f5_6_1.store());
-    let w5_3 = L::load(cpu, load(&a[850]));
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_1_t5 = L::load(cpu, load(&a[934]));
-    let w5_0 = L::load(cpu, load(&a[912]));
-    let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let f5_7_2 = wd4_5 + (f5_7_t3 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_1_t16) - f5_7_t6));
-    store(&a[1078], f5_7_2.store());
-    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
-    let f5_1_t14 = L::load(cpu, load(&a[1027]));
-    let n1690 = f5_1_t14 + f5_8_t2;
-    store(&a[1079], n1690.store());
-    let w5_1 = L::load(cpu, load(&a[841]));
-    let f5_8_t3 = L::c(cpu, 2.0) * (w5_1 * f5_1_t5);
-    store(&a[1080], f5_8_t3.store());
-    let wd5_t5 = L::load(cpu, load(&a[852]));
-    let wd5_t6 = L::load(cpu, load(&a[567]));
-    let f5_8_3 = f5_6_t2 + (wd5_t6 - wd5_t5);
-    store(&a[1081], f5_8_3.store());
-    let f5_9_0 = f4_7_t9
-        + (f5_1_t4.madd(f5_1_t6, f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
-    store(&a[1082], f5_9_0.store());
-    let wd5_3 = L::load(cpu, load(&a[1056]));
-    let f5_8_t1 = L::load(cpu, load(&a[1029]));
-    let f5_9_1 = wd5_3
-        + ((-f4_1_t6).madd(w5_2, f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15))));
-    store(&a[1083], f5_9_1.store());
-    let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
-    store(&a[1084], f5_10_3.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let n2335 = (-a5_1).madd(f5_2_2, a5_2 * f5_2_2);
-    store(&a[1085], n2335.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2366 = a5_7 * f5_5_0;
-    store(&a[1086], n2366.store());
+    let n1318 = L::load(cpu, load(&a[756]));
+    let wd5_t4 = L::load(cpu, load(&a[754]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let wd5_5 = X5_00.madd(wd5_t4, n1318);
+    let w5_0_neg = L::load(cpu, load(&a[745]));
+    let f4_1_t6 = L::load(cpu, load(&a[678]));
+    let n1486 = L::load(cpu, load(&a[758]));
+    let f5_7_1 = L::c(cpu, 2.0).madd(f4_1_t6 * w5_0_neg, n1486) - wd5_5;
+    store(&a[1008], f5_7_1.store());
+    let ebar5_1 = L::load(cpu, load(&a[960]));
+    let n1498 = ebar5_1 * f5_7_1;
+    store(&a[1009], n1498.store());
+    let n1853 = L::load(cpu, load(&a[938]));
+    let f6_7_1 = n1853 - wd5_5;
+    store(&a[1010], f6_7_1.store());
 }
-/// Task 41 `adot_4^1,6..10+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `f_5^8+F_5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2300,108 +2046,31 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_3 = L::load(cpu, load(&a[587]));
-    let v4_3 = L::load(cpu, load(&a[613]));
-    let ebar4_3 = w4_3 - v4_3;
-    let w3_5 = L::load(cpu, load(&a[848]));
-    let v4_4 = L::load(cpu, load(&a[614]));
-    let ebar4_t1 = w3_5 + v4_4;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let f4_1_2 = L::load(cpu, load(&a[944]));
-    let ebar4_2 = L::load(cpu, load(&a[834]));
-    let n1041 = L::load(cpu, load(&a[899]));
-    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, n1041));
-    store(&a[337], adot4_1.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[905]));
-    let f4_6_1 = L::load(cpu, load(&a[951]));
-    let ebar4_1 = L::load(cpu, load(&a[896]));
-    let n1126 = L::load(cpu, load(&a[952]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, n1126)));
-    store(&a[342], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let f4_7_5 = L::load(cpu, load(&a[1008]));
-    let ebar4_5 = L::load(cpu, load(&a[867]));
-    let f4_7_4 = L::load(cpu, load(&a[955]));
-    let f4_7_3 = L::load(cpu, load(&a[994]));
-    let f4_7_2 = L::load(cpu, load(&a[954]));
-    let f4_7_1 = L::load(cpu, load(&a[1072]));
-    let n1183 = L::load(cpu, load(&a[956]));
-    let adot4_7 = p4_7
-        * (ebar4_5
-            .madd(
-                f4_7_5,
-                (-ebar4_t1)
-                    .madd(
-                        f4_7_4,
-                        ebar4_3
-                            .madd(
-                                f4_7_3,
-                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, n1183)),
-                            ),
-                    ),
-            ));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_8_5 = L::load(cpu, load(&a[1009]));
-    let f4_8_4 = L::load(cpu, load(&a[958]));
-    let f4_8_3 = L::load(cpu, load(&a[960]));
-    let f4_8_2 = L::load(cpu, load(&a[976]));
-    let f4_8_1 = L::load(cpu, load(&a[957]));
-    let n1255 = L::load(cpu, load(&a[961]));
-    let adot4_8 = p4_8
-        * (ebar4_5
-            .madd(
-                f4_8_5,
-                (-ebar4_t1)
-                    .madd(
-                        f4_8_4,
-                        ebar4_3
-                            .madd(
-                                f4_8_3,
-                                ebar4_2.madd(f4_8_2, ebar4_1.madd(f4_8_1, n1255)),
-                            ),
-                    ),
-            ));
-    store(&a[344], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let f4_9_5 = L::load(cpu, load(&a[995]));
-    let f4_9_4 = L::load(cpu, load(&a[1010]));
-    let f4_9_3 = L::load(cpu, load(&a[906]));
-    let f4_9_t1 = L::load(cpu, load(&a[894]));
-    let f4_9_1 = L::load(cpu, load(&a[977]));
-    let f4_9_0 = L::load(cpu, load(&a[962]));
-    let ebar4_0 = L::load(cpu, load(&a[866]));
-    let adot4_9 = p4_9
-        * (ebar4_5
-            .madd(
-                f4_9_5,
-                (-ebar4_t1)
-                    .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                (-ebar4_2)
-                                    .madd(f4_9_t1, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
-                            ),
-                    ),
-            ));
-    store(&a[345], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let f4_10_5 = L::load(cpu, load(&a[1073]));
-    let f4_10_4 = L::load(cpu, load(&a[1011]));
-    let f4_10_3 = L::load(cpu, load(&a[978]));
-    let f4_10_0 = L::load(cpu, load(&a[963]));
-    let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_10_5,
-                (-ebar4_t1).madd(f4_10_4, ebar4_3.madd(f4_10_3, ebar4_0 * f4_10_0)),
-            ));
-    store(&a[346], adot4_10.store());
+    let n1360 = L::load(cpu, load(&a[929]));
+    let n1533 = L::load(cpu, load(&a[760]));
+    let wd5_3 = L::load(cpu, load(&a[755]));
+    let f5_8_2 = (-L::c(cpu, 2.0)).madd(n1360, n1533) - wd5_3;
+    store(&a[1024], f5_8_2.store());
+    let f5_4_0 = L::load(cpu, load(&a[963]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2112 = L::load(cpu, load(&a[950]));
+    let f5_5_0 = L::load(cpu, load(&a[919]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2127 = a5_5.madd(f5_5_0, a5_4.madd(f5_4_0, n2112));
+    store(&a[1025], n2127.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_8_4_unscaled = L::load(cpu, load(&a[922]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2159 = L::c(cpu, 2.0).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0);
+    store(&a[1026], n2159.store());
+    let f5_4_1 = L::load(cpu, load(&a[946]));
+    let f5_9_5_unscaled = L::load(cpu, load(&a[923]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2174 = L::c(cpu, 2.0)
+        .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
+    store(&a[1027], n2174.store());
 }
-/// Task 42 `adot_4^2..5+F_4`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `adot_5^2..4,6,8+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2416,51 +2085,46 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let f4_2_2 = L::load(cpu, load(&a[945]));
-    let ebar4_2 = L::load(cpu, load(&a[834]));
-    let n1052 = L::load(cpu, load(&a[900]));
-    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, n1052));
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[946]));
-    let n1063 = L::load(cpu, load(&a[901]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1063));
-    store(&a[339], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2 = L::load(cpu, load(&a[992]));
-    let n1088 = L::load(cpu, load(&a[903]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, n1088));
-    store(&a[340], adot4_4.store());
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_5_2 = L::load(cpu, load(&a[904]));
-    let f4_5_1 = L::load(cpu, load(&a[993]));
-    let ebar4_1 = L::load(cpu, load(&a[896]));
-    let n1107 = L::load(cpu, load(&a[948]));
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, n1107)));
-    store(&a[341], adot4_5.store());
-    let f4_8_1 = L::load(cpu, load(&a[957]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_1 = L::load(cpu, load(&a[1072]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_1 = L::load(cpu, load(&a[951]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2446 = L::load(cpu, load(&a[908]));
-    let f4_9_1 = L::load(cpu, load(&a[977]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2489 = a4_9
+    let w4_5 = L::load(cpu, load(&a[676]));
+    let v4_5 = L::load(cpu, load(&a[675]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[1040], ebar4_5.store());
+    let ebar5_0 = L::load(cpu, load(&a[977]));
+    let f5_3_0 = L::load(cpu, load(&a[945]));
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
+    let f5_2_1 = L::load(cpu, load(&a[962]));
+    let ebar5_1 = L::load(cpu, load(&a[960]));
+    let n1398 = ebar5_1.madd(f5_2_1, -adot5_2_t1);
+    store(&a[1041], n1398.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[915]));
+    let ebar5_2 = L::load(cpu, load(&a[659]));
+    let adot5_1_t1 = L::load(cpu, load(&a[961]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
+    store(&a[355], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let n1424 = L::load(cpu, load(&a[918]));
+    let f5_4_1 = L::load(cpu, load(&a[946]));
+    let f5_4_0 = L::load(cpu, load(&a[963]));
+    let adot5_4 = p5_4
+        * ((-L::c(cpu, 2.0)).madd(n1424, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    store(&a[356], adot5_4.store());
+    let f5_6_0_unscaled = L::load(cpu, load(&a[920]));
+    let f5_6_1 = L::load(cpu, load(&a[921]));
+    let n1456 = ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled));
+    store(&a[1042], n1456.store());
+    let ebar5_3 = L::load(cpu, load(&a[757]));
+    let f5_7_1 = L::load(cpu, load(&a[1008]));
+    let f5_8_2 = L::load(cpu, load(&a[1024]));
+    let f5_8_4_unscaled = L::load(cpu, load(&a[922]));
+    let n1550 = L::c(cpu, 2.0)
         .madd(
-            f4_9_1,
-            a4_8
-                .madd(
-                    f4_8_1,
-                    a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, n2446))),
-                ),
+            ebar4_5 * f5_8_4_unscaled,
+            (-ebar5_3).madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
         );
-    store(&a[1088], n2489.store());
+    store(&a[1043], n1550.store());
 }
-/// Task 43 `f_5^1..2,4,6..7,9+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `adot_4^5..10`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2475,51 +2139,71 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_2 = L::load(cpu, load(&a[535]));
-    let f5_1_t1 = L::load(cpu, load(&a[933]));
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[912]));
-    let f5_1_t3 = L::load(cpu, load(&a[1025]));
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    store(&a[1104], f5_1_1.store());
-    let wd5_1 = L::load(cpu, load(&a[931]));
-    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
-    store(&a[1105], f5_2_1.store());
-    let f5_1_t6 = L::load(cpu, load(&a[935]));
-    let f5_4_t3 = f5_1_t1 * f5_1_t6;
-    let f5_4_t1 = L::load(cpu, load(&a[939]));
-    let f5_4_t5 = L::c(cpu, -2.0) * f5_4_t1;
-    store(&a[1106], f5_4_t5.store());
-    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t11;
-    let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
-    store(&a[1107], f5_4_0.store());
-    let f5_6_t1 = f5_1_t3 * f5_1_t6;
-    store(&a[1108], f5_6_t1.store());
-    let f5_5_t1 = L::load(cpu, load(&a[1028]));
-    let f5_4_t4 = L::load(cpu, load(&a[940]));
-    let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    store(&a[1109], f5_6_0.store());
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
-    store(&a[1110], f5_6_2.store());
-    let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
-    store(&a[1111], f5_7_3.store());
-    let f5_7_5 = f5_4_t7 - wd5_1;
-    store(&a[1112], f5_7_5.store());
-    let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
-    store(&a[1113], f5_9_3.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2341 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
-    store(&a[1114], n2341.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2365 = a5_7 * f5_7_3;
-    store(&a[1115], n2365.store());
-    let n2367 = a5_7 * f5_7_5;
-    store(&a[1116], n2367.store());
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_5_2 = L::load(cpu, load(&a[904]));
+    let ebar4_2 = L::load(cpu, load(&a[498]));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[771]));
+    let ebar4_1 = L::load(cpu, load(&a[992]));
+    let f4_5_0 = L::load(cpu, load(&a[903]));
+    let ebar4_0 = L::load(cpu, load(&a[563]));
+    let adot4_5 = p4_5
+        * (ebar4_2
+            .madd(
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[341], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[906]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[772]));
+    let f4_6_1 = L::load(cpu, load(&a[905]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar4_0 * f4_6_0_unscaled, ebar4_1 * f4_6_1),
+            ));
+    store(&a[342], adot4_6.store());
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let f4_4_0 = L::load(cpu, load(&a[901]));
+    let ebar4_5 = L::load(cpu, load(&a[1040]));
+    let ebar3_5 = L::load(cpu, load(&a[674]));
+    let n1125 = L::load(cpu, load(&a[993]));
+    let adot4_7 = p4_7 * ((-ebar4_5).madd(f4_4_0, (-ebar3_5).madd(f4_5_0, n1125)));
+    store(&a[343], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[153]));
+    let f4_4_1 = L::load(cpu, load(&a[902]));
+    let n1171 = L::load(cpu, load(&a[777]));
+    let ebar4_3 = L::load(cpu, load(&a[677]));
+    let f4_7_1 = L::load(cpu, load(&a[976]));
+    let n1166 = L::load(cpu, load(&a[776]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(n1171, (-ebar4_3).madd(f4_6_1, (-ebar4_0).madd(f4_7_1, n1166))),
+            ));
+    store(&a[344], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[778]));
+    let f4_8_2 = L::load(cpu, load(&a[775]));
+    let n1202 = L::load(cpu, load(&a[803]));
+    let adot4_9 = p4_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar4_5 * f4_9_5_unscaled,
+                ebar3_5
+                    .madd(f4_5_2, ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, n1202)))),
+            ));
+    store(&a[345], adot4_9.store());
+    let f4_7_2 = L::load(cpu, load(&a[802]));
+    let n1239 = L::load(cpu, load(&a[779]));
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let adot4_10 = -(p4_10 * (ebar4_5.madd(f4_7_1, ebar3_5.madd(f4_7_2, n1239))));
+    store(&a[346], adot4_10.store());
 }
-/// Task 44 `f_5^1..5,8..9+F_5`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `F_5+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2534,41 +2218,55 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t2 = L::load(cpu, load(&a[843]));
-    let f5_1_t6 = L::load(cpu, load(&a[935]));
-    let f5_1_t8 = f5_1_t2 * f5_1_t6;
-    let wd5_0 = L::load(cpu, load(&a[851]));
-    let f5_1_t9 = L::load(cpu, load(&a[1026]));
-    let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
-    store(&a[1120], f5_1_0.store());
-    let f5_2_0 = f5_1_t8 - f5_1_t9;
-    store(&a[1121], f5_2_0.store());
-    let w5_2 = L::load(cpu, load(&a[535]));
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_3_0 = f5_1_t9 + f5_3_t1;
-    store(&a[1122], f5_3_0.store());
-    let f5_4_t8 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
-    store(&a[1123], f5_4_1.store());
-    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    store(&a[1124], f5_5_2.store());
-    let f5_8_5 = wd5_0 + f5_4_t8;
-    store(&a[1125], f5_8_5.store());
-    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    store(&a[1126], f5_9_4.store());
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let f5_4_0 = L::load(cpu, load(&a[1107]));
+    let f5_4_t2 = L::load(cpu, load(&a[917]));
+    let f5_5_t1 = L::load(cpu, load(&a[662]));
+    let f5_5_1_unscaled = f5_4_t2 + f5_5_t1;
+    store(&a[1056], f5_5_1_unscaled.store());
+    let f5_4_t1 = L::load(cpu, load(&a[916]));
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    let ebar5_3 = L::load(cpu, load(&a[757]));
+    let n1501 = ebar5_3 * f5_7_3_unscaled;
+    store(&a[1057], n1501.store());
+    let f5_7_1 = L::load(cpu, load(&a[1008]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[921]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_1 = L::load(cpu, load(&a[946]));
     let a5_4 = L::load(cpu, load(&a[259]));
-    let n2346 = a5_4.madd(f5_4_0, a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)));
-    store(&a[1127], n2346.store());
-    let n2367 = L::load(cpu, load(&a[1116]));
+    let n2113 = L::load(cpu, load(&a[965]));
+    let f5_8_2 = L::load(cpu, load(&a[1024]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2171 = (-a5_9)
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_1,
+                    a5_6
+                        .madd(
+                            f5_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(a5_5 * f5_5_1_unscaled, a5_4.madd(f5_4_1, n2113)),
+                        ),
+                ),
+        );
+    store(&a[1058], n2171.store());
     let a5_8 = L::load(cpu, load(&a[263]));
-    let n2383 = a5_8.madd(f5_8_5, n2367);
-    store(&a[1128], n2383.store());
+    let f5_6_2 = L::load(cpu, load(&a[964]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2180 = (-a5_10)
+        .madd(
+            f5_8_2,
+            a5_9
+                .madd(
+                    f5_6_2,
+                    -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
+                ),
+        );
+    store(&a[1059], n2180.store());
 }
-/// Task 45 `f_5^4,6^1..2,4..8`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `v_6+ebar_6+f_6^1`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2583,50 +2281,21 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_0 = L::load(cpu, load(&a[912]));
-    let f5_1_t1 = L::load(cpu, load(&a[933]));
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[1136], f5_4_t2.store());
-    let f5_4_t6 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[1137], f5_4_t6.store());
-    let f5_4_t4 = L::load(cpu, load(&a[940]));
-    let f5_4_2 = f5_4_t6 - f5_4_t4;
-    store(&a[1138], f5_4_2.store());
-    let w6_2 = L::load(cpu, load(&a[1033]));
-    let f6_1_t1 = L::load(cpu, load(&a[1036]));
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[1139], f6_1_t10.store());
-    let w6_0 = L::load(cpu, load(&a[1034]));
-    let f6_1_t3 = L::load(cpu, load(&a[1038]));
-    let f6_1_t11 = w6_0 * f6_1_t3;
-    store(&a[1140], f6_1_t11.store());
-    let f6_1_t6 = L::load(cpu, load(&a[1039]));
-    let f6_1_t12 = f6_1_t1 * f6_1_t6;
-    store(&a[1141], f6_1_t12.store());
-    let f6_1_t2 = L::load(cpu, load(&a[1037]));
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    store(&a[1142], f6_1_t13.store());
-    let w6_1 = L::load(cpu, load(&a[1035]));
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    store(&a[1143], f6_2_t1.store());
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1144], f6_4_t1.store());
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1145], f6_4_t2.store());
-    let f6_4_t3 = f6_1_t2 * f6_1_t6;
-    store(&a[1146], f6_4_t3.store());
-    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    store(&a[1147], f6_4_t4.store());
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[1148], f6_5_t2.store());
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    store(&a[1149], f6_6_0.store());
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    store(&a[1150], f6_7_3.store());
-    let n2127 = f6_2_t1 - f6_1_t12;
-    store(&a[1151], n2127.store());
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let v5_1 = L::load(cpu, load(&a[501]));
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let v5_t1 = L::load(cpu, load(&a[657]));
+    let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
+    let w6_0 = L::load(cpu, load(&a[746]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1072], ebar6_0.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[1073], f6_1_t1.store());
+    let w6_2 = L::load(cpu, load(&a[664]));
+    let f6_1_t8 = w6_2 * f6_1_t1;
+    store(&a[1074], f6_1_t8.store());
 }
-/// Task 46 `f_5^5,8..9+F_5`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `v_6+f_6^1,4..6,8+F_6+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2641,25 +2310,56 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_5_t1 = L::load(cpu, load(&a[1028]));
-    let f5_4_t6 = L::load(cpu, load(&a[1137]));
-    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t6);
-    store(&a[1152], f5_5_1.store());
-    let f5_6_t1 = L::load(cpu, load(&a[1108]));
-    let f5_4_t2 = L::load(cpu, load(&a[1136]));
-    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
-    store(&a[1153], f5_8_4.store());
-    let f5_4_t5 = L::load(cpu, load(&a[1106]));
-    let f5_9_5 = f5_4_t5 - f5_4_t6;
-    store(&a[1154], f5_9_5.store());
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2383 = L::load(cpu, load(&a[1128]));
-    let f5_10_5 = L::load(cpu, load(&a[983]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2403 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, n2383));
-    store(&a[1155], n2403.store());
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let v5_t1 = L::load(cpu, load(&a[657]));
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let v5_1 = L::load(cpu, load(&a[501]));
+    let v6_1 = v5_1.madd(X6_00, v5_t1 * X6_01);
+    let w6_1 = L::load(cpu, load(&a[747]));
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[1088], ebar6_1.store());
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    let w6_2 = L::load(cpu, load(&a[664]));
+    let f6_1_t6 = w6_2 * f6_1_t2;
+    store(&a[1089], f6_1_t6.store());
+    let f6_1_t3 = L::load(cpu, load(&a[665]));
+    let f6_1_t7 = w6_1 * f6_1_t3;
+    store(&a[1090], f6_1_t7.store());
+    let w6_0 = L::load(cpu, load(&a[746]));
+    let f6_1_t9 = w6_0 * f6_1_t3;
+    store(&a[1091], f6_1_t9.store());
+    let f6_1_t1 = L::load(cpu, load(&a[1073]));
+    let f6_1_t10 = w6_1 * f6_1_t1;
+    store(&a[1092], f6_1_t10.store());
+    let f6_1_t11 = w6_0 * f6_1_t2;
+    store(&a[1093], f6_1_t11.store());
+    let f6_2_2 = f6_1_t10 + f6_1_t11;
+    store(&a[1094], f6_2_2.store());
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[1095], f6_4_t1.store());
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    store(&a[1096], f6_4_t2.store());
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    store(&a[1097], f6_4_2_unscaled.store());
+    let f6_5_t1 = L::load(cpu, load(&a[666]));
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    store(&a[1098], f6_5_1_unscaled.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[1099], f6_6_0_unscaled.store());
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[1100], f6_8_4_unscaled.store());
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let n2004 = (-a6_1).madd(f6_2_2, a6_2 * f6_2_2);
+    store(&a[1101], n2004.store());
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let n2026 = a6_6 * f6_6_0_unscaled;
+    store(&a[1102], n2026.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2047 = a6_8 * f6_8_4_unscaled;
+    store(&a[1103], n2047.store());
 }
-/// Task 47 `adot_5^1..6`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `qddr_6+f_6^1,3,5..6+adot_6^5..6+F_6+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2674,47 +2374,35 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_1 = L::load(cpu, load(&a[842]));
-    let f5_1_1 = L::load(cpu, load(&a[1104]));
-    let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[1024]));
-    let f5_2_2 = L::load(cpu, load(&a[1074]));
-    let adot5_1_t2 = ebar5_2 * f5_2_2;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let f5_1_0 = L::load(cpu, load(&a[1120]));
-    let ebar5_0 = L::load(cpu, load(&a[932]));
-    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let f5_2_1 = L::load(cpu, load(&a[1105]));
-    let f5_2_0 = L::load(cpu, load(&a[1121]));
-    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, ebar5_0 * f5_2_0)));
-    store(&a[354], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[1075]));
-    let f5_3_0 = L::load(cpu, load(&a[1122]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, ebar5_0.madd(f5_3_0, -adot5_1_t1)));
-    store(&a[355], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let f5_4_2 = L::load(cpu, load(&a[1138]));
-    let f5_4_1 = L::load(cpu, load(&a[1123]));
-    let f5_4_0 = L::load(cpu, load(&a[1107]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[356], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[1124]));
-    let f5_5_1 = L::load(cpu, load(&a[1152]));
-    let f5_5_0 = L::load(cpu, load(&a[1076]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
-    store(&a[357], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[1110]));
-    let f5_6_1 = L::load(cpu, load(&a[1077]));
-    let f5_6_0 = L::load(cpu, load(&a[1109]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
-    store(&a[358], adot5_6.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let wd5_2 = L::load(cpu, load(&a[913]));
+    let wd6_2 = qddr6 + wd5_2;
+    let f6_1_t10 = L::load(cpu, load(&a[1092]));
+    let f6_1_t11 = L::load(cpu, load(&a[1093]));
+    let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
+    store(&a[1104], f6_3_2.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
+    store(&a[1105], f6_5_0.store());
+    let ebar6_0 = L::load(cpu, load(&a[1072]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[1098]));
+    let ebar6_1 = L::load(cpu, load(&a[1088]));
+    let n1805 = L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0);
+    store(&a[1106], n1805.store());
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
+    store(&a[1107], f6_6_1.store());
+    let f6_6_0_unscaled = L::load(cpu, load(&a[1099]));
+    let n1820 = ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled));
+    store(&a[1108], n1820.store());
+    let n2004 = L::load(cpu, load(&a[1101]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let n2011 = a6_3.madd(f6_3_2, n2004);
+    store(&a[1109], n2011.store());
 }
-/// Task 48 `f_5^8,10+F_5`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `wd_6+f_6^1,7..8+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2729,56 +2417,28 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_3 = L::load(cpu, load(&a[1056]));
-    let f5_8_t3 = L::load(cpu, load(&a[1080]));
-    let n1690 = L::load(cpu, load(&a[1079]));
-    let f5_8_t1 = L::load(cpu, load(&a[1029]));
-    let f5_8_t4 = wd5_3 + (f5_8_t1 + (n1690 + f5_8_t3));
-    store(&a[1168], f5_8_t4.store());
-    let f5_1_t5 = L::load(cpu, load(&a[934]));
-    let w5_3 = L::load(cpu, load(&a[850]));
-    let f5_1_t7 = L::load(cpu, load(&a[855]));
-    let f5_10_1 = f5_1_t5.madd(f5_1_t7, w5_3 * f5_1_t5);
-    store(&a[1169], f5_10_1.store());
-    let f5_1_t4 = L::load(cpu, load(&a[620]));
-    let w4_5 = L::load(cpu, load(&a[588]));
-    let f4_1_t8 = L::load(cpu, load(&a[589]));
-    let f5_10_2 = f4_1_t8.madd(f5_1_t4, w4_5 * f5_1_t4);
-    store(&a[1170], f5_10_2.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_2 = L::load(cpu, load(&a[1078]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_2 = L::load(cpu, load(&a[1110]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_2 = L::load(cpu, load(&a[1124]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_2 = L::load(cpu, load(&a[1138]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let f5_3_2 = L::load(cpu, load(&a[1075]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2335 = L::load(cpu, load(&a[1085]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2400 = a5_10
-        .madd(
-            f5_10_2,
-            (-a5_8)
-                .madd(
-                    f5_8_t4,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(
-                                    f5_6_2,
-                                    a5_5
-                                        .madd(f5_5_2, a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, n2335))),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1171], n2400.store());
+    let wd6_t3 = L::load(cpu, load(&a[761]));
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let wd6_t4 = L::load(cpu, load(&a[762]));
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
+    let wd6_4 = (-X6_01).madd(wd6_t3, X6_00 * wd6_t4);
+    let n1734 = L::load(cpu, load(&a[937]));
+    let f6_1_t4 = L::load(cpu, load(&a[934]));
+    let w6_2 = L::load(cpu, load(&a[664]));
+    let f6_7_2 = wd6_4
+        + ((-L::c(cpu, 2.0)).madd(n1734, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
+    store(&a[1120], f6_7_2.store());
+    let n1726 = L::load(cpu, load(&a[936]));
+    let f6_1_t5 = L::load(cpu, load(&a[935]));
+    let f6_8_2 = (-L::c(cpu, 2.0)).madd(n1726, L::c(cpu, 2.0) * (w6_2 * f6_1_t5))
+        - wd6_3;
+    store(&a[1121], f6_8_2.store());
+    let ebar6_0 = L::load(cpu, load(&a[1072]));
+    let n1946 = ebar6_0 * f6_7_2;
+    store(&a[1122], n1946.store());
 }
-/// Task 49 `adot_5^7..10+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `f_6^1..2,4..6+F_6`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2793,94 +2453,38 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_3 = L::load(cpu, load(&a[850]));
-    let v5_3 = L::load(cpu, load(&a[618]));
-    let ebar5_3 = w5_3 - v5_3;
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_7_5 = L::load(cpu, load(&a[1112]));
-    let ebar5_5 = L::load(cpu, load(&a[854]));
-    let f5_5_0 = L::load(cpu, load(&a[1076]));
-    let ebar4_5 = L::load(cpu, load(&a[867]));
-    let f5_7_3 = L::load(cpu, load(&a[1111]));
-    let f5_7_2 = L::load(cpu, load(&a[1078]));
-    let ebar5_2 = L::load(cpu, load(&a[1024]));
-    let f5_8_1 = L::load(cpu, load(&a[941]));
-    let ebar5_0 = L::load(cpu, load(&a[932]));
-    let f5_7_1 = L::load(cpu, load(&a[981]));
-    let ebar5_1 = L::load(cpu, load(&a[842]));
-    let adot5_7 = p5_7
-        * (ebar5_5
-            .madd(
-                f5_7_5,
-                ebar4_5
-                    .madd(
-                        f5_5_0,
-                        ebar5_3
-                            .madd(
-                                f5_7_3,
-                                ebar5_2
-                                    .madd(f5_7_2, (-ebar5_0).madd(f5_8_1, ebar5_1 * f5_7_1)),
-                            ),
-                    ),
-            ));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_8_5 = L::load(cpu, load(&a[1125]));
-    let f5_8_4 = L::load(cpu, load(&a[1153]));
-    let f5_8_3 = L::load(cpu, load(&a[1081]));
-    let f5_8_t4 = L::load(cpu, load(&a[1168]));
-    let f5_8_0 = L::load(cpu, load(&a[982]));
-    let adot5_8 = p5_8
-        * (ebar5_5
-            .madd(
-                f5_8_5,
-                ebar4_5
-                    .madd(
-                        f5_8_4,
-                        ebar5_3
-                            .madd(
-                                f5_8_3,
-                                (-ebar5_2)
-                                    .madd(f5_8_t4, ebar5_1.madd(f5_8_1, ebar5_0 * f5_8_0)),
-                            ),
-                    ),
-            ));
-    store(&a[360], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let f5_9_5 = L::load(cpu, load(&a[1154]));
-    let f5_9_4 = L::load(cpu, load(&a[1126]));
-    let f5_9_3 = L::load(cpu, load(&a[1113]));
-    let f5_9_1 = L::load(cpu, load(&a[1083]));
-    let f5_9_0 = L::load(cpu, load(&a[1082]));
-    let adot5_9 = p5_9
-        * (ebar5_5
-            .madd(
-                f5_9_5,
-                ebar4_5
-                    .madd(
-                        f5_9_4,
-                        ebar5_3.madd(f5_9_3, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
-                    ),
-            ));
-    store(&a[361], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let f5_10_5 = L::load(cpu, load(&a[983]));
-    let f5_10_3 = L::load(cpu, load(&a[1084]));
-    let f5_10_2 = L::load(cpu, load(&a[1170]));
-    let f5_10_1 = L::load(cpu, load(&a[1169]));
-    let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_10_5,
-                ebar4_5
-                    .madd(
-                        f5_7_2,
-                        ebar5_3.madd(f5_10_3, ebar5_2.madd(f5_10_2, ebar5_1 * f5_10_1)),
-                    ),
-            ));
-    store(&a[362], adot5_10.store());
+    let f6_1_t8 = L::load(cpu, load(&a[1074]));
+    let f6_1_t9 = L::load(cpu, load(&a[1091]));
+    let f6_1_1 = f6_1_t8 + f6_1_t9;
+    store(&a[1136], f6_1_1.store());
+    let wd6_0 = L::load(cpu, load(&a[948]));
+    let f6_1_t6 = L::load(cpu, load(&a[1089]));
+    let f6_1_t7 = L::load(cpu, load(&a[1090]));
+    let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
+    store(&a[1137], f6_1_0.store());
+    let f6_3_0 = f6_1_t6 + f6_1_t7;
+    store(&a[1138], f6_3_0.store());
+    let wd6_1 = L::load(cpu, load(&a[949]));
+    let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
+    store(&a[1139], f6_2_1.store());
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
+    store(&a[1140], f6_4_0.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
+    store(&a[1141], f6_4_1.store());
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
+    store(&a[1142], f6_5_2.store());
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
+    store(&a[1143], f6_6_2.store());
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let n2010 = (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1));
+    store(&a[1144], n2010.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2049 = a6_8 * f6_4_1;
+    store(&a[1145], n2049.store());
 }
-/// Task 50 `v_6+wd_6+f_6^1,5,8..9`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `F_5..6+….1`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2895,40 +2499,67 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1832 = L::load(cpu, load(&a[875]));
-    let X6_01 = L::load(cpu, load(&a[592]));
-    let v5_3 = L::load(cpu, load(&a[618]));
-    let v6_4 = (-v5_3).madd(X6_01, n1832);
-    store(&a[1184], v6_4.store());
-    let wd5_0 = L::load(cpu, load(&a[851]));
-    let v5_1 = L::load(cpu, load(&a[838]));
-    let qdr6 = L::load(cpu, load(&a[530]));
-    let wd6_t1 = qdr6.madd(v5_1, wd5_0);
-    let X6_00 = L::load(cpu, load(&a[593]));
-    let wd6_t2 = L::load(cpu, load(&a[942]));
-    let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[1185], wd6_0.store());
-    let wd6_t5 = X6_01 * wd6_t1;
-    store(&a[1186], wd6_t5.store());
-    let wd6_t6 = X6_00 * wd6_t2;
-    store(&a[1187], wd6_t6.store());
-    let wd6_1 = wd6_t6 - wd6_t5;
-    store(&a[1188], wd6_1.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[1189], f6_1_t5.store());
-    let f6_1_t8 = L::load(cpu, load(&a[1040]));
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t8;
-    let f6_1_t9 = L::load(cpu, load(&a[1041]));
-    let f6_5_t1 = L::load(cpu, load(&a[1042]));
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
-    store(&a[1190], f6_5_2.store());
-    let w6_2 = L::load(cpu, load(&a[1033]));
-    let f6_8_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[1191], f6_8_t2.store());
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[1192], f6_9_4.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let qdr6 = L::load(cpu, load(&a[656]));
+    let s6 = qd6 - qdr6;
+    let f6_7_2 = L::load(cpu, load(&a[1120]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_2 = L::load(cpu, load(&a[1143]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[1142]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[1097]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2011 = L::load(cpu, load(&a[1109]));
+    let f6_8_2 = L::load(cpu, load(&a[1121]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let F6_2 = a6_8
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_2,
+                    a6_6
+                        .madd(
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0).madd(a6_4 * f6_4_2_unscaled, n2011),
+                                ),
+                        ),
+                ),
+        );
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[368], tau6.store());
+    let f5_8_2 = L::load(cpu, load(&a[1024]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_2 = L::load(cpu, load(&a[979]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_2 = L::load(cpu, load(&a[964]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_2 = L::load(cpu, load(&a[947]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2117 = L::load(cpu, load(&a[925]));
+    let n2114 = L::load(cpu, load(&a[924]));
+    let F5_2 = F6_2
+        + (a5_8
+            .madd(
+                f5_8_2,
+                a5_7
+                    .madd(
+                        f5_7_2,
+                        a5_6
+                            .madd(
+                                f5_6_2,
+                                a5_5.madd(f5_5_2, (-L::c(cpu, 2.0)).madd(n2117, n2114)),
+                            ),
+                    ),
+            ));
+    store(&a[1152], F5_2.store());
 }
-/// Task 51 `f_6^1..8+F_6+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `F_5..6+….2`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2943,72 +2574,47 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd5_2 = L::load(cpu, load(&a[853]));
-    let wd6_2 = qddr6 + wd5_2;
-    let f6_1_t10 = L::load(cpu, load(&a[1139]));
-    let f6_1_t11 = L::load(cpu, load(&a[1140]));
-    let f6_1_1 = f6_1_t10 + f6_1_t11;
-    store(&a[1200], f6_1_1.store());
-    let f6_1_t12 = L::load(cpu, load(&a[1141]));
-    let f6_1_t13 = L::load(cpu, load(&a[1142]));
-    let f6_1_2 = f6_1_t12 - f6_1_t13;
-    store(&a[1201], f6_1_2.store());
-    let f6_2_t1 = L::load(cpu, load(&a[1143]));
-    let f6_2_2 = f6_1_t13 + f6_2_t1;
-    store(&a[1202], f6_2_2.store());
-    let wd6_1 = L::load(cpu, load(&a[1188]));
-    let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
-    store(&a[1203], f6_2_1.store());
-    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    store(&a[1204], f6_3_2.store());
-    let wd6_0 = L::load(cpu, load(&a[1185]));
-    let f6_1_t9 = L::load(cpu, load(&a[1041]));
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    store(&a[1205], f6_4_1.store());
-    let f6_5_t2 = L::load(cpu, load(&a[1148]));
-    let f6_4_t4 = L::load(cpu, load(&a[1147]));
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    store(&a[1206], f6_5_1.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t13;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
-    store(&a[1207], f6_5_0.store());
-    let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
-    store(&a[1208], f6_6_1.store());
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[1209], f6_7_4.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1145]));
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[1210], f6_8_4.store());
-    let n2127 = L::load(cpu, load(&a[1151]));
-    let f6_8_3 = n2127 - wd6_2;
-    store(&a[1211], f6_8_3.store());
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2262 = a6_5
-        .madd(
-            f6_5_1,
-            a6_4.madd(f6_4_1, (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1))),
-        );
-    store(&a[1212], n2262.store());
-    let f6_7_3 = L::load(cpu, load(&a[1150]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2286 = a6_8.madd(f6_8_3, a6_7 * f6_7_3);
-    store(&a[1213], n2286.store());
-    let f6_9_4 = L::load(cpu, load(&a[1192]));
+    let n1288 = L::load(cpu, load(&a[680]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let w3_5 = L::load(cpu, load(&a[673]));
+    let w5_5 = w3_5.madd(X5_00, n1288);
+    let v5_5 = L::load(cpu, load(&a[928]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[1168], ebar5_5.store());
+    let f6_4_t1 = L::load(cpu, load(&a[1095]));
+    let f6_4_t2 = L::load(cpu, load(&a[1096]));
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[1169], f6_9_5_unscaled.store());
     let a6_9 = L::load(cpu, load(&a[280]));
-    let n2300 = a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4));
-    store(&a[1214], n2300.store());
+    let f6_4_0 = L::load(cpu, load(&a[1140]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2049 = L::load(cpu, load(&a[1145]));
+    let f6_7_1 = L::load(cpu, load(&a[1010]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_5 = (-a6_10)
+        .madd(
+            f6_7_1,
+            (-L::c(cpu, 2.0)).madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, n2049)),
+        );
+    let f5_7_1 = L::load(cpu, load(&a[1008]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2130 = L::load(cpu, load(&a[926]));
+    let n2127 = L::load(cpu, load(&a[1025]));
+    let f5_7_2 = L::load(cpu, load(&a[979]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2170 = (-a5_9)
+        .madd(f5_7_2, (-a5_8).madd(f5_7_1, L::c(cpu, 2.0).madd(n2130, n2127)));
+    store(&a[1170], n2170.store());
+    let f5_5_2 = L::load(cpu, load(&a[947]));
+    let n2159 = L::load(cpu, load(&a[1026]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2181 = a5_10.madd(f5_7_2, (-a5_9).madd(f5_5_2, n2159));
+    store(&a[1171], n2181.store());
+    let n2174 = L::load(cpu, load(&a[1027]));
+    let F5_5 = F6_5 + ((-a5_10).madd(f5_7_1, n2174));
+    store(&a[1172], F5_5.store());
 }
-/// Task 52 `f_6^1,7..10+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `adot_5^1..2,5..10`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3023,50 +2629,80 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_t8 = L::load(cpu, load(&a[1060]));
-    let wd6_t7 = L::load(cpu, load(&a[1059]));
-    let wd6_4 = wd6_t8 - wd6_t7;
-    let w6_4 = L::load(cpu, load(&a[856]));
-    let f6_1_t3 = L::load(cpu, load(&a[1038]));
-    let f6_1_t14 = w6_4 * f6_1_t3;
-    let f5_1_t5 = L::load(cpu, load(&a[934]));
-    let w6_1 = L::load(cpu, load(&a[1035]));
-    let f6_1_t15 = f5_1_t5 * w6_1;
-    let f6_1_t1 = L::load(cpu, load(&a[1036]));
-    let f6_1_t7 = L::load(cpu, load(&a[857]));
-    let f6_1_t16 = f6_1_t1 * f6_1_t7;
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_1_t6 = L::load(cpu, load(&a[1039]));
-    let f6_1_t5 = L::load(cpu, load(&a[1189]));
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t6);
-    store(&a[1216], f6_7_0.store());
-    let w6_0 = L::load(cpu, load(&a[1034]));
-    let f6_7_t2 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    let f6_1_t17 = L::load(cpu, load(&a[1062]));
-    let f6_7_t3 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_1_t16) + f6_7_t2);
-    store(&a[1217], f6_7_t3.store());
-    let f6_7_t5 = L::c(cpu, 2.0) * (f5_1_t5 * w6_0);
-    let f6_7_t4 = L::load(cpu, load(&a[1063]));
-    let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
-    store(&a[1218], f6_7_2.store());
-    let f6_8_t1 = f6_1_t3 * f6_1_t7;
-    let f6_1_t4 = L::load(cpu, load(&a[1061]));
-    let n2120 = (-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17)));
-    store(&a[1219], n2120.store());
-    let f6_8_t2 = L::load(cpu, load(&a[1191]));
-    let wd6_3 = L::load(cpu, load(&a[1058]));
-    let f6_8_2 = f5_1_t5.madd(f6_1_t6, f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1 - wd6_3;
-    store(&a[1220], f6_8_2.store());
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
-    let n2177 = L::load(cpu, load(&a[1064]));
-    let f6_9_0 = f6_7_t5 - f6_7_t4 + n2177;
-    store(&a[1221], f6_9_0.store());
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
-    store(&a[1222], f6_9_1.store());
-    let f6_10_3 = wd6_3 + (f6_9_t1 - f6_8_t2);
-    store(&a[1223], f6_10_3.store());
+    let ebar5_2 = L::load(cpu, load(&a[659]));
+    let f5_1_2 = L::load(cpu, load(&a[914]));
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let n1386 = L::load(cpu, load(&a[978]));
+    let adot5_1 = p5_1 * (n1386 + adot5_1_t2);
+    store(&a[353], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let n1398 = L::load(cpu, load(&a[1041]));
+    let adot5_2 = p5_2 * (n1398 - adot5_1_t2);
+    store(&a[354], adot5_2.store());
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[947]));
+    let f5_5_1_unscaled = L::load(cpu, load(&a[1056]));
+    let ebar5_1 = L::load(cpu, load(&a[960]));
+    let f5_5_0 = L::load(cpu, load(&a[919]));
+    let ebar5_0 = L::load(cpu, load(&a[977]));
+    let adot5_5 = p5_5
+        * (ebar5_2
+            .madd(
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
+    store(&a[357], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[964]));
+    let n1456 = L::load(cpu, load(&a[1042]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1456));
+    store(&a[358], adot5_6.store());
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let f5_4_0 = L::load(cpu, load(&a[963]));
+    let ebar5_5 = L::load(cpu, load(&a[1168]));
+    let ebar4_5 = L::load(cpu, load(&a[1040]));
+    let n1501 = L::load(cpu, load(&a[1057]));
+    let f5_7_2 = L::load(cpu, load(&a[979]));
+    let n1498 = L::load(cpu, load(&a[1009]));
+    let adot5_7 = p5_7
+        * ((-ebar5_5)
+            .madd(
+                f5_4_0,
+                ebar4_5
+                    .madd(
+                        f5_5_0,
+                        (-L::c(cpu, 2.0)).madd(n1501, ebar5_2.madd(f5_7_2, n1498)),
+                    ),
+            ));
+    store(&a[359], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let f5_4_1 = L::load(cpu, load(&a[946]));
+    let n1550 = L::load(cpu, load(&a[1043]));
+    let adot5_8 = p5_8 * (ebar5_5.madd(f5_4_1, n1550));
+    store(&a[360], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[170]));
+    let f5_9_5_unscaled = L::load(cpu, load(&a[923]));
+    let f5_8_2 = L::load(cpu, load(&a[1024]));
+    let ebar5_3 = L::load(cpu, load(&a[757]));
+    let adot5_9 = p5_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar5_5 * f5_9_5_unscaled,
+                (-ebar4_5)
+                    .madd(
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
+                    ),
+            ));
+    store(&a[361], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[171]));
+    let f5_7_1 = L::load(cpu, load(&a[1008]));
+    let adot5_10 = p5_10
+        * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar4_5 * f5_7_2)));
+    store(&a[362], adot5_10.store());
 }
-/// Task 53 `f_6^1..2,4,6..9+F_6+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `adot_6^1..4,7,10+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3081,55 +2717,43 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_0 = L::load(cpu, load(&a[1034]));
-    let v6_0 = L::load(cpu, load(&a[1031]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[1232], ebar6_0.store());
-    let wd6_0 = L::load(cpu, load(&a[1185]));
-    let f6_1_t8 = L::load(cpu, load(&a[1040]));
-    let f6_1_t9 = L::load(cpu, load(&a[1041]));
-    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    store(&a[1233], f6_1_0.store());
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    let w6_2 = L::load(cpu, load(&a[664]));
+    let v6_2 = L::load(cpu, load(&a[663]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1184], ebar6_2.store());
+    let ebar6_1 = L::load(cpu, load(&a[1088]));
+    let f6_1_1 = L::load(cpu, load(&a[1136]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let f6_1_0 = L::load(cpu, load(&a[1137]));
+    let ebar6_0 = L::load(cpu, load(&a[1072]));
+    let n1753 = ebar6_0.madd(f6_1_0, adot6_1_t1);
+    store(&a[1185], n1753.store());
+    let f6_3_0 = L::load(cpu, load(&a[1138]));
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    store(&a[1234], adot6_2_t1.store());
-    let f6_4_t3 = L::load(cpu, load(&a[1146]));
-    let f6_4_t1 = L::load(cpu, load(&a[1144]));
-    let f6_4_t4 = L::load(cpu, load(&a[1147]));
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    store(&a[1235], f6_4_2.store());
-    let f6_1_t11 = L::load(cpu, load(&a[1140]));
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t11;
-    let wd6_1 = L::load(cpu, load(&a[1188]));
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let n1978 = ebar6_0 * f6_4_0;
-    store(&a[1236], n1978.store());
-    let f6_1_t10 = L::load(cpu, load(&a[1139]));
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
-    store(&a[1237], f6_6_2.store());
-    let wd6_t6 = L::load(cpu, load(&a[1187]));
-    let wd6_t5 = L::load(cpu, load(&a[1186]));
-    let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
-    store(&a[1238], f6_7_5.store());
-    let f6_5_t1 = L::load(cpu, load(&a[1042]));
-    let f6_8_5 = wd6_0 + (f6_1_t9 - f6_5_t1);
-    store(&a[1239], f6_8_5.store());
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    store(&a[1240], f6_9_5.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2255 = a6_4
-        .madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)));
-    store(&a[1241], n2255.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let n2301 = a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5));
-    store(&a[1242], n2301.store());
+    let f6_2_1 = L::load(cpu, load(&a[1139]));
+    let n1765 = ebar6_1.madd(f6_2_1, -adot6_2_t1);
+    store(&a[1186], n1765.store());
+    let p6_3 = L::load(cpu, load(&a[180]));
+    let f6_3_2 = L::load(cpu, load(&a[1104]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[371], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[181]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[1097]));
+    let f6_4_1 = L::load(cpu, load(&a[1141]));
+    let f6_4_0 = L::load(cpu, load(&a[1140]));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[372], adot6_4.store());
+    let f6_7_1 = L::load(cpu, load(&a[1010]));
+    let f6_7_2 = L::load(cpu, load(&a[1120]));
+    let n1863 = ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1);
+    store(&a[1187], n1863.store());
+    let ebar6_4 = L::load(cpu, load(&a[933]));
+    let n1988 = ebar6_4 * f6_7_2;
+    store(&a[1188], n1988.store());
 }
-/// Task 54 `f_6^10+F_6+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `F_6+….1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3144,68 +2768,61 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = L::load(cpu, load(&a[81]));
-    let qdr6 = L::load(cpu, load(&a[530]));
-    let s6 = qd6 - qdr6;
-    let f6_1_t4 = L::load(cpu, load(&a[1061]));
-    let w6_4 = L::load(cpu, load(&a[856]));
-    let f6_1_t7 = L::load(cpu, load(&a[857]));
-    let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
-    store(&a[1248], f6_10_2.store());
-    let f6_7_0 = L::load(cpu, load(&a[1216]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_8_2 = L::load(cpu, load(&a[1220]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_7_2 = L::load(cpu, load(&a[1218]));
+    let w6_3 = L::load(cpu, load(&a[932]));
+    let v6_3 = L::load(cpu, load(&a[931]));
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[1200], ebar6_3.store());
+    let f6_4_t1 = L::load(cpu, load(&a[1095]));
+    let f6_5_t1 = L::load(cpu, load(&a[666]));
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    let n1864 = ebar6_3 * f6_7_3_unscaled;
+    store(&a[1201], n1864.store());
+    let f6_7_1 = L::load(cpu, load(&a[1010]));
     let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_2 = L::load(cpu, load(&a[1237]));
+    let f6_6_1 = L::load(cpu, load(&a[1107]));
     let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_2 = L::load(cpu, load(&a[1190]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[1098]));
     let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_2 = L::load(cpu, load(&a[1235]));
+    let f6_4_1 = L::load(cpu, load(&a[1141]));
     let a6_4 = L::load(cpu, load(&a[275]));
-    let f6_3_2 = L::load(cpu, load(&a[1204]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let f6_2_2 = L::load(cpu, load(&a[1202]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let f6_1_2 = L::load(cpu, load(&a[1201]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_2 = a6_10
+    let n2010 = L::load(cpu, load(&a[1144]));
+    let f6_8_2 = L::load(cpu, load(&a[1121]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_1 = (-a6_9)
         .madd(
-            f6_10_2,
-            (-a6_9)
+            f6_8_2,
+            a6_7
                 .madd(
-                    f6_7_0,
-                    a6_8
+                    f6_7_1,
+                    a6_6
                         .madd(
-                            f6_8_2,
-                            a6_7
-                                .madd(
-                                    f6_7_2,
-                                    a6_6
-                                        .madd(
-                                            f6_6_2,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_2,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_2,
-                                                            a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
+                            f6_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(a6_5 * f6_5_1_unscaled, a6_4.madd(f6_4_1, n2010)),
                         ),
                 ),
         );
-    store(&a[1249], F6_2.store());
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
+    store(&a[1202], F6_1.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_6_2 = L::load(cpu, load(&a[1143]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_3 = (-a6_10)
+        .madd(
+            f6_8_2,
+            a6_9
+                .madd(
+                    f6_6_2,
+                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
+                ),
+        );
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let n2088 = X6_00 * F6_3;
+    store(&a[1203], n2088.store());
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let n2092 = X6_01 * F6_3;
+    store(&a[1204], n2092.store());
 }
-/// Task 55 `f_6^7..8,10+F_6`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `adot_6^1..2,5..10`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3220,22 +2837,76 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_7_t7 = L::load(cpu, load(&a[980]));
-    let f6_7_t3 = L::load(cpu, load(&a[1217]));
-    let f6_7_1 = f5_7_t7 - f6_7_t3;
-    store(&a[1264], f6_7_1.store());
-    let wd5_5 = L::load(cpu, load(&a[979]));
-    let n2120 = L::load(cpu, load(&a[1219]));
-    let f6_8_0 = wd5_5 + n2120;
-    store(&a[1265], f6_8_0.store());
-    let f6_10_5 = wd5_5 + f6_7_t3;
-    store(&a[1266], f6_10_5.store());
-    let n2301 = L::load(cpu, load(&a[1242]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_5 = a6_10.madd(f6_10_5, n2301);
-    store(&a[1267], F6_5.store());
+    let ebar6_2 = L::load(cpu, load(&a[1184]));
+    let f6_2_2 = L::load(cpu, load(&a[1094]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
+    let p6_1 = L::load(cpu, load(&a[178]));
+    let n1753 = L::load(cpu, load(&a[1185]));
+    let adot6_1 = p6_1 * (n1753 - adot6_1_t2);
+    store(&a[369], adot6_1.store());
+    let p6_2 = L::load(cpu, load(&a[179]));
+    let n1765 = L::load(cpu, load(&a[1186]));
+    let adot6_2 = p6_2 * (adot6_1_t2 + n1765);
+    store(&a[370], adot6_2.store());
+    let p6_5 = L::load(cpu, load(&a[182]));
+    let f6_5_2 = L::load(cpu, load(&a[1142]));
+    let n1805 = L::load(cpu, load(&a[1106]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, n1805));
+    store(&a[373], adot6_5.store());
+    let p6_6 = L::load(cpu, load(&a[183]));
+    let f6_6_2 = L::load(cpu, load(&a[1143]));
+    let n1820 = L::load(cpu, load(&a[1108]));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, n1820));
+    store(&a[374], adot6_6.store());
+    let p6_7 = L::load(cpu, load(&a[184]));
+    let f6_4_0 = L::load(cpu, load(&a[1140]));
+    let ebar5_5 = L::load(cpu, load(&a[1168]));
+    let f6_5_0 = L::load(cpu, load(&a[1105]));
+    let ebar6_4 = L::load(cpu, load(&a[933]));
+    let n1864 = L::load(cpu, load(&a[1201]));
+    let n1863 = L::load(cpu, load(&a[1187]));
+    let adot6_7 = p6_7
+        * ((-ebar5_5)
+            .madd(f6_4_0, ebar6_4.madd(f6_5_0, (-L::c(cpu, 2.0)).madd(n1864, n1863))));
+    store(&a[375], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[185]));
+    let f6_4_1 = L::load(cpu, load(&a[1141]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1100]));
+    let f6_6_1 = L::load(cpu, load(&a[1107]));
+    let ebar6_3 = L::load(cpu, load(&a[1200]));
+    let f6_7_1 = L::load(cpu, load(&a[1010]));
+    let ebar6_0 = L::load(cpu, load(&a[1072]));
+    let f6_8_2 = L::load(cpu, load(&a[1121]));
+    let adot6_8 = p6_8
+        * (ebar5_5
+            .madd(
+                f6_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
+                    ),
+            ));
+    store(&a[376], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[186]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[1169]));
+    let ebar6_1 = L::load(cpu, load(&a[1088]));
+    let n1946 = L::load(cpu, load(&a[1122]));
+    let adot6_9 = p6_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar5_5 * f6_9_5_unscaled,
+                (-ebar6_4)
+                    .madd(f6_5_2, ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, n1946)))),
+            ));
+    store(&a[377], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[187]));
+    let n1988 = L::load(cpu, load(&a[1188]));
+    let adot6_10 = p6_10 * ((-ebar5_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, n1988)));
+    store(&a[378], adot6_10.store());
 }
-/// Task 56 `adot_6^1..9+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `F_6+….2`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3250,63 +2921,59 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_1 = L::load(cpu, load(&a[1035]));
-    let v6_1 = L::load(cpu, load(&a[1032]));
-    let ebar6_1 = w6_1 - v6_1;
-    let w6_2 = L::load(cpu, load(&a[1033]));
-    let v6_2 = L::load(cpu, load(&a[1030]));
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[1280], ebar6_2.store());
-    let f6_1_1 = L::load(cpu, load(&a[1200]));
-    let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let f6_1_2 = L::load(cpu, load(&a[1201]));
-    let f6_1_0 = L::load(cpu, load(&a[1233]));
-    let ebar6_0 = L::load(cpu, load(&a[1232]));
-    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
-    store(&a[369], adot6_1.store());
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let f6_2_2 = L::load(cpu, load(&a[1202]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1234]));
-    let f6_2_1 = L::load(cpu, load(&a[1203]));
-    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[370], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[1204]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[371], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2 = L::load(cpu, load(&a[1235]));
-    let f6_4_1 = L::load(cpu, load(&a[1205]));
-    let n1978 = L::load(cpu, load(&a[1236]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, n1978)));
-    store(&a[372], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[1190]));
-    let f6_5_1 = L::load(cpu, load(&a[1206]));
-    let f6_5_0 = L::load(cpu, load(&a[1207]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
-    store(&a[373], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[1237]));
-    let f6_6_1 = L::load(cpu, load(&a[1208]));
-    let f6_6_0 = L::load(cpu, load(&a[1149]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
-    store(&a[374], adot6_6.store());
-    let f6_7_0 = L::load(cpu, load(&a[1216]));
-    let f6_7_1 = L::load(cpu, load(&a[1264]));
-    let n2078 = ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0);
-    store(&a[1281], n2078.store());
-    let f6_8_0 = L::load(cpu, load(&a[1265]));
-    let f6_8_2 = L::load(cpu, load(&a[1220]));
-    let n2137 = ebar6_2.madd(f6_8_2, ebar6_0 * f6_8_0);
-    store(&a[1282], n2137.store());
-    let f6_9_1 = L::load(cpu, load(&a[1222]));
-    let f6_9_0 = L::load(cpu, load(&a[1221]));
-    let n2187 = (-ebar6_2).madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0));
-    store(&a[1283], n2187.store());
+    let f6_7_1 = L::load(cpu, load(&a[1010]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2026 = L::load(cpu, load(&a[1102]));
+    let f6_5_0 = L::load(cpu, load(&a[1105]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let f6_4_0 = L::load(cpu, load(&a[1140]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let f6_3_0 = L::load(cpu, load(&a[1138]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let f6_1_0 = L::load(cpu, load(&a[1137]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let f6_7_2 = L::load(cpu, load(&a[1120]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = (-a6_9)
+        .madd(
+            f6_7_2,
+            (-a6_8)
+                .madd(
+                    f6_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            n2026,
+                            a6_5
+                                .madd(
+                                    f6_5_0,
+                                    a6_4
+                                        .madd(
+                                            f6_4_0,
+                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let f6_5_2 = L::load(cpu, load(&a[1142]));
+    let n2047 = L::load(cpu, load(&a[1103]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_4 = a6_10
+        .madd(
+            f6_7_2,
+            (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(n2047, a6_7 * f6_5_0)),
+        );
+    store(&a[1216], F6_4.store());
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let n2081 = X6_00 * F6_0;
+    store(&a[1217], n2081.store());
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let n2085 = X6_01 * F6_0;
+    store(&a[1218], n2085.store());
 }
-/// Task 57 `adot_6^7..10+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `F_4`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3321,60 +2988,74 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[593]));
-    let w5_3 = L::load(cpu, load(&a[850]));
-    let X6_01 = L::load(cpu, load(&a[592]));
-    let w4_5 = L::load(cpu, load(&a[588]));
-    let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
-    let v6_3 = L::load(cpu, load(&a[1057]));
-    let ebar6_3 = w6_3 - v6_3;
-    let w6_4 = L::load(cpu, load(&a[856]));
-    let v6_4 = L::load(cpu, load(&a[1184]));
-    let ebar6_4 = w6_4 - v6_4;
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let f6_7_5 = L::load(cpu, load(&a[1238]));
-    let ebar5_5 = L::load(cpu, load(&a[854]));
-    let f6_7_4 = L::load(cpu, load(&a[1209]));
-    let f6_7_3 = L::load(cpu, load(&a[1150]));
-    let f6_7_2 = L::load(cpu, load(&a[1218]));
-    let ebar6_2 = L::load(cpu, load(&a[1280]));
-    let n2078 = L::load(cpu, load(&a[1281]));
-    let adot6_7 = p6_7
-        * (ebar5_5
-            .madd(
-                f6_7_5,
-                ebar6_4.madd(f6_7_4, ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, n2078))),
-            ));
-    store(&a[375], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_8_5 = L::load(cpu, load(&a[1239]));
-    let f6_8_4 = L::load(cpu, load(&a[1210]));
-    let f6_8_3 = L::load(cpu, load(&a[1211]));
-    let n2137 = L::load(cpu, load(&a[1282]));
-    let adot6_8 = p6_8
-        * (ebar5_5.madd(f6_8_5, ebar6_4.madd(f6_8_4, ebar6_3.madd(f6_8_3, n2137))));
-    store(&a[376], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5 = L::load(cpu, load(&a[1240]));
-    let f6_9_4 = L::load(cpu, load(&a[1192]));
-    let f6_6_2 = L::load(cpu, load(&a[1237]));
-    let n2187 = L::load(cpu, load(&a[1283]));
-    let adot6_9 = p6_9
-        * (ebar5_5.madd(f6_9_5, ebar6_4.madd(f6_9_4, ebar6_3.madd(f6_6_2, n2187))));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
-    let f6_10_5 = L::load(cpu, load(&a[1266]));
-    let f6_10_3 = L::load(cpu, load(&a[1223]));
-    let f6_10_2 = L::load(cpu, load(&a[1248]));
-    let adot6_10 = p6_10
-        * (ebar5_5
-            .madd(
-                f6_10_5,
-                ebar6_4.madd(f6_7_2, ebar6_3.madd(f6_10_3, ebar6_2 * f6_10_2)),
-            ));
-    store(&a[378], adot6_10.store());
+    let n2237 = L::load(cpu, load(&a[782]));
+    let n2234 = L::load(cpu, load(&a[908]));
+    let f4_7_1 = L::load(cpu, load(&a[976]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2262 = (-a4_8).madd(f4_7_1, (-L::c(cpu, 2.0)).madd(n2237, n2234));
+    store(&a[1232], n2262.store());
+    let f4_7_2 = L::load(cpu, load(&a[802]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_2 = L::load(cpu, load(&a[906]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_2 = L::load(cpu, load(&a[904]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2225 = L::load(cpu, load(&a[780]));
+    let f4_3_2 = L::load(cpu, load(&a[900]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let f4_1_2 = L::load(cpu, load(&a[743]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let f4_8_2 = L::load(cpu, load(&a[775]));
+    let n2263 = a4_8
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            a4_5
+                                .madd(
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            n2225,
+                                            a4_3.madd(f4_3_2, (-a4_2).madd(f4_1_2, a4_1 * f4_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1233], n2263.store());
+    let f4_6_1 = L::load(cpu, load(&a[905]));
+    let n2231 = L::load(cpu, load(&a[781]));
+    let f4_4_1 = L::load(cpu, load(&a[902]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let f4_1_1 = L::load(cpu, load(&a[896]));
+    let n2213 = L::load(cpu, load(&a[907]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2277 = (-a4_9)
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_1,
+                    a4_6
+                        .madd(
+                            f4_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(n2231, a4_4.madd(f4_4_1, (-a4_3).madd(f4_1_1, n2213))),
+                        ),
+                ),
+        );
+    store(&a[1234], n2277.store());
+    let n2248 = L::load(cpu, load(&a[783]));
+    let n2278 = a4_9.madd(f4_6_2, (-a4_8).madd(f4_6_1, n2248));
+    store(&a[1235], n2278.store());
 }
-/// Task 58 `F_6+tau_6`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `tau_5..6+F_4..5+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3389,39 +3070,32 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_8_0 = L::load(cpu, load(&a[1265]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_7_0 = L::load(cpu, load(&a[1216]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_0 = L::load(cpu, load(&a[1149]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_0 = L::load(cpu, load(&a[1207]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2255 = L::load(cpu, load(&a[1241]));
-    let f6_9_0 = L::load(cpu, load(&a[1221]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_0 = a6_9
-        .madd(
-            f6_9_0,
-            a6_8
-                .madd(
-                    f6_8_0,
-                    a6_7.madd(f6_7_0, a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, n2255))),
-                ),
-        );
-    let f6_7_1 = L::load(cpu, load(&a[1264]));
-    let f6_6_1 = L::load(cpu, load(&a[1208]));
-    let n2262 = L::load(cpu, load(&a[1212]));
-    let f6_9_1 = L::load(cpu, load(&a[1222]));
-    let F6_1 = a6_9.madd(f6_9_1, a6_7.madd(f6_7_1, a6_6.madd(f6_6_1, n2262)));
-    let X6_00 = L::load(cpu, load(&a[593]));
-    let X6_01 = L::load(cpu, load(&a[592]));
-    let n2313 = (-X6_01).madd(F6_1, X6_00 * F6_0);
-    store(&a[1296], n2313.store());
-    let n2316 = X6_00.madd(F6_1, X6_01 * F6_0);
-    store(&a[1297], n2316.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let qdr5 = L::load(cpu, load(&a[496]));
+    let s5 = qd5 - qdr5;
+    let F6_1 = L::load(cpu, load(&a[1202]));
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let n2085 = L::load(cpu, load(&a[1218]));
+    let n2171 = L::load(cpu, load(&a[1058]));
+    let F5_1 = X6_00.madd(F6_1, n2085) + n2171;
+    let F6_4 = L::load(cpu, load(&a[1216]));
+    let n2092 = L::load(cpu, load(&a[1204]));
+    let n2181 = L::load(cpu, load(&a[1171]));
+    let F5_4 = X6_00.madd(F6_4, n2092) + n2181;
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = (-kd5).madd(s5, F5_1);
+    store(&a[352], tau5.store());
+    let n2263 = L::load(cpu, load(&a[1233]));
+    let F4_2 = F5_1 + n2263;
+    store(&a[1248], F4_2.store());
+    let f4_7_1 = L::load(cpu, load(&a[976]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2274 = L::load(cpu, load(&a[784]));
+    let n2266 = L::load(cpu, load(&a[909]));
+    let F4_5 = F5_4 + ((-a4_10).madd(f4_7_1, L::c(cpu, 2.0).madd(n2274, n2266)));
+    store(&a[1249], F4_5.store());
 }
-/// Task 59 `F_5..6+tau_5..6`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `tau_4..6+F_4..5.1`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3436,41 +3110,27 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_6_2 = L::load(cpu, load(&a[1237]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let n2286 = L::load(cpu, load(&a[1213]));
-    let f6_10_3 = L::load(cpu, load(&a[1223]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, n2286));
-    let n2300 = L::load(cpu, load(&a[1214]));
-    let f6_7_2 = L::load(cpu, load(&a[1218]));
-    let F6_4 = a6_10.madd(f6_7_2, n2300);
-    let X6_01 = L::load(cpu, load(&a[592]));
-    let X6_00 = L::load(cpu, load(&a[593]));
-    let f5_10_3 = L::load(cpu, load(&a[1084]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_3 = L::load(cpu, load(&a[1113]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_3 = L::load(cpu, load(&a[1081]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2365 = L::load(cpu, load(&a[1115]));
-    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3)
-        + (a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, n2365))));
-    let f5_7_2 = L::load(cpu, load(&a[1078]));
-    let f5_9_4 = L::load(cpu, load(&a[1126]));
-    let f5_8_4 = L::load(cpu, load(&a[1153]));
-    let n2366 = L::load(cpu, load(&a[1086]));
-    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3)
-        + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, n2366))));
-    store(&a[1312], F5_4.store());
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let n2417 = X5_00 * F5_3;
-    store(&a[1313], n2417.store());
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let n2420 = X5_01 * F5_3;
-    store(&a[1314], n2420.store());
+    let F6_1 = L::load(cpu, load(&a[1202]));
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let n2081 = L::load(cpu, load(&a[1217]));
+    let n2170 = L::load(cpu, load(&a[1170]));
+    let F5_0 = (-X6_01).madd(F6_1, n2081) + n2170;
+    let F5_2 = L::load(cpu, load(&a[1152]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let f4_7_2 = L::load(cpu, load(&a[802]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2262 = L::load(cpu, load(&a[1232]));
+    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + ((-a4_9).madd(f4_7_2, n2262));
+    store(&a[1264], F4_0.store());
+    let n2277 = L::load(cpu, load(&a[1234]));
+    let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0) + n2277;
+    store(&a[1265], F4_1.store());
+    let X4_01 = L::load(cpu, load(&a[402]));
+    let n2299 = X4_01 * F4_0;
+    store(&a[1266], n2299.store());
 }
-/// Task 60 `F_4..5+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `tau_4..6+F_4..5.2`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3485,76 +3145,29 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2316 = L::load(cpu, load(&a[1297]));
-    let f5_10_1 = L::load(cpu, load(&a[1169]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_1 = L::load(cpu, load(&a[1083]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_1 = L::load(cpu, load(&a[941]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_1 = L::load(cpu, load(&a[981]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[1077]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_1 = L::load(cpu, load(&a[1152]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_1 = L::load(cpu, load(&a[1123]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2341 = L::load(cpu, load(&a[1114]));
-    let F5_1 = n2316
-        + (a5_10
-            .madd(
-                f5_10_1,
-                a5_9
-                    .madd(
-                        f5_9_1,
-                        a5_8
-                            .madd(
-                                f5_8_1,
-                                a5_7
-                                    .madd(
-                                        f5_7_1,
-                                        a5_6
-                                            .madd(f5_6_1, a5_5.madd(f5_5_1, a5_4.madd(f5_4_1, n2341))),
-                                    ),
-                            ),
-                    ),
-            ));
-    let s5 = L::load(cpu, load(&a[433]));
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = (-kd5).madd(s5, F5_1);
-    store(&a[352], tau5.store());
-    let f4_9_t1 = L::load(cpu, load(&a[894]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_2 = L::load(cpu, load(&a[976]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_2 = L::load(cpu, load(&a[954]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_2 = L::load(cpu, load(&a[905]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_2 = L::load(cpu, load(&a[904]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_2 = L::load(cpu, load(&a[992]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2441 = L::load(cpu, load(&a[964]));
-    let F4_2 = F5_1
-        + ((-a4_9)
-            .madd(
-                f4_9_t1,
-                a4_8
-                    .madd(
-                        f4_8_2,
-                        a4_7
-                            .madd(
-                                f4_7_2,
-                                a4_6
-                                    .madd(f4_6_2, a4_5.madd(f4_5_2, a4_4.madd(f4_4_2, n2441))),
-                            ),
-                    ),
-            ));
-    store(&a[1328], F4_2.store());
+    let F6_4 = L::load(cpu, load(&a[1216]));
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let n2088 = L::load(cpu, load(&a[1203]));
+    let n2180 = L::load(cpu, load(&a[1059]));
+    let F5_3 = (-X6_01).madd(F6_4, n2088) + n2180;
+    let F5_5 = L::load(cpu, load(&a[1172]));
+    let X5_01 = L::load(cpu, load(&a[640]));
+    let X5_00 = L::load(cpu, load(&a[641]));
+    let f4_8_2 = L::load(cpu, load(&a[775]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2278 = L::load(cpu, load(&a[1235]));
+    let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + ((-a4_10).madd(f4_8_2, n2278));
+    let n2287 = L::load(cpu, load(&a[994]));
+    let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3) + n2287;
+    store(&a[1280], F4_4.store());
+    let X4_00 = L::load(cpu, load(&a[403]));
+    let n2303 = X4_00 * F4_3;
+    store(&a[1281], n2303.store());
+    let X4_01 = L::load(cpu, load(&a[402]));
+    let n2307 = X4_01 * F4_3;
+    store(&a[1282], n2307.store());
 }
-/// Task 61 `F_4..5+tau_4..5`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `tau_4+F_2..3`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3569,69 +3182,26 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2313 = L::load(cpu, load(&a[1296]));
-    let f5_9_0 = L::load(cpu, load(&a[1082]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_0 = L::load(cpu, load(&a[982]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_8_1 = L::load(cpu, load(&a[941]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_0 = L::load(cpu, load(&a[1109]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_0 = L::load(cpu, load(&a[1076]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let n2346 = L::load(cpu, load(&a[1127]));
-    let F5_0 = n2313
-        + (a5_9
-            .madd(
-                f5_9_0,
-                a5_8
-                    .madd(
-                        f5_8_0,
-                        (-a5_7).madd(f5_8_1, a5_6.madd(f5_6_0, a5_5.madd(f5_5_0, n2346))),
-                    ),
-            ));
-    let F6_2 = L::load(cpu, load(&a[1249]));
-    let n2400 = L::load(cpu, load(&a[1171]));
-    let F5_2 = F6_2 + n2400;
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let n2416 = (-X5_00).madd(F5_2, X5_01 * F5_0);
-    store(&a[1344], n2416.store());
-    let f4_10_0 = L::load(cpu, load(&a[963]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_0 = L::load(cpu, load(&a[962]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_0 = L::load(cpu, load(&a[959]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_0 = L::load(cpu, load(&a[953]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_0 = L::load(cpu, load(&a[950]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_0 = L::load(cpu, load(&a[947]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2445 = L::load(cpu, load(&a[907]));
-    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0)
-        + (a4_10
-            .madd(
-                f4_10_0,
-                a4_9
-                    .madd(
-                        f4_9_0,
-                        a4_8
-                            .madd(
-                                f4_8_0,
-                                a4_7
-                                    .madd(f4_7_0, a4_6.madd(f4_6_0, a4_5.madd(f4_5_0, n2445))),
-                            ),
-                    ),
-            ));
-    store(&a[1345], F4_0.store());
-    let X4_01 = L::load(cpu, load(&a[480]));
-    let n2512 = X4_01 * F4_0;
-    store(&a[1346], n2512.store());
+    let n2299 = L::load(cpu, load(&a[1266]));
+    let F4_2 = L::load(cpu, load(&a[1248]));
+    let X4_00 = L::load(cpu, load(&a[403]));
+    let n2301 = X4_00.madd(F4_2, n2299);
+    store(&a[1296], n2301.store());
+    let F4_5 = L::load(cpu, load(&a[1249]));
+    let X4_01 = L::load(cpu, load(&a[402]));
+    let n2303 = L::load(cpu, load(&a[1281]));
+    let n2402 = L::load(cpu, load(&a[852]));
+    let F3_3 = (-X4_01).madd(F4_5, n2303) + n2402;
+    store(&a[1297], F3_3.store());
+    let n2307 = L::load(cpu, load(&a[1282]));
+    let n2403 = L::load(cpu, load(&a[818]));
+    let F3_4 = X4_00.madd(F4_5, n2307) + n2403;
+    store(&a[1298], F3_4.store());
+    let n2507 = L::load(cpu, load(&a[820]));
+    let F2_3 = F3_4 + n2507;
+    store(&a[1299], F2_3.store());
 }
-/// Task 62 `F_2..5+tau_2..5`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `adot_2^9+tau_2..4+F_2..3`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3646,51 +3216,37 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_5 = L::load(cpu, load(&a[1267]));
-    let n2403 = L::load(cpu, load(&a[1155]));
-    let F5_5 = F6_5 + n2403;
-    let X5_01 = L::load(cpu, load(&a[512]));
-    let n2417 = L::load(cpu, load(&a[1313]));
-    let n2499 = L::load(cpu, load(&a[996]));
-    let F4_3 = X5_01.madd(F5_5, n2417) + n2499;
-    let X5_00 = L::load(cpu, load(&a[513]));
-    let n2420 = L::load(cpu, load(&a[1314]));
-    let n2500 = L::load(cpu, load(&a[1013]));
-    let F4_4 = (-X5_00).madd(F5_5, n2420) + n2500;
-    let F5_4 = L::load(cpu, load(&a[1312]));
-    let f4_10_5 = L::load(cpu, load(&a[1073]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_5 = L::load(cpu, load(&a[995]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2480 = L::load(cpu, load(&a[1012]));
-    let F4_5 = F5_4 + (a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, n2480)));
-    let X4_01 = L::load(cpu, load(&a[480]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let n2596 = L::load(cpu, load(&a[825]));
-    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2596;
-    store(&a[1360], F3_3.store());
-    let n2597 = L::load(cpu, load(&a[760]));
-    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2597;
-    store(&a[1361], F3_4.store());
-    let n2598 = L::load(cpu, load(&a[826]));
-    let F3_5 = n2598 - F4_4;
-    store(&a[1362], F3_5.store());
-    let s3 = L::load(cpu, load(&a[417]));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, F3_5);
-    store(&a[320], tau3.store());
-    let n2682 = L::load(cpu, load(&a[794]));
-    let F2_3 = F3_4 + n2682;
-    let n2684 = L::load(cpu, load(&a[795]));
-    let F2_5 = F3_5 + n2684;
-    let X2_00 = L::load(cpu, load(&a[449]));
-    let n2705 = X2_00 * F2_3;
-    store(&a[1363], n2705.store());
-    let X2_01 = L::load(cpu, load(&a[448]));
-    let n2708 = X2_01 * F2_5;
-    store(&a[1364], n2708.store());
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let adot2_6_t2 = L::load(cpu, load(&a[833]));
+    let f2_9_1 = L::load(cpu, load(&a[816]));
+    let s2 = L::load(cpu, load(&a[528]));
+    let n517 = L::load(cpu, load(&a[627]));
+    let n527 = L::load(cpu, load(&a[628]));
+    let adot2_9 = p2_9
+        * (L::c(cpu, 0.308)
+            .madd(n527, -(L::c(cpu, 0.154).madd(adot2_6_t2, s2.madd(f2_9_1, n517)))));
+    store(&a[313], adot2_9.store());
+    let F4_2 = L::load(cpu, load(&a[1248]));
+    let X4_01 = L::load(cpu, load(&a[402]));
+    let F4_0 = L::load(cpu, load(&a[1264]));
+    let X4_00 = L::load(cpu, load(&a[403]));
+    let f3_7_2 = L::load(cpu, load(&a[707]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_7_1 = L::load(cpu, load(&a[801]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2355 = L::load(cpu, load(&a[618]));
+    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
+        + ((-a3_9).madd(f3_7_2, (-a3_8).madd(f3_7_1, n2355)));
+    let F3_4 = L::load(cpu, load(&a[1298]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2472 = L::load(cpu, load(&a[835]));
+    let F2_1 = q3.madd(F3_4, -F3_0) + (a2_9.madd(f2_9_1, n2472));
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, F2_1);
+    store(&a[304], tau2.store());
 }
-/// Task 63 `F_1..4+tau_1..4`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `tau_2..4+F_2..3`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3705,53 +3261,29 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2416 = L::load(cpu, load(&a[1344]));
-    let n2489 = L::load(cpu, load(&a[1088]));
-    let F4_1 = n2416 + n2489;
-    let s4 = L::load(cpu, load(&a[529]));
+    let s4 = L::load(cpu, load(&a[465]));
     let kd4 = L::load(cpu, load(&a[145]));
+    let F4_1 = L::load(cpu, load(&a[1265]));
     let tau4 = -(kd4.madd(s4, F4_1));
     store(&a[336], tau4.store());
-    let F4_2 = L::load(cpu, load(&a[1328]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let n2512 = L::load(cpu, load(&a[1346]));
-    let n2588 = L::load(cpu, load(&a[824]));
-    let F3_1 = X4_00.madd(F4_2, n2512) + n2588;
-    let f3_9_2 = L::load(cpu, load(&a[819]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_8_2 = L::load(cpu, load(&a[820]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2567 = L::load(cpu, load(&a[759]));
-    let F3_2 = a3_9.madd(f3_9_2, a3_8.madd(f3_8_2, n2567)) - F4_1;
-    let F3_5 = L::load(cpu, load(&a[1362]));
-    let F3_3 = L::load(cpu, load(&a[1360]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let n2674 = L::load(cpu, load(&a[761]));
-    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2674;
-    let F3_4 = L::load(cpu, load(&a[1361]));
-    let n2665 = L::load(cpu, load(&a[768]));
-    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2665;
-    let n2708 = L::load(cpu, load(&a[1364]));
-    let n2705 = L::load(cpu, load(&a[1363]));
-    let X2_00 = L::load(cpu, load(&a[449]));
-    let X2_01 = L::load(cpu, load(&a[448]));
-    let wd1_1 = L::load(cpu, load(&a[386]));
-    let a1_2 = L::load(cpu, load(&a[193]));
-    let F1_1 = a1_2
-        .madd(
-            wd1_1,
-            L::c(cpu, 0.154)
-                .madd(
-                    n2708,
-                    L::c(cpu, 0.154).madd(n2705, (-X2_00).madd(F2_2, X2_01 * F2_0)),
-                ),
-        );
-    let s1 = L::load(cpu, load(&a[384]));
-    let kd1 = L::load(cpu, load(&a[97]));
-    let tau1 = -(kd1.madd(s1, F1_1));
-    store(&a[288], tau1.store());
+    let n2377 = L::load(cpu, load(&a[850]));
+    let F3_2 = n2377 - F4_1;
+    store(&a[1312], F3_2.store());
+    let n2404 = L::load(cpu, load(&a[853]));
+    let F4_4 = L::load(cpu, load(&a[1280]));
+    let F3_5 = n2404 - F4_4;
+    store(&a[1313], F3_5.store());
+    let s3 = L::load(cpu, load(&a[433]));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, F3_5);
+    store(&a[320], tau3.store());
+    let n2509 = L::load(cpu, load(&a[836]));
+    let F2_5 = F3_5 + n2509;
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let n2533 = X2_01 * F2_5;
+    store(&a[1314], n2533.store());
 }
-/// Task 64 `tau_2..4+F_2..3`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `F_1..3+tau_1..3`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3766,25 +3298,38 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_2 = L::load(cpu, load(&a[1328]));
-    let X4_01 = L::load(cpu, load(&a[480]));
-    let F4_0 = L::load(cpu, load(&a[1345]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let f3_9_0 = L::load(cpu, load(&a[747]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_8_0 = L::load(cpu, load(&a[745]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2558 = L::load(cpu, load(&a[800]));
-    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
-        + (a3_9.madd(f3_9_0, a3_8.madd(f3_8_0, n2558)));
-    let F3_4 = L::load(cpu, load(&a[1361]));
+    let n2301 = L::load(cpu, load(&a[1296]));
+    let n2393 = L::load(cpu, load(&a[851]));
+    let F3_1 = n2301 + n2393;
+    let F3_5 = L::load(cpu, load(&a[1313]));
+    let F3_3 = L::load(cpu, load(&a[1297]));
     let q3 = L::load(cpu, load(&a[32]));
-    let n2675 = L::load(cpu, load(&a[793]));
-    let F2_1 = q3.madd(F3_4, -F3_0) + n2675;
-    let s2 = L::load(cpu, load(&a[401]));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+    let n2498 = L::load(cpu, load(&a[880]));
+    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2498;
+    let F3_4 = L::load(cpu, load(&a[1298]));
+    let F3_2 = L::load(cpu, load(&a[1312]));
+    let n2484 = L::load(cpu, load(&a[819]));
+    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2484;
+    let n2533 = L::load(cpu, load(&a[1314]));
+    let F2_3 = L::load(cpu, load(&a[1299]));
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let a1_2 = L::load(cpu, load(&a[193]));
+    let F1_1 = (-a1_2)
+        .madd(
+            qddr1,
+            L::c(cpu, 0.154)
+                .madd(
+                    n2533,
+                    L::c(cpu, 0.154)
+                        .madd(X2_00 * F2_3, (-X2_00).madd(F2_2, X2_01 * F2_0)),
+                ),
+        );
+    let s1 = L::load(cpu, load(&a[386]));
+    let kd1 = L::load(cpu, load(&a[97]));
+    let tau1 = -(kd1.madd(s1, F1_1));
+    store(&a[288], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3792,7 +3337,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "stanford",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 79,
+    op_critical_path: 78,
     dof: 6,
     arena_len: ARENA_LEN,
     io: &[
@@ -3865,715 +3410,664 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1+qddr_1+adot_1^2+…",
-            cost: 11,
+            name: "qdr_1+qddr_1+s_1+adot_1^2",
+            cost: 10,
             preds: &[],
             run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "qdr_2+ebar_2..3+f_2^1,3^1,4..5+…",
-            cost: 13,
+            name: "qdr_2+X_4+…",
+            cost: 24,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_3+s_3",
-            cost: 4,
+            name: "X_2",
+            cost: 16,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_5+s_5",
-            cost: 4,
-            preds: &[],
+            name: "qdr_3+s_3+v_2+w_2+…",
+            cost: 8,
+            preds: &[(0, 1), (2, 1)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_2+…",
-            cost: 17,
-            preds: &[],
+            name: "qddr_3+wd_2..3",
+            cost: 13,
+            preds: &[(0, 1), (1, 1), (2, 2)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_2",
-            cost: 3,
-            preds: &[(0, 1), (4, 2)],
+            name: "qdr_4+s_4+v_2,4+w_2,4+…",
+            cost: 9,
+            preds: &[(0, 1), (2, 1)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_4+…",
-            cost: 17,
-            preds: &[],
+            name: "qddr_2+v_3..4+wd_4",
+            cost: 12,
+            preds: &[(1, 2), (3, 1), (5, 2)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2,4",
-            cost: 3,
-            preds: &[(4, 2), (6, 2)],
+            name: "qdr_5+v_4..5+w_4+f_4^1,5,5^1+…",
+            cost: 12,
+            preds: &[(1, 3), (3, 2)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1,3^4..5,9+w_3+…",
+            cost: 12,
+            preds: &[(1, 2), (3, 2), (5, 2)],
+            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1..2,4,6+F_2..3+…",
+            cost: 22,
+            preds: &[(1, 1), (3, 1), (5, 1), (6, 1), (8, 2)],
+            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_2+f_2^1..2,4..5,3^1,6+F_3+…",
+            cost: 18,
+            preds: &[(1, 2), (3, 1), (4, 2), (5, 2), (8, 1)],
+            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_3..4+w_4+f_4^1+…",
+            cost: 11,
+            preds: &[(1, 3), (3, 2)],
+            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_4..5+wd_2,4..5",
+            cost: 21,
+            preds: &[(1, 2), (4, 3), (5, 2), (6, 1), (7, 1), (11, 1)],
+            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1,4,6..7,9,3^1,7+…",
+            cost: 31,
+            preds: &[(1, 1), (3, 2), (5, 3), (6, 2), (8, 2), (11, 1)],
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1,3,5..6,3^1,3,6+F_2..3",
+            cost: 39,
+            preds: &[(1, 2), (3, 1), (5, 1), (8, 4), (9, 2), (10, 1), (12, 1)],
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^1,4,6,9,3^2+F_2..3+…",
+            cost: 32,
+            preds: &[(3, 1), (4, 1), (8, 2), (9, 2), (10, 6), (13, 3)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 16,
             preds: &[],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_4,6+w_4..5+…",
-            cost: 14,
-            preds: &[(1, 1), (5, 2), (6, 2), (8, 2)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_2+wd_2,4+…",
-            cost: 11,
-            preds: &[(0, 1), (1, 1), (4, 3), (9, 1)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_4+wd_2..5+…",
+            name: "qdr_6+v_5..6+w_5..6+f_5^1,5,6^1,5+…",
             cost: 21,
-            preds: &[(0, 1), (1, 1), (3, 1), (4, 2), (7, 1), (8, 1)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(5, 2), (11, 2), (16, 2)],
+            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..2,3^1,4^1+w_3..5+…",
-            cost: 22,
-            preds: &[(1, 4), (4, 1), (5, 2), (6, 2), (7, 1), (8, 1)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            name: "w_3..5+ebar_3..4+v_4+…",
+            cost: 19,
+            preds: &[(1, 2), (3, 2), (6, 3), (8, 1), (11, 1), (16, 2)],
+            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_3..4+v_5",
+            cost: 19,
+            preds: &[(1, 2), (3, 2), (4, 3), (5, 1), (6, 4), (11, 1), (16, 2)],
+            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_3^1,4,7..8+adot_3^4,8..10+…",
+            cost: 25,
+            preds: &[
+                (1, 1),
+                (3, 1),
+                (6, 2),
+                (8, 4),
+                (9, 1),
+                (10, 1),
+                (13, 5),
+                (18, 1),
+                (19, 2),
+            ],
+            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_3..6+f_4^1,5^1",
-            cost: 20,
-            preds: &[(4, 1), (6, 2), (7, 1), (8, 2), (13, 1)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_3+wd_2..3,5+f_2^1,7..9+…",
-            cost: 24,
-            preds: &[(1, 3), (3, 1), (4, 1), (10, 2), (12, 1), (14, 2)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_2..3+f_2^1..2,6..7,9,3^1,6..8+…",
-            cost: 33,
-            preds: &[(4, 1), (5, 3), (7, 1), (11, 1), (12, 7), (14, 2)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1,5,3^1,5",
-            cost: 10,
-            preds: &[(1, 3), (5, 1), (7, 1), (14, 1)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1..7,3^1..3,5..7,9+F_2..3+…",
-            cost: 53,
-            preds: &[(1, 2), (4, 1), (5, 2), (10, 3), (12, 2), (17, 2)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_3..6+…",
-            cost: 24,
-            preds: &[
-                (2, 1),
-                (3, 1),
-                (4, 1),
-                (6, 2),
-                (8, 1),
-                (9, 2),
-                (10, 2),
-                (11, 1),
-                (14, 4),
-            ],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1,4..5,3^1,4,7..10",
-            cost: 28,
-            preds: &[(1, 4), (12, 1), (15, 1), (16, 5), (17, 3), (19, 1)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1,5..6,8,3^1,3,8+adot_2^5..6,8+F_2..3",
-            cost: 48,
-            preds: &[
-                (1, 4),
-                (11, 2),
-                (12, 4),
-                (15, 1),
-                (16, 5),
-                (17, 1),
-                (18, 6),
-                (20, 5),
-            ],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^3..5+F_2+…",
-            cost: 33,
-            preds: &[(1, 1), (11, 1), (12, 1), (16, 3), (18, 6), (20, 4), (21, 3)],
+            name: "v_4+f_4^1+w_5..6",
+            cost: 20,
+            preds: &[(5, 2), (7, 2), (11, 2), (16, 2), (21, 2)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^7..9+adot_2^9,3^2,4,7+F_2",
-            cost: 48,
+            name: "wd_3..6+f_5^1,7..8+…",
+            cost: 28,
             preds: &[
                 (1, 2),
-                (10, 1),
-                (11, 2),
-                (12, 2),
-                (15, 1),
+                (4, 4),
+                (6, 1),
+                (7, 1),
+                (11, 1),
                 (16, 2),
                 (17, 2),
-                (18, 9),
-                (20, 6),
+                (18, 3),
+                (19, 4),
+                (22, 1),
             ],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1..2,3^1..6+F_3+…",
-            cost: 52,
-            preds: &[
-                (1, 2),
-                (11, 1),
-                (12, 2),
-                (16, 3),
-                (17, 2),
-                (18, 11),
-                (20, 2),
-                (21, 2),
-                (23, 3),
-            ],
+            name: "f_4^1,4..9+adot_4^4,7..8,10+F_4",
+            cost: 28,
+            preds: &[(5, 1), (6, 1), (7, 3), (11, 2), (18, 3), (19, 1), (22, 2)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^8,3^7..9+adot_3^8..10+F_3+…",
-            cost: 53,
-            preds: &[
-                (1, 3),
-                (12, 1),
-                (14, 1),
-                (15, 1),
-                (16, 5),
-                (17, 3),
-                (18, 5),
-                (19, 2),
-                (20, 5),
-            ],
+            name: "f_2^7,3^7,4^1,7+adot_4^9",
+            cost: 9,
+            preds: &[(10, 1), (11, 2), (13, 2), (18, 1), (23, 1), (24, 1)],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..6+w_4..6+f_4^1,5^1+…",
-            cost: 22,
-            preds: &[(1, 1), (3, 1), (4, 1), (5, 1), (6, 2), (7, 2), (8, 2), (13, 2)],
+            name: "F_2..3+…",
+            cost: 38,
+            preds: &[
+                (3, 1),
+                (4, 1),
+                (9, 1),
+                (10, 1),
+                (12, 1),
+                (13, 5),
+                (14, 3),
+                (20, 2),
+                (25, 1),
+            ],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_3,5..6+wd_4..5+…",
-            cost: 23,
+            name: "adot_2^1..4,6,8,3^1..3,5+F_2",
+            cost: 42,
             preds: &[
-                (2, 1),
                 (3, 1),
-                (5, 1),
-                (6, 2),
-                (8, 2),
+                (8, 1),
+                (9, 4),
                 (10, 2),
-                (11, 2),
-                (12, 3),
                 (13, 2),
-                (14, 1),
-                (26, 1),
+                (14, 6),
+                (15, 4),
+                (25, 1),
             ],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^6..10,3^7..10+…",
-            cost: 53,
-            preds: &[
-                (4, 1),
-                (5, 1),
-                (12, 1),
-                (14, 1),
-                (15, 2),
-                (16, 5),
-                (18, 2),
-                (20, 4),
-                (21, 3),
-                (23, 7),
-                (25, 6),
-                (27, 1),
-            ],
+            name: "adot_2^8,10",
+            cost: 7,
+            preds: &[(10, 1), (26, 1), (27, 1)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4,6+ebar_4+f_4^1,7,9+…",
-            cost: 19,
-            preds: &[(5, 1), (6, 1), (7, 1), (9, 2), (12, 1), (13, 1), (14, 3), (26, 1)],
+            name: "adot_3^7..8+F_3",
+            cost: 27,
+            preds: &[(9, 2), (10, 1), (14, 4), (15, 2), (20, 5), (25, 1)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,3..10",
-            cost: 23,
-            preds: &[(9, 2), (14, 1), (26, 3), (29, 3)],
+            name: "adot_2^4..5,7,3^6..7,9",
+            cost: 37,
+            preds: &[
+                (3, 1),
+                (8, 1),
+                (9, 2),
+                (10, 3),
+                (13, 3),
+                (14, 4),
+                (15, 1),
+                (18, 1),
+                (20, 3),
+                (25, 2),
+                (29, 1),
+            ],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..6,9+adot_4^1..4+F_4+…",
-            cost: 52,
-            preds: &[(9, 2), (11, 1), (26, 5), (27, 1), (29, 2), (30, 2)],
+            name: "adot_2^4,3^4",
+            cost: 6,
+            preds: &[(20, 1), (27, 1), (30, 1)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5..6",
-            cost: 5,
-            preds: &[(8, 2), (9, 2), (13, 2)],
+            name: "adot_3^8,10+F_2",
+            cost: 22,
+            preds: &[
+                (9, 1),
+                (10, 1),
+                (13, 1),
+                (14, 1),
+                (15, 2),
+                (18, 1),
+                (20, 2),
+                (25, 2),
+                (29, 1),
+            ],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_5+wd_4..6+f_5^1,4,7+…",
-            cost: 22,
-            preds: &[(6, 2), (9, 4), (10, 2), (14, 1), (26, 3), (32, 1)],
+            name: "f_4^1..6+F_4",
+            cost: 36,
+            preds: &[(5, 1), (7, 1), (11, 1), (12, 3), (22, 5)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..3,5..10+F_4+…",
-            cost: 50,
-            preds: &[
-                (9, 1),
-                (12, 2),
-                (14, 2),
-                (15, 1),
-                (19, 1),
-                (26, 3),
-                (29, 6),
-                (30, 6),
-                (33, 3),
-            ],
+            name: "f_4^7,5^1,3..6,8..9+wd_5+F_5+…",
+            cost: 27,
+            preds: &[(7, 1), (11, 1), (12, 2), (16, 2), (17, 3), (22, 2)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,8..10,5^1,7..8,10+…",
-            cost: 48,
-            preds: &[
-                (8, 2),
-                (9, 1),
-                (12, 2),
-                (14, 2),
-                (15, 1),
-                (19, 2),
-                (26, 5),
-                (27, 2),
-                (29, 2),
-                (32, 1),
-                (33, 1),
-            ],
+            name: "v_5..6+f_5^1,6^1,7+w_6+…",
+            cost: 28,
+            preds: &[(6, 1), (11, 1), (16, 2), (18, 3), (19, 1), (21, 2), (22, 4)],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^4..5,7,9+F_4",
-            cost: 16,
-            preds: &[(30, 4), (31, 1), (34, 2), (35, 1)],
+            name: "wd_5..6+f_5^1..2,4..5+F_5",
+            cost: 27,
+            preds: &[(7, 2), (12, 3), (16, 2), (17, 4), (21, 2), (22, 1)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^7..10+F_4",
-            cost: 14,
-            preds: &[(11, 1), (15, 1), (27, 1), (29, 2), (30, 2), (31, 3), (34, 1)],
+            name: "f_5^1..2,4,6+F_5+…",
+            cost: 16,
+            preds: &[(7, 1), (12, 1), (17, 3), (22, 2)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..6+f_5^1,5,8,6^1,5+w_6+…",
-            cost: 25,
-            preds: &[(7, 1), (8, 1), (9, 2), (12, 2), (13, 2), (26, 6), (32, 2)],
+            name: "f_4^7,5^7+ebar_5+adot_5^1",
+            cost: 9,
+            preds: &[
+                (17, 1),
+                (22, 1),
+                (23, 2),
+                (24, 1),
+                (34, 1),
+                (35, 1),
+                (36, 1),
+                (37, 1),
+            ],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..6+v_6+f_6^1,7,9",
-            cost: 16,
+            name: "adot_4^1..4,7+F_4+…",
+            cost: 35,
             preds: &[
-                (8, 1),
-                (9, 1),
-                (13, 2),
-                (14, 1),
-                (15, 1),
-                (19, 2),
-                (29, 1),
-                (38, 2),
+                (5, 2),
+                (7, 1),
+                (11, 1),
+                (22, 1),
+                (24, 3),
+                (25, 1),
+                (33, 9),
+                (38, 1),
             ],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^7,10,5^1,3,5..10+…",
-            cost: 43,
-            preds: &[
-                (9, 1),
-                (11, 1),
-                (14, 1),
-                (19, 2),
-                (26, 1),
-                (27, 4),
-                (29, 1),
-                (30, 2),
-                (32, 1),
-                (33, 5),
-                (38, 3),
-                (39, 1),
-            ],
+            name: "wd_5+f_5^1,7,6^7+adot_5^7",
+            cost: 8,
+            preds: &[(16, 1), (18, 1), (22, 1), (23, 3), (35, 1), (37, 1)],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1,6..10+…",
-            cost: 52,
-            preds: &[
-                (12, 1),
-                (14, 2),
-                (26, 1),
-                (27, 1),
-                (29, 2),
-                (30, 1),
-                (31, 4),
-                (34, 12),
-                (35, 3),
-                (36, 2),
-                (37, 4),
-                (40, 2),
-            ],
+            name: "f_5^8+F_5",
+            cost: 17,
+            preds: &[(23, 2), (34, 3), (35, 1), (36, 2), (37, 1)],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^2..5+F_4",
-            cost: 24,
-            preds: &[(26, 1), (31, 6), (34, 5), (35, 1), (36, 2), (40, 1)],
+            name: "adot_5^2..4,6,8+…",
+            cost: 26,
+            preds: &[
+                (17, 1),
+                (18, 2),
+                (23, 1),
+                (34, 5),
+                (36, 2),
+                (37, 4),
+                (38, 1),
+                (40, 1),
+                (41, 1),
+            ],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4,6..7,9+F_5",
-            cost: 28,
-            preds: &[(9, 1), (32, 1), (33, 5), (38, 2)],
+            name: "adot_4^5..10",
+            cost: 44,
+            preds: &[
+                (7, 1),
+                (11, 1),
+                (18, 2),
+                (24, 7),
+                (25, 2),
+                (33, 6),
+                (38, 1),
+                (39, 2),
+                (42, 1),
+            ],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..5,8..9+F_5",
-            cost: 24,
-            preds: &[(9, 1), (26, 1), (27, 1), (33, 1), (38, 1), (43, 2)],
+            name: "F_5+…",
+            cost: 22,
+            preds: &[(17, 1), (23, 1), (34, 3), (36, 1), (37, 2), (40, 1), (41, 1)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^4,6^1..2,4..8",
-            cost: 19,
-            preds: &[(32, 1), (33, 2), (38, 7)],
+            name: "v_6+ebar_6+f_6^1",
+            cost: 6,
+            preds: &[(7, 1), (17, 2), (21, 2), (22, 1)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^5,8..9+F_5",
-            cost: 10,
-            preds: &[(35, 1), (38, 1), (43, 2), (44, 1), (45, 2)],
+            name: "v_6+f_6^1,4..6,8+F_6+…",
+            cost: 22,
+            preds: &[(7, 1), (17, 4), (21, 2), (22, 2), (45, 1)],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..6",
-            cost: 34,
-            preds: &[
-                (26, 1),
-                (33, 1),
-                (38, 1),
-                (40, 4),
-                (43, 5),
-                (44, 5),
-                (45, 1),
-                (46, 1),
-            ],
+            name: "qddr_6+f_6^1,3,5..6+adot_6^5..6+F_6+…",
+            cost: 20,
+            preds: &[(34, 1), (45, 1), (46, 6)],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^8,10+F_5",
-            cost: 23,
-            preds: &[
-                (12, 2),
-                (14, 1),
-                (27, 2),
-                (33, 1),
-                (38, 1),
-                (39, 1),
-                (40, 5),
-                (43, 1),
-                (44, 1),
-                (45, 1),
-            ],
+            name: "wd_6+f_6^1,7..8+…",
+            cost: 17,
+            preds: &[(17, 1), (21, 2), (23, 2), (35, 4), (45, 1)],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^7..10+…",
-            cost: 45,
-            preds: &[
-                (14, 1),
-                (26, 1),
-                (27, 2),
-                (29, 1),
-                (33, 2),
-                (35, 3),
-                (38, 1),
-                (40, 6),
-                (43, 3),
-                (44, 2),
-                (46, 2),
-                (48, 3),
-            ],
+            name: "f_6^1..2,4..6+F_6",
+            cost: 20,
+            preds: &[(36, 2), (45, 1), (46, 3)],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6+wd_6+f_6^1,5,8..9",
-            cost: 18,
+            name: "F_5..6+….1",
+            cost: 25,
             preds: &[
-                (9, 1),
-                (13, 2),
-                (14, 1),
-                (26, 1),
-                (27, 1),
-                (29, 1),
-                (33, 1),
-                (38, 4),
+                (17, 1),
+                (34, 2),
+                (36, 1),
+                (37, 1),
+                (38, 1),
+                (41, 1),
+                (46, 1),
+                (47, 1),
+                (48, 2),
+                (49, 2),
             ],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..8+F_6+…",
-            cost: 41,
-            preds: &[(27, 1), (38, 1), (45, 10), (50, 3)],
+            name: "F_5..6+….2",
+            cost: 24,
+            preds: &[
+                (16, 1),
+                (18, 2),
+                (34, 1),
+                (35, 1),
+                (36, 1),
+                (38, 1),
+                (40, 2),
+                (41, 3),
+                (46, 2),
+                (49, 2),
+            ],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,7..10+…",
-            cost: 39,
-            preds: &[(27, 2), (33, 1), (38, 5), (39, 7), (50, 2)],
+            name: "adot_5^1..2,5..10",
+            cost: 44,
+            preds: &[
+                (17, 1),
+                (23, 1),
+                (34, 3),
+                (36, 2),
+                (37, 3),
+                (38, 3),
+                (40, 2),
+                (41, 1),
+                (42, 4),
+                (44, 2),
+                (51, 1),
+            ],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..2,4,6..9+F_6+…",
-            cost: 30,
-            preds: &[(38, 5), (45, 5), (50, 4)],
+            name: "adot_6^1..4,7,10+…",
+            cost: 22,
+            preds: &[
+                (17, 2),
+                (35, 1),
+                (40, 1),
+                (45, 1),
+                (46, 2),
+                (47, 1),
+                (48, 1),
+                (49, 6),
+            ],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^10+F_6+…",
-            cost: 25,
-            preds: &[(9, 1), (27, 2), (39, 1), (50, 1), (51, 3), (52, 3), (53, 2)],
+            name: "F_6+….1",
+            cost: 24,
+            preds: &[
+                (17, 1),
+                (21, 2),
+                (35, 2),
+                (40, 1),
+                (46, 2),
+                (47, 1),
+                (48, 1),
+                (49, 3),
+            ],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^7..8,10+F_6",
-            cost: 5,
-            preds: &[(35, 2), (52, 2), (53, 1)],
+            name: "adot_6^1..2,5..10",
+            cost: 44,
+            preds: &[
+                (35, 1),
+                (40, 1),
+                (45, 1),
+                (46, 3),
+                (47, 4),
+                (48, 2),
+                (49, 4),
+                (51, 2),
+                (53, 5),
+                (54, 2),
+            ],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..9+…",
-            cost: 45,
-            preds: &[(38, 4), (45, 1), (50, 1), (51, 9), (52, 4), (53, 6), (55, 2)],
+            name: "F_6+….2",
+            cost: 24,
+            preds: &[(21, 2), (40, 1), (46, 2), (47, 1), (48, 1), (49, 4)],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^7..10+…",
-            cost: 36,
-            preds: &[
-                (12, 1),
-                (13, 2),
-                (27, 3),
-                (39, 1),
-                (45, 1),
-                (50, 2),
-                (51, 3),
-                (52, 2),
-                (53, 4),
-                (54, 1),
-                (55, 1),
-                (56, 4),
-            ],
+            name: "F_4",
+            cost: 35,
+            preds: &[(22, 1), (24, 5), (25, 1), (33, 8), (38, 1)],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_6+tau_6",
-            cost: 22,
-            preds: &[(13, 2), (45, 1), (51, 3), (52, 3), (53, 1), (55, 2)],
+            name: "tau_5..6+F_4..5+…",
+            cost: 15,
+            preds: &[
+                (7, 1),
+                (21, 1),
+                (24, 1),
+                (33, 1),
+                (38, 1),
+                (44, 1),
+                (51, 1),
+                (54, 2),
+                (56, 2),
+                (57, 1),
+            ],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6+tau_5..6",
-            cost: 28,
+            name: "tau_4..6+F_4..5.1",
+            cost: 14,
             preds: &[
-                (8, 2),
-                (13, 2),
-                (40, 4),
-                (43, 2),
-                (44, 1),
-                (46, 1),
-                (51, 2),
-                (52, 2),
-                (53, 1),
+                (1, 1),
+                (16, 2),
+                (21, 1),
+                (25, 1),
+                (50, 1),
+                (51, 1),
+                (54, 1),
+                (56, 1),
+                (57, 2),
             ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..5+…",
-            cost: 30,
+            name: "tau_4..6+F_4..5.2",
+            cost: 15,
             preds: &[
-                (3, 1),
-                (30, 1),
-                (31, 2),
-                (33, 1),
-                (34, 2),
-                (35, 2),
-                (36, 1),
-                (40, 2),
-                (43, 1),
+                (1, 2),
+                (16, 2),
+                (21, 1),
+                (24, 1),
+                (39, 1),
                 (44, 1),
-                (46, 1),
-                (48, 1),
-                (58, 1),
+                (51, 1),
+                (54, 1),
+                (56, 1),
+                (57, 1),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..5+tau_4..5",
-            cost: 32,
-            preds: &[
-                (6, 1),
-                (8, 2),
-                (31, 1),
-                (33, 1),
-                (34, 6),
-                (35, 1),
-                (40, 2),
-                (43, 1),
-                (44, 1),
-                (48, 1),
-                (54, 1),
-                (58, 1),
-            ],
+            name: "tau_4+F_2..3",
+            cost: 9,
+            preds: &[(1, 2), (26, 2), (29, 1), (58, 2), (59, 1), (60, 2)],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..5+tau_2..5",
-            cost: 27,
+            name: "adot_2^9+tau_2..4+F_2..3",
+            cost: 22,
             preds: &[
-                (2, 1),
-                (4, 2),
-                (6, 2),
-                (8, 2),
-                (21, 1),
-                (23, 2),
-                (25, 2),
-                (36, 2),
-                (37, 2),
-                (40, 1),
-                (46, 1),
-                (55, 1),
-                (59, 3),
+                (1, 2),
+                (9, 1),
+                (14, 1),
+                (15, 2),
+                (20, 1),
+                (25, 1),
+                (26, 1),
+                (27, 2),
+                (58, 1),
+                (59, 1),
+                (61, 1),
             ],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..4+tau_1..4",
-            cost: 32,
-            preds: &[
-                (0, 2),
-                (4, 2),
-                (6, 1),
-                (9, 1),
-                (21, 2),
-                (22, 1),
-                (25, 3),
-                (42, 1),
-                (60, 1),
-                (61, 2),
-                (62, 5),
-            ],
+            name: "tau_2..4+F_2..3",
+            cost: 9,
+            preds: &[(2, 1), (3, 1), (5, 1), (27, 1), (29, 2), (59, 1), (60, 1)],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3",
-            cost: 13,
-            preds: &[
-                (1, 1),
-                (6, 2),
-                (20, 2),
-                (23, 1),
-                (24, 1),
-                (60, 1),
-                (61, 1),
-                (62, 1),
-            ],
+            name: "F_1..3+tau_1..3",
+            cost: 22,
+            preds: &[(0, 2), (2, 2), (26, 1), (29, 1), (32, 1), (61, 4), (63, 3)],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 162;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 66;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [930, 872, 4, 10];
+pub const OPS: [u64; 4] = [876, 642, 7, 10];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [15666, 14190, 648, 12];
 /// One cycle of the Slotine–Li adaptive law specialised to `ur5`: reads the flat input (layout `arcgen_controller::law::Layout { n: 6 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -150,15 +150,13 @@ fn law<
     let qd1 = L::load(cpu, input[6]);
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     let s1 = qd1 - qdr1;
-    let lambda2 = L::load(cpu, input[31]);
-    let q_d2 = L::load(cpu, input[13]);
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qd_d2 = L::load(cpu, input[19]);
-    let qdr2 = qd_d2 - qdr2_t1;
-    let qd2 = L::load(cpu, input[7]);
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
+    let q_d2 = L::load(cpu, input[13]);
+    let lambda2 = L::load(cpu, input[31]);
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
     let qdd_d2 = L::load(cpu, input[25]);
-    let qddr2 = qdd_d2 - qddr2_t1;
+    let qd2 = L::load(cpu, input[7]);
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
     let qd_d3 = L::load(cpu, input[20]);
     let q_d3 = L::load(cpu, input[14]);
@@ -194,129 +192,130 @@ fn law<
     let s6 = qd6 - qdr6;
     // link 1, upward pass
     arcgen_controller::lane::section_boundary();
-    let ebar1_2 = qdr1 - qd1;
     let p1_3 = L::load(cpu, input[44]);
-    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     out[8] = L::store(adot1_3);
     // link 2, upward pass
     arcgen_controller::lane::section_boundary();
-    let sin_q2 = sincos_q2.0;
+    let X2_00_neg = sincos_q2.0;
     let X2_20 = sincos_q2.1;
     let v2_t1 = qd1 * X2_20;
     let v2_0 = -v2_t1;
-    let v2_t2 = qd1 * sin_q2;
+    let v2_t2 = qd1 * X2_00_neg;
     let v2_2 = -v2_t2;
     let v2_3 = L::c(cpu, 0.13585) * v2_t2;
     let v2_5 = L::c(cpu, -0.13585) * v2_t1;
-    let w2_t1 = qdr1 * X2_20;
-    let w2_t2 = qdr1 * sin_q2;
-    let w2_3 = L::c(cpu, 0.13585) * w2_t2;
+    let w2_0_neg = qdr1 * X2_20;
+    let w2_2_neg = qdr1 * X2_00_neg;
     let wd2_t1 = qdr2 * v2_t2;
     let wd2_t2 = qdr2 * v2_t1;
     let wd2_t3 = qddr1 * X2_20;
-    let wd2_t4 = qddr1 * sin_q2;
+    let wd2_t4 = qddr1 * X2_00_neg;
     let wd2_0 = wd2_t1 - wd2_t3;
-    let wd2_t5 = wd2_t2 + wd2_t4;
+    let wd2_2_neg = wd2_t2 + wd2_t4;
     let wd2_3 = L::c(cpu, 0.13585)
         .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
     let wd2_5 = L::c(cpu, 0.13585)
-        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(sin_q2, L::c(cpu, -0.13585) * wd2_t3));
-    let ebar2_0 = v2_t1 - w2_t1;
-    let ebar2_1 = qdr2 - qd2;
-    let ebar2_2 = v2_t2 - w2_t2;
-    let ebar2_3 = w2_3 - v2_3;
-    let ebar2_5 = (-L::c(cpu, 0.13585)).madd(w2_t1, L::c(cpu, 0.13585) * v2_t1);
+        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(X2_00_neg, L::c(cpu, -0.13585) * wd2_t3));
+    let ebar2_0 = v2_t1 - w2_0_neg;
+    let ebar2_2 = v2_t2 - w2_2_neg;
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
     let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t7 = w2_t2 * f2_1_t2;
-    let f2_1_t8 = qdr2 * f2_1_t3;
-    let f2_1_t9 = w2_t2 * f2_1_t1;
-    let f2_1_t10 = w2_t1 * f2_1_t3;
-    let f2_1_t11 = f2_1_t1 * f2_1_t6;
-    let f2_1_t12 = w2_t1 * f2_1_t2;
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    let f2_1_t14 = w2_t1 * f2_1_t1;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_3_1 = f2_1_t9 + f2_1_t10;
-    let f2_1_2 = f2_1_t11 + f2_1_t12;
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let adot2_1_t1 = ebar2_1 * f2_3_1;
+    let f2_1_t6 = w2_2_neg * f2_1_t2;
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    let f2_1_t8 = w2_2_neg * f2_1_t1;
+    let f2_1_t9 = w2_0_neg * f2_1_t3;
+    let f2_1_t10 = qdr2 * f2_1_t1;
+    let f2_1_t11 = w2_0_neg * f2_1_t2;
+    let f2_1_t12 = w2_0_neg * f2_1_t1;
+    let f2_1_t13 = w2_2_neg * f2_1_t3;
+    let f2_3_1 = f2_1_t8 + f2_1_t9;
+    let f2_1_2 = f2_1_t11 - f2_1_t10;
+    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
+    let adot2_1_t1 = s2 * f2_3_1;
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
     let p2_1 = L::load(cpu, input[52]);
-    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_0.madd(f2_1_0, -adot2_1_t1)));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
     out[16] = L::store(adot2_1);
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let f2_2_2 = f2_2_t1 - f2_1_t12;
-    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
+    let f2_2_0 = f2_1_t6 - f2_1_t7;
+    let f2_2_1 = qddr2 + (f2_1_t9 - f2_1_t8);
+    let adot2_2_t1 = ebar2_0 * f2_2_0;
     let p2_2 = L::load(cpu, input[53]);
-    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    let adot2_2 = p2_2 * ((-s2).madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
     out[17] = L::store(adot2_2);
-    let f2_3_0 = f2_1_t8 - f2_1_t7;
-    let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
+    let f2_3_2_neg = wd2_2_neg + (f2_1_t10 + f2_1_t11);
     let p2_3 = L::load(cpu, input[54]);
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, adot2_1_t1)));
+    let adot2_3 = -(p2_3 * (ebar2_2.madd(f2_3_2_neg, adot2_1_t1 + adot2_2_t1)));
     out[18] = L::store(adot2_3);
     let f2_4_t1 = qdr2 * f2_1_t2;
-    let f2_4_t2 = f2_1_t2 * f2_1_t6;
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    let f2_4_2 = f2_4_t2 + (L::c(cpu, -2.0).madd(f2_1_t14, -f2_4_t1));
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t10;
-    let f2_4_0 = qddr2 + f2_4_t4;
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_0);
+    let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
+    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    let adot2_4_t1 = ebar2_0 * f2_4_0;
     let p2_4 = L::load(cpu, input[55]);
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(ebar2_2 * f2_4_2_unscaled, (-s2).madd(f2_4_1, adot2_4_t1)));
     out[19] = L::store(adot2_4);
-    let f2_5_t1 = f2_1_t3 * f2_1_t6;
-    let f2_5_t2 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t3);
-    let f2_5_1 = f2_4_t3 - f2_5_t2;
-    let f2_5_0 = f2_2_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t12, f2_1_t11)) - wd2_t5;
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t7, f2_1_t8)));
+    let f2_5_1_unscaled = f2_1_t12 - f2_1_t13;
+    let f2_5_0_neg = L::c(cpu, 2.0).madd(f2_1_t11, wd2_2_neg);
+    let f2_5_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0);
     let p2_5 = L::load(cpu, input[56]);
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
+    let adot2_5 = p2_5
+        * (ebar2_2
+            .madd(
+                f2_5_2,
+                -(L::c(cpu, 2.0).madd(s2 * f2_5_1_unscaled, ebar2_0 * f2_5_0_neg)),
+            ));
     out[20] = L::store(adot2_5);
-    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t2);
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
-    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
+    let f2_6_0_unscaled = f2_1_t13 + f2_4_t1;
+    let f2_8_3 = L::c(cpu, 2.0).madd(f2_1_t10, wd2_2_neg);
+    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t8, qddr2);
+    let adot2_6_t1 = ebar2_2 * f2_6_2;
     let p2_6 = L::load(cpu, input[57]);
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
+    let adot2_6 = p2_6
+        * (s2.madd(f2_8_3, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)) + adot2_6_t1);
     out[21] = L::store(adot2_6);
-    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t4);
-    let f2_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t5);
-    let f2_7_2 = f2_7_t2 - f2_7_t1;
-    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t15, wd2_5);
-    let f2_7_5 = qddr2_t1 - qdd_d2 - f2_4_t4;
+    let f2_7_3_unscaled = f2_1_t13 - f2_4_t1;
+    let f2_7_2 = (-L::c(cpu, 2.0))
+        .madd(w2_2_neg * f2_1_t4, L::c(cpu, 2.0) * (w2_0_neg * f2_1_t5));
+    let f2_7_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t4, -wd2_5);
     let p2_7 = L::load(cpu, input[58]);
     let adot2_7 = p2_7
-        * (ebar2_5
+        * ((-L::c(cpu, 0.13585))
             .madd(
-                f2_7_5,
-                ebar2_3.madd(f2_7_3, (-ebar2_1).madd(f2_10_5, ebar2_2 * f2_7_2)),
+                adot2_4_t1,
+                (-L::c(cpu, 0.2717))
+                    .madd(
+                        ebar2_2 * f2_7_3_unscaled,
+                        (-s2).madd(f2_7_1, ebar2_2 * f2_7_2),
+                    ),
             ));
     out[22] = L::store(adot2_7);
-    let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t15));
-    let f2_8_2 = f2_1_t5.madd(f2_1_t6, -f2_1_t13) - wd2_3;
-    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
-    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
+    let f2_9_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t5, wd2_3);
+    let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
     let p2_8 = L::load(cpu, input[59]);
     let adot2_8 = p2_8
-        * (ebar2_5
-            .madd(f2_8_5, ebar2_3.madd(f2_8_3, ebar2_2.madd(f2_8_2, ebar2_0 * f2_8_0))));
+        * (L::c(cpu, 0.13585)
+            .madd(
+                ebar2_0 * f2_4_1,
+                -(L::c(cpu, 0.13585).madd(ebar2_2 * f2_8_3, adot2_8_t1)),
+            ));
     out[23] = L::store(adot2_8);
-    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    let f2_9_0 = f2_7_t1 - f2_7_t2;
-    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
+    let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
     let p2_9 = L::load(cpu, input[60]);
     let adot2_9 = p2_9
-        * (ebar2_5
-            .madd(f2_9_5, ebar2_3.madd(f2_6_2, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
+        * (L::c(cpu, 0.2717)
+            .madd(
+                ebar2_0 * f2_9_5_unscaled,
+                -(L::c(cpu, 0.13585).madd(adot2_6_t1, s2.madd(f2_9_1, ebar2_0 * f2_7_2))),
+            ));
     out[24] = L::store(adot2_9);
     let p2_10 = L::load(cpu, input[61]);
-    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
+    let adot2_10 = L::c(cpu, -0.13585) * (p2_10 * adot2_8_t1);
     out[25] = L::store(adot2_10);
     // link 3, upward pass
     arcgen_controller::lane::section_boundary();
@@ -343,19 +342,19 @@ fn law<
                 .madd(v3_t1, L::c(cpu, 0.016149999999999998) * v3_t2),
         );
     let v3_1 = qd2 + qd3;
-    let w3_t1 = w2_t1 * X3_00;
-    let w3_t2 = w2_t2 * X3_20;
+    let w3_t1 = w2_0_neg * X3_00;
+    let w3_t2 = w2_2_neg * X3_20;
     let w3_0 = w3_t2 - w3_t1;
-    let w3_t3 = w2_t1 * X3_20;
-    let w3_t4 = w2_t2 * X3_00;
-    let w3_t5 = w3_t3 + w3_t4;
+    let w3_t3 = w2_0_neg * X3_20;
+    let w3_t4 = w2_2_neg * X3_00;
+    let w3_2_neg = w3_t3 + w3_t4;
     let w3_3 = L::c(cpu, 0.425)
         .madd(
             qdr2 * X3_00,
             L::c(cpu, 0.016149999999999998)
                 .madd(w3_t3, L::c(cpu, 0.016149999999999998) * w3_t4),
         );
-    let w3_4 = L::c(cpu, 0.425) * w2_t1;
+    let w3_4 = L::c(cpu, 0.425) * w2_0_neg;
     let w3_5 = L::c(cpu, 0.425)
         .madd(
             qdr2 * X3_20,
@@ -363,29 +362,31 @@ fn law<
                 .madd(w3_t1, L::c(cpu, 0.016149999999999998) * w3_t2),
         );
     let w3_1 = qdr2 + qdr3;
-    let wd3_t1 = qdr3 * v3_5;
-    let wd3_t2 = wd2_0 * X3_00;
-    let wd3_t3 = wd2_t5 * X3_20;
-    let wd3_t4 = wd2_0 * X3_20;
-    let wd3_t5 = wd2_t5 * X3_00;
-    let wd3_t6 = (-wd2_5)
+    let wd3_t1 = wd2_0 * X3_00;
+    let wd3_t2 = wd2_2_neg * X3_20;
+    let wd3_t3 = wd2_0 * X3_20;
+    let wd3_t4 = wd2_2_neg * X3_00;
+    let wd3_1 = qddr2 + qddr3;
+    let wd3_0 = qdr3.madd(v3_t5, wd3_t1 + wd3_t2);
+    let wd3_2 = qdr3.madd(v3_0, wd3_t3 - wd3_t4);
+    let wd3_3 = (-qdr3)
         .madd(
-            X3_20,
-            wd2_3
+            v3_5,
+            (-wd2_5)
                 .madd(
-                    X3_00,
-                    (-L::c(cpu, 0.1197))
+                    X3_20,
+                    wd2_3
                         .madd(
-                            wd3_t5,
-                            L::c(cpu, 0.425)
-                                .madd(qddr2 * X3_00, L::c(cpu, 0.1197) * wd3_t4),
+                            X3_00,
+                            (-L::c(cpu, 0.1197))
+                                .madd(
+                                    wd3_t4,
+                                    L::c(cpu, 0.425)
+                                        .madd(qddr2 * X3_00, L::c(cpu, 0.1197) * wd3_t3),
+                                ),
                         ),
                 ),
         );
-    let wd3_1 = qddr2 + qddr3;
-    let wd3_0 = qdr3.madd(v3_t5, wd3_t2 + wd3_t3);
-    let wd3_2 = qdr3.madd(v3_0, wd3_t4 - wd3_t5);
-    let wd3_3 = wd3_t6 - wd3_t1;
     let wd3_5 = qdr3
         .madd(
             v3_3,
@@ -397,18 +398,17 @@ fn law<
                             X3_20,
                             (-L::c(cpu, 0.1197))
                                 .madd(
-                                    wd3_t3,
+                                    wd3_t2,
                                     (-L::c(cpu, 0.1197))
-                                        .madd(wd3_t2, L::c(cpu, 0.425) * (qddr2 * X3_20)),
+                                        .madd(wd3_t1, L::c(cpu, 0.425) * (qddr2 * X3_20)),
                                 ),
                         ),
                 ),
         );
     let ebar3_0 = w3_0 - v3_0;
     let ebar3_1 = w3_1 - v3_1;
-    let ebar3_2 = v3_t5 - w3_t5;
+    let ebar3_2 = v3_t5 - w3_2_neg;
     let ebar3_3 = w3_3 - v3_3;
-    let ebar3_4 = w3_4 - v3_4;
     let ebar3_5 = w3_5 - v3_5;
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
@@ -416,170 +416,163 @@ fn law<
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let f3_1_t7 = w3_t1 - w3_t2;
-    let f3_1_t8 = w3_t5 * f3_1_t2;
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t10 = w3_t5 * f3_1_t1;
-    let f3_1_t11 = f3_1_t3 * f3_1_t7;
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = w3_t5 * f3_1_t5;
-    let f3_1_t15 = f3_1_t6 * f3_1_t7;
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_1 = f3_1_t17 - f3_1_t10;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
-    let adot3_1_t1 = ebar3_2 * f3_2_2;
+    let f3_1_t7 = w3_2_neg * f3_1_t2;
+    let f3_1_t8 = w3_1 * f3_1_t3;
+    let f3_1_t9 = w3_2_neg * f3_1_t1;
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    let f3_1_t11 = w3_1 * f3_1_t1;
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_1 = f3_1_t10 - f3_1_t9;
+    let f3_2_2 = f3_1_t11 + f3_1_t12;
+    let f3_1_0 = wd3_0 + (f3_1_t7 + f3_1_t8);
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, input[62]);
-    let adot3_1 = p3_1 * (ebar3_1.madd(f3_1_1, ebar3_0 * f3_1_0) - adot3_1_t1);
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
     out[26] = L::store(adot3_1);
-    let f3_2_0 = f3_1_t8 - f3_1_t9;
-    let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
+    let f3_2_0 = f3_1_t7 - f3_1_t8;
+    let f3_2_1 = wd3_1 - (f3_1_t9 + f3_1_t10);
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
     let p3_2 = L::load(cpu, input[63]);
-    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
+    let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, adot3_2_t1)));
     out[27] = L::store(adot3_2);
-    let f3_3_0 = f3_1_t9 - f3_1_t8;
-    let f3_3_1 = f3_1_t10 + f3_1_t11;
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
     let p3_3 = L::load(cpu, input[64]);
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, ebar3_0 * f3_3_0)));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
     out[28] = L::store(adot3_3);
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
+    let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
     let p3_4 = L::load(cpu, input[65]);
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     out[29] = L::store(adot3_4);
-    let f3_5_t1 = f3_1_t1 * f3_1_t7;
-    let f3_5_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
+    let f3_5_t1 = w3_2_neg * f3_1_t3;
+    let f3_5_1_unscaled = f3_4_t2 + f3_5_t1;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
     let p3_5 = L::load(cpu, input[66]);
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    let adot3_5 = p3_5
+        * (ebar3_2
+            .madd(
+                f3_5_2,
+                (-L::c(cpu, 2.0)).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
+            ));
     out[30] = L::store(adot3_5);
-    let f3_6_t1 = f3_1_t2 * f3_1_t7;
-    let f3_6_0 = f3_4_t3 + f3_5_t2;
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
+    let f3_6_2 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
     let p3_6 = L::load(cpu, input[67]);
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
+            ));
     out[31] = L::store(adot3_6);
-    let f3_7_3 = f3_5_t2 - f3_4_t3;
-    let f3_7_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t4);
-    let f3_7_1 = f3_1_t5.madd(f3_1_t7, f3_7_t1 - f3_1_t16) - wd3_5;
-    let f3_7_t3 = L::c(cpu, 0.425) * wd2_0;
-    let f3_7_2 = (-w3_0).madd(f3_1_t6, f3_1_t15 - f3_7_t2) - f3_7_t3;
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
+    let f3_7_3_unscaled = f3_5_t1 - f3_4_t1;
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
+    let f3_7_t1 = L::c(cpu, 0.425) * wd2_0;
+    let f3_7_2 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t4)) - f3_7_t1;
     let p3_7 = L::load(cpu, input[68]);
     let adot3_7 = p3_7
-        * (ebar3_5
+        * ((-ebar3_5)
             .madd(
-                f3_7_5,
-                ebar3_4
+                f3_4_0,
+                (-L::c(cpu, 0.425))
                     .madd(
-                        f3_7_4,
-                        ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
+                        ebar2_0 * f3_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar3_3 * f3_7_3_unscaled,
+                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
+                            ),
                     ),
             ));
     out[32] = L::store(adot3_7);
-    let f3_9_2 = f3_1_t4.madd(f3_1_t7, w3_0 * f3_1_t4);
-    let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    let f3_8_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, -f3_7_t1));
-    let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t14, -f3_8_t1) + (wd3_t1 - wd3_t6);
-    let f3_8_3 = f3_6_t2 - wd3_2;
+    let f3_8_4_unscaled = f3_5_t1 - f3_4_t2;
+    let f3_8_2 = (-L::c(cpu, 2.0))
+        .madd(w3_1 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t5)) - wd3_3;
     let p3_8 = L::load(cpu, input[69]);
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
                 f3_4_1,
-                ebar3_4
+                (-L::c(cpu, 0.85))
                     .madd(
-                        f3_8_4,
-                        ebar3_3
-                            .madd(
-                                f3_8_3,
-                                ebar3_2
-                                    .madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
-                            ),
+                        ebar2_0 * f3_8_4_unscaled,
+                        (-ebar3_3)
+                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
     out[33] = L::store(adot3_8);
-    let f3_9_5 = f3_5_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_4_t2));
-    let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t15;
-    let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
-    let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t14, f3_8_t1));
-    let f3_9_3 = wd3_1 - f3_6_t3;
+    let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
     let p3_9 = L::load(cpu, input[70]);
     let adot3_9 = p3_9
-        * (ebar3_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f3_9_5,
-                (-ebar3_4)
+                ebar3_5 * f3_9_5_unscaled,
+                L::c(cpu, 0.425)
                     .madd(
-                        f3_5_2,
-                        ebar3_3
-                            .madd(
-                                f3_9_3,
-                                ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
-                            ),
+                        ebar2_0 * f3_5_2,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
     out[34] = L::store(adot3_9);
-    let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
     let p3_10 = L::load(cpu, input[71]);
-    let adot3_10 = p3_10
-        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, ebar3_3 * f3_9_1)));
+    let adot3_10 = -(p3_10
+        * (ebar3_5
+            .madd(f3_7_1, L::c(cpu, 0.425).madd(ebar2_0 * f3_7_2, ebar3_3 * f3_8_2))));
     out[35] = L::store(adot3_10);
     // link 4, upward pass
     arcgen_controller::lane::section_boundary();
-    let sin_q4 = sincos_q4.0;
+    let X4_00_neg = sincos_q4.0;
     let X4_20 = sincos_q4.1;
-    let v4_0 = (-v3_0).madd(sin_q4, v3_t5 * X4_20);
-    let v4_2 = v3_t5.madd(sin_q4, v3_0 * X4_20);
-    let v4_t1 = v3_5.madd(X4_20, L::c(cpu, 0.39225).madd(v3_1 * sin_q4, v3_3 * sin_q4));
+    let v4_0 = (-v3_0).madd(X4_00_neg, v3_t5 * X4_20);
+    let v4_2 = v3_t5.madd(X4_00_neg, v3_0 * X4_20);
+    let v4_t1 = v3_5
+        .madd(X4_20, L::c(cpu, 0.39225).madd(v3_1 * X4_00_neg, v3_3 * X4_00_neg));
     let v4_3 = -v4_t1;
     let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
-    let v4_t2 = v3_3.madd(X4_20, L::c(cpu, 0.39225) * (v3_1 * X4_20));
-    let v4_t3 = v3_5 * sin_q4;
-    let v4_5 = v4_t2 - v4_t3;
+    let v4_5 = (-v3_5)
+        .madd(X4_00_neg, v3_3.madd(X4_20, L::c(cpu, 0.39225) * (v3_1 * X4_20)));
     let v4_1 = qd4 + v3_1;
-    let w4_t1 = w3_0 * sin_q4;
-    let w4_t2 = w3_t5 * X4_20;
-    let w4_0 = w4_t2 - w4_t1;
-    let w4_2 = w3_t5.madd(sin_q4, w3_0 * X4_20);
-    let w4_t3 = w3_5.madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * sin_q4, w3_3 * sin_q4));
-    let w4_t4 = L::c(cpu, 0.39225) * w3_0;
-    let w4_4 = w3_4 - w4_t4;
-    let w4_t5 = w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20));
-    let w4_t6 = w3_5 * sin_q4;
-    let w4_5 = w4_t5 - w4_t6;
+    let w4_0 = (-w3_0).madd(X4_00_neg, w3_2_neg * X4_20);
+    let w4_2 = w3_2_neg.madd(X4_00_neg, w3_0 * X4_20);
+    let w4_3_neg = w3_5
+        .madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * X4_00_neg, w3_3 * X4_00_neg));
+    let w4_4 = (-L::c(cpu, 0.39225)).madd(w3_0, w3_4);
+    let w4_5 = (-w3_5)
+        .madd(X4_00_neg, w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20)));
     let w4_1 = qdr4 + w3_1;
-    let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
-    let wd4_t2 = qdr4 * v4_t1;
-    let wd4_t3 = wd3_5
-        .madd(X4_20, L::c(cpu, 0.39225).madd(wd3_1 * sin_q4, wd3_3 * sin_q4));
-    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t3);
-    let wd4_t4 = (-wd3_5)
-        .madd(sin_q4, wd3_3.madd(X4_20, L::c(cpu, 0.39225) * (wd3_1 * X4_20)));
+    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t1);
     let wd4_1 = qddr4 + wd3_1;
-    let wd4_t5 = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * sin_q4));
-    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(sin_q4, wd3_0 * X4_20));
-    let wd4_3 = wd4_t1 - wd4_t3;
-    let wd4_5 = wd4_t4 - wd4_t2;
+    let wd4_0_neg = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * X4_00_neg));
+    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(X4_00_neg, wd3_0 * X4_20));
+    let wd4_3_neg = qdr4
+        .madd(
+            v4_5,
+            wd3_5
+                .madd(
+                    X4_20,
+                    L::c(cpu, 0.39225).madd(wd3_1 * X4_00_neg, wd3_3 * X4_00_neg),
+                ),
+        );
+    let wd4_5 = (-qdr4)
+        .madd(
+            v4_t1,
+            (-wd3_5)
+                .madd(X4_00_neg, wd3_3.madd(X4_20, L::c(cpu, 0.39225) * (wd3_1 * X4_20))),
+        );
     let ebar4_0 = w4_0 - v4_0;
     let ebar4_1 = w4_1 - v4_1;
     let ebar4_2 = w4_2 - v4_2;
-    let ebar4_3 = v4_t1 - w4_t3;
+    let ebar4_3 = v4_t1 - w4_3_neg;
     let ebar4_4 = w4_4 - v4_4;
     let ebar4_5 = w4_5 - v4_5;
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
@@ -588,153 +581,116 @@ fn law<
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let f4_1_t7 = w4_t1 - w4_t2;
-    let f4_1_t8 = w4_t6 - w4_t5;
-    let f4_1_t9 = w4_t4 - w3_4;
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = f4_1_t3 * f4_1_t7;
-    let f4_1_t14 = w4_1 * f4_1_t1;
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t17 = w4_4.madd(f4_1_t3, f4_1_t16);
-    let f4_1_t18 = f4_1_t6 * f4_1_t7;
-    let f4_1_t19 = f4_1_t1 * f4_1_t9;
-    let f4_1_t20 = w4_0 * f4_1_t5;
-    let f4_1_t21 = w4_0 * f4_1_t3;
-    let f4_1_1 = f4_1_t12 + f4_1_t21;
-    let f4_2_2 = f4_1_t14 + f4_1_t15;
-    let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    let adot4_1_t1 = ebar4_2 * f4_2_2;
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_1 = f4_1_t9 + f4_1_t10;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let f4_1_0 = f4_1_t8 - f4_1_t7 - wd4_0_neg;
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, input[72]);
-    let adot4_1 = p4_1 * (ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0) - adot4_1_t1);
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
     out[36] = L::store(adot4_1);
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
-    let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, input[73]);
-    let adot4_2 = p4_2 * (adot4_1_t1 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     out[37] = L::store(adot4_2);
-    let f4_3_1 = f4_1_t13 - f4_1_t12;
-    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
     let p4_3 = L::load(cpu, input[74]);
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
     out[38] = L::store(adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, -wd4_t5);
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, -wd4_0_neg);
     let p4_4 = L::load(cpu, input[75]);
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     out[39] = L::store(adot4_4);
-    let f4_5_t1 = f4_1_t1 * f4_1_t7;
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t15, wd4_2);
-    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t10, wd4_t5);
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0_neg);
     let p4_5 = L::load(cpu, input[76]);
     let adot4_5 = p4_5
-        * ((-ebar4_2).madd(f4_9_4, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
+        * ((-ebar4_2)
+            .madd(
+                f4_9_4,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
     out[40] = L::store(adot4_5);
-    let f4_6_t1 = f4_1_t2 * f4_1_t7;
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t14;
-    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t12;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
-    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
     let p4_6 = L::load(cpu, input[77]);
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
     out[41] = L::store(adot4_6);
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_7_t2 = f4_1_t1 * f4_1_t8;
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    let f4_7_t4 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let f4_7_t5 = w4_5.madd(f4_1_t1, f4_7_t4);
-    let f4_7_1 = f4_1_t5.madd(f4_1_t7, f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1)
-        + (wd4_t2 - wd4_t4);
-    let f4_7_2 = wd4_4 + ((-w4_0).madd(f4_1_t6, f4_7_t2 + (f4_1_t18 + f4_7_t5)));
-    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
-    let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    let f4_7_1 = (-L::c(cpu, 2.0))
+        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
+    let f4_7_2 = wd4_4
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
     let p4_7 = L::load(cpu, input[78]);
     let adot4_7 = p4_7
-        * (ebar4_5
+        * ((-ebar4_5)
             .madd(
-                f4_7_5,
+                f4_4_0,
                 ebar4_4
                     .madd(
-                        f4_7_4,
-                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
+                            ),
                     ),
             ));
     out[42] = L::store(adot4_7);
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t3 * f4_1_t9;
-    let f4_9_2 = f4_1_t4.madd(f4_1_t7, w4_0 * f4_1_t4);
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
-    let f4_8_t4 = L::c(cpu, 2.0) * (w4_1 * f4_1_t6);
-    let f4_8_0 = wd4_5 + (f4_7_t1 + (L::c(cpu, 2.0).madd(f4_1_t20, f4_1_t19 - f4_7_t3)));
-    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
-    let f4_8_3 = f4_6_t2 - wd4_2;
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    let f4_8_2 = wd4_3_neg
+        + ((-L::c(cpu, 2.0)).madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)));
     let p4_8 = L::load(cpu, input[79]);
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
                 f4_4_1,
-                ebar4_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f4_8_4,
-                        ebar4_3
-                            .madd(
-                                f4_8_3,
-                                ebar4_2
-                                    .madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)),
-                            ),
+                        ebar4_4 * f4_8_4_unscaled,
+                        (-ebar4_3)
+                            .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
     out[43] = L::store(adot4_8);
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t18;
-    let f4_9_0 = L::c(cpu, 0.39225).madd(wd3_0, f3_7_t3)
-        - (f4_7_t2 + (f4_7_t5 + f4_9_t1));
-    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
-    let f4_9_3 = wd4_1 + f4_6_t3;
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let p4_9 = L::load(cpu, input[80]);
     let adot4_9 = p4_9
-        * (ebar4_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f4_9_5,
+                ebar4_5 * f4_9_5_unscaled,
                 ebar4_4
                     .madd(
                         f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                ebar4_2.madd(f4_9_2, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
-                            ),
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
     out[44] = L::store(adot4_9);
-    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
-    let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
-    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
     let p4_10 = L::load(cpu, input[81]);
     let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_8_0,
-                ebar4_4
-                    .madd(
-                        f4_10_4,
-                        ebar4_3.madd(f4_10_3, ebar4_2.madd(f4_10_2, ebar4_0 * f4_10_0)),
-                    ),
-            ));
+        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
     out[45] = L::store(adot4_10);
     // link 5, upward pass
     arcgen_controller::lane::section_boundary();
@@ -742,38 +698,30 @@ fn law<
     let X5_00 = sincos_q5.1;
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
     let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    let v5_t1 = L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00);
-    let v5_t2 = v4_4 * X5_01;
-    let v5_3 = v5_t2 - v5_t1;
+    let v5_3 = v4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00)));
     let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, L::c(cpu, 0.093) * (v4_2 * X5_01)));
     let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
     let v5_2 = qd5 + v4_2;
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    let w5_t1 = w4_0 * X5_01;
-    let w5_t2 = w4_1 * X5_00;
-    let w5_1 = w5_t2 - w5_t1;
-    let w5_t3 = L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_t3 * X5_00);
-    let w5_t4 = w4_4 * X5_01;
-    let w5_3 = w5_t4 - w5_t3;
-    let w5_4 = w4_4.madd(X5_00, w4_t3.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
+    let w5_1 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    let w5_3 = w4_4
+        .madd(X5_01, -(L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_3_neg * X5_00)));
+    let w5_4 = w4_4.madd(X5_00, w4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
     let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
     let w5_2 = qdr5 + w4_2;
-    let wd5_t1 = qdr5 * v5_0;
-    let wd5_t2 = wd4_1.madd(X5_00, wd4_t5 * X5_01);
-    let wd5_t3 = L::c(cpu, 0.093) * wd4_t5;
-    let wd5_5 = wd4_5 - wd5_t3;
+    let wd5_5 = (-L::c(cpu, 0.093)).madd(wd4_0_neg, wd4_5);
     let wd5_2 = qddr5 + wd4_2;
-    let wd5_0 = qdr5.madd(v5_1, (-wd4_t5).madd(X5_00, wd4_1 * X5_01));
-    let wd5_1 = wd5_t2 - wd5_t1;
+    let wd5_0 = qdr5.madd(v5_1, (-wd4_0_neg).madd(X5_00, wd4_1 * X5_01));
+    let wd5_1 = (-qdr5).madd(v5_0, wd4_1.madd(X5_00, wd4_0_neg * X5_01));
     let wd5_3 = qdr5
         .madd(
             v5_4,
-            wd4_4.madd(X5_01, (-L::c(cpu, 0.093)).madd(wd4_2 * X5_00, wd4_3 * X5_00)),
+            wd4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(wd4_2 * X5_00, wd4_3_neg * X5_00))),
         );
-    let wd5_4 = qdr5
+    let wd5_4 = (-qdr5)
         .madd(
-            v5_t1 - v5_t2,
-            wd4_4.madd(X5_00, (-wd4_3).madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
+            v5_3,
+            wd4_4.madd(X5_00, wd4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
         );
     let ebar5_0 = w5_0 - v5_0;
     let ebar5_1 = w5_1 - v5_1;
@@ -787,140 +735,116 @@ fn law<
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let f5_1_t7 = w5_t1 - w5_t2;
-    let f5_1_t8 = w5_t3 - w5_t4;
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = w5_1 * f5_1_t6;
-    let f5_1_t16 = w5_3 * f5_1_t2;
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    let f5_1_t8 = w5_1 * f5_1_t3;
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    let f5_1_t11 = w5_1 * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    let f5_2_2 = f5_1_t11 + f5_1_t12;
+    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t7);
     let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let adot5_1_t2 = ebar5_2 * f5_2_2;
     let p5_1 = L::load(cpu, input[82]);
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
     out[46] = L::store(adot5_1);
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
+    let f5_3_0 = f5_1_t7 + f5_1_t8;
+    let f5_2_1 = wd5_1 + (f5_1_t9 - f5_1_t10);
     let adot5_2_t1 = ebar5_0 * f5_3_0;
     let p5_2 = L::load(cpu, input[83]);
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, -adot5_2_t1)));
+    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
     out[47] = L::store(adot5_2);
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let f5_3_2 = wd5_2 + (f5_1_t12 - f5_1_t11);
     let p5_3 = L::load(cpu, input[84]);
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
     out[48] = L::store(adot5_3);
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
+    let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
+    let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_1);
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_0);
     let p5_4 = L::load(cpu, input[85]);
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     out[49] = L::store(adot5_4);
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
     let p5_5 = L::load(cpu, input[86]);
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
+    let adot5_5 = p5_5
+        * (ebar5_2
+            .madd(
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
     out[50] = L::store(adot5_5);
-    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
+    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
+    let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
     let p5_6 = L::load(cpu, input[87]);
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
+            ));
     out[51] = L::store(adot5_6);
-    let f5_7_t1 = f5_1_t2 * f5_1_t8;
-    let f5_7_t2 = w5_3 * f5_1_t3;
-    let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t17;
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let f5_7_t5 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, f5_1_t3 * f5_1_t8);
-    let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let f5_7_1 = wd5_t3 - wd4_5 - (f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4));
-    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    let f5_7_1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4)) - wd5_5;
+    let f5_7_2 = wd5_4
+        + ((-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)));
     let p5_7 = L::load(cpu, input[88]);
     let adot5_7 = p5_7
-        * (ebar5_5
+        * ((-ebar5_5)
             .madd(
-                f5_7_5,
+                f5_4_0,
                 ebar5_4
                     .madd(
-                        f5_7_4,
-                        ebar5_3
+                        f5_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f5_7_3,
-                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
                             ),
                     ),
             ));
     out[52] = L::store(adot5_7);
-    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    let f5_8_t1 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
-    let f5_8_0 = wd5_5
-        + ((-w5_1).madd(f5_1_t4, f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17))));
-    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t1 - f5_1_t15) - wd5_3;
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let f5_8_2 = (-L::c(cpu, 2.0))
+        .madd(w5_1 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
     let p5_8 = L::load(cpu, input[89]);
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
-                f5_8_5,
-                ebar5_4
+                f5_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f5_8_4,
-                        ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
+                        ebar5_4 * f5_8_4_unscaled,
+                        (-ebar5_3)
+                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
     out[53] = L::store(adot5_8);
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
-    let f5_9_1 = wd5_3 + (L::c(cpu, 2.0).madd(f5_1_t15, -f5_8_t1));
-    let f5_9_4 = f5_5_t4 - wd5_0;
+    let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
     let p5_9 = L::load(cpu, input[90]);
     let adot5_9 = p5_9
-        * (ebar5_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f5_9_5,
-                ebar5_4
+                ebar5_5 * f5_9_5_unscaled,
+                (-ebar5_4)
                     .madd(
-                        f5_9_4,
-                        ebar5_3
-                            .madd(
-                                f5_6_2,
-                                (-ebar5_2)
-                                    .madd(f5_7_0, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
-                            ),
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
     out[54] = L::store(adot5_9);
-    let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
-    let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
     let p5_10 = L::load(cpu, input[91]);
     let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_10_5,
-                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_9_1, ebar5_1 * f5_10_1)),
-            ));
+        * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar5_4 * f5_7_2)));
     out[55] = L::store(adot5_10);
     // link 6, upward pass
     arcgen_controller::lane::section_boundary();
@@ -933,28 +857,22 @@ fn law<
     let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
     let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, L::c(cpu, 0.09465) * (v5_1 * X6_20)));
     let v6_1 = qd6 + v5_1;
-    let w6_t1 = w5_0 * X6_00;
-    let w6_t2 = w5_2 * X6_20;
-    let w6_0 = w6_t1 - w6_t2;
+    let w6_0 = (-w5_2).madd(X6_20, w5_0 * X6_00);
     let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
-    let w6_t3 = w5_3.madd(X6_00, L::c(cpu, 0.09465) * (w5_1 * X6_00));
-    let w6_t4 = w5_5 * X6_20;
-    let w6_3 = w6_t3 - w6_t4;
-    let w6_t5 = L::c(cpu, 0.09465) * w5_0;
-    let w6_4 = w5_4 - w6_t5;
+    let w6_3 = (-w5_5)
+        .madd(X6_20, w5_3.madd(X6_00, L::c(cpu, 0.09465) * (w5_1 * X6_00)));
+    let w6_4 = (-L::c(cpu, 0.09465)).madd(w5_0, w5_4);
     let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, L::c(cpu, 0.09465) * (w5_1 * X6_20)));
     let w6_1 = qdr6 + w5_1;
-    let wd6_t1 = qdr6 * v6_2;
-    let wd6_t2 = qdr6 * v6_5;
-    let wd6_t3 = (-wd5_2).madd(X6_20, wd5_0 * X6_00);
-    let wd6_t4 = (-wd5_5)
-        .madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * (wd5_1 * X6_00)));
-    let wd6_t5 = L::c(cpu, 0.09465) * wd5_0;
-    let wd6_4 = wd5_4 - wd6_t5;
+    let wd6_4 = (-L::c(cpu, 0.09465)).madd(wd5_0, wd5_4);
     let wd6_1 = qddr6 + wd5_1;
-    let wd6_0 = wd6_t3 - wd6_t1;
+    let wd6_0 = (-qdr6).madd(v6_2, (-wd5_2).madd(X6_20, wd5_0 * X6_00));
     let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, wd5_0 * X6_20));
-    let wd6_3 = wd6_t4 - wd6_t2;
+    let wd6_3 = (-qdr6)
+        .madd(
+            v6_5,
+            (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * (wd5_1 * X6_00))),
+        );
     let wd6_5 = qdr6
         .madd(
             v6_3,
@@ -972,175 +890,159 @@ fn law<
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let f6_1_t7 = w6_t2 - w6_t1;
-    let f6_1_t8 = w6_t4 - w6_t3;
-    let f6_1_t9 = w6_t5 - w5_4;
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    let f6_1_t13 = f6_1_t3 * f6_1_t7;
-    let f6_1_t14 = w6_1 * f6_1_t1;
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let f6_1_t16 = w6_4 * f6_1_t3;
-    let f6_1_t17 = f6_1_t6 * f6_1_t7;
-    let f6_1_t18 = f6_1_t1 * f6_1_t9;
-    let f6_1_t19 = w6_3.madd(f6_1_t2, f6_1_t18);
-    let f6_1_t20 = w6_0 * f6_1_t5;
-    let f6_1_t21 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t12 + f6_1_t21;
-    let f6_2_2 = f6_1_t14 + f6_1_t15;
-    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let adot6_1_t1 = ebar6_2 * f6_2_2;
+    let f6_1_t7 = w6_2 * f6_1_t2;
+    let f6_1_t8 = w6_1 * f6_1_t3;
+    let f6_1_t9 = w6_2 * f6_1_t1;
+    let f6_1_t10 = w6_0 * f6_1_t3;
+    let f6_1_t11 = w6_1 * f6_1_t1;
+    let f6_1_t12 = w6_0 * f6_1_t2;
+    let f6_1_1 = f6_1_t9 + f6_1_t10;
+    let f6_2_2 = f6_1_t11 + f6_1_t12;
+    let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, input[92]);
-    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0) - adot6_1_t1);
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
     out[56] = L::store(adot6_1);
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
+    let f6_3_0 = f6_1_t7 + f6_1_t8;
+    let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, input[93]);
-    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     out[57] = L::store(adot6_2);
-    let f6_3_1 = f6_1_t13 - f6_1_t12;
-    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
+    let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
     let p6_3 = L::load(cpu, input[94]);
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     out[58] = L::store(adot6_3);
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
-    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
-    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
     let p6_4 = L::load(cpu, input[95]);
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     out[59] = L::store(adot6_4);
-    let f6_5_t1 = f6_1_t1 * f6_1_t7;
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t15, wd6_2);
-    let f6_5_2 = wd6_0 - f6_5_t3;
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
     let p6_5 = L::load(cpu, input[96]);
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    let adot6_5 = p6_5
+        * (ebar6_2
+            .madd(
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
     out[60] = L::store(adot6_5);
-    let f6_6_t1 = f6_1_t2 * f6_1_t7;
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t14;
-    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t12;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
-    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
     let p6_6 = L::load(cpu, input[97]);
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
     out[61] = L::store(adot6_6);
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let f6_7_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
-    let f6_7_t5 = L::c(cpu, 2.0).madd(w6_2 * f6_1_t4, f6_1_t3 * f6_1_t8);
-    let f6_7_1 = f6_1_t5.madd(f6_1_t7, f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1) - f6_7_t2
-        - wd6_5;
-    let f6_7_2 = wd6_4 + (f6_7_t3 + ((-w6_0).madd(f6_1_t6, f6_1_t17 + f6_7_t5)));
-    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
-    let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    let f6_7_1 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd6_5;
+    let f6_7_2 = wd6_4
+        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
     let p6_7 = L::load(cpu, input[98]);
     let adot6_7 = p6_7
-        * (ebar6_5
+        * ((-ebar6_5)
             .madd(
-                f6_7_5,
+                f6_4_0,
                 ebar6_4
                     .madd(
-                        f6_7_4,
-                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
+                            ),
                     ),
             ));
     out[62] = L::store(adot6_7);
-    let f6_8_t1 = f6_1_t3 * f6_1_t9;
-    let f6_9_2 = f6_1_t4.madd(f6_1_t7, w6_0 * f6_1_t4);
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t2 = L::c(cpu, 2.0) * f6_1_t20;
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let f6_8_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
-    let f6_8_0 = wd6_5 + (f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2)));
-    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
-    let f6_8_3 = f6_6_t2 - wd6_2;
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    let f6_8_2 = (-L::c(cpu, 2.0))
+        .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5)) - wd6_3;
     let p6_8 = L::load(cpu, input[99]);
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
                 f6_4_1,
-                ebar6_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f6_8_4,
-                        ebar6_3
-                            .madd(
-                                f6_8_3,
-                                ebar6_2
-                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
-                            ),
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
     out[63] = L::store(adot6_8);
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let f6_9_t1 = f6_7_t3 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t5));
-    let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
     let p6_9 = L::load(cpu, input[100]);
     let adot6_9 = p6_9
-        * (ebar6_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f6_9_5,
-                ebar6_4
+                ebar6_5 * f6_9_5_unscaled,
+                (-ebar6_4)
                     .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_9_3,
-                                ebar6_2.madd(f6_9_2, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
-                            ),
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
     out[64] = L::store(adot6_9);
-    let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
-    let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
-    let f6_10_4 = wd6_4 + f6_9_t1;
-    let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4)));
     let p6_10 = L::load(cpu, input[101]);
     let adot6_10 = p6_10
-        * (ebar6_5
-            .madd(
-                f6_10_5,
-                ebar6_4
-                    .madd(
-                        f6_10_4,
-                        ebar6_3.madd(f6_10_3, ebar6_2.madd(f6_10_2, ebar6_1 * f6_10_1)),
-                    ),
-            ));
+        * ((-ebar6_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
     out[65] = L::store(adot6_10);
     // link 6, downward pass
     arcgen_controller::lane::section_boundary();
     let est = estimates.resolve(&out[6..]);
-    let a6_8 = L::load(cpu, est[57]);
+    let a6_7 = L::load(cpu, est[56]);
     let a6_6 = L::load(cpu, est[55]);
     let a6_5 = L::load(cpu, est[54]);
     let a6_4 = L::load(cpu, est[53]);
     let a6_3 = L::load(cpu, est[52]);
-    let a6_2 = L::load(cpu, est[51]);
     let a6_1 = L::load(cpu, est[50]);
-    let a6_9 = L::load(cpu, est[58]);
-    let F6_0 = a6_9
+    let a6_2 = L::load(cpu, est[51]);
+    let a6_8 = L::load(cpu, est[57]);
+    let F6_2 = a6_8
         .madd(
-            f6_9_0,
-            a6_8
+            f6_8_2,
+            a6_7
                 .madd(
-                    f6_8_0,
+                    f6_7_2,
                     a6_6
                         .madd(
-                            f6_6_0,
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a6_4 * f6_4_2_unscaled,
+                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let a6_9 = L::load(cpu, est[58]);
+    let F6_0 = (-a6_9)
+        .madd(
+            f6_7_2,
+            (-a6_8)
+                .madd(
+                    f6_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a6_6 * f6_6_0_unscaled,
                             a6_5
                                 .madd(
                                     f6_5_0,
@@ -1153,69 +1055,52 @@ fn law<
                         ),
                 ),
         );
-    let a6_7 = L::load(cpu, est[56]);
+    let F6_1 = (-a6_9)
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_1,
+                    a6_6
+                        .madd(
+                            f6_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a6_5 * f6_5_1_unscaled,
+                                    a6_4
+                                        .madd(
+                                            f6_4_1,
+                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
     let a6_10 = L::load(cpu, est[59]);
-    let F6_1 = a6_10
+    let F6_3 = (-a6_10)
         .madd(
-            f6_10_1,
+            f6_8_2,
             a6_9
                 .madd(
-                    f6_9_1,
-                    (-a6_8)
-                        .madd(
-                            f6_9_2,
-                            a6_7
-                                .madd(
-                                    f6_7_1,
-                                    a6_6
-                                        .madd(
-                                            f6_6_1,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_1,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_1,
-                                                            a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f6_6_2,
+                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
                 ),
         );
-    let F6_2 = a6_10
+    let F6_4 = a6_10
         .madd(
-            f6_10_2,
-            a6_9
+            f6_7_2,
+            (-a6_9)
                 .madd(
-                    f6_9_2,
-                    a6_8
-                        .madd(
-                            f6_8_2,
-                            a6_7
-                                .madd(
-                                    f6_7_2,
-                                    a6_6
-                                        .madd(
-                                            f6_6_2,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_2,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_2,
-                                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
+    let F6_5 = (-a6_10)
+        .madd(
+            f6_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
+        );
     let kd6 = L::load(cpu, input[41]);
     let tau6 = (-kd6).madd(s6, F6_1);
     out[5] = L::store(tau6);
@@ -1225,95 +1110,102 @@ fn law<
     let F5_t2 = X6_20 * F6_5;
     let a5_9 = L::load(cpu, est[48]);
     let a5_8 = L::load(cpu, est[47]);
-    let a5_7 = L::load(cpu, est[46]);
     let a5_6 = L::load(cpu, est[45]);
     let a5_5 = L::load(cpu, est[44]);
     let a5_4 = L::load(cpu, est[43]);
     let a5_3 = L::load(cpu, est[42]);
     let a5_2 = L::load(cpu, est[41]);
     let a5_1 = L::load(cpu, est[40]);
-    let F5_0 = a5_9
+    let F5_0 = (-a5_9)
         .madd(
-            f5_9_0,
-            a5_8
+            f5_7_2,
+            (-a5_8)
                 .madd(
-                    f5_8_0,
-                    a5_7
+                    f5_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f5_7_0,
-                            a5_6
+                            a5_6 * f5_6_0_unscaled,
+                            a5_5
                                 .madd(
-                                    f5_6_0,
-                                    a5_5
+                                    f5_5_0,
+                                    a5_4
                                         .madd(
-                                            f5_5_0,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_0,
-                                                    a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                                ),
+                                            f5_4_0,
+                                            a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         ) + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)));
-    let a5_10 = L::load(cpu, est[49]);
-    let F5_1 = a5_10
+    let a5_7 = L::load(cpu, est[46]);
+    let F5_1 = (-a5_9)
         .madd(
-            f5_10_1,
-            a5_9
+            f5_8_2,
+            a5_7
                 .madd(
-                    f5_9_1,
-                    a5_7
+                    f5_7_1,
+                    a5_6
                         .madd(
-                            f5_7_1,
-                            a5_6
+                            f5_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f5_6_1,
-                                    a5_5
+                                    a5_5 * f5_5_1_unscaled,
+                                    a5_4
                                         .madd(
-                                            f5_5_1,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_1,
-                                                    (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                                ),
+                                            f5_4_1,
+                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         ) + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
-    let F5_2 = (-a5_9)
+    let F5_2 = a5_8
         .madd(
-            f5_7_0,
-            a5_8
+            f5_8_2,
+            a5_7
                 .madd(
-                    f5_8_2,
-                    a5_7
+                    f5_7_2,
+                    a5_6
                         .madd(
-                            f5_7_2,
-                            a5_6
+                            f5_6_2,
+                            a5_5
                                 .madd(
-                                    f5_6_2,
-                                    a5_5
+                                    f5_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f5_5_2,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                ),
+                                            a5_4 * f5_4_2_unscaled,
+                                            a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
                                         ),
                                 ),
                         ),
                 ),
         ) + ((-X6_20).madd(F6_0, X6_00 * F6_2));
-    let F5_3 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)))
-        + (F5_t1 + F5_t2);
+    let a5_10 = L::load(cpu, est[49]);
+    let F5_3 = (-a5_10)
+        .madd(
+            f5_8_2,
+            a5_9
+                .madd(
+                    f5_6_2,
+                    -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
+                ),
+        ) + (F5_t1 + F5_t2);
     let F5_4 = F6_4
-        + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4))));
-    let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)))
-        + ((-X6_20).madd(F6_3, X6_00 * F6_5));
+        + (a5_10
+            .madd(
+                f5_7_2,
+                (-a5_9)
+                    .madd(
+                        f5_5_2,
+                        (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
+                    ),
+            ));
+    let F5_5 = (-a5_10)
+        .madd(
+            f5_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)),
+        ) + ((-X6_20).madd(F6_3, X6_00 * F6_5));
     let kd5 = L::load(cpu, input[40]);
     let tau5 = (-kd5).madd(s5, F5_2);
     out[4] = L::store(tau5);
@@ -1321,7 +1213,6 @@ fn law<
     arcgen_controller::lane::section_boundary();
     let F4_t1 = X5_00 * F5_3;
     let F4_t2 = X5_01 * F5_4;
-    let a4_10 = L::load(cpu, est[39]);
     let a4_9 = L::load(cpu, est[38]);
     let a4_8 = L::load(cpu, est[37]);
     let a4_6 = L::load(cpu, est[35]);
@@ -1330,98 +1221,102 @@ fn law<
     let a4_3 = L::load(cpu, est[32]);
     let a4_2 = L::load(cpu, est[31]);
     let a4_1 = L::load(cpu, est[30]);
-    let F4_0 = a4_10
+    let F4_0 = (-a4_9)
         .madd(
-            f4_10_0,
-            a4_9
+            f4_7_2,
+            (-a4_8)
                 .madd(
-                    f4_9_0,
-                    a4_8
+                    f4_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f4_8_0,
-                            a4_6
+                            a4_6 * f4_6_0_unscaled,
+                            a4_5
                                 .madd(
-                                    f4_6_0,
-                                    a4_5
+                                    f4_5_0,
+                                    a4_4
                                         .madd(
-                                            f4_5_0,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_0,
-                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                                ),
+                                            f4_4_0,
+                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         ) + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
     let a4_7 = L::load(cpu, est[36]);
-    let F4_1 = a4_9
+    let F4_1 = (-a4_9)
         .madd(
-            f4_9_1,
-            (-a4_8)
+            f4_8_2,
+            a4_7
                 .madd(
-                    f4_9_2,
-                    a4_7
+                    f4_7_1,
+                    a4_6
                         .madd(
-                            f4_7_1,
-                            a4_6
+                            f4_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f4_6_1,
-                                    a4_5
+                                    a4_5 * f4_5_1_unscaled,
+                                    a4_4
                                         .madd(
-                                            f4_5_1,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_1,
-                                                    a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                ),
+                                            f4_4_1,
+                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         ) + (X5_00.madd(F5_1, X5_01 * F5_0));
-    let F4_2 = a4_10
+    let F4_2 = a4_8
         .madd(
-            f4_10_2,
-            a4_9
+            f4_8_2,
+            a4_7
                 .madd(
-                    f4_9_2,
-                    a4_8
+                    f4_7_2,
+                    a4_6
                         .madd(
-                            f4_8_2,
-                            a4_7
+                            f4_6_2,
+                            (-a4_5)
                                 .madd(
-                                    f4_7_2,
-                                    a4_6
+                                    f4_9_4,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f4_6_2,
-                                            (-a4_5)
-                                                .madd(
-                                                    f4_9_4,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_2,
-                                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
-                                                        ),
-                                                ),
+                                            a4_4 * f4_4_2_unscaled,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
                                         ),
                                 ),
                         ),
                 ),
         ) + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
-    let F4_3 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)))
-        + (F4_t1 - F4_t2);
-    let F4_4 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)))
-        + (X5_00.madd(F5_4, X5_01 * F5_3));
+    let a4_10 = L::load(cpu, est[39]);
+    let F4_3 = (-a4_10)
+        .madd(
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
+                ),
+        ) + (F4_t1 - F4_t2);
+    let F4_4 = a4_10
+        .madd(
+            f4_7_2,
+            a4_9
+                .madd(
+                    f4_9_4,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
+                ),
+        ) + (X5_00.madd(F5_4, X5_01 * F5_3));
     let F4_5 = F5_5
-        + (a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5))));
+        + ((-a4_10)
+            .madd(
+                f4_7_1,
+                (-L::c(cpu, 2.0))
+                    .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+            ));
     let kd4 = L::load(cpu, input[39]);
     let tau4 = (-kd4).madd(s4, F4_1);
     out[3] = L::store(tau4);
     // link 3, downward pass
     arcgen_controller::lane::section_boundary();
-    let F3_t1 = sin_q4 * F4_3;
+    let F3_t1 = X4_00_neg * F4_3;
     let F3_t2 = X4_20 * F4_5;
     let a3_9 = L::load(cpu, est[28]);
     let a3_8 = L::load(cpu, est[27]);
@@ -1431,85 +1326,96 @@ fn law<
     let a3_3 = L::load(cpu, est[22]);
     let a3_2 = L::load(cpu, est[21]);
     let a3_1 = L::load(cpu, est[20]);
-    let F3_0 = a3_9
+    let F3_0 = (-a3_9)
         .madd(
-            f3_9_0,
-            a3_8
+            f3_7_2,
+            (-a3_8)
                 .madd(
-                    f3_8_0,
-                    a3_6
+                    f3_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f3_6_0,
+                            a3_6 * f3_6_0_unscaled,
                             a3_5
                                 .madd(
                                     f3_5_0,
                                     a3_4
                                         .madd(
                                             f3_4_0,
-                                            a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
+                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
                                         ),
                                 ),
                         ),
                 ),
-        ) + ((-L::c(cpu, 0.39225)).madd(F4_4, (-sin_q4).madd(F4_0, X4_20 * F4_2)));
+        ) + ((-L::c(cpu, 0.39225)).madd(F4_4, (-X4_00_neg).madd(F4_0, X4_20 * F4_2)));
     let a3_7 = L::load(cpu, est[26]);
-    let F3_1 = a3_9
+    let F3_1 = (-a3_9)
         .madd(
-            f3_9_1,
-            (-a3_8)
+            f3_8_2,
+            a3_7
                 .madd(
-                    f3_9_2,
-                    a3_7
+                    f3_7_1,
+                    a3_6
                         .madd(
-                            f3_7_1,
-                            a3_6
+                            f3_6_1,
+                            (-L::c(cpu, 2.0))
                                 .madd(
-                                    f3_6_1,
-                                    a3_5
+                                    a3_5 * f3_5_1_unscaled,
+                                    a3_4
                                         .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_1,
-                                                    a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                                ),
+                                            f3_4_1,
+                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         ) + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    let F3_2 = a3_9
+    let F3_2 = a3_8
         .madd(
-            f3_9_2,
-            a3_8
+            f3_8_2,
+            a3_7
                 .madd(
-                    f3_8_2,
-                    a3_7
+                    f3_7_2,
+                    a3_6
                         .madd(
-                            f3_7_2,
-                            a3_6
+                            f3_6_2,
+                            a3_5
                                 .madd(
-                                    f3_6_2,
-                                    a3_5
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f3_5_2,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_2,
-                                                    a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
-                                                ),
+                                            a3_4 * f3_4_2_unscaled,
+                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
                                         ),
                                 ),
                         ),
                 ),
-        ) - (sin_q4.madd(F4_2, X4_20 * F4_0));
+        ) - (X4_00_neg.madd(F4_2, X4_20 * F4_0));
     let a3_10 = L::load(cpu, est[29]);
-    let F3_3 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)))
-        + (F3_t2 - F3_t1);
+    let F3_3 = (-a3_10)
+        .madd(
+            f3_8_2,
+            a3_9
+                .madd(
+                    f3_6_2,
+                    (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
+                ),
+        ) + (F3_t2 - F3_t1);
     let F3_4 = F4_4
-        + (a3_10.madd(f3_10_4, (-a3_9).madd(f3_5_2, a3_8.madd(f3_8_4, a3_7 * f3_7_4))));
-    let F3_5 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)))
-        - (sin_q4.madd(F4_5, X4_20 * F4_3));
+        + (a3_10
+            .madd(
+                f3_7_2,
+                (-a3_9)
+                    .madd(
+                        f3_5_2,
+                        L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
+                    ),
+            ));
+    let F3_5 = (-a3_10)
+        .madd(
+            f3_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1)),
+        ) - (X4_00_neg.madd(F4_5, X4_20 * F4_3));
     let kd3 = L::load(cpu, input[38]);
     let tau3 = (-kd3).madd(s3, F3_1);
     out[2] = L::store(tau3);
@@ -1527,22 +1433,22 @@ fn law<
     let a2_3 = L::load(cpu, est[12]);
     let a2_2 = L::load(cpu, est[11]);
     let a2_1 = L::load(cpu, est[10]);
-    let F2_0 = a2_9
+    let F2_0 = (-a2_9)
         .madd(
-            f2_9_0,
-            a2_8
+            f2_7_2,
+            (-a2_8)
                 .madd(
-                    f2_8_0,
-                    a2_6
+                    f2_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f2_6_0,
-                            a2_5
+                            a2_6 * f2_6_0_unscaled,
+                            (-a2_5)
                                 .madd(
-                                    f2_5_0,
+                                    f2_5_0_neg,
                                     a2_4
                                         .madd(
                                             f2_4_0,
-                                            a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
+                                            (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
                                         ),
                                 ),
                         ),
@@ -1561,15 +1467,15 @@ fn law<
     let F2_1 = a2_9
         .madd(
             f2_9_1,
-            (-a2_7)
+            a2_7
                 .madd(
-                    f2_10_5,
-                    a2_6
+                    f2_7_1,
+                    (-a2_6)
                         .madd(
-                            f2_6_1,
-                            a2_5
+                            f2_8_3,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f2_5_1,
+                                    a2_5 * f2_5_1_unscaled,
                                     a2_4
                                         .madd(
                                             f2_4_1,
@@ -1579,9 +1485,9 @@ fn law<
                         ),
                 ),
         ) + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let F2_2 = a2_8
+    let F2_2 = (-a2_8)
         .madd(
-            f2_8_2,
+            f2_9_1,
             a2_7
                 .madd(
                     f2_7_2,
@@ -1591,10 +1497,11 @@ fn law<
                             a2_5
                                 .madd(
                                     f2_5_2,
-                                    a2_4
+                                    (-L::c(cpu, 2.0))
                                         .madd(
-                                            f2_4_2,
-                                            a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)),
+                                            a2_4 * f2_4_2_unscaled,
+                                            (-a2_3)
+                                                .madd(f2_3_2_neg, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
                                         ),
                                 ),
                         ),
@@ -1606,10 +1513,21 @@ fn law<
                 L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
             ));
     let a2_10 = L::load(cpu, est[19]);
-    let F2_3 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)))
-        + (F2_t3 + F2_t4);
-    let F2_5 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)))
-        + (F2_t2 - F2_t1);
+    let F2_3 = a2_10
+        .madd(
+            f2_9_1,
+            a2_9
+                .madd(
+                    f2_6_2,
+                    a2_8.madd(f2_8_3, L::c(cpu, 2.0) * (a2_7 * f2_7_3_unscaled)),
+                ),
+        ) + (F2_t3 + F2_t4);
+    let F2_5 = (-a2_10)
+        .madd(
+            f2_7_1,
+            L::c(cpu, 2.0)
+                .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
+        ) + (F2_t2 - F2_t1);
     let kd2 = L::load(cpu, input[37]);
     let tau2 = (-kd2).madd(s2, F2_1);
     out[1] = L::store(tau2);
@@ -1623,7 +1541,7 @@ fn law<
                 .madd(
                     X2_20 * F2_5,
                     L::c(cpu, 0.13585)
-                        .madd(sin_q2 * F2_3, -(sin_q2.madd(F2_2, X2_20 * F2_0))),
+                        .madd(X2_00_neg * F2_3, -(X2_00_neg.madd(F2_2, X2_20 * F2_0))),
                 ),
         );
     let kd1 = L::load(cpu, input[36]);

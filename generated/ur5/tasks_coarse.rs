@@ -6,76 +6,67 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1152;
-/// Task 0 `X_2..3+v_2..3+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub const ARENA_LEN: usize = 1040;
+/// Task 0 `qdr_2..4+s_2..4+v_3..4+w_3..4+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_0_fma(a, update) };
+        return unsafe { task_0_fma(a) };
     }
-    task_0_body::<f64>((), a, update)
+    task_0_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_0_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
-    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[384], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[385], qddr1.store());
-    let ebar1_2 = qdr1 - qd1;
-    let p1_3 = L::load(cpu, load(&a[100]));
-    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
-    store(&a[291], adot1_3.store());
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q_d2 = L::load(cpu, load(&a[18]));
     let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let sin_q2 = sincos_q2.0;
-    store(&a[386], sin_q2.store());
-    let X2_20 = sincos_q2.1;
-    store(&a[387], X2_20.store());
-    let v2_t1 = qd1 * X2_20;
-    store(&a[388], v2_t1.store());
-    let v2_t2 = qd1 * sin_q2;
-    store(&a[389], v2_t2.store());
-    let w2_t1 = qdr1 * X2_20;
-    store(&a[390], w2_t1.store());
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[384], qdr2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let s2 = qd2 - qdr2;
+    store(&a[385], s2.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
     let q3 = L::load(cpu, load(&a[32]));
-    let sincos_q3 = q3.sin_cos();
-    let X3_20 = sincos_q3.0;
-    store(&a[391], X3_20.store());
-    let X3_00 = sincos_q3.1;
-    store(&a[392], X3_00.store());
-    let v3_t1 = v2_t1 * X3_00;
-    store(&a[393], v3_t1.store());
-    let v3_t2 = v2_t2 * X3_20;
-    store(&a[394], v3_t2.store());
-    let v3_t3 = v2_t1 * X3_20;
-    store(&a[395], v3_t3.store());
-    let v3_t4 = v2_t2 * X3_00;
-    store(&a[396], v3_t4.store());
-    if let Some(u) = update {
-        u.update(
-            a,
-            192,
-            0,
-            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        );
-    }
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[386], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let s3 = qd3 - qdr3;
+    store(&a[387], s3.store());
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[388], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let s4 = qd4 - qdr4;
+    store(&a[389], s4.store());
+    let v3_1 = qd2 + qd3;
+    store(&a[390], v3_1.store());
+    let w3_1 = qdr2 + qdr3;
+    store(&a[391], w3_1.store());
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[392], ebar3_1.store());
+    let v4_1 = qd4 + v3_1;
+    store(&a[393], v4_1.store());
+    let w4_1 = qdr4 + w3_1;
+    store(&a[394], w4_1.store());
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[395], ebar4_1.store());
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[396], f4_1_t2.store());
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    store(&a[397], f4_4_t1.store());
 }
-/// Task 1 `qdr_2..4+s_2..4+f_3^1,4,4^1,4+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `X_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -90,139 +81,104 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[400], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[401], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let s2 = qd2 - qdr2;
-    store(&a[402], s2.store());
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
     let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[403], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let s3 = qd3 - qdr3;
-    store(&a[404], s3.store());
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[405], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let s4 = qd4 - qdr4;
-    store(&a[406], s4.store());
-    let v3_1 = qd2 + qd3;
-    store(&a[407], v3_1.store());
-    let w3_1 = qdr2 + qdr3;
-    store(&a[408], w3_1.store());
-    let ebar3_1 = w3_1 - v3_1;
-    store(&a[409], ebar3_1.store());
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[410], f3_1_t2.store());
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    store(&a[411], f3_4_t1.store());
-    let v4_1 = qd4 + v3_1;
-    store(&a[412], v4_1.store());
-    let w4_1 = qdr4 + w3_1;
-    store(&a[413], w4_1.store());
-    let ebar4_1 = w4_1 - v4_1;
-    store(&a[414], ebar4_1.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[415], f4_1_t2.store());
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    store(&a[416], f4_4_t3.store());
-    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    store(&a[417], f4_4_t4.store());
+    let sincos_q3 = q3.sin_cos();
+    let X3_20 = sincos_q3.0;
+    store(&a[400], X3_20.store());
+    let X3_00 = sincos_q3.1;
+    store(&a[401], X3_00.store());
 }
-/// Task 2 `wd_2..3+v_3+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 2 `X_2,4+v_2..4+w_2..3+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_2_fma(a) };
+        return unsafe { task_2_fma(a, update) };
     }
-    task_2_body::<f64>((), a)
+    task_2_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_2_body::<arcgen_controller::lane::Fused>((), a)
+fn task_2_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_2_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    store(&a[432], qddr2_t1.store());
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[433], qddr2.store());
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let v2_t2 = L::load(cpu, load(&a[389]));
-    let wd2_t1 = qdr2 * v2_t2;
-    store(&a[434], wd2_t1.store());
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let wd2_t2 = qdr2 * v2_t1;
-    store(&a[435], wd2_t2.store());
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let X2_20 = L::load(cpu, load(&a[387]));
-    let wd2_t3 = qddr1 * X2_20;
-    store(&a[436], wd2_t3.store());
-    let sin_q2 = L::load(cpu, load(&a[386]));
-    let wd2_t4 = qddr1 * sin_q2;
-    store(&a[437], wd2_t4.store());
-    let wd2_0 = wd2_t1 - wd2_t3;
-    store(&a[438], wd2_0.store());
-    let wd2_t5 = wd2_t2 + wd2_t4;
-    store(&a[439], wd2_t5.store());
-    let X3_00 = L::load(cpu, load(&a[392]));
-    let v3_t3 = L::load(cpu, load(&a[395]));
-    let v3_t4 = L::load(cpu, load(&a[396]));
-    let v3_3 = L::c(cpu, 0.425)
-        .madd(
-            qd2 * X3_00,
-            L::c(cpu, 0.016149999999999998)
-                .madd(v3_t3, L::c(cpu, 0.016149999999999998) * v3_t4),
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
+    cpu: (),
+    a: &[AtomicU64; ARENA_LEN],
+    update: Update<'_, '_>,
+) {
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
+    let q1 = L::load(cpu, load(&a[0]));
+    let lambda1 = L::load(cpu, load(&a[96]));
+    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
+    store(&a[416], qddr1.store());
+    let s1 = qd1 - qdr1;
+    store(&a[417], s1.store());
+    let p1_3 = L::load(cpu, load(&a[100]));
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
+    store(&a[291], adot1_3.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_00_neg = sincos_q2.0;
+    store(&a[418], X2_00_neg.store());
+    let X2_20 = sincos_q2.1;
+    store(&a[419], X2_20.store());
+    let v2_t1 = qd1 * X2_20;
+    store(&a[420], v2_t1.store());
+    let v2_t2 = qd1 * X2_00_neg;
+    store(&a[421], v2_t2.store());
+    let w2_0_neg = qdr1 * X2_20;
+    store(&a[422], w2_0_neg.store());
+    let w2_2_neg = qdr1 * X2_00_neg;
+    store(&a[423], w2_2_neg.store());
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let v3_t1 = v2_t1 * X3_00;
+    store(&a[424], v3_t1.store());
+    let X3_20 = L::load(cpu, load(&a[400]));
+    let v3_t2 = v2_t2 * X3_20;
+    store(&a[425], v3_t2.store());
+    let v3_0 = v3_t2 - v3_t1;
+    store(&a[426], v3_0.store());
+    let v3_t3 = v2_t1 * X3_20;
+    store(&a[427], v3_t3.store());
+    let v3_t4 = v2_t2 * X3_00;
+    store(&a[428], v3_t4.store());
+    let v3_t5 = v3_t3 + v3_t4;
+    store(&a[429], v3_t5.store());
+    let w3_t1 = w2_0_neg * X3_00;
+    store(&a[430], w3_t1.store());
+    let w3_t2 = w2_2_neg * X3_20;
+    store(&a[431], w3_t2.store());
+    let w3_0 = w3_t2 - w3_t1;
+    store(&a[432], w3_0.store());
+    let w3_t3 = w2_0_neg * X3_20;
+    store(&a[433], w3_t3.store());
+    let w3_t4 = w2_2_neg * X3_00;
+    store(&a[434], w3_t4.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let X4_00_neg = sincos_q4.0;
+    store(&a[435], X4_00_neg.store());
+    let X4_20 = sincos_q4.1;
+    store(&a[436], X4_20.store());
+    let v4_0 = (-v3_0).madd(X4_00_neg, v3_t5 * X4_20);
+    store(&a[437], v4_0.store());
+    let v4_2 = v3_t5.madd(X4_00_neg, v3_0 * X4_20);
+    store(&a[438], v4_2.store());
+    if let Some(u) = update {
+        u.update(
+            a,
+            192,
+            0,
+            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         );
-    store(&a[440], v3_3.store());
-    let X3_20 = L::load(cpu, load(&a[391]));
-    let n590 = qd2 * X3_20;
-    store(&a[441], n590.store());
-    let n619 = qdr2 * X3_00;
-    store(&a[442], n619.store());
-    let w2_t1 = L::load(cpu, load(&a[390]));
-    let w3_4 = L::c(cpu, 0.425) * w2_t1;
-    store(&a[443], w3_4.store());
-    let n638 = qdr2 * X3_20;
-    store(&a[444], n638.store());
-    let wd3_t2 = wd2_0 * X3_00;
-    let wd3_t3 = wd2_t5 * X3_20;
-    store(&a[445], wd3_t3.store());
-    let n665 = wd3_t2 + wd3_t3;
-    store(&a[446], n665.store());
-    let wd3_t4 = wd2_0 * X3_20;
-    store(&a[447], wd3_t4.store());
-    let wd3_t5 = wd2_t5 * X3_00;
-    store(&a[448], wd3_t5.store());
-    let n669 = wd3_t4 - wd3_t5;
-    store(&a[449], n669.store());
-    let n671 = qddr2 * X3_00;
-    store(&a[450], n671.store());
-    let n687 = (-L::c(cpu, 0.1197)).madd(wd3_t2, L::c(cpu, 0.425) * (qddr2 * X3_20));
-    store(&a[451], n687.store());
-    let f3_7_t3 = L::c(cpu, 0.425) * wd2_0;
-    store(&a[452], f3_7_t3.store());
+    }
 }
-/// Task 3 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `qddr_2..4+wd_2..4+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -237,14 +193,103 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let sin_q4 = sincos_q4.0;
-    store(&a[464], sin_q4.store());
-    let X4_20 = sincos_q4.1;
-    store(&a[465], X4_20.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[448], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let qdr2 = L::load(cpu, load(&a[384]));
+    let v2_t2 = L::load(cpu, load(&a[421]));
+    let wd2_t1 = qdr2 * v2_t2;
+    let v2_t1 = L::load(cpu, load(&a[420]));
+    let wd2_t2 = qdr2 * v2_t1;
+    let qddr1 = L::load(cpu, load(&a[416]));
+    let X2_20 = L::load(cpu, load(&a[419]));
+    let wd2_t3 = qddr1 * X2_20;
+    let X2_00_neg = L::load(cpu, load(&a[418]));
+    let wd2_t4 = qddr1 * X2_00_neg;
+    let wd2_0 = wd2_t1 - wd2_t3;
+    store(&a[449], wd2_0.store());
+    let wd2_2_neg = wd2_t2 + wd2_t4;
+    store(&a[450], wd2_2_neg.store());
+    let wd2_3 = L::c(cpu, 0.13585)
+        .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
+    store(&a[451], wd2_3.store());
+    let wd2_5 = L::c(cpu, 0.13585)
+        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(X2_00_neg, L::c(cpu, -0.13585) * wd2_t3));
+    store(&a[452], wd2_5.store());
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let wd3_t1 = wd2_0 * X3_00;
+    let X3_20 = L::load(cpu, load(&a[400]));
+    let wd3_t2 = wd2_2_neg * X3_20;
+    let wd3_t3 = wd2_0 * X3_20;
+    let wd3_t4 = wd2_2_neg * X3_00;
+    let n684 = wd2_3
+        .madd(
+            X3_00,
+            (-L::c(cpu, 0.1197))
+                .madd(
+                    wd3_t4,
+                    L::c(cpu, 0.425).madd(qddr2 * X3_00, L::c(cpu, 0.1197) * wd3_t3),
+                ),
+        );
+    store(&a[453], n684.store());
+    let n700 = wd2_5
+        .madd(
+            X3_00,
+            wd2_3
+                .madd(
+                    X3_20,
+                    (-L::c(cpu, 0.1197))
+                        .madd(
+                            wd3_t2,
+                            (-L::c(cpu, 0.1197))
+                                .madd(wd3_t1, L::c(cpu, 0.425) * (qddr2 * X3_20)),
+                        ),
+                ),
+        );
+    store(&a[454], n700.store());
+    let wd3_1 = qddr2 + qddr3;
+    store(&a[455], wd3_1.store());
+    let v3_t5 = L::load(cpu, load(&a[429]));
+    let qdr3 = L::load(cpu, load(&a[386]));
+    let wd3_0 = qdr3.madd(v3_t5, wd3_t1 + wd3_t2);
+    store(&a[456], wd3_0.store());
+    let v3_0 = L::load(cpu, load(&a[426]));
+    let wd3_2 = qdr3.madd(v3_0, wd3_t3 - wd3_t4);
+    store(&a[457], wd3_2.store());
+    let f3_7_t1 = L::c(cpu, 0.425) * wd2_0;
+    store(&a[458], f3_7_t1.store());
+    let X4_00_neg = L::load(cpu, load(&a[435]));
+    let n1126 = wd3_1 * X4_00_neg;
+    store(&a[459], n1126.store());
+    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t1);
+    store(&a[460], wd4_4.store());
+    let X4_20 = L::load(cpu, load(&a[436]));
+    let n1140 = L::c(cpu, 0.39225) * (wd3_1 * X4_20);
+    store(&a[461], n1140.store());
+    let wd4_1 = qddr4 + wd3_1;
+    store(&a[462], wd4_1.store());
+    let v4_2 = L::load(cpu, load(&a[438]));
+    let qdr4 = L::load(cpu, load(&a[388]));
+    let wd4_0_neg = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * X4_00_neg));
+    store(&a[463], wd4_0_neg.store());
+    let v4_0 = L::load(cpu, load(&a[437]));
+    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(X4_00_neg, wd3_0 * X4_20));
+    store(&a[464], wd4_2.store());
 }
-/// Task 4 `w_2..4+v_3..5+f_3^1,6,4^1+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `w_3..6+X_5..6+v_5..6+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -259,79 +304,75 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[384]));
-    let sin_q2 = L::load(cpu, load(&a[386]));
-    let w2_t2 = qdr1 * sin_q2;
-    store(&a[480], w2_t2.store());
-    let v3_t2 = L::load(cpu, load(&a[394]));
-    let v3_t1 = L::load(cpu, load(&a[393]));
-    let v3_0 = v3_t2 - v3_t1;
-    store(&a[481], v3_0.store());
-    let v3_t3 = L::load(cpu, load(&a[395]));
-    let v3_t4 = L::load(cpu, load(&a[396]));
-    let v3_t5 = v3_t3 + v3_t4;
-    store(&a[482], v3_t5.store());
-    let w2_t1 = L::load(cpu, load(&a[390]));
-    let X3_00 = L::load(cpu, load(&a[392]));
-    let w3_t1 = w2_t1 * X3_00;
-    store(&a[483], w3_t1.store());
-    let X3_20 = L::load(cpu, load(&a[391]));
-    let w3_t2 = w2_t2 * X3_20;
-    store(&a[484], w3_t2.store());
-    let w3_0 = w3_t2 - w3_t1;
-    store(&a[485], w3_0.store());
-    let w3_t3 = w2_t1 * X3_20;
-    store(&a[486], w3_t3.store());
-    let w3_t4 = w2_t2 * X3_00;
-    store(&a[487], w3_t4.store());
-    let w3_t5 = w3_t3 + w3_t4;
-    store(&a[488], w3_t5.store());
-    let ebar3_0 = w3_0 - v3_0;
-    store(&a[489], ebar3_0.store());
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[490], f3_1_t1.store());
-    let f3_1_t7 = w3_t1 - w3_t2;
-    store(&a[491], f3_1_t7.store());
-    let f3_1_t2 = L::load(cpu, load(&a[410]));
-    let f3_1_t8 = w3_t5 * f3_1_t2;
-    store(&a[492], f3_1_t8.store());
-    let f3_1_t10 = w3_t5 * f3_1_t1;
-    store(&a[493], f3_1_t10.store());
-    let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
-    store(&a[494], f3_6_t3.store());
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let n1062 = v3_t5 * X4_20;
-    store(&a[495], n1062.store());
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let v4_2 = v3_t5.madd(sin_q4, v3_0 * X4_20);
-    store(&a[496], v4_2.store());
-    let v3_1 = L::load(cpu, load(&a[407]));
-    let n1067 = v3_1 * sin_q4;
-    store(&a[497], n1067.store());
-    let n1081 = v3_1 * X4_20;
-    store(&a[498], n1081.store());
-    let w4_t1 = w3_0 * sin_q4;
-    store(&a[499], w4_t1.store());
-    let w4_t2 = w3_t5 * X4_20;
-    store(&a[500], w4_t2.store());
-    let w4_0 = w4_t2 - w4_t1;
-    store(&a[501], w4_0.store());
-    let n1093 = w3_0 * X4_20;
-    store(&a[502], n1093.store());
-    let w3_1 = L::load(cpu, load(&a[408]));
-    let n1096 = w3_1 * sin_q4;
-    store(&a[503], n1096.store());
-    let w4_t4 = L::c(cpu, 0.39225) * w3_0;
-    store(&a[504], w4_t4.store());
-    let n1111 = L::c(cpu, 0.39225) * (w3_1 * X4_20);
-    store(&a[505], n1111.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[506], f4_1_t3.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[480], qdr5.store());
     let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[481], s5.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[482], qdr6.store());
+    let w3_t3 = L::load(cpu, load(&a[433]));
+    let w3_t4 = L::load(cpu, load(&a[434]));
+    let w3_2_neg = w3_t3 + w3_t4;
+    store(&a[483], w3_2_neg.store());
+    let X4_20 = L::load(cpu, load(&a[436]));
+    let X4_00_neg = L::load(cpu, load(&a[435]));
+    let w3_0 = L::load(cpu, load(&a[432]));
+    let w4_0 = (-w3_0).madd(X4_00_neg, w3_2_neg * X4_20);
+    store(&a[484], w4_0.store());
+    let w4_2 = w3_2_neg.madd(X4_00_neg, w3_0 * X4_20);
+    store(&a[485], w4_2.store());
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[486], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[487], X5_00.store());
+    let v4_0 = L::load(cpu, load(&a[437]));
+    let v4_1 = L::load(cpu, load(&a[393]));
+    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
+    store(&a[488], v5_0.store());
+    let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
+    store(&a[489], v5_1.store());
+    let v4_2 = L::load(cpu, load(&a[438]));
     let v5_2 = qd5 + v4_2;
-    store(&a[507], v5_2.store());
+    store(&a[490], v5_2.store());
+    let w4_1 = L::load(cpu, load(&a[394]));
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    store(&a[491], w5_0.store());
+    let w5_1 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    store(&a[492], w5_1.store());
+    let w5_2 = qdr5 + w4_2;
+    store(&a[493], w5_2.store());
+    let sincos_q6 = q6.sin_cos();
+    let X6_20 = sincos_q6.0;
+    store(&a[494], X6_20.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[495], X6_00.store());
+    let n1902 = v5_1 * X6_20;
+    store(&a[496], n1902.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v6_1 = qd6 + v5_1;
+    store(&a[497], v6_1.store());
+    let w6_0 = (-w5_2).madd(X6_20, w5_0 * X6_00);
+    store(&a[498], w6_0.store());
+    let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
+    store(&a[499], w6_2.store());
+    let n1916 = w5_1 * X6_00;
+    store(&a[500], n1916.store());
+    let w6_1 = qdr6 + w5_1;
+    store(&a[501], w6_1.store());
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[502], f6_1_t2.store());
 }
-/// Task 5 `v_3..4+w_3..6+X_6+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `wd_5..6+v_6+f_6^1,3..9+F_6+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -346,78 +387,81 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d5 = L::load(cpu, load(&a[68]));
     let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
+    let qd5 = L::load(cpu, load(&a[65]));
     let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[512], qdr5.store());
-    let n590 = L::load(cpu, load(&a[441]));
-    let v3_t1 = L::load(cpu, load(&a[393]));
-    let v3_t2 = L::load(cpu, load(&a[394]));
-    let v3_5 = L::c(cpu, 0.425)
-        .madd(
-            n590,
-            (-L::c(cpu, 0.016149999999999998))
-                .madd(v3_t1, L::c(cpu, 0.016149999999999998) * v3_t2),
-        );
-    store(&a[513], v3_5.store());
-    let n619 = L::load(cpu, load(&a[442]));
-    let w3_t3 = L::load(cpu, load(&a[486]));
-    let w3_t4 = L::load(cpu, load(&a[487]));
-    let w3_3 = L::c(cpu, 0.425)
-        .madd(
-            n619,
-            L::c(cpu, 0.016149999999999998)
-                .madd(w3_t3, L::c(cpu, 0.016149999999999998) * w3_t4),
-        );
-    store(&a[514], w3_3.store());
-    let n638 = L::load(cpu, load(&a[444]));
-    let w3_t1 = L::load(cpu, load(&a[483]));
-    let w3_t2 = L::load(cpu, load(&a[484]));
-    let w3_5 = L::c(cpu, 0.425)
-        .madd(
-            n638,
-            (-L::c(cpu, 0.016149999999999998))
-                .madd(w3_t1, L::c(cpu, 0.016149999999999998) * w3_t2),
-        );
-    let ebar3_5 = w3_5 - v3_5;
-    store(&a[515], ebar3_5.store());
-    let n1067 = L::load(cpu, load(&a[497]));
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let v3_3 = L::load(cpu, load(&a[440]));
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let v4_t1 = v3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1067, v3_3 * sin_q4));
-    store(&a[516], v4_t1.store());
-    let v4_t3 = v3_5 * sin_q4;
-    store(&a[517], v4_t3.store());
-    let n1093 = L::load(cpu, load(&a[502]));
-    let w3_t5 = L::load(cpu, load(&a[488]));
-    let w4_2 = w3_t5.madd(sin_q4, n1093);
-    store(&a[518], w4_2.store());
-    let n1096 = L::load(cpu, load(&a[503]));
-    let w4_t3 = w3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1096, w3_3 * sin_q4));
-    store(&a[519], w4_t3.store());
-    let n1111 = L::load(cpu, load(&a[505]));
-    let w4_t5 = w3_3.madd(X4_20, n1111);
-    store(&a[520], w4_t5.store());
-    let w4_t6 = w3_5 * sin_q4;
-    store(&a[521], w4_t6.store());
-    let f4_1_t2 = L::load(cpu, load(&a[415]));
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    store(&a[522], f4_1_t10.store());
-    let w5_2 = qdr5 + w4_2;
-    store(&a[523], w5_2.store());
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_20 = sincos_q6.0;
-    store(&a[524], X6_20.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[525], X6_00.store());
-    let w6_t2 = w5_2 * X6_20;
-    store(&a[526], w6_t2.store());
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let wd4_2 = L::load(cpu, load(&a[464]));
+    let wd5_2 = qddr5 + wd4_2;
+    store(&a[512], wd5_2.store());
+    let v5_1 = L::load(cpu, load(&a[489]));
+    let qdr5 = L::load(cpu, load(&a[480]));
+    let X5_00 = L::load(cpu, load(&a[487]));
+    let wd4_0_neg = L::load(cpu, load(&a[463]));
+    let X5_01 = L::load(cpu, load(&a[486]));
+    let wd4_1 = L::load(cpu, load(&a[462]));
+    let wd5_0 = qdr5.madd(v5_1, (-wd4_0_neg).madd(X5_00, wd4_1 * X5_01));
+    store(&a[513], wd5_0.store());
+    let X6_00 = L::load(cpu, load(&a[495]));
+    let v5_0 = L::load(cpu, load(&a[488]));
+    let X6_20 = L::load(cpu, load(&a[494]));
+    let v5_2 = L::load(cpu, load(&a[490]));
+    let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
+    store(&a[514], v6_0.store());
+    let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
+    store(&a[515], v6_2.store());
+    let qdr6 = L::load(cpu, load(&a[482]));
+    let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, wd5_0 * X6_20));
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[516], f6_1_t1.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[517], f6_1_t3.store());
+    let w6_1 = L::load(cpu, load(&a[501]));
+    let f6_1_t11 = w6_1 * f6_1_t1;
+    let w6_0 = L::load(cpu, load(&a[498]));
+    let f6_1_t2 = L::load(cpu, load(&a[502]));
+    let f6_1_t12 = w6_0 * f6_1_t2;
+    let f6_2_2 = f6_1_t11 + f6_1_t12;
+    store(&a[518], f6_2_2.store());
+    let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
+    store(&a[519], f6_3_2.store());
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    store(&a[520], f6_4_2_unscaled.store());
+    let w6_2 = L::load(cpu, load(&a[499]));
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    store(&a[521], f6_5_1_unscaled.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
+    store(&a[522], f6_5_0.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[523], f6_6_0_unscaled.store());
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
+    store(&a[524], f6_6_1.store());
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    store(&a[525], f6_7_3_unscaled.store());
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[526], f6_8_4_unscaled.store());
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[527], f6_9_5_unscaled.store());
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let n2295 = (-a6_1).madd(f6_2_2, a6_2 * f6_2_2);
+    store(&a[528], n2295.store());
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2305 = a6_4 * f6_4_2_unscaled;
+    store(&a[529], n2305.store());
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let n2317 = a6_6 * f6_6_0_unscaled;
+    store(&a[530], n2317.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2344 = L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1);
+    store(&a[531], n2344.store());
 }
-/// Task 6 `f_2^1..9+F_2+…`: 97 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `wd_5..6+f_5^1..2,4..9+F_5+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -432,123 +476,86 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let v2_0 = -v2_t1;
-    let v2_t2 = L::load(cpu, load(&a[389]));
-    let v2_2 = -v2_t2;
-    let v2_3 = L::c(cpu, 0.13585) * v2_t2;
-    let v2_5 = L::c(cpu, -0.13585) * v2_t1;
-    let w2_t2 = L::load(cpu, load(&a[480]));
-    let w2_3 = L::c(cpu, 0.13585) * w2_t2;
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let ebar2_1 = qdr2 - qd2;
-    store(&a[528], ebar2_1.store());
-    let ebar2_2 = v2_t2 - w2_t2;
-    store(&a[529], ebar2_2.store());
-    let ebar2_3 = w2_3 - v2_3;
-    store(&a[530], ebar2_3.store());
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[400]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t7 = w2_t2 * f2_1_t2;
-    let f2_1_t8 = qdr2 * f2_1_t3;
-    let f2_1_t9 = w2_t2 * f2_1_t1;
-    let w2_t1 = L::load(cpu, load(&a[390]));
-    let f2_1_t10 = w2_t1 * f2_1_t3;
-    let f2_1_t11 = f2_1_t1 * f2_1_t6;
-    let f2_1_t12 = w2_t1 * f2_1_t2;
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    store(&a[531], f2_1_t13.store());
-    let f2_1_t14 = w2_t1 * f2_1_t1;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    store(&a[532], f2_1_t15.store());
-    let f2_3_1 = f2_1_t9 + f2_1_t10;
-    let f2_1_2 = f2_1_t11 + f2_1_t12;
-    store(&a[533], f2_1_2.store());
-    let wd2_0 = L::load(cpu, load(&a[438]));
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    store(&a[534], f2_1_0.store());
-    let adot2_1_t1 = ebar2_1 * f2_3_1;
-    store(&a[535], adot2_1_t1.store());
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    store(&a[536], f2_2_0.store());
-    let f2_2_2 = f2_2_t1 - f2_1_t12;
-    store(&a[537], f2_2_2.store());
-    let qddr2 = L::load(cpu, load(&a[433]));
-    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
-    store(&a[538], f2_2_1.store());
-    let f2_3_0 = f2_1_t8 - f2_1_t7;
-    store(&a[539], f2_3_0.store());
-    let wd2_t5 = L::load(cpu, load(&a[439]));
-    let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
-    store(&a[540], f2_3_2.store());
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    let f2_4_t2 = f2_1_t2 * f2_1_t6;
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    let f2_4_2 = f2_4_t2 + (L::c(cpu, -2.0).madd(f2_1_t14, -f2_4_t1));
-    store(&a[541], f2_4_2.store());
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t10;
-    let f2_4_0 = qddr2 + f2_4_t4;
-    store(&a[542], f2_4_0.store());
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_0);
-    store(&a[543], f2_4_1.store());
-    let f2_5_t1 = f2_1_t3 * f2_1_t6;
-    let f2_5_t2 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t3);
-    let f2_5_1 = f2_4_t3 - f2_5_t2;
-    store(&a[544], f2_5_1.store());
-    let f2_5_0 = f2_2_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t12, f2_1_t11)) - wd2_t5;
-    store(&a[545], f2_5_0.store());
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t7, f2_1_t8)));
-    store(&a[546], f2_5_2.store());
-    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t2);
-    store(&a[547], f2_6_0.store());
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
-    store(&a[548], f2_6_1.store());
-    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
-    store(&a[549], f2_6_2.store());
-    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    store(&a[550], f2_7_3.store());
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t4);
-    let f2_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t5);
-    let f2_7_2 = f2_7_t2 - f2_7_t1;
-    store(&a[551], f2_7_2.store());
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qddr2_t1 = L::load(cpu, load(&a[432]));
-    let f2_7_5 = qddr2_t1 - qdd_d2 - f2_4_t4;
-    store(&a[552], f2_7_5.store());
-    let n484 = (-qdr2).madd(f2_1_t4, f2_1_t15);
-    store(&a[553], n484.store());
-    let n486 = f2_1_t5.madd(f2_1_t6, -f2_1_t13);
-    store(&a[554], n486.store());
-    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
-    store(&a[555], f2_8_3.store());
-    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
-    store(&a[556], f2_8_5.store());
-    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    store(&a[557], f2_9_5.store());
-    let f2_9_0 = f2_7_t1 - f2_7_t2;
-    store(&a[558], f2_9_0.store());
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2898 = a2_3.madd(f2_3_1, (-a2_1).madd(f2_3_1, a2_2 * f2_2_1));
-    store(&a[559], n2898.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2934 = a2_8.madd(f2_8_3, a2_7 * f2_7_3);
-    store(&a[560], n2934.store());
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2946 = a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5));
-    store(&a[561], n2946.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let X5_00 = L::load(cpu, load(&a[487]));
+    let wd4_1 = L::load(cpu, load(&a[462]));
+    let X5_01 = L::load(cpu, load(&a[486]));
+    let wd4_0_neg = L::load(cpu, load(&a[463]));
+    let v5_0 = L::load(cpu, load(&a[488]));
+    let qdr5 = L::load(cpu, load(&a[480]));
+    let wd5_1 = (-qdr5).madd(v5_0, wd4_1.madd(X5_00, wd4_0_neg * X5_01));
+    let w5_0 = L::load(cpu, load(&a[491]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[544], ebar5_0.store());
+    let w5_1 = L::load(cpu, load(&a[492]));
+    let v5_1 = L::load(cpu, load(&a[489]));
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[545], ebar5_1.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    let v5_2 = L::load(cpu, load(&a[490]));
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    let w5_2 = L::load(cpu, load(&a[493]));
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    store(&a[546], f5_1_t7.store());
+    let f5_1_t8 = w5_1 * f5_1_t3;
+    store(&a[547], f5_1_t8.store());
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    let f5_1_t11 = w5_1 * f5_1_t1;
+    store(&a[548], f5_1_t11.store());
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    store(&a[549], f5_1_t12.store());
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    store(&a[550], adot5_1_t1.store());
+    let f5_3_0 = f5_1_t7 + f5_1_t8;
+    store(&a[551], f5_3_0.store());
+    let f5_2_1 = wd5_1 + (f5_1_t9 - f5_1_t10);
+    store(&a[552], f5_2_1.store());
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
+    store(&a[553], adot5_2_t1.store());
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
+    store(&a[554], f5_4_2_unscaled.store());
+    let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_1);
+    store(&a[555], f5_4_0.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    store(&a[556], f5_5_1_unscaled.store());
+    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
+    store(&a[557], f5_6_0_unscaled.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
+    store(&a[558], f5_6_2.store());
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    store(&a[559], f5_7_3_unscaled.store());
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    store(&a[560], f5_8_4_unscaled.store());
+    let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
+    store(&a[561], f5_9_5_unscaled.store());
+    let X6_00 = L::load(cpu, load(&a[495]));
+    let n1953 = L::c(cpu, 0.09465) * (wd5_1 * X6_00);
+    store(&a[562], n1953.store());
+    let X6_20 = L::load(cpu, load(&a[494]));
+    let n1963 = L::c(cpu, 0.09465) * (wd5_1 * X6_20);
+    store(&a[563], n1963.store());
+    let wd6_1 = qddr6 + wd5_1;
+    store(&a[564], wd6_1.store());
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let n2390 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
+    store(&a[565], n2390.store());
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2400 = a5_5 * f5_5_1_unscaled;
+    store(&a[566], n2400.store());
 }
-/// Task 7 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `v_2..4+f_2^1,4^1+w_3..4+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -563,14 +570,107 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[576], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[577], X5_00.store());
+    let v2_t1 = L::load(cpu, load(&a[420]));
+    let v2_0 = -v2_t1;
+    let v2_t2 = L::load(cpu, load(&a[421]));
+    let v2_2 = -v2_t2;
+    let v2_5 = L::c(cpu, -0.13585) * v2_t1;
+    let w2_0_neg = L::load(cpu, load(&a[422]));
+    let ebar2_0 = v2_t1 - w2_0_neg;
+    store(&a[576], ebar2_0.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    store(&a[577], f2_1_t3.store());
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    store(&a[578], f2_1_t5.store());
+    let w2_2_neg = L::load(cpu, load(&a[423]));
+    let f2_1_t8 = w2_2_neg * f2_1_t1;
+    store(&a[579], f2_1_t8.store());
+    let f2_1_t9 = w2_0_neg * f2_1_t3;
+    store(&a[580], f2_1_t9.store());
+    let n306 = f2_1_t9 - f2_1_t8;
+    store(&a[581], n306.store());
+    let qdr2 = L::load(cpu, load(&a[384]));
+    let f2_1_t10 = qdr2 * f2_1_t1;
+    store(&a[582], f2_1_t10.store());
+    let f2_1_t12 = w2_0_neg * f2_1_t1;
+    store(&a[583], f2_1_t12.store());
+    let f2_3_1 = f2_1_t8 + f2_1_t9;
+    store(&a[584], f2_3_1.store());
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v3_t3 = L::load(cpu, load(&a[427]));
+    let v3_t4 = L::load(cpu, load(&a[428]));
+    let v3_3 = L::c(cpu, 0.425)
+        .madd(
+            qd2 * X3_00,
+            L::c(cpu, 0.016149999999999998)
+                .madd(v3_t3, L::c(cpu, 0.016149999999999998) * v3_t4),
+        );
+    store(&a[585], v3_3.store());
+    let v3_4 = L::c(cpu, 0.425) * v2_t1;
+    store(&a[586], v3_4.store());
+    let X3_20 = L::load(cpu, load(&a[400]));
+    let v3_t1 = L::load(cpu, load(&a[424]));
+    let v3_t2 = L::load(cpu, load(&a[425]));
+    let v3_5 = L::c(cpu, 0.425)
+        .madd(
+            qd2 * X3_20,
+            (-L::c(cpu, 0.016149999999999998))
+                .madd(v3_t1, L::c(cpu, 0.016149999999999998) * v3_t2),
+        );
+    store(&a[587], v3_5.store());
+    let w3_t3 = L::load(cpu, load(&a[433]));
+    let w3_t4 = L::load(cpu, load(&a[434]));
+    let w3_3 = L::c(cpu, 0.425)
+        .madd(
+            qdr2 * X3_00,
+            L::c(cpu, 0.016149999999999998)
+                .madd(w3_t3, L::c(cpu, 0.016149999999999998) * w3_t4),
+        );
+    store(&a[588], w3_3.store());
+    let w3_4 = L::c(cpu, 0.425) * w2_0_neg;
+    let w3_t1 = L::load(cpu, load(&a[430]));
+    let w3_t2 = L::load(cpu, load(&a[431]));
+    let w3_5 = L::c(cpu, 0.425)
+        .madd(
+            qdr2 * X3_20,
+            (-L::c(cpu, 0.016149999999999998))
+                .madd(w3_t1, L::c(cpu, 0.016149999999999998) * w3_t2),
+        );
+    store(&a[589], w3_5.store());
+    let X4_00_neg = L::load(cpu, load(&a[435]));
+    let v3_1 = L::load(cpu, load(&a[390]));
+    let X4_20 = L::load(cpu, load(&a[436]));
+    let v4_t1 = v3_5
+        .madd(X4_20, L::c(cpu, 0.39225).madd(v3_1 * X4_00_neg, v3_3 * X4_00_neg));
+    store(&a[590], v4_t1.store());
+    let v4_3 = -v4_t1;
+    store(&a[591], v4_3.store());
+    let v3_0 = L::load(cpu, load(&a[426]));
+    let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
+    store(&a[592], v4_4.store());
+    let v4_5 = (-v3_5)
+        .madd(X4_00_neg, v3_3.madd(X4_20, L::c(cpu, 0.39225) * (v3_1 * X4_20)));
+    store(&a[593], v4_5.store());
+    let w3_1 = L::load(cpu, load(&a[391]));
+    let w4_3_neg = w3_5
+        .madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * X4_00_neg, w3_3 * X4_00_neg));
+    store(&a[594], w4_3_neg.store());
+    let w3_0 = L::load(cpu, load(&a[432]));
+    let w4_4 = (-L::c(cpu, 0.39225)).madd(w3_0, w3_4);
+    store(&a[595], w4_4.store());
+    let w4_5 = (-w3_5)
+        .madd(X4_00_neg, w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20)));
+    store(&a[596], w4_5.store());
+    let ebar4_3 = v4_t1 - w4_3_neg;
+    store(&a[597], ebar4_3.store());
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[598], ebar4_4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[599], f4_1_t5.store());
 }
-/// Task 8 `qddr_3..4+wd_2..5+v_3..5+w_4..5+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `f_2^1..7,9+F_2+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -585,89 +685,67 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let wd2_t2 = L::load(cpu, load(&a[435]));
-    let X2_20 = L::load(cpu, load(&a[387]));
-    let wd2_t4 = L::load(cpu, load(&a[437]));
-    let wd2_3 = L::c(cpu, 0.13585)
-        .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
-    store(&a[592], wd2_3.store());
-    let wd2_t1 = L::load(cpu, load(&a[434]));
-    let sin_q2 = L::load(cpu, load(&a[386]));
-    let wd2_t3 = L::load(cpu, load(&a[436]));
-    let wd2_5 = L::c(cpu, 0.13585)
-        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(sin_q2, L::c(cpu, -0.13585) * wd2_t3));
-    store(&a[593], wd2_5.store());
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let v3_4 = L::c(cpu, 0.425) * v2_t1;
-    store(&a[594], v3_4.store());
-    let qddr2 = L::load(cpu, load(&a[433]));
-    let wd3_1 = qddr2 + qddr3;
-    store(&a[595], wd3_1.store());
-    let v3_t5 = L::load(cpu, load(&a[482]));
-    let qdr3 = L::load(cpu, load(&a[403]));
-    let n665 = L::load(cpu, load(&a[446]));
-    let wd3_0 = qdr3.madd(v3_t5, n665);
-    store(&a[596], wd3_0.store());
-    let v3_0 = L::load(cpu, load(&a[481]));
-    let n669 = L::load(cpu, load(&a[449]));
-    let wd3_2 = qdr3.madd(v3_0, n669);
-    store(&a[597], wd3_2.store());
-    let n1062 = L::load(cpu, load(&a[495]));
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let v4_0 = (-v3_0).madd(sin_q4, n1062);
-    store(&a[598], v4_0.store());
-    let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
-    store(&a[599], v4_4.store());
-    let w3_4 = L::load(cpu, load(&a[443]));
-    let w4_t4 = L::load(cpu, load(&a[504]));
-    let w4_4 = w3_4 - w4_t4;
-    store(&a[600], w4_4.store());
-    let wd4_1 = qddr4 + wd3_1;
-    store(&a[601], wd4_1.store());
-    let v4_2 = L::load(cpu, load(&a[496]));
-    let qdr4 = L::load(cpu, load(&a[405]));
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let wd4_t5 = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * sin_q4));
-    store(&a[602], wd4_t5.store());
-    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(sin_q4, wd3_0 * X4_20));
-    store(&a[603], wd4_2.store());
-    let ebar4_4 = w4_4 - v4_4;
-    store(&a[604], ebar4_4.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[605], f4_1_t1.store());
-    let f4_1_t9 = w4_t4 - w3_4;
-    store(&a[606], f4_1_t9.store());
-    let X5_00 = L::load(cpu, load(&a[577]));
-    let X5_01 = L::load(cpu, load(&a[576]));
-    let v4_1 = L::load(cpu, load(&a[412]));
-    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[607], v5_0.store());
-    let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[608], v5_1.store());
-    let v5_t2 = v4_4 * X5_01;
-    store(&a[609], v5_t2.store());
-    let w4_0 = L::load(cpu, load(&a[501]));
-    let w4_1 = L::load(cpu, load(&a[413]));
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[610], w5_0.store());
-    let w5_t1 = w4_0 * X5_01;
-    store(&a[611], w5_t1.store());
-    let w5_t2 = w4_1 * X5_00;
-    store(&a[612], w5_t2.store());
-    let n1618 = wd4_1 * X5_01;
-    store(&a[613], n1618.store());
+    let v2_t2 = L::load(cpu, load(&a[421]));
+    let v2_3 = L::c(cpu, 0.13585) * v2_t2;
+    let w2_2_neg = L::load(cpu, load(&a[423]));
+    let ebar2_2 = v2_t2 - w2_2_neg;
+    store(&a[608], ebar2_2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
+    let f2_1_t6 = w2_2_neg * f2_1_t2;
+    let qdr2 = L::load(cpu, load(&a[384]));
+    let f2_1_t3 = L::load(cpu, load(&a[577]));
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    let w2_0_neg = L::load(cpu, load(&a[422]));
+    let f2_1_t11 = w2_0_neg * f2_1_t2;
+    let f2_1_t5 = L::load(cpu, load(&a[578]));
+    let n314 = qdr2 * f2_1_t5;
+    store(&a[609], n314.store());
+    let f2_1_t13 = w2_2_neg * f2_1_t3;
+    let n328 = qdr2 * f2_1_t4;
+    store(&a[610], n328.store());
+    let f2_1_t10 = L::load(cpu, load(&a[582]));
+    let f2_1_2 = f2_1_t11 - f2_1_t10;
+    store(&a[611], f2_1_2.store());
+    let wd2_0 = L::load(cpu, load(&a[449]));
+    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
+    store(&a[612], f2_1_0.store());
+    let f2_2_0 = f2_1_t6 - f2_1_t7;
+    store(&a[613], f2_2_0.store());
+    let wd2_2_neg = L::load(cpu, load(&a[450]));
+    let f2_3_2_neg = wd2_2_neg + (f2_1_t10 + f2_1_t11);
+    store(&a[614], f2_3_2_neg.store());
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    let f2_1_t12 = L::load(cpu, load(&a[583]));
+    let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
+    store(&a[615], f2_4_2_unscaled.store());
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    store(&a[616], f2_4_1.store());
+    let f2_5_1_unscaled = f2_1_t12 - f2_1_t13;
+    store(&a[617], f2_5_1_unscaled.store());
+    let f2_5_0_neg = L::c(cpu, 2.0).madd(f2_1_t11, wd2_2_neg);
+    store(&a[618], f2_5_0_neg.store());
+    let f2_5_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0);
+    store(&a[619], f2_5_2.store());
+    let f2_6_0_unscaled = f2_1_t13 + f2_4_t1;
+    store(&a[620], f2_6_0_unscaled.store());
+    let f2_8_3 = L::c(cpu, 2.0).madd(f2_1_t10, wd2_2_neg);
+    store(&a[621], f2_8_3.store());
+    let f2_7_3_unscaled = f2_1_t13 - f2_4_t1;
+    let f2_7_2 = (-L::c(cpu, 2.0))
+        .madd(w2_2_neg * f2_1_t4, L::c(cpu, 2.0) * (w2_0_neg * f2_1_t5));
+    store(&a[622], f2_7_2.store());
+    let n451 = ebar2_2 * f2_7_3_unscaled;
+    store(&a[623], n451.store());
+    let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
+    store(&a[624], f2_9_5_unscaled.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2790 = a2_8.madd(f2_8_3, L::c(cpu, 2.0) * (a2_7 * f2_7_3_unscaled));
+    store(&a[625], n2790.store());
 }
-/// Task 9 `w_4..6+f_4^1,5^1,6^1+v_5..6+wd_5..6+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `adot_2^1..10+F_2+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -682,85 +760,122 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[624], qdr6.store());
-    let w4_t5 = L::load(cpu, load(&a[520]));
-    let w4_t6 = L::load(cpu, load(&a[521]));
-    let w4_5 = w4_t5 - w4_t6;
-    store(&a[625], w4_5.store());
-    let f4_1_t8 = w4_t6 - w4_t5;
-    store(&a[626], f4_1_t8.store());
-    let X5_01 = L::load(cpu, load(&a[576]));
-    let v4_t1 = L::load(cpu, load(&a[516]));
-    let v4_2 = L::load(cpu, load(&a[496]));
-    let X5_00 = L::load(cpu, load(&a[577]));
-    let v4_4 = L::load(cpu, load(&a[599]));
-    let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, L::c(cpu, 0.093) * (v4_2 * X5_01)));
-    store(&a[627], v5_4.store());
-    let w5_t2 = L::load(cpu, load(&a[612]));
-    let w5_t1 = L::load(cpu, load(&a[611]));
-    let w5_1 = w5_t2 - w5_t1;
-    store(&a[628], w5_1.store());
-    let w4_0 = L::load(cpu, load(&a[501]));
-    let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
-    store(&a[629], w5_5.store());
-    let wd4_2 = L::load(cpu, load(&a[603]));
-    let n1623 = wd4_2 * X5_00;
-    store(&a[630], n1623.store());
-    let n1631 = L::c(cpu, 0.093) * (wd4_2 * X5_01);
-    store(&a[631], n1631.store());
-    let v5_1 = L::load(cpu, load(&a[608]));
-    let qdr5 = L::load(cpu, load(&a[512]));
-    let wd4_t5 = L::load(cpu, load(&a[602]));
-    let n1618 = L::load(cpu, load(&a[613]));
-    let wd5_0 = qdr5.madd(v5_1, (-wd4_t5).madd(X5_00, n1618));
-    store(&a[632], wd5_0.store());
-    let w5_2 = L::load(cpu, load(&a[523]));
-    let v5_2 = L::load(cpu, load(&a[507]));
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[633], ebar5_2.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[634], f5_1_t2.store());
-    let f5_1_t7 = w5_t1 - w5_t2;
-    store(&a[635], f5_1_t7.store());
-    let w5_0 = L::load(cpu, load(&a[610]));
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    store(&a[636], f5_1_t14.store());
-    let X6_00 = L::load(cpu, load(&a[525]));
-    let v5_0 = L::load(cpu, load(&a[607]));
-    let X6_20 = L::load(cpu, load(&a[524]));
-    let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
-    store(&a[637], v6_0.store());
-    let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
-    store(&a[638], v6_2.store());
-    let n2024 = L::c(cpu, 0.09465) * (v5_1 * X6_00);
-    store(&a[639], n2024.store());
-    let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
-    store(&a[640], v6_4.store());
-    let n2034 = L::c(cpu, 0.09465) * (v5_1 * X6_20);
-    store(&a[641], n2034.store());
-    let n2048 = L::c(cpu, 0.09465) * (w5_1 * X6_00);
-    store(&a[642], n2048.store());
-    let w6_t4 = w5_5 * X6_20;
-    store(&a[643], w6_t4.store());
-    let n2058 = L::c(cpu, 0.09465) * (w5_1 * X6_20);
-    store(&a[644], n2058.store());
-    let w6_1 = qdr6 + w5_1;
-    store(&a[645], w6_1.store());
-    let n2076 = wd5_0 * X6_00;
-    store(&a[646], n2076.store());
-    let n2080 = wd5_0 * X6_20;
-    store(&a[647], n2080.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[648], f6_1_t1.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[649], f6_1_t3.store());
+    let s2 = L::load(cpu, load(&a[385]));
+    let f2_3_1 = L::load(cpu, load(&a[584]));
+    let adot2_1_t1 = s2 * f2_3_1;
+    let f2_1_0 = L::load(cpu, load(&a[612]));
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let n338 = ebar2_0.madd(f2_1_0, adot2_1_t1);
+    store(&a[640], n338.store());
+    let qddr2 = L::load(cpu, load(&a[448]));
+    let n306 = L::load(cpu, load(&a[581]));
+    let f2_2_1 = qddr2 + n306;
+    let f2_2_0 = L::load(cpu, load(&a[613]));
+    let adot2_2_t1 = ebar2_0 * f2_2_0;
+    let n349 = (-s2).madd(f2_2_1, adot2_2_t1);
+    store(&a[641], n349.store());
+    let n359 = adot2_1_t1 + adot2_2_t1;
+    store(&a[642], n359.store());
+    let f2_1_t9 = L::load(cpu, load(&a[580]));
+    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
+    let adot2_4_t1 = ebar2_0 * f2_4_0;
+    let p2_4 = L::load(cpu, load(&a[117]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[615]));
+    let ebar2_2 = L::load(cpu, load(&a[608]));
+    let f2_4_1 = L::load(cpu, load(&a[616]));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(ebar2_2 * f2_4_2_unscaled, (-s2).madd(f2_4_1, adot2_4_t1)));
+    store(&a[308], adot2_4.store());
+    let f2_5_0_neg = L::load(cpu, load(&a[618]));
+    let f2_5_1_unscaled = L::load(cpu, load(&a[617]));
+    let n400 = L::c(cpu, 2.0).madd(s2 * f2_5_1_unscaled, ebar2_0 * f2_5_0_neg);
+    store(&a[643], n400.store());
+    let f2_6_0_unscaled = L::load(cpu, load(&a[620]));
+    let f2_8_3 = L::load(cpu, load(&a[621]));
+    let n417 = s2.madd(f2_8_3, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled));
+    store(&a[644], n417.store());
+    let n328 = L::load(cpu, load(&a[610]));
+    let wd2_5 = L::load(cpu, load(&a[452]));
+    let f2_7_1 = L::c(cpu, 2.0).madd(n328, -wd2_5);
+    store(&a[645], f2_7_1.store());
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let n451 = L::load(cpu, load(&a[623]));
+    let f2_7_2 = L::load(cpu, load(&a[622]));
+    let adot2_7 = p2_7
+        * ((-L::c(cpu, 0.13585))
+            .madd(
+                adot2_4_t1,
+                (-L::c(cpu, 0.2717)).madd(n451, (-s2).madd(f2_7_1, ebar2_2 * f2_7_2)),
+            ));
+    store(&a[311], adot2_7.store());
+    let wd2_3 = L::load(cpu, load(&a[451]));
+    let n314 = L::load(cpu, load(&a[609]));
+    let f2_9_1 = L::c(cpu, 2.0).madd(n314, wd2_3);
+    store(&a[646], f2_9_1.store());
+    let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
+    let p2_8 = L::load(cpu, load(&a[121]));
+    let adot2_8 = p2_8
+        * (L::c(cpu, 0.13585)
+            .madd(
+                ebar2_0 * f2_4_1,
+                -(L::c(cpu, 0.13585).madd(ebar2_2 * f2_8_3, adot2_8_t1)),
+            ));
+    store(&a[312], adot2_8.store());
+    let n524 = s2.madd(f2_9_1, ebar2_0 * f2_7_2);
+    store(&a[647], n524.store());
+    let f2_9_5_unscaled = L::load(cpu, load(&a[624]));
+    let n530 = ebar2_0 * f2_9_5_unscaled;
+    store(&a[648], n530.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
+    let adot2_10 = L::c(cpu, -0.13585) * (p2_10 * adot2_8_t1);
+    store(&a[314], adot2_10.store());
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2751 = a2_4
+        .madd(f2_4_1, a2_3.madd(f2_3_1, (-a2_1).madd(f2_3_1, a2_2 * f2_2_1)));
+    store(&a[649], n2751.store());
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2756 = a2_5 * f2_5_1_unscaled;
+    store(&a[650], n2756.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2804 = (-a2_9)
+        .madd(
+            f2_7_2,
+            (-a2_8)
+                .madd(
+                    f2_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a2_6 * f2_6_0_unscaled,
+                            (-a2_5)
+                                .madd(
+                                    f2_5_0_neg,
+                                    a2_4
+                                        .madd(
+                                            f2_4_0,
+                                            (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[651], n2804.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2816 = (-a2_10)
+        .madd(
+            f2_7_1,
+            L::c(cpu, 2.0)
+                .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
+        );
+    store(&a[652], n2816.store());
 }
-/// Task 10 `adot_2^1..9+F_2+…`: 91 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `adot_2^1..3,5..6,9+F_2+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -775,81 +890,55 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let w2_t1 = L::load(cpu, load(&a[390]));
-    let ebar2_0 = v2_t1 - w2_t1;
-    let ebar2_5 = (-L::c(cpu, 0.13585)).madd(w2_t1, L::c(cpu, 0.13585) * v2_t1);
-    store(&a[656], ebar2_5.store());
+    let ebar2_2 = L::load(cpu, load(&a[608]));
+    let f2_1_2 = L::load(cpu, load(&a[611]));
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
     let p2_1 = L::load(cpu, load(&a[114]));
-    let f2_1_2 = L::load(cpu, load(&a[533]));
-    let ebar2_2 = L::load(cpu, load(&a[529]));
-    let adot2_1_t1 = L::load(cpu, load(&a[535]));
-    let f2_1_0 = L::load(cpu, load(&a[534]));
-    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_0.madd(f2_1_0, -adot2_1_t1)));
+    let n338 = L::load(cpu, load(&a[640]));
+    let adot2_1 = p2_1 * (n338 + adot2_1_t2);
     store(&a[305], adot2_1.store());
     let p2_2 = L::load(cpu, load(&a[115]));
-    let f2_2_2 = L::load(cpu, load(&a[537]));
-    let f2_2_1 = L::load(cpu, load(&a[538]));
-    let ebar2_1 = L::load(cpu, load(&a[528]));
-    let f2_2_0 = L::load(cpu, load(&a[536]));
-    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    let n349 = L::load(cpu, load(&a[641]));
+    let adot2_2 = p2_2 * (n349 - adot2_1_t2);
     store(&a[306], adot2_2.store());
+    let f2_3_2_neg = L::load(cpu, load(&a[614]));
+    let n359 = L::load(cpu, load(&a[642]));
     let p2_3 = L::load(cpu, load(&a[116]));
-    let f2_3_2 = L::load(cpu, load(&a[540]));
-    let f2_3_0 = L::load(cpu, load(&a[539]));
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, adot2_1_t1)));
+    let adot2_3 = -(p2_3 * (ebar2_2.madd(f2_3_2_neg, n359)));
     store(&a[307], adot2_3.store());
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let f2_4_2 = L::load(cpu, load(&a[541]));
-    let f2_4_1 = L::load(cpu, load(&a[543]));
-    let f2_4_0 = L::load(cpu, load(&a[542]));
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
-    store(&a[308], adot2_4.store());
-    let f2_5_0 = L::load(cpu, load(&a[545]));
-    let f2_5_1 = L::load(cpu, load(&a[544]));
-    let n395 = ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0);
-    store(&a[657], n395.store());
-    let f2_6_0 = L::load(cpu, load(&a[547]));
-    let f2_6_1 = L::load(cpu, load(&a[548]));
-    let n411 = ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0);
-    store(&a[658], n411.store());
-    let wd2_5 = L::load(cpu, load(&a[593]));
-    let f2_1_t15 = L::load(cpu, load(&a[532]));
-    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t15, wd2_5);
-    store(&a[659], f2_10_5.store());
-    let f2_7_2 = L::load(cpu, load(&a[551]));
-    let n454 = (-ebar2_1).madd(f2_10_5, ebar2_2 * f2_7_2);
-    store(&a[660], n454.store());
-    let n484 = L::load(cpu, load(&a[553]));
-    let f2_8_0 = wd2_5 + n484;
-    let n486 = L::load(cpu, load(&a[554]));
-    let wd2_3 = L::load(cpu, load(&a[592]));
-    let f2_8_2 = n486 - wd2_3;
-    let n496 = ebar2_2.madd(f2_8_2, ebar2_0 * f2_8_0);
-    store(&a[661], n496.store());
-    let f2_1_t13 = L::load(cpu, load(&a[531]));
-    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
-    store(&a[662], f2_9_1.store());
-    let f2_9_0 = L::load(cpu, load(&a[558]));
-    let n523 = ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0);
-    store(&a[663], n523.store());
+    let p2_5 = L::load(cpu, load(&a[118]));
+    let n400 = L::load(cpu, load(&a[643]));
+    let f2_5_2 = L::load(cpu, load(&a[619]));
+    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, -n400));
+    store(&a[309], adot2_5.store());
+    let qddr2 = L::load(cpu, load(&a[448]));
+    let f2_1_t8 = L::load(cpu, load(&a[579]));
+    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t8, qddr2);
+    let adot2_6_t1 = ebar2_2 * f2_6_2;
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let n417 = L::load(cpu, load(&a[644]));
+    let adot2_6 = p2_6 * (n417 + adot2_6_t1);
+    store(&a[310], adot2_6.store());
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let n524 = L::load(cpu, load(&a[647]));
+    let n530 = L::load(cpu, load(&a[648]));
+    let adot2_9 = p2_9
+        * (L::c(cpu, 0.2717).madd(n530, -(L::c(cpu, 0.13585).madd(adot2_6_t1, n524))));
+    store(&a[313], adot2_9.store());
+    let f2_7_2 = L::load(cpu, load(&a[622]));
+    let a2_7 = L::load(cpu, load(&a[214]));
     let a2_6 = L::load(cpu, load(&a[213]));
     let a2_5 = L::load(cpu, load(&a[212]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[615]));
     let a2_4 = L::load(cpu, load(&a[211]));
-    let n2898 = L::load(cpu, load(&a[559]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2925 = (-a2_7)
-        .madd(f2_10_5, a2_6.madd(f2_6_1, a2_5.madd(f2_5_1, a2_4.madd(f2_4_1, n2898))));
-    store(&a[664], n2925.store());
-    let f2_6_2 = L::load(cpu, load(&a[549]));
-    let f2_5_2 = L::load(cpu, load(&a[546]));
     let a2_3 = L::load(cpu, load(&a[210]));
     let a2_2 = L::load(cpu, load(&a[209]));
     let a2_1 = L::load(cpu, load(&a[208]));
+    let f2_9_1 = L::load(cpu, load(&a[646]));
     let a2_8 = L::load(cpu, load(&a[215]));
-    let n2933 = a2_8
+    let n2789 = (-a2_8)
         .madd(
-            f2_8_2,
+            f2_9_1,
             a2_7
                 .madd(
                     f2_7_2,
@@ -859,48 +948,24 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             a2_5
                                 .madd(
                                     f2_5_2,
-                                    a2_4
+                                    (-L::c(cpu, 2.0))
                                         .madd(
-                                            f2_4_2,
-                                            a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)),
+                                            a2_4 * f2_4_2_unscaled,
+                                            (-a2_3)
+                                                .madd(f2_3_2_neg, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[665], n2933.store());
+    store(&a[656], n2789.store());
     let a2_9 = L::load(cpu, load(&a[216]));
-    let n2942 = a2_9
-        .madd(
-            f2_9_0,
-            a2_8
-                .madd(
-                    f2_8_0,
-                    a2_6
-                        .madd(
-                            f2_6_0,
-                            a2_5
-                                .madd(
-                                    f2_5_0,
-                                    a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[666], n2942.store());
-    let n2934 = L::load(cpu, load(&a[560]));
+    let n2790 = L::load(cpu, load(&a[625]));
     let a2_10 = L::load(cpu, load(&a[217]));
-    let n2950 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, n2934));
-    store(&a[667], n2950.store());
-    let n2946 = L::load(cpu, load(&a[561]));
-    let n2952 = a2_10.madd(f2_10_5, n2946);
-    store(&a[668], n2952.store());
+    let n2814 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, n2790));
+    store(&a[657], n2814.store());
 }
-/// Task 11 `f_3^1..9+F_3+…`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `wd_3`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -915,102 +980,19 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t5 = L::load(cpu, load(&a[482]));
-    let v3_2 = -v3_t5;
-    let w3_t5 = L::load(cpu, load(&a[488]));
-    let ebar3_2 = v3_t5 - w3_t5;
-    store(&a[672], ebar3_2.store());
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[673], f3_1_t3.store());
-    let v3_3 = L::load(cpu, load(&a[440]));
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[594]));
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_1 = L::load(cpu, load(&a[408]));
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t1 = L::load(cpu, load(&a[490]));
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[485]));
-    let f3_1_t2 = L::load(cpu, load(&a[410]));
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = w3_t5 * f3_1_t5;
-    store(&a[674], f3_1_t14.store());
-    let n746 = w3_t5 * f3_1_t4;
-    store(&a[675], n746.store());
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[676], f3_2_2.store());
-    let wd3_0 = L::load(cpu, load(&a[596]));
-    let f3_1_t8 = L::load(cpu, load(&a[492]));
-    let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
-    let ebar3_0 = L::load(cpu, load(&a[489]));
-    let n767 = ebar3_0 * f3_1_0;
-    store(&a[677], n767.store());
-    let f3_2_0 = f3_1_t8 - f3_1_t9;
-    let n777 = ebar3_0 * f3_2_0;
-    store(&a[678], n777.store());
-    let f3_3_0 = f3_1_t9 - f3_1_t8;
-    let wd3_2 = L::load(cpu, load(&a[597]));
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    store(&a[679], f3_3_2.store());
-    let n786 = ebar3_0 * f3_3_0;
-    store(&a[680], n786.store());
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t1 = L::load(cpu, load(&a[411]));
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
-    store(&a[681], f3_4_2.store());
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    store(&a[682], f3_4_1.store());
-    let f3_1_t7 = L::load(cpu, load(&a[491]));
-    let f3_5_t1 = f3_1_t1 * f3_1_t7;
-    let f3_5_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    store(&a[683], f3_5_1.store());
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[684], f3_5_0.store());
-    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    store(&a[685], f3_5_2.store());
-    let f3_6_t1 = f3_1_t2 * f3_1_t7;
-    let f3_6_0 = f3_4_t3 + f3_5_t2;
-    store(&a[686], f3_6_0.store());
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    store(&a[687], f3_6_1.store());
-    let f3_7_3 = f3_5_t2 - f3_4_t3;
-    store(&a[688], f3_7_3.store());
-    let f3_7_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let n887 = f3_1_t5.madd(f3_1_t7, f3_7_t1 - f3_1_t16);
-    store(&a[689], n887.store());
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    store(&a[690], f3_7_4.store());
-    let f3_9_2 = f3_1_t4.madd(f3_1_t7, w3_0 * f3_1_t4);
-    store(&a[691], f3_9_2.store());
-    let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    store(&a[692], f3_8_4.store());
-    let n948 = L::c(cpu, 2.0).madd(f3_1_t16, -f3_7_t1);
-    store(&a[693], n948.store());
-    let f3_8_3 = f3_6_t2 - wd3_2;
-    store(&a[694], f3_8_3.store());
-    let f3_9_5 = f3_5_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_4_t2));
-    store(&a[695], f3_9_5.store());
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let n2788 = a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0));
-    store(&a[696], n2788.store());
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2796 = a3_4
-        .madd(f3_4_2, a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)));
-    store(&a[697], n2796.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2826 = a3_8.madd(f3_8_3, a3_7 * f3_7_3);
-    store(&a[698], n2826.store());
-    let n2827 = a3_8.madd(f3_8_4, a3_7 * f3_7_4);
-    store(&a[699], n2827.store());
+    let X3_20 = L::load(cpu, load(&a[400]));
+    let wd2_5 = L::load(cpu, load(&a[452]));
+    let n684 = L::load(cpu, load(&a[453]));
+    let v3_5 = L::load(cpu, load(&a[587]));
+    let qdr3 = L::load(cpu, load(&a[386]));
+    let wd3_3 = (-qdr3).madd(v3_5, (-wd2_5).madd(X3_20, n684));
+    store(&a[672], wd3_3.store());
+    let v3_3 = L::load(cpu, load(&a[585]));
+    let n700 = L::load(cpu, load(&a[454]));
+    let wd3_5 = qdr3.madd(v3_3, n700);
+    store(&a[673], wd3_5.store());
 }
-/// Task 12 `f_3^1..4,6..10`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `f_3^1..9+F_3+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1025,48 +1007,109 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_5 = L::load(cpu, load(&a[513]));
+    let v3_t5 = L::load(cpu, load(&a[429]));
+    let v3_2 = -v3_t5;
+    let w3_0 = L::load(cpu, load(&a[432]));
+    let v3_0 = L::load(cpu, load(&a[426]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[688], ebar3_0.store());
+    let w3_2_neg = L::load(cpu, load(&a[483]));
+    let ebar3_2 = v3_t5 - w3_2_neg;
+    store(&a[689], ebar3_2.store());
+    let w3_3 = L::load(cpu, load(&a[588]));
+    let v3_3 = L::load(cpu, load(&a[585]));
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[690], ebar3_3.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    let v3_1 = L::load(cpu, load(&a[390]));
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let v3_4 = L::load(cpu, load(&a[586]));
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    let v3_5 = L::load(cpu, load(&a[587]));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let f3_1_t3 = L::load(cpu, load(&a[673]));
-    let f3_1_t7 = L::load(cpu, load(&a[491]));
-    let f3_1_t11 = f3_1_t3 * f3_1_t7;
-    let f3_1_t15 = f3_1_t6 * f3_1_t7;
-    let w3_0 = L::load(cpu, load(&a[485]));
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_t10 = L::load(cpu, load(&a[493]));
-    let f3_1_1 = f3_1_t17 - f3_1_t10;
-    store(&a[704], f3_1_1.store());
-    let wd3_1 = L::load(cpu, load(&a[595]));
-    let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
-    store(&a[705], f3_2_1.store());
-    let f3_3_1 = f3_1_t10 + f3_1_t11;
-    store(&a[706], f3_3_1.store());
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    store(&a[707], f3_4_0.store());
-    let f3_6_t3 = L::load(cpu, load(&a[494]));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
-    store(&a[708], f3_6_2.store());
-    let n746 = L::load(cpu, load(&a[675]));
-    let f3_7_t2 = L::c(cpu, 2.0) * n746;
-    let f3_7_t3 = L::load(cpu, load(&a[452]));
-    let f3_7_2 = (-w3_0).madd(f3_1_t6, f3_1_t15 - f3_7_t2) - f3_7_t3;
-    store(&a[709], f3_7_2.store());
-    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
-    store(&a[710], f3_7_5.store());
-    let w3_1 = L::load(cpu, load(&a[408]));
-    let f3_8_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
-    let f3_1_t14 = L::load(cpu, load(&a[674]));
-    let n952 = L::c(cpu, -2.0).madd(f3_1_t14, -f3_8_t1);
-    store(&a[711], n952.store());
-    let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t15;
-    let n993 = L::c(cpu, 2.0).madd(f3_1_t14, f3_8_t1);
-    store(&a[712], n993.store());
-    let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
-    store(&a[713], f3_9_0.store());
-    let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
-    store(&a[714], f3_10_4.store());
+    let f3_1_t7 = w3_2_neg * f3_1_t2;
+    let w3_1 = L::load(cpu, load(&a[391]));
+    let f3_1_t8 = w3_1 * f3_1_t3;
+    let f3_1_t9 = w3_2_neg * f3_1_t1;
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    let f3_1_t11 = w3_1 * f3_1_t1;
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_1 = f3_1_t10 - f3_1_t9;
+    store(&a[691], f3_1_1.store());
+    let f3_2_2 = f3_1_t11 + f3_1_t12;
+    store(&a[692], f3_2_2.store());
+    let wd3_0 = L::load(cpu, load(&a[456]));
+    let f3_1_0 = wd3_0 + (f3_1_t7 + f3_1_t8);
+    store(&a[693], f3_1_0.store());
+    let f3_2_0 = f3_1_t7 - f3_1_t8;
+    store(&a[694], f3_2_0.store());
+    let wd3_1 = L::load(cpu, load(&a[455]));
+    let f3_2_1 = wd3_1 - (f3_1_t9 + f3_1_t10);
+    store(&a[695], f3_2_1.store());
+    let wd3_2 = L::load(cpu, load(&a[457]));
+    let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
+    store(&a[696], f3_3_2.store());
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
+    store(&a[697], f3_4_2_unscaled.store());
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
+    store(&a[698], f3_4_0.store());
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
+    store(&a[699], f3_4_1.store());
+    let n814 = ebar3_2 * f3_4_2_unscaled;
+    store(&a[700], n814.store());
+    let f3_5_t1 = w3_2_neg * f3_1_t3;
+    let f3_5_1_unscaled = f3_4_t2 + f3_5_t1;
+    store(&a[701], f3_5_1_unscaled.store());
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    store(&a[702], f3_5_0.store());
+    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
+    store(&a[703], f3_5_2.store());
+    let ebar3_1 = L::load(cpu, load(&a[392]));
+    let n829 = ebar3_1 * f3_5_1_unscaled;
+    store(&a[704], n829.store());
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    store(&a[705], f3_6_0_unscaled.store());
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
+    store(&a[706], f3_6_1.store());
+    let f3_6_2 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
+    store(&a[707], f3_6_2.store());
+    let f3_7_3_unscaled = f3_5_t1 - f3_4_t1;
+    store(&a[708], f3_7_3_unscaled.store());
+    let wd3_5 = L::load(cpu, load(&a[673]));
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
+    store(&a[709], f3_7_1.store());
+    let f3_7_t1 = L::load(cpu, load(&a[458]));
+    let f3_7_2 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t4)) - f3_7_t1;
+    store(&a[710], f3_7_2.store());
+    let f3_8_4_unscaled = f3_5_t1 - f3_4_t2;
+    store(&a[711], f3_8_4_unscaled.store());
+    let wd3_3 = L::load(cpu, load(&a[672]));
+    let f3_8_2 = (-L::c(cpu, 2.0))
+        .madd(w3_1 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t5)) - wd3_3;
+    store(&a[712], f3_8_2.store());
+    let n942 = ebar3_2 * f3_8_2;
+    store(&a[713], n942.store());
+    let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
+    store(&a[714], f3_9_5_unscaled.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2689 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9)
+                .madd(f3_5_2, L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0)),
+        );
+    store(&a[715], n2689.store());
 }
-/// Task 13 `v_4..5+f_4^1,10,5^1,6^1+w_5..6+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `adot_3^5..9+F_3+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1081,81 +1124,87 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = L::load(cpu, load(&a[516]));
-    let v4_3 = -v4_t1;
-    let n1081 = L::load(cpu, load(&a[498]));
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let v3_3 = L::load(cpu, load(&a[440]));
-    let v4_t2 = v3_3.madd(X4_20, L::c(cpu, 0.39225) * n1081);
-    let v4_t3 = L::load(cpu, load(&a[517]));
-    let v4_5 = v4_t2 - v4_t3;
-    store(&a[720], v4_5.store());
-    let qdr4 = L::load(cpu, load(&a[405]));
-    let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
-    store(&a[721], wd4_t1.store());
-    let wd4_t2 = qdr4 * v4_t1;
-    store(&a[722], wd4_t2.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[723], f4_1_t4.store());
-    let w4_2 = L::load(cpu, load(&a[518]));
-    let f4_1_t1 = L::load(cpu, load(&a[605]));
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    store(&a[724], f4_1_t12.store());
-    let w4_1 = L::load(cpu, load(&a[413]));
-    let f4_1_t14 = w4_1 * f4_1_t1;
-    store(&a[725], f4_1_t14.store());
-    let n1210 = w4_2 * f4_1_t4;
-    store(&a[726], n1210.store());
-    let w4_4 = L::load(cpu, load(&a[600]));
-    let f4_1_t9 = L::load(cpu, load(&a[606]));
-    let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
-    store(&a[727], f4_10_2.store());
-    let X5_00 = L::load(cpu, load(&a[577]));
-    let v4_2 = L::load(cpu, load(&a[496]));
-    let v5_t1 = L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00);
-    store(&a[728], v5_t1.store());
-    let v5_t2 = L::load(cpu, load(&a[609]));
-    let v5_3 = v5_t2 - v5_t1;
-    store(&a[729], v5_3.store());
-    let v4_0 = L::load(cpu, load(&a[598]));
-    let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
-    store(&a[730], v5_5.store());
-    let w4_t3 = L::load(cpu, load(&a[519]));
-    let w5_t3 = L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_t3 * X5_00);
-    let X5_01 = L::load(cpu, load(&a[576]));
-    let w5_t4 = w4_4 * X5_01;
-    let w5_3 = w5_t4 - w5_t3;
-    store(&a[731], w5_3.store());
-    let w5_4 = w4_4.madd(X5_00, w4_t3.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
-    store(&a[732], w5_4.store());
-    let w5_0 = L::load(cpu, load(&a[610]));
-    let v5_0 = L::load(cpu, load(&a[607]));
-    let ebar5_0 = w5_0 - v5_0;
-    store(&a[733], ebar5_0.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[734], f5_1_t1.store());
-    let f5_1_t8 = w5_t3 - w5_t4;
-    store(&a[735], f5_1_t8.store());
-    let w5_2 = L::load(cpu, load(&a[523]));
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[736], f5_1_t11.store());
-    let X6_00 = L::load(cpu, load(&a[525]));
-    let w6_t1 = w5_0 * X6_00;
-    let w6_t2 = L::load(cpu, load(&a[526]));
-    let w6_0 = w6_t1 - w6_t2;
-    store(&a[737], w6_0.store());
-    let X6_20 = L::load(cpu, load(&a[524]));
-    let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
-    store(&a[738], w6_2.store());
-    let w6_t5 = L::c(cpu, 0.09465) * w5_0;
-    let w6_4 = w5_4 - w6_t5;
-    store(&a[739], w6_4.store());
-    let f6_1_t7 = w6_t2 - w6_t1;
-    store(&a[740], f6_1_t7.store());
-    let f6_1_t9 = w6_t5 - w5_4;
-    store(&a[741], f6_1_t9.store());
+    let w3_5 = L::load(cpu, load(&a[589]));
+    let v3_5 = L::load(cpu, load(&a[587]));
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[720], ebar3_5.store());
+    let f3_5_0 = L::load(cpu, load(&a[702]));
+    let ebar3_0 = L::load(cpu, load(&a[688]));
+    let n829 = L::load(cpu, load(&a[704]));
+    let n832 = (-L::c(cpu, 2.0)).madd(n829, ebar3_0 * f3_5_0);
+    store(&a[721], n832.store());
+    let f3_6_0_unscaled = L::load(cpu, load(&a[705]));
+    let n845 = L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled);
+    store(&a[722], n845.store());
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let n897 = ebar2_0 * f3_5_0;
+    store(&a[723], n897.store());
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let f3_4_1 = L::load(cpu, load(&a[699]));
+    let f3_8_4_unscaled = L::load(cpu, load(&a[711]));
+    let f3_6_1 = L::load(cpu, load(&a[706]));
+    let ebar3_3 = L::load(cpu, load(&a[690]));
+    let f3_7_1 = L::load(cpu, load(&a[709]));
+    let n942 = L::load(cpu, load(&a[713]));
+    let adot3_8 = p3_8
+        * (ebar3_5
+            .madd(
+                f3_4_1,
+                (-L::c(cpu, 0.85))
+                    .madd(
+                        ebar2_0 * f3_8_4_unscaled,
+                        (-ebar3_3).madd(f3_6_1, (-ebar3_0).madd(f3_7_1, n942)),
+                    ),
+            ));
+    store(&a[328], adot3_8.store());
+    let f3_9_5_unscaled = L::load(cpu, load(&a[714]));
+    let n991 = ebar3_5 * f3_9_5_unscaled;
+    store(&a[724], n991.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f3_4_0 = L::load(cpu, load(&a[698]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let f3_2_0 = L::load(cpu, load(&a[694]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let f3_1_0 = L::load(cpu, load(&a[693]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let f3_7_2 = L::load(cpu, load(&a[710]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2677 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8)
+                .madd(
+                    f3_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a3_6 * f3_6_0_unscaled,
+                            a3_5
+                                .madd(
+                                    f3_5_0,
+                                    a3_4
+                                        .madd(
+                                            f3_4_0,
+                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[725], n2677.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2690 = (-a3_10)
+        .madd(
+            f3_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1)),
+        );
+    store(&a[726], n2690.store());
 }
-/// Task 14 `f_5^5,7,6^1..8+F_6+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `adot_3^1..4,7,9..10+F_3`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1170,98 +1219,111 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd4_2 = L::load(cpu, load(&a[603]));
-    let wd5_2 = qddr5 + wd4_2;
-    store(&a[752], wd5_2.store());
-    let f5_1_t14 = L::load(cpu, load(&a[636]));
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    store(&a[753], f5_5_t3.store());
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    store(&a[754], f5_7_4.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v5_1 = L::load(cpu, load(&a[608]));
-    let v6_1 = qd6 + v5_1;
-    store(&a[755], v6_1.store());
-    let v6_0 = L::load(cpu, load(&a[637]));
-    let qdr6 = L::load(cpu, load(&a[624]));
-    let X6_00 = L::load(cpu, load(&a[525]));
-    let n2080 = L::load(cpu, load(&a[647]));
-    let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, n2080));
-    let w6_4 = L::load(cpu, load(&a[739]));
-    let v6_4 = L::load(cpu, load(&a[640]));
-    let ebar6_4 = w6_4 - v6_4;
-    store(&a[756], ebar6_4.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[757], f6_1_t2.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[758], f6_1_t5.store());
-    let w6_2 = L::load(cpu, load(&a[738]));
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    store(&a[759], f6_1_t10.store());
-    let w6_1 = L::load(cpu, load(&a[645]));
-    let f6_1_t3 = L::load(cpu, load(&a[649]));
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    store(&a[760], f6_1_t11.store());
-    let n2131 = f6_1_t11 - f6_1_t10;
-    store(&a[761], n2131.store());
-    let f6_1_t1 = L::load(cpu, load(&a[648]));
-    let f6_1_t14 = w6_1 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[737]));
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let n2143 = w6_2 * f6_1_t5;
-    store(&a[762], n2143.store());
-    let f6_1_t9 = L::load(cpu, load(&a[741]));
-    let f6_1_t18 = f6_1_t1 * f6_1_t9;
-    store(&a[763], f6_1_t18.store());
-    let f6_1_t20 = w6_0 * f6_1_t5;
-    store(&a[764], f6_1_t20.store());
-    let f6_2_2 = f6_1_t14 + f6_1_t15;
-    store(&a[765], f6_2_2.store());
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    store(&a[766], f6_3_0.store());
-    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
-    store(&a[767], f6_3_2.store());
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[768], f6_4_t2.store());
-    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
-    store(&a[769], f6_4_t4.store());
-    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
-    store(&a[770], f6_4_2.store());
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[771], f6_5_t2.store());
-    let n2220 = f6_5_t2 - f6_4_t2;
-    store(&a[772], n2220.store());
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t15, wd6_2);
-    store(&a[773], f6_5_0.store());
-    let f6_1_t7 = L::load(cpu, load(&a[740]));
-    let f6_6_t1 = f6_1_t2 * f6_1_t7;
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    store(&a[774], f6_6_0.store());
-    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t14;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
-    store(&a[775], f6_6_1.store());
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    store(&a[776], f6_7_t1.store());
-    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
-    store(&a[777], f6_7_4.store());
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    store(&a[778], f6_8_3.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2507 = a6_4
-        .madd(f6_4_2, a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)));
-    store(&a[779], n2507.store());
+    let ebar3_1 = L::load(cpu, load(&a[392]));
+    let f3_1_1 = L::load(cpu, load(&a[691]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let f3_1_0 = L::load(cpu, load(&a[693]));
+    let ebar3_0 = L::load(cpu, load(&a[688]));
+    let n777 = ebar3_0.madd(f3_1_0, adot3_1_t1);
+    store(&a[736], n777.store());
+    let f3_2_0 = L::load(cpu, load(&a[694]));
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
+    let f3_2_1 = L::load(cpu, load(&a[695]));
+    let n787 = ebar3_1.madd(f3_2_1, adot3_2_t1);
+    store(&a[737], n787.store());
+    let n796 = adot3_1_t1 + adot3_2_t1;
+    store(&a[738], n796.store());
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let n814 = L::load(cpu, load(&a[700]));
+    let f3_4_1 = L::load(cpu, load(&a[699]));
+    let f3_4_0 = L::load(cpu, load(&a[698]));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0).madd(n814, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    store(&a[324], adot3_4.store());
+    let ebar3_3 = L::load(cpu, load(&a[690]));
+    let f3_7_3_unscaled = L::load(cpu, load(&a[708]));
+    let n894 = ebar3_3 * f3_7_3_unscaled;
+    store(&a[739], n894.store());
+    let f3_6_2 = L::load(cpu, load(&a[707]));
+    let f3_8_2 = L::load(cpu, load(&a[712]));
+    let f3_7_2 = L::load(cpu, load(&a[710]));
+    let n986 = ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2)));
+    store(&a[740], n986.store());
+    let n1023 = ebar3_3 * f3_8_2;
+    store(&a[741], n1023.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_2 = L::load(cpu, load(&a[703]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f3_4_2_unscaled = L::load(cpu, load(&a[697]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let f3_3_2 = L::load(cpu, load(&a[696]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let f3_2_2 = L::load(cpu, load(&a[692]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2664 = a3_8
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_2,
+                    a3_6
+                        .madd(
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a3_4 * f3_4_2_unscaled,
+                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[742], n2664.store());
+    let f3_7_1 = L::load(cpu, load(&a[709]));
+    let f3_6_1 = L::load(cpu, load(&a[706]));
+    let f3_5_1_unscaled = L::load(cpu, load(&a[701]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2678 = (-a3_9)
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_1,
+                    a3_6
+                        .madd(
+                            f3_6_1,
+                            (-L::c(cpu, 2.0))
+                                .madd(
+                                    a3_5 * f3_5_1_unscaled,
+                                    a3_4
+                                        .madd(
+                                            f3_4_1,
+                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[743], n2678.store());
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2688 = (-a3_10)
+        .madd(
+            f3_8_2,
+            a3_9
+                .madd(
+                    f3_6_2,
+                    (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
+                ),
+        );
+    store(&a[744], n2688.store());
 }
-/// Task 15 `wd_5..6+f_5^6..7,6^1..9+v_6+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `adot_3^1..3,5..7,9..10`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1276,94 +1338,66 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let qdr5 = L::load(cpu, load(&a[512]));
-    let v5_0 = L::load(cpu, load(&a[607]));
-    let wd5_t1 = qdr5 * v5_0;
-    let X5_01 = L::load(cpu, load(&a[576]));
-    let wd4_t5 = L::load(cpu, load(&a[602]));
-    let X5_00 = L::load(cpu, load(&a[577]));
-    let wd4_1 = L::load(cpu, load(&a[601]));
-    let wd5_t2 = wd4_1.madd(X5_00, wd4_t5 * X5_01);
-    let wd5_1 = wd5_t2 - wd5_t1;
-    store(&a[784], wd5_1.store());
-    let f5_1_t11 = L::load(cpu, load(&a[736]));
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    store(&a[785], f5_6_2.store());
-    let n1849 = wd5_t1 - wd5_t2;
-    store(&a[786], n1849.store());
-    let X6_00 = L::load(cpu, load(&a[525]));
-    let v5_3 = L::load(cpu, load(&a[729]));
-    let n2024 = L::load(cpu, load(&a[639]));
-    let X6_20 = L::load(cpu, load(&a[524]));
-    let v5_5 = L::load(cpu, load(&a[730]));
-    let v6_3 = (-v5_5).madd(X6_20, v5_3.madd(X6_00, n2024));
-    store(&a[787], v6_3.store());
-    let n2034 = L::load(cpu, load(&a[641]));
-    let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, n2034));
-    store(&a[788], v6_5.store());
-    let n2048 = L::load(cpu, load(&a[642]));
-    let w5_3 = L::load(cpu, load(&a[731]));
-    let w6_t3 = w5_3.madd(X6_00, n2048);
-    store(&a[789], w6_t3.store());
-    let n2083 = wd5_1 * X6_00;
-    store(&a[790], n2083.store());
-    let n2094 = L::c(cpu, 0.09465) * (wd5_1 * X6_20);
-    store(&a[791], n2094.store());
-    let wd6_1 = qddr6 + wd5_1;
-    store(&a[792], wd6_1.store());
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[793], f6_1_t4.store());
-    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[794], f6_1_t6.store());
-    let w6_t4 = L::load(cpu, load(&a[643]));
-    let f6_1_t8 = w6_t4 - w6_t3;
-    store(&a[795], f6_1_t8.store());
-    let w6_2 = L::load(cpu, load(&a[738]));
-    let f6_1_t1 = L::load(cpu, load(&a[648]));
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    let f6_1_t3 = L::load(cpu, load(&a[649]));
-    let f6_1_t7 = L::load(cpu, load(&a[740]));
-    let f6_1_t13 = f6_1_t3 * f6_1_t7;
-    let f6_1_t17 = f6_1_t6 * f6_1_t7;
-    let w6_1 = L::load(cpu, load(&a[645]));
-    let n2158 = w6_1 * f6_1_t4;
-    store(&a[796], n2158.store());
-    let w6_0 = L::load(cpu, load(&a[737]));
-    let f6_1_t21 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t12 + f6_1_t21;
-    store(&a[797], f6_1_1.store());
-    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
-    store(&a[798], f6_2_1.store());
-    let f6_3_1 = f6_1_t13 - f6_1_t12;
-    store(&a[799], f6_3_1.store());
-    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
-    store(&a[800], f6_4_0.store());
-    let f6_5_t1 = f6_1_t1 * f6_1_t7;
-    store(&a[801], f6_5_t1.store());
-    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t12;
-    let n2244 = f6_1_t21 + (f6_1_t13 + f6_6_t3);
-    store(&a[802], n2244.store());
-    let f6_7_t5 = L::c(cpu, 2.0).madd(w6_2 * f6_1_t4, f6_1_t3 * f6_1_t8);
-    let n2299 = f6_1_t17 + f6_7_t5;
-    store(&a[803], n2299.store());
-    let n2304 = f6_1_t21 - f6_1_t13;
-    store(&a[804], n2304.store());
-    let f6_8_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
-    store(&a[805], f6_8_t4.store());
-    let n2412 = L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t5);
-    store(&a[806], n2412.store());
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    store(&a[807], f6_9_3.store());
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let n2486 = a6_1 * f6_1_1;
-    store(&a[808], n2486.store());
+    let ebar3_2 = L::load(cpu, load(&a[689]));
+    let f3_2_2 = L::load(cpu, load(&a[692]));
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let n777 = L::load(cpu, load(&a[736]));
+    let adot3_1 = p3_1 * (n777 - adot3_1_t2);
+    store(&a[321], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let n787 = L::load(cpu, load(&a[737]));
+    let adot3_2 = p3_2 * (adot3_1_t2 + n787);
+    store(&a[322], adot3_2.store());
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let n796 = L::load(cpu, load(&a[738]));
+    let f3_3_2 = L::load(cpu, load(&a[696]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -n796));
+    store(&a[323], adot3_3.store());
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_2 = L::load(cpu, load(&a[703]));
+    let n832 = L::load(cpu, load(&a[721]));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n832));
+    store(&a[325], adot3_5.store());
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[707]));
+    let f3_6_1 = L::load(cpu, load(&a[706]));
+    let ebar3_1 = L::load(cpu, load(&a[392]));
+    let n845 = L::load(cpu, load(&a[722]));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, n845)));
+    store(&a[326], adot3_6.store());
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let f3_4_0 = L::load(cpu, load(&a[698]));
+    let ebar3_5 = L::load(cpu, load(&a[720]));
+    let n897 = L::load(cpu, load(&a[723]));
+    let n894 = L::load(cpu, load(&a[739]));
+    let f3_7_2 = L::load(cpu, load(&a[710]));
+    let f3_7_1 = L::load(cpu, load(&a[709]));
+    let adot3_7 = p3_7
+        * ((-ebar3_5)
+            .madd(
+                f3_4_0,
+                (-L::c(cpu, 0.425))
+                    .madd(
+                        n897,
+                        L::c(cpu, 2.0).madd(n894, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
+                    ),
+            ));
+    store(&a[327], adot3_7.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let n991 = L::load(cpu, load(&a[724]));
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let n986 = L::load(cpu, load(&a[740]));
+    let adot3_9 = p3_9
+        * ((-L::c(cpu, 2.0)).madd(n991, L::c(cpu, 0.425).madd(ebar2_0 * f3_5_2, n986)));
+    store(&a[329], adot3_9.store());
+    let n1023 = L::load(cpu, load(&a[741]));
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let adot3_10 = -(p3_10
+        * (ebar3_5.madd(f3_7_1, L::c(cpu, 0.425).madd(ebar2_0 * f3_7_2, n1023))));
+    store(&a[330], adot3_10.store());
 }
-/// Task 16 `wd_3..5+f_3^8,4^5,7..8,5^7`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `wd_4+w_5`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1378,85 +1412,25 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr3 = L::load(cpu, load(&a[403]));
-    let v3_5 = L::load(cpu, load(&a[513]));
-    let wd3_t1 = qdr3 * v3_5;
-    let X3_00 = L::load(cpu, load(&a[392]));
-    let wd2_3 = L::load(cpu, load(&a[592]));
-    let wd3_t5 = L::load(cpu, load(&a[448]));
-    let n671 = L::load(cpu, load(&a[450]));
-    let wd3_t4 = L::load(cpu, load(&a[447]));
-    let X3_20 = L::load(cpu, load(&a[391]));
-    let wd2_5 = L::load(cpu, load(&a[593]));
-    let wd3_t6 = (-wd2_5)
+    let v4_5 = L::load(cpu, load(&a[593]));
+    let qdr4 = L::load(cpu, load(&a[388]));
+    let X4_20 = L::load(cpu, load(&a[436]));
+    let wd3_5 = L::load(cpu, load(&a[673]));
+    let n1126 = L::load(cpu, load(&a[459]));
+    let X4_00_neg = L::load(cpu, load(&a[435]));
+    let wd3_3 = L::load(cpu, load(&a[672]));
+    let wd4_3_neg = qdr4
         .madd(
-            X3_20,
-            wd2_3
-                .madd(
-                    X3_00,
-                    (-L::c(cpu, 0.1197))
-                        .madd(
-                            wd3_t5,
-                            L::c(cpu, 0.425).madd(n671, L::c(cpu, 0.1197) * wd3_t4),
-                        ),
-                ),
+            v4_5,
+            wd3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1126, wd3_3 * X4_00_neg)),
         );
-    let wd3_3 = wd3_t6 - wd3_t1;
-    store(&a[816], wd3_3.store());
-    let v3_3 = L::load(cpu, load(&a[440]));
-    let wd3_t3 = L::load(cpu, load(&a[445]));
-    let n687 = L::load(cpu, load(&a[451]));
-    let wd3_5 = qdr3
-        .madd(
-            v3_3,
-            wd2_5.madd(X3_00, wd2_3.madd(X3_20, (-L::c(cpu, 0.1197)).madd(wd3_t3, n687))),
-        );
-    store(&a[817], wd3_5.store());
-    let n953 = wd3_t1 - wd3_t6;
-    store(&a[818], n953.store());
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let wd3_1 = L::load(cpu, load(&a[595]));
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let wd4_t3 = wd3_5
-        .madd(X4_20, L::c(cpu, 0.39225).madd(wd3_1 * sin_q4, wd3_3 * sin_q4));
-    let wd3_0 = L::load(cpu, load(&a[596]));
-    let f3_7_t3 = L::load(cpu, load(&a[452]));
-    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t3);
-    store(&a[819], wd4_4.store());
-    let wd4_t4 = (-wd3_5)
-        .madd(sin_q4, wd3_3.madd(X4_20, L::c(cpu, 0.39225) * (wd3_1 * X4_20)));
-    let wd4_t1 = L::load(cpu, load(&a[721]));
-    let wd4_3 = wd4_t1 - wd4_t3;
-    store(&a[820], wd4_3.store());
-    let wd4_t2 = L::load(cpu, load(&a[722]));
-    let wd4_5 = wd4_t4 - wd4_t2;
-    store(&a[821], wd4_5.store());
-    let wd4_t5 = L::load(cpu, load(&a[602]));
-    let f4_1_t10 = L::load(cpu, load(&a[522]));
-    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t10, wd4_t5);
-    store(&a[822], f4_9_4.store());
-    let n1364 = wd4_t2 - wd4_t4;
-    store(&a[823], n1364.store());
-    let n1428 = wd4_t3 - wd4_t1;
-    store(&a[824], n1428.store());
-    let X5_01 = L::load(cpu, load(&a[576]));
-    let n1631 = L::load(cpu, load(&a[631]));
-    let X5_00 = L::load(cpu, load(&a[577]));
-    let n1636 = wd4_4.madd(X5_00, (-wd4_3).madd(X5_01, n1631));
-    store(&a[825], n1636.store());
-    let wd5_t3 = L::c(cpu, 0.093) * wd4_t5;
-    let wd5_5 = wd4_5 - wd5_t3;
-    store(&a[826], wd5_5.store());
-    let v5_4 = L::load(cpu, load(&a[627]));
-    let qdr5 = L::load(cpu, load(&a[512]));
-    let n1623 = L::load(cpu, load(&a[630]));
-    let wd5_3 = qdr5
-        .madd(v5_4, wd4_4.madd(X5_01, (-L::c(cpu, 0.093)).madd(n1623, wd4_3 * X5_00)));
-    store(&a[827], wd5_3.store());
-    let n1848 = wd5_t3 - wd4_5;
-    store(&a[828], n1848.store());
+    store(&a[752], wd4_3_neg.store());
+    let w4_5 = L::load(cpu, load(&a[596]));
+    let w4_0 = L::load(cpu, load(&a[484]));
+    let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
+    store(&a[753], w5_5.store());
 }
-/// Task 17 `adot_3^1,3..9+F_3+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `wd_4+f_4^1..2,4..9+F_4+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1471,125 +1445,84 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n767 = L::load(cpu, load(&a[677]));
-    let f3_1_1 = L::load(cpu, load(&a[704]));
-    let ebar3_1 = L::load(cpu, load(&a[409]));
-    let n769 = ebar3_1.madd(f3_1_1, n767);
-    store(&a[832], n769.store());
-    let n786 = L::load(cpu, load(&a[680]));
-    let f3_3_1 = L::load(cpu, load(&a[706]));
-    let n788 = ebar3_1.madd(f3_3_1, n786);
-    store(&a[833], n788.store());
-    let f3_4_0 = L::load(cpu, load(&a[707]));
-    let ebar3_0 = L::load(cpu, load(&a[489]));
-    let f3_4_1 = L::load(cpu, load(&a[682]));
-    let n808 = ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0);
-    store(&a[834], n808.store());
-    let f3_5_0 = L::load(cpu, load(&a[684]));
-    let n827 = ebar3_0 * f3_5_0;
-    store(&a[835], n827.store());
-    let f3_6_0 = L::load(cpu, load(&a[686]));
-    let n847 = ebar3_0 * f3_6_0;
-    store(&a[836], n847.store());
-    let n887 = L::load(cpu, load(&a[689]));
-    let wd3_5 = L::load(cpu, load(&a[817]));
-    let f3_7_1 = n887 - wd3_5;
-    let f3_7_2 = L::load(cpu, load(&a[709]));
-    let ebar3_2 = L::load(cpu, load(&a[672]));
-    let n904 = ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1);
-    store(&a[837], n904.store());
-    let n948 = L::load(cpu, load(&a[693]));
-    let f3_8_0 = wd3_5 + n948;
-    store(&a[838], f3_8_0.store());
-    let n952 = L::load(cpu, load(&a[711]));
-    let n953 = L::load(cpu, load(&a[818]));
-    let f3_8_2 = n952 + n953;
-    let f3_9_2 = L::load(cpu, load(&a[691]));
-    let n963 = ebar3_2.madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0));
-    store(&a[839], n963.store());
-    let wd3_3 = L::load(cpu, load(&a[816]));
-    let n993 = L::load(cpu, load(&a[712]));
-    let f3_9_1 = wd3_3 + n993;
-    store(&a[840], f3_9_1.store());
-    let wd3_1 = L::load(cpu, load(&a[595]));
-    let f3_6_t3 = L::load(cpu, load(&a[494]));
-    let f3_9_3 = wd3_1 - f3_6_t3;
-    store(&a[841], f3_9_3.store());
-    let f3_9_0 = L::load(cpu, load(&a[713]));
-    let n1000 = ebar3_0 * f3_9_0;
-    store(&a[842], n1000.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_1 = L::load(cpu, load(&a[687]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_1 = L::load(cpu, load(&a[683]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let f3_2_1 = L::load(cpu, load(&a[705]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2824 = (-a3_8)
-        .madd(
-            f3_9_2,
-            a3_7
-                .madd(
-                    f3_7_1,
-                    a3_6
-                        .madd(
-                            f3_6_1,
-                            a3_5
-                                .madd(
-                                    f3_5_1,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[843], n2824.store());
-    let n2788 = L::load(cpu, load(&a[696]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2836 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    a3_6.madd(f3_6_0, a3_5.madd(f3_5_0, a3_4.madd(f3_4_0, n2788))),
-                ),
-        );
-    store(&a[844], n2836.store());
-    let f3_6_2 = L::load(cpu, load(&a[708]));
-    let f3_5_2 = L::load(cpu, load(&a[685]));
-    let n2796 = L::load(cpu, load(&a[697]));
-    let n2838 = a3_9
-        .madd(
-            f3_9_2,
-            a3_8
-                .madd(
-                    f3_8_2,
-                    a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, n2796))),
-                ),
-        );
-    store(&a[845], n2838.store());
-    let n2826 = L::load(cpu, load(&a[698]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2845 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, n2826));
-    store(&a[846], n2845.store());
-    let n2827 = L::load(cpu, load(&a[699]));
-    let f3_10_4 = L::load(cpu, load(&a[714]));
-    let n2846 = a3_10.madd(f3_10_4, (-a3_9).madd(f3_5_2, n2827));
-    store(&a[847], n2846.store());
-    let f3_9_5 = L::load(cpu, load(&a[695]));
-    let f3_7_5 = L::load(cpu, load(&a[710]));
-    let n2847 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
-    store(&a[848], n2847.store());
+    let X4_00_neg = L::load(cpu, load(&a[435]));
+    let wd3_5 = L::load(cpu, load(&a[673]));
+    let X4_20 = L::load(cpu, load(&a[436]));
+    let wd3_3 = L::load(cpu, load(&a[672]));
+    let n1140 = L::load(cpu, load(&a[461]));
+    let v4_t1 = L::load(cpu, load(&a[590]));
+    let qdr4 = L::load(cpu, load(&a[388]));
+    let wd4_5 = (-qdr4).madd(v4_t1, (-wd3_5).madd(X4_00_neg, wd3_3.madd(X4_20, n1140)));
+    store(&a[768], wd4_5.store());
+    let w4_0 = L::load(cpu, load(&a[484]));
+    let v4_0 = L::load(cpu, load(&a[437]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[769], ebar4_0.store());
+    let w4_2 = L::load(cpu, load(&a[485]));
+    let v4_2 = L::load(cpu, load(&a[438]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[770], ebar4_2.store());
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    let v4_3 = L::load(cpu, load(&a[591]));
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let f4_1_t2 = L::load(cpu, load(&a[396]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let w4_1 = L::load(cpu, load(&a[394]));
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    store(&a[771], f4_1_t9.store());
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    store(&a[772], f4_1_t10.store());
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    store(&a[773], f4_1_t11.store());
+    let wd4_0_neg = L::load(cpu, load(&a[463]));
+    let f4_1_0 = f4_1_t8 - f4_1_t7 - wd4_0_neg;
+    store(&a[774], f4_1_0.store());
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    store(&a[775], f4_3_0.store());
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t1 = L::load(cpu, load(&a[397]));
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, -wd4_0_neg);
+    store(&a[776], f4_4_1.store());
+    let n1260 = ebar4_2 * f4_4_2_unscaled;
+    store(&a[777], n1260.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    store(&a[778], f4_5_1_unscaled.store());
+    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0_neg);
+    store(&a[779], f4_9_4.store());
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    store(&a[780], f4_6_0_unscaled.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    store(&a[781], f4_7_3_unscaled.store());
+    let n1330 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
+    store(&a[782], n1330.store());
+    let f4_1_t5 = L::load(cpu, load(&a[599]));
+    let f4_7_1 = (-L::c(cpu, 2.0))
+        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
+    store(&a[783], f4_7_1.store());
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[784], f4_8_4_unscaled.store());
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    store(&a[785], f4_9_5_unscaled.store());
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let n2505 = a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0));
+    store(&a[786], n2505.store());
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2510 = a4_4 * f4_4_2_unscaled;
+    store(&a[787], n2510.store());
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2516 = a4_5 * f4_5_1_unscaled;
+    store(&a[788], n2516.store());
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let n2523 = a4_6 * f4_6_0_unscaled;
+    store(&a[789], n2523.store());
 }
-/// Task 18 `adot_3^1..10+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `f_4^1..8+adot_4^4,10+F_4+…`: 83 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1604,93 +1537,133 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_3 = L::load(cpu, load(&a[514]));
-    let v3_3 = L::load(cpu, load(&a[440]));
-    let ebar3_3 = w3_3 - v3_3;
-    let w3_4 = L::load(cpu, load(&a[443]));
-    let v3_4 = L::load(cpu, load(&a[594]));
-    let ebar3_4 = w3_4 - v3_4;
-    let ebar3_2 = L::load(cpu, load(&a[672]));
-    let f3_2_2 = L::load(cpu, load(&a[676]));
-    let adot3_1_t1 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let n769 = L::load(cpu, load(&a[832]));
-    let adot3_1 = p3_1 * (n769 - adot3_1_t1);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let f3_2_1 = L::load(cpu, load(&a[705]));
-    let ebar3_1 = L::load(cpu, load(&a[409]));
-    let n777 = L::load(cpu, load(&a[678]));
-    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, n777)));
-    store(&a[322], adot3_2.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let f3_3_2 = L::load(cpu, load(&a[679]));
-    let n788 = L::load(cpu, load(&a[833]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, n788));
-    store(&a[323], adot3_3.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let f3_4_2 = L::load(cpu, load(&a[681]));
-    let n808 = L::load(cpu, load(&a[834]));
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, n808));
-    store(&a[324], adot3_4.store());
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_2 = L::load(cpu, load(&a[685]));
-    let f3_5_1 = L::load(cpu, load(&a[683]));
-    let n827 = L::load(cpu, load(&a[835]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, n827)));
-    store(&a[325], adot3_5.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[708]));
-    let f3_6_1 = L::load(cpu, load(&a[687]));
-    let n847 = L::load(cpu, load(&a[836]));
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, n847)));
-    store(&a[326], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let f3_7_5 = L::load(cpu, load(&a[710]));
-    let ebar3_5 = L::load(cpu, load(&a[515]));
-    let f3_7_4 = L::load(cpu, load(&a[690]));
-    let f3_7_3 = L::load(cpu, load(&a[688]));
-    let n904 = L::load(cpu, load(&a[837]));
-    let adot3_7 = p3_7
-        * (ebar3_5.madd(f3_7_5, ebar3_4.madd(f3_7_4, ebar3_3.madd(f3_7_3, n904))));
-    store(&a[327], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let f3_4_1 = L::load(cpu, load(&a[682]));
-    let f3_8_4 = L::load(cpu, load(&a[692]));
-    let f3_8_3 = L::load(cpu, load(&a[694]));
-    let n963 = L::load(cpu, load(&a[839]));
-    let adot3_8 = p3_8
-        * (ebar3_5.madd(f3_4_1, ebar3_4.madd(f3_8_4, ebar3_3.madd(f3_8_3, n963))));
-    store(&a[328], adot3_8.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_9_5 = L::load(cpu, load(&a[695]));
-    let f3_9_3 = L::load(cpu, load(&a[841]));
-    let f3_9_2 = L::load(cpu, load(&a[691]));
-    let f3_9_1 = L::load(cpu, load(&a[840]));
-    let n1000 = L::load(cpu, load(&a[842]));
-    let adot3_9 = p3_9
-        * (ebar3_5
-            .madd(
-                f3_9_5,
-                (-ebar3_4)
-                    .madd(
-                        f3_5_2,
-                        ebar3_3
-                            .madd(
-                                f3_9_3,
-                                ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, n1000)),
-                            ),
-                    ),
-            ));
-    store(&a[329], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let f3_8_0 = L::load(cpu, load(&a[838]));
-    let f3_10_4 = L::load(cpu, load(&a[714]));
-    let adot3_10 = p3_10
-        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, ebar3_3 * f3_9_1)));
-    store(&a[330], adot3_10.store());
+    let w4_5 = L::load(cpu, load(&a[596]));
+    let v4_5 = L::load(cpu, load(&a[593]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[800], ebar4_5.store());
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    let w4_0 = L::load(cpu, load(&a[484]));
+    let f4_1_t2 = L::load(cpu, load(&a[396]));
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_t9 = L::load(cpu, load(&a[771]));
+    let f4_1_t10 = L::load(cpu, load(&a[772]));
+    let f4_1_1 = f4_1_t9 + f4_1_t10;
+    store(&a[801], f4_1_1.store());
+    let f4_1_t11 = L::load(cpu, load(&a[773]));
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    store(&a[802], f4_2_2.store());
+    let wd4_1 = L::load(cpu, load(&a[462]));
+    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
+    store(&a[803], f4_2_1.store());
+    let wd4_2 = L::load(cpu, load(&a[464]));
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    store(&a[804], f4_3_2.store());
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
+    store(&a[805], f4_4_0.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let n1260 = L::load(cpu, load(&a[777]));
+    let f4_4_1 = L::load(cpu, load(&a[776]));
+    let ebar4_1 = L::load(cpu, load(&a[395]));
+    let ebar4_0 = L::load(cpu, load(&a[769]));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0).madd(n1260, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    store(&a[340], adot4_4.store());
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    store(&a[806], f4_5_0.store());
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
+    store(&a[807], f4_6_1.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
+    store(&a[808], f4_6_2.store());
+    let wd4_4 = L::load(cpu, load(&a[460]));
+    let n1330 = L::load(cpu, load(&a[782]));
+    let f4_7_2 = wd4_4 + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, n1330));
+    store(&a[809], f4_7_2.store());
+    let wd4_3_neg = L::load(cpu, load(&a[752]));
+    let w4_1 = L::load(cpu, load(&a[394]));
+    let f4_1_t5 = L::load(cpu, load(&a[599]));
+    let w4_2 = L::load(cpu, load(&a[485]));
+    let f4_8_2 = wd4_3_neg
+        + ((-L::c(cpu, 2.0)).madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)));
+    store(&a[810], f4_8_2.store());
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let f4_7_1 = L::load(cpu, load(&a[783]));
+    let ebar4_3 = L::load(cpu, load(&a[597]));
+    let ebar4_4 = L::load(cpu, load(&a[598]));
+    let adot4_10 = p4_10
+        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
+    store(&a[346], adot4_10.store());
+    let n2516 = L::load(cpu, load(&a[788]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let n2528 = a4_6
+        .madd(
+            f4_6_1,
+            L::c(cpu, 2.0)
+                .madd(
+                    n2516,
+                    a4_4
+                        .madd(
+                            f4_4_1,
+                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
+                        ),
+                ),
+        );
+    store(&a[811], n2528.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_9_4 = L::load(cpu, load(&a[779]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2510 = L::load(cpu, load(&a[787]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2548 = a4_8
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            (-a4_5)
+                                .madd(
+                                    f4_9_4,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            n2510,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[812], n2548.store());
+    let n2523 = L::load(cpu, load(&a[789]));
+    let n2505 = L::load(cpu, load(&a[786]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2563 = (-a4_9)
+        .madd(
+            f4_7_2,
+            (-a4_8)
+                .madd(
+                    f4_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(n2523, a4_5.madd(f4_5_0, a4_4.madd(f4_4_0, n2505))),
+                ),
+        );
+    store(&a[813], n2563.store());
+    let f4_9_5_unscaled = L::load(cpu, load(&a[785]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2576 = (-a4_10)
+        .madd(
+            f4_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        );
+    store(&a[814], n2576.store());
 }
-/// Task 19 `f_4^1..2,4..10+adot_4^1..2,4,10+F_4+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `adot_4^1..3,5..9`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1705,98 +1678,103 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[501]));
-    let v4_0 = L::load(cpu, load(&a[598]));
-    let ebar4_0 = w4_0 - v4_0;
-    store(&a[864], ebar4_0.store());
-    let v4_4 = L::load(cpu, load(&a[599]));
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[865], f4_1_t5.store());
-    let v4_5 = L::load(cpu, load(&a[720]));
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[866], f4_1_t6.store());
-    let w4_t1 = L::load(cpu, load(&a[499]));
-    let w4_t2 = L::load(cpu, load(&a[500]));
-    let f4_1_t7 = w4_t1 - w4_t2;
-    store(&a[867], f4_1_t7.store());
-    let w4_1 = L::load(cpu, load(&a[413]));
-    let f4_1_t3 = L::load(cpu, load(&a[506]));
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    let f4_1_t13 = f4_1_t3 * f4_1_t7;
-    store(&a[868], f4_1_t13.store());
-    let n1205 = w4_1 * f4_1_t6;
-    store(&a[869], n1205.store());
-    let f4_1_t21 = w4_0 * f4_1_t3;
-    store(&a[870], f4_1_t21.store());
-    let f4_1_t10 = L::load(cpu, load(&a[522]));
-    let wd4_t5 = L::load(cpu, load(&a[602]));
-    let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    let n1229 = ebar4_0 * f4_1_0;
-    store(&a[871], n1229.store());
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
+    let ebar4_1 = L::load(cpu, load(&a[395]));
+    let f4_1_1 = L::load(cpu, load(&a[801]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_2 = L::load(cpu, load(&a[770]));
+    let f4_2_2 = L::load(cpu, load(&a[802]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let f4_1_0 = L::load(cpu, load(&a[774]));
+    let ebar4_0 = L::load(cpu, load(&a[769]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
+    store(&a[337], adot4_1.store());
+    let f4_3_0 = L::load(cpu, load(&a[775]));
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    store(&a[872], adot4_2_t1.store());
-    let f4_1_t1 = L::load(cpu, load(&a[605]));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[873], f4_4_t2.store());
-    let f4_4_t3 = L::load(cpu, load(&a[416]));
-    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    store(&a[874], f4_4_2.store());
-    let wd4_1 = L::load(cpu, load(&a[601]));
-    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
-    store(&a[875], f4_4_0.store());
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, -wd4_t5);
-    store(&a[876], f4_4_1.store());
-    let ebar4_1 = L::load(cpu, load(&a[414]));
-    let n1270 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
-    store(&a[877], n1270.store());
-    let f4_5_t1 = f4_1_t1 * f4_1_t7;
-    store(&a[878], f4_5_t1.store());
-    let w4_2 = L::load(cpu, load(&a[518]));
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    store(&a[879], f4_5_t2.store());
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    store(&a[880], f4_6_0.store());
-    let f4_1_t12 = L::load(cpu, load(&a[724]));
-    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t12;
-    store(&a[881], f4_6_t3.store());
-    let f4_4_t4 = L::load(cpu, load(&a[417]));
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    store(&a[882], f4_7_3.store());
-    let f4_1_t4 = L::load(cpu, load(&a[723]));
-    let f4_7_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    store(&a[883], f4_7_t3.store());
-    let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
-    store(&a[884], f4_7_5.store());
-    let f4_9_2 = f4_1_t4.madd(f4_1_t7, w4_0 * f4_1_t4);
-    store(&a[885], f4_9_2.store());
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    store(&a[886], f4_8_4.store());
-    let f4_8_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
-    store(&a[887], f4_8_t3.store());
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    store(&a[888], f4_9_5.store());
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    store(&a[889], f4_9_3.store());
-    let w4_5 = L::load(cpu, load(&a[625]));
-    let f4_1_t8 = L::load(cpu, load(&a[626]));
-    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
-    store(&a[890], f4_10_0.store());
-    let n1536 = ebar4_0 * f4_10_0;
-    store(&a[891], n1536.store());
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let n2682 = a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0));
-    store(&a[892], n2682.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2706 = a4_7 * f4_7_3;
-    store(&a[893], n2706.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2723 = a4_8.madd(f4_4_1, a4_7 * f4_7_5);
-    store(&a[894], n2723.store());
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let f4_2_1 = L::load(cpu, load(&a[803]));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    store(&a[338], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let f4_3_2 = L::load(cpu, load(&a[804]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
+    store(&a[339], adot4_3.store());
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_9_4 = L::load(cpu, load(&a[779]));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[778]));
+    let f4_5_0 = L::load(cpu, load(&a[806]));
+    let adot4_5 = p4_5
+        * ((-ebar4_2)
+            .madd(
+                f4_9_4,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[341], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[808]));
+    let f4_6_1 = L::load(cpu, load(&a[807]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[780]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[342], adot4_6.store());
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let f4_4_0 = L::load(cpu, load(&a[805]));
+    let ebar4_5 = L::load(cpu, load(&a[800]));
+    let ebar4_4 = L::load(cpu, load(&a[598]));
+    let f4_7_3_unscaled = L::load(cpu, load(&a[781]));
+    let ebar4_3 = L::load(cpu, load(&a[597]));
+    let f4_7_2 = L::load(cpu, load(&a[809]));
+    let f4_7_1 = L::load(cpu, load(&a[783]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
+                ebar4_4
+                    .madd(
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[343], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[153]));
+    let f4_4_1 = L::load(cpu, load(&a[776]));
+    let f4_8_4_unscaled = L::load(cpu, load(&a[784]));
+    let f4_8_2 = L::load(cpu, load(&a[810]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar4_4 * f4_8_4_unscaled,
+                        (-ebar4_3)
+                            .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
+                    ),
+            ));
+    store(&a[344], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[785]));
+    let adot4_9 = p4_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar4_5 * f4_9_5_unscaled,
+                ebar4_4
+                    .madd(
+                        f4_9_4,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
+                    ),
+            ));
+    store(&a[345], adot4_9.store());
 }
-/// Task 20 `f_4^1..3,5..10+F_4+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `v_5..6+w_5..6+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1811,126 +1789,54 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[501]));
-    let f4_1_t2 = L::load(cpu, load(&a[415]));
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t8 = L::load(cpu, load(&a[626]));
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t3 = L::load(cpu, load(&a[506]));
-    let w4_4 = L::load(cpu, load(&a[600]));
-    let f4_1_t17 = w4_4.madd(f4_1_t3, f4_1_t16);
-    let f4_1_t1 = L::load(cpu, load(&a[605]));
-    let f4_1_t9 = L::load(cpu, load(&a[606]));
-    let f4_1_t19 = f4_1_t1 * f4_1_t9;
-    let f4_1_t5 = L::load(cpu, load(&a[865]));
-    let f4_1_t20 = w4_0 * f4_1_t5;
-    let f4_1_t12 = L::load(cpu, load(&a[724]));
-    let f4_1_t21 = L::load(cpu, load(&a[870]));
-    let f4_1_1 = f4_1_t12 + f4_1_t21;
-    let f4_1_t14 = L::load(cpu, load(&a[725]));
-    let f4_2_2 = f4_1_t14 + f4_1_t15;
-    store(&a[896], f4_2_2.store());
-    let n1229 = L::load(cpu, load(&a[871]));
-    let ebar4_1 = L::load(cpu, load(&a[414]));
-    let n1231 = ebar4_1.madd(f4_1_1, n1229);
-    store(&a[897], n1231.store());
-    let wd4_1 = L::load(cpu, load(&a[601]));
-    let f4_1_t13 = L::load(cpu, load(&a[868]));
-    let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
-    let adot4_2_t1 = L::load(cpu, load(&a[872]));
-    let n1243 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
-    store(&a[898], n1243.store());
-    let f4_3_1 = f4_1_t13 - f4_1_t12;
-    let wd4_2 = L::load(cpu, load(&a[603]));
-    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
-    store(&a[899], f4_3_2.store());
-    let n1250 = ebar4_1.madd(f4_3_1, adot4_2_t1);
-    store(&a[900], n1250.store());
-    let f4_5_t1 = L::load(cpu, load(&a[878]));
-    let f4_4_t2 = L::load(cpu, load(&a[873]));
-    let f4_5_t2 = L::load(cpu, load(&a[879]));
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    store(&a[901], f4_5_1.store());
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t15, wd4_2);
-    store(&a[902], f4_5_0.store());
-    let f4_1_t7 = L::load(cpu, load(&a[867]));
-    let f4_6_t1 = f4_1_t2 * f4_1_t7;
-    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t14;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
-    store(&a[903], f4_6_1.store());
-    let f4_6_t3 = L::load(cpu, load(&a[881]));
-    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
-    store(&a[904], f4_6_2.store());
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_7_t3 = L::load(cpu, load(&a[883]));
-    let n1364 = L::load(cpu, load(&a[823]));
-    let f4_7_1 = f4_1_t5.madd(f4_1_t7, f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1) + n1364;
-    store(&a[905], f4_7_1.store());
-    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
-    store(&a[906], f4_7_4.store());
-    let n1370 = ebar4_1 * f4_7_1;
-    store(&a[907], n1370.store());
-    let w4_5 = L::load(cpu, load(&a[625]));
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t3 * f4_1_t9;
-    let n1205 = L::load(cpu, load(&a[869]));
-    let f4_8_t4 = L::c(cpu, 2.0) * n1205;
-    let wd4_5 = L::load(cpu, load(&a[821]));
-    let f4_8_0 = wd4_5 + (f4_7_t1 + (L::c(cpu, 2.0).madd(f4_1_t20, f4_1_t19 - f4_7_t3)));
-    store(&a[908], f4_8_0.store());
-    let f4_8_t3 = L::load(cpu, load(&a[887]));
-    let n1428 = L::load(cpu, load(&a[824]));
-    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + n1428;
-    store(&a[909], f4_8_2.store());
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    store(&a[910], f4_8_3.store());
-    let wd4_3 = L::load(cpu, load(&a[820]));
-    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
-    store(&a[911], f4_9_1.store());
-    let n1532 = f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3));
-    store(&a[912], n1532.store());
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_1 = L::load(cpu, load(&a[876]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let n2702 = a4_6
-        .madd(
-            f4_6_1,
-            a4_5
-                .madd(
-                    f4_5_1,
-                    a4_4
-                        .madd(
-                            f4_4_1,
-                            a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                        ),
-                ),
-        );
-    store(&a[913], n2702.store());
-    let f4_9_4 = L::load(cpu, load(&a[822]));
-    let f4_4_2 = L::load(cpu, load(&a[874]));
-    let n2703 = a4_6
-        .madd(
-            f4_6_2,
-            (-a4_5)
-                .madd(
-                    f4_9_4,
-                    a4_4
-                        .madd(
-                            f4_4_2,
-                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
-                        ),
-                ),
-        );
-    store(&a[914], n2703.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2707 = a4_7 * f4_7_4;
-    store(&a[915], n2707.store());
+    let X5_01 = L::load(cpu, load(&a[486]));
+    let v4_4 = L::load(cpu, load(&a[592]));
+    let X5_00 = L::load(cpu, load(&a[487]));
+    let v4_2 = L::load(cpu, load(&a[438]));
+    let v4_t1 = L::load(cpu, load(&a[590]));
+    let v5_3 = v4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00)));
+    store(&a[816], v5_3.store());
+    let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, L::c(cpu, 0.093) * (v4_2 * X5_01)));
+    store(&a[817], v5_4.store());
+    let v4_5 = L::load(cpu, load(&a[593]));
+    let v4_0 = L::load(cpu, load(&a[437]));
+    let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
+    store(&a[818], v5_5.store());
+    let w4_4 = L::load(cpu, load(&a[595]));
+    let w4_2 = L::load(cpu, load(&a[485]));
+    let w4_3_neg = L::load(cpu, load(&a[594]));
+    let w5_3 = w4_4
+        .madd(X5_01, -(L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_3_neg * X5_00)));
+    let w5_4 = w4_4.madd(X5_00, w4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
+    store(&a[819], w5_4.store());
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[820], ebar5_3.store());
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[821], ebar5_4.store());
+    let X6_00 = L::load(cpu, load(&a[495]));
+    let v5_1 = L::load(cpu, load(&a[489]));
+    let X6_20 = L::load(cpu, load(&a[494]));
+    let v6_3 = (-v5_5)
+        .madd(X6_20, v5_3.madd(X6_00, L::c(cpu, 0.09465) * (v5_1 * X6_00)));
+    store(&a[822], v6_3.store());
+    let v5_0 = L::load(cpu, load(&a[488]));
+    let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
+    store(&a[823], v6_4.store());
+    let n1902 = L::load(cpu, load(&a[496]));
+    let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, L::c(cpu, 0.09465) * n1902));
+    store(&a[824], v6_5.store());
+    let n1916 = L::load(cpu, load(&a[500]));
+    let n1919 = w5_3.madd(X6_00, L::c(cpu, 0.09465) * n1916);
+    store(&a[825], n1919.store());
+    let w5_1 = L::load(cpu, load(&a[492]));
+    let n1929 = w5_3.madd(X6_20, L::c(cpu, 0.09465) * (w5_1 * X6_20));
+    store(&a[826], n1929.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[827], f6_1_t4.store());
+    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
+    store(&a[828], f6_1_t6.store());
 }
-/// Task 21 `f_5^1..2,4..5,7..10+F_5+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `wd_5..6+f_6^1,7..8`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1945,100 +1851,47 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = L::load(cpu, load(&a[732]));
-    let v5_4 = L::load(cpu, load(&a[627]));
-    let ebar5_4 = w5_4 - v5_4;
-    store(&a[928], ebar5_4.store());
-    let w5_5 = L::load(cpu, load(&a[629]));
-    let v5_5 = L::load(cpu, load(&a[730]));
-    let ebar5_5 = w5_5 - v5_5;
-    store(&a[929], ebar5_5.store());
-    let v5_2 = L::load(cpu, load(&a[507]));
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[930], f5_1_t3.store());
-    let v5_3 = L::load(cpu, load(&a[729]));
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[931], f5_1_t4.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[932], f5_1_t6.store());
-    let w5_2 = L::load(cpu, load(&a[523]));
-    let f5_1_t2 = L::load(cpu, load(&a[634]));
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[628]));
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    let w5_0 = L::load(cpu, load(&a[610]));
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t11 = L::load(cpu, load(&a[736]));
-    let n1676 = f5_1_t11 - f5_1_t12;
-    store(&a[933], n1676.store());
-    let f5_1_t1 = L::load(cpu, load(&a[734]));
-    let f5_1_t7 = L::load(cpu, load(&a[635]));
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    store(&a[934], f5_1_t13.store());
-    let f5_1_t14 = L::load(cpu, load(&a[636]));
-    let n1679 = f5_1_t13 + f5_1_t14;
-    store(&a[935], n1679.store());
-    let n1684 = w5_2 * f5_1_t5;
-    store(&a[936], n1684.store());
-    let f5_1_t15 = w5_1 * f5_1_t6;
-    store(&a[937], f5_1_t15.store());
-    let f5_1_t8 = L::load(cpu, load(&a[735]));
-    let n1690 = f5_1_t3 * f5_1_t8;
-    store(&a[938], n1690.store());
-    let n1692 = w5_2 * f5_1_t4;
-    store(&a[939], n1692.store());
-    let w5_3 = L::load(cpu, load(&a[731]));
-    let f5_1_t16 = w5_3 * f5_1_t2;
-    store(&a[940], f5_1_t16.store());
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    store(&a[941], f5_1_t17.store());
-    let n1703 = w5_0 * f5_1_t5;
-    store(&a[942], n1703.store());
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    store(&a[943], f5_1_1.store());
-    let wd5_0 = L::load(cpu, load(&a[632]));
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    store(&a[944], f5_1_0.store());
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    store(&a[945], f5_3_0.store());
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[946], f5_4_t1.store());
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[947], f5_4_t2.store());
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[948], f5_4_t4.store());
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
-    store(&a[949], f5_4_t5.store());
-    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
-    store(&a[950], f5_4_1.store());
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    store(&a[951], f5_5_t2.store());
-    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    store(&a[952], f5_5_2.store());
-    let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    store(&a[953], f5_7_0.store());
-    let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    store(&a[954], f5_7_t6.store());
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    store(&a[955], f5_8_5.store());
-    let f5_9_4 = f5_5_t4 - wd5_0;
-    store(&a[956], f5_9_4.store());
-    let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
-    store(&a[957], f5_10_1.store());
-    let wd6_t5 = L::c(cpu, 0.09465) * wd5_0;
-    store(&a[958], wd6_t5.store());
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let n2565 = a5_1 * f5_1_1;
-    store(&a[959], n2565.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2578 = a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0));
-    store(&a[960], n2578.store());
+    let wd4_5 = L::load(cpu, load(&a[768]));
+    let wd4_0_neg = L::load(cpu, load(&a[463]));
+    let wd5_5 = (-L::c(cpu, 0.093)).madd(wd4_0_neg, wd4_5);
+    store(&a[832], wd5_5.store());
+    let v5_4 = L::load(cpu, load(&a[817]));
+    let qdr5 = L::load(cpu, load(&a[480]));
+    let X5_00 = L::load(cpu, load(&a[487]));
+    let wd4_2 = L::load(cpu, load(&a[464]));
+    let wd4_3_neg = L::load(cpu, load(&a[752]));
+    let X5_01 = L::load(cpu, load(&a[486]));
+    let wd4_4 = L::load(cpu, load(&a[460]));
+    let wd5_3 = qdr5
+        .madd(
+            v5_4,
+            wd4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(wd4_2 * X5_00, wd4_3_neg * X5_00))),
+        );
+    store(&a[833], wd5_3.store());
+    let X6_20 = L::load(cpu, load(&a[494]));
+    let X6_00 = L::load(cpu, load(&a[495]));
+    let n1953 = L::load(cpu, load(&a[562]));
+    let v6_5 = L::load(cpu, load(&a[824]));
+    let qdr6 = L::load(cpu, load(&a[482]));
+    let wd6_3 = (-qdr6).madd(v6_5, (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, n1953)));
+    let v6_3 = L::load(cpu, load(&a[822]));
+    let n1963 = L::load(cpu, load(&a[563]));
+    let wd6_5 = qdr6.madd(v6_3, wd5_5.madd(X6_00, wd5_3.madd(X6_20, n1963)));
+    let v6_4 = L::load(cpu, load(&a[823]));
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    let w6_0 = L::load(cpu, load(&a[498]));
+    let f6_1_t4 = L::load(cpu, load(&a[827]));
+    let w6_1 = L::load(cpu, load(&a[501]));
+    let f6_7_1 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd6_5;
+    store(&a[834], f6_7_1.store());
+    let f6_1_t6 = L::load(cpu, load(&a[828]));
+    let w6_2 = L::load(cpu, load(&a[499]));
+    let f6_8_2 = (-L::c(cpu, 2.0))
+        .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5)) - wd6_3;
+    store(&a[835], f6_8_2.store());
 }
-/// Task 22 `f_4^1,7,9..10,5^7,9,6^9+wd_5..6+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `wd_5..6+f_5^1,7..8,6^1,7`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2053,54 +1906,46 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t6 = L::load(cpu, load(&a[866]));
-    let f4_1_t7 = L::load(cpu, load(&a[867]));
-    let f4_1_t18 = f4_1_t6 * f4_1_t7;
-    let f4_1_t1 = L::load(cpu, load(&a[605]));
-    let f4_1_t8 = L::load(cpu, load(&a[626]));
-    let f4_7_t2 = f4_1_t1 * f4_1_t8;
-    let n1210 = L::load(cpu, load(&a[726]));
-    let f4_7_t4 = L::c(cpu, 2.0) * n1210;
-    let w4_5 = L::load(cpu, load(&a[625]));
-    let f4_7_t5 = w4_5.madd(f4_1_t1, f4_7_t4);
-    let wd4_4 = L::load(cpu, load(&a[819]));
-    let w4_0 = L::load(cpu, load(&a[501]));
-    let f4_7_2 = wd4_4 + ((-w4_0).madd(f4_1_t6, f4_7_t2 + (f4_1_t18 + f4_7_t5)));
-    store(&a[976], f4_7_2.store());
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t18;
-    let wd3_0 = L::load(cpu, load(&a[596]));
-    let f3_7_t3 = L::load(cpu, load(&a[452]));
-    let f4_9_0 = L::c(cpu, 0.39225).madd(wd3_0, f3_7_t3)
-        - (f4_7_t2 + (f4_7_t5 + f4_9_t1));
-    store(&a[977], f4_9_0.store());
-    let ebar4_0 = L::load(cpu, load(&a[864]));
-    let n1488 = ebar4_0 * f4_9_0;
-    store(&a[978], n1488.store());
-    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
-    store(&a[979], f4_10_4.store());
-    let v5_t2 = L::load(cpu, load(&a[609]));
-    let v5_t1 = L::load(cpu, load(&a[728]));
-    let qdr5 = L::load(cpu, load(&a[512]));
-    let n1636 = L::load(cpu, load(&a[825]));
-    let wd5_4 = qdr5.madd(v5_t1 - v5_t2, n1636);
-    let w5_3 = L::load(cpu, load(&a[731]));
-    let f5_1_t3 = L::load(cpu, load(&a[930]));
-    let f5_7_t2 = w5_3 * f5_1_t3;
-    let n1690 = L::load(cpu, load(&a[938]));
-    let n1692 = L::load(cpu, load(&a[939]));
-    let f5_7_t5 = L::c(cpu, 2.0).madd(n1692, n1690);
-    let f5_7_t6 = L::load(cpu, load(&a[954]));
-    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
-    store(&a[980], f5_7_2.store());
-    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
-    store(&a[981], f5_9_0.store());
-    let wd6_t5 = L::load(cpu, load(&a[958]));
-    let wd6_4 = wd5_4 - wd6_t5;
-    store(&a[982], wd6_4.store());
-    let n2419 = wd6_t5 - wd5_4;
-    store(&a[983], n2419.store());
+    let X5_00 = L::load(cpu, load(&a[487]));
+    let wd4_4 = L::load(cpu, load(&a[460]));
+    let X5_01 = L::load(cpu, load(&a[486]));
+    let wd4_3_neg = L::load(cpu, load(&a[752]));
+    let wd4_2 = L::load(cpu, load(&a[464]));
+    let v5_3 = L::load(cpu, load(&a[816]));
+    let qdr5 = L::load(cpu, load(&a[480]));
+    let wd5_4 = (-qdr5)
+        .madd(
+            v5_3,
+            wd4_4.madd(X5_00, wd4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
+        );
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let v5_4 = L::load(cpu, load(&a[817]));
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    let v5_5 = L::load(cpu, load(&a[818]));
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    let w5_1 = L::load(cpu, load(&a[492]));
+    let w5_0 = L::load(cpu, load(&a[491]));
+    let n1734 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4));
+    store(&a[848], n1734.store());
+    let w5_2 = L::load(cpu, load(&a[493]));
+    let f5_7_2 = wd5_4
+        + ((-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)));
+    store(&a[849], f5_7_2.store());
+    let n1782 = (-L::c(cpu, 2.0))
+        .madd(w5_1 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5));
+    store(&a[850], n1782.store());
+    let wd5_0 = L::load(cpu, load(&a[513]));
+    let wd6_4 = (-L::c(cpu, 0.09465)).madd(wd5_0, wd5_4);
+    let f6_1_t6 = L::load(cpu, load(&a[828]));
+    let w6_0 = L::load(cpu, load(&a[498]));
+    let f6_1_t4 = L::load(cpu, load(&a[827]));
+    let w6_2 = L::load(cpu, load(&a[499]));
+    let f6_7_2 = wd6_4
+        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
+    store(&a[851], f6_7_2.store());
 }
-/// Task 23 `f_5^1..3,5..6,8,6^1,4..7,9+wd_6+F_5..6`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `f_5^1,3..5+F_5`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2115,69 +1960,64 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t13 = L::load(cpu, load(&a[934]));
-    let f5_1_t14 = L::load(cpu, load(&a[636]));
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[992], f5_1_2.store());
-    let w5_1 = L::load(cpu, load(&a[628]));
-    let f5_1_t1 = L::load(cpu, load(&a[734]));
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    store(&a[993], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[752]));
-    let n1679 = L::load(cpu, load(&a[935]));
-    let f5_3_2 = wd5_2 + n1679;
-    store(&a[994], f5_3_2.store());
-    let f5_5_t3 = L::load(cpu, load(&a[753]));
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    store(&a[995], f5_5_0.store());
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    store(&a[996], f5_6_1.store());
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    store(&a[997], f5_8_3.store());
-    let qdr6 = L::load(cpu, load(&a[624]));
-    let v6_2 = L::load(cpu, load(&a[638]));
-    let wd6_t1 = qdr6 * v6_2;
-    let n2076 = L::load(cpu, load(&a[646]));
-    let X6_20 = L::load(cpu, load(&a[524]));
-    let wd6_t3 = (-wd5_2).madd(X6_20, n2076);
-    let wd6_0 = wd6_t3 - wd6_t1;
-    let n2131 = L::load(cpu, load(&a[761]));
-    let f6_1_0 = wd6_0 + n2131;
-    store(&a[998], f6_1_0.store());
-    let f6_1_t11 = L::load(cpu, load(&a[760]));
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
-    store(&a[999], f6_4_1.store());
-    let f6_1_t10 = L::load(cpu, load(&a[759]));
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    store(&a[1000], f6_5_2.store());
-    let wd6_1 = L::load(cpu, load(&a[792]));
-    let n2244 = L::load(cpu, load(&a[802]));
-    let f6_6_2 = wd6_1 + n2244;
-    store(&a[1001], f6_6_2.store());
-    let n2304 = L::load(cpu, load(&a[804]));
-    let f6_7_5 = n2304 - wd6_1;
-    store(&a[1002], f6_7_5.store());
-    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
-    store(&a[1003], f6_9_4.store());
-    let f6_3_0 = L::load(cpu, load(&a[766]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2499 = a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0));
-    store(&a[1004], n2499.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2539 = a6_8.madd(f6_4_1, a6_7 * f6_7_5);
-    store(&a[1005], n2539.store());
+    let f5_1_t11 = L::load(cpu, load(&a[548]));
+    let f5_1_t12 = L::load(cpu, load(&a[549]));
+    let f5_2_2 = f5_1_t11 + f5_1_t12;
+    store(&a[864], f5_2_2.store());
+    let wd5_0 = L::load(cpu, load(&a[513]));
+    let f5_1_t7 = L::load(cpu, load(&a[546]));
+    let f5_1_t8 = L::load(cpu, load(&a[547]));
+    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t7);
+    store(&a[865], f5_1_0.store());
+    let wd5_2 = L::load(cpu, load(&a[512]));
+    let f5_3_2 = wd5_2 + (f5_1_t12 - f5_1_t11);
+    store(&a[866], f5_3_2.store());
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_0);
+    store(&a[867], f5_4_1.store());
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    store(&a[868], f5_5_0.store());
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
+    store(&a[869], f5_5_2.store());
+    let n2390 = L::load(cpu, load(&a[565]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2397 = a5_4.madd(f5_4_1, n2390);
+    store(&a[870], n2397.store());
+    let f5_4_0 = L::load(cpu, load(&a[555]));
+    let f5_3_0 = L::load(cpu, load(&a[551]));
+    let a5_3 = L::load(cpu, load(&a[258]));
     let a5_2 = L::load(cpu, load(&a[257]));
     let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2580 = a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2));
-    store(&a[1006], n2580.store());
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2403 = a5_5
+        .madd(
+            f5_5_0,
+            a5_4.madd(f5_4_0, a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0))),
+        );
+    store(&a[871], n2403.store());
+    let f5_4_2_unscaled = L::load(cpu, load(&a[554]));
+    let n2405 = a5_5
+        .madd(
+            f5_5_2,
+            L::c(cpu, 2.0)
+                .madd(
+                    a5_4 * f5_4_2_unscaled,
+                    a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
+                ),
+        );
+    store(&a[872], n2405.store());
+    let f5_8_4_unscaled = L::load(cpu, load(&a[560]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2450 = (-a5_9)
+        .madd(f5_5_2, (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0));
+    store(&a[873], n2450.store());
+    let f5_9_5_unscaled = L::load(cpu, load(&a[561]));
+    let n2452 = (-L::c(cpu, 2.0))
+        .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
+    store(&a[874], n2452.store());
 }
-/// Task 24 `f_5^4..10+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `f_5^6,8+F_5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2192,59 +2032,37 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t2 = L::load(cpu, load(&a[634]));
-    let f5_1_t7 = L::load(cpu, load(&a[635]));
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t1 = L::load(cpu, load(&a[946]));
-    let f5_4_t4 = L::load(cpu, load(&a[948]));
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    store(&a[1008], f5_4_2.store());
-    let f5_5_t2 = L::load(cpu, load(&a[951]));
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    store(&a[1009], f5_5_1.store());
-    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[1010], f5_6_0.store());
-    let f5_1_t8 = L::load(cpu, load(&a[735]));
-    let f5_7_t1 = f5_1_t2 * f5_1_t8;
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    store(&a[1011], f5_7_3.store());
-    let f5_1_t17 = L::load(cpu, load(&a[941]));
-    let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t17;
-    let n1703 = L::load(cpu, load(&a[942]));
-    let f5_7_t4 = L::c(cpu, 2.0) * n1703;
-    let n1848 = L::load(cpu, load(&a[828]));
-    let f5_1_t16 = L::load(cpu, load(&a[940]));
-    let f5_7_1 = n1848 - (f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4));
-    store(&a[1012], f5_7_1.store());
-    let f5_4_t2 = L::load(cpu, load(&a[947]));
-    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    store(&a[1013], f5_8_4.store());
-    let n1684 = L::load(cpu, load(&a[936]));
-    let f5_8_t1 = L::c(cpu, 2.0) * n1684;
-    let wd5_5 = L::load(cpu, load(&a[826]));
-    let f5_1_t4 = L::load(cpu, load(&a[931]));
-    let w5_1 = L::load(cpu, load(&a[628]));
-    let f5_8_0 = wd5_5
-        + ((-w5_1).madd(f5_1_t4, f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17))));
-    store(&a[1014], f5_8_0.store());
-    let f5_1_t15 = L::load(cpu, load(&a[937]));
-    let f5_1_t6 = L::load(cpu, load(&a[932]));
-    let wd5_3 = L::load(cpu, load(&a[827]));
-    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t1 - f5_1_t15) - wd5_3;
-    store(&a[1015], f5_8_2.store());
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    store(&a[1016], f5_9_5.store());
-    let f5_9_1 = wd5_3 + (L::c(cpu, 2.0).madd(f5_1_t15, -f5_8_t1));
-    store(&a[1017], f5_9_1.store());
-    let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
-    store(&a[1018], f5_10_5.store());
-    let f5_7_4 = L::load(cpu, load(&a[754]));
+    let wd5_2 = L::load(cpu, load(&a[512]));
+    let f5_1_t11 = L::load(cpu, load(&a[548]));
+    let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
+    store(&a[880], f5_6_1.store());
+    let n1782 = L::load(cpu, load(&a[850]));
+    let wd5_3 = L::load(cpu, load(&a[833]));
+    let f5_8_2 = n1782 - wd5_3;
+    store(&a[881], f5_8_2.store());
+    let f5_7_2 = L::load(cpu, load(&a[849]));
     let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_2 = L::load(cpu, load(&a[558]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let n2405 = L::load(cpu, load(&a[872]));
     let a5_8 = L::load(cpu, load(&a[263]));
-    let n2616 = a5_8.madd(f5_8_4, a5_7 * f5_7_4);
-    store(&a[1019], n2616.store());
+    let n2431 = a5_8.madd(f5_8_2, a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, n2405)));
+    store(&a[882], n2431.store());
+    let f5_7_3_unscaled = L::load(cpu, load(&a[559]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2458 = (-a5_10)
+        .madd(
+            f5_8_2,
+            a5_9
+                .madd(
+                    f5_6_2,
+                    -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
+                ),
+        );
+    store(&a[883], n2458.store());
 }
-/// Task 25 `F_5+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `wd_6+f_6^1..2,4..6+F_6+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2259,82 +2077,73 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_1 = L::load(cpu, load(&a[784]));
-    let n1676 = L::load(cpu, load(&a[933]));
-    let f5_2_1 = wd5_1 + n1676;
-    store(&a[1024], f5_2_1.store());
-    let f5_4_t5 = L::load(cpu, load(&a[949]));
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    store(&a[1025], f5_4_0.store());
-    let n1849 = L::load(cpu, load(&a[786]));
-    let f5_7_5 = f5_4_t5 + n1849;
-    store(&a[1026], f5_7_5.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2604 = a5_7 * f5_7_5;
-    store(&a[1027], n2604.store());
-    let f5_6_0 = L::load(cpu, load(&a[1010]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_0 = L::load(cpu, load(&a[995]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2578 = L::load(cpu, load(&a[960]));
-    let f5_7_0 = L::load(cpu, load(&a[953]));
-    let n2605 = a5_7
-        .madd(f5_7_0, a5_6.madd(f5_6_0, a5_5.madd(f5_5_0, a5_4.madd(f5_4_0, n2578))));
-    store(&a[1028], n2605.store());
-    let f5_6_2 = L::load(cpu, load(&a[785]));
-    let f5_5_2 = L::load(cpu, load(&a[952]));
-    let f5_4_2 = L::load(cpu, load(&a[1008]));
-    let n2580 = L::load(cpu, load(&a[1006]));
-    let f5_7_2 = L::load(cpu, load(&a[980]));
-    let n2607 = a5_7
-        .madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, a5_4.madd(f5_4_2, n2580))));
-    store(&a[1029], n2607.store());
-    let f5_9_1 = L::load(cpu, load(&a[1017]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_7_1 = L::load(cpu, load(&a[1012]));
-    let f5_6_1 = L::load(cpu, load(&a[996]));
-    let f5_5_1 = L::load(cpu, load(&a[1009]));
-    let f5_4_1 = L::load(cpu, load(&a[950]));
-    let f5_1_1 = L::load(cpu, load(&a[943]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let n2565 = L::load(cpu, load(&a[959]));
-    let f5_10_1 = L::load(cpu, load(&a[957]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2635 = a5_10
+    let X6_20 = L::load(cpu, load(&a[494]));
+    let wd5_2 = L::load(cpu, load(&a[512]));
+    let X6_00 = L::load(cpu, load(&a[495]));
+    let wd5_0 = L::load(cpu, load(&a[513]));
+    let v6_2 = L::load(cpu, load(&a[515]));
+    let qdr6 = L::load(cpu, load(&a[482]));
+    let wd6_0 = (-qdr6).madd(v6_2, (-wd5_2).madd(X6_20, wd5_0 * X6_00));
+    let w6_0 = L::load(cpu, load(&a[498]));
+    let v6_0 = L::load(cpu, load(&a[514]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[896], ebar6_0.store());
+    let w6_2 = L::load(cpu, load(&a[499]));
+    let f6_1_t2 = L::load(cpu, load(&a[502]));
+    let f6_1_t7 = w6_2 * f6_1_t2;
+    let w6_1 = L::load(cpu, load(&a[501]));
+    let f6_1_t3 = L::load(cpu, load(&a[517]));
+    let f6_1_t8 = w6_1 * f6_1_t3;
+    let f6_1_t1 = L::load(cpu, load(&a[516]));
+    let f6_1_t9 = w6_2 * f6_1_t1;
+    let f6_1_t10 = w6_0 * f6_1_t3;
+    let f6_1_1 = f6_1_t9 + f6_1_t10;
+    store(&a[897], f6_1_1.store());
+    let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
+    store(&a[898], f6_1_0.store());
+    let f6_3_0 = f6_1_t7 + f6_1_t8;
+    let wd6_1 = L::load(cpu, load(&a[564]));
+    let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
+    store(&a[899], f6_2_1.store());
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    store(&a[900], adot6_2_t1.store());
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
+    store(&a[901], f6_4_0.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
+    store(&a[902], f6_4_1.store());
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
+    store(&a[903], f6_5_2.store());
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
+    store(&a[904], f6_6_2.store());
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let n2300 = a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0));
+    store(&a[905], n2300.store());
+    let f6_5_1_unscaled = L::load(cpu, load(&a[521]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let f6_6_1 = L::load(cpu, load(&a[524]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let n2322 = a6_6
         .madd(
-            f5_10_1,
-            a5_9
+            f6_6_1,
+            L::c(cpu, 2.0)
                 .madd(
-                    f5_9_1,
-                    a5_7
+                    a6_5 * f6_5_1_unscaled,
+                    a6_4
                         .madd(
-                            f5_7_1,
-                            a5_6
-                                .madd(
-                                    f5_6_1,
-                                    a5_5
-                                        .madd(
-                                            f5_5_1,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_1,
-                                                    (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, n2565)),
-                                                ),
-                                        ),
-                                ),
+                            f6_4_1,
+                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
                         ),
                 ),
         );
-    store(&a[1030], n2635.store());
-    let f5_8_3 = L::load(cpu, load(&a[997]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_3 = L::load(cpu, load(&a[1011]));
-    let n2636 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[1031], n2636.store());
+    store(&a[906], n2322.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2340 = a6_8 * f6_4_1;
+    store(&a[907], n2340.store());
 }
-/// Task 26 `adot_5^1..10+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `F_5..6+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2349,124 +2158,42 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_1 = L::load(cpu, load(&a[628]));
-    let v5_1 = L::load(cpu, load(&a[608]));
-    let ebar5_1 = w5_1 - v5_1;
-    let w5_3 = L::load(cpu, load(&a[731]));
-    let v5_3 = L::load(cpu, load(&a[729]));
-    let ebar5_3 = w5_3 - v5_3;
-    let f5_1_1 = L::load(cpu, load(&a[943]));
-    let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let f5_1_2 = L::load(cpu, load(&a[992]));
-    let ebar5_2 = L::load(cpu, load(&a[633]));
-    let f5_1_0 = L::load(cpu, load(&a[944]));
-    let ebar5_0 = L::load(cpu, load(&a[733]));
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
-    store(&a[353], adot5_1.store());
-    let f5_3_0 = L::load(cpu, load(&a[945]));
-    let adot5_2_t1 = ebar5_0 * f5_3_0;
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let f5_2_2 = L::load(cpu, load(&a[993]));
-    let f5_2_1 = L::load(cpu, load(&a[1024]));
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, -adot5_2_t1)));
-    store(&a[354], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[994]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[355], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let f5_4_2 = L::load(cpu, load(&a[1008]));
-    let f5_4_1 = L::load(cpu, load(&a[950]));
-    let f5_4_0 = L::load(cpu, load(&a[1025]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[356], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[952]));
-    let f5_5_1 = L::load(cpu, load(&a[1009]));
-    let f5_5_0 = L::load(cpu, load(&a[995]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
-    store(&a[357], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[785]));
-    let f5_6_1 = L::load(cpu, load(&a[996]));
-    let f5_6_0 = L::load(cpu, load(&a[1010]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
-    store(&a[358], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_7_5 = L::load(cpu, load(&a[1026]));
-    let ebar5_5 = L::load(cpu, load(&a[929]));
-    let f5_7_4 = L::load(cpu, load(&a[754]));
-    let ebar5_4 = L::load(cpu, load(&a[928]));
-    let f5_7_3 = L::load(cpu, load(&a[1011]));
-    let f5_7_2 = L::load(cpu, load(&a[980]));
-    let f5_7_1 = L::load(cpu, load(&a[1012]));
-    let f5_7_0 = L::load(cpu, load(&a[953]));
-    let adot5_7 = p5_7
-        * (ebar5_5
-            .madd(
-                f5_7_5,
-                ebar5_4
-                    .madd(
-                        f5_7_4,
-                        ebar5_3
-                            .madd(
-                                f5_7_3,
-                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
-                            ),
-                    ),
-            ));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_8_5 = L::load(cpu, load(&a[955]));
-    let f5_8_4 = L::load(cpu, load(&a[1013]));
-    let f5_8_3 = L::load(cpu, load(&a[997]));
-    let f5_8_2 = L::load(cpu, load(&a[1015]));
-    let f5_8_0 = L::load(cpu, load(&a[1014]));
-    let adot5_8 = p5_8
-        * (ebar5_5
-            .madd(
-                f5_8_5,
-                ebar5_4
-                    .madd(
-                        f5_8_4,
-                        ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
-                    ),
-            ));
-    store(&a[360], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let f5_9_5 = L::load(cpu, load(&a[1016]));
-    let f5_9_4 = L::load(cpu, load(&a[956]));
-    let f5_9_1 = L::load(cpu, load(&a[1017]));
-    let f5_9_0 = L::load(cpu, load(&a[981]));
-    let adot5_9 = p5_9
-        * (ebar5_5
-            .madd(
-                f5_9_5,
-                ebar5_4
-                    .madd(
-                        f5_9_4,
-                        ebar5_3
-                            .madd(
-                                f5_6_2,
-                                (-ebar5_2)
-                                    .madd(f5_7_0, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
-                            ),
-                    ),
-            ));
-    store(&a[361], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let f5_10_5 = L::load(cpu, load(&a[1018]));
-    let f5_10_1 = L::load(cpu, load(&a[957]));
-    let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_10_5,
-                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_9_1, ebar5_1 * f5_10_1)),
-            ));
-    store(&a[362], adot5_10.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let qdr6 = L::load(cpu, load(&a[482]));
+    let s6 = qd6 - qdr6;
+    let f6_7_1 = L::load(cpu, load(&a[834]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2322 = L::load(cpu, load(&a[906]));
+    let f6_8_2 = L::load(cpu, load(&a[835]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_1 = (-a6_9).madd(f6_8_2, a6_7.madd(f6_7_1, n2322));
+    let n2344 = L::load(cpu, load(&a[531]));
+    let f6_6_2 = L::load(cpu, load(&a[904]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_3 = (-a6_10).madd(f6_8_2, a6_9.madd(f6_6_2, -n2344));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[527]));
+    let f6_4_0 = L::load(cpu, load(&a[901]));
+    let n2340 = L::load(cpu, load(&a[907]));
+    let F6_5 = (-a6_10)
+        .madd(
+            f6_7_1,
+            (-L::c(cpu, 2.0)).madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, n2340)),
+        );
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_1);
+    store(&a[368], tau6.store());
+    let X6_00 = L::load(cpu, load(&a[495]));
+    let F5_t1 = X6_00 * F6_3;
+    let X6_20 = L::load(cpu, load(&a[494]));
+    let F5_t2 = X6_20 * F6_5;
+    let n2472 = L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1));
+    store(&a[912], n2472.store());
+    let n2477 = F5_t1 + F5_t2;
+    store(&a[913], n2477.store());
+    let n2481 = (-X6_20).madd(F6_3, X6_00 * F6_5);
+    store(&a[914], n2481.store());
 }
-/// Task 27 `wd_6+f_6^1,7..10+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `F_4..6+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2481,75 +2208,49 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_t3 = L::load(cpu, load(&a[789]));
-    let w6_t4 = L::load(cpu, load(&a[643]));
-    let w6_3 = w6_t3 - w6_t4;
-    store(&a[1040], w6_3.store());
-    let qdr6 = L::load(cpu, load(&a[624]));
-    let v6_5 = L::load(cpu, load(&a[788]));
-    let wd6_t2 = qdr6 * v6_5;
-    let X6_00 = L::load(cpu, load(&a[525]));
-    let wd5_3 = L::load(cpu, load(&a[827]));
-    let n2083 = L::load(cpu, load(&a[790]));
-    let X6_20 = L::load(cpu, load(&a[524]));
-    let wd5_5 = L::load(cpu, load(&a[826]));
-    let wd6_t4 = (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * n2083));
-    let wd6_3 = wd6_t4 - wd6_t2;
-    let v6_3 = L::load(cpu, load(&a[787]));
-    let n2094 = L::load(cpu, load(&a[791]));
-    let wd6_5 = qdr6.madd(v6_3, wd5_5.madd(X6_00, wd5_3.madd(X6_20, n2094)));
-    store(&a[1041], wd6_5.store());
-    let w6_0 = L::load(cpu, load(&a[737]));
-    let v6_0 = L::load(cpu, load(&a[637]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[1042], ebar6_0.store());
-    let w6_4 = L::load(cpu, load(&a[739]));
-    let f6_1_t3 = L::load(cpu, load(&a[649]));
-    let f6_1_t16 = w6_4 * f6_1_t3;
-    let f6_1_t18 = L::load(cpu, load(&a[763]));
-    let f6_1_t2 = L::load(cpu, load(&a[757]));
-    let f6_1_t19 = w6_3.madd(f6_1_t2, f6_1_t18);
-    let f6_1_t8 = L::load(cpu, load(&a[795]));
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    store(&a[1043], f6_7_t2.store());
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    store(&a[1044], f6_7_t3.store());
-    let n2158 = L::load(cpu, load(&a[796]));
-    let f6_7_t4 = L::c(cpu, 2.0) * n2158;
-    let n2292 = f6_7_t4 - f6_1_t19;
-    store(&a[1045], n2292.store());
-    let f6_1_t6 = L::load(cpu, load(&a[794]));
-    let n2299 = L::load(cpu, load(&a[803]));
-    let n2301 = f6_7_t3 + ((-w6_0).madd(f6_1_t6, n2299));
-    store(&a[1046], n2301.store());
-    let f6_1_t9 = L::load(cpu, load(&a[741]));
-    let f6_8_t1 = f6_1_t3 * f6_1_t9;
-    let f6_1_t4 = L::load(cpu, load(&a[793]));
-    let f6_1_t7 = L::load(cpu, load(&a[740]));
-    let f6_9_2 = f6_1_t4.madd(f6_1_t7, w6_0 * f6_1_t4);
-    store(&a[1047], f6_9_2.store());
-    let f6_1_t20 = L::load(cpu, load(&a[764]));
-    let f6_8_t2 = L::c(cpu, 2.0) * f6_1_t20;
-    let f6_7_t1 = L::load(cpu, load(&a[776]));
-    let n2357 = f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2));
-    store(&a[1048], n2357.store());
-    let n2143 = L::load(cpu, load(&a[762]));
-    let f6_8_t3 = L::c(cpu, 2.0) * n2143;
-    let f6_8_t4 = L::load(cpu, load(&a[805]));
-    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
-    store(&a[1049], f6_8_2.store());
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
-    store(&a[1050], f6_9_1.store());
-    let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
-    store(&a[1051], f6_10_1.store());
-    let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    store(&a[1052], f6_10_2.store());
-    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
-    store(&a[1053], f6_10_3.store());
-    let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4)));
-    store(&a[1054], f6_10_5.store());
+    let n1734 = L::load(cpu, load(&a[848]));
+    let wd5_5 = L::load(cpu, load(&a[832]));
+    let f5_7_1 = n1734 - wd5_5;
+    store(&a[928], f5_7_1.store());
+    let f6_5_2 = L::load(cpu, load(&a[903]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[526]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_5_0 = L::load(cpu, load(&a[522]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_7_2 = L::load(cpu, load(&a[851]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_4 = a6_10
+        .madd(
+            f6_7_2,
+            (-a6_9)
+                .madd(
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
+                ),
+        );
+    store(&a[929], F6_4.store());
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[557]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let n2403 = L::load(cpu, load(&a[871]));
+    let f5_7_2 = L::load(cpu, load(&a[849]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2447 = (-a5_9)
+        .madd(
+            f5_7_2,
+            (-a5_8).madd(f5_7_1, L::c(cpu, 2.0).madd(a5_6 * f5_6_0_unscaled, n2403)),
+        );
+    store(&a[930], n2447.store());
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2450 = L::load(cpu, load(&a[873]));
+    let F5_4 = F6_4 + (a5_10.madd(f5_7_2, n2450));
+    store(&a[931], F5_4.store());
+    let X5_01 = L::load(cpu, load(&a[486]));
+    let F4_t2 = X5_01 * F5_4;
+    store(&a[932], F4_t2.store());
 }
-/// Task 28 `f_6^5,7..8+F_5..6+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `adot_5^1..10+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2564,101 +2265,115 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = L::load(cpu, load(&a[81]));
-    let qdr6 = L::load(cpu, load(&a[624]));
-    let s6 = qd6 - qdr6;
-    let f6_5_t1 = L::load(cpu, load(&a[801]));
-    let n2220 = L::load(cpu, load(&a[772]));
-    let f6_5_1 = f6_5_t1 + n2220;
-    store(&a[1056], f6_5_1.store());
-    let f6_7_t2 = L::load(cpu, load(&a[1043]));
-    let f6_7_t1 = L::load(cpu, load(&a[776]));
-    let f6_1_t20 = L::load(cpu, load(&a[764]));
-    let n2292 = L::load(cpu, load(&a[1045]));
-    let f6_1_t7 = L::load(cpu, load(&a[740]));
-    let f6_1_t5 = L::load(cpu, load(&a[758]));
-    let wd6_5 = L::load(cpu, load(&a[1041]));
-    let f6_7_1 = f6_1_t5.madd(f6_1_t7, n2292 - f6_1_t20 - f6_7_t1) - f6_7_t2 - wd6_5;
-    store(&a[1057], f6_7_1.store());
-    let wd6_4 = L::load(cpu, load(&a[982]));
-    let n2301 = L::load(cpu, load(&a[1046]));
-    let f6_7_2 = wd6_4 + n2301;
-    store(&a[1058], f6_7_2.store());
-    let n2357 = L::load(cpu, load(&a[1048]));
-    let f6_8_0 = wd6_5 + n2357;
-    store(&a[1059], f6_8_0.store());
-    let f6_9_1 = L::load(cpu, load(&a[1050]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_9_2 = L::load(cpu, load(&a[1047]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[775]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_1 = L::load(cpu, load(&a[999]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let f6_3_1 = L::load(cpu, load(&a[799]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let f6_2_1 = L::load(cpu, load(&a[798]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let n2486 = L::load(cpu, load(&a[808]));
-    let f6_10_1 = L::load(cpu, load(&a[1051]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_1 = a6_10
-        .madd(
-            f6_10_1,
-            a6_9
-                .madd(
-                    f6_9_1,
-                    (-a6_8)
-                        .madd(
-                            f6_9_2,
-                            a6_7
-                                .madd(
-                                    f6_7_1,
-                                    a6_6
-                                        .madd(
-                                            f6_6_1,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_1,
-                                                    a6_4
-                                                        .madd(f6_4_1, a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, n2486))),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1060], F6_1.store());
-    let f6_8_2 = L::load(cpu, load(&a[1049]));
-    let f6_6_2 = L::load(cpu, load(&a[1001]));
-    let f6_5_2 = L::load(cpu, load(&a[1000]));
-    let n2507 = L::load(cpu, load(&a[779]));
-    let f6_10_2 = L::load(cpu, load(&a[1052]));
-    let F6_2 = a6_10
-        .madd(
-            f6_10_2,
-            a6_9
-                .madd(
-                    f6_9_2,
-                    a6_8
-                        .madd(
-                            f6_8_2,
-                            a6_7
-                                .madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2507))),
-                        ),
-                ),
-        );
-    store(&a[1061], F6_2.store());
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[368], tau6.store());
-    let X6_00 = L::load(cpu, load(&a[525]));
-    let n2653 = X6_00 * F6_2;
-    store(&a[1062], n2653.store());
+    let w5_2 = L::load(cpu, load(&a[493]));
+    let v5_2 = L::load(cpu, load(&a[490]));
+    let ebar5_2 = w5_2 - v5_2;
+    let w5_5 = L::load(cpu, load(&a[753]));
+    let v5_5 = L::load(cpu, load(&a[818]));
+    let ebar5_5 = w5_5 - v5_5;
+    let f5_2_2 = L::load(cpu, load(&a[864]));
+    let adot5_1_t2 = ebar5_2 * f5_2_2;
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let adot5_1_t1 = L::load(cpu, load(&a[550]));
+    let f5_1_0 = L::load(cpu, load(&a[865]));
+    let ebar5_0 = L::load(cpu, load(&a[544]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
+    store(&a[353], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let adot5_2_t1 = L::load(cpu, load(&a[553]));
+    let f5_2_1 = L::load(cpu, load(&a[552]));
+    let ebar5_1 = L::load(cpu, load(&a[545]));
+    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
+    store(&a[354], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[866]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
+    store(&a[355], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[554]));
+    let f5_4_1 = L::load(cpu, load(&a[867]));
+    let f5_4_0 = L::load(cpu, load(&a[555]));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    store(&a[356], adot5_4.store());
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[869]));
+    let f5_5_1_unscaled = L::load(cpu, load(&a[556]));
+    let f5_5_0 = L::load(cpu, load(&a[868]));
+    let adot5_5 = p5_5
+        * (ebar5_2
+            .madd(
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
+    store(&a[357], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[558]));
+    let f5_6_1 = L::load(cpu, load(&a[880]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[557]));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
+            ));
+    store(&a[358], adot5_6.store());
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let ebar5_4 = L::load(cpu, load(&a[821]));
+    let f5_7_3_unscaled = L::load(cpu, load(&a[559]));
+    let ebar5_3 = L::load(cpu, load(&a[820]));
+    let f5_7_2 = L::load(cpu, load(&a[849]));
+    let f5_7_1 = L::load(cpu, load(&a[928]));
+    let adot5_7 = p5_7
+        * ((-ebar5_5)
+            .madd(
+                f5_4_0,
+                ebar5_4
+                    .madd(
+                        f5_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[359], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let f5_8_4_unscaled = L::load(cpu, load(&a[560]));
+    let f5_8_2 = L::load(cpu, load(&a[881]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(
+                f5_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar5_4 * f5_8_4_unscaled,
+                        (-ebar5_3)
+                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
+                    ),
+            ));
+    store(&a[360], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[170]));
+    let f5_9_5_unscaled = L::load(cpu, load(&a[561]));
+    let adot5_9 = p5_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar5_5 * f5_9_5_unscaled,
+                (-ebar5_4)
+                    .madd(
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
+                    ),
+            ));
+    store(&a[361], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[171]));
+    let adot5_10 = p5_10
+        * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar5_4 * f5_7_2)));
+    store(&a[362], adot5_10.store());
 }
-/// Task 29 `f_6^7..9+F_5..6`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `adot_6^1..10+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2673,39 +2388,129 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t4 = L::load(cpu, load(&a[769]));
-    let f6_5_t2 = L::load(cpu, load(&a[771]));
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    store(&a[1072], f6_7_3.store());
-    let f6_5_t1 = L::load(cpu, load(&a[801]));
-    let f6_4_t2 = L::load(cpu, load(&a[768]));
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    store(&a[1073], f6_8_4.store());
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    store(&a[1074], f6_9_5.store());
-    let f6_9_3 = L::load(cpu, load(&a[807]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_8_3 = L::load(cpu, load(&a[778]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_10_3 = L::load(cpu, load(&a[1053]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    let n2539 = L::load(cpu, load(&a[1005]));
-    let f6_10_5 = L::load(cpu, load(&a[1054]));
-    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, n2539));
-    let X6_00 = L::load(cpu, load(&a[525]));
-    let F5_t1 = X6_00 * F6_3;
-    store(&a[1075], F5_t1.store());
-    let X6_20 = L::load(cpu, load(&a[524]));
-    let F5_t2 = X6_20 * F6_5;
-    store(&a[1076], F5_t2.store());
-    let n2655 = F5_t1 + F5_t2;
-    store(&a[1077], n2655.store());
-    let n2659 = (-X6_20).madd(F6_3, X6_00 * F6_5);
-    store(&a[1078], n2659.store());
+    let n1919 = L::load(cpu, load(&a[825]));
+    let X6_20 = L::load(cpu, load(&a[494]));
+    let w5_5 = L::load(cpu, load(&a[753]));
+    let w6_3 = (-w5_5).madd(X6_20, n1919);
+    let w5_4 = L::load(cpu, load(&a[819]));
+    let w5_0 = L::load(cpu, load(&a[491]));
+    let w6_4 = (-L::c(cpu, 0.09465)).madd(w5_0, w5_4);
+    let n1929 = L::load(cpu, load(&a[826]));
+    let X6_00 = L::load(cpu, load(&a[495]));
+    let w6_5 = w5_5.madd(X6_00, n1929);
+    let w6_1 = L::load(cpu, load(&a[501]));
+    let v6_1 = L::load(cpu, load(&a[497]));
+    let ebar6_1 = w6_1 - v6_1;
+    let w6_2 = L::load(cpu, load(&a[499]));
+    let v6_2 = L::load(cpu, load(&a[515]));
+    let ebar6_2 = w6_2 - v6_2;
+    let v6_3 = L::load(cpu, load(&a[822]));
+    let ebar6_3 = w6_3 - v6_3;
+    let v6_4 = L::load(cpu, load(&a[823]));
+    let ebar6_4 = w6_4 - v6_4;
+    let v6_5 = L::load(cpu, load(&a[824]));
+    let ebar6_5 = w6_5 - v6_5;
+    let f6_1_1 = L::load(cpu, load(&a[897]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let f6_2_2 = L::load(cpu, load(&a[518]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
+    let p6_1 = L::load(cpu, load(&a[178]));
+    let f6_1_0 = L::load(cpu, load(&a[898]));
+    let ebar6_0 = L::load(cpu, load(&a[896]));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
+    store(&a[369], adot6_1.store());
+    let p6_2 = L::load(cpu, load(&a[179]));
+    let adot6_2_t1 = L::load(cpu, load(&a[900]));
+    let f6_2_1 = L::load(cpu, load(&a[899]));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    store(&a[370], adot6_2.store());
+    let p6_3 = L::load(cpu, load(&a[180]));
+    let f6_3_2 = L::load(cpu, load(&a[519]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[371], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[181]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[520]));
+    let f6_4_1 = L::load(cpu, load(&a[902]));
+    let f6_4_0 = L::load(cpu, load(&a[901]));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[372], adot6_4.store());
+    let p6_5 = L::load(cpu, load(&a[182]));
+    let f6_5_2 = L::load(cpu, load(&a[903]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[521]));
+    let f6_5_0 = L::load(cpu, load(&a[522]));
+    let adot6_5 = p6_5
+        * (ebar6_2
+            .madd(
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
+    store(&a[373], adot6_5.store());
+    let p6_6 = L::load(cpu, load(&a[183]));
+    let f6_6_2 = L::load(cpu, load(&a[904]));
+    let f6_6_1 = L::load(cpu, load(&a[524]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[523]));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
+    store(&a[374], adot6_6.store());
+    let p6_7 = L::load(cpu, load(&a[184]));
+    let f6_7_3_unscaled = L::load(cpu, load(&a[525]));
+    let f6_7_2 = L::load(cpu, load(&a[851]));
+    let f6_7_1 = L::load(cpu, load(&a[834]));
+    let adot6_7 = p6_7
+        * ((-ebar6_5)
+            .madd(
+                f6_4_0,
+                ebar6_4
+                    .madd(
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[375], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[185]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[526]));
+    let f6_8_2 = L::load(cpu, load(&a[835]));
+    let adot6_8 = p6_8
+        * (ebar6_5
+            .madd(
+                f6_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
+                    ),
+            ));
+    store(&a[376], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[186]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[527]));
+    let adot6_9 = p6_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar6_5 * f6_9_5_unscaled,
+                (-ebar6_4)
+                    .madd(
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
+                    ),
+            ));
+    store(&a[377], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[187]));
+    let adot6_10 = p6_10
+        * ((-ebar6_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
+    store(&a[378], adot6_10.store());
 }
-/// Task 30 `f_6^9..10+F_4..6+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `F_5..6`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2720,57 +2525,60 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar6_0 = L::load(cpu, load(&a[1042]));
-    let f6_4_0 = L::load(cpu, load(&a[800]));
-    let n2208 = ebar6_0 * f6_4_0;
-    store(&a[1088], n2208.store());
-    let f6_7_t3 = L::load(cpu, load(&a[1044]));
-    let n2412 = L::load(cpu, load(&a[806]));
-    let f6_9_t1 = f6_7_t3 + n2412;
-    let n2419 = L::load(cpu, load(&a[983]));
-    let f6_9_0 = n2419 - f6_9_t1;
-    store(&a[1089], f6_9_0.store());
-    let n2425 = ebar6_0 * f6_9_0;
-    store(&a[1090], n2425.store());
-    let wd6_4 = L::load(cpu, load(&a[982]));
-    let f6_10_4 = wd6_4 + f6_9_t1;
-    store(&a[1091], f6_10_4.store());
-    let f6_5_0 = L::load(cpu, load(&a[773]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2499 = L::load(cpu, load(&a[1004]));
-    let f6_6_0 = L::load(cpu, load(&a[774]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2517 = a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, a6_4.madd(f6_4_0, n2499)));
-    store(&a[1092], n2517.store());
-    let f6_9_4 = L::load(cpu, load(&a[1003]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_8_4 = L::load(cpu, load(&a[1073]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_7_4 = L::load(cpu, load(&a[777]));
+    let f6_7_2 = L::load(cpu, load(&a[851]));
     let a6_7 = L::load(cpu, load(&a[278]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[1093], F6_4.store());
-    let n2636 = L::load(cpu, load(&a[1031]));
-    let n2655 = L::load(cpu, load(&a[1077]));
-    let F5_3 = n2636 + n2655;
-    let f5_7_2 = L::load(cpu, load(&a[980]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_4 = L::load(cpu, load(&a[956]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2616 = L::load(cpu, load(&a[1019]));
-    let F5_4 = F6_4 + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, n2616)));
-    let X5_00 = L::load(cpu, load(&a[577]));
-    let F4_t1 = X5_00 * F5_3;
-    store(&a[1094], F4_t1.store());
-    let X5_01 = L::load(cpu, load(&a[576]));
-    let F4_t2 = X5_01 * F5_4;
-    store(&a[1095], F4_t2.store());
-    let n2766 = X5_00.madd(F5_4, X5_01 * F5_3);
-    store(&a[1096], n2766.store());
+    let f6_6_2 = L::load(cpu, load(&a[904]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[903]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2305 = L::load(cpu, load(&a[529]));
+    let f6_3_2 = L::load(cpu, load(&a[519]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let n2295 = L::load(cpu, load(&a[528]));
+    let f6_8_2 = L::load(cpu, load(&a[835]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let F6_2 = a6_8
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_2,
+                    a6_6
+                        .madd(
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0).madd(n2305, a6_3.madd(f6_3_2, n2295)),
+                                ),
+                        ),
+                ),
+        );
+    let f6_7_1 = L::load(cpu, load(&a[834]));
+    let n2317 = L::load(cpu, load(&a[530]));
+    let f6_5_0 = L::load(cpu, load(&a[522]));
+    let f6_4_0 = L::load(cpu, load(&a[901]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2300 = L::load(cpu, load(&a[905]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = (-a6_9)
+        .madd(
+            f6_7_2,
+            (-a6_8)
+                .madd(
+                    f6_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(n2317, a6_5.madd(f6_5_0, a6_4.madd(f6_4_0, n2300))),
+                ),
+        );
+    let X6_00 = L::load(cpu, load(&a[495]));
+    let X6_20 = L::load(cpu, load(&a[494]));
+    let n2463 = X6_20.madd(F6_2, X6_00 * F6_0);
+    store(&a[944], n2463.store());
+    let n2476 = (-X6_20).madd(F6_0, X6_00 * F6_2);
+    store(&a[945], n2476.store());
 }
-/// Task 31 `adot_6^1..10+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `F_4..5+tau_5`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2785,140 +2593,37 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_20 = L::load(cpu, load(&a[524]));
-    let w5_3 = L::load(cpu, load(&a[731]));
-    let n2058 = L::load(cpu, load(&a[644]));
-    let X6_00 = L::load(cpu, load(&a[525]));
-    let w5_5 = L::load(cpu, load(&a[629]));
-    let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, n2058));
-    let w6_1 = L::load(cpu, load(&a[645]));
-    let v6_1 = L::load(cpu, load(&a[755]));
-    let ebar6_1 = w6_1 - v6_1;
-    let w6_2 = L::load(cpu, load(&a[738]));
-    let v6_2 = L::load(cpu, load(&a[638]));
-    let ebar6_2 = w6_2 - v6_2;
-    let w6_3 = L::load(cpu, load(&a[1040]));
-    let v6_3 = L::load(cpu, load(&a[787]));
-    let ebar6_3 = w6_3 - v6_3;
-    let v6_5 = L::load(cpu, load(&a[788]));
-    let ebar6_5 = w6_5 - v6_5;
-    let f6_2_2 = L::load(cpu, load(&a[765]));
-    let adot6_1_t1 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let f6_1_1 = L::load(cpu, load(&a[797]));
-    let f6_1_0 = L::load(cpu, load(&a[998]));
-    let ebar6_0 = L::load(cpu, load(&a[1042]));
-    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0) - adot6_1_t1);
-    store(&a[369], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[766]));
-    let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let f6_2_1 = L::load(cpu, load(&a[798]));
-    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[370], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[767]));
-    let f6_3_1 = L::load(cpu, load(&a[799]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
-    store(&a[371], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2 = L::load(cpu, load(&a[770]));
-    let f6_4_1 = L::load(cpu, load(&a[999]));
-    let n2208 = L::load(cpu, load(&a[1088]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, n2208)));
-    store(&a[372], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[1000]));
-    let f6_5_1 = L::load(cpu, load(&a[1056]));
-    let f6_5_0 = L::load(cpu, load(&a[773]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
-    store(&a[373], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[1001]));
-    let f6_6_1 = L::load(cpu, load(&a[775]));
-    let f6_6_0 = L::load(cpu, load(&a[774]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
-    store(&a[374], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let f6_7_5 = L::load(cpu, load(&a[1002]));
-    let f6_7_4 = L::load(cpu, load(&a[777]));
-    let ebar6_4 = L::load(cpu, load(&a[756]));
-    let f6_7_3 = L::load(cpu, load(&a[1072]));
-    let f6_7_2 = L::load(cpu, load(&a[1058]));
-    let f6_7_1 = L::load(cpu, load(&a[1057]));
-    let adot6_7 = p6_7
-        * (ebar6_5
-            .madd(
-                f6_7_5,
-                ebar6_4
-                    .madd(
-                        f6_7_4,
-                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
-                    ),
-            ));
-    store(&a[375], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_8_4 = L::load(cpu, load(&a[1073]));
-    let f6_8_3 = L::load(cpu, load(&a[778]));
-    let f6_8_2 = L::load(cpu, load(&a[1049]));
-    let f6_9_2 = L::load(cpu, load(&a[1047]));
-    let f6_8_0 = L::load(cpu, load(&a[1059]));
-    let adot6_8 = p6_8
-        * (ebar6_5
-            .madd(
-                f6_4_1,
-                ebar6_4
-                    .madd(
-                        f6_8_4,
-                        ebar6_3
-                            .madd(
-                                f6_8_3,
-                                ebar6_2
-                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
-                            ),
-                    ),
-            ));
-    store(&a[376], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5 = L::load(cpu, load(&a[1074]));
-    let f6_9_4 = L::load(cpu, load(&a[1003]));
-    let f6_9_3 = L::load(cpu, load(&a[807]));
-    let f6_9_1 = L::load(cpu, load(&a[1050]));
-    let n2425 = L::load(cpu, load(&a[1090]));
-    let adot6_9 = p6_9
-        * (ebar6_5
-            .madd(
-                f6_9_5,
-                ebar6_4
-                    .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_9_3,
-                                ebar6_2.madd(f6_9_2, ebar6_1.madd(f6_9_1, n2425)),
-                            ),
-                    ),
-            ));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
-    let f6_10_5 = L::load(cpu, load(&a[1054]));
-    let f6_10_4 = L::load(cpu, load(&a[1091]));
-    let f6_10_3 = L::load(cpu, load(&a[1053]));
-    let f6_10_2 = L::load(cpu, load(&a[1052]));
-    let f6_10_1 = L::load(cpu, load(&a[1051]));
-    let adot6_10 = p6_10
-        * (ebar6_5
-            .madd(
-                f6_10_5,
-                ebar6_4
-                    .madd(
-                        f6_10_4,
-                        ebar6_3.madd(f6_10_3, ebar6_2.madd(f6_10_2, ebar6_1 * f6_10_1)),
-                    ),
-            ));
-    store(&a[378], adot6_10.store());
+    let n2447 = L::load(cpu, load(&a[930]));
+    let F6_4 = L::load(cpu, load(&a[929]));
+    let n2463 = L::load(cpu, load(&a[944]));
+    let F5_0 = n2447 + ((-L::c(cpu, 0.09465)).madd(F6_4, n2463));
+    let n2431 = L::load(cpu, load(&a[882]));
+    let n2476 = L::load(cpu, load(&a[945]));
+    let F5_2 = n2431 + n2476;
+    let n2458 = L::load(cpu, load(&a[883]));
+    let n2477 = L::load(cpu, load(&a[913]));
+    let F5_3 = n2458 + n2477;
+    let s5 = L::load(cpu, load(&a[481]));
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = (-kd5).madd(s5, F5_2);
+    store(&a[352], tau5.store());
+    let X5_00 = L::load(cpu, load(&a[487]));
+    let n2577 = X5_00 * F5_0;
+    store(&a[960], n2577.store());
+    let X5_01 = L::load(cpu, load(&a[486]));
+    let n2583 = X5_01 * F5_0;
+    store(&a[961], n2583.store());
+    let F4_t1 = X5_00 * F5_3;
+    let F4_t2 = L::load(cpu, load(&a[932]));
+    let n2592 = L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2));
+    store(&a[962], n2592.store());
+    let n2594 = F4_t1 - F4_t2;
+    store(&a[963], n2594.store());
+    let F5_4 = L::load(cpu, load(&a[931]));
+    let n2597 = X5_00.madd(F5_4, X5_01 * F5_3);
+    store(&a[964], n2597.store());
 }
-/// Task 32 `F_4..5`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `F_3..5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2933,50 +2638,41 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_10_5 = L::load(cpu, load(&a[1018]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_5 = L::load(cpu, load(&a[1016]));
+    let f5_8_2 = L::load(cpu, load(&a[881]));
     let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_5 = L::load(cpu, load(&a[955]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2604 = L::load(cpu, load(&a[1027]));
-    let n2659 = L::load(cpu, load(&a[1078]));
-    let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, n2604))) + n2659;
-    store(&a[1104], F5_5.store());
-    let f4_9_0 = L::load(cpu, load(&a[977]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_0 = L::load(cpu, load(&a[908]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_6_0 = L::load(cpu, load(&a[880]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_0 = L::load(cpu, load(&a[902]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_0 = L::load(cpu, load(&a[875]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2682 = L::load(cpu, load(&a[892]));
-    let f4_10_0 = L::load(cpu, load(&a[890]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2741 = a4_10
+    let f5_7_1 = L::load(cpu, load(&a[928]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[880]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let n2400 = L::load(cpu, load(&a[566]));
+    let n2397 = L::load(cpu, load(&a[870]));
+    let n2472 = L::load(cpu, load(&a[912]));
+    let F5_1 = (-a5_9)
         .madd(
-            f4_10_0,
-            a4_9
-                .madd(
-                    f4_9_0,
-                    a4_8
-                        .madd(
-                            f4_8_0,
-                            a4_6
-                                .madd(f4_6_0, a4_5.madd(f4_5_0, a4_4.madd(f4_4_0, n2682))),
-                        ),
-                ),
-        );
-    store(&a[1105], n2741.store());
-    let f4_9_5 = L::load(cpu, load(&a[888]));
-    let n2723 = L::load(cpu, load(&a[894]));
-    let F4_5 = F5_5 + (a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, n2723)));
-    store(&a[1106], F4_5.store());
+            f5_8_2,
+            a5_7.madd(f5_7_1, a5_6.madd(f5_6_1, L::c(cpu, 2.0).madd(n2400, n2397))),
+        ) + n2472;
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2452 = L::load(cpu, load(&a[874]));
+    let n2481 = L::load(cpu, load(&a[914]));
+    let F5_5 = (-a5_10).madd(f5_7_1, n2452) + n2481;
+    let n2583 = L::load(cpu, load(&a[961]));
+    let X5_00 = L::load(cpu, load(&a[487]));
+    let n2585 = X5_00.madd(F5_1, n2583);
+    store(&a[976], n2585.store());
+    let n2563 = L::load(cpu, load(&a[813]));
+    let X5_01 = L::load(cpu, load(&a[486]));
+    let n2577 = L::load(cpu, load(&a[960]));
+    let F4_0 = n2563 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, n2577)));
+    store(&a[977], F4_0.store());
+    let n2576 = L::load(cpu, load(&a[814]));
+    let F4_5 = F5_5 + n2576;
+    store(&a[978], F4_5.store());
+    let X4_20 = L::load(cpu, load(&a[436]));
+    let n2705 = X4_20 * F4_0;
+    store(&a[979], n2705.store());
 }
-/// Task 33 `F_3..6+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `F_3..4`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2991,58 +2687,50 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[65]));
-    let qdr5 = L::load(cpu, load(&a[512]));
-    let s5 = qd5 - qdr5;
-    let f6_8_0 = L::load(cpu, load(&a[1059]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2517 = L::load(cpu, load(&a[1092]));
-    let f6_9_0 = L::load(cpu, load(&a[1089]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_0 = a6_9.madd(f6_9_0, a6_8.madd(f6_8_0, n2517));
-    let f5_9_0 = L::load(cpu, load(&a[981]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_0 = L::load(cpu, load(&a[1014]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2605 = L::load(cpu, load(&a[1028]));
-    let F6_4 = L::load(cpu, load(&a[1093]));
-    let F6_2 = L::load(cpu, load(&a[1061]));
-    let X6_20 = L::load(cpu, load(&a[524]));
-    let X6_00 = L::load(cpu, load(&a[525]));
-    let F5_0 = a5_9.madd(f5_9_0, a5_8.madd(f5_8_0, n2605))
-        + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)));
-    store(&a[1120], F5_0.store());
-    let n2635 = L::load(cpu, load(&a[1030]));
-    let F5_t2 = L::load(cpu, load(&a[1076]));
-    let F5_t1 = L::load(cpu, load(&a[1075]));
-    let F6_1 = L::load(cpu, load(&a[1060]));
-    let F5_1 = n2635
-        + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
-    store(&a[1121], F5_1.store());
-    let f5_7_0 = L::load(cpu, load(&a[953]));
-    let f5_8_2 = L::load(cpu, load(&a[1015]));
-    let n2607 = L::load(cpu, load(&a[1029]));
-    let n2653 = L::load(cpu, load(&a[1062]));
-    let F5_2 = (-a5_9).madd(f5_7_0, a5_8.madd(f5_8_2, n2607))
-        + ((-X6_20).madd(F6_0, n2653));
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[352], tau5.store());
-    let F4_t1 = L::load(cpu, load(&a[1094]));
-    let F4_t2 = L::load(cpu, load(&a[1095]));
-    let n2761 = L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2));
-    store(&a[1122], n2761.store());
-    let n2741 = L::load(cpu, load(&a[1105]));
-    let F5_5 = L::load(cpu, load(&a[1104]));
-    let X5_01 = L::load(cpu, load(&a[576]));
-    let X5_00 = L::load(cpu, load(&a[577]));
-    let F4_0 = n2741 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
-    store(&a[1123], F4_0.store());
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let n2862 = X4_20 * F4_0;
-    store(&a[1124], n2862.store());
+    let f4_8_2 = L::load(cpu, load(&a[810]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_7_3_unscaled = L::load(cpu, load(&a[781]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_1 = L::load(cpu, load(&a[807]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_6_2 = L::load(cpu, load(&a[808]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2594 = L::load(cpu, load(&a[963]));
+    let F4_3 = (-a4_10)
+        .madd(
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
+                ),
+        ) + n2594;
+    let f4_7_2 = L::load(cpu, load(&a[809]));
+    let f4_9_4 = L::load(cpu, load(&a[779]));
+    let f4_8_4_unscaled = L::load(cpu, load(&a[784]));
+    let f4_5_0 = L::load(cpu, load(&a[806]));
+    let n2597 = L::load(cpu, load(&a[964]));
+    let F4_4 = a4_10
+        .madd(
+            f4_7_2,
+            a4_9
+                .madd(
+                    f4_9_4,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
+                ),
+        ) + n2597;
+    store(&a[992], F4_4.store());
+    let X4_00_neg = L::load(cpu, load(&a[435]));
+    let F3_t1 = X4_00_neg * F4_3;
+    store(&a[993], F3_t1.store());
+    let X4_20 = L::load(cpu, load(&a[436]));
+    let n2713 = X4_20 * F4_3;
+    store(&a[994], n2713.store());
+    let n2689 = L::load(cpu, load(&a[715]));
+    let F3_4 = F4_4 + n2689;
+    store(&a[995], F3_4.store());
 }
-/// Task 34 `F_2..4+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `F_2..4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3057,52 +2745,27 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_3 = L::load(cpu, load(&a[820]));
-    let n1532 = L::load(cpu, load(&a[912]));
-    let f4_10_3 = wd4_3 + n1532;
-    store(&a[1136], f4_10_3.store());
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_3 = L::load(cpu, load(&a[889]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_3 = L::load(cpu, load(&a[910]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2706 = L::load(cpu, load(&a[893]));
-    let F4_t2 = L::load(cpu, load(&a[1095]));
-    let F4_t1 = L::load(cpu, load(&a[1094]));
-    let F4_3 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, n2706)))
-        + (F4_t1 - F4_t2);
-    let f4_10_4 = L::load(cpu, load(&a[979]));
-    let f4_9_4 = L::load(cpu, load(&a[822]));
-    let f4_8_4 = L::load(cpu, load(&a[886]));
-    let n2707 = L::load(cpu, load(&a[915]));
-    let n2766 = L::load(cpu, load(&a[1096]));
-    let F4_4 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, n2707))) + n2766;
-    store(&a[1137], F4_4.store());
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let F3_t1 = sin_q4 * F4_3;
-    store(&a[1138], F3_t1.store());
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let F4_5 = L::load(cpu, load(&a[1106]));
-    let F3_t2 = X4_20 * F4_5;
-    store(&a[1139], F3_t2.store());
-    let n2845 = L::load(cpu, load(&a[846]));
-    let F3_3 = n2845 + (F3_t2 - F3_t1);
-    store(&a[1140], F3_3.store());
-    let n2846 = L::load(cpu, load(&a[847]));
-    let F3_4 = F4_4 + n2846;
-    store(&a[1141], F3_4.store());
-    let n2847 = L::load(cpu, load(&a[848]));
-    let F3_5 = n2847 - (sin_q4.madd(F4_5, X4_20 * F4_3));
-    let X3_00 = L::load(cpu, load(&a[392]));
-    let F2_t2 = X3_00 * F3_5;
-    store(&a[1142], F2_t2.store());
-    let F2_t3 = X3_00 * F3_3;
-    store(&a[1143], F2_t3.store());
-    let X3_20 = L::load(cpu, load(&a[391]));
-    let F2_t4 = X3_20 * F3_5;
-    store(&a[1144], F2_t4.store());
+    let n2548 = L::load(cpu, load(&a[812]));
+    let n2592 = L::load(cpu, load(&a[962]));
+    let F4_2 = n2548 + n2592;
+    let n2677 = L::load(cpu, load(&a[725]));
+    let F4_4 = L::load(cpu, load(&a[992]));
+    let F4_0 = L::load(cpu, load(&a[977]));
+    let X4_00_neg = L::load(cpu, load(&a[435]));
+    let X4_20 = L::load(cpu, load(&a[436]));
+    let F3_0 = n2677
+        + ((-L::c(cpu, 0.39225)).madd(F4_4, (-X4_00_neg).madd(F4_0, X4_20 * F4_2)));
+    let n2664 = L::load(cpu, load(&a[742]));
+    let n2705 = L::load(cpu, load(&a[979]));
+    let F3_2 = n2664 - (X4_00_neg.madd(F4_2, n2705));
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let X3_20 = L::load(cpu, load(&a[400]));
+    let n2819 = X3_20.madd(F3_2, X3_00 * F3_0);
+    store(&a[1008], n2819.store());
+    let n2839 = (-X3_20).madd(F3_0, X3_00 * F3_2);
+    store(&a[1009], n2839.store());
 }
-/// Task 35 `F_1..4+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `F_1..3`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3117,81 +2780,34 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qdr1 = L::load(cpu, load(&a[384]));
-    let s1 = qd1 - qdr1;
-    let f4_10_2 = L::load(cpu, load(&a[727]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_2 = L::load(cpu, load(&a[885]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_2 = L::load(cpu, load(&a[909]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_2 = L::load(cpu, load(&a[976]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2703 = L::load(cpu, load(&a[914]));
-    let n2761 = L::load(cpu, load(&a[1122]));
-    let F4_2 = a4_10
-        .madd(f4_10_2, a4_9.madd(f4_9_2, a4_8.madd(f4_8_2, a4_7.madd(f4_7_2, n2703))))
-        + n2761;
-    let n2836 = L::load(cpu, load(&a[844]));
-    let F4_4 = L::load(cpu, load(&a[1137]));
-    let F4_0 = L::load(cpu, load(&a[1123]));
-    let sin_q4 = L::load(cpu, load(&a[464]));
-    let X4_20 = L::load(cpu, load(&a[465]));
-    let F3_0 = n2836
-        + ((-L::c(cpu, 0.39225)).madd(F4_4, (-sin_q4).madd(F4_0, X4_20 * F4_2)));
-    let n2838 = L::load(cpu, load(&a[845]));
-    let n2862 = L::load(cpu, load(&a[1124]));
-    let F3_2 = n2838 - (sin_q4.madd(F4_2, n2862));
-    let X3_20 = L::load(cpu, load(&a[391]));
-    let F3_3 = L::load(cpu, load(&a[1140]));
+    let X4_20 = L::load(cpu, load(&a[436]));
+    let F4_5 = L::load(cpu, load(&a[978]));
+    let F3_t2 = X4_20 * F4_5;
+    store(&a[1024], F3_t2.store());
+    let n2688 = L::load(cpu, load(&a[744]));
+    let F3_t1 = L::load(cpu, load(&a[993]));
+    let F3_3 = n2688 + (F3_t2 - F3_t1);
+    let n2690 = L::load(cpu, load(&a[726]));
+    let X4_00_neg = L::load(cpu, load(&a[435]));
+    let n2713 = L::load(cpu, load(&a[994]));
+    let F3_5 = n2690 - (X4_00_neg.madd(F4_5, n2713));
+    let X3_20 = L::load(cpu, load(&a[400]));
     let F2_t1 = X3_20 * F3_3;
-    let n2942 = L::load(cpu, load(&a[666]));
-    let F2_t2 = L::load(cpu, load(&a[1142]));
-    let F3_4 = L::load(cpu, load(&a[1141]));
-    let X3_00 = L::load(cpu, load(&a[392]));
-    let F2_0 = n2942
-        + ((-L::c(cpu, 0.1197))
-            .madd(
-                F2_t2,
-                (-L::c(cpu, 0.425))
-                    .madd(
-                        F3_4,
-                        L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
-                    ),
-            ));
-    let n2933 = L::load(cpu, load(&a[665]));
-    let F2_t4 = L::load(cpu, load(&a[1144]));
-    let F2_t3 = L::load(cpu, load(&a[1143]));
-    let F2_2 = n2933
-        + (L::c(cpu, 0.1197)
-            .madd(
-                F2_t4,
-                L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
-            ));
-    let n2950 = L::load(cpu, load(&a[667]));
-    let F2_3 = n2950 + (F2_t3 + F2_t4);
-    let n2952 = L::load(cpu, load(&a[668]));
-    let F2_5 = n2952 + (F2_t2 - F2_t1);
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let a1_3 = L::load(cpu, load(&a[194]));
-    let X2_20 = L::load(cpu, load(&a[387]));
-    let sin_q2 = L::load(cpu, load(&a[386]));
-    let F1_2 = a1_3
-        .madd(
-            qddr1,
-            (-L::c(cpu, 0.13585))
-                .madd(
-                    X2_20 * F2_5,
-                    L::c(cpu, 0.13585)
-                        .madd(sin_q2 * F2_3, -(sin_q2.madd(F2_2, X2_20 * F2_0))),
-                ),
-        );
-    let kd1 = L::load(cpu, load(&a[97]));
-    let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[288], tau1.store());
+    store(&a[1025], F2_t1.store());
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let F2_t2 = X3_00 * F3_5;
+    store(&a[1026], F2_t2.store());
+    let F2_t3 = X3_00 * F3_3;
+    store(&a[1027], F2_t3.store());
+    let F2_t4 = X3_20 * F3_5;
+    store(&a[1028], F2_t4.store());
+    let n2816 = L::load(cpu, load(&a[652]));
+    let F2_5 = n2816 + (F2_t2 - F2_t1);
+    let X2_20 = L::load(cpu, load(&a[419]));
+    let n2904 = X2_20 * F2_5;
+    store(&a[1029], n2904.store());
 }
-/// Task 36 `adot_2^5..10+F_2..4+tau_2..4`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `F_2..4+tau_2..4`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3206,81 +2822,47 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let f2_5_2 = L::load(cpu, load(&a[546]));
-    let ebar2_2 = L::load(cpu, load(&a[529]));
-    let n395 = L::load(cpu, load(&a[657]));
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, n395));
-    store(&a[309], adot2_5.store());
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let f2_6_2 = L::load(cpu, load(&a[549]));
-    let n411 = L::load(cpu, load(&a[658]));
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, n411));
-    store(&a[310], adot2_6.store());
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let f2_7_5 = L::load(cpu, load(&a[552]));
-    let ebar2_5 = L::load(cpu, load(&a[656]));
-    let f2_7_3 = L::load(cpu, load(&a[550]));
-    let ebar2_3 = L::load(cpu, load(&a[530]));
-    let n454 = L::load(cpu, load(&a[660]));
-    let adot2_7 = p2_7 * (ebar2_5.madd(f2_7_5, ebar2_3.madd(f2_7_3, n454)));
-    store(&a[311], adot2_7.store());
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let f2_8_5 = L::load(cpu, load(&a[556]));
-    let f2_8_3 = L::load(cpu, load(&a[555]));
-    let n496 = L::load(cpu, load(&a[661]));
-    let adot2_8 = p2_8 * (ebar2_5.madd(f2_8_5, ebar2_3.madd(f2_8_3, n496)));
-    store(&a[312], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let f2_9_5 = L::load(cpu, load(&a[557]));
-    let n523 = L::load(cpu, load(&a[663]));
-    let adot2_9 = p2_9 * (ebar2_5.madd(f2_9_5, ebar2_3.madd(f2_6_2, n523)));
-    store(&a[313], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
-    let f2_10_5 = L::load(cpu, load(&a[659]));
-    let f2_9_1 = L::load(cpu, load(&a[662]));
-    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
-    store(&a[314], adot2_10.store());
-    let f4_9_1 = L::load(cpu, load(&a[911]));
+    let f4_8_2 = L::load(cpu, load(&a[810]));
     let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_9_2 = L::load(cpu, load(&a[885]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_1 = L::load(cpu, load(&a[905]));
+    let f4_7_1 = L::load(cpu, load(&a[783]));
     let a4_7 = L::load(cpu, load(&a[246]));
-    let n2702 = L::load(cpu, load(&a[913]));
-    let F5_1 = L::load(cpu, load(&a[1121]));
-    let X5_00 = L::load(cpu, load(&a[577]));
-    let F5_0 = L::load(cpu, load(&a[1120]));
-    let X5_01 = L::load(cpu, load(&a[576]));
-    let F4_1 = a4_9.madd(f4_9_1, (-a4_8).madd(f4_9_2, a4_7.madd(f4_7_1, n2702)))
-        + (X5_00.madd(F5_1, X5_01 * F5_0));
-    let s4 = L::load(cpu, load(&a[406]));
+    let n2528 = L::load(cpu, load(&a[811]));
+    let n2585 = L::load(cpu, load(&a[976]));
+    let F4_1 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, n2528)) + n2585;
+    let s4 = L::load(cpu, load(&a[389]));
     let kd4 = L::load(cpu, load(&a[145]));
     let tau4 = (-kd4).madd(s4, F4_1);
     store(&a[336], tau4.store());
-    let f3_9_1 = L::load(cpu, load(&a[840]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2824 = L::load(cpu, load(&a[843]));
-    let F3_t2 = L::load(cpu, load(&a[1139]));
-    let F3_t1 = L::load(cpu, load(&a[1138]));
-    let F3_1 = a3_9.madd(f3_9_1, n2824)
+    let n2678 = L::load(cpu, load(&a[743]));
+    let F3_t2 = L::load(cpu, load(&a[1024]));
+    let F3_t1 = L::load(cpu, load(&a[993]));
+    let F3_1 = n2678
         + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    let s3 = L::load(cpu, load(&a[404]));
+    let s3 = L::load(cpu, load(&a[387]));
     let kd3 = L::load(cpu, load(&a[129]));
     let tau3 = (-kd3).madd(s3, F3_1);
     store(&a[320], tau3.store());
+    let f2_9_1 = L::load(cpu, load(&a[646]));
     let a2_9 = L::load(cpu, load(&a[216]));
-    let n2925 = L::load(cpu, load(&a[664]));
-    let F2_t4 = L::load(cpu, load(&a[1144]));
-    let F2_t3 = L::load(cpu, load(&a[1143]));
-    let F2_1 = a2_9.madd(f2_9_1, n2925)
-        + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let s2 = L::load(cpu, load(&a[402]));
+    let f2_7_1 = L::load(cpu, load(&a[645]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let f2_8_3 = L::load(cpu, load(&a[621]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let n2756 = L::load(cpu, load(&a[650]));
+    let n2751 = L::load(cpu, load(&a[649]));
+    let F2_t4 = L::load(cpu, load(&a[1028]));
+    let F2_t3 = L::load(cpu, load(&a[1027]));
+    let F2_1 = a2_9
+        .madd(
+            f2_9_1,
+            a2_7.madd(f2_7_1, (-a2_6).madd(f2_8_3, L::c(cpu, 2.0).madd(n2756, n2751))),
+        ) + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
+    let s2 = L::load(cpu, load(&a[385]));
     let kd2 = L::load(cpu, load(&a[113]));
     let tau2 = (-kd2).madd(s2, F2_1);
     store(&a[304], tau2.store());
 }
-/// Task 37 `adot_4^1..10+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `F_1..2+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3295,120 +2877,44 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[518]));
-    let v4_2 = L::load(cpu, load(&a[496]));
-    let ebar4_2 = w4_2 - v4_2;
-    let v4_t1 = L::load(cpu, load(&a[516]));
-    let w4_t3 = L::load(cpu, load(&a[519]));
-    let ebar4_3 = v4_t1 - w4_t3;
-    let w4_5 = L::load(cpu, load(&a[625]));
-    let v4_5 = L::load(cpu, load(&a[720]));
-    let ebar4_5 = w4_5 - v4_5;
-    let f4_2_2 = L::load(cpu, load(&a[896]));
-    let adot4_1_t1 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let n1231 = L::load(cpu, load(&a[897]));
-    let adot4_1 = p4_1 * (n1231 - adot4_1_t1);
-    store(&a[337], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let n1243 = L::load(cpu, load(&a[898]));
-    let adot4_2 = p4_2 * (adot4_1_t1 + n1243);
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[899]));
-    let n1250 = L::load(cpu, load(&a[900]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1250));
-    store(&a[339], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2 = L::load(cpu, load(&a[874]));
-    let n1270 = L::load(cpu, load(&a[877]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, n1270));
-    store(&a[340], adot4_4.store());
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_9_4 = L::load(cpu, load(&a[822]));
-    let f4_5_1 = L::load(cpu, load(&a[901]));
-    let ebar4_1 = L::load(cpu, load(&a[414]));
-    let f4_5_0 = L::load(cpu, load(&a[902]));
-    let ebar4_0 = L::load(cpu, load(&a[864]));
-    let adot4_5 = p4_5
-        * ((-ebar4_2).madd(f4_9_4, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
-    store(&a[341], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[904]));
-    let f4_6_1 = L::load(cpu, load(&a[903]));
-    let f4_6_0 = L::load(cpu, load(&a[880]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
-    store(&a[342], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let f4_7_5 = L::load(cpu, load(&a[884]));
-    let f4_7_4 = L::load(cpu, load(&a[906]));
-    let ebar4_4 = L::load(cpu, load(&a[604]));
-    let f4_7_3 = L::load(cpu, load(&a[882]));
-    let f4_7_2 = L::load(cpu, load(&a[976]));
-    let n1370 = L::load(cpu, load(&a[907]));
-    let adot4_7 = p4_7
-        * (ebar4_5
+    let n2804 = L::load(cpu, load(&a[651]));
+    let F2_t2 = L::load(cpu, load(&a[1026]));
+    let F3_4 = L::load(cpu, load(&a[995]));
+    let F2_t1 = L::load(cpu, load(&a[1025]));
+    let n2819 = L::load(cpu, load(&a[1008]));
+    let F2_0 = n2804
+        + ((-L::c(cpu, 0.1197))
             .madd(
-                f4_7_5,
-                ebar4_4.madd(f4_7_4, ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, n1370))),
+                F2_t2,
+                (-L::c(cpu, 0.425)).madd(F3_4, L::c(cpu, 0.1197).madd(F2_t1, n2819)),
             ));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_4_1 = L::load(cpu, load(&a[876]));
-    let f4_8_4 = L::load(cpu, load(&a[886]));
-    let f4_8_3 = L::load(cpu, load(&a[910]));
-    let f4_8_2 = L::load(cpu, load(&a[909]));
-    let f4_9_2 = L::load(cpu, load(&a[885]));
-    let f4_8_0 = L::load(cpu, load(&a[908]));
-    let adot4_8 = p4_8
-        * (ebar4_5
-            .madd(
-                f4_4_1,
-                ebar4_4
-                    .madd(
-                        f4_8_4,
-                        ebar4_3
-                            .madd(
-                                f4_8_3,
-                                ebar4_2
-                                    .madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)),
-                            ),
-                    ),
-            ));
-    store(&a[344], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let f4_9_5 = L::load(cpu, load(&a[888]));
-    let f4_9_3 = L::load(cpu, load(&a[889]));
-    let f4_9_1 = L::load(cpu, load(&a[911]));
-    let n1488 = L::load(cpu, load(&a[978]));
-    let adot4_9 = p4_9
-        * (ebar4_5
-            .madd(
-                f4_9_5,
-                ebar4_4
-                    .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                ebar4_2.madd(f4_9_2, ebar4_1.madd(f4_9_1, n1488)),
-                            ),
-                    ),
-            ));
-    store(&a[345], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let f4_10_4 = L::load(cpu, load(&a[979]));
-    let f4_10_3 = L::load(cpu, load(&a[1136]));
-    let f4_10_2 = L::load(cpu, load(&a[727]));
-    let n1536 = L::load(cpu, load(&a[891]));
-    let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_8_0,
-                ebar4_4
-                    .madd(f4_10_4, ebar4_3.madd(f4_10_3, ebar4_2.madd(f4_10_2, n1536))),
-            ));
-    store(&a[346], adot4_10.store());
+    let n2789 = L::load(cpu, load(&a[656]));
+    let F2_t4 = L::load(cpu, load(&a[1028]));
+    let F2_t3 = L::load(cpu, load(&a[1027]));
+    let n2839 = L::load(cpu, load(&a[1009]));
+    let F2_2 = n2789
+        + (L::c(cpu, 0.1197).madd(F2_t4, L::c(cpu, 0.1197).madd(F2_t3, n2839)));
+    let n2814 = L::load(cpu, load(&a[657]));
+    let F2_3 = n2814 + (F2_t3 + F2_t4);
+    let qddr1 = L::load(cpu, load(&a[416]));
+    let a1_3 = L::load(cpu, load(&a[194]));
+    let n2904 = L::load(cpu, load(&a[1029]));
+    let X2_00_neg = L::load(cpu, load(&a[418]));
+    let X2_20 = L::load(cpu, load(&a[419]));
+    let F1_2 = a1_3
+        .madd(
+            qddr1,
+            (-L::c(cpu, 0.13585))
+                .madd(
+                    n2904,
+                    L::c(cpu, 0.13585)
+                        .madd(X2_00_neg * F2_3, -(X2_00_neg.madd(F2_2, X2_20 * F2_0))),
+                ),
+        );
+    let s1 = L::load(cpu, load(&a[417]));
+    let kd1 = L::load(cpu, load(&a[97]));
+    let tau1 = (-kd1).madd(s1, F1_2);
+    store(&a[288], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3489,385 +2995,306 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "X_2..3+v_2..3+…",
-            cost: 48,
+            name: "qdr_2..4+s_2..4+v_3..4+w_3..4+…",
+            cost: 20,
             preds: &[],
-            run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
-            updates: &[0],
+            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
         },
         TaskSpec {
-            name: "qdr_2..4+s_2..4+f_3^1,4,4^1,4+…",
-            cost: 24,
+            name: "X_3",
+            cost: 16,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..3+v_3+…",
-            cost: 31,
-            preds: &[(0, 10), (1, 1)],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
+            name: "X_2,4+v_2..4+w_2..3+…",
+            cost: 63,
+            preds: &[(1, 2)],
+            run: |a, update| task_2(a.try_into().expect("arena sized by GRAPH"), update),
+            updates: &[0],
         },
         TaskSpec {
-            name: "X_4",
-            cost: 16,
-            preds: &[],
+            name: "qddr_2..4+wd_2..4+…",
+            cost: 71,
+            preds: &[(0, 3), (1, 2), (2, 11)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_2..4+v_3..5+f_3^1,6,4^1+…",
-            cost: 31,
-            preds: &[(0, 9), (1, 3), (3, 2)],
+            name: "w_3..6+X_5..6+v_5..6+…",
+            cost: 71,
+            preds: &[(0, 2), (2, 7)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..4+w_3..6+X_6+…",
-            cost: 54,
-            preds: &[(0, 2), (1, 1), (2, 4), (3, 2), (4, 9)],
+            name: "wd_5..6+v_6+f_6^1,3..9+F_6+…",
+            cost: 49,
+            preds: &[(3, 3), (4, 13)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..9+F_2+…",
-            cost: 97,
-            preds: &[(0, 3), (1, 2), (2, 4), (4, 1)],
+            name: "wd_5..6+f_5^1..2,4..9+F_5+…",
+            cost: 49,
+            preds: &[(3, 2), (4, 11)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_5",
-            cost: 16,
-            preds: &[],
+            name: "v_2..4+f_2^1,4^1+w_3..4+…",
+            cost: 71,
+            preds: &[(0, 3), (1, 2), (2, 16)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_3..4+wd_2..5+v_3..5+w_4..5+…",
-            cost: 54,
-            preds: &[(0, 3), (1, 4), (2, 8), (3, 2), (4, 6), (7, 2)],
+            name: "f_2^1..7,9+F_2+…",
+            cost: 40,
+            preds: &[(0, 1), (2, 3), (3, 2), (7, 4)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_4..6+f_4^1,5^1,6^1+v_5..6+wd_5..6+…",
-            cost: 47,
-            preds: &[(4, 3), (5, 7), (7, 2), (8, 9)],
+            name: "adot_2^1..10+F_2+…",
+            cost: 85,
+            preds: &[(0, 1), (3, 3), (7, 4), (8, 14)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1..9+F_2+…",
-            cost: 91,
-            preds: &[(0, 2), (6, 28), (8, 2)],
+            name: "adot_2^1..3,5..6,9+F_2+…",
+            cost: 42,
+            preds: &[(3, 1), (7, 1), (8, 7), (9, 8)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..9+F_3+…",
-            cost: 79,
-            preds: &[(1, 3), (2, 1), (4, 7), (8, 3)],
+            name: "wd_3",
+            cost: 6,
+            preds: &[(0, 1), (1, 1), (3, 3), (7, 2)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..4,6..10",
-            cost: 31,
-            preds: &[(1, 1), (2, 1), (4, 4), (5, 1), (8, 1), (11, 3)],
+            name: "f_3^1..9+F_3+…",
+            cost: 75,
+            preds: &[(0, 3), (2, 3), (3, 4), (4, 1), (7, 4), (11, 2)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..5+f_4^1,10,5^1,6^1+w_5..6+…",
-            cost: 47,
-            preds: &[(1, 2), (2, 1), (3, 1), (4, 2), (5, 8), (7, 2), (8, 7)],
+            name: "adot_3^5..9+F_3+…",
+            cost: 42,
+            preds: &[(7, 3), (12, 15)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^5,7,6^1..8+F_6+…",
-            cost: 54,
-            preds: &[(5, 1), (8, 2), (9, 8), (13, 5)],
+            name: "adot_3^1..4,7,9..10+F_3",
+            cost: 60,
+            preds: &[(0, 1), (12, 20)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..6+f_5^6..7,6^1..9+v_6+…",
-            cost: 55,
-            preds: &[(5, 3), (7, 2), (8, 3), (9, 7), (13, 7)],
+            name: "adot_3^1..3,5..7,9..10",
+            cost: 39,
+            preds: &[(0, 1), (7, 1), (12, 9), (13, 5), (14, 6)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_3..5+f_3^8,4^5,7..8,5^7",
-            cost: 54,
-            preds: &[
-                (0, 2),
-                (1, 1),
-                (2, 7),
-                (3, 2),
-                (5, 3),
-                (7, 2),
-                (8, 5),
-                (9, 3),
-                (13, 2),
-            ],
+            name: "wd_4+w_5",
+            cost: 9,
+            preds: &[(0, 1), (2, 2), (3, 1), (4, 1), (7, 2), (11, 2)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^1,3..9+F_3+…",
-            cost: 73,
-            preds: &[(1, 1), (4, 2), (8, 1), (11, 17), (12, 11), (16, 3)],
+            name: "wd_4+f_4^1..2,4..9+F_4+…",
+            cost: 48,
+            preds: &[(0, 4), (2, 4), (3, 2), (4, 2), (7, 3), (11, 2)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^1..10+…",
-            cost: 56,
-            preds: &[(1, 1), (2, 2), (5, 2), (8, 1), (11, 15), (12, 4), (17, 11)],
+            name: "f_4^1..8+adot_4^4,10+F_4+…",
+            cost: 83,
+            preds: &[(0, 3), (3, 3), (4, 2), (7, 5), (16, 1), (17, 14)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..2,4..10+adot_4^1..2,4,10+F_4+…",
-            cost: 56,
-            preds: &[(1, 4), (4, 4), (5, 2), (8, 5), (9, 2), (13, 3)],
+            name: "adot_4^1..3,5..9",
+            cost: 62,
+            preds: &[(0, 1), (7, 2), (17, 12), (18, 11)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..3,5..10+F_4+…",
-            cost: 86,
-            preds: &[(1, 2), (4, 2), (8, 5), (9, 2), (13, 2), (16, 5), (19, 15)],
+            name: "v_5..6+w_5..6+…",
+            cost: 50,
+            preds: &[(2, 2), (4, 10), (7, 5)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4..5,7..10+F_5+…",
-            cost: 54,
-            preds: &[(4, 1), (5, 1), (8, 1), (9, 7), (13, 7)],
+            name: "wd_5..6+f_6^1,7..8",
+            cost: 35,
+            preds: &[(3, 3), (4, 9), (6, 2), (16, 1), (17, 1), (20, 6)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,7,9..10,5^7,9,6^9+wd_5..6+…",
-            cost: 33,
-            preds: &[
-                (2, 1),
-                (4, 1),
-                (5, 1),
-                (8, 3),
-                (9, 2),
-                (13, 3),
-                (16, 2),
-                (19, 3),
-                (21, 5),
-            ],
+            name: "wd_5..6+f_5^1,7..8,6^1,7",
+            cost: 35,
+            preds: &[(3, 2), (4, 8), (5, 1), (16, 1), (20, 5)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..3,5..6,8,6^1,4..7,9+wd_6+F_5..6",
-            cost: 37,
-            preds: &[(5, 1), (9, 5), (13, 1), (14, 6), (15, 3), (21, 2)],
+            name: "f_5^1,3..5+F_5",
+            cost: 44,
+            preds: &[(5, 2), (6, 10)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^4..10+…",
-            cost: 38,
-            preds: &[(9, 3), (13, 1), (14, 1), (16, 3), (21, 11)],
+            name: "f_5^6,8+F_5",
+            cost: 17,
+            preds: &[(5, 1), (6, 3), (21, 1), (22, 2), (23, 1)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5+…",
+            name: "wd_6+f_6^1..2,4..6+F_6+…",
             cost: 43,
-            preds: &[(15, 3), (21, 9), (22, 1), (23, 4), (24, 6)],
+            preds: &[(4, 7), (5, 8), (6, 1)],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..10+…",
-            cost: 78,
-            preds: &[
-                (8, 1),
-                (9, 2),
-                (13, 3),
-                (14, 1),
-                (15, 1),
-                (21, 11),
-                (22, 2),
-                (23, 6),
-                (24, 11),
-                (25, 3),
-            ],
+            name: "F_5..6+…",
+            cost: 28,
+            preds: &[(4, 3), (5, 2), (21, 2), (25, 4)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6+f_6^1,7..10+…",
-            cost: 56,
-            preds: &[(5, 2), (9, 4), (13, 4), (14, 5), (15, 11), (16, 2)],
+            name: "F_4..6+…",
+            cost: 20,
+            preds: &[(4, 1), (5, 2), (6, 1), (21, 1), (22, 3), (23, 2), (25, 1)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^5,7..8+F_5..6+…",
-            cost: 43,
+            name: "adot_5^1..10+…",
+            cost: 75,
             preds: &[
-                (5, 1),
-                (9, 1),
-                (13, 1),
-                (14, 6),
-                (15, 4),
+                (4, 2),
+                (6, 13),
+                (16, 1),
+                (20, 3),
                 (22, 1),
-                (23, 3),
-                (27, 10),
+                (23, 6),
+                (24, 2),
+                (27, 1),
             ],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^7..9+F_5..6",
-            cost: 22,
-            preds: &[(5, 2), (14, 4), (15, 2), (23, 1), (27, 2)],
+            name: "adot_6^1..10+…",
+            cost: 85,
+            preds: &[(4, 6), (5, 11), (16, 1), (20, 6), (21, 2), (22, 1), (25, 9)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^9..10+F_4..6+…",
-            cost: 29,
-            preds: &[
-                (7, 2),
-                (14, 3),
-                (15, 2),
-                (21, 1),
-                (22, 3),
-                (23, 2),
-                (24, 1),
-                (25, 1),
-                (27, 2),
-                (29, 2),
-            ],
+            name: "F_5..6",
+            cost: 28,
+            preds: &[(4, 2), (5, 5), (21, 2), (22, 1), (25, 4)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..10+…",
-            cost: 84,
-            preds: &[
-                (5, 2),
-                (9, 4),
-                (13, 2),
-                (14, 11),
-                (15, 6),
-                (23, 6),
-                (27, 9),
-                (28, 4),
-                (29, 3),
-                (30, 3),
-            ],
+            name: "F_4..5+tau_5",
+            cost: 18,
+            preds: &[(4, 3), (24, 2), (26, 1), (27, 4), (30, 2)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..5",
-            cost: 24,
-            preds: &[(19, 6), (20, 2), (21, 1), (22, 1), (24, 2), (25, 1), (29, 1)],
+            name: "F_3..5",
+            cost: 21,
+            preds: &[
+                (2, 1),
+                (4, 2),
+                (6, 1),
+                (18, 2),
+                (23, 2),
+                (24, 2),
+                (26, 2),
+                (27, 1),
+                (31, 2),
+            ],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..6+…",
-            cost: 40,
-            preds: &[
-                (3, 1),
-                (5, 3),
-                (7, 2),
-                (21, 1),
-                (22, 1),
-                (24, 2),
-                (25, 3),
-                (28, 4),
-                (29, 2),
-                (30, 5),
-                (32, 2),
-            ],
+            name: "F_3..4",
+            cost: 21,
+            preds: &[(2, 2), (12, 1), (17, 3), (18, 5), (31, 2)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..4+…",
-            cost: 28,
+            name: "F_2..4",
+            cost: 16,
             preds: &[
-                (0, 2),
-                (3, 2),
-                (16, 2),
-                (17, 3),
-                (19, 3),
-                (20, 3),
-                (22, 1),
-                (30, 3),
-                (32, 1),
+                (1, 2),
+                (2, 2),
+                (13, 1),
+                (14, 1),
+                (18, 1),
+                (31, 1),
+                (32, 2),
+                (33, 1),
             ],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..4+…",
-            cost: 55,
-            preds: &[
-                (0, 6),
-                (3, 2),
-                (10, 4),
-                (13, 1),
-                (17, 2),
-                (19, 1),
-                (20, 2),
-                (22, 1),
-                (33, 3),
-                (34, 6),
-            ],
+            name: "F_1..3",
+            cost: 13,
+            preds: &[(1, 2), (2, 3), (9, 1), (13, 1), (14, 1), (32, 1), (33, 2)],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^5..10+F_2..4+tau_2..4",
-            cost: 55,
+            name: "F_2..4+tau_2..4",
+            cost: 29,
             preds: &[
-                (1, 3),
-                (6, 9),
-                (7, 2),
-                (10, 9),
-                (17, 2),
-                (19, 1),
-                (20, 3),
-                (33, 2),
-                (34, 4),
+                (0, 3),
+                (8, 1),
+                (9, 4),
+                (14, 1),
+                (17, 1),
+                (18, 2),
+                (32, 1),
+                (33, 1),
+                (35, 3),
             ],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1..10+…",
-            cost: 67,
-            preds: &[
-                (1, 1),
-                (4, 1),
-                (5, 3),
-                (8, 1),
-                (9, 1),
-                (13, 2),
-                (16, 1),
-                (19, 12),
-                (20, 15),
-                (22, 3),
-                (34, 1),
-            ],
+            name: "F_1..2+…",
+            cost: 26,
+            preds: &[(2, 4), (9, 1), (10, 2), (33, 1), (34, 2), (35, 5)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

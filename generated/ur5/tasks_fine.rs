@@ -7,7 +7,7 @@ use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1408;
-/// Task 0 `qdr_1+qddr_1+X_2+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 0 `qdr_1+qddr_1+s_1+adot_1^3`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -36,20 +36,11 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     store(&a[385], qddr1.store());
-    let ebar1_2 = qdr1 - qd1;
+    let s1 = qd1 - qdr1;
+    store(&a[386], s1.store());
     let p1_3 = L::load(cpu, load(&a[100]));
-    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     store(&a[291], adot1_3.store());
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let sin_q2 = sincos_q2.0;
-    store(&a[386], sin_q2.store());
-    let X2_20 = sincos_q2.1;
-    store(&a[387], X2_20.store());
-    let v2_t1 = qd1 * X2_20;
-    store(&a[388], v2_t1.store());
-    let v2_t2 = qd1 * sin_q2;
-    store(&a[389], v2_t2.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -59,7 +50,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `qdr_2..4+ebar_2..4+v_3..4+w_3..4+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_2..4+s_3..4+v_3..4+w_3..4+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -74,20 +65,21 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let q_d2 = L::load(cpu, load(&a[18]));
     let q2 = L::load(cpu, load(&a[16]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[400], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[401], qdr2.store());
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[400], qdr2.store());
     let qd_d3 = L::load(cpu, load(&a[35]));
     let q_d3 = L::load(cpu, load(&a[34]));
     let q3 = L::load(cpu, load(&a[32]));
     let lambda3 = L::load(cpu, load(&a[128]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[402], qdr3.store());
+    store(&a[401], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let s3 = qd3 - qdr3;
+    store(&a[402], s3.store());
     let qd_d4 = L::load(cpu, load(&a[51]));
     let q_d4 = L::load(cpu, load(&a[50]));
     let q4 = L::load(cpu, load(&a[48]));
@@ -98,27 +90,24 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let s4 = qd4 - qdr4;
     store(&a[404], s4.store());
     let qd2 = L::load(cpu, load(&a[17]));
-    let ebar2_1 = qdr2 - qd2;
-    store(&a[405], ebar2_1.store());
-    let qd3 = L::load(cpu, load(&a[33]));
     let v3_1 = qd2 + qd3;
-    store(&a[406], v3_1.store());
+    store(&a[405], v3_1.store());
     let w3_1 = qdr2 + qdr3;
-    store(&a[407], w3_1.store());
+    store(&a[406], w3_1.store());
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[408], ebar3_1.store());
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[409], f3_1_t2.store());
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    store(&a[410], f3_4_t1.store());
+    store(&a[407], ebar3_1.store());
     let v4_1 = qd4 + v3_1;
-    store(&a[411], v4_1.store());
+    store(&a[408], v4_1.store());
     let w4_1 = qdr4 + w3_1;
-    store(&a[412], w4_1.store());
+    store(&a[409], w4_1.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[413], ebar4_1.store());
+    store(&a[410], ebar4_1.store());
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[411], f4_1_t2.store());
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    store(&a[412], f4_4_t1.store());
 }
-/// Task 2 `X_3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -133,17 +122,19 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
-    let sincos_q3 = q3.sin_cos();
-    let X3_20 = sincos_q3.0;
-    store(&a[416], X3_20.store());
-    let X3_00 = sincos_q3.1;
-    store(&a[417], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let n570 = qd2 * X3_00;
-    store(&a[418], n570.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_00_neg = sincos_q2.0;
+    store(&a[416], X2_00_neg.store());
+    let X2_20 = sincos_q2.1;
+    store(&a[417], X2_20.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let v2_t1 = qd1 * X2_20;
+    store(&a[418], v2_t1.store());
+    let v2_t2 = qd1 * X2_00_neg;
+    store(&a[419], v2_t2.store());
 }
-/// Task 3 `wd_2..3+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `X_3+v_3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -158,42 +149,19 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t2 = L::load(cpu, load(&a[389]));
-    let v2_2 = -v2_t2;
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let wd2_t1 = qdr2 * v2_t2;
-    store(&a[432], wd2_t1.store());
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let wd2_t2 = qdr2 * v2_t1;
-    store(&a[433], wd2_t2.store());
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let X2_20 = L::load(cpu, load(&a[387]));
-    let wd2_t3 = qddr1 * X2_20;
-    store(&a[434], wd2_t3.store());
-    let sin_q2 = L::load(cpu, load(&a[386]));
-    let wd2_t4 = qddr1 * sin_q2;
-    store(&a[435], wd2_t4.store());
-    let wd2_0 = wd2_t1 - wd2_t3;
-    store(&a[436], wd2_0.store());
-    let wd2_t5 = wd2_t2 + wd2_t4;
-    store(&a[437], wd2_t5.store());
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[438], f2_1_t3.store());
-    let X3_00 = L::load(cpu, load(&a[417]));
-    let wd3_t2 = wd2_0 * X3_00;
-    store(&a[439], wd3_t2.store());
-    let X3_20 = L::load(cpu, load(&a[416]));
-    let wd3_t3 = wd2_t5 * X3_20;
-    store(&a[440], wd3_t3.store());
-    let wd3_t4 = wd2_0 * X3_20;
-    let wd3_t5 = wd2_t5 * X3_00;
-    store(&a[441], wd3_t5.store());
-    let n669 = wd3_t4 - wd3_t5;
-    store(&a[442], n669.store());
-    let n670 = L::c(cpu, 0.1197) * wd3_t4;
-    store(&a[443], n670.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let sincos_q3 = q3.sin_cos();
+    let X3_20 = sincos_q3.0;
+    store(&a[432], X3_20.store());
+    let X3_00 = sincos_q3.1;
+    store(&a[433], X3_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let n576 = qd2 * X3_00;
+    store(&a[434], n576.store());
+    let n596 = qd2 * X3_20;
+    store(&a[435], n596.store());
 }
-/// Task 4 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `w_2..3`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -208,14 +176,31 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let sin_q4 = sincos_q4.0;
-    store(&a[448], sin_q4.store());
-    let X4_20 = sincos_q4.1;
-    store(&a[449], X4_20.store());
+    let qdr1 = L::load(cpu, load(&a[384]));
+    let X2_20 = L::load(cpu, load(&a[417]));
+    let w2_0_neg = qdr1 * X2_20;
+    store(&a[448], w2_0_neg.store());
+    let X2_00_neg = L::load(cpu, load(&a[416]));
+    let w2_2_neg = qdr1 * X2_00_neg;
+    store(&a[449], w2_2_neg.store());
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let w3_t1 = w2_0_neg * X3_00;
+    store(&a[450], w3_t1.store());
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let w3_t2 = w2_2_neg * X3_20;
+    let w3_0 = w3_t2 - w3_t1;
+    store(&a[451], w3_0.store());
+    let w3_t3 = w2_0_neg * X3_20;
+    store(&a[452], w3_t3.store());
+    let w3_t4 = w2_2_neg * X3_00;
+    let w3_2_neg = w3_t3 + w3_t4;
+    store(&a[453], w3_2_neg.store());
+    let n632 = L::c(cpu, 0.016149999999999998) * w3_t4;
+    store(&a[454], n632.store());
+    let n651 = L::c(cpu, 0.016149999999999998) * w3_t2;
+    store(&a[455], n651.store());
 }
-/// Task 5 `qddr_2..3+w_3+wd_3..4+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `wd_2+v_3`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -230,43 +215,34 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[464], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let n445 = qddr2_t1 - qdd_d2;
-    store(&a[465], n445.store());
-    let X3_20 = L::load(cpu, load(&a[416]));
-    let n590 = qd2 * X3_20;
-    store(&a[466], n590.store());
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let X3_00 = L::load(cpu, load(&a[417]));
-    let n619 = qdr2 * X3_00;
-    store(&a[467], n619.store());
-    let n638 = qdr2 * X3_20;
-    store(&a[468], n638.store());
-    let n671 = qddr2 * X3_00;
-    store(&a[469], n671.store());
-    let n685 = L::c(cpu, 0.425) * (qddr2 * X3_20);
-    store(&a[470], n685.store());
-    let wd3_1 = qddr2 + qddr3;
-    store(&a[471], wd3_1.store());
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let n1139 = wd3_1 * sin_q4;
-    store(&a[472], n1139.store());
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let n1153 = L::c(cpu, 0.39225) * (wd3_1 * X4_20);
-    store(&a[473], n1153.store());
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let X2_20 = L::load(cpu, load(&a[417]));
+    let wd2_t3 = qddr1 * X2_20;
+    store(&a[464], wd2_t3.store());
+    let X2_00_neg = L::load(cpu, load(&a[416]));
+    let wd2_t4 = qddr1 * X2_00_neg;
+    store(&a[465], wd2_t4.store());
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let v3_t1 = v2_t1 * X3_00;
+    store(&a[466], v3_t1.store());
+    let v2_t2 = L::load(cpu, load(&a[419]));
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let v3_t2 = v2_t2 * X3_20;
+    let v3_0 = v3_t2 - v3_t1;
+    store(&a[467], v3_0.store());
+    let v3_t3 = v2_t1 * X3_20;
+    store(&a[468], v3_t3.store());
+    let v3_t4 = v2_t2 * X3_00;
+    store(&a[469], v3_t4.store());
+    let v3_t5 = v3_t3 + v3_t4;
+    store(&a[470], v3_t5.store());
+    let v3_2 = -v3_t5;
+    store(&a[471], v3_2.store());
+    let n603 = L::c(cpu, 0.016149999999999998) * v3_t2;
+    store(&a[472], n603.store());
 }
-/// Task 6 `w_2..4+v_4+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `v_2..4+f_2^1,3^1,4+w_3..4+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -281,41 +257,56 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[384]));
-    let X2_20 = L::load(cpu, load(&a[387]));
-    let w2_t1 = qdr1 * X2_20;
-    store(&a[480], w2_t1.store());
-    let sin_q2 = L::load(cpu, load(&a[386]));
-    let w2_t2 = qdr1 * sin_q2;
-    store(&a[481], w2_t2.store());
-    let X3_00 = L::load(cpu, load(&a[417]));
-    let w3_t1 = w2_t1 * X3_00;
-    store(&a[482], w3_t1.store());
-    let X3_20 = L::load(cpu, load(&a[416]));
-    let w3_t2 = w2_t2 * X3_20;
-    store(&a[483], w3_t2.store());
-    let w3_t3 = w2_t1 * X3_20;
-    store(&a[484], w3_t3.store());
-    let w3_t4 = w2_t2 * X3_00;
-    store(&a[485], w3_t4.store());
-    let w3_t5 = w3_t3 + w3_t4;
-    store(&a[486], w3_t5.store());
-    let f3_1_t7 = w3_t1 - w3_t2;
-    store(&a[487], f3_1_t7.store());
-    let v3_1 = L::load(cpu, load(&a[406]));
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let n1067 = v3_1 * sin_q4;
-    store(&a[488], n1067.store());
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let n1082 = L::c(cpu, 0.39225) * (v3_1 * X4_20);
-    store(&a[489], n1082.store());
-    let w3_1 = L::load(cpu, load(&a[407]));
-    let n1096 = w3_1 * sin_q4;
-    store(&a[490], n1096.store());
-    let n1111 = L::c(cpu, 0.39225) * (w3_1 * X4_20);
-    store(&a[491], n1111.store());
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let v2_0 = -v2_t1;
+    let v2_t2 = L::load(cpu, load(&a[419]));
+    let v2_2 = -v2_t2;
+    let v2_3 = L::c(cpu, 0.13585) * v2_t2;
+    store(&a[480], v2_3.store());
+    let v2_5 = L::c(cpu, -0.13585) * v2_t1;
+    store(&a[481], v2_5.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[482], f2_1_t1.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
+    store(&a[483], f2_1_t2.store());
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    store(&a[484], f2_1_t3.store());
+    let w2_2_neg = L::load(cpu, load(&a[449]));
+    let f2_1_t8 = w2_2_neg * f2_1_t1;
+    store(&a[485], f2_1_t8.store());
+    let w2_0_neg = L::load(cpu, load(&a[448]));
+    let f2_1_t9 = w2_0_neg * f2_1_t3;
+    store(&a[486], f2_1_t9.store());
+    let f2_1_t13 = w2_2_neg * f2_1_t3;
+    store(&a[487], f2_1_t13.store());
+    let v3_4 = L::c(cpu, 0.425) * v2_t1;
+    let w3_4 = L::c(cpu, 0.425) * w2_0_neg;
+    let w3_0 = L::load(cpu, load(&a[451]));
+    let v3_0 = L::load(cpu, load(&a[467]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[488], ebar3_0.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    store(&a[489], f3_1_t1.store());
+    let v3_1 = L::load(cpu, load(&a[405]));
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    store(&a[490], f3_1_t2.store());
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    store(&a[491], f3_1_t5.store());
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    store(&a[492], f3_1_t12.store());
+    let n768 = w3_0 * f3_1_t5;
+    store(&a[493], n768.store());
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    store(&a[494], f3_4_t2.store());
+    let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
+    store(&a[495], v4_4.store());
+    let w4_4 = (-L::c(cpu, 0.39225)).madd(w3_0, w3_4);
+    store(&a[496], w4_4.store());
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[497], ebar4_4.store());
 }
-/// Task 7 `f_2^1..7+F_2+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -330,53 +321,14 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let v2_0 = -v2_t1;
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[496], f2_1_t1.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[497], f2_1_t2.store());
-    let w2_t2 = L::load(cpu, load(&a[481]));
-    let f2_1_t7 = w2_t2 * f2_1_t2;
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let f2_1_t3 = L::load(cpu, load(&a[438]));
-    let f2_1_t8 = qdr2 * f2_1_t3;
-    store(&a[498], f2_1_t8.store());
-    let n300 = f2_1_t7 + f2_1_t8;
-    store(&a[499], n300.store());
-    let f2_1_t9 = w2_t2 * f2_1_t1;
-    let w2_t1 = L::load(cpu, load(&a[480]));
-    let f2_1_t10 = w2_t1 * f2_1_t3;
-    let f2_3_1 = f2_1_t9 + f2_1_t10;
-    store(&a[500], f2_3_1.store());
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    store(&a[501], f2_2_0.store());
-    let qddr2 = L::load(cpu, load(&a[464]));
-    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
-    store(&a[502], f2_2_1.store());
-    let f2_3_0 = f2_1_t8 - f2_1_t7;
-    store(&a[503], f2_3_0.store());
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t10;
-    let f2_4_0 = qddr2 + f2_4_t4;
-    store(&a[504], f2_4_0.store());
-    let n389 = L::c(cpu, 2.0).madd(f2_1_t7, f2_1_t8);
-    store(&a[505], n389.store());
-    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
-    store(&a[506], f2_6_2.store());
-    let n445 = L::load(cpu, load(&a[465]));
-    let f2_7_5 = n445 - f2_4_t4;
-    store(&a[507], f2_7_5.store());
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2898 = a2_3.madd(f2_3_1, (-a2_1).madd(f2_3_1, a2_2 * f2_2_1));
-    store(&a[508], n2898.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2924 = a2_7 * f2_7_5;
-    store(&a[509], n2924.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let X4_00_neg = sincos_q4.0;
+    store(&a[512], X4_00_neg.store());
+    let X4_20 = sincos_q4.1;
+    store(&a[513], X4_20.store());
 }
-/// Task 8 `f_2^1..9+F_2+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `qddr_2+v_3+w_3..4`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -391,79 +343,41 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t2 = L::load(cpu, load(&a[389]));
-    let v2_3 = L::c(cpu, 0.13585) * v2_t2;
-    store(&a[512], v2_3.store());
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let v2_5 = L::c(cpu, -0.13585) * v2_t1;
-    let w2_t2 = L::load(cpu, load(&a[481]));
-    let ebar2_2 = v2_t2 - w2_t2;
-    store(&a[513], ebar2_2.store());
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[400]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
     let qd_d2 = L::load(cpu, load(&a[19]));
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t1 = L::load(cpu, load(&a[496]));
-    let f2_1_t11 = f2_1_t1 * f2_1_t6;
-    let w2_t1 = L::load(cpu, load(&a[480]));
-    let f2_1_t2 = L::load(cpu, load(&a[497]));
-    let f2_1_t12 = w2_t1 * f2_1_t2;
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    store(&a[514], f2_1_t13.store());
-    let f2_1_t14 = w2_t1 * f2_1_t1;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    store(&a[515], f2_1_t15.store());
-    let f2_1_2 = f2_1_t11 + f2_1_t12;
-    store(&a[516], f2_1_2.store());
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    let f2_2_2 = f2_2_t1 - f2_1_t12;
-    store(&a[517], f2_2_2.store());
-    let wd2_t5 = L::load(cpu, load(&a[437]));
-    let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
-    store(&a[518], f2_3_2.store());
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    let f2_4_t2 = f2_1_t2 * f2_1_t6;
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    let f2_4_2 = f2_4_t2 + (L::c(cpu, -2.0).madd(f2_1_t14, -f2_4_t1));
-    store(&a[519], f2_4_2.store());
-    let f2_1_t3 = L::load(cpu, load(&a[438]));
-    let f2_5_t1 = f2_1_t3 * f2_1_t6;
-    store(&a[520], f2_5_t1.store());
-    let f2_5_t2 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t3);
-    let f2_5_1 = f2_4_t3 - f2_5_t2;
-    store(&a[521], f2_5_1.store());
-    let f2_5_0 = f2_2_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t12, f2_1_t11)) - wd2_t5;
-    store(&a[522], f2_5_0.store());
-    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t2);
-    store(&a[523], f2_6_0.store());
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
-    store(&a[524], f2_6_1.store());
-    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    store(&a[525], f2_7_3.store());
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t4);
-    let f2_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t5);
-    let f2_7_2 = f2_7_t2 - f2_7_t1;
-    store(&a[526], f2_7_2.store());
-    let n484 = (-qdr2).madd(f2_1_t4, f2_1_t15);
-    store(&a[527], n484.store());
-    let n486 = f2_1_t5.madd(f2_1_t6, -f2_1_t13);
-    store(&a[528], n486.store());
-    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
-    store(&a[529], f2_8_3.store());
-    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    store(&a[530], f2_9_5.store());
-    let f2_9_0 = f2_7_t1 - f2_7_t2;
-    store(&a[531], f2_9_0.store());
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2905 = a2_4.madd(f2_4_2, a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)));
-    store(&a[532], n2905.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[528], qddr2.store());
+    let n596 = L::load(cpu, load(&a[435]));
+    let v3_t1 = L::load(cpu, load(&a[466]));
+    let n603 = L::load(cpu, load(&a[472]));
+    let v3_5 = L::c(cpu, 0.425)
+        .madd(n596, (-L::c(cpu, 0.016149999999999998)).madd(v3_t1, n603));
+    store(&a[529], v3_5.store());
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let w3_t3 = L::load(cpu, load(&a[452]));
+    let n632 = L::load(cpu, load(&a[454]));
+    let w3_3 = L::c(cpu, 0.425)
+        .madd(qdr2 * X3_00, L::c(cpu, 0.016149999999999998).madd(w3_t3, n632));
+    store(&a[530], w3_3.store());
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let w3_t1 = L::load(cpu, load(&a[450]));
+    let n651 = L::load(cpu, load(&a[455]));
+    let w3_5 = L::c(cpu, 0.425)
+        .madd(qdr2 * X3_20, (-L::c(cpu, 0.016149999999999998)).madd(w3_t1, n651));
+    store(&a[531], w3_5.store());
+    let X4_00_neg = L::load(cpu, load(&a[512]));
+    let n1084 = w3_3 * X4_00_neg;
+    store(&a[532], n1084.store());
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let w3_1 = L::load(cpu, load(&a[406]));
+    let w4_5 = (-w3_5)
+        .madd(X4_00_neg, w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20)));
+    store(&a[533], w4_5.store());
 }
-/// Task 9 `v_3..4`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `v_3..4+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -478,37 +392,27 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let X3_00 = L::load(cpu, load(&a[417]));
-    let v3_t1 = v2_t1 * X3_00;
-    store(&a[544], v3_t1.store());
-    let v2_t2 = L::load(cpu, load(&a[389]));
-    let X3_20 = L::load(cpu, load(&a[416]));
-    let v3_t2 = v2_t2 * X3_20;
-    let v3_0 = v3_t2 - v3_t1;
-    store(&a[545], v3_0.store());
-    let v3_t3 = v2_t1 * X3_20;
-    let v3_t4 = v2_t2 * X3_00;
-    let v3_t5 = v3_t3 + v3_t4;
-    store(&a[546], v3_t5.store());
-    let n570 = L::load(cpu, load(&a[418]));
+    let n576 = L::load(cpu, load(&a[434]));
+    let v3_t3 = L::load(cpu, load(&a[468]));
+    let v3_t4 = L::load(cpu, load(&a[469]));
     let v3_3 = L::c(cpu, 0.425)
         .madd(
-            n570,
+            n576,
             L::c(cpu, 0.016149999999999998)
                 .madd(v3_t3, L::c(cpu, 0.016149999999999998) * v3_t4),
         );
-    store(&a[547], v3_3.store());
-    let n597 = L::c(cpu, 0.016149999999999998) * v3_t2;
-    store(&a[548], n597.store());
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let n1062 = v3_t5 * X4_20;
-    store(&a[549], n1062.store());
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let n1069 = v3_3 * sin_q4;
-    store(&a[550], n1069.store());
+    store(&a[544], v3_3.store());
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    store(&a[545], f3_1_t4.store());
+    let X4_00_neg = L::load(cpu, load(&a[512]));
+    let v3_1 = L::load(cpu, load(&a[405]));
+    let n1058 = L::c(cpu, 0.39225).madd(v3_1 * X4_00_neg, v3_3 * X4_00_neg);
+    store(&a[546], n1058.store());
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let n1070 = v3_3.madd(X4_20, L::c(cpu, 0.39225) * (v3_1 * X4_20));
+    store(&a[547], n1070.store());
 }
-/// Task 10 `wd_2..4+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -523,55 +427,14 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t2 = L::load(cpu, load(&a[433]));
-    let X2_20 = L::load(cpu, load(&a[387]));
-    let wd2_t4 = L::load(cpu, load(&a[435]));
-    let wd2_3 = L::c(cpu, 0.13585)
-        .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
-    store(&a[560], wd2_3.store());
-    let wd2_t1 = L::load(cpu, load(&a[432]));
-    let sin_q2 = L::load(cpu, load(&a[386]));
-    let wd2_t3 = L::load(cpu, load(&a[434]));
-    let wd2_5 = L::c(cpu, 0.13585)
-        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(sin_q2, L::c(cpu, -0.13585) * wd2_t3));
-    store(&a[561], wd2_5.store());
-    let v3_t5 = L::load(cpu, load(&a[546]));
-    let qdr3 = L::load(cpu, load(&a[402]));
-    let wd3_t3 = L::load(cpu, load(&a[440]));
-    let wd3_t2 = L::load(cpu, load(&a[439]));
-    let wd3_0 = qdr3.madd(v3_t5, wd3_t2 + wd3_t3);
-    store(&a[562], wd3_0.store());
-    let v3_0 = L::load(cpu, load(&a[545]));
-    let n669 = L::load(cpu, load(&a[442]));
-    let wd3_2 = qdr3.madd(v3_0, n669);
-    store(&a[563], wd3_2.store());
-    let v3_3 = L::load(cpu, load(&a[547]));
-    let X3_00 = L::load(cpu, load(&a[417]));
-    let X3_20 = L::load(cpu, load(&a[416]));
-    let n685 = L::load(cpu, load(&a[470]));
-    let wd3_5 = qdr3
-        .madd(
-            v3_3,
-            wd2_5
-                .madd(
-                    X3_00,
-                    wd2_3
-                        .madd(
-                            X3_20,
-                            (-L::c(cpu, 0.1197))
-                                .madd(wd3_t3, (-L::c(cpu, 0.1197)).madd(wd3_t2, n685)),
-                        ),
-                ),
-        );
-    store(&a[564], wd3_5.store());
-    let wd2_0 = L::load(cpu, load(&a[436]));
-    let f3_7_t3 = L::c(cpu, 0.425) * wd2_0;
-    store(&a[565], f3_7_t3.store());
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let n1129 = wd3_0 * sin_q4;
-    store(&a[566], n1129.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[560], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[561], X5_00.store());
 }
-/// Task 11 `f_2^1,4..5,7..9+adot_2^1,3,7..8+F_2+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `qddr_3..4+f_2^1..2+wd_3..5+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -586,79 +449,42 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let w2_t1 = L::load(cpu, load(&a[480]));
-    let ebar2_0 = v2_t1 - w2_t1;
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let w2_0_neg = L::load(cpu, load(&a[448]));
+    let ebar2_0 = v2_t1 - w2_0_neg;
     store(&a[576], ebar2_0.store());
-    let ebar2_5 = (-L::c(cpu, 0.13585)).madd(w2_t1, L::c(cpu, 0.13585) * v2_t1);
-    store(&a[577], ebar2_5.store());
-    let wd2_0 = L::load(cpu, load(&a[436]));
-    let n300 = L::load(cpu, load(&a[499]));
-    let f2_1_0 = wd2_0 + n300;
-    let ebar2_1 = L::load(cpu, load(&a[405]));
-    let f2_3_1 = L::load(cpu, load(&a[500]));
-    let adot2_1_t1 = ebar2_1 * f2_3_1;
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let f2_1_2 = L::load(cpu, load(&a[516]));
-    let ebar2_2 = L::load(cpu, load(&a[513]));
-    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_0.madd(f2_1_0, -adot2_1_t1)));
-    store(&a[305], adot2_1.store());
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let f2_3_2 = L::load(cpu, load(&a[518]));
-    let f2_3_0 = L::load(cpu, load(&a[503]));
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, adot2_1_t1)));
-    store(&a[307], adot2_3.store());
-    let f2_1_t8 = L::load(cpu, load(&a[498]));
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_0);
-    store(&a[578], f2_4_1.store());
-    let n389 = L::load(cpu, load(&a[505]));
-    let f2_5_t1 = L::load(cpu, load(&a[520]));
-    let f2_5_2 = wd2_0 + (f2_5_t1 + n389);
-    store(&a[579], f2_5_2.store());
-    let wd2_5 = L::load(cpu, load(&a[561]));
-    let f2_1_t15 = L::load(cpu, load(&a[515]));
-    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t15, wd2_5);
-    store(&a[580], f2_10_5.store());
-    let f2_7_2 = L::load(cpu, load(&a[526]));
-    let n454 = (-ebar2_1).madd(f2_10_5, ebar2_2 * f2_7_2);
-    store(&a[581], n454.store());
-    let n484 = L::load(cpu, load(&a[527]));
-    let f2_8_0 = wd2_5 + n484;
-    store(&a[582], f2_8_0.store());
-    let n486 = L::load(cpu, load(&a[528]));
-    let wd2_3 = L::load(cpu, load(&a[560]));
-    let f2_8_2 = n486 - wd2_3;
-    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
-    store(&a[583], f2_8_5.store());
-    let n496 = ebar2_2.madd(f2_8_2, ebar2_0 * f2_8_0);
-    store(&a[584], n496.store());
-    let f2_1_t13 = L::load(cpu, load(&a[514]));
-    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
-    store(&a[585], f2_9_1.store());
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let n2884 = a2_1 * f2_1_0;
-    store(&a[586], n2884.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let f2_6_2 = L::load(cpu, load(&a[506]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2905 = L::load(cpu, load(&a[532]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2933 = a2_8
-        .madd(f2_8_2, a2_7.madd(f2_7_2, a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, n2905))));
-    store(&a[587], n2933.store());
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let f2_8_3 = L::load(cpu, load(&a[529]));
-    let f2_7_3 = L::load(cpu, load(&a[525]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2950 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
-    store(&a[588], n2950.store());
-    let f2_9_5 = L::load(cpu, load(&a[530]));
-    let n2924 = L::load(cpu, load(&a[509]));
-    let n2952 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, n2924)));
-    store(&a[589], n2952.store());
+    let f2_1_t8 = L::load(cpu, load(&a[485]));
+    let f2_1_t9 = L::load(cpu, load(&a[486]));
+    let f2_3_1 = f2_1_t8 + f2_1_t9;
+    store(&a[577], f2_3_1.store());
+    let qddr2 = L::load(cpu, load(&a[528]));
+    let f2_2_1 = qddr2 + (f2_1_t9 - f2_1_t8);
+    store(&a[578], f2_2_1.store());
+    let wd3_1 = qddr2 + qddr3;
+    store(&a[579], wd3_1.store());
+    let X4_00_neg = L::load(cpu, load(&a[512]));
+    let n1126 = wd3_1 * X4_00_neg;
+    store(&a[580], n1126.store());
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let n1140 = L::c(cpu, 0.39225) * (wd3_1 * X4_20);
+    store(&a[581], n1140.store());
+    let wd4_1 = qddr4 + wd3_1;
+    store(&a[582], wd4_1.store());
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let n1536 = wd4_1 * X5_01;
+    store(&a[583], n1536.store());
 }
-/// Task 12 `adot_2^2,4..6,9+F_2`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `qdr_5+v_4..5+w_4..5+f_4^1,5,5^1,5+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -673,67 +499,53 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let f2_2_2 = L::load(cpu, load(&a[517]));
-    let ebar2_2 = L::load(cpu, load(&a[513]));
-    let f2_2_1 = L::load(cpu, load(&a[502]));
-    let ebar2_1 = L::load(cpu, load(&a[405]));
-    let f2_2_0 = L::load(cpu, load(&a[501]));
-    let ebar2_0 = L::load(cpu, load(&a[576]));
-    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
-    store(&a[306], adot2_2.store());
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let f2_4_2 = L::load(cpu, load(&a[519]));
-    let f2_4_1 = L::load(cpu, load(&a[578]));
-    let f2_4_0 = L::load(cpu, load(&a[504]));
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
-    store(&a[308], adot2_4.store());
-    let f2_5_0 = L::load(cpu, load(&a[522]));
-    let f2_5_1 = L::load(cpu, load(&a[521]));
-    let n395 = ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0);
-    store(&a[592], n395.store());
-    let f2_6_0 = L::load(cpu, load(&a[523]));
-    let f2_6_1 = L::load(cpu, load(&a[524]));
-    let n411 = ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0);
-    store(&a[593], n411.store());
-    let f2_9_0 = L::load(cpu, load(&a[531]));
-    let f2_9_1 = L::load(cpu, load(&a[585]));
-    let n523 = ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0);
-    store(&a[594], n523.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2898 = L::load(cpu, load(&a[508]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2910 = a2_5.madd(f2_5_1, a2_4.madd(f2_4_1, n2898));
-    store(&a[595], n2910.store());
-    let f2_8_0 = L::load(cpu, load(&a[582]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_3_0 = L::load(cpu, load(&a[503]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let n2884 = L::load(cpu, load(&a[586]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2942 = a2_9
-        .madd(
-            f2_9_0,
-            a2_8
-                .madd(
-                    f2_8_0,
-                    a2_6
-                        .madd(
-                            f2_6_0,
-                            a2_5
-                                .madd(
-                                    f2_5_0,
-                                    a2_4
-                                        .madd(f2_4_0, a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, n2884))),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[596], n2942.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[592], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[593], s5.store());
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let v3_0 = L::load(cpu, load(&a[467]));
+    let X4_00_neg = L::load(cpu, load(&a[512]));
+    let v3_t5 = L::load(cpu, load(&a[470]));
+    let v4_2 = v3_t5.madd(X4_00_neg, v3_0 * X4_20);
+    store(&a[594], v4_2.store());
+    let w3_0 = L::load(cpu, load(&a[451]));
+    let w3_2_neg = L::load(cpu, load(&a[453]));
+    let w4_2 = w3_2_neg.madd(X4_00_neg, w3_0 * X4_20);
+    store(&a[595], w4_2.store());
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[596], ebar4_2.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[597], f4_1_t3.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[598], f4_5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let n1479 = v4_2 * X5_00;
+    store(&a[599], n1479.store());
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let n1489 = L::c(cpu, 0.093) * (v4_2 * X5_01);
+    store(&a[600], n1489.store());
+    let v5_2 = qd5 + v4_2;
+    store(&a[601], v5_2.store());
+    let n1504 = w4_2 * X5_00;
+    store(&a[602], n1504.store());
+    let n1514 = L::c(cpu, 0.093) * (w4_2 * X5_01);
+    store(&a[603], n1514.store());
+    let w5_2 = qdr5 + w4_2;
+    store(&a[604], w5_2.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[605], ebar5_2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[606], f5_1_t3.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    store(&a[607], f5_5_t1.store());
 }
-/// Task 13 `adot_2^5..10+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `wd_2..3+v_4..5+w_4..5`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -748,46 +560,53 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_t2 = L::load(cpu, load(&a[481]));
-    let w2_3 = L::c(cpu, 0.13585) * w2_t2;
-    let v2_3 = L::load(cpu, load(&a[512]));
-    let ebar2_3 = w2_3 - v2_3;
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let f2_5_2 = L::load(cpu, load(&a[579]));
-    let ebar2_2 = L::load(cpu, load(&a[513]));
-    let n395 = L::load(cpu, load(&a[592]));
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, n395));
-    store(&a[309], adot2_5.store());
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let f2_6_2 = L::load(cpu, load(&a[506]));
-    let n411 = L::load(cpu, load(&a[593]));
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, n411));
-    store(&a[310], adot2_6.store());
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let f2_7_5 = L::load(cpu, load(&a[507]));
-    let ebar2_5 = L::load(cpu, load(&a[577]));
-    let f2_7_3 = L::load(cpu, load(&a[525]));
-    let n454 = L::load(cpu, load(&a[581]));
-    let adot2_7 = p2_7 * (ebar2_5.madd(f2_7_5, ebar2_3.madd(f2_7_3, n454)));
-    store(&a[311], adot2_7.store());
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let f2_8_5 = L::load(cpu, load(&a[583]));
-    let f2_8_3 = L::load(cpu, load(&a[529]));
-    let n496 = L::load(cpu, load(&a[584]));
-    let adot2_8 = p2_8 * (ebar2_5.madd(f2_8_5, ebar2_3.madd(f2_8_3, n496)));
-    store(&a[312], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let f2_9_5 = L::load(cpu, load(&a[530]));
-    let n523 = L::load(cpu, load(&a[594]));
-    let adot2_9 = p2_9 * (ebar2_5.madd(f2_9_5, ebar2_3.madd(f2_6_2, n523)));
-    store(&a[313], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
-    let f2_10_5 = L::load(cpu, load(&a[580]));
-    let f2_9_1 = L::load(cpu, load(&a[585]));
-    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
-    store(&a[314], adot2_10.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let v2_t2 = L::load(cpu, load(&a[419]));
+    let wd2_t1 = qdr2 * v2_t2;
+    store(&a[608], wd2_t1.store());
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let wd2_t2 = qdr2 * v2_t1;
+    store(&a[609], wd2_t2.store());
+    let wd2_t3 = L::load(cpu, load(&a[464]));
+    let wd2_0 = wd2_t1 - wd2_t3;
+    store(&a[610], wd2_0.store());
+    let wd2_t4 = L::load(cpu, load(&a[465]));
+    let wd2_2_neg = wd2_t2 + wd2_t4;
+    store(&a[611], wd2_2_neg.store());
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let wd3_t1 = wd2_0 * X3_00;
+    store(&a[612], wd3_t1.store());
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let wd3_t2 = wd2_2_neg * X3_20;
+    store(&a[613], wd3_t2.store());
+    let wd3_t3 = wd2_0 * X3_20;
+    store(&a[614], wd3_t3.store());
+    let wd3_t4 = wd2_2_neg * X3_00;
+    store(&a[615], wd3_t4.store());
+    let v3_t5 = L::load(cpu, load(&a[470]));
+    let qdr3 = L::load(cpu, load(&a[401]));
+    let wd3_0 = qdr3.madd(v3_t5, wd3_t1 + wd3_t2);
+    store(&a[616], wd3_0.store());
+    let v3_0 = L::load(cpu, load(&a[467]));
+    let wd3_2 = qdr3.madd(v3_0, wd3_t3 - wd3_t4);
+    store(&a[617], wd3_2.store());
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let X4_00_neg = L::load(cpu, load(&a[512]));
+    let v4_0 = (-v3_0).madd(X4_00_neg, v3_t5 * X4_20);
+    store(&a[618], v4_0.store());
+    let w3_2_neg = L::load(cpu, load(&a[453]));
+    let w3_0 = L::load(cpu, load(&a[451]));
+    let w4_0 = (-w3_0).madd(X4_00_neg, w3_2_neg * X4_20);
+    store(&a[619], w4_0.store());
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let n1472 = v4_0 * X5_00;
+    store(&a[620], n1472.store());
+    let w4_1 = L::load(cpu, load(&a[409]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let w5_1 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    store(&a[621], w5_1.store());
 }
-/// Task 14 `v_3..4+w_3..4+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `f_2^1..7,9,3^7+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -802,50 +621,83 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n590 = L::load(cpu, load(&a[466]));
-    let v3_t1 = L::load(cpu, load(&a[544]));
-    let n597 = L::load(cpu, load(&a[548]));
-    let v3_5 = L::c(cpu, 0.425)
-        .madd(n590, (-L::c(cpu, 0.016149999999999998)).madd(v3_t1, n597));
-    store(&a[608], v3_5.store());
-    let n619 = L::load(cpu, load(&a[467]));
-    let w3_t3 = L::load(cpu, load(&a[484]));
-    let w3_t4 = L::load(cpu, load(&a[485]));
-    let w3_3 = L::c(cpu, 0.425)
-        .madd(
-            n619,
-            L::c(cpu, 0.016149999999999998)
-                .madd(w3_t3, L::c(cpu, 0.016149999999999998) * w3_t4),
-        );
-    store(&a[609], w3_3.store());
-    let n638 = L::load(cpu, load(&a[468]));
-    let w3_t1 = L::load(cpu, load(&a[482]));
-    let w3_t2 = L::load(cpu, load(&a[483]));
-    let w3_5 = L::c(cpu, 0.425)
-        .madd(
-            n638,
-            (-L::c(cpu, 0.016149999999999998))
-                .madd(w3_t1, L::c(cpu, 0.016149999999999998) * w3_t2),
-        );
-    store(&a[610], w3_5.store());
-    let n1067 = L::load(cpu, load(&a[488]));
-    let n1069 = L::load(cpu, load(&a[550]));
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let v4_t1 = v3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1067, n1069));
-    store(&a[611], v4_t1.store());
-    let n1096 = L::load(cpu, load(&a[490]));
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let w4_t3 = w3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1096, w3_3 * sin_q4));
-    store(&a[612], w4_t3.store());
-    let n1111 = L::load(cpu, load(&a[491]));
-    let w4_t5 = w3_3.madd(X4_20, n1111);
-    store(&a[613], w4_t5.store());
-    let w4_t6 = w3_5 * sin_q4;
-    store(&a[614], w4_t6.store());
-    let ebar4_3 = v4_t1 - w4_t3;
-    store(&a[615], ebar4_3.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let s2 = qd2 - qdr2;
+    store(&a[624], s2.store());
+    let v2_t2 = L::load(cpu, load(&a[419]));
+    let w2_2_neg = L::load(cpu, load(&a[449]));
+    let ebar2_2 = v2_t2 - w2_2_neg;
+    store(&a[625], ebar2_2.store());
+    let v2_3 = L::load(cpu, load(&a[480]));
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
+    let v2_5 = L::load(cpu, load(&a[481]));
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    let f2_1_t2 = L::load(cpu, load(&a[483]));
+    let f2_1_t6 = w2_2_neg * f2_1_t2;
+    let f2_1_t3 = L::load(cpu, load(&a[484]));
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    let f2_1_t1 = L::load(cpu, load(&a[482]));
+    let f2_1_t10 = qdr2 * f2_1_t1;
+    let w2_0_neg = L::load(cpu, load(&a[448]));
+    let f2_1_t11 = w2_0_neg * f2_1_t2;
+    let n314 = qdr2 * f2_1_t5;
+    store(&a[626], n314.store());
+    let f2_1_t12 = w2_0_neg * f2_1_t1;
+    let n328 = qdr2 * f2_1_t4;
+    store(&a[627], n328.store());
+    let f2_1_2 = f2_1_t11 - f2_1_t10;
+    store(&a[628], f2_1_2.store());
+    let wd2_0 = L::load(cpu, load(&a[610]));
+    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
+    store(&a[629], f2_1_0.store());
+    let f2_2_0 = f2_1_t6 - f2_1_t7;
+    store(&a[630], f2_2_0.store());
+    let wd2_2_neg = L::load(cpu, load(&a[611]));
+    let f2_3_2_neg = wd2_2_neg + (f2_1_t10 + f2_1_t11);
+    store(&a[631], f2_3_2_neg.store());
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
+    store(&a[632], f2_4_2_unscaled.store());
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    store(&a[633], f2_4_1.store());
+    let f2_1_t13 = L::load(cpu, load(&a[487]));
+    let f2_5_1_unscaled = f2_1_t12 - f2_1_t13;
+    store(&a[634], f2_5_1_unscaled.store());
+    let f2_5_0_neg = L::c(cpu, 2.0).madd(f2_1_t11, wd2_2_neg);
+    store(&a[635], f2_5_0_neg.store());
+    let f2_5_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0);
+    store(&a[636], f2_5_2.store());
+    let f2_6_0_unscaled = f2_1_t13 + f2_4_t1;
+    store(&a[637], f2_6_0_unscaled.store());
+    let f2_8_3 = L::c(cpu, 2.0).madd(f2_1_t10, wd2_2_neg);
+    store(&a[638], f2_8_3.store());
+    let f2_7_3_unscaled = f2_1_t13 - f2_4_t1;
+    store(&a[639], f2_7_3_unscaled.store());
+    let f2_7_2 = (-L::c(cpu, 2.0))
+        .madd(w2_2_neg * f2_1_t4, L::c(cpu, 2.0) * (w2_0_neg * f2_1_t5));
+    store(&a[640], f2_7_2.store());
+    let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
+    store(&a[641], f2_9_5_unscaled.store());
+    let f3_7_t1 = L::c(cpu, 0.425) * wd2_0;
+    store(&a[642], f3_7_t1.store());
+    let wd3_0 = L::load(cpu, load(&a[616]));
+    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t1);
+    store(&a[643], wd4_4.store());
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let n2727 = a2_1 * f2_1_0;
+    store(&a[644], n2727.store());
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2748 = a2_4 * f2_4_2_unscaled;
+    store(&a[645], n2748.store());
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let n2762 = a2_6 * f2_6_0_unscaled;
+    store(&a[646], n2762.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2787 = a2_8 * f2_4_1;
+    store(&a[647], n2787.store());
 }
-/// Task 15 `w_3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `wd_2..3`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -860,12 +712,68 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_t2 = L::load(cpu, load(&a[483]));
-    let w3_t1 = L::load(cpu, load(&a[482]));
-    let w3_0 = w3_t2 - w3_t1;
-    store(&a[624], w3_0.store());
+    let wd2_t2 = L::load(cpu, load(&a[609]));
+    let X2_20 = L::load(cpu, load(&a[417]));
+    let wd2_t4 = L::load(cpu, load(&a[465]));
+    let wd2_3 = L::c(cpu, 0.13585)
+        .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
+    store(&a[656], wd2_3.store());
+    let wd2_t1 = L::load(cpu, load(&a[608]));
+    let X2_00_neg = L::load(cpu, load(&a[416]));
+    let wd2_t3 = L::load(cpu, load(&a[464]));
+    let wd2_5 = L::c(cpu, 0.13585)
+        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(X2_00_neg, L::c(cpu, -0.13585) * wd2_t3));
+    store(&a[657], wd2_5.store());
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let wd3_t4 = L::load(cpu, load(&a[615]));
+    let qddr2 = L::load(cpu, load(&a[528]));
+    let wd3_t3 = L::load(cpu, load(&a[614]));
+    let v3_5 = L::load(cpu, load(&a[529]));
+    let qdr3 = L::load(cpu, load(&a[401]));
+    let wd3_3 = (-qdr3)
+        .madd(
+            v3_5,
+            (-wd2_5)
+                .madd(
+                    X3_20,
+                    wd2_3
+                        .madd(
+                            X3_00,
+                            (-L::c(cpu, 0.1197))
+                                .madd(
+                                    wd3_t4,
+                                    L::c(cpu, 0.425)
+                                        .madd(qddr2 * X3_00, L::c(cpu, 0.1197) * wd3_t3),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[658], wd3_3.store());
+    let v3_3 = L::load(cpu, load(&a[544]));
+    let wd3_t2 = L::load(cpu, load(&a[613]));
+    let wd3_t1 = L::load(cpu, load(&a[612]));
+    let wd3_5 = qdr3
+        .madd(
+            v3_3,
+            wd2_5
+                .madd(
+                    X3_00,
+                    wd2_3
+                        .madd(
+                            X3_20,
+                            (-L::c(cpu, 0.1197))
+                                .madd(
+                                    wd3_t2,
+                                    (-L::c(cpu, 0.1197))
+                                        .madd(wd3_t1, L::c(cpu, 0.425) * (qddr2 * X3_20)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[659], wd3_5.store());
 }
-/// Task 16 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `adot_2^2,4..7+f_2^4,7+F_2`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -880,14 +788,65 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[640], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[641], X5_00.store());
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let f2_2_0 = L::load(cpu, load(&a[630]));
+    let adot2_2_t1 = ebar2_0 * f2_2_0;
+    store(&a[672], adot2_2_t1.store());
+    let qddr2 = L::load(cpu, load(&a[528]));
+    let f2_1_t9 = L::load(cpu, load(&a[486]));
+    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
+    store(&a[673], f2_4_0.store());
+    let adot2_4_t1 = ebar2_0 * f2_4_0;
+    let p2_4 = L::load(cpu, load(&a[117]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[632]));
+    let ebar2_2 = L::load(cpu, load(&a[625]));
+    let f2_4_1 = L::load(cpu, load(&a[633]));
+    let s2 = L::load(cpu, load(&a[624]));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(ebar2_2 * f2_4_2_unscaled, (-s2).madd(f2_4_1, adot2_4_t1)));
+    store(&a[308], adot2_4.store());
+    let f2_5_0_neg = L::load(cpu, load(&a[635]));
+    let n395 = ebar2_0 * f2_5_0_neg;
+    store(&a[674], n395.store());
+    let f2_6_0_unscaled = L::load(cpu, load(&a[637]));
+    let f2_8_3 = L::load(cpu, load(&a[638]));
+    let n417 = s2.madd(f2_8_3, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled));
+    store(&a[675], n417.store());
+    let n328 = L::load(cpu, load(&a[627]));
+    let wd2_5 = L::load(cpu, load(&a[657]));
+    let f2_7_1 = L::c(cpu, 2.0).madd(n328, -wd2_5);
+    store(&a[676], f2_7_1.store());
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let f2_7_3_unscaled = L::load(cpu, load(&a[639]));
+    let f2_7_2 = L::load(cpu, load(&a[640]));
+    let adot2_7 = p2_7
+        * ((-L::c(cpu, 0.13585))
+            .madd(
+                adot2_4_t1,
+                (-L::c(cpu, 0.2717))
+                    .madd(
+                        ebar2_2 * f2_7_3_unscaled,
+                        (-s2).madd(f2_7_1, ebar2_2 * f2_7_2),
+                    ),
+            ));
+    store(&a[311], adot2_7.store());
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let n2727 = L::load(cpu, load(&a[644]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2759 = (-a2_5)
+        .madd(
+            f2_5_0_neg,
+            a2_4.madd(f2_4_0, (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, n2727))),
+        );
+    store(&a[677], n2759.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2773 = L::c(cpu, 2.0) * (a2_7 * f2_7_3_unscaled);
+    store(&a[678], n2773.store());
 }
-/// Task 17 `qddr_4+v_3..5+w_3..5+f_3^1,6,9,4^1+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `adot_2^1..3,5,8,10+F_2+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -902,55 +861,79 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let v2_t1 = L::load(cpu, load(&a[388]));
-    let v3_4 = L::c(cpu, 0.425) * v2_t1;
-    let w2_t1 = L::load(cpu, load(&a[480]));
-    let w3_4 = L::c(cpu, 0.425) * w2_t1;
-    let ebar3_4 = w3_4 - v3_4;
-    store(&a[656], ebar3_4.store());
-    let v3_0 = L::load(cpu, load(&a[545]));
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[657], f3_1_t1.store());
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[658], f3_1_t5.store());
-    let w3_t5 = L::load(cpu, load(&a[486]));
-    let f3_1_t10 = w3_t5 * f3_1_t1;
-    store(&a[659], f3_1_t10.store());
-    let f3_1_t14 = w3_t5 * f3_1_t5;
-    store(&a[660], f3_1_t14.store());
-    let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
-    store(&a[661], f3_6_t3.store());
-    let wd3_1 = L::load(cpu, load(&a[471]));
-    let f3_9_3 = wd3_1 - f3_6_t3;
-    store(&a[662], f3_9_3.store());
-    let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
-    store(&a[663], v4_4.store());
-    let w3_0 = L::load(cpu, load(&a[624]));
-    let w4_t4 = L::c(cpu, 0.39225) * w3_0;
-    let w4_4 = w3_4 - w4_t4;
-    store(&a[664], w4_4.store());
-    let wd4_1 = qddr4 + wd3_1;
-    store(&a[665], wd4_1.store());
-    let ebar4_4 = w4_4 - v4_4;
-    store(&a[666], ebar4_4.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[667], f4_1_t5.store());
-    let f4_1_t9 = w4_t4 - w3_4;
-    store(&a[668], f4_1_t9.store());
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v5_t2 = v4_4 * X5_01;
-    store(&a[669], v5_t2.store());
-    let w5_t4 = w4_4 * X5_01;
-    store(&a[670], w5_t4.store());
-    let n1618 = wd4_1 * X5_01;
-    store(&a[671], n1618.store());
+    let s2 = L::load(cpu, load(&a[624]));
+    let f2_3_1 = L::load(cpu, load(&a[577]));
+    let adot2_1_t1 = s2 * f2_3_1;
+    let ebar2_2 = L::load(cpu, load(&a[625]));
+    let f2_1_2 = L::load(cpu, load(&a[628]));
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
+    let p2_1 = L::load(cpu, load(&a[114]));
+    let f2_1_0 = L::load(cpu, load(&a[629]));
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
+    store(&a[305], adot2_1.store());
+    let p2_2 = L::load(cpu, load(&a[115]));
+    let f2_2_1 = L::load(cpu, load(&a[578]));
+    let adot2_2_t1 = L::load(cpu, load(&a[672]));
+    let adot2_2 = p2_2 * ((-s2).madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
+    store(&a[306], adot2_2.store());
+    let f2_3_2_neg = L::load(cpu, load(&a[631]));
+    let p2_3 = L::load(cpu, load(&a[116]));
+    let adot2_3 = -(p2_3 * (ebar2_2.madd(f2_3_2_neg, adot2_1_t1 + adot2_2_t1)));
+    store(&a[307], adot2_3.store());
+    let p2_5 = L::load(cpu, load(&a[118]));
+    let f2_5_1_unscaled = L::load(cpu, load(&a[634]));
+    let n395 = L::load(cpu, load(&a[674]));
+    let f2_5_2 = L::load(cpu, load(&a[636]));
+    let adot2_5 = p2_5
+        * (ebar2_2.madd(f2_5_2, -(L::c(cpu, 2.0).madd(s2 * f2_5_1_unscaled, n395))));
+    store(&a[309], adot2_5.store());
+    let wd2_3 = L::load(cpu, load(&a[656]));
+    let n314 = L::load(cpu, load(&a[626]));
+    let f2_9_1 = L::c(cpu, 2.0).madd(n314, wd2_3);
+    store(&a[688], f2_9_1.store());
+    let f2_7_1 = L::load(cpu, load(&a[676]));
+    let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
+    let p2_8 = L::load(cpu, load(&a[121]));
+    let f2_8_3 = L::load(cpu, load(&a[638]));
+    let f2_4_1 = L::load(cpu, load(&a[633]));
+    let adot2_8 = p2_8
+        * (L::c(cpu, 0.13585)
+            .madd(
+                ebar2_0 * f2_4_1,
+                -(L::c(cpu, 0.13585).madd(ebar2_2 * f2_8_3, adot2_8_t1)),
+            ));
+    store(&a[312], adot2_8.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
+    let adot2_10 = L::c(cpu, -0.13585) * (p2_10 * adot2_8_t1);
+    store(&a[314], adot2_10.store());
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2778 = a2_7
+        .madd(
+            f2_7_1,
+            (-a2_6)
+                .madd(
+                    f2_8_3,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a2_5 * f2_5_1_unscaled,
+                            a2_4
+                                .madd(
+                                    f2_4_1,
+                                    a2_3.madd(f2_3_1, (-a2_1).madd(f2_3_1, a2_2 * f2_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[689], n2778.store());
 }
-/// Task 18 `qdr_5+v_4..5+w_4..5+f_4^1,4,5^1,5+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `F_2+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -965,57 +948,71 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[672], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let s5 = qd5 - qdr5;
-    store(&a[673], s5.store());
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let v3_0 = L::load(cpu, load(&a[545]));
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let v3_t5 = L::load(cpu, load(&a[546]));
-    let v4_2 = v3_t5.madd(sin_q4, v3_0 * X4_20);
-    store(&a[674], v4_2.store());
-    let w3_0 = L::load(cpu, load(&a[624]));
-    let w3_t5 = L::load(cpu, load(&a[486]));
-    let w4_2 = w3_t5.madd(sin_q4, w3_0 * X4_20);
-    store(&a[675], w4_2.store());
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[676], ebar4_2.store());
-    let v4_1 = L::load(cpu, load(&a[411]));
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[677], f4_1_t2.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[678], f4_1_t3.store());
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    store(&a[679], f4_1_t10.store());
-    let w4_1 = L::load(cpu, load(&a[412]));
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[680], f4_4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let n1562 = v4_2 * X5_00;
-    store(&a[681], n1562.store());
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let n1572 = L::c(cpu, 0.093) * (v4_2 * X5_01);
-    store(&a[682], n1572.store());
-    let v5_2 = qd5 + v4_2;
-    store(&a[683], v5_2.store());
-    let n1597 = L::c(cpu, 0.093) * (w4_2 * X5_01);
-    store(&a[684], n1597.store());
-    let w5_2 = qdr5 + w4_2;
-    store(&a[685], w5_2.store());
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[686], ebar5_2.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[687], f5_1_t3.store());
-    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    store(&a[688], f5_5_t2.store());
+    let qddr2 = L::load(cpu, load(&a[528]));
+    let f2_1_t8 = L::load(cpu, load(&a[485]));
+    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t8, qddr2);
+    let ebar2_2 = L::load(cpu, load(&a[625]));
+    let adot2_6_t1 = ebar2_2 * f2_6_2;
+    store(&a[704], adot2_6_t1.store());
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let f2_7_2 = L::load(cpu, load(&a[640]));
+    let n520 = ebar2_0 * f2_7_2;
+    store(&a[705], n520.store());
+    let f2_9_5_unscaled = L::load(cpu, load(&a[641]));
+    let n530 = ebar2_0 * f2_9_5_unscaled;
+    store(&a[706], n530.store());
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_5_2 = L::load(cpu, load(&a[636]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2748 = L::load(cpu, load(&a[645]));
+    let f2_3_2_neg = L::load(cpu, load(&a[631]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let f2_1_2 = L::load(cpu, load(&a[628]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2779 = a2_7
+        .madd(
+            f2_7_2,
+            a2_6
+                .madd(
+                    f2_6_2,
+                    a2_5
+                        .madd(
+                            f2_5_2,
+                            (-L::c(cpu, 2.0))
+                                .madd(
+                                    n2748,
+                                    (-a2_3)
+                                        .madd(f2_3_2_neg, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[707], n2779.store());
+    let f2_7_1 = L::load(cpu, load(&a[676]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2762 = L::load(cpu, load(&a[646]));
+    let n2759 = L::load(cpu, load(&a[677]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2804 = (-a2_9)
+        .madd(f2_7_2, (-a2_8).madd(f2_7_1, L::c(cpu, 2.0).madd(n2762, n2759)));
+    store(&a[708], n2804.store());
+    let f2_8_3 = L::load(cpu, load(&a[638]));
+    let n2773 = L::load(cpu, load(&a[678]));
+    let n2806 = a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, n2773));
+    store(&a[709], n2806.store());
+    let f2_4_0 = L::load(cpu, load(&a[673]));
+    let n2787 = L::load(cpu, load(&a[647]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2816 = (-a2_10)
+        .madd(
+            f2_7_1,
+            L::c(cpu, 2.0).madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, n2787)),
+        );
+    store(&a[710], n2816.store());
 }
-/// Task 19 `f_3^1..9+F_3+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `f_3^1..8+F_3+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1030,77 +1027,78 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t5 = L::load(cpu, load(&a[546]));
-    let v3_2 = -v3_t5;
-    let w3_0 = L::load(cpu, load(&a[624]));
-    let v3_0 = L::load(cpu, load(&a[545]));
-    let ebar3_0 = w3_0 - v3_0;
-    store(&a[704], ebar3_0.store());
-    let w3_t5 = L::load(cpu, load(&a[486]));
-    let ebar3_2 = v3_t5 - w3_t5;
-    store(&a[705], ebar3_2.store());
-    let w3_3 = L::load(cpu, load(&a[609]));
-    let v3_3 = L::load(cpu, load(&a[547]));
-    let ebar3_3 = w3_3 - v3_3;
-    store(&a[706], ebar3_3.store());
+    let w3_5 = L::load(cpu, load(&a[531]));
+    let v3_5 = L::load(cpu, load(&a[529]));
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[720], ebar3_5.store());
+    let v3_2 = L::load(cpu, load(&a[471]));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[707], f3_1_t3.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let f3_1_t2 = L::load(cpu, load(&a[409]));
-    let f3_1_t8 = w3_t5 * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[407]));
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t1 = L::load(cpu, load(&a[657]));
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    store(&a[708], f3_1_t12.store());
-    let n746 = w3_t5 * f3_1_t4;
-    store(&a[709], n746.store());
-    let n756 = w3_1 * f3_1_t4;
-    store(&a[710], n756.store());
-    let wd3_0 = L::load(cpu, load(&a[562]));
-    let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
-    let n767 = ebar3_0 * f3_1_0;
-    store(&a[711], n767.store());
-    let f3_2_0 = f3_1_t8 - f3_1_t9;
-    let n777 = ebar3_0 * f3_2_0;
-    store(&a[712], n777.store());
-    let f3_3_0 = f3_1_t9 - f3_1_t8;
-    let n786 = ebar3_0 * f3_3_0;
-    store(&a[713], n786.store());
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t1 = L::load(cpu, load(&a[410]));
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
-    store(&a[714], f3_4_2.store());
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    store(&a[715], f3_4_1.store());
-    let f3_1_t7 = L::load(cpu, load(&a[487]));
-    let f3_5_t1 = f3_1_t1 * f3_1_t7;
-    let f3_5_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    store(&a[716], f3_5_1.store());
-    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    store(&a[717], f3_5_2.store());
-    let f3_6_0 = f3_4_t3 + f3_5_t2;
-    store(&a[718], f3_6_0.store());
-    let f3_7_3 = f3_5_t2 - f3_4_t3;
-    store(&a[719], f3_7_3.store());
-    let f3_9_2 = f3_1_t4.madd(f3_1_t7, w3_0 * f3_1_t4);
-    store(&a[720], f3_9_2.store());
-    let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    store(&a[721], f3_8_4.store());
-    let f3_9_5 = f3_5_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_4_t2));
-    store(&a[722], f3_9_5.store());
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
+    store(&a[721], f3_1_t6.store());
+    let w3_2_neg = L::load(cpu, load(&a[453]));
+    let f3_1_t2 = L::load(cpu, load(&a[490]));
+    let f3_1_t7 = w3_2_neg * f3_1_t2;
+    let w3_1 = L::load(cpu, load(&a[406]));
+    let f3_1_t8 = w3_1 * f3_1_t3;
+    let f3_1_t1 = L::load(cpu, load(&a[489]));
+    let f3_1_t9 = w3_2_neg * f3_1_t1;
+    let w3_0 = L::load(cpu, load(&a[451]));
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    let f3_1_t11 = w3_1 * f3_1_t1;
+    let n757 = w3_0 * f3_1_t6;
+    store(&a[722], n757.store());
+    let f3_1_1 = f3_1_t10 - f3_1_t9;
+    store(&a[723], f3_1_1.store());
+    let f3_1_t12 = L::load(cpu, load(&a[492]));
+    let f3_2_2 = f3_1_t11 + f3_1_t12;
+    store(&a[724], f3_2_2.store());
+    let wd3_0 = L::load(cpu, load(&a[616]));
+    let f3_1_0 = wd3_0 + (f3_1_t7 + f3_1_t8);
+    store(&a[725], f3_1_0.store());
+    let f3_2_0 = f3_1_t7 - f3_1_t8;
+    store(&a[726], f3_2_0.store());
+    let wd3_1 = L::load(cpu, load(&a[579]));
+    let f3_2_1 = wd3_1 - (f3_1_t9 + f3_1_t10);
+    store(&a[727], f3_2_1.store());
+    let wd3_2 = L::load(cpu, load(&a[617]));
+    let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
+    store(&a[728], f3_3_2.store());
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    store(&a[729], f3_4_t1.store());
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
+    store(&a[730], f3_4_0.store());
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
+    store(&a[731], f3_4_1.store());
+    let f3_5_t1 = w3_2_neg * f3_1_t3;
+    let f3_4_t2 = L::load(cpu, load(&a[494]));
+    let f3_5_1_unscaled = f3_4_t2 + f3_5_t1;
+    store(&a[732], f3_5_1_unscaled.store());
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    store(&a[733], f3_5_0.store());
+    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
+    store(&a[734], f3_5_2.store());
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    store(&a[735], f3_6_0_unscaled.store());
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
+    store(&a[736], f3_6_1.store());
+    let f3_6_2 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
+    store(&a[737], f3_6_2.store());
+    let f3_7_3_unscaled = f3_5_t1 - f3_4_t1;
+    store(&a[738], f3_7_3_unscaled.store());
+    let f3_8_4_unscaled = f3_5_t1 - f3_4_t2;
+    store(&a[739], f3_8_4_unscaled.store());
     let a3_2 = L::load(cpu, load(&a[225]));
     let a3_1 = L::load(cpu, load(&a[224]));
     let a3_3 = L::load(cpu, load(&a[226]));
-    let n2788 = a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0));
-    store(&a[723], n2788.store());
+    let n2621 = (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0));
+    store(&a[740], n2621.store());
+    let n2622 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
+    store(&a[741], n2622.store());
     let a3_7 = L::load(cpu, load(&a[230]));
-    let n2811 = a3_7 * f3_7_3;
-    store(&a[724], n2811.store());
+    let n2649 = L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled);
+    store(&a[742], n2649.store());
 }
-/// Task 20 `f_3^1..4,6..10`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `f_3^1,4,7..9+adot_3^1..4,8..9+F_3+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1115,48 +1113,68 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_5 = L::load(cpu, load(&a[608]));
-    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let f3_1_t3 = L::load(cpu, load(&a[707]));
-    let f3_1_t7 = L::load(cpu, load(&a[487]));
-    let f3_1_t11 = f3_1_t3 * f3_1_t7;
-    let f3_1_t15 = f3_1_t6 * f3_1_t7;
-    let w3_0 = L::load(cpu, load(&a[624]));
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_t10 = L::load(cpu, load(&a[659]));
-    let f3_1_1 = f3_1_t17 - f3_1_t10;
-    store(&a[736], f3_1_1.store());
-    let wd3_1 = L::load(cpu, load(&a[471]));
-    let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
-    store(&a[737], f3_2_1.store());
-    let f3_3_1 = f3_1_t10 + f3_1_t11;
-    store(&a[738], f3_3_1.store());
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    store(&a[739], f3_4_0.store());
-    let f3_6_t3 = L::load(cpu, load(&a[661]));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
-    store(&a[740], f3_6_2.store());
-    let n746 = L::load(cpu, load(&a[709]));
-    let f3_7_t2 = L::c(cpu, 2.0) * n746;
-    let f3_7_t3 = L::load(cpu, load(&a[565]));
-    let f3_7_2 = (-w3_0).madd(f3_1_t6, f3_1_t15 - f3_7_t2) - f3_7_t3;
-    store(&a[741], f3_7_2.store());
-    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
-    store(&a[742], f3_7_5.store());
-    let w3_1 = L::load(cpu, load(&a[407]));
-    let f3_8_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
-    let f3_1_t14 = L::load(cpu, load(&a[660]));
-    let n952 = L::c(cpu, -2.0).madd(f3_1_t14, -f3_8_t1);
-    store(&a[743], n952.store());
-    let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t15;
-    let n993 = L::c(cpu, 2.0).madd(f3_1_t14, f3_8_t1);
-    store(&a[744], n993.store());
-    let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
-    store(&a[745], f3_9_0.store());
-    let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
-    store(&a[746], f3_10_4.store());
+    let v3_t5 = L::load(cpu, load(&a[470]));
+    let w3_2_neg = L::load(cpu, load(&a[453]));
+    let ebar3_2 = v3_t5 - w3_2_neg;
+    store(&a[752], ebar3_2.store());
+    let ebar3_1 = L::load(cpu, load(&a[407]));
+    let f3_1_1 = L::load(cpu, load(&a[723]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let f3_1_0 = L::load(cpu, load(&a[725]));
+    let ebar3_0 = L::load(cpu, load(&a[488]));
+    let n777 = ebar3_0.madd(f3_1_0, adot3_1_t1);
+    store(&a[753], n777.store());
+    let f3_2_0 = L::load(cpu, load(&a[726]));
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
+    let f3_2_1 = L::load(cpu, load(&a[727]));
+    let n787 = ebar3_1.madd(f3_2_1, adot3_2_t1);
+    store(&a[754], n787.store());
+    let n796 = adot3_1_t1 + adot3_2_t1;
+    store(&a[755], n796.store());
+    let f3_4_t2 = L::load(cpu, load(&a[494]));
+    let f3_4_t1 = L::load(cpu, load(&a[729]));
+    let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
+    store(&a[756], f3_4_2_unscaled.store());
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let f3_4_1 = L::load(cpu, load(&a[731]));
+    let f3_4_0 = L::load(cpu, load(&a[730]));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    store(&a[324], adot3_4.store());
+    let n768 = L::load(cpu, load(&a[493]));
+    let f3_1_t4 = L::load(cpu, load(&a[545]));
+    let w3_1 = L::load(cpu, load(&a[406]));
+    let wd3_5 = L::load(cpu, load(&a[659]));
+    let f3_7_1 = (-L::c(cpu, 2.0)).madd(n768, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
+    store(&a[757], f3_7_1.store());
+    let n757 = L::load(cpu, load(&a[722]));
+    let f3_7_t1 = L::load(cpu, load(&a[642]));
+    let f3_7_2 = (-L::c(cpu, 2.0)).madd(n757, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t4))
+        - f3_7_t1;
+    store(&a[758], f3_7_2.store());
+    let f3_1_t6 = L::load(cpu, load(&a[721]));
+    let f3_1_t5 = L::load(cpu, load(&a[491]));
+    let wd3_3 = L::load(cpu, load(&a[658]));
+    let f3_8_2 = (-L::c(cpu, 2.0))
+        .madd(w3_1 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t5)) - wd3_3;
+    store(&a[759], f3_8_2.store());
+    let n942 = ebar3_2 * f3_8_2;
+    store(&a[760], n942.store());
+    let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
+    store(&a[761], f3_9_5_unscaled.store());
+    let n979 = ebar3_0 * f3_7_2;
+    store(&a[762], n979.store());
+    let f3_6_2 = L::load(cpu, load(&a[737]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_6_1 = L::load(cpu, load(&a[736]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2649 = L::load(cpu, load(&a[742]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2688 = (-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, (-a3_8).madd(f3_6_1, n2649)));
+    store(&a[763], n2688.store());
 }
-/// Task 21 `f_3^1,3,5..8+F_3`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `adot_3^9..10+F_3+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1171,49 +1189,42 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[624]));
-    let f3_1_t2 = L::load(cpu, load(&a[409]));
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t5 = L::load(cpu, load(&a[658]));
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_1_t12 = L::load(cpu, load(&a[708]));
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[752], f3_2_2.store());
-    let wd3_2 = L::load(cpu, load(&a[563]));
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    store(&a[753], f3_3_2.store());
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[754], f3_5_0.store());
-    let f3_1_t7 = L::load(cpu, load(&a[487]));
-    let f3_6_t1 = f3_1_t2 * f3_1_t7;
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    store(&a[755], f3_6_1.store());
-    let n756 = L::load(cpu, load(&a[710]));
-    let f3_7_t1 = L::c(cpu, 2.0) * n756;
-    let n887 = f3_1_t5.madd(f3_1_t7, f3_7_t1 - f3_1_t16);
-    store(&a[756], n887.store());
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    store(&a[757], f3_7_4.store());
-    let n948 = L::c(cpu, 2.0).madd(f3_1_t16, -f3_7_t1);
-    store(&a[758], n948.store());
-    let f3_8_3 = f3_6_t2 - wd3_2;
-    store(&a[759], f3_8_3.store());
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let f3_4_2 = L::load(cpu, load(&a[714]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2796 = a3_4
-        .madd(f3_4_2, a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)));
-    store(&a[760], n2796.store());
+    let w3_3 = L::load(cpu, load(&a[530]));
+    let v3_3 = L::load(cpu, load(&a[544]));
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[768], ebar3_3.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let f3_9_5_unscaled = L::load(cpu, load(&a[761]));
+    let ebar3_5 = L::load(cpu, load(&a[720]));
+    let f3_5_2 = L::load(cpu, load(&a[734]));
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let f3_8_2 = L::load(cpu, load(&a[759]));
+    let ebar3_1 = L::load(cpu, load(&a[407]));
+    let n979 = L::load(cpu, load(&a[762]));
+    let f3_6_2 = L::load(cpu, load(&a[737]));
+    let adot3_9 = p3_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar3_5 * f3_9_5_unscaled,
+                L::c(cpu, 0.425)
+                    .madd(
+                        ebar2_0 * f3_5_2,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, n979))),
+                    ),
+            ));
+    store(&a[329], adot3_9.store());
+    let n1023 = ebar3_3 * f3_8_2;
+    store(&a[769], n1023.store());
+    let f3_4_0 = L::load(cpu, load(&a[730]));
     let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_8_4 = L::load(cpu, load(&a[721]));
+    let f3_4_1 = L::load(cpu, load(&a[731]));
     let a3_8 = L::load(cpu, load(&a[231]));
-    let n2827 = a3_8.madd(f3_8_4, a3_7 * f3_7_4);
-    store(&a[761], n2827.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2682 = (-L::c(cpu, 2.0))
+        .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1));
+    store(&a[770], n2682.store());
 }
-/// Task 22 `adot_3^1,3..5,7+F_3+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `adot_3^5,7..8+F_3`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1228,92 +1239,36 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n767 = L::load(cpu, load(&a[711]));
-    let f3_1_1 = L::load(cpu, load(&a[736]));
-    let ebar3_1 = L::load(cpu, load(&a[408]));
-    let n769 = ebar3_1.madd(f3_1_1, n767);
-    store(&a[768], n769.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let f3_3_2 = L::load(cpu, load(&a[753]));
-    let ebar3_2 = L::load(cpu, load(&a[705]));
-    let f3_3_1 = L::load(cpu, load(&a[738]));
-    let n786 = L::load(cpu, load(&a[713]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, n786)));
-    store(&a[323], adot3_3.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let f3_4_2 = L::load(cpu, load(&a[714]));
-    let f3_4_1 = L::load(cpu, load(&a[715]));
-    let f3_4_0 = L::load(cpu, load(&a[739]));
-    let ebar3_0 = L::load(cpu, load(&a[704]));
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[324], adot3_4.store());
-    let f3_5_0 = L::load(cpu, load(&a[754]));
-    let f3_5_1 = L::load(cpu, load(&a[716]));
-    let n829 = ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0);
-    store(&a[769], n829.store());
-    let n887 = L::load(cpu, load(&a[756]));
-    let wd3_5 = L::load(cpu, load(&a[564]));
-    let f3_7_1 = n887 - wd3_5;
-    let f3_7_2 = L::load(cpu, load(&a[741]));
-    let n904 = ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1);
-    store(&a[770], n904.store());
-    let n948 = L::load(cpu, load(&a[758]));
-    let f3_8_0 = wd3_5 + n948;
-    store(&a[771], f3_8_0.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_1 = L::load(cpu, load(&a[755]));
-    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_0 = L::load(cpu, load(&a[733]));
+    let ebar3_0 = L::load(cpu, load(&a[488]));
+    let f3_5_1_unscaled = L::load(cpu, load(&a[732]));
+    let ebar3_1 = L::load(cpu, load(&a[407]));
+    let n832 = (-L::c(cpu, 2.0)).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0);
+    store(&a[784], n832.store());
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let n897 = ebar2_0 * f3_5_0;
+    store(&a[785], n897.store());
+    let f3_8_4_unscaled = L::load(cpu, load(&a[739]));
+    let n947 = ebar2_0 * f3_8_4_unscaled;
+    store(&a[786], n947.store());
     let a3_5 = L::load(cpu, load(&a[228]));
+    let f3_4_1 = L::load(cpu, load(&a[731]));
     let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let f3_2_1 = L::load(cpu, load(&a[737]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_9_2 = L::load(cpu, load(&a[720]));
+    let n2622 = L::load(cpu, load(&a[741]));
+    let f3_6_1 = L::load(cpu, load(&a[736]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2644 = a3_6
+        .madd(
+            f3_6_1,
+            (-L::c(cpu, 2.0)).madd(a3_5 * f3_5_1_unscaled, a3_4.madd(f3_4_1, n2622)),
+        );
+    store(&a[787], n2644.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
     let a3_8 = L::load(cpu, load(&a[231]));
-    let n2824 = (-a3_8)
-        .madd(
-            f3_9_2,
-            a3_7
-                .madd(
-                    f3_7_1,
-                    a3_6
-                        .madd(
-                            f3_6_1,
-                            a3_5
-                                .madd(
-                                    f3_5_1,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[772], n2824.store());
-    let f3_6_0 = L::load(cpu, load(&a[718]));
-    let n2788 = L::load(cpu, load(&a[723]));
-    let f3_9_0 = L::load(cpu, load(&a[745]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2836 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    a3_6.madd(f3_6_0, a3_5.madd(f3_5_0, a3_4.madd(f3_4_0, n2788))),
-                ),
-        );
-    store(&a[773], n2836.store());
-    let f3_9_5 = L::load(cpu, load(&a[722]));
-    let f3_7_5 = L::load(cpu, load(&a[742]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2847 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
-    store(&a[774], n2847.store());
+    let n2666 = L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0);
+    store(&a[788], n2666.store());
 }
-/// Task 23 `v_4..6+w_4..5+f_4^1,4,5^1+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `adot_3^1..3,6..8,10`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1328,53 +1283,78 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1062 = L::load(cpu, load(&a[549]));
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let v3_0 = L::load(cpu, load(&a[545]));
-    let v4_0 = (-v3_0).madd(sin_q4, n1062);
-    store(&a[784], v4_0.store());
-    let w3_0 = L::load(cpu, load(&a[624]));
-    let w4_t1 = w3_0 * sin_q4;
-    let w3_t5 = L::load(cpu, load(&a[486]));
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let w4_t2 = w3_t5 * X4_20;
-    let w4_0 = w4_t2 - w4_t1;
-    store(&a[785], w4_0.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[786], f4_1_t1.store());
-    let f4_1_t7 = w4_t1 - w4_t2;
-    store(&a[787], f4_1_t7.store());
-    let w4_1 = L::load(cpu, load(&a[412]));
-    let f4_1_t14 = w4_1 * f4_1_t1;
-    store(&a[788], f4_1_t14.store());
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[789], f4_4_t2.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v4_1 = L::load(cpu, load(&a[411]));
-    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[790], v5_0.store());
-    let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[791], v5_1.store());
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[792], w5_0.store());
-    let w5_t1 = w4_0 * X5_01;
-    let w5_t2 = w4_1 * X5_00;
-    let w5_1 = w5_t2 - w5_t1;
-    store(&a[793], w5_1.store());
-    let ebar5_1 = w5_1 - v5_1;
-    store(&a[794], ebar5_1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[795], f5_1_t2.store());
-    let f5_1_t7 = w5_t1 - w5_t2;
-    store(&a[796], f5_1_t7.store());
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    store(&a[797], f5_1_t14.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v6_1 = qd6 + v5_1;
-    store(&a[798], v6_1.store());
+    let ebar3_2 = L::load(cpu, load(&a[752]));
+    let f3_2_2 = L::load(cpu, load(&a[724]));
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let n777 = L::load(cpu, load(&a[753]));
+    let adot3_1 = p3_1 * (n777 - adot3_1_t2);
+    store(&a[321], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let n787 = L::load(cpu, load(&a[754]));
+    let adot3_2 = p3_2 * (adot3_1_t2 + n787);
+    store(&a[322], adot3_2.store());
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let n796 = L::load(cpu, load(&a[755]));
+    let f3_3_2 = L::load(cpu, load(&a[728]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -n796));
+    store(&a[323], adot3_3.store());
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[737]));
+    let f3_6_1 = L::load(cpu, load(&a[736]));
+    let ebar3_1 = L::load(cpu, load(&a[407]));
+    let f3_6_0_unscaled = L::load(cpu, load(&a[735]));
+    let ebar3_0 = L::load(cpu, load(&a[488]));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
+            ));
+    store(&a[326], adot3_6.store());
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let f3_4_0 = L::load(cpu, load(&a[730]));
+    let ebar3_5 = L::load(cpu, load(&a[720]));
+    let n897 = L::load(cpu, load(&a[785]));
+    let f3_7_3_unscaled = L::load(cpu, load(&a[738]));
+    let ebar3_3 = L::load(cpu, load(&a[768]));
+    let f3_7_2 = L::load(cpu, load(&a[758]));
+    let f3_7_1 = L::load(cpu, load(&a[757]));
+    let adot3_7 = p3_7
+        * ((-ebar3_5)
+            .madd(
+                f3_4_0,
+                (-L::c(cpu, 0.425))
+                    .madd(
+                        n897,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar3_3 * f3_7_3_unscaled,
+                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[327], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let f3_4_1 = L::load(cpu, load(&a[731]));
+    let n947 = L::load(cpu, load(&a[786]));
+    let n942 = L::load(cpu, load(&a[760]));
+    let adot3_8 = p3_8
+        * (ebar3_5
+            .madd(
+                f3_4_1,
+                (-L::c(cpu, 0.85))
+                    .madd(n947, (-ebar3_3).madd(f3_6_1, (-ebar3_0).madd(f3_7_1, n942))),
+            ));
+    store(&a[328], adot3_8.store());
+    let ebar2_0 = L::load(cpu, load(&a[576]));
+    let n1023 = L::load(cpu, load(&a[769]));
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let adot3_10 = -(p3_10
+        * (ebar3_5.madd(f3_7_1, L::c(cpu, 0.425).madd(ebar2_0 * f3_7_2, n1023))));
+    store(&a[330], adot3_10.store());
 }
-/// Task 24 `v_4..5+f_4^1,5^1+w_5+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `F_3+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1389,50 +1369,74 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = L::load(cpu, load(&a[611]));
-    let v4_3 = -v4_t1;
-    let n1082 = L::load(cpu, load(&a[489]));
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let v3_3 = L::load(cpu, load(&a[547]));
-    let v4_t2 = v3_3.madd(X4_20, n1082);
-    store(&a[800], v4_t2.store());
-    let v3_5 = L::load(cpu, load(&a[608]));
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let v4_t3 = v3_5 * sin_q4;
-    store(&a[801], v4_t3.store());
-    let v4_5 = v4_t2 - v4_t3;
-    store(&a[802], v4_5.store());
-    let qdr4 = L::load(cpu, load(&a[403]));
-    let wd4_t2 = qdr4 * v4_t1;
-    store(&a[803], wd4_t2.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[804], f4_1_t4.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let n1562 = L::load(cpu, load(&a[681]));
-    let v5_t1 = L::c(cpu, 0.093).madd(n1562, v4_t1 * X5_00);
-    store(&a[805], v5_t1.store());
-    let v5_t2 = L::load(cpu, load(&a[669]));
-    let v5_3 = v5_t2 - v5_t1;
-    store(&a[806], v5_3.store());
-    let v4_0 = L::load(cpu, load(&a[784]));
-    let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
-    store(&a[807], v5_5.store());
-    let w4_t3 = L::load(cpu, load(&a[612]));
-    let w4_2 = L::load(cpu, load(&a[675]));
-    let w5_t3 = L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_t3 * X5_00);
-    let w5_t4 = L::load(cpu, load(&a[670]));
-    let w5_3 = w5_t4 - w5_t3;
-    store(&a[808], w5_3.store());
-    let ebar5_3 = w5_3 - v5_3;
-    store(&a[809], ebar5_3.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[810], f5_1_t4.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[811], f5_1_t6.store());
-    let f5_1_t8 = w5_t3 - w5_t4;
-    store(&a[812], f5_1_t8.store());
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_2 = L::load(cpu, load(&a[734]));
+    let ebar3_2 = L::load(cpu, load(&a[752]));
+    let n832 = L::load(cpu, load(&a[784]));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n832));
+    store(&a[325], adot3_5.store());
+    let f3_7_2 = L::load(cpu, load(&a[758]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_6_2 = L::load(cpu, load(&a[737]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f3_4_2_unscaled = L::load(cpu, load(&a[756]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let f3_3_2 = L::load(cpu, load(&a[728]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let f3_2_2 = L::load(cpu, load(&a[724]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let f3_8_2 = L::load(cpu, load(&a[759]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2664 = a3_8
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_2,
+                    a3_6
+                        .madd(
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a3_4 * f3_4_2_unscaled,
+                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[800], n2664.store());
+    let f3_7_1 = L::load(cpu, load(&a[757]));
+    let f3_6_0_unscaled = L::load(cpu, load(&a[735]));
+    let f3_5_0 = L::load(cpu, load(&a[733]));
+    let f3_4_0 = L::load(cpu, load(&a[730]));
+    let n2621 = L::load(cpu, load(&a[740]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2677 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8)
+                .madd(
+                    f3_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a3_6 * f3_6_0_unscaled,
+                            a3_5.madd(f3_5_0, a3_4.madd(f3_4_0, n2621)),
+                        ),
+                ),
+        );
+    store(&a[801], n2677.store());
+    let n2666 = L::load(cpu, load(&a[788]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2689 = a3_10.madd(f3_7_2, (-a3_9).madd(f3_5_2, n2666));
+    store(&a[802], n2689.store());
 }
-/// Task 25 `f_4^1,4..8+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `v_4..5+w_4..5+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1447,74 +1451,49 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[802]));
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[816], f4_1_t6.store());
-    let w4_t6 = L::load(cpu, load(&a[614]));
-    let w4_t5 = L::load(cpu, load(&a[613]));
-    let f4_1_t8 = w4_t6 - w4_t5;
-    store(&a[817], f4_1_t8.store());
-    let w4_2 = L::load(cpu, load(&a[675]));
-    let f4_1_t1 = L::load(cpu, load(&a[786]));
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    store(&a[818], f4_1_t12.store());
-    let f4_1_t3 = L::load(cpu, load(&a[678]));
-    let f4_1_t7 = L::load(cpu, load(&a[787]));
-    let f4_1_t13 = f4_1_t3 * f4_1_t7;
-    store(&a[819], f4_1_t13.store());
-    let f4_1_t2 = L::load(cpu, load(&a[677]));
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    store(&a[820], f4_1_t16.store());
-    let w4_4 = L::load(cpu, load(&a[664]));
-    let f4_1_t17 = w4_4.madd(f4_1_t3, f4_1_t16);
-    store(&a[821], f4_1_t17.store());
-    let f4_1_t9 = L::load(cpu, load(&a[668]));
-    let f4_1_t19 = f4_1_t1 * f4_1_t9;
-    let w4_0 = L::load(cpu, load(&a[785]));
-    let f4_1_t21 = w4_0 * f4_1_t3;
-    store(&a[822], f4_1_t21.store());
-    let f4_4_t1 = L::load(cpu, load(&a[680]));
-    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    store(&a[823], f4_4_t3.store());
-    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    store(&a[824], f4_4_t4.store());
-    let f4_4_t2 = L::load(cpu, load(&a[789]));
-    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    store(&a[825], f4_4_2.store());
-    let f4_5_t1 = f4_1_t1 * f4_1_t7;
-    store(&a[826], f4_5_t1.store());
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    store(&a[827], f4_5_t2.store());
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    store(&a[828], f4_5_1.store());
-    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t12;
-    store(&a[829], f4_6_t3.store());
-    let wd4_1 = L::load(cpu, load(&a[665]));
-    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
-    store(&a[830], f4_6_2.store());
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    store(&a[831], f4_7_3.store());
-    let f4_1_t4 = L::load(cpu, load(&a[804]));
-    let w4_1 = L::load(cpu, load(&a[412]));
-    let f4_7_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    let n1352 = f4_7_t3 - f4_1_t19;
-    store(&a[832], n1352.store());
-    let f4_9_2 = f4_1_t4.madd(f4_1_t7, w4_0 * f4_1_t4);
-    store(&a[833], f4_9_2.store());
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    store(&a[834], f4_8_4.store());
-    let n1416 = f4_1_t19 - f4_7_t3;
-    store(&a[835], n1416.store());
-    let f4_1_t5 = L::load(cpu, load(&a[667]));
-    let f4_8_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
-    store(&a[836], f4_8_t3.store());
-    let f4_8_t4 = L::c(cpu, 2.0) * (w4_1 * f4_1_t6);
-    store(&a[837], f4_8_t4.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2706 = a4_7 * f4_7_3;
-    store(&a[838], n2706.store());
+    let n1058 = L::load(cpu, load(&a[546]));
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let v3_5 = L::load(cpu, load(&a[529]));
+    let v4_t1 = v3_5.madd(X4_20, n1058);
+    store(&a[816], v4_t1.store());
+    let n1070 = L::load(cpu, load(&a[547]));
+    let X4_00_neg = L::load(cpu, load(&a[512]));
+    let v4_5 = (-v3_5).madd(X4_00_neg, n1070);
+    store(&a[817], v4_5.store());
+    let w3_1 = L::load(cpu, load(&a[406]));
+    let n1084 = L::load(cpu, load(&a[532]));
+    let w3_5 = L::load(cpu, load(&a[531]));
+    let w4_3_neg = w3_5.madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * X4_00_neg, n1084));
+    store(&a[818], w4_3_neg.store());
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let v4_4 = L::load(cpu, load(&a[495]));
+    let n1479 = L::load(cpu, load(&a[599]));
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let v5_3 = v4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(n1479, v4_t1 * X5_00)));
+    store(&a[819], v5_3.store());
+    let n1489 = L::load(cpu, load(&a[600]));
+    let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, n1489));
+    store(&a[820], v5_4.store());
+    let v4_0 = L::load(cpu, load(&a[618]));
+    let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
+    store(&a[821], v5_5.store());
+    let w4_4 = L::load(cpu, load(&a[496]));
+    let n1504 = L::load(cpu, load(&a[602]));
+    let w5_3 = w4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(n1504, w4_3_neg * X5_00)));
+    store(&a[822], w5_3.store());
+    let n1514 = L::load(cpu, load(&a[603]));
+    let w5_4 = w4_4.madd(X5_00, w4_3_neg.madd(X5_01, n1514));
+    store(&a[823], w5_4.store());
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[824], ebar5_3.store());
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[825], ebar5_4.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    store(&a[826], f5_1_t5.store());
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[827], f5_1_t6.store());
 }
-/// Task 26 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `wd_4..5+f_4^1,4,6..9+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1529,14 +1508,62 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_20 = sincos_q6.0;
-    store(&a[848], X6_20.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[849], X6_00.store());
+    let v4_2 = L::load(cpu, load(&a[594]));
+    let qdr4 = L::load(cpu, load(&a[403]));
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let wd3_2 = L::load(cpu, load(&a[617]));
+    let X4_00_neg = L::load(cpu, load(&a[512]));
+    let wd3_0 = L::load(cpu, load(&a[616]));
+    let wd4_0_neg = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * X4_00_neg));
+    store(&a[832], wd4_0_neg.store());
+    let v4_0 = L::load(cpu, load(&a[618]));
+    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(X4_00_neg, wd3_0 * X4_20));
+    store(&a[833], wd4_2.store());
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[834], f4_1_t1.store());
+    let v4_4 = L::load(cpu, load(&a[495]));
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[835], f4_1_t5.store());
+    let w4_1 = L::load(cpu, load(&a[409]));
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    store(&a[836], f4_1_t11.store());
+    let w4_0 = L::load(cpu, load(&a[619]));
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    store(&a[837], f4_4_t2.store());
+    let f4_4_t1 = L::load(cpu, load(&a[412]));
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    store(&a[838], f4_4_2_unscaled.store());
+    let f4_5_t1 = L::load(cpu, load(&a[598]));
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    store(&a[839], f4_6_0_unscaled.store());
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
+    store(&a[840], f4_6_1.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    store(&a[841], f4_7_3_unscaled.store());
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[842], f4_8_4_unscaled.store());
+    let w4_2 = L::load(cpu, load(&a[595]));
+    let n1373 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
+    store(&a[843], n1373.store());
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    store(&a[844], f4_9_5_unscaled.store());
+    let w4_5 = L::load(cpu, load(&a[533]));
+    let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
+    store(&a[845], w5_5.store());
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let n1541 = wd4_2 * X5_00;
+    store(&a[846], n1541.store());
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let n1551 = L::c(cpu, 0.093) * (wd4_2 * X5_01);
+    store(&a[847], n1551.store());
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2510 = a4_4 * f4_4_2_unscaled;
+    store(&a[848], n2510.store());
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let n2523 = a4_6 * f4_6_0_unscaled;
+    store(&a[849], n2523.store());
 }
-/// Task 27 `qdr_6+w_4..6+v_6+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `wd_4..5+f_4^1,3,5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1551,47 +1578,39 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[864], qdr6.store());
-    let w4_t5 = L::load(cpu, load(&a[613]));
-    let w4_t6 = L::load(cpu, load(&a[614]));
-    let w4_5 = w4_t5 - w4_t6;
-    store(&a[865], w4_5.store());
-    let w4_0 = L::load(cpu, load(&a[785]));
-    let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
-    store(&a[866], w5_5.store());
-    let X6_00 = L::load(cpu, load(&a[849]));
-    let v5_0 = L::load(cpu, load(&a[790]));
-    let X6_20 = L::load(cpu, load(&a[848]));
-    let v5_2 = L::load(cpu, load(&a[683]));
-    let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
-    store(&a[867], v6_0.store());
-    let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
-    store(&a[868], v6_2.store());
-    let v5_1 = L::load(cpu, load(&a[791]));
-    let n2024 = L::c(cpu, 0.09465) * (v5_1 * X6_00);
-    store(&a[869], n2024.store());
-    let n2034 = L::c(cpu, 0.09465) * (v5_1 * X6_20);
-    store(&a[870], n2034.store());
-    let w5_1 = L::load(cpu, load(&a[793]));
-    let n2048 = L::c(cpu, 0.09465) * (w5_1 * X6_00);
-    store(&a[871], n2048.store());
-    let w6_t4 = w5_5 * X6_20;
-    store(&a[872], w6_t4.store());
-    let n2057 = w5_1 * X6_20;
-    store(&a[873], n2057.store());
-    let w6_1 = qdr6 + w5_1;
-    store(&a[874], w6_1.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[875], f6_1_t1.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[876], f6_1_t3.store());
+    let v4_5 = L::load(cpu, load(&a[817]));
+    let qdr4 = L::load(cpu, load(&a[403]));
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let wd3_5 = L::load(cpu, load(&a[659]));
+    let n1126 = L::load(cpu, load(&a[580]));
+    let X4_00_neg = L::load(cpu, load(&a[512]));
+    let wd3_3 = L::load(cpu, load(&a[658]));
+    let wd4_3_neg = qdr4
+        .madd(
+            v4_5,
+            wd3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1126, wd3_3 * X4_00_neg)),
+        );
+    store(&a[864], wd4_3_neg.store());
+    let n1140 = L::load(cpu, load(&a[581]));
+    let v4_t1 = L::load(cpu, load(&a[816]));
+    let wd4_5 = (-qdr4).madd(v4_t1, (-wd3_5).madd(X4_00_neg, wd3_3.madd(X4_20, n1140)));
+    store(&a[865], wd4_5.store());
+    let w4_0 = L::load(cpu, load(&a[619]));
+    let f4_1_t2 = L::load(cpu, load(&a[411]));
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_t11 = L::load(cpu, load(&a[836]));
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    store(&a[866], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[833]));
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    store(&a[867], f4_3_2.store());
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    store(&a[868], f4_5_0.store());
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let n1543 = wd4_3_neg * X5_00;
+    store(&a[869], n1543.store());
 }
-/// Task 28 `wd_4..6+f_4^5,5^1+v_5`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `f_4^1,7..8+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1606,43 +1625,29 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_2 = L::load(cpu, load(&a[674]));
-    let qdr4 = L::load(cpu, load(&a[403]));
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let wd3_2 = L::load(cpu, load(&a[563]));
-    let n1129 = L::load(cpu, load(&a[566]));
-    let wd4_t5 = qdr4.madd(v4_2, wd3_2.madd(X4_20, n1129));
-    store(&a[880], wd4_t5.store());
-    let v4_0 = L::load(cpu, load(&a[784]));
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let wd3_0 = L::load(cpu, load(&a[562]));
-    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(sin_q4, wd3_0 * X4_20));
-    store(&a[881], wd4_2.store());
-    let f4_1_t10 = L::load(cpu, load(&a[679]));
-    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t10, wd4_t5);
-    store(&a[882], f4_9_4.store());
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v4_t1 = L::load(cpu, load(&a[611]));
-    let n1572 = L::load(cpu, load(&a[682]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let v4_4 = L::load(cpu, load(&a[663]));
-    let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, n1572));
-    store(&a[883], v5_4.store());
-    let v5_1 = L::load(cpu, load(&a[791]));
-    let qdr5 = L::load(cpu, load(&a[672]));
-    let n1618 = L::load(cpu, load(&a[671]));
-    let wd5_0 = qdr5.madd(v5_1, (-wd4_t5).madd(X5_00, n1618));
-    store(&a[884], wd5_0.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[885], f5_1_t5.store());
-    let X6_00 = L::load(cpu, load(&a[849]));
-    let n2076 = wd5_0 * X6_00;
-    store(&a[886], n2076.store());
-    let X6_20 = L::load(cpu, load(&a[848]));
-    let n2080 = wd5_0 * X6_20;
-    store(&a[887], n2080.store());
+    let v4_t1 = L::load(cpu, load(&a[816]));
+    let v4_3 = -v4_t1;
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let v4_5 = L::load(cpu, load(&a[817]));
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    let f4_1_t5 = L::load(cpu, load(&a[835]));
+    let w4_0 = L::load(cpu, load(&a[619]));
+    let w4_1 = L::load(cpu, load(&a[409]));
+    let wd4_5 = L::load(cpu, load(&a[865]));
+    let f4_7_1 = (-L::c(cpu, 2.0))
+        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
+    store(&a[880], f4_7_1.store());
+    let wd4_4 = L::load(cpu, load(&a[643]));
+    let w4_2 = L::load(cpu, load(&a[595]));
+    let f4_7_2 = wd4_4
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
+    store(&a[881], f4_7_2.store());
+    let wd4_3_neg = L::load(cpu, load(&a[864]));
+    let n1373 = L::load(cpu, load(&a[843]));
+    let f4_8_2 = wd4_3_neg + ((-L::c(cpu, 2.0)).madd(w4_1 * f4_1_t6, n1373));
+    store(&a[882], f4_8_2.store());
 }
-/// Task 29 `wd_3..5+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `f_4^1..2,4..6+adot_4^1..4+F_4+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1657,71 +1662,59 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr3 = L::load(cpu, load(&a[402]));
-    let v3_5 = L::load(cpu, load(&a[608]));
-    let wd3_t1 = qdr3 * v3_5;
-    let X3_00 = L::load(cpu, load(&a[417]));
-    let wd2_3 = L::load(cpu, load(&a[560]));
-    let wd3_t5 = L::load(cpu, load(&a[441]));
-    let n671 = L::load(cpu, load(&a[469]));
-    let n670 = L::load(cpu, load(&a[443]));
-    let X3_20 = L::load(cpu, load(&a[416]));
-    let wd2_5 = L::load(cpu, load(&a[561]));
-    let wd3_t6 = (-wd2_5)
-        .madd(
-            X3_20,
-            wd2_3
-                .madd(
-                    X3_00,
-                    (-L::c(cpu, 0.1197)).madd(wd3_t5, L::c(cpu, 0.425).madd(n671, n670)),
-                ),
-        );
-    let wd3_3 = wd3_t6 - wd3_t1;
-    store(&a[896], wd3_3.store());
-    let n953 = wd3_t1 - wd3_t6;
-    store(&a[897], n953.store());
-    let qdr4 = L::load(cpu, load(&a[403]));
-    let v4_t2 = L::load(cpu, load(&a[800]));
-    let v4_t3 = L::load(cpu, load(&a[801]));
-    let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
-    store(&a[898], wd4_t1.store());
-    let n1139 = L::load(cpu, load(&a[472]));
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let wd3_5 = L::load(cpu, load(&a[564]));
-    let wd4_t3 = wd3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1139, wd3_3 * sin_q4));
-    store(&a[899], wd4_t3.store());
-    let wd3_0 = L::load(cpu, load(&a[562]));
-    let f3_7_t3 = L::load(cpu, load(&a[565]));
-    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t3);
-    store(&a[900], wd4_4.store());
-    let n1153 = L::load(cpu, load(&a[473]));
-    let wd4_t4 = (-wd3_5).madd(sin_q4, wd3_3.madd(X4_20, n1153));
-    store(&a[901], wd4_t4.store());
-    let wd4_3 = wd4_t1 - wd4_t3;
-    store(&a[902], wd4_3.store());
-    let wd4_t2 = L::load(cpu, load(&a[803]));
-    let wd4_5 = wd4_t4 - wd4_t2;
-    store(&a[903], wd4_5.store());
-    let wd4_t5 = L::load(cpu, load(&a[880]));
-    let wd5_t3 = L::c(cpu, 0.093) * wd4_t5;
-    let wd5_5 = wd4_5 - wd5_t3;
-    store(&a[904], wd5_5.store());
-    let v5_4 = L::load(cpu, load(&a[883]));
-    let qdr5 = L::load(cpu, load(&a[672]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let wd4_2 = L::load(cpu, load(&a[881]));
-    let wd5_3 = qdr5
-        .madd(
-            v5_4,
-            wd4_4.madd(X5_01, (-L::c(cpu, 0.093)).madd(wd4_2 * X5_00, wd4_3 * X5_00)),
-        );
-    store(&a[905], wd5_3.store());
-    let n1848 = wd5_t3 - wd4_5;
-    store(&a[906], n1848.store());
+    let w4_0 = L::load(cpu, load(&a[619]));
+    let v4_0 = L::load(cpu, load(&a[618]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[896], ebar4_0.store());
+    let w4_2 = L::load(cpu, load(&a[595]));
+    let f4_1_t2 = L::load(cpu, load(&a[411]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let w4_1 = L::load(cpu, load(&a[409]));
+    let f4_1_t3 = L::load(cpu, load(&a[597]));
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t1 = L::load(cpu, load(&a[834]));
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    let f4_1_1 = f4_1_t9 + f4_1_t10;
+    let wd4_0_neg = L::load(cpu, load(&a[832]));
+    let f4_1_0 = f4_1_t8 - f4_1_t7 - wd4_0_neg;
+    let ebar4_1 = L::load(cpu, load(&a[410]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let n1224 = ebar4_0.madd(f4_1_0, adot4_1_t1);
+    store(&a[897], n1224.store());
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let wd4_1 = L::load(cpu, load(&a[582]));
+    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    let n1236 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
+    store(&a[898], n1236.store());
+    let n1243 = adot4_2_t1 - adot4_1_t1;
+    store(&a[899], n1243.store());
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
+    store(&a[900], f4_4_0.store());
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, -wd4_0_neg);
+    store(&a[901], f4_4_1.store());
+    let n1257 = ebar4_0 * f4_4_0;
+    store(&a[902], n1257.store());
+    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0_neg);
+    store(&a[903], f4_9_4.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
+    store(&a[904], f4_6_2.store());
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let n2506 = (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1));
+    store(&a[905], n2506.store());
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2512 = a4_4
+        .madd(f4_4_0, a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)));
+    store(&a[906], n2512.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2554 = (-a4_7).madd(f4_4_0, a4_8 * f4_4_1);
+    store(&a[907], n2554.store());
 }
-/// Task 30 `F_3+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `adot_4^7..10+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1736,46 +1729,75 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n952 = L::load(cpu, load(&a[743]));
-    let n953 = L::load(cpu, load(&a[897]));
-    let f3_8_2 = n952 + n953;
-    store(&a[912], f3_8_2.store());
-    let wd3_3 = L::load(cpu, load(&a[896]));
-    let n993 = L::load(cpu, load(&a[744]));
-    let f3_9_1 = wd3_3 + n993;
-    store(&a[913], f3_9_1.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_2 = L::load(cpu, load(&a[741]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_2 = L::load(cpu, load(&a[740]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_2 = L::load(cpu, load(&a[717]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2796 = L::load(cpu, load(&a[760]));
-    let f3_9_2 = L::load(cpu, load(&a[720]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2838 = a3_9
-        .madd(
-            f3_9_2,
-            a3_8
-                .madd(
-                    f3_8_2,
-                    a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, n2796))),
-                ),
-        );
-    store(&a[914], n2838.store());
-    let f3_9_3 = L::load(cpu, load(&a[662]));
-    let f3_8_3 = L::load(cpu, load(&a[759]));
-    let n2811 = L::load(cpu, load(&a[724]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2845 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, n2811)));
-    store(&a[915], n2845.store());
-    let n2827 = L::load(cpu, load(&a[761]));
-    let f3_10_4 = L::load(cpu, load(&a[746]));
-    let n2846 = a3_10.madd(f3_10_4, (-a3_9).madd(f3_5_2, n2827));
-    store(&a[916], n2846.store());
+    let v4_t1 = L::load(cpu, load(&a[816]));
+    let w4_3_neg = L::load(cpu, load(&a[818]));
+    let ebar4_3 = v4_t1 - w4_3_neg;
+    let w4_5 = L::load(cpu, load(&a[533]));
+    let v4_5 = L::load(cpu, load(&a[817]));
+    let ebar4_5 = w4_5 - v4_5;
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let f4_4_0 = L::load(cpu, load(&a[900]));
+    let f4_5_0 = L::load(cpu, load(&a[868]));
+    let ebar4_4 = L::load(cpu, load(&a[497]));
+    let f4_7_3_unscaled = L::load(cpu, load(&a[841]));
+    let f4_7_2 = L::load(cpu, load(&a[881]));
+    let ebar4_2 = L::load(cpu, load(&a[596]));
+    let f4_7_1 = L::load(cpu, load(&a[880]));
+    let ebar4_1 = L::load(cpu, load(&a[410]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
+                ebar4_4
+                    .madd(
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[343], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[153]));
+    let f4_4_1 = L::load(cpu, load(&a[901]));
+    let f4_8_4_unscaled = L::load(cpu, load(&a[842]));
+    let f4_6_1 = L::load(cpu, load(&a[840]));
+    let ebar4_0 = L::load(cpu, load(&a[896]));
+    let f4_8_2 = L::load(cpu, load(&a[882]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar4_4 * f4_8_4_unscaled,
+                        (-ebar4_3)
+                            .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
+                    ),
+            ));
+    store(&a[344], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[844]));
+    let f4_9_4 = L::load(cpu, load(&a[903]));
+    let f4_6_2 = L::load(cpu, load(&a[904]));
+    let adot4_9 = p4_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar4_5 * f4_9_5_unscaled,
+                ebar4_4
+                    .madd(
+                        f4_9_4,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
+                    ),
+            ));
+    store(&a[345], adot4_9.store());
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let adot4_10 = p4_10
+        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
+    store(&a[346], adot4_10.store());
 }
-/// Task 31 `adot_3^1..2,5..10+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `adot_4^1..6+F_4+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1790,94 +1812,73 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_5 = L::load(cpu, load(&a[610]));
-    let v3_5 = L::load(cpu, load(&a[608]));
-    let ebar3_5 = w3_5 - v3_5;
-    let ebar3_2 = L::load(cpu, load(&a[705]));
-    let f3_2_2 = L::load(cpu, load(&a[752]));
-    let adot3_1_t1 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let n769 = L::load(cpu, load(&a[768]));
-    let adot3_1 = p3_1 * (n769 - adot3_1_t1);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let f3_2_1 = L::load(cpu, load(&a[737]));
-    let ebar3_1 = L::load(cpu, load(&a[408]));
-    let n777 = L::load(cpu, load(&a[712]));
-    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, n777)));
-    store(&a[322], adot3_2.store());
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_2 = L::load(cpu, load(&a[717]));
-    let n829 = L::load(cpu, load(&a[769]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n829));
-    store(&a[325], adot3_5.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[740]));
-    let f3_6_1 = L::load(cpu, load(&a[755]));
-    let f3_6_0 = L::load(cpu, load(&a[718]));
-    let ebar3_0 = L::load(cpu, load(&a[704]));
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
-    store(&a[326], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let f3_7_5 = L::load(cpu, load(&a[742]));
-    let f3_7_4 = L::load(cpu, load(&a[757]));
-    let ebar3_4 = L::load(cpu, load(&a[656]));
-    let f3_7_3 = L::load(cpu, load(&a[719]));
-    let ebar3_3 = L::load(cpu, load(&a[706]));
-    let n904 = L::load(cpu, load(&a[770]));
-    let adot3_7 = p3_7
-        * (ebar3_5.madd(f3_7_5, ebar3_4.madd(f3_7_4, ebar3_3.madd(f3_7_3, n904))));
-    store(&a[327], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let f3_4_1 = L::load(cpu, load(&a[715]));
-    let f3_8_4 = L::load(cpu, load(&a[721]));
-    let f3_8_3 = L::load(cpu, load(&a[759]));
-    let f3_8_2 = L::load(cpu, load(&a[912]));
-    let f3_9_2 = L::load(cpu, load(&a[720]));
-    let f3_8_0 = L::load(cpu, load(&a[771]));
-    let adot3_8 = p3_8
-        * (ebar3_5
+    let ebar4_2 = L::load(cpu, load(&a[596]));
+    let f4_2_2 = L::load(cpu, load(&a[866]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let n1224 = L::load(cpu, load(&a[897]));
+    let adot4_1 = p4_1 * (n1224 - adot4_1_t2);
+    store(&a[337], adot4_1.store());
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let n1236 = L::load(cpu, load(&a[898]));
+    let adot4_2 = p4_2 * (adot4_1_t2 + n1236);
+    store(&a[338], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let f4_3_2 = L::load(cpu, load(&a[867]));
+    let n1243 = L::load(cpu, load(&a[899]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1243));
+    store(&a[339], adot4_3.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let f4_4_2_unscaled = L::load(cpu, load(&a[838]));
+    let f4_4_1 = L::load(cpu, load(&a[901]));
+    let ebar4_1 = L::load(cpu, load(&a[410]));
+    let n1257 = L::load(cpu, load(&a[902]));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0).madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, n1257)));
+    store(&a[340], adot4_4.store());
+    let f4_5_t1 = L::load(cpu, load(&a[598]));
+    let f4_4_t2 = L::load(cpu, load(&a[837]));
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_9_4 = L::load(cpu, load(&a[903]));
+    let f4_5_0 = L::load(cpu, load(&a[868]));
+    let ebar4_0 = L::load(cpu, load(&a[896]));
+    let adot4_5 = p4_5
+        * ((-ebar4_2)
             .madd(
-                f3_4_1,
-                ebar3_4
-                    .madd(
-                        f3_8_4,
-                        ebar3_3
-                            .madd(
-                                f3_8_3,
-                                ebar3_2
-                                    .madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
-                            ),
-                    ),
+                f4_9_4,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[328], adot3_8.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_9_5 = L::load(cpu, load(&a[722]));
-    let f3_9_3 = L::load(cpu, load(&a[662]));
-    let f3_9_1 = L::load(cpu, load(&a[913]));
-    let f3_9_0 = L::load(cpu, load(&a[745]));
-    let adot3_9 = p3_9
-        * (ebar3_5
+    store(&a[341], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[904]));
+    let f4_6_1 = L::load(cpu, load(&a[840]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[839]));
+    let adot4_6 = p4_6
+        * (ebar4_2
             .madd(
-                f3_9_5,
-                (-ebar3_4)
-                    .madd(
-                        f3_5_2,
-                        ebar3_3
-                            .madd(
-                                f3_9_3,
-                                ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
-                            ),
-                    ),
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[329], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let f3_10_4 = L::load(cpu, load(&a[746]));
-    let adot3_10 = p3_10
-        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, ebar3_3 * f3_9_1)));
-    store(&a[330], adot3_10.store());
+    store(&a[342], adot4_6.store());
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2506 = L::load(cpu, load(&a[905]));
+    let f4_7_1 = L::load(cpu, load(&a[880]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2537 = a4_7
+        .madd(
+            f4_7_1,
+            a4_6
+                .madd(
+                    f4_6_1,
+                    L::c(cpu, 2.0).madd(a4_5 * f4_5_1_unscaled, a4_4.madd(f4_4_1, n2506)),
+                ),
+        );
+    store(&a[912], n2537.store());
 }
-/// Task 32 `f_4^1..4,7,9..10+adot_4^1..4,10+F_4+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1892,73 +1893,14 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[785]));
-    let v4_0 = L::load(cpu, load(&a[784]));
-    let ebar4_0 = w4_0 - v4_0;
-    store(&a[928], ebar4_0.store());
-    let w4_1 = L::load(cpu, load(&a[412]));
-    let f4_1_t3 = L::load(cpu, load(&a[678]));
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    let f4_1_t12 = L::load(cpu, load(&a[818]));
-    let f4_1_t21 = L::load(cpu, load(&a[822]));
-    let f4_1_1 = f4_1_t12 + f4_1_t21;
-    let f4_1_t10 = L::load(cpu, load(&a[679]));
-    let wd4_t5 = L::load(cpu, load(&a[880]));
-    let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    let ebar4_1 = L::load(cpu, load(&a[413]));
-    let n1231 = ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0);
-    store(&a[929], n1231.store());
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
-    let wd4_1 = L::load(cpu, load(&a[665]));
-    let f4_1_t13 = L::load(cpu, load(&a[819]));
-    let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
-    let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let n1243 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
-    store(&a[930], n1243.store());
-    let f4_3_1 = f4_1_t13 - f4_1_t12;
-    let n1250 = ebar4_1.madd(f4_3_1, adot4_2_t1);
-    store(&a[931], n1250.store());
-    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, -wd4_t5);
-    store(&a[932], f4_4_1.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2 = L::load(cpu, load(&a[825]));
-    let ebar4_2 = L::load(cpu, load(&a[676]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[340], adot4_4.store());
-    let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
-    store(&a[933], f4_7_5.store());
-    let f4_5_t1 = L::load(cpu, load(&a[826]));
-    let f4_4_t2 = L::load(cpu, load(&a[789]));
-    let f4_4_t4 = L::load(cpu, load(&a[824]));
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    store(&a[934], f4_9_5.store());
-    let f4_6_t3 = L::load(cpu, load(&a[829]));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    store(&a[935], f4_9_3.store());
-    let f4_1_t5 = L::load(cpu, load(&a[667]));
-    let w4_5 = L::load(cpu, load(&a[865]));
-    let f4_1_t8 = L::load(cpu, load(&a[817]));
-    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
-    store(&a[936], f4_10_0.store());
-    let n1536 = ebar4_0 * f4_10_0;
-    store(&a[937], n1536.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2688 = a4_4
-        .madd(f4_4_0, a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)));
-    store(&a[938], n2688.store());
-    let n2689 = a4_4.madd(f4_4_1, a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)));
-    store(&a[939], n2689.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2735 = a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5));
-    store(&a[940], n2735.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_20 = sincos_q6.0;
+    store(&a[928], X6_20.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[929], X6_00.store());
 }
-/// Task 33 `f_4^1,3,5..10+F_4`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `qdr_6+v_5..6+w_5..6+f_5^1,4,6`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1973,76 +1915,55 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[785]));
-    let f4_1_t2 = L::load(cpu, load(&a[677]));
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t5 = L::load(cpu, load(&a[667]));
-    let f4_1_t20 = w4_0 * f4_1_t5;
-    let f4_1_t14 = L::load(cpu, load(&a[788]));
-    let f4_2_2 = f4_1_t14 + f4_1_t15;
-    store(&a[944], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[881]));
-    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
-    store(&a[945], f4_3_2.store());
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t15, wd4_2);
-    store(&a[946], f4_5_0.store());
-    let f4_1_t7 = L::load(cpu, load(&a[787]));
-    let f4_6_t1 = f4_1_t2 * f4_1_t7;
-    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t14;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
-    store(&a[947], f4_6_1.store());
-    let w4_4 = L::load(cpu, load(&a[664]));
-    let f4_1_t1 = L::load(cpu, load(&a[786]));
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let n1352 = L::load(cpu, load(&a[832]));
-    let wd4_t4 = L::load(cpu, load(&a[901]));
-    let wd4_t2 = L::load(cpu, load(&a[803]));
-    let f4_7_1 = f4_1_t5.madd(f4_1_t7, n1352 - f4_1_t20 - f4_7_t1) + (wd4_t2 - wd4_t4);
-    store(&a[948], f4_7_1.store());
-    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
-    store(&a[949], f4_7_4.store());
-    let w4_5 = L::load(cpu, load(&a[865]));
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_1_t3 = L::load(cpu, load(&a[678]));
-    let f4_1_t9 = L::load(cpu, load(&a[668]));
-    let f4_8_t2 = f4_1_t3 * f4_1_t9;
-    let wd4_5 = L::load(cpu, load(&a[903]));
-    let n1416 = L::load(cpu, load(&a[835]));
-    let f4_8_0 = wd4_5 + (f4_7_t1 + (L::c(cpu, 2.0).madd(f4_1_t20, n1416)));
-    store(&a[950], f4_8_0.store());
-    let f4_8_t4 = L::load(cpu, load(&a[837]));
-    let f4_1_t17 = L::load(cpu, load(&a[821]));
-    let f4_8_t3 = L::load(cpu, load(&a[836]));
-    let wd4_t1 = L::load(cpu, load(&a[898]));
-    let wd4_t3 = L::load(cpu, load(&a[899]));
-    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
-    store(&a[951], f4_8_2.store());
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    store(&a[952], f4_8_3.store());
-    let wd4_3 = L::load(cpu, load(&a[902]));
-    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
-    store(&a[953], f4_9_1.store());
-    let f4_1_t4 = L::load(cpu, load(&a[804]));
-    let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
-    store(&a[954], f4_10_2.store());
-    let f4_1_t16 = L::load(cpu, load(&a[820]));
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
-    store(&a[955], f4_10_3.store());
-    let f4_4_2 = L::load(cpu, load(&a[825]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let f4_9_4 = L::load(cpu, load(&a[882]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2697 = (-a4_5)
-        .madd(
-            f4_9_4,
-            a4_4.madd(f4_4_2, a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2))),
-        );
-    store(&a[956], n2697.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[944], qdr6.store());
+    let n1472 = L::load(cpu, load(&a[620]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let v4_1 = L::load(cpu, load(&a[408]));
+    let v5_0 = v4_1.madd(X5_01, n1472);
+    store(&a[945], v5_0.store());
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let v4_0 = L::load(cpu, load(&a[618]));
+    let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
+    store(&a[946], v5_1.store());
+    let w4_0 = L::load(cpu, load(&a[619]));
+    let w4_1 = L::load(cpu, load(&a[409]));
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    store(&a[947], w5_0.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[948], f5_1_t1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[949], f5_1_t2.store());
+    let w5_1 = L::load(cpu, load(&a[621]));
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    store(&a[950], f5_4_t1.store());
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    store(&a[951], f5_4_t2.store());
+    let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
+    store(&a[952], f5_4_2_unscaled.store());
+    let f5_5_t1 = L::load(cpu, load(&a[607]));
+    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
+    store(&a[953], f5_6_0_unscaled.store());
+    let X6_00 = L::load(cpu, load(&a[929]));
+    let X6_20 = L::load(cpu, load(&a[928]));
+    let v5_2 = L::load(cpu, load(&a[601]));
+    let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
+    store(&a[954], v6_0.store());
+    let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
+    store(&a[955], v6_2.store());
+    let w5_2 = L::load(cpu, load(&a[604]));
+    let w6_0 = (-w5_2).madd(X6_20, w5_0 * X6_00);
+    store(&a[956], w6_0.store());
+    let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
+    store(&a[957], w6_2.store());
+    let w6_1 = qdr6 + w5_1;
+    store(&a[958], w6_1.store());
 }
-/// Task 34 `f_4^1,7,9..10`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `qddr_5+wd_5..6+f_5^1,3,5+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2057,28 +1978,48 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t6 = L::load(cpu, load(&a[816]));
-    let f4_1_t7 = L::load(cpu, load(&a[787]));
-    let f4_1_t18 = f4_1_t6 * f4_1_t7;
-    let f4_1_t1 = L::load(cpu, load(&a[786]));
-    let f4_1_t8 = L::load(cpu, load(&a[817]));
-    let f4_7_t2 = f4_1_t1 * f4_1_t8;
-    let f4_1_t4 = L::load(cpu, load(&a[804]));
-    let w4_2 = L::load(cpu, load(&a[675]));
-    let f4_7_t4 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let w4_5 = L::load(cpu, load(&a[865]));
-    let f4_7_t5 = w4_5.madd(f4_1_t1, f4_7_t4);
-    let wd4_4 = L::load(cpu, load(&a[900]));
-    let w4_0 = L::load(cpu, load(&a[785]));
-    let f4_7_2 = wd4_4 + ((-w4_0).madd(f4_1_t6, f4_7_t2 + (f4_1_t18 + f4_7_t5)));
-    store(&a[960], f4_7_2.store());
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t18;
-    let n1477 = f4_7_t2 + (f4_7_t5 + f4_9_t1);
-    store(&a[961], n1477.store());
-    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
-    store(&a[962], f4_10_4.store());
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let wd4_2 = L::load(cpu, load(&a[833]));
+    let wd5_2 = qddr5 + wd4_2;
+    store(&a[960], wd5_2.store());
+    let v5_1 = L::load(cpu, load(&a[946]));
+    let qdr5 = L::load(cpu, load(&a[592]));
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let wd4_0_neg = L::load(cpu, load(&a[832]));
+    let n1536 = L::load(cpu, load(&a[583]));
+    let wd5_0 = qdr5.madd(v5_1, (-wd4_0_neg).madd(X5_00, n1536));
+    store(&a[961], wd5_0.store());
+    let w5_1 = L::load(cpu, load(&a[621]));
+    let f5_1_t1 = L::load(cpu, load(&a[948]));
+    let f5_1_t11 = w5_1 * f5_1_t1;
+    store(&a[962], f5_1_t11.store());
+    let w5_0 = L::load(cpu, load(&a[947]));
+    let f5_1_t2 = L::load(cpu, load(&a[949]));
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    let f5_2_2 = f5_1_t11 + f5_1_t12;
+    store(&a[963], f5_2_2.store());
+    let f5_3_2 = wd5_2 + (f5_1_t12 - f5_1_t11);
+    store(&a[964], f5_3_2.store());
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    store(&a[965], f5_5_0.store());
+    let X6_20 = L::load(cpu, load(&a[928]));
+    let X6_00 = L::load(cpu, load(&a[929]));
+    let v6_2 = L::load(cpu, load(&a[955]));
+    let qdr6 = L::load(cpu, load(&a[944]));
+    let wd6_0 = (-qdr6).madd(v6_2, (-wd5_2).madd(X6_20, wd5_0 * X6_00));
+    store(&a[966], wd6_0.store());
+    let v6_0 = L::load(cpu, load(&a[954]));
+    let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, wd5_0 * X6_20));
+    store(&a[967], wd6_2.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2417 = a5_7 * f5_5_0;
+    store(&a[968], n2417.store());
 }
-/// Task 35 `adot_4^1..3,7,10+F_4+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `qddr_6+wd_5..6+f_5^1..2,4,6`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2093,70 +2034,52 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[865]));
-    let v4_5 = L::load(cpu, load(&a[802]));
-    let ebar4_5 = w4_5 - v4_5;
-    store(&a[976], ebar4_5.store());
-    let ebar4_2 = L::load(cpu, load(&a[676]));
-    let f4_2_2 = L::load(cpu, load(&a[944]));
-    let adot4_1_t1 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let n1231 = L::load(cpu, load(&a[929]));
-    let adot4_1 = p4_1 * (n1231 - adot4_1_t1);
-    store(&a[337], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let n1243 = L::load(cpu, load(&a[930]));
-    let adot4_2 = p4_2 * (adot4_1_t1 + n1243);
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[945]));
-    let n1250 = L::load(cpu, load(&a[931]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1250));
-    store(&a[339], adot4_3.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let f4_7_5 = L::load(cpu, load(&a[933]));
-    let f4_7_4 = L::load(cpu, load(&a[949]));
-    let ebar4_4 = L::load(cpu, load(&a[666]));
-    let f4_7_3 = L::load(cpu, load(&a[831]));
-    let ebar4_3 = L::load(cpu, load(&a[615]));
-    let f4_7_2 = L::load(cpu, load(&a[960]));
-    let f4_7_1 = L::load(cpu, load(&a[948]));
-    let ebar4_1 = L::load(cpu, load(&a[413]));
-    let adot4_7 = p4_7
-        * (ebar4_5
-            .madd(
-                f4_7_5,
-                ebar4_4
-                    .madd(
-                        f4_7_4,
-                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
-                    ),
-            ));
-    store(&a[343], adot4_7.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let f4_8_0 = L::load(cpu, load(&a[950]));
-    let f4_10_4 = L::load(cpu, load(&a[962]));
-    let f4_10_3 = L::load(cpu, load(&a[955]));
-    let f4_10_2 = L::load(cpu, load(&a[954]));
-    let n1536 = L::load(cpu, load(&a[937]));
-    let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_8_0,
-                ebar4_4
-                    .madd(f4_10_4, ebar4_3.madd(f4_10_3, ebar4_2.madd(f4_10_2, n1536))),
-            ));
-    store(&a[346], adot4_10.store());
-    let f4_9_4 = L::load(cpu, load(&a[882]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_4 = L::load(cpu, load(&a[834]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2744 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[977], n2744.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let wd4_1 = L::load(cpu, load(&a[582]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let wd4_0_neg = L::load(cpu, load(&a[832]));
+    let v5_0 = L::load(cpu, load(&a[945]));
+    let qdr5 = L::load(cpu, load(&a[592]));
+    let wd5_1 = (-qdr5).madd(v5_0, wd4_1.madd(X5_00, wd4_0_neg * X5_01));
+    let w5_2 = L::load(cpu, load(&a[604]));
+    let f5_1_t2 = L::load(cpu, load(&a[949]));
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    store(&a[976], f5_1_t7.store());
+    let w5_1 = L::load(cpu, load(&a[621]));
+    let f5_1_t3 = L::load(cpu, load(&a[606]));
+    let f5_1_t8 = w5_1 * f5_1_t3;
+    store(&a[977], f5_1_t8.store());
+    let n1591 = f5_1_t8 - f5_1_t7;
+    store(&a[978], n1591.store());
+    let f5_1_t1 = L::load(cpu, load(&a[948]));
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    let w5_0 = L::load(cpu, load(&a[947]));
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    store(&a[979], f5_1_1.store());
+    let f5_3_0 = f5_1_t7 + f5_1_t8;
+    store(&a[980], f5_3_0.store());
+    let f5_2_1 = wd5_1 + (f5_1_t9 - f5_1_t10);
+    store(&a[981], f5_2_1.store());
+    let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_1);
+    store(&a[982], f5_4_0.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
+    store(&a[983], f5_6_2.store());
+    let X6_00 = L::load(cpu, load(&a[929]));
+    let n1953 = L::c(cpu, 0.09465) * (wd5_1 * X6_00);
+    store(&a[984], n1953.store());
+    let X6_20 = L::load(cpu, load(&a[928]));
+    let n1963 = L::c(cpu, 0.09465) * (wd5_1 * X6_20);
+    store(&a[985], n1963.store());
+    let wd6_1 = qddr6 + wd5_1;
+    store(&a[986], wd6_1.store());
 }
-/// Task 36 `f_4^6,9+adot_4^8..9+F_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `wd_5+F_5+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2171,40 +2094,36 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_4_t3 = L::load(cpu, load(&a[823]));
-    let f4_5_t2 = L::load(cpu, load(&a[827]));
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    store(&a[992], f4_6_0.store());
-    let ebar4_0 = L::load(cpu, load(&a[928]));
-    let f4_8_0 = L::load(cpu, load(&a[950]));
-    let n1433 = ebar4_0 * f4_8_0;
-    store(&a[993], n1433.store());
-    let wd3_0 = L::load(cpu, load(&a[562]));
-    let f3_7_t3 = L::load(cpu, load(&a[565]));
-    let n1477 = L::load(cpu, load(&a[961]));
-    let f4_9_0 = L::c(cpu, 0.39225).madd(wd3_0, f3_7_t3) - n1477;
-    let n1488 = ebar4_0 * f4_9_0;
-    store(&a[994], n1488.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_0 = L::load(cpu, load(&a[946]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2688 = L::load(cpu, load(&a[938]));
-    let f4_10_0 = L::load(cpu, load(&a[936]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2741 = a4_10
-        .madd(
-            f4_10_0,
-            a4_9
-                .madd(
-                    f4_9_0,
-                    a4_8.madd(f4_8_0, a4_6.madd(f4_6_0, a4_5.madd(f4_5_0, n2688))),
-                ),
-        );
-    store(&a[995], n2741.store());
+    let v5_4 = L::load(cpu, load(&a[820]));
+    let qdr5 = L::load(cpu, load(&a[592]));
+    let n1541 = L::load(cpu, load(&a[846]));
+    let n1543 = L::load(cpu, load(&a[869]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let wd4_4 = L::load(cpu, load(&a[643]));
+    let wd5_3 = qdr5
+        .madd(v5_4, wd4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(n1541, n1543))));
+    store(&a[992], wd5_3.store());
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let wd4_3_neg = L::load(cpu, load(&a[864]));
+    let n1551 = L::load(cpu, load(&a[847]));
+    let v5_3 = L::load(cpu, load(&a[819]));
+    let wd5_4 = (-qdr5).madd(v5_3, wd4_4.madd(X5_00, wd4_3_neg.madd(X5_01, n1551)));
+    store(&a[993], wd5_4.store());
+    let wd5_0 = L::load(cpu, load(&a[961]));
+    let n1591 = L::load(cpu, load(&a[978]));
+    let f5_1_0 = wd5_0 + n1591;
+    store(&a[994], f5_1_0.store());
+    let f5_3_0 = L::load(cpu, load(&a[980]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let f5_4_0 = L::load(cpu, load(&a[982]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2396 = a5_4
+        .madd(f5_4_0, a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)));
+    store(&a[995], n2396.store());
 }
-/// Task 37 `adot_4^5..6,8..9`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `f_5^1,5,7+adot_5^5,7+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2219,69 +2138,46 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_9_4 = L::load(cpu, load(&a[882]));
-    let ebar4_2 = L::load(cpu, load(&a[676]));
-    let f4_5_1 = L::load(cpu, load(&a[828]));
-    let ebar4_1 = L::load(cpu, load(&a[413]));
-    let f4_5_0 = L::load(cpu, load(&a[946]));
-    let ebar4_0 = L::load(cpu, load(&a[928]));
-    let adot4_5 = p4_5
-        * ((-ebar4_2).madd(f4_9_4, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
-    store(&a[341], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[830]));
-    let f4_6_1 = L::load(cpu, load(&a[947]));
-    let f4_6_0 = L::load(cpu, load(&a[992]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
-    store(&a[342], adot4_6.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_4_1 = L::load(cpu, load(&a[932]));
-    let ebar4_5 = L::load(cpu, load(&a[976]));
-    let f4_8_4 = L::load(cpu, load(&a[834]));
-    let ebar4_4 = L::load(cpu, load(&a[666]));
-    let f4_8_3 = L::load(cpu, load(&a[952]));
-    let ebar4_3 = L::load(cpu, load(&a[615]));
-    let f4_8_2 = L::load(cpu, load(&a[951]));
-    let f4_9_2 = L::load(cpu, load(&a[833]));
-    let n1433 = L::load(cpu, load(&a[993]));
-    let adot4_8 = p4_8
-        * (ebar4_5
-            .madd(
-                f4_4_1,
-                ebar4_4
-                    .madd(
-                        f4_8_4,
-                        ebar4_3
-                            .madd(
-                                f4_8_3,
-                                ebar4_2.madd(f4_8_2, (-ebar4_1).madd(f4_9_2, n1433)),
-                            ),
-                    ),
-            ));
-    store(&a[344], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let f4_9_5 = L::load(cpu, load(&a[934]));
-    let f4_9_3 = L::load(cpu, load(&a[935]));
-    let f4_9_1 = L::load(cpu, load(&a[953]));
-    let n1488 = L::load(cpu, load(&a[994]));
-    let adot4_9 = p4_9
-        * (ebar4_5
-            .madd(
-                f4_9_5,
-                ebar4_4
-                    .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                ebar4_2.madd(f4_9_2, ebar4_1.madd(f4_9_1, n1488)),
-                            ),
-                    ),
-            ));
-    store(&a[345], adot4_9.store());
+    let wd4_5 = L::load(cpu, load(&a[865]));
+    let wd4_0_neg = L::load(cpu, load(&a[832]));
+    let wd5_5 = (-L::c(cpu, 0.093)).madd(wd4_0_neg, wd4_5);
+    store(&a[1008], wd5_5.store());
+    let w5_1 = L::load(cpu, load(&a[621]));
+    let v5_1 = L::load(cpu, load(&a[946]));
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[1009], ebar5_1.store());
+    let v5_3 = L::load(cpu, load(&a[819]));
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let w5_2 = L::load(cpu, load(&a[604]));
+    let f5_1_t5 = L::load(cpu, load(&a[826]));
+    let n1604 = w5_2 * f5_1_t5;
+    store(&a[1010], n1604.store());
+    let f5_1_t6 = L::load(cpu, load(&a[827]));
+    let n1607 = w5_1 * f5_1_t6;
+    store(&a[1011], n1607.store());
+    let f5_5_t1 = L::load(cpu, load(&a[607]));
+    let f5_4_t2 = L::load(cpu, load(&a[951]));
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    store(&a[1012], f5_5_1_unscaled.store());
+    let n1684 = ebar5_1 * f5_5_1_unscaled;
+    store(&a[1013], n1684.store());
+    let f5_4_t1 = L::load(cpu, load(&a[950]));
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    store(&a[1014], f5_7_3_unscaled.store());
+    let w5_0 = L::load(cpu, load(&a[947]));
+    let n1737 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4));
+    store(&a[1015], n1737.store());
+    let f5_7_1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4)) - wd5_5;
+    store(&a[1016], f5_7_1.store());
+    let n1743 = ebar5_1 * f5_7_1;
+    store(&a[1017], n1743.store());
+    let ebar5_3 = L::load(cpu, load(&a[824]));
+    let n1746 = ebar5_3 * f5_7_3_unscaled;
+    store(&a[1018], n1746.store());
 }
-/// Task 38 `w_5..6+f_5^1..2,4..5,6^1+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `ebar_5+adot_5^2,4..5,9+f_5^4,9+F_5`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2296,55 +2192,40 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let w4_t3 = L::load(cpu, load(&a[612]));
-    let n1597 = L::load(cpu, load(&a[684]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let w4_4 = L::load(cpu, load(&a[664]));
-    let w5_4 = w4_4.madd(X5_00, w4_t3.madd(X5_01, n1597));
-    store(&a[1008], w5_4.store());
-    let qdr5 = L::load(cpu, load(&a[672]));
-    let v5_0 = L::load(cpu, load(&a[790]));
-    let wd5_t1 = qdr5 * v5_0;
-    store(&a[1009], wd5_t1.store());
-    let w5_0 = L::load(cpu, load(&a[792]));
+    let w5_0 = L::load(cpu, load(&a[947]));
+    let v5_0 = L::load(cpu, load(&a[945]));
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[1010], ebar5_0.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[1011], f5_1_t1.store());
-    let w5_2 = L::load(cpu, load(&a[685]));
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[1012], f5_1_t11.store());
-    let w5_1 = L::load(cpu, load(&a[793]));
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    store(&a[1013], f5_2_t1.store());
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[1014], f5_4_t2.store());
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[1015], f5_4_t4.store());
-    let f5_5_t2 = L::load(cpu, load(&a[688]));
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    store(&a[1016], f5_5_1.store());
-    let X6_00 = L::load(cpu, load(&a[849]));
-    let w6_t1 = w5_0 * X6_00;
-    let X6_20 = L::load(cpu, load(&a[848]));
-    let w6_t2 = w5_2 * X6_20;
-    let w6_0 = w6_t1 - w6_t2;
-    store(&a[1017], w6_0.store());
-    let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
-    store(&a[1018], w6_2.store());
-    let w6_t5 = L::c(cpu, 0.09465) * w5_0;
-    let w6_4 = w5_4 - w6_t5;
-    store(&a[1019], w6_4.store());
-    let v6_1 = L::load(cpu, load(&a[798]));
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1020], f6_1_t2.store());
-    let f6_1_t7 = w6_t2 - w6_t1;
-    store(&a[1021], f6_1_t7.store());
-    let f6_1_t9 = w6_t5 - w5_4;
-    store(&a[1022], f6_1_t9.store());
+    store(&a[1024], ebar5_0.store());
+    let w5_5 = L::load(cpu, load(&a[845]));
+    let v5_5 = L::load(cpu, load(&a[821]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[1025], ebar5_5.store());
+    let f5_3_0 = L::load(cpu, load(&a[980]));
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
+    store(&a[1026], adot5_2_t1.store());
+    let wd5_0 = L::load(cpu, load(&a[961]));
+    let f5_1_t8 = L::load(cpu, load(&a[977]));
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_0);
+    store(&a[1027], f5_4_1.store());
+    let f5_4_0 = L::load(cpu, load(&a[982]));
+    let n1667 = ebar5_0 * f5_4_0;
+    store(&a[1028], n1667.store());
+    let f5_5_0 = L::load(cpu, load(&a[965]));
+    let n1683 = ebar5_0 * f5_5_0;
+    store(&a[1029], n1683.store());
+    let f5_4_t1 = L::load(cpu, load(&a[950]));
+    let f5_4_t2 = L::load(cpu, load(&a[951]));
+    let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
+    let n1839 = ebar5_5 * f5_9_5_unscaled;
+    store(&a[1030], n1839.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2452 = (-L::c(cpu, 2.0))
+        .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
+    store(&a[1031], n2452.store());
 }
-/// Task 39 `qddr_5+wd_5..6+f_5^5,7,6^1,5..6,8+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `adot_5^4,8+f_5^6,8+F_5`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2359,58 +2240,76 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd4_2 = L::load(cpu, load(&a[881]));
-    let wd5_2 = qddr5 + wd4_2;
-    store(&a[1024], wd5_2.store());
-    let f5_1_t14 = L::load(cpu, load(&a[797]));
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    store(&a[1025], f5_5_t3.store());
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    store(&a[1026], f5_7_4.store());
-    let v5_4 = L::load(cpu, load(&a[883]));
-    let v5_0 = L::load(cpu, load(&a[790]));
-    let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
-    store(&a[1027], v6_4.store());
-    let v6_0 = L::load(cpu, load(&a[867]));
-    let qdr6 = L::load(cpu, load(&a[864]));
-    let X6_00 = L::load(cpu, load(&a[849]));
-    let n2080 = L::load(cpu, load(&a[887]));
-    let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, n2080));
-    store(&a[1028], wd6_2.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[1029], f6_1_t5.store());
-    let w6_1 = L::load(cpu, load(&a[874]));
-    let f6_1_t1 = L::load(cpu, load(&a[875]));
-    let f6_1_t14 = w6_1 * f6_1_t1;
-    store(&a[1030], f6_1_t14.store());
-    let w6_0 = L::load(cpu, load(&a[1017]));
-    let f6_1_t2 = L::load(cpu, load(&a[1020]));
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    store(&a[1031], f6_1_t15.store());
-    let f6_2_2 = f6_1_t14 + f6_1_t15;
-    store(&a[1032], f6_2_2.store());
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t15, wd6_2);
-    store(&a[1033], f6_5_0.store());
-    let f6_1_t7 = L::load(cpu, load(&a[1021]));
-    let f6_6_t1 = f6_1_t2 * f6_1_t7;
-    store(&a[1034], f6_6_t1.store());
-    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t14;
-    store(&a[1035], f6_6_t2.store());
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
-    store(&a[1036], f6_6_1.store());
-    let w6_2 = L::load(cpu, load(&a[1018]));
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[1037], f6_8_t3.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[952]));
+    let ebar5_2 = L::load(cpu, load(&a[605]));
+    let f5_4_1 = L::load(cpu, load(&a[1027]));
+    let ebar5_1 = L::load(cpu, load(&a[1009]));
+    let n1667 = L::load(cpu, load(&a[1028]));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0).madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, n1667)));
+    store(&a[356], adot5_4.store());
+    let wd5_2 = L::load(cpu, load(&a[960]));
+    let f5_1_t11 = L::load(cpu, load(&a[962]));
+    let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
+    store(&a[1040], f5_6_1.store());
+    let n1607 = L::load(cpu, load(&a[1011]));
+    let n1604 = L::load(cpu, load(&a[1010]));
+    let wd5_3 = L::load(cpu, load(&a[992]));
+    let f5_8_2 = (-L::c(cpu, 2.0)).madd(n1607, L::c(cpu, 2.0) * n1604) - wd5_3;
+    store(&a[1041], f5_8_2.store());
+    let n1790 = ebar5_2 * f5_8_2;
+    store(&a[1042], n1790.store());
+    let f5_7_1 = L::load(cpu, load(&a[1016]));
     let a5_7 = L::load(cpu, load(&a[262]));
-    let n2603 = a5_7 * f5_7_4;
-    store(&a[1038], n2603.store());
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_1_unscaled = L::load(cpu, load(&a[1012]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let f5_1_1 = L::load(cpu, load(&a[979]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let f5_2_1 = L::load(cpu, load(&a[981]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2448 = (-a5_9)
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_1,
+                    a5_6
+                        .madd(
+                            f5_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a5_5 * f5_5_1_unscaled,
+                                    a5_4
+                                        .madd(
+                                            f5_4_1,
+                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1043], n2448.store());
+    let f5_7_3_unscaled = L::load(cpu, load(&a[1014]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_6_2 = L::load(cpu, load(&a[983]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2458 = (-a5_10)
+        .madd(
+            f5_8_2,
+            a5_9
+                .madd(
+                    f5_6_2,
+                    -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
+                ),
+        );
+    store(&a[1044], n2458.store());
 }
-/// Task 40 `wd_5..6+f_5^6..7,6^1..4,6..7,9+v_6+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `f_5^5,7..8+F_5+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2425,78 +2324,80 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd4_t5 = L::load(cpu, load(&a[880]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let wd4_1 = L::load(cpu, load(&a[665]));
-    let wd5_t2 = wd4_1.madd(X5_00, wd4_t5 * X5_01);
-    let wd5_t1 = L::load(cpu, load(&a[1009]));
-    let wd5_1 = wd5_t2 - wd5_t1;
-    store(&a[1040], wd5_1.store());
-    let f5_1_t11 = L::load(cpu, load(&a[1012]));
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    store(&a[1041], f5_6_2.store());
-    let n1849 = wd5_t1 - wd5_t2;
-    store(&a[1042], n1849.store());
-    let X6_00 = L::load(cpu, load(&a[849]));
-    let v5_3 = L::load(cpu, load(&a[806]));
-    let n2024 = L::load(cpu, load(&a[869]));
-    let X6_20 = L::load(cpu, load(&a[848]));
-    let v5_5 = L::load(cpu, load(&a[807]));
-    let v6_3 = (-v5_5).madd(X6_20, v5_3.madd(X6_00, n2024));
-    store(&a[1043], v6_3.store());
-    let n2034 = L::load(cpu, load(&a[870]));
-    let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, n2034));
-    store(&a[1044], v6_5.store());
-    let n2048 = L::load(cpu, load(&a[871]));
-    let w5_3 = L::load(cpu, load(&a[808]));
-    let w6_t3 = w5_3.madd(X6_00, n2048);
-    let w6_t4 = L::load(cpu, load(&a[872]));
-    let w6_3 = w6_t3 - w6_t4;
-    store(&a[1045], w6_3.store());
-    let wd6_1 = qddr6 + wd5_1;
-    store(&a[1046], wd6_1.store());
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1047], f6_1_t4.store());
-    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1048], f6_1_t6.store());
-    let f6_1_t8 = w6_t4 - w6_t3;
-    store(&a[1049], f6_1_t8.store());
-    let w6_2 = L::load(cpu, load(&a[1018]));
-    let f6_1_t1 = L::load(cpu, load(&a[875]));
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    let f6_1_t3 = L::load(cpu, load(&a[876]));
-    let f6_1_t7 = L::load(cpu, load(&a[1021]));
-    let f6_1_t13 = f6_1_t3 * f6_1_t7;
-    store(&a[1050], f6_1_t13.store());
-    let f6_1_t17 = f6_1_t6 * f6_1_t7;
-    store(&a[1051], f6_1_t17.store());
-    let w6_0 = L::load(cpu, load(&a[1017]));
-    let f6_1_t21 = w6_0 * f6_1_t3;
-    store(&a[1052], f6_1_t21.store());
-    let f6_1_1 = f6_1_t12 + f6_1_t21;
-    store(&a[1053], f6_1_1.store());
-    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
-    store(&a[1054], f6_2_1.store());
-    let f6_3_1 = f6_1_t13 - f6_1_t12;
-    store(&a[1055], f6_3_1.store());
-    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
-    store(&a[1056], f6_4_0.store());
-    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t12;
-    store(&a[1057], f6_6_t3.store());
-    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
-    store(&a[1058], f6_6_2.store());
-    let f6_7_t5 = L::c(cpu, 2.0).madd(w6_2 * f6_1_t4, f6_1_t3 * f6_1_t8);
-    store(&a[1059], f6_7_t5.store());
-    let n2412 = L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t5);
-    store(&a[1060], n2412.store());
+    let wd5_0 = L::load(cpu, load(&a[961]));
+    let f5_1_t7 = L::load(cpu, load(&a[976]));
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
+    store(&a[1056], f5_5_2.store());
+    let wd5_4 = L::load(cpu, load(&a[993]));
+    let n1737 = L::load(cpu, load(&a[1015]));
+    let f5_7_2 = wd5_4 + n1737;
+    store(&a[1057], f5_7_2.store());
+    let f5_4_t2 = L::load(cpu, load(&a[951]));
+    let f5_5_t1 = L::load(cpu, load(&a[607]));
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let ebar5_4 = L::load(cpu, load(&a[825]));
+    let n1795 = ebar5_4 * f5_8_4_unscaled;
+    store(&a[1058], n1795.store());
+    let ebar5_0 = L::load(cpu, load(&a[1024]));
+    let n1828 = ebar5_0 * f5_7_2;
+    store(&a[1059], n1828.store());
+    let n1870 = ebar5_4 * f5_7_2;
+    store(&a[1060], n1870.store());
+    let f5_6_2 = L::load(cpu, load(&a[983]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[952]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let f5_3_2 = L::load(cpu, load(&a[964]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let f5_2_2 = L::load(cpu, load(&a[963]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2421 = a5_7
+        .madd(
+            f5_7_2,
+            a5_6
+                .madd(
+                    f5_6_2,
+                    a5_5
+                        .madd(
+                            f5_5_2,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a5_4 * f5_4_2_unscaled,
+                                    a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1061], n2421.store());
+    let f5_7_1 = L::load(cpu, load(&a[1016]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[953]));
+    let f5_5_0 = L::load(cpu, load(&a[965]));
+    let n2396 = L::load(cpu, load(&a[995]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2447 = (-a5_9)
+        .madd(
+            f5_7_2,
+            (-a5_8)
+                .madd(
+                    f5_7_1,
+                    L::c(cpu, 2.0).madd(a5_6 * f5_6_0_unscaled, a5_5.madd(f5_5_0, n2396)),
+                ),
+        );
+    store(&a[1062], n2447.store());
+    let n2417 = L::load(cpu, load(&a[968]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2459 = a5_10
+        .madd(
+            f5_7_2,
+            (-a5_9).madd(f5_5_2, (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, n2417)),
+        );
+    store(&a[1063], n2459.store());
 }
-/// Task 41 `f_5^1..2,4..5,7..10+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `adot_5^1..3,5..10`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2511,80 +2412,75 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = L::load(cpu, load(&a[866]));
-    let v5_5 = L::load(cpu, load(&a[807]));
-    let ebar5_5 = w5_5 - v5_5;
-    store(&a[1072], ebar5_5.store());
-    let w5_2 = L::load(cpu, load(&a[685]));
-    let f5_1_t2 = L::load(cpu, load(&a[795]));
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[793]));
-    let f5_1_t3 = L::load(cpu, load(&a[687]));
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    let w5_0 = L::load(cpu, load(&a[792]));
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t11 = L::load(cpu, load(&a[1012]));
-    let n1676 = f5_1_t11 - f5_1_t12;
-    store(&a[1073], n1676.store());
-    let f5_1_t5 = L::load(cpu, load(&a[885]));
-    let n1684 = w5_2 * f5_1_t5;
-    store(&a[1074], n1684.store());
-    let f5_1_t8 = L::load(cpu, load(&a[812]));
-    let n1690 = f5_1_t3 * f5_1_t8;
-    store(&a[1075], n1690.store());
-    let f5_1_t4 = L::load(cpu, load(&a[810]));
-    let n1692 = w5_2 * f5_1_t4;
-    store(&a[1076], n1692.store());
-    let w5_3 = L::load(cpu, load(&a[808]));
-    let f5_1_t16 = w5_3 * f5_1_t2;
-    store(&a[1077], f5_1_t16.store());
-    let n1703 = w5_0 * f5_1_t5;
-    store(&a[1078], n1703.store());
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    store(&a[1079], f5_1_1.store());
-    let wd5_0 = L::load(cpu, load(&a[884]));
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    store(&a[1080], f5_1_0.store());
-    let ebar5_1 = L::load(cpu, load(&a[794]));
+    let ebar5_1 = L::load(cpu, load(&a[1009]));
+    let f5_1_1 = L::load(cpu, load(&a[979]));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    store(&a[1081], adot5_1_t1.store());
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    store(&a[1082], f5_3_0.store());
-    let ebar5_0 = L::load(cpu, load(&a[1010]));
-    let adot5_2_t1 = ebar5_0 * f5_3_0;
-    store(&a[1083], adot5_2_t1.store());
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[1084], f5_4_t1.store());
-    let f5_1_t7 = L::load(cpu, load(&a[796]));
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    store(&a[1085], f5_4_t3.store());
-    let f5_4_t4 = L::load(cpu, load(&a[1015]));
-    let n1743 = f5_4_t4 - f5_4_t1;
-    store(&a[1086], n1743.store());
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
-    store(&a[1087], f5_4_t5.store());
-    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
-    store(&a[1088], f5_4_1.store());
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    store(&a[1089], f5_5_2.store());
-    let f5_7_t1 = f5_1_t2 * f5_1_t8;
-    store(&a[1090], f5_7_t1.store());
-    let f5_1_t6 = L::load(cpu, load(&a[811]));
-    let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    store(&a[1091], f5_7_t6.store());
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    store(&a[1092], f5_8_5.store());
-    let f5_9_4 = f5_5_t4 - wd5_0;
-    store(&a[1093], f5_9_4.store());
-    let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
-    store(&a[1094], f5_10_1.store());
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let n2565 = a5_1 * f5_1_1;
-    store(&a[1095], n2565.store());
+    let ebar5_2 = L::load(cpu, load(&a[605]));
+    let f5_2_2 = L::load(cpu, load(&a[963]));
+    let adot5_1_t2 = ebar5_2 * f5_2_2;
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let f5_1_0 = L::load(cpu, load(&a[994]));
+    let ebar5_0 = L::load(cpu, load(&a[1024]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
+    store(&a[353], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let adot5_2_t1 = L::load(cpu, load(&a[1026]));
+    let f5_2_1 = L::load(cpu, load(&a[981]));
+    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
+    store(&a[354], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[964]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
+    store(&a[355], adot5_3.store());
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[1056]));
+    let n1684 = L::load(cpu, load(&a[1013]));
+    let n1683 = L::load(cpu, load(&a[1029]));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1684, n1683)));
+    store(&a[357], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[983]));
+    let f5_6_1 = L::load(cpu, load(&a[1040]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[953]));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
+            ));
+    store(&a[358], adot5_6.store());
+    let n1746 = L::load(cpu, load(&a[1018]));
+    let f5_7_2 = L::load(cpu, load(&a[1057]));
+    let n1743 = L::load(cpu, load(&a[1017]));
+    let f5_5_0 = L::load(cpu, load(&a[965]));
+    let ebar5_4 = L::load(cpu, load(&a[825]));
+    let n1751 = ebar5_4
+        .madd(f5_5_0, (-L::c(cpu, 2.0)).madd(n1746, ebar5_2.madd(f5_7_2, n1743)));
+    store(&a[1072], n1751.store());
+    let f5_7_1 = L::load(cpu, load(&a[1016]));
+    let n1790 = L::load(cpu, load(&a[1042]));
+    let ebar5_3 = L::load(cpu, load(&a[824]));
+    let n1794 = (-ebar5_3).madd(f5_6_1, (-ebar5_0).madd(f5_7_1, n1790));
+    store(&a[1073], n1794.store());
+    let p5_9 = L::load(cpu, load(&a[170]));
+    let n1839 = L::load(cpu, load(&a[1030]));
+    let f5_8_2 = L::load(cpu, load(&a[1041]));
+    let n1828 = L::load(cpu, load(&a[1059]));
+    let adot5_9 = p5_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                n1839,
+                (-ebar5_4)
+                    .madd(f5_5_2, ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, n1828)))),
+            ));
+    store(&a[361], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[171]));
+    let ebar5_5 = L::load(cpu, load(&a[1025]));
+    let n1870 = L::load(cpu, load(&a[1060]));
+    let adot5_10 = p5_10 * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, n1870)));
+    store(&a[362], adot5_10.store());
 }
-/// Task 42 `wd_5+f_5^7,9+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `adot_5^7..8`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2599,36 +2495,20 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t2 = L::load(cpu, load(&a[669]));
-    let v5_t1 = L::load(cpu, load(&a[805]));
-    let qdr5 = L::load(cpu, load(&a[672]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let wd4_4 = L::load(cpu, load(&a[900]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd4_3 = L::load(cpu, load(&a[902]));
-    let wd4_2 = L::load(cpu, load(&a[881]));
-    let wd5_4 = qdr5
-        .madd(
-            v5_t1 - v5_t2,
-            wd4_4.madd(X5_00, (-wd4_3).madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
-        );
-    store(&a[1104], wd5_4.store());
-    let w5_3 = L::load(cpu, load(&a[808]));
-    let f5_1_t3 = L::load(cpu, load(&a[687]));
-    let f5_7_t2 = w5_3 * f5_1_t3;
-    let n1690 = L::load(cpu, load(&a[1075]));
-    let n1692 = L::load(cpu, load(&a[1076]));
-    let f5_7_t5 = L::c(cpu, 2.0).madd(n1692, n1690);
-    let f5_7_t6 = L::load(cpu, load(&a[1091]));
-    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
-    store(&a[1105], f5_7_2.store());
-    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
-    store(&a[1106], f5_9_0.store());
-    let ebar5_0 = L::load(cpu, load(&a[1010]));
-    let n1956 = ebar5_0 * f5_9_0;
-    store(&a[1107], n1956.store());
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let f5_4_0 = L::load(cpu, load(&a[982]));
+    let ebar5_5 = L::load(cpu, load(&a[1025]));
+    let n1751 = L::load(cpu, load(&a[1072]));
+    let adot5_7 = p5_7 * ((-ebar5_5).madd(f5_4_0, n1751));
+    store(&a[359], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let f5_4_1 = L::load(cpu, load(&a[1027]));
+    let n1795 = L::load(cpu, load(&a[1058]));
+    let n1794 = L::load(cpu, load(&a[1073]));
+    let adot5_8 = p5_8 * (ebar5_5.madd(f5_4_1, (-L::c(cpu, 2.0)).madd(n1795, n1794)));
+    store(&a[360], adot5_8.store());
 }
-/// Task 43 `f_5^1..3,6,8,6^1..2,4..5+wd_6+F_5..6`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `v_6+w_6+f_6^1`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2643,60 +2523,18 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t1 = L::load(cpu, load(&a[1011]));
-    let f5_1_t7 = L::load(cpu, load(&a[796]));
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    store(&a[1120], f5_1_t13.store());
-    let f5_1_t14 = L::load(cpu, load(&a[797]));
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[1121], f5_1_2.store());
-    let f5_2_t1 = L::load(cpu, load(&a[1013]));
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    store(&a[1122], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[1024]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    store(&a[1123], f5_3_2.store());
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    store(&a[1124], f5_6_1.store());
-    let n1898 = f5_2_t1 - f5_1_t13;
-    store(&a[1125], n1898.store());
-    let qdr6 = L::load(cpu, load(&a[864]));
-    let v6_2 = L::load(cpu, load(&a[868]));
-    let wd6_t1 = qdr6 * v6_2;
-    store(&a[1126], wd6_t1.store());
-    let n2076 = L::load(cpu, load(&a[886]));
-    let X6_20 = L::load(cpu, load(&a[848]));
-    let wd6_t3 = (-wd5_2).madd(X6_20, n2076);
-    store(&a[1127], wd6_t3.store());
-    let wd6_0 = wd6_t3 - wd6_t1;
-    let w6_2 = L::load(cpu, load(&a[1018]));
-    let f6_1_t2 = L::load(cpu, load(&a[1020]));
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[874]));
-    let f6_1_t3 = L::load(cpu, load(&a[876]));
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    store(&a[1128], f6_1_0.store());
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    store(&a[1129], f6_3_0.store());
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
-    store(&a[1130], f6_4_1.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    store(&a[1131], f6_5_t3.store());
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    store(&a[1132], f6_5_2.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2499 = a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0));
-    store(&a[1133], n2499.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2580 = a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2));
-    store(&a[1134], n2580.store());
+    let v5_4 = L::load(cpu, load(&a[820]));
+    let v5_0 = L::load(cpu, load(&a[945]));
+    let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
+    store(&a[1088], v6_4.store());
+    let w5_4 = L::load(cpu, load(&a[823]));
+    let w5_0 = L::load(cpu, load(&a[947]));
+    let w6_4 = (-L::c(cpu, 0.09465)).madd(w5_0, w5_4);
+    store(&a[1089], w6_4.store());
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    store(&a[1090], f6_1_t5.store());
 }
-/// Task 44 `f_5^1,5,7..10+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `v_6+w_6+f_6^1,7..8+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2711,42 +2549,42 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_1 = L::load(cpu, load(&a[793]));
-    let f5_1_t6 = L::load(cpu, load(&a[811]));
-    let f5_1_t15 = w5_1 * f5_1_t6;
-    let f5_1_t4 = L::load(cpu, load(&a[810]));
-    let f5_1_t7 = L::load(cpu, load(&a[796]));
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t17;
-    let n1703 = L::load(cpu, load(&a[1078]));
-    let f5_7_t4 = L::c(cpu, 2.0) * n1703;
-    let f5_1_t16 = L::load(cpu, load(&a[1077]));
-    let n1839 = f5_1_t16 + f5_7_t3 + f5_7_t4;
-    store(&a[1136], n1839.store());
-    let f5_4_t2 = L::load(cpu, load(&a[1014]));
-    let f5_5_t2 = L::load(cpu, load(&a[688]));
-    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    store(&a[1137], f5_8_4.store());
-    let n1684 = L::load(cpu, load(&a[1074]));
-    let f5_8_t1 = L::c(cpu, 2.0) * n1684;
-    let wd5_5 = L::load(cpu, load(&a[904]));
-    let f5_7_t1 = L::load(cpu, load(&a[1090]));
-    let f5_8_0 = wd5_5
-        + ((-w5_1).madd(f5_1_t4, f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17))));
-    store(&a[1138], f5_8_0.store());
-    let wd5_3 = L::load(cpu, load(&a[905]));
-    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t1 - f5_1_t15) - wd5_3;
-    store(&a[1139], f5_8_2.store());
-    let n1950 = L::c(cpu, 2.0).madd(f5_1_t15, -f5_8_t1);
-    store(&a[1140], n1950.store());
-    let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
-    store(&a[1141], f5_10_5.store());
-    let n2603 = L::load(cpu, load(&a[1038]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2616 = a5_8.madd(f5_8_4, n2603);
-    store(&a[1142], n2616.store());
+    let X6_00 = L::load(cpu, load(&a[929]));
+    let v5_3 = L::load(cpu, load(&a[819]));
+    let v5_1 = L::load(cpu, load(&a[946]));
+    let X6_20 = L::load(cpu, load(&a[928]));
+    let v5_5 = L::load(cpu, load(&a[821]));
+    let v6_3 = (-v5_5)
+        .madd(X6_20, v5_3.madd(X6_00, L::c(cpu, 0.09465) * (v5_1 * X6_00)));
+    store(&a[1104], v6_3.store());
+    let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, L::c(cpu, 0.09465) * (v5_1 * X6_20)));
+    store(&a[1105], v6_5.store());
+    let w5_3 = L::load(cpu, load(&a[822]));
+    let w5_1 = L::load(cpu, load(&a[621]));
+    let w5_5 = L::load(cpu, load(&a[845]));
+    let w6_3 = (-w5_5)
+        .madd(X6_20, w5_3.madd(X6_00, L::c(cpu, 0.09465) * (w5_1 * X6_00)));
+    let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, L::c(cpu, 0.09465) * (w5_1 * X6_20)));
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[1106], ebar6_3.store());
+    let ebar6_5 = w6_5 - v6_5;
+    store(&a[1107], ebar6_5.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[1108], f6_1_t4.store());
+    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
+    store(&a[1109], f6_1_t6.store());
+    let w6_1 = L::load(cpu, load(&a[958]));
+    let f6_1_t5 = L::load(cpu, load(&a[1090]));
+    let w6_0 = L::load(cpu, load(&a[956]));
+    let n2143 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
+    store(&a[1110], n2143.store());
+    let w6_2 = L::load(cpu, load(&a[957]));
+    let n2191 = (-L::c(cpu, 2.0))
+        .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5));
+    store(&a[1111], n2191.store());
 }
-/// Task 45 `f_5^2,7..9+F_5+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `f_6^1..2,4..6,8+F_6+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2761,76 +2599,72 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_1 = L::load(cpu, load(&a[1040]));
-    let n1676 = L::load(cpu, load(&a[1073]));
-    let f5_2_1 = wd5_1 + n1676;
-    let ebar5_1 = L::load(cpu, load(&a[794]));
-    let adot5_2_t1 = L::load(cpu, load(&a[1083]));
-    let n1724 = ebar5_1.madd(f5_2_1, -adot5_2_t1);
-    store(&a[1152], n1724.store());
-    let f5_4_t1 = L::load(cpu, load(&a[1084]));
-    let f5_4_t3 = L::load(cpu, load(&a[1085]));
-    let f5_5_t2 = L::load(cpu, load(&a[688]));
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    store(&a[1153], f5_7_3.store());
-    let n1848 = L::load(cpu, load(&a[906]));
-    let n1839 = L::load(cpu, load(&a[1136]));
-    let f5_7_t1 = L::load(cpu, load(&a[1090]));
-    let f5_7_1 = n1848 - (f5_7_t1 + n1839);
-    store(&a[1154], f5_7_1.store());
-    let f5_4_t5 = L::load(cpu, load(&a[1087]));
-    let n1849 = L::load(cpu, load(&a[1042]));
-    let f5_7_5 = f5_4_t5 + n1849;
-    store(&a[1155], f5_7_5.store());
-    let n1898 = L::load(cpu, load(&a[1125]));
-    let wd5_2 = L::load(cpu, load(&a[1024]));
-    let f5_8_3 = n1898 - wd5_2;
-    store(&a[1156], f5_8_3.store());
-    let wd5_3 = L::load(cpu, load(&a[905]));
-    let n1950 = L::load(cpu, load(&a[1140]));
-    let f5_9_1 = wd5_3 + n1950;
-    store(&a[1157], f5_9_1.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[1124]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_1 = L::load(cpu, load(&a[1016]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_1 = L::load(cpu, load(&a[1088]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let f5_1_1 = L::load(cpu, load(&a[1079]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let n2565 = L::load(cpu, load(&a[1095]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2626 = a5_9
-        .madd(
-            f5_9_1,
-            a5_7
-                .madd(
-                    f5_7_1,
-                    a5_6
-                        .madd(
-                            f5_6_1,
-                            a5_5
-                                .madd(
-                                    f5_5_1,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, n2565)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1158], n2626.store());
-    let f5_6_2 = L::load(cpu, load(&a[1041]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2636 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[1159], n2636.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v5_1 = L::load(cpu, load(&a[946]));
+    let v6_1 = qd6 + v5_1;
+    store(&a[1120], v6_1.store());
+    let w6_0 = L::load(cpu, load(&a[956]));
+    let v6_0 = L::load(cpu, load(&a[954]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1121], ebar6_0.store());
+    let w6_2 = L::load(cpu, load(&a[957]));
+    let v6_2 = L::load(cpu, load(&a[955]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1122], ebar6_2.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    let f6_1_t7 = w6_2 * f6_1_t2;
+    store(&a[1123], f6_1_t7.store());
+    let w6_1 = L::load(cpu, load(&a[958]));
+    let f6_1_t8 = w6_1 * f6_1_t3;
+    store(&a[1124], f6_1_t8.store());
+    let f6_1_t9 = w6_2 * f6_1_t1;
+    store(&a[1125], f6_1_t9.store());
+    let f6_1_t10 = w6_0 * f6_1_t3;
+    store(&a[1126], f6_1_t10.store());
+    let f6_1_t11 = w6_1 * f6_1_t1;
+    store(&a[1127], f6_1_t11.store());
+    let f6_1_t12 = w6_0 * f6_1_t2;
+    store(&a[1128], f6_1_t12.store());
+    let f6_2_2 = f6_1_t11 + f6_1_t12;
+    store(&a[1129], f6_2_2.store());
+    let f6_3_0 = f6_1_t7 + f6_1_t8;
+    store(&a[1130], f6_3_0.store());
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    store(&a[1131], adot6_2_t1.store());
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[1132], f6_4_t1.store());
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    store(&a[1133], f6_4_t2.store());
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    store(&a[1134], f6_4_2_unscaled.store());
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    store(&a[1135], f6_5_t1.store());
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    store(&a[1136], f6_5_1_unscaled.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[1137], f6_6_0_unscaled.store());
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[1138], f6_8_4_unscaled.store());
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let n2295 = (-a6_1).madd(f6_2_2, a6_2 * f6_2_2);
+    store(&a[1139], n2295.store());
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2305 = a6_4 * f6_4_2_unscaled;
+    store(&a[1140], n2305.store());
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2311 = a6_5 * f6_5_1_unscaled;
+    store(&a[1141], n2311.store());
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let n2317 = a6_6 * f6_6_0_unscaled;
+    store(&a[1142], n2317.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2338 = a6_8 * f6_8_4_unscaled;
+    store(&a[1143], n2338.store());
 }
-/// Task 46 `f_5^4..7+F_5`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `wd_6+f_6^7..8`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2845,80 +2679,25 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_4_t3 = L::load(cpu, load(&a[1085]));
-    let n1743 = L::load(cpu, load(&a[1086]));
-    let f5_4_2 = f5_4_t3 + n1743;
-    store(&a[1168], f5_4_2.store());
-    let wd5_1 = L::load(cpu, load(&a[1040]));
-    let f5_4_t5 = L::load(cpu, load(&a[1087]));
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    store(&a[1169], f5_4_0.store());
-    let wd5_2 = L::load(cpu, load(&a[1024]));
-    let f5_5_t3 = L::load(cpu, load(&a[1025]));
-    let f5_1_t13 = L::load(cpu, load(&a[1120]));
-    let f5_2_t1 = L::load(cpu, load(&a[1013]));
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    store(&a[1170], f5_5_0.store());
-    let f5_4_t1 = L::load(cpu, load(&a[1084]));
-    let f5_5_t2 = L::load(cpu, load(&a[688]));
-    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[1171], f5_6_0.store());
-    let f5_1_t7 = L::load(cpu, load(&a[796]));
-    let f5_1_t5 = L::load(cpu, load(&a[885]));
-    let w5_1 = L::load(cpu, load(&a[793]));
-    let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    store(&a[1172], f5_7_0.store());
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let f5_3_0 = L::load(cpu, load(&a[1082]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let f5_1_0 = L::load(cpu, load(&a[1080]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2605 = a5_7
-        .madd(
-            f5_7_0,
-            a5_6
-                .madd(
-                    f5_6_0,
-                    a5_5
-                        .madd(
-                            f5_5_0,
-                            a5_4
-                                .madd(
-                                    f5_4_0,
-                                    a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1173], n2605.store());
-    let f5_8_2 = L::load(cpu, load(&a[1139]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_2 = L::load(cpu, load(&a[1105]));
-    let f5_6_2 = L::load(cpu, load(&a[1041]));
-    let f5_5_2 = L::load(cpu, load(&a[1089]));
-    let n2580 = L::load(cpu, load(&a[1134]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2627 = (-a5_9)
-        .madd(
-            f5_7_0,
-            a5_8
-                .madd(
-                    f5_8_2,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(f5_6_2, a5_5.madd(f5_5_2, a5_4.madd(f5_4_2, n2580))),
-                        ),
-                ),
-        );
-    store(&a[1174], n2627.store());
+    let X6_20 = L::load(cpu, load(&a[928]));
+    let wd5_5 = L::load(cpu, load(&a[1008]));
+    let X6_00 = L::load(cpu, load(&a[929]));
+    let wd5_3 = L::load(cpu, load(&a[992]));
+    let n1953 = L::load(cpu, load(&a[984]));
+    let v6_5 = L::load(cpu, load(&a[1105]));
+    let qdr6 = L::load(cpu, load(&a[944]));
+    let wd6_3 = (-qdr6).madd(v6_5, (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, n1953)));
+    let v6_3 = L::load(cpu, load(&a[1104]));
+    let n1963 = L::load(cpu, load(&a[985]));
+    let wd6_5 = qdr6.madd(v6_3, wd5_5.madd(X6_00, wd5_3.madd(X6_20, n1963)));
+    let n2143 = L::load(cpu, load(&a[1110]));
+    let f6_7_1 = n2143 - wd6_5;
+    store(&a[1152], f6_7_1.store());
+    let n2191 = L::load(cpu, load(&a[1111]));
+    let f6_8_2 = n2191 - wd6_3;
+    store(&a[1153], f6_8_2.store());
 }
-/// Task 47 `adot_5^1..10+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `wd_6+f_6^1,7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2933,100 +2712,18 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = L::load(cpu, load(&a[1008]));
-    let v5_4 = L::load(cpu, load(&a[883]));
-    let ebar5_4 = w5_4 - v5_4;
-    store(&a[1184], ebar5_4.store());
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let f5_1_2 = L::load(cpu, load(&a[1121]));
-    let ebar5_2 = L::load(cpu, load(&a[686]));
-    let adot5_1_t1 = L::load(cpu, load(&a[1081]));
-    let f5_1_0 = L::load(cpu, load(&a[1080]));
-    let ebar5_0 = L::load(cpu, load(&a[1010]));
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
-    store(&a[353], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let f5_2_2 = L::load(cpu, load(&a[1122]));
-    let n1724 = L::load(cpu, load(&a[1152]));
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, n1724));
-    store(&a[354], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[1123]));
-    let adot5_2_t1 = L::load(cpu, load(&a[1083]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[355], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let f5_4_2 = L::load(cpu, load(&a[1168]));
-    let f5_4_1 = L::load(cpu, load(&a[1088]));
-    let ebar5_1 = L::load(cpu, load(&a[794]));
-    let f5_4_0 = L::load(cpu, load(&a[1169]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[356], adot5_4.store());
-    let f5_5_0 = L::load(cpu, load(&a[1170]));
-    let f5_5_1 = L::load(cpu, load(&a[1016]));
-    let n1775 = ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0);
-    store(&a[1185], n1775.store());
-    let f5_6_0 = L::load(cpu, load(&a[1171]));
-    let f5_6_1 = L::load(cpu, load(&a[1124]));
-    let n1791 = ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0);
-    store(&a[1186], n1791.store());
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_7_5 = L::load(cpu, load(&a[1155]));
-    let ebar5_5 = L::load(cpu, load(&a[1072]));
-    let f5_7_4 = L::load(cpu, load(&a[1026]));
-    let f5_7_3 = L::load(cpu, load(&a[1153]));
-    let ebar5_3 = L::load(cpu, load(&a[809]));
-    let f5_7_2 = L::load(cpu, load(&a[1105]));
-    let f5_7_1 = L::load(cpu, load(&a[1154]));
-    let f5_7_0 = L::load(cpu, load(&a[1172]));
-    let adot5_7 = p5_7
-        * (ebar5_5
-            .madd(
-                f5_7_5,
-                ebar5_4
-                    .madd(
-                        f5_7_4,
-                        ebar5_3
-                            .madd(
-                                f5_7_3,
-                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
-                            ),
-                    ),
-            ));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_8_5 = L::load(cpu, load(&a[1092]));
-    let f5_8_4 = L::load(cpu, load(&a[1137]));
-    let f5_8_3 = L::load(cpu, load(&a[1156]));
-    let f5_8_2 = L::load(cpu, load(&a[1139]));
-    let f5_8_0 = L::load(cpu, load(&a[1138]));
-    let adot5_8 = p5_8
-        * (ebar5_5
-            .madd(
-                f5_8_5,
-                ebar5_4
-                    .madd(
-                        f5_8_4,
-                        ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
-                    ),
-            ));
-    store(&a[360], adot5_8.store());
-    let f5_9_1 = L::load(cpu, load(&a[1157]));
-    let n1956 = L::load(cpu, load(&a[1107]));
-    let n1961 = (-ebar5_2).madd(f5_7_0, ebar5_1.madd(f5_9_1, n1956));
-    store(&a[1187], n1961.store());
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let f5_10_5 = L::load(cpu, load(&a[1141]));
-    let f5_10_1 = L::load(cpu, load(&a[1094]));
-    let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_10_5,
-                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_9_1, ebar5_1 * f5_10_1)),
-            ));
-    store(&a[362], adot5_10.store());
+    let wd5_4 = L::load(cpu, load(&a[993]));
+    let wd5_0 = L::load(cpu, load(&a[961]));
+    let wd6_4 = (-L::c(cpu, 0.09465)).madd(wd5_0, wd5_4);
+    let f6_1_t6 = L::load(cpu, load(&a[1109]));
+    let w6_0 = L::load(cpu, load(&a[956]));
+    let f6_1_t4 = L::load(cpu, load(&a[1108]));
+    let w6_2 = L::load(cpu, load(&a[957]));
+    let f6_7_2 = wd6_4
+        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
+    store(&a[1168], f6_7_2.store());
 }
-/// Task 48 `wd_6+f_6^1,8,10`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `f_6^1..6+F_6+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3041,43 +2738,66 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = L::load(cpu, load(&a[864]));
-    let v6_5 = L::load(cpu, load(&a[1044]));
-    let wd6_t2 = qdr6 * v6_5;
-    let X6_00 = L::load(cpu, load(&a[849]));
-    let wd5_3 = L::load(cpu, load(&a[905]));
-    let wd5_1 = L::load(cpu, load(&a[1040]));
-    let X6_20 = L::load(cpu, load(&a[848]));
-    let wd5_5 = L::load(cpu, load(&a[904]));
-    let wd6_t4 = (-wd5_5)
-        .madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * (wd5_1 * X6_00)));
-    let wd6_3 = wd6_t4 - wd6_t2;
-    store(&a[1200], wd6_3.store());
-    let v6_3 = L::load(cpu, load(&a[1043]));
-    let wd6_5 = qdr6
+    let f6_1_t9 = L::load(cpu, load(&a[1125]));
+    let f6_1_t10 = L::load(cpu, load(&a[1126]));
+    let f6_1_1 = f6_1_t9 + f6_1_t10;
+    store(&a[1184], f6_1_1.store());
+    let wd6_0 = L::load(cpu, load(&a[966]));
+    let f6_1_t7 = L::load(cpu, load(&a[1123]));
+    let f6_1_t8 = L::load(cpu, load(&a[1124]));
+    let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
+    store(&a[1185], f6_1_0.store());
+    let wd6_1 = L::load(cpu, load(&a[986]));
+    let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
+    store(&a[1186], f6_2_1.store());
+    let wd6_2 = L::load(cpu, load(&a[967]));
+    let f6_1_t11 = L::load(cpu, load(&a[1127]));
+    let f6_1_t12 = L::load(cpu, load(&a[1128]));
+    let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
+    store(&a[1187], f6_3_2.store());
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
+    store(&a[1188], f6_4_0.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
+    store(&a[1189], f6_4_1.store());
+    let ebar6_0 = L::load(cpu, load(&a[1121]));
+    let n2076 = ebar6_0 * f6_4_0;
+    store(&a[1190], n2076.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
+    store(&a[1191], f6_5_0.store());
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
+    store(&a[1192], f6_5_2.store());
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
+    store(&a[1193], f6_6_1.store());
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
+    store(&a[1194], f6_6_2.store());
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let n2286 = a6_1 * f6_1_1;
+    store(&a[1195], n2286.store());
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let f6_3_0 = L::load(cpu, load(&a[1130]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let n2317 = L::load(cpu, load(&a[1142]));
+    let n2321 = L::c(cpu, 2.0)
         .madd(
-            v6_3,
-            wd5_5.madd(X6_00, wd5_3.madd(X6_20, L::c(cpu, 0.09465) * (wd5_1 * X6_20))),
+            n2317,
+            a6_5
+                .madd(
+                    f6_5_0,
+                    a6_4
+                        .madd(
+                            f6_4_0,
+                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
+                        ),
+                ),
         );
-    store(&a[1201], wd6_5.store());
-    let w6_4 = L::load(cpu, load(&a[1019]));
-    let f6_1_t3 = L::load(cpu, load(&a[876]));
-    let f6_1_t16 = w6_4 * f6_1_t3;
-    store(&a[1202], f6_1_t16.store());
-    let f6_1_t9 = L::load(cpu, load(&a[1022]));
-    let f6_8_t1 = f6_1_t3 * f6_1_t9;
-    store(&a[1203], f6_8_t1.store());
-    let f6_1_t6 = L::load(cpu, load(&a[1048]));
-    let w6_1 = L::load(cpu, load(&a[874]));
-    let f6_8_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
-    store(&a[1204], f6_8_t4.store());
-    let f6_8_t3 = L::load(cpu, load(&a[1037]));
-    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
-    store(&a[1205], f6_8_2.store());
-    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
-    store(&a[1206], f6_10_3.store());
+    store(&a[1196], n2321.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2328 = a6_7 * f6_5_0;
+    store(&a[1197], n2328.store());
 }
-/// Task 49 `f_6^1,3..9+F_6`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `F_5..6+….1`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3092,55 +2812,83 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_2 = L::load(cpu, load(&a[1028]));
-    let f6_1_t14 = L::load(cpu, load(&a[1030]));
-    let f6_1_t15 = L::load(cpu, load(&a[1031]));
-    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
-    store(&a[1216], f6_3_2.store());
-    let w6_1 = L::load(cpu, load(&a[874]));
-    let f6_1_t2 = L::load(cpu, load(&a[1020]));
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let w6_0 = L::load(cpu, load(&a[1017]));
-    let f6_1_t1 = L::load(cpu, load(&a[875]));
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
-    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
-    store(&a[1217], f6_4_2.store());
-    let f6_1_t7 = L::load(cpu, load(&a[1021]));
-    let f6_5_t1 = f6_1_t1 * f6_1_t7;
-    let f6_1_t3 = L::load(cpu, load(&a[876]));
-    let w6_2 = L::load(cpu, load(&a[1018]));
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    store(&a[1218], f6_5_1.store());
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    store(&a[1219], f6_6_0.store());
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    store(&a[1220], f6_7_3.store());
-    let f6_6_t1 = L::load(cpu, load(&a[1034]));
-    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
-    store(&a[1221], f6_7_4.store());
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    store(&a[1222], f6_8_4.store());
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    store(&a[1223], f6_9_5.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let f6_2_2 = L::load(cpu, load(&a[1032]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2507 = a6_4
-        .madd(f6_4_2, a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)));
-    store(&a[1224], n2507.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let qdr6 = L::load(cpu, load(&a[944]));
+    let s6 = qd6 - qdr6;
+    let f6_7_2 = L::load(cpu, load(&a[1168]));
     let a6_7 = L::load(cpu, load(&a[278]));
-    let n2522 = a6_7 * f6_7_3;
-    store(&a[1225], n2522.store());
+    let f6_6_2 = L::load(cpu, load(&a[1194]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[1192]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2305 = L::load(cpu, load(&a[1140]));
+    let f6_3_2 = L::load(cpu, load(&a[1187]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let n2295 = L::load(cpu, load(&a[1139]));
+    let f6_8_2 = L::load(cpu, load(&a[1153]));
     let a6_8 = L::load(cpu, load(&a[279]));
-    let n2538 = a6_8.madd(f6_8_4, a6_7 * f6_7_4);
-    store(&a[1226], n2538.store());
+    let F6_2 = a6_8
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_2,
+                    a6_6
+                        .madd(
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0).madd(n2305, a6_3.madd(f6_3_2, n2295)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1200], F6_2.store());
+    let f6_7_1 = L::load(cpu, load(&a[1152]));
+    let n2321 = L::load(cpu, load(&a[1196]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = (-a6_9).madd(f6_7_2, (-a6_8).madd(f6_7_1, n2321));
+    store(&a[1201], F6_0.store());
+    let f6_6_1 = L::load(cpu, load(&a[1193]));
+    let n2311 = L::load(cpu, load(&a[1141]));
+    let f6_4_1 = L::load(cpu, load(&a[1189]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let f6_1_1 = L::load(cpu, load(&a[1184]));
+    let f6_2_1 = L::load(cpu, load(&a[1186]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let n2286 = L::load(cpu, load(&a[1195]));
+    let F6_1 = (-a6_9)
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_1,
+                    a6_6
+                        .madd(
+                            f6_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    n2311,
+                                    a6_4
+                                        .madd(
+                                            f6_4_1,
+                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, n2286)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1202], F6_1.store());
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_1);
+    store(&a[368], tau6.store());
+    let X6_00 = L::load(cpu, load(&a[929]));
+    let X6_20 = L::load(cpu, load(&a[928]));
+    let n2463 = X6_20.madd(F6_2, X6_00 * F6_0);
+    store(&a[1203], n2463.store());
 }
-/// Task 50 `wd_6+f_6^7,9..10+F_6`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `adot_6^1..10+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3155,37 +2903,77 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_0 = L::load(cpu, load(&a[884]));
-    let wd6_t5 = L::c(cpu, 0.09465) * wd5_0;
-    let wd5_4 = L::load(cpu, load(&a[1104]));
-    let wd6_4 = wd5_4 - wd6_t5;
-    let w6_3 = L::load(cpu, load(&a[1045]));
-    let f6_1_t3 = L::load(cpu, load(&a[876]));
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_1_t6 = L::load(cpu, load(&a[1048]));
-    let w6_0 = L::load(cpu, load(&a[1017]));
-    let f6_7_t5 = L::load(cpu, load(&a[1059]));
-    let f6_1_t17 = L::load(cpu, load(&a[1051]));
-    let f6_7_2 = wd6_4 + (f6_7_t3 + ((-w6_0).madd(f6_1_t6, f6_1_t17 + f6_7_t5)));
-    store(&a[1232], f6_7_2.store());
-    let n2412 = L::load(cpu, load(&a[1060]));
-    let f6_9_t1 = f6_7_t3 + n2412;
-    let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
-    store(&a[1233], f6_9_0.store());
-    let f6_5_t3 = L::load(cpu, load(&a[1131]));
-    let wd6_t3 = L::load(cpu, load(&a[1127]));
-    let wd6_t1 = L::load(cpu, load(&a[1126]));
-    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
-    store(&a[1234], f6_9_4.store());
-    let f6_10_4 = wd6_4 + f6_9_t1;
-    store(&a[1235], f6_10_4.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let n2538 = L::load(cpu, load(&a[1226]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, n2538));
-    store(&a[1236], F6_4.store());
+    let w6_1 = L::load(cpu, load(&a[958]));
+    let v6_1 = L::load(cpu, load(&a[1120]));
+    let ebar6_1 = w6_1 - v6_1;
+    let w6_4 = L::load(cpu, load(&a[1089]));
+    let v6_4 = L::load(cpu, load(&a[1088]));
+    let ebar6_4 = w6_4 - v6_4;
+    store(&a[1216], ebar6_4.store());
+    let f6_1_1 = L::load(cpu, load(&a[1184]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let f6_1_0 = L::load(cpu, load(&a[1185]));
+    let ebar6_0 = L::load(cpu, load(&a[1121]));
+    let n2043 = ebar6_0.madd(f6_1_0, adot6_1_t1);
+    store(&a[1217], n2043.store());
+    let f6_2_1 = L::load(cpu, load(&a[1186]));
+    let adot6_2_t1 = L::load(cpu, load(&a[1131]));
+    let n2055 = ebar6_1.madd(f6_2_1, -adot6_2_t1);
+    store(&a[1218], n2055.store());
+    let p6_3 = L::load(cpu, load(&a[180]));
+    let f6_3_2 = L::load(cpu, load(&a[1187]));
+    let ebar6_2 = L::load(cpu, load(&a[1122]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[371], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[181]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[1134]));
+    let f6_4_1 = L::load(cpu, load(&a[1189]));
+    let n2076 = L::load(cpu, load(&a[1190]));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0).madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, n2076)));
+    store(&a[372], adot6_4.store());
+    let f6_5_0 = L::load(cpu, load(&a[1191]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[1136]));
+    let n2095 = L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0);
+    store(&a[1219], n2095.store());
+    let p6_6 = L::load(cpu, load(&a[183]));
+    let f6_6_2 = L::load(cpu, load(&a[1194]));
+    let f6_6_1 = L::load(cpu, load(&a[1193]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[1137]));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
+    store(&a[374], adot6_6.store());
+    let f6_7_1 = L::load(cpu, load(&a[1152]));
+    let f6_7_2 = L::load(cpu, load(&a[1168]));
+    let n2154 = ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1);
+    store(&a[1220], n2154.store());
+    let p6_8 = L::load(cpu, load(&a[185]));
+    let ebar6_5 = L::load(cpu, load(&a[1107]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1138]));
+    let ebar6_3 = L::load(cpu, load(&a[1106]));
+    let f6_8_2 = L::load(cpu, load(&a[1153]));
+    let adot6_8 = p6_8
+        * (ebar6_5
+            .madd(
+                f6_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
+                    ),
+            ));
+    store(&a[376], adot6_8.store());
+    let n2244 = ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2)));
+    store(&a[1221], n2244.store());
+    let n2280 = (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2);
+    store(&a[1222], n2280.store());
 }
-/// Task 51 `adot_6^1..6+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `F_5..6+….2`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3200,56 +2988,50 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_0 = L::load(cpu, load(&a[1017]));
-    let v6_0 = L::load(cpu, load(&a[867]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[1248], ebar6_0.store());
-    let w6_1 = L::load(cpu, load(&a[874]));
-    let v6_1 = L::load(cpu, load(&a[798]));
-    let ebar6_1 = w6_1 - v6_1;
-    store(&a[1249], ebar6_1.store());
-    let w6_2 = L::load(cpu, load(&a[1018]));
-    let v6_2 = L::load(cpu, load(&a[868]));
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[1250], ebar6_2.store());
-    let f6_2_2 = L::load(cpu, load(&a[1032]));
-    let adot6_1_t1 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let f6_1_1 = L::load(cpu, load(&a[1053]));
-    let f6_1_0 = L::load(cpu, load(&a[1128]));
-    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0) - adot6_1_t1);
-    store(&a[369], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[1129]));
-    let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let f6_2_1 = L::load(cpu, load(&a[1054]));
-    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[370], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[1216]));
-    let f6_3_1 = L::load(cpu, load(&a[1055]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
-    store(&a[371], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2 = L::load(cpu, load(&a[1217]));
-    let f6_4_1 = L::load(cpu, load(&a[1130]));
-    let f6_4_0 = L::load(cpu, load(&a[1056]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[372], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[1132]));
-    let f6_5_1 = L::load(cpu, load(&a[1218]));
-    let f6_5_0 = L::load(cpu, load(&a[1033]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
-    store(&a[373], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[1058]));
-    let f6_6_1 = L::load(cpu, load(&a[1036]));
-    let f6_6_0 = L::load(cpu, load(&a[1219]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
-    store(&a[374], adot6_6.store());
+    let f6_4_t1 = L::load(cpu, load(&a[1132]));
+    let f6_5_t1 = L::load(cpu, load(&a[1135]));
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    store(&a[1232], f6_7_3_unscaled.store());
+    let f6_4_t2 = L::load(cpu, load(&a[1133]));
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[1233], f6_9_5_unscaled.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_1 = L::load(cpu, load(&a[1193]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_6_2 = L::load(cpu, load(&a[1194]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_8_2 = L::load(cpu, load(&a[1153]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_3 = (-a6_10)
+        .madd(
+            f6_8_2,
+            a6_9
+                .madd(
+                    f6_6_2,
+                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
+                ),
+        );
+    store(&a[1234], F6_3.store());
+    let f6_4_0 = L::load(cpu, load(&a[1188]));
+    let f6_4_1 = L::load(cpu, load(&a[1189]));
+    let f6_7_1 = L::load(cpu, load(&a[1152]));
+    let F6_5 = (-a6_10)
+        .madd(
+            f6_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
+        );
+    store(&a[1235], F6_5.store());
+    let X6_00 = L::load(cpu, load(&a[929]));
+    let F5_t1 = X6_00 * F6_3;
+    store(&a[1236], F5_t1.store());
+    let X6_20 = L::load(cpu, load(&a[928]));
+    let F5_t2 = X6_20 * F6_5;
+    store(&a[1237], F5_t2.store());
+    let n2477 = F5_t1 + F5_t2;
+    store(&a[1238], n2477.store());
 }
-/// Task 52 `f_6^1,7..8,10`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `adot_6^1..2,5,7,9..10`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3264,37 +3046,55 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t1 = L::load(cpu, load(&a[875]));
-    let f6_1_t9 = L::load(cpu, load(&a[1022]));
-    let f6_1_t18 = f6_1_t1 * f6_1_t9;
-    let f6_1_t2 = L::load(cpu, load(&a[1020]));
-    let w6_3 = L::load(cpu, load(&a[1045]));
-    let f6_1_t19 = w6_3.madd(f6_1_t2, f6_1_t18);
-    let w6_0 = L::load(cpu, load(&a[1017]));
-    let f6_1_t5 = L::load(cpu, load(&a[1029]));
-    let f6_1_t20 = w6_0 * f6_1_t5;
-    let w6_4 = L::load(cpu, load(&a[1019]));
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_1_t8 = L::load(cpu, load(&a[1049]));
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    store(&a[1264], f6_7_t2.store());
-    let f6_1_t4 = L::load(cpu, load(&a[1047]));
-    let w6_1 = L::load(cpu, load(&a[874]));
-    let f6_7_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
-    let f6_1_t7 = L::load(cpu, load(&a[1021]));
-    let n2295 = f6_1_t5.madd(f6_1_t7, f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1);
-    store(&a[1265], n2295.store());
-    let f6_9_2 = f6_1_t4.madd(f6_1_t7, w6_0 * f6_1_t4);
-    store(&a[1266], f6_9_2.store());
-    let f6_8_t2 = L::c(cpu, 2.0) * f6_1_t20;
-    let n2357 = f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2));
-    store(&a[1267], n2357.store());
-    let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    store(&a[1268], f6_10_2.store());
-    let n2471 = f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4));
-    store(&a[1269], n2471.store());
+    let ebar6_2 = L::load(cpu, load(&a[1122]));
+    let f6_2_2 = L::load(cpu, load(&a[1129]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
+    let p6_1 = L::load(cpu, load(&a[178]));
+    let n2043 = L::load(cpu, load(&a[1217]));
+    let adot6_1 = p6_1 * (n2043 - adot6_1_t2);
+    store(&a[369], adot6_1.store());
+    let p6_2 = L::load(cpu, load(&a[179]));
+    let n2055 = L::load(cpu, load(&a[1218]));
+    let adot6_2 = p6_2 * (adot6_1_t2 + n2055);
+    store(&a[370], adot6_2.store());
+    let p6_5 = L::load(cpu, load(&a[182]));
+    let f6_5_2 = L::load(cpu, load(&a[1192]));
+    let n2095 = L::load(cpu, load(&a[1219]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, n2095));
+    store(&a[373], adot6_5.store());
+    let p6_7 = L::load(cpu, load(&a[184]));
+    let f6_4_0 = L::load(cpu, load(&a[1188]));
+    let ebar6_5 = L::load(cpu, load(&a[1107]));
+    let f6_5_0 = L::load(cpu, load(&a[1191]));
+    let ebar6_4 = L::load(cpu, load(&a[1216]));
+    let f6_7_3_unscaled = L::load(cpu, load(&a[1232]));
+    let ebar6_3 = L::load(cpu, load(&a[1106]));
+    let n2154 = L::load(cpu, load(&a[1220]));
+    let adot6_7 = p6_7
+        * ((-ebar6_5)
+            .madd(
+                f6_4_0,
+                ebar6_4
+                    .madd(
+                        f6_5_0,
+                        (-L::c(cpu, 2.0)).madd(ebar6_3 * f6_7_3_unscaled, n2154),
+                    ),
+            ));
+    store(&a[375], adot6_7.store());
+    let p6_9 = L::load(cpu, load(&a[186]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[1233]));
+    let n2244 = L::load(cpu, load(&a[1221]));
+    let adot6_9 = p6_9
+        * ((-L::c(cpu, 2.0))
+            .madd(ebar6_5 * f6_9_5_unscaled, (-ebar6_4).madd(f6_5_2, n2244)));
+    store(&a[377], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[187]));
+    let f6_7_1 = L::load(cpu, load(&a[1152]));
+    let n2280 = L::load(cpu, load(&a[1222]));
+    let adot6_10 = p6_10 * ((-ebar6_5).madd(f6_7_1, n2280));
+    store(&a[378], adot6_10.store());
 }
-/// Task 53 `f_6^7,9..10+F_6+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `F_3..5.1`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3309,78 +3109,28 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = L::load(cpu, load(&a[81]));
-    let qdr6 = L::load(cpu, load(&a[864]));
-    let s6 = qd6 - qdr6;
-    let f6_7_t2 = L::load(cpu, load(&a[1264]));
-    let n2295 = L::load(cpu, load(&a[1265]));
-    let wd6_5 = L::load(cpu, load(&a[1201]));
-    let f6_7_1 = n2295 - f6_7_t2 - wd6_5;
-    store(&a[1280], f6_7_1.store());
-    let wd6_3 = L::load(cpu, load(&a[1200]));
-    let f6_8_t3 = L::load(cpu, load(&a[1037]));
-    let f6_1_t16 = L::load(cpu, load(&a[1202]));
-    let f6_8_t4 = L::load(cpu, load(&a[1204]));
-    let f6_8_t1 = L::load(cpu, load(&a[1203]));
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
-    store(&a[1281], f6_9_1.store());
-    let f6_1_t6 = L::load(cpu, load(&a[1048]));
-    let w6_3 = L::load(cpu, load(&a[1045]));
-    let f6_1_t8 = L::load(cpu, load(&a[1049]));
-    let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
-    store(&a[1282], f6_10_1.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_9_2 = L::load(cpu, load(&a[1266]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[1036]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_1 = L::load(cpu, load(&a[1218]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_1 = L::load(cpu, load(&a[1130]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let f6_3_1 = L::load(cpu, load(&a[1055]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let f6_2_1 = L::load(cpu, load(&a[1054]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let f6_1_1 = L::load(cpu, load(&a[1053]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_1 = a6_10
-        .madd(
-            f6_10_1,
-            a6_9
-                .madd(
-                    f6_9_1,
-                    (-a6_8)
-                        .madd(
-                            f6_9_2,
-                            a6_7
-                                .madd(
-                                    f6_7_1,
-                                    a6_6
-                                        .madd(
-                                            f6_6_1,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_1,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_1,
-                                                            a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1283], F6_1.store());
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[368], tau6.store());
+    let f5_7_1 = L::load(cpu, load(&a[1016]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2452 = L::load(cpu, load(&a[1031]));
+    let F6_3 = L::load(cpu, load(&a[1234]));
+    let X6_20 = L::load(cpu, load(&a[928]));
+    let F6_5 = L::load(cpu, load(&a[1235]));
+    let X6_00 = L::load(cpu, load(&a[929]));
+    let F5_5 = (-a5_10).madd(f5_7_1, n2452) + ((-X6_20).madd(F6_3, X6_00 * F6_5));
+    store(&a[1248], F5_5.store());
+    let f4_7_1 = L::load(cpu, load(&a[880]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[844]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2554 = L::load(cpu, load(&a[907]));
+    let F4_5 = F5_5
+        + ((-a4_10).madd(f4_7_1, (-L::c(cpu, 2.0)).madd(a4_9 * f4_9_5_unscaled, n2554)));
+    store(&a[1249], F4_5.store());
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let F3_t2 = X4_20 * F4_5;
+    store(&a[1250], F3_t2.store());
 }
-/// Task 54 `f_6^7..10+F_5..6`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `F_4`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3395,44 +3145,79 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t13 = L::load(cpu, load(&a[1050]));
-    let f6_1_t21 = L::load(cpu, load(&a[1052]));
-    let wd6_1 = L::load(cpu, load(&a[1046]));
-    let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
-    store(&a[1296], f6_7_5.store());
-    let f6_6_t2 = L::load(cpu, load(&a[1035]));
-    let wd6_2 = L::load(cpu, load(&a[1028]));
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    store(&a[1297], f6_8_3.store());
-    let f6_6_t3 = L::load(cpu, load(&a[1057]));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    store(&a[1298], f6_9_3.store());
-    let wd6_5 = L::load(cpu, load(&a[1201]));
-    let n2471 = L::load(cpu, load(&a[1269]));
-    let f6_10_5 = wd6_5 + n2471;
-    store(&a[1299], f6_10_5.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2522 = L::load(cpu, load(&a[1225]));
-    let f6_10_3 = L::load(cpu, load(&a[1206]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, n2522)));
-    store(&a[1300], F6_3.store());
-    let f6_9_5 = L::load(cpu, load(&a[1223]));
-    let f6_4_1 = L::load(cpu, load(&a[1130]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    store(&a[1301], F6_5.store());
-    let X6_00 = L::load(cpu, load(&a[849]));
-    let F5_t1 = X6_00 * F6_3;
-    store(&a[1302], F5_t1.store());
-    let X6_20 = L::load(cpu, load(&a[848]));
-    let F5_t2 = X6_20 * F6_5;
-    store(&a[1303], F5_t2.store());
-    let n2655 = F5_t1 + F5_t2;
-    store(&a[1304], n2655.store());
+    let f4_7_2 = L::load(cpu, load(&a[881]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_2 = L::load(cpu, load(&a[904]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_9_4 = L::load(cpu, load(&a[903]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2510 = L::load(cpu, load(&a[848]));
+    let f4_3_2 = L::load(cpu, load(&a[867]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let f4_2_2 = L::load(cpu, load(&a[866]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let f4_8_2 = L::load(cpu, load(&a[882]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2548 = a4_8
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            (-a4_5)
+                                .madd(
+                                    f4_9_4,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            n2510,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1264], n2548.store());
+    let f4_7_1 = L::load(cpu, load(&a[880]));
+    let n2523 = L::load(cpu, load(&a[849]));
+    let f4_5_0 = L::load(cpu, load(&a[868]));
+    let n2512 = L::load(cpu, load(&a[906]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2563 = (-a4_9)
+        .madd(
+            f4_7_2,
+            (-a4_8).madd(f4_7_1, L::c(cpu, 2.0).madd(n2523, a4_5.madd(f4_5_0, n2512))),
+        );
+    store(&a[1265], n2563.store());
+    let f4_7_3_unscaled = L::load(cpu, load(&a[841]));
+    let f4_6_1 = L::load(cpu, load(&a[840]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2574 = (-a4_10)
+        .madd(
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
+                ),
+        );
+    store(&a[1266], n2574.store());
+    let f4_8_4_unscaled = L::load(cpu, load(&a[842]));
+    let n2575 = a4_10
+        .madd(
+            f4_7_2,
+            a4_9
+                .madd(
+                    f4_9_4,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
+                ),
+        );
+    store(&a[1267], n2575.store());
 }
-/// Task 55 `f_5^9+F_3..5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `F_4..6`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3447,35 +3232,31 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_4_t3 = L::load(cpu, load(&a[1085]));
-    let f5_4_t4 = L::load(cpu, load(&a[1015]));
-    let f5_4_t1 = L::load(cpu, load(&a[1084]));
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    store(&a[1312], f5_9_5.store());
-    let f5_10_5 = L::load(cpu, load(&a[1141]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_5 = L::load(cpu, load(&a[1092]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_5 = L::load(cpu, load(&a[1155]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let F6_3 = L::load(cpu, load(&a[1300]));
-    let X6_20 = L::load(cpu, load(&a[848]));
-    let F6_5 = L::load(cpu, load(&a[1301]));
-    let X6_00 = L::load(cpu, load(&a[849]));
-    let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)))
-        + ((-X6_20).madd(F6_3, X6_00 * F6_5));
-    store(&a[1313], F5_5.store());
-    let f4_8_0 = L::load(cpu, load(&a[950]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2735 = L::load(cpu, load(&a[940]));
-    let F4_5 = F5_5 + (a4_10.madd(f4_8_0, n2735));
-    store(&a[1314], F4_5.store());
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let F3_t2 = X4_20 * F4_5;
-    store(&a[1315], F3_t2.store());
+    let f6_5_2 = L::load(cpu, load(&a[1192]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let n2338 = L::load(cpu, load(&a[1143]));
+    let n2328 = L::load(cpu, load(&a[1197]));
+    let f6_7_2 = L::load(cpu, load(&a[1168]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_4 = a6_10
+        .madd(f6_7_2, (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(n2338, n2328)));
+    store(&a[1280], F6_4.store());
+    let n2458 = L::load(cpu, load(&a[1044]));
+    let n2477 = L::load(cpu, load(&a[1238]));
+    let F5_3 = n2458 + n2477;
+    let n2459 = L::load(cpu, load(&a[1063]));
+    let F5_4 = F6_4 + n2459;
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let F4_t1 = X5_00 * F5_3;
+    store(&a[1281], F4_t1.store());
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let F4_t2 = X5_01 * F5_4;
+    store(&a[1282], F4_t2.store());
+    let n2575 = L::load(cpu, load(&a[1267]));
+    let F4_4 = n2575 + (X5_00.madd(F5_4, X5_01 * F5_3));
+    store(&a[1283], F4_4.store());
 }
-/// Task 56 `adot_5^5..6,9`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `F_3..5+tau_5`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3490,29 +3271,29 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[1089]));
-    let ebar5_2 = L::load(cpu, load(&a[686]));
-    let n1775 = L::load(cpu, load(&a[1185]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, n1775));
-    store(&a[357], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[1041]));
-    let n1791 = L::load(cpu, load(&a[1186]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1791));
-    store(&a[358], adot5_6.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let f5_9_5 = L::load(cpu, load(&a[1312]));
-    let ebar5_5 = L::load(cpu, load(&a[1072]));
-    let f5_9_4 = L::load(cpu, load(&a[1093]));
-    let ebar5_4 = L::load(cpu, load(&a[1184]));
-    let ebar5_3 = L::load(cpu, load(&a[809]));
-    let n1961 = L::load(cpu, load(&a[1187]));
-    let adot5_9 = p5_9
-        * (ebar5_5.madd(f5_9_5, ebar5_4.madd(f5_9_4, ebar5_3.madd(f5_6_2, n1961))));
-    store(&a[361], adot5_9.store());
+    let f5_8_2 = L::load(cpu, load(&a[1041]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2421 = L::load(cpu, load(&a[1061]));
+    let F6_0 = L::load(cpu, load(&a[1201]));
+    let X6_20 = L::load(cpu, load(&a[928]));
+    let F6_2 = L::load(cpu, load(&a[1200]));
+    let X6_00 = L::load(cpu, load(&a[929]));
+    let F5_2 = a5_8.madd(f5_8_2, n2421) + ((-X6_20).madd(F6_0, X6_00 * F6_2));
+    let s5 = L::load(cpu, load(&a[593]));
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = (-kd5).madd(s5, F5_2);
+    store(&a[352], tau5.store());
+    let n2548 = L::load(cpu, load(&a[1264]));
+    let F4_t2 = L::load(cpu, load(&a[1282]));
+    let F4_t1 = L::load(cpu, load(&a[1281]));
+    let F4_2 = n2548
+        + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
+    store(&a[1296], F4_2.store());
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let n2693 = X4_20 * F4_2;
+    store(&a[1297], n2693.store());
 }
-/// Task 57 `F_5..6+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `F_3..5.2`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3527,61 +3308,29 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_5 = L::load(cpu, load(&a[1201]));
-    let n2357 = L::load(cpu, load(&a[1267]));
-    let f6_8_0 = wd6_5 + n2357;
-    store(&a[1328], f6_8_0.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_6_0 = L::load(cpu, load(&a[1219]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_0 = L::load(cpu, load(&a[1033]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_0 = L::load(cpu, load(&a[1056]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2499 = L::load(cpu, load(&a[1133]));
-    let f6_9_0 = L::load(cpu, load(&a[1233]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_0 = a6_9
-        .madd(
-            f6_9_0,
-            a6_8
-                .madd(
-                    f6_8_0,
-                    a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, a6_4.madd(f6_4_0, n2499))),
-                ),
-        );
-    let f6_9_2 = L::load(cpu, load(&a[1266]));
-    let f6_8_2 = L::load(cpu, load(&a[1205]));
-    let f6_7_2 = L::load(cpu, load(&a[1232]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_2 = L::load(cpu, load(&a[1058]));
-    let f6_5_2 = L::load(cpu, load(&a[1132]));
-    let n2507 = L::load(cpu, load(&a[1224]));
-    let f6_10_2 = L::load(cpu, load(&a[1268]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_2 = a6_10
-        .madd(
-            f6_10_2,
-            a6_9
-                .madd(
-                    f6_9_2,
-                    a6_8
-                        .madd(
-                            f6_8_2,
-                            a6_7
-                                .madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2507))),
-                        ),
-                ),
-        );
-    let X6_20 = L::load(cpu, load(&a[848]));
-    let X6_00 = L::load(cpu, load(&a[849]));
-    let F6_4 = L::load(cpu, load(&a[1236]));
-    let n2644 = (-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0));
-    store(&a[1329], n2644.store());
-    let n2654 = (-X6_20).madd(F6_0, X6_00 * F6_2);
-    store(&a[1330], n2654.store());
+    let n2447 = L::load(cpu, load(&a[1062]));
+    let F6_4 = L::load(cpu, load(&a[1280]));
+    let n2463 = L::load(cpu, load(&a[1203]));
+    let F5_0 = n2447 + ((-L::c(cpu, 0.09465)).madd(F6_4, n2463));
+    store(&a[1312], F5_0.store());
+    let n2448 = L::load(cpu, load(&a[1043]));
+    let F5_t2 = L::load(cpu, load(&a[1237]));
+    let F5_t1 = L::load(cpu, load(&a[1236]));
+    let F6_1 = L::load(cpu, load(&a[1202]));
+    let F5_1 = n2448
+        + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
+    store(&a[1313], F5_1.store());
+    let n2563 = L::load(cpu, load(&a[1265]));
+    let F5_5 = L::load(cpu, load(&a[1248]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let F4_0 = n2563 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
+    store(&a[1314], F4_0.store());
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let n2705 = X4_20 * F4_0;
+    store(&a[1315], n2705.store());
 }
-/// Task 58 `adot_6^7..10+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `F_2..4`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3596,103 +3345,34 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_20 = L::load(cpu, load(&a[848]));
-    let w5_3 = L::load(cpu, load(&a[808]));
-    let n2057 = L::load(cpu, load(&a[873]));
-    let X6_00 = L::load(cpu, load(&a[849]));
-    let w5_5 = L::load(cpu, load(&a[866]));
-    let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, L::c(cpu, 0.09465) * n2057));
-    let w6_3 = L::load(cpu, load(&a[1045]));
-    let v6_3 = L::load(cpu, load(&a[1043]));
-    let ebar6_3 = w6_3 - v6_3;
-    let w6_4 = L::load(cpu, load(&a[1019]));
-    let v6_4 = L::load(cpu, load(&a[1027]));
-    let ebar6_4 = w6_4 - v6_4;
-    let v6_5 = L::load(cpu, load(&a[1044]));
-    let ebar6_5 = w6_5 - v6_5;
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let f6_7_5 = L::load(cpu, load(&a[1296]));
-    let f6_7_4 = L::load(cpu, load(&a[1221]));
-    let f6_7_3 = L::load(cpu, load(&a[1220]));
-    let f6_7_2 = L::load(cpu, load(&a[1232]));
-    let ebar6_2 = L::load(cpu, load(&a[1250]));
-    let f6_7_1 = L::load(cpu, load(&a[1280]));
-    let ebar6_1 = L::load(cpu, load(&a[1249]));
-    let adot6_7 = p6_7
-        * (ebar6_5
-            .madd(
-                f6_7_5,
-                ebar6_4
-                    .madd(
-                        f6_7_4,
-                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
-                    ),
-            ));
-    store(&a[375], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_4_1 = L::load(cpu, load(&a[1130]));
-    let f6_8_4 = L::load(cpu, load(&a[1222]));
-    let f6_8_3 = L::load(cpu, load(&a[1297]));
-    let f6_8_2 = L::load(cpu, load(&a[1205]));
-    let f6_9_2 = L::load(cpu, load(&a[1266]));
-    let f6_8_0 = L::load(cpu, load(&a[1328]));
-    let ebar6_0 = L::load(cpu, load(&a[1248]));
-    let adot6_8 = p6_8
-        * (ebar6_5
-            .madd(
-                f6_4_1,
-                ebar6_4
-                    .madd(
-                        f6_8_4,
-                        ebar6_3
-                            .madd(
-                                f6_8_3,
-                                ebar6_2
-                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
-                            ),
-                    ),
-            ));
-    store(&a[376], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5 = L::load(cpu, load(&a[1223]));
-    let f6_9_4 = L::load(cpu, load(&a[1234]));
-    let f6_9_3 = L::load(cpu, load(&a[1298]));
-    let f6_9_1 = L::load(cpu, load(&a[1281]));
-    let f6_9_0 = L::load(cpu, load(&a[1233]));
-    let adot6_9 = p6_9
-        * (ebar6_5
-            .madd(
-                f6_9_5,
-                ebar6_4
-                    .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_9_3,
-                                ebar6_2.madd(f6_9_2, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
-                            ),
-                    ),
-            ));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
-    let f6_10_5 = L::load(cpu, load(&a[1299]));
-    let f6_10_4 = L::load(cpu, load(&a[1235]));
-    let f6_10_3 = L::load(cpu, load(&a[1206]));
-    let f6_10_2 = L::load(cpu, load(&a[1268]));
-    let f6_10_1 = L::load(cpu, load(&a[1282]));
-    let adot6_10 = p6_10
-        * (ebar6_5
-            .madd(
-                f6_10_5,
-                ebar6_4
-                    .madd(
-                        f6_10_4,
-                        ebar6_3.madd(f6_10_3, ebar6_2.madd(f6_10_2, ebar6_1 * f6_10_1)),
-                    ),
-            ));
-    store(&a[378], adot6_10.store());
+    let n2574 = L::load(cpu, load(&a[1266]));
+    let F4_t2 = L::load(cpu, load(&a[1282]));
+    let F4_t1 = L::load(cpu, load(&a[1281]));
+    let F4_3 = n2574 + (F4_t1 - F4_t2);
+    let X4_00_neg = L::load(cpu, load(&a[512]));
+    let F3_t1 = X4_00_neg * F4_3;
+    store(&a[1328], F3_t1.store());
+    let n2688 = L::load(cpu, load(&a[763]));
+    let F3_t2 = L::load(cpu, load(&a[1250]));
+    let F3_3 = n2688 + (F3_t2 - F3_t1);
+    let f3_7_1 = L::load(cpu, load(&a[757]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2682 = L::load(cpu, load(&a[770]));
+    let F4_5 = L::load(cpu, load(&a[1249]));
+    let X4_20 = L::load(cpu, load(&a[513]));
+    let F3_5 = (-a3_10).madd(f3_7_1, n2682) - (X4_00_neg.madd(F4_5, X4_20 * F4_3));
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let F2_t1 = X3_20 * F3_3;
+    store(&a[1329], F2_t1.store());
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let F2_t2 = X3_00 * F3_5;
+    store(&a[1330], F2_t2.store());
+    let F2_t3 = X3_00 * F3_3;
+    store(&a[1331], F2_t3.store());
+    let F2_t4 = X3_20 * F3_5;
+    store(&a[1332], F2_t4.store());
 }
-/// Task 59 `F_3..5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `adot_2^6,9+F_1..2`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3707,34 +3387,37 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_9_0 = L::load(cpu, load(&a[1106]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_0 = L::load(cpu, load(&a[1138]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2605 = L::load(cpu, load(&a[1173]));
-    let n2644 = L::load(cpu, load(&a[1329]));
-    let F5_0 = a5_9.madd(f5_9_0, a5_8.madd(f5_8_0, n2605)) + n2644;
-    store(&a[1344], F5_0.store());
-    let f5_10_1 = L::load(cpu, load(&a[1094]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2626 = L::load(cpu, load(&a[1158]));
-    let F5_t2 = L::load(cpu, load(&a[1303]));
-    let F5_t1 = L::load(cpu, load(&a[1302]));
-    let F6_1 = L::load(cpu, load(&a[1283]));
-    let F5_1 = a5_10.madd(f5_10_1, n2626)
-        + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
-    store(&a[1345], F5_1.store());
-    let n2741 = L::load(cpu, load(&a[995]));
-    let F5_5 = L::load(cpu, load(&a[1313]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let F4_0 = n2741 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
-    store(&a[1346], F4_0.store());
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let n2862 = X4_20 * F4_0;
-    store(&a[1347], n2862.store());
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let adot2_6_t1 = L::load(cpu, load(&a[704]));
+    let n417 = L::load(cpu, load(&a[675]));
+    let adot2_6 = p2_6 * (n417 + adot2_6_t1);
+    store(&a[310], adot2_6.store());
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let f2_9_1 = L::load(cpu, load(&a[688]));
+    let s2 = L::load(cpu, load(&a[624]));
+    let n520 = L::load(cpu, load(&a[705]));
+    let n530 = L::load(cpu, load(&a[706]));
+    let adot2_9 = p2_9
+        * (L::c(cpu, 0.2717)
+            .madd(n530, -(L::c(cpu, 0.13585).madd(adot2_6_t1, s2.madd(f2_9_1, n520)))));
+    store(&a[313], adot2_9.store());
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2806 = L::load(cpu, load(&a[709]));
+    let F2_t4 = L::load(cpu, load(&a[1332]));
+    let F2_t3 = L::load(cpu, load(&a[1331]));
+    let F2_3 = a2_10.madd(f2_9_1, n2806) + (F2_t3 + F2_t4);
+    let n2816 = L::load(cpu, load(&a[710]));
+    let F2_t1 = L::load(cpu, load(&a[1329]));
+    let F2_t2 = L::load(cpu, load(&a[1330]));
+    let F2_5 = n2816 + (F2_t2 - F2_t1);
+    let X2_00_neg = L::load(cpu, load(&a[416]));
+    let n2901 = X2_00_neg * F2_3;
+    store(&a[1344], n2901.store());
+    let X2_20 = L::load(cpu, load(&a[417]));
+    let n2904 = X2_20 * F2_5;
+    store(&a[1345], n2904.store());
 }
-/// Task 60 `F_4..5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `F_2..4+tau_2..4`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3749,35 +3432,44 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2636 = L::load(cpu, load(&a[1159]));
-    let n2655 = L::load(cpu, load(&a[1304]));
-    let F5_3 = n2636 + n2655;
-    let F6_4 = L::load(cpu, load(&a[1236]));
-    let f5_7_2 = L::load(cpu, load(&a[1105]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_4 = L::load(cpu, load(&a[1093]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2616 = L::load(cpu, load(&a[1142]));
-    let F5_4 = F6_4 + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, n2616)));
-    let f4_9_3 = L::load(cpu, load(&a[935]));
+    let f4_8_2 = L::load(cpu, load(&a[882]));
     let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_3 = L::load(cpu, load(&a[952]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2706 = L::load(cpu, load(&a[838]));
-    let f4_10_3 = L::load(cpu, load(&a[955]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2743 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, n2706)));
-    store(&a[1360], n2743.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let F4_t1 = X5_00 * F5_3;
-    store(&a[1361], F4_t1.store());
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let F4_t2 = X5_01 * F5_4;
-    store(&a[1362], F4_t2.store());
-    let n2766 = X5_00.madd(F5_4, X5_01 * F5_3);
-    store(&a[1363], n2766.store());
+    let n2537 = L::load(cpu, load(&a[912]));
+    let F5_1 = L::load(cpu, load(&a[1313]));
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let F5_0 = L::load(cpu, load(&a[1312]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let F4_1 = (-a4_9).madd(f4_8_2, n2537) + (X5_00.madd(F5_1, X5_01 * F5_0));
+    let s4 = L::load(cpu, load(&a[404]));
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = (-kd4).madd(s4, F4_1);
+    store(&a[336], tau4.store());
+    let f3_8_2 = L::load(cpu, load(&a[759]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_7_1 = L::load(cpu, load(&a[757]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2644 = L::load(cpu, load(&a[787]));
+    let F3_t2 = L::load(cpu, load(&a[1250]));
+    let F3_t1 = L::load(cpu, load(&a[1328]));
+    let F3_1 = (-a3_9).madd(f3_8_2, a3_7.madd(f3_7_1, n2644))
+        + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
+    let s3 = L::load(cpu, load(&a[402]));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, F3_1);
+    store(&a[320], tau3.store());
+    let f2_9_1 = L::load(cpu, load(&a[688]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2778 = L::load(cpu, load(&a[689]));
+    let F2_t4 = L::load(cpu, load(&a[1332]));
+    let F2_t3 = L::load(cpu, load(&a[1331]));
+    let F2_1 = a2_9.madd(f2_9_1, n2778)
+        + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
+    let s2 = L::load(cpu, load(&a[624]));
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, F2_1);
+    store(&a[304], tau2.store());
 }
-/// Task 61 `F_3..5+tau_5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `F_3`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3792,41 +3484,21 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2627 = L::load(cpu, load(&a[1174]));
-    let n2654 = L::load(cpu, load(&a[1330]));
-    let F5_2 = n2627 + n2654;
-    let s5 = L::load(cpu, load(&a[673]));
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[352], tau5.store());
-    let f4_10_2 = L::load(cpu, load(&a[954]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_2 = L::load(cpu, load(&a[833]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_2 = L::load(cpu, load(&a[951]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_2 = L::load(cpu, load(&a[960]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_2 = L::load(cpu, load(&a[830]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let n2697 = L::load(cpu, load(&a[956]));
-    let F4_t2 = L::load(cpu, load(&a[1362]));
-    let F4_t1 = L::load(cpu, load(&a[1361]));
-    let F4_2 = a4_10
-        .madd(
-            f4_10_2,
-            a4_9
-                .madd(
-                    f4_9_2,
-                    a4_8.madd(f4_8_2, a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, n2697))),
-                ),
-        ) + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
-    store(&a[1376], F4_2.store());
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let n2850 = X4_20 * F4_2;
-    store(&a[1377], n2850.store());
+    let n2677 = L::load(cpu, load(&a[801]));
+    let F4_4 = L::load(cpu, load(&a[1283]));
+    let F4_0 = L::load(cpu, load(&a[1314]));
+    let X4_00_neg = L::load(cpu, load(&a[512]));
+    let n2693 = L::load(cpu, load(&a[1297]));
+    let F3_0 = n2677
+        + ((-L::c(cpu, 0.39225)).madd(F4_4, (-X4_00_neg).madd(F4_0, n2693)));
+    store(&a[1360], F3_0.store());
+    let n2664 = L::load(cpu, load(&a[800]));
+    let F4_2 = L::load(cpu, load(&a[1296]));
+    let n2705 = L::load(cpu, load(&a[1315]));
+    let F3_2 = n2664 - (X4_00_neg.madd(F4_2, n2705));
+    store(&a[1361], F3_2.store());
 }
-/// Task 62 `F_1..4`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_1..3`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3841,42 +3513,31 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2743 = L::load(cpu, load(&a[1360]));
-    let F4_t2 = L::load(cpu, load(&a[1362]));
-    let F4_t1 = L::load(cpu, load(&a[1361]));
-    let F4_3 = n2743 + (F4_t1 - F4_t2);
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let F3_t1 = sin_q4 * F4_3;
-    store(&a[1392], F3_t1.store());
-    let n2845 = L::load(cpu, load(&a[915]));
-    let F3_t2 = L::load(cpu, load(&a[1315]));
-    let F3_3 = n2845 + (F3_t2 - F3_t1);
-    let n2847 = L::load(cpu, load(&a[774]));
-    let F4_5 = L::load(cpu, load(&a[1314]));
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let F3_5 = n2847 - (sin_q4.madd(F4_5, X4_20 * F4_3));
-    let X3_20 = L::load(cpu, load(&a[416]));
-    let F2_t1 = X3_20 * F3_3;
-    store(&a[1393], F2_t1.store());
-    let X3_00 = L::load(cpu, load(&a[417]));
-    let F2_t2 = X3_00 * F3_5;
-    store(&a[1394], F2_t2.store());
-    let F2_t3 = X3_00 * F3_3;
-    store(&a[1395], F2_t3.store());
-    let F2_t4 = X3_20 * F3_5;
-    store(&a[1396], F2_t4.store());
-    let n2950 = L::load(cpu, load(&a[588]));
-    let F2_3 = n2950 + (F2_t3 + F2_t4);
-    let n2952 = L::load(cpu, load(&a[589]));
-    let F2_5 = n2952 + (F2_t2 - F2_t1);
-    let sin_q2 = L::load(cpu, load(&a[386]));
-    let n3029 = sin_q2 * F2_3;
-    store(&a[1397], n3029.store());
-    let X2_20 = L::load(cpu, load(&a[387]));
-    let n3032 = X2_20 * F2_5;
-    store(&a[1398], n3032.store());
+    let F4_4 = L::load(cpu, load(&a[1283]));
+    let n2689 = L::load(cpu, load(&a[802]));
+    let F3_4 = F4_4 + n2689;
+    let n2804 = L::load(cpu, load(&a[708]));
+    let F2_t2 = L::load(cpu, load(&a[1330]));
+    let F2_t1 = L::load(cpu, load(&a[1329]));
+    let F3_2 = L::load(cpu, load(&a[1361]));
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let F3_0 = L::load(cpu, load(&a[1360]));
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let F2_0 = n2804
+        + ((-L::c(cpu, 0.1197))
+            .madd(
+                F2_t2,
+                (-L::c(cpu, 0.425))
+                    .madd(
+                        F3_4,
+                        L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
+                    ),
+            ));
+    let X2_20 = L::load(cpu, load(&a[417]));
+    let n2895 = X2_20 * F2_0;
+    store(&a[1376], n2895.store());
 }
-/// Task 63 `F_1..4+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `F_2`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3891,67 +3552,24 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qdr1 = L::load(cpu, load(&a[384]));
-    let s1 = qd1 - qdr1;
-    let n2744 = L::load(cpu, load(&a[977]));
-    let n2766 = L::load(cpu, load(&a[1363]));
-    let F4_4 = n2744 + n2766;
-    let n2836 = L::load(cpu, load(&a[773]));
-    let F4_0 = L::load(cpu, load(&a[1346]));
-    let sin_q4 = L::load(cpu, load(&a[448]));
-    let n2850 = L::load(cpu, load(&a[1377]));
-    let F3_0 = n2836 + ((-L::c(cpu, 0.39225)).madd(F4_4, (-sin_q4).madd(F4_0, n2850)));
-    let n2838 = L::load(cpu, load(&a[914]));
-    let F4_2 = L::load(cpu, load(&a[1376]));
-    let n2862 = L::load(cpu, load(&a[1347]));
-    let F3_2 = n2838 - (sin_q4.madd(F4_2, n2862));
-    let n2846 = L::load(cpu, load(&a[916]));
-    let F3_4 = F4_4 + n2846;
-    let n2942 = L::load(cpu, load(&a[596]));
-    let F2_t2 = L::load(cpu, load(&a[1394]));
-    let F2_t1 = L::load(cpu, load(&a[1393]));
-    let X3_20 = L::load(cpu, load(&a[416]));
-    let X3_00 = L::load(cpu, load(&a[417]));
-    let F2_0 = n2942
-        + ((-L::c(cpu, 0.1197))
-            .madd(
-                F2_t2,
-                (-L::c(cpu, 0.425))
-                    .madd(
-                        F3_4,
-                        L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
-                    ),
-            ));
-    let n2933 = L::load(cpu, load(&a[587]));
-    let F2_t4 = L::load(cpu, load(&a[1396]));
-    let F2_t3 = L::load(cpu, load(&a[1395]));
-    let F2_2 = n2933
+    let f2_9_1 = L::load(cpu, load(&a[688]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2779 = L::load(cpu, load(&a[707]));
+    let F2_t4 = L::load(cpu, load(&a[1332]));
+    let F2_t3 = L::load(cpu, load(&a[1331]));
+    let F3_0 = L::load(cpu, load(&a[1360]));
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let F3_2 = L::load(cpu, load(&a[1361]));
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let F2_2 = (-a2_8).madd(f2_9_1, n2779)
         + (L::c(cpu, 0.1197)
             .madd(
                 F2_t4,
                 L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
             ));
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let a1_3 = L::load(cpu, load(&a[194]));
-    let n3032 = L::load(cpu, load(&a[1398]));
-    let sin_q2 = L::load(cpu, load(&a[386]));
-    let X2_20 = L::load(cpu, load(&a[387]));
-    let n3029 = L::load(cpu, load(&a[1397]));
-    let F1_2 = a1_3
-        .madd(
-            qddr1,
-            (-L::c(cpu, 0.13585))
-                .madd(
-                    n3032,
-                    L::c(cpu, 0.13585).madd(n3029, -(sin_q2.madd(F2_2, X2_20 * F2_0))),
-                ),
-        );
-    let kd1 = L::load(cpu, load(&a[97]));
-    let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[288], tau1.store());
+    store(&a[1392], F2_2.store());
 }
-/// Task 64 `F_2..4+tau_2..4+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `F_1+tau_1`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3966,64 +3584,26 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let s2 = qd2 - qdr2;
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[402]));
-    let s3 = qd3 - qdr3;
-    let f4_9_1 = L::load(cpu, load(&a[953]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_9_2 = L::load(cpu, load(&a[833]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_1 = L::load(cpu, load(&a[948]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_1 = L::load(cpu, load(&a[947]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_1 = L::load(cpu, load(&a[828]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2689 = L::load(cpu, load(&a[939]));
-    let F5_1 = L::load(cpu, load(&a[1345]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let F5_0 = L::load(cpu, load(&a[1344]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let F4_1 = a4_9
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let a1_3 = L::load(cpu, load(&a[194]));
+    let n2904 = L::load(cpu, load(&a[1345]));
+    let F2_2 = L::load(cpu, load(&a[1392]));
+    let X2_00_neg = L::load(cpu, load(&a[416]));
+    let n2895 = L::load(cpu, load(&a[1376]));
+    let n2901 = L::load(cpu, load(&a[1344]));
+    let F1_2 = a1_3
         .madd(
-            f4_9_1,
-            (-a4_8)
+            qddr1,
+            (-L::c(cpu, 0.13585))
                 .madd(
-                    f4_9_2,
-                    a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, a4_5.madd(f4_5_1, n2689))),
+                    n2904,
+                    L::c(cpu, 0.13585).madd(n2901, -(X2_00_neg.madd(F2_2, n2895))),
                 ),
-        ) + (X5_00.madd(F5_1, X5_01 * F5_0));
-    let s4 = L::load(cpu, load(&a[404]));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
-    let f3_9_1 = L::load(cpu, load(&a[913]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2824 = L::load(cpu, load(&a[772]));
-    let F3_t2 = L::load(cpu, load(&a[1315]));
-    let F3_t1 = L::load(cpu, load(&a[1392]));
-    let F3_1 = a3_9.madd(f3_9_1, n2824)
-        + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, F3_1);
-    store(&a[320], tau3.store());
-    let f2_9_1 = L::load(cpu, load(&a[585]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let f2_10_5 = L::load(cpu, load(&a[580]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let f2_6_1 = L::load(cpu, load(&a[524]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let n2910 = L::load(cpu, load(&a[595]));
-    let F2_t4 = L::load(cpu, load(&a[1396]));
-    let F2_t3 = L::load(cpu, load(&a[1395]));
-    let F2_1 = a2_9.madd(f2_9_1, (-a2_7).madd(f2_10_5, a2_6.madd(f2_6_1, n2910)))
-        + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+        );
+    let s1 = L::load(cpu, load(&a[386]));
+    let kd1 = L::load(cpu, load(&a[97]));
+    let tau1 = (-kd1).madd(s1, F1_2);
+    store(&a[288], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -4104,686 +3684,554 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1+qddr_1+X_2+…",
-            cost: 27,
+            name: "qdr_1+qddr_1+s_1+adot_1^3",
+            cost: 10,
             preds: &[],
             run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "qdr_2..4+ebar_2..4+v_3..4+w_3..4+…",
+            name: "qdr_2..4+s_3..4+v_3..4+w_3..4+…",
             cost: 19,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_3+…",
-            cost: 17,
+            name: "X_2+v_2",
+            cost: 18,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..3+…",
-            cost: 14,
-            preds: &[(0, 5), (1, 1), (2, 2)],
+            name: "X_3+v_3",
+            cost: 18,
+            preds: &[],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "w_2..3",
+            cost: 10,
+            preds: &[(0, 1), (2, 2), (3, 2)],
+            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_2+v_3",
+            cost: 10,
+            preds: &[(0, 1), (2, 4), (3, 2)],
+            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_2..4+f_2^1,3^1,4+w_3..4+…",
+            cost: 24,
+            preds: &[(1, 1), (2, 2), (4, 3), (5, 1)],
+            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4",
             cost: 16,
             preds: &[],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_2..3+w_3+wd_3..4+…",
-            cost: 17,
-            preds: &[(1, 1), (2, 2), (4, 2)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "w_2..4+v_4+…",
-            cost: 14,
-            preds: &[(0, 3), (1, 2), (2, 2), (4, 2)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1..7+F_2+…",
-            cost: 26,
-            preds: &[(0, 1), (1, 1), (3, 1), (5, 2), (6, 2)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..9+F_2+…",
-            cost: 57,
-            preds: &[(0, 2), (1, 2), (3, 2), (6, 2), (7, 2)],
+            name: "qddr_2+v_3+w_3..4",
+            cost: 24,
+            preds: &[(1, 2), (3, 3), (4, 4), (5, 2), (7, 2)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..4",
+            name: "v_3..4+…",
             cost: 14,
-            preds: &[(0, 2), (2, 3), (4, 2)],
+            preds: &[(1, 1), (3, 1), (5, 2), (7, 2)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_2..4+…",
-            cost: 27,
-            preds: &[(0, 2), (1, 1), (2, 2), (3, 8), (4, 1), (5, 1), (9, 3)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1,4..5,7..9+adot_2^1,3,7..8+F_2+…",
-            cost: 56,
-            preds: &[(0, 1), (1, 1), (3, 1), (6, 1), (7, 7), (8, 13), (10, 2)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^2,4..6,9+F_2",
-            cost: 39,
-            preds: &[(1, 1), (7, 5), (8, 8), (11, 5)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^5..10+…",
-            cost: 27,
-            preds: &[(6, 1), (7, 2), (8, 5), (11, 7), (12, 3)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_3..4+w_3..4+…",
-            cost: 27,
-            preds: &[(4, 2), (5, 3), (6, 7), (9, 3)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "w_3",
-            cost: 1,
-            preds: &[(6, 2)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 16,
             preds: &[],
+            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_3..4+f_2^1..2+wd_3..5+…",
+            cost: 16,
+            preds: &[(2, 1), (4, 1), (6, 2), (7, 2), (8, 1), (10, 1)],
+            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qdr_5+v_4..5+w_4..5+f_4^1,5,5^1,5+…",
+            cost: 24,
+            preds: &[(4, 2), (5, 2), (7, 2), (10, 2)],
+            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_2..3+v_4..5+w_4..5",
+            cost: 24,
+            preds: &[(1, 3), (2, 2), (3, 2), (4, 2), (5, 4), (7, 2), (10, 2)],
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1..7,9,3^7+…",
+            cost: 43,
+            preds: &[(1, 1), (2, 1), (4, 2), (6, 6), (13, 3)],
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_2..3",
+            cost: 34,
+            preds: &[(1, 1), (2, 2), (3, 2), (5, 2), (8, 2), (9, 1), (13, 6)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^2,4..7+f_2^4,7+F_2",
+            cost: 36,
+            preds: &[(6, 1), (8, 1), (11, 1), (14, 12), (15, 1)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_4+v_3..5+w_3..5+f_3^1,6,9,4^1+…",
-            cost: 23,
-            preds: &[(0, 1), (5, 1), (6, 2), (9, 1), (15, 1), (16, 1)],
+            name: "adot_2^1..3,5,8,10+F_2+…",
+            cost: 49,
+            preds: &[(11, 3), (14, 10), (15, 1), (16, 3)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_5+v_4..5+w_4..5+f_4^1,4,5^1,5+…",
-            cost: 26,
-            preds: &[(1, 2), (4, 2), (6, 1), (9, 2), (15, 1), (16, 2)],
+            name: "F_2+…",
+            cost: 35,
+            preds: &[(6, 1), (8, 1), (11, 1), (14, 10), (16, 4)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..9+F_3+…",
-            cost: 47,
-            preds: &[(1, 3), (6, 2), (9, 3), (10, 1), (14, 1), (15, 1), (17, 1)],
+            name: "f_3^1..8+F_3+…",
+            cost: 48,
+            preds: &[(1, 1), (4, 2), (5, 1), (6, 4), (8, 2), (11, 1), (13, 2)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..4,6..10",
-            cost: 31,
-            preds: &[
-                (1, 1),
-                (5, 1),
-                (6, 1),
-                (10, 1),
-                (14, 1),
-                (15, 1),
-                (17, 3),
-                (19, 2),
-            ],
+            name: "f_3^1,4,7..9+adot_3^1..4,8..9+F_3+…",
+            cost: 41,
+            preds: &[(1, 2), (4, 1), (5, 1), (6, 4), (9, 1), (14, 1), (15, 2), (19, 12)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,3,5..8+F_3",
-            cost: 31,
-            preds: &[(1, 1), (6, 1), (10, 1), (15, 1), (17, 1), (19, 4)],
+            name: "adot_3^9..10+F_3+…",
+            cost: 19,
+            preds: &[(1, 1), (8, 1), (9, 1), (11, 1), (19, 5), (20, 3)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^1,3..5,7+F_3+…",
-            cost: 53,
-            preds: &[(1, 1), (10, 1), (19, 11), (20, 7), (21, 5)],
+            name: "adot_3^5,7..8+F_3",
+            cost: 17,
+            preds: &[(1, 1), (6, 1), (11, 1), (19, 6)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..6+w_4..5+f_4^1,4,5^1+…",
-            cost: 26,
-            preds: &[(1, 2), (4, 2), (6, 1), (9, 2), (15, 1), (16, 2)],
+            name: "adot_3^1..3,6..8,10",
+            cost: 42,
+            preds: &[(1, 1), (6, 1), (11, 1), (19, 9), (20, 7), (21, 2), (22, 2)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..5+f_4^1,5^1+w_5+…",
-            cost: 22,
-            preds: &[
-                (1, 1),
-                (4, 2),
-                (6, 1),
-                (9, 1),
-                (14, 3),
-                (16, 1),
-                (17, 2),
-                (18, 2),
-                (23, 1),
-            ],
+            name: "F_3+…",
+            cost: 34,
+            preds: &[(19, 8), (20, 5), (22, 2)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,4..8+…",
-            cost: 37,
-            preds: &[(1, 1), (14, 2), (17, 4), (18, 4), (23, 4), (24, 2)],
+            name: "v_4..5+w_4..5+…",
+            cost: 33,
+            preds: &[(1, 1), (6, 2), (7, 2), (8, 3), (9, 2), (10, 2), (12, 4), (13, 1)],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_4..5+f_4^1,4,6..9+…",
+            cost: 30,
+            preds: &[(1, 3), (6, 1), (7, 2), (8, 1), (10, 2), (12, 3), (13, 4)],
+            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_4..5+f_4^1,3,5",
+            cost: 20,
+            preds: &[
+                (1, 2),
+                (7, 2),
+                (10, 1),
+                (11, 2),
+                (13, 1),
+                (15, 2),
+                (25, 2),
+                (26, 2),
+            ],
+            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_4^1,7..8+…",
+            cost: 19,
+            preds: &[(1, 1), (12, 1), (13, 1), (14, 1), (25, 2), (26, 2), (27, 2)],
+            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_4^1..2,4..6+adot_4^1..4+F_4+…",
+            cost: 42,
+            preds: &[(1, 3), (11, 1), (12, 2), (13, 2), (26, 2)],
+            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_4^7..10+…",
+            cost: 41,
+            preds: &[
+                (1, 1),
+                (6, 1),
+                (8, 1),
+                (12, 1),
+                (25, 3),
+                (26, 4),
+                (27, 1),
+                (28, 3),
+                (29, 5),
+            ],
+            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_4^1..6+F_4+…",
+            cost: 38,
+            preds: &[(1, 1), (12, 2), (26, 4), (27, 3), (28, 1), (29, 9)],
+            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qdr_6+w_4..6+v_6+…",
-            cost: 23,
-            preds: &[(14, 2), (18, 1), (23, 4), (26, 2)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_4..6+f_4^5,5^1+v_5",
-            cost: 22,
-            preds: &[
-                (1, 1),
-                (4, 2),
-                (10, 3),
-                (14, 1),
-                (16, 2),
-                (17, 2),
-                (18, 4),
-                (23, 2),
-                (26, 2),
-            ],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_3..5+…",
-            cost: 37,
-            preds: &[
-                (1, 2),
-                (2, 2),
-                (3, 2),
-                (4, 2),
-                (5, 3),
-                (10, 5),
-                (14, 1),
-                (16, 2),
-                (18, 1),
-                (24, 3),
-                (28, 3),
-            ],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_3+…",
-            cost: 22,
-            preds: &[(17, 1), (19, 3), (20, 5), (21, 3), (29, 2)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_3^1..2,5..10+…",
-            cost: 54,
-            preds: &[
-                (1, 1),
-                (14, 2),
-                (17, 2),
-                (19, 11),
-                (20, 5),
-                (21, 4),
-                (22, 4),
-                (30, 2),
-            ],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_4^1..4,7,9..10+adot_4^1..4,10+F_4+…",
-            cost: 55,
-            preds: &[(1, 2), (17, 2), (18, 3), (23, 3), (25, 8), (27, 1), (28, 1)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,3,5..10+F_4",
-            cost: 55,
-            preds: &[
-                (17, 3),
-                (18, 2),
-                (23, 4),
-                (24, 2),
-                (25, 7),
-                (27, 1),
-                (28, 2),
-                (29, 5),
-            ],
+            name: "qdr_6+v_5..6+w_5..6+f_5^1,4,6",
+            cost: 30,
+            preds: &[(1, 2), (10, 2), (12, 3), (13, 4), (32, 2)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,7,9..10",
-            cost: 16,
-            preds: &[(18, 1), (23, 3), (24, 1), (25, 2), (27, 1), (29, 1)],
+            name: "qddr_5+wd_5..6+f_5^1,3,5+…",
+            cost: 26,
+            preds: &[(10, 1), (11, 1), (12, 1), (13, 1), (26, 2), (32, 2), (33, 7)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1..3,7,10+F_4+…",
-            cost: 35,
-            preds: &[
-                (1, 1),
-                (14, 1),
-                (17, 1),
-                (18, 1),
-                (24, 1),
-                (25, 2),
-                (27, 1),
-                (28, 1),
-                (32, 5),
-                (33, 7),
-                (34, 2),
-            ],
+            name: "qddr_6+wd_5..6+f_5^1..2,4,6",
+            cost: 26,
+            preds: &[(10, 2), (11, 1), (12, 3), (13, 1), (26, 1), (32, 2), (33, 4)],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^6,9+adot_4^8..9+F_4",
-            cost: 16,
-            preds: &[(10, 2), (25, 2), (32, 3), (33, 2), (34, 1)],
+            name: "wd_5+F_5+…",
+            cost: 20,
+            preds: &[
+                (10, 2),
+                (12, 1),
+                (14, 1),
+                (25, 2),
+                (26, 2),
+                (27, 2),
+                (34, 1),
+                (35, 3),
+            ],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^5..6,8..9",
-            cost: 34,
-            preds: &[
-                (1, 1),
-                (14, 1),
-                (17, 1),
-                (18, 1),
-                (25, 4),
-                (28, 1),
-                (32, 4),
-                (33, 5),
-                (35, 1),
-                (36, 3),
-            ],
+            name: "f_5^1,5,7+adot_5^5,7+…",
+            cost: 22,
+            preds: &[(12, 2), (13, 1), (25, 4), (26, 1), (27, 1), (33, 4)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5..6+f_5^1..2,4..5,6^1+…",
-            cost: 23,
-            preds: &[(14, 1), (16, 2), (17, 1), (18, 4), (23, 4), (26, 2)],
+            name: "ebar_5+adot_5^2,4..5,9+f_5^4,9+F_5",
+            cost: 15,
+            preds: &[(25, 1), (26, 1), (33, 4), (34, 2), (35, 3)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_5+wd_5..6+f_5^5,7,6^1,5..6,8+…",
-            cost: 26,
-            preds: &[(23, 2), (26, 1), (27, 4), (28, 3), (38, 4)],
+            name: "adot_5^4,8+f_5^6,8+F_5",
+            cost: 37,
+            preds: &[(12, 1), (33, 1), (34, 2), (35, 3), (36, 1), (37, 6), (38, 2)],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..6+f_5^6..7,6^1..4,6..7,9+v_6+…",
-            cost: 45,
-            preds: &[(16, 2), (17, 1), (24, 3), (26, 2), (27, 6), (28, 1), (38, 5)],
+            name: "f_5^5,7..8+F_5+…",
+            cost: 37,
+            preds: &[
+                (12, 1),
+                (25, 1),
+                (33, 3),
+                (34, 5),
+                (35, 2),
+                (36, 2),
+                (37, 2),
+                (38, 1),
+            ],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4..5,7..10+…",
-            cost: 37,
-            preds: &[(18, 2), (23, 5), (24, 5), (27, 1), (28, 2), (38, 3)],
+            name: "adot_5^1..3,5..10",
+            cost: 50,
+            preds: &[
+                (12, 1),
+                (25, 2),
+                (33, 1),
+                (34, 3),
+                (35, 3),
+                (36, 1),
+                (37, 5),
+                (38, 5),
+                (39, 3),
+                (40, 4),
+            ],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5+f_5^7,9+…",
-            cost: 19,
-            preds: &[
-                (16, 2),
-                (17, 1),
-                (18, 2),
-                (24, 2),
-                (28, 1),
-                (29, 2),
-                (38, 1),
-                (41, 3),
-            ],
+            name: "adot_5^7..8",
+            cost: 8,
+            preds: &[(35, 1), (38, 2), (40, 1), (41, 2)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..3,6,8,6^1..2,4..5+wd_6+F_5..6",
-            cost: 31,
-            preds: &[(23, 2), (26, 1), (27, 4), (28, 1), (38, 4), (39, 1)],
+            name: "v_6+w_6+f_6^1",
+            cost: 5,
+            preds: &[(25, 2), (33, 2)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,5,7..10+…",
-            cost: 25,
-            preds: &[(18, 1), (23, 2), (24, 2), (29, 2), (38, 1), (39, 1), (41, 4)],
+            name: "v_6+w_6+f_6^1,7..8+…",
+            cost: 38,
+            preds: &[(13, 1), (25, 3), (26, 1), (32, 2), (33, 4), (43, 1)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^2,7..9+F_5+…",
-            cost: 31,
-            preds: &[
-                (18, 1),
-                (23, 1),
-                (29, 2),
-                (38, 1),
-                (39, 1),
-                (40, 3),
-                (41, 9),
-                (43, 2),
-                (44, 2),
-            ],
+            name: "f_6^1..2,4..6,8+F_6+…",
+            cost: 29,
+            preds: &[(33, 6)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^4..7+F_5",
-            cost: 35,
-            preds: &[
-                (18, 1),
-                (23, 2),
-                (28, 1),
-                (38, 1),
-                (39, 2),
-                (40, 2),
-                (41, 7),
-                (42, 1),
-                (43, 2),
-                (44, 1),
-            ],
+            name: "wd_6+f_6^7..8",
+            cost: 14,
+            preds: &[(32, 2), (33, 1), (35, 2), (36, 1), (37, 1), (44, 4)],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..10+…",
-            cost: 59,
-            preds: &[
-                (18, 1),
-                (23, 1),
-                (24, 1),
-                (28, 1),
-                (38, 3),
-                (39, 1),
-                (41, 7),
-                (42, 2),
-                (43, 4),
-                (44, 4),
-                (45, 6),
-                (46, 5),
-            ],
+            name: "wd_6+f_6^1,7",
+            cost: 8,
+            preds: &[(33, 2), (34, 1), (36, 1), (44, 2)],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6+f_6^1,8,10",
-            cost: 27,
-            preds: &[(26, 2), (27, 3), (29, 2), (38, 2), (39, 1), (40, 4)],
+            name: "f_6^1..6+F_6+…",
+            cost: 33,
+            preds: &[(34, 2), (35, 1), (45, 9)],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,3..9+F_6",
-            cost: 32,
-            preds: &[(27, 3), (38, 4), (39, 5)],
+            name: "F_5..6+….1",
+            cost: 36,
+            preds: &[(32, 2), (33, 1), (45, 3), (46, 2), (47, 1), (48, 9)],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6+f_6^7,9..10+F_6",
-            cost: 18,
-            preds: &[(27, 1), (28, 1), (38, 1), (40, 5), (42, 1), (43, 3), (49, 1)],
+            name: "adot_6^1..10+…",
+            cost: 50,
+            preds: &[(33, 1), (43, 2), (44, 2), (45, 8), (46, 2), (47, 1), (48, 9)],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..6+…",
-            cost: 37,
-            preds: &[(23, 1), (27, 3), (38, 2), (39, 3), (40, 5), (43, 4), (49, 4)],
+            name: "F_5..6+….2",
+            cost: 21,
+            preds: &[(32, 2), (45, 3), (46, 2), (48, 4)],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,7..8,10",
-            cost: 27,
-            preds: &[(27, 2), (38, 5), (39, 1), (40, 3)],
+            name: "adot_6^1..2,5,7,9..10",
+            cost: 25,
+            preds: &[(44, 2), (45, 2), (46, 1), (48, 3), (50, 7), (51, 2)],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^7,9..10+F_6+…",
-            cost: 31,
-            preds: &[(27, 1), (39, 2), (40, 6), (43, 1), (48, 5), (49, 1), (52, 3)],
+            name: "F_3..5.1",
+            cost: 13,
+            preds: &[
+                (7, 1),
+                (26, 1),
+                (28, 1),
+                (29, 1),
+                (32, 2),
+                (37, 1),
+                (38, 1),
+                (51, 2),
+            ],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^7..10+F_5..6",
-            cost: 21,
-            preds: &[(26, 2), (39, 2), (40, 4), (43, 1), (48, 2), (49, 2), (52, 1)],
+            name: "F_4",
+            cost: 39,
+            preds: &[(26, 5), (27, 3), (28, 3), (29, 3)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^9+F_3..5",
-            cost: 17,
+            name: "F_4..6",
+            cost: 14,
             preds: &[
-                (4, 1),
-                (26, 2),
-                (32, 1),
-                (33, 1),
-                (38, 1),
-                (41, 3),
-                (44, 1),
+                (10, 2),
+                (39, 1),
+                (40, 1),
                 (45, 1),
-                (54, 2),
+                (47, 1),
+                (48, 2),
+                (51, 1),
+                (54, 1),
             ],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^5..6,9",
-            cost: 13,
-            preds: &[(18, 1), (24, 1), (40, 1), (41, 3), (47, 4), (55, 1)],
+            name: "F_3..5+tau_5",
+            cost: 14,
+            preds: &[
+                (7, 1),
+                (12, 1),
+                (32, 2),
+                (39, 1),
+                (40, 1),
+                (49, 2),
+                (54, 1),
+                (55, 2),
+            ],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6+…",
-            cost: 31,
+            name: "F_3..5.2",
+            cost: 15,
             preds: &[
-                (26, 2),
+                (7, 1),
+                (10, 2),
                 (39, 1),
-                (40, 2),
-                (43, 2),
-                (48, 2),
+                (40, 1),
                 (49, 2),
-                (50, 3),
-                (52, 3),
+                (51, 2),
+                (53, 1),
+                (54, 1),
+                (55, 1),
             ],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^7..10+…",
-            cost: 52,
-            preds: &[
-                (24, 1),
-                (26, 2),
-                (27, 2),
-                (38, 1),
-                (39, 1),
-                (40, 3),
-                (43, 1),
-                (48, 2),
-                (49, 4),
-                (50, 4),
-                (51, 3),
-                (52, 2),
-                (53, 3),
-                (54, 4),
-                (57, 1),
-            ],
+            name: "F_2..4",
+            cost: 15,
+            preds: &[(3, 2), (7, 2), (20, 2), (21, 1), (53, 2), (54, 1), (55, 2)],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..5",
-            cost: 19,
-            preds: &[
-                (4, 1),
-                (16, 2),
-                (36, 1),
-                (41, 1),
-                (42, 1),
-                (44, 1),
-                (45, 1),
-                (46, 1),
-                (53, 1),
-                (54, 2),
-                (55, 1),
-                (57, 1),
-            ],
+            name: "adot_2^6,9+F_1..2",
+            cost: 17,
+            preds: &[(2, 2), (14, 1), (16, 1), (17, 1), (18, 5), (58, 4)],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..5",
-            cost: 17,
+            name: "F_2..4+tau_2..4",
+            cost: 28,
             preds: &[
-                (16, 2),
-                (25, 1),
-                (32, 1),
-                (33, 2),
-                (41, 1),
-                (42, 1),
-                (44, 1),
-                (45, 1),
-                (50, 1),
-                (54, 1),
+                (1, 2),
+                (10, 2),
+                (14, 1),
+                (17, 2),
+                (20, 2),
+                (22, 1),
+                (28, 1),
+                (31, 1),
+                (53, 1),
+                (57, 2),
+                (58, 3),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..5+tau_5",
-            cost: 19,
-            preds: &[
-                (4, 1),
-                (18, 1),
-                (25, 2),
-                (33, 3),
-                (34, 1),
-                (46, 1),
-                (57, 1),
-                (60, 2),
-            ],
+            name: "F_3",
+            cost: 8,
+            preds: &[(7, 1), (24, 2), (55, 1), (56, 2), (57, 2)],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..4",
-            cost: 19,
-            preds: &[
-                (0, 2),
-                (2, 2),
-                (4, 2),
-                (11, 2),
-                (22, 1),
-                (30, 1),
-                (55, 2),
-                (60, 3),
-            ],
+            name: "F_1..3",
+            cost: 12,
+            preds: &[(2, 1), (3, 2), (18, 1), (24, 1), (55, 1), (58, 2), (61, 2)],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..4+…",
-            cost: 40,
-            preds: &[
-                (0, 4),
-                (2, 2),
-                (4, 1),
-                (11, 1),
-                (12, 1),
-                (22, 1),
-                (30, 2),
-                (35, 1),
-                (59, 2),
-                (60, 1),
-                (61, 2),
-                (62, 6),
-            ],
+            name: "F_2",
+            cost: 10,
+            preds: &[(3, 2), (17, 1), (18, 1), (58, 2), (61, 2)],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..4+tau_2..4+…",
-            cost: 40,
-            preds: &[
-                (1, 3),
-                (8, 1),
-                (11, 2),
-                (12, 1),
-                (16, 2),
-                (22, 1),
-                (25, 2),
-                (30, 1),
-                (32, 1),
-                (33, 3),
-                (55, 1),
-                (59, 2),
-                (62, 3),
-            ],
+            name: "F_1+tau_1",
+            cost: 10,
+            preds: &[(0, 2), (2, 1), (59, 2), (62, 1), (63, 1)],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

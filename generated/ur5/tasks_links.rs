@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 752;
-/// Task 0 `up_1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 704;
+/// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -34,16 +34,14 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[385], qddr1.store());
     let s1 = qd1 - qdr1;
     store(&a[386], s1.store());
-    let ebar1_2 = qdr1 - qd1;
-    store(&a[387], ebar1_2.store());
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
-    let sin_q2 = sincos_q2.0;
-    store(&a[388], sin_q2.store());
+    let X2_00_neg = sincos_q2.0;
+    store(&a[387], X2_00_neg.store());
     let X2_20 = sincos_q2.1;
-    store(&a[389], X2_20.store());
+    store(&a[388], X2_20.store());
 }
-/// Task 1 `up_2`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `up_2`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -58,76 +56,65 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[112]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let q_d2 = L::load(cpu, load(&a[18]));
     let q2 = L::load(cpu, load(&a[16]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[400], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[401], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    store(&a[402], qddr2_t1.store());
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[400], qdr2.store());
     let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qddr2 = qdd_d2 - qddr2_t1;
-    store(&a[403], qddr2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[401], qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[404], s2.store());
+    store(&a[402], s2.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let X2_20 = L::load(cpu, load(&a[389]));
+    let X2_20 = L::load(cpu, load(&a[388]));
     let v2_t1 = qd1 * X2_20;
-    store(&a[405], v2_t1.store());
+    store(&a[403], v2_t1.store());
     let v2_0 = -v2_t1;
-    store(&a[406], v2_0.store());
-    let sin_q2 = L::load(cpu, load(&a[388]));
-    let v2_t2 = qd1 * sin_q2;
-    store(&a[407], v2_t2.store());
+    store(&a[404], v2_0.store());
+    let X2_00_neg = L::load(cpu, load(&a[387]));
+    let v2_t2 = qd1 * X2_00_neg;
+    store(&a[405], v2_t2.store());
     let v2_2 = -v2_t2;
-    store(&a[408], v2_2.store());
+    store(&a[406], v2_2.store());
     let v2_3 = L::c(cpu, 0.13585) * v2_t2;
-    store(&a[409], v2_3.store());
+    store(&a[407], v2_3.store());
     let v2_5 = L::c(cpu, -0.13585) * v2_t1;
-    store(&a[410], v2_5.store());
+    store(&a[408], v2_5.store());
     let qdr1 = L::load(cpu, load(&a[384]));
-    let w2_t1 = qdr1 * X2_20;
-    store(&a[411], w2_t1.store());
-    let w2_t2 = qdr1 * sin_q2;
-    store(&a[412], w2_t2.store());
-    let w2_3 = L::c(cpu, 0.13585) * w2_t2;
+    let w2_0_neg = qdr1 * X2_20;
+    store(&a[409], w2_0_neg.store());
+    let w2_2_neg = qdr1 * X2_00_neg;
+    store(&a[410], w2_2_neg.store());
     let wd2_t1 = qdr2 * v2_t2;
     let wd2_t2 = qdr2 * v2_t1;
     let qddr1 = L::load(cpu, load(&a[385]));
     let wd2_t3 = qddr1 * X2_20;
-    let wd2_t4 = qddr1 * sin_q2;
+    let wd2_t4 = qddr1 * X2_00_neg;
     let wd2_0 = wd2_t1 - wd2_t3;
-    store(&a[413], wd2_0.store());
-    let wd2_t5 = wd2_t2 + wd2_t4;
-    store(&a[414], wd2_t5.store());
+    store(&a[411], wd2_0.store());
+    let wd2_2_neg = wd2_t2 + wd2_t4;
+    store(&a[412], wd2_2_neg.store());
     let wd2_3 = L::c(cpu, 0.13585)
         .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
-    store(&a[415], wd2_3.store());
+    store(&a[413], wd2_3.store());
     let wd2_5 = L::c(cpu, 0.13585)
-        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(sin_q2, L::c(cpu, -0.13585) * wd2_t3));
-    store(&a[416], wd2_5.store());
-    let ebar2_0 = v2_t1 - w2_t1;
-    store(&a[417], ebar2_0.store());
-    let ebar2_1 = qdr2 - qd2;
-    store(&a[418], ebar2_1.store());
-    let ebar2_2 = v2_t2 - w2_t2;
-    store(&a[419], ebar2_2.store());
-    let ebar2_3 = w2_3 - v2_3;
-    store(&a[420], ebar2_3.store());
-    let ebar2_5 = (-L::c(cpu, 0.13585)).madd(w2_t1, L::c(cpu, 0.13585) * v2_t1);
-    store(&a[421], ebar2_5.store());
+        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(X2_00_neg, L::c(cpu, -0.13585) * wd2_t3));
+    store(&a[414], wd2_5.store());
+    let ebar2_0 = v2_t1 - w2_0_neg;
+    store(&a[415], ebar2_0.store());
+    let ebar2_2 = v2_t2 - w2_2_neg;
+    store(&a[416], ebar2_2.store());
     let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
     let X3_20 = sincos_q3.0;
-    store(&a[422], X3_20.store());
+    store(&a[417], X3_20.store());
     let X3_00 = sincos_q3.1;
-    store(&a[423], X3_00.store());
+    store(&a[418], X3_00.store());
 }
-/// Task 2 `up_3`: 106 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `up_3`: 105 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -152,11 +139,11 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
     store(&a[432], s3.store());
-    let v2_t1 = L::load(cpu, load(&a[405]));
-    let X3_00 = L::load(cpu, load(&a[423]));
+    let v2_t1 = L::load(cpu, load(&a[403]));
+    let X3_00 = L::load(cpu, load(&a[418]));
     let v3_t1 = v2_t1 * X3_00;
-    let v2_t2 = L::load(cpu, load(&a[407]));
-    let X3_20 = L::load(cpu, load(&a[422]));
+    let v2_t2 = L::load(cpu, load(&a[405]));
+    let X3_20 = L::load(cpu, load(&a[417]));
     let v3_t2 = v2_t2 * X3_20;
     let v3_0 = v3_t2 - v3_t1;
     store(&a[433], v3_0.store());
@@ -185,71 +172,69 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[438], v3_5.store());
     let v3_1 = qd2 + qd3;
     store(&a[439], v3_1.store());
-    let w2_t1 = L::load(cpu, load(&a[411]));
-    let w3_t1 = w2_t1 * X3_00;
-    store(&a[440], w3_t1.store());
-    let w2_t2 = L::load(cpu, load(&a[412]));
-    let w3_t2 = w2_t2 * X3_20;
-    store(&a[441], w3_t2.store());
+    let w2_0_neg = L::load(cpu, load(&a[409]));
+    let w3_t1 = w2_0_neg * X3_00;
+    let w2_2_neg = L::load(cpu, load(&a[410]));
+    let w3_t2 = w2_2_neg * X3_20;
     let w3_0 = w3_t2 - w3_t1;
-    store(&a[442], w3_0.store());
-    let w3_t3 = w2_t1 * X3_20;
-    let w3_t4 = w2_t2 * X3_00;
-    let w3_t5 = w3_t3 + w3_t4;
-    store(&a[443], w3_t5.store());
-    let qdr2 = L::load(cpu, load(&a[401]));
+    store(&a[440], w3_0.store());
+    let w3_t3 = w2_0_neg * X3_20;
+    let w3_t4 = w2_2_neg * X3_00;
+    let w3_2_neg = w3_t3 + w3_t4;
+    store(&a[441], w3_2_neg.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
     let w3_3 = L::c(cpu, 0.425)
         .madd(
             qdr2 * X3_00,
             L::c(cpu, 0.016149999999999998)
                 .madd(w3_t3, L::c(cpu, 0.016149999999999998) * w3_t4),
         );
-    store(&a[444], w3_3.store());
-    let w3_4 = L::c(cpu, 0.425) * w2_t1;
-    store(&a[445], w3_4.store());
+    store(&a[442], w3_3.store());
+    let w3_4 = L::c(cpu, 0.425) * w2_0_neg;
+    store(&a[443], w3_4.store());
     let w3_5 = L::c(cpu, 0.425)
         .madd(
             qdr2 * X3_20,
             (-L::c(cpu, 0.016149999999999998))
                 .madd(w3_t1, L::c(cpu, 0.016149999999999998) * w3_t2),
         );
-    store(&a[446], w3_5.store());
+    store(&a[444], w3_5.store());
     let w3_1 = qdr2 + qdr3;
-    store(&a[447], w3_1.store());
-    let wd3_t1 = qdr3 * v3_5;
-    store(&a[448], wd3_t1.store());
-    let wd2_0 = L::load(cpu, load(&a[413]));
-    let wd3_t2 = wd2_0 * X3_00;
-    let wd2_t5 = L::load(cpu, load(&a[414]));
-    let wd3_t3 = wd2_t5 * X3_20;
-    let wd3_t4 = wd2_0 * X3_20;
-    let wd3_t5 = wd2_t5 * X3_00;
-    let wd2_3 = L::load(cpu, load(&a[415]));
-    let qddr2 = L::load(cpu, load(&a[403]));
-    let wd2_5 = L::load(cpu, load(&a[416]));
-    let wd3_t6 = (-wd2_5)
+    store(&a[445], w3_1.store());
+    let wd2_0 = L::load(cpu, load(&a[411]));
+    let wd3_t1 = wd2_0 * X3_00;
+    let wd2_2_neg = L::load(cpu, load(&a[412]));
+    let wd3_t2 = wd2_2_neg * X3_20;
+    let wd3_t3 = wd2_0 * X3_20;
+    let wd3_t4 = wd2_2_neg * X3_00;
+    let qddr2 = L::load(cpu, load(&a[401]));
+    let wd3_1 = qddr2 + qddr3;
+    store(&a[446], wd3_1.store());
+    let wd3_0 = qdr3.madd(v3_t5, wd3_t1 + wd3_t2);
+    store(&a[447], wd3_0.store());
+    let wd3_2 = qdr3.madd(v3_0, wd3_t3 - wd3_t4);
+    store(&a[448], wd3_2.store());
+    let wd2_5 = L::load(cpu, load(&a[414]));
+    let wd2_3 = L::load(cpu, load(&a[413]));
+    let wd3_3 = (-qdr3)
         .madd(
-            X3_20,
-            wd2_3
+            v3_5,
+            (-wd2_5)
                 .madd(
-                    X3_00,
-                    (-L::c(cpu, 0.1197))
+                    X3_20,
+                    wd2_3
                         .madd(
-                            wd3_t5,
-                            L::c(cpu, 0.425)
-                                .madd(qddr2 * X3_00, L::c(cpu, 0.1197) * wd3_t4),
+                            X3_00,
+                            (-L::c(cpu, 0.1197))
+                                .madd(
+                                    wd3_t4,
+                                    L::c(cpu, 0.425)
+                                        .madd(qddr2 * X3_00, L::c(cpu, 0.1197) * wd3_t3),
+                                ),
                         ),
                 ),
         );
-    store(&a[449], wd3_t6.store());
-    let wd3_1 = qddr2 + qddr3;
-    store(&a[450], wd3_1.store());
-    let wd3_0 = qdr3.madd(v3_t5, wd3_t2 + wd3_t3);
-    store(&a[451], wd3_0.store());
-    let wd3_2 = qdr3.madd(v3_0, wd3_t4 - wd3_t5);
-    store(&a[452], wd3_2.store());
-    let wd3_3 = wd3_t6 - wd3_t1;
-    store(&a[453], wd3_3.store());
+    store(&a[449], wd3_3.store());
     let wd3_5 = qdr3
         .madd(
             v3_3,
@@ -261,36 +246,34 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                             X3_20,
                             (-L::c(cpu, 0.1197))
                                 .madd(
-                                    wd3_t3,
+                                    wd3_t2,
                                     (-L::c(cpu, 0.1197))
-                                        .madd(wd3_t2, L::c(cpu, 0.425) * (qddr2 * X3_20)),
+                                        .madd(wd3_t1, L::c(cpu, 0.425) * (qddr2 * X3_20)),
                                 ),
                         ),
                 ),
         );
-    store(&a[454], wd3_5.store());
+    store(&a[450], wd3_5.store());
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[455], ebar3_0.store());
+    store(&a[451], ebar3_0.store());
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[456], ebar3_1.store());
-    let ebar3_2 = v3_t5 - w3_t5;
-    store(&a[457], ebar3_2.store());
+    store(&a[452], ebar3_1.store());
+    let ebar3_2 = v3_t5 - w3_2_neg;
+    store(&a[453], ebar3_2.store());
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[458], ebar3_3.store());
-    let ebar3_4 = w3_4 - v3_4;
-    store(&a[459], ebar3_4.store());
+    store(&a[454], ebar3_3.store());
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[460], ebar3_5.store());
-    let f3_7_t3 = L::c(cpu, 0.425) * wd2_0;
-    store(&a[461], f3_7_t3.store());
+    store(&a[455], ebar3_5.store());
+    let f3_7_t1 = L::c(cpu, 0.425) * wd2_0;
+    store(&a[456], f3_7_t1.store());
     let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
-    let sin_q4 = sincos_q4.0;
-    store(&a[462], sin_q4.store());
+    let X4_00_neg = sincos_q4.0;
+    store(&a[457], X4_00_neg.store());
     let X4_20 = sincos_q4.1;
-    store(&a[463], X4_20.store());
+    store(&a[458], X4_20.store());
 }
-/// Task 3 `up_4`: 102 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `up_4`: 101 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -315,106 +298,101 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
     store(&a[464], s4.store());
-    let X4_20 = L::load(cpu, load(&a[463]));
+    let X4_20 = L::load(cpu, load(&a[458]));
     let v3_t5 = L::load(cpu, load(&a[434]));
-    let sin_q4 = L::load(cpu, load(&a[462]));
+    let X4_00_neg = L::load(cpu, load(&a[457]));
     let v3_0 = L::load(cpu, load(&a[433]));
-    let v4_0 = (-v3_0).madd(sin_q4, v3_t5 * X4_20);
+    let v4_0 = (-v3_0).madd(X4_00_neg, v3_t5 * X4_20);
     store(&a[465], v4_0.store());
-    let v4_2 = v3_t5.madd(sin_q4, v3_0 * X4_20);
+    let v4_2 = v3_t5.madd(X4_00_neg, v3_0 * X4_20);
     store(&a[466], v4_2.store());
     let v3_1 = L::load(cpu, load(&a[439]));
     let v3_3 = L::load(cpu, load(&a[436]));
     let v3_5 = L::load(cpu, load(&a[438]));
-    let v4_t1 = v3_5.madd(X4_20, L::c(cpu, 0.39225).madd(v3_1 * sin_q4, v3_3 * sin_q4));
+    let v4_t1 = v3_5
+        .madd(X4_20, L::c(cpu, 0.39225).madd(v3_1 * X4_00_neg, v3_3 * X4_00_neg));
     store(&a[467], v4_t1.store());
     let v4_3 = -v4_t1;
     store(&a[468], v4_3.store());
     let v3_4 = L::load(cpu, load(&a[437]));
     let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
     store(&a[469], v4_4.store());
-    let v4_t2 = v3_3.madd(X4_20, L::c(cpu, 0.39225) * (v3_1 * X4_20));
-    let v4_t3 = v3_5 * sin_q4;
-    let v4_5 = v4_t2 - v4_t3;
+    let v4_5 = (-v3_5)
+        .madd(X4_00_neg, v3_3.madd(X4_20, L::c(cpu, 0.39225) * (v3_1 * X4_20)));
     store(&a[470], v4_5.store());
     let v4_1 = qd4 + v3_1;
     store(&a[471], v4_1.store());
-    let w3_0 = L::load(cpu, load(&a[442]));
-    let w4_t1 = w3_0 * sin_q4;
-    store(&a[472], w4_t1.store());
-    let w3_t5 = L::load(cpu, load(&a[443]));
-    let w4_t2 = w3_t5 * X4_20;
-    store(&a[473], w4_t2.store());
-    let w4_0 = w4_t2 - w4_t1;
-    store(&a[474], w4_0.store());
-    let w4_2 = w3_t5.madd(sin_q4, w3_0 * X4_20);
-    store(&a[475], w4_2.store());
-    let w3_1 = L::load(cpu, load(&a[447]));
-    let w3_3 = L::load(cpu, load(&a[444]));
-    let w3_5 = L::load(cpu, load(&a[446]));
-    let w4_t3 = w3_5.madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * sin_q4, w3_3 * sin_q4));
-    store(&a[476], w4_t3.store());
-    let w4_t4 = L::c(cpu, 0.39225) * w3_0;
-    store(&a[477], w4_t4.store());
-    let w3_4 = L::load(cpu, load(&a[445]));
-    let w4_4 = w3_4 - w4_t4;
-    store(&a[478], w4_4.store());
-    let w4_t5 = w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20));
-    store(&a[479], w4_t5.store());
-    let w4_t6 = w3_5 * sin_q4;
-    store(&a[480], w4_t6.store());
-    let w4_5 = w4_t5 - w4_t6;
-    store(&a[481], w4_5.store());
+    let w3_2_neg = L::load(cpu, load(&a[441]));
+    let w3_0 = L::load(cpu, load(&a[440]));
+    let w4_0 = (-w3_0).madd(X4_00_neg, w3_2_neg * X4_20);
+    store(&a[472], w4_0.store());
+    let w4_2 = w3_2_neg.madd(X4_00_neg, w3_0 * X4_20);
+    store(&a[473], w4_2.store());
+    let w3_1 = L::load(cpu, load(&a[445]));
+    let w3_3 = L::load(cpu, load(&a[442]));
+    let w3_5 = L::load(cpu, load(&a[444]));
+    let w4_3_neg = w3_5
+        .madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * X4_00_neg, w3_3 * X4_00_neg));
+    store(&a[474], w4_3_neg.store());
+    let w3_4 = L::load(cpu, load(&a[443]));
+    let w4_4 = (-L::c(cpu, 0.39225)).madd(w3_0, w3_4);
+    store(&a[475], w4_4.store());
+    let w4_5 = (-w3_5)
+        .madd(X4_00_neg, w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20)));
+    store(&a[476], w4_5.store());
     let w4_1 = qdr4 + w3_1;
-    store(&a[482], w4_1.store());
-    let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
-    store(&a[483], wd4_t1.store());
-    let wd4_t2 = qdr4 * v4_t1;
-    store(&a[484], wd4_t2.store());
-    let wd3_1 = L::load(cpu, load(&a[450]));
-    let wd3_3 = L::load(cpu, load(&a[453]));
-    let wd3_5 = L::load(cpu, load(&a[454]));
-    let wd4_t3 = wd3_5
-        .madd(X4_20, L::c(cpu, 0.39225).madd(wd3_1 * sin_q4, wd3_3 * sin_q4));
-    store(&a[485], wd4_t3.store());
-    let wd3_0 = L::load(cpu, load(&a[451]));
-    let f3_7_t3 = L::load(cpu, load(&a[461]));
-    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t3);
-    store(&a[486], wd4_4.store());
-    let wd4_t4 = (-wd3_5)
-        .madd(sin_q4, wd3_3.madd(X4_20, L::c(cpu, 0.39225) * (wd3_1 * X4_20)));
-    store(&a[487], wd4_t4.store());
+    store(&a[477], w4_1.store());
+    let wd3_0 = L::load(cpu, load(&a[447]));
+    let f3_7_t1 = L::load(cpu, load(&a[456]));
+    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t1);
+    store(&a[478], wd4_4.store());
+    let wd3_1 = L::load(cpu, load(&a[446]));
     let wd4_1 = qddr4 + wd3_1;
-    store(&a[488], wd4_1.store());
-    let wd3_2 = L::load(cpu, load(&a[452]));
-    let wd4_t5 = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * sin_q4));
-    store(&a[489], wd4_t5.store());
-    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(sin_q4, wd3_0 * X4_20));
-    store(&a[490], wd4_2.store());
-    let wd4_3 = wd4_t1 - wd4_t3;
-    store(&a[491], wd4_3.store());
-    let wd4_5 = wd4_t4 - wd4_t2;
-    store(&a[492], wd4_5.store());
+    store(&a[479], wd4_1.store());
+    let wd3_2 = L::load(cpu, load(&a[448]));
+    let wd4_0_neg = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * X4_00_neg));
+    store(&a[480], wd4_0_neg.store());
+    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(X4_00_neg, wd3_0 * X4_20));
+    store(&a[481], wd4_2.store());
+    let wd3_5 = L::load(cpu, load(&a[450]));
+    let wd3_3 = L::load(cpu, load(&a[449]));
+    let wd4_3_neg = qdr4
+        .madd(
+            v4_5,
+            wd3_5
+                .madd(
+                    X4_20,
+                    L::c(cpu, 0.39225).madd(wd3_1 * X4_00_neg, wd3_3 * X4_00_neg),
+                ),
+        );
+    store(&a[482], wd4_3_neg.store());
+    let wd4_5 = (-qdr4)
+        .madd(
+            v4_t1,
+            (-wd3_5)
+                .madd(X4_00_neg, wd3_3.madd(X4_20, L::c(cpu, 0.39225) * (wd3_1 * X4_20))),
+        );
+    store(&a[483], wd4_5.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[493], ebar4_0.store());
+    store(&a[484], ebar4_0.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[494], ebar4_1.store());
+    store(&a[485], ebar4_1.store());
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[495], ebar4_2.store());
-    let ebar4_3 = v4_t1 - w4_t3;
-    store(&a[496], ebar4_3.store());
+    store(&a[486], ebar4_2.store());
+    let ebar4_3 = v4_t1 - w4_3_neg;
+    store(&a[487], ebar4_3.store());
     let ebar4_4 = w4_4 - v4_4;
-    store(&a[497], ebar4_4.store());
+    store(&a[488], ebar4_4.store());
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[498], ebar4_5.store());
+    store(&a[489], ebar4_5.store());
     let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[499], X5_01.store());
+    store(&a[490], X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[500], X5_00.store());
+    store(&a[491], X5_00.store());
 }
-/// Task 4 `up_5`: 101 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `up_5`: 100 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -438,105 +416,90 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd5 = L::load(cpu, load(&a[65]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[512], s5.store());
-    let X5_00 = L::load(cpu, load(&a[500]));
+    store(&a[496], s5.store());
+    let X5_00 = L::load(cpu, load(&a[491]));
     let v4_0 = L::load(cpu, load(&a[465]));
-    let X5_01 = L::load(cpu, load(&a[499]));
+    let X5_01 = L::load(cpu, load(&a[490]));
     let v4_1 = L::load(cpu, load(&a[471]));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[513], v5_0.store());
+    store(&a[497], v5_0.store());
     let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[514], v5_1.store());
-    let v4_t1 = L::load(cpu, load(&a[467]));
-    let v4_2 = L::load(cpu, load(&a[466]));
-    let v5_t1 = L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00);
+    store(&a[498], v5_1.store());
     let v4_4 = L::load(cpu, load(&a[469]));
-    let v5_t2 = v4_4 * X5_01;
-    let v5_3 = v5_t2 - v5_t1;
-    store(&a[515], v5_3.store());
+    let v4_2 = L::load(cpu, load(&a[466]));
+    let v4_t1 = L::load(cpu, load(&a[467]));
+    let v5_3 = v4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00)));
+    store(&a[499], v5_3.store());
     let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, L::c(cpu, 0.093) * (v4_2 * X5_01)));
-    store(&a[516], v5_4.store());
+    store(&a[500], v5_4.store());
     let v4_5 = L::load(cpu, load(&a[470]));
     let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
-    store(&a[517], v5_5.store());
+    store(&a[501], v5_5.store());
     let v5_2 = qd5 + v4_2;
-    store(&a[518], v5_2.store());
-    let w4_0 = L::load(cpu, load(&a[474]));
-    let w4_1 = L::load(cpu, load(&a[482]));
+    store(&a[502], v5_2.store());
+    let w4_0 = L::load(cpu, load(&a[472]));
+    let w4_1 = L::load(cpu, load(&a[477]));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[519], w5_0.store());
-    let w5_t1 = w4_0 * X5_01;
-    store(&a[520], w5_t1.store());
-    let w5_t2 = w4_1 * X5_00;
-    store(&a[521], w5_t2.store());
-    let w5_1 = w5_t2 - w5_t1;
-    store(&a[522], w5_1.store());
-    let w4_t3 = L::load(cpu, load(&a[476]));
-    let w4_2 = L::load(cpu, load(&a[475]));
-    let w5_t3 = L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_t3 * X5_00);
-    store(&a[523], w5_t3.store());
-    let w4_4 = L::load(cpu, load(&a[478]));
-    let w5_t4 = w4_4 * X5_01;
-    store(&a[524], w5_t4.store());
-    let w5_3 = w5_t4 - w5_t3;
-    store(&a[525], w5_3.store());
-    let w5_4 = w4_4.madd(X5_00, w4_t3.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
-    store(&a[526], w5_4.store());
-    let w4_5 = L::load(cpu, load(&a[481]));
+    store(&a[503], w5_0.store());
+    let w5_1 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    store(&a[504], w5_1.store());
+    let w4_4 = L::load(cpu, load(&a[475]));
+    let w4_2 = L::load(cpu, load(&a[473]));
+    let w4_3_neg = L::load(cpu, load(&a[474]));
+    let w5_3 = w4_4
+        .madd(X5_01, -(L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_3_neg * X5_00)));
+    store(&a[505], w5_3.store());
+    let w5_4 = w4_4.madd(X5_00, w4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
+    store(&a[506], w5_4.store());
+    let w4_5 = L::load(cpu, load(&a[476]));
     let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
-    store(&a[527], w5_5.store());
+    store(&a[507], w5_5.store());
     let w5_2 = qdr5 + w4_2;
-    store(&a[528], w5_2.store());
-    let wd5_t1 = qdr5 * v5_0;
-    store(&a[529], wd5_t1.store());
-    let wd4_t5 = L::load(cpu, load(&a[489]));
-    let wd4_1 = L::load(cpu, load(&a[488]));
-    let wd5_t2 = wd4_1.madd(X5_00, wd4_t5 * X5_01);
-    store(&a[530], wd5_t2.store());
-    let wd5_t3 = L::c(cpu, 0.093) * wd4_t5;
-    store(&a[531], wd5_t3.store());
-    let wd4_5 = L::load(cpu, load(&a[492]));
-    let wd5_5 = wd4_5 - wd5_t3;
-    store(&a[532], wd5_5.store());
-    let wd4_2 = L::load(cpu, load(&a[490]));
+    store(&a[508], w5_2.store());
+    let wd4_5 = L::load(cpu, load(&a[483]));
+    let wd4_0_neg = L::load(cpu, load(&a[480]));
+    let wd5_5 = (-L::c(cpu, 0.093)).madd(wd4_0_neg, wd4_5);
+    store(&a[509], wd5_5.store());
+    let wd4_2 = L::load(cpu, load(&a[481]));
     let wd5_2 = qddr5 + wd4_2;
-    store(&a[533], wd5_2.store());
-    let wd5_0 = qdr5.madd(v5_1, (-wd4_t5).madd(X5_00, wd4_1 * X5_01));
-    store(&a[534], wd5_0.store());
-    let wd5_1 = wd5_t2 - wd5_t1;
-    store(&a[535], wd5_1.store());
-    let wd4_4 = L::load(cpu, load(&a[486]));
-    let wd4_3 = L::load(cpu, load(&a[491]));
+    store(&a[510], wd5_2.store());
+    let wd4_1 = L::load(cpu, load(&a[479]));
+    let wd5_0 = qdr5.madd(v5_1, (-wd4_0_neg).madd(X5_00, wd4_1 * X5_01));
+    store(&a[511], wd5_0.store());
+    let wd5_1 = (-qdr5).madd(v5_0, wd4_1.madd(X5_00, wd4_0_neg * X5_01));
+    store(&a[512], wd5_1.store());
+    let wd4_3_neg = L::load(cpu, load(&a[482]));
+    let wd4_4 = L::load(cpu, load(&a[478]));
     let wd5_3 = qdr5
         .madd(
             v5_4,
-            wd4_4.madd(X5_01, (-L::c(cpu, 0.093)).madd(wd4_2 * X5_00, wd4_3 * X5_00)),
+            wd4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(wd4_2 * X5_00, wd4_3_neg * X5_00))),
         );
-    store(&a[536], wd5_3.store());
-    let wd5_4 = qdr5
+    store(&a[513], wd5_3.store());
+    let wd5_4 = (-qdr5)
         .madd(
-            v5_t1 - v5_t2,
-            wd4_4.madd(X5_00, (-wd4_3).madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
+            v5_3,
+            wd4_4.madd(X5_00, wd4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
         );
-    store(&a[537], wd5_4.store());
+    store(&a[514], wd5_4.store());
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[538], ebar5_0.store());
+    store(&a[515], ebar5_0.store());
     let ebar5_1 = w5_1 - v5_1;
-    store(&a[539], ebar5_1.store());
+    store(&a[516], ebar5_1.store());
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[540], ebar5_2.store());
+    store(&a[517], ebar5_2.store());
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[541], ebar5_3.store());
+    store(&a[518], ebar5_3.store());
     let ebar5_4 = w5_4 - v5_4;
-    store(&a[542], ebar5_4.store());
+    store(&a[519], ebar5_4.store());
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[543], ebar5_5.store());
+    store(&a[520], ebar5_5.store());
     let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
     let X6_20 = sincos_q6.0;
-    store(&a[544], X6_20.store());
+    store(&a[521], X6_20.store());
     let X6_00 = sincos_q6.1;
-    store(&a[545], X6_00.store());
+    store(&a[522], X6_00.store());
 }
 /// Task 5 `up_6`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -562,102 +525,84 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd6 = L::load(cpu, load(&a[81]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[560], s6.store());
-    let X6_00 = L::load(cpu, load(&a[545]));
-    let v5_0 = L::load(cpu, load(&a[513]));
-    let X6_20 = L::load(cpu, load(&a[544]));
-    let v5_2 = L::load(cpu, load(&a[518]));
+    store(&a[528], s6.store());
+    let X6_00 = L::load(cpu, load(&a[522]));
+    let v5_0 = L::load(cpu, load(&a[497]));
+    let X6_20 = L::load(cpu, load(&a[521]));
+    let v5_2 = L::load(cpu, load(&a[502]));
     let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
-    store(&a[561], v6_0.store());
+    store(&a[529], v6_0.store());
     let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
-    store(&a[562], v6_2.store());
-    let v5_3 = L::load(cpu, load(&a[515]));
-    let v5_1 = L::load(cpu, load(&a[514]));
-    let v5_5 = L::load(cpu, load(&a[517]));
+    store(&a[530], v6_2.store());
+    let v5_3 = L::load(cpu, load(&a[499]));
+    let v5_1 = L::load(cpu, load(&a[498]));
+    let v5_5 = L::load(cpu, load(&a[501]));
     let v6_3 = (-v5_5)
         .madd(X6_20, v5_3.madd(X6_00, L::c(cpu, 0.09465) * (v5_1 * X6_00)));
-    store(&a[563], v6_3.store());
-    let v5_4 = L::load(cpu, load(&a[516]));
+    store(&a[531], v6_3.store());
+    let v5_4 = L::load(cpu, load(&a[500]));
     let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
-    store(&a[564], v6_4.store());
+    store(&a[532], v6_4.store());
     let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, L::c(cpu, 0.09465) * (v5_1 * X6_20)));
-    store(&a[565], v6_5.store());
+    store(&a[533], v6_5.store());
     let v6_1 = qd6 + v5_1;
-    store(&a[566], v6_1.store());
-    let w5_0 = L::load(cpu, load(&a[519]));
-    let w6_t1 = w5_0 * X6_00;
-    store(&a[567], w6_t1.store());
-    let w5_2 = L::load(cpu, load(&a[528]));
-    let w6_t2 = w5_2 * X6_20;
-    store(&a[568], w6_t2.store());
-    let w6_0 = w6_t1 - w6_t2;
-    store(&a[569], w6_0.store());
+    store(&a[534], v6_1.store());
+    let w5_0 = L::load(cpu, load(&a[503]));
+    let w5_2 = L::load(cpu, load(&a[508]));
+    let w6_0 = (-w5_2).madd(X6_20, w5_0 * X6_00);
+    store(&a[535], w6_0.store());
     let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
-    store(&a[570], w6_2.store());
-    let w5_1 = L::load(cpu, load(&a[522]));
-    let w5_3 = L::load(cpu, load(&a[525]));
-    let w6_t3 = w5_3.madd(X6_00, L::c(cpu, 0.09465) * (w5_1 * X6_00));
-    store(&a[571], w6_t3.store());
-    let w5_5 = L::load(cpu, load(&a[527]));
-    let w6_t4 = w5_5 * X6_20;
-    store(&a[572], w6_t4.store());
-    let w6_3 = w6_t3 - w6_t4;
-    store(&a[573], w6_3.store());
-    let w6_t5 = L::c(cpu, 0.09465) * w5_0;
-    store(&a[574], w6_t5.store());
-    let w5_4 = L::load(cpu, load(&a[526]));
-    let w6_4 = w5_4 - w6_t5;
-    store(&a[575], w6_4.store());
+    store(&a[536], w6_2.store());
+    let w5_3 = L::load(cpu, load(&a[505]));
+    let w5_1 = L::load(cpu, load(&a[504]));
+    let w5_5 = L::load(cpu, load(&a[507]));
+    let w6_3 = (-w5_5)
+        .madd(X6_20, w5_3.madd(X6_00, L::c(cpu, 0.09465) * (w5_1 * X6_00)));
+    let w5_4 = L::load(cpu, load(&a[506]));
+    let w6_4 = (-L::c(cpu, 0.09465)).madd(w5_0, w5_4);
     let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, L::c(cpu, 0.09465) * (w5_1 * X6_20)));
     let w6_1 = qdr6 + w5_1;
-    store(&a[576], w6_1.store());
-    let wd6_t1 = qdr6 * v6_2;
-    store(&a[577], wd6_t1.store());
-    let wd6_t2 = qdr6 * v6_5;
-    store(&a[578], wd6_t2.store());
-    let wd5_0 = L::load(cpu, load(&a[534]));
-    let wd5_2 = L::load(cpu, load(&a[533]));
-    let wd6_t3 = (-wd5_2).madd(X6_20, wd5_0 * X6_00);
-    store(&a[579], wd6_t3.store());
-    let wd5_3 = L::load(cpu, load(&a[536]));
-    let wd5_1 = L::load(cpu, load(&a[535]));
-    let wd5_5 = L::load(cpu, load(&a[532]));
-    let wd6_t4 = (-wd5_5)
-        .madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * (wd5_1 * X6_00)));
-    store(&a[580], wd6_t4.store());
-    let wd6_t5 = L::c(cpu, 0.09465) * wd5_0;
-    store(&a[581], wd6_t5.store());
-    let wd5_4 = L::load(cpu, load(&a[537]));
-    let wd6_4 = wd5_4 - wd6_t5;
-    store(&a[582], wd6_4.store());
+    store(&a[537], w6_1.store());
+    let wd5_4 = L::load(cpu, load(&a[514]));
+    let wd5_0 = L::load(cpu, load(&a[511]));
+    let wd6_4 = (-L::c(cpu, 0.09465)).madd(wd5_0, wd5_4);
+    store(&a[538], wd6_4.store());
+    let wd5_1 = L::load(cpu, load(&a[512]));
     let wd6_1 = qddr6 + wd5_1;
-    store(&a[583], wd6_1.store());
-    let wd6_0 = wd6_t3 - wd6_t1;
-    store(&a[584], wd6_0.store());
+    store(&a[539], wd6_1.store());
+    let wd5_2 = L::load(cpu, load(&a[510]));
+    let wd6_0 = (-qdr6).madd(v6_2, (-wd5_2).madd(X6_20, wd5_0 * X6_00));
+    store(&a[540], wd6_0.store());
     let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, wd5_0 * X6_20));
-    store(&a[585], wd6_2.store());
-    let wd6_3 = wd6_t4 - wd6_t2;
-    store(&a[586], wd6_3.store());
+    store(&a[541], wd6_2.store());
+    let wd5_5 = L::load(cpu, load(&a[509]));
+    let wd5_3 = L::load(cpu, load(&a[513]));
+    let wd6_3 = (-qdr6)
+        .madd(
+            v6_5,
+            (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * (wd5_1 * X6_00))),
+        );
+    store(&a[542], wd6_3.store());
     let wd6_5 = qdr6
         .madd(
             v6_3,
             wd5_5.madd(X6_00, wd5_3.madd(X6_20, L::c(cpu, 0.09465) * (wd5_1 * X6_20))),
         );
-    store(&a[587], wd6_5.store());
+    store(&a[543], wd6_5.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[588], ebar6_0.store());
+    store(&a[544], ebar6_0.store());
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[589], ebar6_1.store());
+    store(&a[545], ebar6_1.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[590], ebar6_2.store());
+    store(&a[546], ebar6_2.store());
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[591], ebar6_3.store());
+    store(&a[547], ebar6_3.store());
     let ebar6_4 = w6_4 - v6_4;
-    store(&a[592], ebar6_4.store());
+    store(&a[548], ebar6_4.store());
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[593], ebar6_5.store());
+    store(&a[549], ebar6_5.store());
 }
-/// Task 6 `cols_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 6 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -676,10 +621,10 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let p1_3 = L::load(cpu, load(&a[100]));
-    let ebar1_2 = L::load(cpu, load(&a[387]));
+    let s1 = L::load(cpu, load(&a[386]));
     let qddr1 = L::load(cpu, load(&a[385]));
-    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
+    let p1_3 = L::load(cpu, load(&a[100]));
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     store(&a[291], adot1_3.store());
     if let Some(u) = update {
         u.update(
@@ -690,7 +635,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 7 `cols_2`: 203 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_2`: 182 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -709,119 +654,119 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v2_0 = L::load(cpu, load(&a[406]));
+    let v2_0 = L::load(cpu, load(&a[404]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let qd2 = L::load(cpu, load(&a[17]));
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    let v2_2 = L::load(cpu, load(&a[408]));
+    let v2_2 = L::load(cpu, load(&a[406]));
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let v2_3 = L::load(cpu, load(&a[409]));
+    let v2_3 = L::load(cpu, load(&a[407]));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    let v2_5 = L::load(cpu, load(&a[410]));
+    let v2_5 = L::load(cpu, load(&a[408]));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[400]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let w2_t2 = L::load(cpu, load(&a[412]));
-    let f2_1_t7 = w2_t2 * f2_1_t2;
-    let qdr2 = L::load(cpu, load(&a[401]));
-    let f2_1_t8 = qdr2 * f2_1_t3;
-    let f2_1_t9 = w2_t2 * f2_1_t1;
-    let w2_t1 = L::load(cpu, load(&a[411]));
-    let f2_1_t10 = w2_t1 * f2_1_t3;
-    let f2_1_t11 = f2_1_t1 * f2_1_t6;
-    let f2_1_t12 = w2_t1 * f2_1_t2;
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    let f2_1_t14 = w2_t1 * f2_1_t1;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_3_1 = f2_1_t9 + f2_1_t10;
-    let f2_1_2 = f2_1_t11 + f2_1_t12;
-    let wd2_0 = L::load(cpu, load(&a[413]));
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let ebar2_1 = L::load(cpu, load(&a[418]));
-    let adot2_1_t1 = ebar2_1 * f2_3_1;
+    let w2_2_neg = L::load(cpu, load(&a[410]));
+    let f2_1_t6 = w2_2_neg * f2_1_t2;
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    let f2_1_t8 = w2_2_neg * f2_1_t1;
+    let w2_0_neg = L::load(cpu, load(&a[409]));
+    let f2_1_t9 = w2_0_neg * f2_1_t3;
+    let f2_1_t10 = qdr2 * f2_1_t1;
+    let f2_1_t11 = w2_0_neg * f2_1_t2;
+    let f2_1_t12 = w2_0_neg * f2_1_t1;
+    let f2_1_t13 = w2_2_neg * f2_1_t3;
+    let f2_3_1 = f2_1_t8 + f2_1_t9;
+    let f2_1_2 = f2_1_t11 - f2_1_t10;
+    let wd2_0 = L::load(cpu, load(&a[411]));
+    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
+    let s2 = L::load(cpu, load(&a[402]));
+    let adot2_1_t1 = s2 * f2_3_1;
+    let ebar2_2 = L::load(cpu, load(&a[416]));
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
     let p2_1 = L::load(cpu, load(&a[114]));
-    let ebar2_2 = L::load(cpu, load(&a[419]));
-    let ebar2_0 = L::load(cpu, load(&a[417]));
-    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_0.madd(f2_1_0, -adot2_1_t1)));
+    let ebar2_0 = L::load(cpu, load(&a[415]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
     store(&a[305], adot2_1.store());
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let f2_2_2 = f2_2_t1 - f2_1_t12;
-    let qddr2 = L::load(cpu, load(&a[403]));
-    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
+    let f2_2_0 = f2_1_t6 - f2_1_t7;
+    let qddr2 = L::load(cpu, load(&a[401]));
+    let f2_2_1 = qddr2 + (f2_1_t9 - f2_1_t8);
+    let adot2_2_t1 = ebar2_0 * f2_2_0;
     let p2_2 = L::load(cpu, load(&a[115]));
-    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    let adot2_2 = p2_2 * ((-s2).madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
     store(&a[306], adot2_2.store());
-    let f2_3_0 = f2_1_t8 - f2_1_t7;
-    let wd2_t5 = L::load(cpu, load(&a[414]));
-    let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
+    let wd2_2_neg = L::load(cpu, load(&a[412]));
+    let f2_3_2_neg = wd2_2_neg + (f2_1_t10 + f2_1_t11);
     let p2_3 = L::load(cpu, load(&a[116]));
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_0.madd(f2_3_0, adot2_1_t1)));
+    let adot2_3 = -(p2_3 * (ebar2_2.madd(f2_3_2_neg, adot2_1_t1 + adot2_2_t1)));
     store(&a[307], adot2_3.store());
     let f2_4_t1 = qdr2 * f2_1_t2;
-    let f2_4_t2 = f2_1_t2 * f2_1_t6;
-    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t14;
-    let f2_4_2 = f2_4_t2 + (L::c(cpu, -2.0).madd(f2_1_t14, -f2_4_t1));
-    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t10;
-    let f2_4_0 = qddr2 + f2_4_t4;
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_0);
+    let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
+    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    let adot2_4_t1 = ebar2_0 * f2_4_0;
     let p2_4 = L::load(cpu, load(&a[117]));
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(ebar2_2 * f2_4_2_unscaled, (-s2).madd(f2_4_1, adot2_4_t1)));
     store(&a[308], adot2_4.store());
-    let f2_5_t1 = f2_1_t3 * f2_1_t6;
-    let f2_5_t2 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t3);
-    let f2_5_1 = f2_4_t3 - f2_5_t2;
-    let f2_5_0 = f2_2_t1 + ((-L::c(cpu, 2.0)).madd(f2_1_t12, f2_1_t11)) - wd2_t5;
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (L::c(cpu, 2.0).madd(f2_1_t7, f2_1_t8)));
+    let f2_5_1_unscaled = f2_1_t12 - f2_1_t13;
+    let f2_5_0_neg = L::c(cpu, 2.0).madd(f2_1_t11, wd2_2_neg);
+    let f2_5_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0);
     let p2_5 = L::load(cpu, load(&a[118]));
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
-    store(&a[309], adot2_5.store());
-    let f2_6_0 = L::c(cpu, 2.0).madd(f2_4_t1, f2_5_t2);
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
-    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
-    store(&a[310], adot2_6.store());
-    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    let f2_7_t1 = L::c(cpu, 2.0) * (w2_t2 * f2_1_t4);
-    let f2_7_t2 = L::c(cpu, 2.0) * (w2_t1 * f2_1_t5);
-    let f2_7_2 = f2_7_t2 - f2_7_t1;
-    let wd2_5 = L::load(cpu, load(&a[416]));
-    let f2_10_5 = L::c(cpu, 2.0).madd(f2_1_t15, wd2_5);
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qddr2_t1 = L::load(cpu, load(&a[402]));
-    let f2_7_5 = qddr2_t1 - qdd_d2 - f2_4_t4;
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let ebar2_5 = L::load(cpu, load(&a[421]));
-    let ebar2_3 = L::load(cpu, load(&a[420]));
-    let adot2_7 = p2_7
-        * (ebar2_5
+    let adot2_5 = p2_5
+        * (ebar2_2
             .madd(
-                f2_7_5,
-                ebar2_3.madd(f2_7_3, (-ebar2_1).madd(f2_10_5, ebar2_2 * f2_7_2)),
+                f2_5_2,
+                -(L::c(cpu, 2.0).madd(s2 * f2_5_1_unscaled, ebar2_0 * f2_5_0_neg)),
+            ));
+    store(&a[309], adot2_5.store());
+    let f2_6_0_unscaled = f2_1_t13 + f2_4_t1;
+    let f2_8_3 = L::c(cpu, 2.0).madd(f2_1_t10, wd2_2_neg);
+    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t8, qddr2);
+    let adot2_6_t1 = ebar2_2 * f2_6_2;
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let adot2_6 = p2_6
+        * (s2.madd(f2_8_3, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)) + adot2_6_t1);
+    store(&a[310], adot2_6.store());
+    let f2_7_3_unscaled = f2_1_t13 - f2_4_t1;
+    let f2_7_2 = (-L::c(cpu, 2.0))
+        .madd(w2_2_neg * f2_1_t4, L::c(cpu, 2.0) * (w2_0_neg * f2_1_t5));
+    let wd2_5 = L::load(cpu, load(&a[414]));
+    let f2_7_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t4, -wd2_5);
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let adot2_7 = p2_7
+        * ((-L::c(cpu, 0.13585))
+            .madd(
+                adot2_4_t1,
+                (-L::c(cpu, 0.2717))
+                    .madd(
+                        ebar2_2 * f2_7_3_unscaled,
+                        (-s2).madd(f2_7_1, ebar2_2 * f2_7_2),
+                    ),
             ));
     store(&a[311], adot2_7.store());
-    let f2_8_0 = wd2_5 + ((-qdr2).madd(f2_1_t4, f2_1_t15));
-    let wd2_3 = L::load(cpu, load(&a[415]));
-    let f2_8_2 = f2_1_t5.madd(f2_1_t6, -f2_1_t13) - wd2_3;
-    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
-    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
+    let wd2_3 = L::load(cpu, load(&a[413]));
+    let f2_9_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t5, wd2_3);
+    let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
     let p2_8 = L::load(cpu, load(&a[121]));
     let adot2_8 = p2_8
-        * (ebar2_5
-            .madd(f2_8_5, ebar2_3.madd(f2_8_3, ebar2_2.madd(f2_8_2, ebar2_0 * f2_8_0))));
+        * (L::c(cpu, 0.13585)
+            .madd(
+                ebar2_0 * f2_4_1,
+                -(L::c(cpu, 0.13585).madd(ebar2_2 * f2_8_3, adot2_8_t1)),
+            ));
     store(&a[312], adot2_8.store());
-    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    let f2_9_0 = f2_7_t1 - f2_7_t2;
-    let f2_9_1 = L::c(cpu, 2.0).madd(f2_1_t13, wd2_3);
+    let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
     let p2_9 = L::load(cpu, load(&a[122]));
     let adot2_9 = p2_9
-        * (ebar2_5
-            .madd(f2_9_5, ebar2_3.madd(f2_6_2, ebar2_1.madd(f2_9_1, ebar2_0 * f2_9_0))));
+        * (L::c(cpu, 0.2717)
+            .madd(
+                ebar2_0 * f2_9_5_unscaled,
+                -(L::c(cpu, 0.13585).madd(adot2_6_t1, s2.madd(f2_9_1, ebar2_0 * f2_7_2))),
+            ));
     store(&a[313], adot2_9.store());
     let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = p2_10 * (ebar2_5.madd(f2_10_5, ebar2_3 * f2_9_1));
+    let adot2_10 = L::c(cpu, -0.13585) * (p2_10 * adot2_8_t1);
     store(&a[314], adot2_10.store());
     if let Some(u) = update {
         u.update(
@@ -850,9 +795,9 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_2 = L::load(cpu, load(&a[209]));
     let a2_1 = L::load(cpu, load(&a[208]));
     let a2_8 = L::load(cpu, load(&a[215]));
-    let n2933 = a2_8
+    let n2789 = (-a2_8)
         .madd(
-            f2_8_2,
+            f2_9_1,
             a2_7
                 .madd(
                     f2_7_2,
@@ -862,51 +807,52 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             a2_5
                                 .madd(
                                     f2_5_2,
-                                    a2_4
+                                    (-L::c(cpu, 2.0))
                                         .madd(
-                                            f2_4_2,
-                                            a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)),
+                                            a2_4 * f2_4_2_unscaled,
+                                            (-a2_3)
+                                                .madd(f2_3_2_neg, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[608], n2933.store());
+    store(&a[560], n2789.store());
     let a2_9 = L::load(cpu, load(&a[216]));
-    let n2942 = a2_9
+    let n2804 = (-a2_9)
         .madd(
-            f2_9_0,
-            a2_8
+            f2_7_2,
+            (-a2_8)
                 .madd(
-                    f2_8_0,
-                    a2_6
+                    f2_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f2_6_0,
-                            a2_5
+                            a2_6 * f2_6_0_unscaled,
+                            (-a2_5)
                                 .madd(
-                                    f2_5_0,
+                                    f2_5_0_neg,
                                     a2_4
                                         .madd(
                                             f2_4_0,
-                                            a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
+                                            (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[609], n2942.store());
-    let n2943 = a2_9
+    store(&a[561], n2804.store());
+    let n2805 = a2_9
         .madd(
             f2_9_1,
-            (-a2_7)
+            a2_7
                 .madd(
-                    f2_10_5,
-                    a2_6
+                    f2_7_1,
+                    (-a2_6)
                         .madd(
-                            f2_6_1,
-                            a2_5
+                            f2_8_3,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f2_5_1,
+                                    a2_5 * f2_5_1_unscaled,
                                     a2_4
                                         .madd(
                                             f2_4_1,
@@ -916,14 +862,27 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[610], n2943.store());
+    store(&a[562], n2805.store());
     let a2_10 = L::load(cpu, load(&a[217]));
-    let n2950 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)));
-    store(&a[611], n2950.store());
-    let n2952 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[612], n2952.store());
+    let n2814 = a2_10
+        .madd(
+            f2_9_1,
+            a2_9
+                .madd(
+                    f2_6_2,
+                    a2_8.madd(f2_8_3, L::c(cpu, 2.0) * (a2_7 * f2_7_3_unscaled)),
+                ),
+        );
+    store(&a[563], n2814.store());
+    let n2816 = (-a2_10)
+        .madd(
+            f2_7_1,
+            L::c(cpu, 2.0)
+                .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
+        );
+    store(&a[564], n2816.store());
 }
-/// Task 8 `cols_3`: 245 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_3`: 211 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -954,147 +913,132 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
     let v3_5 = L::load(cpu, load(&a[438]));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let w3_t1 = L::load(cpu, load(&a[440]));
-    let w3_t2 = L::load(cpu, load(&a[441]));
-    let f3_1_t7 = w3_t1 - w3_t2;
-    let w3_t5 = L::load(cpu, load(&a[443]));
-    let f3_1_t8 = w3_t5 * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[447]));
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t10 = w3_t5 * f3_1_t1;
-    let f3_1_t11 = f3_1_t3 * f3_1_t7;
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[442]));
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = w3_t5 * f3_1_t5;
-    let f3_1_t15 = f3_1_t6 * f3_1_t7;
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_1 = f3_1_t17 - f3_1_t10;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[451]));
-    let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
-    let ebar3_2 = L::load(cpu, load(&a[457]));
-    let adot3_1_t1 = ebar3_2 * f3_2_2;
+    let w3_2_neg = L::load(cpu, load(&a[441]));
+    let f3_1_t7 = w3_2_neg * f3_1_t2;
+    let w3_1 = L::load(cpu, load(&a[445]));
+    let f3_1_t8 = w3_1 * f3_1_t3;
+    let f3_1_t9 = w3_2_neg * f3_1_t1;
+    let w3_0 = L::load(cpu, load(&a[440]));
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    let f3_1_t11 = w3_1 * f3_1_t1;
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_1 = f3_1_t10 - f3_1_t9;
+    let f3_2_2 = f3_1_t11 + f3_1_t12;
+    let wd3_0 = L::load(cpu, load(&a[447]));
+    let f3_1_0 = wd3_0 + (f3_1_t7 + f3_1_t8);
+    let ebar3_1 = L::load(cpu, load(&a[452]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let ebar3_2 = L::load(cpu, load(&a[453]));
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, load(&a[130]));
-    let ebar3_1 = L::load(cpu, load(&a[456]));
-    let ebar3_0 = L::load(cpu, load(&a[455]));
-    let adot3_1 = p3_1 * (ebar3_1.madd(f3_1_1, ebar3_0 * f3_1_0) - adot3_1_t1);
+    let ebar3_0 = L::load(cpu, load(&a[451]));
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
     store(&a[321], adot3_1.store());
-    let f3_2_0 = f3_1_t8 - f3_1_t9;
-    let wd3_1 = L::load(cpu, load(&a[450]));
-    let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
+    let f3_2_0 = f3_1_t7 - f3_1_t8;
+    let wd3_1 = L::load(cpu, load(&a[446]));
+    let f3_2_1 = wd3_1 - (f3_1_t9 + f3_1_t10);
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
     let p3_2 = L::load(cpu, load(&a[131]));
-    let adot3_2 = p3_2 * (adot3_1_t1 + (ebar3_1.madd(f3_2_1, ebar3_0 * f3_2_0)));
+    let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, adot3_2_t1)));
     store(&a[322], adot3_2.store());
-    let f3_3_0 = f3_1_t9 - f3_1_t8;
-    let f3_3_1 = f3_1_t10 + f3_1_t11;
-    let wd3_2 = L::load(cpu, load(&a[452]));
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let wd3_2 = L::load(cpu, load(&a[448]));
+    let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
     let p3_3 = L::load(cpu, load(&a[132]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, ebar3_1.madd(f3_3_1, ebar3_0 * f3_3_0)));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
     store(&a[323], adot3_3.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_2 = L::c(cpu, 2.0).madd(f3_4_t2, -f3_4_t3);
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
+    let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
     let p3_4 = L::load(cpu, load(&a[133]));
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     store(&a[324], adot3_4.store());
-    let f3_5_t1 = f3_1_t1 * f3_1_t7;
-    let f3_5_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
+    let f3_5_t1 = w3_2_neg * f3_1_t3;
+    let f3_5_1_unscaled = f3_4_t2 + f3_5_t1;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
     let p3_5 = L::load(cpu, load(&a[134]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
-    store(&a[325], adot3_5.store());
-    let f3_6_t1 = f3_1_t2 * f3_1_t7;
-    let f3_6_0 = f3_4_t3 + f3_5_t2;
-    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_t3 = L::c(cpu, 2.0) * f3_1_t10;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
-    store(&a[326], adot3_6.store());
-    let f3_7_3 = f3_5_t2 - f3_4_t3;
-    let f3_7_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_t5 * f3_1_t4);
-    let wd3_5 = L::load(cpu, load(&a[454]));
-    let f3_7_1 = f3_1_t5.madd(f3_1_t7, f3_7_t1 - f3_1_t16) - wd3_5;
-    let f3_7_t3 = L::load(cpu, load(&a[461]));
-    let f3_7_2 = (-w3_0).madd(f3_1_t6, f3_1_t15 - f3_7_t2) - f3_7_t3;
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let ebar3_5 = L::load(cpu, load(&a[460]));
-    let ebar3_4 = L::load(cpu, load(&a[459]));
-    let ebar3_3 = L::load(cpu, load(&a[458]));
-    let adot3_7 = p3_7
-        * (ebar3_5
+    let adot3_5 = p3_5
+        * (ebar3_2
             .madd(
-                f3_7_5,
-                ebar3_4
+                f3_5_2,
+                (-L::c(cpu, 2.0)).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
+            ));
+    store(&a[325], adot3_5.store());
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
+    let f3_6_2 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
+            ));
+    store(&a[326], adot3_6.store());
+    let f3_7_3_unscaled = f3_5_t1 - f3_4_t1;
+    let wd3_5 = L::load(cpu, load(&a[450]));
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
+    let f3_7_t1 = L::load(cpu, load(&a[456]));
+    let f3_7_2 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t4)) - f3_7_t1;
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let ebar3_5 = L::load(cpu, load(&a[455]));
+    let ebar2_0 = L::load(cpu, load(&a[415]));
+    let ebar3_3 = L::load(cpu, load(&a[454]));
+    let adot3_7 = p3_7
+        * ((-ebar3_5)
+            .madd(
+                f3_4_0,
+                (-L::c(cpu, 0.425))
                     .madd(
-                        f3_7_4,
-                        ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
+                        ebar2_0 * f3_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar3_3 * f3_7_3_unscaled,
+                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
+                            ),
                     ),
             ));
     store(&a[327], adot3_7.store());
-    let f3_9_2 = f3_1_t4.madd(f3_1_t7, w3_0 * f3_1_t4);
-    let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    let f3_8_t1 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, -f3_7_t1));
-    let wd3_t6 = L::load(cpu, load(&a[449]));
-    let wd3_t1 = L::load(cpu, load(&a[448]));
-    let f3_8_2 = L::c(cpu, -2.0).madd(f3_1_t14, -f3_8_t1) + (wd3_t1 - wd3_t6);
-    let f3_8_3 = f3_6_t2 - wd3_2;
+    let f3_8_4_unscaled = f3_5_t1 - f3_4_t2;
+    let wd3_3 = L::load(cpu, load(&a[449]));
+    let f3_8_2 = (-L::c(cpu, 2.0))
+        .madd(w3_1 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t5)) - wd3_3;
     let p3_8 = L::load(cpu, load(&a[137]));
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
                 f3_4_1,
-                ebar3_4
+                (-L::c(cpu, 0.85))
                     .madd(
-                        f3_8_4,
-                        ebar3_3
-                            .madd(
-                                f3_8_3,
-                                ebar3_2
-                                    .madd(f3_8_2, (-ebar3_1).madd(f3_9_2, ebar3_0 * f3_8_0)),
-                            ),
+                        ebar2_0 * f3_8_4_unscaled,
+                        (-ebar3_3)
+                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
     store(&a[328], adot3_8.store());
-    let f3_9_5 = f3_5_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_4_t2));
-    let f3_9_t1 = L::c(cpu, 2.0) * f3_1_t15;
-    let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
-    let wd3_3 = L::load(cpu, load(&a[453]));
-    let f3_9_1 = wd3_3 + (L::c(cpu, 2.0).madd(f3_1_t14, f3_8_t1));
-    let f3_9_3 = wd3_1 - f3_6_t3;
+    let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
     let p3_9 = L::load(cpu, load(&a[138]));
     let adot3_9 = p3_9
-        * (ebar3_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f3_9_5,
-                (-ebar3_4)
+                ebar3_5 * f3_9_5_unscaled,
+                L::c(cpu, 0.425)
                     .madd(
-                        f3_5_2,
-                        ebar3_3
-                            .madd(
-                                f3_9_3,
-                                ebar3_2.madd(f3_9_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
-                            ),
+                        ebar2_0 * f3_5_2,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
     store(&a[329], adot3_9.store());
-    let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
     let p3_10 = L::load(cpu, load(&a[139]));
-    let adot3_10 = p3_10
-        * (ebar3_5.madd(f3_8_0, ebar3_4.madd(f3_10_4, ebar3_3 * f3_9_1)));
+    let adot3_10 = -(p3_10
+        * (ebar3_5
+            .madd(f3_7_1, L::c(cpu, 0.425).madd(ebar2_0 * f3_7_2, ebar3_3 * f3_8_2))));
     store(&a[330], adot3_10.store());
     if let Some(u) = update {
         u.update(
@@ -1115,99 +1059,108 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_7 = L::load(cpu, load(&a[230]));
     let a3_6 = L::load(cpu, load(&a[229]));
     let a3_5 = L::load(cpu, load(&a[228]));
     let a3_4 = L::load(cpu, load(&a[227]));
     let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
     let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2836 = a3_9
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2664 = a3_8
         .madd(
-            f3_9_0,
-            a3_8
+            f3_8_2,
+            a3_7
                 .madd(
-                    f3_8_0,
+                    f3_7_2,
                     a3_6
                         .madd(
-                            f3_6_0,
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a3_4 * f3_4_2_unscaled,
+                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[576], n2664.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2677 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8)
+                .madd(
+                    f3_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a3_6 * f3_6_0_unscaled,
                             a3_5
                                 .madd(
                                     f3_5_0,
                                     a3_4
                                         .madd(
                                             f3_4_0,
-                                            a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
+                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[624], n2836.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2837 = a3_9
+    store(&a[577], n2677.store());
+    let n2678 = (-a3_9)
         .madd(
-            f3_9_1,
-            (-a3_8)
+            f3_8_2,
+            a3_7
                 .madd(
-                    f3_9_2,
-                    a3_7
+                    f3_7_1,
+                    a3_6
                         .madd(
-                            f3_7_1,
-                            a3_6
+                            f3_6_1,
+                            (-L::c(cpu, 2.0))
                                 .madd(
-                                    f3_6_1,
-                                    a3_5
+                                    a3_5 * f3_5_1_unscaled,
+                                    a3_4
                                         .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_1,
-                                                    a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                                ),
+                                            f3_4_1,
+                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[625], n2837.store());
-    let n2838 = a3_9
-        .madd(
-            f3_9_2,
-            a3_8
-                .madd(
-                    f3_8_2,
-                    a3_7
-                        .madd(
-                            f3_7_2,
-                            a3_6
-                                .madd(
-                                    f3_6_2,
-                                    a3_5
-                                        .madd(
-                                            f3_5_2,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_2,
-                                                    a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[626], n2838.store());
+    store(&a[578], n2678.store());
     let a3_10 = L::load(cpu, load(&a[233]));
-    let n2845 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[627], n2845.store());
-    let n2846 = a3_10
-        .madd(f3_10_4, (-a3_9).madd(f3_5_2, a3_8.madd(f3_8_4, a3_7 * f3_7_4)));
-    store(&a[628], n2846.store());
-    let n2847 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
-    store(&a[629], n2847.store());
+    let n2688 = (-a3_10)
+        .madd(
+            f3_8_2,
+            a3_9
+                .madd(
+                    f3_6_2,
+                    (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
+                ),
+        );
+    store(&a[579], n2688.store());
+    let n2689 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9)
+                .madd(f3_5_2, L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0)),
+        );
+    store(&a[580], n2689.store());
+    let n2690 = (-a3_10)
+        .madd(
+            f3_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1)),
+        );
+    store(&a[581], n2690.store());
 }
-/// Task 9 `cols_4`: 287 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_4`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1238,182 +1191,131 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
     let v4_5 = L::load(cpu, load(&a[470]));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w4_t1 = L::load(cpu, load(&a[472]));
-    let w4_t2 = L::load(cpu, load(&a[473]));
-    let f4_1_t7 = w4_t1 - w4_t2;
-    let w4_t6 = L::load(cpu, load(&a[480]));
-    let w4_t5 = L::load(cpu, load(&a[479]));
-    let f4_1_t8 = w4_t6 - w4_t5;
-    let w4_t4 = L::load(cpu, load(&a[477]));
-    let w3_4 = L::load(cpu, load(&a[445]));
-    let f4_1_t9 = w4_t4 - w3_4;
-    let w4_2 = L::load(cpu, load(&a[475]));
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[482]));
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = f4_1_t3 * f4_1_t7;
-    let f4_1_t14 = w4_1 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[474]));
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let w4_4 = L::load(cpu, load(&a[478]));
-    let f4_1_t17 = w4_4.madd(f4_1_t3, f4_1_t16);
-    let f4_1_t18 = f4_1_t6 * f4_1_t7;
-    let f4_1_t19 = f4_1_t1 * f4_1_t9;
-    let f4_1_t20 = w4_0 * f4_1_t5;
-    let f4_1_t21 = w4_0 * f4_1_t3;
-    let f4_1_1 = f4_1_t12 + f4_1_t21;
-    let f4_2_2 = f4_1_t14 + f4_1_t15;
-    let wd4_t5 = L::load(cpu, load(&a[489]));
-    let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    let ebar4_2 = L::load(cpu, load(&a[495]));
-    let adot4_1_t1 = ebar4_2 * f4_2_2;
+    let w4_2 = L::load(cpu, load(&a[473]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let w4_1 = L::load(cpu, load(&a[477]));
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let w4_0 = L::load(cpu, load(&a[472]));
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_1 = f4_1_t9 + f4_1_t10;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let wd4_0_neg = L::load(cpu, load(&a[480]));
+    let f4_1_0 = f4_1_t8 - f4_1_t7 - wd4_0_neg;
+    let ebar4_1 = L::load(cpu, load(&a[485]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_2 = L::load(cpu, load(&a[486]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, load(&a[146]));
-    let ebar4_1 = L::load(cpu, load(&a[494]));
-    let ebar4_0 = L::load(cpu, load(&a[493]));
-    let adot4_1 = p4_1 * (ebar4_1.madd(f4_1_1, ebar4_0 * f4_1_0) - adot4_1_t1);
+    let ebar4_0 = L::load(cpu, load(&a[484]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
     store(&a[337], adot4_1.store());
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
-    let wd4_1 = L::load(cpu, load(&a[488]));
-    let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let wd4_1 = L::load(cpu, load(&a[479]));
+    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, load(&a[147]));
-    let adot4_2 = p4_2 * (adot4_1_t1 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     store(&a[338], adot4_2.store());
-    let f4_3_1 = f4_1_t13 - f4_1_t12;
-    let wd4_2 = L::load(cpu, load(&a[490]));
-    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
+    let wd4_2 = L::load(cpu, load(&a[481]));
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
     let p4_3 = L::load(cpu, load(&a[148]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, ebar4_1.madd(f4_3_1, adot4_2_t1)));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
     store(&a[339], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
-    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
-    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
-    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, -wd4_t5);
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, -wd4_0_neg);
     let p4_4 = L::load(cpu, load(&a[149]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[340], adot4_4.store());
-    let f4_5_t1 = f4_1_t1 * f4_1_t7;
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t15, wd4_2);
-    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t10, wd4_t5);
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0_neg);
     let p4_5 = L::load(cpu, load(&a[150]));
     let adot4_5 = p4_5
-        * ((-ebar4_2).madd(f4_9_4, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
-    store(&a[341], adot4_5.store());
-    let f4_6_t1 = f4_1_t2 * f4_1_t7;
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t14;
-    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t12;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
-    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
-    store(&a[342], adot4_6.store());
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_7_t2 = f4_1_t1 * f4_1_t8;
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    let f4_7_t4 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let w4_5 = L::load(cpu, load(&a[481]));
-    let f4_7_t5 = w4_5.madd(f4_1_t1, f4_7_t4);
-    let wd4_t4 = L::load(cpu, load(&a[487]));
-    let wd4_t2 = L::load(cpu, load(&a[484]));
-    let f4_7_1 = f4_1_t5.madd(f4_1_t7, f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1)
-        + (wd4_t2 - wd4_t4);
-    let wd4_4 = L::load(cpu, load(&a[486]));
-    let f4_7_2 = wd4_4 + ((-w4_0).madd(f4_1_t6, f4_7_t2 + (f4_1_t18 + f4_7_t5)));
-    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
-    let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let ebar4_5 = L::load(cpu, load(&a[498]));
-    let ebar4_4 = L::load(cpu, load(&a[497]));
-    let ebar4_3 = L::load(cpu, load(&a[496]));
-    let adot4_7 = p4_7
-        * (ebar4_5
+        * ((-ebar4_2)
             .madd(
-                f4_7_5,
+                f4_9_4,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[341], adot4_5.store());
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[342], adot4_6.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    let wd4_5 = L::load(cpu, load(&a[483]));
+    let f4_7_1 = (-L::c(cpu, 2.0))
+        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
+    let wd4_4 = L::load(cpu, load(&a[478]));
+    let f4_7_2 = wd4_4
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let ebar4_5 = L::load(cpu, load(&a[489]));
+    let ebar4_4 = L::load(cpu, load(&a[488]));
+    let ebar4_3 = L::load(cpu, load(&a[487]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
                 ebar4_4
                     .madd(
-                        f4_7_4,
-                        ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
+                            ),
                     ),
             ));
     store(&a[343], adot4_7.store());
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t3 * f4_1_t9;
-    let f4_9_2 = f4_1_t4.madd(f4_1_t7, w4_0 * f4_1_t4);
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
-    let f4_8_t4 = L::c(cpu, 2.0) * (w4_1 * f4_1_t6);
-    let wd4_5 = L::load(cpu, load(&a[492]));
-    let f4_8_0 = wd4_5 + (f4_7_t1 + (L::c(cpu, 2.0).madd(f4_1_t20, f4_1_t19 - f4_7_t3)));
-    let wd4_t1 = L::load(cpu, load(&a[483]));
-    let wd4_t3 = L::load(cpu, load(&a[485]));
-    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
-    let f4_8_3 = f4_6_t2 - wd4_2;
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    let wd4_3_neg = L::load(cpu, load(&a[482]));
+    let f4_8_2 = wd4_3_neg
+        + ((-L::c(cpu, 2.0)).madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)));
     let p4_8 = L::load(cpu, load(&a[153]));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
                 f4_4_1,
-                ebar4_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f4_8_4,
-                        ebar4_3
-                            .madd(
-                                f4_8_3,
-                                ebar4_2
-                                    .madd(f4_8_2, (-ebar4_1).madd(f4_9_2, ebar4_0 * f4_8_0)),
-                            ),
+                        ebar4_4 * f4_8_4_unscaled,
+                        (-ebar4_3)
+                            .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
     store(&a[344], adot4_8.store());
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t18;
-    let wd3_0 = L::load(cpu, load(&a[451]));
-    let f3_7_t3 = L::load(cpu, load(&a[461]));
-    let f4_9_0 = L::c(cpu, 0.39225).madd(wd3_0, f3_7_t3)
-        - (f4_7_t2 + (f4_7_t5 + f4_9_t1));
-    let wd4_3 = L::load(cpu, load(&a[491]));
-    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
-    let f4_9_3 = wd4_1 + f4_6_t3;
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let p4_9 = L::load(cpu, load(&a[154]));
     let adot4_9 = p4_9
-        * (ebar4_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f4_9_5,
+                ebar4_5 * f4_9_5_unscaled,
                 ebar4_4
                     .madd(
                         f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_9_3,
-                                ebar4_2.madd(f4_9_2, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
-                            ),
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
     store(&a[345], adot4_9.store());
-    let f4_10_0 = f4_1_t5.madd(f4_1_t8, w4_5 * f4_1_t5);
-    let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
-    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
     let p4_10 = L::load(cpu, load(&a[155]));
     let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_8_0,
-                ebar4_4
-                    .madd(
-                        f4_10_4,
-                        ebar4_3.madd(f4_10_3, ebar4_2.madd(f4_10_2, ebar4_0 * f4_10_0)),
-                    ),
-            ));
+        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
     store(&a[346], adot4_10.store());
     if let Some(u) = update {
         u.update(
@@ -1434,106 +1336,111 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_8 = L::load(cpu, load(&a[247]));
     let a4_7 = L::load(cpu, load(&a[246]));
     let a4_6 = L::load(cpu, load(&a[245]));
     let a4_5 = L::load(cpu, load(&a[244]));
     let a4_4 = L::load(cpu, load(&a[243]));
     let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
     let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2731 = a4_9
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2548 = a4_8
         .madd(
-            f4_9_1,
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            (-a4_5)
+                                .madd(
+                                    f4_9_4,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a4_4 * f4_4_2_unscaled,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[592], n2548.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2563 = (-a4_9)
+        .madd(
+            f4_7_2,
             (-a4_8)
                 .madd(
-                    f4_9_2,
-                    a4_7
+                    f4_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f4_7_1,
-                            a4_6
+                            a4_6 * f4_6_0_unscaled,
+                            a4_5
                                 .madd(
-                                    f4_6_1,
-                                    a4_5
+                                    f4_5_0,
+                                    a4_4
                                         .madd(
-                                            f4_5_1,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_1,
-                                                    a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                ),
+                                            f4_4_0,
+                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[640], n2731.store());
+    store(&a[593], n2563.store());
+    let n2564 = (-a4_9)
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_1,
+                    a4_6
+                        .madd(
+                            f4_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a4_5 * f4_5_1_unscaled,
+                                    a4_4
+                                        .madd(
+                                            f4_4_1,
+                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[594], n2564.store());
     let a4_10 = L::load(cpu, load(&a[249]));
-    let n2741 = a4_10
+    let n2574 = (-a4_10)
         .madd(
-            f4_10_0,
+            f4_8_2,
             a4_9
                 .madd(
-                    f4_9_0,
-                    a4_8
-                        .madd(
-                            f4_8_0,
-                            a4_6
-                                .madd(
-                                    f4_6_0,
-                                    a4_5
-                                        .madd(
-                                            f4_5_0,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_0,
-                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f4_6_2,
+                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[641], n2741.store());
-    let n2742 = a4_10
+    store(&a[595], n2574.store());
+    let n2575 = a4_10
         .madd(
-            f4_10_2,
+            f4_7_2,
             a4_9
                 .madd(
-                    f4_9_2,
-                    a4_8
-                        .madd(
-                            f4_8_2,
-                            a4_7
-                                .madd(
-                                    f4_7_2,
-                                    a4_6
-                                        .madd(
-                                            f4_6_2,
-                                            (-a4_5)
-                                                .madd(
-                                                    f4_9_4,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_2,
-                                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f4_9_4,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[642], n2742.store());
-    let n2743 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[643], n2743.store());
-    let n2744 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[644], n2744.store());
-    let n2745 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[645], n2745.store());
+    store(&a[596], n2575.store());
+    let n2576 = (-a4_10)
+        .madd(
+            f4_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        );
+    store(&a[597], n2576.store());
 }
-/// Task 10 `cols_5`: 263 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_5`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1552,176 +1459,143 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[513]));
+    let v5_0 = L::load(cpu, load(&a[497]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[514]));
+    let v5_1 = L::load(cpu, load(&a[498]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[518]));
+    let v5_2 = L::load(cpu, load(&a[502]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[515]));
+    let v5_3 = L::load(cpu, load(&a[499]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[516]));
+    let v5_4 = L::load(cpu, load(&a[500]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let v5_5 = L::load(cpu, load(&a[517]));
+    let v5_5 = L::load(cpu, load(&a[501]));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let w5_t1 = L::load(cpu, load(&a[520]));
-    let w5_t2 = L::load(cpu, load(&a[521]));
-    let f5_1_t7 = w5_t1 - w5_t2;
-    let w5_t3 = L::load(cpu, load(&a[523]));
-    let w5_t4 = L::load(cpu, load(&a[524]));
-    let f5_1_t8 = w5_t3 - w5_t4;
-    let w5_2 = L::load(cpu, load(&a[528]));
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[522]));
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[519]));
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = w5_1 * f5_1_t6;
-    let w5_3 = L::load(cpu, load(&a[525]));
-    let f5_1_t16 = w5_3 * f5_1_t2;
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let wd5_0 = L::load(cpu, load(&a[534]));
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let ebar5_1 = L::load(cpu, load(&a[539]));
+    let w5_2 = L::load(cpu, load(&a[508]));
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    let w5_1 = L::load(cpu, load(&a[504]));
+    let f5_1_t8 = w5_1 * f5_1_t3;
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    let w5_0 = L::load(cpu, load(&a[503]));
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    let f5_1_t11 = w5_1 * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    let f5_2_2 = f5_1_t11 + f5_1_t12;
+    let wd5_0 = L::load(cpu, load(&a[511]));
+    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t7);
+    let ebar5_1 = L::load(cpu, load(&a[516]));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[517]));
+    let adot5_1_t2 = ebar5_2 * f5_2_2;
     let p5_1 = L::load(cpu, load(&a[162]));
-    let ebar5_2 = L::load(cpu, load(&a[540]));
-    let ebar5_0 = L::load(cpu, load(&a[538]));
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
+    let ebar5_0 = L::load(cpu, load(&a[515]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
     store(&a[353], adot5_1.store());
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    let wd5_1 = L::load(cpu, load(&a[535]));
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
+    let f5_3_0 = f5_1_t7 + f5_1_t8;
+    let wd5_1 = L::load(cpu, load(&a[512]));
+    let f5_2_1 = wd5_1 + (f5_1_t9 - f5_1_t10);
     let adot5_2_t1 = ebar5_0 * f5_3_0;
     let p5_2 = L::load(cpu, load(&a[163]));
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, -adot5_2_t1)));
+    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
     store(&a[354], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[533]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let wd5_2 = L::load(cpu, load(&a[510]));
+    let f5_3_2 = wd5_2 + (f5_1_t12 - f5_1_t11);
     let p5_3 = L::load(cpu, load(&a[164]));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
     store(&a[355], adot5_3.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
+    let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
+    let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_1);
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_0);
     let p5_4 = L::load(cpu, load(&a[165]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     store(&a[356], adot5_4.store());
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
     let p5_5 = L::load(cpu, load(&a[166]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
-    store(&a[357], adot5_5.store());
-    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
-    store(&a[358], adot5_6.store());
-    let f5_7_t1 = f5_1_t2 * f5_1_t8;
-    let f5_7_t2 = w5_3 * f5_1_t3;
-    let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t17;
-    let f5_7_t4 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let f5_7_t5 = L::c(cpu, 2.0).madd(w5_2 * f5_1_t4, f5_1_t3 * f5_1_t8);
-    let f5_7_t6 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let wd4_5 = L::load(cpu, load(&a[492]));
-    let wd5_t3 = L::load(cpu, load(&a[531]));
-    let f5_7_1 = wd5_t3 - wd4_5 - (f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4));
-    let wd5_4 = L::load(cpu, load(&a[537]));
-    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    let wd5_t2 = L::load(cpu, load(&a[530]));
-    let wd5_t1 = L::load(cpu, load(&a[529]));
-    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let ebar5_5 = L::load(cpu, load(&a[543]));
-    let ebar5_4 = L::load(cpu, load(&a[542]));
-    let ebar5_3 = L::load(cpu, load(&a[541]));
-    let adot5_7 = p5_7
-        * (ebar5_5
+    let adot5_5 = p5_5
+        * (ebar5_2
             .madd(
-                f5_7_5,
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
+    store(&a[357], adot5_5.store());
+    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
+    let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
+            ));
+    store(&a[358], adot5_6.store());
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    let wd5_5 = L::load(cpu, load(&a[509]));
+    let f5_7_1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4)) - wd5_5;
+    let wd5_4 = L::load(cpu, load(&a[514]));
+    let f5_7_2 = wd5_4
+        + ((-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)));
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let ebar5_5 = L::load(cpu, load(&a[520]));
+    let ebar5_4 = L::load(cpu, load(&a[519]));
+    let ebar5_3 = L::load(cpu, load(&a[518]));
+    let adot5_7 = p5_7
+        * ((-ebar5_5)
+            .madd(
+                f5_4_0,
                 ebar5_4
                     .madd(
-                        f5_7_4,
-                        ebar5_3
+                        f5_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f5_7_3,
-                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
                             ),
                     ),
             ));
     store(&a[359], adot5_7.store());
-    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    let f5_8_t1 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
-    let wd5_5 = L::load(cpu, load(&a[532]));
-    let f5_8_0 = wd5_5
-        + ((-w5_1).madd(f5_1_t4, f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17))));
-    let wd5_3 = L::load(cpu, load(&a[536]));
-    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t1 - f5_1_t15) - wd5_3;
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let wd5_3 = L::load(cpu, load(&a[513]));
+    let f5_8_2 = (-L::c(cpu, 2.0))
+        .madd(w5_1 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
     let p5_8 = L::load(cpu, load(&a[169]));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
-                f5_8_5,
-                ebar5_4
+                f5_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f5_8_4,
-                        ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
+                        ebar5_4 * f5_8_4_unscaled,
+                        (-ebar5_3)
+                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
     store(&a[360], adot5_8.store());
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
-    let f5_9_1 = wd5_3 + (L::c(cpu, 2.0).madd(f5_1_t15, -f5_8_t1));
-    let f5_9_4 = f5_5_t4 - wd5_0;
+    let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
     let p5_9 = L::load(cpu, load(&a[170]));
     let adot5_9 = p5_9
-        * (ebar5_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f5_9_5,
-                ebar5_4
+                ebar5_5 * f5_9_5_unscaled,
+                (-ebar5_4)
                     .madd(
-                        f5_9_4,
-                        ebar5_3
-                            .madd(
-                                f5_6_2,
-                                (-ebar5_2)
-                                    .madd(f5_7_0, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
-                            ),
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
     store(&a[361], adot5_9.store());
-    let f5_10_1 = f5_1_t6.madd(f5_1_t8, w5_3 * f5_1_t6);
-    let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
     let p5_10 = L::load(cpu, load(&a[171]));
     let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_10_5,
-                ebar5_4.madd(f5_7_2, ebar5_3.madd(f5_9_1, ebar5_1 * f5_10_1)),
-            ));
+        * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar5_4 * f5_7_2)));
     store(&a[362], adot5_10.store());
     if let Some(u) = update {
         u.update(
@@ -1742,102 +1616,111 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a5_8 = L::load(cpu, load(&a[263]));
     let a5_7 = L::load(cpu, load(&a[262]));
     let a5_6 = L::load(cpu, load(&a[261]));
     let a5_5 = L::load(cpu, load(&a[260]));
     let a5_4 = L::load(cpu, load(&a[259]));
     let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
     let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2431 = a5_8
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_2,
+                    a5_6
+                        .madd(
+                            f5_6_2,
+                            a5_5
+                                .madd(
+                                    f5_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a5_4 * f5_4_2_unscaled,
+                                            a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[608], n2431.store());
     let a5_9 = L::load(cpu, load(&a[264]));
-    let n2625 = a5_9
+    let n2447 = (-a5_9)
         .madd(
-            f5_9_0,
-            a5_8
+            f5_7_2,
+            (-a5_8)
                 .madd(
-                    f5_8_0,
-                    a5_7
+                    f5_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f5_7_0,
-                            a5_6
+                            a5_6 * f5_6_0_unscaled,
+                            a5_5
                                 .madd(
-                                    f5_6_0,
-                                    a5_5
+                                    f5_5_0,
+                                    a5_4
                                         .madd(
-                                            f5_5_0,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_0,
-                                                    a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                                ),
+                                            f5_4_0,
+                                            a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[656], n2625.store());
-    let n2627 = (-a5_9)
+    store(&a[609], n2447.store());
+    let n2448 = (-a5_9)
         .madd(
-            f5_7_0,
-            a5_8
+            f5_8_2,
+            a5_7
                 .madd(
-                    f5_8_2,
-                    a5_7
+                    f5_7_1,
+                    a5_6
                         .madd(
-                            f5_7_2,
-                            a5_6
+                            f5_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f5_6_2,
-                                    a5_5
+                                    a5_5 * f5_5_1_unscaled,
+                                    a5_4
                                         .madd(
-                                            f5_5_2,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                ),
+                                            f5_4_1,
+                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[657], n2627.store());
+    store(&a[610], n2448.store());
     let a5_10 = L::load(cpu, load(&a[265]));
-    let n2635 = a5_10
+    let n2458 = (-a5_10)
         .madd(
-            f5_10_1,
+            f5_8_2,
             a5_9
                 .madd(
-                    f5_9_1,
-                    a5_7
-                        .madd(
-                            f5_7_1,
-                            a5_6
-                                .madd(
-                                    f5_6_1,
-                                    a5_5
-                                        .madd(
-                                            f5_5_1,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_1,
-                                                    (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f5_6_2,
+                    -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
                 ),
         );
-    store(&a[658], n2635.store());
-    let n2636 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[659], n2636.store());
-    let n2637 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
-    store(&a[660], n2637.store());
-    let n2638 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[661], n2638.store());
+    store(&a[611], n2458.store());
+    let n2459 = a5_10
+        .madd(
+            f5_7_2,
+            (-a5_9)
+                .madd(
+                    f5_5_2,
+                    (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
+                ),
+        );
+    store(&a[612], n2459.store());
+    let n2460 = (-a5_10)
+        .madd(
+            f5_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)),
+        );
+    store(&a[613], n2460.store());
 }
-/// Task 11 `cols_6`: 288 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_6`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1856,195 +1739,143 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v6_0 = L::load(cpu, load(&a[561]));
+    let v6_0 = L::load(cpu, load(&a[529]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[566]));
+    let v6_1 = L::load(cpu, load(&a[534]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[562]));
+    let v6_2 = L::load(cpu, load(&a[530]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[563]));
+    let v6_3 = L::load(cpu, load(&a[531]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[564]));
+    let v6_4 = L::load(cpu, load(&a[532]));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[565]));
+    let v6_5 = L::load(cpu, load(&a[533]));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_t2 = L::load(cpu, load(&a[568]));
-    let w6_t1 = L::load(cpu, load(&a[567]));
-    let f6_1_t7 = w6_t2 - w6_t1;
-    let w6_t4 = L::load(cpu, load(&a[572]));
-    let w6_t3 = L::load(cpu, load(&a[571]));
-    let f6_1_t8 = w6_t4 - w6_t3;
-    let w6_t5 = L::load(cpu, load(&a[574]));
-    let w5_4 = L::load(cpu, load(&a[526]));
-    let f6_1_t9 = w6_t5 - w5_4;
-    let w6_2 = L::load(cpu, load(&a[570]));
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[576]));
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    let f6_1_t13 = f6_1_t3 * f6_1_t7;
-    let f6_1_t14 = w6_1 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[569]));
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let w6_4 = L::load(cpu, load(&a[575]));
-    let f6_1_t16 = w6_4 * f6_1_t3;
-    let f6_1_t17 = f6_1_t6 * f6_1_t7;
-    let f6_1_t18 = f6_1_t1 * f6_1_t9;
-    let w6_3 = L::load(cpu, load(&a[573]));
-    let f6_1_t19 = w6_3.madd(f6_1_t2, f6_1_t18);
-    let f6_1_t20 = w6_0 * f6_1_t5;
-    let f6_1_t21 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t12 + f6_1_t21;
-    let f6_2_2 = f6_1_t14 + f6_1_t15;
-    let wd6_0 = L::load(cpu, load(&a[584]));
-    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let ebar6_2 = L::load(cpu, load(&a[590]));
-    let adot6_1_t1 = ebar6_2 * f6_2_2;
+    let w6_2 = L::load(cpu, load(&a[536]));
+    let f6_1_t7 = w6_2 * f6_1_t2;
+    let w6_1 = L::load(cpu, load(&a[537]));
+    let f6_1_t8 = w6_1 * f6_1_t3;
+    let f6_1_t9 = w6_2 * f6_1_t1;
+    let w6_0 = L::load(cpu, load(&a[535]));
+    let f6_1_t10 = w6_0 * f6_1_t3;
+    let f6_1_t11 = w6_1 * f6_1_t1;
+    let f6_1_t12 = w6_0 * f6_1_t2;
+    let f6_1_1 = f6_1_t9 + f6_1_t10;
+    let f6_2_2 = f6_1_t11 + f6_1_t12;
+    let wd6_0 = L::load(cpu, load(&a[540]));
+    let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
+    let ebar6_1 = L::load(cpu, load(&a[545]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let ebar6_2 = L::load(cpu, load(&a[546]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, load(&a[178]));
-    let ebar6_1 = L::load(cpu, load(&a[589]));
-    let ebar6_0 = L::load(cpu, load(&a[588]));
-    let adot6_1 = p6_1 * (ebar6_1.madd(f6_1_1, ebar6_0 * f6_1_0) - adot6_1_t1);
+    let ebar6_0 = L::load(cpu, load(&a[544]));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
     store(&a[369], adot6_1.store());
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let wd6_1 = L::load(cpu, load(&a[583]));
-    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
+    let f6_3_0 = f6_1_t7 + f6_1_t8;
+    let wd6_1 = L::load(cpu, load(&a[539]));
+    let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[179]));
-    let adot6_2 = p6_2 * (adot6_1_t1 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[370], adot6_2.store());
-    let f6_3_1 = f6_1_t13 - f6_1_t12;
-    let wd6_2 = L::load(cpu, load(&a[585]));
-    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
+    let wd6_2 = L::load(cpu, load(&a[541]));
+    let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
     let p6_3 = L::load(cpu, load(&a[180]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, ebar6_1.madd(f6_3_1, adot6_2_t1)));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     store(&a[371], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
-    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
-    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
-    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
     let p6_4 = L::load(cpu, load(&a[181]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     store(&a[372], adot6_4.store());
-    let f6_5_t1 = f6_1_t1 * f6_1_t7;
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t15, wd6_2);
-    let f6_5_2 = wd6_0 - f6_5_t3;
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
     let p6_5 = L::load(cpu, load(&a[182]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
-    store(&a[373], adot6_5.store());
-    let f6_6_t1 = f6_1_t2 * f6_1_t7;
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t14;
-    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t12;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
-    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
-    store(&a[374], adot6_6.store());
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let f6_7_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
-    let f6_7_t5 = L::c(cpu, 2.0).madd(w6_2 * f6_1_t4, f6_1_t3 * f6_1_t8);
-    let wd6_5 = L::load(cpu, load(&a[587]));
-    let f6_7_1 = f6_1_t5.madd(f6_1_t7, f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1) - f6_7_t2
-        - wd6_5;
-    let wd6_4 = L::load(cpu, load(&a[582]));
-    let f6_7_2 = wd6_4 + (f6_7_t3 + ((-w6_0).madd(f6_1_t6, f6_1_t17 + f6_7_t5)));
-    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
-    let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let ebar6_5 = L::load(cpu, load(&a[593]));
-    let ebar6_4 = L::load(cpu, load(&a[592]));
-    let ebar6_3 = L::load(cpu, load(&a[591]));
-    let adot6_7 = p6_7
-        * (ebar6_5
+    let adot6_5 = p6_5
+        * (ebar6_2
             .madd(
-                f6_7_5,
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
+    store(&a[373], adot6_5.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
+    let p6_6 = L::load(cpu, load(&a[183]));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
+    store(&a[374], adot6_6.store());
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    let wd6_5 = L::load(cpu, load(&a[543]));
+    let f6_7_1 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd6_5;
+    let wd6_4 = L::load(cpu, load(&a[538]));
+    let f6_7_2 = wd6_4
+        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
+    let p6_7 = L::load(cpu, load(&a[184]));
+    let ebar6_5 = L::load(cpu, load(&a[549]));
+    let ebar6_4 = L::load(cpu, load(&a[548]));
+    let ebar6_3 = L::load(cpu, load(&a[547]));
+    let adot6_7 = p6_7
+        * ((-ebar6_5)
+            .madd(
+                f6_4_0,
                 ebar6_4
                     .madd(
-                        f6_7_4,
-                        ebar6_3.madd(f6_7_3, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
+                            ),
                     ),
             ));
     store(&a[375], adot6_7.store());
-    let f6_8_t1 = f6_1_t3 * f6_1_t9;
-    let f6_9_2 = f6_1_t4.madd(f6_1_t7, w6_0 * f6_1_t4);
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t2 = L::c(cpu, 2.0) * f6_1_t20;
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let f6_8_t4 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
-    let f6_8_0 = wd6_5 + (f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2)));
-    let wd6_t4 = L::load(cpu, load(&a[580]));
-    let wd6_t2 = L::load(cpu, load(&a[578]));
-    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
-    let f6_8_3 = f6_6_t2 - wd6_2;
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    let wd6_3 = L::load(cpu, load(&a[542]));
+    let f6_8_2 = (-L::c(cpu, 2.0))
+        .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5)) - wd6_3;
     let p6_8 = L::load(cpu, load(&a[185]));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
                 f6_4_1,
-                ebar6_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f6_8_4,
-                        ebar6_3
-                            .madd(
-                                f6_8_3,
-                                ebar6_2
-                                    .madd(f6_8_2, (-ebar6_1).madd(f6_9_2, ebar6_0 * f6_8_0)),
-                            ),
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
     store(&a[376], adot6_8.store());
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let f6_9_t1 = f6_7_t3 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t5));
-    let wd5_4 = L::load(cpu, load(&a[537]));
-    let wd6_t5 = L::load(cpu, load(&a[581]));
-    let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
-    let wd6_3 = L::load(cpu, load(&a[586]));
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    let wd6_t3 = L::load(cpu, load(&a[579]));
-    let wd6_t1 = L::load(cpu, load(&a[577]));
-    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
     let p6_9 = L::load(cpu, load(&a[186]));
     let adot6_9 = p6_9
-        * (ebar6_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f6_9_5,
-                ebar6_4
+                ebar6_5 * f6_9_5_unscaled,
+                (-ebar6_4)
                     .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_9_3,
-                                ebar6_2.madd(f6_9_2, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
-                            ),
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
     store(&a[377], adot6_9.store());
-    let f6_10_1 = f6_1_t6.madd(f6_1_t8, w6_3 * f6_1_t6);
-    let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
-    let f6_10_4 = wd6_4 + f6_9_t1;
-    let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4)));
     let p6_10 = L::load(cpu, load(&a[187]));
     let adot6_10 = p6_10
-        * (ebar6_5
-            .madd(
-                f6_10_5,
-                ebar6_4
-                    .madd(
-                        f6_10_4,
-                        ebar6_3.madd(f6_10_3, ebar6_2.madd(f6_10_2, ebar6_1 * f6_10_1)),
-                    ),
-            ));
+        * ((-ebar6_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
     store(&a[378], adot6_10.store());
     if let Some(u) = update {
         u.update(
@@ -2065,23 +1896,46 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_7 = L::load(cpu, load(&a[278]));
     let a6_6 = L::load(cpu, load(&a[277]));
     let a6_5 = L::load(cpu, load(&a[276]));
     let a6_4 = L::load(cpu, load(&a[275]));
     let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
     let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_0 = a6_9
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let F6_2 = a6_8
         .madd(
-            f6_9_0,
-            a6_8
+            f6_8_2,
+            a6_7
                 .madd(
-                    f6_8_0,
+                    f6_7_2,
                     a6_6
                         .madd(
-                            f6_6_0,
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a6_4 * f6_4_2_unscaled,
+                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[624], F6_2.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = (-a6_9)
+        .madd(
+            f6_7_2,
+            (-a6_8)
+                .madd(
+                    f6_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a6_6 * f6_6_0_unscaled,
                             a6_5
                                 .madd(
                                     f6_5_0,
@@ -2094,75 +1948,57 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[672], F6_0.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
+    store(&a[625], F6_0.store());
+    let F6_1 = (-a6_9)
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_1,
+                    a6_6
+                        .madd(
+                            f6_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a6_5 * f6_5_1_unscaled,
+                                    a6_4
+                                        .madd(
+                                            f6_4_1,
+                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[626], F6_1.store());
     let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_1 = a6_10
+    let F6_3 = (-a6_10)
         .madd(
-            f6_10_1,
+            f6_8_2,
             a6_9
                 .madd(
-                    f6_9_1,
-                    (-a6_8)
-                        .madd(
-                            f6_9_2,
-                            a6_7
-                                .madd(
-                                    f6_7_1,
-                                    a6_6
-                                        .madd(
-                                            f6_6_1,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_1,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_1,
-                                                            a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f6_6_2,
+                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
                 ),
         );
-    store(&a[673], F6_1.store());
-    let F6_2 = a6_10
+    store(&a[627], F6_3.store());
+    let F6_4 = a6_10
         .madd(
-            f6_10_2,
-            a6_9
+            f6_7_2,
+            (-a6_9)
                 .madd(
-                    f6_9_2,
-                    a6_8
-                        .madd(
-                            f6_8_2,
-                            a6_7
-                                .madd(
-                                    f6_7_2,
-                                    a6_6
-                                        .madd(
-                                            f6_6_2,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_2,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_2,
-                                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[674], F6_2.store());
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[675], F6_3.store());
-    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[676], F6_4.store());
-    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    store(&a[677], F6_5.store());
+    store(&a[628], F6_4.store());
+    let F6_5 = (-a6_10)
+        .madd(
+            f6_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
+        );
+    store(&a[629], F6_5.store());
 }
 /// Task 12 `down_6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -2179,8 +2015,8 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_1 = L::load(cpu, load(&a[673]));
-    let s6 = L::load(cpu, load(&a[560]));
+    let F6_1 = L::load(cpu, load(&a[626]));
+    let s6 = L::load(cpu, load(&a[528]));
     let kd6 = L::load(cpu, load(&a[177]));
     let tau6 = (-kd6).madd(s6, F6_1);
     store(&a[368], tau6.store());
@@ -2200,37 +2036,37 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[545]));
-    let F6_3 = L::load(cpu, load(&a[675]));
+    let X6_00 = L::load(cpu, load(&a[522]));
+    let F6_3 = L::load(cpu, load(&a[627]));
     let F5_t1 = X6_00 * F6_3;
-    let X6_20 = L::load(cpu, load(&a[544]));
-    let F6_5 = L::load(cpu, load(&a[677]));
+    let X6_20 = L::load(cpu, load(&a[521]));
+    let F6_5 = L::load(cpu, load(&a[629]));
     let F5_t2 = X6_20 * F6_5;
-    let n2625 = L::load(cpu, load(&a[656]));
-    let F6_4 = L::load(cpu, load(&a[676]));
-    let F6_2 = L::load(cpu, load(&a[674]));
-    let F6_0 = L::load(cpu, load(&a[672]));
-    let F5_0 = n2625
+    let n2447 = L::load(cpu, load(&a[609]));
+    let F6_4 = L::load(cpu, load(&a[628]));
+    let F6_2 = L::load(cpu, load(&a[624]));
+    let F6_0 = L::load(cpu, load(&a[625]));
+    let F5_0 = n2447
         + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)));
-    store(&a[688], F5_0.store());
-    let n2635 = L::load(cpu, load(&a[658]));
-    let F6_1 = L::load(cpu, load(&a[673]));
-    let F5_1 = n2635
+    store(&a[640], F5_0.store());
+    let n2448 = L::load(cpu, load(&a[610]));
+    let F6_1 = L::load(cpu, load(&a[626]));
+    let F5_1 = n2448
         + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
-    store(&a[689], F5_1.store());
-    let n2627 = L::load(cpu, load(&a[657]));
-    let F5_2 = n2627 + ((-X6_20).madd(F6_0, X6_00 * F6_2));
-    store(&a[690], F5_2.store());
-    let n2636 = L::load(cpu, load(&a[659]));
-    let F5_3 = n2636 + (F5_t1 + F5_t2);
-    store(&a[691], F5_3.store());
-    let n2637 = L::load(cpu, load(&a[660]));
-    let F5_4 = F6_4 + n2637;
-    store(&a[692], F5_4.store());
-    let n2638 = L::load(cpu, load(&a[661]));
-    let F5_5 = n2638 + ((-X6_20).madd(F6_3, X6_00 * F6_5));
-    store(&a[693], F5_5.store());
-    let s5 = L::load(cpu, load(&a[512]));
+    store(&a[641], F5_1.store());
+    let n2431 = L::load(cpu, load(&a[608]));
+    let F5_2 = n2431 + ((-X6_20).madd(F6_0, X6_00 * F6_2));
+    store(&a[642], F5_2.store());
+    let n2458 = L::load(cpu, load(&a[611]));
+    let F5_3 = n2458 + (F5_t1 + F5_t2);
+    store(&a[643], F5_3.store());
+    let n2459 = L::load(cpu, load(&a[612]));
+    let F5_4 = F6_4 + n2459;
+    store(&a[644], F5_4.store());
+    let n2460 = L::load(cpu, load(&a[613]));
+    let F5_5 = n2460 + ((-X6_20).madd(F6_3, X6_00 * F6_5));
+    store(&a[645], F5_5.store());
+    let s5 = L::load(cpu, load(&a[496]));
     let kd5 = L::load(cpu, load(&a[161]));
     let tau5 = (-kd5).madd(s5, F5_2);
     store(&a[352], tau5.store());
@@ -2250,35 +2086,35 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[500]));
-    let F5_3 = L::load(cpu, load(&a[691]));
+    let X5_00 = L::load(cpu, load(&a[491]));
+    let F5_3 = L::load(cpu, load(&a[643]));
     let F4_t1 = X5_00 * F5_3;
-    let X5_01 = L::load(cpu, load(&a[499]));
-    let F5_4 = L::load(cpu, load(&a[692]));
+    let X5_01 = L::load(cpu, load(&a[490]));
+    let F5_4 = L::load(cpu, load(&a[644]));
     let F4_t2 = X5_01 * F5_4;
-    let n2741 = L::load(cpu, load(&a[641]));
-    let F5_5 = L::load(cpu, load(&a[693]));
-    let F5_1 = L::load(cpu, load(&a[689]));
-    let F5_0 = L::load(cpu, load(&a[688]));
-    let F4_0 = n2741 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
-    store(&a[704], F4_0.store());
-    let n2731 = L::load(cpu, load(&a[640]));
-    let F4_1 = n2731 + (X5_00.madd(F5_1, X5_01 * F5_0));
-    store(&a[705], F4_1.store());
-    let n2742 = L::load(cpu, load(&a[642]));
-    let F5_2 = L::load(cpu, load(&a[690]));
-    let F4_2 = n2742
+    let n2563 = L::load(cpu, load(&a[593]));
+    let F5_5 = L::load(cpu, load(&a[645]));
+    let F5_1 = L::load(cpu, load(&a[641]));
+    let F5_0 = L::load(cpu, load(&a[640]));
+    let F4_0 = n2563 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
+    store(&a[656], F4_0.store());
+    let n2564 = L::load(cpu, load(&a[594]));
+    let F4_1 = n2564 + (X5_00.madd(F5_1, X5_01 * F5_0));
+    store(&a[657], F4_1.store());
+    let n2548 = L::load(cpu, load(&a[592]));
+    let F5_2 = L::load(cpu, load(&a[642]));
+    let F4_2 = n2548
         + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
-    store(&a[706], F4_2.store());
-    let n2743 = L::load(cpu, load(&a[643]));
-    let F4_3 = n2743 + (F4_t1 - F4_t2);
-    store(&a[707], F4_3.store());
-    let n2744 = L::load(cpu, load(&a[644]));
-    let F4_4 = n2744 + (X5_00.madd(F5_4, X5_01 * F5_3));
-    store(&a[708], F4_4.store());
-    let n2745 = L::load(cpu, load(&a[645]));
-    let F4_5 = F5_5 + n2745;
-    store(&a[709], F4_5.store());
+    store(&a[658], F4_2.store());
+    let n2574 = L::load(cpu, load(&a[595]));
+    let F4_3 = n2574 + (F4_t1 - F4_t2);
+    store(&a[659], F4_3.store());
+    let n2575 = L::load(cpu, load(&a[596]));
+    let F4_4 = n2575 + (X5_00.madd(F5_4, X5_01 * F5_3));
+    store(&a[660], F4_4.store());
+    let n2576 = L::load(cpu, load(&a[597]));
+    let F4_5 = F5_5 + n2576;
+    store(&a[661], F4_5.store());
     let s4 = L::load(cpu, load(&a[464]));
     let kd4 = L::load(cpu, load(&a[145]));
     let tau4 = (-kd4).madd(s4, F4_1);
@@ -2299,36 +2135,36 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q4 = L::load(cpu, load(&a[462]));
-    let F4_3 = L::load(cpu, load(&a[707]));
-    let F3_t1 = sin_q4 * F4_3;
-    let X4_20 = L::load(cpu, load(&a[463]));
-    let F4_5 = L::load(cpu, load(&a[709]));
+    let X4_00_neg = L::load(cpu, load(&a[457]));
+    let F4_3 = L::load(cpu, load(&a[659]));
+    let F3_t1 = X4_00_neg * F4_3;
+    let X4_20 = L::load(cpu, load(&a[458]));
+    let F4_5 = L::load(cpu, load(&a[661]));
     let F3_t2 = X4_20 * F4_5;
-    let n2836 = L::load(cpu, load(&a[624]));
-    let F4_4 = L::load(cpu, load(&a[708]));
-    let F4_0 = L::load(cpu, load(&a[704]));
-    let F4_2 = L::load(cpu, load(&a[706]));
-    let F3_0 = n2836
-        + ((-L::c(cpu, 0.39225)).madd(F4_4, (-sin_q4).madd(F4_0, X4_20 * F4_2)));
-    store(&a[720], F3_0.store());
-    let n2837 = L::load(cpu, load(&a[625]));
-    let F4_1 = L::load(cpu, load(&a[705]));
-    let F3_1 = n2837
+    let n2677 = L::load(cpu, load(&a[577]));
+    let F4_4 = L::load(cpu, load(&a[660]));
+    let F4_0 = L::load(cpu, load(&a[656]));
+    let F4_2 = L::load(cpu, load(&a[658]));
+    let F3_0 = n2677
+        + ((-L::c(cpu, 0.39225)).madd(F4_4, (-X4_00_neg).madd(F4_0, X4_20 * F4_2)));
+    store(&a[672], F3_0.store());
+    let n2678 = L::load(cpu, load(&a[578]));
+    let F4_1 = L::load(cpu, load(&a[657]));
+    let F3_1 = n2678
         + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    store(&a[721], F3_1.store());
-    let n2838 = L::load(cpu, load(&a[626]));
-    let F3_2 = n2838 - (sin_q4.madd(F4_2, X4_20 * F4_0));
-    store(&a[722], F3_2.store());
-    let n2845 = L::load(cpu, load(&a[627]));
-    let F3_3 = n2845 + (F3_t2 - F3_t1);
-    store(&a[723], F3_3.store());
-    let n2846 = L::load(cpu, load(&a[628]));
-    let F3_4 = F4_4 + n2846;
-    store(&a[724], F3_4.store());
-    let n2847 = L::load(cpu, load(&a[629]));
-    let F3_5 = n2847 - (sin_q4.madd(F4_5, X4_20 * F4_3));
-    store(&a[725], F3_5.store());
+    store(&a[673], F3_1.store());
+    let n2664 = L::load(cpu, load(&a[576]));
+    let F3_2 = n2664 - (X4_00_neg.madd(F4_2, X4_20 * F4_0));
+    store(&a[674], F3_2.store());
+    let n2688 = L::load(cpu, load(&a[579]));
+    let F3_3 = n2688 + (F3_t2 - F3_t1);
+    store(&a[675], F3_3.store());
+    let n2689 = L::load(cpu, load(&a[580]));
+    let F3_4 = F4_4 + n2689;
+    store(&a[676], F3_4.store());
+    let n2690 = L::load(cpu, load(&a[581]));
+    let F3_5 = n2690 - (X4_00_neg.madd(F4_5, X4_20 * F4_3));
+    store(&a[677], F3_5.store());
     let s3 = L::load(cpu, load(&a[432]));
     let kd3 = L::load(cpu, load(&a[129]));
     let tau3 = (-kd3).madd(s3, F3_1);
@@ -2349,19 +2185,19 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_20 = L::load(cpu, load(&a[422]));
-    let F3_3 = L::load(cpu, load(&a[723]));
+    let X3_20 = L::load(cpu, load(&a[417]));
+    let F3_3 = L::load(cpu, load(&a[675]));
     let F2_t1 = X3_20 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[423]));
-    let F3_5 = L::load(cpu, load(&a[725]));
+    let X3_00 = L::load(cpu, load(&a[418]));
+    let F3_5 = L::load(cpu, load(&a[677]));
     let F2_t2 = X3_00 * F3_5;
     let F2_t3 = X3_00 * F3_3;
     let F2_t4 = X3_20 * F3_5;
-    let n2942 = L::load(cpu, load(&a[609]));
-    let F3_4 = L::load(cpu, load(&a[724]));
-    let F3_2 = L::load(cpu, load(&a[722]));
-    let F3_0 = L::load(cpu, load(&a[720]));
-    let F2_0 = n2942
+    let n2804 = L::load(cpu, load(&a[561]));
+    let F3_4 = L::load(cpu, load(&a[676]));
+    let F3_2 = L::load(cpu, load(&a[674]));
+    let F3_0 = L::load(cpu, load(&a[672]));
+    let F2_0 = n2804
         + ((-L::c(cpu, 0.1197))
             .madd(
                 F2_t2,
@@ -2371,26 +2207,26 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
                     ),
             ));
-    store(&a[736], F2_0.store());
-    let n2943 = L::load(cpu, load(&a[610]));
-    let F3_1 = L::load(cpu, load(&a[721]));
-    let F2_1 = n2943
+    store(&a[688], F2_0.store());
+    let n2805 = L::load(cpu, load(&a[562]));
+    let F3_1 = L::load(cpu, load(&a[673]));
+    let F2_1 = n2805
         + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let n2933 = L::load(cpu, load(&a[608]));
-    let F2_2 = n2933
+    let n2789 = L::load(cpu, load(&a[560]));
+    let F2_2 = n2789
         + (L::c(cpu, 0.1197)
             .madd(
                 F2_t4,
                 L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
             ));
-    store(&a[737], F2_2.store());
-    let n2950 = L::load(cpu, load(&a[611]));
-    let F2_3 = n2950 + (F2_t3 + F2_t4);
-    store(&a[738], F2_3.store());
-    let n2952 = L::load(cpu, load(&a[612]));
-    let F2_5 = n2952 + (F2_t2 - F2_t1);
-    store(&a[739], F2_5.store());
-    let s2 = L::load(cpu, load(&a[404]));
+    store(&a[689], F2_2.store());
+    let n2814 = L::load(cpu, load(&a[563]));
+    let F2_3 = n2814 + (F2_t3 + F2_t4);
+    store(&a[690], F2_3.store());
+    let n2816 = L::load(cpu, load(&a[564]));
+    let F2_5 = n2816 + (F2_t2 - F2_t1);
+    store(&a[691], F2_5.store());
+    let s2 = L::load(cpu, load(&a[402]));
     let kd2 = L::load(cpu, load(&a[113]));
     let tau2 = (-kd2).madd(s2, F2_1);
     store(&a[304], tau2.store());
@@ -2412,12 +2248,12 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = L::load(cpu, load(&a[385]));
     let a1_3 = L::load(cpu, load(&a[194]));
-    let F2_5 = L::load(cpu, load(&a[739]));
-    let X2_20 = L::load(cpu, load(&a[389]));
-    let F2_2 = L::load(cpu, load(&a[737]));
-    let sin_q2 = L::load(cpu, load(&a[388]));
-    let F2_0 = L::load(cpu, load(&a[736]));
-    let F2_3 = L::load(cpu, load(&a[738]));
+    let F2_5 = L::load(cpu, load(&a[691]));
+    let X2_20 = L::load(cpu, load(&a[388]));
+    let F2_2 = L::load(cpu, load(&a[689]));
+    let X2_00_neg = L::load(cpu, load(&a[387]));
+    let F2_0 = L::load(cpu, load(&a[688]));
+    let F2_3 = L::load(cpu, load(&a[690]));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -2425,7 +2261,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 .madd(
                     X2_20 * F2_5,
                     L::c(cpu, 0.13585)
-                        .madd(sin_q2 * F2_3, -(sin_q2.madd(F2_2, X2_20 * F2_0))),
+                        .madd(X2_00_neg * F2_3, -(X2_00_neg.madd(F2_2, X2_20 * F2_0))),
                 ),
         );
     let s1 = L::load(cpu, load(&a[386]));
@@ -2513,35 +2349,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 24,
+            cost: 23,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_2",
-            cost: 55,
+            cost: 49,
             preds: &[(0, 4)],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_3",
-            cost: 106,
+            cost: 105,
             preds: &[(1, 12)],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_4",
-            cost: 102,
+            cost: 101,
             preds: &[(2, 20)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_5",
-            cost: 101,
+            cost: 100,
             preds: &[(3, 20)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -2555,36 +2391,36 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_1",
-            cost: 2,
+            cost: 3,
             preds: &[(0, 2)],
             run: |a, update| task_6(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 203,
-            preds: &[(1, 19)],
+            cost: 182,
+            preds: &[(1, 15)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 245,
-            preds: &[(2, 25)],
+            cost: 211,
+            preds: &[(1, 1), (2, 20)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 287,
-            preds: &[(2, 3), (3, 32)],
+            cost: 207,
+            preds: &[(3, 21)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[3],
         },
         TaskSpec {
             name: "cols_5",
-            cost: 263,
-            preds: &[(3, 1), (4, 29)],
+            cost: 207,
+            preds: &[(4, 21)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -2593,8 +2429,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 288,
-            preds: &[(4, 2), (5, 33)],
+            cost: 207,
+            preds: &[(5, 21)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,

@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 189;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 77;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [1432, 1205, 1, 12];
+pub const OPS: [u64; 4] = [1370, 952, 2, 12];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [18283, 16561, 756, 14];
 /// One cycle of the Slotine–Li adaptive law specialised to `xarm7`: reads the flat input (layout `arcgen_controller::law::Layout { n: 7 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -203,89 +203,94 @@ fn law<
     let s7 = qd7 - qdr7;
     // link 1, upward pass
     arcgen_controller::lane::section_boundary();
-    let ebar1_2 = qdr1 - qd1;
     let p1_3 = L::load(cpu, input[51]);
-    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     out[9] = L::store(adot1_3);
     // link 2, upward pass
     arcgen_controller::lane::section_boundary();
-    let sin_q2 = sincos_q2.0;
+    let X2_01_unscaled = sincos_q2.0;
     let X2_00 = sincos_q2.1;
-    let v2_t1 = qd1 * sin_q2;
+    let v2_t1 = qd1 * X2_01_unscaled;
     let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
     let v2_t2 = qd1 * X2_00;
     let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
     let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    let w2_t1 = qdr1 * sin_q2;
-    let w2_t2 = qdr1 * X2_00;
-    let w2_t3 = L::c(cpu, 0.000003673205103346574) * qdr1;
-    let w2_2 = qdr2 - w2_t3;
+    let w2_0_unscaled = qdr1 * X2_01_unscaled;
+    let w2_1_unscaled = qdr1 * X2_00;
+    let w2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qdr1, qdr2);
     let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
     let wd2_0 = (-L::c(cpu, 0.9999999999932537))
-        .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * sin_q2));
+        .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * X2_01_unscaled));
     let wd2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
     let ebar2_0 = (-L::c(cpu, 0.9999999999932537))
-        .madd(w2_t1, L::c(cpu, 0.9999999999932537) * v2_t1);
+        .madd(w2_0_unscaled, L::c(cpu, 0.9999999999932537) * v2_t1);
     let ebar2_1 = (-L::c(cpu, 0.9999999999932537))
-        .madd(w2_t2, L::c(cpu, 0.9999999999932537) * v2_t2);
+        .madd(w2_1_unscaled, L::c(cpu, 0.9999999999932537) * v2_t2);
     let ebar2_2 = w2_2 - v2_2;
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let f2_1_t4 = w2_t3 - qdr2;
-    let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    let f2_1_t6 = w2_t2 * f2_1_t3;
-    let f2_1_t7 = L::c(cpu, 0.9999999999932537) * f2_1_t6;
-    let f2_1_t8 = w2_2 * f2_1_t1;
-    let f2_1_t9 = w2_t1 * f2_1_t3;
-    let f2_1_t10 = L::c(cpu, 0.9999999999932537) * f2_1_t9;
-    let f2_1_t11 = w2_t2 * f2_1_t1;
-    let f2_1_t12 = L::c(cpu, 0.9999999999932537) * f2_1_t11;
-    let f2_1_t13 = w2_t1 * f2_1_t2;
-    let f2_1_t14 = L::c(cpu, 0.9999999999932537) * f2_1_t13;
-    let f2_1_1 = f2_1_t8 - f2_1_t10;
-    let f2_1_2 = f2_1_t12 + f2_1_t14;
-    let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
+    let f2_1_t4 = w2_2 * f2_1_t2;
+    let f2_1_t5 = w2_1_unscaled * f2_1_t3;
+    let f2_1_t6 = L::c(cpu, 0.9999999999932537) * f2_1_t5;
+    let f2_1_t7 = w2_2 * f2_1_t1;
+    let f2_1_t8 = w2_0_unscaled * f2_1_t3;
+    let f2_1_t9 = L::c(cpu, 0.9999999999932537) * f2_1_t8;
+    let f2_1_t10 = w2_1_unscaled * f2_1_t1;
+    let f2_1_t11 = L::c(cpu, 0.9999999999932537) * f2_1_t10;
+    let f2_1_t12 = w2_0_unscaled * f2_1_t2;
+    let f2_1_t13 = L::c(cpu, 0.9999999999932537) * f2_1_t12;
+    let f2_1_1 = f2_1_t7 - f2_1_t9;
+    let f2_1_2 = f2_1_t11 + f2_1_t13;
+    let f2_1_0 = wd2_0 - (f2_1_t4 + f2_1_t6);
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
     let p2_1 = L::load(cpu, input[59]);
-    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_1.madd(f2_1_1, ebar2_0 * f2_1_0)));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
     out[17] = L::store(adot2_1);
-    let f2_2_0 = f2_1_t5 + f2_1_t7;
-    let f2_2_2 = L::c(cpu, -0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
-    let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
+    let f2_2_0 = f2_1_t6 - f2_1_t4;
+    let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t9);
+    let adot2_2_t1 = ebar2_0 * f2_2_0;
     let p2_2 = L::load(cpu, input[60]);
-    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
     out[18] = L::store(adot2_2);
-    let f2_3_t1 = w2_2 * f2_1_t2;
-    let f2_3_0 = f2_3_t1 - f2_1_t7;
-    let f2_3_1 = f2_1_t10 - f2_1_t8;
-    let f2_3_2 = wd2_2 + (f2_1_t12 - f2_1_t14);
+    let f2_3_2 = wd2_2 + (f2_1_t11 - f2_1_t13);
     let p2_3 = L::load(cpu, input[61]);
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, ebar2_0 * f2_3_0)));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, -(adot2_1_t1 + adot2_2_t1)));
     out[19] = L::store(adot2_3);
-    let f2_4_t1 = w2_t2 * f2_1_t2;
-    let f2_4_t2 = L::c(cpu, 1.9999999999865075) * (w2_t1 * f2_1_t1);
-    let f2_4_2 = L::c(cpu, 1.9999999999865075).madd(f2_4_t1, -f2_4_t2);
-    let f2_4_0 = wd2_1
-        + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 1.9999999999865075).madd(f2_1_t9, f2_1_t8)));
-    let f2_4_1 = wd2_0
-        + (f2_3_t1 + ((-L::c(cpu, 1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
+    let f2_4_t1 = L::c(cpu, 0.9999999999932537) * (w2_1_unscaled * f2_1_t2);
+    let f2_4_t2 = L::c(cpu, 0.9999999999932537) * (w2_0_unscaled * f2_1_t1);
+    let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
+    let f2_4_0 = L::c(cpu, 1.9999999999865075).madd(f2_1_t8, wd2_1);
+    let f2_4_1 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t5, wd2_0);
     let p2_4 = L::load(cpu, input[62]);
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    let adot2_4 = p2_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar2_2 * f2_4_2_unscaled, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     out[20] = L::store(adot2_4);
     let f2_5_t1 = w2_2 * f2_1_t3;
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
-    let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t13, wd2_2);
-    let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
+    let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
+    let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t12, wd2_2);
+    let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t4, wd2_0);
     let p2_5 = L::load(cpu, input[63]);
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
+    let adot2_5 = p2_5
+        * (ebar2_2
+            .madd(
+                f2_5_2,
+                L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0),
+            ));
     out[21] = L::store(adot2_5);
-    let f2_6_0 = f2_1_t3
-        .madd(f2_1_t4, L::c(cpu, -1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
-    let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t11, wd2_2);
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
+    let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
+    let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t10, wd2_2);
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
     let p2_6 = L::load(cpu, input[64]);
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
+    let adot2_6 = p2_6
+        * (ebar2_2
+            .madd(
+                f2_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar2_0 * f2_6_0_unscaled, ebar2_1 * f2_6_1),
+            ));
     out[22] = L::store(adot2_6);
     let p2_7 = L::load(cpu, input[65]);
     let adot2_7 = p2_7
@@ -295,26 +300,32 @@ fn law<
     let p2_8 = L::load(cpu, input[66]);
     let adot2_8 = p2_8
         * ((-L::c(cpu, 0.00003603414206382989))
-            .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * ebar2_2)));
+            .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (X2_01_unscaled * ebar2_2)));
     out[24] = L::store(adot2_8);
     let p2_9 = L::load(cpu, input[67]);
     let adot2_9 = p2_9
         * ((-L::c(cpu, 9.809999999933819))
-            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0)));
+            .madd(
+                X2_01_unscaled * ebar2_1,
+                L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0),
+            ));
     out[25] = L::store(adot2_9);
     // link 3, upward pass
     arcgen_controller::lane::section_boundary();
-    let sin_q3 = sincos_q3.0;
+    let X3_01_unscaled = sincos_q3.0;
     let X3_00 = sincos_q3.1;
     let v3_t1 = v2_t1 * X3_00;
-    let v3_t2 = v2_2 * sin_q3;
+    let v3_t2 = v2_2 * X3_01_unscaled;
     let v3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v3_t2,
             (-L::c(cpu, 0.9999999999932537))
-                .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * (v2_t2 * sin_q3)),
+                .madd(
+                    v3_t1,
+                    L::c(cpu, 0.0000036732051033217936) * (v2_t2 * X3_01_unscaled),
+                ),
         );
-    let v3_t3 = v2_t1 * sin_q3;
+    let v3_t3 = v2_t1 * X3_01_unscaled;
     let v3_t4 = v2_2 * X3_00;
     let v3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
@@ -328,51 +339,35 @@ fn law<
     let v3_2 = qd3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
-    let w3_t1 = w2_t1 * X3_00;
-    let w3_t2 = w2_2 * sin_q3;
+    let w3_t1 = w2_0_unscaled * X3_00;
+    let w3_t2 = w2_2 * X3_01_unscaled;
     let w3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t2,
             (-L::c(cpu, 0.9999999999932537))
-                .madd(w3_t1, L::c(cpu, 0.0000036732051033217936) * (w2_t2 * sin_q3)),
+                .madd(
+                    w3_t1,
+                    L::c(cpu, 0.0000036732051033217936)
+                        * (w2_1_unscaled * X3_01_unscaled),
+                ),
         );
-    let w3_t3 = w2_t1 * sin_q3;
+    let w3_t3 = w2_0_unscaled * X3_01_unscaled;
     let w3_t4 = w2_2 * X3_00;
     let w3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t4,
             L::c(cpu, 0.0000036732051033217936)
-                .madd(w2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
+                .madd(w2_1_unscaled * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
         );
     let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
-    let w3_t5 = L::c(cpu, 0.2929999999960467) * w3_t1;
-    let w3_t6 = L::c(cpu, 0.293) * w3_t2;
-    let w3_4 = w3_t5 - w3_t6;
+    let w3_4 = (-L::c(cpu, 0.293)).madd(w3_t2, L::c(cpu, 0.2929999999960467) * w3_t1);
     let w3_2 = qdr3
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
-    let wd3_t1 = qdr3 * v3_0;
-    let wd3_t2 = qdr3 * v3_3;
-    let wd3_t3 = wd2_0 * X3_00;
-    let wd3_t4 = wd2_2 * sin_q3;
-    let wd3_t5 = wd2_0 * sin_q3;
-    let wd3_t6 = wd2_2 * X3_00;
-    let wd3_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
-    let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
-        .madd(
-            X3_00,
-            L::c(cpu, 0.00003603414206358679)
-                .madd(
-                    X2_00 * X3_00,
-                    L::c(cpu, 9.809999999933819)
-                        .madd(
-                            sin_q2 * sin_q3,
-                            (-L::c(cpu, 0.293))
-                                .madd(wd3_t4, L::c(cpu, -0.29299999999802334) * wd3_t3),
-                        ),
-                ),
-        );
+            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_1_unscaled));
+    let wd3_t1 = wd2_0 * X3_00;
+    let wd3_t2 = wd2_2 * X3_01_unscaled;
+    let wd3_t3 = wd2_0 * X3_01_unscaled;
+    let wd3_t4 = wd2_2 * X3_00;
     let wd3_5 = L::c(cpu, 9.809999999867637)
         .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
         + L::c(cpu, 0.0000000001323607945235754);
@@ -384,187 +379,208 @@ fn law<
             v3_1,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd3_t4,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd2_1 * sin_q3, wd3_t3),
+                    wd3_t2,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd2_1 * X3_01_unscaled, wd3_t1),
                 ),
         );
-    let wd3_1 = wd3_t7 - wd3_t1;
+    let wd3_1 = (-qdr3)
+        .madd(
+            v3_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd3_t4,
+                    -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t3)),
+                ),
+        );
     let wd3_3 = qdr3
         .madd(
             v3_4,
             (-L::c(cpu, 0.00003603414206358679))
                 .madd(
-                    sin_q3,
+                    X3_01_unscaled,
                     L::c(cpu, 0.00003603414206358679)
                         .madd(
-                            X2_00 * sin_q3,
+                            X2_00 * X3_01_unscaled,
                             (-L::c(cpu, 9.809999999933819))
                                 .madd(
-                                    sin_q2 * X3_00,
+                                    X2_01_unscaled * X3_00,
                                     (-L::c(cpu, 0.29299999999802334))
-                                        .madd(wd3_t5, L::c(cpu, 0.293) * wd3_t6),
+                                        .madd(wd3_t3, L::c(cpu, 0.293) * wd3_t4),
                                 ),
                         ),
                 ),
         );
-    let wd3_4 = wd3_t8 - wd3_t2;
+    let wd3_4 = (-qdr3)
+        .madd(
+            v3_3,
+            (-L::c(cpu, 0.00003603414206358679))
+                .madd(
+                    X3_00,
+                    L::c(cpu, 0.00003603414206358679)
+                        .madd(
+                            X2_00 * X3_00,
+                            L::c(cpu, 9.809999999933819)
+                                .madd(
+                                    X2_01_unscaled * X3_01_unscaled,
+                                    (-L::c(cpu, 0.293))
+                                        .madd(wd3_t2, L::c(cpu, -0.29299999999802334) * wd3_t1),
+                                ),
+                        ),
+                ),
+        );
     let ebar3_0 = w3_0 - v3_0;
     let ebar3_1 = w3_1 - v3_1;
     let ebar3_2 = w3_2 - v3_2;
     let ebar3_3 = w3_3 - v3_3;
     let ebar3_4 = w3_4 - v3_4;
-    let ebar3_5 = (-L::c(cpu, 0.0000010762490952732853))
-        .madd(w2_t1, L::c(cpu, 0.0000010762490952732853) * v2_t1);
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let f3_1_t7 = w3_t6 - w3_t5;
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
+    let f3_1_t7 = w3_2 * f3_1_t2;
+    let f3_1_t8 = w3_1 * f3_1_t3;
+    let f3_1_t9 = w3_2 * f3_1_t1;
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    let f3_1_t11 = w3_1 * f3_1_t1;
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_1 = f3_1_t9 + f3_1_t10;
+    let f3_2_2 = f3_1_t11 + f3_1_t12;
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t7);
     let adot3_1_t1 = ebar3_1 * f3_1_1;
     let adot3_1_t2 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, input[69]);
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
     out[27] = L::store(adot3_1);
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let f3_2_1 = wd3_1 + (f3_1_t10 - f3_1_t11);
+    let f3_3_0 = f3_1_t7 + f3_1_t8;
+    let f3_2_1 = wd3_1 + (f3_1_t9 - f3_1_t10);
     let adot3_2_t1 = ebar3_0 * f3_3_0;
     let p3_2 = L::load(cpu, input[70]);
     let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
     out[28] = L::store(adot3_2);
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
     let p3_3 = L::load(cpu, input[71]);
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
     out[29] = L::store(adot3_3);
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_t4 = L::c(cpu, -2.0) * f3_4_t1;
-    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
-    let f3_4_2 = f3_4_t5 - f3_4_t3;
-    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    let f3_4_0 = wd3_1 - f3_4_t6;
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
+    let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
     let p3_4 = L::load(cpu, input[72]);
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     out[30] = L::store(adot3_4);
-    let f3_5_t1 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 - f3_4_t5;
-    let f3_5_t2 = L::c(cpu, 2.0) * f3_1_t8;
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    let f3_5_2 = wd3_0 - f3_5_t2;
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
     let p3_5 = L::load(cpu, input[73]);
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
+    let adot3_5 = p3_5
+        * (ebar3_2
+            .madd(
+                f3_5_2,
+                L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
+            ));
     out[31] = L::store(adot3_5);
-    let f3_6_0 = f3_4_t3 - f3_5_t1;
-    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 - f3_6_t1;
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1);
+    let f3_6_0_unscaled = f3_4_t1 - f3_5_t1;
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_1);
     let p3_6 = L::load(cpu, input[74]);
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
+            ));
     out[32] = L::store(adot3_6);
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    let f3_7_3 = f3_4_t4 - f3_5_t1;
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f3_7_t3 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    let f3_7_t4 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
-    let f3_7_t5 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let f3_7_1 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1 - wd3_5;
-    let f3_7_2 = wd3_4 + (f3_7_t4 - f3_7_t5);
-    let f3_7_5 = f3_4_t6 + (wd3_t1 - wd3_t7);
+    let f3_7_3_unscaled = f3_4_t1 + f3_5_t1;
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
+    let f3_7_2 = wd3_4
+        + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
     let p3_7 = L::load(cpu, input[75]);
     let adot3_7 = p3_7
-        * (ebar3_5
+        * ((-L::c(cpu, 0.000001076249095280546))
             .madd(
-                f3_7_5,
+                ebar2_0 * f3_4_0,
                 ebar3_4
                     .madd(
                         f3_5_0,
-                        ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar3_3 * f3_7_3_unscaled,
+                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
+                            ),
                     ),
             ));
     out[33] = L::store(adot3_7);
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_8_4 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
-    let f3_8_t3 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + (f3_1_t15 - f3_7_t2)));
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
-    let f3_8_3 = f3_6_t1 - wd3_2;
+    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
+    let f3_8_2 = (-L::c(cpu, 2.0))
+        .madd(w3_1 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
     let p3_8 = L::load(cpu, input[76]);
     let adot3_8 = p3_8
-        * (ebar3_5
+        * (L::c(cpu, 0.000001076249095280546)
             .madd(
-                f3_4_1,
-                ebar3_4
+                ebar2_0 * f3_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f3_8_4,
-                        ebar3_3.madd(f3_8_3, ebar3_2.madd(f3_8_2, ebar3_0 * f3_8_0)),
+                        ebar3_4 * f3_8_4_unscaled,
+                        (-ebar3_3)
+                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
     out[34] = L::store(adot3_8);
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let f3_9_0 = f3_7_t5 - f3_7_t4 + (wd3_t2 - wd3_t8);
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
-    let f3_9_4 = f3_5_t2 - wd3_0;
+    let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
     let p3_9 = L::load(cpu, input[77]);
     let adot3_9 = p3_9
-        * (ebar3_5
+        * ((-L::c(cpu, 0.000002152498190561092))
             .madd(
-                f3_9_5,
-                ebar3_4
+                ebar2_0 * f3_9_5_unscaled,
+                (-ebar3_4)
                     .madd(
-                        f3_9_4,
-                        ebar3_3.madd(f3_6_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                        f3_5_2,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
     out[35] = L::store(adot3_9);
-    let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
-    let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
     let p3_10 = L::load(cpu, input[78]);
     let adot3_10 = p3_10
-        * (ebar3_5
-            .madd(
-                f3_8_0,
-                ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)),
-            ));
+        * ((-L::c(cpu, 0.000001076249095280546))
+            .madd(ebar2_0 * f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
     out[36] = L::store(adot3_10);
     // link 4, upward pass
     arcgen_controller::lane::section_boundary();
-    let sin_q4 = sincos_q4.0;
+    let X4_01_unscaled = sincos_q4.0;
     let X4_00 = sincos_q4.1;
-    let v4_t1 = v3_1 * sin_q4;
-    let v4_t2 = v3_2 * sin_q4;
+    let v4_t1 = v3_1 * X4_01_unscaled;
+    let v4_t2 = v3_2 * X4_01_unscaled;
     let v4_0 = L::c(cpu, 0.9999999999932537)
         .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00));
     let v4_t3 = v3_1 * X4_00;
     let v4_t4 = v3_2 * X4_00;
     let v4_1 = L::c(cpu, 0.9999999999932537)
-        .madd(v4_t4, -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * sin_q4)));
-    let v4_t5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
-            v3_4 * sin_q4,
-            v3_3
+            v4_t4,
+            -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * X4_01_unscaled)),
+        );
+    let v4_3 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(
+            v2_t1 * X4_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.00000019284326792569511))
-                        .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
+                    v3_4 * X4_01_unscaled,
+                    v3_3
+                        .madd(
+                            X4_00,
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
+                        ),
                 ),
         );
-    let v4_t6 = L::c(cpu, 0.0000010762490952660245) * (v2_t1 * sin_q4);
-    let v4_3 = v4_t5 - v4_t6;
     let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             v2_t1 * X4_00,
@@ -573,7 +589,7 @@ fn law<
                     v3_4 * X4_00,
                     (-v3_3)
                         .madd(
-                            sin_q4,
+                            X4_01_unscaled,
                             (-L::c(cpu, 0.00000019284326792569511))
                                 .madd(v4_t4, L::c(cpu, -0.052499999999645816) * v4_t3),
                         ),
@@ -592,42 +608,48 @@ fn law<
     let v4_2 = qd4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
-    let w4_t1 = w3_1 * sin_q4;
-    let w4_t2 = w3_2 * sin_q4;
+    let w4_t1 = w3_1 * X4_01_unscaled;
+    let w4_t2 = w3_2 * X4_01_unscaled;
     let w4_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, w3_0 * X4_00));
     let w4_t3 = w3_1 * X4_00;
-    let w4_t4 = L::c(cpu, 0.000003673205103346574).madd(w4_t3, w3_0 * sin_q4);
-    let w4_t5 = w3_2 * X4_00;
-    let w4_t6 = L::c(cpu, 0.9999999999932537) * w4_t5;
-    let w4_1 = w4_t6 - w4_t4;
-    let w4_t7 = (-L::c(cpu, 0.000003673205103346574))
+    let w4_t4 = w3_2 * X4_00;
+    let w4_1 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w3_4 * sin_q4,
-            w3_3
+            w4_t4,
+            -(L::c(cpu, 0.000003673205103346574).madd(w4_t3, w3_0 * X4_01_unscaled)),
+        );
+    let w4_3 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(
+            w2_0_unscaled * X4_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.00000019284326792569511))
-                        .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
+                    w3_4 * X4_01_unscaled,
+                    w3_3
+                        .madd(
+                            X4_00,
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
+                        ),
                 ),
         );
-    let w4_t8 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * sin_q4);
-    let w4_3 = w4_t7 - w4_t8;
-    let w4_t9 = (-L::c(cpu, 0.000003673205103346574))
+    let w4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
-            w3_4 * X4_00,
-            (-w3_3)
+            w2_0_unscaled * X4_00,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    sin_q4,
-                    (-L::c(cpu, 0.00000019284326792569511))
-                        .madd(w4_t5, L::c(cpu, -0.052499999999645816) * w4_t3),
+                    w3_4 * X4_00,
+                    (-w3_3)
+                        .madd(
+                            X4_01_unscaled,
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(w4_t4, L::c(cpu, -0.052499999999645816) * w4_t3),
+                        ),
                 ),
         );
-    let w4_t10 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * X4_00);
-    let w4_4 = w4_t9 - w4_t10;
     let w4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
-            w2_t1,
+            w2_0_unscaled,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(
                     w3_4,
@@ -638,24 +660,18 @@ fn law<
     let w4_2 = qdr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
-    let wd4_t1 = qdr4 * v4_0;
-    let wd4_t2 = wd3_1 * sin_q4;
-    let wd4_t3 = wd3_2 * sin_q4;
-    let wd4_t4 = wd3_1 * X4_00;
-    let wd4_t5 = wd3_2 * X4_00;
-    let wd4_t6 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd4_t5,
-            -(L::c(cpu, 0.000003673205103346574).madd(wd4_t4, wd3_0 * sin_q4)),
-        );
-    let wd4_t7 = (-L::c(cpu, 0.9999999999932537))
+    let wd4_t1 = wd3_1 * X4_01_unscaled;
+    let wd4_t2 = wd3_2 * X4_01_unscaled;
+    let wd4_t3 = wd3_1 * X4_00;
+    let wd4_t4 = wd3_2 * X4_00;
+    let wd4_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd3_4,
             (-L::c(cpu, 0.052499999999645816))
                 .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
         );
-    let wd4_t8 = L::c(cpu, 0.000003673205103346574) * wd3_5;
-    let wd4_5 = wd4_t7 - wd4_t8;
+    let wd4_t6 = L::c(cpu, 0.000003673205103346574) * wd3_5;
+    let wd4_5 = wd4_t5 - wd4_t6;
     let wd4_2 = qddr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
@@ -664,32 +680,41 @@ fn law<
             v4_1,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd4_t3,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t2, wd3_0 * X4_00),
+                    wd4_t2,
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t1, wd3_0 * X4_00),
                 ),
         );
-    let wd4_1 = wd4_t6 - wd4_t1;
+    let wd4_1 = (-qdr4)
+        .madd(
+            v4_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_t4,
+                    -(L::c(cpu, 0.000003673205103346574)
+                        .madd(wd4_t3, wd3_0 * X4_01_unscaled)),
+                ),
+        );
     let wd4_3 = qdr4
         .madd(
             v4_4,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd3_5 * sin_q4,
+                    wd3_5 * X4_01_unscaled,
                     (-L::c(cpu, 0.000003673205103346574))
                         .madd(
-                            wd3_4 * sin_q4,
+                            wd3_4 * X4_01_unscaled,
                             wd3_3
                                 .madd(
                                     X4_00,
                                     (-L::c(cpu, 0.00000019284326792569511))
-                                        .madd(wd4_t3, L::c(cpu, -0.052499999999645816) * wd4_t2),
+                                        .madd(wd4_t2, L::c(cpu, -0.052499999999645816) * wd4_t1),
                                 ),
                         ),
                 ),
         );
-    let wd4_4 = qdr4
+    let wd4_4 = (-qdr4)
         .madd(
-            v4_t6 - v4_t5,
+            v4_3,
             L::c(cpu, 0.9999999999932537)
                 .madd(
                     wd3_5 * X4_00,
@@ -698,9 +723,9 @@ fn law<
                             wd3_4 * X4_00,
                             (-wd3_3)
                                 .madd(
-                                    sin_q4,
+                                    X4_01_unscaled,
                                     (-L::c(cpu, 0.00000019284326792569511))
-                                        .madd(wd4_t5, L::c(cpu, -0.052499999999645816) * wd4_t4),
+                                        .madd(wd4_t4, L::c(cpu, -0.052499999999645816) * wd4_t3),
                                 ),
                         ),
                 ),
@@ -717,182 +742,151 @@ fn law<
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let f4_1_t7 = w4_t4 - w4_t6;
-    let f4_1_t8 = w4_t8 - w4_t7;
-    let f4_1_t9 = w4_t10 - w4_t9;
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    let f4_1_t14 = f4_1_t1 * f4_1_t7;
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t16 = w4_4 * f4_1_t3;
-    let f4_1_t17 = w4_1 * f4_1_t6;
-    let f4_1_t18 = f4_1_t1 * f4_1_t9;
-    let f4_1_t19 = w4_3.madd(f4_1_t2, f4_1_t18);
-    let f4_1_t20 = f4_1_t4 * f4_1_t7;
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    let f4_1_2 = f4_1_t14 - f4_1_t15;
-    let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_1 = f4_1_t9 + f4_1_t10;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
     let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, input[79]);
-    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
     out[37] = L::store(adot4_1);
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
-    let f4_2_2 = f4_1_t15 + f4_2_t1;
-    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, input[80]);
-    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     out[38] = L::store(adot4_2);
-    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
     let p4_3 = L::load(cpu, input[81]);
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
     out[39] = L::store(adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = f4_1_t2 * f4_1_t7;
-    let f4_4_t4 = L::c(cpu, 2.0) * f4_4_t2;
-    let f4_4_2 = f4_4_t3 + (f4_4_t4 - f4_4_t1);
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_1_t13;
-    let f4_4_0 = wd4_1 - f4_4_t5;
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
     let p4_4 = L::load(cpu, input[82]);
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     out[40] = L::store(adot4_4);
-    let f4_5_t1 = f4_1_t3 * f4_1_t7;
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t2 - f4_4_t4;
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
-    let f4_5_t4 = L::c(cpu, 2.0) * f4_1_t10;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
     let p4_5 = L::load(cpu, input[83]);
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
+    let adot4_5 = p4_5
+        * (ebar4_2
+            .madd(
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
     out[41] = L::store(adot4_5);
-    let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    let f4_6_t1 = L::c(cpu, 2.0) * f4_1_t11;
+    let f4_6_1 = wd4_2 - f4_6_t1;
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
     let p4_6 = L::load(cpu, input[84]);
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
     out[42] = L::store(adot4_6);
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_7_t2 = f4_1_t2 * f4_1_t8;
-    let f4_7_t3 = w4_3 * f4_1_t3;
-    let f4_7_0 = w4_1.madd(f4_1_t5, f4_1_t5 * f4_1_t7);
-    let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
-    let f4_7_t4 = L::c(cpu, 2.0) * f4_1_t20;
-    let f4_7_t5 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
-    let f4_7_t6 = L::c(cpu, 2.0).madd(w4_2 * f4_1_t4, f4_1_t3 * f4_1_t8);
-    let f4_7_t7 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    let f4_7_1 = wd4_t8 - wd4_t7
-        - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
-    let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let f4_7_5 = f4_4_t5 + (wd4_t1 - wd4_t6);
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    let f4_7_t1 = (-L::c(cpu, 2.0))
+        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
+    let f4_7_1 = f4_7_t1 + (wd4_t6 - wd4_t5);
+    let f4_7_2 = wd4_4
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
     let p4_7 = L::load(cpu, input[85]);
     let adot4_7 = p4_7
-        * (ebar4_5
+        * ((-ebar4_5)
             .madd(
-                f4_7_5,
+                f4_4_0,
                 ebar4_4
                     .madd(
-                        f4_7_4,
-                        ebar4_3
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f4_7_3,
-                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0)),
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
                             ),
                     ),
             ));
     out[43] = L::store(adot4_7);
-    let f4_8_t1 = f4_1_t3 * f4_1_t9;
-    let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
-    let f4_8_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
-    let f4_8_0 = wd4_5
-        + ((-w4_1).madd(f4_1_t4, f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5))));
-    let f4_8_2 = f4_1_t6.madd(f4_1_t7, f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
-    let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
-    let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    let f4_8_0 = wd4_5 - f4_7_t1;
+    let f4_8_2 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
+    let f4_8_3 = f4_6_t1 - wd4_2;
     let p4_8 = L::load(cpu, input[86]);
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
-                f4_8_5,
-                ebar4_4
+                f4_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f4_8_4,
+                        ebar4_4 * f4_8_4_unscaled,
                         ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, ebar4_0 * f4_8_0)),
                     ),
             ));
     out[44] = L::store(adot4_8);
-    let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t17;
-    let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
-    let f4_9_4 = f4_5_t4 - wd4_0;
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let p4_9 = L::load(cpu, input[87]);
     let adot4_9 = p4_9
-        * (ebar4_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f4_9_5,
-                ebar4_4
+                ebar4_5 * f4_9_5_unscaled,
+                (-ebar4_4)
                     .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_6_2,
-                                (-ebar4_2)
-                                    .madd(f4_7_0, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
-                            ),
+                        f4_5_2,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
     out[45] = L::store(adot4_9);
-    let f4_10_1 = f4_1_t6.madd(f4_1_t8, w4_3 * f4_1_t6);
-    let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
-    let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
-    let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
     let p4_10 = L::load(cpu, input[88]);
     let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_10_5,
-                ebar4_4
-                    .madd(
-                        f4_7_2,
-                        ebar4_3.madd(f4_10_3, ebar4_2.madd(f4_10_2, ebar4_1 * f4_10_1)),
-                    ),
-            ));
+        * (ebar4_5.madd(f4_8_0, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
     out[46] = L::store(adot4_10);
     // link 5, upward pass
     arcgen_controller::lane::section_boundary();
-    let sin_q5 = sincos_q5.0;
+    let X5_01_unscaled = sincos_q5.0;
     let X5_00 = sincos_q5.1;
-    let X5_t1 = L::c(cpu, 0.00000028467339550935945)
-        .madd(X5_00, L::c(cpu, 0.3425) * sin_q5);
-    let X5_32 = (-L::c(cpu, 0.00000028467339550935945))
-        .madd(sin_q5, L::c(cpu, 0.3425) * X5_00);
+    let X5_32_neg = (-L::c(cpu, 0.3425))
+        .madd(X5_00, L::c(cpu, 0.00000028467339550935945) * X5_01_unscaled);
+    let X5_42_neg = L::c(cpu, 0.00000028467339550935945)
+        .madd(X5_00, L::c(cpu, 0.3425) * X5_01_unscaled);
     let v5_t1 = v4_0 * X5_00;
-    let v5_t2 = v4_1 * sin_q5;
+    let v5_t2 = v4_1 * X5_01_unscaled;
     let v5_0 = L::c(cpu, 0.9999999999932537)
-        .madd(v4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
-    let v5_t3 = v4_0 * sin_q5;
+        .madd(
+            v4_2 * X5_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1),
+        );
+    let v5_t3 = v4_0 * X5_01_unscaled;
     let v5_t4 = v4_1 * X5_00;
     let v5_1 = L::c(cpu, 0.9999999999932537)
         .madd(v4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
     let v5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v4_5 * sin_q5,
+            v4_5 * X5_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    v4_4 * sin_q5,
+                    v4_4 * X5_01_unscaled,
                     v4_3
                         .madd(
                             X5_00,
-                            v4_2
+                            (-v4_2)
                                 .madd(
-                                    X5_32,
+                                    X5_32_neg,
                                     (-L::c(cpu, 0.07749999999947717))
                                         .madd(v5_t2, L::c(cpu, -0.34249999999768943) * v5_t3),
                                 ),
@@ -907,10 +901,10 @@ fn law<
                     v4_4 * X5_00,
                     (-v4_3)
                         .madd(
-                            sin_q5,
+                            X5_01_unscaled,
                             (-v4_2)
                                 .madd(
-                                    X5_t1,
+                                    X5_42_neg,
                                     (-L::c(cpu, 0.07749999999947717))
                                         .madd(v5_t4, L::c(cpu, -0.34249999999768943) * v5_t1),
                                 ),
@@ -935,26 +929,28 @@ fn law<
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
     let w5_t1 = w4_0 * X5_00;
-    let w5_t2 = w4_1 * sin_q5;
+    let w5_t2 = w4_1 * X5_01_unscaled;
     let w5_0 = L::c(cpu, 0.9999999999932537)
-        .madd(w4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1));
-    let w5_t3 = w4_0 * sin_q5;
+        .madd(
+            w4_2 * X5_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1),
+        );
+    let w5_t3 = w4_0 * X5_01_unscaled;
     let w5_t4 = w4_1 * X5_00;
-    let w5_t5 = L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3);
-    let w5_t6 = L::c(cpu, 0.9999999999932537) * (w4_2 * X5_00);
-    let w5_1 = w5_t6 - w5_t5;
+    let w5_1 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3)));
     let w5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w4_5 * sin_q5,
+            w4_5 * X5_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    w4_4 * sin_q5,
+                    w4_4 * X5_01_unscaled,
                     w4_3
                         .madd(
                             X5_00,
-                            w4_2
+                            (-w4_2)
                                 .madd(
-                                    X5_32,
+                                    X5_32_neg,
                                     (-L::c(cpu, 0.07749999999947717))
                                         .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3),
                                 ),
@@ -969,17 +965,17 @@ fn law<
                     w4_4 * X5_00,
                     (-w4_3)
                         .madd(
-                            sin_q5,
+                            X5_01_unscaled,
                             (-w4_2)
                                 .madd(
-                                    X5_t1,
+                                    X5_42_neg,
                                     (-L::c(cpu, 0.07749999999947717))
                                         .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1),
                                 ),
                         ),
                 ),
         );
-    let w5_t7 = (-L::c(cpu, 0.9999999999932537))
+    let w5_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w4_4,
             (-L::c(cpu, 0.07749999999947717))
@@ -989,38 +985,16 @@ fn law<
                         .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
                 ),
         );
-    let w5_t8 = L::c(cpu, 0.000003673205103346574) * w4_5;
-    let w5_5 = w5_t7 - w5_t8;
+    let w5_t6 = L::c(cpu, 0.000003673205103346574) * w4_5;
+    let w5_5 = w5_t5 - w5_t6;
     let w5_2 = qdr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
-    let wd5_t1 = qdr5 * v5_0;
-    let wd5_t2 = qdr5 * v5_3;
-    let wd5_t3 = wd4_0 * X5_00;
-    let wd5_t4 = wd4_1 * sin_q5;
-    let wd5_t5 = wd4_0 * sin_q5;
-    let wd5_t6 = wd4_1 * X5_00;
-    let wd5_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(wd4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t6, wd5_t5)));
-    let wd5_t8 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd4_5 * X5_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    wd4_4 * X5_00,
-                    (-wd4_3)
-                        .madd(
-                            sin_q5,
-                            (-wd4_2)
-                                .madd(
-                                    X5_t1,
-                                    (-L::c(cpu, 0.07749999999947717))
-                                        .madd(wd5_t6, L::c(cpu, -0.34249999999768943) * wd5_t3),
-                                ),
-                        ),
-                ),
-        );
-    let wd5_t9 = (-L::c(cpu, 0.9999999999932537))
+    let wd5_t1 = wd4_0 * X5_00;
+    let wd5_t2 = wd4_1 * X5_01_unscaled;
+    let wd5_t3 = wd4_0 * X5_01_unscaled;
+    let wd5_t4 = wd4_1 * X5_00;
+    let wd5_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd4_4,
             (-L::c(cpu, 0.07749999999947717))
@@ -1030,8 +1004,8 @@ fn law<
                         .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
                 ),
         );
-    let wd5_t10 = L::c(cpu, 0.000003673205103346574) * wd4_5;
-    let wd5_5 = wd5_t9 - wd5_t10;
+    let wd5_t6 = L::c(cpu, 0.000003673205103346574) * wd4_5;
+    let wd5_5 = wd5_t5 - wd5_t6;
     let wd5_2 = qddr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
@@ -1040,34 +1014,63 @@ fn law<
             v5_1,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd4_2 * sin_q5,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t4, wd5_t3),
+                    wd4_2 * X5_01_unscaled,
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t2, wd5_t1),
                 ),
         );
-    let wd5_1 = wd5_t7 - wd5_t1;
+    let wd5_1 = (-qdr5)
+        .madd(
+            v5_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_2 * X5_00,
+                    -(L::c(cpu, 0.000003673205103346574).madd(wd5_t4, wd5_t3)),
+                ),
+        );
     let wd5_3 = qdr5
         .madd(
             v5_4,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd4_5 * sin_q5,
+                    wd4_5 * X5_01_unscaled,
                     (-L::c(cpu, 0.000003673205103346574))
                         .madd(
-                            wd4_4 * sin_q5,
+                            wd4_4 * X5_01_unscaled,
                             wd4_3
                                 .madd(
                                     X5_00,
-                                    wd4_2
+                                    (-wd4_2)
                                         .madd(
-                                            X5_32,
+                                            X5_32_neg,
                                             (-L::c(cpu, 0.07749999999947717))
-                                                .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t5),
+                                                .madd(wd5_t2, L::c(cpu, -0.34249999999768943) * wd5_t3),
                                         ),
                                 ),
                         ),
                 ),
         );
-    let wd5_4 = wd5_t8 - wd5_t2;
+    let wd5_4 = (-qdr5)
+        .madd(
+            v5_3,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_5 * X5_00,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(
+                            wd4_4 * X5_00,
+                            (-wd4_3)
+                                .madd(
+                                    X5_01_unscaled,
+                                    (-wd4_2)
+                                        .madd(
+                                            X5_42_neg,
+                                            (-L::c(cpu, 0.07749999999947717))
+                                                .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t1),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
     let ebar5_0 = w5_0 - v5_0;
     let ebar5_1 = w5_1 - v5_1;
     let ebar5_2 = w5_2 - v5_2;
@@ -1080,164 +1083,168 @@ fn law<
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let f5_1_t7 = w5_t5 - w5_t6;
-    let f5_1_t8 = w5_t8 - w5_t7;
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let f5_1_t16 = w5_1 * f5_1_t6;
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
+    let f5_1_t7 = w5_t6 - w5_t5;
+    let f5_1_t8 = w5_2 * f5_1_t2;
+    let f5_1_t9 = w5_1 * f5_1_t3;
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_t12 = w5_1 * f5_1_t1;
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    let f5_1_t14 = w5_2 * f5_1_t4;
+    let f5_1_t15 = w5_0 * f5_1_t6;
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    let f5_2_2 = f5_1_t12 + f5_1_t13;
+    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t8);
     let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let adot5_1_t2 = ebar5_2 * f5_2_2;
     let p5_1 = L::load(cpu, input[89]);
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
     out[47] = L::store(adot5_1);
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
+    let f5_3_0 = f5_1_t8 + f5_1_t9;
+    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
     let adot5_2_t1 = ebar5_0 * f5_3_0;
     let p5_2 = L::load(cpu, input[90]);
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, -adot5_2_t1)));
+    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
     out[48] = L::store(adot5_2);
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
     let p5_3 = L::load(cpu, input[91]);
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
     out[49] = L::store(adot5_3);
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
+    let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
+    let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_1);
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_0);
     let p5_4 = L::load(cpu, input[92]);
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     out[50] = L::store(adot5_4);
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
     let p5_5 = L::load(cpu, input[93]);
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
+    let adot5_5 = p5_5
+        * (ebar5_2
+            .madd(
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
     out[51] = L::store(adot5_5);
-    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
+    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
+    let f5_6_t1 = L::c(cpu, 2.0) * f5_1_t12;
+    let f5_6_1 = wd5_2 - f5_6_t1;
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
     let p5_6 = L::load(cpu, input[94]);
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
+            ));
     out[52] = L::store(adot5_6);
-    let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    let f5_7_t2 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let f5_7_t3 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
-    let f5_7_t4 = w5_5.madd(f5_1_t1, f5_7_t3);
-    let f5_7_t5 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let f5_7_1 = L::c(cpu, -2.0).madd(f5_1_t17, -f5_7_t2) + (wd5_t10 - wd5_t9);
-    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t7);
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    let f5_7_t1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4));
+    let f5_7_1 = f5_7_t1 + (wd5_t6 - wd5_t5);
+    let f5_7_2 = wd5_4
+        + (f5_1_t1
+            .madd(
+                f5_1_t7,
+                (-L::c(cpu, 2.0))
+                    .madd(f5_1_t15, L::c(cpu, 2.0).madd(f5_1_t14, w5_5 * f5_1_t1)),
+            ));
     let p5_7 = L::load(cpu, input[95]);
     let adot5_7 = p5_7
-        * (ebar5_5
+        * ((-ebar5_5)
             .madd(
-                f5_7_5,
+                f5_4_0,
                 ebar5_4
                     .madd(
-                        f5_7_4,
-                        ebar5_3
+                        f5_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f5_7_3,
-                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
                             ),
                     ),
             ));
     out[53] = L::store(adot5_7);
-    let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    let f5_8_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
-    let f5_8_0 = wd5_5 + ((-w5_1).madd(f5_1_t4, f5_1_t17 + f5_7_t2));
-    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let f5_8_0 = wd5_5 - f5_7_t1;
+    let f5_8_2 = (-w5_5)
+        .madd(
+            f5_1_t2,
+            (-L::c(cpu, 2.0))
+                .madd(
+                    w5_1 * f5_1_t6,
+                    (-f5_1_t2).madd(f5_1_t7, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)),
+                ),
+        ) - wd5_3;
+    let f5_8_3 = f5_6_t1 - wd5_2;
     let p5_8 = L::load(cpu, input[96]);
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
-                f5_8_5,
-                ebar5_4
+                f5_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f5_8_4,
+                        ebar5_4 * f5_8_4_unscaled,
                         ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
                     ),
             ));
     out[54] = L::store(adot5_8);
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
-    let f5_9_4 = f5_5_t4 - wd5_0;
+    let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
     let p5_9 = L::load(cpu, input[97]);
     let adot5_9 = p5_9
-        * (ebar5_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f5_9_5,
-                ebar5_4
+                ebar5_5 * f5_9_5_unscaled,
+                (-ebar5_4)
                     .madd(
-                        f5_9_4,
-                        ebar5_3
-                            .madd(
-                                f5_6_2,
-                                (-ebar5_2)
-                                    .madd(f5_7_0, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
-                            ),
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
     out[55] = L::store(adot5_9);
-    let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
-    let f5_10_5 = wd5_5 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2));
+    let f5_10_0 = f5_1_t5.madd(f5_1_t7, w5_5 * f5_1_t5);
+    let f5_10_4 = L::c(cpu, 2.0).madd(f5_1_t14 - f5_1_t15, wd5_4);
     let p5_10 = L::load(cpu, input[98]);
     let adot5_10 = p5_10
         * (ebar5_5
             .madd(
-                f5_10_5,
-                ebar5_4.madd(f5_10_4, ebar5_3.madd(f5_9_1, ebar5_0 * f5_10_0)),
+                f5_8_0,
+                ebar5_4.madd(f5_10_4, (-ebar5_3).madd(f5_8_2, ebar5_0 * f5_10_0)),
             ));
     out[56] = L::store(adot5_10);
     // link 6, upward pass
     arcgen_controller::lane::section_boundary();
-    let sin_q6 = sincos_q6.0;
+    let X6_01_unscaled = sincos_q6.0;
     let X6_00 = sincos_q6.1;
     let v6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v5_2 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
+            v5_2 * X6_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(v5_1 * X6_01_unscaled, v5_0 * X6_00),
         );
     let v6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
+            -(L::c(cpu, 0.000003673205103346574)
+                .madd(v5_1 * X6_00, v5_0 * X6_01_unscaled)),
         );
     let v6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v5_5 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(v5_4 * sin_q6, v5_3 * X6_00),
+            v5_5 * X6_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(v5_4 * X6_01_unscaled, v5_3 * X6_00),
         );
     let v6_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_5 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(v5_4 * X6_00, v5_3 * sin_q6)),
+            -(L::c(cpu, 0.000003673205103346574)
+                .madd(v5_4 * X6_00, v5_3 * X6_01_unscaled)),
         );
     let v6_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
@@ -1246,39 +1253,35 @@ fn law<
             .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
     let w6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w5_2 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(w5_1 * sin_q6, w5_0 * X6_00),
+            w5_2 * X6_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(w5_1 * X6_01_unscaled, w5_0 * X6_00),
         );
-    let w6_t1 = L::c(cpu, 0.000003673205103346574).madd(w5_1 * X6_00, w5_0 * sin_q6);
-    let w6_t2 = L::c(cpu, 0.9999999999932537) * (w5_2 * X6_00);
-    let w6_1 = w6_t2 - w6_t1;
+    let w6_1 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w5_2 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574)
+                .madd(w5_1 * X6_00, w5_0 * X6_01_unscaled)),
+        );
     let w6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w5_5 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(w5_4 * sin_q6, w5_3 * X6_00),
+            w5_5 * X6_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(w5_4 * X6_01_unscaled, w5_3 * X6_00),
         );
-    let w6_t3 = L::c(cpu, 0.000003673205103346574).madd(w5_4 * X6_00, w5_3 * sin_q6);
-    let w6_t4 = L::c(cpu, 0.9999999999932537) * (w5_5 * X6_00);
-    let w6_4 = w6_t4 - w6_t3;
-    let w6_t5 = L::c(cpu, 0.000003673205103346574) * w5_5;
-    let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t5);
+    let w6_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w5_5 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574)
+                .madd(w5_4 * X6_00, w5_3 * X6_01_unscaled)),
+        );
+    let w6_t1 = L::c(cpu, 0.000003673205103346574) * w5_5;
+    let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t1);
     let w6_2 = qdr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
-    let wd6_t1 = qdr6 * v6_0;
-    let wd6_t2 = qdr6 * v6_3;
-    let wd6_t3 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd5_2 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(wd5_1 * X6_00, wd5_0 * sin_q6)),
-        );
-    let wd6_t4 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd5_5 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(wd5_4 * X6_00, wd5_3 * sin_q6)),
-        );
-    let wd6_t5 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t5);
+    let wd6_t1 = L::c(cpu, 0.000003673205103346574) * wd5_5;
+    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t1);
     let wd6_2 = qddr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
@@ -1287,23 +1290,41 @@ fn law<
             v6_1,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd5_2 * sin_q6,
+                    wd5_2 * X6_01_unscaled,
                     (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd5_1 * sin_q6, wd5_0 * X6_00),
+                        .madd(wd5_1 * X6_01_unscaled, wd5_0 * X6_00),
                 ),
         );
-    let wd6_1 = wd6_t3 - wd6_t1;
+    let wd6_1 = (-qdr6)
+        .madd(
+            v6_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd5_2 * X6_00,
+                    -(L::c(cpu, 0.000003673205103346574)
+                        .madd(wd5_1 * X6_00, wd5_0 * X6_01_unscaled)),
+                ),
+        );
     let wd6_3 = qdr6
         .madd(
             v6_4,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd5_5 * sin_q6,
+                    wd5_5 * X6_01_unscaled,
                     (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd5_4 * sin_q6, wd5_3 * X6_00),
+                        .madd(wd5_4 * X6_01_unscaled, wd5_3 * X6_00),
                 ),
         );
-    let wd6_4 = wd6_t4 - wd6_t2;
+    let wd6_4 = (-qdr6)
+        .madd(
+            v6_3,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd5_5 * X6_00,
+                    -(L::c(cpu, 0.000003673205103346574)
+                        .madd(wd5_4 * X6_00, wd5_3 * X6_01_unscaled)),
+                ),
+        );
     let ebar6_0 = w6_0 - v6_0;
     let ebar6_1 = w6_1 - v6_1;
     let ebar6_2 = w6_2 - v6_2;
@@ -1316,115 +1337,110 @@ fn law<
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let f6_1_t7 = w6_t1 - w6_t2;
-    let f6_1_t8 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t5);
-    let f6_1_t9 = w6_t3 - w6_t4;
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    let f6_1_t13 = w6_0 * f6_1_t3;
-    let f6_1_t14 = f6_1_t1 * f6_1_t7;
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let f6_1_t16 = f6_1_t2 * f6_1_t8;
-    let f6_1_t17 = w6_4 * f6_1_t3;
-    let f6_1_t18 = w6_1 * f6_1_t6;
-    let f6_1_t19 = f6_1_t1 * f6_1_t9;
-    let f6_1_t20 = f6_1_t4 * f6_1_t7;
-    let f6_1_1 = f6_1_t12 + f6_1_t13;
-    let f6_1_2 = f6_1_t14 - f6_1_t15;
-    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
+    let f6_1_t7 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t1);
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t9 = w6_1 * f6_1_t3;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t11 = w6_0 * f6_1_t3;
+    let f6_1_t12 = w6_1 * f6_1_t1;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let f6_1_t14 = w6_2 * f6_1_t4;
+    let f6_1_t15 = w6_0 * f6_1_t6;
+    let f6_1_1 = f6_1_t10 + f6_1_t11;
+    let f6_2_2 = f6_1_t12 + f6_1_t13;
+    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
     let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, input[99]);
-    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
     out[57] = L::store(adot6_1);
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let f6_2_2 = f6_1_t15 + f6_2_t1;
-    let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, input[100]);
-    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     out[58] = L::store(adot6_2);
-    let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
+    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
     let p6_3 = L::load(cpu, input[101]);
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     out[59] = L::store(adot6_3);
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t13;
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_1);
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
     let p6_4 = L::load(cpu, input[102]);
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     out[60] = L::store(adot6_4);
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t15;
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t8, wd6_0);
     let p6_5 = L::load(cpu, input[103]);
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
+    let adot6_5 = p6_5
+        * (ebar6_2
+            .madd(
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
     out[61] = L::store(adot6_5);
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    let f6_6_t1 = L::c(cpu, 2.0) * f6_1_t12;
+    let f6_6_1 = wd6_2 - f6_6_t1;
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
     let p6_6 = L::load(cpu, input[104]);
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
     out[62] = L::store(adot6_6);
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = f6_1_t1 * f6_1_t8;
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let f6_7_t3 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    let f6_7_t4 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
-    let f6_7_t5 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let f6_7_t6 = w6_5.madd(f6_1_t1, f6_7_t5);
-    let f6_7_t7 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
-    let f6_7_1 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t5) - f6_7_t4;
-    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    let f6_7_5 = f6_4_t5 + (wd6_t1 - wd6_t3);
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    let f6_7_t1 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
+    let f6_7_1 = f6_7_t1 + (L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t1));
+    let f6_7_2 = wd6_4
+        + (f6_1_t1
+            .madd(
+                f6_1_t7,
+                (-L::c(cpu, 2.0))
+                    .madd(f6_1_t15, L::c(cpu, 2.0).madd(f6_1_t14, w6_5 * f6_1_t1)),
+            ));
     let p6_7 = L::load(cpu, input[105]);
     let adot6_7 = p6_7
-        * (ebar6_5
+        * ((-ebar6_5)
             .madd(
-                f6_7_5,
+                f6_4_0,
                 ebar6_4
                     .madd(
-                        f6_7_4,
-                        ebar6_3
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f6_7_3,
-                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
                             ),
                     ),
             ));
     out[63] = L::store(adot6_7);
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_8_t2 = f6_1_t3 * f6_1_t9;
-    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t8);
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let f6_8_0 = wd6_5
-        + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20))));
-    let f6_8_2 = f6_1_t6
-        .madd(f6_1_t7, f6_8_t3 - (f6_1_t16 + f6_1_t17) - f6_1_t18 - f6_8_t1) - f6_8_t2
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t7);
+    let f6_8_t1 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    let f6_8_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
+    let f6_8_0 = wd6_5 - f6_7_t1;
+    let f6_8_2 = (-w6_5).madd(f6_1_t2, (-f6_1_t2).madd(f6_1_t7, f6_8_t1) - f6_8_t2)
         - wd6_3;
-    let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
-    let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
+    let f6_8_3 = f6_6_t1 - wd6_2;
     let p6_8 = L::load(cpu, input[106]);
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
-                f6_8_5,
-                ebar6_4
+                f6_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f6_8_4,
+                        ebar6_4 * f6_8_4_unscaled,
                         ebar6_3
                             .madd(
                                 f6_8_3,
@@ -1433,85 +1449,77 @@ fn law<
                     ),
             ));
     out[64] = L::store(adot6_8);
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t18;
-    let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + (wd6_t2 - wd6_t4);
-    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
-    let f6_9_4 = f6_5_t4 - wd6_0;
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    let f6_9_1 = wd6_3 + (f6_8_t2 - f6_8_t1);
     let p6_9 = L::load(cpu, input[107]);
     let adot6_9 = p6_9
-        * (ebar6_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f6_9_5,
-                ebar6_4
+                ebar6_5 * f6_9_5_unscaled,
+                (-ebar6_4)
                     .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_6_2,
-                                (-ebar6_2)
-                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
-                            ),
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, (-ebar6_0).madd(f6_7_2, ebar6_1 * f6_9_1)),
                     ),
             ));
     out[65] = L::store(adot6_9);
-    let f6_10_0 = f6_1_t5.madd(f6_1_t8, w6_5 * f6_1_t5);
-    let f6_10_t1 = f6_1_t4.madd(f6_1_t8, w6_5 * f6_1_t4);
-    let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
-    let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
-    let f6_10_5 = wd6_5 + f6_7_t4;
+    let f6_10_0 = f6_1_t5.madd(f6_1_t7, w6_5 * f6_1_t5);
+    let f6_10_1_neg = f6_1_t4.madd(f6_1_t7, w6_5 * f6_1_t4);
+    let f6_10_4 = L::c(cpu, 2.0).madd(f6_1_t14 - f6_1_t15, wd6_4);
     let p6_10 = L::load(cpu, input[108]);
     let adot6_10 = p6_10
         * (ebar6_5
             .madd(
-                f6_10_5,
+                f6_8_0,
                 ebar6_4
                     .madd(
                         f6_10_4,
-                        ebar6_3
+                        (-ebar6_3)
                             .madd(
-                                f6_10_3,
-                                ebar6_2
-                                    .madd(f6_10_2, (-ebar6_1).madd(f6_10_t1, ebar6_0 * f6_10_0)),
+                                f6_8_2,
+                                (-ebar6_1).madd(f6_10_1_neg, ebar6_0 * f6_10_0),
                             ),
                     ),
             ));
     out[66] = L::store(adot6_10);
     // link 7, upward pass
     arcgen_controller::lane::section_boundary();
-    let sin_q7 = sincos_q7.0;
+    let X7_01_unscaled = sincos_q7.0;
     let X7_00 = sincos_q7.1;
-    let X7_t1 = L::c(cpu, 0.0000002791635878543396)
-        .madd(sin_q7, L::c(cpu, 0.097) * X7_00);
-    let X7_42 = (-L::c(cpu, 0.0000002791635878543396))
-        .madd(X7_00, L::c(cpu, 0.097) * sin_q7);
+    let X7_32_neg = L::c(cpu, 0.0000002791635878543396)
+        .madd(X7_01_unscaled, L::c(cpu, 0.097) * X7_00);
+    let X7_42_neg = (-L::c(cpu, 0.097))
+        .madd(X7_01_unscaled, L::c(cpu, 0.0000002791635878543396) * X7_00);
     let v7_t1 = v6_0 * X7_00;
-    let v7_t2 = v6_1 * sin_q7;
-    let v7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1);
-    let v7_t4 = L::c(cpu, 0.9999999999932537) * (v6_2 * sin_q7);
-    let v7_0 = v7_t3 - v7_t4;
-    let v7_t5 = v6_0 * sin_q7;
-    let v7_t6 = v6_1 * X7_00;
-    let v7_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t6, v7_t5));
-    let v7_1 = -v7_t7;
-    let v7_t8 = (-L::c(cpu, 0.000003673205103346574))
+    let v7_t2 = v6_1 * X7_01_unscaled;
+    let v7_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            v6_4 * sin_q7,
-            v6_3
+            v6_2 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1),
+        );
+    let v7_t3 = v6_0 * X7_01_unscaled;
+    let v7_t4 = v6_1 * X7_00;
+    let v7_t5 = L::c(cpu, 0.9999999999932537)
+        .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t4, v7_t3));
+    let v7_1 = -v7_t5;
+    let v7_3 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            v6_5 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    X7_00,
-                    (-v6_2)
+                    v6_4 * X7_01_unscaled,
+                    v6_3
                         .madd(
-                            X7_t1,
-                            (-L::c(cpu, 0.09699999999934561))
-                                .madd(v7_t5, L::c(cpu, 0.07599999999948728) * v7_t2),
+                            X7_00,
+                            (-v6_2)
+                                .madd(
+                                    X7_32_neg,
+                                    (-L::c(cpu, 0.09699999999934561))
+                                        .madd(v7_t3, L::c(cpu, 0.07599999999948728) * v7_t2),
+                                ),
                         ),
                 ),
         );
-    let v7_t9 = L::c(cpu, 0.9999999999932537) * (v6_5 * sin_q7);
-    let v7_3 = v7_t8 - v7_t9;
     let v7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_5 * X7_00,
@@ -1520,12 +1528,12 @@ fn law<
                     v6_4 * X7_00,
                     (-v6_3)
                         .madd(
-                            sin_q7,
-                            v6_2
+                            X7_01_unscaled,
+                            (-v6_2)
                                 .madd(
-                                    X7_42,
+                                    X7_42_neg,
                                     (-L::c(cpu, 0.09699999999934561))
-                                        .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t6),
+                                        .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t4),
                                 ),
                         ),
                 ),
@@ -1548,47 +1556,53 @@ fn law<
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
     let w7_t1 = w6_0 * X7_00;
-    let w7_t2 = w6_1 * sin_q7;
-    let w7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1);
-    let w7_t4 = L::c(cpu, 0.9999999999932537) * (w6_2 * sin_q7);
-    let w7_0 = w7_t3 - w7_t4;
-    let w7_t5 = w6_0 * sin_q7;
-    let w7_t6 = w6_1 * X7_00;
-    let w7_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t6, w7_t5));
-    let w7_t8 = (-L::c(cpu, 0.000003673205103346574))
+    let w7_t2 = w6_1 * X7_01_unscaled;
+    let w7_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            w6_4 * sin_q7,
-            w6_3
+            w6_2 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1),
+        );
+    let w7_t3 = w6_0 * X7_01_unscaled;
+    let w7_t4 = w6_1 * X7_00;
+    let w7_1_neg = L::c(cpu, 0.9999999999932537)
+        .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t4, w7_t3));
+    let w7_3 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            w6_5 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    X7_00,
-                    (-w6_2)
+                    w6_4 * X7_01_unscaled,
+                    w6_3
                         .madd(
-                            X7_t1,
-                            (-L::c(cpu, 0.09699999999934561))
-                                .madd(w7_t5, L::c(cpu, 0.07599999999948728) * w7_t2),
+                            X7_00,
+                            (-w6_2)
+                                .madd(
+                                    X7_32_neg,
+                                    (-L::c(cpu, 0.09699999999934561))
+                                        .madd(w7_t3, L::c(cpu, 0.07599999999948728) * w7_t2),
+                                ),
                         ),
                 ),
         );
-    let w7_t9 = L::c(cpu, 0.9999999999932537) * (w6_5 * sin_q7);
-    let w7_3 = w7_t8 - w7_t9;
-    let w7_t10 = (-L::c(cpu, 0.000003673205103346574))
+    let w7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            w6_4 * X7_00,
-            (-w6_3)
+            w6_5 * X7_00,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    sin_q7,
-                    w6_2
+                    w6_4 * X7_00,
+                    (-w6_3)
                         .madd(
-                            X7_42,
-                            (-L::c(cpu, 0.09699999999934561))
-                                .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t6),
+                            X7_01_unscaled,
+                            (-w6_2)
+                                .madd(
+                                    X7_42_neg,
+                                    (-L::c(cpu, 0.09699999999934561))
+                                        .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t4),
+                                ),
                         ),
                 ),
         );
-    let w7_t11 = L::c(cpu, 0.9999999999932537) * (w6_5 * X7_00);
-    let w7_4 = w7_t10 - w7_t11;
-    let w7_t12 = L::c(cpu, 0.9999999999932537)
+    let w7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(
             w6_4,
             L::c(cpu, 0.07599999999948728)
@@ -1598,25 +1612,16 @@ fn law<
                         .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
                 ),
         );
-    let w7_t13 = L::c(cpu, 0.000003673205103346574) * w6_5;
-    let w7_5 = w7_t12 - w7_t13;
+    let w7_t6 = L::c(cpu, 0.000003673205103346574) * w6_5;
+    let w7_5 = w7_t5 - w7_t6;
     let w7_2 = qdr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
-    let wd7_t1 = qdr7 * v7_t7;
-    let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
-    let wd7_t3 = wd6_0 * X7_00;
-    let wd7_t4 = wd6_1 * sin_q7;
-    let wd7_t5 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            wd6_2 * sin_q7,
-            (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t4, wd7_t3),
-        );
-    let wd7_t6 = wd6_0 * sin_q7;
-    let wd7_t7 = wd6_1 * X7_00;
-    let wd7_t8 = L::c(cpu, 0.9999999999932537)
-        .madd(wd6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(wd7_t7, wd7_t6));
-    let wd7_t9 = L::c(cpu, 0.9999999999932537)
+    let wd7_t1 = wd6_0 * X7_00;
+    let wd7_t2 = wd6_1 * X7_01_unscaled;
+    let wd7_t3 = wd6_0 * X7_01_unscaled;
+    let wd7_t4 = wd6_1 * X7_00;
+    let wd7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd6_4,
             L::c(cpu, 0.07599999999948728)
@@ -1626,38 +1631,54 @@ fn law<
                         .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
                 ),
         );
-    let wd7_t10 = L::c(cpu, 0.000003673205103346574) * wd6_5;
-    let wd7_5 = wd7_t9 - wd7_t10;
+    let wd7_t6 = L::c(cpu, 0.000003673205103346574) * wd6_5;
+    let wd7_5 = wd7_t5 - wd7_t6;
     let wd7_2 = qddr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1));
-    let wd7_0 = wd7_t5 - wd7_t1;
-    let wd7_1 = wd7_t2 - wd7_t8;
+    let wd7_0 = (-qdr7)
+        .madd(
+            v7_t5,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    wd6_2 * X7_01_unscaled,
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t2, wd7_t1),
+                ),
+        );
+    let wd7_1_neg = qdr7
+        .madd(
+            v7_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd6_2 * X7_00,
+                    L::c(cpu, 0.000003673205103346574).madd(wd7_t4, wd7_t3),
+                ),
+        );
     let wd7_3 = qdr7
         .madd(
             v7_4,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(
-                    wd6_5 * sin_q7,
+                    wd6_5 * X7_01_unscaled,
                     (-L::c(cpu, 0.000003673205103346574))
                         .madd(
-                            wd6_4 * sin_q7,
+                            wd6_4 * X7_01_unscaled,
                             wd6_3
                                 .madd(
                                     X7_00,
                                     (-wd6_2)
                                         .madd(
-                                            X7_t1,
+                                            X7_32_neg,
                                             (-L::c(cpu, 0.09699999999934561))
-                                                .madd(wd7_t6, L::c(cpu, 0.07599999999948728) * wd7_t4),
+                                                .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    let wd7_4 = qdr7
+    let wd7_4 = (-qdr7)
         .madd(
-            v7_t9 - v7_t8,
+            v7_3,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(
                     wd6_5 * X7_00,
@@ -1666,19 +1687,19 @@ fn law<
                             wd6_4 * X7_00,
                             (-wd6_3)
                                 .madd(
-                                    sin_q7,
-                                    wd6_2
+                                    X7_01_unscaled,
+                                    (-wd6_2)
                                         .madd(
-                                            X7_42,
+                                            X7_42_neg,
                                             (-L::c(cpu, 0.09699999999934561))
-                                                .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t7),
+                                                .madd(wd7_t1, L::c(cpu, 0.07599999999948728) * wd7_t4),
                                         ),
                                 ),
                         ),
                 ),
         );
     let ebar7_0 = w7_0 - v7_0;
-    let ebar7_1 = v7_t7 - w7_t7;
+    let ebar7_1 = v7_t5 - w7_1_neg;
     let ebar7_2 = w7_2 - v7_2;
     let ebar7_3 = w7_3 - v7_3;
     let ebar7_4 = w7_4 - v7_4;
@@ -1689,83 +1710,77 @@ fn law<
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    let f7_1_t7 = w7_t4 - w7_t3;
-    let f7_1_t8 = w7_t13 - w7_t12;
-    let f7_1_t9 = w7_t9 - w7_t8;
-    let f7_1_t10 = w7_t11 - w7_t10;
-    let f7_1_t11 = w7_2 * f7_1_t2;
-    let f7_1_t12 = w7_t7 * f7_1_t3;
-    let f7_1_t13 = w7_2 * f7_1_t1;
-    let f7_1_t14 = f7_1_t3 * f7_1_t7;
-    let f7_1_t15 = w7_t7 * f7_1_t1;
-    let f7_1_t16 = w7_0 * f7_1_t2;
-    let f7_1_t17 = f7_1_t2 * f7_1_t8;
-    let f7_1_t18 = w7_4.madd(f7_1_t3, f7_1_t17);
-    let f7_1_t19 = f7_1_t3 * f7_1_t9;
-    let f7_1_t20 = f7_1_t6 * f7_1_t7;
-    let f7_1_t21 = f7_1_t1 * f7_1_t10;
-    let f7_1_t22 = w7_0 * f7_1_t5;
-    let f7_1_t23 = w7_0 * f7_1_t3;
-    let f7_1_1 = f7_1_t13 + f7_1_t23;
-    let f7_1_2 = f7_1_t15 - f7_1_t16;
-    let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
+    let f7_1_t7 = w7_t6 - w7_t5;
+    let f7_1_t8 = w7_2 * f7_1_t2;
+    let f7_1_t9 = w7_1_neg * f7_1_t3;
+    let f7_1_t10 = w7_2 * f7_1_t1;
+    let f7_1_t11 = w7_0 * f7_1_t3;
+    let f7_1_t12 = w7_1_neg * f7_1_t1;
+    let f7_1_t13 = w7_0 * f7_1_t2;
+    let f7_1_t14 = w7_2 * f7_1_t4;
+    let f7_1_t15 = w7_0 * f7_1_t6;
+    let f7_1_1 = f7_1_t10 + f7_1_t11;
+    let f7_1_2 = f7_1_t12 - f7_1_t13;
+    let f7_1_0 = wd7_0 - (f7_1_t8 + f7_1_t9);
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
+    let adot7_1_t2 = ebar7_2 * f7_1_2;
     let p7_1 = L::load(cpu, input[109]);
-    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_1.madd(f7_1_1, ebar7_0 * f7_1_0)));
+    let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) + adot7_1_t2);
     out[67] = L::store(adot7_1);
-    let f7_2_0 = f7_1_t12 - f7_1_t11;
-    let f7_2_2 = f7_1_t16 - f7_1_t15;
-    let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
+    let f7_2_0 = f7_1_t9 - f7_1_t8;
+    let f7_2_1 = f7_1_t10 - f7_1_t11 - wd7_1_neg;
+    let adot7_2_t1 = ebar7_0 * f7_2_0;
     let p7_2 = L::load(cpu, input[110]);
-    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
+    let adot7_2 = p7_2 * (ebar7_1.madd(f7_2_1, adot7_2_t1) - adot7_1_t2);
     out[68] = L::store(adot7_2);
-    let f7_3_0 = f7_1_t11 - f7_1_t12;
-    let f7_3_1 = f7_1_t14 - f7_1_t13;
-    let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
+    let f7_3_2 = wd7_2 + (f7_1_t12 + f7_1_t13);
     let p7_3 = L::load(cpu, input[111]);
-    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, ebar7_1.madd(f7_3_1, ebar7_0 * f7_3_0)));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, -(adot7_1_t1 + adot7_2_t1)));
     out[69] = L::store(adot7_3);
-    let f7_4_t1 = w7_t7 * f7_1_t2;
+    let f7_4_t1 = w7_1_neg * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = L::c(cpu, 2.0) * f7_4_t1;
-    let f7_4_2 = L::c(cpu, 2.0).madd(f7_4_t2, f7_4_t3);
-    let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
-    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
+    let f7_4_2_unscaled = f7_4_t1 + f7_4_t2;
+    let f7_7_5 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_1_neg);
+    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_0);
     let p7_4 = L::load(cpu, input[112]);
-    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    let adot7_4 = p7_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar7_2 * f7_4_2_unscaled, (-ebar7_0).madd(f7_7_5, ebar7_1 * f7_4_1)));
     out[70] = L::store(adot7_4);
-    let f7_5_t1 = f7_1_t1 * f7_1_t7;
-    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
-    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
-    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t11;
-    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
-    let f7_5_2 = wd7_0 - f7_5_t3;
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
+    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t8, wd7_0);
     let p7_5 = L::load(cpu, input[113]);
-    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
+    let adot7_5 = p7_5
+        * (ebar7_2
+            .madd(
+                f7_5_2,
+                L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
+            ));
     out[71] = L::store(adot7_5);
-    let f7_6_t1 = f7_1_t2 * f7_1_t7;
-    let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
-    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t15;
-    let f7_6_t3 = L::c(cpu, 2.0) * f7_1_t13;
-    let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
-    let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
+    let f7_6_0_unscaled = f7_4_t1 + f7_5_t1;
+    let f7_6_1 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, -wd7_1_neg);
     let p7_6 = L::load(cpu, input[114]);
-    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
+    let adot7_6 = p7_6
+        * (ebar7_2
+            .madd(
+                f7_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar7_0 * f7_6_0_unscaled, ebar7_1 * f7_6_1),
+            ));
     out[72] = L::store(adot7_6);
-    let f7_7_t1 = w7_4 * f7_1_t1;
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    let f7_7_t3 = f7_1_t2 * f7_1_t9;
-    let f7_7_t4 = w7_3 * f7_1_t3;
-    let f7_7_3 = f7_4_t3 - f7_5_t2;
-    let f7_7_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t4);
-    let f7_7_t6 = w7_3.madd(f7_1_t2, f7_1_t21) + f7_7_t5;
-    let f7_7_t7 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    let f7_7_t8 = w7_5.madd(f7_1_t1, f7_1_t19) + f7_7_t7;
-    let f7_7_1 = f7_1_t5.madd(f7_1_t7, -(f7_7_t1 + (f7_1_t22 + f7_7_t6))) - f7_7_t3
-        + (wd7_t10 - wd7_t9);
+    let f7_7_3_unscaled = f7_4_t1 - f7_5_t1;
+    let f7_7_t1 = (-L::c(cpu, 2.0))
+        .madd(w7_0 * f7_1_t5, L::c(cpu, -2.0) * (w7_1_neg * f7_1_t4));
+    let f7_7_1 = f7_7_t1 + (wd7_t6 - wd7_t5);
     let f7_7_2 = wd7_4
-        + (f7_7_t4 + ((-w7_0).madd(f7_1_t6, f7_7_t2 + (f7_1_t20 + f7_7_t8))));
-    let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
-    let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
+        + (f7_1_t1
+            .madd(
+                f7_1_t7,
+                (-L::c(cpu, 2.0))
+                    .madd(f7_1_t15, L::c(cpu, 2.0).madd(f7_1_t14, w7_5 * f7_1_t1)),
+            ));
     let p7_7 = L::load(cpu, input[115]);
     let adot7_7 = p7_7
         * (ebar7_5
@@ -1773,197 +1788,181 @@ fn law<
                 f7_7_5,
                 ebar7_4
                     .madd(
-                        f7_7_4,
-                        ebar7_3.madd(f7_7_3, ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1)),
+                        f7_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar7_3 * f7_7_3_unscaled,
+                                ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1),
+                            ),
                     ),
             ));
     out[73] = L::store(adot7_7);
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f7_1_t3 * f7_1_t10;
-    let f7_9_2 = f7_1_t4.madd(f7_1_t7, w7_0 * f7_1_t4);
-    let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
-    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t22;
-    let f7_8_t4 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
-    let f7_8_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t6);
-    let f7_8_0 = wd7_5 + (f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3)));
-    let f7_8_2 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
-    let f7_8_t6 = wd7_2 + f7_6_t2;
+    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
+    let f7_8_0 = wd7_5 - f7_7_t1;
+    let f7_8_2 = (-w7_5)
+        .madd(
+            f7_1_t2,
+            L::c(cpu, 2.0)
+                .madd(
+                    w7_1_neg * f7_1_t6,
+                    (-f7_1_t2).madd(f7_1_t7, L::c(cpu, 2.0) * (w7_2 * f7_1_t5)),
+                ),
+        ) - wd7_3;
     let p7_8 = L::load(cpu, input[116]);
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
                 f7_4_1,
-                ebar7_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f7_8_4,
-                        (-ebar7_3)
-                            .madd(
-                                f7_8_t6,
-                                ebar7_2
-                                    .madd(f7_8_2, (-ebar7_1).madd(f7_9_2, ebar7_0 * f7_8_0)),
-                            ),
+                        ebar7_4 * f7_8_4_unscaled,
+                        (-ebar7_3).madd(f7_6_1, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
                     ),
             ));
     out[74] = L::store(adot7_8);
-    let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
-    let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
-    let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1)));
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5)));
-    let f7_9_3 = wd7_1 + f7_6_t3;
-    let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
+    let f7_9_5_unscaled = f7_4_t1 - f7_4_t2;
     let p7_9 = L::load(cpu, input[117]);
     let adot7_9 = p7_9
-        * (ebar7_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f7_9_5,
-                ebar7_4
+                ebar7_5 * f7_9_5_unscaled,
+                (-ebar7_4)
                     .madd(
-                        f7_9_4,
-                        ebar7_3
-                            .madd(
-                                f7_9_3,
-                                ebar7_2
-                                    .madd(f7_9_2, (-ebar7_0).madd(f7_9_t2, ebar7_1 * f7_9_1)),
-                            ),
+                        f7_5_2,
+                        ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
     out[75] = L::store(adot7_9);
-    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    let f7_10_1 = f7_1_t6.madd(f7_1_t9, w7_3 * f7_1_t6);
-    let f7_10_2 = f7_1_t4.madd(f7_1_t10, w7_4 * f7_1_t4);
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_1_t17 - f7_8_t4 - f7_8_t5));
-    let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
-    let f7_10_5 = wd7_5 + (f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5)));
+    let f7_10_0 = f7_1_t5.madd(f7_1_t7, w7_5 * f7_1_t5);
+    let f7_10_4 = L::c(cpu, 2.0).madd(f7_1_t14 - f7_1_t15, wd7_4);
     let p7_10 = L::load(cpu, input[118]);
     let adot7_10 = p7_10
         * (ebar7_5
             .madd(
-                f7_10_5,
-                ebar7_4
-                    .madd(
-                        f7_10_4,
-                        ebar7_3
-                            .madd(
-                                f7_10_3,
-                                ebar7_2
-                                    .madd(f7_10_2, ebar7_1.madd(f7_10_1, ebar7_0 * f7_10_0)),
-                            ),
-                    ),
+                f7_8_0,
+                ebar7_4.madd(f7_10_4, (-ebar7_3).madd(f7_8_2, ebar7_0 * f7_10_0)),
             ));
     out[76] = L::store(adot7_10);
     // link 7, downward pass
     arcgen_controller::lane::section_boundary();
     let est = estimates.resolve(&out[7..]);
-    let a7_9 = L::load(cpu, est[68]);
-    let a7_8 = L::load(cpu, est[67]);
+    let a7_7 = L::load(cpu, est[66]);
     let a7_6 = L::load(cpu, est[65]);
     let a7_5 = L::load(cpu, est[64]);
     let a7_4 = L::load(cpu, est[63]);
     let a7_3 = L::load(cpu, est[62]);
     let a7_2 = L::load(cpu, est[61]);
     let a7_1 = L::load(cpu, est[60]);
+    let a7_8 = L::load(cpu, est[67]);
+    let F7_2 = a7_8
+        .madd(
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_2,
+                    a7_6
+                        .madd(
+                            f7_6_2,
+                            a7_5
+                                .madd(
+                                    f7_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a7_4 * f7_4_2_unscaled,
+                                            a7_3.madd(f7_3_2, (-a7_2).madd(f7_1_2, a7_1 * f7_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let a7_9 = L::load(cpu, est[68]);
+    let F7_1 = (-a7_9)
+        .madd(
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_1,
+                    a7_6
+                        .madd(
+                            f7_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a7_5 * f7_5_1_unscaled,
+                                    a7_4
+                                        .madd(
+                                            f7_4_1,
+                                            (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
     let a7_10 = L::load(cpu, est[69]);
     let F7_0 = a7_10
         .madd(
             f7_10_0,
             (-a7_9)
                 .madd(
-                    f7_9_t2,
+                    f7_7_2,
                     a7_8
                         .madd(
                             f7_8_0,
-                            a7_6
+                            (-L::c(cpu, 2.0))
                                 .madd(
-                                    f7_6_0,
+                                    a7_6 * f7_6_0_unscaled,
                                     a7_5
                                         .madd(
                                             f7_5_0,
-                                            a7_4
+                                            (-a7_4)
                                                 .madd(
-                                                    f7_4_0,
-                                                    a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
+                                                    f7_7_5,
+                                                    (-a7_3).madd(f7_2_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
         );
-    let a7_7 = L::load(cpu, est[66]);
-    let F7_1 = a7_10
+    let F7_3 = (-a7_10)
         .madd(
-            f7_10_1,
+            f7_8_2,
             a7_9
                 .madd(
-                    f7_9_1,
-                    (-a7_8)
-                        .madd(
-                            f7_9_2,
-                            a7_7
-                                .madd(
-                                    f7_7_1,
-                                    a7_6
-                                        .madd(
-                                            f7_6_1,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_1,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_1,
-                                                            a7_3.madd(f7_3_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f7_6_2,
+                    (-a7_8).madd(f7_6_1, L::c(cpu, 2.0) * (a7_7 * f7_7_3_unscaled)),
                 ),
         );
-    let F7_2 = a7_10
+    let F7_4 = a7_10
         .madd(
-            f7_10_2,
-            a7_9
+            f7_10_4,
+            (-a7_9)
                 .madd(
-                    f7_9_2,
-                    a7_8
-                        .madd(
-                            f7_8_2,
-                            a7_7
-                                .madd(
-                                    f7_7_2,
-                                    a7_6
-                                        .madd(
-                                            f7_6_2,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_2,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_2,
-                                                            a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f7_5_2,
+                    (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    let F7_3 = a7_10
-        .madd(f7_10_3, a7_9.madd(f7_9_3, (-a7_8).madd(f7_8_t6, a7_7 * f7_7_3)));
-    let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_7_4)));
-    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_4_1, a7_7 * f7_7_5)));
+    let F7_5 = a7_10
+        .madd(
+            f7_8_0,
+            L::c(cpu, 2.0).madd(a7_9 * f7_9_5_unscaled, a7_8.madd(f7_4_1, a7_7 * f7_7_5)),
+        );
     let kd7 = L::load(cpu, input[48]);
     let tau7 = (-kd7).madd(s7, F7_2);
     out[6] = L::store(tau7);
     // link 6, downward pass
     arcgen_controller::lane::section_boundary();
-    let F6_t1 = sin_q7 * F7_3;
+    let F6_t1 = X7_01_unscaled * F7_3;
     let F6_t2 = X7_00 * F7_4;
-    let F6_t3 = sin_q7 * F7_0;
-    let F6_t4 = X7_00 * F7_1;
+    let F6_t3 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X7_00 * F7_1,
+            L::c(cpu, -0.000003673205103346574) * (X7_01_unscaled * F7_0),
+        );
+    let F6_t4 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1);
     let a6_10 = L::load(cpu, est[59]);
     let a6_9 = L::load(cpu, est[58]);
     let a6_8 = L::load(cpu, est[57]);
-    let a6_7 = L::load(cpu, est[56]);
     let a6_6 = L::load(cpu, est[55]);
     let a6_5 = L::load(cpu, est[54]);
     let a6_4 = L::load(cpu, est[53]);
@@ -1973,26 +1972,22 @@ fn law<
     let F6_0 = a6_10
         .madd(
             f6_10_0,
-            a6_9
+            (-a6_9)
                 .madd(
-                    f6_9_0,
+                    f6_7_2,
                     a6_8
                         .madd(
                             f6_8_0,
-                            a6_7
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f6_7_0,
-                                    a6_6
+                                    a6_6 * f6_6_0_unscaled,
+                                    a6_5
                                         .madd(
-                                            f6_6_0,
-                                            a6_5
+                                            f6_5_0,
+                                            a6_4
                                                 .madd(
-                                                    f6_5_0,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_0,
-                                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                                        ),
+                                                    f6_4_0,
+                                                    a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
                                                 ),
                                         ),
                                 ),
@@ -2006,12 +2001,13 @@ fn law<
                     .madd(
                         F6_t2,
                         (-L::c(cpu, 0.09699999999934561))
-                            .madd(F6_t1, (-sin_q7).madd(F7_1, X7_00 * F7_0)),
+                            .madd(F6_t1, (-X7_01_unscaled).madd(F7_1, X7_00 * F7_0)),
                     ),
             ));
+    let a6_7 = L::load(cpu, est[56]);
     let F6_1 = (-a6_10)
         .madd(
-            f6_10_t1,
+            f6_10_1_neg,
             a6_9
                 .madd(
                     f6_9_1,
@@ -2024,9 +2020,9 @@ fn law<
                                     a6_6
                                         .madd(
                                             f6_6_1,
-                                            a6_5
+                                            L::c(cpu, 2.0)
                                                 .madd(
-                                                    f6_5_1,
+                                                    a6_5 * f6_5_1_unscaled,
                                                     a6_4
                                                         .madd(
                                                             f6_4_1,
@@ -2045,41 +2041,25 @@ fn law<
                     .madd(
                         F6_t2,
                         L::c(cpu, 0.07599999999948728)
-                            .madd(
-                                F6_t1,
-                                L::c(cpu, 0.9999999999932537)
-                                    .madd(
-                                        F7_2,
-                                        (-L::c(cpu, 0.000003673205103346574))
-                                            .madd(F6_t4, L::c(cpu, -0.000003673205103346574) * F6_t3),
-                                    ),
-                            ),
+                            .madd(F6_t1, L::c(cpu, 0.9999999999932537).madd(F7_2, F6_t3)),
                     ),
             ));
-    let F6_2 = a6_10
+    let F6_2 = a6_8
         .madd(
-            f6_10_2,
-            (-a6_9)
+            f6_8_2,
+            a6_7
                 .madd(
-                    f6_7_0,
-                    a6_8
+                    f6_7_2,
+                    a6_6
                         .madd(
-                            f6_8_2,
-                            a6_7
+                            f6_6_2,
+                            a6_5
                                 .madd(
-                                    f6_7_2,
-                                    a6_6
+                                    f6_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f6_6_2,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_2,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_2,
-                                                            a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
-                                                        ),
-                                                ),
+                                            a6_4 * f6_4_2_unscaled,
+                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
                                         ),
                                 ),
                         ),
@@ -2088,50 +2068,61 @@ fn law<
         + (L::c(cpu, 0.07599999999948728)
             .madd(
                 F7_5,
-                X7_42
+                (-X7_42_neg)
                     .madd(
                         F7_4,
-                        (-X7_t1)
+                        (-X7_32_neg)
                             .madd(
                                 F7_3,
                                 (-L::c(cpu, 0.000003673205103346574))
-                                    .madd(
-                                        F7_2,
-                                        (-L::c(cpu, 0.9999999999932537))
-                                            .madd(F6_t4, L::c(cpu, -0.9999999999932537) * F6_t3),
-                                    ),
+                                    .madd(F7_2, L::c(cpu, 272241.80840927624) * F6_t3),
                             ),
                     ),
             ));
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)))
-        + ((-sin_q7).madd(F7_4, X7_00 * F7_3));
-    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)))
-        + (L::c(cpu, 0.9999999999932537)
-            .madd(
-                F7_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1),
-            ));
-    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)))
+    let F6_3 = (-a6_10)
+        .madd(
+            f6_8_2,
+            a6_9
+                .madd(
+                    f6_6_2,
+                    (-L::c(cpu, 2.0)).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_8_3),
+                ),
+        ) + ((-X7_01_unscaled).madd(F7_4, X7_00 * F7_3));
+    let F6_4 = a6_10
+        .madd(
+            f6_10_4,
+            (-a6_9)
+                .madd(
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
+                ),
+        ) + (L::c(cpu, 0.9999999999932537).madd(F7_5, F6_t4));
+    let F6_5 = a6_10
+        .madd(
+            f6_8_0,
+            (-L::c(cpu, 2.0))
+                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
+        )
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F7_5,
-                (-L::c(cpu, 0.9999999999932537))
-                    .madd(F6_t2, L::c(cpu, -0.9999999999932537) * F6_t1),
-            ));
+            .madd(F7_5, L::c(cpu, 272241.80840927624) * F6_t4));
     let kd6 = L::load(cpu, input[47]);
     let tau6 = (-kd6).madd(s6, F6_2);
     out[5] = L::store(tau6);
     // link 5, downward pass
     arcgen_controller::lane::section_boundary();
-    let F5_t1 = sin_q6 * F6_0;
-    let F5_t2 = X6_00 * F6_1;
-    let F5_t3 = sin_q6 * F6_3;
-    let F5_t4 = X6_00 * F6_4;
+    let F5_t1 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X6_00 * F6_1,
+            L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_0),
+        );
+    let F5_t2 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X6_00 * F6_4,
+            L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_3),
+        );
     let a5_10 = L::load(cpu, est[49]);
     let a5_9 = L::load(cpu, est[48]);
     let a5_8 = L::load(cpu, est[47]);
-    let a5_7 = L::load(cpu, est[46]);
     let a5_6 = L::load(cpu, est[45]);
     let a5_5 = L::load(cpu, est[44]);
     let a5_4 = L::load(cpu, est[43]);
@@ -2141,44 +2132,41 @@ fn law<
     let F5_0 = a5_10
         .madd(
             f5_10_0,
-            a5_9
+            (-a5_9)
                 .madd(
-                    f5_9_0,
+                    f5_7_2,
                     a5_8
                         .madd(
                             f5_8_0,
-                            a5_7
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f5_7_0,
-                                    a5_6
+                                    a5_6 * f5_6_0_unscaled,
+                                    a5_5
                                         .madd(
-                                            f5_6_0,
-                                            a5_5
+                                            f5_5_0,
+                                            a5_4
                                                 .madd(
-                                                    f5_5_0,
-                                                    a5_4
-                                                        .madd(
-                                                            f5_4_0,
-                                                            a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                                        ),
+                                                    f5_4_0,
+                                                    a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        ) + ((-sin_q6).madd(F6_1, X6_00 * F6_0));
-    let F5_1 = a5_9
+        ) + ((-X6_01_unscaled).madd(F6_1, X6_00 * F6_0));
+    let a5_7 = L::load(cpu, est[46]);
+    let F5_1 = (-a5_9)
         .madd(
-            f5_9_1,
+            f5_8_2,
             a5_7
                 .madd(
                     f5_7_1,
                     a5_6
                         .madd(
                             f5_6_1,
-                            a5_5
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f5_5_1,
+                                    a5_5 * f5_5_1_unscaled,
                                     a5_4
                                         .madd(
                                             f5_4_1,
@@ -2187,98 +2175,94 @@ fn law<
                                 ),
                         ),
                 ),
-        )
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F6_2,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F5_t2, L::c(cpu, -0.000003673205103346574) * F5_t1),
-            ));
-    let F5_2 = (-a5_9)
+        ) + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, F5_t1));
+    let F5_2 = a5_8
         .madd(
-            f5_7_0,
-            a5_8
+            f5_8_2,
+            a5_7
                 .madd(
-                    f5_8_2,
-                    a5_7
+                    f5_7_2,
+                    a5_6
                         .madd(
-                            f5_7_2,
-                            a5_6
+                            f5_6_2,
+                            a5_5
                                 .madd(
-                                    f5_6_2,
-                                    a5_5
+                                    f5_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f5_5_2,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                ),
+                                            a5_4 * f5_4_2_unscaled,
+                                            a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
                                         ),
                                 ),
                         ),
                 ),
         )
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F6_2,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F5_t2, L::c(cpu, 0.9999999999932537) * F5_t1),
-            ));
-    let F5_3 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)))
-        + ((-sin_q6).madd(F6_4, X6_00 * F6_3));
-    let F5_4 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)))
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F6_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3),
-            ));
-    let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)))
+            .madd(F6_2, L::c(cpu, -272241.80840927624) * F5_t1));
+    let F5_3 = (-a5_10)
+        .madd(
+            f5_8_2,
+            a5_9
+                .madd(
+                    f5_6_2,
+                    (-L::c(cpu, 2.0)).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_8_3),
+                ),
+        ) + ((-X6_01_unscaled).madd(F6_4, X6_00 * F6_3));
+    let F5_4 = a5_10
+        .madd(
+            f5_10_4,
+            (-a5_9)
+                .madd(
+                    f5_5_2,
+                    (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
+                ),
+        ) + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, F5_t2));
+    let F5_5 = a5_10
+        .madd(
+            f5_8_0,
+            (-L::c(cpu, 2.0))
+                .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)),
+        )
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F6_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F5_t4, L::c(cpu, 0.9999999999932537) * F5_t3),
-            ));
+            .madd(F6_5, L::c(cpu, -272241.80840927624) * F5_t2));
     let kd5 = L::load(cpu, input[46]);
     let tau5 = (-kd5).madd(s5, F5_2);
     out[4] = L::store(tau5);
     // link 4, downward pass
     arcgen_controller::lane::section_boundary();
-    let F4_t1 = sin_q5 * F5_3;
+    let F4_t1 = X5_01_unscaled * F5_3;
     let F4_t2 = X5_00 * F5_4;
-    let F4_t3 = sin_q5 * F5_0;
-    let F4_t4 = X5_00 * F5_1;
+    let F4_t3 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X5_00 * F5_1,
+            L::c(cpu, -0.000003673205103346574) * (X5_01_unscaled * F5_0),
+        );
+    let F4_t4 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1);
     let a4_9 = L::load(cpu, est[38]);
     let a4_8 = L::load(cpu, est[37]);
-    let a4_7 = L::load(cpu, est[36]);
     let a4_6 = L::load(cpu, est[35]);
     let a4_5 = L::load(cpu, est[34]);
     let a4_4 = L::load(cpu, est[33]);
     let a4_3 = L::load(cpu, est[32]);
     let a4_2 = L::load(cpu, est[31]);
     let a4_1 = L::load(cpu, est[30]);
-    let F4_0 = a4_9
+    let F4_0 = (-a4_9)
         .madd(
-            f4_9_0,
+            f4_7_2,
             a4_8
                 .madd(
                     f4_8_0,
-                    a4_7
+                    L::c(cpu, 2.0)
                         .madd(
-                            f4_7_0,
-                            a4_6
+                            a4_6 * f4_6_0_unscaled,
+                            a4_5
                                 .madd(
-                                    f4_6_0,
-                                    a4_5
+                                    f4_5_0,
+                                    a4_4
                                         .madd(
-                                            f4_5_0,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_0,
-                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                                ),
+                                            f4_4_0,
+                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
                                         ),
                                 ),
                         ),
@@ -2291,30 +2275,26 @@ fn law<
                     .madd(
                         F4_t2,
                         (-L::c(cpu, 0.34249999999768943))
-                            .madd(F4_t1, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
+                            .madd(F4_t1, (-X5_01_unscaled).madd(F5_1, X5_00 * F5_0)),
                     ),
             ));
-    let a4_10 = L::load(cpu, est[39]);
-    let F4_1 = a4_10
+    let a4_7 = L::load(cpu, est[36]);
+    let F4_1 = (-a4_9)
         .madd(
-            f4_10_1,
-            a4_9
+            f4_8_2,
+            a4_7
                 .madd(
-                    f4_9_1,
-                    a4_7
+                    f4_7_1,
+                    a4_6
                         .madd(
-                            f4_7_1,
-                            a4_6
+                            f4_6_1,
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f4_6_1,
-                                    a4_5
+                                    a4_5 * f4_5_1_unscaled,
+                                    a4_4
                                         .madd(
-                                            f4_5_1,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_1,
-                                                    (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                ),
+                                            f4_4_1,
+                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
                                         ),
                                 ),
                         ),
@@ -2329,39 +2309,26 @@ fn law<
                         (-L::c(cpu, 0.07749999999947717))
                             .madd(
                                 F4_t1,
-                                (-L::c(cpu, 0.9999999999932537))
-                                    .madd(
-                                        F5_2,
-                                        (-L::c(cpu, 0.000003673205103346574))
-                                            .madd(F4_t4, L::c(cpu, -0.000003673205103346574) * F4_t3),
-                                    ),
+                                (-L::c(cpu, 0.9999999999932537)).madd(F5_2, F4_t3),
                             ),
                     ),
             ));
-    let F4_2 = a4_10
+    let F4_2 = a4_8
         .madd(
-            f4_10_2,
-            (-a4_9)
+            f4_8_2,
+            a4_7
                 .madd(
-                    f4_7_0,
-                    a4_8
+                    f4_7_2,
+                    a4_6
                         .madd(
-                            f4_8_2,
-                            a4_7
+                            f4_6_2,
+                            a4_5
                                 .madd(
-                                    f4_7_2,
-                                    a4_6
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f4_6_2,
-                                            a4_5
-                                                .madd(
-                                                    f4_5_2,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_2,
-                                                            a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)),
-                                                        ),
-                                                ),
+                                            a4_4 * f4_4_2_unscaled,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
                                         ),
                                 ),
                         ),
@@ -2370,46 +2337,58 @@ fn law<
         + ((-L::c(cpu, 0.07749999999947717))
             .madd(
                 F5_5,
-                (-X5_t1)
+                (-X5_42_neg)
                     .madd(
                         F5_4,
-                        X5_32
+                        (-X5_32_neg)
                             .madd(
                                 F5_3,
                                 (-L::c(cpu, 0.000003673205103346574))
-                                    .madd(
-                                        F5_2,
-                                        L::c(cpu, 0.9999999999932537)
-                                            .madd(F4_t4, L::c(cpu, 0.9999999999932537) * F4_t3),
-                                    ),
+                                    .madd(F5_2, L::c(cpu, -272241.80840927624) * F4_t3),
                             ),
                     ),
             ));
-    let F4_3 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, a4_7 * f4_7_3)))
-        + ((-sin_q5).madd(F5_4, X5_00 * F5_3));
-    let F4_4 = a4_10.madd(f4_7_2, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)))
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F5_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
-            ));
-    let F4_5 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)))
+    let a4_10 = L::load(cpu, est[39]);
+    let F4_3 = (-a4_10)
+        .madd(
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    (-L::c(cpu, 2.0)).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_8_3),
+                ),
+        ) + ((-X5_01_unscaled).madd(F5_4, X5_00 * F5_3));
+    let F4_4 = a4_10
+        .madd(
+            f4_7_2,
+            (-a4_9)
+                .madd(
+                    f4_5_2,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
+                ),
+        ) + ((-L::c(cpu, 0.9999999999932537)).madd(F5_5, F4_t4));
+    let F4_5 = a4_10
+        .madd(
+            f4_8_0,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        )
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F5_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F4_t2, L::c(cpu, 0.9999999999932537) * F4_t1),
-            ));
+            .madd(F5_5, L::c(cpu, -272241.80840927624) * F4_t4));
     let kd4 = L::load(cpu, input[45]);
     let tau4 = (-kd4).madd(s4, F4_2);
     out[3] = L::store(tau4);
     // link 3, downward pass
     arcgen_controller::lane::section_boundary();
-    let F3_t1 = sin_q4 * F4_0;
-    let F3_t2 = X4_00 * F4_1;
-    let F3_t3 = sin_q4 * F4_3;
-    let F3_t4 = X4_00 * F4_4;
+    let F3_t1 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X4_00 * F4_1,
+            L::c(cpu, -0.000003673205103346574) * (X4_01_unscaled * F4_0),
+        );
+    let F3_t2 = X4_01_unscaled * F4_3;
+    let F3_t3 = X4_00 * F4_4;
+    let F3_t4 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F3_t3, L::c(cpu, -0.000003673205103346574) * F3_t2);
     let a3_9 = L::load(cpu, est[28]);
     let a3_8 = L::load(cpu, est[27]);
     let a3_6 = L::load(cpu, est[25]);
@@ -2418,15 +2397,15 @@ fn law<
     let a3_3 = L::load(cpu, est[22]);
     let a3_2 = L::load(cpu, est[21]);
     let a3_1 = L::load(cpu, est[20]);
-    let F3_0 = a3_9
+    let F3_0 = (-a3_9)
         .madd(
-            f3_9_0,
-            a3_8
+            f3_7_2,
+            (-a3_8)
                 .madd(
-                    f3_8_0,
-                    a3_6
+                    f3_7_1,
+                    L::c(cpu, 2.0)
                         .madd(
-                            f3_6_0,
+                            a3_6 * f3_6_0_unscaled,
                             a3_5
                                 .madd(
                                     f3_5_0,
@@ -2438,20 +2417,20 @@ fn law<
                                 ),
                         ),
                 ),
-        ) + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
+        ) + ((-X4_01_unscaled).madd(F4_1, X4_00 * F4_0));
     let a3_7 = L::load(cpu, est[26]);
-    let F3_1 = a3_9
+    let F3_1 = (-a3_9)
         .madd(
-            f3_9_1,
+            f3_8_2,
             a3_7
                 .madd(
                     f3_7_1,
                     a3_6
                         .madd(
                             f3_6_1,
-                            a3_5
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f3_5_1,
+                                    a3_5 * f3_5_1_unscaled,
                                     a3_4
                                         .madd(
                                             f3_4_1,
@@ -2466,40 +2445,30 @@ fn law<
                 F4_5,
                 (-L::c(cpu, 0.052499999999645816))
                     .madd(
-                        F3_t4,
+                        F3_t3,
                         (-L::c(cpu, 0.052499999999645816))
                             .madd(
-                                F3_t3,
-                                (-L::c(cpu, 0.9999999999932537))
-                                    .madd(
-                                        F4_2,
-                                        (-L::c(cpu, 0.000003673205103346574))
-                                            .madd(F3_t2, L::c(cpu, -0.000003673205103346574) * F3_t1),
-                                    ),
+                                F3_t2,
+                                (-L::c(cpu, 0.9999999999932537)).madd(F4_2, F3_t1),
                             ),
                     ),
             ));
-    let a3_10 = L::load(cpu, est[29]);
-    let F3_2 = a3_10
+    let F3_2 = a3_8
         .madd(
-            f3_10_2,
-            a3_8
+            f3_8_2,
+            a3_7
                 .madd(
-                    f3_8_2,
-                    a3_7
+                    f3_7_2,
+                    a3_6
                         .madd(
-                            f3_7_2,
-                            a3_6
+                            f3_6_2,
+                            a3_5
                                 .madd(
-                                    f3_6_2,
-                                    a3_5
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f3_5_2,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_2,
-                                                    a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
-                                                ),
+                                            a3_4 * f3_4_2_unscaled,
+                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
                                         ),
                                 ),
                         ),
@@ -2510,42 +2479,52 @@ fn law<
                 F4_5,
                 (-L::c(cpu, 0.00000019284326792569511))
                     .madd(
-                        F3_t4,
+                        F3_t3,
                         (-L::c(cpu, 0.00000019284326792569511))
                             .madd(
-                                F3_t3,
+                                F3_t2,
                                 (-L::c(cpu, 0.000003673205103346574))
-                                    .madd(
-                                        F4_2,
-                                        L::c(cpu, 0.9999999999932537)
-                                            .madd(F3_t2, L::c(cpu, 0.9999999999932537) * F3_t1),
-                                    ),
+                                    .madd(F4_2, L::c(cpu, -272241.80840927624) * F3_t1),
                             ),
                     ),
             ));
-    let F3_3 = a3_10.madd(f3_10_3, a3_9.madd(f3_6_2, a3_8.madd(f3_8_3, a3_7 * f3_7_3)))
-        + ((-sin_q4).madd(F4_4, X4_00 * F4_3));
-    let F3_4 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)))
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F4_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3),
-            ));
-    let F3_5 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)))
+    let a3_10 = L::load(cpu, est[29]);
+    let F3_3 = (-a3_10)
+        .madd(
+            f3_8_2,
+            a3_9
+                .madd(
+                    f3_6_2,
+                    -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)),
+                ),
+        ) + ((-X4_01_unscaled).madd(F4_4, X4_00 * F4_3));
+    let F3_4 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9)
+                .madd(
+                    f3_5_2,
+                    (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
+                ),
+        ) + ((-L::c(cpu, 0.9999999999932537)).madd(F4_5, F3_t4));
+    let F3_5 = (-a3_10)
+        .madd(
+            f3_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1)),
+        )
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F4_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F3_t4, L::c(cpu, 0.9999999999932537) * F3_t3),
-            ));
+            .madd(F4_5, L::c(cpu, -272241.80840927624) * F3_t4));
     let kd3 = L::load(cpu, input[44]);
     let tau3 = (-kd3).madd(s3, F3_2);
     out[2] = L::store(tau3);
     // link 2, downward pass
     arcgen_controller::lane::section_boundary();
-    let F2_t1 = sin_q3 * F3_0;
-    let F2_t2 = X3_00 * F3_1;
+    let F2_t1 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X3_00 * F3_1,
+            L::c(cpu, -0.000003673205103346574) * (X3_01_unscaled * F3_0),
+        );
     let a2_9 = L::load(cpu, est[18]);
     let a2_8 = L::load(cpu, est[17]);
     let a2_6 = L::load(cpu, est[15]);
@@ -2560,16 +2539,16 @@ fn law<
             (-L::c(cpu, 0.00003603414206382989))
                 .madd(
                     a2_8,
-                    a2_6
+                    (-L::c(cpu, 2.0))
                         .madd(
-                            f2_6_0,
+                            a2_6 * f2_6_0_unscaled,
                             a2_5
                                 .madd(
                                     f2_5_0,
                                     a2_4
                                         .madd(
                                             f2_4_0,
-                                            a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
+                                            (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
                                         ),
                                 ),
                         ),
@@ -2582,40 +2561,37 @@ fn law<
                     .madd(
                         X3_00 * F3_4,
                         (-L::c(cpu, 0.29299999999802334))
-                            .madd(sin_q3 * F3_3, (-sin_q3).madd(F3_1, X3_00 * F3_0)),
+                            .madd(
+                                X3_01_unscaled * F3_3,
+                                (-X3_01_unscaled).madd(F3_1, X3_00 * F3_0),
+                            ),
                     ),
             ));
     let a2_7 = L::load(cpu, est[16]);
     let F2_1 = (-L::c(cpu, 9.809999999933819))
         .madd(
-            a2_9 * sin_q2,
+            a2_9 * X2_01_unscaled,
             L::c(cpu, 0.00003603414206382989)
                 .madd(
                     a2_7,
                     a2_6
                         .madd(
                             f2_6_1,
-                            a2_5
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f2_5_1,
+                                    a2_5 * f2_5_1_unscaled,
                                     a2_4
                                         .madd(
                                             f2_4_1,
-                                            a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
                                         ),
                                 ),
                         ),
                 ),
-        )
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F3_2,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F2_t2, L::c(cpu, -0.000003673205103346574) * F2_t1),
-            ));
+        ) + ((-L::c(cpu, 0.9999999999932537)).madd(F3_2, F2_t1));
     let F2_2 = L::c(cpu, 9.809999999933819)
         .madd(
-            a2_8 * sin_q2,
+            a2_8 * X2_01_unscaled,
             (-L::c(cpu, 9.809999999933819))
                 .madd(
                     a2_7 * X2_00,
@@ -2625,10 +2601,10 @@ fn law<
                             a2_5
                                 .madd(
                                     f2_5_2,
-                                    a2_4
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f2_4_2,
-                                            a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)),
+                                            a2_4 * f2_4_2_unscaled,
+                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
                                         ),
                                 ),
                         ),
@@ -2636,16 +2612,12 @@ fn law<
         )
         + ((-L::c(cpu, 0.293))
             .madd(
-                sin_q3 * F3_4,
+                X3_01_unscaled * F3_4,
                 L::c(cpu, 0.293)
                     .madd(
                         X3_00 * F3_3,
                         (-L::c(cpu, 0.000003673205103346574))
-                            .madd(
-                                F3_2,
-                                L::c(cpu, 0.9999999999932537)
-                                    .madd(F2_t2, L::c(cpu, 0.9999999999932537) * F2_t1),
-                            ),
+                            .madd(F3_2, L::c(cpu, -272241.80840927624) * F2_t1),
                     ),
             ));
     let kd2 = L::load(cpu, input[43]);
@@ -2660,11 +2632,13 @@ fn law<
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(
                     F2_2,
-                    (-L::c(cpu, 0.9999999999932537))
-                        .madd(
-                            X2_00 * F2_1,
-                            L::c(cpu, -0.9999999999932537) * (sin_q2 * F2_0),
-                        ),
+                    L::c(cpu, 272241.80840927624)
+                        * ((-L::c(cpu, 0.000003673205103346574))
+                            .madd(
+                                X2_00 * F2_1,
+                                L::c(cpu, -0.000003673205103346574)
+                                    * (X2_01_unscaled * F2_0),
+                            )),
                 ),
         );
     let kd1 = L::load(cpu, input[42]);

@@ -6,66 +6,45 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1664;
-/// Task 0 `qdr_1..2+qddr_1+s_1..2+adot_1^3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub const ARENA_LEN: usize = 1600;
+/// Task 0 `qdr_1..2+X_2+w_2`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_0_fma(a, update) };
+        return unsafe { task_0_fma(a) };
     }
-    task_0_body::<f64>((), a, update)
+    task_0_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_0_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qd_d1 = L::load(cpu, load(&a[3]));
     let q_d1 = L::load(cpu, load(&a[2]));
     let q1 = L::load(cpu, load(&a[0]));
     let lambda1 = L::load(cpu, load(&a[112]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
     store(&a[448], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[449], qddr1.store());
-    let s1 = qd1 - qdr1;
-    store(&a[450], s1.store());
     let qd_d2 = L::load(cpu, load(&a[19]));
     let q_d2 = L::load(cpu, load(&a[18]));
     let q2 = L::load(cpu, load(&a[16]));
     let lambda2 = L::load(cpu, load(&a[128]));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[451], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let s2 = qd2 - qdr2;
-    store(&a[452], s2.store());
-    let ebar1_2 = qdr1 - qd1;
-    let p1_3 = L::load(cpu, load(&a[116]));
-    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
-    store(&a[339], adot1_3.store());
-    let w2_t3 = L::c(cpu, 0.000003673205103346574) * qdr1;
-    let w2_2 = qdr2 - w2_t3;
+    store(&a[449], qdr2.store());
+    let sincos_q2 = q2.sin_cos();
+    let X2_01_unscaled = sincos_q2.0;
+    store(&a[450], X2_01_unscaled.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[451], X2_00.store());
+    let w2_1_unscaled = qdr1 * X2_00;
+    store(&a[452], w2_1_unscaled.store());
+    let w2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qdr1, qdr2);
     store(&a[453], w2_2.store());
-    let f2_1_t4 = w2_t3 - qdr2;
-    store(&a[454], f2_1_t4.store());
-    if let Some(u) = update {
-        u.update(
-            a,
-            224,
-            0,
-            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        );
-    }
 }
-/// Task 1 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `X_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -80,19 +59,14 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let sin_q2 = sincos_q2.0;
-    store(&a[464], sin_q2.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[465], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let v2_t1 = qd1 * sin_q2;
-    store(&a[466], v2_t1.store());
-    let v2_t2 = qd1 * X2_00;
-    store(&a[467], v2_t2.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let sincos_q3 = q3.sin_cos();
+    let X3_01_unscaled = sincos_q3.0;
+    store(&a[464], X3_01_unscaled.store());
+    let X3_00 = sincos_q3.1;
+    store(&a[465], X3_00.store());
 }
-/// Task 2 `X_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `s_2..3+qdr_3+v_2+w_3`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -107,14 +81,36 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[449]));
+    let s2 = qd2 - qdr2;
+    store(&a[480], s2.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
     let q3 = L::load(cpu, load(&a[32]));
-    let sincos_q3 = q3.sin_cos();
-    let sin_q3 = sincos_q3.0;
-    store(&a[480], sin_q3.store());
-    let X3_00 = sincos_q3.1;
-    store(&a[481], X3_00.store());
+    let lambda3 = L::load(cpu, load(&a[144]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[481], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let s3 = qd3 - qdr3;
+    store(&a[482], s3.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_00 = L::load(cpu, load(&a[451]));
+    let v2_t2 = qd1 * X2_00;
+    store(&a[483], v2_t2.store());
+    let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
+    store(&a[484], v2_2.store());
+    let w2_2 = L::load(cpu, load(&a[453]));
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let w3_t4 = w2_2 * X3_00;
+    store(&a[485], w3_t4.store());
+    let w2_1_unscaled = L::load(cpu, load(&a[452]));
+    let w3_2 = qdr3
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_1_unscaled));
+    store(&a[486], w3_2.store());
 }
-/// Task 3 `v_2..3+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `v_2..3+w_2..3+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -129,70 +125,117 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t2 = L::load(cpu, load(&a[467]));
-    let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
-    store(&a[496], v2_1.store());
-    let qd2 = L::load(cpu, load(&a[17]));
     let qd1 = L::load(cpu, load(&a[1]));
-    let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    store(&a[497], v2_2.store());
-    let v2_t1 = L::load(cpu, load(&a[466]));
-    let n293 = L::c(cpu, 0.9999999999932537) * v2_t1;
-    store(&a[498], n293.store());
-    let n294 = L::c(cpu, 0.9999999999932537) * v2_t2;
-    store(&a[499], n294.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let v3_t1 = v2_t1 * X3_00;
-    let sin_q3 = L::load(cpu, load(&a[480]));
-    let v3_t2 = v2_2 * sin_q3;
-    store(&a[500], v3_t2.store());
-    let v3_0 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v3_t2,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * (v2_t2 * sin_q3)),
-        );
-    store(&a[501], v3_0.store());
-    let v3_t3 = v2_t1 * sin_q3;
-    store(&a[502], v3_t3.store());
-    let v3_t4 = v2_2 * X3_00;
-    store(&a[503], v3_t4.store());
-    let v3_1 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v3_t4,
-            L::c(cpu, 0.0000036732051033217936)
-                .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
-        );
-    store(&a[504], v3_1.store());
-    let n536 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2);
-    store(&a[505], n536.store());
-    let n541 = L::c(cpu, 0.2929999999960467) * v3_t1;
-    store(&a[506], n541.store());
+    let X2_01_unscaled = L::load(cpu, load(&a[450]));
+    let v2_t1 = qd1 * X2_01_unscaled;
+    store(&a[496], v2_t1.store());
+    let qdr1 = L::load(cpu, load(&a[448]));
+    let w2_0_unscaled = qdr1 * X2_01_unscaled;
+    store(&a[497], w2_0_unscaled.store());
+    let qdr2 = L::load(cpu, load(&a[449]));
+    let n299 = qdr2 * v2_t1;
+    store(&a[498], n299.store());
+    let X3_01_unscaled = L::load(cpu, load(&a[464]));
+    let v3_t3 = v2_t1 * X3_01_unscaled;
+    let n503 = L::c(cpu, 0.9999999999932537) * v3_t3;
+    store(&a[499], n503.store());
+    let n517 = L::c(cpu, 0.2929999999960467) * v3_t3;
+    store(&a[500], n517.store());
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let w3_t1 = w2_0_unscaled * X3_00;
+    store(&a[501], w3_t1.store());
+    let w2_1_unscaled = L::load(cpu, load(&a[452]));
+    let n531 = L::c(cpu, 0.0000036732051033217936) * (w2_1_unscaled * X3_01_unscaled);
+    store(&a[502], n531.store());
+    let w3_t3 = w2_0_unscaled * X3_01_unscaled;
+    let n539 = L::c(cpu, 0.9999999999932537) * w3_t3;
+    store(&a[503], n539.store());
+    let n540 = w2_1_unscaled * X3_00;
+    store(&a[504], n540.store());
+    let n551 = L::c(cpu, 0.2929999999960467) * w3_t3;
+    store(&a[505], n551.store());
 }
-/// Task 4 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `qddr_1..2+wd_2..3+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub fn task_4(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_4_fma(a) };
+        return unsafe { task_4_fma(a, update) };
     }
-    task_4_body::<f64>((), a)
+    task_4_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_4_body::<arcgen_controller::lane::Fused>((), a)
+fn task_4_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_4_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let sin_q4 = sincos_q4.0;
-    store(&a[512], sin_q4.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[513], X4_00.store());
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
+    cpu: (),
+    a: &[AtomicU64; ARENA_LEN],
+    update: Update<'_, '_>,
+) {
+    let qdd_d1 = L::load(cpu, load(&a[4]));
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let lambda1 = L::load(cpu, load(&a[112]));
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
+    store(&a[512], qddr1.store());
+    let qdr1 = L::load(cpu, load(&a[448]));
+    let s1 = qd1 - qdr1;
+    store(&a[513], s1.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[128]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    let p1_3 = L::load(cpu, load(&a[116]));
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
+    store(&a[339], adot1_3.store());
+    let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
+    store(&a[514], wd2_2.store());
+    let X2_01_unscaled = L::load(cpu, load(&a[450]));
+    let v2_t2 = L::load(cpu, load(&a[483]));
+    let qdr2 = L::load(cpu, load(&a[449]));
+    let wd2_0 = (-L::c(cpu, 0.9999999999932537))
+        .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * X2_01_unscaled));
+    store(&a[515], wd2_0.store());
+    let n299 = L::load(cpu, load(&a[498]));
+    let X2_00 = L::load(cpu, load(&a[451]));
+    let wd2_1 = (-L::c(cpu, 0.9999999999932537))
+        .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * n299);
+    store(&a[516], wd2_1.store());
+    let X3_01_unscaled = L::load(cpu, load(&a[464]));
+    let wd3_t2 = wd2_2 * X3_01_unscaled;
+    store(&a[517], wd3_t2.store());
+    let wd3_t3 = wd2_0 * X3_01_unscaled;
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let wd3_t4 = wd2_2 * X3_00;
+    let n590 = L::c(cpu, 0.9999999999932537)
+        .madd(wd3_t4, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t3)));
+    store(&a[518], n590.store());
+    let n594 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1);
+    store(&a[519], n594.store());
+    let n598 = (-L::c(cpu, 0.29299999999802334)).madd(wd3_t3, L::c(cpu, 0.293) * wd3_t4);
+    store(&a[520], n598.store());
+    let n599 = X2_01_unscaled * X3_00;
+    store(&a[521], n599.store());
+    let n603 = X2_00 * X3_01_unscaled;
+    store(&a[522], n603.store());
+    let n616 = X2_01_unscaled * X3_01_unscaled;
+    store(&a[523], n616.store());
+    let n620 = X2_00 * X3_00;
+    store(&a[524], n620.store());
+    if let Some(u) = update {
+        u.update(
+            a,
+            224,
+            0,
+            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+    }
 }
-/// Task 5 `wd_2..4+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -207,95 +250,14 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[128]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[144]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let v2_t1 = L::load(cpu, load(&a[466]));
-    let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
-    let qddr1 = L::load(cpu, load(&a[449]));
-    let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
-    store(&a[528], wd2_2.store());
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let v2_t2 = L::load(cpu, load(&a[467]));
-    let qdr2 = L::load(cpu, load(&a[451]));
-    let wd2_0 = (-L::c(cpu, 0.9999999999932537))
-        .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * sin_q2));
-    store(&a[529], wd2_0.store());
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let wd2_1 = (-L::c(cpu, 0.9999999999932537))
-        .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
-    store(&a[530], wd2_1.store());
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[531], f2_1_t1.store());
-    let w2_2 = L::load(cpu, load(&a[453]));
-    let f2_1_t8 = w2_2 * f2_1_t1;
-    store(&a[532], f2_1_t8.store());
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    store(&a[533], f2_6_2.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let wd3_t3 = wd2_0 * X3_00;
-    let sin_q3 = L::load(cpu, load(&a[480]));
-    let wd3_t4 = wd2_2 * sin_q3;
-    let n601 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd3_t4,
-            (-L::c(cpu, 0.000003673205103346574)).madd(wd2_1 * sin_q3, wd3_t3),
-        );
-    store(&a[534], n601.store());
-    let wd3_t5 = wd2_0 * sin_q3;
-    let wd3_t6 = wd2_2 * X3_00;
-    let wd3_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
-    store(&a[535], wd3_t7.store());
-    let n632 = (-L::c(cpu, 0.00003603414206358679))
-        .madd(
-            sin_q3,
-            L::c(cpu, 0.00003603414206358679)
-                .madd(
-                    X2_00 * sin_q3,
-                    (-L::c(cpu, 9.809999999933819))
-                        .madd(
-                            sin_q2 * X3_00,
-                            (-L::c(cpu, 0.29299999999802334))
-                                .madd(wd3_t5, L::c(cpu, 0.293) * wd3_t6),
-                        ),
-                ),
-        );
-    store(&a[536], n632.store());
-    let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
-        .madd(
-            X3_00,
-            L::c(cpu, 0.00003603414206358679)
-                .madd(
-                    X2_00 * X3_00,
-                    L::c(cpu, 9.809999999933819)
-                        .madd(
-                            sin_q2 * sin_q3,
-                            (-L::c(cpu, 0.293))
-                                .madd(wd3_t4, L::c(cpu, -0.29299999999802334) * wd3_t3),
-                        ),
-                ),
-        );
-    store(&a[537], wd3_t8.store());
-    let wd3_2 = qddr3
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
-    store(&a[538], wd3_2.store());
-    let sin_q4 = L::load(cpu, load(&a[512]));
-    let wd4_t3 = wd3_2 * sin_q4;
-    store(&a[539], wd4_t3.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let wd4_t5 = wd3_2 * X4_00;
-    store(&a[540], wd4_t5.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let X4_01_unscaled = sincos_q4.0;
+    store(&a[528], X4_01_unscaled.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[529], X4_00.store());
 }
-/// Task 6 `qdr_3+w_2..4+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `w_3..5+X_5+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -310,55 +272,52 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[144]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[544], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let s3 = qd3 - qdr3;
-    store(&a[545], s3.store());
-    let qdr1 = L::load(cpu, load(&a[448]));
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let w2_t1 = qdr1 * sin_q2;
-    store(&a[546], w2_t1.store());
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let w2_t2 = qdr1 * X2_00;
-    store(&a[547], w2_t2.store());
-    let sin_q3 = L::load(cpu, load(&a[480]));
-    let n552 = L::c(cpu, 0.0000036732051033217936) * (w2_t2 * sin_q3);
-    store(&a[548], n552.store());
-    let w2_2 = L::load(cpu, load(&a[453]));
-    let w3_t2 = w2_2 * sin_q3;
-    store(&a[549], w3_t2.store());
-    let w3_t3 = w2_t1 * sin_q3;
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let w3_t4 = w2_2 * X3_00;
-    store(&a[550], w3_t4.store());
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[160]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[544], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let s4 = qd4 - qdr4;
+    store(&a[545], s4.store());
+    let n540 = L::load(cpu, load(&a[504]));
+    let n539 = L::load(cpu, load(&a[503]));
+    let w3_t4 = L::load(cpu, load(&a[485]));
     let w3_1 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            w3_t4,
-            L::c(cpu, 0.0000036732051033217936)
-                .madd(w2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
-        );
-    store(&a[551], w3_1.store());
-    let n572 = L::c(cpu, 0.2929999999960467) * w3_t3;
-    store(&a[552], n572.store());
-    let w3_2 = qdr3
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
-    store(&a[553], w3_2.store());
-    let sin_q4 = L::load(cpu, load(&a[512]));
-    let w4_t1 = w3_1 * sin_q4;
-    store(&a[554], w4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
+        .madd(w3_t4, L::c(cpu, 0.0000036732051033217936).madd(n540, n539));
+    store(&a[546], w3_1.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    let w4_t1 = w3_1 * X4_01_unscaled;
+    store(&a[547], w4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[529]));
     let w4_t3 = w3_1 * X4_00;
-    store(&a[555], w4_t3.store());
-    let n1097 = L::c(cpu, -0.052499999999645816) * w4_t1;
-    store(&a[556], n1097.store());
+    store(&a[548], w4_t3.store());
+    let n1102 = L::c(cpu, 0.00000019284326792569511) * w3_1;
+    store(&a[549], n1102.store());
+    let w3_2 = L::load(cpu, load(&a[486]));
+    let w4_2 = qdr4
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
+    store(&a[550], w4_2.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01_unscaled = sincos_q5.0;
+    store(&a[551], X5_01_unscaled.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[552], X5_00.store());
+    let X5_32_neg = (-L::c(cpu, 0.3425))
+        .madd(X5_00, L::c(cpu, 0.00000028467339550935945) * X5_01_unscaled);
+    store(&a[553], X5_32_neg.store());
+    let X5_42_neg = L::c(cpu, 0.00000028467339550935945)
+        .madd(X5_00, L::c(cpu, 0.3425) * X5_01_unscaled);
+    store(&a[554], X5_42_neg.store());
+    let n1607 = w4_2 * X5_01_unscaled;
+    store(&a[555], n1607.store());
+    let n1617 = w4_2 * X5_00;
+    store(&a[556], n1617.store());
 }
-/// Task 7 `qdr_4+v_3..4+w_4+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `v_2..4+ebar_2..3+f_2^1..2,5,3^1+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -373,53 +332,76 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[160]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[560], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let s4 = qd4 - qdr4;
-    store(&a[561], s4.store());
-    let n541 = L::load(cpu, load(&a[506]));
-    let v3_t2 = L::load(cpu, load(&a[500]));
-    let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, n541);
-    store(&a[562], v3_4.store());
-    let v2_t1 = L::load(cpu, load(&a[466]));
+    let v2_t1 = L::load(cpu, load(&a[496]));
+    let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
+    let v2_t2 = L::load(cpu, load(&a[483]));
+    let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
+    let w2_0_unscaled = L::load(cpu, load(&a[497]));
+    let ebar2_0 = (-L::c(cpu, 0.9999999999932537))
+        .madd(w2_0_unscaled, L::c(cpu, 0.9999999999932537) * v2_t1);
+    store(&a[560], ebar2_0.store());
+    let w2_1_unscaled = L::load(cpu, load(&a[452]));
+    let ebar2_1 = (-L::c(cpu, 0.9999999999932537))
+        .madd(w2_1_unscaled, L::c(cpu, 0.9999999999932537) * v2_t2);
+    store(&a[561], ebar2_1.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[562], f2_1_t1.store());
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    store(&a[563], f2_1_t2.store());
+    let v2_2 = L::load(cpu, load(&a[484]));
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    let w2_2 = L::load(cpu, load(&a[453]));
+    let f2_1_t4 = w2_2 * f2_1_t2;
+    store(&a[564], f2_1_t4.store());
+    let f2_1_t5 = w2_1_unscaled * f2_1_t3;
+    store(&a[565], f2_1_t5.store());
+    let f2_1_t6 = L::c(cpu, 0.9999999999932537) * f2_1_t5;
+    let n333 = f2_1_t4 + f2_1_t6;
+    store(&a[566], n333.store());
+    let f2_1_t7 = w2_2 * f2_1_t1;
+    store(&a[567], f2_1_t7.store());
+    let f2_1_t8 = w2_0_unscaled * f2_1_t3;
+    store(&a[568], f2_1_t8.store());
+    let f2_1_t9 = L::c(cpu, 0.9999999999932537) * f2_1_t8;
+    let n338 = f2_1_t7 + f2_1_t9;
+    store(&a[569], n338.store());
+    let f2_1_1 = f2_1_t7 - f2_1_t9;
+    store(&a[570], f2_1_1.store());
+    let f2_2_0 = f2_1_t6 - f2_1_t4;
+    store(&a[571], f2_2_0.store());
+    let adot2_2_t1 = ebar2_0 * f2_2_0;
+    store(&a[572], adot2_2_t1.store());
+    let f2_5_t1 = w2_2 * f2_1_t3;
+    store(&a[573], f2_5_t1.store());
     let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
-    store(&a[563], v3_5.store());
-    let w2_t1 = L::load(cpu, load(&a[546]));
-    let ebar3_5 = (-L::c(cpu, 0.0000010762490952732853))
-        .madd(w2_t1, L::c(cpu, 0.0000010762490952732853) * v2_t1);
-    store(&a[564], ebar3_5.store());
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[565], f3_1_t5.store());
-    let w3_2 = L::load(cpu, load(&a[553]));
-    let n699 = w3_2 * f3_1_t5;
-    store(&a[566], n699.store());
-    let sin_q4 = L::load(cpu, load(&a[512]));
-    let n1037 = v3_4 * sin_q4;
-    store(&a[567], n1037.store());
-    let v4_t6 = L::c(cpu, 0.0000010762490952660245) * (v2_t1 * sin_q4);
-    store(&a[568], v4_t6.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let n1055 = v3_4 * X4_00;
-    store(&a[569], n1055.store());
-    let n1059 = v2_t1 * X4_00;
-    store(&a[570], n1059.store());
-    let w4_t8 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * sin_q4);
-    store(&a[571], w4_t8.store());
-    let w3_1 = L::load(cpu, load(&a[551]));
-    let n1131 = (-L::c(cpu, 0.052499999999645816))
-        .madd(w3_2, L::c(cpu, 0.00000019284326792569511) * w3_1);
-    store(&a[572], n1131.store());
-    let w4_2 = qdr4
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v3_2 = qd3
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
-    store(&a[573], w4_2.store());
+            .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
+    store(&a[574], v3_2.store());
+    let w3_2 = L::load(cpu, load(&a[486]));
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[575], ebar3_2.store());
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    store(&a[576], f3_1_t3.store());
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
+    store(&a[577], f3_1_t6.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    let v4_t2 = v3_2 * X4_01_unscaled;
+    store(&a[578], v4_t2.store());
+    let X4_00 = L::load(cpu, load(&a[529]));
+    let v4_t4 = v3_2 * X4_00;
+    store(&a[579], v4_t4.store());
+    let n1015 = v2_t1 * X4_01_unscaled;
+    store(&a[580], n1015.store());
+    let n1033 = v2_t1 * X4_00;
+    store(&a[581], n1033.store());
+    let n1081 = w2_0_unscaled * X4_01_unscaled;
+    store(&a[582], n1081.store());
+    let n1097 = w2_0_unscaled * X4_00;
+    store(&a[583], n1097.store());
 }
-/// Task 8 `v_3..4+w_3..4+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `v_3..4+w_3..4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -434,61 +416,71 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t3 = L::load(cpu, load(&a[502]));
-    let v3_t4 = L::load(cpu, load(&a[503]));
-    let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
-    store(&a[576], v3_3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let n536 = L::load(cpu, load(&a[505]));
-    let v3_2 = qd3 + n536;
-    store(&a[577], v3_2.store());
-    let w2_t1 = L::load(cpu, load(&a[546]));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let w3_t1 = w2_t1 * X3_00;
-    let n552 = L::load(cpu, load(&a[548]));
-    let w3_t2 = L::load(cpu, load(&a[549]));
+    let v2_t1 = L::load(cpu, load(&a[496]));
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let v3_t1 = v2_t1 * X3_00;
+    let v2_2 = L::load(cpu, load(&a[484]));
+    let X3_01_unscaled = L::load(cpu, load(&a[464]));
+    let v3_t2 = v2_2 * X3_01_unscaled;
+    let v2_t2 = L::load(cpu, load(&a[483]));
+    let v3_0 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v3_t2,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    v3_t1,
+                    L::c(cpu, 0.0000036732051033217936) * (v2_t2 * X3_01_unscaled),
+                ),
+        );
+    store(&a[592], v3_0.store());
+    let v3_t4 = v2_2 * X3_00;
+    let n503 = L::load(cpu, load(&a[499]));
+    let v3_1 = L::c(cpu, 0.9999999999932537)
+        .madd(v3_t4, L::c(cpu, 0.0000036732051033217936).madd(v2_t2 * X3_00, n503));
+    store(&a[593], v3_1.store());
+    let n517 = L::load(cpu, load(&a[500]));
+    let v3_3 = L::c(cpu, 0.293).madd(v3_t4, n517);
+    store(&a[594], v3_3.store());
+    let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
+    store(&a[595], v3_4.store());
+    let w2_2 = L::load(cpu, load(&a[453]));
+    let w3_t2 = w2_2 * X3_01_unscaled;
+    let w3_t1 = L::load(cpu, load(&a[501]));
+    let n531 = L::load(cpu, load(&a[502]));
     let w3_0 = L::c(cpu, 0.9999999999932537)
-        .madd(w3_t2, (-L::c(cpu, 0.9999999999932537)).madd(w3_t1, n552));
-    store(&a[578], w3_0.store());
-    let w3_t5 = L::c(cpu, 0.2929999999960467) * w3_t1;
-    let w3_t6 = L::c(cpu, 0.293) * w3_t2;
-    let w3_4 = w3_t5 - w3_t6;
-    store(&a[579], w3_4.store());
-    let f3_1_t7 = w3_t6 - w3_t5;
-    store(&a[580], f3_1_t7.store());
-    let v3_0 = L::load(cpu, load(&a[501]));
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let n1009 = v3_0 * X4_00;
-    store(&a[581], n1009.store());
-    let v3_1 = L::load(cpu, load(&a[504]));
-    let sin_q4 = L::load(cpu, load(&a[512]));
-    let v4_t1 = v3_1 * sin_q4;
-    store(&a[582], v4_t1.store());
-    let v4_t2 = v3_2 * sin_q4;
-    store(&a[583], v4_t2.store());
-    let n1017 = v3_0 * sin_q4;
-    store(&a[584], n1017.store());
+        .madd(w3_t2, (-L::c(cpu, 0.9999999999932537)).madd(w3_t1, n531));
+    store(&a[596], w3_0.store());
+    let w3_4 = (-L::c(cpu, 0.293)).madd(w3_t2, L::c(cpu, 0.2929999999960467) * w3_t1);
+    store(&a[597], w3_4.store());
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[598], ebar3_4.store());
+    let X4_00 = L::load(cpu, load(&a[529]));
+    let n983 = v3_0 * X4_00;
+    store(&a[599], n983.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    let v4_t1 = v3_1 * X4_01_unscaled;
+    store(&a[600], v4_t1.store());
+    let n991 = v3_0 * X4_01_unscaled;
+    store(&a[601], n991.store());
     let v4_t3 = v3_1 * X4_00;
-    store(&a[585], v4_t3.store());
-    let v4_t4 = v3_2 * X4_00;
-    store(&a[586], v4_t4.store());
-    let n1031 = L::c(cpu, -0.052499999999645816) * v4_t1;
-    store(&a[587], n1031.store());
-    let n1075 = w3_0 * X4_00;
-    store(&a[588], n1075.store());
-    let w3_2 = L::load(cpu, load(&a[553]));
-    let w4_t2 = w3_2 * sin_q4;
-    store(&a[589], w4_t2.store());
-    let n1083 = w3_0 * sin_q4;
-    store(&a[590], n1083.store());
-    let w4_t5 = w3_2 * X4_00;
-    store(&a[591], w4_t5.store());
-    let w4_t6 = L::c(cpu, 0.9999999999932537) * w4_t5;
-    store(&a[592], w4_t6.store());
-    let n1103 = w3_4 * sin_q4;
-    store(&a[593], n1103.store());
+    store(&a[602], v4_t3.store());
+    let n1011 = v3_4 * X4_01_unscaled;
+    store(&a[603], n1011.store());
+    let n1022 = L::c(cpu, -0.052499999999645816) * v4_t3;
+    store(&a[604], n1022.store());
+    let n1029 = v3_4 * X4_00;
+    store(&a[605], n1029.store());
+    let n1049 = w3_0 * X4_00;
+    store(&a[606], n1049.store());
+    let w3_2 = L::load(cpu, load(&a[486]));
+    let w4_t2 = w3_2 * X4_01_unscaled;
+    store(&a[607], w4_t2.store());
+    let n1057 = w3_0 * X4_01_unscaled;
+    store(&a[608], n1057.store());
+    let w4_t4 = w3_2 * X4_00;
+    store(&a[609], w4_t4.store());
 }
-/// Task 9 `X_5`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `qddr_3..4+wd_3..5+f_3^1,4,6+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -503,20 +495,69 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let sin_q5 = sincos_q5.0;
-    store(&a[608], sin_q5.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[609], X5_00.store());
-    let X5_t1 = L::c(cpu, 0.00000028467339550935945)
-        .madd(X5_00, L::c(cpu, 0.3425) * sin_q5);
-    store(&a[610], X5_t1.store());
-    let X5_32 = (-L::c(cpu, 0.00000028467339550935945))
-        .madd(sin_q5, L::c(cpu, 0.3425) * X5_00);
-    store(&a[611], X5_32.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[144]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[160]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let n594 = L::load(cpu, load(&a[519]));
+    let wd3_2 = qddr3 + n594;
+    store(&a[624], wd3_2.store());
+    let n590 = L::load(cpu, load(&a[518]));
+    let v3_0 = L::load(cpu, load(&a[592]));
+    let qdr3 = L::load(cpu, load(&a[481]));
+    let wd3_1 = (-qdr3).madd(v3_0, n590);
+    store(&a[625], wd3_1.store());
+    let w3_0 = L::load(cpu, load(&a[596]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[626], ebar3_0.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    let w3_2 = L::load(cpu, load(&a[486]));
+    let f3_1_t9 = w3_2 * f3_1_t1;
+    store(&a[627], f3_1_t9.store());
+    let w3_1 = L::load(cpu, load(&a[546]));
+    let f3_1_t11 = w3_1 * f3_1_t1;
+    store(&a[628], f3_1_t11.store());
+    let f3_1_t6 = L::load(cpu, load(&a[577]));
+    let n681 = w3_1 * f3_1_t6;
+    store(&a[629], n681.store());
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    store(&a[630], f3_4_t2.store());
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_1);
+    store(&a[631], f3_6_2.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    let wd4_t1 = wd3_1 * X4_01_unscaled;
+    store(&a[632], wd4_t1.store());
+    let wd4_t2 = wd3_2 * X4_01_unscaled;
+    store(&a[633], wd4_t2.store());
+    let X4_00 = L::load(cpu, load(&a[529]));
+    let wd4_t3 = wd3_1 * X4_00;
+    store(&a[634], wd4_t3.store());
+    let wd4_t4 = wd3_2 * X4_00;
+    store(&a[635], wd4_t4.store());
+    let n1149 = (-L::c(cpu, 0.00000019284326792569511))
+        .madd(wd4_t2, L::c(cpu, -0.052499999999645816) * wd4_t1);
+    store(&a[636], n1149.store());
+    let n1162 = (-L::c(cpu, 0.00000019284326792569511))
+        .madd(wd4_t4, L::c(cpu, -0.052499999999645816) * wd4_t3);
+    store(&a[637], n1162.store());
+    let wd4_2 = qddr4
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
+    store(&a[638], wd4_2.store());
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let n1687 = wd4_2 * X5_01_unscaled;
+    store(&a[639], n1687.store());
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let n1697 = wd4_2 * X5_00;
+    store(&a[640], n1697.store());
 }
-/// Task 10 `qdr_5..6+w_4..6+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `f_2^1..2,4..6,3^1,7+adot_2^1..3+wd_3..4`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -531,64 +572,72 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[624], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let s5 = qd5 - qdr5;
-    store(&a[625], s5.store());
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[626], qdr6.store());
-    let w4_t1 = L::load(cpu, load(&a[554]));
-    let n1075 = L::load(cpu, load(&a[588]));
-    let w4_t2 = L::load(cpu, load(&a[589]));
-    let w4_0 = L::c(cpu, 0.9999999999932537)
-        .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, n1075));
-    store(&a[627], w4_0.store());
-    let n1083 = L::load(cpu, load(&a[590]));
-    let w4_t3 = L::load(cpu, load(&a[555]));
-    let w4_t4 = L::c(cpu, 0.000003673205103346574).madd(w4_t3, n1083);
-    store(&a[628], w4_t4.store());
-    let w4_t6 = L::load(cpu, load(&a[592]));
-    let w4_1 = w4_t6 - w4_t4;
-    store(&a[629], w4_1.store());
-    let X5_00 = L::load(cpu, load(&a[609]));
-    let w5_t1 = w4_0 * X5_00;
-    store(&a[630], w5_t1.store());
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let w5_t2 = w4_1 * sin_q5;
-    store(&a[631], w5_t2.store());
-    let w4_2 = L::load(cpu, load(&a[573]));
-    let w5_0 = L::c(cpu, 0.9999999999932537)
-        .madd(w4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1));
-    store(&a[632], w5_0.store());
-    let w5_t3 = w4_0 * sin_q5;
-    store(&a[633], w5_t3.store());
-    let w5_t4 = w4_1 * X5_00;
-    store(&a[634], w5_t4.store());
-    let w5_t5 = L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3);
-    store(&a[635], w5_t5.store());
-    let w5_t6 = L::c(cpu, 0.9999999999932537) * (w4_2 * X5_00);
-    store(&a[636], w5_t6.store());
-    let w5_1 = w5_t6 - w5_t5;
-    store(&a[637], w5_1.store());
-    let w5_2 = qdr5
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
-    store(&a[638], w5_2.store());
-    let w6_2 = qdr6
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
-    store(&a[639], w6_2.store());
+    let w2_1_unscaled = L::load(cpu, load(&a[452]));
+    let f2_1_t1 = L::load(cpu, load(&a[562]));
+    let f2_1_t10 = w2_1_unscaled * f2_1_t1;
+    store(&a[656], f2_1_t10.store());
+    let w2_0_unscaled = L::load(cpu, load(&a[497]));
+    let f2_1_t2 = L::load(cpu, load(&a[563]));
+    let f2_1_t12 = w2_0_unscaled * f2_1_t2;
+    store(&a[657], f2_1_t12.store());
+    let ebar2_1 = L::load(cpu, load(&a[561]));
+    let f2_1_1 = L::load(cpu, load(&a[570]));
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    store(&a[658], adot2_1_t1.store());
+    let wd2_1 = L::load(cpu, load(&a[516]));
+    let n338 = L::load(cpu, load(&a[569]));
+    let f2_2_1 = wd2_1 + n338;
+    store(&a[659], f2_2_1.store());
+    let adot2_2_t1 = L::load(cpu, load(&a[572]));
+    let n361 = ebar2_1.madd(f2_2_1, adot2_2_t1);
+    store(&a[660], n361.store());
+    let n371 = adot2_1_t1 + adot2_2_t1;
+    store(&a[661], n371.store());
+    let f2_4_t1 = L::c(cpu, 0.9999999999932537) * (w2_1_unscaled * f2_1_t2);
+    store(&a[662], f2_4_t1.store());
+    let f2_4_t2 = L::c(cpu, 0.9999999999932537) * (w2_0_unscaled * f2_1_t1);
+    store(&a[663], f2_4_t2.store());
+    let f2_1_t8 = L::load(cpu, load(&a[568]));
+    let f2_4_0 = L::c(cpu, 1.9999999999865075).madd(f2_1_t8, wd2_1);
+    store(&a[664], f2_4_0.store());
+    let f2_5_t1 = L::load(cpu, load(&a[573]));
+    let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
+    store(&a[665], f2_5_1_unscaled.store());
+    let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
+    store(&a[666], f2_6_0_unscaled.store());
+    let f2_1_t7 = L::load(cpu, load(&a[567]));
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
+    store(&a[667], f2_6_2.store());
+    let X2_00 = L::load(cpu, load(&a[451]));
+    let wd2_0 = L::load(cpu, load(&a[515]));
+    let wd3_5 = L::c(cpu, 9.809999999867637)
+        .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
+        + L::c(cpu, 0.0000000001323607945235754);
+    let v3_3 = L::load(cpu, load(&a[594]));
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let v3_4 = L::load(cpu, load(&a[595]));
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    let w3_2 = L::load(cpu, load(&a[486]));
+    let n678 = w3_2 * f3_1_t5;
+    store(&a[668], n678.store());
+    let f3_1_t6 = L::load(cpu, load(&a[577]));
+    let w3_0 = L::load(cpu, load(&a[596]));
+    let n814 = (-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4));
+    store(&a[669], n814.store());
+    let w3_1 = L::load(cpu, load(&a[546]));
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
+    store(&a[670], f3_7_1.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    let n1156 = wd3_5 * X4_01_unscaled;
+    store(&a[671], n1156.store());
+    let X4_00 = L::load(cpu, load(&a[529]));
+    let n1170 = wd3_5 * X4_00;
+    store(&a[672], n1170.store());
+    let wd4_t6 = L::c(cpu, 0.000003673205103346574) * wd3_5;
+    store(&a[673], wd4_t6.store());
 }
-/// Task 11 `w_3..4+v_4..5`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `f_2^1,3..6+adot_2^1,3..6+F_2+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -603,69 +652,111 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n572 = L::load(cpu, load(&a[552]));
-    let w3_t4 = L::load(cpu, load(&a[550]));
-    let w3_3 = L::c(cpu, 0.293).madd(w3_t4, n572);
-    store(&a[640], w3_3.store());
-    let v4_t1 = L::load(cpu, load(&a[582]));
-    let n1009 = L::load(cpu, load(&a[581]));
-    let v4_t2 = L::load(cpu, load(&a[583]));
-    let v4_0 = L::c(cpu, 0.9999999999932537)
-        .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, n1009));
-    store(&a[641], v4_0.store());
-    let v4_t4 = L::load(cpu, load(&a[586]));
-    let v4_t3 = L::load(cpu, load(&a[585]));
-    let n1017 = L::load(cpu, load(&a[584]));
-    let v4_1 = L::c(cpu, 0.9999999999932537)
-        .madd(v4_t4, -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, n1017)));
-    store(&a[642], v4_1.store());
-    let n1031 = L::load(cpu, load(&a[587]));
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let v3_3 = L::load(cpu, load(&a[576]));
-    let n1036 = v3_3
-        .madd(X4_00, (-L::c(cpu, 0.00000019284326792569511)).madd(v4_t2, n1031));
-    store(&a[643], n1036.store());
-    let sin_q4 = L::load(cpu, load(&a[512]));
-    let n1054 = (-v3_3)
+    let w2_2 = L::load(cpu, load(&a[453]));
+    let v2_2 = L::load(cpu, load(&a[484]));
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[688], ebar2_2.store());
+    let f2_1_t10 = L::load(cpu, load(&a[656]));
+    let f2_1_t11 = L::c(cpu, 0.9999999999932537) * f2_1_t10;
+    let f2_1_t12 = L::load(cpu, load(&a[657]));
+    let f2_1_t13 = L::c(cpu, 0.9999999999932537) * f2_1_t12;
+    let f2_1_2 = f2_1_t11 + f2_1_t13;
+    store(&a[689], f2_1_2.store());
+    let wd2_0 = L::load(cpu, load(&a[515]));
+    let n333 = L::load(cpu, load(&a[566]));
+    let f2_1_0 = wd2_0 - n333;
+    let ebar2_0 = L::load(cpu, load(&a[560]));
+    let adot2_1_t1 = L::load(cpu, load(&a[658]));
+    let n351 = ebar2_0.madd(f2_1_0, adot2_1_t1);
+    store(&a[690], n351.store());
+    let wd2_2 = L::load(cpu, load(&a[514]));
+    let f2_3_2 = wd2_2 + (f2_1_t11 - f2_1_t13);
+    let p2_3 = L::load(cpu, load(&a[132]));
+    let n371 = L::load(cpu, load(&a[661]));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, -n371));
+    store(&a[355], adot2_3.store());
+    let f2_4_t1 = L::load(cpu, load(&a[662]));
+    let f2_4_t2 = L::load(cpu, load(&a[663]));
+    let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
+    let f2_1_t5 = L::load(cpu, load(&a[565]));
+    let f2_4_1 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t5, wd2_0);
+    let p2_4 = L::load(cpu, load(&a[133]));
+    let ebar2_1 = L::load(cpu, load(&a[561]));
+    let f2_4_0 = L::load(cpu, load(&a[664]));
+    let adot2_4 = p2_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar2_2 * f2_4_2_unscaled, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    store(&a[356], adot2_4.store());
+    let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t12, wd2_2);
+    let f2_1_t4 = L::load(cpu, load(&a[564]));
+    let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t4, wd2_0);
+    let p2_5 = L::load(cpu, load(&a[134]));
+    let f2_5_1_unscaled = L::load(cpu, load(&a[665]));
+    let adot2_5 = p2_5
+        * (ebar2_2
+            .madd(
+                f2_5_2,
+                L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0),
+            ));
+    store(&a[357], adot2_5.store());
+    let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t10, wd2_2);
+    let f2_6_0_unscaled = L::load(cpu, load(&a[666]));
+    let n426 = (-L::c(cpu, 2.0)).madd(ebar2_0 * f2_6_0_unscaled, ebar2_1 * f2_6_1);
+    store(&a[691], n426.store());
+    let a2_4 = L::load(cpu, load(&a[243]));
+    let a2_3 = L::load(cpu, load(&a[242]));
+    let a2_2 = L::load(cpu, load(&a[241]));
+    let a2_1 = L::load(cpu, load(&a[240]));
+    let a2_5 = L::load(cpu, load(&a[244]));
+    let n3886 = a2_5
         .madd(
-            sin_q4,
-            (-L::c(cpu, 0.00000019284326792569511))
-                .madd(v4_t4, L::c(cpu, -0.052499999999645816) * v4_t3),
-        );
-    store(&a[644], n1054.store());
-    let w4_t2 = L::load(cpu, load(&a[589]));
-    let n1097 = L::load(cpu, load(&a[556]));
-    let n1102 = w3_3
-        .madd(X4_00, (-L::c(cpu, 0.00000019284326792569511)).madd(w4_t2, n1097));
-    store(&a[645], n1102.store());
-    let w4_t5 = L::load(cpu, load(&a[591]));
-    let w4_t3 = L::load(cpu, load(&a[555]));
-    let w3_4 = L::load(cpu, load(&a[579]));
-    let w4_t9 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            w3_4 * X4_00,
-            (-w3_3)
+            f2_5_2,
+            L::c(cpu, 2.0)
                 .madd(
-                    sin_q4,
-                    (-L::c(cpu, 0.00000019284326792569511))
-                        .madd(w4_t5, L::c(cpu, -0.052499999999645816) * w4_t3),
+                    a2_4 * f2_4_2_unscaled,
+                    a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
                 ),
         );
-    store(&a[646], w4_t9.store());
-    let X5_00 = L::load(cpu, load(&a[609]));
-    let v5_t1 = v4_0 * X5_00;
-    store(&a[647], v5_t1.store());
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let v5_t2 = v4_1 * sin_q5;
-    store(&a[648], v5_t2.store());
-    let v5_t3 = v4_0 * sin_q5;
-    store(&a[649], v5_t3.store());
-    let v5_t4 = v4_1 * X5_00;
-    store(&a[650], v5_t4.store());
-    let n1654 = L::c(cpu, -0.34249999999768943) * v5_t3;
-    store(&a[651], n1654.store());
+    store(&a[692], n3886.store());
+    let f2_2_0 = L::load(cpu, load(&a[571]));
+    let a2_6 = L::load(cpu, load(&a[245]));
+    let n3892 = (-L::c(cpu, 2.0))
+        .madd(
+            a2_6 * f2_6_0_unscaled,
+            a2_5
+                .madd(
+                    f2_5_0,
+                    a2_4
+                        .madd(
+                            f2_4_0,
+                            (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
+                        ),
+                ),
+        );
+    store(&a[693], n3892.store());
+    let f2_1_1 = L::load(cpu, load(&a[570]));
+    let f2_2_1 = L::load(cpu, load(&a[659]));
+    let a2_7 = L::load(cpu, load(&a[246]));
+    let n3903 = L::c(cpu, 0.00003603414206382989)
+        .madd(
+            a2_7,
+            a2_6
+                .madd(
+                    f2_6_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a2_5 * f2_5_1_unscaled,
+                            a2_4
+                                .madd(
+                                    f2_4_1,
+                                    (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[694], n3903.store());
 }
-/// Task 12 `wd_3..4+w_4..5+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `w_3..5+v_4..5+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -680,47 +771,83 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr3 = L::load(cpu, load(&a[544]));
-    let v3_0 = L::load(cpu, load(&a[501]));
-    let wd3_t1 = qdr3 * v3_0;
-    let v3_3 = L::load(cpu, load(&a[576]));
-    let wd3_t2 = qdr3 * v3_3;
-    store(&a[656], wd3_t2.store());
-    let v3_1 = L::load(cpu, load(&a[504]));
-    let n601 = L::load(cpu, load(&a[534]));
-    let wd3_0 = qdr3.madd(v3_1, n601);
-    store(&a[657], wd3_0.store());
-    let wd3_t7 = L::load(cpu, load(&a[535]));
-    let wd3_1 = wd3_t7 - wd3_t1;
-    store(&a[658], wd3_1.store());
-    let n844 = wd3_t1 - wd3_t7;
-    store(&a[659], n844.store());
-    let w3_4 = L::load(cpu, load(&a[579]));
-    let n1131 = L::load(cpu, load(&a[572]));
-    let w2_t1 = L::load(cpu, load(&a[546]));
-    let w4_5 = L::c(cpu, 0.000000000003953283669229965)
-        .madd(w2_t1, (-L::c(cpu, 0.9999999999932537)).madd(w3_4, n1131));
-    store(&a[660], w4_5.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let n1149 = wd3_0 * X4_00;
-    store(&a[661], n1149.store());
-    let sin_q4 = L::load(cpu, load(&a[512]));
-    let wd4_t2 = wd3_1 * sin_q4;
-    store(&a[662], wd4_t2.store());
-    let wd4_t4 = wd3_1 * X4_00;
-    store(&a[663], wd4_t4.store());
-    let n1162 = L::c(cpu, 0.000003673205103346574).madd(wd4_t4, wd3_0 * sin_q4);
-    store(&a[664], n1162.store());
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let n1733 = w4_5 * sin_q5;
-    store(&a[665], n1733.store());
-    let X5_00 = L::load(cpu, load(&a[609]));
-    let n1750 = w4_5 * X5_00;
-    store(&a[666], n1750.store());
-    let w5_t8 = L::c(cpu, 0.000003673205103346574) * w4_5;
-    store(&a[667], w5_t8.store());
+    let n551 = L::load(cpu, load(&a[505]));
+    let w3_t4 = L::load(cpu, load(&a[485]));
+    let w3_3 = L::c(cpu, 0.293).madd(w3_t4, n551);
+    let v3_3 = L::load(cpu, load(&a[594]));
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[704], ebar3_3.store());
+    let n1029 = L::load(cpu, load(&a[605]));
+    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    let v4_t4 = L::load(cpu, load(&a[579]));
+    let n1022 = L::load(cpu, load(&a[604]));
+    let n1033 = L::load(cpu, load(&a[581]));
+    let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(
+            n1033,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    n1029,
+                    (-v3_3)
+                        .madd(
+                            X4_01_unscaled,
+                            (-L::c(cpu, 0.00000019284326792569511)).madd(v4_t4, n1022),
+                        ),
+                ),
+        );
+    store(&a[705], v4_4.store());
+    let w3_4 = L::load(cpu, load(&a[597]));
+    let X4_00 = L::load(cpu, load(&a[529]));
+    let w4_t2 = L::load(cpu, load(&a[607]));
+    let w4_t1 = L::load(cpu, load(&a[547]));
+    let n1081 = L::load(cpu, load(&a[582]));
+    let w4_3 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(
+            n1081,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    w3_4 * X4_01_unscaled,
+                    w3_3
+                        .madd(
+                            X4_00,
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
+                        ),
+                ),
+        );
+    store(&a[706], w4_3.store());
+    let w4_t4 = L::load(cpu, load(&a[609]));
+    let w4_t3 = L::load(cpu, load(&a[548]));
+    let n1097 = L::load(cpu, load(&a[583]));
+    let w4_4 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(
+            n1097,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    w3_4 * X4_00,
+                    (-w3_3)
+                        .madd(
+                            X4_01_unscaled,
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(w4_t4, L::c(cpu, -0.052499999999645816) * w4_t3),
+                        ),
+                ),
+        );
+    store(&a[707], w4_4.store());
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[708], ebar4_4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[709], f4_1_t5.store());
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let n1582 = v4_4 * X5_00;
+    store(&a[710], n1582.store());
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let n1633 = w4_4 * X5_01_unscaled;
+    store(&a[711], n1633.store());
+    let n1650 = w4_4 * X5_00;
+    store(&a[712], n1650.store());
 }
-/// Task 13 `f_3^1,7..8+v_4..5+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `wd_3..4+v_4+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -735,59 +862,86 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_4 = L::load(cpu, load(&a[579]));
-    let v3_4 = L::load(cpu, load(&a[562]));
-    let ebar3_4 = w3_4 - v3_4;
-    store(&a[672], ebar3_4.store());
-    let v3_0 = L::load(cpu, load(&a[501]));
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[673], f3_1_t1.store());
-    let v3_2 = L::load(cpu, load(&a[577]));
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[674], f3_1_t3.store());
-    let v3_3 = L::load(cpu, load(&a[576]));
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[675], f3_1_t4.store());
-    let w3_1 = L::load(cpu, load(&a[551]));
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    store(&a[676], f3_1_t9.store());
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    store(&a[677], f3_1_t14.store());
-    let w3_2 = L::load(cpu, load(&a[553]));
-    let n711 = w3_2 * f3_1_t4;
-    store(&a[678], n711.store());
-    let f3_1_t7 = L::load(cpu, load(&a[580]));
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    store(&a[679], f3_7_t1.store());
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let n836 = f3_7_t2 - f3_1_t15;
-    store(&a[680], n836.store());
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    store(&a[681], f3_8_t1.store());
-    let n885 = f3_1_t15 - f3_7_t2;
-    store(&a[682], n885.store());
-    let v3_1 = L::load(cpu, load(&a[504]));
-    let n1070 = (-L::c(cpu, 0.9999999999932537))
+    let wd2_0 = L::load(cpu, load(&a[515]));
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let wd3_t1 = wd2_0 * X3_00;
+    let n599 = L::load(cpu, load(&a[521]));
+    let n598 = L::load(cpu, load(&a[520]));
+    let n603 = L::load(cpu, load(&a[522]));
+    let n607 = L::c(cpu, 0.00003603414206358679)
+        .madd(n603, (-L::c(cpu, 9.809999999933819)).madd(n599, n598));
+    store(&a[720], n607.store());
+    let v3_1 = L::load(cpu, load(&a[593]));
+    let qdr3 = L::load(cpu, load(&a[481]));
+    let wd3_t2 = L::load(cpu, load(&a[517]));
+    let X3_01_unscaled = L::load(cpu, load(&a[464]));
+    let wd2_1 = L::load(cpu, load(&a[516]));
+    let wd3_0 = qdr3
         .madd(
-            v3_4,
-            (-L::c(cpu, 0.052499999999645816))
-                .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
+            v3_1,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd3_t2,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd2_1 * X3_01_unscaled, wd3_t1),
+                ),
         );
-    store(&a[683], n1070.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let v4_2 = qd4
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
-    store(&a[684], v4_2.store());
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let n1637 = v4_2 * sin_q5;
-    store(&a[685], n1637.store());
-    let X5_00 = L::load(cpu, load(&a[609]));
-    let n1647 = v4_2 * X5_00;
-    store(&a[686], n1647.store());
+    store(&a[721], wd3_0.store());
+    let n620 = L::load(cpu, load(&a[524]));
+    let n616 = L::load(cpu, load(&a[523]));
+    let v3_3 = L::load(cpu, load(&a[594]));
+    let wd3_4 = (-qdr3)
+        .madd(
+            v3_3,
+            (-L::c(cpu, 0.00003603414206358679))
+                .madd(
+                    X3_00,
+                    L::c(cpu, 0.00003603414206358679)
+                        .madd(
+                            n620,
+                            L::c(cpu, 9.809999999933819)
+                                .madd(
+                                    n616,
+                                    (-L::c(cpu, 0.293))
+                                        .madd(wd3_t2, L::c(cpu, -0.29299999999802334) * wd3_t1),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[722], wd3_4.store());
+    let n1011 = L::load(cpu, load(&a[603]));
+    let X4_00 = L::load(cpu, load(&a[529]));
+    let v4_t2 = L::load(cpu, load(&a[578]));
+    let v4_t1 = L::load(cpu, load(&a[600]));
+    let n1015 = L::load(cpu, load(&a[580]));
+    let v4_3 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(
+            n1015,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    n1011,
+                    v3_3
+                        .madd(
+                            X4_00,
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
+                        ),
+                ),
+        );
+    store(&a[723], v4_3.store());
+    let n1124 = wd3_0 * X4_00;
+    store(&a[724], n1124.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    let n1132 = wd3_0 * X4_01_unscaled;
+    store(&a[725], n1132.store());
+    let n1152 = wd3_4 * X4_01_unscaled;
+    store(&a[726], n1152.store());
+    let n1166 = wd3_4 * X4_00;
+    store(&a[727], n1166.store());
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    store(&a[728], f4_1_t4.store());
 }
-/// Task 14 `w_4..5+wd_4..5+f_4^1,5,7+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `wd_3..5+f_3^1..2,5,8,4^7`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -802,112 +956,87 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[160]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let n1102 = L::load(cpu, load(&a[645]));
-    let n1103 = L::load(cpu, load(&a[593]));
-    let w4_t7 = (-L::c(cpu, 0.000003673205103346574)).madd(n1103, n1102);
-    let w4_t8 = L::load(cpu, load(&a[571]));
-    let w4_3 = w4_t7 - w4_t8;
-    store(&a[688], w4_3.store());
-    let qdr4 = L::load(cpu, load(&a[560]));
-    let v4_0 = L::load(cpu, load(&a[641]));
-    let wd4_t1 = qdr4 * v4_0;
-    let wd4_t5 = L::load(cpu, load(&a[540]));
-    let n1162 = L::load(cpu, load(&a[664]));
-    let wd4_t6 = L::c(cpu, 0.9999999999932537).madd(wd4_t5, -n1162);
-    let wd3_1 = L::load(cpu, load(&a[658]));
-    let n1198 = L::c(cpu, 0.00000019284326792569511) * wd3_1;
-    store(&a[689], n1198.store());
-    let wd3_2 = L::load(cpu, load(&a[538]));
-    let wd4_2 = qddr4
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
-    store(&a[690], wd4_2.store());
-    let wd4_1 = wd4_t6 - wd4_t1;
-    store(&a[691], wd4_1.store());
-    let w4_0 = L::load(cpu, load(&a[627]));
-    let ebar4_0 = w4_0 - v4_0;
-    store(&a[692], ebar4_0.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[693], f4_1_t1.store());
-    let v4_1 = L::load(cpu, load(&a[642]));
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[694], f4_1_t2.store());
-    let v4_2 = L::load(cpu, load(&a[684]));
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[695], f4_1_t3.store());
-    let f4_1_t8 = w4_t8 - w4_t7;
-    store(&a[696], f4_1_t8.store());
-    let w4_2 = L::load(cpu, load(&a[573]));
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    store(&a[697], f4_1_t12.store());
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    store(&a[698], f4_1_t13.store());
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    store(&a[699], f4_1_t15.store());
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
-    store(&a[700], f4_5_t3.store());
-    let n1421 = wd4_t1 - wd4_t6;
-    store(&a[701], n1421.store());
-    let n1691 = (-L::c(cpu, 0.07749999999947717))
+    let v3_4 = L::load(cpu, load(&a[595]));
+    let qdr3 = L::load(cpu, load(&a[481]));
+    let X3_01_unscaled = L::load(cpu, load(&a[464]));
+    let n607 = L::load(cpu, load(&a[720]));
+    let wd3_3 = qdr3
+        .madd(v3_4, (-L::c(cpu, 0.00003603414206358679)).madd(X3_01_unscaled, n607));
+    let v3_1 = L::load(cpu, load(&a[593]));
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    store(&a[736], f3_1_t2.store());
+    let w3_2 = L::load(cpu, load(&a[486]));
+    let f3_1_t7 = w3_2 * f3_1_t2;
+    store(&a[737], f3_1_t7.store());
+    let w3_0 = L::load(cpu, load(&a[596]));
+    let f3_1_t3 = L::load(cpu, load(&a[576]));
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    store(&a[738], f3_1_t10.store());
+    let f3_1_t9 = L::load(cpu, load(&a[627]));
+    let f3_1_1 = f3_1_t9 + f3_1_t10;
+    store(&a[739], f3_1_1.store());
+    let wd3_1 = L::load(cpu, load(&a[625]));
+    let f3_2_1 = wd3_1 + (f3_1_t9 - f3_1_t10);
+    store(&a[740], f3_2_1.store());
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    store(&a[741], f3_5_t1.store());
+    let wd3_0 = L::load(cpu, load(&a[721]));
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
+    store(&a[742], f3_5_2.store());
+    let n681 = L::load(cpu, load(&a[629]));
+    let n678 = L::load(cpu, load(&a[668]));
+    let f3_8_2 = (-L::c(cpu, 2.0)).madd(n681, L::c(cpu, 2.0) * n678) - wd3_3;
+    store(&a[743], f3_8_2.store());
+    let wd3_2 = L::load(cpu, load(&a[624]));
+    let wd3_4 = L::load(cpu, load(&a[722]));
+    let wd4_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            v4_2,
-            L::c(cpu, 0.00000028467339550935945)
-                .madd(v4_1, L::c(cpu, 0.0000012580727478962017) * v4_0),
+            wd3_4,
+            (-L::c(cpu, 0.052499999999645816))
+                .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
         );
-    store(&a[702], n1691.store());
-    let X5_32 = L::load(cpu, load(&a[611]));
-    let w5_t2 = L::load(cpu, load(&a[631]));
-    let w5_t3 = L::load(cpu, load(&a[633]));
-    let X5_00 = L::load(cpu, load(&a[609]));
-    let n1728 = w4_3
+    let wd4_t6 = L::load(cpu, load(&a[673]));
+    let wd4_5 = wd4_t5 - wd4_t6;
+    store(&a[744], wd4_5.store());
+    let v4_4 = L::load(cpu, load(&a[705]));
+    let qdr4 = L::load(cpu, load(&a[544]));
+    let n1156 = L::load(cpu, load(&a[671]));
+    let n1152 = L::load(cpu, load(&a[726]));
+    let X4_00 = L::load(cpu, load(&a[529]));
+    let n1149 = L::load(cpu, load(&a[636]));
+    let wd4_3 = qdr4
         .madd(
-            X5_00,
-            w4_2
+            v4_4,
+            L::c(cpu, 0.9999999999932537)
                 .madd(
-                    X5_32,
-                    (-L::c(cpu, 0.07749999999947717))
-                        .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3),
+                    n1156,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(n1152, wd3_3.madd(X4_00, n1149)),
                 ),
         );
-    store(&a[703], n1728.store());
-    let X5_t1 = L::load(cpu, load(&a[610]));
-    let w5_t4 = L::load(cpu, load(&a[634]));
-    let w5_t1 = L::load(cpu, load(&a[630]));
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let n1745 = (-w4_3)
+    store(&a[745], wd4_3.store());
+    let n1170 = L::load(cpu, load(&a[672]));
+    let n1166 = L::load(cpu, load(&a[727]));
+    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    let n1162 = L::load(cpu, load(&a[637]));
+    let v4_3 = L::load(cpu, load(&a[723]));
+    let wd4_4 = (-qdr4)
         .madd(
-            sin_q5,
-            (-w4_2)
+            v4_3,
+            L::c(cpu, 0.9999999999932537)
                 .madd(
-                    X5_t1,
-                    (-L::c(cpu, 0.07749999999947717))
-                        .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1),
+                    n1170,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(n1166, (-wd3_3).madd(X4_01_unscaled, n1162)),
                 ),
         );
-    store(&a[704], n1745.store());
-    let w4_1 = L::load(cpu, load(&a[629]));
-    let n1758 = (-L::c(cpu, 0.07749999999947717))
-        .madd(
-            w4_2,
-            L::c(cpu, 0.00000028467339550935945)
-                .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
-        );
-    store(&a[705], n1758.store());
-    let wd5_t4 = wd4_1 * sin_q5;
-    store(&a[706], wd5_t4.store());
-    let n1783 = wd4_2 * sin_q5;
-    store(&a[707], n1783.store());
-    let wd5_t6 = wd4_1 * X5_00;
-    store(&a[708], wd5_t6.store());
-    let n1793 = wd4_2 * X5_00;
-    store(&a[709], n1793.store());
+    store(&a[746], wd4_4.store());
+    let n1362 = wd4_t6 - wd4_t5;
+    store(&a[747], n1362.store());
+    let wd5_t6 = L::c(cpu, 0.000003673205103346574) * wd4_5;
+    store(&a[748], wd5_t6.store());
 }
-/// Task 15 `f_2^1..5,3^1,7..9+wd_3..4+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `f_3^1..2,4..5,7..9+adot_3^1..5,9+F_3+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -922,82 +1051,73 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n293 = L::load(cpu, load(&a[498]));
-    let w2_t1 = L::load(cpu, load(&a[546]));
-    let ebar2_0 = (-L::c(cpu, 0.9999999999932537)).madd(w2_t1, n293);
-    store(&a[720], ebar2_0.store());
-    let w2_2 = L::load(cpu, load(&a[453]));
-    let v2_2 = L::load(cpu, load(&a[497]));
-    let ebar2_2 = w2_2 - v2_2;
-    store(&a[721], ebar2_2.store());
-    let v2_1 = L::load(cpu, load(&a[496]));
-    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    store(&a[722], f2_1_t2.store());
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[723], f2_1_t3.store());
-    let f2_1_t4 = L::load(cpu, load(&a[454]));
-    let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    let w2_t2 = L::load(cpu, load(&a[547]));
-    let f2_1_t6 = w2_t2 * f2_1_t3;
-    let f2_1_t7 = L::c(cpu, 0.9999999999932537) * f2_1_t6;
-    let f2_1_t9 = w2_t1 * f2_1_t3;
-    store(&a[724], f2_1_t9.store());
-    let f2_1_t13 = w2_t1 * f2_1_t2;
-    store(&a[725], f2_1_t13.store());
-    let f2_1_t14 = L::c(cpu, 0.9999999999932537) * f2_1_t13;
-    store(&a[726], f2_1_t14.store());
-    let wd2_0 = L::load(cpu, load(&a[529]));
-    let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
-    store(&a[727], f2_1_0.store());
-    let n345 = ebar2_0 * f2_1_0;
-    store(&a[728], n345.store());
-    let f2_2_0 = f2_1_t5 + f2_1_t7;
-    store(&a[729], f2_2_0.store());
-    let f2_3_t1 = w2_2 * f2_1_t2;
-    let f2_3_0 = f2_3_t1 - f2_1_t7;
-    store(&a[730], f2_3_0.store());
-    let f2_4_1 = wd2_0
-        + (f2_3_t1 + ((-L::c(cpu, 1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
-    store(&a[731], f2_4_1.store());
-    let f2_5_t1 = w2_2 * f2_1_t3;
-    store(&a[732], f2_5_t1.store());
-    let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
-    store(&a[733], f2_5_2.store());
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let wd3_5 = L::c(cpu, 9.809999999867637)
-        .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
-        + L::c(cpu, 0.0000000001323607945235754);
-    store(&a[734], wd3_5.store());
-    let v3_5 = L::load(cpu, load(&a[563]));
-    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let f3_1_t5 = L::load(cpu, load(&a[565]));
-    let w3_0 = L::load(cpu, load(&a[578]));
-    let f3_7_t3 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    let n711 = L::load(cpu, load(&a[678]));
-    let f3_7_t4 = L::c(cpu, 2.0) * n711;
-    let f3_7_t5 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let n842 = f3_7_t4 - f3_7_t5;
-    store(&a[735], n842.store());
-    let f3_7_t1 = L::load(cpu, load(&a[679]));
-    let n836 = L::load(cpu, load(&a[680]));
-    let f3_7_1 = n836 - f3_7_t3 - f3_7_t1 - wd3_5;
-    store(&a[736], f3_7_1.store());
-    let w3_1 = L::load(cpu, load(&a[551]));
-    let f3_8_t3 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
-    store(&a[737], f3_8_t3.store());
-    let n885 = L::load(cpu, load(&a[682]));
-    let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + n885));
-    store(&a[738], f3_8_0.store());
-    let n929 = f3_7_t5 - f3_7_t4;
-    store(&a[739], n929.store());
-    let sin_q4 = L::load(cpu, load(&a[512]));
-    let n1181 = wd3_5 * sin_q4;
-    store(&a[740], n1181.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let n1195 = wd3_5 * X4_00;
-    store(&a[741], n1195.store());
+    let w3_1 = L::load(cpu, load(&a[546]));
+    let v3_1 = L::load(cpu, load(&a[593]));
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[752], ebar3_1.store());
+    let f3_1_t3 = L::load(cpu, load(&a[576]));
+    let f3_1_t8 = w3_1 * f3_1_t3;
+    let wd3_0 = L::load(cpu, load(&a[721]));
+    let f3_1_t7 = L::load(cpu, load(&a[737]));
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t7);
+    let f3_1_1 = L::load(cpu, load(&a[739]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let ebar3_0 = L::load(cpu, load(&a[626]));
+    let n711 = ebar3_0.madd(f3_1_0, adot3_1_t1);
+    store(&a[753], n711.store());
+    let f3_3_0 = f3_1_t7 + f3_1_t8;
+    let adot3_2_t1 = ebar3_0 * f3_3_0;
+    let f3_2_1 = L::load(cpu, load(&a[740]));
+    let n723 = ebar3_1.madd(f3_2_1, -adot3_2_t1);
+    store(&a[754], n723.store());
+    let n730 = adot3_2_t1 - adot3_1_t1;
+    store(&a[755], n730.store());
+    let f3_1_t2 = L::load(cpu, load(&a[736]));
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    store(&a[756], f3_4_t1.store());
+    let f3_4_t2 = L::load(cpu, load(&a[630]));
+    let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
+    store(&a[757], f3_4_2_unscaled.store());
+    let wd3_1 = L::load(cpu, load(&a[625]));
+    let f3_1_t10 = L::load(cpu, load(&a[738]));
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
+    store(&a[758], f3_4_0.store());
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
+    store(&a[759], f3_4_1.store());
+    let n746 = ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0);
+    store(&a[760], n746.store());
+    let f3_5_t1 = L::load(cpu, load(&a[741]));
+    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
+    let n761 = ebar3_1 * f3_5_1_unscaled;
+    store(&a[761], n761.store());
+    let wd3_4 = L::load(cpu, load(&a[722]));
+    let n814 = L::load(cpu, load(&a[669]));
+    let f3_7_2 = wd3_4 + n814;
+    store(&a[762], f3_7_2.store());
+    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
+    store(&a[763], f3_8_4_unscaled.store());
+    let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
+    store(&a[764], f3_9_5_unscaled.store());
+    let n908 = ebar3_0 * f3_7_2;
+    store(&a[765], n908.store());
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let n3720 = a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0));
+    store(&a[766], n3720.store());
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let n3735 = L::c(cpu, 2.0)
+        .madd(
+            a3_5 * f3_5_1_unscaled,
+            a3_4.madd(f3_4_1, (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1))),
+        );
+    store(&a[767], n3735.store());
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n3760 = a3_8 * f3_4_1;
+    store(&a[768], n3760.store());
 }
-/// Task 16 `f_2^1..6+adot_2^1..5+F_2+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `adot_2^1..2,6..9,3^7..8+F_2..3`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1012,85 +1132,74 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n294 = L::load(cpu, load(&a[499]));
-    let w2_t2 = L::load(cpu, load(&a[547]));
-    let ebar2_1 = (-L::c(cpu, 0.9999999999932537)).madd(w2_t2, n294);
-    store(&a[752], ebar2_1.store());
-    let f2_1_t9 = L::load(cpu, load(&a[724]));
-    let f2_1_t10 = L::c(cpu, 0.9999999999932537) * f2_1_t9;
-    let f2_1_t1 = L::load(cpu, load(&a[531]));
-    let f2_1_t11 = w2_t2 * f2_1_t1;
-    let f2_1_t12 = L::c(cpu, 0.9999999999932537) * f2_1_t11;
-    let f2_1_t8 = L::load(cpu, load(&a[532]));
-    let f2_1_1 = f2_1_t8 - f2_1_t10;
-    let f2_1_t14 = L::load(cpu, load(&a[726]));
-    let f2_1_2 = f2_1_t12 + f2_1_t14;
+    let ebar2_2 = L::load(cpu, load(&a[688]));
+    let f2_1_2 = L::load(cpu, load(&a[689]));
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
     let p2_1 = L::load(cpu, load(&a[130]));
-    let ebar2_2 = L::load(cpu, load(&a[721]));
-    let n345 = L::load(cpu, load(&a[728]));
-    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_1.madd(f2_1_1, n345)));
+    let n351 = L::load(cpu, load(&a[690]));
+    let adot2_1 = p2_1 * (n351 + adot2_1_t2);
     store(&a[353], adot2_1.store());
-    let f2_2_2 = L::c(cpu, -0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
-    let wd2_1 = L::load(cpu, load(&a[530]));
-    let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
     let p2_2 = L::load(cpu, load(&a[131]));
-    let f2_2_0 = L::load(cpu, load(&a[729]));
-    let ebar2_0 = L::load(cpu, load(&a[720]));
-    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    let n361 = L::load(cpu, load(&a[660]));
+    let adot2_2 = p2_2 * (n361 - adot2_1_t2);
     store(&a[354], adot2_2.store());
-    let f2_3_1 = f2_1_t10 - f2_1_t8;
-    let wd2_2 = L::load(cpu, load(&a[528]));
-    let f2_3_2 = wd2_2 + (f2_1_t12 - f2_1_t14);
-    let p2_3 = L::load(cpu, load(&a[132]));
-    let f2_3_0 = L::load(cpu, load(&a[730]));
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, ebar2_0 * f2_3_0)));
-    store(&a[355], adot2_3.store());
-    let f2_1_t2 = L::load(cpu, load(&a[722]));
-    let f2_4_t1 = w2_t2 * f2_1_t2;
-    let w2_t1 = L::load(cpu, load(&a[546]));
-    let f2_4_t2 = L::c(cpu, 1.9999999999865075) * (w2_t1 * f2_1_t1);
-    let f2_4_2 = L::c(cpu, 1.9999999999865075).madd(f2_4_t1, -f2_4_t2);
-    let f2_1_t4 = L::load(cpu, load(&a[454]));
-    let f2_4_0 = wd2_1
-        + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 1.9999999999865075).madd(f2_1_t9, f2_1_t8)));
-    let p2_4 = L::load(cpu, load(&a[133]));
-    let f2_4_1 = L::load(cpu, load(&a[731]));
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
-    store(&a[356], adot2_4.store());
-    let f2_5_t1 = L::load(cpu, load(&a[732]));
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
-    let f2_1_t13 = L::load(cpu, load(&a[725]));
-    let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t13, wd2_2);
-    let n414 = ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0);
-    store(&a[753], n414.store());
-    let f2_1_t3 = L::load(cpu, load(&a[723]));
-    let f2_6_0 = f2_1_t3
-        .madd(f2_1_t4, L::c(cpu, -1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
-    store(&a[754], f2_6_0.store());
-    let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t11, wd2_2);
-    store(&a[755], f2_6_1.store());
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let n4085 = a2_4.madd(f2_4_2, a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)));
-    store(&a[756], n4085.store());
-    let f2_1_0 = L::load(cpu, load(&a[727]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let n4089 = a2_5
+    let p2_6 = L::load(cpu, load(&a[135]));
+    let f2_6_2 = L::load(cpu, load(&a[667]));
+    let n426 = L::load(cpu, load(&a[691]));
+    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, n426));
+    store(&a[358], adot2_6.store());
+    let p2_7 = L::load(cpu, load(&a[136]));
+    let X2_00 = L::load(cpu, load(&a[451]));
+    let ebar2_1 = L::load(cpu, load(&a[561]));
+    let adot2_7 = p2_7
+        * ((-L::c(cpu, 9.809999999933819))
+            .madd(X2_00 * ebar2_2, L::c(cpu, 0.00003603414206382989) * ebar2_1));
+    store(&a[359], adot2_7.store());
+    let p2_8 = L::load(cpu, load(&a[137]));
+    let ebar2_0 = L::load(cpu, load(&a[560]));
+    let X2_01_unscaled = L::load(cpu, load(&a[450]));
+    let adot2_8 = p2_8
+        * ((-L::c(cpu, 0.00003603414206382989))
+            .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (X2_01_unscaled * ebar2_2)));
+    store(&a[360], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[138]));
+    let adot2_9 = p2_9
+        * ((-L::c(cpu, 9.809999999933819))
+            .madd(
+                X2_01_unscaled * ebar2_1,
+                L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0),
+            ));
+    store(&a[361], adot2_9.store());
+    let f3_4_0 = L::load(cpu, load(&a[758]));
+    let n829 = ebar2_0 * f3_4_0;
+    store(&a[784], n829.store());
+    let f3_4_1 = L::load(cpu, load(&a[759]));
+    let n878 = ebar2_0 * f3_4_1;
+    store(&a[785], n878.store());
+    let n3720 = L::load(cpu, load(&a[766]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let n3727 = a3_4.madd(f3_4_0, n3720);
+    store(&a[786], n3727.store());
+    let a2_7 = L::load(cpu, load(&a[246]));
+    let a2_6 = L::load(cpu, load(&a[245]));
+    let n3886 = L::load(cpu, load(&a[692]));
+    let a2_8 = L::load(cpu, load(&a[247]));
+    let n3916 = L::c(cpu, 9.809999999933819)
         .madd(
-            f2_5_0,
-            a2_4.madd(f2_4_0, a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0))),
+            a2_8 * X2_01_unscaled,
+            (-L::c(cpu, 9.809999999933819)).madd(a2_7 * X2_00, a2_6.madd(f2_6_2, n3886)),
         );
-    store(&a[757], n4089.store());
-    let n4090 = a2_5
-        .madd(
-            f2_5_1,
-            a2_4.madd(f2_4_1, a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1))),
-        );
-    store(&a[758], n4090.store());
+    store(&a[787], n3916.store());
+    let n3892 = L::load(cpu, load(&a[693]));
+    let a2_9 = L::load(cpu, load(&a[248]));
+    let n3929 = L::c(cpu, 9.809999999933819)
+        .madd(a2_9 * X2_00, (-L::c(cpu, 0.00003603414206382989)).madd(a2_8, n3892));
+    store(&a[788], n3929.store());
+    let n3903 = L::load(cpu, load(&a[694]));
+    let n3931 = (-L::c(cpu, 9.809999999933819)).madd(a2_9 * X2_01_unscaled, n3903);
+    store(&a[789], n3931.store());
 }
-/// Task 17 `adot_2^5..9+F_2`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `f_3^1,3,5..7+adot_3^1..4,7..8+F_3`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1105,66 +1214,77 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_5 = L::load(cpu, load(&a[134]));
-    let f2_5_2 = L::load(cpu, load(&a[733]));
-    let ebar2_2 = L::load(cpu, load(&a[721]));
-    let n414 = L::load(cpu, load(&a[753]));
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, n414));
-    store(&a[357], adot2_5.store());
-    let p2_6 = L::load(cpu, load(&a[135]));
-    let f2_6_2 = L::load(cpu, load(&a[533]));
-    let f2_6_1 = L::load(cpu, load(&a[755]));
-    let ebar2_1 = L::load(cpu, load(&a[752]));
-    let f2_6_0 = L::load(cpu, load(&a[754]));
-    let ebar2_0 = L::load(cpu, load(&a[720]));
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
-    store(&a[358], adot2_6.store());
-    let p2_7 = L::load(cpu, load(&a[136]));
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let adot2_7 = p2_7
-        * ((-L::c(cpu, 9.809999999933819))
-            .madd(X2_00 * ebar2_2, L::c(cpu, 0.00003603414206382989) * ebar2_1));
-    store(&a[359], adot2_7.store());
-    let p2_8 = L::load(cpu, load(&a[137]));
-    let sin_q2 = L::load(cpu, load(&a[464]));
-    let adot2_8 = p2_8
-        * ((-L::c(cpu, 0.00003603414206382989))
-            .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * ebar2_2)));
-    store(&a[360], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[138]));
-    let adot2_9 = p2_9
-        * ((-L::c(cpu, 9.809999999933819))
-            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0)));
-    store(&a[361], adot2_9.store());
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let n4085 = L::load(cpu, load(&a[756]));
-    let a2_8 = L::load(cpu, load(&a[247]));
-    let n4115 = L::c(cpu, 9.809999999933819)
+    let w3_0 = L::load(cpu, load(&a[596]));
+    let f3_1_t2 = L::load(cpu, load(&a[736]));
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_t11 = L::load(cpu, load(&a[628]));
+    let f3_2_2 = f3_1_t11 + f3_1_t12;
+    let ebar3_2 = L::load(cpu, load(&a[575]));
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
+    let p3_1 = L::load(cpu, load(&a[146]));
+    let n711 = L::load(cpu, load(&a[753]));
+    let adot3_1 = p3_1 * (n711 - adot3_1_t2);
+    store(&a[369], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[147]));
+    let n723 = L::load(cpu, load(&a[754]));
+    let adot3_2 = p3_2 * (adot3_1_t2 + n723);
+    store(&a[370], adot3_2.store());
+    let wd3_2 = L::load(cpu, load(&a[624]));
+    let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
+    let p3_3 = L::load(cpu, load(&a[148]));
+    let n730 = L::load(cpu, load(&a[755]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, n730));
+    store(&a[371], adot3_3.store());
+    let p3_4 = L::load(cpu, load(&a[149]));
+    let f3_4_2_unscaled = L::load(cpu, load(&a[757]));
+    let n746 = L::load(cpu, load(&a[760]));
+    let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(ebar3_2 * f3_4_2_unscaled, n746));
+    store(&a[372], adot3_4.store());
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    store(&a[800], f3_5_0.store());
+    let f3_4_t1 = L::load(cpu, load(&a[756]));
+    let f3_5_t1 = L::load(cpu, load(&a[741]));
+    let f3_6_0_unscaled = f3_4_t1 - f3_5_t1;
+    store(&a[801], f3_6_0_unscaled.store());
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
+    store(&a[802], f3_6_1.store());
+    let f3_7_3_unscaled = f3_4_t1 + f3_5_t1;
+    let f3_7_2 = L::load(cpu, load(&a[762]));
+    let f3_7_1 = L::load(cpu, load(&a[670]));
+    let ebar3_1 = L::load(cpu, load(&a[752]));
+    let ebar3_3 = L::load(cpu, load(&a[704]));
+    let n826 = (-L::c(cpu, 2.0))
+        .madd(ebar3_3 * f3_7_3_unscaled, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1));
+    store(&a[803], n826.store());
+    let f3_8_2 = L::load(cpu, load(&a[743]));
+    let ebar3_0 = L::load(cpu, load(&a[626]));
+    let n870 = (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2);
+    store(&a[804], n870.store());
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let n3729 = L::c(cpu, 2.0)
         .madd(
-            a2_8 * sin_q2,
-            (-L::c(cpu, 9.809999999933819))
-                .madd(a2_7 * X2_00, a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, n4085))),
+            a3_4 * f3_4_2_unscaled,
+            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
         );
-    store(&a[768], n4115.store());
-    let n4089 = L::load(cpu, load(&a[757]));
-    let a2_9 = L::load(cpu, load(&a[248]));
-    let n4126 = L::c(cpu, 9.809999999933819)
-        .madd(
-            a2_9 * X2_00,
-            (-L::c(cpu, 0.00003603414206382989)).madd(a2_8, a2_6.madd(f2_6_0, n4089)),
-        );
-    store(&a[769], n4126.store());
-    let n4090 = L::load(cpu, load(&a[758]));
-    let n4128 = (-L::c(cpu, 9.809999999933819))
-        .madd(
-            a2_9 * sin_q2,
-            L::c(cpu, 0.00003603414206382989).madd(a2_7, a2_6.madd(f2_6_1, n4090)),
-        );
-    store(&a[770], n4128.store());
+    store(&a[805], n3729.store());
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let n3737 = a3_6 * f3_6_0_unscaled;
+    store(&a[806], n3737.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let n3748 = a3_7 * f3_5_0;
+    store(&a[807], n3748.store());
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n3764 = L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1);
+    store(&a[808], n3764.store());
+    let n3735 = L::load(cpu, load(&a[767]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n3779 = (-a3_9).madd(f3_8_2, a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, n3735)));
+    store(&a[809], n3779.store());
 }
-/// Task 18 `f_3^1,3..9+adot_3^5..6+F_3+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `adot_3^5..10+F_3`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1179,77 +1299,98 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[578]));
-    let v3_0 = L::load(cpu, load(&a[501]));
-    let ebar3_0 = w3_0 - v3_0;
-    store(&a[784], ebar3_0.store());
-    let w3_1 = L::load(cpu, load(&a[551]));
-    let v3_1 = L::load(cpu, load(&a[504]));
-    let ebar3_1 = w3_1 - v3_1;
-    store(&a[785], ebar3_1.store());
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let w3_2 = L::load(cpu, load(&a[553]));
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    store(&a[786], f3_1_t8.store());
-    let f3_1_t1 = L::load(cpu, load(&a[673]));
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    store(&a[787], f3_1_t10.store());
-    let f3_1_t3 = L::load(cpu, load(&a[674]));
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    store(&a[788], f3_1_t11.store());
-    let n690 = f3_1_t10 - f3_1_t11;
-    store(&a[789], n690.store());
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    store(&a[790], f3_1_1.store());
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    store(&a[791], f3_2_2.store());
-    let wd3_2 = L::load(cpu, load(&a[538]));
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    store(&a[792], f3_3_2.store());
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_t4 = L::c(cpu, -2.0) * f3_4_t1;
-    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
-    let f3_4_2 = f3_4_t5 - f3_4_t3;
-    store(&a[793], f3_4_2.store());
-    let f3_5_t1 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 - f3_4_t5;
-    store(&a[794], f3_5_1.store());
-    let f3_5_t2 = L::c(cpu, 2.0) * f3_1_t8;
-    store(&a[795], f3_5_t2.store());
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    store(&a[796], f3_5_0.store());
-    let n787 = ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0);
-    store(&a[797], n787.store());
-    let f3_6_0 = f3_4_t3 - f3_5_t1;
-    store(&a[798], f3_6_0.store());
-    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 - f3_6_t1;
-    store(&a[799], f3_6_1.store());
-    let n801 = ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0);
-    store(&a[800], n801.store());
-    let f3_7_3 = f3_4_t4 - f3_5_t1;
-    store(&a[801], f3_7_3.store());
-    let f3_8_4 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
-    store(&a[802], f3_8_4.store());
-    let f3_8_3 = f3_6_t1 - wd3_2;
-    store(&a[803], f3_8_3.store());
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    store(&a[804], f3_9_5.store());
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let n3932 = a3_1 * f3_1_1;
-    store(&a[805], n3932.store());
+    let p3_5 = L::load(cpu, load(&a[150]));
+    let f3_5_2 = L::load(cpu, load(&a[742]));
+    let ebar3_2 = L::load(cpu, load(&a[575]));
+    let n761 = L::load(cpu, load(&a[761]));
+    let f3_5_0 = L::load(cpu, load(&a[800]));
+    let ebar3_0 = L::load(cpu, load(&a[626]));
+    let adot3_5 = p3_5
+        * (ebar3_2.madd(f3_5_2, L::c(cpu, 2.0).madd(n761, ebar3_0 * f3_5_0)));
+    store(&a[373], adot3_5.store());
+    let p3_6 = L::load(cpu, load(&a[151]));
+    let f3_6_2 = L::load(cpu, load(&a[631]));
+    let f3_6_1 = L::load(cpu, load(&a[802]));
+    let ebar3_1 = L::load(cpu, load(&a[752]));
+    let f3_6_0_unscaled = L::load(cpu, load(&a[801]));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
+            ));
+    store(&a[374], adot3_6.store());
+    let p3_7 = L::load(cpu, load(&a[152]));
+    let n829 = L::load(cpu, load(&a[784]));
+    let ebar3_4 = L::load(cpu, load(&a[598]));
+    let n826 = L::load(cpu, load(&a[803]));
+    let adot3_7 = p3_7
+        * ((-L::c(cpu, 0.000001076249095280546)).madd(n829, ebar3_4.madd(f3_5_0, n826)));
+    store(&a[375], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[153]));
+    let n878 = L::load(cpu, load(&a[785]));
+    let f3_8_4_unscaled = L::load(cpu, load(&a[763]));
+    let ebar3_3 = L::load(cpu, load(&a[704]));
+    let n870 = L::load(cpu, load(&a[804]));
+    let adot3_8 = p3_8
+        * (L::c(cpu, 0.000001076249095280546)
+            .madd(
+                n878,
+                (-L::c(cpu, 2.0))
+                    .madd(ebar3_4 * f3_8_4_unscaled, (-ebar3_3).madd(f3_6_1, n870)),
+            ));
+    store(&a[376], adot3_8.store());
+    let p3_9 = L::load(cpu, load(&a[154]));
+    let f3_9_5_unscaled = L::load(cpu, load(&a[764]));
+    let ebar2_0 = L::load(cpu, load(&a[560]));
+    let f3_8_2 = L::load(cpu, load(&a[743]));
+    let n908 = L::load(cpu, load(&a[765]));
+    let adot3_9 = p3_9
+        * ((-L::c(cpu, 0.000002152498190561092))
+            .madd(
+                ebar2_0 * f3_9_5_unscaled,
+                (-ebar3_4)
+                    .madd(f3_5_2, ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, n908)))),
+            ));
+    store(&a[377], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[155]));
+    let f3_7_1 = L::load(cpu, load(&a[670]));
+    let f3_7_2 = L::load(cpu, load(&a[762]));
+    let adot3_10 = p3_10
+        * ((-L::c(cpu, 0.000001076249095280546))
+            .madd(ebar2_0 * f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
+    store(&a[378], adot3_10.store());
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let n3729 = L::load(cpu, load(&a[805]));
     let a3_7 = L::load(cpu, load(&a[262]));
+    let n3752 = a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, n3729)));
+    store(&a[816], n3752.store());
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n3776 = a3_9 * f3_9_5_unscaled;
+    store(&a[817], n3776.store());
     let a3_8 = L::load(cpu, load(&a[263]));
-    let n3981 = a3_8.madd(f3_8_3, a3_7 * f3_7_3);
-    store(&a[806], n3981.store());
-    let n3982 = a3_8.madd(f3_8_4, a3_7 * f3_5_0);
-    store(&a[807], n3982.store());
+    let n3737 = L::load(cpu, load(&a[806]));
+    let n3727 = L::load(cpu, load(&a[786]));
+    let n3778 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8).madd(f3_7_1, L::c(cpu, 2.0).madd(n3737, a3_5.madd(f3_5_0, n3727))),
+        );
+    store(&a[818], n3778.store());
+    let n3764 = L::load(cpu, load(&a[808]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n3789 = (-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, -n3764));
+    store(&a[819], n3789.store());
+    let n3748 = L::load(cpu, load(&a[807]));
+    let n3790 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9).madd(f3_5_2, (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, n3748)),
+        );
+    store(&a[820], n3790.store());
 }
-/// Task 19 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `w_4`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1264,14 +1405,20 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let sin_q6 = sincos_q6.0;
-    store(&a[816], sin_q6.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[817], X6_00.store());
+    let w4_t1 = L::load(cpu, load(&a[547]));
+    let n1049 = L::load(cpu, load(&a[606]));
+    let w4_t2 = L::load(cpu, load(&a[607]));
+    let w4_0 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, n1049));
+    store(&a[832], w4_0.store());
+    let w4_t4 = L::load(cpu, load(&a[609]));
+    let w4_t3 = L::load(cpu, load(&a[548]));
+    let n1057 = L::load(cpu, load(&a[608]));
+    let w4_1 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_t4, -(L::c(cpu, 0.000003673205103346574).madd(w4_t3, n1057)));
+    store(&a[833], w4_1.store());
 }
-/// Task 20 `v_4..6+wd_4..5+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `qdr_5+v_4..5+f_4^1+w_5+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1286,105 +1433,43 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1036 = L::load(cpu, load(&a[643]));
-    let n1037 = L::load(cpu, load(&a[567]));
-    let v4_t5 = (-L::c(cpu, 0.000003673205103346574)).madd(n1037, n1036);
-    let v4_t6 = L::load(cpu, load(&a[568]));
-    let v4_3 = v4_t5 - v4_t6;
-    store(&a[832], v4_3.store());
-    let n1055 = L::load(cpu, load(&a[569]));
-    let n1054 = L::load(cpu, load(&a[644]));
-    let n1059 = L::load(cpu, load(&a[570]));
-    let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
-        .madd(n1059, (-L::c(cpu, 0.000003673205103346574)).madd(n1055, n1054));
-    store(&a[833], v4_4.store());
-    let n1070 = L::load(cpu, load(&a[683]));
-    let v2_t1 = L::load(cpu, load(&a[466]));
-    let v4_5 = L::c(cpu, 0.000000000003953283669229965).madd(v2_t1, n1070);
-    store(&a[834], v4_5.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let w2_t1 = L::load(cpu, load(&a[546]));
-    let w4_t10 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * X4_00);
-    let w4_t9 = L::load(cpu, load(&a[646]));
-    let w4_4 = w4_t9 - w4_t10;
-    store(&a[835], w4_4.store());
-    let n1142 = v4_t6 - v4_t5;
-    store(&a[836], n1142.store());
-    let v4_1 = L::load(cpu, load(&a[642]));
-    let qdr4 = L::load(cpu, load(&a[560]));
-    let wd4_t3 = L::load(cpu, load(&a[539]));
-    let wd4_t2 = L::load(cpu, load(&a[662]));
-    let n1149 = L::load(cpu, load(&a[661]));
-    let wd4_0 = qdr4
-        .madd(
-            v4_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(wd4_t3, (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t2, n1149)),
-        );
-    store(&a[837], wd4_0.store());
-    let w4_5 = L::load(cpu, load(&a[660]));
-    let ebar4_5 = w4_5 - v4_5;
-    store(&a[838], ebar4_5.store());
-    let f4_1_t9 = w4_t10 - w4_t9;
-    store(&a[839], f4_1_t9.store());
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let X5_00 = L::load(cpu, load(&a[609]));
-    let X5_32 = L::load(cpu, load(&a[611]));
-    let v4_2 = L::load(cpu, load(&a[684]));
-    let v5_t2 = L::load(cpu, load(&a[648]));
-    let n1654 = L::load(cpu, load(&a[651]));
-    let v5_3 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v4_5 * sin_q5,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    v4_4 * sin_q5,
-                    v4_3
-                        .madd(
-                            X5_00,
-                            v4_2
-                                .madd(
-                                    X5_32,
-                                    (-L::c(cpu, 0.07749999999947717)).madd(v5_t2, n1654),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[840], v5_3.store());
-    let X5_t1 = L::load(cpu, load(&a[610]));
-    let v5_t4 = L::load(cpu, load(&a[650]));
-    let v5_t1 = L::load(cpu, load(&a[647]));
-    let v5_4 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v4_5 * X5_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    v4_4 * X5_00,
-                    (-v4_3)
-                        .madd(
-                            sin_q5,
-                            (-v4_2)
-                                .madd(
-                                    X5_t1,
-                                    (-L::c(cpu, 0.07749999999947717))
-                                        .madd(v5_t4, L::c(cpu, -0.34249999999768943) * v5_t1),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[841], v5_4.store());
-    let n1746 = w4_4 * X5_00;
-    store(&a[842], n1746.store());
-    let wd5_t3 = wd4_0 * X5_00;
-    store(&a[843], wd5_t3.store());
-    let wd5_t5 = wd4_0 * sin_q5;
-    store(&a[844], wd5_t5.store());
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let sin_q6 = L::load(cpu, load(&a[816]));
-    let n2242 = (-L::c(cpu, 0.000003673205103346574)).madd(v5_4 * sin_q6, v5_3 * X6_00);
-    store(&a[845], n2242.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[848], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[849], s5.store());
+    let v4_t4 = L::load(cpu, load(&a[579]));
+    let v4_t3 = L::load(cpu, load(&a[602]));
+    let n991 = L::load(cpu, load(&a[601]));
+    let v4_1 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_t4, -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, n991)));
+    store(&a[850], v4_1.store());
+    let w4_1 = L::load(cpu, load(&a[833]));
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[851], ebar4_1.store());
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[852], f4_1_t2.store());
+    let w4_2 = L::load(cpu, load(&a[550]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    store(&a[853], f4_1_t7.store());
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let v5_t2 = v4_1 * X5_01_unscaled;
+    store(&a[854], v5_t2.store());
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let v5_t4 = v4_1 * X5_00;
+    store(&a[855], v5_t4.store());
+    let n1552 = L::c(cpu, -0.9999999999932537) * v4_1;
+    store(&a[856], n1552.store());
+    let w5_2 = qdr5
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
+    store(&a[857], w5_2.store());
 }
-/// Task 21 `wd_3..5+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `v_4..5+w_5+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1399,106 +1484,64 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_4 = L::load(cpu, load(&a[562]));
-    let qdr3 = L::load(cpu, load(&a[544]));
-    let n632 = L::load(cpu, load(&a[536]));
-    let wd3_3 = qdr3.madd(v3_4, n632);
-    store(&a[848], wd3_3.store());
-    let wd3_t8 = L::load(cpu, load(&a[537]));
-    let wd3_t2 = L::load(cpu, load(&a[656]));
-    let wd3_4 = wd3_t8 - wd3_t2;
-    store(&a[849], wd3_4.store());
-    let n933 = wd3_t2 - wd3_t8;
-    store(&a[850], n933.store());
-    let wd3_2 = L::load(cpu, load(&a[538]));
-    let n1198 = L::load(cpu, load(&a[689]));
-    let wd4_t7 = (-L::c(cpu, 0.9999999999932537))
-        .madd(wd3_4, (-L::c(cpu, 0.052499999999645816)).madd(wd3_2, n1198));
-    let wd3_5 = L::load(cpu, load(&a[734]));
-    let wd4_t8 = L::c(cpu, 0.000003673205103346574) * wd3_5;
-    let wd4_5 = wd4_t7 - wd4_t8;
-    store(&a[851], wd4_5.store());
-    let v4_4 = L::load(cpu, load(&a[833]));
-    let qdr4 = L::load(cpu, load(&a[560]));
-    let n1181 = L::load(cpu, load(&a[740]));
-    let sin_q4 = L::load(cpu, load(&a[512]));
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let wd4_t3 = L::load(cpu, load(&a[539]));
-    let wd4_t2 = L::load(cpu, load(&a[662]));
-    let wd4_3 = qdr4
+    let v4_t1 = L::load(cpu, load(&a[600]));
+    let n983 = L::load(cpu, load(&a[599]));
+    let v4_t2 = L::load(cpu, load(&a[578]));
+    let v4_0 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, n983));
+    store(&a[864], v4_0.store());
+    let v3_4 = L::load(cpu, load(&a[595]));
+    let v3_2 = L::load(cpu, load(&a[574]));
+    let v3_1 = L::load(cpu, load(&a[593]));
+    let v2_t1 = L::load(cpu, load(&a[496]));
+    let v4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
-            v4_4,
-            L::c(cpu, 0.9999999999932537)
+            v2_t1,
+            (-L::c(cpu, 0.9999999999932537))
                 .madd(
-                    n1181,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(
-                            wd3_4 * sin_q4,
-                            wd3_3
-                                .madd(
-                                    X4_00,
-                                    (-L::c(cpu, 0.00000019284326792569511))
-                                        .madd(wd4_t3, L::c(cpu, -0.052499999999645816) * wd4_t2),
-                                ),
-                        ),
+                    v3_4,
+                    (-L::c(cpu, 0.052499999999645816))
+                        .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
                 ),
         );
-    store(&a[852], wd4_3.store());
-    let n1142 = L::load(cpu, load(&a[836]));
-    let n1195 = L::load(cpu, load(&a[741]));
-    let wd4_t5 = L::load(cpu, load(&a[540]));
-    let wd4_t4 = L::load(cpu, load(&a[663]));
-    let wd4_4 = qdr4
+    store(&a[865], v4_5.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let v4_2 = qd4
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
+    store(&a[866], v4_2.store());
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[867], f4_1_t1.store());
+    let w4_2 = L::load(cpu, load(&a[550]));
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    store(&a[868], f4_1_t9.store());
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let v5_t1 = v4_0 * X5_00;
+    store(&a[869], v5_t1.store());
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let n1539 = v4_2 * X5_01_unscaled;
+    store(&a[870], n1539.store());
+    let v5_t3 = v4_0 * X5_01_unscaled;
+    store(&a[871], v5_t3.store());
+    let n1549 = v4_2 * X5_00;
+    store(&a[872], n1549.store());
+    let n1572 = L::c(cpu, -0.34249999999768943) * v5_t1;
+    store(&a[873], n1572.store());
+    let n1586 = v4_5 * X5_00;
+    store(&a[874], n1586.store());
+    let n1589 = L::c(cpu, 0.0000012580727478962017) * v4_0;
+    store(&a[875], n1589.store());
+    let w4_1 = L::load(cpu, load(&a[833]));
+    let w4_0 = L::load(cpu, load(&a[832]));
+    let n1662 = (-L::c(cpu, 0.07749999999947717))
         .madd(
-            n1142,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    n1195,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(
-                            wd3_4 * X4_00,
-                            (-wd3_3)
-                                .madd(
-                                    sin_q4,
-                                    (-L::c(cpu, 0.00000019284326792569511))
-                                        .madd(wd4_t5, L::c(cpu, -0.052499999999645816) * wd4_t4),
-                                ),
-                        ),
-                ),
+            w4_2,
+            L::c(cpu, 0.00000028467339550935945)
+                .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
         );
-    store(&a[853], wd4_4.store());
-    let n1420 = wd4_t8 - wd4_t7;
-    store(&a[854], n1420.store());
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let n1808 = wd4_4 * sin_q5;
-    store(&a[855], n1808.store());
-    let n1812 = wd4_5 * sin_q5;
-    store(&a[856], n1812.store());
-    let X5_00 = L::load(cpu, load(&a[609]));
-    let n1825 = wd4_4 * X5_00;
-    store(&a[857], n1825.store());
-    let n1829 = wd4_5 * X5_00;
-    store(&a[858], n1829.store());
-    let wd4_2 = L::load(cpu, load(&a[690]));
-    let wd4_1 = L::load(cpu, load(&a[691]));
-    let wd4_0 = L::load(cpu, load(&a[837]));
-    let wd5_t9 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            wd4_4,
-            (-L::c(cpu, 0.07749999999947717))
-                .madd(
-                    wd4_2,
-                    L::c(cpu, 0.00000028467339550935945)
-                        .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
-                ),
-        );
-    let wd5_t10 = L::c(cpu, 0.000003673205103346574) * wd4_5;
-    let wd5_5 = wd5_t9 - wd5_t10;
-    store(&a[859], wd5_5.store());
-    let n2042 = wd5_t10 - wd5_t9;
-    store(&a[860], n2042.store());
+    store(&a[876], n1662.store());
 }
-/// Task 22 `f_3^1..2,4..10+adot_3^1..4,8..9+F_3+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `w_5..6+X_6`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1513,138 +1556,37 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_2 = L::load(cpu, load(&a[553]));
-    let v3_2 = L::load(cpu, load(&a[577]));
-    let ebar3_2 = w3_2 - v3_2;
-    store(&a[864], ebar3_2.store());
-    let wd3_0 = L::load(cpu, load(&a[657]));
-    let f3_1_t8 = L::load(cpu, load(&a[786]));
-    let f3_1_t9 = L::load(cpu, load(&a[676]));
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let ebar3_1 = L::load(cpu, load(&a[785]));
-    let f3_1_1 = L::load(cpu, load(&a[790]));
-    let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_0 = L::load(cpu, load(&a[784]));
-    let n731 = ebar3_0.madd(f3_1_0, adot3_1_t1);
-    store(&a[865], n731.store());
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let wd3_1 = L::load(cpu, load(&a[658]));
-    let n690 = L::load(cpu, load(&a[789]));
-    let f3_2_1 = wd3_1 + n690;
-    let adot3_2_t1 = ebar3_0 * f3_3_0;
-    let n743 = ebar3_1.madd(f3_2_1, -adot3_2_t1);
-    store(&a[866], n743.store());
-    let p3_3 = L::load(cpu, load(&a[148]));
-    let f3_3_2 = L::load(cpu, load(&a[792]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
-    store(&a[371], adot3_3.store());
-    let f3_1_t11 = L::load(cpu, load(&a[788]));
-    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    let f3_4_0 = wd3_1 - f3_4_t6;
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
-    store(&a[867], f3_4_1.store());
-    let p3_4 = L::load(cpu, load(&a[149]));
-    let f3_4_2 = L::load(cpu, load(&a[793]));
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[372], adot3_4.store());
-    let f3_5_t2 = L::load(cpu, load(&a[795]));
-    let f3_5_2 = wd3_0 - f3_5_t2;
-    store(&a[868], f3_5_2.store());
-    let f3_1_t10 = L::load(cpu, load(&a[787]));
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1);
-    store(&a[869], f3_6_2.store());
-    let wd3_4 = L::load(cpu, load(&a[849]));
-    let n842 = L::load(cpu, load(&a[735]));
-    let f3_7_2 = wd3_4 + n842;
-    store(&a[870], f3_7_2.store());
-    let n844 = L::load(cpu, load(&a[659]));
-    let f3_7_5 = f3_4_t6 + n844;
-    store(&a[871], f3_7_5.store());
-    let n699 = L::load(cpu, load(&a[566]));
-    let f3_8_t2 = L::c(cpu, 2.0) * n699;
-    let f3_8_t1 = L::load(cpu, load(&a[681]));
-    let f3_8_t3 = L::load(cpu, load(&a[737]));
-    let f3_1_t14 = L::load(cpu, load(&a[677]));
-    let wd3_3 = L::load(cpu, load(&a[848]));
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
-    let f3_8_0 = L::load(cpu, load(&a[738]));
-    let n901 = ebar3_2.madd(f3_8_2, ebar3_0 * f3_8_0);
-    store(&a[872], n901.store());
-    let n929 = L::load(cpu, load(&a[739]));
-    let n933 = L::load(cpu, load(&a[850]));
-    let f3_9_0 = n929 + n933;
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
-    store(&a[873], f3_9_1.store());
-    let f3_9_4 = f3_5_t2 - wd3_0;
-    store(&a[874], f3_9_4.store());
-    let n940 = ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0);
-    store(&a[875], n940.store());
-    let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
-    store(&a[876], f3_10_3.store());
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let n3932 = L::load(cpu, load(&a[805]));
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let n3947 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, n3932));
-    store(&a[877], n3947.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let f3_2_2 = L::load(cpu, load(&a[791]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let n3980 = a3_8
-        .madd(
-            f3_8_2,
-            a3_7
-                .madd(
-                    f3_7_2,
-                    a3_6
-                        .madd(
-                            f3_6_2,
-                            a3_5
-                                .madd(
-                                    f3_5_2,
-                                    a3_4
-                                        .madd(
-                                            f3_4_2,
-                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[878], n3980.store());
-    let f3_6_0 = L::load(cpu, load(&a[798]));
-    let f3_5_0 = L::load(cpu, load(&a[796]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n3989 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    a3_6
-                        .madd(
-                            f3_6_0,
-                            a3_5
-                                .madd(
-                                    f3_5_0,
-                                    a3_4
-                                        .madd(
-                                            f3_4_0,
-                                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[879], n3989.store());
-    let n3982 = L::load(cpu, load(&a[807]));
-    let n3992 = a3_9.madd(f3_9_4, n3982);
-    store(&a[880], n3992.store());
+    let w4_0 = L::load(cpu, load(&a[832]));
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let w5_t1 = w4_0 * X5_00;
+    store(&a[880], w5_t1.store());
+    let w4_1 = L::load(cpu, load(&a[833]));
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let w5_t2 = w4_1 * X5_01_unscaled;
+    store(&a[881], w5_t2.store());
+    let n1606 = (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1);
+    store(&a[882], n1606.store());
+    let w5_t3 = w4_0 * X5_01_unscaled;
+    let w5_t4 = w4_1 * X5_00;
+    store(&a[883], w5_t4.store());
+    let n1617 = L::load(cpu, load(&a[556]));
+    let w5_1 = L::c(cpu, 0.9999999999932537)
+        .madd(n1617, -(L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3)));
+    store(&a[884], w5_1.store());
+    let n1624 = L::c(cpu, -0.34249999999768943) * w5_t3;
+    store(&a[885], n1624.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_01_unscaled = sincos_q6.0;
+    store(&a[886], X6_01_unscaled.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[887], X6_00.store());
+    let n2132 = w5_1 * X6_01_unscaled;
+    store(&a[888], n2132.store());
+    let n2141 = w5_1 * X6_00;
+    store(&a[889], n2141.store());
 }
-/// Task 23 `adot_3^1..2,5..10+F_3+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `w_4..6`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1659,107 +1601,56 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_3 = L::load(cpu, load(&a[640]));
-    let v3_3 = L::load(cpu, load(&a[576]));
-    let ebar3_3 = w3_3 - v3_3;
-    let ebar3_2 = L::load(cpu, load(&a[864]));
-    let f3_2_2 = L::load(cpu, load(&a[791]));
-    let adot3_1_t2 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[146]));
-    let n731 = L::load(cpu, load(&a[865]));
-    let adot3_1 = p3_1 * (n731 - adot3_1_t2);
-    store(&a[369], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[147]));
-    let n743 = L::load(cpu, load(&a[866]));
-    let adot3_2 = p3_2 * (adot3_1_t2 + n743);
-    store(&a[370], adot3_2.store());
-    let p3_5 = L::load(cpu, load(&a[150]));
-    let f3_5_2 = L::load(cpu, load(&a[868]));
-    let n787 = L::load(cpu, load(&a[797]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n787));
-    store(&a[373], adot3_5.store());
-    let p3_6 = L::load(cpu, load(&a[151]));
-    let f3_6_2 = L::load(cpu, load(&a[869]));
-    let n801 = L::load(cpu, load(&a[800]));
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, n801));
-    store(&a[374], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let f3_7_5 = L::load(cpu, load(&a[871]));
-    let ebar3_5 = L::load(cpu, load(&a[564]));
-    let f3_5_0 = L::load(cpu, load(&a[796]));
-    let ebar3_4 = L::load(cpu, load(&a[672]));
-    let f3_7_3 = L::load(cpu, load(&a[801]));
-    let f3_7_2 = L::load(cpu, load(&a[870]));
-    let f3_7_1 = L::load(cpu, load(&a[736]));
-    let ebar3_1 = L::load(cpu, load(&a[785]));
-    let adot3_7 = p3_7
-        * (ebar3_5
-            .madd(
-                f3_7_5,
-                ebar3_4
-                    .madd(
-                        f3_5_0,
-                        ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
-                    ),
-            ));
-    store(&a[375], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[153]));
-    let f3_4_1 = L::load(cpu, load(&a[867]));
-    let f3_8_4 = L::load(cpu, load(&a[802]));
-    let f3_8_3 = L::load(cpu, load(&a[803]));
-    let n901 = L::load(cpu, load(&a[872]));
-    let adot3_8 = p3_8
-        * (ebar3_5.madd(f3_4_1, ebar3_4.madd(f3_8_4, ebar3_3.madd(f3_8_3, n901))));
-    store(&a[376], adot3_8.store());
-    let p3_9 = L::load(cpu, load(&a[154]));
-    let f3_9_5 = L::load(cpu, load(&a[804]));
-    let f3_9_4 = L::load(cpu, load(&a[874]));
-    let n940 = L::load(cpu, load(&a[875]));
-    let adot3_9 = p3_9
-        * (ebar3_5.madd(f3_9_5, ebar3_4.madd(f3_9_4, ebar3_3.madd(f3_6_2, n940))));
-    store(&a[377], adot3_9.store());
-    let f3_1_t4 = L::load(cpu, load(&a[675]));
-    let w3_4 = L::load(cpu, load(&a[579]));
-    let f3_1_t7 = L::load(cpu, load(&a[580]));
-    let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
-    let p3_10 = L::load(cpu, load(&a[155]));
-    let f3_8_0 = L::load(cpu, load(&a[738]));
-    let f3_10_3 = L::load(cpu, load(&a[876]));
-    let adot3_10 = p3_10
-        * (ebar3_5
-            .madd(
-                f3_8_0,
-                ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)),
-            ));
-    store(&a[378], adot3_10.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let f3_6_1 = L::load(cpu, load(&a[799]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let f3_5_1 = L::load(cpu, load(&a[794]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let n3947 = L::load(cpu, load(&a[877]));
-    let f3_9_1 = L::load(cpu, load(&a[873]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n3990 = a3_9
+    let w3_4 = L::load(cpu, load(&a[597]));
+    let w3_2 = L::load(cpu, load(&a[486]));
+    let n1102 = L::load(cpu, load(&a[549]));
+    let w2_0_unscaled = L::load(cpu, load(&a[497]));
+    let w4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
-            f3_9_1,
-            a3_7
+            w2_0_unscaled,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(w3_4, (-L::c(cpu, 0.052499999999645816)).madd(w3_2, n1102)),
+        );
+    store(&a[896], w4_5.store());
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let n1637 = w4_5 * X5_01_unscaled;
+    store(&a[897], n1637.store());
+    let n1650 = L::load(cpu, load(&a[712]));
+    let w4_3 = L::load(cpu, load(&a[706]));
+    let X5_42_neg = L::load(cpu, load(&a[554]));
+    let w4_2 = L::load(cpu, load(&a[550]));
+    let w5_t4 = L::load(cpu, load(&a[883]));
+    let w5_t1 = L::load(cpu, load(&a[880]));
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let w5_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w4_5 * X5_00,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    f3_7_1,
-                    a3_6.madd(f3_6_1, a3_5.madd(f3_5_1, a3_4.madd(f3_4_1, n3947))),
+                    n1650,
+                    (-w4_3)
+                        .madd(
+                            X5_01_unscaled,
+                            (-w4_2)
+                                .madd(
+                                    X5_42_neg,
+                                    (-L::c(cpu, 0.07749999999947717))
+                                        .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1),
+                                ),
+                        ),
                 ),
         );
-    store(&a[896], n3990.store());
-    let n3980 = L::load(cpu, load(&a[878]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let n3998 = a3_10.madd(f3_10_2, n3980);
-    store(&a[897], n3998.store());
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let n4001 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
-    store(&a[898], n4001.store());
+    store(&a[898], w5_4.store());
+    let w5_t6 = L::c(cpu, 0.000003673205103346574) * w4_5;
+    store(&a[899], w5_t6.store());
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let n2154 = w5_4 * X6_01_unscaled;
+    store(&a[900], n2154.store());
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let n2163 = w5_4 * X6_00;
+    store(&a[901], n2163.store());
 }
-/// Task 24 `f_4^1..2,4..10+adot_4^1..4,10+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `wd_4..5+v_5+w_5`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1774,118 +1665,84 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_1 = L::load(cpu, load(&a[629]));
-    let v4_1 = L::load(cpu, load(&a[642]));
-    let ebar4_1 = w4_1 - v4_1;
-    store(&a[912], ebar4_1.store());
-    let w4_2 = L::load(cpu, load(&a[573]));
-    let v4_2 = L::load(cpu, load(&a[684]));
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[913], ebar4_2.store());
-    let w4_3 = L::load(cpu, load(&a[688]));
-    let v4_3 = L::load(cpu, load(&a[832]));
-    let ebar4_3 = w4_3 - v4_3;
-    store(&a[914], ebar4_3.store());
-    let w4_4 = L::load(cpu, load(&a[835]));
-    let v4_4 = L::load(cpu, load(&a[833]));
-    let ebar4_4 = w4_4 - v4_4;
-    store(&a[915], ebar4_4.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[916], f4_1_t4.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let v4_5 = L::load(cpu, load(&a[834]));
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[917], f4_1_t6.store());
-    let w4_t4 = L::load(cpu, load(&a[628]));
-    let w4_t6 = L::load(cpu, load(&a[592]));
-    let f4_1_t7 = w4_t4 - w4_t6;
-    store(&a[918], f4_1_t7.store());
-    let f4_1_t2 = L::load(cpu, load(&a[694]));
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    let f4_1_t3 = L::load(cpu, load(&a[695]));
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    let n1252 = w4_2 * f4_1_t5;
-    store(&a[919], n1252.store());
-    let n1260 = w4_2 * f4_1_t4;
-    store(&a[920], n1260.store());
-    let w4_0 = L::load(cpu, load(&a[627]));
-    let n1270 = w4_0 * f4_1_t5;
-    store(&a[921], n1270.store());
-    let f4_1_t12 = L::load(cpu, load(&a[697]));
-    let f4_1_t13 = L::load(cpu, load(&a[698]));
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    store(&a[922], f4_1_1.store());
-    let wd4_0 = L::load(cpu, load(&a[837]));
-    let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
-    store(&a[923], f4_1_0.store());
-    let adot4_1_t1 = ebar4_1 * f4_1_1;
-    store(&a[924], adot4_1_t1.store());
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
-    store(&a[925], f4_3_0.store());
-    let wd4_1 = L::load(cpu, load(&a[691]));
-    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    store(&a[926], f4_2_1.store());
-    let ebar4_0 = L::load(cpu, load(&a[692]));
-    let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let n1291 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
-    store(&a[927], n1291.store());
-    let n1299 = adot4_2_t1 - adot4_1_t1;
-    store(&a[928], n1299.store());
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_1_t1 = L::load(cpu, load(&a[693]));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = f4_1_t2 * f4_1_t7;
-    let f4_4_t4 = L::c(cpu, 2.0) * f4_4_t2;
-    let f4_4_2 = f4_4_t3 + (f4_4_t4 - f4_4_t1);
-    store(&a[929], f4_4_2.store());
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_1_t13;
-    let f4_4_0 = wd4_1 - f4_4_t5;
-    store(&a[930], f4_4_0.store());
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
-    store(&a[931], f4_4_1.store());
-    let n1319 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
-    store(&a[932], n1319.store());
-    let f4_5_t1 = f4_1_t3 * f4_1_t7;
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t2 - f4_4_t4;
-    store(&a[933], f4_5_1.store());
-    let f4_5_t4 = L::c(cpu, 2.0) * f4_1_t10;
-    let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
-    store(&a[934], f4_5_2.store());
-    let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
-    store(&a[935], f4_6_0.store());
-    let f4_7_0 = w4_1.madd(f4_1_t5, f4_1_t5 * f4_1_t7);
-    store(&a[936], f4_7_0.store());
-    let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
-    store(&a[937], f4_7_3.store());
-    let n1421 = L::load(cpu, load(&a[701]));
-    let f4_7_5 = f4_4_t5 + n1421;
-    store(&a[938], f4_7_5.store());
-    let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
-    store(&a[939], f4_8_4.store());
-    let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
-    store(&a[940], f4_8_5.store());
-    let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
-    store(&a[941], f4_9_5.store());
-    let f4_9_4 = f4_5_t4 - wd4_0;
-    store(&a[942], f4_9_4.store());
-    let f4_1_t8 = L::load(cpu, load(&a[696]));
-    let f4_10_1 = f4_1_t6.madd(f4_1_t8, w4_3 * f4_1_t6);
-    store(&a[943], f4_10_1.store());
-    let f4_1_t9 = L::load(cpu, load(&a[839]));
-    let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
-    store(&a[944], f4_10_2.store());
-    let n1587 = ebar4_2.madd(f4_10_2, ebar4_1 * f4_10_1);
-    store(&a[945], n1587.store());
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let n3822 = a4_7 * f4_7_3;
-    store(&a[946], n3822.store());
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let n3850 = a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5));
-    store(&a[947], n3850.store());
+    let v4_1 = L::load(cpu, load(&a[850]));
+    let qdr4 = L::load(cpu, load(&a[544]));
+    let wd4_t2 = L::load(cpu, load(&a[633]));
+    let wd4_t1 = L::load(cpu, load(&a[632]));
+    let n1124 = L::load(cpu, load(&a[724]));
+    let wd4_0 = qdr4
+        .madd(
+            v4_1,
+            L::c(cpu, 0.9999999999932537)
+                .madd(wd4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t1, n1124)),
+        );
+    store(&a[912], wd4_0.store());
+    let wd4_t3 = L::load(cpu, load(&a[634]));
+    let n1132 = L::load(cpu, load(&a[725]));
+    let wd4_t4 = L::load(cpu, load(&a[635]));
+    let v4_0 = L::load(cpu, load(&a[864]));
+    let wd4_1 = (-qdr4)
+        .madd(
+            v4_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(wd4_t4, -(L::c(cpu, 0.000003673205103346574).madd(wd4_t3, n1132))),
+        );
+    store(&a[913], wd4_1.store());
+    let n1582 = L::load(cpu, load(&a[710]));
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let v4_3 = L::load(cpu, load(&a[723]));
+    let X5_42_neg = L::load(cpu, load(&a[554]));
+    let v4_2 = L::load(cpu, load(&a[866]));
+    let v5_t4 = L::load(cpu, load(&a[855]));
+    let n1572 = L::load(cpu, load(&a[873]));
+    let n1586 = L::load(cpu, load(&a[874]));
+    let v5_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            n1586,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    n1582,
+                    (-v4_3)
+                        .madd(
+                            X5_01_unscaled,
+                            (-v4_2)
+                                .madd(
+                                    X5_42_neg,
+                                    (-L::c(cpu, 0.07749999999947717)).madd(v5_t4, n1572),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[914], v5_4.store());
+    let X5_32_neg = L::load(cpu, load(&a[553]));
+    let w4_2 = L::load(cpu, load(&a[550]));
+    let w5_t2 = L::load(cpu, load(&a[881]));
+    let n1624 = L::load(cpu, load(&a[885]));
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let w4_3 = L::load(cpu, load(&a[706]));
+    let n1632 = w4_3
+        .madd(
+            X5_00,
+            (-w4_2).madd(X5_32_neg, (-L::c(cpu, 0.07749999999947717)).madd(w5_t2, n1624)),
+        );
+    store(&a[915], n1632.store());
+    let wd5_t1 = wd4_0 * X5_00;
+    let wd5_t2 = wd4_1 * X5_01_unscaled;
+    store(&a[916], wd5_t2.store());
+    let n1686 = (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t2, wd5_t1);
+    store(&a[917], n1686.store());
+    let wd5_t3 = wd4_0 * X5_01_unscaled;
+    store(&a[918], wd5_t3.store());
+    let wd5_t4 = wd4_1 * X5_00;
+    let n1695 = L::c(cpu, 0.000003673205103346574).madd(wd5_t4, wd5_t3);
+    store(&a[919], n1695.store());
+    let n1723 = (-L::c(cpu, 0.07749999999947717))
+        .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t1);
+    store(&a[920], n1723.store());
+    let n1737 = L::c(cpu, 0.0000012580727478962017) * wd4_0;
+    store(&a[921], n1737.store());
 }
-/// Task 25 `f_4^1..3,5..10+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `f_4^1,5,7..8,5^1,7+v_5`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1900,93 +1757,78 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t1 = L::load(cpu, load(&a[693]));
-    let f4_1_t7 = L::load(cpu, load(&a[918]));
-    let f4_1_t14 = f4_1_t1 * f4_1_t7;
-    let w4_4 = L::load(cpu, load(&a[835]));
-    let f4_1_t3 = L::load(cpu, load(&a[695]));
-    let f4_1_t16 = w4_4 * f4_1_t3;
-    let w4_1 = L::load(cpu, load(&a[629]));
-    let f4_1_t6 = L::load(cpu, load(&a[917]));
-    let f4_1_t17 = w4_1 * f4_1_t6;
-    let f4_1_t9 = L::load(cpu, load(&a[839]));
-    let f4_1_t18 = f4_1_t1 * f4_1_t9;
-    let f4_1_t2 = L::load(cpu, load(&a[694]));
-    let w4_3 = L::load(cpu, load(&a[688]));
-    let f4_1_t19 = w4_3.madd(f4_1_t2, f4_1_t18);
-    let f4_1_t4 = L::load(cpu, load(&a[916]));
-    let f4_1_t20 = f4_1_t4 * f4_1_t7;
-    let f4_1_t15 = L::load(cpu, load(&a[699]));
-    let f4_1_2 = f4_1_t14 - f4_1_t15;
-    store(&a[960], f4_1_2.store());
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_2 = f4_1_t15 + f4_2_t1;
-    store(&a[961], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[690]));
-    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    store(&a[962], f4_3_2.store());
-    let f4_5_t3 = L::load(cpu, load(&a[700]));
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    store(&a[963], f4_5_0.store());
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    store(&a[964], f4_6_1.store());
-    let wd4_1 = L::load(cpu, load(&a[691]));
-    let f4_1_t12 = L::load(cpu, load(&a[697]));
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    store(&a[965], f4_6_2.store());
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_1_t8 = L::load(cpu, load(&a[696]));
-    let f4_7_t2 = f4_1_t2 * f4_1_t8;
-    let f4_7_t3 = w4_3 * f4_1_t3;
-    let f4_7_t4 = L::c(cpu, 2.0) * f4_1_t20;
-    let n1270 = L::load(cpu, load(&a[921]));
-    let f4_7_t5 = L::c(cpu, 2.0) * n1270;
-    let n1260 = L::load(cpu, load(&a[920]));
-    let f4_7_t6 = L::c(cpu, 2.0).madd(n1260, f4_1_t3 * f4_1_t8);
-    let w4_0 = L::load(cpu, load(&a[627]));
-    let f4_7_t7 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    let n1420 = L::load(cpu, load(&a[854]));
-    let f4_7_1 = n1420 - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
-    store(&a[966], f4_7_1.store());
-    let wd4_4 = L::load(cpu, load(&a[853]));
-    let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
-    store(&a[967], f4_7_2.store());
-    let f4_7_0 = L::load(cpu, load(&a[936]));
-    let ebar4_0 = L::load(cpu, load(&a[692]));
-    let ebar4_1 = L::load(cpu, load(&a[912]));
-    let n1428 = ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0);
-    store(&a[968], n1428.store());
-    let f4_8_t1 = f4_1_t3 * f4_1_t9;
-    let n1252 = L::load(cpu, load(&a[919]));
-    let f4_8_t2 = L::c(cpu, 2.0) * n1252;
-    let wd4_5 = L::load(cpu, load(&a[851]));
-    let f4_8_0 = wd4_5
-        + ((-w4_1).madd(f4_1_t4, f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5))));
-    store(&a[969], f4_8_0.store());
-    let wd4_3 = L::load(cpu, load(&a[852]));
-    let f4_8_2 = f4_1_t6.madd(f4_1_t7, f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
-    store(&a[970], f4_8_2.store());
-    let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
-    store(&a[971], f4_8_3.store());
-    let n1483 = ebar4_0 * f4_8_0;
-    store(&a[972], n1483.store());
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t17;
-    let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
-    store(&a[973], f4_9_0.store());
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
-    store(&a[974], f4_9_1.store());
-    let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
-    store(&a[975], f4_10_3.store());
-    let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
-    store(&a[976], f4_10_5.store());
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let n3822 = L::load(cpu, load(&a[946]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3858 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, n3822)));
-    store(&a[977], n3858.store());
+    let v4_2 = L::load(cpu, load(&a[866]));
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[928], f4_1_t3.store());
+    let v4_5 = L::load(cpu, load(&a[865]));
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    let w4_1 = L::load(cpu, load(&a[833]));
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    store(&a[929], f4_1_t8.store());
+    let w4_2 = L::load(cpu, load(&a[550]));
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[930], f4_5_t1.store());
+    let f4_1_t4 = L::load(cpu, load(&a[728]));
+    let f4_1_t5 = L::load(cpu, load(&a[709]));
+    let w4_0 = L::load(cpu, load(&a[832]));
+    let f4_7_t1 = (-L::c(cpu, 2.0))
+        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
+    store(&a[931], f4_7_t1.store());
+    let n1361 = (-L::c(cpu, 2.0))
+        .madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4));
+    store(&a[932], n1361.store());
+    let n1406 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5));
+    store(&a[933], n1406.store());
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let v4_4 = L::load(cpu, load(&a[705]));
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let v4_3 = L::load(cpu, load(&a[723]));
+    let X5_32_neg = L::load(cpu, load(&a[553]));
+    let v5_t2 = L::load(cpu, load(&a[854]));
+    let v5_t3 = L::load(cpu, load(&a[871]));
+    let v5_3 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v4_5 * X5_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    v4_4 * X5_01_unscaled,
+                    v4_3
+                        .madd(
+                            X5_00,
+                            (-v4_2)
+                                .madd(
+                                    X5_32_neg,
+                                    (-L::c(cpu, 0.07749999999947717))
+                                        .madd(v5_t2, L::c(cpu, -0.34249999999768943) * v5_t3),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[934], v5_3.store());
+    let v4_1 = L::load(cpu, load(&a[850]));
+    let n1589 = L::load(cpu, load(&a[875]));
+    let v5_5 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            v4_5,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    v4_4,
+                    (-L::c(cpu, 0.07749999999947717))
+                        .madd(
+                            v4_2,
+                            L::c(cpu, 0.00000028467339550935945).madd(v4_1, n1589),
+                        ),
+                ),
+        );
+    store(&a[935], v5_5.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[936], f5_1_t4.store());
+    let w5_1 = L::load(cpu, load(&a[884]));
+    let n1921 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
+    store(&a[937], n1921.store());
 }
-/// Task 26 `adot_4^1..3,5..6,8..10+F_4`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `f_4^1..2,4..8+adot_4^2,6+F_4+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2001,125 +1843,77 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = L::load(cpu, load(&a[162]));
-    let f4_1_2 = L::load(cpu, load(&a[960]));
-    let ebar4_2 = L::load(cpu, load(&a[913]));
-    let adot4_1_t1 = L::load(cpu, load(&a[924]));
-    let f4_1_0 = L::load(cpu, load(&a[923]));
-    let ebar4_0 = L::load(cpu, load(&a[692]));
-    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
-    store(&a[385], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[163]));
-    let f4_2_2 = L::load(cpu, load(&a[961]));
-    let n1291 = L::load(cpu, load(&a[927]));
-    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, n1291));
-    store(&a[386], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[164]));
-    let f4_3_2 = L::load(cpu, load(&a[962]));
-    let n1299 = L::load(cpu, load(&a[928]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1299));
-    store(&a[387], adot4_3.store());
-    let p4_5 = L::load(cpu, load(&a[166]));
-    let f4_5_2 = L::load(cpu, load(&a[934]));
-    let f4_5_1 = L::load(cpu, load(&a[933]));
-    let ebar4_1 = L::load(cpu, load(&a[912]));
-    let f4_5_0 = L::load(cpu, load(&a[963]));
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
-    store(&a[389], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let f4_6_2 = L::load(cpu, load(&a[965]));
-    let f4_6_1 = L::load(cpu, load(&a[964]));
-    let f4_6_0 = L::load(cpu, load(&a[935]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
-    store(&a[390], adot4_6.store());
-    let p4_8 = L::load(cpu, load(&a[169]));
-    let f4_8_5 = L::load(cpu, load(&a[940]));
-    let ebar4_5 = L::load(cpu, load(&a[838]));
-    let f4_8_4 = L::load(cpu, load(&a[939]));
-    let ebar4_4 = L::load(cpu, load(&a[915]));
-    let f4_8_3 = L::load(cpu, load(&a[971]));
-    let ebar4_3 = L::load(cpu, load(&a[914]));
-    let f4_8_2 = L::load(cpu, load(&a[970]));
-    let n1483 = L::load(cpu, load(&a[972]));
-    let adot4_8 = p4_8
-        * (ebar4_5
-            .madd(
-                f4_8_5,
-                ebar4_4.madd(f4_8_4, ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, n1483))),
-            ));
-    store(&a[392], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[170]));
-    let f4_9_5 = L::load(cpu, load(&a[941]));
-    let f4_9_4 = L::load(cpu, load(&a[942]));
-    let f4_7_0 = L::load(cpu, load(&a[936]));
-    let f4_9_1 = L::load(cpu, load(&a[974]));
-    let f4_9_0 = L::load(cpu, load(&a[973]));
-    let adot4_9 = p4_9
-        * (ebar4_5
-            .madd(
-                f4_9_5,
-                ebar4_4
-                    .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_6_2,
-                                (-ebar4_2)
-                                    .madd(f4_7_0, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
-                            ),
-                    ),
-            ));
-    store(&a[393], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[171]));
-    let f4_10_5 = L::load(cpu, load(&a[976]));
-    let f4_7_2 = L::load(cpu, load(&a[967]));
-    let f4_10_3 = L::load(cpu, load(&a[975]));
-    let n1587 = L::load(cpu, load(&a[945]));
-    let adot4_10 = p4_10
-        * (ebar4_5.madd(f4_10_5, ebar4_4.madd(f4_7_2, ebar4_3.madd(f4_10_3, n1587))));
-    store(&a[394], adot4_10.store());
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let f4_7_1 = L::load(cpu, load(&a[966]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let f4_4_1 = L::load(cpu, load(&a[931]));
+    let w4_0 = L::load(cpu, load(&a[832]));
+    let v4_0 = L::load(cpu, load(&a[864]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[944], ebar4_0.store());
+    let f4_1_t3 = L::load(cpu, load(&a[928]));
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    let w4_1 = L::load(cpu, load(&a[833]));
+    let f4_1_t1 = L::load(cpu, load(&a[867]));
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    store(&a[945], f4_1_t11.store());
+    let f4_1_t2 = L::load(cpu, load(&a[852]));
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    store(&a[946], f4_1_t12.store());
+    let f4_1_t9 = L::load(cpu, load(&a[868]));
+    let f4_1_1 = f4_1_t9 + f4_1_t10;
+    store(&a[947], f4_1_1.store());
+    let f4_1_t7 = L::load(cpu, load(&a[853]));
+    let f4_1_t8 = L::load(cpu, load(&a[929]));
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    store(&a[948], f4_3_0.store());
+    let wd4_1 = L::load(cpu, load(&a[913]));
+    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    store(&a[949], adot4_2_t1.store());
+    let ebar4_1 = L::load(cpu, load(&a[851]));
+    let n1270 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
+    store(&a[950], n1270.store());
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    store(&a[951], f4_4_t1.store());
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    store(&a[952], f4_4_t2.store());
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
+    store(&a[953], f4_4_0.store());
+    let wd4_0 = L::load(cpu, load(&a[912]));
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
+    store(&a[954], f4_4_1.store());
+    let f4_5_t1 = L::load(cpu, load(&a[930]));
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    store(&a[955], f4_5_1_unscaled.store());
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    let f4_6_t1 = L::c(cpu, 2.0) * f4_1_t11;
+    store(&a[956], f4_6_t1.store());
+    let n1323 = L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled);
+    store(&a[957], n1323.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    store(&a[958], f4_7_3_unscaled.store());
+    let f4_7_t1 = L::load(cpu, load(&a[931]));
+    let n1362 = L::load(cpu, load(&a[747]));
+    let f4_7_1 = f4_7_t1 + n1362;
+    store(&a[959], f4_7_1.store());
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[960], f4_8_4_unscaled.store());
+    let wd4_5 = L::load(cpu, load(&a[744]));
+    let f4_8_0 = wd4_5 - f4_7_t1;
+    store(&a[961], f4_8_0.store());
     let a4_4 = L::load(cpu, load(&a[275]));
-    let f4_1_1 = L::load(cpu, load(&a[922]));
     let a4_3 = L::load(cpu, load(&a[274]));
-    let f4_2_1 = L::load(cpu, load(&a[926]));
     let a4_2 = L::load(cpu, load(&a[273]));
     let a4_1 = L::load(cpu, load(&a[272]));
-    let f4_10_1 = L::load(cpu, load(&a[943]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3856 = a4_10
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let n3581 = L::c(cpu, 2.0)
         .madd(
-            f4_10_1,
-            a4_9
-                .madd(
-                    f4_9_1,
-                    a4_7
-                        .madd(
-                            f4_7_1,
-                            a4_6
-                                .madd(
-                                    f4_6_1,
-                                    a4_5
-                                        .madd(
-                                            f4_5_1,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_1,
-                                                    (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
+            a4_5 * f4_5_1_unscaled,
+            a4_4.madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1))),
         );
-    store(&a[992], n3856.store());
+    store(&a[962], n3581.store());
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let n3583 = a4_6 * f4_6_0_unscaled;
+    store(&a[963], n3583.store());
 }
-/// Task 27 `adot_4^4,7+F_4+…`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `f_4^1,3..5,9+adot_4^4..5+F_4+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2134,117 +1928,78 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w4_2 = L::load(cpu, load(&a[550]));
+    let v4_2 = L::load(cpu, load(&a[866]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[976], ebar4_2.store());
+    let f4_1_t11 = L::load(cpu, load(&a[945]));
+    let f4_1_t12 = L::load(cpu, load(&a[946]));
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    store(&a[977], f4_2_2.store());
+    let wd4_0 = L::load(cpu, load(&a[912]));
+    let f4_1_t7 = L::load(cpu, load(&a[853]));
+    let f4_1_t8 = L::load(cpu, load(&a[929]));
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    store(&a[978], f4_1_0.store());
+    let wd4_2 = L::load(cpu, load(&a[638]));
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    store(&a[979], f4_3_2.store());
+    let f4_4_t2 = L::load(cpu, load(&a[952]));
+    let f4_4_t1 = L::load(cpu, load(&a[951]));
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
     let p4_4 = L::load(cpu, load(&a[165]));
-    let f4_4_2 = L::load(cpu, load(&a[929]));
-    let ebar4_2 = L::load(cpu, load(&a[913]));
-    let n1319 = L::load(cpu, load(&a[932]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, n1319));
+    let f4_4_1 = L::load(cpu, load(&a[954]));
+    let ebar4_1 = L::load(cpu, load(&a[851]));
+    let f4_4_0 = L::load(cpu, load(&a[953]));
+    let ebar4_0 = L::load(cpu, load(&a[944]));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[388], adot4_4.store());
-    let wd4_2 = L::load(cpu, load(&a[690]));
-    let f4_5_t3 = L::load(cpu, load(&a[700]));
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let f4_7_5 = L::load(cpu, load(&a[938]));
-    let ebar4_5 = L::load(cpu, load(&a[838]));
-    let ebar4_4 = L::load(cpu, load(&a[915]));
-    let f4_7_3 = L::load(cpu, load(&a[937]));
-    let ebar4_3 = L::load(cpu, load(&a[914]));
-    let f4_7_2 = L::load(cpu, load(&a[967]));
-    let n1428 = L::load(cpu, load(&a[968]));
-    let adot4_7 = p4_7
-        * (ebar4_5
-            .madd(
-                f4_7_5,
-                ebar4_4.madd(f4_7_4, ebar4_3.madd(f4_7_3, ebar4_2.madd(f4_7_2, n1428))),
-            ));
-    store(&a[391], adot4_7.store());
-    let f4_8_0 = L::load(cpu, load(&a[969]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let f4_7_0 = L::load(cpu, load(&a[936]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let f4_6_0 = L::load(cpu, load(&a[935]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let f4_5_0 = L::load(cpu, load(&a[963]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let f4_4_0 = L::load(cpu, load(&a[930]));
-    let a4_4 = L::load(cpu, load(&a[275]));
-    let f4_3_0 = L::load(cpu, load(&a[925]));
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    store(&a[980], f4_5_0.store());
+    let f4_5_1_unscaled = L::load(cpu, load(&a[955]));
+    let n1310 = L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0);
+    store(&a[981], n1310.store());
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    store(&a[982], f4_9_5_unscaled.store());
     let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let f4_1_0 = L::load(cpu, load(&a[923]));
     let a4_1 = L::load(cpu, load(&a[272]));
-    let f4_9_0 = L::load(cpu, load(&a[973]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let n3575 = L::c(cpu, 2.0)
+        .madd(
+            a4_4 * f4_4_2_unscaled,
+            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+        );
+    store(&a[983], n3575.store());
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let f4_3_0 = L::load(cpu, load(&a[948]));
+    let n3583 = L::load(cpu, load(&a[963]));
+    let n3587 = L::c(cpu, 2.0)
+        .madd(
+            n3583,
+            a4_5
+                .madd(
+                    f4_5_0,
+                    a4_4
+                        .madd(
+                            f4_4_0,
+                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
+                        ),
+                ),
+        );
+    store(&a[984], n3587.store());
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let n3594 = a4_7 * f4_5_0;
+    store(&a[985], n3594.store());
+    let a4_8 = L::load(cpu, load(&a[279]));
     let a4_9 = L::load(cpu, load(&a[280]));
-    let n3845 = a4_9
-        .madd(
-            f4_9_0,
-            a4_8
-                .madd(
-                    f4_8_0,
-                    a4_7
-                        .madd(
-                            f4_7_0,
-                            a4_6
-                                .madd(
-                                    f4_6_0,
-                                    a4_5
-                                        .madd(
-                                            f4_5_0,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_0,
-                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1008], n3845.store());
-    let f4_8_2 = L::load(cpu, load(&a[970]));
-    let f4_6_2 = L::load(cpu, load(&a[965]));
-    let f4_5_2 = L::load(cpu, load(&a[934]));
-    let f4_3_2 = L::load(cpu, load(&a[962]));
-    let f4_2_2 = L::load(cpu, load(&a[961]));
-    let f4_1_2 = L::load(cpu, load(&a[960]));
-    let f4_10_2 = L::load(cpu, load(&a[944]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3857 = a4_10
-        .madd(
-            f4_10_2,
-            (-a4_9)
-                .madd(
-                    f4_7_0,
-                    a4_8
-                        .madd(
-                            f4_8_2,
-                            a4_7
-                                .madd(
-                                    f4_7_2,
-                                    a4_6
-                                        .madd(
-                                            f4_6_2,
-                                            a4_5
-                                                .madd(
-                                                    f4_5_2,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_2,
-                                                            a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1009], n3857.store());
-    let f4_9_4 = L::load(cpu, load(&a[942]));
-    let f4_8_4 = L::load(cpu, load(&a[939]));
-    let n3859 = a4_10.madd(f4_7_2, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[1010], n3859.store());
+    let n3626 = (-L::c(cpu, 2.0))
+        .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1));
+    store(&a[986], n3626.store());
 }
-/// Task 28 `X_7`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `wd_5..6+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2259,20 +2014,89 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = L::load(cpu, load(&a[96]));
-    let sincos_q7 = q7.sin_cos();
-    let sin_q7 = sincos_q7.0;
-    store(&a[1024], sin_q7.store());
-    let X7_00 = sincos_q7.1;
-    store(&a[1025], X7_00.store());
-    let X7_t1 = L::c(cpu, 0.0000002791635878543396)
-        .madd(sin_q7, L::c(cpu, 0.097) * X7_00);
-    store(&a[1026], X7_t1.store());
-    let X7_42 = (-L::c(cpu, 0.0000002791635878543396))
-        .madd(X7_00, L::c(cpu, 0.097) * sin_q7);
-    store(&a[1027], X7_42.store());
+    let wd4_0 = L::load(cpu, load(&a[912]));
+    let f4_1_t7 = L::load(cpu, load(&a[853]));
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
+    store(&a[992], f4_5_2.store());
+    let wd4_2 = L::load(cpu, load(&a[638]));
+    let wd4_1 = L::load(cpu, load(&a[913]));
+    let n1737 = L::load(cpu, load(&a[921]));
+    let wd4_4 = L::load(cpu, load(&a[746]));
+    let wd5_t5 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            wd4_4,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(wd4_2, L::c(cpu, 0.00000028467339550935945).madd(wd4_1, n1737)),
+        );
+    let wd5_t6 = L::load(cpu, load(&a[748]));
+    let wd5_5 = wd5_t5 - wd5_t6;
+    store(&a[993], wd5_5.store());
+    let v5_4 = L::load(cpu, load(&a[914]));
+    let qdr5 = L::load(cpu, load(&a[848]));
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let wd4_5 = L::load(cpu, load(&a[744]));
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let wd4_3 = L::load(cpu, load(&a[745]));
+    let X5_32_neg = L::load(cpu, load(&a[553]));
+    let wd5_t2 = L::load(cpu, load(&a[916]));
+    let wd5_t3 = L::load(cpu, load(&a[918]));
+    let wd5_3 = qdr5
+        .madd(
+            v5_4,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_5 * X5_01_unscaled,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(
+                            wd4_4 * X5_01_unscaled,
+                            wd4_3
+                                .madd(
+                                    X5_00,
+                                    (-wd4_2)
+                                        .madd(
+                                            X5_32_neg,
+                                            (-L::c(cpu, 0.07749999999947717))
+                                                .madd(wd5_t2, L::c(cpu, -0.34249999999768943) * wd5_t3),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[994], wd5_3.store());
+    let X5_42_neg = L::load(cpu, load(&a[554]));
+    let n1723 = L::load(cpu, load(&a[920]));
+    let v5_3 = L::load(cpu, load(&a[934]));
+    let wd5_4 = (-qdr5)
+        .madd(
+            v5_3,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_5 * X5_00,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(
+                            wd4_4 * X5_00,
+                            (-wd4_3)
+                                .madd(X5_01_unscaled, (-wd4_2).madd(X5_42_neg, n1723)),
+                        ),
+                ),
+        );
+    store(&a[995], wd5_4.store());
+    let n1929 = wd5_t6 - wd5_t5;
+    store(&a[996], n1929.store());
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let n2211 = wd5_3 * X6_00;
+    store(&a[997], n2211.store());
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let n2212 = wd5_4 * X6_01_unscaled;
+    store(&a[998], n2212.store());
+    let n2216 = wd5_5 * X6_01_unscaled;
+    store(&a[999], n2216.store());
+    let n2226 = wd5_5 * X6_00;
+    store(&a[1000], n2226.store());
+    let wd6_t1 = L::c(cpu, 0.000003673205103346574) * wd5_5;
+    store(&a[1001], wd6_t1.store());
 }
-/// Task 29 `w_6..7+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `adot_4^1,3,6..10+F_4+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2287,77 +2111,99 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let q_d7 = L::load(cpu, load(&a[98]));
-    let q7 = L::load(cpu, load(&a[96]));
-    let lambda7 = L::load(cpu, load(&a[208]));
-    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[1040], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[97]));
-    let s7 = qd7 - qdr7;
-    store(&a[1041], s7.store());
-    let sin_q6 = L::load(cpu, load(&a[816]));
-    let w5_1 = L::load(cpu, load(&a[637]));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let w5_0 = L::load(cpu, load(&a[632]));
-    let w5_2 = L::load(cpu, load(&a[638]));
-    let w6_0 = L::c(cpu, 0.9999999999932537)
+    let w4_3 = L::load(cpu, load(&a[706]));
+    let v4_3 = L::load(cpu, load(&a[723]));
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[1008], ebar4_3.store());
+    let w4_5 = L::load(cpu, load(&a[896]));
+    let v4_5 = L::load(cpu, load(&a[865]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[1009], ebar4_5.store());
+    let ebar4_1 = L::load(cpu, load(&a[851]));
+    let f4_1_1 = L::load(cpu, load(&a[947]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let f4_1_0 = L::load(cpu, load(&a[978]));
+    let ebar4_0 = L::load(cpu, load(&a[944]));
+    let n1258 = ebar4_0.madd(f4_1_0, adot4_1_t1);
+    store(&a[1010], n1258.store());
+    let adot4_2_t1 = L::load(cpu, load(&a[949]));
+    let n1277 = adot4_2_t1 - adot4_1_t1;
+    store(&a[1011], n1277.store());
+    let wd4_2 = L::load(cpu, load(&a[638]));
+    let f4_6_t1 = L::load(cpu, load(&a[956]));
+    let f4_6_1 = wd4_2 - f4_6_t1;
+    let wd4_1 = L::load(cpu, load(&a[913]));
+    let f4_1_t9 = L::load(cpu, load(&a[868]));
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
+    store(&a[1012], f4_6_2.store());
+    let p4_6 = L::load(cpu, load(&a[167]));
+    let ebar4_2 = L::load(cpu, load(&a[976]));
+    let n1323 = L::load(cpu, load(&a[957]));
+    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, n1323)));
+    store(&a[390], adot4_6.store());
+    let wd4_4 = L::load(cpu, load(&a[746]));
+    let n1361 = L::load(cpu, load(&a[932]));
+    let f4_7_2 = wd4_4 + n1361;
+    let f4_7_1 = L::load(cpu, load(&a[959]));
+    let f4_7_3_unscaled = L::load(cpu, load(&a[958]));
+    let n1373 = (-L::c(cpu, 2.0))
+        .madd(ebar4_3 * f4_7_3_unscaled, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1));
+    store(&a[1013], n1373.store());
+    let n1406 = L::load(cpu, load(&a[933]));
+    let wd4_3 = L::load(cpu, load(&a[745]));
+    let f4_8_2 = n1406 - wd4_3;
+    let f4_8_3 = f4_6_t1 - wd4_2;
+    let f4_8_0 = L::load(cpu, load(&a[961]));
+    let f4_8_4_unscaled = L::load(cpu, load(&a[960]));
+    let ebar4_4 = L::load(cpu, load(&a[708]));
+    let n1420 = (-L::c(cpu, 2.0))
         .madd(
-            w5_2 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(w5_1 * sin_q6, w5_0 * X6_00),
+            ebar4_4 * f4_8_4_unscaled,
+            ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, ebar4_0 * f4_8_0)),
         );
-    store(&a[1042], w6_0.store());
-    let w6_t1 = L::c(cpu, 0.000003673205103346574).madd(w5_1 * X6_00, w5_0 * sin_q6);
-    let w6_t2 = L::c(cpu, 0.9999999999932537) * (w5_2 * X6_00);
-    let w6_1 = w6_t2 - w6_t1;
-    store(&a[1043], w6_1.store());
-    let f6_1_t7 = w6_t1 - w6_t2;
-    store(&a[1044], f6_1_t7.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let w7_t1 = w6_0 * X7_00;
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let w7_t2 = w6_1 * sin_q7;
-    let w7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1);
-    let w6_2 = L::load(cpu, load(&a[639]));
-    let w7_t4 = L::c(cpu, 0.9999999999932537) * (w6_2 * sin_q7);
-    let w7_0 = w7_t3 - w7_t4;
-    store(&a[1045], w7_0.store());
-    let w7_t5 = w6_0 * sin_q7;
-    let w7_t6 = w6_1 * X7_00;
-    let w7_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t6, w7_t5));
-    store(&a[1046], w7_t7.store());
-    let X7_t1 = L::load(cpu, load(&a[1026]));
-    let n2900 = (-w6_2)
+    store(&a[1014], n1420.store());
+    let n1454 = ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2);
+    store(&a[1015], n1454.store());
+    let p4_10 = L::load(cpu, load(&a[171]));
+    let adot4_10 = p4_10
+        * (ebar4_5.madd(f4_8_0, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
+    store(&a[394], adot4_10.store());
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let f4_5_2 = L::load(cpu, load(&a[992]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let n3575 = L::load(cpu, load(&a[983]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let n3606 = a4_8
+        .madd(f4_8_2, a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, n3575))));
+    store(&a[1016], n3606.store());
+    let n3587 = L::load(cpu, load(&a[984]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let n3621 = (-a4_9).madd(f4_7_2, a4_8.madd(f4_8_0, n3587));
+    store(&a[1017], n3621.store());
+    let n3581 = L::load(cpu, load(&a[962]));
+    let n3622 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n3581)));
+    store(&a[1018], n3622.store());
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n3631 = (-a4_10)
         .madd(
-            X7_t1,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(w7_t5, L::c(cpu, 0.07599999999948728) * w7_t2),
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    (-L::c(cpu, 2.0)).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_8_3),
+                ),
         );
-    store(&a[1047], n2900.store());
-    let X7_42 = L::load(cpu, load(&a[1027]));
-    let n2916 = w6_2
+    store(&a[1019], n3631.store());
+    let n3594 = L::load(cpu, load(&a[985]));
+    let n3632 = a4_10
         .madd(
-            X7_42,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t6),
+            f4_7_2,
+            (-a4_9).madd(f4_5_2, (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, n3594)),
         );
-    store(&a[1048], n2916.store());
-    let n2933 = L::c(cpu, 0.07599999999948728)
-        .madd(
-            w6_2,
-            (-L::c(cpu, 0.0000003563008950246177))
-                .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
-        );
-    store(&a[1049], n2933.store());
-    let w7_2 = qdr7
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
-    store(&a[1050], w7_2.store());
-    let f7_1_t7 = w7_t4 - w7_t3;
-    store(&a[1051], f7_1_t7.store());
+    store(&a[1020], n3632.store());
 }
-/// Task 30 `v_5..7+f_5^1,6^1+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `adot_4^1..3,5,7..9`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2372,98 +2218,54 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t2 = L::load(cpu, load(&a[648]));
-    let v5_t1 = L::load(cpu, load(&a[647]));
-    let n1637 = L::load(cpu, load(&a[685]));
-    let v5_0 = L::c(cpu, 0.9999999999932537)
-        .madd(n1637, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
-    let n1647 = L::load(cpu, load(&a[686]));
-    let v5_t4 = L::load(cpu, load(&a[650]));
-    let v5_t3 = L::load(cpu, load(&a[649]));
-    let v5_1 = L::c(cpu, 0.9999999999932537)
-        .madd(n1647, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
-    store(&a[1056], v5_1.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v4_2 = L::load(cpu, load(&a[684]));
-    let v4_1 = L::load(cpu, load(&a[642]));
-    let v5_2 = qd5
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
-    let qdr5 = L::load(cpu, load(&a[624]));
-    let wd5_t1 = qdr5 * v5_0;
-    store(&a[1057], wd5_t1.store());
-    let w5_0 = L::load(cpu, load(&a[632]));
-    let ebar5_0 = w5_0 - v5_0;
-    store(&a[1058], ebar5_0.store());
-    let w5_1 = L::load(cpu, load(&a[637]));
-    let ebar5_1 = w5_1 - v5_1;
-    store(&a[1059], ebar5_1.store());
-    let w5_2 = L::load(cpu, load(&a[638]));
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[1060], ebar5_2.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[1061], f5_1_t1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[1062], f5_1_t2.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[1063], f5_1_t3.store());
-    let w5_t5 = L::load(cpu, load(&a[635]));
-    let w5_t6 = L::load(cpu, load(&a[636]));
-    let f5_1_t7 = w5_t5 - w5_t6;
-    store(&a[1064], f5_1_t7.store());
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    store(&a[1065], f5_1_t10.store());
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    store(&a[1066], f5_1_t13.store());
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    store(&a[1067], f5_1_t14.store());
-    let sin_q6 = L::load(cpu, load(&a[816]));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let v6_0 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v5_2 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
-        );
-    store(&a[1068], v6_0.store());
-    let v6_1 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v5_2 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
-        );
-    store(&a[1069], v6_1.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v6_2 = qd6
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
-    store(&a[1070], v6_2.store());
-    let qdr6 = L::load(cpu, load(&a[626]));
-    let wd6_t1 = qdr6 * v6_0;
-    store(&a[1071], wd6_t1.store());
-    let w6_2 = L::load(cpu, load(&a[639]));
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[1072], ebar6_2.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1073], f6_1_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1074], f6_1_t2.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[1075], f6_1_t3.store());
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    store(&a[1076], f6_1_t10.store());
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let v7_t4 = L::c(cpu, 0.9999999999932537) * (v6_2 * sin_q7);
-    store(&a[1077], v7_t4.store());
-    let v7_t5 = v6_0 * sin_q7;
-    store(&a[1078], v7_t5.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let v7_t6 = v6_1 * X7_00;
-    store(&a[1079], v7_t6.store());
-    let n2814 = v6_2 * X7_00;
-    store(&a[1080], n2814.store());
-    let n2841 = L::c(cpu, 0.07599999999948728) * v7_t6;
-    store(&a[1081], n2841.store());
+    let ebar4_2 = L::load(cpu, load(&a[976]));
+    let f4_2_2 = L::load(cpu, load(&a[977]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[162]));
+    let n1258 = L::load(cpu, load(&a[1010]));
+    let adot4_1 = p4_1 * (n1258 - adot4_1_t2);
+    store(&a[385], adot4_1.store());
+    let p4_2 = L::load(cpu, load(&a[163]));
+    let n1270 = L::load(cpu, load(&a[950]));
+    let adot4_2 = p4_2 * (adot4_1_t2 + n1270);
+    store(&a[386], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[164]));
+    let f4_3_2 = L::load(cpu, load(&a[979]));
+    let n1277 = L::load(cpu, load(&a[1011]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1277));
+    store(&a[387], adot4_3.store());
+    let p4_5 = L::load(cpu, load(&a[166]));
+    let f4_5_2 = L::load(cpu, load(&a[992]));
+    let n1310 = L::load(cpu, load(&a[981]));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, n1310));
+    store(&a[389], adot4_5.store());
+    let p4_7 = L::load(cpu, load(&a[168]));
+    let f4_4_0 = L::load(cpu, load(&a[953]));
+    let ebar4_5 = L::load(cpu, load(&a[1009]));
+    let f4_5_0 = L::load(cpu, load(&a[980]));
+    let ebar4_4 = L::load(cpu, load(&a[708]));
+    let n1373 = L::load(cpu, load(&a[1013]));
+    let adot4_7 = p4_7 * ((-ebar4_5).madd(f4_4_0, ebar4_4.madd(f4_5_0, n1373)));
+    store(&a[391], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[169]));
+    let f4_4_1 = L::load(cpu, load(&a[954]));
+    let n1420 = L::load(cpu, load(&a[1014]));
+    let adot4_8 = p4_8 * (ebar4_5.madd(f4_4_1, n1420));
+    store(&a[392], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[170]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[982]));
+    let n1454 = L::load(cpu, load(&a[1015]));
+    let f4_6_2 = L::load(cpu, load(&a[1012]));
+    let ebar4_3 = L::load(cpu, load(&a[1008]));
+    let adot4_9 = p4_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar4_5 * f4_9_5_unscaled,
+                (-ebar4_4).madd(f4_5_2, ebar4_3.madd(f4_6_2, -n1454)),
+            ));
+    store(&a[393], adot4_9.store());
 }
-/// Task 31 `v_5..7+w_5..6+f_5^1,3,7+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `v_5..6+w_5..7+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2478,74 +2280,50 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
+    let v5_t2 = L::load(cpu, load(&a[854]));
+    let v5_t1 = L::load(cpu, load(&a[869]));
+    let n1539 = L::load(cpu, load(&a[870]));
+    let v5_0 = L::c(cpu, 0.9999999999932537)
+        .madd(n1539, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
+    store(&a[1024], v5_0.store());
     let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let v4_4 = L::load(cpu, load(&a[833]));
-    let n1691 = L::load(cpu, load(&a[702]));
-    let v4_5 = L::load(cpu, load(&a[834]));
-    let v5_5 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(v4_5, (-L::c(cpu, 0.9999999999932537)).madd(v4_4, n1691));
-    store(&a[1088], v5_5.store());
-    let n1746 = L::load(cpu, load(&a[842]));
-    let n1745 = L::load(cpu, load(&a[704]));
-    let n1750 = L::load(cpu, load(&a[666]));
-    let w5_4 = L::c(cpu, 0.9999999999932537)
-        .madd(n1750, (-L::c(cpu, 0.000003673205103346574)).madd(n1746, n1745));
-    store(&a[1089], w5_4.store());
-    let wd4_2 = L::load(cpu, load(&a[690]));
-    let wd4_1 = L::load(cpu, load(&a[691]));
-    let wd5_2 = qddr5
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
-    store(&a[1090], wd5_2.store());
-    let v5_4 = L::load(cpu, load(&a[841]));
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[1091], f5_1_t5.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[1092], f5_1_t6.store());
-    let w5_2 = L::load(cpu, load(&a[638]));
-    let n1887 = w5_2 * f5_1_t5;
-    store(&a[1093], n1887.store());
-    let w5_1 = L::load(cpu, load(&a[637]));
-    let f5_1_t16 = w5_1 * f5_1_t6;
-    store(&a[1094], f5_1_t16.store());
-    let w5_0 = L::load(cpu, load(&a[632]));
-    let n1898 = w5_0 * f5_1_t6;
-    store(&a[1095], n1898.store());
-    let f5_1_t14 = L::load(cpu, load(&a[1067]));
-    let f5_1_t13 = L::load(cpu, load(&a[1066]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    store(&a[1096], f5_3_2.store());
-    let f5_1_t7 = L::load(cpu, load(&a[1064]));
-    let n2006 = f5_1_t5 * f5_1_t7;
-    store(&a[1097], n2006.store());
-    let f5_7_t2 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    store(&a[1098], f5_7_t2.store());
-    let n2242 = L::load(cpu, load(&a[845]));
-    let sin_q6 = L::load(cpu, load(&a[816]));
-    let v6_3 = L::c(cpu, 0.9999999999932537).madd(v5_5 * sin_q6, n2242);
-    store(&a[1099], v6_3.store());
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let v5_3 = L::load(cpu, load(&a[840]));
-    let v6_4 = L::c(cpu, 0.9999999999932537)
+    let v4_2 = L::load(cpu, load(&a[866]));
+    let n1552 = L::load(cpu, load(&a[856]));
+    let v5_2 = qd5 + ((-L::c(cpu, 0.000003673205103346574)).madd(v4_2, n1552));
+    store(&a[1025], v5_2.store());
+    let n1606 = L::load(cpu, load(&a[882]));
+    let n1607 = L::load(cpu, load(&a[555]));
+    let w5_0 = L::c(cpu, 0.9999999999932537).madd(n1607, n1606);
+    store(&a[1026], w5_0.store());
+    let w5_2 = L::load(cpu, load(&a[857]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[1027], ebar5_2.store());
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let n2091 = v5_2 * X6_01_unscaled;
+    store(&a[1028], n2091.store());
+    let n2094 = v5_0 * X6_01_unscaled;
+    store(&a[1029], n2094.store());
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let n2101 = v5_2 * X6_00;
+    store(&a[1030], n2101.store());
+    let n2132 = L::load(cpu, load(&a[888]));
+    let w6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v5_5 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(v5_4 * X6_00, v5_3 * sin_q6)),
+            w5_2 * X6_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(n2132, w5_0 * X6_00),
         );
-    store(&a[1100], v6_4.store());
-    let v6_5 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
-    store(&a[1101], v6_5.store());
-    let n2284 = w5_4 * sin_q6;
-    store(&a[1102], n2284.store());
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let v7_t9 = L::c(cpu, 0.9999999999932537) * (v6_5 * sin_q7);
-    store(&a[1103], v7_t9.store());
+    store(&a[1031], w6_0.store());
+    let n2141 = L::load(cpu, load(&a[889]));
+    let w6_1 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w5_2 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574).madd(n2141, w5_0 * X6_01_unscaled)),
+        );
+    store(&a[1032], w6_1.store());
+    let n2749 = L::c(cpu, 0.0000002791635878543396) * w6_1;
+    store(&a[1033], n2749.store());
 }
-/// Task 32 `w_5..6+wd_5..6+f_5^1,4..7`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `X_7`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2560,80 +2338,17 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let w4_4 = L::load(cpu, load(&a[835]));
-    let n1728 = L::load(cpu, load(&a[703]));
-    let n1733 = L::load(cpu, load(&a[665]));
-    let w5_3 = L::c(cpu, 0.9999999999932537)
-        .madd(n1733, (-L::c(cpu, 0.000003673205103346574)).madd(w4_4 * sin_q5, n1728));
-    store(&a[1104], w5_3.store());
-    let n1758 = L::load(cpu, load(&a[705]));
-    let w5_t7 = (-L::c(cpu, 0.9999999999932537)).madd(w4_4, n1758);
-    let w5_t8 = L::load(cpu, load(&a[667]));
-    let w5_5 = w5_t7 - w5_t8;
-    store(&a[1105], w5_5.store());
-    let n1793 = L::load(cpu, load(&a[709]));
-    let wd5_t6 = L::load(cpu, load(&a[708]));
-    let wd5_t5 = L::load(cpu, load(&a[844]));
-    let wd5_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(n1793, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t6, wd5_t5)));
-    let v5_1 = L::load(cpu, load(&a[1056]));
-    let qdr5 = L::load(cpu, load(&a[624]));
-    let n1783 = L::load(cpu, load(&a[707]));
-    let wd5_t4 = L::load(cpu, load(&a[706]));
-    let wd5_t3 = L::load(cpu, load(&a[843]));
-    let wd5_0 = qdr5
-        .madd(
-            v5_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(n1783, (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t4, wd5_t3)),
-        );
-    store(&a[1106], wd5_0.store());
-    let wd5_t1 = L::load(cpu, load(&a[1057]));
-    let wd5_1 = wd5_t7 - wd5_t1;
-    store(&a[1107], wd5_1.store());
-    let v5_3 = L::load(cpu, load(&a[840]));
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[1108], f5_1_t4.store());
-    let f5_1_t8 = w5_t8 - w5_t7;
-    store(&a[1109], f5_1_t8.store());
-    let w5_2 = L::load(cpu, load(&a[638]));
-    let f5_1_t1 = L::load(cpu, load(&a[1061]));
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    store(&a[1110], f5_1_t11.store());
-    let n1896 = w5_2 * f5_1_t4;
-    store(&a[1111], n1896.store());
-    let w5_0 = L::load(cpu, load(&a[632]));
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[1112], f5_4_t2.store());
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    store(&a[1113], f5_4_t4.store());
-    let f5_1_t3 = L::load(cpu, load(&a[1063]));
-    let n1960 = w5_2 * f5_1_t3;
-    store(&a[1114], n1960.store());
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    store(&a[1115], f5_6_2.store());
-    let n2043 = wd5_t1 - wd5_t7;
-    store(&a[1116], n2043.store());
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let n2283 = w5_3 * X6_00;
-    store(&a[1117], n2283.store());
-    let sin_q6 = L::load(cpu, load(&a[816]));
-    let n2288 = w5_5 * sin_q6;
-    store(&a[1118], n2288.store());
-    let n2291 = w5_3 * sin_q6;
-    store(&a[1119], n2291.store());
-    let w6_t4 = L::c(cpu, 0.9999999999932537) * (w5_5 * X6_00);
-    store(&a[1120], w6_t4.store());
-    let w6_t5 = L::c(cpu, 0.000003673205103346574) * w5_5;
-    store(&a[1121], w6_t5.store());
-    let n2323 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(wd5_1 * sin_q6, wd5_0 * X6_00);
-    store(&a[1122], n2323.store());
-    let n2327 = wd5_0 * sin_q6;
-    store(&a[1123], n2327.store());
+    let q7 = L::load(cpu, load(&a[96]));
+    let sincos_q7 = q7.sin_cos();
+    let X7_01_unscaled = sincos_q7.0;
+    store(&a[1040], X7_01_unscaled.store());
+    let X7_00 = sincos_q7.1;
+    store(&a[1041], X7_00.store());
+    let X7_32_neg = L::c(cpu, 0.0000002791635878543396)
+        .madd(X7_01_unscaled, L::c(cpu, 0.097) * X7_00);
+    store(&a[1042], X7_32_neg.store());
 }
-/// Task 33 `qddr_6+wd_6..7+f_6^1,6..7`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `qdr_6+v_5..6+w_6..7+X_7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2648,46 +2363,52 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
     let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
     let lambda6 = L::load(cpu, load(&a[192]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let wd5_2 = L::load(cpu, load(&a[1090]));
-    let wd5_1 = L::load(cpu, load(&a[1107]));
-    let n2327 = L::load(cpu, load(&a[1123]));
-    let wd6_t3 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd5_2 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(wd5_1 * X6_00, n2327)),
-        );
-    let wd6_2 = qddr6
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[1056], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let s6 = qd6 - qdr6;
+    store(&a[1057], s6.store());
+    let n1549 = L::load(cpu, load(&a[872]));
+    let v5_t4 = L::load(cpu, load(&a[855]));
+    let v5_t3 = L::load(cpu, load(&a[871]));
+    let v5_1 = L::c(cpu, 0.9999999999932537)
+        .madd(n1549, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
+    store(&a[1058], v5_1.store());
+    let w5_1 = L::load(cpu, load(&a[884]));
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[1059], ebar5_1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[1060], f5_1_t2.store());
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    store(&a[1061], f5_4_t1.store());
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let n2087 = v5_1 * X6_01_unscaled;
+    store(&a[1062], n2087.store());
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let n2096 = v5_1 * X6_00;
+    store(&a[1063], n2096.store());
+    let n2104 = L::c(cpu, -0.9999999999932537) * v5_1;
+    store(&a[1064], n2104.store());
+    let w5_2 = L::load(cpu, load(&a[857]));
+    let w6_2 = qdr6
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
-    store(&a[1136], wd6_2.store());
-    let wd6_t1 = L::load(cpu, load(&a[1071]));
-    let wd6_1 = wd6_t3 - wd6_t1;
-    store(&a[1137], wd6_1.store());
-    let w6_2 = L::load(cpu, load(&a[639]));
-    let f6_1_t1 = L::load(cpu, load(&a[1073]));
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    store(&a[1138], f6_1_t12.store());
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
-    store(&a[1139], f6_6_2.store());
-    let n2571 = wd6_t1 - wd6_t3;
-    store(&a[1140], n2571.store());
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let wd7_t4 = wd6_1 * sin_q7;
-    store(&a[1141], wd7_t4.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let wd7_t7 = wd6_1 * X7_00;
-    store(&a[1142], wd7_t7.store());
-    let n2974 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1);
-    store(&a[1143], n2974.store());
+            .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
+    store(&a[1065], w6_2.store());
+    let X7_00 = L::load(cpu, load(&a[1041]));
+    let X7_01_unscaled = L::load(cpu, load(&a[1040]));
+    let X7_42_neg = (-L::c(cpu, 0.097))
+        .madd(X7_01_unscaled, L::c(cpu, 0.0000002791635878543396) * X7_00);
+    store(&a[1066], X7_42_neg.store());
+    let n2693 = w6_2 * X7_01_unscaled;
+    store(&a[1067], n2693.store());
+    let n2704 = w6_2 * X7_00;
+    store(&a[1068], n2704.store());
 }
-/// Task 34 `wd_5..6+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `w_5..6+f_5^1,4+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2702,98 +2423,49 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = L::load(cpu, load(&a[624]));
-    let v5_3 = L::load(cpu, load(&a[840]));
-    let wd5_t2 = qdr5 * v5_3;
-    let n1825 = L::load(cpu, load(&a[857]));
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let wd4_3 = L::load(cpu, load(&a[852]));
-    let X5_t1 = L::load(cpu, load(&a[610]));
-    let wd4_2 = L::load(cpu, load(&a[690]));
-    let wd5_t6 = L::load(cpu, load(&a[708]));
-    let wd5_t3 = L::load(cpu, load(&a[843]));
-    let n1829 = L::load(cpu, load(&a[858]));
-    let wd5_t8 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            n1829,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    n1825,
-                    (-wd4_3)
-                        .madd(
-                            sin_q5,
-                            (-wd4_2)
-                                .madd(
-                                    X5_t1,
-                                    (-L::c(cpu, 0.07749999999947717))
-                                        .madd(wd5_t6, L::c(cpu, -0.34249999999768943) * wd5_t3),
-                                ),
-                        ),
-                ),
-        );
-    let v5_4 = L::load(cpu, load(&a[841]));
-    let n1812 = L::load(cpu, load(&a[856]));
-    let n1808 = L::load(cpu, load(&a[855]));
-    let X5_00 = L::load(cpu, load(&a[609]));
-    let X5_32 = L::load(cpu, load(&a[611]));
-    let wd5_t4 = L::load(cpu, load(&a[706]));
-    let wd5_t5 = L::load(cpu, load(&a[844]));
-    let wd5_3 = qdr5
-        .madd(
-            v5_4,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    n1812,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(
-                            n1808,
-                            wd4_3
-                                .madd(
-                                    X5_00,
-                                    wd4_2
-                                        .madd(
-                                            X5_32,
-                                            (-L::c(cpu, 0.07749999999947717))
-                                                .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t5),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1152], wd5_3.store());
-    let wd5_4 = wd5_t8 - wd5_t2;
-    store(&a[1153], wd5_4.store());
-    let n2151 = wd5_t2 - wd5_t8;
-    store(&a[1154], n2151.store());
-    let qdr6 = L::load(cpu, load(&a[626]));
-    let v6_3 = L::load(cpu, load(&a[1099]));
-    let wd6_t2 = qdr6 * v6_3;
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let wd5_5 = L::load(cpu, load(&a[859]));
-    let sin_q6 = L::load(cpu, load(&a[816]));
-    let wd6_t4 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd5_5 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(wd5_4 * X6_00, wd5_3 * sin_q6)),
-        );
-    let v6_4 = L::load(cpu, load(&a[1100]));
-    let wd6_3 = qdr6
-        .madd(
-            v6_4,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd5_5 * sin_q6,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd5_4 * sin_q6, wd5_3 * X6_00),
-                ),
-        );
-    store(&a[1155], wd6_3.store());
-    let wd6_4 = wd6_t4 - wd6_t2;
-    store(&a[1156], wd6_4.store());
-    let n2689 = wd6_t2 - wd6_t4;
-    store(&a[1157], n2689.store());
+    let n1662 = L::load(cpu, load(&a[876]));
+    let w4_4 = L::load(cpu, load(&a[707]));
+    let w5_t5 = (-L::c(cpu, 0.9999999999932537)).madd(w4_4, n1662);
+    let w5_t6 = L::load(cpu, load(&a[899]));
+    let w5_5 = w5_t5 - w5_t6;
+    store(&a[1072], w5_5.store());
+    let w5_0 = L::load(cpu, load(&a[1026]));
+    let v5_0 = L::load(cpu, load(&a[1024]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[1073], ebar5_0.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[1074], f5_1_t1.store());
+    let f5_1_t7 = w5_t6 - w5_t5;
+    store(&a[1075], f5_1_t7.store());
+    let w5_1 = L::load(cpu, load(&a[884]));
+    let f5_1_t12 = w5_1 * f5_1_t1;
+    store(&a[1076], f5_1_t12.store());
+    let f5_1_t2 = L::load(cpu, load(&a[1060]));
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    store(&a[1077], f5_1_t13.store());
+    let n1798 = w5_5 * f5_1_t1;
+    store(&a[1078], n1798.store());
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    store(&a[1079], f5_4_t2.store());
+    let f5_4_t1 = L::load(cpu, load(&a[1061]));
+    let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
+    store(&a[1080], f5_4_2_unscaled.store());
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let n2158 = w5_5 * X6_01_unscaled;
+    store(&a[1081], n2158.store());
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let n2168 = w5_5 * X6_00;
+    store(&a[1082], n2168.store());
+    let w6_t1 = L::c(cpu, 0.000003673205103346574) * w5_5;
+    store(&a[1083], w6_t1.store());
+    let w5_4 = L::load(cpu, load(&a[898]));
+    let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t1);
+    store(&a[1084], w6_5.store());
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let n3439 = a5_4 * f5_4_2_unscaled;
+    store(&a[1085], n3439.store());
 }
-/// Task 35 `f_5^1..2,4..5,7..9+adot_5^1..4+F_5`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `w_5..6+f_5^1,5..8,10,6^1+v_6..7+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2808,63 +2480,81 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_2 = L::load(cpu, load(&a[638]));
-    let f5_1_t2 = L::load(cpu, load(&a[1062]));
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let w5_0 = L::load(cpu, load(&a[632]));
-    let f5_1_t3 = L::load(cpu, load(&a[1063]));
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t11 = L::load(cpu, load(&a[1110]));
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let wd5_0 = L::load(cpu, load(&a[1106]));
-    let f5_1_t10 = L::load(cpu, load(&a[1065]));
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    store(&a[1168], f5_1_0.store());
-    let ebar5_1 = L::load(cpu, load(&a[1059]));
-    let adot5_1_t1 = ebar5_1 * f5_1_1;
-    store(&a[1169], adot5_1_t1.store());
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let wd5_1 = L::load(cpu, load(&a[1107]));
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    store(&a[1170], f5_2_1.store());
-    let ebar5_0 = L::load(cpu, load(&a[1058]));
-    let adot5_2_t1 = ebar5_0 * f5_3_0;
-    store(&a[1171], adot5_2_t1.store());
-    let n1936 = adot5_2_t1 - adot5_1_t1;
-    store(&a[1172], n1936.store());
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
-    let n1956 = ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0);
-    store(&a[1173], n1956.store());
-    let f5_1_t7 = L::load(cpu, load(&a[1064]));
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    store(&a[1174], f5_5_2.store());
-    let n2043 = L::load(cpu, load(&a[1116]));
-    let f5_7_5 = f5_4_t5 + n2043;
-    store(&a[1175], f5_7_5.store());
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    store(&a[1176], f5_8_5.store());
-    let f5_9_4 = f5_5_t4 - wd5_0;
-    store(&a[1177], f5_9_4.store());
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3683 = a5_4
-        .madd(f5_4_0, a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)));
-    store(&a[1178], n3683.store());
-    let n3684 = a5_4
-        .madd(f5_4_1, (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)));
-    store(&a[1179], n3684.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let n3716 = a5_8.madd(f5_8_5, a5_7 * f5_7_5);
-    store(&a[1180], n3716.store());
+    let n1633 = L::load(cpu, load(&a[711]));
+    let n1632 = L::load(cpu, load(&a[915]));
+    let n1637 = L::load(cpu, load(&a[897]));
+    let w5_3 = L::c(cpu, 0.9999999999932537)
+        .madd(n1637, (-L::c(cpu, 0.000003673205103346574)).madd(n1633, n1632));
+    store(&a[1088], w5_3.store());
+    let w5_4 = L::load(cpu, load(&a[898]));
+    let v5_4 = L::load(cpu, load(&a[914]));
+    let ebar5_4 = w5_4 - v5_4;
+    store(&a[1089], ebar5_4.store());
+    let v5_2 = L::load(cpu, load(&a[1025]));
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[1090], f5_1_t3.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    store(&a[1091], f5_1_t5.store());
+    let w5_2 = L::load(cpu, load(&a[857]));
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_4_t2 = L::load(cpu, load(&a[1079]));
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    store(&a[1092], f5_5_1_unscaled.store());
+    let f5_4_t1 = L::load(cpu, load(&a[1061]));
+    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
+    store(&a[1093], f5_6_0_unscaled.store());
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    store(&a[1094], f5_7_3_unscaled.store());
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    store(&a[1095], f5_8_4_unscaled.store());
+    let f5_1_t7 = L::load(cpu, load(&a[1075]));
+    let f5_1_t2 = L::load(cpu, load(&a[1060]));
+    let n1977 = (-f5_1_t2).madd(f5_1_t7, L::c(cpu, 2.0) * (w5_2 * f5_1_t5));
+    store(&a[1096], n1977.store());
+    let w5_5 = L::load(cpu, load(&a[1072]));
+    let n2043 = w5_5 * f5_1_t5;
+    store(&a[1097], n2043.store());
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let v5_5 = L::load(cpu, load(&a[935]));
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let v5_3 = L::load(cpu, load(&a[934]));
+    let v6_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v5_5 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574)
+                .madd(v5_4 * X6_00, v5_3 * X6_01_unscaled)),
+        );
+    store(&a[1098], v6_4.store());
+    let v6_5 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
+    store(&a[1099], v6_5.store());
+    let n2154 = L::load(cpu, load(&a[900]));
+    let n2158 = L::load(cpu, load(&a[1081]));
+    let w6_3 = L::c(cpu, 0.9999999999932537)
+        .madd(n2158, (-L::c(cpu, 0.000003673205103346574)).madd(n2154, w5_3 * X6_00));
+    store(&a[1100], w6_3.store());
+    let n2168 = L::load(cpu, load(&a[1082]));
+    let n2163 = L::load(cpu, load(&a[901]));
+    let w6_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            n2168,
+            -(L::c(cpu, 0.000003673205103346574).madd(n2163, w5_3 * X6_01_unscaled)),
+        );
+    store(&a[1101], w6_4.store());
+    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
+    store(&a[1102], f6_1_t6.store());
+    let X7_01_unscaled = L::load(cpu, load(&a[1040]));
+    let n2650 = v6_4 * X7_01_unscaled;
+    store(&a[1103], n2650.store());
+    let n2654 = v6_5 * X7_01_unscaled;
+    store(&a[1104], n2654.store());
+    let X7_00 = L::load(cpu, load(&a[1041]));
+    let n2668 = v6_4 * X7_00;
+    store(&a[1105], n2668.store());
+    let n2672 = v6_5 * X7_00;
+    store(&a[1106], n2672.store());
 }
-/// Task 36 `f_5^1..2,4..10+F_5`: 61 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `v_6`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2879,82 +2569,21 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t4 = L::load(cpu, load(&a[1108]));
-    let f5_1_t7 = L::load(cpu, load(&a[1064]));
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_1_t13 = L::load(cpu, load(&a[1066]));
-    let f5_1_t14 = L::load(cpu, load(&a[1067]));
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    store(&a[1184], f5_1_2.store());
-    let w5_1 = L::load(cpu, load(&a[637]));
-    let f5_1_t1 = L::load(cpu, load(&a[1061]));
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    store(&a[1185], f5_2_2.store());
-    let f5_1_t2 = L::load(cpu, load(&a[1062]));
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t4 = L::load(cpu, load(&a[1113]));
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    store(&a[1186], f5_4_2.store());
-    let n1960 = L::load(cpu, load(&a[1114]));
-    let f5_5_t2 = L::c(cpu, 2.0) * n1960;
-    store(&a[1187], f5_5_t2.store());
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    store(&a[1188], f5_5_1.store());
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    let wd5_2 = L::load(cpu, load(&a[1090]));
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    store(&a[1189], f5_5_0.store());
-    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    store(&a[1190], f5_6_0.store());
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    store(&a[1191], f5_6_1.store());
-    let n2006 = L::load(cpu, load(&a[1097]));
-    let f5_1_t5 = L::load(cpu, load(&a[1091]));
-    let f5_7_0 = w5_1.madd(f5_1_t5, n2006);
-    store(&a[1192], f5_7_0.store());
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    store(&a[1193], f5_7_3.store());
-    let f5_7_t2 = L::load(cpu, load(&a[1098]));
-    let n2042 = L::load(cpu, load(&a[860]));
-    let f5_7_1 = L::c(cpu, -2.0).madd(f5_1_t17, -f5_7_t2) + n2042;
-    store(&a[1194], f5_7_1.store());
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    store(&a[1195], f5_7_4.store());
-    let wd5_5 = L::load(cpu, load(&a[859]));
-    let f5_8_0 = wd5_5 + ((-w5_1).madd(f5_1_t4, f5_1_t17 + f5_7_t2));
-    store(&a[1196], f5_8_0.store());
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    store(&a[1197], f5_8_3.store());
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    store(&a[1198], f5_9_5.store());
-    let f5_10_5 = wd5_5 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2));
-    store(&a[1199], f5_10_5.store());
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let n3672 = a5_2.madd(f5_2_2, a5_1 * f5_1_2);
-    store(&a[1200], n3672.store());
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let n3684 = L::load(cpu, load(&a[1179]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let n3705 = a5_7.madd(f5_7_1, a5_6.madd(f5_6_1, a5_5.madd(f5_5_1, n3684)));
-    store(&a[1201], n3705.store());
-    let n3683 = L::load(cpu, load(&a[1178]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let n3712 = a5_8
-        .madd(f5_8_0, a5_7.madd(f5_7_0, a5_6.madd(f5_6_0, a5_5.madd(f5_5_0, n3683))));
-    store(&a[1202], n3712.store());
-    let n3714 = a5_8.madd(f5_8_3, a5_7 * f5_7_3);
-    store(&a[1203], n3714.store());
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3716 = L::load(cpu, load(&a[1180]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n3737 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, n3716));
-    store(&a[1204], n3737.store());
+    let n2087 = L::load(cpu, load(&a[1062]));
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let v5_0 = L::load(cpu, load(&a[1024]));
+    let n2091 = L::load(cpu, load(&a[1028]));
+    let v6_0 = L::c(cpu, 0.9999999999932537)
+        .madd(n2091, (-L::c(cpu, 0.000003673205103346574)).madd(n2087, v5_0 * X6_00));
+    store(&a[1120], v6_0.store());
+    let n2101 = L::load(cpu, load(&a[1030]));
+    let n2096 = L::load(cpu, load(&a[1063]));
+    let n2094 = L::load(cpu, load(&a[1029]));
+    let v6_1 = L::c(cpu, 0.9999999999932537)
+        .madd(n2101, -(L::c(cpu, 0.000003673205103346574).madd(n2096, n2094)));
+    store(&a[1121], v6_1.store());
 }
-/// Task 37 `f_5^1,5,7..10+F_5+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `qddr_5..6+wd_5..7`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2969,100 +2598,74 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t2 = L::load(cpu, load(&a[1062]));
-    let f5_1_t8 = L::load(cpu, load(&a[1109]));
-    let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let p5_3 = L::load(cpu, load(&a[180]));
-    let f5_3_2 = L::load(cpu, load(&a[1096]));
-    let ebar5_2 = L::load(cpu, load(&a[1060]));
-    let n1936 = L::load(cpu, load(&a[1172]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, n1936));
-    store(&a[403], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[181]));
-    let f5_4_2 = L::load(cpu, load(&a[1186]));
-    let n1956 = L::load(cpu, load(&a[1173]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, n1956));
-    store(&a[404], adot5_4.store());
-    let f5_1_t1 = L::load(cpu, load(&a[1061]));
-    let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let n1896 = L::load(cpu, load(&a[1111]));
-    let f5_7_t3 = L::c(cpu, 2.0) * n1896;
-    let w5_5 = L::load(cpu, load(&a[1105]));
-    let f5_7_t4 = w5_5.madd(f5_1_t1, f5_7_t3);
-    let n1898 = L::load(cpu, load(&a[1095]));
-    let f5_7_t5 = L::c(cpu, 2.0) * n1898;
-    let wd5_4 = L::load(cpu, load(&a[1153]));
-    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
-    store(&a[1216], f5_7_2.store());
-    let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_4_t2 = L::load(cpu, load(&a[1112]));
-    let f5_5_t2 = L::load(cpu, load(&a[1187]));
-    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    store(&a[1217], f5_8_4.store());
-    let n1887 = L::load(cpu, load(&a[1093]));
-    let f5_8_t2 = L::c(cpu, 2.0) * n1887;
-    let f5_1_t16 = L::load(cpu, load(&a[1094]));
-    let f5_1_t7 = L::load(cpu, load(&a[1064]));
-    let f5_1_t6 = L::load(cpu, load(&a[1092]));
-    let wd5_3 = L::load(cpu, load(&a[1152]));
-    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
-    store(&a[1218], f5_8_2.store());
-    let n2151 = L::load(cpu, load(&a[1154]));
-    let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + n2151;
-    store(&a[1219], f5_9_0.store());
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
-    store(&a[1220], f5_9_1.store());
-    let f5_1_t5 = L::load(cpu, load(&a[1091]));
-    let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
-    store(&a[1221], f5_10_0.store());
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
-    store(&a[1222], f5_10_4.store());
-    let n3705 = L::load(cpu, load(&a[1201]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3725 = a5_9.madd(f5_9_1, n3705);
-    store(&a[1223], n3725.store());
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_6_2 = L::load(cpu, load(&a[1115]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let f5_5_2 = L::load(cpu, load(&a[1174]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let n3672 = L::load(cpu, load(&a[1200]));
-    let f5_7_0 = L::load(cpu, load(&a[1192]));
-    let n3726 = (-a5_9)
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[192]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let wd4_2 = L::load(cpu, load(&a[638]));
+    let wd4_1 = L::load(cpu, load(&a[913]));
+    let wd5_2 = qddr5
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
+    store(&a[1136], wd5_2.store());
+    let v5_1 = L::load(cpu, load(&a[1058]));
+    let qdr5 = L::load(cpu, load(&a[848]));
+    let n1687 = L::load(cpu, load(&a[639]));
+    let n1686 = L::load(cpu, load(&a[917]));
+    let wd5_0 = qdr5.madd(v5_1, L::c(cpu, 0.9999999999932537).madd(n1687, n1686));
+    store(&a[1137], wd5_0.store());
+    let n1695 = L::load(cpu, load(&a[919]));
+    let n1697 = L::load(cpu, load(&a[640]));
+    let v5_0 = L::load(cpu, load(&a[1024]));
+    let wd5_1 = (-qdr5).madd(v5_0, L::c(cpu, 0.9999999999932537).madd(n1697, -n1695));
+    store(&a[1138], wd5_1.store());
+    let wd6_2 = qddr6
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
+    store(&a[1139], wd6_2.store());
+    let v6_1 = L::load(cpu, load(&a[1121]));
+    let qdr6 = L::load(cpu, load(&a[1056]));
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let wd6_0 = qdr6
         .madd(
-            f5_7_0,
-            a5_8
+            v6_1,
+            L::c(cpu, 0.9999999999932537)
                 .madd(
-                    f5_8_2,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(
-                                    f5_6_2,
-                                    a5_5
-                                        .madd(f5_5_2, a5_4.madd(f5_4_2, a5_3.madd(f5_3_2, n3672))),
-                                ),
-                        ),
+                    wd5_2 * X6_01_unscaled,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd5_1 * X6_01_unscaled, wd5_0 * X6_00),
                 ),
         );
-    store(&a[1224], n3726.store());
-    let n3712 = L::load(cpu, load(&a[1202]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n3734 = a5_10.madd(f5_10_0, a5_9.madd(f5_9_0, n3712));
-    store(&a[1225], n3734.store());
-    let n3714 = L::load(cpu, load(&a[1203]));
-    let n3735 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, n3714));
-    store(&a[1226], n3735.store());
-    let f5_9_4 = L::load(cpu, load(&a[1177]));
-    let f5_7_4 = L::load(cpu, load(&a[1195]));
-    let n3736 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
-    store(&a[1227], n3736.store());
+    store(&a[1140], wd6_0.store());
+    let v6_0 = L::load(cpu, load(&a[1120]));
+    let wd6_1 = (-qdr6)
+        .madd(
+            v6_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd5_2 * X6_00,
+                    -(L::c(cpu, 0.000003673205103346574)
+                        .madd(wd5_1 * X6_00, wd5_0 * X6_01_unscaled)),
+                ),
+        );
+    store(&a[1141], wd6_1.store());
+    let X7_01_unscaled = L::load(cpu, load(&a[1040]));
+    let wd7_t2 = wd6_1 * X7_01_unscaled;
+    store(&a[1142], wd7_t2.store());
+    let n2796 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1);
+    store(&a[1143], n2796.store());
+    let n2798 = L::c(cpu, 0.07599999999948728) * wd7_t2;
+    store(&a[1144], n2798.store());
 }
-/// Task 38 `adot_5^1..2,5..10+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `v_6..7+f_6^1,7^1,4+w_7+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3077,115 +2680,84 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_3 = L::load(cpu, load(&a[1104]));
-    let v5_3 = L::load(cpu, load(&a[840]));
-    let ebar5_3 = w5_3 - v5_3;
-    let w5_4 = L::load(cpu, load(&a[1089]));
-    let v5_4 = L::load(cpu, load(&a[841]));
-    let ebar5_4 = w5_4 - v5_4;
-    let w5_5 = L::load(cpu, load(&a[1105]));
-    let v5_5 = L::load(cpu, load(&a[1088]));
-    let ebar5_5 = w5_5 - v5_5;
-    let p5_1 = L::load(cpu, load(&a[178]));
-    let f5_1_2 = L::load(cpu, load(&a[1184]));
-    let ebar5_2 = L::load(cpu, load(&a[1060]));
-    let adot5_1_t1 = L::load(cpu, load(&a[1169]));
-    let f5_1_0 = L::load(cpu, load(&a[1168]));
-    let ebar5_0 = L::load(cpu, load(&a[1058]));
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
-    store(&a[401], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[179]));
-    let f5_2_2 = L::load(cpu, load(&a[1185]));
-    let adot5_2_t1 = L::load(cpu, load(&a[1171]));
-    let f5_2_1 = L::load(cpu, load(&a[1170]));
-    let ebar5_1 = L::load(cpu, load(&a[1059]));
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, -adot5_2_t1)));
-    store(&a[402], adot5_2.store());
-    let p5_5 = L::load(cpu, load(&a[182]));
-    let f5_5_2 = L::load(cpu, load(&a[1174]));
-    let f5_5_1 = L::load(cpu, load(&a[1188]));
-    let f5_5_0 = L::load(cpu, load(&a[1189]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
-    store(&a[405], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[183]));
-    let f5_6_2 = L::load(cpu, load(&a[1115]));
-    let f5_6_1 = L::load(cpu, load(&a[1191]));
-    let f5_6_0 = L::load(cpu, load(&a[1190]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
-    store(&a[406], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let f5_7_5 = L::load(cpu, load(&a[1175]));
-    let f5_7_4 = L::load(cpu, load(&a[1195]));
-    let f5_7_3 = L::load(cpu, load(&a[1193]));
-    let f5_7_2 = L::load(cpu, load(&a[1216]));
-    let f5_7_1 = L::load(cpu, load(&a[1194]));
-    let f5_7_0 = L::load(cpu, load(&a[1192]));
-    let adot5_7 = p5_7
-        * (ebar5_5
-            .madd(
-                f5_7_5,
-                ebar5_4
-                    .madd(
-                        f5_7_4,
-                        ebar5_3
-                            .madd(
-                                f5_7_3,
-                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
-                            ),
-                    ),
-            ));
-    store(&a[407], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[185]));
-    let f5_8_5 = L::load(cpu, load(&a[1176]));
-    let f5_8_4 = L::load(cpu, load(&a[1217]));
-    let f5_8_3 = L::load(cpu, load(&a[1197]));
-    let f5_8_2 = L::load(cpu, load(&a[1218]));
-    let f5_8_0 = L::load(cpu, load(&a[1196]));
-    let adot5_8 = p5_8
-        * (ebar5_5
-            .madd(
-                f5_8_5,
-                ebar5_4
-                    .madd(
-                        f5_8_4,
-                        ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
-                    ),
-            ));
-    store(&a[408], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[186]));
-    let f5_9_5 = L::load(cpu, load(&a[1198]));
-    let f5_9_4 = L::load(cpu, load(&a[1177]));
-    let f5_9_1 = L::load(cpu, load(&a[1220]));
-    let f5_9_0 = L::load(cpu, load(&a[1219]));
-    let adot5_9 = p5_9
-        * (ebar5_5
-            .madd(
-                f5_9_5,
-                ebar5_4
-                    .madd(
-                        f5_9_4,
-                        ebar5_3
-                            .madd(
-                                f5_6_2,
-                                (-ebar5_2)
-                                    .madd(f5_7_0, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
-                            ),
-                    ),
-            ));
-    store(&a[409], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[187]));
-    let f5_10_5 = L::load(cpu, load(&a[1199]));
-    let f5_10_4 = L::load(cpu, load(&a[1222]));
-    let f5_10_0 = L::load(cpu, load(&a[1221]));
-    let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_10_5,
-                ebar5_4.madd(f5_10_4, ebar5_3.madd(f5_9_1, ebar5_0 * f5_10_0)),
-            ));
-    store(&a[410], adot5_10.store());
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let q_d7 = L::load(cpu, load(&a[98]));
+    let q7 = L::load(cpu, load(&a[96]));
+    let lambda7 = L::load(cpu, load(&a[208]));
+    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    store(&a[1152], qdr7.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v5_2 = L::load(cpu, load(&a[1025]));
+    let n2104 = L::load(cpu, load(&a[1064]));
+    let v6_2 = qd6 + ((-L::c(cpu, 0.000003673205103346574)).madd(v5_2, n2104));
+    store(&a[1153], v6_2.store());
+    let v6_0 = L::load(cpu, load(&a[1120]));
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[1154], f6_1_t1.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[1155], f6_1_t3.store());
+    let X7_00 = L::load(cpu, load(&a[1041]));
+    let v7_t1 = v6_0 * X7_00;
+    store(&a[1156], v7_t1.store());
+    let v6_1 = L::load(cpu, load(&a[1121]));
+    let X7_01_unscaled = L::load(cpu, load(&a[1040]));
+    let v7_t2 = v6_1 * X7_01_unscaled;
+    store(&a[1157], v7_t2.store());
+    let v7_t3 = v6_0 * X7_01_unscaled;
+    let v7_t4 = v6_1 * X7_00;
+    let v7_t5 = L::c(cpu, 0.9999999999932537)
+        .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t4, v7_t3));
+    store(&a[1158], v7_t5.store());
+    let v7_1 = -v7_t5;
+    let n2644 = (-L::c(cpu, 0.09699999999934561))
+        .madd(v7_t3, L::c(cpu, 0.07599999999948728) * v7_t2);
+    store(&a[1159], n2644.store());
+    let X7_42_neg = L::load(cpu, load(&a[1066]));
+    let n2664 = (-v6_2)
+        .madd(
+            X7_42_neg,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t4),
+        );
+    store(&a[1160], n2664.store());
+    let qd7 = L::load(cpu, load(&a[97]));
+    let v7_2 = qd7
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
+    store(&a[1161], v7_2.store());
+    let w6_0 = L::load(cpu, load(&a[1031]));
+    let w7_t1 = w6_0 * X7_00;
+    store(&a[1162], w7_t1.store());
+    let w6_1 = L::load(cpu, load(&a[1032]));
+    let w7_t2 = w6_1 * X7_01_unscaled;
+    store(&a[1163], w7_t2.store());
+    let n2693 = L::load(cpu, load(&a[1067]));
+    let w7_0 = (-L::c(cpu, 0.9999999999932537))
+        .madd(n2693, (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1));
+    store(&a[1164], w7_0.store());
+    let w7_t3 = w6_0 * X7_01_unscaled;
+    store(&a[1165], w7_t3.store());
+    let w7_t4 = w6_1 * X7_00;
+    store(&a[1166], w7_t4.store());
+    let n2704 = L::load(cpu, load(&a[1068]));
+    let w7_1_neg = L::c(cpu, 0.9999999999932537)
+        .madd(n2704, L::c(cpu, 0.000003673205103346574).madd(w7_t4, w7_t3));
+    store(&a[1167], w7_1_neg.store());
+    let w6_2 = L::load(cpu, load(&a[1065]));
+    let w7_2 = qdr7
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
+    store(&a[1168], w7_2.store());
+    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
+    store(&a[1169], f7_1_t2.store());
+    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
+    store(&a[1170], f7_1_t3.store());
+    let f7_1_t8 = w7_2 * f7_1_t2;
+    store(&a[1171], f7_1_t8.store());
+    let f7_4_t1 = w7_1_neg * f7_1_t2;
+    store(&a[1172], f7_4_t1.store());
 }
-/// Task 39 `w_6..7+f_6^1,7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `f_5^1,3,5..8,10+adot_5^1,5..10+F_5+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3200,54 +2772,107 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2291 = L::load(cpu, load(&a[1119]));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let w5_4 = L::load(cpu, load(&a[1089]));
-    let w6_t3 = L::c(cpu, 0.000003673205103346574).madd(w5_4 * X6_00, n2291);
-    let w6_t4 = L::load(cpu, load(&a[1120]));
-    let w6_4 = w6_t4 - w6_t3;
-    store(&a[1232], w6_4.store());
-    let w6_t5 = L::load(cpu, load(&a[1121]));
-    let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t5);
-    store(&a[1233], w6_5.store());
-    let v6_5 = L::load(cpu, load(&a[1101]));
-    let ebar6_5 = w6_5 - v6_5;
-    store(&a[1234], ebar6_5.store());
-    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1235], f6_1_t6.store());
-    let f6_1_t8 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t5);
-    store(&a[1236], f6_1_t8.store());
-    let f6_1_t9 = w6_t3 - w6_t4;
-    store(&a[1237], f6_1_t9.store());
-    let f6_1_t2 = L::load(cpu, load(&a[1074]));
-    let f6_1_t16 = f6_1_t2 * f6_1_t8;
-    store(&a[1238], f6_1_t16.store());
-    let w6_1 = L::load(cpu, load(&a[1043]));
-    let f6_1_t18 = w6_1 * f6_1_t6;
-    store(&a[1239], f6_1_t18.store());
-    let w6_0 = L::load(cpu, load(&a[1042]));
-    let n2419 = w6_0 * f6_1_t6;
-    store(&a[1240], n2419.store());
-    let f6_1_t1 = L::load(cpu, load(&a[1073]));
-    let f6_7_t2 = f6_1_t1 * f6_1_t8;
-    store(&a[1241], f6_7_t2.store());
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let w7_t9 = L::c(cpu, 0.9999999999932537) * (w6_5 * sin_q7);
-    store(&a[1242], w7_t9.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let n2920 = w6_4 * X7_00;
-    store(&a[1243], n2920.store());
-    let n2924 = w6_5 * X7_00;
-    store(&a[1244], n2924.store());
-    let n2933 = L::load(cpu, load(&a[1049]));
-    let w7_t12 = L::c(cpu, 0.9999999999932537).madd(w6_4, n2933);
-    store(&a[1245], w7_t12.store());
-    let w7_t13 = L::c(cpu, 0.000003673205103346574) * w6_5;
-    store(&a[1246], w7_t13.store());
-    let w7_5 = w7_t12 - w7_t13;
-    store(&a[1247], w7_5.store());
+    let w5_3 = L::load(cpu, load(&a[1088]));
+    let v5_3 = L::load(cpu, load(&a[934]));
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[1184], ebar5_3.store());
+    let v5_5 = L::load(cpu, load(&a[935]));
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    let w5_2 = L::load(cpu, load(&a[857]));
+    let f5_1_t4 = L::load(cpu, load(&a[936]));
+    let f5_1_t14 = w5_2 * f5_1_t4;
+    let w5_0 = L::load(cpu, load(&a[1026]));
+    let f5_1_t15 = w5_0 * f5_1_t6;
+    let f5_1_t12 = L::load(cpu, load(&a[1076]));
+    let f5_1_t13 = L::load(cpu, load(&a[1077]));
+    let f5_2_2 = f5_1_t12 + f5_1_t13;
+    let ebar5_2 = L::load(cpu, load(&a[1027]));
+    let adot5_1_t2 = ebar5_2 * f5_2_2;
+    store(&a[1185], adot5_1_t2.store());
+    let wd5_2 = L::load(cpu, load(&a[1136]));
+    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
+    store(&a[1186], f5_3_2.store());
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
+    store(&a[1187], f5_5_0.store());
+    let ebar5_0 = L::load(cpu, load(&a[1073]));
+    let f5_5_1_unscaled = L::load(cpu, load(&a[1092]));
+    let ebar5_1 = L::load(cpu, load(&a[1059]));
+    let n1875 = L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0);
+    store(&a[1188], n1875.store());
+    let f5_6_t1 = L::c(cpu, 2.0) * f5_1_t12;
+    let f5_6_1 = wd5_2 - f5_6_t1;
+    store(&a[1189], f5_6_1.store());
+    let f5_6_0_unscaled = L::load(cpu, load(&a[1093]));
+    let n1890 = ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled));
+    store(&a[1190], n1890.store());
+    let n1921 = L::load(cpu, load(&a[937]));
+    let f5_1_t5 = L::load(cpu, load(&a[1091]));
+    let f5_7_t1 = (-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t5, n1921);
+    let n1929 = L::load(cpu, load(&a[996]));
+    let f5_7_1 = f5_7_t1 + n1929;
+    store(&a[1191], f5_7_1.store());
+    let wd5_4 = L::load(cpu, load(&a[995]));
+    let n1798 = L::load(cpu, load(&a[1078]));
+    let f5_1_t7 = L::load(cpu, load(&a[1075]));
+    let f5_1_t1 = L::load(cpu, load(&a[1074]));
+    let f5_7_2 = wd5_4
+        + (f5_1_t1
+            .madd(
+                f5_1_t7,
+                (-L::c(cpu, 2.0)).madd(f5_1_t15, L::c(cpu, 2.0).madd(f5_1_t14, n1798)),
+            ));
+    store(&a[1192], f5_7_2.store());
+    let f5_7_3_unscaled = L::load(cpu, load(&a[1094]));
+    let ebar5_4 = L::load(cpu, load(&a[1089]));
+    let n1942 = ebar5_4
+        .madd(
+            f5_5_0,
+            (-L::c(cpu, 2.0))
+                .madd(ebar5_3 * f5_7_3_unscaled, ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1)),
+        );
+    store(&a[1193], n1942.store());
+    let wd5_5 = L::load(cpu, load(&a[993]));
+    let f5_8_0 = wd5_5 - f5_7_t1;
+    store(&a[1194], f5_8_0.store());
+    let f5_1_t2 = L::load(cpu, load(&a[1060]));
+    let w5_5 = L::load(cpu, load(&a[1072]));
+    let w5_1 = L::load(cpu, load(&a[884]));
+    let n1977 = L::load(cpu, load(&a[1096]));
+    let wd5_3 = L::load(cpu, load(&a[994]));
+    let f5_8_2 = (-w5_5).madd(f5_1_t2, (-L::c(cpu, 2.0)).madd(w5_1 * f5_1_t6, n1977))
+        - wd5_3;
+    store(&a[1195], f5_8_2.store());
+    let f5_8_3 = f5_6_t1 - wd5_2;
+    store(&a[1196], f5_8_3.store());
+    let f5_8_4_unscaled = L::load(cpu, load(&a[1095]));
+    let n1994 = (-L::c(cpu, 2.0))
+        .madd(
+            ebar5_4 * f5_8_4_unscaled,
+            ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
+        );
+    store(&a[1197], n1994.store());
+    let n2029 = ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2);
+    store(&a[1198], n2029.store());
+    let n2043 = L::load(cpu, load(&a[1097]));
+    let f5_10_0 = f5_1_t5.madd(f5_1_t7, n2043);
+    store(&a[1199], f5_10_0.store());
+    let f5_10_4 = L::c(cpu, 2.0).madd(f5_1_t14 - f5_1_t15, wd5_4);
+    store(&a[1200], f5_10_4.store());
+    let n2070 = ebar5_0 * f5_10_0;
+    store(&a[1201], n2070.store());
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let n3439 = L::load(cpu, load(&a[1085]));
+    let n3443 = L::c(cpu, 2.0)
+        .madd(n3439, a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)));
+    store(&a[1202], n3443.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n3478 = (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0);
+    store(&a[1203], n3478.store());
 }
-/// Task 40 `v_7+f_7^1,4+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `f_5^1..2,4..6,9+adot_5^1..4+F_5`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3262,80 +2887,74 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_0 = L::load(cpu, load(&a[1042]));
-    let v6_0 = L::load(cpu, load(&a[1068]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[1248], ebar6_0.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let v7_t1 = v6_0 * X7_00;
-    let v6_1 = L::load(cpu, load(&a[1069]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let v7_t2 = v6_1 * sin_q7;
-    let v7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1);
-    let v7_t4 = L::load(cpu, load(&a[1077]));
-    let v7_0 = v7_t3 - v7_t4;
-    let v7_t6 = L::load(cpu, load(&a[1079]));
-    let v7_t5 = L::load(cpu, load(&a[1078]));
-    let n2814 = L::load(cpu, load(&a[1080]));
-    let v7_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(n2814, L::c(cpu, 0.000003673205103346574).madd(v7_t6, v7_t5));
-    store(&a[1249], v7_t7.store());
-    let v7_1 = -v7_t7;
-    let X7_t1 = L::load(cpu, load(&a[1026]));
-    let v6_2 = L::load(cpu, load(&a[1070]));
-    let n2829 = (-v6_2)
+    let w5_2 = L::load(cpu, load(&a[857]));
+    let f5_1_t2 = L::load(cpu, load(&a[1060]));
+    let f5_1_t8 = w5_2 * f5_1_t2;
+    let w5_1 = L::load(cpu, load(&a[884]));
+    let f5_1_t3 = L::load(cpu, load(&a[1090]));
+    let f5_1_t9 = w5_1 * f5_1_t3;
+    let f5_1_t1 = L::load(cpu, load(&a[1074]));
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    let w5_0 = L::load(cpu, load(&a[1026]));
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    let wd5_0 = L::load(cpu, load(&a[1137]));
+    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t8);
+    let ebar5_1 = L::load(cpu, load(&a[1059]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_0 = L::load(cpu, load(&a[1073]));
+    let n1823 = ebar5_0.madd(f5_1_0, adot5_1_t1);
+    store(&a[1216], n1823.store());
+    let f5_3_0 = f5_1_t8 + f5_1_t9;
+    let wd5_1 = L::load(cpu, load(&a[1138]));
+    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
+    let n1835 = ebar5_1.madd(f5_2_1, -adot5_2_t1);
+    store(&a[1217], n1835.store());
+    let n1842 = adot5_2_t1 - adot5_1_t1;
+    store(&a[1218], n1842.store());
+    let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_1);
+    store(&a[1219], f5_4_0.store());
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_0);
+    store(&a[1220], f5_4_1.store());
+    let p5_4 = L::load(cpu, load(&a[181]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[1080]));
+    let ebar5_2 = L::load(cpu, load(&a[1027]));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    store(&a[404], adot5_4.store());
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
+    store(&a[1221], f5_5_2.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
+    store(&a[1222], f5_6_2.store());
+    let f5_4_t1 = L::load(cpu, load(&a[1061]));
+    let f5_4_t2 = L::load(cpu, load(&a[1079]));
+    let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
+    store(&a[1223], f5_9_5_unscaled.store());
+    let a5_3 = L::load(cpu, load(&a[290]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let n3441 = a5_4
+        .madd(f5_4_0, a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)));
+    store(&a[1224], n3441.store());
+    let f5_5_1_unscaled = L::load(cpu, load(&a[1092]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let n3449 = L::c(cpu, 2.0)
         .madd(
-            X7_t1,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(v7_t5, L::c(cpu, 0.07599999999948728) * v7_t2),
+            a5_5 * f5_5_1_unscaled,
+            a5_4.madd(f5_4_1, (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1))),
         );
-    store(&a[1250], n2829.store());
-    let n2841 = L::load(cpu, load(&a[1081]));
-    let n2843 = (-L::c(cpu, 0.09699999999934561)).madd(v7_t1, n2841);
-    store(&a[1251], n2843.store());
-    let n2862 = L::c(cpu, 0.07599999999948728)
-        .madd(
-            v6_2,
-            (-L::c(cpu, 0.0000003563008950246177))
-                .madd(v6_0, L::c(cpu, 0.0000002791635878543396) * v6_1),
-        );
-    store(&a[1252], n2862.store());
-    let qd7 = L::load(cpu, load(&a[97]));
-    let v7_2 = qd7
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
-    let qdr7 = L::load(cpu, load(&a[1040]));
-    let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
-    store(&a[1253], wd7_t2.store());
-    let w7_0 = L::load(cpu, load(&a[1045]));
-    let ebar7_0 = w7_0 - v7_0;
-    store(&a[1254], ebar7_0.store());
-    let w7_t7 = L::load(cpu, load(&a[1046]));
-    let ebar7_1 = v7_t7 - w7_t7;
-    store(&a[1255], ebar7_1.store());
-    let w7_2 = L::load(cpu, load(&a[1050]));
-    let ebar7_2 = w7_2 - v7_2;
-    store(&a[1256], ebar7_2.store());
-    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[1257], f7_1_t1.store());
-    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[1258], f7_1_t2.store());
-    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[1259], f7_1_t3.store());
-    let f7_1_t12 = w7_t7 * f7_1_t3;
-    store(&a[1260], f7_1_t12.store());
-    let f7_1_t15 = w7_t7 * f7_1_t1;
-    store(&a[1261], f7_1_t15.store());
-    let f7_1_t16 = w7_0 * f7_1_t2;
-    store(&a[1262], f7_1_t16.store());
-    let f7_1_t23 = w7_0 * f7_1_t3;
-    store(&a[1263], f7_1_t23.store());
-    let f7_1_2 = f7_1_t15 - f7_1_t16;
-    store(&a[1264], f7_1_2.store());
-    let f7_4_t1 = w7_t7 * f7_1_t2;
-    store(&a[1265], f7_4_t1.store());
+    store(&a[1225], n3449.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n3494 = (-L::c(cpu, 2.0))
+        .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
+    store(&a[1226], n3494.store());
 }
-/// Task 41 `w_6..7+wd_6..7+v_7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `adot_5^1..3,5..10+F_5+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3350,46 +2969,85 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2284 = L::load(cpu, load(&a[1102]));
-    let n2283 = L::load(cpu, load(&a[1117]));
-    let n2288 = L::load(cpu, load(&a[1118]));
-    let w6_3 = L::c(cpu, 0.9999999999932537)
-        .madd(n2288, (-L::c(cpu, 0.000003673205103346574)).madd(n2284, n2283));
-    store(&a[1280], w6_3.store());
-    let v6_1 = L::load(cpu, load(&a[1069]));
-    let qdr6 = L::load(cpu, load(&a[626]));
-    let sin_q6 = L::load(cpu, load(&a[816]));
-    let wd5_2 = L::load(cpu, load(&a[1090]));
-    let n2323 = L::load(cpu, load(&a[1122]));
-    let wd6_0 = qdr6
-        .madd(v6_1, L::c(cpu, 0.9999999999932537).madd(wd5_2 * sin_q6, n2323));
-    store(&a[1281], wd6_0.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let v6_3 = L::load(cpu, load(&a[1099]));
-    let n2829 = L::load(cpu, load(&a[1250]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let v6_4 = L::load(cpu, load(&a[1100]));
-    let v7_t8 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(v6_4 * sin_q7, v6_3.madd(X7_00, n2829));
-    let v7_t9 = L::load(cpu, load(&a[1103]));
-    let v7_3 = v7_t8 - v7_t9;
-    store(&a[1282], v7_3.store());
-    let n2900 = L::load(cpu, load(&a[1047]));
-    let n2902 = w6_3.madd(X7_00, n2900);
-    store(&a[1283], n2902.store());
-    let n2916 = L::load(cpu, load(&a[1048]));
-    let n2919 = (-w6_3).madd(sin_q7, n2916);
-    store(&a[1284], n2919.store());
-    let n2943 = v7_t9 - v7_t8;
-    store(&a[1285], n2943.store());
-    let wd7_t3 = wd6_0 * X7_00;
-    store(&a[1286], wd7_t3.store());
-    let wd7_t6 = wd6_0 * sin_q7;
-    store(&a[1287], wd7_t6.store());
-    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    store(&a[1288], f7_1_t4.store());
+    let w5_5 = L::load(cpu, load(&a[1072]));
+    let v5_5 = L::load(cpu, load(&a[935]));
+    let ebar5_5 = w5_5 - v5_5;
+    let p5_1 = L::load(cpu, load(&a[178]));
+    let adot5_1_t2 = L::load(cpu, load(&a[1185]));
+    let n1823 = L::load(cpu, load(&a[1216]));
+    let adot5_1 = p5_1 * (n1823 - adot5_1_t2);
+    store(&a[401], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[179]));
+    let n1835 = L::load(cpu, load(&a[1217]));
+    let adot5_2 = p5_2 * (adot5_1_t2 + n1835);
+    store(&a[402], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[180]));
+    let f5_3_2 = L::load(cpu, load(&a[1186]));
+    let ebar5_2 = L::load(cpu, load(&a[1027]));
+    let n1842 = L::load(cpu, load(&a[1218]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, n1842));
+    store(&a[403], adot5_3.store());
+    let p5_5 = L::load(cpu, load(&a[182]));
+    let f5_5_2 = L::load(cpu, load(&a[1221]));
+    let n1875 = L::load(cpu, load(&a[1188]));
+    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, n1875));
+    store(&a[405], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[183]));
+    let f5_6_2 = L::load(cpu, load(&a[1222]));
+    let n1890 = L::load(cpu, load(&a[1190]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1890));
+    store(&a[406], adot5_6.store());
+    let p5_7 = L::load(cpu, load(&a[184]));
+    let f5_4_0 = L::load(cpu, load(&a[1219]));
+    let n1942 = L::load(cpu, load(&a[1193]));
+    let adot5_7 = p5_7 * ((-ebar5_5).madd(f5_4_0, n1942));
+    store(&a[407], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[185]));
+    let f5_4_1 = L::load(cpu, load(&a[1220]));
+    let n1994 = L::load(cpu, load(&a[1197]));
+    let adot5_8 = p5_8 * (ebar5_5.madd(f5_4_1, n1994));
+    store(&a[408], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[186]));
+    let f5_9_5_unscaled = L::load(cpu, load(&a[1223]));
+    let ebar5_4 = L::load(cpu, load(&a[1089]));
+    let n2029 = L::load(cpu, load(&a[1198]));
+    let ebar5_3 = L::load(cpu, load(&a[1184]));
+    let adot5_9 = p5_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar5_5 * f5_9_5_unscaled,
+                (-ebar5_4).madd(f5_5_2, ebar5_3.madd(f5_6_2, -n2029)),
+            ));
+    store(&a[409], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[187]));
+    let f5_8_0 = L::load(cpu, load(&a[1194]));
+    let f5_10_4 = L::load(cpu, load(&a[1200]));
+    let f5_8_2 = L::load(cpu, load(&a[1195]));
+    let n2070 = L::load(cpu, load(&a[1201]));
+    let adot5_10 = p5_10
+        * (ebar5_5.madd(f5_8_0, ebar5_4.madd(f5_10_4, (-ebar5_3).madd(f5_8_2, n2070))));
+    store(&a[410], adot5_10.store());
+    let f5_7_2 = L::load(cpu, load(&a[1192]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let n3443 = L::load(cpu, load(&a[1202]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n3474 = a5_8
+        .madd(f5_8_2, a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, n3443))));
+    store(&a[1232], n3474.store());
+    let f5_7_3_unscaled = L::load(cpu, load(&a[1094]));
+    let f5_8_3 = L::load(cpu, load(&a[1196]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n3491 = a5_9
+        .madd(f5_6_2, (-L::c(cpu, 2.0)).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_8_3));
+    store(&a[1233], n3491.store());
+    let n3478 = L::load(cpu, load(&a[1203]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let n3502 = a5_10.madd(f5_10_4, (-a5_9).madd(f5_5_2, n3478));
+    store(&a[1234], n3502.store());
 }
-/// Task 42 `wd_7+f_7^1..9+F_7+…`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `v_6+f_6^1,7,10`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3404,103 +3062,31 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let qd7 = L::load(cpu, load(&a[97]));
-    let lambda7 = L::load(cpu, load(&a[208]));
-    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let qdr7 = L::load(cpu, load(&a[1040]));
-    let v7_t7 = L::load(cpu, load(&a[1249]));
-    let wd7_t1 = qdr7 * v7_t7;
-    let wd7_t4 = L::load(cpu, load(&a[1141]));
-    let wd7_t3 = L::load(cpu, load(&a[1286]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let wd6_2 = L::load(cpu, load(&a[1136]));
-    let wd7_t5 = (-L::c(cpu, 0.9999999999932537))
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let v5_4 = L::load(cpu, load(&a[914]));
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let v5_3 = L::load(cpu, load(&a[934]));
+    let v5_5 = L::load(cpu, load(&a[935]));
+    let v6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
-            wd6_2 * sin_q7,
-            (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t4, wd7_t3),
+            v5_5 * X6_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(v5_4 * X6_01_unscaled, v5_3 * X6_00),
         );
-    let wd7_t7 = L::load(cpu, load(&a[1142]));
-    let wd7_t6 = L::load(cpu, load(&a[1287]));
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let wd7_t8 = L::c(cpu, 0.9999999999932537)
-        .madd(wd6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(wd7_t7, wd7_t6));
-    let n2974 = L::load(cpu, load(&a[1143]));
-    let wd7_2 = qddr7 + n2974;
-    let wd7_0 = wd7_t5 - wd7_t1;
-    let wd7_t2 = L::load(cpu, load(&a[1253]));
-    let wd7_1 = wd7_t2 - wd7_t8;
-    let w7_2 = L::load(cpu, load(&a[1050]));
-    let f7_1_t2 = L::load(cpu, load(&a[1258]));
-    let f7_1_t11 = w7_2 * f7_1_t2;
-    store(&a[1296], f7_1_t11.store());
-    let f7_1_t1 = L::load(cpu, load(&a[1257]));
-    let f7_1_t13 = w7_2 * f7_1_t1;
-    let f7_1_t3 = L::load(cpu, load(&a[1259]));
-    let f7_1_t7 = L::load(cpu, load(&a[1051]));
-    let f7_1_t14 = f7_1_t3 * f7_1_t7;
-    let f7_1_t23 = L::load(cpu, load(&a[1263]));
-    let f7_1_1 = f7_1_t13 + f7_1_t23;
-    store(&a[1297], f7_1_1.store());
-    let f7_1_t12 = L::load(cpu, load(&a[1260]));
-    let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
-    store(&a[1298], f7_1_0.store());
-    let f7_2_0 = f7_1_t12 - f7_1_t11;
-    store(&a[1299], f7_2_0.store());
-    let f7_1_t16 = L::load(cpu, load(&a[1262]));
-    let f7_1_t15 = L::load(cpu, load(&a[1261]));
-    let f7_2_2 = f7_1_t16 - f7_1_t15;
-    store(&a[1300], f7_2_2.store());
-    let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
-    store(&a[1301], f7_2_1.store());
-    let f7_3_1 = f7_1_t14 - f7_1_t13;
-    store(&a[1302], f7_3_1.store());
-    let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
-    store(&a[1303], f7_3_2.store());
-    let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
-    store(&a[1304], f7_4_0.store());
-    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
-    store(&a[1305], f7_4_1.store());
-    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t11;
-    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
-    store(&a[1306], f7_5_0.store());
-    let f7_5_2 = wd7_0 - f7_5_t3;
-    store(&a[1307], f7_5_2.store());
-    let f7_6_t1 = f7_1_t2 * f7_1_t7;
-    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t15;
-    let f7_6_t3 = L::c(cpu, 2.0) * f7_1_t13;
-    let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
-    store(&a[1308], f7_6_1.store());
-    let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
-    store(&a[1309], f7_6_2.store());
-    let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
-    store(&a[1310], f7_7_4.store());
-    let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
-    store(&a[1311], f7_7_5.store());
-    let f7_8_t6 = wd7_2 + f7_6_t2;
-    store(&a[1312], f7_8_t6.store());
-    let f7_9_3 = wd7_1 + f7_6_t3;
-    store(&a[1313], f7_9_3.store());
-    let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
-    store(&a[1314], f7_9_4.store());
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let f7_1_2 = L::load(cpu, load(&a[1264]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let n3446 = a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2));
-    store(&a[1315], n3446.store());
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n3451 = a7_4.madd(f7_4_1, a7_3.madd(f7_3_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)));
-    store(&a[1316], n3451.store());
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let n3468 = a7_7 * f7_7_4;
-    store(&a[1317], n3468.store());
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let n3485 = a7_8.madd(f7_4_1, a7_7 * f7_7_5);
-    store(&a[1318], n3485.store());
+    store(&a[1248], v6_3.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[1249], f6_1_t4.store());
+    let w6_2 = L::load(cpu, load(&a[1065]));
+    let f6_1_t14 = w6_2 * f6_1_t4;
+    store(&a[1250], f6_1_t14.store());
+    let w6_1 = L::load(cpu, load(&a[1032]));
+    let n2407 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
+    store(&a[1251], n2407.store());
+    let w6_5 = L::load(cpu, load(&a[1084]));
+    let n2536 = w6_5 * f6_1_t4;
+    store(&a[1252], n2536.store());
 }
-/// Task 43 `f_6^1..8,10+F_6+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `wd_6..7+v_7+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3515,75 +3101,74 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_3 = L::load(cpu, load(&a[1099]));
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1328], f6_1_t4.store());
-    let v6_4 = L::load(cpu, load(&a[1100]));
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let f6_1_t1 = L::load(cpu, load(&a[1073]));
-    let f6_1_t7 = L::load(cpu, load(&a[1044]));
-    let f6_1_t14 = f6_1_t1 * f6_1_t7;
-    let w6_0 = L::load(cpu, load(&a[1042]));
-    let f6_1_t2 = L::load(cpu, load(&a[1074]));
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let f6_1_t9 = L::load(cpu, load(&a[1237]));
-    let f6_1_t19 = f6_1_t1 * f6_1_t9;
-    store(&a[1329], f6_1_t19.store());
-    let f6_1_t20 = f6_1_t4 * f6_1_t7;
-    store(&a[1330], f6_1_t20.store());
-    let f6_1_2 = f6_1_t14 - f6_1_t15;
-    store(&a[1331], f6_1_2.store());
-    let w6_1 = L::load(cpu, load(&a[1043]));
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_2_2 = f6_1_t15 + f6_2_t1;
-    store(&a[1332], f6_2_2.store());
-    let wd6_2 = L::load(cpu, load(&a[1136]));
-    let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
-    store(&a[1333], f6_3_2.store());
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1334], f6_4_t1.store());
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    store(&a[1335], f6_4_t3.store());
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t15;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
-    store(&a[1336], f6_5_0.store());
-    let ebar6_0 = L::load(cpu, load(&a[1248]));
-    let n2497 = ebar6_0 * f6_5_0;
-    store(&a[1337], n2497.store());
-    let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
-    store(&a[1338], f6_6_1.store());
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    store(&a[1339], f6_7_0.store());
-    let f6_7_t3 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    store(&a[1340], f6_7_t3.store());
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    store(&a[1341], f6_7_4.store());
-    let w6_5 = L::load(cpu, load(&a[1233]));
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    store(&a[1342], f6_8_t1.store());
-    let f6_1_t8 = L::load(cpu, load(&a[1236]));
-    let f6_1_t3 = L::load(cpu, load(&a[1075]));
-    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t8);
-    store(&a[1343], f6_8_1.store());
-    let w6_2 = L::load(cpu, load(&a[639]));
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[1344], f6_8_t3.store());
-    let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
-    store(&a[1345], f6_8_3.store());
-    let f6_10_0 = f6_1_t5.madd(f6_1_t8, w6_5 * f6_1_t5);
-    store(&a[1346], f6_10_0.store());
-    let f6_10_t1 = f6_1_t4.madd(f6_1_t8, w6_5 * f6_1_t4);
-    store(&a[1347], f6_10_t1.store());
-    let w6_4 = L::load(cpu, load(&a[1232]));
-    let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    store(&a[1348], f6_10_2.store());
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let n3529 = a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2));
-    store(&a[1349], n3529.store());
+    let wd5_4 = L::load(cpu, load(&a[995]));
+    let wd6_t1 = L::load(cpu, load(&a[1001]));
+    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t1);
+    store(&a[1264], wd6_5.store());
+    let v6_4 = L::load(cpu, load(&a[1098]));
+    let qdr6 = L::load(cpu, load(&a[1056]));
+    let n2216 = L::load(cpu, load(&a[999]));
+    let n2212 = L::load(cpu, load(&a[998]));
+    let n2211 = L::load(cpu, load(&a[997]));
+    let wd6_3 = qdr6
+        .madd(
+            v6_4,
+            L::c(cpu, 0.9999999999932537)
+                .madd(n2216, (-L::c(cpu, 0.000003673205103346574)).madd(n2212, n2211)),
+        );
+    store(&a[1265], wd6_3.store());
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let wd5_3 = L::load(cpu, load(&a[994]));
+    let n2226 = L::load(cpu, load(&a[1000]));
+    let v6_3 = L::load(cpu, load(&a[1248]));
+    let wd6_4 = (-qdr6)
+        .madd(
+            v6_3,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    n2226,
+                    -(L::c(cpu, 0.000003673205103346574)
+                        .madd(wd5_4 * X6_00, wd5_3 * X6_01_unscaled)),
+                ),
+        );
+    store(&a[1266], wd6_4.store());
+    let n2650 = L::load(cpu, load(&a[1103]));
+    let X7_00 = L::load(cpu, load(&a[1041]));
+    let X7_32_neg = L::load(cpu, load(&a[1042]));
+    let v6_2 = L::load(cpu, load(&a[1153]));
+    let n2644 = L::load(cpu, load(&a[1159]));
+    let n2654 = L::load(cpu, load(&a[1104]));
+    let v7_3 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            n2654,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(n2650, v6_3.madd(X7_00, (-v6_2).madd(X7_32_neg, n2644))),
+        );
+    store(&a[1267], v7_3.store());
+    let n2668 = L::load(cpu, load(&a[1105]));
+    let X7_01_unscaled = L::load(cpu, load(&a[1040]));
+    let n2664 = L::load(cpu, load(&a[1160]));
+    let n2672 = L::load(cpu, load(&a[1106]));
+    let v7_4 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            n2672,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(n2668, (-v6_3).madd(X7_01_unscaled, n2664)),
+        );
+    store(&a[1268], v7_4.store());
+    let n2806 = wd6_4 * X7_01_unscaled;
+    store(&a[1269], n2806.store());
+    let n2810 = wd6_5 * X7_01_unscaled;
+    store(&a[1270], n2810.store());
+    let n2828 = wd6_5 * X7_00;
+    store(&a[1271], n2828.store());
+    let wd7_t6 = L::c(cpu, 0.000003673205103346574) * wd6_5;
+    store(&a[1272], wd7_t6.store());
+    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
+    store(&a[1273], f7_1_t4.store());
 }
-/// Task 44 `f_6^1..2,4..5,7..9+F_6+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `f_6^1,3..6+w_7`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3598,75 +3183,79 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_1 = L::load(cpu, load(&a[1043]));
-    let f6_1_t3 = L::load(cpu, load(&a[1075]));
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    let w6_0 = L::load(cpu, load(&a[1042]));
-    let f6_1_t13 = w6_0 * f6_1_t3;
-    let w6_4 = L::load(cpu, load(&a[1232]));
-    let f6_1_t17 = w6_4 * f6_1_t3;
-    store(&a[1360], f6_1_t17.store());
-    let f6_1_t16 = L::load(cpu, load(&a[1238]));
-    let n2407 = f6_1_t16 + f6_1_t17;
-    store(&a[1361], n2407.store());
-    let f6_1_t12 = L::load(cpu, load(&a[1138]));
-    let f6_1_1 = f6_1_t12 + f6_1_t13;
-    store(&a[1362], f6_1_1.store());
-    let wd6_0 = L::load(cpu, load(&a[1281]));
-    let f6_1_t10 = L::load(cpu, load(&a[1076]));
-    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    store(&a[1363], f6_1_0.store());
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    store(&a[1364], f6_3_0.store());
-    let wd6_1 = L::load(cpu, load(&a[1137]));
-    let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
-    store(&a[1365], f6_2_1.store());
-    let f6_1_t1 = L::load(cpu, load(&a[1073]));
+    let v6_1 = L::load(cpu, load(&a[1121]));
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[1280], f6_1_t2.store());
+    let w6_1 = L::load(cpu, load(&a[1032]));
+    let f6_1_t1 = L::load(cpu, load(&a[1154]));
+    let f6_1_t12 = w6_1 * f6_1_t1;
+    store(&a[1281], f6_1_t12.store());
+    let w6_0 = L::load(cpu, load(&a[1031]));
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    store(&a[1282], f6_1_t13.store());
+    let wd6_2 = L::load(cpu, load(&a[1139]));
+    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
+    store(&a[1283], f6_3_2.store());
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[1284], f6_4_t1.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    store(&a[1366], f6_4_t4.store());
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t13;
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
-    store(&a[1367], f6_4_1.store());
-    let ebar6_0 = L::load(cpu, load(&a[1248]));
-    let n2474 = ebar6_0 * f6_4_0;
-    store(&a[1368], n2474.store());
-    let f6_1_t7 = L::load(cpu, load(&a[1044]));
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let w6_2 = L::load(cpu, load(&a[639]));
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    store(&a[1369], f6_5_t2.store());
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    store(&a[1370], f6_5_1.store());
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
-    store(&a[1371], f6_5_2.store());
-    let n2571 = L::load(cpu, load(&a[1140]));
-    let f6_7_5 = f6_4_t5 + n2571;
-    store(&a[1372], f6_7_5.store());
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    store(&a[1373], f6_8_4.store());
-    let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
-    store(&a[1374], f6_8_5.store());
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    store(&a[1375], f6_9_4.store());
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let n3533 = a6_4
-        .madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)));
-    store(&a[1376], n3533.store());
-    let n3534 = a6_4
-        .madd(f6_4_1, (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)));
-    store(&a[1377], n3534.store());
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let n3568 = a6_8.madd(f6_8_5, a6_7 * f6_7_5);
-    store(&a[1378], n3568.store());
+    store(&a[1285], f6_4_t2.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
+    store(&a[1286], f6_5_0.store());
+    let f6_6_t1 = L::c(cpu, 2.0) * f6_1_t12;
+    store(&a[1287], f6_6_t1.store());
+    let f6_6_1 = wd6_2 - f6_6_t1;
+    store(&a[1288], f6_6_1.store());
+    let X7_00 = L::load(cpu, load(&a[1041]));
+    let w6_3 = L::load(cpu, load(&a[1100]));
+    let X7_32_neg = L::load(cpu, load(&a[1042]));
+    let w6_2 = L::load(cpu, load(&a[1065]));
+    let w7_t3 = L::load(cpu, load(&a[1165]));
+    let w7_t2 = L::load(cpu, load(&a[1163]));
+    let X7_01_unscaled = L::load(cpu, load(&a[1040]));
+    let w6_4 = L::load(cpu, load(&a[1101]));
+    let n2725 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            w6_4 * X7_01_unscaled,
+            w6_3
+                .madd(
+                    X7_00,
+                    (-w6_2)
+                        .madd(
+                            X7_32_neg,
+                            (-L::c(cpu, 0.09699999999934561))
+                                .madd(w7_t3, L::c(cpu, 0.07599999999948728) * w7_t2),
+                        ),
+                ),
+        );
+    store(&a[1289], n2725.store());
+    let w6_5 = L::load(cpu, load(&a[1084]));
+    let n2726 = w6_5 * X7_01_unscaled;
+    store(&a[1290], n2726.store());
+    let X7_42_neg = L::load(cpu, load(&a[1066]));
+    let w7_t1 = L::load(cpu, load(&a[1162]));
+    let w7_t4 = L::load(cpu, load(&a[1166]));
+    let w7_4 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            w6_5 * X7_00,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    w6_4 * X7_00,
+                    (-w6_3)
+                        .madd(
+                            X7_01_unscaled,
+                            (-w6_2)
+                                .madd(
+                                    X7_42_neg,
+                                    (-L::c(cpu, 0.09699999999934561))
+                                        .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t4),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1291], w7_4.store());
 }
-/// Task 45 `v_7+w_7+f_7^1,7`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `f_6^1,6,7^1..2,4..5+wd_7+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3681,63 +3270,69 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let v6_4 = L::load(cpu, load(&a[1100]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let v6_3 = L::load(cpu, load(&a[1099]));
-    let X7_42 = L::load(cpu, load(&a[1027]));
-    let v6_2 = L::load(cpu, load(&a[1070]));
-    let n2843 = L::load(cpu, load(&a[1251]));
-    let v6_5 = L::load(cpu, load(&a[1101]));
-    let v7_4 = (-L::c(cpu, 0.9999999999932537))
+    let w6_2 = L::load(cpu, load(&a[1065]));
+    let f6_1_t1 = L::load(cpu, load(&a[1154]));
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    store(&a[1296], f6_1_t10.store());
+    let wd6_1 = L::load(cpu, load(&a[1141]));
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
+    store(&a[1297], f6_6_2.store());
+    let wd6_0 = L::load(cpu, load(&a[1140]));
+    let X7_00 = L::load(cpu, load(&a[1041]));
+    let wd7_t1 = wd6_0 * X7_00;
+    let X7_01_unscaled = L::load(cpu, load(&a[1040]));
+    let wd7_t3 = wd6_0 * X7_01_unscaled;
+    store(&a[1298], wd7_t3.store());
+    let wd7_t4 = wd6_1 * X7_00;
+    store(&a[1299], wd7_t4.store());
+    let X7_42_neg = L::load(cpu, load(&a[1066]));
+    let wd6_2 = L::load(cpu, load(&a[1139]));
+    let n2820 = (-wd6_2)
         .madd(
-            v6_5 * X7_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(v6_4 * X7_00, (-v6_3).madd(sin_q7, v6_2.madd(X7_42, n2843))),
+            X7_42_neg,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(wd7_t1, L::c(cpu, 0.07599999999948728) * wd7_t4),
         );
-    store(&a[1392], v7_4.store());
-    let n2862 = L::load(cpu, load(&a[1252]));
-    let v7_5 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(v6_5, L::c(cpu, 0.9999999999932537).madd(v6_4, n2862));
-    store(&a[1393], v7_5.store());
-    let n2902 = L::load(cpu, load(&a[1283]));
-    let w6_4 = L::load(cpu, load(&a[1232]));
-    let w7_t8 = (-L::c(cpu, 0.000003673205103346574)).madd(w6_4 * sin_q7, n2902);
-    let w7_t9 = L::load(cpu, load(&a[1242]));
-    let w7_3 = w7_t8 - w7_t9;
-    store(&a[1394], w7_3.store());
-    let n2919 = L::load(cpu, load(&a[1284]));
-    let n2920 = L::load(cpu, load(&a[1243]));
-    let w7_t10 = (-L::c(cpu, 0.000003673205103346574)).madd(n2920, n2919);
-    let n2924 = L::load(cpu, load(&a[1244]));
-    let w7_t11 = L::c(cpu, 0.9999999999932537) * n2924;
-    let w7_4 = w7_t10 - w7_t11;
-    store(&a[1395], w7_4.store());
-    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    store(&a[1396], f7_1_t5.store());
-    let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    store(&a[1397], f7_1_t6.store());
-    let w7_t13 = L::load(cpu, load(&a[1246]));
-    let w7_t12 = L::load(cpu, load(&a[1245]));
-    let f7_1_t8 = w7_t13 - w7_t12;
-    store(&a[1398], f7_1_t8.store());
-    let f7_1_t9 = w7_t9 - w7_t8;
-    store(&a[1399], f7_1_t9.store());
-    let f7_1_t10 = w7_t11 - w7_t10;
-    store(&a[1400], f7_1_t10.store());
-    let f7_1_t1 = L::load(cpu, load(&a[1257]));
-    let f7_1_t21 = f7_1_t1 * f7_1_t10;
-    store(&a[1401], f7_1_t21.store());
-    let w7_0 = L::load(cpu, load(&a[1045]));
-    let f7_1_t22 = w7_0 * f7_1_t5;
-    store(&a[1402], f7_1_t22.store());
-    let f7_7_t1 = w7_4 * f7_1_t1;
-    store(&a[1403], f7_7_t1.store());
-    let f7_1_t2 = L::load(cpu, load(&a[1258]));
-    let f7_7_t3 = f7_1_t2 * f7_1_t9;
-    store(&a[1404], f7_7_t3.store());
+    store(&a[1300], n2820.store());
+    let n2835 = (-L::c(cpu, 0.0000003563008950246177))
+        .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1);
+    store(&a[1301], n2835.store());
+    let wd7_t2 = L::load(cpu, load(&a[1142]));
+    let v7_t5 = L::load(cpu, load(&a[1158]));
+    let qdr7 = L::load(cpu, load(&a[1152]));
+    let wd7_0 = (-qdr7)
+        .madd(
+            v7_t5,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    wd6_2 * X7_01_unscaled,
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t2, wd7_t1),
+                ),
+        );
+    let w7_1_neg = L::load(cpu, load(&a[1167]));
+    let f7_1_t3 = L::load(cpu, load(&a[1170]));
+    let f7_1_t9 = w7_1_neg * f7_1_t3;
+    let w7_0 = L::load(cpu, load(&a[1164]));
+    let f7_1_t11 = w7_0 * f7_1_t3;
+    store(&a[1302], f7_1_t11.store());
+    let f7_1_t2 = L::load(cpu, load(&a[1169]));
+    let f7_1_t13 = w7_0 * f7_1_t2;
+    store(&a[1303], f7_1_t13.store());
+    let f7_1_t8 = L::load(cpu, load(&a[1171]));
+    let f7_1_0 = wd7_0 - (f7_1_t8 + f7_1_t9);
+    store(&a[1304], f7_1_0.store());
+    let f7_2_0 = f7_1_t9 - f7_1_t8;
+    store(&a[1305], f7_2_0.store());
+    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_0);
+    store(&a[1306], f7_4_1.store());
+    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t8, wd7_0);
+    store(&a[1307], f7_5_2.store());
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let n3182 = a7_2.madd(f7_2_0, a7_1 * f7_1_0);
+    store(&a[1308], n3182.store());
 }
-/// Task 46 `wd_7`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `f_6^1..2,4..5,9+adot_6^1..4+F_6+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3752,38 +3347,101 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_t6 = L::load(cpu, load(&a[1287]));
-    let wd7_t4 = L::load(cpu, load(&a[1141]));
-    let X7_t1 = L::load(cpu, load(&a[1026]));
-    let wd6_2 = L::load(cpu, load(&a[1136]));
-    let n2981 = (-wd6_2)
+    let w6_0 = L::load(cpu, load(&a[1031]));
+    let v6_0 = L::load(cpu, load(&a[1120]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1312], ebar6_0.store());
+    let w6_1 = L::load(cpu, load(&a[1032]));
+    let v6_1 = L::load(cpu, load(&a[1121]));
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[1313], ebar6_1.store());
+    let w6_2 = L::load(cpu, load(&a[1065]));
+    let v6_2 = L::load(cpu, load(&a[1153]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1314], ebar6_2.store());
+    let f6_1_t2 = L::load(cpu, load(&a[1280]));
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t3 = L::load(cpu, load(&a[1155]));
+    let f6_1_t9 = w6_1 * f6_1_t3;
+    let f6_1_t11 = w6_0 * f6_1_t3;
+    let f6_1_t10 = L::load(cpu, load(&a[1296]));
+    let f6_1_1 = f6_1_t10 + f6_1_t11;
+    let f6_1_t12 = L::load(cpu, load(&a[1281]));
+    let f6_1_t13 = L::load(cpu, load(&a[1282]));
+    let f6_2_2 = f6_1_t12 + f6_1_t13;
+    store(&a[1315], f6_2_2.store());
+    let wd6_0 = L::load(cpu, load(&a[1140]));
+    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
+    store(&a[1316], f6_1_0.store());
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    store(&a[1317], adot6_1_t1.store());
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    let wd6_1 = L::load(cpu, load(&a[1141]));
+    let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
+    store(&a[1318], f6_2_1.store());
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    store(&a[1319], adot6_2_t1.store());
+    let p6_3 = L::load(cpu, load(&a[196]));
+    let f6_3_2 = L::load(cpu, load(&a[1283]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[419], adot6_3.store());
+    let f6_4_t2 = L::load(cpu, load(&a[1285]));
+    let f6_4_t1 = L::load(cpu, load(&a[1284]));
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_1);
+    store(&a[1320], f6_4_0.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
+    store(&a[1321], f6_4_1.store());
+    let p6_4 = L::load(cpu, load(&a[197]));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[420], adot6_4.store());
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t8, wd6_0);
+    store(&a[1322], f6_5_2.store());
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[1323], f6_9_5_unscaled.store());
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let n3285 = a6_4
+        .madd(f6_4_1, (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)));
+    store(&a[1324], n3285.store());
+    let f6_5_0 = L::load(cpu, load(&a[1286]));
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let n3291 = a6_5
         .madd(
-            X7_t1,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(wd7_t6, L::c(cpu, 0.07599999999948728) * wd7_t4),
+            f6_5_0,
+            a6_4.madd(f6_4_0, a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0))),
         );
-    store(&a[1408], n2981.store());
-    let wd7_t3 = L::load(cpu, load(&a[1286]));
-    let wd7_t7 = L::load(cpu, load(&a[1142]));
-    let X7_42 = L::load(cpu, load(&a[1027]));
-    let n2997 = wd6_2
+    store(&a[1325], n3291.store());
+    let f6_6_2 = L::load(cpu, load(&a[1297]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let n3300 = a6_6
         .madd(
-            X7_42,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t7),
+            f6_6_2,
+            a6_5
+                .madd(
+                    f6_5_2,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a6_4 * f6_4_2_unscaled,
+                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                        ),
+                ),
         );
-    store(&a[1409], n2997.store());
-    let wd6_0 = L::load(cpu, load(&a[1281]));
-    let wd6_1 = L::load(cpu, load(&a[1137]));
-    let n3014 = L::c(cpu, 0.07599999999948728)
-        .madd(
-            wd6_2,
-            (-L::c(cpu, 0.0000003563008950246177))
-                .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
-        );
-    store(&a[1410], n3014.store());
+    store(&a[1326], n3300.store());
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let n3305 = a6_7 * f6_5_0;
+    store(&a[1327], n3305.store());
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let n3338 = (-L::c(cpu, 2.0))
+        .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1));
+    store(&a[1328], n3338.store());
 }
-/// Task 47 `wd_6..7+f_6^7`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `f_6^1,5..10+F_6`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3798,32 +3456,96 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_5 = L::load(cpu, load(&a[859]));
-    let wd6_t5 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    let wd5_4 = L::load(cpu, load(&a[1153]));
-    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t5);
-    store(&a[1424], wd6_5.store());
-    let n2570 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t5);
-    store(&a[1425], n2570.store());
-    let wd6_4 = L::load(cpu, load(&a[1156]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let n2984 = wd6_4 * sin_q7;
-    store(&a[1426], n2984.store());
-    let n2988 = wd6_5 * sin_q7;
-    store(&a[1427], n2988.store());
-    let n2997 = L::load(cpu, load(&a[1409]));
-    let wd6_3 = L::load(cpu, load(&a[1155]));
-    let n3000 = (-wd6_3).madd(sin_q7, n2997);
-    store(&a[1428], n3000.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let n3001 = wd6_4 * X7_00;
-    store(&a[1429], n3001.store());
-    let n3005 = wd6_5 * X7_00;
-    store(&a[1430], n3005.store());
-    let wd7_t10 = L::c(cpu, 0.000003673205103346574) * wd6_5;
-    store(&a[1431], wd7_t10.store());
+    let v6_4 = L::load(cpu, load(&a[1098]));
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    let w6_t1 = L::load(cpu, load(&a[1083]));
+    let w5_4 = L::load(cpu, load(&a[898]));
+    let f6_1_t7 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t1);
+    let w6_0 = L::load(cpu, load(&a[1031]));
+    let f6_1_t6 = L::load(cpu, load(&a[1102]));
+    let f6_1_t15 = w6_0 * f6_1_t6;
+    let w6_2 = L::load(cpu, load(&a[1065]));
+    let f6_1_t3 = L::load(cpu, load(&a[1155]));
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_4_t2 = L::load(cpu, load(&a[1285]));
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    store(&a[1344], f6_5_1_unscaled.store());
+    let f6_4_t1 = L::load(cpu, load(&a[1284]));
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[1345], f6_6_0_unscaled.store());
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    store(&a[1346], f6_7_3_unscaled.store());
+    let n2407 = L::load(cpu, load(&a[1251]));
+    let f6_7_t1 = (-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, n2407);
+    store(&a[1347], f6_7_t1.store());
+    let wd6_t1 = L::load(cpu, load(&a[1001]));
+    let wd5_4 = L::load(cpu, load(&a[995]));
+    let n2416 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t1);
+    store(&a[1348], n2416.store());
+    let wd6_4 = L::load(cpu, load(&a[1266]));
+    let f6_1_t14 = L::load(cpu, load(&a[1250]));
+    let f6_1_t1 = L::load(cpu, load(&a[1154]));
+    let w6_5 = L::load(cpu, load(&a[1084]));
+    let f6_7_2 = wd6_4
+        + (f6_1_t1
+            .madd(
+                f6_1_t7,
+                (-L::c(cpu, 2.0))
+                    .madd(f6_1_t15, L::c(cpu, 2.0).madd(f6_1_t14, w6_5 * f6_1_t1)),
+            ));
+    store(&a[1349], f6_7_2.store());
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[1350], f6_8_4_unscaled.store());
+    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t7);
+    store(&a[1351], f6_8_1.store());
+    let f6_8_t1 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    let w6_1 = L::load(cpu, load(&a[1032]));
+    let f6_8_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
+    let wd6_5 = L::load(cpu, load(&a[1264]));
+    let f6_8_0 = wd6_5 - f6_7_t1;
+    store(&a[1352], f6_8_0.store());
+    let f6_1_t2 = L::load(cpu, load(&a[1280]));
+    let wd6_3 = L::load(cpu, load(&a[1265]));
+    let f6_8_2 = (-w6_5).madd(f6_1_t2, (-f6_1_t2).madd(f6_1_t7, f6_8_t1) - f6_8_t2)
+        - wd6_3;
+    store(&a[1353], f6_8_2.store());
+    let f6_6_t1 = L::load(cpu, load(&a[1287]));
+    let wd6_2 = L::load(cpu, load(&a[1139]));
+    let f6_8_3 = f6_6_t1 - wd6_2;
+    store(&a[1354], f6_8_3.store());
+    let f6_9_1 = wd6_3 + (f6_8_t2 - f6_8_t1);
+    store(&a[1355], f6_9_1.store());
+    let f6_10_0 = f6_1_t5.madd(f6_1_t7, w6_5 * f6_1_t5);
+    store(&a[1356], f6_10_0.store());
+    let n2536 = L::load(cpu, load(&a[1252]));
+    let f6_1_t4 = L::load(cpu, load(&a[1249]));
+    let f6_10_1_neg = f6_1_t4.madd(f6_1_t7, n2536);
+    store(&a[1357], f6_10_1_neg.store());
+    let f6_10_4 = L::c(cpu, 2.0).madd(f6_1_t14 - f6_1_t15, wd6_4);
+    store(&a[1358], f6_10_4.store());
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let n3288 = a6_5 * f6_5_1_unscaled;
+    store(&a[1359], n3288.store());
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let n3294 = a6_6 * f6_6_0_unscaled;
+    store(&a[1360], n3294.store());
+    let f6_6_2 = L::load(cpu, load(&a[1297]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_10 = L::load(cpu, load(&a[313]));
+    let n3348 = (-a6_10)
+        .madd(
+            f6_8_2,
+            a6_9
+                .madd(
+                    f6_6_2,
+                    (-L::c(cpu, 2.0)).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_8_3),
+                ),
+        );
+    store(&a[1361], n3348.store());
 }
-/// Task 48 `f_6^4,6..10+adot_6^4..5+F_6+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `F_6+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3838,91 +3560,39 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_1 = L::load(cpu, load(&a[1043]));
-    let v6_1 = L::load(cpu, load(&a[1069]));
-    let ebar6_1 = w6_1 - v6_1;
-    store(&a[1440], ebar6_1.store());
-    let f6_4_t3 = L::load(cpu, load(&a[1335]));
-    let f6_4_t1 = L::load(cpu, load(&a[1334]));
-    let f6_4_t4 = L::load(cpu, load(&a[1366]));
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let p6_4 = L::load(cpu, load(&a[197]));
-    let ebar6_2 = L::load(cpu, load(&a[1072]));
-    let f6_4_1 = L::load(cpu, load(&a[1367]));
-    let n2474 = L::load(cpu, load(&a[1368]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, n2474)));
-    store(&a[420], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[198]));
-    let f6_5_2 = L::load(cpu, load(&a[1371]));
-    let f6_5_1 = L::load(cpu, load(&a[1370]));
-    let n2497 = L::load(cpu, load(&a[1337]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, n2497)));
-    store(&a[421], adot6_5.store());
-    let f6_5_t2 = L::load(cpu, load(&a[1369]));
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    store(&a[1441], f6_6_0.store());
-    let w6_4 = L::load(cpu, load(&a[1232]));
-    let f6_1_t1 = L::load(cpu, load(&a[1073]));
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t3 = L::load(cpu, load(&a[1340]));
-    let f6_1_t20 = L::load(cpu, load(&a[1330]));
-    let f6_1_t19 = L::load(cpu, load(&a[1329]));
-    let f6_7_t4 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
-    let n2570 = L::load(cpu, load(&a[1425]));
-    let f6_7_1 = n2570 - f6_7_t4;
-    store(&a[1442], f6_7_1.store());
-    let f6_1_t3 = L::load(cpu, load(&a[1075]));
-    let f6_1_t9 = L::load(cpu, load(&a[1237]));
-    let f6_8_t2 = f6_1_t3 * f6_1_t9;
-    let wd6_5 = L::load(cpu, load(&a[1424]));
-    let f6_1_t4 = L::load(cpu, load(&a[1328]));
-    let f6_8_0 = wd6_5
-        + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20))));
-    store(&a[1443], f6_8_0.store());
-    let f6_8_t1 = L::load(cpu, load(&a[1342]));
-    let f6_1_t18 = L::load(cpu, load(&a[1239]));
-    let n2407 = L::load(cpu, load(&a[1361]));
-    let f6_8_t3 = L::load(cpu, load(&a[1344]));
-    let f6_1_t7 = L::load(cpu, load(&a[1044]));
-    let f6_1_t6 = L::load(cpu, load(&a[1235]));
-    let wd6_3 = L::load(cpu, load(&a[1155]));
-    let f6_8_2 = f6_1_t6.madd(f6_1_t7, f6_8_t3 - n2407 - f6_1_t18 - f6_8_t1) - f6_8_t2
-        - wd6_3;
-    store(&a[1444], f6_8_2.store());
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    store(&a[1445], f6_9_5.store());
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t18;
-    let f6_1_t17 = L::load(cpu, load(&a[1360]));
-    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
-    store(&a[1446], f6_9_1.store());
-    let f6_1_t16 = L::load(cpu, load(&a[1238]));
-    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
-    store(&a[1447], f6_10_3.store());
-    let f6_10_5 = wd6_5 + f6_7_t4;
-    store(&a[1448], f6_10_5.store());
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let n3529 = L::load(cpu, load(&a[1349]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let n3541 = a6_5.madd(f6_5_2, a6_4.madd(f6_4_2, n3529));
-    store(&a[1449], n3541.store());
-    let f6_7_0 = L::load(cpu, load(&a[1339]));
+    let f6_7_t1 = L::load(cpu, load(&a[1347]));
+    let n2416 = L::load(cpu, load(&a[1348]));
+    let f6_7_1 = f6_7_t1 + n2416;
+    store(&a[1376], f6_7_1.store());
+    let f6_7_2 = L::load(cpu, load(&a[1349]));
     let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let f6_5_0 = L::load(cpu, load(&a[1336]));
-    let n3533 = L::load(cpu, load(&a[1376]));
+    let n3300 = L::load(cpu, load(&a[1326]));
+    let f6_8_2 = L::load(cpu, load(&a[1353]));
     let a6_8 = L::load(cpu, load(&a[311]));
-    let n3563 = a6_8
-        .madd(f6_8_0, a6_7.madd(f6_7_0, a6_6.madd(f6_6_0, a6_5.madd(f6_5_0, n3533))));
-    store(&a[1450], n3563.store());
+    let n3319 = a6_8.madd(f6_8_2, a6_7.madd(f6_7_2, n3300));
+    store(&a[1377], n3319.store());
     let a6_9 = L::load(cpu, load(&a[312]));
-    let f6_8_1 = L::load(cpu, load(&a[1343]));
-    let f6_6_1 = L::load(cpu, load(&a[1338]));
-    let n3534 = L::load(cpu, load(&a[1377]));
-    let f6_10_t1 = L::load(cpu, load(&a[1347]));
+    let f6_8_0 = L::load(cpu, load(&a[1352]));
+    let n3294 = L::load(cpu, load(&a[1360]));
+    let n3291 = L::load(cpu, load(&a[1325]));
+    let f6_10_0 = L::load(cpu, load(&a[1356]));
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n3590 = (-a6_10)
+    let n3346 = a6_10
         .madd(
-            f6_10_t1,
+            f6_10_0,
+            (-a6_9).madd(f6_7_2, a6_8.madd(f6_8_0, L::c(cpu, 2.0).madd(n3294, n3291))),
+        );
+    store(&a[1378], n3346.store());
+    let f6_9_1 = L::load(cpu, load(&a[1355]));
+    let f6_8_1 = L::load(cpu, load(&a[1351]));
+    let f6_6_1 = L::load(cpu, load(&a[1288]));
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let n3288 = L::load(cpu, load(&a[1359]));
+    let n3285 = L::load(cpu, load(&a[1324]));
+    let f6_10_1_neg = L::load(cpu, load(&a[1357]));
+    let n3347 = (-a6_10)
+        .madd(
+            f6_10_1_neg,
             a6_9
                 .madd(
                     f6_9_1,
@@ -3930,16 +3600,16 @@ fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(
                             f6_8_1,
                             a6_7
-                                .madd(f6_7_1, a6_6.madd(f6_6_1, a6_5.madd(f6_5_1, n3534))),
+                                .madd(
+                                    f6_7_1,
+                                    a6_6.madd(f6_6_1, L::c(cpu, 2.0).madd(n3288, n3285)),
+                                ),
                         ),
                 ),
         );
-    store(&a[1451], n3590.store());
-    let n3568 = L::load(cpu, load(&a[1378]));
-    let n3594 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, n3568));
-    store(&a[1452], n3594.store());
+    store(&a[1379], n3347.store());
 }
-/// Task 49 `f_6^1,7,9..10,7^1,7..8,10+F_6+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `adot_6^1..2,5..10+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3954,59 +3624,129 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t4 = L::load(cpu, load(&a[1328]));
-    let w6_2 = L::load(cpu, load(&a[639]));
-    let f6_7_t5 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let f6_1_t1 = L::load(cpu, load(&a[1073]));
-    let w6_5 = L::load(cpu, load(&a[1233]));
-    let f6_7_t6 = w6_5.madd(f6_1_t1, f6_7_t5);
-    let n2419 = L::load(cpu, load(&a[1240]));
-    let f6_7_t7 = L::c(cpu, 2.0) * n2419;
-    let wd6_4 = L::load(cpu, load(&a[1156]));
-    let f6_7_t2 = L::load(cpu, load(&a[1241]));
-    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
-    store(&a[1456], f6_7_2.store());
-    let n2689 = L::load(cpu, load(&a[1157]));
-    let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + n2689;
-    store(&a[1457], f6_9_0.store());
-    let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
-    store(&a[1458], f6_10_4.store());
-    let n3014 = L::load(cpu, load(&a[1410]));
-    let wd7_t9 = L::c(cpu, 0.9999999999932537).madd(wd6_4, n3014);
-    let wd7_t10 = L::load(cpu, load(&a[1431]));
-    let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[1459], wd7_5.store());
-    let f7_1_t4 = L::load(cpu, load(&a[1288]));
-    let w7_t7 = L::load(cpu, load(&a[1046]));
-    let f7_7_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t4);
-    let f7_1_t2 = L::load(cpu, load(&a[1258]));
-    let w7_3 = L::load(cpu, load(&a[1394]));
-    let f7_1_t21 = L::load(cpu, load(&a[1401]));
-    let f7_7_t6 = w7_3.madd(f7_1_t2, f7_1_t21) + f7_7_t5;
-    let f7_7_t3 = L::load(cpu, load(&a[1404]));
-    let f7_1_t22 = L::load(cpu, load(&a[1402]));
-    let f7_7_t1 = L::load(cpu, load(&a[1403]));
-    let f7_1_t7 = L::load(cpu, load(&a[1051]));
-    let f7_1_t5 = L::load(cpu, load(&a[1396]));
-    let f7_7_1 = f7_1_t5.madd(f7_1_t7, -(f7_7_t1 + (f7_1_t22 + f7_7_t6))) - f7_7_t3
-        + (wd7_t10 - wd7_t9);
-    store(&a[1460], f7_7_1.store());
-    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t22;
-    let n3282 = f7_7_t1 + (f7_7_t6 + f7_8_t3);
-    store(&a[1461], n3282.store());
-    let f7_10_5 = wd7_5 + (f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5)));
-    store(&a[1462], f7_10_5.store());
-    let f6_9_4 = L::load(cpu, load(&a[1375]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let f6_8_4 = L::load(cpu, load(&a[1373]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let f6_7_4 = L::load(cpu, load(&a[1341]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n3593 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[1463], n3593.store());
+    let w6_3 = L::load(cpu, load(&a[1100]));
+    let v6_3 = L::load(cpu, load(&a[1248]));
+    let ebar6_3 = w6_3 - v6_3;
+    let w6_4 = L::load(cpu, load(&a[1101]));
+    let v6_4 = L::load(cpu, load(&a[1098]));
+    let ebar6_4 = w6_4 - v6_4;
+    let w6_5 = L::load(cpu, load(&a[1084]));
+    let v6_5 = L::load(cpu, load(&a[1099]));
+    let ebar6_5 = w6_5 - v6_5;
+    let ebar6_2 = L::load(cpu, load(&a[1314]));
+    let f6_2_2 = L::load(cpu, load(&a[1315]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
+    let p6_1 = L::load(cpu, load(&a[194]));
+    let adot6_1_t1 = L::load(cpu, load(&a[1317]));
+    let f6_1_0 = L::load(cpu, load(&a[1316]));
+    let ebar6_0 = L::load(cpu, load(&a[1312]));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
+    store(&a[417], adot6_1.store());
+    let p6_2 = L::load(cpu, load(&a[195]));
+    let adot6_2_t1 = L::load(cpu, load(&a[1319]));
+    let f6_2_1 = L::load(cpu, load(&a[1318]));
+    let ebar6_1 = L::load(cpu, load(&a[1313]));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    store(&a[418], adot6_2.store());
+    let p6_5 = L::load(cpu, load(&a[198]));
+    let f6_5_2 = L::load(cpu, load(&a[1322]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[1344]));
+    let f6_5_0 = L::load(cpu, load(&a[1286]));
+    let adot6_5 = p6_5
+        * (ebar6_2
+            .madd(
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
+    store(&a[421], adot6_5.store());
+    let p6_6 = L::load(cpu, load(&a[199]));
+    let f6_6_2 = L::load(cpu, load(&a[1297]));
+    let f6_6_1 = L::load(cpu, load(&a[1288]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[1345]));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
+    store(&a[422], adot6_6.store());
+    let p6_7 = L::load(cpu, load(&a[200]));
+    let f6_4_0 = L::load(cpu, load(&a[1320]));
+    let f6_7_3_unscaled = L::load(cpu, load(&a[1346]));
+    let f6_7_2 = L::load(cpu, load(&a[1349]));
+    let f6_7_1 = L::load(cpu, load(&a[1376]));
+    let adot6_7 = p6_7
+        * ((-ebar6_5)
+            .madd(
+                f6_4_0,
+                ebar6_4
+                    .madd(
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[423], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[201]));
+    let f6_4_1 = L::load(cpu, load(&a[1321]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1350]));
+    let f6_8_3 = L::load(cpu, load(&a[1354]));
+    let f6_8_2 = L::load(cpu, load(&a[1353]));
+    let f6_8_1 = L::load(cpu, load(&a[1351]));
+    let f6_8_0 = L::load(cpu, load(&a[1352]));
+    let adot6_8 = p6_8
+        * (ebar6_5
+            .madd(
+                f6_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar6_4 * f6_8_4_unscaled,
+                        ebar6_3
+                            .madd(
+                                f6_8_3,
+                                ebar6_2.madd(f6_8_2, ebar6_1.madd(f6_8_1, ebar6_0 * f6_8_0)),
+                            ),
+                    ),
+            ));
+    store(&a[424], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[202]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[1323]));
+    let f6_9_1 = L::load(cpu, load(&a[1355]));
+    let adot6_9 = p6_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar6_5 * f6_9_5_unscaled,
+                (-ebar6_4)
+                    .madd(
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, (-ebar6_0).madd(f6_7_2, ebar6_1 * f6_9_1)),
+                    ),
+            ));
+    store(&a[425], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[203]));
+    let f6_10_4 = L::load(cpu, load(&a[1358]));
+    let f6_10_1_neg = L::load(cpu, load(&a[1357]));
+    let f6_10_0 = L::load(cpu, load(&a[1356]));
+    let adot6_10 = p6_10
+        * (ebar6_5
+            .madd(
+                f6_8_0,
+                ebar6_4
+                    .madd(
+                        f6_10_4,
+                        (-ebar6_3)
+                            .madd(
+                                f6_8_2,
+                                (-ebar6_1).madd(f6_10_1_neg, ebar6_0 * f6_10_0),
+                            ),
+                    ),
+            ));
+    store(&a[426], adot6_10.store());
 }
-/// Task 50 `f_7^1,8..10`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `v_7+w_7+f_7^1,4..5,8+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4021,32 +3761,81 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_1_t2 = L::load(cpu, load(&a[1258]));
-    let f7_1_t8 = L::load(cpu, load(&a[1398]));
-    let f7_1_t17 = f7_1_t2 * f7_1_t8;
-    let f7_1_t3 = L::load(cpu, load(&a[1259]));
-    let w7_4 = L::load(cpu, load(&a[1395]));
-    let f7_1_t18 = w7_4.madd(f7_1_t3, f7_1_t17);
-    let w7_5 = L::load(cpu, load(&a[1247]));
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_1_t10 = L::load(cpu, load(&a[1400]));
-    let f7_8_t2 = f7_1_t3 * f7_1_t10;
-    let f7_1_t5 = L::load(cpu, load(&a[1396]));
-    let w7_2 = L::load(cpu, load(&a[1050]));
-    let f7_8_t4 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
-    let f7_1_t6 = L::load(cpu, load(&a[1397]));
-    let w7_t7 = L::load(cpu, load(&a[1046]));
-    let f7_8_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t6);
-    let n3291 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2;
-    store(&a[1472], n3291.store());
-    let n3354 = f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5));
-    store(&a[1473], n3354.store());
-    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    store(&a[1474], f7_10_0.store());
-    let n3410 = f7_8_t1 + (f7_1_t17 - f7_8_t4 - f7_8_t5);
-    store(&a[1475], n3410.store());
+    let v7_t2 = L::load(cpu, load(&a[1157]));
+    let v7_t1 = L::load(cpu, load(&a[1156]));
+    let X7_01_unscaled = L::load(cpu, load(&a[1040]));
+    let v6_2 = L::load(cpu, load(&a[1153]));
+    let v7_0 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            v6_2 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1),
+        );
+    store(&a[1392], v7_0.store());
+    let v6_4 = L::load(cpu, load(&a[1098]));
+    let v6_0 = L::load(cpu, load(&a[1120]));
+    let v6_1 = L::load(cpu, load(&a[1121]));
+    let v6_5 = L::load(cpu, load(&a[1099]));
+    let v7_5 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            v6_5,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    v6_4,
+                    L::c(cpu, 0.07599999999948728)
+                        .madd(
+                            v6_2,
+                            (-L::c(cpu, 0.0000003563008950246177))
+                                .madd(v6_0, L::c(cpu, 0.0000002791635878543396) * v6_1),
+                        ),
+                ),
+        );
+    store(&a[1393], v7_5.store());
+    let w6_2 = L::load(cpu, load(&a[1065]));
+    let w6_0 = L::load(cpu, load(&a[1031]));
+    let n2749 = L::load(cpu, load(&a[1033]));
+    let w6_4 = L::load(cpu, load(&a[1101]));
+    let w7_t5 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w6_4,
+            L::c(cpu, 0.07599999999948728)
+                .madd(w6_2, (-L::c(cpu, 0.0000003563008950246177)).madd(w6_0, n2749)),
+        );
+    let w6_5 = L::load(cpu, load(&a[1084]));
+    let w7_t6 = L::c(cpu, 0.000003673205103346574) * w6_5;
+    let w7_5 = w7_t5 - w7_t6;
+    store(&a[1394], w7_5.store());
+    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
+    store(&a[1395], f7_1_t1.store());
+    let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
+    let f7_1_t7 = w7_t6 - w7_t5;
+    store(&a[1396], f7_1_t7.store());
+    let w7_2 = L::load(cpu, load(&a[1168]));
+    let f7_1_t10 = w7_2 * f7_1_t1;
+    store(&a[1397], f7_1_t10.store());
+    let w7_1_neg = L::load(cpu, load(&a[1167]));
+    let f7_1_t12 = w7_1_neg * f7_1_t1;
+    store(&a[1398], f7_1_t12.store());
+    let n2891 = w7_1_neg * f7_1_t6;
+    store(&a[1399], n2891.store());
+    let n2894 = w7_5 * f7_1_t1;
+    store(&a[1400], n2894.store());
+    let w7_0 = L::load(cpu, load(&a[1164]));
+    let f7_1_t15 = w7_0 * f7_1_t6;
+    store(&a[1401], f7_1_t15.store());
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    store(&a[1402], f7_4_t2.store());
+    let f7_1_t3 = L::load(cpu, load(&a[1170]));
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    store(&a[1403], f7_5_t1.store());
+    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
+    store(&a[1404], f7_5_1_unscaled.store());
+    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
+    store(&a[1405], f7_8_4_unscaled.store());
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n3228 = a7_8 * f7_8_4_unscaled;
+    store(&a[1406], n3228.store());
 }
-/// Task 51 `f_7^1,4..5,7..10`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `wd_7+f_7^1..7+F_7+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4061,57 +3850,92 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_1_t3 = L::load(cpu, load(&a[1259]));
-    let f7_1_t9 = L::load(cpu, load(&a[1399]));
-    let f7_1_t19 = f7_1_t3 * f7_1_t9;
-    let f7_1_t6 = L::load(cpu, load(&a[1397]));
-    let f7_1_t7 = L::load(cpu, load(&a[1051]));
-    let f7_1_t20 = f7_1_t6 * f7_1_t7;
-    let w7_0 = L::load(cpu, load(&a[1045]));
-    let f7_1_t1 = L::load(cpu, load(&a[1257]));
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t1 = L::load(cpu, load(&a[1265]));
-    let f7_4_t3 = L::c(cpu, 2.0) * f7_4_t1;
-    let f7_4_2 = L::c(cpu, 2.0).madd(f7_4_t2, f7_4_t3);
-    store(&a[1488], f7_4_2.store());
-    let f7_5_t1 = f7_1_t1 * f7_1_t7;
-    let w7_2 = L::load(cpu, load(&a[1050]));
-    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
-    store(&a[1489], f7_5_t2.store());
-    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
-    store(&a[1490], f7_5_1.store());
-    let f7_1_t8 = L::load(cpu, load(&a[1398]));
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    let w7_3 = L::load(cpu, load(&a[1394]));
-    let f7_7_t4 = w7_3 * f7_1_t3;
-    store(&a[1491], f7_7_t4.store());
-    let f7_7_3 = f7_4_t3 - f7_5_t2;
-    store(&a[1492], f7_7_3.store());
-    let f7_1_t4 = L::load(cpu, load(&a[1288]));
-    let f7_7_t7 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    let w7_5 = L::load(cpu, load(&a[1247]));
-    let f7_7_t8 = w7_5.madd(f7_1_t1, f7_1_t19) + f7_7_t7;
-    let n3226 = (-w7_0).madd(f7_1_t6, f7_7_t2 + (f7_1_t20 + f7_7_t8));
-    store(&a[1493], n3226.store());
-    let f7_9_2 = f7_1_t4.madd(f7_1_t7, w7_0 * f7_1_t4);
-    store(&a[1494], f7_9_2.store());
-    let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
-    store(&a[1495], f7_8_4.store());
-    let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
-    store(&a[1496], f7_9_5.store());
-    let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
-    let n3347 = f7_7_t2 + (f7_7_t8 + f7_9_t1);
-    store(&a[1497], n3347.store());
-    let f7_10_1 = f7_1_t6.madd(f7_1_t9, w7_3 * f7_1_t6);
-    store(&a[1498], f7_10_1.store());
-    let w7_4 = L::load(cpu, load(&a[1395]));
-    let f7_1_t10 = L::load(cpu, load(&a[1400]));
-    let f7_10_2 = f7_1_t4.madd(f7_1_t10, w7_4 * f7_1_t4);
-    store(&a[1499], f7_10_2.store());
-    let n3412 = f7_9_t1 + (f7_1_t19 + f7_7_t7);
-    store(&a[1500], n3412.store());
+    let qdd_d7 = L::load(cpu, load(&a[100]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let lambda7 = L::load(cpu, load(&a[208]));
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
+    let n2796 = L::load(cpu, load(&a[1143]));
+    let wd7_2 = qddr7 + n2796;
+    let v7_0 = L::load(cpu, load(&a[1392]));
+    let qdr7 = L::load(cpu, load(&a[1152]));
+    let X7_00 = L::load(cpu, load(&a[1041]));
+    let wd6_2 = L::load(cpu, load(&a[1139]));
+    let wd7_t4 = L::load(cpu, load(&a[1299]));
+    let wd7_t3 = L::load(cpu, load(&a[1298]));
+    let wd7_1_neg = qdr7
+        .madd(
+            v7_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd6_2 * X7_00,
+                    L::c(cpu, 0.000003673205103346574).madd(wd7_t4, wd7_t3),
+                ),
+        );
+    let f7_1_t10 = L::load(cpu, load(&a[1397]));
+    let f7_1_t11 = L::load(cpu, load(&a[1302]));
+    let f7_1_1 = f7_1_t10 + f7_1_t11;
+    store(&a[1408], f7_1_1.store());
+    let f7_1_t12 = L::load(cpu, load(&a[1398]));
+    let f7_1_t13 = L::load(cpu, load(&a[1303]));
+    let f7_1_2 = f7_1_t12 - f7_1_t13;
+    store(&a[1409], f7_1_2.store());
+    let f7_2_1 = f7_1_t10 - f7_1_t11 - wd7_1_neg;
+    store(&a[1410], f7_2_1.store());
+    let f7_3_2 = wd7_2 + (f7_1_t12 + f7_1_t13);
+    store(&a[1411], f7_3_2.store());
+    let f7_7_5 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_1_neg);
+    store(&a[1412], f7_7_5.store());
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
+    store(&a[1413], f7_5_0.store());
+    let f7_6_1 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
+    store(&a[1414], f7_6_1.store());
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, -wd7_1_neg);
+    store(&a[1415], f7_6_2.store());
+    let f7_4_t1 = L::load(cpu, load(&a[1172]));
+    let f7_5_t1 = L::load(cpu, load(&a[1403]));
+    let f7_7_3_unscaled = f7_4_t1 - f7_5_t1;
+    store(&a[1416], f7_7_3_unscaled.store());
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let n3184 = (-a7_2).madd(f7_1_2, a7_1 * f7_1_2);
+    store(&a[1417], n3184.store());
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let f7_2_0 = L::load(cpu, load(&a[1305]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let n3182 = L::load(cpu, load(&a[1308]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let n3205 = a7_5.madd(f7_5_0, (-a7_4).madd(f7_7_5, (-a7_3).madd(f7_2_0, n3182)));
+    store(&a[1418], n3205.store());
+    let f7_5_1_unscaled = L::load(cpu, load(&a[1404]));
+    let f7_4_1 = L::load(cpu, load(&a[1306]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let n3214 = a7_6
+        .madd(
+            f7_6_1,
+            L::c(cpu, 2.0)
+                .madd(
+                    a7_5 * f7_5_1_unscaled,
+                    a7_4
+                        .madd(
+                            f7_4_1,
+                            (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
+                        ),
+                ),
+        );
+    store(&a[1419], n3214.store());
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let n3248 = a7_9
+        .madd(f7_6_2, (-a7_8).madd(f7_6_1, L::c(cpu, 2.0) * (a7_7 * f7_7_3_unscaled)));
+    store(&a[1420], n3248.store());
+    let n3228 = L::load(cpu, load(&a[1406]));
+    let f7_5_2 = L::load(cpu, load(&a[1307]));
+    let n3249 = (-a7_9).madd(f7_5_2, (-L::c(cpu, 2.0)).madd(n3228, a7_7 * f7_5_0));
+    store(&a[1421], n3249.store());
 }
-/// Task 52 `wd_7+f_7^8..10+F_7`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `wd_7+f_7^1,7..8,10`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4126,44 +3950,96 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_4 = L::load(cpu, load(&a[1392]));
-    let qdr7 = L::load(cpu, load(&a[1040]));
-    let n2988 = L::load(cpu, load(&a[1427]));
-    let n2984 = L::load(cpu, load(&a[1426]));
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let wd6_3 = L::load(cpu, load(&a[1155]));
-    let n2981 = L::load(cpu, load(&a[1408]));
+    let wd6_2 = L::load(cpu, load(&a[1139]));
+    let n2835 = L::load(cpu, load(&a[1301]));
+    let wd6_4 = L::load(cpu, load(&a[1266]));
+    let wd7_t5 = L::c(cpu, 0.9999999999932537)
+        .madd(wd6_4, L::c(cpu, 0.07599999999948728).madd(wd6_2, n2835));
+    let wd7_t6 = L::load(cpu, load(&a[1272]));
+    let wd7_5 = wd7_t5 - wd7_t6;
+    let v7_4 = L::load(cpu, load(&a[1268]));
+    let qdr7 = L::load(cpu, load(&a[1152]));
+    let n2810 = L::load(cpu, load(&a[1270]));
+    let n2806 = L::load(cpu, load(&a[1269]));
+    let X7_00 = L::load(cpu, load(&a[1041]));
+    let wd6_3 = L::load(cpu, load(&a[1265]));
+    let X7_32_neg = L::load(cpu, load(&a[1042]));
+    let wd7_t3 = L::load(cpu, load(&a[1298]));
+    let n2798 = L::load(cpu, load(&a[1144]));
     let wd7_3 = qdr7
         .madd(
             v7_4,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(
-                    n2988,
+                    n2810,
                     (-L::c(cpu, 0.000003673205103346574))
-                        .madd(n2984, wd6_3.madd(X7_00, n2981)),
+                        .madd(
+                            n2806,
+                            wd6_3
+                                .madd(
+                                    X7_00,
+                                    (-wd6_2)
+                                        .madd(
+                                            X7_32_neg,
+                                            (-L::c(cpu, 0.09699999999934561)).madd(wd7_t3, n2798),
+                                        ),
+                                ),
+                        ),
                 ),
         );
-    let n3291 = L::load(cpu, load(&a[1472]));
-    let f7_8_2 = n3291 - wd7_3;
-    store(&a[1504], f7_8_2.store());
-    let n3354 = L::load(cpu, load(&a[1473]));
-    let f7_9_1 = wd7_3 + n3354;
-    store(&a[1505], f7_9_1.store());
-    let n3410 = L::load(cpu, load(&a[1475]));
-    let f7_10_3 = wd7_3 + n3410;
-    store(&a[1506], f7_10_3.store());
-    let f7_9_3 = L::load(cpu, load(&a[1313]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_8_t6 = L::load(cpu, load(&a[1312]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let f7_7_3 = L::load(cpu, load(&a[1492]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_3 = a7_10
-        .madd(f7_10_3, a7_9.madd(f7_9_3, (-a7_8).madd(f7_8_t6, a7_7 * f7_7_3)));
-    store(&a[1507], F7_3.store());
+    let n2828 = L::load(cpu, load(&a[1271]));
+    let X7_01_unscaled = L::load(cpu, load(&a[1040]));
+    let n2820 = L::load(cpu, load(&a[1300]));
+    let v7_3 = L::load(cpu, load(&a[1267]));
+    let wd7_4 = (-qdr7)
+        .madd(
+            v7_3,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    n2828,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd6_4 * X7_00, (-wd6_3).madd(X7_01_unscaled, n2820)),
+                ),
+        );
+    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
+    let w7_2 = L::load(cpu, load(&a[1168]));
+    let f7_1_t4 = L::load(cpu, load(&a[1273]));
+    let f7_1_t14 = w7_2 * f7_1_t4;
+    let w7_1_neg = L::load(cpu, load(&a[1167]));
+    let w7_0 = L::load(cpu, load(&a[1164]));
+    let f7_7_t1 = (-L::c(cpu, 2.0))
+        .madd(w7_0 * f7_1_t5, L::c(cpu, -2.0) * (w7_1_neg * f7_1_t4));
+    let f7_7_1 = f7_7_t1 + (wd7_t6 - wd7_t5);
+    store(&a[1424], f7_7_1.store());
+    let f7_1_t15 = L::load(cpu, load(&a[1401]));
+    let n2894 = L::load(cpu, load(&a[1400]));
+    let f7_1_t7 = L::load(cpu, load(&a[1396]));
+    let f7_1_t1 = L::load(cpu, load(&a[1395]));
+    let f7_7_2 = wd7_4
+        + (f7_1_t1
+            .madd(
+                f7_1_t7,
+                (-L::c(cpu, 2.0)).madd(f7_1_t15, L::c(cpu, 2.0).madd(f7_1_t14, n2894)),
+            ));
+    store(&a[1425], f7_7_2.store());
+    let f7_8_0 = wd7_5 - f7_7_t1;
+    store(&a[1426], f7_8_0.store());
+    let f7_1_t2 = L::load(cpu, load(&a[1169]));
+    let w7_5 = L::load(cpu, load(&a[1394]));
+    let n2891 = L::load(cpu, load(&a[1399]));
+    let f7_8_2 = (-w7_5)
+        .madd(
+            f7_1_t2,
+            L::c(cpu, 2.0)
+                .madd(n2891, (-f7_1_t2).madd(f7_1_t7, L::c(cpu, 2.0) * (w7_2 * f7_1_t5))),
+        ) - wd7_3;
+    store(&a[1427], f7_8_2.store());
+    let f7_10_0 = f7_1_t5.madd(f7_1_t7, w7_5 * f7_1_t5);
+    store(&a[1428], f7_10_0.store());
+    let f7_10_4 = L::c(cpu, 2.0).madd(f7_1_t14 - f7_1_t15, wd7_4);
+    store(&a[1429], f7_10_4.store());
 }
-/// Task 53 `wd_7+f_7^7,9..10+F_7`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `f_7^6,9+F_7`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4178,37 +4054,18 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2943 = L::load(cpu, load(&a[1285]));
-    let qdr7 = L::load(cpu, load(&a[1040]));
-    let n3005 = L::load(cpu, load(&a[1430]));
-    let n3001 = L::load(cpu, load(&a[1429]));
-    let n3000 = L::load(cpu, load(&a[1428]));
-    let wd7_4 = qdr7
-        .madd(
-            n2943,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(n3005, (-L::c(cpu, 0.000003673205103346574)).madd(n3001, n3000)),
-        );
-    let n3226 = L::load(cpu, load(&a[1493]));
-    let f7_7_t4 = L::load(cpu, load(&a[1491]));
-    let f7_7_2 = wd7_4 + (f7_7_t4 + n3226);
-    store(&a[1520], f7_7_2.store());
-    let n3347 = L::load(cpu, load(&a[1497]));
-    let f7_9_t2 = wd7_4 + (f7_7_t4 + n3347);
-    store(&a[1521], f7_9_t2.store());
-    let n3412 = L::load(cpu, load(&a[1500]));
-    let f7_10_4 = wd7_4 + (f7_7_t4 + n3412);
-    store(&a[1522], f7_10_4.store());
-    let f7_9_4 = L::load(cpu, load(&a[1314]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_8_4 = L::load(cpu, load(&a[1495]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let n3468 = L::load(cpu, load(&a[1317]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, n3468)));
-    store(&a[1523], F7_4.store());
+    let f7_4_t1 = L::load(cpu, load(&a[1172]));
+    let f7_5_t1 = L::load(cpu, load(&a[1403]));
+    let f7_6_0_unscaled = f7_4_t1 + f7_5_t1;
+    store(&a[1440], f7_6_0_unscaled.store());
+    let f7_4_t2 = L::load(cpu, load(&a[1402]));
+    let f7_9_5_unscaled = f7_4_t1 - f7_4_t2;
+    store(&a[1441], f7_9_5_unscaled.store());
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let n3208 = a7_6 * f7_6_0_unscaled;
+    store(&a[1442], n3208.store());
 }
-/// Task 54 `f_7^3,6,8+F_6..7`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `adot_7^4+F_7+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4223,80 +4080,77 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_1_t11 = L::load(cpu, load(&a[1296]));
-    let f7_1_t12 = L::load(cpu, load(&a[1260]));
-    let f7_3_0 = f7_1_t11 - f7_1_t12;
-    store(&a[1536], f7_3_0.store());
-    let f7_4_t1 = L::load(cpu, load(&a[1265]));
-    let f7_5_t2 = L::load(cpu, load(&a[1489]));
-    let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
-    store(&a[1537], f7_6_0.store());
-    let wd7_5 = L::load(cpu, load(&a[1459]));
-    let n3282 = L::load(cpu, load(&a[1461]));
-    let f7_7_t3 = L::load(cpu, load(&a[1404]));
-    let f7_8_0 = wd7_5 + (f7_7_t3 + n3282);
-    store(&a[1538], f7_8_0.store());
-    let f7_9_t2 = L::load(cpu, load(&a[1521]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let a7_8 = L::load(cpu, load(&a[327]));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let qdr7 = L::load(cpu, load(&a[1152]));
+    let s7 = qd7 - qdr7;
+    let w7_0 = L::load(cpu, load(&a[1164]));
+    let v7_0 = L::load(cpu, load(&a[1392]));
+    let ebar7_0 = w7_0 - v7_0;
+    store(&a[1456], ebar7_0.store());
+    let v7_t5 = L::load(cpu, load(&a[1158]));
+    let w7_1_neg = L::load(cpu, load(&a[1167]));
+    let ebar7_1 = v7_t5 - w7_1_neg;
+    store(&a[1457], ebar7_1.store());
+    let w7_2 = L::load(cpu, load(&a[1168]));
+    let v7_2 = L::load(cpu, load(&a[1161]));
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[1458], ebar7_2.store());
+    let f7_4_t1 = L::load(cpu, load(&a[1172]));
+    let f7_4_t2 = L::load(cpu, load(&a[1402]));
+    let f7_4_2_unscaled = f7_4_t1 + f7_4_t2;
+    let p7_4 = L::load(cpu, load(&a[213]));
+    let f7_7_5 = L::load(cpu, load(&a[1412]));
+    let f7_4_1 = L::load(cpu, load(&a[1306]));
+    let adot7_4 = p7_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar7_2 * f7_4_2_unscaled, (-ebar7_0).madd(f7_7_5, ebar7_1 * f7_4_1)));
+    store(&a[436], adot7_4.store());
+    let f7_7_2 = L::load(cpu, load(&a[1425]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let f7_6_2 = L::load(cpu, load(&a[1415]));
     let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_0 = L::load(cpu, load(&a[1306]));
+    let f7_5_2 = L::load(cpu, load(&a[1307]));
     let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_0 = L::load(cpu, load(&a[1304]));
     let a7_4 = L::load(cpu, load(&a[323]));
+    let f7_3_2 = L::load(cpu, load(&a[1411]));
     let a7_3 = L::load(cpu, load(&a[322]));
-    let f7_2_0 = L::load(cpu, load(&a[1299]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let f7_1_0 = L::load(cpu, load(&a[1298]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let f7_10_0 = L::load(cpu, load(&a[1474]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_0 = a7_10
+    let n3184 = L::load(cpu, load(&a[1417]));
+    let f7_8_2 = L::load(cpu, load(&a[1427]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let F7_2 = a7_8
         .madd(
-            f7_10_0,
-            (-a7_9)
+            f7_8_2,
+            a7_7
                 .madd(
-                    f7_9_t2,
-                    a7_8
+                    f7_7_2,
+                    a7_6
                         .madd(
-                            f7_8_0,
-                            a7_6
+                            f7_6_2,
+                            a7_5
                                 .madd(
-                                    f7_6_0,
-                                    a7_5
-                                        .madd(
-                                            f7_5_0,
-                                            a7_4
-                                                .madd(
-                                                    f7_4_0,
-                                                    a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
-                                                ),
-                                        ),
+                                    f7_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(a7_4 * f7_4_2_unscaled, a7_3.madd(f7_3_2, n3184)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1539], F7_0.store());
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let F7_3 = L::load(cpu, load(&a[1507]));
-    let F6_t1 = sin_q7 * F7_3;
-    store(&a[1540], F6_t1.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let F7_4 = L::load(cpu, load(&a[1523]));
-    let F6_t2 = X7_00 * F7_4;
-    store(&a[1541], F6_t2.store());
-    let F6_t3 = sin_q7 * F7_0;
-    let n3611 = L::c(cpu, -0.000003673205103346574) * F6_t3;
-    store(&a[1542], n3611.store());
-    let n3624 = L::c(cpu, -0.9999999999932537) * F6_t3;
-    store(&a[1543], n3624.store());
-    let n3641 = (-sin_q7).madd(F7_4, X7_00 * F7_3);
-    store(&a[1544], n3641.store());
-    let n3651 = (-L::c(cpu, 0.9999999999932537))
-        .madd(F6_t2, L::c(cpu, -0.9999999999932537) * F6_t1);
-    store(&a[1545], n3651.store());
+    store(&a[1459], F7_2.store());
+    let f7_9_5_unscaled = L::load(cpu, load(&a[1441]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_8_0 = L::load(cpu, load(&a[1426]));
+    let a7_10 = L::load(cpu, load(&a[329]));
+    let F7_5 = a7_10
+        .madd(
+            f7_8_0,
+            L::c(cpu, 2.0).madd(a7_9 * f7_9_5_unscaled, a7_8.madd(f7_4_1, a7_7 * f7_7_5)),
+        );
+    store(&a[1460], F7_5.store());
+    let kd7 = L::load(cpu, load(&a[209]));
+    let tau7 = (-kd7).madd(s7, F7_2);
+    store(&a[432], tau7.store());
 }
-/// Task 55 `adot_7^1..10+…`: 85 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `adot_7^1..3,5..10+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4311,140 +4165,121 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_3 = L::load(cpu, load(&a[1394]));
-    let v7_3 = L::load(cpu, load(&a[1282]));
+    let n2725 = L::load(cpu, load(&a[1289]));
+    let n2726 = L::load(cpu, load(&a[1290]));
+    let w7_3 = (-L::c(cpu, 0.9999999999932537)).madd(n2726, n2725);
+    let v7_3 = L::load(cpu, load(&a[1267]));
     let ebar7_3 = w7_3 - v7_3;
-    let w7_4 = L::load(cpu, load(&a[1395]));
-    let v7_4 = L::load(cpu, load(&a[1392]));
+    let w7_4 = L::load(cpu, load(&a[1291]));
+    let v7_4 = L::load(cpu, load(&a[1268]));
     let ebar7_4 = w7_4 - v7_4;
-    let w7_5 = L::load(cpu, load(&a[1247]));
+    let w7_5 = L::load(cpu, load(&a[1394]));
     let v7_5 = L::load(cpu, load(&a[1393]));
     let ebar7_5 = w7_5 - v7_5;
+    let ebar7_1 = L::load(cpu, load(&a[1457]));
+    let f7_1_1 = L::load(cpu, load(&a[1408]));
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
+    let ebar7_2 = L::load(cpu, load(&a[1458]));
+    let f7_1_2 = L::load(cpu, load(&a[1409]));
+    let adot7_1_t2 = ebar7_2 * f7_1_2;
     let p7_1 = L::load(cpu, load(&a[210]));
-    let f7_1_2 = L::load(cpu, load(&a[1264]));
-    let ebar7_2 = L::load(cpu, load(&a[1256]));
-    let f7_1_1 = L::load(cpu, load(&a[1297]));
-    let ebar7_1 = L::load(cpu, load(&a[1255]));
-    let f7_1_0 = L::load(cpu, load(&a[1298]));
-    let ebar7_0 = L::load(cpu, load(&a[1254]));
-    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_1.madd(f7_1_1, ebar7_0 * f7_1_0)));
+    let f7_1_0 = L::load(cpu, load(&a[1304]));
+    let ebar7_0 = L::load(cpu, load(&a[1456]));
+    let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) + adot7_1_t2);
     store(&a[433], adot7_1.store());
+    let f7_2_0 = L::load(cpu, load(&a[1305]));
+    let adot7_2_t1 = ebar7_0 * f7_2_0;
     let p7_2 = L::load(cpu, load(&a[211]));
-    let f7_2_2 = L::load(cpu, load(&a[1300]));
-    let f7_2_1 = L::load(cpu, load(&a[1301]));
-    let f7_2_0 = L::load(cpu, load(&a[1299]));
-    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
+    let f7_2_1 = L::load(cpu, load(&a[1410]));
+    let adot7_2 = p7_2 * (ebar7_1.madd(f7_2_1, adot7_2_t1) - adot7_1_t2);
     store(&a[434], adot7_2.store());
     let p7_3 = L::load(cpu, load(&a[212]));
-    let f7_3_2 = L::load(cpu, load(&a[1303]));
-    let f7_3_1 = L::load(cpu, load(&a[1302]));
-    let f7_3_0 = L::load(cpu, load(&a[1536]));
-    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, ebar7_1.madd(f7_3_1, ebar7_0 * f7_3_0)));
+    let f7_3_2 = L::load(cpu, load(&a[1411]));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, -(adot7_1_t1 + adot7_2_t1)));
     store(&a[435], adot7_3.store());
-    let p7_4 = L::load(cpu, load(&a[213]));
-    let f7_4_2 = L::load(cpu, load(&a[1488]));
-    let f7_4_1 = L::load(cpu, load(&a[1305]));
-    let f7_4_0 = L::load(cpu, load(&a[1304]));
-    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
-    store(&a[436], adot7_4.store());
     let p7_5 = L::load(cpu, load(&a[214]));
     let f7_5_2 = L::load(cpu, load(&a[1307]));
-    let f7_5_1 = L::load(cpu, load(&a[1490]));
-    let f7_5_0 = L::load(cpu, load(&a[1306]));
-    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
+    let f7_5_1_unscaled = L::load(cpu, load(&a[1404]));
+    let f7_5_0 = L::load(cpu, load(&a[1413]));
+    let adot7_5 = p7_5
+        * (ebar7_2
+            .madd(
+                f7_5_2,
+                L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
+            ));
     store(&a[437], adot7_5.store());
     let p7_6 = L::load(cpu, load(&a[215]));
-    let f7_6_2 = L::load(cpu, load(&a[1309]));
-    let f7_6_1 = L::load(cpu, load(&a[1308]));
-    let f7_6_0 = L::load(cpu, load(&a[1537]));
-    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
+    let f7_6_2 = L::load(cpu, load(&a[1415]));
+    let f7_6_0_unscaled = L::load(cpu, load(&a[1440]));
+    let f7_6_1 = L::load(cpu, load(&a[1414]));
+    let adot7_6 = p7_6
+        * (ebar7_2
+            .madd(
+                f7_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar7_0 * f7_6_0_unscaled, ebar7_1 * f7_6_1),
+            ));
     store(&a[438], adot7_6.store());
     let p7_7 = L::load(cpu, load(&a[216]));
-    let f7_7_5 = L::load(cpu, load(&a[1311]));
-    let f7_7_4 = L::load(cpu, load(&a[1310]));
-    let f7_7_3 = L::load(cpu, load(&a[1492]));
-    let f7_7_2 = L::load(cpu, load(&a[1520]));
-    let f7_7_1 = L::load(cpu, load(&a[1460]));
+    let f7_7_5 = L::load(cpu, load(&a[1412]));
+    let f7_7_3_unscaled = L::load(cpu, load(&a[1416]));
+    let f7_7_2 = L::load(cpu, load(&a[1425]));
+    let f7_7_1 = L::load(cpu, load(&a[1424]));
     let adot7_7 = p7_7
         * (ebar7_5
             .madd(
                 f7_7_5,
                 ebar7_4
                     .madd(
-                        f7_7_4,
-                        ebar7_3.madd(f7_7_3, ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1)),
+                        f7_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar7_3 * f7_7_3_unscaled,
+                                ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1),
+                            ),
                     ),
             ));
     store(&a[439], adot7_7.store());
     let p7_8 = L::load(cpu, load(&a[217]));
-    let f7_8_4 = L::load(cpu, load(&a[1495]));
-    let f7_8_t6 = L::load(cpu, load(&a[1312]));
-    let f7_8_2 = L::load(cpu, load(&a[1504]));
-    let f7_9_2 = L::load(cpu, load(&a[1494]));
-    let f7_8_0 = L::load(cpu, load(&a[1538]));
+    let f7_4_1 = L::load(cpu, load(&a[1306]));
+    let f7_8_4_unscaled = L::load(cpu, load(&a[1405]));
+    let f7_8_2 = L::load(cpu, load(&a[1427]));
+    let f7_8_0 = L::load(cpu, load(&a[1426]));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
                 f7_4_1,
-                ebar7_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f7_8_4,
-                        (-ebar7_3)
-                            .madd(
-                                f7_8_t6,
-                                ebar7_2
-                                    .madd(f7_8_2, (-ebar7_1).madd(f7_9_2, ebar7_0 * f7_8_0)),
-                            ),
+                        ebar7_4 * f7_8_4_unscaled,
+                        (-ebar7_3).madd(f7_6_1, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
                     ),
             ));
     store(&a[440], adot7_8.store());
     let p7_9 = L::load(cpu, load(&a[218]));
-    let f7_9_5 = L::load(cpu, load(&a[1496]));
-    let f7_9_4 = L::load(cpu, load(&a[1314]));
-    let f7_9_3 = L::load(cpu, load(&a[1313]));
-    let f7_9_t2 = L::load(cpu, load(&a[1521]));
-    let f7_9_1 = L::load(cpu, load(&a[1505]));
+    let f7_9_5_unscaled = L::load(cpu, load(&a[1441]));
     let adot7_9 = p7_9
-        * (ebar7_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f7_9_5,
-                ebar7_4
+                ebar7_5 * f7_9_5_unscaled,
+                (-ebar7_4)
                     .madd(
-                        f7_9_4,
-                        ebar7_3
-                            .madd(
-                                f7_9_3,
-                                ebar7_2
-                                    .madd(f7_9_2, (-ebar7_0).madd(f7_9_t2, ebar7_1 * f7_9_1)),
-                            ),
+                        f7_5_2,
+                        ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
     store(&a[441], adot7_9.store());
     let p7_10 = L::load(cpu, load(&a[219]));
-    let f7_10_5 = L::load(cpu, load(&a[1462]));
-    let f7_10_4 = L::load(cpu, load(&a[1522]));
-    let f7_10_3 = L::load(cpu, load(&a[1506]));
-    let f7_10_2 = L::load(cpu, load(&a[1499]));
-    let f7_10_1 = L::load(cpu, load(&a[1498]));
-    let f7_10_0 = L::load(cpu, load(&a[1474]));
+    let f7_10_4 = L::load(cpu, load(&a[1429]));
+    let f7_10_0 = L::load(cpu, load(&a[1428]));
     let adot7_10 = p7_10
         * (ebar7_5
             .madd(
-                f7_10_5,
-                ebar7_4
-                    .madd(
-                        f7_10_4,
-                        ebar7_3
-                            .madd(
-                                f7_10_3,
-                                ebar7_2
-                                    .madd(f7_10_2, ebar7_1.madd(f7_10_1, ebar7_0 * f7_10_0)),
-                            ),
-                    ),
+                f7_8_0,
+                ebar7_4.madd(f7_10_4, (-ebar7_3).madd(f7_8_2, ebar7_0 * f7_10_0)),
             ));
     store(&a[442], adot7_10.store());
 }
-/// Task 56 `F_6..7+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `F_5..7`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4459,75 +4294,62 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_9_1 = L::load(cpu, load(&a[1505]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_9_2 = L::load(cpu, load(&a[1494]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let f7_7_1 = L::load(cpu, load(&a[1460]));
+    let f7_7_1 = L::load(cpu, load(&a[1424]));
     let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_6_1 = L::load(cpu, load(&a[1308]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_1 = L::load(cpu, load(&a[1490]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let n3451 = L::load(cpu, load(&a[1316]));
-    let f7_10_1 = L::load(cpu, load(&a[1498]));
+    let n3214 = L::load(cpu, load(&a[1419]));
+    let f7_8_2 = L::load(cpu, load(&a[1427]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let F7_1 = (-a7_9).madd(f7_8_2, a7_7.madd(f7_7_1, n3214));
+    let f7_7_2 = L::load(cpu, load(&a[1425]));
+    let f7_8_0 = L::load(cpu, load(&a[1426]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n3208 = L::load(cpu, load(&a[1442]));
+    let n3205 = L::load(cpu, load(&a[1418]));
+    let f7_10_0 = L::load(cpu, load(&a[1428]));
     let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_1 = a7_10
+    let F7_0 = a7_10
         .madd(
-            f7_10_1,
-            a7_9
-                .madd(
-                    f7_9_1,
-                    (-a7_8)
-                        .madd(
-                            f7_9_2,
-                            a7_7
-                                .madd(f7_7_1, a7_6.madd(f7_6_1, a7_5.madd(f7_5_1, n3451))),
-                        ),
-                ),
+            f7_10_0,
+            (-a7_9).madd(f7_7_2, a7_8.madd(f7_8_0, (-L::c(cpu, 2.0)).madd(n3208, n3205))),
         );
-    store(&a[1552], F7_1.store());
-    let f7_8_2 = L::load(cpu, load(&a[1504]));
-    let f7_7_2 = L::load(cpu, load(&a[1520]));
-    let f7_6_2 = L::load(cpu, load(&a[1309]));
-    let f7_5_2 = L::load(cpu, load(&a[1307]));
-    let f7_4_2 = L::load(cpu, load(&a[1488]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n3446 = L::load(cpu, load(&a[1315]));
-    let f7_10_2 = L::load(cpu, load(&a[1499]));
-    let F7_2 = a7_10
+    let n3248 = L::load(cpu, load(&a[1420]));
+    let F7_3 = (-a7_10).madd(f7_8_2, n3248);
+    store(&a[1472], F7_3.store());
+    let n3249 = L::load(cpu, load(&a[1421]));
+    let f7_10_4 = L::load(cpu, load(&a[1429]));
+    let F7_4 = a7_10.madd(f7_10_4, n3249);
+    store(&a[1473], F7_4.store());
+    let X7_01_unscaled = L::load(cpu, load(&a[1040]));
+    let F6_t1 = X7_01_unscaled * F7_3;
+    store(&a[1474], F6_t1.store());
+    let X7_00 = L::load(cpu, load(&a[1041]));
+    let F6_t2 = X7_00 * F7_4;
+    store(&a[1475], F6_t2.store());
+    let n3362 = (-L::c(cpu, 0.09699999999934561))
         .madd(
-            f7_10_2,
-            a7_9
-                .madd(
-                    f7_9_2,
-                    a7_8
-                        .madd(
-                            f7_8_2,
-                            a7_7
-                                .madd(
-                                    f7_7_2,
-                                    a7_6
-                                        .madd(f7_6_2, a7_5.madd(f7_5_2, a7_4.madd(f7_4_2, n3446))),
-                                ),
-                        ),
-                ),
+            F6_t2,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(F6_t1, (-X7_01_unscaled).madd(F7_1, X7_00 * F7_0)),
         );
-    store(&a[1553], F7_2.store());
-    let f7_9_5 = L::load(cpu, load(&a[1496]));
-    let n3485 = L::load(cpu, load(&a[1318]));
-    let f7_10_5 = L::load(cpu, load(&a[1462]));
-    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, n3485));
-    store(&a[1554], F7_5.store());
-    let s7 = L::load(cpu, load(&a[1041]));
-    let kd7 = L::load(cpu, load(&a[209]));
-    let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let F6_t4 = X7_00 * F7_1;
-    store(&a[1555], F6_t4.store());
+    store(&a[1476], n3362.store());
+    let F6_t3 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X7_00 * F7_1,
+            L::c(cpu, -0.000003673205103346574) * (X7_01_unscaled * F7_0),
+        );
+    store(&a[1477], F6_t3.store());
+    let n3383 = L::c(cpu, 272241.80840927624) * F6_t3;
+    store(&a[1478], n3383.store());
+    let n3399 = L::c(cpu, -0.000003673205103346574) * F6_t1;
+    store(&a[1479], n3399.store());
+    let n3348 = L::load(cpu, load(&a[1361]));
+    let F6_3 = n3348 + ((-X7_01_unscaled).madd(F7_4, X7_00 * F7_3));
+    store(&a[1480], F6_3.store());
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let n3528 = X6_01_unscaled * F6_3;
+    store(&a[1481], n3528.store());
 }
-/// Task 57 `F_6+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `F_4..6`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4542,64 +4364,63 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = L::load(cpu, load(&a[81]));
-    let qdr6 = L::load(cpu, load(&a[626]));
-    let s6 = qd6 - qdr6;
-    let f6_10_2 = L::load(cpu, load(&a[1348]));
+    let n3399 = L::load(cpu, load(&a[1479]));
+    let F6_t2 = L::load(cpu, load(&a[1475]));
+    let F6_t4 = (-L::c(cpu, 0.000003673205103346574)).madd(F6_t2, n3399);
+    let f6_10_4 = L::load(cpu, load(&a[1358]));
     let a6_10 = L::load(cpu, load(&a[313]));
-    let f6_7_0 = L::load(cpu, load(&a[1339]));
+    let f6_5_2 = L::load(cpu, load(&a[1322]));
     let a6_9 = L::load(cpu, load(&a[312]));
-    let f6_8_2 = L::load(cpu, load(&a[1444]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1350]));
     let a6_8 = L::load(cpu, load(&a[311]));
-    let f6_7_2 = L::load(cpu, load(&a[1456]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let f6_6_2 = L::load(cpu, load(&a[1139]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let n3541 = L::load(cpu, load(&a[1449]));
-    let F7_5 = L::load(cpu, load(&a[1554]));
-    let F7_4 = L::load(cpu, load(&a[1523]));
-    let X7_42 = L::load(cpu, load(&a[1027]));
-    let F7_3 = L::load(cpu, load(&a[1507]));
-    let X7_t1 = L::load(cpu, load(&a[1026]));
-    let F7_2 = L::load(cpu, load(&a[1553]));
-    let F6_t4 = L::load(cpu, load(&a[1555]));
-    let n3624 = L::load(cpu, load(&a[1543]));
-    let F6_2 = a6_10
+    let n3305 = L::load(cpu, load(&a[1327]));
+    let F7_5 = L::load(cpu, load(&a[1460]));
+    let F6_4 = a6_10
         .madd(
-            f6_10_2,
-            (-a6_9)
-                .madd(
-                    f6_7_0,
-                    a6_8.madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, n3541))),
-                ),
-        )
-        + (L::c(cpu, 0.07599999999948728)
-            .madd(
-                F7_5,
-                X7_42
-                    .madd(
-                        F7_4,
-                        (-X7_t1)
-                            .madd(
-                                F7_3,
-                                (-L::c(cpu, 0.000003673205103346574))
-                                    .madd(
-                                        F7_2,
-                                        (-L::c(cpu, 0.9999999999932537)).madd(F6_t4, n3624),
-                                    ),
-                            ),
-                    ),
-            ));
-    store(&a[1568], F6_2.store());
-    let n3594 = L::load(cpu, load(&a[1452]));
-    let n3651 = L::load(cpu, load(&a[1545]));
-    let F6_5 = n3594 + ((-L::c(cpu, 0.000003673205103346574)).madd(F7_5, n3651));
-    store(&a[1569], F6_5.store());
-    let kd6 = L::load(cpu, load(&a[193]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[416], tau6.store());
+            f6_10_4,
+            (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, n3305)),
+        ) + (L::c(cpu, 0.9999999999932537).madd(F7_5, F6_t4));
+    let f6_8_0 = L::load(cpu, load(&a[1352]));
+    let n3338 = L::load(cpu, load(&a[1328]));
+    let F6_5 = a6_10.madd(f6_8_0, n3338)
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(F7_5, L::c(cpu, 272241.80840927624) * F6_t4));
+    let n3528 = L::load(cpu, load(&a[1481]));
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let F5_t2 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(X6_00 * F6_4, L::c(cpu, -0.000003673205103346574) * n3528);
+    let f5_8_2 = L::load(cpu, load(&a[1195]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let n3491 = L::load(cpu, load(&a[1233]));
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let F6_3 = L::load(cpu, load(&a[1480]));
+    let F5_3 = (-a5_10).madd(f5_8_2, n3491)
+        + ((-X6_01_unscaled).madd(F6_4, X6_00 * F6_3));
+    store(&a[1488], F5_3.store());
+    let n3502 = L::load(cpu, load(&a[1234]));
+    let F5_4 = n3502 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, F5_t2));
+    store(&a[1489], F5_4.store());
+    let f5_8_0 = L::load(cpu, load(&a[1194]));
+    let n3494 = L::load(cpu, load(&a[1226]));
+    let F5_5 = a5_10.madd(f5_8_0, n3494)
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(F6_5, L::c(cpu, -272241.80840927624) * F5_t2));
+    store(&a[1490], F5_5.store());
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let F4_t1 = X5_01_unscaled * F5_3;
+    store(&a[1491], F4_t1.store());
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let F4_t2 = X5_00 * F5_4;
+    store(&a[1492], F4_t2.store());
+    let F4_t4 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1);
+    let n3690 = (-L::c(cpu, 0.9999999999932537)).madd(F5_5, F4_t4);
+    store(&a[1493], n3690.store());
+    let n3696 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F5_5, L::c(cpu, -272241.80840927624) * F4_t4);
+    store(&a[1494], n3696.store());
 }
-/// Task 58 `F_5..6+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `F_5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4614,46 +4435,41 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t1 = L::load(cpu, load(&a[1334]));
-    let f6_4_t3 = L::load(cpu, load(&a[1335]));
-    let f6_5_t2 = L::load(cpu, load(&a[1369]));
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    store(&a[1584], f6_7_3.store());
-    let f6_10_3 = L::load(cpu, load(&a[1447]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let f6_6_2 = L::load(cpu, load(&a[1139]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let f6_8_3 = L::load(cpu, load(&a[1345]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let n3641 = L::load(cpu, load(&a[1544]));
-    let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)))
-        + n3641;
-    let n3593 = L::load(cpu, load(&a[1463]));
-    let F7_5 = L::load(cpu, load(&a[1554]));
-    let F6_t2 = L::load(cpu, load(&a[1541]));
-    let F6_t1 = L::load(cpu, load(&a[1540]));
-    let F6_4 = n3593
-        + (L::c(cpu, 0.9999999999932537)
-            .madd(
-                F7_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1),
-            ));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let sin_q6 = L::load(cpu, load(&a[816]));
-    let n3760 = (-sin_q6).madd(F6_4, X6_00 * F6_3);
-    store(&a[1585], n3760.store());
-    let F5_t3 = sin_q6 * F6_3;
-    let F5_t4 = X6_00 * F6_4;
-    let n3766 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3);
-    store(&a[1586], n3766.store());
-    let n3772 = L::c(cpu, 0.9999999999932537)
-        .madd(F5_t4, L::c(cpu, 0.9999999999932537) * F5_t3);
-    store(&a[1587], n3772.store());
+    let f5_7_1 = L::load(cpu, load(&a[1191]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let f5_6_1 = L::load(cpu, load(&a[1189]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let n3449 = L::load(cpu, load(&a[1225]));
+    let f5_8_2 = L::load(cpu, load(&a[1195]));
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n3490 = (-a5_9).madd(f5_8_2, a5_7.madd(f5_7_1, a5_6.madd(f5_6_1, n3449)));
+    store(&a[1504], n3490.store());
+    let f5_7_2 = L::load(cpu, load(&a[1192]));
+    let f5_8_0 = L::load(cpu, load(&a[1194]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[1093]));
+    let f5_5_0 = L::load(cpu, load(&a[1187]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let n3441 = L::load(cpu, load(&a[1224]));
+    let f5_10_0 = L::load(cpu, load(&a[1199]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let n3500 = a5_10
+        .madd(
+            f5_10_0,
+            (-a5_9)
+                .madd(
+                    f5_7_2,
+                    a5_8
+                        .madd(
+                            f5_8_0,
+                            L::c(cpu, 2.0)
+                                .madd(a5_6 * f5_6_0_unscaled, a5_5.madd(f5_5_0, n3441)),
+                        ),
+                ),
+        );
+    store(&a[1505], n3500.store());
 }
-/// Task 59 `adot_6^1..3,6..10+…`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `F_4..6+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4668,130 +4484,83 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_3 = L::load(cpu, load(&a[1280]));
-    let v6_3 = L::load(cpu, load(&a[1099]));
-    let ebar6_3 = w6_3 - v6_3;
-    let w6_4 = L::load(cpu, load(&a[1232]));
-    let v6_4 = L::load(cpu, load(&a[1100]));
-    let ebar6_4 = w6_4 - v6_4;
-    let ebar6_1 = L::load(cpu, load(&a[1440]));
-    let f6_1_1 = L::load(cpu, load(&a[1362]));
-    let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let p6_1 = L::load(cpu, load(&a[194]));
-    let f6_1_2 = L::load(cpu, load(&a[1331]));
-    let ebar6_2 = L::load(cpu, load(&a[1072]));
-    let f6_1_0 = L::load(cpu, load(&a[1363]));
-    let ebar6_0 = L::load(cpu, load(&a[1248]));
-    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
-    store(&a[417], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[1364]));
-    let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[195]));
-    let f6_2_2 = L::load(cpu, load(&a[1332]));
-    let f6_2_1 = L::load(cpu, load(&a[1365]));
-    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[418], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[196]));
-    let f6_3_2 = L::load(cpu, load(&a[1333]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[419], adot6_3.store());
-    let p6_6 = L::load(cpu, load(&a[199]));
-    let f6_6_2 = L::load(cpu, load(&a[1139]));
-    let f6_6_1 = L::load(cpu, load(&a[1338]));
-    let f6_6_0 = L::load(cpu, load(&a[1441]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
-    store(&a[422], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let f6_7_5 = L::load(cpu, load(&a[1372]));
-    let ebar6_5 = L::load(cpu, load(&a[1234]));
-    let f6_7_4 = L::load(cpu, load(&a[1341]));
-    let f6_7_3 = L::load(cpu, load(&a[1584]));
-    let f6_7_2 = L::load(cpu, load(&a[1456]));
-    let f6_7_1 = L::load(cpu, load(&a[1442]));
-    let f6_7_0 = L::load(cpu, load(&a[1339]));
-    let adot6_7 = p6_7
-        * (ebar6_5
+    let n3346 = L::load(cpu, load(&a[1378]));
+    let F7_5 = L::load(cpu, load(&a[1460]));
+    let n3362 = L::load(cpu, load(&a[1476]));
+    let F6_0 = n3346 + ((-L::c(cpu, 0.0000003563008950246177)).madd(F7_5, n3362));
+    let n3347 = L::load(cpu, load(&a[1379]));
+    let F6_t2 = L::load(cpu, load(&a[1475]));
+    let F6_t1 = L::load(cpu, load(&a[1474]));
+    let F7_2 = L::load(cpu, load(&a[1459]));
+    let F6_t3 = L::load(cpu, load(&a[1477]));
+    let F6_1 = n3347
+        + (L::c(cpu, 0.0000002791635878543396)
             .madd(
-                f6_7_5,
-                ebar6_4
+                F7_5,
+                L::c(cpu, 0.07599999999948728)
                     .madd(
-                        f6_7_4,
-                        ebar6_3
+                        F6_t2,
+                        L::c(cpu, 0.07599999999948728)
+                            .madd(F6_t1, L::c(cpu, 0.9999999999932537).madd(F7_2, F6_t3)),
+                    ),
+            ));
+    let n3319 = L::load(cpu, load(&a[1377]));
+    let F7_4 = L::load(cpu, load(&a[1473]));
+    let X7_42_neg = L::load(cpu, load(&a[1066]));
+    let F7_3 = L::load(cpu, load(&a[1472]));
+    let X7_32_neg = L::load(cpu, load(&a[1042]));
+    let n3383 = L::load(cpu, load(&a[1478]));
+    let F6_2 = n3319
+        + (L::c(cpu, 0.07599999999948728)
+            .madd(
+                F7_5,
+                (-X7_42_neg)
+                    .madd(
+                        F7_4,
+                        (-X7_32_neg)
                             .madd(
-                                f6_7_3,
-                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
+                                F7_3,
+                                (-L::c(cpu, 0.000003673205103346574)).madd(F7_2, n3383),
                             ),
                     ),
             ));
-    store(&a[423], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[201]));
-    let f6_8_5 = L::load(cpu, load(&a[1374]));
-    let f6_8_4 = L::load(cpu, load(&a[1373]));
-    let f6_8_3 = L::load(cpu, load(&a[1345]));
-    let f6_8_2 = L::load(cpu, load(&a[1444]));
-    let f6_8_1 = L::load(cpu, load(&a[1343]));
-    let f6_8_0 = L::load(cpu, load(&a[1443]));
-    let adot6_8 = p6_8
-        * (ebar6_5
-            .madd(
-                f6_8_5,
-                ebar6_4
-                    .madd(
-                        f6_8_4,
-                        ebar6_3
-                            .madd(
-                                f6_8_3,
-                                ebar6_2.madd(f6_8_2, ebar6_1.madd(f6_8_1, ebar6_0 * f6_8_0)),
-                            ),
-                    ),
-            ));
-    store(&a[424], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[202]));
-    let f6_9_5 = L::load(cpu, load(&a[1445]));
-    let f6_9_4 = L::load(cpu, load(&a[1375]));
-    let f6_9_1 = L::load(cpu, load(&a[1446]));
-    let f6_9_0 = L::load(cpu, load(&a[1457]));
-    let adot6_9 = p6_9
-        * (ebar6_5
-            .madd(
-                f6_9_5,
-                ebar6_4
-                    .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_6_2,
-                                (-ebar6_2)
-                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
-                            ),
-                    ),
-            ));
-    store(&a[425], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[203]));
-    let f6_10_5 = L::load(cpu, load(&a[1448]));
-    let f6_10_4 = L::load(cpu, load(&a[1458]));
-    let f6_10_3 = L::load(cpu, load(&a[1447]));
-    let f6_10_2 = L::load(cpu, load(&a[1348]));
-    let f6_10_t1 = L::load(cpu, load(&a[1347]));
-    let f6_10_0 = L::load(cpu, load(&a[1346]));
-    let adot6_10 = p6_10
-        * (ebar6_5
-            .madd(
-                f6_10_5,
-                ebar6_4
-                    .madd(
-                        f6_10_4,
-                        ebar6_3
-                            .madd(
-                                f6_10_3,
-                                ebar6_2
-                                    .madd(f6_10_2, (-ebar6_1).madd(f6_10_t1, ebar6_0 * f6_10_0)),
-                            ),
-                    ),
-            ));
-    store(&a[426], adot6_10.store());
+    let s6 = L::load(cpu, load(&a[1057]));
+    let kd6 = L::load(cpu, load(&a[193]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[416], tau6.store());
+    let X6_01_unscaled = L::load(cpu, load(&a[886]));
+    let X6_00 = L::load(cpu, load(&a[887]));
+    let F5_t1 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X6_00 * F6_1,
+            L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_0),
+        );
+    let n3500 = L::load(cpu, load(&a[1505]));
+    let F5_0 = n3500 + ((-X6_01_unscaled).madd(F6_1, X6_00 * F6_0));
+    let n3490 = L::load(cpu, load(&a[1504]));
+    let F5_1 = n3490 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, F5_t1));
+    store(&a[1520], F5_1.store());
+    let n3474 = L::load(cpu, load(&a[1232]));
+    let F5_2 = n3474
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(F6_2, L::c(cpu, -272241.80840927624) * F5_t1));
+    store(&a[1521], F5_2.store());
+    let s5 = L::load(cpu, load(&a[849]));
+    let kd5 = L::load(cpu, load(&a[177]));
+    let tau5 = (-kd5).madd(s5, F5_2);
+    store(&a[400], tau5.store());
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let n3634 = X5_00 * F5_0;
+    store(&a[1522], n3634.store());
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let F4_t3 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X5_00 * F5_1,
+            L::c(cpu, -0.000003673205103346574) * (X5_01_unscaled * F5_0),
+        );
+    store(&a[1523], F4_t3.store());
 }
-/// Task 60 `F_5..6`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `F_3..4+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4806,65 +4575,62 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_10_0 = L::load(cpu, load(&a[1346]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let f6_9_0 = L::load(cpu, load(&a[1457]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let n3563 = L::load(cpu, load(&a[1450]));
-    let F7_5 = L::load(cpu, load(&a[1554]));
-    let F6_t2 = L::load(cpu, load(&a[1541]));
-    let F6_t1 = L::load(cpu, load(&a[1540]));
-    let F7_1 = L::load(cpu, load(&a[1552]));
-    let sin_q7 = L::load(cpu, load(&a[1024]));
-    let F7_0 = L::load(cpu, load(&a[1539]));
-    let X7_00 = L::load(cpu, load(&a[1025]));
-    let F6_0 = a6_10.madd(f6_10_0, a6_9.madd(f6_9_0, n3563))
-        + ((-L::c(cpu, 0.0000003563008950246177))
+    let n3606 = L::load(cpu, load(&a[1016]));
+    let F5_5 = L::load(cpu, load(&a[1490]));
+    let F5_4 = L::load(cpu, load(&a[1489]));
+    let X5_42_neg = L::load(cpu, load(&a[554]));
+    let F5_3 = L::load(cpu, load(&a[1488]));
+    let X5_32_neg = L::load(cpu, load(&a[553]));
+    let F5_2 = L::load(cpu, load(&a[1521]));
+    let F4_t3 = L::load(cpu, load(&a[1523]));
+    let F4_2 = n3606
+        + ((-L::c(cpu, 0.07749999999947717))
             .madd(
-                F7_5,
-                (-L::c(cpu, 0.09699999999934561))
+                F5_5,
+                (-X5_42_neg)
                     .madd(
-                        F6_t2,
-                        (-L::c(cpu, 0.09699999999934561))
-                            .madd(F6_t1, (-sin_q7).madd(F7_1, X7_00 * F7_0)),
-                    ),
-            ));
-    let n3590 = L::load(cpu, load(&a[1451]));
-    let F7_2 = L::load(cpu, load(&a[1553]));
-    let F6_t4 = L::load(cpu, load(&a[1555]));
-    let n3611 = L::load(cpu, load(&a[1542]));
-    let F6_1 = n3590
-        + (L::c(cpu, 0.0000002791635878543396)
-            .madd(
-                F7_5,
-                L::c(cpu, 0.07599999999948728)
-                    .madd(
-                        F6_t2,
-                        L::c(cpu, 0.07599999999948728)
+                        F5_4,
+                        (-X5_32_neg)
                             .madd(
-                                F6_t1,
-                                L::c(cpu, 0.9999999999932537)
-                                    .madd(
-                                        F7_2,
-                                        (-L::c(cpu, 0.000003673205103346574)).madd(F6_t4, n3611),
-                                    ),
+                                F5_3,
+                                (-L::c(cpu, 0.000003673205103346574))
+                                    .madd(F5_2, L::c(cpu, -272241.80840927624) * F4_t3),
                             ),
                     ),
             ));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let sin_q6 = L::load(cpu, load(&a[816]));
-    let n3741 = (-sin_q6).madd(F6_1, X6_00 * F6_0);
-    store(&a[1600], n3741.store());
-    let F5_t1 = sin_q6 * F6_0;
-    let F5_t2 = X6_00 * F6_1;
-    let n3747 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(F5_t2, L::c(cpu, -0.000003673205103346574) * F5_t1);
-    store(&a[1601], n3747.store());
-    let n3753 = L::c(cpu, 0.9999999999932537)
-        .madd(F5_t2, L::c(cpu, 0.9999999999932537) * F5_t1);
-    store(&a[1602], n3753.store());
+    store(&a[1536], F4_2.store());
+    let n3631 = L::load(cpu, load(&a[1019]));
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let X5_00 = L::load(cpu, load(&a[552]));
+    let F4_3 = n3631 + ((-X5_01_unscaled).madd(F5_4, X5_00 * F5_3));
+    let n3632 = L::load(cpu, load(&a[1020]));
+    let n3690 = L::load(cpu, load(&a[1493]));
+    let F4_4 = n3632 + n3690;
+    let f4_8_0 = L::load(cpu, load(&a[961]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n3626 = L::load(cpu, load(&a[986]));
+    let n3696 = L::load(cpu, load(&a[1494]));
+    let F4_5 = a4_10.madd(f4_8_0, n3626) + n3696;
+    store(&a[1537], F4_5.store());
+    let s4 = L::load(cpu, load(&a[545]));
+    let kd4 = L::load(cpu, load(&a[161]));
+    let tau4 = (-kd4).madd(s4, F4_2);
+    store(&a[384], tau4.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    let F3_t2 = X4_01_unscaled * F4_3;
+    store(&a[1538], F3_t2.store());
+    let X4_00 = L::load(cpu, load(&a[529]));
+    let F3_t3 = X4_00 * F4_4;
+    store(&a[1539], F3_t3.store());
+    let n3833 = (-X4_01_unscaled).madd(F4_4, X4_00 * F4_3);
+    store(&a[1540], n3833.store());
+    let F3_t4 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F3_t3, L::c(cpu, -0.000003673205103346574) * F3_t2);
+    store(&a[1541], F3_t4.store());
+    let n3840 = (-L::c(cpu, 0.9999999999932537)).madd(F4_5, F3_t4);
+    store(&a[1542], n3840.store());
 }
-/// Task 61 `F_4..5`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `F_2..4`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4879,27 +4645,59 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3735 = L::load(cpu, load(&a[1226]));
-    let n3760 = L::load(cpu, load(&a[1585]));
-    let F5_3 = n3735 + n3760;
-    store(&a[1616], F5_3.store());
-    let n3736 = L::load(cpu, load(&a[1227]));
-    let F6_5 = L::load(cpu, load(&a[1569]));
-    let n3766 = L::load(cpu, load(&a[1586]));
-    let F5_4 = n3736 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, n3766));
-    store(&a[1617], F5_4.store());
-    let n3737 = L::load(cpu, load(&a[1204]));
-    let n3772 = L::load(cpu, load(&a[1587]));
-    let F5_5 = n3737 + ((-L::c(cpu, 0.000003673205103346574)).madd(F6_5, n3772));
-    store(&a[1618], F5_5.store());
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let F4_t1 = sin_q5 * F5_3;
-    store(&a[1619], F4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[609]));
-    let F4_t2 = X5_00 * F5_4;
-    store(&a[1620], F4_t2.store());
+    let n3621 = L::load(cpu, load(&a[1017]));
+    let F5_5 = L::load(cpu, load(&a[1490]));
+    let F4_t2 = L::load(cpu, load(&a[1492]));
+    let F4_t1 = L::load(cpu, load(&a[1491]));
+    let F5_1 = L::load(cpu, load(&a[1520]));
+    let X5_01_unscaled = L::load(cpu, load(&a[551]));
+    let n3634 = L::load(cpu, load(&a[1522]));
+    let F4_0 = n3621
+        + (L::c(cpu, 0.0000012580727478962017)
+            .madd(
+                F5_5,
+                (-L::c(cpu, 0.34249999999768943))
+                    .madd(
+                        F4_t2,
+                        (-L::c(cpu, 0.34249999999768943))
+                            .madd(F4_t1, (-X5_01_unscaled).madd(F5_1, n3634)),
+                    ),
+            ));
+    let n3622 = L::load(cpu, load(&a[1018]));
+    let F5_2 = L::load(cpu, load(&a[1521]));
+    let F4_t3 = L::load(cpu, load(&a[1523]));
+    let F4_1 = n3622
+        + (L::c(cpu, 0.00000028467339550935945)
+            .madd(
+                F5_5,
+                (-L::c(cpu, 0.07749999999947717))
+                    .madd(
+                        F4_t2,
+                        (-L::c(cpu, 0.07749999999947717))
+                            .madd(
+                                F4_t1,
+                                (-L::c(cpu, 0.9999999999932537)).madd(F5_2, F4_t3),
+                            ),
+                    ),
+            ));
+    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    let X4_00 = L::load(cpu, load(&a[529]));
+    let F3_t1 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X4_00 * F4_1,
+            L::c(cpu, -0.000003673205103346574) * (X4_01_unscaled * F4_0),
+        );
+    store(&a[1552], F3_t1.store());
+    let n3778 = L::load(cpu, load(&a[818]));
+    let F3_0 = n3778 + ((-X4_01_unscaled).madd(F4_1, X4_00 * F4_0));
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let n3946 = X3_00 * F3_0;
+    store(&a[1553], n3946.store());
+    let X3_01_unscaled = L::load(cpu, load(&a[464]));
+    let n3961 = L::c(cpu, -0.000003673205103346574) * (X3_01_unscaled * F3_0);
+    store(&a[1554], n3961.store());
 }
-/// Task 62 `F_2..5+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_3+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4914,118 +4712,48 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3734 = L::load(cpu, load(&a[1225]));
-    let n3741 = L::load(cpu, load(&a[1600]));
-    let F5_0 = n3734 + n3741;
-    let n3725 = L::load(cpu, load(&a[1223]));
-    let F6_2 = L::load(cpu, load(&a[1568]));
-    let n3747 = L::load(cpu, load(&a[1601]));
-    let F5_1 = n3725 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, n3747));
-    let n3726 = L::load(cpu, load(&a[1224]));
-    let n3753 = L::load(cpu, load(&a[1602]));
-    let F5_2 = n3726 + ((-L::c(cpu, 0.000003673205103346574)).madd(F6_2, n3753));
-    let s5 = L::load(cpu, load(&a[625]));
-    let kd5 = L::load(cpu, load(&a[177]));
-    let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let F4_t3 = sin_q5 * F5_0;
-    let X5_00 = L::load(cpu, load(&a[609]));
-    let F4_t4 = X5_00 * F5_1;
-    let n3845 = L::load(cpu, load(&a[1008]));
-    let F5_5 = L::load(cpu, load(&a[1618]));
-    let F4_t2 = L::load(cpu, load(&a[1620]));
-    let F4_t1 = L::load(cpu, load(&a[1619]));
-    let F4_0 = n3845
-        + (L::c(cpu, 0.0000012580727478962017)
+    let f3_8_2 = L::load(cpu, load(&a[743]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n3752 = L::load(cpu, load(&a[816]));
+    let F4_5 = L::load(cpu, load(&a[1537]));
+    let F3_t3 = L::load(cpu, load(&a[1539]));
+    let F3_t2 = L::load(cpu, load(&a[1538]));
+    let F4_2 = L::load(cpu, load(&a[1536]));
+    let F3_t1 = L::load(cpu, load(&a[1552]));
+    let F3_2 = a3_8.madd(f3_8_2, n3752)
+        + ((-L::c(cpu, 0.052499999999645816))
             .madd(
-                F5_5,
-                (-L::c(cpu, 0.34249999999768943))
+                F4_5,
+                (-L::c(cpu, 0.00000019284326792569511))
                     .madd(
-                        F4_t2,
-                        (-L::c(cpu, 0.34249999999768943))
-                            .madd(F4_t1, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
-                    ),
-            ));
-    let n3856 = L::load(cpu, load(&a[992]));
-    let F4_1 = n3856
-        + (L::c(cpu, 0.00000028467339550935945)
-            .madd(
-                F5_5,
-                (-L::c(cpu, 0.07749999999947717))
-                    .madd(
-                        F4_t2,
-                        (-L::c(cpu, 0.07749999999947717))
+                        F3_t3,
+                        (-L::c(cpu, 0.00000019284326792569511))
                             .madd(
-                                F4_t1,
-                                (-L::c(cpu, 0.9999999999932537))
-                                    .madd(
-                                        F5_2,
-                                        (-L::c(cpu, 0.000003673205103346574))
-                                            .madd(F4_t4, L::c(cpu, -0.000003673205103346574) * F4_t3),
-                                    ),
-                            ),
-                    ),
-            ));
-    let n3857 = L::load(cpu, load(&a[1009]));
-    let F5_4 = L::load(cpu, load(&a[1617]));
-    let X5_t1 = L::load(cpu, load(&a[610]));
-    let F5_3 = L::load(cpu, load(&a[1616]));
-    let X5_32 = L::load(cpu, load(&a[611]));
-    let F4_2 = n3857
-        + ((-L::c(cpu, 0.07749999999947717))
-            .madd(
-                F5_5,
-                (-X5_t1)
-                    .madd(
-                        F5_4,
-                        X5_32
-                            .madd(
-                                F5_3,
+                                F3_t2,
                                 (-L::c(cpu, 0.000003673205103346574))
-                                    .madd(
-                                        F5_2,
-                                        L::c(cpu, 0.9999999999932537)
-                                            .madd(F4_t4, L::c(cpu, 0.9999999999932537) * F4_t3),
-                                    ),
+                                    .madd(F4_2, L::c(cpu, -272241.80840927624) * F3_t1),
                             ),
                     ),
             ));
-    let s4 = L::load(cpu, load(&a[561]));
-    let kd4 = L::load(cpu, load(&a[161]));
-    let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
-    let sin_q4 = L::load(cpu, load(&a[512]));
-    let F3_t1 = sin_q4 * F4_0;
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let F3_t2 = X4_00 * F4_1;
-    let n4014 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            F4_2,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(F3_t2, L::c(cpu, -0.000003673205103346574) * F3_t1),
-        );
-    store(&a[1632], n4014.store());
-    let n4030 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            F4_2,
-            L::c(cpu, 0.9999999999932537)
-                .madd(F3_t2, L::c(cpu, 0.9999999999932537) * F3_t1),
-        );
-    store(&a[1633], n4030.store());
-    let n3989 = L::load(cpu, load(&a[879]));
-    let F3_0 = n3989 + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let n4143 = X3_00 * F3_0;
-    store(&a[1634], n4143.store());
-    let sin_q3 = L::load(cpu, load(&a[480]));
-    let F2_t1 = sin_q3 * F3_0;
-    let n4158 = L::c(cpu, -0.000003673205103346574) * F2_t1;
-    store(&a[1635], n4158.store());
-    let n4166 = L::c(cpu, 0.9999999999932537) * F2_t1;
-    store(&a[1636], n4166.store());
+    store(&a[1568], F3_2.store());
+    let f3_7_1 = L::load(cpu, load(&a[670]));
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n3776 = L::load(cpu, load(&a[817]));
+    let f3_4_0 = L::load(cpu, load(&a[758]));
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let n3760 = L::load(cpu, load(&a[768]));
+    let F3_t4 = L::load(cpu, load(&a[1541]));
+    let F3_5 = (-a3_10)
+        .madd(f3_7_1, (-L::c(cpu, 2.0)).madd(n3776, (-a3_7).madd(f3_4_0, n3760)))
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(F4_5, L::c(cpu, -272241.80840927624) * F3_t4));
+    store(&a[1569], F3_5.store());
+    let s3 = L::load(cpu, load(&a[482]));
+    let kd3 = L::load(cpu, load(&a[145]));
+    let tau3 = (-kd3).madd(s3, F3_2);
+    store(&a[368], tau3.store());
 }
-/// Task 63 `F_2..4`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `F_2..3`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5040,77 +4768,53 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3858 = L::load(cpu, load(&a[977]));
-    let F5_4 = L::load(cpu, load(&a[1617]));
-    let sin_q5 = L::load(cpu, load(&a[608]));
-    let F5_3 = L::load(cpu, load(&a[1616]));
-    let X5_00 = L::load(cpu, load(&a[609]));
-    let F4_3 = n3858 + ((-sin_q5).madd(F5_4, X5_00 * F5_3));
-    let n3859 = L::load(cpu, load(&a[1010]));
-    let F5_5 = L::load(cpu, load(&a[1618]));
-    let F4_t2 = L::load(cpu, load(&a[1620]));
-    let F4_t1 = L::load(cpu, load(&a[1619]));
-    let F4_4 = n3859
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F5_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
-            ));
-    let f4_10_5 = L::load(cpu, load(&a[976]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3850 = L::load(cpu, load(&a[947]));
-    let F4_5 = a4_10.madd(f4_10_5, n3850)
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F5_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F4_t2, L::c(cpu, 0.9999999999932537) * F4_t1),
-            ));
-    store(&a[1648], F4_5.store());
-    let sin_q4 = L::load(cpu, load(&a[512]));
-    let F3_t3 = sin_q4 * F4_3;
-    store(&a[1649], F3_t3.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let F3_t4 = X4_00 * F4_4;
-    store(&a[1650], F3_t4.store());
-    let f3_10_3 = L::load(cpu, load(&a[876]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let f3_6_2 = L::load(cpu, load(&a[869]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n3981 = L::load(cpu, load(&a[806]));
-    let F3_3 = a3_10.madd(f3_10_3, a3_9.madd(f3_6_2, n3981))
-        + ((-sin_q4).madd(F4_4, X4_00 * F4_3));
-    let f3_7_2 = L::load(cpu, load(&a[870]));
-    let n3992 = L::load(cpu, load(&a[880]));
-    let F3_4 = a3_10.madd(f3_7_2, n3992)
-        + ((-L::c(cpu, 0.9999999999932537))
+    let n3779 = L::load(cpu, load(&a[809]));
+    let F4_5 = L::load(cpu, load(&a[1537]));
+    let F3_t3 = L::load(cpu, load(&a[1539]));
+    let F3_t2 = L::load(cpu, load(&a[1538]));
+    let F4_2 = L::load(cpu, load(&a[1536]));
+    let F3_t1 = L::load(cpu, load(&a[1552]));
+    let F3_1 = n3779
+        + (L::c(cpu, 0.00000019284326792569511)
             .madd(
                 F4_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3),
+                (-L::c(cpu, 0.052499999999645816))
+                    .madd(
+                        F3_t3,
+                        (-L::c(cpu, 0.052499999999645816))
+                            .madd(
+                                F3_t2,
+                                (-L::c(cpu, 0.9999999999932537)).madd(F4_2, F3_t1),
+                            ),
+                    ),
             ));
-    let n4001 = L::load(cpu, load(&a[898]));
-    let F3_5 = n4001
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F4_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F3_t4, L::c(cpu, 0.9999999999932537) * F3_t3),
-            ));
-    store(&a[1651], F3_5.store());
-    let sin_q3 = L::load(cpu, load(&a[480]));
-    let n4147 = sin_q3 * F3_3;
-    store(&a[1652], n4147.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let n4151 = X3_00 * F3_4;
-    store(&a[1653], n4151.store());
-    let n4172 = X3_00 * F3_3;
-    store(&a[1654], n4172.store());
-    let n4175 = sin_q3 * F3_4;
-    store(&a[1655], n4175.store());
+    let n3789 = L::load(cpu, load(&a[819]));
+    let n3833 = L::load(cpu, load(&a[1540]));
+    let F3_3 = n3789 + n3833;
+    let n3790 = L::load(cpu, load(&a[820]));
+    let n3840 = L::load(cpu, load(&a[1542]));
+    let F3_4 = n3790 + n3840;
+    let X3_01_unscaled = L::load(cpu, load(&a[464]));
+    let n3946 = L::load(cpu, load(&a[1553]));
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let n3957 = (-L::c(cpu, 0.29299999999802334))
+        .madd(
+            X3_00 * F3_4,
+            (-L::c(cpu, 0.29299999999802334))
+                .madd(X3_01_unscaled * F3_3, (-X3_01_unscaled).madd(F3_1, n3946)),
+        );
+    store(&a[1584], n3957.store());
+    let n3961 = L::load(cpu, load(&a[1554]));
+    let F2_t1 = (-L::c(cpu, 0.000003673205103346574)).madd(X3_00 * F3_1, n3961);
+    store(&a[1585], F2_t1.store());
+    let n3971 = L::c(cpu, -272241.80840927624) * F2_t1;
+    store(&a[1586], n3971.store());
+    let n3975 = X3_00 * F3_3;
+    store(&a[1587], n3975.store());
+    let n3978 = X3_01_unscaled * F3_4;
+    store(&a[1588], n3978.store());
 }
-/// Task 64 `F_1..3+tau_1..3`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `F_1..2+tau_1..2`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5125,95 +4829,49 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3990 = L::load(cpu, load(&a[896]));
-    let F4_5 = L::load(cpu, load(&a[1648]));
-    let F3_t4 = L::load(cpu, load(&a[1650]));
-    let F3_t3 = L::load(cpu, load(&a[1649]));
-    let n4014 = L::load(cpu, load(&a[1632]));
-    let F3_1 = n3990
-        + (L::c(cpu, 0.00000019284326792569511)
-            .madd(
-                F4_5,
-                (-L::c(cpu, 0.052499999999645816))
-                    .madd(F3_t4, (-L::c(cpu, 0.052499999999645816)).madd(F3_t3, n4014)),
-            ));
-    let n3998 = L::load(cpu, load(&a[897]));
-    let n4030 = L::load(cpu, load(&a[1633]));
-    let F3_2 = n3998
-        + ((-L::c(cpu, 0.052499999999645816))
-            .madd(
-                F4_5,
-                (-L::c(cpu, 0.00000019284326792569511))
-                    .madd(
-                        F3_t4,
-                        (-L::c(cpu, 0.00000019284326792569511)).madd(F3_t3, n4030),
-                    ),
-            ));
-    let s3 = L::load(cpu, load(&a[545]));
-    let kd3 = L::load(cpu, load(&a[145]));
-    let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let F2_t2 = X3_00 * F3_1;
-    let n4126 = L::load(cpu, load(&a[769]));
-    let F3_5 = L::load(cpu, load(&a[1651]));
-    let n4151 = L::load(cpu, load(&a[1653]));
-    let n4147 = L::load(cpu, load(&a[1652]));
-    let sin_q3 = L::load(cpu, load(&a[480]));
-    let n4143 = L::load(cpu, load(&a[1634]));
-    let F2_0 = n4126
-        + (L::c(cpu, 0.000001076249095280546)
-            .madd(
-                F3_5,
-                (-L::c(cpu, 0.29299999999802334))
-                    .madd(
-                        n4151,
-                        (-L::c(cpu, 0.29299999999802334))
-                            .madd(n4147, (-sin_q3).madd(F3_1, n4143)),
-                    ),
-            ));
-    let n4128 = L::load(cpu, load(&a[770]));
-    let n4158 = L::load(cpu, load(&a[1635]));
-    let F2_1 = n4128
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(F3_2, (-L::c(cpu, 0.000003673205103346574)).madd(F2_t2, n4158)));
-    let n4115 = L::load(cpu, load(&a[768]));
-    let n4175 = L::load(cpu, load(&a[1655]));
-    let n4172 = L::load(cpu, load(&a[1654]));
-    let n4166 = L::load(cpu, load(&a[1636]));
-    let F2_2 = n4115
+    let n3929 = L::load(cpu, load(&a[788]));
+    let F3_5 = L::load(cpu, load(&a[1569]));
+    let n3957 = L::load(cpu, load(&a[1584]));
+    let F2_0 = n3929 + (L::c(cpu, 0.000001076249095280546).madd(F3_5, n3957));
+    let n3931 = L::load(cpu, load(&a[789]));
+    let F3_2 = L::load(cpu, load(&a[1568]));
+    let F2_t1 = L::load(cpu, load(&a[1585]));
+    let F2_1 = n3931 + ((-L::c(cpu, 0.9999999999932537)).madd(F3_2, F2_t1));
+    let n3916 = L::load(cpu, load(&a[787]));
+    let n3978 = L::load(cpu, load(&a[1588]));
+    let n3975 = L::load(cpu, load(&a[1587]));
+    let n3971 = L::load(cpu, load(&a[1586]));
+    let F2_2 = n3916
         + ((-L::c(cpu, 0.293))
             .madd(
-                n4175,
+                n3978,
                 L::c(cpu, 0.293)
-                    .madd(
-                        n4172,
-                        (-L::c(cpu, 0.000003673205103346574))
-                            .madd(F3_2, L::c(cpu, 0.9999999999932537).madd(F2_t2, n4166)),
-                    ),
+                    .madd(n3975, (-L::c(cpu, 0.000003673205103346574)).madd(F3_2, n3971)),
             ));
-    let s2 = L::load(cpu, load(&a[452]));
+    let s2 = L::load(cpu, load(&a[480]));
     let kd2 = L::load(cpu, load(&a[129]));
     let tau2 = (-kd2).madd(s2, F2_2);
     store(&a[352], tau2.store());
-    let qddr1 = L::load(cpu, load(&a[449]));
+    let qddr1 = L::load(cpu, load(&a[512]));
     let a1_3 = L::load(cpu, load(&a[226]));
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let sin_q2 = L::load(cpu, load(&a[464]));
+    let X2_00 = L::load(cpu, load(&a[451]));
+    let X2_01_unscaled = L::load(cpu, load(&a[450]));
     let F1_2 = a1_3
         .madd(
             qddr1,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(
                     F2_2,
-                    (-L::c(cpu, 0.9999999999932537))
-                        .madd(
-                            X2_00 * F2_1,
-                            L::c(cpu, -0.9999999999932537) * (sin_q2 * F2_0),
-                        ),
+                    L::c(cpu, 272241.80840927624)
+                        * ((-L::c(cpu, 0.000003673205103346574))
+                            .madd(
+                                X2_00 * F2_1,
+                                L::c(cpu, -0.000003673205103346574)
+                                    * (X2_01_unscaled * F2_0),
+                            )),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[450]));
+    let s1 = L::load(cpu, load(&a[513]));
     let kd1 = L::load(cpu, load(&a[113]));
     let tau1 = (-kd1).madd(s1, F1_2);
     store(&a[336], tau1.store());
@@ -5224,7 +4882,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "xarm7",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 135,
+    op_critical_path: 137,
     dof: 7,
     arena_len: ARENA_LEN,
     io: &[
@@ -5308,607 +4966,582 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1..2+qddr_1+s_1..2+adot_1^3+…",
-            cost: 17,
+            name: "qdr_1..2+X_2+w_2",
+            cost: 25,
             preds: &[],
-            run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
-            updates: &[0],
-        },
-        TaskSpec {
-            name: "X_2+v_2",
-            cost: 18,
-            preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_3",
             cost: 16,
             preds: &[],
+            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "s_2..3+qdr_3+v_2+w_3",
+            cost: 13,
+            preds: &[(0, 4), (1, 1)],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2..3+…",
-            cost: 25,
-            preds: &[(1, 2), (2, 2)],
+            name: "v_2..3+w_2..3+…",
+            cost: 13,
+            preds: &[(0, 4), (1, 2)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_1..2+wd_2..3+…",
+            cost: 39,
+            preds: &[(0, 4), (1, 2), (2, 1), (3, 1)],
+            run: |a, update| task_4(a.try_into().expect("arena sized by GRAPH"), update),
+            updates: &[0],
         },
         TaskSpec {
             name: "X_4",
             cost: 16,
             preds: &[],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_2..4+…",
-            cost: 65,
-            preds: &[(0, 3), (1, 4), (2, 2), (4, 2)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_3+w_2..4+…",
-            cost: 25,
-            preds: &[(0, 2), (1, 2), (2, 2), (4, 2)],
+            name: "w_3..5+X_5+…",
+            cost: 39,
+            preds: &[(2, 2), (3, 2), (5, 2)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_4+v_3..4+w_4+…",
-            cost: 26,
-            preds: &[(1, 1), (3, 2), (4, 2), (6, 3)],
+            name: "v_2..4+ebar_2..3+f_2^1..2,5,3^1+…",
+            cost: 37,
+            preds: &[(0, 2), (2, 3), (3, 2), (5, 2)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..4+w_3..4+…",
-            cost: 26,
-            preds: &[(2, 1), (3, 5), (4, 2), (6, 4)],
+            cost: 39,
+            preds: &[(0, 1), (1, 2), (2, 3), (3, 5), (5, 2)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_5",
-            cost: 22,
-            preds: &[],
+            name: "qddr_3..4+wd_3..5+f_3^1,4,6+…",
+            cost: 33,
+            preds: &[(2, 2), (4, 2), (5, 2), (6, 3), (7, 1), (8, 2)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_5..6+w_4..6+…",
-            cost: 36,
-            preds: &[(6, 2), (7, 1), (8, 4), (9, 2)],
+            name: "f_2^1..2,4..6,3^1,7+adot_2^1..3+wd_3..4",
+            cost: 38,
+            preds: &[(0, 2), (2, 1), (3, 1), (4, 2), (5, 2), (6, 1), (7, 10), (8, 3)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_3..4+v_4..5",
-            cost: 36,
-            preds: &[(4, 2), (6, 4), (8, 11), (9, 2)],
+            name: "f_2^1,3..6+adot_2^1,3..6+F_2+…",
+            cost: 75,
+            preds: &[(0, 1), (2, 1), (4, 2), (7, 7), (10, 10)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_3..4+w_4..5+…",
-            cost: 19,
-            preds: &[(3, 2), (4, 2), (5, 2), (6, 2), (7, 1), (8, 2), (9, 2)],
+            name: "w_3..5+v_4..5+…",
+            cost: 36,
+            preds: &[(2, 1), (3, 1), (5, 2), (6, 4), (7, 4), (8, 6)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,7..8+v_4..5+…",
-            cost: 25,
-            preds: &[(3, 2), (6, 2), (7, 1), (8, 4), (9, 2)],
+            name: "wd_3..4+v_4+…",
+            cost: 37,
+            preds: &[(1, 2), (2, 1), (4, 8), (5, 2), (7, 2), (8, 4)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_4..5+wd_4..5+f_4^1,5,7+…",
-            cost: 53,
-            preds: &[(5, 2), (7, 3), (8, 1), (9, 4), (10, 6), (11, 3), (12, 2), (13, 1)],
+            name: "wd_3..5+f_3^1..2,5,8,4^7",
+            cost: 41,
+            preds: &[
+                (1, 1),
+                (2, 2),
+                (5, 2),
+                (6, 1),
+                (7, 1),
+                (8, 3),
+                (9, 6),
+                (10, 4),
+                (12, 1),
+                (13, 6),
+            ],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..5,3^1,7..9+wd_3..4+…",
-            cost: 46,
-            preds: &[
-                (0, 2),
-                (1, 1),
-                (3, 3),
-                (4, 2),
-                (5, 1),
-                (6, 3),
-                (7, 2),
-                (8, 1),
-                (13, 4),
-            ],
+            name: "f_3^1..2,4..5,7..9+adot_3^1..5,9+F_3+…",
+            cost: 43,
+            preds: &[(6, 1), (7, 1), (8, 1), (9, 3), (10, 1), (13, 2), (14, 6)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..6+adot_2^1..5+F_2+…",
-            cost: 85,
-            preds: &[(0, 1), (3, 1), (5, 4), (6, 2), (15, 13)],
+            name: "adot_2^1..2,6..9,3^7..8+F_2..3",
+            cost: 44,
+            preds: &[(0, 2), (7, 2), (10, 2), (11, 7), (15, 3)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^5..9+F_2",
-            cost: 49,
-            preds: &[(1, 2), (5, 1), (15, 3), (16, 7)],
+            name: "f_3^1,3,5..7+adot_3^1..4,7..8+F_3",
+            cost: 51,
+            preds: &[(7, 1), (8, 1), (9, 3), (10, 1), (12, 1), (14, 3), (15, 9)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,3..9+adot_3^5..6+F_3+…",
-            cost: 46,
-            preds: &[(3, 2), (5, 1), (6, 2), (8, 1), (13, 2)],
+            name: "adot_3^5..10+F_3",
+            cost: 69,
+            preds: &[
+                (7, 2),
+                (8, 1),
+                (9, 2),
+                (10, 1),
+                (12, 1),
+                (14, 2),
+                (15, 6),
+                (16, 3),
+                (17, 9),
+            ],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_6",
-            cost: 16,
-            preds: &[],
+            name: "w_4",
+            cost: 8,
+            preds: &[(6, 2), (8, 4)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..6+wd_4..5+…",
-            cost: 53,
-            preds: &[
-                (1, 1),
-                (4, 1),
-                (5, 1),
-                (6, 1),
-                (7, 5),
-                (9, 4),
-                (11, 8),
-                (12, 3),
-                (13, 2),
-                (19, 2),
-            ],
+            name: "qdr_5+v_4..5+f_4^1+w_5+…",
+            cost: 18,
+            preds: &[(6, 3), (7, 1), (8, 2), (19, 1)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_3..5+…",
-            cost: 49,
-            preds: &[
-                (4, 2),
-                (5, 5),
-                (6, 1),
-                (7, 2),
-                (9, 2),
-                (12, 3),
-                (14, 3),
-                (15, 3),
-                (20, 3),
-            ],
+            name: "v_4..5+w_5+…",
+            cost: 29,
+            preds: &[(3, 1), (6, 3), (7, 2), (8, 4), (19, 2)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..2,4..10+adot_3^1..4,8..9+F_3+…",
-            cost: 85,
-            preds: &[
-                (6, 1),
-                (7, 1),
-                (8, 1),
-                (12, 3),
-                (13, 3),
-                (15, 4),
-                (18, 15),
-                (21, 3),
-            ],
+            name: "w_5..6+X_6",
+            cost: 29,
+            preds: &[(6, 3), (19, 2)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^1..2,5..10+F_3+…",
-            cost: 66,
-            preds: &[(7, 1), (8, 3), (11, 1), (13, 2), (15, 2), (18, 11), (22, 15)],
+            name: "w_4..6",
+            cost: 22,
+            preds: &[(2, 1), (3, 1), (6, 5), (8, 1), (12, 2), (22, 4)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..2,4..10+adot_4^1..4,10+…",
-            cost: 75,
-            preds: &[(7, 1), (8, 1), (10, 3), (11, 1), (13, 1), (14, 10), (20, 6)],
+            name: "wd_4..5+v_5+w_5",
+            cost: 40,
+            preds: &[(6, 6), (9, 4), (12, 2), (13, 3), (20, 2), (21, 4), (22, 2)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..3,5..10+…",
-            cost: 78,
-            preds: &[(10, 2), (14, 11), (20, 2), (21, 4), (24, 9)],
+            name: "f_4^1,5,7..8,5^1,7+v_5",
+            cost: 43,
+            preds: &[(6, 4), (12, 2), (13, 2), (19, 2), (20, 2), (21, 4), (22, 1)],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1..3,5..6,8..10+F_4",
-            cost: 68,
-            preds: &[(14, 1), (20, 1), (24, 21), (25, 15)],
+            name: "f_4^1..2,4..8+adot_4^2,6+F_4+…",
+            cost: 37,
+            preds: &[(14, 2), (19, 2), (20, 3), (21, 3), (24, 2), (25, 4)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^4,7+F_4+…",
-            cost: 56,
-            preds: &[(14, 2), (20, 1), (24, 16), (25, 10)],
+            name: "f_4^1,3..5,9+adot_4^4..5+F_4+…",
+            cost: 47,
+            preds: &[(6, 1), (9, 1), (20, 2), (21, 1), (24, 1), (25, 1), (26, 10)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_7",
-            cost: 22,
-            preds: &[],
+            name: "wd_5..6+…",
+            cost: 42,
+            preds: &[(6, 4), (9, 1), (14, 4), (20, 2), (22, 2), (24, 7), (25, 1)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_6..7+…",
-            cost: 53,
-            preds: &[(10, 4), (19, 2), (28, 4)],
+            name: "adot_4^1,3,6..10+F_4+…",
+            cost: 73,
+            preds: &[
+                (9, 1),
+                (12, 2),
+                (13, 1),
+                (14, 2),
+                (20, 1),
+                (21, 2),
+                (23, 1),
+                (24, 1),
+                (25, 2),
+                (26, 10),
+                (27, 5),
+                (28, 1),
+            ],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..7+f_5^1,6^1+…",
-            cost: 53,
-            preds: &[(10, 8), (11, 5), (13, 3), (19, 2), (28, 2)],
+            name: "adot_4^1..3,5,7..9",
+            cost: 27,
+            preds: &[(12, 1), (26, 3), (27, 6), (28, 1), (29, 8)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..7+w_5..6+f_5^1,3,7+…",
-            cost: 41,
-            preds: &[(10, 3), (12, 1), (14, 4), (19, 2), (20, 6), (28, 1), (30, 3)],
+            name: "v_5..6+w_5..7+…",
+            cost: 26,
+            preds: &[(6, 1), (20, 3), (21, 3), (22, 5)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5..6+wd_5..6+f_5^1,4..7",
-            cost: 40,
-            preds: &[(9, 1), (10, 3), (12, 2), (14, 6), (19, 2), (20, 4), (30, 4)],
+            name: "X_7",
+            cost: 19,
+            preds: &[],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_6+wd_6..7+f_6^1,6..7",
+            name: "qdr_6+v_5..6+w_6..7+X_7+…",
             cost: 23,
-            preds: &[(10, 1), (19, 1), (28, 2), (30, 2), (31, 1), (32, 2)],
+            preds: &[(20, 2), (21, 2), (22, 3), (32, 2)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..6+…",
-            cost: 46,
-            preds: &[(9, 4), (10, 2), (14, 3), (19, 2), (20, 4), (21, 6), (31, 2)],
+            name: "w_5..6+f_5^1,4+…",
+            cost: 17,
+            preds: &[(12, 1), (21, 1), (22, 3), (23, 2), (31, 2), (33, 2)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4..5,7..9+adot_5^1..4+F_5",
-            cost: 44,
-            preds: &[(10, 2), (30, 6), (32, 4)],
+            name: "w_5..6+f_5^1,5..8,10,6^1+v_6..7+…",
+            cost: 42,
+            preds: &[
+                (12, 1),
+                (20, 1),
+                (22, 2),
+                (23, 4),
+                (24, 2),
+                (25, 2),
+                (31, 1),
+                (32, 2),
+                (33, 2),
+                (34, 5),
+            ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4..10+F_5",
-            cost: 61,
-            preds: &[(10, 1), (21, 2), (30, 5), (31, 4), (32, 3), (35, 3)],
+            name: "v_6",
+            cost: 9,
+            preds: &[(22, 1), (31, 4), (33, 2)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,5,7..10+F_5+…",
-            cost: 69,
-            preds: &[(30, 4), (31, 6), (32, 5), (34, 3), (35, 4), (36, 8)],
+            name: "qddr_5..6+wd_5..7",
+            cost: 45,
+            preds: &[
+                (9, 3),
+                (20, 1),
+                (22, 2),
+                (24, 3),
+                (31, 1),
+                (32, 1),
+                (33, 2),
+                (36, 2),
+            ],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..2,5..10+…",
-            cost: 67,
-            preds: &[(20, 2), (30, 3), (31, 2), (32, 3), (35, 8), (36, 14), (37, 7)],
+            name: "v_6..7+f_6^1,7^1,4+w_7+…",
+            cost: 50,
+            preds: &[(31, 3), (32, 2), (33, 5), (36, 2)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_6..7+f_6^1,7+…",
-            cost: 23,
-            preds: &[(19, 1), (28, 2), (29, 3), (30, 2), (31, 2), (32, 3)],
+            name: "f_5^1,3,5..8,10+adot_5^1,5..10+F_5+…",
+            cost: 75,
+            preds: &[
+                (20, 1),
+                (22, 1),
+                (25, 4),
+                (28, 4),
+                (31, 2),
+                (33, 2),
+                (34, 8),
+                (35, 9),
+                (37, 1),
+            ],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_7+f_7^1,4+…",
-            cost: 41,
-            preds: &[(28, 3), (29, 5), (30, 8)],
+            name: "f_5^1..2,4..6,9+adot_5^1..4+F_5",
+            cost: 56,
+            preds: &[(20, 1), (22, 1), (31, 2), (33, 3), (34, 4), (35, 2), (37, 2)],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_6..7+wd_6..7+v_7+…",
-            cost: 23,
-            preds: &[
-                (10, 1),
-                (19, 1),
-                (28, 2),
-                (29, 2),
-                (30, 1),
-                (31, 5),
-                (32, 3),
-                (40, 1),
-            ],
+            name: "adot_5^1..3,5..10+F_5+…",
+            cost: 53,
+            preds: &[(25, 1), (31, 1), (34, 1), (35, 2), (39, 16), (40, 8)],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^1..9+F_7+…",
-            cost: 72,
-            preds: &[(28, 2), (29, 3), (33, 4), (40, 10), (41, 2)],
+            name: "v_6+f_6^1,7,10",
+            cost: 12,
+            preds: &[(22, 2), (24, 1), (25, 2), (31, 1), (33, 1), (34, 1)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..8,10+F_6+…",
-            cost: 48,
-            preds: &[(10, 1), (29, 3), (30, 3), (31, 2), (33, 1), (39, 4), (40, 1)],
+            name: "wd_6..7+v_7+…",
+            cost: 35,
+            preds: &[(22, 2), (28, 7), (32, 3), (33, 1), (35, 5), (38, 3), (42, 1)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..2,4..5,7..9+F_6+…",
-            cost: 48,
-            preds: &[(10, 1), (29, 3), (30, 3), (33, 3), (39, 2), (40, 1), (41, 1)],
+            name: "f_6^1,3..6+w_7",
+            cost: 35,
+            preds: &[
+                (31, 2),
+                (32, 3),
+                (33, 2),
+                (34, 1),
+                (35, 2),
+                (36, 1),
+                (37, 1),
+                (38, 5),
+            ],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_7+w_7+f_7^1,7",
-            cost: 31,
-            preds: &[(28, 3), (29, 1), (30, 1), (31, 3), (39, 6), (40, 4), (41, 2)],
+            name: "f_6^1,6,7^1..2,4..5+wd_7+…",
+            cost: 34,
+            preds: &[(32, 2), (33, 2), (37, 4), (38, 8)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7",
-            cost: 15,
-            preds: &[(28, 2), (33, 4), (41, 3)],
+            name: "f_6^1..2,4..5,9+adot_6^1..4+F_6+…",
+            cost: 69,
+            preds: &[(31, 2), (33, 1), (36, 2), (37, 2), (38, 2), (44, 7), (45, 2)],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6..7+f_6^7",
-            cost: 12,
-            preds: &[(21, 1), (28, 2), (34, 3), (46, 1)],
+            name: "f_6^1,5..10+F_6",
+            cost: 57,
+            preds: &[
+                (23, 1),
+                (28, 2),
+                (31, 2),
+                (33, 1),
+                (34, 2),
+                (35, 2),
+                (37, 1),
+                (38, 2),
+                (42, 4),
+                (43, 3),
+                (44, 4),
+                (45, 1),
+            ],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^4,6..10+adot_6^4..5+F_6+…",
-            cost: 75,
-            preds: &[(29, 2), (30, 4), (34, 1), (39, 5), (43, 15), (44, 11), (47, 2)],
+            name: "F_6+…",
+            cost: 25,
+            preds: &[(44, 1), (46, 3), (47, 11)],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,7,9..10,7^1,7..8,10+F_6+…",
-            cost: 42,
+            name: "adot_6^1..2,5..10+…",
+            cost: 71,
             preds: &[
-                (10, 1),
-                (29, 2),
-                (30, 1),
-                (34, 2),
-                (39, 3),
-                (40, 1),
-                (41, 1),
-                (43, 2),
+                (34, 1),
+                (35, 4),
+                (42, 1),
                 (44, 2),
-                (45, 6),
-                (46, 1),
-                (47, 1),
+                (45, 1),
+                (46, 12),
+                (47, 13),
+                (48, 1),
             ],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^1,8..10",
-            cost: 23,
-            preds: &[(29, 2), (39, 1), (40, 2), (45, 5)],
+            name: "v_7+w_7+f_7^1,4..5,8+…",
+            cost: 35,
+            preds: &[(31, 2), (32, 1), (33, 1), (34, 1), (35, 3), (36, 2), (38, 7)],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^1,4..5,7..10",
-            cost: 41,
-            preds: &[(29, 3), (39, 1), (40, 3), (41, 1), (45, 6)],
+            name: "wd_7+f_7^1..7+F_7+…",
+            cost: 58,
+            preds: &[(32, 1), (37, 2), (38, 2), (45, 8), (50, 6)],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^8..10+F_7",
-            cost: 18,
-            preds: &[
-                (28, 1),
-                (29, 1),
-                (34, 1),
-                (42, 2),
-                (45, 1),
-                (46, 1),
-                (47, 2),
-                (50, 3),
-                (51, 1),
-            ],
+            name: "wd_7+f_7^1,7..8,10",
+            cost: 58,
+            preds: &[(32, 3), (37, 2), (38, 5), (43, 9), (45, 3), (50, 6)],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^7,9..10+F_7",
-            cost: 18,
-            preds: &[(29, 1), (41, 1), (42, 2), (47, 3), (51, 5)],
+            name: "f_7^6,9+F_7",
+            cost: 3,
+            preds: &[(38, 1), (50, 2)],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^3,6,8+F_6..7",
-            cost: 33,
-            preds: &[
-                (28, 2),
-                (40, 2),
-                (42, 5),
-                (45, 1),
-                (49, 2),
-                (50, 1),
-                (51, 1),
-                (52, 1),
-                (53, 2),
-            ],
+            name: "adot_7^4+F_7+…",
+            cost: 35,
+            preds: &[(38, 7), (45, 2), (50, 2), (51, 4), (52, 3), (53, 1)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_7^1..10+…",
-            cost: 85,
+            name: "adot_7^1..3,5..10+…",
+            cost: 75,
             preds: &[
-                (39, 1),
-                (40, 4),
-                (41, 1),
-                (42, 18),
+                (43, 2),
+                (44, 3),
                 (45, 4),
-                (49, 2),
-                (50, 1),
-                (51, 8),
-                (52, 3),
-                (53, 3),
+                (50, 4),
+                (51, 9),
+                (52, 6),
+                (53, 2),
                 (54, 3),
             ],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_6..7+…",
-            cost: 33,
-            preds: &[(28, 1), (29, 1), (42, 6), (49, 2), (51, 6), (52, 2), (53, 1)],
+            name: "F_5..7",
+            cost: 37,
+            preds: &[(22, 1), (32, 2), (47, 1), (51, 4), (52, 6), (53, 1)],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_6+…",
-            cost: 27,
+            name: "F_4..6",
+            cost: 47,
             preds: &[
-                (10, 1),
-                (28, 2),
-                (33, 1),
-                (43, 2),
-                (48, 3),
-                (49, 1),
-                (52, 1),
-                (53, 1),
-                (54, 2),
-                (56, 3),
+                (6, 2),
+                (22, 2),
+                (39, 2),
+                (40, 1),
+                (41, 2),
+                (46, 3),
+                (47, 3),
+                (54, 1),
+                (56, 4),
             ],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6+…",
-            cost: 27,
-            preds: &[
-                (19, 2),
-                (33, 1),
-                (43, 3),
-                (44, 1),
-                (48, 1),
-                (49, 1),
-                (54, 3),
-                (56, 1),
-            ],
+            name: "F_5",
+            cost: 17,
+            preds: &[(35, 1), (39, 7), (40, 2)],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..3,6..10+…",
-            cost: 72,
+            name: "F_4..6+…",
+            cost: 47,
             preds: &[
-                (30, 1),
-                (31, 2),
-                (33, 1),
-                (39, 2),
-                (40, 1),
+                (6, 2),
+                (20, 1),
+                (22, 2),
+                (32, 1),
+                (33, 2),
                 (41, 1),
-                (43, 11),
-                (44, 8),
-                (48, 9),
-                (49, 3),
-                (58, 1),
+                (48, 3),
+                (54, 2),
+                (56, 7),
+                (58, 2),
             ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6",
-            cost: 36,
-            preds: &[(19, 2), (28, 2), (43, 1), (48, 2), (49, 1), (54, 4), (56, 4)],
+            name: "F_3..4+…",
+            cost: 30,
+            preds: &[(5, 2), (6, 5), (26, 1), (27, 1), (29, 3), (57, 5), (59, 2)],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..5",
-            cost: 9,
-            preds: &[(9, 2), (36, 1), (37, 2), (57, 1), (58, 3)],
+            name: "F_2..4",
+            cost: 30,
+            preds: &[(1, 2), (5, 2), (6, 1), (18, 1), (29, 2), (57, 3), (59, 4)],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..5+…",
-            cost: 67,
-            preds: &[
-                (2, 2),
-                (4, 2),
-                (7, 1),
-                (9, 4),
-                (10, 1),
-                (22, 1),
-                (26, 1),
-                (27, 2),
-                (37, 3),
-                (57, 1),
-                (60, 3),
-                (61, 5),
-            ],
+            name: "F_3+…",
+            cost: 24,
+            preds: &[(2, 1), (10, 1), (14, 1), (15, 2), (18, 2), (60, 5), (61, 1)],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..4",
-            cost: 46,
-            preds: &[
-                (2, 2),
-                (4, 2),
-                (9, 2),
-                (18, 1),
-                (22, 4),
-                (23, 1),
-                (24, 1),
-                (25, 2),
-                (27, 1),
-                (61, 5),
-            ],
+            name: "F_2..3",
+            cost: 25,
+            preds: &[(1, 2), (17, 1), (18, 2), (60, 6), (61, 3)],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..3+tau_1..3",
-            cost: 53,
-            preds: &[(0, 3), (1, 2), (2, 2), (6, 1), (17, 3), (23, 2), (62, 5), (63, 8)],
+            name: "F_1..2+tau_1..2",
+            cost: 27,
+            preds: &[(0, 2), (2, 1), (4, 2), (16, 3), (62, 2), (63, 5)],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 896;
-/// Task 0 `up_1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 832;
+/// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -34,14 +34,12 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[449], qddr1.store());
     let s1 = qd1 - qdr1;
     store(&a[450], s1.store());
-    let ebar1_2 = qdr1 - qd1;
-    store(&a[451], ebar1_2.store());
     let q2 = L::load(cpu, load(&a[16]));
     let sincos_q2 = q2.sin_cos();
-    let sin_q2 = sincos_q2.0;
-    store(&a[452], sin_q2.store());
+    let X2_01_unscaled = sincos_q2.0;
+    store(&a[451], X2_01_unscaled.store());
     let X2_00 = sincos_q2.1;
-    store(&a[453], X2_00.store());
+    store(&a[452], X2_00.store());
 }
 /// Task 1 `up_2`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -63,59 +61,56 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q2 = L::load(cpu, load(&a[16]));
     let lambda2 = L::load(cpu, load(&a[128]));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[464], qdr2.store());
     let qdd_d2 = L::load(cpu, load(&a[20]));
     let qd2 = L::load(cpu, load(&a[17]));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
-    store(&a[465], s2.store());
+    store(&a[464], s2.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let sin_q2 = L::load(cpu, load(&a[452]));
-    let v2_t1 = qd1 * sin_q2;
-    store(&a[466], v2_t1.store());
+    let X2_01_unscaled = L::load(cpu, load(&a[451]));
+    let v2_t1 = qd1 * X2_01_unscaled;
+    store(&a[465], v2_t1.store());
     let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
-    store(&a[467], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[453]));
+    store(&a[466], v2_0.store());
+    let X2_00 = L::load(cpu, load(&a[452]));
     let v2_t2 = qd1 * X2_00;
-    store(&a[468], v2_t2.store());
+    store(&a[467], v2_t2.store());
     let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
-    store(&a[469], v2_1.store());
+    store(&a[468], v2_1.store());
     let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    store(&a[470], v2_2.store());
+    store(&a[469], v2_2.store());
     let qdr1 = L::load(cpu, load(&a[448]));
-    let w2_t1 = qdr1 * sin_q2;
-    store(&a[471], w2_t1.store());
-    let w2_t2 = qdr1 * X2_00;
-    store(&a[472], w2_t2.store());
-    let w2_t3 = L::c(cpu, 0.000003673205103346574) * qdr1;
-    store(&a[473], w2_t3.store());
-    let w2_2 = qdr2 - w2_t3;
-    store(&a[474], w2_2.store());
+    let w2_0_unscaled = qdr1 * X2_01_unscaled;
+    store(&a[470], w2_0_unscaled.store());
+    let w2_1_unscaled = qdr1 * X2_00;
+    store(&a[471], w2_1_unscaled.store());
+    let w2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qdr1, qdr2);
+    store(&a[472], w2_2.store());
     let qddr1 = L::load(cpu, load(&a[449]));
     let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
-    store(&a[475], wd2_2.store());
+    store(&a[473], wd2_2.store());
     let wd2_0 = (-L::c(cpu, 0.9999999999932537))
-        .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * sin_q2));
-    store(&a[476], wd2_0.store());
+        .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * X2_01_unscaled));
+    store(&a[474], wd2_0.store());
     let wd2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
-    store(&a[477], wd2_1.store());
+    store(&a[475], wd2_1.store());
     let ebar2_0 = (-L::c(cpu, 0.9999999999932537))
-        .madd(w2_t1, L::c(cpu, 0.9999999999932537) * v2_t1);
-    store(&a[478], ebar2_0.store());
+        .madd(w2_0_unscaled, L::c(cpu, 0.9999999999932537) * v2_t1);
+    store(&a[476], ebar2_0.store());
     let ebar2_1 = (-L::c(cpu, 0.9999999999932537))
-        .madd(w2_t2, L::c(cpu, 0.9999999999932537) * v2_t2);
-    store(&a[479], ebar2_1.store());
+        .madd(w2_1_unscaled, L::c(cpu, 0.9999999999932537) * v2_t2);
+    store(&a[477], ebar2_1.store());
     let ebar2_2 = w2_2 - v2_2;
-    store(&a[480], ebar2_2.store());
+    store(&a[478], ebar2_2.store());
     let q3 = L::load(cpu, load(&a[32]));
     let sincos_q3 = q3.sin_cos();
-    let sin_q3 = sincos_q3.0;
-    store(&a[481], sin_q3.store());
+    let X3_01_unscaled = sincos_q3.0;
+    store(&a[479], X3_01_unscaled.store());
     let X3_00 = sincos_q3.1;
-    store(&a[482], X3_00.store());
+    store(&a[480], X3_00.store());
 }
-/// Task 2 `up_3`: 136 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `up_3`: 133 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -140,21 +135,24 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
     store(&a[496], s3.store());
-    let v2_t1 = L::load(cpu, load(&a[466]));
-    let X3_00 = L::load(cpu, load(&a[482]));
+    let v2_t1 = L::load(cpu, load(&a[465]));
+    let X3_00 = L::load(cpu, load(&a[480]));
     let v3_t1 = v2_t1 * X3_00;
-    let v2_2 = L::load(cpu, load(&a[470]));
-    let sin_q3 = L::load(cpu, load(&a[481]));
-    let v3_t2 = v2_2 * sin_q3;
-    let v2_t2 = L::load(cpu, load(&a[468]));
+    let v2_2 = L::load(cpu, load(&a[469]));
+    let X3_01_unscaled = L::load(cpu, load(&a[479]));
+    let v3_t2 = v2_2 * X3_01_unscaled;
+    let v2_t2 = L::load(cpu, load(&a[467]));
     let v3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v3_t2,
             (-L::c(cpu, 0.9999999999932537))
-                .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * (v2_t2 * sin_q3)),
+                .madd(
+                    v3_t1,
+                    L::c(cpu, 0.0000036732051033217936) * (v2_t2 * X3_01_unscaled),
+                ),
         );
     store(&a[497], v3_0.store());
-    let v3_t3 = v2_t1 * sin_q3;
+    let v3_t3 = v2_t1 * X3_01_unscaled;
     let v3_t4 = v2_2 * X3_00;
     let v3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
@@ -173,132 +171,133 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
     store(&a[502], v3_2.store());
-    let w2_t1 = L::load(cpu, load(&a[471]));
-    let w3_t1 = w2_t1 * X3_00;
-    let w2_2 = L::load(cpu, load(&a[474]));
-    let w3_t2 = w2_2 * sin_q3;
-    let w2_t2 = L::load(cpu, load(&a[472]));
+    let w2_0_unscaled = L::load(cpu, load(&a[470]));
+    let w3_t1 = w2_0_unscaled * X3_00;
+    let w2_2 = L::load(cpu, load(&a[472]));
+    let w3_t2 = w2_2 * X3_01_unscaled;
+    let w2_1_unscaled = L::load(cpu, load(&a[471]));
     let w3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t2,
             (-L::c(cpu, 0.9999999999932537))
-                .madd(w3_t1, L::c(cpu, 0.0000036732051033217936) * (w2_t2 * sin_q3)),
+                .madd(
+                    w3_t1,
+                    L::c(cpu, 0.0000036732051033217936)
+                        * (w2_1_unscaled * X3_01_unscaled),
+                ),
         );
     store(&a[503], w3_0.store());
-    let w3_t3 = w2_t1 * sin_q3;
+    let w3_t3 = w2_0_unscaled * X3_01_unscaled;
     let w3_t4 = w2_2 * X3_00;
     let w3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t4,
             L::c(cpu, 0.0000036732051033217936)
-                .madd(w2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
+                .madd(w2_1_unscaled * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
         );
     store(&a[504], w3_1.store());
     let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
     store(&a[505], w3_3.store());
-    let w3_t5 = L::c(cpu, 0.2929999999960467) * w3_t1;
-    store(&a[506], w3_t5.store());
-    let w3_t6 = L::c(cpu, 0.293) * w3_t2;
-    store(&a[507], w3_t6.store());
-    let w3_4 = w3_t5 - w3_t6;
-    store(&a[508], w3_4.store());
+    let w3_4 = (-L::c(cpu, 0.293)).madd(w3_t2, L::c(cpu, 0.2929999999960467) * w3_t1);
+    store(&a[506], w3_4.store());
     let w3_2 = qdr3
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
-    store(&a[509], w3_2.store());
-    let wd3_t1 = qdr3 * v3_0;
-    store(&a[510], wd3_t1.store());
-    let wd3_t2 = qdr3 * v3_3;
-    store(&a[511], wd3_t2.store());
-    let wd2_0 = L::load(cpu, load(&a[476]));
-    let wd3_t3 = wd2_0 * X3_00;
-    let wd2_2 = L::load(cpu, load(&a[475]));
-    let wd3_t4 = wd2_2 * sin_q3;
-    let wd3_t5 = wd2_0 * sin_q3;
-    let wd3_t6 = wd2_2 * X3_00;
-    let wd2_1 = L::load(cpu, load(&a[477]));
-    let wd3_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
-    store(&a[512], wd3_t7.store());
-    let X2_00 = L::load(cpu, load(&a[453]));
-    let sin_q2 = L::load(cpu, load(&a[452]));
-    let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
-        .madd(
-            X3_00,
-            L::c(cpu, 0.00003603414206358679)
-                .madd(
-                    X2_00 * X3_00,
-                    L::c(cpu, 9.809999999933819)
-                        .madd(
-                            sin_q2 * sin_q3,
-                            (-L::c(cpu, 0.293))
-                                .madd(wd3_t4, L::c(cpu, -0.29299999999802334) * wd3_t3),
-                        ),
-                ),
-        );
-    store(&a[513], wd3_t8.store());
+            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_1_unscaled));
+    store(&a[507], w3_2.store());
+    let wd2_0 = L::load(cpu, load(&a[474]));
+    let wd3_t1 = wd2_0 * X3_00;
+    let wd2_2 = L::load(cpu, load(&a[473]));
+    let wd3_t2 = wd2_2 * X3_01_unscaled;
+    let wd3_t3 = wd2_0 * X3_01_unscaled;
+    let wd3_t4 = wd2_2 * X3_00;
+    let X2_00 = L::load(cpu, load(&a[452]));
     let wd3_5 = L::c(cpu, 9.809999999867637)
         .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
         + L::c(cpu, 0.0000000001323607945235754);
-    store(&a[514], wd3_5.store());
+    store(&a[508], wd3_5.store());
+    let wd2_1 = L::load(cpu, load(&a[475]));
     let wd3_2 = qddr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
-    store(&a[515], wd3_2.store());
+    store(&a[509], wd3_2.store());
     let wd3_0 = qdr3
         .madd(
             v3_1,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd3_t4,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd2_1 * sin_q3, wd3_t3),
+                    wd3_t2,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd2_1 * X3_01_unscaled, wd3_t1),
                 ),
         );
-    store(&a[516], wd3_0.store());
-    let wd3_1 = wd3_t7 - wd3_t1;
-    store(&a[517], wd3_1.store());
+    store(&a[510], wd3_0.store());
+    let wd3_1 = (-qdr3)
+        .madd(
+            v3_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd3_t4,
+                    -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t3)),
+                ),
+        );
+    store(&a[511], wd3_1.store());
+    let X2_01_unscaled = L::load(cpu, load(&a[451]));
     let wd3_3 = qdr3
         .madd(
             v3_4,
             (-L::c(cpu, 0.00003603414206358679))
                 .madd(
-                    sin_q3,
+                    X3_01_unscaled,
                     L::c(cpu, 0.00003603414206358679)
                         .madd(
-                            X2_00 * sin_q3,
+                            X2_00 * X3_01_unscaled,
                             (-L::c(cpu, 9.809999999933819))
                                 .madd(
-                                    sin_q2 * X3_00,
+                                    X2_01_unscaled * X3_00,
                                     (-L::c(cpu, 0.29299999999802334))
-                                        .madd(wd3_t5, L::c(cpu, 0.293) * wd3_t6),
+                                        .madd(wd3_t3, L::c(cpu, 0.293) * wd3_t4),
                                 ),
                         ),
                 ),
         );
-    store(&a[518], wd3_3.store());
-    let wd3_4 = wd3_t8 - wd3_t2;
-    store(&a[519], wd3_4.store());
+    store(&a[512], wd3_3.store());
+    let wd3_4 = (-qdr3)
+        .madd(
+            v3_3,
+            (-L::c(cpu, 0.00003603414206358679))
+                .madd(
+                    X3_00,
+                    L::c(cpu, 0.00003603414206358679)
+                        .madd(
+                            X2_00 * X3_00,
+                            L::c(cpu, 9.809999999933819)
+                                .madd(
+                                    X2_01_unscaled * X3_01_unscaled,
+                                    (-L::c(cpu, 0.293))
+                                        .madd(wd3_t2, L::c(cpu, -0.29299999999802334) * wd3_t1),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[513], wd3_4.store());
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[520], ebar3_0.store());
+    store(&a[514], ebar3_0.store());
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[521], ebar3_1.store());
+    store(&a[515], ebar3_1.store());
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[522], ebar3_2.store());
+    store(&a[516], ebar3_2.store());
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[523], ebar3_3.store());
+    store(&a[517], ebar3_3.store());
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[524], ebar3_4.store());
-    let ebar3_5 = (-L::c(cpu, 0.0000010762490952732853))
-        .madd(w2_t1, L::c(cpu, 0.0000010762490952732853) * v2_t1);
-    store(&a[525], ebar3_5.store());
+    store(&a[518], ebar3_4.store());
     let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
-    let sin_q4 = sincos_q4.0;
-    store(&a[526], sin_q4.store());
+    let X4_01_unscaled = sincos_q4.0;
+    store(&a[519], X4_01_unscaled.store());
     let X4_00 = sincos_q4.1;
-    store(&a[527], X4_00.store());
+    store(&a[520], X4_00.store());
 }
-/// Task 3 `up_4`: 185 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `up_4`: 184 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -324,11 +323,11 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let s4 = qd4 - qdr4;
     store(&a[528], s4.store());
     let v3_1 = L::load(cpu, load(&a[498]));
-    let sin_q4 = L::load(cpu, load(&a[526]));
-    let v4_t1 = v3_1 * sin_q4;
+    let X4_01_unscaled = L::load(cpu, load(&a[519]));
+    let v4_t1 = v3_1 * X4_01_unscaled;
     let v3_2 = L::load(cpu, load(&a[502]));
-    let v4_t2 = v3_2 * sin_q4;
-    let X4_00 = L::load(cpu, load(&a[527]));
+    let v4_t2 = v3_2 * X4_01_unscaled;
+    let X4_00 = L::load(cpu, load(&a[520]));
     let v3_0 = L::load(cpu, load(&a[497]));
     let v4_0 = L::c(cpu, 0.9999999999932537)
         .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00));
@@ -336,23 +335,28 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let v4_t3 = v3_1 * X4_00;
     let v4_t4 = v3_2 * X4_00;
     let v4_1 = L::c(cpu, 0.9999999999932537)
-        .madd(v4_t4, -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * sin_q4)));
-    store(&a[530], v4_1.store());
-    let v3_3 = L::load(cpu, load(&a[499]));
-    let v3_4 = L::load(cpu, load(&a[500]));
-    let v4_t5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
-            v3_4 * sin_q4,
-            v3_3
+            v4_t4,
+            -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * X4_01_unscaled)),
+        );
+    store(&a[530], v4_1.store());
+    let v3_4 = L::load(cpu, load(&a[500]));
+    let v3_3 = L::load(cpu, load(&a[499]));
+    let v2_t1 = L::load(cpu, load(&a[465]));
+    let v4_3 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(
+            v2_t1 * X4_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.00000019284326792569511))
-                        .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
+                    v3_4 * X4_01_unscaled,
+                    v3_3
+                        .madd(
+                            X4_00,
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
+                        ),
                 ),
         );
-    let v2_t1 = L::load(cpu, load(&a[466]));
-    let v4_t6 = L::c(cpu, 0.0000010762490952660245) * (v2_t1 * sin_q4);
-    let v4_3 = v4_t5 - v4_t6;
     store(&a[531], v4_3.store());
     let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
@@ -362,7 +366,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     v3_4 * X4_00,
                     (-v3_3)
                         .madd(
-                            sin_q4,
+                            X4_01_unscaled,
                             (-L::c(cpu, 0.00000019284326792569511))
                                 .madd(v4_t4, L::c(cpu, -0.052499999999645816) * v4_t3),
                         ),
@@ -385,57 +389,57 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
     store(&a[534], v4_2.store());
     let w3_1 = L::load(cpu, load(&a[504]));
-    let w4_t1 = w3_1 * sin_q4;
-    let w3_2 = L::load(cpu, load(&a[509]));
-    let w4_t2 = w3_2 * sin_q4;
+    let w4_t1 = w3_1 * X4_01_unscaled;
+    let w3_2 = L::load(cpu, load(&a[507]));
+    let w4_t2 = w3_2 * X4_01_unscaled;
     let w3_0 = L::load(cpu, load(&a[503]));
     let w4_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, w3_0 * X4_00));
     store(&a[535], w4_0.store());
     let w4_t3 = w3_1 * X4_00;
-    let w4_t4 = L::c(cpu, 0.000003673205103346574).madd(w4_t3, w3_0 * sin_q4);
-    store(&a[536], w4_t4.store());
-    let w4_t5 = w3_2 * X4_00;
-    let w4_t6 = L::c(cpu, 0.9999999999932537) * w4_t5;
-    store(&a[537], w4_t6.store());
-    let w4_1 = w4_t6 - w4_t4;
-    store(&a[538], w4_1.store());
+    let w4_t4 = w3_2 * X4_00;
+    let w4_1 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w4_t4,
+            -(L::c(cpu, 0.000003673205103346574).madd(w4_t3, w3_0 * X4_01_unscaled)),
+        );
+    store(&a[536], w4_1.store());
+    let w3_4 = L::load(cpu, load(&a[506]));
     let w3_3 = L::load(cpu, load(&a[505]));
-    let w3_4 = L::load(cpu, load(&a[508]));
-    let w4_t7 = (-L::c(cpu, 0.000003673205103346574))
+    let w2_0_unscaled = L::load(cpu, load(&a[470]));
+    let w4_3 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
-            w3_4 * sin_q4,
-            w3_3
+            w2_0_unscaled * X4_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.00000019284326792569511))
-                        .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
+                    w3_4 * X4_01_unscaled,
+                    w3_3
+                        .madd(
+                            X4_00,
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
+                        ),
                 ),
         );
-    store(&a[539], w4_t7.store());
-    let w2_t1 = L::load(cpu, load(&a[471]));
-    let w4_t8 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * sin_q4);
-    store(&a[540], w4_t8.store());
-    let w4_3 = w4_t7 - w4_t8;
-    store(&a[541], w4_3.store());
-    let w4_t9 = (-L::c(cpu, 0.000003673205103346574))
+    store(&a[537], w4_3.store());
+    let w4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
-            w3_4 * X4_00,
-            (-w3_3)
+            w2_0_unscaled * X4_00,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    sin_q4,
-                    (-L::c(cpu, 0.00000019284326792569511))
-                        .madd(w4_t5, L::c(cpu, -0.052499999999645816) * w4_t3),
+                    w3_4 * X4_00,
+                    (-w3_3)
+                        .madd(
+                            X4_01_unscaled,
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(w4_t4, L::c(cpu, -0.052499999999645816) * w4_t3),
+                        ),
                 ),
         );
-    store(&a[542], w4_t9.store());
-    let w4_t10 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * X4_00);
-    store(&a[543], w4_t10.store());
-    let w4_4 = w4_t9 - w4_t10;
-    store(&a[544], w4_4.store());
+    store(&a[538], w4_4.store());
     let w4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
-            w2_t1,
+            w2_0_unscaled,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(
                     w3_4,
@@ -443,78 +447,79 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w3_2, L::c(cpu, 0.00000019284326792569511) * w3_1),
                 ),
         );
-    store(&a[545], w4_5.store());
+    store(&a[539], w4_5.store());
     let w4_2 = qdr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
-    store(&a[546], w4_2.store());
-    let wd4_t1 = qdr4 * v4_0;
-    store(&a[547], wd4_t1.store());
-    let wd3_1 = L::load(cpu, load(&a[517]));
-    let wd4_t2 = wd3_1 * sin_q4;
-    let wd3_2 = L::load(cpu, load(&a[515]));
-    let wd4_t3 = wd3_2 * sin_q4;
-    let wd4_t4 = wd3_1 * X4_00;
-    let wd4_t5 = wd3_2 * X4_00;
-    let wd3_0 = L::load(cpu, load(&a[516]));
-    let wd4_t6 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd4_t5,
-            -(L::c(cpu, 0.000003673205103346574).madd(wd4_t4, wd3_0 * sin_q4)),
-        );
-    store(&a[548], wd4_t6.store());
-    let wd3_4 = L::load(cpu, load(&a[519]));
-    let wd4_t7 = (-L::c(cpu, 0.9999999999932537))
+    store(&a[540], w4_2.store());
+    let wd3_1 = L::load(cpu, load(&a[511]));
+    let wd4_t1 = wd3_1 * X4_01_unscaled;
+    let wd3_2 = L::load(cpu, load(&a[509]));
+    let wd4_t2 = wd3_2 * X4_01_unscaled;
+    let wd4_t3 = wd3_1 * X4_00;
+    let wd4_t4 = wd3_2 * X4_00;
+    let wd3_4 = L::load(cpu, load(&a[513]));
+    let wd4_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd3_4,
             (-L::c(cpu, 0.052499999999645816))
                 .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
         );
-    store(&a[549], wd4_t7.store());
-    let wd3_5 = L::load(cpu, load(&a[514]));
-    let wd4_t8 = L::c(cpu, 0.000003673205103346574) * wd3_5;
-    store(&a[550], wd4_t8.store());
-    let wd4_5 = wd4_t7 - wd4_t8;
-    store(&a[551], wd4_5.store());
+    store(&a[541], wd4_t5.store());
+    let wd3_5 = L::load(cpu, load(&a[508]));
+    let wd4_t6 = L::c(cpu, 0.000003673205103346574) * wd3_5;
+    store(&a[542], wd4_t6.store());
+    let wd4_5 = wd4_t5 - wd4_t6;
+    store(&a[543], wd4_5.store());
     let wd4_2 = qddr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
-    store(&a[552], wd4_2.store());
+    store(&a[544], wd4_2.store());
+    let wd3_0 = L::load(cpu, load(&a[510]));
     let wd4_0 = qdr4
         .madd(
             v4_1,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd4_t3,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t2, wd3_0 * X4_00),
+                    wd4_t2,
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t1, wd3_0 * X4_00),
                 ),
         );
-    store(&a[553], wd4_0.store());
-    let wd4_1 = wd4_t6 - wd4_t1;
-    store(&a[554], wd4_1.store());
-    let wd3_3 = L::load(cpu, load(&a[518]));
+    store(&a[545], wd4_0.store());
+    let wd4_1 = (-qdr4)
+        .madd(
+            v4_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_t4,
+                    -(L::c(cpu, 0.000003673205103346574)
+                        .madd(wd4_t3, wd3_0 * X4_01_unscaled)),
+                ),
+        );
+    store(&a[546], wd4_1.store());
+    let wd3_3 = L::load(cpu, load(&a[512]));
     let wd4_3 = qdr4
         .madd(
             v4_4,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd3_5 * sin_q4,
+                    wd3_5 * X4_01_unscaled,
                     (-L::c(cpu, 0.000003673205103346574))
                         .madd(
-                            wd3_4 * sin_q4,
+                            wd3_4 * X4_01_unscaled,
                             wd3_3
                                 .madd(
                                     X4_00,
                                     (-L::c(cpu, 0.00000019284326792569511))
-                                        .madd(wd4_t3, L::c(cpu, -0.052499999999645816) * wd4_t2),
+                                        .madd(wd4_t2, L::c(cpu, -0.052499999999645816) * wd4_t1),
                                 ),
                         ),
                 ),
         );
-    store(&a[555], wd4_3.store());
-    let wd4_4 = qdr4
+    store(&a[547], wd4_3.store());
+    let wd4_4 = (-qdr4)
         .madd(
-            v4_t6 - v4_t5,
+            v4_3,
             L::c(cpu, 0.9999999999932537)
                 .madd(
                     wd3_5 * X4_00,
@@ -523,38 +528,38 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                             wd3_4 * X4_00,
                             (-wd3_3)
                                 .madd(
-                                    sin_q4,
+                                    X4_01_unscaled,
                                     (-L::c(cpu, 0.00000019284326792569511))
-                                        .madd(wd4_t5, L::c(cpu, -0.052499999999645816) * wd4_t4),
+                                        .madd(wd4_t4, L::c(cpu, -0.052499999999645816) * wd4_t3),
                                 ),
                         ),
                 ),
         );
-    store(&a[556], wd4_4.store());
+    store(&a[548], wd4_4.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[557], ebar4_0.store());
+    store(&a[549], ebar4_0.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[558], ebar4_1.store());
+    store(&a[550], ebar4_1.store());
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[559], ebar4_2.store());
+    store(&a[551], ebar4_2.store());
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[560], ebar4_3.store());
+    store(&a[552], ebar4_3.store());
     let ebar4_4 = w4_4 - v4_4;
-    store(&a[561], ebar4_4.store());
+    store(&a[553], ebar4_4.store());
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[562], ebar4_5.store());
+    store(&a[554], ebar4_5.store());
     let q5 = L::load(cpu, load(&a[64]));
     let sincos_q5 = q5.sin_cos();
-    let sin_q5 = sincos_q5.0;
-    store(&a[563], sin_q5.store());
+    let X5_01_unscaled = sincos_q5.0;
+    store(&a[555], X5_01_unscaled.store());
     let X5_00 = sincos_q5.1;
-    store(&a[564], X5_00.store());
-    let X5_t1 = L::c(cpu, 0.00000028467339550935945)
-        .madd(X5_00, L::c(cpu, 0.3425) * sin_q5);
-    store(&a[565], X5_t1.store());
-    let X5_32 = (-L::c(cpu, 0.00000028467339550935945))
-        .madd(sin_q5, L::c(cpu, 0.3425) * X5_00);
-    store(&a[566], X5_32.store());
+    store(&a[556], X5_00.store());
+    let X5_32_neg = (-L::c(cpu, 0.3425))
+        .madd(X5_00, L::c(cpu, 0.00000028467339550935945) * X5_01_unscaled);
+    store(&a[557], X5_32_neg.store());
+    let X5_42_neg = L::c(cpu, 0.00000028467339550935945)
+        .madd(X5_00, L::c(cpu, 0.3425) * X5_01_unscaled);
+    store(&a[558], X5_42_neg.store());
 }
 /// Task 4 `up_5`: 196 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -580,46 +585,49 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd5 = L::load(cpu, load(&a[65]));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[576], s5.store());
+    store(&a[560], s5.store());
     let v4_0 = L::load(cpu, load(&a[529]));
-    let X5_00 = L::load(cpu, load(&a[564]));
+    let X5_00 = L::load(cpu, load(&a[556]));
     let v5_t1 = v4_0 * X5_00;
     let v4_1 = L::load(cpu, load(&a[530]));
-    let sin_q5 = L::load(cpu, load(&a[563]));
-    let v5_t2 = v4_1 * sin_q5;
+    let X5_01_unscaled = L::load(cpu, load(&a[555]));
+    let v5_t2 = v4_1 * X5_01_unscaled;
     let v4_2 = L::load(cpu, load(&a[534]));
     let v5_0 = L::c(cpu, 0.9999999999932537)
-        .madd(v4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
-    store(&a[577], v5_0.store());
-    let v5_t3 = v4_0 * sin_q5;
+        .madd(
+            v4_2 * X5_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1),
+        );
+    store(&a[561], v5_0.store());
+    let v5_t3 = v4_0 * X5_01_unscaled;
     let v5_t4 = v4_1 * X5_00;
     let v5_1 = L::c(cpu, 0.9999999999932537)
         .madd(v4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
-    store(&a[578], v5_1.store());
+    store(&a[562], v5_1.store());
     let v4_4 = L::load(cpu, load(&a[532]));
     let v4_3 = L::load(cpu, load(&a[531]));
-    let X5_32 = L::load(cpu, load(&a[566]));
+    let X5_32_neg = L::load(cpu, load(&a[557]));
     let v4_5 = L::load(cpu, load(&a[533]));
     let v5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v4_5 * sin_q5,
+            v4_5 * X5_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    v4_4 * sin_q5,
+                    v4_4 * X5_01_unscaled,
                     v4_3
                         .madd(
                             X5_00,
-                            v4_2
+                            (-v4_2)
                                 .madd(
-                                    X5_32,
+                                    X5_32_neg,
                                     (-L::c(cpu, 0.07749999999947717))
                                         .madd(v5_t2, L::c(cpu, -0.34249999999768943) * v5_t3),
                                 ),
                         ),
                 ),
         );
-    store(&a[579], v5_3.store());
-    let X5_t1 = L::load(cpu, load(&a[565]));
+    store(&a[563], v5_3.store());
+    let X5_42_neg = L::load(cpu, load(&a[558]));
     let v5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_5 * X5_00,
@@ -628,17 +636,17 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     v4_4 * X5_00,
                     (-v4_3)
                         .madd(
-                            sin_q5,
+                            X5_01_unscaled,
                             (-v4_2)
                                 .madd(
-                                    X5_t1,
+                                    X5_42_neg,
                                     (-L::c(cpu, 0.07749999999947717))
                                         .madd(v5_t4, L::c(cpu, -0.34249999999768943) * v5_t1),
                                 ),
                         ),
                 ),
         );
-    store(&a[580], v5_4.store());
+    store(&a[564], v5_4.store());
     let v5_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v4_5,
@@ -653,49 +661,49 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[581], v5_5.store());
+    store(&a[565], v5_5.store());
     let v5_2 = qd5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
-    store(&a[582], v5_2.store());
+    store(&a[566], v5_2.store());
     let w4_0 = L::load(cpu, load(&a[535]));
     let w5_t1 = w4_0 * X5_00;
-    let w4_1 = L::load(cpu, load(&a[538]));
-    let w5_t2 = w4_1 * sin_q5;
-    let w4_2 = L::load(cpu, load(&a[546]));
+    let w4_1 = L::load(cpu, load(&a[536]));
+    let w5_t2 = w4_1 * X5_01_unscaled;
+    let w4_2 = L::load(cpu, load(&a[540]));
     let w5_0 = L::c(cpu, 0.9999999999932537)
-        .madd(w4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1));
-    store(&a[583], w5_0.store());
-    let w5_t3 = w4_0 * sin_q5;
+        .madd(
+            w4_2 * X5_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1),
+        );
+    store(&a[567], w5_0.store());
+    let w5_t3 = w4_0 * X5_01_unscaled;
     let w5_t4 = w4_1 * X5_00;
-    let w5_t5 = L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3);
-    store(&a[584], w5_t5.store());
-    let w5_t6 = L::c(cpu, 0.9999999999932537) * (w4_2 * X5_00);
-    store(&a[585], w5_t6.store());
-    let w5_1 = w5_t6 - w5_t5;
-    store(&a[586], w5_1.store());
-    let w4_4 = L::load(cpu, load(&a[544]));
-    let w4_3 = L::load(cpu, load(&a[541]));
-    let w4_5 = L::load(cpu, load(&a[545]));
+    let w5_1 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3)));
+    store(&a[568], w5_1.store());
+    let w4_4 = L::load(cpu, load(&a[538]));
+    let w4_3 = L::load(cpu, load(&a[537]));
+    let w4_5 = L::load(cpu, load(&a[539]));
     let w5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w4_5 * sin_q5,
+            w4_5 * X5_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    w4_4 * sin_q5,
+                    w4_4 * X5_01_unscaled,
                     w4_3
                         .madd(
                             X5_00,
-                            w4_2
+                            (-w4_2)
                                 .madd(
-                                    X5_32,
+                                    X5_32_neg,
                                     (-L::c(cpu, 0.07749999999947717))
                                         .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3),
                                 ),
                         ),
                 ),
         );
-    store(&a[587], w5_3.store());
+    store(&a[569], w5_3.store());
     let w5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_5 * X5_00,
@@ -704,18 +712,18 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     w4_4 * X5_00,
                     (-w4_3)
                         .madd(
-                            sin_q5,
+                            X5_01_unscaled,
                             (-w4_2)
                                 .madd(
-                                    X5_t1,
+                                    X5_42_neg,
                                     (-L::c(cpu, 0.07749999999947717))
                                         .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1),
                                 ),
                         ),
                 ),
         );
-    store(&a[588], w5_4.store());
-    let w5_t7 = (-L::c(cpu, 0.9999999999932537))
+    store(&a[570], w5_4.store());
+    let w5_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w4_4,
             (-L::c(cpu, 0.07749999999947717))
@@ -725,52 +733,24 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
                 ),
         );
-    store(&a[589], w5_t7.store());
-    let w5_t8 = L::c(cpu, 0.000003673205103346574) * w4_5;
-    store(&a[590], w5_t8.store());
-    let w5_5 = w5_t7 - w5_t8;
-    store(&a[591], w5_5.store());
+    store(&a[571], w5_t5.store());
+    let w5_t6 = L::c(cpu, 0.000003673205103346574) * w4_5;
+    store(&a[572], w5_t6.store());
+    let w5_5 = w5_t5 - w5_t6;
+    store(&a[573], w5_5.store());
     let w5_2 = qdr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
-    store(&a[592], w5_2.store());
-    let wd5_t1 = qdr5 * v5_0;
-    store(&a[593], wd5_t1.store());
-    let wd5_t2 = qdr5 * v5_3;
-    store(&a[594], wd5_t2.store());
-    let wd4_0 = L::load(cpu, load(&a[553]));
-    let wd5_t3 = wd4_0 * X5_00;
-    let wd4_1 = L::load(cpu, load(&a[554]));
-    let wd5_t4 = wd4_1 * sin_q5;
-    let wd5_t5 = wd4_0 * sin_q5;
-    let wd5_t6 = wd4_1 * X5_00;
-    let wd4_2 = L::load(cpu, load(&a[552]));
-    let wd5_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(wd4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t6, wd5_t5)));
-    store(&a[595], wd5_t7.store());
-    let wd4_4 = L::load(cpu, load(&a[556]));
-    let wd4_3 = L::load(cpu, load(&a[555]));
-    let wd4_5 = L::load(cpu, load(&a[551]));
-    let wd5_t8 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd4_5 * X5_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    wd4_4 * X5_00,
-                    (-wd4_3)
-                        .madd(
-                            sin_q5,
-                            (-wd4_2)
-                                .madd(
-                                    X5_t1,
-                                    (-L::c(cpu, 0.07749999999947717))
-                                        .madd(wd5_t6, L::c(cpu, -0.34249999999768943) * wd5_t3),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[596], wd5_t8.store());
-    let wd5_t9 = (-L::c(cpu, 0.9999999999932537))
+    store(&a[574], w5_2.store());
+    let wd4_0 = L::load(cpu, load(&a[545]));
+    let wd5_t1 = wd4_0 * X5_00;
+    let wd4_1 = L::load(cpu, load(&a[546]));
+    let wd5_t2 = wd4_1 * X5_01_unscaled;
+    let wd5_t3 = wd4_0 * X5_01_unscaled;
+    let wd5_t4 = wd4_1 * X5_00;
+    let wd4_2 = L::load(cpu, load(&a[544]));
+    let wd4_4 = L::load(cpu, load(&a[548]));
+    let wd5_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd4_4,
             (-L::c(cpu, 0.07749999999947717))
@@ -780,70 +760,101 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
                 ),
         );
-    store(&a[597], wd5_t9.store());
-    let wd5_t10 = L::c(cpu, 0.000003673205103346574) * wd4_5;
-    store(&a[598], wd5_t10.store());
-    let wd5_5 = wd5_t9 - wd5_t10;
-    store(&a[599], wd5_5.store());
+    store(&a[575], wd5_t5.store());
+    let wd4_5 = L::load(cpu, load(&a[543]));
+    let wd5_t6 = L::c(cpu, 0.000003673205103346574) * wd4_5;
+    store(&a[576], wd5_t6.store());
+    let wd5_5 = wd5_t5 - wd5_t6;
+    store(&a[577], wd5_5.store());
     let wd5_2 = qddr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
-    store(&a[600], wd5_2.store());
+    store(&a[578], wd5_2.store());
     let wd5_0 = qdr5
         .madd(
             v5_1,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd4_2 * sin_q5,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t4, wd5_t3),
+                    wd4_2 * X5_01_unscaled,
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t2, wd5_t1),
                 ),
         );
-    store(&a[601], wd5_0.store());
-    let wd5_1 = wd5_t7 - wd5_t1;
-    store(&a[602], wd5_1.store());
+    store(&a[579], wd5_0.store());
+    let wd5_1 = (-qdr5)
+        .madd(
+            v5_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_2 * X5_00,
+                    -(L::c(cpu, 0.000003673205103346574).madd(wd5_t4, wd5_t3)),
+                ),
+        );
+    store(&a[580], wd5_1.store());
+    let wd4_3 = L::load(cpu, load(&a[547]));
     let wd5_3 = qdr5
         .madd(
             v5_4,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd4_5 * sin_q5,
+                    wd4_5 * X5_01_unscaled,
                     (-L::c(cpu, 0.000003673205103346574))
                         .madd(
-                            wd4_4 * sin_q5,
+                            wd4_4 * X5_01_unscaled,
                             wd4_3
                                 .madd(
                                     X5_00,
-                                    wd4_2
+                                    (-wd4_2)
                                         .madd(
-                                            X5_32,
+                                            X5_32_neg,
                                             (-L::c(cpu, 0.07749999999947717))
-                                                .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t5),
+                                                .madd(wd5_t2, L::c(cpu, -0.34249999999768943) * wd5_t3),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[603], wd5_3.store());
-    let wd5_4 = wd5_t8 - wd5_t2;
-    store(&a[604], wd5_4.store());
+    store(&a[581], wd5_3.store());
+    let wd5_4 = (-qdr5)
+        .madd(
+            v5_3,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_5 * X5_00,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(
+                            wd4_4 * X5_00,
+                            (-wd4_3)
+                                .madd(
+                                    X5_01_unscaled,
+                                    (-wd4_2)
+                                        .madd(
+                                            X5_42_neg,
+                                            (-L::c(cpu, 0.07749999999947717))
+                                                .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t1),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[582], wd5_4.store());
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[605], ebar5_0.store());
+    store(&a[583], ebar5_0.store());
     let ebar5_1 = w5_1 - v5_1;
-    store(&a[606], ebar5_1.store());
+    store(&a[584], ebar5_1.store());
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[607], ebar5_2.store());
+    store(&a[585], ebar5_2.store());
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[608], ebar5_3.store());
+    store(&a[586], ebar5_3.store());
     let ebar5_4 = w5_4 - v5_4;
-    store(&a[609], ebar5_4.store());
+    store(&a[587], ebar5_4.store());
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[610], ebar5_5.store());
+    store(&a[588], ebar5_5.store());
     let q6 = L::load(cpu, load(&a[80]));
     let sincos_q6 = q6.sin_cos();
-    let sin_q6 = sincos_q6.0;
-    store(&a[611], sin_q6.store());
+    let X6_01_unscaled = sincos_q6.0;
+    store(&a[589], X6_01_unscaled.store());
     let X6_00 = sincos_q6.1;
-    store(&a[612], X6_00.store());
+    store(&a[590], X6_00.store());
 }
 /// Task 5 `up_6`: 148 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -869,166 +880,176 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd6 = L::load(cpu, load(&a[81]));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[624], s6.store());
-    let sin_q6 = L::load(cpu, load(&a[611]));
-    let v5_1 = L::load(cpu, load(&a[578]));
-    let X6_00 = L::load(cpu, load(&a[612]));
-    let v5_0 = L::load(cpu, load(&a[577]));
-    let v5_2 = L::load(cpu, load(&a[582]));
+    store(&a[592], s6.store());
+    let X6_01_unscaled = L::load(cpu, load(&a[589]));
+    let v5_1 = L::load(cpu, load(&a[562]));
+    let X6_00 = L::load(cpu, load(&a[590]));
+    let v5_0 = L::load(cpu, load(&a[561]));
+    let v5_2 = L::load(cpu, load(&a[566]));
     let v6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v5_2 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
+            v5_2 * X6_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(v5_1 * X6_01_unscaled, v5_0 * X6_00),
         );
-    store(&a[625], v6_0.store());
+    store(&a[593], v6_0.store());
     let v6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
+            -(L::c(cpu, 0.000003673205103346574)
+                .madd(v5_1 * X6_00, v5_0 * X6_01_unscaled)),
         );
-    store(&a[626], v6_1.store());
-    let v5_4 = L::load(cpu, load(&a[580]));
-    let v5_3 = L::load(cpu, load(&a[579]));
-    let v5_5 = L::load(cpu, load(&a[581]));
+    store(&a[594], v6_1.store());
+    let v5_4 = L::load(cpu, load(&a[564]));
+    let v5_3 = L::load(cpu, load(&a[563]));
+    let v5_5 = L::load(cpu, load(&a[565]));
     let v6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v5_5 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(v5_4 * sin_q6, v5_3 * X6_00),
+            v5_5 * X6_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(v5_4 * X6_01_unscaled, v5_3 * X6_00),
         );
-    store(&a[627], v6_3.store());
+    store(&a[595], v6_3.store());
     let v6_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_5 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(v5_4 * X6_00, v5_3 * sin_q6)),
+            -(L::c(cpu, 0.000003673205103346574)
+                .madd(v5_4 * X6_00, v5_3 * X6_01_unscaled)),
         );
-    store(&a[628], v6_4.store());
+    store(&a[596], v6_4.store());
     let v6_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
-    store(&a[629], v6_5.store());
+    store(&a[597], v6_5.store());
     let v6_2 = qd6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
-    store(&a[630], v6_2.store());
-    let w5_1 = L::load(cpu, load(&a[586]));
-    let w5_0 = L::load(cpu, load(&a[583]));
-    let w5_2 = L::load(cpu, load(&a[592]));
+    store(&a[598], v6_2.store());
+    let w5_1 = L::load(cpu, load(&a[568]));
+    let w5_0 = L::load(cpu, load(&a[567]));
+    let w5_2 = L::load(cpu, load(&a[574]));
     let w6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w5_2 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(w5_1 * sin_q6, w5_0 * X6_00),
+            w5_2 * X6_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(w5_1 * X6_01_unscaled, w5_0 * X6_00),
         );
-    store(&a[631], w6_0.store());
-    let w6_t1 = L::c(cpu, 0.000003673205103346574).madd(w5_1 * X6_00, w5_0 * sin_q6);
-    store(&a[632], w6_t1.store());
-    let w6_t2 = L::c(cpu, 0.9999999999932537) * (w5_2 * X6_00);
-    store(&a[633], w6_t2.store());
-    let w6_1 = w6_t2 - w6_t1;
-    store(&a[634], w6_1.store());
-    let w5_4 = L::load(cpu, load(&a[588]));
-    let w5_3 = L::load(cpu, load(&a[587]));
-    let w5_5 = L::load(cpu, load(&a[591]));
+    store(&a[599], w6_0.store());
+    let w6_1 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w5_2 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574)
+                .madd(w5_1 * X6_00, w5_0 * X6_01_unscaled)),
+        );
+    store(&a[600], w6_1.store());
+    let w5_4 = L::load(cpu, load(&a[570]));
+    let w5_3 = L::load(cpu, load(&a[569]));
+    let w5_5 = L::load(cpu, load(&a[573]));
     let w6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w5_5 * sin_q6,
-            (-L::c(cpu, 0.000003673205103346574)).madd(w5_4 * sin_q6, w5_3 * X6_00),
+            w5_5 * X6_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(w5_4 * X6_01_unscaled, w5_3 * X6_00),
         );
-    store(&a[635], w6_3.store());
-    let w6_t3 = L::c(cpu, 0.000003673205103346574).madd(w5_4 * X6_00, w5_3 * sin_q6);
-    store(&a[636], w6_t3.store());
-    let w6_t4 = L::c(cpu, 0.9999999999932537) * (w5_5 * X6_00);
-    store(&a[637], w6_t4.store());
-    let w6_4 = w6_t4 - w6_t3;
-    store(&a[638], w6_4.store());
-    let w6_t5 = L::c(cpu, 0.000003673205103346574) * w5_5;
-    store(&a[639], w6_t5.store());
-    let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t5);
-    store(&a[640], w6_5.store());
+    store(&a[601], w6_3.store());
+    let w6_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w5_5 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574)
+                .madd(w5_4 * X6_00, w5_3 * X6_01_unscaled)),
+        );
+    store(&a[602], w6_4.store());
+    let w6_t1 = L::c(cpu, 0.000003673205103346574) * w5_5;
+    store(&a[603], w6_t1.store());
+    let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t1);
+    store(&a[604], w6_5.store());
     let w6_2 = qdr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
-    store(&a[641], w6_2.store());
-    let wd6_t1 = qdr6 * v6_0;
-    store(&a[642], wd6_t1.store());
-    let wd6_t2 = qdr6 * v6_3;
-    store(&a[643], wd6_t2.store());
-    let wd5_2 = L::load(cpu, load(&a[600]));
-    let wd5_1 = L::load(cpu, load(&a[602]));
-    let wd5_0 = L::load(cpu, load(&a[601]));
-    let wd6_t3 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd5_2 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(wd5_1 * X6_00, wd5_0 * sin_q6)),
-        );
-    store(&a[644], wd6_t3.store());
-    let wd5_5 = L::load(cpu, load(&a[599]));
-    let wd5_4 = L::load(cpu, load(&a[604]));
-    let wd5_3 = L::load(cpu, load(&a[603]));
-    let wd6_t4 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            wd5_5 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574).madd(wd5_4 * X6_00, wd5_3 * sin_q6)),
-        );
-    store(&a[645], wd6_t4.store());
-    let wd6_t5 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    store(&a[646], wd6_t5.store());
-    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t5);
-    store(&a[647], wd6_5.store());
+    store(&a[605], w6_2.store());
+    let wd5_5 = L::load(cpu, load(&a[577]));
+    let wd6_t1 = L::c(cpu, 0.000003673205103346574) * wd5_5;
+    store(&a[606], wd6_t1.store());
+    let wd5_4 = L::load(cpu, load(&a[582]));
+    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t1);
+    store(&a[607], wd6_5.store());
+    let wd5_2 = L::load(cpu, load(&a[578]));
+    let wd5_1 = L::load(cpu, load(&a[580]));
     let wd6_2 = qddr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
-    store(&a[648], wd6_2.store());
+    store(&a[608], wd6_2.store());
+    let wd5_0 = L::load(cpu, load(&a[579]));
     let wd6_0 = qdr6
         .madd(
             v6_1,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd5_2 * sin_q6,
+                    wd5_2 * X6_01_unscaled,
                     (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd5_1 * sin_q6, wd5_0 * X6_00),
+                        .madd(wd5_1 * X6_01_unscaled, wd5_0 * X6_00),
                 ),
         );
-    store(&a[649], wd6_0.store());
-    let wd6_1 = wd6_t3 - wd6_t1;
-    store(&a[650], wd6_1.store());
+    store(&a[609], wd6_0.store());
+    let wd6_1 = (-qdr6)
+        .madd(
+            v6_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd5_2 * X6_00,
+                    -(L::c(cpu, 0.000003673205103346574)
+                        .madd(wd5_1 * X6_00, wd5_0 * X6_01_unscaled)),
+                ),
+        );
+    store(&a[610], wd6_1.store());
+    let wd5_3 = L::load(cpu, load(&a[581]));
     let wd6_3 = qdr6
         .madd(
             v6_4,
             L::c(cpu, 0.9999999999932537)
                 .madd(
-                    wd5_5 * sin_q6,
+                    wd5_5 * X6_01_unscaled,
                     (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd5_4 * sin_q6, wd5_3 * X6_00),
+                        .madd(wd5_4 * X6_01_unscaled, wd5_3 * X6_00),
                 ),
         );
-    store(&a[651], wd6_3.store());
-    let wd6_4 = wd6_t4 - wd6_t2;
-    store(&a[652], wd6_4.store());
+    store(&a[611], wd6_3.store());
+    let wd6_4 = (-qdr6)
+        .madd(
+            v6_3,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd5_5 * X6_00,
+                    -(L::c(cpu, 0.000003673205103346574)
+                        .madd(wd5_4 * X6_00, wd5_3 * X6_01_unscaled)),
+                ),
+        );
+    store(&a[612], wd6_4.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[653], ebar6_0.store());
+    store(&a[613], ebar6_0.store());
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[654], ebar6_1.store());
+    store(&a[614], ebar6_1.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[655], ebar6_2.store());
+    store(&a[615], ebar6_2.store());
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[656], ebar6_3.store());
+    store(&a[616], ebar6_3.store());
     let ebar6_4 = w6_4 - v6_4;
-    store(&a[657], ebar6_4.store());
+    store(&a[617], ebar6_4.store());
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[658], ebar6_5.store());
+    store(&a[618], ebar6_5.store());
     let q7 = L::load(cpu, load(&a[96]));
     let sincos_q7 = q7.sin_cos();
-    let sin_q7 = sincos_q7.0;
-    store(&a[659], sin_q7.store());
+    let X7_01_unscaled = sincos_q7.0;
+    store(&a[619], X7_01_unscaled.store());
     let X7_00 = sincos_q7.1;
-    store(&a[660], X7_00.store());
-    let X7_t1 = L::c(cpu, 0.0000002791635878543396)
-        .madd(sin_q7, L::c(cpu, 0.097) * X7_00);
-    store(&a[661], X7_t1.store());
-    let X7_42 = (-L::c(cpu, 0.0000002791635878543396))
-        .madd(X7_00, L::c(cpu, 0.097) * sin_q7);
-    store(&a[662], X7_42.store());
+    store(&a[620], X7_00.store());
+    let X7_32_neg = L::c(cpu, 0.0000002791635878543396)
+        .madd(X7_01_unscaled, L::c(cpu, 0.097) * X7_00);
+    store(&a[621], X7_32_neg.store());
+    let X7_42_neg = (-L::c(cpu, 0.097))
+        .madd(X7_01_unscaled, L::c(cpu, 0.0000002791635878543396) * X7_00);
+    store(&a[622], X7_42_neg.store());
 }
-/// Task 6 `up_7`: 183 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `up_7`: 181 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1052,46 +1073,50 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd7 = L::load(cpu, load(&a[97]));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
-    store(&a[672], s7.store());
-    let v6_0 = L::load(cpu, load(&a[625]));
-    let X7_00 = L::load(cpu, load(&a[660]));
+    store(&a[624], s7.store());
+    let v6_0 = L::load(cpu, load(&a[593]));
+    let X7_00 = L::load(cpu, load(&a[620]));
     let v7_t1 = v6_0 * X7_00;
-    let v6_1 = L::load(cpu, load(&a[626]));
-    let sin_q7 = L::load(cpu, load(&a[659]));
-    let v7_t2 = v6_1 * sin_q7;
-    let v7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1);
-    let v6_2 = L::load(cpu, load(&a[630]));
-    let v7_t4 = L::c(cpu, 0.9999999999932537) * (v6_2 * sin_q7);
-    let v7_0 = v7_t3 - v7_t4;
-    store(&a[673], v7_0.store());
-    let v7_t5 = v6_0 * sin_q7;
-    let v7_t6 = v6_1 * X7_00;
-    let v7_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t6, v7_t5));
-    let v7_1 = -v7_t7;
-    store(&a[674], v7_1.store());
-    let v6_3 = L::load(cpu, load(&a[627]));
-    let X7_t1 = L::load(cpu, load(&a[661]));
-    let v6_4 = L::load(cpu, load(&a[628]));
-    let v7_t8 = (-L::c(cpu, 0.000003673205103346574))
+    let v6_1 = L::load(cpu, load(&a[594]));
+    let X7_01_unscaled = L::load(cpu, load(&a[619]));
+    let v7_t2 = v6_1 * X7_01_unscaled;
+    let v6_2 = L::load(cpu, load(&a[598]));
+    let v7_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            v6_4 * sin_q7,
-            v6_3
+            v6_2 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1),
+        );
+    store(&a[625], v7_0.store());
+    let v7_t3 = v6_0 * X7_01_unscaled;
+    let v7_t4 = v6_1 * X7_00;
+    let v7_t5 = L::c(cpu, 0.9999999999932537)
+        .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t4, v7_t3));
+    let v7_1 = -v7_t5;
+    store(&a[626], v7_1.store());
+    let v6_4 = L::load(cpu, load(&a[596]));
+    let v6_3 = L::load(cpu, load(&a[595]));
+    let X7_32_neg = L::load(cpu, load(&a[621]));
+    let v6_5 = L::load(cpu, load(&a[597]));
+    let v7_3 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            v6_5 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    X7_00,
-                    (-v6_2)
+                    v6_4 * X7_01_unscaled,
+                    v6_3
                         .madd(
-                            X7_t1,
-                            (-L::c(cpu, 0.09699999999934561))
-                                .madd(v7_t5, L::c(cpu, 0.07599999999948728) * v7_t2),
+                            X7_00,
+                            (-v6_2)
+                                .madd(
+                                    X7_32_neg,
+                                    (-L::c(cpu, 0.09699999999934561))
+                                        .madd(v7_t3, L::c(cpu, 0.07599999999948728) * v7_t2),
+                                ),
                         ),
                 ),
         );
-    let v6_5 = L::load(cpu, load(&a[629]));
-    let v7_t9 = L::c(cpu, 0.9999999999932537) * (v6_5 * sin_q7);
-    let v7_3 = v7_t8 - v7_t9;
-    store(&a[675], v7_3.store());
-    let X7_42 = L::load(cpu, load(&a[662]));
+    store(&a[627], v7_3.store());
+    let X7_42_neg = L::load(cpu, load(&a[622]));
     let v7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_5 * X7_00,
@@ -1100,17 +1125,17 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     v6_4 * X7_00,
                     (-v6_3)
                         .madd(
-                            sin_q7,
-                            v6_2
+                            X7_01_unscaled,
+                            (-v6_2)
                                 .madd(
-                                    X7_42,
+                                    X7_42_neg,
                                     (-L::c(cpu, 0.09699999999934561))
-                                        .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t6),
+                                        .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t4),
                                 ),
                         ),
                 ),
         );
-    store(&a[676], v7_4.store());
+    store(&a[628], v7_4.store());
     let v7_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v6_5,
@@ -1125,69 +1150,67 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[677], v7_5.store());
+    store(&a[629], v7_5.store());
     let v7_2 = qd7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
-    store(&a[678], v7_2.store());
-    let w6_0 = L::load(cpu, load(&a[631]));
+    store(&a[630], v7_2.store());
+    let w6_0 = L::load(cpu, load(&a[599]));
     let w7_t1 = w6_0 * X7_00;
-    let w6_1 = L::load(cpu, load(&a[634]));
-    let w7_t2 = w6_1 * sin_q7;
-    let w7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1);
-    store(&a[679], w7_t3.store());
-    let w6_2 = L::load(cpu, load(&a[641]));
-    let w7_t4 = L::c(cpu, 0.9999999999932537) * (w6_2 * sin_q7);
-    store(&a[680], w7_t4.store());
-    let w7_0 = w7_t3 - w7_t4;
-    store(&a[681], w7_0.store());
-    let w7_t5 = w6_0 * sin_q7;
-    let w7_t6 = w6_1 * X7_00;
-    let w7_t7 = L::c(cpu, 0.9999999999932537)
-        .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t6, w7_t5));
-    store(&a[682], w7_t7.store());
-    let w6_3 = L::load(cpu, load(&a[635]));
-    let w6_4 = L::load(cpu, load(&a[638]));
-    let w7_t8 = (-L::c(cpu, 0.000003673205103346574))
+    let w6_1 = L::load(cpu, load(&a[600]));
+    let w7_t2 = w6_1 * X7_01_unscaled;
+    let w6_2 = L::load(cpu, load(&a[605]));
+    let w7_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            w6_4 * sin_q7,
-            w6_3
+            w6_2 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1),
+        );
+    store(&a[631], w7_0.store());
+    let w7_t3 = w6_0 * X7_01_unscaled;
+    let w7_t4 = w6_1 * X7_00;
+    let w7_1_neg = L::c(cpu, 0.9999999999932537)
+        .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t4, w7_t3));
+    store(&a[632], w7_1_neg.store());
+    let w6_4 = L::load(cpu, load(&a[602]));
+    let w6_3 = L::load(cpu, load(&a[601]));
+    let w6_5 = L::load(cpu, load(&a[604]));
+    let w7_3 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            w6_5 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    X7_00,
-                    (-w6_2)
+                    w6_4 * X7_01_unscaled,
+                    w6_3
                         .madd(
-                            X7_t1,
-                            (-L::c(cpu, 0.09699999999934561))
-                                .madd(w7_t5, L::c(cpu, 0.07599999999948728) * w7_t2),
+                            X7_00,
+                            (-w6_2)
+                                .madd(
+                                    X7_32_neg,
+                                    (-L::c(cpu, 0.09699999999934561))
+                                        .madd(w7_t3, L::c(cpu, 0.07599999999948728) * w7_t2),
+                                ),
                         ),
                 ),
         );
-    store(&a[683], w7_t8.store());
-    let w6_5 = L::load(cpu, load(&a[640]));
-    let w7_t9 = L::c(cpu, 0.9999999999932537) * (w6_5 * sin_q7);
-    store(&a[684], w7_t9.store());
-    let w7_3 = w7_t8 - w7_t9;
-    store(&a[685], w7_3.store());
-    let w7_t10 = (-L::c(cpu, 0.000003673205103346574))
+    let w7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            w6_4 * X7_00,
-            (-w6_3)
+            w6_5 * X7_00,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    sin_q7,
-                    w6_2
+                    w6_4 * X7_00,
+                    (-w6_3)
                         .madd(
-                            X7_42,
-                            (-L::c(cpu, 0.09699999999934561))
-                                .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t6),
+                            X7_01_unscaled,
+                            (-w6_2)
+                                .madd(
+                                    X7_42_neg,
+                                    (-L::c(cpu, 0.09699999999934561))
+                                        .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t4),
+                                ),
                         ),
                 ),
         );
-    store(&a[686], w7_t10.store());
-    let w7_t11 = L::c(cpu, 0.9999999999932537) * (w6_5 * X7_00);
-    store(&a[687], w7_t11.store());
-    let w7_4 = w7_t10 - w7_t11;
-    store(&a[688], w7_4.store());
-    let w7_t12 = L::c(cpu, 0.9999999999932537)
+    let w7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(
             w6_4,
             L::c(cpu, 0.07599999999948728)
@@ -1197,37 +1220,24 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
                 ),
         );
-    store(&a[689], w7_t12.store());
-    let w7_t13 = L::c(cpu, 0.000003673205103346574) * w6_5;
-    store(&a[690], w7_t13.store());
-    let w7_5 = w7_t12 - w7_t13;
-    store(&a[691], w7_5.store());
+    store(&a[633], w7_t5.store());
+    let w7_t6 = L::c(cpu, 0.000003673205103346574) * w6_5;
+    store(&a[634], w7_t6.store());
+    let w7_5 = w7_t5 - w7_t6;
+    store(&a[635], w7_5.store());
     let w7_2 = qdr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
-    store(&a[692], w7_2.store());
-    let wd7_t1 = qdr7 * v7_t7;
-    store(&a[693], wd7_t1.store());
-    let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
-    store(&a[694], wd7_t2.store());
-    let wd6_0 = L::load(cpu, load(&a[649]));
-    let wd7_t3 = wd6_0 * X7_00;
-    let wd6_1 = L::load(cpu, load(&a[650]));
-    let wd7_t4 = wd6_1 * sin_q7;
-    let wd6_2 = L::load(cpu, load(&a[648]));
-    let wd7_t5 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            wd6_2 * sin_q7,
-            (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t4, wd7_t3),
-        );
-    store(&a[695], wd7_t5.store());
-    let wd7_t6 = wd6_0 * sin_q7;
-    let wd7_t7 = wd6_1 * X7_00;
-    let wd7_t8 = L::c(cpu, 0.9999999999932537)
-        .madd(wd6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(wd7_t7, wd7_t6));
-    store(&a[696], wd7_t8.store());
-    let wd6_4 = L::load(cpu, load(&a[652]));
-    let wd7_t9 = L::c(cpu, 0.9999999999932537)
+    store(&a[636], w7_2.store());
+    let wd6_0 = L::load(cpu, load(&a[609]));
+    let wd7_t1 = wd6_0 * X7_00;
+    let wd6_1 = L::load(cpu, load(&a[610]));
+    let wd7_t2 = wd6_1 * X7_01_unscaled;
+    let wd7_t3 = wd6_0 * X7_01_unscaled;
+    let wd7_t4 = wd6_1 * X7_00;
+    let wd6_2 = L::load(cpu, load(&a[608]));
+    let wd6_4 = L::load(cpu, load(&a[612]));
+    let wd7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd6_4,
             L::c(cpu, 0.07599999999948728)
@@ -1237,47 +1247,63 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
                 ),
         );
-    store(&a[697], wd7_t9.store());
-    let wd6_5 = L::load(cpu, load(&a[647]));
-    let wd7_t10 = L::c(cpu, 0.000003673205103346574) * wd6_5;
-    store(&a[698], wd7_t10.store());
-    let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[699], wd7_5.store());
+    store(&a[637], wd7_t5.store());
+    let wd6_5 = L::load(cpu, load(&a[607]));
+    let wd7_t6 = L::c(cpu, 0.000003673205103346574) * wd6_5;
+    store(&a[638], wd7_t6.store());
+    let wd7_5 = wd7_t5 - wd7_t6;
+    store(&a[639], wd7_5.store());
     let wd7_2 = qddr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1));
-    store(&a[700], wd7_2.store());
-    let wd7_0 = wd7_t5 - wd7_t1;
-    store(&a[701], wd7_0.store());
-    let wd7_1 = wd7_t2 - wd7_t8;
-    store(&a[702], wd7_1.store());
-    let wd6_3 = L::load(cpu, load(&a[651]));
+    store(&a[640], wd7_2.store());
+    let wd7_0 = (-qdr7)
+        .madd(
+            v7_t5,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    wd6_2 * X7_01_unscaled,
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t2, wd7_t1),
+                ),
+        );
+    store(&a[641], wd7_0.store());
+    let wd7_1_neg = qdr7
+        .madd(
+            v7_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd6_2 * X7_00,
+                    L::c(cpu, 0.000003673205103346574).madd(wd7_t4, wd7_t3),
+                ),
+        );
+    store(&a[642], wd7_1_neg.store());
+    let wd6_3 = L::load(cpu, load(&a[611]));
     let wd7_3 = qdr7
         .madd(
             v7_4,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(
-                    wd6_5 * sin_q7,
+                    wd6_5 * X7_01_unscaled,
                     (-L::c(cpu, 0.000003673205103346574))
                         .madd(
-                            wd6_4 * sin_q7,
+                            wd6_4 * X7_01_unscaled,
                             wd6_3
                                 .madd(
                                     X7_00,
                                     (-wd6_2)
                                         .madd(
-                                            X7_t1,
+                                            X7_32_neg,
                                             (-L::c(cpu, 0.09699999999934561))
-                                                .madd(wd7_t6, L::c(cpu, 0.07599999999948728) * wd7_t4),
+                                                .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[703], wd7_3.store());
-    let wd7_4 = qdr7
+    store(&a[643], wd7_3.store());
+    let wd7_4 = (-qdr7)
         .madd(
-            v7_t9 - v7_t8,
+            v7_3,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(
                     wd6_5 * X7_00,
@@ -1286,32 +1312,32 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                             wd6_4 * X7_00,
                             (-wd6_3)
                                 .madd(
-                                    sin_q7,
-                                    wd6_2
+                                    X7_01_unscaled,
+                                    (-wd6_2)
                                         .madd(
-                                            X7_42,
+                                            X7_42_neg,
                                             (-L::c(cpu, 0.09699999999934561))
-                                                .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t7),
+                                                .madd(wd7_t1, L::c(cpu, 0.07599999999948728) * wd7_t4),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[704], wd7_4.store());
+    store(&a[644], wd7_4.store());
     let ebar7_0 = w7_0 - v7_0;
-    store(&a[705], ebar7_0.store());
-    let ebar7_1 = v7_t7 - w7_t7;
-    store(&a[706], ebar7_1.store());
+    store(&a[645], ebar7_0.store());
+    let ebar7_1 = v7_t5 - w7_1_neg;
+    store(&a[646], ebar7_1.store());
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[707], ebar7_2.store());
+    store(&a[647], ebar7_2.store());
     let ebar7_3 = w7_3 - v7_3;
-    store(&a[708], ebar7_3.store());
+    store(&a[648], ebar7_3.store());
     let ebar7_4 = w7_4 - v7_4;
-    store(&a[709], ebar7_4.store());
+    store(&a[649], ebar7_4.store());
     let ebar7_5 = w7_5 - v7_5;
-    store(&a[710], ebar7_5.store());
+    store(&a[650], ebar7_5.store());
 }
-/// Task 7 `cols_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1330,10 +1356,10 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let p1_3 = L::load(cpu, load(&a[116]));
-    let ebar1_2 = L::load(cpu, load(&a[451]));
+    let s1 = L::load(cpu, load(&a[450]));
     let qddr1 = L::load(cpu, load(&a[449]));
-    let adot1_3 = p1_3 * (qddr1 * ebar1_2);
+    let p1_3 = L::load(cpu, load(&a[116]));
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     store(&a[339], adot1_3.store());
     if let Some(u) = update {
         u.update(
@@ -1344,7 +1370,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 8 `cols_2`: 158 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_2`: 146 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1363,93 +1389,101 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v2_0 = L::load(cpu, load(&a[467]));
+    let v2_0 = L::load(cpu, load(&a[466]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[469]));
+    let v2_1 = L::load(cpu, load(&a[468]));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let v2_2 = L::load(cpu, load(&a[470]));
+    let v2_2 = L::load(cpu, load(&a[469]));
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let w2_t3 = L::load(cpu, load(&a[473]));
-    let qdr2 = L::load(cpu, load(&a[464]));
-    let f2_1_t4 = w2_t3 - qdr2;
-    let f2_1_t5 = f2_1_t2 * f2_1_t4;
-    let w2_t2 = L::load(cpu, load(&a[472]));
-    let f2_1_t6 = w2_t2 * f2_1_t3;
-    let f2_1_t7 = L::c(cpu, 0.9999999999932537) * f2_1_t6;
-    let w2_2 = L::load(cpu, load(&a[474]));
-    let f2_1_t8 = w2_2 * f2_1_t1;
-    let w2_t1 = L::load(cpu, load(&a[471]));
-    let f2_1_t9 = w2_t1 * f2_1_t3;
-    let f2_1_t10 = L::c(cpu, 0.9999999999932537) * f2_1_t9;
-    let f2_1_t11 = w2_t2 * f2_1_t1;
-    let f2_1_t12 = L::c(cpu, 0.9999999999932537) * f2_1_t11;
-    let f2_1_t13 = w2_t1 * f2_1_t2;
-    let f2_1_t14 = L::c(cpu, 0.9999999999932537) * f2_1_t13;
-    let f2_1_1 = f2_1_t8 - f2_1_t10;
-    let f2_1_2 = f2_1_t12 + f2_1_t14;
-    let wd2_0 = L::load(cpu, load(&a[476]));
-    let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
+    let w2_2 = L::load(cpu, load(&a[472]));
+    let f2_1_t4 = w2_2 * f2_1_t2;
+    let w2_1_unscaled = L::load(cpu, load(&a[471]));
+    let f2_1_t5 = w2_1_unscaled * f2_1_t3;
+    let f2_1_t6 = L::c(cpu, 0.9999999999932537) * f2_1_t5;
+    let f2_1_t7 = w2_2 * f2_1_t1;
+    let w2_0_unscaled = L::load(cpu, load(&a[470]));
+    let f2_1_t8 = w2_0_unscaled * f2_1_t3;
+    let f2_1_t9 = L::c(cpu, 0.9999999999932537) * f2_1_t8;
+    let f2_1_t10 = w2_1_unscaled * f2_1_t1;
+    let f2_1_t11 = L::c(cpu, 0.9999999999932537) * f2_1_t10;
+    let f2_1_t12 = w2_0_unscaled * f2_1_t2;
+    let f2_1_t13 = L::c(cpu, 0.9999999999932537) * f2_1_t12;
+    let f2_1_1 = f2_1_t7 - f2_1_t9;
+    let f2_1_2 = f2_1_t11 + f2_1_t13;
+    let wd2_0 = L::load(cpu, load(&a[474]));
+    let f2_1_0 = wd2_0 - (f2_1_t4 + f2_1_t6);
+    let ebar2_1 = L::load(cpu, load(&a[477]));
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let ebar2_2 = L::load(cpu, load(&a[478]));
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
     let p2_1 = L::load(cpu, load(&a[130]));
-    let ebar2_2 = L::load(cpu, load(&a[480]));
-    let ebar2_1 = L::load(cpu, load(&a[479]));
-    let ebar2_0 = L::load(cpu, load(&a[478]));
-    let adot2_1 = p2_1 * (ebar2_2.madd(f2_1_2, ebar2_1.madd(f2_1_1, ebar2_0 * f2_1_0)));
+    let ebar2_0 = L::load(cpu, load(&a[476]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
     store(&a[353], adot2_1.store());
-    let f2_2_0 = f2_1_t5 + f2_1_t7;
-    let f2_2_2 = L::c(cpu, -0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
-    let wd2_1 = L::load(cpu, load(&a[477]));
-    let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
+    let f2_2_0 = f2_1_t6 - f2_1_t4;
+    let wd2_1 = L::load(cpu, load(&a[475]));
+    let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t9);
+    let adot2_2_t1 = ebar2_0 * f2_2_0;
     let p2_2 = L::load(cpu, load(&a[131]));
-    let adot2_2 = p2_2 * (ebar2_2.madd(f2_2_2, ebar2_1.madd(f2_2_1, ebar2_0 * f2_2_0)));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
     store(&a[354], adot2_2.store());
-    let f2_3_t1 = w2_2 * f2_1_t2;
-    let f2_3_0 = f2_3_t1 - f2_1_t7;
-    let f2_3_1 = f2_1_t10 - f2_1_t8;
-    let wd2_2 = L::load(cpu, load(&a[475]));
-    let f2_3_2 = wd2_2 + (f2_1_t12 - f2_1_t14);
+    let wd2_2 = L::load(cpu, load(&a[473]));
+    let f2_3_2 = wd2_2 + (f2_1_t11 - f2_1_t13);
     let p2_3 = L::load(cpu, load(&a[132]));
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, ebar2_1.madd(f2_3_1, ebar2_0 * f2_3_0)));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, -(adot2_1_t1 + adot2_2_t1)));
     store(&a[355], adot2_3.store());
-    let f2_4_t1 = w2_t2 * f2_1_t2;
-    let f2_4_t2 = L::c(cpu, 1.9999999999865075) * (w2_t1 * f2_1_t1);
-    let f2_4_2 = L::c(cpu, 1.9999999999865075).madd(f2_4_t1, -f2_4_t2);
-    let f2_4_0 = wd2_1
-        + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 1.9999999999865075).madd(f2_1_t9, f2_1_t8)));
-    let f2_4_1 = wd2_0
-        + (f2_3_t1 + ((-L::c(cpu, 1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
+    let f2_4_t1 = L::c(cpu, 0.9999999999932537) * (w2_1_unscaled * f2_1_t2);
+    let f2_4_t2 = L::c(cpu, 0.9999999999932537) * (w2_0_unscaled * f2_1_t1);
+    let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
+    let f2_4_0 = L::c(cpu, 1.9999999999865075).madd(f2_1_t8, wd2_1);
+    let f2_4_1 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t5, wd2_0);
     let p2_4 = L::load(cpu, load(&a[133]));
-    let adot2_4 = p2_4 * (ebar2_2.madd(f2_4_2, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
+    let adot2_4 = p2_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar2_2 * f2_4_2_unscaled, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     store(&a[356], adot2_4.store());
     let f2_5_t1 = w2_2 * f2_1_t3;
-    let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
-    let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t13, wd2_2);
-    let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
+    let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
+    let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t12, wd2_2);
+    let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t4, wd2_0);
     let p2_5 = L::load(cpu, load(&a[134]));
-    let adot2_5 = p2_5 * (ebar2_2.madd(f2_5_2, ebar2_1.madd(f2_5_1, ebar2_0 * f2_5_0)));
+    let adot2_5 = p2_5
+        * (ebar2_2
+            .madd(
+                f2_5_2,
+                L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0),
+            ));
     store(&a[357], adot2_5.store());
-    let f2_6_0 = f2_1_t3
-        .madd(f2_1_t4, L::c(cpu, -1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
-    let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t11, wd2_2);
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
+    let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
+    let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t10, wd2_2);
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
     let p2_6 = L::load(cpu, load(&a[135]));
-    let adot2_6 = p2_6 * (ebar2_2.madd(f2_6_2, ebar2_1.madd(f2_6_1, ebar2_0 * f2_6_0)));
+    let adot2_6 = p2_6
+        * (ebar2_2
+            .madd(
+                f2_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar2_0 * f2_6_0_unscaled, ebar2_1 * f2_6_1),
+            ));
     store(&a[358], adot2_6.store());
     let p2_7 = L::load(cpu, load(&a[136]));
-    let X2_00 = L::load(cpu, load(&a[453]));
+    let X2_00 = L::load(cpu, load(&a[452]));
     let adot2_7 = p2_7
         * ((-L::c(cpu, 9.809999999933819))
             .madd(X2_00 * ebar2_2, L::c(cpu, 0.00003603414206382989) * ebar2_1));
     store(&a[359], adot2_7.store());
     let p2_8 = L::load(cpu, load(&a[137]));
-    let sin_q2 = L::load(cpu, load(&a[452]));
+    let X2_01_unscaled = L::load(cpu, load(&a[451]));
     let adot2_8 = p2_8
         * ((-L::c(cpu, 0.00003603414206382989))
-            .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * ebar2_2)));
+            .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (X2_01_unscaled * ebar2_2)));
     store(&a[360], adot2_8.store());
     let p2_9 = L::load(cpu, load(&a[138]));
     let adot2_9 = p2_9
         * ((-L::c(cpu, 9.809999999933819))
-            .madd(sin_q2 * ebar2_1, L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0)));
+            .madd(
+                X2_01_unscaled * ebar2_1,
+                L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0),
+            ));
     store(&a[361], adot2_9.store());
     if let Some(u) = update {
         u.update(
@@ -1478,9 +1512,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_2 = L::load(cpu, load(&a[241]));
     let a2_1 = L::load(cpu, load(&a[240]));
     let a2_8 = L::load(cpu, load(&a[247]));
-    let n4115 = L::c(cpu, 9.809999999933819)
+    let n3916 = L::c(cpu, 9.809999999933819)
         .madd(
-            a2_8 * sin_q2,
+            a2_8 * X2_01_unscaled,
             (-L::c(cpu, 9.809999999933819))
                 .madd(
                     a2_7 * X2_00,
@@ -1490,63 +1524,63 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             a2_5
                                 .madd(
                                     f2_5_2,
-                                    a2_4
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f2_4_2,
-                                            a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)),
+                                            a2_4 * f2_4_2_unscaled,
+                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[720], n4115.store());
+    store(&a[656], n3916.store());
     let a2_9 = L::load(cpu, load(&a[248]));
-    let n4126 = L::c(cpu, 9.809999999933819)
+    let n3929 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_9 * X2_00,
             (-L::c(cpu, 0.00003603414206382989))
                 .madd(
                     a2_8,
-                    a2_6
+                    (-L::c(cpu, 2.0))
                         .madd(
-                            f2_6_0,
+                            a2_6 * f2_6_0_unscaled,
                             a2_5
                                 .madd(
                                     f2_5_0,
                                     a2_4
                                         .madd(
                                             f2_4_0,
-                                            a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
+                                            (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[721], n4126.store());
-    let n4128 = (-L::c(cpu, 9.809999999933819))
+    store(&a[657], n3929.store());
+    let n3931 = (-L::c(cpu, 9.809999999933819))
         .madd(
-            a2_9 * sin_q2,
+            a2_9 * X2_01_unscaled,
             L::c(cpu, 0.00003603414206382989)
                 .madd(
                     a2_7,
                     a2_6
                         .madd(
                             f2_6_1,
-                            a2_5
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f2_5_1,
+                                    a2_5 * f2_5_1_unscaled,
                                     a2_4
                                         .madd(
                                             f2_4_1,
-                                            a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[722], n4128.store());
+    store(&a[658], n3931.store());
 }
-/// Task 9 `cols_3`: 233 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_3`: 210 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1577,147 +1611,132 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
     let v3_5 = L::load(cpu, load(&a[501]));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let w3_t6 = L::load(cpu, load(&a[507]));
-    let w3_t5 = L::load(cpu, load(&a[506]));
-    let f3_1_t7 = w3_t6 - w3_t5;
-    let w3_2 = L::load(cpu, load(&a[509]));
-    let f3_1_t8 = w3_2 * f3_1_t2;
+    let w3_2 = L::load(cpu, load(&a[507]));
+    let f3_1_t7 = w3_2 * f3_1_t2;
     let w3_1 = L::load(cpu, load(&a[504]));
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
+    let f3_1_t8 = w3_1 * f3_1_t3;
+    let f3_1_t9 = w3_2 * f3_1_t1;
     let w3_0 = L::load(cpu, load(&a[503]));
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let w3_4 = L::load(cpu, load(&a[508]));
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[516]));
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let ebar3_1 = L::load(cpu, load(&a[521]));
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    let f3_1_t11 = w3_1 * f3_1_t1;
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_1 = f3_1_t9 + f3_1_t10;
+    let f3_2_2 = f3_1_t11 + f3_1_t12;
+    let wd3_0 = L::load(cpu, load(&a[510]));
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t7);
+    let ebar3_1 = L::load(cpu, load(&a[515]));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_2 = L::load(cpu, load(&a[522]));
+    let ebar3_2 = L::load(cpu, load(&a[516]));
     let adot3_1_t2 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, load(&a[146]));
-    let ebar3_0 = L::load(cpu, load(&a[520]));
+    let ebar3_0 = L::load(cpu, load(&a[514]));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
     store(&a[369], adot3_1.store());
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let wd3_1 = L::load(cpu, load(&a[517]));
-    let f3_2_1 = wd3_1 + (f3_1_t10 - f3_1_t11);
+    let f3_3_0 = f3_1_t7 + f3_1_t8;
+    let wd3_1 = L::load(cpu, load(&a[511]));
+    let f3_2_1 = wd3_1 + (f3_1_t9 - f3_1_t10);
     let adot3_2_t1 = ebar3_0 * f3_3_0;
     let p3_2 = L::load(cpu, load(&a[147]));
     let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
     store(&a[370], adot3_2.store());
-    let wd3_2 = L::load(cpu, load(&a[515]));
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let wd3_2 = L::load(cpu, load(&a[509]));
+    let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
     let p3_3 = L::load(cpu, load(&a[148]));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
     store(&a[371], adot3_3.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
-    let f3_4_t4 = L::c(cpu, -2.0) * f3_4_t1;
-    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
-    let f3_4_2 = f3_4_t5 - f3_4_t3;
-    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
-    let f3_4_0 = wd3_1 - f3_4_t6;
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
+    let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
     let p3_4 = L::load(cpu, load(&a[149]));
-    let adot3_4 = p3_4 * (ebar3_2.madd(f3_4_2, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
     store(&a[372], adot3_4.store());
-    let f3_5_t1 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 - f3_4_t5;
-    let f3_5_t2 = L::c(cpu, 2.0) * f3_1_t8;
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
-    let f3_5_2 = wd3_0 - f3_5_t2;
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
     let p3_5 = L::load(cpu, load(&a[150]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, ebar3_1.madd(f3_5_1, ebar3_0 * f3_5_0)));
-    store(&a[373], adot3_5.store());
-    let f3_6_0 = f3_4_t3 - f3_5_t1;
-    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
-    let f3_6_1 = wd3_2 - f3_6_t1;
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1);
-    let p3_6 = L::load(cpu, load(&a[151]));
-    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, ebar3_0 * f3_6_0)));
-    store(&a[374], adot3_6.store());
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    let f3_7_3 = f3_4_t4 - f3_5_t1;
-    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    let f3_7_t3 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
-    let f3_7_t4 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
-    let f3_7_t5 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let wd3_5 = L::load(cpu, load(&a[514]));
-    let f3_7_1 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1 - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[519]));
-    let f3_7_2 = wd3_4 + (f3_7_t4 - f3_7_t5);
-    let wd3_t7 = L::load(cpu, load(&a[512]));
-    let wd3_t1 = L::load(cpu, load(&a[510]));
-    let f3_7_5 = f3_4_t6 + (wd3_t1 - wd3_t7);
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let ebar3_5 = L::load(cpu, load(&a[525]));
-    let ebar3_4 = L::load(cpu, load(&a[524]));
-    let ebar3_3 = L::load(cpu, load(&a[523]));
-    let adot3_7 = p3_7
-        * (ebar3_5
+    let adot3_5 = p3_5
+        * (ebar3_2
             .madd(
-                f3_7_5,
+                f3_5_2,
+                L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
+            ));
+    store(&a[373], adot3_5.store());
+    let f3_6_0_unscaled = f3_4_t1 - f3_5_t1;
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_1);
+    let p3_6 = L::load(cpu, load(&a[151]));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
+            ));
+    store(&a[374], adot3_6.store());
+    let f3_7_3_unscaled = f3_4_t1 + f3_5_t1;
+    let wd3_5 = L::load(cpu, load(&a[508]));
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
+    let wd3_4 = L::load(cpu, load(&a[513]));
+    let f3_7_2 = wd3_4
+        + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
+    let p3_7 = L::load(cpu, load(&a[152]));
+    let ebar2_0 = L::load(cpu, load(&a[476]));
+    let ebar3_4 = L::load(cpu, load(&a[518]));
+    let ebar3_3 = L::load(cpu, load(&a[517]));
+    let adot3_7 = p3_7
+        * ((-L::c(cpu, 0.000001076249095280546))
+            .madd(
+                ebar2_0 * f3_4_0,
                 ebar3_4
                     .madd(
                         f3_5_0,
-                        ebar3_3.madd(f3_7_3, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar3_3 * f3_7_3_unscaled,
+                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
+                            ),
                     ),
             ));
     store(&a[375], adot3_7.store());
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_8_4 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
-    let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
-    let f3_8_t3 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + (f3_1_t15 - f3_7_t2)));
-    let wd3_3 = L::load(cpu, load(&a[518]));
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
-    let f3_8_3 = f3_6_t1 - wd3_2;
+    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
+    let wd3_3 = L::load(cpu, load(&a[512]));
+    let f3_8_2 = (-L::c(cpu, 2.0))
+        .madd(w3_1 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
     let p3_8 = L::load(cpu, load(&a[153]));
     let adot3_8 = p3_8
-        * (ebar3_5
+        * (L::c(cpu, 0.000001076249095280546)
             .madd(
-                f3_4_1,
-                ebar3_4
+                ebar2_0 * f3_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f3_8_4,
-                        ebar3_3.madd(f3_8_3, ebar3_2.madd(f3_8_2, ebar3_0 * f3_8_0)),
+                        ebar3_4 * f3_8_4_unscaled,
+                        (-ebar3_3)
+                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
     store(&a[376], adot3_8.store());
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let wd3_t8 = L::load(cpu, load(&a[513]));
-    let wd3_t2 = L::load(cpu, load(&a[511]));
-    let f3_9_0 = f3_7_t5 - f3_7_t4 + (wd3_t2 - wd3_t8);
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
-    let f3_9_4 = f3_5_t2 - wd3_0;
+    let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
     let p3_9 = L::load(cpu, load(&a[154]));
     let adot3_9 = p3_9
-        * (ebar3_5
+        * ((-L::c(cpu, 0.000002152498190561092))
             .madd(
-                f3_9_5,
-                ebar3_4
+                ebar2_0 * f3_9_5_unscaled,
+                (-ebar3_4)
                     .madd(
-                        f3_9_4,
-                        ebar3_3.madd(f3_6_2, ebar3_1.madd(f3_9_1, ebar3_0 * f3_9_0)),
+                        f3_5_2,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
     store(&a[377], adot3_9.store());
-    let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
-    let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
     let p3_10 = L::load(cpu, load(&a[155]));
     let adot3_10 = p3_10
-        * (ebar3_5
-            .madd(
-                f3_8_0,
-                ebar3_4.madd(f3_7_2, ebar3_3.madd(f3_10_3, ebar3_2 * f3_10_2)),
-            ));
+        * ((-L::c(cpu, 0.000001076249095280546))
+            .madd(ebar2_0 * f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
     store(&a[378], adot3_10.store());
     if let Some(u) = update {
         u.update(
@@ -1738,23 +1757,46 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_8 = L::load(cpu, load(&a[263]));
+    let a3_7 = L::load(cpu, load(&a[262]));
     let a3_6 = L::load(cpu, load(&a[261]));
     let a3_5 = L::load(cpu, load(&a[260]));
     let a3_4 = L::load(cpu, load(&a[259]));
     let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_2 = L::load(cpu, load(&a[257]));
     let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n3989 = a3_9
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n3762 = a3_8
         .madd(
-            f3_9_0,
-            a3_8
+            f3_8_2,
+            a3_7
                 .madd(
-                    f3_8_0,
+                    f3_7_2,
                     a3_6
                         .madd(
-                            f3_6_0,
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a3_4 * f3_4_2_unscaled,
+                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[672], n3762.store());
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n3778 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8)
+                .madd(
+                    f3_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a3_6 * f3_6_0_unscaled,
                             a3_5
                                 .madd(
                                     f3_5_0,
@@ -1767,20 +1809,19 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[736], n3989.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let n3990 = a3_9
+    store(&a[673], n3778.store());
+    let n3779 = (-a3_9)
         .madd(
-            f3_9_1,
+            f3_8_2,
             a3_7
                 .madd(
                     f3_7_1,
                     a3_6
                         .madd(
                             f3_6_1,
-                            a3_5
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f3_5_1,
+                                    a3_5 * f3_5_1_unscaled,
                                     a3_4
                                         .madd(
                                             f3_4_1,
@@ -1790,42 +1831,37 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[737], n3990.store());
+    store(&a[674], n3779.store());
     let a3_10 = L::load(cpu, load(&a[265]));
-    let n3998 = a3_10
+    let n3789 = (-a3_10)
         .madd(
-            f3_10_2,
-            a3_8
+            f3_8_2,
+            a3_9
                 .madd(
-                    f3_8_2,
-                    a3_7
-                        .madd(
-                            f3_7_2,
-                            a3_6
-                                .madd(
-                                    f3_6_2,
-                                    a3_5
-                                        .madd(
-                                            f3_5_2,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_2,
-                                                    a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f3_6_2,
+                    -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)),
                 ),
         );
-    store(&a[738], n3998.store());
-    let n3999 = a3_10.madd(f3_10_3, a3_9.madd(f3_6_2, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[739], n3999.store());
-    let n4000 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
-    store(&a[740], n4000.store());
-    let n4001 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
-    store(&a[741], n4001.store());
+    store(&a[675], n3789.store());
+    let n3790 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9)
+                .madd(
+                    f3_5_2,
+                    (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
+                ),
+        );
+    store(&a[676], n3790.store());
+    let n3791 = (-a3_10)
+        .madd(
+            f3_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1)),
+        );
+    store(&a[677], n3791.store());
 }
-/// Task 10 `cols_4`: 286 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_4`: 210 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1856,180 +1892,136 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
     let v4_5 = L::load(cpu, load(&a[533]));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w4_t4 = L::load(cpu, load(&a[536]));
-    let w4_t6 = L::load(cpu, load(&a[537]));
-    let f4_1_t7 = w4_t4 - w4_t6;
-    let w4_t8 = L::load(cpu, load(&a[540]));
-    let w4_t7 = L::load(cpu, load(&a[539]));
-    let f4_1_t8 = w4_t8 - w4_t7;
-    let w4_t10 = L::load(cpu, load(&a[543]));
-    let w4_t9 = L::load(cpu, load(&a[542]));
-    let f4_1_t9 = w4_t10 - w4_t9;
-    let w4_2 = L::load(cpu, load(&a[546]));
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[538]));
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    let f4_1_t12 = w4_2 * f4_1_t1;
+    let w4_2 = L::load(cpu, load(&a[540]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let w4_1 = L::load(cpu, load(&a[536]));
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
     let w4_0 = L::load(cpu, load(&a[535]));
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    let f4_1_t14 = f4_1_t1 * f4_1_t7;
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let w4_4 = L::load(cpu, load(&a[544]));
-    let f4_1_t16 = w4_4 * f4_1_t3;
-    let f4_1_t17 = w4_1 * f4_1_t6;
-    let f4_1_t18 = f4_1_t1 * f4_1_t9;
-    let w4_3 = L::load(cpu, load(&a[541]));
-    let f4_1_t19 = w4_3.madd(f4_1_t2, f4_1_t18);
-    let f4_1_t20 = f4_1_t4 * f4_1_t7;
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    let f4_1_2 = f4_1_t14 - f4_1_t15;
-    let wd4_0 = L::load(cpu, load(&a[553]));
-    let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
-    let ebar4_1 = L::load(cpu, load(&a[558]));
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_1 = f4_1_t9 + f4_1_t10;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let wd4_0 = L::load(cpu, load(&a[545]));
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    let ebar4_1 = L::load(cpu, load(&a[550]));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_2 = L::load(cpu, load(&a[551]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, load(&a[162]));
-    let ebar4_2 = L::load(cpu, load(&a[559]));
-    let ebar4_0 = L::load(cpu, load(&a[557]));
-    let adot4_1 = p4_1 * (ebar4_2.madd(f4_1_2, ebar4_0.madd(f4_1_0, adot4_1_t1)));
+    let ebar4_0 = L::load(cpu, load(&a[549]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
     store(&a[385], adot4_1.store());
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
-    let f4_2_2 = f4_1_t15 + f4_2_t1;
-    let wd4_1 = L::load(cpu, load(&a[554]));
-    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let wd4_1 = L::load(cpu, load(&a[546]));
+    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, load(&a[163]));
-    let adot4_2 = p4_2 * (ebar4_2.madd(f4_2_2, ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     store(&a[386], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[552]));
-    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
+    let wd4_2 = L::load(cpu, load(&a[544]));
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
     let p4_3 = L::load(cpu, load(&a[164]));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
     store(&a[387], adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = f4_1_t2 * f4_1_t7;
-    let f4_4_t4 = L::c(cpu, 2.0) * f4_4_t2;
-    let f4_4_2 = f4_4_t3 + (f4_4_t4 - f4_4_t1);
-    let f4_4_t5 = L::c(cpu, 2.0) * f4_1_t13;
-    let f4_4_0 = wd4_1 - f4_4_t5;
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
     let p4_4 = L::load(cpu, load(&a[165]));
-    let adot4_4 = p4_4 * (ebar4_2.madd(f4_4_2, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[388], adot4_4.store());
-    let f4_5_t1 = f4_1_t3 * f4_1_t7;
-    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t2 - f4_4_t4;
-    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
-    let f4_5_t4 = L::c(cpu, 2.0) * f4_1_t10;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
     let p4_5 = L::load(cpu, load(&a[166]));
-    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, ebar4_1.madd(f4_5_1, ebar4_0 * f4_5_0)));
-    store(&a[389], adot4_5.store());
-    let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, ebar4_0 * f4_6_0)));
-    store(&a[390], adot4_6.store());
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_7_t2 = f4_1_t2 * f4_1_t8;
-    let f4_7_t3 = w4_3 * f4_1_t3;
-    let f4_7_0 = w4_1.madd(f4_1_t5, f4_1_t5 * f4_1_t7);
-    let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
-    let f4_7_t4 = L::c(cpu, 2.0) * f4_1_t20;
-    let f4_7_t5 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
-    let f4_7_t6 = L::c(cpu, 2.0).madd(w4_2 * f4_1_t4, f4_1_t3 * f4_1_t8);
-    let f4_7_t7 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
-    let wd4_t7 = L::load(cpu, load(&a[549]));
-    let wd4_t8 = L::load(cpu, load(&a[550]));
-    let f4_7_1 = wd4_t8 - wd4_t7
-        - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
-    let wd4_4 = L::load(cpu, load(&a[556]));
-    let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let wd4_t6 = L::load(cpu, load(&a[548]));
-    let wd4_t1 = L::load(cpu, load(&a[547]));
-    let f4_7_5 = f4_4_t5 + (wd4_t1 - wd4_t6);
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let ebar4_5 = L::load(cpu, load(&a[562]));
-    let ebar4_4 = L::load(cpu, load(&a[561]));
-    let ebar4_3 = L::load(cpu, load(&a[560]));
-    let adot4_7 = p4_7
-        * (ebar4_5
+    let adot4_5 = p4_5
+        * (ebar4_2
             .madd(
-                f4_7_5,
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[389], adot4_5.store());
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    let f4_6_t1 = L::c(cpu, 2.0) * f4_1_t11;
+    let f4_6_1 = wd4_2 - f4_6_t1;
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
+    let p4_6 = L::load(cpu, load(&a[167]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[390], adot4_6.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    let f4_7_t1 = (-L::c(cpu, 2.0))
+        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
+    let wd4_t5 = L::load(cpu, load(&a[541]));
+    let wd4_t6 = L::load(cpu, load(&a[542]));
+    let f4_7_1 = f4_7_t1 + (wd4_t6 - wd4_t5);
+    let wd4_4 = L::load(cpu, load(&a[548]));
+    let f4_7_2 = wd4_4
+        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
+    let p4_7 = L::load(cpu, load(&a[168]));
+    let ebar4_5 = L::load(cpu, load(&a[554]));
+    let ebar4_4 = L::load(cpu, load(&a[553]));
+    let ebar4_3 = L::load(cpu, load(&a[552]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
                 ebar4_4
                     .madd(
-                        f4_7_4,
-                        ebar4_3
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f4_7_3,
-                                ebar4_2.madd(f4_7_2, ebar4_1.madd(f4_7_1, ebar4_0 * f4_7_0)),
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
                             ),
                     ),
             ));
     store(&a[391], adot4_7.store());
-    let f4_8_t1 = f4_1_t3 * f4_1_t9;
-    let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
-    let f4_8_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
-    let wd4_5 = L::load(cpu, load(&a[551]));
-    let f4_8_0 = wd4_5
-        + ((-w4_1).madd(f4_1_t4, f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5))));
-    let wd4_3 = L::load(cpu, load(&a[555]));
-    let f4_8_2 = f4_1_t6.madd(f4_1_t7, f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
-    let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
-    let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    let wd4_5 = L::load(cpu, load(&a[543]));
+    let f4_8_0 = wd4_5 - f4_7_t1;
+    let wd4_3 = L::load(cpu, load(&a[547]));
+    let f4_8_2 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
+    let f4_8_3 = f4_6_t1 - wd4_2;
     let p4_8 = L::load(cpu, load(&a[169]));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
-                f4_8_5,
-                ebar4_4
+                f4_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f4_8_4,
+                        ebar4_4 * f4_8_4_unscaled,
                         ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, ebar4_0 * f4_8_0)),
                     ),
             ));
     store(&a[392], adot4_8.store());
-    let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
-    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t17;
-    let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
-    let f4_9_4 = f4_5_t4 - wd4_0;
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let p4_9 = L::load(cpu, load(&a[170]));
     let adot4_9 = p4_9
-        * (ebar4_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f4_9_5,
-                ebar4_4
+                ebar4_5 * f4_9_5_unscaled,
+                (-ebar4_4)
                     .madd(
-                        f4_9_4,
-                        ebar4_3
-                            .madd(
-                                f4_6_2,
-                                (-ebar4_2)
-                                    .madd(f4_7_0, ebar4_1.madd(f4_9_1, ebar4_0 * f4_9_0)),
-                            ),
+                        f4_5_2,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
     store(&a[393], adot4_9.store());
-    let f4_10_1 = f4_1_t6.madd(f4_1_t8, w4_3 * f4_1_t6);
-    let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
-    let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
-    let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
     let p4_10 = L::load(cpu, load(&a[171]));
     let adot4_10 = p4_10
-        * (ebar4_5
-            .madd(
-                f4_10_5,
-                ebar4_4
-                    .madd(
-                        f4_7_2,
-                        ebar4_3.madd(f4_10_3, ebar4_2.madd(f4_10_2, ebar4_1 * f4_10_1)),
-                    ),
-            ));
+        * (ebar4_5.madd(f4_8_0, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
     store(&a[394], adot4_10.store());
     if let Some(u) = update {
         u.update(
@@ -2050,106 +2042,111 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_8 = L::load(cpu, load(&a[279]));
     let a4_7 = L::load(cpu, load(&a[278]));
     let a4_6 = L::load(cpu, load(&a[277]));
     let a4_5 = L::load(cpu, load(&a[276]));
     let a4_4 = L::load(cpu, load(&a[275]));
     let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_2 = L::load(cpu, load(&a[273]));
     let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let n3845 = a4_9
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let n3606 = a4_8
         .madd(
-            f4_9_0,
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            a4_5
+                                .madd(
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a4_4 * f4_4_2_unscaled,
+                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[688], n3606.store());
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let n3621 = (-a4_9)
+        .madd(
+            f4_7_2,
             a4_8
                 .madd(
                     f4_8_0,
-                    a4_7
+                    L::c(cpu, 2.0)
                         .madd(
-                            f4_7_0,
-                            a4_6
+                            a4_6 * f4_6_0_unscaled,
+                            a4_5
                                 .madd(
-                                    f4_6_0,
-                                    a4_5
+                                    f4_5_0,
+                                    a4_4
                                         .madd(
-                                            f4_5_0,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_0,
-                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                                ),
+                                            f4_4_0,
+                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[752], n3845.store());
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3856 = a4_10
+    store(&a[689], n3621.store());
+    let n3622 = (-a4_9)
         .madd(
-            f4_10_1,
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_1,
+                    a4_6
+                        .madd(
+                            f4_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a4_5 * f4_5_1_unscaled,
+                                    a4_4
+                                        .madd(
+                                            f4_4_1,
+                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[690], n3622.store());
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n3631 = (-a4_10)
+        .madd(
+            f4_8_2,
             a4_9
                 .madd(
-                    f4_9_1,
-                    a4_7
-                        .madd(
-                            f4_7_1,
-                            a4_6
-                                .madd(
-                                    f4_6_1,
-                                    a4_5
-                                        .madd(
-                                            f4_5_1,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_1,
-                                                    (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f4_6_2,
+                    (-L::c(cpu, 2.0)).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_8_3),
                 ),
         );
-    store(&a[753], n3856.store());
-    let n3857 = a4_10
+    store(&a[691], n3631.store());
+    let n3632 = a4_10
         .madd(
-            f4_10_2,
+            f4_7_2,
             (-a4_9)
                 .madd(
-                    f4_7_0,
-                    a4_8
-                        .madd(
-                            f4_8_2,
-                            a4_7
-                                .madd(
-                                    f4_7_2,
-                                    a4_6
-                                        .madd(
-                                            f4_6_2,
-                                            a4_5
-                                                .madd(
-                                                    f4_5_2,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_2,
-                                                            a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f4_5_2,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[754], n3857.store());
-    let n3858 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[755], n3858.store());
-    let n3859 = a4_10.madd(f4_7_2, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[756], n3859.store());
-    let n3860 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
-    store(&a[757], n3860.store());
+    store(&a[692], n3632.store());
+    let n3633 = a4_10
+        .madd(
+            f4_8_0,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        );
+    store(&a[693], n3633.store());
 }
-/// Task 11 `cols_5`: 267 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_5`: 229 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2168,177 +2165,171 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[577]));
+    let v5_0 = L::load(cpu, load(&a[561]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[578]));
+    let v5_1 = L::load(cpu, load(&a[562]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[582]));
+    let v5_2 = L::load(cpu, load(&a[566]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[579]));
+    let v5_3 = L::load(cpu, load(&a[563]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[580]));
+    let v5_4 = L::load(cpu, load(&a[564]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let v5_5 = L::load(cpu, load(&a[581]));
+    let v5_5 = L::load(cpu, load(&a[565]));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let w5_t5 = L::load(cpu, load(&a[584]));
-    let w5_t6 = L::load(cpu, load(&a[585]));
-    let f5_1_t7 = w5_t5 - w5_t6;
-    let w5_t8 = L::load(cpu, load(&a[590]));
-    let w5_t7 = L::load(cpu, load(&a[589]));
-    let f5_1_t8 = w5_t8 - w5_t7;
-    let w5_2 = L::load(cpu, load(&a[592]));
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[586]));
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[583]));
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let f5_1_t16 = w5_1 * f5_1_t6;
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let wd5_0 = L::load(cpu, load(&a[601]));
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let ebar5_1 = L::load(cpu, load(&a[606]));
+    let w5_t6 = L::load(cpu, load(&a[572]));
+    let w5_t5 = L::load(cpu, load(&a[571]));
+    let f5_1_t7 = w5_t6 - w5_t5;
+    let w5_2 = L::load(cpu, load(&a[574]));
+    let f5_1_t8 = w5_2 * f5_1_t2;
+    let w5_1 = L::load(cpu, load(&a[568]));
+    let f5_1_t9 = w5_1 * f5_1_t3;
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    let w5_0 = L::load(cpu, load(&a[567]));
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_t12 = w5_1 * f5_1_t1;
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    let f5_1_t14 = w5_2 * f5_1_t4;
+    let f5_1_t15 = w5_0 * f5_1_t6;
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    let f5_2_2 = f5_1_t12 + f5_1_t13;
+    let wd5_0 = L::load(cpu, load(&a[579]));
+    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t8);
+    let ebar5_1 = L::load(cpu, load(&a[584]));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[585]));
+    let adot5_1_t2 = ebar5_2 * f5_2_2;
     let p5_1 = L::load(cpu, load(&a[178]));
-    let ebar5_2 = L::load(cpu, load(&a[607]));
-    let ebar5_0 = L::load(cpu, load(&a[605]));
-    let adot5_1 = p5_1 * (ebar5_2.madd(f5_1_2, ebar5_0.madd(f5_1_0, adot5_1_t1)));
+    let ebar5_0 = L::load(cpu, load(&a[583]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
     store(&a[401], adot5_1.store());
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    let wd5_1 = L::load(cpu, load(&a[602]));
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
+    let f5_3_0 = f5_1_t8 + f5_1_t9;
+    let wd5_1 = L::load(cpu, load(&a[580]));
+    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
     let adot5_2_t1 = ebar5_0 * f5_3_0;
     let p5_2 = L::load(cpu, load(&a[179]));
-    let adot5_2 = p5_2 * (ebar5_2.madd(f5_2_2, ebar5_1.madd(f5_2_1, -adot5_2_t1)));
+    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
     store(&a[402], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[600]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let wd5_2 = L::load(cpu, load(&a[578]));
+    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
     let p5_3 = L::load(cpu, load(&a[180]));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
     store(&a[403], adot5_3.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
+    let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
+    let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_1);
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_0);
     let p5_4 = L::load(cpu, load(&a[181]));
-    let adot5_4 = p5_4 * (ebar5_2.madd(f5_4_2, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
     store(&a[404], adot5_4.store());
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
-    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
     let p5_5 = L::load(cpu, load(&a[182]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, ebar5_1.madd(f5_5_1, ebar5_0 * f5_5_0)));
-    store(&a[405], adot5_5.store());
-    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
-    let p5_6 = L::load(cpu, load(&a[183]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, ebar5_0 * f5_6_0)));
-    store(&a[406], adot5_6.store());
-    let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    let f5_7_t2 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
-    let f5_7_t3 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
-    let w5_5 = L::load(cpu, load(&a[591]));
-    let f5_7_t4 = w5_5.madd(f5_1_t1, f5_7_t3);
-    let f5_7_t5 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let wd5_t9 = L::load(cpu, load(&a[597]));
-    let wd5_t10 = L::load(cpu, load(&a[598]));
-    let f5_7_1 = L::c(cpu, -2.0).madd(f5_1_t17, -f5_7_t2) + (wd5_t10 - wd5_t9);
-    let wd5_4 = L::load(cpu, load(&a[604]));
-    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    let wd5_t7 = L::load(cpu, load(&a[595]));
-    let wd5_t1 = L::load(cpu, load(&a[593]));
-    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t7);
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[610]));
-    let ebar5_4 = L::load(cpu, load(&a[609]));
-    let ebar5_3 = L::load(cpu, load(&a[608]));
-    let adot5_7 = p5_7
-        * (ebar5_5
+    let adot5_5 = p5_5
+        * (ebar5_2
             .madd(
-                f5_7_5,
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
+    store(&a[405], adot5_5.store());
+    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
+    let f5_6_t1 = L::c(cpu, 2.0) * f5_1_t12;
+    let f5_6_1 = wd5_2 - f5_6_t1;
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
+    let p5_6 = L::load(cpu, load(&a[183]));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
+            ));
+    store(&a[406], adot5_6.store());
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    let f5_7_t1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4));
+    let wd5_t5 = L::load(cpu, load(&a[575]));
+    let wd5_t6 = L::load(cpu, load(&a[576]));
+    let f5_7_1 = f5_7_t1 + (wd5_t6 - wd5_t5);
+    let wd5_4 = L::load(cpu, load(&a[582]));
+    let w5_5 = L::load(cpu, load(&a[573]));
+    let f5_7_2 = wd5_4
+        + (f5_1_t1
+            .madd(
+                f5_1_t7,
+                (-L::c(cpu, 2.0))
+                    .madd(f5_1_t15, L::c(cpu, 2.0).madd(f5_1_t14, w5_5 * f5_1_t1)),
+            ));
+    let p5_7 = L::load(cpu, load(&a[184]));
+    let ebar5_5 = L::load(cpu, load(&a[588]));
+    let ebar5_4 = L::load(cpu, load(&a[587]));
+    let ebar5_3 = L::load(cpu, load(&a[586]));
+    let adot5_7 = p5_7
+        * ((-ebar5_5)
+            .madd(
+                f5_4_0,
                 ebar5_4
                     .madd(
-                        f5_7_4,
-                        ebar5_3
+                        f5_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f5_7_3,
-                                ebar5_2.madd(f5_7_2, ebar5_1.madd(f5_7_1, ebar5_0 * f5_7_0)),
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
                             ),
                     ),
             ));
     store(&a[407], adot5_7.store());
-    let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
-    let f5_8_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
-    let wd5_5 = L::load(cpu, load(&a[599]));
-    let f5_8_0 = wd5_5 + ((-w5_1).madd(f5_1_t4, f5_1_t17 + f5_7_t2));
-    let wd5_3 = L::load(cpu, load(&a[603]));
-    let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let wd5_5 = L::load(cpu, load(&a[577]));
+    let f5_8_0 = wd5_5 - f5_7_t1;
+    let wd5_3 = L::load(cpu, load(&a[581]));
+    let f5_8_2 = (-w5_5)
+        .madd(
+            f5_1_t2,
+            (-L::c(cpu, 2.0))
+                .madd(
+                    w5_1 * f5_1_t6,
+                    (-f5_1_t2).madd(f5_1_t7, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)),
+                ),
+        ) - wd5_3;
+    let f5_8_3 = f5_6_t1 - wd5_2;
     let p5_8 = L::load(cpu, load(&a[185]));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
-                f5_8_5,
-                ebar5_4
+                f5_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f5_8_4,
+                        ebar5_4 * f5_8_4_unscaled,
                         ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
                     ),
             ));
     store(&a[408], adot5_8.store());
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    let wd5_t8 = L::load(cpu, load(&a[596]));
-    let wd5_t2 = L::load(cpu, load(&a[594]));
-    let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
-    let f5_9_4 = f5_5_t4 - wd5_0;
+    let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
     let p5_9 = L::load(cpu, load(&a[186]));
     let adot5_9 = p5_9
-        * (ebar5_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f5_9_5,
-                ebar5_4
+                ebar5_5 * f5_9_5_unscaled,
+                (-ebar5_4)
                     .madd(
-                        f5_9_4,
-                        ebar5_3
-                            .madd(
-                                f5_6_2,
-                                (-ebar5_2)
-                                    .madd(f5_7_0, ebar5_1.madd(f5_9_1, ebar5_0 * f5_9_0)),
-                            ),
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
     store(&a[409], adot5_9.store());
-    let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
-    let f5_10_5 = wd5_5 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2));
+    let f5_10_0 = f5_1_t5.madd(f5_1_t7, w5_5 * f5_1_t5);
+    let f5_10_4 = L::c(cpu, 2.0).madd(f5_1_t14 - f5_1_t15, wd5_4);
     let p5_10 = L::load(cpu, load(&a[187]));
     let adot5_10 = p5_10
         * (ebar5_5
             .madd(
-                f5_10_5,
-                ebar5_4.madd(f5_10_4, ebar5_3.madd(f5_9_1, ebar5_0 * f5_10_0)),
+                f5_8_0,
+                ebar5_4.madd(f5_10_4, (-ebar5_3).madd(f5_8_2, ebar5_0 * f5_10_0)),
             ));
     store(&a[410], adot5_10.store());
     if let Some(u) = update {
@@ -2365,21 +2356,44 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_5 = L::load(cpu, load(&a[292]));
     let a5_4 = L::load(cpu, load(&a[291]));
     let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_2 = L::load(cpu, load(&a[289]));
     let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3725 = a5_9
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n3474 = a5_8
         .madd(
-            f5_9_1,
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_2,
+                    a5_6
+                        .madd(
+                            f5_6_2,
+                            a5_5
+                                .madd(
+                                    f5_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a5_4 * f5_4_2_unscaled,
+                                            a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[704], n3474.store());
+    let a5_9 = L::load(cpu, load(&a[296]));
+    let n3490 = (-a5_9)
+        .madd(
+            f5_8_2,
             a5_7
                 .madd(
                     f5_7_1,
                     a5_6
                         .madd(
                             f5_6_1,
-                            a5_5
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f5_5_1,
+                                    a5_5 * f5_5_1_unscaled,
                                     a5_4
                                         .madd(
                                             f5_4_1,
@@ -2389,73 +2403,63 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[768], n3725.store());
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let n3726 = (-a5_9)
-        .madd(
-            f5_7_0,
-            a5_8
-                .madd(
-                    f5_8_2,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(
-                                    f5_6_2,
-                                    a5_5
-                                        .madd(
-                                            f5_5_2,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[769], n3726.store());
+    store(&a[705], n3490.store());
     let a5_10 = L::load(cpu, load(&a[297]));
-    let n3734 = a5_10
+    let n3500 = a5_10
         .madd(
             f5_10_0,
-            a5_9
+            (-a5_9)
                 .madd(
-                    f5_9_0,
+                    f5_7_2,
                     a5_8
                         .madd(
                             f5_8_0,
-                            a5_7
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f5_7_0,
-                                    a5_6
+                                    a5_6 * f5_6_0_unscaled,
+                                    a5_5
                                         .madd(
-                                            f5_6_0,
-                                            a5_5
+                                            f5_5_0,
+                                            a5_4
                                                 .madd(
-                                                    f5_5_0,
-                                                    a5_4
-                                                        .madd(
-                                                            f5_4_0,
-                                                            a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                                        ),
+                                                    f5_4_0,
+                                                    a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[770], n3734.store());
-    let n3735 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[771], n3735.store());
-    let n3736 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)));
-    store(&a[772], n3736.store());
-    let n3737 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[773], n3737.store());
+    store(&a[706], n3500.store());
+    let n3501 = (-a5_10)
+        .madd(
+            f5_8_2,
+            a5_9
+                .madd(
+                    f5_6_2,
+                    (-L::c(cpu, 2.0)).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_8_3),
+                ),
+        );
+    store(&a[707], n3501.store());
+    let n3502 = a5_10
+        .madd(
+            f5_10_4,
+            (-a5_9)
+                .madd(
+                    f5_5_2,
+                    (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
+                ),
+        );
+    store(&a[708], n3502.store());
+    let n3503 = a5_10
+        .madd(
+            f5_8_0,
+            (-L::c(cpu, 2.0))
+                .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)),
+        );
+    store(&a[709], n3503.store());
 }
-/// Task 12 `cols_6`: 303 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 12 `cols_6`: 247 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2474,154 +2478,142 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v6_0 = L::load(cpu, load(&a[625]));
+    let v6_0 = L::load(cpu, load(&a[593]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[626]));
+    let v6_1 = L::load(cpu, load(&a[594]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[630]));
+    let v6_2 = L::load(cpu, load(&a[598]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[627]));
+    let v6_3 = L::load(cpu, load(&a[595]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[628]));
+    let v6_4 = L::load(cpu, load(&a[596]));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[629]));
+    let v6_5 = L::load(cpu, load(&a[597]));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_t1 = L::load(cpu, load(&a[632]));
-    let w6_t2 = L::load(cpu, load(&a[633]));
-    let f6_1_t7 = w6_t1 - w6_t2;
-    let w6_t5 = L::load(cpu, load(&a[639]));
-    let w5_4 = L::load(cpu, load(&a[588]));
-    let f6_1_t8 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t5);
-    let w6_t3 = L::load(cpu, load(&a[636]));
-    let w6_t4 = L::load(cpu, load(&a[637]));
-    let f6_1_t9 = w6_t3 - w6_t4;
-    let w6_2 = L::load(cpu, load(&a[641]));
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[634]));
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[631]));
-    let f6_1_t13 = w6_0 * f6_1_t3;
-    let f6_1_t14 = f6_1_t1 * f6_1_t7;
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let f6_1_t16 = f6_1_t2 * f6_1_t8;
-    let w6_4 = L::load(cpu, load(&a[638]));
-    let f6_1_t17 = w6_4 * f6_1_t3;
-    let f6_1_t18 = w6_1 * f6_1_t6;
-    let f6_1_t19 = f6_1_t1 * f6_1_t9;
-    let f6_1_t20 = f6_1_t4 * f6_1_t7;
-    let f6_1_1 = f6_1_t12 + f6_1_t13;
-    let f6_1_2 = f6_1_t14 - f6_1_t15;
-    let wd6_0 = L::load(cpu, load(&a[649]));
-    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let ebar6_1 = L::load(cpu, load(&a[654]));
+    let w6_t1 = L::load(cpu, load(&a[603]));
+    let w5_4 = L::load(cpu, load(&a[570]));
+    let f6_1_t7 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t1);
+    let w6_2 = L::load(cpu, load(&a[605]));
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let w6_1 = L::load(cpu, load(&a[600]));
+    let f6_1_t9 = w6_1 * f6_1_t3;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let w6_0 = L::load(cpu, load(&a[599]));
+    let f6_1_t11 = w6_0 * f6_1_t3;
+    let f6_1_t12 = w6_1 * f6_1_t1;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let f6_1_t14 = w6_2 * f6_1_t4;
+    let f6_1_t15 = w6_0 * f6_1_t6;
+    let f6_1_1 = f6_1_t10 + f6_1_t11;
+    let f6_2_2 = f6_1_t12 + f6_1_t13;
+    let wd6_0 = L::load(cpu, load(&a[609]));
+    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
+    let ebar6_1 = L::load(cpu, load(&a[614]));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let ebar6_2 = L::load(cpu, load(&a[615]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, load(&a[194]));
-    let ebar6_2 = L::load(cpu, load(&a[655]));
-    let ebar6_0 = L::load(cpu, load(&a[653]));
-    let adot6_1 = p6_1 * (ebar6_2.madd(f6_1_2, ebar6_0.madd(f6_1_0, adot6_1_t1)));
+    let ebar6_0 = L::load(cpu, load(&a[613]));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
     store(&a[417], adot6_1.store());
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let f6_2_2 = f6_1_t15 + f6_2_t1;
-    let wd6_1 = L::load(cpu, load(&a[650]));
-    let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    let wd6_1 = L::load(cpu, load(&a[610]));
+    let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[195]));
-    let adot6_2 = p6_2 * (ebar6_2.madd(f6_2_2, ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[418], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[648]));
-    let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
+    let wd6_2 = L::load(cpu, load(&a[608]));
+    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
     let p6_3 = L::load(cpu, load(&a[196]));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
     store(&a[419], adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t13;
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_1);
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
     let p6_4 = L::load(cpu, load(&a[197]));
-    let adot6_4 = p6_4 * (ebar6_2.madd(f6_4_2, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
     store(&a[420], adot6_4.store());
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t15;
-    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t10;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t8, wd6_0);
     let p6_5 = L::load(cpu, load(&a[198]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, ebar6_1.madd(f6_5_1, ebar6_0 * f6_5_0)));
-    store(&a[421], adot6_5.store());
-    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
-    let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
-    let p6_6 = L::load(cpu, load(&a[199]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, ebar6_1.madd(f6_6_1, ebar6_0 * f6_6_0)));
-    store(&a[422], adot6_6.store());
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = f6_1_t1 * f6_1_t8;
-    let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let f6_7_t3 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
-    let f6_7_t4 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
-    let f6_7_t5 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w6_5 = L::load(cpu, load(&a[640]));
-    let f6_7_t6 = w6_5.madd(f6_1_t1, f6_7_t5);
-    let f6_7_t7 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
-    let wd5_4 = L::load(cpu, load(&a[604]));
-    let wd6_t5 = L::load(cpu, load(&a[646]));
-    let f6_7_1 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t5) - f6_7_t4;
-    let wd6_4 = L::load(cpu, load(&a[652]));
-    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    let wd6_t3 = L::load(cpu, load(&a[644]));
-    let wd6_t1 = L::load(cpu, load(&a[642]));
-    let f6_7_5 = f6_4_t5 + (wd6_t1 - wd6_t3);
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let ebar6_5 = L::load(cpu, load(&a[658]));
-    let ebar6_4 = L::load(cpu, load(&a[657]));
-    let ebar6_3 = L::load(cpu, load(&a[656]));
-    let adot6_7 = p6_7
-        * (ebar6_5
+    let adot6_5 = p6_5
+        * (ebar6_2
             .madd(
-                f6_7_5,
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
+    store(&a[421], adot6_5.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    let f6_6_t1 = L::c(cpu, 2.0) * f6_1_t12;
+    let f6_6_1 = wd6_2 - f6_6_t1;
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
+    let p6_6 = L::load(cpu, load(&a[199]));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
+    store(&a[422], adot6_6.store());
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    let f6_7_t1 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
+    let wd5_4 = L::load(cpu, load(&a[582]));
+    let wd6_t1 = L::load(cpu, load(&a[606]));
+    let f6_7_1 = f6_7_t1 + (L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t1));
+    let wd6_4 = L::load(cpu, load(&a[612]));
+    let w6_5 = L::load(cpu, load(&a[604]));
+    let f6_7_2 = wd6_4
+        + (f6_1_t1
+            .madd(
+                f6_1_t7,
+                (-L::c(cpu, 2.0))
+                    .madd(f6_1_t15, L::c(cpu, 2.0).madd(f6_1_t14, w6_5 * f6_1_t1)),
+            ));
+    let p6_7 = L::load(cpu, load(&a[200]));
+    let ebar6_5 = L::load(cpu, load(&a[618]));
+    let ebar6_4 = L::load(cpu, load(&a[617]));
+    let ebar6_3 = L::load(cpu, load(&a[616]));
+    let adot6_7 = p6_7
+        * ((-ebar6_5)
+            .madd(
+                f6_4_0,
                 ebar6_4
                     .madd(
-                        f6_7_4,
-                        ebar6_3
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
                             .madd(
-                                f6_7_3,
-                                ebar6_2.madd(f6_7_2, ebar6_1.madd(f6_7_1, ebar6_0 * f6_7_0)),
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
                             ),
                     ),
             ));
     store(&a[423], adot6_7.store());
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_8_t2 = f6_1_t3 * f6_1_t9;
-    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t8);
-    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
-    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let wd6_5 = L::load(cpu, load(&a[647]));
-    let f6_8_0 = wd6_5
-        + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20))));
-    let wd6_3 = L::load(cpu, load(&a[651]));
-    let f6_8_2 = f6_1_t6
-        .madd(f6_1_t7, f6_8_t3 - (f6_1_t16 + f6_1_t17) - f6_1_t18 - f6_8_t1) - f6_8_t2
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t7);
+    let f6_8_t1 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    let f6_8_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
+    let wd6_5 = L::load(cpu, load(&a[607]));
+    let f6_8_0 = wd6_5 - f6_7_t1;
+    let wd6_3 = L::load(cpu, load(&a[611]));
+    let f6_8_2 = (-w6_5).madd(f6_1_t2, (-f6_1_t2).madd(f6_1_t7, f6_8_t1) - f6_8_t2)
         - wd6_3;
-    let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
-    let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
+    let f6_8_3 = f6_6_t1 - wd6_2;
     let p6_8 = L::load(cpu, load(&a[201]));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
-                f6_8_5,
-                ebar6_4
+                f6_4_1,
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f6_8_4,
+                        ebar6_4 * f6_8_4_unscaled,
                         ebar6_3
                             .madd(
                                 f6_8_3,
@@ -2630,49 +2622,35 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                     ),
             ));
     store(&a[424], adot6_8.store());
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t18;
-    let wd6_t4 = L::load(cpu, load(&a[645]));
-    let wd6_t2 = L::load(cpu, load(&a[643]));
-    let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + (wd6_t2 - wd6_t4);
-    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
-    let f6_9_4 = f6_5_t4 - wd6_0;
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    let f6_9_1 = wd6_3 + (f6_8_t2 - f6_8_t1);
     let p6_9 = L::load(cpu, load(&a[202]));
     let adot6_9 = p6_9
-        * (ebar6_5
+        * ((-L::c(cpu, 2.0))
             .madd(
-                f6_9_5,
-                ebar6_4
+                ebar6_5 * f6_9_5_unscaled,
+                (-ebar6_4)
                     .madd(
-                        f6_9_4,
-                        ebar6_3
-                            .madd(
-                                f6_6_2,
-                                (-ebar6_2)
-                                    .madd(f6_7_0, ebar6_1.madd(f6_9_1, ebar6_0 * f6_9_0)),
-                            ),
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, (-ebar6_0).madd(f6_7_2, ebar6_1 * f6_9_1)),
                     ),
             ));
     store(&a[425], adot6_9.store());
-    let f6_10_0 = f6_1_t5.madd(f6_1_t8, w6_5 * f6_1_t5);
-    let f6_10_t1 = f6_1_t4.madd(f6_1_t8, w6_5 * f6_1_t4);
-    let f6_10_2 = f6_1_t4.madd(f6_1_t9, w6_4 * f6_1_t4);
-    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
-    let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
-    let f6_10_5 = wd6_5 + f6_7_t4;
+    let f6_10_0 = f6_1_t5.madd(f6_1_t7, w6_5 * f6_1_t5);
+    let f6_10_1_neg = f6_1_t4.madd(f6_1_t7, w6_5 * f6_1_t4);
+    let f6_10_4 = L::c(cpu, 2.0).madd(f6_1_t14 - f6_1_t15, wd6_4);
     let p6_10 = L::load(cpu, load(&a[203]));
     let adot6_10 = p6_10
         * (ebar6_5
             .madd(
-                f6_10_5,
+                f6_8_0,
                 ebar6_4
                     .madd(
                         f6_10_4,
-                        ebar6_3
+                        (-ebar6_3)
                             .madd(
-                                f6_10_3,
-                                ebar6_2
-                                    .madd(f6_10_2, (-ebar6_1).madd(f6_10_t1, ebar6_0 * f6_10_0)),
+                                f6_8_2,
+                                (-ebar6_1).madd(f6_10_1_neg, ebar6_0 * f6_10_0),
                             ),
                     ),
             ));
@@ -2696,49 +2674,67 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let a6_8 = L::load(cpu, load(&a[311]));
     let a6_7 = L::load(cpu, load(&a[310]));
     let a6_6 = L::load(cpu, load(&a[309]));
     let a6_5 = L::load(cpu, load(&a[308]));
     let a6_4 = L::load(cpu, load(&a[307]));
     let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_2 = L::load(cpu, load(&a[305]));
     let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let n3319 = a6_8
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_2,
+                    a6_6
+                        .madd(
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a6_4 * f6_4_2_unscaled,
+                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[720], n3319.store());
+    let a6_9 = L::load(cpu, load(&a[312]));
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n3589 = a6_10
+    let n3346 = a6_10
         .madd(
             f6_10_0,
-            a6_9
+            (-a6_9)
                 .madd(
-                    f6_9_0,
+                    f6_7_2,
                     a6_8
                         .madd(
                             f6_8_0,
-                            a6_7
+                            L::c(cpu, 2.0)
                                 .madd(
-                                    f6_7_0,
-                                    a6_6
+                                    a6_6 * f6_6_0_unscaled,
+                                    a6_5
                                         .madd(
-                                            f6_6_0,
-                                            a6_5
+                                            f6_5_0,
+                                            a6_4
                                                 .madd(
-                                                    f6_5_0,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_0,
-                                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                                        ),
+                                                    f6_4_0,
+                                                    a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[784], n3589.store());
-    let n3590 = (-a6_10)
+    store(&a[721], n3346.store());
+    let n3347 = (-a6_10)
         .madd(
-            f6_10_t1,
+            f6_10_1_neg,
             a6_9
                 .madd(
                     f6_9_1,
@@ -2751,9 +2747,9 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     a6_6
                                         .madd(
                                             f6_6_1,
-                                            a6_5
+                                            L::c(cpu, 2.0)
                                                 .madd(
-                                                    f6_5_1,
+                                                    a6_5 * f6_5_1_unscaled,
                                                     a6_4
                                                         .madd(
                                                             f6_4_1,
@@ -2765,45 +2761,36 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[785], n3590.store());
-    let n3591 = a6_10
+    store(&a[722], n3347.store());
+    let n3348 = (-a6_10)
         .madd(
-            f6_10_2,
-            (-a6_9)
+            f6_8_2,
+            a6_9
                 .madd(
-                    f6_7_0,
-                    a6_8
-                        .madd(
-                            f6_8_2,
-                            a6_7
-                                .madd(
-                                    f6_7_2,
-                                    a6_6
-                                        .madd(
-                                            f6_6_2,
-                                            a6_5
-                                                .madd(
-                                                    f6_5_2,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_2,
-                                                            a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f6_6_2,
+                    (-L::c(cpu, 2.0)).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_8_3),
                 ),
         );
-    store(&a[786], n3591.store());
-    let n3592 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[787], n3592.store());
-    let n3593 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[788], n3593.store());
-    let n3594 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
-    store(&a[789], n3594.store());
+    store(&a[723], n3348.store());
+    let n3349 = a6_10
+        .madd(
+            f6_10_4,
+            (-a6_9)
+                .madd(
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
+                ),
+        );
+    store(&a[724], n3349.store());
+    let n3350 = a6_10
+        .madd(
+            f6_8_0,
+            (-L::c(cpu, 2.0))
+                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
+        );
+    store(&a[725], n3350.store());
 }
-/// Task 13 `cols_7`: 314 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 13 `cols_7`: 228 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2822,210 +2809,169 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v7_0 = L::load(cpu, load(&a[673]));
+    let v7_0 = L::load(cpu, load(&a[625]));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let v7_1 = L::load(cpu, load(&a[674]));
+    let v7_1 = L::load(cpu, load(&a[626]));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[678]));
+    let v7_2 = L::load(cpu, load(&a[630]));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    let v7_3 = L::load(cpu, load(&a[675]));
+    let v7_3 = L::load(cpu, load(&a[627]));
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_4 = L::load(cpu, load(&a[676]));
+    let v7_4 = L::load(cpu, load(&a[628]));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    let v7_5 = L::load(cpu, load(&a[677]));
+    let v7_5 = L::load(cpu, load(&a[629]));
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    let w7_t4 = L::load(cpu, load(&a[680]));
-    let w7_t3 = L::load(cpu, load(&a[679]));
-    let f7_1_t7 = w7_t4 - w7_t3;
-    let w7_t13 = L::load(cpu, load(&a[690]));
-    let w7_t12 = L::load(cpu, load(&a[689]));
-    let f7_1_t8 = w7_t13 - w7_t12;
-    let w7_t9 = L::load(cpu, load(&a[684]));
-    let w7_t8 = L::load(cpu, load(&a[683]));
-    let f7_1_t9 = w7_t9 - w7_t8;
-    let w7_t11 = L::load(cpu, load(&a[687]));
-    let w7_t10 = L::load(cpu, load(&a[686]));
-    let f7_1_t10 = w7_t11 - w7_t10;
-    let w7_2 = L::load(cpu, load(&a[692]));
-    let f7_1_t11 = w7_2 * f7_1_t2;
-    let w7_t7 = L::load(cpu, load(&a[682]));
-    let f7_1_t12 = w7_t7 * f7_1_t3;
-    let f7_1_t13 = w7_2 * f7_1_t1;
-    let f7_1_t14 = f7_1_t3 * f7_1_t7;
-    let f7_1_t15 = w7_t7 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[681]));
-    let f7_1_t16 = w7_0 * f7_1_t2;
-    let f7_1_t17 = f7_1_t2 * f7_1_t8;
-    let w7_4 = L::load(cpu, load(&a[688]));
-    let f7_1_t18 = w7_4.madd(f7_1_t3, f7_1_t17);
-    let f7_1_t19 = f7_1_t3 * f7_1_t9;
-    let f7_1_t20 = f7_1_t6 * f7_1_t7;
-    let f7_1_t21 = f7_1_t1 * f7_1_t10;
-    let f7_1_t22 = w7_0 * f7_1_t5;
-    let f7_1_t23 = w7_0 * f7_1_t3;
-    let f7_1_1 = f7_1_t13 + f7_1_t23;
-    let f7_1_2 = f7_1_t15 - f7_1_t16;
-    let wd7_0 = L::load(cpu, load(&a[701]));
-    let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
+    let w7_t6 = L::load(cpu, load(&a[634]));
+    let w7_t5 = L::load(cpu, load(&a[633]));
+    let f7_1_t7 = w7_t6 - w7_t5;
+    let w7_2 = L::load(cpu, load(&a[636]));
+    let f7_1_t8 = w7_2 * f7_1_t2;
+    let w7_1_neg = L::load(cpu, load(&a[632]));
+    let f7_1_t9 = w7_1_neg * f7_1_t3;
+    let f7_1_t10 = w7_2 * f7_1_t1;
+    let w7_0 = L::load(cpu, load(&a[631]));
+    let f7_1_t11 = w7_0 * f7_1_t3;
+    let f7_1_t12 = w7_1_neg * f7_1_t1;
+    let f7_1_t13 = w7_0 * f7_1_t2;
+    let f7_1_t14 = w7_2 * f7_1_t4;
+    let f7_1_t15 = w7_0 * f7_1_t6;
+    let f7_1_1 = f7_1_t10 + f7_1_t11;
+    let f7_1_2 = f7_1_t12 - f7_1_t13;
+    let wd7_0 = L::load(cpu, load(&a[641]));
+    let f7_1_0 = wd7_0 - (f7_1_t8 + f7_1_t9);
+    let ebar7_1 = L::load(cpu, load(&a[646]));
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
+    let ebar7_2 = L::load(cpu, load(&a[647]));
+    let adot7_1_t2 = ebar7_2 * f7_1_2;
     let p7_1 = L::load(cpu, load(&a[210]));
-    let ebar7_2 = L::load(cpu, load(&a[707]));
-    let ebar7_1 = L::load(cpu, load(&a[706]));
-    let ebar7_0 = L::load(cpu, load(&a[705]));
-    let adot7_1 = p7_1 * (ebar7_2.madd(f7_1_2, ebar7_1.madd(f7_1_1, ebar7_0 * f7_1_0)));
+    let ebar7_0 = L::load(cpu, load(&a[645]));
+    let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) + adot7_1_t2);
     store(&a[433], adot7_1.store());
-    let f7_2_0 = f7_1_t12 - f7_1_t11;
-    let f7_2_2 = f7_1_t16 - f7_1_t15;
-    let wd7_1 = L::load(cpu, load(&a[702]));
-    let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
+    let f7_2_0 = f7_1_t9 - f7_1_t8;
+    let wd7_1_neg = L::load(cpu, load(&a[642]));
+    let f7_2_1 = f7_1_t10 - f7_1_t11 - wd7_1_neg;
+    let adot7_2_t1 = ebar7_0 * f7_2_0;
     let p7_2 = L::load(cpu, load(&a[211]));
-    let adot7_2 = p7_2 * (ebar7_2.madd(f7_2_2, ebar7_1.madd(f7_2_1, ebar7_0 * f7_2_0)));
+    let adot7_2 = p7_2 * (ebar7_1.madd(f7_2_1, adot7_2_t1) - adot7_1_t2);
     store(&a[434], adot7_2.store());
-    let f7_3_0 = f7_1_t11 - f7_1_t12;
-    let f7_3_1 = f7_1_t14 - f7_1_t13;
-    let wd7_2 = L::load(cpu, load(&a[700]));
-    let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
+    let wd7_2 = L::load(cpu, load(&a[640]));
+    let f7_3_2 = wd7_2 + (f7_1_t12 + f7_1_t13);
     let p7_3 = L::load(cpu, load(&a[212]));
-    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, ebar7_1.madd(f7_3_1, ebar7_0 * f7_3_0)));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, -(adot7_1_t1 + adot7_2_t1)));
     store(&a[435], adot7_3.store());
-    let f7_4_t1 = w7_t7 * f7_1_t2;
+    let f7_4_t1 = w7_1_neg * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = L::c(cpu, 2.0) * f7_4_t1;
-    let f7_4_2 = L::c(cpu, 2.0).madd(f7_4_t2, f7_4_t3);
-    let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
-    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
+    let f7_4_2_unscaled = f7_4_t1 + f7_4_t2;
+    let f7_7_5 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_1_neg);
+    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_0);
     let p7_4 = L::load(cpu, load(&a[213]));
-    let adot7_4 = p7_4 * (ebar7_2.madd(f7_4_2, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    let adot7_4 = p7_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar7_2 * f7_4_2_unscaled, (-ebar7_0).madd(f7_7_5, ebar7_1 * f7_4_1)));
     store(&a[436], adot7_4.store());
-    let f7_5_t1 = f7_1_t1 * f7_1_t7;
-    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
-    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
-    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t11;
-    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
-    let f7_5_2 = wd7_0 - f7_5_t3;
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
+    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t8, wd7_0);
     let p7_5 = L::load(cpu, load(&a[214]));
-    let adot7_5 = p7_5 * (ebar7_2.madd(f7_5_2, ebar7_1.madd(f7_5_1, ebar7_0 * f7_5_0)));
+    let adot7_5 = p7_5
+        * (ebar7_2
+            .madd(
+                f7_5_2,
+                L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
+            ));
     store(&a[437], adot7_5.store());
-    let f7_6_t1 = f7_1_t2 * f7_1_t7;
-    let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
-    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t15;
-    let f7_6_t3 = L::c(cpu, 2.0) * f7_1_t13;
-    let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
-    let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
+    let f7_6_0_unscaled = f7_4_t1 + f7_5_t1;
+    let f7_6_1 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, -wd7_1_neg);
     let p7_6 = L::load(cpu, load(&a[215]));
-    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, ebar7_0 * f7_6_0)));
+    let adot7_6 = p7_6
+        * (ebar7_2
+            .madd(
+                f7_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar7_0 * f7_6_0_unscaled, ebar7_1 * f7_6_1),
+            ));
     store(&a[438], adot7_6.store());
-    let f7_7_t1 = w7_4 * f7_1_t1;
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    let f7_7_t3 = f7_1_t2 * f7_1_t9;
-    let w7_3 = L::load(cpu, load(&a[685]));
-    let f7_7_t4 = w7_3 * f7_1_t3;
-    let f7_7_3 = f7_4_t3 - f7_5_t2;
-    let f7_7_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t4);
-    let f7_7_t6 = w7_3.madd(f7_1_t2, f7_1_t21) + f7_7_t5;
-    let f7_7_t7 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
-    let w7_5 = L::load(cpu, load(&a[691]));
-    let f7_7_t8 = w7_5.madd(f7_1_t1, f7_1_t19) + f7_7_t7;
-    let wd7_t9 = L::load(cpu, load(&a[697]));
-    let wd7_t10 = L::load(cpu, load(&a[698]));
-    let f7_7_1 = f7_1_t5.madd(f7_1_t7, -(f7_7_t1 + (f7_1_t22 + f7_7_t6))) - f7_7_t3
-        + (wd7_t10 - wd7_t9);
-    let wd7_4 = L::load(cpu, load(&a[704]));
+    let f7_7_3_unscaled = f7_4_t1 - f7_5_t1;
+    let f7_7_t1 = (-L::c(cpu, 2.0))
+        .madd(w7_0 * f7_1_t5, L::c(cpu, -2.0) * (w7_1_neg * f7_1_t4));
+    let wd7_t5 = L::load(cpu, load(&a[637]));
+    let wd7_t6 = L::load(cpu, load(&a[638]));
+    let f7_7_1 = f7_7_t1 + (wd7_t6 - wd7_t5);
+    let wd7_4 = L::load(cpu, load(&a[644]));
+    let w7_5 = L::load(cpu, load(&a[635]));
     let f7_7_2 = wd7_4
-        + (f7_7_t4 + ((-w7_0).madd(f7_1_t6, f7_7_t2 + (f7_1_t20 + f7_7_t8))));
-    let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
-    let wd7_t2 = L::load(cpu, load(&a[694]));
-    let wd7_t8 = L::load(cpu, load(&a[696]));
-    let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
+        + (f7_1_t1
+            .madd(
+                f7_1_t7,
+                (-L::c(cpu, 2.0))
+                    .madd(f7_1_t15, L::c(cpu, 2.0).madd(f7_1_t14, w7_5 * f7_1_t1)),
+            ));
     let p7_7 = L::load(cpu, load(&a[216]));
-    let ebar7_5 = L::load(cpu, load(&a[710]));
-    let ebar7_4 = L::load(cpu, load(&a[709]));
-    let ebar7_3 = L::load(cpu, load(&a[708]));
+    let ebar7_5 = L::load(cpu, load(&a[650]));
+    let ebar7_4 = L::load(cpu, load(&a[649]));
+    let ebar7_3 = L::load(cpu, load(&a[648]));
     let adot7_7 = p7_7
         * (ebar7_5
             .madd(
                 f7_7_5,
                 ebar7_4
                     .madd(
-                        f7_7_4,
-                        ebar7_3.madd(f7_7_3, ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1)),
+                        f7_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar7_3 * f7_7_3_unscaled,
+                                ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1),
+                            ),
                     ),
             ));
     store(&a[439], adot7_7.store());
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f7_1_t3 * f7_1_t10;
-    let f7_9_2 = f7_1_t4.madd(f7_1_t7, w7_0 * f7_1_t4);
-    let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
-    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t22;
-    let f7_8_t4 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
-    let f7_8_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t6);
-    let wd7_5 = L::load(cpu, load(&a[699]));
-    let f7_8_0 = wd7_5 + (f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3)));
-    let wd7_3 = L::load(cpu, load(&a[703]));
-    let f7_8_2 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
-    let f7_8_t6 = wd7_2 + f7_6_t2;
+    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
+    let wd7_5 = L::load(cpu, load(&a[639]));
+    let f7_8_0 = wd7_5 - f7_7_t1;
+    let wd7_3 = L::load(cpu, load(&a[643]));
+    let f7_8_2 = (-w7_5)
+        .madd(
+            f7_1_t2,
+            L::c(cpu, 2.0)
+                .madd(
+                    w7_1_neg * f7_1_t6,
+                    (-f7_1_t2).madd(f7_1_t7, L::c(cpu, 2.0) * (w7_2 * f7_1_t5)),
+                ),
+        ) - wd7_3;
     let p7_8 = L::load(cpu, load(&a[217]));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
                 f7_4_1,
-                ebar7_4
+                (-L::c(cpu, 2.0))
                     .madd(
-                        f7_8_4,
-                        (-ebar7_3)
-                            .madd(
-                                f7_8_t6,
-                                ebar7_2
-                                    .madd(f7_8_2, (-ebar7_1).madd(f7_9_2, ebar7_0 * f7_8_0)),
-                            ),
+                        ebar7_4 * f7_8_4_unscaled,
+                        (-ebar7_3).madd(f7_6_1, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
                     ),
             ));
     store(&a[440], adot7_8.store());
-    let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
-    let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
-    let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1)));
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5)));
-    let f7_9_3 = wd7_1 + f7_6_t3;
-    let wd7_t5 = L::load(cpu, load(&a[695]));
-    let wd7_t1 = L::load(cpu, load(&a[693]));
-    let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
+    let f7_9_5_unscaled = f7_4_t1 - f7_4_t2;
     let p7_9 = L::load(cpu, load(&a[218]));
     let adot7_9 = p7_9
-        * (ebar7_5
+        * (L::c(cpu, 2.0)
             .madd(
-                f7_9_5,
-                ebar7_4
+                ebar7_5 * f7_9_5_unscaled,
+                (-ebar7_4)
                     .madd(
-                        f7_9_4,
-                        ebar7_3
-                            .madd(
-                                f7_9_3,
-                                ebar7_2
-                                    .madd(f7_9_2, (-ebar7_0).madd(f7_9_t2, ebar7_1 * f7_9_1)),
-                            ),
+                        f7_5_2,
+                        ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
     store(&a[441], adot7_9.store());
-    let f7_10_0 = f7_1_t5.madd(f7_1_t8, w7_5 * f7_1_t5);
-    let f7_10_1 = f7_1_t6.madd(f7_1_t9, w7_3 * f7_1_t6);
-    let f7_10_2 = f7_1_t4.madd(f7_1_t10, w7_4 * f7_1_t4);
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_1_t17 - f7_8_t4 - f7_8_t5));
-    let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
-    let f7_10_5 = wd7_5 + (f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5)));
+    let f7_10_0 = f7_1_t5.madd(f7_1_t7, w7_5 * f7_1_t5);
+    let f7_10_4 = L::c(cpu, 2.0).madd(f7_1_t14 - f7_1_t15, wd7_4);
     let p7_10 = L::load(cpu, load(&a[219]));
     let adot7_10 = p7_10
         * (ebar7_5
             .madd(
-                f7_10_5,
-                ebar7_4
-                    .madd(
-                        f7_10_4,
-                        ebar7_3
-                            .madd(
-                                f7_10_3,
-                                ebar7_2
-                                    .madd(f7_10_2, ebar7_1.madd(f7_10_1, ebar7_0 * f7_10_0)),
-                            ),
-                    ),
+                f7_8_0,
+                ebar7_4.madd(f7_10_4, (-ebar7_3).madd(f7_8_2, ebar7_0 * f7_10_0)),
             ));
     store(&a[442], adot7_10.store());
     if let Some(u) = update {
@@ -3047,109 +2993,112 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let a7_8 = L::load(cpu, load(&a[327]));
+    let a7_7 = L::load(cpu, load(&a[326]));
     let a7_6 = L::load(cpu, load(&a[325]));
     let a7_5 = L::load(cpu, load(&a[324]));
     let a7_4 = L::load(cpu, load(&a[323]));
     let a7_3 = L::load(cpu, load(&a[322]));
     let a7_2 = L::load(cpu, load(&a[321]));
     let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let F7_2 = a7_8
+        .madd(
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_2,
+                    a7_6
+                        .madd(
+                            f7_6_2,
+                            a7_5
+                                .madd(
+                                    f7_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a7_4 * f7_4_2_unscaled,
+                                            a7_3.madd(f7_3_2, (-a7_2).madd(f7_1_2, a7_1 * f7_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[736], F7_2.store());
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let F7_1 = (-a7_9)
+        .madd(
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_1,
+                    a7_6
+                        .madd(
+                            f7_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a7_5 * f7_5_1_unscaled,
+                                    a7_4
+                                        .madd(
+                                            f7_4_1,
+                                            (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[737], F7_1.store());
     let a7_10 = L::load(cpu, load(&a[329]));
     let F7_0 = a7_10
         .madd(
             f7_10_0,
             (-a7_9)
                 .madd(
-                    f7_9_t2,
+                    f7_7_2,
                     a7_8
                         .madd(
                             f7_8_0,
-                            a7_6
+                            (-L::c(cpu, 2.0))
                                 .madd(
-                                    f7_6_0,
+                                    a7_6 * f7_6_0_unscaled,
                                     a7_5
                                         .madd(
                                             f7_5_0,
-                                            a7_4
+                                            (-a7_4)
                                                 .madd(
-                                                    f7_4_0,
-                                                    a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
+                                                    f7_7_5,
+                                                    (-a7_3).madd(f7_2_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[800], F7_0.store());
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let F7_1 = a7_10
+    store(&a[738], F7_0.store());
+    let F7_3 = (-a7_10)
         .madd(
-            f7_10_1,
+            f7_8_2,
             a7_9
                 .madd(
-                    f7_9_1,
-                    (-a7_8)
-                        .madd(
-                            f7_9_2,
-                            a7_7
-                                .madd(
-                                    f7_7_1,
-                                    a7_6
-                                        .madd(
-                                            f7_6_1,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_1,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_1,
-                                                            a7_3.madd(f7_3_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f7_6_2,
+                    (-a7_8).madd(f7_6_1, L::c(cpu, 2.0) * (a7_7 * f7_7_3_unscaled)),
                 ),
         );
-    store(&a[801], F7_1.store());
-    let F7_2 = a7_10
+    store(&a[739], F7_3.store());
+    let F7_4 = a7_10
         .madd(
-            f7_10_2,
-            a7_9
+            f7_10_4,
+            (-a7_9)
                 .madd(
-                    f7_9_2,
-                    a7_8
-                        .madd(
-                            f7_8_2,
-                            a7_7
-                                .madd(
-                                    f7_7_2,
-                                    a7_6
-                                        .madd(
-                                            f7_6_2,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_2,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_2,
-                                                            a7_3.madd(f7_3_2, a7_2.madd(f7_2_2, a7_1 * f7_1_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    f7_5_2,
+                    (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    store(&a[802], F7_2.store());
-    let F7_3 = a7_10
-        .madd(f7_10_3, a7_9.madd(f7_9_3, (-a7_8).madd(f7_8_t6, a7_7 * f7_7_3)));
-    store(&a[803], F7_3.store());
-    let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_7_4)));
-    store(&a[804], F7_4.store());
-    let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_4_1, a7_7 * f7_7_5)));
-    store(&a[805], F7_5.store());
+    store(&a[740], F7_4.store());
+    let F7_5 = a7_10
+        .madd(
+            f7_8_0,
+            L::c(cpu, 2.0).madd(a7_9 * f7_9_5_unscaled, a7_8.madd(f7_4_1, a7_7 * f7_7_5)),
+        );
+    store(&a[741], F7_5.store());
 }
 /// Task 14 `down_7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -3166,13 +3115,13 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F7_2 = L::load(cpu, load(&a[802]));
-    let s7 = L::load(cpu, load(&a[672]));
+    let F7_2 = L::load(cpu, load(&a[736]));
+    let s7 = L::load(cpu, load(&a[624]));
     let kd7 = L::load(cpu, load(&a[209]));
     let tau7 = (-kd7).madd(s7, F7_2);
     store(&a[432], tau7.store());
 }
-/// Task 15 `down_6`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `down_6`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3187,19 +3136,24 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q7 = L::load(cpu, load(&a[659]));
-    let F7_3 = L::load(cpu, load(&a[803]));
-    let F6_t1 = sin_q7 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[660]));
-    let F7_4 = L::load(cpu, load(&a[804]));
+    let X7_01_unscaled = L::load(cpu, load(&a[619]));
+    let F7_3 = L::load(cpu, load(&a[739]));
+    let F6_t1 = X7_01_unscaled * F7_3;
+    let X7_00 = L::load(cpu, load(&a[620]));
+    let F7_4 = L::load(cpu, load(&a[740]));
     let F6_t2 = X7_00 * F7_4;
-    let F7_0 = L::load(cpu, load(&a[800]));
-    let F6_t3 = sin_q7 * F7_0;
-    let F7_1 = L::load(cpu, load(&a[801]));
-    let F6_t4 = X7_00 * F7_1;
-    let n3589 = L::load(cpu, load(&a[784]));
-    let F7_5 = L::load(cpu, load(&a[805]));
-    let F6_0 = n3589
+    let F7_0 = L::load(cpu, load(&a[738]));
+    let F7_1 = L::load(cpu, load(&a[737]));
+    let F6_t3 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X7_00 * F7_1,
+            L::c(cpu, -0.000003673205103346574) * (X7_01_unscaled * F7_0),
+        );
+    let F6_t4 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1);
+    let n3346 = L::load(cpu, load(&a[721]));
+    let F7_5 = L::load(cpu, load(&a[741]));
+    let F6_0 = n3346
         + ((-L::c(cpu, 0.0000003563008950246177))
             .madd(
                 F7_5,
@@ -3207,13 +3161,13 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(
                         F6_t2,
                         (-L::c(cpu, 0.09699999999934561))
-                            .madd(F6_t1, (-sin_q7).madd(F7_1, X7_00 * F7_0)),
+                            .madd(F6_t1, (-X7_01_unscaled).madd(F7_1, X7_00 * F7_0)),
                     ),
             ));
-    store(&a[816], F6_0.store());
-    let n3590 = L::load(cpu, load(&a[785]));
-    let F7_2 = L::load(cpu, load(&a[802]));
-    let F6_1 = n3590
+    store(&a[752], F6_0.store());
+    let n3347 = L::load(cpu, load(&a[722]));
+    let F7_2 = L::load(cpu, load(&a[736]));
+    let F6_1 = n3347
         + (L::c(cpu, 0.0000002791635878543396)
             .madd(
                 F7_5,
@@ -3221,68 +3175,46 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(
                         F6_t2,
                         L::c(cpu, 0.07599999999948728)
-                            .madd(
-                                F6_t1,
-                                L::c(cpu, 0.9999999999932537)
-                                    .madd(
-                                        F7_2,
-                                        (-L::c(cpu, 0.000003673205103346574))
-                                            .madd(F6_t4, L::c(cpu, -0.000003673205103346574) * F6_t3),
-                                    ),
-                            ),
+                            .madd(F6_t1, L::c(cpu, 0.9999999999932537).madd(F7_2, F6_t3)),
                     ),
             ));
-    store(&a[817], F6_1.store());
-    let n3591 = L::load(cpu, load(&a[786]));
-    let X7_42 = L::load(cpu, load(&a[662]));
-    let X7_t1 = L::load(cpu, load(&a[661]));
-    let F6_2 = n3591
+    store(&a[753], F6_1.store());
+    let n3319 = L::load(cpu, load(&a[720]));
+    let X7_42_neg = L::load(cpu, load(&a[622]));
+    let X7_32_neg = L::load(cpu, load(&a[621]));
+    let F6_2 = n3319
         + (L::c(cpu, 0.07599999999948728)
             .madd(
                 F7_5,
-                X7_42
+                (-X7_42_neg)
                     .madd(
                         F7_4,
-                        (-X7_t1)
+                        (-X7_32_neg)
                             .madd(
                                 F7_3,
                                 (-L::c(cpu, 0.000003673205103346574))
-                                    .madd(
-                                        F7_2,
-                                        (-L::c(cpu, 0.9999999999932537))
-                                            .madd(F6_t4, L::c(cpu, -0.9999999999932537) * F6_t3),
-                                    ),
+                                    .madd(F7_2, L::c(cpu, 272241.80840927624) * F6_t3),
                             ),
                     ),
             ));
-    store(&a[818], F6_2.store());
-    let n3592 = L::load(cpu, load(&a[787]));
-    let F6_3 = n3592 + ((-sin_q7).madd(F7_4, X7_00 * F7_3));
-    store(&a[819], F6_3.store());
-    let n3593 = L::load(cpu, load(&a[788]));
-    let F6_4 = n3593
-        + (L::c(cpu, 0.9999999999932537)
-            .madd(
-                F7_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1),
-            ));
-    store(&a[820], F6_4.store());
-    let n3594 = L::load(cpu, load(&a[789]));
-    let F6_5 = n3594
+    store(&a[754], F6_2.store());
+    let n3348 = L::load(cpu, load(&a[723]));
+    let F6_3 = n3348 + ((-X7_01_unscaled).madd(F7_4, X7_00 * F7_3));
+    store(&a[755], F6_3.store());
+    let n3349 = L::load(cpu, load(&a[724]));
+    let F6_4 = n3349 + (L::c(cpu, 0.9999999999932537).madd(F7_5, F6_t4));
+    store(&a[756], F6_4.store());
+    let n3350 = L::load(cpu, load(&a[725]));
+    let F6_5 = n3350
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F7_5,
-                (-L::c(cpu, 0.9999999999932537))
-                    .madd(F6_t2, L::c(cpu, -0.9999999999932537) * F6_t1),
-            ));
-    store(&a[821], F6_5.store());
-    let s6 = L::load(cpu, load(&a[624]));
+            .madd(F7_5, L::c(cpu, 272241.80840927624) * F6_t4));
+    store(&a[757], F6_5.store());
+    let s6 = L::load(cpu, load(&a[592]));
     let kd6 = L::load(cpu, load(&a[193]));
     let tau6 = (-kd6).madd(s6, F6_2);
     store(&a[416], tau6.store());
 }
-/// Task 16 `down_5`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `down_5`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3297,66 +3229,52 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q6 = L::load(cpu, load(&a[611]));
-    let F6_0 = L::load(cpu, load(&a[816]));
-    let F5_t1 = sin_q6 * F6_0;
-    let X6_00 = L::load(cpu, load(&a[612]));
-    let F6_1 = L::load(cpu, load(&a[817]));
-    let F5_t2 = X6_00 * F6_1;
-    let F6_3 = L::load(cpu, load(&a[819]));
-    let F5_t3 = sin_q6 * F6_3;
-    let F6_4 = L::load(cpu, load(&a[820]));
-    let F5_t4 = X6_00 * F6_4;
-    let n3734 = L::load(cpu, load(&a[770]));
-    let F5_0 = n3734 + ((-sin_q6).madd(F6_1, X6_00 * F6_0));
-    store(&a[832], F5_0.store());
-    let n3725 = L::load(cpu, load(&a[768]));
-    let F6_2 = L::load(cpu, load(&a[818]));
-    let F5_1 = n3725
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F6_2,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F5_t2, L::c(cpu, -0.000003673205103346574) * F5_t1),
-            ));
-    store(&a[833], F5_1.store());
-    let n3726 = L::load(cpu, load(&a[769]));
-    let F5_2 = n3726
+    let F6_0 = L::load(cpu, load(&a[752]));
+    let X6_01_unscaled = L::load(cpu, load(&a[589]));
+    let F6_1 = L::load(cpu, load(&a[753]));
+    let X6_00 = L::load(cpu, load(&a[590]));
+    let F5_t1 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X6_00 * F6_1,
+            L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_0),
+        );
+    let F6_3 = L::load(cpu, load(&a[755]));
+    let F6_4 = L::load(cpu, load(&a[756]));
+    let F5_t2 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X6_00 * F6_4,
+            L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_3),
+        );
+    let n3500 = L::load(cpu, load(&a[706]));
+    let F5_0 = n3500 + ((-X6_01_unscaled).madd(F6_1, X6_00 * F6_0));
+    store(&a[768], F5_0.store());
+    let n3490 = L::load(cpu, load(&a[705]));
+    let F6_2 = L::load(cpu, load(&a[754]));
+    let F5_1 = n3490 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, F5_t1));
+    store(&a[769], F5_1.store());
+    let n3474 = L::load(cpu, load(&a[704]));
+    let F5_2 = n3474
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F6_2,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F5_t2, L::c(cpu, 0.9999999999932537) * F5_t1),
-            ));
-    store(&a[834], F5_2.store());
-    let n3735 = L::load(cpu, load(&a[771]));
-    let F5_3 = n3735 + ((-sin_q6).madd(F6_4, X6_00 * F6_3));
-    store(&a[835], F5_3.store());
-    let n3736 = L::load(cpu, load(&a[772]));
-    let F6_5 = L::load(cpu, load(&a[821]));
-    let F5_4 = n3736
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F6_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3),
-            ));
-    store(&a[836], F5_4.store());
-    let n3737 = L::load(cpu, load(&a[773]));
-    let F5_5 = n3737
+            .madd(F6_2, L::c(cpu, -272241.80840927624) * F5_t1));
+    store(&a[770], F5_2.store());
+    let n3501 = L::load(cpu, load(&a[707]));
+    let F5_3 = n3501 + ((-X6_01_unscaled).madd(F6_4, X6_00 * F6_3));
+    store(&a[771], F5_3.store());
+    let n3502 = L::load(cpu, load(&a[708]));
+    let F6_5 = L::load(cpu, load(&a[757]));
+    let F5_4 = n3502 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, F5_t2));
+    store(&a[772], F5_4.store());
+    let n3503 = L::load(cpu, load(&a[709]));
+    let F5_5 = n3503
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F6_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F5_t4, L::c(cpu, 0.9999999999932537) * F5_t3),
-            ));
-    store(&a[837], F5_5.store());
-    let s5 = L::load(cpu, load(&a[576]));
+            .madd(F6_5, L::c(cpu, -272241.80840927624) * F5_t2));
+    store(&a[773], F5_5.store());
+    let s5 = L::load(cpu, load(&a[560]));
     let kd5 = L::load(cpu, load(&a[177]));
     let tau5 = (-kd5).madd(s5, F5_2);
     store(&a[400], tau5.store());
 }
-/// Task 17 `down_4`: 56 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `down_4`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3371,19 +3289,24 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q5 = L::load(cpu, load(&a[563]));
-    let F5_3 = L::load(cpu, load(&a[835]));
-    let F4_t1 = sin_q5 * F5_3;
-    let X5_00 = L::load(cpu, load(&a[564]));
-    let F5_4 = L::load(cpu, load(&a[836]));
+    let X5_01_unscaled = L::load(cpu, load(&a[555]));
+    let F5_3 = L::load(cpu, load(&a[771]));
+    let F4_t1 = X5_01_unscaled * F5_3;
+    let X5_00 = L::load(cpu, load(&a[556]));
+    let F5_4 = L::load(cpu, load(&a[772]));
     let F4_t2 = X5_00 * F5_4;
-    let F5_0 = L::load(cpu, load(&a[832]));
-    let F4_t3 = sin_q5 * F5_0;
-    let F5_1 = L::load(cpu, load(&a[833]));
-    let F4_t4 = X5_00 * F5_1;
-    let n3845 = L::load(cpu, load(&a[752]));
-    let F5_5 = L::load(cpu, load(&a[837]));
-    let F4_0 = n3845
+    let F5_0 = L::load(cpu, load(&a[768]));
+    let F5_1 = L::load(cpu, load(&a[769]));
+    let F4_t3 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X5_00 * F5_1,
+            L::c(cpu, -0.000003673205103346574) * (X5_01_unscaled * F5_0),
+        );
+    let F4_t4 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1);
+    let n3621 = L::load(cpu, load(&a[689]));
+    let F5_5 = L::load(cpu, load(&a[773]));
+    let F4_0 = n3621
         + (L::c(cpu, 0.0000012580727478962017)
             .madd(
                 F5_5,
@@ -3391,13 +3314,13 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(
                         F4_t2,
                         (-L::c(cpu, 0.34249999999768943))
-                            .madd(F4_t1, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
+                            .madd(F4_t1, (-X5_01_unscaled).madd(F5_1, X5_00 * F5_0)),
                     ),
             ));
-    store(&a[848], F4_0.store());
-    let n3856 = L::load(cpu, load(&a[753]));
-    let F5_2 = L::load(cpu, load(&a[834]));
-    let F4_1 = n3856
+    store(&a[784], F4_0.store());
+    let n3622 = L::load(cpu, load(&a[690]));
+    let F5_2 = L::load(cpu, load(&a[770]));
+    let F4_1 = n3622
         + (L::c(cpu, 0.00000028467339550935945)
             .madd(
                 F5_5,
@@ -3407,66 +3330,47 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-L::c(cpu, 0.07749999999947717))
                             .madd(
                                 F4_t1,
-                                (-L::c(cpu, 0.9999999999932537))
-                                    .madd(
-                                        F5_2,
-                                        (-L::c(cpu, 0.000003673205103346574))
-                                            .madd(F4_t4, L::c(cpu, -0.000003673205103346574) * F4_t3),
-                                    ),
+                                (-L::c(cpu, 0.9999999999932537)).madd(F5_2, F4_t3),
                             ),
                     ),
             ));
-    store(&a[849], F4_1.store());
-    let n3857 = L::load(cpu, load(&a[754]));
-    let X5_t1 = L::load(cpu, load(&a[565]));
-    let X5_32 = L::load(cpu, load(&a[566]));
-    let F4_2 = n3857
+    store(&a[785], F4_1.store());
+    let n3606 = L::load(cpu, load(&a[688]));
+    let X5_42_neg = L::load(cpu, load(&a[558]));
+    let X5_32_neg = L::load(cpu, load(&a[557]));
+    let F4_2 = n3606
         + ((-L::c(cpu, 0.07749999999947717))
             .madd(
                 F5_5,
-                (-X5_t1)
+                (-X5_42_neg)
                     .madd(
                         F5_4,
-                        X5_32
+                        (-X5_32_neg)
                             .madd(
                                 F5_3,
                                 (-L::c(cpu, 0.000003673205103346574))
-                                    .madd(
-                                        F5_2,
-                                        L::c(cpu, 0.9999999999932537)
-                                            .madd(F4_t4, L::c(cpu, 0.9999999999932537) * F4_t3),
-                                    ),
+                                    .madd(F5_2, L::c(cpu, -272241.80840927624) * F4_t3),
                             ),
                     ),
             ));
-    store(&a[850], F4_2.store());
-    let n3858 = L::load(cpu, load(&a[755]));
-    let F4_3 = n3858 + ((-sin_q5).madd(F5_4, X5_00 * F5_3));
-    store(&a[851], F4_3.store());
-    let n3859 = L::load(cpu, load(&a[756]));
-    let F4_4 = n3859
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F5_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
-            ));
-    store(&a[852], F4_4.store());
-    let n3860 = L::load(cpu, load(&a[757]));
-    let F4_5 = n3860
+    store(&a[786], F4_2.store());
+    let n3631 = L::load(cpu, load(&a[691]));
+    let F4_3 = n3631 + ((-X5_01_unscaled).madd(F5_4, X5_00 * F5_3));
+    store(&a[787], F4_3.store());
+    let n3632 = L::load(cpu, load(&a[692]));
+    let F4_4 = n3632 + ((-L::c(cpu, 0.9999999999932537)).madd(F5_5, F4_t4));
+    store(&a[788], F4_4.store());
+    let n3633 = L::load(cpu, load(&a[693]));
+    let F4_5 = n3633
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F5_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F4_t2, L::c(cpu, 0.9999999999932537) * F4_t1),
-            ));
-    store(&a[853], F4_5.store());
+            .madd(F5_5, L::c(cpu, -272241.80840927624) * F4_t4));
+    store(&a[789], F4_5.store());
     let s4 = L::load(cpu, load(&a[528]));
     let kd4 = L::load(cpu, load(&a[161]));
     let tau4 = (-kd4).madd(s4, F4_2);
     store(&a[384], tau4.store());
 }
-/// Task 18 `down_3`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `down_3`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3481,90 +3385,76 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q4 = L::load(cpu, load(&a[526]));
-    let F4_0 = L::load(cpu, load(&a[848]));
-    let F3_t1 = sin_q4 * F4_0;
-    let X4_00 = L::load(cpu, load(&a[527]));
-    let F4_1 = L::load(cpu, load(&a[849]));
-    let F3_t2 = X4_00 * F4_1;
-    let F4_3 = L::load(cpu, load(&a[851]));
-    let F3_t3 = sin_q4 * F4_3;
-    let F4_4 = L::load(cpu, load(&a[852]));
-    let F3_t4 = X4_00 * F4_4;
-    let n3989 = L::load(cpu, load(&a[736]));
-    let F3_0 = n3989 + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
-    store(&a[864], F3_0.store());
-    let n3990 = L::load(cpu, load(&a[737]));
-    let F4_5 = L::load(cpu, load(&a[853]));
-    let F4_2 = L::load(cpu, load(&a[850]));
-    let F3_1 = n3990
+    let F4_0 = L::load(cpu, load(&a[784]));
+    let X4_01_unscaled = L::load(cpu, load(&a[519]));
+    let F4_1 = L::load(cpu, load(&a[785]));
+    let X4_00 = L::load(cpu, load(&a[520]));
+    let F3_t1 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X4_00 * F4_1,
+            L::c(cpu, -0.000003673205103346574) * (X4_01_unscaled * F4_0),
+        );
+    let F4_3 = L::load(cpu, load(&a[787]));
+    let F3_t2 = X4_01_unscaled * F4_3;
+    let F4_4 = L::load(cpu, load(&a[788]));
+    let F3_t3 = X4_00 * F4_4;
+    let F3_t4 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F3_t3, L::c(cpu, -0.000003673205103346574) * F3_t2);
+    let n3778 = L::load(cpu, load(&a[673]));
+    let F3_0 = n3778 + ((-X4_01_unscaled).madd(F4_1, X4_00 * F4_0));
+    store(&a[800], F3_0.store());
+    let n3779 = L::load(cpu, load(&a[674]));
+    let F4_5 = L::load(cpu, load(&a[789]));
+    let F4_2 = L::load(cpu, load(&a[786]));
+    let F3_1 = n3779
         + (L::c(cpu, 0.00000019284326792569511)
             .madd(
                 F4_5,
                 (-L::c(cpu, 0.052499999999645816))
                     .madd(
-                        F3_t4,
+                        F3_t3,
                         (-L::c(cpu, 0.052499999999645816))
                             .madd(
-                                F3_t3,
-                                (-L::c(cpu, 0.9999999999932537))
-                                    .madd(
-                                        F4_2,
-                                        (-L::c(cpu, 0.000003673205103346574))
-                                            .madd(F3_t2, L::c(cpu, -0.000003673205103346574) * F3_t1),
-                                    ),
+                                F3_t2,
+                                (-L::c(cpu, 0.9999999999932537)).madd(F4_2, F3_t1),
                             ),
                     ),
             ));
-    store(&a[865], F3_1.store());
-    let n3998 = L::load(cpu, load(&a[738]));
-    let F3_2 = n3998
+    store(&a[801], F3_1.store());
+    let n3762 = L::load(cpu, load(&a[672]));
+    let F3_2 = n3762
         + ((-L::c(cpu, 0.052499999999645816))
             .madd(
                 F4_5,
                 (-L::c(cpu, 0.00000019284326792569511))
                     .madd(
-                        F3_t4,
+                        F3_t3,
                         (-L::c(cpu, 0.00000019284326792569511))
                             .madd(
-                                F3_t3,
+                                F3_t2,
                                 (-L::c(cpu, 0.000003673205103346574))
-                                    .madd(
-                                        F4_2,
-                                        L::c(cpu, 0.9999999999932537)
-                                            .madd(F3_t2, L::c(cpu, 0.9999999999932537) * F3_t1),
-                                    ),
+                                    .madd(F4_2, L::c(cpu, -272241.80840927624) * F3_t1),
                             ),
                     ),
             ));
-    store(&a[866], F3_2.store());
-    let n3999 = L::load(cpu, load(&a[739]));
-    let F3_3 = n3999 + ((-sin_q4).madd(F4_4, X4_00 * F4_3));
-    store(&a[867], F3_3.store());
-    let n4000 = L::load(cpu, load(&a[740]));
-    let F3_4 = n4000
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F4_5,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3),
-            ));
-    store(&a[868], F3_4.store());
-    let n4001 = L::load(cpu, load(&a[741]));
-    let F3_5 = n4001
+    store(&a[802], F3_2.store());
+    let n3789 = L::load(cpu, load(&a[675]));
+    let F3_3 = n3789 + ((-X4_01_unscaled).madd(F4_4, X4_00 * F4_3));
+    store(&a[803], F3_3.store());
+    let n3790 = L::load(cpu, load(&a[676]));
+    let F3_4 = n3790 + ((-L::c(cpu, 0.9999999999932537)).madd(F4_5, F3_t4));
+    store(&a[804], F3_4.store());
+    let n3791 = L::load(cpu, load(&a[677]));
+    let F3_5 = n3791
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(
-                F4_5,
-                L::c(cpu, 0.9999999999932537)
-                    .madd(F3_t4, L::c(cpu, 0.9999999999932537) * F3_t3),
-            ));
-    store(&a[869], F3_5.store());
+            .madd(F4_5, L::c(cpu, -272241.80840927624) * F3_t4));
+    store(&a[805], F3_5.store());
     let s3 = L::load(cpu, load(&a[496]));
     let kd3 = L::load(cpu, load(&a[145]));
     let tau3 = (-kd3).madd(s3, F3_2);
     store(&a[368], tau3.store());
 }
-/// Task 19 `down_2`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `down_2`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3579,17 +3469,20 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q3 = L::load(cpu, load(&a[481]));
-    let F3_0 = L::load(cpu, load(&a[864]));
-    let F2_t1 = sin_q3 * F3_0;
-    let X3_00 = L::load(cpu, load(&a[482]));
-    let F3_1 = L::load(cpu, load(&a[865]));
-    let F2_t2 = X3_00 * F3_1;
-    let n4126 = L::load(cpu, load(&a[721]));
-    let F3_5 = L::load(cpu, load(&a[869]));
-    let F3_4 = L::load(cpu, load(&a[868]));
-    let F3_3 = L::load(cpu, load(&a[867]));
-    let F2_0 = n4126
+    let F3_0 = L::load(cpu, load(&a[800]));
+    let X3_01_unscaled = L::load(cpu, load(&a[479]));
+    let F3_1 = L::load(cpu, load(&a[801]));
+    let X3_00 = L::load(cpu, load(&a[480]));
+    let F2_t1 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X3_00 * F3_1,
+            L::c(cpu, -0.000003673205103346574) * (X3_01_unscaled * F3_0),
+        );
+    let n3929 = L::load(cpu, load(&a[657]));
+    let F3_5 = L::load(cpu, load(&a[805]));
+    let F3_4 = L::load(cpu, load(&a[804]));
+    let F3_3 = L::load(cpu, load(&a[803]));
+    let F2_0 = n3929
         + (L::c(cpu, 0.000001076249095280546)
             .madd(
                 F3_5,
@@ -3597,43 +3490,36 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(
                         X3_00 * F3_4,
                         (-L::c(cpu, 0.29299999999802334))
-                            .madd(sin_q3 * F3_3, (-sin_q3).madd(F3_1, X3_00 * F3_0)),
+                            .madd(
+                                X3_01_unscaled * F3_3,
+                                (-X3_01_unscaled).madd(F3_1, X3_00 * F3_0),
+                            ),
                     ),
             ));
-    store(&a[880], F2_0.store());
-    let n4128 = L::load(cpu, load(&a[722]));
-    let F3_2 = L::load(cpu, load(&a[866]));
-    let F2_1 = n4128
-        + ((-L::c(cpu, 0.9999999999932537))
-            .madd(
-                F3_2,
-                (-L::c(cpu, 0.000003673205103346574))
-                    .madd(F2_t2, L::c(cpu, -0.000003673205103346574) * F2_t1),
-            ));
-    store(&a[881], F2_1.store());
-    let n4115 = L::load(cpu, load(&a[720]));
-    let F2_2 = n4115
+    store(&a[816], F2_0.store());
+    let n3931 = L::load(cpu, load(&a[658]));
+    let F3_2 = L::load(cpu, load(&a[802]));
+    let F2_1 = n3931 + ((-L::c(cpu, 0.9999999999932537)).madd(F3_2, F2_t1));
+    store(&a[817], F2_1.store());
+    let n3916 = L::load(cpu, load(&a[656]));
+    let F2_2 = n3916
         + ((-L::c(cpu, 0.293))
             .madd(
-                sin_q3 * F3_4,
+                X3_01_unscaled * F3_4,
                 L::c(cpu, 0.293)
                     .madd(
                         X3_00 * F3_3,
                         (-L::c(cpu, 0.000003673205103346574))
-                            .madd(
-                                F3_2,
-                                L::c(cpu, 0.9999999999932537)
-                                    .madd(F2_t2, L::c(cpu, 0.9999999999932537) * F2_t1),
-                            ),
+                            .madd(F3_2, L::c(cpu, -272241.80840927624) * F2_t1),
                     ),
             ));
-    store(&a[882], F2_2.store());
-    let s2 = L::load(cpu, load(&a[465]));
+    store(&a[818], F2_2.store());
+    let s2 = L::load(cpu, load(&a[464]));
     let kd2 = L::load(cpu, load(&a[129]));
     let tau2 = (-kd2).madd(s2, F2_2);
     store(&a[352], tau2.store());
 }
-/// Task 20 `down_1`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `down_1`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3650,22 +3536,24 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = L::load(cpu, load(&a[449]));
     let a1_3 = L::load(cpu, load(&a[226]));
-    let F2_2 = L::load(cpu, load(&a[882]));
-    let F2_1 = L::load(cpu, load(&a[881]));
-    let X2_00 = L::load(cpu, load(&a[453]));
-    let F2_0 = L::load(cpu, load(&a[880]));
-    let sin_q2 = L::load(cpu, load(&a[452]));
+    let F2_2 = L::load(cpu, load(&a[818]));
+    let F2_1 = L::load(cpu, load(&a[817]));
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let F2_0 = L::load(cpu, load(&a[816]));
+    let X2_01_unscaled = L::load(cpu, load(&a[451]));
     let F1_2 = a1_3
         .madd(
             qddr1,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(
                     F2_2,
-                    (-L::c(cpu, 0.9999999999932537))
-                        .madd(
-                            X2_00 * F2_1,
-                            L::c(cpu, -0.9999999999932537) * (sin_q2 * F2_0),
-                        ),
+                    L::c(cpu, 272241.80840927624)
+                        * ((-L::c(cpu, 0.000003673205103346574))
+                            .madd(
+                                X2_00 * F2_1,
+                                L::c(cpu, -0.000003673205103346574)
+                                    * (X2_01_unscaled * F2_0),
+                            )),
                 ),
         );
     let s1 = L::load(cpu, load(&a[450]));
@@ -3679,7 +3567,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "xarm7",
     preset: "links",
     grain_tasks: 21,
-    op_critical_path: 135,
+    op_critical_path: 137,
     dof: 7,
     arena_len: ARENA_LEN,
     io: &[
@@ -3764,7 +3652,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 24,
+            cost: 23,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -3778,14 +3666,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "up_3",
-            cost: 136,
+            cost: 133,
             preds: &[(0, 2), (1, 11)],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_4",
-            cost: 185,
+            cost: 184,
             preds: &[(1, 2), (2, 18)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -3806,36 +3694,36 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "up_7",
-            cost: 183,
+            cost: 181,
             preds: &[(5, 22)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "cols_1",
-            cost: 2,
+            cost: 3,
             preds: &[(0, 2)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 158,
-            preds: &[(0, 2), (1, 14)],
+            cost: 146,
+            preds: &[(0, 2), (1, 12)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 233,
-            preds: &[(2, 28)],
+            cost: 210,
+            preds: &[(1, 1), (2, 20)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 286,
-            preds: &[(3, 33)],
+            cost: 210,
+            preds: &[(3, 23)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -3844,8 +3732,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_5",
-            cost: 267,
-            preds: &[(4, 32)],
+            cost: 229,
+            preds: &[(4, 26)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -3854,8 +3742,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 303,
-            preds: &[(4, 2), (5, 33)],
+            cost: 247,
+            preds: &[(4, 2), (5, 24)],
             run: |a, update| task_12(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -3864,8 +3752,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_7",
-            cost: 314,
-            preds: &[(6, 38)],
+            cost: 228,
+            preds: &[(6, 26)],
             run: |a, update| task_13(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -3881,42 +3769,42 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "down_6",
-            cost: 56,
+            cost: 52,
             preds: &[(5, 5), (12, 6), (13, 6)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_5",
-            cost: 38,
+            cost: 34,
             preds: &[(4, 3), (11, 6), (15, 6)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_4",
-            cost: 56,
+            cost: 52,
             preds: &[(3, 5), (10, 6), (16, 6)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_3",
-            cost: 50,
+            cost: 46,
             preds: &[(2, 3), (9, 6), (17, 6)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_2",
-            cost: 34,
+            cost: 32,
             preds: &[(1, 3), (8, 3), (18, 6)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_1",
-            cost: 11,
+            cost: 12,
             preds: &[(0, 4), (7, 0), (19, 3)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],

@@ -50,6 +50,7 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
     for q in law.quantities.iter().filter(|q| matches!(q.quantity, Quantity::BigF(_))) {
         for &c in &q.components {
             force[c as usize] = true;
+            force[law.carrier(c) as usize] = true;
         }
     }
     let mut downward = vec![false; len];
@@ -60,7 +61,7 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
         law.quantities
             .iter()
             .filter(|q| q.quantity.link() == link && pass_of(&q.quantity) == pass)
-            .flat_map(|q| q.components.iter().copied())
+            .flat_map(|q| q.components.iter().map(|&c| law.carrier(c)))
             .collect()
     };
     const NONE: usize = usize::MAX;

@@ -58,7 +58,7 @@ pub fn structural(law: &SymbolicLaw, ops: u64) -> Partition {
     let n = law.robot.dof();
     let mut roots: BTreeMap<Natural, Vec<NodeId>> = BTreeMap::new();
     for q in &law.quantities {
-        roots.entry(natural(&q.quantity)).or_default().extend(&q.components);
+        roots.entry(natural(&q.quantity)).or_default().extend(q.components.iter().map(|&c| law.carrier(c)));
     }
     let order: Vec<Natural> = (0..n)
         .map(Natural::Up)
