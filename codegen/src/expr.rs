@@ -7,7 +7,8 @@
 //! are also compared by their linear form over non-additive atoms: terms that cancel go, a
 //! `k·sin²x + k·cos²x` pair is `k`, and a sum that is a constant multiple of an existing one
 //! is that node scaled (`0.15·a − 0.15·b` is `0.15·(a − b)` once `a − b` exists; `b − a` is
-//! `−(a − b)`; another association of the same terms is the same node).
+//! `−(a − b)`; another association of the same terms is the same node), and products of
+//! inputs with one shared factor are factored (`a2·f − a3·f` is `(a2 − a3)·f`).
 //! Node ids grow in creation order, so they are a topological order of the DAG.
 //!
 //! [`Sym`] is the `Copy` handle used by the generic spatial code; it builds into the graph of
@@ -58,6 +59,9 @@ pub struct Graph {
     forms: HashMap<Vec<(NodeId, u64)>, (NodeId, f64)>,
     /// Set while a sum is rebuilt from its linear form (no nested rebuilding).
     rebuilding: bool,
+    /// The group of each input (by input number; 0 past the end): only inputs of one group
+    /// are factored together (see [`Graph::set_input_groups`]).
+    groups: Vec<u32>,
 }
 
 /// A node as `Σ c_i · atom_i` over non-additive atoms, sorted by atom; `None` when too large.
@@ -110,6 +114,14 @@ impl Graph {
         assert!(c.is_finite(), "non-finite constant {c} in a symbolic expression");
         let c = if c == 0.0 { 0.0 } else { c };
         self.intern(Node::Const(c.to_bits()))
+    }
+
+    /// Sets the group of each input (`groups[i]` for input `i`, 0 for those past the end).
+    /// `c·(x·y) + d·(z·y)` is factored into `(c·x + d·z)·y` only for inputs `x`, `z` of one
+    /// group: the law keeps each link's estimates in a group of their own, so no node mixes
+    /// two links' estimates (each link's may live on its own worker).
+    pub fn set_input_groups(&mut self, groups: Vec<u32>) {
+        self.groups = groups;
     }
 
     /// Input number `i`.
@@ -199,12 +211,14 @@ impl Graph {
     /// `x − y` is a node); `None` otherwise.
     fn cancel(&mut self, a: NodeId, b: NodeId, sign: f64) -> Option<NodeId> {
         if self.rebuilding {
-            return None;
+            let merged = combine(self.linear(a), self.linear(b), sign)?;
+            return self.multiple_of_existing(&merged);
         }
         let (la, lb) = (self.linear(a)?, self.linear(b)?);
         let before = la.len() + lb.len();
         let mut merged = combine(Some(la), Some(lb), sign)?;
         while self.pythagoras(&mut merged) {}
+        while self.common_factor(&mut merged) {}
         if let Some(n) = self.multiple_of_existing(&merged) {
             return Some(n);
         }
@@ -225,6 +239,56 @@ impl Graph {
         }
         self.rebuilding = false;
         Some(acc.unwrap_or_else(|| self.constant(0.0)))
+    }
+
+    /// Replaces one pair `c·(x·y) + d·(z·y)` of a linear form, `x` and `z` inputs of one
+    /// group, by
+    /// `c·((x + (d/c)·z)·y)`; whether it found one. `Σ_i f_k^i â_k^i` has such pairs where two
+    /// columns share a component (`a3_2·f3_2_0 − a3_3·f3_2_0`), and products with an input
+    /// are made for that sum alone. Products of computed values are left alone: the law
+    /// shares them, and factoring them everywhere cost more than it saved (the PUMA 560's law
+    /// 1430 → 1466 operations).
+    fn common_factor(&mut self, form: &mut Vec<(NodeId, f64)>) -> bool {
+        let operands = |g: &Graph, id: NodeId| match g.node(id) {
+            Node::Mul(x, y) if g.constant_value(x).is_none() => Some((x, y)),
+            _ => None,
+        };
+        for i in 0..form.len() {
+            let Some((p, q)) = operands(self, form[i].0) else { continue };
+            for j in i + 1..form.len() {
+                let Some((r, t)) = operands(self, form[j].0) else { continue };
+                let shared = if p == r {
+                    Some((p, q, t))
+                } else if p == t {
+                    Some((p, q, r))
+                } else if q == r {
+                    Some((q, p, t))
+                } else if q == t {
+                    Some((q, p, r))
+                } else {
+                    None
+                };
+                let Some((y, x, z)) = shared else { continue };
+                let group = |i: u32| self.groups.get(i as usize).copied().unwrap_or(0);
+                match (self.node(x), self.node(z)) {
+                    (Node::Input(i), Node::Input(j)) if group(i) == group(j) => {}
+                    _ => continue,
+                }
+                let (ci, cj) = (form[i].1, form[j].1);
+                let k = self.constant(cj / ci);
+                let kz = self.mul(k, z);
+                let inner = self.add(x, kz);
+                let product = self.mul(inner, y);
+                let Some(lp) = self.linear(product) else { continue };
+                let rest: Vec<(NodeId, f64)> =
+                    form.iter().enumerate().filter(|&(n, _)| n != i && n != j).map(|(_, &t)| t).collect();
+                let scaled: Vec<(NodeId, f64)> = lp.into_iter().map(|(a, c)| (a, c * ci)).collect();
+                let Some(merged) = combine(Some(rest), Some(scaled), 1.0) else { continue };
+                *form = merged;
+                return true;
+            }
+        }
+        false
     }
 
     /// Replaces one pair `k·sin²x + k·cos²x` of a linear form by the constant `k` (the
@@ -638,8 +702,9 @@ mod tests {
 
     #[test]
     fn opposite_terms_cancel_across_sums() {
-        let (mut g, x, y) = graph();
-        let z = g.input(2);
+        let (mut g, a, b) = graph();
+        // Computed atoms (products of inputs with a shared factor would be factored).
+        let (x, y, z) = (g.sin(a), g.sin(b), g.input(2));
         let (xy, yx) = (g.mul(x, y), g.mul(y, x));
         let (d1, d2) = (g.sub(xy, z), g.sub(z, yx));
         assert_eq!(g.add(d1, d2), g.constant(0.0), "(xy − z) + (z − yx) = 0");
@@ -651,8 +716,8 @@ mod tests {
         let half = g.constant(0.5);
         let (hx, hx2) = (g.mul(half, x), g.mul(half, x));
         let sum = g.add(hx, hx2);
-        let v = g.eval(&[3.0, 0.0, 0.0]);
-        assert_eq!(v[sum as usize], 3.0, "½x + ½x = x");
+        let v = g.eval(&[0.5, 0.0, 0.0]);
+        assert_eq!(v[sum as usize], 0.5_f64.sin(), "½x + ½x = x");
     }
 
     #[test]
@@ -686,8 +751,10 @@ mod tests {
 
     #[test]
     fn a_constant_multiple_of_an_existing_sum_reuses_it() {
-        let (mut g, x, y) = graph();
-        let z = g.input(2);
+        let (mut g, a, b) = graph();
+        let c = g.input(2);
+        // Computed atoms (products of inputs with a shared factor would be factored).
+        let (x, y, z) = (g.sin(a), g.sin(b), g.cos(c));
         let (xz, yz) = (g.mul(x, z), g.mul(y, z));
         let d = g.sub(yz, xz); // z·y − z·x, as v3_2 = v2_1·X3_00 − v2_0·X3_01 is
         let k = g.constant(0.15005);
@@ -717,13 +784,48 @@ mod tests {
         assert!(matches!(g.node(not_multiple), Node::Sub(..)), "{:?}", g.node(not_multiple));
         for inputs in [[0.7, -1.3, 2.2], [-2.9, 0.25, -0.6], [10.0, 3.5, 1e-3]] {
             let v = g.eval(&inputs);
-            let [x, y, z] = inputs;
+            let [x, y, z] = [inputs[0].sin(), inputs[1].sin(), inputs[2].cos()];
             let close = |a: f64, b: f64| (a - b).abs() <= 1e-15 * (1.0 + b.abs());
             assert!(close(v[kd as usize], 0.15005 * (z * y) - 0.15005 * (z * x)));
             assert!(close(v[opposite as usize], z * x - z * y));
             assert!(close(v[md as usize], -2.5 * (z * y) + 2.5 * (z * x)));
             assert!(close(v[s2 as usize], x + (y + z)));
             assert!(close(v[not_multiple as usize], 0.15005 * (z * y) - 0.16 * (z * x)));
+        }
+    }
+
+    #[test]
+    fn products_of_inputs_with_a_shared_factor_are_factored() {
+        let (mut g, a2, a3) = graph();
+        let (a1, q) = (g.input(2), g.input(3));
+        let f = g.sin(q); // a computed value, as a regressor column's component is
+        let h = g.cos(q);
+        let (p2, p3, p1) = (g.mul(a2, f), g.mul(a3, f), g.mul(a1, h));
+        let s = g.add(p1, p2);
+        let local = g.sub(s, p3); // a1·h + a2·f − a3·f
+        let d = g.sub(a2, a3);
+        let df = g.mul(d, f);
+        assert!(g.live(&[local])[df as usize], "{:?}", g.node(local));
+        assert!(!g.live(&[local])[p2 as usize] && !g.live(&[local])[p3 as usize]);
+        let k = g.constant(2.5);
+        let (kp2, kp3) = (g.mul(k, p2), g.mul(k, p3));
+        let scaled = g.add(kp2, kp3); // 2.5·a2·f + 2.5·a3·f = 2.5·(a2 + a3)·f
+        // Inputs of different groups are not factored together.
+        g.set_input_groups(vec![1, 2]);
+        let (b2, b3) = (g.mul(a2, h), g.mul(a3, h));
+        let apart = g.sub(b2, b3);
+        assert_eq!(g.node(apart), Node::Sub(b2, b3), "a2·h − a3·h with a2, a3 in groups 1 and 2");
+        // Computed factors keep their products: they are shared elsewhere in the law.
+        let (fh, hh) = (g.mul(f, h), g.mul(h, h));
+        let computed = g.add(fh, hh);
+        assert_eq!(g.node(computed), Node::Add(fh.min(hh), fh.max(hh)));
+        for inputs in [[0.7, -1.3, 2.2, 0.4], [-2.9, 0.25, -0.6, 3.0], [10.0, 3.5, 1e-3, -1.1]] {
+            let v = g.eval(&inputs);
+            let [a2, a3, a1, q] = inputs;
+            let (f, h) = (q.sin(), q.cos());
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-15 * (1.0 + b.abs());
+            assert!(close(v[local as usize], a1 * h + a2 * f - a3 * f));
+            assert!(close(v[scaled as usize], 2.5 * a2 * f + 2.5 * a3 * f));
         }
     }
 

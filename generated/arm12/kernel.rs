@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 324;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 132;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [1879, 1426, 13, 22];
+pub const OPS: [u64; 4] = [1846, 1426, 13, 22];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [31608, 28572, 1320, 24];
 /// One cycle of the Slotine–Li adaptive law specialised to `arm12`: reads the flat input (layout `arcgen_controller::law::Layout { n: 12 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -1906,7 +1906,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a12_4 * f12_4_2_unscaled,
-                                            a12_3.madd(f12_3_2, (-a12_2).madd(f12_1_2, a12_1 * f12_1_2)),
+                                            a12_3.madd(f12_3_2, f12_1_2 * (a12_1 - a12_2)),
                                         ),
                                 ),
                         ),
@@ -1926,10 +1926,7 @@ fn law<
                                 .madd(
                                     f12_5_0,
                                     (-a12_4)
-                                        .madd(
-                                            f12_7_5,
-                                            (-a12_3).madd(f12_2_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)),
-                                        ),
+                                        .madd(f12_7_5, f12_2_0.madd(a12_2 - a12_3, a12_1 * f12_1_0)),
                                 ),
                         ),
                 ),
@@ -1947,10 +1944,7 @@ fn law<
                                 .madd(
                                     a12_5 * f12_5_1_unscaled,
                                     a12_4
-                                        .madd(
-                                            f12_4_1,
-                                            (-a12_3).madd(f12_1_1, a12_2.madd(f12_2_1, a12_1 * f12_1_1)),
-                                        ),
+                                        .madd(f12_4_1, f12_1_1.madd(a12_1 - a12_3, a12_2 * f12_2_1)),
                                 ),
                         ),
                 ),
@@ -2007,10 +2001,7 @@ fn law<
                                     .madd(
                                         f11_5_0,
                                         (-a11_4)
-                                            .madd(
-                                                f11_7_5,
-                                                (-a11_3).madd(f11_2_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)),
-                                            ),
+                                            .madd(f11_7_5, f11_2_0.madd(a11_2 - a11_3, a11_1 * f11_1_0)),
                                     ),
                             ),
                     ),
@@ -2030,10 +2021,7 @@ fn law<
                                     .madd(
                                         a11_5 * f11_5_1_unscaled,
                                         a11_4
-                                            .madd(
-                                                f11_4_1,
-                                                (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)),
-                                            ),
+                                            .madd(f11_4_1, f11_1_1.madd(a11_1 - a11_3, a11_2 * f11_2_1)),
                                     ),
                             ),
                     ),
@@ -2054,7 +2042,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a11_4 * f11_4_2_unscaled,
-                                                a11_3.madd(f11_3_2, (-a11_2).madd(f11_1_2, a11_1 * f11_1_2)),
+                                                a11_3.madd(f11_3_2, f11_1_2 * (a11_1 - a11_2)),
                                             ),
                                     ),
                             ),
@@ -2126,7 +2114,7 @@ fn law<
                                         a10_4
                                             .madd(
                                                 f10_4_0,
-                                                a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0)),
+                                                (-f10_3_0).madd(a10_2 - a10_3, a10_1 * f10_1_0),
                                             ),
                                     ),
                             ),
@@ -2151,10 +2139,7 @@ fn law<
                                     .madd(
                                         a10_5 * f10_5_1_unscaled,
                                         a10_4
-                                            .madd(
-                                                f10_4_1,
-                                                (-a10_3).madd(f10_1_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1)),
-                                            ),
+                                            .madd(f10_4_1, f10_1_1.madd(a10_1 - a10_3, a10_2 * f10_2_1)),
                                     ),
                             ),
                     ),
@@ -2174,7 +2159,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a10_4 * f10_4_2_unscaled,
-                                            a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2)),
+                                            (-f10_2_2).madd(a10_1 - a10_2, a10_3 * f10_3_2),
                                         ),
                                 ),
                         ),
@@ -2242,10 +2227,7 @@ fn law<
                                     .madd(
                                         f9_5_0,
                                         (-a9_4)
-                                            .madd(
-                                                f9_7_5,
-                                                (-a9_3).madd(f9_2_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
-                                            ),
+                                            .madd(f9_7_5, f9_2_0.madd(a9_2 - a9_3, a9_1 * f9_1_0)),
                                     ),
                             ),
                     ),
@@ -2268,11 +2250,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a9_5 * f9_5_1_unscaled,
-                                        a9_4
-                                            .madd(
-                                                f9_4_1,
-                                                (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
-                                            ),
+                                        a9_4.madd(f9_4_1, f9_1_1.madd(a9_1 - a9_3, a9_2 * f9_2_1)),
                                     ),
                             ),
                     ),
@@ -2293,7 +2271,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a9_4 * f9_4_2_unscaled,
-                                                a9_3.madd(f9_3_2, (-a9_2).madd(f9_1_2, a9_1 * f9_1_2)),
+                                                a9_3.madd(f9_3_2, f9_1_2 * (a9_1 - a9_2)),
                                             ),
                                     ),
                             ),
@@ -2368,10 +2346,7 @@ fn law<
                                     .madd(
                                         f8_5_0,
                                         a8_4
-                                            .madd(
-                                                f8_4_0,
-                                                a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, a8_1 * f8_1_0)),
-                                            ),
+                                            .madd(f8_4_0, (-f8_3_0).madd(a8_2 - a8_3, a8_1 * f8_1_0)),
                                     ),
                             ),
                     ),
@@ -2398,11 +2373,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a8_5 * f8_5_1_unscaled,
-                                        a8_4
-                                            .madd(
-                                                f8_4_1,
-                                                (-a8_3).madd(f8_1_1, a8_2.madd(f8_2_1, a8_1 * f8_1_1)),
-                                            ),
+                                        a8_4.madd(f8_4_1, f8_1_1.madd(a8_1 - a8_3, a8_2 * f8_2_1)),
                                     ),
                             ),
                     ),
@@ -2423,7 +2394,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a8_4 * f8_4_2_unscaled,
-                                                a8_3.madd(f8_3_2, (-a8_1).madd(f8_2_2, a8_2 * f8_2_2)),
+                                                (-f8_2_2).madd(a8_1 - a8_2, a8_3 * f8_3_2),
                                             ),
                                     ),
                             ),
@@ -2484,10 +2455,7 @@ fn law<
                                     .madd(
                                         f7_5_0,
                                         a7_4
-                                            .madd(
-                                                f7_4_0,
-                                                a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0)),
-                                            ),
+                                            .madd(f7_4_0, (-f7_3_0).madd(a7_2 - a7_3, a7_1 * f7_1_0)),
                                     ),
                             ),
                     ),
@@ -2506,11 +2474,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a7_5 * f7_5_1_unscaled,
-                                        a7_4
-                                            .madd(
-                                                f7_4_1,
-                                                (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                            ),
+                                        a7_4.madd(f7_4_1, f7_1_1.madd(a7_1 - a7_3, a7_2 * f7_2_1)),
                                     ),
                             ),
                     ),
@@ -2531,7 +2495,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a7_4 * f7_4_2_unscaled,
-                                                a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
+                                                (-f7_2_2).madd(a7_1 - a7_2, a7_3 * f7_3_2),
                                             ),
                                     ),
                             ),
@@ -2597,10 +2561,7 @@ fn law<
                                     .madd(
                                         f6_5_0,
                                         a6_4
-                                            .madd(
-                                                f6_4_0,
-                                                a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                            ),
+                                            .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                     ),
                             ),
                     ),
@@ -2620,11 +2581,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a6_5 * f6_5_1_unscaled,
-                                        a6_4
-                                            .madd(
-                                                f6_4_1,
-                                                (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                            ),
+                                        a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                     ),
                             ),
                     ),
@@ -2645,7 +2602,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a6_4 * f6_4_2_unscaled,
-                                                a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                                (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
                                             ),
                                     ),
                             ),
@@ -2711,10 +2668,7 @@ fn law<
                                     .madd(
                                         f5_5_0,
                                         (-a5_4)
-                                            .madd(
-                                                f5_7_5,
-                                                (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                            ),
+                                            .madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                     ),
                             ),
                     ),
@@ -2734,11 +2688,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a5_5 * f5_5_1_unscaled,
-                                        a5_4
-                                            .madd(
-                                                f5_4_1,
-                                                (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                            ),
+                                        a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                     ),
                             ),
                     ),
@@ -2759,7 +2709,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a5_4 * f5_4_2_unscaled,
-                                                a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                                a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)),
                                             ),
                                     ),
                             ),
@@ -2828,10 +2778,7 @@ fn law<
                                     .madd(
                                         f4_5_0,
                                         a4_4
-                                            .madd(
-                                                f4_4_0,
-                                                a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                            ),
+                                            .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                     ),
                             ),
                     ),
@@ -2851,11 +2798,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a4_5 * f4_5_1_unscaled,
-                                        a4_4
-                                            .madd(
-                                                f4_4_1,
-                                                (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                            ),
+                                        a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                     ),
                             ),
                     ),
@@ -2875,7 +2818,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a4_4 * f4_4_2_unscaled,
-                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
                                         ),
                                 ),
                         ),
@@ -2943,10 +2886,7 @@ fn law<
                                     .madd(
                                         f3_5_0,
                                         (-a3_4)
-                                            .madd(
-                                                f3_7_5,
-                                                (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                            ),
+                                            .madd(f3_7_5, f3_2_0.madd(a3_2 - a3_3, a3_1 * f3_1_0)),
                                     ),
                             ),
                     ),
@@ -2969,11 +2909,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a3_5 * f3_5_1_unscaled,
-                                        a3_4
-                                            .madd(
-                                                f3_4_1,
-                                                (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                            ),
+                                        a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                     ),
                             ),
                     ),
@@ -2994,7 +2930,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a3_4 * f3_4_2_unscaled,
-                                                a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
+                                                a3_3.madd(f3_3_2, f3_1_2 * (a3_1 - a3_2)),
                                             ),
                                     ),
                             ),
@@ -3067,10 +3003,7 @@ fn law<
                                     .madd(
                                         f2_5_0,
                                         a2_4
-                                            .madd(
-                                                f2_4_0,
-                                                a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
-                                            ),
+                                            .madd(f2_4_0, (-f2_3_0).madd(a2_2 - a2_3, a2_1 * f2_1_0)),
                                     ),
                             ),
                     ),
@@ -3097,11 +3030,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a2_5 * f2_5_1_unscaled,
-                                        a2_4
-                                            .madd(
-                                                f2_4_1,
-                                                (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                            ),
+                                        a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                                     ),
                             ),
                     ),
@@ -3122,7 +3051,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a2_4 * f2_4_2_unscaled,
-                                                a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
+                                                (-f2_2_2).madd(a2_1 - a2_2, a2_3 * f2_3_2),
                                             ),
                                     ),
                             ),

@@ -6,64 +6,57 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 2048;
-/// Task 0 `qdr_1+qddr_1+adot_1^2+X_2+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub const ARENA_LEN: usize = 1952;
+/// Task 0 `qdr_2..3+s_2..3+wd_2..3+v_3+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_0_fma(a, update) };
+        return unsafe { task_0_fma(a) };
     }
-    task_0_body::<f64>((), a, update)
+    task_0_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_0_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
-    let qd_d1 = L::load(cpu, load(&a[6]));
-    let q_d1 = L::load(cpu, load(&a[4]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
-    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[8]));
-    let qd1 = L::load(cpu, load(&a[2]));
-    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[672], qddr1.store());
-    let s1 = qd1 - qdr1;
-    store(&a[673], s1.store());
-    let p1_2 = L::load(cpu, load(&a[101]));
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[483], adot1_2.store());
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d2 = L::load(cpu, load(&a[7]));
+    let q_d2 = L::load(cpu, load(&a[5]));
     let q2 = L::load(cpu, load(&a[1]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[674], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[675], X2_00.store());
-    let v2_0 = qd1 * X2_01;
-    store(&a[676], v2_0.store());
-    let v2_1 = qd1 * X2_00;
-    store(&a[677], v2_1.store());
-    let w2_0 = qdr1 * X2_01;
-    store(&a[678], w2_0.store());
-    let w2_1 = qdr1 * X2_00;
-    store(&a[679], w2_1.store());
-    if let Some(u) = update {
-        u.update(
-            a,
-            288,
-            0,
-            [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        );
-    }
+    let lambda2 = L::load(cpu, load(&a[97]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[672], qdr2.store());
+    let qd2 = L::load(cpu, load(&a[3]));
+    let s2 = qd2 - qdr2;
+    store(&a[673], s2.store());
+    let qd_d3 = L::load(cpu, load(&a[22]));
+    let q_d3 = L::load(cpu, load(&a[20]));
+    let q3 = L::load(cpu, load(&a[16]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[674], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[18]));
+    let s3 = qd3 - qdr3;
+    store(&a[675], s3.store());
+    let qd1 = L::load(cpu, load(&a[2]));
+    let wd2_t1 = qd1 * qdr2;
+    store(&a[676], wd2_t1.store());
+    let v3_t1 = qd2 + qd3;
+    store(&a[677], v3_t1.store());
+    let v3_1 = -v3_t1;
+    store(&a[678], v3_1.store());
+    let n787 = L::c(cpu, 0.0203) * v3_t1;
+    store(&a[679], n787.store());
+    let w3_1_neg = qdr2 + qdr3;
+    store(&a[680], w3_1_neg.store());
+    let n828 = qd2 * qdr3;
+    store(&a[681], n828.store());
+    let ebar3_1 = v3_t1 - w3_1_neg;
+    store(&a[682], ebar3_1.store());
 }
-/// Task 1 `X_3+v_3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_5+s_5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -78,19 +71,17 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[16]));
-    let sincos_q3 = q3.sin_cos();
-    let X3_01 = sincos_q3.0;
-    store(&a[688], X3_01.store());
-    let X3_00 = sincos_q3.1;
-    store(&a[689], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[3]));
-    let n776 = qd2 * X3_01;
-    store(&a[690], n776.store());
-    let n790 = qd2 * X3_00;
-    store(&a[691], n790.store());
+    let qd_d5 = L::load(cpu, load(&a[38]));
+    let q_d5 = L::load(cpu, load(&a[36]));
+    let q5 = L::load(cpu, load(&a[32]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[688], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[34]));
+    let s5 = qd5 - qdr5;
+    store(&a[689], s5.store());
 }
-/// Task 2 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -105,14 +96,19 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[17]));
-    let sincos_q4 = q4.sin_cos();
-    let X4_01 = sincos_q4.0;
-    store(&a[704], X4_01.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[705], X4_00.store());
+    let q2 = L::load(cpu, load(&a[1]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[704], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[705], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[2]));
+    let v2_0 = qd1 * X2_01;
+    store(&a[706], v2_0.store());
+    let v2_1 = qd1 * X2_00;
+    store(&a[707], v2_1.store());
 }
-/// Task 3 `qdr_2..3,5+s_2..3,5+w_3..5+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `X_3+v_3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -127,114 +123,120 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let q_d2 = L::load(cpu, load(&a[5]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let lambda2 = L::load(cpu, load(&a[97]));
-    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[720], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[3]));
-    let s2 = qd2 - qdr2;
-    store(&a[721], s2.store());
-    let qd_d3 = L::load(cpu, load(&a[22]));
-    let q_d3 = L::load(cpu, load(&a[20]));
     let q3 = L::load(cpu, load(&a[16]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[722], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[18]));
-    let s3 = qd3 - qdr3;
-    store(&a[723], s3.store());
-    let qd_d5 = L::load(cpu, load(&a[38]));
-    let q_d5 = L::load(cpu, load(&a[36]));
-    let q5 = L::load(cpu, load(&a[32]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[724], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[34]));
-    let s5 = qd5 - qdr5;
-    store(&a[725], s5.store());
-    let qd1 = L::load(cpu, load(&a[2]));
-    let wd2_t1 = qd1 * qdr2;
-    store(&a[726], wd2_t1.store());
-    let w3_1_neg = qdr2 + qdr3;
-    store(&a[727], w3_1_neg.store());
-    let X3_00 = L::load(cpu, load(&a[689]));
-    let w2_0 = L::load(cpu, load(&a[678]));
-    let X3_01 = L::load(cpu, load(&a[688]));
-    let w2_1 = L::load(cpu, load(&a[679]));
-    let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
-    store(&a[728], w3_0.store());
-    let n828 = qd2 * qdr3;
-    store(&a[729], n828.store());
-    let X4_00 = L::load(cpu, load(&a[705]));
-    let X4_01 = L::load(cpu, load(&a[704]));
-    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
-    store(&a[730], w4_0.store());
-    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
-    store(&a[731], w4_2.store());
-    let w5_1_neg = qdr5 + w4_2;
-    store(&a[732], w5_1_neg.store());
+    let sincos_q3 = q3.sin_cos();
+    let X3_01 = sincos_q3.0;
+    store(&a[720], X3_01.store());
+    let X3_00 = sincos_q3.1;
+    store(&a[721], X3_00.store());
+    let qd2 = L::load(cpu, load(&a[3]));
+    let n776 = qd2 * X3_01;
+    store(&a[722], n776.store());
+    let n790 = qd2 * X3_00;
+    store(&a[723], n790.store());
 }
-/// Task 4 `qdr_4+v_3..5+w_3..4+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `qdr_1,4+qddr_1..3+w_2..3+wd_2..4+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub fn task_4(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_4_fma(a) };
+        return unsafe { task_4_fma(a, update) };
     }
-    task_4_body::<f64>((), a)
+    task_4_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_4_body::<arcgen_controller::lane::Fused>((), a)
+fn task_4_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_4_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
+    cpu: (),
+    a: &[AtomicU64; ARENA_LEN],
+    update: Update<'_, '_>,
+) {
+    let qd_d1 = L::load(cpu, load(&a[6]));
+    let q_d1 = L::load(cpu, load(&a[4]));
+    let q1 = L::load(cpu, load(&a[0]));
+    let lambda1 = L::load(cpu, load(&a[96]));
+    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    let qdd_d1 = L::load(cpu, load(&a[8]));
+    let qd1 = L::load(cpu, load(&a[2]));
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
+    store(&a[736], qddr1.store());
+    let s1 = qd1 - qdr1;
+    store(&a[737], s1.store());
+    let qdd_d2 = L::load(cpu, load(&a[9]));
+    let qd_d2 = L::load(cpu, load(&a[7]));
+    let qd2 = L::load(cpu, load(&a[3]));
+    let lambda2 = L::load(cpu, load(&a[97]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[738], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[24]));
+    let qd_d3 = L::load(cpu, load(&a[22]));
+    let qd3 = L::load(cpu, load(&a[18]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let qd_d4 = L::load(cpu, load(&a[23]));
     let q_d4 = L::load(cpu, load(&a[21]));
     let q4 = L::load(cpu, load(&a[17]));
     let lambda4 = L::load(cpu, load(&a[129]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[736], qdr4.store());
-    let qd2 = L::load(cpu, load(&a[3]));
-    let qd3 = L::load(cpu, load(&a[18]));
-    let v3_t1 = qd2 + qd3;
-    store(&a[737], v3_t1.store());
-    let X3_00 = L::load(cpu, load(&a[689]));
-    let v2_0 = L::load(cpu, load(&a[676]));
-    let X3_01 = L::load(cpu, load(&a[688]));
-    let v2_1 = L::load(cpu, load(&a[677]));
-    let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
-    store(&a[738], v3_0.store());
-    let v3_1 = -v3_t1;
-    store(&a[739], v3_1.store());
-    let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
-    store(&a[740], v3_2.store());
-    let w2_1 = L::load(cpu, load(&a[679]));
-    let w2_0 = L::load(cpu, load(&a[678]));
+    store(&a[739], qdr4.store());
+    let p1_2 = L::load(cpu, load(&a[101]));
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
+    store(&a[483], adot1_2.store());
+    let X2_01 = L::load(cpu, load(&a[704]));
+    let w2_0 = qdr1 * X2_01;
+    store(&a[740], w2_0.store());
+    let X2_00 = L::load(cpu, load(&a[705]));
+    let w2_1 = qdr1 * X2_00;
+    store(&a[741], w2_1.store());
+    let wd2_t1 = L::load(cpu, load(&a[676]));
+    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
+    store(&a[742], wd2_0.store());
+    let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
+    store(&a[743], wd2_1.store());
+    let wd2_3 = L::c(cpu, 9.81) * X2_01;
+    store(&a[744], wd2_3.store());
+    let n474 = L::c(cpu, 0.4318) * qddr2;
+    store(&a[745], n474.store());
+    let X3_00 = L::load(cpu, load(&a[721]));
+    let X3_01 = L::load(cpu, load(&a[720]));
+    let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
+    store(&a[746], w3_0.store());
     let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
-    store(&a[741], w3_2.store());
-    let qd4 = L::load(cpu, load(&a[19]));
-    let v4_1 = qd4 + v3_2;
-    store(&a[742], v4_1.store());
-    let X4_00 = L::load(cpu, load(&a[705]));
-    let X4_01 = L::load(cpu, load(&a[704]));
-    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
-    store(&a[743], v4_0.store());
-    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
-    store(&a[744], v4_2.store());
-    let w4_1 = qdr4 + w3_2;
-    store(&a[745], w4_1.store());
-    let ebar4_1 = w4_1 - v4_1;
-    store(&a[746], ebar4_1.store());
-    let qd5 = L::load(cpu, load(&a[34]));
-    let v5_t1 = qd5 + v4_2;
-    store(&a[747], v5_t1.store());
-    let v5_1 = -v5_t1;
-    store(&a[748], v5_1.store());
+    store(&a[747], w3_2.store());
+    let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
+    store(&a[748], w3_4.store());
+    let wd3_1_neg = qddr2 + qddr3;
+    store(&a[749], wd3_1_neg.store());
+    let v2_1 = L::load(cpu, load(&a[707]));
+    let qdr3 = L::load(cpu, load(&a[674]));
+    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
+    let v2_0 = L::load(cpu, load(&a[706]));
+    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
+    let n828 = L::load(cpu, load(&a[681]));
+    let wd3_t3 = L::c(cpu, 0.4318).madd(n828, wd2_3);
+    store(&a[750], wd3_t3.store());
+    let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
+    store(&a[751], wd3_0.store());
+    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
+    store(&a[752], wd3_2.store());
+    let n844 = L::c(cpu, 0.15005) * wd3_2;
+    store(&a[753], n844.store());
+    let v3_t1 = L::load(cpu, load(&a[677]));
+    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
+    store(&a[754], wd4_t1.store());
+    if let Some(u) = update {
+        u.update(
+            a,
+            288,
+            0,
+            [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+    }
 }
-/// Task 5 `wd_2..5+f_2^1,3^1,4..5,4^1..2,4..5+v_3..4+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `v_3..6+X_4..5`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -249,112 +251,48 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[9]));
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let qd2 = L::load(cpu, load(&a[3]));
-    let lambda2 = L::load(cpu, load(&a[97]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[752], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[24]));
-    let qd_d3 = L::load(cpu, load(&a[22]));
-    let qd3 = L::load(cpu, load(&a[18]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let wd2_t1 = L::load(cpu, load(&a[726]));
-    let X2_00 = L::load(cpu, load(&a[675]));
-    let X2_01 = L::load(cpu, load(&a[674]));
-    let qddr1 = L::load(cpu, load(&a[672]));
-    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[753], wd2_0.store());
-    let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
-    store(&a[754], wd2_1.store());
-    let v3_2 = L::load(cpu, load(&a[740]));
-    let n776 = L::load(cpu, load(&a[690]));
-    let v3_3 = L::c(cpu, 0.4318).madd(n776, L::c(cpu, 0.15005) * v3_2);
-    store(&a[755], v3_3.store());
-    let v2_1 = L::load(cpu, load(&a[677]));
-    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
-    store(&a[756], v3_4.store());
-    let w2_1 = L::load(cpu, load(&a[679]));
-    let w3_2 = L::load(cpu, load(&a[741]));
-    let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
-    store(&a[757], w3_4.store());
-    let wd3_1_neg = qddr2 + qddr3;
-    store(&a[758], wd3_1_neg.store());
-    let qdr3 = L::load(cpu, load(&a[722]));
-    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
-    let v2_0 = L::load(cpu, load(&a[676]));
-    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
-    let X3_00 = L::load(cpu, load(&a[689]));
-    let X3_01 = L::load(cpu, load(&a[688]));
-    let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
-    store(&a[759], wd3_0.store());
-    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
-    store(&a[760], wd3_2.store());
-    let v3_0 = L::load(cpu, load(&a[738]));
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[761], f3_1_t1.store());
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[762], f3_1_t3.store());
-    let w3_0 = L::load(cpu, load(&a[728]));
-    let f3_1_t10 = w3_0 * f3_1_t3;
-    store(&a[763], f3_1_t10.store());
-    let w3_1_neg = L::load(cpu, load(&a[727]));
-    let f3_1_t11 = w3_1_neg * f3_1_t1;
-    store(&a[764], f3_1_t11.store());
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[765], f3_4_t2.store());
-    let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[766], f3_5_t1.store());
-    let X4_00 = L::load(cpu, load(&a[705]));
-    let n1195 = v3_3 * X4_00;
-    store(&a[767], n1195.store());
-    let v3_t1 = L::load(cpu, load(&a[737]));
-    let qdr4 = L::load(cpu, load(&a[736]));
-    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
-    let X4_01 = L::load(cpu, load(&a[704]));
-    let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[768], wd4_0.store());
-    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
-    store(&a[769], wd4_2.store());
-    let w4_2 = L::load(cpu, load(&a[731]));
-    let v4_2 = L::load(cpu, load(&a[744]));
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[770], ebar4_2.store());
-    let v4_0 = L::load(cpu, load(&a[743]));
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[771], f4_1_t1.store());
-    let v4_1 = L::load(cpu, load(&a[742]));
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let f4_1_t6 = w4_2 * f4_1_t2;
-    store(&a[772], f4_1_t6.store());
-    let w4_1 = L::load(cpu, load(&a[745]));
-    let f4_1_t7 = w4_1 * f4_1_t3;
-    store(&a[773], f4_1_t7.store());
-    let f4_1_t8 = w4_2 * f4_1_t1;
-    store(&a[774], f4_1_t8.store());
-    let w4_0 = L::load(cpu, load(&a[730]));
-    let f4_1_t9 = w4_0 * f4_1_t3;
-    store(&a[775], f4_1_t9.store());
-    let f4_1_t10 = w4_1 * f4_1_t1;
-    store(&a[776], f4_1_t10.store());
-    let f4_1_t11 = w4_0 * f4_1_t2;
-    store(&a[777], f4_1_t11.store());
-    let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
-    store(&a[778], f4_1_0.store());
-    let f4_3_0 = f4_1_t6 + f4_1_t7;
-    store(&a[779], f4_3_0.store());
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[780], f4_4_t1.store());
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[781], f4_5_t1.store());
-    let qdr5 = L::load(cpu, load(&a[724]));
-    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
-    store(&a[782], wd5_t1.store());
+    let X3_00 = L::load(cpu, load(&a[721]));
+    let v2_0 = L::load(cpu, load(&a[706]));
+    let X3_01 = L::load(cpu, load(&a[720]));
+    let v2_1 = L::load(cpu, load(&a[707]));
+    let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
+    store(&a[768], v3_0.store());
+    let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
+    store(&a[769], v3_2.store());
+    let q4 = L::load(cpu, load(&a[17]));
+    let sincos_q4 = q4.sin_cos();
+    let X4_01 = sincos_q4.0;
+    store(&a[770], X4_01.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[771], X4_00.store());
+    let qd4 = L::load(cpu, load(&a[19]));
+    let v4_1 = qd4 + v3_2;
+    store(&a[772], v4_1.store());
+    let v3_t1 = L::load(cpu, load(&a[677]));
+    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
+    store(&a[773], v4_0.store());
+    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
+    store(&a[774], v4_2.store());
+    let q5 = L::load(cpu, load(&a[32]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[775], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[776], X5_00.store());
+    let qd5 = L::load(cpu, load(&a[34]));
+    let v5_t1 = qd5 + v4_2;
+    store(&a[777], v5_t1.store());
+    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
+    store(&a[778], v5_0.store());
+    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
+    store(&a[779], v5_2.store());
+    let n1605 = L::c(cpu, 0.1) * v5_2;
+    store(&a[780], n1605.store());
+    let qd6 = L::load(cpu, load(&a[35]));
+    let v6_1 = qd6 + v5_2;
+    store(&a[781], v6_1.store());
 }
-/// Task 6 `X_5..6+v_5..6+w_5..7+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `f_2^1,4,3^1,5^1+v_3..5+wd_3..5+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -369,62 +307,90 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[39]));
-    let q_d6 = L::load(cpu, load(&a[37]));
-    let q6 = L::load(cpu, load(&a[33]));
-    let lambda6 = L::load(cpu, load(&a[161]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[784], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[35]));
-    let s6 = qd6 - qdr6;
-    store(&a[785], s6.store());
-    let qd_d7 = L::load(cpu, load(&a[54]));
-    let q_d7 = L::load(cpu, load(&a[52]));
-    let q7 = L::load(cpu, load(&a[48]));
-    let lambda7 = L::load(cpu, load(&a[192]));
-    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[786], qdr7.store());
-    let q5 = L::load(cpu, load(&a[32]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[787], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[788], X5_00.store());
-    let v4_0 = L::load(cpu, load(&a[743]));
-    let v4_1 = L::load(cpu, load(&a[742]));
-    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[789], v5_0.store());
-    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[790], v5_2.store());
-    let w4_0 = L::load(cpu, load(&a[730]));
-    let w4_1 = L::load(cpu, load(&a[745]));
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[791], w5_0.store());
-    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    store(&a[792], w5_2.store());
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    store(&a[793], X6_01.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[794], X6_00.store());
-    let v6_1 = qd6 + v5_2;
-    store(&a[795], v6_1.store());
-    let v5_t1 = L::load(cpu, load(&a[747]));
-    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    store(&a[796], v6_0.store());
-    let v6_2 = v5_t1.madd(X6_00, v5_0 * X6_01);
-    store(&a[797], v6_2.store());
-    let w6_1 = qdr6 + w5_2;
-    store(&a[798], w6_1.store());
-    let w5_1_neg = L::load(cpu, load(&a[732]));
-    let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
-    store(&a[799], w6_0.store());
-    let w6_2 = w5_1_neg.madd(X6_00, w5_0 * X6_01);
-    store(&a[800], w6_2.store());
-    let w7_1 = qdr7 + w6_2;
-    store(&a[801], w7_1.store());
+    let qdd_d4 = L::load(cpu, load(&a[25]));
+    let qd_d4 = L::load(cpu, load(&a[23]));
+    let qd4 = L::load(cpu, load(&a[19]));
+    let lambda4 = L::load(cpu, load(&a[129]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let w2_0 = L::load(cpu, load(&a[740]));
+    let v2_0 = L::load(cpu, load(&a[706]));
+    let ebar2_0 = w2_0 - v2_0;
+    store(&a[784], ebar2_0.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    let qd2 = L::load(cpu, load(&a[3]));
+    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
+    store(&a[785], f2_1_t3.store());
+    let w2_1 = L::load(cpu, load(&a[741]));
+    let f2_1_t7 = w2_1 * f2_1_t3;
+    store(&a[786], f2_1_t7.store());
+    let qdr2 = L::load(cpu, load(&a[672]));
+    let f2_1_t8 = qdr2 * f2_1_t1;
+    store(&a[787], f2_1_t8.store());
+    let f2_1_t10 = w2_1 * f2_1_t1;
+    store(&a[788], f2_1_t10.store());
+    let f2_1_t13 = qdr2 * f2_1_t3;
+    store(&a[789], f2_1_t13.store());
+    let f2_4_t1 = w2_0 * f2_1_t1;
+    store(&a[790], f2_4_t1.store());
+    let wd2_0 = L::load(cpu, load(&a[742]));
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    store(&a[791], f2_4_1.store());
+    let v3_2 = L::load(cpu, load(&a[769]));
+    let n776 = L::load(cpu, load(&a[722]));
+    let v3_3 = L::c(cpu, 0.4318).madd(n776, L::c(cpu, 0.15005) * v3_2);
+    store(&a[792], v3_3.store());
+    let v2_1 = L::load(cpu, load(&a[707]));
+    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
+    store(&a[793], v3_4.store());
+    let n844 = L::load(cpu, load(&a[753]));
+    let wd3_t3 = L::load(cpu, load(&a[750]));
+    let X3_00 = L::load(cpu, load(&a[721]));
+    let n846 = X3_00.madd(wd3_t3, n844);
+    store(&a[794], n846.store());
+    let w3_4 = L::load(cpu, load(&a[748]));
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[795], ebar3_4.store());
+    let v3_0 = L::load(cpu, load(&a[768]));
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    store(&a[796], f3_1_t1.store());
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    store(&a[797], f3_1_t5.store());
+    let w3_2 = L::load(cpu, load(&a[747]));
+    let f3_1_t9 = w3_2 * f3_1_t1;
+    store(&a[798], f3_1_t9.store());
+    let v4_2 = L::load(cpu, load(&a[774]));
+    let X4_00 = L::load(cpu, load(&a[771]));
+    let X4_01 = L::load(cpu, load(&a[770]));
+    let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
+    store(&a[799], v4_3.store());
+    let v4_0 = L::load(cpu, load(&a[773]));
+    let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
+    store(&a[800], v4_5.store());
+    let wd3_2 = L::load(cpu, load(&a[752]));
+    let wd4_1 = qddr4 + wd3_2;
+    store(&a[801], wd4_1.store());
+    let wd3_1_neg = L::load(cpu, load(&a[749]));
+    let qdr4 = L::load(cpu, load(&a[739]));
+    let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
+    let wd4_t1 = L::load(cpu, load(&a[754]));
+    let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
+    store(&a[802], wd4_0.store());
+    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
+    store(&a[803], wd4_2.store());
+    let v5_4 = -v4_5;
+    let v4_1 = L::load(cpu, load(&a[772]));
+    let qdr5 = L::load(cpu, load(&a[688]));
+    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
+    store(&a[804], wd5_t1.store());
+    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
+    store(&a[805], wd5_t2.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    store(&a[806], f5_1_t5.store());
+    let a2_8 = L::load(cpu, load(&a[305]));
+    let n6203 = a2_8 * f2_4_1;
+    store(&a[807], n6203.store());
 }
-/// Task 7 `w_3..4,6+v_4,6+wd_4..7+f_5^1,6^1,5+…`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -439,114 +405,14 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[25]));
-    let qd_d4 = L::load(cpu, load(&a[23]));
-    let qd4 = L::load(cpu, load(&a[19]));
-    let lambda4 = L::load(cpu, load(&a[129]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qdd_d5 = L::load(cpu, load(&a[40]));
-    let qd_d5 = L::load(cpu, load(&a[38]));
-    let qd5 = L::load(cpu, load(&a[34]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let w3_2 = L::load(cpu, load(&a[741]));
-    let X3_01 = L::load(cpu, load(&a[688]));
-    let qdr2 = L::load(cpu, load(&a[720]));
-    let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
-    store(&a[816], w3_3.store());
-    let v4_2 = L::load(cpu, load(&a[744]));
-    let n1195 = L::load(cpu, load(&a[767]));
-    let X4_01 = L::load(cpu, load(&a[704]));
-    let v3_4 = L::load(cpu, load(&a[756]));
-    let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, n1195));
-    store(&a[817], v4_3.store());
-    let v3_3 = L::load(cpu, load(&a[755]));
-    let v4_0 = L::load(cpu, load(&a[743]));
-    let X4_00 = L::load(cpu, load(&a[705]));
-    let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
-    store(&a[818], v4_5.store());
-    let w4_2 = L::load(cpu, load(&a[731]));
-    let w3_4 = L::load(cpu, load(&a[757]));
-    let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
-    store(&a[819], w4_3.store());
-    let w4_0 = L::load(cpu, load(&a[730]));
-    let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
-    store(&a[820], w4_5.store());
-    let wd3_2 = L::load(cpu, load(&a[760]));
-    let wd4_1 = qddr4 + wd3_2;
-    store(&a[821], wd4_1.store());
-    let wd4_2 = L::load(cpu, load(&a[769]));
-    let wd5_1_neg = qddr5 + wd4_2;
-    store(&a[822], wd5_1_neg.store());
-    let qdr5 = L::load(cpu, load(&a[724]));
-    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
-    let wd5_t1 = L::load(cpu, load(&a[782]));
-    let X5_00 = L::load(cpu, load(&a[788]));
-    let X5_01 = L::load(cpu, load(&a[787]));
-    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[823], wd5_0.store());
-    let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
-    store(&a[824], wd5_2.store());
-    let v5_0 = L::load(cpu, load(&a[789]));
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[825], f5_1_t1.store());
-    let v5_2 = L::load(cpu, load(&a[790]));
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[826], f5_1_t3.store());
-    let w5_1_neg = L::load(cpu, load(&a[732]));
-    let f5_1_t8 = w5_1_neg * f5_1_t3;
-    store(&a[827], f5_1_t8.store());
-    let w5_2 = L::load(cpu, load(&a[792]));
-    let f5_1_t9 = w5_2 * f5_1_t1;
-    store(&a[828], f5_1_t9.store());
-    let w5_0 = L::load(cpu, load(&a[791]));
-    let f5_1_t10 = w5_0 * f5_1_t3;
-    store(&a[829], f5_1_t10.store());
-    let n1718 = f5_1_t9 - f5_1_t10;
-    store(&a[830], n1718.store());
-    let f5_1_t11 = w5_1_neg * f5_1_t1;
-    store(&a[831], f5_1_t11.store());
-    let f5_1_1 = f5_1_t9 + f5_1_t10;
-    store(&a[832], f5_1_1.store());
-    let v6_0 = L::load(cpu, load(&a[796]));
-    let n2030 = L::c(cpu, 0.1) * v6_0;
-    store(&a[833], n2030.store());
-    let w6_0 = L::load(cpu, load(&a[799]));
-    let n2056 = L::c(cpu, 0.1) * w6_0;
-    store(&a[834], n2056.store());
-    let v5_t1 = L::load(cpu, load(&a[747]));
-    let qdr6 = L::load(cpu, load(&a[784]));
-    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
-    let X6_00 = L::load(cpu, load(&a[794]));
-    let X6_01 = L::load(cpu, load(&a[793]));
-    let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[835], wd6_0.store());
-    let wd6_2 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
-    store(&a[836], wd6_2.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[837], f6_1_t1.store());
-    let v6_1 = L::load(cpu, load(&a[795]));
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[838], f6_1_t2.store());
-    let v6_2 = L::load(cpu, load(&a[797]));
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[839], f6_1_t3.store());
-    let w6_2 = L::load(cpu, load(&a[800]));
-    let f6_1_t8 = w6_2 * f6_1_t1;
-    store(&a[840], f6_1_t8.store());
-    let w6_1 = L::load(cpu, load(&a[798]));
-    let f6_1_t10 = w6_1 * f6_1_t1;
-    store(&a[841], f6_1_t10.store());
-    let f6_1_t11 = w6_0 * f6_1_t2;
-    store(&a[842], f6_1_t11.store());
-    let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[843], f6_5_t1.store());
-    let qdr7 = L::load(cpu, load(&a[786]));
-    let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    store(&a[844], wd7_t1.store());
+    let q6 = L::load(cpu, load(&a[33]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    store(&a[816], X6_01.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[817], X6_00.store());
 }
-/// Task 8 `wd_2..5+f_2^1,4,6..7,3^1..2,5+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `X_7`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -561,109 +427,14 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = L::load(cpu, load(&a[674]));
-    let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[848], wd2_3.store());
-    let qddr2 = L::load(cpu, load(&a[752]));
-    let X2_00 = L::load(cpu, load(&a[675]));
-    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[849], wd2_4.store());
-    let v2_0 = L::load(cpu, load(&a[676]));
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[850], f2_1_t1.store());
-    let qd2 = L::load(cpu, load(&a[3]));
-    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    store(&a[851], f2_1_t3.store());
-    let w2_0 = L::load(cpu, load(&a[678]));
-    let f2_1_t9 = w2_0 * f2_1_t3;
-    store(&a[852], f2_1_t9.store());
-    let w2_1 = L::load(cpu, load(&a[679]));
-    let f2_1_t10 = w2_1 * f2_1_t1;
-    store(&a[853], f2_1_t10.store());
-    let wd2_1 = L::load(cpu, load(&a[754]));
-    let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
-    store(&a[854], f2_4_0.store());
-    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
-    store(&a[855], f2_6_1.store());
-    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
-    store(&a[856], f2_7_t1.store());
-    let v3_0 = L::load(cpu, load(&a[738]));
-    let v3_t1 = L::load(cpu, load(&a[737]));
-    let n790 = L::load(cpu, load(&a[691]));
-    let v3_5 = L::c(cpu, 0.4318)
-        .madd(n790, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
-    store(&a[857], v3_5.store());
-    let w3_0 = L::load(cpu, load(&a[728]));
-    let w3_1_neg = L::load(cpu, load(&a[727]));
-    let X3_00 = L::load(cpu, load(&a[689]));
-    let qdr2 = L::load(cpu, load(&a[720]));
-    let w3_5 = L::c(cpu, 0.4318)
-        .madd(
-            qdr2 * X3_00,
-            (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
-        );
-    store(&a[858], w3_5.store());
-    let n828 = L::load(cpu, load(&a[729]));
-    let wd3_t3 = L::c(cpu, 0.4318).madd(n828, wd2_3);
-    let wd3_2 = L::load(cpu, load(&a[760]));
-    let X3_01 = L::load(cpu, load(&a[688]));
-    let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
-    store(&a[859], wd3_3.store());
-    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
-    store(&a[860], wd3_4.store());
-    let wd3_0 = L::load(cpu, load(&a[759]));
-    let wd3_1_neg = L::load(cpu, load(&a[758]));
-    let wd3_5 = wd2_4
-        .madd(
-            X3_00,
-            (-X3_01)
-                .madd(
-                    wd3_t3,
-                    (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
-                ),
-        );
-    store(&a[861], wd3_5.store());
-    let ebar3_5 = w3_5 - v3_5;
-    store(&a[862], ebar3_5.store());
-    let v3_1 = L::load(cpu, load(&a[739]));
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[863], f3_1_t2.store());
-    let v3_4 = L::load(cpu, load(&a[756]));
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[864], f3_1_t5.store());
-    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[865], f3_1_t6.store());
-    let w3_2 = L::load(cpu, load(&a[741]));
-    let f3_1_t7 = w3_2 * f3_1_t2;
-    let f3_1_t3 = L::load(cpu, load(&a[762]));
-    let f3_1_t8 = w3_1_neg * f3_1_t3;
-    store(&a[866], f3_1_t8.store());
-    let n891 = f3_1_t7 + f3_1_t8;
-    store(&a[867], n891.store());
-    let f3_2_0 = f3_1_t8 - f3_1_t7;
-    store(&a[868], f3_2_0.store());
-    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    store(&a[869], f3_5_2.store());
-    let qdr4 = L::load(cpu, load(&a[736]));
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let v3_3 = L::load(cpu, load(&a[755]));
-    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    let wd4_2 = L::load(cpu, load(&a[769]));
-    let X4_00 = L::load(cpu, load(&a[705]));
-    let X4_01 = L::load(cpu, load(&a[704]));
-    let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
-    store(&a[870], wd4_3.store());
-    let wd4_0 = L::load(cpu, load(&a[768]));
-    let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
-    store(&a[871], wd4_5.store());
-    let qdr5 = L::load(cpu, load(&a[724]));
-    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
-    store(&a[872], wd5_t3.store());
-    let X5_01 = L::load(cpu, load(&a[787]));
-    let n1680 = X5_01 * wd5_t3;
-    store(&a[873], n1680.store());
+    let q7 = L::load(cpu, load(&a[48]));
+    let sincos_q7 = q7.sin_cos();
+    let X7_01 = sincos_q7.0;
+    store(&a[832], X7_01.store());
+    let X7_00 = sincos_q7.1;
+    store(&a[833], X7_00.store());
 }
-/// Task 9 `f_2^1..9+F_2+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `w_3..7+f_3^1,5,4^1+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -678,123 +449,92 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[3]));
-    let v2_4 = L::c(cpu, 0.4318) * qd2;
-    let v2_1 = L::load(cpu, load(&a[677]));
-    let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    let w2_0 = L::load(cpu, load(&a[678]));
-    let v2_0 = L::load(cpu, load(&a[676]));
-    let ebar2_0 = w2_0 - v2_0;
-    store(&a[880], ebar2_0.store());
-    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2 = L::load(cpu, load(&a[720]));
-    let f2_1_t6 = qdr2 * f2_1_t2;
-    let w2_1 = L::load(cpu, load(&a[679]));
-    let f2_1_t3 = L::load(cpu, load(&a[851]));
-    let f2_1_t7 = w2_1 * f2_1_t3;
-    let f2_1_t1 = L::load(cpu, load(&a[850]));
-    let f2_1_t8 = qdr2 * f2_1_t1;
-    store(&a[881], f2_1_t8.store());
-    let f2_1_t11 = w2_0 * f2_1_t2;
-    let f2_1_t12 = w2_1 * f2_1_t2;
-    let f2_1_t13 = qdr2 * f2_1_t3;
-    let n529 = w2_0 * f2_1_t4;
-    store(&a[882], n529.store());
-    let f2_1_t10 = L::load(cpu, load(&a[853]));
-    let f2_2_2 = f2_1_t10 + f2_1_t11;
-    store(&a[883], f2_2_2.store());
-    let wd2_0 = L::load(cpu, load(&a[753]));
-    let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
-    store(&a[884], f2_1_0.store());
-    let f2_3_0 = f2_1_t6 + f2_1_t7;
-    let adot2_2_t1 = ebar2_0 * f2_3_0;
-    store(&a[885], adot2_2_t1.store());
-    let qddr2 = L::load(cpu, load(&a[752]));
-    let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
-    store(&a[886], f2_3_2.store());
-    let f2_4_t1 = w2_0 * f2_1_t1;
-    let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
-    store(&a[887], f2_4_2_unscaled.store());
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[888], f2_4_1.store());
-    let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
-    store(&a[889], f2_5_1_unscaled.store());
-    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
-    store(&a[890], f2_5_0.store());
-    let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
-    store(&a[891], f2_5_2.store());
-    let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
-    let wd2_1 = L::load(cpu, load(&a[754]));
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    store(&a[892], f2_6_2.store());
-    let n605 = L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled);
-    store(&a[893], n605.store());
-    let wd2_4 = L::load(cpu, load(&a[849]));
-    let f2_7_2 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t5, wd2_4);
-    store(&a[894], f2_7_2.store());
-    let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
-    store(&a[895], f2_8_4_unscaled.store());
-    let n675 = (-L::c(cpu, 2.0)).madd(w2_1 * f2_1_t5, L::c(cpu, 2.0) * (qdr2 * f2_1_t4));
-    store(&a[896], n675.store());
-    let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
-    store(&a[897], f2_9_5_unscaled.store());
-    let a2_5 = L::load(cpu, load(&a[302]));
-    let f2_4_0 = L::load(cpu, load(&a[854]));
-    let a2_4 = L::load(cpu, load(&a[301]));
-    let a2_3 = L::load(cpu, load(&a[300]));
-    let a2_2 = L::load(cpu, load(&a[299]));
-    let a2_1 = L::load(cpu, load(&a[298]));
-    let a2_6 = L::load(cpu, load(&a[303]));
-    let n6101 = L::c(cpu, 2.0)
+    let qd4 = L::load(cpu, load(&a[19]));
+    let qdr4 = L::load(cpu, load(&a[739]));
+    let s4 = qd4 - qdr4;
+    store(&a[848], s4.store());
+    let qd_d6 = L::load(cpu, load(&a[39]));
+    let q_d6 = L::load(cpu, load(&a[37]));
+    let q6 = L::load(cpu, load(&a[33]));
+    let lambda6 = L::load(cpu, load(&a[161]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[849], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[35]));
+    let s6 = qd6 - qdr6;
+    store(&a[850], s6.store());
+    let v3_0 = L::load(cpu, load(&a[768]));
+    let n787 = L::load(cpu, load(&a[679]));
+    let n790 = L::load(cpu, load(&a[723]));
+    let v3_5 = L::c(cpu, 0.4318).madd(n790, (-L::c(cpu, 0.15005)).madd(v3_0, n787));
+    store(&a[851], v3_5.store());
+    let w3_0 = L::load(cpu, load(&a[746]));
+    let w3_1_neg = L::load(cpu, load(&a[680]));
+    let X3_00 = L::load(cpu, load(&a[721]));
+    let qdr2 = L::load(cpu, load(&a[672]));
+    let w3_5 = L::c(cpu, 0.4318)
         .madd(
-            a2_6 * f2_6_0_unscaled,
-            a2_5
-                .madd(
-                    f2_5_0,
-                    a2_4
-                        .madd(
-                            f2_4_0,
-                            a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
-                        ),
-                ),
+            qdr2 * X3_00,
+            (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
         );
-    store(&a[898], n6101.store());
-    let a2_7 = L::load(cpu, load(&a[304]));
-    let n6112 = a2_7
-        .madd(
-            f2_7_2,
-            a2_6
-                .madd(
-                    f2_6_2,
-                    a2_5
-                        .madd(
-                            f2_5_2,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    a2_4 * f2_4_2_unscaled,
-                                    a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[899], n6112.store());
-    let a2_9 = L::load(cpu, load(&a[306]));
-    let a2_8 = L::load(cpu, load(&a[305]));
-    let a2_10 = L::load(cpu, load(&a[307]));
-    let n6151 = a2_10
-        .madd(
-            f2_7_2,
-            (-a2_9)
-                .madd(
-                    f2_5_2,
-                    (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0),
-                ),
-        );
-    store(&a[900], n6151.store());
+    store(&a[852], w3_5.store());
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[853], ebar3_5.store());
+    let v3_2 = L::load(cpu, load(&a[769]));
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
+    store(&a[854], f3_1_t6.store());
+    let f3_1_t8 = w3_1_neg * f3_1_t3;
+    store(&a[855], f3_1_t8.store());
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    store(&a[856], f3_1_t10.store());
+    let w3_2 = L::load(cpu, load(&a[747]));
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    store(&a[857], f3_5_t1.store());
+    let w4_1 = qdr4 + w3_2;
+    store(&a[858], w4_1.store());
+    let X4_00 = L::load(cpu, load(&a[771]));
+    let X4_01 = L::load(cpu, load(&a[770]));
+    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
+    store(&a[859], w4_0.store());
+    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
+    store(&a[860], w4_2.store());
+    let v4_0 = L::load(cpu, load(&a[773]));
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[861], f4_1_t1.store());
+    let v4_1 = L::load(cpu, load(&a[772]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[862], f4_1_t2.store());
+    let f4_1_t6 = w4_2 * f4_1_t2;
+    store(&a[863], f4_1_t6.store());
+    let f4_1_t8 = w4_2 * f4_1_t1;
+    store(&a[864], f4_1_t8.store());
+    let f4_1_t11 = w4_0 * f4_1_t2;
+    store(&a[865], f4_1_t11.store());
+    let qdr5 = L::load(cpu, load(&a[688]));
+    let w5_1_neg = qdr5 + w4_2;
+    store(&a[866], w5_1_neg.store());
+    let X5_00 = L::load(cpu, load(&a[776]));
+    let X5_01 = L::load(cpu, load(&a[775]));
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    store(&a[867], w5_0.store());
+    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    store(&a[868], w5_2.store());
+    let w6_1 = qdr6 + w5_2;
+    store(&a[869], w6_1.store());
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let X6_01 = L::load(cpu, load(&a[816]));
+    let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
+    store(&a[870], w6_0.store());
+    let w6_2 = w5_1_neg.madd(X6_00, w5_0 * X6_01);
+    store(&a[871], w6_2.store());
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let X7_01 = L::load(cpu, load(&a[832]));
+    let w7_0 = w6_1.madd(X7_01, w6_0 * X7_00);
+    store(&a[872], w7_0.store());
+    let n2448 = w6_0 * X7_01;
+    store(&a[873], n2448.store());
 }
-/// Task 10 `adot_2^1..10+F_2+…`: 100 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `qddr_5..7+v_5+wd_5..7+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -809,138 +549,58 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_1 = L::load(cpu, load(&a[679]));
-    let v2_1 = L::load(cpu, load(&a[677]));
-    let ebar2_1 = w2_1 - v2_1;
-    let f2_1_t8 = L::load(cpu, load(&a[881]));
-    let f2_1_t9 = L::load(cpu, load(&a[852]));
-    let f2_1_1 = f2_1_t8 + f2_1_t9;
-    let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let s2 = L::load(cpu, load(&a[721]));
-    let f2_2_2 = L::load(cpu, load(&a[883]));
-    let adot2_1_t2 = s2 * f2_2_2;
-    let p2_1 = L::load(cpu, load(&a[110]));
-    let f2_1_0 = L::load(cpu, load(&a[884]));
-    let ebar2_0 = L::load(cpu, load(&a[880]));
-    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[492], adot2_1.store());
-    let wd2_1 = L::load(cpu, load(&a[754]));
-    let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
-    let p2_2 = L::load(cpu, load(&a[111]));
-    let adot2_2_t1 = L::load(cpu, load(&a[885]));
-    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
-    store(&a[493], adot2_2.store());
-    let p2_3 = L::load(cpu, load(&a[112]));
-    let f2_3_2 = L::load(cpu, load(&a[886]));
-    let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
-    store(&a[494], adot2_3.store());
-    let f2_4_1 = L::load(cpu, load(&a[888]));
-    let adot2_4_t1 = ebar2_1 * f2_4_1;
-    let p2_4 = L::load(cpu, load(&a[113]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[887]));
-    let f2_4_0 = L::load(cpu, load(&a[854]));
-    let adot2_4 = p2_4
-        * ((-L::c(cpu, 2.0))
-            .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
-    store(&a[495], adot2_4.store());
-    let f2_5_2 = L::load(cpu, load(&a[891]));
-    let adot2_5_t1 = s2 * f2_5_2;
-    let p2_5 = L::load(cpu, load(&a[114]));
-    let f2_5_1_unscaled = L::load(cpu, load(&a[889]));
-    let f2_5_0 = L::load(cpu, load(&a[890]));
-    let adot2_5 = p2_5
-        * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0)
-            - adot2_5_t1);
-    store(&a[496], adot2_5.store());
-    let p2_6 = L::load(cpu, load(&a[115]));
-    let f2_6_2 = L::load(cpu, load(&a[892]));
-    let f2_6_1 = L::load(cpu, load(&a[855]));
-    let n605 = L::load(cpu, load(&a[893]));
-    let adot2_6 = p2_6 * ((-s2).madd(f2_6_2, ebar2_1.madd(f2_6_1, n605)));
-    store(&a[497], adot2_6.store());
-    let f2_7_t1 = L::load(cpu, load(&a[856]));
-    let n529 = L::load(cpu, load(&a[882]));
-    let f2_7_1 = (-L::c(cpu, 2.0)).madd(n529, f2_7_t1);
-    let f2_7_2 = L::load(cpu, load(&a[894]));
-    let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
-    let p2_7 = L::load(cpu, load(&a[116]));
-    let adot2_7 = p2_7
-        * (L::c(cpu, 0.4318)
-            .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
-    store(&a[498], adot2_7.store());
-    let n675 = L::load(cpu, load(&a[896]));
-    let wd2_3 = L::load(cpu, load(&a[848]));
-    let f2_8_2 = n675 - wd2_3;
-    let p2_8 = L::load(cpu, load(&a[117]));
-    let f2_8_4_unscaled = L::load(cpu, load(&a[895]));
-    let adot2_8 = p2_8
-        * ((-L::c(cpu, 0.4318))
-            .madd(
-                adot2_4_t1,
-                L::c(cpu, 0.8636)
-                    .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
-            ));
-    store(&a[499], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[118]));
-    let f2_9_5_unscaled = L::load(cpu, load(&a[897]));
-    let adot2_9 = p2_9
-        * (L::c(cpu, 0.8636)
-            .madd(
-                ebar2_1 * f2_9_5_unscaled,
-                L::c(cpu, 0.4318)
-                    .madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2))),
-            ));
-    store(&a[500], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[119]));
-    let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
-    store(&a[501], adot2_10.store());
-    let n6112 = L::load(cpu, load(&a[899]));
-    let a2_8 = L::load(cpu, load(&a[305]));
-    let n6122 = a2_8.madd(f2_8_2, n6112);
-    store(&a[912], n6122.store());
-    let n6101 = L::load(cpu, load(&a[898]));
-    let a2_9 = L::load(cpu, load(&a[306]));
-    let n6139 = (-a2_9).madd(f2_7_2, (-a2_8).madd(f2_7_1, n6101));
-    store(&a[913], n6139.store());
-    let a2_7 = L::load(cpu, load(&a[304]));
-    let a2_6 = L::load(cpu, load(&a[303]));
-    let a2_5 = L::load(cpu, load(&a[302]));
-    let a2_4 = L::load(cpu, load(&a[301]));
-    let a2_3 = L::load(cpu, load(&a[300]));
-    let a2_2 = L::load(cpu, load(&a[299]));
-    let a2_1 = L::load(cpu, load(&a[298]));
-    let n6140 = (-a2_9)
-        .madd(
-            f2_8_2,
-            a2_7
-                .madd(
-                    f2_7_1,
-                    a2_6
-                        .madd(
-                            f2_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    a2_5 * f2_5_1_unscaled,
-                                    a2_4
-                                        .madd(
-                                            f2_4_1,
-                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[914], n6140.store());
-    let a2_10 = L::load(cpu, load(&a[307]));
-    let n6152 = (-a2_10)
-        .madd(
-            f2_7_1,
-            (-L::c(cpu, 2.0))
-                .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
-        );
-    store(&a[915], n6152.store());
+    let qdd_d5 = L::load(cpu, load(&a[40]));
+    let qd_d5 = L::load(cpu, load(&a[38]));
+    let qd5 = L::load(cpu, load(&a[34]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let qdd_d6 = L::load(cpu, load(&a[41]));
+    let qd_d6 = L::load(cpu, load(&a[39]));
+    let qd6 = L::load(cpu, load(&a[35]));
+    let lambda6 = L::load(cpu, load(&a[161]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let qdd_d7 = L::load(cpu, load(&a[56]));
+    let qd_d7 = L::load(cpu, load(&a[54]));
+    let qd7 = L::load(cpu, load(&a[50]));
+    let lambda7 = L::load(cpu, load(&a[192]));
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
+    let X5_00 = L::load(cpu, load(&a[776]));
+    let v4_3 = L::load(cpu, load(&a[799]));
+    let n1605 = L::load(cpu, load(&a[780]));
+    let X5_01 = L::load(cpu, load(&a[775]));
+    let v3_5 = L::load(cpu, load(&a[851]));
+    let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, n1605));
+    store(&a[880], v5_3.store());
+    let v5_0 = L::load(cpu, load(&a[778]));
+    let v5_5 = v3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(v5_0, v4_3 * X5_01)));
+    store(&a[881], v5_5.store());
+    let wd4_2 = L::load(cpu, load(&a[803]));
+    let wd5_1_neg = qddr5 + wd4_2;
+    store(&a[882], wd5_1_neg.store());
+    let wd5_t1 = L::load(cpu, load(&a[804]));
+    let wd5_t2 = L::load(cpu, load(&a[805]));
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    store(&a[883], wd5_0.store());
+    let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
+    store(&a[884], wd5_2.store());
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[885], f5_1_t6.store());
+    let wd6_1 = qddr6 + wd5_2;
+    store(&a[886], wd6_1.store());
+    let v5_t1 = L::load(cpu, load(&a[777]));
+    let qdr6 = L::load(cpu, load(&a[849]));
+    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
+    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let X6_01 = L::load(cpu, load(&a[816]));
+    let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
+    store(&a[887], wd6_0.store());
+    let wd6_2 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
+    store(&a[888], wd6_2.store());
+    let wd7_1 = qddr7 + wd6_2;
+    store(&a[889], wd7_1.store());
 }
-/// Task 11 `f_3^1..9,4^1,4..9+adot_3^1..3,5,4^7+F_3..4+…`: 95 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `wd_2..5+f_2^1,7..8,3^1..2+w_3..5+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -955,137 +615,93 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[728]));
-    let v3_0 = L::load(cpu, load(&a[738]));
-    let ebar3_0 = w3_0 - v3_0;
-    store(&a[928], ebar3_0.store());
-    let v3_t1 = L::load(cpu, load(&a[737]));
-    let w3_1_neg = L::load(cpu, load(&a[727]));
-    let ebar3_1 = v3_t1 - w3_1_neg;
-    store(&a[929], ebar3_1.store());
-    let w3_2 = L::load(cpu, load(&a[741]));
-    let v3_2 = L::load(cpu, load(&a[740]));
-    let ebar3_2 = w3_2 - v3_2;
-    store(&a[930], ebar3_2.store());
-    let v3_3 = L::load(cpu, load(&a[755]));
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let f3_1_t1 = L::load(cpu, load(&a[761]));
-    let f3_1_t9 = w3_2 * f3_1_t1;
-    let f3_1_t2 = L::load(cpu, load(&a[863]));
-    let f3_1_t12 = w3_0 * f3_1_t2;
-    let f3_1_t10 = L::load(cpu, load(&a[763]));
-    let f3_1_1 = f3_1_t9 + f3_1_t10;
-    let f3_1_t11 = L::load(cpu, load(&a[764]));
-    let f3_1_2 = f3_1_t11 - f3_1_t12;
-    store(&a[931], f3_1_2.store());
-    let adot3_1_t1 = ebar3_1 * f3_1_1;
-    store(&a[932], adot3_1_t1.store());
-    let wd3_1_neg = L::load(cpu, load(&a[758]));
-    let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
-    let f3_2_0 = L::load(cpu, load(&a[868]));
-    let adot3_2_t1 = ebar3_0 * f3_2_0;
-    let n943 = ebar3_1.madd(f3_2_1, adot3_2_t1);
-    store(&a[933], n943.store());
-    let wd3_2 = L::load(cpu, load(&a[760]));
-    let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
-    let p3_3 = L::load(cpu, load(&a[134]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
-    store(&a[516], adot3_3.store());
-    let f3_4_t1 = w3_1_neg * f3_1_t2;
-    let f3_4_t2 = L::load(cpu, load(&a[765]));
-    let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
-    store(&a[934], f3_4_2_unscaled.store());
-    let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
-    store(&a[935], f3_7_5.store());
-    let f3_5_t1 = L::load(cpu, load(&a[766]));
-    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[936], f3_5_0.store());
-    let n989 = L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0);
-    store(&a[937], n989.store());
-    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
-    store(&a[938], f3_6_0_unscaled.store());
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
-    store(&a[939], f3_6_2.store());
-    let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
-    store(&a[940], f3_7_3_unscaled.store());
-    let f3_1_t5 = L::load(cpu, load(&a[864]));
-    let n1041 = (-L::c(cpu, 2.0))
-        .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4));
-    store(&a[941], n1041.store());
-    let f3_1_t6 = L::load(cpu, load(&a[865]));
-    let n1044 = (-L::c(cpu, 2.0))
-        .madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4));
-    store(&a[942], n1044.store());
-    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    store(&a[943], f3_8_4_unscaled.store());
-    let n1083 = L::c(cpu, 2.0)
-        .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5));
-    store(&a[944], n1083.store());
-    let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
-    store(&a[945], f3_9_5_unscaled.store());
-    let w4_3 = L::load(cpu, load(&a[819]));
-    let v4_3 = L::load(cpu, load(&a[817]));
-    let ebar4_3 = w4_3 - v4_3;
-    store(&a[946], ebar4_3.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_5 = L::load(cpu, load(&a[818]));
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_0 = L::load(cpu, load(&a[730]));
-    let f4_1_t1 = L::load(cpu, load(&a[771]));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t1 = L::load(cpu, load(&a[780]));
-    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[947], f4_4_2_unscaled.store());
-    let f4_5_t1 = L::load(cpu, load(&a[781]));
-    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[948], f4_5_1_unscaled.store());
-    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[949], f4_6_0_unscaled.store());
-    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    let w4_1 = L::load(cpu, load(&a[745]));
-    let n1444 = (-L::c(cpu, 2.0))
-        .madd(f3_1_t6 * w4_0, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
-    store(&a[950], n1444.store());
-    let w4_2 = L::load(cpu, load(&a[731]));
-    let n1447 = (-L::c(cpu, 2.0))
-        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_2 * f4_1_t4));
-    store(&a[951], n1447.store());
-    let n1456 = ebar4_3 * f4_7_3_unscaled;
-    store(&a[952], n1456.store());
-    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[953], f4_8_4_unscaled.store());
-    let n1492 = (-L::c(cpu, 2.0))
-        .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2));
-    store(&a[954], n1492.store());
-    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[955], f4_9_5_unscaled.store());
-    let a4_6 = L::load(cpu, load(&a[335]));
-    let n5850 = a4_6 * f4_6_0_unscaled;
-    store(&a[956], n5850.store());
-    let a4_7 = L::load(cpu, load(&a[336]));
-    let n5859 = a4_7 * f4_7_3_unscaled;
-    store(&a[957], n5859.store());
-    let a4_9 = L::load(cpu, load(&a[338]));
-    let n5889 = a4_9 * f4_9_5_unscaled;
-    store(&a[958], n5889.store());
-    let a3_2 = L::load(cpu, load(&a[321]));
-    let a3_1 = L::load(cpu, load(&a[320]));
-    let a3_3 = L::load(cpu, load(&a[322]));
-    let n5952 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
-    store(&a[959], n5952.store());
-    let a3_4 = L::load(cpu, load(&a[323]));
-    let n5961 = L::c(cpu, 2.0)
+    let qd2 = L::load(cpu, load(&a[3]));
+    let v2_4 = L::c(cpu, 0.4318) * qd2;
+    let v2_1 = L::load(cpu, load(&a[707]));
+    let v2_5 = L::c(cpu, -0.4318) * v2_1;
+    let n474 = L::load(cpu, load(&a[745]));
+    let X2_00 = L::load(cpu, load(&a[705]));
+    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, n474);
+    store(&a[896], wd2_4.store());
+    let w2_1 = L::load(cpu, load(&a[741]));
+    let ebar2_1 = w2_1 - v2_1;
+    store(&a[897], ebar2_1.store());
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    store(&a[898], f2_1_t5.store());
+    let wd2_1 = L::load(cpu, load(&a[743]));
+    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
+    let w2_0 = L::load(cpu, load(&a[740]));
+    let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
+    store(&a[899], f2_7_1.store());
+    let qdr2 = L::load(cpu, load(&a[672]));
+    let wd2_3 = L::load(cpu, load(&a[744]));
+    let f2_8_2 = (-L::c(cpu, 2.0))
+        .madd(w2_1 * f2_1_t5, L::c(cpu, 2.0) * (qdr2 * f2_1_t4)) - wd2_3;
+    store(&a[900], f2_8_2.store());
+    let w3_2 = L::load(cpu, load(&a[747]));
+    let X3_01 = L::load(cpu, load(&a[720]));
+    let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
+    store(&a[901], w3_3.store());
+    let n846 = L::load(cpu, load(&a[794]));
+    let wd3_3 = wd2_4.madd(X3_01, n846);
+    store(&a[902], wd3_3.store());
+    let wd3_2 = L::load(cpu, load(&a[752]));
+    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
+    store(&a[903], wd3_4.store());
+    let wd3_t3 = L::load(cpu, load(&a[750]));
+    let wd3_0 = L::load(cpu, load(&a[751]));
+    let wd3_1_neg = L::load(cpu, load(&a[749]));
+    let X3_00 = L::load(cpu, load(&a[721]));
+    let wd3_5 = wd2_4
         .madd(
-            a3_4 * f3_4_2_unscaled,
-            a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
+            X3_00,
+            (-X3_01)
+                .madd(
+                    wd3_t3,
+                    (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
+                ),
         );
-    store(&a[960], n5961.store());
-    let a3_5 = L::load(cpu, load(&a[324]));
-    let n5963 = a3_5 * f3_5_1_unscaled;
-    store(&a[961], n5963.store());
+    store(&a[904], wd3_5.store());
+    let f3_1_t10 = L::load(cpu, load(&a[856]));
+    let f3_1_t9 = L::load(cpu, load(&a[798]));
+    let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
+    store(&a[905], f3_2_1.store());
+    let w4_2 = L::load(cpu, load(&a[860]));
+    let X4_00 = L::load(cpu, load(&a[771]));
+    let X4_01 = L::load(cpu, load(&a[770]));
+    let w3_4 = L::load(cpu, load(&a[748]));
+    let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
+    store(&a[906], w4_3.store());
+    let v3_4 = L::load(cpu, load(&a[793]));
+    let qdr4 = L::load(cpu, load(&a[739]));
+    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
+    store(&a[907], wd4_t3.store());
+    let v3_3 = L::load(cpu, load(&a[792]));
+    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
+    store(&a[908], wd4_t4.store());
+    let wd4_2 = L::load(cpu, load(&a[803]));
+    let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
+    store(&a[909], wd4_3.store());
+    let v4_3 = L::load(cpu, load(&a[799]));
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[910], ebar4_3.store());
+    let X5_00 = L::load(cpu, load(&a[776]));
+    let w3_5 = L::load(cpu, load(&a[852]));
+    let w5_0 = L::load(cpu, load(&a[867]));
+    let X5_01 = L::load(cpu, load(&a[775]));
+    let w5_5 = w3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(w5_0, w4_3 * X5_01)));
+    store(&a[911], w5_5.store());
+    let v3_5 = L::load(cpu, load(&a[851]));
+    let qdr5 = L::load(cpu, load(&a[688]));
+    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
+    store(&a[912], wd5_t3.store());
+    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
+    store(&a[913], wd5_t4.store());
+    let n1680 = X5_01 * wd5_t3;
+    store(&a[914], n1680.store());
 }
-/// Task 12 `v_5..6+w_5+wd_5..6+…`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `f_2^1..9+adot_2^1..9+F_2`: 107 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1100,57 +716,142 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[788]));
-    let v4_3 = L::load(cpu, load(&a[817]));
-    let v5_2 = L::load(cpu, load(&a[790]));
-    let X5_01 = L::load(cpu, load(&a[787]));
-    let v3_5 = L::load(cpu, load(&a[857]));
-    let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, L::c(cpu, 0.1) * v5_2));
-    store(&a[976], v5_3.store());
-    let v5_0 = L::load(cpu, load(&a[789]));
-    let v5_5 = v3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(v5_0, v4_3 * X5_01)));
-    store(&a[977], v5_5.store());
-    let w4_3 = L::load(cpu, load(&a[819]));
-    let w5_2 = L::load(cpu, load(&a[792]));
-    let w3_5 = L::load(cpu, load(&a[858]));
-    let w5_3 = w3_5.madd(X5_01, w4_3.madd(X5_00, L::c(cpu, 0.1) * w5_2));
-    store(&a[978], w5_3.store());
-    let w5_0 = L::load(cpu, load(&a[791]));
-    let w5_5 = w3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(w5_0, w4_3 * X5_01)));
-    store(&a[979], w5_5.store());
-    let wd3_5 = L::load(cpu, load(&a[861]));
-    let qdr5 = L::load(cpu, load(&a[724]));
-    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
-    let wd5_t3 = L::load(cpu, load(&a[872]));
-    let wd5_2 = L::load(cpu, load(&a[824]));
-    let wd5_3 = X5_01.madd(wd5_t4, X5_00.madd(wd5_t3, L::c(cpu, 0.1) * wd5_2));
-    store(&a[980], wd5_3.store());
-    let wd5_0 = L::load(cpu, load(&a[823]));
-    let n1680 = L::load(cpu, load(&a[873]));
-    let wd5_5 = X5_00.madd(wd5_t4, -(L::c(cpu, 0.1).madd(wd5_0, n1680)));
-    store(&a[981], wd5_5.store());
-    let ebar5_3 = w5_3 - v5_3;
-    store(&a[982], ebar5_3.store());
-    let ebar5_5 = w5_5 - v5_5;
-    store(&a[983], ebar5_5.store());
-    let v6_2 = L::load(cpu, load(&a[797]));
-    let X6_00 = L::load(cpu, load(&a[794]));
-    let X6_01 = L::load(cpu, load(&a[793]));
-    let v4_5 = L::load(cpu, load(&a[818]));
-    let v6_3 = (-v4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_2, v5_3 * X6_00));
-    store(&a[984], v6_3.store());
-    let qdr6 = L::load(cpu, load(&a[784]));
-    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
-    store(&a[985], wd6_t3.store());
-    let wd4_5 = L::load(cpu, load(&a[871]));
-    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
-    store(&a[986], wd6_t4.store());
-    let n2091 = X6_00 * wd6_t3;
-    store(&a[987], n2091.store());
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[988], f6_1_t4.store());
+    let v2_1 = L::load(cpu, load(&a[707]));
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    let qdr2 = L::load(cpu, load(&a[672]));
+    let f2_1_t6 = qdr2 * f2_1_t2;
+    store(&a[928], f2_1_t6.store());
+    let w2_0 = L::load(cpu, load(&a[740]));
+    let f2_1_t3 = L::load(cpu, load(&a[785]));
+    let f2_1_t9 = w2_0 * f2_1_t3;
+    let f2_1_t11 = w2_0 * f2_1_t2;
+    let w2_1 = L::load(cpu, load(&a[741]));
+    let f2_1_t12 = w2_1 * f2_1_t2;
+    let f2_1_t8 = L::load(cpu, load(&a[787]));
+    let f2_1_1 = f2_1_t8 + f2_1_t9;
+    let f2_1_t10 = L::load(cpu, load(&a[788]));
+    let f2_2_2 = f2_1_t10 + f2_1_t11;
+    let wd2_0 = L::load(cpu, load(&a[742]));
+    let f2_1_t7 = L::load(cpu, load(&a[786]));
+    let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
+    let ebar2_1 = L::load(cpu, load(&a[897]));
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let s2 = L::load(cpu, load(&a[673]));
+    let adot2_1_t2 = s2 * f2_2_2;
+    store(&a[929], adot2_1_t2.store());
+    let p2_1 = L::load(cpu, load(&a[110]));
+    let ebar2_0 = L::load(cpu, load(&a[784]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
+    store(&a[492], adot2_1.store());
+    let f2_3_0 = f2_1_t6 + f2_1_t7;
+    store(&a[930], f2_3_0.store());
+    let wd2_1 = L::load(cpu, load(&a[743]));
+    let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
+    let adot2_2_t1 = ebar2_0 * f2_3_0;
+    let n550 = ebar2_1.madd(f2_2_1, -adot2_2_t1);
+    store(&a[931], n550.store());
+    let qddr2 = L::load(cpu, load(&a[738]));
+    let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
+    let p2_3 = L::load(cpu, load(&a[112]));
+    let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
+    store(&a[494], adot2_3.store());
+    let f2_4_t1 = L::load(cpu, load(&a[790]));
+    let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
+    store(&a[932], f2_4_2_unscaled.store());
+    let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
+    store(&a[933], f2_4_0.store());
+    let f2_4_1 = L::load(cpu, load(&a[791]));
+    let adot2_4_t1 = ebar2_1 * f2_4_1;
+    let n574 = ebar2_0.madd(f2_4_0, adot2_4_t1);
+    store(&a[934], n574.store());
+    let f2_1_t13 = L::load(cpu, load(&a[789]));
+    let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
+    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
+    store(&a[935], f2_5_0.store());
+    let n588 = ebar2_0 * f2_5_0;
+    store(&a[936], n588.store());
+    let n589 = ebar2_1 * f2_5_1_unscaled;
+    store(&a[937], n589.store());
+    let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
+    store(&a[938], f2_6_2.store());
+    let p2_6 = L::load(cpu, load(&a[115]));
+    let adot2_6 = p2_6
+        * ((-s2)
+            .madd(
+                f2_6_2,
+                ebar2_1.madd(f2_6_1, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)),
+            ));
+    store(&a[497], adot2_6.store());
+    let wd2_4 = L::load(cpu, load(&a[896]));
+    let f2_1_t5 = L::load(cpu, load(&a[898]));
+    let f2_7_2 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t5, wd2_4);
+    store(&a[939], f2_7_2.store());
+    let f2_7_1 = L::load(cpu, load(&a[899]));
+    let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
+    store(&a[940], adot2_7_t1.store());
+    let p2_7 = L::load(cpu, load(&a[116]));
+    let adot2_7 = p2_7
+        * (L::c(cpu, 0.4318)
+            .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
+    store(&a[498], adot2_7.store());
+    let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
+    let p2_8 = L::load(cpu, load(&a[117]));
+    let f2_8_2 = L::load(cpu, load(&a[900]));
+    let adot2_8 = p2_8
+        * ((-L::c(cpu, 0.4318))
+            .madd(
+                adot2_4_t1,
+                L::c(cpu, 0.8636)
+                    .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
+            ));
+    store(&a[499], adot2_8.store());
+    let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
+    let n716 = ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2);
+    store(&a[941], n716.store());
+    let n721 = ebar2_1 * f2_9_5_unscaled;
+    store(&a[942], n721.store());
+    let a2_1 = L::load(cpu, load(&a[298]));
+    let n6140 = a2_1 * f2_1_0;
+    store(&a[943], n6140.store());
+    let a2_2 = L::load(cpu, load(&a[299]));
+    let a2_3 = L::load(cpu, load(&a[300]));
+    let a2_4 = L::load(cpu, load(&a[301]));
+    let n6172 = L::c(cpu, 2.0)
+        .madd(a2_4 * f2_4_2_unscaled, (-f2_2_2).madd(a2_1 - a2_2, a2_3 * f2_3_2));
+    store(&a[944], n6172.store());
+    let a2_6 = L::load(cpu, load(&a[303]));
+    let n6180 = a2_6 * f2_6_0_unscaled;
+    store(&a[945], n6180.store());
+    let a2_7 = L::load(cpu, load(&a[304]));
+    let a2_8 = L::load(cpu, load(&a[305]));
+    let n6211 = (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0);
+    store(&a[946], n6211.store());
+    let a2_9 = L::load(cpu, load(&a[306]));
+    let n6220 = a2_9 * f2_9_5_unscaled;
+    store(&a[947], n6220.store());
+    let a2_5 = L::load(cpu, load(&a[302]));
+    let n6223 = (-a2_9)
+        .madd(
+            f2_8_2,
+            a2_7
+                .madd(
+                    f2_7_1,
+                    a2_6
+                        .madd(
+                            f2_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a2_5 * f2_5_1_unscaled,
+                                    a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[948], n6223.store());
 }
-/// Task 13 `X_7`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `adot_2^2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1165,14 +866,13 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = L::load(cpu, load(&a[48]));
-    let sincos_q7 = q7.sin_cos();
-    let X7_01 = sincos_q7.0;
-    store(&a[992], X7_01.store());
-    let X7_00 = sincos_q7.1;
-    store(&a[993], X7_00.store());
+    let p2_2 = L::load(cpu, load(&a[111]));
+    let adot2_1_t2 = L::load(cpu, load(&a[929]));
+    let n550 = L::load(cpu, load(&a[931]));
+    let adot2_2 = p2_2 * (n550 - adot2_1_t2);
+    store(&a[493], adot2_2.store());
 }
-/// Task 14 `v_7..9+w_7..9+X_8..9+…`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `adot_2^4..5,9+F_2+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1187,68 +887,77 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d8 = L::load(cpu, load(&a[55]));
-    let q_d8 = L::load(cpu, load(&a[53]));
-    let q8 = L::load(cpu, load(&a[49]));
-    let lambda8 = L::load(cpu, load(&a[193]));
-    let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
-    store(&a[1008], qdr8.store());
-    let qd_d9 = L::load(cpu, load(&a[70]));
-    let q_d9 = L::load(cpu, load(&a[68]));
-    let q9 = L::load(cpu, load(&a[64]));
-    let lambda9 = L::load(cpu, load(&a[224]));
-    let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
-    store(&a[1009], qdr9.store());
-    let qd7 = L::load(cpu, load(&a[50]));
-    let v6_2 = L::load(cpu, load(&a[797]));
-    let v7_1 = qd7 + v6_2;
-    store(&a[1010], v7_1.store());
-    let X7_00 = L::load(cpu, load(&a[993]));
-    let v6_0 = L::load(cpu, load(&a[796]));
-    let X7_01 = L::load(cpu, load(&a[992]));
-    let v6_1 = L::load(cpu, load(&a[795]));
-    let v7_0 = v6_1.madd(X7_01, v6_0 * X7_00);
-    store(&a[1011], v7_0.store());
-    let v7_2 = (-v6_1).madd(X7_00, v6_0 * X7_01);
-    store(&a[1012], v7_2.store());
-    let w6_0 = L::load(cpu, load(&a[799]));
-    let w6_1 = L::load(cpu, load(&a[798]));
-    let w7_0 = w6_1.madd(X7_01, w6_0 * X7_00);
-    store(&a[1013], w7_0.store());
-    let w7_2 = (-w6_1).madd(X7_00, w6_0 * X7_01);
-    store(&a[1014], w7_2.store());
-    let ebar7_2 = w7_2 - v7_2;
-    store(&a[1015], ebar7_2.store());
-    let sincos_q8 = q8.sin_cos();
-    let X8_01 = sincos_q8.0;
-    store(&a[1016], X8_01.store());
-    let X8_00 = sincos_q8.1;
-    store(&a[1017], X8_00.store());
-    let qd8 = L::load(cpu, load(&a[51]));
-    let v8_2 = qd8 + v7_2;
-    store(&a[1018], v8_2.store());
-    let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    store(&a[1019], v8_0.store());
-    let v8_1 = (-v7_0).madd(X8_01, v7_1 * X8_00);
-    store(&a[1020], v8_1.store());
-    let w8_2 = qdr8 + w7_2;
-    store(&a[1021], w8_2.store());
-    let w7_1 = L::load(cpu, load(&a[801]));
-    let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    store(&a[1022], w8_0.store());
-    let w8_1 = (-w7_0).madd(X8_01, w7_1 * X8_00);
-    store(&a[1023], w8_1.store());
-    let sincos_q9 = q9.sin_cos();
-    let X9_01 = sincos_q9.0;
-    store(&a[1024], X9_01.store());
-    let X9_00 = sincos_q9.1;
-    store(&a[1025], X9_00.store());
-    let v9_0 = v8_1.madd(X9_01, v8_0 * X9_00);
-    store(&a[1026], v9_0.store());
-    let w9_0 = w8_1.madd(X9_01, w8_0 * X9_00);
-    store(&a[1027], w9_0.store());
+    let p2_4 = L::load(cpu, load(&a[113]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[932]));
+    let s2 = L::load(cpu, load(&a[673]));
+    let n574 = L::load(cpu, load(&a[934]));
+    let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(s2 * f2_4_2_unscaled, n574));
+    store(&a[495], adot2_4.store());
+    let wd2_0 = L::load(cpu, load(&a[742]));
+    let f2_1_t6 = L::load(cpu, load(&a[928]));
+    let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
+    let adot2_5_t1 = s2 * f2_5_2;
+    let p2_5 = L::load(cpu, load(&a[114]));
+    let n589 = L::load(cpu, load(&a[937]));
+    let n588 = L::load(cpu, load(&a[936]));
+    let adot2_5 = p2_5 * (L::c(cpu, 2.0).madd(n589, n588) - adot2_5_t1);
+    store(&a[496], adot2_5.store());
+    let p2_9 = L::load(cpu, load(&a[118]));
+    let n721 = L::load(cpu, load(&a[942]));
+    let n716 = L::load(cpu, load(&a[941]));
+    let adot2_9 = p2_9
+        * (L::c(cpu, 0.8636).madd(n721, L::c(cpu, 0.4318).madd(adot2_5_t1, -n716)));
+    store(&a[500], adot2_9.store());
+    let f2_7_2 = L::load(cpu, load(&a[939]));
+    let a2_7 = L::load(cpu, load(&a[304]));
+    let f2_6_2 = L::load(cpu, load(&a[938]));
+    let a2_6 = L::load(cpu, load(&a[303]));
+    let a2_5 = L::load(cpu, load(&a[302]));
+    let n6172 = L::load(cpu, load(&a[944]));
+    let f2_8_2 = L::load(cpu, load(&a[900]));
+    let a2_8 = L::load(cpu, load(&a[305]));
+    let n6205 = a2_8
+        .madd(f2_8_2, a2_7.madd(f2_7_2, a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, n6172))));
+    store(&a[960], n6205.store());
+    let f2_7_1 = L::load(cpu, load(&a[899]));
+    let n6180 = L::load(cpu, load(&a[945]));
+    let f2_5_0 = L::load(cpu, load(&a[935]));
+    let f2_4_0 = L::load(cpu, load(&a[933]));
+    let a2_4 = L::load(cpu, load(&a[301]));
+    let a2_3 = L::load(cpu, load(&a[300]));
+    let a2_2 = L::load(cpu, load(&a[299]));
+    let f2_3_0 = L::load(cpu, load(&a[930]));
+    let n6140 = L::load(cpu, load(&a[943]));
+    let a2_9 = L::load(cpu, load(&a[306]));
+    let n6222 = (-a2_9)
+        .madd(
+            f2_7_2,
+            (-a2_8)
+                .madd(
+                    f2_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            n6180,
+                            a2_5
+                                .madd(
+                                    f2_5_0,
+                                    a2_4.madd(f2_4_0, (-f2_3_0).madd(a2_2 - a2_3, n6140)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[961], n6222.store());
+    let n6211 = L::load(cpu, load(&a[946]));
+    let a2_10 = L::load(cpu, load(&a[307]));
+    let n6234 = a2_10.madd(f2_7_2, (-a2_9).madd(f2_5_2, n6211));
+    store(&a[962], n6234.store());
+    let n6220 = L::load(cpu, load(&a[947]));
+    let n6203 = L::load(cpu, load(&a[807]));
+    let n6235 = (-a2_10)
+        .madd(f2_7_1, (-L::c(cpu, 2.0)).madd(n6220, (-a2_7).madd(f2_4_0, n6203)));
+    store(&a[963], n6235.store());
 }
-/// Task 15 `qddr_6..9+wd_6..9+f_6^1..2,4,6,7^1..2,4..7+…`: 91 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `adot_2^10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1263,141 +972,12 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[41]));
-    let qd_d6 = L::load(cpu, load(&a[39]));
-    let qd6 = L::load(cpu, load(&a[35]));
-    let lambda6 = L::load(cpu, load(&a[161]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let qdd_d7 = L::load(cpu, load(&a[56]));
-    let qd_d7 = L::load(cpu, load(&a[54]));
-    let qd7 = L::load(cpu, load(&a[50]));
-    let lambda7 = L::load(cpu, load(&a[192]));
-    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let qdd_d8 = L::load(cpu, load(&a[57]));
-    let qd_d8 = L::load(cpu, load(&a[55]));
-    let qd8 = L::load(cpu, load(&a[51]));
-    let lambda8 = L::load(cpu, load(&a[193]));
-    let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
-    let qdd_d9 = L::load(cpu, load(&a[72]));
-    let qd_d9 = L::load(cpu, load(&a[70]));
-    let qd9 = L::load(cpu, load(&a[66]));
-    let lambda9 = L::load(cpu, load(&a[224]));
-    let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
-    let wd5_2 = L::load(cpu, load(&a[824]));
-    let wd6_1 = qddr6 + wd5_2;
-    let w6_0 = L::load(cpu, load(&a[799]));
-    let f6_1_t3 = L::load(cpu, load(&a[839]));
-    let f6_1_t9 = w6_0 * f6_1_t3;
-    let f6_1_t8 = L::load(cpu, load(&a[840]));
-    let f6_1_1 = f6_1_t8 + f6_1_t9;
-    store(&a[1040], f6_1_1.store());
-    let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
-    store(&a[1041], f6_2_1.store());
-    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
-    store(&a[1042], f6_4_0.store());
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
-    store(&a[1043], f6_6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[836]));
-    let wd7_1 = qddr7 + wd6_2;
-    let v6_0 = L::load(cpu, load(&a[796]));
-    let qdr7 = L::load(cpu, load(&a[786]));
-    let wd7_t2 = (-qdr7).madd(v6_0, wd6_1);
-    let wd7_t1 = L::load(cpu, load(&a[844]));
-    let X7_00 = L::load(cpu, load(&a[993]));
-    let X7_01 = L::load(cpu, load(&a[992]));
-    let wd7_0 = X7_01.madd(wd7_t2, X7_00 * wd7_t1);
-    let wd7_2 = (-X7_00).madd(wd7_t2, X7_01 * wd7_t1);
-    store(&a[1044], wd7_2.store());
-    let n2501 = L::c(cpu, 0.2) * wd7_0;
-    store(&a[1045], n2501.store());
-    let w7_0 = L::load(cpu, load(&a[1013]));
-    let v7_0 = L::load(cpu, load(&a[1011]));
-    let ebar7_0 = w7_0 - v7_0;
-    store(&a[1046], ebar7_0.store());
-    let w7_1 = L::load(cpu, load(&a[801]));
-    let v7_1 = L::load(cpu, load(&a[1010]));
-    let ebar7_1 = w7_1 - v7_1;
-    store(&a[1047], ebar7_1.store());
-    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[1012]));
-    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    let w7_2 = L::load(cpu, load(&a[1014]));
-    let f7_1_t6 = w7_2 * f7_1_t2;
-    let f7_1_t7 = w7_1 * f7_1_t3;
-    let f7_1_t8 = w7_2 * f7_1_t1;
-    let f7_1_t9 = w7_0 * f7_1_t3;
-    let f7_1_t10 = w7_1 * f7_1_t1;
-    store(&a[1048], f7_1_t10.store());
-    let f7_1_t11 = w7_0 * f7_1_t2;
-    store(&a[1049], f7_1_t11.store());
-    let f7_1_1 = f7_1_t8 + f7_1_t9;
-    let f7_1_0 = wd7_0 + (f7_1_t7 - f7_1_t6);
-    store(&a[1050], f7_1_0.store());
-    let adot7_1_t1 = ebar7_1 * f7_1_1;
-    store(&a[1051], adot7_1_t1.store());
-    let f7_3_0 = f7_1_t6 + f7_1_t7;
-    store(&a[1052], f7_3_0.store());
-    let f7_2_1 = wd7_1 + (f7_1_t8 - f7_1_t9);
-    let adot7_2_t1 = ebar7_0 * f7_3_0;
-    let n2585 = ebar7_1.madd(f7_2_1, -adot7_2_t1);
-    store(&a[1053], n2585.store());
-    let n2592 = adot7_2_t1 - adot7_1_t1;
-    store(&a[1054], n2592.store());
-    let f7_4_t1 = w7_1 * f7_1_t2;
-    store(&a[1055], f7_4_t1.store());
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    store(&a[1056], f7_4_t2.store());
-    let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_1);
-    store(&a[1057], f7_4_0.store());
-    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t7, wd7_0);
-    store(&a[1058], f7_4_1.store());
-    let f7_5_t1 = w7_2 * f7_1_t3;
-    store(&a[1059], f7_5_t1.store());
-    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t6, wd7_0);
-    store(&a[1060], f7_5_2.store());
-    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_1);
-    store(&a[1061], f7_6_2.store());
-    let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
-    store(&a[1062], f7_7_3_unscaled.store());
-    let wd8_2 = qddr8 + wd7_2;
-    store(&a[1063], wd8_2.store());
-    let qdr8 = L::load(cpu, load(&a[1008]));
-    let wd8_t1 = qdr8.madd(v7_1, wd7_0);
-    let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
-    let X8_00 = L::load(cpu, load(&a[1017]));
-    let X8_01 = L::load(cpu, load(&a[1016]));
-    let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
-    store(&a[1064], wd8_0.store());
-    let wd8_1 = (-X8_01).madd(wd8_t1, X8_00 * wd8_t2);
-    store(&a[1065], wd8_1.store());
-    let n2899 = L::c(cpu, 0.4318) * wd8_2;
-    store(&a[1066], n2899.store());
-    let wd9_1_neg = qddr9 + wd8_2;
-    store(&a[1067], wd9_1_neg.store());
-    let v8_1 = L::load(cpu, load(&a[1020]));
-    let qdr9 = L::load(cpu, load(&a[1009]));
-    let wd9_t1 = qdr9.madd(v8_1, wd8_0);
-    store(&a[1068], wd9_t1.store());
-    let X9_00 = L::load(cpu, load(&a[1025]));
-    let n3320 = X9_00 * wd9_t1;
-    store(&a[1069], n3320.store());
-    let n3342 = L::c(cpu, 0.0203) * wd9_1_neg;
-    store(&a[1070], n3342.store());
-    let a7_2 = L::load(cpu, load(&a[385]));
-    let a7_1 = L::load(cpu, load(&a[384]));
-    let a7_3 = L::load(cpu, load(&a[386]));
-    let n5477 = (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1));
-    store(&a[1071], n5477.store());
-    let a7_8 = L::load(cpu, load(&a[391]));
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let n5524 = (-a7_7).madd(f7_4_0, a7_8 * f7_4_1);
-    store(&a[1072], n5524.store());
-    let a6_1 = L::load(cpu, load(&a[362]));
-    let n5580 = a6_1 * f6_1_1;
-    store(&a[1073], n5580.store());
+    let adot2_7_t1 = L::load(cpu, load(&a[940]));
+    let p2_10 = L::load(cpu, load(&a[119]));
+    let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
+    store(&a[501], adot2_10.store());
 }
-/// Task 16 `f_8^1,4..6,8..9,9^1,4..5,8,10^1+F_8+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `f_5^1..6,8+adot_5^1..5+F_5+…`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1412,101 +992,110 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d10 = L::load(cpu, load(&a[71]));
-    let q_d10 = L::load(cpu, load(&a[69]));
-    let q10 = L::load(cpu, load(&a[65]));
-    let lambda10 = L::load(cpu, load(&a[225]));
-    let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
-    store(&a[1088], qdr10.store());
-    let qd10 = L::load(cpu, load(&a[67]));
-    let s10 = qd10 - qdr10;
-    store(&a[1089], s10.store());
-    let w8_2 = L::load(cpu, load(&a[1021]));
-    let v8_2 = L::load(cpu, load(&a[1018]));
-    let ebar8_2 = w8_2 - v8_2;
-    store(&a[1090], ebar8_2.store());
-    let v8_0 = L::load(cpu, load(&a[1019]));
-    let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
-    store(&a[1091], f8_1_t1.store());
-    let v8_1 = L::load(cpu, load(&a[1020]));
-    let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
-    store(&a[1092], f8_1_t2.store());
-    let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
-    let f8_1_t7 = w8_2 * f8_1_t2;
-    store(&a[1093], f8_1_t7.store());
-    let w8_1 = L::load(cpu, load(&a[1023]));
-    let f8_1_t8 = w8_1 * f8_1_t3;
-    store(&a[1094], f8_1_t8.store());
-    let f8_1_t9 = w8_2 * f8_1_t1;
-    store(&a[1095], f8_1_t9.store());
-    let w8_0 = L::load(cpu, load(&a[1022]));
-    let f8_1_t10 = w8_0 * f8_1_t3;
-    store(&a[1096], f8_1_t10.store());
-    let f8_1_1 = f8_1_t9 + f8_1_t10;
-    store(&a[1097], f8_1_1.store());
-    let f8_4_t1 = w8_1 * f8_1_t2;
-    store(&a[1098], f8_4_t1.store());
-    let f8_4_t2 = w8_0 * f8_1_t1;
-    let f8_4_2_unscaled = f8_4_t2 - f8_4_t1;
-    store(&a[1099], f8_4_2_unscaled.store());
-    let f8_5_t1 = w8_2 * f8_1_t3;
-    store(&a[1100], f8_5_t1.store());
-    let f8_5_1_unscaled = f8_5_t1 - f8_4_t2;
-    store(&a[1101], f8_5_1_unscaled.store());
-    let f8_6_0_unscaled = f8_4_t1 - f8_5_t1;
-    store(&a[1102], f8_6_0_unscaled.store());
-    let f8_8_4_unscaled = f8_4_t2 + f8_5_t1;
-    store(&a[1103], f8_8_4_unscaled.store());
-    let f8_9_5_unscaled = f8_4_t1 + f8_4_t2;
-    store(&a[1104], f8_9_5_unscaled.store());
-    let X9_00 = L::load(cpu, load(&a[1025]));
-    let X9_01 = L::load(cpu, load(&a[1024]));
-    let v9_2 = (-v8_0).madd(X9_01, v8_1 * X9_00);
-    store(&a[1105], v9_2.store());
-    let w9_2 = (-w8_0).madd(X9_01, w8_1 * X9_00);
-    store(&a[1106], w9_2.store());
-    let ebar9_2 = w9_2 - v9_2;
-    store(&a[1107], ebar9_2.store());
-    let v9_0 = L::load(cpu, load(&a[1026]));
-    let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
-    store(&a[1108], f9_1_t1.store());
-    let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
-    store(&a[1109], f9_1_t3.store());
-    let w9_0 = L::load(cpu, load(&a[1027]));
-    let f9_1_t10 = w9_0 * f9_1_t3;
-    store(&a[1110], f9_1_t10.store());
-    let f9_4_t2 = w9_0 * f9_1_t1;
-    store(&a[1111], f9_4_t2.store());
-    let f9_5_t1 = w9_2 * f9_1_t3;
-    store(&a[1112], f9_5_t1.store());
-    let f9_8_4_unscaled = f9_4_t2 + f9_5_t1;
-    store(&a[1113], f9_8_4_unscaled.store());
-    let v10_1 = qd10 + v9_2;
-    store(&a[1114], v10_1.store());
-    let w10_1 = qdr10 + w9_2;
-    store(&a[1115], w10_1.store());
-    let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
-    store(&a[1116], f10_1_t2.store());
-    let a8_1 = L::load(cpu, load(&a[394]));
-    let n5344 = a8_1 * f8_1_1;
-    store(&a[1117], n5344.store());
-    let a8_4 = L::load(cpu, load(&a[397]));
-    let n5363 = a8_4 * f8_4_2_unscaled;
-    store(&a[1118], n5363.store());
-    let a8_5 = L::load(cpu, load(&a[398]));
-    let n5369 = a8_5 * f8_5_1_unscaled;
-    store(&a[1119], n5369.store());
-    let a8_6 = L::load(cpu, load(&a[399]));
-    let n5375 = a8_6 * f8_6_0_unscaled;
-    store(&a[1120], n5375.store());
-    let a8_8 = L::load(cpu, load(&a[401]));
-    let n5396 = a8_8 * f8_8_4_unscaled;
-    store(&a[1121], n5396.store());
-    let a8_9 = L::load(cpu, load(&a[402]));
-    let n5414 = a8_9 * f8_9_5_unscaled;
-    store(&a[1122], n5414.store());
+    let v5_t1 = L::load(cpu, load(&a[777]));
+    let v5_1 = -v5_t1;
+    let w5_0 = L::load(cpu, load(&a[867]));
+    let v5_0 = L::load(cpu, load(&a[778]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[976], ebar5_0.store());
+    let w5_1_neg = L::load(cpu, load(&a[866]));
+    let ebar5_1 = v5_t1 - w5_1_neg;
+    store(&a[977], ebar5_1.store());
+    let w5_2 = L::load(cpu, load(&a[868]));
+    let v5_2 = L::load(cpu, load(&a[779]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[978], ebar5_2.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[979], f5_1_t2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    let f5_1_t8 = w5_1_neg * f5_1_t3;
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    let f5_1_t11 = w5_1_neg * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    let f5_1_2 = f5_1_t11 - f5_1_t12;
+    let wd5_0 = L::load(cpu, load(&a[883]));
+    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
+    let p5_1 = L::load(cpu, load(&a[164]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
+    store(&a[546], adot5_1.store());
+    let f5_2_0 = f5_1_t8 - f5_1_t7;
+    let wd5_1_neg = L::load(cpu, load(&a[882]));
+    let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
+    let adot5_2_t1 = ebar5_0 * f5_2_0;
+    let p5_2 = L::load(cpu, load(&a[165]));
+    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
+    store(&a[547], adot5_2.store());
+    let wd5_2 = L::load(cpu, load(&a[884]));
+    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
+    let p5_3 = L::load(cpu, load(&a[166]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
+    store(&a[548], adot5_3.store());
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    store(&a[980], f5_4_t2.store());
+    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
+    store(&a[981], f5_7_5.store());
+    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
+    store(&a[982], f5_4_1.store());
+    let n1796 = ebar5_1 * f5_4_1;
+    store(&a[983], n1796.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    store(&a[984], f5_5_t1.store());
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    store(&a[985], f5_5_0.store());
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
+    store(&a[986], f5_5_2.store());
+    let p5_5 = L::load(cpu, load(&a[168]));
+    let adot5_5 = p5_5
+        * (ebar5_2
+            .madd(
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
+    store(&a[550], adot5_5.store());
+    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
+    store(&a[987], f5_6_1.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
+    store(&a[988], f5_6_2.store());
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    store(&a[989], f5_8_4_unscaled.store());
+    let a5_2 = L::load(cpu, load(&a[353]));
+    let a5_1 = L::load(cpu, load(&a[352]));
+    let a5_3 = L::load(cpu, load(&a[354]));
+    let n5774 = a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2));
+    store(&a[990], n5774.store());
+    let a5_4 = L::load(cpu, load(&a[355]));
+    let a5_5 = L::load(cpu, load(&a[356]));
+    let n5787 = a5_5
+        .madd(f5_5_0, (-a5_4).madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0)));
+    store(&a[991], n5787.store());
+    let a5_6 = L::load(cpu, load(&a[357]));
+    let n5796 = a5_6
+        .madd(
+            f5_6_1,
+            L::c(cpu, 2.0)
+                .madd(
+                    a5_5 * f5_5_1_unscaled,
+                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
+                ),
+        );
+    store(&a[992], n5796.store());
+    let a5_7 = L::load(cpu, load(&a[358]));
+    let a5_8 = L::load(cpu, load(&a[359]));
+    let n5819 = a5_8.madd(f5_4_1, a5_7 * f5_7_5);
+    store(&a[993], n5819.store());
+    let a5_9 = L::load(cpu, load(&a[360]));
+    let n5832 = (-a5_9)
+        .madd(f5_5_2, (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0));
+    store(&a[994], n5832.store());
 }
-/// Task 17 `v_5,7..8+f_5^1,7..8,6^1..2,7^1+wd_6,8+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `v_6..9+X_8..9+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1521,79 +1110,44 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[818]));
-    let v5_4 = -v4_5;
-    let v5_3 = L::load(cpu, load(&a[976]));
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let v5_5 = L::load(cpu, load(&a[977]));
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[1136], f5_1_t6.store());
-    let w5_2 = L::load(cpu, load(&a[792]));
-    let w5_0 = L::load(cpu, load(&a[791]));
-    let n1868 = (-L::c(cpu, 2.0))
-        .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4));
-    store(&a[1137], n1868.store());
-    let w5_1_neg = L::load(cpu, load(&a[732]));
-    let wd5_5 = L::load(cpu, load(&a[981]));
-    let f5_7_1 = (-L::c(cpu, 2.0))
-        .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
-    store(&a[1138], f5_7_1.store());
-    let wd5_3 = L::load(cpu, load(&a[980]));
-    let f5_8_2 = L::c(cpu, 2.0)
-        .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
-    store(&a[1139], f5_8_2.store());
-    let wd6_t3 = L::load(cpu, load(&a[985]));
-    let X6_01 = L::load(cpu, load(&a[793]));
-    let wd6_0 = L::load(cpu, load(&a[835]));
-    let wd6_t4 = L::load(cpu, load(&a[986]));
-    let X6_00 = L::load(cpu, load(&a[794]));
-    let wd6_5 = X6_00.madd(wd6_t4, X6_01.madd(wd6_t3, L::c(cpu, 0.1) * wd6_0));
-    store(&a[1140], wd6_5.store());
-    let w6_2 = L::load(cpu, load(&a[800]));
-    let f6_1_t2 = L::load(cpu, load(&a[838]));
-    let f6_1_t6 = w6_2 * f6_1_t2;
-    store(&a[1141], f6_1_t6.store());
-    let w6_1 = L::load(cpu, load(&a[798]));
-    let f6_1_t3 = L::load(cpu, load(&a[839]));
-    let f6_1_t7 = w6_1 * f6_1_t3;
-    store(&a[1142], f6_1_t7.store());
-    let n2141 = f5_1_t6 * w6_2;
-    store(&a[1143], n2141.store());
-    let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
-    store(&a[1144], f6_1_0.store());
-    let f6_3_0 = f6_1_t6 + f6_1_t7;
-    store(&a[1145], f6_3_0.store());
-    let v7_2 = L::load(cpu, load(&a[1012]));
-    let X7_00 = L::load(cpu, load(&a[993]));
-    let v6_3 = L::load(cpu, load(&a[984]));
-    let X7_01 = L::load(cpu, load(&a[992]));
-    let v7_3 = v5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(v7_2, v6_3 * X7_00));
-    store(&a[1146], v7_3.store());
-    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let w7_2 = L::load(cpu, load(&a[1014]));
-    let n2552 = w7_2 * f7_1_t4;
-    store(&a[1147], n2552.store());
-    let w7_1 = L::load(cpu, load(&a[801]));
-    let n2561 = w7_1 * f7_1_t4;
-    store(&a[1148], n2561.store());
-    let X8_00 = L::load(cpu, load(&a[1017]));
-    let n2837 = v7_3 * X8_00;
-    store(&a[1149], n2837.store());
-    let v8_2 = L::load(cpu, load(&a[1018]));
-    let X8_01 = L::load(cpu, load(&a[1016]));
-    let n2843 = (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2);
-    store(&a[1150], n2843.store());
-    let qdr8 = L::load(cpu, load(&a[1008]));
-    let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
-    store(&a[1151], wd8_t4.store());
-    let a6_2 = L::load(cpu, load(&a[363]));
-    let a6_1 = L::load(cpu, load(&a[362]));
-    let a6_3 = L::load(cpu, load(&a[364]));
-    let n5594 = a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0));
-    store(&a[1152], n5594.store());
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let v5_0 = L::load(cpu, load(&a[778]));
+    let X6_01 = L::load(cpu, load(&a[816]));
+    let v5_t1 = L::load(cpu, load(&a[777]));
+    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
+    store(&a[1008], v6_0.store());
+    let v6_2 = v5_t1.madd(X6_00, v5_0 * X6_01);
+    store(&a[1009], v6_2.store());
+    let qd7 = L::load(cpu, load(&a[50]));
+    let v7_1 = qd7 + v6_2;
+    store(&a[1010], v7_1.store());
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let X7_01 = L::load(cpu, load(&a[832]));
+    let v6_1 = L::load(cpu, load(&a[781]));
+    let v7_0 = v6_1.madd(X7_01, v6_0 * X7_00);
+    store(&a[1011], v7_0.store());
+    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
+    store(&a[1012], f7_1_t1.store());
+    let q8 = L::load(cpu, load(&a[49]));
+    let sincos_q8 = q8.sin_cos();
+    let X8_01 = sincos_q8.0;
+    store(&a[1013], X8_01.store());
+    let X8_00 = sincos_q8.1;
+    store(&a[1014], X8_00.store());
+    let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
+    store(&a[1015], v8_0.store());
+    let v8_1 = (-v7_0).madd(X8_01, v7_1 * X8_00);
+    store(&a[1016], v8_1.store());
+    let q9 = L::load(cpu, load(&a[64]));
+    let sincos_q9 = q9.sin_cos();
+    let X9_01 = sincos_q9.0;
+    store(&a[1017], X9_01.store());
+    let X9_00 = sincos_q9.1;
+    store(&a[1018], X9_00.store());
+    let v9_0 = v8_1.madd(X9_01, v8_0 * X9_00);
+    store(&a[1019], v9_0.store());
 }
-/// Task 18 `f_4^1..8,5^7+adot_4^1..4,8+F_4+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `qdr_7,10+w_7..10+v_9..10+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1608,109 +1162,62 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[730]));
-    let v4_0 = L::load(cpu, load(&a[743]));
-    let ebar4_0 = w4_0 - v4_0;
-    store(&a[1168], ebar4_0.store());
-    let f4_1_t8 = L::load(cpu, load(&a[774]));
-    let f4_1_t9 = L::load(cpu, load(&a[775]));
-    let f4_1_1 = f4_1_t8 + f4_1_t9;
-    let f4_1_t10 = L::load(cpu, load(&a[776]));
-    let f4_1_t11 = L::load(cpu, load(&a[777]));
-    let f4_2_2 = f4_1_t10 + f4_1_t11;
-    store(&a[1169], f4_2_2.store());
-    let ebar4_1 = L::load(cpu, load(&a[746]));
-    let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let f4_1_0 = L::load(cpu, load(&a[778]));
-    let n1344 = ebar4_0.madd(f4_1_0, adot4_1_t1);
-    store(&a[1170], n1344.store());
-    let wd4_1 = L::load(cpu, load(&a[821]));
-    let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
-    let f4_3_0 = L::load(cpu, load(&a[779]));
-    let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let n1356 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
-    store(&a[1171], n1356.store());
-    let wd4_2 = L::load(cpu, load(&a[769]));
-    let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
-    let p4_3 = L::load(cpu, load(&a[144]));
-    let ebar4_2 = L::load(cpu, load(&a[770]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[526], adot4_3.store());
-    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
-    store(&a[1172], f4_4_0.store());
-    let wd4_0 = L::load(cpu, load(&a[768]));
-    let f4_1_t7 = L::load(cpu, load(&a[773]));
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
-    store(&a[1173], f4_4_1.store());
-    let p4_4 = L::load(cpu, load(&a[145]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[947]));
-    let adot4_4 = p4_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[527], adot4_4.store());
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
-    store(&a[1174], f4_5_0.store());
-    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
-    store(&a[1175], f4_6_1.store());
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
-    store(&a[1176], f4_6_2.store());
-    let n1444 = L::load(cpu, load(&a[950]));
-    let wd4_5 = L::load(cpu, load(&a[871]));
-    let f4_7_1 = n1444 - wd4_5;
-    store(&a[1177], f4_7_1.store());
-    let n1492 = L::load(cpu, load(&a[954]));
-    let wd4_3 = L::load(cpu, load(&a[870]));
-    let f4_8_2 = n1492 - wd4_3;
-    store(&a[1178], f4_8_2.store());
-    let n1501 = (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2);
-    store(&a[1179], n1501.store());
-    let n1868 = L::load(cpu, load(&a[1137]));
-    let f5_7_2 = n1868 - wd4_5;
-    store(&a[1180], f5_7_2.store());
-    let a4_2 = L::load(cpu, load(&a[331]));
-    let a4_1 = L::load(cpu, load(&a[330]));
-    let a4_3 = L::load(cpu, load(&a[332]));
-    let n5834 = (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1));
-    store(&a[1181], n5834.store());
-    let a4_4 = L::load(cpu, load(&a[333]));
-    let n5842 = L::c(cpu, 2.0)
-        .madd(
-            a4_4 * f4_4_2_unscaled,
-            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
-        );
-    store(&a[1182], n5842.store());
-    let n5850 = L::load(cpu, load(&a[956]));
-    let a4_5 = L::load(cpu, load(&a[334]));
-    let a4_8 = L::load(cpu, load(&a[337]));
-    let n5874 = (-a4_8)
-        .madd(
-            f4_7_1,
-            L::c(cpu, 2.0)
-                .madd(
-                    n5850,
-                    a4_5
-                        .madd(
-                            f4_5_0,
-                            a4_4
-                                .madd(
-                                    f4_4_0,
-                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1183], n5874.store());
-    let n5889 = L::load(cpu, load(&a[958]));
-    let a4_7 = L::load(cpu, load(&a[336]));
-    let a4_10 = L::load(cpu, load(&a[339]));
-    let n5904 = (-a4_10)
-        .madd(
-            f4_7_1,
-            (-L::c(cpu, 2.0)).madd(n5889, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
-        );
-    store(&a[1184], n5904.store());
+    let qd_d7 = L::load(cpu, load(&a[54]));
+    let q_d7 = L::load(cpu, load(&a[52]));
+    let q7 = L::load(cpu, load(&a[48]));
+    let lambda7 = L::load(cpu, load(&a[192]));
+    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    store(&a[1024], qdr7.store());
+    let qd_d10 = L::load(cpu, load(&a[71]));
+    let q_d10 = L::load(cpu, load(&a[69]));
+    let q10 = L::load(cpu, load(&a[65]));
+    let lambda10 = L::load(cpu, load(&a[225]));
+    let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
+    store(&a[1025], qdr10.store());
+    let qd10 = L::load(cpu, load(&a[67]));
+    let s10 = qd10 - qdr10;
+    store(&a[1026], s10.store());
+    let w6_2 = L::load(cpu, load(&a[871]));
+    let w7_1 = qdr7 + w6_2;
+    store(&a[1027], w7_1.store());
+    let X8_00 = L::load(cpu, load(&a[1014]));
+    let w7_0 = L::load(cpu, load(&a[872]));
+    let X8_01 = L::load(cpu, load(&a[1013]));
+    let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
+    store(&a[1028], w8_0.store());
+    let w8_1 = (-w7_0).madd(X8_01, w7_1 * X8_00);
+    store(&a[1029], w8_1.store());
+    let X9_00 = L::load(cpu, load(&a[1018]));
+    let v8_1 = L::load(cpu, load(&a[1016]));
+    let X9_01 = L::load(cpu, load(&a[1017]));
+    let v8_0 = L::load(cpu, load(&a[1015]));
+    let v9_2 = (-v8_0).madd(X9_01, v8_1 * X9_00);
+    store(&a[1030], v9_2.store());
+    let n3252 = L::c(cpu, 0.15005) * v9_2;
+    store(&a[1031], n3252.store());
+    let w9_0 = w8_1.madd(X9_01, w8_0 * X9_00);
+    store(&a[1032], w9_0.store());
+    let w9_2 = (-w8_0).madd(X9_01, w8_1 * X9_00);
+    store(&a[1033], w9_2.store());
+    let v9_0 = L::load(cpu, load(&a[1019]));
+    let ebar9_0 = w9_0 - v9_0;
+    store(&a[1034], ebar9_0.store());
+    let ebar9_2 = w9_2 - v9_2;
+    store(&a[1035], ebar9_2.store());
+    let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
+    store(&a[1036], f9_1_t3.store());
+    let v10_1 = qd10 + v9_2;
+    store(&a[1037], v10_1.store());
+    let w10_1 = qdr10 + w9_2;
+    store(&a[1038], w10_1.store());
+    let ebar10_1 = w10_1 - v10_1;
+    store(&a[1039], ebar10_1.store());
+    let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
+    store(&a[1040], f10_1_t2.store());
+    let f10_4_t1 = w10_1 * f10_1_t2;
+    store(&a[1041], f10_4_t1.store());
 }
-/// Task 19 `adot_3^1,4,6..9,4^8,10+F_3+…`: 100 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `qdr_8..9+v_7..9+w_7..9+f_7^1,5,9^1+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1725,169 +1232,63 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_3 = L::load(cpu, load(&a[816]));
-    let v3_3 = L::load(cpu, load(&a[755]));
-    let ebar3_3 = w3_3 - v3_3;
-    store(&a[1200], ebar3_3.store());
-    let w3_4 = L::load(cpu, load(&a[757]));
-    let v3_4 = L::load(cpu, load(&a[756]));
-    let ebar3_4 = w3_4 - v3_4;
-    store(&a[1201], ebar3_4.store());
-    let wd3_0 = L::load(cpu, load(&a[759]));
-    let n891 = L::load(cpu, load(&a[867]));
-    let f3_1_0 = wd3_0 - n891;
-    let ebar3_0 = L::load(cpu, load(&a[928]));
-    let adot3_1_t1 = L::load(cpu, load(&a[932]));
-    let n933 = ebar3_0.madd(f3_1_0, adot3_1_t1);
-    store(&a[1202], n933.store());
-    let f3_1_t8 = L::load(cpu, load(&a[866]));
-    let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
-    let p3_4 = L::load(cpu, load(&a[135]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[934]));
-    let ebar3_2 = L::load(cpu, load(&a[930]));
-    let f3_7_5 = L::load(cpu, load(&a[935]));
-    let ebar3_1 = L::load(cpu, load(&a[929]));
-    let adot3_4 = p3_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
-    store(&a[517], adot3_4.store());
-    let wd3_2 = L::load(cpu, load(&a[760]));
-    let f3_1_t11 = L::load(cpu, load(&a[764]));
-    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
-    let p3_6 = L::load(cpu, load(&a[137]));
-    let f3_6_2 = L::load(cpu, load(&a[939]));
-    let f3_6_0_unscaled = L::load(cpu, load(&a[938]));
-    let adot3_6 = p3_6
-        * (ebar3_2
-            .madd(
-                f3_6_2,
-                (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
-            ));
-    store(&a[519], adot3_6.store());
-    let n1041 = L::load(cpu, load(&a[941]));
-    let wd3_5 = L::load(cpu, load(&a[861]));
-    let f3_7_1 = n1041 - wd3_5;
-    store(&a[1203], f3_7_1.store());
-    let wd3_4 = L::load(cpu, load(&a[860]));
-    let n1044 = L::load(cpu, load(&a[942]));
-    let f3_7_2 = wd3_4 + n1044;
-    store(&a[1204], f3_7_2.store());
-    let p3_7 = L::load(cpu, load(&a[138]));
-    let ebar3_5 = L::load(cpu, load(&a[862]));
-    let f3_5_0 = L::load(cpu, load(&a[936]));
-    let f3_7_3_unscaled = L::load(cpu, load(&a[940]));
-    let adot3_7 = p3_7
-        * (ebar3_5
-            .madd(
-                f3_7_5,
-                ebar3_4
-                    .madd(
-                        f3_5_0,
-                        L::c(cpu, 2.0)
-                            .madd(
-                                ebar3_3 * f3_7_3_unscaled,
-                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
-                            ),
-                    ),
-            ));
-    store(&a[520], adot3_7.store());
-    let n1083 = L::load(cpu, load(&a[944]));
-    let wd3_3 = L::load(cpu, load(&a[859]));
-    let f3_8_2 = n1083 - wd3_3;
-    store(&a[1205], f3_8_2.store());
-    let p3_8 = L::load(cpu, load(&a[139]));
-    let f3_8_4_unscaled = L::load(cpu, load(&a[943]));
-    let adot3_8 = p3_8
-        * (ebar3_5
-            .madd(
-                f3_4_1,
-                (-L::c(cpu, 2.0))
-                    .madd(
-                        ebar3_4 * f3_8_4_unscaled,
-                        (-ebar3_3)
-                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
-                    ),
-            ));
-    store(&a[521], adot3_8.store());
-    let n1132 = ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2);
-    store(&a[1206], n1132.store());
-    let n1447 = L::load(cpu, load(&a[951]));
-    let f4_7_2 = wd3_5 + n1447;
-    store(&a[1207], f4_7_2.store());
-    let n1501 = L::load(cpu, load(&a[1179]));
-    let f4_6_1 = L::load(cpu, load(&a[1175]));
-    let ebar4_3 = L::load(cpu, load(&a[946]));
-    let n1504 = (-ebar4_3).madd(f4_6_1, n1501);
-    store(&a[1208], n1504.store());
-    let f4_8_2 = L::load(cpu, load(&a[1178]));
-    let n1580 = (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2);
-    store(&a[1209], n1580.store());
-    let a3_6 = L::load(cpu, load(&a[325]));
-    let n5963 = L::load(cpu, load(&a[961]));
-    let a3_4 = L::load(cpu, load(&a[323]));
-    let n5952 = L::load(cpu, load(&a[959]));
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let n5983 = a3_7
-        .madd(
-            f3_7_1,
-            a3_6.madd(f3_6_1, L::c(cpu, 2.0).madd(n5963, a3_4.madd(f3_4_1, n5952))),
-        );
-    store(&a[1210], n5983.store());
-    let a3_8 = L::load(cpu, load(&a[327]));
-    let n5998 = a3_8.madd(f3_4_1, a3_7 * f3_7_5);
-    store(&a[1211], n5998.store());
-    let a3_5 = L::load(cpu, load(&a[324]));
-    let f3_2_0 = L::load(cpu, load(&a[868]));
-    let a3_3 = L::load(cpu, load(&a[322]));
-    let a3_2 = L::load(cpu, load(&a[321]));
-    let a3_1 = L::load(cpu, load(&a[320]));
-    let a3_9 = L::load(cpu, load(&a[328]));
-    let n6008 = (-a3_9)
-        .madd(
-            f3_7_2,
-            (-a3_8)
-                .madd(
-                    f3_7_1,
-                    (-L::c(cpu, 2.0))
-                        .madd(
-                            a3_6 * f3_6_0_unscaled,
-                            a3_5
-                                .madd(
-                                    f3_5_0,
-                                    (-a3_4)
-                                        .madd(
-                                            f3_7_5,
-                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1212], n6008.store());
-    let a3_10 = L::load(cpu, load(&a[329]));
-    let n6018 = (-a3_10)
-        .madd(
-            f3_8_2,
-            a3_9
-                .madd(
-                    f3_6_2,
-                    (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
-                ),
-        );
-    store(&a[1213], n6018.store());
-    let f3_5_2 = L::load(cpu, load(&a[869]));
-    let n6019 = a3_10
-        .madd(
-            f3_7_2,
-            (-a3_9)
-                .madd(
-                    f3_5_2,
-                    (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
-                ),
-        );
-    store(&a[1214], n6019.store());
+    let qd_d8 = L::load(cpu, load(&a[55]));
+    let q_d8 = L::load(cpu, load(&a[53]));
+    let q8 = L::load(cpu, load(&a[49]));
+    let lambda8 = L::load(cpu, load(&a[193]));
+    let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
+    store(&a[1056], qdr8.store());
+    let qd8 = L::load(cpu, load(&a[51]));
+    let s8 = qd8 - qdr8;
+    store(&a[1057], s8.store());
+    let qd_d9 = L::load(cpu, load(&a[70]));
+    let q_d9 = L::load(cpu, load(&a[68]));
+    let q9 = L::load(cpu, load(&a[64]));
+    let lambda9 = L::load(cpu, load(&a[224]));
+    let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
+    store(&a[1058], qdr9.store());
+    let qd9 = L::load(cpu, load(&a[66]));
+    let s9 = qd9 - qdr9;
+    store(&a[1059], s9.store());
+    let X7_01 = L::load(cpu, load(&a[832]));
+    let v6_0 = L::load(cpu, load(&a[1008]));
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let v6_1 = L::load(cpu, load(&a[781]));
+    let v7_2 = (-v6_1).madd(X7_00, v6_0 * X7_01);
+    store(&a[1060], v7_2.store());
+    let n2448 = L::load(cpu, load(&a[873]));
+    let w6_1 = L::load(cpu, load(&a[869]));
+    let w7_2 = (-w6_1).madd(X7_00, n2448);
+    store(&a[1061], w7_2.store());
+    let v7_1 = L::load(cpu, load(&a[1010]));
+    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
+    store(&a[1062], f7_1_t2.store());
+    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
+    store(&a[1063], f7_1_t3.store());
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    store(&a[1064], f7_5_t1.store());
+    let v8_2 = qd8 + v7_2;
+    store(&a[1065], v8_2.store());
+    let n2840 = L::c(cpu, 0.4318) * v8_2;
+    store(&a[1066], n2840.store());
+    let w8_2 = qdr8 + w7_2;
+    store(&a[1067], w8_2.store());
+    let n2862 = L::c(cpu, 0.4318) * w8_2;
+    store(&a[1068], n2862.store());
+    let v9_t1 = qd9 + v8_2;
+    store(&a[1069], v9_t1.store());
+    let v9_1 = -v9_t1;
+    let w9_1_neg = qdr9 + w8_2;
+    store(&a[1070], w9_1_neg.store());
+    let v9_0 = L::load(cpu, load(&a[1019]));
+    let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
+    store(&a[1071], f9_1_t1.store());
+    let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
+    store(&a[1072], f9_1_t2.store());
+    let f9_1_t11 = w9_1_neg * f9_1_t1;
+    store(&a[1073], f9_1_t11.store());
 }
-/// Task 20 `v_6..8+w_6..9+wd_6..7+f_6^1,7^1+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `w_4..6+wd_4..7+f_4^1,5,6^1..5+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1902,69 +1303,118 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_01 = L::load(cpu, load(&a[793]));
-    let v5_3 = L::load(cpu, load(&a[976]));
-    let n2030 = L::load(cpu, load(&a[833]));
-    let X6_00 = L::load(cpu, load(&a[794]));
-    let v4_5 = L::load(cpu, load(&a[818]));
-    let v6_5 = v4_5.madd(X6_00, v5_3.madd(X6_01, n2030));
-    store(&a[1216], v6_5.store());
-    let w6_2 = L::load(cpu, load(&a[800]));
-    let w5_3 = L::load(cpu, load(&a[978]));
-    let w4_5 = L::load(cpu, load(&a[820]));
+    let X4_01 = L::load(cpu, load(&a[770]));
+    let w3_3 = L::load(cpu, load(&a[901]));
+    let w4_0 = L::load(cpu, load(&a[859]));
+    let X4_00 = L::load(cpu, load(&a[771]));
+    let w3_4 = L::load(cpu, load(&a[748]));
+    let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
+    let wd4_t3 = L::load(cpu, load(&a[907]));
+    let wd4_0 = L::load(cpu, load(&a[802]));
+    let wd4_t4 = L::load(cpu, load(&a[908]));
+    let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
+    store(&a[1088], wd4_5.store());
+    let w4_1 = L::load(cpu, load(&a[858]));
+    let v4_1 = L::load(cpu, load(&a[772]));
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[1089], ebar4_1.store());
+    let w4_2 = L::load(cpu, load(&a[860]));
+    let v4_2 = L::load(cpu, load(&a[774]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[1090], ebar4_2.store());
+    let v4_5 = L::load(cpu, load(&a[800]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[1091], ebar4_5.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[1092], f4_1_t3.store());
+    let f4_1_t7 = w4_1 * f4_1_t3;
+    store(&a[1093], f4_1_t7.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[1094], f4_5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[776]));
+    let w4_3 = L::load(cpu, load(&a[906]));
+    let w5_2 = L::load(cpu, load(&a[868]));
+    let X5_01 = L::load(cpu, load(&a[775]));
+    let w3_5 = L::load(cpu, load(&a[852]));
+    let w5_3 = w3_5.madd(X5_01, w4_3.madd(X5_00, L::c(cpu, 0.1) * w5_2));
+    let wd5_t3 = L::load(cpu, load(&a[912]));
+    let wd5_2 = L::load(cpu, load(&a[884]));
+    let wd5_t4 = L::load(cpu, load(&a[913]));
+    let wd5_3 = X5_01.madd(wd5_t4, X5_00.madd(wd5_t3, L::c(cpu, 0.1) * wd5_2));
+    store(&a[1095], wd5_3.store());
+    let v5_3 = L::load(cpu, load(&a[880]));
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[1096], ebar5_3.store());
+    let w6_2 = L::load(cpu, load(&a[871]));
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let X6_01 = L::load(cpu, load(&a[816]));
     let w6_3 = (-w4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_2, w5_3 * X6_00));
-    store(&a[1217], w6_3.store());
-    let n2056 = L::load(cpu, load(&a[834]));
-    let w6_5 = w4_5.madd(X6_00, w5_3.madd(X6_01, n2056));
-    store(&a[1218], w6_5.store());
-    let wd6_2 = L::load(cpu, load(&a[836]));
-    let n2091 = L::load(cpu, load(&a[987]));
-    let wd6_t4 = L::load(cpu, load(&a[986]));
-    let wd6_3 = (-X6_01).madd(wd6_t4, (-L::c(cpu, 0.1)).madd(wd6_2, n2091));
-    store(&a[1219], wd6_3.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1220], f6_1_t5.store());
-    let X7_01 = L::load(cpu, load(&a[992]));
-    let v6_3 = L::load(cpu, load(&a[984]));
-    let v7_0 = L::load(cpu, load(&a[1011]));
-    let X7_00 = L::load(cpu, load(&a[993]));
-    let v5_5 = L::load(cpu, load(&a[977]));
-    let v7_5 = (-v5_5).madd(X7_00, v6_3.madd(X7_01, L::c(cpu, 0.2) * v7_0));
-    store(&a[1221], v7_5.store());
-    let w7_2 = L::load(cpu, load(&a[1014]));
-    let w5_5 = L::load(cpu, load(&a[979]));
-    let w7_3 = w5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(w7_2, w6_3 * X7_00));
-    store(&a[1222], w7_3.store());
-    let w7_0 = L::load(cpu, load(&a[1013]));
-    let w7_5 = (-w5_5).madd(X7_00, w6_3.madd(X7_01, L::c(cpu, 0.2) * w7_0));
-    store(&a[1223], w7_5.store());
-    let qdr7 = L::load(cpu, load(&a[786]));
+    store(&a[1097], w6_3.store());
+    let w6_0 = L::load(cpu, load(&a[870]));
+    let w6_5 = w4_5.madd(X6_00, w5_3.madd(X6_01, L::c(cpu, 0.1) * w6_0));
+    store(&a[1098], w6_5.store());
+    let qdr6 = L::load(cpu, load(&a[849]));
+    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
+    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
+    let wd6_2 = L::load(cpu, load(&a[888]));
+    let wd6_3 = (-X6_01).madd(wd6_t4, (-L::c(cpu, 0.1)).madd(wd6_2, X6_00 * wd6_t3));
+    store(&a[1099], wd6_3.store());
+    let wd6_0 = L::load(cpu, load(&a[887]));
+    let wd6_5 = X6_00.madd(wd6_t4, X6_01.madd(wd6_t3, L::c(cpu, 0.1) * wd6_0));
+    store(&a[1100], wd6_5.store());
+    let v6_0 = L::load(cpu, load(&a[1008]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1101], ebar6_0.store());
+    let w6_1 = L::load(cpu, load(&a[869]));
+    let v6_1 = L::load(cpu, load(&a[781]));
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[1102], ebar6_1.store());
+    let v6_2 = L::load(cpu, load(&a[1009]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1103], ebar6_2.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    let f6_1_t6 = w6_2 * f6_1_t2;
+    let f6_1_t7 = w6_1 * f6_1_t3;
+    let f6_1_t8 = w6_2 * f6_1_t1;
+    store(&a[1104], f6_1_t8.store());
+    let f6_1_t9 = w6_0 * f6_1_t3;
+    store(&a[1105], f6_1_t9.store());
+    let f6_1_t10 = w6_1 * f6_1_t1;
+    store(&a[1106], f6_1_t10.store());
+    let f6_1_t11 = w6_0 * f6_1_t2;
+    store(&a[1107], f6_1_t11.store());
+    let f6_2_2 = f6_1_t10 + f6_1_t11;
+    store(&a[1108], f6_2_2.store());
+    let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
+    store(&a[1109], f6_1_0.store());
+    let f6_3_0 = f6_1_t6 + f6_1_t7;
+    store(&a[1110], f6_3_0.store());
+    let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
+    store(&a[1111], f6_3_2.store());
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[1112], f6_4_t1.store());
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    store(&a[1113], f6_4_t2.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
+    store(&a[1114], f6_4_1.store());
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    store(&a[1115], f6_5_t1.store());
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
+    store(&a[1116], f6_5_2.store());
+    let v5_5 = L::load(cpu, load(&a[881]));
+    let qdr7 = L::load(cpu, load(&a[1024]));
     let wd7_t3 = qdr7.madd(v5_5, wd6_3);
-    store(&a[1224], wd7_t3.store());
-    let wd5_5 = L::load(cpu, load(&a[981]));
-    let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
-    store(&a[1225], wd7_t4.store());
-    let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    store(&a[1226], f7_1_t5.store());
-    let n2543 = f6_1_t5 * w7_2;
-    store(&a[1227], n2543.store());
-    let w7_1 = L::load(cpu, load(&a[801]));
-    let n2546 = w7_1 * f7_1_t5;
-    store(&a[1228], n2546.store());
-    let n2564 = f6_1_t5 * w7_0;
-    store(&a[1229], n2564.store());
-    let v8_1 = L::load(cpu, load(&a[1020]));
-    let v8_5 = (-L::c(cpu, 0.4318)).madd(v8_1, v7_5);
-    store(&a[1230], v8_5.store());
-    let w8_1 = L::load(cpu, load(&a[1023]));
-    let w8_5 = (-L::c(cpu, 0.4318)).madd(w8_1, w7_5);
-    let ebar8_5 = w8_5 - v8_5;
-    store(&a[1231], ebar8_5.store());
-    let w9_2 = L::load(cpu, load(&a[1106]));
-    let w9_4 = L::c(cpu, 0.0203).madd(w9_2, -w8_5);
-    store(&a[1232], w9_4.store());
+    store(&a[1117], wd7_t3.store());
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let n2494 = X7_00 * wd7_t3;
+    store(&a[1118], n2494.store());
+    let a6_8 = L::load(cpu, load(&a[369]));
+    let n5687 = a6_8 * f6_4_1;
+    store(&a[1119], n5687.store());
 }
-/// Task 21 `f_6^1,3..9,7^1,7+adot_6^1..3,7^7+F_6+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `wd_7..9+f_7^4..5,8+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1979,111 +1429,49 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_0 = L::load(cpu, load(&a[799]));
-    let v6_0 = L::load(cpu, load(&a[796]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[1248], ebar6_0.store());
-    let w6_1 = L::load(cpu, load(&a[798]));
-    let v6_1 = L::load(cpu, load(&a[795]));
-    let ebar6_1 = w6_1 - v6_1;
-    store(&a[1249], ebar6_1.store());
-    let w6_2 = L::load(cpu, load(&a[800]));
-    let v6_2 = L::load(cpu, load(&a[797]));
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[1250], ebar6_2.store());
-    let f6_1_t10 = L::load(cpu, load(&a[841]));
-    let f6_1_t11 = L::load(cpu, load(&a[842]));
-    let f6_2_2 = f6_1_t10 + f6_1_t11;
-    store(&a[1251], f6_2_2.store());
-    let f6_1_1 = L::load(cpu, load(&a[1040]));
-    let adot6_1_t1 = ebar6_1 * f6_1_1;
-    store(&a[1252], adot6_1_t1.store());
-    let adot6_1_t2 = ebar6_2 * f6_2_2;
-    store(&a[1253], adot6_1_t2.store());
-    let f6_3_0 = L::load(cpu, load(&a[1145]));
-    let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[175]));
-    let f6_2_1 = L::load(cpu, load(&a[1041]));
-    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[557], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[836]));
-    let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
-    store(&a[1254], f6_3_2.store());
-    let p6_3 = L::load(cpu, load(&a[176]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[558], adot6_3.store());
-    let f6_1_t2 = L::load(cpu, load(&a[838]));
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1255], f6_4_t1.store());
-    let f6_1_t1 = L::load(cpu, load(&a[837]));
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1256], f6_4_t2.store());
-    let wd6_0 = L::load(cpu, load(&a[835]));
-    let f6_1_t7 = L::load(cpu, load(&a[1142]));
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
-    store(&a[1257], f6_4_1.store());
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
-    store(&a[1258], f6_5_0.store());
-    let f6_5_t1 = L::load(cpu, load(&a[843]));
-    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[1259], f6_6_0_unscaled.store());
-    let f6_1_t4 = L::load(cpu, load(&a[988]));
-    let f6_1_t5 = L::load(cpu, load(&a[1220]));
-    let n2274 = (-L::c(cpu, 2.0))
-        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_2 * f6_1_t4));
-    store(&a[1260], n2274.store());
-    let f5_1_t6 = L::load(cpu, load(&a[1136]));
-    let wd6_5 = L::load(cpu, load(&a[1140]));
-    let f6_7_1 = (-L::c(cpu, 2.0))
-        .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd6_5;
-    store(&a[1261], f6_7_1.store());
-    let n2141 = L::load(cpu, load(&a[1143]));
-    let wd6_3 = L::load(cpu, load(&a[1219]));
-    let f6_8_2 = (-L::c(cpu, 2.0)).madd(w6_1 * f6_1_t5, L::c(cpu, 2.0) * n2141) - wd6_3;
-    store(&a[1262], f6_8_2.store());
-    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[1263], f6_9_5_unscaled.store());
-    let w7_3 = L::load(cpu, load(&a[1222]));
-    let v7_3 = L::load(cpu, load(&a[1146]));
-    let ebar7_3 = w7_3 - v7_3;
-    store(&a[1264], ebar7_3.store());
-    let f7_1_t5 = L::load(cpu, load(&a[1226]));
-    let w7_0 = L::load(cpu, load(&a[1013]));
-    let n2552 = L::load(cpu, load(&a[1147]));
-    let f7_7_2 = wd6_5
-        + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * n2552));
-    store(&a[1265], f7_7_2.store());
-    let f7_7_3_unscaled = L::load(cpu, load(&a[1062]));
-    let n2685 = ebar7_3 * f7_7_3_unscaled;
-    store(&a[1266], n2685.store());
-    let a6_6 = L::load(cpu, load(&a[367]));
-    let a6_5 = L::load(cpu, load(&a[366]));
-    let f6_4_0 = L::load(cpu, load(&a[1042]));
-    let a6_4 = L::load(cpu, load(&a[365]));
-    let n5594 = L::load(cpu, load(&a[1152]));
-    let a6_8 = L::load(cpu, load(&a[369]));
-    let n5635 = (-a6_8)
-        .madd(
-            f6_7_1,
-            L::c(cpu, 2.0)
-                .madd(
-                    a6_6 * f6_6_0_unscaled,
-                    a6_5.madd(f6_5_0, a6_4.madd(f6_4_0, n5594)),
-                ),
-        );
-    store(&a[1267], n5635.store());
-    let a6_9 = L::load(cpu, load(&a[370]));
-    let a6_7 = L::load(cpu, load(&a[368]));
-    let a6_10 = L::load(cpu, load(&a[371]));
-    let n5665 = (-a6_10)
-        .madd(
-            f6_7_1,
-            (-L::c(cpu, 2.0))
-                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
-        );
-    store(&a[1268], n5665.store());
+    let wd6_0 = L::load(cpu, load(&a[887]));
+    let v6_1 = L::load(cpu, load(&a[781]));
+    let qdr7 = L::load(cpu, load(&a[1024]));
+    let wd7_t1 = qdr7.madd(v6_1, wd6_0);
+    store(&a[1120], wd7_t1.store());
+    let wd6_1 = L::load(cpu, load(&a[886]));
+    let v6_0 = L::load(cpu, load(&a[1008]));
+    let wd7_t2 = (-qdr7).madd(v6_0, wd6_1);
+    store(&a[1121], wd7_t2.store());
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let X7_01 = L::load(cpu, load(&a[832]));
+    let wd7_0 = X7_01.madd(wd7_t2, X7_00 * wd7_t1);
+    store(&a[1122], wd7_0.store());
+    let w7_0 = L::load(cpu, load(&a[872]));
+    let f7_1_t1 = L::load(cpu, load(&a[1012]));
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    store(&a[1123], f7_4_t2.store());
+    let f7_5_t1 = L::load(cpu, load(&a[1064]));
+    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
+    store(&a[1124], f7_5_1_unscaled.store());
+    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
+    store(&a[1125], f7_8_4_unscaled.store());
+    let v7_1 = L::load(cpu, load(&a[1010]));
+    let qdr8 = L::load(cpu, load(&a[1056]));
+    let wd8_t1 = qdr8.madd(v7_1, wd7_0);
+    let wd7_1 = L::load(cpu, load(&a[889]));
+    let v7_0 = L::load(cpu, load(&a[1011]));
+    let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
+    let X8_00 = L::load(cpu, load(&a[1014]));
+    let X8_01 = L::load(cpu, load(&a[1013]));
+    let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
+    store(&a[1126], wd8_0.store());
+    let wd8_1 = (-X8_01).madd(wd8_t1, X8_00 * wd8_t2);
+    store(&a[1127], wd8_1.store());
+    let v8_0 = L::load(cpu, load(&a[1015]));
+    let qdr9 = L::load(cpu, load(&a[1058]));
+    let wd9_t2 = (-qdr9).madd(v8_0, wd8_1);
+    store(&a[1128], wd9_t2.store());
+    let a7_5 = L::load(cpu, load(&a[388]));
+    let n5532 = a7_5 * f7_5_1_unscaled;
+    store(&a[1129], n5532.store());
 }
-/// Task 22 `f_5^1..9,6^7+adot_5^1..3,5,8+F_5..6+…`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `f_8^1..2,4..6+adot_8^1..4+F_8+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2098,131 +1486,64 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[820]));
-    let v4_5 = L::load(cpu, load(&a[818]));
-    let ebar4_5 = w4_5 - v4_5;
-    store(&a[1280], ebar4_5.store());
-    let w5_0 = L::load(cpu, load(&a[791]));
-    let v5_0 = L::load(cpu, load(&a[789]));
-    let ebar5_0 = w5_0 - v5_0;
-    store(&a[1281], ebar5_0.store());
-    let v5_t1 = L::load(cpu, load(&a[747]));
-    let w5_1_neg = L::load(cpu, load(&a[732]));
-    let ebar5_1 = v5_t1 - w5_1_neg;
-    store(&a[1282], ebar5_1.store());
-    let w5_2 = L::load(cpu, load(&a[792]));
-    let v5_2 = L::load(cpu, load(&a[790]));
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[1283], ebar5_2.store());
-    let v5_1 = L::load(cpu, load(&a[748]));
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let f5_1_t7 = w5_2 * f5_1_t2;
-    let f5_1_t12 = w5_0 * f5_1_t2;
-    let f5_1_t11 = L::load(cpu, load(&a[831]));
-    let f5_1_2 = f5_1_t11 - f5_1_t12;
-    store(&a[1284], f5_1_2.store());
-    let wd5_0 = L::load(cpu, load(&a[823]));
-    let f5_1_t8 = L::load(cpu, load(&a[827]));
-    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
-    store(&a[1285], f5_1_0.store());
-    let f5_1_1 = L::load(cpu, load(&a[832]));
-    let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let n1758 = ebar5_0.madd(f5_1_0, adot5_1_t1);
-    store(&a[1286], n1758.store());
-    let adot5_1_t2 = ebar5_2 * f5_1_2;
-    store(&a[1287], adot5_1_t2.store());
-    let f5_2_0 = f5_1_t8 - f5_1_t7;
-    store(&a[1288], f5_2_0.store());
-    let n1718 = L::load(cpu, load(&a[830]));
-    let wd5_1_neg = L::load(cpu, load(&a[822]));
-    let f5_2_1 = n1718 - wd5_1_neg;
-    let adot5_2_t1 = ebar5_0 * f5_2_0;
-    let n1768 = ebar5_1.madd(f5_2_1, adot5_2_t1);
-    store(&a[1289], n1768.store());
-    let wd5_2 = L::load(cpu, load(&a[824]));
-    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
-    store(&a[1290], f5_3_2.store());
-    let p5_3 = L::load(cpu, load(&a[166]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
-    store(&a[548], adot5_3.store());
-    let f5_4_t1 = w5_1_neg * f5_1_t2;
-    let f5_1_t1 = L::load(cpu, load(&a[825]));
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[1291], f5_4_2_unscaled.store());
-    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    store(&a[1292], f5_4_1.store());
-    let f5_1_t3 = L::load(cpu, load(&a[826]));
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
-    store(&a[1293], f5_5_0.store());
-    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    store(&a[1294], f5_5_2.store());
-    let n1812 = ebar5_1 * f5_5_1_unscaled;
-    store(&a[1295], n1812.store());
-    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[1296], f5_6_0_unscaled.store());
-    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
-    store(&a[1297], f5_6_1.store());
-    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[1298], f5_7_3_unscaled.store());
-    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    let f5_8_2 = L::load(cpu, load(&a[1139]));
-    let f5_7_1 = L::load(cpu, load(&a[1138]));
-    let n1919 = (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2);
-    store(&a[1299], n1919.store());
-    let n1923 = ebar4_5 * f5_8_4_unscaled;
-    store(&a[1300], n1923.store());
-    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
-    store(&a[1301], f5_9_5_unscaled.store());
-    let wd5_5 = L::load(cpu, load(&a[981]));
-    let n2274 = L::load(cpu, load(&a[1260]));
-    let f6_7_2 = wd5_5 + n2274;
-    store(&a[1302], f6_7_2.store());
-    let n5635 = L::load(cpu, load(&a[1267]));
-    let a6_9 = L::load(cpu, load(&a[370]));
-    let n5652 = (-a6_9).madd(f6_7_2, n5635);
-    store(&a[1303], n5652.store());
-    let a5_6 = L::load(cpu, load(&a[357]));
-    let n5730 = a5_6 * f5_6_0_unscaled;
-    store(&a[1304], n5730.store());
-    let a5_7 = L::load(cpu, load(&a[358]));
-    let n5742 = a5_7 * f5_5_0;
-    store(&a[1305], n5742.store());
-    let a5_5 = L::load(cpu, load(&a[356]));
-    let a5_4 = L::load(cpu, load(&a[355]));
-    let a5_3 = L::load(cpu, load(&a[354]));
-    let a5_2 = L::load(cpu, load(&a[353]));
-    let a5_1 = L::load(cpu, load(&a[352]));
-    let n5744 = a5_7
-        .madd(
-            f5_7_1,
-            a5_6
-                .madd(
-                    f5_6_1,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            a5_5 * f5_5_1_unscaled,
-                            a5_4
-                                .madd(
-                                    f5_4_1,
-                                    (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1306], n5744.store());
-    let a5_8 = L::load(cpu, load(&a[359]));
-    let n5751 = a5_8 * f5_8_4_unscaled;
-    store(&a[1307], n5751.store());
-    let n5756 = (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled));
-    store(&a[1308], n5756.store());
-    let a5_9 = L::load(cpu, load(&a[360]));
-    let n5767 = a5_9 * f5_9_5_unscaled;
-    store(&a[1309], n5767.store());
+    let w8_0 = L::load(cpu, load(&a[1028]));
+    let v8_0 = L::load(cpu, load(&a[1015]));
+    let ebar8_0 = w8_0 - v8_0;
+    store(&a[1136], ebar8_0.store());
+    let w8_1 = L::load(cpu, load(&a[1029]));
+    let v8_1 = L::load(cpu, load(&a[1016]));
+    let ebar8_1 = w8_1 - v8_1;
+    store(&a[1137], ebar8_1.store());
+    let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
+    store(&a[1138], f8_1_t1.store());
+    let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
+    store(&a[1139], f8_1_t2.store());
+    let v8_2 = L::load(cpu, load(&a[1065]));
+    let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
+    store(&a[1140], f8_1_t3.store());
+    let w8_2 = L::load(cpu, load(&a[1067]));
+    let f8_1_t7 = w8_2 * f8_1_t2;
+    let f8_1_t8 = w8_1 * f8_1_t3;
+    let f8_1_t9 = w8_2 * f8_1_t1;
+    let f8_1_t10 = w8_0 * f8_1_t3;
+    let f8_1_1 = f8_1_t9 + f8_1_t10;
+    let wd8_0 = L::load(cpu, load(&a[1126]));
+    let f8_1_0 = wd8_0 + (f8_1_t8 - f8_1_t7);
+    let adot8_1_t1 = ebar8_1 * f8_1_1;
+    let n2980 = ebar8_0.madd(f8_1_0, adot8_1_t1);
+    store(&a[1141], n2980.store());
+    let f8_3_0 = f8_1_t7 + f8_1_t8;
+    let wd8_1 = L::load(cpu, load(&a[1127]));
+    let f8_2_1 = wd8_1 + (f8_1_t9 - f8_1_t10);
+    let adot8_2_t1 = ebar8_0 * f8_3_0;
+    let n2992 = ebar8_1.madd(f8_2_1, -adot8_2_t1);
+    store(&a[1142], n2992.store());
+    let n2999 = adot8_2_t1 - adot8_1_t1;
+    store(&a[1143], n2999.store());
+    let f8_4_0 = (-L::c(cpu, 2.0)).madd(f8_1_t10, wd8_1);
+    store(&a[1144], f8_4_0.store());
+    let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t8, wd8_0);
+    store(&a[1145], f8_4_1.store());
+    let n3015 = ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0);
+    store(&a[1146], n3015.store());
+    let f8_5_2 = (-L::c(cpu, 2.0)).madd(f8_1_t7, wd8_0);
+    store(&a[1147], f8_5_2.store());
+    let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_1);
+    store(&a[1148], f8_6_2.store());
+    let a8_3 = L::load(cpu, load(&a[396]));
+    let a8_2 = L::load(cpu, load(&a[395]));
+    let a8_1 = L::load(cpu, load(&a[394]));
+    let a8_4 = L::load(cpu, load(&a[397]));
+    let n5402 = a8_4.madd(f8_4_0, (-f8_3_0).madd(a8_2 - a8_3, a8_1 * f8_1_0));
+    store(&a[1149], n5402.store());
+    let n5403 = a8_4.madd(f8_4_1, f8_1_1.madd(a8_1 - a8_3, a8_2 * f8_2_1));
+    store(&a[1150], n5403.store());
+    let a8_8 = L::load(cpu, load(&a[401]));
+    let a8_7 = L::load(cpu, load(&a[400]));
+    let n5443 = (-a8_7).madd(f8_4_0, a8_8 * f8_4_1);
+    store(&a[1151], n5443.store());
 }
-/// Task 23 `adot_3^1..2,5,9..10,4^8+F_3`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `v_9..10+X_10`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2237,68 +1558,22 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar3_2 = L::load(cpu, load(&a[930]));
-    let f3_1_2 = L::load(cpu, load(&a[931]));
-    let adot3_1_t2 = ebar3_2 * f3_1_2;
-    let p3_1 = L::load(cpu, load(&a[132]));
-    let n933 = L::load(cpu, load(&a[1202]));
-    let adot3_1 = p3_1 * (n933 + adot3_1_t2);
-    store(&a[514], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[133]));
-    let n943 = L::load(cpu, load(&a[933]));
-    let adot3_2 = p3_2 * (n943 - adot3_1_t2);
-    store(&a[515], adot3_2.store());
-    let p3_5 = L::load(cpu, load(&a[136]));
-    let f3_5_2 = L::load(cpu, load(&a[869]));
-    let n989 = L::load(cpu, load(&a[937]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n989));
-    store(&a[518], adot3_5.store());
-    let p3_9 = L::load(cpu, load(&a[140]));
-    let f3_9_5_unscaled = L::load(cpu, load(&a[945]));
-    let ebar3_5 = L::load(cpu, load(&a[862]));
-    let ebar3_4 = L::load(cpu, load(&a[1201]));
-    let n1132 = L::load(cpu, load(&a[1206]));
-    let f3_6_2 = L::load(cpu, load(&a[939]));
-    let ebar3_3 = L::load(cpu, load(&a[1200]));
-    let adot3_9 = p3_9
-        * (L::c(cpu, 2.0)
-            .madd(
-                ebar3_5 * f3_9_5_unscaled,
-                (-ebar3_4).madd(f3_5_2, ebar3_3.madd(f3_6_2, -n1132)),
-            ));
-    store(&a[522], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[141]));
-    let f3_7_1 = L::load(cpu, load(&a[1203]));
-    let f3_8_2 = L::load(cpu, load(&a[1205]));
-    let f3_7_2 = L::load(cpu, load(&a[1204]));
-    let adot3_10 = p3_10
-        * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[523], adot3_10.store());
-    let p4_8 = L::load(cpu, load(&a[149]));
-    let f4_4_1 = L::load(cpu, load(&a[1173]));
-    let ebar4_5 = L::load(cpu, load(&a[1280]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[953]));
-    let n1504 = L::load(cpu, load(&a[1208]));
-    let adot4_8 = p4_8
-        * (ebar4_5
-            .madd(f4_4_1, (-L::c(cpu, 2.0)).madd(ebar3_5 * f4_8_4_unscaled, n1504)));
-    store(&a[531], adot4_8.store());
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let a3_6 = L::load(cpu, load(&a[325]));
-    let a3_5 = L::load(cpu, load(&a[324]));
-    let n5961 = L::load(cpu, load(&a[960]));
-    let a3_8 = L::load(cpu, load(&a[327]));
-    let n5994 = a3_8
-        .madd(f3_8_2, a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, n5961))));
-    store(&a[1312], n5994.store());
-    let a3_9 = L::load(cpu, load(&a[328]));
-    let n5998 = L::load(cpu, load(&a[1211]));
-    let a3_10 = L::load(cpu, load(&a[329]));
-    let n6020 = (-a3_10)
-        .madd(f3_7_1, L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, n5998));
-    store(&a[1313], n6020.store());
+    let v9_t1 = L::load(cpu, load(&a[1069]));
+    let v9_0 = L::load(cpu, load(&a[1019]));
+    let n3267 = (-L::c(cpu, 0.15005)).madd(v9_0, L::c(cpu, 0.0203) * v9_t1);
+    store(&a[1152], n3267.store());
+    let q10 = L::load(cpu, load(&a[65]));
+    let sincos_q10 = q10.sin_cos();
+    let X10_01 = sincos_q10.0;
+    store(&a[1153], X10_01.store());
+    let X10_00 = sincos_q10.1;
+    store(&a[1154], X10_00.store());
+    let v10_0 = (-v9_t1).madd(X10_01, v9_0 * X10_00);
+    store(&a[1155], v10_0.store());
+    let v10_2 = v9_t1.madd(X10_00, v9_0 * X10_01);
+    store(&a[1156], v10_2.store());
 }
-/// Task 24 `adot_4^1..2,5..7,9+F_4+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `qddr_8..9+qdr_11+wd_7..10+w_10..11+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2313,125 +1588,60 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar4_2 = L::load(cpu, load(&a[770]));
-    let f4_2_2 = L::load(cpu, load(&a[1169]));
-    let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[142]));
-    let n1344 = L::load(cpu, load(&a[1170]));
-    let adot4_1 = p4_1 * (n1344 - adot4_1_t2);
-    store(&a[524], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[143]));
-    let n1356 = L::load(cpu, load(&a[1171]));
-    let adot4_2 = p4_2 * (adot4_1_t2 + n1356);
-    store(&a[525], adot4_2.store());
-    let wd4_0 = L::load(cpu, load(&a[768]));
-    let f4_1_t6 = L::load(cpu, load(&a[772]));
-    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
-    let p4_5 = L::load(cpu, load(&a[146]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[948]));
-    let ebar4_1 = L::load(cpu, load(&a[746]));
-    let f4_5_0 = L::load(cpu, load(&a[1174]));
-    let ebar4_0 = L::load(cpu, load(&a[1168]));
-    let adot4_5 = p4_5
-        * (ebar4_2
-            .madd(
-                f4_5_2,
-                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
-            ));
-    store(&a[528], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[147]));
-    let f4_6_2 = L::load(cpu, load(&a[1176]));
-    let f4_6_1 = L::load(cpu, load(&a[1175]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[949]));
-    let adot4_6 = p4_6
-        * (ebar4_2
-            .madd(
-                f4_6_2,
-                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
-            ));
-    store(&a[529], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[148]));
-    let f4_4_0 = L::load(cpu, load(&a[1172]));
-    let ebar4_5 = L::load(cpu, load(&a[1280]));
-    let ebar3_5 = L::load(cpu, load(&a[862]));
-    let n1456 = L::load(cpu, load(&a[952]));
-    let f4_7_2 = L::load(cpu, load(&a[1207]));
-    let f4_7_1 = L::load(cpu, load(&a[1177]));
-    let adot4_7 = p4_7
-        * ((-ebar4_5)
-            .madd(
-                f4_4_0,
-                ebar3_5
-                    .madd(
-                        f4_5_0,
-                        (-L::c(cpu, 2.0))
-                            .madd(n1456, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
-                    ),
-            ));
-    store(&a[530], adot4_7.store());
-    let p4_9 = L::load(cpu, load(&a[150]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[955]));
-    let f4_8_2 = L::load(cpu, load(&a[1178]));
-    let ebar4_3 = L::load(cpu, load(&a[946]));
-    let adot4_9 = p4_9
-        * ((-L::c(cpu, 2.0))
-            .madd(
-                ebar4_5 * f4_9_5_unscaled,
-                (-ebar3_5)
-                    .madd(
-                        f4_5_2,
-                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
-                    ),
-            ));
-    store(&a[532], adot4_9.store());
-    let a4_7 = L::load(cpu, load(&a[336]));
-    let a4_6 = L::load(cpu, load(&a[335]));
-    let a4_5 = L::load(cpu, load(&a[334]));
-    let n5842 = L::load(cpu, load(&a[1182]));
-    let a4_8 = L::load(cpu, load(&a[337]));
-    let n5875 = a4_8
-        .madd(f4_8_2, a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, n5842))));
-    store(&a[1328], n5875.store());
-    let n5874 = L::load(cpu, load(&a[1183]));
-    let a4_9 = L::load(cpu, load(&a[338]));
-    let n5891 = (-a4_9).madd(f4_7_2, n5874);
-    store(&a[1329], n5891.store());
-    let f4_4_1 = L::load(cpu, load(&a[1173]));
-    let a4_4 = L::load(cpu, load(&a[333]));
-    let n5834 = L::load(cpu, load(&a[1181]));
-    let n5892 = (-a4_9)
-        .madd(
-            f4_8_2,
-            a4_7
-                .madd(
-                    f4_7_1,
-                    a4_6
-                        .madd(
-                            f4_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(a4_5 * f4_5_1_unscaled, a4_4.madd(f4_4_1, n5834)),
-                        ),
-                ),
-        );
-    store(&a[1330], n5892.store());
-    let n5859 = L::load(cpu, load(&a[957]));
-    let a4_10 = L::load(cpu, load(&a[339]));
-    let n5902 = (-a4_10)
-        .madd(f4_8_2, a4_9.madd(f4_6_2, -(L::c(cpu, 2.0).madd(n5859, a4_8 * f4_6_1))));
-    store(&a[1331], n5902.store());
-    let f4_8_4_unscaled = L::load(cpu, load(&a[953]));
-    let n5903 = a4_10
-        .madd(
-            f4_7_2,
-            (-a4_9)
-                .madd(
-                    f4_5_2,
-                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
-                ),
-        );
-    store(&a[1332], n5903.store());
+    let qdd_d8 = L::load(cpu, load(&a[57]));
+    let qd_d8 = L::load(cpu, load(&a[55]));
+    let qd8 = L::load(cpu, load(&a[51]));
+    let lambda8 = L::load(cpu, load(&a[193]));
+    let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
+    let qdd_d9 = L::load(cpu, load(&a[72]));
+    let qd_d9 = L::load(cpu, load(&a[70]));
+    let qd9 = L::load(cpu, load(&a[66]));
+    let lambda9 = L::load(cpu, load(&a[224]));
+    let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
+    let qd_d11 = L::load(cpu, load(&a[86]));
+    let q_d11 = L::load(cpu, load(&a[84]));
+    let q11 = L::load(cpu, load(&a[80]));
+    let lambda11 = L::load(cpu, load(&a[256]));
+    let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
+    store(&a[1168], qdr11.store());
+    let wd7_t1 = L::load(cpu, load(&a[1120]));
+    let X7_01 = L::load(cpu, load(&a[832]));
+    let wd7_t2 = L::load(cpu, load(&a[1121]));
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let wd7_2 = (-X7_00).madd(wd7_t2, X7_01 * wd7_t1);
+    store(&a[1169], wd7_2.store());
+    let wd8_2 = qddr8 + wd7_2;
+    store(&a[1170], wd8_2.store());
+    let wd9_1_neg = qddr9 + wd8_2;
+    store(&a[1171], wd9_1_neg.store());
+    let w9_0 = L::load(cpu, load(&a[1032]));
+    let f9_1_t2 = L::load(cpu, load(&a[1072]));
+    let f9_1_t12 = w9_0 * f9_1_t2;
+    store(&a[1172], f9_1_t12.store());
+    let f9_1_t11 = L::load(cpu, load(&a[1073]));
+    let n3385 = f9_1_t11 + f9_1_t12;
+    store(&a[1173], n3385.store());
+    let f9_1_2 = f9_1_t11 - f9_1_t12;
+    store(&a[1174], f9_1_2.store());
+    let X10_01 = L::load(cpu, load(&a[1153]));
+    let X10_00 = L::load(cpu, load(&a[1154]));
+    let w9_1_neg = L::load(cpu, load(&a[1070]));
+    let w10_2 = w9_1_neg.madd(X10_00, w9_0 * X10_01);
+    store(&a[1175], w10_2.store());
+    let v9_0 = L::load(cpu, load(&a[1019]));
+    let qdr10 = L::load(cpu, load(&a[1025]));
+    let wd10_t2 = qdr10.madd(v9_0, wd9_1_neg);
+    store(&a[1176], wd10_t2.store());
+    let qd11 = L::load(cpu, load(&a[82]));
+    let v10_2 = L::load(cpu, load(&a[1156]));
+    let v11_t1 = qd11 + v10_2;
+    store(&a[1177], v11_t1.store());
+    let v11_1 = -v11_t1;
+    store(&a[1178], v11_1.store());
+    let w11_1_neg = qdr11 + w10_2;
+    store(&a[1179], w11_1_neg.store());
 }
-/// Task 25 `adot_5^1..2,4..10+F_5+…`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `w_10..11+X_11+v_11+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2446,40 +1656,1408 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = L::load(cpu, load(&a[164]));
-    let adot5_1_t2 = L::load(cpu, load(&a[1287]));
-    let n1758 = L::load(cpu, load(&a[1286]));
-    let adot5_1 = p5_1 * (n1758 + adot5_1_t2);
-    store(&a[546], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[165]));
-    let n1768 = L::load(cpu, load(&a[1289]));
-    let adot5_2 = p5_2 * (n1768 - adot5_1_t2);
-    store(&a[547], adot5_2.store());
-    let wd5_1_neg = L::load(cpu, load(&a[822]));
-    let f5_1_t10 = L::load(cpu, load(&a[829]));
-    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
+    let qd_d12 = L::load(cpu, load(&a[87]));
+    let q_d12 = L::load(cpu, load(&a[85]));
+    let q12 = L::load(cpu, load(&a[81]));
+    let lambda12 = L::load(cpu, load(&a[257]));
+    let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
+    store(&a[1184], qdr12.store());
+    let qd12 = L::load(cpu, load(&a[83]));
+    let s12 = qd12 - qdr12;
+    store(&a[1185], s12.store());
+    let X10_00 = L::load(cpu, load(&a[1154]));
+    let w9_0 = L::load(cpu, load(&a[1032]));
+    let X10_01 = L::load(cpu, load(&a[1153]));
+    let w9_1_neg = L::load(cpu, load(&a[1070]));
+    let w10_0 = (-w9_1_neg).madd(X10_01, w9_0 * X10_00);
+    store(&a[1186], w10_0.store());
+    let q11 = L::load(cpu, load(&a[80]));
+    let sincos_q11 = q11.sin_cos();
+    let X11_01 = sincos_q11.0;
+    store(&a[1187], X11_01.store());
+    let X11_00 = sincos_q11.1;
+    store(&a[1188], X11_00.store());
+    let v10_0 = L::load(cpu, load(&a[1155]));
+    let n4079 = v10_0 * X11_00;
+    store(&a[1189], n4079.store());
+    let v10_1 = L::load(cpu, load(&a[1037]));
+    let v11_2 = (-v10_0).madd(X11_01, v10_1 * X11_00);
+    store(&a[1190], v11_2.store());
+    let n4089 = L::c(cpu, 0.1) * v11_2;
+    store(&a[1191], n4089.store());
+    let w10_1 = L::load(cpu, load(&a[1038]));
+    let w11_0 = w10_1.madd(X11_01, w10_0 * X11_00);
+    store(&a[1192], w11_0.store());
+    let w11_2 = (-w10_0).madd(X11_01, w10_1 * X11_00);
+    store(&a[1193], w11_2.store());
+}
+/// Task 26 `qddr_10..11+wd_9..11+f_9^3,11^1,4..5,8+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_26_fma(a) };
+    }
+    task_26_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d10 = L::load(cpu, load(&a[73]));
+    let qd_d10 = L::load(cpu, load(&a[71]));
+    let qd10 = L::load(cpu, load(&a[67]));
+    let lambda10 = L::load(cpu, load(&a[225]));
+    let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
+    let qdd_d11 = L::load(cpu, load(&a[88]));
+    let qd_d11 = L::load(cpu, load(&a[86]));
+    let qd11 = L::load(cpu, load(&a[82]));
+    let lambda11 = L::load(cpu, load(&a[256]));
+    let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
+    let wd8_0 = L::load(cpu, load(&a[1126]));
+    let v8_1 = L::load(cpu, load(&a[1016]));
+    let qdr9 = L::load(cpu, load(&a[1058]));
+    let wd9_t1 = qdr9.madd(v8_1, wd8_0);
+    let X9_00 = L::load(cpu, load(&a[1018]));
+    let wd9_t2 = L::load(cpu, load(&a[1128]));
+    let X9_01 = L::load(cpu, load(&a[1017]));
+    let wd9_0 = X9_01.madd(wd9_t2, X9_00 * wd9_t1);
+    store(&a[1200], wd9_0.store());
+    let wd9_2 = (-X9_01).madd(wd9_t1, X9_00 * wd9_t2);
+    store(&a[1201], wd9_2.store());
+    let wd9_1_neg = L::load(cpu, load(&a[1171]));
+    let n3344 = (-L::c(cpu, 0.15005)).madd(wd9_0, L::c(cpu, 0.0203) * wd9_1_neg);
+    store(&a[1202], n3344.store());
+    let n3385 = L::load(cpu, load(&a[1173]));
+    let f9_3_2 = wd9_2 + n3385;
+    store(&a[1203], f9_3_2.store());
+    let wd10_1 = qddr10 + wd9_2;
+    store(&a[1204], wd10_1.store());
+    let v9_t1 = L::load(cpu, load(&a[1069]));
+    let qdr10 = L::load(cpu, load(&a[1025]));
+    let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
+    let X10_00 = L::load(cpu, load(&a[1154]));
+    let wd10_t2 = L::load(cpu, load(&a[1176]));
+    let X10_01 = L::load(cpu, load(&a[1153]));
+    let wd10_0 = (-X10_01).madd(wd10_t2, X10_00 * wd10_t1);
+    store(&a[1205], wd10_0.store());
+    let wd10_2 = X10_00.madd(wd10_t2, X10_01 * wd10_t1);
+    store(&a[1206], wd10_2.store());
+    let n3758 = L::c(cpu, 0.4318) * wd10_0;
+    store(&a[1207], n3758.store());
+    let n4079 = L::load(cpu, load(&a[1189]));
+    let X11_01 = L::load(cpu, load(&a[1187]));
+    let v10_1 = L::load(cpu, load(&a[1037]));
+    let v11_0 = v10_1.madd(X11_01, n4079);
+    store(&a[1208], v11_0.store());
+    let wd11_1_neg = qddr11 + wd10_2;
+    store(&a[1209], wd11_1_neg.store());
+    let qdr11 = L::load(cpu, load(&a[1168]));
+    let wd11_t1 = qdr11.madd(v10_1, wd10_0);
+    store(&a[1210], wd11_t1.store());
+    let v10_0 = L::load(cpu, load(&a[1155]));
+    let wd11_t2 = (-qdr11).madd(v10_0, wd10_1);
+    store(&a[1211], wd11_t2.store());
+    let X11_00 = L::load(cpu, load(&a[1188]));
+    let wd11_0 = X11_01.madd(wd11_t2, X11_00 * wd11_t1);
+    store(&a[1212], wd11_0.store());
+    let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
+    let v11_1 = L::load(cpu, load(&a[1178]));
+    let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
+    store(&a[1213], f11_1_t2.store());
+    let v11_2 = L::load(cpu, load(&a[1190]));
+    let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
+    let w11_2 = L::load(cpu, load(&a[1193]));
+    let f11_1_t7 = w11_2 * f11_1_t2;
+    store(&a[1214], f11_1_t7.store());
+    let w11_1_neg = L::load(cpu, load(&a[1179]));
+    let f11_1_t8 = w11_1_neg * f11_1_t3;
+    store(&a[1215], f11_1_t8.store());
+    let n4197 = f11_1_t7 + f11_1_t8;
+    store(&a[1216], n4197.store());
+    let f11_1_t9 = w11_2 * f11_1_t1;
+    store(&a[1217], f11_1_t9.store());
+    let w11_0 = L::load(cpu, load(&a[1192]));
+    let f11_1_t10 = w11_0 * f11_1_t3;
+    store(&a[1218], f11_1_t10.store());
+    let f11_1_t11 = w11_1_neg * f11_1_t1;
+    store(&a[1219], f11_1_t11.store());
+    let f11_1_t12 = w11_0 * f11_1_t2;
+    store(&a[1220], f11_1_t12.store());
+    let f11_4_t2 = w11_0 * f11_1_t1;
+    store(&a[1221], f11_4_t2.store());
+    let f11_5_t1 = w11_2 * f11_1_t3;
+    store(&a[1222], f11_5_t1.store());
+    let f11_5_1_unscaled = f11_5_t1 - f11_4_t2;
+    store(&a[1223], f11_5_1_unscaled.store());
+    let f11_8_4_unscaled = f11_4_t2 + f11_5_t1;
+    store(&a[1224], f11_8_4_unscaled.store());
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let n5043 = a11_8 * f11_8_4_unscaled;
+    store(&a[1225], n5043.store());
+    let a9_2 = L::load(cpu, load(&a[417]));
+    let a9_1 = L::load(cpu, load(&a[416]));
+    let f9_1_2 = L::load(cpu, load(&a[1174]));
+    let a9_3 = L::load(cpu, load(&a[418]));
+    let n5260 = a9_3.madd(f9_3_2, f9_1_2 * (a9_1 - a9_2));
+    store(&a[1226], n5260.store());
+}
+/// Task 27 `v_6..10+f_10^1,5+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_27_fma(a) };
+    }
+    task_27_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let wd5_t4 = L::load(cpu, load(&a[913]));
+    let X5_00 = L::load(cpu, load(&a[776]));
+    let wd5_0 = L::load(cpu, load(&a[883]));
+    let n1680 = L::load(cpu, load(&a[914]));
+    let wd5_5 = X5_00.madd(wd5_t4, -(L::c(cpu, 0.1).madd(wd5_0, n1680)));
+    store(&a[1232], wd5_5.store());
+    let v6_2 = L::load(cpu, load(&a[1009]));
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let v5_3 = L::load(cpu, load(&a[880]));
+    let X6_01 = L::load(cpu, load(&a[816]));
+    let v4_5 = L::load(cpu, load(&a[800]));
+    let v6_3 = (-v4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_2, v5_3 * X6_00));
+    store(&a[1233], v6_3.store());
+    let v6_0 = L::load(cpu, load(&a[1008]));
+    let v6_5 = v4_5.madd(X6_00, v5_3.madd(X6_01, L::c(cpu, 0.1) * v6_0));
+    store(&a[1234], v6_5.store());
+    let v7_2 = L::load(cpu, load(&a[1060]));
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let X7_01 = L::load(cpu, load(&a[832]));
+    let v5_5 = L::load(cpu, load(&a[881]));
+    let v7_3 = v5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(v7_2, v6_3 * X7_00));
+    store(&a[1235], v7_3.store());
+    let v7_0 = L::load(cpu, load(&a[1011]));
+    let v7_5 = (-v5_5).madd(X7_00, v6_3.madd(X7_01, L::c(cpu, 0.2) * v7_0));
+    store(&a[1236], v7_5.store());
+    let X8_00 = L::load(cpu, load(&a[1014]));
+    let X8_01 = L::load(cpu, load(&a[1013]));
+    let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
+    store(&a[1237], v8_3.store());
+    let n2840 = L::load(cpu, load(&a[1066]));
+    let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, n2840));
+    store(&a[1238], v8_4.store());
+    let v8_1 = L::load(cpu, load(&a[1016]));
+    let v8_5 = (-L::c(cpu, 0.4318)).madd(v8_1, v7_5);
+    store(&a[1239], v8_5.store());
+    let X9_00 = L::load(cpu, load(&a[1018]));
+    let n3252 = L::load(cpu, load(&a[1031]));
+    let X9_01 = L::load(cpu, load(&a[1017]));
+    let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, n3252));
+    store(&a[1240], v9_3.store());
+    let v9_2 = L::load(cpu, load(&a[1030]));
+    let v9_4 = L::c(cpu, 0.0203).madd(v9_2, -v8_5);
+    store(&a[1241], v9_4.store());
+    let v10_2 = L::load(cpu, load(&a[1156]));
+    let X10_00 = L::load(cpu, load(&a[1154]));
+    let X10_01 = L::load(cpu, load(&a[1153]));
+    let v10_3 = v9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_2, v9_3 * X10_00));
+    store(&a[1242], v10_3.store());
+    let v10_0 = L::load(cpu, load(&a[1155]));
+    let n3689 = L::c(cpu, 0.4318) * v10_0;
+    store(&a[1243], n3689.store());
+    let w10_2 = L::load(cpu, load(&a[1175]));
+    let ebar10_2 = w10_2 - v10_2;
+    store(&a[1244], ebar10_2.store());
+    let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
+    store(&a[1245], f10_1_t1.store());
+    let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
+    let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
+    store(&a[1246], f10_1_t4.store());
+    let w10_1 = L::load(cpu, load(&a[1038]));
+    let f10_1_t7 = w10_1 * f10_1_t3;
+    store(&a[1247], f10_1_t7.store());
+    let f10_1_t8 = w10_2 * f10_1_t1;
+    store(&a[1248], f10_1_t8.store());
+    let w10_0 = L::load(cpu, load(&a[1186]));
+    let f10_1_t9 = w10_0 * f10_1_t3;
+    store(&a[1249], f10_1_t9.store());
+    let f10_1_t10 = w10_1 * f10_1_t1;
+    store(&a[1250], f10_1_t10.store());
+    let f10_1_t2 = L::load(cpu, load(&a[1040]));
+    let f10_1_t11 = w10_0 * f10_1_t2;
+    store(&a[1251], f10_1_t11.store());
+    let n3795 = f10_1_t11 - f10_1_t10;
+    store(&a[1252], n3795.store());
+    let n3809 = w10_2 * f10_1_t4;
+    store(&a[1253], n3809.store());
+    let f10_5_t1 = w10_2 * f10_1_t3;
+    store(&a[1254], f10_5_t1.store());
+}
+/// Task 28 `f_6^1,7,8^1,9^1..2,4..6+w_7..9+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_28_fma(a) };
+    }
+    task_28_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w6_3 = L::load(cpu, load(&a[1097]));
+    let v6_3 = L::load(cpu, load(&a[1233]));
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[1264], ebar6_3.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    let f5_1_t6 = L::load(cpu, load(&a[885]));
+    let w6_2 = L::load(cpu, load(&a[871]));
+    let n2141 = f5_1_t6 * w6_2;
+    store(&a[1265], n2141.store());
+    let w6_1 = L::load(cpu, load(&a[869]));
+    let w6_0 = L::load(cpu, load(&a[870]));
+    let n2271 = (-L::c(cpu, 2.0))
+        .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
+    store(&a[1266], n2271.store());
+    let n2272 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
+    store(&a[1267], n2272.store());
+    let w7_2 = L::load(cpu, load(&a[1061]));
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let X7_01 = L::load(cpu, load(&a[832]));
+    let w5_5 = L::load(cpu, load(&a[911]));
+    let w7_3 = w5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(w7_2, w6_3 * X7_00));
+    store(&a[1268], w7_3.store());
+    let w7_0 = L::load(cpu, load(&a[872]));
+    let w7_5 = (-w5_5).madd(X7_00, w6_3.madd(X7_01, L::c(cpu, 0.2) * w7_0));
+    store(&a[1269], w7_5.store());
+    let X8_00 = L::load(cpu, load(&a[1014]));
+    let X8_01 = L::load(cpu, load(&a[1013]));
+    let w6_5 = L::load(cpu, load(&a[1098]));
+    let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
+    let n2862 = L::load(cpu, load(&a[1068]));
+    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, n2862));
+    store(&a[1270], w8_4.store());
+    let w8_1 = L::load(cpu, load(&a[1029]));
+    let w8_5 = (-L::c(cpu, 0.4318)).madd(w8_1, w7_5);
+    let v8_3 = L::load(cpu, load(&a[1237]));
+    let ebar8_3 = w8_3 - v8_3;
+    store(&a[1271], ebar8_3.store());
+    let v8_5 = L::load(cpu, load(&a[1239]));
+    let ebar8_5 = w8_5 - v8_5;
+    store(&a[1272], ebar8_5.store());
+    let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
+    store(&a[1273], f8_1_t4.store());
+    let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
+    store(&a[1274], f8_1_t6.store());
+    let X9_00 = L::load(cpu, load(&a[1018]));
+    let w9_2 = L::load(cpu, load(&a[1033]));
+    let X9_01 = L::load(cpu, load(&a[1017]));
+    let w9_3 = w8_4.madd(X9_01, w8_3.madd(X9_00, L::c(cpu, 0.15005) * w9_2));
+    store(&a[1275], w9_3.store());
+    let w9_4 = L::c(cpu, 0.0203).madd(w9_2, -w8_5);
+    store(&a[1276], w9_4.store());
+    let w9_0 = L::load(cpu, load(&a[1032]));
+    let w9_1_neg = L::load(cpu, load(&a[1070]));
+    let w9_5 = w8_4
+        .madd(
+            X9_00,
+            (-w8_3)
+                .madd(
+                    X9_01,
+                    (-L::c(cpu, 0.15005)).madd(w9_0, L::c(cpu, 0.0203) * w9_1_neg),
+                ),
+        );
+    store(&a[1277], w9_5.store());
+    let v9_3 = L::load(cpu, load(&a[1240]));
+    let ebar9_3 = w9_3 - v9_3;
+    store(&a[1278], ebar9_3.store());
+    let v9_4 = L::load(cpu, load(&a[1241]));
+    let ebar9_4 = w9_4 - v9_4;
+    store(&a[1279], ebar9_4.store());
+    let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
+    store(&a[1280], f9_1_t5.store());
+    let f9_1_t2 = L::load(cpu, load(&a[1072]));
+    let f9_1_t7 = w9_2 * f9_1_t2;
+    let f9_1_t3 = L::load(cpu, load(&a[1036]));
+    let f9_1_t8 = w9_1_neg * f9_1_t3;
+    let f9_1_t1 = L::load(cpu, load(&a[1071]));
+    let f9_1_t9 = w9_2 * f9_1_t1;
+    let f9_1_t10 = w9_0 * f9_1_t3;
+    let n3411 = w9_0 * f9_1_t5;
+    store(&a[1281], n3411.store());
+    let f9_1_1 = f9_1_t9 + f9_1_t10;
+    store(&a[1282], f9_1_1.store());
+    let wd9_0 = L::load(cpu, load(&a[1200]));
+    let f9_1_0 = wd9_0 - (f9_1_t7 + f9_1_t8);
+    store(&a[1283], f9_1_0.store());
+    let f9_2_0 = f9_1_t8 - f9_1_t7;
+    store(&a[1284], f9_2_0.store());
+    let wd9_1_neg = L::load(cpu, load(&a[1171]));
+    let f9_2_1 = f9_1_t9 - f9_1_t10 - wd9_1_neg;
+    store(&a[1285], f9_2_1.store());
+    let f9_4_t2 = w9_0 * f9_1_t1;
+    store(&a[1286], f9_4_t2.store());
+    let f9_7_5 = L::c(cpu, 2.0).madd(f9_1_t10, wd9_1_neg);
+    store(&a[1287], f9_7_5.store());
+    let f9_4_1 = (-L::c(cpu, 2.0)).madd(f9_1_t8, wd9_0);
+    store(&a[1288], f9_4_1.store());
+    let f9_5_t1 = w9_2 * f9_1_t3;
+    store(&a[1289], f9_5_t1.store());
+    let f9_5_2 = (-L::c(cpu, 2.0)).madd(f9_1_t7, wd9_0);
+    store(&a[1290], f9_5_2.store());
+    let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t9, -wd9_1_neg);
+    store(&a[1291], f9_6_2.store());
+    let a9_2 = L::load(cpu, load(&a[417]));
+    let a9_3 = L::load(cpu, load(&a[418]));
+    let a9_1 = L::load(cpu, load(&a[416]));
+    let n5259 = f9_1_1.madd(a9_1 - a9_3, a9_2 * f9_2_1);
+    store(&a[1292], n5259.store());
+}
+/// Task 29 `f_6^1,10^1,3..6,9,11^1,8+wd_7..11+F_6,10+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_29_fma(a) };
+    }
+    task_29_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v6_5 = L::load(cpu, load(&a[1234]));
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
+    store(&a[1296], f6_1_t5.store());
+    let w6_0 = L::load(cpu, load(&a[870]));
+    let n2152 = w6_0 * f6_1_t5;
+    store(&a[1297], n2152.store());
+    let wd5_5 = L::load(cpu, load(&a[1232]));
+    let v6_3 = L::load(cpu, load(&a[1233]));
+    let qdr7 = L::load(cpu, load(&a[1024]));
+    let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
+    let wd7_2 = L::load(cpu, load(&a[1169]));
+    let n2494 = L::load(cpu, load(&a[1118]));
+    let X7_01 = L::load(cpu, load(&a[832]));
+    let wd7_3 = X7_01.madd(wd7_t4, (-L::c(cpu, 0.2)).madd(wd7_2, n2494));
+    store(&a[1298], wd7_3.store());
+    let wd7_t3 = L::load(cpu, load(&a[1117]));
+    let wd7_0 = L::load(cpu, load(&a[1122]));
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let wd7_5 = (-X7_00).madd(wd7_t4, X7_01.madd(wd7_t3, L::c(cpu, 0.2) * wd7_0));
+    store(&a[1299], wd7_5.store());
+    let qdr8 = L::load(cpu, load(&a[1056]));
+    let wd8_t3 = qdr8.madd(v6_5, wd7_3);
+    let wd6_5 = L::load(cpu, load(&a[1100]));
+    let v7_3 = L::load(cpu, load(&a[1235]));
+    let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
+    let X8_00 = L::load(cpu, load(&a[1014]));
+    let X8_01 = L::load(cpu, load(&a[1013]));
+    let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
+    store(&a[1300], wd8_3.store());
+    let wd8_2 = L::load(cpu, load(&a[1170]));
+    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
+    store(&a[1301], wd8_4.store());
+    let wd8_1 = L::load(cpu, load(&a[1127]));
+    let wd8_5 = (-L::c(cpu, 0.4318)).madd(wd8_1, wd7_5);
+    store(&a[1302], wd8_5.store());
+    let v8_4 = L::load(cpu, load(&a[1238]));
+    let qdr9 = L::load(cpu, load(&a[1058]));
+    let wd9_t3 = qdr9.madd(v8_4, wd8_3);
+    let v8_3 = L::load(cpu, load(&a[1237]));
+    let wd9_t4 = (-qdr9).madd(v8_3, wd8_4);
+    let X9_00 = L::load(cpu, load(&a[1018]));
+    let wd9_2 = L::load(cpu, load(&a[1201]));
+    let X9_01 = L::load(cpu, load(&a[1017]));
+    let wd9_3 = X9_01.madd(wd9_t4, X9_00.madd(wd9_t3, L::c(cpu, 0.15005) * wd9_2));
+    store(&a[1303], wd9_3.store());
+    let wd9_4 = L::c(cpu, 0.0203).madd(wd9_2, -wd8_5);
+    store(&a[1304], wd9_4.store());
+    let n3344 = L::load(cpu, load(&a[1202]));
+    let wd9_5 = X9_00.madd(wd9_t4, (-X9_01).madd(wd9_t3, n3344));
+    store(&a[1305], wd9_5.store());
+    let X10_01 = L::load(cpu, load(&a[1153]));
+    let v9_3 = L::load(cpu, load(&a[1240]));
+    let n3689 = L::load(cpu, load(&a[1243]));
+    let X10_00 = L::load(cpu, load(&a[1154]));
+    let v9_4 = L::load(cpu, load(&a[1241]));
+    let v10_5 = (-v9_4).madd(X10_00, v9_3.madd(X10_01, n3689));
+    store(&a[1306], v10_5.store());
+    let qdr10 = L::load(cpu, load(&a[1025]));
+    let wd10_t3 = qdr10.madd(v9_4, wd9_3);
+    store(&a[1307], wd10_t3.store());
+    let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
+    store(&a[1308], wd10_t4.store());
+    let n3750 = X10_00 * wd10_t3;
+    store(&a[1309], n3750.store());
+    let f10_1_t10 = L::load(cpu, load(&a[1250]));
+    let f10_1_t11 = L::load(cpu, load(&a[1251]));
+    let f10_2_2 = f10_1_t10 + f10_1_t11;
+    store(&a[1310], f10_2_2.store());
+    let wd10_2 = L::load(cpu, load(&a[1206]));
+    let n3795 = L::load(cpu, load(&a[1252]));
+    let f10_3_2 = wd10_2 + n3795;
+    store(&a[1311], f10_3_2.store());
+    let w10_0 = L::load(cpu, load(&a[1186]));
+    let f10_1_t1 = L::load(cpu, load(&a[1245]));
+    let f10_4_t2 = w10_0 * f10_1_t1;
+    store(&a[1312], f10_4_t2.store());
+    let f10_4_t1 = L::load(cpu, load(&a[1041]));
+    let f10_4_2_unscaled = f10_4_t2 - f10_4_t1;
+    store(&a[1313], f10_4_2_unscaled.store());
+    let f10_5_t1 = L::load(cpu, load(&a[1254]));
+    let f10_5_1_unscaled = f10_5_t1 - f10_4_t2;
+    store(&a[1314], f10_5_1_unscaled.store());
+    let f10_6_0_unscaled = f10_4_t1 - f10_5_t1;
+    store(&a[1315], f10_6_0_unscaled.store());
+    let f10_9_5_unscaled = f10_4_t1 + f10_4_t2;
+    store(&a[1316], f10_9_5_unscaled.store());
+    let v11_4 = -v10_5;
+    let v10_3 = L::load(cpu, load(&a[1242]));
+    let qdr11 = L::load(cpu, load(&a[1168]));
+    let wd11_t4 = (-qdr11).madd(v10_3, wd9_5);
+    store(&a[1317], wd11_t4.store());
+    let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
+    let w11_0 = L::load(cpu, load(&a[1192]));
+    let n4234 = w11_0 * f11_1_t5;
+    store(&a[1318], n4234.store());
+    let w11_2 = L::load(cpu, load(&a[1193]));
+    let n4391 = L::c(cpu, 2.0) * (w11_2 * f11_1_t5);
+    store(&a[1319], n4391.store());
+    let a10_2 = L::load(cpu, load(&a[427]));
+    let a10_1 = L::load(cpu, load(&a[426]));
+    let a10_3 = L::load(cpu, load(&a[428]));
+    let a10_4 = L::load(cpu, load(&a[429]));
+    let n5142 = L::c(cpu, 2.0)
+        .madd(a10_4 * f10_4_2_unscaled, (-f10_2_2).madd(a10_1 - a10_2, a10_3 * f10_3_2));
+    store(&a[1320], n5142.store());
+    let a10_5 = L::load(cpu, load(&a[430]));
+    let n5144 = a10_5 * f10_5_1_unscaled;
+    store(&a[1321], n5144.store());
+    let a10_6 = L::load(cpu, load(&a[431]));
+    let n5150 = a10_6 * f10_6_0_unscaled;
+    store(&a[1322], n5150.store());
+    let a6_1 = L::load(cpu, load(&a[362]));
+    let f6_1_0 = L::load(cpu, load(&a[1109]));
+    let n5624 = a6_1 * f6_1_0;
+    store(&a[1323], n5624.store());
+}
+/// Task 30 `f_4^1,3..9,5^1,7,6^7`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_30_fma(a) };
+    }
+    task_30_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v4_3 = L::load(cpu, load(&a[799]));
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let v4_5 = L::load(cpu, load(&a[800]));
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
+    let w4_1 = L::load(cpu, load(&a[858]));
+    let f4_1_t1 = L::load(cpu, load(&a[861]));
+    let f4_1_t10 = w4_1 * f4_1_t1;
+    let w4_0 = L::load(cpu, load(&a[859]));
+    let n1325 = w4_0 * f4_1_t5;
+    store(&a[1328], n1325.store());
+    let f4_1_t11 = L::load(cpu, load(&a[865]));
+    let f4_2_2 = f4_1_t10 + f4_1_t11;
+    store(&a[1329], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[803]));
+    let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
+    store(&a[1330], f4_3_2.store());
+    let f4_1_t2 = L::load(cpu, load(&a[862]));
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    store(&a[1331], f4_4_2_unscaled.store());
+    let f4_5_t1 = L::load(cpu, load(&a[1094]));
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    store(&a[1332], f4_5_1_unscaled.store());
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    store(&a[1333], f4_6_0_unscaled.store());
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
+    store(&a[1334], f4_6_1.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    store(&a[1335], f4_7_3_unscaled.store());
+    let w4_2 = L::load(cpu, load(&a[860]));
+    let n1445 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
+    store(&a[1336], n1445.store());
+    let f3_1_t6 = L::load(cpu, load(&a[854]));
+    let wd4_5 = L::load(cpu, load(&a[1088]));
+    let f4_7_1 = (-L::c(cpu, 2.0))
+        .madd(f3_1_t6 * w4_0, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
+    store(&a[1337], f4_7_1.store());
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[1338], f4_8_4_unscaled.store());
+    let n1492 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2));
+    store(&a[1339], n1492.store());
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    store(&a[1340], f4_9_5_unscaled.store());
+    let v5_3 = L::load(cpu, load(&a[880]));
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let w5_2 = L::load(cpu, load(&a[868]));
+    let f5_1_t5 = L::load(cpu, load(&a[806]));
+    let n1728 = w5_2 * f5_1_t5;
+    store(&a[1341], n1728.store());
+    let w5_0 = L::load(cpu, load(&a[867]));
+    let w5_1_neg = L::load(cpu, load(&a[866]));
+    let wd5_5 = L::load(cpu, load(&a[1232]));
+    let f5_7_1 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
+    store(&a[1342], f5_7_1.store());
+    let f5_1_t6 = L::load(cpu, load(&a[885]));
+    let f5_7_2 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)) - wd4_5;
+    store(&a[1343], f5_7_2.store());
+    let n2152 = L::load(cpu, load(&a[1297]));
+    let n2272 = L::load(cpu, load(&a[1267]));
+    let f6_7_2 = wd5_5 + ((-L::c(cpu, 2.0)).madd(n2152, n2272));
+    store(&a[1344], f6_7_2.store());
+}
+/// Task 31 `f_3^1..9,4^7+adot_3^4..8,10,4^8+F_3..4+…`: 95 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_31_fma(a) };
+    }
+    task_31_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w3_0 = L::load(cpu, load(&a[746]));
+    let v3_0 = L::load(cpu, load(&a[768]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[1360], ebar3_0.store());
+    let w3_2 = L::load(cpu, load(&a[747]));
+    let v3_2 = L::load(cpu, load(&a[769]));
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[1361], ebar3_2.store());
+    let w3_3 = L::load(cpu, load(&a[901]));
+    let v3_3 = L::load(cpu, load(&a[792]));
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[1362], ebar3_3.store());
+    let v3_1 = L::load(cpu, load(&a[678]));
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let f3_1_t7 = w3_2 * f3_1_t2;
+    let w3_1_neg = L::load(cpu, load(&a[680]));
+    let f3_1_t1 = L::load(cpu, load(&a[796]));
+    let f3_1_t11 = w3_1_neg * f3_1_t1;
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_2 = f3_1_t11 - f3_1_t12;
+    store(&a[1363], f3_1_2.store());
+    let wd3_0 = L::load(cpu, load(&a[751]));
+    let f3_1_t8 = L::load(cpu, load(&a[855]));
+    let f3_1_0 = wd3_0 - (f3_1_t7 + f3_1_t8);
+    store(&a[1364], f3_1_0.store());
+    let f3_2_0 = f3_1_t8 - f3_1_t7;
+    store(&a[1365], f3_2_0.store());
+    let wd3_2 = L::load(cpu, load(&a[752]));
+    let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
+    store(&a[1366], f3_3_2.store());
+    let f3_4_t1 = w3_1_neg * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
+    let wd3_1_neg = L::load(cpu, load(&a[749]));
+    let f3_1_t10 = L::load(cpu, load(&a[856]));
+    let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
+    store(&a[1367], f3_7_5.store());
+    let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
+    store(&a[1368], f3_4_1.store());
+    let p3_4 = L::load(cpu, load(&a[135]));
+    let ebar3_1 = L::load(cpu, load(&a[682]));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
+    store(&a[517], adot3_4.store());
+    let f3_5_t1 = L::load(cpu, load(&a[857]));
+    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    store(&a[1369], f3_5_0.store());
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
+    store(&a[1370], f3_5_2.store());
+    let n987 = ebar3_1 * f3_5_1_unscaled;
+    store(&a[1371], n987.store());
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
+    store(&a[1372], f3_6_1.store());
+    let n1002 = ebar3_0 * f3_6_0_unscaled;
+    store(&a[1373], n1002.store());
+    let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
+    let f3_1_t5 = L::load(cpu, load(&a[797]));
+    let wd3_5 = L::load(cpu, load(&a[904]));
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4)) - wd3_5;
+    store(&a[1374], f3_7_1.store());
+    let wd3_4 = L::load(cpu, load(&a[903]));
+    let f3_1_t6 = L::load(cpu, load(&a[854]));
+    let f3_7_2 = wd3_4
+        + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
+    store(&a[1375], f3_7_2.store());
+    let n1051 = ebar3_3 * f3_7_3_unscaled;
+    store(&a[1376], n1051.store());
+    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
+    let wd3_3 = L::load(cpu, load(&a[902]));
+    let f3_8_2 = L::c(cpu, 2.0)
+        .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
+    store(&a[1377], f3_8_2.store());
+    let p3_8 = L::load(cpu, load(&a[139]));
+    let ebar3_5 = L::load(cpu, load(&a[853]));
+    let ebar3_4 = L::load(cpu, load(&a[795]));
+    let adot3_8 = p3_8
+        * (ebar3_5
+            .madd(
+                f3_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar3_4 * f3_8_4_unscaled,
+                        (-ebar3_3)
+                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
+                    ),
+            ));
+    store(&a[521], adot3_8.store());
+    let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
+    store(&a[1378], f3_9_5_unscaled.store());
+    let p3_10 = L::load(cpu, load(&a[141]));
+    let adot3_10 = p3_10
+        * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
+    store(&a[523], adot3_10.store());
+    let n1325 = L::load(cpu, load(&a[1328]));
+    let n1445 = L::load(cpu, load(&a[1336]));
+    let f4_7_2 = wd3_5 + ((-L::c(cpu, 2.0)).madd(n1325, n1445));
+    store(&a[1379], f4_7_2.store());
+    let f4_8_4_unscaled = L::load(cpu, load(&a[1338]));
+    let n1505 = ebar3_5 * f4_8_4_unscaled;
+    store(&a[1380], n1505.store());
+    let a4_8 = L::load(cpu, load(&a[337]));
+    let n5939 = a4_8 * f4_8_4_unscaled;
+    store(&a[1381], n5939.store());
+    let a3_4 = L::load(cpu, load(&a[323]));
+    let n6032 = a3_4 * f3_4_2_unscaled;
+    store(&a[1382], n6032.store());
+    let a3_5 = L::load(cpu, load(&a[324]));
+    let n6038 = a3_5 * f3_5_1_unscaled;
+    store(&a[1383], n6038.store());
+    let a3_6 = L::load(cpu, load(&a[325]));
+    let n6044 = a3_6 * f3_6_0_unscaled;
+    store(&a[1384], n6044.store());
+    let a3_7 = L::load(cpu, load(&a[326]));
+    let n6055 = L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled);
+    store(&a[1385], n6055.store());
+    let a3_9 = L::load(cpu, load(&a[328]));
+    let a3_8 = L::load(cpu, load(&a[327]));
+    let a3_10 = L::load(cpu, load(&a[329]));
+    let n6094 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9)
+                .madd(
+                    f3_5_2,
+                    (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
+                ),
+        );
+    store(&a[1386], n6094.store());
+}
+/// Task 32 `adot_3^1..3,5..7,9+F_3+…`: 107 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_32_fma(a) };
+    }
+    task_32_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f3_1_t9 = L::load(cpu, load(&a[798]));
+    let f3_1_t10 = L::load(cpu, load(&a[856]));
+    let f3_1_1 = f3_1_t9 + f3_1_t10;
+    let ebar3_1 = L::load(cpu, load(&a[682]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let ebar3_2 = L::load(cpu, load(&a[1361]));
+    let f3_1_2 = L::load(cpu, load(&a[1363]));
+    let adot3_1_t2 = ebar3_2 * f3_1_2;
+    let p3_1 = L::load(cpu, load(&a[132]));
+    let f3_1_0 = L::load(cpu, load(&a[1364]));
+    let ebar3_0 = L::load(cpu, load(&a[1360]));
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
+    store(&a[514], adot3_1.store());
+    let f3_2_0 = L::load(cpu, load(&a[1365]));
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
+    let p3_2 = L::load(cpu, load(&a[133]));
+    let f3_2_1 = L::load(cpu, load(&a[905]));
+    let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
+    store(&a[515], adot3_2.store());
+    let p3_3 = L::load(cpu, load(&a[134]));
+    let f3_3_2 = L::load(cpu, load(&a[1366]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
+    store(&a[516], adot3_3.store());
+    let p3_5 = L::load(cpu, load(&a[136]));
+    let f3_5_2 = L::load(cpu, load(&a[1370]));
+    let n987 = L::load(cpu, load(&a[1371]));
+    let f3_5_0 = L::load(cpu, load(&a[1369]));
+    let adot3_5 = p3_5
+        * (ebar3_2.madd(f3_5_2, L::c(cpu, 2.0).madd(n987, ebar3_0 * f3_5_0)));
+    store(&a[518], adot3_5.store());
+    let wd3_1_neg = L::load(cpu, load(&a[749]));
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
+    let p3_6 = L::load(cpu, load(&a[137]));
+    let n1002 = L::load(cpu, load(&a[1373]));
+    let f3_6_1 = L::load(cpu, load(&a[1372]));
+    let adot3_6 = p3_6
+        * (ebar3_2.madd(f3_6_2, (-L::c(cpu, 2.0)).madd(n1002, ebar3_1 * f3_6_1)));
+    store(&a[519], adot3_6.store());
+    let p3_7 = L::load(cpu, load(&a[138]));
+    let f3_7_5 = L::load(cpu, load(&a[1367]));
+    let ebar3_5 = L::load(cpu, load(&a[853]));
+    let ebar3_4 = L::load(cpu, load(&a[795]));
+    let n1051 = L::load(cpu, load(&a[1376]));
+    let f3_7_2 = L::load(cpu, load(&a[1375]));
+    let f3_7_1 = L::load(cpu, load(&a[1374]));
+    let adot3_7 = p3_7
+        * (ebar3_5
+            .madd(
+                f3_7_5,
+                ebar3_4
+                    .madd(
+                        f3_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(n1051, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
+                    ),
+            ));
+    store(&a[520], adot3_7.store());
+    let p3_9 = L::load(cpu, load(&a[140]));
+    let f3_9_5_unscaled = L::load(cpu, load(&a[1378]));
+    let f3_8_2 = L::load(cpu, load(&a[1377]));
+    let ebar3_3 = L::load(cpu, load(&a[1362]));
+    let adot3_9 = p3_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar3_5 * f3_9_5_unscaled,
+                (-ebar3_4)
+                    .madd(
+                        f3_5_2,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
+                    ),
+            ));
+    store(&a[522], adot3_9.store());
+    let a3_7 = L::load(cpu, load(&a[326]));
+    let a3_6 = L::load(cpu, load(&a[325]));
+    let a3_5 = L::load(cpu, load(&a[324]));
+    let n6032 = L::load(cpu, load(&a[1382]));
+    let a3_3 = L::load(cpu, load(&a[322]));
+    let a3_2 = L::load(cpu, load(&a[321]));
+    let a3_1 = L::load(cpu, load(&a[320]));
+    let a3_8 = L::load(cpu, load(&a[327]));
+    let n6069 = a3_8
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_2,
+                    a3_6
+                        .madd(
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(n6032, a3_3.madd(f3_3_2, f3_1_2 * (a3_1 - a3_2))),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1392], n6069.store());
+    let n6044 = L::load(cpu, load(&a[1384]));
+    let a3_4 = L::load(cpu, load(&a[323]));
+    let a3_9 = L::load(cpu, load(&a[328]));
+    let n6083 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8)
+                .madd(
+                    f3_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            n6044,
+                            a3_5
+                                .madd(
+                                    f3_5_0,
+                                    (-a3_4)
+                                        .madd(f3_7_5, f3_2_0.madd(a3_2 - a3_3, a3_1 * f3_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1393], n6083.store());
+    let n6038 = L::load(cpu, load(&a[1383]));
+    let f3_4_1 = L::load(cpu, load(&a[1368]));
+    let n6084 = (-a3_9)
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_1,
+                    a3_6
+                        .madd(
+                            f3_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    n6038,
+                                    a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1394], n6084.store());
+    let n6055 = L::load(cpu, load(&a[1385]));
+    let a3_10 = L::load(cpu, load(&a[329]));
+    let n6093 = (-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, (-a3_8).madd(f3_6_1, n6055)));
+    store(&a[1395], n6093.store());
+    let n6095 = (-a3_10)
+        .madd(
+            f3_7_1,
+            L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5)),
+        );
+    store(&a[1396], n6095.store());
+}
+/// Task 33 `f_4^1..2,4..6,8+adot_4^1..8+F_4+…`: 92 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_33_fma(a) };
+    }
+    task_33_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w4_0 = L::load(cpu, load(&a[859]));
+    let v4_0 = L::load(cpu, load(&a[773]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[1408], ebar4_0.store());
+    let f4_1_t3 = L::load(cpu, load(&a[1092]));
+    let f4_1_t9 = w4_0 * f4_1_t3;
+    let f4_1_t8 = L::load(cpu, load(&a[864]));
+    let f4_1_1 = f4_1_t8 + f4_1_t9;
+    let wd4_0 = L::load(cpu, load(&a[802]));
+    let f4_1_t6 = L::load(cpu, load(&a[863]));
+    let f4_1_t7 = L::load(cpu, load(&a[1093]));
+    let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
+    let ebar4_1 = L::load(cpu, load(&a[1089]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_2 = L::load(cpu, load(&a[1090]));
+    let f4_2_2 = L::load(cpu, load(&a[1329]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[142]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
+    store(&a[524], adot4_1.store());
+    let f4_3_0 = f4_1_t6 + f4_1_t7;
+    let wd4_1 = L::load(cpu, load(&a[801]));
+    let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    let p4_2 = L::load(cpu, load(&a[143]));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    store(&a[525], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[144]));
+    let f4_3_2 = L::load(cpu, load(&a[1330]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
+    store(&a[526], adot4_3.store());
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
+    store(&a[1409], f4_4_0.store());
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
+    store(&a[1410], f4_4_1.store());
+    let p4_4 = L::load(cpu, load(&a[145]));
+    let f4_4_2_unscaled = L::load(cpu, load(&a[1331]));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    store(&a[527], adot4_4.store());
+    let wd4_2 = L::load(cpu, load(&a[803]));
+    let f4_1_t11 = L::load(cpu, load(&a[865]));
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
+    store(&a[1411], f4_5_0.store());
+    let f4_5_1_unscaled = L::load(cpu, load(&a[1332]));
+    let n1396 = L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0);
+    store(&a[1412], n1396.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
+    store(&a[1413], f4_6_2.store());
+    let p4_6 = L::load(cpu, load(&a[147]));
+    let f4_6_1 = L::load(cpu, load(&a[1334]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[1333]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[529], adot4_6.store());
+    let f4_7_1 = L::load(cpu, load(&a[1337]));
+    let n1453 = ebar4_1 * f4_7_1;
+    store(&a[1414], n1453.store());
+    let n1492 = L::load(cpu, load(&a[1339]));
+    let wd4_3 = L::load(cpu, load(&a[909]));
+    let f4_8_2 = n1492 - wd4_3;
+    store(&a[1415], f4_8_2.store());
+    let ebar4_3 = L::load(cpu, load(&a[910]));
+    let n1504 = (-ebar4_3).madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2));
+    store(&a[1416], n1504.store());
+    let a4_6 = L::load(cpu, load(&a[335]));
+    let a4_5 = L::load(cpu, load(&a[334]));
+    let a4_4 = L::load(cpu, load(&a[333]));
+    let a4_3 = L::load(cpu, load(&a[332]));
+    let a4_2 = L::load(cpu, load(&a[331]));
+    let a4_1 = L::load(cpu, load(&a[330]));
+    let a4_8 = L::load(cpu, load(&a[337]));
+    let n5942 = (-a4_8)
+        .madd(
+            f4_7_1,
+            L::c(cpu, 2.0)
+                .madd(
+                    a4_6 * f4_6_0_unscaled,
+                    a4_5
+                        .madd(
+                            f4_5_0,
+                            a4_4.madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
+                        ),
+                ),
+        );
+    store(&a[1417], n5942.store());
+    let a4_7 = L::load(cpu, load(&a[336]));
+    let a4_9 = L::load(cpu, load(&a[338]));
+    let n5960 = (-a4_9)
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_1,
+                    a4_6
+                        .madd(
+                            f4_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a4_5 * f4_5_1_unscaled,
+                                    a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1418], n5960.store());
+    let f4_9_5_unscaled = L::load(cpu, load(&a[1340]));
+    let a4_10 = L::load(cpu, load(&a[339]));
+    let n5972 = (-a4_10)
+        .madd(
+            f4_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        );
+    store(&a[1419], n5972.store());
+}
+/// Task 34 `adot_4^5,7,9..10+F_4+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_34_fma(a) };
+    }
+    task_34_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let wd4_0 = L::load(cpu, load(&a[802]));
+    let f4_1_t6 = L::load(cpu, load(&a[863]));
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
+    let p4_5 = L::load(cpu, load(&a[146]));
+    let ebar4_2 = L::load(cpu, load(&a[1090]));
+    let n1396 = L::load(cpu, load(&a[1412]));
+    let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, n1396));
+    store(&a[528], adot4_5.store());
+    let p4_7 = L::load(cpu, load(&a[148]));
+    let f4_4_0 = L::load(cpu, load(&a[1409]));
+    let ebar4_5 = L::load(cpu, load(&a[1091]));
+    let f4_5_0 = L::load(cpu, load(&a[1411]));
+    let ebar3_5 = L::load(cpu, load(&a[853]));
+    let f4_7_3_unscaled = L::load(cpu, load(&a[1335]));
+    let ebar4_3 = L::load(cpu, load(&a[910]));
+    let f4_7_2 = L::load(cpu, load(&a[1379]));
+    let n1453 = L::load(cpu, load(&a[1414]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
+                ebar3_5
+                    .madd(
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(ebar4_3 * f4_7_3_unscaled, ebar4_2.madd(f4_7_2, n1453)),
+                    ),
+            ));
+    store(&a[530], adot4_7.store());
+    let p4_9 = L::load(cpu, load(&a[150]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[1340]));
+    let f4_8_2 = L::load(cpu, load(&a[1415]));
+    let ebar4_1 = L::load(cpu, load(&a[1089]));
+    let ebar4_0 = L::load(cpu, load(&a[1408]));
+    let f4_6_2 = L::load(cpu, load(&a[1413]));
+    let adot4_9 = p4_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar4_5 * f4_9_5_unscaled,
+                (-ebar3_5)
+                    .madd(
+                        f4_5_2,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
+                    ),
+            ));
+    store(&a[532], adot4_9.store());
+    let f4_7_1 = L::load(cpu, load(&a[1337]));
+    let n1583 = (-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2));
+    store(&a[1424], n1583.store());
+    let a4_7 = L::load(cpu, load(&a[336]));
+    let a4_6 = L::load(cpu, load(&a[335]));
+    let a4_5 = L::load(cpu, load(&a[334]));
+    let f4_4_2_unscaled = L::load(cpu, load(&a[1331]));
+    let a4_4 = L::load(cpu, load(&a[333]));
+    let a4_2 = L::load(cpu, load(&a[331]));
+    let a4_1 = L::load(cpu, load(&a[330]));
+    let f4_2_2 = L::load(cpu, load(&a[1329]));
+    let f4_3_2 = L::load(cpu, load(&a[1330]));
+    let a4_3 = L::load(cpu, load(&a[332]));
+    let a4_8 = L::load(cpu, load(&a[337]));
+    let n5943 = a4_8
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            a4_5
+                                .madd(
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a4_4 * f4_4_2_unscaled,
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1425], n5943.store());
+    let n5942 = L::load(cpu, load(&a[1417]));
+    let a4_9 = L::load(cpu, load(&a[338]));
+    let n5959 = (-a4_9).madd(f4_7_2, n5942);
+    store(&a[1426], n5959.store());
+    let f4_6_1 = L::load(cpu, load(&a[1334]));
+    let a4_10 = L::load(cpu, load(&a[339]));
+    let n5970 = (-a4_10)
+        .madd(
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
+                ),
+        );
+    store(&a[1427], n5970.store());
+    let n5939 = L::load(cpu, load(&a[1381]));
+    let n5971 = a4_10
+        .madd(
+            f4_7_2,
+            (-a4_9).madd(f4_5_2, (-L::c(cpu, 2.0)).madd(n5939, a4_7 * f4_5_0)),
+        );
+    store(&a[1428], n5971.store());
+}
+/// Task 35 `f_6^7,7^1,4,7..9+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_35_fma(a) };
+    }
+    task_35_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let n2271 = L::load(cpu, load(&a[1266]));
+    let wd6_5 = L::load(cpu, load(&a[1100]));
+    let f6_7_1 = n2271 - wd6_5;
+    store(&a[1440], f6_7_1.store());
+    let w7_2 = L::load(cpu, load(&a[1061]));
+    let v7_2 = L::load(cpu, load(&a[1060]));
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[1441], ebar7_2.store());
+    let w7_3 = L::load(cpu, load(&a[1268]));
+    let v7_3 = L::load(cpu, load(&a[1235]));
+    let ebar7_3 = w7_3 - v7_3;
+    store(&a[1442], ebar7_3.store());
+    let w7_5 = L::load(cpu, load(&a[1269]));
+    let v7_5 = L::load(cpu, load(&a[1236]));
+    let ebar7_5 = w7_5 - v7_5;
+    store(&a[1443], ebar7_5.store());
+    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
+    let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
+    let w7_1 = L::load(cpu, load(&a[1027]));
+    let f7_1_t1 = L::load(cpu, load(&a[1012]));
+    let f7_1_t10 = w7_1 * f7_1_t1;
+    store(&a[1444], f7_1_t10.store());
+    let w7_0 = L::load(cpu, load(&a[872]));
+    let f7_1_t2 = L::load(cpu, load(&a[1062]));
+    let f7_1_t11 = w7_0 * f7_1_t2;
+    store(&a[1445], f7_1_t11.store());
+    let n2538 = f7_1_t11 - f7_1_t10;
+    store(&a[1446], n2538.store());
+    let f7_2_2 = f7_1_t10 + f7_1_t11;
+    store(&a[1447], f7_2_2.store());
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    store(&a[1448], f7_4_t1.store());
+    let f7_4_t2 = L::load(cpu, load(&a[1123]));
+    let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
+    let n2609 = ebar7_2 * f7_4_2_unscaled;
+    store(&a[1449], n2609.store());
+    let f6_1_t5 = L::load(cpu, load(&a[1296]));
+    let n2673 = (-L::c(cpu, 2.0))
+        .madd(f6_1_t5 * w7_0, L::c(cpu, 2.0) * (w7_1 * f7_1_t4));
+    store(&a[1450], n2673.store());
+    let f7_7_2 = wd6_5
+        + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_2 * f7_1_t4)));
+    store(&a[1451], f7_7_2.store());
+    let wd7_3 = L::load(cpu, load(&a[1298]));
+    let f7_8_2 = (-L::c(cpu, 2.0))
+        .madd(w7_1 * f7_1_t5, L::c(cpu, 2.0) * (f6_1_t5 * w7_2)) - wd7_3;
+    store(&a[1452], f7_8_2.store());
+    let n2729 = ebar7_2 * f7_8_2;
+    store(&a[1453], n2729.store());
+    let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
+    let n2777 = ebar7_5 * f7_9_5_unscaled;
+    store(&a[1454], n2777.store());
+    let a7_4 = L::load(cpu, load(&a[387]));
+    let n5526 = a7_4 * f7_4_2_unscaled;
+    store(&a[1455], n5526.store());
+    let a7_9 = L::load(cpu, load(&a[392]));
+    let n5577 = a7_9 * f7_9_5_unscaled;
+    store(&a[1456], n5577.store());
+}
+/// Task 36 `f_6^1..2,4..9+adot_6^1..10+F_6+…`: 105 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_36_fma(a) };
+    }
+    task_36_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = L::load(cpu, load(&a[911]));
+    let v5_5 = L::load(cpu, load(&a[881]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[1472], ebar5_5.store());
+    let f6_1_t8 = L::load(cpu, load(&a[1104]));
+    let f6_1_t9 = L::load(cpu, load(&a[1105]));
+    let f6_1_1 = f6_1_t8 + f6_1_t9;
+    let ebar6_1 = L::load(cpu, load(&a[1102]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let f6_1_0 = L::load(cpu, load(&a[1109]));
+    let ebar6_0 = L::load(cpu, load(&a[1101]));
+    let n2171 = ebar6_0.madd(f6_1_0, adot6_1_t1);
+    store(&a[1473], n2171.store());
+    let wd6_1 = L::load(cpu, load(&a[886]));
+    let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
+    let f6_3_0 = L::load(cpu, load(&a[1110]));
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    let n2183 = ebar6_1.madd(f6_2_1, -adot6_2_t1);
+    store(&a[1474], n2183.store());
+    let n2190 = adot6_2_t1 - adot6_1_t1;
+    store(&a[1475], n2190.store());
+    let f6_4_t2 = L::load(cpu, load(&a[1113]));
+    let f6_4_t1 = L::load(cpu, load(&a[1112]));
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    store(&a[1476], f6_4_2_unscaled.store());
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
+    store(&a[1477], f6_4_0.store());
+    let p6_4 = L::load(cpu, load(&a[177]));
+    let ebar6_2 = L::load(cpu, load(&a[1103]));
+    let f6_4_1 = L::load(cpu, load(&a[1114]));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[559], adot6_4.store());
+    let f6_5_t1 = L::load(cpu, load(&a[1115]));
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    let wd6_2 = L::load(cpu, load(&a[888]));
+    let f6_1_t11 = L::load(cpu, load(&a[1107]));
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
+    store(&a[1478], f6_5_0.store());
+    let n2223 = L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0);
+    store(&a[1479], n2223.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    let f6_1_t10 = L::load(cpu, load(&a[1106]));
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
+    store(&a[1480], f6_6_2.store());
+    let n2238 = ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled));
+    store(&a[1481], n2238.store());
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    let f6_7_2 = L::load(cpu, load(&a[1344]));
+    let f6_7_1 = L::load(cpu, load(&a[1440]));
+    let ebar6_3 = L::load(cpu, load(&a[1264]));
+    let n2286 = (-L::c(cpu, 2.0))
+        .madd(ebar6_3 * f6_7_3_unscaled, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1));
+    store(&a[1482], n2286.store());
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[1483], f6_8_4_unscaled.store());
+    let f6_1_t5 = L::load(cpu, load(&a[1296]));
+    let w6_1 = L::load(cpu, load(&a[869]));
+    let n2141 = L::load(cpu, load(&a[1265]));
+    let wd6_3 = L::load(cpu, load(&a[1099]));
+    let f6_8_2 = (-L::c(cpu, 2.0)).madd(w6_1 * f6_1_t5, L::c(cpu, 2.0) * n2141) - wd6_3;
+    store(&a[1484], f6_8_2.store());
+    let n2331 = (-ebar6_3).madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2));
+    store(&a[1485], n2331.store());
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[1486], f6_9_5_unscaled.store());
+    let n2371 = ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2)));
+    store(&a[1487], n2371.store());
+    let n2407 = (-ebar6_3).madd(f6_8_2, ebar5_5 * f6_7_2);
+    store(&a[1488], n2407.store());
+    let a6_7 = L::load(cpu, load(&a[368]));
+    let n5675 = a6_7 * f6_5_0;
+    store(&a[1489], n5675.store());
+    let a6_8 = L::load(cpu, load(&a[369]));
+    let a6_6 = L::load(cpu, load(&a[367]));
+    let a6_5 = L::load(cpu, load(&a[366]));
+    let a6_4 = L::load(cpu, load(&a[365]));
+    let a6_3 = L::load(cpu, load(&a[364]));
+    let a6_2 = L::load(cpu, load(&a[363]));
+    let n5624 = L::load(cpu, load(&a[1323]));
+    let a6_9 = L::load(cpu, load(&a[370]));
+    let n5705 = (-a6_9)
+        .madd(
+            f6_7_2,
+            (-a6_8)
+                .madd(
+                    f6_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a6_6 * f6_6_0_unscaled,
+                            a6_5
+                                .madd(
+                                    f6_5_0,
+                                    a6_4.madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, n5624)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1490], n5705.store());
+    let a6_1 = L::load(cpu, load(&a[362]));
+    let n5706 = (-a6_9)
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_1,
+                    a6_6
+                        .madd(
+                            f6_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a6_5 * f6_5_1_unscaled,
+                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1491], n5706.store());
+    let n5707 = a6_9
+        .madd(f6_6_2, -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)));
+    store(&a[1492], n5707.store());
+    let n5687 = L::load(cpu, load(&a[1119]));
+    let n5710 = (-L::c(cpu, 2.0))
+        .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, n5687));
+    store(&a[1493], n5710.store());
+}
+/// Task 37 `f_5^1,4,6..9+adot_5^4,6..10+F_5`: 98 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_37_fma(a) };
+    }
+    task_37_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w5_1_neg = L::load(cpu, load(&a[866]));
+    let f5_1_t2 = L::load(cpu, load(&a[979]));
+    let f5_4_t1 = w5_1_neg * f5_1_t2;
+    let f5_4_t2 = L::load(cpu, load(&a[980]));
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
     let p5_4 = L::load(cpu, load(&a[167]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[1291]));
-    let ebar5_2 = L::load(cpu, load(&a[1283]));
-    let ebar5_0 = L::load(cpu, load(&a[1281]));
-    let f5_4_1 = L::load(cpu, load(&a[1292]));
-    let ebar5_1 = L::load(cpu, load(&a[1282]));
+    let ebar5_2 = L::load(cpu, load(&a[978]));
+    let f5_7_5 = L::load(cpu, load(&a[981]));
+    let ebar5_0 = L::load(cpu, load(&a[976]));
+    let n1796 = L::load(cpu, load(&a[983]));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
-            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
+            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, n1796)));
     store(&a[549], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[168]));
-    let f5_5_2 = L::load(cpu, load(&a[1294]));
-    let n1812 = L::load(cpu, load(&a[1295]));
-    let f5_5_0 = L::load(cpu, load(&a[1293]));
-    let adot5_5 = p5_5
-        * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1812, ebar5_0 * f5_5_0)));
-    store(&a[550], adot5_5.store());
-    let f5_1_t9 = L::load(cpu, load(&a[828]));
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
+    let f5_5_t1 = L::load(cpu, load(&a[984]));
+    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
     let p5_6 = L::load(cpu, load(&a[169]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[1296]));
-    let f5_6_1 = L::load(cpu, load(&a[1297]));
+    let f5_6_2 = L::load(cpu, load(&a[988]));
+    let f5_6_1 = L::load(cpu, load(&a[987]));
+    let ebar5_1 = L::load(cpu, load(&a[977]));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
@@ -2487,13 +3065,14 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
             ));
     store(&a[551], adot5_6.store());
+    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
     let p5_7 = L::load(cpu, load(&a[170]));
-    let ebar5_5 = L::load(cpu, load(&a[983]));
-    let ebar4_5 = L::load(cpu, load(&a[1280]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[1298]));
-    let ebar5_3 = L::load(cpu, load(&a[982]));
-    let f5_7_2 = L::load(cpu, load(&a[1180]));
-    let f5_7_1 = L::load(cpu, load(&a[1138]));
+    let ebar5_5 = L::load(cpu, load(&a[1472]));
+    let f5_5_0 = L::load(cpu, load(&a[985]));
+    let ebar4_5 = L::load(cpu, load(&a[1091]));
+    let ebar5_3 = L::load(cpu, load(&a[1096]));
+    let f5_7_2 = L::load(cpu, load(&a[1343]));
+    let f5_7_1 = L::load(cpu, load(&a[1342]));
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(
@@ -2509,1184 +3088,91 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[552], adot5_7.store());
+    let f5_1_t6 = L::load(cpu, load(&a[885]));
+    let n1728 = L::load(cpu, load(&a[1341]));
+    let wd5_3 = L::load(cpu, load(&a[1095]));
+    let f5_8_2 = L::c(cpu, 2.0).madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * n1728) - wd5_3;
+    store(&a[1504], f5_8_2.store());
     let p5_8 = L::load(cpu, load(&a[171]));
-    let n1923 = L::load(cpu, load(&a[1300]));
-    let n1919 = L::load(cpu, load(&a[1299]));
+    let f5_4_1 = L::load(cpu, load(&a[982]));
+    let f5_8_4_unscaled = L::load(cpu, load(&a[989]));
     let adot5_8 = p5_8
         * (ebar5_5
-            .madd(f5_4_1, L::c(cpu, 2.0).madd(n1923, (-ebar5_3).madd(f5_6_1, n1919))));
+            .madd(
+                f5_4_1,
+                L::c(cpu, 2.0)
+                    .madd(
+                        ebar4_5 * f5_8_4_unscaled,
+                        (-ebar5_3)
+                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
+                    ),
+            ));
     store(&a[553], adot5_8.store());
-    let f5_8_2 = L::load(cpu, load(&a[1139]));
-    let n1961 = ebar4_5
-        .madd(f5_5_2, ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))));
-    store(&a[1344], n1961.store());
+    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
+    let p5_9 = L::load(cpu, load(&a[172]));
+    let f5_5_2 = L::load(cpu, load(&a[986]));
+    let adot5_9 = p5_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar5_5 * f5_9_5_unscaled,
+                ebar4_5
+                    .madd(
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
+                    ),
+            ));
+    store(&a[554], adot5_9.store());
     let p5_10 = L::load(cpu, load(&a[173]));
     let adot5_10 = -(p5_10
         * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
     store(&a[555], adot5_10.store());
-    let a5_7 = L::load(cpu, load(&a[358]));
     let a5_6 = L::load(cpu, load(&a[357]));
     let a5_5 = L::load(cpu, load(&a[356]));
     let a5_4 = L::load(cpu, load(&a[355]));
-    let f5_3_2 = L::load(cpu, load(&a[1290]));
-    let a5_3 = L::load(cpu, load(&a[354]));
-    let f5_1_2 = L::load(cpu, load(&a[1284]));
-    let a5_2 = L::load(cpu, load(&a[353]));
-    let a5_1 = L::load(cpu, load(&a[352]));
-    let a5_8 = L::load(cpu, load(&a[359]));
-    let n5755 = a5_8
-        .madd(
-            f5_8_2,
-            a5_7
-                .madd(
-                    f5_7_2,
-                    a5_6
-                        .madd(
-                            f5_6_2,
-                            a5_5
-                                .madd(
-                                    f5_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(
-                                            a5_4 * f5_4_2_unscaled,
-                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1345], n5755.store());
-    let n5730 = L::load(cpu, load(&a[1304]));
-    let f5_2_0 = L::load(cpu, load(&a[1288]));
-    let f5_1_0 = L::load(cpu, load(&a[1285]));
-    let a5_9 = L::load(cpu, load(&a[360]));
-    let n5769 = (-a5_9)
+    let n5774 = L::load(cpu, load(&a[990]));
+    let a5_7 = L::load(cpu, load(&a[358]));
+    let n5805 = a5_7
         .madd(
             f5_7_2,
-            (-a5_8)
+            a5_6
                 .madd(
-                    f5_7_1,
-                    (-L::c(cpu, 2.0))
-                        .madd(
-                            n5730,
-                            a5_5
-                                .madd(
-                                    f5_5_0,
-                                    (-a5_4)
-                                        .madd(
-                                            f5_7_5,
-                                            (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                        ),
-                                ),
-                        ),
+                    f5_6_2,
+                    a5_5.madd(f5_5_2, L::c(cpu, 2.0).madd(a5_4 * f5_4_2_unscaled, n5774)),
                 ),
         );
-    store(&a[1346], n5769.store());
-    let n5744 = L::load(cpu, load(&a[1306]));
-    let n5770 = (-a5_9).madd(f5_8_2, n5744);
-    store(&a[1347], n5770.store());
-    let n5767 = L::load(cpu, load(&a[1309]));
-    let n5773 = L::c(cpu, 2.0).madd(n5767, a5_8.madd(f5_4_1, a5_7 * f5_7_5));
-    store(&a[1348], n5773.store());
-    let n5756 = L::load(cpu, load(&a[1308]));
+    store(&a[1505], n5805.store());
+    let a5_8 = L::load(cpu, load(&a[359]));
+    let n5787 = L::load(cpu, load(&a[991]));
+    let a5_9 = L::load(cpu, load(&a[360]));
+    let n5829 = (-a5_9)
+        .madd(
+            f5_7_2,
+            (-a5_8).madd(f5_7_1, (-L::c(cpu, 2.0)).madd(a5_6 * f5_6_0_unscaled, n5787)),
+        );
+    store(&a[1506], n5829.store());
+    let n5796 = L::load(cpu, load(&a[992]));
+    let n5830 = (-a5_9).madd(f5_8_2, a5_7.madd(f5_7_1, n5796));
+    store(&a[1507], n5830.store());
     let a5_10 = L::load(cpu, load(&a[361]));
-    let n5779 = (-a5_10).madd(f5_8_2, a5_9.madd(f5_6_2, n5756));
-    store(&a[1349], n5779.store());
-    let n5751 = L::load(cpu, load(&a[1307]));
-    let n5742 = L::load(cpu, load(&a[1305]));
-    let n5780 = a5_10
-        .madd(f5_7_2, (-a5_9).madd(f5_5_2, (-L::c(cpu, 2.0)).madd(n5751, n5742)));
-    store(&a[1350], n5780.store());
-}
-/// Task 26 `adot_5^9,6^1,4..10+F_6+…`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_26_fma(a) };
-    }
-    task_26_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_26_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_5 = L::load(cpu, load(&a[983]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[1301]));
-    let n1962 = ebar5_5 * f5_9_5_unscaled;
-    store(&a[1360], n1962.store());
-    let w6_3 = L::load(cpu, load(&a[1217]));
-    let v6_3 = L::load(cpu, load(&a[984]));
-    let ebar6_3 = w6_3 - v6_3;
-    let p6_1 = L::load(cpu, load(&a[174]));
-    let adot6_1_t2 = L::load(cpu, load(&a[1253]));
-    let adot6_1_t1 = L::load(cpu, load(&a[1252]));
-    let f6_1_0 = L::load(cpu, load(&a[1144]));
-    let ebar6_0 = L::load(cpu, load(&a[1248]));
-    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[556], adot6_1.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1256]));
-    let f6_4_t1 = L::load(cpu, load(&a[1255]));
-    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    let p6_4 = L::load(cpu, load(&a[177]));
-    let ebar6_2 = L::load(cpu, load(&a[1250]));
-    let f6_4_1 = L::load(cpu, load(&a[1257]));
-    let ebar6_1 = L::load(cpu, load(&a[1249]));
-    let f6_4_0 = L::load(cpu, load(&a[1042]));
-    let adot6_4 = p6_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[559], adot6_4.store());
-    let f6_5_t1 = L::load(cpu, load(&a[843]));
-    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    let wd6_0 = L::load(cpu, load(&a[835]));
-    let f6_1_t6 = L::load(cpu, load(&a[1141]));
-    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
-    let p6_5 = L::load(cpu, load(&a[178]));
-    let f6_5_0 = L::load(cpu, load(&a[1258]));
-    let adot6_5 = p6_5
-        * (ebar6_2
-            .madd(
-                f6_5_2,
-                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
-            ));
-    store(&a[560], adot6_5.store());
-    let wd6_2 = L::load(cpu, load(&a[836]));
-    let f6_1_t10 = L::load(cpu, load(&a[841]));
-    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
-    let p6_6 = L::load(cpu, load(&a[179]));
-    let f6_6_2 = L::load(cpu, load(&a[1043]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1259]));
-    let adot6_6 = p6_6
-        * (ebar6_2
-            .madd(
-                f6_6_2,
-                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
-            ));
-    store(&a[561], adot6_6.store());
-    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    let f6_7_2 = L::load(cpu, load(&a[1302]));
-    let f6_7_1 = L::load(cpu, load(&a[1261]));
-    let n2288 = ebar5_5
+    let n5839 = (-a5_10)
         .madd(
-            f6_5_0,
-            (-L::c(cpu, 2.0))
-                .madd(ebar6_3 * f6_7_3_unscaled, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
-        );
-    store(&a[1361], n2288.store());
-    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    let f6_8_2 = L::load(cpu, load(&a[1262]));
-    let n2335 = (-L::c(cpu, 2.0))
-        .madd(
-            ebar5_5 * f6_8_4_unscaled,
-            (-ebar6_3).madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
-        );
-    store(&a[1362], n2335.store());
-    let n2374 = (-ebar5_5)
-        .madd(f6_5_2, ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))));
-    store(&a[1363], n2374.store());
-    let n2407 = (-ebar6_3).madd(f6_8_2, ebar5_5 * f6_7_2);
-    store(&a[1364], n2407.store());
-    let a6_7 = L::load(cpu, load(&a[368]));
-    let a6_6 = L::load(cpu, load(&a[367]));
-    let a6_5 = L::load(cpu, load(&a[366]));
-    let a6_4 = L::load(cpu, load(&a[365]));
-    let f6_3_2 = L::load(cpu, load(&a[1254]));
-    let a6_3 = L::load(cpu, load(&a[364]));
-    let f6_2_2 = L::load(cpu, load(&a[1251]));
-    let a6_1 = L::load(cpu, load(&a[362]));
-    let a6_2 = L::load(cpu, load(&a[363]));
-    let a6_8 = L::load(cpu, load(&a[369]));
-    let n5636 = a6_8
-        .madd(
-            f6_8_2,
-            a6_7
+            f5_8_2,
+            a5_9
                 .madd(
-                    f6_7_2,
-                    a6_6
-                        .madd(
-                            f6_6_2,
-                            a6_5
-                                .madd(
-                                    f6_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(
-                                            a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
-                                        ),
-                                ),
-                        ),
+                    f5_6_2,
+                    (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    store(&a[1365], n5636.store());
-    let f6_1_1 = L::load(cpu, load(&a[1040]));
-    let f6_2_1 = L::load(cpu, load(&a[1041]));
-    let n5580 = L::load(cpu, load(&a[1073]));
-    let a6_9 = L::load(cpu, load(&a[370]));
-    let n5653 = (-a6_9)
-        .madd(
-            f6_8_2,
-            a6_7
-                .madd(
-                    f6_7_1,
-                    a6_6
-                        .madd(
-                            f6_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    a6_5 * f6_5_1_unscaled,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, n5580)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1366], n5653.store());
-    let a6_10 = L::load(cpu, load(&a[371]));
-    let n5663 = (-a6_10)
-        .madd(
-            f6_8_2,
-            a6_9
-                .madd(
-                    f6_6_2,
-                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
-                ),
-        );
-    store(&a[1367], n5663.store());
-    let n5664 = a6_10
-        .madd(
-            f6_7_2,
-            (-a6_9)
-                .madd(
-                    f6_5_2,
-                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
-                ),
-        );
-    store(&a[1368], n5664.store());
+    store(&a[1508], n5839.store());
+    let n5832 = L::load(cpu, load(&a[994]));
+    let n5840 = a5_10.madd(f5_7_2, n5832);
+    store(&a[1509], n5840.store());
+    let n5819 = L::load(cpu, load(&a[993]));
+    let n5841 = (-a5_10)
+        .madd(f5_7_1, L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, n5819));
+    store(&a[1510], n5841.store());
 }
-/// Task 27 `v_9..11+w_9..10+X_10+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_27_fma(a) };
-    }
-    task_27_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_27_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd9 = L::load(cpu, load(&a[66]));
-    let v8_2 = L::load(cpu, load(&a[1018]));
-    let v9_t1 = qd9 + v8_2;
-    store(&a[1376], v9_t1.store());
-    let v9_1 = -v9_t1;
-    let v9_0 = L::load(cpu, load(&a[1026]));
-    let n3267 = (-L::c(cpu, 0.15005)).madd(v9_0, L::c(cpu, 0.0203) * v9_t1);
-    store(&a[1377], n3267.store());
-    let qdr9 = L::load(cpu, load(&a[1009]));
-    let w8_2 = L::load(cpu, load(&a[1021]));
-    let w9_1_neg = qdr9 + w8_2;
-    store(&a[1378], w9_1_neg.store());
-    let w9_0 = L::load(cpu, load(&a[1027]));
-    let n3298 = (-L::c(cpu, 0.15005)).madd(w9_0, L::c(cpu, 0.0203) * w9_1_neg);
-    store(&a[1379], n3298.store());
-    let ebar9_1 = v9_t1 - w9_1_neg;
-    store(&a[1380], ebar9_1.store());
-    let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
-    store(&a[1381], f9_1_t2.store());
-    let q10 = L::load(cpu, load(&a[65]));
-    let sincos_q10 = q10.sin_cos();
-    let X10_01 = sincos_q10.0;
-    store(&a[1382], X10_01.store());
-    let X10_00 = sincos_q10.1;
-    store(&a[1383], X10_00.store());
-    let v10_0 = (-v9_t1).madd(X10_01, v9_0 * X10_00);
-    store(&a[1384], v10_0.store());
-    let v10_2 = v9_t1.madd(X10_00, v9_0 * X10_01);
-    store(&a[1385], v10_2.store());
-    let w10_0 = (-w9_1_neg).madd(X10_01, w9_0 * X10_00);
-    store(&a[1386], w10_0.store());
-    let w10_2 = w9_1_neg.madd(X10_00, w9_0 * X10_01);
-    store(&a[1387], w10_2.store());
-    let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
-    store(&a[1388], f10_1_t1.store());
-    let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
-    store(&a[1389], f10_1_t3.store());
-    let f10_5_t1 = w10_2 * f10_1_t3;
-    store(&a[1390], f10_5_t1.store());
-    let qd11 = L::load(cpu, load(&a[82]));
-    let v11_t1 = qd11 + v10_2;
-    store(&a[1391], v11_t1.store());
-}
-/// Task 28 `qdr_11..12+X_11+v_11+w_11+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_28_fma(a) };
-    }
-    task_28_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_28_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d11 = L::load(cpu, load(&a[86]));
-    let q_d11 = L::load(cpu, load(&a[84]));
-    let q11 = L::load(cpu, load(&a[80]));
-    let lambda11 = L::load(cpu, load(&a[256]));
-    let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
-    store(&a[1392], qdr11.store());
-    let qd11 = L::load(cpu, load(&a[82]));
-    let s11 = qd11 - qdr11;
-    store(&a[1393], s11.store());
-    let qd_d12 = L::load(cpu, load(&a[87]));
-    let q_d12 = L::load(cpu, load(&a[85]));
-    let q12 = L::load(cpu, load(&a[81]));
-    let lambda12 = L::load(cpu, load(&a[257]));
-    let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
-    store(&a[1394], qdr12.store());
-    let qd12 = L::load(cpu, load(&a[83]));
-    let s12 = qd12 - qdr12;
-    store(&a[1395], s12.store());
-    let w10_1 = L::load(cpu, load(&a[1115]));
-    let f10_1_t2 = L::load(cpu, load(&a[1116]));
-    let f10_4_t1 = w10_1 * f10_1_t2;
-    store(&a[1396], f10_4_t1.store());
-    let f10_5_t1 = L::load(cpu, load(&a[1390]));
-    let f10_6_0_unscaled = f10_4_t1 - f10_5_t1;
-    store(&a[1397], f10_6_0_unscaled.store());
-    let f10_7_3_unscaled = f10_4_t1 + f10_5_t1;
-    store(&a[1398], f10_7_3_unscaled.store());
-    let sincos_q11 = q11.sin_cos();
-    let X11_01 = sincos_q11.0;
-    store(&a[1399], X11_01.store());
-    let X11_00 = sincos_q11.1;
-    store(&a[1400], X11_00.store());
-    let v10_0 = L::load(cpu, load(&a[1384]));
-    let v10_1 = L::load(cpu, load(&a[1114]));
-    let v11_0 = v10_1.madd(X11_01, v10_0 * X11_00);
-    store(&a[1401], v11_0.store());
-    let v11_2 = (-v10_0).madd(X11_01, v10_1 * X11_00);
-    store(&a[1402], v11_2.store());
-    let n4089 = L::c(cpu, 0.1) * v11_2;
-    store(&a[1403], n4089.store());
-    let w10_2 = L::load(cpu, load(&a[1387]));
-    let w11_1_neg = qdr11 + w10_2;
-    store(&a[1404], w11_1_neg.store());
-    let w10_0 = L::load(cpu, load(&a[1386]));
-    let w11_0 = w10_1.madd(X11_01, w10_0 * X11_00);
-    store(&a[1405], w11_0.store());
-    let w11_2 = (-w10_0).madd(X11_01, w10_1 * X11_00);
-    store(&a[1406], w11_2.store());
-    let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
-    store(&a[1407], f11_1_t3.store());
-    let a10_6 = L::load(cpu, load(&a[431]));
-    let n5128 = a10_6 * f10_6_0_unscaled;
-    store(&a[1408], n5128.store());
-}
-/// Task 29 `f_8^4,6,9^1,4..5+wd_9..11+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_29_fma(a) };
-    }
-    task_29_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_29_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d10 = L::load(cpu, load(&a[73]));
-    let qd_d10 = L::load(cpu, load(&a[71]));
-    let qd10 = L::load(cpu, load(&a[67]));
-    let lambda10 = L::load(cpu, load(&a[225]));
-    let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
-    let w8_1 = L::load(cpu, load(&a[1023]));
-    let v8_1 = L::load(cpu, load(&a[1020]));
-    let ebar8_1 = w8_1 - v8_1;
-    store(&a[1424], ebar8_1.store());
-    let f8_1_1 = L::load(cpu, load(&a[1097]));
-    let adot8_1_t1 = ebar8_1 * f8_1_1;
-    store(&a[1425], adot8_1_t1.store());
-    let wd8_1 = L::load(cpu, load(&a[1065]));
-    let f8_1_t10 = L::load(cpu, load(&a[1096]));
-    let f8_4_0 = (-L::c(cpu, 2.0)).madd(f8_1_t10, wd8_1);
-    store(&a[1426], f8_4_0.store());
-    let f8_1_t9 = L::load(cpu, load(&a[1095]));
-    let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_1);
-    store(&a[1427], f8_6_2.store());
-    let v8_0 = L::load(cpu, load(&a[1019]));
-    let qdr9 = L::load(cpu, load(&a[1009]));
-    let wd9_t2 = (-qdr9).madd(v8_0, wd8_1);
-    let n3320 = L::load(cpu, load(&a[1069]));
-    let X9_01 = L::load(cpu, load(&a[1024]));
-    let wd9_0 = X9_01.madd(wd9_t2, n3320);
-    let X9_00 = L::load(cpu, load(&a[1025]));
-    let wd9_t1 = L::load(cpu, load(&a[1068]));
-    let wd9_2 = (-X9_01).madd(wd9_t1, X9_00 * wd9_t2);
-    store(&a[1428], wd9_2.store());
-    let n3330 = L::c(cpu, 0.15005) * wd9_2;
-    store(&a[1429], n3330.store());
-    let n3342 = L::load(cpu, load(&a[1070]));
-    let n3344 = (-L::c(cpu, 0.15005)).madd(wd9_0, n3342);
-    store(&a[1430], n3344.store());
-    let w9_2 = L::load(cpu, load(&a[1106]));
-    let f9_1_t2 = L::load(cpu, load(&a[1381]));
-    let f9_1_t7 = w9_2 * f9_1_t2;
-    store(&a[1431], f9_1_t7.store());
-    let w9_1_neg = L::load(cpu, load(&a[1378]));
-    let f9_1_t3 = L::load(cpu, load(&a[1109]));
-    let f9_1_t8 = w9_1_neg * f9_1_t3;
-    store(&a[1432], f9_1_t8.store());
-    let f9_1_t1 = L::load(cpu, load(&a[1108]));
-    let f9_1_t11 = w9_1_neg * f9_1_t1;
-    store(&a[1433], f9_1_t11.store());
-    let w9_0 = L::load(cpu, load(&a[1027]));
-    let f9_1_t12 = w9_0 * f9_1_t2;
-    store(&a[1434], f9_1_t12.store());
-    let n3385 = f9_1_t11 + f9_1_t12;
-    store(&a[1435], n3385.store());
-    let f9_1_2 = f9_1_t11 - f9_1_t12;
-    store(&a[1436], f9_1_2.store());
-    let f9_1_0 = wd9_0 - (f9_1_t7 + f9_1_t8);
-    store(&a[1437], f9_1_0.store());
-    let f9_4_1 = (-L::c(cpu, 2.0)).madd(f9_1_t8, wd9_0);
-    store(&a[1438], f9_4_1.store());
-    let f9_5_2 = (-L::c(cpu, 2.0)).madd(f9_1_t7, wd9_0);
-    store(&a[1439], f9_5_2.store());
-    let wd10_1 = qddr10 + wd9_2;
-    store(&a[1440], wd10_1.store());
-    let v9_t1 = L::load(cpu, load(&a[1376]));
-    let qdr10 = L::load(cpu, load(&a[1088]));
-    let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
-    store(&a[1441], wd10_t1.store());
-    let v10_0 = L::load(cpu, load(&a[1384]));
-    let qdr11 = L::load(cpu, load(&a[1392]));
-    let wd11_t2 = (-qdr11).madd(v10_0, wd10_1);
-    store(&a[1442], wd11_t2.store());
-    let a9_1 = L::load(cpu, load(&a[416]));
-    let n5214 = a9_1 * f9_1_0;
-    store(&a[1443], n5214.store());
-}
-/// Task 30 `wd_7..8,10+v_8..10+w_8..9+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_30_fma(a) };
-    }
-    task_30_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_30_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_2 = L::load(cpu, load(&a[1044]));
-    let wd7_t3 = L::load(cpu, load(&a[1224]));
-    let X7_00 = L::load(cpu, load(&a[993]));
-    let wd7_t4 = L::load(cpu, load(&a[1225]));
-    let X7_01 = L::load(cpu, load(&a[992]));
-    let wd7_3 = X7_01.madd(wd7_t4, (-L::c(cpu, 0.2)).madd(wd7_2, X7_00 * wd7_t3));
-    store(&a[1456], wd7_3.store());
-    let n2837 = L::load(cpu, load(&a[1149]));
-    let X8_01 = L::load(cpu, load(&a[1016]));
-    let v6_5 = L::load(cpu, load(&a[1216]));
-    let v8_3 = v6_5.madd(X8_01, n2837);
-    store(&a[1457], v8_3.store());
-    let n2843 = L::load(cpu, load(&a[1150]));
-    let X8_00 = L::load(cpu, load(&a[1017]));
-    let v8_4 = v6_5.madd(X8_00, n2843);
-    store(&a[1458], v8_4.store());
-    let w7_3 = L::load(cpu, load(&a[1222]));
-    let w6_5 = L::load(cpu, load(&a[1218]));
-    let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    store(&a[1459], w8_3.store());
-    let w8_2 = L::load(cpu, load(&a[1021]));
-    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
-    store(&a[1460], w8_4.store());
-    let qdr8 = L::load(cpu, load(&a[1008]));
-    let wd8_t3 = qdr8.madd(v6_5, wd7_3);
-    store(&a[1461], wd8_t3.store());
-    let ebar8_4 = w8_4 - v8_4;
-    store(&a[1462], ebar8_4.store());
-    let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
-    store(&a[1463], f8_1_t4.store());
-    let n2959 = w8_2 * f8_1_t4;
-    store(&a[1464], n2959.store());
-    let X9_00 = L::load(cpu, load(&a[1025]));
-    let v9_2 = L::load(cpu, load(&a[1105]));
-    let X9_01 = L::load(cpu, load(&a[1024]));
-    let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, L::c(cpu, 0.15005) * v9_2));
-    store(&a[1465], v9_3.store());
-    let v8_5 = L::load(cpu, load(&a[1230]));
-    let v9_4 = L::c(cpu, 0.0203).madd(v9_2, -v8_5);
-    store(&a[1466], v9_4.store());
-    let w9_2 = L::load(cpu, load(&a[1106]));
-    let w9_3 = w8_4.madd(X9_01, w8_3.madd(X9_00, L::c(cpu, 0.15005) * w9_2));
-    store(&a[1467], w9_3.store());
-    let X10_00 = L::load(cpu, load(&a[1383]));
-    let n3681 = v9_3 * X10_00;
-    store(&a[1468], n3681.store());
-    let wd9_1_neg = L::load(cpu, load(&a[1067]));
-    let v9_0 = L::load(cpu, load(&a[1026]));
-    let qdr10 = L::load(cpu, load(&a[1088]));
-    let wd10_t2 = qdr10.madd(v9_0, wd9_1_neg);
-    store(&a[1469], wd10_t2.store());
-}
-/// Task 31 `wd_7..9+f_8^1..2,9^1,4..7,9+F_7..9+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_31_fma(a) };
-    }
-    task_31_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_31_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_t3 = L::load(cpu, load(&a[1224]));
-    let X7_01 = L::load(cpu, load(&a[992]));
-    let n2501 = L::load(cpu, load(&a[1045]));
-    let wd7_t4 = L::load(cpu, load(&a[1225]));
-    let X7_00 = L::load(cpu, load(&a[993]));
-    let wd7_5 = (-X7_00).madd(wd7_t4, X7_01.madd(wd7_t3, n2501));
-    store(&a[1472], wd7_5.store());
-    let f7_1_0 = L::load(cpu, load(&a[1050]));
-    let ebar7_0 = L::load(cpu, load(&a[1046]));
-    let adot7_1_t1 = L::load(cpu, load(&a[1051]));
-    let n2573 = ebar7_0.madd(f7_1_0, adot7_1_t1);
-    store(&a[1473], n2573.store());
-    let wd8_1 = L::load(cpu, load(&a[1065]));
-    let wd8_5 = (-L::c(cpu, 0.4318)).madd(wd8_1, wd7_5);
-    store(&a[1474], wd8_5.store());
-    let f8_1_t10 = L::load(cpu, load(&a[1096]));
-    let f8_1_t9 = L::load(cpu, load(&a[1095]));
-    let f8_2_1 = wd8_1 + (f8_1_t9 - f8_1_t10);
-    store(&a[1475], f8_2_1.store());
-    let wd9_2 = L::load(cpu, load(&a[1428]));
-    let wd9_4 = L::c(cpu, 0.0203).madd(wd9_2, -wd8_5);
-    store(&a[1476], wd9_4.store());
-    let w9_3 = L::load(cpu, load(&a[1467]));
-    let v9_3 = L::load(cpu, load(&a[1465]));
-    let ebar9_3 = w9_3 - v9_3;
-    store(&a[1477], ebar9_3.store());
-    let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
-    let v9_4 = L::load(cpu, load(&a[1466]));
-    let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
-    store(&a[1478], f9_1_t5.store());
-    let w9_2 = L::load(cpu, load(&a[1106]));
-    let n3390 = w9_2 * f9_1_t5;
-    store(&a[1479], n3390.store());
-    let w9_1_neg = L::load(cpu, load(&a[1378]));
-    let f9_1_t2 = L::load(cpu, load(&a[1381]));
-    let f9_4_t1 = w9_1_neg * f9_1_t2;
-    let f9_4_t2 = L::load(cpu, load(&a[1111]));
-    let f9_4_2_unscaled = f9_4_t1 + f9_4_t2;
-    store(&a[1480], f9_4_2_unscaled.store());
-    let f9_1_t12 = L::load(cpu, load(&a[1434]));
-    let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t12, wd9_2);
-    store(&a[1481], f9_5_0.store());
-    let f9_5_t1 = L::load(cpu, load(&a[1112]));
-    let f9_6_0_unscaled = f9_4_t1 + f9_5_t1;
-    store(&a[1482], f9_6_0_unscaled.store());
-    let f9_7_3_unscaled = f9_4_t1 - f9_5_t1;
-    store(&a[1483], f9_7_3_unscaled.store());
-    let n3525 = L::c(cpu, -2.0) * (w9_1_neg * f9_1_t4);
-    store(&a[1484], n3525.store());
-    let n3528 = L::c(cpu, 2.0) * (w9_2 * f9_1_t4);
-    store(&a[1485], n3528.store());
-    let f9_9_5_unscaled = f9_4_t1 - f9_4_t2;
-    store(&a[1486], f9_9_5_unscaled.store());
-    let a9_4 = L::load(cpu, load(&a[419]));
-    let n5235 = a9_4 * f9_4_2_unscaled;
-    store(&a[1487], n5235.store());
-    let a9_6 = L::load(cpu, load(&a[421]));
-    let n5247 = a9_6 * f9_6_0_unscaled;
-    store(&a[1488], n5247.store());
-    let n5344 = L::load(cpu, load(&a[1117]));
-    let a8_2 = L::load(cpu, load(&a[395]));
-    let n5352 = a8_2.madd(f8_2_1, n5344);
-    store(&a[1489], n5352.store());
-    let a7_1 = L::load(cpu, load(&a[384]));
-    let n5461 = a7_1 * f7_1_0;
-    store(&a[1490], n5461.store());
-}
-/// Task 32 `f_7^1,3..9+adot_7^3..10+F_7+…`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_32_fma(a) };
-    }
-    task_32_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_32_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_5 = L::load(cpu, load(&a[1218]));
-    let v6_5 = L::load(cpu, load(&a[1216]));
-    let ebar6_5 = w6_5 - v6_5;
-    store(&a[1504], ebar6_5.store());
-    let w7_5 = L::load(cpu, load(&a[1223]));
-    let v7_5 = L::load(cpu, load(&a[1221]));
-    let ebar7_5 = w7_5 - v7_5;
-    store(&a[1505], ebar7_5.store());
-    let f7_1_t10 = L::load(cpu, load(&a[1048]));
-    let f7_1_t11 = L::load(cpu, load(&a[1049]));
-    let f7_2_2 = f7_1_t10 + f7_1_t11;
-    store(&a[1506], f7_2_2.store());
-    let wd7_2 = L::load(cpu, load(&a[1044]));
-    let f7_3_2 = wd7_2 + (f7_1_t11 - f7_1_t10);
-    let p7_3 = L::load(cpu, load(&a[198]));
-    let ebar7_2 = L::load(cpu, load(&a[1015]));
-    let n2592 = L::load(cpu, load(&a[1054]));
-    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, n2592));
-    store(&a[580], adot7_3.store());
-    let f7_4_t2 = L::load(cpu, load(&a[1056]));
-    let f7_4_t1 = L::load(cpu, load(&a[1055]));
-    let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
-    let p7_4 = L::load(cpu, load(&a[199]));
-    let f7_4_1 = L::load(cpu, load(&a[1058]));
-    let ebar7_1 = L::load(cpu, load(&a[1047]));
-    let f7_4_0 = L::load(cpu, load(&a[1057]));
-    let ebar7_0 = L::load(cpu, load(&a[1046]));
-    let adot7_4 = p7_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar7_2 * f7_4_2_unscaled, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
-    store(&a[581], adot7_4.store());
-    let f7_5_t1 = L::load(cpu, load(&a[1059]));
-    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
-    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_2);
-    store(&a[1507], f7_5_0.store());
-    let p7_5 = L::load(cpu, load(&a[200]));
-    let f7_5_2 = L::load(cpu, load(&a[1060]));
-    let adot7_5 = p7_5
-        * (ebar7_2
-            .madd(
-                f7_5_2,
-                L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
-            ));
-    store(&a[582], adot7_5.store());
-    let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
-    let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_2);
-    store(&a[1508], f7_6_1.store());
-    let p7_6 = L::load(cpu, load(&a[201]));
-    let f7_6_2 = L::load(cpu, load(&a[1061]));
-    let adot7_6 = p7_6
-        * (ebar7_2
-            .madd(
-                f7_6_2,
-                ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled)),
-            ));
-    store(&a[583], adot7_6.store());
-    let n2564 = L::load(cpu, load(&a[1229]));
-    let n2561 = L::load(cpu, load(&a[1148]));
-    let wd7_5 = L::load(cpu, load(&a[1472]));
-    let f7_7_1 = (-L::c(cpu, 2.0)).madd(n2564, L::c(cpu, 2.0) * n2561) - wd7_5;
-    store(&a[1509], f7_7_1.store());
-    let n2682 = ebar7_1 * f7_7_1;
-    store(&a[1510], n2682.store());
-    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    store(&a[1511], f7_8_4_unscaled.store());
-    let n2546 = L::load(cpu, load(&a[1228]));
-    let n2543 = L::load(cpu, load(&a[1227]));
-    let wd7_3 = L::load(cpu, load(&a[1456]));
-    let f7_8_2 = (-L::c(cpu, 2.0)).madd(n2546, L::c(cpu, 2.0) * n2543) - wd7_3;
-    store(&a[1512], f7_8_2.store());
-    let n2729 = ebar7_2 * f7_8_2;
-    store(&a[1513], n2729.store());
-    let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
-    let p7_9 = L::load(cpu, load(&a[204]));
-    let f7_7_2 = L::load(cpu, load(&a[1265]));
-    let ebar7_3 = L::load(cpu, load(&a[1264]));
-    let adot7_9 = p7_9
-        * ((-L::c(cpu, 2.0))
-            .madd(
-                ebar7_5 * f7_9_5_unscaled,
-                (-ebar6_5)
-                    .madd(
-                        f7_5_2,
-                        ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
-                    ),
-            ));
-    store(&a[586], adot7_9.store());
-    let n2809 = (-ebar7_3).madd(f7_8_2, ebar6_5 * f7_7_2);
-    store(&a[1514], n2809.store());
-    let a7_8 = L::load(cpu, load(&a[391]));
-    let n5512 = a7_8 * f7_6_1;
-    store(&a[1515], n5512.store());
-    let a7_6 = L::load(cpu, load(&a[389]));
-    let a7_5 = L::load(cpu, load(&a[388]));
-    let a7_4 = L::load(cpu, load(&a[387]));
-    let f7_3_0 = L::load(cpu, load(&a[1052]));
-    let a7_3 = L::load(cpu, load(&a[386]));
-    let a7_2 = L::load(cpu, load(&a[385]));
-    let n5461 = L::load(cpu, load(&a[1490]));
-    let n5517 = (-a7_8)
-        .madd(
-            f7_7_1,
-            L::c(cpu, 2.0)
-                .madd(
-                    a7_6 * f7_6_0_unscaled,
-                    a7_5
-                        .madd(
-                            f7_5_0,
-                            a7_4
-                                .madd(
-                                    f7_4_0,
-                                    a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, n5461)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1516], n5517.store());
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let a7_1 = L::load(cpu, load(&a[384]));
-    let n5518 = a7_8
-        .madd(
-            f7_8_2,
-            a7_7
-                .madd(
-                    f7_7_2,
-                    a7_6
-                        .madd(
-                            f7_6_2,
-                            a7_5
-                                .madd(
-                                    f7_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(
-                                            a7_4 * f7_4_2_unscaled,
-                                            a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1517], n5518.store());
-    let n5477 = L::load(cpu, load(&a[1071]));
-    let a7_9 = L::load(cpu, load(&a[392]));
-    let n5535 = (-a7_9)
-        .madd(
-            f7_8_2,
-            a7_7
-                .madd(
-                    f7_7_1,
-                    a7_6
-                        .madd(
-                            f7_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(a7_5 * f7_5_1_unscaled, a7_4.madd(f7_4_1, n5477)),
-                        ),
-                ),
-        );
-    store(&a[1518], n5535.store());
-    let n5524 = L::load(cpu, load(&a[1072]));
-    let a7_10 = L::load(cpu, load(&a[393]));
-    let n5547 = (-a7_10)
-        .madd(f7_7_1, (-L::c(cpu, 2.0)).madd(a7_9 * f7_9_5_unscaled, n5524));
-    store(&a[1519], n5547.store());
-}
-/// Task 33 `adot_5^9,6^7..10,7^1..2,7..8,10+F_7`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_33_fma(a) };
-    }
-    task_33_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_33_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p5_9 = L::load(cpu, load(&a[172]));
-    let n1962 = L::load(cpu, load(&a[1360]));
-    let n1961 = L::load(cpu, load(&a[1344]));
-    let adot5_9 = p5_9 * (L::c(cpu, 2.0).madd(n1962, n1961));
-    store(&a[554], adot5_9.store());
-    let p6_7 = L::load(cpu, load(&a[180]));
-    let f6_4_0 = L::load(cpu, load(&a[1042]));
-    let ebar6_5 = L::load(cpu, load(&a[1504]));
-    let n2288 = L::load(cpu, load(&a[1361]));
-    let adot6_7 = p6_7 * ((-ebar6_5).madd(f6_4_0, n2288));
-    store(&a[562], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[181]));
-    let f6_4_1 = L::load(cpu, load(&a[1257]));
-    let n2335 = L::load(cpu, load(&a[1362]));
-    let adot6_8 = p6_8 * (ebar6_5.madd(f6_4_1, n2335));
-    store(&a[563], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[182]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[1263]));
-    let n2374 = L::load(cpu, load(&a[1363]));
-    let adot6_9 = p6_9 * ((-L::c(cpu, 2.0)).madd(ebar6_5 * f6_9_5_unscaled, n2374));
-    store(&a[564], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[183]));
-    let f6_7_1 = L::load(cpu, load(&a[1261]));
-    let n2407 = L::load(cpu, load(&a[1364]));
-    let adot6_10 = p6_10 * ((-ebar6_5).madd(f6_7_1, n2407));
-    store(&a[565], adot6_10.store());
-    let ebar7_2 = L::load(cpu, load(&a[1015]));
-    let f7_2_2 = L::load(cpu, load(&a[1506]));
-    let adot7_1_t2 = ebar7_2 * f7_2_2;
-    let p7_1 = L::load(cpu, load(&a[196]));
-    let n2573 = L::load(cpu, load(&a[1473]));
-    let adot7_1 = p7_1 * (n2573 - adot7_1_t2);
-    store(&a[578], adot7_1.store());
-    let p7_2 = L::load(cpu, load(&a[197]));
-    let n2585 = L::load(cpu, load(&a[1053]));
-    let adot7_2 = p7_2 * (adot7_1_t2 + n2585);
-    store(&a[579], adot7_2.store());
-    let p7_7 = L::load(cpu, load(&a[202]));
-    let f7_4_0 = L::load(cpu, load(&a[1057]));
-    let ebar7_5 = L::load(cpu, load(&a[1505]));
-    let f7_5_0 = L::load(cpu, load(&a[1507]));
-    let n2685 = L::load(cpu, load(&a[1266]));
-    let f7_7_2 = L::load(cpu, load(&a[1265]));
-    let n2682 = L::load(cpu, load(&a[1510]));
-    let adot7_7 = p7_7
-        * ((-ebar7_5)
-            .madd(
-                f7_4_0,
-                ebar6_5
-                    .madd(
-                        f7_5_0,
-                        (-L::c(cpu, 2.0)).madd(n2685, ebar7_2.madd(f7_7_2, n2682)),
-                    ),
-            ));
-    store(&a[584], adot7_7.store());
-    let p7_8 = L::load(cpu, load(&a[203]));
-    let f7_4_1 = L::load(cpu, load(&a[1058]));
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1511]));
-    let f7_6_1 = L::load(cpu, load(&a[1508]));
-    let ebar7_3 = L::load(cpu, load(&a[1264]));
-    let f7_7_1 = L::load(cpu, load(&a[1509]));
-    let ebar7_0 = L::load(cpu, load(&a[1046]));
-    let n2729 = L::load(cpu, load(&a[1513]));
-    let adot7_8 = p7_8
-        * (ebar7_5
-            .madd(
-                f7_4_1,
-                (-L::c(cpu, 2.0))
-                    .madd(
-                        ebar6_5 * f7_8_4_unscaled,
-                        (-ebar7_3).madd(f7_6_1, (-ebar7_0).madd(f7_7_1, n2729)),
-                    ),
-            ));
-    store(&a[585], adot7_8.store());
-    let p7_10 = L::load(cpu, load(&a[205]));
-    let n2809 = L::load(cpu, load(&a[1514]));
-    let adot7_10 = p7_10 * ((-ebar7_5).madd(f7_7_1, n2809));
-    store(&a[587], adot7_10.store());
-    let f7_5_2 = L::load(cpu, load(&a[1060]));
-    let a7_9 = L::load(cpu, load(&a[392]));
-    let a7_8 = L::load(cpu, load(&a[391]));
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let a7_10 = L::load(cpu, load(&a[393]));
-    let n5546 = a7_10
-        .madd(
-            f7_7_2,
-            (-a7_9)
-                .madd(
-                    f7_5_2,
-                    (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
-                ),
-        );
-    store(&a[1520], n5546.store());
-}
-/// Task 34 `f_11^1..2,4..9+F_11+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_34_fma(a) };
-    }
-    task_34_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_34_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v11_t1 = L::load(cpu, load(&a[1391]));
-    let v11_1 = -v11_t1;
-    let w11_2 = L::load(cpu, load(&a[1406]));
-    let n4116 = L::c(cpu, 0.1) * w11_2;
-    store(&a[1536], n4116.store());
-    let w11_0 = L::load(cpu, load(&a[1405]));
-    let v11_0 = L::load(cpu, load(&a[1401]));
-    let ebar11_0 = w11_0 - v11_0;
-    store(&a[1537], ebar11_0.store());
-    let w11_1_neg = L::load(cpu, load(&a[1404]));
-    let ebar11_1 = v11_t1 - w11_1_neg;
-    store(&a[1538], ebar11_1.store());
-    let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
-    let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
-    let f11_1_t7 = w11_2 * f11_1_t2;
-    store(&a[1539], f11_1_t7.store());
-    let f11_1_t3 = L::load(cpu, load(&a[1407]));
-    let f11_1_t8 = w11_1_neg * f11_1_t3;
-    store(&a[1540], f11_1_t8.store());
-    let n4197 = f11_1_t7 + f11_1_t8;
-    store(&a[1541], n4197.store());
-    let f11_1_t9 = w11_2 * f11_1_t1;
-    store(&a[1542], f11_1_t9.store());
-    let f11_1_t11 = w11_1_neg * f11_1_t1;
-    store(&a[1543], f11_1_t11.store());
-    let f11_1_t12 = w11_0 * f11_1_t2;
-    store(&a[1544], f11_1_t12.store());
-    let n4205 = f11_1_t11 + f11_1_t12;
-    store(&a[1545], n4205.store());
-    let f11_1_2 = f11_1_t11 - f11_1_t12;
-    store(&a[1546], f11_1_2.store());
-    let f11_2_0 = f11_1_t8 - f11_1_t7;
-    store(&a[1547], f11_2_0.store());
-    let adot11_2_t1 = ebar11_0 * f11_2_0;
-    store(&a[1548], adot11_2_t1.store());
-    let f11_4_t1 = w11_1_neg * f11_1_t2;
-    let f11_4_t2 = w11_0 * f11_1_t1;
-    let f11_4_2_unscaled = f11_4_t1 + f11_4_t2;
-    store(&a[1549], f11_4_2_unscaled.store());
-    let f11_5_t1 = w11_2 * f11_1_t3;
-    let f11_5_1_unscaled = f11_5_t1 - f11_4_t2;
-    store(&a[1550], f11_5_1_unscaled.store());
-    let n4296 = ebar11_1 * f11_5_1_unscaled;
-    store(&a[1551], n4296.store());
-    let f11_6_0_unscaled = f11_4_t1 + f11_5_t1;
-    store(&a[1552], f11_6_0_unscaled.store());
-    let f11_7_3_unscaled = f11_4_t1 - f11_5_t1;
-    store(&a[1553], f11_7_3_unscaled.store());
-    let f11_8_4_unscaled = f11_4_t2 + f11_5_t1;
-    store(&a[1554], f11_8_4_unscaled.store());
-    let f11_9_5_unscaled = f11_4_t1 - f11_4_t2;
-    store(&a[1555], f11_9_5_unscaled.store());
-    let a11_1 = L::load(cpu, load(&a[448]));
-    let a11_2 = L::load(cpu, load(&a[449]));
-    let n4984 = (-a11_2).madd(f11_1_2, a11_1 * f11_1_2);
-    store(&a[1556], n4984.store());
-    let a11_4 = L::load(cpu, load(&a[451]));
-    let n4996 = a11_4 * f11_4_2_unscaled;
-    store(&a[1557], n4996.store());
-    let a11_6 = L::load(cpu, load(&a[453]));
-    let n5008 = a11_6 * f11_6_0_unscaled;
-    store(&a[1558], n5008.store());
-}
-/// Task 35 `v_10..11+w_10+f_10^1,11^1..2+F_11+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_35_fma(a) };
-    }
-    task_35_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_35_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d11 = L::load(cpu, load(&a[88]));
-    let qd_d11 = L::load(cpu, load(&a[86]));
-    let qd11 = L::load(cpu, load(&a[82]));
-    let lambda11 = L::load(cpu, load(&a[256]));
-    let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
-    let X10_01 = L::load(cpu, load(&a[1382]));
-    let v9_3 = L::load(cpu, load(&a[1465]));
-    let v10_0 = L::load(cpu, load(&a[1384]));
-    let X10_00 = L::load(cpu, load(&a[1383]));
-    let v9_4 = L::load(cpu, load(&a[1466]));
-    let v10_5 = (-v9_4).madd(X10_00, v9_3.madd(X10_01, L::c(cpu, 0.4318) * v10_0));
-    store(&a[1568], v10_5.store());
-    let w9_3 = L::load(cpu, load(&a[1467]));
-    let w10_0 = L::load(cpu, load(&a[1386]));
-    let w9_4 = L::load(cpu, load(&a[1232]));
-    let w10_5 = (-w9_4).madd(X10_00, w9_3.madd(X10_01, L::c(cpu, 0.4318) * w10_0));
-    store(&a[1569], w10_5.store());
-    let wd10_t1 = L::load(cpu, load(&a[1441]));
-    let wd10_t2 = L::load(cpu, load(&a[1469]));
-    let wd10_2 = X10_00.madd(wd10_t2, X10_01 * wd10_t1);
-    store(&a[1570], wd10_2.store());
-    let ebar10_5 = w10_5 - v10_5;
-    store(&a[1571], ebar10_5.store());
-    let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    store(&a[1572], f10_1_t5.store());
-    let v11_4 = -v10_5;
-    let wd11_1_neg = qddr11 + wd10_2;
-    store(&a[1573], wd11_1_neg.store());
-    let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
-    let w11_0 = L::load(cpu, load(&a[1405]));
-    let f11_1_t3 = L::load(cpu, load(&a[1407]));
-    let f11_1_t10 = w11_0 * f11_1_t3;
-    store(&a[1574], f11_1_t10.store());
-    let w11_2 = L::load(cpu, load(&a[1406]));
-    let n4212 = w11_2 * f11_1_t5;
-    store(&a[1575], n4212.store());
-    let n4234 = w11_0 * f11_1_t5;
-    store(&a[1576], n4234.store());
-    let f11_1_t9 = L::load(cpu, load(&a[1542]));
-    let f11_1_1 = f11_1_t9 + f11_1_t10;
-    store(&a[1577], f11_1_1.store());
-    let f11_2_1 = f11_1_t9 - f11_1_t10 - wd11_1_neg;
-    store(&a[1578], f11_2_1.store());
-    let a11_2 = L::load(cpu, load(&a[449]));
-    let a11_1 = L::load(cpu, load(&a[448]));
-    let a11_3 = L::load(cpu, load(&a[450]));
-    let n4991 = (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1));
-    store(&a[1579], n4991.store());
-}
-/// Task 36 `wd_8..11+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_36_fma(a) };
-    }
-    task_36_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_36_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd8_t3 = L::load(cpu, load(&a[1461]));
-    let X8_00 = L::load(cpu, load(&a[1017]));
-    let wd8_t4 = L::load(cpu, load(&a[1151]));
-    let X8_01 = L::load(cpu, load(&a[1016]));
-    let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
-    store(&a[1584], wd8_3.store());
-    let n2899 = L::load(cpu, load(&a[1066]));
-    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, n2899));
-    store(&a[1585], wd8_4.store());
-    let v8_4 = L::load(cpu, load(&a[1458]));
-    let qdr9 = L::load(cpu, load(&a[1009]));
-    let wd9_t3 = qdr9.madd(v8_4, wd8_3);
-    let v8_3 = L::load(cpu, load(&a[1457]));
-    let wd9_t4 = (-qdr9).madd(v8_3, wd8_4);
-    let X9_00 = L::load(cpu, load(&a[1025]));
-    let n3330 = L::load(cpu, load(&a[1429]));
-    let X9_01 = L::load(cpu, load(&a[1024]));
-    let wd9_3 = X9_01.madd(wd9_t4, X9_00.madd(wd9_t3, n3330));
-    store(&a[1586], wd9_3.store());
-    let n3344 = L::load(cpu, load(&a[1430]));
-    let wd9_5 = X9_00.madd(wd9_t4, (-X9_01).madd(wd9_t3, n3344));
-    store(&a[1587], wd9_5.store());
-    let wd10_t1 = L::load(cpu, load(&a[1441]));
-    let X10_00 = L::load(cpu, load(&a[1383]));
-    let wd10_t2 = L::load(cpu, load(&a[1469]));
-    let X10_01 = L::load(cpu, load(&a[1382]));
-    let wd10_0 = (-X10_01).madd(wd10_t2, X10_00 * wd10_t1);
-    store(&a[1588], wd10_0.store());
-    let n3758 = L::c(cpu, 0.4318) * wd10_0;
-    store(&a[1589], n3758.store());
-    let v10_1 = L::load(cpu, load(&a[1114]));
-    let qdr11 = L::load(cpu, load(&a[1392]));
-    let wd11_t1 = qdr11.madd(v10_1, wd10_0);
-    let X11_00 = L::load(cpu, load(&a[1400]));
-    let wd11_t2 = L::load(cpu, load(&a[1442]));
-    let X11_01 = L::load(cpu, load(&a[1399]));
-    let wd11_0 = X11_01.madd(wd11_t2, X11_00 * wd11_t1);
-    store(&a[1590], wd11_0.store());
-    let wd11_2 = (-X11_01).madd(wd11_t1, X11_00 * wd11_t2);
-    store(&a[1591], wd11_2.store());
-    let n4205 = L::load(cpu, load(&a[1545]));
-    let f11_3_2 = wd11_2 + n4205;
-    store(&a[1592], f11_3_2.store());
-}
-/// Task 37 `f_8^1,7,9^1+v_9..11+w_9..11+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_37_fma(a) };
-    }
-    task_37_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_37_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f8_1_t4 = L::load(cpu, load(&a[1463]));
-    let w8_1 = L::load(cpu, load(&a[1023]));
-    let n3078 = L::c(cpu, 2.0) * (w8_1 * f8_1_t4);
-    store(&a[1600], n3078.store());
-    let n2959 = L::load(cpu, load(&a[1464]));
-    let n3081 = L::c(cpu, 2.0) * n2959;
-    store(&a[1601], n3081.store());
-    let X9_01 = L::load(cpu, load(&a[1024]));
-    let v8_3 = L::load(cpu, load(&a[1457]));
-    let n3267 = L::load(cpu, load(&a[1377]));
-    let X9_00 = L::load(cpu, load(&a[1025]));
-    let v8_4 = L::load(cpu, load(&a[1458]));
-    let v9_5 = v8_4.madd(X9_00, (-v8_3).madd(X9_01, n3267));
-    store(&a[1602], v9_5.store());
-    let w8_3 = L::load(cpu, load(&a[1459]));
-    let n3298 = L::load(cpu, load(&a[1379]));
-    let w8_4 = L::load(cpu, load(&a[1460]));
-    let w9_5 = w8_4.madd(X9_00, (-w8_3).madd(X9_01, n3298));
-    store(&a[1603], w9_5.store());
-    let ebar9_5 = w9_5 - v9_5;
-    store(&a[1604], ebar9_5.store());
-    let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    store(&a[1605], f9_1_t6.store());
-    let w9_1_neg = L::load(cpu, load(&a[1378]));
-    let n3393 = w9_1_neg * f9_1_t6;
-    store(&a[1606], n3393.store());
-    let v10_2 = L::load(cpu, load(&a[1385]));
-    let n3681 = L::load(cpu, load(&a[1468]));
-    let X10_01 = L::load(cpu, load(&a[1382]));
-    let v9_4 = L::load(cpu, load(&a[1466]));
-    let v10_3 = v9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_2, n3681));
-    store(&a[1607], v10_3.store());
-    let w10_2 = L::load(cpu, load(&a[1387]));
-    let X10_00 = L::load(cpu, load(&a[1383]));
-    let w9_3 = L::load(cpu, load(&a[1467]));
-    let w9_4 = L::load(cpu, load(&a[1232]));
-    let w10_3 = w9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_2, w9_3 * X10_00));
-    store(&a[1608], w10_3.store());
-    let X11_00 = L::load(cpu, load(&a[1400]));
-    let n4089 = L::load(cpu, load(&a[1403]));
-    let X11_01 = L::load(cpu, load(&a[1399]));
-    let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, n4089));
-    store(&a[1609], v11_3.store());
-    let v11_0 = L::load(cpu, load(&a[1401]));
-    let n4101 = L::c(cpu, 0.1).madd(v11_0, v10_3 * X11_01);
-    store(&a[1610], n4101.store());
-    let n4116 = L::load(cpu, load(&a[1536]));
-    let n4118 = w10_3.madd(X11_00, n4116);
-    store(&a[1611], n4118.store());
-}
-/// Task 38 `f_8^1..8+adot_8^1..10+F_8+…`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `f_8^1,3..9+adot_8^4..6,8..9+F_8+…`: 106 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3701,149 +3187,147 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w8_0 = L::load(cpu, load(&a[1022]));
-    let v8_0 = L::load(cpu, load(&a[1019]));
-    let ebar8_0 = w8_0 - v8_0;
-    let w8_3 = L::load(cpu, load(&a[1459]));
-    let v8_3 = L::load(cpu, load(&a[1457]));
-    let ebar8_3 = w8_3 - v8_3;
-    let v8_4 = L::load(cpu, load(&a[1458]));
+    let w8_2 = L::load(cpu, load(&a[1067]));
+    let v8_2 = L::load(cpu, load(&a[1065]));
+    let ebar8_2 = w8_2 - v8_2;
+    store(&a[1520], ebar8_2.store());
+    let w8_4 = L::load(cpu, load(&a[1270]));
+    let v8_4 = L::load(cpu, load(&a[1238]));
+    let ebar8_4 = w8_4 - v8_4;
+    store(&a[1521], ebar8_4.store());
     let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
-    let v8_5 = L::load(cpu, load(&a[1230]));
-    let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    let w8_1 = L::load(cpu, load(&a[1023]));
-    let f8_1_t1 = L::load(cpu, load(&a[1091]));
+    let w8_1 = L::load(cpu, load(&a[1029]));
+    let f8_1_t1 = L::load(cpu, load(&a[1138]));
     let f8_1_t11 = w8_1 * f8_1_t1;
-    let f8_1_t2 = L::load(cpu, load(&a[1092]));
+    let w8_0 = L::load(cpu, load(&a[1028]));
+    let f8_1_t2 = L::load(cpu, load(&a[1139]));
     let f8_1_t12 = w8_0 * f8_1_t2;
     let f8_2_2 = f8_1_t11 + f8_1_t12;
-    store(&a[1616], f8_2_2.store());
-    let wd8_0 = L::load(cpu, load(&a[1064]));
-    let f8_1_t7 = L::load(cpu, load(&a[1093]));
-    let f8_1_t8 = L::load(cpu, load(&a[1094]));
-    let f8_1_0 = wd8_0 + (f8_1_t8 - f8_1_t7);
-    let adot8_1_t1 = L::load(cpu, load(&a[1425]));
-    let n2980 = ebar8_0.madd(f8_1_0, adot8_1_t1);
-    store(&a[1617], n2980.store());
-    let f8_3_0 = f8_1_t7 + f8_1_t8;
-    store(&a[1618], f8_3_0.store());
-    let adot8_2_t1 = ebar8_0 * f8_3_0;
-    let f8_2_1 = L::load(cpu, load(&a[1475]));
-    let ebar8_1 = L::load(cpu, load(&a[1424]));
-    let n2992 = ebar8_1.madd(f8_2_1, -adot8_2_t1);
-    store(&a[1619], n2992.store());
-    let wd8_2 = L::load(cpu, load(&a[1063]));
+    store(&a[1522], f8_2_2.store());
+    let wd8_2 = L::load(cpu, load(&a[1170]));
     let f8_3_2 = wd8_2 + (f8_1_t12 - f8_1_t11);
-    store(&a[1620], f8_3_2.store());
-    let p8_3 = L::load(cpu, load(&a[208]));
-    let ebar8_2 = L::load(cpu, load(&a[1090]));
-    let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1));
-    store(&a[590], adot8_3.store());
-    let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t8, wd8_0);
+    store(&a[1523], f8_3_2.store());
+    let f8_4_t1 = w8_1 * f8_1_t2;
+    let f8_4_t2 = w8_0 * f8_1_t1;
+    let f8_4_2_unscaled = f8_4_t2 - f8_4_t1;
     let p8_4 = L::load(cpu, load(&a[209]));
-    let f8_4_2_unscaled = L::load(cpu, load(&a[1099]));
-    let f8_4_0 = L::load(cpu, load(&a[1426]));
-    let adot8_4 = p8_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar8_2 * f8_4_2_unscaled, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
+    let n3015 = L::load(cpu, load(&a[1146]));
+    let adot8_4 = p8_4 * (L::c(cpu, 2.0).madd(ebar8_2 * f8_4_2_unscaled, n3015));
     store(&a[591], adot8_4.store());
+    let f8_1_t3 = L::load(cpu, load(&a[1140]));
+    let f8_5_t1 = w8_2 * f8_1_t3;
+    let f8_5_1_unscaled = f8_5_t1 - f8_4_t2;
     let f8_5_0 = L::c(cpu, 2.0).madd(f8_1_t12, wd8_2);
-    store(&a[1621], f8_5_0.store());
-    let f8_5_2 = (-L::c(cpu, 2.0)).madd(f8_1_t7, wd8_0);
-    store(&a[1622], f8_5_2.store());
-    let f8_5_1_unscaled = L::load(cpu, load(&a[1101]));
+    store(&a[1524], f8_5_0.store());
+    let ebar8_0 = L::load(cpu, load(&a[1136]));
+    let ebar8_1 = L::load(cpu, load(&a[1137]));
     let n3032 = L::c(cpu, 2.0).madd(ebar8_1 * f8_5_1_unscaled, ebar8_0 * f8_5_0);
-    store(&a[1623], n3032.store());
+    store(&a[1525], n3032.store());
+    let f8_6_0_unscaled = f8_4_t1 - f8_5_t1;
     let f8_6_1 = (-L::c(cpu, 2.0)).madd(f8_1_t11, wd8_2);
-    let f8_6_0_unscaled = L::load(cpu, load(&a[1102]));
-    let n3047 = ebar8_1.madd(f8_6_1, L::c(cpu, 2.0) * (ebar8_0 * f8_6_0_unscaled));
-    store(&a[1624], n3047.store());
-    let f8_4_t1 = L::load(cpu, load(&a[1098]));
-    let f8_5_t1 = L::load(cpu, load(&a[1100]));
+    store(&a[1526], f8_6_1.store());
+    let n3045 = L::c(cpu, 2.0) * (ebar8_0 * f8_6_0_unscaled);
+    store(&a[1527], n3045.store());
     let f8_7_3_unscaled = f8_4_t1 + f8_5_t1;
-    let n3078 = L::load(cpu, load(&a[1600]));
-    let wd8_5 = L::load(cpu, load(&a[1474]));
-    let f8_7_1 = (-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t5, n3078) - wd8_5;
-    store(&a[1625], f8_7_1.store());
-    let wd8_4 = L::load(cpu, load(&a[1585]));
-    let n3081 = L::load(cpu, load(&a[1601]));
-    let f8_7_2 = wd8_4 + ((-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t6, n3081));
-    store(&a[1626], f8_7_2.store());
-    let n3089 = ebar8_1 * f8_7_1;
-    store(&a[1627], n3089.store());
-    let n3092 = ebar8_3 * f8_7_3_unscaled;
-    store(&a[1628], n3092.store());
-    let w8_2 = L::load(cpu, load(&a[1021]));
-    let wd8_3 = L::load(cpu, load(&a[1584]));
+    store(&a[1528], f8_7_3_unscaled.store());
+    let f8_1_t4 = L::load(cpu, load(&a[1273]));
+    let wd8_5 = L::load(cpu, load(&a[1302]));
+    let f8_7_1 = (-L::c(cpu, 2.0))
+        .madd(w8_0 * f8_1_t5, L::c(cpu, 2.0) * (w8_1 * f8_1_t4)) - wd8_5;
+    store(&a[1529], f8_7_1.store());
+    let wd8_4 = L::load(cpu, load(&a[1301]));
+    let f8_1_t6 = L::load(cpu, load(&a[1274]));
+    let f8_7_2 = wd8_4
+        + ((-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t4)));
+    store(&a[1530], f8_7_2.store());
+    let f8_8_4_unscaled = f8_4_t2 + f8_5_t1;
+    let wd8_3 = L::load(cpu, load(&a[1300]));
     let f8_8_2 = (-L::c(cpu, 2.0))
         .madd(w8_1 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t5)) - wd8_3;
-    store(&a[1629], f8_8_2.store());
-    let p8_8 = L::load(cpu, load(&a[213]));
-    let ebar8_5 = L::load(cpu, load(&a[1231]));
-    let f8_8_4_unscaled = L::load(cpu, load(&a[1103]));
-    let ebar8_4 = L::load(cpu, load(&a[1462]));
-    let adot8_8 = p8_8
-        * (ebar8_5
-            .madd(
-                f8_4_1,
-                (-L::c(cpu, 2.0))
-                    .madd(
-                        ebar8_4 * f8_8_4_unscaled,
-                        (-ebar8_3)
-                            .madd(f8_6_1, (-ebar8_0).madd(f8_7_1, ebar8_2 * f8_8_2)),
-                    ),
-            ));
-    store(&a[595], adot8_8.store());
-    let p8_9 = L::load(cpu, load(&a[214]));
-    let f8_9_5_unscaled = L::load(cpu, load(&a[1104]));
-    let f8_6_2 = L::load(cpu, load(&a[1427]));
-    let adot8_9 = p8_9
-        * ((-L::c(cpu, 2.0))
-            .madd(
-                ebar8_5 * f8_9_5_unscaled,
-                (-ebar8_4)
-                    .madd(
-                        f8_5_2,
-                        ebar8_3.madd(f8_6_2, -(ebar8_1.madd(f8_8_2, ebar8_0 * f8_7_2))),
-                    ),
-            ));
-    store(&a[596], adot8_9.store());
-    let n3217 = (-ebar8_3).madd(f8_8_2, ebar8_4 * f8_7_2);
-    store(&a[1630], n3217.store());
-    let a8_1 = L::load(cpu, load(&a[394]));
-    let n5343 = a8_1 * f8_1_0;
-    store(&a[1631], n5343.store());
-    let a8_8 = L::load(cpu, load(&a[401]));
+    store(&a[1531], f8_8_2.store());
+    let n3137 = (-ebar8_0).madd(f8_7_1, ebar8_2 * f8_8_2);
+    store(&a[1532], n3137.store());
+    let n3141 = ebar8_4 * f8_8_4_unscaled;
+    store(&a[1533], n3141.store());
+    let f8_9_5_unscaled = f8_4_t1 + f8_4_t2;
+    store(&a[1534], f8_9_5_unscaled.store());
+    let n3174 = ebar8_0 * f8_7_2;
+    store(&a[1535], n3174.store());
     let a8_7 = L::load(cpu, load(&a[400]));
-    let n5402 = L::c(cpu, 2.0).madd(a8_7 * f8_7_3_unscaled, a8_8 * f8_6_1);
-    store(&a[1632], n5402.store());
+    let f8_6_2 = L::load(cpu, load(&a[1148]));
     let a8_6 = L::load(cpu, load(&a[399]));
-    let n5369 = L::load(cpu, load(&a[1119]));
+    let f8_5_2 = L::load(cpu, load(&a[1147]));
+    let a8_5 = L::load(cpu, load(&a[398]));
     let a8_4 = L::load(cpu, load(&a[397]));
-    let f8_1_1 = L::load(cpu, load(&a[1097]));
+    let a8_2 = L::load(cpu, load(&a[395]));
+    let a8_1 = L::load(cpu, load(&a[394]));
     let a8_3 = L::load(cpu, load(&a[396]));
-    let n5352 = L::load(cpu, load(&a[1489]));
+    let a8_8 = L::load(cpu, load(&a[401]));
+    let n5437 = a8_8
+        .madd(
+            f8_8_2,
+            a8_7
+                .madd(
+                    f8_7_2,
+                    a8_6
+                        .madd(
+                            f8_6_2,
+                            a8_5
+                                .madd(
+                                    f8_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a8_4 * f8_4_2_unscaled,
+                                            (-f8_2_2).madd(a8_1 - a8_2, a8_3 * f8_3_2),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1536], n5437.store());
+    let n5402 = L::load(cpu, load(&a[1149]));
     let a8_9 = L::load(cpu, load(&a[402]));
-    let n5417 = (-a8_9)
+    let n5453 = (-a8_9)
+        .madd(
+            f8_7_2,
+            (-a8_8)
+                .madd(
+                    f8_7_1,
+                    L::c(cpu, 2.0).madd(a8_6 * f8_6_0_unscaled, a8_5.madd(f8_5_0, n5402)),
+                ),
+        );
+    store(&a[1537], n5453.store());
+    let n5403 = L::load(cpu, load(&a[1150]));
+    let n5454 = (-a8_9)
         .madd(
             f8_8_2,
             a8_7
                 .madd(
                     f8_7_1,
-                    a8_6
-                        .madd(
-                            f8_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(n5369, a8_4.madd(f8_4_1, (-a8_3).madd(f8_1_1, n5352))),
-                        ),
+                    a8_6.madd(f8_6_1, L::c(cpu, 2.0).madd(a8_5 * f8_5_1_unscaled, n5403)),
                 ),
         );
-    store(&a[1633], n5417.store());
-    let n5414 = L::load(cpu, load(&a[1122]));
-    let n5421 = (-L::c(cpu, 2.0)).madd(n5414, (-a8_7).madd(f8_4_0, a8_8 * f8_4_1));
-    store(&a[1634], n5421.store());
+    store(&a[1538], n5454.store());
+    let n5455 = a8_9
+        .madd(f8_6_2, -(L::c(cpu, 2.0).madd(a8_7 * f8_7_3_unscaled, a8_8 * f8_6_1)));
+    store(&a[1539], n5455.store());
+    let a8_10 = L::load(cpu, load(&a[403]));
+    let n5465 = a8_10
+        .madd(
+            f8_7_2,
+            (-a8_9)
+                .madd(
+                    f8_5_2,
+                    (-L::c(cpu, 2.0)).madd(a8_8 * f8_8_4_unscaled, a8_7 * f8_5_0),
+                ),
+        );
+    store(&a[1540], n5465.store());
+    let n5443 = L::load(cpu, load(&a[1151]));
+    let n5466 = (-a8_10)
+        .madd(f8_7_1, (-L::c(cpu, 2.0)).madd(a8_9 * f8_9_5_unscaled, n5443));
+    store(&a[1541], n5466.store());
 }
-/// Task 39 `adot_8^1..2,5..7,10+F_8`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `adot_8^1..3,5..10`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3858,35 +3342,43 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar8_2 = L::load(cpu, load(&a[1090]));
-    let f8_2_2 = L::load(cpu, load(&a[1616]));
+    let ebar8_2 = L::load(cpu, load(&a[1520]));
+    let f8_2_2 = L::load(cpu, load(&a[1522]));
     let adot8_1_t2 = ebar8_2 * f8_2_2;
     let p8_1 = L::load(cpu, load(&a[206]));
-    let n2980 = L::load(cpu, load(&a[1617]));
+    let n2980 = L::load(cpu, load(&a[1141]));
     let adot8_1 = p8_1 * (n2980 - adot8_1_t2);
     store(&a[588], adot8_1.store());
     let p8_2 = L::load(cpu, load(&a[207]));
-    let n2992 = L::load(cpu, load(&a[1619]));
+    let n2992 = L::load(cpu, load(&a[1142]));
     let adot8_2 = p8_2 * (adot8_1_t2 + n2992);
     store(&a[589], adot8_2.store());
+    let p8_3 = L::load(cpu, load(&a[208]));
+    let f8_3_2 = L::load(cpu, load(&a[1523]));
+    let n2999 = L::load(cpu, load(&a[1143]));
+    let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, n2999));
+    store(&a[590], adot8_3.store());
     let p8_5 = L::load(cpu, load(&a[210]));
-    let f8_5_2 = L::load(cpu, load(&a[1622]));
-    let n3032 = L::load(cpu, load(&a[1623]));
+    let f8_5_2 = L::load(cpu, load(&a[1147]));
+    let n3032 = L::load(cpu, load(&a[1525]));
     let adot8_5 = p8_5 * (ebar8_2.madd(f8_5_2, n3032));
     store(&a[592], adot8_5.store());
     let p8_6 = L::load(cpu, load(&a[211]));
-    let f8_6_2 = L::load(cpu, load(&a[1427]));
-    let n3047 = L::load(cpu, load(&a[1624]));
-    let adot8_6 = p8_6 * (ebar8_2.madd(f8_6_2, n3047));
+    let f8_6_2 = L::load(cpu, load(&a[1148]));
+    let f8_6_1 = L::load(cpu, load(&a[1526]));
+    let ebar8_1 = L::load(cpu, load(&a[1137]));
+    let n3045 = L::load(cpu, load(&a[1527]));
+    let adot8_6 = p8_6 * (ebar8_2.madd(f8_6_2, ebar8_1.madd(f8_6_1, n3045)));
     store(&a[593], adot8_6.store());
     let p8_7 = L::load(cpu, load(&a[212]));
-    let f8_4_0 = L::load(cpu, load(&a[1426]));
-    let ebar8_5 = L::load(cpu, load(&a[1231]));
-    let f8_5_0 = L::load(cpu, load(&a[1621]));
-    let ebar8_4 = L::load(cpu, load(&a[1462]));
-    let n3092 = L::load(cpu, load(&a[1628]));
-    let f8_7_2 = L::load(cpu, load(&a[1626]));
-    let n3089 = L::load(cpu, load(&a[1627]));
+    let f8_4_0 = L::load(cpu, load(&a[1144]));
+    let ebar8_5 = L::load(cpu, load(&a[1272]));
+    let f8_5_0 = L::load(cpu, load(&a[1524]));
+    let ebar8_4 = L::load(cpu, load(&a[1521]));
+    let f8_7_3_unscaled = L::load(cpu, load(&a[1528]));
+    let ebar8_3 = L::load(cpu, load(&a[1271]));
+    let f8_7_2 = L::load(cpu, load(&a[1530]));
+    let f8_7_1 = L::load(cpu, load(&a[1529]));
     let adot8_7 = p8_7
         * ((-ebar8_5)
             .madd(
@@ -3894,84 +3386,43 @@ fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 ebar8_4
                     .madd(
                         f8_5_0,
-                        (-L::c(cpu, 2.0)).madd(n3092, ebar8_2.madd(f8_7_2, n3089)),
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar8_3 * f8_7_3_unscaled,
+                                ebar8_2.madd(f8_7_2, ebar8_1 * f8_7_1),
+                            ),
                     ),
             ));
     store(&a[594], adot8_7.store());
+    let p8_8 = L::load(cpu, load(&a[213]));
+    let f8_4_1 = L::load(cpu, load(&a[1145]));
+    let n3141 = L::load(cpu, load(&a[1533]));
+    let n3137 = L::load(cpu, load(&a[1532]));
+    let adot8_8 = p8_8
+        * (ebar8_5
+            .madd(
+                f8_4_1,
+                (-L::c(cpu, 2.0)).madd(n3141, (-ebar8_3).madd(f8_6_1, n3137)),
+            ));
+    store(&a[595], adot8_8.store());
+    let p8_9 = L::load(cpu, load(&a[214]));
+    let f8_9_5_unscaled = L::load(cpu, load(&a[1534]));
+    let f8_8_2 = L::load(cpu, load(&a[1531]));
+    let n3174 = L::load(cpu, load(&a[1535]));
+    let adot8_9 = p8_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar8_5 * f8_9_5_unscaled,
+                (-ebar8_4)
+                    .madd(f8_5_2, ebar8_3.madd(f8_6_2, -(ebar8_1.madd(f8_8_2, n3174)))),
+            ));
+    store(&a[596], adot8_9.store());
     let p8_10 = L::load(cpu, load(&a[215]));
-    let f8_7_1 = L::load(cpu, load(&a[1625]));
-    let n3217 = L::load(cpu, load(&a[1630]));
-    let adot8_10 = p8_10 * ((-ebar8_5).madd(f8_7_1, n3217));
+    let adot8_10 = p8_10
+        * ((-ebar8_5).madd(f8_7_1, (-ebar8_3).madd(f8_8_2, ebar8_4 * f8_7_2)));
     store(&a[597], adot8_10.store());
-    let a8_7 = L::load(cpu, load(&a[400]));
-    let a8_6 = L::load(cpu, load(&a[399]));
-    let a8_5 = L::load(cpu, load(&a[398]));
-    let n5363 = L::load(cpu, load(&a[1118]));
-    let f8_3_2 = L::load(cpu, load(&a[1620]));
-    let a8_3 = L::load(cpu, load(&a[396]));
-    let a8_1 = L::load(cpu, load(&a[394]));
-    let a8_2 = L::load(cpu, load(&a[395]));
-    let f8_8_2 = L::load(cpu, load(&a[1629]));
-    let a8_8 = L::load(cpu, load(&a[401]));
-    let n5400 = a8_8
-        .madd(
-            f8_8_2,
-            a8_7
-                .madd(
-                    f8_7_2,
-                    a8_6
-                        .madd(
-                            f8_6_2,
-                            a8_5
-                                .madd(
-                                    f8_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(
-                                            n5363,
-                                            a8_3.madd(f8_3_2, (-a8_1).madd(f8_2_2, a8_2 * f8_2_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1648], n5400.store());
-    let n5375 = L::load(cpu, load(&a[1120]));
-    let a8_4 = L::load(cpu, load(&a[397]));
-    let f8_3_0 = L::load(cpu, load(&a[1618]));
-    let n5343 = L::load(cpu, load(&a[1631]));
-    let a8_9 = L::load(cpu, load(&a[402]));
-    let n5416 = (-a8_9)
-        .madd(
-            f8_7_2,
-            (-a8_8)
-                .madd(
-                    f8_7_1,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            n5375,
-                            a8_5
-                                .madd(
-                                    f8_5_0,
-                                    a8_4
-                                        .madd(
-                                            f8_4_0,
-                                            a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, n5343)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1649], n5416.store());
-    let n5396 = L::load(cpu, load(&a[1121]));
-    let a8_10 = L::load(cpu, load(&a[403]));
-    let n5428 = a8_10
-        .madd(
-            f8_7_2,
-            (-a8_9).madd(f8_5_2, (-L::c(cpu, 2.0)).madd(n5396, a8_7 * f8_5_0)),
-        );
-    store(&a[1650], n5428.store());
 }
-/// Task 40 `f_9^1..2,6..7,10^1,4..5,7..9+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `v_9,11+f_9^1,11^1..7,9+F_11+…`: 77 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3986,76 +3437,119 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w9_0 = L::load(cpu, load(&a[1027]));
-    let v9_0 = L::load(cpu, load(&a[1026]));
-    let ebar9_0 = w9_0 - v9_0;
-    store(&a[1664], ebar9_0.store());
-    let w9_4 = L::load(cpu, load(&a[1232]));
-    let v9_4 = L::load(cpu, load(&a[1466]));
-    let ebar9_4 = w9_4 - v9_4;
-    store(&a[1665], ebar9_4.store());
-    let w9_2 = L::load(cpu, load(&a[1106]));
-    let f9_1_t1 = L::load(cpu, load(&a[1108]));
-    let f9_1_t9 = w9_2 * f9_1_t1;
-    store(&a[1666], f9_1_t9.store());
-    let f9_1_t10 = L::load(cpu, load(&a[1110]));
-    let n3382 = f9_1_t9 - f9_1_t10;
-    store(&a[1667], n3382.store());
-    let f9_1_t8 = L::load(cpu, load(&a[1432]));
-    let f9_1_t7 = L::load(cpu, load(&a[1431]));
-    let f9_2_0 = f9_1_t8 - f9_1_t7;
-    store(&a[1668], f9_2_0.store());
-    let adot9_2_t1 = ebar9_0 * f9_2_0;
-    store(&a[1669], adot9_2_t1.store());
-    let wd9_2 = L::load(cpu, load(&a[1428]));
-    let f9_1_t11 = L::load(cpu, load(&a[1433]));
-    let f9_6_1 = L::c(cpu, 2.0).madd(f9_1_t11, wd9_2);
-    store(&a[1670], f9_6_1.store());
-    let f9_1_t5 = L::load(cpu, load(&a[1478]));
-    let n3525 = L::load(cpu, load(&a[1484]));
-    let wd9_5 = L::load(cpu, load(&a[1587]));
-    let f9_7_1 = (-L::c(cpu, 2.0)).madd(w9_0 * f9_1_t5, n3525) - wd9_5;
-    store(&a[1671], f9_7_1.store());
-    let wd9_4 = L::load(cpu, load(&a[1476]));
-    let f9_1_t6 = L::load(cpu, load(&a[1605]));
-    let n3528 = L::load(cpu, load(&a[1485]));
-    let f9_7_2 = wd9_4 + ((-L::c(cpu, 2.0)).madd(w9_0 * f9_1_t6, n3528));
-    store(&a[1672], f9_7_2.store());
-    let n3655 = ebar9_4 * f9_7_2;
-    store(&a[1673], n3655.store());
-    let v10_3 = L::load(cpu, load(&a[1607]));
-    let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
-    let w10_0 = L::load(cpu, load(&a[1386]));
-    let f10_1_t1 = L::load(cpu, load(&a[1388]));
-    let f10_4_t2 = w10_0 * f10_1_t1;
-    let f10_4_t1 = L::load(cpu, load(&a[1396]));
-    let f10_4_2_unscaled = f10_4_t2 - f10_4_t1;
-    store(&a[1674], f10_4_2_unscaled.store());
-    let f10_5_t1 = L::load(cpu, load(&a[1390]));
-    let f10_5_1_unscaled = f10_5_t1 - f10_4_t2;
-    store(&a[1675], f10_5_1_unscaled.store());
-    let w10_1 = L::load(cpu, load(&a[1115]));
-    let n3930 = (-L::c(cpu, 2.0))
-        .madd(f9_1_t6 * w10_0, L::c(cpu, 2.0) * (w10_1 * f10_1_t4));
-    store(&a[1676], n3930.store());
-    let f10_1_t5 = L::load(cpu, load(&a[1572]));
-    let w10_2 = L::load(cpu, load(&a[1387]));
-    let f10_7_2 = wd9_5
-        + ((-L::c(cpu, 2.0))
-            .madd(w10_0 * f10_1_t5, L::c(cpu, 2.0) * (w10_2 * f10_1_t4)));
-    store(&a[1677], f10_7_2.store());
-    let f10_8_4_unscaled = f10_4_t2 + f10_5_t1;
-    store(&a[1678], f10_8_4_unscaled.store());
-    let n3978 = (-L::c(cpu, 2.0))
-        .madd(w10_1 * f10_1_t5, L::c(cpu, 2.0) * (f9_1_t6 * w10_2));
-    store(&a[1679], n3978.store());
-    let f10_9_5_unscaled = f10_4_t1 + f10_4_t2;
-    store(&a[1680], f10_9_5_unscaled.store());
-    let a10_5 = L::load(cpu, load(&a[430]));
-    let n5122 = a10_5 * f10_5_1_unscaled;
-    store(&a[1681], n5122.store());
+    let X9_01 = L::load(cpu, load(&a[1017]));
+    let v8_3 = L::load(cpu, load(&a[1237]));
+    let n3267 = L::load(cpu, load(&a[1152]));
+    let X9_00 = L::load(cpu, load(&a[1018]));
+    let v8_4 = L::load(cpu, load(&a[1238]));
+    let v9_5 = v8_4.madd(X9_00, (-v8_3).madd(X9_01, n3267));
+    store(&a[1552], v9_5.store());
+    let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
+    store(&a[1553], f9_1_t6.store());
+    let X11_00 = L::load(cpu, load(&a[1188]));
+    let v10_3 = L::load(cpu, load(&a[1242]));
+    let n4089 = L::load(cpu, load(&a[1191]));
+    let X11_01 = L::load(cpu, load(&a[1187]));
+    let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, n4089));
+    store(&a[1554], v11_3.store());
+    let v11_0 = L::load(cpu, load(&a[1208]));
+    let n4101 = L::c(cpu, 0.1).madd(v11_0, v10_3 * X11_01);
+    store(&a[1555], n4101.store());
+    let wd11_t2 = L::load(cpu, load(&a[1211]));
+    let wd11_t1 = L::load(cpu, load(&a[1210]));
+    let wd11_2 = (-X11_01).madd(wd11_t1, X11_00 * wd11_t2);
+    store(&a[1556], wd11_2.store());
+    let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
+    store(&a[1557], f11_1_t4.store());
+    let f11_1_t9 = L::load(cpu, load(&a[1217]));
+    let f11_1_t10 = L::load(cpu, load(&a[1218]));
+    let f11_1_1 = f11_1_t9 + f11_1_t10;
+    store(&a[1558], f11_1_1.store());
+    let f11_1_t11 = L::load(cpu, load(&a[1219]));
+    let f11_1_t12 = L::load(cpu, load(&a[1220]));
+    let f11_1_2 = f11_1_t11 - f11_1_t12;
+    store(&a[1559], f11_1_2.store());
+    let wd11_0 = L::load(cpu, load(&a[1212]));
+    let n4197 = L::load(cpu, load(&a[1216]));
+    let f11_1_0 = wd11_0 - n4197;
+    store(&a[1560], f11_1_0.store());
+    let f11_1_t8 = L::load(cpu, load(&a[1215]));
+    let f11_1_t7 = L::load(cpu, load(&a[1214]));
+    let f11_2_0 = f11_1_t8 - f11_1_t7;
+    store(&a[1561], f11_2_0.store());
+    let wd11_1_neg = L::load(cpu, load(&a[1209]));
+    let f11_2_1 = f11_1_t9 - f11_1_t10 - wd11_1_neg;
+    store(&a[1562], f11_2_1.store());
+    let f11_3_2 = wd11_2 + (f11_1_t11 + f11_1_t12);
+    store(&a[1563], f11_3_2.store());
+    let w11_1_neg = L::load(cpu, load(&a[1179]));
+    let f11_1_t2 = L::load(cpu, load(&a[1213]));
+    let f11_4_t1 = w11_1_neg * f11_1_t2;
+    store(&a[1564], f11_4_t1.store());
+    let f11_4_t2 = L::load(cpu, load(&a[1221]));
+    let f11_4_2_unscaled = f11_4_t1 + f11_4_t2;
+    store(&a[1565], f11_4_2_unscaled.store());
+    let f11_7_5 = L::c(cpu, 2.0).madd(f11_1_t10, wd11_1_neg);
+    store(&a[1566], f11_7_5.store());
+    let f11_4_1 = (-L::c(cpu, 2.0)).madd(f11_1_t8, wd11_0);
+    store(&a[1567], f11_4_1.store());
+    let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t12, wd11_2);
+    store(&a[1568], f11_5_0.store());
+    let f11_5_2 = (-L::c(cpu, 2.0)).madd(f11_1_t7, wd11_0);
+    store(&a[1569], f11_5_2.store());
+    let f11_5_t1 = L::load(cpu, load(&a[1222]));
+    let f11_6_0_unscaled = f11_4_t1 + f11_5_t1;
+    store(&a[1570], f11_6_0_unscaled.store());
+    let f11_6_1 = L::c(cpu, 2.0).madd(f11_1_t11, wd11_2);
+    store(&a[1571], f11_6_1.store());
+    let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t9, -wd11_1_neg);
+    store(&a[1572], f11_6_2.store());
+    let w11_2 = L::load(cpu, load(&a[1193]));
+    let n4350 = L::c(cpu, 2.0) * (w11_2 * f11_1_t4);
+    store(&a[1573], n4350.store());
+    let f11_9_5_unscaled = f11_4_t1 - f11_4_t2;
+    store(&a[1574], f11_9_5_unscaled.store());
+    let a11_4 = L::load(cpu, load(&a[451]));
+    let a11_3 = L::load(cpu, load(&a[450]));
+    let a11_1 = L::load(cpu, load(&a[448]));
+    let a11_2 = L::load(cpu, load(&a[449]));
+    let f11_5_1_unscaled = L::load(cpu, load(&a[1223]));
+    let a11_5 = L::load(cpu, load(&a[452]));
+    let n5020 = L::c(cpu, 2.0)
+        .madd(
+            a11_5 * f11_5_1_unscaled,
+            a11_4.madd(f11_4_1, f11_1_1.madd(a11_1 - a11_3, a11_2 * f11_2_1)),
+        );
+    store(&a[1575], n5020.store());
+    let n5021 = a11_5
+        .madd(
+            f11_5_2,
+            L::c(cpu, 2.0)
+                .madd(
+                    a11_4 * f11_4_2_unscaled,
+                    a11_3.madd(f11_3_2, f11_1_2 * (a11_1 - a11_2)),
+                ),
+        );
+    store(&a[1576], n5021.store());
+    let a11_6 = L::load(cpu, load(&a[453]));
+    let n5027 = (-L::c(cpu, 2.0))
+        .madd(
+            a11_6 * f11_6_0_unscaled,
+            a11_5
+                .madd(
+                    f11_5_0,
+                    (-a11_4).madd(f11_7_5, f11_2_0.madd(a11_2 - a11_3, a11_1 * f11_1_0)),
+                ),
+        );
+    store(&a[1577], n5027.store());
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let a11_9 = L::load(cpu, load(&a[456]));
+    let n5065 = L::c(cpu, 2.0)
+        .madd(a11_9 * f11_9_5_unscaled, a11_8.madd(f11_4_1, a11_7 * f11_7_5));
+    store(&a[1578], n5065.store());
 }
-/// Task 41 `f_9^1..6,8+adot_9^1,3,5,8..10,10^8+F_9..10`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `f_7^1,11^1,7+wd_10..11+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4070,179 +3564,44 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f9_1_t9 = L::load(cpu, load(&a[1666]));
-    let f9_1_t10 = L::load(cpu, load(&a[1110]));
-    let f9_1_1 = f9_1_t9 + f9_1_t10;
-    let ebar9_1 = L::load(cpu, load(&a[1380]));
-    let adot9_1_t1 = ebar9_1 * f9_1_1;
-    store(&a[1696], adot9_1_t1.store());
-    let n3382 = L::load(cpu, load(&a[1667]));
-    let wd9_1_neg = L::load(cpu, load(&a[1067]));
-    let f9_2_1 = n3382 - wd9_1_neg;
-    store(&a[1697], f9_2_1.store());
-    let wd9_2 = L::load(cpu, load(&a[1428]));
-    let n3385 = L::load(cpu, load(&a[1435]));
-    let f9_3_2 = wd9_2 + n3385;
-    let p9_3 = L::load(cpu, load(&a[230]));
-    let adot9_2_t1 = L::load(cpu, load(&a[1669]));
-    let ebar9_2 = L::load(cpu, load(&a[1107]));
-    let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, -(adot9_1_t1 + adot9_2_t1)));
-    store(&a[612], adot9_3.store());
-    let f9_7_5 = L::c(cpu, 2.0).madd(f9_1_t10, wd9_1_neg);
-    store(&a[1698], f9_7_5.store());
-    let f9_5_t1 = L::load(cpu, load(&a[1112]));
-    let f9_4_t2 = L::load(cpu, load(&a[1111]));
-    let f9_5_1_unscaled = f9_5_t1 - f9_4_t2;
-    let p9_5 = L::load(cpu, load(&a[232]));
-    let f9_5_2 = L::load(cpu, load(&a[1439]));
-    let f9_5_0 = L::load(cpu, load(&a[1481]));
-    let ebar9_0 = L::load(cpu, load(&a[1664]));
-    let adot9_5 = p9_5
-        * (ebar9_2
-            .madd(
-                f9_5_2,
-                L::c(cpu, 2.0).madd(ebar9_1 * f9_5_1_unscaled, ebar9_0 * f9_5_0),
-            ));
-    store(&a[614], adot9_5.store());
-    let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t9, -wd9_1_neg);
-    store(&a[1699], f9_6_2.store());
-    let n3393 = L::load(cpu, load(&a[1606]));
-    let n3390 = L::load(cpu, load(&a[1479]));
-    let wd9_3 = L::load(cpu, load(&a[1586]));
-    let f9_8_2 = L::c(cpu, 2.0).madd(n3393, L::c(cpu, 2.0) * n3390) - wd9_3;
-    let f9_7_1 = L::load(cpu, load(&a[1671]));
-    let f9_6_1 = L::load(cpu, load(&a[1670]));
-    let ebar9_3 = L::load(cpu, load(&a[1477]));
-    let n3582 = (-ebar9_3).madd(f9_6_1, (-ebar9_0).madd(f9_7_1, ebar9_2 * f9_8_2));
-    store(&a[1700], n3582.store());
-    let f9_7_2 = L::load(cpu, load(&a[1672]));
-    let n3621 = ebar9_3.madd(f9_6_2, -(ebar9_1.madd(f9_8_2, ebar9_0 * f9_7_2)));
-    store(&a[1701], n3621.store());
-    let ebar9_5 = L::load(cpu, load(&a[1604]));
-    let f9_9_5_unscaled = L::load(cpu, load(&a[1486]));
-    let n3625 = ebar9_5 * f9_9_5_unscaled;
-    store(&a[1702], n3625.store());
-    let n3655 = L::load(cpu, load(&a[1673]));
-    let n3656 = (-ebar9_3).madd(f9_8_2, n3655);
-    store(&a[1703], n3656.store());
-    let f10_8_4_unscaled = L::load(cpu, load(&a[1678]));
-    let n3991 = ebar9_5 * f10_8_4_unscaled;
-    store(&a[1704], n3991.store());
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let n5149 = a10_8 * f10_8_4_unscaled;
-    store(&a[1705], n5149.store());
-    let a9_7 = L::load(cpu, load(&a[422]));
-    let a9_6 = L::load(cpu, load(&a[421]));
-    let a9_5 = L::load(cpu, load(&a[420]));
-    let n5235 = L::load(cpu, load(&a[1487]));
-    let a9_3 = L::load(cpu, load(&a[418]));
-    let f9_1_2 = L::load(cpu, load(&a[1436]));
-    let a9_2 = L::load(cpu, load(&a[417]));
-    let a9_1 = L::load(cpu, load(&a[416]));
-    let a9_8 = L::load(cpu, load(&a[423]));
-    let n5272 = a9_8
-        .madd(
-            f9_8_2,
-            a9_7
-                .madd(
-                    f9_7_2,
-                    a9_6
-                        .madd(
-                            f9_6_2,
-                            a9_5
-                                .madd(
-                                    f9_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(
-                                            n5235,
-                                            a9_3.madd(f9_3_2, (-a9_2).madd(f9_1_2, a9_1 * f9_1_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1706], n5272.store());
-    let n5247 = L::load(cpu, load(&a[1488]));
-    let a9_4 = L::load(cpu, load(&a[419]));
-    let f9_2_0 = L::load(cpu, load(&a[1668]));
-    let n5214 = L::load(cpu, load(&a[1443]));
-    let a9_9 = L::load(cpu, load(&a[424]));
-    let n5286 = (-a9_9)
-        .madd(
-            f9_7_2,
-            (-a9_8)
-                .madd(
-                    f9_7_1,
-                    (-L::c(cpu, 2.0))
-                        .madd(
-                            n5247,
-                            a9_5
-                                .madd(
-                                    f9_5_0,
-                                    (-a9_4)
-                                        .madd(
-                                            f9_7_5,
-                                            (-a9_3).madd(f9_2_0, a9_2.madd(f9_2_0, n5214)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1707], n5286.store());
-    let f9_4_1 = L::load(cpu, load(&a[1438]));
-    let n5287 = (-a9_9)
-        .madd(
-            f9_8_2,
-            a9_7
-                .madd(
-                    f9_7_1,
-                    a9_6
-                        .madd(
-                            f9_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    a9_5 * f9_5_1_unscaled,
-                                    a9_4
-                                        .madd(
-                                            f9_4_1,
-                                            (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1708], n5287.store());
-    let f9_7_3_unscaled = L::load(cpu, load(&a[1483]));
-    let a9_10 = L::load(cpu, load(&a[425]));
-    let n5296 = (-a9_10)
-        .madd(
-            f9_8_2,
-            a9_9
-                .madd(
-                    f9_6_2,
-                    (-a9_8).madd(f9_6_1, L::c(cpu, 2.0) * (a9_7 * f9_7_3_unscaled)),
-                ),
-        );
-    store(&a[1709], n5296.store());
-    let f9_8_4_unscaled = L::load(cpu, load(&a[1113]));
-    let n5297 = a9_10
-        .madd(
-            f9_7_2,
-            (-a9_9)
-                .madd(
-                    f9_5_2,
-                    (-L::c(cpu, 2.0)).madd(a9_8 * f9_8_4_unscaled, a9_7 * f9_5_0),
-                ),
-        );
-    store(&a[1710], n5297.store());
-    let n5298 = (-a9_10)
-        .madd(
-            f9_7_1,
-            L::c(cpu, 2.0).madd(a9_9 * f9_9_5_unscaled, a9_8.madd(f9_4_1, a9_7 * f9_7_5)),
-        );
-    store(&a[1711], n5298.store());
+    let w7_2 = L::load(cpu, load(&a[1061]));
+    let f7_1_t2 = L::load(cpu, load(&a[1062]));
+    let f7_1_t6 = w7_2 * f7_1_t2;
+    store(&a[1584], f7_1_t6.store());
+    let w7_1 = L::load(cpu, load(&a[1027]));
+    let f7_1_t3 = L::load(cpu, load(&a[1063]));
+    let f7_1_t7 = w7_1 * f7_1_t3;
+    store(&a[1585], f7_1_t7.store());
+    let wd7_0 = L::load(cpu, load(&a[1122]));
+    let f7_1_0 = wd7_0 + (f7_1_t7 - f7_1_t6);
+    store(&a[1586], f7_1_0.store());
+    let wd10_2 = L::load(cpu, load(&a[1206]));
+    let n3750 = L::load(cpu, load(&a[1309]));
+    let wd10_t4 = L::load(cpu, load(&a[1308]));
+    let X10_01 = L::load(cpu, load(&a[1153]));
+    let wd10_3 = X10_01.madd(wd10_t4, (-L::c(cpu, 0.4318)).madd(wd10_2, n3750));
+    store(&a[1587], wd10_3.store());
+    let wd10_t3 = L::load(cpu, load(&a[1307]));
+    let n3758 = L::load(cpu, load(&a[1207]));
+    let X10_00 = L::load(cpu, load(&a[1154]));
+    let wd10_5 = (-X10_00).madd(wd10_t4, X10_01.madd(wd10_t3, n3758));
+    store(&a[1588], wd10_5.store());
+    let X11_00 = L::load(cpu, load(&a[1188]));
+    let v9_5 = L::load(cpu, load(&a[1552]));
+    let n4101 = L::load(cpu, load(&a[1555]));
+    let v11_5 = v9_5.madd(X11_00, -n4101);
+    store(&a[1589], v11_5.store());
+    let qdr11 = L::load(cpu, load(&a[1168]));
+    let wd11_t3 = qdr11.madd(v9_5, wd10_3);
+    store(&a[1590], wd11_t3.store());
+    let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
+    store(&a[1591], f11_1_t6.store());
+    let w11_0 = L::load(cpu, load(&a[1192]));
+    let n4350 = L::load(cpu, load(&a[1573]));
+    let f11_7_2 = (-L::c(cpu, 2.0)).madd(w11_0 * f11_1_t6, n4350) - wd10_5;
+    store(&a[1592], f11_7_2.store());
 }
-/// Task 42 `f_10^1..6+adot_10^1..4+F_10+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `f_7^1..7+adot_7^1..10+F_7+…`: 107 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4257,86 +3616,167 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w10_0 = L::load(cpu, load(&a[1386]));
-    let v10_0 = L::load(cpu, load(&a[1384]));
-    let ebar10_0 = w10_0 - v10_0;
-    store(&a[1712], ebar10_0.store());
-    let w10_1 = L::load(cpu, load(&a[1115]));
-    let v10_1 = L::load(cpu, load(&a[1114]));
-    let ebar10_1 = w10_1 - v10_1;
-    store(&a[1713], ebar10_1.store());
-    let w10_2 = L::load(cpu, load(&a[1387]));
-    let v10_2 = L::load(cpu, load(&a[1385]));
-    let ebar10_2 = w10_2 - v10_2;
-    store(&a[1714], ebar10_2.store());
-    let f10_1_t2 = L::load(cpu, load(&a[1116]));
-    let f10_1_t6 = w10_2 * f10_1_t2;
-    let f10_1_t3 = L::load(cpu, load(&a[1389]));
-    let f10_1_t7 = w10_1 * f10_1_t3;
-    let f10_1_t1 = L::load(cpu, load(&a[1388]));
-    let f10_1_t8 = w10_2 * f10_1_t1;
-    let f10_1_t9 = w10_0 * f10_1_t3;
-    let f10_1_t10 = w10_1 * f10_1_t1;
-    let f10_1_t11 = w10_0 * f10_1_t2;
-    let f10_1_1 = f10_1_t8 + f10_1_t9;
-    let f10_2_2 = f10_1_t10 + f10_1_t11;
-    store(&a[1715], f10_2_2.store());
-    let wd10_0 = L::load(cpu, load(&a[1588]));
-    let f10_1_0 = wd10_0 + (f10_1_t7 - f10_1_t6);
-    let adot10_1_t1 = ebar10_1 * f10_1_1;
-    let n3830 = ebar10_0.madd(f10_1_0, adot10_1_t1);
-    store(&a[1716], n3830.store());
-    let f10_3_0 = f10_1_t6 + f10_1_t7;
-    let wd10_1 = L::load(cpu, load(&a[1440]));
-    let f10_2_1 = wd10_1 + (f10_1_t8 - f10_1_t9);
-    let adot10_2_t1 = ebar10_0 * f10_3_0;
-    let n3842 = ebar10_1.madd(f10_2_1, -adot10_2_t1);
-    store(&a[1717], n3842.store());
-    let wd10_2 = L::load(cpu, load(&a[1570]));
-    let f10_3_2 = wd10_2 + (f10_1_t11 - f10_1_t10);
-    let p10_3 = L::load(cpu, load(&a[240]));
-    let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, adot10_2_t1 - adot10_1_t1));
-    store(&a[622], adot10_3.store());
-    let f10_4_0 = (-L::c(cpu, 2.0)).madd(f10_1_t9, wd10_1);
-    store(&a[1718], f10_4_0.store());
-    let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t7, wd10_0);
-    store(&a[1719], f10_4_1.store());
-    let n3865 = ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0);
-    store(&a[1720], n3865.store());
-    let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t11, wd10_2);
-    store(&a[1721], f10_5_0.store());
-    let f10_5_2 = (-L::c(cpu, 2.0)).madd(f10_1_t6, wd10_0);
-    store(&a[1722], f10_5_2.store());
-    let f10_6_1 = (-L::c(cpu, 2.0)).madd(f10_1_t10, wd10_2);
-    store(&a[1723], f10_6_1.store());
-    let f10_6_2 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_1);
-    store(&a[1724], f10_6_2.store());
-    let a10_1 = L::load(cpu, load(&a[426]));
-    let a10_2 = L::load(cpu, load(&a[427]));
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let n5113 = a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2));
-    store(&a[1725], n5113.store());
-    let a10_4 = L::load(cpu, load(&a[429]));
-    let n5118 = a10_4
-        .madd(f10_4_0, a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0)));
-    store(&a[1726], n5118.store());
-    let n5119 = a10_4
-        .madd(f10_4_1, (-a10_3).madd(f10_1_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1)));
-    store(&a[1727], n5119.store());
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let n5159 = (-a10_7).madd(f10_4_0, a10_8 * f10_4_1);
-    store(&a[1728], n5159.store());
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let f10_7_3_unscaled = L::load(cpu, load(&a[1398]));
-    let n5171 = a10_9
+    let w6_5 = L::load(cpu, load(&a[1098]));
+    let v6_5 = L::load(cpu, load(&a[1234]));
+    let ebar6_5 = w6_5 - v6_5;
+    store(&a[1600], ebar6_5.store());
+    let w7_0 = L::load(cpu, load(&a[872]));
+    let v7_0 = L::load(cpu, load(&a[1011]));
+    let ebar7_0 = w7_0 - v7_0;
+    let w7_1 = L::load(cpu, load(&a[1027]));
+    let v7_1 = L::load(cpu, load(&a[1010]));
+    let ebar7_1 = w7_1 - v7_1;
+    store(&a[1601], ebar7_1.store());
+    let w7_2 = L::load(cpu, load(&a[1061]));
+    let f7_1_t1 = L::load(cpu, load(&a[1012]));
+    let f7_1_t8 = w7_2 * f7_1_t1;
+    let f7_1_t3 = L::load(cpu, load(&a[1063]));
+    let f7_1_t9 = w7_0 * f7_1_t3;
+    let f7_1_1 = f7_1_t8 + f7_1_t9;
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
+    let f7_1_0 = L::load(cpu, load(&a[1586]));
+    let n2573 = ebar7_0.madd(f7_1_0, adot7_1_t1);
+    store(&a[1602], n2573.store());
+    let f7_1_t6 = L::load(cpu, load(&a[1584]));
+    let f7_1_t7 = L::load(cpu, load(&a[1585]));
+    let f7_3_0 = f7_1_t6 + f7_1_t7;
+    let wd7_1 = L::load(cpu, load(&a[889]));
+    let f7_2_1 = wd7_1 + (f7_1_t8 - f7_1_t9);
+    let adot7_2_t1 = ebar7_0 * f7_3_0;
+    let n2585 = ebar7_1.madd(f7_2_1, -adot7_2_t1);
+    store(&a[1603], n2585.store());
+    let wd7_2 = L::load(cpu, load(&a[1169]));
+    let n2538 = L::load(cpu, load(&a[1446]));
+    let f7_3_2 = wd7_2 + n2538;
+    store(&a[1604], f7_3_2.store());
+    let n2592 = adot7_2_t1 - adot7_1_t1;
+    store(&a[1605], n2592.store());
+    let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_1);
+    store(&a[1606], f7_4_0.store());
+    let wd7_0 = L::load(cpu, load(&a[1122]));
+    let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t7, wd7_0);
+    store(&a[1607], f7_4_1.store());
+    let p7_4 = L::load(cpu, load(&a[199]));
+    let n2609 = L::load(cpu, load(&a[1449]));
+    let adot7_4 = p7_4
+        * (L::c(cpu, 2.0).madd(n2609, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
+    store(&a[581], adot7_4.store());
+    let f7_1_t11 = L::load(cpu, load(&a[1445]));
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_2);
+    store(&a[1608], f7_5_0.store());
+    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t6, wd7_0);
+    store(&a[1609], f7_5_2.store());
+    let n2622 = ebar7_0 * f7_5_0;
+    store(&a[1610], n2622.store());
+    let f7_4_t1 = L::load(cpu, load(&a[1448]));
+    let f7_5_t1 = L::load(cpu, load(&a[1064]));
+    let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
+    let f7_1_t10 = L::load(cpu, load(&a[1444]));
+    let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_2);
+    store(&a[1611], f7_6_1.store());
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_1);
+    store(&a[1612], f7_6_2.store());
+    let n2638 = L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled);
+    store(&a[1613], n2638.store());
+    let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
+    let n2673 = L::load(cpu, load(&a[1450]));
+    let wd7_5 = L::load(cpu, load(&a[1299]));
+    let f7_7_1 = n2673 - wd7_5;
+    store(&a[1614], f7_7_1.store());
+    let n2682 = ebar7_1 * f7_7_1;
+    store(&a[1615], n2682.store());
+    let ebar7_3 = L::load(cpu, load(&a[1442]));
+    let n2685 = ebar7_3 * f7_7_3_unscaled;
+    store(&a[1616], n2685.store());
+    let n2729 = L::load(cpu, load(&a[1453]));
+    let n2730 = (-ebar7_0).madd(f7_7_1, n2729);
+    store(&a[1617], n2730.store());
+    let f7_8_2 = L::load(cpu, load(&a[1452]));
+    let f7_7_2 = L::load(cpu, load(&a[1451]));
+    let n2773 = ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2)));
+    store(&a[1618], n2773.store());
+    let p7_10 = L::load(cpu, load(&a[205]));
+    let ebar7_5 = L::load(cpu, load(&a[1443]));
+    let adot7_10 = p7_10
+        * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar6_5 * f7_7_2)));
+    store(&a[587], adot7_10.store());
+    let a7_7 = L::load(cpu, load(&a[390]));
+    let n5549 = a7_7 * f7_5_0;
+    store(&a[1619], n5549.store());
+    let a7_8 = L::load(cpu, load(&a[391]));
+    let n5561 = a7_8 * f7_4_1;
+    store(&a[1620], n5561.store());
+    let a7_6 = L::load(cpu, load(&a[389]));
+    let a7_5 = L::load(cpu, load(&a[388]));
+    let n5526 = L::load(cpu, load(&a[1455]));
+    let a7_2 = L::load(cpu, load(&a[385]));
+    let a7_1 = L::load(cpu, load(&a[384]));
+    let f7_2_2 = L::load(cpu, load(&a[1447]));
+    let a7_3 = L::load(cpu, load(&a[386]));
+    let n5563 = a7_8
         .madd(
-            f10_6_2,
-            -(L::c(cpu, 2.0).madd(a10_7 * f10_7_3_unscaled, a10_8 * f10_6_1)),
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_2,
+                    a7_6
+                        .madd(
+                            f7_6_2,
+                            a7_5
+                                .madd(
+                                    f7_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(n5526, (-f7_2_2).madd(a7_1 - a7_2, a7_3 * f7_3_2)),
+                                ),
+                        ),
+                ),
         );
-    store(&a[1729], n5171.store());
+    store(&a[1621], n5563.store());
+    let a7_4 = L::load(cpu, load(&a[387]));
+    let a7_9 = L::load(cpu, load(&a[392]));
+    let n5579 = (-a7_9)
+        .madd(
+            f7_7_2,
+            (-a7_8)
+                .madd(
+                    f7_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a7_6 * f7_6_0_unscaled,
+                            a7_5
+                                .madd(
+                                    f7_5_0,
+                                    a7_4
+                                        .madd(f7_4_0, (-f7_3_0).madd(a7_2 - a7_3, a7_1 * f7_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1622], n5579.store());
+    let n5532 = L::load(cpu, load(&a[1129]));
+    let n5580 = (-a7_9)
+        .madd(
+            f7_8_2,
+            a7_7
+                .madd(
+                    f7_7_1,
+                    a7_6
+                        .madd(
+                            f7_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    n5532,
+                                    a7_4.madd(f7_4_1, f7_1_1.madd(a7_1 - a7_3, a7_2 * f7_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1623], n5580.store());
+    let n5581 = a7_9
+        .madd(f7_6_2, -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)));
+    store(&a[1624], n5581.store());
 }
-/// Task 43 `X_12+v_12+w_12+f_12^1,4..9+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `adot_6^1..3,5..6,9+F_6..7`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4351,83 +3791,72 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q12 = L::load(cpu, load(&a[81]));
-    let sincos_q12 = q12.sin_cos();
-    let X12_01 = sincos_q12.0;
-    store(&a[1744], X12_01.store());
-    let X12_00 = sincos_q12.1;
-    store(&a[1745], X12_00.store());
-    let qd12 = L::load(cpu, load(&a[83]));
-    let v11_2 = L::load(cpu, load(&a[1402]));
-    let v12_2 = qd12 + v11_2;
-    let v11_0 = L::load(cpu, load(&a[1401]));
-    let v11_t1 = L::load(cpu, load(&a[1391]));
-    let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
-    let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
-    let v12_1 = -v12_t1;
-    let qdr12 = L::load(cpu, load(&a[1394]));
-    let w11_2 = L::load(cpu, load(&a[1406]));
-    let w12_2 = qdr12 + w11_2;
-    store(&a[1746], w12_2.store());
-    let w11_0 = L::load(cpu, load(&a[1405]));
-    let w11_1_neg = L::load(cpu, load(&a[1404]));
-    let w12_0 = (-w11_1_neg).madd(X12_01, w11_0 * X12_00);
-    store(&a[1747], w12_0.store());
-    let w12_1_neg = w11_1_neg.madd(X12_00, w11_0 * X12_01);
-    store(&a[1748], w12_1_neg.store());
-    let ebar12_0 = w12_0 - v12_0;
-    store(&a[1749], ebar12_0.store());
-    let ebar12_1 = v12_t1 - w12_1_neg;
-    store(&a[1750], ebar12_1.store());
-    let ebar12_2 = w12_2 - v12_2;
-    store(&a[1751], ebar12_2.store());
-    let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
-    let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
-    let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
-    let f12_1_t6 = w12_2 * f12_1_t2;
-    store(&a[1752], f12_1_t6.store());
-    let f12_1_t7 = w12_1_neg * f12_1_t3;
-    store(&a[1753], f12_1_t7.store());
-    let f12_1_t8 = w12_2 * f12_1_t1;
-    store(&a[1754], f12_1_t8.store());
-    let f12_1_t9 = w12_0 * f12_1_t3;
-    store(&a[1755], f12_1_t9.store());
-    let f12_1_t10 = w12_1_neg * f12_1_t1;
-    store(&a[1756], f12_1_t10.store());
-    let f12_1_t11 = w12_0 * f12_1_t2;
-    store(&a[1757], f12_1_t11.store());
-    let f12_4_t1 = w12_1_neg * f12_1_t2;
-    let f12_4_t2 = w12_0 * f12_1_t1;
-    let f12_4_2_unscaled = f12_4_t1 + f12_4_t2;
-    store(&a[1758], f12_4_2_unscaled.store());
-    let f12_5_t1 = w12_2 * f12_1_t3;
-    let f12_5_1_unscaled = f12_5_t1 - f12_4_t2;
-    store(&a[1759], f12_5_1_unscaled.store());
-    let f12_6_0_unscaled = f12_4_t1 + f12_5_t1;
-    store(&a[1760], f12_6_0_unscaled.store());
-    let f12_7_3_unscaled = f12_4_t1 - f12_5_t1;
-    store(&a[1761], f12_7_3_unscaled.store());
-    let f12_8_4_unscaled = f12_4_t2 + f12_5_t1;
-    store(&a[1762], f12_8_4_unscaled.store());
-    let f12_9_5_unscaled = f12_4_t1 - f12_4_t2;
-    store(&a[1763], f12_9_5_unscaled.store());
-    let a12_4 = L::load(cpu, load(&a[461]));
-    let n4895 = a12_4 * f12_4_2_unscaled;
-    store(&a[1764], n4895.store());
-    let a12_5 = L::load(cpu, load(&a[462]));
-    let n4901 = a12_5 * f12_5_1_unscaled;
-    store(&a[1765], n4901.store());
-    let a12_6 = L::load(cpu, load(&a[463]));
-    let n4907 = a12_6 * f12_6_0_unscaled;
-    store(&a[1766], n4907.store());
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let n4918 = L::c(cpu, 2.0) * (a12_7 * f12_7_3_unscaled);
-    store(&a[1767], n4918.store());
-    let a12_8 = L::load(cpu, load(&a[465]));
-    let n4928 = a12_8 * f12_8_4_unscaled;
-    store(&a[1768], n4928.store());
+    let ebar6_2 = L::load(cpu, load(&a[1103]));
+    let f6_2_2 = L::load(cpu, load(&a[1108]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
+    let p6_1 = L::load(cpu, load(&a[174]));
+    let n2171 = L::load(cpu, load(&a[1473]));
+    let adot6_1 = p6_1 * (n2171 - adot6_1_t2);
+    store(&a[556], adot6_1.store());
+    let p6_2 = L::load(cpu, load(&a[175]));
+    let n2183 = L::load(cpu, load(&a[1474]));
+    let adot6_2 = p6_2 * (adot6_1_t2 + n2183);
+    store(&a[557], adot6_2.store());
+    let p6_3 = L::load(cpu, load(&a[176]));
+    let f6_3_2 = L::load(cpu, load(&a[1111]));
+    let n2190 = L::load(cpu, load(&a[1475]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, n2190));
+    store(&a[558], adot6_3.store());
+    let p6_5 = L::load(cpu, load(&a[178]));
+    let f6_5_2 = L::load(cpu, load(&a[1116]));
+    let n2223 = L::load(cpu, load(&a[1479]));
+    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, n2223));
+    store(&a[560], adot6_5.store());
+    let p6_6 = L::load(cpu, load(&a[179]));
+    let f6_6_2 = L::load(cpu, load(&a[1480]));
+    let n2238 = L::load(cpu, load(&a[1481]));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, n2238));
+    store(&a[561], adot6_6.store());
+    let p6_9 = L::load(cpu, load(&a[182]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[1486]));
+    let ebar6_5 = L::load(cpu, load(&a[1600]));
+    let ebar5_5 = L::load(cpu, load(&a[1472]));
+    let n2371 = L::load(cpu, load(&a[1487]));
+    let adot6_9 = p6_9
+        * ((-L::c(cpu, 2.0))
+            .madd(ebar6_5 * f6_9_5_unscaled, (-ebar5_5).madd(f6_5_2, n2371)));
+    store(&a[564], adot6_9.store());
+    let f7_8_4_unscaled = L::load(cpu, load(&a[1125]));
+    let a7_8 = L::load(cpu, load(&a[391]));
+    let n5549 = L::load(cpu, load(&a[1619]));
+    let f7_5_2 = L::load(cpu, load(&a[1609]));
+    let a7_9 = L::load(cpu, load(&a[392]));
+    let n5582 = (-a7_9)
+        .madd(f7_5_2, (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, n5549));
+    store(&a[1632], n5582.store());
+    let a6_5 = L::load(cpu, load(&a[366]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[1476]));
+    let a6_4 = L::load(cpu, load(&a[365]));
+    let a6_2 = L::load(cpu, load(&a[363]));
+    let a6_1 = L::load(cpu, load(&a[362]));
+    let a6_3 = L::load(cpu, load(&a[364]));
+    let a6_6 = L::load(cpu, load(&a[367]));
+    let n5670 = a6_6
+        .madd(
+            f6_6_2,
+            a6_5
+                .madd(
+                    f6_5_2,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a6_4 * f6_4_2_unscaled,
+                            (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
+                        ),
+                ),
+        );
+    store(&a[1633], n5670.store());
 }
-/// Task 44 `f_11^1,4..6,12^1,3,5..6+F_11..12+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `adot_6^7..8,10,7^1..3,5..9`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4442,101 +3871,95 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d12 = L::load(cpu, load(&a[89]));
-    let qd_d12 = L::load(cpu, load(&a[87]));
-    let qd12 = L::load(cpu, load(&a[83]));
-    let lambda12 = L::load(cpu, load(&a[257]));
-    let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
-    let wd11_0 = L::load(cpu, load(&a[1590]));
-    let n4197 = L::load(cpu, load(&a[1541]));
-    let f11_1_0 = wd11_0 - n4197;
-    store(&a[1776], f11_1_0.store());
-    let wd11_1_neg = L::load(cpu, load(&a[1573]));
-    let f11_1_t10 = L::load(cpu, load(&a[1574]));
-    let f11_7_5 = L::c(cpu, 2.0).madd(f11_1_t10, wd11_1_neg);
-    store(&a[1777], f11_7_5.store());
-    let f11_1_t8 = L::load(cpu, load(&a[1540]));
-    let f11_4_1 = (-L::c(cpu, 2.0)).madd(f11_1_t8, wd11_0);
-    store(&a[1778], f11_4_1.store());
-    let wd11_2 = L::load(cpu, load(&a[1591]));
-    let f11_1_t12 = L::load(cpu, load(&a[1544]));
-    let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t12, wd11_2);
-    store(&a[1779], f11_5_0.store());
-    let f11_1_t11 = L::load(cpu, load(&a[1543]));
-    let f11_6_1 = L::c(cpu, 2.0).madd(f11_1_t11, wd11_2);
-    store(&a[1780], f11_6_1.store());
-    let f11_1_t9 = L::load(cpu, load(&a[1542]));
-    let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t9, -wd11_1_neg);
-    store(&a[1781], f11_6_2.store());
-    let wd12_2 = qddr12 + wd11_2;
-    let f12_1_t10 = L::load(cpu, load(&a[1756]));
-    let f12_1_t11 = L::load(cpu, load(&a[1757]));
-    let f12_1_2 = f12_1_t10 - f12_1_t11;
-    store(&a[1782], f12_1_2.store());
-    let f12_3_2 = wd12_2 + (f12_1_t10 + f12_1_t11);
-    store(&a[1783], f12_3_2.store());
-    let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t11, wd12_2);
-    store(&a[1784], f12_5_0.store());
-    let f12_6_1 = L::c(cpu, 2.0).madd(f12_1_t10, wd12_2);
-    store(&a[1785], f12_6_1.store());
-    let a12_3 = L::load(cpu, load(&a[460]));
-    let a12_2 = L::load(cpu, load(&a[459]));
-    let a12_1 = L::load(cpu, load(&a[458]));
-    let n4895 = L::load(cpu, load(&a[1764]));
-    let n4899 = L::c(cpu, 2.0)
-        .madd(n4895, a12_3.madd(f12_3_2, (-a12_2).madd(f12_1_2, a12_1 * f12_1_2)));
-    store(&a[1786], n4899.store());
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let n4919 = a12_7 * f12_5_0;
-    store(&a[1787], n4919.store());
-    let n4918 = L::load(cpu, load(&a[1767]));
-    let a12_8 = L::load(cpu, load(&a[465]));
-    let n4933 = (-a12_8).madd(f12_6_1, n4918);
-    store(&a[1788], n4933.store());
-    let a11_5 = L::load(cpu, load(&a[452]));
-    let a11_4 = L::load(cpu, load(&a[451]));
-    let f11_2_0 = L::load(cpu, load(&a[1547]));
-    let a11_3 = L::load(cpu, load(&a[450]));
-    let a11_2 = L::load(cpu, load(&a[449]));
-    let a11_1 = L::load(cpu, load(&a[448]));
-    let n5008 = L::load(cpu, load(&a[1558]));
-    let n5013 = (-L::c(cpu, 2.0))
-        .madd(
-            n5008,
-            a11_5
-                .madd(
-                    f11_5_0,
-                    (-a11_4)
-                        .madd(
-                            f11_7_5,
-                            (-a11_3).madd(f11_2_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)),
-                        ),
-                ),
-        );
-    store(&a[1789], n5013.store());
-    let f11_5_1_unscaled = L::load(cpu, load(&a[1550]));
-    let n4991 = L::load(cpu, load(&a[1579]));
-    let a11_6 = L::load(cpu, load(&a[453]));
-    let n5014 = a11_6
-        .madd(
-            f11_6_1,
-            L::c(cpu, 2.0).madd(a11_5 * f11_5_1_unscaled, a11_4.madd(f11_4_1, n4991)),
-        );
-    store(&a[1790], n5014.store());
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let n5037 = a11_8.madd(f11_4_1, a11_7 * f11_7_5);
-    store(&a[1791], n5037.store());
-    let f11_7_3_unscaled = L::load(cpu, load(&a[1553]));
-    let a11_9 = L::load(cpu, load(&a[456]));
-    let n5049 = a11_9
-        .madd(
-            f11_6_2,
-            (-a11_8).madd(f11_6_1, L::c(cpu, 2.0) * (a11_7 * f11_7_3_unscaled)),
-        );
-    store(&a[1792], n5049.store());
+    let p6_7 = L::load(cpu, load(&a[180]));
+    let f6_4_0 = L::load(cpu, load(&a[1477]));
+    let ebar6_5 = L::load(cpu, load(&a[1600]));
+    let f6_5_0 = L::load(cpu, load(&a[1478]));
+    let ebar5_5 = L::load(cpu, load(&a[1472]));
+    let n2286 = L::load(cpu, load(&a[1482]));
+    let adot6_7 = p6_7 * ((-ebar6_5).madd(f6_4_0, ebar5_5.madd(f6_5_0, n2286)));
+    store(&a[562], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[181]));
+    let f6_4_1 = L::load(cpu, load(&a[1114]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1483]));
+    let n2331 = L::load(cpu, load(&a[1485]));
+    let adot6_8 = p6_8
+        * (ebar6_5
+            .madd(f6_4_1, (-L::c(cpu, 2.0)).madd(ebar5_5 * f6_8_4_unscaled, n2331)));
+    store(&a[563], adot6_8.store());
+    let p6_10 = L::load(cpu, load(&a[183]));
+    let f6_7_1 = L::load(cpu, load(&a[1440]));
+    let n2407 = L::load(cpu, load(&a[1488]));
+    let adot6_10 = p6_10 * ((-ebar6_5).madd(f6_7_1, n2407));
+    store(&a[565], adot6_10.store());
+    let ebar7_2 = L::load(cpu, load(&a[1441]));
+    let f7_2_2 = L::load(cpu, load(&a[1447]));
+    let adot7_1_t2 = ebar7_2 * f7_2_2;
+    let p7_1 = L::load(cpu, load(&a[196]));
+    let n2573 = L::load(cpu, load(&a[1602]));
+    let adot7_1 = p7_1 * (n2573 - adot7_1_t2);
+    store(&a[578], adot7_1.store());
+    let p7_2 = L::load(cpu, load(&a[197]));
+    let n2585 = L::load(cpu, load(&a[1603]));
+    let adot7_2 = p7_2 * (adot7_1_t2 + n2585);
+    store(&a[579], adot7_2.store());
+    let p7_3 = L::load(cpu, load(&a[198]));
+    let f7_3_2 = L::load(cpu, load(&a[1604]));
+    let n2592 = L::load(cpu, load(&a[1605]));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, n2592));
+    store(&a[580], adot7_3.store());
+    let p7_5 = L::load(cpu, load(&a[200]));
+    let f7_5_2 = L::load(cpu, load(&a[1609]));
+    let f7_5_1_unscaled = L::load(cpu, load(&a[1124]));
+    let ebar7_1 = L::load(cpu, load(&a[1601]));
+    let n2622 = L::load(cpu, load(&a[1610]));
+    let adot7_5 = p7_5
+        * (ebar7_2.madd(f7_5_2, L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, n2622)));
+    store(&a[582], adot7_5.store());
+    let p7_6 = L::load(cpu, load(&a[201]));
+    let f7_6_2 = L::load(cpu, load(&a[1612]));
+    let f7_6_1 = L::load(cpu, load(&a[1611]));
+    let n2638 = L::load(cpu, load(&a[1613]));
+    let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, n2638)));
+    store(&a[583], adot7_6.store());
+    let p7_7 = L::load(cpu, load(&a[202]));
+    let f7_4_0 = L::load(cpu, load(&a[1606]));
+    let ebar7_5 = L::load(cpu, load(&a[1443]));
+    let f7_5_0 = L::load(cpu, load(&a[1608]));
+    let n2685 = L::load(cpu, load(&a[1616]));
+    let f7_7_2 = L::load(cpu, load(&a[1451]));
+    let n2682 = L::load(cpu, load(&a[1615]));
+    let adot7_7 = p7_7
+        * ((-ebar7_5)
+            .madd(
+                f7_4_0,
+                ebar6_5
+                    .madd(
+                        f7_5_0,
+                        (-L::c(cpu, 2.0)).madd(n2685, ebar7_2.madd(f7_7_2, n2682)),
+                    ),
+            ));
+    store(&a[584], adot7_7.store());
+    let p7_8 = L::load(cpu, load(&a[203]));
+    let f7_4_1 = L::load(cpu, load(&a[1607]));
+    let f7_8_4_unscaled = L::load(cpu, load(&a[1125]));
+    let ebar7_3 = L::load(cpu, load(&a[1442]));
+    let n2730 = L::load(cpu, load(&a[1617]));
+    let adot7_8 = p7_8
+        * (ebar7_5
+            .madd(
+                f7_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(ebar6_5 * f7_8_4_unscaled, (-ebar7_3).madd(f7_6_1, n2730)),
+            ));
+    store(&a[585], adot7_8.store());
+    let p7_9 = L::load(cpu, load(&a[204]));
+    let n2777 = L::load(cpu, load(&a[1454]));
+    let n2773 = L::load(cpu, load(&a[1618]));
+    let adot7_9 = p7_9 * ((-L::c(cpu, 2.0)).madd(n2777, (-ebar6_5).madd(f7_5_2, n2773)));
+    store(&a[586], adot7_9.store());
 }
-/// Task 45 `wd_10..12+f_11^1,7,12^1+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `f_9^1,7,10^1..2,4..6+w_10..11+F_10+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4551,80 +3974,77 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd9_3 = L::load(cpu, load(&a[1586]));
-    let v9_4 = L::load(cpu, load(&a[1466]));
-    let qdr10 = L::load(cpu, load(&a[1088]));
-    let wd10_t3 = qdr10.madd(v9_4, wd9_3);
-    let wd9_4 = L::load(cpu, load(&a[1476]));
-    let v9_3 = L::load(cpu, load(&a[1465]));
-    let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
-    let wd10_2 = L::load(cpu, load(&a[1570]));
-    let X10_00 = L::load(cpu, load(&a[1383]));
-    let X10_01 = L::load(cpu, load(&a[1382]));
-    let wd10_3 = X10_01
-        .madd(wd10_t4, (-L::c(cpu, 0.4318)).madd(wd10_2, X10_00 * wd10_t3));
-    store(&a[1808], wd10_3.store());
-    let n3758 = L::load(cpu, load(&a[1589]));
-    let wd10_5 = (-X10_00).madd(wd10_t4, X10_01.madd(wd10_t3, n3758));
-    store(&a[1809], wd10_5.store());
-    let X11_00 = L::load(cpu, load(&a[1400]));
-    let v9_5 = L::load(cpu, load(&a[1602]));
-    let n4101 = L::load(cpu, load(&a[1610]));
-    let v11_5 = v9_5.madd(X11_00, -n4101);
-    store(&a[1810], v11_5.store());
-    let n4118 = L::load(cpu, load(&a[1611]));
-    let X11_01 = L::load(cpu, load(&a[1399]));
-    let w9_5 = L::load(cpu, load(&a[1603]));
-    let w11_3 = w9_5.madd(X11_01, n4118);
-    store(&a[1811], w11_3.store());
-    let qdr11 = L::load(cpu, load(&a[1392]));
-    let wd11_t3 = qdr11.madd(v9_5, wd10_3);
-    let wd9_5 = L::load(cpu, load(&a[1587]));
-    let v10_3 = L::load(cpu, load(&a[1607]));
-    let wd11_t4 = (-qdr11).madd(v10_3, wd9_5);
-    let wd11_2 = L::load(cpu, load(&a[1591]));
-    let wd11_3 = X11_01.madd(wd11_t4, X11_00.madd(wd11_t3, L::c(cpu, 0.1) * wd11_2));
-    store(&a[1812], wd11_3.store());
-    let wd11_0 = L::load(cpu, load(&a[1590]));
-    let wd11_5 = X11_00.madd(wd11_t4, -(L::c(cpu, 0.1).madd(wd11_0, X11_01 * wd11_t3)));
-    store(&a[1813], wd11_5.store());
-    let v11_3 = L::load(cpu, load(&a[1609]));
-    let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
-    let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    let w11_1_neg = L::load(cpu, load(&a[1404]));
-    let n4216 = w11_1_neg * f11_1_t6;
-    store(&a[1814], n4216.store());
-    let n4234 = L::load(cpu, load(&a[1576]));
-    let f11_7_1 = (-L::c(cpu, 2.0)).madd(n4234, L::c(cpu, -2.0) * (w11_1_neg * f11_1_t4))
-        - wd11_5;
-    store(&a[1815], f11_7_1.store());
-    let w11_0 = L::load(cpu, load(&a[1405]));
-    let w11_2 = L::load(cpu, load(&a[1406]));
-    let f11_7_2 = (-L::c(cpu, 2.0))
-        .madd(w11_0 * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t4)) - wd10_5;
-    store(&a[1816], f11_7_2.store());
-    let X12_00 = L::load(cpu, load(&a[1745]));
-    let n4520 = w11_3 * X12_00;
-    store(&a[1817], n4520.store());
-    let X12_01 = L::load(cpu, load(&a[1744]));
-    let n4524 = w11_3 * X12_01;
-    store(&a[1818], n4524.store());
-    let v10_5 = L::load(cpu, load(&a[1568]));
-    let qdr12 = L::load(cpu, load(&a[1394]));
-    let wd12_t3 = (-qdr12).madd(v10_5, wd11_3);
-    let wd12_t4 = qdr12.madd(v11_3, wd10_5);
-    let wd12_3 = (-X12_01).madd(wd12_t4, X12_00 * wd12_t3);
-    store(&a[1819], wd12_3.store());
-    let wd12_4_neg = X12_00.madd(wd12_t4, X12_01 * wd12_t3);
-    store(&a[1820], wd12_4_neg.store());
-    let w12_1_neg = L::load(cpu, load(&a[1748]));
-    let n4610 = f11_1_t6 * w12_1_neg;
-    store(&a[1821], n4610.store());
-    let w12_0 = L::load(cpu, load(&a[1747]));
-    let n4620 = f11_1_t6 * w12_0;
-    store(&a[1822], n4620.store());
+    let v9_3 = L::load(cpu, load(&a[1240]));
+    let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
+    store(&a[1648], f9_1_t4.store());
+    let n3411 = L::load(cpu, load(&a[1281]));
+    let w9_1_neg = L::load(cpu, load(&a[1070]));
+    let wd9_5 = L::load(cpu, load(&a[1305]));
+    let f9_7_1 = (-L::c(cpu, 2.0)).madd(n3411, L::c(cpu, -2.0) * (w9_1_neg * f9_1_t4))
+        - wd9_5;
+    store(&a[1649], f9_7_1.store());
+    let w10_2 = L::load(cpu, load(&a[1175]));
+    let X10_00 = L::load(cpu, load(&a[1154]));
+    let w9_3 = L::load(cpu, load(&a[1275]));
+    let X10_01 = L::load(cpu, load(&a[1153]));
+    let w9_4 = L::load(cpu, load(&a[1276]));
+    let w10_3 = w9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_2, w9_3 * X10_00));
+    store(&a[1650], w10_3.store());
+    let w10_0 = L::load(cpu, load(&a[1186]));
+    let w10_5 = (-w9_4).madd(X10_00, w9_3.madd(X10_01, L::c(cpu, 0.4318) * w10_0));
+    store(&a[1651], w10_5.store());
+    let v10_5 = L::load(cpu, load(&a[1306]));
+    let ebar10_5 = w10_5 - v10_5;
+    store(&a[1652], ebar10_5.store());
+    let f10_1_t2 = L::load(cpu, load(&a[1040]));
+    let f10_1_t6 = w10_2 * f10_1_t2;
+    let f10_1_t8 = L::load(cpu, load(&a[1248]));
+    let f10_1_t9 = L::load(cpu, load(&a[1249]));
+    let f10_1_1 = f10_1_t8 + f10_1_t9;
+    store(&a[1653], f10_1_1.store());
+    let wd10_0 = L::load(cpu, load(&a[1205]));
+    let f10_1_t7 = L::load(cpu, load(&a[1247]));
+    let f10_1_0 = wd10_0 + (f10_1_t7 - f10_1_t6);
+    store(&a[1654], f10_1_0.store());
+    let f10_3_0 = f10_1_t6 + f10_1_t7;
+    store(&a[1655], f10_3_0.store());
+    let wd10_1 = L::load(cpu, load(&a[1204]));
+    let f10_2_1 = wd10_1 + (f10_1_t8 - f10_1_t9);
+    store(&a[1656], f10_2_1.store());
+    let f10_4_0 = (-L::c(cpu, 2.0)).madd(f10_1_t9, wd10_1);
+    store(&a[1657], f10_4_0.store());
+    let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t7, wd10_0);
+    store(&a[1658], f10_4_1.store());
+    let f10_5_2 = (-L::c(cpu, 2.0)).madd(f10_1_t6, wd10_0);
+    store(&a[1659], f10_5_2.store());
+    let f10_6_2 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_1);
+    store(&a[1660], f10_6_2.store());
+    let X11_00 = L::load(cpu, load(&a[1188]));
+    let w11_2 = L::load(cpu, load(&a[1193]));
+    let X11_01 = L::load(cpu, load(&a[1187]));
+    let w9_5 = L::load(cpu, load(&a[1277]));
+    let w11_3 = w9_5.madd(X11_01, w10_3.madd(X11_00, L::c(cpu, 0.1) * w11_2));
+    store(&a[1661], w11_3.store());
+    let w11_0 = L::load(cpu, load(&a[1192]));
+    let w11_5 = w9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(w11_0, w10_3 * X11_01)));
+    store(&a[1662], w11_5.store());
+    let a10_2 = L::load(cpu, load(&a[427]));
+    let n5116 = a10_2 * f10_2_1;
+    store(&a[1663], n5116.store());
+    let a10_3 = L::load(cpu, load(&a[428]));
+    let a10_1 = L::load(cpu, load(&a[426]));
+    let a10_4 = L::load(cpu, load(&a[429]));
+    let n5140 = a10_4.madd(f10_4_0, (-f10_3_0).madd(a10_2 - a10_3, a10_1 * f10_1_0));
+    store(&a[1664], n5140.store());
+    let a10_7 = L::load(cpu, load(&a[432]));
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let f10_9_5_unscaled = L::load(cpu, load(&a[1316]));
+    let a10_9 = L::load(cpu, load(&a[434]));
+    let n5196 = (-L::c(cpu, 2.0))
+        .madd(a10_9 * f10_9_5_unscaled, (-a10_7).madd(f10_4_0, a10_8 * f10_4_1));
+    store(&a[1665], n5196.store());
 }
-/// Task 46 `v_12+wd_12+f_12^1..2,4..7+F_12`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `f_9^1,4..9+adot_9^2,4..8+F_9+…`: 105 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4639,72 +4059,164 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X12_00 = L::load(cpu, load(&a[1745]));
-    let v11_3 = L::load(cpu, load(&a[1609]));
-    let X12_01 = L::load(cpu, load(&a[1744]));
-    let v10_5 = L::load(cpu, load(&a[1568]));
-    let v12_3 = (-v10_5).madd(X12_01, v11_3 * X12_00);
-    store(&a[1824], v12_3.store());
-    let v12_t2 = v10_5.madd(X12_00, v11_3 * X12_01);
-    store(&a[1825], v12_t2.store());
-    let v12_4 = -v12_t2;
-    let wd11_0 = L::load(cpu, load(&a[1590]));
-    let v11_t1 = L::load(cpu, load(&a[1391]));
-    let qdr12 = L::load(cpu, load(&a[1394]));
-    let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
-    let wd11_1_neg = L::load(cpu, load(&a[1573]));
-    let v11_0 = L::load(cpu, load(&a[1401]));
-    let wd12_t2 = qdr12.madd(v11_0, wd11_1_neg);
-    let wd12_0 = (-X12_01).madd(wd12_t2, X12_00 * wd12_t1);
-    let wd12_1_neg = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
-    let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
-    let w12_2 = L::load(cpu, load(&a[1746]));
-    let n4606 = w12_2 * f12_1_t5;
-    store(&a[1826], n4606.store());
-    let f12_1_t8 = L::load(cpu, load(&a[1754]));
-    let f12_1_t9 = L::load(cpu, load(&a[1755]));
-    let f12_1_1 = f12_1_t8 + f12_1_t9;
-    store(&a[1827], f12_1_1.store());
-    let f12_1_t7 = L::load(cpu, load(&a[1753]));
-    let f12_1_t6 = L::load(cpu, load(&a[1752]));
-    let f12_1_0 = wd12_0 - (f12_1_t6 + f12_1_t7);
-    store(&a[1828], f12_1_0.store());
-    let f12_2_0 = f12_1_t7 - f12_1_t6;
-    store(&a[1829], f12_2_0.store());
-    let f12_2_1 = f12_1_t8 - f12_1_t9 - wd12_1_neg;
-    store(&a[1830], f12_2_1.store());
-    let f12_7_5 = L::c(cpu, 2.0).madd(f12_1_t9, wd12_1_neg);
-    store(&a[1831], f12_7_5.store());
-    let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t7, wd12_0);
-    store(&a[1832], f12_4_1.store());
-    let f12_5_2 = (-L::c(cpu, 2.0)).madd(f12_1_t6, wd12_0);
-    store(&a[1833], f12_5_2.store());
-    let f12_6_2 = L::c(cpu, 2.0).madd(f12_1_t8, -wd12_1_neg);
-    store(&a[1834], f12_6_2.store());
-    let w12_1_neg = L::load(cpu, load(&a[1748]));
-    let w12_0 = L::load(cpu, load(&a[1747]));
-    let n4743 = (-L::c(cpu, 2.0))
-        .madd(w12_0 * f12_1_t5, L::c(cpu, -2.0) * (w12_1_neg * f12_1_t4));
-    store(&a[1835], n4743.store());
-    let n4744 = L::c(cpu, 2.0) * (w12_2 * f12_1_t4);
-    store(&a[1836], n4744.store());
-    let a12_3 = L::load(cpu, load(&a[460]));
-    let a12_2 = L::load(cpu, load(&a[459]));
-    let a12_1 = L::load(cpu, load(&a[458]));
-    let a12_4 = L::load(cpu, load(&a[461]));
-    let n4897 = (-a12_4)
-        .madd(f12_7_5, (-a12_3).madd(f12_2_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)));
-    store(&a[1837], n4897.store());
-    let n4898 = a12_4
-        .madd(f12_4_1, (-a12_3).madd(f12_1_1, a12_2.madd(f12_2_1, a12_1 * f12_1_1)));
-    store(&a[1838], n4898.store());
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let a12_8 = L::load(cpu, load(&a[465]));
-    let n4936 = a12_8.madd(f12_4_1, a12_7 * f12_7_5);
-    store(&a[1839], n4936.store());
+    let v9_t1 = L::load(cpu, load(&a[1069]));
+    let w9_1_neg = L::load(cpu, load(&a[1070]));
+    let ebar9_1 = v9_t1 - w9_1_neg;
+    store(&a[1680], ebar9_1.store());
+    let ebar9_0 = L::load(cpu, load(&a[1034]));
+    let f9_2_0 = L::load(cpu, load(&a[1284]));
+    let adot9_2_t1 = ebar9_0 * f9_2_0;
+    store(&a[1681], adot9_2_t1.store());
+    let f9_1_t2 = L::load(cpu, load(&a[1072]));
+    let f9_4_t1 = w9_1_neg * f9_1_t2;
+    let f9_4_t2 = L::load(cpu, load(&a[1286]));
+    let f9_4_2_unscaled = f9_4_t1 + f9_4_t2;
+    let p9_4 = L::load(cpu, load(&a[231]));
+    let ebar9_2 = L::load(cpu, load(&a[1035]));
+    let f9_7_5 = L::load(cpu, load(&a[1287]));
+    let f9_4_1 = L::load(cpu, load(&a[1288]));
+    let adot9_4 = p9_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar9_2 * f9_4_2_unscaled, (-ebar9_0).madd(f9_7_5, ebar9_1 * f9_4_1)));
+    store(&a[613], adot9_4.store());
+    let f9_5_t1 = L::load(cpu, load(&a[1289]));
+    let f9_5_1_unscaled = f9_5_t1 - f9_4_t2;
+    let wd9_2 = L::load(cpu, load(&a[1201]));
+    let f9_1_t12 = L::load(cpu, load(&a[1172]));
+    let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t12, wd9_2);
+    store(&a[1682], f9_5_0.store());
+    let p9_5 = L::load(cpu, load(&a[232]));
+    let f9_5_2 = L::load(cpu, load(&a[1290]));
+    let adot9_5 = p9_5
+        * (ebar9_2
+            .madd(
+                f9_5_2,
+                L::c(cpu, 2.0).madd(ebar9_1 * f9_5_1_unscaled, ebar9_0 * f9_5_0),
+            ));
+    store(&a[614], adot9_5.store());
+    let f9_6_0_unscaled = f9_4_t1 + f9_5_t1;
+    let f9_1_t11 = L::load(cpu, load(&a[1073]));
+    let f9_6_1 = L::c(cpu, 2.0).madd(f9_1_t11, wd9_2);
+    let p9_6 = L::load(cpu, load(&a[233]));
+    let f9_6_2 = L::load(cpu, load(&a[1291]));
+    let adot9_6 = p9_6
+        * (ebar9_2
+            .madd(
+                f9_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar9_0 * f9_6_0_unscaled, ebar9_1 * f9_6_1),
+            ));
+    store(&a[615], adot9_6.store());
+    let f9_7_3_unscaled = f9_4_t1 - f9_5_t1;
+    let wd9_4 = L::load(cpu, load(&a[1304]));
+    let f9_1_t6 = L::load(cpu, load(&a[1553]));
+    let w9_0 = L::load(cpu, load(&a[1032]));
+    let f9_1_t4 = L::load(cpu, load(&a[1648]));
+    let w9_2 = L::load(cpu, load(&a[1033]));
+    let f9_7_2 = wd9_4
+        + ((-L::c(cpu, 2.0)).madd(w9_0 * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t4)));
+    store(&a[1683], f9_7_2.store());
+    let ebar9_3 = L::load(cpu, load(&a[1278]));
+    let n3537 = ebar9_3 * f9_7_3_unscaled;
+    store(&a[1684], n3537.store());
+    let f9_8_4_unscaled = f9_4_t2 + f9_5_t1;
+    store(&a[1685], f9_8_4_unscaled.store());
+    let f9_1_t5 = L::load(cpu, load(&a[1280]));
+    let wd9_3 = L::load(cpu, load(&a[1303]));
+    let f9_8_2 = L::c(cpu, 2.0)
+        .madd(w9_1_neg * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t5)) - wd9_3;
+    store(&a[1686], f9_8_2.store());
+    let f9_7_1 = L::load(cpu, load(&a[1649]));
+    let n3582 = (-ebar9_3).madd(f9_6_1, (-ebar9_0).madd(f9_7_1, ebar9_2 * f9_8_2));
+    store(&a[1687], n3582.store());
+    let f9_9_5_unscaled = f9_4_t1 - f9_4_t2;
+    store(&a[1688], f9_9_5_unscaled.store());
+    let a9_7 = L::load(cpu, load(&a[422]));
+    let a9_6 = L::load(cpu, load(&a[421]));
+    let a9_5 = L::load(cpu, load(&a[420]));
+    let a9_4 = L::load(cpu, load(&a[419]));
+    let n5260 = L::load(cpu, load(&a[1226]));
+    let a9_8 = L::load(cpu, load(&a[423]));
+    let n5301 = a9_8
+        .madd(
+            f9_8_2,
+            a9_7
+                .madd(
+                    f9_7_2,
+                    a9_6
+                        .madd(
+                            f9_6_2,
+                            a9_5
+                                .madd(
+                                    f9_5_2,
+                                    L::c(cpu, 2.0).madd(a9_4 * f9_4_2_unscaled, n5260),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1689], n5301.store());
+    let a9_3 = L::load(cpu, load(&a[418]));
+    let a9_2 = L::load(cpu, load(&a[417]));
+    let f9_1_0 = L::load(cpu, load(&a[1283]));
+    let a9_1 = L::load(cpu, load(&a[416]));
+    let a9_9 = L::load(cpu, load(&a[424]));
+    let n5315 = (-a9_9)
+        .madd(
+            f9_7_2,
+            (-a9_8)
+                .madd(
+                    f9_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            a9_6 * f9_6_0_unscaled,
+                            a9_5
+                                .madd(
+                                    f9_5_0,
+                                    (-a9_4)
+                                        .madd(f9_7_5, f9_2_0.madd(a9_2 - a9_3, a9_1 * f9_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1690], n5315.store());
+    let n5259 = L::load(cpu, load(&a[1292]));
+    let n5316 = (-a9_9)
+        .madd(
+            f9_8_2,
+            a9_7
+                .madd(
+                    f9_7_1,
+                    a9_6
+                        .madd(
+                            f9_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(a9_5 * f9_5_1_unscaled, a9_4.madd(f9_4_1, n5259)),
+                        ),
+                ),
+        );
+    store(&a[1691], n5316.store());
+    let a9_10 = L::load(cpu, load(&a[425]));
+    let n5325 = (-a9_10)
+        .madd(
+            f9_8_2,
+            a9_9
+                .madd(
+                    f9_6_2,
+                    (-a9_8).madd(f9_6_1, L::c(cpu, 2.0) * (a9_7 * f9_7_3_unscaled)),
+                ),
+        );
+    store(&a[1692], n5325.store());
+    let n5326 = a9_10
+        .madd(
+            f9_7_2,
+            (-a9_9)
+                .madd(
+                    f9_5_2,
+                    (-L::c(cpu, 2.0)).madd(a9_8 * f9_8_4_unscaled, a9_7 * f9_5_0),
+                ),
+        );
+    store(&a[1693], n5326.store());
 }
-/// Task 47 `f_11^5,12^7+F_11`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `f_10^1,5..8+F_10`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4719,39 +4231,110 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd11_0 = L::load(cpu, load(&a[1590]));
-    let f11_1_t7 = L::load(cpu, load(&a[1539]));
-    let f11_5_2 = (-L::c(cpu, 2.0)).madd(f11_1_t7, wd11_0);
-    store(&a[1840], f11_5_2.store());
-    let n4743 = L::load(cpu, load(&a[1835]));
-    let wd11_5 = L::load(cpu, load(&a[1813]));
-    let f12_7_1 = n4743 - wd11_5;
-    store(&a[1841], f12_7_1.store());
-    let f11_6_2 = L::load(cpu, load(&a[1781]));
-    let a11_6 = L::load(cpu, load(&a[453]));
-    let a11_5 = L::load(cpu, load(&a[452]));
-    let n4996 = L::load(cpu, load(&a[1557]));
-    let f11_3_2 = L::load(cpu, load(&a[1592]));
-    let a11_3 = L::load(cpu, load(&a[450]));
-    let n4984 = L::load(cpu, load(&a[1556]));
-    let f11_7_2 = L::load(cpu, load(&a[1816]));
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let n5023 = a11_7
+    let v10_5 = L::load(cpu, load(&a[1306]));
+    let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
+    let wd10_2 = L::load(cpu, load(&a[1206]));
+    let f10_1_t11 = L::load(cpu, load(&a[1251]));
+    let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t11, wd10_2);
+    store(&a[1696], f10_5_0.store());
+    let f10_1_t10 = L::load(cpu, load(&a[1250]));
+    let f10_6_1 = (-L::c(cpu, 2.0)).madd(f10_1_t10, wd10_2);
+    store(&a[1697], f10_6_1.store());
+    let f10_4_t1 = L::load(cpu, load(&a[1041]));
+    let f10_5_t1 = L::load(cpu, load(&a[1254]));
+    let f10_7_3_unscaled = f10_4_t1 + f10_5_t1;
+    store(&a[1698], f10_7_3_unscaled.store());
+    let w10_0 = L::load(cpu, load(&a[1186]));
+    let f9_1_t6 = L::load(cpu, load(&a[1553]));
+    let f10_1_t4 = L::load(cpu, load(&a[1246]));
+    let w10_1 = L::load(cpu, load(&a[1038]));
+    let wd10_5 = L::load(cpu, load(&a[1588]));
+    let f10_7_1 = (-L::c(cpu, 2.0))
+        .madd(f9_1_t6 * w10_0, L::c(cpu, 2.0) * (w10_1 * f10_1_t4)) - wd10_5;
+    store(&a[1699], f10_7_1.store());
+    let wd9_5 = L::load(cpu, load(&a[1305]));
+    let n3809 = L::load(cpu, load(&a[1253]));
+    let f10_7_2 = wd9_5
+        + ((-L::c(cpu, 2.0)).madd(w10_0 * f10_1_t5, L::c(cpu, 2.0) * n3809));
+    store(&a[1700], f10_7_2.store());
+    let f10_4_t2 = L::load(cpu, load(&a[1312]));
+    let f10_8_4_unscaled = f10_4_t2 + f10_5_t1;
+    store(&a[1701], f10_8_4_unscaled.store());
+    let w10_2 = L::load(cpu, load(&a[1175]));
+    let wd10_3 = L::load(cpu, load(&a[1587]));
+    let f10_8_2 = (-L::c(cpu, 2.0))
+        .madd(w10_1 * f10_1_t5, L::c(cpu, 2.0) * (f9_1_t6 * w10_2)) - wd10_3;
+    store(&a[1702], f10_8_2.store());
+    let a10_7 = L::load(cpu, load(&a[432]));
+    let f10_6_2 = L::load(cpu, load(&a[1660]));
+    let a10_6 = L::load(cpu, load(&a[431]));
+    let f10_5_2 = L::load(cpu, load(&a[1659]));
+    let a10_5 = L::load(cpu, load(&a[430]));
+    let n5142 = L::load(cpu, load(&a[1320]));
+    let a10_8 = L::load(cpu, load(&a[433]));
+    let n5175 = a10_8
         .madd(
-            f11_7_2,
-            a11_6
+            f10_8_2,
+            a10_7.madd(f10_7_2, a10_6.madd(f10_6_2, a10_5.madd(f10_5_2, n5142))),
+        );
+    store(&a[1703], n5175.store());
+    let n5150 = L::load(cpu, load(&a[1322]));
+    let n5140 = L::load(cpu, load(&a[1664]));
+    let a10_9 = L::load(cpu, load(&a[434]));
+    let n5191 = (-a10_9)
+        .madd(
+            f10_7_2,
+            (-a10_8)
+                .madd(f10_7_1, L::c(cpu, 2.0).madd(n5150, a10_5.madd(f10_5_0, n5140))),
+        );
+    store(&a[1704], n5191.store());
+    let n5144 = L::load(cpu, load(&a[1321]));
+    let f10_4_1 = L::load(cpu, load(&a[1658]));
+    let a10_4 = L::load(cpu, load(&a[429]));
+    let a10_3 = L::load(cpu, load(&a[428]));
+    let a10_1 = L::load(cpu, load(&a[426]));
+    let f10_1_1 = L::load(cpu, load(&a[1653]));
+    let n5116 = L::load(cpu, load(&a[1663]));
+    let n5192 = (-a10_9)
+        .madd(
+            f10_8_2,
+            a10_7
                 .madd(
-                    f11_6_2,
-                    a11_5
+                    f10_7_1,
+                    a10_6
                         .madd(
-                            f11_5_2,
-                            L::c(cpu, 2.0).madd(n4996, a11_3.madd(f11_3_2, n4984)),
+                            f10_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    n5144,
+                                    a10_4.madd(f10_4_1, f10_1_1.madd(a10_1 - a10_3, n5116)),
+                                ),
                         ),
                 ),
         );
-    store(&a[1842], n5023.store());
+    store(&a[1705], n5192.store());
+    let n5194 = (-a10_9)
+        .madd(
+            f10_5_2,
+            (-L::c(cpu, 2.0)).madd(a10_8 * f10_8_4_unscaled, a10_7 * f10_5_0),
+        );
+    store(&a[1706], n5194.store());
+    let a10_10 = L::load(cpu, load(&a[435]));
+    let n5202 = (-a10_10)
+        .madd(
+            f10_8_2,
+            a10_9
+                .madd(
+                    f10_6_2,
+                    -(L::c(cpu, 2.0).madd(a10_7 * f10_7_3_unscaled, a10_8 * f10_6_1)),
+                ),
+        );
+    store(&a[1707], n5202.store());
+    let n5196 = L::load(cpu, load(&a[1665]));
+    let n5204 = (-a10_10).madd(f10_7_1, n5196);
+    store(&a[1708], n5204.store());
 }
-/// Task 48 `adot_10^4,9,11^8+F_10..11+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `adot_10^1..10+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4766,211 +4349,51 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p10_4 = L::load(cpu, load(&a[241]));
-    let f10_4_2_unscaled = L::load(cpu, load(&a[1674]));
-    let ebar10_2 = L::load(cpu, load(&a[1714]));
-    let n3865 = L::load(cpu, load(&a[1720]));
-    let adot10_4 = p10_4 * (L::c(cpu, 2.0).madd(ebar10_2 * f10_4_2_unscaled, n3865));
-    store(&a[623], adot10_4.store());
-    let n3930 = L::load(cpu, load(&a[1676]));
-    let wd10_5 = L::load(cpu, load(&a[1809]));
-    let f10_7_1 = n3930 - wd10_5;
-    store(&a[1856], f10_7_1.store());
-    let n3978 = L::load(cpu, load(&a[1679]));
-    let wd10_3 = L::load(cpu, load(&a[1808]));
-    let f10_8_2 = n3978 - wd10_3;
-    store(&a[1857], f10_8_2.store());
-    let ebar10_5 = L::load(cpu, load(&a[1571]));
-    let f10_9_5_unscaled = L::load(cpu, load(&a[1680]));
-    let n4034 = ebar10_5 * f10_9_5_unscaled;
-    store(&a[1858], n4034.store());
-    let f11_8_4_unscaled = L::load(cpu, load(&a[1554]));
-    let n4407 = ebar10_5 * f11_8_4_unscaled;
-    store(&a[1859], n4407.store());
-    let f11_5_2 = L::load(cpu, load(&a[1840]));
-    let a11_9 = L::load(cpu, load(&a[456]));
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let f11_5_0 = L::load(cpu, load(&a[1779]));
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let f11_7_2 = L::load(cpu, load(&a[1816]));
-    let a11_10 = L::load(cpu, load(&a[457]));
-    let n5058 = a11_10
-        .madd(
-            f11_7_2,
-            (-a11_9)
-                .madd(
-                    f11_5_2,
-                    (-L::c(cpu, 2.0)).madd(a11_8 * f11_8_4_unscaled, a11_7 * f11_5_0),
-                ),
-        );
-    store(&a[1860], n5058.store());
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let f10_5_0 = L::load(cpu, load(&a[1721]));
-    let n5139 = a10_7 * f10_5_0;
-    store(&a[1861], n5139.store());
-    let f10_7_2 = L::load(cpu, load(&a[1677]));
-    let f10_6_2 = L::load(cpu, load(&a[1724]));
-    let a10_6 = L::load(cpu, load(&a[431]));
-    let f10_5_2 = L::load(cpu, load(&a[1722]));
-    let a10_5 = L::load(cpu, load(&a[430]));
-    let a10_4 = L::load(cpu, load(&a[429]));
-    let n5113 = L::load(cpu, load(&a[1725]));
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let n5153 = a10_8
-        .madd(
-            f10_8_2,
-            a10_7
-                .madd(
-                    f10_7_2,
-                    a10_6
-                        .madd(
-                            f10_6_2,
-                            a10_5
-                                .madd(
-                                    f10_5_2,
-                                    L::c(cpu, 2.0).madd(a10_4 * f10_4_2_unscaled, n5113),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1862], n5153.store());
-    let n5128 = L::load(cpu, load(&a[1408]));
-    let n5118 = L::load(cpu, load(&a[1726]));
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let n5169 = (-a10_9)
-        .madd(
-            f10_7_2,
-            (-a10_8)
-                .madd(f10_7_1, L::c(cpu, 2.0).madd(n5128, a10_5.madd(f10_5_0, n5118))),
-        );
-    store(&a[1863], n5169.store());
-    let f10_6_1 = L::load(cpu, load(&a[1723]));
-    let n5122 = L::load(cpu, load(&a[1681]));
-    let n5119 = L::load(cpu, load(&a[1727]));
-    let n5170 = (-a10_9)
-        .madd(
-            f10_8_2,
-            a10_7.madd(f10_7_1, a10_6.madd(f10_6_1, L::c(cpu, 2.0).madd(n5122, n5119))),
-        );
-    store(&a[1864], n5170.store());
-    let n5171 = L::load(cpu, load(&a[1729]));
-    let a10_10 = L::load(cpu, load(&a[435]));
-    let n5180 = (-a10_10).madd(f10_8_2, n5171);
-    store(&a[1865], n5180.store());
-    let n5159 = L::load(cpu, load(&a[1728]));
-    let n5182 = (-a10_10)
-        .madd(f10_7_1, (-L::c(cpu, 2.0)).madd(a10_9 * f10_9_5_unscaled, n5159));
-    store(&a[1866], n5182.store());
-}
-/// Task 49 `adot_9^1..2,4,6..10,10^1..2,5..10+…`: 105 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_49_fma(a) };
-    }
-    task_49_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_49_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar9_2 = L::load(cpu, load(&a[1107]));
-    let f9_1_2 = L::load(cpu, load(&a[1436]));
-    let adot9_1_t2 = ebar9_2 * f9_1_2;
-    let p9_1 = L::load(cpu, load(&a[228]));
-    let adot9_1_t1 = L::load(cpu, load(&a[1696]));
-    let f9_1_0 = L::load(cpu, load(&a[1437]));
-    let ebar9_0 = L::load(cpu, load(&a[1664]));
-    let adot9_1 = p9_1 * (ebar9_0.madd(f9_1_0, adot9_1_t1) + adot9_1_t2);
-    store(&a[610], adot9_1.store());
-    let p9_2 = L::load(cpu, load(&a[229]));
-    let f9_2_1 = L::load(cpu, load(&a[1697]));
-    let ebar9_1 = L::load(cpu, load(&a[1380]));
-    let adot9_2_t1 = L::load(cpu, load(&a[1669]));
-    let adot9_2 = p9_2 * (ebar9_1.madd(f9_2_1, adot9_2_t1) - adot9_1_t2);
-    store(&a[611], adot9_2.store());
-    let p9_4 = L::load(cpu, load(&a[231]));
-    let f9_4_2_unscaled = L::load(cpu, load(&a[1480]));
-    let f9_7_5 = L::load(cpu, load(&a[1698]));
-    let f9_4_1 = L::load(cpu, load(&a[1438]));
-    let adot9_4 = p9_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar9_2 * f9_4_2_unscaled, (-ebar9_0).madd(f9_7_5, ebar9_1 * f9_4_1)));
-    store(&a[613], adot9_4.store());
-    let p9_6 = L::load(cpu, load(&a[233]));
-    let f9_6_2 = L::load(cpu, load(&a[1699]));
-    let f9_6_0_unscaled = L::load(cpu, load(&a[1482]));
-    let f9_6_1 = L::load(cpu, load(&a[1670]));
-    let adot9_6 = p9_6
-        * (ebar9_2
-            .madd(
-                f9_6_2,
-                (-L::c(cpu, 2.0)).madd(ebar9_0 * f9_6_0_unscaled, ebar9_1 * f9_6_1),
-            ));
-    store(&a[615], adot9_6.store());
-    let p9_7 = L::load(cpu, load(&a[234]));
-    let ebar9_5 = L::load(cpu, load(&a[1604]));
-    let f9_5_0 = L::load(cpu, load(&a[1481]));
-    let ebar9_4 = L::load(cpu, load(&a[1665]));
-    let f9_7_3_unscaled = L::load(cpu, load(&a[1483]));
-    let ebar9_3 = L::load(cpu, load(&a[1477]));
-    let f9_7_2 = L::load(cpu, load(&a[1672]));
-    let f9_7_1 = L::load(cpu, load(&a[1671]));
-    let adot9_7 = p9_7
-        * (ebar9_5
-            .madd(
-                f9_7_5,
-                ebar9_4
-                    .madd(
-                        f9_5_0,
-                        L::c(cpu, 2.0)
-                            .madd(
-                                ebar9_3 * f9_7_3_unscaled,
-                                ebar9_2.madd(f9_7_2, ebar9_1 * f9_7_1),
-                            ),
-                    ),
-            ));
-    store(&a[616], adot9_7.store());
-    let p9_8 = L::load(cpu, load(&a[235]));
-    let f9_8_4_unscaled = L::load(cpu, load(&a[1113]));
-    let n3582 = L::load(cpu, load(&a[1700]));
-    let adot9_8 = p9_8
-        * (ebar9_5
-            .madd(f9_4_1, (-L::c(cpu, 2.0)).madd(ebar9_4 * f9_8_4_unscaled, n3582)));
-    store(&a[617], adot9_8.store());
-    let p9_9 = L::load(cpu, load(&a[236]));
-    let n3625 = L::load(cpu, load(&a[1702]));
-    let f9_5_2 = L::load(cpu, load(&a[1439]));
-    let n3621 = L::load(cpu, load(&a[1701]));
-    let adot9_9 = p9_9 * (L::c(cpu, 2.0).madd(n3625, (-ebar9_4).madd(f9_5_2, n3621)));
-    store(&a[618], adot9_9.store());
-    let p9_10 = L::load(cpu, load(&a[237]));
-    let n3656 = L::load(cpu, load(&a[1703]));
-    let adot9_10 = p9_10 * ((-ebar9_5).madd(f9_7_1, n3656));
-    store(&a[619], adot9_10.store());
-    let w10_3 = L::load(cpu, load(&a[1608]));
-    let v10_3 = L::load(cpu, load(&a[1607]));
+    let w9_5 = L::load(cpu, load(&a[1277]));
+    let v9_5 = L::load(cpu, load(&a[1552]));
+    let ebar9_5 = w9_5 - v9_5;
+    store(&a[1712], ebar9_5.store());
+    let w10_0 = L::load(cpu, load(&a[1186]));
+    let v10_0 = L::load(cpu, load(&a[1155]));
+    let ebar10_0 = w10_0 - v10_0;
+    let w10_3 = L::load(cpu, load(&a[1650]));
+    let v10_3 = L::load(cpu, load(&a[1242]));
     let ebar10_3 = w10_3 - v10_3;
-    let ebar10_2 = L::load(cpu, load(&a[1714]));
-    let f10_2_2 = L::load(cpu, load(&a[1715]));
+    let ebar10_1 = L::load(cpu, load(&a[1039]));
+    let f10_1_1 = L::load(cpu, load(&a[1653]));
+    let adot10_1_t1 = ebar10_1 * f10_1_1;
+    let ebar10_2 = L::load(cpu, load(&a[1244]));
+    let f10_2_2 = L::load(cpu, load(&a[1310]));
     let adot10_1_t2 = ebar10_2 * f10_2_2;
     let p10_1 = L::load(cpu, load(&a[238]));
-    let n3830 = L::load(cpu, load(&a[1716]));
-    let adot10_1 = p10_1 * (n3830 - adot10_1_t2);
+    let f10_1_0 = L::load(cpu, load(&a[1654]));
+    let adot10_1 = p10_1 * (ebar10_0.madd(f10_1_0, adot10_1_t1) - adot10_1_t2);
     store(&a[620], adot10_1.store());
+    let f10_3_0 = L::load(cpu, load(&a[1655]));
+    let adot10_2_t1 = ebar10_0 * f10_3_0;
     let p10_2 = L::load(cpu, load(&a[239]));
-    let n3842 = L::load(cpu, load(&a[1717]));
-    let adot10_2 = p10_2 * (adot10_1_t2 + n3842);
+    let f10_2_1 = L::load(cpu, load(&a[1656]));
+    let adot10_2 = p10_2 * (adot10_1_t2 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
     store(&a[621], adot10_2.store());
+    let p10_3 = L::load(cpu, load(&a[240]));
+    let f10_3_2 = L::load(cpu, load(&a[1311]));
+    let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, adot10_2_t1 - adot10_1_t1));
+    store(&a[622], adot10_3.store());
+    let p10_4 = L::load(cpu, load(&a[241]));
+    let f10_4_2_unscaled = L::load(cpu, load(&a[1313]));
+    let f10_4_1 = L::load(cpu, load(&a[1658]));
+    let f10_4_0 = L::load(cpu, load(&a[1657]));
+    let adot10_4 = p10_4
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar10_2 * f10_4_2_unscaled,
+                ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0),
+            ));
+    store(&a[623], adot10_4.store());
     let p10_5 = L::load(cpu, load(&a[242]));
-    let f10_5_2 = L::load(cpu, load(&a[1722]));
-    let f10_5_1_unscaled = L::load(cpu, load(&a[1675]));
-    let ebar10_1 = L::load(cpu, load(&a[1713]));
-    let f10_5_0 = L::load(cpu, load(&a[1721]));
-    let ebar10_0 = L::load(cpu, load(&a[1712]));
+    let f10_5_2 = L::load(cpu, load(&a[1659]));
+    let f10_5_1_unscaled = L::load(cpu, load(&a[1314]));
+    let f10_5_0 = L::load(cpu, load(&a[1696]));
     let adot10_5 = p10_5
         * (ebar10_2
             .madd(
@@ -4979,9 +4402,9 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[624], adot10_5.store());
     let p10_6 = L::load(cpu, load(&a[243]));
-    let f10_6_2 = L::load(cpu, load(&a[1724]));
-    let f10_6_1 = L::load(cpu, load(&a[1723]));
-    let f10_6_0_unscaled = L::load(cpu, load(&a[1397]));
+    let f10_6_2 = L::load(cpu, load(&a[1660]));
+    let f10_6_1 = L::load(cpu, load(&a[1697]));
+    let f10_6_0_unscaled = L::load(cpu, load(&a[1315]));
     let adot10_6 = p10_6
         * (ebar10_2
             .madd(
@@ -4990,11 +4413,10 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[625], adot10_6.store());
     let p10_7 = L::load(cpu, load(&a[244]));
-    let f10_4_0 = L::load(cpu, load(&a[1718]));
-    let ebar10_5 = L::load(cpu, load(&a[1571]));
-    let f10_7_3_unscaled = L::load(cpu, load(&a[1398]));
-    let f10_7_2 = L::load(cpu, load(&a[1677]));
-    let f10_7_1 = L::load(cpu, load(&a[1856]));
+    let ebar10_5 = L::load(cpu, load(&a[1652]));
+    let f10_7_3_unscaled = L::load(cpu, load(&a[1698]));
+    let f10_7_2 = L::load(cpu, load(&a[1700]));
+    let f10_7_1 = L::load(cpu, load(&a[1699]));
     let adot10_7 = p10_7
         * ((-ebar10_5)
             .madd(
@@ -5011,27 +4433,26 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[626], adot10_7.store());
     let p10_8 = L::load(cpu, load(&a[245]));
-    let f10_4_1 = L::load(cpu, load(&a[1719]));
-    let n3991 = L::load(cpu, load(&a[1704]));
-    let f10_8_2 = L::load(cpu, load(&a[1857]));
+    let f10_8_4_unscaled = L::load(cpu, load(&a[1701]));
+    let f10_8_2 = L::load(cpu, load(&a[1702]));
     let adot10_8 = p10_8
         * (ebar10_5
             .madd(
                 f10_4_1,
                 (-L::c(cpu, 2.0))
                     .madd(
-                        n3991,
+                        ebar9_5 * f10_8_4_unscaled,
                         (-ebar10_3)
                             .madd(f10_6_1, (-ebar10_0).madd(f10_7_1, ebar10_2 * f10_8_2)),
                     ),
             ));
     store(&a[627], adot10_8.store());
     let p10_9 = L::load(cpu, load(&a[246]));
-    let n4034 = L::load(cpu, load(&a[1858]));
+    let f10_9_5_unscaled = L::load(cpu, load(&a[1316]));
     let adot10_9 = p10_9
         * ((-L::c(cpu, 2.0))
             .madd(
-                n4034,
+                ebar10_5 * f10_9_5_unscaled,
                 (-ebar9_5)
                     .madd(
                         f10_5_2,
@@ -5045,7 +4466,92 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         * ((-ebar10_5).madd(f10_7_1, (-ebar10_3).madd(f10_8_2, ebar9_5 * f10_7_2)));
     store(&a[629], adot10_10.store());
 }
-/// Task 50 `w_11+f_11^8+F_11..12+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `adot_9^1..3,7..10`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_49_fma(a) };
+    }
+    task_49_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_49_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let ebar9_1 = L::load(cpu, load(&a[1680]));
+    let f9_1_1 = L::load(cpu, load(&a[1282]));
+    let adot9_1_t1 = ebar9_1 * f9_1_1;
+    let ebar9_2 = L::load(cpu, load(&a[1035]));
+    let f9_1_2 = L::load(cpu, load(&a[1174]));
+    let adot9_1_t2 = ebar9_2 * f9_1_2;
+    let p9_1 = L::load(cpu, load(&a[228]));
+    let f9_1_0 = L::load(cpu, load(&a[1283]));
+    let ebar9_0 = L::load(cpu, load(&a[1034]));
+    let adot9_1 = p9_1 * (ebar9_0.madd(f9_1_0, adot9_1_t1) + adot9_1_t2);
+    store(&a[610], adot9_1.store());
+    let p9_2 = L::load(cpu, load(&a[229]));
+    let f9_2_1 = L::load(cpu, load(&a[1285]));
+    let adot9_2_t1 = L::load(cpu, load(&a[1681]));
+    let adot9_2 = p9_2 * (ebar9_1.madd(f9_2_1, adot9_2_t1) - adot9_1_t2);
+    store(&a[611], adot9_2.store());
+    let p9_3 = L::load(cpu, load(&a[230]));
+    let f9_3_2 = L::load(cpu, load(&a[1203]));
+    let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, -(adot9_1_t1 + adot9_2_t1)));
+    store(&a[612], adot9_3.store());
+    let p9_7 = L::load(cpu, load(&a[234]));
+    let f9_7_5 = L::load(cpu, load(&a[1287]));
+    let ebar9_5 = L::load(cpu, load(&a[1712]));
+    let f9_5_0 = L::load(cpu, load(&a[1682]));
+    let ebar9_4 = L::load(cpu, load(&a[1279]));
+    let n3537 = L::load(cpu, load(&a[1684]));
+    let f9_7_2 = L::load(cpu, load(&a[1683]));
+    let f9_7_1 = L::load(cpu, load(&a[1649]));
+    let adot9_7 = p9_7
+        * (ebar9_5
+            .madd(
+                f9_7_5,
+                ebar9_4
+                    .madd(
+                        f9_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(n3537, ebar9_2.madd(f9_7_2, ebar9_1 * f9_7_1)),
+                    ),
+            ));
+    store(&a[616], adot9_7.store());
+    let p9_8 = L::load(cpu, load(&a[235]));
+    let f9_4_1 = L::load(cpu, load(&a[1288]));
+    let f9_8_4_unscaled = L::load(cpu, load(&a[1685]));
+    let n3582 = L::load(cpu, load(&a[1687]));
+    let adot9_8 = p9_8
+        * (ebar9_5
+            .madd(f9_4_1, (-L::c(cpu, 2.0)).madd(ebar9_4 * f9_8_4_unscaled, n3582)));
+    store(&a[617], adot9_8.store());
+    let p9_9 = L::load(cpu, load(&a[236]));
+    let f9_9_5_unscaled = L::load(cpu, load(&a[1688]));
+    let f9_5_2 = L::load(cpu, load(&a[1290]));
+    let f9_8_2 = L::load(cpu, load(&a[1686]));
+    let f9_6_2 = L::load(cpu, load(&a[1291]));
+    let ebar9_3 = L::load(cpu, load(&a[1278]));
+    let adot9_9 = p9_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar9_5 * f9_9_5_unscaled,
+                (-ebar9_4)
+                    .madd(
+                        f9_5_2,
+                        ebar9_3.madd(f9_6_2, -(ebar9_1.madd(f9_8_2, ebar9_0 * f9_7_2))),
+                    ),
+            ));
+    store(&a[618], adot9_9.store());
+    let p9_10 = L::load(cpu, load(&a[237]));
+    let adot9_10 = p9_10
+        * ((-ebar9_5).madd(f9_7_1, (-ebar9_3).madd(f9_8_2, ebar9_4 * f9_7_2)));
+    store(&a[619], adot9_10.store());
+}
+/// Task 50 `X_12+v_12+w_12+f_12^1..2,4..9+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5060,52 +4566,79 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X11_00 = L::load(cpu, load(&a[1400]));
-    let w9_5 = L::load(cpu, load(&a[1603]));
-    let w11_0 = L::load(cpu, load(&a[1405]));
-    let X11_01 = L::load(cpu, load(&a[1399]));
-    let w10_3 = L::load(cpu, load(&a[1608]));
-    let w11_5 = w9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(w11_0, w10_3 * X11_01)));
-    let v11_5 = L::load(cpu, load(&a[1810]));
-    let ebar11_5 = w11_5 - v11_5;
-    store(&a[1872], ebar11_5.store());
-    let n4216 = L::load(cpu, load(&a[1814]));
-    let n4212 = L::load(cpu, load(&a[1575]));
-    let wd11_3 = L::load(cpu, load(&a[1812]));
-    let f11_8_2 = L::c(cpu, 2.0).madd(n4216, L::c(cpu, 2.0) * n4212) - wd11_3;
-    store(&a[1873], f11_8_2.store());
-    let f11_9_5_unscaled = L::load(cpu, load(&a[1555]));
-    let n4446 = ebar11_5 * f11_9_5_unscaled;
-    store(&a[1874], n4446.store());
-    let f12_9_5_unscaled = L::load(cpu, load(&a[1763]));
-    let n4839 = ebar11_5 * f12_9_5_unscaled;
-    store(&a[1875], n4839.store());
-    let a12_9 = L::load(cpu, load(&a[466]));
-    let n4936 = L::load(cpu, load(&a[1839]));
-    let f12_7_1 = L::load(cpu, load(&a[1841]));
-    let a12_10 = L::load(cpu, load(&a[467]));
-    let F12_5 = (-a12_10)
-        .madd(f12_7_1, L::c(cpu, 2.0).madd(a12_9 * f12_9_5_unscaled, n4936));
-    let f11_7_1 = L::load(cpu, load(&a[1815]));
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let n5014 = L::load(cpu, load(&a[1790]));
-    let a11_9 = L::load(cpu, load(&a[456]));
-    let n5048 = (-a11_9).madd(f11_8_2, a11_7.madd(f11_7_1, n5014));
-    store(&a[1876], n5048.store());
-    let n5049 = L::load(cpu, load(&a[1792]));
-    let a11_10 = L::load(cpu, load(&a[457]));
-    let n5057 = (-a11_10).madd(f11_8_2, n5049);
-    store(&a[1877], n5057.store());
-    let n5037 = L::load(cpu, load(&a[1791]));
-    let F11_5 = F12_5
-        + ((-a11_10)
-            .madd(f11_7_1, L::c(cpu, 2.0).madd(a11_9 * f11_9_5_unscaled, n5037)));
-    let tau11_t2 = X11_00 * F11_5;
-    store(&a[1878], tau11_t2.store());
-    let tau11_t4 = X11_01 * F11_5;
-    store(&a[1879], tau11_t4.store());
+    let q12 = L::load(cpu, load(&a[81]));
+    let sincos_q12 = q12.sin_cos();
+    let X12_01 = sincos_q12.0;
+    store(&a[1728], X12_01.store());
+    let X12_00 = sincos_q12.1;
+    store(&a[1729], X12_00.store());
+    let qd12 = L::load(cpu, load(&a[83]));
+    let v11_2 = L::load(cpu, load(&a[1190]));
+    let v12_2 = qd12 + v11_2;
+    let v11_0 = L::load(cpu, load(&a[1208]));
+    let v11_t1 = L::load(cpu, load(&a[1177]));
+    let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
+    let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
+    let v12_1 = -v12_t1;
+    let qdr12 = L::load(cpu, load(&a[1184]));
+    let w11_2 = L::load(cpu, load(&a[1193]));
+    let w12_2 = qdr12 + w11_2;
+    store(&a[1730], w12_2.store());
+    let w11_0 = L::load(cpu, load(&a[1192]));
+    let w11_1_neg = L::load(cpu, load(&a[1179]));
+    let w12_0 = (-w11_1_neg).madd(X12_01, w11_0 * X12_00);
+    store(&a[1731], w12_0.store());
+    let w12_1_neg = w11_1_neg.madd(X12_00, w11_0 * X12_01);
+    store(&a[1732], w12_1_neg.store());
+    let ebar12_0 = w12_0 - v12_0;
+    store(&a[1733], ebar12_0.store());
+    let ebar12_1 = v12_t1 - w12_1_neg;
+    store(&a[1734], ebar12_1.store());
+    let ebar12_2 = w12_2 - v12_2;
+    store(&a[1735], ebar12_2.store());
+    let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
+    let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
+    let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
+    let f12_1_t6 = w12_2 * f12_1_t2;
+    store(&a[1736], f12_1_t6.store());
+    let f12_1_t7 = w12_1_neg * f12_1_t3;
+    store(&a[1737], f12_1_t7.store());
+    let f12_1_t8 = w12_2 * f12_1_t1;
+    store(&a[1738], f12_1_t8.store());
+    let f12_1_t9 = w12_0 * f12_1_t3;
+    store(&a[1739], f12_1_t9.store());
+    let f12_1_t10 = w12_1_neg * f12_1_t1;
+    store(&a[1740], f12_1_t10.store());
+    let f12_1_t11 = w12_0 * f12_1_t2;
+    store(&a[1741], f12_1_t11.store());
+    let f12_1_2 = f12_1_t10 - f12_1_t11;
+    store(&a[1742], f12_1_2.store());
+    let f12_2_0 = f12_1_t7 - f12_1_t6;
+    store(&a[1743], f12_2_0.store());
+    let f12_4_t1 = w12_1_neg * f12_1_t2;
+    let f12_4_t2 = w12_0 * f12_1_t1;
+    let f12_4_2_unscaled = f12_4_t1 + f12_4_t2;
+    store(&a[1744], f12_4_2_unscaled.store());
+    let f12_5_t1 = w12_2 * f12_1_t3;
+    let f12_5_1_unscaled = f12_5_t1 - f12_4_t2;
+    store(&a[1745], f12_5_1_unscaled.store());
+    let f12_6_0_unscaled = f12_4_t1 + f12_5_t1;
+    store(&a[1746], f12_6_0_unscaled.store());
+    let f12_7_3_unscaled = f12_4_t1 - f12_5_t1;
+    store(&a[1747], f12_7_3_unscaled.store());
+    let f12_8_4_unscaled = f12_4_t2 + f12_5_t1;
+    store(&a[1748], f12_8_4_unscaled.store());
+    let f12_9_5_unscaled = f12_4_t1 - f12_4_t2;
+    store(&a[1749], f12_9_5_unscaled.store());
+    let a12_2 = L::load(cpu, load(&a[459]));
+    let a12_1 = L::load(cpu, load(&a[458]));
+    let n4885 = f12_1_2 * (a12_1 - a12_2);
+    store(&a[1750], n4885.store());
+    let a12_6 = L::load(cpu, load(&a[463]));
+    let n4914 = a12_6 * f12_6_0_unscaled;
+    store(&a[1751], n4914.store());
 }
-/// Task 51 `adot_11^1..10+…`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `wd_12+f_12^1..6+F_12+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5120,35 +4653,357 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w11_2 = L::load(cpu, load(&a[1406]));
-    let v11_2 = L::load(cpu, load(&a[1402]));
+    let qdd_d12 = L::load(cpu, load(&a[89]));
+    let qd_d12 = L::load(cpu, load(&a[87]));
+    let qd12 = L::load(cpu, load(&a[83]));
+    let lambda12 = L::load(cpu, load(&a[257]));
+    let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
+    let wd11_2 = L::load(cpu, load(&a[1556]));
+    let wd12_2 = qddr12 + wd11_2;
+    let wd11_0 = L::load(cpu, load(&a[1212]));
+    let v11_t1 = L::load(cpu, load(&a[1177]));
+    let qdr12 = L::load(cpu, load(&a[1184]));
+    let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
+    let wd11_1_neg = L::load(cpu, load(&a[1209]));
+    let v11_0 = L::load(cpu, load(&a[1208]));
+    let wd12_t2 = qdr12.madd(v11_0, wd11_1_neg);
+    let X12_00 = L::load(cpu, load(&a[1729]));
+    let X12_01 = L::load(cpu, load(&a[1728]));
+    let wd12_0 = (-X12_01).madd(wd12_t2, X12_00 * wd12_t1);
+    let wd12_1_neg = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
+    let f12_1_t8 = L::load(cpu, load(&a[1738]));
+    let f12_1_t9 = L::load(cpu, load(&a[1739]));
+    let f12_1_1 = f12_1_t8 + f12_1_t9;
+    store(&a[1760], f12_1_1.store());
+    let f12_1_t7 = L::load(cpu, load(&a[1737]));
+    let f12_1_t6 = L::load(cpu, load(&a[1736]));
+    let f12_1_0 = wd12_0 - (f12_1_t6 + f12_1_t7);
+    store(&a[1761], f12_1_0.store());
+    let f12_2_1 = f12_1_t8 - f12_1_t9 - wd12_1_neg;
+    store(&a[1762], f12_2_1.store());
+    let f12_1_t11 = L::load(cpu, load(&a[1741]));
+    let f12_1_t10 = L::load(cpu, load(&a[1740]));
+    let f12_3_2 = wd12_2 + (f12_1_t10 + f12_1_t11);
+    store(&a[1763], f12_3_2.store());
+    let f12_7_5 = L::c(cpu, 2.0).madd(f12_1_t9, wd12_1_neg);
+    store(&a[1764], f12_7_5.store());
+    let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t7, wd12_0);
+    store(&a[1765], f12_4_1.store());
+    let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t11, wd12_2);
+    store(&a[1766], f12_5_0.store());
+    let f12_5_2 = (-L::c(cpu, 2.0)).madd(f12_1_t6, wd12_0);
+    store(&a[1767], f12_5_2.store());
+    let f12_6_1 = L::c(cpu, 2.0).madd(f12_1_t10, wd12_2);
+    store(&a[1768], f12_6_1.store());
+    let f12_6_2 = L::c(cpu, 2.0).madd(f12_1_t8, -wd12_1_neg);
+    store(&a[1769], f12_6_2.store());
+    let a12_5 = L::load(cpu, load(&a[462]));
+    let a12_4 = L::load(cpu, load(&a[461]));
+    let a12_3 = L::load(cpu, load(&a[460]));
+    let a12_2 = L::load(cpu, load(&a[459]));
+    let f12_2_0 = L::load(cpu, load(&a[1743]));
+    let a12_1 = L::load(cpu, load(&a[458]));
+    let n4914 = L::load(cpu, load(&a[1751]));
+    let n4919 = (-L::c(cpu, 2.0))
+        .madd(
+            n4914,
+            a12_5
+                .madd(
+                    f12_5_0,
+                    (-a12_4).madd(f12_7_5, f12_2_0.madd(a12_2 - a12_3, a12_1 * f12_1_0)),
+                ),
+        );
+    store(&a[1770], n4919.store());
+    let f12_5_1_unscaled = L::load(cpu, load(&a[1745]));
+    let a12_6 = L::load(cpu, load(&a[463]));
+    let n4920 = a12_6
+        .madd(
+            f12_6_1,
+            L::c(cpu, 2.0)
+                .madd(
+                    a12_5 * f12_5_1_unscaled,
+                    a12_4.madd(f12_4_1, f12_1_1.madd(a12_1 - a12_3, a12_2 * f12_2_1)),
+                ),
+        );
+    store(&a[1771], n4920.store());
+    let f12_4_2_unscaled = L::load(cpu, load(&a[1744]));
+    let n4885 = L::load(cpu, load(&a[1750]));
+    let n4921 = a12_6
+        .madd(
+            f12_6_2,
+            a12_5
+                .madd(
+                    f12_5_2,
+                    L::c(cpu, 2.0)
+                        .madd(a12_4 * f12_4_2_unscaled, a12_3.madd(f12_3_2, n4885)),
+                ),
+        );
+    store(&a[1772], n4921.store());
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let f12_7_3_unscaled = L::load(cpu, load(&a[1747]));
+    let a12_7 = L::load(cpu, load(&a[464]));
+    let a12_9 = L::load(cpu, load(&a[466]));
+    let n4955 = a12_9
+        .madd(
+            f12_6_2,
+            (-a12_8).madd(f12_6_1, L::c(cpu, 2.0) * (a12_7 * f12_7_3_unscaled)),
+        );
+    store(&a[1773], n4955.store());
+    let f12_8_4_unscaled = L::load(cpu, load(&a[1748]));
+    let n4956 = (-a12_9)
+        .madd(
+            f12_5_2,
+            (-L::c(cpu, 2.0)).madd(a12_8 * f12_8_4_unscaled, a12_7 * f12_5_0),
+        );
+    store(&a[1774], n4956.store());
+    let f12_9_5_unscaled = L::load(cpu, load(&a[1749]));
+    let n4957 = L::c(cpu, 2.0)
+        .madd(a12_9 * f12_9_5_unscaled, a12_8.madd(f12_4_1, a12_7 * f12_7_5));
+    store(&a[1775], n4957.store());
+}
+/// Task 52 `wd_11..12+f_11^1,7..8,12^1,7..8+v_12+F_11`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_52_fma(a) };
+    }
+    task_52_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_52_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let wd11_t3 = L::load(cpu, load(&a[1590]));
+    let X11_00 = L::load(cpu, load(&a[1188]));
+    let wd11_2 = L::load(cpu, load(&a[1556]));
+    let wd11_t4 = L::load(cpu, load(&a[1317]));
+    let X11_01 = L::load(cpu, load(&a[1187]));
+    let wd11_3 = X11_01.madd(wd11_t4, X11_00.madd(wd11_t3, L::c(cpu, 0.1) * wd11_2));
+    let wd11_0 = L::load(cpu, load(&a[1212]));
+    let wd11_5 = X11_00.madd(wd11_t4, -(L::c(cpu, 0.1).madd(wd11_0, X11_01 * wd11_t3)));
+    let f11_4_t1 = L::load(cpu, load(&a[1564]));
+    let f11_5_t1 = L::load(cpu, load(&a[1222]));
+    let f11_7_3_unscaled = f11_4_t1 - f11_5_t1;
+    store(&a[1776], f11_7_3_unscaled.store());
+    let n4234 = L::load(cpu, load(&a[1318]));
+    let f11_1_t4 = L::load(cpu, load(&a[1557]));
+    let w11_1_neg = L::load(cpu, load(&a[1179]));
+    let f11_7_1 = (-L::c(cpu, 2.0)).madd(n4234, L::c(cpu, -2.0) * (w11_1_neg * f11_1_t4))
+        - wd11_5;
+    store(&a[1777], f11_7_1.store());
+    let f11_1_t6 = L::load(cpu, load(&a[1591]));
+    let n4391 = L::load(cpu, load(&a[1319]));
+    let f11_8_2 = L::c(cpu, 2.0).madd(w11_1_neg * f11_1_t6, n4391) - wd11_3;
+    store(&a[1778], f11_8_2.store());
+    let X12_00 = L::load(cpu, load(&a[1729]));
+    let v11_3 = L::load(cpu, load(&a[1554]));
+    let X12_01 = L::load(cpu, load(&a[1728]));
+    let v10_5 = L::load(cpu, load(&a[1306]));
+    let v12_3 = (-v10_5).madd(X12_01, v11_3 * X12_00);
+    store(&a[1779], v12_3.store());
+    let v12_t2 = v10_5.madd(X12_00, v11_3 * X12_01);
+    store(&a[1780], v12_t2.store());
+    let v12_4 = -v12_t2;
+    let qdr12 = L::load(cpu, load(&a[1184]));
+    let wd12_t3 = (-qdr12).madd(v10_5, wd11_3);
+    store(&a[1781], wd12_t3.store());
+    let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
+    let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
+    let w12_2 = L::load(cpu, load(&a[1730]));
+    let w12_0 = L::load(cpu, load(&a[1731]));
+    let n4746 = (-L::c(cpu, 2.0))
+        .madd(f11_1_t6 * w12_0, L::c(cpu, 2.0) * (w12_2 * f12_1_t4));
+    store(&a[1782], n4746.store());
+    let w12_1_neg = L::load(cpu, load(&a[1732]));
+    let f12_7_1 = (-L::c(cpu, 2.0))
+        .madd(w12_0 * f12_1_t5, L::c(cpu, -2.0) * (w12_1_neg * f12_1_t4)) - wd11_5;
+    store(&a[1783], f12_7_1.store());
+    let n4785 = L::c(cpu, 2.0)
+        .madd(f11_1_t6 * w12_1_neg, L::c(cpu, 2.0) * (w12_2 * f12_1_t5));
+    store(&a[1784], n4785.store());
+    let f11_7_2 = L::load(cpu, load(&a[1592]));
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let f11_6_2 = L::load(cpu, load(&a[1572]));
+    let a11_6 = L::load(cpu, load(&a[453]));
+    let n5021 = L::load(cpu, load(&a[1576]));
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let n5047 = a11_8.madd(f11_8_2, a11_7.madd(f11_7_2, a11_6.madd(f11_6_2, n5021)));
+    store(&a[1785], n5047.store());
+    let f11_6_1 = L::load(cpu, load(&a[1571]));
+    let n5020 = L::load(cpu, load(&a[1575]));
+    let a11_9 = L::load(cpu, load(&a[456]));
+    let n5062 = (-a11_9).madd(f11_8_2, a11_7.madd(f11_7_1, a11_6.madd(f11_6_1, n5020)));
+    store(&a[1786], n5062.store());
+    let a11_10 = L::load(cpu, load(&a[457]));
+    let n5071 = (-a11_10)
+        .madd(
+            f11_8_2,
+            a11_9
+                .madd(
+                    f11_6_2,
+                    (-a11_8).madd(f11_6_1, L::c(cpu, 2.0) * (a11_7 * f11_7_3_unscaled)),
+                ),
+        );
+    store(&a[1787], n5071.store());
+}
+/// Task 53 `wd_12+F_11..12+tau_11..12+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_53_fma(a) };
+    }
+    task_53_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_53_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd11 = L::load(cpu, load(&a[82]));
+    let qdr11 = L::load(cpu, load(&a[1168]));
+    let s11 = qd11 - qdr11;
+    let wd10_5 = L::load(cpu, load(&a[1588]));
+    let v11_3 = L::load(cpu, load(&a[1554]));
+    let qdr12 = L::load(cpu, load(&a[1184]));
+    let wd12_t4 = qdr12.madd(v11_3, wd10_5);
+    let wd12_t3 = L::load(cpu, load(&a[1781]));
+    let X12_00 = L::load(cpu, load(&a[1729]));
+    let X12_01 = L::load(cpu, load(&a[1728]));
+    let wd12_3 = (-X12_01).madd(wd12_t4, X12_00 * wd12_t3);
+    let wd12_4_neg = X12_00.madd(wd12_t4, X12_01 * wd12_t3);
+    let n4746 = L::load(cpu, load(&a[1782]));
+    let f12_7_2 = n4746 - wd12_4_neg;
+    store(&a[1792], f12_7_2.store());
+    let n4785 = L::load(cpu, load(&a[1784]));
+    let f12_8_2 = n4785 - wd12_3;
+    store(&a[1793], f12_8_2.store());
+    let a12_7 = L::load(cpu, load(&a[464]));
+    let n4921 = L::load(cpu, load(&a[1772]));
+    let a12_8 = L::load(cpu, load(&a[465]));
+    let F12_2 = a12_8.madd(f12_8_2, a12_7.madd(f12_7_2, n4921));
+    let f12_7_1 = L::load(cpu, load(&a[1783]));
+    let n4919 = L::load(cpu, load(&a[1770]));
+    let a12_9 = L::load(cpu, load(&a[466]));
+    let F12_0 = (-a12_9).madd(f12_7_2, (-a12_8).madd(f12_7_1, n4919));
+    let n4920 = L::load(cpu, load(&a[1771]));
+    let F12_1 = (-a12_9).madd(f12_8_2, a12_7.madd(f12_7_1, n4920));
+    let n4955 = L::load(cpu, load(&a[1773]));
+    let a12_10 = L::load(cpu, load(&a[467]));
+    let F12_3 = (-a12_10).madd(f12_8_2, n4955);
+    let n4956 = L::load(cpu, load(&a[1774]));
+    let F12_4 = a12_10.madd(f12_7_2, n4956);
+    let n4957 = L::load(cpu, load(&a[1775]));
+    let F12_5 = (-a12_10).madd(f12_7_1, n4957);
+    let s12 = L::load(cpu, load(&a[1185]));
+    let kd12 = L::load(cpu, load(&a[259]));
+    let tau12 = (-kd12).madd(s12, F12_2);
+    store(&a[641], tau12.store());
+    let f11_7_2 = L::load(cpu, load(&a[1592]));
+    let a11_9 = L::load(cpu, load(&a[456]));
+    let f11_7_1 = L::load(cpu, load(&a[1777]));
+    let a11_8 = L::load(cpu, load(&a[455]));
+    let n5027 = L::load(cpu, load(&a[1577]));
+    let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0)
+        + ((-a11_9).madd(f11_7_2, (-a11_8).madd(f11_7_1, n5027)));
+    store(&a[1794], F11_0.store());
+    let n5062 = L::load(cpu, load(&a[1786]));
+    let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5062;
+    store(&a[1795], F11_1.store());
+    let n5047 = L::load(cpu, load(&a[1785]));
+    let F11_2 = F12_2 + n5047;
+    store(&a[1796], F11_2.store());
+    let n5071 = L::load(cpu, load(&a[1787]));
+    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5071;
+    store(&a[1797], F11_3.store());
+    let a11_10 = L::load(cpu, load(&a[457]));
+    let f11_5_2 = L::load(cpu, load(&a[1569]));
+    let n5043 = L::load(cpu, load(&a[1225]));
+    let f11_5_0 = L::load(cpu, load(&a[1568]));
+    let a11_7 = L::load(cpu, load(&a[454]));
+    let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3)
+        + (a11_10
+            .madd(
+                f11_7_2,
+                (-a11_9).madd(f11_5_2, (-L::c(cpu, 2.0)).madd(n5043, a11_7 * f11_5_0)),
+            ));
+    store(&a[1798], F11_4.store());
+    let n5065 = L::load(cpu, load(&a[1578]));
+    let F11_5 = F12_5 + ((-a11_10).madd(f11_7_1, n5065));
+    store(&a[1799], F11_5.store());
+    let X11_00 = L::load(cpu, load(&a[1188]));
+    let tau11_t3 = X11_00 * F11_3;
+    let X11_01 = L::load(cpu, load(&a[1187]));
+    let tau11_t4 = X11_01 * F11_5;
+    let n5101 = (-L::c(cpu, 0.1))
+        .madd(
+            tau11_t4,
+            L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
+        );
+    store(&a[1800], n5101.store());
+    let n5104 = tau11_t3 - tau11_t4;
+    store(&a[1801], n5104.store());
+    let kd11 = L::load(cpu, load(&a[258]));
+    let tau11 = -(kd11.madd(s11, F11_1));
+    store(&a[640], tau11.store());
+}
+/// Task 54 `adot_11^1..10+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_54_fma(a) };
+    }
+    task_54_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_54_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w11_0 = L::load(cpu, load(&a[1192]));
+    let v11_0 = L::load(cpu, load(&a[1208]));
+    let ebar11_0 = w11_0 - v11_0;
+    let v11_t1 = L::load(cpu, load(&a[1177]));
+    let w11_1_neg = L::load(cpu, load(&a[1179]));
+    let ebar11_1 = v11_t1 - w11_1_neg;
+    let w11_2 = L::load(cpu, load(&a[1193]));
+    let v11_2 = L::load(cpu, load(&a[1190]));
     let ebar11_2 = w11_2 - v11_2;
-    let w11_3 = L::load(cpu, load(&a[1811]));
-    let v11_3 = L::load(cpu, load(&a[1609]));
+    let w11_3 = L::load(cpu, load(&a[1661]));
+    let v11_3 = L::load(cpu, load(&a[1554]));
     let ebar11_3 = w11_3 - v11_3;
-    let ebar11_1 = L::load(cpu, load(&a[1538]));
-    let f11_1_1 = L::load(cpu, load(&a[1577]));
+    let w11_5 = L::load(cpu, load(&a[1662]));
+    let v11_5 = L::load(cpu, load(&a[1589]));
+    let ebar11_5 = w11_5 - v11_5;
+    store(&a[1808], ebar11_5.store());
+    let f11_1_1 = L::load(cpu, load(&a[1558]));
     let adot11_1_t1 = ebar11_1 * f11_1_1;
-    let f11_1_2 = L::load(cpu, load(&a[1546]));
+    let f11_1_2 = L::load(cpu, load(&a[1559]));
     let adot11_1_t2 = ebar11_2 * f11_1_2;
     let p11_1 = L::load(cpu, load(&a[260]));
-    let f11_1_0 = L::load(cpu, load(&a[1776]));
-    let ebar11_0 = L::load(cpu, load(&a[1537]));
+    let f11_1_0 = L::load(cpu, load(&a[1560]));
     let adot11_1 = p11_1 * (ebar11_0.madd(f11_1_0, adot11_1_t1) + adot11_1_t2);
     store(&a[642], adot11_1.store());
+    let f11_2_0 = L::load(cpu, load(&a[1561]));
+    let adot11_2_t1 = ebar11_0 * f11_2_0;
     let p11_2 = L::load(cpu, load(&a[261]));
-    let f11_2_1 = L::load(cpu, load(&a[1578]));
-    let adot11_2_t1 = L::load(cpu, load(&a[1548]));
+    let f11_2_1 = L::load(cpu, load(&a[1562]));
     let adot11_2 = p11_2 * (ebar11_1.madd(f11_2_1, adot11_2_t1) - adot11_1_t2);
     store(&a[643], adot11_2.store());
     let p11_3 = L::load(cpu, load(&a[262]));
-    let f11_3_2 = L::load(cpu, load(&a[1592]));
+    let f11_3_2 = L::load(cpu, load(&a[1563]));
     let adot11_3 = p11_3 * (ebar11_2.madd(f11_3_2, -(adot11_1_t1 + adot11_2_t1)));
     store(&a[644], adot11_3.store());
     let p11_4 = L::load(cpu, load(&a[263]));
-    let f11_4_2_unscaled = L::load(cpu, load(&a[1549]));
-    let f11_7_5 = L::load(cpu, load(&a[1777]));
-    let f11_4_1 = L::load(cpu, load(&a[1778]));
+    let f11_4_2_unscaled = L::load(cpu, load(&a[1565]));
+    let f11_7_5 = L::load(cpu, load(&a[1566]));
+    let f11_4_1 = L::load(cpu, load(&a[1567]));
     let adot11_4 = p11_4
         * (L::c(cpu, 2.0)
             .madd(
@@ -5157,16 +5012,20 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[645], adot11_4.store());
     let p11_5 = L::load(cpu, load(&a[264]));
-    let f11_5_2 = L::load(cpu, load(&a[1840]));
-    let n4296 = L::load(cpu, load(&a[1551]));
-    let f11_5_0 = L::load(cpu, load(&a[1779]));
+    let f11_5_2 = L::load(cpu, load(&a[1569]));
+    let f11_5_1_unscaled = L::load(cpu, load(&a[1223]));
+    let f11_5_0 = L::load(cpu, load(&a[1568]));
     let adot11_5 = p11_5
-        * (ebar11_2.madd(f11_5_2, L::c(cpu, 2.0).madd(n4296, ebar11_0 * f11_5_0)));
+        * (ebar11_2
+            .madd(
+                f11_5_2,
+                L::c(cpu, 2.0).madd(ebar11_1 * f11_5_1_unscaled, ebar11_0 * f11_5_0),
+            ));
     store(&a[646], adot11_5.store());
     let p11_6 = L::load(cpu, load(&a[265]));
-    let f11_6_2 = L::load(cpu, load(&a[1781]));
-    let f11_6_0_unscaled = L::load(cpu, load(&a[1552]));
-    let f11_6_1 = L::load(cpu, load(&a[1780]));
+    let f11_6_2 = L::load(cpu, load(&a[1572]));
+    let f11_6_0_unscaled = L::load(cpu, load(&a[1570]));
+    let f11_6_1 = L::load(cpu, load(&a[1571]));
     let adot11_6 = p11_6
         * (ebar11_2
             .madd(
@@ -5175,11 +5034,10 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[647], adot11_6.store());
     let p11_7 = L::load(cpu, load(&a[266]));
-    let ebar11_5 = L::load(cpu, load(&a[1872]));
-    let ebar10_5 = L::load(cpu, load(&a[1571]));
-    let f11_7_3_unscaled = L::load(cpu, load(&a[1553]));
-    let f11_7_2 = L::load(cpu, load(&a[1816]));
-    let f11_7_1 = L::load(cpu, load(&a[1815]));
+    let ebar10_5 = L::load(cpu, load(&a[1652]));
+    let f11_7_3_unscaled = L::load(cpu, load(&a[1776]));
+    let f11_7_2 = L::load(cpu, load(&a[1592]));
+    let f11_7_1 = L::load(cpu, load(&a[1777]));
     let adot11_7 = p11_7
         * (ebar11_5
             .madd(
@@ -5196,26 +5054,26 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[648], adot11_7.store());
     let p11_8 = L::load(cpu, load(&a[267]));
-    let n4407 = L::load(cpu, load(&a[1859]));
-    let f11_8_2 = L::load(cpu, load(&a[1873]));
+    let f11_8_4_unscaled = L::load(cpu, load(&a[1224]));
+    let f11_8_2 = L::load(cpu, load(&a[1778]));
     let adot11_8 = p11_8
         * (ebar11_5
             .madd(
                 f11_4_1,
                 L::c(cpu, 2.0)
                     .madd(
-                        n4407,
+                        ebar10_5 * f11_8_4_unscaled,
                         (-ebar11_3)
                             .madd(f11_6_1, (-ebar11_0).madd(f11_7_1, ebar11_2 * f11_8_2)),
                     ),
             ));
     store(&a[649], adot11_8.store());
     let p11_9 = L::load(cpu, load(&a[268]));
-    let n4446 = L::load(cpu, load(&a[1874]));
+    let f11_9_5_unscaled = L::load(cpu, load(&a[1574]));
     let adot11_9 = p11_9
         * (L::c(cpu, 2.0)
             .madd(
-                n4446,
+                ebar11_5 * f11_9_5_unscaled,
                 ebar10_5
                     .madd(
                         f11_5_2,
@@ -5229,130 +5087,56 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         * (ebar11_5.madd(f11_7_1, ebar10_5.madd(f11_7_2, ebar11_3 * f11_8_2))));
     store(&a[651], adot11_10.store());
 }
-/// Task 52 `f_12^7..8+F_11..12+tau_12`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 55 `adot_12^1..10+…`: 83 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_52_fma(a) };
+        return unsafe { task_55_fma(a) };
     }
-    task_52_body::<f64>((), a)
+    task_55_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_52_body::<arcgen_controller::lane::Fused>((), a)
+fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_55_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4620 = L::load(cpu, load(&a[1822]));
-    let n4744 = L::load(cpu, load(&a[1836]));
-    let wd12_4_neg = L::load(cpu, load(&a[1820]));
-    let f12_7_2 = (-L::c(cpu, 2.0)).madd(n4620, n4744) - wd12_4_neg;
-    store(&a[1888], f12_7_2.store());
-    let n4610 = L::load(cpu, load(&a[1821]));
-    let n4606 = L::load(cpu, load(&a[1826]));
-    let wd12_3 = L::load(cpu, load(&a[1819]));
-    let f12_8_2 = L::c(cpu, 2.0).madd(n4610, L::c(cpu, 2.0) * n4606) - wd12_3;
-    store(&a[1889], f12_8_2.store());
-    let f12_5_2 = L::load(cpu, load(&a[1833]));
-    let a12_5 = L::load(cpu, load(&a[462]));
-    let n4899 = L::load(cpu, load(&a[1786]));
-    let f12_6_2 = L::load(cpu, load(&a[1834]));
-    let a12_6 = L::load(cpu, load(&a[463]));
-    let n4914 = a12_6.madd(f12_6_2, a12_5.madd(f12_5_2, n4899));
-    store(&a[1890], n4914.store());
-    let f12_7_1 = L::load(cpu, load(&a[1841]));
-    let a12_8 = L::load(cpu, load(&a[465]));
-    let n4907 = L::load(cpu, load(&a[1766]));
-    let f12_5_0 = L::load(cpu, load(&a[1784]));
-    let n4897 = L::load(cpu, load(&a[1837]));
-    let a12_9 = L::load(cpu, load(&a[466]));
-    let F12_0 = (-a12_9)
-        .madd(
-            f12_7_2,
-            (-a12_8)
-                .madd(f12_7_1, (-L::c(cpu, 2.0)).madd(n4907, a12_5.madd(f12_5_0, n4897))),
-        );
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let f12_6_1 = L::load(cpu, load(&a[1785]));
-    let n4901 = L::load(cpu, load(&a[1765]));
-    let n4898 = L::load(cpu, load(&a[1838]));
-    let F12_1 = (-a12_9)
-        .madd(
-            f12_8_2,
-            a12_7.madd(f12_7_1, a12_6.madd(f12_6_1, L::c(cpu, 2.0).madd(n4901, n4898))),
-        );
-    let n4933 = L::load(cpu, load(&a[1788]));
-    let n4948 = a12_9.madd(f12_6_2, n4933);
-    store(&a[1891], n4948.store());
-    let n4928 = L::load(cpu, load(&a[1768]));
-    let n4919 = L::load(cpu, load(&a[1787]));
-    let n4949 = (-a12_9).madd(f12_5_2, (-L::c(cpu, 2.0)).madd(n4928, n4919));
-    store(&a[1892], n4949.store());
-    let X12_01 = L::load(cpu, load(&a[1744]));
-    let X12_00 = L::load(cpu, load(&a[1745]));
-    let n4965 = X12_00.madd(F12_1, X12_01 * F12_0);
-    store(&a[1893], n4965.store());
-    let f11_7_2 = L::load(cpu, load(&a[1816]));
-    let a11_9 = L::load(cpu, load(&a[456]));
-    let f11_7_1 = L::load(cpu, load(&a[1815]));
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let n5013 = L::load(cpu, load(&a[1789]));
-    let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0)
-        + ((-a11_9).madd(f11_7_2, (-a11_8).madd(f11_7_1, n5013)));
-    store(&a[1894], F11_0.store());
-}
-/// Task 53 `adot_12^1..10+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_53_fma(a) };
-    }
-    task_53_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_53_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4520 = L::load(cpu, load(&a[1817]));
-    let X12_01 = L::load(cpu, load(&a[1744]));
-    let w10_5 = L::load(cpu, load(&a[1569]));
-    let w12_3 = (-w10_5).madd(X12_01, n4520);
-    let n4524 = L::load(cpu, load(&a[1818]));
-    let X12_00 = L::load(cpu, load(&a[1745]));
-    let w12_4_neg = w10_5.madd(X12_00, n4524);
-    let v12_3 = L::load(cpu, load(&a[1824]));
+fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X12_00 = L::load(cpu, load(&a[1729]));
+    let w11_3 = L::load(cpu, load(&a[1661]));
+    let X12_01 = L::load(cpu, load(&a[1728]));
+    let w10_5 = L::load(cpu, load(&a[1651]));
+    let w12_3 = (-w10_5).madd(X12_01, w11_3 * X12_00);
+    let w12_4_neg = w10_5.madd(X12_00, w11_3 * X12_01);
+    let v12_3 = L::load(cpu, load(&a[1779]));
     let ebar12_3 = w12_3 - v12_3;
-    let v12_t2 = L::load(cpu, load(&a[1825]));
+    let v12_t2 = L::load(cpu, load(&a[1780]));
     let ebar12_4 = v12_t2 - w12_4_neg;
-    let ebar12_1 = L::load(cpu, load(&a[1750]));
-    let f12_1_1 = L::load(cpu, load(&a[1827]));
+    let ebar12_1 = L::load(cpu, load(&a[1734]));
+    let f12_1_1 = L::load(cpu, load(&a[1760]));
     let adot12_1_t1 = ebar12_1 * f12_1_1;
-    let ebar12_2 = L::load(cpu, load(&a[1751]));
-    let f12_1_2 = L::load(cpu, load(&a[1782]));
+    let ebar12_2 = L::load(cpu, load(&a[1735]));
+    let f12_1_2 = L::load(cpu, load(&a[1742]));
     let adot12_1_t2 = ebar12_2 * f12_1_2;
     let p12_1 = L::load(cpu, load(&a[270]));
-    let f12_1_0 = L::load(cpu, load(&a[1828]));
-    let ebar12_0 = L::load(cpu, load(&a[1749]));
+    let f12_1_0 = L::load(cpu, load(&a[1761]));
+    let ebar12_0 = L::load(cpu, load(&a[1733]));
     let adot12_1 = p12_1 * (ebar12_0.madd(f12_1_0, adot12_1_t1) + adot12_1_t2);
     store(&a[652], adot12_1.store());
-    let f12_2_0 = L::load(cpu, load(&a[1829]));
+    let f12_2_0 = L::load(cpu, load(&a[1743]));
     let adot12_2_t1 = ebar12_0 * f12_2_0;
     let p12_2 = L::load(cpu, load(&a[271]));
-    let f12_2_1 = L::load(cpu, load(&a[1830]));
+    let f12_2_1 = L::load(cpu, load(&a[1762]));
     let adot12_2 = p12_2 * (ebar12_1.madd(f12_2_1, adot12_2_t1) - adot12_1_t2);
     store(&a[653], adot12_2.store());
     let p12_3 = L::load(cpu, load(&a[272]));
-    let f12_3_2 = L::load(cpu, load(&a[1783]));
+    let f12_3_2 = L::load(cpu, load(&a[1763]));
     let adot12_3 = p12_3 * (ebar12_2.madd(f12_3_2, -(adot12_1_t1 + adot12_2_t1)));
     store(&a[654], adot12_3.store());
     let p12_4 = L::load(cpu, load(&a[273]));
-    let f12_4_2_unscaled = L::load(cpu, load(&a[1758]));
-    let f12_7_5 = L::load(cpu, load(&a[1831]));
-    let f12_4_1 = L::load(cpu, load(&a[1832]));
+    let f12_4_2_unscaled = L::load(cpu, load(&a[1744]));
+    let f12_7_5 = L::load(cpu, load(&a[1764]));
+    let f12_4_1 = L::load(cpu, load(&a[1765]));
     let adot12_4 = p12_4
         * (L::c(cpu, 2.0)
             .madd(
@@ -5361,9 +5145,9 @@ fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[655], adot12_4.store());
     let p12_5 = L::load(cpu, load(&a[274]));
-    let f12_5_2 = L::load(cpu, load(&a[1833]));
-    let f12_5_1_unscaled = L::load(cpu, load(&a[1759]));
-    let f12_5_0 = L::load(cpu, load(&a[1784]));
+    let f12_5_2 = L::load(cpu, load(&a[1767]));
+    let f12_5_1_unscaled = L::load(cpu, load(&a[1745]));
+    let f12_5_0 = L::load(cpu, load(&a[1766]));
     let adot12_5 = p12_5
         * (ebar12_2
             .madd(
@@ -5372,9 +5156,9 @@ fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[656], adot12_5.store());
     let p12_6 = L::load(cpu, load(&a[275]));
-    let f12_6_2 = L::load(cpu, load(&a[1834]));
-    let f12_6_0_unscaled = L::load(cpu, load(&a[1760]));
-    let f12_6_1 = L::load(cpu, load(&a[1785]));
+    let f12_6_2 = L::load(cpu, load(&a[1769]));
+    let f12_6_0_unscaled = L::load(cpu, load(&a[1746]));
+    let f12_6_1 = L::load(cpu, load(&a[1768]));
     let adot12_6 = p12_6
         * (ebar12_2
             .madd(
@@ -5383,10 +5167,10 @@ fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[657], adot12_6.store());
     let p12_7 = L::load(cpu, load(&a[276]));
-    let ebar11_5 = L::load(cpu, load(&a[1872]));
-    let f12_7_3_unscaled = L::load(cpu, load(&a[1761]));
-    let f12_7_2 = L::load(cpu, load(&a[1888]));
-    let f12_7_1 = L::load(cpu, load(&a[1841]));
+    let ebar11_5 = L::load(cpu, load(&a[1808]));
+    let f12_7_3_unscaled = L::load(cpu, load(&a[1747]));
+    let f12_7_2 = L::load(cpu, load(&a[1792]));
+    let f12_7_1 = L::load(cpu, load(&a[1783]));
     let adot12_7 = p12_7
         * (ebar11_5
             .madd(
@@ -5403,8 +5187,8 @@ fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[658], adot12_7.store());
     let p12_8 = L::load(cpu, load(&a[277]));
-    let f12_8_4_unscaled = L::load(cpu, load(&a[1762]));
-    let f12_8_2 = L::load(cpu, load(&a[1889]));
+    let f12_8_4_unscaled = L::load(cpu, load(&a[1748]));
+    let f12_8_2 = L::load(cpu, load(&a[1793]));
     let adot12_8 = p12_8
         * (ebar11_5
             .madd(
@@ -5418,11 +5202,11 @@ fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[659], adot12_8.store());
     let p12_9 = L::load(cpu, load(&a[278]));
-    let n4839 = L::load(cpu, load(&a[1875]));
+    let f12_9_5_unscaled = L::load(cpu, load(&a[1749]));
     let adot12_9 = p12_9
         * (L::c(cpu, 2.0)
             .madd(
-                n4839,
+                ebar11_5 * f12_9_5_unscaled,
                 (-ebar12_4)
                     .madd(
                         f12_5_2,
@@ -5436,114 +5220,7 @@ fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         * ((-ebar11_5).madd(f12_7_1, (-ebar12_3).madd(f12_8_2, ebar12_4 * f12_7_2)));
     store(&a[661], adot12_10.store());
 }
-/// Task 54 `F_11..12+tau_11..12`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_54_fma(a) };
-    }
-    task_54_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_54_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f12_7_2 = L::load(cpu, load(&a[1888]));
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let n4914 = L::load(cpu, load(&a[1890]));
-    let f12_8_2 = L::load(cpu, load(&a[1889]));
-    let a12_8 = L::load(cpu, load(&a[465]));
-    let F12_2 = a12_8.madd(f12_8_2, a12_7.madd(f12_7_2, n4914));
-    let n4948 = L::load(cpu, load(&a[1891]));
-    let a12_10 = L::load(cpu, load(&a[467]));
-    let F12_3 = (-a12_10).madd(f12_8_2, n4948);
-    let n4949 = L::load(cpu, load(&a[1892]));
-    let F12_4 = a12_10.madd(f12_7_2, n4949);
-    let X12_01 = L::load(cpu, load(&a[1744]));
-    let X12_00 = L::load(cpu, load(&a[1745]));
-    let n4972 = X12_00.madd(F12_4, X12_01 * F12_3);
-    store(&a[1904], n4972.store());
-    let s12 = L::load(cpu, load(&a[1395]));
-    let kd12 = L::load(cpu, load(&a[259]));
-    let tau12 = (-kd12).madd(s12, F12_2);
-    store(&a[641], tau12.store());
-    let f11_8_2 = L::load(cpu, load(&a[1873]));
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let n5023 = L::load(cpu, load(&a[1842]));
-    let F11_2 = F12_2 + (a11_8.madd(f11_8_2, n5023));
-    let n5057 = L::load(cpu, load(&a[1877]));
-    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5057;
-    let F11_0 = L::load(cpu, load(&a[1894]));
-    let X11_00 = L::load(cpu, load(&a[1400]));
-    let X11_01 = L::load(cpu, load(&a[1399]));
-    let n5069 = (-X11_01).madd(F11_2, X11_00 * F11_0);
-    store(&a[1905], n5069.store());
-    let tau11_t1 = X11_01 * F11_3;
-    store(&a[1906], tau11_t1.store());
-    let tau11_t3 = X11_00 * F11_3;
-    let tau11_t4 = L::load(cpu, load(&a[1879]));
-    let n5087 = (-L::c(cpu, 0.1))
-        .madd(
-            tau11_t4,
-            L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
-        );
-    store(&a[1907], n5087.store());
-    let n5090 = tau11_t3 - tau11_t4;
-    store(&a[1908], n5090.store());
-}
-/// Task 55 `tau_9..11+F_9..10`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_55_fma(a) };
-    }
-    task_55_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_55_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau11_t2 = L::load(cpu, load(&a[1878]));
-    let tau11_t1 = L::load(cpu, load(&a[1906]));
-    let n5069 = L::load(cpu, load(&a[1905]));
-    let n5169 = L::load(cpu, load(&a[1863]));
-    let F10_0 = (-L::c(cpu, 0.1)).madd(tau11_t2, (-L::c(cpu, 0.1)).madd(tau11_t1, n5069))
-        + n5169;
-    let f10_7_2 = L::load(cpu, load(&a[1677]));
-    let a10_10 = L::load(cpu, load(&a[435]));
-    let f10_5_2 = L::load(cpu, load(&a[1722]));
-    let a10_9 = L::load(cpu, load(&a[434]));
-    let n5149 = L::load(cpu, load(&a[1705]));
-    let n5139 = L::load(cpu, load(&a[1861]));
-    let F10_4 = tau11_t1 + tau11_t2
-        + (a10_10
-            .madd(
-                f10_7_2,
-                (-a10_9).madd(f10_5_2, (-L::c(cpu, 2.0)).madd(n5149, n5139)),
-            ));
-    let X10_00 = L::load(cpu, load(&a[1383]));
-    let n5189 = X10_00 * F10_0;
-    store(&a[1920], n5189.store());
-    let X10_01 = L::load(cpu, load(&a[1382]));
-    let n5199 = X10_01 * F10_0;
-    store(&a[1921], n5199.store());
-    let n5298 = L::load(cpu, load(&a[1711]));
-    let F9_5 = F10_4 + n5298;
-    store(&a[1922], F9_5.store());
-    let X9_00 = L::load(cpu, load(&a[1025]));
-    let tau9_t2 = X9_00 * F9_5;
-    store(&a[1923], tau9_t2.store());
-    let X9_01 = L::load(cpu, load(&a[1024]));
-    let tau9_t4 = X9_01 * F9_5;
-    store(&a[1924], tau9_t4.store());
-}
-/// Task 56 `F_8..11+tau_9..11`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `tau_9..11+F_9..10`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5558,86 +5235,54 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4965 = L::load(cpu, load(&a[1893]));
-    let n5048 = L::load(cpu, load(&a[1876]));
-    let F11_1 = n4965 + n5048;
-    let n4972 = L::load(cpu, load(&a[1904]));
-    let n5058 = L::load(cpu, load(&a[1860]));
-    let F11_4 = n4972 + n5058;
-    let s11 = L::load(cpu, load(&a[1393]));
-    let kd11 = L::load(cpu, load(&a[258]));
-    let tau11 = -(kd11.madd(s11, F11_1));
-    store(&a[640], tau11.store());
-    let n5087 = L::load(cpu, load(&a[1907]));
-    let n5170 = L::load(cpu, load(&a[1864]));
-    let F10_1 = n5087 + n5170;
-    let n5153 = L::load(cpu, load(&a[1862]));
-    let F10_2 = n5153 - F11_1;
-    let n5090 = L::load(cpu, load(&a[1908]));
-    let n5180 = L::load(cpu, load(&a[1865]));
-    let F10_3 = n5090 + n5180;
-    let n5182 = L::load(cpu, load(&a[1866]));
-    let F10_5 = n5182 - F11_4;
-    let X10_01 = L::load(cpu, load(&a[1382]));
-    let tau10_t1 = X10_01 * F10_3;
-    let X10_00 = L::load(cpu, load(&a[1383]));
-    let tau10_t2 = X10_00 * F10_5;
-    let tau10_t3 = X10_00 * F10_3;
-    let tau10_t4 = X10_01 * F10_5;
-    let s10 = L::load(cpu, load(&a[1089]));
-    let kd10 = L::load(cpu, load(&a[227]));
-    let tau10 = (-kd10).madd(s10, F10_1);
-    store(&a[609], tau10.store());
-    let n5189 = L::load(cpu, load(&a[1920]));
-    let n5286 = L::load(cpu, load(&a[1707]));
-    let F9_0 = L::c(cpu, 0.4318)
-        .madd(tau10_t2, (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, n5189)))
-        + n5286;
-    let n5199 = L::load(cpu, load(&a[1921]));
-    let n5287 = L::load(cpu, load(&a[1708]));
-    let F9_1 = L::c(cpu, 0.4318)
-        .madd(tau10_t4, L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, n5199)))
-        + n5287;
-    let n5272 = L::load(cpu, load(&a[1706]));
-    let F9_2 = F10_1 + n5272;
-    let n5296 = L::load(cpu, load(&a[1709]));
-    let F9_3 = tau10_t3 + tau10_t4 + n5296;
-    let n5297 = L::load(cpu, load(&a[1710]));
-    let F9_4 = tau10_t1 - tau10_t2 + n5297;
-    store(&a[1936], F9_4.store());
-    let X9_01 = L::load(cpu, load(&a[1024]));
-    let tau9_t1 = X9_01 * F9_3;
-    let X9_00 = L::load(cpu, load(&a[1025]));
-    let tau9_t3 = X9_00 * F9_3;
-    let n5326 = L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0));
-    store(&a[1937], n5326.store());
-    let F9_5 = L::load(cpu, load(&a[1922]));
-    let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
-    store(&a[1938], tau9_t5.store());
-    let tau9_t4 = L::load(cpu, load(&a[1924]));
-    let n5338 = tau9_t3 - tau9_t4;
-    store(&a[1939], n5338.store());
-    let tau9_t2 = L::load(cpu, load(&a[1923]));
-    let n5416 = L::load(cpu, load(&a[1649]));
-    let F8_0 = (-L::c(cpu, 0.15005))
+    let X11_01 = L::load(cpu, load(&a[1187]));
+    let F11_3 = L::load(cpu, load(&a[1797]));
+    let tau11_t1 = X11_01 * F11_3;
+    let X11_00 = L::load(cpu, load(&a[1188]));
+    let F11_5 = L::load(cpu, load(&a[1799]));
+    let tau11_t2 = X11_00 * F11_5;
+    let F11_2 = L::load(cpu, load(&a[1796]));
+    let F11_0 = L::load(cpu, load(&a[1794]));
+    let n5191 = L::load(cpu, load(&a[1704]));
+    let F10_0 = (-L::c(cpu, 0.1))
         .madd(
-            tau9_t2,
-            (-L::c(cpu, 0.0203))
-                .madd(
-                    X9_01 * F9_4,
-                    (-L::c(cpu, 0.15005))
-                        .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
-                ),
-        ) + n5416;
-    store(&a[1940], F8_0.store());
-    let n5400 = L::load(cpu, load(&a[1648]));
-    let F8_2 = tau9_t5 + n5400;
-    store(&a[1941], F8_2.store());
-    let n5428 = L::load(cpu, load(&a[1650]));
-    let F8_4 = tau9_t1 + tau9_t2 + n5428;
-    store(&a[1942], F8_4.store());
+            tau11_t2,
+            (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
+        ) + n5191;
+    let f10_7_2 = L::load(cpu, load(&a[1700]));
+    let a10_10 = L::load(cpu, load(&a[435]));
+    let n5194 = L::load(cpu, load(&a[1706]));
+    let F10_4 = tau11_t1 + tau11_t2 + (a10_10.madd(f10_7_2, n5194));
+    let X10_00 = L::load(cpu, load(&a[1154]));
+    let n5211 = X10_00 * F10_0;
+    store(&a[1824], n5211.store());
+    let X10_01 = L::load(cpu, load(&a[1153]));
+    let n5221 = X10_01 * F10_0;
+    store(&a[1825], n5221.store());
+    let f9_7_1 = L::load(cpu, load(&a[1649]));
+    let a9_10 = L::load(cpu, load(&a[425]));
+    let f9_9_5_unscaled = L::load(cpu, load(&a[1688]));
+    let a9_9 = L::load(cpu, load(&a[424]));
+    let f9_4_1 = L::load(cpu, load(&a[1288]));
+    let a9_8 = L::load(cpu, load(&a[423]));
+    let f9_7_5 = L::load(cpu, load(&a[1287]));
+    let a9_7 = L::load(cpu, load(&a[422]));
+    let F9_5 = F10_4
+        + ((-a9_10)
+            .madd(
+                f9_7_1,
+                L::c(cpu, 2.0)
+                    .madd(a9_9 * f9_9_5_unscaled, a9_8.madd(f9_4_1, a9_7 * f9_7_5)),
+            ));
+    store(&a[1826], F9_5.store());
+    let X9_00 = L::load(cpu, load(&a[1018]));
+    let tau9_t2 = X9_00 * F9_5;
+    store(&a[1827], tau9_t2.store());
+    let X9_01 = L::load(cpu, load(&a[1017]));
+    let tau9_t4 = X9_01 * F9_5;
+    store(&a[1828], tau9_t4.store());
 }
-/// Task 57 `tau_7..9+F_6..8+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `F_9..10+tau_9..10`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5652,51 +5297,53 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = L::load(cpu, load(&a[50]));
-    let qdr7 = L::load(cpu, load(&a[786]));
-    let s7 = qd7 - qdr7;
-    let tau9_t4 = L::load(cpu, load(&a[1924]));
-    let F9_4 = L::load(cpu, load(&a[1936]));
-    let X9_00 = L::load(cpu, load(&a[1025]));
-    let n5326 = L::load(cpu, load(&a[1937]));
-    let n5417 = L::load(cpu, load(&a[1633]));
-    let F8_1 = (-L::c(cpu, 0.15005))
-        .madd(tau9_t4, L::c(cpu, 0.0203).madd(X9_00 * F9_4, n5326)) + n5417;
-    let f8_7_1 = L::load(cpu, load(&a[1625]));
-    let a8_10 = L::load(cpu, load(&a[403]));
-    let n5421 = L::load(cpu, load(&a[1634]));
-    let F8_5 = (-a8_10).madd(f8_7_1, n5421) - F9_4;
-    let X8_01 = L::load(cpu, load(&a[1016]));
-    let F8_0 = L::load(cpu, load(&a[1940]));
-    let X8_00 = L::load(cpu, load(&a[1017]));
-    let f7_7_2 = L::load(cpu, load(&a[1265]));
-    let a7_9 = L::load(cpu, load(&a[392]));
-    let n5517 = L::load(cpu, load(&a[1516]));
-    let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
-        + ((-a7_9).madd(f7_7_2, n5517));
-    let n5535 = L::load(cpu, load(&a[1518]));
-    let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
-        + n5535;
-    let n5547 = L::load(cpu, load(&a[1519]));
-    let F7_5 = F8_5 + n5547;
-    let X7_00 = L::load(cpu, load(&a[993]));
-    let n5554 = X7_00 * F7_0;
-    store(&a[1952], n5554.store());
-    let tau7_t2 = X7_00 * F7_5;
-    store(&a[1953], tau7_t2.store());
-    let X7_01 = L::load(cpu, load(&a[992]));
-    let n5564 = X7_01 * F7_0;
-    store(&a[1954], n5564.store());
-    let tau7_t4 = X7_01 * F7_5;
-    store(&a[1955], tau7_t4.store());
-    let kd7 = L::load(cpu, load(&a[194]));
-    let tau7 = (-kd7).madd(s7, F7_1);
-    store(&a[576], tau7.store());
-    let n5636 = L::load(cpu, load(&a[1365]));
-    let F6_2 = F7_1 + n5636;
-    store(&a[1956], F6_2.store());
+    let n5101 = L::load(cpu, load(&a[1800]));
+    let n5192 = L::load(cpu, load(&a[1705]));
+    let F10_1 = n5101 + n5192;
+    let n5175 = L::load(cpu, load(&a[1703]));
+    let F11_1 = L::load(cpu, load(&a[1795]));
+    let F10_2 = n5175 - F11_1;
+    store(&a[1840], F10_2.store());
+    let n5104 = L::load(cpu, load(&a[1801]));
+    let n5202 = L::load(cpu, load(&a[1707]));
+    let F10_3 = n5104 + n5202;
+    let n5204 = L::load(cpu, load(&a[1708]));
+    let F11_4 = L::load(cpu, load(&a[1798]));
+    let F10_5 = n5204 - F11_4;
+    let X10_01 = L::load(cpu, load(&a[1153]));
+    let tau10_t1 = X10_01 * F10_3;
+    store(&a[1841], tau10_t1.store());
+    let X10_00 = L::load(cpu, load(&a[1154]));
+    let tau10_t2 = X10_00 * F10_5;
+    store(&a[1842], tau10_t2.store());
+    let tau10_t3 = X10_00 * F10_3;
+    store(&a[1843], tau10_t3.store());
+    let tau10_t4 = X10_01 * F10_5;
+    store(&a[1844], tau10_t4.store());
+    let s10 = L::load(cpu, load(&a[1026]));
+    let kd10 = L::load(cpu, load(&a[227]));
+    let tau10 = (-kd10).madd(s10, F10_1);
+    store(&a[609], tau10.store());
+    let n5301 = L::load(cpu, load(&a[1689]));
+    let F9_2 = F10_1 + n5301;
+    store(&a[1845], F9_2.store());
+    let n5325 = L::load(cpu, load(&a[1692]));
+    let F9_3 = tau10_t3 + tau10_t4 + n5325;
+    let n5326 = L::load(cpu, load(&a[1693]));
+    let F9_4 = tau10_t1 - tau10_t2 + n5326;
+    store(&a[1846], F9_4.store());
+    let X9_01 = L::load(cpu, load(&a[1017]));
+    let tau9_t1 = X9_01 * F9_3;
+    store(&a[1847], tau9_t1.store());
+    let n5342 = X9_01 * F9_4;
+    store(&a[1848], n5342.store());
+    let X9_00 = L::load(cpu, load(&a[1018]));
+    let tau9_t3 = X9_00 * F9_3;
+    store(&a[1849], tau9_t3.store());
+    let n5356 = X9_00 * F9_4;
+    store(&a[1850], n5356.store());
 }
-/// Task 58 `tau_6..9+F_6..8+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `F_7..8+tau_7..8`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5711,65 +5358,28 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd8 = L::load(cpu, load(&a[51]));
-    let qdr8 = L::load(cpu, load(&a[1008]));
-    let s8 = qd8 - qdr8;
-    let qd9 = L::load(cpu, load(&a[66]));
-    let qdr9 = L::load(cpu, load(&a[1009]));
-    let s9 = qd9 - qdr9;
-    let tau9_t5 = L::load(cpu, load(&a[1938]));
-    let kd9 = L::load(cpu, load(&a[226]));
-    let tau9 = (-kd9).madd(s9, tau9_t5);
-    store(&a[608], tau9.store());
-    let n5338 = L::load(cpu, load(&a[1939]));
-    let f8_8_2 = L::load(cpu, load(&a[1629]));
-    let a8_10 = L::load(cpu, load(&a[403]));
-    let n5402 = L::load(cpu, load(&a[1632]));
-    let f8_6_2 = L::load(cpu, load(&a[1427]));
-    let a8_9 = L::load(cpu, load(&a[402]));
-    let F8_3 = n5338 + ((-a8_10).madd(f8_8_2, a8_9.madd(f8_6_2, -n5402)));
-    let F8_2 = L::load(cpu, load(&a[1941]));
-    let F8_4 = L::load(cpu, load(&a[1942]));
-    let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
-    let kd8 = L::load(cpu, load(&a[195]));
-    let tau8 = (-kd8).madd(s8, tau8_t1);
-    store(&a[577], tau8.store());
-    let n5518 = L::load(cpu, load(&a[1517]));
-    let F7_2 = tau8_t1 + n5518;
-    store(&a[1968], F7_2.store());
-    let X8_01 = L::load(cpu, load(&a[1016]));
-    let X8_00 = L::load(cpu, load(&a[1017]));
-    let f7_8_2 = L::load(cpu, load(&a[1512]));
+    let n5466 = L::load(cpu, load(&a[1541]));
+    let F9_4 = L::load(cpu, load(&a[1846]));
+    let F8_5 = n5466 - F9_4;
+    store(&a[1856], F8_5.store());
+    let X8_00 = L::load(cpu, load(&a[1014]));
+    let n5483 = X8_00 * F8_5;
+    store(&a[1857], n5483.store());
+    let f7_7_1 = L::load(cpu, load(&a[1614]));
     let a7_10 = L::load(cpu, load(&a[393]));
-    let f7_7_3_unscaled = L::load(cpu, load(&a[1062]));
+    let n5577 = L::load(cpu, load(&a[1456]));
+    let f7_4_0 = L::load(cpu, load(&a[1606]));
     let a7_7 = L::load(cpu, load(&a[390]));
-    let n5512 = L::load(cpu, load(&a[1515]));
-    let f7_6_2 = L::load(cpu, load(&a[1061]));
-    let a7_9 = L::load(cpu, load(&a[392]));
-    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3)
+    let n5561 = L::load(cpu, load(&a[1620]));
+    let F7_5 = F8_5
         + ((-a7_10)
-            .madd(
-                f7_8_2,
-                a7_9.madd(f7_6_2, -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, n5512))),
-            ));
-    let n5546 = L::load(cpu, load(&a[1520]));
-    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n5546;
-    let X7_01 = L::load(cpu, load(&a[992]));
-    let tau7_t1 = X7_01 * F7_3;
-    store(&a[1969], tau7_t1.store());
-    let X7_00 = L::load(cpu, load(&a[993]));
-    let tau7_t3 = X7_00 * F7_3;
-    store(&a[1970], tau7_t3.store());
-    let n5665 = L::load(cpu, load(&a[1268]));
-    let F6_5 = F7_4 + n5665;
-    let X6_00 = L::load(cpu, load(&a[794]));
-    let tau6_t2 = X6_00 * F6_5;
-    store(&a[1971], tau6_t2.store());
-    let X6_01 = L::load(cpu, load(&a[793]));
-    let tau6_t4 = X6_01 * F6_5;
-    store(&a[1972], tau6_t4.store());
+            .madd(f7_7_1, (-L::c(cpu, 2.0)).madd(n5577, (-a7_7).madd(f7_4_0, n5561))));
+    store(&a[1858], F7_5.store());
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let tau7_t2 = X7_00 * F7_5;
+    store(&a[1859], tau7_t2.store());
 }
-/// Task 59 `tau_7+F_6`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `tau_7..10+F_6..9+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5784,22 +5394,75 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau7_t2 = L::load(cpu, load(&a[1953]));
-    let tau7_t1 = L::load(cpu, load(&a[1969]));
-    let F7_2 = L::load(cpu, load(&a[1968]));
-    let X7_01 = L::load(cpu, load(&a[992]));
-    let n5554 = L::load(cpu, load(&a[1952]));
-    let n5652 = L::load(cpu, load(&a[1303]));
-    let F6_0 = L::c(cpu, 0.2)
-        .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, n5554))) + n5652;
-    store(&a[1984], F6_0.store());
-    let tau7_t4 = L::load(cpu, load(&a[1955]));
-    let tau7_t3 = L::load(cpu, load(&a[1970]));
-    let n5663 = L::load(cpu, load(&a[1367]));
-    let F6_3 = tau7_t3 + tau7_t4 + n5663;
-    store(&a[1985], F6_3.store());
+    let qd7 = L::load(cpu, load(&a[50]));
+    let qdr7 = L::load(cpu, load(&a[1024]));
+    let s7 = qd7 - qdr7;
+    let tau10_t2 = L::load(cpu, load(&a[1842]));
+    let tau10_t1 = L::load(cpu, load(&a[1841]));
+    let F10_2 = L::load(cpu, load(&a[1840]));
+    let X10_01 = L::load(cpu, load(&a[1153]));
+    let n5211 = L::load(cpu, load(&a[1824]));
+    let n5315 = L::load(cpu, load(&a[1690]));
+    let F9_0 = L::c(cpu, 0.4318)
+        .madd(tau10_t2, (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, n5211)))
+        + n5315;
+    let tau9_t2 = L::load(cpu, load(&a[1827]));
+    let n5342 = L::load(cpu, load(&a[1848]));
+    let tau9_t1 = L::load(cpu, load(&a[1847]));
+    let F9_2 = L::load(cpu, load(&a[1845]));
+    let X9_01 = L::load(cpu, load(&a[1017]));
+    let X9_00 = L::load(cpu, load(&a[1018]));
+    let n5453 = L::load(cpu, load(&a[1537]));
+    let F8_0 = (-L::c(cpu, 0.15005))
+        .madd(
+            tau9_t2,
+            (-L::c(cpu, 0.0203))
+                .madd(
+                    n5342,
+                    (-L::c(cpu, 0.15005))
+                        .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
+                ),
+        ) + n5453;
+    let tau9_t4 = L::load(cpu, load(&a[1828]));
+    let n5356 = L::load(cpu, load(&a[1850]));
+    let tau9_t3 = L::load(cpu, load(&a[1849]));
+    let n5454 = L::load(cpu, load(&a[1538]));
+    let F8_1 = (-L::c(cpu, 0.15005))
+        .madd(
+            tau9_t4,
+            L::c(cpu, 0.0203)
+                .madd(
+                    n5356,
+                    L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
+                ),
+        ) + n5454;
+    let F8_5 = L::load(cpu, load(&a[1856]));
+    let X8_01 = L::load(cpu, load(&a[1013]));
+    let X8_00 = L::load(cpu, load(&a[1014]));
+    let n5579 = L::load(cpu, load(&a[1622]));
+    let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
+        + n5579;
+    let n5483 = L::load(cpu, load(&a[1857]));
+    let n5580 = L::load(cpu, load(&a[1623]));
+    let F7_1 = (-L::c(cpu, 0.4318)).madd(n5483, X8_00.madd(F8_1, X8_01 * F8_0)) + n5580;
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let n5599 = X7_00 * F7_0;
+    store(&a[1872], n5599.store());
+    let X7_01 = L::load(cpu, load(&a[832]));
+    let n5609 = X7_01 * F7_0;
+    store(&a[1873], n5609.store());
+    let kd7 = L::load(cpu, load(&a[194]));
+    let tau7 = (-kd7).madd(s7, F7_1);
+    store(&a[576], tau7.store());
+    let f6_8_2 = L::load(cpu, load(&a[1484]));
+    let a6_8 = L::load(cpu, load(&a[369]));
+    let f6_7_2 = L::load(cpu, load(&a[1344]));
+    let a6_7 = L::load(cpu, load(&a[368]));
+    let n5670 = L::load(cpu, load(&a[1633]));
+    let F6_2 = F7_1 + (a6_8.madd(f6_8_2, a6_7.madd(f6_7_2, n5670)));
+    store(&a[1874], F6_2.store());
 }
-/// Task 60 `tau_4..7+F_4..6+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `tau_6..10+F_6..9`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5814,55 +5477,81 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_10 = L::load(cpu, load(&a[151]));
-    let f4_7_1 = L::load(cpu, load(&a[1177]));
-    let ebar4_5 = L::load(cpu, load(&a[1280]));
-    let n1580 = L::load(cpu, load(&a[1209]));
-    let adot4_10 = p4_10 * ((-ebar4_5).madd(f4_7_1, n1580));
-    store(&a[533], adot4_10.store());
-    let tau7_t4 = L::load(cpu, load(&a[1955]));
-    let tau7_t3 = L::load(cpu, load(&a[1970]));
-    let F7_2 = L::load(cpu, load(&a[1968]));
-    let X7_00 = L::load(cpu, load(&a[993]));
-    let n5564 = L::load(cpu, load(&a[1954]));
-    let n5653 = L::load(cpu, load(&a[1366]));
-    let F6_1 = L::c(cpu, 0.2)
-        .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, n5564))) + n5653;
-    let X6_01 = L::load(cpu, load(&a[793]));
-    let F6_3 = L::load(cpu, load(&a[1985]));
+    let tau10_t4 = L::load(cpu, load(&a[1844]));
+    let tau10_t3 = L::load(cpu, load(&a[1843]));
+    let F10_2 = L::load(cpu, load(&a[1840]));
+    let X10_00 = L::load(cpu, load(&a[1154]));
+    let n5221 = L::load(cpu, load(&a[1825]));
+    let n5316 = L::load(cpu, load(&a[1691]));
+    let F9_1 = L::c(cpu, 0.4318)
+        .madd(tau10_t4, L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, n5221)))
+        + n5316;
+    let F9_5 = L::load(cpu, load(&a[1826]));
+    let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
+    let s9 = L::load(cpu, load(&a[1059]));
+    let kd9 = L::load(cpu, load(&a[226]));
+    let tau9 = (-kd9).madd(s9, tau9_t5);
+    store(&a[608], tau9.store());
+    let n5437 = L::load(cpu, load(&a[1536]));
+    let F8_2 = tau9_t5 + n5437;
+    let tau9_t4 = L::load(cpu, load(&a[1828]));
+    let tau9_t3 = L::load(cpu, load(&a[1849]));
+    let f8_8_2 = L::load(cpu, load(&a[1531]));
+    let a8_10 = L::load(cpu, load(&a[403]));
+    let n5455 = L::load(cpu, load(&a[1539]));
+    let F8_3 = tau9_t3 - tau9_t4 + ((-a8_10).madd(f8_8_2, n5455));
+    let tau9_t2 = L::load(cpu, load(&a[1827]));
+    let tau9_t1 = L::load(cpu, load(&a[1847]));
+    let n5465 = L::load(cpu, load(&a[1540]));
+    let F8_4 = tau9_t1 + tau9_t2 + n5465;
+    let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
+    let s8 = L::load(cpu, load(&a[1057]));
+    let kd8 = L::load(cpu, load(&a[195]));
+    let tau8 = (-kd8).madd(s8, tau8_t1);
+    store(&a[577], tau8.store());
+    let n5563 = L::load(cpu, load(&a[1621]));
+    let F7_2 = tau8_t1 + n5563;
+    store(&a[1888], F7_2.store());
+    let X8_01 = L::load(cpu, load(&a[1013]));
+    let X8_00 = L::load(cpu, load(&a[1014]));
+    let f7_8_2 = L::load(cpu, load(&a[1452]));
+    let a7_10 = L::load(cpu, load(&a[393]));
+    let n5581 = L::load(cpu, load(&a[1624]));
+    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + ((-a7_10).madd(f7_8_2, n5581));
+    let f7_7_2 = L::load(cpu, load(&a[1451]));
+    let n5582 = L::load(cpu, load(&a[1632]));
+    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + (a7_10.madd(f7_7_2, n5582));
+    let X7_01 = L::load(cpu, load(&a[832]));
+    let tau7_t1 = X7_01 * F7_3;
+    store(&a[1889], tau7_t1.store());
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let tau7_t3 = X7_00 * F7_3;
+    store(&a[1890], tau7_t3.store());
+    let F7_5 = L::load(cpu, load(&a[1858]));
+    let tau7_t4 = X7_01 * F7_5;
+    store(&a[1891], tau7_t4.store());
+    let tau7_t2 = L::load(cpu, load(&a[1859]));
+    let n5621 = tau7_t1 - tau7_t2;
+    store(&a[1892], n5621.store());
+    let f6_8_2 = L::load(cpu, load(&a[1484]));
+    let a6_10 = L::load(cpu, load(&a[371]));
+    let n5707 = L::load(cpu, load(&a[1492]));
+    let F6_3 = tau7_t3 + tau7_t4 + ((-a6_10).madd(f6_8_2, n5707));
+    let f6_7_1 = L::load(cpu, load(&a[1440]));
+    let n5710 = L::load(cpu, load(&a[1493]));
+    let F6_5 = F7_4 + ((-a6_10).madd(f6_7_1, n5710));
+    let X6_01 = L::load(cpu, load(&a[816]));
     let tau6_t1 = X6_01 * F6_3;
-    let s6 = L::load(cpu, load(&a[785]));
-    let kd6 = L::load(cpu, load(&a[163]));
-    let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[545], tau6.store());
-    let tau6_t2 = L::load(cpu, load(&a[1971]));
-    let F6_2 = L::load(cpu, load(&a[1956]));
-    let F6_0 = L::load(cpu, load(&a[1984]));
-    let X6_00 = L::load(cpu, load(&a[794]));
-    let n5769 = L::load(cpu, load(&a[1346]));
-    let F5_0 = L::c(cpu, 0.1)
-        .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
-        + n5769;
-    let n5755 = L::load(cpu, load(&a[1345]));
-    let F5_2 = F6_1 + n5755;
-    let n5780 = L::load(cpu, load(&a[1350]));
-    let F5_4 = tau6_t1 - tau6_t2 + n5780;
-    let X5_00 = L::load(cpu, load(&a[788]));
-    let X5_01 = L::load(cpu, load(&a[787]));
-    let n5791 = (-X5_01).madd(F5_2, X5_00 * F5_0);
-    store(&a[2000], n5791.store());
-    let n5802 = X5_00.madd(F5_2, X5_01 * F5_0);
-    store(&a[2001], n5802.store());
-    let n5904 = L::load(cpu, load(&a[1184]));
-    let F4_5 = n5904 - F5_4;
-    let X4_00 = L::load(cpu, load(&a[705]));
-    let tau4_t2 = X4_00 * F4_5;
-    store(&a[2002], tau4_t2.store());
-    let X4_01 = L::load(cpu, load(&a[704]));
-    let tau4_t4 = X4_01 * F4_5;
-    store(&a[2003], tau4_t4.store());
+    store(&a[1893], tau6_t1.store());
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let tau6_t2 = X6_00 * F6_5;
+    store(&a[1894], tau6_t2.store());
+    let tau6_t3 = X6_00 * F6_3;
+    store(&a[1895], tau6_t3.store());
+    let tau6_t4 = X6_01 * F6_5;
+    store(&a[1896], tau6_t4.store());
 }
-/// Task 61 `tau_3..7+F_3..6`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `tau_6..7+F_6`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5877,65 +5566,20 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau7_t2 = L::load(cpu, load(&a[1953]));
-    let tau7_t1 = L::load(cpu, load(&a[1969]));
-    let n5664 = L::load(cpu, load(&a[1368]));
-    let F6_4 = tau7_t1 - tau7_t2 + n5664;
-    let X6_00 = L::load(cpu, load(&a[794]));
-    let F6_3 = L::load(cpu, load(&a[1985]));
-    let tau6_t3 = X6_00 * F6_3;
-    let tau6_t4 = L::load(cpu, load(&a[1972]));
-    let F6_2 = L::load(cpu, load(&a[1956]));
-    let F6_0 = L::load(cpu, load(&a[1984]));
-    let X6_01 = L::load(cpu, load(&a[793]));
-    let n5770 = L::load(cpu, load(&a[1347]));
-    let F5_1 = L::c(cpu, 0.1)
-        .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
-        + n5770;
-    let n5779 = L::load(cpu, load(&a[1349]));
-    let F5_3 = tau6_t3 + tau6_t4 + n5779;
-    let f5_7_1 = L::load(cpu, load(&a[1138]));
-    let a5_10 = L::load(cpu, load(&a[361]));
-    let n5773 = L::load(cpu, load(&a[1348]));
-    let F5_5 = F6_4 + ((-a5_10).madd(f5_7_1, n5773));
-    let X5_01 = L::load(cpu, load(&a[787]));
-    let tau5_t1 = X5_01 * F5_3;
-    store(&a[2016], tau5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[788]));
-    let tau5_t2 = X5_00 * F5_5;
-    store(&a[2017], tau5_t2.store());
-    let tau5_t3 = X5_00 * F5_3;
-    store(&a[2018], tau5_t3.store());
-    let tau5_t4 = X5_01 * F5_5;
-    store(&a[2019], tau5_t4.store());
-    let s5 = L::load(cpu, load(&a[725]));
-    let kd5 = L::load(cpu, load(&a[162]));
-    let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[544], tau5.store());
-    let n5875 = L::load(cpu, load(&a[1328]));
-    let F4_2 = n5875 - F5_1;
-    store(&a[2020], F4_2.store());
-    let n5902 = L::load(cpu, load(&a[1331]));
-    let F4_3 = tau5_t3 - tau5_t4 + n5902;
-    let n5903 = L::load(cpu, load(&a[1332]));
-    let F4_4 = tau5_t1 + tau5_t2 + n5903;
-    let X4_01 = L::load(cpu, load(&a[704]));
-    let tau4_t1 = X4_01 * F4_3;
-    store(&a[2021], tau4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[705]));
-    let tau4_t3 = X4_00 * F4_3;
-    store(&a[2022], tau4_t3.store());
-    let n6020 = L::load(cpu, load(&a[1313]));
-    let F3_5 = F4_4 + n6020;
-    store(&a[2023], F3_5.store());
-    let X3_00 = L::load(cpu, load(&a[689]));
-    let tau3_t2 = X3_00 * F3_5;
-    store(&a[2024], tau3_t2.store());
-    let X3_01 = L::load(cpu, load(&a[688]));
-    let n6052 = X3_01 * F3_5;
-    store(&a[2025], n6052.store());
+    let tau7_t2 = L::load(cpu, load(&a[1859]));
+    let tau7_t1 = L::load(cpu, load(&a[1889]));
+    let F7_2 = L::load(cpu, load(&a[1888]));
+    let X7_01 = L::load(cpu, load(&a[832]));
+    let n5599 = L::load(cpu, load(&a[1872]));
+    let n5705 = L::load(cpu, load(&a[1490]));
+    let F6_0 = L::c(cpu, 0.2)
+        .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, n5599))) + n5705;
+    store(&a[1904], F6_0.store());
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let n5725 = X6_00 * F6_0;
+    store(&a[1905], n5725.store());
 }
-/// Task 62 `tau_3..5+F_3..4+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `adot_4^8,10+tau_4..7+F_4..6`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -5950,66 +5594,59 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = L::load(cpu, load(&a[19]));
-    let qdr4 = L::load(cpu, load(&a[736]));
-    let s4 = qd4 - qdr4;
-    let tau5_t2 = L::load(cpu, load(&a[2017]));
-    let tau5_t1 = L::load(cpu, load(&a[2016]));
-    let n5791 = L::load(cpu, load(&a[2000]));
-    let n5891 = L::load(cpu, load(&a[1329]));
-    let F4_0 = (-L::c(cpu, 0.1)).madd(tau5_t2, (-L::c(cpu, 0.1)).madd(tau5_t1, n5791))
-        + n5891;
-    store(&a[2032], F4_0.store());
-    let tau5_t4 = L::load(cpu, load(&a[2019]));
-    let tau5_t3 = L::load(cpu, load(&a[2018]));
-    let n5802 = L::load(cpu, load(&a[2001]));
-    let n5892 = L::load(cpu, load(&a[1330]));
-    let F4_1 = (-L::c(cpu, 0.1)).madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, n5802))
-        + n5892;
-    let kd4 = L::load(cpu, load(&a[131]));
-    let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[513], tau4.store());
-    let tau4_t2 = L::load(cpu, load(&a[2002]));
-    let tau4_t1 = L::load(cpu, load(&a[2021]));
-    let F4_2 = L::load(cpu, load(&a[2020]));
-    let X4_01 = L::load(cpu, load(&a[704]));
-    let X4_00 = L::load(cpu, load(&a[705]));
-    let n6008 = L::load(cpu, load(&a[1212]));
-    let F3_0 = L::c(cpu, 0.4318)
-        .madd(
-            tau4_t2,
-            (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-        ) + n6008;
-    let n5994 = L::load(cpu, load(&a[1312]));
-    let F3_2 = F4_1 + n5994;
-    let tau4_t4 = L::load(cpu, load(&a[2003]));
-    let tau4_t3 = L::load(cpu, load(&a[2022]));
-    let n6018 = L::load(cpu, load(&a[1213]));
-    let F3_3 = tau4_t3 + tau4_t4 + n6018;
-    store(&a[2033], F3_3.store());
-    let n6019 = L::load(cpu, load(&a[1214]));
-    let F3_4 = tau4_t1 - tau4_t2 + n6019;
-    store(&a[2034], F3_4.store());
-    let X3_01 = L::load(cpu, load(&a[688]));
-    let tau3_t1 = X3_01 * F3_3;
-    store(&a[2035], tau3_t1.store());
-    let X3_00 = L::load(cpu, load(&a[689]));
-    let tau3_t2 = L::load(cpu, load(&a[2024]));
-    let n6042 = (-L::c(cpu, 0.15005))
-        .madd(
-            tau3_t2,
-            (-L::c(cpu, 0.0203))
-                .madd(
-                    X3_01 * F3_4,
-                    (-L::c(cpu, 0.15005))
-                        .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
-                ),
-        );
-    store(&a[2036], n6042.store());
-    let n6045 = X3_00.madd(F3_2, X3_01 * F3_0);
-    store(&a[2037], n6045.store());
+    let p4_8 = L::load(cpu, load(&a[149]));
+    let f4_4_1 = L::load(cpu, load(&a[1410]));
+    let ebar4_5 = L::load(cpu, load(&a[1091]));
+    let n1505 = L::load(cpu, load(&a[1380]));
+    let n1504 = L::load(cpu, load(&a[1416]));
+    let adot4_8 = p4_8 * (ebar4_5.madd(f4_4_1, (-L::c(cpu, 2.0)).madd(n1505, n1504)));
+    store(&a[531], adot4_8.store());
+    let p4_10 = L::load(cpu, load(&a[151]));
+    let n1583 = L::load(cpu, load(&a[1424]));
+    let adot4_10 = p4_10 * n1583;
+    store(&a[533], adot4_10.store());
+    let tau7_t4 = L::load(cpu, load(&a[1891]));
+    let tau7_t3 = L::load(cpu, load(&a[1890]));
+    let F7_2 = L::load(cpu, load(&a[1888]));
+    let X7_00 = L::load(cpu, load(&a[833]));
+    let n5609 = L::load(cpu, load(&a[1873]));
+    let n5706 = L::load(cpu, load(&a[1491]));
+    let F6_1 = L::c(cpu, 0.2)
+        .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, n5609))) + n5706;
+    let s6 = L::load(cpu, load(&a[850]));
+    let kd6 = L::load(cpu, load(&a[163]));
+    let tau6 = (-kd6).madd(s6, F6_1);
+    store(&a[545], tau6.store());
+    let tau6_t2 = L::load(cpu, load(&a[1894]));
+    let tau6_t1 = L::load(cpu, load(&a[1893]));
+    let F6_2 = L::load(cpu, load(&a[1874]));
+    let X6_01 = L::load(cpu, load(&a[816]));
+    let n5725 = L::load(cpu, load(&a[1905]));
+    let n5829 = L::load(cpu, load(&a[1506]));
+    let F5_0 = L::c(cpu, 0.1)
+        .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, n5725))) + n5829;
+    let f5_8_2 = L::load(cpu, load(&a[1504]));
+    let a5_8 = L::load(cpu, load(&a[359]));
+    let n5805 = L::load(cpu, load(&a[1505]));
+    let F5_2 = F6_1 + (a5_8.madd(f5_8_2, n5805));
+    let n5840 = L::load(cpu, load(&a[1509]));
+    let F5_4 = tau6_t1 - tau6_t2 + n5840;
+    let X5_00 = L::load(cpu, load(&a[776]));
+    let X5_01 = L::load(cpu, load(&a[775]));
+    let n5851 = (-X5_01).madd(F5_2, X5_00 * F5_0);
+    store(&a[1920], n5851.store());
+    let n5862 = X5_00.madd(F5_2, X5_01 * F5_0);
+    store(&a[1921], n5862.store());
+    let n5972 = L::load(cpu, load(&a[1419]));
+    let F4_5 = n5972 - F5_4;
+    let X4_00 = L::load(cpu, load(&a[771]));
+    let tau4_t2 = X4_00 * F4_5;
+    store(&a[1922], tau4_t2.store());
+    let X4_01 = L::load(cpu, load(&a[770]));
+    let tau4_t4 = X4_01 * F4_5;
+    store(&a[1923], tau4_t4.store());
 }
-/// Task 63 `tau_2..4+F_2..3`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `F_3..6+tau_3..6`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6024,38 +5661,73 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau4_t4 = L::load(cpu, load(&a[2003]));
-    let tau4_t3 = L::load(cpu, load(&a[2022]));
-    let F4_2 = L::load(cpu, load(&a[2020]));
-    let X4_00 = L::load(cpu, load(&a[705]));
-    let F4_0 = L::load(cpu, load(&a[2032]));
-    let X4_01 = L::load(cpu, load(&a[704]));
-    let f3_8_2 = L::load(cpu, load(&a[1205]));
-    let a3_9 = L::load(cpu, load(&a[328]));
-    let n5983 = L::load(cpu, load(&a[1210]));
-    let F3_1 = L::c(cpu, 0.4318)
-        .madd(
-            tau4_t4,
-            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-        ) + ((-a3_9).madd(f3_8_2, n5983));
-    let F3_5 = L::load(cpu, load(&a[2023]));
-    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    let s3 = L::load(cpu, load(&a[723]));
-    let kd3 = L::load(cpu, load(&a[130]));
-    let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[512], tau3.store());
-    let n6122 = L::load(cpu, load(&a[912]));
-    let F2_2 = tau3_t3 + n6122;
-    let tau3_t2 = L::load(cpu, load(&a[2024]));
-    let tau3_t1 = L::load(cpu, load(&a[2035]));
-    let n6151 = L::load(cpu, load(&a[900]));
-    let F2_4 = tau3_t1 + tau3_t2 + n6151;
-    let s2 = L::load(cpu, load(&a[721]));
-    let kd2 = L::load(cpu, load(&a[99]));
-    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[481], tau2.store());
+    let n5621 = L::load(cpu, load(&a[1892]));
+    let f6_7_2 = L::load(cpu, load(&a[1344]));
+    let a6_10 = L::load(cpu, load(&a[371]));
+    let f6_5_2 = L::load(cpu, load(&a[1116]));
+    let a6_9 = L::load(cpu, load(&a[370]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1483]));
+    let a6_8 = L::load(cpu, load(&a[369]));
+    let n5675 = L::load(cpu, load(&a[1489]));
+    let F6_4 = n5621
+        + (a6_10
+            .madd(
+                f6_7_2,
+                (-a6_9)
+                    .madd(f6_5_2, (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, n5675)),
+            ));
+    let tau6_t4 = L::load(cpu, load(&a[1896]));
+    let tau6_t3 = L::load(cpu, load(&a[1895]));
+    let F6_2 = L::load(cpu, load(&a[1874]));
+    let X6_00 = L::load(cpu, load(&a[817]));
+    let F6_0 = L::load(cpu, load(&a[1904]));
+    let X6_01 = L::load(cpu, load(&a[816]));
+    let n5830 = L::load(cpu, load(&a[1507]));
+    let F5_1 = L::c(cpu, 0.1)
+        .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
+        + n5830;
+    let n5839 = L::load(cpu, load(&a[1508]));
+    let F5_3 = tau6_t3 + tau6_t4 + n5839;
+    let n5841 = L::load(cpu, load(&a[1510]));
+    let F5_5 = F6_4 + n5841;
+    let X5_01 = L::load(cpu, load(&a[775]));
+    let tau5_t1 = X5_01 * F5_3;
+    store(&a[1936], tau5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[776]));
+    let tau5_t2 = X5_00 * F5_5;
+    store(&a[1937], tau5_t2.store());
+    let tau5_t3 = X5_00 * F5_3;
+    store(&a[1938], tau5_t3.store());
+    let tau5_t4 = X5_01 * F5_5;
+    store(&a[1939], tau5_t4.store());
+    let s5 = L::load(cpu, load(&a[689]));
+    let kd5 = L::load(cpu, load(&a[162]));
+    let tau5 = -(kd5.madd(s5, F5_1));
+    store(&a[544], tau5.store());
+    let n5943 = L::load(cpu, load(&a[1425]));
+    let F4_2 = n5943 - F5_1;
+    store(&a[1940], F4_2.store());
+    let n5970 = L::load(cpu, load(&a[1427]));
+    let F4_3 = tau5_t3 - tau5_t4 + n5970;
+    let n5971 = L::load(cpu, load(&a[1428]));
+    let F4_4 = tau5_t1 + tau5_t2 + n5971;
+    let X4_01 = L::load(cpu, load(&a[770]));
+    let tau4_t1 = X4_01 * F4_3;
+    store(&a[1941], tau4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[771]));
+    let tau4_t3 = X4_00 * F4_3;
+    store(&a[1942], tau4_t3.store());
+    let n6095 = L::load(cpu, load(&a[1396]));
+    let F3_5 = F4_4 + n6095;
+    store(&a[1943], F3_5.store());
+    let X3_00 = L::load(cpu, load(&a[721]));
+    let tau3_t2 = X3_00 * F3_5;
+    store(&a[1944], tau3_t2.store());
+    let X3_01 = L::load(cpu, load(&a[720]));
+    let n6127 = X3_01 * F3_5;
+    store(&a[1945], n6127.store());
 }
-/// Task 64 `tau_1..3+F_1..2`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `tau_1..5+F_1..4`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -6070,33 +5742,99 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n6042 = L::load(cpu, load(&a[2036]));
-    let n6139 = L::load(cpu, load(&a[913]));
-    let F2_0 = n6042 + n6139;
-    let n6052 = L::load(cpu, load(&a[2025]));
-    let F3_4 = L::load(cpu, load(&a[2034]));
-    let X3_00 = L::load(cpu, load(&a[689]));
-    let F3_3 = L::load(cpu, load(&a[2033]));
-    let n6045 = L::load(cpu, load(&a[2037]));
-    let n6140 = L::load(cpu, load(&a[914]));
+    let tau5_t2 = L::load(cpu, load(&a[1937]));
+    let tau5_t1 = L::load(cpu, load(&a[1936]));
+    let n5851 = L::load(cpu, load(&a[1920]));
+    let n5959 = L::load(cpu, load(&a[1426]));
+    let F4_0 = (-L::c(cpu, 0.1)).madd(tau5_t2, (-L::c(cpu, 0.1)).madd(tau5_t1, n5851))
+        + n5959;
+    let tau5_t4 = L::load(cpu, load(&a[1939]));
+    let tau5_t3 = L::load(cpu, load(&a[1938]));
+    let n5862 = L::load(cpu, load(&a[1921]));
+    let n5960 = L::load(cpu, load(&a[1418]));
+    let F4_1 = (-L::c(cpu, 0.1)).madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, n5862))
+        + n5960;
+    let s4 = L::load(cpu, load(&a[848]));
+    let kd4 = L::load(cpu, load(&a[131]));
+    let tau4 = (-kd4).madd(s4, F4_1);
+    store(&a[513], tau4.store());
+    let tau4_t2 = L::load(cpu, load(&a[1922]));
+    let tau4_t1 = L::load(cpu, load(&a[1941]));
+    let F4_2 = L::load(cpu, load(&a[1940]));
+    let X4_01 = L::load(cpu, load(&a[770]));
+    let X4_00 = L::load(cpu, load(&a[771]));
+    let n6083 = L::load(cpu, load(&a[1393]));
+    let F3_0 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t2,
+            (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
+        ) + n6083;
+    let tau4_t4 = L::load(cpu, load(&a[1923]));
+    let tau4_t3 = L::load(cpu, load(&a[1942]));
+    let n6084 = L::load(cpu, load(&a[1394]));
+    let F3_1 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t4,
+            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
+        ) + n6084;
+    let n6069 = L::load(cpu, load(&a[1392]));
+    let F3_2 = F4_1 + n6069;
+    let n6093 = L::load(cpu, load(&a[1395]));
+    let F3_3 = tau4_t3 + tau4_t4 + n6093;
+    let n6094 = L::load(cpu, load(&a[1386]));
+    let F3_4 = tau4_t1 - tau4_t2 + n6094;
+    let X3_01 = L::load(cpu, load(&a[720]));
+    let tau3_t1 = X3_01 * F3_3;
+    let F3_5 = L::load(cpu, load(&a[1943]));
+    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
+    let s3 = L::load(cpu, load(&a[675]));
+    let kd3 = L::load(cpu, load(&a[130]));
+    let tau3 = (-kd3).madd(s3, tau3_t3);
+    store(&a[512], tau3.store());
+    let tau3_t2 = L::load(cpu, load(&a[1944]));
+    let X3_00 = L::load(cpu, load(&a[721]));
+    let n6222 = L::load(cpu, load(&a[961]));
+    let F2_0 = (-L::c(cpu, 0.15005))
+        .madd(
+            tau3_t2,
+            (-L::c(cpu, 0.0203))
+                .madd(
+                    X3_01 * F3_4,
+                    (-L::c(cpu, 0.15005))
+                        .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
+                ),
+        ) + n6222;
+    let n6127 = L::load(cpu, load(&a[1945]));
+    let n6223 = L::load(cpu, load(&a[948]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
-            n6052,
+            n6127,
             L::c(cpu, 0.0203)
-                .madd(X3_00 * F3_4, L::c(cpu, 0.15005).madd(X3_00 * F3_3, n6045)),
-        ) + n6140;
-    let n6152 = L::load(cpu, load(&a[915]));
-    let F2_5 = n6152 - F3_4;
-    let X2_00 = L::load(cpu, load(&a[675]));
-    let X2_01 = L::load(cpu, load(&a[674]));
-    let qddr1 = L::load(cpu, load(&a[672]));
+                .madd(
+                    X3_00 * F3_4,
+                    L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
+                ),
+        ) + n6223;
+    let n6205 = L::load(cpu, load(&a[960]));
+    let F2_2 = tau3_t3 + n6205;
+    let n6234 = L::load(cpu, load(&a[962]));
+    let F2_4 = tau3_t1 + tau3_t2 + n6234;
+    let n6235 = L::load(cpu, load(&a[963]));
+    let F2_5 = n6235 - F3_4;
+    let s2 = L::load(cpu, load(&a[673]));
+    let kd2 = L::load(cpu, load(&a[99]));
+    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
+    store(&a[481], tau2.store());
+    let X2_00 = L::load(cpu, load(&a[705]));
+    let X2_01 = L::load(cpu, load(&a[704]));
+    let qddr1 = L::load(cpu, load(&a[736]));
     let a1_2 = L::load(cpu, load(&a[289]));
     let F1_1 = a1_2
         .madd(
             qddr1,
             (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
         );
-    let s1 = L::load(cpu, load(&a[673]));
+    let s1 = L::load(cpu, load(&a[737]));
     let kd1 = L::load(cpu, load(&a[98]));
     let tau1 = (-kd1).madd(s1, F1_1);
     store(&a[480], tau1.store());
@@ -6180,644 +5918,677 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1+qddr_1+adot_1^2+X_2+…",
-            cost: 30,
+            name: "qdr_2..3+s_2..3+wd_2..3+v_3+…",
+            cost: 15,
             preds: &[],
-            run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
-            updates: &[0],
+            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
         },
         TaskSpec {
-            name: "X_3+v_3",
-            cost: 18,
+            name: "qdr_5+s_5",
+            cost: 4,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_4",
-            cost: 16,
+            name: "X_2+v_2",
+            cost: 18,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_2..3,5+s_2..3,5+w_3..5+…",
-            cost: 25,
-            preds: &[(0, 2), (1, 2), (2, 2)],
+            name: "X_3+v_3",
+            cost: 18,
+            preds: &[],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_4+v_3..5+w_3..4+…",
-            cost: 25,
-            preds: &[(0, 4), (1, 2), (2, 2)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
+            name: "qdr_1,4+qddr_1..3+w_2..3+wd_2..4+…",
+            cost: 54,
+            preds: &[(0, 4), (2, 4), (3, 2)],
+            run: |a, update| task_4(a.try_into().expect("arena sized by GRAPH"), update),
+            updates: &[0],
         },
         TaskSpec {
-            name: "wd_2..5+f_2^1,3^1,4..5,4^1..2,4..5+v_3..4+…",
-            cost: 66,
-            preds: &[(0, 6), (1, 3), (2, 2), (3, 7), (4, 9)],
+            name: "v_3..6+X_4..5",
+            cost: 54,
+            preds: &[(0, 1), (2, 2), (3, 2)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_5..6+v_5..6+w_5..7+…",
-            cost: 66,
-            preds: &[(3, 2), (4, 4)],
+            name: "f_2^1,4,3^1,5^1+v_3..5+wd_3..5+…",
+            cost: 51,
+            preds: &[(0, 1), (1, 1), (2, 2), (3, 2), (4, 11), (5, 7)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_3..4,6+v_4,6+wd_4..7+f_5^1,6^1,5+…",
-            cost: 68,
-            preds: &[(1, 1), (2, 2), (3, 5), (4, 4), (5, 7), (6, 16)],
+            name: "X_6",
+            cost: 16,
+            preds: &[],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_2..5+f_2^1,4,6..7,3^1..2,5+…",
-            cost: 67,
-            preds: &[(0, 5), (1, 3), (2, 2), (3, 5), (4, 5), (5, 10), (6, 1)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1..9+F_2+…",
-            cost: 78,
-            preds: &[(0, 4), (3, 1), (5, 3), (8, 5)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^1..10+F_2+…",
-            cost: 100,
-            preds: &[(0, 2), (3, 1), (5, 1), (8, 5), (9, 20)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_3^1..9,4^1,4..9+adot_3^1..3,5,4^7+F_3..4+…",
-            cost: 95,
-            preds: &[(3, 4), (4, 5), (5, 11), (7, 3), (8, 4)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_5..6+w_5+wd_5..6+…",
-            cost: 44,
-            preds: &[(3, 1), (6, 10), (7, 5), (8, 6)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_7",
             cost: 16,
             preds: &[],
+            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "w_3..7+f_3^1,5,4^1+…",
+            cost: 51,
+            preds: &[(0, 3), (1, 1), (3, 2), (4, 3), (5, 8), (7, 2), (8, 2)],
+            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_5..7+v_5+wd_5..7+…",
+            cost: 38,
+            preds: &[(5, 5), (6, 4), (7, 2), (9, 2)],
+            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_2..5+f_2^1,7..8,3^1..2+w_3..5+…",
+            cost: 59,
+            preds: &[(0, 1), (1, 1), (2, 2), (3, 2), (4, 12), (5, 4), (6, 6), (9, 5)],
+            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1..9+adot_2^1..9+F_2",
+            cost: 107,
+            preds: &[(0, 2), (2, 1), (4, 5), (6, 8), (11, 5)],
+            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^2",
+            cost: 2,
+            preds: &[(12, 2)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_7..9+w_7..9+X_8..9+…",
-            cost: 72,
-            preds: &[(6, 6), (13, 2)],
+            name: "adot_2^4..5,9+F_2+…",
+            cost: 47,
+            preds: &[(0, 1), (4, 1), (6, 1), (11, 2), (12, 17)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_6..9+wd_6..9+f_6^1..2,4,6,7^1..2,4..7+…",
-            cost: 91,
-            preds: &[(6, 4), (7, 5), (13, 2), (14, 11)],
+            name: "adot_2^10",
+            cost: 2,
+            preds: &[(12, 1)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_8^1,4..6,8..9,9^1,4..5,8,10^1+F_8+…",
-            cost: 43,
-            preds: &[(14, 10)],
+            name: "f_5^1..6,8+adot_5^1..5+F_5+…",
+            cost: 93,
+            preds: &[(5, 3), (9, 3), (10, 3)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5,7..8+f_5^1,7..8,6^1..2,7^1+wd_6,8+…",
-            cost: 51,
-            preds: &[(3, 1), (6, 7), (7, 4), (12, 7), (13, 2), (14, 6)],
+            name: "v_6..9+X_8..9+…",
+            cost: 52,
+            preds: &[(5, 3), (7, 2), (8, 2)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..8,5^7+adot_4^1..4,8+F_4+…",
-            cost: 73,
-            preds: &[(3, 1), (4, 2), (5, 10), (7, 1), (8, 2), (11, 5), (17, 1)],
+            name: "qdr_7,10+w_7..10+v_9..10+…",
+            cost: 32,
+            preds: &[(9, 2), (17, 7)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^1,4,6..9,4^8,10+F_3+…",
-            cost: 100,
-            preds: &[(5, 6), (7, 1), (8, 8), (11, 18), (18, 3)],
+            name: "qdr_8..9+v_7..9+w_7..9+f_7^1,5,9^1+…",
+            cost: 26,
+            preds: &[(5, 1), (8, 2), (9, 2), (17, 3)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6..8+w_6..9+wd_6..7+f_6^1,7^1+…",
-            cost: 48,
-            preds: &[(6, 5), (7, 5), (12, 8), (13, 2), (14, 5), (16, 1)],
+            name: "w_4..6+wd_4..7+f_4^1,5,6^1..5+…",
+            cost: 80,
+            preds: &[
+                (4, 1),
+                (5, 7),
+                (6, 2),
+                (7, 2),
+                (8, 1),
+                (9, 9),
+                (10, 5),
+                (11, 6),
+                (17, 2),
+                (18, 1),
+            ],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,3..9,7^1,7+adot_6^1..3,7^7+F_6+…",
-            cost: 65,
-            preds: &[(6, 6), (7, 7), (12, 1), (14, 1), (15, 4), (17, 8), (20, 4)],
+            name: "wd_7..9+f_7^4..5,8+…",
+            cost: 23,
+            preds: &[(5, 1), (8, 2), (9, 1), (10, 3), (17, 7), (18, 1), (19, 3)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..9,6^7+adot_5^1..3,5,8+F_5..6+…",
-            cost: 72,
-            preds: &[(3, 1), (4, 2), (6, 4), (7, 11), (12, 1), (17, 2), (21, 2)],
+            name: "f_8^1..2,4..6+adot_8^1..4+F_8+…",
+            cost: 48,
+            preds: &[(17, 2), (18, 2), (19, 2), (21, 2)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^1..2,5,9..10,4^8+F_3",
-            cost: 41,
-            preds: &[(8, 2), (11, 8), (18, 1), (19, 9), (22, 1)],
+            name: "v_9..10+X_10",
+            cost: 25,
+            preds: &[(17, 1), (19, 1)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1..2,5..7,9+F_4+…",
-            cost: 78,
-            preds: &[(4, 1), (5, 3), (8, 1), (11, 7), (18, 14), (19, 1), (22, 1)],
+            name: "qddr_8..9+qdr_11+wd_7..10+w_10..11+…",
+            cost: 25,
+            preds: &[(8, 2), (17, 1), (18, 2), (19, 3), (21, 2), (23, 3)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..2,4..10+F_5+…",
-            cost: 108,
-            preds: &[(7, 3), (12, 2), (17, 2), (18, 1), (22, 27)],
+            name: "w_10..11+X_11+v_11+…",
+            cost: 34,
+            preds: &[(18, 3), (19, 1), (23, 3)],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^9,6^1,4..10+F_6+…",
-            cost: 108,
-            preds: &[(7, 4), (12, 2), (15, 5), (17, 2), (20, 1), (21, 14), (22, 2)],
+            name: "qddr_10..11+wd_9..11+f_9^3,11^1,4..5,8+…",
+            cost: 57,
+            preds: &[(17, 3), (18, 2), (19, 2), (21, 2), (23, 3), (24, 7), (25, 6)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_9..11+w_9..10+X_10+…",
-            cost: 43,
-            preds: &[(14, 5)],
+            name: "v_6..10+f_10^1,5+…",
+            cost: 57,
+            preds: &[
+                (5, 1),
+                (6, 1),
+                (7, 2),
+                (8, 2),
+                (10, 3),
+                (11, 2),
+                (17, 8),
+                (18, 4),
+                (19, 2),
+                (23, 4),
+                (24, 1),
+                (25, 1),
+            ],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_11..12+X_11+v_11+w_11+…",
-            cost: 43,
-            preds: &[(16, 3), (27, 4)],
+            name: "f_6^1,7,8^1,9^1..2,4..6+w_7..9+…",
+            cost: 75,
+            preds: &[
+                (8, 2),
+                (9, 4),
+                (10, 1),
+                (11, 1),
+                (17, 4),
+                (18, 4),
+                (19, 5),
+                (20, 2),
+                (24, 1),
+                (26, 1),
+                (27, 5),
+            ],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_8^4,6,9^1,4..5+wd_9..11+…",
-            cost: 37,
-            preds: &[(14, 7), (15, 4), (16, 7), (27, 4), (28, 1)],
+            name: "f_6^1,10^1,3..6,9,11^1,8+wd_7..11+F_6,10+…",
+            cost: 75,
+            preds: &[
+                (8, 2),
+                (9, 1),
+                (17, 4),
+                (18, 3),
+                (19, 2),
+                (20, 4),
+                (21, 2),
+                (23, 2),
+                (24, 3),
+                (25, 3),
+                (26, 3),
+                (27, 15),
+            ],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7..8,10+v_8..10+w_8..9+…",
-            cost: 37,
-            preds: &[(13, 2), (14, 7), (15, 2), (16, 3), (17, 2), (20, 6), (27, 1)],
+            name: "f_4^1,3..9,5^1,7,6^7",
+            cost: 47,
+            preds: &[(6, 4), (9, 10), (10, 2), (20, 2), (27, 1), (28, 1), (29, 1)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7..9+f_8^1..2,9^1,4..7,9+F_7..9+…",
-            cost: 32,
-            preds: &[(13, 2), (15, 5), (16, 6), (20, 2), (27, 2), (29, 2), (30, 3)],
+            name: "f_3^1..9,4^7+adot_3^4..8,10,4^8+F_3..4+…",
+            cost: 95,
+            preds: &[(0, 3), (4, 5), (5, 2), (6, 4), (9, 5), (11, 4), (30, 3)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^1,3..9+adot_7^3..10+F_7+…",
-            cost: 108,
-            preds: &[(14, 1), (15, 16), (17, 1), (20, 7), (21, 2), (30, 1), (31, 2)],
+            name: "adot_3^1..3,5..7,9+F_3+…",
+            cost: 107,
+            preds: &[(0, 1), (4, 1), (6, 2), (9, 2), (11, 1), (31, 23)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^9,6^7..10,7^1..2,7..8,10+F_7",
-            cost: 51,
-            preds: &[(14, 1), (15, 6), (21, 6), (25, 1), (26, 5), (31, 1), (32, 10)],
+            name: "f_4^1..2,4..6,8+adot_4^1..8+F_4+…",
+            cost: 92,
+            preds: &[(5, 1), (6, 3), (9, 4), (11, 2), (20, 4), (30, 9)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_11^1..2,4..9+F_11+…",
-            cost: 31,
-            preds: &[(27, 1), (28, 5)],
+            name: "adot_4^5,7,9..10+F_4+…",
+            cost: 63,
+            preds: &[(6, 1), (9, 2), (11, 1), (20, 3), (30, 7), (31, 2), (33, 8)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_10..11+w_10+f_10^1,11^1..2+F_11+…",
-            cost: 32,
-            preds: &[(20, 1), (27, 4), (28, 3), (29, 1), (30, 4), (34, 1)],
+            name: "f_6^7,7^1,4,7..9+…",
+            cost: 35,
+            preds: &[
+                (9, 1),
+                (17, 1),
+                (18, 1),
+                (19, 3),
+                (20, 1),
+                (21, 1),
+                (27, 2),
+                (28, 3),
+                (29, 2),
+            ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_8..11+…",
-            cost: 32,
+            name: "f_6^1..2,4..9+adot_6^1..10+F_6+…",
+            cost: 105,
             preds: &[
-                (14, 5),
-                (15, 1),
-                (16, 1),
-                (17, 1),
-                (27, 2),
-                (28, 3),
-                (29, 4),
-                (30, 4),
-                (34, 1),
+                (9, 1),
+                (10, 3),
+                (11, 1),
+                (20, 15),
+                (28, 2),
+                (29, 2),
+                (30, 1),
+                (35, 1),
             ],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_8^1,7,9^1+v_9..11+w_9..11+…",
-            cost: 32,
-            preds: &[(14, 3), (20, 1), (27, 7), (28, 4), (30, 9), (34, 1)],
+            name: "f_5^1,4,6..9+adot_5^4,6..10+F_5",
+            cost: 98,
+            preds: &[(9, 1), (10, 1), (16, 19), (20, 3), (30, 3), (36, 1)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_8^1..8+adot_8^1..10+F_8+…",
-            cost: 108,
-            preds: &[
-                (14, 4),
-                (15, 2),
-                (16, 15),
-                (20, 2),
-                (29, 4),
-                (30, 4),
-                (31, 3),
-                (36, 2),
-                (37, 2),
-            ],
+            name: "f_8^1,3..9+adot_8^4..6,8..9+F_8+…",
+            cost: 106,
+            preds: &[(18, 2), (19, 2), (22, 11), (24, 1), (27, 1), (28, 3), (29, 3)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_8^1..2,5..7,10+F_8",
-            cost: 59,
-            preds: &[(16, 4), (20, 1), (29, 2), (30, 1), (38, 16)],
+            name: "adot_8^1..3,5..10",
+            cost: 50,
+            preds: &[(22, 8), (28, 2), (38, 16)],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_9^1..2,6..7,10^1,4..5,7..9+…",
-            cost: 40,
-            preds: &[
-                (14, 2),
-                (16, 4),
-                (20, 1),
-                (27, 4),
-                (28, 1),
-                (29, 4),
-                (30, 1),
-                (31, 4),
-                (35, 1),
-                (36, 1),
-                (37, 2),
-            ],
+            name: "v_9,11+f_9^1,11^1..7,9+F_11+…",
+            cost: 77,
+            preds: &[(17, 2), (23, 1), (24, 1), (25, 4), (26, 16), (27, 3)],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_9^1..6,8+adot_9^1,3,5,8..10,10^8+F_9..10",
-            cost: 108,
+            name: "f_7^1,11^1,7+wd_10..11+…",
+            cost: 21,
             preds: &[
-                (15, 1),
-                (16, 5),
-                (27, 1),
-                (29, 6),
-                (31, 7),
-                (36, 1),
-                (37, 2),
-                (40, 10),
+                (18, 1),
+                (19, 3),
+                (21, 1),
+                (23, 2),
+                (24, 1),
+                (25, 2),
+                (26, 2),
+                (29, 3),
+                (40, 3),
             ],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_10^1..6+adot_10^1..4+F_10+…",
-            cost: 71,
-            preds: &[(16, 3), (27, 6), (28, 1), (29, 1), (35, 1), (36, 1)],
+            name: "f_7^1..7+adot_7^1..10+F_7+…",
+            cost: 107,
+            preds: &[
+                (9, 1),
+                (10, 1),
+                (17, 3),
+                (18, 1),
+                (19, 3),
+                (20, 1),
+                (21, 2),
+                (24, 1),
+                (27, 1),
+                (29, 1),
+                (35, 13),
+                (41, 3),
+            ],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_12+v_12+w_12+f_12^1,4..9+…",
-            cost: 58,
-            preds: &[(27, 1), (28, 6)],
+            name: "adot_6^1..3,5..6,9+F_6..7",
+            cost: 36,
+            preds: &[(20, 4), (21, 1), (36, 10), (42, 3)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_11^1,4..6,12^1,3,5..6+F_11..12+…",
-            cost: 59,
-            preds: &[(34, 9), (35, 3), (36, 2), (43, 4)],
+            name: "adot_6^7..8,10,7^1..3,5..9",
+            cost: 55,
+            preds: &[(20, 1), (21, 2), (35, 7), (36, 7), (42, 18)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_10..12+f_11^1,7,12^1+…",
-            cost: 59,
+            name: "f_9^1,7,10^1..2,4..6+w_10..11+F_10+…",
+            cost: 55,
             preds: &[
-                (16, 1),
-                (27, 2),
-                (28, 7),
-                (30, 2),
-                (31, 1),
-                (35, 3),
-                (36, 5),
-                (37, 6),
-                (43, 4),
+                (18, 1),
+                (19, 1),
+                (23, 2),
+                (24, 1),
+                (25, 5),
+                (26, 2),
+                (27, 4),
+                (28, 4),
+                (29, 3),
             ],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_12+wd_12+f_12^1..2,4..7+F_12",
-            cost: 58,
-            preds: &[(27, 1), (28, 2), (35, 2), (36, 1), (37, 1), (43, 9)],
+            name: "f_9^1,4..9+adot_9^2,4..8+F_9+…",
+            cost: 105,
+            preds: &[
+                (18, 4),
+                (19, 4),
+                (24, 1),
+                (26, 2),
+                (28, 11),
+                (29, 2),
+                (40, 1),
+                (45, 2),
+            ],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_11^5,12^7+F_11",
-            cost: 13,
-            preds: &[(34, 3), (36, 2), (44, 1), (45, 2), (46, 1)],
+            name: "f_10^1,5..8+F_10",
+            cost: 69,
+            preds: &[
+                (18, 2),
+                (24, 1),
+                (25, 1),
+                (26, 1),
+                (27, 5),
+                (29, 6),
+                (40, 1),
+                (41, 2),
+                (45, 7),
+            ],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_10^4,9,11^8+F_10..11+…",
-            cost: 51,
+            name: "adot_10^1..10+…",
+            cost: 78,
             preds: &[
+                (18, 1),
+                (23, 1),
+                (25, 1),
+                (27, 2),
                 (28, 1),
-                (34, 1),
-                (35, 1),
-                (40, 6),
-                (42, 11),
-                (44, 1),
-                (45, 3),
-                (47, 1),
+                (29, 6),
+                (40, 1),
+                (45, 10),
+                (47, 7),
             ],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_9^1..2,4,6..10,10^1..2,5..10+…",
-            cost: 105,
-            preds: &[
-                (16, 2),
-                (27, 1),
-                (28, 2),
-                (29, 4),
-                (31, 5),
-                (35, 1),
-                (37, 3),
-                (40, 8),
-                (41, 9),
-                (42, 12),
-                (48, 3),
-            ],
+            name: "adot_9^1..3,7..10",
+            cost: 47,
+            preds: &[(18, 2), (24, 1), (26, 1), (28, 9), (45, 1), (46, 9), (48, 1)],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_11+f_11^8+F_11..12+…",
-            cost: 31,
-            preds: &[
-                (28, 3),
-                (34, 1),
-                (35, 1),
-                (37, 2),
-                (43, 1),
-                (44, 3),
-                (45, 4),
-                (46, 1),
-                (47, 1),
-            ],
+            name: "X_12+v_12+w_12+f_12^1..2,4..9+…",
+            cost: 57,
+            preds: &[(24, 2), (25, 4), (26, 1)],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_11^1..10+…",
-            cost: 74,
-            preds: &[
-                (28, 2),
-                (34, 8),
-                (35, 3),
-                (36, 1),
-                (37, 1),
-                (44, 6),
-                (45, 3),
-                (47, 1),
-                (48, 1),
-                (50, 3),
-            ],
+            name: "wd_12+f_12^1..6+F_12+…",
+            cost: 81,
+            preds: &[(24, 1), (25, 1), (26, 3), (40, 1), (50, 16)],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_12^7..8+F_11..12+tau_12",
-            cost: 44,
-            preds: &[(43, 5), (44, 6), (45, 6), (46, 6), (47, 1)],
+            name: "wd_11..12+f_11^1,7..8,12^1,7..8+v_12+F_11",
+            cost: 67,
+            preds: &[(24, 1), (25, 3), (26, 2), (29, 4), (40, 8), (41, 3), (50, 5)],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_12^1..10+…",
-            cost: 80,
+            name: "wd_12+F_11..12+tau_11..12+…",
+            cost: 75,
             preds: &[
-                (35, 1),
-                (43, 10),
-                (44, 4),
-                (45, 2),
-                (46, 10),
-                (47, 1),
+                (24, 1),
+                (25, 4),
+                (26, 1),
+                (40, 5),
+                (41, 2),
                 (50, 2),
-                (52, 2),
+                (51, 6),
+                (52, 8),
             ],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_11..12+tau_11..12",
-            cost: 33,
-            preds: &[(28, 3), (43, 2), (47, 1), (50, 3), (52, 6)],
+            name: "adot_11^1..10+…",
+            cost: 81,
+            preds: &[(24, 2), (25, 3), (26, 3), (40, 16), (41, 2), (45, 3), (52, 3)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_9..11+F_9..10",
-            cost: 18,
-            preds: &[
-                (14, 2),
-                (27, 2),
-                (40, 1),
-                (41, 2),
-                (42, 1),
-                (48, 2),
-                (50, 1),
-                (54, 2),
-            ],
+            name: "adot_12^1..10+…",
+            cost: 83,
+            preds: &[(45, 2), (50, 13), (51, 10), (52, 3), (53, 2), (54, 1)],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_8..11+tau_9..11",
-            cost: 58,
+            name: "tau_9..11+F_9..10",
+            cost: 27,
             preds: &[
-                (14, 2),
-                (16, 1),
-                (27, 2),
-                (28, 1),
-                (39, 3),
-                (41, 5),
-                (48, 5),
-                (50, 1),
-                (52, 1),
-                (54, 3),
-                (55, 5),
+                (17, 2),
+                (23, 2),
+                (25, 2),
+                (28, 2),
+                (45, 1),
+                (46, 1),
+                (47, 3),
+                (53, 4),
             ],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_7..9+F_6..8+…",
-            cost: 34,
-            preds: &[
-                (6, 1),
-                (13, 2),
-                (14, 3),
-                (21, 1),
-                (26, 1),
-                (32, 3),
-                (38, 3),
-                (55, 1),
-                (56, 3),
-            ],
+            name: "F_9..10+tau_9..10",
+            cost: 19,
+            preds: &[(17, 2), (18, 1), (23, 2), (46, 3), (47, 4), (53, 4)],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_6..9+F_6..8+…",
-            cost: 34,
-            preds: &[
-                (6, 2),
-                (13, 2),
-                (14, 4),
-                (15, 2),
-                (21, 1),
-                (29, 1),
-                (32, 3),
-                (33, 1),
-                (38, 2),
-                (56, 4),
-            ],
+            name: "F_7..8+tau_7..8",
+            cost: 10,
+            preds: &[(8, 1), (17, 1), (35, 1), (38, 1), (42, 3), (57, 1)],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_7+F_6",
-            cost: 9,
-            preds: &[(13, 1), (22, 1), (26, 1), (57, 3), (58, 3)],
+            name: "tau_7..10+F_6..9+…",
+            cost: 50,
+            preds: &[
+                (8, 2),
+                (17, 4),
+                (18, 1),
+                (23, 1),
+                (30, 1),
+                (36, 1),
+                (38, 2),
+                (42, 2),
+                (43, 1),
+                (46, 1),
+                (56, 3),
+                (57, 8),
+                (58, 2),
+            ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_4..7+F_4..6+…",
-            cost: 33,
+            name: "tau_6..10+F_6..9",
+            cost: 50,
             preds: &[
-                (2, 2),
-                (6, 5),
-                (13, 1),
-                (18, 2),
-                (19, 1),
-                (22, 1),
-                (25, 3),
-                (26, 1),
-                (57, 3),
-                (58, 3),
-                (59, 2),
+                (7, 2),
+                (8, 2),
+                (17, 2),
+                (19, 2),
+                (23, 1),
+                (35, 3),
+                (36, 3),
+                (38, 4),
+                (42, 2),
+                (43, 1),
+                (46, 1),
+                (56, 4),
+                (57, 5),
+                (58, 2),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_3..7+F_3..6",
-            cost: 33,
-            preds: &[
-                (1, 2),
-                (2, 2),
-                (3, 1),
-                (6, 4),
-                (17, 1),
-                (23, 1),
-                (24, 3),
-                (25, 3),
-                (26, 1),
-                (57, 2),
-                (58, 2),
-                (59, 2),
-            ],
+            name: "tau_6..7+F_6",
+            cost: 8,
+            preds: &[(7, 1), (8, 1), (36, 1), (58, 1), (59, 1), (60, 2)],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_3..5+F_3..4+…",
-            cost: 40,
+            name: "adot_4^8,10+tau_4..7+F_4..6",
+            cost: 36,
             preds: &[
-                (1, 2),
-                (2, 2),
-                (4, 1),
-                (19, 3),
-                (23, 1),
-                (24, 2),
-                (60, 4),
-                (61, 8),
+                (5, 4),
+                (7, 1),
+                (8, 1),
+                (9, 1),
+                (20, 1),
+                (31, 1),
+                (33, 3),
+                (34, 1),
+                (36, 1),
+                (37, 4),
+                (59, 2),
+                (60, 5),
+                (61, 1),
             ],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3",
-            cost: 21,
+            name: "F_3..6+tau_3..6",
+            cost: 36,
             preds: &[
-                (2, 2),
+                (1, 1),
                 (3, 2),
-                (9, 1),
-                (10, 1),
-                (19, 2),
-                (60, 1),
-                (61, 4),
-                (62, 2),
+                (5, 4),
+                (7, 2),
+                (20, 1),
+                (30, 1),
+                (32, 1),
+                (34, 3),
+                (36, 2),
+                (37, 3),
+                (59, 1),
+                (60, 3),
+                (61, 1),
             ],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_1..3+F_1..2",
-            cost: 21,
-            preds: &[(0, 4), (1, 1), (10, 3), (61, 1), (62, 4)],
+            name: "tau_1..5+F_1..4",
+            cost: 79,
+            preds: &[
+                (0, 2),
+                (2, 2),
+                (3, 2),
+                (4, 2),
+                (5, 2),
+                (9, 1),
+                (12, 1),
+                (14, 4),
+                (31, 1),
+                (32, 4),
+                (33, 1),
+                (34, 1),
+                (62, 4),
+                (63, 10),
+            ],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

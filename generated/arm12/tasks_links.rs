@@ -914,7 +914,7 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let ebar12_4 = v12_t2 - w12_4_neg;
     store(&a[968], ebar12_4.store());
 }
-/// Task 6 `cols_1-2`: 185 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 1 to 2: runs `update` once their `ȧ` are stored.
+/// Task 6 `cols_1-2`: 182 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 1 to 2: runs `update` once their `ȧ` are stored.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1078,11 +1078,11 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_6 = L::load(cpu, load(&a[303]));
     let a2_5 = L::load(cpu, load(&a[302]));
     let a2_4 = L::load(cpu, load(&a[301]));
-    let a2_3 = L::load(cpu, load(&a[300]));
-    let a2_1 = L::load(cpu, load(&a[298]));
     let a2_2 = L::load(cpu, load(&a[299]));
+    let a2_1 = L::load(cpu, load(&a[298]));
+    let a2_3 = L::load(cpu, load(&a[300]));
     let a2_8 = L::load(cpu, load(&a[305]));
-    let n6122 = a2_8
+    let n6205 = a2_8
         .madd(
             f2_8_2,
             a2_7
@@ -1097,15 +1097,15 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a2_4 * f2_4_2_unscaled,
-                                            a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
+                                            (-f2_2_2).madd(a2_1 - a2_2, a2_3 * f2_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[976], n6122.store());
+    store(&a[976], n6205.store());
     let a2_9 = L::load(cpu, load(&a[306]));
-    let n6139 = (-a2_9)
+    let n6222 = (-a2_9)
         .madd(
             f2_7_2,
             (-a2_8)
@@ -1118,16 +1118,13 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f2_5_0,
                                     a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
-                                        ),
+                                        .madd(f2_4_0, (-f2_3_0).madd(a2_2 - a2_3, a2_1 * f2_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[977], n6139.store());
-    let n6140 = (-a2_9)
+    store(&a[977], n6222.store());
+    let n6223 = (-a2_9)
         .madd(
             f2_8_2,
             a2_7
@@ -1139,18 +1136,14 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a2_5 * f2_5_1_unscaled,
-                                    a2_4
-                                        .madd(
-                                            f2_4_1,
-                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                        ),
+                                    a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[978], n6140.store());
+    store(&a[978], n6223.store());
     let a2_10 = L::load(cpu, load(&a[307]));
-    let n6151 = a2_10
+    let n6234 = a2_10
         .madd(
             f2_7_2,
             (-a2_9)
@@ -1159,16 +1152,16 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0),
                 ),
         );
-    store(&a[979], n6151.store());
-    let n6152 = (-a2_10)
+    store(&a[979], n6234.store());
+    let n6235 = (-a2_10)
         .madd(
             f2_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
         );
-    store(&a[980], n6152.store());
+    store(&a[980], n6235.store());
 }
-/// Task 7 `cols_3-4`: 412 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 3 to 4: runs `update` once their `ȧ` are stored.
+/// Task 7 `cols_3-4`: 406 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 3 to 4: runs `update` once their `ȧ` are stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1498,11 +1491,11 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_6 = L::load(cpu, load(&a[335]));
     let a4_5 = L::load(cpu, load(&a[334]));
     let a4_4 = L::load(cpu, load(&a[333]));
-    let a4_3 = L::load(cpu, load(&a[332]));
-    let a4_1 = L::load(cpu, load(&a[330]));
     let a4_2 = L::load(cpu, load(&a[331]));
+    let a4_1 = L::load(cpu, load(&a[330]));
+    let a4_3 = L::load(cpu, load(&a[332]));
     let a4_8 = L::load(cpu, load(&a[337]));
-    let n5875 = a4_8
+    let n5943 = a4_8
         .madd(
             f4_8_2,
             a4_7
@@ -1517,15 +1510,15 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a4_4 * f4_4_2_unscaled,
-                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[992], n5875.store());
+    store(&a[992], n5943.store());
     let a4_9 = L::load(cpu, load(&a[338]));
-    let n5891 = (-a4_9)
+    let n5959 = (-a4_9)
         .madd(
             f4_7_2,
             (-a4_8)
@@ -1538,16 +1531,13 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f4_5_0,
                                     a4_4
-                                        .madd(
-                                            f4_4_0,
-                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                        ),
+                                        .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[993], n5891.store());
-    let n5892 = (-a4_9)
+    store(&a[993], n5959.store());
+    let n5960 = (-a4_9)
         .madd(
             f4_8_2,
             a4_7
@@ -1559,18 +1549,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a4_5 * f4_5_1_unscaled,
-                                    a4_4
-                                        .madd(
-                                            f4_4_1,
-                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                        ),
+                                    a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[994], n5892.store());
+    store(&a[994], n5960.store());
     let a4_10 = L::load(cpu, load(&a[339]));
-    let n5902 = (-a4_10)
+    let n5970 = (-a4_10)
         .madd(
             f4_8_2,
             a4_9
@@ -1579,8 +1565,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[995], n5902.store());
-    let n5903 = a4_10
+    store(&a[995], n5970.store());
+    let n5971 = a4_10
         .madd(
             f4_7_2,
             (-a4_9)
@@ -1589,14 +1575,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[996], n5903.store());
-    let n5904 = (-a4_10)
+    store(&a[996], n5971.store());
+    let n5972 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[997], n5904.store());
+    store(&a[997], n5972.store());
     let a3_7 = L::load(cpu, load(&a[326]));
     let a3_6 = L::load(cpu, load(&a[325]));
     let a3_5 = L::load(cpu, load(&a[324]));
@@ -1605,7 +1591,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_2 = L::load(cpu, load(&a[321]));
     let a3_1 = L::load(cpu, load(&a[320]));
     let a3_8 = L::load(cpu, load(&a[327]));
-    let n5994 = a3_8
+    let n6069 = a3_8
         .madd(
             f3_8_2,
             a3_7
@@ -1620,15 +1606,15 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a3_4 * f3_4_2_unscaled,
-                                            a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
+                                            a3_3.madd(f3_3_2, f3_1_2 * (a3_1 - a3_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[998], n5994.store());
+    store(&a[998], n6069.store());
     let a3_9 = L::load(cpu, load(&a[328]));
-    let n6008 = (-a3_9)
+    let n6083 = (-a3_9)
         .madd(
             f3_7_2,
             (-a3_8)
@@ -1641,16 +1627,13 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f3_5_0,
                                     (-a3_4)
-                                        .madd(
-                                            f3_7_5,
-                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                        ),
+                                        .madd(f3_7_5, f3_2_0.madd(a3_2 - a3_3, a3_1 * f3_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[999], n6008.store());
-    let n6009 = (-a3_9)
+    store(&a[999], n6083.store());
+    let n6084 = (-a3_9)
         .madd(
             f3_8_2,
             a3_7
@@ -1662,18 +1645,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a3_5 * f3_5_1_unscaled,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
+                                    a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1000], n6009.store());
+    store(&a[1000], n6084.store());
     let a3_10 = L::load(cpu, load(&a[329]));
-    let n6018 = (-a3_10)
+    let n6093 = (-a3_10)
         .madd(
             f3_8_2,
             a3_9
@@ -1682,8 +1661,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
                 ),
         );
-    store(&a[1001], n6018.store());
-    let n6019 = a3_10
+    store(&a[1001], n6093.store());
+    let n6094 = a3_10
         .madd(
             f3_7_2,
             (-a3_9)
@@ -1692,15 +1671,15 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
                 ),
         );
-    store(&a[1002], n6019.store());
-    let n6020 = (-a3_10)
+    store(&a[1002], n6094.store());
+    let n6095 = (-a3_10)
         .madd(
             f3_7_1,
             L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5)),
         );
-    store(&a[1003], n6020.store());
+    store(&a[1003], n6095.store());
 }
-/// Task 8 `cols_5-6`: 412 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 5 to 6: runs `update` once their `ȧ` are stored.
+/// Task 8 `cols_5-6`: 406 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 5 to 6: runs `update` once their `ȧ` are stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2029,11 +2008,11 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a6_6 = L::load(cpu, load(&a[367]));
     let a6_5 = L::load(cpu, load(&a[366]));
     let a6_4 = L::load(cpu, load(&a[365]));
-    let a6_3 = L::load(cpu, load(&a[364]));
-    let a6_1 = L::load(cpu, load(&a[362]));
     let a6_2 = L::load(cpu, load(&a[363]));
+    let a6_1 = L::load(cpu, load(&a[362]));
+    let a6_3 = L::load(cpu, load(&a[364]));
     let a6_8 = L::load(cpu, load(&a[369]));
-    let n5636 = a6_8
+    let n5689 = a6_8
         .madd(
             f6_8_2,
             a6_7
@@ -2048,15 +2027,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                            (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1008], n5636.store());
+    store(&a[1008], n5689.store());
     let a6_9 = L::load(cpu, load(&a[370]));
-    let n5652 = (-a6_9)
+    let n5705 = (-a6_9)
         .madd(
             f6_7_2,
             (-a6_8)
@@ -2069,16 +2048,13 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f6_5_0,
                                     a6_4
-                                        .madd(
-                                            f6_4_0,
-                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                        ),
+                                        .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1009], n5652.store());
-    let n5653 = (-a6_9)
+    store(&a[1009], n5705.store());
+    let n5706 = (-a6_9)
         .madd(
             f6_8_2,
             a6_7
@@ -2090,18 +2066,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a6_5 * f6_5_1_unscaled,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                        ),
+                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1010], n5653.store());
+    store(&a[1010], n5706.store());
     let a6_10 = L::load(cpu, load(&a[371]));
-    let n5663 = (-a6_10)
+    let n5716 = (-a6_10)
         .madd(
             f6_8_2,
             a6_9
@@ -2110,8 +2082,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
                 ),
         );
-    store(&a[1011], n5663.store());
-    let n5664 = a6_10
+    store(&a[1011], n5716.store());
+    let n5717 = a6_10
         .madd(
             f6_7_2,
             (-a6_9)
@@ -2120,14 +2092,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[1012], n5664.store());
-    let n5665 = (-a6_10)
+    store(&a[1012], n5717.store());
+    let n5718 = (-a6_10)
         .madd(
             f6_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
-    store(&a[1013], n5665.store());
+    store(&a[1013], n5718.store());
     let a5_7 = L::load(cpu, load(&a[358]));
     let a5_6 = L::load(cpu, load(&a[357]));
     let a5_5 = L::load(cpu, load(&a[356]));
@@ -2136,7 +2108,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_2 = L::load(cpu, load(&a[353]));
     let a5_1 = L::load(cpu, load(&a[352]));
     let a5_8 = L::load(cpu, load(&a[359]));
-    let n5755 = a5_8
+    let n5815 = a5_8
         .madd(
             f5_8_2,
             a5_7
@@ -2151,15 +2123,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a5_4 * f5_4_2_unscaled,
-                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                            a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1014], n5755.store());
+    store(&a[1014], n5815.store());
     let a5_9 = L::load(cpu, load(&a[360]));
-    let n5769 = (-a5_9)
+    let n5829 = (-a5_9)
         .madd(
             f5_7_2,
             (-a5_8)
@@ -2172,16 +2144,13 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f5_5_0,
                                     (-a5_4)
-                                        .madd(
-                                            f5_7_5,
-                                            (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                        ),
+                                        .madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1015], n5769.store());
-    let n5770 = (-a5_9)
+    store(&a[1015], n5829.store());
+    let n5830 = (-a5_9)
         .madd(
             f5_8_2,
             a5_7
@@ -2193,18 +2162,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a5_5 * f5_5_1_unscaled,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                        ),
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1016], n5770.store());
+    store(&a[1016], n5830.store());
     let a5_10 = L::load(cpu, load(&a[361]));
-    let n5779 = (-a5_10)
+    let n5839 = (-a5_10)
         .madd(
             f5_8_2,
             a5_9
@@ -2213,8 +2178,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    store(&a[1017], n5779.store());
-    let n5780 = a5_10
+    store(&a[1017], n5839.store());
+    let n5840 = a5_10
         .madd(
             f5_7_2,
             (-a5_9)
@@ -2223,15 +2188,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[1018], n5780.store());
-    let n5781 = (-a5_10)
+    store(&a[1018], n5840.store());
+    let n5841 = (-a5_10)
         .madd(
             f5_7_1,
             L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
         );
-    store(&a[1019], n5781.store());
+    store(&a[1019], n5841.store());
 }
-/// Task 9 `cols_7-8`: 413 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 7 to 8: runs `update` once their `ȧ` are stored.
+/// Task 9 `cols_7-8`: 407 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 7 to 8: runs `update` once their `ȧ` are stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2565,11 +2530,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a8_6 = L::load(cpu, load(&a[399]));
     let a8_5 = L::load(cpu, load(&a[398]));
     let a8_4 = L::load(cpu, load(&a[397]));
-    let a8_3 = L::load(cpu, load(&a[396]));
-    let a8_1 = L::load(cpu, load(&a[394]));
     let a8_2 = L::load(cpu, load(&a[395]));
+    let a8_1 = L::load(cpu, load(&a[394]));
+    let a8_3 = L::load(cpu, load(&a[396]));
     let a8_8 = L::load(cpu, load(&a[401]));
-    let n5400 = a8_8
+    let n5437 = a8_8
         .madd(
             f8_8_2,
             a8_7
@@ -2584,15 +2549,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a8_4 * f8_4_2_unscaled,
-                                            a8_3.madd(f8_3_2, (-a8_1).madd(f8_2_2, a8_2 * f8_2_2)),
+                                            (-f8_2_2).madd(a8_1 - a8_2, a8_3 * f8_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1024], n5400.store());
+    store(&a[1024], n5437.store());
     let a8_9 = L::load(cpu, load(&a[402]));
-    let n5416 = (-a8_9)
+    let n5453 = (-a8_9)
         .madd(
             f8_7_2,
             (-a8_8)
@@ -2605,16 +2570,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f8_5_0,
                                     a8_4
-                                        .madd(
-                                            f8_4_0,
-                                            a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, a8_1 * f8_1_0)),
-                                        ),
+                                        .madd(f8_4_0, (-f8_3_0).madd(a8_2 - a8_3, a8_1 * f8_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1025], n5416.store());
-    let n5417 = (-a8_9)
+    store(&a[1025], n5453.store());
+    let n5454 = (-a8_9)
         .madd(
             f8_8_2,
             a8_7
@@ -2626,18 +2588,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a8_5 * f8_5_1_unscaled,
-                                    a8_4
-                                        .madd(
-                                            f8_4_1,
-                                            (-a8_3).madd(f8_1_1, a8_2.madd(f8_2_1, a8_1 * f8_1_1)),
-                                        ),
+                                    a8_4.madd(f8_4_1, f8_1_1.madd(a8_1 - a8_3, a8_2 * f8_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1026], n5417.store());
+    store(&a[1026], n5454.store());
     let a8_10 = L::load(cpu, load(&a[403]));
-    let n5427 = (-a8_10)
+    let n5464 = (-a8_10)
         .madd(
             f8_8_2,
             a8_9
@@ -2646,8 +2604,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a8_7 * f8_7_3_unscaled, a8_8 * f8_6_1)),
                 ),
         );
-    store(&a[1027], n5427.store());
-    let n5428 = a8_10
+    store(&a[1027], n5464.store());
+    let n5465 = a8_10
         .madd(
             f8_7_2,
             (-a8_9)
@@ -2656,23 +2614,23 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a8_8 * f8_8_4_unscaled, a8_7 * f8_5_0),
                 ),
         );
-    store(&a[1028], n5428.store());
-    let n5429 = (-a8_10)
+    store(&a[1028], n5465.store());
+    let n5466 = (-a8_10)
         .madd(
             f8_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a8_9 * f8_9_5_unscaled, (-a8_7).madd(f8_4_0, a8_8 * f8_4_1)),
         );
-    store(&a[1029], n5429.store());
+    store(&a[1029], n5466.store());
     let a7_7 = L::load(cpu, load(&a[390]));
     let a7_6 = L::load(cpu, load(&a[389]));
     let a7_5 = L::load(cpu, load(&a[388]));
     let a7_4 = L::load(cpu, load(&a[387]));
-    let a7_3 = L::load(cpu, load(&a[386]));
-    let a7_1 = L::load(cpu, load(&a[384]));
     let a7_2 = L::load(cpu, load(&a[385]));
+    let a7_1 = L::load(cpu, load(&a[384]));
+    let a7_3 = L::load(cpu, load(&a[386]));
     let a7_8 = L::load(cpu, load(&a[391]));
-    let n5518 = a7_8
+    let n5563 = a7_8
         .madd(
             f7_8_2,
             a7_7
@@ -2687,15 +2645,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a7_4 * f7_4_2_unscaled,
-                                            a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
+                                            (-f7_2_2).madd(a7_1 - a7_2, a7_3 * f7_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1030], n5518.store());
+    store(&a[1030], n5563.store());
     let a7_9 = L::load(cpu, load(&a[392]));
-    let n5534 = (-a7_9)
+    let n5579 = (-a7_9)
         .madd(
             f7_7_2,
             (-a7_8)
@@ -2708,16 +2666,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f7_5_0,
                                     a7_4
-                                        .madd(
-                                            f7_4_0,
-                                            a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0)),
-                                        ),
+                                        .madd(f7_4_0, (-f7_3_0).madd(a7_2 - a7_3, a7_1 * f7_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1031], n5534.store());
-    let n5535 = (-a7_9)
+    store(&a[1031], n5579.store());
+    let n5580 = (-a7_9)
         .madd(
             f7_8_2,
             a7_7
@@ -2729,18 +2684,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a7_5 * f7_5_1_unscaled,
-                                    a7_4
-                                        .madd(
-                                            f7_4_1,
-                                            (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                        ),
+                                    a7_4.madd(f7_4_1, f7_1_1.madd(a7_1 - a7_3, a7_2 * f7_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1032], n5535.store());
+    store(&a[1032], n5580.store());
     let a7_10 = L::load(cpu, load(&a[393]));
-    let n5545 = (-a7_10)
+    let n5590 = (-a7_10)
         .madd(
             f7_8_2,
             a7_9
@@ -2749,8 +2700,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)),
                 ),
         );
-    store(&a[1033], n5545.store());
-    let n5546 = a7_10
+    store(&a[1033], n5590.store());
+    let n5591 = a7_10
         .madd(
             f7_7_2,
             (-a7_9)
@@ -2759,16 +2710,16 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    store(&a[1034], n5546.store());
-    let n5547 = (-a7_10)
+    store(&a[1034], n5591.store());
+    let n5592 = (-a7_10)
         .madd(
             f7_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, a7_8 * f7_4_1)),
         );
-    store(&a[1035], n5547.store());
+    store(&a[1035], n5592.store());
 }
-/// Task 10 `cols_9-10`: 412 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 9 to 10: runs `update` once their `ȧ` are stored.
+/// Task 10 `cols_9-10`: 406 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 9 to 10: runs `update` once their `ȧ` are stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3103,11 +3054,11 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a10_6 = L::load(cpu, load(&a[431]));
     let a10_5 = L::load(cpu, load(&a[430]));
     let a10_4 = L::load(cpu, load(&a[429]));
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let a10_1 = L::load(cpu, load(&a[426]));
     let a10_2 = L::load(cpu, load(&a[427]));
+    let a10_1 = L::load(cpu, load(&a[426]));
+    let a10_3 = L::load(cpu, load(&a[428]));
     let a10_8 = L::load(cpu, load(&a[433]));
-    let n5153 = a10_8
+    let n5175 = a10_8
         .madd(
             f10_8_2,
             a10_7
@@ -3122,15 +3073,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a10_4 * f10_4_2_unscaled,
-                                            a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2)),
+                                            (-f10_2_2).madd(a10_1 - a10_2, a10_3 * f10_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1040], n5153.store());
+    store(&a[1040], n5175.store());
     let a10_9 = L::load(cpu, load(&a[434]));
-    let n5169 = (-a10_9)
+    let n5191 = (-a10_9)
         .madd(
             f10_7_2,
             (-a10_8)
@@ -3145,14 +3096,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     a10_4
                                         .madd(
                                             f10_4_0,
-                                            a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0)),
+                                            (-f10_3_0).madd(a10_2 - a10_3, a10_1 * f10_1_0),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1041], n5169.store());
-    let n5170 = (-a10_9)
+    store(&a[1041], n5191.store());
+    let n5192 = (-a10_9)
         .madd(
             f10_8_2,
             a10_7
@@ -3165,17 +3116,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     a10_5 * f10_5_1_unscaled,
                                     a10_4
-                                        .madd(
-                                            f10_4_1,
-                                            (-a10_3).madd(f10_1_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1)),
-                                        ),
+                                        .madd(f10_4_1, f10_1_1.madd(a10_1 - a10_3, a10_2 * f10_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1042], n5170.store());
+    store(&a[1042], n5192.store());
     let a10_10 = L::load(cpu, load(&a[435]));
-    let n5180 = (-a10_10)
+    let n5202 = (-a10_10)
         .madd(
             f10_8_2,
             a10_9
@@ -3184,8 +3132,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a10_7 * f10_7_3_unscaled, a10_8 * f10_6_1)),
                 ),
         );
-    store(&a[1043], n5180.store());
-    let n5181 = a10_10
+    store(&a[1043], n5202.store());
+    let n5203 = a10_10
         .madd(
             f10_7_2,
             (-a10_9)
@@ -3194,14 +3142,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a10_8 * f10_8_4_unscaled, a10_7 * f10_5_0),
                 ),
         );
-    store(&a[1044], n5181.store());
-    let n5182 = (-a10_10)
+    store(&a[1044], n5203.store());
+    let n5204 = (-a10_10)
         .madd(
             f10_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a10_9 * f10_9_5_unscaled, (-a10_7).madd(f10_4_0, a10_8 * f10_4_1)),
         );
-    store(&a[1045], n5182.store());
+    store(&a[1045], n5204.store());
     let a9_7 = L::load(cpu, load(&a[422]));
     let a9_6 = L::load(cpu, load(&a[421]));
     let a9_5 = L::load(cpu, load(&a[420]));
@@ -3210,7 +3158,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a9_2 = L::load(cpu, load(&a[417]));
     let a9_1 = L::load(cpu, load(&a[416]));
     let a9_8 = L::load(cpu, load(&a[423]));
-    let n5272 = a9_8
+    let n5301 = a9_8
         .madd(
             f9_8_2,
             a9_7
@@ -3225,15 +3173,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a9_4 * f9_4_2_unscaled,
-                                            a9_3.madd(f9_3_2, (-a9_2).madd(f9_1_2, a9_1 * f9_1_2)),
+                                            a9_3.madd(f9_3_2, f9_1_2 * (a9_1 - a9_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1046], n5272.store());
+    store(&a[1046], n5301.store());
     let a9_9 = L::load(cpu, load(&a[424]));
-    let n5286 = (-a9_9)
+    let n5315 = (-a9_9)
         .madd(
             f9_7_2,
             (-a9_8)
@@ -3246,16 +3194,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f9_5_0,
                                     (-a9_4)
-                                        .madd(
-                                            f9_7_5,
-                                            (-a9_3).madd(f9_2_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
-                                        ),
+                                        .madd(f9_7_5, f9_2_0.madd(a9_2 - a9_3, a9_1 * f9_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1047], n5286.store());
-    let n5287 = (-a9_9)
+    store(&a[1047], n5315.store());
+    let n5316 = (-a9_9)
         .madd(
             f9_8_2,
             a9_7
@@ -3267,18 +3212,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a9_5 * f9_5_1_unscaled,
-                                    a9_4
-                                        .madd(
-                                            f9_4_1,
-                                            (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
-                                        ),
+                                    a9_4.madd(f9_4_1, f9_1_1.madd(a9_1 - a9_3, a9_2 * f9_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1048], n5287.store());
+    store(&a[1048], n5316.store());
     let a9_10 = L::load(cpu, load(&a[425]));
-    let n5296 = (-a9_10)
+    let n5325 = (-a9_10)
         .madd(
             f9_8_2,
             a9_9
@@ -3287,8 +3228,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a9_8).madd(f9_6_1, L::c(cpu, 2.0) * (a9_7 * f9_7_3_unscaled)),
                 ),
         );
-    store(&a[1049], n5296.store());
-    let n5297 = a9_10
+    store(&a[1049], n5325.store());
+    let n5326 = a9_10
         .madd(
             f9_7_2,
             (-a9_9)
@@ -3297,15 +3238,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a9_8 * f9_8_4_unscaled, a9_7 * f9_5_0),
                 ),
         );
-    store(&a[1050], n5297.store());
-    let n5298 = (-a9_10)
+    store(&a[1050], n5326.store());
+    let n5327 = (-a9_10)
         .madd(
             f9_7_1,
             L::c(cpu, 2.0).madd(a9_9 * f9_9_5_unscaled, a9_8.madd(f9_4_1, a9_7 * f9_7_5)),
         );
-    store(&a[1051], n5298.store());
+    store(&a[1051], n5327.store());
 }
-/// Task 11 `cols_11-12`: 413 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 11 to 12: runs `update` once their `ȧ` are stored.
+/// Task 11 `cols_11-12`: 409 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 11 to 12: runs `update` once their `ȧ` are stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3662,7 +3603,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a12_4 * f12_4_2_unscaled,
-                                            a12_3.madd(f12_3_2, (-a12_2).madd(f12_1_2, a12_1 * f12_1_2)),
+                                            a12_3.madd(f12_3_2, f12_1_2 * (a12_1 - a12_2)),
                                         ),
                                 ),
                         ),
@@ -3683,10 +3624,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f12_5_0,
                                     (-a12_4)
-                                        .madd(
-                                            f12_7_5,
-                                            (-a12_3).madd(f12_2_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)),
-                                        ),
+                                        .madd(f12_7_5, f12_2_0.madd(a12_2 - a12_3, a12_1 * f12_1_0)),
                                 ),
                         ),
                 ),
@@ -3705,10 +3643,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     a12_5 * f12_5_1_unscaled,
                                     a12_4
-                                        .madd(
-                                            f12_4_1,
-                                            (-a12_3).madd(f12_1_1, a12_2.madd(f12_2_1, a12_1 * f12_1_1)),
-                                        ),
+                                        .madd(f12_4_1, f12_1_1.madd(a12_1 - a12_3, a12_2 * f12_2_1)),
                                 ),
                         ),
                 ),
@@ -3742,6 +3677,10 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                 .madd(a12_9 * f12_9_5_unscaled, a12_8.madd(f12_4_1, a12_7 * f12_7_5)),
         );
     store(&a[1061], F12_5.store());
+    let s12 = L::load(cpu, load(&a[929]));
+    let kd12 = L::load(cpu, load(&a[259]));
+    let tau12 = (-kd12).madd(s12, F12_2);
+    store(&a[641], tau12.store());
     let a11_7 = L::load(cpu, load(&a[454]));
     let a11_6 = L::load(cpu, load(&a[453]));
     let a11_5 = L::load(cpu, load(&a[452]));
@@ -3750,7 +3689,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a11_2 = L::load(cpu, load(&a[449]));
     let a11_1 = L::load(cpu, load(&a[448]));
     let a11_8 = L::load(cpu, load(&a[455]));
-    let n5033 = a11_8
+    let n5047 = a11_8
         .madd(
             f11_8_2,
             a11_7
@@ -3765,15 +3704,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a11_4 * f11_4_2_unscaled,
-                                            a11_3.madd(f11_3_2, (-a11_2).madd(f11_1_2, a11_1 * f11_1_2)),
+                                            a11_3.madd(f11_3_2, f11_1_2 * (a11_1 - a11_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1062], n5033.store());
+    store(&a[1062], n5047.store());
     let a11_9 = L::load(cpu, load(&a[456]));
-    let n5047 = (-a11_9)
+    let n5061 = (-a11_9)
         .madd(
             f11_7_2,
             (-a11_8)
@@ -3786,16 +3725,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f11_5_0,
                                     (-a11_4)
-                                        .madd(
-                                            f11_7_5,
-                                            (-a11_3).madd(f11_2_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)),
-                                        ),
+                                        .madd(f11_7_5, f11_2_0.madd(a11_2 - a11_3, a11_1 * f11_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1063], n5047.store());
-    let n5048 = (-a11_9)
+    store(&a[1063], n5061.store());
+    let n5062 = (-a11_9)
         .madd(
             f11_8_2,
             a11_7
@@ -3808,17 +3744,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     a11_5 * f11_5_1_unscaled,
                                     a11_4
-                                        .madd(
-                                            f11_4_1,
-                                            (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)),
-                                        ),
+                                        .madd(f11_4_1, f11_1_1.madd(a11_1 - a11_3, a11_2 * f11_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[1064], n5048.store());
+    store(&a[1064], n5062.store());
     let a11_10 = L::load(cpu, load(&a[457]));
-    let n5057 = (-a11_10)
+    let n5071 = (-a11_10)
         .madd(
             f11_8_2,
             a11_9
@@ -3827,8 +3760,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a11_8).madd(f11_6_1, L::c(cpu, 2.0) * (a11_7 * f11_7_3_unscaled)),
                 ),
         );
-    store(&a[1065], n5057.store());
-    let n5058 = a11_10
+    store(&a[1065], n5071.store());
+    let n5072 = a11_10
         .madd(
             f11_7_2,
             (-a11_9)
@@ -3837,16 +3770,16 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a11_8 * f11_8_4_unscaled, a11_7 * f11_5_0),
                 ),
         );
-    store(&a[1066], n5058.store());
-    let n5059 = (-a11_10)
+    store(&a[1066], n5072.store());
+    let n5073 = (-a11_10)
         .madd(
             f11_7_1,
             L::c(cpu, 2.0)
                 .madd(a11_9 * f11_9_5_unscaled, a11_8.madd(f11_4_1, a11_7 * f11_7_5)),
         );
-    store(&a[1067], n5059.store());
+    store(&a[1067], n5073.store());
 }
-/// Task 12 `down_11-12`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `down_11-12`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3861,35 +3794,31 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F12_2 = L::load(cpu, load(&a[1056]));
-    let s12 = L::load(cpu, load(&a[929]));
-    let kd12 = L::load(cpu, load(&a[259]));
-    let tau12 = (-kd12).madd(s12, F12_2);
-    store(&a[641], tau12.store());
     let F12_1 = L::load(cpu, load(&a[1058]));
     let X12_01 = L::load(cpu, load(&a[949]));
     let F12_0 = L::load(cpu, load(&a[1057]));
     let X12_00 = L::load(cpu, load(&a[950]));
-    let n5047 = L::load(cpu, load(&a[1063]));
-    let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0) + n5047;
+    let n5061 = L::load(cpu, load(&a[1063]));
+    let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0) + n5061;
     store(&a[1072], F11_0.store());
-    let n5048 = L::load(cpu, load(&a[1064]));
-    let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5048;
+    let n5062 = L::load(cpu, load(&a[1064]));
+    let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5062;
     store(&a[1073], F11_1.store());
-    let n5033 = L::load(cpu, load(&a[1062]));
-    let F11_2 = F12_2 + n5033;
+    let F12_2 = L::load(cpu, load(&a[1056]));
+    let n5047 = L::load(cpu, load(&a[1062]));
+    let F11_2 = F12_2 + n5047;
     store(&a[1074], F11_2.store());
     let F12_4 = L::load(cpu, load(&a[1060]));
     let F12_3 = L::load(cpu, load(&a[1059]));
-    let n5057 = L::load(cpu, load(&a[1065]));
-    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5057;
+    let n5071 = L::load(cpu, load(&a[1065]));
+    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5071;
     store(&a[1075], F11_3.store());
-    let n5058 = L::load(cpu, load(&a[1066]));
-    let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3) + n5058;
+    let n5072 = L::load(cpu, load(&a[1066]));
+    let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3) + n5072;
     store(&a[1076], F11_4.store());
     let F12_5 = L::load(cpu, load(&a[1061]));
-    let n5059 = L::load(cpu, load(&a[1067]));
-    let F11_5 = F12_5 + n5059;
+    let n5073 = L::load(cpu, load(&a[1067]));
+    let F11_5 = F12_5 + n5073;
     store(&a[1077], F11_5.store());
     let s11 = L::load(cpu, load(&a[928]));
     let kd11 = L::load(cpu, load(&a[258]));
@@ -3921,28 +3850,28 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau11_t4 = X11_01 * F11_5;
     let F11_2 = L::load(cpu, load(&a[1074]));
     let F11_0 = L::load(cpu, load(&a[1072]));
-    let n5169 = L::load(cpu, load(&a[1041]));
+    let n5191 = L::load(cpu, load(&a[1041]));
     let F10_0 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t2,
             (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
-        ) + n5169;
-    let n5170 = L::load(cpu, load(&a[1042]));
+        ) + n5191;
+    let n5192 = L::load(cpu, load(&a[1042]));
     let F10_1 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t4,
             L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
-        ) + n5170;
-    let n5153 = L::load(cpu, load(&a[1040]));
+        ) + n5192;
+    let n5175 = L::load(cpu, load(&a[1040]));
     let F11_1 = L::load(cpu, load(&a[1073]));
-    let F10_2 = n5153 - F11_1;
-    let n5180 = L::load(cpu, load(&a[1043]));
-    let F10_3 = tau11_t3 - tau11_t4 + n5180;
-    let n5181 = L::load(cpu, load(&a[1044]));
-    let F10_4 = tau11_t1 + tau11_t2 + n5181;
-    let n5182 = L::load(cpu, load(&a[1045]));
+    let F10_2 = n5175 - F11_1;
+    let n5202 = L::load(cpu, load(&a[1043]));
+    let F10_3 = tau11_t3 - tau11_t4 + n5202;
+    let n5203 = L::load(cpu, load(&a[1044]));
+    let F10_4 = tau11_t1 + tau11_t2 + n5203;
+    let n5204 = L::load(cpu, load(&a[1045]));
     let F11_4 = L::load(cpu, load(&a[1076]));
-    let F10_5 = n5182 - F11_4;
+    let F10_5 = n5204 - F11_4;
     let X10_01 = L::load(cpu, load(&a[889]));
     let tau10_t1 = X10_01 * F10_3;
     let X10_00 = L::load(cpu, load(&a[890]));
@@ -3953,30 +3882,30 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let kd10 = L::load(cpu, load(&a[227]));
     let tau10 = (-kd10).madd(s10, F10_1);
     store(&a[609], tau10.store());
-    let n5286 = L::load(cpu, load(&a[1047]));
+    let n5315 = L::load(cpu, load(&a[1047]));
     let F9_0 = L::c(cpu, 0.4318)
         .madd(
             tau10_t2,
             (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
-        ) + n5286;
+        ) + n5315;
     store(&a[1088], F9_0.store());
-    let n5287 = L::load(cpu, load(&a[1048]));
+    let n5316 = L::load(cpu, load(&a[1048]));
     let F9_1 = L::c(cpu, 0.4318)
         .madd(
             tau10_t4,
             L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
-        ) + n5287;
-    let n5272 = L::load(cpu, load(&a[1046]));
-    let F9_2 = F10_1 + n5272;
+        ) + n5316;
+    let n5301 = L::load(cpu, load(&a[1046]));
+    let F9_2 = F10_1 + n5301;
     store(&a[1089], F9_2.store());
-    let n5296 = L::load(cpu, load(&a[1049]));
-    let F9_3 = tau10_t3 + tau10_t4 + n5296;
+    let n5325 = L::load(cpu, load(&a[1049]));
+    let F9_3 = tau10_t3 + tau10_t4 + n5325;
     store(&a[1090], F9_3.store());
-    let n5297 = L::load(cpu, load(&a[1050]));
-    let F9_4 = tau10_t1 - tau10_t2 + n5297;
+    let n5326 = L::load(cpu, load(&a[1050]));
+    let F9_4 = tau10_t1 - tau10_t2 + n5326;
     store(&a[1091], F9_4.store());
-    let n5298 = L::load(cpu, load(&a[1051]));
-    let F9_5 = F10_4 + n5298;
+    let n5327 = L::load(cpu, load(&a[1051]));
+    let F9_5 = F10_4 + n5327;
     store(&a[1092], F9_5.store());
     let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
     store(&a[1093], tau9_t5.store());
@@ -4011,7 +3940,7 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let F9_4 = L::load(cpu, load(&a[1091]));
     let F9_2 = L::load(cpu, load(&a[1089]));
     let F9_0 = L::load(cpu, load(&a[1088]));
-    let n5416 = L::load(cpu, load(&a[1025]));
+    let n5453 = L::load(cpu, load(&a[1025]));
     let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
@@ -4021,8 +3950,8 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005))
                         .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
-        ) + n5416;
-    let n5417 = L::load(cpu, load(&a[1026]));
+        ) + n5453;
+    let n5454 = L::load(cpu, load(&a[1026]));
     let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
@@ -4031,16 +3960,16 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     X9_00 * F9_4,
                     L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
-        ) + n5417;
+        ) + n5454;
     let tau9_t5 = L::load(cpu, load(&a[1093]));
-    let n5400 = L::load(cpu, load(&a[1024]));
-    let F8_2 = tau9_t5 + n5400;
-    let n5427 = L::load(cpu, load(&a[1027]));
-    let F8_3 = tau9_t3 - tau9_t4 + n5427;
-    let n5428 = L::load(cpu, load(&a[1028]));
-    let F8_4 = tau9_t1 + tau9_t2 + n5428;
-    let n5429 = L::load(cpu, load(&a[1029]));
-    let F8_5 = n5429 - F9_4;
+    let n5437 = L::load(cpu, load(&a[1024]));
+    let F8_2 = tau9_t5 + n5437;
+    let n5464 = L::load(cpu, load(&a[1027]));
+    let F8_3 = tau9_t3 - tau9_t4 + n5464;
+    let n5465 = L::load(cpu, load(&a[1028]));
+    let F8_4 = tau9_t1 + tau9_t2 + n5465;
+    let n5466 = L::load(cpu, load(&a[1029]));
+    let F8_5 = n5466 - F9_4;
     let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
     let s8 = L::load(cpu, load(&a[817]));
     let kd8 = L::load(cpu, load(&a[195]));
@@ -4048,25 +3977,25 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     store(&a[577], tau8.store());
     let X8_01 = L::load(cpu, load(&a[836]));
     let X8_00 = L::load(cpu, load(&a[837]));
-    let n5534 = L::load(cpu, load(&a[1031]));
+    let n5579 = L::load(cpu, load(&a[1031]));
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
-        + n5534;
+        + n5579;
     store(&a[1104], F7_0.store());
-    let n5535 = L::load(cpu, load(&a[1032]));
+    let n5580 = L::load(cpu, load(&a[1032]));
     let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
-        + n5535;
+        + n5580;
     store(&a[1105], F7_1.store());
-    let n5518 = L::load(cpu, load(&a[1030]));
-    let F7_2 = tau8_t1 + n5518;
+    let n5563 = L::load(cpu, load(&a[1030]));
+    let F7_2 = tau8_t1 + n5563;
     store(&a[1106], F7_2.store());
-    let n5545 = L::load(cpu, load(&a[1033]));
-    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n5545;
+    let n5590 = L::load(cpu, load(&a[1033]));
+    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n5590;
     store(&a[1107], F7_3.store());
-    let n5546 = L::load(cpu, load(&a[1034]));
-    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n5546;
+    let n5591 = L::load(cpu, load(&a[1034]));
+    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n5591;
     store(&a[1108], F7_4.store());
-    let n5547 = L::load(cpu, load(&a[1035]));
-    let F7_5 = F8_5 + n5547;
+    let n5592 = L::load(cpu, load(&a[1035]));
+    let F7_5 = F8_5 + n5592;
     store(&a[1109], F7_5.store());
     let s7 = L::load(cpu, load(&a[816]));
     let kd7 = L::load(cpu, load(&a[194]));
@@ -4098,24 +4027,24 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau7_t4 = X7_01 * F7_5;
     let F7_2 = L::load(cpu, load(&a[1106]));
     let F7_0 = L::load(cpu, load(&a[1104]));
-    let n5652 = L::load(cpu, load(&a[1009]));
+    let n5705 = L::load(cpu, load(&a[1009]));
     let F6_0 = L::c(cpu, 0.2)
         .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
-        + n5652;
-    let n5653 = L::load(cpu, load(&a[1010]));
+        + n5705;
+    let n5706 = L::load(cpu, load(&a[1010]));
     let F6_1 = L::c(cpu, 0.2)
         .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
-        + n5653;
+        + n5706;
     let F7_1 = L::load(cpu, load(&a[1105]));
-    let n5636 = L::load(cpu, load(&a[1008]));
-    let F6_2 = F7_1 + n5636;
-    let n5663 = L::load(cpu, load(&a[1011]));
-    let F6_3 = tau7_t3 + tau7_t4 + n5663;
-    let n5664 = L::load(cpu, load(&a[1012]));
-    let F6_4 = tau7_t1 - tau7_t2 + n5664;
+    let n5689 = L::load(cpu, load(&a[1008]));
+    let F6_2 = F7_1 + n5689;
+    let n5716 = L::load(cpu, load(&a[1011]));
+    let F6_3 = tau7_t3 + tau7_t4 + n5716;
+    let n5717 = L::load(cpu, load(&a[1012]));
+    let F6_4 = tau7_t1 - tau7_t2 + n5717;
     let F7_4 = L::load(cpu, load(&a[1108]));
-    let n5665 = L::load(cpu, load(&a[1013]));
-    let F6_5 = F7_4 + n5665;
+    let n5718 = L::load(cpu, load(&a[1013]));
+    let F6_5 = F7_4 + n5718;
     let X6_01 = L::load(cpu, load(&a[791]));
     let tau6_t1 = X6_01 * F6_3;
     let X6_00 = L::load(cpu, load(&a[792]));
@@ -4126,27 +4055,27 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let kd6 = L::load(cpu, load(&a[163]));
     let tau6 = (-kd6).madd(s6, F6_1);
     store(&a[545], tau6.store());
-    let n5769 = L::load(cpu, load(&a[1015]));
+    let n5829 = L::load(cpu, load(&a[1015]));
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
-        + n5769;
+        + n5829;
     store(&a[1120], F5_0.store());
-    let n5770 = L::load(cpu, load(&a[1016]));
+    let n5830 = L::load(cpu, load(&a[1016]));
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
-        + n5770;
+        + n5830;
     store(&a[1121], F5_1.store());
-    let n5755 = L::load(cpu, load(&a[1014]));
-    let F5_2 = F6_1 + n5755;
+    let n5815 = L::load(cpu, load(&a[1014]));
+    let F5_2 = F6_1 + n5815;
     store(&a[1122], F5_2.store());
-    let n5779 = L::load(cpu, load(&a[1017]));
-    let F5_3 = tau6_t3 + tau6_t4 + n5779;
+    let n5839 = L::load(cpu, load(&a[1017]));
+    let F5_3 = tau6_t3 + tau6_t4 + n5839;
     store(&a[1123], F5_3.store());
-    let n5780 = L::load(cpu, load(&a[1018]));
-    let F5_4 = tau6_t1 - tau6_t2 + n5780;
+    let n5840 = L::load(cpu, load(&a[1018]));
+    let F5_4 = tau6_t1 - tau6_t2 + n5840;
     store(&a[1124], F5_4.store());
-    let n5781 = L::load(cpu, load(&a[1019]));
-    let F5_5 = F6_4 + n5781;
+    let n5841 = L::load(cpu, load(&a[1019]));
+    let F5_5 = F6_4 + n5841;
     store(&a[1125], F5_5.store());
     let s5 = L::load(cpu, load(&a[768]));
     let kd5 = L::load(cpu, load(&a[162]));
@@ -4178,26 +4107,26 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau5_t4 = X5_01 * F5_5;
     let F5_2 = L::load(cpu, load(&a[1122]));
     let F5_0 = L::load(cpu, load(&a[1120]));
-    let n5891 = L::load(cpu, load(&a[993]));
+    let n5959 = L::load(cpu, load(&a[993]));
     let F4_0 = (-L::c(cpu, 0.1))
         .madd(
             tau5_t2,
             (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
-        ) + n5891;
-    let n5892 = L::load(cpu, load(&a[994]));
+        ) + n5959;
+    let n5960 = L::load(cpu, load(&a[994]));
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
-        + n5892;
-    let n5875 = L::load(cpu, load(&a[992]));
+        + n5960;
+    let n5943 = L::load(cpu, load(&a[992]));
     let F5_1 = L::load(cpu, load(&a[1121]));
-    let F4_2 = n5875 - F5_1;
-    let n5902 = L::load(cpu, load(&a[995]));
-    let F4_3 = tau5_t3 - tau5_t4 + n5902;
-    let n5903 = L::load(cpu, load(&a[996]));
-    let F4_4 = tau5_t1 + tau5_t2 + n5903;
-    let n5904 = L::load(cpu, load(&a[997]));
+    let F4_2 = n5943 - F5_1;
+    let n5970 = L::load(cpu, load(&a[995]));
+    let F4_3 = tau5_t3 - tau5_t4 + n5970;
+    let n5971 = L::load(cpu, load(&a[996]));
+    let F4_4 = tau5_t1 + tau5_t2 + n5971;
+    let n5972 = L::load(cpu, load(&a[997]));
     let F5_4 = L::load(cpu, load(&a[1124]));
-    let F4_5 = n5904 - F5_4;
+    let F4_5 = n5972 - F5_4;
     let X4_01 = L::load(cpu, load(&a[729]));
     let tau4_t1 = X4_01 * F4_3;
     let X4_00 = L::load(cpu, load(&a[730]));
@@ -4208,30 +4137,30 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let kd4 = L::load(cpu, load(&a[131]));
     let tau4 = (-kd4).madd(s4, F4_1);
     store(&a[513], tau4.store());
-    let n6008 = L::load(cpu, load(&a[999]));
+    let n6083 = L::load(cpu, load(&a[999]));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-        ) + n6008;
+        ) + n6083;
     store(&a[1136], F3_0.store());
-    let n6009 = L::load(cpu, load(&a[1000]));
+    let n6084 = L::load(cpu, load(&a[1000]));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-        ) + n6009;
-    let n5994 = L::load(cpu, load(&a[998]));
-    let F3_2 = F4_1 + n5994;
+        ) + n6084;
+    let n6069 = L::load(cpu, load(&a[998]));
+    let F3_2 = F4_1 + n6069;
     store(&a[1137], F3_2.store());
-    let n6018 = L::load(cpu, load(&a[1001]));
-    let F3_3 = tau4_t3 + tau4_t4 + n6018;
+    let n6093 = L::load(cpu, load(&a[1001]));
+    let F3_3 = tau4_t3 + tau4_t4 + n6093;
     store(&a[1138], F3_3.store());
-    let n6019 = L::load(cpu, load(&a[1002]));
-    let F3_4 = tau4_t1 - tau4_t2 + n6019;
+    let n6094 = L::load(cpu, load(&a[1002]));
+    let F3_4 = tau4_t1 - tau4_t2 + n6094;
     store(&a[1139], F3_4.store());
-    let n6020 = L::load(cpu, load(&a[1003]));
-    let F3_5 = F4_4 + n6020;
+    let n6095 = L::load(cpu, load(&a[1003]));
+    let F3_5 = F4_4 + n6095;
     store(&a[1140], F3_5.store());
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
     store(&a[1141], tau3_t3.store());
@@ -4264,7 +4193,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let F3_4 = L::load(cpu, load(&a[1139]));
     let F3_2 = L::load(cpu, load(&a[1137]));
     let F3_0 = L::load(cpu, load(&a[1136]));
-    let n6139 = L::load(cpu, load(&a[977]));
+    let n6222 = L::load(cpu, load(&a[977]));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -4274,8 +4203,8 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005))
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
-        ) + n6139;
-    let n6140 = L::load(cpu, load(&a[978]));
+        ) + n6222;
+    let n6223 = L::load(cpu, load(&a[978]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -4284,14 +4213,14 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     X3_00 * F3_4,
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
-        ) + n6140;
+        ) + n6223;
     let tau3_t3 = L::load(cpu, load(&a[1141]));
-    let n6122 = L::load(cpu, load(&a[976]));
-    let F2_2 = tau3_t3 + n6122;
-    let n6151 = L::load(cpu, load(&a[979]));
-    let F2_4 = tau3_t1 + tau3_t2 + n6151;
-    let n6152 = L::load(cpu, load(&a[980]));
-    let F2_5 = n6152 - F3_4;
+    let n6205 = L::load(cpu, load(&a[976]));
+    let F2_2 = tau3_t3 + n6205;
+    let n6234 = L::load(cpu, load(&a[979]));
+    let F2_4 = tau3_t1 + tau3_t2 + n6234;
+    let n6235 = L::load(cpu, load(&a[980]));
+    let F2_5 = n6235 - F3_4;
     let s2 = L::load(cpu, load(&a[676]));
     let kd2 = L::load(cpu, load(&a[99]));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
@@ -4432,35 +4361,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_1-2",
-            cost: 185,
+            cost: 182,
             preds: &[(0, 18)],
             run: |a, update| task_6(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0, 1],
         },
         TaskSpec {
             name: "cols_3-4",
-            cost: 412,
+            cost: 406,
             preds: &[(1, 39)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2, 3],
         },
         TaskSpec {
             name: "cols_5-6",
-            cost: 412,
+            cost: 406,
             preds: &[(1, 2), (2, 37)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[4, 5],
         },
         TaskSpec {
             name: "cols_7-8",
-            cost: 413,
+            cost: 407,
             preds: &[(2, 3), (3, 39)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[6, 7],
         },
         TaskSpec {
             name: "cols_9-10",
-            cost: 412,
+            cost: 406,
             preds: &[(4, 39)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -4470,8 +4399,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_11-12",
-            cost: 413,
-            preds: &[(4, 2), (5, 37)],
+            cost: 409,
+            preds: &[(4, 2), (5, 38)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -4480,8 +4409,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "down_11-12",
-            cost: 23,
-            preds: &[(5, 4), (11, 12)],
+            cost: 21,
+            preds: &[(5, 3), (11, 12)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

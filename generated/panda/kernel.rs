@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 189;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 77;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [973, 714, 8, 12];
+pub const OPS: [u64; 4] = [955, 714, 8, 12];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [18283, 16561, 756, 14];
 /// One cycle of the Slotine–Li adaptive law specialised to `panda`: reads the flat input (layout `arcgen_controller::law::Layout { n: 7 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -1134,9 +1134,9 @@ fn law<
     let a7_6 = L::load(cpu, est[65]);
     let a7_5 = L::load(cpu, est[64]);
     let a7_4 = L::load(cpu, est[63]);
-    let a7_3 = L::load(cpu, est[62]);
-    let a7_1 = L::load(cpu, est[60]);
     let a7_2 = L::load(cpu, est[61]);
+    let a7_1 = L::load(cpu, est[60]);
+    let a7_3 = L::load(cpu, est[62]);
     let a7_8 = L::load(cpu, est[67]);
     let F7_2 = a7_8
         .madd(
@@ -1153,7 +1153,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a7_4 * f7_4_2_unscaled,
-                                            a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
+                                            (-f7_2_2).madd(a7_1 - a7_2, a7_3 * f7_3_2),
                                         ),
                                 ),
                         ),
@@ -1173,10 +1173,7 @@ fn law<
                                 .madd(
                                     f7_5_0,
                                     a7_4
-                                        .madd(
-                                            f7_4_0,
-                                            a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0)),
-                                        ),
+                                        .madd(f7_4_0, (-f7_3_0).madd(a7_2 - a7_3, a7_1 * f7_1_0)),
                                 ),
                         ),
                 ),
@@ -1193,11 +1190,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a7_5 * f7_5_1_unscaled,
-                                    a7_4
-                                        .madd(
-                                            f7_4_1,
-                                            (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                        ),
+                                    a7_4.madd(f7_4_1, f7_1_1.madd(a7_1 - a7_3, a7_2 * f7_2_1)),
                                 ),
                         ),
                 ),
@@ -1255,10 +1248,7 @@ fn law<
                                 .madd(
                                     f6_5_0,
                                     a6_4
-                                        .madd(
-                                            f6_4_0,
-                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                        ),
+                                        .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                 ),
                         ),
                 ),
@@ -1276,11 +1266,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a6_5 * f6_5_1_unscaled,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                        ),
+                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                 ),
                         ),
                 ),
@@ -1300,7 +1286,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                            (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
                                         ),
                                 ),
                         ),
@@ -1357,10 +1343,7 @@ fn law<
                                 .madd(
                                     f5_5_0,
                                     (-a5_4)
-                                        .madd(
-                                            f5_7_5,
-                                            (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                        ),
+                                        .madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                 ),
                         ),
                 ),
@@ -1378,11 +1361,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a5_5 * f5_5_1_unscaled,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                        ),
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                 ),
                         ),
                 ),
@@ -1402,7 +1381,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a5_4 * f5_4_2_unscaled,
-                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                            a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)),
                                         ),
                                 ),
                         ),
@@ -1462,10 +1441,7 @@ fn law<
                                 .madd(
                                     f4_5_0,
                                     a4_4
-                                        .madd(
-                                            f4_4_0,
-                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                        ),
+                                        .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                 ),
                         ),
                 ),
@@ -1488,11 +1464,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a4_5 * f4_5_1_unscaled,
-                                    a4_4
-                                        .madd(
-                                            f4_4_1,
-                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                        ),
+                                    a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                 ),
                         ),
                 ),
@@ -1512,7 +1484,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a4_4 * f4_4_2_unscaled,
-                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
                                         ),
                                 ),
                         ),
@@ -1580,10 +1552,7 @@ fn law<
                                 .madd(
                                     f3_5_0,
                                     a3_4
-                                        .madd(
-                                            f3_4_0,
-                                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
-                                        ),
+                                        .madd(f3_4_0, (-f3_3_0).madd(a3_2 - a3_3, a3_1 * f3_1_0)),
                                 ),
                         ),
                 ),
@@ -1601,11 +1570,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a3_5 * f3_5_1_unscaled,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
+                                    a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                 ),
                         ),
                 ),
@@ -1627,7 +1592,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a3_4 * f3_4_2_unscaled,
-                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                            (-f3_2_2).madd(a3_1 - a3_2, a3_3 * f3_3_2),
                                         ),
                                 ),
                         ),
@@ -1661,8 +1626,8 @@ fn law<
     let a2_6 = L::load(cpu, est[15]);
     let a2_5 = L::load(cpu, est[14]);
     let a2_4 = L::load(cpu, est[13]);
-    let a2_3 = L::load(cpu, est[12]);
     let a2_1 = L::load(cpu, est[10]);
+    let a2_3 = L::load(cpu, est[12]);
     let a2_2 = L::load(cpu, est[11]);
     let F2_0 = L::c(cpu, 9.81)
         .madd(
@@ -1676,8 +1641,7 @@ fn law<
                             a2_4
                                 .madd(
                                     f2_4_0,
-                                    (-a2_3)
-                                        .madd(f2_2_0, (-a2_1).madd(f2_1_0_neg, a2_2 * f2_2_0)),
+                                    (-a2_1).madd(f2_1_0_neg, f2_2_0 * (a2_2 - a2_3)),
                                 ),
                         ),
                 ),
@@ -1697,10 +1661,7 @@ fn law<
                         .madd(
                             a2_5 * f2_5_1_unscaled,
                             (-a2_4)
-                                .madd(
-                                    f2_4_1_neg,
-                                    (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                ),
+                                .madd(f2_4_1_neg, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                         ),
                 ),
         ) - F3_2;
@@ -1721,7 +1682,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a2_4 * f2_4_2_unscaled,
-                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                            a2_3.madd(f2_3_2, f2_1_2 * (a2_1 - a2_2)),
                                         ),
                                 ),
                         ),

@@ -730,7 +730,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 8 `cols_2`: 133 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_2`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -861,7 +861,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_2 = L::load(cpu, load(&a[241]));
     let a2_1 = L::load(cpu, load(&a[240]));
     let a2_8 = L::load(cpu, load(&a[247]));
-    let n3084 = L::c(cpu, 9.81)
+    let n3130 = L::c(cpu, 9.81)
         .madd(
             a2_8 * X2_02_neg,
             (-L::c(cpu, 9.81))
@@ -876,15 +876,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a2_4 * f2_4_2_unscaled,
-                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                            a2_3.madd(f2_3_2, f2_1_2 * (a2_1 - a2_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[640], n3084.store());
+    store(&a[640], n3130.store());
     let a2_9 = L::load(cpu, load(&a[248]));
-    let n3097 = L::c(cpu, 9.81)
+    let n3143 = L::c(cpu, 9.81)
         .madd(
             a2_9 * X2_00,
             (-L::c(cpu, 2.0))
@@ -896,14 +896,13 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             a2_4
                                 .madd(
                                     f2_4_0,
-                                    (-a2_3)
-                                        .madd(f2_2_0, (-a2_1).madd(f2_1_0_neg, a2_2 * f2_2_0)),
+                                    (-a2_1).madd(f2_1_0_neg, f2_2_0 * (a2_2 - a2_3)),
                                 ),
                         ),
                 ),
         );
-    store(&a[641], n3097.store());
-    let n3099 = (-L::c(cpu, 9.81))
+    store(&a[641], n3143.store());
+    let n3145 = (-L::c(cpu, 9.81))
         .madd(
             a2_9 * X2_02_neg,
             a2_6
@@ -913,16 +912,13 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         .madd(
                             a2_5 * f2_5_1_unscaled,
                             (-a2_4)
-                                .madd(
-                                    f2_4_1_neg,
-                                    (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                ),
+                                .madd(f2_4_1_neg, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                         ),
                 ),
         );
-    store(&a[642], n3099.store());
+    store(&a[642], n3145.store());
 }
-/// Task 9 `cols_3`: 182 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_3`: 179 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1078,11 +1074,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_6 = L::load(cpu, load(&a[261]));
     let a3_5 = L::load(cpu, load(&a[260]));
     let a3_4 = L::load(cpu, load(&a[259]));
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_1 = L::load(cpu, load(&a[256]));
     let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_3 = L::load(cpu, load(&a[258]));
     let a3_8 = L::load(cpu, load(&a[263]));
-    let n2958 = a3_8
+    let n2997 = a3_8
         .madd(
             f3_8_2,
             a3_7
@@ -1097,15 +1093,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a3_4 * f3_4_2_unscaled,
-                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                            (-f3_2_2).madd(a3_1 - a3_2, a3_3 * f3_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[656], n2958.store());
+    store(&a[656], n2997.store());
     let a3_9 = L::load(cpu, load(&a[264]));
-    let n2974 = (-a3_9)
+    let n3013 = (-a3_9)
         .madd(
             f3_7_2,
             (-a3_8)
@@ -1118,16 +1114,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f3_5_0,
                                     a3_4
-                                        .madd(
-                                            f3_4_0,
-                                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
-                                        ),
+                                        .madd(f3_4_0, (-f3_3_0).madd(a3_2 - a3_3, a3_1 * f3_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[657], n2974.store());
-    let n2975 = (-a3_9)
+    store(&a[657], n3013.store());
+    let n3014 = (-a3_9)
         .madd(
             f3_8_2,
             a3_7
@@ -1139,18 +1132,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a3_5 * f3_5_1_unscaled,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
+                                    a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[658], n2975.store());
+    store(&a[658], n3014.store());
     let a3_10 = L::load(cpu, load(&a[265]));
-    let n2986 = (-a3_10)
+    let n3025 = (-a3_10)
         .madd(
             f3_8_2,
             a3_9
@@ -1159,8 +1148,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)),
                 ),
         );
-    store(&a[659], n2986.store());
-    let n2987 = a3_10
+    store(&a[659], n3025.store());
+    let n3026 = a3_10
         .madd(
             f3_7_2,
             (-a3_9)
@@ -1169,9 +1158,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
                 ),
         );
-    store(&a[660], n2987.store());
+    store(&a[660], n3026.store());
 }
-/// Task 10 `cols_4`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_4`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1351,11 +1340,11 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_6 = L::load(cpu, load(&a[277]));
     let a4_5 = L::load(cpu, load(&a[276]));
     let a4_4 = L::load(cpu, load(&a[275]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_1 = L::load(cpu, load(&a[272]));
     let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_3 = L::load(cpu, load(&a[274]));
     let a4_8 = L::load(cpu, load(&a[279]));
-    let n2822 = a4_8
+    let n2853 = a4_8
         .madd(
             f4_8_2,
             a4_7
@@ -1370,15 +1359,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a4_4 * f4_4_2_unscaled,
-                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[672], n2822.store());
+    store(&a[672], n2853.store());
     let a4_9 = L::load(cpu, load(&a[280]));
-    let n2838 = (-a4_9)
+    let n2869 = (-a4_9)
         .madd(
             f4_7_2,
             (-a4_8)
@@ -1391,16 +1380,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f4_5_0,
                                     a4_4
-                                        .madd(
-                                            f4_4_0,
-                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                        ),
+                                        .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[673], n2838.store());
-    let n2839 = (-a4_9)
+    store(&a[673], n2869.store());
+    let n2870 = (-a4_9)
         .madd(
             f4_8_2,
             a4_7
@@ -1412,18 +1398,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a4_5 * f4_5_1_unscaled,
-                                    a4_4
-                                        .madd(
-                                            f4_4_1,
-                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                        ),
+                                    a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[674], n2839.store());
+    store(&a[674], n2870.store());
     let a4_10 = L::load(cpu, load(&a[281]));
-    let n2849 = (-a4_10)
+    let n2880 = (-a4_10)
         .madd(
             f4_8_2,
             a4_9
@@ -1432,8 +1414,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[675], n2849.store());
-    let n2850 = a4_10
+    store(&a[675], n2880.store());
+    let n2881 = a4_10
         .madd(
             f4_7_2,
             (-a4_9)
@@ -1442,16 +1424,16 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[676], n2850.store());
-    let n2851 = (-a4_10)
+    store(&a[676], n2881.store());
+    let n2882 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[677], n2851.store());
+    store(&a[677], n2882.store());
 }
-/// Task 11 `cols_5`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_5`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1635,7 +1617,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_2 = L::load(cpu, load(&a[289]));
     let a5_1 = L::load(cpu, load(&a[288]));
     let a5_8 = L::load(cpu, load(&a[295]));
-    let n2714 = a5_8
+    let n2737 = a5_8
         .madd(
             f5_8_2,
             a5_7
@@ -1650,15 +1632,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a5_4 * f5_4_2_unscaled,
-                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                            a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[688], n2714.store());
+    store(&a[688], n2737.store());
     let a5_9 = L::load(cpu, load(&a[296]));
-    let n2728 = (-a5_9)
+    let n2751 = (-a5_9)
         .madd(
             f5_7_2,
             (-a5_8)
@@ -1671,16 +1653,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f5_5_0,
                                     (-a5_4)
-                                        .madd(
-                                            f5_7_5,
-                                            (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                        ),
+                                        .madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[689], n2728.store());
-    let n2729 = (-a5_9)
+    store(&a[689], n2751.store());
+    let n2752 = (-a5_9)
         .madd(
             f5_8_2,
             a5_7
@@ -1692,18 +1671,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a5_5 * f5_5_1_unscaled,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                        ),
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[690], n2729.store());
+    store(&a[690], n2752.store());
     let a5_10 = L::load(cpu, load(&a[297]));
-    let n2738 = (-a5_10)
+    let n2761 = (-a5_10)
         .madd(
             f5_8_2,
             a5_9
@@ -1712,8 +1687,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    store(&a[691], n2738.store());
-    let n2739 = a5_10
+    store(&a[691], n2761.store());
+    let n2762 = a5_10
         .madd(
             f5_7_2,
             (-a5_9)
@@ -1722,15 +1697,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[692], n2739.store());
-    let n2740 = (-a5_10)
+    store(&a[692], n2762.store());
+    let n2763 = (-a5_10)
         .madd(
             f5_7_1,
             L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
         );
-    store(&a[693], n2740.store());
+    store(&a[693], n2763.store());
 }
-/// Task 12 `cols_6`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 12 `cols_6`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1910,11 +1885,11 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a6_6 = L::load(cpu, load(&a[309]));
     let a6_5 = L::load(cpu, load(&a[308]));
     let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_1 = L::load(cpu, load(&a[304]));
     let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_3 = L::load(cpu, load(&a[306]));
     let a6_8 = L::load(cpu, load(&a[311]));
-    let n2591 = a6_8
+    let n2607 = a6_8
         .madd(
             f6_8_2,
             a6_7
@@ -1929,15 +1904,15 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                            (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[704], n2591.store());
+    store(&a[704], n2607.store());
     let a6_9 = L::load(cpu, load(&a[312]));
-    let n2607 = (-a6_9)
+    let n2623 = (-a6_9)
         .madd(
             f6_7_2,
             (-a6_8)
@@ -1950,16 +1925,13 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f6_5_0,
                                     a6_4
-                                        .madd(
-                                            f6_4_0,
-                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                        ),
+                                        .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[705], n2607.store());
-    let n2608 = (-a6_9)
+    store(&a[705], n2623.store());
+    let n2624 = (-a6_9)
         .madd(
             f6_8_2,
             a6_7
@@ -1971,18 +1943,14 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a6_5 * f6_5_1_unscaled,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                        ),
+                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[706], n2608.store());
+    store(&a[706], n2624.store());
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n2618 = (-a6_10)
+    let n2634 = (-a6_10)
         .madd(
             f6_8_2,
             a6_9
@@ -1991,8 +1959,8 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
                 ),
         );
-    store(&a[707], n2618.store());
-    let n2619 = a6_10
+    store(&a[707], n2634.store());
+    let n2635 = a6_10
         .madd(
             f6_7_2,
             (-a6_9)
@@ -2001,16 +1969,16 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[708], n2619.store());
-    let n2620 = (-a6_10)
+    store(&a[708], n2635.store());
+    let n2636 = (-a6_10)
         .madd(
             f6_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
-    store(&a[709], n2620.store());
+    store(&a[709], n2636.store());
 }
-/// Task 13 `cols_7`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 13 `cols_7`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2190,9 +2158,9 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a7_6 = L::load(cpu, load(&a[325]));
     let a7_5 = L::load(cpu, load(&a[324]));
     let a7_4 = L::load(cpu, load(&a[323]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_1 = L::load(cpu, load(&a[320]));
     let a7_2 = L::load(cpu, load(&a[321]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_3 = L::load(cpu, load(&a[322]));
     let a7_8 = L::load(cpu, load(&a[327]));
     let F7_2 = a7_8
         .madd(
@@ -2209,7 +2177,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a7_4 * f7_4_2_unscaled,
-                                            a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
+                                            (-f7_2_2).madd(a7_1 - a7_2, a7_3 * f7_3_2),
                                         ),
                                 ),
                         ),
@@ -2230,10 +2198,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f7_5_0,
                                     a7_4
-                                        .madd(
-                                            f7_4_0,
-                                            a7_3.madd(f7_3_0, (-a7_2).madd(f7_3_0, a7_1 * f7_1_0)),
-                                        ),
+                                        .madd(f7_4_0, (-f7_3_0).madd(a7_2 - a7_3, a7_1 * f7_1_0)),
                                 ),
                         ),
                 ),
@@ -2251,11 +2216,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a7_5 * f7_5_1_unscaled,
-                                    a7_4
-                                        .madd(
-                                            f7_4_1,
-                                            (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                        ),
+                                    a7_4.madd(f7_4_1, f7_1_1.madd(a7_1 - a7_3, a7_2 * f7_2_1)),
                                 ),
                         ),
                 ),
@@ -2289,8 +2250,12 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                 .madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, a7_8 * f7_4_1)),
         );
     store(&a[725], F7_5.store());
+    let s7 = L::load(cpu, load(&a[608]));
+    let kd7 = L::load(cpu, load(&a[209]));
+    let tau7 = (-kd7).madd(s7, F7_2);
+    store(&a[432], tau7.store());
 }
-/// Task 14 `down_7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `down_6`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2305,13 +2270,41 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X7_02 = L::load(cpu, load(&a[598]));
+    let F7_3 = L::load(cpu, load(&a[723]));
+    let F6_t1 = X7_02 * F7_3;
+    let X7_00 = L::load(cpu, load(&a[599]));
+    let F7_4 = L::load(cpu, load(&a[724]));
+    let F6_t2 = X7_00 * F7_4;
+    let n2623 = L::load(cpu, load(&a[705]));
+    let F7_1 = L::load(cpu, load(&a[722]));
+    let F7_0 = L::load(cpu, load(&a[721]));
+    let F6_0 = n2623 + ((-X7_02).madd(F7_1, X7_00 * F7_0));
+    store(&a[736], F6_0.store());
+    let n2624 = L::load(cpu, load(&a[706]));
     let F7_2 = L::load(cpu, load(&a[720]));
-    let s7 = L::load(cpu, load(&a[608]));
-    let kd7 = L::load(cpu, load(&a[209]));
-    let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
+    let F6_1 = n2624
+        - (L::c(cpu, 0.088).madd(F6_t2, L::c(cpu, 0.088).madd(F6_t1, F7_2)));
+    store(&a[737], F6_1.store());
+    let n2607 = L::load(cpu, load(&a[704]));
+    let F7_5 = L::load(cpu, load(&a[725]));
+    let F6_2 = n2607 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
+    store(&a[738], F6_2.store());
+    let n2634 = L::load(cpu, load(&a[707]));
+    let F6_3 = n2634 + ((-X7_02).madd(F7_4, X7_00 * F7_3));
+    store(&a[739], F6_3.store());
+    let n2635 = L::load(cpu, load(&a[708]));
+    let F6_4 = n2635 - F7_5;
+    store(&a[740], F6_4.store());
+    let n2636 = L::load(cpu, load(&a[709]));
+    let F6_5 = n2636 + (F6_t1 + F6_t2);
+    store(&a[741], F6_5.store());
+    let s6 = L::load(cpu, load(&a[576]));
+    let kd6 = L::load(cpu, load(&a[193]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[416], tau6.store());
 }
-/// Task 15 `down_6`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `down_5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2326,41 +2319,38 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_02 = L::load(cpu, load(&a[598]));
-    let F7_3 = L::load(cpu, load(&a[723]));
-    let F6_t1 = X7_02 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[599]));
-    let F7_4 = L::load(cpu, load(&a[724]));
-    let F6_t2 = X7_00 * F7_4;
-    let n2607 = L::load(cpu, load(&a[705]));
-    let F7_1 = L::load(cpu, load(&a[722]));
-    let F7_0 = L::load(cpu, load(&a[721]));
-    let F6_0 = n2607 + ((-X7_02).madd(F7_1, X7_00 * F7_0));
-    store(&a[736], F6_0.store());
-    let n2608 = L::load(cpu, load(&a[706]));
-    let F7_2 = L::load(cpu, load(&a[720]));
-    let F6_1 = n2608
-        - (L::c(cpu, 0.088).madd(F6_t2, L::c(cpu, 0.088).madd(F6_t1, F7_2)));
-    store(&a[737], F6_1.store());
-    let n2591 = L::load(cpu, load(&a[704]));
-    let F7_5 = L::load(cpu, load(&a[725]));
-    let F6_2 = n2591 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
-    store(&a[738], F6_2.store());
-    let n2618 = L::load(cpu, load(&a[707]));
-    let F6_3 = n2618 + ((-X7_02).madd(F7_4, X7_00 * F7_3));
-    store(&a[739], F6_3.store());
-    let n2619 = L::load(cpu, load(&a[708]));
-    let F6_4 = n2619 - F7_5;
-    store(&a[740], F6_4.store());
-    let n2620 = L::load(cpu, load(&a[709]));
-    let F6_5 = n2620 + (F6_t1 + F6_t2);
-    store(&a[741], F6_5.store());
-    let s6 = L::load(cpu, load(&a[576]));
-    let kd6 = L::load(cpu, load(&a[193]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[416], tau6.store());
+    let n2751 = L::load(cpu, load(&a[689]));
+    let F6_1 = L::load(cpu, load(&a[737]));
+    let X6_02 = L::load(cpu, load(&a[570]));
+    let F6_0 = L::load(cpu, load(&a[736]));
+    let X6_00 = L::load(cpu, load(&a[571]));
+    let F5_0 = n2751 + ((-X6_02).madd(F6_1, X6_00 * F6_0));
+    store(&a[752], F5_0.store());
+    let n2752 = L::load(cpu, load(&a[690]));
+    let F6_2 = L::load(cpu, load(&a[738]));
+    let F5_1 = n2752 - F6_2;
+    store(&a[753], F5_1.store());
+    let n2737 = L::load(cpu, load(&a[688]));
+    let F5_2 = n2737 + (X6_00.madd(F6_1, X6_02 * F6_0));
+    store(&a[754], F5_2.store());
+    let n2761 = L::load(cpu, load(&a[691]));
+    let F6_4 = L::load(cpu, load(&a[740]));
+    let F6_3 = L::load(cpu, load(&a[739]));
+    let F5_3 = n2761 + ((-X6_02).madd(F6_4, X6_00 * F6_3));
+    store(&a[755], F5_3.store());
+    let n2762 = L::load(cpu, load(&a[692]));
+    let F6_5 = L::load(cpu, load(&a[741]));
+    let F5_4 = n2762 - F6_5;
+    store(&a[756], F5_4.store());
+    let n2763 = L::load(cpu, load(&a[693]));
+    let F5_5 = n2763 + (X6_00.madd(F6_4, X6_02 * F6_3));
+    store(&a[757], F5_5.store());
+    let s5 = L::load(cpu, load(&a[544]));
+    let kd5 = L::load(cpu, load(&a[177]));
+    let tau5 = (-kd5).madd(s5, F5_2);
+    store(&a[400], tau5.store());
 }
-/// Task 16 `down_5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `down_4`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2375,38 +2365,58 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2728 = L::load(cpu, load(&a[689]));
-    let F6_1 = L::load(cpu, load(&a[737]));
-    let X6_02 = L::load(cpu, load(&a[570]));
-    let F6_0 = L::load(cpu, load(&a[736]));
-    let X6_00 = L::load(cpu, load(&a[571]));
-    let F5_0 = n2728 + ((-X6_02).madd(F6_1, X6_00 * F6_0));
-    store(&a[752], F5_0.store());
-    let n2729 = L::load(cpu, load(&a[690]));
-    let F6_2 = L::load(cpu, load(&a[738]));
-    let F5_1 = n2729 - F6_2;
-    store(&a[753], F5_1.store());
-    let n2714 = L::load(cpu, load(&a[688]));
-    let F5_2 = n2714 + (X6_00.madd(F6_1, X6_02 * F6_0));
-    store(&a[754], F5_2.store());
-    let n2738 = L::load(cpu, load(&a[691]));
-    let F6_4 = L::load(cpu, load(&a[740]));
-    let F6_3 = L::load(cpu, load(&a[739]));
-    let F5_3 = n2738 + ((-X6_02).madd(F6_4, X6_00 * F6_3));
-    store(&a[755], F5_3.store());
-    let n2739 = L::load(cpu, load(&a[692]));
-    let F6_5 = L::load(cpu, load(&a[741]));
-    let F5_4 = n2739 - F6_5;
-    store(&a[756], F5_4.store());
-    let n2740 = L::load(cpu, load(&a[693]));
-    let F5_5 = n2740 + (X6_00.madd(F6_4, X6_02 * F6_3));
-    store(&a[757], F5_5.store());
-    let s5 = L::load(cpu, load(&a[544]));
-    let kd5 = L::load(cpu, load(&a[177]));
-    let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
+    let X5_02_neg = L::load(cpu, load(&a[537]));
+    let F5_3 = L::load(cpu, load(&a[755]));
+    let F4_t1 = X5_02_neg * F5_3;
+    let X5_00 = L::load(cpu, load(&a[538]));
+    let F5_4 = L::load(cpu, load(&a[756]));
+    let F4_t2 = X5_00 * F5_4;
+    let F4_t3 = X5_00 * F5_3;
+    let F4_t4 = X5_02_neg * F5_4;
+    let n2869 = L::load(cpu, load(&a[673]));
+    let F5_1 = L::load(cpu, load(&a[753]));
+    let F5_0 = L::load(cpu, load(&a[752]));
+    let F4_0 = n2869
+        + ((-L::c(cpu, 0.384))
+            .madd(
+                F4_t2,
+                (-L::c(cpu, 0.384)).madd(F4_t1, (-X5_02_neg).madd(F5_1, X5_00 * F5_0)),
+            ));
+    store(&a[768], F4_0.store());
+    let n2870 = L::load(cpu, load(&a[674]));
+    let F5_2 = L::load(cpu, load(&a[754]));
+    let F4_1 = n2870
+        + ((-L::c(cpu, 0.0825)).madd(F4_t2, (-L::c(cpu, 0.0825)).madd(F4_t1, F5_2)));
+    store(&a[769], F4_1.store());
+    let n2853 = L::load(cpu, load(&a[672]));
+    let F5_5 = L::load(cpu, load(&a[757]));
+    let F4_2 = n2853
+        + ((-L::c(cpu, 0.0825))
+            .madd(
+                F5_5,
+                L::c(cpu, 0.384)
+                    .madd(
+                        F4_t4,
+                        -(L::c(cpu, 0.384)
+                            .madd(F4_t3, X5_00.madd(F5_1, X5_02_neg * F5_0))),
+                    ),
+            ));
+    store(&a[770], F4_2.store());
+    let n2880 = L::load(cpu, load(&a[675]));
+    let F4_3 = n2880 + (F4_t3 - F4_t4);
+    store(&a[771], F4_3.store());
+    let n2881 = L::load(cpu, load(&a[676]));
+    let F4_4 = F5_5 + n2881;
+    store(&a[772], F4_4.store());
+    let n2882 = L::load(cpu, load(&a[677]));
+    let F4_5 = n2882 - (F4_t1 + F4_t2);
+    store(&a[773], F4_5.store());
+    let s4 = L::load(cpu, load(&a[512]));
+    let kd4 = L::load(cpu, load(&a[161]));
+    let tau4 = (-kd4).madd(s4, F4_2);
+    store(&a[384], tau4.store());
 }
-/// Task 17 `down_4`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `down_3`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2421,58 +2431,37 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_02_neg = L::load(cpu, load(&a[537]));
-    let F5_3 = L::load(cpu, load(&a[755]));
-    let F4_t1 = X5_02_neg * F5_3;
-    let X5_00 = L::load(cpu, load(&a[538]));
-    let F5_4 = L::load(cpu, load(&a[756]));
-    let F4_t2 = X5_00 * F5_4;
-    let F4_t3 = X5_00 * F5_3;
-    let F4_t4 = X5_02_neg * F5_4;
-    let n2838 = L::load(cpu, load(&a[673]));
-    let F5_1 = L::load(cpu, load(&a[753]));
-    let F5_0 = L::load(cpu, load(&a[752]));
-    let F4_0 = n2838
-        + ((-L::c(cpu, 0.384))
-            .madd(
-                F4_t2,
-                (-L::c(cpu, 0.384)).madd(F4_t1, (-X5_02_neg).madd(F5_1, X5_00 * F5_0)),
-            ));
-    store(&a[768], F4_0.store());
-    let n2839 = L::load(cpu, load(&a[674]));
-    let F5_2 = L::load(cpu, load(&a[754]));
-    let F4_1 = n2839
-        + ((-L::c(cpu, 0.0825)).madd(F4_t2, (-L::c(cpu, 0.0825)).madd(F4_t1, F5_2)));
-    store(&a[769], F4_1.store());
-    let n2822 = L::load(cpu, load(&a[672]));
-    let F5_5 = L::load(cpu, load(&a[757]));
-    let F4_2 = n2822
-        + ((-L::c(cpu, 0.0825))
-            .madd(
-                F5_5,
-                L::c(cpu, 0.384)
-                    .madd(
-                        F4_t4,
-                        -(L::c(cpu, 0.384)
-                            .madd(F4_t3, X5_00.madd(F5_1, X5_02_neg * F5_0))),
-                    ),
-            ));
-    store(&a[770], F4_2.store());
-    let n2849 = L::load(cpu, load(&a[675]));
-    let F4_3 = n2849 + (F4_t3 - F4_t4);
-    store(&a[771], F4_3.store());
-    let n2850 = L::load(cpu, load(&a[676]));
-    let F4_4 = F5_5 + n2850;
-    store(&a[772], F4_4.store());
-    let n2851 = L::load(cpu, load(&a[677]));
-    let F4_5 = n2851 - (F4_t1 + F4_t2);
-    store(&a[773], F4_5.store());
-    let s4 = L::load(cpu, load(&a[512]));
-    let kd4 = L::load(cpu, load(&a[161]));
-    let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
+    let n3013 = L::load(cpu, load(&a[657]));
+    let F4_1 = L::load(cpu, load(&a[769]));
+    let X4_02 = L::load(cpu, load(&a[497]));
+    let F4_0 = L::load(cpu, load(&a[768]));
+    let X4_00 = L::load(cpu, load(&a[498]));
+    let F3_0 = n3013 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
+    store(&a[784], F3_0.store());
+    let n3014 = L::load(cpu, load(&a[658]));
+    let F4_4 = L::load(cpu, load(&a[772]));
+    let F4_3 = L::load(cpu, load(&a[771]));
+    let F4_2 = L::load(cpu, load(&a[770]));
+    let F3_1 = n3014
+        - (L::c(cpu, 0.0825)
+            .madd(X4_00 * F4_4, L::c(cpu, 0.0825).madd(X4_02 * F4_3, F4_2)));
+    store(&a[785], F3_1.store());
+    let n2997 = L::load(cpu, load(&a[656]));
+    let F4_5 = L::load(cpu, load(&a[773]));
+    let F3_2 = n2997 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
+    store(&a[786], F3_2.store());
+    let n3025 = L::load(cpu, load(&a[659]));
+    let F3_3 = n3025 + ((-X4_02).madd(F4_4, X4_00 * F4_3));
+    store(&a[787], F3_3.store());
+    let n3026 = L::load(cpu, load(&a[660]));
+    let F3_4 = n3026 - F4_5;
+    store(&a[788], F3_4.store());
+    let s3 = L::load(cpu, load(&a[480]));
+    let kd3 = L::load(cpu, load(&a[145]));
+    let tau3 = (-kd3).madd(s3, F3_2);
+    store(&a[368], tau3.store());
 }
-/// Task 18 `down_3`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `down_2`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2487,37 +2476,37 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2974 = L::load(cpu, load(&a[657]));
-    let F4_1 = L::load(cpu, load(&a[769]));
-    let X4_02 = L::load(cpu, load(&a[497]));
-    let F4_0 = L::load(cpu, load(&a[768]));
-    let X4_00 = L::load(cpu, load(&a[498]));
-    let F3_0 = n2974 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
-    store(&a[784], F3_0.store());
-    let n2975 = L::load(cpu, load(&a[658]));
-    let F4_4 = L::load(cpu, load(&a[772]));
-    let F4_3 = L::load(cpu, load(&a[771]));
-    let F4_2 = L::load(cpu, load(&a[770]));
-    let F3_1 = n2975
-        - (L::c(cpu, 0.0825)
-            .madd(X4_00 * F4_4, L::c(cpu, 0.0825).madd(X4_02 * F4_3, F4_2)));
-    store(&a[785], F3_1.store());
-    let n2958 = L::load(cpu, load(&a[656]));
-    let F4_5 = L::load(cpu, load(&a[773]));
-    let F3_2 = n2958 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
-    store(&a[786], F3_2.store());
-    let n2986 = L::load(cpu, load(&a[659]));
-    let F3_3 = n2986 + ((-X4_02).madd(F4_4, X4_00 * F4_3));
-    store(&a[787], F3_3.store());
-    let n2987 = L::load(cpu, load(&a[660]));
-    let F3_4 = n2987 - F4_5;
-    store(&a[788], F3_4.store());
-    let s3 = L::load(cpu, load(&a[480]));
-    let kd3 = L::load(cpu, load(&a[145]));
-    let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
+    let n3143 = L::load(cpu, load(&a[641]));
+    let F3_4 = L::load(cpu, load(&a[788]));
+    let X3_00 = L::load(cpu, load(&a[479]));
+    let F3_3 = L::load(cpu, load(&a[787]));
+    let X3_02 = L::load(cpu, load(&a[478]));
+    let F3_1 = L::load(cpu, load(&a[785]));
+    let F3_0 = L::load(cpu, load(&a[784]));
+    let F2_0 = n3143
+        + ((-L::c(cpu, 0.316))
+            .madd(
+                X3_00 * F3_4,
+                (-L::c(cpu, 0.316)).madd(X3_02 * F3_3, (-X3_02).madd(F3_1, X3_00 * F3_0)),
+            ));
+    store(&a[800], F2_0.store());
+    let n3145 = L::load(cpu, load(&a[642]));
+    let F3_2 = L::load(cpu, load(&a[786]));
+    let F2_1 = n3145 - F3_2;
+    store(&a[801], F2_1.store());
+    let n3130 = L::load(cpu, load(&a[640]));
+    let F2_2 = n3130
+        + ((-L::c(cpu, 0.316))
+            .madd(
+                X3_02 * F3_4,
+                L::c(cpu, 0.316).madd(X3_00 * F3_3, X3_00.madd(F3_1, X3_02 * F3_0)),
+            ));
+    let s2 = L::load(cpu, load(&a[466]));
+    let kd2 = L::load(cpu, load(&a[129]));
+    let tau2 = (-kd2).madd(s2, F2_2);
+    store(&a[352], tau2.store());
 }
-/// Task 19 `down_2`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `down_1`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2532,51 +2521,6 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3097 = L::load(cpu, load(&a[641]));
-    let F3_4 = L::load(cpu, load(&a[788]));
-    let X3_00 = L::load(cpu, load(&a[479]));
-    let F3_3 = L::load(cpu, load(&a[787]));
-    let X3_02 = L::load(cpu, load(&a[478]));
-    let F3_1 = L::load(cpu, load(&a[785]));
-    let F3_0 = L::load(cpu, load(&a[784]));
-    let F2_0 = n3097
-        + ((-L::c(cpu, 0.316))
-            .madd(
-                X3_00 * F3_4,
-                (-L::c(cpu, 0.316)).madd(X3_02 * F3_3, (-X3_02).madd(F3_1, X3_00 * F3_0)),
-            ));
-    store(&a[800], F2_0.store());
-    let n3099 = L::load(cpu, load(&a[642]));
-    let F3_2 = L::load(cpu, load(&a[786]));
-    let F2_1 = n3099 - F3_2;
-    store(&a[801], F2_1.store());
-    let n3084 = L::load(cpu, load(&a[640]));
-    let F2_2 = n3084
-        + ((-L::c(cpu, 0.316))
-            .madd(
-                X3_02 * F3_4,
-                L::c(cpu, 0.316).madd(X3_00 * F3_3, X3_00.madd(F3_1, X3_02 * F3_0)),
-            ));
-    let s2 = L::load(cpu, load(&a[466]));
-    let kd2 = L::load(cpu, load(&a[129]));
-    let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[352], tau2.store());
-}
-/// Task 20 `down_1`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_20_fma(a) };
-    }
-    task_20_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_20_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = L::load(cpu, load(&a[449]));
     let a1_3 = L::load(cpu, load(&a[226]));
     let F2_1 = L::load(cpu, load(&a[801]));
@@ -2594,7 +2538,7 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "panda",
     preset: "links",
-    grain_tasks: 21,
+    grain_tasks: 20,
     op_critical_path: 95,
     dof: 7,
     arena_len: ARENA_LEN,
@@ -2736,21 +2680,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_2",
-            cost: 133,
+            cost: 130,
             preds: &[(0, 2), (1, 11)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 182,
+            cost: 179,
             preds: &[(1, 1), (2, 16)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 207,
+            cost: 204,
             preds: &[(3, 21)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -2760,7 +2704,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_5",
-            cost: 207,
+            cost: 204,
             preds: &[(4, 21)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -2770,7 +2714,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 207,
+            cost: 204,
             preds: &[(4, 2), (5, 19)],
             run: |a, update| task_12(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -2780,8 +2724,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_7",
-            cost: 207,
-            preds: &[(6, 21)],
+            cost: 206,
+            preds: &[(6, 22)],
             run: |a, update| task_13(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -2789,52 +2733,45 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[6],
         },
         TaskSpec {
-            name: "down_7",
-            cost: 2,
-            preds: &[(6, 1), (13, 1)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
             name: "down_6",
             cost: 26,
             preds: &[(5, 3), (12, 6), (13, 6)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_5",
             cost: 20,
-            preds: &[(4, 3), (11, 6), (15, 6)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 3), (11, 6), (14, 6)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_4",
             cost: 34,
-            preds: &[(3, 3), (10, 6), (16, 6)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(3, 3), (10, 6), (15, 6)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_3",
             cost: 24,
-            preds: &[(2, 3), (9, 5), (17, 6)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 3), (9, 5), (16, 6)],
+            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_2",
             cost: 23,
-            preds: &[(1, 3), (8, 3), (18, 5)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 3), (8, 3), (17, 5)],
+            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_1",
             cost: 7,
-            preds: &[(0, 4), (7, 0), (19, 2)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 4), (7, 0), (18, 2)],
+            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],

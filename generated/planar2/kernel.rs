@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 54;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 22;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [76, 50, 3, 4];
+pub const OPS: [u64; 4] = [76, 52, 3, 4];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [5238, 4732, 220, 4];
 /// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -219,16 +219,23 @@ fn law<
     // link 2, downward pass
     arcgen_controller::lane::section_boundary();
     let est = estimates.resolve(&out[2..]);
-    let a2_7 = L::load(cpu, est[16]);
-    let a2_3 = L::load(cpu, est[12]);
     let a2_8 = L::load(cpu, est[17]);
-    let F2_2 = a2_8.madd(f2_8_2, a2_7.madd(f2_7_2, a2_3 * wd2_2));
+    let F2_t1 = a2_8 * f2_5_1_unscaled;
+    let a2_7 = L::load(cpu, est[16]);
     let a2_10 = L::load(cpu, est[19]);
     let F2_3_neg = a2_10
         .madd(f2_8_2, L::c(cpu, 2.0).madd(a2_7 * f2_5_1_unscaled, a2_8 * wd2_2));
-    let F2_4 = a2_10
-        .madd(f2_7_2, (-L::c(cpu, 2.0)).madd(a2_8 * f2_5_1_unscaled, a2_7 * wd2_2));
-    let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
+    let F2_4 = a2_10.madd(f2_7_2, (-L::c(cpu, 2.0)).madd(F2_t1, a2_7 * wd2_2));
+    let a2_3 = L::load(cpu, est[12]);
+    let tau2_t1 = f2_7_2
+        .madd(
+            L::c(cpu, 0.8).madd(a2_10, a2_7),
+            wd2_2
+                .madd(
+                    L::c(cpu, 0.8).madd(a2_7, a2_3),
+                    (-L::c(cpu, 1.6)).madd(F2_t1, a2_8 * f2_8_2),
+                ),
+        );
     let kd2 = L::load(cpu, input[13]);
     let tau2 = (-kd2).madd(s2, tau2_t1);
     out[1] = L::store(tau2);
@@ -237,13 +244,29 @@ fn law<
     let a1_8 = L::load(cpu, est[7]);
     let a1_7 = L::load(cpu, est[6]);
     let a1_3 = L::load(cpu, est[2]);
-    let F1_2 = tau2_t1 + (a1_8.madd(f1_8_2, a1_7.madd(wd1_4, a1_3 * qddr1)));
     let a1_10 = L::load(cpu, est[9]);
-    let F1_4 = (-X2_01).madd(F2_3_neg, X2_00 * F2_4)
-        + (a1_10
-            .madd(wd1_4, (-L::c(cpu, 2.0)).madd(a1_8 * f1_6_0_unscaled, a1_7 * qddr1)));
     let kd1 = L::load(cpu, input[12]);
-    let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
+    let tau1 = (-kd1)
+        .madd(
+            s1,
+            wd1_4
+                .madd(
+                    a1_7 + a1_10,
+                    qddr1
+                        .madd(
+                            a1_3 + a1_7,
+                            (-L::c(cpu, 2.0))
+                                .madd(
+                                    a1_8 * f1_6_0_unscaled,
+                                    a1_8
+                                        .madd(
+                                            f1_8_2,
+                                            X2_00.madd(F2_4, (-X2_01).madd(F2_3_neg, tau2_t1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
     out[0] = L::store(tau1);
 }
 /// `planar2`'s generated law as an `arcgen_controller::law::LawKernel` (running [`step`]): what `arcgen_controller::control::AdaptiveController` runs.

@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 624;
-/// Task 0 `qdr_1..2+w_2`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 640;
+/// Task 0 `qddr_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -22,22 +22,14 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d1 = L::load(cpu, load(&a[4]));
     let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
+    let qd1 = L::load(cpu, load(&a[1]));
     let lambda1 = L::load(cpu, load(&a[32]));
-    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[128], qdr1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[48]));
-    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[129], qdr2.store());
-    let w2_2 = qdr1 + qdr2;
-    store(&a[130], w2_2.store());
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
+    store(&a[128], qddr1.store());
 }
-/// Task 1 `s_1+f_1^1+adot_1^8`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -52,16 +44,14 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qdr1 = L::load(cpu, load(&a[128]));
-    let s1 = qd1 - qdr1;
-    store(&a[144], s1.store());
-    let f1_6_0_unscaled = qdr1 * L::c(cpu, 0.5) * qd1;
-    store(&a[145], f1_6_0_unscaled.store());
-    let n112 = s1 * f1_6_0_unscaled;
-    store(&a[146], n112.store());
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
+    let lambda2 = L::load(cpu, load(&a[48]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[144], qdr2.store());
 }
-/// Task 2 `qddr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `qdr_1+w_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -76,14 +66,17 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[48]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[160], qddr2.store());
+    let qd_d1 = L::load(cpu, load(&a[3]));
+    let q_d1 = L::load(cpu, load(&a[2]));
+    let q1 = L::load(cpu, load(&a[0]));
+    let lambda1 = L::load(cpu, load(&a[32]));
+    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    store(&a[160], qdr1.store());
+    let qdr2 = L::load(cpu, load(&a[144]));
+    let w2_2 = qdr1 + qdr2;
+    store(&a[161], w2_2.store());
 }
-/// Task 3 `qddr_1+wd_2+F_2`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `s_1+f_1^1+adot_1^8`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -98,22 +91,16 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd_d1 = L::load(cpu, load(&a[3]));
     let qd1 = L::load(cpu, load(&a[1]));
-    let lambda1 = L::load(cpu, load(&a[32]));
-    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[176], qddr1.store());
-    let qddr2 = L::load(cpu, load(&a[160]));
-    let wd2_2 = qddr1 + qddr2;
-    store(&a[177], wd2_2.store());
-    let n155 = L::c(cpu, 0.8) * wd2_2;
-    store(&a[178], n155.store());
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let n250 = a2_8 * wd2_2;
-    store(&a[179], n250.store());
+    let qdr1 = L::load(cpu, load(&a[160]));
+    let s1 = qd1 - qdr1;
+    store(&a[176], s1.store());
+    let f1_6_0_unscaled = qdr1 * L::c(cpu, 0.5) * qd1;
+    store(&a[177], f1_6_0_unscaled.store());
+    let n112 = s1 * f1_6_0_unscaled;
+    store(&a[178], n112.store());
 }
-/// Task 4 `X_1`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `qddr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -128,14 +115,14 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = L::load(cpu, load(&a[0]));
-    let sincos_q1 = q1.sin_cos();
-    let X1_01 = sincos_q1.0;
-    store(&a[192], X1_01.store());
-    let X1_00 = sincos_q1.1;
-    store(&a[193], X1_00.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[48]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[192], qddr2.store());
 }
-/// Task 5 `wd_1..2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `X_1`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -150,15 +137,14 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X1_01 = L::load(cpu, load(&a[192]));
-    let wd1_3 = L::c(cpu, 9.81) * X1_01;
-    store(&a[208], wd1_3.store());
-    let qdr2 = L::load(cpu, load(&a[129]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let wd2_t1 = qd1.madd(qdr2, wd1_3);
-    store(&a[209], wd2_t1.store());
+    let q1 = L::load(cpu, load(&a[0]));
+    let sincos_q1 = q1.sin_cos();
+    let X1_01 = sincos_q1.0;
+    store(&a[208], X1_01.store());
+    let X1_00 = sincos_q1.1;
+    store(&a[209], X1_00.store());
 }
-/// Task 6 `wd_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `wd_1..2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -173,12 +159,15 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[176]));
-    let X1_00 = L::load(cpu, load(&a[193]));
-    let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
-    store(&a[224], wd1_4.store());
+    let X1_01 = L::load(cpu, load(&a[208]));
+    let wd1_3 = L::c(cpu, 9.81) * X1_01;
+    store(&a[224], wd1_3.store());
+    let qdr2 = L::load(cpu, load(&a[144]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let wd2_t1 = qd1.madd(qdr2, wd1_3);
+    store(&a[225], wd2_t1.store());
 }
-/// Task 7 `adot_1^3,7`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `wd_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -193,20 +182,12 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[176]));
-    let s1 = L::load(cpu, load(&a[144]));
-    let adot1_3_t1 = qddr1 * s1;
-    let p1_3 = L::load(cpu, load(&a[36]));
-    let adot1_3 = -(p1_3 * adot1_3_t1);
-    store(&a[99], adot1_3.store());
-    let wd1_4 = L::load(cpu, load(&a[224]));
-    let adot1_7_t1 = s1 * wd1_4;
-    store(&a[240], adot1_7_t1.store());
-    let p1_7 = L::load(cpu, load(&a[40]));
-    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
-    store(&a[103], adot1_7.store());
+    let qddr1 = L::load(cpu, load(&a[128]));
+    let X1_00 = L::load(cpu, load(&a[209]));
+    let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
+    store(&a[240], wd1_4.store());
 }
-/// Task 8 `f_1^5,8+F_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `adot_1^3,7`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -221,16 +202,19 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_6_0_unscaled = L::load(cpu, load(&a[145]));
-    let f1_5_1 = L::c(cpu, 2.0) * f1_6_0_unscaled;
-    let wd1_3 = L::load(cpu, load(&a[208]));
-    let f1_8_2 = f1_5_1 - wd1_3;
-    store(&a[256], f1_8_2.store());
-    let a1_8 = L::load(cpu, load(&a[71]));
-    let n311 = a1_8 * f1_6_0_unscaled;
-    store(&a[257], n311.store());
+    let qddr1 = L::load(cpu, load(&a[128]));
+    let s1 = L::load(cpu, load(&a[176]));
+    let adot1_3_t1 = qddr1 * s1;
+    let p1_3 = L::load(cpu, load(&a[36]));
+    let adot1_3 = -(p1_3 * adot1_3_t1);
+    store(&a[99], adot1_3.store());
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let adot1_7_t1 = s1 * wd1_4;
+    store(&a[256], adot1_7_t1.store());
+    let n102 = adot1_3_t1 + adot1_7_t1;
+    store(&a[257], n102.store());
 }
-/// Task 9 `adot_1^8`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `f_1^5,8+F_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -245,14 +229,16 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p1_8 = L::load(cpu, load(&a[41]));
-    let f1_8_2 = L::load(cpu, load(&a[256]));
-    let s1 = L::load(cpu, load(&a[144]));
-    let n112 = L::load(cpu, load(&a[146]));
-    let adot1_8 = p1_8 * ((-s1).madd(f1_8_2, L::c(cpu, 2.0) * n112));
-    store(&a[104], adot1_8.store());
+    let f1_6_0_unscaled = L::load(cpu, load(&a[177]));
+    let f1_5_1 = L::c(cpu, 2.0) * f1_6_0_unscaled;
+    let wd1_3 = L::load(cpu, load(&a[224]));
+    let f1_8_2 = f1_5_1 - wd1_3;
+    store(&a[272], f1_8_2.store());
+    let a1_8 = L::load(cpu, load(&a[71]));
+    let n321 = a1_8 * f1_6_0_unscaled;
+    store(&a[273], n321.store());
 }
-/// Task 10 `adot_1^10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `adot_1^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -267,12 +253,12 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let adot1_7_t1 = L::load(cpu, load(&a[240]));
-    let p1_10 = L::load(cpu, load(&a[43]));
-    let adot1_10 = -(p1_10 * adot1_7_t1);
-    store(&a[106], adot1_10.store());
+    let n102 = L::load(cpu, load(&a[257]));
+    let p1_7 = L::load(cpu, load(&a[40]));
+    let adot1_7 = -(p1_7 * n102);
+    store(&a[103], adot1_7.store());
 }
-/// Task 11 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `adot_1^8`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -287,14 +273,14 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[272], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[273], X2_00.store());
+    let p1_8 = L::load(cpu, load(&a[41]));
+    let f1_8_2 = L::load(cpu, load(&a[272]));
+    let s1 = L::load(cpu, load(&a[176]));
+    let n112 = L::load(cpu, load(&a[178]));
+    let adot1_8 = p1_8 * ((-s1).madd(f1_8_2, L::c(cpu, 2.0) * n112));
+    store(&a[104], adot1_8.store());
 }
-/// Task 12 `v_2+w_2+ebar_2+f_2^1,5`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `adot_1^10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -309,20 +295,12 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v2_2 = qd1 + qd2;
-    let n140 = L::c(cpu, 0.8) * v2_2;
-    store(&a[288], n140.store());
-    let w2_2 = L::load(cpu, load(&a[130]));
-    let n145 = L::c(cpu, 0.8) * w2_2;
-    store(&a[289], n145.store());
-    let ebar2_2 = w2_2 - v2_2;
-    store(&a[290], ebar2_2.store());
-    let f2_5_1_unscaled = w2_2 * L::c(cpu, 0.5) * v2_2;
-    store(&a[291], f2_5_1_unscaled.store());
+    let adot1_7_t1 = L::load(cpu, load(&a[256]));
+    let p1_10 = L::load(cpu, load(&a[43]));
+    let adot1_10 = -(p1_10 * adot1_7_t1);
+    store(&a[106], adot1_10.store());
 }
-/// Task 13 `v_2.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -337,12 +315,14 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01 = L::load(cpu, load(&a[272]));
-    let v2_3 = qd1 * X2_01;
-    store(&a[304], v2_3.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[288], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[289], X2_00.store());
 }
-/// Task 14 `v_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `v_2+w_2+ebar_2+f_2^1,5`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -357,13 +337,20 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n140 = L::load(cpu, load(&a[288]));
-    let X2_00 = L::load(cpu, load(&a[273]));
     let qd1 = L::load(cpu, load(&a[1]));
-    let v2_4 = qd1.madd(X2_00, n140);
-    store(&a[320], v2_4.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v2_2 = qd1 + qd2;
+    let n140 = L::c(cpu, 0.8) * v2_2;
+    store(&a[304], n140.store());
+    let w2_2 = L::load(cpu, load(&a[161]));
+    let n145 = L::c(cpu, 0.8) * w2_2;
+    store(&a[305], n145.store());
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[306], ebar2_2.store());
+    let f2_5_1_unscaled = w2_2 * L::c(cpu, 0.5) * v2_2;
+    store(&a[307], f2_5_1_unscaled.store());
 }
-/// Task 15 `w_2+ebar_2+adot_2^7..8`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `v_2+w_2+ebar_2+f_2^1+…`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -378,25 +365,25 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[128]));
-    let X2_01 = L::load(cpu, load(&a[272]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_01 = L::load(cpu, load(&a[288]));
+    let v2_3 = qd1 * X2_01;
+    let qdr1 = L::load(cpu, load(&a[160]));
     let w2_3 = qdr1 * X2_01;
-    let n145 = L::load(cpu, load(&a[289]));
-    let X2_00 = L::load(cpu, load(&a[273]));
+    let n145 = L::load(cpu, load(&a[305]));
+    let X2_00 = L::load(cpu, load(&a[289]));
     let w2_4 = qdr1.madd(X2_00, n145);
-    let v2_3 = L::load(cpu, load(&a[304]));
+    store(&a[320], w2_4.store());
     let ebar2_3 = w2_3 - v2_3;
-    store(&a[336], ebar2_3.store());
-    let v2_4 = L::load(cpu, load(&a[320]));
-    let ebar2_4 = w2_4 - v2_4;
-    store(&a[337], ebar2_4.store());
-    let f2_5_1_unscaled = L::load(cpu, load(&a[291]));
+    store(&a[321], ebar2_3.store());
+    let w2_2 = L::load(cpu, load(&a[161]));
+    let n179 = w2_2 * L::c(cpu, 0.5) * v2_3;
+    store(&a[322], n179.store());
+    let f2_5_1_unscaled = L::load(cpu, load(&a[307]));
     let n191 = ebar2_3 * f2_5_1_unscaled;
-    store(&a[338], n191.store());
-    let n208 = ebar2_4 * f2_5_1_unscaled;
-    store(&a[339], n208.store());
+    store(&a[323], n191.store());
 }
-/// Task 16 `wd_2.1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `v_2+f_2^1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -411,14 +398,16 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[209]));
-    let X2_00 = L::load(cpu, load(&a[273]));
-    let X2_01 = L::load(cpu, load(&a[272]));
-    let wd1_4 = L::load(cpu, load(&a[224]));
-    let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[352], wd2_3.store());
+    let n140 = L::load(cpu, load(&a[304]));
+    let X2_00 = L::load(cpu, load(&a[289]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let v2_4 = qd1.madd(X2_00, n140);
+    store(&a[336], v2_4.store());
+    let w2_2 = L::load(cpu, load(&a[161]));
+    let n174 = w2_2 * L::c(cpu, 0.5) * v2_4;
+    store(&a[337], n174.store());
 }
-/// Task 17 `wd_2.2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `wd_2+adot_2^3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -433,15 +422,18 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[209]));
-    let X2_01 = L::load(cpu, load(&a[272]));
-    let n155 = L::load(cpu, load(&a[178]));
-    let X2_00 = L::load(cpu, load(&a[273]));
-    let wd1_4 = L::load(cpu, load(&a[224]));
-    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n155));
-    store(&a[368], wd2_4.store());
+    let qddr1 = L::load(cpu, load(&a[128]));
+    let qddr2 = L::load(cpu, load(&a[192]));
+    let wd2_2 = qddr1 + qddr2;
+    store(&a[352], wd2_2.store());
+    let n155 = L::c(cpu, 0.8) * wd2_2;
+    store(&a[353], n155.store());
+    let p2_3 = L::load(cpu, load(&a[52]));
+    let ebar2_2 = L::load(cpu, load(&a[306]));
+    let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
+    store(&a[115], adot2_3.store());
 }
-/// Task 18 `f_2^1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `wd_2.1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -456,12 +448,14 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[130]));
-    let v2_3 = L::load(cpu, load(&a[304]));
-    let n179 = w2_2 * L::c(cpu, 0.5) * v2_3;
-    store(&a[384], n179.store());
+    let wd2_t1 = L::load(cpu, load(&a[225]));
+    let X2_00 = L::load(cpu, load(&a[289]));
+    let X2_01 = L::load(cpu, load(&a[288]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
+    store(&a[368], wd2_3.store());
 }
-/// Task 19 `f_2^1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `wd_2.2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -476,10 +470,13 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[130]));
-    let v2_4 = L::load(cpu, load(&a[320]));
-    let n174 = w2_2 * L::c(cpu, 0.5) * v2_4;
-    store(&a[400], n174.store());
+    let wd2_t1 = L::load(cpu, load(&a[225]));
+    let X2_01 = L::load(cpu, load(&a[288]));
+    let n155 = L::load(cpu, load(&a[353]));
+    let X2_00 = L::load(cpu, load(&a[289]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n155));
+    store(&a[384], wd2_4.store());
 }
 /// Task 20 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
@@ -496,12 +493,12 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_4 = L::load(cpu, load(&a[368]));
-    let n179 = L::load(cpu, load(&a[384]));
+    let wd2_4 = L::load(cpu, load(&a[384]));
+    let n179 = L::load(cpu, load(&a[322]));
     let f2_7_2 = L::c(cpu, 2.0).madd(n179, wd2_4);
-    store(&a[416], f2_7_2.store());
+    store(&a[400], f2_7_2.store());
 }
-/// Task 21 `f_2^8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `f_2^8+F_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -516,12 +513,15 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n174 = L::load(cpu, load(&a[400]));
-    let wd2_3 = L::load(cpu, load(&a[352]));
+    let n174 = L::load(cpu, load(&a[337]));
+    let wd2_3 = L::load(cpu, load(&a[368]));
     let f2_8_2 = L::c(cpu, 2.0).madd(n174, -wd2_3);
-    store(&a[432], f2_8_2.store());
+    store(&a[416], f2_8_2.store());
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let n249 = a2_8 * f2_8_2;
+    store(&a[417], n249.store());
 }
-/// Task 22 `adot_2^7..8,10`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `adot_2^7..8,10+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -536,18 +536,29 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_2 = L::load(cpu, load(&a[290]));
-    let f2_7_2 = L::load(cpu, load(&a[416]));
-    let n190 = ebar2_2 * f2_7_2;
-    store(&a[448], n190.store());
-    let f2_8_2 = L::load(cpu, load(&a[432]));
-    let n204 = ebar2_2 * f2_8_2;
-    store(&a[449], n204.store());
-    let ebar2_4 = L::load(cpu, load(&a[337]));
-    let n231 = ebar2_4 * f2_7_2;
-    store(&a[450], n231.store());
+    let w2_4 = L::load(cpu, load(&a[320]));
+    let v2_4 = L::load(cpu, load(&a[336]));
+    let ebar2_4 = w2_4 - v2_4;
+    let p2_7 = L::load(cpu, load(&a[56]));
+    let wd2_2 = L::load(cpu, load(&a[352]));
+    let n191 = L::load(cpu, load(&a[323]));
+    let f2_7_2 = L::load(cpu, load(&a[400]));
+    let ebar2_2 = L::load(cpu, load(&a[306]));
+    let adot2_7 = p2_7
+        * (wd2_2.madd(ebar2_4, (-L::c(cpu, 2.0)).madd(n191, ebar2_2 * f2_7_2)));
+    store(&a[119], adot2_7.store());
+    let f2_8_2 = L::load(cpu, load(&a[416]));
+    let ebar2_3 = L::load(cpu, load(&a[321]));
+    let n207 = (-wd2_2).madd(ebar2_3, ebar2_2 * f2_8_2);
+    store(&a[432], n207.store());
+    let f2_5_1_unscaled = L::load(cpu, load(&a[307]));
+    let n208 = ebar2_4 * f2_5_1_unscaled;
+    store(&a[433], n208.store());
+    let p2_10 = L::load(cpu, load(&a[59]));
+    let adot2_10 = p2_10 * ((-ebar2_3).madd(f2_8_2, ebar2_4 * f2_7_2));
+    store(&a[122], adot2_10.store());
 }
-/// Task 23 `adot_2^7`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `adot_2^8`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -562,15 +573,13 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_7 = L::load(cpu, load(&a[56]));
-    let ebar2_4 = L::load(cpu, load(&a[337]));
-    let wd2_2 = L::load(cpu, load(&a[177]));
-    let n191 = L::load(cpu, load(&a[338]));
-    let n190 = L::load(cpu, load(&a[448]));
-    let adot2_7 = p2_7 * (wd2_2.madd(ebar2_4, (-L::c(cpu, 2.0)).madd(n191, n190)));
-    store(&a[119], adot2_7.store());
+    let p2_8 = L::load(cpu, load(&a[57]));
+    let n208 = L::load(cpu, load(&a[433]));
+    let n207 = L::load(cpu, load(&a[432]));
+    let adot2_8 = p2_8 * ((-L::c(cpu, 2.0)).madd(n208, n207));
+    store(&a[120], adot2_8.store());
 }
-/// Task 24 `adot_2^8`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `F_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -585,15 +594,15 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_8 = L::load(cpu, load(&a[57]));
-    let n208 = L::load(cpu, load(&a[339]));
-    let ebar2_3 = L::load(cpu, load(&a[336]));
-    let wd2_2 = L::load(cpu, load(&a[177]));
-    let n204 = L::load(cpu, load(&a[449]));
-    let adot2_8 = p2_8 * ((-L::c(cpu, 2.0)).madd(n208, (-wd2_2).madd(ebar2_3, n204)));
-    store(&a[120], adot2_8.store());
+    let a2_7 = L::load(cpu, load(&a[86]));
+    let f2_5_1_unscaled = L::load(cpu, load(&a[307]));
+    let n245 = a2_7 * f2_5_1_unscaled;
+    store(&a[448], n245.store());
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let F2_t1 = a2_8 * f2_5_1_unscaled;
+    store(&a[449], F2_t1.store());
 }
-/// Task 25 `adot_2^10`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `F_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -608,14 +617,15 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_10 = L::load(cpu, load(&a[59]));
-    let f2_8_2 = L::load(cpu, load(&a[432]));
-    let ebar2_3 = L::load(cpu, load(&a[336]));
-    let n231 = L::load(cpu, load(&a[450]));
-    let adot2_10 = p2_10 * ((-ebar2_3).madd(f2_8_2, n231));
-    store(&a[122], adot2_10.store());
+    let a2_7 = L::load(cpu, load(&a[86]));
+    let wd2_2 = L::load(cpu, load(&a[352]));
+    let n247 = a2_7 * wd2_2;
+    store(&a[464], n247.store());
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let n250 = a2_8 * wd2_2;
+    store(&a[465], n250.store());
 }
-/// Task 26 `F_2.1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `F_2.3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -630,16 +640,14 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let f2_5_1_unscaled = L::load(cpu, load(&a[291]));
-    let n252 = a2_8 * f2_5_1_unscaled;
-    store(&a[464], n252.store());
-    let n250 = L::load(cpu, load(&a[179]));
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let n256 = L::c(cpu, 2.0).madd(a2_7 * f2_5_1_unscaled, n250);
-    store(&a[465], n256.store());
+    let n245 = L::load(cpu, load(&a[448]));
+    let n250 = L::load(cpu, load(&a[465]));
+    let f2_8_2 = L::load(cpu, load(&a[416]));
+    let a2_10 = L::load(cpu, load(&a[89]));
+    let F2_3_neg = a2_10.madd(f2_8_2, L::c(cpu, 2.0).madd(n245, n250));
+    store(&a[480], F2_3_neg.store());
 }
-/// Task 27 `adot_2^3+F_2`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `F_2.4`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -654,20 +662,14 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = L::load(cpu, load(&a[52]));
-    let ebar2_2 = L::load(cpu, load(&a[290]));
-    let wd2_2 = L::load(cpu, load(&a[177]));
-    let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
-    store(&a[115], adot2_3.store());
-    let a2_3 = L::load(cpu, load(&a[82]));
-    let n234 = a2_3 * wd2_2;
-    store(&a[480], n234.store());
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let n252 = L::load(cpu, load(&a[464]));
-    let n259 = (-L::c(cpu, 2.0)).madd(n252, a2_7 * wd2_2);
-    store(&a[481], n259.store());
+    let F2_t1 = L::load(cpu, load(&a[449]));
+    let n247 = L::load(cpu, load(&a[464]));
+    let f2_7_2 = L::load(cpu, load(&a[400]));
+    let a2_10 = L::load(cpu, load(&a[89]));
+    let F2_4 = a2_10.madd(f2_7_2, (-L::c(cpu, 2.0)).madd(F2_t1, n247));
+    store(&a[496], F2_4.store());
 }
-/// Task 28 `F_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `tau_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -682,13 +684,12 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n234 = L::load(cpu, load(&a[480]));
-    let f2_7_2 = L::load(cpu, load(&a[416]));
+    let a2_3 = L::load(cpu, load(&a[82]));
     let a2_7 = L::load(cpu, load(&a[86]));
-    let n248 = a2_7.madd(f2_7_2, n234);
-    store(&a[496], n248.store());
+    let n281 = L::c(cpu, 0.8).madd(a2_7, a2_3);
+    store(&a[512], n281.store());
 }
-/// Task 29 `F_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `tau_2.3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -703,13 +704,14 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n256 = L::load(cpu, load(&a[465]));
-    let f2_8_2 = L::load(cpu, load(&a[432]));
-    let a2_10 = L::load(cpu, load(&a[89]));
-    let F2_3_neg = a2_10.madd(f2_8_2, n256);
-    store(&a[512], F2_3_neg.store());
+    let n281 = L::load(cpu, load(&a[512]));
+    let wd2_2 = L::load(cpu, load(&a[352]));
+    let F2_t1 = L::load(cpu, load(&a[449]));
+    let n249 = L::load(cpu, load(&a[417]));
+    let n289 = wd2_2.madd(n281, (-L::c(cpu, 1.6)).madd(F2_t1, n249));
+    store(&a[528], n289.store());
 }
-/// Task 30 `F_2.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `tau_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -724,13 +726,12 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n259 = L::load(cpu, load(&a[481]));
-    let f2_7_2 = L::load(cpu, load(&a[416]));
+    let a2_7 = L::load(cpu, load(&a[86]));
     let a2_10 = L::load(cpu, load(&a[89]));
-    let F2_4 = a2_10.madd(f2_7_2, n259);
-    store(&a[528], F2_4.store());
+    let n284 = L::c(cpu, 0.8).madd(a2_10, a2_7);
+    store(&a[544], n284.store());
 }
-/// Task 31 `F_1.1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `tau_2.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -745,16 +746,13 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a1_7 = L::load(cpu, load(&a[70]));
-    let qddr1 = L::load(cpu, load(&a[176]));
-    let n306 = a1_7 * qddr1;
-    store(&a[544], n306.store());
-    let a1_3 = L::load(cpu, load(&a[66]));
-    let wd1_4 = L::load(cpu, load(&a[224]));
-    let n307 = a1_7.madd(wd1_4, a1_3 * qddr1);
-    store(&a[545], n307.store());
+    let n284 = L::load(cpu, load(&a[544]));
+    let f2_7_2 = L::load(cpu, load(&a[400]));
+    let n289 = L::load(cpu, load(&a[528]));
+    let tau2_t1 = f2_7_2.madd(n284, n289);
+    store(&a[560], tau2_t1.store());
 }
-/// Task 32 `F_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `s_2+tau_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -769,13 +767,15 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n307 = L::load(cpu, load(&a[545]));
-    let f1_8_2 = L::load(cpu, load(&a[256]));
-    let a1_8 = L::load(cpu, load(&a[71]));
-    let n313 = a1_8.madd(f1_8_2, n307);
-    store(&a[560], n313.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[144]));
+    let s2 = qd2 - qdr2;
+    let tau2_t1 = L::load(cpu, load(&a[560]));
+    let kd2 = L::load(cpu, load(&a[49]));
+    let tau2 = (-kd2).madd(s2, tau2_t1);
+    store(&a[112], tau2.store());
 }
-/// Task 33 `F_1..2+tau_2`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `tau_1..2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -790,18 +790,15 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n248 = L::load(cpu, load(&a[496]));
-    let f2_8_2 = L::load(cpu, load(&a[432]));
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let F2_2 = a2_8.madd(f2_8_2, n248);
-    let F2_4 = L::load(cpu, load(&a[528]));
-    let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
-    store(&a[576], tau2_t1.store());
-    let n313 = L::load(cpu, load(&a[560]));
-    let F1_2 = tau2_t1 + n313;
-    store(&a[577], F1_2.store());
+    let F2_4 = L::load(cpu, load(&a[496]));
+    let X2_00 = L::load(cpu, load(&a[289]));
+    let F2_3_neg = L::load(cpu, load(&a[480]));
+    let X2_01 = L::load(cpu, load(&a[288]));
+    let tau2_t1 = L::load(cpu, load(&a[560]));
+    let n359 = X2_00.madd(F2_4, (-X2_01).madd(F2_3_neg, tau2_t1));
+    store(&a[576], n359.store());
 }
-/// Task 34 `s_2+tau_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `F_1+tau_1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -816,15 +813,14 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[129]));
-    let s2 = qd2 - qdr2;
-    let tau2_t1 = L::load(cpu, load(&a[576]));
-    let kd2 = L::load(cpu, load(&a[49]));
-    let tau2 = (-kd2).madd(s2, tau2_t1);
-    store(&a[112], tau2.store());
+    let n359 = L::load(cpu, load(&a[576]));
+    let f1_8_2 = L::load(cpu, load(&a[272]));
+    let a1_8 = L::load(cpu, load(&a[71]));
+    let n321 = L::load(cpu, load(&a[273]));
+    let n361 = (-L::c(cpu, 2.0)).madd(n321, a1_8.madd(f1_8_2, n359));
+    store(&a[592], n361.store());
 }
-/// Task 35 `F_1.3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `tau_1.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -839,14 +835,12 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n311 = L::load(cpu, load(&a[257]));
-    let n306 = L::load(cpu, load(&a[544]));
-    let wd1_4 = L::load(cpu, load(&a[224]));
-    let a1_10 = L::load(cpu, load(&a[73]));
-    let n330 = a1_10.madd(wd1_4, (-L::c(cpu, 2.0)).madd(n311, n306));
-    store(&a[592], n330.store());
+    let a1_3 = L::load(cpu, load(&a[66]));
+    let a1_7 = L::load(cpu, load(&a[70]));
+    let n354 = a1_3 + a1_7;
+    store(&a[608], n354.store());
 }
-/// Task 36 `tau_2+F_1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `tau_1.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -861,15 +855,12 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_3_neg = L::load(cpu, load(&a[512]));
-    let X2_01 = L::load(cpu, load(&a[272]));
-    let F2_4 = L::load(cpu, load(&a[528]));
-    let X2_00 = L::load(cpu, load(&a[273]));
-    let n330 = L::load(cpu, load(&a[592]));
-    let F1_4 = (-X2_01).madd(F2_3_neg, X2_00 * F2_4) + n330;
-    store(&a[608], F1_4.store());
+    let a1_7 = L::load(cpu, load(&a[70]));
+    let a1_10 = L::load(cpu, load(&a[73]));
+    let n356 = a1_7 + a1_10;
+    store(&a[624], n356.store());
 }
-/// Task 37 `tau_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `tau_1.3`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -884,11 +875,14 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F1_4 = L::load(cpu, load(&a[608]));
-    let F1_2 = L::load(cpu, load(&a[577]));
-    let s1 = L::load(cpu, load(&a[144]));
+    let n361 = L::load(cpu, load(&a[592]));
+    let n354 = L::load(cpu, load(&a[608]));
+    let qddr1 = L::load(cpu, load(&a[128]));
+    let n356 = L::load(cpu, load(&a[624]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let s1 = L::load(cpu, load(&a[176]));
     let kd1 = L::load(cpu, load(&a[33]));
-    let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
+    let tau1 = (-kd1).madd(s1, wd1_4.madd(n356, qddr1.madd(n354, n361)));
     store(&a[96], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
@@ -897,7 +891,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "planar2",
     preset: "coarse",
     grain_tasks: 38,
-    op_critical_path: 35,
+    op_critical_path: 45,
     dof: 2,
     arena_len: ARENA_LEN,
     io: &[
@@ -926,268 +920,268 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1..2+w_2",
-            cost: 7,
+            name: "qddr_1",
+            cost: 3,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
+            name: "qdr_2",
+            cost: 3,
+            preds: &[],
+            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qdr_1+w_2",
+            cost: 4,
+            preds: &[(1, 1)],
+            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
             name: "s_1+f_1^1+adot_1^8",
             cost: 4,
-            preds: &[(0, 1)],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1)],
+            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_2",
             cost: 3,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_1+wd_2+F_2",
-            cost: 6,
-            preds: &[(2, 1)],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_1",
             cost: 16,
             preds: &[],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_1..2",
             cost: 3,
-            preds: &[(0, 1), (4, 1)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 1), (5, 1)],
+            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_1",
             cost: 2,
-            preds: &[(3, 1), (4, 1)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 1), (5, 1)],
+            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^3,7",
-            cost: 7,
-            preds: &[(1, 1), (3, 1), (6, 1)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            cost: 5,
+            preds: &[(0, 1), (3, 1), (7, 1)],
+            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_1^5,8+F_1",
             cost: 3,
-            preds: &[(1, 1), (5, 1)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(3, 1), (6, 1)],
+            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_1^7",
+            cost: 2,
+            preds: &[(8, 1)],
+            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^8",
             cost: 4,
-            preds: &[(1, 2), (8, 1)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(3, 2), (9, 1)],
+            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^10",
             cost: 2,
-            preds: &[(7, 1)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(8, 1)],
+            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2",
             cost: 16,
             preds: &[],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2+w_2+ebar_2+f_2^1,5",
             cost: 6,
-            preds: &[(0, 1)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_2.1",
-            cost: 1,
-            preds: &[(11, 1)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_2.2",
-            cost: 2,
-            preds: &[(11, 1), (12, 1)],
+            preds: &[(2, 1)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_2+ebar_2+adot_2^7..8",
-            cost: 7,
-            preds: &[(0, 1), (11, 2), (12, 2), (13, 1), (14, 1)],
+            name: "v_2+w_2+ebar_2+f_2^1+…",
+            cost: 8,
+            preds: &[(2, 2), (13, 2), (14, 2)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_2+f_2^1",
+            cost: 4,
+            preds: &[(2, 1), (13, 1), (14, 1)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_2+adot_2^3",
+            cost: 4,
+            preds: &[(0, 1), (4, 1), (14, 1)],
+            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.1",
             cost: 3,
-            preds: &[(5, 1), (6, 1), (11, 2)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(6, 1), (7, 1), (13, 2)],
+            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.2",
             cost: 4,
-            preds: &[(3, 1), (5, 1), (6, 1), (11, 2)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1.1",
-            cost: 2,
-            preds: &[(0, 1), (13, 1)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1.2",
-            cost: 2,
-            preds: &[(0, 1), (14, 1)],
+            preds: &[(6, 1), (7, 1), (13, 2), (17, 1)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^7",
             cost: 2,
-            preds: &[(17, 1), (18, 1)],
+            preds: &[(15, 1), (19, 1)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^8",
-            cost: 2,
-            preds: &[(16, 1), (19, 1)],
+            name: "f_2^8+F_2",
+            cost: 3,
+            preds: &[(16, 1), (18, 1)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^7..8,10",
-            cost: 3,
-            preds: &[(12, 1), (15, 1), (20, 1), (21, 1)],
+            name: "adot_2^7..8,10+…",
+            cost: 15,
+            preds: &[(14, 2), (15, 3), (16, 1), (17, 1), (20, 1), (21, 1)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^7",
-            cost: 5,
-            preds: &[(3, 1), (15, 2), (22, 1)],
+            name: "adot_2^8",
+            cost: 3,
+            preds: &[(22, 2)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^8",
-            cost: 5,
-            preds: &[(3, 1), (15, 2), (22, 1)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^10",
-            cost: 3,
-            preds: &[(15, 1), (21, 1), (22, 1)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
             name: "F_2.1",
-            cost: 4,
-            preds: &[(3, 1), (12, 1)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^3+F_2",
-            cost: 6,
-            preds: &[(3, 1), (12, 1), (26, 1)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            cost: 2,
+            preds: &[(14, 1)],
+            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.2",
             cost: 2,
-            preds: &[(20, 1), (27, 1)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(17, 1)],
+            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.3",
-            cost: 2,
-            preds: &[(21, 1), (26, 1)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            cost: 4,
+            preds: &[(21, 1), (24, 1), (25, 1)],
+            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.4",
+            cost: 4,
+            preds: &[(20, 1), (24, 1), (25, 1)],
+            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "tau_2.1",
             cost: 2,
-            preds: &[(20, 1), (27, 1)],
+            preds: &[],
+            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "tau_2.3",
+            cost: 4,
+            preds: &[(17, 1), (21, 1), (24, 1), (28, 1)],
+            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "tau_2.2",
+            cost: 2,
+            preds: &[],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1.1",
-            cost: 4,
-            preds: &[(3, 1), (6, 1)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_1.2",
+            name: "tau_2.4",
             cost: 2,
-            preds: &[(8, 1), (31, 1)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_1..2+tau_2",
-            cost: 5,
-            preds: &[(21, 1), (28, 1), (30, 1), (32, 1)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(20, 1), (29, 1), (30, 1)],
+            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "s_2+tau_2",
             cost: 3,
-            preds: &[(0, 1), (33, 1)],
+            preds: &[(1, 1), (31, 1)],
+            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "tau_1..2",
+            cost: 4,
+            preds: &[(13, 2), (26, 1), (27, 1), (31, 1)],
+            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "F_1+tau_1",
+            cost: 4,
+            preds: &[(9, 2), (33, 1)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1.3",
-            cost: 4,
-            preds: &[(6, 1), (8, 1), (31, 1)],
+            name: "tau_1.1",
+            cost: 1,
+            preds: &[],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2+F_1",
-            cost: 4,
-            preds: &[(11, 2), (29, 1), (30, 1), (35, 1)],
+            name: "tau_1.2",
+            cost: 1,
+            preds: &[],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_1",
-            cost: 3,
-            preds: &[(1, 1), (33, 1), (36, 1)],
+            name: "tau_1.3",
+            cost: 6,
+            preds: &[(0, 1), (3, 1), (7, 1), (34, 1), (35, 1), (36, 1)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -438,7 +438,7 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let n140 = L::c(cpu, 0.8) * v2_2;
     store(&a[369], n140.store());
 }
-/// Task 20 `v_2.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `v_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -453,12 +453,13 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let n140 = L::load(cpu, load(&a[369]));
+    let X2_00 = L::load(cpu, load(&a[353]));
     let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01 = L::load(cpu, load(&a[352]));
-    let v2_3 = qd1 * X2_01;
-    store(&a[384], v2_3.store());
+    let v2_4 = qd1.madd(X2_00, n140);
+    store(&a[384], v2_4.store());
 }
-/// Task 21 `v_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `w_2+ebar_2+f_2^1,5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -473,13 +474,16 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n140 = L::load(cpu, load(&a[369]));
-    let X2_00 = L::load(cpu, load(&a[353]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let v2_4 = qd1.madd(X2_00, n140);
-    store(&a[400], v2_4.store());
+    let w2_2 = L::load(cpu, load(&a[193]));
+    let n145 = L::c(cpu, 0.8) * w2_2;
+    store(&a[400], n145.store());
+    let v2_2 = L::load(cpu, load(&a[368]));
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[401], ebar2_2.store());
+    let f2_5_1_unscaled = w2_2 * L::c(cpu, 0.5) * v2_2;
+    store(&a[402], f2_5_1_unscaled.store());
 }
-/// Task 22 `w_2+ebar_2+f_2^1,5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `v_2+w_2+ebar_2`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -494,16 +498,20 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[193]));
-    let n145 = L::c(cpu, 0.8) * w2_2;
-    store(&a[416], n145.store());
-    let v2_2 = L::load(cpu, load(&a[368]));
-    let ebar2_2 = w2_2 - v2_2;
-    store(&a[417], ebar2_2.store());
-    let f2_5_1_unscaled = w2_2 * L::c(cpu, 0.5) * v2_2;
-    store(&a[418], f2_5_1_unscaled.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_01 = L::load(cpu, load(&a[352]));
+    let v2_3 = qd1 * X2_01;
+    store(&a[416], v2_3.store());
+    let qdr1 = L::load(cpu, load(&a[128]));
+    let w2_3 = qdr1 * X2_01;
+    let n145 = L::load(cpu, load(&a[400]));
+    let X2_00 = L::load(cpu, load(&a[353]));
+    let w2_4 = qdr1.madd(X2_00, n145);
+    store(&a[417], w2_4.store());
+    let ebar2_3 = w2_3 - v2_3;
+    store(&a[418], ebar2_3.store());
 }
-/// Task 23 `w_2+ebar_2+adot_2^7..8`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `wd_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -518,25 +526,14 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[128]));
-    let X2_01 = L::load(cpu, load(&a[352]));
-    let w2_3 = qdr1 * X2_01;
-    let n145 = L::load(cpu, load(&a[416]));
-    let X2_00 = L::load(cpu, load(&a[353]));
-    let w2_4 = qdr1.madd(X2_00, n145);
-    let v2_3 = L::load(cpu, load(&a[384]));
-    let ebar2_3 = w2_3 - v2_3;
-    store(&a[432], ebar2_3.store());
-    let v2_4 = L::load(cpu, load(&a[400]));
-    let ebar2_4 = w2_4 - v2_4;
-    store(&a[433], ebar2_4.store());
-    let f2_5_1_unscaled = L::load(cpu, load(&a[418]));
-    let n191 = ebar2_3 * f2_5_1_unscaled;
-    store(&a[434], n191.store());
-    let n208 = ebar2_4 * f2_5_1_unscaled;
-    store(&a[435], n208.store());
+    let qddr1 = L::load(cpu, load(&a[144]));
+    let qddr2 = L::load(cpu, load(&a[176]));
+    let wd2_2 = qddr1 + qddr2;
+    store(&a[432], wd2_2.store());
+    let n155 = L::c(cpu, 0.8) * wd2_2;
+    store(&a[433], n155.store());
 }
-/// Task 24 `wd_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `wd_2.2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -551,14 +548,14 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[144]));
-    let qddr2 = L::load(cpu, load(&a[176]));
-    let wd2_2 = qddr1 + qddr2;
-    store(&a[448], wd2_2.store());
-    let n155 = L::c(cpu, 0.8) * wd2_2;
-    store(&a[449], n155.store());
+    let wd2_t1 = L::load(cpu, load(&a[225]));
+    let X2_00 = L::load(cpu, load(&a[353]));
+    let X2_01 = L::load(cpu, load(&a[352]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
+    store(&a[448], wd2_3.store());
 }
-/// Task 25 `wd_2.2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `wd_2.3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -574,13 +571,14 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let wd2_t1 = L::load(cpu, load(&a[225]));
-    let X2_00 = L::load(cpu, load(&a[353]));
     let X2_01 = L::load(cpu, load(&a[352]));
+    let n155 = L::load(cpu, load(&a[433]));
+    let X2_00 = L::load(cpu, load(&a[353]));
     let wd1_4 = L::load(cpu, load(&a[240]));
-    let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[464], wd2_3.store());
+    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n155));
+    store(&a[464], wd2_4.store());
 }
-/// Task 26 `wd_2.3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `ebar_2+adot_2^8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -595,13 +593,13 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[225]));
-    let X2_01 = L::load(cpu, load(&a[352]));
-    let n155 = L::load(cpu, load(&a[449]));
-    let X2_00 = L::load(cpu, load(&a[353]));
-    let wd1_4 = L::load(cpu, load(&a[240]));
-    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n155));
-    store(&a[480], wd2_4.store());
+    let w2_4 = L::load(cpu, load(&a[417]));
+    let v2_4 = L::load(cpu, load(&a[384]));
+    let ebar2_4 = w2_4 - v2_4;
+    store(&a[480], ebar2_4.store());
+    let f2_5_1_unscaled = L::load(cpu, load(&a[402]));
+    let n208 = ebar2_4 * f2_5_1_unscaled;
+    store(&a[481], n208.store());
 }
 /// Task 27 `f_2^1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
@@ -619,11 +617,11 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let w2_2 = L::load(cpu, load(&a[193]));
-    let v2_3 = L::load(cpu, load(&a[384]));
+    let v2_3 = L::load(cpu, load(&a[416]));
     let n179 = w2_2 * L::c(cpu, 0.5) * v2_3;
     store(&a[496], n179.store());
 }
-/// Task 28 `f_2^1.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `f_2^1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -638,11 +636,12 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_4 = L::load(cpu, load(&a[400]));
-    let n166 = L::c(cpu, 0.5) * v2_4;
-    store(&a[512], n166.store());
+    let w2_2 = L::load(cpu, load(&a[193]));
+    let v2_4 = L::load(cpu, load(&a[384]));
+    let n174 = w2_2 * L::c(cpu, 0.5) * v2_4;
+    store(&a[512], n174.store());
 }
-/// Task 29 `f_2^1.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `adot_2^3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -657,12 +656,13 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[193]));
-    let n166 = L::load(cpu, load(&a[512]));
-    let n174 = w2_2 * n166;
-    store(&a[528], n174.store());
+    let p2_3 = L::load(cpu, load(&a[52]));
+    let ebar2_2 = L::load(cpu, load(&a[401]));
+    let wd2_2 = L::load(cpu, load(&a[432]));
+    let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
+    store(&a[115], adot2_3.store());
 }
-/// Task 30 `adot_2^3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -677,13 +677,12 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = L::load(cpu, load(&a[52]));
-    let ebar2_2 = L::load(cpu, load(&a[417]));
-    let wd2_2 = L::load(cpu, load(&a[448]));
-    let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
-    store(&a[115], adot2_3.store());
+    let wd2_4 = L::load(cpu, load(&a[464]));
+    let n179 = L::load(cpu, load(&a[496]));
+    let f2_7_2 = L::c(cpu, 2.0).madd(n179, wd2_4);
+    store(&a[528], f2_7_2.store());
 }
-/// Task 31 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `adot_2^7+F_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -698,10 +697,13 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_4 = L::load(cpu, load(&a[480]));
-    let n179 = L::load(cpu, load(&a[496]));
-    let f2_7_2 = L::c(cpu, 2.0).madd(n179, wd2_4);
-    store(&a[544], f2_7_2.store());
+    let ebar2_3 = L::load(cpu, load(&a[418]));
+    let f2_5_1_unscaled = L::load(cpu, load(&a[402]));
+    let n191 = ebar2_3 * f2_5_1_unscaled;
+    store(&a[544], n191.store());
+    let a2_7 = L::load(cpu, load(&a[86]));
+    let n245 = a2_7 * f2_5_1_unscaled;
+    store(&a[545], n245.store());
 }
 /// Task 32 `f_2^8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
@@ -718,8 +720,8 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n174 = L::load(cpu, load(&a[528]));
-    let wd2_3 = L::load(cpu, load(&a[464]));
+    let n174 = L::load(cpu, load(&a[512]));
+    let wd2_3 = L::load(cpu, load(&a[448]));
     let f2_8_2 = L::c(cpu, 2.0).madd(n174, -wd2_3);
     store(&a[560], f2_8_2.store());
 }
@@ -738,8 +740,8 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_2 = L::load(cpu, load(&a[417]));
-    let f2_7_2 = L::load(cpu, load(&a[544]));
+    let ebar2_2 = L::load(cpu, load(&a[401]));
+    let f2_7_2 = L::load(cpu, load(&a[528]));
     let n190 = ebar2_2 * f2_7_2;
     store(&a[576], n190.store());
     let f2_8_2 = L::load(cpu, load(&a[560]));
@@ -762,7 +764,7 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let n190 = L::load(cpu, load(&a[576]));
-    let n191 = L::load(cpu, load(&a[434]));
+    let n191 = L::load(cpu, load(&a[544]));
     let n194 = (-L::c(cpu, 2.0)).madd(n191, n190);
     store(&a[592], n194.store());
 }
@@ -782,8 +784,8 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let n194 = L::load(cpu, load(&a[592]));
-    let ebar2_4 = L::load(cpu, load(&a[433]));
-    let wd2_2 = L::load(cpu, load(&a[448]));
+    let ebar2_4 = L::load(cpu, load(&a[480]));
+    let wd2_2 = L::load(cpu, load(&a[432]));
     let n196 = wd2_2.madd(ebar2_4, n194);
     store(&a[608], n196.store());
 }
@@ -823,8 +825,8 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let n204 = L::load(cpu, load(&a[577]));
-    let ebar2_3 = L::load(cpu, load(&a[432]));
-    let wd2_2 = L::load(cpu, load(&a[448]));
+    let ebar2_3 = L::load(cpu, load(&a[418]));
+    let wd2_2 = L::load(cpu, load(&a[432]));
     let n207 = (-wd2_2).madd(ebar2_3, n204);
     store(&a[624], n207.store());
 }
@@ -844,7 +846,7 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let n207 = L::load(cpu, load(&a[624]));
-    let n208 = L::load(cpu, load(&a[435]));
+    let n208 = L::load(cpu, load(&a[481]));
     let n211 = (-L::c(cpu, 2.0)).madd(n208, n207);
     store(&a[640], n211.store());
 }
@@ -883,8 +885,8 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_4 = L::load(cpu, load(&a[433]));
-    let f2_7_2 = L::load(cpu, load(&a[544]));
+    let ebar2_4 = L::load(cpu, load(&a[480]));
+    let f2_7_2 = L::load(cpu, load(&a[528]));
     let n231 = ebar2_4 * f2_7_2;
     store(&a[656], n231.store());
 }
@@ -905,7 +907,7 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let n231 = L::load(cpu, load(&a[656]));
     let f2_8_2 = L::load(cpu, load(&a[560]));
-    let ebar2_3 = L::load(cpu, load(&a[432]));
+    let ebar2_3 = L::load(cpu, load(&a[418]));
     let n232 = (-ebar2_3).madd(f2_8_2, n231);
     store(&a[672], n232.store());
 }
@@ -944,15 +946,15 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_3 = L::load(cpu, load(&a[82]));
-    let wd2_2 = L::load(cpu, load(&a[448]));
-    let n234 = a2_3 * wd2_2;
-    store(&a[688], n234.store());
     let a2_7 = L::load(cpu, load(&a[86]));
+    let wd2_2 = L::load(cpu, load(&a[432]));
     let n247 = a2_7 * wd2_2;
-    store(&a[689], n247.store());
+    store(&a[688], n247.store());
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let n250 = a2_8 * wd2_2;
+    store(&a[689], n250.store());
 }
-/// Task 44 `F_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `F_2.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -967,13 +969,12 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n234 = L::load(cpu, load(&a[688]));
-    let f2_7_2 = L::load(cpu, load(&a[544]));
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let n248 = a2_7.madd(f2_7_2, n234);
-    store(&a[704], n248.store());
+    let a2_8 = L::load(cpu, load(&a[87]));
+    let f2_8_2 = L::load(cpu, load(&a[560]));
+    let n249 = a2_8 * f2_8_2;
+    store(&a[704], n249.store());
 }
-/// Task 45 `F_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `F_2.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -988,15 +989,12 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let f2_5_1_unscaled = L::load(cpu, load(&a[418]));
-    let n245 = a2_7 * f2_5_1_unscaled;
-    store(&a[720], n245.store());
     let a2_8 = L::load(cpu, load(&a[87]));
-    let n252 = a2_8 * f2_5_1_unscaled;
-    store(&a[721], n252.store());
+    let f2_5_1_unscaled = L::load(cpu, load(&a[402]));
+    let F2_t1 = a2_8 * f2_5_1_unscaled;
+    store(&a[720], F2_t1.store());
 }
-/// Task 46 `F_2.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `F_2.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1011,13 +1009,12 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n248 = L::load(cpu, load(&a[704]));
-    let f2_8_2 = L::load(cpu, load(&a[560]));
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let F2_2 = a2_8.madd(f2_8_2, n248);
-    store(&a[736], F2_2.store());
+    let n250 = L::load(cpu, load(&a[689]));
+    let n245 = L::load(cpu, load(&a[545]));
+    let n256 = L::c(cpu, 2.0).madd(n245, n250);
+    store(&a[736], n256.store());
 }
-/// Task 47 `F_2.4`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `F_2.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1032,10 +1029,10 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let wd2_2 = L::load(cpu, load(&a[448]));
-    let n250 = a2_8 * wd2_2;
-    store(&a[752], n250.store());
+    let n247 = L::load(cpu, load(&a[688]));
+    let F2_t1 = L::load(cpu, load(&a[720]));
+    let n259 = (-L::c(cpu, 2.0)).madd(F2_t1, n247);
+    store(&a[752], n259.store());
 }
 /// Task 48 `F_2.6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
@@ -1052,10 +1049,11 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n250 = L::load(cpu, load(&a[752]));
-    let n245 = L::load(cpu, load(&a[720]));
-    let n256 = L::c(cpu, 2.0).madd(n245, n250);
-    store(&a[768], n256.store());
+    let n256 = L::load(cpu, load(&a[736]));
+    let f2_8_2 = L::load(cpu, load(&a[560]));
+    let a2_10 = L::load(cpu, load(&a[89]));
+    let F2_3_neg = a2_10.madd(f2_8_2, n256);
+    store(&a[768], F2_3_neg.store());
 }
 /// Task 49 `F_2.7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
@@ -1072,12 +1070,13 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n247 = L::load(cpu, load(&a[689]));
-    let n252 = L::load(cpu, load(&a[721]));
-    let n259 = (-L::c(cpu, 2.0)).madd(n252, n247);
-    store(&a[784], n259.store());
+    let n259 = L::load(cpu, load(&a[752]));
+    let f2_7_2 = L::load(cpu, load(&a[528]));
+    let a2_10 = L::load(cpu, load(&a[89]));
+    let F2_4 = a2_10.madd(f2_7_2, n259);
+    store(&a[784], F2_4.store());
 }
-/// Task 50 `F_2.8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `tau_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1092,13 +1091,12 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n256 = L::load(cpu, load(&a[768]));
-    let f2_8_2 = L::load(cpu, load(&a[560]));
-    let a2_10 = L::load(cpu, load(&a[89]));
-    let F2_3_neg = a2_10.madd(f2_8_2, n256);
-    store(&a[800], F2_3_neg.store());
+    let a2_3 = L::load(cpu, load(&a[82]));
+    let a2_7 = L::load(cpu, load(&a[86]));
+    let n281 = L::c(cpu, 0.8).madd(a2_7, a2_3);
+    store(&a[800], n281.store());
 }
-/// Task 51 `F_2+tau_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `tau_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1113,16 +1111,12 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n259 = L::load(cpu, load(&a[784]));
-    let f2_7_2 = L::load(cpu, load(&a[544]));
+    let a2_7 = L::load(cpu, load(&a[86]));
     let a2_10 = L::load(cpu, load(&a[89]));
-    let F2_4 = a2_10.madd(f2_7_2, n259);
-    store(&a[816], F2_4.store());
-    let X2_00 = L::load(cpu, load(&a[353]));
-    let n289 = X2_00 * F2_4;
-    store(&a[817], n289.store());
+    let n284 = L::c(cpu, 0.8).madd(a2_10, a2_7);
+    store(&a[816], n284.store());
 }
-/// Task 52 `tau_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `tau_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1137,12 +1131,12 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_2 = L::load(cpu, load(&a[736]));
-    let F2_4 = L::load(cpu, load(&a[816]));
-    let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
-    store(&a[832], tau2_t1.store());
+    let n249 = L::load(cpu, load(&a[704]));
+    let F2_t1 = L::load(cpu, load(&a[720]));
+    let n288 = (-L::c(cpu, 1.6)).madd(F2_t1, n249);
+    store(&a[832], n288.store());
 }
-/// Task 53 `tau_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `tau_2.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1157,13 +1151,13 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n289 = L::load(cpu, load(&a[817]));
-    let F2_3_neg = L::load(cpu, load(&a[800]));
-    let X2_01 = L::load(cpu, load(&a[352]));
-    let n290 = (-X2_01).madd(F2_3_neg, n289);
-    store(&a[848], n290.store());
+    let n281 = L::load(cpu, load(&a[800]));
+    let wd2_2 = L::load(cpu, load(&a[432]));
+    let n288 = L::load(cpu, load(&a[832]));
+    let n289 = wd2_2.madd(n281, n288);
+    store(&a[848], n289.store());
 }
-/// Task 54 `tau_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `tau_2.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1178,13 +1172,13 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = L::load(cpu, load(&a[832]));
-    let s2 = L::load(cpu, load(&a[192]));
-    let kd2 = L::load(cpu, load(&a[49]));
-    let tau2 = (-kd2).madd(s2, tau2_t1);
-    store(&a[112], tau2.store());
+    let n284 = L::load(cpu, load(&a[816]));
+    let f2_7_2 = L::load(cpu, load(&a[528]));
+    let n289 = L::load(cpu, load(&a[848]));
+    let tau2_t1 = f2_7_2.madd(n284, n289);
+    store(&a[864], tau2_t1.store());
 }
-/// Task 55 `F_1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `tau_1..2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1199,15 +1193,15 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a1_3 = L::load(cpu, load(&a[66]));
-    let qddr1 = L::load(cpu, load(&a[144]));
-    let n293 = a1_3 * qddr1;
-    store(&a[864], n293.store());
-    let a1_7 = L::load(cpu, load(&a[70]));
-    let n306 = a1_7 * qddr1;
-    store(&a[865], n306.store());
+    let F2_4 = L::load(cpu, load(&a[784]));
+    let X2_00 = L::load(cpu, load(&a[353]));
+    let F2_3_neg = L::load(cpu, load(&a[768]));
+    let X2_01 = L::load(cpu, load(&a[352]));
+    let tau2_t1 = L::load(cpu, load(&a[864]));
+    let n359 = X2_00.madd(F2_4, (-X2_01).madd(F2_3_neg, tau2_t1));
+    store(&a[880], n359.store());
 }
-/// Task 56 `F_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `tau_2.6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1222,13 +1216,13 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n293 = L::load(cpu, load(&a[864]));
-    let wd1_4 = L::load(cpu, load(&a[240]));
-    let a1_7 = L::load(cpu, load(&a[70]));
-    let n307 = a1_7.madd(wd1_4, n293);
-    store(&a[880], n307.store());
+    let tau2_t1 = L::load(cpu, load(&a[864]));
+    let s2 = L::load(cpu, load(&a[192]));
+    let kd2 = L::load(cpu, load(&a[49]));
+    let tau2 = (-kd2).madd(s2, tau2_t1);
+    store(&a[112], tau2.store());
 }
-/// Task 57 `F_1.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `F_1+tau_1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1243,13 +1237,13 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n307 = L::load(cpu, load(&a[880]));
     let f1_8_2 = L::load(cpu, load(&a[304]));
     let a1_8 = L::load(cpu, load(&a[71]));
-    let n313 = a1_8.madd(f1_8_2, n307);
-    store(&a[896], n313.store());
+    let n359 = L::load(cpu, load(&a[880]));
+    let n360 = a1_8.madd(f1_8_2, n359);
+    store(&a[896], n360.store());
 }
-/// Task 58 `F_1.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `F_1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1266,10 +1260,10 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let a1_8 = L::load(cpu, load(&a[71]));
     let f1_6_0_unscaled = L::load(cpu, load(&a[273]));
-    let n311 = a1_8 * f1_6_0_unscaled;
-    store(&a[912], n311.store());
+    let n321 = a1_8 * f1_6_0_unscaled;
+    store(&a[912], n321.store());
 }
-/// Task 59 `F_1.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `F_1+tau_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1284,12 +1278,12 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n306 = L::load(cpu, load(&a[865]));
-    let n311 = L::load(cpu, load(&a[912]));
-    let n318 = (-L::c(cpu, 2.0)).madd(n311, n306);
-    store(&a[928], n318.store());
+    let n360 = L::load(cpu, load(&a[896]));
+    let n321 = L::load(cpu, load(&a[912]));
+    let n361 = (-L::c(cpu, 2.0)).madd(n321, n360);
+    store(&a[928], n361.store());
 }
-/// Task 60 `F_1.6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `tau_1.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1304,13 +1298,12 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n318 = L::load(cpu, load(&a[928]));
-    let wd1_4 = L::load(cpu, load(&a[240]));
-    let a1_10 = L::load(cpu, load(&a[73]));
-    let n330 = a1_10.madd(wd1_4, n318);
-    store(&a[944], n330.store());
+    let a1_3 = L::load(cpu, load(&a[66]));
+    let a1_7 = L::load(cpu, load(&a[70]));
+    let n354 = a1_3 + a1_7;
+    store(&a[944], n354.store());
 }
-/// Task 61 `F_1.7`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `tau_1.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1325,12 +1318,13 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = L::load(cpu, load(&a[832]));
-    let n313 = L::load(cpu, load(&a[896]));
-    let F1_2 = tau2_t1 + n313;
-    store(&a[960], F1_2.store());
+    let n354 = L::load(cpu, load(&a[944]));
+    let qddr1 = L::load(cpu, load(&a[144]));
+    let n361 = L::load(cpu, load(&a[928]));
+    let n362 = qddr1.madd(n354, n361);
+    store(&a[960], n362.store());
 }
-/// Task 62 `F_1.8`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `tau_1.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1345,12 +1339,12 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n290 = L::load(cpu, load(&a[848]));
-    let n330 = L::load(cpu, load(&a[944]));
-    let F1_4 = n290 + n330;
-    store(&a[976], F1_4.store());
+    let a1_7 = L::load(cpu, load(&a[70]));
+    let a1_10 = L::load(cpu, load(&a[73]));
+    let n356 = a1_7 + a1_10;
+    store(&a[976], n356.store());
 }
-/// Task 63 `tau_1.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `tau_1.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1365,12 +1359,13 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F1_2 = L::load(cpu, load(&a[960]));
-    let F1_4 = L::load(cpu, load(&a[976]));
-    let n344 = F1_2 + F1_4;
-    store(&a[992], n344.store());
+    let n356 = L::load(cpu, load(&a[976]));
+    let wd1_4 = L::load(cpu, load(&a[240]));
+    let n362 = L::load(cpu, load(&a[960]));
+    let n363 = wd1_4.madd(n356, n362);
+    store(&a[992], n363.store());
 }
-/// Task 64 `tau_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `tau_1.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1385,10 +1380,10 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n344 = L::load(cpu, load(&a[992]));
+    let n363 = L::load(cpu, load(&a[992]));
     let s1 = L::load(cpu, load(&a[272]));
     let kd1 = L::load(cpu, load(&a[33]));
-    let tau1 = (-kd1).madd(s1, n344);
+    let tau1 = (-kd1).madd(s1, n363);
     store(&a[96], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
@@ -1397,7 +1392,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "planar2",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 35,
+    op_critical_path: 45,
     dof: 2,
     arena_len: ARENA_LEN,
     io: &[
@@ -1567,113 +1562,113 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "v_2.2",
-            cost: 1,
-            preds: &[(18, 1)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_2.3",
             cost: 2,
             preds: &[(18, 1), (19, 1)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_2+ebar_2+f_2^1,5",
             cost: 4,
             preds: &[(4, 1), (19, 1)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_2+ebar_2+adot_2^7..8",
-            cost: 7,
-            preds: &[(0, 1), (18, 2), (20, 1), (21, 1), (22, 2)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            name: "v_2+w_2+ebar_2",
+            cost: 5,
+            preds: &[(0, 1), (18, 2), (21, 1)],
+            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.1",
             cost: 2,
             preds: &[(1, 1), (3, 1)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.2",
             cost: 3,
             preds: &[(6, 1), (7, 1), (18, 2)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.3",
             cost: 4,
-            preds: &[(6, 1), (7, 1), (18, 2), (24, 1)],
+            preds: &[(6, 1), (7, 1), (18, 2), (23, 1)],
+            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "ebar_2+adot_2^8",
+            cost: 2,
+            preds: &[(20, 1), (21, 1), (22, 1)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1.1",
             cost: 2,
-            preds: &[(4, 1), (20, 1)],
+            preds: &[(4, 1), (22, 1)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1.2",
-            cost: 1,
-            preds: &[(21, 1)],
+            cost: 2,
+            preds: &[(4, 1), (20, 1)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1.3",
-            cost: 1,
-            preds: &[(4, 1), (28, 1)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^3",
             cost: 2,
-            preds: &[(22, 1), (24, 1)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(21, 1), (23, 1)],
+            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^7",
             cost: 2,
-            preds: &[(26, 1), (27, 1)],
+            preds: &[(25, 1), (27, 1)],
+            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^7+F_2",
+            cost: 2,
+            preds: &[(21, 1), (22, 1)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^8",
             cost: 2,
-            preds: &[(25, 1), (29, 1)],
+            preds: &[(24, 1), (28, 1)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7..8",
             cost: 2,
-            preds: &[(22, 1), (31, 1), (32, 1)],
+            preds: &[(21, 1), (30, 1), (32, 1)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7.1",
             cost: 2,
-            preds: &[(23, 1), (33, 1)],
+            preds: &[(31, 1), (33, 1)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7.2",
             cost: 2,
-            preds: &[(23, 1), (24, 1), (34, 1)],
+            preds: &[(23, 1), (26, 1), (34, 1)],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -1687,14 +1682,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "adot_2^8.1",
             cost: 2,
-            preds: &[(23, 1), (24, 1), (33, 1)],
+            preds: &[(22, 1), (23, 1), (33, 1)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^8.2",
             cost: 2,
-            preds: &[(23, 1), (37, 1)],
+            preds: &[(26, 1), (37, 1)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -1708,14 +1703,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "adot_2^10.1",
             cost: 1,
-            preds: &[(23, 1), (31, 1)],
+            preds: &[(26, 1), (30, 1)],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^10.2",
             cost: 2,
-            preds: &[(23, 1), (32, 1), (40, 1)],
+            preds: &[(22, 1), (32, 1), (40, 1)],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
@@ -1729,152 +1724,152 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "F_2.1",
             cost: 2,
-            preds: &[(24, 1)],
+            preds: &[(23, 1)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2.3",
-            cost: 2,
-            preds: &[(31, 1), (43, 1)],
+            name: "F_2.2",
+            cost: 1,
+            preds: &[(32, 1)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2.2",
-            cost: 2,
-            preds: &[(22, 1)],
+            name: "F_2.3",
+            cost: 1,
+            preds: &[(21, 1)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "F_2.4",
+            cost: 2,
+            preds: &[(31, 1), (43, 1)],
+            run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.5",
             cost: 2,
-            preds: &[(32, 1), (44, 1)],
-            run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_2.4",
-            cost: 1,
-            preds: &[(24, 1)],
+            preds: &[(43, 1), (45, 1)],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.6",
             cost: 2,
-            preds: &[(45, 1), (47, 1)],
+            preds: &[(32, 1), (46, 1)],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.7",
             cost: 2,
-            preds: &[(43, 1), (45, 1)],
+            preds: &[(30, 1), (47, 1)],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_2.8",
-            cost: 2,
-            preds: &[(32, 1), (48, 1)],
-            run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_2+tau_2",
-            cost: 3,
-            preds: &[(18, 1), (31, 1), (49, 1)],
-            run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.1",
             cost: 2,
-            preds: &[(46, 1), (51, 1)],
-            run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[],
+            run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.2",
             cost: 2,
-            preds: &[(18, 1), (50, 1), (51, 1)],
-            run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[],
+            run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.3",
             cost: 2,
-            preds: &[(4, 1), (52, 1)],
+            preds: &[(44, 1), (45, 1)],
+            run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "tau_2.4",
+            cost: 2,
+            preds: &[(23, 1), (50, 1), (52, 1)],
+            run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "tau_2.5",
+            cost: 2,
+            preds: &[(30, 1), (51, 1), (53, 1)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1.1",
-            cost: 2,
-            preds: &[(1, 1)],
+            name: "tau_1..2",
+            cost: 4,
+            preds: &[(18, 2), (48, 1), (49, 1), (54, 1)],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1.2",
+            name: "tau_2.6",
             cost: 2,
-            preds: &[(7, 1), (55, 1)],
+            preds: &[(4, 1), (54, 1)],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1.4",
+            name: "F_1+tau_1.1",
             cost: 2,
-            preds: &[(12, 1), (56, 1)],
+            preds: &[(12, 1), (55, 1)],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1.3",
+            name: "F_1",
             cost: 1,
             preds: &[(9, 1)],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1.5",
+            name: "F_1+tau_1.2",
             cost: 2,
-            preds: &[(55, 1), (58, 1)],
+            preds: &[(57, 1), (58, 1)],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_1.6",
-            cost: 2,
-            preds: &[(7, 1), (59, 1)],
-            run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_1.7",
-            cost: 1,
-            preds: &[(52, 1), (57, 1)],
-            run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_1.8",
-            cost: 1,
-            preds: &[(53, 1), (60, 1)],
-            run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.1",
             cost: 1,
-            preds: &[(61, 1), (62, 1)],
-            run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[],
+            run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "tau_1.3",
+            cost: 2,
+            preds: &[(1, 1), (59, 1), (60, 1)],
+            run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.2",
+            cost: 1,
+            preds: &[],
+            run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "tau_1.4",
+            cost: 2,
+            preds: &[(7, 1), (61, 1), (62, 1)],
+            run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "tau_1.5",
             cost: 2,
             preds: &[(9, 1), (63, 1)],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),

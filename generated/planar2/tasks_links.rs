@@ -6,7 +6,7 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 208;
+pub const ARENA_LEN: usize = 192;
 /// Task 0 `up_1`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -104,7 +104,7 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let ebar2_4 = w2_4 - v2_4;
     store(&a[154], ebar2_4.store());
 }
-/// Task 2 `cols_1`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 2 `cols_1`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -140,6 +140,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     store(&a[103], adot1_7.store());
     let wd1_3 = L::load(cpu, load(&a[131]));
     let f1_8_2 = f1_5_1 - wd1_3;
+    store(&a[160], f1_8_2.store());
     let p1_8 = L::load(cpu, load(&a[41]));
     let adot1_8 = p1_8 * ((-s1).madd(f1_8_2, L::c(cpu, 2.0) * (s1 * f1_6_0_unscaled)));
     store(&a[104], adot1_8.store());
@@ -165,17 +166,18 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a1_7 = L::load(cpu, load(&a[70]));
-    let a1_3 = L::load(cpu, load(&a[66]));
     let a1_8 = L::load(cpu, load(&a[71]));
-    let n313 = a1_8.madd(f1_8_2, a1_7.madd(wd1_4, a1_3 * qddr1));
-    store(&a[160], n313.store());
+    let n321 = a1_8 * f1_6_0_unscaled;
+    store(&a[161], n321.store());
+    let a1_3 = L::load(cpu, load(&a[66]));
+    let a1_7 = L::load(cpu, load(&a[70]));
+    let n354 = a1_3 + a1_7;
+    store(&a[162], n354.store());
     let a1_10 = L::load(cpu, load(&a[73]));
-    let n330 = a1_10
-        .madd(wd1_4, (-L::c(cpu, 2.0)).madd(a1_8 * f1_6_0_unscaled, a1_7 * qddr1));
-    store(&a[161], n330.store());
+    let n356 = a1_7 + a1_10;
+    store(&a[163], n356.store());
 }
-/// Task 3 `cols_2`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 3 `cols_2`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -245,20 +247,32 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let a2_3 = L::load(cpu, load(&a[82]));
     let a2_8 = L::load(cpu, load(&a[87]));
-    let F2_2 = a2_8.madd(f2_8_2, a2_7.madd(f2_7_2, a2_3 * wd2_2));
-    store(&a[176], F2_2.store());
+    let F2_t1 = a2_8 * f2_5_1_unscaled;
+    let a2_7 = L::load(cpu, load(&a[86]));
     let a2_10 = L::load(cpu, load(&a[89]));
     let F2_3_neg = a2_10
         .madd(f2_8_2, L::c(cpu, 2.0).madd(a2_7 * f2_5_1_unscaled, a2_8 * wd2_2));
-    store(&a[177], F2_3_neg.store());
-    let F2_4 = a2_10
-        .madd(f2_7_2, (-L::c(cpu, 2.0)).madd(a2_8 * f2_5_1_unscaled, a2_7 * wd2_2));
-    store(&a[178], F2_4.store());
+    store(&a[176], F2_3_neg.store());
+    let F2_4 = a2_10.madd(f2_7_2, (-L::c(cpu, 2.0)).madd(F2_t1, a2_7 * wd2_2));
+    store(&a[177], F2_4.store());
+    let a2_3 = L::load(cpu, load(&a[82]));
+    let tau2_t1 = f2_7_2
+        .madd(
+            L::c(cpu, 0.8).madd(a2_10, a2_7),
+            wd2_2
+                .madd(
+                    L::c(cpu, 0.8).madd(a2_7, a2_3),
+                    (-L::c(cpu, 1.6)).madd(F2_t1, a2_8 * f2_8_2),
+                ),
+        );
+    store(&a[178], tau2_t1.store());
+    let s2 = L::load(cpu, load(&a[144]));
+    let kd2 = L::load(cpu, load(&a[49]));
+    let tau2 = (-kd2).madd(s2, tau2_t1);
+    store(&a[112], tau2.store());
 }
-/// Task 4 `down_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `down_1`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -273,42 +287,41 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_2 = L::load(cpu, load(&a[176]));
-    let F2_4 = L::load(cpu, load(&a[178]));
-    let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
-    store(&a[192], tau2_t1.store());
-    let s2 = L::load(cpu, load(&a[144]));
-    let kd2 = L::load(cpu, load(&a[49]));
-    let tau2 = (-kd2).madd(s2, tau2_t1);
-    store(&a[112], tau2.store());
-}
-/// Task 5 `down_1`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_5_fma(a) };
-    }
-    task_5_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_5_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = L::load(cpu, load(&a[192]));
-    let n313 = L::load(cpu, load(&a[160]));
-    let F1_2 = tau2_t1 + n313;
-    let F2_3_neg = L::load(cpu, load(&a[177]));
+    let n321 = L::load(cpu, load(&a[161]));
+    let F2_3_neg = L::load(cpu, load(&a[176]));
     let X2_01 = L::load(cpu, load(&a[133]));
-    let F2_4 = L::load(cpu, load(&a[178]));
+    let tau2_t1 = L::load(cpu, load(&a[178]));
+    let F2_4 = L::load(cpu, load(&a[177]));
     let X2_00 = L::load(cpu, load(&a[134]));
-    let n330 = L::load(cpu, load(&a[161]));
-    let F1_4 = (-X2_01).madd(F2_3_neg, X2_00 * F2_4) + n330;
+    let f1_8_2 = L::load(cpu, load(&a[160]));
+    let a1_8 = L::load(cpu, load(&a[71]));
+    let n354 = L::load(cpu, load(&a[162]));
+    let qddr1 = L::load(cpu, load(&a[129]));
+    let n356 = L::load(cpu, load(&a[163]));
+    let wd1_4 = L::load(cpu, load(&a[132]));
     let s1 = L::load(cpu, load(&a[130]));
     let kd1 = L::load(cpu, load(&a[33]));
-    let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
+    let tau1 = (-kd1)
+        .madd(
+            s1,
+            wd1_4
+                .madd(
+                    n356,
+                    qddr1
+                        .madd(
+                            n354,
+                            (-L::c(cpu, 2.0))
+                                .madd(
+                                    n321,
+                                    a1_8
+                                        .madd(
+                                            f1_8_2,
+                                            X2_00.madd(F2_4, (-X2_01).madd(F2_3_neg, tau2_t1)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
     store(&a[96], tau1.store());
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
@@ -316,8 +329,8 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "planar2",
     preset: "links",
-    grain_tasks: 6,
-    op_critical_path: 35,
+    grain_tasks: 5,
+    op_critical_path: 45,
     dof: 2,
     arena_len: ARENA_LEN,
     io: &[
@@ -361,30 +374,23 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_1",
-            cost: 29,
+            cost: 21,
             preds: &[(0, 5)],
             run: |a, update| task_2(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
-            cost: 47,
-            preds: &[(1, 10)],
+            cost: 55,
+            preds: &[(1, 11)],
             run: |a, update| task_3(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
-            name: "down_2",
-            cost: 4,
-            preds: &[(1, 1), (3, 2)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
             name: "down_1",
-            cost: 8,
-            preds: &[(0, 3), (2, 2), (3, 2), (4, 1)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            cost: 14,
+            preds: &[(0, 5), (2, 4), (3, 3)],
+            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],

@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 162;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 66;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [822, 608, 8, 10];
+pub const OPS: [u64; 4] = [807, 608, 8, 10];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [15786, 14268, 660, 12];
 /// One cycle of the Slotine–Li adaptive law specialised to `puma560`: reads the flat input (layout `arcgen_controller::law::Layout { n: 6 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -932,7 +932,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_2).madd(f6_1_2, a6_1 * f6_1_2)),
+                                            a6_3.madd(f6_3_2, f6_1_2 * (a6_1 - a6_2)),
                                         ),
                                 ),
                         ),
@@ -952,10 +952,7 @@ fn law<
                                 .madd(
                                     f6_5_0,
                                     (-a6_4)
-                                        .madd(
-                                            f6_7_5,
-                                            (-a6_3).madd(f6_2_0, a6_2.madd(f6_2_0, a6_1 * f6_1_0)),
-                                        ),
+                                        .madd(f6_7_5, f6_2_0.madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                 ),
                         ),
                 ),
@@ -972,11 +969,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a6_5 * f6_5_1_unscaled,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                        ),
+                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                 ),
                         ),
                 ),
@@ -1032,10 +1025,7 @@ fn law<
                                     .madd(
                                         f5_5_0,
                                         (-a5_4)
-                                            .madd(
-                                                f5_7_5,
-                                                (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                            ),
+                                            .madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                     ),
                             ),
                     ),
@@ -1054,11 +1044,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a5_5 * f5_5_1_unscaled,
-                                        a5_4
-                                            .madd(
-                                                f5_4_1,
-                                                (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                            ),
+                                        a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                     ),
                             ),
                     ),
@@ -1079,7 +1065,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a5_4 * f5_4_2_unscaled,
-                                                a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                                a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)),
                                             ),
                                     ),
                             ),
@@ -1140,10 +1126,7 @@ fn law<
                                     .madd(
                                         f4_5_0,
                                         a4_4
-                                            .madd(
-                                                f4_4_0,
-                                                a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                            ),
+                                            .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                     ),
                             ),
                     ),
@@ -1162,11 +1145,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a4_5 * f4_5_1_unscaled,
-                                        a4_4
-                                            .madd(
-                                                f4_4_1,
-                                                (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                            ),
+                                        a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                     ),
                             ),
                     ),
@@ -1186,7 +1165,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a4_4 * f4_4_2_unscaled,
-                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
                                         ),
                                 ),
                         ),
@@ -1254,10 +1233,7 @@ fn law<
                                     .madd(
                                         f3_5_0,
                                         (-a3_4)
-                                            .madd(
-                                                f3_7_5,
-                                                (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                            ),
+                                            .madd(f3_7_5, f3_2_0.madd(a3_2 - a3_3, a3_1 * f3_1_0)),
                                     ),
                             ),
                     ),
@@ -1280,11 +1256,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a3_5 * f3_5_1_unscaled,
-                                        a3_4
-                                            .madd(
-                                                f3_4_1,
-                                                (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                            ),
+                                        a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                     ),
                             ),
                     ),
@@ -1305,7 +1277,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a3_4 * f3_4_2_unscaled,
-                                                a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
+                                                a3_3.madd(f3_3_2, f3_1_2 * (a3_1 - a3_2)),
                                             ),
                                     ),
                             ),
@@ -1378,10 +1350,7 @@ fn law<
                                     .madd(
                                         f2_5_0,
                                         a2_4
-                                            .madd(
-                                                f2_4_0,
-                                                a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
-                                            ),
+                                            .madd(f2_4_0, (-f2_3_0).madd(a2_2 - a2_3, a2_1 * f2_1_0)),
                                     ),
                             ),
                     ),
@@ -1408,11 +1377,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a2_5 * f2_5_1_unscaled,
-                                        a2_4
-                                            .madd(
-                                                f2_4_1,
-                                                (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                            ),
+                                        a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                                     ),
                             ),
                     ),
@@ -1433,7 +1398,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a2_4 * f2_4_2_unscaled,
-                                                a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
+                                                (-f2_2_2).madd(a2_1 - a2_2, a2_3 * f2_3_2),
                                             ),
                                     ),
                             ),

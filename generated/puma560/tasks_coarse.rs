@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1056;
-/// Task 0 `qdr_6+s_6`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 1040;
+/// Task 0 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -22,17 +22,19 @@ fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[384], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let s6 = qd6 - qdr6;
-    store(&a[385], s6.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[384], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[385], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let v2_0 = qd1 * X2_01;
+    store(&a[386], v2_0.store());
+    let v2_1 = qd1 * X2_00;
+    store(&a[387], v2_1.store());
 }
-/// Task 1 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `X_3+v_3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -47,14 +49,19 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[400], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[401], X2_00.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let sincos_q3 = q3.sin_cos();
+    let X3_01 = sincos_q3.0;
+    store(&a[400], X3_01.store());
+    let X3_00 = sincos_q3.1;
+    store(&a[401], X3_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let n572 = qd2 * X3_01;
+    store(&a[402], n572.store());
+    let n586 = qd2 * X3_00;
+    store(&a[403], n586.store());
 }
-/// Task 2 `qdr_2..3+qddr_2..3+wd_2..3+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -69,79 +76,28 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[416], qdr2.store());
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[417], qddr2.store());
-    let s2 = qd2 - qdr2;
-    store(&a[418], s2.store());
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[419], qdr3.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let s3 = qd3 - qdr3;
-    store(&a[420], s3.store());
-    let X2_01 = L::load(cpu, load(&a[400]));
-    let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[421], wd2_3.store());
-    let X2_00 = L::load(cpu, load(&a[401]));
-    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[422], wd2_4.store());
-    let w3_1_neg = qdr2 + qdr3;
-    store(&a[423], w3_1_neg.store());
-    let wd3_1_neg = qddr2 + qddr3;
-    store(&a[424], wd3_1_neg.store());
-    let wd3_t3 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
-    store(&a[425], wd3_t3.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let X4_01 = sincos_q4.0;
+    store(&a[416], X4_01.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[417], X4_00.store());
 }
-/// Task 3 `X_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 3 `qdr_1..4+w_2..4+v_3..4+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_3_fma(a) };
+        return unsafe { task_3_fma(a, update) };
     }
-    task_3_body::<f64>((), a)
+    task_3_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_3_body::<arcgen_controller::lane::Fused>((), a)
+fn task_3_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_3_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
-    let sincos_q3 = q3.sin_cos();
-    let X3_01 = sincos_q3.0;
-    store(&a[432], X3_01.store());
-    let X3_00 = sincos_q3.1;
-    store(&a[433], X3_00.store());
-}
-/// Task 4 `qdr_1+qddr_1+v_2..3+w_2..3+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_4_fma(a, update) };
-    }
-    task_4_body::<f64>((), a, update)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_4_body::<arcgen_controller::lane::Fused>((), a, update)
-}
-#[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
@@ -154,30 +110,63 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
     let qdd_d1 = L::load(cpu, load(&a[4]));
     let qd1 = L::load(cpu, load(&a[1]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[448], qddr1.store());
+    store(&a[432], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[449], s1.store());
+    store(&a[433], s1.store());
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q_d2 = L::load(cpu, load(&a[18]));
+    let q2 = L::load(cpu, load(&a[16]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    store(&a[434], qdr2.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[435], qdr3.store());
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[436], qdr4.store());
     let p1_2 = L::load(cpu, load(&a[99]));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     store(&a[290], adot1_2.store());
-    let X2_01 = L::load(cpu, load(&a[400]));
-    let v2_0 = qd1 * X2_01;
-    store(&a[450], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[401]));
-    let v2_1 = qd1 * X2_00;
-    store(&a[451], v2_1.store());
+    let X2_01 = L::load(cpu, load(&a[384]));
     let w2_0 = qdr1 * X2_01;
-    store(&a[452], w2_0.store());
+    store(&a[437], w2_0.store());
+    let X2_00 = L::load(cpu, load(&a[385]));
     let w2_1 = qdr1 * X2_00;
-    store(&a[453], w2_1.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let X3_01 = L::load(cpu, load(&a[432]));
+    store(&a[438], w2_1.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v3_t1 = qd2 + qd3;
+    store(&a[439], v3_t1.store());
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let v2_0 = L::load(cpu, load(&a[386]));
+    let X3_01 = L::load(cpu, load(&a[400]));
+    let v2_1 = L::load(cpu, load(&a[387]));
     let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
-    store(&a[454], v3_0.store());
+    store(&a[440], v3_0.store());
     let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
-    store(&a[455], v3_2.store());
+    store(&a[441], v3_2.store());
+    let w3_1_neg = qdr2 + qdr3;
+    store(&a[442], w3_1_neg.store());
     let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
-    store(&a[456], w3_0.store());
+    store(&a[443], w3_0.store());
+    let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
+    store(&a[444], w3_2.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let v4_1 = qd4 + v3_2;
+    store(&a[445], v4_1.store());
+    let w4_1 = qdr4 + w3_2;
+    store(&a[446], w4_1.store());
+    let X4_00 = L::load(cpu, load(&a[417]));
+    let X4_01 = L::load(cpu, load(&a[416]));
+    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
+    store(&a[447], w4_0.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -187,7 +176,102 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 5 `wd_2..4+v_3+w_3..4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `v_3..5+w_3..5+f_3^1..2,4^1,4..5+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_4_fma(a) };
+    }
+    task_4_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[448], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[449], s5.store());
+    let v3_t1 = L::load(cpu, load(&a[439]));
+    let v3_1 = -v3_t1;
+    let v3_0 = L::load(cpu, load(&a[440]));
+    let n586 = L::load(cpu, load(&a[403]));
+    let v3_5 = L::c(cpu, 0.4318)
+        .madd(n586, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
+    store(&a[450], v3_5.store());
+    let w3_2 = L::load(cpu, load(&a[444]));
+    let X3_01 = L::load(cpu, load(&a[400]));
+    let qdr2 = L::load(cpu, load(&a[434]));
+    let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
+    store(&a[451], w3_3.store());
+    let w3_0 = L::load(cpu, load(&a[443]));
+    let w3_1_neg = L::load(cpu, load(&a[442]));
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let w3_5 = L::c(cpu, 0.4318)
+        .madd(
+            qdr2 * X3_00,
+            (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
+        );
+    store(&a[452], w3_5.store());
+    let ebar3_1 = v3_t1 - w3_1_neg;
+    store(&a[453], ebar3_1.store());
+    let v3_2 = L::load(cpu, load(&a[441]));
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[454], ebar3_2.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    store(&a[455], f3_1_t1.store());
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    store(&a[456], f3_1_t2.store());
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    store(&a[457], f3_1_t3.store());
+    let f3_1_t7 = w3_2 * f3_1_t2;
+    store(&a[458], f3_1_t7.store());
+    let f3_1_t8 = w3_1_neg * f3_1_t3;
+    store(&a[459], f3_1_t8.store());
+    let n687 = f3_1_t7 + f3_1_t8;
+    store(&a[460], n687.store());
+    let f3_1_t11 = w3_1_neg * f3_1_t1;
+    store(&a[461], f3_1_t11.store());
+    let f3_2_0 = f3_1_t8 - f3_1_t7;
+    store(&a[462], f3_2_0.store());
+    let X4_01 = L::load(cpu, load(&a[416]));
+    let X4_00 = L::load(cpu, load(&a[417]));
+    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
+    store(&a[463], v4_2.store());
+    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
+    store(&a[464], w4_2.store());
+    let v4_1 = L::load(cpu, load(&a[445]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[465], f4_1_t2.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    let f4_1_t6 = w4_2 * f4_1_t2;
+    store(&a[466], f4_1_t6.store());
+    let w4_1 = L::load(cpu, load(&a[446]));
+    let f4_1_t7 = w4_1 * f4_1_t3;
+    store(&a[467], f4_1_t7.store());
+    let w4_0 = L::load(cpu, load(&a[447]));
+    let f4_1_t9 = w4_0 * f4_1_t3;
+    store(&a[468], f4_1_t9.store());
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    store(&a[469], f4_4_t1.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[470], f4_5_t1.store());
+    let v5_t1 = qd5 + v4_2;
+    store(&a[471], v5_t1.store());
+    let v5_1 = -v5_t1;
+    store(&a[472], v5_1.store());
+    let w5_1_neg = qdr5 + w4_2;
+    store(&a[473], w5_1_neg.store());
+}
+/// Task 5 `v_3..6+X_5+w_5..6+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -202,60 +286,60 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[464], qdr4.store());
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let s4 = qd4 - qdr4;
-    store(&a[465], s4.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qdr2 = L::load(cpu, load(&a[416]));
-    let wd2_t1 = qd1 * qdr2;
-    let X2_00 = L::load(cpu, load(&a[401]));
-    let X2_01 = L::load(cpu, load(&a[400]));
-    let qddr1 = L::load(cpu, load(&a[448]));
-    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[466], wd2_0.store());
-    let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
-    store(&a[467], wd2_1.store());
-    let v3_2 = L::load(cpu, load(&a[455]));
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v3_3 = L::c(cpu, 0.4318).madd(qd2 * X3_01, L::c(cpu, 0.15005) * v3_2);
-    store(&a[468], v3_3.store());
-    let v2_1 = L::load(cpu, load(&a[451]));
-    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
-    store(&a[469], v3_4.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let w2_1 = L::load(cpu, load(&a[453]));
-    let w2_0 = L::load(cpu, load(&a[452]));
-    let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
-    store(&a[470], w3_2.store());
-    let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
-    store(&a[471], w3_3.store());
-    let n614 = qdr2 * X3_00;
-    store(&a[472], n614.store());
-    let qdr3 = L::load(cpu, load(&a[419]));
-    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
-    store(&a[473], wd3_t1.store());
-    let v2_0 = L::load(cpu, load(&a[450]));
-    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
-    store(&a[474], wd3_t2.store());
-    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
-    store(&a[475], wd3_2.store());
-    let ebar3_2 = w3_2 - v3_2;
-    store(&a[476], ebar3_2.store());
-    let w4_1 = qdr4 + w3_2;
-    store(&a[477], w4_1.store());
-    let wd4_1 = qddr4 + wd3_2;
-    store(&a[478], wd4_1.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[480], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let s6 = qd6 - qdr6;
+    store(&a[481], s6.store());
+    let v3_2 = L::load(cpu, load(&a[441]));
+    let n572 = L::load(cpu, load(&a[402]));
+    let v3_3 = L::c(cpu, 0.4318).madd(n572, L::c(cpu, 0.15005) * v3_2);
+    store(&a[482], v3_3.store());
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    store(&a[483], f3_1_t4.store());
+    let X4_00 = L::load(cpu, load(&a[417]));
+    let v3_0 = L::load(cpu, load(&a[440]));
+    let X4_01 = L::load(cpu, load(&a[416]));
+    let v3_t1 = L::load(cpu, load(&a[439]));
+    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
+    store(&a[484], v4_0.store());
+    let w4_0 = L::load(cpu, load(&a[447]));
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[485], ebar4_0.store());
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[486], f4_1_t1.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[487], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[488], X5_00.store());
+    let v4_1 = L::load(cpu, load(&a[445]));
+    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
+    store(&a[489], v5_0.store());
+    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
+    store(&a[490], v5_2.store());
+    let w4_1 = L::load(cpu, load(&a[446]));
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    store(&a[491], w5_0.store());
+    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    store(&a[492], w5_2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[493], f5_1_t3.store());
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    store(&a[494], f5_1_t10.store());
+    let v6_2 = qd6 + v5_2;
+    store(&a[495], v6_2.store());
+    let w6_2 = qdr6 + w5_2;
+    store(&a[496], w6_2.store());
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[497], ebar6_2.store());
 }
-/// Task 6 `v_3..5+f_3^1,4^1+X_4+w_4..5+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `wd_2+f_2^1`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -270,52 +354,20 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[480], qdr5.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v3_t1 = qd2 + qd3;
-    store(&a[481], v3_t1.store());
-    let v3_2 = L::load(cpu, load(&a[455]));
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[482], f3_1_t3.store());
-    let w3_1_neg = L::load(cpu, load(&a[423]));
-    let f3_1_t8 = w3_1_neg * f3_1_t3;
-    store(&a[483], f3_1_t8.store());
-    let w3_0 = L::load(cpu, load(&a[456]));
-    let f3_1_t10 = w3_0 * f3_1_t3;
-    store(&a[484], f3_1_t10.store());
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let X4_01 = sincos_q4.0;
-    store(&a[485], X4_01.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[486], X4_00.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let v4_1 = qd4 + v3_2;
-    store(&a[487], v4_1.store());
-    let v3_0 = L::load(cpu, load(&a[454]));
-    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
-    store(&a[488], v4_0.store());
-    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
-    store(&a[489], v4_2.store());
-    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
-    store(&a[490], w4_0.store());
-    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
-    store(&a[491], w4_2.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[492], f4_1_t2.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v5_t1 = qd5 + v4_2;
-    store(&a[493], v5_t1.store());
-    let w5_1_neg = qdr5 + w4_2;
-    store(&a[494], w5_1_neg.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let qdr2 = L::load(cpu, load(&a[434]));
+    let wd2_t1 = qd1 * qdr2;
+    store(&a[512], wd2_t1.store());
+    let X2_00 = L::load(cpu, load(&a[385]));
+    let qddr1 = L::load(cpu, load(&a[432]));
+    let X2_01 = L::load(cpu, load(&a[384]));
+    let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
+    store(&a[513], wd2_1.store());
+    let v2_1 = L::load(cpu, load(&a[387]));
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    store(&a[514], f2_1_t2.store());
 }
-/// Task 7 `v_3+wd_3..5+f_3^1,4,4^1+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `qddr_2..3+wd_2..4+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -330,72 +382,62 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let v3_t1 = L::load(cpu, load(&a[481]));
-    let v3_1 = -v3_t1;
-    let v3_0 = L::load(cpu, load(&a[454]));
-    let X3_00 = L::load(cpu, load(&a[433]));
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let qd2 = L::load(cpu, load(&a[17]));
-    let v3_5 = L::c(cpu, 0.4318)
-        .madd(qd2 * X3_00, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
-    store(&a[496], v3_5.store());
-    let wd3_t1 = L::load(cpu, load(&a[473]));
-    let wd3_t2 = L::load(cpu, load(&a[474]));
-    let X3_01 = L::load(cpu, load(&a[432]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[528], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let wd2_t1 = L::load(cpu, load(&a[512]));
+    let X2_00 = L::load(cpu, load(&a[385]));
+    let X2_01 = L::load(cpu, load(&a[384]));
+    let qddr1 = L::load(cpu, load(&a[432]));
+    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
+    store(&a[529], wd2_0.store());
+    let wd2_3 = L::c(cpu, 9.81) * X2_01;
+    store(&a[530], wd2_3.store());
+    let w2_0 = L::load(cpu, load(&a[437]));
+    let f2_1_t2 = L::load(cpu, load(&a[514]));
+    let f2_1_t11 = w2_0 * f2_1_t2;
+    store(&a[531], f2_1_t11.store());
+    let wd3_1_neg = qddr2 + qddr3;
+    store(&a[532], wd3_1_neg.store());
+    let v2_1 = L::load(cpu, load(&a[387]));
+    let qdr3 = L::load(cpu, load(&a[435]));
+    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
+    let wd2_1 = L::load(cpu, load(&a[513]));
+    let v2_0 = L::load(cpu, load(&a[386]));
+    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
+    let wd3_t3 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
+    store(&a[533], wd3_t3.store());
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let X3_01 = L::load(cpu, load(&a[400]));
     let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
-    store(&a[497], wd3_0.store());
-    let wd3_1_neg = L::load(cpu, load(&a[424]));
+    store(&a[534], wd3_0.store());
+    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
+    store(&a[535], wd3_2.store());
+    let n642 = X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2);
+    store(&a[536], n642.store());
     let n654 = (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg);
-    store(&a[498], n654.store());
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[499], f3_1_t2.store());
-    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[500], f3_1_t6.store());
-    let w3_2 = L::load(cpu, load(&a[470]));
-    let f3_1_t9 = w3_2 * f3_1_t1;
-    store(&a[501], f3_1_t9.store());
-    let w3_1_neg = L::load(cpu, load(&a[423]));
-    let f3_1_t11 = w3_1_neg * f3_1_t1;
-    store(&a[502], f3_1_t11.store());
-    let w3_0 = L::load(cpu, load(&a[456]));
-    let f3_1_t12 = w3_0 * f3_1_t2;
-    store(&a[503], f3_1_t12.store());
-    let n695 = f3_1_t11 + f3_1_t12;
-    store(&a[504], n695.store());
-    let f3_1_2 = f3_1_t11 - f3_1_t12;
-    store(&a[505], f3_1_2.store());
-    let f3_4_t1 = w3_1_neg * f3_1_t2;
-    store(&a[506], f3_4_t1.store());
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[507], f3_4_t2.store());
-    let qdr4 = L::load(cpu, load(&a[464]));
+    store(&a[537], n654.store());
+    let v3_t1 = L::load(cpu, load(&a[439]));
+    let qdr4 = L::load(cpu, load(&a[436]));
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
+    let v3_0 = L::load(cpu, load(&a[440]));
     let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
-    let X4_00 = L::load(cpu, load(&a[486]));
-    let X4_01 = L::load(cpu, load(&a[485]));
+    let X4_00 = L::load(cpu, load(&a[417]));
+    let X4_01 = L::load(cpu, load(&a[416]));
     let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[508], wd4_0.store());
+    store(&a[538], wd4_0.store());
     let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
-    store(&a[509], wd4_2.store());
-    let n1068 = L::c(cpu, 0.4318) * wd4_0;
-    store(&a[510], n1068.store());
-    let w4_0 = L::load(cpu, load(&a[490]));
-    let n1131 = f3_1_t6 * w4_0;
-    store(&a[511], n1131.store());
-    let wd5_1_neg = qddr5 + wd4_2;
-    store(&a[512], wd5_1_neg.store());
-    let wd4_1 = L::load(cpu, load(&a[478]));
-    let v4_0 = L::load(cpu, load(&a[488]));
-    let qdr5 = L::load(cpu, load(&a[480]));
-    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
-    store(&a[513], wd5_t2.store());
+    store(&a[539], wd4_2.store());
 }
-/// Task 8 `v_2,4..5+f_2^1,7..8,4^1,4..5,7,5^1+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `qddr_4..5+wd_4..6+f_5^1,4..5,9+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -410,65 +452,76 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v2_4 = L::c(cpu, 0.4318) * qd2;
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let wd2_1 = L::load(cpu, load(&a[467]));
-    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
-    let w2_0 = L::load(cpu, load(&a[452]));
-    let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
-    store(&a[528], f2_7_1.store());
-    let qdr2 = L::load(cpu, load(&a[416]));
-    let n469 = L::c(cpu, 2.0) * (qdr2 * f2_1_t4);
-    store(&a[529], n469.store());
-    let wd3_2 = L::load(cpu, load(&a[475]));
-    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
-    store(&a[530], wd3_4.store());
-    let v4_2 = L::load(cpu, load(&a[489]));
-    let X4_00 = L::load(cpu, load(&a[486]));
-    let v3_3 = L::load(cpu, load(&a[468]));
-    let X4_01 = L::load(cpu, load(&a[485]));
-    let v3_4 = L::load(cpu, load(&a[469]));
-    let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
-    store(&a[531], v4_3.store());
-    let v4_0 = L::load(cpu, load(&a[488]));
-    let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
-    store(&a[532], v4_5.store());
-    let qdr4 = L::load(cpu, load(&a[464]));
-    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    store(&a[533], wd4_t4.store());
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[534], ebar4_2.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[535], f4_1_t1.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[536], f4_1_t3.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_1 = L::load(cpu, load(&a[477]));
-    let n1113 = w4_1 * f4_1_t5;
-    store(&a[537], n1113.store());
-    let w4_0 = L::load(cpu, load(&a[490]));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[538], f4_4_t2.store());
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[539], f4_5_t1.store());
-    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[540], f4_5_1_unscaled.store());
-    let n1238 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
-    store(&a[541], n1238.store());
-    let n1243 = (-L::c(cpu, 2.0))
-        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_2 * f4_1_t4));
-    store(&a[542], n1243.store());
-    let v5_4 = -v4_5;
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[543], f5_1_t5.store());
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2387 = a4_5 * f4_5_1_unscaled;
-    store(&a[544], n2387.store());
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let wd3_2 = L::load(cpu, load(&a[535]));
+    let wd4_1 = qddr4 + wd3_2;
+    store(&a[544], wd4_1.store());
+    let wd4_2 = L::load(cpu, load(&a[539]));
+    let wd5_1_neg = qddr5 + wd4_2;
+    store(&a[545], wd5_1_neg.store());
+    let wd4_0 = L::load(cpu, load(&a[538]));
+    let v4_1 = L::load(cpu, load(&a[445]));
+    let qdr5 = L::load(cpu, load(&a[448]));
+    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
+    let v4_0 = L::load(cpu, load(&a[484]));
+    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
+    let X5_00 = L::load(cpu, load(&a[488]));
+    let X5_01 = L::load(cpu, load(&a[487]));
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    store(&a[546], wd5_0.store());
+    let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
+    store(&a[547], wd5_2.store());
+    let w5_0 = L::load(cpu, load(&a[491]));
+    let v5_0 = L::load(cpu, load(&a[489]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[548], ebar5_0.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[549], f5_1_t1.store());
+    let v5_1 = L::load(cpu, load(&a[472]));
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    let w5_2 = L::load(cpu, load(&a[492]));
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    store(&a[550], f5_1_t7.store());
+    let w5_1_neg = L::load(cpu, load(&a[473]));
+    let f5_1_t3 = L::load(cpu, load(&a[493]));
+    let f5_1_t8 = w5_1_neg * f5_1_t3;
+    store(&a[551], f5_1_t8.store());
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    store(&a[552], f5_1_t9.store());
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    store(&a[553], f5_1_t12.store());
+    let f5_4_t1 = w5_1_neg * f5_1_t2;
+    store(&a[554], f5_4_t1.store());
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    store(&a[555], f5_4_t2.store());
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
+    store(&a[556], f5_4_2_unscaled.store());
+    let f5_1_t10 = L::load(cpu, load(&a[494]));
+    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
+    store(&a[557], f5_7_5.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    store(&a[558], f5_5_t1.store());
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    store(&a[559], f5_5_0.store());
+    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
+    store(&a[560], f5_9_5_unscaled.store());
+    let v5_t1 = L::load(cpu, load(&a[471]));
+    let qdr6 = L::load(cpu, load(&a[480]));
+    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
+    store(&a[561], wd6_t1.store());
+    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
+    store(&a[562], wd6_t2.store());
 }
-/// Task 9 `f_2^1..3,6,3^1,5,7+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `v_2..3+f_2^1..2,4,6..7,3^1+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -483,72 +536,65 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_1 = L::load(cpu, load(&a[451]));
+    let v2_1 = L::load(cpu, load(&a[387]));
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    let w2_0 = L::load(cpu, load(&a[452]));
-    let v2_0 = L::load(cpu, load(&a[450]));
-    let ebar2_0 = w2_0 - v2_0;
-    store(&a[560], ebar2_0.store());
+    let w2_1 = L::load(cpu, load(&a[438]));
+    let ebar2_1 = w2_1 - v2_1;
+    store(&a[576], ebar2_1.store());
+    let v2_0 = L::load(cpu, load(&a[386]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[561], f2_1_t1.store());
-    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    store(&a[562], f2_1_t2.store());
     let qd2 = L::load(cpu, load(&a[17]));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    store(&a[563], f2_1_t3.store());
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2 = L::load(cpu, load(&a[416]));
-    let f2_1_t6 = qdr2 * f2_1_t2;
-    store(&a[564], f2_1_t6.store());
-    let w2_1 = L::load(cpu, load(&a[453]));
     let f2_1_t7 = w2_1 * f2_1_t3;
-    store(&a[565], f2_1_t7.store());
+    store(&a[577], f2_1_t7.store());
+    let qdr2 = L::load(cpu, load(&a[434]));
+    let f2_1_t8 = qdr2 * f2_1_t1;
+    let w2_0 = L::load(cpu, load(&a[437]));
     let f2_1_t9 = w2_0 * f2_1_t3;
-    store(&a[566], f2_1_t9.store());
     let f2_1_t10 = w2_1 * f2_1_t1;
-    let f2_1_t11 = w2_0 * f2_1_t2;
-    store(&a[567], f2_1_t11.store());
+    store(&a[578], f2_1_t10.store());
+    let f2_1_t2 = L::load(cpu, load(&a[514]));
+    let f2_1_t12 = w2_1 * f2_1_t2;
+    store(&a[579], f2_1_t12.store());
+    let f2_1_t13 = qdr2 * f2_1_t3;
+    store(&a[580], f2_1_t13.store());
     let n316 = w2_1 * f2_1_t5;
-    store(&a[568], n316.store());
+    store(&a[581], n316.store());
     let n319 = w2_0 * f2_1_t5;
-    store(&a[569], n319.store());
-    let f2_2_2 = f2_1_t10 + f2_1_t11;
-    store(&a[570], f2_2_2.store());
-    let f2_3_0 = f2_1_t6 + f2_1_t7;
-    store(&a[571], f2_3_0.store());
-    let adot2_2_t1 = ebar2_0 * f2_3_0;
-    store(&a[572], adot2_2_t1.store());
-    let qddr2 = L::load(cpu, load(&a[417]));
-    let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
-    store(&a[573], f2_3_2.store());
-    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
-    store(&a[574], f2_6_1.store());
-    let w3_2 = L::load(cpu, load(&a[470]));
+    store(&a[582], n319.store());
+    let f2_1_1 = f2_1_t8 + f2_1_t9;
+    store(&a[583], f2_1_1.store());
+    let wd2_1 = L::load(cpu, load(&a[513]));
+    let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
+    store(&a[584], f2_2_1.store());
+    let f2_4_t1 = w2_0 * f2_1_t1;
+    store(&a[585], f2_4_t1.store());
+    let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
+    store(&a[586], f2_4_0.store());
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
+    store(&a[587], f2_6_2.store());
+    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
+    store(&a[588], f2_7_t1.store());
+    let v3_2 = L::load(cpu, load(&a[441]));
+    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
+    store(&a[589], v3_4.store());
+    let w3_2 = L::load(cpu, load(&a[444]));
     let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
-    store(&a[575], w3_4.store());
-    let w3_3 = L::load(cpu, load(&a[471]));
-    let v3_3 = L::load(cpu, load(&a[468]));
-    let ebar3_3 = w3_3 - v3_3;
-    store(&a[576], ebar3_3.store());
-    let v3_4 = L::load(cpu, load(&a[469]));
+    store(&a[590], w3_4.store());
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[577], ebar3_4.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    store(&a[591], ebar3_4.store());
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
     let n700 = w3_2 * f3_1_t5;
-    store(&a[578], n700.store());
-    let f3_1_t3 = L::load(cpu, load(&a[482]));
-    let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[579], f3_5_t1.store());
-    let w3_1_neg = L::load(cpu, load(&a[423]));
-    let w3_0 = L::load(cpu, load(&a[456]));
-    let n837 = (-L::c(cpu, 2.0))
-        .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4));
-    store(&a[580], n837.store());
-    let n838 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
-    store(&a[581], n838.store());
+    store(&a[592], n700.store());
+    let w3_0 = L::load(cpu, load(&a[443]));
+    let n721 = w3_0 * f3_1_t5;
+    store(&a[593], n721.store());
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let n2643 = a2_2 * f2_2_1;
+    store(&a[594], n2643.store());
 }
-/// Task 10 `f_2^1,4..6,8..9+adot_2^4..6,8+F_2+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `f_2^1..6,8..9+adot_2^1..6+F_2+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -563,78 +609,109 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_1 = L::load(cpu, load(&a[453]));
-    let v2_1 = L::load(cpu, load(&a[451]));
-    let ebar2_1 = w2_1 - v2_1;
-    store(&a[592], ebar2_1.store());
-    let f2_1_t2 = L::load(cpu, load(&a[562]));
-    let f2_1_t12 = w2_1 * f2_1_t2;
-    let qdr2 = L::load(cpu, load(&a[416]));
-    let f2_1_t3 = L::load(cpu, load(&a[563]));
-    let f2_1_t13 = qdr2 * f2_1_t3;
-    let wd2_0 = L::load(cpu, load(&a[466]));
-    let f2_1_t6 = L::load(cpu, load(&a[564]));
-    let f2_1_t7 = L::load(cpu, load(&a[565]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[434]));
+    let s2 = qd2 - qdr2;
+    store(&a[608], s2.store());
+    let w2_0 = L::load(cpu, load(&a[437]));
+    let v2_0 = L::load(cpu, load(&a[386]));
+    let ebar2_0 = w2_0 - v2_0;
+    store(&a[609], ebar2_0.store());
+    let f2_1_t2 = L::load(cpu, load(&a[514]));
+    let f2_1_t6 = qdr2 * f2_1_t2;
+    let f2_1_t10 = L::load(cpu, load(&a[578]));
+    let f2_1_t11 = L::load(cpu, load(&a[531]));
+    let f2_2_2 = f2_1_t10 + f2_1_t11;
+    let wd2_0 = L::load(cpu, load(&a[529]));
+    let f2_1_t7 = L::load(cpu, load(&a[577]));
     let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
-    store(&a[593], f2_1_0.store());
-    let w2_0 = L::load(cpu, load(&a[452]));
-    let f2_1_t1 = L::load(cpu, load(&a[561]));
-    let f2_4_t1 = w2_0 * f2_1_t1;
+    let ebar2_1 = L::load(cpu, load(&a[576]));
+    let f2_1_1 = L::load(cpu, load(&a[583]));
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    let adot2_1_t2 = s2 * f2_2_2;
+    let p2_1 = L::load(cpu, load(&a[114]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
+    store(&a[305], adot2_1.store());
+    let f2_3_0 = f2_1_t6 + f2_1_t7;
+    let adot2_2_t1 = ebar2_0 * f2_3_0;
+    let p2_2 = L::load(cpu, load(&a[115]));
+    let f2_2_1 = L::load(cpu, load(&a[584]));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
+    store(&a[306], adot2_2.store());
+    let qddr2 = L::load(cpu, load(&a[528]));
+    let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
+    let p2_3 = L::load(cpu, load(&a[116]));
+    let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
+    store(&a[307], adot2_3.store());
+    let f2_4_t1 = L::load(cpu, load(&a[585]));
+    let f2_1_t12 = L::load(cpu, load(&a[579]));
     let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[594], f2_4_1.store());
-    let s2 = L::load(cpu, load(&a[418]));
-    let n371 = s2 * f2_4_2_unscaled;
-    store(&a[595], n371.store());
+    let adot2_4_t1 = ebar2_1 * f2_4_1;
+    store(&a[610], adot2_4_t1.store());
+    let p2_4 = L::load(cpu, load(&a[117]));
+    let f2_4_0 = L::load(cpu, load(&a[586]));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
+    store(&a[308], adot2_4.store());
+    let f2_1_t13 = L::load(cpu, load(&a[580]));
     let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
-    let qddr2 = L::load(cpu, load(&a[417]));
-    let f2_1_t11 = L::load(cpu, load(&a[567]));
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
-    store(&a[596], f2_5_0.store());
+    store(&a[611], f2_5_0.store());
     let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
-    store(&a[597], f2_5_2.store());
+    store(&a[612], f2_5_2.store());
     let adot2_5_t1 = s2 * f2_5_2;
-    store(&a[598], adot2_5_t1.store());
+    store(&a[613], adot2_5_t1.store());
     let p2_5 = L::load(cpu, load(&a[118]));
-    let ebar2_0 = L::load(cpu, load(&a[560]));
     let adot2_5 = p2_5
         * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0)
             - adot2_5_t1);
     store(&a[309], adot2_5.store());
     let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
-    let f2_6_1 = L::load(cpu, load(&a[574]));
-    let n403 = ebar2_1.madd(f2_6_1, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled));
-    store(&a[599], n403.store());
+    let n401 = L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled);
+    store(&a[614], n401.store());
     let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
-    let n483 = s2 * f2_8_4_unscaled;
-    store(&a[600], n483.store());
+    store(&a[615], f2_8_4_unscaled.store());
     let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
-    store(&a[601], f2_9_5_unscaled.store());
-    let f2_3_0 = L::load(cpu, load(&a[571]));
+    store(&a[616], f2_9_5_unscaled.store());
+    let a2_3 = L::load(cpu, load(&a[210]));
     let a2_2 = L::load(cpu, load(&a[209]));
     let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2623 = a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0));
-    store(&a[602], n2623.store());
+    let n2662 = (-f2_2_2).madd(a2_1 - a2_2, a2_3 * f2_3_2);
+    store(&a[617], n2662.store());
     let a2_4 = L::load(cpu, load(&a[211]));
-    let n2628 = a2_4 * f2_4_2_unscaled;
-    store(&a[603], n2628.store());
+    let n2665 = a2_4 * f2_4_2_unscaled;
+    store(&a[618], n2665.store());
+    let n2643 = L::load(cpu, load(&a[594]));
     let a2_5 = L::load(cpu, load(&a[212]));
-    let n2634 = a2_5 * f2_5_1_unscaled;
-    store(&a[604], n2634.store());
+    let n2675 = L::c(cpu, 2.0)
+        .madd(
+            a2_5 * f2_5_1_unscaled,
+            a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, n2643)),
+        );
+    store(&a[619], n2675.store());
     let a2_6 = L::load(cpu, load(&a[213]));
-    let n2640 = a2_6 * f2_6_0_unscaled;
-    store(&a[605], n2640.store());
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2680 = a2_9 * f2_9_5_unscaled;
-    store(&a[606], n2680.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2681 = L::c(cpu, 2.0)
+        .madd(
+            a2_6 * f2_6_0_unscaled,
+            a2_5
+                .madd(
+                    f2_5_0,
+                    a2_4.madd(f2_4_0, (-f2_3_0).madd(a2_2 - a2_3, a2_1 * f2_1_0)),
+                ),
+        );
+    store(&a[620], n2681.store());
     let a2_7 = L::load(cpu, load(&a[214]));
-    let n2685 = (-a2_9)
-        .madd(f2_5_2, (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0));
-    store(&a[607], n2685.store());
+    let n2688 = a2_7 * f2_5_0;
+    store(&a[621], n2688.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2698 = a2_8 * f2_8_4_unscaled;
+    store(&a[622], n2698.store());
+    let n2709 = (-a2_7).madd(f2_4_0, a2_8 * f2_4_1);
+    store(&a[623], n2709.store());
 }
-/// Task 11 `f_2^1..2,4,6..8+adot_2^1..4,7,10+F_2`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `wd_2..5+f_3^1,4^1,4..6,8..9+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -649,130 +726,74 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr2 = L::load(cpu, load(&a[416]));
-    let f2_1_t1 = L::load(cpu, load(&a[561]));
-    let f2_1_t8 = qdr2 * f2_1_t1;
-    let f2_1_t9 = L::load(cpu, load(&a[566]));
-    let f2_1_1 = f2_1_t8 + f2_1_t9;
-    let ebar2_1 = L::load(cpu, load(&a[592]));
-    let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let f2_1_0 = L::load(cpu, load(&a[593]));
-    let ebar2_0 = L::load(cpu, load(&a[560]));
-    let n335 = ebar2_0.madd(f2_1_0, adot2_1_t1);
-    store(&a[608], n335.store());
-    let wd2_1 = L::load(cpu, load(&a[467]));
-    let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
-    let adot2_2_t1 = L::load(cpu, load(&a[572]));
-    let n346 = ebar2_1.madd(f2_2_1, -adot2_2_t1);
-    store(&a[609], n346.store());
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let f2_3_2 = L::load(cpu, load(&a[573]));
-    let s2 = L::load(cpu, load(&a[418]));
-    let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
-    store(&a[307], adot2_3.store());
-    let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
-    let f2_4_1 = L::load(cpu, load(&a[594]));
-    let adot2_4_t1 = ebar2_1 * f2_4_1;
-    store(&a[610], adot2_4_t1.store());
-    let n370 = ebar2_0.madd(f2_4_0, adot2_4_t1);
-    store(&a[611], n370.store());
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    store(&a[612], f2_6_2.store());
-    let wd2_4 = L::load(cpu, load(&a[422]));
-    let n319 = L::load(cpu, load(&a[569]));
-    let f2_7_2 = (-L::c(cpu, 2.0)).madd(n319, wd2_4);
-    store(&a[613], f2_7_2.store());
-    let f2_7_1 = L::load(cpu, load(&a[528]));
-    let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let f2_5_0 = L::load(cpu, load(&a[596]));
-    let adot2_7 = p2_7
-        * (L::c(cpu, 0.4318)
-            .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
-    store(&a[311], adot2_7.store());
-    let n316 = L::load(cpu, load(&a[568]));
-    let n469 = L::load(cpu, load(&a[529]));
-    let wd2_3 = L::load(cpu, load(&a[421]));
-    let f2_8_2 = (-L::c(cpu, 2.0)).madd(n316, n469) - wd2_3;
-    store(&a[614], f2_8_2.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
-    store(&a[314], adot2_10.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_2 = L::load(cpu, load(&a[597]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2628 = L::load(cpu, load(&a[603]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let f2_2_2 = L::load(cpu, load(&a[570]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2665 = a2_8
-        .madd(
-            f2_8_2,
-            a2_7
-                .madd(
-                    f2_7_2,
-                    a2_6
-                        .madd(
-                            f2_6_2,
-                            a2_5
-                                .madd(
-                                    f2_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(
-                                            n2628,
-                                            a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[615], n2665.store());
-    let n2672 = (-a2_7).madd(f2_4_0, a2_8 * f2_4_1);
-    store(&a[616], n2672.store());
-    let n2640 = L::load(cpu, load(&a[605]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2623 = L::load(cpu, load(&a[602]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2682 = (-a2_9)
-        .madd(
-            f2_7_2,
-            (-a2_8)
-                .madd(
-                    f2_7_1,
-                    L::c(cpu, 2.0)
-                        .madd(n2640, a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, n2623))),
-                ),
-        );
-    store(&a[617], n2682.store());
-    let f2_6_1 = L::load(cpu, load(&a[574]));
-    let n2634 = L::load(cpu, load(&a[604]));
-    let n2683 = (-a2_9)
-        .madd(
-            f2_8_2,
-            a2_7
-                .madd(
-                    f2_7_1,
-                    a2_6
-                        .madd(
-                            f2_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    n2634,
-                                    a2_4
-                                        .madd(
-                                            f2_4_1,
-                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[618], n2683.store());
+    let qddr2 = L::load(cpu, load(&a[528]));
+    let X2_00 = L::load(cpu, load(&a[385]));
+    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
+    store(&a[624], wd2_4.store());
+    let n642 = L::load(cpu, load(&a[536]));
+    let X3_01 = L::load(cpu, load(&a[400]));
+    let wd3_3 = wd2_4.madd(X3_01, n642);
+    store(&a[625], wd3_3.store());
+    let f2_7_t1 = L::load(cpu, load(&a[588]));
+    let wd3_2 = L::load(cpu, load(&a[535]));
+    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
+    store(&a[626], wd3_4.store());
+    let w3_5 = L::load(cpu, load(&a[452]));
+    let v3_5 = L::load(cpu, load(&a[450]));
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[627], ebar3_5.store());
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
+    store(&a[628], f3_1_t6.store());
+    let v3_4 = L::load(cpu, load(&a[589]));
+    let qdr4 = L::load(cpu, load(&a[436]));
+    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
+    let v3_3 = L::load(cpu, load(&a[482]));
+    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
+    let wd4_2 = L::load(cpu, load(&a[539]));
+    let X4_00 = L::load(cpu, load(&a[417]));
+    let X4_01 = L::load(cpu, load(&a[416]));
+    let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
+    store(&a[629], wd4_3.store());
+    let wd4_0 = L::load(cpu, load(&a[538]));
+    let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
+    store(&a[630], wd4_5.store());
+    let w4_1 = L::load(cpu, load(&a[446]));
+    let f4_1_t1 = L::load(cpu, load(&a[486]));
+    let f4_1_t10 = w4_1 * f4_1_t1;
+    store(&a[631], f4_1_t10.store());
+    let w4_0 = L::load(cpu, load(&a[447]));
+    let n1131 = f3_1_t6 * w4_0;
+    store(&a[632], n1131.store());
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t1 = L::load(cpu, load(&a[469]));
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    store(&a[633], f4_4_2_unscaled.store());
+    let f4_5_t1 = L::load(cpu, load(&a[470]));
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    store(&a[634], f4_5_1_unscaled.store());
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
+    store(&a[635], f4_6_1.store());
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[636], f4_8_4_unscaled.store());
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    store(&a[637], f4_9_5_unscaled.store());
+    let qdr5 = L::load(cpu, load(&a[448]));
+    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
+    store(&a[638], wd5_t3.store());
+    let X5_00 = L::load(cpu, load(&a[488]));
+    let n1440 = X5_00 * wd5_t3;
+    store(&a[639], n1440.store());
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2403 = a4_4 * f4_4_2_unscaled;
+    store(&a[640], n2403.store());
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2409 = a4_5 * f4_5_1_unscaled;
+    store(&a[641], n2409.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2434 = a4_8 * f4_6_1;
+    store(&a[642], n2434.store());
 }
-/// Task 12 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `f_2^1,6..8+adot_2^6..10+F_2+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -787,14 +808,103 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    store(&a[624], X6_01.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[625], X6_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v2_4 = L::c(cpu, 0.4318) * qd2;
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
+    let qddr2 = L::load(cpu, load(&a[528]));
+    let f2_1_t10 = L::load(cpu, load(&a[578]));
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let f2_6_2 = L::load(cpu, load(&a[587]));
+    let s2 = L::load(cpu, load(&a[608]));
+    let ebar2_1 = L::load(cpu, load(&a[576]));
+    let n401 = L::load(cpu, load(&a[614]));
+    let adot2_6 = p2_6 * ((-s2).madd(f2_6_2, ebar2_1.madd(f2_6_1, n401)));
+    store(&a[310], adot2_6.store());
+    let f2_7_t1 = L::load(cpu, load(&a[588]));
+    let w2_0 = L::load(cpu, load(&a[437]));
+    let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
+    let wd2_4 = L::load(cpu, load(&a[624]));
+    let n319 = L::load(cpu, load(&a[582]));
+    let f2_7_2 = (-L::c(cpu, 2.0)).madd(n319, wd2_4);
+    let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let f2_4_0 = L::load(cpu, load(&a[586]));
+    let f2_5_0 = L::load(cpu, load(&a[611]));
+    let adot2_7 = p2_7
+        * (L::c(cpu, 0.4318)
+            .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
+    store(&a[311], adot2_7.store());
+    let n316 = L::load(cpu, load(&a[581]));
+    let qdr2 = L::load(cpu, load(&a[434]));
+    let wd2_3 = L::load(cpu, load(&a[530]));
+    let f2_8_2 = (-L::c(cpu, 2.0)).madd(n316, L::c(cpu, 2.0) * (qdr2 * f2_1_t4)) - wd2_3;
+    let p2_8 = L::load(cpu, load(&a[121]));
+    let adot2_4_t1 = L::load(cpu, load(&a[610]));
+    let ebar2_0 = L::load(cpu, load(&a[609]));
+    let f2_8_4_unscaled = L::load(cpu, load(&a[615]));
+    let adot2_8 = p2_8
+        * ((-L::c(cpu, 0.4318))
+            .madd(
+                adot2_4_t1,
+                L::c(cpu, 0.8636)
+                    .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
+            ));
+    store(&a[312], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let f2_9_5_unscaled = L::load(cpu, load(&a[616]));
+    let adot2_5_t1 = L::load(cpu, load(&a[613]));
+    let adot2_9 = p2_9
+        * (L::c(cpu, 0.8636)
+            .madd(
+                ebar2_1 * f2_9_5_unscaled,
+                L::c(cpu, 0.4318)
+                    .madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2))),
+            ));
+    store(&a[313], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
+    let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
+    store(&a[314], adot2_10.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_5_2 = L::load(cpu, load(&a[612]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2665 = L::load(cpu, load(&a[618]));
+    let n2662 = L::load(cpu, load(&a[617]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2702 = a2_8
+        .madd(
+            f2_8_2,
+            a2_7
+                .madd(
+                    f2_7_2,
+                    a2_6
+                        .madd(
+                            f2_6_2,
+                            a2_5.madd(f2_5_2, L::c(cpu, 2.0).madd(n2665, n2662)),
+                        ),
+                ),
+        );
+    store(&a[656], n2702.store());
+    let n2681 = L::load(cpu, load(&a[620]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2719 = (-a2_9).madd(f2_7_2, (-a2_8).madd(f2_7_1, n2681));
+    store(&a[657], n2719.store());
+    let n2675 = L::load(cpu, load(&a[619]));
+    let n2720 = (-a2_9).madd(f2_8_2, a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, n2675)));
+    store(&a[658], n2720.store());
+    let n2698 = L::load(cpu, load(&a[622]));
+    let n2688 = L::load(cpu, load(&a[621]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2731 = a2_10
+        .madd(f2_7_2, (-a2_9).madd(f2_5_2, (-L::c(cpu, 2.0)).madd(n2698, n2688)));
+    store(&a[659], n2731.store());
+    let n2709 = L::load(cpu, load(&a[623]));
+    let n2732 = (-a2_10)
+        .madd(f2_7_1, (-L::c(cpu, 2.0)).madd(a2_9 * f2_9_5_unscaled, n2709));
+    store(&a[660], n2732.store());
 }
-/// Task 13 `X_5+v_5..6+w_5..6+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `f_3^1..2,4..9+F_3+…`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -809,44 +919,77 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[640], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[641], X5_00.store());
-    let v4_0 = L::load(cpu, load(&a[488]));
-    let v4_1 = L::load(cpu, load(&a[487]));
-    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[642], v5_0.store());
-    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[643], v5_2.store());
-    let w4_0 = L::load(cpu, load(&a[490]));
-    let w4_1 = L::load(cpu, load(&a[477]));
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[644], w5_0.store());
-    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    store(&a[645], w5_2.store());
-    let ebar5_0 = w5_0 - v5_0;
-    store(&a[646], ebar5_0.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v6_2 = qd6 + v5_2;
-    store(&a[647], v6_2.store());
-    let X6_00 = L::load(cpu, load(&a[625]));
-    let X6_01 = L::load(cpu, load(&a[624]));
-    let v5_t1 = L::load(cpu, load(&a[493]));
-    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    store(&a[648], v6_0.store());
-    let qdr6 = L::load(cpu, load(&a[384]));
-    let w6_2 = qdr6 + w5_2;
-    store(&a[649], w6_2.store());
-    let w5_1_neg = L::load(cpu, load(&a[494]));
-    let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
-    store(&a[650], w6_0.store());
-    let w6_1_neg = w5_1_neg.madd(X6_00, w5_0 * X6_01);
-    store(&a[651], w6_1_neg.store());
+    let w3_2 = L::load(cpu, load(&a[444]));
+    let f3_1_t1 = L::load(cpu, load(&a[455]));
+    let f3_1_t9 = w3_2 * f3_1_t1;
+    let w3_0 = L::load(cpu, load(&a[443]));
+    let f3_1_t3 = L::load(cpu, load(&a[457]));
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    let f3_1_1 = f3_1_t9 + f3_1_t10;
+    store(&a[672], f3_1_1.store());
+    let wd3_1_neg = L::load(cpu, load(&a[532]));
+    let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
+    store(&a[673], f3_2_1.store());
+    let w3_1_neg = L::load(cpu, load(&a[442]));
+    let f3_1_t2 = L::load(cpu, load(&a[456]));
+    let f3_4_t1 = w3_1_neg * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
+    store(&a[674], f3_4_2_unscaled.store());
+    let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
+    store(&a[675], f3_7_5.store());
+    let wd3_0 = L::load(cpu, load(&a[534]));
+    let f3_1_t8 = L::load(cpu, load(&a[459]));
+    let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
+    store(&a[676], f3_4_1.store());
+    let ebar3_1 = L::load(cpu, load(&a[453]));
+    let n767 = ebar3_1 * f3_4_1;
+    store(&a[677], n767.store());
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
+    let f3_1_t7 = L::load(cpu, load(&a[458]));
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
+    store(&a[678], f3_5_2.store());
+    let n783 = ebar3_1 * f3_5_1_unscaled;
+    store(&a[679], n783.store());
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    store(&a[680], f3_6_0_unscaled.store());
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
+    store(&a[681], f3_6_2.store());
+    let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
+    store(&a[682], f3_7_3_unscaled.store());
+    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
+    store(&a[683], f3_8_4_unscaled.store());
+    let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
+    store(&a[684], f3_9_5_unscaled.store());
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2529 = a3_4 * f3_4_2_unscaled;
+    store(&a[685], n2529.store());
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2539 = L::c(cpu, 2.0)
+        .madd(
+            a3_5 * f3_5_1_unscaled,
+            a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
+        );
+    store(&a[686], n2539.store());
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2541 = a3_6 * f3_6_0_unscaled;
+    store(&a[687], n2541.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2552 = L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled);
+    store(&a[688], n2552.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2562 = a3_8 * f3_8_4_unscaled;
+    store(&a[689], n2562.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2584 = L::c(cpu, 2.0)
+        .madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5));
+    store(&a[690], n2584.store());
 }
-/// Task 14 `w_3..5+f_4^1..2,4..6+F_4+…`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `f_4^1..2,4,6+adot_4^1..2,4+F_4+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -861,85 +1004,63 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[456]));
-    let w3_1_neg = L::load(cpu, load(&a[423]));
-    let n614 = L::load(cpu, load(&a[472]));
-    let w3_5 = L::c(cpu, 0.4318)
-        .madd(n614, (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg));
-    let v3_5 = L::load(cpu, load(&a[496]));
-    let ebar3_5 = w3_5 - v3_5;
-    store(&a[656], ebar3_5.store());
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let X4_00 = L::load(cpu, load(&a[486]));
-    let w3_3 = L::load(cpu, load(&a[471]));
-    let X4_01 = L::load(cpu, load(&a[485]));
-    let w3_4 = L::load(cpu, load(&a[575]));
-    let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
-    let w4_0 = L::load(cpu, load(&a[490]));
-    let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
-    store(&a[657], w4_5.store());
-    let v4_3 = L::load(cpu, load(&a[531]));
-    let ebar4_3 = w4_3 - v4_3;
-    store(&a[658], ebar4_3.store());
-    let v4_5 = L::load(cpu, load(&a[532]));
-    let ebar4_5 = w4_5 - v4_5;
-    store(&a[659], ebar4_5.store());
-    let f4_1_t2 = L::load(cpu, load(&a[492]));
-    let f4_1_t6 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[477]));
-    let f4_1_t3 = L::load(cpu, load(&a[536]));
-    let f4_1_t7 = w4_1 * f4_1_t3;
-    let f4_1_t1 = L::load(cpu, load(&a[535]));
+    let w4_1 = L::load(cpu, load(&a[446]));
+    let v4_1 = L::load(cpu, load(&a[445]));
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[704], ebar4_1.store());
+    let w4_2 = L::load(cpu, load(&a[464]));
+    let f4_1_t1 = L::load(cpu, load(&a[486]));
     let f4_1_t8 = w4_2 * f4_1_t1;
-    let f4_1_t9 = w4_0 * f4_1_t3;
-    let f4_1_t10 = w4_1 * f4_1_t1;
-    store(&a[660], f4_1_t10.store());
-    let f4_1_t11 = w4_0 * f4_1_t2;
-    store(&a[661], f4_1_t11.store());
-    let n1105 = f4_1_t11 - f4_1_t10;
-    store(&a[662], n1105.store());
+    let f4_1_t9 = L::load(cpu, load(&a[468]));
     let f4_1_1 = f4_1_t8 + f4_1_t9;
-    store(&a[663], f4_1_1.store());
-    let f4_2_2 = f4_1_t10 + f4_1_t11;
-    store(&a[664], f4_2_2.store());
-    let wd4_0 = L::load(cpu, load(&a[508]));
+    let wd4_0 = L::load(cpu, load(&a[538]));
+    let f4_1_t6 = L::load(cpu, load(&a[466]));
+    let f4_1_t7 = L::load(cpu, load(&a[467]));
     let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
-    store(&a[665], f4_1_0.store());
+    store(&a[705], f4_1_0.store());
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    store(&a[706], adot4_1_t1.store());
     let f4_3_0 = f4_1_t6 + f4_1_t7;
-    store(&a[666], f4_3_0.store());
-    let wd4_1 = L::load(cpu, load(&a[478]));
+    let wd4_1 = L::load(cpu, load(&a[544]));
     let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
-    store(&a[667], f4_2_1.store());
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[668], f4_4_t1.store());
+    let ebar4_0 = L::load(cpu, load(&a[485]));
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    store(&a[707], adot4_2_t1.store());
+    let n1152 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
+    store(&a[708], n1152.store());
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
-    store(&a[669], f4_4_0.store());
+    store(&a[709], f4_4_0.store());
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
-    store(&a[670], f4_4_1.store());
-    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
-    store(&a[671], f4_5_2.store());
+    store(&a[710], f4_4_1.store());
+    let n1175 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
+    store(&a[711], n1175.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
-    store(&a[672], f4_6_2.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let w5_3 = w3_5.madd(X5_01, w4_3 * X5_00);
-    store(&a[673], w5_3.store());
-    let w5_5 = (-w4_3).madd(X5_01, w3_5 * X5_00);
-    store(&a[674], w5_5.store());
+    store(&a[712], f4_6_2.store());
+    let a4_3 = L::load(cpu, load(&a[242]));
     let a4_2 = L::load(cpu, load(&a[241]));
     let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let n2376 = a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0));
-    store(&a[675], n2376.store());
     let a4_4 = L::load(cpu, load(&a[243]));
-    let n2384 = a4_4
-        .madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)));
-    store(&a[676], n2384.store());
+    let n2405 = a4_4.madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0));
+    store(&a[713], n2405.store());
+    let n2409 = L::load(cpu, load(&a[641]));
+    let f4_6_1 = L::load(cpu, load(&a[635]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let n2420 = a4_6
+        .madd(
+            f4_6_1,
+            L::c(cpu, 2.0)
+                .madd(n2409, a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1))),
+        );
+    store(&a[714], n2420.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
     let a4_8 = L::load(cpu, load(&a[247]));
-    let n2416 = a4_8 * f4_4_1;
-    store(&a[677], n2416.store());
+    let f4_9_5_unscaled = L::load(cpu, load(&a[637]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2461 = (-L::c(cpu, 2.0))
+        .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1));
+    store(&a[715], n2461.store());
 }
-/// Task 15 `wd_3..5+f_5^1..2,4..6+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -954,75 +1075,14 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_t3 = L::load(cpu, load(&a[425]));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let wd3_2 = L::load(cpu, load(&a[475]));
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let wd2_4 = L::load(cpu, load(&a[422]));
-    let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
-    store(&a[688], wd3_3.store());
-    let n654 = L::load(cpu, load(&a[498]));
-    let wd3_5 = wd2_4.madd(X3_00, (-X3_01).madd(wd3_t3, n654));
-    store(&a[689], wd3_5.store());
-    let v3_4 = L::load(cpu, load(&a[469]));
-    let qdr4 = L::load(cpu, load(&a[464]));
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    store(&a[690], wd4_t3.store());
-    let wd4_2 = L::load(cpu, load(&a[509]));
-    let X4_00 = L::load(cpu, load(&a[486]));
-    let wd4_t4 = L::load(cpu, load(&a[533]));
-    let X4_01 = L::load(cpu, load(&a[485]));
-    let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
-    store(&a[691], wd4_3.store());
-    let v5_t1 = L::load(cpu, load(&a[493]));
-    let v5_1 = -v5_t1;
-    let v3_5 = L::load(cpu, load(&a[496]));
-    let qdr5 = L::load(cpu, load(&a[480]));
-    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
-    store(&a[692], wd5_t3.store());
-    let v4_3 = L::load(cpu, load(&a[531]));
-    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
-    store(&a[693], wd5_t4.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let n1440 = X5_00 * wd5_t3;
-    store(&a[694], n1440.store());
-    let n1445 = X5_00 * wd5_t4;
-    store(&a[695], n1445.store());
-    let w5_1_neg = L::load(cpu, load(&a[494]));
-    let ebar5_1 = v5_t1 - w5_1_neg;
-    store(&a[696], ebar5_1.store());
-    let w5_2 = L::load(cpu, load(&a[645]));
-    let v5_2 = L::load(cpu, load(&a[643]));
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[697], ebar5_2.store());
-    let v5_0 = L::load(cpu, load(&a[642]));
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[698], f5_1_t1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[699], f5_1_t2.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let f5_1_t7 = w5_2 * f5_1_t2;
-    store(&a[700], f5_1_t7.store());
-    let f5_1_t8 = w5_1_neg * f5_1_t3;
-    store(&a[701], f5_1_t8.store());
-    let f5_1_t9 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[644]));
-    let f5_1_t10 = w5_0 * f5_1_t3;
-    let f5_1_t11 = w5_1_neg * f5_1_t1;
-    store(&a[702], f5_1_t11.store());
-    let f5_1_1 = f5_1_t9 + f5_1_t10;
-    store(&a[703], f5_1_1.store());
-    let wd5_1_neg = L::load(cpu, load(&a[512]));
-    let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
-    store(&a[704], f5_2_1.store());
-    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
-    store(&a[705], f5_7_5.store());
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[706], f5_5_t1.store());
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
-    store(&a[707], f5_6_2.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    store(&a[720], X6_01.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[721], X6_00.store());
 }
-/// Task 16 `f_3^1,4,6..9,6^1,7+v_5..6+wd_5+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `v_4..6+w_4..5+f_4^1,5^1`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1037,74 +1097,56 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_4_t1 = L::load(cpu, load(&a[506]));
-    let f3_4_t2 = L::load(cpu, load(&a[507]));
-    let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
-    store(&a[720], f3_4_2_unscaled.store());
-    let f3_5_t1 = L::load(cpu, load(&a[579]));
-    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
-    store(&a[721], f3_6_0_unscaled.store());
-    let wd3_2 = L::load(cpu, load(&a[475]));
-    let f3_1_t11 = L::load(cpu, load(&a[502]));
-    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
-    store(&a[722], f3_6_1.store());
-    let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
-    store(&a[723], f3_7_3_unscaled.store());
-    let wd3_4 = L::load(cpu, load(&a[530]));
-    let f3_1_t6 = L::load(cpu, load(&a[500]));
-    let w3_0 = L::load(cpu, load(&a[456]));
-    let n838 = L::load(cpu, load(&a[581]));
-    let f3_7_2 = wd3_4 + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, n838));
-    store(&a[724], f3_7_2.store());
-    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    store(&a[725], f3_8_4_unscaled.store());
-    let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
-    store(&a[726], f3_9_5_unscaled.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let v4_3 = L::load(cpu, load(&a[531]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v3_5 = L::load(cpu, load(&a[496]));
+    let v4_2 = L::load(cpu, load(&a[463]));
+    let X4_00 = L::load(cpu, load(&a[417]));
+    let v3_3 = L::load(cpu, load(&a[482]));
+    let X4_01 = L::load(cpu, load(&a[416]));
+    let v3_4 = L::load(cpu, load(&a[589]));
+    let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
+    store(&a[736], v4_3.store());
+    let v4_0 = L::load(cpu, load(&a[484]));
+    let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
+    store(&a[737], v4_5.store());
+    let w4_2 = L::load(cpu, load(&a[464]));
+    let w3_3 = L::load(cpu, load(&a[451]));
+    let w3_4 = L::load(cpu, load(&a[590]));
+    let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
+    store(&a[738], w4_3.store());
+    let w4_0 = L::load(cpu, load(&a[447]));
+    let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
+    store(&a[739], w4_5.store());
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    store(&a[740], f4_1_t4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
+    store(&a[741], f4_1_t5.store());
+    let X5_00 = L::load(cpu, load(&a[488]));
+    let X5_01 = L::load(cpu, load(&a[487]));
+    let v3_5 = L::load(cpu, load(&a[450]));
     let v5_3 = v3_5.madd(X5_01, v4_3 * X5_00);
-    store(&a[727], v5_3.store());
+    store(&a[742], v5_3.store());
+    let v5_4 = -v4_5;
     let v5_5 = (-v4_3).madd(X5_01, v3_5 * X5_00);
-    store(&a[728], v5_5.store());
-    let wd4_0 = L::load(cpu, load(&a[508]));
-    let v4_1 = L::load(cpu, load(&a[487]));
-    let qdr5 = L::load(cpu, load(&a[480]));
-    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
-    let wd5_t2 = L::load(cpu, load(&a[513]));
-    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[729], wd5_0.store());
-    let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
-    store(&a[730], wd5_2.store());
-    let X6_00 = L::load(cpu, load(&a[625]));
-    let X6_01 = L::load(cpu, load(&a[624]));
-    let v4_5 = L::load(cpu, load(&a[532]));
-    let v6_3 = (-v4_5).madd(X6_01, v5_3 * X6_00);
-    store(&a[731], v6_3.store());
-    let v6_t2 = v4_5.madd(X6_00, v5_3 * X6_01);
-    store(&a[732], v6_t2.store());
-    let v6_4 = -v6_t2;
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[733], f6_1_t4.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[734], f6_1_t5.store());
-    let w6_2 = L::load(cpu, load(&a[649]));
-    let n1882 = w6_2 * f6_1_t5;
-    store(&a[735], n1882.store());
-    let n2020 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[736], n2020.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2523 = L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled);
-    store(&a[737], n2523.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2533 = a3_8 * f3_8_4_unscaled;
-    store(&a[738], n2533.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2549 = a3_9 * f3_9_5_unscaled;
-    store(&a[739], n2549.store());
+    store(&a[743], v5_5.store());
+    let w3_5 = L::load(cpu, load(&a[452]));
+    let w5_5 = (-w4_3).madd(X5_01, w3_5 * X5_00);
+    store(&a[744], w5_5.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    store(&a[745], f5_1_t4.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    store(&a[746], f5_1_t5.store());
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[747], f5_1_t6.store());
+    let w5_0 = L::load(cpu, load(&a[491]));
+    let n1510 = w5_0 * f5_1_t5;
+    store(&a[748], n1510.store());
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let n1775 = v5_3 * X6_00;
+    store(&a[749], n1775.store());
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let n1779 = v5_3 * X6_01;
+    store(&a[750], n1779.store());
 }
-/// Task 17 `f_3^1..8+adot_3^8..9+F_3+…`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `f_3^1,3,5,7,4^1,3,5+w_5..6+F_3..4`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1119,123 +1161,70 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[456]));
-    let v3_0 = L::load(cpu, load(&a[454]));
-    let ebar3_0 = w3_0 - v3_0;
-    store(&a[752], ebar3_0.store());
-    let v3_t1 = L::load(cpu, load(&a[481]));
-    let w3_1_neg = L::load(cpu, load(&a[423]));
-    let ebar3_1 = v3_t1 - w3_1_neg;
-    store(&a[753], ebar3_1.store());
-    let w3_2 = L::load(cpu, load(&a[470]));
-    let f3_1_t2 = L::load(cpu, load(&a[499]));
-    let f3_1_t7 = w3_2 * f3_1_t2;
-    let wd3_0 = L::load(cpu, load(&a[497]));
-    let f3_1_t8 = L::load(cpu, load(&a[483]));
-    let f3_1_0 = wd3_0 - (f3_1_t7 + f3_1_t8);
-    store(&a[754], f3_1_0.store());
-    let f3_2_0 = f3_1_t8 - f3_1_t7;
-    store(&a[755], f3_2_0.store());
-    let wd3_2 = L::load(cpu, load(&a[475]));
-    let n695 = L::load(cpu, load(&a[504]));
-    let f3_3_2 = wd3_2 + n695;
-    store(&a[756], f3_3_2.store());
-    let wd3_1_neg = L::load(cpu, load(&a[424]));
-    let f3_1_t10 = L::load(cpu, load(&a[484]));
-    let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
-    store(&a[757], f3_7_5.store());
-    let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
-    store(&a[758], f3_4_1.store());
-    let f3_1_t12 = L::load(cpu, load(&a[503]));
+    let w3_0 = L::load(cpu, load(&a[443]));
+    let f3_1_t2 = L::load(cpu, load(&a[456]));
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let w3_1_neg = L::load(cpu, load(&a[442]));
+    let f3_1_t6 = L::load(cpu, load(&a[628]));
+    let n703 = w3_1_neg * f3_1_t6;
+    store(&a[752], n703.store());
+    let f3_1_t11 = L::load(cpu, load(&a[461]));
+    let f3_1_2 = f3_1_t11 - f3_1_t12;
+    store(&a[753], f3_1_2.store());
+    let wd3_2 = L::load(cpu, load(&a[535]));
+    let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
+    store(&a[754], f3_3_2.store());
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[759], f3_5_0.store());
-    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    store(&a[760], f3_5_2.store());
-    let f3_1_t9 = L::load(cpu, load(&a[501]));
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
-    store(&a[761], f3_6_2.store());
-    let n837 = L::load(cpu, load(&a[580]));
-    let wd3_5 = L::load(cpu, load(&a[689]));
-    let f3_7_1 = n837 - wd3_5;
-    store(&a[762], f3_7_1.store());
-    let f3_1_t6 = L::load(cpu, load(&a[500]));
-    let n700 = L::load(cpu, load(&a[578]));
-    let wd3_3 = L::load(cpu, load(&a[688]));
-    let f3_8_2 = L::c(cpu, 2.0).madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * n700) - wd3_3;
-    store(&a[763], f3_8_2.store());
-    let ebar3_2 = L::load(cpu, load(&a[476]));
-    let f3_6_1 = L::load(cpu, load(&a[722]));
-    let ebar3_3 = L::load(cpu, load(&a[576]));
-    let n892 = (-ebar3_3).madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2));
-    store(&a[764], n892.store());
-    let f3_7_2 = L::load(cpu, load(&a[724]));
-    let n931 = ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2)));
-    store(&a[765], n931.store());
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[720]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let f3_1_2 = L::load(cpu, load(&a[505]));
+    store(&a[755], f3_5_0.store());
+    let f3_1_t4 = L::load(cpu, load(&a[483]));
+    let n721 = L::load(cpu, load(&a[593]));
+    let n837 = (-L::c(cpu, 2.0)).madd(n721, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4));
+    store(&a[756], n837.store());
+    let wd3_4 = L::load(cpu, load(&a[626]));
+    let w3_2 = L::load(cpu, load(&a[444]));
+    let f3_7_2 = wd3_4
+        + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
+    store(&a[757], f3_7_2.store());
+    let w4_0 = L::load(cpu, load(&a[447]));
+    let f4_1_t2 = L::load(cpu, load(&a[465]));
+    let f4_1_t11 = w4_0 * f4_1_t2;
+    let f4_1_t5 = L::load(cpu, load(&a[741]));
+    let n1121 = w4_0 * f4_1_t5;
+    store(&a[758], n1121.store());
+    let f4_1_t10 = L::load(cpu, load(&a[631]));
+    let f4_2_2 = f4_1_t10 + f4_1_t11;
+    store(&a[759], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[539]));
+    let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
+    store(&a[760], f4_3_2.store());
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
+    store(&a[761], f4_5_0.store());
+    let X5_00 = L::load(cpu, load(&a[488]));
+    let w4_3 = L::load(cpu, load(&a[738]));
+    let X5_01 = L::load(cpu, load(&a[487]));
+    let w3_5 = L::load(cpu, load(&a[452]));
+    let w5_3 = w3_5.madd(X5_01, w4_3 * X5_00);
+    store(&a[762], w5_3.store());
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let n1796 = w5_3 * X6_00;
+    store(&a[763], n1796.store());
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let w4_5 = L::load(cpu, load(&a[739]));
+    let w6_4_neg = w4_5.madd(X6_00, w5_3 * X6_01);
+    store(&a[764], w6_4_neg.store());
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let n2392 = a4_3 * f4_3_2;
+    store(&a[765], n2392.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2426 = a4_7 * f4_5_0;
+    store(&a[766], n2426.store());
     let a3_2 = L::load(cpu, load(&a[225]));
     let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2519 = a3_6
-        .madd(
-            f3_6_2,
-            a3_5
-                .madd(
-                    f3_5_2,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            a3_4 * f3_4_2_unscaled,
-                            a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
-                        ),
-                ),
-        );
-    store(&a[766], n2519.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_6_0_unscaled = L::load(cpu, load(&a[721]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2551 = (-a3_9)
-        .madd(
-            f3_7_2,
-            (-a3_8)
-                .madd(
-                    f3_7_1,
-                    (-L::c(cpu, 2.0))
-                        .madd(
-                            a3_6 * f3_6_0_unscaled,
-                            a3_5
-                                .madd(
-                                    f3_5_0,
-                                    (-a3_4)
-                                        .madd(
-                                            f3_7_5,
-                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[767], n2551.store());
-    let n2523 = L::load(cpu, load(&a[737]));
-    let n2553 = a3_9.madd(f3_6_2, (-a3_8).madd(f3_6_1, n2523));
-    store(&a[768], n2553.store());
-    let n2533 = L::load(cpu, load(&a[738]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2562 = a3_10
-        .madd(
-            f3_7_2,
-            (-a3_9).madd(f3_5_2, (-L::c(cpu, 2.0)).madd(n2533, a3_7 * f3_5_0)),
-        );
-    store(&a[769], n2562.store());
-    let n2549 = L::load(cpu, load(&a[739]));
-    let n2563 = (-a3_10)
-        .madd(f3_7_1, L::c(cpu, 2.0).madd(n2549, a3_8.madd(f3_4_1, a3_7 * f3_7_5)));
-    store(&a[770], n2563.store());
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let n2525 = a3_3.madd(f3_3_2, f3_1_2 * (a3_1 - a3_2));
+    store(&a[767], n2525.store());
 }
-/// Task 18 `adot_3^1..7,9..10+F_3+…`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `f_4^1,7..8,5^1,7+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1250,128 +1239,35 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t9 = L::load(cpu, load(&a[501]));
-    let f3_1_t10 = L::load(cpu, load(&a[484]));
-    let f3_1_1 = f3_1_t9 + f3_1_t10;
-    let ebar3_1 = L::load(cpu, load(&a[753]));
-    let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_2 = L::load(cpu, load(&a[476]));
-    let f3_1_2 = L::load(cpu, load(&a[505]));
-    let adot3_1_t2 = ebar3_2 * f3_1_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let f3_1_0 = L::load(cpu, load(&a[754]));
-    let ebar3_0 = L::load(cpu, load(&a[752]));
-    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
-    store(&a[321], adot3_1.store());
-    let wd3_1_neg = L::load(cpu, load(&a[424]));
-    let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
-    let f3_2_0 = L::load(cpu, load(&a[755]));
-    let adot3_2_t1 = ebar3_0 * f3_2_0;
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
-    store(&a[322], adot3_2.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let f3_3_2 = L::load(cpu, load(&a[756]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
-    store(&a[323], adot3_3.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[720]));
-    let f3_7_5 = L::load(cpu, load(&a[757]));
-    let f3_4_1 = L::load(cpu, load(&a[758]));
-    let adot3_4 = p3_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
-    store(&a[324], adot3_4.store());
-    let f3_5_t1 = L::load(cpu, load(&a[579]));
-    let f3_4_t2 = L::load(cpu, load(&a[507]));
-    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_2 = L::load(cpu, load(&a[760]));
-    let f3_5_0 = L::load(cpu, load(&a[759]));
-    let adot3_5 = p3_5
-        * (ebar3_2
-            .madd(
-                f3_5_2,
-                L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
-            ));
-    store(&a[325], adot3_5.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[761]));
-    let f3_6_0_unscaled = L::load(cpu, load(&a[721]));
-    let f3_6_1 = L::load(cpu, load(&a[722]));
-    let adot3_6 = p3_6
-        * (ebar3_2
-            .madd(
-                f3_6_2,
-                (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
-            ));
-    store(&a[326], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let ebar3_5 = L::load(cpu, load(&a[656]));
-    let ebar3_4 = L::load(cpu, load(&a[577]));
-    let f3_7_3_unscaled = L::load(cpu, load(&a[723]));
-    let ebar3_3 = L::load(cpu, load(&a[576]));
-    let f3_7_2 = L::load(cpu, load(&a[724]));
-    let f3_7_1 = L::load(cpu, load(&a[762]));
-    let adot3_7 = p3_7
-        * (ebar3_5
-            .madd(
-                f3_7_5,
-                ebar3_4
-                    .madd(
-                        f3_5_0,
-                        L::c(cpu, 2.0)
-                            .madd(
-                                ebar3_3 * f3_7_3_unscaled,
-                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
-                            ),
-                    ),
-            ));
-    store(&a[327], adot3_7.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_9_5_unscaled = L::load(cpu, load(&a[726]));
-    let n931 = L::load(cpu, load(&a[765]));
-    let adot3_9 = p3_9
-        * (L::c(cpu, 2.0)
-            .madd(ebar3_5 * f3_9_5_unscaled, (-ebar3_4).madd(f3_5_2, n931)));
-    store(&a[329], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let f3_8_2 = L::load(cpu, load(&a[763]));
-    let adot3_10 = p3_10
-        * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[330], adot3_10.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2552 = (-a3_9)
-        .madd(
-            f3_8_2,
-            a3_7
-                .madd(
-                    f3_7_1,
-                    a3_6
-                        .madd(
-                            f3_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    a3_5 * f3_5_1_unscaled,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[784], n2552.store());
+    let w4_2 = L::load(cpu, load(&a[464]));
+    let v4_2 = L::load(cpu, load(&a[463]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[768], ebar4_2.store());
+    let f4_4_2_unscaled = L::load(cpu, load(&a[633]));
+    let n1176 = ebar4_2 * f4_4_2_unscaled;
+    store(&a[769], n1176.store());
+    let n1131 = L::load(cpu, load(&a[632]));
+    let f4_1_t4 = L::load(cpu, load(&a[740]));
+    let w4_1 = L::load(cpu, load(&a[446]));
+    let wd4_5 = L::load(cpu, load(&a[630]));
+    let f4_7_1 = (-L::c(cpu, 2.0)).madd(n1131, L::c(cpu, 2.0) * (w4_1 * f4_1_t4))
+        - wd4_5;
+    store(&a[770], f4_7_1.store());
+    let f4_1_t5 = L::load(cpu, load(&a[741]));
+    let f3_1_t6 = L::load(cpu, load(&a[628]));
+    let wd4_3 = L::load(cpu, load(&a[629]));
+    let f4_8_2 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2)) - wd4_3;
+    store(&a[771], f4_8_2.store());
+    let f5_1_t6 = L::load(cpu, load(&a[747]));
+    let w5_0 = L::load(cpu, load(&a[491]));
+    let f5_1_t4 = L::load(cpu, load(&a[745]));
+    let w5_2 = L::load(cpu, load(&a[492]));
+    let f5_7_2 = (-L::c(cpu, 2.0))
+        .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)) - wd4_5;
+    store(&a[772], f5_7_2.store());
 }
-/// Task 19 `wd_4..6+f_5^1,6^1,7..8`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `f_5^1,4..5,8+F_5+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1386,46 +1282,49 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_t3 = L::load(cpu, load(&a[690]));
-    let X4_01 = L::load(cpu, load(&a[485]));
-    let n1068 = L::load(cpu, load(&a[510]));
-    let wd4_t4 = L::load(cpu, load(&a[533]));
-    let X4_00 = L::load(cpu, load(&a[486]));
-    let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, n1068));
-    store(&a[800], wd4_5.store());
-    let n1440 = L::load(cpu, load(&a[694]));
-    let wd5_t4 = L::load(cpu, load(&a[693]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd5_3 = X5_01.madd(wd5_t4, n1440);
-    store(&a[801], wd5_3.store());
-    let v5_3 = L::load(cpu, load(&a[727]));
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[802], f5_1_t4.store());
-    let v5_5 = L::load(cpu, load(&a[728]));
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[803], f5_1_t6.store());
-    let w5_0 = L::load(cpu, load(&a[644]));
-    let f5_1_t2 = L::load(cpu, load(&a[699]));
-    let f5_1_t12 = w5_0 * f5_1_t2;
-    store(&a[804], f5_1_t12.store());
-    let v4_5 = L::load(cpu, load(&a[532]));
-    let qdr6 = L::load(cpu, load(&a[384]));
-    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
-    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
-    let X6_00 = L::load(cpu, load(&a[625]));
-    let X6_01 = L::load(cpu, load(&a[624]));
-    let wd6_3 = (-X6_01).madd(wd6_t4, X6_00 * wd6_t3);
-    let wd6_4_neg = X6_00.madd(wd6_t4, X6_01 * wd6_t3);
-    let w6_0 = L::load(cpu, load(&a[650]));
-    let n2020 = L::load(cpu, load(&a[736]));
-    let f6_7_2 = (-L::c(cpu, 2.0)).madd(f5_1_t6 * w6_0, n2020) - wd6_4_neg;
-    store(&a[805], f6_7_2.store());
-    let w6_1_neg = L::load(cpu, load(&a[651]));
-    let n1882 = L::load(cpu, load(&a[735]));
-    let f6_8_2 = L::c(cpu, 2.0).madd(f5_1_t6 * w6_1_neg, L::c(cpu, 2.0) * n1882) - wd6_3;
-    store(&a[806], f6_8_2.store());
+    let w4_5 = L::load(cpu, load(&a[739]));
+    let v4_5 = L::load(cpu, load(&a[737]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[784], ebar4_5.store());
+    let v5_t1 = L::load(cpu, load(&a[471]));
+    let w5_1_neg = L::load(cpu, load(&a[473]));
+    let ebar5_1 = v5_t1 - w5_1_neg;
+    store(&a[785], ebar5_1.store());
+    let wd5_0 = L::load(cpu, load(&a[546]));
+    let f5_1_t8 = L::load(cpu, load(&a[551]));
+    let f5_1_t7 = L::load(cpu, load(&a[550]));
+    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
+    store(&a[786], f5_1_0.store());
+    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
+    store(&a[787], f5_4_1.store());
+    let f5_5_t1 = L::load(cpu, load(&a[558]));
+    let f5_4_t2 = L::load(cpu, load(&a[555]));
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
+    store(&a[788], f5_5_2.store());
+    let n1572 = ebar5_1 * f5_5_1_unscaled;
+    store(&a[789], n1572.store());
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let n1683 = ebar4_5 * f5_8_4_unscaled;
+    store(&a[790], n1683.store());
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let n2258 = a5_1 * f5_1_0;
+    store(&a[791], n2258.store());
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2292 = a5_5 * f5_5_1_unscaled;
+    store(&a[792], n2292.store());
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2319 = a5_8 * f5_8_4_unscaled;
+    store(&a[793], n2319.store());
+    let f5_7_5 = L::load(cpu, load(&a[557]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_9_5_unscaled = L::load(cpu, load(&a[560]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2341 = L::c(cpu, 2.0)
+        .madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5));
+    store(&a[794], n2341.store());
 }
-/// Task 20 `f_4^1,7..8+adot_4^8`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `v_6+w_6+f_6^1,4..9+F_6+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1440,22 +1339,72 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_5 = L::load(cpu, load(&a[689]));
-    let n1243 = L::load(cpu, load(&a[542]));
-    let f4_7_2 = wd3_5 + n1243;
-    store(&a[816], f4_7_2.store());
-    let n1113 = L::load(cpu, load(&a[537]));
-    let w4_2 = L::load(cpu, load(&a[491]));
-    let f3_1_t6 = L::load(cpu, load(&a[500]));
-    let wd4_3 = L::load(cpu, load(&a[691]));
-    let f4_8_2 = (-L::c(cpu, 2.0)).madd(n1113, L::c(cpu, 2.0) * (f3_1_t6 * w4_2))
-        - wd4_3;
-    store(&a[817], f4_8_2.store());
-    let ebar4_2 = L::load(cpu, load(&a[534]));
-    let n1296 = ebar4_2 * f4_8_2;
-    store(&a[818], n1296.store());
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let v5_0 = L::load(cpu, load(&a[489]));
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let v5_t1 = L::load(cpu, load(&a[471]));
+    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
+    let v6_t1 = v5_t1.madd(X6_00, v5_0 * X6_01);
+    let v6_1 = -v6_t1;
+    let w5_0 = L::load(cpu, load(&a[491]));
+    let w5_1_neg = L::load(cpu, load(&a[473]));
+    let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
+    store(&a[800], w6_0.store());
+    let w6_1_neg = w5_1_neg.madd(X6_00, w5_0 * X6_01);
+    store(&a[801], w6_1_neg.store());
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[802], ebar6_0.store());
+    let ebar6_1 = v6_t1 - w6_1_neg;
+    store(&a[803], ebar6_1.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    let v6_2 = L::load(cpu, load(&a[495]));
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    let w6_2 = L::load(cpu, load(&a[496]));
+    let f6_1_t6 = w6_2 * f6_1_t2;
+    store(&a[804], f6_1_t6.store());
+    let f6_1_t7 = w6_1_neg * f6_1_t3;
+    store(&a[805], f6_1_t7.store());
+    let f6_1_t8 = w6_2 * f6_1_t1;
+    store(&a[806], f6_1_t8.store());
+    let f6_1_t9 = w6_0 * f6_1_t3;
+    store(&a[807], f6_1_t9.store());
+    let f6_1_t10 = w6_1_neg * f6_1_t1;
+    store(&a[808], f6_1_t10.store());
+    let f6_1_t11 = w6_0 * f6_1_t2;
+    store(&a[809], f6_1_t11.store());
+    let f6_4_t1 = w6_1_neg * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_2_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[810], f6_4_2_unscaled.store());
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    store(&a[811], f6_5_1_unscaled.store());
+    let f6_6_0_unscaled = f6_4_t1 + f6_5_t1;
+    store(&a[812], f6_6_0_unscaled.store());
+    let f6_7_3_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[813], f6_7_3_unscaled.store());
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[814], f6_8_4_unscaled.store());
+    let f6_9_5_unscaled = f6_4_t1 - f6_4_t2;
+    store(&a[815], f6_9_5_unscaled.store());
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2178 = a6_4 * f6_4_2_unscaled;
+    store(&a[816], n2178.store());
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2184 = a6_5 * f6_5_1_unscaled;
+    store(&a[817], n2184.store());
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let n2190 = a6_6 * f6_6_0_unscaled;
+    store(&a[818], n2190.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2200 = a6_7 * f6_7_3_unscaled;
+    store(&a[819], n2200.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2211 = a6_8 * f6_8_4_unscaled;
+    store(&a[820], n2211.store());
 }
-/// Task 21 `f_4^3..9,5^1,7+F_4+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `f_5^1,6..7,6^1,3,5..6+F_5..6+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1470,73 +1419,64 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_2 = L::load(cpu, load(&a[509]));
-    let n1105 = L::load(cpu, load(&a[662]));
-    let f4_3_2 = wd4_2 + n1105;
-    store(&a[832], f4_3_2.store());
-    let f4_4_t2 = L::load(cpu, load(&a[538]));
-    let f4_4_t1 = L::load(cpu, load(&a[668]));
-    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[833], f4_4_2_unscaled.store());
-    let f4_1_t11 = L::load(cpu, load(&a[661]));
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
-    store(&a[834], f4_5_0.store());
-    let f4_5_t1 = L::load(cpu, load(&a[539]));
-    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[835], f4_6_0_unscaled.store());
-    let f4_1_t10 = L::load(cpu, load(&a[660]));
-    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
-    store(&a[836], f4_6_1.store());
-    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    let n1131 = L::load(cpu, load(&a[511]));
-    let n1238 = L::load(cpu, load(&a[541]));
-    let wd4_5 = L::load(cpu, load(&a[800]));
-    let f4_7_1 = (-L::c(cpu, 2.0)).madd(n1131, n1238) - wd4_5;
-    store(&a[837], f4_7_1.store());
-    let ebar4_3 = L::load(cpu, load(&a[658]));
-    let n1252 = ebar4_3 * f4_7_3_unscaled;
-    store(&a[838], n1252.store());
-    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[839], f4_8_4_unscaled.store());
-    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[840], f4_9_5_unscaled.store());
-    let f5_1_t6 = L::load(cpu, load(&a[803]));
-    let w5_0 = L::load(cpu, load(&a[644]));
-    let f5_1_t4 = L::load(cpu, load(&a[802]));
-    let w5_2 = L::load(cpu, load(&a[645]));
-    let f5_7_2 = (-L::c(cpu, 2.0))
-        .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)) - wd4_5;
-    store(&a[841], f5_7_2.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let f4_2_2 = L::load(cpu, load(&a[664]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let f4_5_2 = L::load(cpu, load(&a[671]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2392 = a4_5
-        .madd(
-            f4_5_2,
-            L::c(cpu, 2.0)
-                .madd(
-                    a4_4 * f4_4_2_unscaled,
-                    a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
-                ),
-        );
-    store(&a[842], n2392.store());
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let n2393 = a4_6 * f4_6_0_unscaled;
-    store(&a[843], n2393.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2420 = L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1);
-    store(&a[844], n2420.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2437 = (-a4_9)
-        .madd(f4_5_2, (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0));
-    store(&a[845], n2437.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let w5_1_neg = L::load(cpu, load(&a[473]));
+    let f5_1_t1 = L::load(cpu, load(&a[549]));
+    let f5_1_t11 = w5_1_neg * f5_1_t1;
+    store(&a[832], f5_1_t11.store());
+    let f5_1_t12 = L::load(cpu, load(&a[553]));
+    let n1481 = f5_1_t11 + f5_1_t12;
+    store(&a[833], n1481.store());
+    let f5_4_t1 = L::load(cpu, load(&a[554]));
+    let f5_5_t1 = L::load(cpu, load(&a[558]));
+    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
+    store(&a[834], f5_6_0_unscaled.store());
+    let wd5_2 = L::load(cpu, load(&a[547]));
+    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
+    store(&a[835], f5_6_1.store());
+    let f5_1_t9 = L::load(cpu, load(&a[552]));
+    let wd5_1_neg = L::load(cpu, load(&a[545]));
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
+    store(&a[836], f5_6_2.store());
+    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
+    store(&a[837], f5_7_3_unscaled.store());
+    let wd6_2 = qddr6 + wd5_2;
+    let f6_1_t10 = L::load(cpu, load(&a[808]));
+    let f6_1_t11 = L::load(cpu, load(&a[809]));
+    let f6_1_2 = f6_1_t10 - f6_1_t11;
+    store(&a[838], f6_1_2.store());
+    let f6_3_2 = wd6_2 + (f6_1_t10 + f6_1_t11);
+    store(&a[839], f6_3_2.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
+    store(&a[840], f6_5_0.store());
+    let f6_6_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_2);
+    store(&a[841], f6_6_1.store());
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let n2178 = L::load(cpu, load(&a[816]));
+    let n2182 = L::c(cpu, 2.0).madd(n2178, a6_3.madd(f6_3_2, f6_1_2 * (a6_1 - a6_2)));
+    store(&a[842], n2182.store());
+    let n2200 = L::load(cpu, load(&a[819]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2216 = (-a6_8).madd(f6_6_1, L::c(cpu, 2.0) * n2200);
+    store(&a[843], n2216.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2211 = L::load(cpu, load(&a[820]));
+    let n2218 = (-L::c(cpu, 2.0)).madd(n2211, a6_7 * f6_5_0);
+    store(&a[844], n2218.store());
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2339 = a5_9
+        .madd(f5_6_2, (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)));
+    store(&a[845], n2339.store());
 }
-/// Task 22 `adot_3^8,4^1..10+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `wd_3,5..6+f_3^1,6^1,7+v_6+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1551,121 +1491,70 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let f3_4_1 = L::load(cpu, load(&a[758]));
-    let ebar3_5 = L::load(cpu, load(&a[656]));
-    let f3_8_4_unscaled = L::load(cpu, load(&a[725]));
-    let ebar3_4 = L::load(cpu, load(&a[577]));
-    let n892 = L::load(cpu, load(&a[764]));
-    let adot3_8 = p3_8
-        * (ebar3_5
-            .madd(f3_4_1, (-L::c(cpu, 2.0)).madd(ebar3_4 * f3_8_4_unscaled, n892)));
-    store(&a[328], adot3_8.store());
-    let w4_0 = L::load(cpu, load(&a[490]));
-    let v4_0 = L::load(cpu, load(&a[488]));
-    let ebar4_0 = w4_0 - v4_0;
-    let w4_1 = L::load(cpu, load(&a[477]));
-    let v4_1 = L::load(cpu, load(&a[487]));
-    let ebar4_1 = w4_1 - v4_1;
-    let f4_1_1 = L::load(cpu, load(&a[663]));
-    let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[534]));
-    let f4_2_2 = L::load(cpu, load(&a[664]));
-    let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let f4_1_0 = L::load(cpu, load(&a[665]));
-    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[337], adot4_1.store());
-    let f4_3_0 = L::load(cpu, load(&a[666]));
-    let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let f4_2_1 = L::load(cpu, load(&a[667]));
-    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[832]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[339], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[833]));
-    let f4_4_1 = L::load(cpu, load(&a[670]));
-    let f4_4_0 = L::load(cpu, load(&a[669]));
-    let adot4_4 = p4_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[340], adot4_4.store());
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_5_2 = L::load(cpu, load(&a[671]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[540]));
-    let f4_5_0 = L::load(cpu, load(&a[834]));
-    let adot4_5 = p4_5
-        * (ebar4_2
-            .madd(
-                f4_5_2,
-                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
-            ));
-    store(&a[341], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[672]));
-    let f4_6_1 = L::load(cpu, load(&a[836]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[835]));
-    let adot4_6 = p4_6
-        * (ebar4_2
-            .madd(
-                f4_6_2,
-                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
-            ));
-    store(&a[342], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let ebar4_5 = L::load(cpu, load(&a[659]));
-    let n1252 = L::load(cpu, load(&a[838]));
-    let f4_7_2 = L::load(cpu, load(&a[816]));
-    let f4_7_1 = L::load(cpu, load(&a[837]));
-    let adot4_7 = p4_7
-        * ((-ebar4_5)
-            .madd(
-                f4_4_0,
-                ebar3_5
-                    .madd(
-                        f4_5_0,
-                        (-L::c(cpu, 2.0))
-                            .madd(n1252, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
-                    ),
-            ));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[839]));
-    let ebar4_3 = L::load(cpu, load(&a[658]));
-    let n1296 = L::load(cpu, load(&a[818]));
-    let adot4_8 = p4_8
-        * (ebar4_5
-            .madd(
-                f4_4_1,
-                (-L::c(cpu, 2.0))
-                    .madd(
-                        ebar3_5 * f4_8_4_unscaled,
-                        (-ebar4_3).madd(f4_6_1, (-ebar4_0).madd(f4_7_1, n1296)),
-                    ),
-            ));
-    store(&a[344], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[840]));
-    let f4_8_2 = L::load(cpu, load(&a[817]));
-    let adot4_9 = p4_9
-        * ((-L::c(cpu, 2.0))
-            .madd(
-                ebar4_5 * f4_9_5_unscaled,
-                (-ebar3_5)
-                    .madd(
-                        f4_5_2,
-                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
-                    ),
-            ));
-    store(&a[345], adot4_9.store());
-    let n1379 = (-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2));
-    store(&a[848], n1379.store());
+    let wd3_t3 = L::load(cpu, load(&a[533]));
+    let X3_01 = L::load(cpu, load(&a[400]));
+    let n654 = L::load(cpu, load(&a[537]));
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let wd2_4 = L::load(cpu, load(&a[624]));
+    let wd3_5 = wd2_4.madd(X3_00, (-X3_01).madd(wd3_t3, n654));
+    store(&a[848], wd3_5.store());
+    let wd3_0 = L::load(cpu, load(&a[534]));
+    let n687 = L::load(cpu, load(&a[460]));
+    let f3_1_0 = wd3_0 - n687;
+    store(&a[849], f3_1_0.store());
+    let v4_3 = L::load(cpu, load(&a[736]));
+    let qdr5 = L::load(cpu, load(&a[448]));
+    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
+    let n1440 = L::load(cpu, load(&a[639]));
+    let X5_01 = L::load(cpu, load(&a[487]));
+    let wd5_3 = X5_01.madd(wd5_t4, n1440);
+    store(&a[850], wd5_3.store());
+    let X5_00 = L::load(cpu, load(&a[488]));
+    let wd5_t3 = L::load(cpu, load(&a[638]));
+    let wd5_5 = (-X5_01).madd(wd5_t3, X5_00 * wd5_t4);
+    store(&a[851], wd5_5.store());
+    let n1775 = L::load(cpu, load(&a[749]));
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let v4_5 = L::load(cpu, load(&a[737]));
+    let v6_3 = (-v4_5).madd(X6_01, n1775);
+    store(&a[852], v6_3.store());
+    let n1779 = L::load(cpu, load(&a[750]));
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let v6_t2 = v4_5.madd(X6_00, n1779);
+    store(&a[853], v6_t2.store());
+    let v6_4 = -v6_t2;
+    let qdr6 = L::load(cpu, load(&a[480]));
+    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
+    let wd4_5 = L::load(cpu, load(&a[630]));
+    let v5_3 = L::load(cpu, load(&a[742]));
+    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
+    let wd6_3 = (-X6_01).madd(wd6_t4, X6_00 * wd6_t3);
+    store(&a[854], wd6_3.store());
+    let wd6_4_neg = X6_00.madd(wd6_t4, X6_01 * wd6_t3);
+    store(&a[855], wd6_4_neg.store());
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    let w6_2 = L::load(cpu, load(&a[496]));
+    let n1882 = w6_2 * f6_1_t5;
+    store(&a[856], n1882.store());
+    let f5_1_t6 = L::load(cpu, load(&a[747]));
+    let w6_1_neg = L::load(cpu, load(&a[801]));
+    let n1886 = f5_1_t6 * w6_1_neg;
+    store(&a[857], n1886.store());
+    let n1894 = w6_2 * f6_1_t4;
+    store(&a[858], n1894.store());
+    let w6_0 = L::load(cpu, load(&a[800]));
+    let n1896 = f5_1_t6 * w6_0;
+    store(&a[859], n1896.store());
+    let n1904 = w6_0 * f6_1_t5;
+    store(&a[860], n1904.store());
+    let n2017 = L::c(cpu, -2.0) * (w6_1_neg * f6_1_t4);
+    store(&a[861], n2017.store());
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let n2501 = a3_1 * f3_1_0;
+    store(&a[862], n2501.store());
 }
-/// Task 23 `f_5^1..2,4..6,8..9+adot_5^4+F_5`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `f_3^7,4^1,7+adot_3^7`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1680,73 +1569,21 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_0 = L::load(cpu, load(&a[729]));
-    let f5_1_t8 = L::load(cpu, load(&a[701]));
-    let f5_1_t7 = L::load(cpu, load(&a[700]));
-    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
-    store(&a[864], f5_1_0.store());
-    let f5_2_0 = f5_1_t8 - f5_1_t7;
-    store(&a[865], f5_2_0.store());
-    let w5_1_neg = L::load(cpu, load(&a[494]));
-    let f5_1_t2 = L::load(cpu, load(&a[699]));
-    let f5_4_t1 = w5_1_neg * f5_1_t2;
-    store(&a[866], f5_4_t1.store());
-    let w5_0 = L::load(cpu, load(&a[644]));
-    let f5_1_t1 = L::load(cpu, load(&a[698]));
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[867], f5_4_t2.store());
-    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[868], f5_4_2_unscaled.store());
-    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    store(&a[869], f5_4_1.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let ebar5_2 = L::load(cpu, load(&a[697]));
-    let f5_7_5 = L::load(cpu, load(&a[705]));
-    let ebar5_0 = L::load(cpu, load(&a[646]));
-    let ebar5_1 = L::load(cpu, load(&a[696]));
-    let adot5_4 = p5_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
-    store(&a[356], adot5_4.store());
-    let f5_5_t1 = L::load(cpu, load(&a[706]));
-    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    store(&a[870], f5_5_1_unscaled.store());
-    let wd5_2 = L::load(cpu, load(&a[730]));
-    let f5_1_t12 = L::load(cpu, load(&a[804]));
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
-    store(&a[871], f5_5_0.store());
-    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    store(&a[872], f5_5_2.store());
-    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[873], f5_6_0_unscaled.store());
-    let f5_1_t6 = L::load(cpu, load(&a[803]));
-    let f5_1_t5 = L::load(cpu, load(&a[543]));
-    let w5_2 = L::load(cpu, load(&a[645]));
-    let wd5_3 = L::load(cpu, load(&a[801]));
-    let f5_8_2 = L::c(cpu, 2.0)
-        .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
-    store(&a[874], f5_8_2.store());
-    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
-    store(&a[875], f5_9_5_unscaled.store());
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let n2281 = a5_5
-        .madd(
-            f5_5_0,
-            (-a5_4).madd(f5_7_5, (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0))),
-        );
-    store(&a[876], n2281.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2327 = L::c(cpu, 2.0)
-        .madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5));
-    store(&a[877], n2327.store());
+    let n837 = L::load(cpu, load(&a[756]));
+    let wd3_5 = L::load(cpu, load(&a[848]));
+    let f3_7_1 = n837 - wd3_5;
+    store(&a[864], f3_7_1.store());
+    let ebar3_1 = L::load(cpu, load(&a[453]));
+    let n844 = ebar3_1 * f3_7_1;
+    store(&a[865], n844.store());
+    let n1121 = L::load(cpu, load(&a[758]));
+    let f4_1_t4 = L::load(cpu, load(&a[740]));
+    let w4_2 = L::load(cpu, load(&a[464]));
+    let f4_7_2 = wd3_5
+        + ((-L::c(cpu, 2.0)).madd(n1121, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
+    store(&a[866], f4_7_2.store());
 }
-/// Task 24 `F_4..5+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `f_3^6,8+adot_3^7..8+F_3+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1761,80 +1598,92 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_4_t2 = L::load(cpu, load(&a[867]));
-    let f5_5_t1 = L::load(cpu, load(&a[706]));
-    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    let ebar4_5 = L::load(cpu, load(&a[659]));
-    let n1683 = ebar4_5 * f5_8_4_unscaled;
-    store(&a[880], n1683.store());
-    let f5_5_2 = L::load(cpu, load(&a[872]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_5_0 = L::load(cpu, load(&a[871]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_7_2 = L::load(cpu, load(&a[841]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2334 = a5_10
+    let w3_0 = L::load(cpu, load(&a[443]));
+    let v3_0 = L::load(cpu, load(&a[440]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[880], ebar3_0.store());
+    let w3_3 = L::load(cpu, load(&a[451]));
+    let v3_3 = L::load(cpu, load(&a[482]));
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[881], ebar3_3.store());
+    let wd3_2 = L::load(cpu, load(&a[535]));
+    let f3_1_t11 = L::load(cpu, load(&a[461]));
+    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
+    store(&a[882], f3_6_1.store());
+    let f3_7_3_unscaled = L::load(cpu, load(&a[682]));
+    let n847 = ebar3_3 * f3_7_3_unscaled;
+    store(&a[883], n847.store());
+    let n703 = L::load(cpu, load(&a[752]));
+    let n700 = L::load(cpu, load(&a[592]));
+    let wd3_3 = L::load(cpu, load(&a[625]));
+    let f3_8_2 = L::c(cpu, 2.0).madd(n703, L::c(cpu, 2.0) * n700) - wd3_3;
+    store(&a[884], f3_8_2.store());
+    let f3_7_1 = L::load(cpu, load(&a[864]));
+    let ebar3_2 = L::load(cpu, load(&a[454]));
+    let n892 = (-ebar3_3).madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2));
+    store(&a[885], n892.store());
+    let f3_7_2 = L::load(cpu, load(&a[757]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let f3_6_2 = L::load(cpu, load(&a[681]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_2 = L::load(cpu, load(&a[678]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2529 = L::load(cpu, load(&a[685]));
+    let n2525 = L::load(cpu, load(&a[767]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2566 = a3_8
         .madd(
-            f5_7_2,
-            (-a5_9)
+            f3_8_2,
+            a3_7
                 .madd(
-                    f5_5_2,
-                    (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
+                    f3_7_2,
+                    a3_6
+                        .madd(
+                            f3_6_2,
+                            a3_5.madd(f3_5_2, L::c(cpu, 2.0).madd(n2529, n2525)),
+                        ),
                 ),
         );
-    store(&a[881], n2334.store());
-    let f4_7_2 = L::load(cpu, load(&a[816]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_2 = L::load(cpu, load(&a[672]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let n2392 = L::load(cpu, load(&a[842]));
-    let f4_8_2 = L::load(cpu, load(&a[817]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2418 = a4_8.madd(f4_8_2, a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, n2392)));
-    store(&a[882], n2418.store());
-    let f4_7_1 = L::load(cpu, load(&a[837]));
-    let n2393 = L::load(cpu, load(&a[843]));
-    let f4_5_0 = L::load(cpu, load(&a[834]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_0 = L::load(cpu, load(&a[669]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2376 = L::load(cpu, load(&a[675]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2434 = (-a4_9)
+    store(&a[886], n2566.store());
+    let n2541 = L::load(cpu, load(&a[687]));
+    let f3_5_0 = L::load(cpu, load(&a[755]));
+    let f3_7_5 = L::load(cpu, load(&a[675]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let f3_2_0 = L::load(cpu, load(&a[462]));
+    let n2501 = L::load(cpu, load(&a[862]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2580 = (-a3_9)
         .madd(
-            f4_7_2,
-            (-a4_8)
+            f3_7_2,
+            (-a3_8)
                 .madd(
-                    f4_7_1,
-                    L::c(cpu, 2.0)
-                        .madd(n2393, a4_5.madd(f4_5_0, a4_4.madd(f4_4_0, n2376))),
+                    f3_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            n2541,
+                            a3_5
+                                .madd(
+                                    f3_5_0,
+                                    (-a3_4).madd(f3_7_5, f3_2_0.madd(a3_2 - a3_3, n2501)),
+                                ),
+                        ),
                 ),
         );
-    store(&a[883], n2434.store());
-    let f4_6_1 = L::load(cpu, load(&a[836]));
-    let n2387 = L::load(cpu, load(&a[544]));
-    let n2384 = L::load(cpu, load(&a[676]));
-    let n2435 = (-a4_9)
-        .madd(
-            f4_8_2,
-            a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, L::c(cpu, 2.0).madd(n2387, n2384))),
-        );
-    store(&a[884], n2435.store());
-    let n2420 = L::load(cpu, load(&a[844]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2445 = (-a4_10).madd(f4_8_2, a4_9.madd(f4_6_2, -n2420));
-    store(&a[885], n2445.store());
-    let f4_9_5_unscaled = L::load(cpu, load(&a[840]));
-    let n2416 = L::load(cpu, load(&a[677]));
-    let n2447 = (-a4_10)
-        .madd(
-            f4_7_1,
-            (-L::c(cpu, 2.0)).madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, n2416)),
-        );
-    store(&a[886], n2447.store());
+    store(&a[887], n2580.store());
+    let n2539 = L::load(cpu, load(&a[686]));
+    let n2581 = (-a3_9).madd(f3_8_2, a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, n2539)));
+    store(&a[888], n2581.store());
+    let n2552 = L::load(cpu, load(&a[688]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2590 = (-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, (-a3_8).madd(f3_6_1, n2552)));
+    store(&a[889], n2590.store());
+    let n2584 = L::load(cpu, load(&a[690]));
+    let n2592 = (-a3_10).madd(f3_7_1, n2584);
+    store(&a[890], n2592.store());
 }
-/// Task 25 `v_6+wd_6+f_6^1..2,5+F_6`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `adot_3^1..6,9..10+F_3`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1849,53 +1698,88 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_01 = L::load(cpu, load(&a[624]));
-    let v5_0 = L::load(cpu, load(&a[642]));
-    let X6_00 = L::load(cpu, load(&a[625]));
-    let v5_t1 = L::load(cpu, load(&a[493]));
-    let v6_t1 = v5_t1.madd(X6_00, v5_0 * X6_01);
-    store(&a[896], v6_t1.store());
-    let v6_1 = -v6_t1;
-    let wd5_0 = L::load(cpu, load(&a[729]));
-    let qdr6 = L::load(cpu, load(&a[384]));
-    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    store(&a[897], wd6_t1.store());
-    let wd5_1_neg = L::load(cpu, load(&a[512]));
-    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
-    store(&a[898], wd6_t2.store());
-    let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[899], wd6_0.store());
-    let v6_0 = L::load(cpu, load(&a[648]));
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[900], f6_1_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[901], f6_1_t2.store());
-    let v6_2 = L::load(cpu, load(&a[647]));
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[902], f6_1_t3.store());
-    let w6_2 = L::load(cpu, load(&a[649]));
-    let f6_1_t6 = w6_2 * f6_1_t2;
-    let w6_1_neg = L::load(cpu, load(&a[651]));
-    let f6_1_t7 = w6_1_neg * f6_1_t3;
-    store(&a[903], f6_1_t7.store());
-    let f6_1_t10 = w6_1_neg * f6_1_t1;
-    store(&a[904], f6_1_t10.store());
-    let w6_0 = L::load(cpu, load(&a[650]));
-    let f6_1_t11 = w6_0 * f6_1_t2;
-    store(&a[905], f6_1_t11.store());
-    let f6_1_0 = wd6_0 - (f6_1_t6 + f6_1_t7);
-    store(&a[906], f6_1_0.store());
-    let f6_2_0 = f6_1_t7 - f6_1_t6;
-    store(&a[907], f6_2_0.store());
-    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
-    store(&a[908], f6_5_2.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2165 = (-a6_3).madd(f6_2_0, a6_2.madd(f6_2_0, a6_1 * f6_1_0));
-    store(&a[909], n2165.store());
+    let ebar3_1 = L::load(cpu, load(&a[453]));
+    let f3_1_1 = L::load(cpu, load(&a[672]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let ebar3_2 = L::load(cpu, load(&a[454]));
+    let f3_1_2 = L::load(cpu, load(&a[753]));
+    let adot3_1_t2 = ebar3_2 * f3_1_2;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let f3_1_0 = L::load(cpu, load(&a[849]));
+    let ebar3_0 = L::load(cpu, load(&a[880]));
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
+    store(&a[321], adot3_1.store());
+    let f3_2_0 = L::load(cpu, load(&a[462]));
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let f3_2_1 = L::load(cpu, load(&a[673]));
+    let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
+    store(&a[322], adot3_2.store());
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let f3_3_2 = L::load(cpu, load(&a[754]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
+    store(&a[323], adot3_3.store());
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let f3_4_2_unscaled = L::load(cpu, load(&a[674]));
+    let f3_7_5 = L::load(cpu, load(&a[675]));
+    let n767 = L::load(cpu, load(&a[677]));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, n767)));
+    store(&a[324], adot3_4.store());
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_2 = L::load(cpu, load(&a[678]));
+    let n783 = L::load(cpu, load(&a[679]));
+    let f3_5_0 = L::load(cpu, load(&a[755]));
+    let adot3_5 = p3_5
+        * (ebar3_2.madd(f3_5_2, L::c(cpu, 2.0).madd(n783, ebar3_0 * f3_5_0)));
+    store(&a[325], adot3_5.store());
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[681]));
+    let f3_6_0_unscaled = L::load(cpu, load(&a[680]));
+    let f3_6_1 = L::load(cpu, load(&a[882]));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
+            ));
+    store(&a[326], adot3_6.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let f3_9_5_unscaled = L::load(cpu, load(&a[684]));
+    let ebar3_5 = L::load(cpu, load(&a[627]));
+    let ebar3_4 = L::load(cpu, load(&a[591]));
+    let f3_8_2 = L::load(cpu, load(&a[884]));
+    let f3_7_2 = L::load(cpu, load(&a[757]));
+    let ebar3_3 = L::load(cpu, load(&a[881]));
+    let adot3_9 = p3_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar3_5 * f3_9_5_unscaled,
+                (-ebar3_4)
+                    .madd(
+                        f3_5_2,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
+                    ),
+            ));
+    store(&a[329], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let f3_7_1 = L::load(cpu, load(&a[864]));
+    let adot3_10 = p3_10
+        * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
+    store(&a[330], adot3_10.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2562 = L::load(cpu, load(&a[689]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2591 = a3_10
+        .madd(
+            f3_7_2,
+            (-a3_9).madd(f3_5_2, (-L::c(cpu, 2.0)).madd(n2562, a3_7 * f3_5_0)),
+        );
+    store(&a[896], n2591.store());
 }
-/// Task 26 `f_5^1,3,6^1,3..6+F_5..6+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `F_4+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1910,58 +1794,90 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let f5_1_t11 = L::load(cpu, load(&a[702]));
-    let f5_1_t12 = L::load(cpu, load(&a[804]));
-    let f5_1_2 = f5_1_t11 - f5_1_t12;
-    let ebar5_2 = L::load(cpu, load(&a[697]));
-    let adot5_1_t2 = ebar5_2 * f5_1_2;
-    store(&a[912], adot5_1_t2.store());
-    let wd5_2 = L::load(cpu, load(&a[730]));
-    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
-    store(&a[913], f5_3_2.store());
-    let wd6_2 = qddr6 + wd5_2;
-    let v6_t1 = L::load(cpu, load(&a[896]));
-    let w6_1_neg = L::load(cpu, load(&a[651]));
-    let ebar6_1 = v6_t1 - w6_1_neg;
-    store(&a[914], ebar6_1.store());
-    let f6_1_t10 = L::load(cpu, load(&a[904]));
-    let f6_1_t11 = L::load(cpu, load(&a[905]));
-    let f6_1_2 = f6_1_t10 - f6_1_t11;
-    store(&a[915], f6_1_2.store());
-    let f6_3_2 = wd6_2 + (f6_1_t10 + f6_1_t11);
-    store(&a[916], f6_3_2.store());
-    let wd6_0 = L::load(cpu, load(&a[899]));
-    let f6_1_t7 = L::load(cpu, load(&a[903]));
-    let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
-    store(&a[917], f6_4_1.store());
-    let n1950 = ebar6_1 * f6_4_1;
-    store(&a[918], n1950.store());
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
-    store(&a[919], f6_5_0.store());
-    let f6_6_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_2);
-    store(&a[920], f6_6_1.store());
-    let n1983 = ebar6_1 * f6_6_1;
-    store(&a[921], n1983.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2167 = a6_3.madd(f6_3_2, (-a6_2).madd(f6_1_2, a6_1 * f6_1_2));
-    store(&a[922], n2167.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2195 = a6_7 * f6_5_0;
-    store(&a[923], n2195.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2268 = a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2));
-    store(&a[924], n2268.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let n1176 = L::load(cpu, load(&a[769]));
+    let n1175 = L::load(cpu, load(&a[711]));
+    let adot4_4 = p4_4 * (L::c(cpu, 2.0).madd(n1176, n1175));
+    store(&a[340], adot4_4.store());
+    let wd4_0 = L::load(cpu, load(&a[538]));
+    let f4_1_t6 = L::load(cpu, load(&a[466]));
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
+    store(&a[912], f4_5_2.store());
+    let f4_4_t1 = L::load(cpu, load(&a[469]));
+    let f4_5_t1 = L::load(cpu, load(&a[470]));
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    store(&a[913], f4_6_0_unscaled.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    store(&a[914], f4_7_3_unscaled.store());
+    let f4_7_2 = L::load(cpu, load(&a[866]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_2 = L::load(cpu, load(&a[712]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2403 = L::load(cpu, load(&a[640]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let f4_2_2 = L::load(cpu, load(&a[759]));
+    let n2392 = L::load(cpu, load(&a[765]));
+    let f4_8_2 = L::load(cpu, load(&a[771]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2440 = a4_8
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            a4_5
+                                .madd(
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(n2403, (-f4_2_2).madd(a4_1 - a4_2, n2392)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[915], n2440.store());
+    let f4_7_1 = L::load(cpu, load(&a[770]));
+    let f4_5_0 = L::load(cpu, load(&a[761]));
+    let n2405 = L::load(cpu, load(&a[713]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2456 = (-a4_9)
+        .madd(
+            f4_7_2,
+            (-a4_8)
+                .madd(
+                    f4_7_1,
+                    L::c(cpu, 2.0).madd(a4_6 * f4_6_0_unscaled, a4_5.madd(f4_5_0, n2405)),
+                ),
+        );
+    store(&a[916], n2456.store());
+    let n2420 = L::load(cpu, load(&a[714]));
+    let n2457 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, n2420));
+    store(&a[917], n2457.store());
+    let n2434 = L::load(cpu, load(&a[642]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2467 = (-a4_10)
+        .madd(
+            f4_8_2,
+            a4_9.madd(f4_6_2, -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, n2434))),
+        );
+    store(&a[918], n2467.store());
+    let f4_8_4_unscaled = L::load(cpu, load(&a[636]));
+    let n2426 = L::load(cpu, load(&a[766]));
+    let n2468 = a4_10
+        .madd(
+            f4_7_2,
+            (-a4_9).madd(f4_5_2, (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, n2426)),
+        );
+    store(&a[919], n2468.store());
+    let n2461 = L::load(cpu, load(&a[715]));
+    let n2469 = (-a4_10).madd(f4_7_1, n2461);
+    store(&a[920], n2469.store());
 }
-/// Task 27 `wd_5..6+f_5^1,6..7,6^1..2,4..9+F_6`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `adot_3^7..8,4^1..3,5..10+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1976,78 +1892,131 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1445 = L::load(cpu, load(&a[695]));
-    let wd5_t3 = L::load(cpu, load(&a[692]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd5_5 = (-X5_01).madd(wd5_t3, n1445);
-    let wd5_2 = L::load(cpu, load(&a[730]));
-    let f5_1_t11 = L::load(cpu, load(&a[702]));
-    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
-    store(&a[928], f5_6_1.store());
-    let f5_1_t5 = L::load(cpu, load(&a[543]));
-    let w5_0 = L::load(cpu, load(&a[644]));
-    let f5_1_t4 = L::load(cpu, load(&a[802]));
-    let w5_1_neg = L::load(cpu, load(&a[494]));
-    let f5_7_1 = (-L::c(cpu, 2.0))
-        .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
-    store(&a[929], f5_7_1.store());
-    let wd6_t1 = L::load(cpu, load(&a[897]));
-    let X6_01 = L::load(cpu, load(&a[624]));
-    let wd6_t2 = L::load(cpu, load(&a[898]));
-    let X6_00 = L::load(cpu, load(&a[625]));
-    let wd6_1_neg = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
-    let w6_2 = L::load(cpu, load(&a[649]));
-    let f6_1_t1 = L::load(cpu, load(&a[900]));
-    let f6_1_t8 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[650]));
-    let f6_1_t3 = L::load(cpu, load(&a[902]));
-    let f6_1_t9 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t8 + f6_1_t9;
-    store(&a[930], f6_1_1.store());
-    let f6_2_1 = f6_1_t8 - f6_1_t9 - wd6_1_neg;
-    store(&a[931], f6_2_1.store());
-    let w6_1_neg = L::load(cpu, load(&a[651]));
-    let f6_1_t2 = L::load(cpu, load(&a[901]));
-    let f6_4_t1 = w6_1_neg * f6_1_t2;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_2_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[932], f6_4_2_unscaled.store());
-    let f6_7_5 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1_neg);
-    store(&a[933], f6_7_5.store());
-    let f6_5_t1 = w6_2 * f6_1_t3;
-    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[934], f6_5_1_unscaled.store());
-    let f6_6_0_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[935], f6_6_0_unscaled.store());
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, -wd6_1_neg);
-    store(&a[936], f6_6_2.store());
-    let f6_7_3_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[937], f6_7_3_unscaled.store());
-    let f6_1_t5 = L::load(cpu, load(&a[734]));
-    let f6_1_t4 = L::load(cpu, load(&a[733]));
-    let f6_7_1 = (-L::c(cpu, 2.0))
-        .madd(w6_0 * f6_1_t5, L::c(cpu, -2.0) * (w6_1_neg * f6_1_t4)) - wd5_5;
-    store(&a[938], f6_7_1.store());
-    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[939], f6_8_4_unscaled.store());
-    let f6_9_5_unscaled = f6_4_t1 - f6_4_t2;
-    store(&a[940], f6_9_5_unscaled.store());
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2177 = a6_5 * f6_5_1_unscaled;
-    store(&a[941], n2177.store());
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2183 = a6_6 * f6_6_0_unscaled;
-    store(&a[942], n2183.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2194 = L::c(cpu, 2.0) * (a6_7 * f6_7_3_unscaled);
-    store(&a[943], n2194.store());
-    let n2196 = a6_7 * f6_7_5;
-    store(&a[944], n2196.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2204 = a6_8 * f6_8_4_unscaled;
-    store(&a[945], n2204.store());
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let f3_7_5 = L::load(cpu, load(&a[675]));
+    let ebar3_5 = L::load(cpu, load(&a[627]));
+    let f3_5_0 = L::load(cpu, load(&a[755]));
+    let ebar3_4 = L::load(cpu, load(&a[591]));
+    let n847 = L::load(cpu, load(&a[883]));
+    let f3_7_2 = L::load(cpu, load(&a[757]));
+    let ebar3_2 = L::load(cpu, load(&a[454]));
+    let n844 = L::load(cpu, load(&a[865]));
+    let adot3_7 = p3_7
+        * (ebar3_5
+            .madd(
+                f3_7_5,
+                ebar3_4
+                    .madd(f3_5_0, L::c(cpu, 2.0).madd(n847, ebar3_2.madd(f3_7_2, n844))),
+            ));
+    store(&a[327], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let f3_4_1 = L::load(cpu, load(&a[676]));
+    let f3_8_4_unscaled = L::load(cpu, load(&a[683]));
+    let n892 = L::load(cpu, load(&a[885]));
+    let adot3_8 = p3_8
+        * (ebar3_5
+            .madd(f3_4_1, (-L::c(cpu, 2.0)).madd(ebar3_4 * f3_8_4_unscaled, n892)));
+    store(&a[328], adot3_8.store());
+    let w4_3 = L::load(cpu, load(&a[738]));
+    let v4_3 = L::load(cpu, load(&a[736]));
+    let ebar4_3 = w4_3 - v4_3;
+    let ebar4_2 = L::load(cpu, load(&a[768]));
+    let f4_2_2 = L::load(cpu, load(&a[759]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let adot4_1_t1 = L::load(cpu, load(&a[706]));
+    let f4_1_0 = L::load(cpu, load(&a[705]));
+    let ebar4_0 = L::load(cpu, load(&a[485]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
+    store(&a[337], adot4_1.store());
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let n1152 = L::load(cpu, load(&a[708]));
+    let adot4_2 = p4_2 * (adot4_1_t2 + n1152);
+    store(&a[338], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let f4_3_2 = L::load(cpu, load(&a[760]));
+    let adot4_2_t1 = L::load(cpu, load(&a[707]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
+    store(&a[339], adot4_3.store());
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_5_2 = L::load(cpu, load(&a[912]));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[634]));
+    let ebar4_1 = L::load(cpu, load(&a[704]));
+    let f4_5_0 = L::load(cpu, load(&a[761]));
+    let adot4_5 = p4_5
+        * (ebar4_2
+            .madd(
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[341], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[712]));
+    let f4_6_1 = L::load(cpu, load(&a[635]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[913]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[342], adot4_6.store());
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let f4_4_0 = L::load(cpu, load(&a[709]));
+    let ebar4_5 = L::load(cpu, load(&a[784]));
+    let f4_7_3_unscaled = L::load(cpu, load(&a[914]));
+    let f4_7_2 = L::load(cpu, load(&a[866]));
+    let f4_7_1 = L::load(cpu, load(&a[770]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
+                ebar3_5
+                    .madd(
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[343], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[153]));
+    let f4_4_1 = L::load(cpu, load(&a[710]));
+    let f4_8_4_unscaled = L::load(cpu, load(&a[636]));
+    let f4_8_2 = L::load(cpu, load(&a[771]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar3_5 * f4_8_4_unscaled,
+                        (-ebar4_3)
+                            .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
+                    ),
+            ));
+    store(&a[344], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[637]));
+    let adot4_9 = p4_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar4_5 * f4_9_5_unscaled,
+                (-ebar3_5)
+                    .madd(
+                        f4_5_2,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
+                    ),
+            ));
+    store(&a[345], adot4_9.store());
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let adot4_10 = p4_10
+        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2)));
+    store(&a[346], adot4_10.store());
 }
-/// Task 28 `adot_5^1..3,5..6,10+F_5..6+…`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `f_5^1,8+F_5`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2062,124 +2031,20 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_3 = L::load(cpu, load(&a[673]));
-    let v5_3 = L::load(cpu, load(&a[727]));
-    let ebar5_3 = w5_3 - v5_3;
-    store(&a[960], ebar5_3.store());
-    let w5_5 = L::load(cpu, load(&a[674]));
-    let v5_5 = L::load(cpu, load(&a[728]));
-    let ebar5_5 = w5_5 - v5_5;
-    store(&a[961], ebar5_5.store());
-    let ebar5_1 = L::load(cpu, load(&a[696]));
-    let f5_1_1 = L::load(cpu, load(&a[703]));
-    let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1_t2 = L::load(cpu, load(&a[912]));
-    let f5_1_0 = L::load(cpu, load(&a[864]));
-    let ebar5_0 = L::load(cpu, load(&a[646]));
-    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let f5_2_0 = L::load(cpu, load(&a[865]));
-    let adot5_2_t1 = ebar5_0 * f5_2_0;
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let f5_2_1 = L::load(cpu, load(&a[704]));
-    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
-    store(&a[354], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[913]));
-    let ebar5_2 = L::load(cpu, load(&a[697]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
-    store(&a[355], adot5_3.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[872]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[870]));
-    let f5_5_0 = L::load(cpu, load(&a[871]));
-    let adot5_5 = p5_5
-        * (ebar5_2
-            .madd(
-                f5_5_2,
-                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
-            ));
-    store(&a[357], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[707]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[873]));
-    let f5_6_1 = L::load(cpu, load(&a[928]));
-    let adot5_6 = p5_6
-        * (ebar5_2
-            .madd(
-                f5_6_2,
-                (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
-            ));
-    store(&a[358], adot5_6.store());
-    let f5_7_1 = L::load(cpu, load(&a[929]));
-    let f5_7_2 = L::load(cpu, load(&a[841]));
-    let ebar4_5 = L::load(cpu, load(&a[659]));
-    let f5_8_2 = L::load(cpu, load(&a[874]));
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let adot5_10 = -(p5_10
-        * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
-    store(&a[362], adot5_10.store());
-    let f6_7_2 = L::load(cpu, load(&a[805]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_2 = L::load(cpu, load(&a[936]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_2 = L::load(cpu, load(&a[908]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[932]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2167 = L::load(cpu, load(&a[922]));
-    let f6_8_2 = L::load(cpu, load(&a[806]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let F6_2 = a6_8
-        .madd(
-            f6_8_2,
-            a6_7
-                .madd(
-                    f6_7_2,
-                    a6_6
-                        .madd(
-                            f6_6_2,
-                            a6_5
-                                .madd(
-                                    f6_5_2,
-                                    L::c(cpu, 2.0).madd(a6_4 * f6_4_2_unscaled, n2167),
-                                ),
-                        ),
-                ),
-        );
-    let s6 = L::load(cpu, load(&a[385]));
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[868]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2268 = L::load(cpu, load(&a[924]));
-    let F5_2 = F6_2
-        + (a5_8
-            .madd(
-                f5_8_2,
-                a5_7
-                    .madd(
-                        f5_7_2,
-                        a5_6
-                            .madd(
-                                f5_6_2,
-                                a5_5
-                                    .madd(
-                                        f5_5_2,
-                                        L::c(cpu, 2.0).madd(a5_4 * f5_4_2_unscaled, n2268),
-                                    ),
-                            ),
-                    ),
-            ));
-    store(&a[962], F5_2.store());
+    let f5_1_t6 = L::load(cpu, load(&a[747]));
+    let w5_1_neg = L::load(cpu, load(&a[473]));
+    let f5_1_t5 = L::load(cpu, load(&a[746]));
+    let w5_2 = L::load(cpu, load(&a[492]));
+    let wd5_3 = L::load(cpu, load(&a[850]));
+    let f5_8_2 = L::c(cpu, 2.0)
+        .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
+    store(&a[928], f5_8_2.store());
+    let n2339 = L::load(cpu, load(&a[845]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2347 = (-a5_10).madd(f5_8_2, n2339);
+    store(&a[929], n2347.store());
 }
-/// Task 29 `F_5..6+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `f_5^1,7,6^7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2194,109 +2059,19 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_4_t1 = L::load(cpu, load(&a[866]));
-    let f5_5_t1 = L::load(cpu, load(&a[706]));
-    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[976], f5_7_3_unscaled.store());
-    let f6_7_1 = L::load(cpu, load(&a[938]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2183 = L::load(cpu, load(&a[942]));
-    let f6_5_0 = L::load(cpu, load(&a[919]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_7_5 = L::load(cpu, load(&a[933]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2165 = L::load(cpu, load(&a[909]));
-    let f6_7_2 = L::load(cpu, load(&a[805]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_0 = (-a6_9)
-        .madd(
-            f6_7_2,
-            (-a6_8)
-                .madd(
-                    f6_7_1,
-                    (-L::c(cpu, 2.0))
-                        .madd(n2183, a6_5.madd(f6_5_0, (-a6_4).madd(f6_7_5, n2165))),
-                ),
-        );
-    let f6_9_5_unscaled = L::load(cpu, load(&a[940]));
-    let f6_4_1 = L::load(cpu, load(&a[917]));
-    let n2196 = L::load(cpu, load(&a[944]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_5 = (-a6_10)
-        .madd(
-            f6_7_1,
-            L::c(cpu, 2.0).madd(a6_9 * f6_9_5_unscaled, a6_8.madd(f6_4_1, n2196)),
-        );
-    let X6_00 = L::load(cpu, load(&a[625]));
-    let n2235 = X6_00 * F6_0;
-    store(&a[977], n2235.store());
-    let X6_01 = L::load(cpu, load(&a[624]));
-    let n2239 = X6_01 * F6_0;
-    store(&a[978], n2239.store());
-    let f5_7_1 = L::load(cpu, load(&a[929]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[873]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let n2281 = L::load(cpu, load(&a[876]));
-    let f5_7_2 = L::load(cpu, load(&a[841]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2323 = (-a5_9)
-        .madd(
-            f5_7_2,
-            (-a5_8).madd(f5_7_1, (-L::c(cpu, 2.0)).madd(a5_6 * f5_6_0_unscaled, n2281)),
-        );
-    store(&a[979], n2323.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[928]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[870]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_1 = L::load(cpu, load(&a[869]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let f5_1_1 = L::load(cpu, load(&a[703]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let f5_2_1 = L::load(cpu, load(&a[704]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let f5_8_2 = L::load(cpu, load(&a[874]));
-    let n2324 = (-a5_9)
-        .madd(
-            f5_8_2,
-            a5_7
-                .madd(
-                    f5_7_1,
-                    a5_6
-                        .madd(
-                            f5_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    a5_5 * f5_5_1_unscaled,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[980], n2324.store());
-    let f5_6_2 = L::load(cpu, load(&a[707]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2333 = (-a5_10)
-        .madd(
-            f5_8_2,
-            a5_9
-                .madd(
-                    f5_6_2,
-                    (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
-                ),
-        );
-    store(&a[981], n2333.store());
-    let n2327 = L::load(cpu, load(&a[877]));
-    let F5_5 = F6_5 + ((-a5_10).madd(f5_7_1, n2327));
-    store(&a[982], F5_5.store());
+    let n1510 = L::load(cpu, load(&a[748]));
+    let f5_1_t4 = L::load(cpu, load(&a[745]));
+    let w5_1_neg = L::load(cpu, load(&a[473]));
+    let wd5_5 = L::load(cpu, load(&a[851]));
+    let f5_7_1 = (-L::c(cpu, 2.0)).madd(n1510, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4))
+        - wd5_5;
+    store(&a[944], f5_7_1.store());
+    let n1904 = L::load(cpu, load(&a[860]));
+    let n2017 = L::load(cpu, load(&a[861]));
+    let f6_7_1 = (-L::c(cpu, 2.0)).madd(n1904, n2017) - wd5_5;
+    store(&a[945], f6_7_1.store());
 }
-/// Task 30 `adot_4^10,5^7,9`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `adot_5^6..10+F_5+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2311,55 +2086,88 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let n1379 = L::load(cpu, load(&a[848]));
-    let adot4_10 = p4_10 * n1379;
-    store(&a[346], adot4_10.store());
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_7_5 = L::load(cpu, load(&a[705]));
-    let ebar5_5 = L::load(cpu, load(&a[961]));
-    let f5_5_0 = L::load(cpu, load(&a[871]));
-    let ebar4_5 = L::load(cpu, load(&a[659]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[976]));
-    let ebar5_3 = L::load(cpu, load(&a[960]));
-    let f5_7_2 = L::load(cpu, load(&a[841]));
-    let ebar5_2 = L::load(cpu, load(&a[697]));
-    let f5_7_1 = L::load(cpu, load(&a[929]));
-    let ebar5_1 = L::load(cpu, load(&a[696]));
-    let adot5_7 = p5_7
-        * (ebar5_5
+    let w5_2 = L::load(cpu, load(&a[492]));
+    let v5_2 = L::load(cpu, load(&a[490]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[960], ebar5_2.store());
+    let w5_3 = L::load(cpu, load(&a[762]));
+    let v5_3 = L::load(cpu, load(&a[742]));
+    let ebar5_3 = w5_3 - v5_3;
+    let w5_5 = L::load(cpu, load(&a[744]));
+    let v5_5 = L::load(cpu, load(&a[743]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[961], ebar5_5.store());
+    let f5_1_t11 = L::load(cpu, load(&a[832]));
+    let f5_1_t12 = L::load(cpu, load(&a[553]));
+    let f5_1_2 = f5_1_t11 - f5_1_t12;
+    store(&a[962], f5_1_2.store());
+    let wd5_2 = L::load(cpu, load(&a[547]));
+    let n1481 = L::load(cpu, load(&a[833]));
+    let f5_3_2 = wd5_2 + n1481;
+    store(&a[963], f5_3_2.store());
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[836]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[834]));
+    let ebar5_0 = L::load(cpu, load(&a[548]));
+    let f5_6_1 = L::load(cpu, load(&a[835]));
+    let ebar5_1 = L::load(cpu, load(&a[785]));
+    let adot5_6 = p5_6
+        * (ebar5_2
             .madd(
-                f5_7_5,
-                (-ebar4_5)
-                    .madd(
-                        f5_5_0,
-                        L::c(cpu, 2.0)
-                            .madd(
-                                ebar5_3 * f5_7_3_unscaled,
-                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
-                            ),
-                    ),
+                f5_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
             ));
-    store(&a[359], adot5_7.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[875]));
-    let f5_5_2 = L::load(cpu, load(&a[872]));
-    let f5_8_2 = L::load(cpu, load(&a[874]));
-    let ebar5_0 = L::load(cpu, load(&a[646]));
-    let f5_6_2 = L::load(cpu, load(&a[707]));
-    let adot5_9 = p5_9
-        * (L::c(cpu, 2.0)
-            .madd(
-                ebar5_5 * f5_9_5_unscaled,
-                ebar4_5
-                    .madd(
-                        f5_5_2,
-                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
-                    ),
-            ));
-    store(&a[361], adot5_9.store());
+    store(&a[358], adot5_6.store());
+    let f5_7_2 = L::load(cpu, load(&a[772]));
+    let f5_7_1 = L::load(cpu, load(&a[944]));
+    let f5_7_3_unscaled = L::load(cpu, load(&a[837]));
+    let n1637 = L::c(cpu, 2.0)
+        .madd(ebar5_3 * f5_7_3_unscaled, ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1));
+    store(&a[964], n1637.store());
+    let f5_8_2 = L::load(cpu, load(&a[928]));
+    let n1682 = (-ebar5_3).madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2));
+    store(&a[965], n1682.store());
+    let n1719 = ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2)));
+    store(&a[966], n1719.store());
+    let ebar4_5 = L::load(cpu, load(&a[784]));
+    let p5_10 = L::load(cpu, load(&a[171]));
+    let adot5_10 = -(p5_10
+        * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
+    store(&a[362], adot5_10.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_2 = L::load(cpu, load(&a[788]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[556]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2323 = a5_8
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_2,
+                    a5_6
+                        .madd(
+                            f5_6_2,
+                            a5_5
+                                .madd(
+                                    f5_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a5_4 * f5_4_2_unscaled,
+                                            a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[967], n2323.store());
 }
-/// Task 31 `w_6+adot_6^1..2,7..8+F_6+tau_6+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `wd_6+f_6^1..2,4..6+F_6`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2374,95 +2182,48 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[625]));
-    let w5_3 = L::load(cpu, load(&a[673]));
-    let X6_01 = L::load(cpu, load(&a[624]));
-    let w4_5 = L::load(cpu, load(&a[657]));
-    let w6_3 = (-w4_5).madd(X6_01, w5_3 * X6_00);
-    let w6_4_neg = w4_5.madd(X6_00, w5_3 * X6_01);
-    let w6_0 = L::load(cpu, load(&a[650]));
-    let v6_0 = L::load(cpu, load(&a[648]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[992], ebar6_0.store());
-    let w6_2 = L::load(cpu, load(&a[649]));
-    let v6_2 = L::load(cpu, load(&a[647]));
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[993], ebar6_2.store());
-    let v6_3 = L::load(cpu, load(&a[731]));
-    let ebar6_3 = w6_3 - v6_3;
-    store(&a[994], ebar6_3.store());
-    let v6_t2 = L::load(cpu, load(&a[732]));
-    let ebar6_4 = v6_t2 - w6_4_neg;
-    store(&a[995], ebar6_4.store());
-    let f6_1_2 = L::load(cpu, load(&a[915]));
-    let adot6_1_t2 = ebar6_2 * f6_1_2;
-    store(&a[996], adot6_1_t2.store());
-    let f6_2_0 = L::load(cpu, load(&a[907]));
-    let adot6_2_t1 = ebar6_0 * f6_2_0;
-    store(&a[997], adot6_2_t1.store());
-    let f6_7_3_unscaled = L::load(cpu, load(&a[937]));
-    let n2028 = ebar6_3 * f6_7_3_unscaled;
-    store(&a[998], n2028.store());
-    let f6_6_1 = L::load(cpu, load(&a[920]));
-    let f6_7_1 = L::load(cpu, load(&a[938]));
-    let f6_8_2 = L::load(cpu, load(&a[806]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[939]));
-    let n2078 = (-L::c(cpu, 2.0))
-        .madd(
-            ebar6_4 * f6_8_4_unscaled,
-            (-ebar6_3).madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
-        );
-    store(&a[999], n2078.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2177 = L::load(cpu, load(&a[941]));
-    let f6_4_1 = L::load(cpu, load(&a[917]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let f6_1_1 = L::load(cpu, load(&a[930]));
+    let wd6_t1 = L::load(cpu, load(&a[561]));
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let wd6_t2 = L::load(cpu, load(&a[562]));
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
+    let wd6_1_neg = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
+    let f6_1_t8 = L::load(cpu, load(&a[806]));
+    let f6_1_t9 = L::load(cpu, load(&a[807]));
+    let f6_1_1 = f6_1_t8 + f6_1_t9;
+    store(&a[976], f6_1_1.store());
+    let f6_1_t7 = L::load(cpu, load(&a[805]));
+    let f6_1_t6 = L::load(cpu, load(&a[804]));
+    let f6_1_0 = wd6_0 - (f6_1_t6 + f6_1_t7);
+    store(&a[977], f6_1_0.store());
+    let f6_2_0 = f6_1_t7 - f6_1_t6;
+    store(&a[978], f6_2_0.store());
+    let f6_2_1 = f6_1_t8 - f6_1_t9 - wd6_1_neg;
+    store(&a[979], f6_2_1.store());
+    let f6_7_5 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1_neg);
+    store(&a[980], f6_7_5.store());
+    let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
+    store(&a[981], f6_4_1.store());
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
+    store(&a[982], f6_5_2.store());
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, -wd6_1_neg);
+    store(&a[983], f6_6_2.store());
     let a6_3 = L::load(cpu, load(&a[274]));
-    let f6_2_1 = L::load(cpu, load(&a[931]));
     let a6_2 = L::load(cpu, load(&a[273]));
     let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_1 = (-a6_9)
-        .madd(
-            f6_8_2,
-            a6_7
-                .madd(
-                    f6_7_1,
-                    a6_6
-                        .madd(
-                            f6_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    n2177,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1000], F6_1.store());
-    let f6_6_2 = L::load(cpu, load(&a[936]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2180 = (-a6_4).madd(f6_7_5, f6_2_0.madd(a6_2 - a6_3, a6_1 * f6_1_0));
+    store(&a[984], n2180.store());
+    let n2184 = L::load(cpu, load(&a[817]));
+    let n2188 = L::c(cpu, 2.0)
+        .madd(n2184, a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)));
+    store(&a[985], n2188.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
     let a6_8 = L::load(cpu, load(&a[279]));
-    let n2194 = L::load(cpu, load(&a[943]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = (-a6_10).madd(f6_8_2, a6_9.madd(f6_6_2, (-a6_8).madd(f6_6_1, n2194)));
-    let f6_5_2 = L::load(cpu, load(&a[908]));
-    let n2204 = L::load(cpu, load(&a[945]));
-    let n2195 = L::load(cpu, load(&a[923]));
-    let f6_7_2 = L::load(cpu, load(&a[805]));
-    let F6_4 = a6_10
-        .madd(f6_7_2, (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(n2204, n2195)));
-    let n2245 = (-X6_01).madd(F6_4, X6_00 * F6_3);
-    store(&a[1001], n2245.store());
-    let n2248 = X6_00.madd(F6_4, X6_01 * F6_3);
-    store(&a[1002], n2248.store());
+    let n2219 = a6_8.madd(f6_4_1, a6_7 * f6_7_5);
+    store(&a[986], n2219.store());
 }
-/// Task 32 `adot_5^8,6^1..10`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `F_5..6+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2477,59 +2238,393 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_4_1 = L::load(cpu, load(&a[869]));
+    let f5_1_t9 = L::load(cpu, load(&a[552]));
+    let f5_1_t10 = L::load(cpu, load(&a[494]));
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    store(&a[992], f5_1_1.store());
+    let f5_1_t8 = L::load(cpu, load(&a[551]));
+    let f5_1_t7 = L::load(cpu, load(&a[550]));
+    let f5_2_0 = f5_1_t8 - f5_1_t7;
+    store(&a[993], f5_2_0.store());
+    let wd5_1_neg = L::load(cpu, load(&a[545]));
+    let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
+    store(&a[994], f5_2_1.store());
+    let f6_9_5_unscaled = L::load(cpu, load(&a[815]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let n2219 = L::load(cpu, load(&a[986]));
+    let f6_7_1 = L::load(cpu, load(&a[945]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_5 = (-a6_10).madd(f6_7_1, L::c(cpu, 2.0).madd(a6_9 * f6_9_5_unscaled, n2219));
+    let f5_7_1 = L::load(cpu, load(&a[944]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[834]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_0 = L::load(cpu, load(&a[559]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_7_5 = L::load(cpu, load(&a[557]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let n2258 = L::load(cpu, load(&a[791]));
+    let f5_7_2 = L::load(cpu, load(&a[772]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2337 = (-a5_9)
+        .madd(
+            f5_7_2,
+            (-a5_8)
+                .madd(
+                    f5_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            a5_6 * f5_6_0_unscaled,
+                            a5_5
+                                .madd(
+                                    f5_5_0,
+                                    (-a5_4).madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, n2258)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[995], n2337.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[835]));
+    let n2292 = L::load(cpu, load(&a[792]));
+    let f5_4_1 = L::load(cpu, load(&a[787]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let f5_8_2 = L::load(cpu, load(&a[928]));
+    let n2338 = (-a5_9)
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_1,
+                    a5_6
+                        .madd(
+                            f5_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    n2292,
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[996], n2338.store());
+    let f5_5_2 = L::load(cpu, load(&a[788]));
+    let n2319 = L::load(cpu, load(&a[793]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2348 = a5_10
+        .madd(
+            f5_7_2,
+            (-a5_9).madd(f5_5_2, (-L::c(cpu, 2.0)).madd(n2319, a5_7 * f5_5_0)),
+        );
+    store(&a[997], n2348.store());
+    let n2341 = L::load(cpu, load(&a[794]));
+    let F5_5 = F6_5 + ((-a5_10).madd(f5_7_1, n2341));
+    store(&a[998], F5_5.store());
+}
+/// Task 33 `adot_5^1..5,7..9`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_33_fma(a) };
+    }
+    task_33_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let ebar5_1 = L::load(cpu, load(&a[785]));
+    let f5_1_1 = L::load(cpu, load(&a[992]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[960]));
+    let f5_1_2 = L::load(cpu, load(&a[962]));
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let f5_1_0 = L::load(cpu, load(&a[786]));
+    let ebar5_0 = L::load(cpu, load(&a[548]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
+    store(&a[353], adot5_1.store());
+    let f5_2_0 = L::load(cpu, load(&a[993]));
+    let adot5_2_t1 = ebar5_0 * f5_2_0;
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let f5_2_1 = L::load(cpu, load(&a[994]));
+    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
+    store(&a[354], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[963]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
+    store(&a[355], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[556]));
+    let f5_7_5 = L::load(cpu, load(&a[557]));
+    let f5_4_1 = L::load(cpu, load(&a[787]));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
+    store(&a[356], adot5_4.store());
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[788]));
+    let n1572 = L::load(cpu, load(&a[789]));
+    let f5_5_0 = L::load(cpu, load(&a[559]));
+    let adot5_5 = p5_5
+        * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1572, ebar5_0 * f5_5_0)));
+    store(&a[357], adot5_5.store());
+    let p5_7 = L::load(cpu, load(&a[168]));
     let ebar5_5 = L::load(cpu, load(&a[961]));
-    let n1683 = L::load(cpu, load(&a[880]));
-    let f5_6_1 = L::load(cpu, load(&a[928]));
-    let ebar5_3 = L::load(cpu, load(&a[960]));
-    let f5_7_1 = L::load(cpu, load(&a[929]));
-    let ebar5_0 = L::load(cpu, load(&a[646]));
-    let f5_8_2 = L::load(cpu, load(&a[874]));
-    let ebar5_2 = L::load(cpu, load(&a[697]));
-    let adot5_8 = p5_8
-        * (ebar5_5
-            .madd(
-                f5_4_1,
-                L::c(cpu, 2.0)
-                    .madd(
-                        n1683,
-                        (-ebar5_3)
-                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
-                    ),
-            ));
+    let ebar4_5 = L::load(cpu, load(&a[784]));
+    let n1637 = L::load(cpu, load(&a[964]));
+    let adot5_7 = p5_7 * (ebar5_5.madd(f5_7_5, (-ebar4_5).madd(f5_5_0, n1637)));
+    store(&a[359], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let n1683 = L::load(cpu, load(&a[790]));
+    let n1682 = L::load(cpu, load(&a[965]));
+    let adot5_8 = p5_8 * (ebar5_5.madd(f5_4_1, L::c(cpu, 2.0).madd(n1683, n1682)));
     store(&a[360], adot5_8.store());
-    let ebar6_1 = L::load(cpu, load(&a[914]));
-    let f6_1_1 = L::load(cpu, load(&a[930]));
+    let p5_9 = L::load(cpu, load(&a[170]));
+    let f5_9_5_unscaled = L::load(cpu, load(&a[560]));
+    let n1719 = L::load(cpu, load(&a[966]));
+    let adot5_9 = p5_9
+        * (L::c(cpu, 2.0).madd(ebar5_5 * f5_9_5_unscaled, ebar4_5.madd(f5_5_2, n1719)));
+    store(&a[361], adot5_9.store());
+}
+/// Task 34 `f_6^7..8+F_5..6+tau_5..6`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_34_fma(a) };
+    }
+    task_34_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let n1896 = L::load(cpu, load(&a[859]));
+    let n1894 = L::load(cpu, load(&a[858]));
+    let wd6_4_neg = L::load(cpu, load(&a[855]));
+    let f6_7_2 = (-L::c(cpu, 2.0)).madd(n1896, L::c(cpu, 2.0) * n1894) - wd6_4_neg;
+    store(&a[1008], f6_7_2.store());
+    let n1886 = L::load(cpu, load(&a[857]));
+    let n1882 = L::load(cpu, load(&a[856]));
+    let wd6_3 = L::load(cpu, load(&a[854]));
+    let f6_8_2 = L::c(cpu, 2.0).madd(n1886, L::c(cpu, 2.0) * n1882) - wd6_3;
+    store(&a[1009], f6_8_2.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_2 = L::load(cpu, load(&a[983]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[982]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2182 = L::load(cpu, load(&a[842]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let F6_2 = a6_8
+        .madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2182))));
+    store(&a[1010], F6_2.store());
+    let f6_7_1 = L::load(cpu, load(&a[945]));
+    let n2190 = L::load(cpu, load(&a[818]));
+    let f6_5_0 = L::load(cpu, load(&a[840]));
+    let n2180 = L::load(cpu, load(&a[984]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = (-a6_9)
+        .madd(
+            f6_7_2,
+            (-a6_8).madd(f6_7_1, (-L::c(cpu, 2.0)).madd(n2190, a6_5.madd(f6_5_0, n2180))),
+        );
+    let f6_6_1 = L::load(cpu, load(&a[841]));
+    let n2188 = L::load(cpu, load(&a[985]));
+    let F6_1 = (-a6_9).madd(f6_8_2, a6_7.madd(f6_7_1, a6_6.madd(f6_6_1, n2188)));
+    let n2216 = L::load(cpu, load(&a[843]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_3 = (-a6_10).madd(f6_8_2, a6_9.madd(f6_6_2, n2216));
+    let n2218 = L::load(cpu, load(&a[844]));
+    let F6_4 = a6_10.madd(f6_7_2, (-a6_9).madd(f6_5_2, n2218));
+    let X6_00 = L::load(cpu, load(&a[721]));
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let n2245 = (-X6_01).madd(F6_1, X6_00 * F6_0);
+    store(&a[1011], n2245.store());
+    let n2248 = X6_00.madd(F6_1, X6_01 * F6_0);
+    store(&a[1012], n2248.store());
+    let n2255 = X6_00.madd(F6_4, X6_01 * F6_3);
+    store(&a[1013], n2255.store());
+    let s6 = L::load(cpu, load(&a[481]));
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[368], tau6.store());
+    let n2347 = L::load(cpu, load(&a[929]));
+    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2347;
+    let X5_00 = L::load(cpu, load(&a[488]));
+    let n2364 = X5_00 * F5_3;
+    store(&a[1014], n2364.store());
+    let X5_01 = L::load(cpu, load(&a[487]));
+    let n2368 = X5_01 * F5_3;
+    store(&a[1015], n2368.store());
+}
+/// Task 35 `F_3..5+tau_3..5+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_35_fma(a) };
+    }
+    task_35_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[435]));
+    let s3 = qd3 - qdr3;
+    let qd4 = L::load(cpu, load(&a[49]));
+    let qdr4 = L::load(cpu, load(&a[436]));
+    let s4 = qd4 - qdr4;
+    let n2245 = L::load(cpu, load(&a[1011]));
+    let n2337 = L::load(cpu, load(&a[995]));
+    let F5_0 = n2245 + n2337;
+    let n2248 = L::load(cpu, load(&a[1012]));
+    let n2338 = L::load(cpu, load(&a[996]));
+    let F5_1 = n2248 + n2338;
+    let F6_2 = L::load(cpu, load(&a[1010]));
+    let n2323 = L::load(cpu, load(&a[967]));
+    let F5_2 = F6_2 + n2323;
+    let n2255 = L::load(cpu, load(&a[1013]));
+    let n2348 = L::load(cpu, load(&a[997]));
+    let F5_4 = n2255 + n2348;
+    let s5 = L::load(cpu, load(&a[449]));
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = -(kd5.madd(s5, F5_1));
+    store(&a[352], tau5.store());
+    let X5_01 = L::load(cpu, load(&a[487]));
+    let X5_00 = L::load(cpu, load(&a[488]));
+    let n2456 = L::load(cpu, load(&a[916]));
+    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2456;
+    let n2457 = L::load(cpu, load(&a[917]));
+    let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0) + n2457;
+    let n2440 = L::load(cpu, load(&a[915]));
+    let F4_2 = n2440 - F5_1;
+    let F5_5 = L::load(cpu, load(&a[998]));
+    let n2364 = L::load(cpu, load(&a[1014]));
+    let n2467 = L::load(cpu, load(&a[918]));
+    let F4_3 = (-X5_01).madd(F5_5, n2364) + n2467;
+    let n2368 = L::load(cpu, load(&a[1015]));
+    let n2468 = L::load(cpu, load(&a[919]));
+    let F4_4 = X5_00.madd(F5_5, n2368) + n2468;
+    let n2469 = L::load(cpu, load(&a[920]));
+    let F4_5 = n2469 - F5_4;
+    let X4_01 = L::load(cpu, load(&a[416]));
+    let tau4_t1 = X4_01 * F4_3;
+    let X4_00 = L::load(cpu, load(&a[417]));
+    let tau4_t2 = X4_00 * F4_5;
+    let tau4_t3 = X4_00 * F4_3;
+    let tau4_t4 = X4_01 * F4_5;
+    let n2498 = tau4_t1 - tau4_t2;
+    store(&a[1024], n2498.store());
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = (-kd4).madd(s4, F4_1);
+    store(&a[336], tau4.store());
+    let n2580 = L::load(cpu, load(&a[887]));
+    let F3_0 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t2,
+            (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
+        ) + n2580;
+    let n2581 = L::load(cpu, load(&a[888]));
+    let F3_1 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t4,
+            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
+        ) + n2581;
+    let n2566 = L::load(cpu, load(&a[886]));
+    let F3_2 = F4_1 + n2566;
+    let n2590 = L::load(cpu, load(&a[889]));
+    let F3_3 = tau4_t3 + tau4_t4 + n2590;
+    let n2592 = L::load(cpu, load(&a[890]));
+    let F3_5 = F4_4 + n2592;
+    let X3_01 = L::load(cpu, load(&a[400]));
+    let tau3_t1 = X3_01 * F3_3;
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let n2606 = (-L::c(cpu, 0.15005)).madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0));
+    store(&a[1025], n2606.store());
+    let tau3_t2 = X3_00 * F3_5;
+    store(&a[1026], tau3_t2.store());
+    let n2620 = L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0));
+    store(&a[1027], n2620.store());
+    let n2624 = X3_01 * F3_5;
+    store(&a[1028], n2624.store());
+    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
+    store(&a[1029], tau3_t3.store());
+    let n2633 = tau3_t1 + tau3_t2;
+    store(&a[1030], n2633.store());
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, tau3_t3);
+    store(&a[320], tau3.store());
+}
+/// Task 36 `adot_6^1..10+…`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_36_fma(a) };
+    }
+    task_36_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let n1796 = L::load(cpu, load(&a[763]));
+    let X6_01 = L::load(cpu, load(&a[720]));
+    let w4_5 = L::load(cpu, load(&a[739]));
+    let w6_3 = (-w4_5).madd(X6_01, n1796);
+    let v6_3 = L::load(cpu, load(&a[852]));
+    let ebar6_3 = w6_3 - v6_3;
+    let v6_t2 = L::load(cpu, load(&a[853]));
+    let w6_4_neg = L::load(cpu, load(&a[764]));
+    let ebar6_4 = v6_t2 - w6_4_neg;
+    let ebar6_1 = L::load(cpu, load(&a[803]));
+    let f6_1_1 = L::load(cpu, load(&a[976]));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let ebar6_2 = L::load(cpu, load(&a[497]));
+    let f6_1_2 = L::load(cpu, load(&a[838]));
+    let adot6_1_t2 = ebar6_2 * f6_1_2;
     let p6_1 = L::load(cpu, load(&a[178]));
-    let adot6_1_t2 = L::load(cpu, load(&a[996]));
-    let f6_1_0 = L::load(cpu, load(&a[906]));
-    let ebar6_0 = L::load(cpu, load(&a[992]));
+    let f6_1_0 = L::load(cpu, load(&a[977]));
+    let ebar6_0 = L::load(cpu, load(&a[802]));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) + adot6_1_t2);
     store(&a[369], adot6_1.store());
+    let f6_2_0 = L::load(cpu, load(&a[978]));
+    let adot6_2_t1 = ebar6_0 * f6_2_0;
     let p6_2 = L::load(cpu, load(&a[179]));
-    let f6_2_1 = L::load(cpu, load(&a[931]));
-    let adot6_2_t1 = L::load(cpu, load(&a[997]));
+    let f6_2_1 = L::load(cpu, load(&a[979]));
     let adot6_2 = p6_2 * (ebar6_1.madd(f6_2_1, adot6_2_t1) - adot6_1_t2);
     store(&a[370], adot6_2.store());
     let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[916]));
-    let ebar6_2 = L::load(cpu, load(&a[993]));
+    let f6_3_2 = L::load(cpu, load(&a[839]));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, -(adot6_1_t1 + adot6_2_t1)));
     store(&a[371], adot6_3.store());
     let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[932]));
-    let f6_7_5 = L::load(cpu, load(&a[933]));
-    let n1950 = L::load(cpu, load(&a[918]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[810]));
+    let f6_7_5 = L::load(cpu, load(&a[980]));
+    let f6_4_1 = L::load(cpu, load(&a[981]));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
-            .madd(ebar6_2 * f6_4_2_unscaled, (-ebar6_0).madd(f6_7_5, n1950)));
+            .madd(ebar6_2 * f6_4_2_unscaled, (-ebar6_0).madd(f6_7_5, ebar6_1 * f6_4_1)));
     store(&a[372], adot6_4.store());
     let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[908]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[934]));
-    let f6_5_0 = L::load(cpu, load(&a[919]));
+    let f6_5_2 = L::load(cpu, load(&a[982]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[811]));
+    let f6_5_0 = L::load(cpu, load(&a[840]));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
@@ -2538,18 +2633,21 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[373], adot6_5.store());
     let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[936]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[935]));
-    let n1983 = L::load(cpu, load(&a[921]));
+    let f6_6_2 = L::load(cpu, load(&a[983]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[812]));
+    let f6_6_1 = L::load(cpu, load(&a[841]));
     let adot6_6 = p6_6
         * (ebar6_2
-            .madd(f6_6_2, (-L::c(cpu, 2.0)).madd(ebar6_0 * f6_6_0_unscaled, n1983)));
+            .madd(
+                f6_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar6_0 * f6_6_0_unscaled, ebar6_1 * f6_6_1),
+            ));
     store(&a[374], adot6_6.store());
     let p6_7 = L::load(cpu, load(&a[184]));
-    let ebar6_4 = L::load(cpu, load(&a[995]));
-    let n2028 = L::load(cpu, load(&a[998]));
-    let f6_7_2 = L::load(cpu, load(&a[805]));
-    let f6_7_1 = L::load(cpu, load(&a[938]));
+    let ebar5_5 = L::load(cpu, load(&a[961]));
+    let f6_7_3_unscaled = L::load(cpu, load(&a[813]));
+    let f6_7_2 = L::load(cpu, load(&a[1008]));
+    let f6_7_1 = L::load(cpu, load(&a[945]));
     let adot6_7 = p6_7
         * (ebar5_5
             .madd(
@@ -2558,19 +2656,30 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(
                         f6_5_0,
                         L::c(cpu, 2.0)
-                            .madd(n2028, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1)),
+                            .madd(
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
+                            ),
                     ),
             ));
     store(&a[375], adot6_7.store());
     let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_4_1 = L::load(cpu, load(&a[917]));
-    let n2078 = L::load(cpu, load(&a[999]));
-    let adot6_8 = p6_8 * (ebar5_5.madd(f6_4_1, n2078));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[814]));
+    let f6_8_2 = L::load(cpu, load(&a[1009]));
+    let adot6_8 = p6_8
+        * (ebar5_5
+            .madd(
+                f6_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
+                    ),
+            ));
     store(&a[376], adot6_8.store());
     let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[940]));
-    let f6_8_2 = L::load(cpu, load(&a[806]));
-    let ebar6_3 = L::load(cpu, load(&a[994]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[815]));
     let adot6_9 = p6_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -2587,267 +2696,7 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         * ((-ebar5_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
     store(&a[378], adot6_10.store());
 }
-/// Task 33 `F_4..5+tau_4..5`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_33_fma(a) };
-    }
-    task_33_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_33_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2245 = L::load(cpu, load(&a[1001]));
-    let n2333 = L::load(cpu, load(&a[981]));
-    let F5_3 = n2245 + n2333;
-    store(&a[1008], F5_3.store());
-    let n2248 = L::load(cpu, load(&a[1002]));
-    let n2334 = L::load(cpu, load(&a[881]));
-    let F5_4 = n2248 + n2334;
-    let F5_5 = L::load(cpu, load(&a[982]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let n2445 = L::load(cpu, load(&a[885]));
-    let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + n2445;
-    store(&a[1009], F4_3.store());
-    let n2447 = L::load(cpu, load(&a[886]));
-    let F4_5 = n2447 - F5_4;
-    store(&a[1010], F4_5.store());
-    let X4_01 = L::load(cpu, load(&a[485]));
-    let tau4_t1 = X4_01 * F4_3;
-    store(&a[1011], tau4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[486]));
-    let tau4_t2 = X4_00 * F4_5;
-    store(&a[1012], tau4_t2.store());
-}
-/// Task 34 `tau_3..6+F_3..5+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_34_fma(a) };
-    }
-    task_34_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_34_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[65]));
-    let qdr5 = L::load(cpu, load(&a[480]));
-    let s5 = qd5 - qdr5;
-    let F6_1 = L::load(cpu, load(&a[1000]));
-    let X6_01 = L::load(cpu, load(&a[624]));
-    let n2235 = L::load(cpu, load(&a[977]));
-    let n2323 = L::load(cpu, load(&a[979]));
-    let F5_0 = (-X6_01).madd(F6_1, n2235) + n2323;
-    let X6_00 = L::load(cpu, load(&a[625]));
-    let n2239 = L::load(cpu, load(&a[978]));
-    let n2324 = L::load(cpu, load(&a[980]));
-    let F5_1 = X6_00.madd(F6_1, n2239) + n2324;
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[352], tau5.store());
-    let F5_2 = L::load(cpu, load(&a[962]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let n2434 = L::load(cpu, load(&a[883]));
-    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2434;
-    store(&a[1024], F4_0.store());
-    let n2435 = L::load(cpu, load(&a[884]));
-    let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0) + n2435;
-    let n2418 = L::load(cpu, load(&a[882]));
-    let F4_2 = n2418 - F5_1;
-    store(&a[1025], F4_2.store());
-    let X4_00 = L::load(cpu, load(&a[486]));
-    let F4_3 = L::load(cpu, load(&a[1009]));
-    let tau4_t3 = X4_00 * F4_3;
-    store(&a[1026], tau4_t3.store());
-    let X4_01 = L::load(cpu, load(&a[485]));
-    let F4_5 = L::load(cpu, load(&a[1010]));
-    let tau4_t4 = X4_01 * F4_5;
-    store(&a[1027], tau4_t4.store());
-    let s4 = L::load(cpu, load(&a[465]));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
-    let tau4_t2 = L::load(cpu, load(&a[1012]));
-    let tau4_t1 = L::load(cpu, load(&a[1011]));
-    let n2551 = L::load(cpu, load(&a[767]));
-    let F3_0 = L::c(cpu, 0.4318)
-        .madd(
-            tau4_t2,
-            (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-        ) + n2551;
-    let f3_8_2 = L::load(cpu, load(&a[763]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_2 = L::load(cpu, load(&a[724]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2519 = L::load(cpu, load(&a[766]));
-    let F3_2 = F4_1 + (a3_8.madd(f3_8_2, a3_7.madd(f3_7_2, n2519)));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2553 = L::load(cpu, load(&a[768]));
-    let F3_3 = tau4_t3 + tau4_t4 + ((-a3_10).madd(f3_8_2, n2553));
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let tau3_t1 = X3_01 * F3_3;
-    store(&a[1028], tau3_t1.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let n2577 = (-L::c(cpu, 0.15005)).madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0));
-    store(&a[1029], n2577.store());
-    let n2588 = X3_00.madd(F3_2, X3_01 * F3_0);
-    store(&a[1030], n2588.store());
-    let n2589 = X3_00 * F3_3;
-    store(&a[1031], n2589.store());
-}
-/// Task 35 `adot_2^1..2,4,6,8..9+tau_2..5+F_2..4`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_35_fma(a) };
-    }
-    task_35_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_35_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let s2 = L::load(cpu, load(&a[418]));
-    let f2_2_2 = L::load(cpu, load(&a[570]));
-    let adot2_1_t2 = s2 * f2_2_2;
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let n335 = L::load(cpu, load(&a[608]));
-    let adot2_1 = p2_1 * (n335 + adot2_1_t2);
-    store(&a[305], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let n346 = L::load(cpu, load(&a[609]));
-    let adot2_2 = p2_2 * (n346 - adot2_1_t2);
-    store(&a[306], adot2_2.store());
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let n371 = L::load(cpu, load(&a[595]));
-    let n370 = L::load(cpu, load(&a[611]));
-    let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(n371, n370));
-    store(&a[308], adot2_4.store());
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let f2_6_2 = L::load(cpu, load(&a[612]));
-    let n403 = L::load(cpu, load(&a[599]));
-    let adot2_6 = p2_6 * ((-s2).madd(f2_6_2, n403));
-    store(&a[310], adot2_6.store());
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let adot2_4_t1 = L::load(cpu, load(&a[610]));
-    let f2_8_2 = L::load(cpu, load(&a[614]));
-    let f2_7_1 = L::load(cpu, load(&a[528]));
-    let ebar2_0 = L::load(cpu, load(&a[560]));
-    let n483 = L::load(cpu, load(&a[600]));
-    let adot2_8 = p2_8
-        * ((-L::c(cpu, 0.4318))
-            .madd(
-                adot2_4_t1,
-                L::c(cpu, 0.8636).madd(n483, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
-            ));
-    store(&a[312], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let f2_9_5_unscaled = L::load(cpu, load(&a[601]));
-    let ebar2_1 = L::load(cpu, load(&a[592]));
-    let f2_7_2 = L::load(cpu, load(&a[613]));
-    let adot2_5_t1 = L::load(cpu, load(&a[598]));
-    let adot2_9 = p2_9
-        * (L::c(cpu, 0.8636)
-            .madd(
-                ebar2_1 * f2_9_5_unscaled,
-                L::c(cpu, 0.4318)
-                    .madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2))),
-            ));
-    store(&a[313], adot2_9.store());
-    let F5_5 = L::load(cpu, load(&a[982]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let F5_3 = L::load(cpu, load(&a[1008]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let f4_7_2 = L::load(cpu, load(&a[816]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2437 = L::load(cpu, load(&a[845]));
-    let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + (a4_10.madd(f4_7_2, n2437));
-    let tau4_t2 = L::load(cpu, load(&a[1012]));
-    let tau4_t1 = L::load(cpu, load(&a[1011]));
-    let n2562 = L::load(cpu, load(&a[769]));
-    let F3_4 = tau4_t1 - tau4_t2 + n2562;
-    let n2563 = L::load(cpu, load(&a[770]));
-    let F3_5 = F4_4 + n2563;
-    store(&a[1040], F3_5.store());
-    let X3_01 = L::load(cpu, load(&a[432]));
-    let n2578 = X3_01 * F3_4;
-    store(&a[1041], n2578.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let tau3_t2 = X3_00 * F3_5;
-    store(&a[1042], tau3_t2.store());
-    let n2592 = X3_00 * F3_4;
-    store(&a[1043], n2592.store());
-    let n2595 = X3_01 * F3_5;
-    store(&a[1044], n2595.store());
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2680 = L::load(cpu, load(&a[606]));
-    let n2672 = L::load(cpu, load(&a[616]));
-    let F2_5 = (-a2_10).madd(f2_7_1, (-L::c(cpu, 2.0)).madd(n2680, n2672)) - F3_4;
-    let X2_00 = L::load(cpu, load(&a[401]));
-    let n2712 = X2_00 * F2_5;
-    store(&a[1045], n2712.store());
-}
-/// Task 36 `tau_2..4+F_2..3`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_36_fma(a) };
-    }
-    task_36_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_36_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau4_t4 = L::load(cpu, load(&a[1027]));
-    let tau4_t3 = L::load(cpu, load(&a[1026]));
-    let F4_2 = L::load(cpu, load(&a[1025]));
-    let X4_00 = L::load(cpu, load(&a[486]));
-    let F4_0 = L::load(cpu, load(&a[1024]));
-    let X4_01 = L::load(cpu, load(&a[485]));
-    let n2552 = L::load(cpu, load(&a[784]));
-    let F3_1 = L::c(cpu, 0.4318)
-        .madd(
-            tau4_t4,
-            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-        ) + n2552;
-    let F3_5 = L::load(cpu, load(&a[1040]));
-    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    let s3 = L::load(cpu, load(&a[420]));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[320], tau3.store());
-    let n2665 = L::load(cpu, load(&a[615]));
-    let F2_2 = tau3_t3 + n2665;
-    let tau3_t2 = L::load(cpu, load(&a[1042]));
-    let tau3_t1 = L::load(cpu, load(&a[1028]));
-    let f2_7_2 = L::load(cpu, load(&a[613]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2685 = L::load(cpu, load(&a[607]));
-    let F2_4 = tau3_t1 + tau3_t2 + (a2_10.madd(f2_7_2, n2685));
-    let s2 = L::load(cpu, load(&a[418]));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[304], tau2.store());
-}
-/// Task 37 `tau_1..3+F_1..2`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `F_1..3+tau_1..3`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2862,30 +2711,43 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau3_t2 = L::load(cpu, load(&a[1042]));
-    let n2578 = L::load(cpu, load(&a[1041]));
-    let n2577 = L::load(cpu, load(&a[1029]));
-    let n2682 = L::load(cpu, load(&a[617]));
+    let n2498 = L::load(cpu, load(&a[1024]));
+    let n2591 = L::load(cpu, load(&a[896]));
+    let F3_4 = n2498 + n2591;
+    let tau3_t2 = L::load(cpu, load(&a[1026]));
+    let X3_01 = L::load(cpu, load(&a[400]));
+    let n2606 = L::load(cpu, load(&a[1025]));
+    let n2719 = L::load(cpu, load(&a[657]));
     let F2_0 = (-L::c(cpu, 0.15005))
-        .madd(tau3_t2, (-L::c(cpu, 0.0203)).madd(n2578, n2577)) + n2682;
-    let n2595 = L::load(cpu, load(&a[1044]));
-    let n2592 = L::load(cpu, load(&a[1043]));
-    let n2589 = L::load(cpu, load(&a[1031]));
-    let n2588 = L::load(cpu, load(&a[1030]));
-    let n2683 = L::load(cpu, load(&a[618]));
+        .madd(tau3_t2, (-L::c(cpu, 0.0203)).madd(X3_01 * F3_4, n2606)) + n2719;
+    let n2624 = L::load(cpu, load(&a[1028]));
+    let X3_00 = L::load(cpu, load(&a[401]));
+    let n2620 = L::load(cpu, load(&a[1027]));
+    let n2720 = L::load(cpu, load(&a[658]));
     let F2_1 = (-L::c(cpu, 0.15005))
-        .madd(
-            n2595,
-            L::c(cpu, 0.0203).madd(n2592, L::c(cpu, 0.15005).madd(n2589, n2588)),
-        ) + n2683;
-    let n2712 = L::load(cpu, load(&a[1045]));
-    let X2_00 = L::load(cpu, load(&a[401]));
-    let X2_01 = L::load(cpu, load(&a[400]));
-    let qddr1 = L::load(cpu, load(&a[448]));
+        .madd(n2624, L::c(cpu, 0.0203).madd(X3_00 * F3_4, n2620)) + n2720;
+    let tau3_t3 = L::load(cpu, load(&a[1029]));
+    let n2702 = L::load(cpu, load(&a[656]));
+    let F2_2 = tau3_t3 + n2702;
+    let n2633 = L::load(cpu, load(&a[1030]));
+    let n2731 = L::load(cpu, load(&a[659]));
+    let F2_4 = n2633 + n2731;
+    let n2732 = L::load(cpu, load(&a[660]));
+    let F2_5 = n2732 - F3_4;
+    let s2 = L::load(cpu, load(&a[608]));
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
+    store(&a[304], tau2.store());
+    let X2_00 = L::load(cpu, load(&a[385]));
+    let X2_01 = L::load(cpu, load(&a[384]));
+    let qddr1 = L::load(cpu, load(&a[432]));
     let a1_2 = L::load(cpu, load(&a[193]));
     let F1_1 = a1_2
-        .madd(qddr1, (-L::c(cpu, 0.4318)).madd(n2712, X2_00.madd(F2_1, X2_01 * F2_0)));
-    let s1 = L::load(cpu, load(&a[449]));
+        .madd(
+            qddr1,
+            (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
+        );
+    let s1 = L::load(cpu, load(&a[433]));
     let kd1 = L::load(cpu, load(&a[97]));
     let tau1 = (-kd1).madd(s1, F1_1);
     store(&a[288], tau1.store());
@@ -2896,7 +2758,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "puma560",
     preset: "coarse",
     grain_tasks: 38,
-    op_critical_path: 90,
+    op_critical_path: 88,
     dof: 6,
     arena_len: ARENA_LEN,
     io: &[
@@ -2969,365 +2831,354 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_6+s_6",
-            cost: 4,
+            name: "X_2+v_2",
+            cost: 18,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_2",
-            cost: 16,
+            name: "X_3+v_3",
+            cost: 18,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_2..3+qddr_2..3+wd_2..3+…",
-            cost: 23,
-            preds: &[(1, 2)],
+            name: "X_4",
+            cost: 16,
+            preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_3",
-            cost: 16,
-            preds: &[],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qdr_1+qddr_1+v_2..3+w_2..3+…",
-            cost: 23,
-            preds: &[(1, 2), (3, 2)],
-            run: |a, update| task_4(a.try_into().expect("arena sized by GRAPH"), update),
+            name: "qdr_1..4+w_2..4+v_3..4+…",
+            cost: 40,
+            preds: &[(0, 4), (1, 2), (2, 2)],
+            run: |a, update| task_3(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "wd_2..4+v_3+w_3..4+…",
-            cost: 39,
-            preds: &[(1, 2), (2, 2), (3, 2), (4, 6)],
+            name: "v_3..5+w_3..5+f_3^1..2,4^1,4..5+…",
+            cost: 46,
+            preds: &[(1, 3), (2, 2), (3, 10)],
+            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_3..6+X_5+w_5..6+…",
+            cost: 46,
+            preds: &[(1, 1), (2, 2), (3, 6)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..5+f_3^1,4^1+X_4+w_4..5+…",
-            cost: 39,
-            preds: &[(2, 1), (4, 3)],
+            name: "wd_2+f_2^1",
+            cost: 5,
+            preds: &[(0, 3), (3, 2)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3+wd_3..5+f_3^1,4,4^1+…",
+            name: "qddr_2..3+wd_2..4+…",
             cost: 41,
-            preds: &[(2, 2), (3, 2), (4, 2), (5, 5), (6, 6)],
+            preds: &[(0, 4), (1, 2), (2, 2), (3, 6), (6, 3)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2,4..5+f_2^1,7..8,4^1,4..5,7,5^1+…",
-            cost: 41,
-            preds: &[(2, 1), (4, 1), (5, 6), (6, 6)],
+            name: "qddr_4..5+wd_4..6+f_5^1,4..5,9+…",
+            cost: 38,
+            preds: &[(3, 1), (4, 4), (5, 9), (7, 3)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..3,6,3^1,5,7+…",
-            cost: 36,
-            preds: &[(2, 3), (4, 5), (5, 4), (6, 1)],
+            name: "v_2..3+f_2^1..2,4,6..7,3^1+…",
+            cost: 33,
+            preds: &[(0, 2), (3, 6), (6, 2)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1,4..6,8..9+adot_2^4..6,8+F_2+…",
-            cost: 45,
-            preds: &[(2, 3), (4, 3), (5, 1), (9, 9)],
+            name: "f_2^1..6,8..9+adot_2^1..6+F_2+…",
+            cost: 80,
+            preds: &[(0, 1), (3, 2), (6, 1), (7, 3), (9, 10)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..2,4,6..8+adot_2^1..4,7,10+F_2",
-            cost: 80,
-            preds: &[(2, 4), (5, 1), (8, 2), (9, 9), (10, 9)],
+            name: "wd_2..5+f_3^1,4^1,4..6,8..9+…",
+            cost: 38,
+            preds: &[(0, 1), (1, 1), (2, 2), (3, 3), (4, 5), (5, 3), (7, 5), (9, 2)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1,6..8+adot_2^6..10+F_2+…",
+            cost: 80,
+            preds: &[(3, 2), (7, 2), (9, 7), (10, 16), (11, 1)],
+            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_3^1..2,4..9+F_3+…",
+            cost: 44,
+            preds: &[(3, 3), (4, 6), (7, 2)],
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_4^1..2,4,6+adot_4^1..2,4+F_4+…",
+            cost: 43,
+            preds: &[(3, 2), (4, 4), (5, 2), (7, 1), (8, 1), (11, 3)],
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "X_5+v_5..6+w_5..6+…",
-            cost: 40,
-            preds: &[(0, 1), (5, 1), (6, 5), (12, 2)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "w_3..5+f_4^1..2,4..6+F_4+…",
-            cost: 60,
-            preds: &[(2, 1), (4, 1), (5, 4), (6, 5), (7, 2), (8, 4), (9, 1), (13, 2)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_3..5+f_5^1..2,4..6+…",
-            cost: 41,
-            preds: &[(2, 2), (3, 2), (5, 3), (6, 5), (7, 4), (8, 2), (13, 5)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,4,6..9,6^1,7+v_5..6+wd_5+…",
-            cost: 41,
-            preds: &[(4, 1), (5, 1), (6, 2), (7, 7), (8, 3), (9, 2), (12, 2), (13, 3)],
+            name: "v_4..6+w_4..5+f_4^1,5^1",
+            cost: 38,
+            preds: &[(2, 2), (3, 1), (4, 5), (5, 5), (9, 2), (15, 2)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..8+adot_3^8..9+F_3+…",
-            cost: 79,
-            preds: &[(2, 2), (4, 2), (5, 3), (6, 3), (7, 7), (9, 3), (15, 2), (16, 7)],
+            name: "f_3^1,3,5,7,4^1,3,5+w_5..6+F_3..4",
+            cost: 37,
+            preds: &[(3, 4), (4, 4), (5, 3), (7, 2), (9, 1), (11, 3), (15, 2), (16, 3)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^1..7,9..10+F_3+…",
-            cost: 79,
-            preds: &[(2, 1), (5, 1), (6, 1), (7, 3), (9, 3), (14, 1), (16, 6), (17, 13)],
+            name: "f_4^1,7..8,5^1,7+…",
+            cost: 19,
+            preds: &[(3, 1), (4, 2), (5, 2), (11, 5), (16, 4)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_4..6+f_5^1,6^1,7..8",
-            cost: 28,
-            preds: &[(0, 1), (6, 2), (7, 1), (8, 2), (12, 2), (13, 4), (15, 4), (16, 4)],
+            name: "f_5^1,4..5,8+F_5+…",
+            cost: 21,
+            preds: &[(4, 2), (8, 7), (16, 2)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,7..8+adot_4^8",
-            cost: 7,
-            preds: &[(6, 1), (7, 1), (8, 3), (15, 2)],
+            name: "v_6+w_6+f_6^1,4..9+F_6+…",
+            cost: 38,
+            preds: &[(4, 2), (5, 4), (15, 2)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^3..9,5^1,7+F_4+…",
-            cost: 41,
-            preds: &[(7, 2), (8, 3), (13, 2), (14, 7), (19, 3)],
+            name: "f_5^1,6..7,6^1,3,5..6+F_5..6+…",
+            cost: 37,
+            preds: &[(4, 1), (8, 7), (20, 5)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^8,4^1..10+…",
-            cost: 80,
-            preds: &[
-                (5, 1),
-                (6, 3),
-                (8, 2),
-                (9, 1),
-                (14, 12),
-                (16, 1),
-                (17, 2),
-                (20, 3),
-                (21, 9),
-            ],
+            name: "wd_3,5..6+f_3^1,6^1,7+v_6+…",
+            cost: 37,
+            preds: &[(1, 2), (4, 2), (5, 4), (7, 3), (11, 4), (15, 2), (16, 6), (20, 2)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4..6,8..9+adot_5^4+F_5",
-            cost: 43,
-            preds: &[(6, 1), (8, 1), (13, 3), (15, 8), (16, 2), (19, 3)],
+            name: "f_3^7,4^1,7+adot_3^7",
+            cost: 7,
+            preds: &[(4, 2), (16, 1), (17, 2), (22, 1)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..5+…",
-            cost: 45,
-            preds: &[(8, 1), (14, 6), (15, 1), (20, 2), (21, 8), (23, 3)],
+            name: "f_3^6,8+adot_3^7..8+F_3+…",
+            cost: 51,
+            preds: &[
+                (3, 2),
+                (4, 4),
+                (5, 1),
+                (7, 1),
+                (9, 1),
+                (11, 1),
+                (13, 9),
+                (17, 4),
+                (22, 1),
+                (23, 1),
+            ],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6+wd_6+f_6^1..2,5+F_6",
-            cost: 28,
-            preds: &[(0, 1), (6, 1), (7, 1), (12, 2), (13, 6), (16, 1)],
+            name: "adot_3^1..6,9..10+F_3",
+            cost: 58,
+            preds: &[
+                (4, 3),
+                (9, 1),
+                (11, 1),
+                (13, 11),
+                (17, 4),
+                (22, 1),
+                (23, 1),
+                (24, 4),
+            ],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,3,6^1,3..6+F_5..6+…",
-            cost: 31,
-            preds: &[(13, 1), (15, 2), (16, 1), (19, 1), (25, 5)],
+            name: "F_4+…",
+            cost: 49,
+            preds: &[(4, 3), (7, 1), (11, 3), (14, 5), (17, 4), (18, 3), (23, 1)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..6+f_5^1,6..7,6^1..2,4..9+F_6",
-            cost: 43,
+            name: "adot_3^7..8,4^1..3,5..10+…",
+            cost: 80,
             preds: &[
-                (6, 1),
-                (8, 1),
-                (12, 2),
-                (13, 5),
-                (15, 3),
-                (16, 3),
+                (4, 1),
+                (5, 1),
+                (9, 1),
+                (11, 5),
+                (13, 3),
+                (14, 8),
+                (16, 2),
+                (17, 5),
+                (18, 3),
                 (19, 1),
-                (25, 5),
+                (23, 2),
+                (24, 2),
+                (26, 3),
             ],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..3,5..6,10+F_5..6+…",
-            cost: 62,
-            preds: &[
-                (0, 1),
-                (13, 1),
-                (14, 3),
-                (15, 5),
-                (16, 2),
-                (19, 2),
-                (21, 1),
-                (23, 8),
-                (25, 1),
-                (26, 4),
-                (27, 4),
-            ],
+            name: "f_5^1,8+F_5",
+            cost: 8,
+            preds: &[(4, 1), (5, 1), (16, 2), (21, 1), (22, 1)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6+…",
-            cost: 54,
-            preds: &[
-                (12, 2),
-                (15, 4),
-                (19, 1),
-                (21, 1),
-                (23, 7),
-                (25, 1),
-                (26, 2),
-                (27, 7),
-            ],
+            name: "f_5^1,7,6^7",
+            cost: 8,
+            preds: &[(4, 1), (16, 2), (22, 3)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^10,5^7,9",
-            cost: 23,
+            name: "adot_5^6..10+F_5+…",
+            cost: 50,
             preds: &[
-                (13, 1),
-                (14, 1),
-                (15, 4),
-                (21, 1),
-                (22, 1),
-                (23, 4),
-                (27, 1),
-                (28, 2),
+                (5, 2),
+                (8, 4),
+                (16, 3),
+                (17, 1),
+                (18, 1),
+                (19, 3),
+                (21, 6),
+                (28, 1),
                 (29, 1),
             ],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_6+adot_6^1..2,7..8+F_6+tau_6+…",
-            cost: 54,
-            preds: &[
-                (12, 2),
-                (13, 4),
-                (14, 2),
-                (16, 2),
-                (19, 2),
-                (25, 2),
-                (26, 4),
-                (27, 9),
-            ],
+            name: "wd_6+f_6^1..2,4..6+F_6",
+            cost: 37,
+            preds: &[(8, 2), (15, 2), (20, 5)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^8,6^1..10",
-            cost: 72,
+            name: "F_5..6+…",
+            cost: 47,
             preds: &[
-                (13, 1),
-                (15, 1),
-                (19, 2),
-                (23, 2),
-                (24, 1),
-                (25, 2),
-                (26, 6),
-                (27, 11),
-                (28, 2),
-                (31, 8),
+                (5, 1),
+                (8, 6),
+                (18, 1),
+                (19, 6),
+                (20, 1),
+                (21, 2),
+                (28, 1),
+                (29, 2),
+                (31, 1),
             ],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..5+tau_4..5",
-            cost: 9,
-            preds: &[(6, 2), (13, 2), (24, 3), (29, 2), (31, 2)],
+            name: "adot_5^1..5,7..9",
+            cost: 44,
+            preds: &[(8, 5), (19, 7), (30, 7), (32, 3)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_3..6+F_3..5+…",
-            cost: 50,
+            name: "f_6^7..8+F_5..6+tau_5..6",
+            cost: 55,
             preds: &[
-                (3, 2),
-                (5, 1),
-                (6, 3),
-                (12, 2),
-                (13, 2),
-                (16, 1),
-                (17, 4),
-                (24, 3),
+                (5, 3),
+                (15, 2),
+                (20, 1),
+                (21, 5),
+                (22, 6),
                 (28, 1),
-                (29, 4),
-                (31, 1),
-                (33, 4),
+                (29, 1),
+                (31, 4),
             ],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1..2,4,6,8..9+tau_2..5+F_2..4",
-            cost: 47,
+            name: "F_3..5+tau_3..5+…",
+            cost: 71,
             preds: &[
-                (1, 1),
-                (2, 1),
+                (1, 2),
+                (2, 2),
                 (3, 2),
-                (8, 1),
-                (9, 2),
-                (10, 7),
-                (11, 8),
-                (13, 2),
-                (17, 2),
-                (20, 1),
-                (21, 1),
-                (29, 1),
-                (33, 3),
+                (4, 1),
+                (5, 2),
+                (24, 5),
+                (26, 6),
+                (30, 1),
+                (32, 4),
+                (34, 6),
             ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3",
-            cost: 21,
-            preds: &[(2, 2), (6, 2), (10, 1), (11, 2), (18, 1), (34, 5), (35, 2)],
+            name: "adot_6^1..10+…",
+            cost: 79,
+            preds: &[
+                (5, 1),
+                (15, 1),
+                (16, 1),
+                (17, 2),
+                (20, 8),
+                (21, 4),
+                (22, 2),
+                (29, 1),
+                (30, 1),
+                (31, 8),
+                (34, 2),
+            ],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_1..3+F_1..2",
-            cost: 21,
-            preds: &[(1, 2), (4, 2), (11, 2), (34, 3), (35, 5)],
+            name: "F_1..3+tau_1..3",
+            cost: 30,
+            preds: &[(0, 2), (1, 2), (3, 2), (10, 1), (12, 5), (25, 1), (35, 7)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

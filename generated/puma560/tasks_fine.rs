@@ -6,7 +6,7 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1360;
+pub const ARENA_LEN: usize = 1344;
 /// Task 0 `qdr_1+qddr_1+s_1+adot_1^2`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
@@ -50,7 +50,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `qdr_2..3+s_2..3+wd_2..3+v_3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_2..3+s_2..3+wd_2..3+w_3`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -86,23 +86,14 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd1 = L::load(cpu, load(&a[1]));
     let wd2_t1 = qd1 * qdr2;
     store(&a[404], wd2_t1.store());
-    let v3_t1 = qd2 + qd3;
-    store(&a[405], v3_t1.store());
-    let v3_1 = -v3_t1;
-    let n583 = L::c(cpu, 0.0203) * v3_t1;
-    store(&a[406], n583.store());
     let w3_1_neg = qdr2 + qdr3;
-    store(&a[407], w3_1_neg.store());
+    store(&a[405], w3_1_neg.store());
+    let n611 = L::c(cpu, 0.0203) * w3_1_neg;
+    store(&a[406], n611.store());
     let n624 = qd2 * qdr3;
-    store(&a[408], n624.store());
-    let ebar3_1 = v3_t1 - w3_1_neg;
-    store(&a[409], ebar3_1.store());
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[410], f3_1_t2.store());
-    let f3_4_t1 = w3_1_neg * f3_1_t2;
-    store(&a[411], f3_4_t1.store());
+    store(&a[407], n624.store());
 }
-/// Task 2 `qdr_5`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -117,14 +108,19 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[416], qdr5.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[416], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[417], X2_00.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let v2_0 = qd1 * X2_01;
+    store(&a[418], v2_0.store());
+    let v2_1 = qd1 * X2_00;
+    store(&a[419], v2_1.store());
 }
-/// Task 3 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `w_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -139,19 +135,15 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[432], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[433], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let v2_0 = qd1 * X2_01;
-    store(&a[434], v2_0.store());
-    let v2_1 = qd1 * X2_00;
-    store(&a[435], v2_1.store());
+    let qdr1 = L::load(cpu, load(&a[384]));
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let w2_0 = qdr1 * X2_01;
+    store(&a[432], w2_0.store());
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let w2_1 = qdr1 * X2_00;
+    store(&a[433], w2_1.store());
 }
-/// Task 4 `w_2+wd_2`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `wd_2..3+f_2^1`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -166,19 +158,40 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[384]));
-    let X2_01 = L::load(cpu, load(&a[432]));
-    let w2_0 = qdr1 * X2_01;
-    store(&a[448], w2_0.store());
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let w2_1 = qdr1 * X2_00;
-    store(&a[449], w2_1.store());
-    let qddr1 = L::load(cpu, load(&a[385]));
     let wd2_t1 = L::load(cpu, load(&a[404]));
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
+    store(&a[448], wd2_0.store());
     let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
-    store(&a[450], wd2_1.store());
+    store(&a[449], wd2_1.store());
+    let v2_0 = L::load(cpu, load(&a[418]));
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[450], f2_1_t1.store());
+    let v2_1 = L::load(cpu, load(&a[419]));
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    store(&a[451], f2_1_t2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
+    store(&a[452], f2_1_t3.store());
+    let w2_1 = L::load(cpu, load(&a[433]));
+    let f2_1_t7 = w2_1 * f2_1_t3;
+    store(&a[453], f2_1_t7.store());
+    let f2_1_t10 = w2_1 * f2_1_t1;
+    store(&a[454], f2_1_t10.store());
+    let w2_0 = L::load(cpu, load(&a[432]));
+    let f2_1_t11 = w2_0 * f2_1_t2;
+    store(&a[455], f2_1_t11.store());
+    let n307 = f2_1_t11 - f2_1_t10;
+    store(&a[456], n307.store());
+    let qdr3 = L::load(cpu, load(&a[402]));
+    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
+    store(&a[457], wd3_t1.store());
+    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
+    store(&a[458], wd3_t2.store());
 }
-/// Task 5 `f_2^1..6,8..9+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `X_3+v_3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -193,72 +206,19 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let sincos_q3 = q3.sin_cos();
+    let X3_01 = sincos_q3.0;
+    store(&a[464], X3_01.store());
+    let X3_00 = sincos_q3.1;
+    store(&a[465], X3_00.store());
     let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[464], qddr2.store());
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[465], wd2_4.store());
-    let w2_0 = L::load(cpu, load(&a[448]));
-    let v2_0 = L::load(cpu, load(&a[434]));
-    let ebar2_0 = w2_0 - v2_0;
-    store(&a[466], ebar2_0.store());
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[435]));
-    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t6 = qdr2 * f2_1_t2;
-    store(&a[467], f2_1_t6.store());
-    let w2_1 = L::load(cpu, load(&a[449]));
-    let f2_1_t7 = w2_1 * f2_1_t3;
-    store(&a[468], f2_1_t7.store());
-    let f2_1_t8 = qdr2 * f2_1_t1;
-    let f2_1_t9 = w2_0 * f2_1_t3;
-    let f2_1_t10 = w2_1 * f2_1_t1;
-    store(&a[469], f2_1_t10.store());
-    let f2_1_t11 = w2_0 * f2_1_t2;
-    store(&a[470], f2_1_t11.store());
-    let f2_1_t12 = w2_1 * f2_1_t2;
-    let f2_1_t13 = qdr2 * f2_1_t3;
-    let f2_1_1 = f2_1_t8 + f2_1_t9;
-    store(&a[471], f2_1_1.store());
-    let f2_2_2 = f2_1_t10 + f2_1_t11;
-    store(&a[472], f2_2_2.store());
-    let wd2_1 = L::load(cpu, load(&a[450]));
-    let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
-    store(&a[473], f2_2_1.store());
-    let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
-    store(&a[474], f2_3_2.store());
-    let f2_4_t1 = w2_0 * f2_1_t1;
-    let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
-    store(&a[475], f2_4_2_unscaled.store());
-    let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
-    store(&a[476], f2_4_0.store());
-    let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
-    store(&a[477], f2_5_1_unscaled.store());
-    let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
-    store(&a[478], f2_6_0_unscaled.store());
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    store(&a[479], f2_6_2.store());
-    let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
-    store(&a[480], f2_8_4_unscaled.store());
-    let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
-    store(&a[481], f2_9_5_unscaled.store());
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let n2609 = a2_1 * f2_1_1;
-    store(&a[482], n2609.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2628 = a2_4 * f2_4_2_unscaled;
-    store(&a[483], n2628.store());
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let n2640 = a2_6 * f2_6_0_unscaled;
-    store(&a[484], n2640.store());
+    let n572 = qd2 * X3_01;
+    store(&a[466], n572.store());
+    let n586 = qd2 * X3_00;
+    store(&a[467], n586.store());
 }
-/// Task 6 `X_3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `qdr_4+v_3..4+w_3..4+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -273,17 +233,38 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
-    let sincos_q3 = q3.sin_cos();
-    let X3_01 = sincos_q3.0;
-    store(&a[496], X3_01.store());
-    let X3_00 = sincos_q3.1;
-    store(&a[497], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let n572 = qd2 * X3_01;
-    store(&a[498], n572.store());
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[480], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let s4 = qd4 - qdr4;
+    store(&a[481], s4.store());
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let v2_1 = L::load(cpu, load(&a[419]));
+    let X3_01 = L::load(cpu, load(&a[464]));
+    let v2_0 = L::load(cpu, load(&a[418]));
+    let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
+    store(&a[482], v3_2.store());
+    let n572 = L::load(cpu, load(&a[466]));
+    let v3_3 = L::c(cpu, 0.4318).madd(n572, L::c(cpu, 0.15005) * v3_2);
+    store(&a[483], v3_3.store());
+    let n577 = L::c(cpu, 0.0203) * v3_2;
+    store(&a[484], n577.store());
+    let w2_1 = L::load(cpu, load(&a[433]));
+    let w2_0 = L::load(cpu, load(&a[432]));
+    let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
+    store(&a[485], w3_2.store());
+    let v4_1 = qd4 + v3_2;
+    store(&a[486], v4_1.store());
+    let w4_1 = qdr4 + w3_2;
+    store(&a[487], w4_1.store());
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[488], ebar4_1.store());
 }
-/// Task 7 `wd_2..4+v_3..4+w_3..4+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `v_2..3+f_2^1..2,4,6..7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -298,65 +279,48 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[512], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let s4 = qd4 - qdr4;
-    store(&a[513], s4.store());
-    let wd2_t1 = L::load(cpu, load(&a[404]));
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let X2_01 = L::load(cpu, load(&a[432]));
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[514], wd2_0.store());
-    let X3_00 = L::load(cpu, load(&a[497]));
-    let v2_1 = L::load(cpu, load(&a[435]));
-    let X3_01 = L::load(cpu, load(&a[496]));
-    let v2_0 = L::load(cpu, load(&a[434]));
-    let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
-    let n572 = L::load(cpu, load(&a[498]));
-    let v3_3 = L::c(cpu, 0.4318).madd(n572, L::c(cpu, 0.15005) * v3_2);
-    store(&a[515], v3_3.store());
-    let n577 = L::c(cpu, 0.0203) * v3_2;
-    store(&a[516], n577.store());
-    let w2_1 = L::load(cpu, load(&a[449]));
-    let w2_0 = L::load(cpu, load(&a[448]));
-    let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
-    store(&a[517], w3_2.store());
-    let n600 = L::c(cpu, 0.15005) * w3_2;
-    store(&a[518], n600.store());
+    let v2_1 = L::load(cpu, load(&a[419]));
+    let v2_5 = L::c(cpu, -0.4318) * v2_1;
+    let w2_1 = L::load(cpu, load(&a[433]));
+    let ebar2_1 = w2_1 - v2_1;
+    store(&a[496], ebar2_1.store());
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
     let qdr2 = L::load(cpu, load(&a[400]));
-    let n601 = qdr2 * X3_01;
-    store(&a[519], n601.store());
-    let qdr3 = L::load(cpu, load(&a[402]));
-    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
-    let wd2_1 = L::load(cpu, load(&a[450]));
-    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
-    let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
-    store(&a[520], wd3_0.store());
-    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
-    store(&a[521], wd3_2.store());
-    let ebar3_2 = w3_2 - v3_2;
-    store(&a[522], ebar3_2.store());
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[523], f3_1_t3.store());
-    let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[524], f3_5_t1.store());
-    let v4_1 = qd4 + v3_2;
-    store(&a[525], v4_1.store());
-    let w4_1 = qdr4 + w3_2;
-    store(&a[526], w4_1.store());
-    let v3_t1 = L::load(cpu, load(&a[405]));
-    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    store(&a[527], wd4_t1.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[528], f4_1_t2.store());
+    let f2_1_t1 = L::load(cpu, load(&a[450]));
+    let f2_1_t8 = qdr2 * f2_1_t1;
+    let w2_0 = L::load(cpu, load(&a[432]));
+    let f2_1_t3 = L::load(cpu, load(&a[452]));
+    let f2_1_t9 = w2_0 * f2_1_t3;
+    let f2_1_t2 = L::load(cpu, load(&a[451]));
+    let f2_1_t12 = w2_1 * f2_1_t2;
+    store(&a[497], f2_1_t12.store());
+    let f2_1_t13 = qdr2 * f2_1_t3;
+    store(&a[498], f2_1_t13.store());
+    let n316 = w2_1 * f2_1_t5;
+    store(&a[499], n316.store());
+    let n319 = w2_0 * f2_1_t5;
+    store(&a[500], n319.store());
+    let f2_1_1 = f2_1_t8 + f2_1_t9;
+    store(&a[501], f2_1_1.store());
+    let wd2_1 = L::load(cpu, load(&a[449]));
+    let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
+    store(&a[502], f2_2_1.store());
+    let f2_4_t1 = w2_0 * f2_1_t1;
+    store(&a[503], f2_4_t1.store());
+    let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
+    store(&a[504], f2_4_0.store());
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
+    store(&a[505], f2_6_2.store());
+    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
+    store(&a[506], f2_7_t1.store());
+    let n577 = L::load(cpu, load(&a[484]));
+    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, n577);
+    store(&a[507], v3_4.store());
+    let w3_2 = L::load(cpu, load(&a[485]));
+    let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
+    store(&a[508], w3_4.store());
 }
-/// Task 8 `f_2^1..2,4..6+adot_2^2,5+F_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -371,35 +335,14 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_0 = L::load(cpu, load(&a[514]));
-    let f2_1_t6 = L::load(cpu, load(&a[467]));
-    let f2_1_t7 = L::load(cpu, load(&a[468]));
-    let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
-    store(&a[544], f2_1_0.store());
-    let f2_3_0 = f2_1_t6 + f2_1_t7;
-    let ebar2_0 = L::load(cpu, load(&a[466]));
-    let adot2_2_t1 = ebar2_0 * f2_3_0;
-    store(&a[545], adot2_2_t1.store());
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[546], f2_4_1.store());
-    let qddr2 = L::load(cpu, load(&a[464]));
-    let f2_1_t11 = L::load(cpu, load(&a[470]));
-    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
-    store(&a[547], f2_5_0.store());
-    let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
-    store(&a[548], f2_5_2.store());
-    let n384 = ebar2_0 * f2_5_0;
-    store(&a[549], n384.store());
-    let f2_1_t10 = L::load(cpu, load(&a[469]));
-    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
-    store(&a[550], f2_6_1.store());
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2623 = a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0));
-    store(&a[551], n2623.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let X4_01 = sincos_q4.0;
+    store(&a[512], X4_01.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[513], X4_00.store());
 }
-/// Task 9 `adot_2^1..5,9+F_2+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `v_3..4+w_3..4+ebar_3..4`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -414,66 +357,37 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_1 = L::load(cpu, load(&a[449]));
-    let v2_1 = L::load(cpu, load(&a[435]));
-    let ebar2_1 = w2_1 - v2_1;
-    store(&a[560], ebar2_1.store());
-    let f2_1_1 = L::load(cpu, load(&a[471]));
-    let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let f2_1_0 = L::load(cpu, load(&a[544]));
-    let ebar2_0 = L::load(cpu, load(&a[466]));
-    let n335 = ebar2_0.madd(f2_1_0, adot2_1_t1);
-    store(&a[561], n335.store());
-    let f2_2_1 = L::load(cpu, load(&a[473]));
-    let adot2_2_t1 = L::load(cpu, load(&a[545]));
-    let n346 = ebar2_1.madd(f2_2_1, -adot2_2_t1);
-    store(&a[562], n346.store());
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let f2_3_2 = L::load(cpu, load(&a[474]));
-    let s2 = L::load(cpu, load(&a[401]));
-    let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
-    store(&a[307], adot2_3.store());
-    let f2_4_1 = L::load(cpu, load(&a[546]));
-    let adot2_4_t1 = ebar2_1 * f2_4_1;
-    store(&a[563], adot2_4_t1.store());
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[475]));
-    let f2_4_0 = L::load(cpu, load(&a[476]));
-    let adot2_4 = p2_4
-        * ((-L::c(cpu, 2.0))
-            .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
-    store(&a[308], adot2_4.store());
-    let f2_5_2 = L::load(cpu, load(&a[548]));
-    let adot2_5_t1 = s2 * f2_5_2;
-    store(&a[564], adot2_5_t1.store());
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let f2_5_1_unscaled = L::load(cpu, load(&a[477]));
-    let n384 = L::load(cpu, load(&a[549]));
-    let adot2_5 = p2_5
-        * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, n384) - adot2_5_t1);
-    store(&a[309], adot2_5.store());
-    let f2_9_5_unscaled = L::load(cpu, load(&a[481]));
-    let n517 = ebar2_1 * f2_9_5_unscaled;
-    store(&a[565], n517.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let n2609 = L::load(cpu, load(&a[482]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2638 = L::c(cpu, 2.0)
-        .madd(
-            a2_5 * f2_5_1_unscaled,
-            a2_4.madd(f2_4_1, (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, n2609))),
-        );
-    store(&a[566], n2638.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2687 = (-L::c(cpu, 2.0))
-        .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1));
-    store(&a[567], n2687.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v3_t1 = qd2 + qd3;
+    store(&a[528], v3_t1.store());
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let v2_0 = L::load(cpu, load(&a[418]));
+    let X3_01 = L::load(cpu, load(&a[464]));
+    let v2_1 = L::load(cpu, load(&a[419]));
+    let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
+    store(&a[529], v3_0.store());
+    let v3_1 = -v3_t1;
+    store(&a[530], v3_1.store());
+    let w2_0 = L::load(cpu, load(&a[432]));
+    let w2_1 = L::load(cpu, load(&a[433]));
+    let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
+    store(&a[531], w3_0.store());
+    let w3_1_neg = L::load(cpu, load(&a[405]));
+    let ebar3_1 = v3_t1 - w3_1_neg;
+    store(&a[532], ebar3_1.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let X4_01 = L::load(cpu, load(&a[512]));
+    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
+    store(&a[533], v4_0.store());
+    let n999 = L::c(cpu, 0.4318) * v4_0;
+    store(&a[534], n999.store());
+    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
+    store(&a[535], w4_0.store());
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[536], ebar4_0.store());
 }
-/// Task 10 `v_3..4+w_3..4+X_4+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `qddr_2..3+wd_3..4`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -488,41 +402,40 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_00 = L::load(cpu, load(&a[497]));
-    let v2_0 = L::load(cpu, load(&a[434]));
-    let X3_01 = L::load(cpu, load(&a[496]));
-    let v2_1 = L::load(cpu, load(&a[435]));
-    let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
-    store(&a[576], v3_0.store());
-    let w2_0 = L::load(cpu, load(&a[448]));
-    let w2_1 = L::load(cpu, load(&a[449]));
-    let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
-    store(&a[577], w3_0.store());
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[578], f3_1_t1.store());
-    let w3_1_neg = L::load(cpu, load(&a[407]));
-    let f3_1_t11 = w3_1_neg * f3_1_t1;
-    store(&a[579], f3_1_t11.store());
-    let f3_1_t2 = L::load(cpu, load(&a[410]));
-    let f3_1_t12 = w3_0 * f3_1_t2;
-    store(&a[580], f3_1_t12.store());
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let X4_01 = sincos_q4.0;
-    store(&a[581], X4_01.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[582], X4_00.store());
-    let v3_t1 = L::load(cpu, load(&a[405]));
-    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
-    store(&a[583], v4_0.store());
-    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
-    store(&a[584], v4_2.store());
-    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
-    store(&a[585], w4_0.store());
-    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
-    store(&a[586], w4_2.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[544], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let wd3_1_neg = qddr2 + qddr3;
+    store(&a[545], wd3_1_neg.store());
+    let wd3_t1 = L::load(cpu, load(&a[457]));
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let wd3_t2 = L::load(cpu, load(&a[458]));
+    let X3_01 = L::load(cpu, load(&a[464]));
+    let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
+    store(&a[546], wd3_0.store());
+    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
+    store(&a[547], wd3_2.store());
+    let v3_t1 = L::load(cpu, load(&a[528]));
+    let qdr4 = L::load(cpu, load(&a[480]));
+    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
+    let v3_0 = L::load(cpu, load(&a[529]));
+    let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let X4_01 = L::load(cpu, load(&a[512]));
+    let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
+    store(&a[548], wd4_0.store());
+    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
+    store(&a[549], wd4_2.store());
 }
-/// Task 11 `v_2..3+f_2^1,8,3^1+w_3+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `qdr_5+v_4..5+w_4..5+f_4^1..2,5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -537,38 +450,55 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v2_4 = L::c(cpu, 0.4318) * qd2;
-    let v2_1 = L::load(cpu, load(&a[435]));
-    let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    store(&a[592], f2_1_t4.store());
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    store(&a[593], f2_1_t5.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let w2_1 = L::load(cpu, load(&a[449]));
-    let n471 = (-L::c(cpu, 2.0)).madd(w2_1 * f2_1_t5, L::c(cpu, 2.0) * (qdr2 * f2_1_t4));
-    store(&a[594], n471.store());
-    let n577 = L::load(cpu, load(&a[516]));
-    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, n577);
-    store(&a[595], v3_4.store());
-    let w3_2 = L::load(cpu, load(&a[517]));
-    let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
-    store(&a[596], w3_4.store());
-    let ebar3_4 = w3_4 - v3_4;
-    store(&a[597], ebar3_4.store());
-    let f3_1_t2 = L::load(cpu, load(&a[410]));
-    let f3_1_t7 = w3_2 * f3_1_t2;
-    store(&a[598], f3_1_t7.store());
-    let f3_1_t1 = L::load(cpu, load(&a[578]));
-    let f3_1_t9 = w3_2 * f3_1_t1;
-    store(&a[599], f3_1_t9.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let f2_8_4_unscaled = L::load(cpu, load(&a[480]));
-    let n2661 = a2_8 * f2_8_4_unscaled;
-    store(&a[600], n2661.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[560], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[561], s5.store());
+    let X4_01 = L::load(cpu, load(&a[512]));
+    let v3_0 = L::load(cpu, load(&a[529]));
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let v3_t1 = L::load(cpu, load(&a[528]));
+    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
+    store(&a[562], v4_2.store());
+    let w3_0 = L::load(cpu, load(&a[531]));
+    let w3_1_neg = L::load(cpu, load(&a[405]));
+    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
+    store(&a[563], w4_2.store());
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[564], ebar4_2.store());
+    let v4_1 = L::load(cpu, load(&a[486]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[565], f4_1_t2.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    let f4_1_t6 = w4_2 * f4_1_t2;
+    store(&a[566], f4_1_t6.store());
+    let w4_1 = L::load(cpu, load(&a[487]));
+    let f4_1_t7 = w4_1 * f4_1_t3;
+    store(&a[567], f4_1_t7.store());
+    let n1097 = f4_1_t7 - f4_1_t6;
+    store(&a[568], n1097.store());
+    let w4_0 = L::load(cpu, load(&a[535]));
+    let f4_1_t9 = w4_0 * f4_1_t3;
+    store(&a[569], f4_1_t9.store());
+    let f4_3_0 = f4_1_t6 + f4_1_t7;
+    store(&a[570], f4_3_0.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[571], f4_5_t1.store());
+    let v5_t1 = qd5 + v4_2;
+    store(&a[572], v5_t1.store());
+    let v5_1 = -v5_t1;
+    store(&a[573], v5_1.store());
+    let w5_1_neg = qdr5 + w4_2;
+    store(&a[574], w5_1_neg.store());
+    let ebar5_1 = v5_t1 - w5_1_neg;
+    store(&a[575], ebar5_1.store());
 }
-/// Task 12 `v_3+w_3+ebar_3+f_3^1,4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `wd_2..4`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -583,38 +513,51 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = L::load(cpu, load(&a[576]));
-    let n583 = L::load(cpu, load(&a[406]));
-    let X3_00 = L::load(cpu, load(&a[497]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v3_5 = L::c(cpu, 0.4318)
-        .madd(qd2 * X3_00, (-L::c(cpu, 0.15005)).madd(v3_0, n583));
-    store(&a[608], v3_5.store());
-    let w3_0 = L::load(cpu, load(&a[577]));
-    let w3_1_neg = L::load(cpu, load(&a[407]));
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let w3_5 = L::c(cpu, 0.4318)
+    let X2_01 = L::load(cpu, load(&a[416]));
+    let wd2_3 = L::c(cpu, 9.81) * X2_01;
+    store(&a[576], wd2_3.store());
+    let qddr2 = L::load(cpu, load(&a[544]));
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
+    store(&a[577], wd2_4.store());
+    let n624 = L::load(cpu, load(&a[407]));
+    let wd3_t3 = L::c(cpu, 0.4318).madd(n624, wd2_3);
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let wd3_2 = L::load(cpu, load(&a[547]));
+    let X3_01 = L::load(cpu, load(&a[464]));
+    let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
+    store(&a[578], wd3_3.store());
+    let f2_7_t1 = L::load(cpu, load(&a[506]));
+    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
+    store(&a[579], wd3_4.store());
+    let wd3_0 = L::load(cpu, load(&a[546]));
+    let wd3_1_neg = L::load(cpu, load(&a[545]));
+    let wd3_5 = wd2_4
         .madd(
-            qdr2 * X3_00,
-            (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
+            X3_00,
+            (-X3_01)
+                .madd(
+                    wd3_t3,
+                    (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
+                ),
         );
-    store(&a[609], w3_5.store());
-    let ebar3_0 = w3_0 - v3_0;
-    store(&a[610], ebar3_0.store());
-    let ebar3_5 = w3_5 - v3_5;
-    store(&a[611], ebar3_5.store());
-    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[612], f3_1_t6.store());
-    let f3_1_t3 = L::load(cpu, load(&a[523]));
-    let f3_1_t8 = w3_1_neg * f3_1_t3;
-    store(&a[613], f3_1_t8.store());
-    let f3_1_t10 = w3_0 * f3_1_t3;
-    store(&a[614], f3_1_t10.store());
-    let wd3_0 = L::load(cpu, load(&a[520]));
-    let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
-    store(&a[615], f3_4_1.store());
+    store(&a[580], wd3_5.store());
+    let v3_4 = L::load(cpu, load(&a[507]));
+    let qdr4 = L::load(cpu, load(&a[480]));
+    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
+    let v3_3 = L::load(cpu, load(&a[483]));
+    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
+    store(&a[581], wd4_t4.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let wd4_2 = L::load(cpu, load(&a[549]));
+    let n1062 = (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3);
+    store(&a[582], n1062.store());
+    let wd4_0 = L::load(cpu, load(&a[548]));
+    let X4_01 = L::load(cpu, load(&a[512]));
+    let n1070 = X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0);
+    store(&a[583], n1070.store());
 }
-/// Task 13 `f_4^1,5`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `f_2^1..6,8..9+adot_2^1..3,5..6,9+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -629,24 +572,70 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_2 = L::load(cpu, load(&a[584]));
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let w4_2 = L::load(cpu, load(&a[586]));
-    let f4_1_t2 = L::load(cpu, load(&a[528]));
-    let f4_1_t6 = w4_2 * f4_1_t2;
-    store(&a[624], f4_1_t6.store());
-    let w4_1 = L::load(cpu, load(&a[526]));
-    let f4_1_t7 = w4_1 * f4_1_t3;
-    store(&a[625], f4_1_t7.store());
-    let n1097 = f4_1_t7 - f4_1_t6;
-    store(&a[626], n1097.store());
-    let w4_0 = L::load(cpu, load(&a[585]));
-    let f4_1_t9 = w4_0 * f4_1_t3;
-    store(&a[627], f4_1_t9.store());
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[628], f4_5_t1.store());
+    let w2_0 = L::load(cpu, load(&a[432]));
+    let v2_0 = L::load(cpu, load(&a[418]));
+    let ebar2_0 = w2_0 - v2_0;
+    store(&a[592], ebar2_0.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t2 = L::load(cpu, load(&a[451]));
+    let f2_1_t6 = qdr2 * f2_1_t2;
+    let f2_1_t10 = L::load(cpu, load(&a[454]));
+    let f2_1_t11 = L::load(cpu, load(&a[455]));
+    let f2_2_2 = f2_1_t10 + f2_1_t11;
+    store(&a[593], f2_2_2.store());
+    let wd2_0 = L::load(cpu, load(&a[448]));
+    let f2_1_t7 = L::load(cpu, load(&a[453]));
+    let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
+    store(&a[594], f2_1_0.store());
+    let ebar2_1 = L::load(cpu, load(&a[496]));
+    let f2_1_1 = L::load(cpu, load(&a[501]));
+    let adot2_1_t1 = ebar2_1 * f2_1_1;
+    store(&a[595], adot2_1_t1.store());
+    let f2_3_0 = f2_1_t6 + f2_1_t7;
+    store(&a[596], f2_3_0.store());
+    let adot2_2_t1 = ebar2_0 * f2_3_0;
+    store(&a[597], adot2_2_t1.store());
+    let qddr2 = L::load(cpu, load(&a[544]));
+    let n307 = L::load(cpu, load(&a[456]));
+    let f2_3_2 = qddr2 + n307;
+    store(&a[598], f2_3_2.store());
+    let p2_3 = L::load(cpu, load(&a[116]));
+    let s2 = L::load(cpu, load(&a[401]));
+    let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
+    store(&a[307], adot2_3.store());
+    let f2_4_t1 = L::load(cpu, load(&a[503]));
+    let f2_1_t12 = L::load(cpu, load(&a[497]));
+    let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
+    store(&a[599], f2_4_2_unscaled.store());
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    store(&a[600], f2_4_1.store());
+    let f2_1_t13 = L::load(cpu, load(&a[498]));
+    let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
+    store(&a[601], f2_5_1_unscaled.store());
+    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
+    store(&a[602], f2_5_0.store());
+    let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
+    store(&a[603], f2_5_2.store());
+    let n384 = ebar2_0 * f2_5_0;
+    store(&a[604], n384.store());
+    let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
+    store(&a[605], f2_6_0_unscaled.store());
+    let n401 = L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled);
+    store(&a[606], n401.store());
+    let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
+    store(&a[607], f2_8_4_unscaled.store());
+    let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
+    store(&a[608], f2_9_5_unscaled.store());
+    let n517 = ebar2_1 * f2_9_5_unscaled;
+    store(&a[609], n517.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2688 = a2_7 * f2_5_0;
+    store(&a[610], n2688.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2698 = a2_8 * f2_8_4_unscaled;
+    store(&a[611], n2698.store());
 }
-/// Task 14 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `f_2^1,7..8+F_2+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -661,14 +650,89 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[640], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[641], X5_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v2_4 = L::c(cpu, 0.4318) * qd2;
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
+    let f2_7_t1 = L::load(cpu, load(&a[506]));
+    let w2_0 = L::load(cpu, load(&a[432]));
+    let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
+    store(&a[624], f2_7_1.store());
+    let wd2_4 = L::load(cpu, load(&a[577]));
+    let n319 = L::load(cpu, load(&a[500]));
+    let f2_7_2 = (-L::c(cpu, 2.0)).madd(n319, wd2_4);
+    store(&a[625], f2_7_2.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let n469 = L::c(cpu, 2.0) * (qdr2 * f2_1_t4);
+    store(&a[626], n469.store());
+    let ebar2_0 = L::load(cpu, load(&a[592]));
+    let n477 = ebar2_0 * f2_7_1;
+    store(&a[627], n477.store());
+    let n508 = ebar2_0 * f2_7_2;
+    store(&a[628], n508.store());
+    let f2_6_2 = L::load(cpu, load(&a[505]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_5_2 = L::load(cpu, load(&a[603]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[599]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let f2_2_2 = L::load(cpu, load(&a[593]));
+    let f2_3_2 = L::load(cpu, load(&a[598]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2692 = a2_7
+        .madd(
+            f2_7_2,
+            a2_6
+                .madd(
+                    f2_6_2,
+                    a2_5
+                        .madd(
+                            f2_5_2,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a2_4 * f2_4_2_unscaled,
+                                    (-f2_2_2).madd(a2_1 - a2_2, a2_3 * f2_3_2),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[629], n2692.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let f2_6_0_unscaled = L::load(cpu, load(&a[605]));
+    let f2_5_0 = L::load(cpu, load(&a[602]));
+    let f2_4_0 = L::load(cpu, load(&a[504]));
+    let f2_3_0 = L::load(cpu, load(&a[596]));
+    let f2_1_0 = L::load(cpu, load(&a[594]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2719 = (-a2_9)
+        .madd(
+            f2_7_2,
+            (-a2_8)
+                .madd(
+                    f2_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a2_6 * f2_6_0_unscaled,
+                            a2_5
+                                .madd(
+                                    f2_5_0,
+                                    a2_4
+                                        .madd(f2_4_0, (-f2_3_0).madd(a2_2 - a2_3, a2_1 * f2_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[630], n2719.store());
+    let n2698 = L::load(cpu, load(&a[611]));
+    let n2688 = L::load(cpu, load(&a[610]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2731 = a2_10
+        .madd(f2_7_2, (-a2_9).madd(f2_5_2, (-L::c(cpu, 2.0)).madd(n2698, n2688)));
+    store(&a[631], n2731.store());
 }
-/// Task 15 `qddr_3+wd_3..5+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `adot_2^1..2,4..5+F_2`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -683,46 +747,58 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let wd2_1 = L::load(cpu, load(&a[450]));
-    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
-    store(&a[656], f2_7_t1.store());
-    let qddr2 = L::load(cpu, load(&a[464]));
-    let wd3_1_neg = qddr2 + qddr3;
-    store(&a[657], wd3_1_neg.store());
-    let wd3_2 = L::load(cpu, load(&a[521]));
-    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
-    store(&a[658], wd3_4.store());
-    let n652 = L::c(cpu, 0.0203) * wd3_1_neg;
-    store(&a[659], n652.store());
-    let v3_0 = L::load(cpu, load(&a[576]));
-    let qdr4 = L::load(cpu, load(&a[512]));
-    let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
-    let v3_3 = L::load(cpu, load(&a[515]));
-    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    store(&a[660], wd4_t4.store());
-    let wd4_t1 = L::load(cpu, load(&a[527]));
-    let X4_00 = L::load(cpu, load(&a[582]));
-    let X4_01 = L::load(cpu, load(&a[581]));
-    let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[661], wd4_0.store());
-    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
-    store(&a[662], wd4_2.store());
-    let n1068 = L::c(cpu, 0.4318) * wd4_0;
-    store(&a[663], n1068.store());
-    let v4_1 = L::load(cpu, load(&a[525]));
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
-    store(&a[664], wd5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let n1432 = X5_00 * wd5_t1;
-    store(&a[665], n1432.store());
+    let s2 = L::load(cpu, load(&a[401]));
+    let f2_2_2 = L::load(cpu, load(&a[593]));
+    let adot2_1_t2 = s2 * f2_2_2;
+    let p2_1 = L::load(cpu, load(&a[114]));
+    let adot2_1_t1 = L::load(cpu, load(&a[595]));
+    let f2_1_0 = L::load(cpu, load(&a[594]));
+    let ebar2_0 = L::load(cpu, load(&a[592]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
+    store(&a[305], adot2_1.store());
+    let p2_2 = L::load(cpu, load(&a[115]));
+    let adot2_2_t1 = L::load(cpu, load(&a[597]));
+    let f2_2_1 = L::load(cpu, load(&a[502]));
+    let ebar2_1 = L::load(cpu, load(&a[496]));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
+    store(&a[306], adot2_2.store());
+    let f2_4_1 = L::load(cpu, load(&a[600]));
+    let adot2_4_t1 = ebar2_1 * f2_4_1;
+    store(&a[640], adot2_4_t1.store());
+    let p2_4 = L::load(cpu, load(&a[117]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[599]));
+    let f2_4_0 = L::load(cpu, load(&a[504]));
+    let adot2_4 = p2_4
+        * ((-L::c(cpu, 2.0))
+            .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
+    store(&a[308], adot2_4.store());
+    let f2_5_2 = L::load(cpu, load(&a[603]));
+    let adot2_5_t1 = s2 * f2_5_2;
+    store(&a[641], adot2_5_t1.store());
+    let p2_5 = L::load(cpu, load(&a[118]));
+    let f2_5_1_unscaled = L::load(cpu, load(&a[601]));
+    let n384 = L::load(cpu, load(&a[604]));
+    let adot2_5 = p2_5
+        * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, n384) - adot2_5_t1);
+    store(&a[309], adot2_5.store());
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let f2_1_1 = L::load(cpu, load(&a[501]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2675 = L::c(cpu, 2.0)
+        .madd(
+            a2_5 * f2_5_1_unscaled,
+            a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
+        );
+    store(&a[642], n2675.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2709 = (-a2_7).madd(f2_4_0, a2_8 * f2_4_1);
+    store(&a[643], n2709.store());
 }
-/// Task 16 `qddr_4+wd_2..5+f_3^1,5+F_3`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `f_2^6,8+adot_2^6..10+F_2`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -737,46 +813,62 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let X2_01 = L::load(cpu, load(&a[432]));
-    let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[672], wd2_3.store());
-    let n624 = L::load(cpu, load(&a[408]));
-    let wd3_t3 = L::c(cpu, 0.4318).madd(n624, wd2_3);
-    store(&a[673], wd3_t3.store());
-    let X3_00 = L::load(cpu, load(&a[497]));
-    let wd3_2 = L::load(cpu, load(&a[521]));
-    let X3_01 = L::load(cpu, load(&a[496]));
-    let wd2_4 = L::load(cpu, load(&a[465]));
-    let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
-    store(&a[674], wd3_3.store());
-    let f3_1_t11 = L::load(cpu, load(&a[579]));
-    let f3_1_t12 = L::load(cpu, load(&a[580]));
-    let n695 = f3_1_t11 + f3_1_t12;
-    store(&a[675], n695.store());
-    let f3_1_2 = f3_1_t11 - f3_1_t12;
-    store(&a[676], f3_1_2.store());
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[677], f3_5_0.store());
-    let wd4_1 = qddr4 + wd3_2;
-    store(&a[678], wd4_1.store());
-    let v4_0 = L::load(cpu, load(&a[583]));
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
-    store(&a[679], wd5_t2.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let n1438 = X5_00 * wd5_t2;
-    store(&a[680], n1438.store());
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let n2488 = (-a3_2).madd(f3_1_2, a3_1 * f3_1_2);
-    store(&a[681], n2488.store());
+    let qddr2 = L::load(cpu, load(&a[544]));
+    let f2_1_t10 = L::load(cpu, load(&a[454]));
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
+    let n401 = L::load(cpu, load(&a[606]));
+    let ebar2_1 = L::load(cpu, load(&a[496]));
+    let n403 = ebar2_1.madd(f2_6_1, n401);
+    store(&a[656], n403.store());
+    let f2_7_1 = L::load(cpu, load(&a[624]));
+    let f2_7_2 = L::load(cpu, load(&a[625]));
+    let s2 = L::load(cpu, load(&a[401]));
+    let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let f2_4_0 = L::load(cpu, load(&a[504]));
+    let f2_5_0 = L::load(cpu, load(&a[602]));
+    let adot2_7 = p2_7
+        * (L::c(cpu, 0.4318)
+            .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
+    store(&a[311], adot2_7.store());
+    let n316 = L::load(cpu, load(&a[499]));
+    let n469 = L::load(cpu, load(&a[626]));
+    let wd2_3 = L::load(cpu, load(&a[576]));
+    let f2_8_2 = (-L::c(cpu, 2.0)).madd(n316, n469) - wd2_3;
+    store(&a[657], f2_8_2.store());
+    let p2_8 = L::load(cpu, load(&a[121]));
+    let adot2_4_t1 = L::load(cpu, load(&a[640]));
+    let n477 = L::load(cpu, load(&a[627]));
+    let f2_8_4_unscaled = L::load(cpu, load(&a[607]));
+    let adot2_8 = p2_8
+        * ((-L::c(cpu, 0.4318))
+            .madd(
+                adot2_4_t1,
+                L::c(cpu, 0.8636).madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, n477))),
+            ));
+    store(&a[312], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let n517 = L::load(cpu, load(&a[609]));
+    let n508 = L::load(cpu, load(&a[628]));
+    let adot2_5_t1 = L::load(cpu, load(&a[641]));
+    let adot2_9 = p2_9
+        * (L::c(cpu, 0.8636)
+            .madd(
+                n517,
+                L::c(cpu, 0.4318).madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, n508))),
+            ));
+    store(&a[313], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
+    let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
+    store(&a[314], adot2_10.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let n2675 = L::load(cpu, load(&a[642]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2720 = (-a2_9).madd(f2_8_2, a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, n2675)));
+    store(&a[658], n2720.store());
 }
-/// Task 17 `qdr_6+f_4^1,5^1+v_5..6+w_5..6+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -791,50 +883,14 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[65]));
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let s5 = qd5 - qdr5;
-    store(&a[688], s5.store());
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[689], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let s6 = qd6 - qdr6;
-    store(&a[690], s6.store());
-    let v4_0 = L::load(cpu, load(&a[583]));
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[691], f4_1_t1.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v4_1 = L::load(cpu, load(&a[525]));
-    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[692], v5_0.store());
-    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[693], v5_2.store());
-    let w4_2 = L::load(cpu, load(&a[586]));
-    let w5_1_neg = qdr5 + w4_2;
-    store(&a[694], w5_1_neg.store());
-    let w4_1 = L::load(cpu, load(&a[526]));
-    let w4_0 = L::load(cpu, load(&a[585]));
-    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    store(&a[695], w5_2.store());
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[696], ebar5_2.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[697], f5_1_t1.store());
-    let f5_1_t9 = w5_2 * f5_1_t1;
-    store(&a[698], f5_1_t9.store());
-    let v6_2 = qd6 + v5_2;
-    store(&a[699], v6_2.store());
-    let w6_2 = qdr6 + w5_2;
-    store(&a[700], w6_2.store());
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[701], ebar6_2.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[672], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[673], X5_00.store());
 }
-/// Task 18 `qddr_5+wd_5..6+f_5^6`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `qdr_6+v_5..6+w_5..6+f_5^1,6^1,5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -849,23 +905,44 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd4_2 = L::load(cpu, load(&a[662]));
-    let wd5_1_neg = qddr5 + wd4_2;
-    store(&a[704], wd5_1_neg.store());
-    let f5_1_t9 = L::load(cpu, load(&a[698]));
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
-    store(&a[705], f5_6_2.store());
-    let v5_0 = L::load(cpu, load(&a[692]));
-    let qdr6 = L::load(cpu, load(&a[689]));
-    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
-    store(&a[706], wd6_t2.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[688], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let s6 = qd6 - qdr6;
+    store(&a[689], s6.store());
+    let X5_00 = L::load(cpu, load(&a[673]));
+    let v4_0 = L::load(cpu, load(&a[533]));
+    let X5_01 = L::load(cpu, load(&a[672]));
+    let v4_1 = L::load(cpu, load(&a[486]));
+    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
+    store(&a[690], v5_0.store());
+    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
+    store(&a[691], v5_2.store());
+    let w4_0 = L::load(cpu, load(&a[535]));
+    let w4_1 = L::load(cpu, load(&a[487]));
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    store(&a[692], w5_0.store());
+    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    store(&a[693], w5_2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[694], f5_1_t3.store());
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    store(&a[695], f5_1_t10.store());
+    let v6_2 = qd6 + v5_2;
+    let w6_2 = qdr6 + w5_2;
+    store(&a[696], w6_2.store());
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[697], ebar6_2.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[698], f6_1_t3.store());
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    store(&a[699], f6_5_t1.store());
 }
-/// Task 19 `f_2^1,7+adot_2^7,10+F_2`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `qddr_5+wd_5..6+f_5^1,4..7+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -880,79 +957,53 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_7_t1 = L::load(cpu, load(&a[656]));
-    let f2_1_t4 = L::load(cpu, load(&a[592]));
-    let w2_0 = L::load(cpu, load(&a[448]));
-    let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
-    store(&a[720], f2_7_1.store());
-    let wd2_4 = L::load(cpu, load(&a[465]));
-    let f2_1_t5 = L::load(cpu, load(&a[593]));
-    let f2_7_2 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t5, wd2_4);
-    store(&a[721], f2_7_2.store());
-    let ebar2_1 = L::load(cpu, load(&a[560]));
-    let s2 = L::load(cpu, load(&a[401]));
-    let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let f2_4_0 = L::load(cpu, load(&a[476]));
-    let f2_5_0 = L::load(cpu, load(&a[547]));
-    let adot2_7 = p2_7
-        * (L::c(cpu, 0.4318)
-            .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
-    store(&a[311], adot2_7.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
-    store(&a[314], adot2_10.store());
-    let f2_5_2 = L::load(cpu, load(&a[548]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2628 = L::load(cpu, load(&a[483]));
-    let f2_3_2 = L::load(cpu, load(&a[474]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let f2_2_2 = L::load(cpu, load(&a[472]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let f2_6_2 = L::load(cpu, load(&a[479]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let n2646 = a2_6
-        .madd(
-            f2_6_2,
-            a2_5
-                .madd(
-                    f2_5_2,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            n2628,
-                            a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
-                        ),
-                ),
-        );
-    store(&a[722], n2646.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2640 = L::load(cpu, load(&a[484]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2623 = L::load(cpu, load(&a[551]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2682 = (-a2_9)
-        .madd(
-            f2_7_2,
-            (-a2_8)
-                .madd(
-                    f2_7_1,
-                    L::c(cpu, 2.0)
-                        .madd(n2640, a2_5.madd(f2_5_0, a2_4.madd(f2_4_0, n2623))),
-                ),
-        );
-    store(&a[723], n2682.store());
-    let n2661 = L::load(cpu, load(&a[600]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2694 = a2_10
-        .madd(
-            f2_7_2,
-            (-a2_9).madd(f2_5_2, (-L::c(cpu, 2.0)).madd(n2661, a2_7 * f2_5_0)),
-        );
-    store(&a[724], n2694.store());
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let wd4_2 = L::load(cpu, load(&a[549]));
+    let wd5_1_neg = qddr5 + wd4_2;
+    store(&a[704], wd5_1_neg.store());
+    let w5_0 = L::load(cpu, load(&a[692]));
+    let v5_0 = L::load(cpu, load(&a[690]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[705], ebar5_0.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    let v5_1 = L::load(cpu, load(&a[573]));
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    let w5_2 = L::load(cpu, load(&a[693]));
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    store(&a[706], f5_1_t7.store());
+    let w5_1_neg = L::load(cpu, load(&a[574]));
+    let f5_1_t3 = L::load(cpu, load(&a[694]));
+    let f5_1_t8 = w5_1_neg * f5_1_t3;
+    store(&a[707], f5_1_t8.store());
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    store(&a[708], f5_1_t9.store());
+    let f5_1_t11 = w5_1_neg * f5_1_t1;
+    store(&a[709], f5_1_t11.store());
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    store(&a[710], f5_1_t12.store());
+    let f5_4_t1 = w5_1_neg * f5_1_t2;
+    store(&a[711], f5_4_t1.store());
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    store(&a[712], f5_4_t2.store());
+    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
+    store(&a[713], f5_4_2_unscaled.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    store(&a[714], f5_5_t1.store());
+    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
+    store(&a[715], f5_6_0_unscaled.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
+    store(&a[716], f5_6_2.store());
+    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
+    store(&a[717], f5_7_3_unscaled.store());
+    let qdr6 = L::load(cpu, load(&a[688]));
+    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
+    store(&a[718], wd6_t2.store());
 }
-/// Task 20 `adot_2^1..2,6,8..9+F_2+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `v_3,5+w_3..4+f_3^1,4..5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -967,66 +1018,51 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let s2 = L::load(cpu, load(&a[401]));
-    let f2_2_2 = L::load(cpu, load(&a[472]));
-    let adot2_1_t2 = s2 * f2_2_2;
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let n335 = L::load(cpu, load(&a[561]));
-    let adot2_1 = p2_1 * (n335 + adot2_1_t2);
-    store(&a[305], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let n346 = L::load(cpu, load(&a[562]));
-    let adot2_2 = p2_2 * (n346 - adot2_1_t2);
-    store(&a[306], adot2_2.store());
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let f2_6_2 = L::load(cpu, load(&a[479]));
-    let f2_6_1 = L::load(cpu, load(&a[550]));
-    let ebar2_1 = L::load(cpu, load(&a[560]));
-    let f2_6_0_unscaled = L::load(cpu, load(&a[478]));
-    let ebar2_0 = L::load(cpu, load(&a[466]));
-    let adot2_6 = p2_6
-        * ((-s2)
-            .madd(
-                f2_6_2,
-                ebar2_1.madd(f2_6_1, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)),
-            ));
-    store(&a[310], adot2_6.store());
-    let n471 = L::load(cpu, load(&a[594]));
-    let wd2_3 = L::load(cpu, load(&a[672]));
-    let f2_8_2 = n471 - wd2_3;
-    store(&a[736], f2_8_2.store());
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let adot2_4_t1 = L::load(cpu, load(&a[563]));
-    let f2_7_1 = L::load(cpu, load(&a[720]));
-    let f2_8_4_unscaled = L::load(cpu, load(&a[480]));
-    let adot2_8 = p2_8
-        * ((-L::c(cpu, 0.4318))
-            .madd(
-                adot2_4_t1,
-                L::c(cpu, 0.8636)
-                    .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
-            ));
-    store(&a[312], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let n517 = L::load(cpu, load(&a[565]));
-    let f2_7_2 = L::load(cpu, load(&a[721]));
-    let adot2_5_t1 = L::load(cpu, load(&a[564]));
-    let adot2_9 = p2_9
-        * (L::c(cpu, 0.8636)
-            .madd(
-                n517,
-                L::c(cpu, 0.4318)
-                    .madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2))),
-            ));
-    store(&a[313], adot2_9.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let n2638 = L::load(cpu, load(&a[566]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2683 = (-a2_9).madd(f2_8_2, a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, n2638)));
-    store(&a[737], n2683.store());
+    let v3_0 = L::load(cpu, load(&a[529]));
+    let v3_t1 = L::load(cpu, load(&a[528]));
+    let n586 = L::load(cpu, load(&a[467]));
+    let v3_5 = L::c(cpu, 0.4318)
+        .madd(n586, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
+    store(&a[720], v3_5.store());
+    let w3_2 = L::load(cpu, load(&a[485]));
+    let X3_01 = L::load(cpu, load(&a[464]));
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
+    store(&a[721], w3_3.store());
+    let v3_2 = L::load(cpu, load(&a[482]));
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[722], ebar3_2.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    let v3_1 = L::load(cpu, load(&a[530]));
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    store(&a[723], f3_1_t2.store());
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    let f3_1_t7 = w3_2 * f3_1_t2;
+    store(&a[724], f3_1_t7.store());
+    let w3_1_neg = L::load(cpu, load(&a[405]));
+    let f3_1_t8 = w3_1_neg * f3_1_t3;
+    store(&a[725], f3_1_t8.store());
+    let f3_1_t9 = w3_2 * f3_1_t1;
+    store(&a[726], f3_1_t9.store());
+    let w3_0 = L::load(cpu, load(&a[531]));
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    store(&a[727], f3_1_t10.store());
+    let f3_1_t11 = w3_1_neg * f3_1_t1;
+    store(&a[728], f3_1_t11.store());
+    let f3_4_t1 = w3_1_neg * f3_1_t2;
+    store(&a[729], f3_4_t1.store());
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    store(&a[730], f3_4_t2.store());
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    store(&a[731], f3_5_t1.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let n1017 = w3_3 * X4_00;
+    store(&a[732], n1017.store());
+    let X5_00 = L::load(cpu, load(&a[673]));
+    let n1399 = v3_5 * X5_00;
+    store(&a[733], n1399.store());
 }
-/// Task 21 `f_3^1,4,6..9+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `w_3+f_3^1,4^1,4..6,8..9+F_4+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1041,41 +1077,51 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_3 = L::load(cpu, load(&a[515]));
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[595]));
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_0 = L::load(cpu, load(&a[577]));
-    let f3_1_t1 = L::load(cpu, load(&a[578]));
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[752], f3_4_t2.store());
-    let f3_4_t1 = L::load(cpu, load(&a[411]));
-    let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
-    store(&a[753], f3_4_2_unscaled.store());
-    let f3_5_t1 = L::load(cpu, load(&a[524]));
-    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
-    store(&a[754], f3_6_0_unscaled.store());
-    let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
-    store(&a[755], f3_7_3_unscaled.store());
-    let w3_1_neg = L::load(cpu, load(&a[407]));
-    let n837 = (-L::c(cpu, 2.0))
-        .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4));
-    store(&a[756], n837.store());
-    let w3_2 = L::load(cpu, load(&a[517]));
-    let f3_1_t6 = L::load(cpu, load(&a[612]));
-    let n840 = (-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4));
-    store(&a[757], n840.store());
-    let wd3_3 = L::load(cpu, load(&a[674]));
-    let f3_8_2 = L::c(cpu, 2.0)
-        .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
-    store(&a[758], f3_8_2.store());
-    let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
-    store(&a[759], f3_9_5_unscaled.store());
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2512 = a3_6 * f3_6_0_unscaled;
-    store(&a[760], n2512.store());
+    let w3_0 = L::load(cpu, load(&a[531]));
+    let n611 = L::load(cpu, load(&a[406]));
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let w3_5 = L::c(cpu, 0.4318)
+        .madd(qdr2 * X3_00, (-L::c(cpu, 0.15005)).madd(w3_0, n611));
+    store(&a[736], w3_5.store());
+    let v3_5 = L::load(cpu, load(&a[720]));
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[737], ebar3_5.store());
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
+    store(&a[738], f3_1_t6.store());
+    let v4_0 = L::load(cpu, load(&a[533]));
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[739], f4_1_t1.store());
+    let w4_1 = L::load(cpu, load(&a[487]));
+    let f4_1_t10 = w4_1 * f4_1_t1;
+    store(&a[740], f4_1_t10.store());
+    let w4_0 = L::load(cpu, load(&a[535]));
+    let n1131 = f3_1_t6 * w4_0;
+    store(&a[741], n1131.store());
+    let f4_1_t2 = L::load(cpu, load(&a[565]));
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    store(&a[742], f4_4_t1.store());
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    store(&a[743], f4_4_2_unscaled.store());
+    let f4_5_t1 = L::load(cpu, load(&a[571]));
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    store(&a[744], f4_5_1_unscaled.store());
+    let wd4_2 = L::load(cpu, load(&a[549]));
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
+    store(&a[745], f4_6_1.store());
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[746], f4_8_4_unscaled.store());
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    store(&a[747], f4_9_5_unscaled.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2434 = a4_8 * f4_6_1;
+    store(&a[748], n2434.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2454 = a4_9 * f4_9_5_unscaled;
+    store(&a[749], n2454.store());
 }
-/// Task 22 `f_3^1..6+adot_3^1..3+F_3`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `f_3^1..2,4..9+adot_3^1,4..5,8+F_3+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1090,54 +1136,82 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t9 = L::load(cpu, load(&a[599]));
-    let f3_1_t10 = L::load(cpu, load(&a[614]));
+    let w3_0 = L::load(cpu, load(&a[531]));
+    let v3_0 = L::load(cpu, load(&a[529]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[752], ebar3_0.store());
+    let w3_4 = L::load(cpu, load(&a[508]));
+    let v3_4 = L::load(cpu, load(&a[507]));
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[753], ebar3_4.store());
+    let f3_1_t9 = L::load(cpu, load(&a[726]));
+    let f3_1_t10 = L::load(cpu, load(&a[727]));
     let f3_1_1 = f3_1_t9 + f3_1_t10;
-    store(&a[768], f3_1_1.store());
-    let wd3_0 = L::load(cpu, load(&a[520]));
-    let f3_1_t8 = L::load(cpu, load(&a[613]));
-    let f3_1_t7 = L::load(cpu, load(&a[598]));
-    let f3_1_0 = wd3_0 - (f3_1_t7 + f3_1_t8);
-    let ebar3_1 = L::load(cpu, load(&a[409]));
+    let ebar3_1 = L::load(cpu, load(&a[532]));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_0 = L::load(cpu, load(&a[610]));
-    let n729 = ebar3_0.madd(f3_1_0, adot3_1_t1);
-    store(&a[769], n729.store());
-    let f3_2_0 = f3_1_t8 - f3_1_t7;
-    let wd3_1_neg = L::load(cpu, load(&a[657]));
+    store(&a[754], adot3_1_t1.store());
+    let wd3_1_neg = L::load(cpu, load(&a[545]));
     let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
-    store(&a[770], f3_2_1.store());
-    let adot3_2_t1 = ebar3_0 * f3_2_0;
-    let n739 = ebar3_1.madd(f3_2_1, adot3_2_t1);
-    store(&a[771], n739.store());
-    let wd3_2 = L::load(cpu, load(&a[521]));
-    let n695 = L::load(cpu, load(&a[675]));
-    let f3_3_2 = wd3_2 + n695;
-    store(&a[772], f3_3_2.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let ebar3_2 = L::load(cpu, load(&a[522]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
-    store(&a[323], adot3_3.store());
+    store(&a[755], f3_2_1.store());
+    let f3_4_t1 = L::load(cpu, load(&a[729]));
+    let f3_4_t2 = L::load(cpu, load(&a[730]));
+    let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
     let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
-    store(&a[773], f3_7_5.store());
+    store(&a[756], f3_7_5.store());
+    let wd3_0 = L::load(cpu, load(&a[546]));
+    let f3_1_t8 = L::load(cpu, load(&a[725]));
+    let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
+    store(&a[757], f3_4_1.store());
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let ebar3_2 = L::load(cpu, load(&a[722]));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
+    store(&a[324], adot3_4.store());
+    let f3_5_t1 = L::load(cpu, load(&a[731]));
+    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
+    let f3_1_t7 = L::load(cpu, load(&a[724]));
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    store(&a[774], f3_5_2.store());
+    store(&a[758], f3_5_2.store());
+    let n783 = ebar3_1 * f3_5_1_unscaled;
+    store(&a[759], n783.store());
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    store(&a[760], f3_6_0_unscaled.store());
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
-    store(&a[775], f3_6_2.store());
+    store(&a[761], f3_6_2.store());
+    let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
+    store(&a[762], f3_7_3_unscaled.store());
+    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
+    let n893 = ebar3_4 * f3_8_4_unscaled;
+    store(&a[763], n893.store());
+    let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
+    store(&a[764], f3_9_5_unscaled.store());
     let a3_4 = L::load(cpu, load(&a[227]));
+    let n2529 = a3_4 * f3_4_2_unscaled;
+    store(&a[765], n2529.store());
     let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
     let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_5_0 = L::load(cpu, load(&a[677]));
+    let a3_2 = L::load(cpu, load(&a[225]));
     let a3_5 = L::load(cpu, load(&a[228]));
-    let n2509 = a3_5
+    let n2539 = L::c(cpu, 2.0)
         .madd(
-            f3_5_0,
-            (-a3_4).madd(f3_7_5, (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0))),
+            a3_5 * f3_5_1_unscaled,
+            a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
         );
-    store(&a[776], n2509.store());
+    store(&a[766], n2539.store());
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2541 = a3_6 * f3_6_0_unscaled;
+    store(&a[767], n2541.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2562 = a3_8 * f3_8_4_unscaled;
+    store(&a[768], n2562.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2584 = L::c(cpu, 2.0)
+        .madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5));
+    store(&a[769], n2584.store());
 }
-/// Task 23 `adot_3^4..5+F_3+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `v_4..5+w_4+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1152,57 +1226,34 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[753]));
-    let ebar3_2 = L::load(cpu, load(&a[522]));
-    let f3_7_5 = L::load(cpu, load(&a[773]));
-    let ebar3_0 = L::load(cpu, load(&a[610]));
-    let f3_4_1 = L::load(cpu, load(&a[615]));
-    let ebar3_1 = L::load(cpu, load(&a[409]));
-    let adot3_4 = p3_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
-    store(&a[324], adot3_4.store());
-    let f3_5_t1 = L::load(cpu, load(&a[524]));
-    let f3_4_t2 = L::load(cpu, load(&a[752]));
-    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_2 = L::load(cpu, load(&a[774]));
-    let f3_5_0 = L::load(cpu, load(&a[677]));
-    let adot3_5 = p3_5
-        * (ebar3_2
-            .madd(
-                f3_5_2,
-                L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
-            ));
-    store(&a[325], adot3_5.store());
-    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    store(&a[784], f3_8_4_unscaled.store());
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let f3_1_1 = L::load(cpu, load(&a[768]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let f3_2_1 = L::load(cpu, load(&a[770]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2510 = L::c(cpu, 2.0)
-        .madd(
-            a3_5 * f3_5_1_unscaled,
-            a3_4.madd(f3_4_1, (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1))),
-        );
-    store(&a[785], n2510.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2554 = (-a3_9)
-        .madd(f3_5_2, (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0));
-    store(&a[786], n2554.store());
-    let f3_9_5_unscaled = L::load(cpu, load(&a[759]));
-    let n2555 = L::c(cpu, 2.0)
-        .madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5));
-    store(&a[787], n2555.store());
+    let v4_2 = L::load(cpu, load(&a[562]));
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let v3_3 = L::load(cpu, load(&a[483]));
+    let X4_01 = L::load(cpu, load(&a[512]));
+    let v3_4 = L::load(cpu, load(&a[507]));
+    let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
+    store(&a[784], v4_3.store());
+    let n999 = L::load(cpu, load(&a[534]));
+    let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, n999));
+    store(&a[785], v4_5.store());
+    let w4_2 = L::load(cpu, load(&a[563]));
+    let n1017 = L::load(cpu, load(&a[732]));
+    let w3_4 = L::load(cpu, load(&a[508]));
+    let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, n1017));
+    store(&a[786], w4_3.store());
+    let X5_00 = L::load(cpu, load(&a[673]));
+    let X5_01 = L::load(cpu, load(&a[672]));
+    let v3_5 = L::load(cpu, load(&a[720]));
+    let v5_3 = v3_5.madd(X5_01, v4_3 * X5_00);
+    store(&a[787], v5_3.store());
+    let v5_4 = -v4_5;
+    let n1399 = L::load(cpu, load(&a[733]));
+    let v5_5 = (-v4_3).madd(X5_01, n1399);
+    store(&a[788], v5_5.store());
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    store(&a[789], f5_1_t5.store());
 }
-/// Task 24 `f_4^1..2,4..6+adot_4^1..4+F_4+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `f_3^1,3,5,7,4^1,7`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1217,60 +1268,43 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[585]));
-    let v4_0 = L::load(cpu, load(&a[583]));
-    let ebar4_0 = w4_0 - v4_0;
-    store(&a[800], ebar4_0.store());
-    let w4_1 = L::load(cpu, load(&a[526]));
-    let v4_1 = L::load(cpu, load(&a[525]));
-    let ebar4_1 = w4_1 - v4_1;
-    store(&a[801], ebar4_1.store());
-    let w4_2 = L::load(cpu, load(&a[586]));
-    let f4_1_t1 = L::load(cpu, load(&a[691]));
-    let f4_1_t8 = w4_2 * f4_1_t1;
-    let f4_1_t9 = L::load(cpu, load(&a[627]));
-    let f4_1_1 = f4_1_t8 + f4_1_t9;
-    let wd4_0 = L::load(cpu, load(&a[661]));
-    let n1097 = L::load(cpu, load(&a[626]));
-    let f4_1_0 = wd4_0 + n1097;
-    let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let n1140 = ebar4_0.madd(f4_1_0, adot4_1_t1);
-    store(&a[802], n1140.store());
-    let f4_1_t6 = L::load(cpu, load(&a[624]));
-    let f4_1_t7 = L::load(cpu, load(&a[625]));
-    let f4_3_0 = f4_1_t6 + f4_1_t7;
-    let wd4_1 = L::load(cpu, load(&a[678]));
-    let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
-    let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let n1152 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
-    store(&a[803], n1152.store());
-    let n1159 = adot4_2_t1 - adot4_1_t1;
-    store(&a[804], n1159.store());
-    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
-    store(&a[805], f4_4_0.store());
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
-    store(&a[806], f4_4_1.store());
-    let n1175 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
-    store(&a[807], n1175.store());
-    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
-    store(&a[808], f4_5_2.store());
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
-    store(&a[809], f4_6_2.store());
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let n2376 = a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0));
-    store(&a[810], n2376.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2384 = a4_4
-        .madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)));
-    store(&a[811], n2384.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2424 = (-a4_7).madd(f4_4_0, a4_8 * f4_4_1);
-    store(&a[812], n2424.store());
+    let v3_3 = L::load(cpu, load(&a[483]));
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let v3_4 = L::load(cpu, load(&a[507]));
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    store(&a[800], f3_1_t5.store());
+    let w3_0 = L::load(cpu, load(&a[531]));
+    let f3_1_t2 = L::load(cpu, load(&a[723]));
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_t11 = L::load(cpu, load(&a[728]));
+    let f3_1_2 = f3_1_t11 - f3_1_t12;
+    store(&a[801], f3_1_2.store());
+    let wd3_2 = L::load(cpu, load(&a[547]));
+    let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
+    store(&a[802], f3_3_2.store());
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    store(&a[803], f3_5_0.store());
+    let w3_1_neg = L::load(cpu, load(&a[405]));
+    let n837 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4));
+    store(&a[804], n837.store());
+    let w3_2 = L::load(cpu, load(&a[485]));
+    let f3_1_t6 = L::load(cpu, load(&a[738]));
+    let n840 = (-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4));
+    store(&a[805], n840.store());
+    let v4_3 = L::load(cpu, load(&a[784]));
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let w4_2 = L::load(cpu, load(&a[563]));
+    let n1110 = f3_1_t6 * w4_2;
+    store(&a[806], n1110.store());
+    let n1119 = w4_2 * f4_1_t4;
+    store(&a[807], n1119.store());
+    let w4_1 = L::load(cpu, load(&a[487]));
+    let n1131 = L::load(cpu, load(&a[741]));
+    let n1240 = (-L::c(cpu, 2.0)).madd(n1131, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
+    store(&a[808], n1240.store());
 }
-/// Task 25 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `f_4^6..7+F_4`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1285,14 +1319,18 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    store(&a[816], X6_01.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[817], X6_00.store());
+    let f4_4_t1 = L::load(cpu, load(&a[742]));
+    let f4_5_t1 = L::load(cpu, load(&a[571]));
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    store(&a[816], f4_6_0_unscaled.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    store(&a[817], f4_7_3_unscaled.store());
+    let n2434 = L::load(cpu, load(&a[748]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2442 = L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, n2434);
+    store(&a[818], n2442.store());
 }
-/// Task 26 `w_3..6+v_4..5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1307,41 +1345,14 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n600 = L::load(cpu, load(&a[518]));
-    let n601 = L::load(cpu, load(&a[519]));
-    let w3_3 = L::c(cpu, 0.4318).madd(n601, n600);
-    store(&a[832], w3_3.store());
-    let X4_00 = L::load(cpu, load(&a[582]));
-    let v3_3 = L::load(cpu, load(&a[515]));
-    let v4_2 = L::load(cpu, load(&a[584]));
-    let n993 = (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00);
-    store(&a[833], n993.store());
-    let v4_0 = L::load(cpu, load(&a[583]));
-    let X4_01 = L::load(cpu, load(&a[581]));
-    let n1001 = v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0);
-    store(&a[834], n1001.store());
-    let w4_2 = L::load(cpu, load(&a[586]));
-    let n1019 = (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00);
-    store(&a[835], n1019.store());
-    let w4_0 = L::load(cpu, load(&a[585]));
-    let n1027 = w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0);
-    store(&a[836], n1027.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v5_t1 = qd5 + v4_2;
-    store(&a[837], v5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let w4_1 = L::load(cpu, load(&a[526]));
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[838], w5_0.store());
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let n1786 = w5_0 * X6_00;
-    store(&a[839], n1786.store());
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let n1790 = w5_0 * X6_01;
-    store(&a[840], n1790.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    store(&a[832], X6_01.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[833], X6_00.store());
 }
-/// Task 27 `adot_3^6..7,9..10+F_3+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `qddr_4+f_3^6,4^4+wd_4..6`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1356,83 +1367,43 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_3 = L::load(cpu, load(&a[832]));
-    let v3_3 = L::load(cpu, load(&a[515]));
-    let ebar3_3 = w3_3 - v3_3;
-    store(&a[848], ebar3_3.store());
-    let wd3_2 = L::load(cpu, load(&a[521]));
-    let f3_1_t11 = L::load(cpu, load(&a[579]));
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let wd3_2 = L::load(cpu, load(&a[547]));
+    let f3_1_t11 = L::load(cpu, load(&a[728]));
     let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
-    store(&a[849], f3_6_1.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[775]));
-    let ebar3_2 = L::load(cpu, load(&a[522]));
-    let f3_6_0_unscaled = L::load(cpu, load(&a[754]));
-    let ebar3_0 = L::load(cpu, load(&a[610]));
-    let ebar3_1 = L::load(cpu, load(&a[409]));
-    let adot3_6 = p3_6
-        * (ebar3_2
-            .madd(
-                f3_6_2,
-                (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
-            ));
-    store(&a[326], adot3_6.store());
-    let wd3_4 = L::load(cpu, load(&a[658]));
-    let n840 = L::load(cpu, load(&a[757]));
-    let f3_7_2 = wd3_4 + n840;
-    store(&a[850], f3_7_2.store());
-    let f3_7_3_unscaled = L::load(cpu, load(&a[755]));
-    let n847 = ebar3_3 * f3_7_3_unscaled;
-    store(&a[851], n847.store());
-    let f3_8_2 = L::load(cpu, load(&a[758]));
-    let n931 = ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2)));
-    store(&a[852], n931.store());
-    let ebar3_4 = L::load(cpu, load(&a[597]));
-    let n966 = (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2);
-    store(&a[853], n966.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_2 = L::load(cpu, load(&a[774]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[753]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let f3_3_2 = L::load(cpu, load(&a[772]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let n2488 = L::load(cpu, load(&a[681]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2537 = a3_8
-        .madd(
-            f3_8_2,
-            a3_7
-                .madd(
-                    f3_7_2,
-                    a3_6
-                        .madd(
-                            f3_6_2,
-                            a3_5
-                                .madd(
-                                    f3_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(a3_4 * f3_4_2_unscaled, a3_3.madd(f3_3_2, n2488)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[854], n2537.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2561 = (-a3_10)
-        .madd(
-            f3_8_2,
-            a3_9
-                .madd(
-                    f3_6_2,
-                    (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
-                ),
-        );
-    store(&a[855], n2561.store());
+    store(&a[848], f3_6_1.store());
+    let wd4_1 = qddr4 + wd3_2;
+    store(&a[849], wd4_1.store());
+    let f4_1_t9 = L::load(cpu, load(&a[569]));
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
+    store(&a[850], f4_4_0.store());
+    let wd4_0 = L::load(cpu, load(&a[548]));
+    let v4_1 = L::load(cpu, load(&a[486]));
+    let qdr5 = L::load(cpu, load(&a[560]));
+    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
+    let v4_0 = L::load(cpu, load(&a[533]));
+    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
+    let X5_00 = L::load(cpu, load(&a[673]));
+    let X5_01 = L::load(cpu, load(&a[672]));
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    store(&a[851], wd5_0.store());
+    let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
+    store(&a[852], wd5_2.store());
+    let v5_t1 = L::load(cpu, load(&a[572]));
+    let qdr6 = L::load(cpu, load(&a[688]));
+    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
+    let X6_00 = L::load(cpu, load(&a[833]));
+    let n1825 = X6_00 * wd6_t1;
+    store(&a[853], n1825.store());
+    let X6_01 = L::load(cpu, load(&a[832]));
+    let n1829 = X6_01 * wd6_t1;
+    store(&a[854], n1829.store());
 }
-/// Task 28 `v_4..5+w_4`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `w_4..6+f_4^1,5,5^1,7+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1447,29 +1418,51 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n993 = L::load(cpu, load(&a[833]));
-    let X4_01 = L::load(cpu, load(&a[581]));
-    let v3_4 = L::load(cpu, load(&a[595]));
-    let v4_3 = v3_4.madd(X4_01, n993);
-    store(&a[864], v4_3.store());
-    let n1001 = L::load(cpu, load(&a[834]));
-    let X4_00 = L::load(cpu, load(&a[582]));
-    let v4_5 = (-v3_4).madd(X4_00, n1001);
-    store(&a[865], v4_5.store());
-    let n1019 = L::load(cpu, load(&a[835]));
-    let w3_4 = L::load(cpu, load(&a[596]));
-    let w4_3 = w3_4.madd(X4_01, n1019);
-    store(&a[866], w4_3.store());
-    let n1027 = L::load(cpu, load(&a[836]));
-    let w4_5 = (-w3_4).madd(X4_00, n1027);
-    store(&a[867], w4_5.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v3_5 = L::load(cpu, load(&a[608]));
-    let v5_3 = v3_5.madd(X5_01, v4_3 * X5_00);
-    store(&a[868], v5_3.store());
+    let X4_01 = L::load(cpu, load(&a[512]));
+    let w3_3 = L::load(cpu, load(&a[721]));
+    let w4_0 = L::load(cpu, load(&a[535]));
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let w3_4 = L::load(cpu, load(&a[508]));
+    let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
+    store(&a[864], w4_5.store());
+    let v4_5 = L::load(cpu, load(&a[785]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[865], ebar4_5.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
+    let f4_1_t2 = L::load(cpu, load(&a[565]));
+    let f4_1_t11 = w4_0 * f4_1_t2;
+    store(&a[866], f4_1_t11.store());
+    let w4_1 = L::load(cpu, load(&a[487]));
+    let n1113 = w4_1 * f4_1_t5;
+    store(&a[867], n1113.store());
+    let n1121 = w4_0 * f4_1_t5;
+    store(&a[868], n1121.store());
+    let wd4_2 = L::load(cpu, load(&a[549]));
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
+    store(&a[869], f4_5_0.store());
+    let X5_00 = L::load(cpu, load(&a[673]));
+    let w4_3 = L::load(cpu, load(&a[786]));
+    let X5_01 = L::load(cpu, load(&a[672]));
+    let w3_5 = L::load(cpu, load(&a[736]));
+    let w5_3 = w3_5.madd(X5_01, w4_3 * X5_00);
+    let v5_3 = L::load(cpu, load(&a[787]));
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[870], ebar5_3.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let w5_1_neg = L::load(cpu, load(&a[574]));
+    let n1623 = L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4);
+    store(&a[871], n1623.store());
+    let w5_2 = L::load(cpu, load(&a[693]));
+    let n1626 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
+    store(&a[872], n1626.store());
+    let X6_00 = L::load(cpu, load(&a[833]));
+    let n1796 = w5_3 * X6_00;
+    store(&a[873], n1796.store());
+    let X6_01 = L::load(cpu, load(&a[832]));
+    let w6_4_neg = w4_5.madd(X6_00, w5_3 * X6_01);
+    store(&a[874], w6_4_neg.store());
 }
-/// Task 29 `wd_3..6`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `f_3^7,4^7`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1484,52 +1477,16 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_t3 = L::load(cpu, load(&a[673]));
-    let X3_01 = L::load(cpu, load(&a[496]));
-    let wd3_0 = L::load(cpu, load(&a[520]));
-    let n652 = L::load(cpu, load(&a[659]));
-    let X3_00 = L::load(cpu, load(&a[497]));
-    let wd2_4 = L::load(cpu, load(&a[465]));
-    let wd3_5 = wd2_4
-        .madd(X3_00, (-X3_01).madd(wd3_t3, (-L::c(cpu, 0.15005)).madd(wd3_0, n652)));
-    store(&a[880], wd3_5.store());
-    let wd3_3 = L::load(cpu, load(&a[674]));
-    let v3_4 = L::load(cpu, load(&a[595]));
-    let qdr4 = L::load(cpu, load(&a[512]));
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let wd4_2 = L::load(cpu, load(&a[662]));
-    let X4_00 = L::load(cpu, load(&a[582]));
-    let wd4_t4 = L::load(cpu, load(&a[660]));
-    let X4_01 = L::load(cpu, load(&a[581]));
-    let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
-    store(&a[881], wd4_3.store());
-    let n1068 = L::load(cpu, load(&a[663]));
-    let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, n1068));
-    store(&a[882], wd4_5.store());
-    let v3_5 = L::load(cpu, load(&a[608]));
-    let qdr5 = L::load(cpu, load(&a[416]));
-    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
-    store(&a[883], wd5_t3.store());
-    let v4_3 = L::load(cpu, load(&a[864]));
-    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
-    store(&a[884], wd5_t4.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd5_3 = X5_01.madd(wd5_t4, X5_00 * wd5_t3);
-    store(&a[885], wd5_3.store());
-    let v4_5 = L::load(cpu, load(&a[865]));
-    let qdr6 = L::load(cpu, load(&a[689]));
-    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
-    store(&a[886], wd6_t3.store());
-    let v5_3 = L::load(cpu, load(&a[868]));
-    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
-    store(&a[887], wd6_t4.store());
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let wd6_3 = (-X6_01).madd(wd6_t4, X6_00 * wd6_t3);
-    store(&a[888], wd6_3.store());
+    let n837 = L::load(cpu, load(&a[804]));
+    let wd3_5 = L::load(cpu, load(&a[580]));
+    let f3_7_1 = n837 - wd3_5;
+    store(&a[880], f3_7_1.store());
+    let n1121 = L::load(cpu, load(&a[868]));
+    let n1119 = L::load(cpu, load(&a[807]));
+    let f4_7_2 = wd3_5 + ((-L::c(cpu, 2.0)).madd(n1121, L::c(cpu, 2.0) * n1119));
+    store(&a[881], f4_7_2.store());
 }
-/// Task 30 `wd_5+w_6`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `f_3^1,8+adot_3^7..8+F_3+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1544,26 +1501,65 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1432 = L::load(cpu, load(&a[665]));
-    let wd5_t2 = L::load(cpu, load(&a[679]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd5_0 = X5_01.madd(wd5_t2, n1432);
-    store(&a[896], wd5_0.store());
-    let n1438 = L::load(cpu, load(&a[680]));
-    let wd5_t1 = L::load(cpu, load(&a[664]));
-    let wd5_2 = (-X5_01).madd(wd5_t1, n1438);
-    store(&a[897], wd5_2.store());
-    let n1786 = L::load(cpu, load(&a[839]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let w5_1_neg = L::load(cpu, load(&a[694]));
-    let w6_0 = (-w5_1_neg).madd(X6_01, n1786);
-    store(&a[898], w6_0.store());
-    let n1790 = L::load(cpu, load(&a[840]));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let w6_1_neg = w5_1_neg.madd(X6_00, n1790);
-    store(&a[899], w6_1_neg.store());
+    let w3_3 = L::load(cpu, load(&a[721]));
+    let v3_3 = L::load(cpu, load(&a[483]));
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[896], ebar3_3.store());
+    let f3_7_3_unscaled = L::load(cpu, load(&a[762]));
+    let n847 = ebar3_3 * f3_7_3_unscaled;
+    store(&a[897], n847.store());
+    let f3_1_t6 = L::load(cpu, load(&a[738]));
+    let w3_1_neg = L::load(cpu, load(&a[405]));
+    let f3_1_t5 = L::load(cpu, load(&a[800]));
+    let w3_2 = L::load(cpu, load(&a[485]));
+    let wd3_3 = L::load(cpu, load(&a[578]));
+    let f3_8_2 = L::c(cpu, 2.0)
+        .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
+    store(&a[898], f3_8_2.store());
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let f3_4_1 = L::load(cpu, load(&a[757]));
+    let ebar3_5 = L::load(cpu, load(&a[737]));
+    let n893 = L::load(cpu, load(&a[763]));
+    let f3_6_1 = L::load(cpu, load(&a[848]));
+    let f3_7_1 = L::load(cpu, load(&a[880]));
+    let ebar3_0 = L::load(cpu, load(&a[752]));
+    let ebar3_2 = L::load(cpu, load(&a[722]));
+    let adot3_8 = p3_8
+        * (ebar3_5
+            .madd(
+                f3_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        n893,
+                        (-ebar3_3)
+                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
+                    ),
+            ));
+    store(&a[328], adot3_8.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2539 = L::load(cpu, load(&a[766]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2581 = (-a3_9).madd(f3_8_2, a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, n2539)));
+    store(&a[899], n2581.store());
+    let f3_6_2 = L::load(cpu, load(&a[761]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2590 = (-a3_10)
+        .madd(
+            f3_8_2,
+            a3_9
+                .madd(
+                    f3_6_2,
+                    (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
+                ),
+        );
+    store(&a[900], n2590.store());
+    let n2584 = L::load(cpu, load(&a[769]));
+    let n2592 = (-a3_10).madd(f3_7_1, n2584);
+    store(&a[901], n2592.store());
 }
-/// Task 31 `f_4^1,4,7,9,5^1,6^1+v_5+w_5+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `adot_3^2,5..7+F_3+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1578,59 +1574,92 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_3 = L::load(cpu, load(&a[866]));
-    let v4_3 = L::load(cpu, load(&a[864]));
-    let ebar4_3 = w4_3 - v4_3;
-    store(&a[912], ebar4_3.store());
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let w4_2 = L::load(cpu, load(&a[586]));
-    let n1119 = w4_2 * f4_1_t4;
-    store(&a[913], n1119.store());
-    let w4_1 = L::load(cpu, load(&a[526]));
-    let f4_1_t2 = L::load(cpu, load(&a[528]));
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[914], f4_4_t1.store());
-    let w4_0 = L::load(cpu, load(&a[585]));
-    let f4_1_t1 = L::load(cpu, load(&a[691]));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[915], f4_4_t2.store());
-    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[916], f4_4_2_unscaled.store());
-    let f3_1_t6 = L::load(cpu, load(&a[612]));
-    let n1240 = (-L::c(cpu, 2.0))
-        .madd(f3_1_t6 * w4_0, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
-    store(&a[917], n1240.store());
-    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[918], f4_9_5_unscaled.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let v3_5 = L::load(cpu, load(&a[608]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v5_5 = (-v4_3).madd(X5_01, v3_5 * X5_00);
-    let w3_5 = L::load(cpu, load(&a[609]));
-    let w5_5 = (-w4_3).madd(X5_01, w3_5 * X5_00);
-    let ebar5_5 = w5_5 - v5_5;
-    store(&a[919], ebar5_5.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let w5_1_neg = L::load(cpu, load(&a[694]));
-    let n1492 = w5_1_neg * f5_1_t6;
-    store(&a[920], n1492.store());
-    let w5_0 = L::load(cpu, load(&a[838]));
-    let n1502 = w5_0 * f5_1_t6;
-    store(&a[921], n1502.store());
-    let w6_1_neg = L::load(cpu, load(&a[899]));
-    let n1886 = f5_1_t6 * w6_1_neg;
-    store(&a[922], n1886.store());
-    let w6_0 = L::load(cpu, load(&a[898]));
-    let n1896 = f5_1_t6 * w6_0;
-    store(&a[923], n1896.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2381 = a4_4 * f4_4_2_unscaled;
-    store(&a[924], n2381.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2432 = a4_9 * f4_9_5_unscaled;
-    store(&a[925], n2432.store());
+    let wd3_0 = L::load(cpu, load(&a[546]));
+    let f3_1_t8 = L::load(cpu, load(&a[725]));
+    let f3_1_t7 = L::load(cpu, load(&a[724]));
+    let f3_1_0 = wd3_0 - (f3_1_t7 + f3_1_t8);
+    store(&a[912], f3_1_0.store());
+    let f3_2_0 = f3_1_t8 - f3_1_t7;
+    let ebar3_0 = L::load(cpu, load(&a[752]));
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
+    store(&a[913], adot3_2_t1.store());
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_2 = L::load(cpu, load(&a[758]));
+    let ebar3_2 = L::load(cpu, load(&a[722]));
+    let n783 = L::load(cpu, load(&a[759]));
+    let f3_5_0 = L::load(cpu, load(&a[803]));
+    let adot3_5 = p3_5
+        * (ebar3_2.madd(f3_5_2, L::c(cpu, 2.0).madd(n783, ebar3_0 * f3_5_0)));
+    store(&a[325], adot3_5.store());
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[761]));
+    let f3_6_0_unscaled = L::load(cpu, load(&a[760]));
+    let f3_6_1 = L::load(cpu, load(&a[848]));
+    let ebar3_1 = L::load(cpu, load(&a[532]));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
+            ));
+    store(&a[326], adot3_6.store());
+    let wd3_4 = L::load(cpu, load(&a[579]));
+    let n840 = L::load(cpu, load(&a[805]));
+    let f3_7_2 = wd3_4 + n840;
+    store(&a[914], f3_7_2.store());
+    let f3_7_1 = L::load(cpu, load(&a[880]));
+    let n846 = ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1);
+    store(&a[915], n846.store());
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2529 = L::load(cpu, load(&a[765]));
+    let f3_3_2 = L::load(cpu, load(&a[802]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let f3_1_2 = L::load(cpu, load(&a[801]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2556 = a3_7
+        .madd(
+            f3_7_2,
+            a3_6
+                .madd(
+                    f3_6_2,
+                    a3_5
+                        .madd(
+                            f3_5_2,
+                            L::c(cpu, 2.0)
+                                .madd(n2529, a3_3.madd(f3_3_2, f3_1_2 * (a3_1 - a3_2))),
+                        ),
+                ),
+        );
+    store(&a[916], n2556.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2541 = L::load(cpu, load(&a[767]));
+    let f3_7_5 = L::load(cpu, load(&a[756]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2580 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8)
+                .madd(
+                    f3_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            n2541,
+                            a3_5
+                                .madd(
+                                    f3_5_0,
+                                    (-a3_4)
+                                        .madd(f3_7_5, f3_2_0.madd(a3_2 - a3_3, a3_1 * f3_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[917], n2580.store());
 }
-/// Task 32 `f_4^1,3,6^1,7..8+v_6+F_4+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `adot_3^1..3,9`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1645,54 +1674,47 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[867]));
-    let v4_5 = L::load(cpu, load(&a[865]));
-    let ebar4_5 = w4_5 - v4_5;
-    store(&a[928], ebar4_5.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    store(&a[929], f4_1_t5.store());
-    let w4_1 = L::load(cpu, load(&a[526]));
-    let f4_1_t1 = L::load(cpu, load(&a[691]));
-    let f4_1_t10 = w4_1 * f4_1_t1;
-    store(&a[930], f4_1_t10.store());
-    let w4_0 = L::load(cpu, load(&a[585]));
-    let f4_1_t2 = L::load(cpu, load(&a[528]));
-    let f4_1_t11 = w4_0 * f4_1_t2;
-    store(&a[931], f4_1_t11.store());
-    let n1121 = w4_0 * f4_1_t5;
-    store(&a[932], n1121.store());
-    let f4_2_2 = f4_1_t10 + f4_1_t11;
-    store(&a[933], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[662]));
-    let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
-    store(&a[934], f4_3_2.store());
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let v5_3 = L::load(cpu, load(&a[868]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let v6_3 = (-v4_5).madd(X6_01, v5_3 * X6_00);
-    store(&a[935], v6_3.store());
-    let v6_t2 = v4_5.madd(X6_00, v5_3 * X6_01);
-    store(&a[936], v6_t2.store());
-    let v6_4 = -v6_t2;
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let w6_1_neg = L::load(cpu, load(&a[899]));
-    let w6_0 = L::load(cpu, load(&a[898]));
-    let n2019 = (-L::c(cpu, 2.0))
-        .madd(w6_0 * f6_1_t5, L::c(cpu, -2.0) * (w6_1_neg * f6_1_t4));
-    store(&a[937], n2019.store());
-    let w6_2 = L::load(cpu, load(&a[700]));
-    let n2020 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[938], n2020.store());
-    let n2059 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[939], n2059.store());
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let n2378 = a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2));
-    store(&a[940], n2378.store());
+    let ebar3_2 = L::load(cpu, load(&a[722]));
+    let f3_1_2 = L::load(cpu, load(&a[801]));
+    let adot3_1_t2 = ebar3_2 * f3_1_2;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let adot3_1_t1 = L::load(cpu, load(&a[754]));
+    let f3_1_0 = L::load(cpu, load(&a[912]));
+    let ebar3_0 = L::load(cpu, load(&a[752]));
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
+    store(&a[321], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let f3_2_1 = L::load(cpu, load(&a[755]));
+    let ebar3_1 = L::load(cpu, load(&a[532]));
+    let adot3_2_t1 = L::load(cpu, load(&a[913]));
+    let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
+    store(&a[322], adot3_2.store());
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let f3_3_2 = L::load(cpu, load(&a[802]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
+    store(&a[323], adot3_3.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let f3_9_5_unscaled = L::load(cpu, load(&a[764]));
+    let ebar3_5 = L::load(cpu, load(&a[737]));
+    let f3_5_2 = L::load(cpu, load(&a[758]));
+    let ebar3_4 = L::load(cpu, load(&a[753]));
+    let f3_8_2 = L::load(cpu, load(&a[898]));
+    let f3_7_2 = L::load(cpu, load(&a[914]));
+    let f3_6_2 = L::load(cpu, load(&a[761]));
+    let ebar3_3 = L::load(cpu, load(&a[896]));
+    let adot3_9 = p3_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                ebar3_5 * f3_9_5_unscaled,
+                (-ebar3_4)
+                    .madd(
+                        f3_5_2,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
+                    ),
+            ));
+    store(&a[329], adot3_9.store());
 }
-/// Task 33 `f_3^7,4^1,7..8+adot_4^3..4+F_4+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `wd_4..6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1707,50 +1729,39 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n837 = L::load(cpu, load(&a[756]));
-    let wd3_5 = L::load(cpu, load(&a[880]));
-    let f3_7_1 = n837 - wd3_5;
-    store(&a[944], f3_7_1.store());
-    let w4_2 = L::load(cpu, load(&a[586]));
-    let v4_2 = L::load(cpu, load(&a[584]));
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[945], ebar4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[934]));
-    let n1159 = L::load(cpu, load(&a[804]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1159));
-    store(&a[339], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[916]));
-    let n1175 = L::load(cpu, load(&a[807]));
-    let adot4_4 = p4_4 * (L::c(cpu, 2.0).madd(ebar4_2 * f4_4_2_unscaled, n1175));
-    store(&a[340], adot4_4.store());
-    let n1121 = L::load(cpu, load(&a[932]));
-    let n1119 = L::load(cpu, load(&a[913]));
-    let f4_7_2 = wd3_5 + ((-L::c(cpu, 2.0)).madd(n1121, L::c(cpu, 2.0) * n1119));
-    store(&a[946], f4_7_2.store());
-    let f4_1_t5 = L::load(cpu, load(&a[929]));
-    let w4_1 = L::load(cpu, load(&a[526]));
-    let f3_1_t6 = L::load(cpu, load(&a[612]));
-    let wd4_3 = L::load(cpu, load(&a[881]));
-    let f4_8_2 = (-L::c(cpu, 2.0))
-        .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2)) - wd4_3;
-    store(&a[947], f4_8_2.store());
-    let f4_6_2 = L::load(cpu, load(&a[809]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_2 = L::load(cpu, load(&a[808]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2381 = L::load(cpu, load(&a[924]));
-    let n2378 = L::load(cpu, load(&a[940]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2408 = a4_7
-        .madd(
-            f4_7_2,
-            a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, L::c(cpu, 2.0).madd(n2381, n2378))),
-        );
-    store(&a[948], n2408.store());
+    let n1062 = L::load(cpu, load(&a[582]));
+    let wd4_t4 = L::load(cpu, load(&a[581]));
+    let X4_01 = L::load(cpu, load(&a[512]));
+    let wd4_3 = X4_01.madd(wd4_t4, n1062);
+    store(&a[928], wd4_3.store());
+    let n1070 = L::load(cpu, load(&a[583]));
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let wd4_5 = (-X4_00).madd(wd4_t4, n1070);
+    store(&a[929], wd4_5.store());
+    let v3_5 = L::load(cpu, load(&a[720]));
+    let qdr5 = L::load(cpu, load(&a[560]));
+    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
+    store(&a[930], wd5_t3.store());
+    let wd3_5 = L::load(cpu, load(&a[580]));
+    let v4_3 = L::load(cpu, load(&a[784]));
+    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
+    store(&a[931], wd5_t4.store());
+    let X5_00 = L::load(cpu, load(&a[673]));
+    let X5_01 = L::load(cpu, load(&a[672]));
+    let wd5_3 = X5_01.madd(wd5_t4, X5_00 * wd5_t3);
+    store(&a[932], wd5_3.store());
+    let v4_5 = L::load(cpu, load(&a[785]));
+    let qdr6 = L::load(cpu, load(&a[688]));
+    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
+    store(&a[933], wd6_t3.store());
+    let v5_3 = L::load(cpu, load(&a[787]));
+    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
+    store(&a[934], wd6_t4.store());
+    let X6_01 = L::load(cpu, load(&a[832]));
+    let n1839 = X6_01 * wd6_t3;
+    store(&a[935], n1839.store());
 }
-/// Task 34 `adot_3^1..2,7..8+F_3`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `f_4^1..2,4,6+adot_4^4+F_4`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1765,43 +1776,53 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar3_2 = L::load(cpu, load(&a[522]));
-    let f3_1_2 = L::load(cpu, load(&a[676]));
-    let adot3_1_t2 = ebar3_2 * f3_1_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let n729 = L::load(cpu, load(&a[769]));
-    let adot3_1 = p3_1 * (n729 + adot3_1_t2);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let n739 = L::load(cpu, load(&a[771]));
-    let adot3_2 = p3_2 * (n739 - adot3_1_t2);
-    store(&a[322], adot3_2.store());
-    let f3_7_2 = L::load(cpu, load(&a[850]));
-    let f3_7_1 = L::load(cpu, load(&a[944]));
-    let ebar3_1 = L::load(cpu, load(&a[409]));
-    let n847 = L::load(cpu, load(&a[851]));
-    let n849 = L::c(cpu, 2.0).madd(n847, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1));
-    store(&a[960], n849.store());
-    let ebar3_0 = L::load(cpu, load(&a[610]));
-    let f3_8_2 = L::load(cpu, load(&a[758]));
-    let f3_6_1 = L::load(cpu, load(&a[849]));
-    let ebar3_3 = L::load(cpu, load(&a[848]));
-    let n892 = (-ebar3_3).madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2));
-    store(&a[961], n892.store());
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2510 = L::load(cpu, load(&a[785]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2526 = a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, n2510));
-    store(&a[962], n2526.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2512 = L::load(cpu, load(&a[760]));
-    let n2509 = L::load(cpu, load(&a[776]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2551 = (-a3_9)
-        .madd(f3_7_2, (-a3_8).madd(f3_7_1, (-L::c(cpu, 2.0)).madd(n2512, n2509)));
-    store(&a[963], n2551.store());
+    let w4_2 = L::load(cpu, load(&a[563]));
+    let f4_1_t1 = L::load(cpu, load(&a[739]));
+    let f4_1_t8 = w4_2 * f4_1_t1;
+    let f4_1_t9 = L::load(cpu, load(&a[569]));
+    let f4_1_1 = f4_1_t8 + f4_1_t9;
+    store(&a[944], f4_1_1.store());
+    let wd4_1 = L::load(cpu, load(&a[849]));
+    let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
+    store(&a[945], f4_2_1.store());
+    let wd4_0 = L::load(cpu, load(&a[548]));
+    let f4_1_t7 = L::load(cpu, load(&a[567]));
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
+    store(&a[946], f4_4_1.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let f4_4_2_unscaled = L::load(cpu, load(&a[743]));
+    let ebar4_2 = L::load(cpu, load(&a[564]));
+    let ebar4_1 = L::load(cpu, load(&a[488]));
+    let f4_4_0 = L::load(cpu, load(&a[850]));
+    let ebar4_0 = L::load(cpu, load(&a[536]));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    store(&a[340], adot4_4.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
+    store(&a[947], f4_6_2.store());
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[744]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2413 = L::c(cpu, 2.0)
+        .madd(
+            a4_5 * f4_5_1_unscaled,
+            a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
+        );
+    store(&a[948], n2413.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2446 = (-a4_7).madd(f4_4_0, a4_8 * f4_4_1);
+    store(&a[949], n2446.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2442 = L::load(cpu, load(&a[818]));
+    let n2458 = a4_9.madd(f4_6_2, -n2442);
+    store(&a[950], n2458.store());
 }
-/// Task 35 `f_4^5..8+F_4+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `f_5^1..2,4..5,8..9+F_5`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1816,49 +1837,51 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_5_t1 = L::load(cpu, load(&a[628]));
-    let f4_4_t2 = L::load(cpu, load(&a[915]));
-    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[976], f4_5_1_unscaled.store());
-    let wd4_2 = L::load(cpu, load(&a[662]));
-    let f4_1_t11 = L::load(cpu, load(&a[931]));
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
-    store(&a[977], f4_5_0.store());
-    let f4_4_t1 = L::load(cpu, load(&a[914]));
-    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[978], f4_6_0_unscaled.store());
-    let f4_1_t10 = L::load(cpu, load(&a[930]));
-    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
-    store(&a[979], f4_6_1.store());
-    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[980], f4_7_3_unscaled.store());
-    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    let ebar3_5 = L::load(cpu, load(&a[611]));
-    let n1301 = ebar3_5 * f4_8_4_unscaled;
-    store(&a[981], n1301.store());
-    let f4_4_0 = L::load(cpu, load(&a[805]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2376 = L::load(cpu, load(&a[810]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2390 = a4_5.madd(f4_5_0, a4_4.madd(f4_4_0, n2376));
-    store(&a[982], n2390.store());
-    let n2384 = L::load(cpu, load(&a[811]));
-    let n2391 = L::c(cpu, 2.0).madd(a4_5 * f4_5_1_unscaled, n2384);
-    store(&a[983], n2391.store());
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let n2393 = a4_6 * f4_6_0_unscaled;
-    store(&a[984], n2393.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2423 = (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0);
-    store(&a[985], n2423.store());
-    let f4_6_2 = L::load(cpu, load(&a[809]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2436 = a4_9
-        .madd(f4_6_2, -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)));
-    store(&a[986], n2436.store());
+    let wd5_0 = L::load(cpu, load(&a[851]));
+    let f5_1_t8 = L::load(cpu, load(&a[707]));
+    let f5_1_t7 = L::load(cpu, load(&a[706]));
+    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
+    store(&a[960], f5_1_0.store());
+    let f5_2_0 = f5_1_t8 - f5_1_t7;
+    store(&a[961], f5_2_0.store());
+    let wd5_1_neg = L::load(cpu, load(&a[704]));
+    let f5_1_t10 = L::load(cpu, load(&a[695]));
+    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
+    store(&a[962], f5_7_5.store());
+    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
+    store(&a[963], f5_4_1.store());
+    let wd5_2 = L::load(cpu, load(&a[852]));
+    let f5_1_t12 = L::load(cpu, load(&a[710]));
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    store(&a[964], f5_5_0.store());
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
+    store(&a[965], f5_5_2.store());
+    let f5_4_t2 = L::load(cpu, load(&a[712]));
+    let f5_5_t1 = L::load(cpu, load(&a[714]));
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    store(&a[966], f5_8_4_unscaled.store());
+    let f5_4_t1 = L::load(cpu, load(&a[711]));
+    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
+    store(&a[967], f5_9_5_unscaled.store());
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2295 = a5_5
+        .madd(f5_5_0, (-a5_4).madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0)));
+    store(&a[968], n2295.store());
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2340 = (-a5_9)
+        .madd(f5_5_2, (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0));
+    store(&a[969], n2340.store());
+    let n2341 = L::c(cpu, 2.0)
+        .madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5));
+    store(&a[970], n2341.store());
 }
-/// Task 36 `f_5^1..2,4..7,9+adot_5^6+F_5+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `f_5^1,3+F_5`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1873,69 +1896,20 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t1 = L::load(cpu, load(&a[837]));
-    let v5_1 = -v5_t1;
-    let w5_0 = L::load(cpu, load(&a[838]));
-    let v5_0 = L::load(cpu, load(&a[692]));
-    let ebar5_0 = w5_0 - v5_0;
-    store(&a[992], ebar5_0.store());
-    let w5_1_neg = L::load(cpu, load(&a[694]));
-    let ebar5_1 = v5_t1 - w5_1_neg;
-    store(&a[993], ebar5_1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[693]));
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let w5_2 = L::load(cpu, load(&a[695]));
-    let f5_1_t7 = w5_2 * f5_1_t2;
-    let f5_1_t8 = w5_1_neg * f5_1_t3;
-    let f5_1_t10 = w5_0 * f5_1_t3;
-    store(&a[994], f5_1_t10.store());
-    let f5_1_t1 = L::load(cpu, load(&a[697]));
-    let f5_1_t11 = w5_1_neg * f5_1_t1;
-    store(&a[995], f5_1_t11.store());
-    let f5_1_t12 = w5_0 * f5_1_t2;
-    store(&a[996], f5_1_t12.store());
-    let wd5_0 = L::load(cpu, load(&a[896]));
-    let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
-    store(&a[997], f5_1_0.store());
-    let f5_2_0 = f5_1_t8 - f5_1_t7;
-    store(&a[998], f5_2_0.store());
-    let f5_4_t1 = w5_1_neg * f5_1_t2;
-    store(&a[999], f5_4_t1.store());
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[1000], f5_4_t2.store());
-    let wd5_1_neg = L::load(cpu, load(&a[704]));
-    let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
-    store(&a[1001], f5_7_5.store());
-    let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    store(&a[1002], f5_4_1.store());
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[1003], f5_5_t1.store());
-    let wd5_2 = L::load(cpu, load(&a[897]));
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
-    store(&a[1004], f5_5_0.store());
-    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    store(&a[1005], f5_5_2.store());
-    let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[1006], f5_6_0_unscaled.store());
-    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
-    store(&a[1007], f5_6_1.store());
-    let n1591 = (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1);
-    store(&a[1008], n1591.store());
-    let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[1009], f5_7_3_unscaled.store());
-    let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
-    store(&a[1010], f5_9_5_unscaled.store());
+    let f5_1_t11 = L::load(cpu, load(&a[709]));
+    let f5_1_t12 = L::load(cpu, load(&a[710]));
+    let f5_1_2 = f5_1_t11 - f5_1_t12;
+    store(&a[976], f5_1_2.store());
+    let wd5_2 = L::load(cpu, load(&a[852]));
+    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
+    store(&a[977], f5_3_2.store());
     let a5_2 = L::load(cpu, load(&a[257]));
     let a5_1 = L::load(cpu, load(&a[256]));
     let a5_3 = L::load(cpu, load(&a[258]));
-    let n2266 = (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0));
-    store(&a[1011], n2266.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2297 = a5_7 * f5_7_5;
-    store(&a[1012], n2297.store());
+    let n2282 = a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2));
+    store(&a[978], n2282.store());
 }
-/// Task 37 `w_5..6+f_5^1,7+wd_6+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `v_6+w_6+f_6^1,4..7`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1950,45 +1924,40 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[865]));
-    let v5_4 = -v4_5;
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let w4_3 = L::load(cpu, load(&a[866]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let w3_5 = L::load(cpu, load(&a[609]));
-    let w5_3 = w3_5.madd(X5_01, w4_3 * X5_00);
-    let v5_3 = L::load(cpu, load(&a[868]));
-    let ebar5_3 = w5_3 - v5_3;
-    store(&a[1024], ebar5_3.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[1025], f5_1_t4.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let w5_2 = L::load(cpu, load(&a[695]));
-    let n1488 = w5_2 * f5_1_t5;
-    store(&a[1026], n1488.store());
-    let w5_0 = L::load(cpu, load(&a[838]));
-    let n1510 = w5_0 * f5_1_t5;
-    store(&a[1027], n1510.store());
-    let w5_1_neg = L::load(cpu, load(&a[694]));
-    let n1623 = L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4);
-    store(&a[1028], n1623.store());
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let w4_5 = L::load(cpu, load(&a[867]));
-    let w6_3 = (-w4_5).madd(X6_01, w5_3 * X6_00);
-    store(&a[1029], w6_3.store());
-    let n1800 = w5_3 * X6_01;
-    store(&a[1030], n1800.store());
-    let wd5_0 = L::load(cpu, load(&a[896]));
-    let v5_t1 = L::load(cpu, load(&a[837]));
-    let qdr6 = L::load(cpu, load(&a[689]));
-    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    store(&a[1031], wd6_t1.store());
-    let wd6_t2 = L::load(cpu, load(&a[706]));
-    let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[1032], wd6_0.store());
+    let X6_00 = L::load(cpu, load(&a[833]));
+    let v5_0 = L::load(cpu, load(&a[690]));
+    let X6_01 = L::load(cpu, load(&a[832]));
+    let v5_t1 = L::load(cpu, load(&a[572]));
+    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
+    store(&a[992], v6_0.store());
+    let v6_t1 = v5_t1.madd(X6_00, v5_0 * X6_01);
+    store(&a[993], v6_t1.store());
+    let v6_1 = -v6_t1;
+    let w5_0 = L::load(cpu, load(&a[692]));
+    let w5_1_neg = L::load(cpu, load(&a[574]));
+    let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
+    store(&a[994], w6_0.store());
+    let w6_1_neg = w5_1_neg.madd(X6_00, w5_0 * X6_01);
+    store(&a[995], w6_1_neg.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[996], f6_1_t1.store());
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[997], f6_1_t2.store());
+    let f6_4_t1 = w6_1_neg * f6_1_t2;
+    store(&a[998], f6_4_t1.store());
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    store(&a[999], f6_4_t2.store());
+    let f6_4_2_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[1000], f6_4_2_unscaled.store());
+    let f6_5_t1 = L::load(cpu, load(&a[699]));
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    store(&a[1001], f6_5_1_unscaled.store());
+    let f6_6_0_unscaled = f6_4_t1 + f6_5_t1;
+    store(&a[1002], f6_6_0_unscaled.store());
+    let f6_7_3_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[1003], f6_7_3_unscaled.store());
 }
-/// Task 38 `f_4^7,5^1,7`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `f_5^6,6^1,3,5..6+F_5..6+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2003,18 +1972,55 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1240 = L::load(cpu, load(&a[917]));
-    let wd4_5 = L::load(cpu, load(&a[882]));
-    let f4_7_1 = n1240 - wd4_5;
-    store(&a[1040], f4_7_1.store());
-    let n1502 = L::load(cpu, load(&a[921]));
-    let f5_1_t4 = L::load(cpu, load(&a[1025]));
-    let w5_2 = L::load(cpu, load(&a[695]));
-    let f5_7_2 = (-L::c(cpu, 2.0)).madd(n1502, L::c(cpu, 2.0) * (w5_2 * f5_1_t4))
-        - wd4_5;
-    store(&a[1041], f5_7_2.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let wd5_2 = L::load(cpu, load(&a[852]));
+    let f5_1_t11 = L::load(cpu, load(&a[709]));
+    let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
+    store(&a[1008], f5_6_1.store());
+    let wd6_2 = qddr6 + wd5_2;
+    let w6_1_neg = L::load(cpu, load(&a[995]));
+    let f6_1_t1 = L::load(cpu, load(&a[996]));
+    let f6_1_t10 = w6_1_neg * f6_1_t1;
+    let w6_0 = L::load(cpu, load(&a[994]));
+    let f6_1_t2 = L::load(cpu, load(&a[997]));
+    let f6_1_t11 = w6_0 * f6_1_t2;
+    let f6_1_2 = f6_1_t10 - f6_1_t11;
+    store(&a[1009], f6_1_2.store());
+    let f6_3_2 = wd6_2 + (f6_1_t10 + f6_1_t11);
+    store(&a[1010], f6_3_2.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
+    store(&a[1011], f6_5_0.store());
+    let f6_6_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_2);
+    store(&a[1012], f6_6_1.store());
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[1000]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2182 = L::c(cpu, 2.0)
+        .madd(a6_4 * f6_4_2_unscaled, a6_3.madd(f6_3_2, f6_1_2 * (a6_1 - a6_2)));
+    store(&a[1013], n2182.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2202 = a6_7 * f6_5_0;
+    store(&a[1014], n2202.store());
+    let f6_7_3_unscaled = L::load(cpu, load(&a[1003]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2216 = (-a6_8).madd(f6_6_1, L::c(cpu, 2.0) * (a6_7 * f6_7_3_unscaled));
+    store(&a[1015], n2216.store());
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_7_3_unscaled = L::load(cpu, load(&a[717]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_2 = L::load(cpu, load(&a[716]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2339 = a5_9
+        .madd(f5_6_2, (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)));
+    store(&a[1016], n2339.store());
 }
-/// Task 39 `adot_4^6..10+F_4`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `f_5^1,6^1,7..8+v_6`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2029,48 +2035,38 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[809]));
-    let ebar4_2 = L::load(cpu, load(&a[945]));
-    let f4_6_1 = L::load(cpu, load(&a[979]));
-    let ebar4_1 = L::load(cpu, load(&a[801]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[978]));
-    let ebar4_0 = L::load(cpu, load(&a[800]));
-    let adot4_6 = p4_6
-        * (ebar4_2
-            .madd(
-                f4_6_2,
-                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
-            ));
-    store(&a[342], adot4_6.store());
-    let f4_7_3_unscaled = L::load(cpu, load(&a[980]));
-    let ebar4_3 = L::load(cpu, load(&a[912]));
-    let f4_7_2 = L::load(cpu, load(&a[946]));
-    let f4_7_1 = L::load(cpu, load(&a[1040]));
-    let f4_5_0 = L::load(cpu, load(&a[977]));
-    let ebar3_5 = L::load(cpu, load(&a[611]));
-    let n1257 = ebar3_5
-        .madd(
-            f4_5_0,
-            (-L::c(cpu, 2.0))
-                .madd(ebar4_3 * f4_7_3_unscaled, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
-        );
-    store(&a[1056], n1257.store());
-    let f4_8_2 = L::load(cpu, load(&a[947]));
-    let n1300 = (-ebar4_3).madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2));
-    store(&a[1057], n1300.store());
-    let n1340 = ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2)));
-    store(&a[1058], n1340.store());
-    let n1376 = (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2);
-    store(&a[1059], n1376.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let n2391 = L::load(cpu, load(&a[983]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2435 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n2391)));
-    store(&a[1060], n2435.store());
+    let v5_5 = L::load(cpu, load(&a[788]));
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[1024], f5_1_t6.store());
+    let w5_0 = L::load(cpu, load(&a[692]));
+    let n1502 = w5_0 * f5_1_t6;
+    store(&a[1025], n1502.store());
+    let X6_00 = L::load(cpu, load(&a[833]));
+    let v5_3 = L::load(cpu, load(&a[787]));
+    let X6_01 = L::load(cpu, load(&a[832]));
+    let v4_5 = L::load(cpu, load(&a[785]));
+    let v6_3 = (-v4_5).madd(X6_01, v5_3 * X6_00);
+    store(&a[1026], v6_3.store());
+    let v6_t2 = v4_5.madd(X6_00, v5_3 * X6_01);
+    store(&a[1027], v6_t2.store());
+    let v6_4 = -v6_t2;
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    let w6_1_neg = L::load(cpu, load(&a[995]));
+    let n1886 = f5_1_t6 * w6_1_neg;
+    store(&a[1028], n1886.store());
+    let w6_0 = L::load(cpu, load(&a[994]));
+    let n2019 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t5, L::c(cpu, -2.0) * (w6_1_neg * f6_1_t4));
+    store(&a[1029], n2019.store());
+    let w6_2 = L::load(cpu, load(&a[696]));
+    let n2022 = (-L::c(cpu, 2.0))
+        .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_2 * f6_1_t4));
+    store(&a[1030], n2022.store());
+    let n2059 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    store(&a[1031], n2059.store());
 }
-/// Task 40 `wd_5+f_5^7,6^7`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `f_4^7..8,5^7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2085,20 +2081,21 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_t4 = L::load(cpu, load(&a[884]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let wd5_t3 = L::load(cpu, load(&a[883]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd5_5 = (-X5_01).madd(wd5_t3, X5_00 * wd5_t4);
-    let n1510 = L::load(cpu, load(&a[1027]));
-    let n1623 = L::load(cpu, load(&a[1028]));
-    let f5_7_1 = (-L::c(cpu, 2.0)).madd(n1510, n1623) - wd5_5;
-    store(&a[1072], f5_7_1.store());
-    let n2019 = L::load(cpu, load(&a[937]));
-    let f6_7_1 = n2019 - wd5_5;
-    store(&a[1073], f6_7_1.store());
+    let n1240 = L::load(cpu, load(&a[808]));
+    let wd4_5 = L::load(cpu, load(&a[929]));
+    let f4_7_1 = n1240 - wd4_5;
+    store(&a[1040], f4_7_1.store());
+    let n1113 = L::load(cpu, load(&a[867]));
+    let n1110 = L::load(cpu, load(&a[806]));
+    let wd4_3 = L::load(cpu, load(&a[928]));
+    let f4_8_2 = (-L::c(cpu, 2.0)).madd(n1113, L::c(cpu, 2.0) * n1110) - wd4_3;
+    store(&a[1041], f4_8_2.store());
+    let n1502 = L::load(cpu, load(&a[1025]));
+    let n1626 = L::load(cpu, load(&a[872]));
+    let f5_7_2 = (-L::c(cpu, 2.0)).madd(n1502, n1626) - wd4_5;
+    store(&a[1042], f5_7_2.store());
 }
-/// Task 41 `f_5^8`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `adot_4^5..10+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2113,13 +2110,72 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1492 = L::load(cpu, load(&a[920]));
-    let n1488 = L::load(cpu, load(&a[1026]));
-    let wd5_3 = L::load(cpu, load(&a[885]));
-    let f5_8_2 = L::c(cpu, 2.0).madd(n1492, L::c(cpu, 2.0) * n1488) - wd5_3;
-    store(&a[1088], f5_8_2.store());
+    let w4_3 = L::load(cpu, load(&a[786]));
+    let v4_3 = L::load(cpu, load(&a[784]));
+    let ebar4_3 = w4_3 - v4_3;
+    let ebar4_0 = L::load(cpu, load(&a[536]));
+    let f4_5_0 = L::load(cpu, load(&a[869]));
+    let n1189 = ebar4_0 * f4_5_0;
+    store(&a[1056], n1189.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[947]));
+    let ebar4_2 = L::load(cpu, load(&a[564]));
+    let f4_6_1 = L::load(cpu, load(&a[745]));
+    let ebar4_1 = L::load(cpu, load(&a[488]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[816]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[342], adot4_6.store());
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let f4_4_0 = L::load(cpu, load(&a[850]));
+    let ebar4_5 = L::load(cpu, load(&a[865]));
+    let ebar3_5 = L::load(cpu, load(&a[737]));
+    let f4_7_3_unscaled = L::load(cpu, load(&a[817]));
+    let f4_7_2 = L::load(cpu, load(&a[881]));
+    let f4_7_1 = L::load(cpu, load(&a[1040]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
+                ebar3_5
+                    .madd(
+                        f4_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[343], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[153]));
+    let f4_4_1 = L::load(cpu, load(&a[946]));
+    let f4_8_4_unscaled = L::load(cpu, load(&a[746]));
+    let f4_8_2 = L::load(cpu, load(&a[1041]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar3_5 * f4_8_4_unscaled,
+                        (-ebar4_3)
+                            .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
+                    ),
+            ));
+    store(&a[344], adot4_8.store());
+    let n1340 = ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2)));
+    store(&a[1057], n1340.store());
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let adot4_10 = p4_10
+        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2)));
+    store(&a[346], adot4_10.store());
 }
-/// Task 42 `adot_4^9,5^1,4..5,8+f_5^1..2,5,8+F_5`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `f_4^1,3,5+F_4`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2134,80 +2190,59 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar4_5 = L::load(cpu, load(&a[928]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[918]));
-    let n1344 = ebar4_5 * f4_9_5_unscaled;
-    store(&a[1104], n1344.store());
-    let f5_1_t9 = L::load(cpu, load(&a[698]));
-    let f5_1_t10 = L::load(cpu, load(&a[994]));
-    let f5_1_1 = f5_1_t9 + f5_1_t10;
-    let ebar5_1 = L::load(cpu, load(&a[993]));
-    let adot5_1_t1 = ebar5_1 * f5_1_1;
-    store(&a[1105], adot5_1_t1.store());
-    let wd5_1_neg = L::load(cpu, load(&a[704]));
-    let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
-    store(&a[1106], f5_2_1.store());
-    let f5_4_1 = L::load(cpu, load(&a[1002]));
-    let n1556 = ebar5_1 * f5_4_1;
-    store(&a[1107], n1556.store());
-    let f5_5_t1 = L::load(cpu, load(&a[1003]));
-    let f5_4_t2 = L::load(cpu, load(&a[1000]));
-    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    let n1572 = ebar5_1 * f5_5_1_unscaled;
-    store(&a[1108], n1572.store());
-    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    let n1683 = ebar4_5 * f5_8_4_unscaled;
-    store(&a[1109], n1683.store());
-    let f5_7_1 = L::load(cpu, load(&a[1072]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[1007]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let f5_8_2 = L::load(cpu, load(&a[1088]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2324 = (-a5_9)
+    let f4_1_t10 = L::load(cpu, load(&a[740]));
+    let f4_1_t11 = L::load(cpu, load(&a[866]));
+    let f4_2_2 = f4_1_t10 + f4_1_t11;
+    store(&a[1072], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[549]));
+    let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
+    store(&a[1073], f4_3_2.store());
+    let wd4_0 = L::load(cpu, load(&a[548]));
+    let f4_1_t6 = L::load(cpu, load(&a[566]));
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
+    store(&a[1074], f4_5_2.store());
+    let f4_7_2 = L::load(cpu, load(&a[881]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_2 = L::load(cpu, load(&a[947]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let f4_4_2_unscaled = L::load(cpu, load(&a[743]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let f4_8_2 = L::load(cpu, load(&a[1041]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2440 = a4_8
         .madd(
-            f5_8_2,
-            a5_7
+            f4_8_2,
+            a4_7
                 .madd(
-                    f5_7_1,
-                    a5_6
+                    f4_7_2,
+                    a4_6
                         .madd(
-                            f5_6_1,
-                            L::c(cpu, 2.0)
+                            f4_6_2,
+                            a4_5
                                 .madd(
-                                    a5_5 * f5_5_1_unscaled,
-                                    a5_4
+                                    f4_5_2,
+                                    L::c(cpu, 2.0)
                                         .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
+                                            a4_4 * f4_4_2_unscaled,
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1110], n2324.store());
-    let f5_5_2 = L::load(cpu, load(&a[1005]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_5_0 = L::load(cpu, load(&a[1004]));
-    let f5_7_2 = L::load(cpu, load(&a[1041]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2334 = a5_10
-        .madd(
-            f5_7_2,
-            (-a5_9)
-                .madd(
-                    f5_5_2,
-                    (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
-                ),
-        );
-    store(&a[1111], n2334.store());
+    store(&a[1075], n2440.store());
+    let f4_8_4_unscaled = L::load(cpu, load(&a[746]));
+    let f4_5_0 = L::load(cpu, load(&a[869]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2459 = (-a4_9)
+        .madd(f4_5_2, (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0));
+    store(&a[1076], n2459.store());
 }
-/// Task 43 `adot_3^7..9,4^1..2,5,9`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `F_4+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2222,61 +2257,56 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let f3_7_5 = L::load(cpu, load(&a[773]));
-    let ebar3_5 = L::load(cpu, load(&a[611]));
-    let f3_5_0 = L::load(cpu, load(&a[677]));
-    let ebar3_4 = L::load(cpu, load(&a[597]));
-    let n849 = L::load(cpu, load(&a[960]));
-    let adot3_7 = p3_7 * (ebar3_5.madd(f3_7_5, ebar3_4.madd(f3_5_0, n849)));
-    store(&a[327], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let f3_4_1 = L::load(cpu, load(&a[615]));
-    let f3_8_4_unscaled = L::load(cpu, load(&a[784]));
-    let n892 = L::load(cpu, load(&a[961]));
-    let adot3_8 = p3_8
-        * (ebar3_5
-            .madd(f3_4_1, (-L::c(cpu, 2.0)).madd(ebar3_4 * f3_8_4_unscaled, n892)));
-    store(&a[328], adot3_8.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_9_5_unscaled = L::load(cpu, load(&a[759]));
-    let f3_5_2 = L::load(cpu, load(&a[774]));
-    let n931 = L::load(cpu, load(&a[852]));
-    let adot3_9 = p3_9
-        * (L::c(cpu, 2.0)
-            .madd(ebar3_5 * f3_9_5_unscaled, (-ebar3_4).madd(f3_5_2, n931)));
-    store(&a[329], adot3_9.store());
-    let ebar4_2 = L::load(cpu, load(&a[945]));
-    let f4_2_2 = L::load(cpu, load(&a[933]));
-    let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let n1140 = L::load(cpu, load(&a[802]));
-    let adot4_1 = p4_1 * (n1140 - adot4_1_t2);
-    store(&a[337], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let n1152 = L::load(cpu, load(&a[803]));
-    let adot4_2 = p4_2 * (adot4_1_t2 + n1152);
-    store(&a[338], adot4_2.store());
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_5_2 = L::load(cpu, load(&a[808]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[976]));
-    let ebar4_1 = L::load(cpu, load(&a[801]));
-    let f4_5_0 = L::load(cpu, load(&a[977]));
-    let ebar4_0 = L::load(cpu, load(&a[800]));
-    let adot4_5 = p4_5
-        * (ebar4_2
-            .madd(
-                f4_5_2,
-                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
-            ));
-    store(&a[341], adot4_5.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let n1344 = L::load(cpu, load(&a[1104]));
-    let n1340 = L::load(cpu, load(&a[1058]));
-    let adot4_9 = p4_9 * ((-L::c(cpu, 2.0)).madd(n1344, (-ebar3_5).madd(f4_5_2, n1340)));
-    store(&a[345], adot4_9.store());
+    let wd4_0 = L::load(cpu, load(&a[548]));
+    let n1097 = L::load(cpu, load(&a[568]));
+    let f4_1_0 = wd4_0 + n1097;
+    store(&a[1088], f4_1_0.store());
+    let f4_7_1 = L::load(cpu, load(&a[1040]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[816]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_0 = L::load(cpu, load(&a[869]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let f4_4_0 = L::load(cpu, load(&a[850]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let f4_3_0 = L::load(cpu, load(&a[570]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let f4_7_2 = L::load(cpu, load(&a[881]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2456 = (-a4_9)
+        .madd(
+            f4_7_2,
+            (-a4_8)
+                .madd(
+                    f4_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a4_6 * f4_6_0_unscaled,
+                            a4_5
+                                .madd(
+                                    f4_5_0,
+                                    a4_4
+                                        .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1089], n2456.store());
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_1 = L::load(cpu, load(&a[745]));
+    let n2413 = L::load(cpu, load(&a[948]));
+    let f4_8_2 = L::load(cpu, load(&a[1041]));
+    let n2457 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n2413)));
+    store(&a[1090], n2457.store());
+    let n2454 = L::load(cpu, load(&a[749]));
+    let n2446 = L::load(cpu, load(&a[949]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2469 = (-a4_10).madd(f4_7_1, (-L::c(cpu, 2.0)).madd(n2454, n2446));
+    store(&a[1091], n2469.store());
 }
-/// Task 44 `f_5^1,3..4+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `adot_3^7,10,4^1..3,5,9`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2291,67 +2321,62 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t11 = L::load(cpu, load(&a[995]));
-    let f5_1_t12 = L::load(cpu, load(&a[996]));
-    let f5_1_2 = f5_1_t11 - f5_1_t12;
-    store(&a[1120], f5_1_2.store());
-    let wd5_2 = L::load(cpu, load(&a[897]));
-    let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
-    store(&a[1121], f5_3_2.store());
-    let f5_4_t1 = L::load(cpu, load(&a[999]));
-    let f5_4_t2 = L::load(cpu, load(&a[1000]));
-    let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[1122], f5_4_2_unscaled.store());
-    let f5_7_2 = L::load(cpu, load(&a[1041]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_2 = L::load(cpu, load(&a[705]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_2 = L::load(cpu, load(&a[1005]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let f5_8_2 = L::load(cpu, load(&a[1088]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2309 = a5_8
-        .madd(
-            f5_8_2,
-            a5_7
-                .madd(
-                    f5_7_2,
-                    a5_6
-                        .madd(
-                            f5_6_2,
-                            a5_5
-                                .madd(
-                                    f5_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(
-                                            a5_4 * f5_4_2_unscaled,
-                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1123], n2309.store());
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_6_1 = L::load(cpu, load(&a[1007]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[1009]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2333 = (-a5_10)
-        .madd(
-            f5_8_2,
-            a5_9
-                .madd(
-                    f5_6_2,
-                    (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
-                ),
-        );
-    store(&a[1124], n2333.store());
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let f3_7_5 = L::load(cpu, load(&a[756]));
+    let ebar3_5 = L::load(cpu, load(&a[737]));
+    let f3_5_0 = L::load(cpu, load(&a[803]));
+    let ebar3_4 = L::load(cpu, load(&a[753]));
+    let n847 = L::load(cpu, load(&a[897]));
+    let n846 = L::load(cpu, load(&a[915]));
+    let adot3_7 = p3_7
+        * (ebar3_5.madd(f3_7_5, ebar3_4.madd(f3_5_0, L::c(cpu, 2.0).madd(n847, n846))));
+    store(&a[327], adot3_7.store());
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let f3_7_1 = L::load(cpu, load(&a[880]));
+    let f3_8_2 = L::load(cpu, load(&a[898]));
+    let ebar3_3 = L::load(cpu, load(&a[896]));
+    let f3_7_2 = L::load(cpu, load(&a[914]));
+    let adot3_10 = p3_10
+        * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
+    store(&a[330], adot3_10.store());
+    let ebar4_1 = L::load(cpu, load(&a[488]));
+    let f4_1_1 = L::load(cpu, load(&a[944]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_2 = L::load(cpu, load(&a[564]));
+    let f4_2_2 = L::load(cpu, load(&a[1072]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let f4_1_0 = L::load(cpu, load(&a[1088]));
+    let ebar4_0 = L::load(cpu, load(&a[536]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
+    store(&a[337], adot4_1.store());
+    let f4_3_0 = L::load(cpu, load(&a[570]));
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let f4_2_1 = L::load(cpu, load(&a[945]));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    store(&a[338], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let f4_3_2 = L::load(cpu, load(&a[1073]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
+    store(&a[339], adot4_3.store());
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_5_2 = L::load(cpu, load(&a[1074]));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[744]));
+    let n1189 = L::load(cpu, load(&a[1056]));
+    let adot4_5 = p4_5
+        * (ebar4_2.madd(f4_5_2, L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, n1189)));
+    store(&a[341], adot4_5.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let f4_9_5_unscaled = L::load(cpu, load(&a[747]));
+    let ebar4_5 = L::load(cpu, load(&a[865]));
+    let n1340 = L::load(cpu, load(&a[1057]));
+    let adot4_9 = p4_9
+        * ((-L::c(cpu, 2.0))
+            .madd(ebar4_5 * f4_9_5_unscaled, (-ebar3_5).madd(f4_5_2, n1340)));
+    store(&a[345], adot4_9.store());
 }
-/// Task 45 `adot_5^1..5`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `wd_5+f_5^1,7,6^7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2366,43 +2391,21 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_2 = L::load(cpu, load(&a[696]));
-    let f5_1_2 = L::load(cpu, load(&a[1120]));
-    let adot5_1_t2 = ebar5_2 * f5_1_2;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1_t1 = L::load(cpu, load(&a[1105]));
-    let f5_1_0 = L::load(cpu, load(&a[997]));
-    let ebar5_0 = L::load(cpu, load(&a[992]));
-    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let f5_2_0 = L::load(cpu, load(&a[998]));
-    let adot5_2_t1 = ebar5_0 * f5_2_0;
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let f5_2_1 = L::load(cpu, load(&a[1106]));
-    let ebar5_1 = L::load(cpu, load(&a[993]));
-    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
-    store(&a[354], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[1121]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
-    store(&a[355], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[1122]));
-    let f5_7_5 = L::load(cpu, load(&a[1001]));
-    let n1556 = L::load(cpu, load(&a[1107]));
-    let adot5_4 = p5_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, n1556)));
-    store(&a[356], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[1005]));
-    let n1572 = L::load(cpu, load(&a[1108]));
-    let f5_5_0 = L::load(cpu, load(&a[1004]));
-    let adot5_5 = p5_5
-        * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1572, ebar5_0 * f5_5_0)));
-    store(&a[357], adot5_5.store());
+    let wd5_t4 = L::load(cpu, load(&a[931]));
+    let X5_00 = L::load(cpu, load(&a[673]));
+    let wd5_t3 = L::load(cpu, load(&a[930]));
+    let X5_01 = L::load(cpu, load(&a[672]));
+    let wd5_5 = (-X5_01).madd(wd5_t3, X5_00 * wd5_t4);
+    let f5_1_t5 = L::load(cpu, load(&a[789]));
+    let w5_0 = L::load(cpu, load(&a[692]));
+    let n1623 = L::load(cpu, load(&a[871]));
+    let f5_7_1 = (-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t5, n1623) - wd5_5;
+    store(&a[1104], f5_7_1.store());
+    let n2019 = L::load(cpu, load(&a[1029]));
+    let f6_7_1 = n2019 - wd5_5;
+    store(&a[1105], f6_7_1.store());
 }
-/// Task 46 `adot_5^6..10+F_5`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `ebar_5+f_5^1,8+adot_5^8`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2417,69 +2420,21 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[705]));
-    let ebar5_2 = L::load(cpu, load(&a[696]));
-    let n1591 = L::load(cpu, load(&a[1008]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1591));
-    store(&a[358], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_7_5 = L::load(cpu, load(&a[1001]));
-    let ebar5_5 = L::load(cpu, load(&a[919]));
-    let f5_5_0 = L::load(cpu, load(&a[1004]));
-    let ebar4_5 = L::load(cpu, load(&a[928]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[1009]));
-    let ebar5_3 = L::load(cpu, load(&a[1024]));
-    let f5_7_2 = L::load(cpu, load(&a[1041]));
-    let f5_7_1 = L::load(cpu, load(&a[1072]));
-    let ebar5_1 = L::load(cpu, load(&a[993]));
-    let adot5_7 = p5_7
-        * (ebar5_5
-            .madd(
-                f5_7_5,
-                (-ebar4_5)
-                    .madd(
-                        f5_5_0,
-                        L::c(cpu, 2.0)
-                            .madd(
-                                ebar5_3 * f5_7_3_unscaled,
-                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
-                            ),
-                    ),
-            ));
-    store(&a[359], adot5_7.store());
-    let ebar5_0 = L::load(cpu, load(&a[992]));
-    let f5_8_2 = L::load(cpu, load(&a[1088]));
-    let f5_6_1 = L::load(cpu, load(&a[1007]));
-    let n1682 = (-ebar5_3).madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2));
-    store(&a[1136], n1682.store());
-    let n1719 = ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2)));
-    store(&a[1137], n1719.store());
-    let n1749 = ebar5_3 * f5_8_2;
-    store(&a[1138], n1749.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[1006]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2266 = L::load(cpu, load(&a[1011]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2323 = (-a5_9)
-        .madd(
-            f5_7_2,
-            (-a5_8)
-                .madd(
-                    f5_7_1,
-                    (-L::c(cpu, 2.0))
-                        .madd(
-                            a5_6 * f5_6_0_unscaled,
-                            a5_5.madd(f5_5_0, (-a5_4).madd(f5_7_5, n2266)),
-                        ),
-                ),
-        );
-    store(&a[1139], n2323.store());
+    let w5_2 = L::load(cpu, load(&a[693]));
+    let v5_2 = L::load(cpu, load(&a[691]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[1120], ebar5_2.store());
+    let f5_1_t6 = L::load(cpu, load(&a[1024]));
+    let w5_1_neg = L::load(cpu, load(&a[574]));
+    let f5_1_t5 = L::load(cpu, load(&a[789]));
+    let wd5_3 = L::load(cpu, load(&a[932]));
+    let f5_8_2 = L::c(cpu, 2.0)
+        .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
+    store(&a[1121], f5_8_2.store());
+    let n1678 = ebar5_2 * f5_8_2;
+    store(&a[1122], n1678.store());
 }
-/// Task 47 `adot_4^7..8,10,5^9`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `f_5^1..2,5+F_5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2494,33 +2449,54 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let f4_4_0 = L::load(cpu, load(&a[805]));
-    let ebar4_5 = L::load(cpu, load(&a[928]));
-    let n1257 = L::load(cpu, load(&a[1056]));
-    let adot4_7 = p4_7 * ((-ebar4_5).madd(f4_4_0, n1257));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_4_1 = L::load(cpu, load(&a[806]));
-    let n1301 = L::load(cpu, load(&a[981]));
-    let n1300 = L::load(cpu, load(&a[1057]));
-    let adot4_8 = p4_8 * (ebar4_5.madd(f4_4_1, (-L::c(cpu, 2.0)).madd(n1301, n1300)));
-    store(&a[344], adot4_8.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let f4_7_1 = L::load(cpu, load(&a[1040]));
-    let n1376 = L::load(cpu, load(&a[1059]));
-    let adot4_10 = p4_10 * ((-ebar4_5).madd(f4_7_1, n1376));
-    store(&a[346], adot4_10.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[1010]));
-    let ebar5_5 = L::load(cpu, load(&a[919]));
-    let f5_5_2 = L::load(cpu, load(&a[1005]));
-    let n1719 = L::load(cpu, load(&a[1137]));
-    let adot5_9 = p5_9
-        * (L::c(cpu, 2.0).madd(ebar5_5 * f5_9_5_unscaled, ebar4_5.madd(f5_5_2, n1719)));
-    store(&a[361], adot5_9.store());
+    let f5_1_t9 = L::load(cpu, load(&a[708]));
+    let f5_1_t10 = L::load(cpu, load(&a[695]));
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    store(&a[1136], f5_1_1.store());
+    let wd5_1_neg = L::load(cpu, load(&a[704]));
+    let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
+    store(&a[1137], f5_2_1.store());
+    let f5_5_t1 = L::load(cpu, load(&a[714]));
+    let f5_4_t2 = L::load(cpu, load(&a[712]));
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    store(&a[1138], f5_5_1_unscaled.store());
+    let f5_7_1 = L::load(cpu, load(&a[1104]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[1008]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_1 = L::load(cpu, load(&a[963]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let f5_8_2 = L::load(cpu, load(&a[1121]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2338 = (-a5_9)
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_1,
+                    a5_6
+                        .madd(
+                            f5_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a5_5 * f5_5_1_unscaled,
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1139], n2338.store());
+    let n2340 = L::load(cpu, load(&a[969]));
+    let f5_7_2 = L::load(cpu, load(&a[1042]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2348 = a5_10.madd(f5_7_2, n2340);
+    store(&a[1140], n2348.store());
 }
-/// Task 48 `v_6+f_6^1,4..7,9+F_6+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `adot_5^1..6`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2535,47 +2511,59 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let v5_0 = L::load(cpu, load(&a[692]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let v5_t1 = L::load(cpu, load(&a[837]));
-    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    store(&a[1152], v6_0.store());
-    let v6_t1 = v5_t1.madd(X6_00, v5_0 * X6_01);
-    let v6_1 = -v6_t1;
-    let w6_1_neg = L::load(cpu, load(&a[899]));
-    let ebar6_1 = v6_t1 - w6_1_neg;
-    store(&a[1153], ebar6_1.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1154], f6_1_t1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1155], f6_1_t2.store());
-    let v6_2 = L::load(cpu, load(&a[699]));
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[1156], f6_1_t3.store());
-    let f6_4_t1 = w6_1_neg * f6_1_t2;
-    let w6_0 = L::load(cpu, load(&a[898]));
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1157], f6_4_t2.store());
-    let f6_4_2_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[1158], f6_4_2_unscaled.store());
-    let w6_2 = L::load(cpu, load(&a[700]));
-    let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[1159], f6_5_t1.store());
-    let f6_6_0_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[1160], f6_6_0_unscaled.store());
-    let f6_7_3_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[1161], f6_7_3_unscaled.store());
-    let f6_9_5_unscaled = f6_4_t1 - f6_4_t2;
-    store(&a[1162], f6_9_5_unscaled.store());
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2183 = a6_6 * f6_6_0_unscaled;
-    store(&a[1163], n2183.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2194 = L::c(cpu, 2.0) * (a6_7 * f6_7_3_unscaled);
-    store(&a[1164], n2194.store());
+    let ebar5_1 = L::load(cpu, load(&a[575]));
+    let f5_1_1 = L::load(cpu, load(&a[1136]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let ebar5_2 = L::load(cpu, load(&a[1120]));
+    let f5_1_2 = L::load(cpu, load(&a[976]));
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let f5_1_0 = L::load(cpu, load(&a[960]));
+    let ebar5_0 = L::load(cpu, load(&a[705]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
+    store(&a[353], adot5_1.store());
+    let f5_2_0 = L::load(cpu, load(&a[961]));
+    let adot5_2_t1 = ebar5_0 * f5_2_0;
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let f5_2_1 = L::load(cpu, load(&a[1137]));
+    let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
+    store(&a[354], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[977]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
+    store(&a[355], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[713]));
+    let f5_7_5 = L::load(cpu, load(&a[962]));
+    let f5_4_1 = L::load(cpu, load(&a[963]));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
+    store(&a[356], adot5_4.store());
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[965]));
+    let f5_5_1_unscaled = L::load(cpu, load(&a[1138]));
+    let f5_5_0 = L::load(cpu, load(&a[964]));
+    let adot5_5 = p5_5
+        * (ebar5_2
+            .madd(
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
+    store(&a[357], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[716]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[715]));
+    let f5_6_1 = L::load(cpu, load(&a[1008]));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
+            ));
+    store(&a[358], adot5_6.store());
 }
-/// Task 49 `qddr_6+f_6^1,3,5..6+F_6+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `adot_5^7..9+F_5`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2590,37 +2578,53 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd5_2 = L::load(cpu, load(&a[897]));
-    let wd6_2 = qddr6 + wd5_2;
-    let w6_1_neg = L::load(cpu, load(&a[899]));
-    let f6_1_t1 = L::load(cpu, load(&a[1154]));
-    let f6_1_t10 = w6_1_neg * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[898]));
-    let f6_1_t2 = L::load(cpu, load(&a[1155]));
-    let f6_1_t11 = w6_0 * f6_1_t2;
-    let f6_1_2 = f6_1_t10 - f6_1_t11;
-    store(&a[1168], f6_1_2.store());
-    let f6_3_2 = wd6_2 + (f6_1_t10 + f6_1_t11);
-    store(&a[1169], f6_3_2.store());
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
-    store(&a[1170], f6_5_0.store());
-    let f6_6_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_2);
-    store(&a[1171], f6_6_1.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2167 = a6_3.madd(f6_3_2, (-a6_2).madd(f6_1_2, a6_1 * f6_1_2));
-    store(&a[1172], n2167.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2195 = a6_7 * f6_5_0;
-    store(&a[1173], n2195.store());
+    let f5_7_1 = L::load(cpu, load(&a[1104]));
+    let ebar5_1 = L::load(cpu, load(&a[575]));
+    let f5_7_2 = L::load(cpu, load(&a[1042]));
+    let ebar5_2 = L::load(cpu, load(&a[1120]));
+    let n1634 = ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1);
+    store(&a[1152], n1634.store());
+    let ebar5_3 = L::load(cpu, load(&a[870]));
+    let f5_7_3_unscaled = L::load(cpu, load(&a[717]));
+    let n1635 = ebar5_3 * f5_7_3_unscaled;
+    store(&a[1153], n1635.store());
+    let ebar5_0 = L::load(cpu, load(&a[705]));
+    let n1678 = L::load(cpu, load(&a[1122]));
+    let f5_6_1 = L::load(cpu, load(&a[1008]));
+    let n1682 = (-ebar5_3).madd(f5_6_1, (-ebar5_0).madd(f5_7_1, n1678));
+    store(&a[1154], n1682.store());
+    let f5_6_2 = L::load(cpu, load(&a[716]));
+    let f5_8_2 = L::load(cpu, load(&a[1121]));
+    let n1719 = ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2)));
+    store(&a[1155], n1719.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_2 = L::load(cpu, load(&a[965]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[713]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2282 = L::load(cpu, load(&a[978]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2323 = a5_8
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_2,
+                    a5_6
+                        .madd(
+                            f5_6_2,
+                            a5_5
+                                .madd(
+                                    f5_5_2,
+                                    L::c(cpu, 2.0).madd(a5_4 * f5_4_2_unscaled, n2282),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1156], n2323.store());
 }
-/// Task 50 `wd_6+f_6^1..2,4,6+F_6`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `wd_6+f_6^1..2,4..6+F_6`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2635,35 +2639,52 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_t1 = L::load(cpu, load(&a[1031]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let wd6_t2 = L::load(cpu, load(&a[706]));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let wd6_1_neg = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
-    let w6_2 = L::load(cpu, load(&a[700]));
-    let f6_1_t1 = L::load(cpu, load(&a[1154]));
+    let n1825 = L::load(cpu, load(&a[853]));
+    let wd6_t2 = L::load(cpu, load(&a[718]));
+    let X6_01 = L::load(cpu, load(&a[832]));
+    let wd6_0 = (-X6_01).madd(wd6_t2, n1825);
+    let n1829 = L::load(cpu, load(&a[854]));
+    let X6_00 = L::load(cpu, load(&a[833]));
+    let wd6_1_neg = X6_00.madd(wd6_t2, n1829);
+    let w6_2 = L::load(cpu, load(&a[696]));
+    let f6_1_t2 = L::load(cpu, load(&a[997]));
+    let f6_1_t6 = w6_2 * f6_1_t2;
+    let w6_1_neg = L::load(cpu, load(&a[995]));
+    let f6_1_t3 = L::load(cpu, load(&a[698]));
+    let f6_1_t7 = w6_1_neg * f6_1_t3;
+    let f6_1_t1 = L::load(cpu, load(&a[996]));
     let f6_1_t8 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[898]));
-    let f6_1_t3 = L::load(cpu, load(&a[1156]));
+    let w6_0 = L::load(cpu, load(&a[994]));
     let f6_1_t9 = w6_0 * f6_1_t3;
     let f6_1_1 = f6_1_t8 + f6_1_t9;
-    store(&a[1184], f6_1_1.store());
+    store(&a[1168], f6_1_1.store());
+    let f6_1_0 = wd6_0 - (f6_1_t6 + f6_1_t7);
+    store(&a[1169], f6_1_0.store());
+    let f6_2_0 = f6_1_t7 - f6_1_t6;
+    store(&a[1170], f6_2_0.store());
     let f6_2_1 = f6_1_t8 - f6_1_t9 - wd6_1_neg;
-    store(&a[1185], f6_2_1.store());
+    store(&a[1171], f6_2_1.store());
     let f6_7_5 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1_neg);
-    store(&a[1186], f6_7_5.store());
+    store(&a[1172], f6_7_5.store());
+    let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
+    store(&a[1173], f6_4_1.store());
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
+    store(&a[1174], f6_5_2.store());
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, -wd6_1_neg);
-    store(&a[1187], f6_6_2.store());
+    store(&a[1175], f6_6_2.store());
     let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
     let a6_3 = L::load(cpu, load(&a[274]));
-    let n2166 = (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1));
-    store(&a[1188], n2166.store());
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let n2173 = f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1);
+    store(&a[1176], n2173.store());
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2180 = (-a6_4).madd(f6_7_5, f6_2_0.madd(a6_2 - a6_3, a6_1 * f6_1_0));
+    store(&a[1177], n2180.store());
     let a6_7 = L::load(cpu, load(&a[278]));
-    let n2196 = a6_7 * f6_7_5;
-    store(&a[1189], n2196.store());
+    let n2203 = a6_7 * f6_7_5;
+    store(&a[1178], n2203.store());
 }
-/// Task 51 `f_6^1..2,4..5,8+F_6+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `w_5+F_5..6+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2678,44 +2699,46 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_0 = L::load(cpu, load(&a[898]));
-    let v6_0 = L::load(cpu, load(&a[1152]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[1200], ebar6_0.store());
-    let w6_2 = L::load(cpu, load(&a[700]));
-    let f6_1_t2 = L::load(cpu, load(&a[1155]));
-    let f6_1_t6 = w6_2 * f6_1_t2;
-    store(&a[1201], f6_1_t6.store());
-    let w6_1_neg = L::load(cpu, load(&a[899]));
-    let f6_1_t3 = L::load(cpu, load(&a[1156]));
-    let f6_1_t7 = w6_1_neg * f6_1_t3;
-    let wd6_0 = L::load(cpu, load(&a[1032]));
-    let f6_1_0 = wd6_0 - (f6_1_t6 + f6_1_t7);
-    store(&a[1202], f6_1_0.store());
-    let f6_2_0 = f6_1_t7 - f6_1_t6;
-    let adot6_2_t1 = ebar6_0 * f6_2_0;
-    store(&a[1203], adot6_2_t1.store());
-    let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
-    store(&a[1204], f6_4_1.store());
-    let f6_5_t1 = L::load(cpu, load(&a[1159]));
-    let f6_4_t2 = L::load(cpu, load(&a[1157]));
-    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[1205], f6_5_1_unscaled.store());
-    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[1206], f6_8_4_unscaled.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2165 = (-a6_3).madd(f6_2_0, a6_2.madd(f6_2_0, a6_1 * f6_1_0));
-    store(&a[1207], n2165.store());
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2177 = a6_5 * f6_5_1_unscaled;
-    store(&a[1208], n2177.store());
+    let X5_00 = L::load(cpu, load(&a[673]));
+    let w3_5 = L::load(cpu, load(&a[736]));
+    let X5_01 = L::load(cpu, load(&a[672]));
+    let w4_3 = L::load(cpu, load(&a[786]));
+    let w5_5 = (-w4_3).madd(X5_01, w3_5 * X5_00);
+    store(&a[1184], w5_5.store());
+    let f6_4_t1 = L::load(cpu, load(&a[998]));
+    let f6_4_t2 = L::load(cpu, load(&a[999]));
+    let f6_9_5_unscaled = f6_4_t1 - f6_4_t2;
+    store(&a[1185], f6_9_5_unscaled.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_4_1 = L::load(cpu, load(&a[1173]));
     let a6_8 = L::load(cpu, load(&a[279]));
-    let n2204 = a6_8 * f6_8_4_unscaled;
-    store(&a[1209], n2204.store());
+    let n2203 = L::load(cpu, load(&a[1178]));
+    let f6_7_1 = L::load(cpu, load(&a[1105]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_5 = (-a6_10)
+        .madd(
+            f6_7_1,
+            L::c(cpu, 2.0).madd(a6_9 * f6_9_5_unscaled, a6_8.madd(f6_4_1, n2203)),
+        );
+    let f5_7_1 = L::load(cpu, load(&a[1104]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[715]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let n2295 = L::load(cpu, load(&a[968]));
+    let f5_7_2 = L::load(cpu, load(&a[1042]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2337 = (-a5_9)
+        .madd(
+            f5_7_2,
+            (-a5_8).madd(f5_7_1, (-L::c(cpu, 2.0)).madd(a5_6 * f5_6_0_unscaled, n2295)),
+        );
+    store(&a[1186], n2337.store());
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2341 = L::load(cpu, load(&a[970]));
+    let F5_5 = F6_5 + ((-a5_10).madd(f5_7_1, n2341));
+    store(&a[1187], F5_5.store());
 }
-/// Task 52 `F_5..6+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `wd_6+f_6^7..8`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2730,67 +2753,22 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1800 = L::load(cpu, load(&a[1030]));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let w4_5 = L::load(cpu, load(&a[867]));
-    let w6_4_neg = w4_5.madd(X6_00, n1800);
-    store(&a[1216], w6_4_neg.store());
-    let wd6_t3 = L::load(cpu, load(&a[886]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let wd6_t4 = L::load(cpu, load(&a[887]));
-    let wd6_4_neg = X6_00.madd(wd6_t4, X6_01 * wd6_t3);
-    let n1896 = L::load(cpu, load(&a[923]));
-    let n2020 = L::load(cpu, load(&a[938]));
-    let f6_7_2 = (-L::c(cpu, 2.0)).madd(n1896, n2020) - wd6_4_neg;
-    store(&a[1217], f6_7_2.store());
-    let ebar5_5 = L::load(cpu, load(&a[919]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[1162]));
-    let n2115 = ebar5_5 * f6_9_5_unscaled;
-    store(&a[1218], n2115.store());
-    let f6_7_1 = L::load(cpu, load(&a[1073]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2183 = L::load(cpu, load(&a[1163]));
-    let f6_5_0 = L::load(cpu, load(&a[1170]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_7_5 = L::load(cpu, load(&a[1186]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2165 = L::load(cpu, load(&a[1207]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_0 = (-a6_9)
-        .madd(
-            f6_7_2,
-            (-a6_8)
-                .madd(
-                    f6_7_1,
-                    (-L::c(cpu, 2.0))
-                        .madd(n2183, a6_5.madd(f6_5_0, (-a6_4).madd(f6_7_5, n2165))),
-                ),
-        );
-    store(&a[1219], F6_0.store());
-    let f6_4_1 = L::load(cpu, load(&a[1204]));
-    let n2196 = L::load(cpu, load(&a[1189]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_5 = (-a6_10)
-        .madd(
-            f6_7_1,
-            L::c(cpu, 2.0).madd(a6_9 * f6_9_5_unscaled, a6_8.madd(f6_4_1, n2196)),
-        );
-    let f5_7_1 = L::load(cpu, load(&a[1072]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[1010]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_4_1 = L::load(cpu, load(&a[1002]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2297 = L::load(cpu, load(&a[1012]));
-    let F5_5 = F6_5
-        + ((-a5_10)
-            .madd(
-                f5_7_1,
-                L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, n2297)),
-            ));
-    store(&a[1220], F5_5.store());
+    let wd6_t3 = L::load(cpu, load(&a[933]));
+    let X6_00 = L::load(cpu, load(&a[833]));
+    let wd6_t4 = L::load(cpu, load(&a[934]));
+    let X6_01 = L::load(cpu, load(&a[832]));
+    let wd6_3 = (-X6_01).madd(wd6_t4, X6_00 * wd6_t3);
+    let n1839 = L::load(cpu, load(&a[935]));
+    let wd6_4_neg = X6_00.madd(wd6_t4, n1839);
+    let n2022 = L::load(cpu, load(&a[1030]));
+    let f6_7_2 = n2022 - wd6_4_neg;
+    store(&a[1200], f6_7_2.store());
+    let n1886 = L::load(cpu, load(&a[1028]));
+    let n2059 = L::load(cpu, load(&a[1031]));
+    let f6_8_2 = L::c(cpu, 2.0).madd(n1886, n2059) - wd6_3;
+    store(&a[1201], f6_8_2.store());
 }
-/// Task 53 `f_6^5,8+F_6+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `ebar_6+adot_6^1..3,6..10+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2805,64 +2783,55 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_0 = L::load(cpu, load(&a[1032]));
-    let f6_1_t6 = L::load(cpu, load(&a[1201]));
-    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
-    store(&a[1232], f6_5_2.store());
-    let n1886 = L::load(cpu, load(&a[922]));
-    let n2059 = L::load(cpu, load(&a[939]));
-    let wd6_3 = L::load(cpu, load(&a[888]));
-    let f6_8_2 = L::c(cpu, 2.0).madd(n1886, n2059) - wd6_3;
-    store(&a[1233], f6_8_2.store());
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1158]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2167 = L::load(cpu, load(&a[1172]));
-    let f6_6_2 = L::load(cpu, load(&a[1187]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2190 = a6_6
-        .madd(
-            f6_6_2,
-            a6_5.madd(f6_5_2, L::c(cpu, 2.0).madd(a6_4 * f6_4_2_unscaled, n2167)),
-        );
-    store(&a[1234], n2190.store());
-    let f6_7_1 = L::load(cpu, load(&a[1073]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[1171]));
-    let n2177 = L::load(cpu, load(&a[1208]));
-    let f6_4_1 = L::load(cpu, load(&a[1204]));
-    let n2166 = L::load(cpu, load(&a[1188]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_1 = (-a6_9)
-        .madd(
-            f6_8_2,
-            a6_7
-                .madd(
-                    f6_7_1,
-                    a6_6
-                        .madd(
-                            f6_6_1,
-                            L::c(cpu, 2.0).madd(n2177, a6_4.madd(f6_4_1, n2166)),
-                        ),
-                ),
-        );
-    store(&a[1235], F6_1.store());
-    let n2204 = L::load(cpu, load(&a[1209]));
-    let n2195 = L::load(cpu, load(&a[1173]));
-    let n2225 = (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(n2204, n2195));
-    store(&a[1236], n2225.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2194 = L::load(cpu, load(&a[1164]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = (-a6_10).madd(f6_8_2, a6_9.madd(f6_6_2, (-a6_8).madd(f6_6_1, n2194)));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let n2242 = X6_00 * F6_3;
-    store(&a[1237], n2242.store());
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let n2246 = X6_01 * F6_3;
-    store(&a[1238], n2246.store());
+    let n1796 = L::load(cpu, load(&a[873]));
+    let X6_01 = L::load(cpu, load(&a[832]));
+    let w4_5 = L::load(cpu, load(&a[864]));
+    let w6_3 = (-w4_5).madd(X6_01, n1796);
+    let w6_0 = L::load(cpu, load(&a[994]));
+    let v6_0 = L::load(cpu, load(&a[992]));
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1216], ebar6_0.store());
+    let v6_t1 = L::load(cpu, load(&a[993]));
+    let w6_1_neg = L::load(cpu, load(&a[995]));
+    let ebar6_1 = v6_t1 - w6_1_neg;
+    store(&a[1217], ebar6_1.store());
+    let v6_3 = L::load(cpu, load(&a[1026]));
+    let ebar6_3 = w6_3 - v6_3;
+    let v6_t2 = L::load(cpu, load(&a[1027]));
+    let w6_4_neg = L::load(cpu, load(&a[874]));
+    let ebar6_4 = v6_t2 - w6_4_neg;
+    store(&a[1218], ebar6_4.store());
+    let f6_1_1 = L::load(cpu, load(&a[1168]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    store(&a[1219], adot6_1_t1.store());
+    let f6_2_0 = L::load(cpu, load(&a[1170]));
+    let adot6_2_t1 = ebar6_0 * f6_2_0;
+    let f6_2_1 = L::load(cpu, load(&a[1171]));
+    let n1922 = ebar6_1.madd(f6_2_1, adot6_2_t1);
+    store(&a[1220], n1922.store());
+    let n1932 = adot6_1_t1 + adot6_2_t1;
+    store(&a[1221], n1932.store());
+    let f6_6_1 = L::load(cpu, load(&a[1012]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[1002]));
+    let n1985 = (-L::c(cpu, 2.0)).madd(ebar6_0 * f6_6_0_unscaled, ebar6_1 * f6_6_1);
+    store(&a[1222], n1985.store());
+    let f6_7_2 = L::load(cpu, load(&a[1200]));
+    let ebar6_2 = L::load(cpu, load(&a[697]));
+    let f6_7_1 = L::load(cpu, load(&a[1105]));
+    let f6_7_3_unscaled = L::load(cpu, load(&a[1003]));
+    let n2030 = L::c(cpu, 2.0)
+        .madd(ebar6_3 * f6_7_3_unscaled, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1));
+    store(&a[1223], n2030.store());
+    let f6_8_2 = L::load(cpu, load(&a[1201]));
+    let n2074 = (-ebar6_3).madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2));
+    store(&a[1224], n2074.store());
+    let f6_6_2 = L::load(cpu, load(&a[1175]));
+    let n2111 = ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2)));
+    store(&a[1225], n2111.store());
+    let n2145 = (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2);
+    store(&a[1226], n2145.store());
 }
-/// Task 54 `adot_5^8,10,6^1..5`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `adot_6^1..6`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2877,52 +2846,37 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_4_1 = L::load(cpu, load(&a[1002]));
-    let ebar5_5 = L::load(cpu, load(&a[919]));
-    let n1683 = L::load(cpu, load(&a[1109]));
-    let n1682 = L::load(cpu, load(&a[1136]));
-    let adot5_8 = p5_8 * (ebar5_5.madd(f5_4_1, L::c(cpu, 2.0).madd(n1683, n1682)));
-    store(&a[360], adot5_8.store());
-    let f5_7_1 = L::load(cpu, load(&a[1072]));
-    let f5_7_2 = L::load(cpu, load(&a[1041]));
-    let ebar4_5 = L::load(cpu, load(&a[928]));
-    let n1749 = L::load(cpu, load(&a[1138]));
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let adot5_10 = -(p5_10 * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, n1749))));
-    store(&a[362], adot5_10.store());
-    let ebar6_1 = L::load(cpu, load(&a[1153]));
-    let f6_1_1 = L::load(cpu, load(&a[1184]));
-    let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let ebar6_2 = L::load(cpu, load(&a[701]));
-    let f6_1_2 = L::load(cpu, load(&a[1168]));
+    let ebar6_2 = L::load(cpu, load(&a[697]));
+    let f6_1_2 = L::load(cpu, load(&a[1009]));
     let adot6_1_t2 = ebar6_2 * f6_1_2;
     let p6_1 = L::load(cpu, load(&a[178]));
-    let f6_1_0 = L::load(cpu, load(&a[1202]));
-    let ebar6_0 = L::load(cpu, load(&a[1200]));
+    let adot6_1_t1 = L::load(cpu, load(&a[1219]));
+    let f6_1_0 = L::load(cpu, load(&a[1169]));
+    let ebar6_0 = L::load(cpu, load(&a[1216]));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) + adot6_1_t2);
     store(&a[369], adot6_1.store());
     let p6_2 = L::load(cpu, load(&a[179]));
-    let f6_2_1 = L::load(cpu, load(&a[1185]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1203]));
-    let adot6_2 = p6_2 * (ebar6_1.madd(f6_2_1, adot6_2_t1) - adot6_1_t2);
+    let n1922 = L::load(cpu, load(&a[1220]));
+    let adot6_2 = p6_2 * (n1922 - adot6_1_t2);
     store(&a[370], adot6_2.store());
     let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[1169]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, -(adot6_1_t1 + adot6_2_t1)));
+    let n1932 = L::load(cpu, load(&a[1221]));
+    let f6_3_2 = L::load(cpu, load(&a[1010]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, -n1932));
     store(&a[371], adot6_3.store());
     let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1158]));
-    let f6_7_5 = L::load(cpu, load(&a[1186]));
-    let f6_4_1 = L::load(cpu, load(&a[1204]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[1000]));
+    let f6_7_5 = L::load(cpu, load(&a[1172]));
+    let f6_4_1 = L::load(cpu, load(&a[1173]));
+    let ebar6_1 = L::load(cpu, load(&a[1217]));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, (-ebar6_0).madd(f6_7_5, ebar6_1 * f6_4_1)));
     store(&a[372], adot6_4.store());
     let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[1232]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[1205]));
-    let f6_5_0 = L::load(cpu, load(&a[1170]));
+    let f6_5_2 = L::load(cpu, load(&a[1174]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[1001]));
+    let f6_5_0 = L::load(cpu, load(&a[1011]));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
@@ -2930,8 +2884,13 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
     store(&a[373], adot6_5.store());
+    let p6_6 = L::load(cpu, load(&a[183]));
+    let f6_6_2 = L::load(cpu, load(&a[1175]));
+    let n1985 = L::load(cpu, load(&a[1222]));
+    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, n1985));
+    store(&a[374], adot6_6.store());
 }
-/// Task 55 `adot_6^6..10+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `F_5..6+tau_6+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2946,84 +2905,48 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_3 = L::load(cpu, load(&a[1029]));
-    let v6_3 = L::load(cpu, load(&a[935]));
-    let ebar6_3 = w6_3 - v6_3;
-    let v6_t2 = L::load(cpu, load(&a[936]));
-    let w6_4_neg = L::load(cpu, load(&a[1216]));
-    let ebar6_4 = v6_t2 - w6_4_neg;
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[1187]));
-    let ebar6_2 = L::load(cpu, load(&a[701]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1160]));
-    let ebar6_0 = L::load(cpu, load(&a[1200]));
-    let f6_6_1 = L::load(cpu, load(&a[1171]));
-    let ebar6_1 = L::load(cpu, load(&a[1153]));
-    let adot6_6 = p6_6
-        * (ebar6_2
-            .madd(
-                f6_6_2,
-                (-L::c(cpu, 2.0)).madd(ebar6_0 * f6_6_0_unscaled, ebar6_1 * f6_6_1),
-            ));
-    store(&a[374], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let f6_7_5 = L::load(cpu, load(&a[1186]));
-    let ebar5_5 = L::load(cpu, load(&a[919]));
-    let f6_5_0 = L::load(cpu, load(&a[1170]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[1161]));
-    let f6_7_2 = L::load(cpu, load(&a[1217]));
-    let f6_7_1 = L::load(cpu, load(&a[1073]));
-    let adot6_7 = p6_7
-        * (ebar5_5
-            .madd(
-                f6_7_5,
-                ebar6_4
-                    .madd(
-                        f6_5_0,
-                        L::c(cpu, 2.0)
-                            .madd(
-                                ebar6_3 * f6_7_3_unscaled,
-                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
-                            ),
-                    ),
-            ));
-    store(&a[375], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_4_1 = L::load(cpu, load(&a[1204]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1206]));
-    let f6_8_2 = L::load(cpu, load(&a[1233]));
-    let adot6_8 = p6_8
-        * (ebar5_5
-            .madd(
-                f6_4_1,
-                (-L::c(cpu, 2.0))
-                    .madd(
-                        ebar6_4 * f6_8_4_unscaled,
-                        (-ebar6_3)
-                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
-                    ),
-            ));
-    store(&a[376], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let n2115 = L::load(cpu, load(&a[1218]));
-    let f6_5_2 = L::load(cpu, load(&a[1232]));
-    let adot6_9 = p6_9
-        * (L::c(cpu, 2.0)
-            .madd(
-                n2115,
-                (-ebar6_4)
-                    .madd(
-                        f6_5_2,
-                        ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
-                    ),
-            ));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
-    let adot6_10 = p6_10
-        * ((-ebar5_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
-    store(&a[378], adot6_10.store());
+    let f6_4_t2 = L::load(cpu, load(&a[999]));
+    let f6_5_t1 = L::load(cpu, load(&a[699]));
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[1232], f6_8_4_unscaled.store());
+    let f6_7_2 = L::load(cpu, load(&a[1200]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_2 = L::load(cpu, load(&a[1175]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[1174]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2182 = L::load(cpu, load(&a[1013]));
+    let f6_8_2 = L::load(cpu, load(&a[1201]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let F6_2 = a6_8
+        .madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2182))));
+    store(&a[1233], F6_2.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let n2216 = L::load(cpu, load(&a[1015]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_3 = (-a6_10).madd(f6_8_2, a6_9.madd(f6_6_2, n2216));
+    store(&a[1234], F6_3.store());
+    let n2202 = L::load(cpu, load(&a[1014]));
+    let F6_4 = a6_10
+        .madd(
+            f6_7_2,
+            (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, n2202)),
+        );
+    store(&a[1235], F6_4.store());
+    let X6_01 = L::load(cpu, load(&a[832]));
+    let n2253 = X6_01 * F6_3;
+    store(&a[1236], n2253.store());
+    let s6 = L::load(cpu, load(&a[689]));
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[368], tau6.store());
+    let n2339 = L::load(cpu, load(&a[1016]));
+    let f5_8_2 = L::load(cpu, load(&a[1121]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2347 = (-a5_10).madd(f5_8_2, n2339);
+    store(&a[1237], n2347.store());
 }
-/// Task 56 `F_6+tau_6`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `adot_5^7..10,6^7..10+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3038,17 +2961,71 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2225 = L::load(cpu, load(&a[1236]));
-    let f6_7_2 = L::load(cpu, load(&a[1217]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_4 = a6_10.madd(f6_7_2, n2225);
-    store(&a[1248], F6_4.store());
-    let n2242 = L::load(cpu, load(&a[1237]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let n2245 = (-X6_01).madd(F6_4, n2242);
-    store(&a[1249], n2245.store());
+    let w5_5 = L::load(cpu, load(&a[1184]));
+    let v5_5 = L::load(cpu, load(&a[788]));
+    let ebar5_5 = w5_5 - v5_5;
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let f5_7_5 = L::load(cpu, load(&a[962]));
+    let f5_5_0 = L::load(cpu, load(&a[964]));
+    let ebar4_5 = L::load(cpu, load(&a[865]));
+    let n1635 = L::load(cpu, load(&a[1153]));
+    let n1634 = L::load(cpu, load(&a[1152]));
+    let adot5_7 = p5_7
+        * (ebar5_5
+            .madd(f5_7_5, (-ebar4_5).madd(f5_5_0, L::c(cpu, 2.0).madd(n1635, n1634))));
+    store(&a[359], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let f5_4_1 = L::load(cpu, load(&a[963]));
+    let f5_8_4_unscaled = L::load(cpu, load(&a[966]));
+    let n1682 = L::load(cpu, load(&a[1154]));
+    let adot5_8 = p5_8
+        * (ebar5_5.madd(f5_4_1, L::c(cpu, 2.0).madd(ebar4_5 * f5_8_4_unscaled, n1682)));
+    store(&a[360], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[170]));
+    let f5_9_5_unscaled = L::load(cpu, load(&a[967]));
+    let f5_5_2 = L::load(cpu, load(&a[965]));
+    let n1719 = L::load(cpu, load(&a[1155]));
+    let adot5_9 = p5_9
+        * (L::c(cpu, 2.0).madd(ebar5_5 * f5_9_5_unscaled, ebar4_5.madd(f5_5_2, n1719)));
+    store(&a[361], adot5_9.store());
+    let f5_7_1 = L::load(cpu, load(&a[1104]));
+    let f5_7_2 = L::load(cpu, load(&a[1042]));
+    let f5_8_2 = L::load(cpu, load(&a[1121]));
+    let ebar5_3 = L::load(cpu, load(&a[870]));
+    let p5_10 = L::load(cpu, load(&a[171]));
+    let adot5_10 = -(p5_10
+        * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
+    store(&a[362], adot5_10.store());
+    let p6_7 = L::load(cpu, load(&a[184]));
+    let f6_7_5 = L::load(cpu, load(&a[1172]));
+    let f6_5_0 = L::load(cpu, load(&a[1011]));
+    let ebar6_4 = L::load(cpu, load(&a[1218]));
+    let n2030 = L::load(cpu, load(&a[1223]));
+    let adot6_7 = p6_7 * (ebar5_5.madd(f6_7_5, ebar6_4.madd(f6_5_0, n2030)));
+    store(&a[375], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[185]));
+    let f6_4_1 = L::load(cpu, load(&a[1173]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1232]));
+    let n2074 = L::load(cpu, load(&a[1224]));
+    let adot6_8 = p6_8
+        * (ebar5_5
+            .madd(f6_4_1, (-L::c(cpu, 2.0)).madd(ebar6_4 * f6_8_4_unscaled, n2074)));
+    store(&a[376], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[186]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[1185]));
+    let f6_5_2 = L::load(cpu, load(&a[1174]));
+    let n2111 = L::load(cpu, load(&a[1225]));
+    let adot6_9 = p6_9
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_5 * f6_9_5_unscaled, (-ebar6_4).madd(f6_5_2, n2111)));
+    store(&a[377], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[187]));
+    let f6_7_1 = L::load(cpu, load(&a[1105]));
+    let n2145 = L::load(cpu, load(&a[1226]));
+    let adot6_10 = p6_10 * ((-ebar5_5).madd(f6_7_1, n2145));
+    store(&a[378], adot6_10.store());
 }
-/// Task 57 `tau_4..6+F_4..5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `F_6+tau_6`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3063,38 +3040,54 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_1 = L::load(cpu, load(&a[1235]));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let F6_0 = L::load(cpu, load(&a[1219]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let n2324 = L::load(cpu, load(&a[1110]));
-    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2324;
-    let F6_4 = L::load(cpu, load(&a[1248]));
-    let n2246 = L::load(cpu, load(&a[1238]));
-    let n2334 = L::load(cpu, load(&a[1111]));
-    let F5_4 = X6_00.madd(F6_4, n2246) + n2334;
-    let s5 = L::load(cpu, load(&a[688]));
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[352], tau5.store());
-    let f4_8_2 = L::load(cpu, load(&a[947]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2408 = L::load(cpu, load(&a[948]));
-    let F4_2 = a4_8.madd(f4_8_2, n2408) - F5_1;
-    store(&a[1264], F4_2.store());
-    let f4_7_1 = L::load(cpu, load(&a[1040]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2432 = L::load(cpu, load(&a[925]));
-    let n2424 = L::load(cpu, load(&a[812]));
-    let F4_5 = (-a4_10).madd(f4_7_1, (-L::c(cpu, 2.0)).madd(n2432, n2424)) - F5_4;
-    let X4_00 = L::load(cpu, load(&a[582]));
-    let tau4_t2 = X4_00 * F4_5;
-    store(&a[1265], tau4_t2.store());
-    let X4_01 = L::load(cpu, load(&a[581]));
-    let tau4_t4 = X4_01 * F4_5;
-    store(&a[1266], tau4_t4.store());
+    let f6_7_1 = L::load(cpu, load(&a[1105]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[1002]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_0 = L::load(cpu, load(&a[1011]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2180 = L::load(cpu, load(&a[1177]));
+    let f6_7_2 = L::load(cpu, load(&a[1200]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = (-a6_9)
+        .madd(
+            f6_7_2,
+            (-a6_8)
+                .madd(
+                    f6_7_1,
+                    (-L::c(cpu, 2.0))
+                        .madd(a6_6 * f6_6_0_unscaled, a6_5.madd(f6_5_0, n2180)),
+                ),
+        );
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_1 = L::load(cpu, load(&a[1012]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[1001]));
+    let f6_4_1 = L::load(cpu, load(&a[1173]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2173 = L::load(cpu, load(&a[1176]));
+    let f6_8_2 = L::load(cpu, load(&a[1201]));
+    let F6_1 = (-a6_9)
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_1,
+                    a6_6
+                        .madd(
+                            f6_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(a6_5 * f6_5_1_unscaled, a6_4.madd(f6_4_1, n2173)),
+                        ),
+                ),
+        );
+    let X6_00 = L::load(cpu, load(&a[833]));
+    let X6_01 = L::load(cpu, load(&a[832]));
+    let n2245 = (-X6_01).madd(F6_1, X6_00 * F6_0);
+    store(&a[1248], n2245.store());
+    let n2248 = X6_00.madd(F6_1, X6_01 * F6_0);
+    store(&a[1249], n2248.store());
 }
-/// Task 58 `F_4`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `tau_4..6+F_4..5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3109,22 +3102,37 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_7_1 = L::load(cpu, load(&a[1040]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2393 = L::load(cpu, load(&a[984]));
-    let n2390 = L::load(cpu, load(&a[982]));
-    let f4_7_2 = L::load(cpu, load(&a[946]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2434 = (-a4_9)
-        .madd(f4_7_2, (-a4_8).madd(f4_7_1, L::c(cpu, 2.0).madd(n2393, n2390)));
-    store(&a[1280], n2434.store());
-    let f4_5_2 = L::load(cpu, load(&a[808]));
-    let n2423 = L::load(cpu, load(&a[985]));
+    let F6_4 = L::load(cpu, load(&a[1235]));
+    let X6_01 = L::load(cpu, load(&a[832]));
+    let F6_3 = L::load(cpu, load(&a[1234]));
+    let X6_00 = L::load(cpu, load(&a[833]));
+    let n2347 = L::load(cpu, load(&a[1237]));
+    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2347;
+    store(&a[1264], F5_3.store());
+    let n2253 = L::load(cpu, load(&a[1236]));
+    let n2348 = L::load(cpu, load(&a[1140]));
+    let F5_4 = X6_00.madd(F6_4, n2253) + n2348;
+    let F5_5 = L::load(cpu, load(&a[1187]));
+    let X5_01 = L::load(cpu, load(&a[672]));
+    let X5_00 = L::load(cpu, load(&a[673]));
+    let f4_8_2 = L::load(cpu, load(&a[1041]));
     let a4_10 = L::load(cpu, load(&a[249]));
-    let n2446 = a4_10.madd(f4_7_2, (-a4_9).madd(f4_5_2, n2423));
-    store(&a[1281], n2446.store());
+    let n2458 = L::load(cpu, load(&a[950]));
+    let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + ((-a4_10).madd(f4_8_2, n2458));
+    store(&a[1265], F4_3.store());
+    let n2469 = L::load(cpu, load(&a[1091]));
+    let F4_5 = n2469 - F5_4;
+    store(&a[1266], F4_5.store());
+    let X4_01 = L::load(cpu, load(&a[512]));
+    let tau4_t1 = X4_01 * F4_3;
+    store(&a[1267], tau4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let tau4_t2 = X4_00 * F4_5;
+    store(&a[1268], tau4_t2.store());
+    let n2498 = tau4_t1 - tau4_t2;
+    store(&a[1269], n2498.store());
 }
-/// Task 59 `adot_3^10+F_3..5+tau_3..5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `F_4..5+tau_4..5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3139,40 +3147,35 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let f3_7_1 = L::load(cpu, load(&a[944]));
-    let ebar3_5 = L::load(cpu, load(&a[611]));
-    let n966 = L::load(cpu, load(&a[853]));
-    let adot3_10 = p3_10 * ((-ebar3_5).madd(f3_7_1, n966));
-    store(&a[330], adot3_10.store());
-    let n2245 = L::load(cpu, load(&a[1249]));
-    let n2333 = L::load(cpu, load(&a[1124]));
-    let F5_3 = n2245 + n2333;
-    let F5_5 = L::load(cpu, load(&a[1220]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let f4_8_2 = L::load(cpu, load(&a[947]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2436 = L::load(cpu, load(&a[986]));
-    let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + ((-a4_10).madd(f4_8_2, n2436));
-    store(&a[1296], F4_3.store());
-    let n2446 = L::load(cpu, load(&a[1281]));
-    let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + n2446;
-    let X4_01 = L::load(cpu, load(&a[581]));
-    let tau4_t1 = X4_01 * F4_3;
-    store(&a[1297], tau4_t1.store());
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2555 = L::load(cpu, load(&a[787]));
-    let F3_5 = F4_4 + ((-a3_10).madd(f3_7_1, n2555));
-    store(&a[1298], F3_5.store());
-    let X3_00 = L::load(cpu, load(&a[497]));
-    let tau3_t2 = X3_00 * F3_5;
-    store(&a[1299], tau3_t2.store());
-    let X3_01 = L::load(cpu, load(&a[496]));
-    let n2595 = X3_01 * F3_5;
-    store(&a[1300], n2595.store());
+    let n2245 = L::load(cpu, load(&a[1248]));
+    let n2337 = L::load(cpu, load(&a[1186]));
+    let F5_0 = n2245 + n2337;
+    let n2248 = L::load(cpu, load(&a[1249]));
+    let n2338 = L::load(cpu, load(&a[1139]));
+    let F5_1 = n2248 + n2338;
+    let F6_2 = L::load(cpu, load(&a[1233]));
+    let n2323 = L::load(cpu, load(&a[1156]));
+    let F5_2 = F6_2 + n2323;
+    let X5_01 = L::load(cpu, load(&a[672]));
+    let X5_00 = L::load(cpu, load(&a[673]));
+    let n2362 = X5_00.madd(F5_2, X5_01 * F5_0);
+    store(&a[1280], n2362.store());
+    let s5 = L::load(cpu, load(&a[561]));
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = -(kd5.madd(s5, F5_1));
+    store(&a[352], tau5.store());
+    let n2456 = L::load(cpu, load(&a[1089]));
+    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2456;
+    store(&a[1281], F4_0.store());
+    let n2440 = L::load(cpu, load(&a[1075]));
+    let F4_2 = n2440 - F5_1;
+    store(&a[1282], F4_2.store());
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let X4_01 = L::load(cpu, load(&a[512]));
+    let n2478 = X4_01.madd(F4_2, X4_00 * F4_0);
+    store(&a[1283], n2478.store());
 }
-/// Task 60 `F_4..6+tau_4..6`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `tau_3..5+F_3..4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3187,36 +3190,41 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_7_2 = L::load(cpu, load(&a[1217]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2190 = L::load(cpu, load(&a[1234]));
-    let f6_8_2 = L::load(cpu, load(&a[1233]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let F6_2 = a6_8.madd(f6_8_2, a6_7.madd(f6_7_2, n2190));
-    let s6 = L::load(cpu, load(&a[690]));
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
-    let F6_1 = L::load(cpu, load(&a[1235]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let F6_0 = L::load(cpu, load(&a[1219]));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let n2323 = L::load(cpu, load(&a[1139]));
-    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2323;
-    let n2309 = L::load(cpu, load(&a[1123]));
-    let F5_2 = F6_2 + n2309;
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let n2348 = X5_00.madd(F5_2, X5_01 * F5_0);
-    store(&a[1312], n2348.store());
-    let n2434 = L::load(cpu, load(&a[1280]));
-    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2434;
-    store(&a[1313], F4_0.store());
-    let X4_00 = L::load(cpu, load(&a[582]));
-    let n2454 = X4_00 * F4_0;
-    store(&a[1314], n2454.store());
+    let F5_5 = L::load(cpu, load(&a[1187]));
+    let X5_00 = L::load(cpu, load(&a[673]));
+    let F5_3 = L::load(cpu, load(&a[1264]));
+    let X5_01 = L::load(cpu, load(&a[672]));
+    let f4_7_2 = L::load(cpu, load(&a[881]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2459 = L::load(cpu, load(&a[1076]));
+    let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + (a4_10.madd(f4_7_2, n2459));
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let F4_3 = L::load(cpu, load(&a[1265]));
+    let tau4_t3 = X4_00 * F4_3;
+    store(&a[1296], tau4_t3.store());
+    let X4_01 = L::load(cpu, load(&a[512]));
+    let F4_5 = L::load(cpu, load(&a[1266]));
+    let tau4_t4 = X4_01 * F4_5;
+    store(&a[1297], tau4_t4.store());
+    let n2590 = L::load(cpu, load(&a[900]));
+    let F3_3 = tau4_t3 + tau4_t4 + n2590;
+    let n2592 = L::load(cpu, load(&a[901]));
+    let F3_5 = F4_4 + n2592;
+    store(&a[1298], F3_5.store());
+    let X3_01 = L::load(cpu, load(&a[464]));
+    let tau3_t1 = X3_01 * F3_3;
+    store(&a[1299], tau3_t1.store());
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let tau3_t2 = X3_00 * F3_5;
+    store(&a[1300], tau3_t2.store());
+    let n2618 = X3_00 * F3_3;
+    store(&a[1301], n2618.store());
+    let n2624 = X3_01 * F3_5;
+    store(&a[1302], n2624.store());
+    let n2633 = tau3_t1 + tau3_t2;
+    store(&a[1303], n2633.store());
 }
-/// Task 61 `F_3..4+tau_3..4`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `adot_2^6+tau_2..4+F_2..3`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3231,32 +3239,42 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2348 = L::load(cpu, load(&a[1312]));
-    let n2435 = L::load(cpu, load(&a[1060]));
-    let F4_1 = n2348 + n2435;
-    let s4 = L::load(cpu, load(&a[513]));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
-    let tau4_t2 = L::load(cpu, load(&a[1265]));
-    let tau4_t1 = L::load(cpu, load(&a[1297]));
-    let F4_2 = L::load(cpu, load(&a[1264]));
-    let X4_01 = L::load(cpu, load(&a[581]));
-    let n2454 = L::load(cpu, load(&a[1314]));
-    let n2551 = L::load(cpu, load(&a[963]));
-    let F3_0 = L::c(cpu, 0.4318)
-        .madd(tau4_t2, (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, n2454)))
-        + n2551;
-    let n2537 = L::load(cpu, load(&a[854]));
-    let F3_2 = F4_1 + n2537;
-    let X3_00 = L::load(cpu, load(&a[497]));
-    let X3_01 = L::load(cpu, load(&a[496]));
-    let n2573 = (-X3_01).madd(F3_2, X3_00 * F3_0);
-    store(&a[1328], n2573.store());
-    let n2588 = X3_00.madd(F3_2, X3_01 * F3_0);
-    store(&a[1329], n2588.store());
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let f2_6_2 = L::load(cpu, load(&a[505]));
+    let s2 = L::load(cpu, load(&a[401]));
+    let n403 = L::load(cpu, load(&a[656]));
+    let adot2_6 = p2_6 * ((-s2).madd(f2_6_2, n403));
+    store(&a[310], adot2_6.store());
+    let tau4_t4 = L::load(cpu, load(&a[1297]));
+    let tau4_t3 = L::load(cpu, load(&a[1296]));
+    let F4_2 = L::load(cpu, load(&a[1282]));
+    let X4_00 = L::load(cpu, load(&a[513]));
+    let F4_0 = L::load(cpu, load(&a[1281]));
+    let X4_01 = L::load(cpu, load(&a[512]));
+    let n2581 = L::load(cpu, load(&a[899]));
+    let F3_1 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t4,
+            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
+        ) + n2581;
+    let F3_5 = L::load(cpu, load(&a[1298]));
+    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
+    let s3 = L::load(cpu, load(&a[403]));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, tau3_t3);
+    store(&a[320], tau3.store());
+    let f2_8_2 = L::load(cpu, load(&a[657]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2692 = L::load(cpu, load(&a[629]));
+    let F2_2 = tau3_t3 + (a2_8.madd(f2_8_2, n2692));
+    let n2633 = L::load(cpu, load(&a[1303]));
+    let n2731 = L::load(cpu, load(&a[631]));
+    let F2_4 = n2633 + n2731;
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
+    store(&a[304], tau2.store());
 }
-/// Task 62 `tau_2..4+F_2..3.2`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_3..4+tau_3..4`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3271,42 +3289,31 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_00 = L::load(cpu, load(&a[582]));
-    let F4_3 = L::load(cpu, load(&a[1296]));
-    let tau4_t3 = X4_00 * F4_3;
-    store(&a[1344], tau4_t3.store());
-    let tau4_t4 = L::load(cpu, load(&a[1266]));
-    let n2561 = L::load(cpu, load(&a[855]));
-    let F3_3 = tau4_t3 + tau4_t4 + n2561;
-    let tau4_t2 = L::load(cpu, load(&a[1265]));
-    let tau4_t1 = L::load(cpu, load(&a[1297]));
-    let f3_7_2 = L::load(cpu, load(&a[850]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2554 = L::load(cpu, load(&a[786]));
-    let F3_4 = tau4_t1 - tau4_t2 + (a3_10.madd(f3_7_2, n2554));
-    let X3_01 = L::load(cpu, load(&a[496]));
-    let tau3_t1 = X3_01 * F3_3;
-    store(&a[1345], tau3_t1.store());
-    let n2578 = X3_01 * F3_4;
-    store(&a[1346], n2578.store());
-    let X3_00 = L::load(cpu, load(&a[497]));
-    let n2589 = X3_00 * F3_3;
-    store(&a[1347], n2589.store());
-    let n2592 = X3_00 * F3_4;
-    store(&a[1348], n2592.store());
-    let tau3_t2 = L::load(cpu, load(&a[1299]));
-    let n2694 = L::load(cpu, load(&a[724]));
-    let F2_4 = tau3_t1 + tau3_t2 + n2694;
-    store(&a[1349], F2_4.store());
-    let f2_7_1 = L::load(cpu, load(&a[720]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2687 = L::load(cpu, load(&a[567]));
-    let F2_5 = (-a2_10).madd(f2_7_1, n2687) - F3_4;
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let n2712 = X2_00 * F2_5;
-    store(&a[1350], n2712.store());
+    let n2362 = L::load(cpu, load(&a[1280]));
+    let n2457 = L::load(cpu, load(&a[1090]));
+    let F4_1 = n2362 + n2457;
+    let s4 = L::load(cpu, load(&a[481]));
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = (-kd4).madd(s4, F4_1);
+    store(&a[336], tau4.store());
+    let tau4_t2 = L::load(cpu, load(&a[1268]));
+    let tau4_t1 = L::load(cpu, load(&a[1267]));
+    let n2478 = L::load(cpu, load(&a[1283]));
+    let n2580 = L::load(cpu, load(&a[917]));
+    let F3_0 = L::c(cpu, 0.4318).madd(tau4_t2, (-L::c(cpu, 0.4318)).madd(tau4_t1, n2478))
+        + n2580;
+    let f3_8_2 = L::load(cpu, load(&a[898]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2556 = L::load(cpu, load(&a[916]));
+    let F3_2 = F4_1 + (a3_8.madd(f3_8_2, n2556));
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let X3_01 = L::load(cpu, load(&a[464]));
+    let n2602 = (-X3_01).madd(F3_2, X3_00 * F3_0);
+    store(&a[1312], n2602.store());
+    let n2617 = X3_00.madd(F3_2, X3_01 * F3_0);
+    store(&a[1313], n2617.store());
 }
-/// Task 63 `tau_2..4+F_2..3.1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `F_2..3+tau_2..3`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3321,37 +3328,36 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau4_t4 = L::load(cpu, load(&a[1266]));
-    let tau4_t3 = L::load(cpu, load(&a[1344]));
-    let F4_2 = L::load(cpu, load(&a[1264]));
-    let X4_00 = L::load(cpu, load(&a[582]));
-    let F4_0 = L::load(cpu, load(&a[1313]));
-    let X4_01 = L::load(cpu, load(&a[581]));
-    let f3_8_2 = L::load(cpu, load(&a[758]));
+    let n2498 = L::load(cpu, load(&a[1269]));
+    let f3_7_2 = L::load(cpu, load(&a[914]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let f3_5_2 = L::load(cpu, load(&a[758]));
     let a3_9 = L::load(cpu, load(&a[232]));
-    let n2526 = L::load(cpu, load(&a[962]));
-    let F3_1 = L::c(cpu, 0.4318)
-        .madd(
-            tau4_t4,
-            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-        ) + ((-a3_9).madd(f3_8_2, n2526));
-    let F3_5 = L::load(cpu, load(&a[1298]));
-    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    let s3 = L::load(cpu, load(&a[403]));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[320], tau3.store());
-    let f2_8_2 = L::load(cpu, load(&a[736]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let f2_7_2 = L::load(cpu, load(&a[721]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2646 = L::load(cpu, load(&a[722]));
-    let F2_2 = tau3_t3 + (a2_8.madd(f2_8_2, a2_7.madd(f2_7_2, n2646)));
-    let F2_4 = L::load(cpu, load(&a[1349]));
-    let s2 = L::load(cpu, load(&a[401]));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[304], tau2.store());
+    let n2562 = L::load(cpu, load(&a[768]));
+    let f3_5_0 = L::load(cpu, load(&a[803]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let F3_4 = n2498
+        + (a3_10
+            .madd(
+                f3_7_2,
+                (-a3_9).madd(f3_5_2, (-L::c(cpu, 2.0)).madd(n2562, a3_7 * f3_5_0)),
+            ));
+    let X3_01 = L::load(cpu, load(&a[464]));
+    let n2607 = X3_01 * F3_4;
+    store(&a[1328], n2607.store());
+    let X3_00 = L::load(cpu, load(&a[465]));
+    let n2621 = X3_00 * F3_4;
+    store(&a[1329], n2621.store());
+    let f2_7_1 = L::load(cpu, load(&a[624]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let f2_9_5_unscaled = L::load(cpu, load(&a[608]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2709 = L::load(cpu, load(&a[643]));
+    let F2_5 = (-a2_10)
+        .madd(f2_7_1, (-L::c(cpu, 2.0)).madd(a2_9 * f2_9_5_unscaled, n2709)) - F3_4;
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let n2749 = X2_00 * F2_5;
+    store(&a[1330], n2749.store());
 }
 /// Task 64 `tau_1..3+F_1..2`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
@@ -3368,33 +3374,33 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau3_t2 = L::load(cpu, load(&a[1299]));
-    let n2578 = L::load(cpu, load(&a[1346]));
-    let tau3_t1 = L::load(cpu, load(&a[1345]));
-    let n2573 = L::load(cpu, load(&a[1328]));
-    let n2682 = L::load(cpu, load(&a[723]));
+    let tau3_t2 = L::load(cpu, load(&a[1300]));
+    let n2607 = L::load(cpu, load(&a[1328]));
+    let tau3_t1 = L::load(cpu, load(&a[1299]));
+    let n2602 = L::load(cpu, load(&a[1312]));
+    let n2719 = L::load(cpu, load(&a[630]));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
-            (-L::c(cpu, 0.0203)).madd(n2578, (-L::c(cpu, 0.15005)).madd(tau3_t1, n2573)),
-        ) + n2682;
-    let n2595 = L::load(cpu, load(&a[1300]));
-    let n2592 = L::load(cpu, load(&a[1348]));
-    let n2589 = L::load(cpu, load(&a[1347]));
-    let n2588 = L::load(cpu, load(&a[1329]));
-    let n2683 = L::load(cpu, load(&a[737]));
+            (-L::c(cpu, 0.0203)).madd(n2607, (-L::c(cpu, 0.15005)).madd(tau3_t1, n2602)),
+        ) + n2719;
+    let n2624 = L::load(cpu, load(&a[1302]));
+    let n2621 = L::load(cpu, load(&a[1329]));
+    let n2618 = L::load(cpu, load(&a[1301]));
+    let n2617 = L::load(cpu, load(&a[1313]));
+    let n2720 = L::load(cpu, load(&a[658]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
-            n2595,
-            L::c(cpu, 0.0203).madd(n2592, L::c(cpu, 0.15005).madd(n2589, n2588)),
-        ) + n2683;
-    let n2712 = L::load(cpu, load(&a[1350]));
-    let X2_00 = L::load(cpu, load(&a[433]));
-    let X2_01 = L::load(cpu, load(&a[432]));
+            n2624,
+            L::c(cpu, 0.0203).madd(n2621, L::c(cpu, 0.15005).madd(n2618, n2617)),
+        ) + n2720;
+    let n2749 = L::load(cpu, load(&a[1330]));
+    let X2_00 = L::load(cpu, load(&a[417]));
+    let X2_01 = L::load(cpu, load(&a[416]));
     let qddr1 = L::load(cpu, load(&a[385]));
     let a1_2 = L::load(cpu, load(&a[193]));
     let F1_1 = a1_2
-        .madd(qddr1, (-L::c(cpu, 0.4318)).madd(n2712, X2_00.madd(F2_1, X2_01 * F2_0)));
+        .madd(qddr1, (-L::c(cpu, 0.4318)).madd(n2749, X2_00.madd(F2_1, X2_01 * F2_0)));
     let s1 = L::load(cpu, load(&a[386]));
     let kd1 = L::load(cpu, load(&a[97]));
     let tau1 = (-kd1).madd(s1, F1_1);
@@ -3406,7 +3412,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "puma560",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 90,
+    op_critical_path: 88,
     dof: 6,
     arena_len: ARENA_LEN,
     io: &[
@@ -3486,663 +3492,640 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[0],
         },
         TaskSpec {
-            name: "qdr_2..3+s_2..3+wd_2..3+v_3+…",
-            cost: 17,
+            name: "qdr_2..3+s_2..3+wd_2..3+w_3",
+            cost: 12,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qdr_5",
-            cost: 3,
-            preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2+v_2",
             cost: 18,
             preds: &[],
+            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "w_2",
+            cost: 2,
+            preds: &[(0, 1), (2, 2)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_2+wd_2",
-            cost: 5,
-            preds: &[(0, 2), (1, 1), (3, 2)],
+            name: "wd_2..3+f_2^1",
+            cost: 17,
+            preds: &[(0, 1), (1, 2), (2, 4), (3, 2)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..6,8..9+…",
-            cost: 37,
-            preds: &[(1, 1), (3, 3), (4, 3)],
+            name: "X_3+v_3",
+            cost: 18,
+            preds: &[],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_3+…",
+            name: "qdr_4+v_3..4+w_3..4+…",
             cost: 17,
-            preds: &[],
+            preds: &[(2, 2), (3, 2), (5, 3)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..4+v_3..4+w_3..4+…",
-            cost: 37,
-            preds: &[(0, 1), (1, 4), (3, 4), (4, 3), (6, 3)],
+            name: "v_2..3+f_2^1..2,4,6..7+…",
+            cost: 23,
+            preds: &[(1, 1), (2, 1), (3, 2), (4, 4), (6, 2)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..2,4..6+adot_2^2,5+F_2",
-            cost: 18,
-            preds: &[(5, 6), (7, 1)],
+            name: "X_4",
+            cost: 16,
+            preds: &[],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1..5,9+F_2+…",
-            cost: 39,
-            preds: &[(1, 1), (3, 1), (4, 1), (5, 9), (8, 5)],
+            name: "v_3..4+w_3..4+ebar_3..4",
+            cost: 17,
+            preds: &[(1, 1), (2, 2), (3, 2), (5, 2), (8, 2)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..4+w_3..4+X_4+…",
-            cost: 37,
-            preds: &[(1, 3), (3, 2), (4, 2), (6, 2)],
+            name: "qddr_2..3+wd_3..4",
+            cost: 23,
+            preds: &[(4, 2), (5, 2), (6, 1), (8, 2), (9, 2)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2..3+f_2^1,8,3^1+w_3+…",
-            cost: 18,
-            preds: &[(1, 2), (3, 1), (4, 1), (5, 1), (7, 2), (10, 1)],
+            name: "qdr_5+v_4..5+w_4..5+f_4^1..2,5+…",
+            cost: 23,
+            preds: &[(1, 1), (6, 2), (8, 2), (9, 4)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3+w_3+ebar_3+f_3^1,4",
-            cost: 18,
-            preds: &[(1, 3), (6, 1), (7, 2), (10, 2)],
+            name: "wd_2..4",
+            cost: 30,
+            preds: &[(1, 1), (2, 2), (5, 2), (6, 2), (7, 2), (8, 2), (10, 6)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,5",
-            cost: 6,
-            preds: &[(7, 2), (10, 3)],
+            name: "f_2^1..6,8..9+adot_2^1..3,5..6,9+…",
+            cost: 30,
+            preds: &[(1, 2), (2, 1), (3, 1), (4, 6), (7, 5), (10, 1)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1,7..8+F_2+…",
+            cost: 45,
+            preds: &[(1, 1), (3, 1), (7, 4), (12, 1), (13, 11)],
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_2^1..2,4..5+F_2",
+            cost: 34,
+            preds: &[(1, 1), (7, 4), (13, 10)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^6,8+adot_2^6..10+F_2",
+            cost: 40,
+            preds: &[
+                (1, 1),
+                (4, 1),
+                (7, 3),
+                (10, 1),
+                (12, 1),
+                (13, 4),
+                (14, 5),
+                (15, 3),
+            ],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 16,
             preds: &[],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_3+wd_3..5+…",
-            cost: 22,
-            preds: &[(2, 1), (4, 1), (5, 1), (7, 5), (10, 3), (14, 1)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_4+wd_2..5+f_3^1,5+F_3",
-            cost: 22,
-            preds: &[(1, 1), (2, 1), (3, 1), (5, 1), (6, 2), (7, 1), (10, 3), (14, 1)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qdr_6+f_4^1,5^1+v_5..6+w_5..6+…",
-            cost: 22,
-            preds: &[(2, 1), (7, 2), (10, 3), (14, 2)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_5+wd_5..6+f_5^6",
-            cost: 8,
-            preds: &[(15, 1), (17, 3)],
+            name: "qdr_6+v_5..6+w_5..6+f_5^1,6^1,5+…",
+            cost: 23,
+            preds: &[(6, 2), (9, 2), (17, 2)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1,7+adot_2^7,10+F_2",
-            cost: 46,
-            preds: &[(1, 1), (4, 1), (5, 7), (8, 3), (9, 1), (11, 3), (15, 1)],
+            name: "qddr_5+wd_5..6+f_5^1,4..7+…",
+            cost: 22,
+            preds: &[(10, 1), (11, 2), (18, 5)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1..2,6,8..9+F_2+…",
-            cost: 36,
-            preds: &[(1, 1), (5, 5), (8, 1), (9, 7), (11, 1), (16, 1), (19, 2)],
+            name: "v_3,5+w_3..4+f_3^1,4..5+…",
+            cost: 23,
+            preds: &[(1, 2), (5, 2), (6, 2), (8, 1), (9, 4), (17, 1)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,4,6..9+…",
-            cost: 24,
-            preds: &[(1, 2), (7, 3), (10, 2), (11, 1), (12, 1), (16, 1)],
+            name: "w_3+f_3^1,4^1,4..6,8..9+F_4+…",
+            cost: 20,
+            preds: &[(1, 2), (5, 1), (6, 1), (9, 3), (10, 1), (11, 2), (20, 1)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..6+adot_3^1..3+F_3",
-            cost: 32,
-            preds: &[(1, 1), (7, 3), (11, 2), (12, 3), (15, 1), (16, 2)],
+            name: "f_3^1..2,4..9+adot_3^1,4..5,8+F_3+…",
+            cost: 47,
+            preds: &[(7, 2), (9, 3), (10, 2), (20, 8)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^4..5+F_3+…",
-            cost: 38,
-            preds: &[(1, 1), (7, 2), (12, 2), (16, 1), (21, 3), (22, 4)],
+            name: "v_4..5+w_4+…",
+            cost: 20,
+            preds: &[(6, 1), (7, 2), (8, 2), (9, 1), (11, 2), (17, 2), (20, 3)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..2,4..6+adot_4^1..4+F_4+…",
-            cost: 41,
-            preds: &[(7, 2), (10, 3), (13, 4), (15, 1), (16, 1), (17, 1)],
+            name: "f_3^1,3,5,7,4^1,7",
+            cost: 25,
+            preds: &[
+                (1, 1),
+                (6, 3),
+                (7, 1),
+                (9, 1),
+                (10, 1),
+                (11, 1),
+                (20, 2),
+                (21, 2),
+                (23, 1),
+            ],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_4^6..7+F_4",
+            cost: 5,
+            preds: &[(11, 1), (21, 2)],
+            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "w_3..6+v_4..5",
-            cost: 20,
-            preds: &[(7, 4), (10, 6), (14, 2), (25, 2)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^6..7,9..10+F_3+…",
-            cost: 41,
+            name: "qddr_4+f_3^6,4^4+wd_4..6",
+            cost: 22,
             preds: &[
-                (1, 1),
-                (7, 3),
-                (10, 1),
-                (11, 1),
-                (12, 1),
-                (15, 1),
-                (16, 1),
-                (21, 5),
-                (22, 3),
-                (26, 1),
+                (6, 1),
+                (9, 1),
+                (10, 2),
+                (11, 3),
+                (17, 2),
+                (18, 1),
+                (20, 1),
+                (26, 2),
             ],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..5+w_4",
-            cost: 11,
-            preds: &[(10, 2), (11, 2), (12, 1), (14, 2), (26, 4)],
+            name: "w_4..6+f_4^1,5,5^1,7+…",
+            cost: 25,
+            preds: &[
+                (6, 1),
+                (7, 1),
+                (8, 2),
+                (9, 1),
+                (10, 1),
+                (11, 2),
+                (17, 2),
+                (18, 1),
+                (20, 1),
+                (21, 1),
+                (23, 3),
+                (26, 2),
+            ],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_3..6",
-            cost: 31,
-            preds: &[
-                (2, 1),
-                (5, 1),
-                (6, 2),
-                (7, 2),
-                (10, 2),
-                (11, 1),
-                (12, 1),
-                (14, 2),
-                (15, 4),
-                (16, 2),
-                (17, 1),
-                (25, 2),
-                (28, 3),
-            ],
+            name: "f_3^7,4^7",
+            cost: 5,
+            preds: &[(12, 1), (24, 2), (28, 1)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5+w_6",
-            cost: 8,
-            preds: &[(14, 1), (15, 2), (16, 2), (17, 1), (25, 2), (26, 2)],
+            name: "f_3^1,8+adot_3^7..8+F_3+…",
+            cost: 34,
+            preds: &[
+                (1, 1),
+                (6, 2),
+                (12, 1),
+                (20, 2),
+                (21, 2),
+                (22, 7),
+                (24, 1),
+                (27, 1),
+                (29, 1),
+            ],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,4,7,9,5^1,6^1+v_5+w_5+…",
-            cost: 26,
+            name: "adot_3^2,5..7+F_3+…",
+            cost: 47,
             preds: &[
-                (7, 2),
-                (10, 2),
-                (12, 3),
-                (14, 2),
-                (17, 2),
-                (26, 1),
-                (28, 2),
-                (30, 2),
+                (9, 1),
+                (10, 1),
+                (12, 1),
+                (20, 3),
+                (22, 8),
+                (24, 4),
+                (27, 1),
+                (29, 1),
             ],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,3,6^1,7..8+v_6+F_4+…",
-            cost: 31,
-            preds: &[(7, 2), (10, 1), (15, 1), (17, 2), (25, 2), (28, 3), (30, 2)],
+            name: "adot_3^1..3,9",
+            cost: 24,
+            preds: &[(9, 1), (20, 1), (21, 1), (22, 7), (24, 2), (30, 2), (31, 3)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^7,4^1,7..8+adot_4^3..4+F_4+…",
-            cost: 27,
+            name: "wd_4..6",
+            cost: 16,
             preds: &[
-                (7, 1),
-                (10, 2),
-                (12, 1),
-                (21, 1),
-                (24, 4),
-                (29, 2),
-                (31, 3),
-                (32, 4),
+                (8, 2),
+                (11, 1),
+                (12, 4),
+                (17, 2),
+                (18, 1),
+                (20, 1),
+                (23, 3),
+                (26, 1),
             ],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^1..2,7..8+F_3",
-            cost: 25,
-            preds: &[
-                (1, 1),
-                (7, 1),
-                (12, 1),
-                (16, 1),
-                (21, 2),
-                (22, 3),
-                (23, 1),
-                (27, 4),
-                (33, 1),
-            ],
+            name: "f_4^1..2,4,6+adot_4^4+F_4",
+            cost: 29,
+            preds: &[(6, 1), (9, 1), (10, 1), (11, 4), (21, 3), (25, 1), (27, 2)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^5..8+F_4+…",
-            cost: 27,
-            preds: &[(12, 1), (13, 1), (15, 1), (24, 4), (31, 2), (32, 2)],
+            name: "f_5^1..2,4..5,8..9+F_5",
+            cost: 33,
+            preds: &[(18, 1), (19, 7), (27, 2)],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4..7,9+adot_5^6+F_5+…",
-            cost: 39,
-            preds: &[(17, 5), (18, 1), (26, 2), (30, 2)],
+            name: "f_5^1,3+F_5",
+            cost: 7,
+            preds: &[(19, 2), (27, 1)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5..6+f_5^1,7+wd_6+…",
-            cost: 20,
-            preds: &[
-                (12, 1),
-                (14, 2),
-                (17, 3),
-                (18, 1),
-                (25, 2),
-                (26, 2),
-                (28, 4),
-                (30, 1),
-            ],
+            name: "v_6+w_6+f_6^1,4..7",
+            cost: 21,
+            preds: &[(11, 2), (18, 3), (26, 2)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^7,5^1,7",
-            cost: 6,
-            preds: &[(17, 1), (29, 1), (31, 2), (37, 1)],
+            name: "f_5^6,6^1,3,5..6+F_5..6+…",
+            cost: 33,
+            preds: &[(19, 3), (27, 1), (37, 6)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^6..10+F_4",
-            cost: 34,
-            preds: &[(12, 1), (24, 3), (31, 1), (33, 3), (35, 5), (38, 1)],
+            name: "f_5^1,6^1,7..8+v_6",
+            cost: 24,
+            preds: &[(18, 2), (23, 3), (26, 2), (37, 2)],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5+f_5^7,6^7",
-            cost: 7,
-            preds: &[(14, 2), (29, 2), (32, 1), (37, 2)],
+            name: "f_4^7..8,5^7",
+            cost: 8,
+            preds: &[(24, 2), (28, 2), (33, 2), (39, 1)],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^8",
-            cost: 4,
-            preds: &[(29, 1), (31, 1), (37, 1)],
+            name: "adot_4^5..10+…",
+            cost: 42,
+            preds: &[
+                (6, 1),
+                (9, 1),
+                (11, 1),
+                (21, 3),
+                (23, 2),
+                (25, 2),
+                (27, 1),
+                (28, 2),
+                (29, 1),
+                (34, 2),
+                (40, 2),
+            ],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^9,5^1,4..5,8+f_5^1..2,5,8+F_5",
-            cost: 34,
-            preds: &[
-                (17, 1),
-                (18, 1),
-                (31, 1),
-                (32, 1),
-                (36, 8),
-                (38, 1),
-                (40, 1),
-                (41, 1),
-            ],
+            name: "f_4^1,3,5+F_4",
+            cost: 26,
+            preds: &[(10, 2), (11, 1), (21, 3), (28, 2), (29, 1), (34, 1), (40, 1)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^7..9,4^1..2,5,9",
-            cost: 34,
+            name: "F_4+…",
+            cost: 26,
             preds: &[
-                (11, 1),
-                (12, 2),
-                (16, 1),
-                (21, 1),
-                (22, 2),
-                (23, 1),
-                (24, 5),
+                (10, 1),
+                (11, 2),
+                (21, 2),
+                (25, 1),
                 (27, 1),
-                (32, 1),
-                (33, 1),
+                (28, 1),
+                (29, 1),
                 (34, 2),
-                (35, 2),
-                (39, 1),
-                (42, 1),
+                (40, 2),
             ],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,3..4+F_5",
-            cost: 28,
-            preds: &[(18, 1), (30, 1), (36, 7), (38, 1), (41, 1)],
+            name: "adot_3^7,10,4^1..3,5,9",
+            cost: 40,
+            preds: &[
+                (6, 1),
+                (9, 1),
+                (11, 2),
+                (21, 3),
+                (22, 2),
+                (24, 1),
+                (28, 1),
+                (29, 1),
+                (30, 3),
+                (31, 2),
+                (34, 2),
+                (41, 2),
+                (42, 3),
+                (43, 1),
+            ],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..5",
-            cost: 26,
-            preds: &[(17, 1), (36, 7), (42, 4), (44, 3)],
+            name: "wd_5+f_5^1,7,6^7",
+            cost: 8,
+            preds: &[(17, 2), (18, 1), (23, 1), (28, 1), (33, 2), (39, 1)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^6..10+F_5",
-            cost: 36,
-            preds: &[
-                (17, 1),
-                (18, 1),
-                (31, 1),
-                (32, 1),
-                (36, 9),
-                (37, 1),
-                (38, 1),
-                (40, 1),
-                (41, 1),
-            ],
+            name: "ebar_5+f_5^1,8+adot_5^8",
+            cost: 8,
+            preds: &[(11, 1), (18, 2), (23, 1), (33, 1), (39, 1)],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^7..8,10,5^9",
-            cost: 17,
-            preds: &[
-                (24, 2),
-                (31, 1),
-                (32, 1),
-                (35, 1),
-                (36, 2),
-                (38, 1),
-                (39, 3),
-                (46, 1),
-            ],
+            name: "f_5^1..2,5+F_5",
+            cost: 21,
+            preds: &[(18, 1), (19, 4), (35, 2), (38, 1), (40, 1), (45, 1), (46, 1)],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6+f_6^1,4..7,9+F_6+…",
-            cost: 21,
-            preds: &[(17, 3), (25, 2), (26, 1), (30, 2)],
+            name: "adot_5^1..6",
+            cost: 36,
+            preds: &[(11, 1), (19, 4), (35, 6), (36, 2), (38, 1), (46, 1), (47, 3)],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_6+f_6^1,3,5..6+F_6+…",
-            cost: 19,
-            preds: &[(30, 3), (48, 2)],
+            name: "adot_5^7..9+F_5",
+            cost: 24,
+            preds: &[
+                (11, 1),
+                (19, 4),
+                (28, 1),
+                (35, 1),
+                (36, 1),
+                (38, 1),
+                (40, 1),
+                (45, 1),
+                (46, 3),
+            ],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6+f_6^1..2,4,6+F_6",
-            cost: 18,
-            preds: &[(17, 1), (18, 1), (25, 2), (30, 1), (37, 1), (48, 2)],
+            name: "wd_6+f_6^1..2,4..6+F_6",
+            cost: 33,
+            preds: &[(18, 2), (19, 1), (26, 2), (27, 2), (37, 4)],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..2,4..5,8+F_6+…",
-            cost: 18,
-            preds: &[(17, 1), (30, 2), (37, 1), (48, 5)],
+            name: "w_5+F_5..6+…",
+            cost: 21,
+            preds: &[
+                (17, 2),
+                (19, 1),
+                (21, 1),
+                (23, 1),
+                (35, 2),
+                (37, 2),
+                (40, 1),
+                (45, 2),
+                (50, 2),
+            ],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6+…",
-            cost: 34,
-            preds: &[
-                (25, 2),
-                (28, 1),
-                (29, 2),
-                (31, 2),
-                (32, 1),
-                (36, 3),
-                (37, 1),
-                (40, 2),
-                (48, 2),
-                (49, 1),
-                (50, 2),
-                (51, 2),
-            ],
+            name: "wd_6+f_6^7..8",
+            cost: 9,
+            preds: &[(26, 2), (33, 3), (39, 3)],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^5,8+F_6+…",
+            name: "ebar_6+adot_6^1..3,6..10+…",
             cost: 34,
             preds: &[
-                (25, 2),
-                (29, 1),
-                (31, 1),
-                (32, 1),
-                (37, 1),
-                (40, 1),
-                (48, 2),
-                (49, 3),
-                (50, 2),
-                (51, 4),
+                (18, 1),
+                (26, 1),
+                (28, 3),
+                (37, 6),
+                (38, 1),
+                (39, 2),
+                (45, 1),
+                (50, 4),
+                (52, 2),
             ],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^8,10,6^1..5",
-            cost: 39,
-            preds: &[
-                (17, 1),
-                (31, 1),
-                (32, 1),
-                (36, 1),
-                (38, 1),
-                (40, 1),
-                (42, 1),
-                (46, 2),
-                (48, 2),
-                (49, 3),
-                (50, 3),
-                (51, 5),
-                (53, 1),
-            ],
+            name: "adot_6^1..6",
+            cost: 27,
+            preds: &[(18, 1), (37, 2), (38, 3), (50, 5), (53, 6)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^6..10+…",
-            cost: 47,
-            preds: &[
-                (17, 1),
-                (31, 1),
-                (32, 2),
-                (37, 1),
-                (40, 1),
-                (48, 3),
-                (49, 2),
-                (50, 2),
-                (51, 3),
-                (52, 3),
-                (53, 2),
-            ],
+            name: "F_5..6+tau_6+…",
+            cost: 25,
+            preds: &[(18, 2), (26, 1), (37, 1), (38, 4), (46, 1), (50, 2), (52, 2)],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_6+tau_6",
-            cost: 4,
-            preds: &[(25, 1), (52, 1), (53, 2)],
+            name: "adot_5^7..10,6^7..10+…",
+            cost: 47,
+            preds: &[
+                (23, 1),
+                (28, 2),
+                (35, 6),
+                (38, 1),
+                (40, 1),
+                (45, 2),
+                (46, 1),
+                (49, 4),
+                (50, 3),
+                (51, 2),
+                (53, 5),
+                (55, 1),
+            ],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_4..6+F_4..5",
-            cost: 20,
-            preds: &[
-                (10, 2),
-                (17, 1),
-                (24, 1),
-                (25, 2),
-                (31, 1),
-                (33, 2),
-                (38, 1),
-                (42, 2),
-                (52, 1),
-                (53, 2),
-                (56, 1),
-            ],
+            name: "F_6+tau_6",
+            cost: 26,
+            preds: &[(26, 2), (37, 2), (38, 2), (45, 1), (50, 3), (52, 2)],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4",
-            cost: 10,
-            preds: &[(24, 1), (33, 1), (35, 3), (38, 1)],
+            name: "tau_4..6+F_4..5",
+            cost: 17,
+            preds: &[
+                (8, 2),
+                (17, 2),
+                (26, 2),
+                (34, 1),
+                (40, 1),
+                (43, 1),
+                (47, 1),
+                (51, 1),
+                (55, 4),
+            ],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^10+F_3..5+tau_3..5",
-            cost: 20,
+            name: "F_4..5+tau_4..5",
+            cost: 17,
             preds: &[
-                (6, 2),
-                (10, 1),
-                (12, 1),
-                (14, 2),
-                (23, 1),
-                (27, 1),
-                (33, 2),
-                (35, 1),
-                (44, 1),
-                (52, 1),
-                (56, 1),
-                (58, 1),
+                (8, 2),
+                (11, 1),
+                (17, 2),
+                (42, 1),
+                (43, 1),
+                (47, 1),
+                (49, 1),
+                (51, 1),
+                (55, 1),
+                (57, 2),
             ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..6+tau_4..6",
-            cost: 19,
+            name: "tau_3..5+F_3..4",
+            cost: 16,
             preds: &[
-                (10, 1),
-                (14, 2),
-                (17, 1),
-                (25, 2),
-                (44, 1),
-                (46, 1),
-                (52, 2),
-                (53, 3),
-                (58, 1),
+                (5, 2),
+                (8, 2),
+                (17, 2),
+                (29, 1),
+                (30, 2),
+                (42, 1),
+                (51, 1),
+                (58, 3),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..4+tau_3..4",
-            cost: 17,
+            name: "adot_2^6+tau_2..4+F_2..3",
+            cost: 23,
             preds: &[
-                (6, 2),
+                (1, 2),
                 (7, 1),
-                (10, 1),
-                (27, 1),
-                (34, 1),
-                (39, 1),
-                (57, 2),
-                (59, 1),
-                (60, 2),
+                (8, 2),
+                (14, 2),
+                (16, 2),
+                (30, 1),
+                (59, 2),
+                (60, 4),
             ],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3.2",
+            name: "F_3..4+tau_3..4",
             cost: 17,
-            preds: &[
-                (3, 1),
-                (6, 2),
-                (9, 1),
-                (10, 1),
-                (19, 2),
-                (23, 1),
-                (27, 2),
-                (57, 2),
-                (59, 3),
-            ],
+            preds: &[(5, 2), (6, 1), (30, 1), (31, 2), (43, 1), (58, 2), (59, 2)],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3.1",
-            cost: 23,
+            name: "F_2..3+tau_2..3",
+            cost: 17,
             preds: &[
-                (1, 2),
-                (10, 2),
-                (19, 2),
-                (20, 1),
-                (21, 1),
-                (34, 1),
-                (57, 2),
-                (59, 1),
-                (60, 1),
-                (62, 2),
+                (2, 1),
+                (5, 2),
+                (13, 1),
+                (14, 1),
+                (15, 1),
+                (22, 2),
+                (24, 1),
+                (31, 1),
+                (58, 1),
             ],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -4150,7 +4133,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "tau_1..3+F_1..2",
             cost: 23,
-            preds: &[(0, 2), (3, 2), (19, 1), (20, 1), (59, 2), (61, 2), (62, 5)],
+            preds: &[(0, 2), (2, 2), (14, 1), (16, 1), (60, 4), (62, 2), (63, 3)],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -532,7 +532,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 7 `cols_2`: 182 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_2`: 179 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -685,11 +685,11 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_6 = L::load(cpu, load(&a[213]));
     let a2_5 = L::load(cpu, load(&a[212]));
     let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_1 = L::load(cpu, load(&a[208]));
     let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_3 = L::load(cpu, load(&a[210]));
     let a2_8 = L::load(cpu, load(&a[215]));
-    let n2665 = a2_8
+    let n2702 = a2_8
         .madd(
             f2_8_2,
             a2_7
@@ -704,15 +704,15 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a2_4 * f2_4_2_unscaled,
-                                            a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
+                                            (-f2_2_2).madd(a2_1 - a2_2, a2_3 * f2_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[560], n2665.store());
+    store(&a[560], n2702.store());
     let a2_9 = L::load(cpu, load(&a[216]));
-    let n2682 = (-a2_9)
+    let n2719 = (-a2_9)
         .madd(
             f2_7_2,
             (-a2_8)
@@ -725,16 +725,13 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f2_5_0,
                                     a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
-                                        ),
+                                        .madd(f2_4_0, (-f2_3_0).madd(a2_2 - a2_3, a2_1 * f2_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[561], n2682.store());
-    let n2683 = (-a2_9)
+    store(&a[561], n2719.store());
+    let n2720 = (-a2_9)
         .madd(
             f2_8_2,
             a2_7
@@ -746,18 +743,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a2_5 * f2_5_1_unscaled,
-                                    a2_4
-                                        .madd(
-                                            f2_4_1,
-                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                        ),
+                                    a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[562], n2683.store());
+    store(&a[562], n2720.store());
     let a2_10 = L::load(cpu, load(&a[217]));
-    let n2694 = a2_10
+    let n2731 = a2_10
         .madd(
             f2_7_2,
             (-a2_9)
@@ -766,16 +759,16 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0),
                 ),
         );
-    store(&a[563], n2694.store());
-    let n2695 = (-a2_10)
+    store(&a[563], n2731.store());
+    let n2732 = (-a2_10)
         .madd(
             f2_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
         );
-    store(&a[564], n2695.store());
+    store(&a[564], n2732.store());
 }
-/// Task 8 `cols_3`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_3`: 203 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -958,7 +951,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_2 = L::load(cpu, load(&a[225]));
     let a3_1 = L::load(cpu, load(&a[224]));
     let a3_8 = L::load(cpu, load(&a[231]));
-    let n2537 = a3_8
+    let n2566 = a3_8
         .madd(
             f3_8_2,
             a3_7
@@ -973,15 +966,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a3_4 * f3_4_2_unscaled,
-                                            a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
+                                            a3_3.madd(f3_3_2, f3_1_2 * (a3_1 - a3_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[576], n2537.store());
+    store(&a[576], n2566.store());
     let a3_9 = L::load(cpu, load(&a[232]));
-    let n2551 = (-a3_9)
+    let n2580 = (-a3_9)
         .madd(
             f3_7_2,
             (-a3_8)
@@ -994,16 +987,13 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f3_5_0,
                                     (-a3_4)
-                                        .madd(
-                                            f3_7_5,
-                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                        ),
+                                        .madd(f3_7_5, f3_2_0.madd(a3_2 - a3_3, a3_1 * f3_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[577], n2551.store());
-    let n2552 = (-a3_9)
+    store(&a[577], n2580.store());
+    let n2581 = (-a3_9)
         .madd(
             f3_8_2,
             a3_7
@@ -1015,18 +1005,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a3_5 * f3_5_1_unscaled,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
+                                    a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[578], n2552.store());
+    store(&a[578], n2581.store());
     let a3_10 = L::load(cpu, load(&a[233]));
-    let n2561 = (-a3_10)
+    let n2590 = (-a3_10)
         .madd(
             f3_8_2,
             a3_9
@@ -1035,8 +1021,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
                 ),
         );
-    store(&a[579], n2561.store());
-    let n2562 = a3_10
+    store(&a[579], n2590.store());
+    let n2591 = a3_10
         .madd(
             f3_7_2,
             (-a3_9)
@@ -1045,15 +1031,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
                 ),
         );
-    store(&a[580], n2562.store());
-    let n2563 = (-a3_10)
+    store(&a[580], n2591.store());
+    let n2592 = (-a3_10)
         .madd(
             f3_7_1,
             L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5)),
         );
-    store(&a[581], n2563.store());
+    store(&a[581], n2592.store());
 }
-/// Task 9 `cols_4`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_4`: 203 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1232,11 +1218,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_6 = L::load(cpu, load(&a[245]));
     let a4_5 = L::load(cpu, load(&a[244]));
     let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_1 = L::load(cpu, load(&a[240]));
     let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_3 = L::load(cpu, load(&a[242]));
     let a4_8 = L::load(cpu, load(&a[247]));
-    let n2418 = a4_8
+    let n2440 = a4_8
         .madd(
             f4_8_2,
             a4_7
@@ -1251,15 +1237,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a4_4 * f4_4_2_unscaled,
-                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[592], n2418.store());
+    store(&a[592], n2440.store());
     let a4_9 = L::load(cpu, load(&a[248]));
-    let n2434 = (-a4_9)
+    let n2456 = (-a4_9)
         .madd(
             f4_7_2,
             (-a4_8)
@@ -1272,16 +1258,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f4_5_0,
                                     a4_4
-                                        .madd(
-                                            f4_4_0,
-                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                        ),
+                                        .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[593], n2434.store());
-    let n2435 = (-a4_9)
+    store(&a[593], n2456.store());
+    let n2457 = (-a4_9)
         .madd(
             f4_8_2,
             a4_7
@@ -1293,18 +1276,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a4_5 * f4_5_1_unscaled,
-                                    a4_4
-                                        .madd(
-                                            f4_4_1,
-                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                        ),
+                                    a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[594], n2435.store());
+    store(&a[594], n2457.store());
     let a4_10 = L::load(cpu, load(&a[249]));
-    let n2445 = (-a4_10)
+    let n2467 = (-a4_10)
         .madd(
             f4_8_2,
             a4_9
@@ -1313,8 +1292,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[595], n2445.store());
-    let n2446 = a4_10
+    store(&a[595], n2467.store());
+    let n2468 = a4_10
         .madd(
             f4_7_2,
             (-a4_9)
@@ -1323,16 +1302,16 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[596], n2446.store());
-    let n2447 = (-a4_10)
+    store(&a[596], n2468.store());
+    let n2469 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[597], n2447.store());
+    store(&a[597], n2469.store());
 }
-/// Task 10 `cols_5`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_5`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1515,7 +1494,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_2 = L::load(cpu, load(&a[257]));
     let a5_1 = L::load(cpu, load(&a[256]));
     let a5_8 = L::load(cpu, load(&a[263]));
-    let n2309 = a5_8
+    let n2323 = a5_8
         .madd(
             f5_8_2,
             a5_7
@@ -1530,15 +1509,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a5_4 * f5_4_2_unscaled,
-                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                            a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[608], n2309.store());
+    store(&a[608], n2323.store());
     let a5_9 = L::load(cpu, load(&a[264]));
-    let n2323 = (-a5_9)
+    let n2337 = (-a5_9)
         .madd(
             f5_7_2,
             (-a5_8)
@@ -1551,16 +1530,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f5_5_0,
                                     (-a5_4)
-                                        .madd(
-                                            f5_7_5,
-                                            (-a5_3).madd(f5_2_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                        ),
+                                        .madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[609], n2323.store());
-    let n2324 = (-a5_9)
+    store(&a[609], n2337.store());
+    let n2338 = (-a5_9)
         .madd(
             f5_8_2,
             a5_7
@@ -1572,18 +1548,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a5_5 * f5_5_1_unscaled,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                        ),
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[610], n2324.store());
+    store(&a[610], n2338.store());
     let a5_10 = L::load(cpu, load(&a[265]));
-    let n2333 = (-a5_10)
+    let n2347 = (-a5_10)
         .madd(
             f5_8_2,
             a5_9
@@ -1592,8 +1564,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    store(&a[611], n2333.store());
-    let n2334 = a5_10
+    store(&a[611], n2347.store());
+    let n2348 = a5_10
         .madd(
             f5_7_2,
             (-a5_9)
@@ -1602,15 +1574,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[612], n2334.store());
-    let n2335 = (-a5_10)
+    store(&a[612], n2348.store());
+    let n2349 = (-a5_10)
         .madd(
             f5_7_1,
             L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
         );
-    store(&a[613], n2335.store());
+    store(&a[613], n2349.store());
 }
-/// Task 11 `cols_6`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_6`: 205 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1808,7 +1780,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_2).madd(f6_1_2, a6_1 * f6_1_2)),
+                                            a6_3.madd(f6_3_2, f6_1_2 * (a6_1 - a6_2)),
                                         ),
                                 ),
                         ),
@@ -1829,10 +1801,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f6_5_0,
                                     (-a6_4)
-                                        .madd(
-                                            f6_7_5,
-                                            (-a6_3).madd(f6_2_0, a6_2.madd(f6_2_0, a6_1 * f6_1_0)),
-                                        ),
+                                        .madd(f6_7_5, f6_2_0.madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                 ),
                         ),
                 ),
@@ -1850,11 +1819,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a6_5 * f6_5_1_unscaled,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                        ),
+                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                 ),
                         ),
                 ),
@@ -1887,6 +1852,10 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             L::c(cpu, 2.0).madd(a6_9 * f6_9_5_unscaled, a6_8.madd(f6_4_1, a6_7 * f6_7_5)),
         );
     store(&a[629], F6_5.store());
+    let s6 = L::load(cpu, load(&a[528]));
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[368], tau6.store());
 }
 /// Task 12 `down_5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -1907,34 +1876,34 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let X6_01 = L::load(cpu, load(&a[518]));
     let F6_0 = L::load(cpu, load(&a[625]));
     let X6_00 = L::load(cpu, load(&a[519]));
-    let n2323 = L::load(cpu, load(&a[609]));
-    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2323;
+    let n2337 = L::load(cpu, load(&a[609]));
+    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2337;
     store(&a[640], F5_0.store());
-    let n2324 = L::load(cpu, load(&a[610]));
-    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2324;
+    let n2338 = L::load(cpu, load(&a[610]));
+    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2338;
     store(&a[641], F5_1.store());
     let F6_2 = L::load(cpu, load(&a[624]));
-    let n2309 = L::load(cpu, load(&a[608]));
-    let F5_2 = F6_2 + n2309;
+    let n2323 = L::load(cpu, load(&a[608]));
+    let F5_2 = F6_2 + n2323;
     store(&a[642], F5_2.store());
     let F6_4 = L::load(cpu, load(&a[628]));
     let F6_3 = L::load(cpu, load(&a[627]));
-    let n2333 = L::load(cpu, load(&a[611]));
-    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2333;
+    let n2347 = L::load(cpu, load(&a[611]));
+    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2347;
     store(&a[643], F5_3.store());
-    let n2334 = L::load(cpu, load(&a[612]));
-    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2334;
+    let n2348 = L::load(cpu, load(&a[612]));
+    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2348;
     store(&a[644], F5_4.store());
     let F6_5 = L::load(cpu, load(&a[629]));
-    let n2335 = L::load(cpu, load(&a[613]));
-    let F5_5 = F6_5 + n2335;
+    let n2349 = L::load(cpu, load(&a[613]));
+    let F5_5 = F6_5 + n2349;
     store(&a[645], F5_5.store());
     let s5 = L::load(cpu, load(&a[496]));
     let kd5 = L::load(cpu, load(&a[161]));
     let tau5 = -(kd5.madd(s5, F5_1));
     store(&a[352], tau5.store());
 }
-/// Task 13 `down_6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `down_4`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1949,13 +1918,38 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_2 = L::load(cpu, load(&a[624]));
-    let s6 = L::load(cpu, load(&a[528]));
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
+    let F5_2 = L::load(cpu, load(&a[642]));
+    let X5_01 = L::load(cpu, load(&a[485]));
+    let F5_0 = L::load(cpu, load(&a[640]));
+    let X5_00 = L::load(cpu, load(&a[486]));
+    let n2456 = L::load(cpu, load(&a[593]));
+    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2456;
+    store(&a[656], F4_0.store());
+    let n2457 = L::load(cpu, load(&a[594]));
+    let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0) + n2457;
+    store(&a[657], F4_1.store());
+    let n2440 = L::load(cpu, load(&a[592]));
+    let F5_1 = L::load(cpu, load(&a[641]));
+    let F4_2 = n2440 - F5_1;
+    store(&a[658], F4_2.store());
+    let F5_5 = L::load(cpu, load(&a[645]));
+    let F5_3 = L::load(cpu, load(&a[643]));
+    let n2467 = L::load(cpu, load(&a[595]));
+    let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + n2467;
+    store(&a[659], F4_3.store());
+    let n2468 = L::load(cpu, load(&a[596]));
+    let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + n2468;
+    store(&a[660], F4_4.store());
+    let n2469 = L::load(cpu, load(&a[597]));
+    let F5_4 = L::load(cpu, load(&a[644]));
+    let F4_5 = n2469 - F5_4;
+    store(&a[661], F4_5.store());
+    let s4 = L::load(cpu, load(&a[464]));
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = (-kd4).madd(s4, F4_1);
+    store(&a[336], tau4.store());
 }
-/// Task 14 `down_4`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `down_3`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1970,38 +1964,51 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F5_2 = L::load(cpu, load(&a[642]));
-    let X5_01 = L::load(cpu, load(&a[485]));
-    let F5_0 = L::load(cpu, load(&a[640]));
-    let X5_00 = L::load(cpu, load(&a[486]));
-    let n2434 = L::load(cpu, load(&a[593]));
-    let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2434;
-    store(&a[656], F4_0.store());
-    let n2435 = L::load(cpu, load(&a[594]));
-    let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0) + n2435;
-    store(&a[657], F4_1.store());
-    let n2418 = L::load(cpu, load(&a[592]));
-    let F5_1 = L::load(cpu, load(&a[641]));
-    let F4_2 = n2418 - F5_1;
-    store(&a[658], F4_2.store());
-    let F5_5 = L::load(cpu, load(&a[645]));
-    let F5_3 = L::load(cpu, load(&a[643]));
-    let n2445 = L::load(cpu, load(&a[595]));
-    let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + n2445;
-    store(&a[659], F4_3.store());
-    let n2446 = L::load(cpu, load(&a[596]));
-    let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + n2446;
-    store(&a[660], F4_4.store());
-    let n2447 = L::load(cpu, load(&a[597]));
-    let F5_4 = L::load(cpu, load(&a[644]));
-    let F4_5 = n2447 - F5_4;
-    store(&a[661], F4_5.store());
-    let s4 = L::load(cpu, load(&a[464]));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
+    let X4_01 = L::load(cpu, load(&a[459]));
+    let F4_3 = L::load(cpu, load(&a[659]));
+    let tau4_t1 = X4_01 * F4_3;
+    let X4_00 = L::load(cpu, load(&a[460]));
+    let F4_5 = L::load(cpu, load(&a[661]));
+    let tau4_t2 = X4_00 * F4_5;
+    let tau4_t3 = X4_00 * F4_3;
+    let tau4_t4 = X4_01 * F4_5;
+    let F4_2 = L::load(cpu, load(&a[658]));
+    let F4_0 = L::load(cpu, load(&a[656]));
+    let n2580 = L::load(cpu, load(&a[577]));
+    let F3_0 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t2,
+            (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
+        ) + n2580;
+    store(&a[672], F3_0.store());
+    let n2581 = L::load(cpu, load(&a[578]));
+    let F3_1 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t4,
+            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
+        ) + n2581;
+    let F4_1 = L::load(cpu, load(&a[657]));
+    let n2566 = L::load(cpu, load(&a[576]));
+    let F3_2 = F4_1 + n2566;
+    store(&a[673], F3_2.store());
+    let n2590 = L::load(cpu, load(&a[579]));
+    let F3_3 = tau4_t3 + tau4_t4 + n2590;
+    store(&a[674], F3_3.store());
+    let n2591 = L::load(cpu, load(&a[580]));
+    let F3_4 = tau4_t1 - tau4_t2 + n2591;
+    store(&a[675], F3_4.store());
+    let F4_4 = L::load(cpu, load(&a[660]));
+    let n2592 = L::load(cpu, load(&a[581]));
+    let F3_5 = F4_4 + n2592;
+    store(&a[676], F3_5.store());
+    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
+    store(&a[677], tau3_t3.store());
+    let s3 = L::load(cpu, load(&a[432]));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, tau3_t3);
+    store(&a[320], tau3.store());
 }
-/// Task 15 `down_3`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `down_2`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2016,51 +2023,52 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_01 = L::load(cpu, load(&a[459]));
-    let F4_3 = L::load(cpu, load(&a[659]));
-    let tau4_t1 = X4_01 * F4_3;
-    let X4_00 = L::load(cpu, load(&a[460]));
-    let F4_5 = L::load(cpu, load(&a[661]));
-    let tau4_t2 = X4_00 * F4_5;
-    let tau4_t3 = X4_00 * F4_3;
-    let tau4_t4 = X4_01 * F4_5;
-    let F4_2 = L::load(cpu, load(&a[658]));
-    let F4_0 = L::load(cpu, load(&a[656]));
-    let n2551 = L::load(cpu, load(&a[577]));
-    let F3_0 = L::c(cpu, 0.4318)
+    let X3_01 = L::load(cpu, load(&a[416]));
+    let F3_3 = L::load(cpu, load(&a[674]));
+    let tau3_t1 = X3_01 * F3_3;
+    let X3_00 = L::load(cpu, load(&a[417]));
+    let F3_5 = L::load(cpu, load(&a[676]));
+    let tau3_t2 = X3_00 * F3_5;
+    let F3_4 = L::load(cpu, load(&a[675]));
+    let F3_2 = L::load(cpu, load(&a[673]));
+    let F3_0 = L::load(cpu, load(&a[672]));
+    let n2719 = L::load(cpu, load(&a[561]));
+    let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
-            tau4_t2,
-            (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-        ) + n2551;
-    store(&a[672], F3_0.store());
-    let n2552 = L::load(cpu, load(&a[578]));
-    let F3_1 = L::c(cpu, 0.4318)
+            tau3_t2,
+            (-L::c(cpu, 0.0203))
+                .madd(
+                    X3_01 * F3_4,
+                    (-L::c(cpu, 0.15005))
+                        .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
+                ),
+        ) + n2719;
+    store(&a[688], F2_0.store());
+    let n2720 = L::load(cpu, load(&a[562]));
+    let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
-            tau4_t4,
-            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-        ) + n2552;
-    let F4_1 = L::load(cpu, load(&a[657]));
-    let n2537 = L::load(cpu, load(&a[576]));
-    let F3_2 = F4_1 + n2537;
-    store(&a[673], F3_2.store());
-    let n2561 = L::load(cpu, load(&a[579]));
-    let F3_3 = tau4_t3 + tau4_t4 + n2561;
-    store(&a[674], F3_3.store());
-    let n2562 = L::load(cpu, load(&a[580]));
-    let F3_4 = tau4_t1 - tau4_t2 + n2562;
-    store(&a[675], F3_4.store());
-    let F4_4 = L::load(cpu, load(&a[660]));
-    let n2563 = L::load(cpu, load(&a[581]));
-    let F3_5 = F4_4 + n2563;
-    store(&a[676], F3_5.store());
-    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    store(&a[677], tau3_t3.store());
-    let s3 = L::load(cpu, load(&a[432]));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[320], tau3.store());
+            X3_01 * F3_5,
+            L::c(cpu, 0.0203)
+                .madd(
+                    X3_00 * F3_4,
+                    L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
+                ),
+        ) + n2720;
+    store(&a[689], F2_1.store());
+    let tau3_t3 = L::load(cpu, load(&a[677]));
+    let n2702 = L::load(cpu, load(&a[560]));
+    let F2_2 = tau3_t3 + n2702;
+    let n2731 = L::load(cpu, load(&a[563]));
+    let F2_4 = tau3_t1 + tau3_t2 + n2731;
+    let n2732 = L::load(cpu, load(&a[564]));
+    let F2_5 = n2732 - F3_4;
+    store(&a[690], F2_5.store());
+    let s2 = L::load(cpu, load(&a[402]));
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
+    store(&a[304], tau2.store());
 }
-/// Task 16 `down_2`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `down_1`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2075,66 +2083,6 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_01 = L::load(cpu, load(&a[416]));
-    let F3_3 = L::load(cpu, load(&a[674]));
-    let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[417]));
-    let F3_5 = L::load(cpu, load(&a[676]));
-    let tau3_t2 = X3_00 * F3_5;
-    let F3_4 = L::load(cpu, load(&a[675]));
-    let F3_2 = L::load(cpu, load(&a[673]));
-    let F3_0 = L::load(cpu, load(&a[672]));
-    let n2682 = L::load(cpu, load(&a[561]));
-    let F2_0 = (-L::c(cpu, 0.15005))
-        .madd(
-            tau3_t2,
-            (-L::c(cpu, 0.0203))
-                .madd(
-                    X3_01 * F3_4,
-                    (-L::c(cpu, 0.15005))
-                        .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
-                ),
-        ) + n2682;
-    store(&a[688], F2_0.store());
-    let n2683 = L::load(cpu, load(&a[562]));
-    let F2_1 = (-L::c(cpu, 0.15005))
-        .madd(
-            X3_01 * F3_5,
-            L::c(cpu, 0.0203)
-                .madd(
-                    X3_00 * F3_4,
-                    L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
-                ),
-        ) + n2683;
-    store(&a[689], F2_1.store());
-    let tau3_t3 = L::load(cpu, load(&a[677]));
-    let n2665 = L::load(cpu, load(&a[560]));
-    let F2_2 = tau3_t3 + n2665;
-    let n2694 = L::load(cpu, load(&a[563]));
-    let F2_4 = tau3_t1 + tau3_t2 + n2694;
-    let n2695 = L::load(cpu, load(&a[564]));
-    let F2_5 = n2695 - F3_4;
-    store(&a[690], F2_5.store());
-    let s2 = L::load(cpu, load(&a[402]));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[304], tau2.store());
-}
-/// Task 17 `down_1`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_17_fma(a) };
-    }
-    task_17_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_17_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let F2_5 = L::load(cpu, load(&a[690]));
     let X2_00 = L::load(cpu, load(&a[388]));
     let F2_1 = L::load(cpu, load(&a[689]));
@@ -2157,8 +2105,8 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "puma560",
     preset: "links",
-    grain_tasks: 18,
-    op_critical_path: 90,
+    grain_tasks: 17,
+    op_critical_path: 88,
     dof: 6,
     arena_len: ARENA_LEN,
     io: &[
@@ -2281,28 +2229,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_2",
-            cost: 182,
+            cost: 179,
             preds: &[(1, 16)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 206,
+            cost: 203,
             preds: &[(2, 21)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 206,
+            cost: 203,
             preds: &[(2, 3), (3, 18)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[3],
         },
         TaskSpec {
             name: "cols_5",
-            cost: 207,
+            cost: 204,
             preds: &[(3, 2), (4, 19)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -2312,8 +2260,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 206,
-            preds: &[(4, 3), (5, 18)],
+            cost: 205,
+            preds: &[(4, 3), (5, 19)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -2328,38 +2276,31 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[],
         },
         TaskSpec {
-            name: "down_6",
-            cost: 2,
-            preds: &[(5, 1), (11, 1)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
             name: "down_4",
             cost: 20,
             preds: &[(3, 3), (9, 6), (12, 6)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_3",
             cost: 30,
-            preds: &[(2, 3), (8, 6), (14, 6)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 3), (8, 6), (13, 6)],
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_2",
             cost: 34,
-            preds: &[(1, 3), (7, 5), (15, 6)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 3), (7, 5), (14, 6)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_1",
             cost: 10,
-            preds: &[(0, 4), (6, 0), (16, 3)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 4), (6, 0), (15, 3)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],

@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 162;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 66;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [756, 566, 12, 8];
+pub const OPS: [u64; 4] = [741, 566, 12, 8];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [15786, 14268, 660, 10];
 /// One cycle of the Slotine–Li adaptive law specialised to `stanford`: reads the flat input (layout `arcgen_controller::law::Layout { n: 6 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -876,9 +876,9 @@ fn law<
     let a6_6 = L::load(cpu, est[55]);
     let a6_5 = L::load(cpu, est[54]);
     let a6_4 = L::load(cpu, est[53]);
-    let a6_3 = L::load(cpu, est[52]);
-    let a6_1 = L::load(cpu, est[50]);
     let a6_2 = L::load(cpu, est[51]);
+    let a6_1 = L::load(cpu, est[50]);
+    let a6_3 = L::load(cpu, est[52]);
     let a6_8 = L::load(cpu, est[57]);
     let F6_2 = a6_8
         .madd(
@@ -895,7 +895,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                            (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
                                         ),
                                 ),
                         ),
@@ -915,10 +915,7 @@ fn law<
                                 .madd(
                                     f6_5_0,
                                     a6_4
-                                        .madd(
-                                            f6_4_0,
-                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                        ),
+                                        .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                 ),
                         ),
                 ),
@@ -935,11 +932,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a6_5 * f6_5_1_unscaled,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                        ),
+                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                 ),
                         ),
                 ),
@@ -996,10 +989,7 @@ fn law<
                                     .madd(
                                         f5_5_0,
                                         a5_4
-                                            .madd(
-                                                f5_4_0,
-                                                a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                            ),
+                                            .madd(f5_4_0, (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                     ),
                             ),
                     ),
@@ -1018,11 +1008,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a5_5 * f5_5_1_unscaled,
-                                        a5_4
-                                            .madd(
-                                                f5_4_1,
-                                                (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                            ),
+                                        a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                     ),
                             ),
                     ),
@@ -1043,7 +1029,7 @@ fn law<
                                         (-L::c(cpu, 2.0))
                                             .madd(
                                                 a5_4 * f5_4_2_unscaled,
-                                                a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                                a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)),
                                             ),
                                     ),
                             ),
@@ -1103,11 +1089,7 @@ fn law<
                                 a4_5
                                     .madd(
                                         f4_5_0,
-                                        a4_4
-                                            .madd(
-                                                f4_4_0,
-                                                (-a4_3).madd(f4_2_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)),
-                                            ),
+                                        a4_4.madd(f4_4_0, f4_2_0.madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                     ),
                             ),
                     ),
@@ -1126,11 +1108,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a4_5 * f4_5_1_unscaled,
-                                        a4_4
-                                            .madd(
-                                                f4_4_1,
-                                                (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                            ),
+                                        a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                     ),
                             ),
                     ),
@@ -1151,7 +1129,7 @@ fn law<
                                         L::c(cpu, 2.0)
                                             .madd(
                                                 a4_4 * f4_4_2_unscaled,
-                                                a4_3.madd(f4_3_2, (-a4_2).madd(f4_1_2, a4_1 * f4_1_2)),
+                                                a4_3.madd(f4_3_2, f4_1_2 * (a4_1 - a4_2)),
                                             ),
                                     ),
                             ),
@@ -1194,10 +1172,10 @@ fn law<
     let a3_8 = L::load(cpu, est[27]);
     let a3_6 = L::load(cpu, est[25]);
     let a3_5 = L::load(cpu, est[24]);
-    let a3_4 = L::load(cpu, est[23]);
+    let a3_3 = L::load(cpu, est[22]);
     let a3_2 = L::load(cpu, est[21]);
     let a3_1 = L::load(cpu, est[20]);
-    let a3_3 = L::load(cpu, est[22]);
+    let a3_4 = L::load(cpu, est[23]);
     let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
         + ((-a3_9)
             .madd(
@@ -1212,10 +1190,7 @@ fn law<
                                     .madd(
                                         f2_6_1,
                                         a3_4
-                                            .madd(
-                                                f2_4_1,
-                                                a3_3.madd(f2_1_1, -(a3_2.madd(f2_1_1, a3_1 * f2_2_1))),
-                                            ),
+                                            .madd(f2_4_1, -(f2_1_1.madd(a3_2 - a3_3, a3_1 * f2_2_1))),
                                     ),
                             ),
                     ),
@@ -1235,10 +1210,7 @@ fn law<
                                     .madd(
                                         a3_5 * f3_5_1_unscaled,
                                         (-a3_4)
-                                            .madd(
-                                                f2_4_0,
-                                                (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                            ),
+                                            .madd(f2_4_0, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                     ),
                             ),
                     ),
@@ -1258,7 +1230,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a3_4 * f3_4_2_unscaled,
-                                            a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
+                                            a3_3.madd(f3_3_2, f3_1_2 * (a3_1 - a3_2)),
                                         ),
                                 ),
                         ),
@@ -1319,10 +1291,7 @@ fn law<
                                     .madd(
                                         f2_5_0,
                                         a2_4
-                                            .madd(
-                                                f2_4_0,
-                                                a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
-                                            ),
+                                            .madd(f2_4_0, (-f2_3_0).madd(a2_2 - a2_3, a2_1 * f2_1_0)),
                                     ),
                             ),
                     ),
@@ -1341,11 +1310,7 @@ fn law<
                                 L::c(cpu, 2.0)
                                     .madd(
                                         a2_5 * f2_5_1_unscaled,
-                                        a2_4
-                                            .madd(
-                                                f2_4_1,
-                                                (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                            ),
+                                        a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                                     ),
                             ),
                     ),
@@ -1366,7 +1331,7 @@ fn law<
                                         (-L::c(cpu, 2.0))
                                             .madd(
                                                 a2_4 * f2_4_2_unscaled,
-                                                a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                                a2_3.madd(f2_3_2, f2_1_2 * (a2_1 - a2_2)),
                                             ),
                                     ),
                             ),

@@ -6,7 +6,7 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1328;
+pub const ARENA_LEN: usize = 1344;
 /// Task 0 `qdr_1+qddr_1+s_1+adot_1^2`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
@@ -50,7 +50,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `qdr_2+X_4+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_2+s_2+wd_2+f_3^1,4+…`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -72,23 +72,21 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
     store(&a[400], qdr2.store());
     let qd2 = L::load(cpu, load(&a[17]));
+    let s2 = qd2 - qdr2;
+    store(&a[401], s2.store());
+    let qd1 = L::load(cpu, load(&a[1]));
+    let wd2_t1 = qd1 * qdr2;
+    store(&a[402], wd2_t1.store());
     let v3_0 = -qd2;
+    let q3 = L::load(cpu, load(&a[32]));
+    let n568 = q3 * qdr2;
+    store(&a[403], n568.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[401], f3_1_t1.store());
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let X4_01 = sincos_q4.0;
-    store(&a[402], X4_01.store());
-    let X4_00 = sincos_q4.1;
-    store(&a[403], X4_00.store());
-    let n879 = qd2 * X4_01;
-    store(&a[404], n879.store());
-    let n892 = qdr2 * X4_00;
-    store(&a[405], n892.store());
-    let n899 = qdr2 * X4_01;
-    store(&a[406], n899.store());
+    store(&a[404], f3_1_t1.store());
+    let f3_4_t1 = qdr2 * f3_1_t1;
+    store(&a[405], f3_4_t1.store());
 }
-/// Task 2 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `qdr_3+s_3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -103,14 +101,17 @@ fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
-    let sincos_q2 = q2.sin_cos();
-    let X2_01 = sincos_q2.0;
-    store(&a[416], X2_01.store());
-    let X2_00 = sincos_q2.1;
-    store(&a[417], X2_00.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[416], qdr3.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let s3 = qd3 - qdr3;
+    store(&a[417], s3.store());
 }
-/// Task 3 `qdr_3+s_3+v_2+w_2+…`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `qdr_6+s_6`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -125,28 +126,17 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[432], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let s3 = qd3 - qdr3;
-    store(&a[433], s3.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01 = L::load(cpu, load(&a[416]));
-    let v2_t1 = qd1 * X2_01;
-    store(&a[434], v2_t1.store());
-    let v2_5 = L::c(cpu, -0.154) * v2_t1;
-    store(&a[435], v2_5.store());
-    let qdr1 = L::load(cpu, load(&a[384]));
-    let w2_0_neg = qdr1 * X2_01;
-    store(&a[436], w2_0_neg.store());
-    let ebar2_0 = v2_t1 - w2_0_neg;
-    store(&a[437], ebar2_0.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[432], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let s6 = qd6 - qdr6;
+    store(&a[433], s6.store());
 }
-/// Task 4 `qddr_3+wd_2..3`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `X_2+v_2..3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -161,36 +151,20 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    store(&a[448], qddr3.store());
+    let q2 = L::load(cpu, load(&a[16]));
+    let sincos_q2 = q2.sin_cos();
+    let X2_01 = sincos_q2.0;
+    store(&a[448], X2_01.store());
+    let X2_00 = sincos_q2.1;
+    store(&a[449], X2_00.store());
     let qd1 = L::load(cpu, load(&a[1]));
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let wd2_t1 = qd1 * qdr2;
-    let X2_00 = L::load(cpu, load(&a[417]));
-    let wd2_t2 = X2_00 * wd2_t1;
-    store(&a[449], wd2_t2.store());
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let X2_01 = L::load(cpu, load(&a[416]));
-    let wd2_t3 = qddr1 * X2_01;
-    store(&a[450], wd2_t3.store());
-    let wd2_0_neg = wd2_t2 + wd2_t3;
-    store(&a[451], wd2_0_neg.store());
-    let wd2_t4 = X2_01 * wd2_t1;
-    store(&a[452], wd2_t4.store());
-    let wd2_t5 = qddr1 * X2_00;
-    store(&a[453], wd2_t5.store());
-    let wd2_t6 = L::c(cpu, 9.81) * X2_01;
-    store(&a[454], wd2_t6.store());
-    let wd2_t7 = L::c(cpu, 9.81) * X2_00;
-    store(&a[455], wd2_t7.store());
-    let n592 = L::c(cpu, 0.13369999999999999).madd(wd2_t4, -wd2_t6);
-    store(&a[456], n592.store());
+    let v2_t1 = qd1 * X2_01;
+    store(&a[450], v2_t1.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let v3_t1 = q3 * v2_t1;
+    store(&a[451], v3_t1.store());
 }
-/// Task 5 `qdr_4+s_4+v_2,4+w_2,4+…`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `X_4+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -205,31 +179,17 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
     let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[464], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let s4 = qd4 - qdr4;
-    store(&a[465], s4.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_00 = L::load(cpu, load(&a[417]));
-    let v2_2 = qd1 * X2_00;
-    store(&a[466], v2_2.store());
-    let qdr1 = L::load(cpu, load(&a[384]));
-    let w2_2 = qdr1 * X2_00;
-    store(&a[467], w2_2.store());
+    let sincos_q4 = q4.sin_cos();
+    let X4_01 = sincos_q4.0;
+    store(&a[464], X4_01.store());
+    let X4_00 = sincos_q4.1;
+    store(&a[465], X4_00.store());
     let qd2 = L::load(cpu, load(&a[17]));
-    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[468], f2_1_t2.store());
-    let v4_t1 = qd4 + v2_2;
-    store(&a[469], v4_t1.store());
-    let w4_1_neg = qdr4 + w2_2;
-    store(&a[470], w4_1_neg.store());
+    let n872 = qd2 * X4_00;
+    store(&a[466], n872.store());
 }
-/// Task 6 `qddr_2+v_3..4+wd_4`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `qdr_5+s_5+v_4..5+f_4^1,5^1`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -244,28 +204,29 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[480], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[481], s5.store());
+    let X4_01 = L::load(cpu, load(&a[464]));
     let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[480], qddr2.store());
-    let q3 = L::load(cpu, load(&a[32]));
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let v3_t1 = q3 * v2_t1;
-    store(&a[481], v3_t1.store());
-    let v2_2 = L::load(cpu, load(&a[466]));
-    let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
-    store(&a[482], v3_4.store());
-    let X4_01 = L::load(cpu, load(&a[402]));
-    let X4_00 = L::load(cpu, load(&a[403]));
-    let v4_3 = (-v3_t1).madd(X4_00, v3_4 * X4_01);
-    store(&a[483], v4_3.store());
-    let qdr4 = L::load(cpu, load(&a[464]));
-    let wd4_t1 = qdr4.madd(v2_t1, qddr2);
-    store(&a[484], wd4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let v4_2 = (-v2_t1).madd(X4_00, qd2 * X4_01);
+    store(&a[482], v4_2.store());
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    store(&a[483], f4_1_t3.store());
+    let v5_1 = qd5 + v4_2;
+    store(&a[484], v5_1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[485], f5_1_t2.store());
 }
-/// Task 7 `qdr_5+v_4..5+w_4+f_4^1,5,5^1+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `w_2,4`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -280,33 +241,22 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[496], qdr5.store());
-    let n879 = L::load(cpu, load(&a[404]));
-    let X4_00 = L::load(cpu, load(&a[403]));
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let v4_2 = (-v2_t1).madd(X4_00, n879);
-    let n899 = L::load(cpu, load(&a[406]));
-    let w2_0_neg = L::load(cpu, load(&a[436]));
-    let w4_2 = (-w2_0_neg).madd(X4_00, n899);
-    store(&a[497], w4_2.store());
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[498], ebar4_2.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[499], f4_1_t3.store());
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[500], f4_5_t1.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v5_1 = qd5 + v4_2;
-    store(&a[501], v5_1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[502], f5_1_t2.store());
+    let qdr1 = L::load(cpu, load(&a[384]));
+    let X2_01 = L::load(cpu, load(&a[448]));
+    let w2_0_neg = qdr1 * X2_01;
+    store(&a[496], w2_0_neg.store());
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let w2_2 = qdr1 * X2_00;
+    store(&a[497], w2_2.store());
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let w4_0_neg = w2_0_neg.madd(X4_01, qdr2 * X4_00);
+    store(&a[498], w4_0_neg.store());
+    let w4_2 = (-w2_0_neg).madd(X4_00, qdr2 * X4_01);
+    store(&a[499], w4_2.store());
 }
-/// Task 8 `f_2^1,3^4..5,9+w_3+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `qddr_2+qdr_4+wd_2+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -321,34 +271,39 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let v2_0 = -v2_t1;
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[512], f2_1_t1.store());
-    let v2_2 = L::load(cpu, load(&a[466]));
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[513], f2_1_t3.store());
-    let w2_0_neg = L::load(cpu, load(&a[436]));
-    let f2_1_t12 = w2_0_neg * f2_1_t1;
-    store(&a[514], f2_1_t12.store());
-    let w2_2 = L::load(cpu, load(&a[467]));
-    let f2_1_t13 = w2_2 * f2_1_t3;
-    store(&a[515], f2_1_t13.store());
-    let n323 = L::c(cpu, 0.154) * f2_1_t13;
-    store(&a[516], n323.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let w3_4 = (-L::c(cpu, 0.13369999999999999)).madd(w2_2, q3 * qdr2);
-    store(&a[517], w3_4.store());
-    let f3_1_t1 = L::load(cpu, load(&a[401]));
-    let f3_4_t1 = qdr2 * f3_1_t1;
-    store(&a[518], f3_4_t1.store());
-    let f3_5_1_unscaled = f2_1_t13 + f3_4_t1;
-    store(&a[519], f3_5_1_unscaled.store());
-    let f3_9_5_unscaled = f2_1_t12 + f3_4_t1;
-    store(&a[520], f3_9_5_unscaled.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[512], qddr2.store());
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[513], qdr4.store());
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let wd2_t1 = L::load(cpu, load(&a[402]));
+    let wd2_t2 = X2_00 * wd2_t1;
+    store(&a[514], wd2_t2.store());
+    let qddr1 = L::load(cpu, load(&a[385]));
+    let X2_01 = L::load(cpu, load(&a[448]));
+    let wd2_t3 = qddr1 * X2_01;
+    store(&a[515], wd2_t3.store());
+    let wd2_0_neg = wd2_t2 + wd2_t3;
+    store(&a[516], wd2_0_neg.store());
+    let wd2_t4 = X2_01 * wd2_t1;
+    store(&a[517], wd2_t4.store());
+    let wd2_t5 = qddr1 * X2_00;
+    store(&a[518], wd2_t5.store());
+    let wd2_2 = wd2_t5 - wd2_t4;
+    store(&a[519], wd2_2.store());
+    let w2_2 = L::load(cpu, load(&a[497]));
+    let w4_1_neg = qdr4 + w2_2;
+    store(&a[520], w4_1_neg.store());
 }
-/// Task 9 `f_2^1..2,4,6+F_2..3+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `v_2+f_2^1+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -363,39 +318,35 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let s2 = qd2 - qdr2;
-    store(&a[528], s2.store());
-    let w2_2 = L::load(cpu, load(&a[467]));
-    let f2_1_t1 = L::load(cpu, load(&a[512]));
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let v2_0 = -v2_t1;
+    let v2_5 = L::c(cpu, -0.154) * v2_t1;
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
+    let w2_2 = L::load(cpu, load(&a[497]));
     let f2_1_t8 = w2_2 * f2_1_t1;
-    let w2_0_neg = L::load(cpu, load(&a[436]));
-    let f2_1_t3 = L::load(cpu, load(&a[513]));
-    let f2_1_t9 = w2_0_neg * f2_1_t3;
-    let f2_1_1 = f2_1_t8 - f2_1_t9;
-    let adot2_1_t1 = s2 * f2_1_1;
-    store(&a[529], adot2_1_t1.store());
-    let qddr2 = L::load(cpu, load(&a[480]));
-    let f2_2_1 = qddr2 + (f2_1_t8 + f2_1_t9);
-    let adot2_2_t2 = s2 * f2_2_1;
-    store(&a[530], adot2_2_t2.store());
-    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
-    store(&a[531], f2_4_0.store());
-    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
-    store(&a[532], f2_6_2.store());
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let n2331 = a3_3.madd(f2_1_1, -(a3_2.madd(f2_1_1, a3_1 * f2_2_1)));
-    store(&a[533], n2331.store());
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let n2440 = (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1));
-    store(&a[534], n2440.store());
+    store(&a[528], f2_1_t8.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t10 = qdr2 * f2_1_t1;
+    store(&a[529], f2_1_t10.store());
+    let n318 = qdr2 * f2_1_t5;
+    store(&a[530], n318.store());
+    let w2_0_neg = L::load(cpu, load(&a[496]));
+    let f2_1_t12 = w2_0_neg * f2_1_t1;
+    store(&a[531], f2_1_t12.store());
+    let n328 = w2_0_neg * f2_1_t5;
+    store(&a[532], n328.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let w3_3_neg = q3 * w2_0_neg;
+    store(&a[533], w3_3_neg.store());
+    let qdr3 = L::load(cpu, load(&a[416]));
+    let n580 = qdr3 * v2_t1;
+    store(&a[534], n580.store());
+    let v3_t1 = L::load(cpu, load(&a[451]));
+    let ebar3_3 = v3_t1 - w3_3_neg;
+    store(&a[535], ebar3_3.store());
 }
-/// Task 10 `wd_2+f_2^1..2,4..5,3^1,6+F_3+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `v_3..4+w_3+f_3^1+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -410,43 +361,34 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t7 = L::load(cpu, load(&a[455]));
-    let wd2_0_neg = L::load(cpu, load(&a[451]));
-    let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_0_neg, wd2_t7);
-    store(&a[544], wd2_5.store());
-    let w2_2 = L::load(cpu, load(&a[467]));
-    let f2_1_t2 = L::load(cpu, load(&a[468]));
-    let f2_1_t6 = w2_2 * f2_1_t2;
+    let v3_t1 = L::load(cpu, load(&a[451]));
+    let v3_3 = -v3_t1;
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let v3_5 = (-L::c(cpu, 0.13369999999999999)).madd(v2_t1, qd3);
+    store(&a[544], v3_5.store());
+    let qdr3 = L::load(cpu, load(&a[416]));
+    let w2_0_neg = L::load(cpu, load(&a[496]));
+    let w3_5 = (-L::c(cpu, 0.13369999999999999)).madd(w2_0_neg, qdr3);
+    store(&a[545], w3_5.store());
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[546], ebar3_5.store());
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
+    let n628 = w2_0_neg * f3_1_t4;
+    store(&a[547], n628.store());
+    let w2_2 = L::load(cpu, load(&a[497]));
+    let n634 = w2_2 * f3_1_t2;
+    store(&a[548], n634.store());
     let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t3 = L::load(cpu, load(&a[513]));
-    let f2_1_t7 = qdr2 * f2_1_t3;
-    let n307 = f2_1_t7 - f2_1_t6;
-    store(&a[545], n307.store());
-    let f2_3_0 = f2_1_t6 + f2_1_t7;
-    store(&a[546], f2_3_0.store());
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, -wd2_0_neg);
-    store(&a[547], f2_4_1.store());
-    let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0_neg);
-    store(&a[548], f2_9_4.store());
-    let ebar2_0 = L::load(cpu, load(&a[437]));
-    let n500 = ebar2_0 * f2_4_1;
-    store(&a[549], n500.store());
-    let f3_1_t1 = L::load(cpu, load(&a[401]));
-    let f3_1_t5 = w2_2 * f3_1_t1;
-    let n618 = f2_1_t7 + f3_1_t5;
-    store(&a[550], n618.store());
-    let f3_1_1 = f3_1_t5 - f2_1_t7;
-    store(&a[551], f3_1_1.store());
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t5, -wd2_0_neg);
-    store(&a[552], f3_6_2.store());
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let n2316 = a3_1 * f3_1_1;
-    store(&a[553], n2316.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2363 = a3_7 * f2_4_1;
-    store(&a[554], n2363.store());
+    let n636 = qdr2 * f3_1_t4;
+    store(&a[549], n636.store());
+    let n644 = w2_0_neg * f3_1_t2;
+    store(&a[550], n644.store());
+    let v4_4 = -v3_5;
+    store(&a[551], v4_4.store());
 }
-/// Task 11 `v_3..4+w_4+f_4^1+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -461,28 +403,14 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let v3_5 = (-L::c(cpu, 0.13369999999999999)).madd(v2_t1, qd3);
-    store(&a[560], v3_5.store());
-    let X4_00 = L::load(cpu, load(&a[403]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let X4_01 = L::load(cpu, load(&a[402]));
-    let v4_t2 = v2_t1.madd(X4_01, qd2 * X4_00);
-    store(&a[561], v4_t2.store());
-    let v4_4 = -v3_5;
-    let n892 = L::load(cpu, load(&a[405]));
-    let w2_0_neg = L::load(cpu, load(&a[436]));
-    let w4_0_neg = w2_0_neg.madd(X4_01, n892);
-    store(&a[562], w4_0_neg.store());
-    let ebar4_0 = v4_t2 - w4_0_neg;
-    store(&a[563], ebar4_0.store());
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[564], f4_1_t5.store());
-    let n998 = w4_0_neg * f4_1_t5;
-    store(&a[565], n998.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[560], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[561], X5_00.store());
 }
-/// Task 12 `qddr_4..5+wd_2,4..5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `v_2..5+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -497,44 +425,45 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd2_t5 = L::load(cpu, load(&a[453]));
-    let wd2_t4 = L::load(cpu, load(&a[452]));
-    let wd2_2 = wd2_t5 - wd2_t4;
-    store(&a[576], wd2_2.store());
-    let wd4_1_neg = qddr4 + wd2_2;
-    store(&a[577], wd4_1_neg.store());
-    let qdr4 = L::load(cpu, load(&a[464]));
+    let qd1 = L::load(cpu, load(&a[1]));
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let v2_2 = qd1 * X2_00;
+    store(&a[576], v2_2.store());
+    let X2_01 = L::load(cpu, load(&a[448]));
+    let wd2_t6 = L::c(cpu, 9.81) * X2_01;
+    store(&a[577], wd2_t6.store());
     let qd2 = L::load(cpu, load(&a[17]));
-    let wd2_0_neg = L::load(cpu, load(&a[451]));
-    let wd4_t2 = qd2.madd(qdr4, -wd2_0_neg);
-    let X4_01 = L::load(cpu, load(&a[402]));
-    let wd4_t1 = L::load(cpu, load(&a[484]));
-    let X4_00 = L::load(cpu, load(&a[403]));
-    let wd4_0 = (-X4_00).madd(wd4_t1, X4_01 * wd4_t2);
-    store(&a[578], wd4_0.store());
-    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
-    store(&a[579], wd4_2.store());
-    let wd5_1 = qddr5 + wd4_2;
-    store(&a[580], wd5_1.store());
-    let v4_t1 = L::load(cpu, load(&a[469]));
-    let qdr5 = L::load(cpu, load(&a[496]));
-    let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
-    store(&a[581], wd5_t1.store());
-    let v4_t2 = L::load(cpu, load(&a[561]));
-    let wd5_t2 = qdr5.madd(v4_t2, -wd4_1_neg);
-    store(&a[582], wd5_t2.store());
+    let q3 = L::load(cpu, load(&a[32]));
+    let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
+    store(&a[578], v3_4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let v4_t1 = qd4 + v2_2;
+    store(&a[579], v4_t1.store());
+    let n872 = L::load(cpu, load(&a[466]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let v4_t2 = v2_t1.madd(X4_01, n872);
+    store(&a[580], v4_t2.store());
+    let v4_0 = -v4_t2;
+    store(&a[581], v4_0.store());
+    let v4_1 = -v4_t1;
+    store(&a[582], v4_1.store());
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let v3_t1 = L::load(cpu, load(&a[451]));
+    let v4_3 = (-v3_t1).madd(X4_00, v3_4 * X4_01);
+    store(&a[583], v4_3.store());
+    let v4_5 = v3_4.madd(X4_00, v3_t1 * X4_01);
+    store(&a[584], v4_5.store());
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let n1256 = v4_t2 * X5_00;
+    store(&a[585], n1256.store());
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let v5_2 = (-v4_t2).madd(X5_01, v4_t1 * X5_00);
+    store(&a[586], v5_2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[587], f5_1_t3.store());
 }
-/// Task 13 `f_2^1,4,6..7,9,3^1,7+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `qddr_3+wd_2..4`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -549,58 +478,58 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_2 = L::load(cpu, load(&a[466]));
-    let v2_3 = L::c(cpu, -0.154) * v2_2;
-    let w2_2 = L::load(cpu, load(&a[467]));
-    let ebar2_2 = w2_2 - v2_2;
-    store(&a[592], ebar2_2.store());
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    let v2_5 = L::load(cpu, load(&a[435]));
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let n318 = qdr2 * f2_1_t5;
-    store(&a[593], n318.store());
-    let n331 = qdr2 * f2_1_t4;
-    store(&a[594], n331.store());
-    let f2_1_t2 = L::load(cpu, load(&a[468]));
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    let f2_1_t12 = L::load(cpu, load(&a[514]));
-    let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
-    store(&a[595], f2_4_2_unscaled.store());
-    let f2_1_t13 = L::load(cpu, load(&a[515]));
-    let f2_6_0_unscaled = f2_4_t1 - f2_1_t13;
-    store(&a[596], f2_6_0_unscaled.store());
-    let f2_7_3_unscaled = f2_1_t13 + f2_4_t1;
-    store(&a[597], f2_7_3_unscaled.store());
-    let w2_0_neg = L::load(cpu, load(&a[436]));
-    let f2_7_2 = L::c(cpu, 2.0)
-        .madd(w2_0_neg * f2_1_t5, L::c(cpu, 2.0) * (w2_2 * f2_1_t4));
-    store(&a[598], f2_7_2.store());
-    let n449 = ebar2_2 * f2_7_2;
-    store(&a[599], n449.store());
-    let n451 = ebar2_2 * f2_7_3_unscaled;
-    store(&a[600], n451.store());
-    let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
-    store(&a[601], f2_9_5_unscaled.store());
-    let v3_t1 = L::load(cpu, load(&a[481]));
-    let v3_3 = -v3_t1;
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[482]));
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
-    let v3_5 = L::load(cpu, load(&a[560]));
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
-    store(&a[602], f3_1_t4.store());
-    let n625 = w2_2 * f3_1_t3;
-    store(&a[603], n625.store());
-    let n628 = w2_0_neg * f3_1_t4;
-    store(&a[604], n628.store());
-    let n733 = (-L::c(cpu, 2.0))
-        .madd(w2_0_neg * f3_1_t2, L::c(cpu, 2.0) * (qdr2 * f3_1_t3));
-    store(&a[605], n733.store());
-    let n734 = L::c(cpu, 2.0) * (w2_2 * f3_1_t2);
-    store(&a[606], n734.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let wd2_t7 = L::c(cpu, 9.81) * X2_00;
+    let wd2_0_neg = L::load(cpu, load(&a[516]));
+    let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_0_neg, wd2_t7);
+    store(&a[592], wd2_5.store());
+    let n580 = L::load(cpu, load(&a[534]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let wd3_3_neg = q3.madd(wd2_0_neg, n580);
+    store(&a[593], wd3_3_neg.store());
+    let qddr2 = L::load(cpu, load(&a[512]));
+    let wd2_t5 = L::load(cpu, load(&a[518]));
+    let wd2_t6 = L::load(cpu, load(&a[577]));
+    let wd2_t4 = L::load(cpu, load(&a[517]));
+    let qdr3 = L::load(cpu, load(&a[416]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let wd3_4 = q3
+        .madd(
+            qddr2,
+            qd2
+                .madd(
+                    qdr3,
+                    (-L::c(cpu, 0.13369999999999999))
+                        .madd(
+                            wd2_t5,
+                            L::c(cpu, 0.13369999999999999).madd(wd2_t4, -wd2_t6),
+                        ),
+                ),
+        );
+    store(&a[594], wd3_4.store());
+    let wd2_t2 = L::load(cpu, load(&a[514]));
+    let wd2_t3 = L::load(cpu, load(&a[515]));
+    let wd3_5 = (-L::c(cpu, 0.13369999999999999))
+        .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t7));
+    store(&a[595], wd3_5.store());
+    let v3_4 = L::load(cpu, load(&a[578]));
+    let qdr4 = L::load(cpu, load(&a[513]));
+    let wd4_t3 = qdr4.madd(v3_4, -wd3_3_neg);
+    store(&a[596], wd4_t3.store());
+    let v3_t1 = L::load(cpu, load(&a[451]));
+    let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
+    store(&a[597], wd4_t4.store());
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
+    store(&a[598], wd4_3.store());
 }
-/// Task 14 `f_2^1,3,5..6,3^1,3,6+F_2..3`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `qddr_4..5+wd_4..5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -615,61 +544,47 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t1 = L::load(cpu, load(&a[512]));
-    let f2_1_t10 = qdr2 * f2_1_t1;
-    let w2_0_neg = L::load(cpu, load(&a[436]));
-    let f2_1_t2 = L::load(cpu, load(&a[468]));
-    let f2_1_t11 = w2_0_neg * f2_1_t2;
-    let n323 = L::load(cpu, load(&a[516]));
-    let f2_1_t12 = L::load(cpu, load(&a[514]));
-    let f2_8_4_unscaled = (-L::c(cpu, 0.154)).madd(f2_1_t12, n323);
-    store(&a[608], f2_8_4_unscaled.store());
-    let f2_1_2 = f2_1_t11 - f2_1_t10;
-    store(&a[609], f2_1_2.store());
-    let wd2_2 = L::load(cpu, load(&a[576]));
-    let f2_3_2 = wd2_2 - (f2_1_t10 + f2_1_t11);
-    store(&a[610], f2_3_2.store());
-    let f2_1_t13 = L::load(cpu, load(&a[515]));
-    let f2_5_1_unscaled = f2_1_t12 + f2_1_t13;
-    store(&a[611], f2_5_1_unscaled.store());
-    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t11, wd2_2);
-    store(&a[612], f2_5_0.store());
-    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, wd2_2);
-    store(&a[613], f2_6_1.store());
-    let f3_1_t1 = L::load(cpu, load(&a[401]));
-    let f3_1_t6 = w2_0_neg * f3_1_t1;
-    let f3_1_2 = f2_1_t10 + f3_1_t6;
-    store(&a[614], f3_1_2.store());
-    let f3_3_2 = wd2_2 + (f3_1_t6 - f2_1_t10);
-    store(&a[615], f3_3_2.store());
-    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t6, wd2_2);
-    store(&a[616], f3_6_1.store());
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let n2333 = a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2));
-    store(&a[617], n2333.store());
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f2_4_1 = L::load(cpu, load(&a[547]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2331 = L::load(cpu, load(&a[533]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2355 = (-L::c(cpu, 2.0))
-        .madd(a3_6 * f2_5_1_unscaled, a3_5.madd(f2_6_1, a3_4.madd(f2_4_1, n2331)));
-    store(&a[618], n2355.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2379 = L::c(cpu, 12.987012987012987)
-        .madd(a3_7 * f2_8_4_unscaled, a3_8 * f3_6_1);
-    store(&a[619], n2379.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2440 = L::load(cpu, load(&a[534]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2456 = L::c(cpu, 2.0).madd(a2_5 * f2_5_1_unscaled, a2_4.madd(f2_4_1, n2440));
-    store(&a[620], n2456.store());
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let wd2_2 = L::load(cpu, load(&a[519]));
+    let wd4_1_neg = qddr4 + wd2_2;
+    store(&a[608], wd4_1_neg.store());
+    let qddr2 = L::load(cpu, load(&a[512]));
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let qdr4 = L::load(cpu, load(&a[513]));
+    let wd4_t1 = qdr4.madd(v2_t1, qddr2);
+    let qd2 = L::load(cpu, load(&a[17]));
+    let wd2_0_neg = L::load(cpu, load(&a[516]));
+    let wd4_t2 = qd2.madd(qdr4, -wd2_0_neg);
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let wd4_0 = (-X4_00).madd(wd4_t1, X4_01 * wd4_t2);
+    store(&a[609], wd4_0.store());
+    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
+    store(&a[610], wd4_2.store());
+    let wd5_1 = qddr5 + wd4_2;
+    store(&a[611], wd5_1.store());
+    let v4_t1 = L::load(cpu, load(&a[579]));
+    let qdr5 = L::load(cpu, load(&a[480]));
+    let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
+    let v4_t2 = L::load(cpu, load(&a[580]));
+    let wd5_t2 = qdr5.madd(v4_t2, -wd4_1_neg);
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    store(&a[612], wd5_0.store());
+    let wd5_2 = (-X5_00).madd(wd5_t2, X5_01 * wd5_t1);
+    store(&a[613], wd5_2.store());
 }
-/// Task 15 `adot_2^1,4,6,9,3^2+F_2..3+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `f_2^1..2,4..6,3^1,3,6`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -684,63 +599,47 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n307 = L::load(cpu, load(&a[545]));
-    let wd2_0_neg = L::load(cpu, load(&a[451]));
-    let f2_1_0 = n307 - wd2_0_neg;
-    let ebar2_0 = L::load(cpu, load(&a[437]));
-    let adot2_1_t1 = L::load(cpu, load(&a[529]));
-    let n343 = ebar2_0.madd(f2_1_0, -adot2_1_t1);
-    store(&a[624], n343.store());
-    let f2_4_0 = L::load(cpu, load(&a[531]));
-    let adot2_4_t1 = ebar2_0 * f2_4_0;
-    store(&a[625], adot2_4_t1.store());
-    let f2_6_0_unscaled = L::load(cpu, load(&a[596]));
-    let n415 = ebar2_0 * f2_6_0_unscaled;
-    store(&a[626], n415.store());
-    let f2_7_2 = L::load(cpu, load(&a[598]));
-    let n517 = ebar2_0 * f2_7_2;
-    store(&a[627], n517.store());
-    let f2_9_5_unscaled = L::load(cpu, load(&a[601]));
-    let n527 = ebar2_0 * f2_9_5_unscaled;
-    store(&a[628], n527.store());
-    let n618 = L::load(cpu, load(&a[550]));
-    let f3_2_1 = n618 - wd2_0_neg;
-    let n661 = ebar2_0.madd(f3_2_1, -adot2_1_t1);
-    store(&a[629], n661.store());
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let f3_1_1 = L::load(cpu, load(&a[551]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let n2316 = L::load(cpu, load(&a[553]));
-    let f3_5_1_unscaled = L::load(cpu, load(&a[519]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2348 = L::c(cpu, 2.0)
-        .madd(
-            a3_5 * f3_5_1_unscaled,
-            (-a3_4).madd(f2_4_0, (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, n2316))),
-        );
-    store(&a[630], n2348.store());
-    let f3_9_5_unscaled = L::load(cpu, load(&a[520]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2363 = L::load(cpu, load(&a[554]));
-    let n2396 = L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, -(a3_8.madd(f2_4_0, n2363)));
-    store(&a[631], n2396.store());
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let n2424 = a2_1 * f2_1_0;
-    store(&a[632], n2424.store());
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let n2458 = a2_6 * f2_6_0_unscaled;
-    store(&a[633], n2458.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let f2_4_1 = L::load(cpu, load(&a[547]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2502 = L::c(cpu, 2.0)
-        .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1));
-    store(&a[634], n2502.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let f2_1_t2 = L::c(cpu, 0.5) * qd2;
+    store(&a[624], f2_1_t2.store());
+    let v2_2 = L::load(cpu, load(&a[576]));
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    store(&a[625], f2_1_t7.store());
+    let w2_0_neg = L::load(cpu, load(&a[496]));
+    let f2_1_t9 = w2_0_neg * f2_1_t3;
+    let f2_1_t11 = w2_0_neg * f2_1_t2;
+    store(&a[626], f2_1_t11.store());
+    let w2_2 = L::load(cpu, load(&a[497]));
+    let f2_1_t13 = w2_2 * f2_1_t3;
+    store(&a[627], f2_1_t13.store());
+    let f2_1_t8 = L::load(cpu, load(&a[528]));
+    let f2_1_1 = f2_1_t8 - f2_1_t9;
+    store(&a[628], f2_1_1.store());
+    let qddr2 = L::load(cpu, load(&a[512]));
+    let f2_2_1 = qddr2 + (f2_1_t8 + f2_1_t9);
+    store(&a[629], f2_2_1.store());
+    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
+    store(&a[630], f2_4_0.store());
+    let wd2_2 = L::load(cpu, load(&a[519]));
+    let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t11, wd2_2);
+    store(&a[631], f2_5_0.store());
+    let f2_1_t10 = L::load(cpu, load(&a[529]));
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, wd2_2);
+    store(&a[632], f2_6_1.store());
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
+    store(&a[633], f2_6_2.store());
+    let f3_1_t1 = L::load(cpu, load(&a[404]));
+    let f3_1_t6 = w2_0_neg * f3_1_t1;
+    let f3_1_2 = f2_1_t10 + f3_1_t6;
+    store(&a[634], f3_1_2.store());
+    let f3_3_2 = wd2_2 + (f3_1_t6 - f2_1_t10);
+    store(&a[635], f3_3_2.store());
+    let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t6, wd2_2);
+    store(&a[636], f3_6_1.store());
 }
-/// Task 16 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `f_2^1..2,4..7,3^1..2,6+adot_2^1..2,3^1..3+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -755,14 +654,58 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[640], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[641], X5_00.store());
+    let v2_2 = L::load(cpu, load(&a[576]));
+    let v2_3 = L::c(cpu, -0.154) * v2_2;
+    let v2_t1 = L::load(cpu, load(&a[450]));
+    let w2_0_neg = L::load(cpu, load(&a[496]));
+    let ebar2_0 = v2_t1 - w2_0_neg;
+    store(&a[640], ebar2_0.store());
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
+    store(&a[641], f2_1_t4.store());
+    let w2_2 = L::load(cpu, load(&a[497]));
+    let f2_1_t2 = L::load(cpu, load(&a[624]));
+    let f2_1_t6 = w2_2 * f2_1_t2;
+    let n326 = w2_2 * f2_1_t4;
+    store(&a[642], n326.store());
+    let f2_1_t7 = L::load(cpu, load(&a[625]));
+    let wd2_0_neg = L::load(cpu, load(&a[516]));
+    let f2_1_0 = f2_1_t7 - f2_1_t6 - wd2_0_neg;
+    store(&a[643], f2_1_0.store());
+    let s2 = L::load(cpu, load(&a[401]));
+    let f2_1_1 = L::load(cpu, load(&a[628]));
+    let adot2_1_t1 = s2 * f2_1_1;
+    store(&a[644], adot2_1_t1.store());
+    let f2_3_0 = f2_1_t6 + f2_1_t7;
+    store(&a[645], f2_3_0.store());
+    let f2_2_1 = L::load(cpu, load(&a[629]));
+    let adot2_2_t2 = s2 * f2_2_1;
+    store(&a[646], adot2_2_t2.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    store(&a[647], f2_4_t1.store());
+    let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0_neg);
+    store(&a[648], f2_9_4.store());
+    let f2_1_t13 = L::load(cpu, load(&a[627]));
+    let f2_6_0_unscaled = f2_4_t1 - f2_1_t13;
+    store(&a[649], f2_6_0_unscaled.store());
+    let f2_7_3_unscaled = f2_1_t13 + f2_4_t1;
+    store(&a[650], f2_7_3_unscaled.store());
+    let f3_1_t1 = L::load(cpu, load(&a[404]));
+    let f3_1_t5 = w2_2 * f3_1_t1;
+    let f3_1_1 = f3_1_t5 - f2_1_t7;
+    store(&a[651], f3_1_1.store());
+    let adot3_1_t1 = ebar2_0 * f3_1_1;
+    store(&a[652], adot3_1_t1.store());
+    let f3_2_1 = f2_1_t7 + f3_1_t5 - wd2_0_neg;
+    store(&a[653], f3_2_1.store());
+    let n661 = ebar2_0.madd(f3_2_1, -adot2_1_t1);
+    store(&a[654], n661.store());
+    let n669 = adot2_1_t1 - adot3_1_t1;
+    store(&a[655], n669.store());
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t5, -wd2_0_neg);
+    store(&a[656], f3_6_2.store());
 }
-/// Task 17 `qdr_6+v_5..6+w_5..6+f_5^1,5,6^1,5+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -777,43 +720,14 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
     let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[656], qdr6.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let v4_t2 = L::load(cpu, load(&a[561]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v4_t1 = L::load(cpu, load(&a[469]));
-    let v5_t1 = v4_t1.madd(X5_01, v4_t2 * X5_00);
-    store(&a[657], v5_t1.store());
-    let v5_0 = -v5_t1;
-    let v5_2 = (-v4_t2).madd(X5_01, v4_t1 * X5_00);
-    let w4_1_neg = L::load(cpu, load(&a[470]));
-    let w4_0_neg = L::load(cpu, load(&a[562]));
-    let w5_2 = (-w4_0_neg).madd(X5_01, w4_1_neg * X5_00);
-    store(&a[658], w5_2.store());
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[659], ebar5_2.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[660], f5_1_t1.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[661], f5_1_t3.store());
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[662], f5_5_t1.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v6_2 = qd6 + v5_2;
-    store(&a[663], v6_2.store());
-    let w6_2 = qdr6 + w5_2;
-    store(&a[664], w6_2.store());
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[665], f6_1_t3.store());
-    let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[666], f6_5_t1.store());
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    store(&a[672], X6_01.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[673], X6_00.store());
 }
-/// Task 18 `w_3..5+ebar_3..4+v_4+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `w_3..4+f_4^1,4..5+v_5..6+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -828,39 +742,53 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
-    let w2_0_neg = L::load(cpu, load(&a[436]));
-    let w3_3_neg = q3 * w2_0_neg;
-    store(&a[672], w3_3_neg.store());
-    let qdr3 = L::load(cpu, load(&a[432]));
-    let w3_5 = (-L::c(cpu, 0.13369999999999999)).madd(w2_0_neg, qdr3);
-    store(&a[673], w3_5.store());
-    let v3_5 = L::load(cpu, load(&a[560]));
-    let ebar3_5 = w3_5 - v3_5;
-    store(&a[674], ebar3_5.store());
-    let X4_01 = L::load(cpu, load(&a[402]));
-    let v3_t1 = L::load(cpu, load(&a[481]));
-    let X4_00 = L::load(cpu, load(&a[403]));
-    let v3_4 = L::load(cpu, load(&a[482]));
-    let v4_5 = v3_4.madd(X4_00, v3_t1 * X4_01);
-    store(&a[675], v4_5.store());
-    let w3_4 = L::load(cpu, load(&a[517]));
+    let n568 = L::load(cpu, load(&a[403]));
+    let w2_2 = L::load(cpu, load(&a[497]));
+    let w3_4 = (-L::c(cpu, 0.13369999999999999)).madd(w2_2, n568);
+    store(&a[688], w3_4.store());
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let w3_3_neg = L::load(cpu, load(&a[533]));
     let w4_3 = (-w3_3_neg).madd(X4_00, w3_4 * X4_01);
+    store(&a[689], w4_3.store());
     let w4_5 = w3_4.madd(X4_00, w3_3_neg * X4_01);
-    store(&a[676], w4_5.store());
-    let v4_3 = L::load(cpu, load(&a[483]));
+    store(&a[690], w4_5.store());
+    let v4_3 = L::load(cpu, load(&a[583]));
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[677], ebar4_3.store());
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[678], f4_1_t6.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let w5_3 = (-w3_5).madd(X5_01, w4_3 * X5_00);
-    store(&a[679], w5_3.store());
-    let n1288 = w4_3 * X5_01;
-    store(&a[680], n1288.store());
+    store(&a[691], ebar4_3.store());
+    let v4_0 = L::load(cpu, load(&a[581]));
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[692], f4_1_t1.store());
+    let v4_1 = L::load(cpu, load(&a[582]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[693], f4_1_t2.store());
+    let w4_1_neg = L::load(cpu, load(&a[520]));
+    let f4_4_t1 = w4_1_neg * f4_1_t2;
+    store(&a[694], f4_4_t1.store());
+    let w4_0_neg = L::load(cpu, load(&a[498]));
+    let f4_4_t2 = w4_0_neg * f4_1_t1;
+    store(&a[695], f4_4_t2.store());
+    let f4_4_2_unscaled = f4_4_t1 - f4_4_t2;
+    store(&a[696], f4_4_2_unscaled.store());
+    let w4_2 = L::load(cpu, load(&a[499]));
+    let f4_1_t3 = L::load(cpu, load(&a[483]));
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[697], f4_5_t1.store());
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let v3_5 = L::load(cpu, load(&a[544]));
+    let v5_3 = (-v3_5).madd(X5_01, v4_3 * X5_00);
+    store(&a[698], v5_3.store());
+    let v5_5 = v3_5.madd(X5_00, v4_3 * X5_01);
+    store(&a[699], v5_5.store());
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let n1637 = v5_3 * X6_00;
+    store(&a[700], n1637.store());
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2247 = a4_4 * f4_4_2_unscaled;
+    store(&a[701], n2247.store());
 }
-/// Task 19 `wd_3..4+v_5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `f_2^1,3^1,5,7..8+F_3+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -875,41 +803,43 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[434]));
-    let qdr3 = L::load(cpu, load(&a[432]));
-    let wd2_0_neg = L::load(cpu, load(&a[451]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let wd3_3_neg = q3.madd(wd2_0_neg, qdr3 * v2_t1);
-    store(&a[688], wd3_3_neg.store());
-    let qddr2 = L::load(cpu, load(&a[480]));
-    let wd2_t5 = L::load(cpu, load(&a[453]));
-    let n592 = L::load(cpu, load(&a[456]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let wd3_4 = q3
-        .madd(
-            qddr2,
-            qd2.madd(qdr3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t5, n592)),
-        );
-    store(&a[689], wd3_4.store());
-    let v3_4 = L::load(cpu, load(&a[482]));
-    let qdr4 = L::load(cpu, load(&a[464]));
-    let wd4_t3 = qdr4.madd(v3_4, -wd3_3_neg);
-    store(&a[690], wd4_t3.store());
-    let v3_t1 = L::load(cpu, load(&a[481]));
-    let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
-    store(&a[691], wd4_t4.store());
-    let X4_00 = L::load(cpu, load(&a[403]));
-    let X4_01 = L::load(cpu, load(&a[402]));
-    let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
-    store(&a[692], wd4_3.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let v4_3 = L::load(cpu, load(&a[483]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v3_5 = L::load(cpu, load(&a[560]));
-    let v5_3 = (-v3_5).madd(X5_01, v4_3 * X5_00);
-    store(&a[693], v5_3.store());
+    let f2_1_t13 = L::load(cpu, load(&a[627]));
+    let f2_1_t12 = L::load(cpu, load(&a[531]));
+    let f2_8_4_unscaled = (-L::c(cpu, 0.154))
+        .madd(f2_1_t12, L::c(cpu, 0.154) * f2_1_t13);
+    store(&a[704], f2_8_4_unscaled.store());
+    let w3_4 = L::load(cpu, load(&a[688]));
+    let v3_4 = L::load(cpu, load(&a[578]));
+    let ebar3_4 = w3_4 - v3_4;
+    store(&a[705], ebar3_4.store());
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
+    let f3_4_t1 = L::load(cpu, load(&a[405]));
+    let f3_5_1_unscaled = f2_1_t13 + f3_4_t1;
+    store(&a[706], f3_5_1_unscaled.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let n732 = L::c(cpu, 2.0) * (qdr2 * f3_1_t3);
+    store(&a[707], n732.store());
+    let wd3_4 = L::load(cpu, load(&a[594]));
+    let n636 = L::load(cpu, load(&a[549]));
+    let n634 = L::load(cpu, load(&a[548]));
+    let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(n636, L::c(cpu, 2.0) * n634));
+    store(&a[708], f3_7_2.store());
+    let f3_8_4_unscaled = f3_4_t1 - f2_1_t13;
+    store(&a[709], f3_8_4_unscaled.store());
+    let w2_2 = L::load(cpu, load(&a[497]));
+    let n628 = L::load(cpu, load(&a[547]));
+    let n778 = L::c(cpu, 2.0).madd(n628, L::c(cpu, 2.0) * (w2_2 * f3_1_t3));
+    store(&a[710], n778.store());
+    let n790 = ebar3_4 * f3_8_4_unscaled;
+    store(&a[711], n790.store());
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2373 = a3_5 * f3_5_1_unscaled;
+    store(&a[712], n2373.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2390 = a3_7 * f2_8_4_unscaled;
+    store(&a[713], n2390.store());
 }
-/// Task 20 `f_3^1,4,7..8+adot_3^4,8..10+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `f_2^1,7,3^8+adot_2^6..7+F_3+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -924,52 +854,58 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = L::load(cpu, load(&a[481]));
-    let w3_3_neg = L::load(cpu, load(&a[672]));
-    let ebar3_3 = v3_t1 - w3_3_neg;
-    store(&a[704], ebar3_3.store());
-    let w3_4 = L::load(cpu, load(&a[517]));
-    let v3_4 = L::load(cpu, load(&a[482]));
-    let ebar3_4 = w3_4 - v3_4;
-    store(&a[705], ebar3_4.store());
-    let f2_1_t12 = L::load(cpu, load(&a[514]));
-    let f3_4_t1 = L::load(cpu, load(&a[518]));
-    let f3_4_2_unscaled = f2_1_t12 - f3_4_t1;
-    let ebar2_2 = L::load(cpu, load(&a[592]));
-    let n679 = ebar2_2 * f3_4_2_unscaled;
-    store(&a[706], n679.store());
-    let wd3_4 = L::load(cpu, load(&a[689]));
-    let f3_1_t4 = L::load(cpu, load(&a[602]));
+    let w2_2 = L::load(cpu, load(&a[497]));
+    let v2_2 = L::load(cpu, load(&a[576]));
+    let ebar2_2 = w2_2 - v2_2;
+    store(&a[720], ebar2_2.store());
+    let s2 = L::load(cpu, load(&a[401]));
+    let f2_6_1 = L::load(cpu, load(&a[632]));
+    let adot2_6_t1 = s2 * f2_6_1;
+    store(&a[721], adot2_6_t1.store());
+    let f2_6_2 = L::load(cpu, load(&a[633]));
+    let adot2_6_t2 = ebar2_2 * f2_6_2;
+    store(&a[722], adot2_6_t2.store());
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let f2_6_0_unscaled = L::load(cpu, load(&a[649]));
+    let ebar2_0 = L::load(cpu, load(&a[640]));
+    let adot2_6 = p2_6
+        * (L::c(cpu, 2.0).madd(ebar2_0 * f2_6_0_unscaled, -adot2_6_t1) + adot2_6_t2);
+    store(&a[310], adot2_6.store());
+    let n326 = L::load(cpu, load(&a[642]));
+    let n328 = L::load(cpu, load(&a[532]));
+    let f2_7_2 = L::c(cpu, 2.0).madd(n328, L::c(cpu, 2.0) * n326);
+    store(&a[723], f2_7_2.store());
+    let f2_1_t4 = L::load(cpu, load(&a[641]));
     let qdr2 = L::load(cpu, load(&a[400]));
-    let n734 = L::load(cpu, load(&a[606]));
-    let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(qdr2 * f3_1_t4, n734));
-    store(&a[707], f3_7_2.store());
-    let f2_1_t13 = L::load(cpu, load(&a[515]));
-    let f3_8_4_unscaled = f3_4_t1 - f2_1_t13;
-    let wd3_3_neg = L::load(cpu, load(&a[688]));
-    let n628 = L::load(cpu, load(&a[604]));
-    let n625 = L::load(cpu, load(&a[603]));
-    let f3_8_2 = wd3_3_neg + (L::c(cpu, 2.0).madd(n628, L::c(cpu, 2.0) * n625));
-    store(&a[708], f3_8_2.store());
-    let n785 = ebar2_2 * f3_8_2;
-    store(&a[709], n785.store());
-    let n790 = ebar3_4 * f3_8_4_unscaled;
-    store(&a[710], n790.store());
-    let f3_6_2 = L::load(cpu, load(&a[552]));
-    let ebar2_0 = L::load(cpu, load(&a[437]));
-    let s2 = L::load(cpu, load(&a[528]));
-    let n829 = ebar3_3.madd(f3_6_2, -(ebar2_0.madd(f3_8_2, s2 * f3_7_2)));
-    store(&a[711], n829.store());
-    let n863 = (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2);
-    store(&a[712], n863.store());
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2337 = a3_4 * f3_4_2_unscaled;
-    store(&a[713], n2337.store());
+    let wd2_5 = L::load(cpu, load(&a[592]));
+    let f2_7_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t4, -wd2_5);
+    store(&a[724], f2_7_1.store());
+    let f2_7_3_unscaled = L::load(cpu, load(&a[650]));
+    let n455 = L::c(cpu, 0.308)
+        .madd(ebar2_2 * f2_7_3_unscaled, (-s2).madd(f2_7_1, ebar2_2 * f2_7_2));
+    store(&a[725], n455.store());
+    let wd3_3_neg = L::load(cpu, load(&a[593]));
+    let n778 = L::load(cpu, load(&a[710]));
+    let f3_8_2 = wd3_3_neg + n778;
+    store(&a[726], f3_8_2.store());
+    let n2390 = L::load(cpu, load(&a[713]));
+    let f3_6_1 = L::load(cpu, load(&a[636]));
     let a3_8 = L::load(cpu, load(&a[231]));
-    let n2372 = a3_8 * f3_8_4_unscaled;
-    store(&a[714], n2372.store());
+    let f3_6_2 = L::load(cpu, load(&a[656]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2432 = (-a3_10)
+        .madd(
+            f3_8_2,
+            a3_9
+                .madd(
+                    f3_6_2,
+                    -(L::c(cpu, 12.987012987012987).madd(n2390, a3_8 * f3_6_1)),
+                ),
+        );
+    store(&a[727], n2432.store());
 }
-/// Task 21 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `f_2^1,3..4,3^4+F_2..3`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -984,14 +920,91 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    store(&a[720], X6_01.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[721], X6_00.store());
+    let f2_1_t11 = L::load(cpu, load(&a[626]));
+    let f2_1_t10 = L::load(cpu, load(&a[529]));
+    let f2_1_2 = f2_1_t11 - f2_1_t10;
+    store(&a[736], f2_1_2.store());
+    let wd2_2 = L::load(cpu, load(&a[519]));
+    let f2_3_2 = wd2_2 - (f2_1_t10 + f2_1_t11);
+    store(&a[737], f2_3_2.store());
+    let f2_1_t12 = L::load(cpu, load(&a[531]));
+    let f2_4_t1 = L::load(cpu, load(&a[647]));
+    let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
+    store(&a[738], f2_4_2_unscaled.store());
+    let f3_4_t1 = L::load(cpu, load(&a[405]));
+    let f3_4_2_unscaled = f2_1_t12 - f3_4_t1;
+    store(&a[739], f3_4_2_unscaled.store());
+    let f3_6_2 = L::load(cpu, load(&a[656]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f2_6_2 = L::load(cpu, load(&a[633]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let f3_3_2 = L::load(cpu, load(&a[635]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let f3_1_2 = L::load(cpu, load(&a[634]));
+    let f3_7_2 = L::load(cpu, load(&a[708]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2396 = a3_7
+        .madd(
+            f3_7_2,
+            a3_6
+                .madd(
+                    f3_6_2,
+                    (-a3_5)
+                        .madd(
+                            f2_6_2,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a3_4 * f3_4_2_unscaled,
+                                    a3_3.madd(f3_3_2, f3_1_2 * (a3_1 - a3_2)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[740], n2396.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_8_4_unscaled = L::load(cpu, load(&a[709]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let f2_6_1 = L::load(cpu, load(&a[632]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2433 = a3_10
+        .madd(
+            f3_7_2,
+            a3_9.madd(f2_6_2, L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f2_6_1)),
+        );
+    store(&a[741], n2433.store());
+    let f2_9_4 = L::load(cpu, load(&a[648]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let n2501 = a2_6
+        .madd(
+            f2_6_2,
+            (-a2_5)
+                .madd(
+                    f2_9_4,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            a2_4 * f2_4_2_unscaled,
+                            a2_3.madd(f2_3_2, f2_1_2 * (a2_1 - a2_2)),
+                        ),
+                ),
+        );
+    store(&a[742], n2501.store());
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let f2_7_3_unscaled = L::load(cpu, load(&a[650]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2537 = a2_9
+        .madd(f2_6_2, -(L::c(cpu, 2.0).madd(a2_7 * f2_7_3_unscaled, a2_8 * f2_6_1)));
+    store(&a[743], n2537.store());
 }
-/// Task 22 `v_4+f_4^1+w_5..6`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `f_2^4..5,3^9,4^8+F_2..4+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1006,44 +1019,70 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t2 = L::load(cpu, load(&a[561]));
-    let v4_0 = -v4_t2;
-    let v4_t1 = L::load(cpu, load(&a[469]));
-    let v4_1 = -v4_t1;
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[736], f4_1_t1.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[737], f4_1_t2.store());
-    let w4_2 = L::load(cpu, load(&a[497]));
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    store(&a[738], f4_1_t7.store());
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    store(&a[739], f4_1_t9.store());
-    let w4_1_neg = L::load(cpu, load(&a[470]));
-    let f4_1_t11 = w4_1_neg * f4_1_t1;
-    store(&a[740], f4_1_t11.store());
-    let w4_0_neg = L::load(cpu, load(&a[562]));
-    let f4_1_t12 = w4_0_neg * f4_1_t2;
-    store(&a[741], f4_1_t12.store());
-    let n970 = f4_1_t11 - f4_1_t12;
-    store(&a[742], n970.store());
-    let f4_1_2 = f4_1_t11 + f4_1_t12;
-    store(&a[743], f4_1_2.store());
-    let qdr5 = L::load(cpu, load(&a[496]));
-    let w5_1 = qdr5 + w4_2;
-    store(&a[744], w5_1.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let w5_0_neg = w4_1_neg.madd(X5_01, w4_0_neg * X5_00);
-    store(&a[745], w5_0_neg.store());
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let w6_0 = (-w5_0_neg).madd(X6_00, w5_1 * X6_01);
-    store(&a[746], w6_0.store());
-    let w6_1 = w5_1.madd(X6_00, w5_0_neg * X6_01);
-    store(&a[747], w6_1.store());
+    let f2_1_t7 = L::load(cpu, load(&a[625]));
+    let wd2_0_neg = L::load(cpu, load(&a[516]));
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, -wd2_0_neg);
+    store(&a[752], f2_4_1.store());
+    let f2_1_t12 = L::load(cpu, load(&a[531]));
+    let f2_1_t13 = L::load(cpu, load(&a[627]));
+    let f2_5_1_unscaled = f2_1_t12 + f2_1_t13;
+    store(&a[753], f2_5_1_unscaled.store());
+    let f3_4_t1 = L::load(cpu, load(&a[405]));
+    let f3_9_5_unscaled = f2_1_t12 + f3_4_t1;
+    let ebar3_5 = L::load(cpu, load(&a[546]));
+    let n832 = ebar3_5 * f3_9_5_unscaled;
+    store(&a[754], n832.store());
+    let f4_4_t2 = L::load(cpu, load(&a[695]));
+    let f4_5_t1 = L::load(cpu, load(&a[697]));
+    let f4_8_4_unscaled = f4_4_t2 - f4_5_t1;
+    let n1171 = ebar3_5 * f4_8_4_unscaled;
+    store(&a[755], n1171.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2281 = a4_8 * f4_8_4_unscaled;
+    store(&a[756], n2281.store());
+    let f2_6_1 = L::load(cpu, load(&a[632]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let f2_1_1 = L::load(cpu, load(&a[628]));
+    let f2_2_1 = L::load(cpu, load(&a[629]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2385 = (-L::c(cpu, 2.0))
+        .madd(
+            a3_6 * f2_5_1_unscaled,
+            a3_5
+                .madd(
+                    f2_6_1,
+                    a3_4.madd(f2_4_1, -(f2_1_1.madd(a3_2 - a3_3, a3_1 * f2_2_1))),
+                ),
+        );
+    store(&a[757], n2385.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f2_4_0 = L::load(cpu, load(&a[630]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2426 = L::c(cpu, 2.0)
+        .madd(a3_9 * f3_9_5_unscaled, -(a3_8.madd(f2_4_0, a3_7 * f2_4_1)));
+    store(&a[758], n2426.store());
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2493 = L::c(cpu, 2.0)
+        .madd(
+            a2_5 * f2_5_1_unscaled,
+            a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
+        );
+    store(&a[759], n2493.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2527 = (-a2_7).madd(f2_4_0, a2_8 * f2_4_1);
+    store(&a[760], n2527.store());
 }
-/// Task 23 `wd_3..6+f_5^1,7..8+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `adot_2^1..5,7,3^3..4,6`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1058,54 +1097,61 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t2 = L::load(cpu, load(&a[449]));
-    let wd2_t7 = L::load(cpu, load(&a[455]));
-    let qddr3 = L::load(cpu, load(&a[448]));
-    let wd2_t3 = L::load(cpu, load(&a[450]));
-    let wd3_5 = (-L::c(cpu, 0.13369999999999999))
-        .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t7));
-    store(&a[752], wd3_5.store());
-    let wd4_t4 = L::load(cpu, load(&a[691]));
-    let X4_00 = L::load(cpu, load(&a[403]));
-    let wd4_t3 = L::load(cpu, load(&a[690]));
-    let X4_01 = L::load(cpu, load(&a[402]));
-    let wd4_5 = (-X4_01).madd(wd4_t3, X4_00 * wd4_t4);
-    store(&a[753], wd4_5.store());
-    let wd4_3 = L::load(cpu, load(&a[692]));
-    let v3_5 = L::load(cpu, load(&a[560]));
-    let qdr5 = L::load(cpu, load(&a[496]));
-    let wd5_t3 = (-qdr5).madd(v3_5, wd4_3);
-    let v4_3 = L::load(cpu, load(&a[483]));
-    let wd5_t4 = qdr5.madd(v4_3, wd3_5);
-    store(&a[754], wd5_t4.store());
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd5_3 = (-X5_01).madd(wd5_t4, X5_00 * wd5_t3);
-    store(&a[755], wd5_3.store());
-    let n1318 = X5_01 * wd5_t3;
-    store(&a[756], n1318.store());
-    let w5_3 = L::load(cpu, load(&a[679]));
-    let v5_3 = L::load(cpu, load(&a[693]));
-    let ebar5_3 = w5_3 - v5_3;
-    store(&a[757], ebar5_3.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let w5_1 = L::load(cpu, load(&a[744]));
-    let n1486 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
-    store(&a[758], n1486.store());
-    let w5_2 = L::load(cpu, load(&a[658]));
-    let n1489 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
-    store(&a[759], n1489.store());
-    let f4_1_t6 = L::load(cpu, load(&a[678]));
-    let n1533 = L::c(cpu, 2.0) * (f4_1_t6 * w5_2);
-    store(&a[760], n1533.store());
-    let v4_5 = L::load(cpu, load(&a[675]));
-    let qdr6 = L::load(cpu, load(&a[656]));
-    let wd6_t3 = qdr6.madd(v4_5, wd5_3);
-    store(&a[761], wd6_t3.store());
-    let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
-    store(&a[762], wd6_t4.store());
+    let ebar2_2 = L::load(cpu, load(&a[720]));
+    let f2_1_2 = L::load(cpu, load(&a[736]));
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
+    let p2_1 = L::load(cpu, load(&a[114]));
+    let adot2_1_t1 = L::load(cpu, load(&a[644]));
+    let f2_1_0 = L::load(cpu, load(&a[643]));
+    let ebar2_0 = L::load(cpu, load(&a[640]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, -adot2_1_t1) + adot2_1_t2);
+    store(&a[305], adot2_1.store());
+    let f2_3_0 = L::load(cpu, load(&a[645]));
+    let adot2_2_t1 = ebar2_0 * f2_3_0;
+    let adot2_2_t2 = L::load(cpu, load(&a[646]));
+    let p2_2 = L::load(cpu, load(&a[115]));
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (adot2_2_t1 + adot2_2_t2)));
+    store(&a[306], adot2_2.store());
+    let p2_3 = L::load(cpu, load(&a[116]));
+    let f2_3_2 = L::load(cpu, load(&a[737]));
+    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, adot2_1_t1 + adot2_2_t1));
+    store(&a[307], adot2_3.store());
+    let f2_4_0 = L::load(cpu, load(&a[630]));
+    let adot2_4_t1 = ebar2_0 * f2_4_0;
+    let f2_4_1 = L::load(cpu, load(&a[752]));
+    let s2 = L::load(cpu, load(&a[401]));
+    let adot2_4_t2 = (-s2).madd(f2_4_1, adot2_4_t1);
+    let p2_4 = L::load(cpu, load(&a[117]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[738]));
+    let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(ebar2_2 * f2_4_2_unscaled, adot2_4_t2));
+    store(&a[308], adot2_4.store());
+    let f2_5_1_unscaled = L::load(cpu, load(&a[753]));
+    let adot2_5_t1 = L::c(cpu, 2.0) * (s2 * f2_5_1_unscaled);
+    let p2_5 = L::load(cpu, load(&a[118]));
+    let f2_9_4 = L::load(cpu, load(&a[648]));
+    let f2_5_0 = L::load(cpu, load(&a[631]));
+    let adot2_5 = p2_5 * ((-ebar2_2).madd(f2_9_4, ebar2_0.madd(f2_5_0, -adot2_5_t1)));
+    store(&a[309], adot2_5.store());
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let n455 = L::load(cpu, load(&a[725]));
+    let adot2_7 = p2_7 * ((-L::c(cpu, 0.154)).madd(adot2_4_t1, n455));
+    store(&a[311], adot2_7.store());
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let f3_3_2 = L::load(cpu, load(&a[635]));
+    let n669 = L::load(cpu, load(&a[655]));
+    let adot3_3 = p3_3 * (ebar2_2.madd(f3_3_2, n669));
+    store(&a[323], adot3_3.store());
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let f3_4_2_unscaled = L::load(cpu, load(&a[739]));
+    let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(ebar2_2 * f3_4_2_unscaled, -adot2_4_t2));
+    store(&a[324], adot3_4.store());
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[656]));
+    let f3_6_1 = L::load(cpu, load(&a[636]));
+    let adot3_6 = p3_6 * (ebar2_2.madd(f3_6_2, ebar2_0.madd(f3_6_1, -adot2_5_t1)));
+    store(&a[326], adot3_6.store());
 }
-/// Task 24 `f_4^1,4..9+adot_4^4,7..8,10+F_4`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `v_5..6+w_5..6+f_5^1,6^1+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1120,66 +1166,52 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_3 = L::load(cpu, load(&a[483]));
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let w4_2 = L::load(cpu, load(&a[497]));
-    let n989 = w4_2 * f4_1_t4;
-    store(&a[768], n989.store());
-    let w4_1_neg = L::load(cpu, load(&a[470]));
-    let n996 = w4_1_neg * f4_1_t4;
-    store(&a[769], n996.store());
-    let f4_1_t2 = L::load(cpu, load(&a[737]));
-    let f4_4_t1 = w4_1_neg * f4_1_t2;
-    let w4_0_neg = L::load(cpu, load(&a[562]));
-    let f4_1_t1 = L::load(cpu, load(&a[736]));
-    let f4_4_t2 = w4_0_neg * f4_1_t1;
-    let f4_4_2_unscaled = f4_4_t1 - f4_4_t2;
-    let ebar4_2 = L::load(cpu, load(&a[498]));
-    let n1045 = ebar4_2 * f4_4_2_unscaled;
-    store(&a[770], n1045.store());
-    let f4_5_t1 = L::load(cpu, load(&a[500]));
-    let f4_5_1_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[771], f4_5_1_unscaled.store());
-    let f4_6_0_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[772], f4_6_0_unscaled.store());
-    let f4_7_3_unscaled = f4_4_t1 - f4_5_t1;
-    let ebar4_3 = L::load(cpu, load(&a[677]));
-    let n1123 = ebar4_3 * f4_7_3_unscaled;
-    store(&a[773], n1123.store());
-    let f4_8_4_unscaled = f4_4_t2 - f4_5_t1;
-    store(&a[774], f4_8_4_unscaled.store());
-    let f4_1_t6 = L::load(cpu, load(&a[678]));
-    let f4_1_t5 = L::load(cpu, load(&a[564]));
-    let wd4_3 = L::load(cpu, load(&a[692]));
-    let f4_8_2 = L::c(cpu, 2.0)
-        .madd(w4_1_neg * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
-    store(&a[775], f4_8_2.store());
-    let n1166 = ebar4_2 * f4_8_2;
-    store(&a[776], n1166.store());
-    let ebar3_5 = L::load(cpu, load(&a[674]));
-    let n1171 = ebar3_5 * f4_8_4_unscaled;
-    store(&a[777], n1171.store());
-    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[778], f4_9_5_unscaled.store());
-    let n1239 = ebar4_3 * f4_8_2;
-    store(&a[779], n1239.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2225 = a4_4 * f4_4_2_unscaled;
-    store(&a[780], n2225.store());
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2231 = a4_5 * f4_5_1_unscaled;
-    store(&a[781], n2231.store());
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let n2237 = a4_6 * f4_6_0_unscaled;
-    store(&a[782], n2237.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2248 = L::c(cpu, 2.0) * (a4_7 * f4_7_3_unscaled);
-    store(&a[783], n2248.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2274 = a4_9 * f4_9_5_unscaled;
-    store(&a[784], n2274.store());
+    let n1256 = L::load(cpu, load(&a[585]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let v4_t1 = L::load(cpu, load(&a[579]));
+    let v5_t1 = v4_t1.madd(X5_01, n1256);
+    store(&a[768], v5_t1.store());
+    let v5_0 = -v5_t1;
+    let qdr5 = L::load(cpu, load(&a[480]));
+    let w4_2 = L::load(cpu, load(&a[499]));
+    let w5_1 = qdr5 + w4_2;
+    store(&a[769], w5_1.store());
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let w4_0_neg = L::load(cpu, load(&a[498]));
+    let w4_1_neg = L::load(cpu, load(&a[520]));
+    let w5_0_neg = w4_1_neg.madd(X5_01, w4_0_neg * X5_00);
+    store(&a[770], w5_0_neg.store());
+    let w5_2 = (-w4_0_neg).madd(X5_01, w4_1_neg * X5_00);
+    store(&a[771], w5_2.store());
+    let ebar5_0 = v5_t1 - w5_0_neg;
+    store(&a[772], ebar5_0.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[773], f5_1_t1.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let v5_2 = L::load(cpu, load(&a[586]));
+    let v6_2 = qd6 + v5_2;
+    store(&a[774], v6_2.store());
+    let X6_01 = L::load(cpu, load(&a[672]));
+    let v5_1 = L::load(cpu, load(&a[484]));
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
+    store(&a[775], v6_0.store());
+    let n1634 = v5_t1 * X6_01;
+    store(&a[776], n1634.store());
+    let w6_0 = (-w5_0_neg).madd(X6_00, w5_1 * X6_01);
+    store(&a[777], w6_0.store());
+    let w6_1 = w5_1.madd(X6_00, w5_0_neg * X6_01);
+    store(&a[778], w6_1.store());
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[779], ebar6_0.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[780], f6_1_t3.store());
+    let f6_1_t7 = w6_1 * f6_1_t3;
+    store(&a[781], f6_1_t7.store());
+    let f6_1_t9 = w6_0 * f6_1_t3;
+    store(&a[782], f6_1_t9.store());
 }
-/// Task 25 `f_2^7,3^7,4^1,7+adot_4^9`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `wd_4,6+f_4^1,5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1194,24 +1226,39 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n331 = L::load(cpu, load(&a[594]));
-    let wd2_5 = L::load(cpu, load(&a[544]));
-    let f2_7_1 = L::c(cpu, 2.0).madd(n331, -wd2_5);
-    store(&a[800], f2_7_1.store());
-    let n733 = L::load(cpu, load(&a[605]));
-    let wd3_5 = L::load(cpu, load(&a[752]));
-    let f3_7_1 = n733 - wd3_5;
-    store(&a[801], f3_7_1.store());
-    let f4_1_t6 = L::load(cpu, load(&a[678]));
-    let w4_0_neg = L::load(cpu, load(&a[562]));
-    let n989 = L::load(cpu, load(&a[768]));
-    let f4_7_2 = L::c(cpu, 2.0).madd(w4_0_neg * f4_1_t6, L::c(cpu, 2.0) * n989) - wd3_5;
-    store(&a[802], f4_7_2.store());
-    let ebar4_0 = L::load(cpu, load(&a[563]));
-    let n1202 = ebar4_0 * f4_7_2;
-    store(&a[803], n1202.store());
+    let wd4_t4 = L::load(cpu, load(&a[597]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let wd4_t3 = L::load(cpu, load(&a[596]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let wd4_5 = (-X4_01).madd(wd4_t3, X4_00 * wd4_t4);
+    store(&a[784], wd4_5.store());
+    let w4_0_neg = L::load(cpu, load(&a[498]));
+    let f4_1_t2 = L::load(cpu, load(&a[693]));
+    let f4_1_t12 = w4_0_neg * f4_1_t2;
+    store(&a[785], f4_1_t12.store());
+    let wd4_2 = L::load(cpu, load(&a[610]));
+    let f4_5_0 = (-L::c(cpu, 2.0)).madd(f4_1_t12, wd4_2);
+    store(&a[786], f4_5_0.store());
+    let wd5_0 = L::load(cpu, load(&a[612]));
+    let v5_1 = L::load(cpu, load(&a[484]));
+    let qdr6 = L::load(cpu, load(&a[432]));
+    let wd6_t1 = qdr6.madd(v5_1, wd5_0);
+    let wd5_1 = L::load(cpu, load(&a[611]));
+    let v5_t1 = L::load(cpu, load(&a[768]));
+    let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
+    let v5_3 = L::load(cpu, load(&a[698]));
+    let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
+    store(&a[787], wd6_t4.store());
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let X6_01 = L::load(cpu, load(&a[672]));
+    let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
+    store(&a[788], wd6_0.store());
+    let wd6_1 = (-X6_01).madd(wd6_t1, X6_00 * wd6_t2);
+    store(&a[789], wd6_1.store());
+    let n1685 = X6_00 * wd6_t4;
+    store(&a[790], n1685.store());
 }
-/// Task 26 `F_2..3+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `f_4^1..2,4..5,5^1,6^1+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1226,77 +1273,53 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_2 = L::load(cpu, load(&a[576]));
-    let wd2_t6 = L::load(cpu, load(&a[454]));
-    let wd2_3 = L::c(cpu, -0.154).madd(wd2_2, -wd2_t6);
-    let n318 = L::load(cpu, load(&a[593]));
-    let f2_9_1 = L::c(cpu, 2.0).madd(n318, wd2_3);
-    store(&a[816], f2_9_1.store());
-    let f2_7_1 = L::load(cpu, load(&a[800]));
-    let ebar2_0 = L::load(cpu, load(&a[437]));
-    let ebar2_2 = L::load(cpu, load(&a[592]));
-    let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
-    store(&a[817], adot2_8_t1.store());
-    let f2_6_2 = L::load(cpu, load(&a[532]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2372 = L::load(cpu, load(&a[714]));
-    let f2_6_1 = L::load(cpu, load(&a[613]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_7_2 = L::load(cpu, load(&a[707]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2403 = a3_10
-        .madd(f3_7_2, a3_9.madd(f2_6_2, L::c(cpu, 2.0).madd(n2372, a3_7 * f2_6_1)));
-    store(&a[818], n2403.store());
-    let f2_7_2 = L::load(cpu, load(&a[598]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_9_4 = L::load(cpu, load(&a[548]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[595]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let f2_3_2 = L::load(cpu, load(&a[610]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let f2_1_2 = L::load(cpu, load(&a[609]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2484 = (-a2_8)
-        .madd(
-            f2_9_1,
-            a2_7
-                .madd(
-                    f2_7_2,
-                    a2_6
-                        .madd(
-                            f2_6_2,
-                            (-a2_5)
-                                .madd(
-                                    f2_9_4,
-                                    (-L::c(cpu, 2.0))
-                                        .madd(
-                                            a2_4 * f2_4_2_unscaled,
-                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[819], n2484.store());
-    let f2_7_3_unscaled = L::load(cpu, load(&a[597]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2507 = a2_10
-        .madd(
-            f2_9_1,
-            a2_9
-                .madd(
-                    f2_6_2,
-                    -(L::c(cpu, 2.0).madd(a2_7 * f2_7_3_unscaled, a2_8 * f2_6_1)),
-                ),
-        );
-    store(&a[820], n2507.store());
+    let w4_5 = L::load(cpu, load(&a[690]));
+    let v4_5 = L::load(cpu, load(&a[584]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[800], ebar4_5.store());
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    store(&a[801], f4_1_t6.store());
+    let w4_2 = L::load(cpu, load(&a[499]));
+    let f4_1_t2 = L::load(cpu, load(&a[693]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let w4_1_neg = L::load(cpu, load(&a[520]));
+    let f4_1_t3 = L::load(cpu, load(&a[483]));
+    let f4_1_t8 = w4_1_neg * f4_1_t3;
+    let n981 = w4_1_neg * f4_1_t6;
+    store(&a[802], n981.store());
+    let wd4_0 = L::load(cpu, load(&a[609]));
+    let f4_1_0 = wd4_0 - (f4_1_t7 + f4_1_t8);
+    store(&a[803], f4_1_0.store());
+    let f4_2_0 = f4_1_t8 - f4_1_t7;
+    store(&a[804], f4_2_0.store());
+    let f4_4_1 = (-L::c(cpu, 2.0)).madd(f4_1_t8, wd4_0);
+    store(&a[805], f4_4_1.store());
+    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
+    store(&a[806], f4_5_2.store());
+    let v5_5 = L::load(cpu, load(&a[699]));
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
+    let w5_2 = L::load(cpu, load(&a[771]));
+    let n1357 = f4_1_t6 * w5_2;
+    store(&a[807], n1357.store());
+    let w5_1 = L::load(cpu, load(&a[769]));
+    let n1360 = w5_1 * f5_1_t5;
+    store(&a[808], n1360.store());
+    let w5_0_neg = L::load(cpu, load(&a[770]));
+    let n1368 = w5_0_neg * f5_1_t5;
+    store(&a[809], n1368.store());
+    let n1377 = f4_1_t6 * w5_0_neg;
+    store(&a[810], n1377.store());
+    let w6_1 = L::load(cpu, load(&a[778]));
+    let n1726 = f5_1_t5 * w6_1;
+    store(&a[811], n1726.store());
+    let w6_0 = L::load(cpu, load(&a[777]));
+    let n1734 = f5_1_t5 * w6_0;
+    store(&a[812], n1734.store());
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2283 = a4_8 * f4_4_1;
+    store(&a[813], n2283.store());
 }
-/// Task 27 `adot_2^1..4,6,8,3^1..3,5+F_2`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `f_3^7,4^1,6..8+ebar_4+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1311,72 +1334,49 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_2 = L::load(cpu, load(&a[592]));
-    let f2_1_2 = L::load(cpu, load(&a[609]));
-    let adot2_1_t2 = ebar2_2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let n343 = L::load(cpu, load(&a[624]));
-    let adot2_1 = p2_1 * (n343 + adot2_1_t2);
-    store(&a[305], adot2_1.store());
-    let ebar2_0 = L::load(cpu, load(&a[437]));
-    let f2_3_0 = L::load(cpu, load(&a[546]));
-    let adot2_2_t1 = ebar2_0 * f2_3_0;
-    let adot2_2_t2 = L::load(cpu, load(&a[530]));
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (adot2_2_t1 + adot2_2_t2)));
-    store(&a[306], adot2_2.store());
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let f2_3_2 = L::load(cpu, load(&a[610]));
-    let adot2_1_t1 = L::load(cpu, load(&a[529]));
-    let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, adot2_1_t1 + adot2_2_t1));
-    store(&a[307], adot2_3.store());
-    let f2_4_2_unscaled = L::load(cpu, load(&a[595]));
-    let n384 = ebar2_2 * f2_4_2_unscaled;
-    store(&a[832], n384.store());
-    let s2 = L::load(cpu, load(&a[528]));
-    let f2_6_1 = L::load(cpu, load(&a[613]));
-    let adot2_6_t1 = s2 * f2_6_1;
-    let f2_6_2 = L::load(cpu, load(&a[532]));
-    let adot2_6_t2 = ebar2_2 * f2_6_2;
-    store(&a[833], adot2_6_t2.store());
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let n415 = L::load(cpu, load(&a[626]));
-    let adot2_6 = p2_6 * (L::c(cpu, 2.0).madd(n415, -adot2_6_t1) + adot2_6_t2);
-    store(&a[310], adot2_6.store());
-    let n496 = ebar2_2 * f2_6_1;
-    store(&a[834], n496.store());
-    let f3_1_1 = L::load(cpu, load(&a[551]));
-    let adot3_1_t1 = ebar2_0 * f3_1_1;
-    let f3_1_2 = L::load(cpu, load(&a[614]));
-    let adot3_1_t2 = ebar2_2 * f3_1_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let adot3_1 = p3_1 * (adot3_1_t1 - adot2_2_t2 + adot3_1_t2);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let n661 = L::load(cpu, load(&a[629]));
-    let adot3_2 = p3_2 * (n661 - adot3_1_t2);
-    store(&a[322], adot3_2.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let f3_3_2 = L::load(cpu, load(&a[615]));
-    let adot3_3 = p3_3 * (ebar2_2.madd(f3_3_2, adot2_1_t1 - adot3_1_t1));
-    store(&a[323], adot3_3.store());
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_1_unscaled = L::load(cpu, load(&a[519]));
-    let adot3_5 = p3_5
-        * (L::c(cpu, 2.0).madd(ebar2_0 * f3_5_1_unscaled, adot2_6_t1) - adot2_6_t2);
-    store(&a[325], adot3_5.store());
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let n2456 = L::load(cpu, load(&a[620]));
-    let f2_7_1 = L::load(cpu, load(&a[800]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2472 = a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, n2456));
-    store(&a[835], n2472.store());
-    let n2502 = L::load(cpu, load(&a[634]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2509 = (-a2_10).madd(f2_7_1, n2502);
-    store(&a[836], n2509.store());
+    let n644 = L::load(cpu, load(&a[550]));
+    let n732 = L::load(cpu, load(&a[707]));
+    let wd3_5 = L::load(cpu, load(&a[595]));
+    let f3_7_1 = (-L::c(cpu, 2.0)).madd(n644, n732) - wd3_5;
+    store(&a[816], f3_7_1.store());
+    let v4_t2 = L::load(cpu, load(&a[580]));
+    let w4_0_neg = L::load(cpu, load(&a[498]));
+    let ebar4_0 = v4_t2 - w4_0_neg;
+    store(&a[817], ebar4_0.store());
+    let v4_t1 = L::load(cpu, load(&a[579]));
+    let w4_1_neg = L::load(cpu, load(&a[520]));
+    let ebar4_1 = v4_t1 - w4_1_neg;
+    store(&a[818], ebar4_1.store());
+    let w4_2 = L::load(cpu, load(&a[499]));
+    let v4_2 = L::load(cpu, load(&a[482]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[819], ebar4_2.store());
+    let v4_3 = L::load(cpu, load(&a[583]));
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let v4_4 = L::load(cpu, load(&a[551]));
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    let f4_4_t1 = L::load(cpu, load(&a[694]));
+    let f4_5_t1 = L::load(cpu, load(&a[697]));
+    let f4_6_0_unscaled = f4_4_t1 + f4_5_t1;
+    store(&a[820], f4_6_0_unscaled.store());
+    let f4_7_3_unscaled = f4_4_t1 - f4_5_t1;
+    store(&a[821], f4_7_3_unscaled.store());
+    let wd4_5 = L::load(cpu, load(&a[784]));
+    let f4_7_1 = (-L::c(cpu, 2.0))
+        .madd(w4_1_neg * f4_1_t4, L::c(cpu, 2.0) * (w4_0_neg * f4_1_t5)) - wd4_5;
+    store(&a[822], f4_7_1.store());
+    let f4_1_t6 = L::load(cpu, load(&a[801]));
+    let f4_7_2 = L::c(cpu, 2.0)
+        .madd(w4_0_neg * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)) - wd3_5;
+    store(&a[823], f4_7_2.store());
+    let n981 = L::load(cpu, load(&a[802]));
+    let wd4_3 = L::load(cpu, load(&a[598]));
+    let f4_8_2 = L::c(cpu, 2.0).madd(n981, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
+    store(&a[824], f4_8_2.store());
+    let n1166 = ebar4_2 * f4_8_2;
+    store(&a[825], n1166.store());
 }
-/// Task 28 `adot_2^8,10`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `adot_2^8..10,3^5+F_2..3+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1391,18 +1391,53 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let wd2_2 = L::load(cpu, load(&a[519]));
+    let wd2_t6 = L::load(cpu, load(&a[577]));
+    let wd2_3 = L::c(cpu, -0.154).madd(wd2_2, -wd2_t6);
+    let n318 = L::load(cpu, load(&a[530]));
+    let f2_9_1 = L::c(cpu, 2.0).madd(n318, wd2_3);
+    store(&a[832], f2_9_1.store());
+    let f2_7_1 = L::load(cpu, load(&a[724]));
+    let ebar2_0 = L::load(cpu, load(&a[640]));
+    let ebar2_2 = L::load(cpu, load(&a[720]));
+    let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
     let p2_8 = L::load(cpu, load(&a[121]));
-    let n500 = L::load(cpu, load(&a[549]));
-    let adot2_8_t1 = L::load(cpu, load(&a[817]));
-    let n496 = L::load(cpu, load(&a[834]));
+    let f2_4_1 = L::load(cpu, load(&a[752]));
+    let f2_6_1 = L::load(cpu, load(&a[632]));
     let adot2_8 = p2_8
-        * (L::c(cpu, 0.154).madd(n500, L::c(cpu, 0.154).madd(n496, -adot2_8_t1)));
+        * (L::c(cpu, 0.154)
+            .madd(
+                ebar2_0 * f2_4_1,
+                L::c(cpu, 0.154).madd(ebar2_2 * f2_6_1, -adot2_8_t1),
+            ));
     store(&a[312], adot2_8.store());
+    let s2 = L::load(cpu, load(&a[401]));
+    let f2_7_2 = L::load(cpu, load(&a[723]));
+    let adot2_6_t2 = L::load(cpu, load(&a[722]));
+    let n525 = L::c(cpu, 0.154).madd(adot2_6_t2, s2.madd(f2_9_1, ebar2_0 * f2_7_2));
+    store(&a[833], n525.store());
     let p2_10 = L::load(cpu, load(&a[123]));
     let adot2_10 = L::c(cpu, -0.154) * (p2_10 * adot2_8_t1);
     store(&a[314], adot2_10.store());
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_1_unscaled = L::load(cpu, load(&a[706]));
+    let adot2_6_t1 = L::load(cpu, load(&a[721]));
+    let adot3_5 = p3_5
+        * (L::c(cpu, 2.0).madd(ebar2_0 * f3_5_1_unscaled, adot2_6_t1) - adot2_6_t2);
+    store(&a[325], adot3_5.store());
+    let n2426 = L::load(cpu, load(&a[758]));
+    let f3_7_1 = L::load(cpu, load(&a[816]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2434 = (-a3_10).madd(f3_7_1, n2426);
+    store(&a[834], n2434.store());
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let n2493 = L::load(cpu, load(&a[759]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2536 = a2_9.madd(f2_9_1, a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, n2493)));
+    store(&a[835], n2536.store());
 }
-/// Task 29 `adot_3^7..8+F_3`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `adot_3^1..2,7,9..10`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1417,53 +1452,66 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_8_4_unscaled = L::load(cpu, load(&a[608]));
-    let ebar3_3 = L::load(cpu, load(&a[704]));
-    let n745 = f2_8_4_unscaled * ebar3_3;
-    store(&a[848], n745.store());
-    let f3_7_1 = L::load(cpu, load(&a[801]));
-    let s2 = L::load(cpu, load(&a[528]));
-    let n785 = L::load(cpu, load(&a[709]));
-    let f3_6_1 = L::load(cpu, load(&a[616]));
-    let n789 = (-ebar3_3).madd(f3_6_1, (-s2).madd(f3_7_1, n785));
-    store(&a[849], n789.store());
-    let f3_7_2 = L::load(cpu, load(&a[707]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_2 = L::load(cpu, load(&a[552]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f2_6_2 = L::load(cpu, load(&a[532]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2337 = L::load(cpu, load(&a[713]));
-    let n2333 = L::load(cpu, load(&a[617]));
-    let f3_8_2 = L::load(cpu, load(&a[708]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2377 = a3_8
-        .madd(
-            f3_8_2,
-            a3_7
-                .madd(
-                    f3_7_2,
-                    a3_6
-                        .madd(
-                            f3_6_2,
-                            (-a3_5).madd(f2_6_2, L::c(cpu, 2.0).madd(n2337, n2333)),
-                        ),
-                ),
-        );
-    store(&a[850], n2377.store());
-    let n2348 = L::load(cpu, load(&a[630]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2393 = (-a3_9).madd(f3_8_2, a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, n2348)));
-    store(&a[851], n2393.store());
-    let n2379 = L::load(cpu, load(&a[619]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2402 = (-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, -n2379));
-    store(&a[852], n2402.store());
-    let n2396 = L::load(cpu, load(&a[631]));
-    let n2404 = (-a3_10).madd(f3_7_1, n2396);
-    store(&a[853], n2404.store());
+    let ebar2_2 = L::load(cpu, load(&a[720]));
+    let f3_1_2 = L::load(cpu, load(&a[634]));
+    let adot3_1_t2 = ebar2_2 * f3_1_2;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let adot2_2_t2 = L::load(cpu, load(&a[646]));
+    let adot3_1_t1 = L::load(cpu, load(&a[652]));
+    let adot3_1 = p3_1 * (adot3_1_t1 - adot2_2_t2 + adot3_1_t2);
+    store(&a[321], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let n661 = L::load(cpu, load(&a[654]));
+    let adot3_2 = p3_2 * (n661 - adot3_1_t2);
+    store(&a[322], adot3_2.store());
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let ebar3_5 = L::load(cpu, load(&a[546]));
+    let f2_4_1 = L::load(cpu, load(&a[752]));
+    let ebar3_4 = L::load(cpu, load(&a[705]));
+    let f2_6_1 = L::load(cpu, load(&a[632]));
+    let ebar3_3 = L::load(cpu, load(&a[535]));
+    let f2_8_4_unscaled = L::load(cpu, load(&a[704]));
+    let f3_7_2 = L::load(cpu, load(&a[708]));
+    let f3_7_1 = L::load(cpu, load(&a[816]));
+    let ebar2_0 = L::load(cpu, load(&a[640]));
+    let adot3_7 = p3_7
+        * ((-f2_4_1)
+            .madd(
+                ebar3_5,
+                f2_6_1
+                    .madd(
+                        ebar3_4,
+                        (-L::c(cpu, 12.987012987012987))
+                            .madd(
+                                f2_8_4_unscaled * ebar3_3,
+                                ebar2_2.madd(f3_7_2, ebar2_0 * f3_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[327], adot3_7.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let n832 = L::load(cpu, load(&a[754]));
+    let f2_6_2 = L::load(cpu, load(&a[633]));
+    let f3_8_2 = L::load(cpu, load(&a[726]));
+    let s2 = L::load(cpu, load(&a[401]));
+    let f3_6_2 = L::load(cpu, load(&a[656]));
+    let adot3_9 = p3_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                n832,
+                f2_6_2
+                    .madd(
+                        ebar3_4,
+                        ebar3_3.madd(f3_6_2, -(ebar2_0.madd(f3_8_2, s2 * f3_7_2))),
+                    ),
+            ));
+    store(&a[329], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let adot3_10 = p3_10
+        * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
+    store(&a[330], adot3_10.store());
 }
-/// Task 30 `adot_2^4..5,7,3^6..7,9`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `adot_3^8+F_2..3`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1478,61 +1526,91 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let adot2_4_t1 = L::load(cpu, load(&a[625]));
-    let f2_4_1 = L::load(cpu, load(&a[547]));
-    let s2 = L::load(cpu, load(&a[528]));
-    let adot2_4_t2 = (-s2).madd(f2_4_1, adot2_4_t1);
-    store(&a[864], adot2_4_t2.store());
-    let f2_5_1_unscaled = L::load(cpu, load(&a[611]));
-    let adot2_5_t1 = L::c(cpu, 2.0) * (s2 * f2_5_1_unscaled);
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let f2_9_4 = L::load(cpu, load(&a[548]));
-    let ebar2_2 = L::load(cpu, load(&a[592]));
-    let f2_5_0 = L::load(cpu, load(&a[612]));
-    let ebar2_0 = L::load(cpu, load(&a[437]));
-    let adot2_5 = p2_5 * ((-ebar2_2).madd(f2_9_4, ebar2_0.madd(f2_5_0, -adot2_5_t1)));
-    store(&a[309], adot2_5.store());
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let n451 = L::load(cpu, load(&a[600]));
-    let f2_7_1 = L::load(cpu, load(&a[800]));
-    let n449 = L::load(cpu, load(&a[599]));
-    let adot2_7 = p2_7
-        * ((-L::c(cpu, 0.154))
-            .madd(adot2_4_t1, L::c(cpu, 0.308).madd(n451, (-s2).madd(f2_7_1, n449))));
-    store(&a[311], adot2_7.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[552]));
-    let f3_6_1 = L::load(cpu, load(&a[616]));
-    let adot3_6 = p3_6 * (ebar2_2.madd(f3_6_2, ebar2_0.madd(f3_6_1, -adot2_5_t1)));
-    store(&a[326], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let ebar3_5 = L::load(cpu, load(&a[674]));
-    let ebar3_4 = L::load(cpu, load(&a[705]));
-    let f2_6_1 = L::load(cpu, load(&a[613]));
-    let n745 = L::load(cpu, load(&a[848]));
-    let f3_7_2 = L::load(cpu, load(&a[707]));
-    let f3_7_1 = L::load(cpu, load(&a[801]));
-    let adot3_7 = p3_7
-        * ((-f2_4_1)
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let ebar3_5 = L::load(cpu, load(&a[546]));
+    let f2_4_0 = L::load(cpu, load(&a[630]));
+    let n790 = L::load(cpu, load(&a[711]));
+    let f3_6_1 = L::load(cpu, load(&a[636]));
+    let ebar3_3 = L::load(cpu, load(&a[535]));
+    let f3_7_1 = L::load(cpu, load(&a[816]));
+    let s2 = L::load(cpu, load(&a[401]));
+    let f3_8_2 = L::load(cpu, load(&a[726]));
+    let ebar2_2 = L::load(cpu, load(&a[720]));
+    let adot3_8 = p3_8
+        * ((-f2_4_0)
             .madd(
                 ebar3_5,
-                f2_6_1
+                L::c(cpu, 2.0)
                     .madd(
-                        ebar3_4,
-                        (-L::c(cpu, 12.987012987012987))
-                            .madd(n745, ebar2_2.madd(f3_7_2, ebar2_0 * f3_7_1)),
+                        n790,
+                        (-ebar3_3).madd(f3_6_1, (-s2).madd(f3_7_1, ebar2_2 * f3_8_2)),
                     ),
             ));
-    store(&a[327], adot3_7.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_9_5_unscaled = L::load(cpu, load(&a[520]));
-    let f2_6_2 = L::load(cpu, load(&a[532]));
-    let n829 = L::load(cpu, load(&a[711]));
-    let adot3_9 = p3_9
-        * (L::c(cpu, 2.0).madd(ebar3_5 * f3_9_5_unscaled, f2_6_2.madd(ebar3_4, n829)));
-    store(&a[329], adot3_9.store());
+    store(&a[328], adot3_8.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2373 = L::load(cpu, load(&a[712]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let f3_1_1 = L::load(cpu, load(&a[651]));
+    let f3_2_1 = L::load(cpu, load(&a[653]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2423 = (-a3_9)
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_1,
+                    a3_6
+                        .madd(
+                            f3_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    n2373,
+                                    (-a3_4)
+                                        .madd(f2_4_0, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[848], n2423.store());
+    let f2_7_1 = L::load(cpu, load(&a[724]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let f2_6_0_unscaled = L::load(cpu, load(&a[649]));
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let f2_5_0 = L::load(cpu, load(&a[631]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let f2_3_0 = L::load(cpu, load(&a[645]));
+    let f2_1_0 = L::load(cpu, load(&a[643]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let f2_7_2 = L::load(cpu, load(&a[723]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2535 = (-a2_9)
+        .madd(
+            f2_7_2,
+            (-a2_8)
+                .madd(
+                    f2_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a2_6 * f2_6_0_unscaled,
+                            a2_5
+                                .madd(
+                                    f2_5_0,
+                                    a2_4
+                                        .madd(f2_4_0, (-f2_3_0).madd(a2_2 - a2_3, a2_1 * f2_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[849], n2535.store());
 }
-/// Task 31 `adot_2^4,3^4`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 31 `f_4^1..6+F_4`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1547,17 +1625,56 @@ fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let n384 = L::load(cpu, load(&a[832]));
-    let adot2_4_t2 = L::load(cpu, load(&a[864]));
-    let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(n384, adot2_4_t2));
-    store(&a[308], adot2_4.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let n679 = L::load(cpu, load(&a[706]));
-    let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(n679, -adot2_4_t2));
-    store(&a[324], adot3_4.store());
+    let w4_2 = L::load(cpu, load(&a[499]));
+    let f4_1_t1 = L::load(cpu, load(&a[692]));
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let w4_0_neg = L::load(cpu, load(&a[498]));
+    let f4_1_t3 = L::load(cpu, load(&a[483]));
+    let f4_1_t10 = w4_0_neg * f4_1_t3;
+    let w4_1_neg = L::load(cpu, load(&a[520]));
+    let f4_1_t11 = w4_1_neg * f4_1_t1;
+    let f4_1_1 = f4_1_t9 - f4_1_t10;
+    store(&a[864], f4_1_1.store());
+    let f4_1_t12 = L::load(cpu, load(&a[785]));
+    let f4_1_2 = f4_1_t11 + f4_1_t12;
+    store(&a[865], f4_1_2.store());
+    let wd4_1_neg = L::load(cpu, load(&a[608]));
+    let f4_2_1 = f4_1_t9 + f4_1_t10 - wd4_1_neg;
+    store(&a[866], f4_2_1.store());
+    let wd4_2 = L::load(cpu, load(&a[610]));
+    let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t12);
+    store(&a[867], f4_3_2.store());
+    let f4_4_0 = L::c(cpu, 2.0).madd(f4_1_t10, -wd4_1_neg);
+    store(&a[868], f4_4_0.store());
+    let f4_4_t2 = L::load(cpu, load(&a[695]));
+    let f4_5_t1 = L::load(cpu, load(&a[697]));
+    let f4_5_1_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[869], f4_5_1_unscaled.store());
+    let f4_6_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
+    store(&a[870], f4_6_1.store());
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, -wd4_1_neg);
+    store(&a[871], f4_6_2.store());
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let n2230 = a4_1 - a4_2;
+    store(&a[872], n2230.store());
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let f4_4_1 = L::load(cpu, load(&a[805]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let n2265 = a4_6
+        .madd(
+            f4_6_1,
+            L::c(cpu, 2.0)
+                .madd(
+                    a4_5 * f4_5_1_unscaled,
+                    a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
+                ),
+        );
+    store(&a[873], n2265.store());
 }
-/// Task 32 `adot_3^8,10+F_2`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 32 `adot_4^1..4,7..8`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1572,54 +1689,72 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let ebar3_5 = L::load(cpu, load(&a[674]));
-    let f2_4_0 = L::load(cpu, load(&a[531]));
-    let n790 = L::load(cpu, load(&a[710]));
-    let n789 = L::load(cpu, load(&a[849]));
-    let adot3_8 = p3_8 * ((-f2_4_0).madd(ebar3_5, L::c(cpu, 2.0).madd(n790, n789)));
-    store(&a[328], adot3_8.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let f3_7_1 = L::load(cpu, load(&a[801]));
-    let n863 = L::load(cpu, load(&a[712]));
-    let adot3_10 = p3_10 * ((-ebar3_5).madd(f3_7_1, n863));
-    store(&a[330], adot3_10.store());
-    let f2_7_1 = L::load(cpu, load(&a[800]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2458 = L::load(cpu, load(&a[633]));
-    let f2_5_0 = L::load(cpu, load(&a[612]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let f2_3_0 = L::load(cpu, load(&a[546]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let n2424 = L::load(cpu, load(&a[632]));
-    let f2_7_2 = L::load(cpu, load(&a[598]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2498 = (-a2_9)
-        .madd(
-            f2_7_2,
-            (-a2_8)
-                .madd(
-                    f2_7_1,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            n2458,
-                            a2_5
-                                .madd(
-                                    f2_5_0,
-                                    a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, n2424)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[880], n2498.store());
+    let ebar4_1 = L::load(cpu, load(&a[818]));
+    let f4_1_1 = L::load(cpu, load(&a[864]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_2 = L::load(cpu, load(&a[819]));
+    let f4_1_2 = L::load(cpu, load(&a[865]));
+    let adot4_1_t2 = ebar4_2 * f4_1_2;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let f4_1_0 = L::load(cpu, load(&a[803]));
+    let ebar4_0 = L::load(cpu, load(&a[817]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) + adot4_1_t2);
+    store(&a[337], adot4_1.store());
+    let f4_2_0 = L::load(cpu, load(&a[804]));
+    let adot4_2_t1 = ebar4_0 * f4_2_0;
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let f4_2_1 = L::load(cpu, load(&a[866]));
+    let adot4_2 = p4_2 * (ebar4_1.madd(f4_2_1, adot4_2_t1) - adot4_1_t2);
+    store(&a[338], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let f4_3_2 = L::load(cpu, load(&a[867]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, -(adot4_1_t1 + adot4_2_t1)));
+    store(&a[339], adot4_3.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let f4_4_2_unscaled = L::load(cpu, load(&a[696]));
+    let f4_4_1 = L::load(cpu, load(&a[805]));
+    let f4_4_0 = L::load(cpu, load(&a[868]));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    store(&a[340], adot4_4.store());
+    let p4_7 = L::load(cpu, load(&a[152]));
+    let ebar4_5 = L::load(cpu, load(&a[800]));
+    let f4_5_0 = L::load(cpu, load(&a[786]));
+    let ebar3_5 = L::load(cpu, load(&a[546]));
+    let f4_7_3_unscaled = L::load(cpu, load(&a[821]));
+    let ebar4_3 = L::load(cpu, load(&a[691]));
+    let f4_7_2 = L::load(cpu, load(&a[823]));
+    let f4_7_1 = L::load(cpu, load(&a[822]));
+    let adot4_7 = p4_7
+        * ((-ebar4_5)
+            .madd(
+                f4_4_0,
+                (-ebar3_5)
+                    .madd(
+                        f4_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar4_3 * f4_7_3_unscaled,
+                                ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[343], adot4_7.store());
+    let p4_8 = L::load(cpu, load(&a[153]));
+    let n1171 = L::load(cpu, load(&a[755]));
+    let f4_6_1 = L::load(cpu, load(&a[870]));
+    let n1166 = L::load(cpu, load(&a[825]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(n1171, (-ebar4_3).madd(f4_6_1, (-ebar4_0).madd(f4_7_1, n1166))),
+            ));
+    store(&a[344], adot4_8.store());
 }
-/// Task 33 `f_4^1..6+F_4`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `w_5..6+f_5^1+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1634,60 +1769,30 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_1_neg = L::load(cpu, load(&a[470]));
-    let f4_1_t3 = L::load(cpu, load(&a[499]));
-    let f4_1_t8 = w4_1_neg * f4_1_t3;
-    let w4_0_neg = L::load(cpu, load(&a[562]));
-    let f4_1_t10 = w4_0_neg * f4_1_t3;
-    let f4_1_t9 = L::load(cpu, load(&a[739]));
-    let f4_1_1 = f4_1_t9 - f4_1_t10;
-    store(&a[896], f4_1_1.store());
-    let wd4_0 = L::load(cpu, load(&a[578]));
-    let f4_1_t7 = L::load(cpu, load(&a[738]));
-    let f4_1_0 = wd4_0 - (f4_1_t7 + f4_1_t8);
-    store(&a[897], f4_1_0.store());
-    let f4_2_0 = f4_1_t8 - f4_1_t7;
-    store(&a[898], f4_2_0.store());
-    let wd4_1_neg = L::load(cpu, load(&a[577]));
-    let f4_2_1 = f4_1_t9 + f4_1_t10 - wd4_1_neg;
-    store(&a[899], f4_2_1.store());
-    let wd4_2 = L::load(cpu, load(&a[579]));
-    let n970 = L::load(cpu, load(&a[742]));
-    let f4_3_2 = wd4_2 + n970;
-    store(&a[900], f4_3_2.store());
-    let f4_4_0 = L::c(cpu, 2.0).madd(f4_1_t10, -wd4_1_neg);
-    store(&a[901], f4_4_0.store());
-    let f4_4_1 = (-L::c(cpu, 2.0)).madd(f4_1_t8, wd4_0);
-    store(&a[902], f4_4_1.store());
-    let f4_1_t12 = L::load(cpu, load(&a[741]));
-    let f4_5_0 = (-L::c(cpu, 2.0)).madd(f4_1_t12, wd4_2);
-    store(&a[903], f4_5_0.store());
-    let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
-    store(&a[904], f4_5_2.store());
-    let f4_1_t11 = L::load(cpu, load(&a[740]));
-    let f4_6_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
-    store(&a[905], f4_6_1.store());
-    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, -wd4_1_neg);
-    store(&a[906], f4_6_2.store());
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let n2213 = a4_2.madd(f4_2_1, a4_1 * f4_1_1);
-    store(&a[907], n2213.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2234 = a4_5
-        .madd(
-            f4_5_0,
-            a4_4.madd(f4_4_0, (-a4_3).madd(f4_2_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0))),
-        );
-    store(&a[908], n2234.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2266 = (-a4_7).madd(f4_4_0, a4_8 * f4_4_1);
-    store(&a[909], n2266.store());
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let w4_3 = L::load(cpu, load(&a[689]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let w3_5 = L::load(cpu, load(&a[545]));
+    let w5_3 = (-w3_5).madd(X5_01, w4_3 * X5_00);
+    let v5_3 = L::load(cpu, load(&a[698]));
+    let ebar5_3 = w5_3 - v5_3;
+    store(&a[880], ebar5_3.store());
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let w5_2 = L::load(cpu, load(&a[771]));
+    let n1366 = w5_2 * f5_1_t4;
+    store(&a[881], n1366.store());
+    let w5_1 = L::load(cpu, load(&a[769]));
+    let n1374 = w5_1 * f5_1_t4;
+    store(&a[882], n1374.store());
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let X6_01 = L::load(cpu, load(&a[672]));
+    let w4_5 = L::load(cpu, load(&a[690]));
+    let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
+    store(&a[883], w6_3.store());
+    let w6_4 = (-w5_3).madd(X6_01, w4_5 * X6_00);
+    store(&a[884], w6_4.store());
 }
-/// Task 34 `f_4^7,5^1,3..6,8..9+wd_5+F_5+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `f_5^1,3..9+F_5+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1702,57 +1807,71 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n998 = L::load(cpu, load(&a[565]));
-    let n1110 = L::c(cpu, 2.0) * n998;
-    store(&a[912], n1110.store());
-    let wd5_t1 = L::load(cpu, load(&a[581]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd5_t2 = L::load(cpu, load(&a[582]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let wd5_2 = (-X5_00).madd(wd5_t2, X5_01 * wd5_t1);
-    store(&a[913], wd5_2.store());
-    let w5_1 = L::load(cpu, load(&a[744]));
-    let f5_1_t1 = L::load(cpu, load(&a[660]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let w4_3 = L::load(cpu, load(&a[689]));
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let w3_5 = L::load(cpu, load(&a[545]));
+    let w5_5 = w3_5.madd(X5_00, w4_3 * X5_01);
+    let v5_5 = L::load(cpu, load(&a[699]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[896], ebar5_5.store());
+    let w5_1 = L::load(cpu, load(&a[769]));
+    let f5_1_t1 = L::load(cpu, load(&a[773]));
     let f5_1_t10 = w5_1 * f5_1_t1;
-    let w5_0_neg = L::load(cpu, load(&a[745]));
-    let f5_1_t2 = L::load(cpu, load(&a[502]));
+    let w5_0_neg = L::load(cpu, load(&a[770]));
+    let f5_1_t2 = L::load(cpu, load(&a[485]));
     let f5_1_t11 = w5_0_neg * f5_1_t2;
     let f5_1_2 = f5_1_t11 - f5_1_t10;
-    store(&a[914], f5_1_2.store());
+    store(&a[897], f5_1_2.store());
+    let wd5_2 = L::load(cpu, load(&a[613]));
     let f5_3_2 = wd5_2 - (f5_1_t10 + f5_1_t11);
-    store(&a[915], f5_3_2.store());
+    store(&a[898], f5_3_2.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[916], f5_4_t1.store());
     let f5_4_t2 = w5_0_neg * f5_1_t1;
-    store(&a[917], f5_4_t2.store());
     let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
-    let ebar5_2 = L::load(cpu, load(&a[659]));
-    let n1424 = ebar5_2 * f5_4_2_unscaled;
-    store(&a[918], n1424.store());
+    store(&a[899], f5_4_2_unscaled.store());
+    let w5_2 = L::load(cpu, load(&a[771]));
+    let f5_1_t3 = L::load(cpu, load(&a[587]));
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_4_t2 + f5_5_t1;
+    store(&a[900], f5_5_1_unscaled.store());
     let f5_5_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
-    store(&a[919], f5_5_0.store());
-    let f5_5_t1 = L::load(cpu, load(&a[662]));
+    store(&a[901], f5_5_0.store());
     let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[920], f5_6_0_unscaled.store());
+    store(&a[902], f5_6_0_unscaled.store());
     let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_2);
-    store(&a[921], f5_6_1.store());
+    store(&a[903], f5_6_1.store());
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    store(&a[904], f5_7_3_unscaled.store());
     let f5_8_4_unscaled = f5_4_t2 - f5_5_t1;
-    store(&a[922], f5_8_4_unscaled.store());
+    store(&a[905], f5_8_4_unscaled.store());
     let f5_9_5_unscaled = f5_4_t2 - f5_4_t1;
-    store(&a[923], f5_9_5_unscaled.store());
+    let n1590 = ebar5_5 * f5_9_5_unscaled;
+    store(&a[906], n1590.store());
+    let a5_3 = L::load(cpu, load(&a[258]));
     let a5_2 = L::load(cpu, load(&a[257]));
     let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2114 = a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2));
-    store(&a[924], n2114.store());
     let a5_4 = L::load(cpu, load(&a[259]));
-    let n2117 = a5_4 * f5_4_2_unscaled;
-    store(&a[925], n2117.store());
+    let n2137 = (-L::c(cpu, 2.0))
+        .madd(a5_4 * f5_4_2_unscaled, a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)));
+    store(&a[907], n2137.store());
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2139 = a5_5 * f5_5_1_unscaled;
+    store(&a[908], n2139.store());
     let a5_6 = L::load(cpu, load(&a[261]));
-    let n2130 = a5_6 * f5_6_0_unscaled;
-    store(&a[926], n2130.store());
+    let n2145 = a5_6 * f5_6_0_unscaled;
+    store(&a[909], n2145.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2156 = a5_7 * f5_5_0;
+    store(&a[910], n2156.store());
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2164 = a5_8 * f5_6_1;
+    store(&a[911], n2164.store());
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2183 = a5_9 * f5_9_5_unscaled;
+    store(&a[912], n2183.store());
 }
-/// Task 35 `v_5..6+f_5^1,6^1,7+w_6+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `wd_5+v_6+f_6^1,7`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1767,48 +1886,39 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let v4_3 = L::load(cpu, load(&a[483]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let v3_5 = L::load(cpu, load(&a[560]));
-    let v5_5 = v3_5.madd(X5_00, v4_3 * X5_01);
-    store(&a[928], v5_5.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
-    let w5_1 = L::load(cpu, load(&a[744]));
-    let n1360 = w5_1 * f5_1_t5;
-    store(&a[929], n1360.store());
-    let w5_0_neg = L::load(cpu, load(&a[745]));
-    let n1368 = w5_0_neg * f5_1_t5;
-    store(&a[930], n1368.store());
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let v5_3 = L::load(cpu, load(&a[693]));
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let v4_5 = L::load(cpu, load(&a[675]));
-    let v6_3 = v4_5.madd(X6_01, v5_3 * X6_00);
-    store(&a[931], v6_3.store());
+    let wd4_3 = L::load(cpu, load(&a[598]));
+    let v3_5 = L::load(cpu, load(&a[544]));
+    let qdr5 = L::load(cpu, load(&a[480]));
+    let wd5_t3 = (-qdr5).madd(v3_5, wd4_3);
+    let wd3_5 = L::load(cpu, load(&a[595]));
+    let v4_3 = L::load(cpu, load(&a[583]));
+    let wd5_t4 = qdr5.madd(v4_3, wd3_5);
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let wd5_3 = (-X5_01).madd(wd5_t4, X5_00 * wd5_t3);
+    store(&a[928], wd5_3.store());
+    let wd5_5 = X5_00.madd(wd5_t4, X5_01 * wd5_t3);
+    store(&a[929], wd5_5.store());
+    let n1637 = L::load(cpu, load(&a[700]));
+    let X6_01 = L::load(cpu, load(&a[672]));
+    let v4_5 = L::load(cpu, load(&a[584]));
+    let v6_3 = v4_5.madd(X6_01, n1637);
+    store(&a[930], v6_3.store());
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let v5_3 = L::load(cpu, load(&a[698]));
     let v6_4 = (-v5_3).madd(X6_01, v4_5 * X6_00);
-    let w5_3 = L::load(cpu, load(&a[679]));
-    let w4_5 = L::load(cpu, load(&a[676]));
-    let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
-    store(&a[932], w6_3.store());
-    let w6_4 = (-w5_3).madd(X6_01, w4_5 * X6_00);
-    let ebar6_4 = w6_4 - v6_4;
-    store(&a[933], ebar6_4.store());
+    store(&a[931], v6_4.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[934], f6_1_t4.store());
+    store(&a[932], f6_1_t4.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[935], f6_1_t5.store());
-    let w6_1 = L::load(cpu, load(&a[747]));
-    let n1726 = f5_1_t5 * w6_1;
-    store(&a[936], n1726.store());
-    let w6_0 = L::load(cpu, load(&a[746]));
-    let n1734 = f5_1_t5 * w6_0;
-    store(&a[937], n1734.store());
-    let n1853 = (-L::c(cpu, 2.0))
-        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
-    store(&a[938], n1853.store());
+    store(&a[933], f6_1_t5.store());
+    let w6_0 = L::load(cpu, load(&a[777]));
+    let w6_1 = L::load(cpu, load(&a[778]));
+    let f6_7_1 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd5_5;
+    store(&a[934], f6_7_1.store());
 }
-/// Task 36 `wd_5..6+f_5^1..2,4..5+F_5`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `f_5^1..2,4..6+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1823,44 +1933,44 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_t1 = L::load(cpu, load(&a[581]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let wd5_t2 = L::load(cpu, load(&a[582]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    let w5_2 = L::load(cpu, load(&a[658]));
-    let f5_1_t2 = L::load(cpu, load(&a[502]));
+    let w5_2 = L::load(cpu, load(&a[771]));
+    let f5_1_t2 = L::load(cpu, load(&a[485]));
     let f5_1_t6 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[744]));
-    let f5_1_t3 = L::load(cpu, load(&a[661]));
+    let w5_1 = L::load(cpu, load(&a[769]));
+    let f5_1_t3 = L::load(cpu, load(&a[587]));
     let f5_1_t7 = w5_1 * f5_1_t3;
+    let f5_1_t1 = L::load(cpu, load(&a[773]));
+    let f5_1_t8 = w5_2 * f5_1_t1;
+    let w5_0_neg = L::load(cpu, load(&a[770]));
+    let f5_1_t9 = w5_0_neg * f5_1_t3;
+    let f5_1_1 = f5_1_t8 - f5_1_t9;
+    store(&a[944], f5_1_1.store());
+    let wd5_0 = L::load(cpu, load(&a[612]));
     let f5_1_0 = wd5_0 + (f5_1_t7 - f5_1_t6);
-    store(&a[944], f5_1_0.store());
+    store(&a[945], f5_1_0.store());
     let f5_3_0 = f5_1_t6 + f5_1_t7;
-    store(&a[945], f5_3_0.store());
+    store(&a[946], f5_3_0.store());
+    let wd5_1 = L::load(cpu, load(&a[611]));
+    let f5_2_1 = wd5_1 + (f5_1_t8 + f5_1_t9);
+    store(&a[947], f5_2_1.store());
+    let f5_4_0 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
+    store(&a[948], f5_4_0.store());
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t7, wd5_0);
-    store(&a[946], f5_4_1.store());
+    store(&a[949], f5_4_1.store());
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t6, wd5_0);
-    store(&a[947], f5_5_2.store());
-    let v5_1 = L::load(cpu, load(&a[501]));
-    let qdr6 = L::load(cpu, load(&a[656]));
-    let wd6_t1 = qdr6.madd(v5_1, wd5_0);
-    let wd5_1 = L::load(cpu, load(&a[580]));
-    let v5_t1 = L::load(cpu, load(&a[657]));
-    let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[948], wd6_0.store());
-    let wd6_1 = (-X6_01).madd(wd6_t1, X6_00 * wd6_t2);
-    store(&a[949], wd6_1.store());
+    store(&a[950], f5_5_2.store());
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_1);
+    store(&a[951], f5_6_2.store());
     let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
     let a5_3 = L::load(cpu, load(&a[258]));
-    let n2112 = a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0));
-    store(&a[950], n2112.store());
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let n2128 = f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1);
+    store(&a[952], n2128.store());
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2134 = a5_4.madd(f5_4_0, (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0));
+    store(&a[953], n2134.store());
 }
-/// Task 37 `f_5^1..2,4,6+F_5+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `f_5^7..8`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1875,33 +1985,23 @@ fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_1 = L::load(cpu, load(&a[744]));
-    let v5_1 = L::load(cpu, load(&a[501]));
-    let ebar5_1 = w5_1 - v5_1;
-    store(&a[960], ebar5_1.store());
-    let w5_2 = L::load(cpu, load(&a[658]));
-    let f5_1_t1 = L::load(cpu, load(&a[660]));
-    let f5_1_t8 = w5_2 * f5_1_t1;
-    let w5_0_neg = L::load(cpu, load(&a[745]));
-    let f5_1_t3 = L::load(cpu, load(&a[661]));
-    let f5_1_t9 = w5_0_neg * f5_1_t3;
-    let f5_1_1 = f5_1_t8 - f5_1_t9;
-    let adot5_1_t1 = ebar5_1 * f5_1_1;
-    store(&a[961], adot5_1_t1.store());
-    let wd5_1 = L::load(cpu, load(&a[580]));
-    let f5_2_1 = wd5_1 + (f5_1_t8 + f5_1_t9);
-    store(&a[962], f5_2_1.store());
-    let f5_4_0 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
-    store(&a[963], f5_4_0.store());
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_1);
-    store(&a[964], f5_6_2.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let n2113 = (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1));
-    store(&a[965], n2113.store());
+    let n1377 = L::load(cpu, load(&a[810]));
+    let n1374 = L::load(cpu, load(&a[882]));
+    let wd5_5 = L::load(cpu, load(&a[929]));
+    let f5_7_1 = L::c(cpu, 2.0).madd(n1377, L::c(cpu, 2.0) * n1374) - wd5_5;
+    store(&a[960], f5_7_1.store());
+    let wd4_5 = L::load(cpu, load(&a[784]));
+    let n1368 = L::load(cpu, load(&a[809]));
+    let n1366 = L::load(cpu, load(&a[881]));
+    let f5_7_2 = wd4_5 + (L::c(cpu, 2.0).madd(n1368, L::c(cpu, 2.0) * n1366));
+    store(&a[961], f5_7_2.store());
+    let n1360 = L::load(cpu, load(&a[808]));
+    let n1357 = L::load(cpu, load(&a[807]));
+    let wd5_3 = L::load(cpu, load(&a[928]));
+    let f5_8_2 = (-L::c(cpu, 2.0)).madd(n1360, L::c(cpu, 2.0) * n1357) - wd5_3;
+    store(&a[962], f5_8_2.store());
 }
-/// Task 38 `f_4^7,5^7+ebar_5+adot_5^1`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 38 `adot_4^9,5^8+F_4..5+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1916,25 +2016,41 @@ fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n996 = L::load(cpu, load(&a[769]));
-    let n1110 = L::load(cpu, load(&a[912]));
-    let wd4_5 = L::load(cpu, load(&a[753]));
-    let f4_7_1 = (-L::c(cpu, 2.0)).madd(n996, n1110) - wd4_5;
-    store(&a[976], f4_7_1.store());
-    let v5_t1 = L::load(cpu, load(&a[657]));
-    let w5_0_neg = L::load(cpu, load(&a[745]));
-    let ebar5_0 = v5_t1 - w5_0_neg;
-    store(&a[977], ebar5_0.store());
-    let f5_1_0 = L::load(cpu, load(&a[944]));
-    let adot5_1_t1 = L::load(cpu, load(&a[961]));
-    let n1386 = ebar5_0.madd(f5_1_0, adot5_1_t1);
-    store(&a[978], n1386.store());
-    let n1368 = L::load(cpu, load(&a[930]));
-    let n1489 = L::load(cpu, load(&a[759]));
-    let f5_7_2 = wd4_5 + (L::c(cpu, 2.0).madd(n1368, n1489));
-    store(&a[979], f5_7_2.store());
+    let f4_4_t1 = L::load(cpu, load(&a[694]));
+    let f4_4_t2 = L::load(cpu, load(&a[695]));
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    let ebar4_5 = L::load(cpu, load(&a[800]));
+    let n1212 = ebar4_5 * f4_9_5_unscaled;
+    store(&a[976], n1212.store());
+    let f5_8_4_unscaled = L::load(cpu, load(&a[905]));
+    let n1548 = ebar4_5 * f5_8_4_unscaled;
+    store(&a[977], n1548.store());
+    let f5_5_2 = L::load(cpu, load(&a[950]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2156 = L::load(cpu, load(&a[910]));
+    let f5_7_2 = L::load(cpu, load(&a[961]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2196 = a5_10
+        .madd(
+            f5_7_2,
+            (-a5_9).madd(f5_5_2, L::c(cpu, 2.0).madd(a5_8 * f5_8_4_unscaled, n2156)),
+        );
+    store(&a[978], n2196.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_4_0 = L::load(cpu, load(&a[868]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2283 = L::load(cpu, load(&a[813]));
+    let f4_7_1 = L::load(cpu, load(&a[822]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2310 = (-a4_10)
+        .madd(
+            f4_7_1,
+            L::c(cpu, 2.0).madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, n2283)),
+        );
+    store(&a[979], n2310.store());
 }
-/// Task 39 `adot_4^1..4,7+F_4+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 39 `adot_4^5..6,9..10`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1949,58 +2065,56 @@ fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = L::load(cpu, load(&a[469]));
-    let w4_1_neg = L::load(cpu, load(&a[470]));
-    let ebar4_1 = v4_t1 - w4_1_neg;
-    store(&a[992], ebar4_1.store());
-    let f4_1_1 = L::load(cpu, load(&a[896]));
-    let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[498]));
-    let f4_1_2 = L::load(cpu, load(&a[743]));
-    let adot4_1_t2 = ebar4_2 * f4_1_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let f4_1_0 = L::load(cpu, load(&a[897]));
-    let ebar4_0 = L::load(cpu, load(&a[563]));
-    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) + adot4_1_t2);
-    store(&a[337], adot4_1.store());
-    let f4_2_0 = L::load(cpu, load(&a[898]));
-    let adot4_2_t1 = ebar4_0 * f4_2_0;
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let f4_2_1 = L::load(cpu, load(&a[899]));
-    let adot4_2 = p4_2 * (ebar4_1.madd(f4_2_1, adot4_2_t1) - adot4_1_t2);
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[900]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, -(adot4_1_t1 + adot4_2_t1)));
-    store(&a[339], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let n1045 = L::load(cpu, load(&a[770]));
-    let f4_4_1 = L::load(cpu, load(&a[902]));
-    let f4_4_0 = L::load(cpu, load(&a[901]));
-    let adot4_4 = p4_4
-        * (L::c(cpu, 2.0).madd(n1045, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[340], adot4_4.store());
-    let f4_7_2 = L::load(cpu, load(&a[802]));
-    let f4_7_1 = L::load(cpu, load(&a[976]));
-    let n1123 = L::load(cpu, load(&a[773]));
-    let n1125 = L::c(cpu, 2.0).madd(n1123, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1));
-    store(&a[993], n1125.store());
-    let f4_5_2 = L::load(cpu, load(&a[904]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[774]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_5_0 = L::load(cpu, load(&a[903]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2287 = a4_10
-        .madd(
-            f4_7_2,
-            (-a4_9)
-                .madd(f4_5_2, L::c(cpu, 2.0).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0)),
-        );
-    store(&a[994], n2287.store());
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_5_2 = L::load(cpu, load(&a[806]));
+    let ebar4_2 = L::load(cpu, load(&a[819]));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[869]));
+    let ebar4_1 = L::load(cpu, load(&a[818]));
+    let f4_5_0 = L::load(cpu, load(&a[786]));
+    let ebar4_0 = L::load(cpu, load(&a[817]));
+    let adot4_5 = p4_5
+        * (ebar4_2
+            .madd(
+                f4_5_2,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[341], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[871]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[820]));
+    let f4_6_1 = L::load(cpu, load(&a[870]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                (-L::c(cpu, 2.0)).madd(ebar4_0 * f4_6_0_unscaled, ebar4_1 * f4_6_1),
+            ));
+    store(&a[342], adot4_6.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let n1212 = L::load(cpu, load(&a[976]));
+    let ebar3_5 = L::load(cpu, load(&a[546]));
+    let f4_8_2 = L::load(cpu, load(&a[824]));
+    let f4_7_2 = L::load(cpu, load(&a[823]));
+    let ebar4_3 = L::load(cpu, load(&a[691]));
+    let adot4_9 = p4_9
+        * (L::c(cpu, 2.0)
+            .madd(
+                n1212,
+                ebar3_5
+                    .madd(
+                        f4_5_2,
+                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
+                    ),
+            ));
+    store(&a[345], adot4_9.store());
+    let f4_7_1 = L::load(cpu, load(&a[822]));
+    let ebar4_5 = L::load(cpu, load(&a[800]));
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let adot4_10 = -(p4_10
+        * (ebar4_5.madd(f4_7_1, ebar3_5.madd(f4_7_2, ebar4_3 * f4_8_2))));
+    store(&a[346], adot4_10.store());
 }
-/// Task 40 `wd_5+f_5^1,7,6^7+adot_5^7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `adot_5^1..9+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2015,23 +2129,54 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1318 = L::load(cpu, load(&a[756]));
-    let wd5_t4 = L::load(cpu, load(&a[754]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let wd5_5 = X5_00.madd(wd5_t4, n1318);
-    let w5_0_neg = L::load(cpu, load(&a[745]));
-    let f4_1_t6 = L::load(cpu, load(&a[678]));
-    let n1486 = L::load(cpu, load(&a[758]));
-    let f5_7_1 = L::c(cpu, 2.0).madd(f4_1_t6 * w5_0_neg, n1486) - wd5_5;
-    store(&a[1008], f5_7_1.store());
-    let ebar5_1 = L::load(cpu, load(&a[960]));
-    let n1498 = ebar5_1 * f5_7_1;
-    store(&a[1009], n1498.store());
-    let n1853 = L::load(cpu, load(&a[938]));
-    let f6_7_1 = n1853 - wd5_5;
-    store(&a[1010], f6_7_1.store());
+    let w5_1 = L::load(cpu, load(&a[769]));
+    let v5_1 = L::load(cpu, load(&a[484]));
+    let ebar5_1 = w5_1 - v5_1;
+    let w5_2 = L::load(cpu, load(&a[771]));
+    let v5_2 = L::load(cpu, load(&a[586]));
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[992], ebar5_2.store());
+    let f5_1_1 = L::load(cpu, load(&a[944]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    let f5_1_0 = L::load(cpu, load(&a[945]));
+    let ebar5_0 = L::load(cpu, load(&a[772]));
+    let n1386 = ebar5_0.madd(f5_1_0, adot5_1_t1);
+    store(&a[993], n1386.store());
+    let f5_3_0 = L::load(cpu, load(&a[946]));
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
+    let f5_2_1 = L::load(cpu, load(&a[947]));
+    let n1398 = ebar5_1.madd(f5_2_1, -adot5_2_t1);
+    store(&a[994], n1398.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[898]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
+    store(&a[355], adot5_3.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[899]));
+    let f5_4_1 = L::load(cpu, load(&a[949]));
+    let f5_4_0 = L::load(cpu, load(&a[948]));
+    let adot5_4 = p5_4
+        * ((-L::c(cpu, 2.0))
+            .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    store(&a[356], adot5_4.store());
+    let f5_5_1_unscaled = L::load(cpu, load(&a[900]));
+    let n1439 = ebar5_1 * f5_5_1_unscaled;
+    store(&a[995], n1439.store());
+    let f5_6_0_unscaled = L::load(cpu, load(&a[902]));
+    let f5_6_1 = L::load(cpu, load(&a[903]));
+    let n1456 = ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled));
+    store(&a[996], n1456.store());
+    let f5_7_1 = L::load(cpu, load(&a[960]));
+    let f5_7_2 = L::load(cpu, load(&a[961]));
+    let n1500 = ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1);
+    store(&a[997], n1500.store());
+    let f5_8_2 = L::load(cpu, load(&a[962]));
+    let n1544 = (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2);
+    store(&a[998], n1544.store());
+    let n1583 = ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2);
+    store(&a[999], n1583.store());
 }
-/// Task 41 `f_5^8+F_5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `adot_5^1..2,5..10`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2046,31 +2191,73 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1360 = L::load(cpu, load(&a[929]));
-    let n1533 = L::load(cpu, load(&a[760]));
-    let wd5_3 = L::load(cpu, load(&a[755]));
-    let f5_8_2 = (-L::c(cpu, 2.0)).madd(n1360, n1533) - wd5_3;
-    store(&a[1024], f5_8_2.store());
-    let f5_4_0 = L::load(cpu, load(&a[963]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2112 = L::load(cpu, load(&a[950]));
-    let f5_5_0 = L::load(cpu, load(&a[919]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let n2127 = a5_5.madd(f5_5_0, a5_4.madd(f5_4_0, n2112));
-    store(&a[1025], n2127.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_8_4_unscaled = L::load(cpu, load(&a[922]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2159 = L::c(cpu, 2.0).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0);
-    store(&a[1026], n2159.store());
-    let f5_4_1 = L::load(cpu, load(&a[946]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[923]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2174 = L::c(cpu, 2.0)
-        .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
-    store(&a[1027], n2174.store());
+    let ebar5_2 = L::load(cpu, load(&a[992]));
+    let f5_1_2 = L::load(cpu, load(&a[897]));
+    let adot5_1_t2 = ebar5_2 * f5_1_2;
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let n1386 = L::load(cpu, load(&a[993]));
+    let adot5_1 = p5_1 * (n1386 + adot5_1_t2);
+    store(&a[353], adot5_1.store());
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let n1398 = L::load(cpu, load(&a[994]));
+    let adot5_2 = p5_2 * (n1398 - adot5_1_t2);
+    store(&a[354], adot5_2.store());
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[950]));
+    let n1439 = L::load(cpu, load(&a[995]));
+    let f5_5_0 = L::load(cpu, load(&a[901]));
+    let ebar5_0 = L::load(cpu, load(&a[772]));
+    let adot5_5 = p5_5
+        * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1439, ebar5_0 * f5_5_0)));
+    store(&a[357], adot5_5.store());
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[951]));
+    let n1456 = L::load(cpu, load(&a[996]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1456));
+    store(&a[358], adot5_6.store());
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let f5_4_0 = L::load(cpu, load(&a[948]));
+    let ebar5_5 = L::load(cpu, load(&a[896]));
+    let ebar4_5 = L::load(cpu, load(&a[800]));
+    let f5_7_3_unscaled = L::load(cpu, load(&a[904]));
+    let ebar5_3 = L::load(cpu, load(&a[880]));
+    let n1500 = L::load(cpu, load(&a[997]));
+    let adot5_7 = p5_7
+        * ((-ebar5_5)
+            .madd(
+                f5_4_0,
+                ebar4_5
+                    .madd(
+                        f5_5_0,
+                        (-L::c(cpu, 2.0)).madd(ebar5_3 * f5_7_3_unscaled, n1500),
+                    ),
+            ));
+    store(&a[359], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let f5_4_1 = L::load(cpu, load(&a[949]));
+    let n1548 = L::load(cpu, load(&a[977]));
+    let f5_6_1 = L::load(cpu, load(&a[903]));
+    let n1544 = L::load(cpu, load(&a[998]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(f5_4_1, L::c(cpu, 2.0).madd(n1548, (-ebar5_3).madd(f5_6_1, n1544))));
+    store(&a[360], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[170]));
+    let n1590 = L::load(cpu, load(&a[906]));
+    let n1583 = L::load(cpu, load(&a[999]));
+    let adot5_9 = p5_9
+        * (L::c(cpu, 2.0)
+            .madd(n1590, (-ebar4_5).madd(f5_5_2, ebar5_3.madd(f5_6_2, -n1583))));
+    store(&a[361], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[171]));
+    let f5_7_1 = L::load(cpu, load(&a[960]));
+    let f5_8_2 = L::load(cpu, load(&a[962]));
+    let f5_7_2 = L::load(cpu, load(&a[961]));
+    let adot5_10 = p5_10
+        * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar4_5 * f5_7_2)));
+    store(&a[362], adot5_10.store());
 }
-/// Task 42 `adot_5^2..4,6,8+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `v_6+f_6^1,4..8+F_6+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2085,46 +2272,58 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[676]));
-    let v4_5 = L::load(cpu, load(&a[675]));
-    let ebar4_5 = w4_5 - v4_5;
-    store(&a[1040], ebar4_5.store());
-    let ebar5_0 = L::load(cpu, load(&a[977]));
-    let f5_3_0 = L::load(cpu, load(&a[945]));
-    let adot5_2_t1 = ebar5_0 * f5_3_0;
-    let f5_2_1 = L::load(cpu, load(&a[962]));
-    let ebar5_1 = L::load(cpu, load(&a[960]));
-    let n1398 = ebar5_1.madd(f5_2_1, -adot5_2_t1);
-    store(&a[1041], n1398.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[915]));
-    let ebar5_2 = L::load(cpu, load(&a[659]));
-    let adot5_1_t1 = L::load(cpu, load(&a[961]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[355], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let n1424 = L::load(cpu, load(&a[918]));
-    let f5_4_1 = L::load(cpu, load(&a[946]));
-    let f5_4_0 = L::load(cpu, load(&a[963]));
-    let adot5_4 = p5_4
-        * ((-L::c(cpu, 2.0)).madd(n1424, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[356], adot5_4.store());
-    let f5_6_0_unscaled = L::load(cpu, load(&a[920]));
-    let f5_6_1 = L::load(cpu, load(&a[921]));
-    let n1456 = ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled));
-    store(&a[1042], n1456.store());
-    let ebar5_3 = L::load(cpu, load(&a[757]));
-    let f5_7_1 = L::load(cpu, load(&a[1008]));
-    let f5_8_2 = L::load(cpu, load(&a[1024]));
-    let f5_8_4_unscaled = L::load(cpu, load(&a[922]));
-    let n1550 = L::c(cpu, 2.0)
-        .madd(
-            ebar4_5 * f5_8_4_unscaled,
-            (-ebar5_3).madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
-        );
-    store(&a[1043], n1550.store());
+    let n1634 = L::load(cpu, load(&a[776]));
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let v5_1 = L::load(cpu, load(&a[484]));
+    let v6_1 = v5_1.madd(X6_00, n1634);
+    store(&a[1008], v6_1.store());
+    let qdr6 = L::load(cpu, load(&a[432]));
+    let w5_2 = L::load(cpu, load(&a[771]));
+    let w6_2 = qdr6 + w5_2;
+    store(&a[1009], w6_2.store());
+    let v6_2 = L::load(cpu, load(&a[774]));
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1010], ebar6_2.store());
+    let v6_0 = L::load(cpu, load(&a[775]));
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[1011], f6_1_t2.store());
+    let f6_1_t8 = w6_2 * f6_1_t1;
+    store(&a[1012], f6_1_t8.store());
+    let w6_1 = L::load(cpu, load(&a[778]));
+    let f6_1_t10 = w6_1 * f6_1_t1;
+    store(&a[1013], f6_1_t10.store());
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[1014], f6_4_t1.store());
+    let w6_0 = L::load(cpu, load(&a[777]));
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    store(&a[1015], f6_4_t2.store());
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    store(&a[1016], f6_4_2_unscaled.store());
+    let f6_1_t3 = L::load(cpu, load(&a[780]));
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    store(&a[1017], f6_5_1_unscaled.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[1018], f6_6_0_unscaled.store());
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    store(&a[1019], f6_7_3_unscaled.store());
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[1020], f6_8_4_unscaled.store());
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2022 = a6_4 * f6_4_2_unscaled;
+    store(&a[1021], n2022.store());
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2028 = a6_5 * f6_5_1_unscaled;
+    store(&a[1022], n2028.store());
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let n2034 = a6_6 * f6_6_0_unscaled;
+    store(&a[1023], n2034.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2043 = a6_7 * f6_7_3_unscaled;
+    store(&a[1024], n2043.store());
 }
-/// Task 43 `adot_4^5..10`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `qddr_6+f_6^1,3,5..6+F_6+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2139,71 +2338,44 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_5_2 = L::load(cpu, load(&a[904]));
-    let ebar4_2 = L::load(cpu, load(&a[498]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[771]));
-    let ebar4_1 = L::load(cpu, load(&a[992]));
-    let f4_5_0 = L::load(cpu, load(&a[903]));
-    let ebar4_0 = L::load(cpu, load(&a[563]));
-    let adot4_5 = p4_5
-        * (ebar4_2
-            .madd(
-                f4_5_2,
-                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
-            ));
-    store(&a[341], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[906]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[772]));
-    let f4_6_1 = L::load(cpu, load(&a[905]));
-    let adot4_6 = p4_6
-        * (ebar4_2
-            .madd(
-                f4_6_2,
-                (-L::c(cpu, 2.0)).madd(ebar4_0 * f4_6_0_unscaled, ebar4_1 * f4_6_1),
-            ));
-    store(&a[342], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let f4_4_0 = L::load(cpu, load(&a[901]));
-    let ebar4_5 = L::load(cpu, load(&a[1040]));
-    let ebar3_5 = L::load(cpu, load(&a[674]));
-    let n1125 = L::load(cpu, load(&a[993]));
-    let adot4_7 = p4_7 * ((-ebar4_5).madd(f4_4_0, (-ebar3_5).madd(f4_5_0, n1125)));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_4_1 = L::load(cpu, load(&a[902]));
-    let n1171 = L::load(cpu, load(&a[777]));
-    let ebar4_3 = L::load(cpu, load(&a[677]));
-    let f4_7_1 = L::load(cpu, load(&a[976]));
-    let n1166 = L::load(cpu, load(&a[776]));
-    let adot4_8 = p4_8
-        * (ebar4_5
-            .madd(
-                f4_4_1,
-                (-L::c(cpu, 2.0))
-                    .madd(n1171, (-ebar4_3).madd(f4_6_1, (-ebar4_0).madd(f4_7_1, n1166))),
-            ));
-    store(&a[344], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[778]));
-    let f4_8_2 = L::load(cpu, load(&a[775]));
-    let n1202 = L::load(cpu, load(&a[803]));
-    let adot4_9 = p4_9
-        * (L::c(cpu, 2.0)
-            .madd(
-                ebar4_5 * f4_9_5_unscaled,
-                ebar3_5
-                    .madd(f4_5_2, ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, n1202)))),
-            ));
-    store(&a[345], adot4_9.store());
-    let f4_7_2 = L::load(cpu, load(&a[802]));
-    let n1239 = L::load(cpu, load(&a[779]));
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let adot4_10 = -(p4_10 * (ebar4_5.madd(f4_7_1, ebar3_5.madd(f4_7_2, n1239))));
-    store(&a[346], adot4_10.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let wd5_2 = L::load(cpu, load(&a[613]));
+    let wd6_2 = qddr6 + wd5_2;
+    let w6_0 = L::load(cpu, load(&a[777]));
+    let f6_1_t2 = L::load(cpu, load(&a[1011]));
+    let f6_1_t11 = w6_0 * f6_1_t2;
+    let f6_1_t10 = L::load(cpu, load(&a[1013]));
+    let f6_2_2 = f6_1_t10 + f6_1_t11;
+    let ebar6_2 = L::load(cpu, load(&a[1010]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
+    store(&a[1040], adot6_1_t2.store());
+    let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
+    store(&a[1041], f6_3_2.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
+    store(&a[1042], f6_5_0.store());
+    let ebar6_0 = L::load(cpu, load(&a[779]));
+    let n1802 = ebar6_0 * f6_5_0;
+    store(&a[1043], n1802.store());
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
+    store(&a[1044], f6_6_1.store());
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let n2022 = L::load(cpu, load(&a[1021]));
+    let n2026 = L::c(cpu, 2.0).madd(n2022, (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2));
+    store(&a[1045], n2026.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2045 = a6_7 * f6_5_0;
+    store(&a[1046], n2045.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2053 = a6_8 * f6_6_1;
+    store(&a[1047], n2053.store());
 }
-/// Task 44 `F_5+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `wd_6+f_6^1,7..8+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2218,55 +2390,32 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_4_t2 = L::load(cpu, load(&a[917]));
-    let f5_5_t1 = L::load(cpu, load(&a[662]));
-    let f5_5_1_unscaled = f5_4_t2 + f5_5_t1;
-    store(&a[1056], f5_5_1_unscaled.store());
-    let f5_4_t1 = L::load(cpu, load(&a[916]));
-    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
-    let ebar5_3 = L::load(cpu, load(&a[757]));
-    let n1501 = ebar5_3 * f5_7_3_unscaled;
-    store(&a[1057], n1501.store());
-    let f5_7_1 = L::load(cpu, load(&a[1008]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[921]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_1 = L::load(cpu, load(&a[946]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2113 = L::load(cpu, load(&a[965]));
-    let f5_8_2 = L::load(cpu, load(&a[1024]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2171 = (-a5_9)
-        .madd(
-            f5_8_2,
-            a5_7
-                .madd(
-                    f5_7_1,
-                    a5_6
-                        .madd(
-                            f5_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(a5_5 * f5_5_1_unscaled, a5_4.madd(f5_4_1, n2113)),
-                        ),
-                ),
-        );
-    store(&a[1058], n2171.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_6_2 = L::load(cpu, load(&a[964]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2180 = (-a5_10)
-        .madd(
-            f5_8_2,
-            a5_9
-                .madd(
-                    f5_6_2,
-                    -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
-                ),
-        );
-    store(&a[1059], n2180.store());
+    let wd5_3 = L::load(cpu, load(&a[928]));
+    let v4_5 = L::load(cpu, load(&a[584]));
+    let qdr6 = L::load(cpu, load(&a[432]));
+    let wd6_t3 = qdr6.madd(v4_5, wd5_3);
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let wd6_t4 = L::load(cpu, load(&a[787]));
+    let X6_01 = L::load(cpu, load(&a[672]));
+    let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
+    let n1685 = L::load(cpu, load(&a[790]));
+    let wd6_4 = (-X6_01).madd(wd6_t3, n1685);
+    let n1734 = L::load(cpu, load(&a[812]));
+    let f6_1_t4 = L::load(cpu, load(&a[932]));
+    let w6_2 = L::load(cpu, load(&a[1009]));
+    let f6_7_2 = wd6_4
+        + ((-L::c(cpu, 2.0)).madd(n1734, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
+    store(&a[1056], f6_7_2.store());
+    let n1726 = L::load(cpu, load(&a[811]));
+    let f6_1_t5 = L::load(cpu, load(&a[933]));
+    let f6_8_2 = (-L::c(cpu, 2.0)).madd(n1726, L::c(cpu, 2.0) * (w6_2 * f6_1_t5))
+        - wd6_3;
+    store(&a[1057], f6_8_2.store());
+    let ebar6_0 = L::load(cpu, load(&a[779]));
+    let n1946 = ebar6_0 * f6_7_2;
+    store(&a[1058], n1946.store());
 }
-/// Task 45 `v_6+ebar_6+f_6^1`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `f_6^1..2,4..6+F_6+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2281,21 +2430,44 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let v5_1 = L::load(cpu, load(&a[501]));
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let v5_t1 = L::load(cpu, load(&a[657]));
-    let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
-    let w6_0 = L::load(cpu, load(&a[746]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[1072], ebar6_0.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1073], f6_1_t1.store());
-    let w6_2 = L::load(cpu, load(&a[664]));
-    let f6_1_t8 = w6_2 * f6_1_t1;
-    store(&a[1074], f6_1_t8.store());
+    let w6_2 = L::load(cpu, load(&a[1009]));
+    let f6_1_t2 = L::load(cpu, load(&a[1011]));
+    let f6_1_t6 = w6_2 * f6_1_t2;
+    let f6_1_t8 = L::load(cpu, load(&a[1012]));
+    let f6_1_t9 = L::load(cpu, load(&a[782]));
+    let f6_1_1 = f6_1_t8 + f6_1_t9;
+    store(&a[1072], f6_1_1.store());
+    let wd6_0 = L::load(cpu, load(&a[788]));
+    let f6_1_t7 = L::load(cpu, load(&a[781]));
+    let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
+    store(&a[1073], f6_1_0.store());
+    let f6_3_0 = f6_1_t6 + f6_1_t7;
+    store(&a[1074], f6_3_0.store());
+    let wd6_1 = L::load(cpu, load(&a[789]));
+    let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
+    store(&a[1075], f6_2_1.store());
+    let ebar6_0 = L::load(cpu, load(&a[779]));
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    store(&a[1076], adot6_2_t1.store());
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
+    store(&a[1077], f6_4_0.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
+    store(&a[1078], f6_4_1.store());
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
+    store(&a[1079], f6_5_2.store());
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
+    store(&a[1080], f6_6_2.store());
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let n1994 = a6_1 * f6_1_0;
+    store(&a[1081], n1994.store());
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let n2013 = a6_2 - a6_3;
+    store(&a[1082], n2013.store());
+    let n2018 = f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1);
+    store(&a[1083], n2018.store());
 }
-/// Task 46 `v_6+f_6^1,4..6,8+F_6+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `adot_6^1..4,7,10+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2310,56 +2482,69 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let v5_t1 = L::load(cpu, load(&a[657]));
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let v5_1 = L::load(cpu, load(&a[501]));
-    let v6_1 = v5_1.madd(X6_00, v5_t1 * X6_01);
-    let w6_1 = L::load(cpu, load(&a[747]));
+    let w6_1 = L::load(cpu, load(&a[778]));
+    let v6_1 = L::load(cpu, load(&a[1008]));
     let ebar6_1 = w6_1 - v6_1;
     store(&a[1088], ebar6_1.store());
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let w6_2 = L::load(cpu, load(&a[664]));
-    let f6_1_t6 = w6_2 * f6_1_t2;
-    store(&a[1089], f6_1_t6.store());
-    let f6_1_t3 = L::load(cpu, load(&a[665]));
-    let f6_1_t7 = w6_1 * f6_1_t3;
-    store(&a[1090], f6_1_t7.store());
-    let w6_0 = L::load(cpu, load(&a[746]));
-    let f6_1_t9 = w6_0 * f6_1_t3;
-    store(&a[1091], f6_1_t9.store());
-    let f6_1_t1 = L::load(cpu, load(&a[1073]));
-    let f6_1_t10 = w6_1 * f6_1_t1;
-    store(&a[1092], f6_1_t10.store());
-    let f6_1_t11 = w6_0 * f6_1_t2;
-    store(&a[1093], f6_1_t11.store());
-    let f6_2_2 = f6_1_t10 + f6_1_t11;
-    store(&a[1094], f6_2_2.store());
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1095], f6_4_t1.store());
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1096], f6_4_t2.store());
-    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[1097], f6_4_2_unscaled.store());
-    let f6_5_t1 = L::load(cpu, load(&a[666]));
-    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[1098], f6_5_1_unscaled.store());
-    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[1099], f6_6_0_unscaled.store());
-    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[1100], f6_8_4_unscaled.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let n2004 = (-a6_1).madd(f6_2_2, a6_2 * f6_2_2);
-    store(&a[1101], n2004.store());
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2026 = a6_6 * f6_6_0_unscaled;
-    store(&a[1102], n2026.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2047 = a6_8 * f6_8_4_unscaled;
-    store(&a[1103], n2047.store());
+    let w6_3 = L::load(cpu, load(&a[883]));
+    let v6_3 = L::load(cpu, load(&a[930]));
+    let ebar6_3 = w6_3 - v6_3;
+    store(&a[1089], ebar6_3.store());
+    let w6_4 = L::load(cpu, load(&a[884]));
+    let v6_4 = L::load(cpu, load(&a[931]));
+    let ebar6_4 = w6_4 - v6_4;
+    store(&a[1090], ebar6_4.store());
+    let f6_1_1 = L::load(cpu, load(&a[1072]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let p6_1 = L::load(cpu, load(&a[178]));
+    let adot6_1_t2 = L::load(cpu, load(&a[1040]));
+    let f6_1_0 = L::load(cpu, load(&a[1073]));
+    let ebar6_0 = L::load(cpu, load(&a[779]));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
+    store(&a[369], adot6_1.store());
+    let p6_2 = L::load(cpu, load(&a[179]));
+    let adot6_2_t1 = L::load(cpu, load(&a[1076]));
+    let f6_2_1 = L::load(cpu, load(&a[1075]));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    store(&a[370], adot6_2.store());
+    let p6_3 = L::load(cpu, load(&a[180]));
+    let f6_3_2 = L::load(cpu, load(&a[1041]));
+    let ebar6_2 = L::load(cpu, load(&a[1010]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[371], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[181]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[1016]));
+    let f6_4_1 = L::load(cpu, load(&a[1078]));
+    let f6_4_0 = L::load(cpu, load(&a[1077]));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[372], adot6_4.store());
+    let p6_7 = L::load(cpu, load(&a[184]));
+    let ebar5_5 = L::load(cpu, load(&a[896]));
+    let f6_5_0 = L::load(cpu, load(&a[1042]));
+    let f6_7_3_unscaled = L::load(cpu, load(&a[1019]));
+    let f6_7_2 = L::load(cpu, load(&a[1056]));
+    let f6_7_1 = L::load(cpu, load(&a[934]));
+    let adot6_7 = p6_7
+        * ((-ebar5_5)
+            .madd(
+                f6_4_0,
+                ebar6_4
+                    .madd(
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[375], adot6_7.store());
+    let n1988 = ebar6_4 * f6_7_2;
+    store(&a[1091], n1988.store());
 }
-/// Task 47 `qddr_6+f_6^1,3,5..6+adot_6^5..6+F_6+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `F_6+tau_6.1`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2374,35 +2559,63 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd5_2 = L::load(cpu, load(&a[913]));
-    let wd6_2 = qddr6 + wd5_2;
-    let f6_1_t10 = L::load(cpu, load(&a[1092]));
-    let f6_1_t11 = L::load(cpu, load(&a[1093]));
-    let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
-    store(&a[1104], f6_3_2.store());
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
-    store(&a[1105], f6_5_0.store());
-    let ebar6_0 = L::load(cpu, load(&a[1072]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[1098]));
-    let ebar6_1 = L::load(cpu, load(&a[1088]));
-    let n1805 = L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0);
-    store(&a[1106], n1805.store());
-    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
-    store(&a[1107], f6_6_1.store());
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1099]));
-    let n1820 = ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled));
-    store(&a[1108], n1820.store());
-    let n2004 = L::load(cpu, load(&a[1101]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2011 = a6_3.madd(f6_3_2, n2004);
-    store(&a[1109], n2011.store());
+    let f6_7_1 = L::load(cpu, load(&a[934]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2034 = L::load(cpu, load(&a[1023]));
+    let f6_5_0 = L::load(cpu, load(&a[1042]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let f6_4_0 = L::load(cpu, load(&a[1077]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let n2013 = L::load(cpu, load(&a[1082]));
+    let f6_3_0 = L::load(cpu, load(&a[1074]));
+    let n1994 = L::load(cpu, load(&a[1081]));
+    let f6_7_2 = L::load(cpu, load(&a[1056]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = (-a6_9)
+        .madd(
+            f6_7_2,
+            (-a6_8)
+                .madd(
+                    f6_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            n2034,
+                            a6_5
+                                .madd(
+                                    f6_5_0,
+                                    a6_4.madd(f6_4_0, (-f6_3_0).madd(n2013, n1994)),
+                                ),
+                        ),
+                ),
+        );
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_1 = L::load(cpu, load(&a[1044]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let n2028 = L::load(cpu, load(&a[1022]));
+    let f6_4_1 = L::load(cpu, load(&a[1078]));
+    let n2018 = L::load(cpu, load(&a[1083]));
+    let f6_8_2 = L::load(cpu, load(&a[1057]));
+    let F6_1 = (-a6_9)
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_1,
+                    a6_6
+                        .madd(
+                            f6_6_1,
+                            L::c(cpu, 2.0).madd(n2028, a6_4.madd(f6_4_1, n2018)),
+                        ),
+                ),
+        );
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let X6_01 = L::load(cpu, load(&a[672]));
+    let n2092 = (-X6_01).madd(F6_1, X6_00 * F6_0);
+    store(&a[1104], n2092.store());
+    let n2095 = X6_00.madd(F6_1, X6_01 * F6_0);
+    store(&a[1105], n2095.store());
 }
-/// Task 48 `wd_6+f_6^1,7..8+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `F_6+tau_6.2`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2417,28 +2630,39 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_t3 = L::load(cpu, load(&a[761]));
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let wd6_t4 = L::load(cpu, load(&a[762]));
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
-    let wd6_4 = (-X6_01).madd(wd6_t3, X6_00 * wd6_t4);
-    let n1734 = L::load(cpu, load(&a[937]));
-    let f6_1_t4 = L::load(cpu, load(&a[934]));
-    let w6_2 = L::load(cpu, load(&a[664]));
-    let f6_7_2 = wd6_4
-        + ((-L::c(cpu, 2.0)).madd(n1734, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
-    store(&a[1120], f6_7_2.store());
-    let n1726 = L::load(cpu, load(&a[936]));
-    let f6_1_t5 = L::load(cpu, load(&a[935]));
-    let f6_8_2 = (-L::c(cpu, 2.0)).madd(n1726, L::c(cpu, 2.0) * (w6_2 * f6_1_t5))
-        - wd6_3;
-    store(&a[1121], f6_8_2.store());
-    let ebar6_0 = L::load(cpu, load(&a[1072]));
-    let n1946 = ebar6_0 * f6_7_2;
-    store(&a[1122], n1946.store());
+    let f6_7_2 = L::load(cpu, load(&a[1056]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_2 = L::load(cpu, load(&a[1080]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[1079]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let n2026 = L::load(cpu, load(&a[1045]));
+    let f6_8_2 = L::load(cpu, load(&a[1057]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let F6_2 = a6_8
+        .madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2026))));
+    store(&a[1120], F6_2.store());
+    let n2043 = L::load(cpu, load(&a[1024]));
+    let n2053 = L::load(cpu, load(&a[1047]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_3 = (-a6_10)
+        .madd(f6_8_2, a6_9.madd(f6_6_2, -(L::c(cpu, 2.0).madd(n2043, n2053))));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1020]));
+    let n2045 = L::load(cpu, load(&a[1046]));
+    let F6_4 = a6_10
+        .madd(
+            f6_7_2,
+            (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, n2045)),
+        );
+    let X6_00 = L::load(cpu, load(&a[673]));
+    let X6_01 = L::load(cpu, load(&a[672]));
+    let n2099 = (-X6_01).madd(F6_4, X6_00 * F6_3);
+    store(&a[1121], n2099.store());
+    let n2102 = X6_00.madd(F6_4, X6_01 * F6_3);
+    store(&a[1122], n2102.store());
 }
-/// Task 49 `f_6^1..2,4..6+F_6`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `F_5.1`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2453,38 +2677,39 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t8 = L::load(cpu, load(&a[1074]));
-    let f6_1_t9 = L::load(cpu, load(&a[1091]));
-    let f6_1_1 = f6_1_t8 + f6_1_t9;
-    store(&a[1136], f6_1_1.store());
-    let wd6_0 = L::load(cpu, load(&a[948]));
-    let f6_1_t6 = L::load(cpu, load(&a[1089]));
-    let f6_1_t7 = L::load(cpu, load(&a[1090]));
-    let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
-    store(&a[1137], f6_1_0.store());
-    let f6_3_0 = f6_1_t6 + f6_1_t7;
-    store(&a[1138], f6_3_0.store());
-    let wd6_1 = L::load(cpu, load(&a[949]));
-    let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
-    store(&a[1139], f6_2_1.store());
-    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
-    store(&a[1140], f6_4_0.store());
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
-    store(&a[1141], f6_4_1.store());
-    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
-    store(&a[1142], f6_5_2.store());
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
-    store(&a[1143], f6_6_2.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2010 = (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1));
-    store(&a[1144], n2010.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2049 = a6_8 * f6_4_1;
-    store(&a[1145], n2049.store());
+    let f5_7_1 = L::load(cpu, load(&a[960]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[903]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let n2139 = L::load(cpu, load(&a[908]));
+    let f5_4_1 = L::load(cpu, load(&a[949]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2128 = L::load(cpu, load(&a[952]));
+    let f5_8_2 = L::load(cpu, load(&a[962]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2186 = (-a5_9)
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_1,
+                    a5_6
+                        .madd(
+                            f5_6_1,
+                            L::c(cpu, 2.0).madd(n2139, a5_4.madd(f5_4_1, n2128)),
+                        ),
+                ),
+        );
+    store(&a[1136], n2186.store());
+    let n2183 = L::load(cpu, load(&a[912]));
+    let f5_4_0 = L::load(cpu, load(&a[948]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2197 = (-a5_10)
+        .madd(f5_7_1, L::c(cpu, 2.0).madd(n2183, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)));
+    store(&a[1137], n2197.store());
 }
-/// Task 50 `F_5..6+….1`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `F_5..6+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2499,67 +2724,30 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = L::load(cpu, load(&a[81]));
-    let qdr6 = L::load(cpu, load(&a[656]));
-    let s6 = qd6 - qdr6;
-    let f6_7_2 = L::load(cpu, load(&a[1120]));
+    let f6_4_t1 = L::load(cpu, load(&a[1014]));
+    let f6_4_t2 = L::load(cpu, load(&a[1015]));
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    let ebar5_5 = L::load(cpu, load(&a[896]));
+    let n1957 = ebar5_5 * f6_9_5_unscaled;
+    store(&a[1152], n1957.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_4_0 = L::load(cpu, load(&a[1077]));
     let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_2 = L::load(cpu, load(&a[1143]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_2 = L::load(cpu, load(&a[1142]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1097]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2011 = L::load(cpu, load(&a[1109]));
-    let f6_8_2 = L::load(cpu, load(&a[1121]));
+    let f6_4_1 = L::load(cpu, load(&a[1078]));
     let a6_8 = L::load(cpu, load(&a[279]));
-    let F6_2 = a6_8
+    let f6_7_1 = L::load(cpu, load(&a[934]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_5 = (-a6_10)
         .madd(
-            f6_8_2,
-            a6_7
-                .madd(
-                    f6_7_2,
-                    a6_6
-                        .madd(
-                            f6_6_2,
-                            a6_5
-                                .madd(
-                                    f6_5_2,
-                                    L::c(cpu, 2.0).madd(a6_4 * f6_4_2_unscaled, n2011),
-                                ),
-                        ),
-                ),
+            f6_7_1,
+            (-L::c(cpu, 2.0))
+                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
-    let f5_8_2 = L::load(cpu, load(&a[1024]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_2 = L::load(cpu, load(&a[979]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_2 = L::load(cpu, load(&a[964]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_2 = L::load(cpu, load(&a[947]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let n2117 = L::load(cpu, load(&a[925]));
-    let n2114 = L::load(cpu, load(&a[924]));
-    let F5_2 = F6_2
-        + (a5_8
-            .madd(
-                f5_8_2,
-                a5_7
-                    .madd(
-                        f5_7_2,
-                        a5_6
-                            .madd(
-                                f5_6_2,
-                                a5_5.madd(f5_5_2, (-L::c(cpu, 2.0)).madd(n2117, n2114)),
-                            ),
-                    ),
-            ));
-    store(&a[1152], F5_2.store());
+    let n2197 = L::load(cpu, load(&a[1137]));
+    let F5_5 = F6_5 + n2197;
+    store(&a[1153], F5_5.store());
 }
-/// Task 51 `F_5..6+….2`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `adot_6^5..6,8..10`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2574,47 +2762,64 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1288 = L::load(cpu, load(&a[680]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let w3_5 = L::load(cpu, load(&a[673]));
-    let w5_5 = w3_5.madd(X5_00, n1288);
-    let v5_5 = L::load(cpu, load(&a[928]));
-    let ebar5_5 = w5_5 - v5_5;
-    store(&a[1168], ebar5_5.store());
-    let f6_4_t1 = L::load(cpu, load(&a[1095]));
-    let f6_4_t2 = L::load(cpu, load(&a[1096]));
-    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[1169], f6_9_5_unscaled.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_4_0 = L::load(cpu, load(&a[1140]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2049 = L::load(cpu, load(&a[1145]));
-    let f6_7_1 = L::load(cpu, load(&a[1010]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_5 = (-a6_10)
-        .madd(
-            f6_7_1,
-            (-L::c(cpu, 2.0)).madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, n2049)),
-        );
-    let f5_7_1 = L::load(cpu, load(&a[1008]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2130 = L::load(cpu, load(&a[926]));
-    let n2127 = L::load(cpu, load(&a[1025]));
-    let f5_7_2 = L::load(cpu, load(&a[979]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2170 = (-a5_9)
-        .madd(f5_7_2, (-a5_8).madd(f5_7_1, L::c(cpu, 2.0).madd(n2130, n2127)));
-    store(&a[1170], n2170.store());
-    let f5_5_2 = L::load(cpu, load(&a[947]));
-    let n2159 = L::load(cpu, load(&a[1026]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2181 = a5_10.madd(f5_7_2, (-a5_9).madd(f5_5_2, n2159));
-    store(&a[1171], n2181.store());
-    let n2174 = L::load(cpu, load(&a[1027]));
-    let F5_5 = F6_5 + ((-a5_10).madd(f5_7_1, n2174));
-    store(&a[1172], F5_5.store());
+    let p6_5 = L::load(cpu, load(&a[182]));
+    let f6_5_2 = L::load(cpu, load(&a[1079]));
+    let ebar6_2 = L::load(cpu, load(&a[1010]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[1017]));
+    let ebar6_1 = L::load(cpu, load(&a[1088]));
+    let n1802 = L::load(cpu, load(&a[1043]));
+    let adot6_5 = p6_5
+        * (ebar6_2.madd(f6_5_2, L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, n1802)));
+    store(&a[373], adot6_5.store());
+    let p6_6 = L::load(cpu, load(&a[183]));
+    let f6_6_2 = L::load(cpu, load(&a[1080]));
+    let f6_6_1 = L::load(cpu, load(&a[1044]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[1018]));
+    let ebar6_0 = L::load(cpu, load(&a[779]));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
+    store(&a[374], adot6_6.store());
+    let p6_8 = L::load(cpu, load(&a[185]));
+    let f6_4_1 = L::load(cpu, load(&a[1078]));
+    let ebar5_5 = L::load(cpu, load(&a[896]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1020]));
+    let ebar6_4 = L::load(cpu, load(&a[1090]));
+    let ebar6_3 = L::load(cpu, load(&a[1089]));
+    let f6_7_1 = L::load(cpu, load(&a[934]));
+    let f6_8_2 = L::load(cpu, load(&a[1057]));
+    let adot6_8 = p6_8
+        * (ebar5_5
+            .madd(
+                f6_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
+                    ),
+            ));
+    store(&a[376], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[186]));
+    let n1957 = L::load(cpu, load(&a[1152]));
+    let n1946 = L::load(cpu, load(&a[1058]));
+    let adot6_9 = p6_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                n1957,
+                (-ebar6_4)
+                    .madd(f6_5_2, ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, n1946)))),
+            ));
+    store(&a[377], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[187]));
+    let n1988 = L::load(cpu, load(&a[1091]));
+    let adot6_10 = p6_10 * ((-ebar5_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, n1988)));
+    store(&a[378], adot6_10.store());
 }
-/// Task 52 `adot_5^1..2,5..10`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `F_5.2`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2629,80 +2834,40 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_2 = L::load(cpu, load(&a[659]));
-    let f5_1_2 = L::load(cpu, load(&a[914]));
-    let adot5_1_t2 = ebar5_2 * f5_1_2;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let n1386 = L::load(cpu, load(&a[978]));
-    let adot5_1 = p5_1 * (n1386 + adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let n1398 = L::load(cpu, load(&a[1041]));
-    let adot5_2 = p5_2 * (n1398 - adot5_1_t2);
-    store(&a[354], adot5_2.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[947]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[1056]));
-    let ebar5_1 = L::load(cpu, load(&a[960]));
-    let f5_5_0 = L::load(cpu, load(&a[919]));
-    let ebar5_0 = L::load(cpu, load(&a[977]));
-    let adot5_5 = p5_5
-        * (ebar5_2
-            .madd(
-                f5_5_2,
-                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
-            ));
-    store(&a[357], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[964]));
-    let n1456 = L::load(cpu, load(&a[1042]));
-    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1456));
-    store(&a[358], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_4_0 = L::load(cpu, load(&a[963]));
-    let ebar5_5 = L::load(cpu, load(&a[1168]));
-    let ebar4_5 = L::load(cpu, load(&a[1040]));
-    let n1501 = L::load(cpu, load(&a[1057]));
-    let f5_7_2 = L::load(cpu, load(&a[979]));
-    let n1498 = L::load(cpu, load(&a[1009]));
-    let adot5_7 = p5_7
-        * ((-ebar5_5)
-            .madd(
-                f5_4_0,
-                ebar4_5
-                    .madd(
-                        f5_5_0,
-                        (-L::c(cpu, 2.0)).madd(n1501, ebar5_2.madd(f5_7_2, n1498)),
-                    ),
-            ));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_4_1 = L::load(cpu, load(&a[946]));
-    let n1550 = L::load(cpu, load(&a[1043]));
-    let adot5_8 = p5_8 * (ebar5_5.madd(f5_4_1, n1550));
-    store(&a[360], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[923]));
-    let f5_8_2 = L::load(cpu, load(&a[1024]));
-    let ebar5_3 = L::load(cpu, load(&a[757]));
-    let adot5_9 = p5_9
-        * (L::c(cpu, 2.0)
-            .madd(
-                ebar5_5 * f5_9_5_unscaled,
-                (-ebar4_5)
-                    .madd(
-                        f5_5_2,
-                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
-                    ),
-            ));
-    store(&a[361], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let f5_7_1 = L::load(cpu, load(&a[1008]));
-    let adot5_10 = p5_10
-        * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar4_5 * f5_7_2)));
-    store(&a[362], adot5_10.store());
+    let f5_7_2 = L::load(cpu, load(&a[961]));
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_2 = L::load(cpu, load(&a[951]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_2 = L::load(cpu, load(&a[950]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let n2137 = L::load(cpu, load(&a[907]));
+    let f5_8_2 = L::load(cpu, load(&a[962]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2170 = a5_8
+        .madd(f5_8_2, a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, n2137))));
+    store(&a[1168], n2170.store());
+    let f5_7_1 = L::load(cpu, load(&a[960]));
+    let n2145 = L::load(cpu, load(&a[909]));
+    let f5_5_0 = L::load(cpu, load(&a[901]));
+    let n2134 = L::load(cpu, load(&a[953]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2185 = (-a5_9)
+        .madd(
+            f5_7_2,
+            (-a5_8).madd(f5_7_1, L::c(cpu, 2.0).madd(n2145, a5_5.madd(f5_5_0, n2134))),
+        );
+    store(&a[1169], n2185.store());
+    let f5_7_3_unscaled = L::load(cpu, load(&a[904]));
+    let n2164 = L::load(cpu, load(&a[911]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2195 = (-a5_10)
+        .madd(
+            f5_8_2,
+            a5_9.madd(f5_6_2, -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, n2164))),
+        );
+    store(&a[1170], n2195.store());
 }
-/// Task 53 `adot_6^1..4,7,10+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `tau_5..6+F_5`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2717,43 +2882,23 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_2 = L::load(cpu, load(&a[664]));
-    let v6_2 = L::load(cpu, load(&a[663]));
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[1184], ebar6_2.store());
-    let ebar6_1 = L::load(cpu, load(&a[1088]));
-    let f6_1_1 = L::load(cpu, load(&a[1136]));
-    let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let f6_1_0 = L::load(cpu, load(&a[1137]));
-    let ebar6_0 = L::load(cpu, load(&a[1072]));
-    let n1753 = ebar6_0.madd(f6_1_0, adot6_1_t1);
-    store(&a[1185], n1753.store());
-    let f6_3_0 = L::load(cpu, load(&a[1138]));
-    let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let f6_2_1 = L::load(cpu, load(&a[1139]));
-    let n1765 = ebar6_1.madd(f6_2_1, -adot6_2_t1);
-    store(&a[1186], n1765.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[1104]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[371], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1097]));
-    let f6_4_1 = L::load(cpu, load(&a[1141]));
-    let f6_4_0 = L::load(cpu, load(&a[1140]));
-    let adot6_4 = p6_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[372], adot6_4.store());
-    let f6_7_1 = L::load(cpu, load(&a[1010]));
-    let f6_7_2 = L::load(cpu, load(&a[1120]));
-    let n1863 = ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1);
-    store(&a[1187], n1863.store());
-    let ebar6_4 = L::load(cpu, load(&a[933]));
-    let n1988 = ebar6_4 * f6_7_2;
-    store(&a[1188], n1988.store());
+    let F6_2 = L::load(cpu, load(&a[1120]));
+    let s6 = L::load(cpu, load(&a[433]));
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[368], tau6.store());
+    let n2092 = L::load(cpu, load(&a[1104]));
+    let n2185 = L::load(cpu, load(&a[1169]));
+    let F5_0 = n2092 + n2185;
+    store(&a[1184], F5_0.store());
+    let n2170 = L::load(cpu, load(&a[1168]));
+    let F5_2 = F6_2 + n2170;
+    store(&a[1185], F5_2.store());
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let n2204 = X5_00 * F5_0;
+    store(&a[1186], n2204.store());
 }
-/// Task 54 `F_6+….1`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `F_4.1`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2768,61 +2913,48 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_3 = L::load(cpu, load(&a[932]));
-    let v6_3 = L::load(cpu, load(&a[931]));
-    let ebar6_3 = w6_3 - v6_3;
-    store(&a[1200], ebar6_3.store());
-    let f6_4_t1 = L::load(cpu, load(&a[1095]));
-    let f6_5_t1 = L::load(cpu, load(&a[666]));
-    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    let n1864 = ebar6_3 * f6_7_3_unscaled;
-    store(&a[1201], n1864.store());
-    let f6_7_1 = L::load(cpu, load(&a[1010]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[1107]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[1098]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_1 = L::load(cpu, load(&a[1141]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2010 = L::load(cpu, load(&a[1144]));
-    let f6_8_2 = L::load(cpu, load(&a[1121]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_1 = (-a6_9)
+    let f4_7_1 = L::load(cpu, load(&a[822]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[820]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let f4_5_0 = L::load(cpu, load(&a[786]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let f4_4_0 = L::load(cpu, load(&a[868]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let f4_2_0 = L::load(cpu, load(&a[804]));
+    let f4_1_0 = L::load(cpu, load(&a[803]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let f4_7_2 = L::load(cpu, load(&a[823]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2298 = (-a4_9)
         .madd(
-            f6_8_2,
-            a6_7
+            f4_7_2,
+            (-a4_8)
                 .madd(
-                    f6_7_1,
-                    a6_6
+                    f4_7_1,
+                    (-L::c(cpu, 2.0))
                         .madd(
-                            f6_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(a6_5 * f6_5_1_unscaled, a6_4.madd(f6_4_1, n2010)),
+                            a4_6 * f4_6_0_unscaled,
+                            a4_5
+                                .madd(
+                                    f4_5_0,
+                                    a4_4.madd(f4_4_0, f4_2_0.madd(a4_2 - a4_3, a4_1 * f4_1_0)),
+                                ),
                         ),
                 ),
         );
-    store(&a[1202], F6_1.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_6_2 = L::load(cpu, load(&a[1143]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = (-a6_10)
-        .madd(
-            f6_8_2,
-            a6_9
-                .madd(
-                    f6_6_2,
-                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
-                ),
-        );
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let n2088 = X6_00 * F6_3;
-    store(&a[1203], n2088.store());
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let n2092 = X6_01 * F6_3;
-    store(&a[1204], n2092.store());
+    store(&a[1200], n2298.store());
+    let f4_5_2 = L::load(cpu, load(&a[806]));
+    let n2281 = L::load(cpu, load(&a[756]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2309 = a4_10
+        .madd(f4_7_2, (-a4_9).madd(f4_5_2, L::c(cpu, 2.0).madd(n2281, a4_7 * f4_5_0)));
+    store(&a[1201], n2309.store());
 }
-/// Task 55 `adot_6^1..2,5..10`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `F_4.2`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2837,76 +2969,48 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar6_2 = L::load(cpu, load(&a[1184]));
-    let f6_2_2 = L::load(cpu, load(&a[1094]));
-    let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let n1753 = L::load(cpu, load(&a[1185]));
-    let adot6_1 = p6_1 * (n1753 - adot6_1_t2);
-    store(&a[369], adot6_1.store());
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let n1765 = L::load(cpu, load(&a[1186]));
-    let adot6_2 = p6_2 * (adot6_1_t2 + n1765);
-    store(&a[370], adot6_2.store());
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[1142]));
-    let n1805 = L::load(cpu, load(&a[1106]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, n1805));
-    store(&a[373], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[1143]));
-    let n1820 = L::load(cpu, load(&a[1108]));
-    let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, n1820));
-    store(&a[374], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let f6_4_0 = L::load(cpu, load(&a[1140]));
-    let ebar5_5 = L::load(cpu, load(&a[1168]));
-    let f6_5_0 = L::load(cpu, load(&a[1105]));
-    let ebar6_4 = L::load(cpu, load(&a[933]));
-    let n1864 = L::load(cpu, load(&a[1201]));
-    let n1863 = L::load(cpu, load(&a[1187]));
-    let adot6_7 = p6_7
-        * ((-ebar5_5)
-            .madd(f6_4_0, ebar6_4.madd(f6_5_0, (-L::c(cpu, 2.0)).madd(n1864, n1863))));
-    store(&a[375], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_4_1 = L::load(cpu, load(&a[1141]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1100]));
-    let f6_6_1 = L::load(cpu, load(&a[1107]));
-    let ebar6_3 = L::load(cpu, load(&a[1200]));
-    let f6_7_1 = L::load(cpu, load(&a[1010]));
-    let ebar6_0 = L::load(cpu, load(&a[1072]));
-    let f6_8_2 = L::load(cpu, load(&a[1121]));
-    let adot6_8 = p6_8
-        * (ebar5_5
-            .madd(
-                f6_4_1,
-                (-L::c(cpu, 2.0))
-                    .madd(
-                        ebar6_4 * f6_8_4_unscaled,
-                        (-ebar6_3)
-                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
-                    ),
-            ));
-    store(&a[376], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[1169]));
-    let ebar6_1 = L::load(cpu, load(&a[1088]));
-    let n1946 = L::load(cpu, load(&a[1122]));
-    let adot6_9 = p6_9
-        * ((-L::c(cpu, 2.0))
-            .madd(
-                ebar5_5 * f6_9_5_unscaled,
-                (-ebar6_4)
-                    .madd(f6_5_2, ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, n1946)))),
-            ));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
-    let n1988 = L::load(cpu, load(&a[1188]));
-    let adot6_10 = p6_10 * ((-ebar5_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, n1988)));
-    store(&a[378], adot6_10.store());
+    let f4_5_2 = L::load(cpu, load(&a[806]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2247 = L::load(cpu, load(&a[701]));
+    let f4_3_2 = L::load(cpu, load(&a[867]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let n2230 = L::load(cpu, load(&a[872]));
+    let f4_1_2 = L::load(cpu, load(&a[865]));
+    let f4_6_2 = L::load(cpu, load(&a[871]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let n2266 = a4_6
+        .madd(
+            f4_6_2,
+            a4_5
+                .madd(
+                    f4_5_2,
+                    L::c(cpu, 2.0).madd(n2247, a4_3.madd(f4_3_2, f4_1_2 * n2230)),
+                ),
+        );
+    store(&a[1216], n2266.store());
+    let n2265 = L::load(cpu, load(&a[873]));
+    let f4_7_1 = L::load(cpu, load(&a[822]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let n2274 = a4_7.madd(f4_7_1, n2265);
+    store(&a[1217], n2274.store());
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_6_1 = L::load(cpu, load(&a[870]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let f4_7_3_unscaled = L::load(cpu, load(&a[821]));
+    let f4_8_2 = L::load(cpu, load(&a[824]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2308 = (-a4_10)
+        .madd(
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    (-a4_8).madd(f4_6_1, L::c(cpu, 2.0) * (a4_7 * f4_7_3_unscaled)),
+                ),
+        );
+    store(&a[1218], n2308.store());
 }
-/// Task 56 `F_6+….2`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `tau_4..5+F_3..4+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2921,59 +3025,27 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_7_1 = L::load(cpu, load(&a[1010]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2026 = L::load(cpu, load(&a[1102]));
-    let f6_5_0 = L::load(cpu, load(&a[1105]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_0 = L::load(cpu, load(&a[1140]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let f6_3_0 = L::load(cpu, load(&a[1138]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let f6_1_0 = L::load(cpu, load(&a[1137]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let f6_7_2 = L::load(cpu, load(&a[1120]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_0 = (-a6_9)
-        .madd(
-            f6_7_2,
-            (-a6_8)
-                .madd(
-                    f6_7_1,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            n2026,
-                            a6_5
-                                .madd(
-                                    f6_5_0,
-                                    a6_4
-                                        .madd(
-                                            f6_4_0,
-                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let f6_5_2 = L::load(cpu, load(&a[1142]));
-    let n2047 = L::load(cpu, load(&a[1103]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_4 = a6_10
-        .madd(
-            f6_7_2,
-            (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(n2047, a6_7 * f6_5_0)),
-        );
-    store(&a[1216], F6_4.store());
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let n2081 = X6_00 * F6_0;
-    store(&a[1217], n2081.store());
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let n2085 = X6_01 * F6_0;
-    store(&a[1218], n2085.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let qdr4 = L::load(cpu, load(&a[513]));
+    let s4 = qd4 - qdr4;
+    let F5_2 = L::load(cpu, load(&a[1185]));
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let F5_0 = L::load(cpu, load(&a[1184]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let f4_8_2 = L::load(cpu, load(&a[824]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2274 = L::load(cpu, load(&a[1217]));
+    let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0) + ((-a4_9).madd(f4_8_2, n2274));
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = -(kd4.madd(s4, F4_1));
+    store(&a[336], tau4.store());
+    let f3_8_2 = L::load(cpu, load(&a[726]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2396 = L::load(cpu, load(&a[740]));
+    let F3_2 = a3_8.madd(f3_8_2, n2396) - F4_1;
+    store(&a[1232], F3_2.store());
 }
-/// Task 57 `F_4`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `F_4..5+tau_4..5`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2988,74 +3060,32 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2237 = L::load(cpu, load(&a[782]));
-    let n2234 = L::load(cpu, load(&a[908]));
-    let f4_7_1 = L::load(cpu, load(&a[976]));
+    let n2095 = L::load(cpu, load(&a[1105]));
+    let n2186 = L::load(cpu, load(&a[1136]));
+    let F5_1 = n2095 + n2186;
+    let s5 = L::load(cpu, load(&a[481]));
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = (-kd5).madd(s5, F5_1);
+    store(&a[352], tau5.store());
+    let F5_2 = L::load(cpu, load(&a[1185]));
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let n2204 = L::load(cpu, load(&a[1186]));
+    let n2298 = L::load(cpu, load(&a[1200]));
+    let F4_0 = X5_01.madd(F5_2, n2204) + n2298;
+    store(&a[1248], F4_0.store());
+    let f4_8_2 = L::load(cpu, load(&a[824]));
     let a4_8 = L::load(cpu, load(&a[247]));
-    let n2262 = (-a4_8).madd(f4_7_1, (-L::c(cpu, 2.0)).madd(n2237, n2234));
-    store(&a[1232], n2262.store());
-    let f4_7_2 = L::load(cpu, load(&a[802]));
+    let f4_7_2 = L::load(cpu, load(&a[823]));
     let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_2 = L::load(cpu, load(&a[906]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_2 = L::load(cpu, load(&a[904]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2225 = L::load(cpu, load(&a[780]));
-    let f4_3_2 = L::load(cpu, load(&a[900]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let f4_1_2 = L::load(cpu, load(&a[743]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let f4_8_2 = L::load(cpu, load(&a[775]));
-    let n2263 = a4_8
-        .madd(
-            f4_8_2,
-            a4_7
-                .madd(
-                    f4_7_2,
-                    a4_6
-                        .madd(
-                            f4_6_2,
-                            a4_5
-                                .madd(
-                                    f4_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(
-                                            n2225,
-                                            a4_3.madd(f4_3_2, (-a4_2).madd(f4_1_2, a4_1 * f4_1_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1233], n2263.store());
-    let f4_6_1 = L::load(cpu, load(&a[905]));
-    let n2231 = L::load(cpu, load(&a[781]));
-    let f4_4_1 = L::load(cpu, load(&a[902]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let f4_1_1 = L::load(cpu, load(&a[896]));
-    let n2213 = L::load(cpu, load(&a[907]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2277 = (-a4_9)
-        .madd(
-            f4_8_2,
-            a4_7
-                .madd(
-                    f4_7_1,
-                    a4_6
-                        .madd(
-                            f4_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(n2231, a4_4.madd(f4_4_1, (-a4_3).madd(f4_1_1, n2213))),
-                        ),
-                ),
-        );
-    store(&a[1234], n2277.store());
-    let n2248 = L::load(cpu, load(&a[783]));
-    let n2278 = a4_9.madd(f4_6_2, (-a4_8).madd(f4_6_1, n2248));
-    store(&a[1235], n2278.store());
+    let n2266 = L::load(cpu, load(&a[1216]));
+    let F4_2 = F5_1 + (a4_8.madd(f4_8_2, a4_7.madd(f4_7_2, n2266)));
+    store(&a[1249], F4_2.store());
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let n2323 = X4_00.madd(F4_2, X4_01 * F4_0);
+    store(&a[1250], n2323.store());
 }
-/// Task 58 `tau_5..6+F_4..5+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `F_3..5+tau_4..5`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3070,32 +3100,31 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[65]));
-    let qdr5 = L::load(cpu, load(&a[496]));
-    let s5 = qd5 - qdr5;
-    let F6_1 = L::load(cpu, load(&a[1202]));
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let n2085 = L::load(cpu, load(&a[1218]));
-    let n2171 = L::load(cpu, load(&a[1058]));
-    let F5_1 = X6_00.madd(F6_1, n2085) + n2171;
-    let F6_4 = L::load(cpu, load(&a[1216]));
-    let n2092 = L::load(cpu, load(&a[1204]));
-    let n2181 = L::load(cpu, load(&a[1171]));
-    let F5_4 = X6_00.madd(F6_4, n2092) + n2181;
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = (-kd5).madd(s5, F5_1);
-    store(&a[352], tau5.store());
-    let n2263 = L::load(cpu, load(&a[1233]));
-    let F4_2 = F5_1 + n2263;
-    store(&a[1248], F4_2.store());
-    let f4_7_1 = L::load(cpu, load(&a[976]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2274 = L::load(cpu, load(&a[784]));
-    let n2266 = L::load(cpu, load(&a[909]));
-    let F4_5 = F5_4 + ((-a4_10).madd(f4_7_1, L::c(cpu, 2.0).madd(n2274, n2266)));
-    store(&a[1249], F4_5.store());
+    let n2099 = L::load(cpu, load(&a[1121]));
+    let n2195 = L::load(cpu, load(&a[1170]));
+    let F5_3 = n2099 + n2195;
+    let n2102 = L::load(cpu, load(&a[1122]));
+    let n2196 = L::load(cpu, load(&a[978]));
+    let F5_4 = n2102 + n2196;
+    let X5_01 = L::load(cpu, load(&a[560]));
+    let F5_5 = L::load(cpu, load(&a[1153]));
+    let X5_00 = L::load(cpu, load(&a[561]));
+    let n2217 = (-X5_00).madd(F5_5, X5_01 * F5_3);
+    store(&a[1264], n2217.store());
+    let n2308 = L::load(cpu, load(&a[1218]));
+    let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + n2308;
+    let n2310 = L::load(cpu, load(&a[979]));
+    let F4_5 = F5_4 + n2310;
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let n2432 = L::load(cpu, load(&a[727]));
+    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2432;
+    store(&a[1265], F3_3.store());
+    let n2433 = L::load(cpu, load(&a[741]));
+    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2433;
+    store(&a[1266], F3_4.store());
 }
-/// Task 59 `tau_4..6+F_4..5.1`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `F_3..4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3110,27 +3139,14 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_1 = L::load(cpu, load(&a[1202]));
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let n2081 = L::load(cpu, load(&a[1217]));
-    let n2170 = L::load(cpu, load(&a[1170]));
-    let F5_0 = (-X6_01).madd(F6_1, n2081) + n2170;
-    let F5_2 = L::load(cpu, load(&a[1152]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let f4_7_2 = L::load(cpu, load(&a[802]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2262 = L::load(cpu, load(&a[1232]));
-    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + ((-a4_9).madd(f4_7_2, n2262));
-    store(&a[1264], F4_0.store());
-    let n2277 = L::load(cpu, load(&a[1234]));
-    let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0) + n2277;
-    store(&a[1265], F4_1.store());
-    let X4_01 = L::load(cpu, load(&a[402]));
-    let n2299 = X4_01 * F4_0;
-    store(&a[1266], n2299.store());
+    let n2217 = L::load(cpu, load(&a[1264]));
+    let n2309 = L::load(cpu, load(&a[1201]));
+    let F4_4 = n2217 + n2309;
+    let n2434 = L::load(cpu, load(&a[834]));
+    let F3_5 = n2434 - F4_4;
+    store(&a[1280], F3_5.store());
 }
-/// Task 60 `tau_4..6+F_4..5.2`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `adot_2^9+tau_2..3+F_2+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3145,29 +3161,30 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_4 = L::load(cpu, load(&a[1216]));
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let n2088 = L::load(cpu, load(&a[1203]));
-    let n2180 = L::load(cpu, load(&a[1059]));
-    let F5_3 = (-X6_01).madd(F6_4, n2088) + n2180;
-    let F5_5 = L::load(cpu, load(&a[1172]));
-    let X5_01 = L::load(cpu, load(&a[640]));
-    let X5_00 = L::load(cpu, load(&a[641]));
-    let f4_8_2 = L::load(cpu, load(&a[775]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2278 = L::load(cpu, load(&a[1235]));
-    let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + ((-a4_10).madd(f4_8_2, n2278));
-    let n2287 = L::load(cpu, load(&a[994]));
-    let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3) + n2287;
-    store(&a[1280], F4_4.store());
-    let X4_00 = L::load(cpu, load(&a[403]));
-    let n2303 = X4_00 * F4_3;
-    store(&a[1281], n2303.store());
-    let X4_01 = L::load(cpu, load(&a[402]));
-    let n2307 = X4_01 * F4_3;
-    store(&a[1282], n2307.store());
+    let f2_1_t12 = L::load(cpu, load(&a[531]));
+    let f2_4_t1 = L::load(cpu, load(&a[647]));
+    let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let n525 = L::load(cpu, load(&a[833]));
+    let ebar2_0 = L::load(cpu, load(&a[640]));
+    let adot2_9 = p2_9 * (L::c(cpu, 0.308).madd(ebar2_0 * f2_9_5_unscaled, -n525));
+    store(&a[313], adot2_9.store());
+    let F3_5 = L::load(cpu, load(&a[1280]));
+    let s3 = L::load(cpu, load(&a[417]));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, F3_5);
+    store(&a[320], tau3.store());
+    let f2_7_1 = L::load(cpu, load(&a[724]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2527 = L::load(cpu, load(&a[760]));
+    let F2_5 = F3_5
+        + ((-a2_10).madd(f2_7_1, L::c(cpu, 2.0).madd(a2_9 * f2_9_5_unscaled, n2527)));
+    let X2_01 = L::load(cpu, load(&a[448]));
+    let n2570 = X2_01 * F2_5;
+    store(&a[1296], n2570.store());
 }
-/// Task 61 `tau_4+F_2..3`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `tau_2..4+F_2..3`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3182,26 +3199,27 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2299 = L::load(cpu, load(&a[1266]));
-    let F4_2 = L::load(cpu, load(&a[1248]));
-    let X4_00 = L::load(cpu, load(&a[403]));
-    let n2301 = X4_00.madd(F4_2, n2299);
-    store(&a[1296], n2301.store());
-    let F4_5 = L::load(cpu, load(&a[1249]));
-    let X4_01 = L::load(cpu, load(&a[402]));
-    let n2303 = L::load(cpu, load(&a[1281]));
-    let n2402 = L::load(cpu, load(&a[852]));
-    let F3_3 = (-X4_01).madd(F4_5, n2303) + n2402;
-    store(&a[1297], F3_3.store());
-    let n2307 = L::load(cpu, load(&a[1282]));
-    let n2403 = L::load(cpu, load(&a[818]));
-    let F3_4 = X4_00.madd(F4_5, n2307) + n2403;
-    store(&a[1298], F3_4.store());
-    let n2507 = L::load(cpu, load(&a[820]));
-    let F2_3 = F3_4 + n2507;
-    store(&a[1299], F2_3.store());
+    let F4_2 = L::load(cpu, load(&a[1249]));
+    let X4_01 = L::load(cpu, load(&a[464]));
+    let F4_0 = L::load(cpu, load(&a[1248]));
+    let X4_00 = L::load(cpu, load(&a[465]));
+    let f3_7_2 = L::load(cpu, load(&a[708]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_7_1 = L::load(cpu, load(&a[816]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2385 = L::load(cpu, load(&a[757]));
+    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
+        + ((-a3_9).madd(f3_7_2, (-a3_8).madd(f3_7_1, n2385)));
+    let F3_4 = L::load(cpu, load(&a[1266]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let n2536 = L::load(cpu, load(&a[835]));
+    let F2_1 = q3.madd(F3_4, -F3_0) + n2536;
+    let s2 = L::load(cpu, load(&a[401]));
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, F2_1);
+    store(&a[304], tau2.store());
 }
-/// Task 62 `adot_2^9+tau_2..4+F_2..3`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_2..3+tau_2..3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3216,37 +3234,29 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let adot2_6_t2 = L::load(cpu, load(&a[833]));
-    let f2_9_1 = L::load(cpu, load(&a[816]));
-    let s2 = L::load(cpu, load(&a[528]));
-    let n517 = L::load(cpu, load(&a[627]));
-    let n527 = L::load(cpu, load(&a[628]));
-    let adot2_9 = p2_9
-        * (L::c(cpu, 0.308)
-            .madd(n527, -(L::c(cpu, 0.154).madd(adot2_6_t2, s2.madd(f2_9_1, n517)))));
-    store(&a[313], adot2_9.store());
-    let F4_2 = L::load(cpu, load(&a[1248]));
-    let X4_01 = L::load(cpu, load(&a[402]));
-    let F4_0 = L::load(cpu, load(&a[1264]));
-    let X4_00 = L::load(cpu, load(&a[403]));
-    let f3_7_2 = L::load(cpu, load(&a[707]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_7_1 = L::load(cpu, load(&a[801]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2355 = L::load(cpu, load(&a[618]));
-    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
-        + ((-a3_9).madd(f3_7_2, (-a3_8).madd(f3_7_1, n2355)));
-    let F3_4 = L::load(cpu, load(&a[1298]));
+    let n2323 = L::load(cpu, load(&a[1250]));
+    let n2423 = L::load(cpu, load(&a[848]));
+    let F3_1 = n2323 + n2423;
+    let F3_5 = L::load(cpu, load(&a[1280]));
+    let F3_3 = L::load(cpu, load(&a[1265]));
     let q3 = L::load(cpu, load(&a[32]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2472 = L::load(cpu, load(&a[835]));
-    let F2_1 = q3.madd(F3_4, -F3_0) + (a2_9.madd(f2_9_1, n2472));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+    let n2535 = L::load(cpu, load(&a[849]));
+    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2535;
+    let F3_4 = L::load(cpu, load(&a[1266]));
+    let F3_2 = L::load(cpu, load(&a[1232]));
+    let f2_9_1 = L::load(cpu, load(&a[832]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let f2_7_2 = L::load(cpu, load(&a[723]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2501 = L::load(cpu, load(&a[742]));
+    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2)
+        + ((-a2_8).madd(f2_9_1, a2_7.madd(f2_7_2, n2501)));
+    let X2_01 = L::load(cpu, load(&a[448]));
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let n2566 = (-X2_00).madd(F2_2, X2_01 * F2_0);
+    store(&a[1312], n2566.store());
 }
-/// Task 63 `tau_2..4+F_2..3`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `F_2+tau_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3261,29 +3271,16 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let s4 = L::load(cpu, load(&a[465]));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let F4_1 = L::load(cpu, load(&a[1265]));
-    let tau4 = -(kd4.madd(s4, F4_1));
-    store(&a[336], tau4.store());
-    let n2377 = L::load(cpu, load(&a[850]));
-    let F3_2 = n2377 - F4_1;
-    store(&a[1312], F3_2.store());
-    let n2404 = L::load(cpu, load(&a[853]));
-    let F4_4 = L::load(cpu, load(&a[1280]));
-    let F3_5 = n2404 - F4_4;
-    store(&a[1313], F3_5.store());
-    let s3 = L::load(cpu, load(&a[433]));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, F3_5);
-    store(&a[320], tau3.store());
-    let n2509 = L::load(cpu, load(&a[836]));
-    let F2_5 = F3_5 + n2509;
-    let X2_01 = L::load(cpu, load(&a[416]));
-    let n2533 = X2_01 * F2_5;
-    store(&a[1314], n2533.store());
+    let F3_4 = L::load(cpu, load(&a[1266]));
+    let f2_9_1 = L::load(cpu, load(&a[832]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2537 = L::load(cpu, load(&a[743]));
+    let F2_3 = F3_4 + (a2_10.madd(f2_9_1, n2537));
+    let X2_00 = L::load(cpu, load(&a[449]));
+    let n2567 = X2_00 * F2_3;
+    store(&a[1328], n2567.store());
 }
-/// Task 64 `F_1..3+tau_1..3`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `tau_1..2+F_1`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3298,34 +3295,13 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2301 = L::load(cpu, load(&a[1296]));
-    let n2393 = L::load(cpu, load(&a[851]));
-    let F3_1 = n2301 + n2393;
-    let F3_5 = L::load(cpu, load(&a[1313]));
-    let F3_3 = L::load(cpu, load(&a[1297]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let n2498 = L::load(cpu, load(&a[880]));
-    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2498;
-    let F3_4 = L::load(cpu, load(&a[1298]));
-    let F3_2 = L::load(cpu, load(&a[1312]));
-    let n2484 = L::load(cpu, load(&a[819]));
-    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2484;
-    let n2533 = L::load(cpu, load(&a[1314]));
-    let F2_3 = L::load(cpu, load(&a[1299]));
-    let X2_00 = L::load(cpu, load(&a[417]));
-    let X2_01 = L::load(cpu, load(&a[416]));
+    let n2570 = L::load(cpu, load(&a[1296]));
+    let n2567 = L::load(cpu, load(&a[1328]));
+    let n2566 = L::load(cpu, load(&a[1312]));
     let qddr1 = L::load(cpu, load(&a[385]));
     let a1_2 = L::load(cpu, load(&a[193]));
     let F1_1 = (-a1_2)
-        .madd(
-            qddr1,
-            L::c(cpu, 0.154)
-                .madd(
-                    n2533,
-                    L::c(cpu, 0.154)
-                        .madd(X2_00 * F2_3, (-X2_00).madd(F2_2, X2_01 * F2_0)),
-                ),
-        );
+        .madd(qddr1, L::c(cpu, 0.154).madd(n2570, L::c(cpu, 0.154).madd(n2567, n2566)));
     let s1 = L::load(cpu, load(&a[386]));
     let kd1 = L::load(cpu, load(&a[97]));
     let tau1 = -(kd1.madd(s1, F1_1));
@@ -3337,7 +3313,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "stanford",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 78,
+    op_critical_path: 76,
     dof: 6,
     arena_len: ARENA_LEN,
     io: &[
@@ -3417,657 +3393,624 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[0],
         },
         TaskSpec {
-            name: "qdr_2+X_4+…",
-            cost: 24,
+            name: "qdr_2+s_2+wd_2+f_3^1,4+…",
+            cost: 9,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_2",
-            cost: 16,
+            name: "qdr_3+s_3",
+            cost: 4,
             preds: &[],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_3+s_3+v_2+w_2+…",
-            cost: 8,
-            preds: &[(0, 1), (2, 1)],
+            name: "qdr_6+s_6",
+            cost: 4,
+            preds: &[],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_3+wd_2..3",
-            cost: 13,
-            preds: &[(0, 1), (1, 1), (2, 2)],
+            name: "X_2+v_2..3",
+            cost: 18,
+            preds: &[],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_4+s_4+v_2,4+w_2,4+…",
-            cost: 9,
-            preds: &[(0, 1), (2, 1)],
+            name: "X_4+…",
+            cost: 17,
+            preds: &[],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_2+v_3..4+wd_4",
-            cost: 12,
-            preds: &[(1, 2), (3, 1), (5, 2)],
+            name: "qdr_5+s_5+v_4..5+f_4^1,5^1",
+            cost: 10,
+            preds: &[(4, 1), (5, 2)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_5+v_4..5+w_4+f_4^1,5,5^1+…",
-            cost: 12,
-            preds: &[(1, 3), (3, 2)],
+            name: "w_2,4",
+            cost: 8,
+            preds: &[(0, 1), (1, 1), (4, 2), (5, 2)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1,3^4..5,9+w_3+…",
-            cost: 12,
-            preds: &[(1, 2), (3, 2), (5, 2)],
+            name: "qddr_2+qdr_4+wd_2+…",
+            cost: 13,
+            preds: &[(0, 1), (1, 1), (4, 2), (7, 1)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..2,4,6+F_2..3+…",
-            cost: 22,
-            preds: &[(1, 1), (3, 1), (5, 1), (6, 1), (8, 2)],
+            name: "v_2+f_2^1+…",
+            cost: 12,
+            preds: &[(1, 1), (2, 1), (4, 2), (7, 2)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2+f_2^1..2,4..5,3^1,6+F_3+…",
-            cost: 18,
-            preds: &[(1, 2), (3, 1), (4, 2), (5, 2), (8, 1)],
+            name: "v_3..4+w_3+f_3^1+…",
+            cost: 13,
+            preds: &[(1, 1), (2, 1), (4, 2), (7, 2)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_3..4+w_4+f_4^1+…",
-            cost: 11,
-            preds: &[(1, 3), (3, 2)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_4..5+wd_2,4..5",
-            cost: 21,
-            preds: &[(1, 2), (4, 3), (5, 2), (6, 1), (7, 1), (11, 1)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1,4,6..7,9,3^1,7+…",
-            cost: 31,
-            preds: &[(1, 1), (3, 2), (5, 3), (6, 2), (8, 2), (11, 1)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_2^1,3,5..6,3^1,3,6+F_2..3",
-            cost: 39,
-            preds: &[(1, 2), (3, 1), (5, 1), (8, 4), (9, 2), (10, 1), (12, 1)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_2^1,4,6,9,3^2+F_2..3+…",
-            cost: 32,
-            preds: &[(3, 1), (4, 1), (8, 2), (9, 2), (10, 6), (13, 3)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 16,
             preds: &[],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_6+v_5..6+w_5..6+f_5^1,5,6^1,5+…",
+            name: "v_2..5+…",
             cost: 21,
-            preds: &[(5, 2), (11, 2), (16, 2)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 4), (5, 3), (11, 2)],
+            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_3..5+ebar_3..4+v_4+…",
-            cost: 19,
-            preds: &[(1, 2), (3, 2), (6, 3), (8, 1), (11, 1), (16, 2)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            name: "qddr_3+wd_2..4",
+            cost: 28,
+            preds: &[(2, 1), (4, 2), (5, 2), (8, 7), (9, 1), (12, 2)],
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_3..4+v_5",
-            cost: 19,
-            preds: &[(1, 2), (3, 2), (4, 3), (5, 1), (6, 4), (11, 1), (16, 2)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            name: "qddr_4..5+wd_4..5",
+            cost: 28,
+            preds: &[(4, 1), (5, 2), (6, 1), (8, 4), (11, 2), (12, 2)],
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,4,7..8+adot_3^4,8..10+…",
+            name: "f_2^1..2,4..6,3^1,3,6",
+            cost: 23,
+            preds: &[(1, 2), (7, 2), (8, 2), (9, 2), (12, 1)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1..2,4..7,3^1..2,6+adot_2^1..2,3^1..3+…",
             cost: 25,
-            preds: &[
-                (1, 1),
-                (3, 1),
-                (6, 2),
-                (8, 4),
-                (9, 1),
-                (10, 1),
-                (13, 5),
-                (18, 1),
-                (19, 2),
-            ],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 3), (4, 1), (7, 2), (8, 1), (12, 1), (15, 5)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
+            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "w_3..4+f_4^1,4..5+v_5..6+…",
+            cost: 23,
+            preds: &[
+                (1, 1),
+                (5, 2),
+                (6, 1),
+                (7, 3),
+                (8, 1),
+                (9, 1),
+                (10, 1),
+                (11, 2),
+                (12, 3),
+                (17, 1),
+            ],
+            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1,3^1,5,7..8+F_3+…",
+            cost: 20,
+            preds: &[
+                (1, 2),
+                (7, 1),
+                (9, 1),
+                (10, 3),
+                (12, 1),
+                (13, 1),
+                (15, 1),
+                (18, 1),
+            ],
+            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1,7,3^8+adot_2^6..7+F_3+…",
+            cost: 28,
+            preds: &[
+                (1, 2),
+                (7, 1),
+                (9, 1),
+                (12, 1),
+                (13, 2),
+                (15, 3),
+                (16, 6),
+                (19, 2),
+            ],
+            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_2^1,3..4,3^4+F_2..3",
+            cost: 43,
+            preds: &[(1, 1), (8, 1), (9, 2), (15, 5), (16, 4), (19, 2)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4+f_4^1+w_5..6",
-            cost: 20,
-            preds: &[(5, 2), (7, 2), (11, 2), (16, 2), (21, 2)],
+            name: "f_2^4..5,3^9,4^8+F_2..4+…",
+            cost: 37,
+            preds: &[(1, 1), (8, 1), (9, 1), (10, 1), (15, 6), (18, 2)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_3..6+f_5^1,7..8+…",
-            cost: 28,
-            preds: &[
-                (1, 2),
-                (4, 4),
-                (6, 1),
-                (7, 1),
-                (11, 1),
-                (16, 2),
-                (17, 2),
-                (18, 3),
-                (19, 4),
-                (22, 1),
-            ],
+            name: "adot_2^1..5,7,3^3..4,6",
+            cost: 43,
+            preds: &[(1, 1), (15, 4), (16, 8), (20, 2), (21, 4), (22, 2)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,4..9+adot_4^4,7..8,10+F_4",
-            cost: 28,
-            preds: &[(5, 1), (6, 1), (7, 3), (11, 2), (18, 3), (19, 1), (22, 2)],
+            name: "v_5..6+w_5..6+f_5^1,6^1+…",
+            cost: 27,
+            preds: &[(6, 2), (7, 2), (8, 1), (11, 2), (12, 3), (17, 2)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^7,3^7,4^1,7+adot_4^9",
-            cost: 9,
-            preds: &[(10, 1), (11, 2), (13, 2), (18, 1), (23, 1), (24, 1)],
+            name: "wd_4,6+f_4^1,5",
+            cost: 19,
+            preds: &[
+                (3, 1),
+                (5, 2),
+                (6, 1),
+                (7, 1),
+                (13, 2),
+                (14, 3),
+                (17, 2),
+                (18, 2),
+                (24, 1),
+            ],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..3+…",
-            cost: 38,
-            preds: &[
-                (3, 1),
-                (4, 1),
-                (9, 1),
-                (10, 1),
-                (12, 1),
-                (13, 5),
-                (14, 3),
-                (20, 2),
-                (25, 1),
-            ],
+            name: "f_4^1..2,4..5,5^1,6^1+…",
+            cost: 20,
+            preds: &[(6, 1), (7, 1), (8, 1), (12, 1), (14, 1), (18, 3), (24, 5)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1..4,6,8,3^1..3,5+F_2",
-            cost: 42,
+            name: "f_3^7,4^1,6..8+ebar_4+…",
+            cost: 28,
             preds: &[
-                (3, 1),
+                (6, 1),
+                (7, 2),
                 (8, 1),
-                (9, 4),
                 (10, 2),
+                (12, 3),
                 (13, 2),
-                (14, 6),
-                (15, 4),
+                (18, 2),
+                (19, 1),
                 (25, 1),
+                (26, 2),
             ],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^8,10",
-            cost: 7,
-            preds: &[(10, 1), (26, 1), (27, 1)],
+            name: "adot_2^8..10,3^5+F_2..3+…",
+            cost: 34,
+            preds: &[
+                (1, 1),
+                (8, 1),
+                (9, 1),
+                (12, 1),
+                (15, 1),
+                (16, 1),
+                (19, 1),
+                (20, 5),
+                (22, 3),
+                (27, 1),
+            ],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^7..8+F_3",
-            cost: 27,
-            preds: &[(9, 2), (10, 1), (14, 4), (15, 2), (20, 5), (25, 1)],
+            name: "adot_3^1..2,7,9..10",
+            cost: 33,
+            preds: &[
+                (1, 1),
+                (9, 1),
+                (10, 1),
+                (15, 3),
+                (16, 5),
+                (19, 3),
+                (20, 2),
+                (22, 2),
+                (27, 1),
+            ],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^4..5,7,3^6..7,9",
-            cost: 37,
+            name: "adot_3^8+F_2..3",
+            cost: 39,
             preds: &[
-                (3, 1),
-                (8, 1),
-                (9, 2),
-                (10, 3),
-                (13, 3),
-                (14, 4),
-                (15, 1),
-                (18, 1),
-                (20, 3),
-                (25, 2),
-                (29, 1),
+                (1, 1),
+                (9, 1),
+                (10, 1),
+                (15, 3),
+                (16, 5),
+                (19, 2),
+                (20, 4),
+                (27, 1),
             ],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^4,3^4",
-            cost: 6,
-            preds: &[(20, 1), (27, 1), (30, 1)],
+            name: "f_4^1..6+F_4",
+            cost: 28,
+            preds: &[(6, 1), (7, 2), (8, 1), (14, 2), (18, 3), (25, 1), (26, 1)],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^8,10+F_2",
-            cost: 22,
-            preds: &[
-                (9, 1),
-                (10, 1),
-                (13, 1),
-                (14, 1),
-                (15, 2),
-                (18, 1),
-                (20, 2),
-                (25, 2),
-                (29, 1),
-            ],
+            name: "adot_4^1..4,7..8",
+            cost: 42,
+            preds: &[(10, 1), (18, 2), (22, 1), (25, 1), (26, 4), (27, 7), (31, 6)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..6+F_4",
-            cost: 36,
-            preds: &[(5, 1), (7, 1), (11, 1), (12, 3), (22, 5)],
+            name: "w_5..6+f_5^1+…",
+            cost: 13,
+            preds: &[(10, 1), (11, 2), (17, 2), (18, 3), (24, 2)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^7,5^1,3..6,8..9+wd_5+F_5+…",
-            cost: 27,
-            preds: &[(7, 1), (11, 1), (12, 2), (16, 2), (17, 3), (22, 2)],
+            name: "f_5^1,3..9+F_5+…",
+            cost: 35,
+            preds: &[(6, 1), (10, 1), (11, 2), (12, 1), (14, 1), (18, 2), (24, 4)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..6+f_5^1,6^1,7+w_6+…",
-            cost: 28,
-            preds: &[(6, 1), (11, 1), (16, 2), (18, 3), (19, 1), (21, 2), (22, 4)],
+            name: "wd_5+v_6+f_6^1,7",
+            cost: 23,
+            preds: &[
+                (6, 1),
+                (10, 1),
+                (11, 2),
+                (12, 2),
+                (13, 2),
+                (17, 2),
+                (18, 2),
+                (24, 2),
+            ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5..6+f_5^1..2,4..5+F_5",
-            cost: 27,
-            preds: &[(7, 2), (12, 3), (16, 2), (17, 4), (21, 2), (22, 1)],
+            name: "f_5^1..2,4..6+F_5",
+            cost: 28,
+            preds: &[(6, 1), (12, 1), (14, 2), (24, 4)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1..2,4,6+F_5+…",
-            cost: 16,
-            preds: &[(7, 1), (12, 1), (17, 3), (22, 2)],
+            name: "f_5^7..8",
+            cost: 12,
+            preds: &[(25, 1), (26, 4), (33, 2), (35, 2)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^7,5^7+ebar_5+adot_5^1",
-            cost: 9,
-            preds: &[
-                (17, 1),
-                (22, 1),
-                (23, 2),
-                (24, 1),
-                (34, 1),
-                (35, 1),
-                (36, 1),
-                (37, 1),
-            ],
+            name: "adot_4^9,5^8+F_4..5+…",
+            cost: 17,
+            preds: &[(18, 2), (26, 2), (27, 1), (31, 1), (34, 2), (36, 1), (37, 1)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1..4,7+F_4+…",
-            cost: 35,
-            preds: &[
-                (5, 2),
-                (7, 1),
-                (11, 1),
-                (22, 1),
-                (24, 3),
-                (25, 1),
-                (33, 9),
-                (38, 1),
-            ],
+            name: "adot_4^5..6,9..10",
+            cost: 31,
+            preds: &[(10, 1), (18, 1), (25, 1), (26, 2), (27, 7), (31, 3), (38, 1)],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5+f_5^1,7,6^7+adot_5^7",
-            cost: 8,
-            preds: &[(16, 1), (18, 1), (22, 1), (23, 3), (35, 1), (37, 1)],
+            name: "adot_5^1..9+…",
+            cost: 33,
+            preds: &[(6, 1), (12, 1), (24, 3), (34, 5), (36, 6), (37, 3)],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^8+F_5",
-            cost: 17,
-            preds: &[(23, 2), (34, 3), (35, 1), (36, 2), (37, 1)],
+            name: "adot_5^1..2,5..10",
+            cost: 42,
+            preds: &[
+                (24, 1),
+                (26, 1),
+                (33, 1),
+                (34, 6),
+                (36, 4),
+                (37, 3),
+                (38, 1),
+                (40, 8),
+            ],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^2..4,6,8+…",
-            cost: 26,
-            preds: &[
-                (17, 1),
-                (18, 2),
-                (23, 1),
-                (34, 5),
-                (36, 2),
-                (37, 4),
-                (38, 1),
-                (40, 1),
-                (41, 1),
-            ],
+            name: "v_6+f_6^1,4..8+F_6+…",
+            cost: 20,
+            preds: &[(3, 1), (6, 1), (17, 1), (24, 7)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^5..10",
-            cost: 44,
-            preds: &[
-                (7, 1),
-                (11, 1),
-                (18, 2),
-                (24, 7),
-                (25, 2),
-                (33, 6),
-                (38, 1),
-                (39, 2),
-                (42, 1),
-            ],
+            name: "qddr_6+f_6^1,3,5..6+F_6+…",
+            cost: 22,
+            preds: &[(14, 1), (24, 2), (42, 4)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5+…",
-            cost: 22,
-            preds: &[(17, 1), (23, 1), (34, 3), (36, 1), (37, 2), (40, 1), (41, 1)],
+            name: "wd_6+f_6^1,7..8+…",
+            cost: 18,
+            preds: &[
+                (3, 1),
+                (12, 1),
+                (17, 2),
+                (24, 1),
+                (25, 2),
+                (26, 2),
+                (35, 3),
+                (42, 1),
+            ],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6+ebar_6+f_6^1",
-            cost: 6,
-            preds: &[(7, 1), (17, 2), (21, 2), (22, 1)],
+            name: "f_6^1..2,4..6+F_6+…",
+            cost: 22,
+            preds: &[(24, 3), (25, 2), (42, 3)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6+f_6^1,4..6,8+F_6+…",
-            cost: 22,
-            preds: &[(7, 1), (17, 4), (21, 2), (22, 2), (45, 1)],
+            name: "adot_6^1..4,7,10+…",
+            cost: 35,
+            preds: &[
+                (24, 2),
+                (33, 2),
+                (34, 1),
+                (35, 3),
+                (42, 4),
+                (43, 3),
+                (44, 1),
+                (45, 6),
+            ],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_6+f_6^1,3,5..6+adot_6^5..6+F_6+…",
-            cost: 20,
-            preds: &[(34, 1), (45, 1), (46, 6)],
+            name: "F_6+tau_6.1",
+            cost: 28,
+            preds: &[(17, 2), (35, 1), (42, 2), (43, 2), (44, 2), (45, 6)],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6+f_6^1,7..8+…",
-            cost: 17,
-            preds: &[(17, 1), (21, 2), (23, 2), (35, 4), (45, 1)],
+            name: "F_6+tau_6.2",
+            cost: 27,
+            preds: &[(17, 2), (42, 2), (43, 3), (44, 2), (45, 2)],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..2,4..6+F_6",
-            cost: 20,
-            preds: &[(36, 2), (45, 1), (46, 3)],
+            name: "F_5.1",
+            cost: 17,
+            preds: &[(34, 3), (36, 3), (37, 2)],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6+….1",
-            cost: 25,
-            preds: &[
-                (17, 1),
-                (34, 2),
-                (36, 1),
-                (37, 1),
-                (38, 1),
-                (41, 1),
-                (46, 1),
-                (47, 1),
-                (48, 2),
-                (49, 2),
-            ],
+            name: "F_5..6+…",
+            cost: 11,
+            preds: &[(34, 1), (35, 1), (42, 2), (45, 2), (49, 1)],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6+….2",
-            cost: 24,
+            name: "adot_6^5..6,8..10",
+            cost: 38,
             preds: &[
-                (16, 1),
-                (18, 2),
+                (24, 1),
                 (34, 1),
                 (35, 1),
-                (36, 1),
-                (38, 1),
-                (40, 2),
-                (41, 3),
-                (46, 2),
-                (49, 2),
+                (42, 4),
+                (43, 2),
+                (44, 2),
+                (45, 3),
+                (46, 4),
+                (50, 1),
             ],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..2,5..10",
-            cost: 44,
-            preds: &[
-                (17, 1),
-                (23, 1),
-                (34, 3),
-                (36, 2),
-                (37, 3),
-                (38, 3),
-                (40, 2),
-                (41, 1),
-                (42, 4),
-                (44, 2),
-                (51, 1),
-            ],
+            name: "F_5.2",
+            cost: 23,
+            preds: &[(34, 5), (36, 3), (37, 3)],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..4,7,10+…",
-            cost: 22,
-            preds: &[
-                (17, 2),
-                (35, 1),
-                (40, 1),
-                (45, 1),
-                (46, 2),
-                (47, 1),
-                (48, 1),
-                (49, 6),
-            ],
+            name: "tau_5..6+F_5",
+            cost: 5,
+            preds: &[(3, 1), (11, 1), (47, 1), (48, 1), (52, 2)],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_6+….1",
-            cost: 24,
-            preds: &[
-                (17, 1),
-                (21, 2),
-                (35, 2),
-                (40, 1),
-                (46, 2),
-                (47, 1),
-                (48, 1),
-                (49, 3),
-            ],
+            name: "F_4.1",
+            cost: 22,
+            preds: &[(22, 1), (25, 1), (26, 3), (27, 3), (31, 1)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..2,5..10",
-            cost: 44,
-            preds: &[
-                (35, 1),
-                (40, 1),
-                (45, 1),
-                (46, 3),
-                (47, 4),
-                (48, 2),
-                (49, 4),
-                (51, 2),
-                (53, 5),
-                (54, 2),
-            ],
+            name: "F_4.2",
+            cost: 19,
+            preds: &[(18, 1), (26, 1), (27, 3), (31, 6)],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_6+….2",
-            cost: 24,
-            preds: &[(21, 2), (40, 1), (46, 2), (47, 1), (48, 1), (49, 4)],
+            name: "tau_4..5+F_3..4+…",
+            cost: 13,
+            preds: &[(8, 1), (11, 2), (20, 1), (21, 1), (27, 1), (53, 2), (55, 1)],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4",
-            cost: 35,
-            preds: &[(22, 1), (24, 5), (25, 1), (33, 8), (38, 1)],
+            name: "F_4..5+tau_4..5",
+            cost: 14,
+            preds: &[
+                (5, 2),
+                (6, 1),
+                (11, 1),
+                (27, 2),
+                (47, 1),
+                (49, 1),
+                (53, 2),
+                (54, 1),
+                (55, 1),
+            ],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_5..6+F_4..5+…",
-            cost: 15,
+            name: "F_3..5+tau_4..5",
+            cost: 18,
             preds: &[
-                (7, 1),
+                (5, 2),
+                (11, 2),
+                (20, 1),
                 (21, 1),
-                (24, 1),
-                (33, 1),
-                (38, 1),
-                (44, 1),
-                (51, 1),
-                (54, 2),
-                (56, 2),
-                (57, 1),
+                (38, 2),
+                (48, 2),
+                (50, 1),
+                (52, 1),
+                (55, 1),
             ],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_4..6+F_4..5.1",
-            cost: 14,
-            preds: &[
-                (1, 1),
-                (16, 2),
-                (21, 1),
-                (25, 1),
-                (50, 1),
-                (51, 1),
-                (54, 1),
-                (56, 1),
-                (57, 2),
-            ],
+            name: "F_3..4",
+            cost: 2,
+            preds: &[(28, 1), (54, 1), (58, 1)],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_4..6+F_4..5.2",
-            cost: 15,
+            name: "adot_2^9+tau_2..3+F_2+…",
+            cost: 14,
             preds: &[
-                (1, 2),
+                (2, 1),
+                (4, 1),
+                (9, 1),
                 (16, 2),
-                (21, 1),
-                (24, 1),
-                (39, 1),
-                (44, 1),
-                (51, 1),
-                (54, 1),
-                (56, 1),
-                (57, 1),
+                (20, 1),
+                (22, 1),
+                (28, 1),
+                (59, 1),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_4+F_2..3",
-            cost: 9,
-            preds: &[(1, 2), (26, 2), (29, 1), (58, 2), (59, 1), (60, 2)],
+            name: "tau_2..4+F_2..3",
+            cost: 13,
+            preds: &[
+                (1, 1),
+                (5, 2),
+                (19, 1),
+                (22, 1),
+                (27, 1),
+                (28, 1),
+                (57, 2),
+                (58, 1),
+            ],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^9+tau_2..4+F_2..3",
-            cost: 22,
+            name: "F_2..3+tau_2..3",
+            cost: 16,
             preds: &[
-                (1, 2),
-                (9, 1),
-                (14, 1),
-                (15, 2),
+                (4, 2),
                 (20, 1),
-                (25, 1),
-                (26, 1),
-                (27, 2),
-                (58, 1),
+                (21, 1),
+                (28, 1),
+                (30, 2),
+                (56, 1),
+                (57, 1),
+                (58, 2),
                 (59, 1),
-                (61, 1),
             ],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3",
-            cost: 9,
-            preds: &[(2, 1), (3, 1), (5, 1), (27, 1), (29, 2), (59, 1), (60, 1)],
+            name: "F_2+tau_2",
+            cost: 4,
+            preds: &[(4, 1), (21, 1), (28, 1), (58, 1)],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..3+tau_1..3",
-            cost: 22,
-            preds: &[(0, 2), (2, 2), (26, 1), (29, 1), (32, 1), (61, 4), (63, 3)],
+            name: "tau_1..2+F_1",
+            cost: 9,
+            preds: &[(0, 2), (60, 1), (62, 1), (63, 1)],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -557,7 +557,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 7 `cols_2`: 153 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_2`: 150 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -703,7 +703,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_2 = L::load(cpu, load(&a[209]));
     let a2_1 = L::load(cpu, load(&a[208]));
     let a2_8 = L::load(cpu, load(&a[215]));
-    let n2484 = (-a2_8)
+    let n2521 = (-a2_8)
         .madd(
             f2_9_1,
             a2_7
@@ -718,16 +718,16 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     (-L::c(cpu, 2.0))
                                         .madd(
                                             a2_4 * f2_4_2_unscaled,
-                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                            a2_3.madd(f2_3_2, f2_1_2 * (a2_1 - a2_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[576], n2484.store());
+    store(&a[576], n2521.store());
     let f2_4_0 = L::load(cpu, load(&a[430]));
     let a2_9 = L::load(cpu, load(&a[216]));
-    let n2498 = (-a2_9)
+    let n2535 = (-a2_9)
         .madd(
             f2_7_2,
             (-a2_8)
@@ -740,19 +740,16 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f2_5_0,
                                     a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            a2_3.madd(f2_3_0, (-a2_2).madd(f2_3_0, a2_1 * f2_1_0)),
-                                        ),
+                                        .madd(f2_4_0, (-f2_3_0).madd(a2_2 - a2_3, a2_1 * f2_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[577], n2498.store());
+    store(&a[577], n2535.store());
     let f2_5_1_unscaled = L::load(cpu, load(&a[434]));
     let f2_1_1 = L::load(cpu, load(&a[426]));
     let f2_2_1 = L::load(cpu, load(&a[428]));
-    let n2499 = a2_9
+    let n2536 = a2_9
         .madd(
             f2_9_1,
             a2_7
@@ -764,18 +761,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a2_5 * f2_5_1_unscaled,
-                                    a2_4
-                                        .madd(
-                                            f2_4_1,
-                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                        ),
+                                    a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[578], n2499.store());
+    store(&a[578], n2536.store());
     let a2_10 = L::load(cpu, load(&a[217]));
-    let n2507 = a2_10
+    let n2544 = a2_10
         .madd(
             f2_9_1,
             a2_9
@@ -784,16 +777,16 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a2_7 * f2_7_3_unscaled, a2_8 * f2_6_1)),
                 ),
         );
-    store(&a[579], n2507.store());
-    let n2509 = (-a2_10)
+    store(&a[579], n2544.store());
+    let n2546 = (-a2_10)
         .madd(
             f2_7_1,
             L::c(cpu, 2.0)
                 .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
         );
-    store(&a[580], n2509.store());
+    store(&a[580], n2546.store());
 }
-/// Task 8 `cols_3`: 177 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_3`: 174 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -960,7 +953,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_2 = L::load(cpu, load(&a[225]));
     let a3_1 = L::load(cpu, load(&a[224]));
     let a3_8 = L::load(cpu, load(&a[231]));
-    let n2377 = a3_8
+    let n2407 = a3_8
         .madd(
             f3_8_2,
             a3_7
@@ -975,18 +968,18 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a3_4 * f3_4_2_unscaled,
-                                            a3_3.madd(f3_3_2, (-a3_2).madd(f3_1_2, a3_1 * f3_1_2)),
+                                            a3_3.madd(f3_3_2, f3_1_2 * (a3_1 - a3_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[592], n2377.store());
+    store(&a[592], n2407.store());
     let f2_5_1_unscaled = L::load(cpu, load(&a[434]));
     let f2_1_1 = L::load(cpu, load(&a[426]));
     let f2_2_1 = L::load(cpu, load(&a[428]));
     let a3_9 = L::load(cpu, load(&a[232]));
-    let n2392 = (-a3_9)
+    let n2422 = (-a3_9)
         .madd(
             f3_7_2,
             (-a3_8)
@@ -999,16 +992,13 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f2_6_1,
                                     a3_4
-                                        .madd(
-                                            f2_4_1,
-                                            a3_3.madd(f2_1_1, -(a3_2.madd(f2_1_1, a3_1 * f2_2_1))),
-                                        ),
+                                        .madd(f2_4_1, -(f2_1_1.madd(a3_2 - a3_3, a3_1 * f2_2_1))),
                                 ),
                         ),
                 ),
         );
-    store(&a[593], n2392.store());
-    let n2393 = (-a3_9)
+    store(&a[593], n2422.store());
+    let n2423 = (-a3_9)
         .madd(
             f3_8_2,
             a3_7
@@ -1021,17 +1011,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     a3_5 * f3_5_1_unscaled,
                                     (-a3_4)
-                                        .madd(
-                                            f2_4_0,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
+                                        .madd(f2_4_0, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[594], n2393.store());
+    store(&a[594], n2423.store());
     let a3_10 = L::load(cpu, load(&a[233]));
-    let n2402 = (-a3_10)
+    let n2432 = (-a3_10)
         .madd(
             f3_8_2,
             a3_9
@@ -1041,22 +1028,22 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         .madd(a3_7 * f2_8_4_unscaled, a3_8 * f3_6_1)),
                 ),
         );
-    store(&a[595], n2402.store());
-    let n2403 = a3_10
+    store(&a[595], n2432.store());
+    let n2433 = a3_10
         .madd(
             f3_7_2,
             a3_9.madd(f2_6_2, L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f2_6_1)),
         );
-    store(&a[596], n2403.store());
-    let n2404 = (-a3_10)
+    store(&a[596], n2433.store());
+    let n2434 = (-a3_10)
         .madd(
             f3_7_1,
             L::c(cpu, 2.0)
                 .madd(a3_9 * f3_9_5_unscaled, -(a3_8.madd(f2_4_0, a3_7 * f2_4_1))),
         );
-    store(&a[597], n2404.store());
+    store(&a[597], n2434.store());
 }
-/// Task 9 `cols_4`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_4`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1239,7 +1226,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_2 = L::load(cpu, load(&a[241]));
     let a4_1 = L::load(cpu, load(&a[240]));
     let a4_8 = L::load(cpu, load(&a[247]));
-    let n2263 = a4_8
+    let n2285 = a4_8
         .madd(
             f4_8_2,
             a4_7
@@ -1254,15 +1241,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a4_4 * f4_4_2_unscaled,
-                                            a4_3.madd(f4_3_2, (-a4_2).madd(f4_1_2, a4_1 * f4_1_2)),
+                                            a4_3.madd(f4_3_2, f4_1_2 * (a4_1 - a4_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[608], n2263.store());
+    store(&a[608], n2285.store());
     let a4_9 = L::load(cpu, load(&a[248]));
-    let n2276 = (-a4_9)
+    let n2298 = (-a4_9)
         .madd(
             f4_7_2,
             (-a4_8)
@@ -1274,17 +1261,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             a4_5
                                 .madd(
                                     f4_5_0,
-                                    a4_4
-                                        .madd(
-                                            f4_4_0,
-                                            (-a4_3).madd(f4_2_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)),
-                                        ),
+                                    a4_4.madd(f4_4_0, f4_2_0.madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[609], n2276.store());
-    let n2277 = (-a4_9)
+    store(&a[609], n2298.store());
+    let n2299 = (-a4_9)
         .madd(
             f4_8_2,
             a4_7
@@ -1296,18 +1279,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a4_5 * f4_5_1_unscaled,
-                                    a4_4
-                                        .madd(
-                                            f4_4_1,
-                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                        ),
+                                    a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[610], n2277.store());
+    store(&a[610], n2299.store());
     let a4_10 = L::load(cpu, load(&a[249]));
-    let n2286 = (-a4_10)
+    let n2308 = (-a4_10)
         .madd(
             f4_8_2,
             a4_9
@@ -1316,23 +1295,23 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a4_8).madd(f4_6_1, L::c(cpu, 2.0) * (a4_7 * f4_7_3_unscaled)),
                 ),
         );
-    store(&a[611], n2286.store());
-    let n2287 = a4_10
+    store(&a[611], n2308.store());
+    let n2309 = a4_10
         .madd(
             f4_7_2,
             (-a4_9)
                 .madd(f4_5_2, L::c(cpu, 2.0).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0)),
         );
-    store(&a[612], n2287.store());
-    let n2288 = (-a4_10)
+    store(&a[612], n2309.store());
+    let n2310 = (-a4_10)
         .madd(
             f4_7_1,
             L::c(cpu, 2.0)
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[613], n2288.store());
+    store(&a[613], n2310.store());
 }
-/// Task 10 `cols_5`: 205 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_5`: 202 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1514,7 +1493,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_2 = L::load(cpu, load(&a[257]));
     let a5_1 = L::load(cpu, load(&a[256]));
     let a5_8 = L::load(cpu, load(&a[263]));
-    let n2155 = a5_8
+    let n2170 = a5_8
         .madd(
             f5_8_2,
             a5_7
@@ -1529,15 +1508,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     (-L::c(cpu, 2.0))
                                         .madd(
                                             a5_4 * f5_4_2_unscaled,
-                                            a5_3.madd(f5_3_2, (-a5_2).madd(f5_1_2, a5_1 * f5_1_2)),
+                                            a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[624], n2155.store());
+    store(&a[624], n2170.store());
     let a5_9 = L::load(cpu, load(&a[264]));
-    let n2170 = (-a5_9)
+    let n2185 = (-a5_9)
         .madd(
             f5_7_2,
             (-a5_8)
@@ -1550,16 +1529,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f5_5_0,
                                     a5_4
-                                        .madd(
-                                            f5_4_0,
-                                            a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                        ),
+                                        .madd(f5_4_0, (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[625], n2170.store());
-    let n2171 = (-a5_9)
+    store(&a[625], n2185.store());
+    let n2186 = (-a5_9)
         .madd(
             f5_8_2,
             a5_7
@@ -1571,18 +1547,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a5_5 * f5_5_1_unscaled,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                        ),
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[626], n2171.store());
+    store(&a[626], n2186.store());
     let a5_10 = L::load(cpu, load(&a[265]));
-    let n2180 = (-a5_10)
+    let n2195 = (-a5_10)
         .madd(
             f5_8_2,
             a5_9
@@ -1591,23 +1563,23 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
                 ),
         );
-    store(&a[627], n2180.store());
-    let n2181 = a5_10
+    store(&a[627], n2195.store());
+    let n2196 = a5_10
         .madd(
             f5_7_2,
             (-a5_9)
                 .madd(f5_5_2, L::c(cpu, 2.0).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0)),
         );
-    store(&a[628], n2181.store());
-    let n2182 = (-a5_10)
+    store(&a[628], n2196.store());
+    let n2197 = (-a5_10)
         .madd(
             f5_7_1,
             L::c(cpu, 2.0)
                 .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)),
         );
-    store(&a[629], n2182.store());
+    store(&a[629], n2197.store());
 }
-/// Task 11 `cols_6`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_6`: 205 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1786,9 +1758,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a6_6 = L::load(cpu, load(&a[277]));
     let a6_5 = L::load(cpu, load(&a[276]));
     let a6_4 = L::load(cpu, load(&a[275]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_1 = L::load(cpu, load(&a[272]));
     let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_3 = L::load(cpu, load(&a[274]));
     let a6_8 = L::load(cpu, load(&a[279]));
     let F6_2 = a6_8
         .madd(
@@ -1805,7 +1777,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                            (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
                                         ),
                                 ),
                         ),
@@ -1826,10 +1798,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f6_5_0,
                                     a6_4
-                                        .madd(
-                                            f6_4_0,
-                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                        ),
+                                        .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                 ),
                         ),
                 ),
@@ -1847,11 +1816,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a6_5 * f6_5_1_unscaled,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                        ),
+                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                 ),
                         ),
                 ),
@@ -1885,6 +1850,10 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
     store(&a[645], F6_5.store());
+    let s6 = L::load(cpu, load(&a[544]));
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[368], tau6.store());
 }
 /// Task 12 `down_5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -1905,34 +1874,34 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let X6_01 = L::load(cpu, load(&a[533]));
     let F6_0 = L::load(cpu, load(&a[641]));
     let X6_00 = L::load(cpu, load(&a[534]));
-    let n2170 = L::load(cpu, load(&a[625]));
-    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2170;
+    let n2185 = L::load(cpu, load(&a[625]));
+    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2185;
     store(&a[656], F5_0.store());
-    let n2171 = L::load(cpu, load(&a[626]));
-    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2171;
+    let n2186 = L::load(cpu, load(&a[626]));
+    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2186;
     store(&a[657], F5_1.store());
     let F6_2 = L::load(cpu, load(&a[640]));
-    let n2155 = L::load(cpu, load(&a[624]));
-    let F5_2 = F6_2 + n2155;
+    let n2170 = L::load(cpu, load(&a[624]));
+    let F5_2 = F6_2 + n2170;
     store(&a[658], F5_2.store());
     let F6_4 = L::load(cpu, load(&a[644]));
     let F6_3 = L::load(cpu, load(&a[643]));
-    let n2180 = L::load(cpu, load(&a[627]));
-    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2180;
+    let n2195 = L::load(cpu, load(&a[627]));
+    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2195;
     store(&a[659], F5_3.store());
-    let n2181 = L::load(cpu, load(&a[628]));
-    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2181;
+    let n2196 = L::load(cpu, load(&a[628]));
+    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3) + n2196;
     store(&a[660], F5_4.store());
     let F6_5 = L::load(cpu, load(&a[645]));
-    let n2182 = L::load(cpu, load(&a[629]));
-    let F5_5 = F6_5 + n2182;
+    let n2197 = L::load(cpu, load(&a[629]));
+    let F5_5 = F6_5 + n2197;
     store(&a[661], F5_5.store());
     let s5 = L::load(cpu, load(&a[512]));
     let kd5 = L::load(cpu, load(&a[161]));
     let tau5 = (-kd5).madd(s5, F5_1);
     store(&a[352], tau5.store());
 }
-/// Task 13 `down_6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `down_4`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1947,13 +1916,38 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_2 = L::load(cpu, load(&a[640]));
-    let s6 = L::load(cpu, load(&a[544]));
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
+    let F5_2 = L::load(cpu, load(&a[658]));
+    let X5_01 = L::load(cpu, load(&a[505]));
+    let F5_0 = L::load(cpu, load(&a[656]));
+    let X5_00 = L::load(cpu, load(&a[506]));
+    let n2298 = L::load(cpu, load(&a[609]));
+    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + n2298;
+    store(&a[672], F4_0.store());
+    let n2299 = L::load(cpu, load(&a[610]));
+    let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0) + n2299;
+    store(&a[673], F4_1.store());
+    let F5_1 = L::load(cpu, load(&a[657]));
+    let n2285 = L::load(cpu, load(&a[608]));
+    let F4_2 = F5_1 + n2285;
+    store(&a[674], F4_2.store());
+    let F5_5 = L::load(cpu, load(&a[661]));
+    let F5_3 = L::load(cpu, load(&a[659]));
+    let n2308 = L::load(cpu, load(&a[611]));
+    let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + n2308;
+    store(&a[675], F4_3.store());
+    let n2309 = L::load(cpu, load(&a[612]));
+    let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3) + n2309;
+    store(&a[676], F4_4.store());
+    let F5_4 = L::load(cpu, load(&a[660]));
+    let n2310 = L::load(cpu, load(&a[613]));
+    let F4_5 = F5_4 + n2310;
+    store(&a[677], F4_5.store());
+    let s4 = L::load(cpu, load(&a[480]));
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = -(kd4.madd(s4, F4_1));
+    store(&a[336], tau4.store());
 }
-/// Task 14 `down_4`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `down_3`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1968,38 +1962,38 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F5_2 = L::load(cpu, load(&a[658]));
-    let X5_01 = L::load(cpu, load(&a[505]));
-    let F5_0 = L::load(cpu, load(&a[656]));
-    let X5_00 = L::load(cpu, load(&a[506]));
-    let n2276 = L::load(cpu, load(&a[609]));
-    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + n2276;
-    store(&a[672], F4_0.store());
-    let n2277 = L::load(cpu, load(&a[610]));
-    let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0) + n2277;
-    store(&a[673], F4_1.store());
-    let F5_1 = L::load(cpu, load(&a[657]));
-    let n2263 = L::load(cpu, load(&a[608]));
-    let F4_2 = F5_1 + n2263;
-    store(&a[674], F4_2.store());
-    let F5_5 = L::load(cpu, load(&a[661]));
-    let F5_3 = L::load(cpu, load(&a[659]));
-    let n2286 = L::load(cpu, load(&a[611]));
-    let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + n2286;
-    store(&a[675], F4_3.store());
-    let n2287 = L::load(cpu, load(&a[612]));
-    let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3) + n2287;
-    store(&a[676], F4_4.store());
-    let F5_4 = L::load(cpu, load(&a[660]));
-    let n2288 = L::load(cpu, load(&a[613]));
-    let F4_5 = F5_4 + n2288;
-    store(&a[677], F4_5.store());
-    let s4 = L::load(cpu, load(&a[480]));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let tau4 = -(kd4.madd(s4, F4_1));
-    store(&a[336], tau4.store());
+    let F4_2 = L::load(cpu, load(&a[674]));
+    let X4_01 = L::load(cpu, load(&a[463]));
+    let F4_0 = L::load(cpu, load(&a[672]));
+    let X4_00 = L::load(cpu, load(&a[464]));
+    let n2422 = L::load(cpu, load(&a[593]));
+    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0) + n2422;
+    store(&a[688], F3_0.store());
+    let n2423 = L::load(cpu, load(&a[594]));
+    let F3_1 = X4_00.madd(F4_2, X4_01 * F4_0) + n2423;
+    store(&a[689], F3_1.store());
+    let n2407 = L::load(cpu, load(&a[592]));
+    let F4_1 = L::load(cpu, load(&a[673]));
+    let F3_2 = n2407 - F4_1;
+    store(&a[690], F3_2.store());
+    let F4_5 = L::load(cpu, load(&a[677]));
+    let F4_3 = L::load(cpu, load(&a[675]));
+    let n2432 = L::load(cpu, load(&a[595]));
+    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2432;
+    store(&a[691], F3_3.store());
+    let n2433 = L::load(cpu, load(&a[596]));
+    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2433;
+    store(&a[692], F3_4.store());
+    let n2434 = L::load(cpu, load(&a[597]));
+    let F4_4 = L::load(cpu, load(&a[676]));
+    let F3_5 = n2434 - F4_4;
+    store(&a[693], F3_5.store());
+    let s3 = L::load(cpu, load(&a[448]));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, F3_5);
+    store(&a[320], tau3.store());
 }
-/// Task 15 `down_3`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `down_2`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2014,38 +2008,33 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_2 = L::load(cpu, load(&a[674]));
-    let X4_01 = L::load(cpu, load(&a[463]));
-    let F4_0 = L::load(cpu, load(&a[672]));
-    let X4_00 = L::load(cpu, load(&a[464]));
-    let n2392 = L::load(cpu, load(&a[593]));
-    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0) + n2392;
-    store(&a[688], F3_0.store());
-    let n2393 = L::load(cpu, load(&a[594]));
-    let F3_1 = X4_00.madd(F4_2, X4_01 * F4_0) + n2393;
-    store(&a[689], F3_1.store());
-    let n2377 = L::load(cpu, load(&a[592]));
-    let F4_1 = L::load(cpu, load(&a[673]));
-    let F3_2 = n2377 - F4_1;
-    store(&a[690], F3_2.store());
-    let F4_5 = L::load(cpu, load(&a[677]));
-    let F4_3 = L::load(cpu, load(&a[675]));
-    let n2402 = L::load(cpu, load(&a[595]));
-    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2402;
-    store(&a[691], F3_3.store());
-    let n2403 = L::load(cpu, load(&a[596]));
-    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2403;
-    store(&a[692], F3_4.store());
-    let n2404 = L::load(cpu, load(&a[597]));
-    let F4_4 = L::load(cpu, load(&a[676]));
-    let F3_5 = n2404 - F4_4;
-    store(&a[693], F3_5.store());
-    let s3 = L::load(cpu, load(&a[448]));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, F3_5);
-    store(&a[320], tau3.store());
+    let F3_5 = L::load(cpu, load(&a[693]));
+    let F3_3 = L::load(cpu, load(&a[691]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let F3_1 = L::load(cpu, load(&a[689]));
+    let n2535 = L::load(cpu, load(&a[577]));
+    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2535;
+    store(&a[704], F2_0.store());
+    let F3_0 = L::load(cpu, load(&a[688]));
+    let F3_4 = L::load(cpu, load(&a[692]));
+    let n2536 = L::load(cpu, load(&a[578]));
+    let F2_1 = q3.madd(F3_4, -F3_0) + n2536;
+    let F3_2 = L::load(cpu, load(&a[690]));
+    let n2521 = L::load(cpu, load(&a[576]));
+    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2521;
+    store(&a[705], F2_2.store());
+    let n2544 = L::load(cpu, load(&a[579]));
+    let F2_3 = F3_4 + n2544;
+    store(&a[706], F2_3.store());
+    let n2546 = L::load(cpu, load(&a[580]));
+    let F2_5 = F3_5 + n2546;
+    store(&a[707], F2_5.store());
+    let s2 = L::load(cpu, load(&a[402]));
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, F2_1);
+    store(&a[304], tau2.store());
 }
-/// Task 16 `down_2`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `down_1`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2060,47 +2049,6 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F3_5 = L::load(cpu, load(&a[693]));
-    let F3_3 = L::load(cpu, load(&a[691]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let F3_1 = L::load(cpu, load(&a[689]));
-    let n2498 = L::load(cpu, load(&a[577]));
-    let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2498;
-    store(&a[704], F2_0.store());
-    let F3_0 = L::load(cpu, load(&a[688]));
-    let F3_4 = L::load(cpu, load(&a[692]));
-    let n2499 = L::load(cpu, load(&a[578]));
-    let F2_1 = q3.madd(F3_4, -F3_0) + n2499;
-    let F3_2 = L::load(cpu, load(&a[690]));
-    let n2484 = L::load(cpu, load(&a[576]));
-    let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2) + n2484;
-    store(&a[705], F2_2.store());
-    let n2507 = L::load(cpu, load(&a[579]));
-    let F2_3 = F3_4 + n2507;
-    store(&a[706], F2_3.store());
-    let n2509 = L::load(cpu, load(&a[580]));
-    let F2_5 = F3_5 + n2509;
-    store(&a[707], F2_5.store());
-    let s2 = L::load(cpu, load(&a[402]));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
-}
-/// Task 17 `down_1`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_17_fma(a) };
-    }
-    task_17_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_17_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let F2_5 = L::load(cpu, load(&a[707]));
     let X2_01 = L::load(cpu, load(&a[387]));
     let F2_3 = L::load(cpu, load(&a[706]));
@@ -2129,8 +2077,8 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "stanford",
     preset: "links",
-    grain_tasks: 18,
-    op_critical_path: 78,
+    grain_tasks: 17,
+    op_critical_path: 76,
     dof: 6,
     arena_len: ARENA_LEN,
     io: &[
@@ -2253,28 +2201,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_2",
-            cost: 153,
+            cost: 150,
             preds: &[(1, 30)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 177,
+            cost: 174,
             preds: &[(1, 26), (2, 10)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 207,
+            cost: 204,
             preds: &[(2, 2), (3, 19)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[3],
         },
         TaskSpec {
             name: "cols_5",
-            cost: 205,
+            cost: 202,
             preds: &[(3, 3), (4, 18)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -2284,8 +2232,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 206,
-            preds: &[(4, 3), (5, 18)],
+            cost: 205,
+            preds: &[(4, 3), (5, 19)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -2300,38 +2248,31 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[],
         },
         TaskSpec {
-            name: "down_6",
-            cost: 2,
-            preds: &[(5, 1), (11, 1)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
             name: "down_4",
             cost: 21,
             preds: &[(3, 3), (9, 6), (12, 6)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_3",
             cost: 20,
-            preds: &[(2, 3), (8, 6), (14, 6)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 3), (8, 6), (13, 6)],
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_2",
             cost: 15,
-            preds: &[(1, 1), (7, 5), (15, 6)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 1), (7, 5), (14, 6)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_1",
             cost: 14,
-            preds: &[(0, 4), (6, 0), (16, 4)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 4), (6, 0), (15, 4)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],

@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 162;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 66;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [876, 642, 7, 10];
+pub const OPS: [u64; 4] = [857, 638, 7, 10];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [15666, 14190, 648, 12];
 /// One cycle of the Slotine–Li adaptive law specialised to `ur5`: reads the flat input (layout `arcgen_controller::law::Layout { n: 6 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -321,53 +321,29 @@ fn law<
     arcgen_controller::lane::section_boundary();
     let X3_20 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
-    let v3_t1 = v2_t1 * X3_00;
-    let v3_t2 = v2_t2 * X3_20;
-    let v3_0 = v3_t2 - v3_t1;
-    let v3_t3 = v2_t1 * X3_20;
-    let v3_t4 = v2_t2 * X3_00;
-    let v3_t5 = v3_t3 + v3_t4;
-    let v3_2 = -v3_t5;
-    let v3_3 = L::c(cpu, 0.425)
-        .madd(
-            qd2 * X3_00,
-            L::c(cpu, 0.016149999999999998)
-                .madd(v3_t3, L::c(cpu, 0.016149999999999998) * v3_t4),
-        );
+    let v3_0 = (-v2_t1).madd(X3_00, v2_t2 * X3_20);
+    let v3_t1 = v2_t2.madd(X3_00, v2_t1 * X3_20);
+    let v3_2 = -v3_t1;
+    let v3_3 = L::c(cpu, 0.016149999999999998)
+        .madd(v3_t1, L::c(cpu, 0.425) * (qd2 * X3_00));
     let v3_4 = L::c(cpu, 0.425) * v2_t1;
-    let v3_5 = L::c(cpu, 0.425)
-        .madd(
-            qd2 * X3_20,
-            (-L::c(cpu, 0.016149999999999998))
-                .madd(v3_t1, L::c(cpu, 0.016149999999999998) * v3_t2),
-        );
+    let v3_5 = L::c(cpu, 0.016149999999999998)
+        .madd(v3_0, L::c(cpu, 0.425) * (qd2 * X3_20));
     let v3_1 = qd2 + qd3;
-    let w3_t1 = w2_0_neg * X3_00;
-    let w3_t2 = w2_2_neg * X3_20;
-    let w3_0 = w3_t2 - w3_t1;
-    let w3_t3 = w2_0_neg * X3_20;
-    let w3_t4 = w2_2_neg * X3_00;
-    let w3_2_neg = w3_t3 + w3_t4;
-    let w3_3 = L::c(cpu, 0.425)
-        .madd(
-            qdr2 * X3_00,
-            L::c(cpu, 0.016149999999999998)
-                .madd(w3_t3, L::c(cpu, 0.016149999999999998) * w3_t4),
-        );
+    let w3_0 = (-w2_0_neg).madd(X3_00, w2_2_neg * X3_20);
+    let w3_2_neg = w2_2_neg.madd(X3_00, w2_0_neg * X3_20);
+    let w3_3 = L::c(cpu, 0.016149999999999998)
+        .madd(w3_2_neg, L::c(cpu, 0.425) * (qdr2 * X3_00));
     let w3_4 = L::c(cpu, 0.425) * w2_0_neg;
-    let w3_5 = L::c(cpu, 0.425)
-        .madd(
-            qdr2 * X3_20,
-            (-L::c(cpu, 0.016149999999999998))
-                .madd(w3_t1, L::c(cpu, 0.016149999999999998) * w3_t2),
-        );
+    let w3_5 = L::c(cpu, 0.016149999999999998)
+        .madd(w3_0, L::c(cpu, 0.425) * (qdr2 * X3_20));
     let w3_1 = qdr2 + qdr3;
     let wd3_t1 = wd2_0 * X3_00;
     let wd3_t2 = wd2_2_neg * X3_20;
     let wd3_t3 = wd2_0 * X3_20;
     let wd3_t4 = wd2_2_neg * X3_00;
     let wd3_1 = qddr2 + qddr3;
-    let wd3_0 = qdr3.madd(v3_t5, wd3_t1 + wd3_t2);
+    let wd3_0 = qdr3.madd(v3_t1, wd3_t1 + wd3_t2);
     let wd3_2 = qdr3.madd(v3_0, wd3_t3 - wd3_t4);
     let wd3_3 = (-qdr3)
         .madd(
@@ -407,7 +383,7 @@ fn law<
         );
     let ebar3_0 = w3_0 - v3_0;
     let ebar3_1 = w3_1 - v3_1;
-    let ebar3_2 = v3_t5 - w3_2_neg;
+    let ebar3_2 = v3_t1 - w3_2_neg;
     let ebar3_3 = w3_3 - v3_3;
     let ebar3_5 = w3_5 - v3_5;
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
@@ -533,8 +509,8 @@ fn law<
     arcgen_controller::lane::section_boundary();
     let X4_00_neg = sincos_q4.0;
     let X4_20 = sincos_q4.1;
-    let v4_0 = (-v3_0).madd(X4_00_neg, v3_t5 * X4_20);
-    let v4_2 = v3_t5.madd(X4_00_neg, v3_0 * X4_20);
+    let v4_0 = (-v3_0).madd(X4_00_neg, v3_t1 * X4_20);
+    let v4_2 = v3_t1.madd(X4_00_neg, v3_0 * X4_20);
     let v4_t1 = v3_5
         .madd(X4_20, L::c(cpu, 0.39225).madd(v3_1 * X4_00_neg, v3_3 * X4_00_neg));
     let v4_3 = -v4_t1;
@@ -1008,9 +984,9 @@ fn law<
     let a6_6 = L::load(cpu, est[55]);
     let a6_5 = L::load(cpu, est[54]);
     let a6_4 = L::load(cpu, est[53]);
-    let a6_3 = L::load(cpu, est[52]);
-    let a6_1 = L::load(cpu, est[50]);
     let a6_2 = L::load(cpu, est[51]);
+    let a6_1 = L::load(cpu, est[50]);
+    let a6_3 = L::load(cpu, est[52]);
     let a6_8 = L::load(cpu, est[57]);
     let F6_2 = a6_8
         .madd(
@@ -1027,7 +1003,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                            (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
                                         ),
                                 ),
                         ),
@@ -1047,10 +1023,7 @@ fn law<
                                 .madd(
                                     f6_5_0,
                                     a6_4
-                                        .madd(
-                                            f6_4_0,
-                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                        ),
+                                        .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                 ),
                         ),
                 ),
@@ -1067,11 +1040,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a6_5 * f6_5_1_unscaled,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                        ),
+                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                 ),
                         ),
                 ),
@@ -1129,10 +1098,7 @@ fn law<
                                 .madd(
                                     f5_5_0,
                                     a5_4
-                                        .madd(
-                                            f5_4_0,
-                                            a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                        ),
+                                        .madd(f5_4_0, (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                 ),
                         ),
                 ),
@@ -1150,11 +1116,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a5_5 * f5_5_1_unscaled,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                        ),
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                 ),
                         ),
                 ),
@@ -1174,7 +1136,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a5_4 * f5_4_2_unscaled,
-                                            a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
+                                            (-f5_2_2).madd(a5_1 - a5_2, a5_3 * f5_3_2),
                                         ),
                                 ),
                         ),
@@ -1234,10 +1196,7 @@ fn law<
                                 .madd(
                                     f4_5_0,
                                     a4_4
-                                        .madd(
-                                            f4_4_0,
-                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                        ),
+                                        .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                 ),
                         ),
                 ),
@@ -1255,11 +1214,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a4_5 * f4_5_1_unscaled,
-                                    a4_4
-                                        .madd(
-                                            f4_4_1,
-                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                        ),
+                                    a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                 ),
                         ),
                 ),
@@ -1279,7 +1234,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a4_4 * f4_4_2_unscaled,
-                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
                                         ),
                                 ),
                         ),
@@ -1338,11 +1293,7 @@ fn law<
                             a3_5
                                 .madd(
                                     f3_5_0,
-                                    a3_4
-                                        .madd(
-                                            f3_4_0,
-                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                        ),
+                                    a3_4.madd(f3_4_0, f3_2_0.madd(a3_2 - a3_3, a3_1 * f3_1_0)),
                                 ),
                         ),
                 ),
@@ -1360,11 +1311,7 @@ fn law<
                             (-L::c(cpu, 2.0))
                                 .madd(
                                     a3_5 * f3_5_1_unscaled,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
+                                    a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                 ),
                         ),
                 ),
@@ -1384,7 +1331,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a3_4 * f3_4_2_unscaled,
-                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                            (-f3_2_2).madd(a3_1 - a3_2, a3_3 * f3_3_2),
                                         ),
                                 ),
                         ),
@@ -1445,11 +1392,7 @@ fn law<
                             (-a2_5)
                                 .madd(
                                     f2_5_0_neg,
-                                    a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                        ),
+                                    a2_4.madd(f2_4_0, f2_2_0.madd(a2_2 - a2_3, a2_1 * f2_1_0)),
                                 ),
                         ),
                 ),
@@ -1477,10 +1420,7 @@ fn law<
                                 .madd(
                                     a2_5 * f2_5_1_unscaled,
                                     a2_4
-                                        .madd(
-                                            f2_4_1,
-                                            a2_3.madd(f2_3_1, (-a2_1).madd(f2_3_1, a2_2 * f2_2_1)),
-                                        ),
+                                        .madd(f2_4_1, (-f2_3_1).madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                                 ),
                         ),
                 ),
@@ -1500,8 +1440,7 @@ fn law<
                                     (-L::c(cpu, 2.0))
                                         .madd(
                                             a2_4 * f2_4_2_unscaled,
-                                            (-a2_3)
-                                                .madd(f2_3_2_neg, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                            (-a2_3).madd(f2_3_2_neg, f2_1_2 * (a2_1 - a2_2)),
                                         ),
                                 ),
                         ),

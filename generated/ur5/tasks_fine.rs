@@ -6,7 +6,7 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1408;
+pub const ARENA_LEN: usize = 1360;
 /// Task 0 `qdr_1+qddr_1+s_1+adot_1^3`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
@@ -50,7 +50,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 1 `qdr_2..4+s_3..4+v_3..4+w_3..4+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `qdr_2..4+w_3..4`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -77,35 +77,16 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let lambda3 = L::load(cpu, load(&a[128]));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
     store(&a[401], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let s3 = qd3 - qdr3;
-    store(&a[402], s3.store());
     let qd_d4 = L::load(cpu, load(&a[51]));
     let q_d4 = L::load(cpu, load(&a[50]));
     let q4 = L::load(cpu, load(&a[48]));
     let lambda4 = L::load(cpu, load(&a[144]));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[403], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let s4 = qd4 - qdr4;
-    store(&a[404], s4.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let v3_1 = qd2 + qd3;
-    store(&a[405], v3_1.store());
+    store(&a[402], qdr4.store());
     let w3_1 = qdr2 + qdr3;
-    store(&a[406], w3_1.store());
-    let ebar3_1 = w3_1 - v3_1;
-    store(&a[407], ebar3_1.store());
-    let v4_1 = qd4 + v3_1;
-    store(&a[408], v4_1.store());
+    store(&a[403], w3_1.store());
     let w4_1 = qdr4 + w3_1;
-    store(&a[409], w4_1.store());
-    let ebar4_1 = w4_1 - v4_1;
-    store(&a[410], ebar4_1.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[411], f4_1_t2.store());
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[412], f4_4_t1.store());
+    store(&a[404], w4_1.store());
 }
 /// Task 2 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -134,7 +115,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let v2_t2 = qd1 * X2_00_neg;
     store(&a[419], v2_t2.store());
 }
-/// Task 3 `X_3+v_3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `X_3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -158,10 +139,8 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd2 = L::load(cpu, load(&a[17]));
     let n576 = qd2 * X3_00;
     store(&a[434], n576.store());
-    let n596 = qd2 * X3_20;
-    store(&a[435], n596.store());
 }
-/// Task 4 `w_2..3`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `wd_2..3+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -176,31 +155,41 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[384]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let s2 = qd2 - qdr2;
+    store(&a[448], s2.store());
+    let v2_t2 = L::load(cpu, load(&a[419]));
+    let wd2_t1 = qdr2 * v2_t2;
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let wd2_t2 = qdr2 * v2_t1;
+    store(&a[449], wd2_t2.store());
+    let qddr1 = L::load(cpu, load(&a[385]));
     let X2_20 = L::load(cpu, load(&a[417]));
-    let w2_0_neg = qdr1 * X2_20;
-    store(&a[448], w2_0_neg.store());
+    let wd2_t3 = qddr1 * X2_20;
     let X2_00_neg = L::load(cpu, load(&a[416]));
-    let w2_2_neg = qdr1 * X2_00_neg;
-    store(&a[449], w2_2_neg.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let w3_t1 = w2_0_neg * X3_00;
-    store(&a[450], w3_t1.store());
+    let wd2_t4 = qddr1 * X2_00_neg;
+    let n272 = (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4);
+    store(&a[450], n272.store());
+    let wd2_0 = wd2_t1 - wd2_t3;
+    store(&a[451], wd2_0.store());
+    let wd2_2_neg = wd2_t2 + wd2_t4;
+    store(&a[452], wd2_2_neg.store());
+    let wd2_5 = L::c(cpu, 0.13585)
+        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(X2_00_neg, L::c(cpu, -0.13585) * wd2_t3));
+    store(&a[453], wd2_5.store());
     let X3_20 = L::load(cpu, load(&a[432]));
-    let w3_t2 = w2_2_neg * X3_20;
-    let w3_0 = w3_t2 - w3_t1;
-    store(&a[451], w3_0.store());
-    let w3_t3 = w2_0_neg * X3_20;
-    store(&a[452], w3_t3.store());
-    let w3_t4 = w2_2_neg * X3_00;
-    let w3_2_neg = w3_t3 + w3_t4;
-    store(&a[453], w3_2_neg.store());
-    let n632 = L::c(cpu, 0.016149999999999998) * w3_t4;
-    store(&a[454], n632.store());
-    let n651 = L::c(cpu, 0.016149999999999998) * w3_t2;
-    store(&a[455], n651.store());
+    let wd3_t2 = wd2_2_neg * X3_20;
+    store(&a[454], wd3_t2.store());
+    let wd3_t3 = wd2_0 * X3_20;
+    store(&a[455], wd3_t3.store());
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let wd3_t4 = wd2_2_neg * X3_00;
+    store(&a[456], wd3_t4.store());
+    let n676 = L::c(cpu, 0.1197) * wd3_t3;
+    store(&a[457], n676.store());
 }
-/// Task 5 `wd_2+v_3`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `w_2..3`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -215,34 +204,23 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[385]));
+    let qdr1 = L::load(cpu, load(&a[384]));
     let X2_20 = L::load(cpu, load(&a[417]));
-    let wd2_t3 = qddr1 * X2_20;
-    store(&a[464], wd2_t3.store());
+    let w2_0_neg = qdr1 * X2_20;
+    store(&a[464], w2_0_neg.store());
     let X2_00_neg = L::load(cpu, load(&a[416]));
-    let wd2_t4 = qddr1 * X2_00_neg;
-    store(&a[465], wd2_t4.store());
-    let v2_t1 = L::load(cpu, load(&a[418]));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let v3_t1 = v2_t1 * X3_00;
-    store(&a[466], v3_t1.store());
-    let v2_t2 = L::load(cpu, load(&a[419]));
+    let w2_2_neg = qdr1 * X2_00_neg;
+    store(&a[465], w2_2_neg.store());
     let X3_20 = L::load(cpu, load(&a[432]));
-    let v3_t2 = v2_t2 * X3_20;
-    let v3_0 = v3_t2 - v3_t1;
-    store(&a[467], v3_0.store());
-    let v3_t3 = v2_t1 * X3_20;
-    store(&a[468], v3_t3.store());
-    let v3_t4 = v2_t2 * X3_00;
-    store(&a[469], v3_t4.store());
-    let v3_t5 = v3_t3 + v3_t4;
-    store(&a[470], v3_t5.store());
-    let v3_2 = -v3_t5;
-    store(&a[471], v3_2.store());
-    let n603 = L::c(cpu, 0.016149999999999998) * v3_t2;
-    store(&a[472], n603.store());
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let w3_0 = (-w2_0_neg).madd(X3_00, w2_2_neg * X3_20);
+    store(&a[466], w3_0.store());
+    let w3_2_neg = w2_2_neg.madd(X3_00, w2_0_neg * X3_20);
+    store(&a[467], w3_2_neg.store());
+    let w3_4 = L::c(cpu, 0.425) * w2_0_neg;
+    store(&a[468], w3_4.store());
 }
-/// Task 6 `v_2..4+f_2^1,3^1,4+w_3..4+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `qddr_2..3+w_3+wd_3+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -257,56 +235,36 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[418]));
-    let v2_0 = -v2_t1;
-    let v2_t2 = L::load(cpu, load(&a[419]));
-    let v2_2 = -v2_t2;
-    let v2_3 = L::c(cpu, 0.13585) * v2_t2;
-    store(&a[480], v2_3.store());
-    let v2_5 = L::c(cpu, -0.13585) * v2_t1;
-    store(&a[481], v2_5.store());
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[482], f2_1_t1.store());
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
     let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[112]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[480], qddr2.store());
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[128]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[483], f2_1_t2.store());
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[484], f2_1_t3.store());
-    let w2_2_neg = L::load(cpu, load(&a[449]));
-    let f2_1_t8 = w2_2_neg * f2_1_t1;
-    store(&a[485], f2_1_t8.store());
-    let w2_0_neg = L::load(cpu, load(&a[448]));
-    let f2_1_t9 = w2_0_neg * f2_1_t3;
-    store(&a[486], f2_1_t9.store());
-    let f2_1_t13 = w2_2_neg * f2_1_t3;
-    store(&a[487], f2_1_t13.store());
-    let v3_4 = L::c(cpu, 0.425) * v2_t1;
-    let w3_4 = L::c(cpu, 0.425) * w2_0_neg;
-    let w3_0 = L::load(cpu, load(&a[451]));
-    let v3_0 = L::load(cpu, load(&a[467]));
-    let ebar3_0 = w3_0 - v3_0;
-    store(&a[488], ebar3_0.store());
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[489], f3_1_t1.store());
-    let v3_1 = L::load(cpu, load(&a[405]));
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[490], f3_1_t2.store());
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[491], f3_1_t5.store());
-    let f3_1_t12 = w3_0 * f3_1_t2;
-    store(&a[492], f3_1_t12.store());
-    let n768 = w3_0 * f3_1_t5;
-    store(&a[493], n768.store());
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[494], f3_4_t2.store());
-    let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
-    store(&a[495], v4_4.store());
-    let w4_4 = (-L::c(cpu, 0.39225)).madd(w3_0, w3_4);
-    store(&a[496], w4_4.store());
-    let ebar4_4 = w4_4 - v4_4;
-    store(&a[497], ebar4_4.store());
+    store(&a[481], f2_1_t2.store());
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let n625 = qdr2 * X3_00;
+    store(&a[482], n625.store());
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let w3_0 = L::load(cpu, load(&a[466]));
+    let w3_5 = L::c(cpu, 0.016149999999999998)
+        .madd(w3_0, L::c(cpu, 0.425) * (qdr2 * X3_20));
+    store(&a[483], w3_5.store());
+    let n677 = qddr2 * X3_00;
+    store(&a[484], n677.store());
+    let n691 = L::c(cpu, 0.425) * (qddr2 * X3_20);
+    store(&a[485], n691.store());
+    let wd3_1 = qddr2 + qddr3;
+    store(&a[486], wd3_1.store());
 }
-/// Task 7 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `qddr_4+v_2+f_2^1,6+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -321,14 +279,30 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
-    let sincos_q4 = q4.sin_cos();
-    let X4_00_neg = sincos_q4.0;
-    store(&a[512], X4_00_neg.store());
-    let X4_20 = sincos_q4.1;
-    store(&a[513], X4_20.store());
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[144]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let v2_0 = -v2_t1;
+    let v2_t2 = L::load(cpu, load(&a[419]));
+    let v2_2 = -v2_t2;
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[496], f2_1_t1.store());
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    store(&a[497], f2_1_t3.store());
+    let w2_2_neg = L::load(cpu, load(&a[465]));
+    let f2_1_t8 = w2_2_neg * f2_1_t1;
+    store(&a[498], f2_1_t8.store());
+    let qddr2 = L::load(cpu, load(&a[480]));
+    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t8, qddr2);
+    store(&a[499], f2_6_2.store());
+    let wd3_1 = L::load(cpu, load(&a[486]));
+    let wd4_1 = qddr4 + wd3_1;
+    store(&a[500], wd4_1.store());
 }
-/// Task 8 `qddr_2+v_3+w_3..4`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `f_2^1,3..7,9+F_2+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -343,41 +317,81 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[112]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[528], qddr2.store());
-    let n596 = L::load(cpu, load(&a[435]));
-    let v3_t1 = L::load(cpu, load(&a[466]));
-    let n603 = L::load(cpu, load(&a[472]));
-    let v3_5 = L::c(cpu, 0.425)
-        .madd(n596, (-L::c(cpu, 0.016149999999999998)).madd(v3_t1, n603));
-    store(&a[529], v3_5.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
+    let v2_t2 = L::load(cpu, load(&a[419]));
+    let v2_3 = L::c(cpu, 0.13585) * v2_t2;
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let v2_5 = L::c(cpu, -0.13585) * v2_t1;
+    let w2_2_neg = L::load(cpu, load(&a[465]));
+    let ebar2_2 = v2_t2 - w2_2_neg;
+    store(&a[512], ebar2_2.store());
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
     let qdr2 = L::load(cpu, load(&a[400]));
-    let w3_t3 = L::load(cpu, load(&a[452]));
-    let n632 = L::load(cpu, load(&a[454]));
-    let w3_3 = L::c(cpu, 0.425)
-        .madd(qdr2 * X3_00, L::c(cpu, 0.016149999999999998).madd(w3_t3, n632));
-    store(&a[530], w3_3.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let w3_t1 = L::load(cpu, load(&a[450]));
-    let n651 = L::load(cpu, load(&a[455]));
-    let w3_5 = L::c(cpu, 0.425)
-        .madd(qdr2 * X3_20, (-L::c(cpu, 0.016149999999999998)).madd(w3_t1, n651));
-    store(&a[531], w3_5.store());
-    let X4_00_neg = L::load(cpu, load(&a[512]));
-    let n1084 = w3_3 * X4_00_neg;
-    store(&a[532], n1084.store());
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let w3_1 = L::load(cpu, load(&a[406]));
-    let w4_5 = (-w3_5)
-        .madd(X4_00_neg, w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20)));
-    store(&a[533], w4_5.store());
+    let f2_1_t1 = L::load(cpu, load(&a[496]));
+    let f2_1_t10 = qdr2 * f2_1_t1;
+    let w2_0_neg = L::load(cpu, load(&a[464]));
+    let f2_1_t2 = L::load(cpu, load(&a[481]));
+    let f2_1_t11 = w2_0_neg * f2_1_t2;
+    let n314 = qdr2 * f2_1_t5;
+    store(&a[513], n314.store());
+    let f2_1_t12 = w2_0_neg * f2_1_t1;
+    let f2_1_t3 = L::load(cpu, load(&a[497]));
+    let f2_1_t13 = w2_2_neg * f2_1_t3;
+    let n328 = qdr2 * f2_1_t4;
+    store(&a[514], n328.store());
+    let f2_1_2 = f2_1_t11 - f2_1_t10;
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
+    store(&a[515], adot2_1_t2.store());
+    let wd2_2_neg = L::load(cpu, load(&a[452]));
+    let f2_3_2_neg = wd2_2_neg + (f2_1_t10 + f2_1_t11);
+    store(&a[516], f2_3_2_neg.store());
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
+    store(&a[517], f2_4_2_unscaled.store());
+    let f2_5_1_unscaled = f2_1_t12 - f2_1_t13;
+    let f2_5_0_neg = L::c(cpu, 2.0).madd(f2_1_t11, wd2_2_neg);
+    store(&a[518], f2_5_0_neg.store());
+    let s2 = L::load(cpu, load(&a[448]));
+    let n397 = s2 * f2_5_1_unscaled;
+    store(&a[519], n397.store());
+    let f2_6_0_unscaled = f2_1_t13 + f2_4_t1;
+    store(&a[520], f2_6_0_unscaled.store());
+    let f2_8_3 = L::c(cpu, 2.0).madd(f2_1_t10, wd2_2_neg);
+    store(&a[521], f2_8_3.store());
+    let f2_7_3_unscaled = f2_1_t13 - f2_4_t1;
+    let f2_7_2 = (-L::c(cpu, 2.0))
+        .madd(w2_2_neg * f2_1_t4, L::c(cpu, 2.0) * (w2_0_neg * f2_1_t5));
+    store(&a[522], f2_7_2.store());
+    let n449 = ebar2_2 * f2_7_2;
+    store(&a[523], n449.store());
+    let n451 = ebar2_2 * f2_7_3_unscaled;
+    store(&a[524], n451.store());
+    let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
+    store(&a[525], f2_9_5_unscaled.store());
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2792 = (-L::c(cpu, 2.0))
+        .madd(a2_4 * f2_4_2_unscaled, (-a2_3).madd(f2_3_2_neg, f2_1_2 * (a2_1 - a2_2)));
+    store(&a[526], n2792.store());
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2795 = a2_5 * f2_5_1_unscaled;
+    store(&a[527], n2795.store());
+    let a2_6 = L::load(cpu, load(&a[213]));
+    let n2801 = a2_6 * f2_6_0_unscaled;
+    store(&a[528], n2801.store());
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2841 = a2_9 * f2_9_5_unscaled;
+    store(&a[529], n2841.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let f2_6_2 = L::load(cpu, load(&a[499]));
+    let n2845 = a2_9
+        .madd(f2_6_2, a2_8.madd(f2_8_3, L::c(cpu, 2.0) * (a2_7 * f2_7_3_unscaled)));
+    store(&a[530], n2845.store());
 }
-/// Task 9 `v_3..4+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 9 `v_3..4+f_3^1,4^1`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -392,27 +406,34 @@ fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n576 = L::load(cpu, load(&a[434]));
-    let v3_t3 = L::load(cpu, load(&a[468]));
-    let v3_t4 = L::load(cpu, load(&a[469]));
-    let v3_3 = L::c(cpu, 0.425)
-        .madd(
-            n576,
-            L::c(cpu, 0.016149999999999998)
-                .madd(v3_t3, L::c(cpu, 0.016149999999999998) * v3_t4),
-        );
-    store(&a[544], v3_3.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[545], f3_1_t4.store());
-    let X4_00_neg = L::load(cpu, load(&a[512]));
-    let v3_1 = L::load(cpu, load(&a[405]));
-    let n1058 = L::c(cpu, 0.39225).madd(v3_1 * X4_00_neg, v3_3 * X4_00_neg);
-    store(&a[546], n1058.store());
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let n1070 = v3_3.madd(X4_20, L::c(cpu, 0.39225) * (v3_1 * X4_20));
-    store(&a[547], n1070.store());
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let v2_t2 = L::load(cpu, load(&a[419]));
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let v3_0 = (-v2_t1).madd(X3_00, v2_t2 * X3_20);
+    store(&a[544], v3_0.store());
+    let v3_t1 = v2_t2.madd(X3_00, v2_t1 * X3_20);
+    store(&a[545], v3_t1.store());
+    let v3_2 = -v3_t1;
+    let v3_4 = L::c(cpu, 0.425) * v2_t1;
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v3_5 = L::c(cpu, 0.016149999999999998)
+        .madd(v3_0, L::c(cpu, 0.425) * (qd2 * X3_20));
+    store(&a[546], v3_5.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    store(&a[547], f3_1_t1.store());
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    store(&a[548], f3_1_t3.store());
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    store(&a[549], f3_1_t5.store());
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
+    store(&a[550], f3_1_t6.store());
+    let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
+    store(&a[551], v4_4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[552], f4_1_t5.store());
 }
-/// Task 10 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `v_3..4+X_4+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -427,14 +448,34 @@ fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[560], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[561], X5_00.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v3_1 = qd2 + qd3;
+    let w3_1 = L::load(cpu, load(&a[403]));
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[560], ebar3_1.store());
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    store(&a[561], f3_1_t2.store());
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    store(&a[562], f3_4_t1.store());
+    let q4 = L::load(cpu, load(&a[48]));
+    let sincos_q4 = q4.sin_cos();
+    let X4_00_neg = sincos_q4.0;
+    store(&a[563], X4_00_neg.store());
+    let X4_20 = sincos_q4.1;
+    store(&a[564], X4_20.store());
+    let n1053 = v3_1 * X4_00_neg;
+    store(&a[565], n1053.store());
+    let n1067 = v3_1 * X4_20;
+    store(&a[566], n1067.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let v4_1 = qd4 + v3_1;
+    store(&a[567], v4_1.store());
+    let w4_1 = L::load(cpu, load(&a[404]));
+    let ebar4_1 = w4_1 - v4_1;
+    store(&a[568], ebar4_1.store());
 }
-/// Task 11 `qddr_3..4+f_2^1..2+wd_3..5+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 11 `v_3..4+wd_3+w_4+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -449,42 +490,33 @@ fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let v2_t1 = L::load(cpu, load(&a[418]));
-    let w2_0_neg = L::load(cpu, load(&a[448]));
-    let ebar2_0 = v2_t1 - w2_0_neg;
-    store(&a[576], ebar2_0.store());
-    let f2_1_t8 = L::load(cpu, load(&a[485]));
-    let f2_1_t9 = L::load(cpu, load(&a[486]));
-    let f2_3_1 = f2_1_t8 + f2_1_t9;
-    store(&a[577], f2_3_1.store());
-    let qddr2 = L::load(cpu, load(&a[528]));
-    let f2_2_1 = qddr2 + (f2_1_t9 - f2_1_t8);
-    store(&a[578], f2_2_1.store());
-    let wd3_1 = qddr2 + qddr3;
-    store(&a[579], wd3_1.store());
-    let X4_00_neg = L::load(cpu, load(&a[512]));
-    let n1126 = wd3_1 * X4_00_neg;
-    store(&a[580], n1126.store());
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let n1140 = L::c(cpu, 0.39225) * (wd3_1 * X4_20);
-    store(&a[581], n1140.store());
-    let wd4_1 = qddr4 + wd3_1;
-    store(&a[582], wd4_1.store());
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let n1536 = wd4_1 * X5_01;
-    store(&a[583], n1536.store());
+    let n576 = L::load(cpu, load(&a[434]));
+    let v3_t1 = L::load(cpu, load(&a[545]));
+    let v3_3 = L::c(cpu, 0.016149999999999998).madd(v3_t1, L::c(cpu, 0.425) * n576);
+    store(&a[576], v3_3.store());
+    let wd2_0 = L::load(cpu, load(&a[451]));
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let wd3_t1 = wd2_0 * X3_00;
+    store(&a[577], wd3_t1.store());
+    let qdr3 = L::load(cpu, load(&a[401]));
+    let wd3_t2 = L::load(cpu, load(&a[454]));
+    let wd3_0 = qdr3.madd(v3_t1, wd3_t1 + wd3_t2);
+    store(&a[578], wd3_0.store());
+    let n1053 = L::load(cpu, load(&a[565]));
+    let X4_00_neg = L::load(cpu, load(&a[563]));
+    let X4_20 = L::load(cpu, load(&a[564]));
+    let v3_5 = L::load(cpu, load(&a[546]));
+    let v4_t1 = v3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1053, v3_3 * X4_00_neg));
+    store(&a[579], v4_t1.store());
+    let w3_0 = L::load(cpu, load(&a[466]));
+    let w3_2_neg = L::load(cpu, load(&a[467]));
+    let w4_2 = w3_2_neg.madd(X4_00_neg, w3_0 * X4_20);
+    store(&a[580], w4_2.store());
+    let f4_1_t5 = L::load(cpu, load(&a[552]));
+    let n1192 = w4_2 * f4_1_t5;
+    store(&a[581], n1192.store());
 }
-/// Task 12 `qdr_5+v_4..5+w_4..5+f_4^1,5,5^1,5+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `f_2^1..2,4..5,3^7+adot_2^1..4,8+F_2+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -499,53 +531,62 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[592], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let s5 = qd5 - qdr5;
-    store(&a[593], s5.store());
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let v3_0 = L::load(cpu, load(&a[467]));
-    let X4_00_neg = L::load(cpu, load(&a[512]));
-    let v3_t5 = L::load(cpu, load(&a[470]));
-    let v4_2 = v3_t5.madd(X4_00_neg, v3_0 * X4_20);
-    store(&a[594], v4_2.store());
-    let w3_0 = L::load(cpu, load(&a[451]));
-    let w3_2_neg = L::load(cpu, load(&a[453]));
-    let w4_2 = w3_2_neg.madd(X4_00_neg, w3_0 * X4_20);
-    store(&a[595], w4_2.store());
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[596], ebar4_2.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[597], f4_1_t3.store());
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[598], f4_5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let n1479 = v4_2 * X5_00;
-    store(&a[599], n1479.store());
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let n1489 = L::c(cpu, 0.093) * (v4_2 * X5_01);
-    store(&a[600], n1489.store());
-    let v5_2 = qd5 + v4_2;
-    store(&a[601], v5_2.store());
-    let n1504 = w4_2 * X5_00;
-    store(&a[602], n1504.store());
-    let n1514 = L::c(cpu, 0.093) * (w4_2 * X5_01);
-    store(&a[603], n1514.store());
-    let w5_2 = qdr5 + w4_2;
-    store(&a[604], w5_2.store());
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[605], ebar5_2.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[606], f5_1_t3.store());
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[607], f5_5_t1.store());
+    let v2_t1 = L::load(cpu, load(&a[418]));
+    let w2_0_neg = L::load(cpu, load(&a[464]));
+    let ebar2_0 = v2_t1 - w2_0_neg;
+    store(&a[592], ebar2_0.store());
+    let w2_2_neg = L::load(cpu, load(&a[465]));
+    let f2_1_t2 = L::load(cpu, load(&a[481]));
+    let f2_1_t6 = w2_2_neg * f2_1_t2;
+    let qdr2 = L::load(cpu, load(&a[400]));
+    let f2_1_t3 = L::load(cpu, load(&a[497]));
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    let f2_1_t9 = w2_0_neg * f2_1_t3;
+    let f2_1_t8 = L::load(cpu, load(&a[498]));
+    let f2_3_1 = f2_1_t8 + f2_1_t9;
+    let wd2_0 = L::load(cpu, load(&a[451]));
+    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
+    let s2 = L::load(cpu, load(&a[448]));
+    let adot2_1_t1 = s2 * f2_3_1;
+    let n338 = ebar2_0.madd(f2_1_0, adot2_1_t1);
+    store(&a[593], n338.store());
+    let f2_2_0 = f2_1_t6 - f2_1_t7;
+    let qddr2 = L::load(cpu, load(&a[480]));
+    let f2_2_1 = qddr2 + (f2_1_t9 - f2_1_t8);
+    let adot2_2_t1 = ebar2_0 * f2_2_0;
+    let n349 = (-s2).madd(f2_2_1, adot2_2_t1);
+    store(&a[594], n349.store());
+    let n359 = adot2_1_t1 + adot2_2_t1;
+    store(&a[595], n359.store());
+    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
+    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
+    let adot2_4_t1 = ebar2_0 * f2_4_0;
+    store(&a[596], adot2_4_t1.store());
+    let n380 = (-s2).madd(f2_4_1, adot2_4_t1);
+    store(&a[597], n380.store());
+    let f2_5_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0);
+    store(&a[598], f2_5_2.store());
+    let n501 = ebar2_0 * f2_4_1;
+    store(&a[599], n501.store());
+    let f3_7_t1 = L::c(cpu, 0.425) * wd2_0;
+    store(&a[600], f3_7_t1.store());
+    let wd3_0 = L::load(cpu, load(&a[578]));
+    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t1);
+    store(&a[601], wd4_4.store());
+    let a2_3 = L::load(cpu, load(&a[210]));
+    let a2_2 = L::load(cpu, load(&a[209]));
+    let a2_1 = L::load(cpu, load(&a[208]));
+    let a2_4 = L::load(cpu, load(&a[211]));
+    let n2789 = a2_4.madd(f2_4_0, f2_2_0.madd(a2_2 - a2_3, a2_1 * f2_1_0));
+    store(&a[602], n2789.store());
+    let n2790 = a2_4.madd(f2_4_1, (-f2_3_1).madd(a2_1 - a2_3, a2_2 * f2_2_1));
+    store(&a[603], n2790.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_7 = L::load(cpu, load(&a[214]));
+    let n2834 = (-a2_7).madd(f2_4_0, a2_8 * f2_4_1);
+    store(&a[604], n2834.store());
 }
-/// Task 13 `wd_2..3+v_4..5+w_4..5`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `wd_3+v_4+w_4+ebar_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -560,53 +601,33 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let v2_t2 = L::load(cpu, load(&a[419]));
-    let wd2_t1 = qdr2 * v2_t2;
-    store(&a[608], wd2_t1.store());
-    let v2_t1 = L::load(cpu, load(&a[418]));
-    let wd2_t2 = qdr2 * v2_t1;
-    store(&a[609], wd2_t2.store());
-    let wd2_t3 = L::load(cpu, load(&a[464]));
-    let wd2_0 = wd2_t1 - wd2_t3;
-    store(&a[610], wd2_0.store());
-    let wd2_t4 = L::load(cpu, load(&a[465]));
-    let wd2_2_neg = wd2_t2 + wd2_t4;
-    store(&a[611], wd2_2_neg.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let wd3_t1 = wd2_0 * X3_00;
-    store(&a[612], wd3_t1.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let wd3_t2 = wd2_2_neg * X3_20;
-    store(&a[613], wd3_t2.store());
-    let wd3_t3 = wd2_0 * X3_20;
-    store(&a[614], wd3_t3.store());
-    let wd3_t4 = wd2_2_neg * X3_00;
-    store(&a[615], wd3_t4.store());
-    let v3_t5 = L::load(cpu, load(&a[470]));
+    let v3_0 = L::load(cpu, load(&a[544]));
     let qdr3 = L::load(cpu, load(&a[401]));
-    let wd3_0 = qdr3.madd(v3_t5, wd3_t1 + wd3_t2);
-    store(&a[616], wd3_0.store());
-    let v3_0 = L::load(cpu, load(&a[467]));
+    let wd3_t4 = L::load(cpu, load(&a[456]));
+    let wd3_t3 = L::load(cpu, load(&a[455]));
     let wd3_2 = qdr3.madd(v3_0, wd3_t3 - wd3_t4);
-    store(&a[617], wd3_2.store());
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let X4_00_neg = L::load(cpu, load(&a[512]));
-    let v4_0 = (-v3_0).madd(X4_00_neg, v3_t5 * X4_20);
-    store(&a[618], v4_0.store());
-    let w3_2_neg = L::load(cpu, load(&a[453]));
-    let w3_0 = L::load(cpu, load(&a[451]));
+    store(&a[608], wd3_2.store());
+    let X4_20 = L::load(cpu, load(&a[564]));
+    let v3_t1 = L::load(cpu, load(&a[545]));
+    let X4_00_neg = L::load(cpu, load(&a[563]));
+    let v4_0 = (-v3_0).madd(X4_00_neg, v3_t1 * X4_20);
+    store(&a[609], v4_0.store());
+    let v4_2 = v3_t1.madd(X4_00_neg, v3_0 * X4_20);
+    store(&a[610], v4_2.store());
+    let w3_2_neg = L::load(cpu, load(&a[467]));
+    let w3_0 = L::load(cpu, load(&a[466]));
     let w4_0 = (-w3_0).madd(X4_00_neg, w3_2_neg * X4_20);
-    store(&a[619], w4_0.store());
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let n1472 = v4_0 * X5_00;
-    store(&a[620], n1472.store());
-    let w4_1 = L::load(cpu, load(&a[409]));
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let w5_1 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    store(&a[621], w5_1.store());
+    store(&a[611], w4_0.store());
+    let w3_4 = L::load(cpu, load(&a[468]));
+    let w4_4 = (-L::c(cpu, 0.39225)).madd(w3_0, w3_4);
+    store(&a[612], w4_4.store());
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[613], ebar4_0.store());
+    let v4_4 = L::load(cpu, load(&a[551]));
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[614], ebar4_4.store());
 }
-/// Task 14 `f_2^1..7,9,3^7+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `f_3^1,7,4^1+v_4..5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -621,83 +642,31 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let s2 = qd2 - qdr2;
-    store(&a[624], s2.store());
-    let v2_t2 = L::load(cpu, load(&a[419]));
-    let w2_2_neg = L::load(cpu, load(&a[449]));
-    let ebar2_2 = v2_t2 - w2_2_neg;
-    store(&a[625], ebar2_2.store());
-    let v2_3 = L::load(cpu, load(&a[480]));
-    let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    let v2_5 = L::load(cpu, load(&a[481]));
-    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let f2_1_t2 = L::load(cpu, load(&a[483]));
-    let f2_1_t6 = w2_2_neg * f2_1_t2;
-    let f2_1_t3 = L::load(cpu, load(&a[484]));
-    let f2_1_t7 = qdr2 * f2_1_t3;
-    let f2_1_t1 = L::load(cpu, load(&a[482]));
-    let f2_1_t10 = qdr2 * f2_1_t1;
-    let w2_0_neg = L::load(cpu, load(&a[448]));
-    let f2_1_t11 = w2_0_neg * f2_1_t2;
-    let n314 = qdr2 * f2_1_t5;
-    store(&a[626], n314.store());
-    let f2_1_t12 = w2_0_neg * f2_1_t1;
-    let n328 = qdr2 * f2_1_t4;
-    store(&a[627], n328.store());
-    let f2_1_2 = f2_1_t11 - f2_1_t10;
-    store(&a[628], f2_1_2.store());
-    let wd2_0 = L::load(cpu, load(&a[610]));
-    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
-    store(&a[629], f2_1_0.store());
-    let f2_2_0 = f2_1_t6 - f2_1_t7;
-    store(&a[630], f2_2_0.store());
-    let wd2_2_neg = L::load(cpu, load(&a[611]));
-    let f2_3_2_neg = wd2_2_neg + (f2_1_t10 + f2_1_t11);
-    store(&a[631], f2_3_2_neg.store());
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
-    store(&a[632], f2_4_2_unscaled.store());
-    let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[633], f2_4_1.store());
-    let f2_1_t13 = L::load(cpu, load(&a[487]));
-    let f2_5_1_unscaled = f2_1_t12 - f2_1_t13;
-    store(&a[634], f2_5_1_unscaled.store());
-    let f2_5_0_neg = L::c(cpu, 2.0).madd(f2_1_t11, wd2_2_neg);
-    store(&a[635], f2_5_0_neg.store());
-    let f2_5_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0);
-    store(&a[636], f2_5_2.store());
-    let f2_6_0_unscaled = f2_1_t13 + f2_4_t1;
-    store(&a[637], f2_6_0_unscaled.store());
-    let f2_8_3 = L::c(cpu, 2.0).madd(f2_1_t10, wd2_2_neg);
-    store(&a[638], f2_8_3.store());
-    let f2_7_3_unscaled = f2_1_t13 - f2_4_t1;
-    store(&a[639], f2_7_3_unscaled.store());
-    let f2_7_2 = (-L::c(cpu, 2.0))
-        .madd(w2_2_neg * f2_1_t4, L::c(cpu, 2.0) * (w2_0_neg * f2_1_t5));
-    store(&a[640], f2_7_2.store());
-    let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
-    store(&a[641], f2_9_5_unscaled.store());
-    let f3_7_t1 = L::c(cpu, 0.425) * wd2_0;
-    store(&a[642], f3_7_t1.store());
-    let wd3_0 = L::load(cpu, load(&a[616]));
-    let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t1);
-    store(&a[643], wd4_4.store());
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let n2727 = a2_1 * f2_1_0;
-    store(&a[644], n2727.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let n2748 = a2_4 * f2_4_2_unscaled;
-    store(&a[645], n2748.store());
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let n2762 = a2_6 * f2_6_0_unscaled;
-    store(&a[646], n2762.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2787 = a2_8 * f2_4_1;
-    store(&a[647], n2787.store());
+    let v3_3 = L::load(cpu, load(&a[576]));
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let w3_1 = L::load(cpu, load(&a[403]));
+    let f3_1_t5 = L::load(cpu, load(&a[549]));
+    let w3_0 = L::load(cpu, load(&a[466]));
+    let n880 = (-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4));
+    store(&a[624], n880.store());
+    let w3_2_neg = L::load(cpu, load(&a[467]));
+    let f3_1_t6 = L::load(cpu, load(&a[550]));
+    let n884 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t4));
+    store(&a[625], n884.store());
+    let X4_20 = L::load(cpu, load(&a[564]));
+    let n1067 = L::load(cpu, load(&a[566]));
+    let X4_00_neg = L::load(cpu, load(&a[563]));
+    let v3_5 = L::load(cpu, load(&a[546]));
+    let v4_5 = (-v3_5).madd(X4_00_neg, v3_3.madd(X4_20, L::c(cpu, 0.39225) * n1067));
+    store(&a[626], v4_5.store());
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    store(&a[627], f4_1_t6.store());
+    let v4_0 = L::load(cpu, load(&a[609]));
+    let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
+    store(&a[628], v5_5.store());
 }
-/// Task 15 `wd_2..3`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `f_3^1..2,4,6+F_3`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -712,68 +681,28 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t2 = L::load(cpu, load(&a[609]));
-    let X2_20 = L::load(cpu, load(&a[417]));
-    let wd2_t4 = L::load(cpu, load(&a[465]));
-    let wd2_3 = L::c(cpu, 0.13585)
-        .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
-    store(&a[656], wd2_3.store());
-    let wd2_t1 = L::load(cpu, load(&a[608]));
-    let X2_00_neg = L::load(cpu, load(&a[416]));
-    let wd2_t3 = L::load(cpu, load(&a[464]));
-    let wd2_5 = L::c(cpu, 0.13585)
-        .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(X2_00_neg, L::c(cpu, -0.13585) * wd2_t3));
-    store(&a[657], wd2_5.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let wd3_t4 = L::load(cpu, load(&a[615]));
-    let qddr2 = L::load(cpu, load(&a[528]));
-    let wd3_t3 = L::load(cpu, load(&a[614]));
-    let v3_5 = L::load(cpu, load(&a[529]));
-    let qdr3 = L::load(cpu, load(&a[401]));
-    let wd3_3 = (-qdr3)
-        .madd(
-            v3_5,
-            (-wd2_5)
-                .madd(
-                    X3_20,
-                    wd2_3
-                        .madd(
-                            X3_00,
-                            (-L::c(cpu, 0.1197))
-                                .madd(
-                                    wd3_t4,
-                                    L::c(cpu, 0.425)
-                                        .madd(qddr2 * X3_00, L::c(cpu, 0.1197) * wd3_t3),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[658], wd3_3.store());
-    let v3_3 = L::load(cpu, load(&a[544]));
-    let wd3_t2 = L::load(cpu, load(&a[613]));
-    let wd3_t1 = L::load(cpu, load(&a[612]));
-    let wd3_5 = qdr3
-        .madd(
-            v3_3,
-            wd2_5
-                .madd(
-                    X3_00,
-                    wd2_3
-                        .madd(
-                            X3_20,
-                            (-L::c(cpu, 0.1197))
-                                .madd(
-                                    wd3_t2,
-                                    (-L::c(cpu, 0.1197))
-                                        .madd(wd3_t1, L::c(cpu, 0.425) * (qddr2 * X3_20)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[659], wd3_5.store());
+    let w3_2_neg = L::load(cpu, load(&a[467]));
+    let f3_1_t1 = L::load(cpu, load(&a[547]));
+    let f3_1_t9 = w3_2_neg * f3_1_t1;
+    let w3_0 = L::load(cpu, load(&a[466]));
+    let f3_1_t3 = L::load(cpu, load(&a[548]));
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    let f3_1_1 = f3_1_t10 - f3_1_t9;
+    store(&a[640], f3_1_1.store());
+    let wd3_1 = L::load(cpu, load(&a[486]));
+    let f3_2_1 = wd3_1 - (f3_1_t9 + f3_1_t10);
+    store(&a[641], f3_2_1.store());
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
+    store(&a[642], f3_4_0.store());
+    let f3_6_2 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
+    store(&a[643], f3_6_2.store());
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let n2654 = f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1);
+    store(&a[644], n2654.store());
 }
-/// Task 16 `adot_2^2,4..7+f_2^4,7+F_2`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `f_3^1..9+adot_3^1..4+F_3+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -788,65 +717,84 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_0 = L::load(cpu, load(&a[576]));
-    let f2_2_0 = L::load(cpu, load(&a[630]));
-    let adot2_2_t1 = ebar2_0 * f2_2_0;
-    store(&a[672], adot2_2_t1.store());
-    let qddr2 = L::load(cpu, load(&a[528]));
-    let f2_1_t9 = L::load(cpu, load(&a[486]));
-    let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
-    store(&a[673], f2_4_0.store());
-    let adot2_4_t1 = ebar2_0 * f2_4_0;
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[632]));
-    let ebar2_2 = L::load(cpu, load(&a[625]));
-    let f2_4_1 = L::load(cpu, load(&a[633]));
-    let s2 = L::load(cpu, load(&a[624]));
-    let adot2_4 = p2_4
-        * ((-L::c(cpu, 2.0))
-            .madd(ebar2_2 * f2_4_2_unscaled, (-s2).madd(f2_4_1, adot2_4_t1)));
-    store(&a[308], adot2_4.store());
-    let f2_5_0_neg = L::load(cpu, load(&a[635]));
-    let n395 = ebar2_0 * f2_5_0_neg;
-    store(&a[674], n395.store());
-    let f2_6_0_unscaled = L::load(cpu, load(&a[637]));
-    let f2_8_3 = L::load(cpu, load(&a[638]));
-    let n417 = s2.madd(f2_8_3, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled));
-    store(&a[675], n417.store());
-    let n328 = L::load(cpu, load(&a[627]));
-    let wd2_5 = L::load(cpu, load(&a[657]));
-    let f2_7_1 = L::c(cpu, 2.0).madd(n328, -wd2_5);
-    store(&a[676], f2_7_1.store());
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let f2_7_3_unscaled = L::load(cpu, load(&a[639]));
-    let f2_7_2 = L::load(cpu, load(&a[640]));
-    let adot2_7 = p2_7
-        * ((-L::c(cpu, 0.13585))
-            .madd(
-                adot2_4_t1,
-                (-L::c(cpu, 0.2717))
-                    .madd(
-                        ebar2_2 * f2_7_3_unscaled,
-                        (-s2).madd(f2_7_1, ebar2_2 * f2_7_2),
-                    ),
-            ));
-    store(&a[311], adot2_7.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let n2727 = L::load(cpu, load(&a[644]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2759 = (-a2_5)
-        .madd(
-            f2_5_0_neg,
-            a2_4.madd(f2_4_0, (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, n2727))),
-        );
-    store(&a[677], n2759.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2773 = L::c(cpu, 2.0) * (a2_7 * f2_7_3_unscaled);
-    store(&a[678], n2773.store());
+    let w3_0 = L::load(cpu, load(&a[466]));
+    let v3_0 = L::load(cpu, load(&a[544]));
+    let ebar3_0 = w3_0 - v3_0;
+    store(&a[656], ebar3_0.store());
+    let w3_2_neg = L::load(cpu, load(&a[467]));
+    let f3_1_t2 = L::load(cpu, load(&a[561]));
+    let f3_1_t7 = w3_2_neg * f3_1_t2;
+    store(&a[657], f3_1_t7.store());
+    let w3_1 = L::load(cpu, load(&a[403]));
+    let f3_1_t3 = L::load(cpu, load(&a[548]));
+    let f3_1_t8 = w3_1 * f3_1_t3;
+    let f3_1_t1 = L::load(cpu, load(&a[547]));
+    let f3_1_t11 = w3_1 * f3_1_t1;
+    store(&a[658], f3_1_t11.store());
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    store(&a[659], f3_1_t12.store());
+    let wd3_0 = L::load(cpu, load(&a[578]));
+    let f3_1_0 = wd3_0 + (f3_1_t7 + f3_1_t8);
+    store(&a[660], f3_1_0.store());
+    let ebar3_1 = L::load(cpu, load(&a[560]));
+    let f3_1_1 = L::load(cpu, load(&a[640]));
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    store(&a[661], adot3_1_t1.store());
+    let f3_2_0 = f3_1_t7 - f3_1_t8;
+    let adot3_2_t1 = ebar3_0 * f3_2_0;
+    store(&a[662], adot3_2_t1.store());
+    let wd3_2 = L::load(cpu, load(&a[608]));
+    let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
+    store(&a[663], f3_3_2.store());
+    let n796 = adot3_1_t1 + adot3_2_t1;
+    store(&a[664], n796.store());
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t1 = L::load(cpu, load(&a[562]));
+    let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
+    store(&a[665], f3_4_2_unscaled.store());
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
+    store(&a[666], f3_4_1.store());
+    let f3_4_0 = L::load(cpu, load(&a[642]));
+    let n813 = ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0);
+    store(&a[667], n813.store());
+    let f3_5_t1 = w3_2_neg * f3_1_t3;
+    let f3_5_1_unscaled = f3_4_t2 + f3_5_t1;
+    store(&a[668], f3_5_1_unscaled.store());
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    store(&a[669], f3_5_0.store());
+    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
+    store(&a[670], f3_6_0_unscaled.store());
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
+    store(&a[671], f3_6_1.store());
+    let f3_7_3_unscaled = f3_5_t1 - f3_4_t1;
+    store(&a[672], f3_7_3_unscaled.store());
+    let f3_8_4_unscaled = f3_5_t1 - f3_4_t2;
+    store(&a[673], f3_8_4_unscaled.store());
+    let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
+    store(&a[674], f3_9_5_unscaled.store());
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2660 = a3_4.madd(f3_4_0, f3_2_0.madd(a3_2 - a3_3, a3_1 * f3_1_0));
+    store(&a[675], n2660.store());
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2664 = a3_5 * f3_5_1_unscaled;
+    store(&a[676], n2664.store());
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2671 = a3_6 * f3_6_0_unscaled;
+    store(&a[677], n2671.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2698 = L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0);
+    store(&a[678], n2698.store());
+    let n2699 = (-a3_7).madd(f3_4_0, a3_8 * f3_4_1);
+    store(&a[679], n2699.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2707 = a3_9 * f3_9_5_unscaled;
+    store(&a[680], n2707.store());
 }
-/// Task 17 `adot_2^1..3,5,8,10+F_2+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `f_2^7,3^5,7+adot_2^7..8,3^9..10+F_3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -861,79 +809,44 @@ fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let s2 = L::load(cpu, load(&a[624]));
-    let f2_3_1 = L::load(cpu, load(&a[577]));
-    let adot2_1_t1 = s2 * f2_3_1;
-    let ebar2_2 = L::load(cpu, load(&a[625]));
-    let f2_1_2 = L::load(cpu, load(&a[628]));
-    let adot2_1_t2 = ebar2_2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let f2_1_0 = L::load(cpu, load(&a[629]));
-    let ebar2_0 = L::load(cpu, load(&a[576]));
-    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[305], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let f2_2_1 = L::load(cpu, load(&a[578]));
-    let adot2_2_t1 = L::load(cpu, load(&a[672]));
-    let adot2_2 = p2_2 * ((-s2).madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
-    store(&a[306], adot2_2.store());
-    let f2_3_2_neg = L::load(cpu, load(&a[631]));
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let adot2_3 = -(p2_3 * (ebar2_2.madd(f2_3_2_neg, adot2_1_t1 + adot2_2_t1)));
-    store(&a[307], adot2_3.store());
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let f2_5_1_unscaled = L::load(cpu, load(&a[634]));
-    let n395 = L::load(cpu, load(&a[674]));
-    let f2_5_2 = L::load(cpu, load(&a[636]));
-    let adot2_5 = p2_5
-        * (ebar2_2.madd(f2_5_2, -(L::c(cpu, 2.0).madd(s2 * f2_5_1_unscaled, n395))));
-    store(&a[309], adot2_5.store());
-    let wd2_3 = L::load(cpu, load(&a[656]));
-    let n314 = L::load(cpu, load(&a[626]));
-    let f2_9_1 = L::c(cpu, 2.0).madd(n314, wd2_3);
-    store(&a[688], f2_9_1.store());
-    let f2_7_1 = L::load(cpu, load(&a[676]));
-    let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let f2_8_3 = L::load(cpu, load(&a[638]));
-    let f2_4_1 = L::load(cpu, load(&a[633]));
-    let adot2_8 = p2_8
-        * (L::c(cpu, 0.13585)
+    let n328 = L::load(cpu, load(&a[514]));
+    let wd2_5 = L::load(cpu, load(&a[453]));
+    let f2_7_1 = L::c(cpu, 2.0).madd(n328, -wd2_5);
+    store(&a[688], f2_7_1.store());
+    let p2_7 = L::load(cpu, load(&a[120]));
+    let adot2_4_t1 = L::load(cpu, load(&a[596]));
+    let n451 = L::load(cpu, load(&a[524]));
+    let s2 = L::load(cpu, load(&a[448]));
+    let n449 = L::load(cpu, load(&a[523]));
+    let adot2_7 = p2_7
+        * ((-L::c(cpu, 0.13585))
             .madd(
-                ebar2_0 * f2_4_1,
-                -(L::c(cpu, 0.13585).madd(ebar2_2 * f2_8_3, adot2_8_t1)),
+                adot2_4_t1,
+                (-L::c(cpu, 0.2717)).madd(n451, (-s2).madd(f2_7_1, n449)),
             ));
-    store(&a[312], adot2_8.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
-    let adot2_10 = L::c(cpu, -0.13585) * (p2_10 * adot2_8_t1);
-    store(&a[314], adot2_10.store());
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2778 = a2_7
-        .madd(
-            f2_7_1,
-            (-a2_6)
-                .madd(
-                    f2_8_3,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            a2_5 * f2_5_1_unscaled,
-                            a2_4
-                                .madd(
-                                    f2_4_1,
-                                    a2_3.madd(f2_3_1, (-a2_1).madd(f2_3_1, a2_2 * f2_2_1)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[689], n2778.store());
+    store(&a[311], adot2_7.store());
+    let ebar2_0 = L::load(cpu, load(&a[592]));
+    let n490 = ebar2_0 * f2_7_1;
+    store(&a[689], n490.store());
+    let wd3_0 = L::load(cpu, load(&a[578]));
+    let f3_1_t7 = L::load(cpu, load(&a[657]));
+    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
+    store(&a[690], f3_5_2.store());
+    let n884 = L::load(cpu, load(&a[625]));
+    let f3_7_t1 = L::load(cpu, load(&a[600]));
+    let f3_7_2 = n884 - f3_7_t1;
+    store(&a[691], f3_7_2.store());
+    let n987 = ebar2_0 * f3_5_2;
+    store(&a[692], n987.store());
+    let n1025 = ebar2_0 * f3_7_2;
+    store(&a[693], n1025.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2698 = L::load(cpu, load(&a[678]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2721 = a3_10.madd(f3_7_2, (-a3_9).madd(f3_5_2, n2698));
+    store(&a[694], n2721.store());
 }
-/// Task 18 `F_2+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 18 `adot_2^5..6,9+F_2`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -948,71 +861,59 @@ fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr2 = L::load(cpu, load(&a[528]));
-    let f2_1_t8 = L::load(cpu, load(&a[485]));
-    let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t8, qddr2);
-    let ebar2_2 = L::load(cpu, load(&a[625]));
-    let adot2_6_t1 = ebar2_2 * f2_6_2;
-    store(&a[704], adot2_6_t1.store());
-    let ebar2_0 = L::load(cpu, load(&a[576]));
-    let f2_7_2 = L::load(cpu, load(&a[640]));
+    let p2_5 = L::load(cpu, load(&a[118]));
+    let n397 = L::load(cpu, load(&a[519]));
+    let f2_5_0_neg = L::load(cpu, load(&a[518]));
+    let ebar2_0 = L::load(cpu, load(&a[592]));
+    let f2_5_2 = L::load(cpu, load(&a[598]));
+    let ebar2_2 = L::load(cpu, load(&a[512]));
+    let adot2_5 = p2_5
+        * (ebar2_2.madd(f2_5_2, -(L::c(cpu, 2.0).madd(n397, ebar2_0 * f2_5_0_neg))));
+    store(&a[309], adot2_5.store());
+    let f2_6_0_unscaled = L::load(cpu, load(&a[520]));
+    let n415 = L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled);
+    store(&a[704], n415.store());
+    let f2_7_2 = L::load(cpu, load(&a[522]));
     let n520 = ebar2_0 * f2_7_2;
     store(&a[705], n520.store());
-    let f2_9_5_unscaled = L::load(cpu, load(&a[641]));
+    let f2_9_5_unscaled = L::load(cpu, load(&a[525]));
     let n530 = ebar2_0 * f2_9_5_unscaled;
     store(&a[706], n530.store());
+    let f2_8_3 = L::load(cpu, load(&a[521]));
     let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_2 = L::load(cpu, load(&a[636]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2748 = L::load(cpu, load(&a[645]));
-    let f2_3_2_neg = L::load(cpu, load(&a[631]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let f2_1_2 = L::load(cpu, load(&a[628]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
+    let n2795 = L::load(cpu, load(&a[527]));
+    let n2790 = L::load(cpu, load(&a[603]));
+    let f2_7_1 = L::load(cpu, load(&a[688]));
     let a2_7 = L::load(cpu, load(&a[214]));
-    let n2779 = a2_7
+    let n2817 = a2_7
+        .madd(f2_7_1, (-a2_6).madd(f2_8_3, L::c(cpu, 2.0).madd(n2795, n2790)));
+    store(&a[707], n2817.store());
+    let f2_6_2 = L::load(cpu, load(&a[499]));
+    let a2_5 = L::load(cpu, load(&a[212]));
+    let n2792 = L::load(cpu, load(&a[526]));
+    let n2818 = a2_7.madd(f2_7_2, a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, n2792)));
+    store(&a[708], n2818.store());
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2801 = L::load(cpu, load(&a[528]));
+    let n2789 = L::load(cpu, load(&a[602]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2843 = (-a2_9)
         .madd(
             f2_7_2,
-            a2_6
+            (-a2_8)
                 .madd(
-                    f2_6_2,
-                    a2_5
-                        .madd(
-                            f2_5_2,
-                            (-L::c(cpu, 2.0))
-                                .madd(
-                                    n2748,
-                                    (-a2_3)
-                                        .madd(f2_3_2_neg, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
-                                ),
-                        ),
+                    f2_7_1,
+                    L::c(cpu, 2.0).madd(n2801, (-a2_5).madd(f2_5_0_neg, n2789)),
                 ),
         );
-    store(&a[707], n2779.store());
-    let f2_7_1 = L::load(cpu, load(&a[676]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2762 = L::load(cpu, load(&a[646]));
-    let n2759 = L::load(cpu, load(&a[677]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2804 = (-a2_9)
-        .madd(f2_7_2, (-a2_8).madd(f2_7_1, L::c(cpu, 2.0).madd(n2762, n2759)));
-    store(&a[708], n2804.store());
-    let f2_8_3 = L::load(cpu, load(&a[638]));
-    let n2773 = L::load(cpu, load(&a[678]));
-    let n2806 = a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, n2773));
-    store(&a[709], n2806.store());
-    let f2_4_0 = L::load(cpu, load(&a[673]));
-    let n2787 = L::load(cpu, load(&a[647]));
+    store(&a[709], n2843.store());
+    let n2841 = L::load(cpu, load(&a[529]));
+    let n2834 = L::load(cpu, load(&a[604]));
     let a2_10 = L::load(cpu, load(&a[217]));
-    let n2816 = (-a2_10)
-        .madd(
-            f2_7_1,
-            L::c(cpu, 2.0).madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, n2787)),
-        );
-    store(&a[710], n2816.store());
+    let n2855 = (-a2_10).madd(f2_7_1, L::c(cpu, 2.0).madd(n2841, n2834));
+    store(&a[710], n2855.store());
 }
-/// Task 19 `f_3^1..8+F_3+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 19 `X_5+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1027,78 +928,20 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_5 = L::load(cpu, load(&a[531]));
-    let v3_5 = L::load(cpu, load(&a[529]));
-    let ebar3_5 = w3_5 - v3_5;
-    store(&a[720], ebar3_5.store());
-    let v3_2 = L::load(cpu, load(&a[471]));
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[721], f3_1_t6.store());
-    let w3_2_neg = L::load(cpu, load(&a[453]));
-    let f3_1_t2 = L::load(cpu, load(&a[490]));
-    let f3_1_t7 = w3_2_neg * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[406]));
-    let f3_1_t8 = w3_1 * f3_1_t3;
-    let f3_1_t1 = L::load(cpu, load(&a[489]));
-    let f3_1_t9 = w3_2_neg * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[451]));
-    let f3_1_t10 = w3_0 * f3_1_t3;
-    let f3_1_t11 = w3_1 * f3_1_t1;
-    let n757 = w3_0 * f3_1_t6;
-    store(&a[722], n757.store());
-    let f3_1_1 = f3_1_t10 - f3_1_t9;
-    store(&a[723], f3_1_1.store());
-    let f3_1_t12 = L::load(cpu, load(&a[492]));
-    let f3_2_2 = f3_1_t11 + f3_1_t12;
-    store(&a[724], f3_2_2.store());
-    let wd3_0 = L::load(cpu, load(&a[616]));
-    let f3_1_0 = wd3_0 + (f3_1_t7 + f3_1_t8);
-    store(&a[725], f3_1_0.store());
-    let f3_2_0 = f3_1_t7 - f3_1_t8;
-    store(&a[726], f3_2_0.store());
-    let wd3_1 = L::load(cpu, load(&a[579]));
-    let f3_2_1 = wd3_1 - (f3_1_t9 + f3_1_t10);
-    store(&a[727], f3_2_1.store());
-    let wd3_2 = L::load(cpu, load(&a[617]));
-    let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
-    store(&a[728], f3_3_2.store());
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    store(&a[729], f3_4_t1.store());
-    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
-    store(&a[730], f3_4_0.store());
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    store(&a[731], f3_4_1.store());
-    let f3_5_t1 = w3_2_neg * f3_1_t3;
-    let f3_4_t2 = L::load(cpu, load(&a[494]));
-    let f3_5_1_unscaled = f3_4_t2 + f3_5_t1;
-    store(&a[732], f3_5_1_unscaled.store());
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[733], f3_5_0.store());
-    let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
-    store(&a[734], f3_5_2.store());
-    let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
-    store(&a[735], f3_6_0_unscaled.store());
-    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
-    store(&a[736], f3_6_1.store());
-    let f3_6_2 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
-    store(&a[737], f3_6_2.store());
-    let f3_7_3_unscaled = f3_5_t1 - f3_4_t1;
-    store(&a[738], f3_7_3_unscaled.store());
-    let f3_8_4_unscaled = f3_5_t1 - f3_4_t2;
-    store(&a[739], f3_8_4_unscaled.store());
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let n2621 = (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0));
-    store(&a[740], n2621.store());
-    let n2622 = (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1));
-    store(&a[741], n2622.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2649 = L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled);
-    store(&a[742], n2649.store());
+    let q5 = L::load(cpu, load(&a[64]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[720], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[721], X5_00.store());
+    let v4_1 = L::load(cpu, load(&a[567]));
+    let n1477 = v4_1 * X5_00;
+    store(&a[722], n1477.store());
+    let w4_1 = L::load(cpu, load(&a[404]));
+    let n1502 = w4_1 * X5_00;
+    store(&a[723], n1502.store());
 }
-/// Task 20 `f_3^1,4,7..9+adot_3^1..4,8..9+F_3+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `qdr_5+wd_4..5+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1113,68 +956,40 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t5 = L::load(cpu, load(&a[470]));
-    let w3_2_neg = L::load(cpu, load(&a[453]));
-    let ebar3_2 = v3_t5 - w3_2_neg;
-    store(&a[752], ebar3_2.store());
-    let ebar3_1 = L::load(cpu, load(&a[407]));
-    let f3_1_1 = L::load(cpu, load(&a[723]));
-    let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let f3_1_0 = L::load(cpu, load(&a[725]));
-    let ebar3_0 = L::load(cpu, load(&a[488]));
-    let n777 = ebar3_0.madd(f3_1_0, adot3_1_t1);
-    store(&a[753], n777.store());
-    let f3_2_0 = L::load(cpu, load(&a[726]));
-    let adot3_2_t1 = ebar3_0 * f3_2_0;
-    let f3_2_1 = L::load(cpu, load(&a[727]));
-    let n787 = ebar3_1.madd(f3_2_1, adot3_2_t1);
-    store(&a[754], n787.store());
-    let n796 = adot3_1_t1 + adot3_2_t1;
-    store(&a[755], n796.store());
-    let f3_4_t2 = L::load(cpu, load(&a[494]));
-    let f3_4_t1 = L::load(cpu, load(&a[729]));
-    let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
-    store(&a[756], f3_4_2_unscaled.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let f3_4_1 = L::load(cpu, load(&a[731]));
-    let f3_4_0 = L::load(cpu, load(&a[730]));
-    let adot3_4 = p3_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[324], adot3_4.store());
-    let n768 = L::load(cpu, load(&a[493]));
-    let f3_1_t4 = L::load(cpu, load(&a[545]));
-    let w3_1 = L::load(cpu, load(&a[406]));
-    let wd3_5 = L::load(cpu, load(&a[659]));
-    let f3_7_1 = (-L::c(cpu, 2.0)).madd(n768, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
-    store(&a[757], f3_7_1.store());
-    let n757 = L::load(cpu, load(&a[722]));
-    let f3_7_t1 = L::load(cpu, load(&a[642]));
-    let f3_7_2 = (-L::c(cpu, 2.0)).madd(n757, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t4))
-        - f3_7_t1;
-    store(&a[758], f3_7_2.store());
-    let f3_1_t6 = L::load(cpu, load(&a[721]));
-    let f3_1_t5 = L::load(cpu, load(&a[491]));
-    let wd3_3 = L::load(cpu, load(&a[658]));
-    let f3_8_2 = (-L::c(cpu, 2.0))
-        .madd(w3_1 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t5)) - wd3_3;
-    store(&a[759], f3_8_2.store());
-    let n942 = ebar3_2 * f3_8_2;
-    store(&a[760], n942.store());
-    let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
-    store(&a[761], f3_9_5_unscaled.store());
-    let n979 = ebar3_0 * f3_7_2;
-    store(&a[762], n979.store());
-    let f3_6_2 = L::load(cpu, load(&a[737]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_6_1 = L::load(cpu, load(&a[736]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2649 = L::load(cpu, load(&a[742]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2688 = (-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, (-a3_8).madd(f3_6_1, n2649)));
-    store(&a[763], n2688.store());
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[736], qdr5.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let s5 = qd5 - qdr5;
+    store(&a[737], s5.store());
+    let v4_2 = L::load(cpu, load(&a[610]));
+    let qdr4 = L::load(cpu, load(&a[402]));
+    let X4_20 = L::load(cpu, load(&a[564]));
+    let wd3_2 = L::load(cpu, load(&a[608]));
+    let X4_00_neg = L::load(cpu, load(&a[563]));
+    let wd3_0 = L::load(cpu, load(&a[578]));
+    let wd4_0_neg = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * X4_00_neg));
+    store(&a[738], wd4_0_neg.store());
+    let v4_0 = L::load(cpu, load(&a[609]));
+    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(X4_00_neg, wd3_0 * X4_20));
+    store(&a[739], wd4_2.store());
+    let v5_2 = qd5 + v4_2;
+    store(&a[740], v5_2.store());
+    let w4_2 = L::load(cpu, load(&a[580]));
+    let w5_2 = qdr5 + w4_2;
+    store(&a[741], w5_2.store());
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let n1541 = wd4_2 * X5_00;
+    store(&a[742], n1541.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[743], ebar5_2.store());
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    store(&a[744], f5_1_t3.store());
 }
-/// Task 21 `adot_3^9..10+F_3+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `wd_2..5`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1189,42 +1004,73 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_3 = L::load(cpu, load(&a[530]));
-    let v3_3 = L::load(cpu, load(&a[544]));
-    let ebar3_3 = w3_3 - v3_3;
-    store(&a[768], ebar3_3.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_9_5_unscaled = L::load(cpu, load(&a[761]));
-    let ebar3_5 = L::load(cpu, load(&a[720]));
-    let f3_5_2 = L::load(cpu, load(&a[734]));
-    let ebar2_0 = L::load(cpu, load(&a[576]));
-    let f3_8_2 = L::load(cpu, load(&a[759]));
-    let ebar3_1 = L::load(cpu, load(&a[407]));
-    let n979 = L::load(cpu, load(&a[762]));
-    let f3_6_2 = L::load(cpu, load(&a[737]));
-    let adot3_9 = p3_9
-        * ((-L::c(cpu, 2.0))
-            .madd(
-                ebar3_5 * f3_9_5_unscaled,
-                L::c(cpu, 0.425)
-                    .madd(
-                        ebar2_0 * f3_5_2,
-                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, n979))),
-                    ),
-            ));
-    store(&a[329], adot3_9.store());
-    let n1023 = ebar3_3 * f3_8_2;
-    store(&a[769], n1023.store());
-    let f3_4_0 = L::load(cpu, load(&a[730]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_4_1 = L::load(cpu, load(&a[731]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2682 = (-L::c(cpu, 2.0))
-        .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1));
-    store(&a[770], n2682.store());
+    let wd2_t2 = L::load(cpu, load(&a[449]));
+    let n272 = L::load(cpu, load(&a[450]));
+    let wd2_3 = L::c(cpu, 0.13585).madd(wd2_t2, n272);
+    store(&a[752], wd2_3.store());
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let wd2_5 = L::load(cpu, load(&a[453]));
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let wd3_t4 = L::load(cpu, load(&a[456]));
+    let n677 = L::load(cpu, load(&a[484]));
+    let n676 = L::load(cpu, load(&a[457]));
+    let v3_5 = L::load(cpu, load(&a[546]));
+    let qdr3 = L::load(cpu, load(&a[401]));
+    let wd3_3 = (-qdr3)
+        .madd(
+            v3_5,
+            (-wd2_5)
+                .madd(
+                    X3_20,
+                    wd2_3
+                        .madd(
+                            X3_00,
+                            (-L::c(cpu, 0.1197))
+                                .madd(wd3_t4, L::c(cpu, 0.425).madd(n677, n676)),
+                        ),
+                ),
+        );
+    store(&a[753], wd3_3.store());
+    let v3_3 = L::load(cpu, load(&a[576]));
+    let wd3_t2 = L::load(cpu, load(&a[454]));
+    let wd3_t1 = L::load(cpu, load(&a[577]));
+    let n691 = L::load(cpu, load(&a[485]));
+    let wd3_5 = qdr3
+        .madd(
+            v3_3,
+            wd2_5
+                .madd(
+                    X3_00,
+                    wd2_3
+                        .madd(
+                            X3_20,
+                            (-L::c(cpu, 0.1197))
+                                .madd(wd3_t2, (-L::c(cpu, 0.1197)).madd(wd3_t1, n691)),
+                        ),
+                ),
+        );
+    store(&a[754], wd3_5.store());
+    let v4_5 = L::load(cpu, load(&a[626]));
+    let qdr4 = L::load(cpu, load(&a[402]));
+    let X4_20 = L::load(cpu, load(&a[564]));
+    let X4_00_neg = L::load(cpu, load(&a[563]));
+    let wd3_1 = L::load(cpu, load(&a[486]));
+    let wd4_3_neg = qdr4
+        .madd(
+            v4_5,
+            wd3_5
+                .madd(
+                    X4_20,
+                    L::c(cpu, 0.39225).madd(wd3_1 * X4_00_neg, wd3_3 * X4_00_neg),
+                ),
+        );
+    store(&a[755], wd4_3_neg.store());
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let n1541 = L::load(cpu, load(&a[742]));
+    let n1546 = L::c(cpu, 0.093).madd(n1541, wd4_3_neg * X5_00);
+    store(&a[756], n1546.store());
 }
-/// Task 22 `adot_3^5,7..8+F_3`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `adot_2^1..4,6,8..10+F_2+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1239,36 +1085,66 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_5_0 = L::load(cpu, load(&a[733]));
-    let ebar3_0 = L::load(cpu, load(&a[488]));
-    let f3_5_1_unscaled = L::load(cpu, load(&a[732]));
-    let ebar3_1 = L::load(cpu, load(&a[407]));
-    let n832 = (-L::c(cpu, 2.0)).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0);
-    store(&a[784], n832.store());
-    let ebar2_0 = L::load(cpu, load(&a[576]));
-    let n897 = ebar2_0 * f3_5_0;
-    store(&a[785], n897.store());
-    let f3_8_4_unscaled = L::load(cpu, load(&a[739]));
-    let n947 = ebar2_0 * f3_8_4_unscaled;
-    store(&a[786], n947.store());
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_1 = L::load(cpu, load(&a[731]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2622 = L::load(cpu, load(&a[741]));
-    let f3_6_1 = L::load(cpu, load(&a[736]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2644 = a3_6
-        .madd(
-            f3_6_1,
-            (-L::c(cpu, 2.0)).madd(a3_5 * f3_5_1_unscaled, a3_4.madd(f3_4_1, n2622)),
-        );
-    store(&a[787], n2644.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2666 = L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0);
-    store(&a[788], n2666.store());
+    let p2_1 = L::load(cpu, load(&a[114]));
+    let adot2_1_t2 = L::load(cpu, load(&a[515]));
+    let n338 = L::load(cpu, load(&a[593]));
+    let adot2_1 = p2_1 * (n338 + adot2_1_t2);
+    store(&a[305], adot2_1.store());
+    let p2_2 = L::load(cpu, load(&a[115]));
+    let n349 = L::load(cpu, load(&a[594]));
+    let adot2_2 = p2_2 * (n349 - adot2_1_t2);
+    store(&a[306], adot2_2.store());
+    let f2_3_2_neg = L::load(cpu, load(&a[516]));
+    let ebar2_2 = L::load(cpu, load(&a[512]));
+    let n359 = L::load(cpu, load(&a[595]));
+    let p2_3 = L::load(cpu, load(&a[116]));
+    let adot2_3 = -(p2_3 * (ebar2_2.madd(f2_3_2_neg, n359)));
+    store(&a[307], adot2_3.store());
+    let p2_4 = L::load(cpu, load(&a[117]));
+    let f2_4_2_unscaled = L::load(cpu, load(&a[517]));
+    let n380 = L::load(cpu, load(&a[597]));
+    let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(ebar2_2 * f2_4_2_unscaled, n380));
+    store(&a[308], adot2_4.store());
+    let f2_6_2 = L::load(cpu, load(&a[499]));
+    let adot2_6_t1 = ebar2_2 * f2_6_2;
+    let p2_6 = L::load(cpu, load(&a[119]));
+    let f2_8_3 = L::load(cpu, load(&a[521]));
+    let s2 = L::load(cpu, load(&a[448]));
+    let n415 = L::load(cpu, load(&a[704]));
+    let adot2_6 = p2_6 * (s2.madd(f2_8_3, n415) + adot2_6_t1);
+    store(&a[310], adot2_6.store());
+    let wd2_3 = L::load(cpu, load(&a[752]));
+    let n314 = L::load(cpu, load(&a[513]));
+    let f2_9_1 = L::c(cpu, 2.0).madd(n314, wd2_3);
+    store(&a[768], f2_9_1.store());
+    let n490 = L::load(cpu, load(&a[689]));
+    let adot2_8_t1 = ebar2_2.madd(f2_9_1, n490);
+    let p2_8 = L::load(cpu, load(&a[121]));
+    let n501 = L::load(cpu, load(&a[599]));
+    let adot2_8 = p2_8
+        * (L::c(cpu, 0.13585)
+            .madd(n501, -(L::c(cpu, 0.13585).madd(ebar2_2 * f2_8_3, adot2_8_t1))));
+    store(&a[312], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[122]));
+    let n520 = L::load(cpu, load(&a[705]));
+    let n530 = L::load(cpu, load(&a[706]));
+    let adot2_9 = p2_9
+        * (L::c(cpu, 0.2717)
+            .madd(n530, -(L::c(cpu, 0.13585).madd(adot2_6_t1, s2.madd(f2_9_1, n520)))));
+    store(&a[313], adot2_9.store());
+    let p2_10 = L::load(cpu, load(&a[123]));
+    let adot2_10 = L::c(cpu, -0.13585) * (p2_10 * adot2_8_t1);
+    store(&a[314], adot2_10.store());
+    let n2818 = L::load(cpu, load(&a[708]));
+    let a2_8 = L::load(cpu, load(&a[215]));
+    let n2828 = (-a2_8).madd(f2_9_1, n2818);
+    store(&a[769], n2828.store());
+    let n2845 = L::load(cpu, load(&a[530]));
+    let a2_10 = L::load(cpu, load(&a[217]));
+    let n2853 = a2_10.madd(f2_9_1, n2845);
+    store(&a[770], n2853.store());
 }
-/// Task 23 `adot_3^1..3,6..8,10`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `w_3..5+f_3^1,8+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1283,78 +1159,41 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar3_2 = L::load(cpu, load(&a[752]));
-    let f3_2_2 = L::load(cpu, load(&a[724]));
-    let adot3_1_t2 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let n777 = L::load(cpu, load(&a[753]));
-    let adot3_1 = p3_1 * (n777 - adot3_1_t2);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let n787 = L::load(cpu, load(&a[754]));
-    let adot3_2 = p3_2 * (adot3_1_t2 + n787);
-    store(&a[322], adot3_2.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let n796 = L::load(cpu, load(&a[755]));
-    let f3_3_2 = L::load(cpu, load(&a[728]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -n796));
-    store(&a[323], adot3_3.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[737]));
-    let f3_6_1 = L::load(cpu, load(&a[736]));
-    let ebar3_1 = L::load(cpu, load(&a[407]));
-    let f3_6_0_unscaled = L::load(cpu, load(&a[735]));
-    let ebar3_0 = L::load(cpu, load(&a[488]));
-    let adot3_6 = p3_6
-        * (ebar3_2
-            .madd(
-                f3_6_2,
-                ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
-            ));
-    store(&a[326], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let f3_4_0 = L::load(cpu, load(&a[730]));
-    let ebar3_5 = L::load(cpu, load(&a[720]));
-    let n897 = L::load(cpu, load(&a[785]));
-    let f3_7_3_unscaled = L::load(cpu, load(&a[738]));
-    let ebar3_3 = L::load(cpu, load(&a[768]));
-    let f3_7_2 = L::load(cpu, load(&a[758]));
-    let f3_7_1 = L::load(cpu, load(&a[757]));
-    let adot3_7 = p3_7
-        * ((-ebar3_5)
-            .madd(
-                f3_4_0,
-                (-L::c(cpu, 0.425))
-                    .madd(
-                        n897,
-                        L::c(cpu, 2.0)
-                            .madd(
-                                ebar3_3 * f3_7_3_unscaled,
-                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
-                            ),
-                    ),
-            ));
-    store(&a[327], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let f3_4_1 = L::load(cpu, load(&a[731]));
-    let n947 = L::load(cpu, load(&a[786]));
-    let n942 = L::load(cpu, load(&a[760]));
-    let adot3_8 = p3_8
-        * (ebar3_5
-            .madd(
-                f3_4_1,
-                (-L::c(cpu, 0.85))
-                    .madd(n947, (-ebar3_3).madd(f3_6_1, (-ebar3_0).madd(f3_7_1, n942))),
-            ));
-    store(&a[328], adot3_8.store());
-    let ebar2_0 = L::load(cpu, load(&a[576]));
-    let n1023 = L::load(cpu, load(&a[769]));
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let adot3_10 = -(p3_10
-        * (ebar3_5.madd(f3_7_1, L::c(cpu, 0.425).madd(ebar2_0 * f3_7_2, n1023))));
-    store(&a[330], adot3_10.store());
+    let n625 = L::load(cpu, load(&a[482]));
+    let w3_2_neg = L::load(cpu, load(&a[467]));
+    let w3_3 = L::c(cpu, 0.016149999999999998).madd(w3_2_neg, L::c(cpu, 0.425) * n625);
+    let v3_3 = L::load(cpu, load(&a[576]));
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[784], ebar3_3.store());
+    let f3_1_t5 = L::load(cpu, load(&a[549]));
+    let f3_1_t6 = L::load(cpu, load(&a[550]));
+    let w3_1 = L::load(cpu, load(&a[403]));
+    let n934 = (-L::c(cpu, 2.0))
+        .madd(w3_1 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t5));
+    store(&a[785], n934.store());
+    let X4_00_neg = L::load(cpu, load(&a[563]));
+    let X4_20 = L::load(cpu, load(&a[564]));
+    let w3_5 = L::load(cpu, load(&a[483]));
+    let w4_3_neg = w3_5
+        .madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * X4_00_neg, w3_3 * X4_00_neg));
+    store(&a[786], w4_3_neg.store());
+    let w4_5 = (-w3_5)
+        .madd(X4_00_neg, w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20)));
+    store(&a[787], w4_5.store());
+    let X5_01 = L::load(cpu, load(&a[720]));
+    let w4_4 = L::load(cpu, load(&a[612]));
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let w4_2 = L::load(cpu, load(&a[580]));
+    let w5_3 = w4_4
+        .madd(X5_01, -(L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_3_neg * X5_00)));
+    store(&a[788], w5_3.store());
+    let w5_4 = w4_4.madd(X5_00, w4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
+    store(&a[789], w5_4.store());
+    let w4_0 = L::load(cpu, load(&a[611]));
+    let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
+    store(&a[790], w5_5.store());
 }
-/// Task 24 `F_3+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1369,74 +1208,14 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_2 = L::load(cpu, load(&a[734]));
-    let ebar3_2 = L::load(cpu, load(&a[752]));
-    let n832 = L::load(cpu, load(&a[784]));
-    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n832));
-    store(&a[325], adot3_5.store());
-    let f3_7_2 = L::load(cpu, load(&a[758]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_2 = L::load(cpu, load(&a[737]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[756]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let f3_3_2 = L::load(cpu, load(&a[728]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let f3_2_2 = L::load(cpu, load(&a[724]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let f3_8_2 = L::load(cpu, load(&a[759]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2664 = a3_8
-        .madd(
-            f3_8_2,
-            a3_7
-                .madd(
-                    f3_7_2,
-                    a3_6
-                        .madd(
-                            f3_6_2,
-                            a3_5
-                                .madd(
-                                    f3_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(
-                                            a3_4 * f3_4_2_unscaled,
-                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[800], n2664.store());
-    let f3_7_1 = L::load(cpu, load(&a[757]));
-    let f3_6_0_unscaled = L::load(cpu, load(&a[735]));
-    let f3_5_0 = L::load(cpu, load(&a[733]));
-    let f3_4_0 = L::load(cpu, load(&a[730]));
-    let n2621 = L::load(cpu, load(&a[740]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2677 = (-a3_9)
-        .madd(
-            f3_7_2,
-            (-a3_8)
-                .madd(
-                    f3_7_1,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            a3_6 * f3_6_0_unscaled,
-                            a3_5.madd(f3_5_0, a3_4.madd(f3_4_0, n2621)),
-                        ),
-                ),
-        );
-    store(&a[801], n2677.store());
-    let n2666 = L::load(cpu, load(&a[788]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2689 = a3_10.madd(f3_7_2, (-a3_9).madd(f3_5_2, n2666));
-    store(&a[802], n2689.store());
+    let q6 = L::load(cpu, load(&a[80]));
+    let sincos_q6 = q6.sin_cos();
+    let X6_20 = sincos_q6.0;
+    store(&a[800], X6_20.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[801], X6_00.store());
 }
-/// Task 25 `v_4..5+w_4..5+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `qdr_6+f_4^1,4,5^1+v_5..6+w_5..6+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1451,49 +1230,55 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1058 = L::load(cpu, load(&a[546]));
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let v3_5 = L::load(cpu, load(&a[529]));
-    let v4_t1 = v3_5.madd(X4_20, n1058);
-    store(&a[816], v4_t1.store());
-    let n1070 = L::load(cpu, load(&a[547]));
-    let X4_00_neg = L::load(cpu, load(&a[512]));
-    let v4_5 = (-v3_5).madd(X4_00_neg, n1070);
-    store(&a[817], v4_5.store());
-    let w3_1 = L::load(cpu, load(&a[406]));
-    let n1084 = L::load(cpu, load(&a[532]));
-    let w3_5 = L::load(cpu, load(&a[531]));
-    let w4_3_neg = w3_5.madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * X4_00_neg, n1084));
-    store(&a[818], w4_3_neg.store());
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let v4_4 = L::load(cpu, load(&a[495]));
-    let n1479 = L::load(cpu, load(&a[599]));
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let v5_3 = v4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(n1479, v4_t1 * X5_00)));
-    store(&a[819], v5_3.store());
-    let n1489 = L::load(cpu, load(&a[600]));
-    let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, n1489));
-    store(&a[820], v5_4.store());
-    let v4_0 = L::load(cpu, load(&a[618]));
-    let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
-    store(&a[821], v5_5.store());
-    let w4_4 = L::load(cpu, load(&a[496]));
-    let n1504 = L::load(cpu, load(&a[602]));
-    let w5_3 = w4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(n1504, w4_3_neg * X5_00)));
-    store(&a[822], w5_3.store());
-    let n1514 = L::load(cpu, load(&a[603]));
-    let w5_4 = w4_4.madd(X5_00, w4_3_neg.madd(X5_01, n1514));
-    store(&a[823], w5_4.store());
-    let ebar5_3 = w5_3 - v5_3;
-    store(&a[824], ebar5_3.store());
-    let ebar5_4 = w5_4 - v5_4;
-    store(&a[825], ebar5_4.store());
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[826], f5_1_t5.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[827], f5_1_t6.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[816], qdr6.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let s6 = qd6 - qdr6;
+    store(&a[817], s6.store());
+    let v4_1 = L::load(cpu, load(&a[567]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    store(&a[818], f4_1_t2.store());
+    let w4_1 = L::load(cpu, load(&a[404]));
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    store(&a[819], f4_4_t1.store());
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let v4_0 = L::load(cpu, load(&a[609]));
+    let X5_01 = L::load(cpu, load(&a[720]));
+    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
+    store(&a[820], v5_0.store());
+    let n1477 = L::load(cpu, load(&a[722]));
+    let v5_1 = (-v4_0).madd(X5_01, n1477);
+    store(&a[821], v5_1.store());
+    let n1502 = L::load(cpu, load(&a[723]));
+    let w4_0 = L::load(cpu, load(&a[611]));
+    let w5_1 = (-w4_0).madd(X5_01, n1502);
+    store(&a[822], w5_1.store());
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[823], ebar5_1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[824], f5_1_t2.store());
+    let X6_00 = L::load(cpu, load(&a[801]));
+    let n1893 = L::c(cpu, 0.09465) * (v5_1 * X6_00);
+    store(&a[825], n1893.store());
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let n1903 = L::c(cpu, 0.09465) * (v5_1 * X6_20);
+    store(&a[826], n1903.store());
+    let v6_1 = qd6 + v5_1;
+    store(&a[827], v6_1.store());
+    let n1917 = L::c(cpu, 0.09465) * (w5_1 * X6_00);
+    store(&a[828], n1917.store());
+    let n1927 = L::c(cpu, 0.09465) * (w5_1 * X6_20);
+    store(&a[829], n1927.store());
+    let w6_1 = qdr6 + w5_1;
+    store(&a[830], w6_1.store());
+    let ebar6_1 = w6_1 - v6_1;
+    store(&a[831], ebar6_1.store());
 }
-/// Task 26 `wd_4..5+f_4^1,4,6..9+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `f_4^1,4..5+v_5+w_5..6+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1508,62 +1293,47 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_2 = L::load(cpu, load(&a[594]));
-    let qdr4 = L::load(cpu, load(&a[403]));
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let wd3_2 = L::load(cpu, load(&a[617]));
-    let X4_00_neg = L::load(cpu, load(&a[512]));
-    let wd3_0 = L::load(cpu, load(&a[616]));
-    let wd4_0_neg = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * X4_00_neg));
-    store(&a[832], wd4_0_neg.store());
-    let v4_0 = L::load(cpu, load(&a[618]));
-    let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(X4_00_neg, wd3_0 * X4_20));
-    store(&a[833], wd4_2.store());
+    let v4_0 = L::load(cpu, load(&a[609]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[834], f4_1_t1.store());
-    let v4_4 = L::load(cpu, load(&a[495]));
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[835], f4_1_t5.store());
-    let w4_1 = L::load(cpu, load(&a[409]));
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    store(&a[836], f4_1_t11.store());
-    let w4_0 = L::load(cpu, load(&a[619]));
+    store(&a[832], f4_1_t1.store());
+    let v4_2 = L::load(cpu, load(&a[610]));
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    let w4_1 = L::load(cpu, load(&a[404]));
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    store(&a[833], f4_1_t8.store());
+    let w4_2 = L::load(cpu, load(&a[580]));
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    store(&a[834], f4_1_t9.store());
+    let w4_0 = L::load(cpu, load(&a[611]));
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    store(&a[835], f4_1_t10.store());
     let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[837], f4_4_t2.store());
-    let f4_4_t1 = L::load(cpu, load(&a[412]));
-    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[838], f4_4_2_unscaled.store());
-    let f4_5_t1 = L::load(cpu, load(&a[598]));
-    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[839], f4_6_0_unscaled.store());
-    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
-    store(&a[840], f4_6_1.store());
-    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[841], f4_7_3_unscaled.store());
-    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[842], f4_8_4_unscaled.store());
-    let w4_2 = L::load(cpu, load(&a[595]));
-    let n1373 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
-    store(&a[843], n1373.store());
-    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[844], f4_9_5_unscaled.store());
-    let w4_5 = L::load(cpu, load(&a[533]));
-    let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
-    store(&a[845], w5_5.store());
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let n1541 = wd4_2 * X5_00;
-    store(&a[846], n1541.store());
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let n1551 = L::c(cpu, 0.093) * (wd4_2 * X5_01);
-    store(&a[847], n1551.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2510 = a4_4 * f4_4_2_unscaled;
-    store(&a[848], n2510.store());
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let n2523 = a4_6 * f4_6_0_unscaled;
-    store(&a[849], n2523.store());
+    store(&a[836], f4_4_t2.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    store(&a[837], f4_5_t1.store());
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    store(&a[838], f4_5_1_unscaled.store());
+    let X5_01 = L::load(cpu, load(&a[720]));
+    let v4_4 = L::load(cpu, load(&a[551]));
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let v4_t1 = L::load(cpu, load(&a[579]));
+    let v5_3 = v4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00)));
+    store(&a[839], v5_3.store());
+    let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, L::c(cpu, 0.093) * (v4_2 * X5_01)));
+    store(&a[840], v5_4.store());
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    store(&a[841], w5_0.store());
+    let X6_00 = L::load(cpu, load(&a[801]));
+    let n1909 = w5_0 * X6_00;
+    store(&a[842], n1909.store());
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let n1913 = w5_0 * X6_20;
+    store(&a[843], n1913.store());
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2540 = a4_5 * f4_5_1_unscaled;
+    store(&a[844], n2540.store());
 }
-/// Task 27 `wd_4..5+f_4^1,3,5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `qddr_5+f_4^1,3,7+F_4+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1578,39 +1348,47 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = L::load(cpu, load(&a[817]));
-    let qdr4 = L::load(cpu, load(&a[403]));
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let wd3_5 = L::load(cpu, load(&a[659]));
-    let n1126 = L::load(cpu, load(&a[580]));
-    let X4_00_neg = L::load(cpu, load(&a[512]));
-    let wd3_3 = L::load(cpu, load(&a[658]));
-    let wd4_3_neg = qdr4
-        .madd(
-            v4_5,
-            wd3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1126, wd3_3 * X4_00_neg)),
-        );
-    store(&a[864], wd4_3_neg.store());
-    let n1140 = L::load(cpu, load(&a[581]));
-    let v4_t1 = L::load(cpu, load(&a[816]));
-    let wd4_5 = (-qdr4).madd(v4_t1, (-wd3_5).madd(X4_00_neg, wd3_3.madd(X4_20, n1140)));
-    store(&a[865], wd4_5.store());
-    let w4_0 = L::load(cpu, load(&a[619]));
-    let f4_1_t2 = L::load(cpu, load(&a[411]));
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[160]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let v4_t1 = L::load(cpu, load(&a[579]));
+    let v4_3 = -v4_t1;
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let w4_1 = L::load(cpu, load(&a[404]));
+    let f4_1_t1 = L::load(cpu, load(&a[832]));
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    store(&a[848], f4_1_t11.store());
+    let w4_0 = L::load(cpu, load(&a[611]));
+    let f4_1_t2 = L::load(cpu, load(&a[818]));
     let f4_1_t12 = w4_0 * f4_1_t2;
-    let f4_1_t11 = L::load(cpu, load(&a[836]));
+    store(&a[849], f4_1_t12.store());
+    let f4_1_t6 = L::load(cpu, load(&a[627]));
+    let n1195 = w4_1 * f4_1_t6;
+    store(&a[850], n1195.store());
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    store(&a[866], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[833]));
+    store(&a[851], f4_2_2.store());
+    let wd4_2 = L::load(cpu, load(&a[739]));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    store(&a[867], f4_3_2.store());
-    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[868], f4_5_0.store());
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let n1543 = wd4_3_neg * X5_00;
-    store(&a[869], n1543.store());
+    store(&a[852], f4_3_2.store());
+    let f4_1_t5 = L::load(cpu, load(&a[552]));
+    let n1329 = (-L::c(cpu, 2.0))
+        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
+    store(&a[853], n1329.store());
+    let w4_2 = L::load(cpu, load(&a[580]));
+    let n1332 = (-L::c(cpu, 2.0))
+        .madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4));
+    store(&a[854], n1332.store());
+    let wd5_2 = qddr5 + wd4_2;
+    store(&a[855], wd5_2.store());
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let n2531 = (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2);
+    store(&a[856], n2531.store());
 }
-/// Task 28 `f_4^1,7..8+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `qddr_6+f_4^1..2,4..5+wd_5..6+F_4`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1625,29 +1403,42 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = L::load(cpu, load(&a[816]));
-    let v4_3 = -v4_t1;
-    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_5 = L::load(cpu, load(&a[817]));
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let f4_1_t5 = L::load(cpu, load(&a[835]));
-    let w4_0 = L::load(cpu, load(&a[619]));
-    let w4_1 = L::load(cpu, load(&a[409]));
-    let wd4_5 = L::load(cpu, load(&a[865]));
-    let f4_7_1 = (-L::c(cpu, 2.0))
-        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
-    store(&a[880], f4_7_1.store());
-    let wd4_4 = L::load(cpu, load(&a[643]));
-    let w4_2 = L::load(cpu, load(&a[595]));
-    let f4_7_2 = wd4_4
-        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
-    store(&a[881], f4_7_2.store());
-    let wd4_3_neg = L::load(cpu, load(&a[864]));
-    let n1373 = L::load(cpu, load(&a[843]));
-    let f4_8_2 = wd4_3_neg + ((-L::c(cpu, 2.0)).madd(w4_1 * f4_1_t6, n1373));
-    store(&a[882], f4_8_2.store());
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[176]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let w4_2 = L::load(cpu, load(&a[580]));
+    let f4_1_t2 = L::load(cpu, load(&a[818]));
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let f4_1_t8 = L::load(cpu, load(&a[833]));
+    let wd4_0_neg = L::load(cpu, load(&a[738]));
+    let f4_1_0 = f4_1_t8 - f4_1_t7 - wd4_0_neg;
+    store(&a[864], f4_1_0.store());
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    store(&a[865], f4_3_0.store());
+    let wd4_1 = L::load(cpu, load(&a[500]));
+    let f4_1_t10 = L::load(cpu, load(&a[835]));
+    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
+    store(&a[866], f4_4_0.store());
+    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0_neg);
+    store(&a[867], f4_9_4.store());
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let X5_01 = L::load(cpu, load(&a[720]));
+    let v5_0 = L::load(cpu, load(&a[820]));
+    let qdr5 = L::load(cpu, load(&a[736]));
+    let wd5_1 = (-qdr5).madd(v5_0, wd4_1.madd(X5_00, wd4_0_neg * X5_01));
+    store(&a[868], wd5_1.store());
+    let wd6_1 = qddr6 + wd5_1;
+    store(&a[869], wd6_1.store());
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2536 = a4_4.madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0));
+    store(&a[870], n2536.store());
 }
-/// Task 29 `f_4^1..2,4..6+adot_4^1..4+F_4+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `f_4^4,6..8+adot_4^9..10+F_4+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1662,59 +1453,67 @@ fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[619]));
-    let v4_0 = L::load(cpu, load(&a[618]));
-    let ebar4_0 = w4_0 - v4_0;
-    store(&a[896], ebar4_0.store());
-    let w4_2 = L::load(cpu, load(&a[595]));
-    let f4_1_t2 = L::load(cpu, load(&a[411]));
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[409]));
-    let f4_1_t3 = L::load(cpu, load(&a[597]));
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    let f4_1_t1 = L::load(cpu, load(&a[834]));
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t10 = w4_0 * f4_1_t3;
-    let f4_1_1 = f4_1_t9 + f4_1_t10;
-    let wd4_0_neg = L::load(cpu, load(&a[832]));
-    let f4_1_0 = f4_1_t8 - f4_1_t7 - wd4_0_neg;
-    let ebar4_1 = L::load(cpu, load(&a[410]));
-    let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let n1224 = ebar4_0.madd(f4_1_0, adot4_1_t1);
-    store(&a[897], n1224.store());
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[582]));
-    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
-    let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let n1236 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
-    store(&a[898], n1236.store());
-    let n1243 = adot4_2_t1 - adot4_1_t1;
-    store(&a[899], n1243.store());
-    let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
-    store(&a[900], f4_4_0.store());
-    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, -wd4_0_neg);
-    store(&a[901], f4_4_1.store());
-    let n1257 = ebar4_0 * f4_4_0;
-    store(&a[902], n1257.store());
-    let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0_neg);
-    store(&a[903], f4_9_4.store());
+    let v4_t1 = L::load(cpu, load(&a[579]));
+    let w4_3_neg = L::load(cpu, load(&a[786]));
+    let ebar4_3 = v4_t1 - w4_3_neg;
+    store(&a[880], ebar4_3.store());
+    let f4_4_t2 = L::load(cpu, load(&a[836]));
+    let f4_4_t1 = L::load(cpu, load(&a[819]));
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    store(&a[881], f4_4_2_unscaled.store());
+    let wd4_1 = L::load(cpu, load(&a[500]));
+    let f4_1_t9 = L::load(cpu, load(&a[834]));
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
-    store(&a[904], f4_6_2.store());
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let n2506 = (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1));
-    store(&a[905], n2506.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2512 = a4_4
-        .madd(f4_4_0, a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)));
-    store(&a[906], n2512.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
+    store(&a[882], f4_6_2.store());
+    let f4_5_t1 = L::load(cpu, load(&a[837]));
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    store(&a[883], f4_7_3_unscaled.store());
+    let wd4_4 = L::load(cpu, load(&a[601]));
+    let n1332 = L::load(cpu, load(&a[854]));
+    let f4_7_2 = wd4_4 + n1332;
+    store(&a[884], f4_7_2.store());
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[885], f4_8_4_unscaled.store());
+    let wd4_3_neg = L::load(cpu, load(&a[755]));
+    let n1195 = L::load(cpu, load(&a[850]));
+    let n1192 = L::load(cpu, load(&a[581]));
+    let f4_8_2 = wd4_3_neg + ((-L::c(cpu, 2.0)).madd(n1195, L::c(cpu, 2.0) * n1192));
+    store(&a[886], f4_8_2.store());
+    let ebar4_1 = L::load(cpu, load(&a[568]));
+    let ebar4_0 = L::load(cpu, load(&a[613]));
+    let f4_9_4 = L::load(cpu, load(&a[867]));
+    let ebar4_4 = L::load(cpu, load(&a[614]));
+    let n1426 = ebar4_4
+        .madd(f4_9_4, ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))));
+    store(&a[887], n1426.store());
+    let n1458 = (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2);
+    store(&a[888], n1458.store());
     let a4_7 = L::load(cpu, load(&a[246]));
-    let n2554 = (-a4_7).madd(f4_4_0, a4_8 * f4_4_1);
-    store(&a[907], n2554.store());
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let n2531 = L::load(cpu, load(&a[856]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let n2572 = a4_8
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_2,
+                    a4_6
+                        .madd(
+                            f4_6_2,
+                            (-a4_5)
+                                .madd(
+                                    f4_9_4,
+                                    L::c(cpu, 2.0).madd(a4_4 * f4_4_2_unscaled, n2531),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[889], n2572.store());
 }
-/// Task 30 `adot_4^7..10+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 30 `f_4^1..2,4,9+F_4+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1729,21 +1528,618 @@ fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = L::load(cpu, load(&a[816]));
-    let w4_3_neg = L::load(cpu, load(&a[818]));
-    let ebar4_3 = v4_t1 - w4_3_neg;
-    let w4_5 = L::load(cpu, load(&a[533]));
-    let v4_5 = L::load(cpu, load(&a[817]));
+    let w4_5 = L::load(cpu, load(&a[787]));
+    let v4_5 = L::load(cpu, load(&a[626]));
     let ebar4_5 = w4_5 - v4_5;
+    store(&a[896], ebar4_5.store());
+    let f4_1_t9 = L::load(cpu, load(&a[834]));
+    let f4_1_t10 = L::load(cpu, load(&a[835]));
+    let f4_1_1 = f4_1_t9 + f4_1_t10;
+    store(&a[897], f4_1_1.store());
+    let wd4_1 = L::load(cpu, load(&a[500]));
+    let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
+    store(&a[898], f4_2_1.store());
+    let f4_1_t8 = L::load(cpu, load(&a[833]));
+    let wd4_0_neg = L::load(cpu, load(&a[738]));
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, -wd4_0_neg);
+    store(&a[899], f4_4_1.store());
+    let f4_4_t1 = L::load(cpu, load(&a[819]));
+    let f4_4_t2 = L::load(cpu, load(&a[836]));
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    let n1427 = ebar4_5 * f4_9_5_unscaled;
+    store(&a[900], n1427.store());
+    let a4_4 = L::load(cpu, load(&a[243]));
+    let a4_3 = L::load(cpu, load(&a[242]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_2 = L::load(cpu, load(&a[241]));
+    let n2540 = L::load(cpu, load(&a[844]));
+    let n2545 = L::c(cpu, 2.0)
+        .madd(n2540, a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)));
+    store(&a[901], n2545.store());
+    let f4_4_0 = L::load(cpu, load(&a[866]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2592 = (-L::c(cpu, 2.0))
+        .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1));
+    store(&a[902], n2592.store());
+}
+/// Task 31 `adot_4^1..4+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_31_fma(a) };
+    }
+    task_31_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w4_2 = L::load(cpu, load(&a[580]));
+    let v4_2 = L::load(cpu, load(&a[610]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[912], ebar4_2.store());
+    let ebar4_1 = L::load(cpu, load(&a[568]));
+    let f4_1_1 = L::load(cpu, load(&a[897]));
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let f4_2_2 = L::load(cpu, load(&a[851]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[146]));
+    let f4_1_0 = L::load(cpu, load(&a[864]));
+    let ebar4_0 = L::load(cpu, load(&a[613]));
+    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
+    store(&a[337], adot4_1.store());
+    let f4_3_0 = L::load(cpu, load(&a[865]));
+    let adot4_2_t1 = ebar4_0 * f4_3_0;
+    let p4_2 = L::load(cpu, load(&a[147]));
+    let f4_2_1 = L::load(cpu, load(&a[898]));
+    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
+    store(&a[338], adot4_2.store());
+    let p4_3 = L::load(cpu, load(&a[148]));
+    let f4_3_2 = L::load(cpu, load(&a[852]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
+    store(&a[339], adot4_3.store());
+    let p4_4 = L::load(cpu, load(&a[149]));
+    let f4_4_2_unscaled = L::load(cpu, load(&a[881]));
+    let f4_4_1 = L::load(cpu, load(&a[899]));
+    let f4_4_0 = L::load(cpu, load(&a[866]));
+    let adot4_4 = p4_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+    store(&a[340], adot4_4.store());
+}
+/// Task 32 `wd_5..6+f_5^1,6^1+v_6+w_6`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_32_fma(a) };
+    }
+    task_32_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v5_1 = L::load(cpu, load(&a[821]));
+    let qdr5 = L::load(cpu, load(&a[736]));
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let wd4_0_neg = L::load(cpu, load(&a[738]));
+    let X5_01 = L::load(cpu, load(&a[720]));
+    let wd4_1 = L::load(cpu, load(&a[500]));
+    let wd5_0 = qdr5.madd(v5_1, (-wd4_0_neg).madd(X5_00, wd4_1 * X5_01));
+    store(&a[928], wd5_0.store());
+    let v5_4 = L::load(cpu, load(&a[840]));
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    let w5_2 = L::load(cpu, load(&a[741]));
+    let n1604 = w5_2 * f5_1_t5;
+    store(&a[929], n1604.store());
+    let w5_0 = L::load(cpu, load(&a[841]));
+    let n1625 = w5_0 * f5_1_t5;
+    store(&a[930], n1625.store());
+    let v5_0 = L::load(cpu, load(&a[820]));
+    let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
+    store(&a[931], v6_4.store());
+    let w5_4 = L::load(cpu, load(&a[789]));
+    let w6_4 = (-L::c(cpu, 0.09465)).madd(w5_0, w5_4);
+    store(&a[932], w6_4.store());
+    let X6_00 = L::load(cpu, load(&a[801]));
+    let n1945 = wd5_0 * X6_00;
+    store(&a[933], n1945.store());
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let n1949 = wd5_0 * X6_20;
+    store(&a[934], n1949.store());
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    store(&a[935], f6_1_t5.store());
+}
+/// Task 33 `f_5^1,4..9+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_33_fma(a) };
+    }
+    task_33_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w5_0 = L::load(cpu, load(&a[841]));
+    let v5_0 = L::load(cpu, load(&a[820]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[944], ebar5_0.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    let v5_3 = L::load(cpu, load(&a[839]));
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let v5_5 = L::load(cpu, load(&a[628]));
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[945], f5_1_t6.store());
+    let w5_2 = L::load(cpu, load(&a[741]));
+    let f5_1_t2 = L::load(cpu, load(&a[824]));
+    let f5_1_t7 = w5_2 * f5_1_t2;
+    store(&a[946], f5_1_t7.store());
+    let w5_1 = L::load(cpu, load(&a[822]));
+    let f5_1_t3 = L::load(cpu, load(&a[744]));
+    let f5_1_t8 = w5_1 * f5_1_t3;
+    store(&a[947], f5_1_t8.store());
+    let f5_1_t9 = w5_2 * f5_1_t1;
+    store(&a[948], f5_1_t9.store());
+    let f5_1_t10 = w5_0 * f5_1_t3;
+    store(&a[949], f5_1_t10.store());
+    let f5_1_t11 = w5_1 * f5_1_t1;
+    store(&a[950], f5_1_t11.store());
+    let f5_1_t12 = w5_0 * f5_1_t2;
+    store(&a[951], f5_1_t12.store());
+    let n1599 = f5_1_t12 - f5_1_t11;
+    store(&a[952], n1599.store());
+    let n1607 = w5_1 * f5_1_t6;
+    store(&a[953], n1607.store());
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
+    store(&a[954], f5_4_2_unscaled.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    store(&a[955], f5_5_1_unscaled.store());
+    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
+    store(&a[956], f5_6_0_unscaled.store());
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    store(&a[957], f5_7_3_unscaled.store());
+    let n1732 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
+    store(&a[958], n1732.store());
+    let n1735 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
+    store(&a[959], n1735.store());
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    store(&a[960], f5_8_4_unscaled.store());
+    let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
+    store(&a[961], f5_9_5_unscaled.store());
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2461 = a5_9 * f5_9_5_unscaled;
+    store(&a[962], n2461.store());
+}
+/// Task 34 `adot_3^3..4+f_3^8,4^7,5^7+wd_4..5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_34_fma(a) };
+    }
+    task_34_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v3_t1 = L::load(cpu, load(&a[545]));
+    let w3_2_neg = L::load(cpu, load(&a[467]));
+    let ebar3_2 = v3_t1 - w3_2_neg;
+    store(&a[976], ebar3_2.store());
+    let p3_3 = L::load(cpu, load(&a[132]));
+    let n796 = L::load(cpu, load(&a[664]));
+    let f3_3_2 = L::load(cpu, load(&a[663]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -n796));
+    store(&a[323], adot3_3.store());
+    let p3_4 = L::load(cpu, load(&a[133]));
+    let f3_4_2_unscaled = L::load(cpu, load(&a[665]));
+    let n813 = L::load(cpu, load(&a[667]));
+    let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(ebar3_2 * f3_4_2_unscaled, n813));
+    store(&a[324], adot3_4.store());
+    let n934 = L::load(cpu, load(&a[785]));
+    let wd3_3 = L::load(cpu, load(&a[753]));
+    let f3_8_2 = n934 - wd3_3;
+    store(&a[977], f3_8_2.store());
+    let X4_00_neg = L::load(cpu, load(&a[563]));
+    let wd3_5 = L::load(cpu, load(&a[754]));
+    let X4_20 = L::load(cpu, load(&a[564]));
+    let wd3_1 = L::load(cpu, load(&a[486]));
+    let v4_t1 = L::load(cpu, load(&a[579]));
+    let qdr4 = L::load(cpu, load(&a[402]));
+    let wd4_5 = (-qdr4)
+        .madd(
+            v4_t1,
+            (-wd3_5)
+                .madd(X4_00_neg, wd3_3.madd(X4_20, L::c(cpu, 0.39225) * (wd3_1 * X4_20))),
+        );
+    let n1329 = L::load(cpu, load(&a[853]));
+    let f4_7_1 = n1329 - wd4_5;
+    store(&a[978], f4_7_1.store());
+    let wd4_0_neg = L::load(cpu, load(&a[738]));
+    let wd5_5 = (-L::c(cpu, 0.093)).madd(wd4_0_neg, wd4_5);
+    store(&a[979], wd5_5.store());
+    let n1625 = L::load(cpu, load(&a[930]));
+    let n1732 = L::load(cpu, load(&a[958]));
+    let f5_7_1 = (-L::c(cpu, 2.0)).madd(n1625, n1732) - wd5_5;
+    store(&a[980], f5_7_1.store());
+}
+/// Task 35 `adot_3^9..10+F_3+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_35_fma(a) };
+    }
+    task_35_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w3_5 = L::load(cpu, load(&a[483]));
+    let v3_5 = L::load(cpu, load(&a[546]));
+    let ebar3_5 = w3_5 - v3_5;
+    store(&a[992], ebar3_5.store());
+    let n880 = L::load(cpu, load(&a[624]));
+    let wd3_5 = L::load(cpu, load(&a[754]));
+    let f3_7_1 = n880 - wd3_5;
+    store(&a[993], f3_7_1.store());
+    let p3_9 = L::load(cpu, load(&a[138]));
+    let f3_9_5_unscaled = L::load(cpu, load(&a[674]));
+    let n987 = L::load(cpu, load(&a[692]));
+    let f3_8_2 = L::load(cpu, load(&a[977]));
+    let ebar3_1 = L::load(cpu, load(&a[560]));
+    let f3_7_2 = L::load(cpu, load(&a[691]));
+    let ebar3_0 = L::load(cpu, load(&a[656]));
+    let f3_6_2 = L::load(cpu, load(&a[643]));
+    let ebar3_3 = L::load(cpu, load(&a[784]));
+    let adot3_9 = p3_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar3_5 * f3_9_5_unscaled,
+                L::c(cpu, 0.425)
+                    .madd(
+                        n987,
+                        ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
+                    ),
+            ));
+    store(&a[329], adot3_9.store());
+    let n1025 = L::load(cpu, load(&a[693]));
+    let p3_10 = L::load(cpu, load(&a[139]));
+    let adot3_10 = -(p3_10
+        * (ebar3_5.madd(f3_7_1, L::c(cpu, 0.425).madd(n1025, ebar3_3 * f3_8_2))));
+    store(&a[330], adot3_10.store());
+    let n2664 = L::load(cpu, load(&a[676]));
+    let f3_4_1 = L::load(cpu, load(&a[666]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let n2654 = L::load(cpu, load(&a[644]));
+    let f3_6_1 = L::load(cpu, load(&a[671]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let n2676 = a3_6
+        .madd(f3_6_1, (-L::c(cpu, 2.0)).madd(n2664, a3_4.madd(f3_4_1, n2654)));
+    store(&a[994], n2676.store());
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2671 = L::load(cpu, load(&a[677]));
+    let f3_5_0 = L::load(cpu, load(&a[669]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let n2660 = L::load(cpu, load(&a[675]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n2709 = (-a3_9)
+        .madd(
+            f3_7_2,
+            (-a3_8).madd(f3_7_1, L::c(cpu, 2.0).madd(n2671, a3_5.madd(f3_5_0, n2660))),
+        );
+    store(&a[995], n2709.store());
+    let n2707 = L::load(cpu, load(&a[680]));
+    let n2699 = L::load(cpu, load(&a[679]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2722 = (-a3_10).madd(f3_7_1, (-L::c(cpu, 2.0)).madd(n2707, n2699));
+    store(&a[996], n2722.store());
+}
+/// Task 36 `adot_3^6+F_3+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_36_fma(a) };
+    }
+    task_36_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let f3_1_t11 = L::load(cpu, load(&a[658]));
+    let f3_1_t12 = L::load(cpu, load(&a[659]));
+    let f3_2_2 = f3_1_t11 + f3_1_t12;
+    store(&a[1008], f3_2_2.store());
+    let p3_6 = L::load(cpu, load(&a[135]));
+    let f3_6_2 = L::load(cpu, load(&a[643]));
+    let ebar3_2 = L::load(cpu, load(&a[976]));
+    let f3_6_1 = L::load(cpu, load(&a[671]));
+    let ebar3_1 = L::load(cpu, load(&a[560]));
+    let f3_6_0_unscaled = L::load(cpu, load(&a[670]));
+    let ebar3_0 = L::load(cpu, load(&a[656]));
+    let adot3_6 = p3_6
+        * (ebar3_2
+            .madd(
+                f3_6_2,
+                ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
+            ));
+    store(&a[326], adot3_6.store());
+    let f3_7_2 = L::load(cpu, load(&a[691]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let f3_5_2 = L::load(cpu, load(&a[690]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let f3_4_2_unscaled = L::load(cpu, load(&a[665]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let f3_3_2 = L::load(cpu, load(&a[663]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let f3_8_2 = L::load(cpu, load(&a[977]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n2696 = a3_8
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_2,
+                    a3_6
+                        .madd(
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a3_4 * f3_4_2_unscaled,
+                                            (-f3_2_2).madd(a3_1 - a3_2, a3_3 * f3_3_2),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1009], n2696.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_7_3_unscaled = L::load(cpu, load(&a[672]));
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n2720 = (-a3_10)
+        .madd(
+            f3_8_2,
+            a3_9
+                .madd(
+                    f3_6_2,
+                    (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
+                ),
+        );
+    store(&a[1010], n2720.store());
+}
+/// Task 37 `adot_3^1..2,5,7..8`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_37_fma(a) };
+    }
+    task_37_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let ebar3_2 = L::load(cpu, load(&a[976]));
+    let f3_2_2 = L::load(cpu, load(&a[1008]));
+    let adot3_1_t2 = ebar3_2 * f3_2_2;
+    let p3_1 = L::load(cpu, load(&a[130]));
+    let adot3_1_t1 = L::load(cpu, load(&a[661]));
+    let f3_1_0 = L::load(cpu, load(&a[660]));
+    let ebar3_0 = L::load(cpu, load(&a[656]));
+    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
+    store(&a[321], adot3_1.store());
+    let p3_2 = L::load(cpu, load(&a[131]));
+    let f3_2_1 = L::load(cpu, load(&a[641]));
+    let ebar3_1 = L::load(cpu, load(&a[560]));
+    let adot3_2_t1 = L::load(cpu, load(&a[662]));
+    let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, adot3_2_t1)));
+    store(&a[322], adot3_2.store());
+    let p3_5 = L::load(cpu, load(&a[134]));
+    let f3_5_2 = L::load(cpu, load(&a[690]));
+    let f3_5_1_unscaled = L::load(cpu, load(&a[668]));
+    let f3_5_0 = L::load(cpu, load(&a[669]));
+    let adot3_5 = p3_5
+        * (ebar3_2
+            .madd(
+                f3_5_2,
+                (-L::c(cpu, 2.0)).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
+            ));
+    store(&a[325], adot3_5.store());
+    let p3_7 = L::load(cpu, load(&a[136]));
+    let f3_4_0 = L::load(cpu, load(&a[642]));
+    let ebar3_5 = L::load(cpu, load(&a[992]));
+    let ebar2_0 = L::load(cpu, load(&a[592]));
+    let f3_7_3_unscaled = L::load(cpu, load(&a[672]));
+    let ebar3_3 = L::load(cpu, load(&a[784]));
+    let f3_7_2 = L::load(cpu, load(&a[691]));
+    let f3_7_1 = L::load(cpu, load(&a[993]));
+    let adot3_7 = p3_7
+        * ((-ebar3_5)
+            .madd(
+                f3_4_0,
+                (-L::c(cpu, 0.425))
+                    .madd(
+                        ebar2_0 * f3_5_0,
+                        L::c(cpu, 2.0)
+                            .madd(
+                                ebar3_3 * f3_7_3_unscaled,
+                                ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[327], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[137]));
+    let f3_4_1 = L::load(cpu, load(&a[666]));
+    let f3_8_4_unscaled = L::load(cpu, load(&a[673]));
+    let f3_6_1 = L::load(cpu, load(&a[671]));
+    let f3_8_2 = L::load(cpu, load(&a[977]));
+    let adot3_8 = p3_8
+        * (ebar3_5
+            .madd(
+                f3_4_1,
+                (-L::c(cpu, 0.85))
+                    .madd(
+                        ebar2_0 * f3_8_4_unscaled,
+                        (-ebar3_3)
+                            .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
+                    ),
+            ));
+    store(&a[328], adot3_8.store());
+}
+/// Task 38 `f_4^5..6+F_4`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_38_fma(a) };
+    }
+    task_38_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_38_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let wd4_2 = L::load(cpu, load(&a[739]));
+    let f4_1_t12 = L::load(cpu, load(&a[849]));
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
+    store(&a[1024], f4_5_0.store());
+    let f4_4_t1 = L::load(cpu, load(&a[819]));
+    let f4_5_t1 = L::load(cpu, load(&a[837]));
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    store(&a[1025], f4_6_0_unscaled.store());
+    let f4_1_t11 = L::load(cpu, load(&a[848]));
+    let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
+    store(&a[1026], f4_6_1.store());
+    let f4_7_1 = L::load(cpu, load(&a[978]));
+    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let a4_5 = L::load(cpu, load(&a[244]));
+    let n2536 = L::load(cpu, load(&a[870]));
+    let f4_7_2 = L::load(cpu, load(&a[884]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let n2587 = (-a4_9)
+        .madd(
+            f4_7_2,
+            (-a4_8)
+                .madd(
+                    f4_7_1,
+                    L::c(cpu, 2.0).madd(a4_6 * f4_6_0_unscaled, a4_5.madd(f4_5_0, n2536)),
+                ),
+        );
+    store(&a[1027], n2587.store());
+    let f4_7_3_unscaled = L::load(cpu, load(&a[883]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_2 = L::load(cpu, load(&a[882]));
+    let f4_8_2 = L::load(cpu, load(&a[886]));
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2598 = (-a4_10)
+        .madd(
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
+                ),
+        );
+    store(&a[1028], n2598.store());
+    let f4_9_4 = L::load(cpu, load(&a[867]));
+    let f4_8_4_unscaled = L::load(cpu, load(&a[885]));
+    let n2599 = a4_10
+        .madd(
+            f4_7_2,
+            a4_9
+                .madd(
+                    f4_9_4,
+                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
+                ),
+        );
+    store(&a[1029], n2599.store());
+}
+/// Task 39 `adot_4^5..8`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_39_fma(a) };
+    }
+    task_39_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_39_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let p4_5 = L::load(cpu, load(&a[150]));
+    let f4_9_4 = L::load(cpu, load(&a[867]));
+    let ebar4_2 = L::load(cpu, load(&a[912]));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[838]));
+    let ebar4_1 = L::load(cpu, load(&a[568]));
+    let f4_5_0 = L::load(cpu, load(&a[1024]));
+    let ebar4_0 = L::load(cpu, load(&a[613]));
+    let adot4_5 = p4_5
+        * ((-ebar4_2)
+            .madd(
+                f4_9_4,
+                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
+            ));
+    store(&a[341], adot4_5.store());
+    let p4_6 = L::load(cpu, load(&a[151]));
+    let f4_6_2 = L::load(cpu, load(&a[882]));
+    let f4_6_1 = L::load(cpu, load(&a[1026]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[1025]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[342], adot4_6.store());
     let p4_7 = L::load(cpu, load(&a[152]));
-    let f4_4_0 = L::load(cpu, load(&a[900]));
-    let f4_5_0 = L::load(cpu, load(&a[868]));
-    let ebar4_4 = L::load(cpu, load(&a[497]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[841]));
-    let f4_7_2 = L::load(cpu, load(&a[881]));
-    let ebar4_2 = L::load(cpu, load(&a[596]));
-    let f4_7_1 = L::load(cpu, load(&a[880]));
-    let ebar4_1 = L::load(cpu, load(&a[410]));
+    let f4_4_0 = L::load(cpu, load(&a[866]));
+    let ebar4_5 = L::load(cpu, load(&a[896]));
+    let ebar4_4 = L::load(cpu, load(&a[614]));
+    let f4_7_3_unscaled = L::load(cpu, load(&a[883]));
+    let ebar4_3 = L::load(cpu, load(&a[880]));
+    let f4_7_2 = L::load(cpu, load(&a[884]));
+    let f4_7_1 = L::load(cpu, load(&a[978]));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -1760,11 +2156,9 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[343], adot4_7.store());
     let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_4_1 = L::load(cpu, load(&a[901]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[842]));
-    let f4_6_1 = L::load(cpu, load(&a[840]));
-    let ebar4_0 = L::load(cpu, load(&a[896]));
-    let f4_8_2 = L::load(cpu, load(&a[882]));
+    let f4_4_1 = L::load(cpu, load(&a[899]));
+    let f4_8_4_unscaled = L::load(cpu, load(&a[885]));
+    let f4_8_2 = L::load(cpu, load(&a[886]));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -1777,539 +2171,8 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[344], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[844]));
-    let f4_9_4 = L::load(cpu, load(&a[903]));
-    let f4_6_2 = L::load(cpu, load(&a[904]));
-    let adot4_9 = p4_9
-        * ((-L::c(cpu, 2.0))
-            .madd(
-                ebar4_5 * f4_9_5_unscaled,
-                ebar4_4
-                    .madd(
-                        f4_9_4,
-                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
-                    ),
-            ));
-    store(&a[345], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let adot4_10 = p4_10
-        * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
-    store(&a[346], adot4_10.store());
 }
-/// Task 31 `adot_4^1..6+F_4+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_31_fma(a) };
-    }
-    task_31_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_31_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar4_2 = L::load(cpu, load(&a[596]));
-    let f4_2_2 = L::load(cpu, load(&a[866]));
-    let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let n1224 = L::load(cpu, load(&a[897]));
-    let adot4_1 = p4_1 * (n1224 - adot4_1_t2);
-    store(&a[337], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let n1236 = L::load(cpu, load(&a[898]));
-    let adot4_2 = p4_2 * (adot4_1_t2 + n1236);
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[867]));
-    let n1243 = L::load(cpu, load(&a[899]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n1243));
-    store(&a[339], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[838]));
-    let f4_4_1 = L::load(cpu, load(&a[901]));
-    let ebar4_1 = L::load(cpu, load(&a[410]));
-    let n1257 = L::load(cpu, load(&a[902]));
-    let adot4_4 = p4_4
-        * (L::c(cpu, 2.0).madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, n1257)));
-    store(&a[340], adot4_4.store());
-    let f4_5_t1 = L::load(cpu, load(&a[598]));
-    let f4_4_t2 = L::load(cpu, load(&a[837]));
-    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_9_4 = L::load(cpu, load(&a[903]));
-    let f4_5_0 = L::load(cpu, load(&a[868]));
-    let ebar4_0 = L::load(cpu, load(&a[896]));
-    let adot4_5 = p4_5
-        * ((-ebar4_2)
-            .madd(
-                f4_9_4,
-                L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
-            ));
-    store(&a[341], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[904]));
-    let f4_6_1 = L::load(cpu, load(&a[840]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[839]));
-    let adot4_6 = p4_6
-        * (ebar4_2
-            .madd(
-                f4_6_2,
-                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
-            ));
-    store(&a[342], adot4_6.store());
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2506 = L::load(cpu, load(&a[905]));
-    let f4_7_1 = L::load(cpu, load(&a[880]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2537 = a4_7
-        .madd(
-            f4_7_1,
-            a4_6
-                .madd(
-                    f4_6_1,
-                    L::c(cpu, 2.0).madd(a4_5 * f4_5_1_unscaled, a4_4.madd(f4_4_1, n2506)),
-                ),
-        );
-    store(&a[912], n2537.store());
-}
-/// Task 32 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_32_fma(a) };
-    }
-    task_32_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_32_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_20 = sincos_q6.0;
-    store(&a[928], X6_20.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[929], X6_00.store());
-}
-/// Task 33 `qdr_6+v_5..6+w_5..6+f_5^1,4,6`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_33_fma(a) };
-    }
-    task_33_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_33_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[944], qdr6.store());
-    let n1472 = L::load(cpu, load(&a[620]));
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let v4_1 = L::load(cpu, load(&a[408]));
-    let v5_0 = v4_1.madd(X5_01, n1472);
-    store(&a[945], v5_0.store());
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let v4_0 = L::load(cpu, load(&a[618]));
-    let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[946], v5_1.store());
-    let w4_0 = L::load(cpu, load(&a[619]));
-    let w4_1 = L::load(cpu, load(&a[409]));
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[947], w5_0.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[948], f5_1_t1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[949], f5_1_t2.store());
-    let w5_1 = L::load(cpu, load(&a[621]));
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[950], f5_4_t1.store());
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[951], f5_4_t2.store());
-    let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
-    store(&a[952], f5_4_2_unscaled.store());
-    let f5_5_t1 = L::load(cpu, load(&a[607]));
-    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[953], f5_6_0_unscaled.store());
-    let X6_00 = L::load(cpu, load(&a[929]));
-    let X6_20 = L::load(cpu, load(&a[928]));
-    let v5_2 = L::load(cpu, load(&a[601]));
-    let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
-    store(&a[954], v6_0.store());
-    let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
-    store(&a[955], v6_2.store());
-    let w5_2 = L::load(cpu, load(&a[604]));
-    let w6_0 = (-w5_2).madd(X6_20, w5_0 * X6_00);
-    store(&a[956], w6_0.store());
-    let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
-    store(&a[957], w6_2.store());
-    let w6_1 = qdr6 + w5_1;
-    store(&a[958], w6_1.store());
-}
-/// Task 34 `qddr_5+wd_5..6+f_5^1,3,5+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_34_fma(a) };
-    }
-    task_34_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_34_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd4_2 = L::load(cpu, load(&a[833]));
-    let wd5_2 = qddr5 + wd4_2;
-    store(&a[960], wd5_2.store());
-    let v5_1 = L::load(cpu, load(&a[946]));
-    let qdr5 = L::load(cpu, load(&a[592]));
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let wd4_0_neg = L::load(cpu, load(&a[832]));
-    let n1536 = L::load(cpu, load(&a[583]));
-    let wd5_0 = qdr5.madd(v5_1, (-wd4_0_neg).madd(X5_00, n1536));
-    store(&a[961], wd5_0.store());
-    let w5_1 = L::load(cpu, load(&a[621]));
-    let f5_1_t1 = L::load(cpu, load(&a[948]));
-    let f5_1_t11 = w5_1 * f5_1_t1;
-    store(&a[962], f5_1_t11.store());
-    let w5_0 = L::load(cpu, load(&a[947]));
-    let f5_1_t2 = L::load(cpu, load(&a[949]));
-    let f5_1_t12 = w5_0 * f5_1_t2;
-    let f5_2_2 = f5_1_t11 + f5_1_t12;
-    store(&a[963], f5_2_2.store());
-    let f5_3_2 = wd5_2 + (f5_1_t12 - f5_1_t11);
-    store(&a[964], f5_3_2.store());
-    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
-    store(&a[965], f5_5_0.store());
-    let X6_20 = L::load(cpu, load(&a[928]));
-    let X6_00 = L::load(cpu, load(&a[929]));
-    let v6_2 = L::load(cpu, load(&a[955]));
-    let qdr6 = L::load(cpu, load(&a[944]));
-    let wd6_0 = (-qdr6).madd(v6_2, (-wd5_2).madd(X6_20, wd5_0 * X6_00));
-    store(&a[966], wd6_0.store());
-    let v6_0 = L::load(cpu, load(&a[954]));
-    let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, wd5_0 * X6_20));
-    store(&a[967], wd6_2.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let n2417 = a5_7 * f5_5_0;
-    store(&a[968], n2417.store());
-}
-/// Task 35 `qddr_6+wd_5..6+f_5^1..2,4,6`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_35_fma(a) };
-    }
-    task_35_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_35_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let wd4_1 = L::load(cpu, load(&a[582]));
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let wd4_0_neg = L::load(cpu, load(&a[832]));
-    let v5_0 = L::load(cpu, load(&a[945]));
-    let qdr5 = L::load(cpu, load(&a[592]));
-    let wd5_1 = (-qdr5).madd(v5_0, wd4_1.madd(X5_00, wd4_0_neg * X5_01));
-    let w5_2 = L::load(cpu, load(&a[604]));
-    let f5_1_t2 = L::load(cpu, load(&a[949]));
-    let f5_1_t7 = w5_2 * f5_1_t2;
-    store(&a[976], f5_1_t7.store());
-    let w5_1 = L::load(cpu, load(&a[621]));
-    let f5_1_t3 = L::load(cpu, load(&a[606]));
-    let f5_1_t8 = w5_1 * f5_1_t3;
-    store(&a[977], f5_1_t8.store());
-    let n1591 = f5_1_t8 - f5_1_t7;
-    store(&a[978], n1591.store());
-    let f5_1_t1 = L::load(cpu, load(&a[948]));
-    let f5_1_t9 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[947]));
-    let f5_1_t10 = w5_0 * f5_1_t3;
-    let f5_1_1 = f5_1_t9 + f5_1_t10;
-    store(&a[979], f5_1_1.store());
-    let f5_3_0 = f5_1_t7 + f5_1_t8;
-    store(&a[980], f5_3_0.store());
-    let f5_2_1 = wd5_1 + (f5_1_t9 - f5_1_t10);
-    store(&a[981], f5_2_1.store());
-    let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_1);
-    store(&a[982], f5_4_0.store());
-    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
-    store(&a[983], f5_6_2.store());
-    let X6_00 = L::load(cpu, load(&a[929]));
-    let n1953 = L::c(cpu, 0.09465) * (wd5_1 * X6_00);
-    store(&a[984], n1953.store());
-    let X6_20 = L::load(cpu, load(&a[928]));
-    let n1963 = L::c(cpu, 0.09465) * (wd5_1 * X6_20);
-    store(&a[985], n1963.store());
-    let wd6_1 = qddr6 + wd5_1;
-    store(&a[986], wd6_1.store());
-}
-/// Task 36 `wd_5+F_5+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_36_fma(a) };
-    }
-    task_36_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_36_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_4 = L::load(cpu, load(&a[820]));
-    let qdr5 = L::load(cpu, load(&a[592]));
-    let n1541 = L::load(cpu, load(&a[846]));
-    let n1543 = L::load(cpu, load(&a[869]));
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let wd4_4 = L::load(cpu, load(&a[643]));
-    let wd5_3 = qdr5
-        .madd(v5_4, wd4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(n1541, n1543))));
-    store(&a[992], wd5_3.store());
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let wd4_3_neg = L::load(cpu, load(&a[864]));
-    let n1551 = L::load(cpu, load(&a[847]));
-    let v5_3 = L::load(cpu, load(&a[819]));
-    let wd5_4 = (-qdr5).madd(v5_3, wd4_4.madd(X5_00, wd4_3_neg.madd(X5_01, n1551)));
-    store(&a[993], wd5_4.store());
-    let wd5_0 = L::load(cpu, load(&a[961]));
-    let n1591 = L::load(cpu, load(&a[978]));
-    let f5_1_0 = wd5_0 + n1591;
-    store(&a[994], f5_1_0.store());
-    let f5_3_0 = L::load(cpu, load(&a[980]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let f5_4_0 = L::load(cpu, load(&a[982]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2396 = a5_4
-        .madd(f5_4_0, a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)));
-    store(&a[995], n2396.store());
-}
-/// Task 37 `f_5^1,5,7+adot_5^5,7+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_37_fma(a) };
-    }
-    task_37_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_37_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_5 = L::load(cpu, load(&a[865]));
-    let wd4_0_neg = L::load(cpu, load(&a[832]));
-    let wd5_5 = (-L::c(cpu, 0.093)).madd(wd4_0_neg, wd4_5);
-    store(&a[1008], wd5_5.store());
-    let w5_1 = L::load(cpu, load(&a[621]));
-    let v5_1 = L::load(cpu, load(&a[946]));
-    let ebar5_1 = w5_1 - v5_1;
-    store(&a[1009], ebar5_1.store());
-    let v5_3 = L::load(cpu, load(&a[819]));
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let w5_2 = L::load(cpu, load(&a[604]));
-    let f5_1_t5 = L::load(cpu, load(&a[826]));
-    let n1604 = w5_2 * f5_1_t5;
-    store(&a[1010], n1604.store());
-    let f5_1_t6 = L::load(cpu, load(&a[827]));
-    let n1607 = w5_1 * f5_1_t6;
-    store(&a[1011], n1607.store());
-    let f5_5_t1 = L::load(cpu, load(&a[607]));
-    let f5_4_t2 = L::load(cpu, load(&a[951]));
-    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    store(&a[1012], f5_5_1_unscaled.store());
-    let n1684 = ebar5_1 * f5_5_1_unscaled;
-    store(&a[1013], n1684.store());
-    let f5_4_t1 = L::load(cpu, load(&a[950]));
-    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[1014], f5_7_3_unscaled.store());
-    let w5_0 = L::load(cpu, load(&a[947]));
-    let n1737 = (-L::c(cpu, 2.0))
-        .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4));
-    store(&a[1015], n1737.store());
-    let f5_7_1 = (-L::c(cpu, 2.0))
-        .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4)) - wd5_5;
-    store(&a[1016], f5_7_1.store());
-    let n1743 = ebar5_1 * f5_7_1;
-    store(&a[1017], n1743.store());
-    let ebar5_3 = L::load(cpu, load(&a[824]));
-    let n1746 = ebar5_3 * f5_7_3_unscaled;
-    store(&a[1018], n1746.store());
-}
-/// Task 38 `ebar_5+adot_5^2,4..5,9+f_5^4,9+F_5`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_38_fma(a) };
-    }
-    task_38_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_38_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_0 = L::load(cpu, load(&a[947]));
-    let v5_0 = L::load(cpu, load(&a[945]));
-    let ebar5_0 = w5_0 - v5_0;
-    store(&a[1024], ebar5_0.store());
-    let w5_5 = L::load(cpu, load(&a[845]));
-    let v5_5 = L::load(cpu, load(&a[821]));
-    let ebar5_5 = w5_5 - v5_5;
-    store(&a[1025], ebar5_5.store());
-    let f5_3_0 = L::load(cpu, load(&a[980]));
-    let adot5_2_t1 = ebar5_0 * f5_3_0;
-    store(&a[1026], adot5_2_t1.store());
-    let wd5_0 = L::load(cpu, load(&a[961]));
-    let f5_1_t8 = L::load(cpu, load(&a[977]));
-    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_0);
-    store(&a[1027], f5_4_1.store());
-    let f5_4_0 = L::load(cpu, load(&a[982]));
-    let n1667 = ebar5_0 * f5_4_0;
-    store(&a[1028], n1667.store());
-    let f5_5_0 = L::load(cpu, load(&a[965]));
-    let n1683 = ebar5_0 * f5_5_0;
-    store(&a[1029], n1683.store());
-    let f5_4_t1 = L::load(cpu, load(&a[950]));
-    let f5_4_t2 = L::load(cpu, load(&a[951]));
-    let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
-    let n1839 = ebar5_5 * f5_9_5_unscaled;
-    store(&a[1030], n1839.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2452 = (-L::c(cpu, 2.0))
-        .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
-    store(&a[1031], n2452.store());
-}
-/// Task 39 `adot_5^4,8+f_5^6,8+F_5`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_39_fma(a) };
-    }
-    task_39_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_39_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[952]));
-    let ebar5_2 = L::load(cpu, load(&a[605]));
-    let f5_4_1 = L::load(cpu, load(&a[1027]));
-    let ebar5_1 = L::load(cpu, load(&a[1009]));
-    let n1667 = L::load(cpu, load(&a[1028]));
-    let adot5_4 = p5_4
-        * (L::c(cpu, 2.0).madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, n1667)));
-    store(&a[356], adot5_4.store());
-    let wd5_2 = L::load(cpu, load(&a[960]));
-    let f5_1_t11 = L::load(cpu, load(&a[962]));
-    let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
-    store(&a[1040], f5_6_1.store());
-    let n1607 = L::load(cpu, load(&a[1011]));
-    let n1604 = L::load(cpu, load(&a[1010]));
-    let wd5_3 = L::load(cpu, load(&a[992]));
-    let f5_8_2 = (-L::c(cpu, 2.0)).madd(n1607, L::c(cpu, 2.0) * n1604) - wd5_3;
-    store(&a[1041], f5_8_2.store());
-    let n1790 = ebar5_2 * f5_8_2;
-    store(&a[1042], n1790.store());
-    let f5_7_1 = L::load(cpu, load(&a[1016]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[1012]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let f5_1_1 = L::load(cpu, load(&a[979]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let f5_2_1 = L::load(cpu, load(&a[981]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2448 = (-a5_9)
-        .madd(
-            f5_8_2,
-            a5_7
-                .madd(
-                    f5_7_1,
-                    a5_6
-                        .madd(
-                            f5_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    a5_5 * f5_5_1_unscaled,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1043], n2448.store());
-    let f5_7_3_unscaled = L::load(cpu, load(&a[1014]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_6_2 = L::load(cpu, load(&a[983]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2458 = (-a5_10)
-        .madd(
-            f5_8_2,
-            a5_9
-                .madd(
-                    f5_6_2,
-                    -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
-                ),
-        );
-    store(&a[1044], n2458.store());
-}
-/// Task 40 `f_5^5,7..8+F_5+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 40 `wd_5+f_5^1,3,5..6,8+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2324,80 +2187,55 @@ fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_0 = L::load(cpu, load(&a[961]));
-    let f5_1_t7 = L::load(cpu, load(&a[976]));
-    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    store(&a[1056], f5_5_2.store());
-    let wd5_4 = L::load(cpu, load(&a[993]));
-    let n1737 = L::load(cpu, load(&a[1015]));
-    let f5_7_2 = wd5_4 + n1737;
-    store(&a[1057], f5_7_2.store());
-    let f5_4_t2 = L::load(cpu, load(&a[951]));
-    let f5_5_t1 = L::load(cpu, load(&a[607]));
-    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    let ebar5_4 = L::load(cpu, load(&a[825]));
-    let n1795 = ebar5_4 * f5_8_4_unscaled;
-    store(&a[1058], n1795.store());
-    let ebar5_0 = L::load(cpu, load(&a[1024]));
-    let n1828 = ebar5_0 * f5_7_2;
-    store(&a[1059], n1828.store());
-    let n1870 = ebar5_4 * f5_7_2;
-    store(&a[1060], n1870.store());
-    let f5_6_2 = L::load(cpu, load(&a[983]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[952]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let f5_3_2 = L::load(cpu, load(&a[964]));
+    let v5_4 = L::load(cpu, load(&a[840]));
+    let qdr5 = L::load(cpu, load(&a[736]));
+    let n1546 = L::load(cpu, load(&a[756]));
+    let X5_01 = L::load(cpu, load(&a[720]));
+    let wd4_4 = L::load(cpu, load(&a[601]));
+    let wd5_3 = qdr5.madd(v5_4, wd4_4.madd(X5_01, -n1546));
+    store(&a[1040], wd5_3.store());
+    let f5_1_t11 = L::load(cpu, load(&a[950]));
+    let f5_1_t12 = L::load(cpu, load(&a[951]));
+    let f5_2_2 = f5_1_t11 + f5_1_t12;
+    store(&a[1041], f5_2_2.store());
+    let wd5_2 = L::load(cpu, load(&a[855]));
+    let n1599 = L::load(cpu, load(&a[952]));
+    let f5_3_2 = wd5_2 + n1599;
+    store(&a[1042], f5_3_2.store());
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
+    store(&a[1043], f5_5_0.store());
+    let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
+    store(&a[1044], f5_6_1.store());
+    let wd5_1 = L::load(cpu, load(&a[868]));
+    let f5_1_t9 = L::load(cpu, load(&a[948]));
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
+    store(&a[1045], f5_6_2.store());
+    let n1607 = L::load(cpu, load(&a[953]));
+    let n1604 = L::load(cpu, load(&a[929]));
+    let f5_8_2 = (-L::c(cpu, 2.0)).madd(n1607, L::c(cpu, 2.0) * n1604) - wd5_3;
+    store(&a[1046], f5_8_2.store());
     let a5_3 = L::load(cpu, load(&a[258]));
-    let f5_2_2 = L::load(cpu, load(&a[963]));
-    let a5_1 = L::load(cpu, load(&a[256]));
     let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let n2407 = (-f5_2_2).madd(a5_1 - a5_2, a5_3 * f5_3_2);
+    store(&a[1047], n2407.store());
+    let f5_7_3_unscaled = L::load(cpu, load(&a[957]));
     let a5_7 = L::load(cpu, load(&a[262]));
-    let n2421 = a5_7
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2474 = (-a5_10)
         .madd(
-            f5_7_2,
-            a5_6
+            f5_8_2,
+            a5_9
                 .madd(
                     f5_6_2,
-                    a5_5
-                        .madd(
-                            f5_5_2,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    a5_4 * f5_4_2_unscaled,
-                                    a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
-                                ),
-                        ),
+                    -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
                 ),
         );
-    store(&a[1061], n2421.store());
-    let f5_7_1 = L::load(cpu, load(&a[1016]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[953]));
-    let f5_5_0 = L::load(cpu, load(&a[965]));
-    let n2396 = L::load(cpu, load(&a[995]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2447 = (-a5_9)
-        .madd(
-            f5_7_2,
-            (-a5_8)
-                .madd(
-                    f5_7_1,
-                    L::c(cpu, 2.0).madd(a5_6 * f5_6_0_unscaled, a5_5.madd(f5_5_0, n2396)),
-                ),
-        );
-    store(&a[1062], n2447.store());
-    let n2417 = L::load(cpu, load(&a[968]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2459 = a5_10
-        .madd(
-            f5_7_2,
-            (-a5_9).madd(f5_5_2, (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, n2417)),
-        );
-    store(&a[1063], n2459.store());
+    store(&a[1048], n2474.store());
 }
-/// Task 41 `adot_5^1..3,5..10`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 41 `wd_5..6+f_5^1..2,4+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2412,75 +2250,49 @@ fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_1 = L::load(cpu, load(&a[1009]));
-    let f5_1_1 = L::load(cpu, load(&a[979]));
-    let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[605]));
-    let f5_2_2 = L::load(cpu, load(&a[963]));
-    let adot5_1_t2 = ebar5_2 * f5_2_2;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let f5_1_0 = L::load(cpu, load(&a[994]));
-    let ebar5_0 = L::load(cpu, load(&a[1024]));
-    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let adot5_2_t1 = L::load(cpu, load(&a[1026]));
-    let f5_2_1 = L::load(cpu, load(&a[981]));
-    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
-    store(&a[354], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[964]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[355], adot5_3.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[1056]));
-    let n1684 = L::load(cpu, load(&a[1013]));
-    let n1683 = L::load(cpu, load(&a[1029]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1684, n1683)));
-    store(&a[357], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[983]));
-    let f5_6_1 = L::load(cpu, load(&a[1040]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[953]));
-    let adot5_6 = p5_6
-        * (ebar5_2
-            .madd(
-                f5_6_2,
-                ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
-            ));
-    store(&a[358], adot5_6.store());
-    let n1746 = L::load(cpu, load(&a[1018]));
-    let f5_7_2 = L::load(cpu, load(&a[1057]));
-    let n1743 = L::load(cpu, load(&a[1017]));
-    let f5_5_0 = L::load(cpu, load(&a[965]));
-    let ebar5_4 = L::load(cpu, load(&a[825]));
-    let n1751 = ebar5_4
-        .madd(f5_5_0, (-L::c(cpu, 2.0)).madd(n1746, ebar5_2.madd(f5_7_2, n1743)));
-    store(&a[1072], n1751.store());
-    let f5_7_1 = L::load(cpu, load(&a[1016]));
-    let n1790 = L::load(cpu, load(&a[1042]));
-    let ebar5_3 = L::load(cpu, load(&a[824]));
-    let n1794 = (-ebar5_3).madd(f5_6_1, (-ebar5_0).madd(f5_7_1, n1790));
-    store(&a[1073], n1794.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let n1839 = L::load(cpu, load(&a[1030]));
-    let f5_8_2 = L::load(cpu, load(&a[1041]));
-    let n1828 = L::load(cpu, load(&a[1059]));
-    let adot5_9 = p5_9
-        * ((-L::c(cpu, 2.0))
-            .madd(
-                n1839,
-                (-ebar5_4)
-                    .madd(f5_5_2, ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, n1828)))),
-            ));
-    store(&a[361], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let ebar5_5 = L::load(cpu, load(&a[1025]));
-    let n1870 = L::load(cpu, load(&a[1060]));
-    let adot5_10 = p5_10 * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, n1870)));
-    store(&a[362], adot5_10.store());
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let wd4_4 = L::load(cpu, load(&a[601]));
+    let X5_01 = L::load(cpu, load(&a[720]));
+    let wd4_3_neg = L::load(cpu, load(&a[755]));
+    let wd4_2 = L::load(cpu, load(&a[739]));
+    let v5_3 = L::load(cpu, load(&a[839]));
+    let qdr5 = L::load(cpu, load(&a[736]));
+    let wd5_4 = (-qdr5)
+        .madd(
+            v5_3,
+            wd4_4.madd(X5_00, wd4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
+        );
+    store(&a[1056], wd5_4.store());
+    let wd5_0 = L::load(cpu, load(&a[928]));
+    let f5_1_t7 = L::load(cpu, load(&a[946]));
+    let f5_1_t8 = L::load(cpu, load(&a[947]));
+    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t7);
+    store(&a[1057], f5_1_0.store());
+    let f5_3_0 = f5_1_t7 + f5_1_t8;
+    store(&a[1058], f5_3_0.store());
+    let wd5_1 = L::load(cpu, load(&a[868]));
+    let f5_1_t10 = L::load(cpu, load(&a[949]));
+    let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_1);
+    store(&a[1059], f5_4_0.store());
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_0);
+    store(&a[1060], f5_4_1.store());
+    let wd6_4 = (-L::c(cpu, 0.09465)).madd(wd5_0, wd5_4);
+    store(&a[1061], wd6_4.store());
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let n1963 = L::c(cpu, 0.09465) * (wd5_1 * X6_20);
+    store(&a[1062], n1963.store());
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let n2403 = (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0);
+    store(&a[1063], n2403.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2461 = L::load(cpu, load(&a[962]));
+    let n2468 = (-L::c(cpu, 2.0)).madd(n2461, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
+    store(&a[1064], n2468.store());
 }
-/// Task 42 `adot_5^7..8`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 42 `adot_5^1,4+F_5+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2495,20 +2307,71 @@ fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_4_0 = L::load(cpu, load(&a[982]));
-    let ebar5_5 = L::load(cpu, load(&a[1025]));
-    let n1751 = L::load(cpu, load(&a[1072]));
-    let adot5_7 = p5_7 * ((-ebar5_5).madd(f5_4_0, n1751));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_4_1 = L::load(cpu, load(&a[1027]));
-    let n1795 = L::load(cpu, load(&a[1058]));
-    let n1794 = L::load(cpu, load(&a[1073]));
-    let adot5_8 = p5_8 * (ebar5_5.madd(f5_4_1, (-L::c(cpu, 2.0)).madd(n1795, n1794)));
-    store(&a[360], adot5_8.store());
+    let f5_1_t9 = L::load(cpu, load(&a[948]));
+    let f5_1_t10 = L::load(cpu, load(&a[949]));
+    let f5_1_1 = f5_1_t9 + f5_1_t10;
+    let ebar5_1 = L::load(cpu, load(&a[823]));
+    let adot5_1_t1 = ebar5_1 * f5_1_1;
+    store(&a[1072], adot5_1_t1.store());
+    let wd5_1 = L::load(cpu, load(&a[868]));
+    let f5_2_1 = wd5_1 + (f5_1_t9 - f5_1_t10);
+    store(&a[1073], f5_2_1.store());
+    let p5_4 = L::load(cpu, load(&a[165]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[954]));
+    let ebar5_2 = L::load(cpu, load(&a[743]));
+    let f5_4_1 = L::load(cpu, load(&a[1060]));
+    let f5_4_0 = L::load(cpu, load(&a[1059]));
+    let ebar5_0 = L::load(cpu, load(&a[944]));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    store(&a[356], adot5_4.store());
+    let f5_6_0_unscaled = L::load(cpu, load(&a[956]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let f5_5_0 = L::load(cpu, load(&a[1043]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2403 = L::load(cpu, load(&a[1063]));
+    let f5_7_1 = L::load(cpu, load(&a[980]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2446 = (-a5_8)
+        .madd(
+            f5_7_1,
+            L::c(cpu, 2.0)
+                .madd(
+                    a5_6 * f5_6_0_unscaled,
+                    a5_5.madd(f5_5_0, a5_4.madd(f5_4_0, n2403)),
+                ),
+        );
+    store(&a[1074], n2446.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_1 = L::load(cpu, load(&a[1044]));
+    let f5_5_1_unscaled = L::load(cpu, load(&a[955]));
+    let a5_3 = L::load(cpu, load(&a[258]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_2 = L::load(cpu, load(&a[257]));
+    let f5_8_2 = L::load(cpu, load(&a[1046]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2464 = (-a5_9)
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_1,
+                    a5_6
+                        .madd(
+                            f5_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a5_5 * f5_5_1_unscaled,
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1075], n2464.store());
 }
-/// Task 43 `v_6+w_6+f_6^1`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 43 `v_6+w_6+f_6^1,4..6,8..9+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2523,18 +2386,57 @@ fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_4 = L::load(cpu, load(&a[820]));
-    let v5_0 = L::load(cpu, load(&a[945]));
-    let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
-    store(&a[1088], v6_4.store());
-    let w5_4 = L::load(cpu, load(&a[823]));
-    let w5_0 = L::load(cpu, load(&a[947]));
-    let w6_4 = (-L::c(cpu, 0.09465)).madd(w5_0, w5_4);
-    store(&a[1089], w6_4.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[1090], f6_1_t5.store());
+    let X6_00 = L::load(cpu, load(&a[801]));
+    let v5_0 = L::load(cpu, load(&a[820]));
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let v5_2 = L::load(cpu, load(&a[740]));
+    let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
+    store(&a[1088], v6_0.store());
+    let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
+    store(&a[1089], v6_2.store());
+    let n1909 = L::load(cpu, load(&a[842]));
+    let w5_2 = L::load(cpu, load(&a[741]));
+    let w6_0 = (-w5_2).madd(X6_20, n1909);
+    store(&a[1090], w6_0.store());
+    let n1913 = L::load(cpu, load(&a[843]));
+    let w6_2 = w5_2.madd(X6_00, n1913);
+    store(&a[1091], w6_2.store());
+    let ebar6_0 = w6_0 - v6_0;
+    store(&a[1092], ebar6_0.store());
+    let ebar6_2 = w6_2 - v6_2;
+    store(&a[1093], ebar6_2.store());
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    store(&a[1094], f6_1_t1.store());
+    let v6_1 = L::load(cpu, load(&a[827]));
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    store(&a[1095], f6_1_t2.store());
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    store(&a[1096], f6_1_t3.store());
+    let w6_1 = L::load(cpu, load(&a[830]));
+    let f6_1_t8 = w6_1 * f6_1_t3;
+    store(&a[1097], f6_1_t8.store());
+    let f6_1_t11 = w6_1 * f6_1_t1;
+    store(&a[1098], f6_1_t11.store());
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[1099], f6_4_t1.store());
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    store(&a[1100], f6_4_t2.store());
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    store(&a[1101], f6_5_t1.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[1102], f6_6_0_unscaled.store());
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[1103], f6_8_4_unscaled.store());
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[1104], f6_9_5_unscaled.store());
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2346 = a6_8 * f6_8_4_unscaled;
+    store(&a[1105], n2346.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let n2364 = a6_9 * f6_9_5_unscaled;
+    store(&a[1106], n2364.store());
 }
-/// Task 44 `v_6+w_6+f_6^1,7..8+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 44 `v_6+w_6+f_6^1,7..8`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2549,42 +2451,40 @@ fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[929]));
-    let v5_3 = L::load(cpu, load(&a[819]));
-    let v5_1 = L::load(cpu, load(&a[946]));
-    let X6_20 = L::load(cpu, load(&a[928]));
-    let v5_5 = L::load(cpu, load(&a[821]));
-    let v6_3 = (-v5_5)
-        .madd(X6_20, v5_3.madd(X6_00, L::c(cpu, 0.09465) * (v5_1 * X6_00)));
-    store(&a[1104], v6_3.store());
-    let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, L::c(cpu, 0.09465) * (v5_1 * X6_20)));
-    store(&a[1105], v6_5.store());
-    let w5_3 = L::load(cpu, load(&a[822]));
-    let w5_1 = L::load(cpu, load(&a[621]));
-    let w5_5 = L::load(cpu, load(&a[845]));
-    let w6_3 = (-w5_5)
-        .madd(X6_20, w5_3.madd(X6_00, L::c(cpu, 0.09465) * (w5_1 * X6_00)));
-    let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, L::c(cpu, 0.09465) * (w5_1 * X6_20)));
-    let ebar6_3 = w6_3 - v6_3;
-    store(&a[1106], ebar6_3.store());
-    let ebar6_5 = w6_5 - v6_5;
-    store(&a[1107], ebar6_5.store());
+    let X6_00 = L::load(cpu, load(&a[801]));
+    let v5_3 = L::load(cpu, load(&a[839]));
+    let n1893 = L::load(cpu, load(&a[825]));
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let v5_5 = L::load(cpu, load(&a[628]));
+    let v6_3 = (-v5_5).madd(X6_20, v5_3.madd(X6_00, n1893));
+    store(&a[1120], v6_3.store());
+    let n1903 = L::load(cpu, load(&a[826]));
+    let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, n1903));
+    store(&a[1121], v6_5.store());
+    let w5_3 = L::load(cpu, load(&a[788]));
+    let n1917 = L::load(cpu, load(&a[828]));
+    let w5_5 = L::load(cpu, load(&a[790]));
+    let w6_3 = (-w5_5).madd(X6_20, w5_3.madd(X6_00, n1917));
+    store(&a[1122], w6_3.store());
+    let n1927 = L::load(cpu, load(&a[829]));
+    let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, n1927));
+    store(&a[1123], w6_5.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[1108], f6_1_t4.store());
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1109], f6_1_t6.store());
-    let w6_1 = L::load(cpu, load(&a[958]));
-    let f6_1_t5 = L::load(cpu, load(&a[1090]));
-    let w6_0 = L::load(cpu, load(&a[956]));
-    let n2143 = (-L::c(cpu, 2.0))
-        .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
-    store(&a[1110], n2143.store());
-    let w6_2 = L::load(cpu, load(&a[957]));
+    let w6_1 = L::load(cpu, load(&a[830]));
+    let n2141 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
+    store(&a[1124], n2141.store());
+    let w6_2 = L::load(cpu, load(&a[1091]));
+    let w6_0 = L::load(cpu, load(&a[1090]));
+    let n2146 = (-L::c(cpu, 2.0))
+        .madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4));
+    store(&a[1125], n2146.store());
+    let f6_1_t5 = L::load(cpu, load(&a[935]));
     let n2191 = (-L::c(cpu, 2.0))
         .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5));
-    store(&a[1111], n2191.store());
+    store(&a[1126], n2191.store());
 }
-/// Task 45 `f_6^1..2,4..6,8+F_6+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 45 `wd_6+f_6^1,4..6+F_6`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2599,72 +2499,55 @@ fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v5_1 = L::load(cpu, load(&a[946]));
-    let v6_1 = qd6 + v5_1;
-    store(&a[1120], v6_1.store());
-    let w6_0 = L::load(cpu, load(&a[956]));
-    let v6_0 = L::load(cpu, load(&a[954]));
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[1121], ebar6_0.store());
-    let w6_2 = L::load(cpu, load(&a[957]));
-    let v6_2 = L::load(cpu, load(&a[955]));
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[1122], ebar6_2.store());
-    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let wd5_2 = L::load(cpu, load(&a[855]));
+    let n1945 = L::load(cpu, load(&a[933]));
+    let v6_2 = L::load(cpu, load(&a[1089]));
+    let qdr6 = L::load(cpu, load(&a[816]));
+    let wd6_0 = (-qdr6).madd(v6_2, (-wd5_2).madd(X6_20, n1945));
+    store(&a[1136], wd6_0.store());
+    let v6_0 = L::load(cpu, load(&a[1088]));
+    let X6_00 = L::load(cpu, load(&a[801]));
+    let n1949 = L::load(cpu, load(&a[934]));
+    let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, n1949));
+    store(&a[1137], wd6_2.store());
+    let w6_2 = L::load(cpu, load(&a[1091]));
+    let f6_1_t2 = L::load(cpu, load(&a[1095]));
     let f6_1_t7 = w6_2 * f6_1_t2;
-    store(&a[1123], f6_1_t7.store());
-    let w6_1 = L::load(cpu, load(&a[958]));
-    let f6_1_t8 = w6_1 * f6_1_t3;
-    store(&a[1124], f6_1_t8.store());
-    let f6_1_t9 = w6_2 * f6_1_t1;
-    store(&a[1125], f6_1_t9.store());
+    store(&a[1138], f6_1_t7.store());
+    let w6_0 = L::load(cpu, load(&a[1090]));
+    let f6_1_t3 = L::load(cpu, load(&a[1096]));
     let f6_1_t10 = w6_0 * f6_1_t3;
-    store(&a[1126], f6_1_t10.store());
-    let f6_1_t11 = w6_1 * f6_1_t1;
-    store(&a[1127], f6_1_t11.store());
+    store(&a[1139], f6_1_t10.store());
     let f6_1_t12 = w6_0 * f6_1_t2;
-    store(&a[1128], f6_1_t12.store());
-    let f6_2_2 = f6_1_t11 + f6_1_t12;
-    store(&a[1129], f6_2_2.store());
-    let f6_3_0 = f6_1_t7 + f6_1_t8;
-    store(&a[1130], f6_3_0.store());
-    let adot6_2_t1 = ebar6_0 * f6_3_0;
-    store(&a[1131], adot6_2_t1.store());
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1132], f6_4_t1.store());
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1133], f6_4_t2.store());
-    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[1134], f6_4_2_unscaled.store());
-    let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[1135], f6_5_t1.store());
-    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[1136], f6_5_1_unscaled.store());
-    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[1137], f6_6_0_unscaled.store());
-    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[1138], f6_8_4_unscaled.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let n2295 = (-a6_1).madd(f6_2_2, a6_2 * f6_2_2);
-    store(&a[1139], n2295.store());
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2305 = a6_4 * f6_4_2_unscaled;
-    store(&a[1140], n2305.store());
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2311 = a6_5 * f6_5_1_unscaled;
-    store(&a[1141], n2311.store());
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2317 = a6_6 * f6_6_0_unscaled;
-    store(&a[1142], n2317.store());
+    store(&a[1140], f6_1_t12.store());
+    let f6_1_t5 = L::load(cpu, load(&a[935]));
+    let n2034 = w6_0 * f6_1_t5;
+    store(&a[1141], n2034.store());
+    let wd6_1 = L::load(cpu, load(&a[869]));
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
+    store(&a[1142], f6_4_0.store());
+    let f6_1_t8 = L::load(cpu, load(&a[1097]));
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
+    store(&a[1143], f6_4_1.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
+    store(&a[1144], f6_5_0.store());
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
+    store(&a[1145], f6_5_2.store());
+    let f6_1_t11 = L::load(cpu, load(&a[1098]));
+    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
+    store(&a[1146], f6_6_1.store());
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let n2336 = a6_7 * f6_5_0;
+    store(&a[1147], n2336.store());
     let a6_8 = L::load(cpu, load(&a[279]));
-    let n2338 = a6_8 * f6_8_4_unscaled;
-    store(&a[1143], n2338.store());
+    let n2344 = a6_8 * f6_6_1;
+    store(&a[1148], n2344.store());
+    let n2364 = L::load(cpu, load(&a[1106]));
+    let n2371 = (-L::c(cpu, 2.0)).madd(n2364, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1));
+    store(&a[1149], n2371.store());
 }
-/// Task 46 `wd_6+f_6^7..8`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 46 `wd_6+f_6^8`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2679,25 +2562,23 @@ fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_20 = L::load(cpu, load(&a[928]));
-    let wd5_5 = L::load(cpu, load(&a[1008]));
-    let X6_00 = L::load(cpu, load(&a[929]));
-    let wd5_3 = L::load(cpu, load(&a[992]));
-    let n1953 = L::load(cpu, load(&a[984]));
-    let v6_5 = L::load(cpu, load(&a[1105]));
-    let qdr6 = L::load(cpu, load(&a[944]));
-    let wd6_3 = (-qdr6).madd(v6_5, (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, n1953)));
-    let v6_3 = L::load(cpu, load(&a[1104]));
-    let n1963 = L::load(cpu, load(&a[985]));
-    let wd6_5 = qdr6.madd(v6_3, wd5_5.madd(X6_00, wd5_3.madd(X6_20, n1963)));
-    let n2143 = L::load(cpu, load(&a[1110]));
-    let f6_7_1 = n2143 - wd6_5;
-    store(&a[1152], f6_7_1.store());
-    let n2191 = L::load(cpu, load(&a[1111]));
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let wd5_5 = L::load(cpu, load(&a[979]));
+    let X6_00 = L::load(cpu, load(&a[801]));
+    let wd5_3 = L::load(cpu, load(&a[1040]));
+    let wd5_1 = L::load(cpu, load(&a[868]));
+    let v6_5 = L::load(cpu, load(&a[1121]));
+    let qdr6 = L::load(cpu, load(&a[816]));
+    let wd6_3 = (-qdr6)
+        .madd(
+            v6_5,
+            (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * (wd5_1 * X6_00))),
+        );
+    let n2191 = L::load(cpu, load(&a[1126]));
     let f6_8_2 = n2191 - wd6_3;
-    store(&a[1153], f6_8_2.store());
+    store(&a[1152], f6_8_2.store());
 }
-/// Task 47 `wd_6+f_6^1,7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 47 `wd_6+f_6^7`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2712,18 +2593,20 @@ fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_4 = L::load(cpu, load(&a[993]));
-    let wd5_0 = L::load(cpu, load(&a[961]));
-    let wd6_4 = (-L::c(cpu, 0.09465)).madd(wd5_0, wd5_4);
-    let f6_1_t6 = L::load(cpu, load(&a[1109]));
-    let w6_0 = L::load(cpu, load(&a[956]));
-    let f6_1_t4 = L::load(cpu, load(&a[1108]));
-    let w6_2 = L::load(cpu, load(&a[957]));
-    let f6_7_2 = wd6_4
-        + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
-    store(&a[1168], f6_7_2.store());
+    let v6_3 = L::load(cpu, load(&a[1120]));
+    let qdr6 = L::load(cpu, load(&a[816]));
+    let X6_00 = L::load(cpu, load(&a[801]));
+    let wd5_5 = L::load(cpu, load(&a[979]));
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let wd5_3 = L::load(cpu, load(&a[1040]));
+    let n1963 = L::load(cpu, load(&a[1062]));
+    let wd6_5 = qdr6.madd(v6_3, wd5_5.madd(X6_00, wd5_3.madd(X6_20, n1963)));
+    let n2034 = L::load(cpu, load(&a[1141]));
+    let n2141 = L::load(cpu, load(&a[1124]));
+    let f6_7_1 = (-L::c(cpu, 2.0)).madd(n2034, n2141) - wd6_5;
+    store(&a[1168], f6_7_1.store());
 }
-/// Task 48 `f_6^1..6+F_6+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 48 `f_6^1,6..7+F_6`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2738,66 +2621,24 @@ fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t9 = L::load(cpu, load(&a[1125]));
-    let f6_1_t10 = L::load(cpu, load(&a[1126]));
-    let f6_1_1 = f6_1_t9 + f6_1_t10;
-    store(&a[1184], f6_1_1.store());
-    let wd6_0 = L::load(cpu, load(&a[966]));
-    let f6_1_t7 = L::load(cpu, load(&a[1123]));
-    let f6_1_t8 = L::load(cpu, load(&a[1124]));
-    let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
-    store(&a[1185], f6_1_0.store());
-    let wd6_1 = L::load(cpu, load(&a[986]));
-    let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
-    store(&a[1186], f6_2_1.store());
-    let wd6_2 = L::load(cpu, load(&a[967]));
-    let f6_1_t11 = L::load(cpu, load(&a[1127]));
-    let f6_1_t12 = L::load(cpu, load(&a[1128]));
-    let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
-    store(&a[1187], f6_3_2.store());
-    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
-    store(&a[1188], f6_4_0.store());
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
-    store(&a[1189], f6_4_1.store());
-    let ebar6_0 = L::load(cpu, load(&a[1121]));
-    let n2076 = ebar6_0 * f6_4_0;
-    store(&a[1190], n2076.store());
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
-    store(&a[1191], f6_5_0.store());
-    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
-    store(&a[1192], f6_5_2.store());
-    let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
-    store(&a[1193], f6_6_1.store());
+    let w6_2 = L::load(cpu, load(&a[1091]));
+    let f6_1_t1 = L::load(cpu, load(&a[1094]));
+    let f6_1_t9 = w6_2 * f6_1_t1;
+    store(&a[1184], f6_1_t9.store());
+    let wd6_1 = L::load(cpu, load(&a[869]));
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
-    store(&a[1194], f6_6_2.store());
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let n2286 = a6_1 * f6_1_1;
-    store(&a[1195], n2286.store());
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let f6_3_0 = L::load(cpu, load(&a[1130]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let n2317 = L::load(cpu, load(&a[1142]));
-    let n2321 = L::c(cpu, 2.0)
-        .madd(
-            n2317,
-            a6_5
-                .madd(
-                    f6_5_0,
-                    a6_4
-                        .madd(
-                            f6_4_0,
-                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                        ),
-                ),
-        );
-    store(&a[1196], n2321.store());
+    store(&a[1185], f6_6_2.store());
+    let f6_4_t1 = L::load(cpu, load(&a[1099]));
+    let f6_5_t1 = L::load(cpu, load(&a[1101]));
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    store(&a[1186], f6_7_3_unscaled.store());
+    let a6_9 = L::load(cpu, load(&a[280]));
     let a6_7 = L::load(cpu, load(&a[278]));
-    let n2328 = a6_7 * f6_5_0;
-    store(&a[1197], n2328.store());
+    let n2344 = L::load(cpu, load(&a[1148]));
+    let n2368 = a6_9.madd(f6_6_2, -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, n2344)));
+    store(&a[1187], n2368.store());
 }
-/// Task 49 `F_5..6+….1`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 49 `adot_4^9..10+F_4..6`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2812,83 +2653,49 @@ fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = L::load(cpu, load(&a[81]));
-    let qdr6 = L::load(cpu, load(&a[944]));
-    let s6 = qd6 - qdr6;
-    let f6_7_2 = L::load(cpu, load(&a[1168]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_2 = L::load(cpu, load(&a[1194]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_2 = L::load(cpu, load(&a[1192]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2305 = L::load(cpu, load(&a[1140]));
-    let f6_3_2 = L::load(cpu, load(&a[1187]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2295 = L::load(cpu, load(&a[1139]));
-    let f6_8_2 = L::load(cpu, load(&a[1153]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let F6_2 = a6_8
-        .madd(
-            f6_8_2,
-            a6_7
-                .madd(
-                    f6_7_2,
-                    a6_6
-                        .madd(
-                            f6_6_2,
-                            a6_5
-                                .madd(
-                                    f6_5_2,
-                                    L::c(cpu, 2.0).madd(n2305, a6_3.madd(f6_3_2, n2295)),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1200], F6_2.store());
-    let f6_7_1 = L::load(cpu, load(&a[1152]));
-    let n2321 = L::load(cpu, load(&a[1196]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let F6_0 = (-a6_9).madd(f6_7_2, (-a6_8).madd(f6_7_1, n2321));
-    store(&a[1201], F6_0.store());
-    let f6_6_1 = L::load(cpu, load(&a[1193]));
-    let n2311 = L::load(cpu, load(&a[1141]));
-    let f6_4_1 = L::load(cpu, load(&a[1189]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let f6_1_1 = L::load(cpu, load(&a[1184]));
-    let f6_2_1 = L::load(cpu, load(&a[1186]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let n2286 = L::load(cpu, load(&a[1195]));
-    let F6_1 = (-a6_9)
-        .madd(
-            f6_8_2,
-            a6_7
-                .madd(
-                    f6_7_1,
-                    a6_6
-                        .madd(
-                            f6_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    n2311,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, n2286)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1202], F6_1.store());
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[368], tau6.store());
-    let X6_00 = L::load(cpu, load(&a[929]));
-    let X6_20 = L::load(cpu, load(&a[928]));
-    let n2463 = X6_20.madd(F6_2, X6_00 * F6_0);
-    store(&a[1203], n2463.store());
+    let p4_9 = L::load(cpu, load(&a[154]));
+    let n1427 = L::load(cpu, load(&a[900]));
+    let n1426 = L::load(cpu, load(&a[887]));
+    let adot4_9 = p4_9 * ((-L::c(cpu, 2.0)).madd(n1427, n1426));
+    store(&a[345], adot4_9.store());
+    let p4_10 = L::load(cpu, load(&a[155]));
+    let f4_7_1 = L::load(cpu, load(&a[978]));
+    let ebar4_5 = L::load(cpu, load(&a[896]));
+    let n1458 = L::load(cpu, load(&a[888]));
+    let adot4_10 = p4_10 * ((-ebar4_5).madd(f4_7_1, n1458));
+    store(&a[346], adot4_10.store());
+    let n2368 = L::load(cpu, load(&a[1187]));
+    let f6_8_2 = L::load(cpu, load(&a[1152]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_3 = (-a6_10).madd(f6_8_2, n2368);
+    let n2371 = L::load(cpu, load(&a[1149]));
+    let f6_7_1 = L::load(cpu, load(&a[1168]));
+    let F6_5 = (-a6_10).madd(f6_7_1, n2371);
+    let X6_00 = L::load(cpu, load(&a[801]));
+    let F5_t1 = X6_00 * F6_3;
+    store(&a[1200], F5_t1.store());
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let F5_t2 = X6_20 * F6_5;
+    store(&a[1201], F5_t2.store());
+    let n2474 = L::load(cpu, load(&a[1048]));
+    let F5_3 = n2474 + (F5_t1 + F5_t2);
+    let f5_7_1 = L::load(cpu, load(&a[980]));
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let n2468 = L::load(cpu, load(&a[1064]));
+    let F5_5 = (-a5_10).madd(f5_7_1, n2468) + ((-X6_20).madd(F6_3, X6_00 * F6_5));
+    store(&a[1202], F5_5.store());
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let F4_t1 = X5_00 * F5_3;
+    store(&a[1203], F4_t1.store());
+    let X5_01 = L::load(cpu, load(&a[720]));
+    let n2619 = X5_01 * F5_3;
+    store(&a[1204], n2619.store());
+    let a4_10 = L::load(cpu, load(&a[249]));
+    let n2592 = L::load(cpu, load(&a[902]));
+    let F4_5 = F5_5 + ((-a4_10).madd(f4_7_1, n2592));
+    store(&a[1205], F4_5.store());
 }
-/// Task 50 `adot_6^1..10+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 50 `f_6^1..2,5+F_6+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2903,77 +2710,53 @@ fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_1 = L::load(cpu, load(&a[958]));
-    let v6_1 = L::load(cpu, load(&a[1120]));
-    let ebar6_1 = w6_1 - v6_1;
-    let w6_4 = L::load(cpu, load(&a[1089]));
-    let v6_4 = L::load(cpu, load(&a[1088]));
-    let ebar6_4 = w6_4 - v6_4;
-    store(&a[1216], ebar6_4.store());
-    let f6_1_1 = L::load(cpu, load(&a[1184]));
-    let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let f6_1_0 = L::load(cpu, load(&a[1185]));
-    let ebar6_0 = L::load(cpu, load(&a[1121]));
-    let n2043 = ebar6_0.madd(f6_1_0, adot6_1_t1);
-    store(&a[1217], n2043.store());
-    let f6_2_1 = L::load(cpu, load(&a[1186]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1131]));
-    let n2055 = ebar6_1.madd(f6_2_1, -adot6_2_t1);
-    store(&a[1218], n2055.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[1187]));
-    let ebar6_2 = L::load(cpu, load(&a[1122]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[371], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1134]));
-    let f6_4_1 = L::load(cpu, load(&a[1189]));
-    let n2076 = L::load(cpu, load(&a[1190]));
-    let adot6_4 = p6_4
-        * (L::c(cpu, 2.0).madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, n2076)));
-    store(&a[372], adot6_4.store());
-    let f6_5_0 = L::load(cpu, load(&a[1191]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[1136]));
-    let n2095 = L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0);
-    store(&a[1219], n2095.store());
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[1194]));
-    let f6_6_1 = L::load(cpu, load(&a[1193]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1137]));
-    let adot6_6 = p6_6
-        * (ebar6_2
-            .madd(
-                f6_6_2,
-                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
-            ));
-    store(&a[374], adot6_6.store());
-    let f6_7_1 = L::load(cpu, load(&a[1152]));
-    let f6_7_2 = L::load(cpu, load(&a[1168]));
-    let n2154 = ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1);
-    store(&a[1220], n2154.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let ebar6_5 = L::load(cpu, load(&a[1107]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1138]));
-    let ebar6_3 = L::load(cpu, load(&a[1106]));
-    let f6_8_2 = L::load(cpu, load(&a[1153]));
-    let adot6_8 = p6_8
-        * (ebar6_5
-            .madd(
-                f6_4_1,
-                (-L::c(cpu, 2.0))
-                    .madd(
-                        ebar6_4 * f6_8_4_unscaled,
-                        (-ebar6_3)
-                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
-                    ),
-            ));
-    store(&a[376], adot6_8.store());
-    let n2244 = ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2)));
-    store(&a[1221], n2244.store());
-    let n2280 = (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2);
-    store(&a[1222], n2280.store());
+    let f6_1_t9 = L::load(cpu, load(&a[1184]));
+    let f6_1_t10 = L::load(cpu, load(&a[1139]));
+    let f6_1_1 = f6_1_t9 + f6_1_t10;
+    store(&a[1216], f6_1_1.store());
+    let wd6_1 = L::load(cpu, load(&a[869]));
+    let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
+    store(&a[1217], f6_2_1.store());
+    let f6_5_t1 = L::load(cpu, load(&a[1101]));
+    let f6_4_t2 = L::load(cpu, load(&a[1100]));
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    store(&a[1218], f6_5_1_unscaled.store());
+    let f6_7_1 = L::load(cpu, load(&a[1168]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_1 = L::load(cpu, load(&a[1146]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let f6_4_1 = L::load(cpu, load(&a[1143]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let f6_8_2 = L::load(cpu, load(&a[1152]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_1 = (-a6_9)
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_1,
+                    a6_6
+                        .madd(
+                            f6_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a6_5 * f6_5_1_unscaled,
+                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1219], F6_1.store());
+    let s6 = L::load(cpu, load(&a[817]));
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_1);
+    store(&a[368], tau6.store());
 }
-/// Task 51 `F_5..6+….2`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 51 `f_6^7`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2988,50 +2771,12 @@ fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t1 = L::load(cpu, load(&a[1132]));
-    let f6_5_t1 = L::load(cpu, load(&a[1135]));
-    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[1232], f6_7_3_unscaled.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1133]));
-    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[1233], f6_9_5_unscaled.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[1193]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_6_2 = L::load(cpu, load(&a[1194]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_8_2 = L::load(cpu, load(&a[1153]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_3 = (-a6_10)
-        .madd(
-            f6_8_2,
-            a6_9
-                .madd(
-                    f6_6_2,
-                    -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
-                ),
-        );
-    store(&a[1234], F6_3.store());
-    let f6_4_0 = L::load(cpu, load(&a[1188]));
-    let f6_4_1 = L::load(cpu, load(&a[1189]));
-    let f6_7_1 = L::load(cpu, load(&a[1152]));
-    let F6_5 = (-a6_10)
-        .madd(
-            f6_7_1,
-            (-L::c(cpu, 2.0))
-                .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
-        );
-    store(&a[1235], F6_5.store());
-    let X6_00 = L::load(cpu, load(&a[929]));
-    let F5_t1 = X6_00 * F6_3;
-    store(&a[1236], F5_t1.store());
-    let X6_20 = L::load(cpu, load(&a[928]));
-    let F5_t2 = X6_20 * F6_5;
-    store(&a[1237], F5_t2.store());
-    let n2477 = F5_t1 + F5_t2;
-    store(&a[1238], n2477.store());
+    let wd6_4 = L::load(cpu, load(&a[1061]));
+    let n2146 = L::load(cpu, load(&a[1125]));
+    let f6_7_2 = wd6_4 + n2146;
+    store(&a[1232], f6_7_2.store());
 }
-/// Task 52 `adot_6^1..2,5,7,9..10`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 52 `f_5^1,5,7+F_4..6`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3046,55 +2791,72 @@ fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar6_2 = L::load(cpu, load(&a[1122]));
-    let f6_2_2 = L::load(cpu, load(&a[1129]));
-    let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let n2043 = L::load(cpu, load(&a[1217]));
-    let adot6_1 = p6_1 * (n2043 - adot6_1_t2);
-    store(&a[369], adot6_1.store());
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let n2055 = L::load(cpu, load(&a[1218]));
-    let adot6_2 = p6_2 * (adot6_1_t2 + n2055);
-    store(&a[370], adot6_2.store());
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[1192]));
-    let n2095 = L::load(cpu, load(&a[1219]));
-    let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, n2095));
-    store(&a[373], adot6_5.store());
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let f6_4_0 = L::load(cpu, load(&a[1188]));
-    let ebar6_5 = L::load(cpu, load(&a[1107]));
-    let f6_5_0 = L::load(cpu, load(&a[1191]));
-    let ebar6_4 = L::load(cpu, load(&a[1216]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[1232]));
-    let ebar6_3 = L::load(cpu, load(&a[1106]));
-    let n2154 = L::load(cpu, load(&a[1220]));
-    let adot6_7 = p6_7
-        * ((-ebar6_5)
+    let wd5_0 = L::load(cpu, load(&a[928]));
+    let f5_1_t7 = L::load(cpu, load(&a[946]));
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
+    store(&a[1248], f5_5_2.store());
+    let wd5_4 = L::load(cpu, load(&a[1056]));
+    let f5_1_t6 = L::load(cpu, load(&a[945]));
+    let w5_0 = L::load(cpu, load(&a[841]));
+    let n1735 = L::load(cpu, load(&a[959]));
+    let f5_7_2 = wd5_4 + ((-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t6, n1735));
+    store(&a[1249], f5_7_2.store());
+    let f6_5_2 = L::load(cpu, load(&a[1145]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let n2346 = L::load(cpu, load(&a[1105]));
+    let n2336 = L::load(cpu, load(&a[1147]));
+    let f6_7_2 = L::load(cpu, load(&a[1232]));
+    let a6_10 = L::load(cpu, load(&a[281]));
+    let F6_4 = a6_10
+        .madd(f6_7_2, (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(n2346, n2336)));
+    store(&a[1250], F6_4.store());
+    let a5_7 = L::load(cpu, load(&a[262]));
+    let f5_6_2 = L::load(cpu, load(&a[1045]));
+    let a5_6 = L::load(cpu, load(&a[261]));
+    let a5_5 = L::load(cpu, load(&a[260]));
+    let f5_4_2_unscaled = L::load(cpu, load(&a[954]));
+    let a5_4 = L::load(cpu, load(&a[259]));
+    let n2407 = L::load(cpu, load(&a[1047]));
+    let f5_8_2 = L::load(cpu, load(&a[1046]));
+    let a5_8 = L::load(cpu, load(&a[263]));
+    let n2447 = a5_8
+        .madd(
+            f5_8_2,
+            a5_7
+                .madd(
+                    f5_7_2,
+                    a5_6
+                        .madd(
+                            f5_6_2,
+                            a5_5
+                                .madd(
+                                    f5_5_2,
+                                    L::c(cpu, 2.0).madd(a5_4 * f5_4_2_unscaled, n2407),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1251], n2447.store());
+    let a5_10 = L::load(cpu, load(&a[265]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_8_4_unscaled = L::load(cpu, load(&a[960]));
+    let f5_5_0 = L::load(cpu, load(&a[1043]));
+    let F5_4 = F6_4
+        + (a5_10
             .madd(
-                f6_4_0,
-                ebar6_4
+                f5_7_2,
+                (-a5_9)
                     .madd(
-                        f6_5_0,
-                        (-L::c(cpu, 2.0)).madd(ebar6_3 * f6_7_3_unscaled, n2154),
+                        f5_5_2,
+                        (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                     ),
             ));
-    store(&a[375], adot6_7.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[1233]));
-    let n2244 = L::load(cpu, load(&a[1221]));
-    let adot6_9 = p6_9
-        * ((-L::c(cpu, 2.0))
-            .madd(ebar6_5 * f6_9_5_unscaled, (-ebar6_4).madd(f6_5_2, n2244)));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
-    let f6_7_1 = L::load(cpu, load(&a[1152]));
-    let n2280 = L::load(cpu, load(&a[1222]));
-    let adot6_10 = p6_10 * ((-ebar6_5).madd(f6_7_1, n2280));
-    store(&a[378], adot6_10.store());
+    store(&a[1252], F5_4.store());
+    let X5_01 = L::load(cpu, load(&a[720]));
+    let F4_t2 = X5_01 * F5_4;
+    store(&a[1253], F4_t2.store());
 }
-/// Task 53 `F_3..5.1`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 53 `adot_5^6..10+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3109,28 +2871,86 @@ fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_7_1 = L::load(cpu, load(&a[1016]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2452 = L::load(cpu, load(&a[1031]));
-    let F6_3 = L::load(cpu, load(&a[1234]));
-    let X6_20 = L::load(cpu, load(&a[928]));
-    let F6_5 = L::load(cpu, load(&a[1235]));
-    let X6_00 = L::load(cpu, load(&a[929]));
-    let F5_5 = (-a5_10).madd(f5_7_1, n2452) + ((-X6_20).madd(F6_3, X6_00 * F6_5));
-    store(&a[1248], F5_5.store());
-    let f4_7_1 = L::load(cpu, load(&a[880]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[844]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2554 = L::load(cpu, load(&a[907]));
-    let F4_5 = F5_5
-        + ((-a4_10).madd(f4_7_1, (-L::c(cpu, 2.0)).madd(a4_9 * f4_9_5_unscaled, n2554)));
-    store(&a[1249], F4_5.store());
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let F3_t2 = X4_20 * F4_5;
-    store(&a[1250], F3_t2.store());
+    let w5_3 = L::load(cpu, load(&a[788]));
+    let v5_3 = L::load(cpu, load(&a[839]));
+    let ebar5_3 = w5_3 - v5_3;
+    let w5_4 = L::load(cpu, load(&a[789]));
+    let v5_4 = L::load(cpu, load(&a[840]));
+    let ebar5_4 = w5_4 - v5_4;
+    let w5_5 = L::load(cpu, load(&a[790]));
+    let v5_5 = L::load(cpu, load(&a[628]));
+    let ebar5_5 = w5_5 - v5_5;
+    let p5_6 = L::load(cpu, load(&a[167]));
+    let f5_6_2 = L::load(cpu, load(&a[1045]));
+    let ebar5_2 = L::load(cpu, load(&a[743]));
+    let f5_6_1 = L::load(cpu, load(&a[1044]));
+    let ebar5_1 = L::load(cpu, load(&a[823]));
+    let f5_6_0_unscaled = L::load(cpu, load(&a[956]));
+    let ebar5_0 = L::load(cpu, load(&a[944]));
+    let adot5_6 = p5_6
+        * (ebar5_2
+            .madd(
+                f5_6_2,
+                ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
+            ));
+    store(&a[358], adot5_6.store());
+    let p5_7 = L::load(cpu, load(&a[168]));
+    let f5_4_0 = L::load(cpu, load(&a[1059]));
+    let f5_5_0 = L::load(cpu, load(&a[1043]));
+    let f5_7_3_unscaled = L::load(cpu, load(&a[957]));
+    let f5_7_2 = L::load(cpu, load(&a[1249]));
+    let f5_7_1 = L::load(cpu, load(&a[980]));
+    let adot5_7 = p5_7
+        * ((-ebar5_5)
+            .madd(
+                f5_4_0,
+                ebar5_4
+                    .madd(
+                        f5_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar5_3 * f5_7_3_unscaled,
+                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[359], adot5_7.store());
+    let p5_8 = L::load(cpu, load(&a[169]));
+    let f5_4_1 = L::load(cpu, load(&a[1060]));
+    let f5_8_4_unscaled = L::load(cpu, load(&a[960]));
+    let f5_8_2 = L::load(cpu, load(&a[1046]));
+    let adot5_8 = p5_8
+        * (ebar5_5
+            .madd(
+                f5_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar5_4 * f5_8_4_unscaled,
+                        (-ebar5_3)
+                            .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
+                    ),
+            ));
+    store(&a[360], adot5_8.store());
+    let p5_9 = L::load(cpu, load(&a[170]));
+    let f5_9_5_unscaled = L::load(cpu, load(&a[961]));
+    let f5_5_2 = L::load(cpu, load(&a[1248]));
+    let adot5_9 = p5_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar5_5 * f5_9_5_unscaled,
+                (-ebar5_4)
+                    .madd(
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
+                    ),
+            ));
+    store(&a[361], adot5_9.store());
+    let p5_10 = L::load(cpu, load(&a[171]));
+    let adot5_10 = p5_10
+        * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar5_4 * f5_7_2)));
+    store(&a[362], adot5_10.store());
 }
-/// Task 54 `F_4`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 54 `adot_5^1..3,5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3145,79 +2965,39 @@ fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_7_2 = L::load(cpu, load(&a[881]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_2 = L::load(cpu, load(&a[904]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_9_4 = L::load(cpu, load(&a[903]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2510 = L::load(cpu, load(&a[848]));
-    let f4_3_2 = L::load(cpu, load(&a[867]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let f4_2_2 = L::load(cpu, load(&a[866]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let f4_8_2 = L::load(cpu, load(&a[882]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2548 = a4_8
-        .madd(
-            f4_8_2,
-            a4_7
-                .madd(
-                    f4_7_2,
-                    a4_6
-                        .madd(
-                            f4_6_2,
-                            (-a4_5)
-                                .madd(
-                                    f4_9_4,
-                                    L::c(cpu, 2.0)
-                                        .madd(
-                                            n2510,
-                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1264], n2548.store());
-    let f4_7_1 = L::load(cpu, load(&a[880]));
-    let n2523 = L::load(cpu, load(&a[849]));
-    let f4_5_0 = L::load(cpu, load(&a[868]));
-    let n2512 = L::load(cpu, load(&a[906]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2563 = (-a4_9)
-        .madd(
-            f4_7_2,
-            (-a4_8).madd(f4_7_1, L::c(cpu, 2.0).madd(n2523, a4_5.madd(f4_5_0, n2512))),
-        );
-    store(&a[1265], n2563.store());
-    let f4_7_3_unscaled = L::load(cpu, load(&a[841]));
-    let f4_6_1 = L::load(cpu, load(&a[840]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2574 = (-a4_10)
-        .madd(
-            f4_8_2,
-            a4_9
-                .madd(
-                    f4_6_2,
-                    -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
-                ),
-        );
-    store(&a[1266], n2574.store());
-    let f4_8_4_unscaled = L::load(cpu, load(&a[842]));
-    let n2575 = a4_10
-        .madd(
-            f4_7_2,
-            a4_9
-                .madd(
-                    f4_9_4,
-                    (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
-                ),
-        );
-    store(&a[1267], n2575.store());
+    let ebar5_2 = L::load(cpu, load(&a[743]));
+    let f5_2_2 = L::load(cpu, load(&a[1041]));
+    let adot5_1_t2 = ebar5_2 * f5_2_2;
+    let p5_1 = L::load(cpu, load(&a[162]));
+    let adot5_1_t1 = L::load(cpu, load(&a[1072]));
+    let f5_1_0 = L::load(cpu, load(&a[1057]));
+    let ebar5_0 = L::load(cpu, load(&a[944]));
+    let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
+    store(&a[353], adot5_1.store());
+    let f5_3_0 = L::load(cpu, load(&a[1058]));
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
+    let p5_2 = L::load(cpu, load(&a[163]));
+    let f5_2_1 = L::load(cpu, load(&a[1073]));
+    let ebar5_1 = L::load(cpu, load(&a[823]));
+    let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
+    store(&a[354], adot5_2.store());
+    let p5_3 = L::load(cpu, load(&a[164]));
+    let f5_3_2 = L::load(cpu, load(&a[1042]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
+    store(&a[355], adot5_3.store());
+    let p5_5 = L::load(cpu, load(&a[166]));
+    let f5_5_2 = L::load(cpu, load(&a[1248]));
+    let f5_5_1_unscaled = L::load(cpu, load(&a[955]));
+    let f5_5_0 = L::load(cpu, load(&a[1043]));
+    let adot5_5 = p5_5
+        * (ebar5_2
+            .madd(
+                f5_5_2,
+                L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
+            ));
+    store(&a[357], adot5_5.store());
 }
-/// Task 55 `F_4..6`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 55 `adot_6^6..10+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3232,31 +3012,86 @@ fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_5_2 = L::load(cpu, load(&a[1192]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let n2338 = L::load(cpu, load(&a[1143]));
-    let n2328 = L::load(cpu, load(&a[1197]));
-    let f6_7_2 = L::load(cpu, load(&a[1168]));
-    let a6_10 = L::load(cpu, load(&a[281]));
-    let F6_4 = a6_10
-        .madd(f6_7_2, (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(n2338, n2328)));
-    store(&a[1280], F6_4.store());
-    let n2458 = L::load(cpu, load(&a[1044]));
-    let n2477 = L::load(cpu, load(&a[1238]));
-    let F5_3 = n2458 + n2477;
-    let n2459 = L::load(cpu, load(&a[1063]));
-    let F5_4 = F6_4 + n2459;
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let F4_t1 = X5_00 * F5_3;
-    store(&a[1281], F4_t1.store());
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let F4_t2 = X5_01 * F5_4;
-    store(&a[1282], F4_t2.store());
-    let n2575 = L::load(cpu, load(&a[1267]));
-    let F4_4 = n2575 + (X5_00.madd(F5_4, X5_01 * F5_3));
-    store(&a[1283], F4_4.store());
+    let w6_3 = L::load(cpu, load(&a[1122]));
+    let v6_3 = L::load(cpu, load(&a[1120]));
+    let ebar6_3 = w6_3 - v6_3;
+    let w6_4 = L::load(cpu, load(&a[932]));
+    let v6_4 = L::load(cpu, load(&a[931]));
+    let ebar6_4 = w6_4 - v6_4;
+    let w6_5 = L::load(cpu, load(&a[1123]));
+    let v6_5 = L::load(cpu, load(&a[1121]));
+    let ebar6_5 = w6_5 - v6_5;
+    let p6_6 = L::load(cpu, load(&a[183]));
+    let f6_6_2 = L::load(cpu, load(&a[1185]));
+    let ebar6_2 = L::load(cpu, load(&a[1093]));
+    let f6_6_1 = L::load(cpu, load(&a[1146]));
+    let ebar6_1 = L::load(cpu, load(&a[831]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[1102]));
+    let ebar6_0 = L::load(cpu, load(&a[1092]));
+    let adot6_6 = p6_6
+        * (ebar6_2
+            .madd(
+                f6_6_2,
+                ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
+            ));
+    store(&a[374], adot6_6.store());
+    let p6_7 = L::load(cpu, load(&a[184]));
+    let f6_4_0 = L::load(cpu, load(&a[1142]));
+    let f6_5_0 = L::load(cpu, load(&a[1144]));
+    let f6_7_3_unscaled = L::load(cpu, load(&a[1186]));
+    let f6_7_2 = L::load(cpu, load(&a[1232]));
+    let f6_7_1 = L::load(cpu, load(&a[1168]));
+    let adot6_7 = p6_7
+        * ((-ebar6_5)
+            .madd(
+                f6_4_0,
+                ebar6_4
+                    .madd(
+                        f6_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(
+                                ebar6_3 * f6_7_3_unscaled,
+                                ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1),
+                            ),
+                    ),
+            ));
+    store(&a[375], adot6_7.store());
+    let p6_8 = L::load(cpu, load(&a[185]));
+    let f6_4_1 = L::load(cpu, load(&a[1143]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1103]));
+    let f6_8_2 = L::load(cpu, load(&a[1152]));
+    let adot6_8 = p6_8
+        * (ebar6_5
+            .madd(
+                f6_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        ebar6_4 * f6_8_4_unscaled,
+                        (-ebar6_3)
+                            .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
+                    ),
+            ));
+    store(&a[376], adot6_8.store());
+    let p6_9 = L::load(cpu, load(&a[186]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[1104]));
+    let f6_5_2 = L::load(cpu, load(&a[1145]));
+    let adot6_9 = p6_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                ebar6_5 * f6_9_5_unscaled,
+                (-ebar6_4)
+                    .madd(
+                        f6_5_2,
+                        ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
+                    ),
+            ));
+    store(&a[377], adot6_9.store());
+    let p6_10 = L::load(cpu, load(&a[187]));
+    let adot6_10 = p6_10
+        * ((-ebar6_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
+    store(&a[378], adot6_10.store());
 }
-/// Task 56 `F_3..5+tau_5`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 56 `f_6^1..2+F_5..6`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3271,29 +3106,50 @@ fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_8_2 = L::load(cpu, load(&a[1041]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2421 = L::load(cpu, load(&a[1061]));
-    let F6_0 = L::load(cpu, load(&a[1201]));
-    let X6_20 = L::load(cpu, load(&a[928]));
-    let F6_2 = L::load(cpu, load(&a[1200]));
-    let X6_00 = L::load(cpu, load(&a[929]));
-    let F5_2 = a5_8.madd(f5_8_2, n2421) + ((-X6_20).madd(F6_0, X6_00 * F6_2));
-    let s5 = L::load(cpu, load(&a[593]));
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[352], tau5.store());
-    let n2548 = L::load(cpu, load(&a[1264]));
-    let F4_t2 = L::load(cpu, load(&a[1282]));
-    let F4_t1 = L::load(cpu, load(&a[1281]));
-    let F4_2 = n2548
-        + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
-    store(&a[1296], F4_2.store());
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let n2693 = X4_20 * F4_2;
-    store(&a[1297], n2693.store());
+    let wd6_0 = L::load(cpu, load(&a[1136]));
+    let f6_1_t7 = L::load(cpu, load(&a[1138]));
+    let f6_1_t8 = L::load(cpu, load(&a[1097]));
+    let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
+    store(&a[1264], f6_1_0.store());
+    let f6_3_0 = f6_1_t7 + f6_1_t8;
+    store(&a[1265], f6_3_0.store());
+    let f6_7_1 = L::load(cpu, load(&a[1168]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[1102]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_0 = L::load(cpu, load(&a[1144]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let f6_4_0 = L::load(cpu, load(&a[1142]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let f6_7_2 = L::load(cpu, load(&a[1232]));
+    let a6_9 = L::load(cpu, load(&a[280]));
+    let F6_0 = (-a6_9)
+        .madd(
+            f6_7_2,
+            (-a6_8)
+                .madd(
+                    f6_7_1,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            a6_6 * f6_6_0_unscaled,
+                            a6_5
+                                .madd(
+                                    f6_5_0,
+                                    a6_4
+                                        .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1266], F6_0.store());
+    let X6_00 = L::load(cpu, load(&a[801]));
+    let n2477 = X6_00 * F6_0;
+    store(&a[1267], n2477.store());
 }
-/// Task 57 `F_3..5.2`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 57 `f_6^1,3..4+F_5..6`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3308,29 +3164,56 @@ fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2447 = L::load(cpu, load(&a[1062]));
-    let F6_4 = L::load(cpu, load(&a[1280]));
-    let n2463 = L::load(cpu, load(&a[1203]));
-    let F5_0 = n2447 + ((-L::c(cpu, 0.09465)).madd(F6_4, n2463));
-    store(&a[1312], F5_0.store());
-    let n2448 = L::load(cpu, load(&a[1043]));
-    let F5_t2 = L::load(cpu, load(&a[1237]));
-    let F5_t1 = L::load(cpu, load(&a[1236]));
-    let F6_1 = L::load(cpu, load(&a[1202]));
-    let F5_1 = n2448
-        + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
-    store(&a[1313], F5_1.store());
-    let n2563 = L::load(cpu, load(&a[1265]));
-    let F5_5 = L::load(cpu, load(&a[1248]));
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let F4_0 = n2563 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
-    store(&a[1314], F4_0.store());
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let n2705 = X4_20 * F4_0;
-    store(&a[1315], n2705.store());
+    let f6_1_t11 = L::load(cpu, load(&a[1098]));
+    let f6_1_t12 = L::load(cpu, load(&a[1140]));
+    let f6_2_2 = f6_1_t11 + f6_1_t12;
+    store(&a[1280], f6_2_2.store());
+    let wd6_2 = L::load(cpu, load(&a[1137]));
+    let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
+    store(&a[1281], f6_3_2.store());
+    let f6_4_t2 = L::load(cpu, load(&a[1100]));
+    let f6_4_t1 = L::load(cpu, load(&a[1099]));
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    store(&a[1282], f6_4_2_unscaled.store());
+    let f6_7_2 = L::load(cpu, load(&a[1232]));
+    let a6_7 = L::load(cpu, load(&a[278]));
+    let f6_6_2 = L::load(cpu, load(&a[1185]));
+    let a6_6 = L::load(cpu, load(&a[277]));
+    let f6_5_2 = L::load(cpu, load(&a[1145]));
+    let a6_5 = L::load(cpu, load(&a[276]));
+    let a6_4 = L::load(cpu, load(&a[275]));
+    let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_3 = L::load(cpu, load(&a[274]));
+    let f6_8_2 = L::load(cpu, load(&a[1152]));
+    let a6_8 = L::load(cpu, load(&a[279]));
+    let F6_2 = a6_8
+        .madd(
+            f6_8_2,
+            a6_7
+                .madd(
+                    f6_7_2,
+                    a6_6
+                        .madd(
+                            f6_6_2,
+                            a6_5
+                                .madd(
+                                    f6_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a6_4 * f6_4_2_unscaled,
+                                            (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1283], F6_2.store());
+    let X6_00 = L::load(cpu, load(&a[801]));
+    let n2491 = X6_00 * F6_2;
+    store(&a[1284], n2491.store());
 }
-/// Task 58 `F_2..4`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 58 `adot_6^1..5`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3345,34 +3228,48 @@ fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2574 = L::load(cpu, load(&a[1266]));
-    let F4_t2 = L::load(cpu, load(&a[1282]));
-    let F4_t1 = L::load(cpu, load(&a[1281]));
-    let F4_3 = n2574 + (F4_t1 - F4_t2);
-    let X4_00_neg = L::load(cpu, load(&a[512]));
-    let F3_t1 = X4_00_neg * F4_3;
-    store(&a[1328], F3_t1.store());
-    let n2688 = L::load(cpu, load(&a[763]));
-    let F3_t2 = L::load(cpu, load(&a[1250]));
-    let F3_3 = n2688 + (F3_t2 - F3_t1);
-    let f3_7_1 = L::load(cpu, load(&a[757]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n2682 = L::load(cpu, load(&a[770]));
-    let F4_5 = L::load(cpu, load(&a[1249]));
-    let X4_20 = L::load(cpu, load(&a[513]));
-    let F3_5 = (-a3_10).madd(f3_7_1, n2682) - (X4_00_neg.madd(F4_5, X4_20 * F4_3));
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let F2_t1 = X3_20 * F3_3;
-    store(&a[1329], F2_t1.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let F2_t2 = X3_00 * F3_5;
-    store(&a[1330], F2_t2.store());
-    let F2_t3 = X3_00 * F3_3;
-    store(&a[1331], F2_t3.store());
-    let F2_t4 = X3_20 * F3_5;
-    store(&a[1332], F2_t4.store());
+    let ebar6_1 = L::load(cpu, load(&a[831]));
+    let f6_1_1 = L::load(cpu, load(&a[1216]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let ebar6_2 = L::load(cpu, load(&a[1093]));
+    let f6_2_2 = L::load(cpu, load(&a[1280]));
+    let adot6_1_t2 = ebar6_2 * f6_2_2;
+    let p6_1 = L::load(cpu, load(&a[178]));
+    let f6_1_0 = L::load(cpu, load(&a[1264]));
+    let ebar6_0 = L::load(cpu, load(&a[1092]));
+    let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
+    store(&a[369], adot6_1.store());
+    let f6_3_0 = L::load(cpu, load(&a[1265]));
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
+    let p6_2 = L::load(cpu, load(&a[179]));
+    let f6_2_1 = L::load(cpu, load(&a[1217]));
+    let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
+    store(&a[370], adot6_2.store());
+    let p6_3 = L::load(cpu, load(&a[180]));
+    let f6_3_2 = L::load(cpu, load(&a[1281]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[371], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[181]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[1282]));
+    let f6_4_1 = L::load(cpu, load(&a[1143]));
+    let f6_4_0 = L::load(cpu, load(&a[1142]));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[372], adot6_4.store());
+    let p6_5 = L::load(cpu, load(&a[182]));
+    let f6_5_2 = L::load(cpu, load(&a[1145]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[1218]));
+    let f6_5_0 = L::load(cpu, load(&a[1144]));
+    let adot6_5 = p6_5
+        * (ebar6_2
+            .madd(
+                f6_5_2,
+                L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
+            ));
+    store(&a[373], adot6_5.store());
 }
-/// Task 59 `adot_2^6,9+F_1..2`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 59 `F_3..5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3387,37 +3284,34 @@ fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let adot2_6_t1 = L::load(cpu, load(&a[704]));
-    let n417 = L::load(cpu, load(&a[675]));
-    let adot2_6 = p2_6 * (n417 + adot2_6_t1);
-    store(&a[310], adot2_6.store());
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let f2_9_1 = L::load(cpu, load(&a[688]));
-    let s2 = L::load(cpu, load(&a[624]));
-    let n520 = L::load(cpu, load(&a[705]));
-    let n530 = L::load(cpu, load(&a[706]));
-    let adot2_9 = p2_9
-        * (L::c(cpu, 0.2717)
-            .madd(n530, -(L::c(cpu, 0.13585).madd(adot2_6_t1, s2.madd(f2_9_1, n520)))));
-    store(&a[313], adot2_9.store());
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2806 = L::load(cpu, load(&a[709]));
-    let F2_t4 = L::load(cpu, load(&a[1332]));
-    let F2_t3 = L::load(cpu, load(&a[1331]));
-    let F2_3 = a2_10.madd(f2_9_1, n2806) + (F2_t3 + F2_t4);
-    let n2816 = L::load(cpu, load(&a[710]));
-    let F2_t1 = L::load(cpu, load(&a[1329]));
-    let F2_t2 = L::load(cpu, load(&a[1330]));
-    let F2_5 = n2816 + (F2_t2 - F2_t1);
-    let X2_00_neg = L::load(cpu, load(&a[416]));
-    let n2901 = X2_00_neg * F2_3;
-    store(&a[1344], n2901.store());
-    let X2_20 = L::load(cpu, load(&a[417]));
-    let n2904 = X2_20 * F2_5;
-    store(&a[1345], n2904.store());
+    let f5_7_2 = L::load(cpu, load(&a[1249]));
+    let a5_9 = L::load(cpu, load(&a[264]));
+    let n2446 = L::load(cpu, load(&a[1074]));
+    let F6_4 = L::load(cpu, load(&a[1250]));
+    let F6_2 = L::load(cpu, load(&a[1283]));
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let n2477 = L::load(cpu, load(&a[1267]));
+    let F5_0 = (-a5_9).madd(f5_7_2, n2446)
+        + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, n2477)));
+    store(&a[1296], F5_0.store());
+    let n2464 = L::load(cpu, load(&a[1075]));
+    let F5_t2 = L::load(cpu, load(&a[1201]));
+    let F5_t1 = L::load(cpu, load(&a[1200]));
+    let F6_1 = L::load(cpu, load(&a[1219]));
+    let F5_1 = n2464
+        + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
+    store(&a[1297], F5_1.store());
+    let n2587 = L::load(cpu, load(&a[1027]));
+    let F5_5 = L::load(cpu, load(&a[1202]));
+    let X5_01 = L::load(cpu, load(&a[720]));
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let F4_0 = n2587 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
+    store(&a[1298], F4_0.store());
+    let X4_20 = L::load(cpu, load(&a[564]));
+    let n2737 = X4_20 * F4_0;
+    store(&a[1299], n2737.store());
 }
-/// Task 60 `F_2..4+tau_2..4`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 60 `F_2..5+tau_5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3432,44 +3326,40 @@ fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_8_2 = L::load(cpu, load(&a[882]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2537 = L::load(cpu, load(&a[912]));
-    let F5_1 = L::load(cpu, load(&a[1313]));
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let F5_0 = L::load(cpu, load(&a[1312]));
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let F4_1 = (-a4_9).madd(f4_8_2, n2537) + (X5_00.madd(F5_1, X5_01 * F5_0));
-    let s4 = L::load(cpu, load(&a[404]));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
-    let f3_8_2 = L::load(cpu, load(&a[759]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_7_1 = L::load(cpu, load(&a[757]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2644 = L::load(cpu, load(&a[787]));
-    let F3_t2 = L::load(cpu, load(&a[1250]));
-    let F3_t1 = L::load(cpu, load(&a[1328]));
-    let F3_1 = (-a3_9).madd(f3_8_2, a3_7.madd(f3_7_1, n2644))
-        + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    let s3 = L::load(cpu, load(&a[402]));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, F3_1);
-    store(&a[320], tau3.store());
-    let f2_9_1 = L::load(cpu, load(&a[688]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2778 = L::load(cpu, load(&a[689]));
-    let F2_t4 = L::load(cpu, load(&a[1332]));
-    let F2_t3 = L::load(cpu, load(&a[1331]));
-    let F2_1 = a2_9.madd(f2_9_1, n2778)
-        + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let s2 = L::load(cpu, load(&a[624]));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+    let n2447 = L::load(cpu, load(&a[1251]));
+    let F6_0 = L::load(cpu, load(&a[1266]));
+    let X6_20 = L::load(cpu, load(&a[800]));
+    let n2491 = L::load(cpu, load(&a[1284]));
+    let F5_2 = n2447 + ((-X6_20).madd(F6_0, n2491));
+    let s5 = L::load(cpu, load(&a[737]));
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = (-kd5).madd(s5, F5_2);
+    store(&a[352], tau5.store());
+    let n2572 = L::load(cpu, load(&a[889]));
+    let F4_t2 = L::load(cpu, load(&a[1253]));
+    let F4_t1 = L::load(cpu, load(&a[1203]));
+    let F4_2 = n2572
+        + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
+    store(&a[1312], F4_2.store());
+    let n2598 = L::load(cpu, load(&a[1028]));
+    let F4_3 = n2598 + (F4_t1 - F4_t2);
+    let X4_20 = L::load(cpu, load(&a[564]));
+    let n2725 = X4_20 * F4_2;
+    store(&a[1313], n2725.store());
+    let X4_00_neg = L::load(cpu, load(&a[563]));
+    let F3_t1 = X4_00_neg * F4_3;
+    store(&a[1314], F3_t1.store());
+    let n2722 = L::load(cpu, load(&a[996]));
+    let F4_5 = L::load(cpu, load(&a[1205]));
+    let F3_5 = n2722 - (X4_00_neg.madd(F4_5, X4_20 * F4_3));
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let F2_t2 = X3_00 * F3_5;
+    store(&a[1315], F2_t2.store());
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let F2_t4 = X3_20 * F3_5;
+    store(&a[1316], F2_t4.store());
 }
-/// Task 61 `F_3`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 61 `F_2..4`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3484,21 +3374,24 @@ fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2677 = L::load(cpu, load(&a[801]));
-    let F4_4 = L::load(cpu, load(&a[1283]));
-    let F4_0 = L::load(cpu, load(&a[1314]));
-    let X4_00_neg = L::load(cpu, load(&a[512]));
-    let n2693 = L::load(cpu, load(&a[1297]));
-    let F3_0 = n2677
-        + ((-L::c(cpu, 0.39225)).madd(F4_4, (-X4_00_neg).madd(F4_0, n2693)));
-    store(&a[1360], F3_0.store());
-    let n2664 = L::load(cpu, load(&a[800]));
-    let F4_2 = L::load(cpu, load(&a[1296]));
-    let n2705 = L::load(cpu, load(&a[1315]));
-    let F3_2 = n2664 - (X4_00_neg.madd(F4_2, n2705));
-    store(&a[1361], F3_2.store());
+    let n2599 = L::load(cpu, load(&a[1029]));
+    let F5_4 = L::load(cpu, load(&a[1252]));
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let n2619 = L::load(cpu, load(&a[1204]));
+    let F4_4 = n2599 + (X5_00.madd(F5_4, n2619));
+    store(&a[1328], F4_4.store());
+    let n2709 = L::load(cpu, load(&a[995]));
+    let F4_0 = L::load(cpu, load(&a[1298]));
+    let X4_00_neg = L::load(cpu, load(&a[563]));
+    let n2725 = L::load(cpu, load(&a[1313]));
+    let F3_0 = n2709
+        + ((-L::c(cpu, 0.39225)).madd(F4_4, (-X4_00_neg).madd(F4_0, n2725)));
+    store(&a[1329], F3_0.store());
+    let X3_00 = L::load(cpu, load(&a[433]));
+    let n2856 = X3_00 * F3_0;
+    store(&a[1330], n2856.store());
 }
-/// Task 62 `F_1..3`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 62 `F_2..3`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3513,31 +3406,29 @@ fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_4 = L::load(cpu, load(&a[1283]));
-    let n2689 = L::load(cpu, load(&a[802]));
-    let F3_4 = F4_4 + n2689;
-    let n2804 = L::load(cpu, load(&a[708]));
-    let F2_t2 = L::load(cpu, load(&a[1330]));
-    let F2_t1 = L::load(cpu, load(&a[1329]));
-    let F3_2 = L::load(cpu, load(&a[1361]));
+    let X4_20 = L::load(cpu, load(&a[564]));
+    let F4_5 = L::load(cpu, load(&a[1205]));
+    let F3_t2 = X4_20 * F4_5;
+    store(&a[1344], F3_t2.store());
+    let n2696 = L::load(cpu, load(&a[1009]));
+    let F4_2 = L::load(cpu, load(&a[1312]));
+    let X4_00_neg = L::load(cpu, load(&a[563]));
+    let n2737 = L::load(cpu, load(&a[1299]));
+    let F3_2 = n2696 - (X4_00_neg.madd(F4_2, n2737));
+    store(&a[1345], F3_2.store());
+    let n2720 = L::load(cpu, load(&a[1010]));
+    let F3_t1 = L::load(cpu, load(&a[1314]));
+    let F3_3 = n2720 + (F3_t2 - F3_t1);
     let X3_20 = L::load(cpu, load(&a[432]));
-    let F3_0 = L::load(cpu, load(&a[1360]));
+    let F2_t1 = X3_20 * F3_3;
+    store(&a[1346], F2_t1.store());
     let X3_00 = L::load(cpu, load(&a[433]));
-    let F2_0 = n2804
-        + ((-L::c(cpu, 0.1197))
-            .madd(
-                F2_t2,
-                (-L::c(cpu, 0.425))
-                    .madd(
-                        F3_4,
-                        L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
-                    ),
-            ));
-    let X2_20 = L::load(cpu, load(&a[417]));
-    let n2895 = X2_20 * F2_0;
-    store(&a[1376], n2895.store());
+    let F2_t3 = X3_00 * F3_3;
+    store(&a[1347], F2_t3.store());
+    let n2877 = X3_00 * F3_2;
+    store(&a[1348], n2877.store());
 }
-/// Task 63 `F_2`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 63 `F_2..4+tau_2..4+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3552,24 +3443,53 @@ fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_9_1 = L::load(cpu, load(&a[688]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2779 = L::load(cpu, load(&a[707]));
-    let F2_t4 = L::load(cpu, load(&a[1332]));
-    let F2_t3 = L::load(cpu, load(&a[1331]));
-    let F3_0 = L::load(cpu, load(&a[1360]));
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let F3_2 = L::load(cpu, load(&a[1361]));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let F2_2 = (-a2_8).madd(f2_9_1, n2779)
-        + (L::c(cpu, 0.1197)
-            .madd(
-                F2_t4,
-                L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
-            ));
-    store(&a[1392], F2_2.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[401]));
+    let s3 = qd3 - qdr3;
+    let qd4 = L::load(cpu, load(&a[49]));
+    let qdr4 = L::load(cpu, load(&a[402]));
+    let s4 = qd4 - qdr4;
+    let f4_8_2 = L::load(cpu, load(&a[886]));
+    let a4_9 = L::load(cpu, load(&a[248]));
+    let f4_7_1 = L::load(cpu, load(&a[978]));
+    let a4_7 = L::load(cpu, load(&a[246]));
+    let f4_6_1 = L::load(cpu, load(&a[1026]));
+    let a4_6 = L::load(cpu, load(&a[245]));
+    let n2545 = L::load(cpu, load(&a[901]));
+    let F5_1 = L::load(cpu, load(&a[1297]));
+    let X5_00 = L::load(cpu, load(&a[721]));
+    let F5_0 = L::load(cpu, load(&a[1296]));
+    let X5_01 = L::load(cpu, load(&a[720]));
+    let F4_1 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n2545)))
+        + (X5_00.madd(F5_1, X5_01 * F5_0));
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = (-kd4).madd(s4, F4_1);
+    store(&a[336], tau4.store());
+    let f3_8_2 = L::load(cpu, load(&a[977]));
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let f3_7_1 = L::load(cpu, load(&a[993]));
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let n2676 = L::load(cpu, load(&a[994]));
+    let F3_t2 = L::load(cpu, load(&a[1344]));
+    let F3_t1 = L::load(cpu, load(&a[1314]));
+    let F3_1 = (-a3_9).madd(f3_8_2, a3_7.madd(f3_7_1, n2676))
+        + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, F3_1);
+    store(&a[320], tau3.store());
+    let f2_9_1 = L::load(cpu, load(&a[768]));
+    let a2_9 = L::load(cpu, load(&a[216]));
+    let n2817 = L::load(cpu, load(&a[707]));
+    let F2_t4 = L::load(cpu, load(&a[1316]));
+    let F2_t3 = L::load(cpu, load(&a[1347]));
+    let F2_1 = a2_9.madd(f2_9_1, n2817)
+        + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
+    let s2 = L::load(cpu, load(&a[448]));
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, F2_1);
+    store(&a[304], tau2.store());
 }
-/// Task 64 `F_1+tau_1`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 64 `F_1..3+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3584,20 +3504,46 @@ fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let F4_4 = L::load(cpu, load(&a[1328]));
+    let n2721 = L::load(cpu, load(&a[694]));
+    let F3_4 = F4_4 + n2721;
+    let n2843 = L::load(cpu, load(&a[709]));
+    let F2_t2 = L::load(cpu, load(&a[1315]));
+    let F2_t1 = L::load(cpu, load(&a[1346]));
+    let F3_2 = L::load(cpu, load(&a[1345]));
+    let X3_20 = L::load(cpu, load(&a[432]));
+    let n2856 = L::load(cpu, load(&a[1330]));
+    let F2_0 = n2843
+        + ((-L::c(cpu, 0.1197))
+            .madd(
+                F2_t2,
+                (-L::c(cpu, 0.425))
+                    .madd(F3_4, L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, n2856))),
+            ));
+    let n2828 = L::load(cpu, load(&a[769]));
+    let F2_t4 = L::load(cpu, load(&a[1316]));
+    let F2_t3 = L::load(cpu, load(&a[1347]));
+    let F3_0 = L::load(cpu, load(&a[1329]));
+    let n2877 = L::load(cpu, load(&a[1348]));
+    let F2_2 = n2828
+        + (L::c(cpu, 0.1197)
+            .madd(F2_t4, L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, n2877))));
+    let n2853 = L::load(cpu, load(&a[770]));
+    let F2_3 = n2853 + (F2_t3 + F2_t4);
+    let n2855 = L::load(cpu, load(&a[710]));
+    let F2_5 = n2855 + (F2_t2 - F2_t1);
     let qddr1 = L::load(cpu, load(&a[385]));
     let a1_3 = L::load(cpu, load(&a[194]));
-    let n2904 = L::load(cpu, load(&a[1345]));
-    let F2_2 = L::load(cpu, load(&a[1392]));
+    let X2_20 = L::load(cpu, load(&a[417]));
     let X2_00_neg = L::load(cpu, load(&a[416]));
-    let n2895 = L::load(cpu, load(&a[1376]));
-    let n2901 = L::load(cpu, load(&a[1344]));
     let F1_2 = a1_3
         .madd(
             qddr1,
             (-L::c(cpu, 0.13585))
                 .madd(
-                    n2904,
-                    L::c(cpu, 0.13585).madd(n2901, -(X2_00_neg.madd(F2_2, n2895))),
+                    X2_20 * F2_5,
+                    L::c(cpu, 0.13585)
+                        .madd(X2_00_neg * F2_3, -(X2_00_neg.madd(F2_2, X2_20 * F2_0))),
                 ),
         );
     let s1 = L::load(cpu, load(&a[386]));
@@ -3691,8 +3637,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[0],
         },
         TaskSpec {
-            name: "qdr_2..4+s_3..4+v_3..4+w_3..4+…",
-            cost: 19,
+            name: "qdr_2..4+w_3..4",
+            cost: 11,
             preds: &[],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -3705,533 +3651,633 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[],
         },
         TaskSpec {
-            name: "X_3+v_3",
-            cost: 18,
+            name: "X_3+…",
+            cost: 17,
             preds: &[],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_2..3",
-            cost: 10,
-            preds: &[(0, 1), (2, 2), (3, 2)],
+            name: "wd_2..3+…",
+            cost: 19,
+            preds: &[(0, 1), (1, 1), (2, 4), (3, 2)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2+v_3",
-            cost: 10,
-            preds: &[(0, 1), (2, 4), (3, 2)],
+            name: "w_2..3",
+            cost: 9,
+            preds: &[(0, 1), (2, 2), (3, 2)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_2..4+f_2^1,3^1,4+w_3..4+…",
-            cost: 24,
-            preds: &[(1, 1), (2, 2), (4, 3), (5, 1)],
+            name: "qddr_2..3+w_3+wd_3+…",
+            cost: 16,
+            preds: &[(1, 1), (3, 2), (5, 1)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_4",
-            cost: 16,
-            preds: &[],
+            name: "qddr_4+v_2+f_2^1,6+…",
+            cost: 11,
+            preds: &[(2, 2), (5, 1), (6, 2)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_2+v_3+w_3..4",
-            cost: 24,
-            preds: &[(1, 2), (3, 3), (4, 4), (5, 2), (7, 2)],
+            name: "f_2^1,3..7,9+F_2+…",
+            cost: 49,
+            preds: &[(1, 1), (2, 2), (4, 2), (5, 2), (6, 1), (7, 3)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_3..4+…",
-            cost: 14,
-            preds: &[(1, 1), (3, 1), (5, 2), (7, 2)],
+            name: "v_3..4+f_3^1,4^1",
+            cost: 19,
+            preds: &[(2, 2), (3, 2)],
             run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "X_5",
-            cost: 16,
-            preds: &[],
+            name: "v_3..4+X_4+…",
+            cost: 24,
+            preds: &[(1, 2)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_3..4+f_2^1..2+wd_3..5+…",
+            name: "v_3..4+wd_3+w_4+…",
             cost: 16,
-            preds: &[(2, 1), (4, 1), (6, 2), (7, 2), (8, 1), (10, 1)],
+            preds: &[(1, 1), (3, 2), (4, 2), (5, 2), (9, 3), (10, 3)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_5+v_4..5+w_4..5+f_4^1,5,5^1,5+…",
-            cost: 24,
-            preds: &[(4, 2), (5, 2), (7, 2), (10, 2)],
+            name: "f_2^1..2,4..5,3^7+adot_2^1..4,8+F_2+…",
+            cost: 45,
+            preds: &[(1, 1), (2, 1), (4, 2), (5, 2), (6, 2), (7, 2), (11, 1)],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..3+v_4..5+w_4..5",
-            cost: 24,
-            preds: &[(1, 3), (2, 2), (3, 2), (4, 2), (5, 4), (7, 2), (10, 2)],
+            name: "wd_3+v_4+w_4+ebar_4",
+            cost: 16,
+            preds: &[(1, 1), (4, 2), (5, 3), (9, 3), (10, 2)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..7,9,3^7+…",
-            cost: 43,
-            preds: &[(1, 1), (2, 1), (4, 2), (6, 6), (13, 3)],
+            name: "f_3^1,7,4^1+v_4..5",
+            cost: 19,
+            preds: &[(1, 1), (5, 2), (9, 3), (10, 3), (11, 1), (13, 1)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_2..3",
-            cost: 34,
-            preds: &[(1, 1), (2, 2), (3, 2), (5, 2), (8, 2), (9, 1), (13, 6)],
+            name: "f_3^1..2,4,6+F_3",
+            cost: 13,
+            preds: &[(5, 2), (6, 1), (9, 2)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^2,4..7+f_2^4,7+F_2",
-            cost: 36,
-            preds: &[(6, 1), (8, 1), (11, 1), (14, 12), (15, 1)],
+            name: "f_3^1..9+adot_3^1..4+F_3+…",
+            cost: 46,
+            preds: &[(1, 1), (5, 2), (9, 3), (10, 3), (11, 1), (13, 1), (15, 2)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1..3,5,8,10+F_2+…",
-            cost: 49,
-            preds: &[(11, 3), (14, 10), (15, 1), (16, 3)],
+            name: "f_2^7,3^5,7+adot_2^7..8,3^9..10+F_3",
+            cost: 19,
+            preds: &[(4, 2), (8, 3), (11, 1), (12, 3), (14, 1), (16, 2)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2+…",
-            cost: 35,
-            preds: &[(6, 1), (8, 1), (11, 1), (14, 10), (16, 4)],
+            name: "adot_2^5..6,9+F_2",
+            cost: 34,
+            preds: &[(7, 1), (8, 11), (12, 5), (17, 1)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..8+F_3+…",
-            cost: 48,
-            preds: &[(1, 1), (4, 2), (5, 1), (6, 4), (8, 2), (11, 1), (13, 2)],
+            name: "X_5+…",
+            cost: 18,
+            preds: &[(1, 1), (10, 1)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1,4,7..9+adot_3^1..4,8..9+F_3+…",
-            cost: 41,
-            preds: &[(1, 2), (4, 1), (5, 1), (6, 4), (9, 1), (14, 1), (15, 2), (19, 12)],
+            name: "qdr_5+wd_4..5+…",
+            cost: 19,
+            preds: &[(1, 1), (10, 2), (11, 2), (13, 3), (19, 1)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^9..10+F_3+…",
-            cost: 19,
-            preds: &[(1, 1), (8, 1), (9, 1), (11, 1), (19, 5), (20, 3)],
+            name: "wd_2..5",
+            cost: 33,
+            preds: &[
+                (1, 2),
+                (3, 2),
+                (4, 6),
+                (6, 3),
+                (9, 1),
+                (10, 2),
+                (11, 2),
+                (14, 1),
+                (19, 1),
+                (20, 1),
+            ],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^5,7..8+F_3",
-            cost: 17,
-            preds: &[(1, 1), (6, 1), (11, 1), (19, 6)],
+            name: "adot_2^1..4,6,8..10+F_2+…",
+            cost: 40,
+            preds: &[(4, 1), (7, 1), (8, 7), (12, 5), (17, 1), (18, 4), (21, 1)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_3^1..3,6..8,10",
-            cost: 42,
-            preds: &[(1, 1), (6, 1), (11, 1), (19, 9), (20, 7), (21, 2), (22, 2)],
+            name: "w_3..5+f_3^1,8+…",
+            cost: 35,
+            preds: &[(1, 1), (5, 1), (6, 2), (9, 2), (10, 2), (11, 2), (13, 2), (19, 2)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "F_3+…",
-            cost: 34,
-            preds: &[(19, 8), (20, 5), (22, 2)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "v_4..5+w_4..5+…",
-            cost: 33,
-            preds: &[(1, 1), (6, 2), (7, 2), (8, 3), (9, 2), (10, 2), (12, 4), (13, 1)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_4..5+f_4^1,4,6..9+…",
-            cost: 30,
-            preds: &[(1, 3), (6, 1), (7, 2), (8, 1), (10, 2), (12, 3), (13, 4)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "wd_4..5+f_4^1,3,5",
-            cost: 20,
-            preds: &[
-                (1, 2),
-                (7, 2),
-                (10, 1),
-                (11, 2),
-                (13, 1),
-                (15, 2),
-                (25, 2),
-                (26, 2),
-            ],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_4^1,7..8+…",
-            cost: 19,
-            preds: &[(1, 1), (12, 1), (13, 1), (14, 1), (25, 2), (26, 2), (27, 2)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "f_4^1..2,4..6+adot_4^1..4+F_4+…",
-            cost: 42,
-            preds: &[(1, 3), (11, 1), (12, 2), (13, 2), (26, 2)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_4^7..10+…",
-            cost: 41,
-            preds: &[
-                (1, 1),
-                (6, 1),
-                (8, 1),
-                (12, 1),
-                (25, 3),
-                (26, 4),
-                (27, 1),
-                (28, 3),
-                (29, 5),
-            ],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "adot_4^1..6+F_4+…",
-            cost: 38,
-            preds: &[(1, 1), (12, 2), (26, 4), (27, 3), (28, 1), (29, 9)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
+            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qdr_6+f_4^1,4,5^1+v_5..6+w_5..6+…",
+            cost: 26,
+            preds: &[(1, 1), (10, 1), (13, 2), (19, 4), (24, 2)],
+            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_4^1,4..5+v_5+w_5..6+…",
+            cost: 26,
+            preds: &[(1, 1), (9, 1), (11, 2), (13, 3), (19, 2), (24, 2)],
+            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_5+f_4^1,3,7+F_4+…",
+            cost: 26,
+            preds: &[
+                (1, 1),
+                (9, 1),
+                (11, 2),
+                (13, 1),
+                (14, 1),
+                (20, 1),
+                (25, 1),
+                (26, 1),
+            ],
+            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "qddr_6+f_4^1..2,4..5+wd_5..6+F_4",
+            cost: 23,
+            preds: &[(7, 1), (11, 1), (19, 2), (20, 2), (25, 2), (26, 2)],
+            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_4^4,6..8+adot_4^9..10+F_4+…",
+            cost: 32,
+            preds: &[
+                (7, 1),
+                (10, 1),
+                (11, 2),
+                (12, 1),
+                (13, 2),
+                (21, 1),
+                (23, 1),
+                (25, 1),
+                (26, 3),
+                (27, 3),
+                (28, 1),
+            ],
+            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "f_4^1..2,4,9+F_4+…",
+            cost: 22,
+            preds: &[(7, 1), (14, 1), (20, 1), (23, 1), (25, 1), (26, 5), (28, 1)],
+            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "adot_4^1..4+…",
+            cost: 23,
+            preds: &[(10, 1), (11, 1), (13, 2), (27, 2), (28, 3), (29, 1), (30, 3)],
+            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "wd_5..6+f_5^1,6^1+v_6+w_6",
+            cost: 15,
+            preds: &[(7, 1), (19, 2), (20, 3), (23, 1), (24, 2), (25, 2), (26, 2)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qdr_6+v_5..6+w_5..6+f_5^1,4,6",
-            cost: 30,
-            preds: &[(1, 2), (10, 2), (12, 3), (13, 4), (32, 2)],
+            name: "f_5^1,4..9+…",
+            cost: 26,
+            preds: &[(14, 1), (20, 2), (25, 3), (26, 2)],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_5+wd_5..6+f_5^1,3,5+…",
-            cost: 26,
-            preds: &[(10, 1), (11, 1), (12, 1), (13, 1), (26, 2), (32, 2), (33, 7)],
+            name: "adot_3^3..4+f_3^8,4^7,5^7+wd_4..5+…",
+            cost: 23,
+            preds: &[
+                (1, 1),
+                (5, 1),
+                (6, 1),
+                (9, 1),
+                (10, 2),
+                (11, 1),
+                (16, 4),
+                (20, 1),
+                (21, 2),
+                (23, 1),
+                (27, 1),
+                (32, 1),
+                (33, 1),
+            ],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "qddr_6+wd_5..6+f_5^1..2,4,6",
-            cost: 26,
-            preds: &[(10, 2), (11, 1), (12, 3), (13, 1), (26, 1), (32, 2), (33, 4)],
+            name: "adot_3^9..10+F_3+…",
+            cost: 38,
+            preds: &[
+                (6, 1),
+                (9, 1),
+                (10, 1),
+                (14, 1),
+                (15, 2),
+                (16, 10),
+                (17, 3),
+                (21, 1),
+                (23, 1),
+                (34, 1),
+            ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_5+F_5+…",
-            cost: 20,
-            preds: &[
-                (10, 2),
-                (12, 1),
-                (14, 1),
-                (25, 2),
-                (26, 2),
-                (27, 2),
-                (34, 1),
-                (35, 3),
-            ],
+            name: "adot_3^6+F_3+…",
+            cost: 31,
+            preds: &[(10, 1), (15, 1), (16, 8), (17, 2), (34, 2)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,5,7+adot_5^5,7+…",
-            cost: 22,
-            preds: &[(12, 2), (13, 1), (25, 4), (26, 1), (27, 1), (33, 4)],
+            name: "adot_3^1..2,5,7..8",
+            cost: 39,
+            preds: &[
+                (10, 1),
+                (12, 1),
+                (15, 2),
+                (16, 10),
+                (17, 2),
+                (23, 1),
+                (34, 2),
+                (35, 2),
+                (36, 1),
+            ],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "ebar_5+adot_5^2,4..5,9+f_5^4,9+F_5",
-            cost: 15,
-            preds: &[(25, 1), (26, 1), (33, 4), (34, 2), (35, 3)],
+            name: "f_4^5..6+F_4",
+            cost: 30,
+            preds: &[(20, 1), (25, 1), (26, 1), (27, 2), (28, 2), (29, 5), (34, 1)],
             run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^4,8+f_5^6,8+F_5",
-            cost: 37,
-            preds: &[(12, 1), (33, 1), (34, 2), (35, 3), (36, 1), (37, 6), (38, 2)],
+            name: "adot_4^5..8",
+            cost: 36,
+            preds: &[
+                (10, 1),
+                (13, 2),
+                (26, 1),
+                (28, 2),
+                (29, 6),
+                (30, 2),
+                (31, 1),
+                (34, 1),
+                (38, 3),
+            ],
             run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^5,7..8+F_5+…",
-            cost: 37,
+            name: "wd_5+f_5^1,3,5..6,8+F_5",
+            cost: 28,
             preds: &[
                 (12, 1),
-                (25, 1),
-                (33, 3),
-                (34, 5),
-                (35, 2),
-                (36, 2),
-                (37, 2),
-                (38, 1),
+                (19, 1),
+                (20, 1),
+                (21, 1),
+                (26, 1),
+                (27, 1),
+                (28, 1),
+                (32, 1),
+                (33, 6),
             ],
             run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..3,5..10",
-            cost: 50,
+            name: "wd_5..6+f_5^1..2,4+F_5",
+            cost: 28,
             preds: &[
                 (12, 1),
-                (25, 2),
-                (33, 1),
-                (34, 3),
-                (35, 3),
-                (36, 1),
-                (37, 5),
-                (38, 5),
-                (39, 3),
-                (40, 4),
+                (19, 2),
+                (20, 2),
+                (21, 1),
+                (24, 1),
+                (26, 1),
+                (28, 1),
+                (32, 1),
+                (33, 4),
             ],
             run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^7..8",
-            cost: 8,
-            preds: &[(35, 1), (38, 2), (40, 1), (41, 2)],
+            name: "adot_5^1,4+F_5+…",
+            cost: 35,
+            preds: &[(20, 1), (25, 1), (28, 1), (33, 6), (34, 1), (40, 3), (41, 3)],
             run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6+w_6+f_6^1",
-            cost: 5,
-            preds: &[(25, 2), (33, 2)],
+            name: "v_6+w_6+f_6^1,4..6,8..9+…",
+            cost: 25,
+            preds: &[(20, 2), (24, 2), (25, 3), (26, 2)],
             run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_6+w_6+f_6^1,7..8+…",
-            cost: 38,
-            preds: &[(13, 1), (25, 3), (26, 1), (32, 2), (33, 4), (43, 1)],
+            name: "v_6+w_6+f_6^1,7..8",
+            cost: 30,
+            preds: &[(14, 1), (23, 2), (24, 2), (25, 5), (26, 1), (32, 1), (43, 2)],
             run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..2,4..6,8+F_6+…",
+            name: "wd_6+f_6^1,4..6+F_6",
             cost: 29,
-            preds: &[(33, 6)],
+            preds: &[(24, 2), (25, 1), (27, 1), (28, 1), (32, 3), (43, 9)],
             run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6+f_6^7..8",
-            cost: 14,
-            preds: &[(32, 2), (33, 1), (35, 2), (36, 1), (37, 1), (44, 4)],
+            name: "wd_6+f_6^8",
+            cost: 9,
+            preds: &[(24, 2), (25, 1), (28, 1), (34, 1), (40, 1), (44, 2)],
             run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6+f_6^1,7",
-            cost: 8,
-            preds: &[(33, 2), (34, 1), (36, 1), (44, 2)],
+            name: "wd_6+f_6^7",
+            cost: 9,
+            preds: &[(24, 2), (25, 1), (34, 1), (40, 1), (41, 1), (44, 2), (45, 1)],
             run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..6+F_6+…",
-            cost: 33,
-            preds: &[(34, 2), (35, 1), (45, 9)],
+            name: "f_6^1,6..7+F_6",
+            cost: 9,
+            preds: &[(28, 1), (43, 4), (45, 1)],
             run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6+….1",
-            cost: 36,
-            preds: &[(32, 2), (33, 1), (45, 3), (46, 2), (47, 1), (48, 9)],
+            name: "adot_4^9..10+F_4..6",
+            cost: 25,
+            preds: &[
+                (19, 2),
+                (24, 2),
+                (29, 2),
+                (30, 3),
+                (34, 2),
+                (40, 1),
+                (41, 1),
+                (45, 1),
+                (46, 1),
+                (47, 1),
+                (48, 1),
+            ],
             run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..10+…",
-            cost: 50,
-            preds: &[(33, 1), (43, 2), (44, 2), (45, 8), (46, 2), (47, 1), (48, 9)],
+            name: "f_6^1..2,5+F_6+…",
+            cost: 21,
+            preds: &[(25, 1), (28, 1), (43, 2), (45, 3), (46, 1), (47, 1), (48, 1)],
             run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..6+….2",
-            cost: 21,
-            preds: &[(32, 2), (45, 3), (46, 2), (48, 4)],
+            name: "f_6^7",
+            cost: 1,
+            preds: &[(41, 1), (44, 1)],
             run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..2,5,7,9..10",
-            cost: 25,
-            preds: &[(44, 2), (45, 2), (46, 1), (48, 3), (50, 7), (51, 2)],
+            name: "f_5^1,5,7+F_4..6",
+            cost: 33,
+            preds: &[
+                (19, 1),
+                (26, 1),
+                (32, 1),
+                (33, 5),
+                (40, 4),
+                (41, 1),
+                (43, 1),
+                (45, 2),
+                (51, 1),
+            ],
             run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..5.1",
-            cost: 13,
+            name: "adot_5^6..10+…",
+            cost: 49,
             preds: &[
-                (7, 1),
-                (26, 1),
-                (28, 1),
-                (29, 1),
-                (32, 2),
-                (37, 1),
-                (38, 1),
-                (51, 2),
+                (14, 1),
+                (20, 1),
+                (23, 3),
+                (25, 1),
+                (26, 2),
+                (33, 5),
+                (34, 1),
+                (40, 4),
+                (41, 2),
+                (52, 2),
             ],
             run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4",
-            cost: 39,
-            preds: &[(26, 5), (27, 3), (28, 3), (29, 3)],
+            name: "adot_5^1..3,5",
+            cost: 21,
+            preds: &[(20, 1), (25, 1), (33, 2), (40, 3), (41, 2), (42, 2), (52, 1)],
             run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..6",
-            cost: 14,
+            name: "adot_6^6..10+…",
+            cost: 49,
             preds: &[
-                (10, 2),
-                (39, 1),
-                (40, 1),
-                (45, 1),
+                (25, 1),
+                (32, 2),
+                (43, 5),
+                (44, 4),
+                (45, 5),
+                (46, 1),
                 (47, 1),
                 (48, 2),
                 (51, 1),
-                (54, 1),
             ],
             run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..5+tau_5",
-            cost: 14,
-            preds: &[
-                (7, 1),
-                (12, 1),
-                (32, 2),
-                (39, 1),
-                (40, 1),
-                (49, 2),
-                (54, 1),
-                (55, 2),
-            ],
+            name: "f_6^1..2+F_5..6",
+            cost: 19,
+            preds: &[(24, 1), (43, 2), (45, 4), (47, 1), (51, 1)],
             run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..5.2",
-            cost: 15,
-            preds: &[
-                (7, 1),
-                (10, 2),
-                (39, 1),
-                (40, 1),
-                (49, 2),
-                (51, 2),
-                (53, 1),
-                (54, 1),
-                (55, 1),
-            ],
+            name: "f_6^1,3..4+F_5..6",
+            cost: 20,
+            preds: &[(24, 1), (43, 3), (45, 3), (46, 1), (48, 1), (51, 1)],
             run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..4",
-            cost: 15,
-            preds: &[(3, 2), (7, 2), (20, 2), (21, 1), (53, 2), (54, 1), (55, 2)],
+            name: "adot_6^1..5",
+            cost: 29,
+            preds: &[(25, 1), (43, 2), (45, 4), (50, 3), (56, 2), (57, 3)],
             run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^6,9+F_1..2",
-            cost: 17,
-            preds: &[(2, 2), (14, 1), (16, 1), (17, 1), (18, 5), (58, 4)],
+            name: "F_3..5",
+            cost: 19,
+            preds: &[
+                (10, 1),
+                (19, 2),
+                (24, 1),
+                (38, 1),
+                (42, 2),
+                (49, 3),
+                (50, 1),
+                (52, 2),
+                (56, 1),
+                (57, 1),
+            ],
             run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..4+tau_2..4",
-            cost: 28,
+            name: "F_2..5+tau_5",
+            cost: 20,
             preds: &[
-                (1, 2),
+                (3, 2),
                 (10, 2),
-                (14, 1),
-                (17, 2),
-                (20, 2),
-                (22, 1),
-                (28, 1),
-                (31, 1),
-                (53, 1),
-                (57, 2),
-                (58, 3),
+                (20, 1),
+                (24, 1),
+                (29, 1),
+                (35, 1),
+                (38, 1),
+                (49, 2),
+                (52, 2),
+                (56, 1),
+                (57, 1),
             ],
             run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3",
-            cost: 8,
-            preds: &[(7, 1), (24, 2), (55, 1), (56, 2), (57, 2)],
+            name: "F_2..4",
+            cost: 9,
+            preds: &[
+                (3, 1),
+                (10, 1),
+                (19, 1),
+                (35, 1),
+                (38, 1),
+                (49, 1),
+                (52, 1),
+                (59, 1),
+                (60, 1),
+            ],
             run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..3",
-            cost: 12,
-            preds: &[(2, 1), (3, 2), (18, 1), (24, 1), (55, 1), (58, 2), (61, 2)],
+            name: "F_2..3",
+            cost: 9,
+            preds: &[(3, 2), (10, 2), (36, 2), (49, 1), (59, 1), (60, 2)],
             run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2",
-            cost: 10,
-            preds: &[(3, 2), (17, 1), (18, 1), (58, 2), (61, 2)],
+            name: "F_2..4+tau_2..4+…",
+            cost: 34,
+            preds: &[
+                (1, 2),
+                (4, 1),
+                (18, 1),
+                (19, 2),
+                (22, 1),
+                (29, 1),
+                (30, 1),
+                (34, 2),
+                (35, 2),
+                (38, 1),
+                (59, 2),
+                (60, 2),
+                (62, 2),
+            ],
             run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1+tau_1",
-            cost: 10,
-            preds: &[(0, 2), (2, 1), (59, 2), (62, 1), (63, 1)],
+            name: "F_1..3+…",
+            cost: 34,
+            preds: &[
+                (0, 2),
+                (2, 2),
+                (3, 1),
+                (17, 1),
+                (18, 2),
+                (22, 2),
+                (60, 2),
+                (61, 3),
+                (62, 4),
+            ],
             run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

@@ -114,7 +114,7 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let X3_00 = sincos_q3.1;
     store(&a[418], X3_00.store());
 }
-/// Task 2 `up_3`: 105 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `up_3`: 97 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -139,65 +139,41 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
     store(&a[432], s3.store());
-    let v2_t1 = L::load(cpu, load(&a[403]));
-    let X3_00 = L::load(cpu, load(&a[418]));
-    let v3_t1 = v2_t1 * X3_00;
-    let v2_t2 = L::load(cpu, load(&a[405]));
     let X3_20 = L::load(cpu, load(&a[417]));
-    let v3_t2 = v2_t2 * X3_20;
-    let v3_0 = v3_t2 - v3_t1;
+    let v2_t2 = L::load(cpu, load(&a[405]));
+    let X3_00 = L::load(cpu, load(&a[418]));
+    let v2_t1 = L::load(cpu, load(&a[403]));
+    let v3_0 = (-v2_t1).madd(X3_00, v2_t2 * X3_20);
     store(&a[433], v3_0.store());
-    let v3_t3 = v2_t1 * X3_20;
-    let v3_t4 = v2_t2 * X3_00;
-    let v3_t5 = v3_t3 + v3_t4;
-    store(&a[434], v3_t5.store());
-    let v3_2 = -v3_t5;
+    let v3_t1 = v2_t2.madd(X3_00, v2_t1 * X3_20);
+    store(&a[434], v3_t1.store());
+    let v3_2 = -v3_t1;
     store(&a[435], v3_2.store());
     let qd2 = L::load(cpu, load(&a[17]));
-    let v3_3 = L::c(cpu, 0.425)
-        .madd(
-            qd2 * X3_00,
-            L::c(cpu, 0.016149999999999998)
-                .madd(v3_t3, L::c(cpu, 0.016149999999999998) * v3_t4),
-        );
+    let v3_3 = L::c(cpu, 0.016149999999999998)
+        .madd(v3_t1, L::c(cpu, 0.425) * (qd2 * X3_00));
     store(&a[436], v3_3.store());
     let v3_4 = L::c(cpu, 0.425) * v2_t1;
     store(&a[437], v3_4.store());
-    let v3_5 = L::c(cpu, 0.425)
-        .madd(
-            qd2 * X3_20,
-            (-L::c(cpu, 0.016149999999999998))
-                .madd(v3_t1, L::c(cpu, 0.016149999999999998) * v3_t2),
-        );
+    let v3_5 = L::c(cpu, 0.016149999999999998)
+        .madd(v3_0, L::c(cpu, 0.425) * (qd2 * X3_20));
     store(&a[438], v3_5.store());
     let v3_1 = qd2 + qd3;
     store(&a[439], v3_1.store());
-    let w2_0_neg = L::load(cpu, load(&a[409]));
-    let w3_t1 = w2_0_neg * X3_00;
     let w2_2_neg = L::load(cpu, load(&a[410]));
-    let w3_t2 = w2_2_neg * X3_20;
-    let w3_0 = w3_t2 - w3_t1;
+    let w2_0_neg = L::load(cpu, load(&a[409]));
+    let w3_0 = (-w2_0_neg).madd(X3_00, w2_2_neg * X3_20);
     store(&a[440], w3_0.store());
-    let w3_t3 = w2_0_neg * X3_20;
-    let w3_t4 = w2_2_neg * X3_00;
-    let w3_2_neg = w3_t3 + w3_t4;
+    let w3_2_neg = w2_2_neg.madd(X3_00, w2_0_neg * X3_20);
     store(&a[441], w3_2_neg.store());
     let qdr2 = L::load(cpu, load(&a[400]));
-    let w3_3 = L::c(cpu, 0.425)
-        .madd(
-            qdr2 * X3_00,
-            L::c(cpu, 0.016149999999999998)
-                .madd(w3_t3, L::c(cpu, 0.016149999999999998) * w3_t4),
-        );
+    let w3_3 = L::c(cpu, 0.016149999999999998)
+        .madd(w3_2_neg, L::c(cpu, 0.425) * (qdr2 * X3_00));
     store(&a[442], w3_3.store());
     let w3_4 = L::c(cpu, 0.425) * w2_0_neg;
     store(&a[443], w3_4.store());
-    let w3_5 = L::c(cpu, 0.425)
-        .madd(
-            qdr2 * X3_20,
-            (-L::c(cpu, 0.016149999999999998))
-                .madd(w3_t1, L::c(cpu, 0.016149999999999998) * w3_t2),
-        );
+    let w3_5 = L::c(cpu, 0.016149999999999998)
+        .madd(w3_0, L::c(cpu, 0.425) * (qdr2 * X3_20));
     store(&a[444], w3_5.store());
     let w3_1 = qdr2 + qdr3;
     store(&a[445], w3_1.store());
@@ -210,7 +186,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qddr2 = L::load(cpu, load(&a[401]));
     let wd3_1 = qddr2 + qddr3;
     store(&a[446], wd3_1.store());
-    let wd3_0 = qdr3.madd(v3_t5, wd3_t1 + wd3_t2);
+    let wd3_0 = qdr3.madd(v3_t1, wd3_t1 + wd3_t2);
     store(&a[447], wd3_0.store());
     let wd3_2 = qdr3.madd(v3_0, wd3_t3 - wd3_t4);
     store(&a[448], wd3_2.store());
@@ -258,7 +234,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     store(&a[451], ebar3_0.store());
     let ebar3_1 = w3_1 - v3_1;
     store(&a[452], ebar3_1.store());
-    let ebar3_2 = v3_t5 - w3_2_neg;
+    let ebar3_2 = v3_t1 - w3_2_neg;
     store(&a[453], ebar3_2.store());
     let ebar3_3 = w3_3 - v3_3;
     store(&a[454], ebar3_3.store());
@@ -299,12 +275,12 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let s4 = qd4 - qdr4;
     store(&a[464], s4.store());
     let X4_20 = L::load(cpu, load(&a[458]));
-    let v3_t5 = L::load(cpu, load(&a[434]));
+    let v3_t1 = L::load(cpu, load(&a[434]));
     let X4_00_neg = L::load(cpu, load(&a[457]));
     let v3_0 = L::load(cpu, load(&a[433]));
-    let v4_0 = (-v3_0).madd(X4_00_neg, v3_t5 * X4_20);
+    let v4_0 = (-v3_0).madd(X4_00_neg, v3_t1 * X4_20);
     store(&a[465], v4_0.store());
-    let v4_2 = v3_t5.madd(X4_00_neg, v3_0 * X4_20);
+    let v4_2 = v3_t1.madd(X4_00_neg, v3_0 * X4_20);
     store(&a[466], v4_2.store());
     let v3_1 = L::load(cpu, load(&a[439]));
     let v3_3 = L::load(cpu, load(&a[436]));
@@ -635,7 +611,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 7 `cols_2`: 182 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 7 `cols_2`: 179 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -795,7 +771,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_2 = L::load(cpu, load(&a[209]));
     let a2_1 = L::load(cpu, load(&a[208]));
     let a2_8 = L::load(cpu, load(&a[215]));
-    let n2789 = (-a2_8)
+    let n2828 = (-a2_8)
         .madd(
             f2_9_1,
             a2_7
@@ -810,16 +786,15 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     (-L::c(cpu, 2.0))
                                         .madd(
                                             a2_4 * f2_4_2_unscaled,
-                                            (-a2_3)
-                                                .madd(f2_3_2_neg, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                            (-a2_3).madd(f2_3_2_neg, f2_1_2 * (a2_1 - a2_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[560], n2789.store());
+    store(&a[560], n2828.store());
     let a2_9 = L::load(cpu, load(&a[216]));
-    let n2804 = (-a2_9)
+    let n2843 = (-a2_9)
         .madd(
             f2_7_2,
             (-a2_8)
@@ -831,17 +806,13 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             (-a2_5)
                                 .madd(
                                     f2_5_0_neg,
-                                    a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                        ),
+                                    a2_4.madd(f2_4_0, f2_2_0.madd(a2_2 - a2_3, a2_1 * f2_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[561], n2804.store());
-    let n2805 = a2_9
+    store(&a[561], n2843.store());
+    let n2844 = a2_9
         .madd(
             f2_9_1,
             a2_7
@@ -854,17 +825,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     a2_5 * f2_5_1_unscaled,
                                     a2_4
-                                        .madd(
-                                            f2_4_1,
-                                            a2_3.madd(f2_3_1, (-a2_1).madd(f2_3_1, a2_2 * f2_2_1)),
-                                        ),
+                                        .madd(f2_4_1, (-f2_3_1).madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[562], n2805.store());
+    store(&a[562], n2844.store());
     let a2_10 = L::load(cpu, load(&a[217]));
-    let n2814 = a2_10
+    let n2853 = a2_10
         .madd(
             f2_9_1,
             a2_9
@@ -873,16 +841,16 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     a2_8.madd(f2_8_3, L::c(cpu, 2.0) * (a2_7 * f2_7_3_unscaled)),
                 ),
         );
-    store(&a[563], n2814.store());
-    let n2816 = (-a2_10)
+    store(&a[563], n2853.store());
+    let n2855 = (-a2_10)
         .madd(
             f2_7_1,
             L::c(cpu, 2.0)
                 .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
         );
-    store(&a[564], n2816.store());
+    store(&a[564], n2855.store());
 }
-/// Task 8 `cols_3`: 211 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_3`: 208 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1063,11 +1031,11 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_6 = L::load(cpu, load(&a[229]));
     let a3_5 = L::load(cpu, load(&a[228]));
     let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_1 = L::load(cpu, load(&a[224]));
     let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_3 = L::load(cpu, load(&a[226]));
     let a3_8 = L::load(cpu, load(&a[231]));
-    let n2664 = a3_8
+    let n2696 = a3_8
         .madd(
             f3_8_2,
             a3_7
@@ -1082,15 +1050,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a3_4 * f3_4_2_unscaled,
-                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                            (-f3_2_2).madd(a3_1 - a3_2, a3_3 * f3_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[576], n2664.store());
+    store(&a[576], n2696.store());
     let a3_9 = L::load(cpu, load(&a[232]));
-    let n2677 = (-a3_9)
+    let n2709 = (-a3_9)
         .madd(
             f3_7_2,
             (-a3_8)
@@ -1102,17 +1070,13 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             a3_5
                                 .madd(
                                     f3_5_0,
-                                    a3_4
-                                        .madd(
-                                            f3_4_0,
-                                            (-a3_3).madd(f3_2_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                        ),
+                                    a3_4.madd(f3_4_0, f3_2_0.madd(a3_2 - a3_3, a3_1 * f3_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[577], n2677.store());
-    let n2678 = (-a3_9)
+    store(&a[577], n2709.store());
+    let n2710 = (-a3_9)
         .madd(
             f3_8_2,
             a3_7
@@ -1124,18 +1088,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             (-L::c(cpu, 2.0))
                                 .madd(
                                     a3_5 * f3_5_1_unscaled,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
+                                    a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[578], n2678.store());
+    store(&a[578], n2710.store());
     let a3_10 = L::load(cpu, load(&a[233]));
-    let n2688 = (-a3_10)
+    let n2720 = (-a3_10)
         .madd(
             f3_8_2,
             a3_9
@@ -1144,23 +1104,23 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
                 ),
         );
-    store(&a[579], n2688.store());
-    let n2689 = a3_10
+    store(&a[579], n2720.store());
+    let n2721 = a3_10
         .madd(
             f3_7_2,
             (-a3_9)
                 .madd(f3_5_2, L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0)),
         );
-    store(&a[580], n2689.store());
-    let n2690 = (-a3_10)
+    store(&a[580], n2721.store());
+    let n2722 = (-a3_10)
         .madd(
             f3_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1)),
         );
-    store(&a[581], n2690.store());
+    store(&a[581], n2722.store());
 }
-/// Task 9 `cols_4`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_4`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1340,11 +1300,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_6 = L::load(cpu, load(&a[245]));
     let a4_5 = L::load(cpu, load(&a[244]));
     let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_1 = L::load(cpu, load(&a[240]));
     let a4_2 = L::load(cpu, load(&a[241]));
+    let a4_1 = L::load(cpu, load(&a[240]));
+    let a4_3 = L::load(cpu, load(&a[242]));
     let a4_8 = L::load(cpu, load(&a[247]));
-    let n2548 = a4_8
+    let n2572 = a4_8
         .madd(
             f4_8_2,
             a4_7
@@ -1359,15 +1319,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a4_4 * f4_4_2_unscaled,
-                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[592], n2548.store());
+    store(&a[592], n2572.store());
     let a4_9 = L::load(cpu, load(&a[248]));
-    let n2563 = (-a4_9)
+    let n2587 = (-a4_9)
         .madd(
             f4_7_2,
             (-a4_8)
@@ -1380,16 +1340,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f4_5_0,
                                     a4_4
-                                        .madd(
-                                            f4_4_0,
-                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                        ),
+                                        .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[593], n2563.store());
-    let n2564 = (-a4_9)
+    store(&a[593], n2587.store());
+    let n2588 = (-a4_9)
         .madd(
             f4_8_2,
             a4_7
@@ -1401,18 +1358,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a4_5 * f4_5_1_unscaled,
-                                    a4_4
-                                        .madd(
-                                            f4_4_1,
-                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                        ),
+                                    a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[594], n2564.store());
+    store(&a[594], n2588.store());
     let a4_10 = L::load(cpu, load(&a[249]));
-    let n2574 = (-a4_10)
+    let n2598 = (-a4_10)
         .madd(
             f4_8_2,
             a4_9
@@ -1421,8 +1374,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[595], n2574.store());
-    let n2575 = a4_10
+    store(&a[595], n2598.store());
+    let n2599 = a4_10
         .madd(
             f4_7_2,
             a4_9
@@ -1431,16 +1384,16 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[596], n2575.store());
-    let n2576 = (-a4_10)
+    store(&a[596], n2599.store());
+    let n2600 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[597], n2576.store());
+    store(&a[597], n2600.store());
 }
-/// Task 10 `cols_5`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_5`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1620,11 +1573,11 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_6 = L::load(cpu, load(&a[261]));
     let a5_5 = L::load(cpu, load(&a[260]));
     let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_1 = L::load(cpu, load(&a[256]));
     let a5_2 = L::load(cpu, load(&a[257]));
+    let a5_1 = L::load(cpu, load(&a[256]));
+    let a5_3 = L::load(cpu, load(&a[258]));
     let a5_8 = L::load(cpu, load(&a[263]));
-    let n2431 = a5_8
+    let n2447 = a5_8
         .madd(
             f5_8_2,
             a5_7
@@ -1639,15 +1592,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a5_4 * f5_4_2_unscaled,
-                                            a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
+                                            (-f5_2_2).madd(a5_1 - a5_2, a5_3 * f5_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[608], n2431.store());
+    store(&a[608], n2447.store());
     let a5_9 = L::load(cpu, load(&a[264]));
-    let n2447 = (-a5_9)
+    let n2463 = (-a5_9)
         .madd(
             f5_7_2,
             (-a5_8)
@@ -1660,16 +1613,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f5_5_0,
                                     a5_4
-                                        .madd(
-                                            f5_4_0,
-                                            a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                        ),
+                                        .madd(f5_4_0, (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[609], n2447.store());
-    let n2448 = (-a5_9)
+    store(&a[609], n2463.store());
+    let n2464 = (-a5_9)
         .madd(
             f5_8_2,
             a5_7
@@ -1681,18 +1631,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a5_5 * f5_5_1_unscaled,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                        ),
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[610], n2448.store());
+    store(&a[610], n2464.store());
     let a5_10 = L::load(cpu, load(&a[265]));
-    let n2458 = (-a5_10)
+    let n2474 = (-a5_10)
         .madd(
             f5_8_2,
             a5_9
@@ -1701,8 +1647,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
                 ),
         );
-    store(&a[611], n2458.store());
-    let n2459 = a5_10
+    store(&a[611], n2474.store());
+    let n2475 = a5_10
         .madd(
             f5_7_2,
             (-a5_9)
@@ -1711,16 +1657,16 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[612], n2459.store());
-    let n2460 = (-a5_10)
+    store(&a[612], n2475.store());
+    let n2476 = (-a5_10)
         .madd(
             f5_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)),
         );
-    store(&a[613], n2460.store());
+    store(&a[613], n2476.store());
 }
-/// Task 11 `cols_6`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_6`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1900,9 +1846,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a6_6 = L::load(cpu, load(&a[277]));
     let a6_5 = L::load(cpu, load(&a[276]));
     let a6_4 = L::load(cpu, load(&a[275]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_1 = L::load(cpu, load(&a[272]));
     let a6_2 = L::load(cpu, load(&a[273]));
+    let a6_1 = L::load(cpu, load(&a[272]));
+    let a6_3 = L::load(cpu, load(&a[274]));
     let a6_8 = L::load(cpu, load(&a[279]));
     let F6_2 = a6_8
         .madd(
@@ -1919,7 +1865,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                            (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
                                         ),
                                 ),
                         ),
@@ -1940,10 +1886,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f6_5_0,
                                     a6_4
-                                        .madd(
-                                            f6_4_0,
-                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                        ),
+                                        .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                 ),
                         ),
                 ),
@@ -1961,11 +1904,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a6_5 * f6_5_1_unscaled,
-                                    a6_4
-                                        .madd(
-                                            f6_4_1,
-                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                        ),
+                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                 ),
                         ),
                 ),
@@ -1999,8 +1938,12 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
     store(&a[629], F6_5.store());
+    let s6 = L::load(cpu, load(&a[528]));
+    let kd6 = L::load(cpu, load(&a[177]));
+    let tau6 = (-kd6).madd(s6, F6_1);
+    store(&a[368], tau6.store());
 }
-/// Task 12 `down_6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 12 `down_5`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2015,13 +1958,42 @@ fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X6_00 = L::load(cpu, load(&a[522]));
+    let F6_3 = L::load(cpu, load(&a[627]));
+    let F5_t1 = X6_00 * F6_3;
+    let X6_20 = L::load(cpu, load(&a[521]));
+    let F6_5 = L::load(cpu, load(&a[629]));
+    let F5_t2 = X6_20 * F6_5;
+    let n2463 = L::load(cpu, load(&a[609]));
+    let F6_4 = L::load(cpu, load(&a[628]));
+    let F6_2 = L::load(cpu, load(&a[624]));
+    let F6_0 = L::load(cpu, load(&a[625]));
+    let F5_0 = n2463
+        + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)));
+    store(&a[640], F5_0.store());
+    let n2464 = L::load(cpu, load(&a[610]));
     let F6_1 = L::load(cpu, load(&a[626]));
-    let s6 = L::load(cpu, load(&a[528]));
-    let kd6 = L::load(cpu, load(&a[177]));
-    let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[368], tau6.store());
+    let F5_1 = n2464
+        + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
+    store(&a[641], F5_1.store());
+    let n2447 = L::load(cpu, load(&a[608]));
+    let F5_2 = n2447 + ((-X6_20).madd(F6_0, X6_00 * F6_2));
+    store(&a[642], F5_2.store());
+    let n2474 = L::load(cpu, load(&a[611]));
+    let F5_3 = n2474 + (F5_t1 + F5_t2);
+    store(&a[643], F5_3.store());
+    let n2475 = L::load(cpu, load(&a[612]));
+    let F5_4 = F6_4 + n2475;
+    store(&a[644], F5_4.store());
+    let n2476 = L::load(cpu, load(&a[613]));
+    let F5_5 = n2476 + ((-X6_20).madd(F6_3, X6_00 * F6_5));
+    store(&a[645], F5_5.store());
+    let s5 = L::load(cpu, load(&a[496]));
+    let kd5 = L::load(cpu, load(&a[161]));
+    let tau5 = (-kd5).madd(s5, F5_2);
+    store(&a[352], tau5.store());
 }
-/// Task 13 `down_5`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 13 `down_4`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2036,42 +2008,41 @@ fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[522]));
-    let F6_3 = L::load(cpu, load(&a[627]));
-    let F5_t1 = X6_00 * F6_3;
-    let X6_20 = L::load(cpu, load(&a[521]));
-    let F6_5 = L::load(cpu, load(&a[629]));
-    let F5_t2 = X6_20 * F6_5;
-    let n2447 = L::load(cpu, load(&a[609]));
-    let F6_4 = L::load(cpu, load(&a[628]));
-    let F6_2 = L::load(cpu, load(&a[624]));
-    let F6_0 = L::load(cpu, load(&a[625]));
-    let F5_0 = n2447
-        + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)));
-    store(&a[640], F5_0.store());
-    let n2448 = L::load(cpu, load(&a[610]));
-    let F6_1 = L::load(cpu, load(&a[626]));
-    let F5_1 = n2448
-        + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
-    store(&a[641], F5_1.store());
-    let n2431 = L::load(cpu, load(&a[608]));
-    let F5_2 = n2431 + ((-X6_20).madd(F6_0, X6_00 * F6_2));
-    store(&a[642], F5_2.store());
-    let n2458 = L::load(cpu, load(&a[611]));
-    let F5_3 = n2458 + (F5_t1 + F5_t2);
-    store(&a[643], F5_3.store());
-    let n2459 = L::load(cpu, load(&a[612]));
-    let F5_4 = F6_4 + n2459;
-    store(&a[644], F5_4.store());
-    let n2460 = L::load(cpu, load(&a[613]));
-    let F5_5 = n2460 + ((-X6_20).madd(F6_3, X6_00 * F6_5));
-    store(&a[645], F5_5.store());
-    let s5 = L::load(cpu, load(&a[496]));
-    let kd5 = L::load(cpu, load(&a[161]));
-    let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[352], tau5.store());
+    let X5_00 = L::load(cpu, load(&a[491]));
+    let F5_3 = L::load(cpu, load(&a[643]));
+    let F4_t1 = X5_00 * F5_3;
+    let X5_01 = L::load(cpu, load(&a[490]));
+    let F5_4 = L::load(cpu, load(&a[644]));
+    let F4_t2 = X5_01 * F5_4;
+    let n2587 = L::load(cpu, load(&a[593]));
+    let F5_5 = L::load(cpu, load(&a[645]));
+    let F5_1 = L::load(cpu, load(&a[641]));
+    let F5_0 = L::load(cpu, load(&a[640]));
+    let F4_0 = n2587 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
+    store(&a[656], F4_0.store());
+    let n2588 = L::load(cpu, load(&a[594]));
+    let F4_1 = n2588 + (X5_00.madd(F5_1, X5_01 * F5_0));
+    store(&a[657], F4_1.store());
+    let n2572 = L::load(cpu, load(&a[592]));
+    let F5_2 = L::load(cpu, load(&a[642]));
+    let F4_2 = n2572
+        + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
+    store(&a[658], F4_2.store());
+    let n2598 = L::load(cpu, load(&a[595]));
+    let F4_3 = n2598 + (F4_t1 - F4_t2);
+    store(&a[659], F4_3.store());
+    let n2599 = L::load(cpu, load(&a[596]));
+    let F4_4 = n2599 + (X5_00.madd(F5_4, X5_01 * F5_3));
+    store(&a[660], F4_4.store());
+    let n2600 = L::load(cpu, load(&a[597]));
+    let F4_5 = F5_5 + n2600;
+    store(&a[661], F4_5.store());
+    let s4 = L::load(cpu, load(&a[464]));
+    let kd4 = L::load(cpu, load(&a[145]));
+    let tau4 = (-kd4).madd(s4, F4_1);
+    store(&a[336], tau4.store());
 }
-/// Task 14 `down_4`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `down_3`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2086,41 +2057,42 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[491]));
-    let F5_3 = L::load(cpu, load(&a[643]));
-    let F4_t1 = X5_00 * F5_3;
-    let X5_01 = L::load(cpu, load(&a[490]));
-    let F5_4 = L::load(cpu, load(&a[644]));
-    let F4_t2 = X5_01 * F5_4;
-    let n2563 = L::load(cpu, load(&a[593]));
-    let F5_5 = L::load(cpu, load(&a[645]));
-    let F5_1 = L::load(cpu, load(&a[641]));
-    let F5_0 = L::load(cpu, load(&a[640]));
-    let F4_0 = n2563 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
-    store(&a[656], F4_0.store());
-    let n2564 = L::load(cpu, load(&a[594]));
-    let F4_1 = n2564 + (X5_00.madd(F5_1, X5_01 * F5_0));
-    store(&a[657], F4_1.store());
-    let n2548 = L::load(cpu, load(&a[592]));
-    let F5_2 = L::load(cpu, load(&a[642]));
-    let F4_2 = n2548
-        + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
-    store(&a[658], F4_2.store());
-    let n2574 = L::load(cpu, load(&a[595]));
-    let F4_3 = n2574 + (F4_t1 - F4_t2);
-    store(&a[659], F4_3.store());
-    let n2575 = L::load(cpu, load(&a[596]));
-    let F4_4 = n2575 + (X5_00.madd(F5_4, X5_01 * F5_3));
-    store(&a[660], F4_4.store());
-    let n2576 = L::load(cpu, load(&a[597]));
-    let F4_5 = F5_5 + n2576;
-    store(&a[661], F4_5.store());
-    let s4 = L::load(cpu, load(&a[464]));
-    let kd4 = L::load(cpu, load(&a[145]));
-    let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
+    let X4_00_neg = L::load(cpu, load(&a[457]));
+    let F4_3 = L::load(cpu, load(&a[659]));
+    let F3_t1 = X4_00_neg * F4_3;
+    let X4_20 = L::load(cpu, load(&a[458]));
+    let F4_5 = L::load(cpu, load(&a[661]));
+    let F3_t2 = X4_20 * F4_5;
+    let n2709 = L::load(cpu, load(&a[577]));
+    let F4_4 = L::load(cpu, load(&a[660]));
+    let F4_0 = L::load(cpu, load(&a[656]));
+    let F4_2 = L::load(cpu, load(&a[658]));
+    let F3_0 = n2709
+        + ((-L::c(cpu, 0.39225)).madd(F4_4, (-X4_00_neg).madd(F4_0, X4_20 * F4_2)));
+    store(&a[672], F3_0.store());
+    let n2710 = L::load(cpu, load(&a[578]));
+    let F4_1 = L::load(cpu, load(&a[657]));
+    let F3_1 = n2710
+        + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
+    store(&a[673], F3_1.store());
+    let n2696 = L::load(cpu, load(&a[576]));
+    let F3_2 = n2696 - (X4_00_neg.madd(F4_2, X4_20 * F4_0));
+    store(&a[674], F3_2.store());
+    let n2720 = L::load(cpu, load(&a[579]));
+    let F3_3 = n2720 + (F3_t2 - F3_t1);
+    store(&a[675], F3_3.store());
+    let n2721 = L::load(cpu, load(&a[580]));
+    let F3_4 = F4_4 + n2721;
+    store(&a[676], F3_4.store());
+    let n2722 = L::load(cpu, load(&a[581]));
+    let F3_5 = n2722 - (X4_00_neg.madd(F4_5, X4_20 * F4_3));
+    store(&a[677], F3_5.store());
+    let s3 = L::load(cpu, load(&a[432]));
+    let kd3 = L::load(cpu, load(&a[129]));
+    let tau3 = (-kd3).madd(s3, F3_1);
+    store(&a[320], tau3.store());
 }
-/// Task 15 `down_3`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `down_2`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2135,42 +2107,53 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_00_neg = L::load(cpu, load(&a[457]));
-    let F4_3 = L::load(cpu, load(&a[659]));
-    let F3_t1 = X4_00_neg * F4_3;
-    let X4_20 = L::load(cpu, load(&a[458]));
-    let F4_5 = L::load(cpu, load(&a[661]));
-    let F3_t2 = X4_20 * F4_5;
-    let n2677 = L::load(cpu, load(&a[577]));
-    let F4_4 = L::load(cpu, load(&a[660]));
-    let F4_0 = L::load(cpu, load(&a[656]));
-    let F4_2 = L::load(cpu, load(&a[658]));
-    let F3_0 = n2677
-        + ((-L::c(cpu, 0.39225)).madd(F4_4, (-X4_00_neg).madd(F4_0, X4_20 * F4_2)));
-    store(&a[672], F3_0.store());
-    let n2678 = L::load(cpu, load(&a[578]));
-    let F4_1 = L::load(cpu, load(&a[657]));
-    let F3_1 = n2678
-        + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    store(&a[673], F3_1.store());
-    let n2664 = L::load(cpu, load(&a[576]));
-    let F3_2 = n2664 - (X4_00_neg.madd(F4_2, X4_20 * F4_0));
-    store(&a[674], F3_2.store());
-    let n2688 = L::load(cpu, load(&a[579]));
-    let F3_3 = n2688 + (F3_t2 - F3_t1);
-    store(&a[675], F3_3.store());
-    let n2689 = L::load(cpu, load(&a[580]));
-    let F3_4 = F4_4 + n2689;
-    store(&a[676], F3_4.store());
-    let n2690 = L::load(cpu, load(&a[581]));
-    let F3_5 = n2690 - (X4_00_neg.madd(F4_5, X4_20 * F4_3));
-    store(&a[677], F3_5.store());
-    let s3 = L::load(cpu, load(&a[432]));
-    let kd3 = L::load(cpu, load(&a[129]));
-    let tau3 = (-kd3).madd(s3, F3_1);
-    store(&a[320], tau3.store());
+    let X3_20 = L::load(cpu, load(&a[417]));
+    let F3_3 = L::load(cpu, load(&a[675]));
+    let F2_t1 = X3_20 * F3_3;
+    let X3_00 = L::load(cpu, load(&a[418]));
+    let F3_5 = L::load(cpu, load(&a[677]));
+    let F2_t2 = X3_00 * F3_5;
+    let F2_t3 = X3_00 * F3_3;
+    let F2_t4 = X3_20 * F3_5;
+    let n2843 = L::load(cpu, load(&a[561]));
+    let F3_4 = L::load(cpu, load(&a[676]));
+    let F3_2 = L::load(cpu, load(&a[674]));
+    let F3_0 = L::load(cpu, load(&a[672]));
+    let F2_0 = n2843
+        + ((-L::c(cpu, 0.1197))
+            .madd(
+                F2_t2,
+                (-L::c(cpu, 0.425))
+                    .madd(
+                        F3_4,
+                        L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
+                    ),
+            ));
+    store(&a[688], F2_0.store());
+    let n2844 = L::load(cpu, load(&a[562]));
+    let F3_1 = L::load(cpu, load(&a[673]));
+    let F2_1 = n2844
+        + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
+    let n2828 = L::load(cpu, load(&a[560]));
+    let F2_2 = n2828
+        + (L::c(cpu, 0.1197)
+            .madd(
+                F2_t4,
+                L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
+            ));
+    store(&a[689], F2_2.store());
+    let n2853 = L::load(cpu, load(&a[563]));
+    let F2_3 = n2853 + (F2_t3 + F2_t4);
+    store(&a[690], F2_3.store());
+    let n2855 = L::load(cpu, load(&a[564]));
+    let F2_5 = n2855 + (F2_t2 - F2_t1);
+    store(&a[691], F2_5.store());
+    let s2 = L::load(cpu, load(&a[402]));
+    let kd2 = L::load(cpu, load(&a[113]));
+    let tau2 = (-kd2).madd(s2, F2_1);
+    store(&a[304], tau2.store());
 }
-/// Task 16 `down_2`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `down_1`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2185,67 +2168,6 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_20 = L::load(cpu, load(&a[417]));
-    let F3_3 = L::load(cpu, load(&a[675]));
-    let F2_t1 = X3_20 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[418]));
-    let F3_5 = L::load(cpu, load(&a[677]));
-    let F2_t2 = X3_00 * F3_5;
-    let F2_t3 = X3_00 * F3_3;
-    let F2_t4 = X3_20 * F3_5;
-    let n2804 = L::load(cpu, load(&a[561]));
-    let F3_4 = L::load(cpu, load(&a[676]));
-    let F3_2 = L::load(cpu, load(&a[674]));
-    let F3_0 = L::load(cpu, load(&a[672]));
-    let F2_0 = n2804
-        + ((-L::c(cpu, 0.1197))
-            .madd(
-                F2_t2,
-                (-L::c(cpu, 0.425))
-                    .madd(
-                        F3_4,
-                        L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
-                    ),
-            ));
-    store(&a[688], F2_0.store());
-    let n2805 = L::load(cpu, load(&a[562]));
-    let F3_1 = L::load(cpu, load(&a[673]));
-    let F2_1 = n2805
-        + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let n2789 = L::load(cpu, load(&a[560]));
-    let F2_2 = n2789
-        + (L::c(cpu, 0.1197)
-            .madd(
-                F2_t4,
-                L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
-            ));
-    store(&a[689], F2_2.store());
-    let n2814 = L::load(cpu, load(&a[563]));
-    let F2_3 = n2814 + (F2_t3 + F2_t4);
-    store(&a[690], F2_3.store());
-    let n2816 = L::load(cpu, load(&a[564]));
-    let F2_5 = n2816 + (F2_t2 - F2_t1);
-    store(&a[691], F2_5.store());
-    let s2 = L::load(cpu, load(&a[402]));
-    let kd2 = L::load(cpu, load(&a[113]));
-    let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
-}
-/// Task 17 `down_1`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_17_fma(a) };
-    }
-    task_17_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_17_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = L::load(cpu, load(&a[385]));
     let a1_3 = L::load(cpu, load(&a[194]));
     let F2_5 = L::load(cpu, load(&a[691]));
@@ -2274,7 +2196,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "ur5",
     preset: "links",
-    grain_tasks: 18,
+    grain_tasks: 17,
     op_critical_path: 94,
     dof: 6,
     arena_len: ARENA_LEN,
@@ -2363,7 +2285,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "up_3",
-            cost: 105,
+            cost: 97,
             preds: &[(1, 12)],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -2398,28 +2320,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_2",
-            cost: 182,
+            cost: 179,
             preds: &[(1, 15)],
             run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 211,
+            cost: 208,
             preds: &[(1, 1), (2, 20)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 207,
+            cost: 204,
             preds: &[(3, 21)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[3],
         },
         TaskSpec {
             name: "cols_5",
-            cost: 207,
+            cost: 204,
             preds: &[(4, 21)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -2429,8 +2351,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 207,
-            preds: &[(5, 21)],
+            cost: 206,
+            preds: &[(5, 22)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -2438,45 +2360,38 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[5],
         },
         TaskSpec {
-            name: "down_6",
-            cost: 2,
-            preds: &[(5, 1), (11, 1)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
             name: "down_5",
             cost: 26,
             preds: &[(4, 3), (10, 6), (11, 6)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_4",
             cost: 26,
-            preds: &[(3, 3), (9, 6), (13, 6)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(3, 3), (9, 6), (12, 6)],
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_3",
             cost: 26,
-            preds: &[(2, 3), (8, 6), (14, 6)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 3), (8, 6), (13, 6)],
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_2",
             cost: 33,
-            preds: &[(1, 3), (7, 5), (15, 6)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 3), (7, 5), (14, 6)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_1",
             cost: 13,
-            preds: &[(0, 4), (6, 0), (16, 4)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 4), (6, 0), (15, 4)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],

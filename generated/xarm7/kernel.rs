@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 189;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 77;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [1370, 952, 2, 12];
+pub const OPS: [u64; 4] = [1352, 952, 2, 12];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [18283, 16561, 756, 14];
 /// One cycle of the Slotine–Li adaptive law specialised to `xarm7`: reads the flat input (layout `arcgen_controller::law::Layout { n: 7 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
@@ -1869,7 +1869,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a7_4 * f7_4_2_unscaled,
-                                            a7_3.madd(f7_3_2, (-a7_2).madd(f7_1_2, a7_1 * f7_1_2)),
+                                            a7_3.madd(f7_3_2, f7_1_2 * (a7_1 - a7_2)),
                                         ),
                                 ),
                         ),
@@ -1888,11 +1888,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a7_5 * f7_5_1_unscaled,
-                                    a7_4
-                                        .madd(
-                                            f7_4_1,
-                                            (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                        ),
+                                    a7_4.madd(f7_4_1, f7_1_1.madd(a7_1 - a7_3, a7_2 * f7_2_1)),
                                 ),
                         ),
                 ),
@@ -1914,10 +1910,7 @@ fn law<
                                         .madd(
                                             f7_5_0,
                                             (-a7_4)
-                                                .madd(
-                                                    f7_7_5,
-                                                    (-a7_3).madd(f7_2_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
-                                                ),
+                                                .madd(f7_7_5, f7_2_0.madd(a7_2 - a7_3, a7_1 * f7_1_0)),
                                         ),
                                 ),
                         ),
@@ -1985,10 +1978,7 @@ fn law<
                                         .madd(
                                             f6_5_0,
                                             a6_4
-                                                .madd(
-                                                    f6_4_0,
-                                                    a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                                ),
+                                                .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                         ),
                                 ),
                         ),
@@ -2023,11 +2013,7 @@ fn law<
                                             L::c(cpu, 2.0)
                                                 .madd(
                                                     a6_5 * f6_5_1_unscaled,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_1,
-                                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                        ),
+                                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                                 ),
                                         ),
                                 ),
@@ -2059,7 +2045,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                            (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
                                         ),
                                 ),
                         ),
@@ -2145,10 +2131,7 @@ fn law<
                                         .madd(
                                             f5_5_0,
                                             a5_4
-                                                .madd(
-                                                    f5_4_0,
-                                                    a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                                ),
+                                                .madd(f5_4_0, (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                         ),
                                 ),
                         ),
@@ -2167,11 +2150,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a5_5 * f5_5_1_unscaled,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                        ),
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                 ),
                         ),
                 ),
@@ -2191,7 +2170,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a5_4 * f5_4_2_unscaled,
-                                            a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
+                                            (-f5_2_2).madd(a5_1 - a5_2, a5_3 * f5_3_2),
                                         ),
                                 ),
                         ),
@@ -2260,10 +2239,7 @@ fn law<
                                 .madd(
                                     f4_5_0,
                                     a4_4
-                                        .madd(
-                                            f4_4_0,
-                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                        ),
+                                        .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                 ),
                         ),
                 ),
@@ -2291,11 +2267,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a4_5 * f4_5_1_unscaled,
-                                    a4_4
-                                        .madd(
-                                            f4_4_1,
-                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                        ),
+                                    a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                 ),
                         ),
                 ),
@@ -2328,7 +2300,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a4_4 * f4_4_2_unscaled,
-                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
                                         ),
                                 ),
                         ),
@@ -2410,10 +2382,7 @@ fn law<
                                 .madd(
                                     f3_5_0,
                                     a3_4
-                                        .madd(
-                                            f3_4_0,
-                                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
-                                        ),
+                                        .madd(f3_4_0, (-f3_3_0).madd(a3_2 - a3_3, a3_1 * f3_1_0)),
                                 ),
                         ),
                 ),
@@ -2431,11 +2400,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a3_5 * f3_5_1_unscaled,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
+                                    a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                 ),
                         ),
                 ),
@@ -2468,7 +2433,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a3_4 * f3_4_2_unscaled,
-                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                            (-f3_2_2).madd(a3_1 - a3_2, a3_3 * f3_3_2),
                                         ),
                                 ),
                         ),
@@ -2545,11 +2510,7 @@ fn law<
                             a2_5
                                 .madd(
                                     f2_5_0,
-                                    a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                        ),
+                                    a2_4.madd(f2_4_0, f2_2_0.madd(a2_2 - a2_3, a2_1 * f2_1_0)),
                                 ),
                         ),
                 ),
@@ -2580,11 +2541,7 @@ fn law<
                             L::c(cpu, 2.0)
                                 .madd(
                                     a2_5 * f2_5_1_unscaled,
-                                    a2_4
-                                        .madd(
-                                            f2_4_1,
-                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                        ),
+                                    a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                                 ),
                         ),
                 ),
@@ -2604,7 +2561,7 @@ fn law<
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a2_4 * f2_4_2_unscaled,
-                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                            a2_3.madd(f2_3_2, f2_1_2 * (a2_1 - a2_2)),
                                         ),
                                 ),
                         ),

@@ -6,8 +6,8 @@ use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1248;
-/// Task 0 `qdr_1..2+X_2..3+v_2..3+w_2..3`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 1296;
+/// Task 0 `qdr_1..3+X_2..3+w_2..3+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -34,41 +34,53 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let lambda2 = L::load(cpu, load(&a[128]));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
     store(&a[449], qdr2.store());
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let q_d3 = L::load(cpu, load(&a[34]));
+    let q3 = L::load(cpu, load(&a[32]));
+    let lambda3 = L::load(cpu, load(&a[144]));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    store(&a[450], qdr3.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01_unscaled = sincos_q2.0;
-    store(&a[450], X2_01_unscaled.store());
+    store(&a[451], X2_01_unscaled.store());
     let X2_00 = sincos_q2.1;
-    store(&a[451], X2_00.store());
+    store(&a[452], X2_00.store());
     let qd1 = L::load(cpu, load(&a[1]));
     let v2_t1 = qd1 * X2_01_unscaled;
-    store(&a[452], v2_t1.store());
+    store(&a[453], v2_t1.store());
     let v2_t2 = qd1 * X2_00;
-    store(&a[453], v2_t2.store());
+    store(&a[454], v2_t2.store());
+    let qd2 = L::load(cpu, load(&a[17]));
+    let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
+    store(&a[455], v2_2.store());
     let w2_0_unscaled = qdr1 * X2_01_unscaled;
-    store(&a[454], w2_0_unscaled.store());
+    store(&a[456], w2_0_unscaled.store());
     let w2_1_unscaled = qdr1 * X2_00;
-    store(&a[455], w2_1_unscaled.store());
+    store(&a[457], w2_1_unscaled.store());
     let w2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qdr1, qdr2);
-    store(&a[456], w2_2.store());
-    let q3 = L::load(cpu, load(&a[32]));
+    store(&a[458], w2_2.store());
     let sincos_q3 = q3.sin_cos();
     let X3_01_unscaled = sincos_q3.0;
-    store(&a[457], X3_01_unscaled.store());
+    store(&a[459], X3_01_unscaled.store());
     let X3_00 = sincos_q3.1;
-    store(&a[458], X3_00.store());
-    let v3_t3 = v2_t1 * X3_01_unscaled;
-    let n507 = L::c(cpu, 0.0000036732051033217936)
-        .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3);
-    store(&a[459], n507.store());
-    let n517 = L::c(cpu, 0.2929999999960467) * v3_t3;
-    store(&a[460], n517.store());
+    store(&a[460], X3_00.store());
     let w3_t1 = w2_0_unscaled * X3_00;
     store(&a[461], w3_t1.store());
+    let n531 = L::c(cpu, 0.0000036732051033217936) * (w2_1_unscaled * X3_01_unscaled);
+    store(&a[462], n531.store());
     let w3_t2 = w2_2 * X3_01_unscaled;
-    store(&a[462], w3_t2.store());
-    let n550 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_1_unscaled);
-    store(&a[463], n550.store());
+    store(&a[463], w3_t2.store());
+    let w3_t3 = w2_0_unscaled * X3_01_unscaled;
+    store(&a[464], w3_t3.store());
+    let n543 = L::c(cpu, 0.0000036732051033217936)
+        .madd(w2_1_unscaled * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3);
+    store(&a[465], n543.store());
+    let w3_t4 = w2_2 * X3_00;
+    store(&a[466], w3_t4.store());
+    let w3_2 = qdr3
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_1_unscaled));
+    store(&a[467], w3_2.store());
 }
 /// Task 1 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -88,98 +100,25 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q4 = L::load(cpu, load(&a[48]));
     let sincos_q4 = q4.sin_cos();
     let X4_01_unscaled = sincos_q4.0;
-    store(&a[464], X4_01_unscaled.store());
+    store(&a[480], X4_01_unscaled.store());
     let X4_00 = sincos_q4.1;
-    store(&a[465], X4_00.store());
+    store(&a[481], X4_00.store());
 }
-/// Task 2 `v_2..4+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 2 `wd_2..3+v_3..4+w_3..4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
+pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_2_fma(a) };
+        return unsafe { task_2_fma(a, update) };
     }
-    task_2_body::<f64>((), a)
+    task_2_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_2_body::<arcgen_controller::lane::Fused>((), a)
+fn task_2_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_2_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[144]));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[480], qdr3.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    store(&a[481], v2_2.store());
-    let v2_t1 = L::load(cpu, load(&a[452]));
-    let X3_00 = L::load(cpu, load(&a[458]));
-    let v3_t1 = v2_t1 * X3_00;
-    let X3_01_unscaled = L::load(cpu, load(&a[457]));
-    let v3_t2 = v2_2 * X3_01_unscaled;
-    let v2_t2 = L::load(cpu, load(&a[453]));
-    let v3_0 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v3_t2,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    v3_t1,
-                    L::c(cpu, 0.0000036732051033217936) * (v2_t2 * X3_01_unscaled),
-                ),
-        );
-    store(&a[482], v3_0.store());
-    let v3_t4 = v2_2 * X3_00;
-    let n507 = L::load(cpu, load(&a[459]));
-    let v3_1 = L::c(cpu, 0.9999999999932537).madd(v3_t4, n507);
-    store(&a[483], v3_1.store());
-    let n517 = L::load(cpu, load(&a[460]));
-    let v3_3 = L::c(cpu, 0.293).madd(v3_t4, n517);
-    store(&a[484], v3_3.store());
-    let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
-    store(&a[485], v3_4.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v3_2 = qd3
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
-    store(&a[486], v3_2.store());
-    let n550 = L::load(cpu, load(&a[463]));
-    let w3_2 = qdr3 + n550;
-    store(&a[487], w3_2.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[464]));
-    let v4_t1 = v3_1 * X4_01_unscaled;
-    store(&a[488], v4_t1.store());
-    let v4_t2 = v3_2 * X4_01_unscaled;
-    store(&a[489], v4_t2.store());
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let v4_t3 = v3_1 * X4_00;
-    store(&a[490], v4_t3.store());
-    let v4_t4 = v3_2 * X4_00;
-    store(&a[491], v4_t4.store());
-    let w4_t2 = w3_2 * X4_01_unscaled;
-    store(&a[492], w4_t2.store());
-    let w4_t4 = w3_2 * X4_00;
-    store(&a[493], w4_t4.store());
-}
-/// Task 3 `qddr_1..3+wd_2..4+v_4+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_3_fma(a, update) };
-    }
-    task_3_body::<f64>((), a, update)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_3_body::<arcgen_controller::lane::Fused>((), a, update)
-}
-#[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
@@ -193,103 +132,66 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     let qdr1 = L::load(cpu, load(&a[448]));
     let s1 = qd1 - qdr1;
     store(&a[497], s1.store());
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[128]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[144]));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let q_d4 = L::load(cpu, load(&a[50]));
+    let q4 = L::load(cpu, load(&a[48]));
+    let lambda4 = L::load(cpu, load(&a[160]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    store(&a[498], qdr4.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let s4 = qd4 - qdr4;
+    store(&a[499], s4.store());
     let p1_3 = L::load(cpu, load(&a[116]));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
     store(&a[339], adot1_3.store());
-    let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
-    store(&a[498], wd2_2.store());
-    let X2_01_unscaled = L::load(cpu, load(&a[450]));
-    let v2_t2 = L::load(cpu, load(&a[453]));
+    let X2_01_unscaled = L::load(cpu, load(&a[451]));
+    let v2_t2 = L::load(cpu, load(&a[454]));
     let qdr2 = L::load(cpu, load(&a[449]));
     let wd2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * X2_01_unscaled));
-    store(&a[499], wd2_0.store());
-    let v2_t1 = L::load(cpu, load(&a[452]));
-    let X2_00 = L::load(cpu, load(&a[451]));
-    let wd2_1 = (-L::c(cpu, 0.9999999999932537))
-        .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
-    store(&a[500], wd2_1.store());
-    let X3_00 = L::load(cpu, load(&a[458]));
-    let wd3_t1 = wd2_0 * X3_00;
-    store(&a[501], wd3_t1.store());
-    let X3_01_unscaled = L::load(cpu, load(&a[457]));
-    let wd3_t2 = wd2_2 * X3_01_unscaled;
-    store(&a[502], wd3_t2.store());
-    let wd3_t3 = wd2_0 * X3_01_unscaled;
-    let wd3_t4 = wd2_2 * X3_00;
-    let n598 = (-L::c(cpu, 0.29299999999802334)).madd(wd3_t3, L::c(cpu, 0.293) * wd3_t4);
-    store(&a[503], n598.store());
-    let wd3_2 = qddr3
+    store(&a[500], wd2_0.store());
+    let qd3 = L::load(cpu, load(&a[33]));
+    let v2_2 = L::load(cpu, load(&a[455]));
+    let v3_2 = qd3
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
-    store(&a[504], wd3_2.store());
-    let v3_1 = L::load(cpu, load(&a[483]));
-    let qdr3 = L::load(cpu, load(&a[480]));
-    let wd3_0 = qdr3
-        .madd(
-            v3_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd3_t2,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd2_1 * X3_01_unscaled, wd3_t1),
-                ),
-        );
-    store(&a[505], wd3_0.store());
-    let v3_0 = L::load(cpu, load(&a[482]));
-    let wd3_1 = (-qdr3)
-        .madd(
-            v3_0,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd3_t4,
-                    -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t3)),
-                ),
-        );
-    store(&a[506], wd3_1.store());
-    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[507], f3_1_t1.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[464]));
-    let v3_4 = L::load(cpu, load(&a[485]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let v3_3 = L::load(cpu, load(&a[484]));
-    let v4_t2 = L::load(cpu, load(&a[489]));
-    let v4_t1 = L::load(cpu, load(&a[488]));
-    let v4_3 = (-L::c(cpu, 0.0000010762490952660245))
-        .madd(
-            v2_t1 * X4_01_unscaled,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    v3_4 * X4_01_unscaled,
-                    v3_3
-                        .madd(
-                            X4_00,
-                            (-L::c(cpu, 0.00000019284326792569511))
-                                .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
-                        ),
-                ),
-        );
-    store(&a[508], v4_3.store());
-    let wd4_t1 = wd3_1 * X4_01_unscaled;
-    store(&a[509], wd4_t1.store());
-    let n1128 = (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t1, wd3_0 * X4_00);
-    store(&a[510], n1128.store());
-    let wd4_t2 = wd3_2 * X4_01_unscaled;
-    store(&a[511], wd4_t2.store());
-    let wd4_t3 = wd3_1 * X4_00;
-    store(&a[512], wd4_t3.store());
-    let wd4_t4 = wd3_2 * X4_00;
-    store(&a[513], wd4_t4.store());
+            .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
+    store(&a[501], v3_2.store());
+    let n543 = L::load(cpu, load(&a[465]));
+    let w3_t4 = L::load(cpu, load(&a[466]));
+    let w3_1 = L::c(cpu, 0.9999999999932537).madd(w3_t4, n543);
+    store(&a[502], w3_1.store());
+    let X3_00 = L::load(cpu, load(&a[460]));
+    let wd3_t1 = wd2_0 * X3_00;
+    store(&a[503], wd3_t1.store());
+    let X3_01_unscaled = L::load(cpu, load(&a[459]));
+    let wd3_t3 = wd2_0 * X3_01_unscaled;
+    store(&a[504], wd3_t3.store());
+    let w3_2 = L::load(cpu, load(&a[467]));
+    let ebar3_2 = w3_2 - v3_2;
+    store(&a[505], ebar3_2.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    let v4_t2 = v3_2 * X4_01_unscaled;
+    store(&a[506], v4_t2.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let v4_t4 = v3_2 * X4_00;
+    store(&a[507], v4_t4.store());
+    let w4_t1 = w3_1 * X4_01_unscaled;
+    store(&a[508], w4_t1.store());
+    let w4_t2 = w3_2 * X4_01_unscaled;
+    store(&a[509], w4_t2.store());
+    let w4_t3 = w3_1 * X4_00;
+    store(&a[510], w4_t3.store());
+    let w4_t4 = w3_2 * X4_00;
+    store(&a[511], w4_t4.store());
+    let n1074 = (-L::c(cpu, 0.00000019284326792569511))
+        .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1);
+    store(&a[512], n1074.store());
+    let n1102 = L::c(cpu, 0.00000019284326792569511) * w3_1;
+    store(&a[513], n1102.store());
+    let w4_2 = qdr4
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
+    store(&a[514], w4_2.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -299,7 +201,83 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 4 `w_3..4+X_5+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 3 `v_3..4+w_3..4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_3_fma(a) };
+    }
+    task_3_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v2_t1 = L::load(cpu, load(&a[453]));
+    let X3_00 = L::load(cpu, load(&a[460]));
+    let v3_t1 = v2_t1 * X3_00;
+    store(&a[528], v3_t1.store());
+    let v2_2 = L::load(cpu, load(&a[455]));
+    let X3_01_unscaled = L::load(cpu, load(&a[459]));
+    let v3_t2 = v2_2 * X3_01_unscaled;
+    store(&a[529], v3_t2.store());
+    let v2_t2 = L::load(cpu, load(&a[454]));
+    let v3_0 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v3_t2,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    v3_t1,
+                    L::c(cpu, 0.0000036732051033217936) * (v2_t2 * X3_01_unscaled),
+                ),
+        );
+    store(&a[530], v3_0.store());
+    let v3_t3 = v2_t1 * X3_01_unscaled;
+    let v3_t4 = v2_2 * X3_00;
+    let v3_1 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v3_t4,
+            L::c(cpu, 0.0000036732051033217936)
+                .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
+        );
+    store(&a[531], v3_1.store());
+    let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
+    store(&a[532], v3_3.store());
+    let w3_t1 = L::load(cpu, load(&a[461]));
+    let n531 = L::load(cpu, load(&a[462]));
+    let w3_t2 = L::load(cpu, load(&a[463]));
+    let w3_0 = L::c(cpu, 0.9999999999932537)
+        .madd(w3_t2, (-L::c(cpu, 0.9999999999932537)).madd(w3_t1, n531));
+    store(&a[533], w3_0.store());
+    let w3_t3 = L::load(cpu, load(&a[464]));
+    let w3_t4 = L::load(cpu, load(&a[466]));
+    let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
+    store(&a[534], w3_3.store());
+    let n554 = L::c(cpu, 0.2929999999960467) * w3_t1;
+    store(&a[535], n554.store());
+    let ebar3_3 = w3_3 - v3_3;
+    store(&a[536], ebar3_3.store());
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    store(&a[537], f3_1_t4.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    let v4_t1 = v3_1 * X4_01_unscaled;
+    store(&a[538], v4_t1.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let n987 = (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00);
+    store(&a[539], n987.store());
+    let v4_t3 = v3_1 * X4_00;
+    store(&a[540], v4_t3.store());
+    let n996 = L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * X4_01_unscaled);
+    store(&a[541], n996.store());
+    let n1049 = w3_0 * X4_00;
+    store(&a[542], n1049.store());
+    let n1057 = w3_0 * X4_01_unscaled;
+    store(&a[543], n1057.store());
+}
+/// Task 4 `v_2..4+wd_2..3+f_2^1..2,4,3^1,7+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -314,49 +292,88 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[160]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[528], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let s4 = qd4 - qdr4;
-    store(&a[529], s4.store());
-    let w2_0_unscaled = L::load(cpu, load(&a[454]));
-    let X3_01_unscaled = L::load(cpu, load(&a[457]));
-    let w3_t3 = w2_0_unscaled * X3_01_unscaled;
-    store(&a[530], w3_t3.store());
-    let w2_2 = L::load(cpu, load(&a[456]));
-    let X3_00 = L::load(cpu, load(&a[458]));
-    let w3_t4 = w2_2 * X3_00;
-    store(&a[531], w3_t4.store());
-    let w2_1_unscaled = L::load(cpu, load(&a[455]));
-    let w3_1 = L::c(cpu, 0.9999999999932537)
+    let v2_t1 = L::load(cpu, load(&a[453]));
+    let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
+    let v2_t2 = L::load(cpu, load(&a[454]));
+    let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
+    let w2_1_unscaled = L::load(cpu, load(&a[457]));
+    let ebar2_1 = (-L::c(cpu, 0.9999999999932537))
+        .madd(w2_1_unscaled, L::c(cpu, 0.9999999999932537) * v2_t2);
+    store(&a[544], ebar2_1.store());
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    store(&a[545], f2_1_t1.store());
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    let v2_2 = L::load(cpu, load(&a[455]));
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
+    store(&a[546], f2_1_t3.store());
+    let w2_2 = L::load(cpu, load(&a[458]));
+    let f2_1_t4 = w2_2 * f2_1_t2;
+    store(&a[547], f2_1_t4.store());
+    let f2_1_t5 = w2_1_unscaled * f2_1_t3;
+    store(&a[548], f2_1_t5.store());
+    let f2_1_t6 = L::c(cpu, 0.9999999999932537) * f2_1_t5;
+    let f2_1_t10 = w2_1_unscaled * f2_1_t1;
+    store(&a[549], f2_1_t10.store());
+    let w2_0_unscaled = L::load(cpu, load(&a[456]));
+    let f2_1_t12 = w2_0_unscaled * f2_1_t2;
+    store(&a[550], f2_1_t12.store());
+    let wd2_0 = L::load(cpu, load(&a[500]));
+    let f2_1_0 = wd2_0 - (f2_1_t4 + f2_1_t6);
+    store(&a[551], f2_1_0.store());
+    let f2_2_0 = f2_1_t6 - f2_1_t4;
+    store(&a[552], f2_2_0.store());
+    let f2_4_t1 = L::c(cpu, 0.9999999999932537) * (w2_1_unscaled * f2_1_t2);
+    store(&a[553], f2_4_t1.store());
+    let f2_4_t2 = L::c(cpu, 0.9999999999932537) * (w2_0_unscaled * f2_1_t1);
+    store(&a[554], f2_4_t2.store());
+    let v3_t1 = L::load(cpu, load(&a[528]));
+    let v3_t2 = L::load(cpu, load(&a[529]));
+    let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
+    store(&a[555], v3_4.store());
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let wd3_5 = L::c(cpu, 9.809999999867637)
+        .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
+        + L::c(cpu, 0.0000000001323607945235754);
+    store(&a[556], wd3_5.store());
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    store(&a[557], f3_1_t5.store());
+    let w3_0 = L::load(cpu, load(&a[533]));
+    let f3_1_t4 = L::load(cpu, load(&a[537]));
+    let w3_1 = L::load(cpu, load(&a[502]));
+    let f3_7_1 = (-L::c(cpu, 2.0))
+        .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
+    store(&a[558], f3_7_1.store());
+    let v4_t2 = L::load(cpu, load(&a[506]));
+    let v4_t1 = L::load(cpu, load(&a[538]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let v3_3 = L::load(cpu, load(&a[532]));
+    let n1010 = v3_3
         .madd(
-            w3_t4,
-            L::c(cpu, 0.0000036732051033217936)
-                .madd(w2_1_unscaled * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
+            X4_00,
+            (-L::c(cpu, 0.00000019284326792569511))
+                .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
         );
-    store(&a[532], w3_1.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[464]));
-    let w4_t1 = w3_1 * X4_01_unscaled;
-    store(&a[533], w4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let w4_t3 = w3_1 * X4_00;
-    store(&a[534], w4_t3.store());
-    let n1067 = L::c(cpu, -0.9999999999932537) * w3_1;
-    store(&a[535], n1067.store());
-    let q5 = L::load(cpu, load(&a[64]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01_unscaled = sincos_q5.0;
-    store(&a[536], X5_01_unscaled.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[537], X5_00.store());
-    let n1514 = L::c(cpu, 0.00000028467339550935945) * X5_01_unscaled;
-    store(&a[538], n1514.store());
+    store(&a[559], n1010.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    let n1011 = v3_4 * X4_01_unscaled;
+    store(&a[560], n1011.store());
+    let v4_t4 = L::load(cpu, load(&a[507]));
+    let v4_t3 = L::load(cpu, load(&a[540]));
+    let n1032 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            v3_4 * X4_00,
+            (-v3_3)
+                .madd(
+                    X4_01_unscaled,
+                    (-L::c(cpu, 0.00000019284326792569511))
+                        .madd(v4_t4, L::c(cpu, -0.052499999999645816) * v4_t3),
+                ),
+        );
+    store(&a[561], n1032.store());
+    let n1033 = v2_t1 * X4_00;
+    store(&a[562], n1033.store());
 }
-/// Task 5 `v_4..5+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 5 `v_4..5+w_4..5+X_5+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -371,58 +388,71 @@ fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
+    let v3_1 = L::load(cpu, load(&a[531]));
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    store(&a[576], f3_1_t2.store());
+    let v3_2 = L::load(cpu, load(&a[501]));
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    store(&a[577], f3_1_t3.store());
+    let w3_0 = L::load(cpu, load(&a[533]));
+    let f3_1_t10 = w3_0 * f3_1_t3;
+    store(&a[578], f3_1_t10.store());
+    let w3_2 = L::load(cpu, load(&a[467]));
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    store(&a[579], f3_5_t1.store());
+    let n987 = L::load(cpu, load(&a[539]));
+    let v4_t2 = L::load(cpu, load(&a[506]));
+    let v4_0 = L::c(cpu, 0.9999999999932537).madd(v4_t2, n987);
+    store(&a[580], v4_0.store());
+    let v4_t4 = L::load(cpu, load(&a[507]));
+    let n996 = L::load(cpu, load(&a[541]));
+    let v4_1 = L::c(cpu, 0.9999999999932537).madd(v4_t4, -n996);
+    store(&a[581], v4_1.store());
+    let qd4 = L::load(cpu, load(&a[49]));
+    let v4_2 = qd4
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
+    store(&a[582], v4_2.store());
+    let w4_t1 = L::load(cpu, load(&a[508]));
+    let n1049 = L::load(cpu, load(&a[542]));
+    let w4_t2 = L::load(cpu, load(&a[509]));
+    let w4_0 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, n1049));
+    store(&a[583], w4_0.store());
+    let w4_t4 = L::load(cpu, load(&a[511]));
+    let w4_t3 = L::load(cpu, load(&a[510]));
+    let n1057 = L::load(cpu, load(&a[543]));
+    let w4_1 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_t4, -(L::c(cpu, 0.000003673205103346574).madd(w4_t3, n1057)));
+    store(&a[584], w4_1.store());
+    let ebar4_0 = w4_0 - v4_0;
+    store(&a[585], ebar4_0.store());
     let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[544], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let s5 = qd5 - qdr5;
-    store(&a[545], s5.store());
-    let v4_t1 = L::load(cpu, load(&a[488]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let v3_0 = L::load(cpu, load(&a[482]));
-    let v4_t2 = L::load(cpu, load(&a[489]));
-    let v4_0 = L::c(cpu, 0.9999999999932537)
-        .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00));
-    store(&a[546], v4_0.store());
-    let v4_t4 = L::load(cpu, load(&a[491]));
-    let v4_t3 = L::load(cpu, load(&a[490]));
-    let X4_01_unscaled = L::load(cpu, load(&a[464]));
-    let v4_1 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v4_t4,
-            -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * X4_01_unscaled)),
-        );
-    store(&a[547], v4_1.store());
-    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[548], f4_1_t1.store());
-    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[549], f4_1_t2.store());
-    let X5_00 = L::load(cpu, load(&a[537]));
-    let v5_t1 = v4_0 * X5_00;
-    let X5_01_unscaled = L::load(cpu, load(&a[536]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01_unscaled = sincos_q5.0;
+    store(&a[586], X5_01_unscaled.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[587], X5_00.store());
     let v5_t2 = v4_1 * X5_01_unscaled;
-    let n1538 = (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1);
-    store(&a[550], n1538.store());
+    store(&a[588], v5_t2.store());
     let v5_t3 = v4_0 * X5_01_unscaled;
-    let v5_t4 = v4_1 * X5_00;
-    let n1547 = L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3);
-    store(&a[551], n1547.store());
-    let n1552 = L::c(cpu, -0.9999999999932537) * v4_1;
-    store(&a[552], n1552.store());
+    store(&a[589], v5_t3.store());
     let n1559 = (-L::c(cpu, 0.07749999999947717))
         .madd(v5_t2, L::c(cpu, -0.34249999999768943) * v5_t3);
-    store(&a[553], n1559.store());
-    let n1575 = (-L::c(cpu, 0.07749999999947717))
-        .madd(v5_t4, L::c(cpu, -0.34249999999768943) * v5_t1);
-    store(&a[554], n1575.store());
-    let n1591 = L::c(cpu, 0.00000028467339550935945)
-        .madd(v4_1, L::c(cpu, 0.0000012580727478962017) * v4_0);
-    store(&a[555], n1591.store());
+    store(&a[590], n1559.store());
+    let w5_t1 = w4_0 * X5_00;
+    store(&a[591], w5_t1.store());
+    let w5_t2 = w4_1 * X5_01_unscaled;
+    store(&a[592], w5_t2.store());
+    let w5_t3 = w4_0 * X5_01_unscaled;
+    store(&a[593], w5_t3.store());
+    let n1627 = (-L::c(cpu, 0.07749999999947717))
+        .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3);
+    store(&a[594], n1627.store());
+    let n1640 = L::c(cpu, -0.34249999999768943) * w5_t1;
+    store(&a[595], n1640.store());
 }
-/// Task 6 `w_3..6+X_5..6`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 6 `wd_2..5+f_2^1..2,3^1..2,4+…`: 98 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -437,90 +467,170 @@ fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_t1 = L::load(cpu, load(&a[461]));
-    let X3_01_unscaled = L::load(cpu, load(&a[457]));
-    let w2_1_unscaled = L::load(cpu, load(&a[455]));
-    let w3_t2 = L::load(cpu, load(&a[462]));
-    let w3_0 = L::c(cpu, 0.9999999999932537)
+    let qdd_d2 = L::load(cpu, load(&a[20]));
+    let qd_d2 = L::load(cpu, load(&a[19]));
+    let qd2 = L::load(cpu, load(&a[17]));
+    let lambda2 = L::load(cpu, load(&a[128]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    let qdd_d3 = L::load(cpu, load(&a[36]));
+    let qd_d3 = L::load(cpu, load(&a[35]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let lambda3 = L::load(cpu, load(&a[144]));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let qdd_d4 = L::load(cpu, load(&a[52]));
+    let qd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[49]));
+    let lambda4 = L::load(cpu, load(&a[160]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let qddr1 = L::load(cpu, load(&a[496]));
+    let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
+    store(&a[608], wd2_2.store());
+    let v2_t1 = L::load(cpu, load(&a[453]));
+    let qdr2 = L::load(cpu, load(&a[449]));
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let wd2_1 = (-L::c(cpu, 0.9999999999932537))
+        .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
+    store(&a[609], wd2_1.store());
+    let w2_2 = L::load(cpu, load(&a[458]));
+    let f2_1_t1 = L::load(cpu, load(&a[545]));
+    let f2_1_t7 = w2_2 * f2_1_t1;
+    store(&a[610], f2_1_t7.store());
+    let w2_0_unscaled = L::load(cpu, load(&a[456]));
+    let f2_1_t3 = L::load(cpu, load(&a[546]));
+    let f2_1_t8 = w2_0_unscaled * f2_1_t3;
+    store(&a[611], f2_1_t8.store());
+    let f2_1_t9 = L::c(cpu, 0.9999999999932537) * f2_1_t8;
+    store(&a[612], f2_1_t9.store());
+    let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t9);
+    store(&a[613], f2_2_1.store());
+    let X3_01_unscaled = L::load(cpu, load(&a[459]));
+    let wd3_t2 = wd2_2 * X3_01_unscaled;
+    let X3_00 = L::load(cpu, load(&a[460]));
+    let wd3_t4 = wd2_2 * X3_00;
+    let X2_01_unscaled = L::load(cpu, load(&a[451]));
+    let wd3_t1 = L::load(cpu, load(&a[503]));
+    let n626 = (-L::c(cpu, 0.00003603414206358679))
         .madd(
-            w3_t2,
-            (-L::c(cpu, 0.9999999999932537))
+            X3_00,
+            L::c(cpu, 0.00003603414206358679)
                 .madd(
-                    w3_t1,
-                    L::c(cpu, 0.0000036732051033217936)
-                        * (w2_1_unscaled * X3_01_unscaled),
+                    X2_00 * X3_00,
+                    L::c(cpu, 9.809999999933819)
+                        .madd(
+                            X2_01_unscaled * X3_01_unscaled,
+                            (-L::c(cpu, 0.293))
+                                .madd(wd3_t2, L::c(cpu, -0.29299999999802334) * wd3_t1),
+                        ),
                 ),
         );
-    store(&a[560], w3_0.store());
-    let w4_t1 = L::load(cpu, load(&a[533]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let w4_t2 = L::load(cpu, load(&a[492]));
-    let w4_0 = L::c(cpu, 0.9999999999932537)
-        .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, w3_0 * X4_00));
-    store(&a[561], w4_0.store());
-    let w4_t4 = L::load(cpu, load(&a[493]));
-    let w4_t3 = L::load(cpu, load(&a[534]));
-    let X4_01_unscaled = L::load(cpu, load(&a[464]));
-    let w4_1 = L::c(cpu, 0.9999999999932537)
+    store(&a[614], n626.store());
+    let wd3_2 = qddr3
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
+    store(&a[615], wd3_2.store());
+    let v3_1 = L::load(cpu, load(&a[531]));
+    let qdr3 = L::load(cpu, load(&a[450]));
+    let wd3_0 = qdr3
         .madd(
-            w4_t4,
-            -(L::c(cpu, 0.000003673205103346574).madd(w4_t3, w3_0 * X4_01_unscaled)),
+            v3_1,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd3_t2,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd2_1 * X3_01_unscaled, wd3_t1),
+                ),
         );
-    store(&a[562], w4_1.store());
-    let qdr4 = L::load(cpu, load(&a[528]));
-    let w3_2 = L::load(cpu, load(&a[487]));
-    let n1067 = L::load(cpu, load(&a[535]));
-    let w4_2 = qdr4 + ((-L::c(cpu, 0.000003673205103346574)).madd(w3_2, n1067));
-    store(&a[563], w4_2.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[536]));
-    let n1520 = L::c(cpu, 0.3425) * X5_01_unscaled;
-    store(&a[564], n1520.store());
-    let X5_00 = L::load(cpu, load(&a[537]));
-    let w5_t1 = w4_0 * X5_00;
-    let w5_t2 = w4_1 * X5_01_unscaled;
-    store(&a[565], w5_t2.store());
-    let w5_0 = L::c(cpu, 0.9999999999932537)
+    store(&a[616], wd3_0.store());
+    let wd3_t3 = L::load(cpu, load(&a[504]));
+    let v3_0 = L::load(cpu, load(&a[530]));
+    let wd3_1 = (-qdr3)
         .madd(
-            w4_2 * X5_01_unscaled,
-            (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1),
+            v3_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd3_t4,
+                    -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t3)),
+                ),
         );
-    store(&a[566], w5_0.store());
-    let w5_t3 = w4_0 * X5_01_unscaled;
-    let w5_t4 = w4_1 * X5_00;
-    store(&a[567], w5_t4.store());
-    let w5_1 = L::c(cpu, 0.9999999999932537)
-        .madd(w4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3)));
-    store(&a[568], w5_1.store());
-    let n1623 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1);
-    store(&a[569], n1623.store());
-    let n1624 = L::c(cpu, -0.34249999999768943) * w5_t3;
-    store(&a[570], n1624.store());
-    let n1640 = L::c(cpu, -0.34249999999768943) * w5_t1;
-    store(&a[571], n1640.store());
-    let n1662 = (-L::c(cpu, 0.07749999999947717))
+    store(&a[617], wd3_1.store());
+    let v3_4 = L::load(cpu, load(&a[555]));
+    let wd3_3 = qdr3
         .madd(
-            w4_2,
-            L::c(cpu, 0.00000028467339550935945)
-                .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
+            v3_4,
+            (-L::c(cpu, 0.00003603414206358679))
+                .madd(
+                    X3_01_unscaled,
+                    L::c(cpu, 0.00003603414206358679)
+                        .madd(
+                            X2_00 * X3_01_unscaled,
+                            (-L::c(cpu, 9.809999999933819))
+                                .madd(
+                                    X2_01_unscaled * X3_00,
+                                    (-L::c(cpu, 0.29299999999802334))
+                                        .madd(wd3_t3, L::c(cpu, 0.293) * wd3_t4),
+                                ),
+                        ),
+                ),
         );
-    store(&a[572], n1662.store());
-    let q6 = L::load(cpu, load(&a[80]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_01_unscaled = sincos_q6.0;
-    store(&a[573], X6_01_unscaled.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[574], X6_00.store());
-    let n2135 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(w5_1 * X6_01_unscaled, w5_0 * X6_00);
-    store(&a[575], n2135.store());
-    let n2144 = L::c(cpu, 0.000003673205103346574)
-        .madd(w5_1 * X6_00, w5_0 * X6_01_unscaled);
-    store(&a[576], n2144.store());
-    let n2149 = L::c(cpu, -0.9999999999932537) * w5_1;
-    store(&a[577], n2149.store());
+    store(&a[618], wd3_3.store());
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    store(&a[619], f3_1_t1.store());
+    let w3_2 = L::load(cpu, load(&a[467]));
+    let f3_1_t9 = w3_2 * f3_1_t1;
+    store(&a[620], f3_1_t9.store());
+    let f3_1_t10 = L::load(cpu, load(&a[578]));
+    let f3_2_1 = wd3_1 + (f3_1_t9 - f3_1_t10);
+    store(&a[621], f3_2_1.store());
+    let w3_0 = L::load(cpu, load(&a[533]));
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    store(&a[622], f3_4_t2.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    let wd4_t1 = wd3_1 * X4_01_unscaled;
+    store(&a[623], wd4_t1.store());
+    let wd4_t2 = wd3_2 * X4_01_unscaled;
+    store(&a[624], wd4_t2.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let wd4_t3 = wd3_1 * X4_00;
+    let wd4_t4 = wd3_2 * X4_00;
+    let n1165 = (-wd3_3)
+        .madd(
+            X4_01_unscaled,
+            (-L::c(cpu, 0.00000019284326792569511))
+                .madd(wd4_t4, L::c(cpu, -0.052499999999645816) * wd4_t3),
+        );
+    store(&a[625], n1165.store());
+    let wd4_2 = qddr4
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
+    store(&a[626], wd4_2.store());
+    let v4_1 = L::load(cpu, load(&a[581]));
+    let qdr4 = L::load(cpu, load(&a[498]));
+    let wd4_0 = qdr4
+        .madd(
+            v4_1,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_t2,
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t1, wd3_0 * X4_00),
+                ),
+        );
+    store(&a[627], wd4_0.store());
+    let v4_0 = L::load(cpu, load(&a[580]));
+    let wd4_1 = (-qdr4)
+        .madd(
+            v4_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_t4,
+                    -(L::c(cpu, 0.000003673205103346574)
+                        .madd(wd4_t3, wd3_0 * X4_01_unscaled)),
+                ),
+        );
+    store(&a[628], wd4_1.store());
+    let n1737 = L::c(cpu, 0.0000012580727478962017) * wd4_0;
+    store(&a[629], n1737.store());
 }
-/// Task 7 `w_3..5+v_4..5+…`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 7 `v_5..6+w_5..6+X_6+…`: 89 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -535,128 +645,107 @@ fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_t3 = L::load(cpu, load(&a[530]));
-    let w3_t4 = L::load(cpu, load(&a[531]));
-    let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
-    let w3_t1 = L::load(cpu, load(&a[461]));
-    let w3_t2 = L::load(cpu, load(&a[462]));
-    let w3_4 = (-L::c(cpu, 0.293)).madd(w3_t2, L::c(cpu, 0.2929999999960467) * w3_t1);
-    let v3_3 = L::load(cpu, load(&a[484]));
-    let ebar3_3 = w3_3 - v3_3;
-    store(&a[592], ebar3_3.store());
-    let v3_4 = L::load(cpu, load(&a[485]));
-    let ebar3_4 = w3_4 - v3_4;
-    store(&a[593], ebar3_4.store());
-    let v3_1 = L::load(cpu, load(&a[483]));
-    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[594], f3_1_t2.store());
-    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[595], f3_1_t5.store());
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let X4_01_unscaled = L::load(cpu, load(&a[464]));
-    let v4_t4 = L::load(cpu, load(&a[491]));
-    let v4_t3 = L::load(cpu, load(&a[490]));
-    let v2_t1 = L::load(cpu, load(&a[452]));
-    let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let q_d5 = L::load(cpu, load(&a[66]));
+    let q5 = L::load(cpu, load(&a[64]));
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    store(&a[640], qdr5.store());
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let q_d6 = L::load(cpu, load(&a[82]));
+    let q6 = L::load(cpu, load(&a[80]));
+    let lambda6 = L::load(cpu, load(&a[192]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    store(&a[641], qdr6.store());
+    let v4_0 = L::load(cpu, load(&a[580]));
+    let X5_00 = L::load(cpu, load(&a[587]));
+    let v5_t1 = v4_0 * X5_00;
+    store(&a[642], v5_t1.store());
+    let v5_t2 = L::load(cpu, load(&a[588]));
+    let X5_01_unscaled = L::load(cpu, load(&a[586]));
+    let v4_2 = L::load(cpu, load(&a[582]));
+    let v5_0 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v2_t1 * X4_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    v3_4 * X4_00,
-                    (-v3_3)
-                        .madd(
-                            X4_01_unscaled,
-                            (-L::c(cpu, 0.00000019284326792569511))
-                                .madd(v4_t4, L::c(cpu, -0.052499999999645816) * v4_t3),
-                        ),
-                ),
+            v4_2 * X5_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1),
         );
-    store(&a[596], v4_4.store());
-    let v3_2 = L::load(cpu, load(&a[486]));
-    let v4_5 = L::c(cpu, 0.000000000003953283669229965)
-        .madd(
-            v2_t1,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    v3_4,
-                    (-L::c(cpu, 0.052499999999645816))
-                        .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
-                ),
-        );
-    store(&a[597], v4_5.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let v4_2 = qd4
+    store(&a[643], v5_0.store());
+    let v4_1 = L::load(cpu, load(&a[581]));
+    let v5_t4 = v4_1 * X5_00;
+    store(&a[644], v5_t4.store());
+    let v5_t3 = L::load(cpu, load(&a[589]));
+    let v5_1 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
+    store(&a[645], v5_1.store());
+    let qd5 = L::load(cpu, load(&a[65]));
+    let v5_2 = qd5
         + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
-    store(&a[598], v4_2.store());
-    let w4_t2 = L::load(cpu, load(&a[492]));
-    let w4_t1 = L::load(cpu, load(&a[533]));
-    let w2_0_unscaled = L::load(cpu, load(&a[454]));
-    let w4_3 = (-L::c(cpu, 0.0000010762490952660245))
+            .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
+    store(&a[646], v5_2.store());
+    let w5_t2 = L::load(cpu, load(&a[592]));
+    let w5_t1 = L::load(cpu, load(&a[591]));
+    let w4_2 = L::load(cpu, load(&a[514]));
+    let w5_0 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w2_0_unscaled * X4_01_unscaled,
+            w4_2 * X5_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1),
+        );
+    store(&a[647], w5_0.store());
+    let w4_1 = L::load(cpu, load(&a[584]));
+    let w5_t4 = w4_1 * X5_00;
+    store(&a[648], w5_t4.store());
+    let w5_t3 = L::load(cpu, load(&a[593]));
+    let w5_1 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3)));
+    store(&a[649], w5_1.store());
+    let w5_2 = qdr5
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
+    store(&a[650], w5_2.store());
+    let ebar5_2 = w5_2 - v5_2;
+    store(&a[651], ebar5_2.store());
+    let sincos_q6 = q6.sin_cos();
+    let X6_01_unscaled = sincos_q6.0;
+    store(&a[652], X6_01_unscaled.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[653], X6_00.store());
+    let v6_0 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v5_2 * X6_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    w3_4 * X4_01_unscaled,
-                    w3_3
-                        .madd(
-                            X4_00,
-                            (-L::c(cpu, 0.00000019284326792569511))
-                                .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
-                        ),
-                ),
+                .madd(v5_1 * X6_01_unscaled, v5_0 * X6_00),
         );
-    store(&a[599], w4_3.store());
-    let w4_t4 = L::load(cpu, load(&a[493]));
-    let w4_t3 = L::load(cpu, load(&a[534]));
-    let w4_4 = (-L::c(cpu, 0.0000010762490952660245))
+    store(&a[654], v6_0.store());
+    let v6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w2_0_unscaled * X4_00,
+            v5_2 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574)
+                .madd(v5_1 * X6_00, v5_0 * X6_01_unscaled)),
+        );
+    store(&a[655], v6_1.store());
+    let n2107 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1);
+    store(&a[656], n2107.store());
+    let w6_0 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w5_2 * X6_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    w3_4 * X4_00,
-                    (-w3_3)
-                        .madd(
-                            X4_01_unscaled,
-                            (-L::c(cpu, 0.00000019284326792569511))
-                                .madd(w4_t4, L::c(cpu, -0.052499999999645816) * w4_t3),
-                        ),
-                ),
+                .madd(w5_1 * X6_01_unscaled, w5_0 * X6_00),
         );
-    store(&a[600], w4_4.store());
-    let w3_2 = L::load(cpu, load(&a[487]));
-    let w3_1 = L::load(cpu, load(&a[532]));
-    let w4_5 = L::c(cpu, 0.000000000003953283669229965)
+    store(&a[657], w6_0.store());
+    let w6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
-            w2_0_unscaled,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    w3_4,
-                    (-L::c(cpu, 0.052499999999645816))
-                        .madd(w3_2, L::c(cpu, 0.00000019284326792569511) * w3_1),
-                ),
+            w5_2 * X6_00,
+            -(L::c(cpu, 0.000003673205103346574)
+                .madd(w5_1 * X6_00, w5_0 * X6_01_unscaled)),
         );
-    store(&a[601], w4_5.store());
-    let ebar4_4 = w4_4 - v4_4;
-    store(&a[602], ebar4_4.store());
-    let ebar4_5 = w4_5 - v4_5;
-    store(&a[603], ebar4_5.store());
-    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[604], f4_1_t3.store());
-    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[605], f4_1_t6.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[536]));
-    let n1539 = v4_2 * X5_01_unscaled;
-    store(&a[606], n1539.store());
-    let X5_00 = L::load(cpu, load(&a[537]));
-    let n1549 = v4_2 * X5_00;
-    store(&a[607], n1549.store());
-    let n1633 = w4_4 * X5_01_unscaled;
-    store(&a[608], n1633.store());
-    let w5_t6 = L::c(cpu, 0.000003673205103346574) * w4_5;
-    store(&a[609], w5_t6.store());
+    store(&a[658], w6_1.store());
+    let w6_2 = qdr6
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
+    store(&a[659], w6_2.store());
 }
-/// Task 8 `wd_4..5+v_5..6+w_5+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 8 `v_6..7+f_6^1,4..6,7^1+X_7+w_7+…`: 94 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -671,451 +760,62 @@ fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[160]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let wd3_2 = L::load(cpu, load(&a[504]));
-    let wd3_1 = L::load(cpu, load(&a[506]));
-    let wd4_2 = qddr4
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
-    store(&a[624], wd4_2.store());
-    let v4_1 = L::load(cpu, load(&a[547]));
-    let qdr4 = L::load(cpu, load(&a[528]));
-    let wd4_t2 = L::load(cpu, load(&a[511]));
-    let n1128 = L::load(cpu, load(&a[510]));
-    let wd4_0 = qdr4.madd(v4_1, L::c(cpu, 0.9999999999932537).madd(wd4_t2, n1128));
-    store(&a[625], wd4_0.store());
-    let wd4_t3 = L::load(cpu, load(&a[512]));
-    let X4_01_unscaled = L::load(cpu, load(&a[464]));
-    let wd3_0 = L::load(cpu, load(&a[505]));
-    let wd4_t4 = L::load(cpu, load(&a[513]));
-    let v4_0 = L::load(cpu, load(&a[546]));
-    let wd4_1 = (-qdr4)
-        .madd(
-            v4_0,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd4_t4,
-                    -(L::c(cpu, 0.000003673205103346574)
-                        .madd(wd4_t3, wd3_0 * X4_01_unscaled)),
-                ),
-        );
-    store(&a[626], wd4_1.store());
-    let n1514 = L::load(cpu, load(&a[538]));
-    let X5_00 = L::load(cpu, load(&a[537]));
-    let X5_32_neg = (-L::c(cpu, 0.3425)).madd(X5_00, n1514);
-    store(&a[627], X5_32_neg.store());
-    let n1520 = L::load(cpu, load(&a[564]));
-    let X5_42_neg = L::c(cpu, 0.00000028467339550935945).madd(X5_00, n1520);
-    store(&a[628], X5_42_neg.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[536]));
-    let v4_4 = L::load(cpu, load(&a[596]));
-    let v4_3 = L::load(cpu, load(&a[508]));
-    let v4_2 = L::load(cpu, load(&a[598]));
-    let n1559 = L::load(cpu, load(&a[553]));
-    let v4_5 = L::load(cpu, load(&a[597]));
-    let v5_3 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v4_5 * X5_01_unscaled,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    v4_4 * X5_01_unscaled,
-                    v4_3.madd(X5_00, (-v4_2).madd(X5_32_neg, n1559)),
-                ),
-        );
-    store(&a[629], v5_3.store());
-    let n1575 = L::load(cpu, load(&a[554]));
-    let v5_4 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v4_5 * X5_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    v4_4 * X5_00,
-                    (-v4_3).madd(X5_01_unscaled, (-v4_2).madd(X5_42_neg, n1575)),
-                ),
-        );
-    store(&a[630], v5_4.store());
-    let n1591 = L::load(cpu, load(&a[555]));
-    let v5_5 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            v4_5,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(v4_4, (-L::c(cpu, 0.07749999999947717)).madd(v4_2, n1591)),
-        );
-    store(&a[631], v5_5.store());
-    let w4_3 = L::load(cpu, load(&a[599]));
-    let w4_2 = L::load(cpu, load(&a[563]));
-    let w5_t2 = L::load(cpu, load(&a[565]));
-    let n1624 = L::load(cpu, load(&a[570]));
-    let n1633 = L::load(cpu, load(&a[608]));
-    let n1636 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            n1633,
-            w4_3
-                .madd(
-                    X5_00,
-                    (-w4_2)
-                        .madd(
-                            X5_32_neg,
-                            (-L::c(cpu, 0.07749999999947717)).madd(w5_t2, n1624),
-                        ),
-                ),
-        );
-    store(&a[632], n1636.store());
-    let w4_5 = L::load(cpu, load(&a[601]));
-    let n1637 = w4_5 * X5_01_unscaled;
-    store(&a[633], n1637.store());
-    let w4_4 = L::load(cpu, load(&a[600]));
-    let w5_t4 = L::load(cpu, load(&a[567]));
-    let n1640 = L::load(cpu, load(&a[571]));
-    let w5_4 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            w4_5 * X5_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    w4_4 * X5_00,
-                    (-w4_3)
-                        .madd(
-                            X5_01_unscaled,
-                            (-w4_2)
-                                .madd(
-                                    X5_42_neg,
-                                    (-L::c(cpu, 0.07749999999947717)).madd(w5_t4, n1640),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[634], w5_4.store());
-    let wd5_t1 = wd4_0 * X5_00;
-    store(&a[635], wd5_t1.store());
-    let wd5_t2 = wd4_1 * X5_01_unscaled;
-    store(&a[636], wd5_t2.store());
-    let wd5_t3 = wd4_0 * X5_01_unscaled;
-    store(&a[637], wd5_t3.store());
-    let wd5_t4 = wd4_1 * X5_00;
-    store(&a[638], wd5_t4.store());
-    let X6_01_unscaled = L::load(cpu, load(&a[573]));
-    let X6_00 = L::load(cpu, load(&a[574]));
-    let v6_3 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v5_5 * X6_01_unscaled,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(v5_4 * X6_01_unscaled, v5_3 * X6_00),
-        );
-    store(&a[639], v6_3.store());
-}
-/// Task 9 `v_5..7+w_5..7+X_7+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_9_fma(a) };
-    }
-    task_9_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_9_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[640], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let s6 = qd6 - qdr6;
-    store(&a[641], s6.store());
-    let n1538 = L::load(cpu, load(&a[550]));
-    let n1539 = L::load(cpu, load(&a[606]));
-    let v5_0 = L::c(cpu, 0.9999999999932537).madd(n1539, n1538);
-    store(&a[642], v5_0.store());
-    let n1549 = L::load(cpu, load(&a[607]));
-    let n1547 = L::load(cpu, load(&a[551]));
-    let v5_1 = L::c(cpu, 0.9999999999932537).madd(n1549, -n1547);
-    store(&a[643], v5_1.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v4_2 = L::load(cpu, load(&a[598]));
-    let n1552 = L::load(cpu, load(&a[552]));
-    let v5_2 = qd5 + ((-L::c(cpu, 0.000003673205103346574)).madd(v4_2, n1552));
-    store(&a[644], v5_2.store());
-    let qdr5 = L::load(cpu, load(&a[544]));
-    let n1623 = L::load(cpu, load(&a[569]));
-    let w5_2 = qdr5 + n1623;
-    store(&a[645], w5_2.store());
-    let w5_0 = L::load(cpu, load(&a[566]));
-    let ebar5_0 = w5_0 - v5_0;
-    store(&a[646], ebar5_0.store());
-    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[647], f5_1_t1.store());
-    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[648], f5_1_t2.store());
-    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[649], f5_1_t3.store());
-    let w5_1 = L::load(cpu, load(&a[568]));
-    let f5_1_t12 = w5_1 * f5_1_t1;
-    store(&a[650], f5_1_t12.store());
-    let X6_01_unscaled = L::load(cpu, load(&a[573]));
-    let X6_00 = L::load(cpu, load(&a[574]));
-    let v6_0 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v5_2 * X6_01_unscaled,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(v5_1 * X6_01_unscaled, v5_0 * X6_00),
-        );
-    store(&a[651], v6_0.store());
-    let v6_1 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v5_2 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574)
-                .madd(v5_1 * X6_00, v5_0 * X6_01_unscaled)),
-        );
-    store(&a[652], v6_1.store());
-    let v6_2 = qd6
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
-    store(&a[653], v6_2.store());
-    let n2135 = L::load(cpu, load(&a[575]));
-    let w6_0 = L::c(cpu, 0.9999999999932537).madd(w5_2 * X6_01_unscaled, n2135);
-    store(&a[654], w6_0.store());
-    let n2144 = L::load(cpu, load(&a[576]));
-    let w6_1 = L::c(cpu, 0.9999999999932537).madd(w5_2 * X6_00, -n2144);
-    store(&a[655], w6_1.store());
-    let n2149 = L::load(cpu, load(&a[577]));
-    let w6_2 = qdr6 + ((-L::c(cpu, 0.000003673205103346574)).madd(w5_2, n2149));
-    store(&a[656], w6_2.store());
-    let ebar6_0 = w6_0 - v6_0;
-    store(&a[657], ebar6_0.store());
-    let ebar6_2 = w6_2 - v6_2;
-    store(&a[658], ebar6_2.store());
-    let q7 = L::load(cpu, load(&a[96]));
-    let sincos_q7 = q7.sin_cos();
-    let X7_01_unscaled = sincos_q7.0;
-    store(&a[659], X7_01_unscaled.store());
-    let X7_00 = sincos_q7.1;
-    store(&a[660], X7_00.store());
-    let X7_32_neg = L::c(cpu, 0.0000002791635878543396)
-        .madd(X7_01_unscaled, L::c(cpu, 0.097) * X7_00);
-    store(&a[661], X7_32_neg.store());
-    let v7_t2 = v6_1 * X7_01_unscaled;
-    store(&a[662], v7_t2.store());
-    let v7_t3 = v6_0 * X7_01_unscaled;
-    store(&a[663], v7_t3.store());
-    let n2644 = (-L::c(cpu, 0.09699999999934561))
-        .madd(v7_t3, L::c(cpu, 0.07599999999948728) * v7_t2);
-    store(&a[664], n2644.store());
-    let w7_t2 = w6_1 * X7_01_unscaled;
-    store(&a[665], w7_t2.store());
-    let w7_t3 = w6_0 * X7_01_unscaled;
-    store(&a[666], w7_t3.store());
-    let n2719 = (-w6_2)
-        .madd(
-            X7_32_neg,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(w7_t3, L::c(cpu, 0.07599999999948728) * w7_t2),
-        );
-    store(&a[667], n2719.store());
-    let n2751 = (-L::c(cpu, 0.0000003563008950246177))
-        .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1);
-    store(&a[668], n2751.store());
-}
-/// Task 10 `wd_5..7+f_5^1..2,4+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_10_fma(a) };
-    }
-    task_10_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_10_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[176]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[192]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd4_2 = L::load(cpu, load(&a[624]));
-    let wd4_1 = L::load(cpu, load(&a[626]));
-    let wd5_2 = qddr5
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
-    store(&a[672], wd5_2.store());
-    let v5_1 = L::load(cpu, load(&a[643]));
-    let qdr5 = L::load(cpu, load(&a[544]));
-    let X5_01_unscaled = L::load(cpu, load(&a[536]));
-    let wd5_t2 = L::load(cpu, load(&a[636]));
-    let wd5_t1 = L::load(cpu, load(&a[635]));
-    let wd5_0 = qdr5
-        .madd(
-            v5_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd4_2 * X5_01_unscaled,
-                    (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t2, wd5_t1),
-                ),
-        );
-    store(&a[673], wd5_0.store());
-    let wd5_t4 = L::load(cpu, load(&a[638]));
-    let wd5_t3 = L::load(cpu, load(&a[637]));
-    let X5_00 = L::load(cpu, load(&a[537]));
-    let v5_0 = L::load(cpu, load(&a[642]));
-    let wd5_1 = (-qdr5)
-        .madd(
-            v5_0,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd4_2 * X5_00,
-                    -(L::c(cpu, 0.000003673205103346574).madd(wd5_t4, wd5_t3)),
-                ),
-        );
-    store(&a[674], wd5_1.store());
-    let w5_2 = L::load(cpu, load(&a[645]));
-    let f5_1_t2 = L::load(cpu, load(&a[648]));
-    let f5_1_t8 = w5_2 * f5_1_t2;
-    store(&a[675], f5_1_t8.store());
-    let w5_1 = L::load(cpu, load(&a[568]));
-    let f5_1_t3 = L::load(cpu, load(&a[649]));
-    let f5_1_t9 = w5_1 * f5_1_t3;
-    store(&a[676], f5_1_t9.store());
-    let f5_1_t1 = L::load(cpu, load(&a[647]));
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    store(&a[677], f5_1_t10.store());
-    let w5_0 = L::load(cpu, load(&a[566]));
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    store(&a[678], f5_1_1.store());
-    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t8);
-    store(&a[679], f5_1_0.store());
-    let f5_3_0 = f5_1_t8 + f5_1_t9;
-    store(&a[680], f5_3_0.store());
-    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
-    store(&a[681], f5_2_1.store());
-    let ebar5_0 = L::load(cpu, load(&a[646]));
-    let adot5_2_t1 = ebar5_0 * f5_3_0;
-    store(&a[682], adot5_2_t1.store());
-    let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_1);
-    store(&a[683], f5_4_0.store());
-    let wd6_2 = qddr6
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
-    store(&a[684], wd6_2.store());
-    let v6_1 = L::load(cpu, load(&a[652]));
-    let qdr6 = L::load(cpu, load(&a[640]));
-    let X6_01_unscaled = L::load(cpu, load(&a[573]));
-    let X6_00 = L::load(cpu, load(&a[574]));
-    let wd6_0 = qdr6
-        .madd(
-            v6_1,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd5_2 * X6_01_unscaled,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd5_1 * X6_01_unscaled, wd5_0 * X6_00),
-                ),
-        );
-    store(&a[685], wd6_0.store());
-    let v6_0 = L::load(cpu, load(&a[651]));
-    let wd6_1 = (-qdr6)
-        .madd(
-            v6_0,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd5_2 * X6_00,
-                    -(L::c(cpu, 0.000003673205103346574)
-                        .madd(wd5_1 * X6_00, wd5_0 * X6_01_unscaled)),
-                ),
-        );
-    store(&a[686], wd6_1.store());
-    let X7_01_unscaled = L::load(cpu, load(&a[659]));
-    let wd7_t2 = wd6_1 * X7_01_unscaled;
-    store(&a[687], wd7_t2.store());
-    let n2777 = wd6_2 * X7_01_unscaled;
-    store(&a[688], n2777.store());
-    let X7_00 = L::load(cpu, load(&a[660]));
-    let n2788 = wd6_2 * X7_00;
-    store(&a[689], n2788.store());
-    let n2835 = (-L::c(cpu, 0.0000003563008950246177))
-        .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1);
-    store(&a[690], n2835.store());
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let n3419 = a5_1 * f5_1_0;
-    store(&a[691], n3419.store());
-}
-/// Task 11 `f_6^1,6,7^1+v_7+w_7+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_11_fma(a) };
-    }
-    task_11_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_11_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qd_d7 = L::load(cpu, load(&a[99]));
     let q_d7 = L::load(cpu, load(&a[98]));
     let q7 = L::load(cpu, load(&a[96]));
     let lambda7 = L::load(cpu, load(&a[208]));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[704], qdr7.store());
-    let v6_0 = L::load(cpu, load(&a[651]));
+    store(&a[672], qdr7.store());
+    let qd6 = L::load(cpu, load(&a[81]));
+    let n2107 = L::load(cpu, load(&a[656]));
+    let v6_2 = qd6 + n2107;
+    store(&a[673], v6_2.store());
+    let v6_0 = L::load(cpu, load(&a[654]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[705], f6_1_t1.store());
-    let v6_1 = L::load(cpu, load(&a[652]));
+    store(&a[674], f6_1_t1.store());
+    let v6_1 = L::load(cpu, load(&a[655]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[706], f6_1_t2.store());
-    let v6_2 = L::load(cpu, load(&a[653]));
+    store(&a[675], f6_1_t2.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[707], f6_1_t3.store());
-    let w6_1 = L::load(cpu, load(&a[655]));
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    store(&a[708], f6_1_t9.store());
-    let w6_2 = L::load(cpu, load(&a[656]));
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[709], f6_1_t10.store());
-    let w6_0 = L::load(cpu, load(&a[654]));
-    let f6_1_t11 = w6_0 * f6_1_t3;
-    store(&a[710], f6_1_t11.store());
-    let f6_1_t12 = w6_1 * f6_1_t1;
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    store(&a[711], f6_1_t13.store());
-    let n2275 = f6_1_t13 - f6_1_t12;
-    store(&a[712], n2275.store());
-    let f6_2_2 = f6_1_t12 + f6_1_t13;
-    store(&a[713], f6_2_2.store());
-    let f6_6_t1 = L::c(cpu, 2.0) * f6_1_t12;
-    store(&a[714], f6_6_t1.store());
-    let X7_00 = L::load(cpu, load(&a[660]));
-    let X7_01_unscaled = L::load(cpu, load(&a[659]));
+    store(&a[676], f6_1_t3.store());
+    let w6_1 = L::load(cpu, load(&a[658]));
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[677], f6_4_t1.store());
+    let w6_0 = L::load(cpu, load(&a[657]));
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    store(&a[678], f6_4_t2.store());
+    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
+    store(&a[679], f6_4_2_unscaled.store());
+    let w6_2 = L::load(cpu, load(&a[659]));
+    let f6_5_t1 = w6_2 * f6_1_t3;
+    store(&a[680], f6_5_t1.store());
+    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
+    store(&a[681], f6_5_1_unscaled.store());
+    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
+    store(&a[682], f6_6_0_unscaled.store());
+    let sincos_q7 = q7.sin_cos();
+    let X7_01_unscaled = sincos_q7.0;
+    store(&a[683], X7_01_unscaled.store());
+    let X7_00 = sincos_q7.1;
+    store(&a[684], X7_00.store());
     let X7_42_neg = (-L::c(cpu, 0.097))
         .madd(X7_01_unscaled, L::c(cpu, 0.0000002791635878543396) * X7_00);
-    store(&a[715], X7_42_neg.store());
+    store(&a[685], X7_42_neg.store());
     let v7_t1 = v6_0 * X7_00;
-    store(&a[716], v7_t1.store());
+    let v7_t2 = v6_1 * X7_01_unscaled;
+    store(&a[686], v7_t2.store());
+    let v7_0 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            v6_2 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1),
+        );
+    store(&a[687], v7_0.store());
+    let v7_t3 = v6_0 * X7_01_unscaled;
+    store(&a[688], v7_t3.store());
     let v7_t4 = v6_1 * X7_00;
-    let v7_t3 = L::load(cpu, load(&a[663]));
     let v7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t4, v7_t3));
-    store(&a[717], v7_t5.store());
+    store(&a[689], v7_t5.store());
     let v7_1 = -v7_t5;
     let n2664 = (-v6_2)
         .madd(
@@ -1123,317 +823,137 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             (-L::c(cpu, 0.09699999999934561))
                 .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t4),
         );
-    store(&a[718], n2664.store());
-    let n2679 = (-L::c(cpu, 0.0000003563008950246177))
-        .madd(v6_0, L::c(cpu, 0.0000002791635878543396) * v6_1);
-    store(&a[719], n2679.store());
+    store(&a[690], n2664.store());
+    let n2681 = L::c(cpu, 0.07599999999948728)
+        .madd(
+            v6_2,
+            (-L::c(cpu, 0.0000003563008950246177))
+                .madd(v6_0, L::c(cpu, 0.0000002791635878543396) * v6_1),
+        );
+    store(&a[691], n2681.store());
     let qd7 = L::load(cpu, load(&a[97]));
     let v7_2 = qd7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
-    store(&a[720], v7_2.store());
     let w7_t1 = w6_0 * X7_00;
-    let w7_t2 = L::load(cpu, load(&a[665]));
+    let w7_t2 = w6_1 * X7_01_unscaled;
+    store(&a[692], w7_t2.store());
     let w7_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w6_2 * X7_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1),
         );
-    store(&a[721], w7_0.store());
+    store(&a[693], w7_0.store());
+    let w7_t3 = w6_0 * X7_01_unscaled;
+    store(&a[694], w7_t3.store());
     let w7_t4 = w6_1 * X7_00;
-    let w7_t3 = L::load(cpu, load(&a[666]));
     let w7_1_neg = L::c(cpu, 0.9999999999932537)
         .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t4, w7_t3));
-    store(&a[722], w7_1_neg.store());
-    let n2736 = (-w6_2)
+    store(&a[695], w7_1_neg.store());
+    let n2733 = (-L::c(cpu, 0.09699999999934561))
+        .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t4);
+    store(&a[696], n2733.store());
+    let n2753 = L::c(cpu, 0.07599999999948728)
         .madd(
-            X7_42_neg,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t4),
+            w6_2,
+            (-L::c(cpu, 0.0000003563008950246177))
+                .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
         );
-    store(&a[723], n2736.store());
+    store(&a[697], n2753.store());
     let w7_2 = qdr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
-    store(&a[724], w7_2.store());
+    store(&a[698], w7_2.store());
+    let ebar7_2 = w7_2 - v7_2;
+    store(&a[699], ebar7_2.store());
+    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
+    store(&a[700], f7_1_t1.store());
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[725], f7_1_t2.store());
+    store(&a[701], f7_1_t2.store());
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[726], f7_1_t3.store());
-    let f7_1_t9 = w7_1_neg * f7_1_t3;
-    store(&a[727], f7_1_t9.store());
-    let f7_1_t11 = w7_0 * f7_1_t3;
-    store(&a[728], f7_1_t11.store());
-    let f7_1_t13 = w7_0 * f7_1_t2;
-    store(&a[729], f7_1_t13.store());
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let n3272 = (-a6_1).madd(f6_2_2, a6_2 * f6_2_2);
-    store(&a[730], n3272.store());
+    store(&a[702], f7_1_t3.store());
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let n3297 = a6_4 * f6_4_2_unscaled;
+    store(&a[703], n3297.store());
+    let a6_5 = L::load(cpu, load(&a[308]));
+    let n3303 = a6_5 * f6_5_1_unscaled;
+    store(&a[704], n3303.store());
+    let a6_6 = L::load(cpu, load(&a[309]));
+    let n3309 = a6_6 * f6_6_0_unscaled;
+    store(&a[705], n3309.store());
 }
-/// Task 12 `f_2^1..2,3^1..2,4..5,7..8,4^7+wd_3..5+…`: 101 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 9 `f_2^1,3..6+adot_2^1..9+F_2+…`: 127 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_12_fma(a) };
+        return unsafe { task_9_fma(a, update) };
     }
-    task_12_body::<f64>((), a)
+    task_9_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_12_body::<arcgen_controller::lane::Fused>((), a)
+fn task_9_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_9_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t2 = L::load(cpu, load(&a[453]));
-    let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
-    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    store(&a[736], f2_1_t2.store());
-    let v2_2 = L::load(cpu, load(&a[481]));
-    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[737], f2_1_t3.store());
-    let w2_2 = L::load(cpu, load(&a[456]));
-    let f2_1_t4 = w2_2 * f2_1_t2;
-    store(&a[738], f2_1_t4.store());
-    let w2_1_unscaled = L::load(cpu, load(&a[455]));
-    let f2_1_t5 = w2_1_unscaled * f2_1_t3;
-    store(&a[739], f2_1_t5.store());
-    let f2_1_t6 = L::c(cpu, 0.9999999999932537) * f2_1_t5;
-    let wd2_0 = L::load(cpu, load(&a[499]));
-    let f2_1_0 = wd2_0 - (f2_1_t4 + f2_1_t6);
-    store(&a[740], f2_1_0.store());
-    let f2_2_0 = f2_1_t6 - f2_1_t4;
-    store(&a[741], f2_2_0.store());
-    let v2_t1 = L::load(cpu, load(&a[452]));
-    let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
-    let X2_00 = L::load(cpu, load(&a[451]));
-    let wd3_5 = L::c(cpu, 9.809999999867637)
-        .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
-        + L::c(cpu, 0.0000000001323607945235754);
-    let v3_4 = L::load(cpu, load(&a[485]));
-    let qdr3 = L::load(cpu, load(&a[480]));
-    let X3_01_unscaled = L::load(cpu, load(&a[457]));
-    let X3_00 = L::load(cpu, load(&a[458]));
-    let X2_01_unscaled = L::load(cpu, load(&a[450]));
-    let n598 = L::load(cpu, load(&a[503]));
-    let wd3_3 = qdr3
-        .madd(
-            v3_4,
-            (-L::c(cpu, 0.00003603414206358679))
-                .madd(
-                    X3_01_unscaled,
-                    L::c(cpu, 0.00003603414206358679)
-                        .madd(
-                            X2_00 * X3_01_unscaled,
-                            (-L::c(cpu, 9.809999999933819))
-                                .madd(X2_01_unscaled * X3_00, n598),
-                        ),
-                ),
-        );
-    let wd3_t2 = L::load(cpu, load(&a[502]));
-    let wd3_t1 = L::load(cpu, load(&a[501]));
-    let v3_3 = L::load(cpu, load(&a[484]));
-    let wd3_4 = (-qdr3)
-        .madd(
-            v3_3,
-            (-L::c(cpu, 0.00003603414206358679))
-                .madd(
-                    X3_00,
-                    L::c(cpu, 0.00003603414206358679)
-                        .madd(
-                            X2_00 * X3_00,
-                            L::c(cpu, 9.809999999933819)
-                                .madd(
-                                    X2_01_unscaled * X3_01_unscaled,
-                                    (-L::c(cpu, 0.293))
-                                        .madd(wd3_t2, L::c(cpu, -0.29299999999802334) * wd3_t1),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[742], wd3_4.store());
-    let v3_2 = L::load(cpu, load(&a[486]));
-    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[743], f3_1_t3.store());
-    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let w3_2 = L::load(cpu, load(&a[487]));
-    let f3_1_t2 = L::load(cpu, load(&a[594]));
-    let f3_1_t7 = w3_2 * f3_1_t2;
-    store(&a[744], f3_1_t7.store());
-    let f3_1_t1 = L::load(cpu, load(&a[507]));
-    let f3_1_t9 = w3_2 * f3_1_t1;
-    store(&a[745], f3_1_t9.store());
-    let w3_0 = L::load(cpu, load(&a[560]));
-    let f3_1_t10 = w3_0 * f3_1_t3;
-    store(&a[746], f3_1_t10.store());
-    let f3_1_t12 = w3_0 * f3_1_t2;
-    store(&a[747], f3_1_t12.store());
-    let n690 = w3_2 * f3_1_t4;
-    store(&a[748], n690.store());
-    let n692 = w3_0 * f3_1_t6;
-    store(&a[749], n692.store());
-    let f3_1_1 = f3_1_t9 + f3_1_t10;
-    store(&a[750], f3_1_1.store());
-    let wd3_1 = L::load(cpu, load(&a[506]));
-    let f3_2_1 = wd3_1 + (f3_1_t9 - f3_1_t10);
-    store(&a[751], f3_2_1.store());
-    let w3_1 = L::load(cpu, load(&a[532]));
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    store(&a[752], f3_4_t1.store());
-    let wd3_0 = L::load(cpu, load(&a[505]));
-    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    store(&a[753], f3_5_2.store());
-    let f3_1_t5 = L::load(cpu, load(&a[595]));
-    let f3_7_1 = (-L::c(cpu, 2.0))
-        .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
-    store(&a[754], f3_7_1.store());
-    let f3_8_2 = (-L::c(cpu, 2.0))
-        .madd(w3_1 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
-    store(&a[755], f3_8_2.store());
-    let wd3_2 = L::load(cpu, load(&a[504]));
-    let wd4_t5 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            wd3_4,
-            (-L::c(cpu, 0.052499999999645816))
-                .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
-        );
-    let wd4_t6 = L::c(cpu, 0.000003673205103346574) * wd3_5;
-    let wd4_5 = wd4_t5 - wd4_t6;
-    store(&a[756], wd4_5.store());
-    let v4_4 = L::load(cpu, load(&a[596]));
-    let qdr4 = L::load(cpu, load(&a[528]));
-    let X4_01_unscaled = L::load(cpu, load(&a[464]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let wd4_t2 = L::load(cpu, load(&a[511]));
-    let wd4_t1 = L::load(cpu, load(&a[509]));
-    let wd4_3 = qdr4
-        .madd(
-            v4_4,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd3_5 * X4_01_unscaled,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(
-                            wd3_4 * X4_01_unscaled,
-                            wd3_3
-                                .madd(
-                                    X4_00,
-                                    (-L::c(cpu, 0.00000019284326792569511))
-                                        .madd(wd4_t2, L::c(cpu, -0.052499999999645816) * wd4_t1),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[757], wd4_3.store());
-    let wd4_t4 = L::load(cpu, load(&a[513]));
-    let wd4_t3 = L::load(cpu, load(&a[512]));
-    let v4_3 = L::load(cpu, load(&a[508]));
-    let wd4_4 = (-qdr4)
-        .madd(
-            v4_3,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd3_5 * X4_00,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(
-                            wd3_4 * X4_00,
-                            (-wd3_3)
-                                .madd(
-                                    X4_01_unscaled,
-                                    (-L::c(cpu, 0.00000019284326792569511))
-                                        .madd(wd4_t4, L::c(cpu, -0.052499999999645816) * wd4_t3),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[758], wd4_4.store());
-    let n1362 = wd4_t6 - wd4_t5;
-    store(&a[759], n1362.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[536]));
-    let n1717 = wd4_5 * X5_01_unscaled;
-    store(&a[760], n1717.store());
-    let X5_00 = L::load(cpu, load(&a[537]));
-    let n1734 = wd4_5 * X5_00;
-    store(&a[761], n1734.store());
-    let wd5_t6 = L::c(cpu, 0.000003673205103346574) * wd4_5;
-    store(&a[762], wd5_t6.store());
-}
-/// Task 13 `f_2^1..6+adot_2^1..6+F_2+…`: 111 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_13_fma(a) };
-    }
-    task_13_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_13_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[452]));
-    let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
-    let w2_0_unscaled = L::load(cpu, load(&a[454]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
+    cpu: (),
+    a: &[AtomicU64; ARENA_LEN],
+    update: Update<'_, '_>,
+) {
+    let v2_t1 = L::load(cpu, load(&a[453]));
+    let w2_0_unscaled = L::load(cpu, load(&a[456]));
     let ebar2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(w2_0_unscaled, L::c(cpu, 0.9999999999932537) * v2_t1);
-    store(&a[768], ebar2_0.store());
-    let v2_t2 = L::load(cpu, load(&a[453]));
-    let w2_1_unscaled = L::load(cpu, load(&a[455]));
-    let ebar2_1 = (-L::c(cpu, 0.9999999999932537))
-        .madd(w2_1_unscaled, L::c(cpu, 0.9999999999932537) * v2_t2);
-    store(&a[769], ebar2_1.store());
-    let w2_2 = L::load(cpu, load(&a[456]));
-    let v2_2 = L::load(cpu, load(&a[481]));
+    store(&a[720], ebar2_0.store());
+    let w2_2 = L::load(cpu, load(&a[458]));
+    let v2_2 = L::load(cpu, load(&a[455]));
     let ebar2_2 = w2_2 - v2_2;
-    store(&a[770], ebar2_2.store());
-    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let f2_1_t7 = w2_2 * f2_1_t1;
-    let f2_1_t3 = L::load(cpu, load(&a[737]));
-    let f2_1_t8 = w2_0_unscaled * f2_1_t3;
-    let f2_1_t9 = L::c(cpu, 0.9999999999932537) * f2_1_t8;
-    let f2_1_t10 = w2_1_unscaled * f2_1_t1;
+    let f2_1_t10 = L::load(cpu, load(&a[549]));
     let f2_1_t11 = L::c(cpu, 0.9999999999932537) * f2_1_t10;
-    let f2_1_t2 = L::load(cpu, load(&a[736]));
-    let f2_1_t12 = w2_0_unscaled * f2_1_t2;
+    let f2_1_t12 = L::load(cpu, load(&a[550]));
     let f2_1_t13 = L::c(cpu, 0.9999999999932537) * f2_1_t12;
+    let f2_1_t7 = L::load(cpu, load(&a[610]));
+    let f2_1_t9 = L::load(cpu, load(&a[612]));
     let f2_1_1 = f2_1_t7 - f2_1_t9;
     let f2_1_2 = f2_1_t11 + f2_1_t13;
-    store(&a[771], f2_1_2.store());
+    let ebar2_1 = L::load(cpu, load(&a[544]));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let f2_1_0 = L::load(cpu, load(&a[740]));
-    let n351 = ebar2_0.madd(f2_1_0, adot2_1_t1);
-    store(&a[772], n351.store());
-    let wd2_1 = L::load(cpu, load(&a[500]));
-    let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t9);
-    let f2_2_0 = L::load(cpu, load(&a[741]));
+    let adot2_1_t2 = ebar2_2 * f2_1_2;
+    let p2_1 = L::load(cpu, load(&a[130]));
+    let f2_1_0 = L::load(cpu, load(&a[551]));
+    let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
+    store(&a[353], adot2_1.store());
+    let f2_2_0 = L::load(cpu, load(&a[552]));
     let adot2_2_t1 = ebar2_0 * f2_2_0;
-    let n361 = ebar2_1.madd(f2_2_1, adot2_2_t1);
-    store(&a[773], n361.store());
-    let wd2_2 = L::load(cpu, load(&a[498]));
+    let p2_2 = L::load(cpu, load(&a[131]));
+    let f2_2_1 = L::load(cpu, load(&a[613]));
+    let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
+    store(&a[354], adot2_2.store());
+    let wd2_2 = L::load(cpu, load(&a[608]));
     let f2_3_2 = wd2_2 + (f2_1_t11 - f2_1_t13);
     let p2_3 = L::load(cpu, load(&a[132]));
     let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, -(adot2_1_t1 + adot2_2_t1)));
     store(&a[355], adot2_3.store());
-    let f2_4_t1 = L::c(cpu, 0.9999999999932537) * (w2_1_unscaled * f2_1_t2);
-    let f2_4_t2 = L::c(cpu, 0.9999999999932537) * (w2_0_unscaled * f2_1_t1);
+    let f2_4_t1 = L::load(cpu, load(&a[553]));
+    let f2_4_t2 = L::load(cpu, load(&a[554]));
     let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
+    let wd2_1 = L::load(cpu, load(&a[609]));
+    let f2_1_t8 = L::load(cpu, load(&a[611]));
     let f2_4_0 = L::c(cpu, 1.9999999999865075).madd(f2_1_t8, wd2_1);
-    let wd2_0 = L::load(cpu, load(&a[499]));
-    let f2_1_t5 = L::load(cpu, load(&a[739]));
+    let wd2_0 = L::load(cpu, load(&a[500]));
+    let f2_1_t5 = L::load(cpu, load(&a[548]));
     let f2_4_1 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t5, wd2_0);
     let p2_4 = L::load(cpu, load(&a[133]));
     let adot2_4 = p2_4
         * (L::c(cpu, 2.0)
             .madd(ebar2_2 * f2_4_2_unscaled, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
     store(&a[356], adot2_4.store());
+    let f2_1_t3 = L::load(cpu, load(&a[546]));
     let f2_5_t1 = w2_2 * f2_1_t3;
     let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
     let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t12, wd2_2);
-    let f2_1_t4 = L::load(cpu, load(&a[738]));
+    let f2_1_t4 = L::load(cpu, load(&a[547]));
     let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t4, wd2_0);
     let p2_5 = L::load(cpu, load(&a[134]));
     let adot2_5 = p2_5
@@ -1454,61 +974,727 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 2.0)).madd(ebar2_0 * f2_6_0_unscaled, ebar2_1 * f2_6_1),
             ));
     store(&a[358], adot2_6.store());
+    let p2_7 = L::load(cpu, load(&a[136]));
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let adot2_7 = p2_7
+        * ((-L::c(cpu, 9.809999999933819))
+            .madd(X2_00 * ebar2_2, L::c(cpu, 0.00003603414206382989) * ebar2_1));
+    store(&a[359], adot2_7.store());
+    let p2_8 = L::load(cpu, load(&a[137]));
+    let X2_01_unscaled = L::load(cpu, load(&a[451]));
+    let adot2_8 = p2_8
+        * ((-L::c(cpu, 0.00003603414206382989))
+            .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (X2_01_unscaled * ebar2_2)));
+    store(&a[360], adot2_8.store());
+    let p2_9 = L::load(cpu, load(&a[138]));
+    let adot2_9 = p2_9
+        * ((-L::c(cpu, 9.809999999933819))
+            .madd(
+                X2_01_unscaled * ebar2_1,
+                L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0),
+            ));
+    store(&a[361], adot2_9.store());
+    if let Some(u) = update {
+        u.update(
+            a,
+            240,
+            1,
+            [
+                adot2_1.store(),
+                adot2_2.store(),
+                adot2_3.store(),
+                adot2_4.store(),
+                adot2_5.store(),
+                adot2_6.store(),
+                adot2_7.store(),
+                adot2_8.store(),
+                adot2_9.store(),
+                0.0,
+            ],
+        );
+    }
+    let a2_7 = L::load(cpu, load(&a[246]));
+    let a2_6 = L::load(cpu, load(&a[245]));
     let a2_5 = L::load(cpu, load(&a[244]));
     let a2_4 = L::load(cpu, load(&a[243]));
     let a2_3 = L::load(cpu, load(&a[242]));
     let a2_2 = L::load(cpu, load(&a[241]));
     let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let n3892 = (-L::c(cpu, 2.0))
+    let a2_8 = L::load(cpu, load(&a[247]));
+    let n3962 = L::c(cpu, 9.809999999933819)
         .madd(
-            a2_6 * f2_6_0_unscaled,
-            a2_5
+            a2_8 * X2_01_unscaled,
+            (-L::c(cpu, 9.809999999933819))
                 .madd(
-                    f2_5_0,
-                    a2_4
+                    a2_7 * X2_00,
+                    a2_6
                         .madd(
-                            f2_4_0,
-                            (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                        ),
-                ),
-        );
-    store(&a[774], n3892.store());
-    let n3894 = a2_6
-        .madd(
-            f2_6_2,
-            a2_5
-                .madd(
-                    f2_5_2,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            a2_4 * f2_4_2_unscaled,
-                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
-                        ),
-                ),
-        );
-    store(&a[775], n3894.store());
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let n3903 = L::c(cpu, 0.00003603414206382989)
-        .madd(
-            a2_7,
-            a2_6
-                .madd(
-                    f2_6_1,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            a2_5 * f2_5_1_unscaled,
-                            a2_4
+                            f2_6_2,
+                            a2_5
                                 .madd(
-                                    f2_4_1,
-                                    (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                    f2_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a2_4 * f2_4_2_unscaled,
+                                            a2_3.madd(f2_3_2, f2_1_2 * (a2_1 - a2_2)),
+                                        ),
                                 ),
                         ),
                 ),
         );
-    store(&a[776], n3903.store());
+    store(&a[721], n3962.store());
+    let a2_9 = L::load(cpu, load(&a[248]));
+    let n3975 = L::c(cpu, 9.809999999933819)
+        .madd(
+            a2_9 * X2_00,
+            (-L::c(cpu, 0.00003603414206382989))
+                .madd(
+                    a2_8,
+                    (-L::c(cpu, 2.0))
+                        .madd(
+                            a2_6 * f2_6_0_unscaled,
+                            a2_5
+                                .madd(
+                                    f2_5_0,
+                                    a2_4.madd(f2_4_0, f2_2_0.madd(a2_2 - a2_3, a2_1 * f2_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[722], n3975.store());
+    let n3977 = (-L::c(cpu, 9.809999999933819))
+        .madd(
+            a2_9 * X2_01_unscaled,
+            L::c(cpu, 0.00003603414206382989)
+                .madd(
+                    a2_7,
+                    a2_6
+                        .madd(
+                            f2_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a2_5 * f2_5_1_unscaled,
+                                    a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[723], n3977.store());
 }
-/// Task 14 `f_3^1..9+adot_3^1..5,7..9+F_3+…`: 117 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 10 `w_3..5+v_4..5+f_4^1,4..8,5^1+…`: 98 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_10_fma(a) };
+    }
+    task_10_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let n554 = L::load(cpu, load(&a[535]));
+    let w3_t2 = L::load(cpu, load(&a[463]));
+    let w3_4 = (-L::c(cpu, 0.293)).madd(w3_t2, n554);
+    store(&a[736], w3_4.store());
+    let n1011 = L::load(cpu, load(&a[560]));
+    let n1010 = L::load(cpu, load(&a[559]));
+    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    let v2_t1 = L::load(cpu, load(&a[453]));
+    let v4_3 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(
+            v2_t1 * X4_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(n1011, n1010),
+        );
+    store(&a[737], v4_3.store());
+    let n1032 = L::load(cpu, load(&a[561]));
+    let n1033 = L::load(cpu, load(&a[562]));
+    let v4_4 = (-L::c(cpu, 0.0000010762490952660245)).madd(n1033, n1032);
+    store(&a[738], v4_4.store());
+    let v3_4 = L::load(cpu, load(&a[555]));
+    let v3_2 = L::load(cpu, load(&a[501]));
+    let v3_1 = L::load(cpu, load(&a[531]));
+    let v4_5 = L::c(cpu, 0.000000000003953283669229965)
+        .madd(
+            v2_t1,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    v3_4,
+                    (-L::c(cpu, 0.052499999999645816))
+                        .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
+                ),
+        );
+    store(&a[739], v4_5.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let w3_3 = L::load(cpu, load(&a[534]));
+    let n1074 = L::load(cpu, load(&a[512]));
+    let w2_0_unscaled = L::load(cpu, load(&a[456]));
+    let w4_3 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(
+            w2_0_unscaled * X4_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(w3_4 * X4_01_unscaled, w3_3.madd(X4_00, n1074)),
+        );
+    store(&a[740], w4_3.store());
+    let w4_t4 = L::load(cpu, load(&a[511]));
+    let w4_t3 = L::load(cpu, load(&a[510]));
+    let w4_4 = (-L::c(cpu, 0.0000010762490952660245))
+        .madd(
+            w2_0_unscaled * X4_00,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    w3_4 * X4_00,
+                    (-w3_3)
+                        .madd(
+                            X4_01_unscaled,
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(w4_t4, L::c(cpu, -0.052499999999645816) * w4_t3),
+                        ),
+                ),
+        );
+    store(&a[741], w4_4.store());
+    let w3_2 = L::load(cpu, load(&a[467]));
+    let n1102 = L::load(cpu, load(&a[513]));
+    let w4_5 = L::c(cpu, 0.000000000003953283669229965)
+        .madd(
+            w2_0_unscaled,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(w3_4, (-L::c(cpu, 0.052499999999645816)).madd(w3_2, n1102)),
+        );
+    store(&a[742], w4_5.store());
+    let w4_2 = L::load(cpu, load(&a[514]));
+    let v4_2 = L::load(cpu, load(&a[582]));
+    let ebar4_2 = w4_2 - v4_2;
+    store(&a[743], ebar4_2.store());
+    let ebar4_3 = w4_3 - v4_3;
+    store(&a[744], ebar4_3.store());
+    let v4_0 = L::load(cpu, load(&a[580]));
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    store(&a[745], f4_1_t1.store());
+    let v4_1 = L::load(cpu, load(&a[581]));
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    store(&a[746], f4_1_t7.store());
+    let w4_1 = L::load(cpu, load(&a[584]));
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    store(&a[747], f4_1_t8.store());
+    let n1215 = f4_1_t8 - f4_1_t7;
+    store(&a[748], n1215.store());
+    let w4_0 = L::load(cpu, load(&a[583]));
+    let f4_1_t10 = w4_0 * f4_1_t3;
+    store(&a[749], f4_1_t10.store());
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    store(&a[750], f4_1_t12.store());
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    store(&a[751], f4_4_t1.store());
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    store(&a[752], f4_4_t2.store());
+    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let n1294 = ebar4_2 * f4_4_2_unscaled;
+    store(&a[753], n1294.store());
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
+    store(&a[754], f4_5_1_unscaled.store());
+    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
+    store(&a[755], f4_6_0_unscaled.store());
+    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
+    store(&a[756], f4_7_3_unscaled.store());
+    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
+    store(&a[757], f4_8_4_unscaled.store());
+    let X5_01_unscaled = L::load(cpu, load(&a[586]));
+    let X5_00 = L::load(cpu, load(&a[587]));
+    let X5_32_neg = (-L::c(cpu, 0.3425))
+        .madd(X5_00, L::c(cpu, 0.00000028467339550935945) * X5_01_unscaled);
+    store(&a[758], X5_32_neg.store());
+    let X5_42_neg = L::c(cpu, 0.00000028467339550935945)
+        .madd(X5_00, L::c(cpu, 0.3425) * X5_01_unscaled);
+    store(&a[759], X5_42_neg.store());
+    let n1559 = L::load(cpu, load(&a[590]));
+    let v5_3 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            v4_5 * X5_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    v4_4 * X5_01_unscaled,
+                    v4_3.madd(X5_00, (-v4_2).madd(X5_32_neg, n1559)),
+                ),
+        );
+    store(&a[760], v5_3.store());
+    let v5_5 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            v4_5,
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(
+                    v4_4,
+                    (-L::c(cpu, 0.07749999999947717))
+                        .madd(
+                            v4_2,
+                            L::c(cpu, 0.00000028467339550935945)
+                                .madd(v4_1, L::c(cpu, 0.0000012580727478962017) * v4_0),
+                        ),
+                ),
+        );
+    store(&a[761], v5_5.store());
+    let n1627 = L::load(cpu, load(&a[594]));
+    let w5_3 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w4_5 * X5_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    w4_4 * X5_01_unscaled,
+                    w4_3.madd(X5_00, (-w4_2).madd(X5_32_neg, n1627)),
+                ),
+        );
+    store(&a[762], w5_3.store());
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[763], f5_1_t6.store());
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let n3602 = a4_4 * f4_4_2_unscaled;
+    store(&a[764], n3602.store());
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let n3614 = a4_6 * f4_6_0_unscaled;
+    store(&a[765], n3614.store());
+}
+/// Task 11 `wd_5..7+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_11_fma(a) };
+    }
+    task_11_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d5 = L::load(cpu, load(&a[68]));
+    let qd_d5 = L::load(cpu, load(&a[67]));
+    let qd5 = L::load(cpu, load(&a[65]));
+    let lambda5 = L::load(cpu, load(&a[176]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let qdd_d6 = L::load(cpu, load(&a[84]));
+    let qd_d6 = L::load(cpu, load(&a[83]));
+    let qd6 = L::load(cpu, load(&a[81]));
+    let lambda6 = L::load(cpu, load(&a[192]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let wd4_0 = L::load(cpu, load(&a[627]));
+    let X5_00 = L::load(cpu, load(&a[587]));
+    let wd5_t1 = wd4_0 * X5_00;
+    let wd4_1 = L::load(cpu, load(&a[628]));
+    let X5_01_unscaled = L::load(cpu, load(&a[586]));
+    let wd5_t2 = wd4_1 * X5_01_unscaled;
+    let wd5_t3 = wd4_0 * X5_01_unscaled;
+    let wd5_t4 = wd4_1 * X5_00;
+    let X5_32_neg = L::load(cpu, load(&a[758]));
+    let wd4_2 = L::load(cpu, load(&a[626]));
+    let n1710 = (-wd4_2)
+        .madd(
+            X5_32_neg,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(wd5_t2, L::c(cpu, -0.34249999999768943) * wd5_t3),
+        );
+    store(&a[768], n1710.store());
+    let X5_42_neg = L::load(cpu, load(&a[759]));
+    let n1726 = (-wd4_2)
+        .madd(
+            X5_42_neg,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t1),
+        );
+    store(&a[769], n1726.store());
+    let wd5_2 = qddr5
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
+    store(&a[770], wd5_2.store());
+    let v5_1 = L::load(cpu, load(&a[645]));
+    let qdr5 = L::load(cpu, load(&a[640]));
+    let wd5_0 = qdr5
+        .madd(
+            v5_1,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_2 * X5_01_unscaled,
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t2, wd5_t1),
+                ),
+        );
+    store(&a[771], wd5_0.store());
+    let v5_0 = L::load(cpu, load(&a[643]));
+    let wd5_1 = (-qdr5)
+        .madd(
+            v5_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd4_2 * X5_00,
+                    -(L::c(cpu, 0.000003673205103346574).madd(wd5_t4, wd5_t3)),
+                ),
+        );
+    store(&a[772], wd5_1.store());
+    let v5_5 = L::load(cpu, load(&a[761]));
+    let X6_01_unscaled = L::load(cpu, load(&a[652]));
+    let n2113 = v5_5 * X6_01_unscaled;
+    store(&a[773], n2113.store());
+    let X6_00 = L::load(cpu, load(&a[653]));
+    let n2123 = v5_5 * X6_00;
+    store(&a[774], n2123.store());
+    let wd6_2 = qddr6
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
+    store(&a[775], wd6_2.store());
+    let v6_1 = L::load(cpu, load(&a[655]));
+    let qdr6 = L::load(cpu, load(&a[641]));
+    let wd6_0 = qdr6
+        .madd(
+            v6_1,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd5_2 * X6_01_unscaled,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd5_1 * X6_01_unscaled, wd5_0 * X6_00),
+                ),
+        );
+    store(&a[776], wd6_0.store());
+    let v6_0 = L::load(cpu, load(&a[654]));
+    let wd6_1 = (-qdr6)
+        .madd(
+            v6_0,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd5_2 * X6_00,
+                    -(L::c(cpu, 0.000003673205103346574)
+                        .madd(wd5_1 * X6_00, wd5_0 * X6_01_unscaled)),
+                ),
+        );
+    store(&a[777], wd6_1.store());
+    let n2796 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1);
+    store(&a[778], n2796.store());
+}
+/// Task 12 `wd_3..6+w_5..6+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_12_fma(a) };
+    }
+    task_12_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v2_t1 = L::load(cpu, load(&a[453]));
+    let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
+    let n626 = L::load(cpu, load(&a[614]));
+    let v3_3 = L::load(cpu, load(&a[532]));
+    let qdr3 = L::load(cpu, load(&a[450]));
+    let wd3_4 = (-qdr3).madd(v3_3, n626);
+    store(&a[784], wd3_4.store());
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
+    store(&a[785], f3_1_t6.store());
+    let wd3_2 = L::load(cpu, load(&a[615]));
+    let wd3_1 = L::load(cpu, load(&a[617]));
+    let wd4_t5 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            wd3_4,
+            (-L::c(cpu, 0.052499999999645816))
+                .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
+        );
+    let wd3_5 = L::load(cpu, load(&a[556]));
+    let wd4_t6 = L::c(cpu, 0.000003673205103346574) * wd3_5;
+    let wd4_5 = wd4_t5 - wd4_t6;
+    store(&a[786], wd4_5.store());
+    let v4_4 = L::load(cpu, load(&a[738]));
+    let qdr4 = L::load(cpu, load(&a[498]));
+    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let wd3_3 = L::load(cpu, load(&a[618]));
+    let wd4_t2 = L::load(cpu, load(&a[624]));
+    let wd4_t1 = L::load(cpu, load(&a[623]));
+    let wd4_3 = qdr4
+        .madd(
+            v4_4,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd3_5 * X4_01_unscaled,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(
+                            wd3_4 * X4_01_unscaled,
+                            wd3_3
+                                .madd(
+                                    X4_00,
+                                    (-L::c(cpu, 0.00000019284326792569511))
+                                        .madd(wd4_t2, L::c(cpu, -0.052499999999645816) * wd4_t1),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[787], wd4_3.store());
+    let n1165 = L::load(cpu, load(&a[625]));
+    let v4_3 = L::load(cpu, load(&a[737]));
+    let wd4_4 = (-qdr4)
+        .madd(
+            v4_3,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    wd3_5 * X4_00,
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd3_4 * X4_00, n1165),
+                ),
+        );
+    store(&a[788], wd4_4.store());
+    let n1362 = wd4_t6 - wd4_t5;
+    store(&a[789], n1362.store());
+    let X5_00 = L::load(cpu, load(&a[587]));
+    let w4_4 = L::load(cpu, load(&a[741]));
+    let X5_01_unscaled = L::load(cpu, load(&a[586]));
+    let w4_3 = L::load(cpu, load(&a[740]));
+    let X5_42_neg = L::load(cpu, load(&a[759]));
+    let w4_2 = L::load(cpu, load(&a[514]));
+    let w5_t4 = L::load(cpu, load(&a[648]));
+    let n1640 = L::load(cpu, load(&a[595]));
+    let w4_5 = L::load(cpu, load(&a[742]));
+    let w5_4 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            w4_5 * X5_00,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    w4_4 * X5_00,
+                    (-w4_3)
+                        .madd(
+                            X5_01_unscaled,
+                            (-w4_2)
+                                .madd(
+                                    X5_42_neg,
+                                    (-L::c(cpu, 0.07749999999947717)).madd(w5_t4, n1640),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[790], w5_4.store());
+    let n1713 = wd4_4 * X5_01_unscaled;
+    store(&a[791], n1713.store());
+    let n1717 = wd4_5 * X5_01_unscaled;
+    store(&a[792], n1717.store());
+    let n1730 = wd4_4 * X5_00;
+    store(&a[793], n1730.store());
+    let n1734 = wd4_5 * X5_00;
+    store(&a[794], n1734.store());
+    let wd4_2 = L::load(cpu, load(&a[626]));
+    let wd4_1 = L::load(cpu, load(&a[628]));
+    let n1737 = L::load(cpu, load(&a[629]));
+    let wd5_t5 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            wd4_4,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(wd4_2, L::c(cpu, 0.00000028467339550935945).madd(wd4_1, n1737)),
+        );
+    let wd5_t6 = L::c(cpu, 0.000003673205103346574) * wd4_5;
+    let wd5_5 = wd5_t5 - wd5_t6;
+    store(&a[795], wd5_5.store());
+    let n1929 = wd5_t6 - wd5_t5;
+    store(&a[796], n1929.store());
+    let X6_00 = L::load(cpu, load(&a[653]));
+    let w5_3 = L::load(cpu, load(&a[762]));
+    let X6_01_unscaled = L::load(cpu, load(&a[652]));
+    let n2157 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(w5_4 * X6_01_unscaled, w5_3 * X6_00);
+    store(&a[797], n2157.store());
+    let n2161 = w5_3 * X6_01_unscaled;
+    store(&a[798], n2161.store());
+    let n2163 = w5_4 * X6_00;
+    store(&a[799], n2163.store());
+    let n2216 = wd5_5 * X6_01_unscaled;
+    store(&a[800], n2216.store());
+    let n2226 = wd5_5 * X6_00;
+    store(&a[801], n2226.store());
+    let wd6_t1 = L::c(cpu, 0.000003673205103346574) * wd5_5;
+    store(&a[802], wd6_t1.store());
+}
+/// Task 13 `f_3^1..9+adot_3^1..10+F_3+…`: 127 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_13_fma(a) };
+    }
+    task_13_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let w3_0 = L::load(cpu, load(&a[533]));
+    let v3_0 = L::load(cpu, load(&a[530]));
+    let ebar3_0 = w3_0 - v3_0;
+    let w3_1 = L::load(cpu, load(&a[502]));
+    let v3_1 = L::load(cpu, load(&a[531]));
+    let ebar3_1 = w3_1 - v3_1;
+    store(&a[816], ebar3_1.store());
+    let w3_2 = L::load(cpu, load(&a[467]));
+    let f3_1_t2 = L::load(cpu, load(&a[576]));
+    let f3_1_t7 = w3_2 * f3_1_t2;
+    let f3_1_t3 = L::load(cpu, load(&a[577]));
+    let f3_1_t8 = w3_1 * f3_1_t3;
+    let f3_1_t1 = L::load(cpu, load(&a[619]));
+    let f3_1_t11 = w3_1 * f3_1_t1;
+    let f3_1_t12 = w3_0 * f3_1_t2;
+    let f3_1_t9 = L::load(cpu, load(&a[620]));
+    let f3_1_t10 = L::load(cpu, load(&a[578]));
+    let f3_1_1 = f3_1_t9 + f3_1_t10;
+    let f3_2_2 = f3_1_t11 + f3_1_t12;
+    store(&a[817], f3_2_2.store());
+    let wd3_0 = L::load(cpu, load(&a[616]));
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t7);
+    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let n711 = ebar3_0.madd(f3_1_0, adot3_1_t1);
+    store(&a[818], n711.store());
+    let f3_3_0 = f3_1_t7 + f3_1_t8;
+    let adot3_2_t1 = ebar3_0 * f3_3_0;
+    let f3_2_1 = L::load(cpu, load(&a[621]));
+    let n723 = ebar3_1.madd(f3_2_1, -adot3_2_t1);
+    store(&a[819], n723.store());
+    let wd3_2 = L::load(cpu, load(&a[615]));
+    let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
+    let p3_3 = L::load(cpu, load(&a[148]));
+    let ebar3_2 = L::load(cpu, load(&a[505]));
+    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
+    store(&a[371], adot3_3.store());
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    let f3_4_t2 = L::load(cpu, load(&a[622]));
+    let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
+    let wd3_1 = L::load(cpu, load(&a[617]));
+    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
+    let p3_4 = L::load(cpu, load(&a[149]));
+    let adot3_4 = p3_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
+    store(&a[372], adot3_4.store());
+    let f3_5_t1 = L::load(cpu, load(&a[579]));
+    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
+    store(&a[820], f3_5_0.store());
+    let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
+    store(&a[821], f3_5_2.store());
+    let n763 = L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0);
+    store(&a[822], n763.store());
+    let f3_6_0_unscaled = f3_4_t1 - f3_5_t1;
+    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
+    store(&a[823], f3_6_1.store());
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_1);
+    store(&a[824], f3_6_2.store());
+    let n776 = L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled);
+    store(&a[825], n776.store());
+    let f3_7_3_unscaled = f3_4_t1 + f3_5_t1;
+    store(&a[826], f3_7_3_unscaled.store());
+    let wd3_4 = L::load(cpu, load(&a[784]));
+    let f3_1_t6 = L::load(cpu, load(&a[785]));
+    let f3_1_t4 = L::load(cpu, load(&a[537]));
+    let f3_7_2 = wd3_4
+        + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
+    store(&a[827], f3_7_2.store());
+    let f3_7_1 = L::load(cpu, load(&a[558]));
+    let n820 = ebar3_1 * f3_7_1;
+    store(&a[828], n820.store());
+    let ebar2_0 = L::load(cpu, load(&a[720]));
+    let n829 = ebar2_0 * f3_4_0;
+    store(&a[829], n829.store());
+    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
+    store(&a[830], f3_8_4_unscaled.store());
+    let f3_1_t5 = L::load(cpu, load(&a[557]));
+    let wd3_3 = L::load(cpu, load(&a[618]));
+    let f3_8_2 = (-L::c(cpu, 2.0))
+        .madd(w3_1 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
+    store(&a[831], f3_8_2.store());
+    let n870 = (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2);
+    store(&a[832], n870.store());
+    let n878 = ebar2_0 * f3_4_1;
+    store(&a[833], n878.store());
+    let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
+    let n912 = ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2);
+    store(&a[834], n912.store());
+    let n919 = ebar2_0 * f3_9_5_unscaled;
+    store(&a[835], n919.store());
+    let n957 = ebar2_0 * f3_7_1;
+    store(&a[836], n957.store());
+    let a3_6 = L::load(cpu, load(&a[261]));
+    let a3_5 = L::load(cpu, load(&a[260]));
+    let a3_4 = L::load(cpu, load(&a[259]));
+    let a3_3 = L::load(cpu, load(&a[258]));
+    let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_8 = L::load(cpu, load(&a[263]));
+    let n3800 = (-a3_8)
+        .madd(
+            f3_7_1,
+            L::c(cpu, 2.0)
+                .madd(
+                    a3_6 * f3_6_0_unscaled,
+                    a3_5
+                        .madd(
+                            f3_5_0,
+                            a3_4.madd(f3_4_0, (-f3_3_0).madd(a3_2 - a3_3, a3_1 * f3_1_0)),
+                        ),
+                ),
+        );
+    store(&a[837], n3800.store());
+    let a3_7 = L::load(cpu, load(&a[262]));
+    let n3801 = a3_8
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_2,
+                    a3_6
+                        .madd(
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    L::c(cpu, 2.0)
+                                        .madd(
+                                            a3_4 * f3_4_2_unscaled,
+                                            (-f3_2_2).madd(a3_1 - a3_2, a3_3 * f3_3_2),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[838], n3801.store());
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n3818 = (-a3_9)
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_1,
+                    a3_6
+                        .madd(
+                            f3_6_1,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a3_5 * f3_5_1_unscaled,
+                                    a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[839], n3818.store());
+    let n3822 = (-L::c(cpu, 2.0))
+        .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1));
+    store(&a[840], n3822.store());
+}
+/// Task 14 `adot_3^1..2,5..10+F_3+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1523,161 +1709,96 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[560]));
-    let v3_0 = L::load(cpu, load(&a[482]));
-    let ebar3_0 = w3_0 - v3_0;
-    store(&a[784], ebar3_0.store());
-    let w3_1 = L::load(cpu, load(&a[532]));
-    let v3_1 = L::load(cpu, load(&a[483]));
-    let ebar3_1 = w3_1 - v3_1;
-    store(&a[785], ebar3_1.store());
-    let w3_2 = L::load(cpu, load(&a[487]));
-    let v3_2 = L::load(cpu, load(&a[486]));
-    let ebar3_2 = w3_2 - v3_2;
-    store(&a[786], ebar3_2.store());
-    let f3_1_t3 = L::load(cpu, load(&a[743]));
-    let f3_1_t8 = w3_1 * f3_1_t3;
-    let f3_1_t1 = L::load(cpu, load(&a[507]));
-    let f3_1_t11 = w3_1 * f3_1_t1;
-    let f3_1_t12 = L::load(cpu, load(&a[747]));
-    let f3_2_2 = f3_1_t11 + f3_1_t12;
-    let wd3_0 = L::load(cpu, load(&a[505]));
-    let f3_1_t7 = L::load(cpu, load(&a[744]));
-    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t7);
-    let f3_1_1 = L::load(cpu, load(&a[750]));
-    let adot3_1_t1 = ebar3_1 * f3_1_1;
+    let w3_4 = L::load(cpu, load(&a[736]));
+    let v3_4 = L::load(cpu, load(&a[555]));
+    let ebar3_4 = w3_4 - v3_4;
+    let ebar3_2 = L::load(cpu, load(&a[505]));
+    let f3_2_2 = L::load(cpu, load(&a[817]));
     let adot3_1_t2 = ebar3_2 * f3_2_2;
     let p3_1 = L::load(cpu, load(&a[146]));
-    let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
+    let n711 = L::load(cpu, load(&a[818]));
+    let adot3_1 = p3_1 * (n711 - adot3_1_t2);
     store(&a[369], adot3_1.store());
-    let f3_3_0 = f3_1_t7 + f3_1_t8;
-    let adot3_2_t1 = ebar3_0 * f3_3_0;
     let p3_2 = L::load(cpu, load(&a[147]));
-    let f3_2_1 = L::load(cpu, load(&a[751]));
-    let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
+    let n723 = L::load(cpu, load(&a[819]));
+    let adot3_2 = p3_2 * (adot3_1_t2 + n723);
     store(&a[370], adot3_2.store());
-    let wd3_2 = L::load(cpu, load(&a[504]));
-    let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
-    let p3_3 = L::load(cpu, load(&a[148]));
-    let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
-    store(&a[371], adot3_3.store());
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t1 = L::load(cpu, load(&a[752]));
-    let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
-    let wd3_1 = L::load(cpu, load(&a[506]));
-    let f3_1_t10 = L::load(cpu, load(&a[746]));
-    let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
-    store(&a[787], f3_4_0.store());
-    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    store(&a[788], f3_4_1.store());
-    let p3_4 = L::load(cpu, load(&a[149]));
-    let adot3_4 = p3_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[372], adot3_4.store());
-    let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
-    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[789], f3_5_0.store());
-    let n761 = ebar3_1 * f3_5_1_unscaled;
-    store(&a[790], n761.store());
-    let f3_6_0_unscaled = f3_4_t1 - f3_5_t1;
-    store(&a[791], f3_6_0_unscaled.store());
-    let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
-    store(&a[792], f3_6_1.store());
-    let f3_7_3_unscaled = f3_4_t1 + f3_5_t1;
-    let wd3_4 = L::load(cpu, load(&a[742]));
-    let n692 = L::load(cpu, load(&a[749]));
-    let n690 = L::load(cpu, load(&a[748]));
-    let f3_7_2 = wd3_4 + ((-L::c(cpu, 2.0)).madd(n692, L::c(cpu, 2.0) * n690));
-    store(&a[793], f3_7_2.store());
-    let f3_7_1 = L::load(cpu, load(&a[754]));
-    let ebar3_3 = L::load(cpu, load(&a[592]));
-    let n826 = (-L::c(cpu, 2.0))
-        .madd(ebar3_3 * f3_7_3_unscaled, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1));
-    store(&a[794], n826.store());
-    let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    store(&a[795], f3_8_4_unscaled.store());
-    let f3_8_2 = L::load(cpu, load(&a[755]));
-    let n870 = (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2);
-    store(&a[796], n870.store());
-    let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
-    store(&a[797], f3_9_5_unscaled.store());
-    let n908 = ebar3_0 * f3_7_2;
-    store(&a[798], n908.store());
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let n3729 = L::c(cpu, 2.0)
-        .madd(
-            a3_4 * f3_4_2_unscaled,
-            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
-        );
-    store(&a[799], n3729.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let n3748 = a3_7 * f3_5_0;
-    store(&a[800], n3748.store());
+    let p3_5 = L::load(cpu, load(&a[150]));
+    let f3_5_2 = L::load(cpu, load(&a[821]));
+    let n763 = L::load(cpu, load(&a[822]));
+    let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n763));
+    store(&a[373], adot3_5.store());
+    let p3_6 = L::load(cpu, load(&a[151]));
+    let f3_6_2 = L::load(cpu, load(&a[824]));
+    let f3_6_1 = L::load(cpu, load(&a[823]));
+    let ebar3_1 = L::load(cpu, load(&a[816]));
+    let n776 = L::load(cpu, load(&a[825]));
+    let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, n776)));
+    store(&a[374], adot3_6.store());
+    let p3_7 = L::load(cpu, load(&a[152]));
+    let n829 = L::load(cpu, load(&a[829]));
+    let f3_5_0 = L::load(cpu, load(&a[820]));
+    let f3_7_3_unscaled = L::load(cpu, load(&a[826]));
+    let ebar3_3 = L::load(cpu, load(&a[536]));
+    let f3_7_2 = L::load(cpu, load(&a[827]));
+    let n820 = L::load(cpu, load(&a[828]));
+    let adot3_7 = p3_7
+        * ((-L::c(cpu, 0.000001076249095280546))
+            .madd(
+                n829,
+                ebar3_4
+                    .madd(
+                        f3_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(ebar3_3 * f3_7_3_unscaled, ebar3_2.madd(f3_7_2, n820)),
+                    ),
+            ));
+    store(&a[375], adot3_7.store());
+    let p3_8 = L::load(cpu, load(&a[153]));
+    let n878 = L::load(cpu, load(&a[833]));
+    let f3_8_4_unscaled = L::load(cpu, load(&a[830]));
+    let n870 = L::load(cpu, load(&a[832]));
+    let adot3_8 = p3_8
+        * (L::c(cpu, 0.000001076249095280546)
+            .madd(
+                n878,
+                (-L::c(cpu, 2.0))
+                    .madd(ebar3_4 * f3_8_4_unscaled, (-ebar3_3).madd(f3_6_1, n870)),
+            ));
+    store(&a[376], adot3_8.store());
+    let p3_9 = L::load(cpu, load(&a[154]));
+    let n919 = L::load(cpu, load(&a[835]));
+    let n912 = L::load(cpu, load(&a[834]));
+    let adot3_9 = p3_9
+        * ((-L::c(cpu, 0.000002152498190561092))
+            .madd(n919, (-ebar3_4).madd(f3_5_2, ebar3_3.madd(f3_6_2, -n912))));
+    store(&a[377], adot3_9.store());
+    let p3_10 = L::load(cpu, load(&a[155]));
+    let n957 = L::load(cpu, load(&a[836]));
+    let f3_8_2 = L::load(cpu, load(&a[831]));
+    let adot3_10 = p3_10
+        * ((-L::c(cpu, 0.000001076249095280546))
+            .madd(n957, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
+    store(&a[378], adot3_10.store());
     let a3_8 = L::load(cpu, load(&a[263]));
-    let n3764 = L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1);
-    store(&a[801], n3764.store());
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let a3_5 = L::load(cpu, load(&a[260]));
+    let a3_7 = L::load(cpu, load(&a[262]));
     let a3_9 = L::load(cpu, load(&a[264]));
-    let n3778 = (-a3_9)
-        .madd(
-            f3_7_2,
-            (-a3_8)
-                .madd(
-                    f3_7_1,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            a3_6 * f3_6_0_unscaled,
-                            a3_5
-                                .madd(
-                                    f3_5_0,
-                                    a3_4
-                                        .madd(
-                                            f3_4_0,
-                                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[802], n3778.store());
-    let n3779 = (-a3_9)
+    let n3820 = (-a3_9)
+        .madd(f3_5_2, (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0));
+    store(&a[848], n3820.store());
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n3828 = (-a3_10)
         .madd(
             f3_8_2,
-            a3_7
+            a3_9
                 .madd(
-                    f3_7_1,
-                    a3_6
-                        .madd(
-                            f3_6_1,
-                            L::c(cpu, 2.0)
-                                .madd(
-                                    a3_5 * f3_5_1_unscaled,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
-                                ),
-                        ),
+                    f3_6_2,
+                    -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)),
                 ),
         );
-    store(&a[803], n3779.store());
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let n3791 = (-a3_10)
-        .madd(
-            f3_7_1,
-            (-L::c(cpu, 2.0))
-                .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1)),
-        );
-    store(&a[804], n3791.store());
+    store(&a[849], n3828.store());
 }
-/// Task 15 `adot_2^1..2,7..9,3^5..10+F_2..3+…`: 101 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 15 `f_4^1,5^1,4..8,10+v_5..6+w_5+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1692,141 +1813,137 @@ fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_2 = L::load(cpu, load(&a[770]));
-    let f2_1_2 = L::load(cpu, load(&a[771]));
-    let adot2_1_t2 = ebar2_2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[130]));
-    let n351 = L::load(cpu, load(&a[772]));
-    let adot2_1 = p2_1 * (n351 + adot2_1_t2);
-    store(&a[353], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[131]));
-    let n361 = L::load(cpu, load(&a[773]));
-    let adot2_2 = p2_2 * (n361 - adot2_1_t2);
-    store(&a[354], adot2_2.store());
-    let p2_7 = L::load(cpu, load(&a[136]));
-    let X2_00 = L::load(cpu, load(&a[451]));
-    let ebar2_1 = L::load(cpu, load(&a[769]));
-    let adot2_7 = p2_7
-        * ((-L::c(cpu, 9.809999999933819))
-            .madd(X2_00 * ebar2_2, L::c(cpu, 0.00003603414206382989) * ebar2_1));
-    store(&a[359], adot2_7.store());
-    let p2_8 = L::load(cpu, load(&a[137]));
-    let ebar2_0 = L::load(cpu, load(&a[768]));
-    let X2_01_unscaled = L::load(cpu, load(&a[450]));
-    let adot2_8 = p2_8
-        * ((-L::c(cpu, 0.00003603414206382989))
-            .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (X2_01_unscaled * ebar2_2)));
-    store(&a[360], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[138]));
-    let adot2_9 = p2_9
-        * ((-L::c(cpu, 9.809999999933819))
-            .madd(
-                X2_01_unscaled * ebar2_1,
-                L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0),
-            ));
-    store(&a[361], adot2_9.store());
-    let p3_5 = L::load(cpu, load(&a[150]));
-    let f3_5_2 = L::load(cpu, load(&a[753]));
-    let ebar3_2 = L::load(cpu, load(&a[786]));
-    let n761 = L::load(cpu, load(&a[790]));
-    let f3_5_0 = L::load(cpu, load(&a[789]));
-    let ebar3_0 = L::load(cpu, load(&a[784]));
-    let adot3_5 = p3_5
-        * (ebar3_2.madd(f3_5_2, L::c(cpu, 2.0).madd(n761, ebar3_0 * f3_5_0)));
-    store(&a[373], adot3_5.store());
-    let wd3_1 = L::load(cpu, load(&a[506]));
-    let f3_1_t9 = L::load(cpu, load(&a[745]));
-    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_1);
-    let p3_6 = L::load(cpu, load(&a[151]));
-    let f3_6_1 = L::load(cpu, load(&a[792]));
-    let ebar3_1 = L::load(cpu, load(&a[785]));
-    let f3_6_0_unscaled = L::load(cpu, load(&a[791]));
-    let adot3_6 = p3_6
-        * (ebar3_2
-            .madd(
-                f3_6_2,
-                ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
-            ));
-    store(&a[374], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let f3_4_0 = L::load(cpu, load(&a[787]));
-    let ebar3_4 = L::load(cpu, load(&a[593]));
-    let n826 = L::load(cpu, load(&a[794]));
-    let adot3_7 = p3_7
-        * ((-L::c(cpu, 0.000001076249095280546))
-            .madd(ebar2_0 * f3_4_0, ebar3_4.madd(f3_5_0, n826)));
-    store(&a[375], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[153]));
-    let f3_4_1 = L::load(cpu, load(&a[788]));
-    let f3_8_4_unscaled = L::load(cpu, load(&a[795]));
-    let ebar3_3 = L::load(cpu, load(&a[592]));
-    let n870 = L::load(cpu, load(&a[796]));
-    let adot3_8 = p3_8
-        * (L::c(cpu, 0.000001076249095280546)
-            .madd(
-                ebar2_0 * f3_4_1,
-                (-L::c(cpu, 2.0))
-                    .madd(ebar3_4 * f3_8_4_unscaled, (-ebar3_3).madd(f3_6_1, n870)),
-            ));
-    store(&a[376], adot3_8.store());
-    let p3_9 = L::load(cpu, load(&a[154]));
-    let f3_9_5_unscaled = L::load(cpu, load(&a[797]));
-    let f3_8_2 = L::load(cpu, load(&a[755]));
-    let n908 = L::load(cpu, load(&a[798]));
-    let adot3_9 = p3_9
-        * ((-L::c(cpu, 0.000002152498190561092))
-            .madd(
-                ebar2_0 * f3_9_5_unscaled,
-                (-ebar3_4)
-                    .madd(f3_5_2, ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, n908)))),
-            ));
-    store(&a[377], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[155]));
-    let f3_7_1 = L::load(cpu, load(&a[754]));
-    let f3_7_2 = L::load(cpu, load(&a[793]));
-    let adot3_10 = p3_10
-        * ((-L::c(cpu, 0.000001076249095280546))
-            .madd(ebar2_0 * f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[378], adot3_10.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let n3729 = L::load(cpu, load(&a[799]));
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let n3762 = a3_8
-        .madd(f3_8_2, a3_7.madd(f3_7_2, a3_6.madd(f3_6_2, a3_5.madd(f3_5_2, n3729))));
-    store(&a[816], n3762.store());
-    let n3764 = L::load(cpu, load(&a[801]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let n3789 = (-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, -n3764));
-    store(&a[817], n3789.store());
-    let n3748 = L::load(cpu, load(&a[800]));
-    let n3790 = a3_10
+    let w4_4 = L::load(cpu, load(&a[741]));
+    let v4_4 = L::load(cpu, load(&a[738]));
+    let ebar4_4 = w4_4 - v4_4;
+    store(&a[864], ebar4_4.store());
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    store(&a[865], f4_1_t5.store());
+    let v4_5 = L::load(cpu, load(&a[739]));
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
+    store(&a[866], f4_1_t6.store());
+    let w4_0 = L::load(cpu, load(&a[583]));
+    let n1239 = w4_0 * f4_1_t6;
+    store(&a[867], n1239.store());
+    let n1249 = w4_0 * f4_1_t5;
+    store(&a[868], n1249.store());
+    let X5_00 = L::load(cpu, load(&a[587]));
+    let X5_01_unscaled = L::load(cpu, load(&a[586]));
+    let v4_3 = L::load(cpu, load(&a[737]));
+    let X5_42_neg = L::load(cpu, load(&a[759]));
+    let v4_2 = L::load(cpu, load(&a[582]));
+    let v5_t4 = L::load(cpu, load(&a[644]));
+    let v5_t1 = L::load(cpu, load(&a[642]));
+    let v5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
-            f3_7_2,
-            (-a3_9).madd(f3_5_2, (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, n3748)),
+            v4_5 * X5_00,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    v4_4 * X5_00,
+                    (-v4_3)
+                        .madd(
+                            X5_01_unscaled,
+                            (-v4_2)
+                                .madd(
+                                    X5_42_neg,
+                                    (-L::c(cpu, 0.07749999999947717))
+                                        .madd(v5_t4, L::c(cpu, -0.34249999999768943) * v5_t1),
+                                ),
+                        ),
+                ),
         );
-    store(&a[818], n3790.store());
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let n3894 = L::load(cpu, load(&a[775]));
-    let a2_8 = L::load(cpu, load(&a[247]));
-    let n3916 = L::c(cpu, 9.809999999933819)
+    store(&a[869], v5_4.store());
+    let w4_2 = L::load(cpu, load(&a[514]));
+    let w4_1 = L::load(cpu, load(&a[584]));
+    let w5_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            a2_8 * X2_01_unscaled,
-            (-L::c(cpu, 9.809999999933819)).madd(a2_7 * X2_00, n3894),
+            w4_4,
+            (-L::c(cpu, 0.07749999999947717))
+                .madd(
+                    w4_2,
+                    L::c(cpu, 0.00000028467339550935945)
+                        .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
+                ),
         );
-    store(&a[819], n3916.store());
-    let n3892 = L::load(cpu, load(&a[774]));
-    let a2_9 = L::load(cpu, load(&a[248]));
-    let n3929 = L::c(cpu, 9.809999999933819)
-        .madd(a2_9 * X2_00, (-L::c(cpu, 0.00003603414206382989)).madd(a2_8, n3892));
-    store(&a[820], n3929.store());
-    let n3903 = L::load(cpu, load(&a[776]));
-    let n3931 = (-L::c(cpu, 9.809999999933819)).madd(a2_9 * X2_01_unscaled, n3903);
-    store(&a[821], n3931.store());
+    let w4_5 = L::load(cpu, load(&a[742]));
+    let w5_t6 = L::c(cpu, 0.000003673205103346574) * w4_5;
+    let w5_5 = w5_t5 - w5_t6;
+    store(&a[870], w5_5.store());
+    let w5_0 = L::load(cpu, load(&a[647]));
+    let v5_0 = L::load(cpu, load(&a[643]));
+    let ebar5_0 = w5_0 - v5_0;
+    store(&a[871], ebar5_0.store());
+    let w5_1 = L::load(cpu, load(&a[649]));
+    let v5_1 = L::load(cpu, load(&a[645]));
+    let ebar5_1 = w5_1 - v5_1;
+    store(&a[872], ebar5_1.store());
+    let v5_5 = L::load(cpu, load(&a[761]));
+    let ebar5_5 = w5_5 - v5_5;
+    store(&a[873], ebar5_5.store());
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    store(&a[874], f5_1_t1.store());
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    store(&a[875], f5_1_t2.store());
+    let v5_2 = L::load(cpu, load(&a[646]));
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    let f5_1_t7 = w5_t6 - w5_t5;
+    store(&a[876], f5_1_t7.store());
+    let w5_2 = L::load(cpu, load(&a[650]));
+    let f5_1_t8 = w5_2 * f5_1_t2;
+    store(&a[877], f5_1_t8.store());
+    let f5_1_t9 = w5_1 * f5_1_t3;
+    store(&a[878], f5_1_t9.store());
+    let n1781 = f5_1_t9 - f5_1_t8;
+    store(&a[879], n1781.store());
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    store(&a[880], f5_1_t10.store());
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    store(&a[881], f5_1_t11.store());
+    let n1785 = f5_1_t10 - f5_1_t11;
+    store(&a[882], n1785.store());
+    let f5_1_t12 = w5_1 * f5_1_t1;
+    store(&a[883], f5_1_t12.store());
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    store(&a[884], f5_1_t13.store());
+    let n1789 = f5_1_t13 - f5_1_t12;
+    store(&a[885], n1789.store());
+    let n1793 = w5_2 * f5_1_t5;
+    store(&a[886], n1793.store());
+    let n1798 = w5_5 * f5_1_t1;
+    store(&a[887], n1798.store());
+    let n1814 = w5_0 * f5_1_t5;
+    store(&a[888], n1814.store());
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    store(&a[889], f5_1_1.store());
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    store(&a[890], f5_4_t1.store());
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    store(&a[891], f5_4_t2.store());
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
+    store(&a[892], f5_5_1_unscaled.store());
+    let n1873 = ebar5_1 * f5_5_1_unscaled;
+    store(&a[893], n1873.store());
+    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
+    store(&a[894], f5_6_0_unscaled.store());
+    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
+    store(&a[895], f5_7_3_unscaled.store());
+    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    store(&a[896], f5_8_4_unscaled.store());
+    let f5_10_0 = f5_1_t5.madd(f5_1_t7, w5_5 * f5_1_t5);
+    store(&a[897], f5_10_0.store());
+    let X6_00 = L::load(cpu, load(&a[653]));
+    let v5_3 = L::load(cpu, load(&a[760]));
+    let X6_01_unscaled = L::load(cpu, load(&a[652]));
+    let n2112 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v5_4 * X6_01_unscaled, v5_3 * X6_00);
+    store(&a[898], n2112.store());
+    let n2121 = L::c(cpu, 0.000003673205103346574)
+        .madd(v5_4 * X6_00, v5_3 * X6_01_unscaled);
+    store(&a[899], n2121.store());
 }
-/// Task 16 `f_4^1,5^7+wd_5+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 16 `f_4^1..9+adot_4^1..5,7..10+F_4+…`: 127 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1841,175 +1958,59 @@ fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[563]));
-    let f4_1_t2 = L::load(cpu, load(&a[549]));
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    store(&a[832], f4_1_t7.store());
-    let w4_1 = L::load(cpu, load(&a[562]));
-    let f4_1_t3 = L::load(cpu, load(&a[604]));
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    store(&a[833], f4_1_t8.store());
-    let wd4_0 = L::load(cpu, load(&a[625]));
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    store(&a[834], f4_1_0.store());
-    let wd4_2 = L::load(cpu, load(&a[624]));
-    let wd4_1 = L::load(cpu, load(&a[626]));
-    let wd4_4 = L::load(cpu, load(&a[758]));
-    let wd5_t5 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            wd4_4,
-            (-L::c(cpu, 0.07749999999947717))
-                .madd(
-                    wd4_2,
-                    L::c(cpu, 0.00000028467339550935945)
-                        .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
-                ),
-        );
-    let wd5_t6 = L::load(cpu, load(&a[762]));
-    let wd5_5 = wd5_t5 - wd5_t6;
-    store(&a[835], wd5_5.store());
-    let v5_4 = L::load(cpu, load(&a[630]));
-    let qdr5 = L::load(cpu, load(&a[544]));
-    let n1717 = L::load(cpu, load(&a[760]));
-    let X5_01_unscaled = L::load(cpu, load(&a[536]));
-    let X5_00 = L::load(cpu, load(&a[537]));
-    let wd4_3 = L::load(cpu, load(&a[757]));
-    let X5_32_neg = L::load(cpu, load(&a[627]));
-    let wd5_t2 = L::load(cpu, load(&a[636]));
-    let wd5_t3 = L::load(cpu, load(&a[637]));
-    let wd5_3 = qdr5
-        .madd(
-            v5_4,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    n1717,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(
-                            wd4_4 * X5_01_unscaled,
-                            wd4_3
-                                .madd(
-                                    X5_00,
-                                    (-wd4_2)
-                                        .madd(
-                                            X5_32_neg,
-                                            (-L::c(cpu, 0.07749999999947717))
-                                                .madd(wd5_t2, L::c(cpu, -0.34249999999768943) * wd5_t3),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[836], wd5_3.store());
-    let n1734 = L::load(cpu, load(&a[761]));
-    let X5_42_neg = L::load(cpu, load(&a[628]));
-    let wd5_t4 = L::load(cpu, load(&a[638]));
-    let wd5_t1 = L::load(cpu, load(&a[635]));
-    let v5_3 = L::load(cpu, load(&a[629]));
-    let wd5_4 = (-qdr5)
-        .madd(
-            v5_3,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    n1734,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(
-                            wd4_4 * X5_00,
-                            (-wd4_3)
-                                .madd(
-                                    X5_01_unscaled,
-                                    (-wd4_2)
-                                        .madd(
-                                            X5_42_neg,
-                                            (-L::c(cpu, 0.07749999999947717))
-                                                .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t1),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[837], wd5_4.store());
-    let n1929 = wd5_t6 - wd5_t5;
-    store(&a[838], n1929.store());
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let n3551 = a4_1 * f4_1_0;
-    store(&a[839], n3551.store());
-}
-/// Task 17 `f_4^1..9+adot_4^1..2,4..6+F_4+…`: 117 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_17_fma(a) };
-    }
-    task_17_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_17_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[561]));
-    let v4_0 = L::load(cpu, load(&a[546]));
-    let ebar4_0 = w4_0 - v4_0;
-    store(&a[848], ebar4_0.store());
-    let w4_1 = L::load(cpu, load(&a[562]));
-    let v4_1 = L::load(cpu, load(&a[547]));
+    let w4_1 = L::load(cpu, load(&a[584]));
+    let v4_1 = L::load(cpu, load(&a[581]));
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[849], ebar4_1.store());
-    let w4_2 = L::load(cpu, load(&a[563]));
-    let v4_2 = L::load(cpu, load(&a[598]));
-    let ebar4_2 = w4_2 - v4_2;
-    store(&a[850], ebar4_2.store());
-    let v4_3 = L::load(cpu, load(&a[508]));
+    store(&a[912], ebar4_1.store());
+    let w4_5 = L::load(cpu, load(&a[742]));
+    let v4_5 = L::load(cpu, load(&a[739]));
+    let ebar4_5 = w4_5 - v4_5;
+    store(&a[913], ebar4_5.store());
+    let v4_3 = L::load(cpu, load(&a[737]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[596]));
-    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let f4_1_t1 = L::load(cpu, load(&a[548]));
+    let w4_2 = L::load(cpu, load(&a[514]));
+    let f4_1_t1 = L::load(cpu, load(&a[745]));
     let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t3 = L::load(cpu, load(&a[604]));
-    let f4_1_t10 = w4_0 * f4_1_t3;
     let f4_1_t11 = w4_1 * f4_1_t1;
-    let f4_1_t2 = L::load(cpu, load(&a[549]));
-    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_t10 = L::load(cpu, load(&a[749]));
     let f4_1_1 = f4_1_t9 + f4_1_t10;
-    store(&a[851], f4_1_1.store());
+    let f4_1_t12 = L::load(cpu, load(&a[750]));
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let adot4_1_t2 = ebar4_2 * f4_2_2;
-    store(&a[852], adot4_1_t2.store());
-    let f4_1_t7 = L::load(cpu, load(&a[832]));
-    let f4_1_t8 = L::load(cpu, load(&a[833]));
+    store(&a[914], f4_2_2.store());
+    let wd4_0 = L::load(cpu, load(&a[627]));
+    let n1215 = L::load(cpu, load(&a[748]));
+    let f4_1_0 = wd4_0 + n1215;
+    let adot4_1_t1 = ebar4_1 * f4_1_1;
+    let ebar4_0 = L::load(cpu, load(&a[585]));
+    let n1258 = ebar4_0.madd(f4_1_0, adot4_1_t1);
+    store(&a[915], n1258.store());
+    let f4_1_t7 = L::load(cpu, load(&a[746]));
+    let f4_1_t8 = L::load(cpu, load(&a[747]));
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[626]));
+    let wd4_1 = L::load(cpu, load(&a[628]));
     let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    store(&a[853], adot4_2_t1.store());
-    let p4_2 = L::load(cpu, load(&a[163]));
-    let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[386], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[624]));
+    let n1270 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
+    store(&a[916], n1270.store());
+    let wd4_2 = L::load(cpu, load(&a[626]));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    store(&a[854], f4_3_2.store());
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
+    let p4_3 = L::load(cpu, load(&a[164]));
+    let ebar4_2 = L::load(cpu, load(&a[743]));
+    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
+    store(&a[387], adot4_3.store());
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
-    store(&a[855], f4_4_0.store());
-    let wd4_0 = L::load(cpu, load(&a[625]));
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    store(&a[856], f4_4_1.store());
+    store(&a[917], f4_4_1.store());
     let p4_4 = L::load(cpu, load(&a[165]));
+    let n1294 = L::load(cpu, load(&a[753]));
     let adot4_4 = p4_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
+        * (L::c(cpu, 2.0).madd(n1294, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
     store(&a[388], adot4_4.store());
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[857], f4_5_0.store());
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
-    store(&a[858], f4_5_2.store());
+    store(&a[918], f4_5_2.store());
     let p4_5 = L::load(cpu, load(&a[166]));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[754]));
     let adot4_5 = p4_5
         * (ebar4_2
             .madd(
@@ -2017,137 +2018,23 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
     store(&a[389], adot4_5.store());
-    let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
     let f4_6_t1 = L::c(cpu, 2.0) * f4_1_t11;
-    store(&a[859], f4_6_t1.store());
+    store(&a[919], f4_6_t1.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
-    store(&a[860], f4_6_2.store());
-    let n1323 = L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled);
-    store(&a[861], n1323.store());
-    let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[862], f4_7_3_unscaled.store());
-    let f4_7_t1 = (-L::c(cpu, 2.0))
-        .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
-    let n1362 = L::load(cpu, load(&a[759]));
+    store(&a[920], f4_6_2.store());
+    let n1249 = L::load(cpu, load(&a[868]));
+    let f4_7_t1 = (-L::c(cpu, 2.0)).madd(n1249, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
+    let n1362 = L::load(cpu, load(&a[789]));
     let f4_7_1 = f4_7_t1 + n1362;
-    store(&a[863], f4_7_1.store());
-    let wd4_4 = L::load(cpu, load(&a[758]));
-    let f4_1_t6 = L::load(cpu, load(&a[605]));
+    store(&a[921], f4_7_1.store());
+    let wd4_4 = L::load(cpu, load(&a[788]));
+    let n1239 = L::load(cpu, load(&a[867]));
     let f4_7_2 = wd4_4
-        + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
-    store(&a[864], f4_7_2.store());
-    let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[865], f4_8_4_unscaled.store());
-    let n1406 = (-L::c(cpu, 2.0))
-        .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5));
-    store(&a[866], n1406.store());
-    let wd4_5 = L::load(cpu, load(&a[756]));
-    let f4_8_0 = wd4_5 - f4_7_t1;
-    store(&a[867], f4_8_0.store());
-    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[868], f4_9_5_unscaled.store());
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_4 = L::load(cpu, load(&a[275]));
-    let n3575 = L::c(cpu, 2.0)
-        .madd(
-            a4_4 * f4_4_2_unscaled,
-            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
-        );
-    store(&a[869], n3575.store());
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let n3581 = L::c(cpu, 2.0)
-        .madd(
-            a4_5 * f4_5_1_unscaled,
-            a4_4.madd(f4_4_1, (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1))),
-        );
-    store(&a[870], n3581.store());
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let n3551 = L::load(cpu, load(&a[839]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let n3621 = (-a4_9)
-        .madd(
-            f4_7_2,
-            a4_8
-                .madd(
-                    f4_8_0,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            a4_6 * f4_6_0_unscaled,
-                            a4_5
-                                .madd(
-                                    f4_5_0,
-                                    a4_4
-                                        .madd(
-                                            f4_4_0,
-                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, n3551)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[871], n3621.store());
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3633 = a4_10
-        .madd(
-            f4_8_0,
-            (-L::c(cpu, 2.0))
-                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
-        );
-    store(&a[872], n3633.store());
-}
-/// Task 18 `adot_4^1,3,6..10+F_4+…`: 87 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_18_fma(a) };
-    }
-    task_18_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_18_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_3 = L::load(cpu, load(&a[599]));
-    let v4_3 = L::load(cpu, load(&a[508]));
-    let ebar4_3 = w4_3 - v4_3;
-    let ebar4_1 = L::load(cpu, load(&a[849]));
-    let f4_1_1 = L::load(cpu, load(&a[851]));
-    let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let p4_1 = L::load(cpu, load(&a[162]));
-    let adot4_1_t2 = L::load(cpu, load(&a[852]));
-    let f4_1_0 = L::load(cpu, load(&a[834]));
-    let ebar4_0 = L::load(cpu, load(&a[848]));
-    let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[385], adot4_1.store());
-    let p4_3 = L::load(cpu, load(&a[164]));
-    let f4_3_2 = L::load(cpu, load(&a[854]));
-    let ebar4_2 = L::load(cpu, load(&a[850]));
-    let adot4_2_t1 = L::load(cpu, load(&a[853]));
-    let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[387], adot4_3.store());
-    let wd4_2 = L::load(cpu, load(&a[624]));
-    let f4_6_t1 = L::load(cpu, load(&a[859]));
-    let f4_6_1 = wd4_2 - f4_6_t1;
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let f4_6_2 = L::load(cpu, load(&a[860]));
-    let n1323 = L::load(cpu, load(&a[861]));
-    let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, n1323)));
-    store(&a[390], adot4_6.store());
+        + ((-L::c(cpu, 2.0)).madd(n1239, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
     let p4_7 = L::load(cpu, load(&a[168]));
-    let f4_4_0 = L::load(cpu, load(&a[855]));
-    let ebar4_5 = L::load(cpu, load(&a[603]));
-    let f4_5_0 = L::load(cpu, load(&a[857]));
-    let ebar4_4 = L::load(cpu, load(&a[602]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[862]));
-    let f4_7_2 = L::load(cpu, load(&a[864]));
-    let f4_7_1 = L::load(cpu, load(&a[863]));
+    let ebar4_4 = L::load(cpu, load(&a[864]));
+    let f4_7_3_unscaled = L::load(cpu, load(&a[756]));
+    let ebar4_3 = L::load(cpu, load(&a[744]));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -2163,67 +2050,75 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[391], adot4_7.store());
-    let n1406 = L::load(cpu, load(&a[866]));
-    let wd4_3 = L::load(cpu, load(&a[757]));
-    let f4_8_2 = n1406 - wd4_3;
-    let f4_8_3 = f4_6_t1 - wd4_2;
-    let p4_8 = L::load(cpu, load(&a[169]));
-    let f4_4_1 = L::load(cpu, load(&a[856]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[865]));
-    let f4_8_0 = L::load(cpu, load(&a[867]));
-    let adot4_8 = p4_8
-        * (ebar4_5
-            .madd(
-                f4_4_1,
-                (-L::c(cpu, 2.0))
-                    .madd(
-                        ebar4_4 * f4_8_4_unscaled,
-                        ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, ebar4_0 * f4_8_0)),
-                    ),
-            ));
-    store(&a[392], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[170]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[868]));
-    let f4_5_2 = L::load(cpu, load(&a[858]));
-    let adot4_9 = p4_9
-        * ((-L::c(cpu, 2.0))
-            .madd(
-                ebar4_5 * f4_9_5_unscaled,
-                (-ebar4_4)
-                    .madd(
-                        f4_5_2,
-                        ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
-                    ),
-            ));
-    store(&a[393], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[171]));
-    let adot4_10 = p4_10
-        * (ebar4_5.madd(f4_8_0, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
-    store(&a[394], adot4_10.store());
-    let a4_7 = L::load(cpu, load(&a[278]));
+    let f4_1_t5 = L::load(cpu, load(&a[865]));
+    let f4_1_t6 = L::load(cpu, load(&a[866]));
+    let n1406 = (-L::c(cpu, 2.0))
+        .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5));
+    store(&a[922], n1406.store());
+    let wd4_5 = L::load(cpu, load(&a[786]));
+    let f4_8_0 = wd4_5 - f4_7_t1;
+    store(&a[923], f4_8_0.store());
+    let f4_8_4_unscaled = L::load(cpu, load(&a[757]));
+    let n1417 = ebar4_4 * f4_8_4_unscaled;
+    store(&a[924], n1417.store());
+    let f4_4_t1 = L::load(cpu, load(&a[751]));
+    let f4_4_t2 = L::load(cpu, load(&a[752]));
+    let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
+    let n1450 = ebar4_0 * f4_7_2;
+    store(&a[925], n1450.store());
+    let n1461 = ebar4_5 * f4_9_5_unscaled;
+    store(&a[926], n1461.store());
+    let n1492 = ebar4_4 * f4_7_2;
+    store(&a[927], n1492.store());
+    let a4_3 = L::load(cpu, load(&a[274]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_4 = L::load(cpu, load(&a[275]));
+    let n3605 = a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1));
+    store(&a[928], n3605.store());
     let a4_6 = L::load(cpu, load(&a[277]));
     let a4_5 = L::load(cpu, load(&a[276]));
-    let n3575 = L::load(cpu, load(&a[869]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let n3606 = a4_8
-        .madd(f4_8_2, a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, n3575))));
-    store(&a[880], n3606.store());
-    let n3581 = L::load(cpu, load(&a[870]));
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let n3622 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n3581)));
-    store(&a[881], n3622.store());
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3631 = (-a4_10)
+    let n3602 = L::load(cpu, load(&a[764]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let n3629 = a4_7
         .madd(
-            f4_8_2,
-            a4_9
+            f4_7_2,
+            a4_6
                 .madd(
                     f4_6_2,
-                    (-L::c(cpu, 2.0)).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_8_3),
+                    a4_5
+                        .madd(
+                            f4_5_2,
+                            L::c(cpu, 2.0)
+                                .madd(n3602, (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2)),
+                        ),
                 ),
         );
-    store(&a[882], n3631.store());
-    let n3632 = a4_10
+    store(&a[929], n3629.store());
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let n3614 = L::load(cpu, load(&a[765]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let n3652 = (-a4_9)
+        .madd(
+            f4_7_2,
+            a4_8
+                .madd(
+                    f4_8_0,
+                    L::c(cpu, 2.0)
+                        .madd(
+                            n3614,
+                            a4_5
+                                .madd(
+                                    f4_5_0,
+                                    a4_4
+                                        .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[930], n3652.store());
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n3663 = a4_10
         .madd(
             f4_7_2,
             (-a4_9)
@@ -2232,9 +2127,187 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[883], n3632.store());
+    store(&a[931], n3663.store());
+    let n3664 = a4_10
+        .madd(
+            f4_8_0,
+            (-L::c(cpu, 2.0))
+                .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
+        );
+    store(&a[932], n3664.store());
 }
-/// Task 19 `w_5..6+f_5^1,4..9,6^1+v_6+…`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 17 `adot_4^1..2,6,8..10+F_4+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_17_fma(a) };
+    }
+    task_17_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let ebar4_2 = L::load(cpu, load(&a[743]));
+    let f4_2_2 = L::load(cpu, load(&a[914]));
+    let adot4_1_t2 = ebar4_2 * f4_2_2;
+    let p4_1 = L::load(cpu, load(&a[162]));
+    let n1258 = L::load(cpu, load(&a[915]));
+    let adot4_1 = p4_1 * (n1258 - adot4_1_t2);
+    store(&a[385], adot4_1.store());
+    let p4_2 = L::load(cpu, load(&a[163]));
+    let n1270 = L::load(cpu, load(&a[916]));
+    let adot4_2 = p4_2 * (adot4_1_t2 + n1270);
+    store(&a[386], adot4_2.store());
+    let wd4_2 = L::load(cpu, load(&a[626]));
+    let f4_6_t1 = L::load(cpu, load(&a[919]));
+    let f4_6_1 = wd4_2 - f4_6_t1;
+    let p4_6 = L::load(cpu, load(&a[167]));
+    let f4_6_2 = L::load(cpu, load(&a[920]));
+    let ebar4_1 = L::load(cpu, load(&a[912]));
+    let f4_6_0_unscaled = L::load(cpu, load(&a[755]));
+    let ebar4_0 = L::load(cpu, load(&a[585]));
+    let adot4_6 = p4_6
+        * (ebar4_2
+            .madd(
+                f4_6_2,
+                ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
+            ));
+    store(&a[390], adot4_6.store());
+    let n1406 = L::load(cpu, load(&a[922]));
+    let wd4_3 = L::load(cpu, load(&a[787]));
+    let f4_8_2 = n1406 - wd4_3;
+    let f4_8_3 = f4_6_t1 - wd4_2;
+    let p4_8 = L::load(cpu, load(&a[169]));
+    let f4_4_1 = L::load(cpu, load(&a[917]));
+    let ebar4_5 = L::load(cpu, load(&a[913]));
+    let n1417 = L::load(cpu, load(&a[924]));
+    let ebar4_3 = L::load(cpu, load(&a[744]));
+    let f4_8_0 = L::load(cpu, load(&a[923]));
+    let adot4_8 = p4_8
+        * (ebar4_5
+            .madd(
+                f4_4_1,
+                (-L::c(cpu, 2.0))
+                    .madd(
+                        n1417,
+                        ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, ebar4_0 * f4_8_0)),
+                    ),
+            ));
+    store(&a[392], adot4_8.store());
+    let p4_9 = L::load(cpu, load(&a[170]));
+    let n1461 = L::load(cpu, load(&a[926]));
+    let f4_5_2 = L::load(cpu, load(&a[918]));
+    let ebar4_4 = L::load(cpu, load(&a[864]));
+    let n1450 = L::load(cpu, load(&a[925]));
+    let adot4_9 = p4_9
+        * ((-L::c(cpu, 2.0))
+            .madd(
+                n1461,
+                (-ebar4_4)
+                    .madd(f4_5_2, ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, n1450)))),
+            ));
+    store(&a[393], adot4_9.store());
+    let p4_10 = L::load(cpu, load(&a[171]));
+    let n1492 = L::load(cpu, load(&a[927]));
+    let adot4_10 = p4_10 * (ebar4_5.madd(f4_8_0, (-ebar4_3).madd(f4_8_2, n1492)));
+    store(&a[394], adot4_10.store());
+    let n3629 = L::load(cpu, load(&a[929]));
+    let a4_8 = L::load(cpu, load(&a[279]));
+    let n3637 = a4_8.madd(f4_8_2, n3629);
+    store(&a[944], n3637.store());
+    let f4_7_1 = L::load(cpu, load(&a[921]));
+    let a4_7 = L::load(cpu, load(&a[278]));
+    let a4_6 = L::load(cpu, load(&a[277]));
+    let f4_5_1_unscaled = L::load(cpu, load(&a[754]));
+    let a4_5 = L::load(cpu, load(&a[276]));
+    let n3605 = L::load(cpu, load(&a[928]));
+    let a4_9 = L::load(cpu, load(&a[280]));
+    let n3653 = (-a4_9)
+        .madd(
+            f4_8_2,
+            a4_7
+                .madd(
+                    f4_7_1,
+                    a4_6.madd(f4_6_1, L::c(cpu, 2.0).madd(a4_5 * f4_5_1_unscaled, n3605)),
+                ),
+        );
+    store(&a[945], n3653.store());
+    let f4_7_3_unscaled = L::load(cpu, load(&a[756]));
+    let a4_10 = L::load(cpu, load(&a[281]));
+    let n3662 = (-a4_10)
+        .madd(
+            f4_8_2,
+            a4_9
+                .madd(
+                    f4_6_2,
+                    (-L::c(cpu, 2.0)).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_8_3),
+                ),
+        );
+    store(&a[946], n3662.store());
+}
+/// Task 18 `wd_5+v_6`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_18_fma(a) };
+    }
+    task_18_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v5_4 = L::load(cpu, load(&a[869]));
+    let qdr5 = L::load(cpu, load(&a[640]));
+    let n1717 = L::load(cpu, load(&a[792]));
+    let n1713 = L::load(cpu, load(&a[791]));
+    let X5_00 = L::load(cpu, load(&a[587]));
+    let wd4_3 = L::load(cpu, load(&a[787]));
+    let n1710 = L::load(cpu, load(&a[768]));
+    let wd5_3 = qdr5
+        .madd(
+            v5_4,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    n1717,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(n1713, wd4_3.madd(X5_00, n1710)),
+                ),
+        );
+    store(&a[960], wd5_3.store());
+    let n1734 = L::load(cpu, load(&a[794]));
+    let n1730 = L::load(cpu, load(&a[793]));
+    let X5_01_unscaled = L::load(cpu, load(&a[586]));
+    let n1726 = L::load(cpu, load(&a[769]));
+    let v5_3 = L::load(cpu, load(&a[760]));
+    let wd5_4 = (-qdr5)
+        .madd(
+            v5_3,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    n1734,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(n1730, (-wd4_3).madd(X5_01_unscaled, n1726)),
+                ),
+        );
+    store(&a[961], wd5_4.store());
+    let n2112 = L::load(cpu, load(&a[898]));
+    let n2113 = L::load(cpu, load(&a[773]));
+    let v6_3 = L::c(cpu, 0.9999999999932537).madd(n2113, n2112);
+    store(&a[962], v6_3.store());
+    let n2123 = L::load(cpu, load(&a[774]));
+    let n2121 = L::load(cpu, load(&a[899]));
+    let v6_4 = L::c(cpu, 0.9999999999932537).madd(n2123, -n2121);
+    store(&a[963], v6_4.store());
+}
+/// Task 19 `v_6..7+w_6..7+f_6^1,3,5,7..8,10+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2249,119 +2322,90 @@ fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1636 = L::load(cpu, load(&a[632]));
-    let n1637 = L::load(cpu, load(&a[633]));
-    let w5_3 = L::c(cpu, 0.9999999999932537).madd(n1637, n1636);
-    store(&a[896], w5_3.store());
-    let n1662 = L::load(cpu, load(&a[572]));
-    let w4_4 = L::load(cpu, load(&a[600]));
-    let w5_t5 = (-L::c(cpu, 0.9999999999932537)).madd(w4_4, n1662);
-    let w5_t6 = L::load(cpu, load(&a[609]));
-    let w5_5 = w5_t5 - w5_t6;
-    store(&a[897], w5_5.store());
-    let v5_3 = L::load(cpu, load(&a[629]));
-    let ebar5_3 = w5_3 - v5_3;
-    store(&a[898], ebar5_3.store());
-    let w5_4 = L::load(cpu, load(&a[634]));
-    let v5_4 = L::load(cpu, load(&a[630]));
+    let w5_4 = L::load(cpu, load(&a[790]));
+    let v5_4 = L::load(cpu, load(&a[869]));
     let ebar5_4 = w5_4 - v5_4;
-    store(&a[899], ebar5_4.store());
-    let v5_5 = L::load(cpu, load(&a[631]));
-    let ebar5_5 = w5_5 - v5_5;
-    store(&a[900], ebar5_5.store());
-    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[901], f5_1_t5.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let f5_1_t7 = w5_t6 - w5_t5;
-    store(&a[902], f5_1_t7.store());
-    let w5_1 = L::load(cpu, load(&a[568]));
-    let n1796 = w5_1 * f5_1_t6;
-    store(&a[903], n1796.store());
-    let w5_2 = L::load(cpu, load(&a[645]));
-    let f5_1_t14 = w5_2 * f5_1_t4;
-    store(&a[904], f5_1_t14.store());
-    let w5_0 = L::load(cpu, load(&a[566]));
-    let f5_1_t15 = w5_0 * f5_1_t6;
-    store(&a[905], f5_1_t15.store());
-    let f5_1_t2 = L::load(cpu, load(&a[648]));
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    let f5_1_t1 = L::load(cpu, load(&a[647]));
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[906], f5_4_t2.store());
-    let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
-    store(&a[907], f5_4_2_unscaled.store());
-    let f5_1_t3 = L::load(cpu, load(&a[649]));
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[908], f5_5_t1.store());
-    let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    store(&a[909], f5_5_1_unscaled.store());
-    let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
-    let ebar5_0 = L::load(cpu, load(&a[646]));
-    let n1887 = ebar5_0 * f5_6_0_unscaled;
-    store(&a[910], n1887.store());
-    let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[911], f5_7_3_unscaled.store());
-    let f5_7_t1 = (-L::c(cpu, 2.0))
-        .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4));
-    store(&a[912], f5_7_t1.store());
-    let n1925 = L::c(cpu, 2.0).madd(f5_1_t14, w5_5 * f5_1_t1);
-    store(&a[913], n1925.store());
-    let n1977 = (-f5_1_t2).madd(f5_1_t7, L::c(cpu, 2.0) * (w5_2 * f5_1_t5));
-    store(&a[914], n1977.store());
-    let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[915], f5_9_5_unscaled.store());
-    let X6_00 = L::load(cpu, load(&a[574]));
-    let X6_01_unscaled = L::load(cpu, load(&a[573]));
-    let v6_4 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            v5_5 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574)
-                .madd(v5_4 * X6_00, v5_3 * X6_01_unscaled)),
-        );
-    store(&a[916], v6_4.store());
+    store(&a[976], ebar5_4.store());
+    let f5_8_4_unscaled = L::load(cpu, load(&a[896]));
+    let n1991 = ebar5_4 * f5_8_4_unscaled;
+    store(&a[977], n1991.store());
+    let v5_5 = L::load(cpu, load(&a[761]));
     let v6_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
-    store(&a[917], v6_5.store());
-    let n2154 = w5_4 * X6_01_unscaled;
-    store(&a[918], n2154.store());
-    let n2158 = w5_5 * X6_01_unscaled;
-    store(&a[919], n2158.store());
-    let w6_4 = L::c(cpu, 0.9999999999932537)
-        .madd(
-            w5_5 * X6_00,
-            -(L::c(cpu, 0.000003673205103346574)
-                .madd(w5_4 * X6_00, w5_3 * X6_01_unscaled)),
-        );
-    store(&a[920], w6_4.store());
+    store(&a[978], v6_5.store());
+    let n2157 = L::load(cpu, load(&a[797]));
+    let X6_01_unscaled = L::load(cpu, load(&a[652]));
+    let w5_5 = L::load(cpu, load(&a[870]));
+    let w6_3 = L::c(cpu, 0.9999999999932537).madd(w5_5 * X6_01_unscaled, n2157);
+    store(&a[979], w6_3.store());
     let w6_t1 = L::c(cpu, 0.000003673205103346574) * w5_5;
-    store(&a[921], w6_t1.store());
     let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t1);
-    store(&a[922], w6_5.store());
+    store(&a[980], w6_5.store());
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[923], ebar6_5.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[924], f6_1_t5.store());
-    let w6_2 = L::load(cpu, load(&a[656]));
-    let n2279 = w6_2 * f6_1_t5;
-    store(&a[925], n2279.store());
-    let w6_0 = L::load(cpu, load(&a[654]));
-    let n2300 = w6_0 * f6_1_t5;
-    store(&a[926], n2300.store());
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n3439 = a5_4 * f5_4_2_unscaled;
-    store(&a[927], n3439.store());
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let n3445 = a5_5 * f5_5_1_unscaled;
-    store(&a[928], n3445.store());
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let n3451 = a5_6 * f5_6_0_unscaled;
-    store(&a[929], n3451.store());
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3487 = a5_9 * f5_9_5_unscaled;
-    store(&a[930], n3487.store());
+    store(&a[981], ebar6_5.store());
+    let v6_3 = L::load(cpu, load(&a[962]));
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    store(&a[982], f6_1_t4.store());
+    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
+    let f6_1_t7 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t1);
+    store(&a[983], f6_1_t7.store());
+    let w6_1 = L::load(cpu, load(&a[658]));
+    let f6_1_t1 = L::load(cpu, load(&a[674]));
+    let f6_1_t12 = w6_1 * f6_1_t1;
+    store(&a[984], f6_1_t12.store());
+    let w6_0 = L::load(cpu, load(&a[657]));
+    let f6_1_t2 = L::load(cpu, load(&a[675]));
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let n2282 = w6_1 * f6_1_t6;
+    store(&a[985], n2282.store());
+    let w6_2 = L::load(cpu, load(&a[659]));
+    let f6_1_t14 = w6_2 * f6_1_t4;
+    let f6_1_t15 = w6_0 * f6_1_t6;
+    let f6_2_2 = f6_1_t12 + f6_1_t13;
+    store(&a[986], f6_2_2.store());
+    let wd6_2 = L::load(cpu, load(&a[775]));
+    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
+    store(&a[987], f6_3_2.store());
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
+    store(&a[988], f6_5_0.store());
+    let n2407 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
+    store(&a[989], n2407.store());
+    let n2414 = f6_1_t1
+        .madd(
+            f6_1_t7,
+            (-L::c(cpu, 2.0))
+                .madd(f6_1_t15, L::c(cpu, 2.0).madd(f6_1_t14, w6_5 * f6_1_t1)),
+        );
+    store(&a[990], n2414.store());
+    let f6_1_t3 = L::load(cpu, load(&a[676]));
+    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t7);
+    store(&a[991], f6_8_1.store());
+    let n2557 = f6_1_t14 - f6_1_t15;
+    store(&a[992], n2557.store());
+    let X7_00 = L::load(cpu, load(&a[684]));
+    let X7_01_unscaled = L::load(cpu, load(&a[683]));
+    let X7_32_neg = L::c(cpu, 0.0000002791635878543396)
+        .madd(X7_01_unscaled, L::c(cpu, 0.097) * X7_00);
+    store(&a[993], X7_32_neg.store());
+    let v7_t3 = L::load(cpu, load(&a[688]));
+    let v7_t2 = L::load(cpu, load(&a[686]));
+    let v6_2 = L::load(cpu, load(&a[673]));
+    let n2647 = (-v6_2)
+        .madd(
+            X7_32_neg,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(v7_t3, L::c(cpu, 0.07599999999948728) * v7_t2),
+        );
+    store(&a[994], n2647.store());
+    let w7_t6 = L::c(cpu, 0.000003673205103346574) * w6_5;
+    store(&a[995], w7_t6.store());
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let n3294 = (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2);
+    store(&a[996], n3294.store());
 }
-/// Task 20 `f_5^1,3..8,10+adot_5^1..10+F_5+…`: 125 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 20 `f_5^1..8,10+adot_5^1..3,6..7+F_5`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2376,161 +2420,104 @@ fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_1 = L::load(cpu, load(&a[568]));
-    let v5_1 = L::load(cpu, load(&a[643]));
-    let ebar5_1 = w5_1 - v5_1;
-    let w5_2 = L::load(cpu, load(&a[645]));
-    let v5_2 = L::load(cpu, load(&a[644]));
-    let ebar5_2 = w5_2 - v5_2;
-    store(&a[944], ebar5_2.store());
-    let w5_0 = L::load(cpu, load(&a[566]));
-    let f5_1_t2 = L::load(cpu, load(&a[648]));
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    let f5_1_t12 = L::load(cpu, load(&a[650]));
+    let v5_3 = L::load(cpu, load(&a[760]));
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let w5_2 = L::load(cpu, load(&a[650]));
+    let f5_1_t14 = w5_2 * f5_1_t4;
+    let w5_0 = L::load(cpu, load(&a[647]));
+    let f5_1_t6 = L::load(cpu, load(&a[763]));
+    let f5_1_t15 = w5_0 * f5_1_t6;
+    let f5_1_t12 = L::load(cpu, load(&a[883]));
+    let f5_1_t13 = L::load(cpu, load(&a[884]));
     let f5_2_2 = f5_1_t12 + f5_1_t13;
-    store(&a[945], f5_2_2.store());
-    let f5_1_1 = L::load(cpu, load(&a[678]));
+    store(&a[1008], f5_2_2.store());
+    let wd5_0 = L::load(cpu, load(&a[771]));
+    let n1781 = L::load(cpu, load(&a[879]));
+    let f5_1_0 = wd5_0 + n1781;
+    let ebar5_1 = L::load(cpu, load(&a[872]));
+    let f5_1_1 = L::load(cpu, load(&a[889]));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let f5_1_0 = L::load(cpu, load(&a[679]));
-    let ebar5_0 = L::load(cpu, load(&a[646]));
+    let ebar5_0 = L::load(cpu, load(&a[871]));
     let n1823 = ebar5_0.madd(f5_1_0, adot5_1_t1);
-    store(&a[946], n1823.store());
-    let f5_2_1 = L::load(cpu, load(&a[681]));
-    let adot5_2_t1 = L::load(cpu, load(&a[682]));
+    store(&a[1009], n1823.store());
+    let f5_1_t8 = L::load(cpu, load(&a[877]));
+    let f5_1_t9 = L::load(cpu, load(&a[878]));
+    let f5_3_0 = f5_1_t8 + f5_1_t9;
+    let wd5_1 = L::load(cpu, load(&a[772]));
+    let n1785 = L::load(cpu, load(&a[882]));
+    let f5_2_1 = wd5_1 + n1785;
+    let adot5_2_t1 = ebar5_0 * f5_3_0;
     let n1835 = ebar5_1.madd(f5_2_1, -adot5_2_t1);
-    store(&a[947], n1835.store());
-    let wd5_2 = L::load(cpu, load(&a[672]));
-    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
-    let p5_3 = L::load(cpu, load(&a[180]));
-    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[403], adot5_3.store());
-    let wd5_0 = L::load(cpu, load(&a[673]));
-    let f5_1_t9 = L::load(cpu, load(&a[676]));
+    store(&a[1010], n1835.store());
+    let wd5_2 = L::load(cpu, load(&a[770]));
+    let n1789 = L::load(cpu, load(&a[885]));
+    let f5_3_2 = wd5_2 + n1789;
+    store(&a[1011], f5_3_2.store());
+    let n1842 = adot5_2_t1 - adot5_1_t1;
+    store(&a[1012], n1842.store());
+    let f5_1_t11 = L::load(cpu, load(&a[881]));
+    let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_1);
+    store(&a[1013], f5_4_0.store());
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_0);
-    store(&a[948], f5_4_1.store());
-    let p5_4 = L::load(cpu, load(&a[181]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[907]));
-    let f5_4_0 = L::load(cpu, load(&a[683]));
-    let adot5_4 = p5_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[404], adot5_4.store());
+    store(&a[1014], f5_4_1.store());
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    store(&a[949], f5_5_0.store());
-    let f5_5_1_unscaled = L::load(cpu, load(&a[909]));
-    let n1875 = L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0);
-    store(&a[950], n1875.store());
+    store(&a[1015], f5_5_0.store());
+    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
+    store(&a[1016], f5_5_2.store());
     let f5_6_t1 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_6_1 = wd5_2 - f5_6_t1;
-    let wd5_1 = L::load(cpu, load(&a[674]));
-    let f5_1_t10 = L::load(cpu, load(&a[677]));
+    let f5_1_t10 = L::load(cpu, load(&a[880]));
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
-    store(&a[951], f5_6_2.store());
-    let p5_6 = L::load(cpu, load(&a[183]));
-    let n1887 = L::load(cpu, load(&a[910]));
-    let adot5_6 = p5_6
-        * (ebar5_2.madd(f5_6_2, ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * n1887)));
-    store(&a[406], adot5_6.store());
-    let f5_7_t1 = L::load(cpu, load(&a[912]));
-    let n1929 = L::load(cpu, load(&a[838]));
+    store(&a[1017], f5_6_2.store());
+    let f5_6_0_unscaled = L::load(cpu, load(&a[894]));
+    let n1890 = ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled));
+    store(&a[1018], n1890.store());
+    let w5_1 = L::load(cpu, load(&a[649]));
+    let n1814 = L::load(cpu, load(&a[888]));
+    let f5_7_t1 = (-L::c(cpu, 2.0)).madd(n1814, L::c(cpu, 2.0) * (w5_1 * f5_1_t4));
+    let n1929 = L::load(cpu, load(&a[796]));
     let f5_7_1 = f5_7_t1 + n1929;
-    let wd5_4 = L::load(cpu, load(&a[837]));
-    let f5_1_t15 = L::load(cpu, load(&a[905]));
-    let n1925 = L::load(cpu, load(&a[913]));
-    let f5_1_t7 = L::load(cpu, load(&a[902]));
-    let f5_1_t1 = L::load(cpu, load(&a[647]));
+    let wd5_4 = L::load(cpu, load(&a[961]));
+    let n1798 = L::load(cpu, load(&a[887]));
+    let f5_1_t7 = L::load(cpu, load(&a[876]));
+    let f5_1_t1 = L::load(cpu, load(&a[874]));
     let f5_7_2 = wd5_4
-        + (f5_1_t1.madd(f5_1_t7, (-L::c(cpu, 2.0)).madd(f5_1_t15, n1925)));
-    store(&a[952], f5_7_2.store());
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[900]));
-    let ebar5_4 = L::load(cpu, load(&a[899]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[911]));
-    let ebar5_3 = L::load(cpu, load(&a[898]));
-    let adot5_7 = p5_7
-        * ((-ebar5_5)
+        + (f5_1_t1
             .madd(
-                f5_4_0,
-                ebar5_4
-                    .madd(
-                        f5_5_0,
-                        (-L::c(cpu, 2.0))
-                            .madd(
-                                ebar5_3 * f5_7_3_unscaled,
-                                ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1),
-                            ),
-                    ),
+                f5_1_t7,
+                (-L::c(cpu, 2.0)).madd(f5_1_t15, L::c(cpu, 2.0).madd(f5_1_t14, n1798)),
             ));
-    store(&a[407], adot5_7.store());
-    let wd5_5 = L::load(cpu, load(&a[835]));
+    store(&a[1019], f5_7_2.store());
+    let n1934 = ebar5_1 * f5_7_1;
+    store(&a[1020], n1934.store());
+    let wd5_5 = L::load(cpu, load(&a[795]));
     let f5_8_0 = wd5_5 - f5_7_t1;
-    store(&a[953], f5_8_0.store());
-    let w5_5 = L::load(cpu, load(&a[897]));
-    let n1796 = L::load(cpu, load(&a[903]));
-    let n1977 = L::load(cpu, load(&a[914]));
-    let wd5_3 = L::load(cpu, load(&a[836]));
-    let f5_8_2 = (-w5_5).madd(f5_1_t2, (-L::c(cpu, 2.0)).madd(n1796, n1977)) - wd5_3;
-    store(&a[954], f5_8_2.store());
+    store(&a[1021], f5_8_0.store());
+    let f5_1_t2 = L::load(cpu, load(&a[875]));
+    let w5_5 = L::load(cpu, load(&a[870]));
+    let n1793 = L::load(cpu, load(&a[886]));
+    let wd5_3 = L::load(cpu, load(&a[960]));
+    let f5_8_2 = (-w5_5)
+        .madd(
+            f5_1_t2,
+            (-L::c(cpu, 2.0))
+                .madd(w5_1 * f5_1_t6, (-f5_1_t2).madd(f5_1_t7, L::c(cpu, 2.0) * n1793)),
+        ) - wd5_3;
+    store(&a[1022], f5_8_2.store());
     let f5_8_3 = f5_6_t1 - wd5_2;
-    store(&a[955], f5_8_3.store());
-    let n1988 = ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0);
-    store(&a[956], n1988.store());
-    let n2029 = ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2);
-    store(&a[957], n2029.store());
-    let f5_1_t5 = L::load(cpu, load(&a[901]));
-    let f5_10_0 = f5_1_t5.madd(f5_1_t7, w5_5 * f5_1_t5);
-    store(&a[958], f5_10_0.store());
-    let f5_1_t14 = L::load(cpu, load(&a[904]));
+    store(&a[1023], f5_8_3.store());
     let f5_10_4 = L::c(cpu, 2.0).madd(f5_1_t14 - f5_1_t15, wd5_4);
-    store(&a[959], f5_10_4.store());
-    let p5_10 = L::load(cpu, load(&a[187]));
-    let adot5_10 = p5_10
-        * (ebar5_5
-            .madd(
-                f5_8_0,
-                ebar5_4.madd(f5_10_4, (-ebar5_3).madd(f5_8_2, ebar5_0 * f5_10_0)),
-            ));
-    store(&a[410], adot5_10.store());
+    store(&a[1024], f5_10_4.store());
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let f5_5_1_unscaled = L::load(cpu, load(&a[892]));
+    let a5_5 = L::load(cpu, load(&a[292]));
+    let a5_4 = L::load(cpu, load(&a[291]));
     let a5_3 = L::load(cpu, load(&a[290]));
     let a5_1 = L::load(cpu, load(&a[288]));
     let a5_2 = L::load(cpu, load(&a[289]));
-    let n3439 = L::load(cpu, load(&a[927]));
-    let n3443 = L::c(cpu, 2.0)
-        .madd(n3439, a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)));
-    store(&a[960], n3443.store());
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let n3451 = L::load(cpu, load(&a[929]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let f5_3_0 = L::load(cpu, load(&a[680]));
-    let n3419 = L::load(cpu, load(&a[691]));
     let a5_9 = L::load(cpu, load(&a[296]));
-    let n3489 = (-a5_9)
-        .madd(
-            f5_7_2,
-            a5_8
-                .madd(
-                    f5_8_0,
-                    L::c(cpu, 2.0)
-                        .madd(
-                            n3451,
-                            a5_5
-                                .madd(
-                                    f5_5_0,
-                                    a5_4
-                                        .madd(
-                                            f5_4_0,
-                                            a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, n3419)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[961], n3489.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let n3445 = L::load(cpu, load(&a[928]));
-    let n3490 = (-a5_9)
+    let n3513 = (-a5_9)
         .madd(
             f5_8_2,
             a5_7
@@ -2541,22 +2528,45 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             f5_6_1,
                             L::c(cpu, 2.0)
                                 .madd(
-                                    n3445,
-                                    a5_4
+                                    a5_5 * f5_5_1_unscaled,
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[1025], n3513.store());
+    let f5_7_3_unscaled = L::load(cpu, load(&a[895]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let n3514 = a5_9
+        .madd(f5_6_2, (-L::c(cpu, 2.0)).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_8_3));
+    store(&a[1026], n3514.store());
+    let f5_10_0 = L::load(cpu, load(&a[897]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let n3523 = a5_10
+        .madd(
+            f5_10_0,
+            (-a5_9)
+                .madd(
+                    f5_7_2,
+                    a5_8
+                        .madd(
+                            f5_8_0,
+                            L::c(cpu, 2.0)
+                                .madd(
+                                    a5_6 * f5_6_0_unscaled,
+                                    a5_5
                                         .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
+                                            f5_5_0,
+                                            a5_4
+                                                .madd(f5_4_0, (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[962], n3490.store());
-    let n3487 = L::load(cpu, load(&a[930]));
-    let n3494 = (-L::c(cpu, 2.0)).madd(n3487, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
-    store(&a[963], n3494.store());
+    store(&a[1027], n3523.store());
 }
-/// Task 21 `adot_5^1..2,5,8..9+F_5+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 21 `adot_5^1..10+F_5+…`: 89 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2571,71 +2581,138 @@ fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_2 = L::load(cpu, load(&a[944]));
-    let f5_2_2 = L::load(cpu, load(&a[945]));
+    let w5_3 = L::load(cpu, load(&a[762]));
+    let v5_3 = L::load(cpu, load(&a[760]));
+    let ebar5_3 = w5_3 - v5_3;
+    let ebar5_2 = L::load(cpu, load(&a[651]));
+    let f5_2_2 = L::load(cpu, load(&a[1008]));
     let adot5_1_t2 = ebar5_2 * f5_2_2;
     let p5_1 = L::load(cpu, load(&a[178]));
-    let n1823 = L::load(cpu, load(&a[946]));
+    let n1823 = L::load(cpu, load(&a[1009]));
     let adot5_1 = p5_1 * (n1823 - adot5_1_t2);
     store(&a[401], adot5_1.store());
     let p5_2 = L::load(cpu, load(&a[179]));
-    let n1835 = L::load(cpu, load(&a[947]));
+    let n1835 = L::load(cpu, load(&a[1010]));
     let adot5_2 = p5_2 * (adot5_1_t2 + n1835);
     store(&a[402], adot5_2.store());
-    let wd5_0 = L::load(cpu, load(&a[673]));
-    let f5_1_t8 = L::load(cpu, load(&a[675]));
-    let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
+    let p5_3 = L::load(cpu, load(&a[180]));
+    let f5_3_2 = L::load(cpu, load(&a[1011]));
+    let n1842 = L::load(cpu, load(&a[1012]));
+    let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, n1842));
+    store(&a[403], adot5_3.store());
+    let f5_4_t2 = L::load(cpu, load(&a[891]));
+    let f5_4_t1 = L::load(cpu, load(&a[890]));
+    let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
+    let p5_4 = L::load(cpu, load(&a[181]));
+    let f5_4_1 = L::load(cpu, load(&a[1014]));
+    let ebar5_1 = L::load(cpu, load(&a[872]));
+    let f5_4_0 = L::load(cpu, load(&a[1013]));
+    let ebar5_0 = L::load(cpu, load(&a[871]));
+    let adot5_4 = p5_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
+    store(&a[404], adot5_4.store());
     let p5_5 = L::load(cpu, load(&a[182]));
-    let n1875 = L::load(cpu, load(&a[950]));
-    let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, n1875));
+    let f5_5_2 = L::load(cpu, load(&a[1016]));
+    let n1873 = L::load(cpu, load(&a[893]));
+    let f5_5_0 = L::load(cpu, load(&a[1015]));
+    let adot5_5 = p5_5
+        * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1873, ebar5_0 * f5_5_0)));
     store(&a[405], adot5_5.store());
-    let f5_4_t2 = L::load(cpu, load(&a[906]));
-    let f5_5_t1 = L::load(cpu, load(&a[908]));
-    let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
+    let p5_6 = L::load(cpu, load(&a[183]));
+    let f5_6_2 = L::load(cpu, load(&a[1017]));
+    let n1890 = L::load(cpu, load(&a[1018]));
+    let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1890));
+    store(&a[406], adot5_6.store());
+    let p5_7 = L::load(cpu, load(&a[184]));
+    let ebar5_5 = L::load(cpu, load(&a[873]));
+    let ebar5_4 = L::load(cpu, load(&a[976]));
+    let f5_7_3_unscaled = L::load(cpu, load(&a[895]));
+    let f5_7_2 = L::load(cpu, load(&a[1019]));
+    let n1934 = L::load(cpu, load(&a[1020]));
+    let adot5_7 = p5_7
+        * ((-ebar5_5)
+            .madd(
+                f5_4_0,
+                ebar5_4
+                    .madd(
+                        f5_5_0,
+                        (-L::c(cpu, 2.0))
+                            .madd(ebar5_3 * f5_7_3_unscaled, ebar5_2.madd(f5_7_2, n1934)),
+                    ),
+            ));
+    store(&a[407], adot5_7.store());
     let p5_8 = L::load(cpu, load(&a[185]));
-    let f5_4_1 = L::load(cpu, load(&a[948]));
-    let ebar5_5 = L::load(cpu, load(&a[900]));
-    let ebar5_4 = L::load(cpu, load(&a[899]));
-    let f5_8_3 = L::load(cpu, load(&a[955]));
-    let ebar5_3 = L::load(cpu, load(&a[898]));
-    let n1988 = L::load(cpu, load(&a[956]));
+    let n1991 = L::load(cpu, load(&a[977]));
+    let f5_8_3 = L::load(cpu, load(&a[1023]));
+    let f5_8_2 = L::load(cpu, load(&a[1022]));
+    let f5_8_0 = L::load(cpu, load(&a[1021]));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
                 f5_4_1,
                 (-L::c(cpu, 2.0))
-                    .madd(ebar5_4 * f5_8_4_unscaled, ebar5_3.madd(f5_8_3, n1988)),
+                    .madd(
+                        n1991,
+                        ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
+                    ),
             ));
     store(&a[408], adot5_8.store());
+    let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
     let p5_9 = L::load(cpu, load(&a[186]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[915]));
-    let n2029 = L::load(cpu, load(&a[957]));
-    let f5_6_2 = L::load(cpu, load(&a[951]));
     let adot5_9 = p5_9
         * ((-L::c(cpu, 2.0))
             .madd(
                 ebar5_5 * f5_9_5_unscaled,
-                (-ebar5_4).madd(f5_5_2, ebar5_3.madd(f5_6_2, -n2029)),
+                (-ebar5_4)
+                    .madd(
+                        f5_5_2,
+                        ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
+                    ),
             ));
     store(&a[409], adot5_9.store());
-    let a5_6 = L::load(cpu, load(&a[293]));
+    let p5_10 = L::load(cpu, load(&a[187]));
+    let f5_10_4 = L::load(cpu, load(&a[1024]));
+    let f5_10_0 = L::load(cpu, load(&a[897]));
+    let adot5_10 = p5_10
+        * (ebar5_5
+            .madd(
+                f5_8_0,
+                ebar5_4.madd(f5_10_4, (-ebar5_3).madd(f5_8_2, ebar5_0 * f5_10_0)),
+            ));
+    store(&a[410], adot5_10.store());
+    let a5_4 = L::load(cpu, load(&a[291]));
+    let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_3 = L::load(cpu, load(&a[290]));
     let a5_5 = L::load(cpu, load(&a[292]));
-    let n3443 = L::load(cpu, load(&a[960]));
-    let f5_7_2 = L::load(cpu, load(&a[952]));
+    let n3473 = a5_5
+        .madd(
+            f5_5_2,
+            L::c(cpu, 2.0)
+                .madd(a5_4 * f5_4_2_unscaled, (-f5_2_2).madd(a5_1 - a5_2, a5_3 * f5_3_2)),
+        );
+    store(&a[1040], n3473.store());
     let a5_7 = L::load(cpu, load(&a[294]));
-    let n3466 = a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, n3443)));
-    store(&a[976], n3466.store());
     let a5_8 = L::load(cpu, load(&a[295]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[911]));
-    let n3476 = (-L::c(cpu, 2.0)).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_8_3);
-    store(&a[977], n3476.store());
-    let f5_5_0 = L::load(cpu, load(&a[949]));
     let a5_9 = L::load(cpu, load(&a[296]));
-    let n3492 = (-a5_9)
-        .madd(f5_5_2, (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0));
-    store(&a[978], n3492.store());
+    let n3517 = (-L::c(cpu, 2.0))
+        .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
+    store(&a[1041], n3517.store());
+    let f5_8_4_unscaled = L::load(cpu, load(&a[896]));
+    let a5_10 = L::load(cpu, load(&a[297]));
+    let n3525 = a5_10
+        .madd(
+            f5_10_4,
+            (-a5_9)
+                .madd(
+                    f5_5_2,
+                    (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
+                ),
+        );
+    store(&a[1042], n3525.store());
 }
-/// Task 22 `w_6..7+f_6^1,8,10,7^1,4..5,8+v_7+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 22 `w_6..7+v_7+f_7^1,7..8,10`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2650,96 +2727,80 @@ fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2154 = L::load(cpu, load(&a[918]));
-    let X6_00 = L::load(cpu, load(&a[574]));
-    let w5_3 = L::load(cpu, load(&a[896]));
-    let n2158 = L::load(cpu, load(&a[919]));
-    let w6_3 = L::c(cpu, 0.9999999999932537)
-        .madd(n2158, (-L::c(cpu, 0.000003673205103346574)).madd(n2154, w5_3 * X6_00));
-    store(&a[992], w6_3.store());
-    let v6_3 = L::load(cpu, load(&a[639]));
-    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[993], f6_1_t4.store());
-    let v6_5 = L::load(cpu, load(&a[917]));
-    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    store(&a[994], f6_1_t6.store());
-    let f6_6_t1 = L::load(cpu, load(&a[714]));
-    let wd6_2 = L::load(cpu, load(&a[684]));
-    let f6_8_3 = f6_6_t1 - wd6_2;
-    store(&a[995], f6_8_3.store());
-    let w6_5 = L::load(cpu, load(&a[922]));
-    let n2536 = w6_5 * f6_1_t4;
-    store(&a[996], n2536.store());
-    let v7_t2 = L::load(cpu, load(&a[662]));
-    let v7_t1 = L::load(cpu, load(&a[716]));
-    let X7_01_unscaled = L::load(cpu, load(&a[659]));
-    let v6_2 = L::load(cpu, load(&a[653]));
-    let v7_0 = (-L::c(cpu, 0.9999999999932537))
+    let X6_00 = L::load(cpu, load(&a[653]));
+    let w5_5 = L::load(cpu, load(&a[870]));
+    let n2163 = L::load(cpu, load(&a[799]));
+    let n2161 = L::load(cpu, load(&a[798]));
+    let w6_4 = L::c(cpu, 0.9999999999932537)
+        .madd(w5_5 * X6_00, -(L::c(cpu, 0.000003673205103346574).madd(n2163, n2161)));
+    store(&a[1056], w6_4.store());
+    let X7_01_unscaled = L::load(cpu, load(&a[683]));
+    let v6_4 = L::load(cpu, load(&a[963]));
+    let X7_00 = L::load(cpu, load(&a[684]));
+    let v6_3 = L::load(cpu, load(&a[962]));
+    let n2647 = L::load(cpu, load(&a[994]));
+    let v6_5 = L::load(cpu, load(&a[978]));
+    let v7_3 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            v6_2 * X7_01_unscaled,
-            (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1),
+            v6_5 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(v6_4 * X7_01_unscaled, v6_3.madd(X7_00, n2647)),
         );
-    store(&a[997], v7_0.store());
-    let v6_4 = L::load(cpu, load(&a[916]));
-    let n2679 = L::load(cpu, load(&a[719]));
+    store(&a[1057], v7_3.store());
+    let n2664 = L::load(cpu, load(&a[690]));
+    let v7_4 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            v6_5 * X7_00,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(v6_4 * X7_00, (-v6_3).madd(X7_01_unscaled, n2664)),
+        );
+    store(&a[1058], v7_4.store());
+    let n2681 = L::load(cpu, load(&a[691]));
     let v7_5 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            v6_5,
-            L::c(cpu, 0.9999999999932537)
-                .madd(v6_4, L::c(cpu, 0.07599999999948728).madd(v6_2, n2679)),
-        );
-    store(&a[998], v7_5.store());
-    let X7_00 = L::load(cpu, load(&a[660]));
-    let n2719 = L::load(cpu, load(&a[667]));
-    let w6_4 = L::load(cpu, load(&a[920]));
-    let n2725 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(w6_4 * X7_01_unscaled, w6_3.madd(X7_00, n2719));
-    store(&a[999], n2725.store());
-    let n2736 = L::load(cpu, load(&a[723]));
-    let n2743 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(w6_4 * X7_00, (-w6_3).madd(X7_01_unscaled, n2736));
-    store(&a[1000], n2743.store());
-    let n2744 = w6_5 * X7_00;
-    store(&a[1001], n2744.store());
-    let w6_2 = L::load(cpu, load(&a[656]));
-    let n2751 = L::load(cpu, load(&a[668]));
-    let w7_t5 = L::c(cpu, 0.9999999999932537)
-        .madd(w6_4, L::c(cpu, 0.07599999999948728).madd(w6_2, n2751));
-    let w7_t6 = L::c(cpu, 0.000003673205103346574) * w6_5;
+        .madd(v6_5, L::c(cpu, 0.9999999999932537).madd(v6_4, n2681));
+    store(&a[1059], v7_5.store());
+    let n2753 = L::load(cpu, load(&a[697]));
+    let w7_t5 = L::c(cpu, 0.9999999999932537).madd(w6_4, n2753);
+    let w7_t6 = L::load(cpu, load(&a[995]));
     let w7_5 = w7_t5 - w7_t6;
-    store(&a[1002], w7_5.store());
-    let w7_0 = L::load(cpu, load(&a[721]));
-    let ebar7_0 = w7_0 - v7_0;
-    store(&a[1003], ebar7_0.store());
-    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[1004], f7_1_t1.store());
+    store(&a[1060], w7_5.store());
+    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
+    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
     let f7_1_t7 = w7_t6 - w7_t5;
-    store(&a[1005], f7_1_t7.store());
-    let w7_2 = L::load(cpu, load(&a[724]));
-    let f7_1_t10 = w7_2 * f7_1_t1;
-    store(&a[1006], f7_1_t10.store());
-    let w7_1_neg = L::load(cpu, load(&a[722]));
-    let f7_1_t12 = w7_1_neg * f7_1_t1;
-    store(&a[1007], f7_1_t12.store());
-    let n2891 = w7_1_neg * f7_1_t6;
-    store(&a[1008], n2891.store());
+    let w7_2 = L::load(cpu, load(&a[698]));
+    let f7_1_t14 = w7_2 * f7_1_t4;
+    let w7_0 = L::load(cpu, load(&a[693]));
     let f7_1_t15 = w7_0 * f7_1_t6;
-    store(&a[1009], f7_1_t15.store());
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    store(&a[1010], f7_4_t2.store());
-    let f7_1_t3 = L::load(cpu, load(&a[726]));
-    let f7_5_t1 = w7_2 * f7_1_t3;
-    store(&a[1011], f7_5_t1.store());
-    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
-    store(&a[1012], f7_5_1_unscaled.store());
-    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    store(&a[1013], f7_8_4_unscaled.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let n3313 = a6_8 * f6_8_3;
-    store(&a[1014], n3313.store());
+    let w7_1_neg = L::load(cpu, load(&a[695]));
+    let f7_7_t1 = (-L::c(cpu, 2.0))
+        .madd(w7_0 * f7_1_t5, L::c(cpu, -2.0) * (w7_1_neg * f7_1_t4));
+    store(&a[1061], f7_7_t1.store());
+    let f7_1_t1 = L::load(cpu, load(&a[700]));
+    let n3030 = f7_1_t1
+        .madd(
+            f7_1_t7,
+            (-L::c(cpu, 2.0))
+                .madd(f7_1_t15, L::c(cpu, 2.0).madd(f7_1_t14, w7_5 * f7_1_t1)),
+        );
+    store(&a[1062], n3030.store());
+    let f7_1_t2 = L::load(cpu, load(&a[701]));
+    let n3076 = (-w7_5)
+        .madd(
+            f7_1_t2,
+            L::c(cpu, 2.0)
+                .madd(
+                    w7_1_neg * f7_1_t6,
+                    (-f7_1_t2).madd(f7_1_t7, L::c(cpu, 2.0) * (w7_2 * f7_1_t5)),
+                ),
+        );
+    store(&a[1063], n3076.store());
+    let n3160 = f7_1_t14 - f7_1_t15;
+    store(&a[1064], n3160.store());
+    let f7_10_0 = f7_1_t5.madd(f7_1_t7, w7_5 * f7_1_t5);
+    store(&a[1065], f7_10_0.store());
 }
-/// Task 23 `wd_6..7+f_6^7,7^1,7+v_7`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 23 `wd_7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2754,84 +2815,25 @@ fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_5 = L::load(cpu, load(&a[835]));
-    let wd6_t1 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    let wd5_4 = L::load(cpu, load(&a[837]));
-    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t1);
-    store(&a[1024], wd6_5.store());
-    let v6_4 = L::load(cpu, load(&a[916]));
-    let qdr6 = L::load(cpu, load(&a[640]));
-    let X6_01_unscaled = L::load(cpu, load(&a[573]));
-    let X6_00 = L::load(cpu, load(&a[574]));
-    let wd5_3 = L::load(cpu, load(&a[836]));
-    let wd6_3 = qdr6
+    let wd6_0 = L::load(cpu, load(&a[776]));
+    let X7_00 = L::load(cpu, load(&a[684]));
+    let wd7_t1 = wd6_0 * X7_00;
+    store(&a[1072], wd7_t1.store());
+    let wd6_1 = L::load(cpu, load(&a[777]));
+    let X7_01_unscaled = L::load(cpu, load(&a[683]));
+    let wd7_t2 = wd6_1 * X7_01_unscaled;
+    store(&a[1073], wd7_t2.store());
+    let wd6_2 = L::load(cpu, load(&a[775]));
+    let n2780 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            v6_4,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd5_5 * X6_01_unscaled,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd5_4 * X6_01_unscaled, wd5_3 * X6_00),
-                ),
+            wd6_2 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t2, wd7_t1),
         );
-    store(&a[1025], wd6_3.store());
-    let v6_3 = L::load(cpu, load(&a[639]));
-    let wd6_4 = (-qdr6)
-        .madd(
-            v6_3,
-            L::c(cpu, 0.9999999999932537)
-                .madd(
-                    wd5_5 * X6_00,
-                    -(L::c(cpu, 0.000003673205103346574)
-                        .madd(wd5_4 * X6_00, wd5_3 * X6_01_unscaled)),
-                ),
-        );
-    store(&a[1026], wd6_4.store());
-    let n2416 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t1);
-    store(&a[1027], n2416.store());
-    let X7_01_unscaled = L::load(cpu, load(&a[659]));
-    let X7_00 = L::load(cpu, load(&a[660]));
-    let X7_32_neg = L::load(cpu, load(&a[661]));
-    let v6_2 = L::load(cpu, load(&a[653]));
-    let n2644 = L::load(cpu, load(&a[664]));
-    let v6_5 = L::load(cpu, load(&a[917]));
-    let v7_3 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            v6_5 * X7_01_unscaled,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(
-                    v6_4 * X7_01_unscaled,
-                    v6_3.madd(X7_00, (-v6_2).madd(X7_32_neg, n2644)),
-                ),
-        );
-    store(&a[1028], v7_3.store());
-    let n2664 = L::load(cpu, load(&a[718]));
-    let v7_4 = (-L::c(cpu, 0.9999999999932537))
-        .madd(
-            v6_5 * X7_00,
-            (-L::c(cpu, 0.000003673205103346574))
-                .madd(v6_4 * X7_00, (-v6_3).madd(X7_01_unscaled, n2664)),
-        );
-    store(&a[1029], v7_4.store());
-    let n2810 = wd6_5 * X7_01_unscaled;
-    store(&a[1030], n2810.store());
-    let n2828 = wd6_5 * X7_00;
-    store(&a[1031], n2828.store());
-    let wd7_t6 = L::c(cpu, 0.000003673205103346574) * wd6_5;
-    store(&a[1032], wd7_t6.store());
-    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    store(&a[1033], f7_1_t5.store());
-    let w7_2 = L::load(cpu, load(&a[724]));
-    let n2888 = w7_2 * f7_1_t5;
-    store(&a[1034], n2888.store());
-    let f7_1_t14 = w7_2 * f7_1_t4;
-    store(&a[1035], f7_1_t14.store());
-    let w7_1_neg = L::load(cpu, load(&a[722]));
-    let n3023 = L::c(cpu, -2.0) * (w7_1_neg * f7_1_t4);
-    store(&a[1036], n3023.store());
+    store(&a[1074], n2780.store());
+    let n2788 = wd6_2 * X7_00;
+    store(&a[1075], n2788.store());
 }
-/// Task 24 `f_6^1,4..10+adot_6^4+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 24 `f_7^1..9+F_7+…`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2846,94 +2848,98 @@ fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_1 = L::load(cpu, load(&a[655]));
-    let v6_1 = L::load(cpu, load(&a[652]));
-    let ebar6_1 = w6_1 - v6_1;
-    store(&a[1040], ebar6_1.store());
-    let w6_t1 = L::load(cpu, load(&a[921]));
-    let w5_4 = L::load(cpu, load(&a[634]));
-    let f6_1_t7 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t1);
-    store(&a[1041], f6_1_t7.store());
-    let w6_2 = L::load(cpu, load(&a[656]));
-    let f6_1_t4 = L::load(cpu, load(&a[993]));
-    let f6_1_t14 = w6_2 * f6_1_t4;
-    let w6_0 = L::load(cpu, load(&a[654]));
-    let f6_1_t6 = L::load(cpu, load(&a[994]));
-    let f6_1_t15 = w6_0 * f6_1_t6;
-    let f6_1_t2 = L::load(cpu, load(&a[706]));
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1042], f6_4_t1.store());
-    let f6_1_t1 = L::load(cpu, load(&a[705]));
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[1043], f6_4_2_unscaled.store());
-    let wd6_1 = L::load(cpu, load(&a[686]));
-    let f6_1_t11 = L::load(cpu, load(&a[710]));
-    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_1);
-    store(&a[1044], f6_4_0.store());
-    let wd6_0 = L::load(cpu, load(&a[685]));
-    let f6_1_t9 = L::load(cpu, load(&a[708]));
-    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    store(&a[1045], f6_4_1.store());
-    let p6_4 = L::load(cpu, load(&a[197]));
-    let ebar6_2 = L::load(cpu, load(&a[658]));
-    let ebar6_0 = L::load(cpu, load(&a[657]));
-    let adot6_4 = p6_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[420], adot6_4.store());
-    let f6_1_t3 = L::load(cpu, load(&a[707]));
-    let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[1046], f6_5_t1.store());
-    let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[1047], f6_5_1_unscaled.store());
-    let wd6_2 = L::load(cpu, load(&a[684]));
-    let f6_1_t13 = L::load(cpu, load(&a[711]));
-    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
-    store(&a[1048], f6_5_0.store());
-    let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[1049], f6_6_0_unscaled.store());
-    let wd6_4 = L::load(cpu, load(&a[1026]));
-    let w6_5 = L::load(cpu, load(&a[922]));
-    let f6_7_2 = wd6_4
-        + (f6_1_t1
-            .madd(
-                f6_1_t7,
-                (-L::c(cpu, 2.0))
-                    .madd(f6_1_t15, L::c(cpu, 2.0).madd(f6_1_t14, w6_5 * f6_1_t1)),
-            ));
-    store(&a[1050], f6_7_2.store());
-    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[1051], f6_8_4_unscaled.store());
-    let n2279 = L::load(cpu, load(&a[925]));
-    let f6_8_t1 = L::c(cpu, 2.0) * n2279;
-    let f6_8_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
-    let wd6_3 = L::load(cpu, load(&a[1025]));
-    let f6_8_2 = (-w6_5).madd(f6_1_t2, (-f6_1_t2).madd(f6_1_t7, f6_8_t1) - f6_8_t2)
-        - wd6_3;
-    store(&a[1052], f6_8_2.store());
-    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[1053], f6_9_5_unscaled.store());
-    let f6_9_1 = wd6_3 + (f6_8_t2 - f6_8_t1);
-    store(&a[1054], f6_9_1.store());
-    let f6_10_4 = L::c(cpu, 2.0).madd(f6_1_t14 - f6_1_t15, wd6_4);
-    store(&a[1055], f6_10_4.store());
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let n3288 = a6_5 * f6_5_1_unscaled;
-    store(&a[1056], n3288.store());
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let n3305 = a6_7 * f6_5_0;
-    store(&a[1057], n3305.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let n3314 = a6_8 * f6_8_4_unscaled;
-    store(&a[1058], n3314.store());
-    let n3316 = a6_8 * f6_4_1;
-    store(&a[1059], n3316.store());
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let n3331 = a6_9 * f6_9_5_unscaled;
-    store(&a[1060], n3331.store());
+    let qdd_d7 = L::load(cpu, load(&a[100]));
+    let qd_d7 = L::load(cpu, load(&a[99]));
+    let qd7 = L::load(cpu, load(&a[97]));
+    let lambda7 = L::load(cpu, load(&a[208]));
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
+    let n2796 = L::load(cpu, load(&a[778]));
+    let wd7_2 = qddr7 + n2796;
+    let n2780 = L::load(cpu, load(&a[1074]));
+    let v7_t5 = L::load(cpu, load(&a[689]));
+    let qdr7 = L::load(cpu, load(&a[672]));
+    let wd7_0 = (-qdr7).madd(v7_t5, n2780);
+    let w7_0 = L::load(cpu, load(&a[693]));
+    let v7_0 = L::load(cpu, load(&a[687]));
+    let ebar7_0 = w7_0 - v7_0;
+    store(&a[1088], ebar7_0.store());
+    let w7_1_neg = L::load(cpu, load(&a[695]));
+    let ebar7_1 = v7_t5 - w7_1_neg;
+    store(&a[1089], ebar7_1.store());
+    let w7_2 = L::load(cpu, load(&a[698]));
+    let f7_1_t2 = L::load(cpu, load(&a[701]));
+    let f7_1_t8 = w7_2 * f7_1_t2;
+    let f7_1_t3 = L::load(cpu, load(&a[702]));
+    let f7_1_t9 = w7_1_neg * f7_1_t3;
+    let f7_1_t1 = L::load(cpu, load(&a[700]));
+    let f7_1_t10 = w7_2 * f7_1_t1;
+    store(&a[1090], f7_1_t10.store());
+    let f7_1_t11 = w7_0 * f7_1_t3;
+    store(&a[1091], f7_1_t11.store());
+    let f7_1_t12 = w7_1_neg * f7_1_t1;
+    let f7_1_t13 = w7_0 * f7_1_t2;
+    let f7_1_2 = f7_1_t12 - f7_1_t13;
+    store(&a[1092], f7_1_2.store());
+    let f7_1_0 = wd7_0 - (f7_1_t8 + f7_1_t9);
+    store(&a[1093], f7_1_0.store());
+    let f7_2_0 = f7_1_t9 - f7_1_t8;
+    let adot7_2_t1 = ebar7_0 * f7_2_0;
+    store(&a[1094], adot7_2_t1.store());
+    let f7_3_2 = wd7_2 + (f7_1_t12 + f7_1_t13);
+    store(&a[1095], f7_3_2.store());
+    let f7_4_t1 = w7_1_neg * f7_1_t2;
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_2_unscaled = f7_4_t1 + f7_4_t2;
+    store(&a[1096], f7_4_2_unscaled.store());
+    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_0);
+    store(&a[1097], f7_4_1.store());
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
+    store(&a[1098], f7_5_0.store());
+    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t8, wd7_0);
+    store(&a[1099], f7_5_2.store());
+    let n2971 = ebar7_1 * f7_5_1_unscaled;
+    store(&a[1100], n2971.store());
+    let f7_6_0_unscaled = f7_4_t1 + f7_5_t1;
+    store(&a[1101], f7_6_0_unscaled.store());
+    let f7_6_1 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
+    store(&a[1102], f7_6_1.store());
+    let f7_7_3_unscaled = f7_4_t1 - f7_5_t1;
+    store(&a[1103], f7_7_3_unscaled.store());
+    let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
+    store(&a[1104], f7_8_4_unscaled.store());
+    let f7_9_5_unscaled = f7_4_t1 - f7_4_t2;
+    store(&a[1105], f7_9_5_unscaled.store());
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let n3195 = f7_2_0.madd(a7_2 - a7_3, a7_1 * f7_1_0);
+    store(&a[1106], n3195.store());
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let n3209 = a7_5 * f7_5_1_unscaled;
+    store(&a[1107], n3209.store());
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n3214 = a7_5
+        .madd(
+            f7_5_2,
+            L::c(cpu, 2.0)
+                .madd(a7_4 * f7_4_2_unscaled, a7_3.madd(f7_3_2, f7_1_2 * (a7_1 - a7_2))),
+        );
+    store(&a[1108], n3214.store());
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let n3215 = a7_6 * f7_6_0_unscaled;
+    store(&a[1109], n3215.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let n3240 = (-a7_8).madd(f7_6_1, L::c(cpu, 2.0) * (a7_7 * f7_7_3_unscaled));
+    store(&a[1110], n3240.store());
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let n3256 = (-a7_9)
+        .madd(f7_5_2, (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0));
+    store(&a[1111], n3256.store());
 }
-/// Task 25 `f_6^1..2,5..6,7^1..2,4..5+wd_7+F_6..7+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 25 `wd_6..7+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2948,86 +2954,96 @@ fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_2 = L::load(cpu, load(&a[656]));
-    let f6_1_t2 = L::load(cpu, load(&a[706]));
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    let f6_1_t10 = L::load(cpu, load(&a[709]));
-    let f6_1_t11 = L::load(cpu, load(&a[710]));
-    let f6_1_1 = f6_1_t10 + f6_1_t11;
-    store(&a[1072], f6_1_1.store());
-    let wd6_0 = L::load(cpu, load(&a[685]));
-    let f6_1_t9 = L::load(cpu, load(&a[708]));
-    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    store(&a[1073], f6_1_0.store());
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let wd6_1 = L::load(cpu, load(&a[686]));
-    let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
-    store(&a[1074], f6_2_1.store());
-    let ebar6_0 = L::load(cpu, load(&a[657]));
-    let adot6_2_t1 = ebar6_0 * f6_3_0;
-    store(&a[1075], adot6_2_t1.store());
-    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t8, wd6_0);
-    store(&a[1076], f6_5_2.store());
-    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
-    store(&a[1077], f6_6_2.store());
-    let X7_00 = L::load(cpu, load(&a[660]));
-    let wd7_t1 = wd6_0 * X7_00;
-    let X7_01_unscaled = L::load(cpu, load(&a[659]));
+    let wd5_4 = L::load(cpu, load(&a[961]));
+    let wd6_t1 = L::load(cpu, load(&a[802]));
+    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t1);
+    store(&a[1120], wd6_5.store());
+    let v6_4 = L::load(cpu, load(&a[963]));
+    let qdr6 = L::load(cpu, load(&a[641]));
+    let n2216 = L::load(cpu, load(&a[800]));
+    let X6_01_unscaled = L::load(cpu, load(&a[652]));
+    let X6_00 = L::load(cpu, load(&a[653]));
+    let wd5_3 = L::load(cpu, load(&a[960]));
+    let wd6_3 = qdr6
+        .madd(
+            v6_4,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    n2216,
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd5_4 * X6_01_unscaled, wd5_3 * X6_00),
+                ),
+        );
+    store(&a[1121], wd6_3.store());
+    let n2226 = L::load(cpu, load(&a[801]));
+    let v6_3 = L::load(cpu, load(&a[962]));
+    let wd6_4 = (-qdr6)
+        .madd(
+            v6_3,
+            L::c(cpu, 0.9999999999932537)
+                .madd(
+                    n2226,
+                    -(L::c(cpu, 0.000003673205103346574)
+                        .madd(wd5_4 * X6_00, wd5_3 * X6_01_unscaled)),
+                ),
+        );
+    store(&a[1122], wd6_4.store());
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    store(&a[1123], f6_1_t5.store());
+    let n2416 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t1);
+    store(&a[1124], n2416.store());
+    let wd6_0 = L::load(cpu, load(&a[776]));
+    let X7_01_unscaled = L::load(cpu, load(&a[683]));
     let wd7_t3 = wd6_0 * X7_01_unscaled;
+    store(&a[1125], wd7_t3.store());
+    let wd6_1 = L::load(cpu, load(&a[777]));
+    let X7_00 = L::load(cpu, load(&a[684]));
     let wd7_t4 = wd6_1 * X7_00;
     let n2786 = L::c(cpu, 0.000003673205103346574).madd(wd7_t4, wd7_t3);
-    store(&a[1078], n2786.store());
-    let wd6_2 = L::load(cpu, load(&a[684]));
-    let n2796 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1);
-    store(&a[1079], n2796.store());
-    let wd7_t2 = L::load(cpu, load(&a[687]));
-    let X7_32_neg = L::load(cpu, load(&a[661]));
-    let n2803 = (-wd6_2)
+    store(&a[1126], n2786.store());
+    let n2806 = wd6_4 * X7_01_unscaled;
+    store(&a[1127], n2806.store());
+    let n2810 = wd6_5 * X7_01_unscaled;
+    store(&a[1128], n2810.store());
+    let X7_42_neg = L::load(cpu, load(&a[685]));
+    let wd6_2 = L::load(cpu, load(&a[775]));
+    let wd7_t1 = L::load(cpu, load(&a[1072]));
+    let n2831 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            X7_32_neg,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t2),
+            wd6_5 * X7_00,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    wd6_4 * X7_00,
+                    (-wd6_3)
+                        .madd(
+                            X7_01_unscaled,
+                            (-wd6_2)
+                                .madd(
+                                    X7_42_neg,
+                                    (-L::c(cpu, 0.09699999999934561))
+                                        .madd(wd7_t1, L::c(cpu, 0.07599999999948728) * wd7_t4),
+                                ),
+                        ),
+                ),
         );
-    store(&a[1080], n2803.store());
-    let n2817 = (-L::c(cpu, 0.09699999999934561))
-        .madd(wd7_t1, L::c(cpu, 0.07599999999948728) * wd7_t4);
-    store(&a[1081], n2817.store());
-    let n2777 = L::load(cpu, load(&a[688]));
-    let v7_t5 = L::load(cpu, load(&a[717]));
-    let qdr7 = L::load(cpu, load(&a[704]));
-    let wd7_0 = (-qdr7)
+    store(&a[1129], n2831.store());
+    let wd7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(
-            v7_t5,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(n2777, (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t2, wd7_t1)),
+            wd6_4,
+            L::c(cpu, 0.07599999999948728)
+                .madd(
+                    wd6_2,
+                    (-L::c(cpu, 0.0000003563008950246177))
+                        .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
+                ),
         );
-    let w7_2 = L::load(cpu, load(&a[724]));
-    let f7_1_t2 = L::load(cpu, load(&a[725]));
-    let f7_1_t8 = w7_2 * f7_1_t2;
-    let f7_1_t9 = L::load(cpu, load(&a[727]));
-    let f7_1_0 = wd7_0 - (f7_1_t8 + f7_1_t9);
-    store(&a[1082], f7_1_0.store());
-    let f7_2_0 = f7_1_t9 - f7_1_t8;
-    store(&a[1083], f7_2_0.store());
-    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_0);
-    store(&a[1084], f7_4_1.store());
-    let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t8, wd7_0);
-    store(&a[1085], f7_5_2.store());
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let n3190 = (-a7_3).madd(f7_2_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0));
-    store(&a[1086], n3190.store());
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let n3271 = a6_2.madd(f6_2_1, a6_1 * f6_1_1);
-    store(&a[1087], n3271.store());
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let n3277 = a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0));
-    store(&a[1088], n3277.store());
+    let wd7_t6 = L::c(cpu, 0.000003673205103346574) * wd6_5;
+    let wd7_5 = wd7_t5 - wd7_t6;
+    store(&a[1130], wd7_5.store());
+    let n3031 = wd7_t6 - wd7_t5;
+    store(&a[1131], n3031.store());
 }
-/// Task 26 `f_7^1..2,4..7,9+F_7+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 26 `f_6^1,6..8+wd_7+F_6`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3042,90 +3058,58 @@ fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let qd7 = L::load(cpu, load(&a[97]));
-    let lambda7 = L::load(cpu, load(&a[208]));
-    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let n2725 = L::load(cpu, load(&a[999]));
-    let X7_01_unscaled = L::load(cpu, load(&a[659]));
-    let w6_5 = L::load(cpu, load(&a[922]));
-    let w7_3 = (-L::c(cpu, 0.9999999999932537)).madd(w6_5 * X7_01_unscaled, n2725);
-    let n2796 = L::load(cpu, load(&a[1079]));
-    let wd7_2 = qddr7 + n2796;
-    store(&a[1104], wd7_2.store());
-    let v7_0 = L::load(cpu, load(&a[997]));
-    let qdr7 = L::load(cpu, load(&a[704]));
-    let n2788 = L::load(cpu, load(&a[689]));
-    let n2786 = L::load(cpu, load(&a[1078]));
-    let wd7_1_neg = qdr7.madd(v7_0, L::c(cpu, 0.9999999999932537).madd(n2788, n2786));
-    let v7_3 = L::load(cpu, load(&a[1028]));
-    let ebar7_3 = w7_3 - v7_3;
-    store(&a[1105], ebar7_3.store());
-    let f7_1_t10 = L::load(cpu, load(&a[1006]));
-    let f7_1_t11 = L::load(cpu, load(&a[728]));
-    let f7_1_1 = f7_1_t10 + f7_1_t11;
-    store(&a[1106], f7_1_1.store());
-    let f7_2_1 = f7_1_t10 - f7_1_t11 - wd7_1_neg;
-    store(&a[1107], f7_2_1.store());
-    let w7_1_neg = L::load(cpu, load(&a[722]));
-    let f7_1_t2 = L::load(cpu, load(&a[725]));
-    let f7_4_t1 = w7_1_neg * f7_1_t2;
-    let f7_4_t2 = L::load(cpu, load(&a[1010]));
-    let f7_4_2_unscaled = f7_4_t1 + f7_4_t2;
-    store(&a[1108], f7_4_2_unscaled.store());
-    let f7_7_5 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_1_neg);
-    store(&a[1109], f7_7_5.store());
-    let f7_1_t13 = L::load(cpu, load(&a[729]));
-    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
-    store(&a[1110], f7_5_0.store());
-    let f7_5_t1 = L::load(cpu, load(&a[1011]));
-    let f7_6_0_unscaled = f7_4_t1 + f7_5_t1;
-    store(&a[1111], f7_6_0_unscaled.store());
-    let f7_1_t12 = L::load(cpu, load(&a[1007]));
-    let f7_6_1 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
-    store(&a[1112], f7_6_1.store());
-    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, -wd7_1_neg);
-    store(&a[1113], f7_6_2.store());
-    let f7_7_3_unscaled = f7_4_t1 - f7_5_t1;
-    let n3037 = ebar7_3 * f7_7_3_unscaled;
-    store(&a[1114], n3037.store());
-    let f7_9_5_unscaled = f7_4_t1 - f7_4_t2;
-    store(&a[1115], f7_9_5_unscaled.store());
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n3190 = L::load(cpu, load(&a[1086]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let n3213 = (-L::c(cpu, 2.0))
-        .madd(a7_6 * f7_6_0_unscaled, a7_5.madd(f7_5_0, (-a7_4).madd(f7_7_5, n3190)));
-    store(&a[1116], n3213.store());
-    let f7_5_1_unscaled = L::load(cpu, load(&a[1012]));
-    let f7_4_1 = L::load(cpu, load(&a[1084]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let n3214 = a7_6
+    let w6_2 = L::load(cpu, load(&a[659]));
+    let f6_1_t1 = L::load(cpu, load(&a[674]));
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    store(&a[1136], f6_1_t10.store());
+    let f6_1_t12 = L::load(cpu, load(&a[984]));
+    let f6_6_t1 = L::c(cpu, 2.0) * f6_1_t12;
+    let wd6_2 = L::load(cpu, load(&a[775]));
+    let f6_6_1 = wd6_2 - f6_6_t1;
+    store(&a[1137], f6_6_1.store());
+    let wd6_1 = L::load(cpu, load(&a[777]));
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
+    store(&a[1138], f6_6_2.store());
+    let f6_4_t1 = L::load(cpu, load(&a[677]));
+    let f6_5_t1 = L::load(cpu, load(&a[680]));
+    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
+    store(&a[1139], f6_7_3_unscaled.store());
+    let f6_8_3 = f6_6_t1 - wd6_2;
+    store(&a[1140], f6_8_3.store());
+    let n2806 = L::load(cpu, load(&a[1127]));
+    let X7_00 = L::load(cpu, load(&a[684]));
+    let wd6_3 = L::load(cpu, load(&a[1121]));
+    let X7_32_neg = L::load(cpu, load(&a[993]));
+    let wd7_t3 = L::load(cpu, load(&a[1125]));
+    let wd7_t2 = L::load(cpu, load(&a[1073]));
+    let n2810 = L::load(cpu, load(&a[1128]));
+    let n2813 = (-L::c(cpu, 0.9999999999932537))
         .madd(
-            f7_6_1,
-            L::c(cpu, 2.0)
+            n2810,
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
-                    a7_5 * f7_5_1_unscaled,
-                    a7_4
+                    n2806,
+                    wd6_3
                         .madd(
-                            f7_4_1,
-                            (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
+                            X7_00,
+                            (-wd6_2)
+                                .madd(
+                                    X7_32_neg,
+                                    (-L::c(cpu, 0.09699999999934561))
+                                        .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t2),
+                                ),
                         ),
                 ),
         );
-    store(&a[1117], n3214.store());
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let n3248 = a7_9
-        .madd(f7_6_2, (-a7_8).madd(f7_6_1, L::c(cpu, 2.0) * (a7_7 * f7_7_3_unscaled)));
-    store(&a[1118], n3248.store());
+    store(&a[1141], n2813.store());
+    let a6_7 = L::load(cpu, load(&a[310]));
+    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_9 = L::load(cpu, load(&a[312]));
+    let n3350 = a6_9
+        .madd(f6_6_2, (-L::c(cpu, 2.0)).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_8_3));
+    store(&a[1142], n3350.store());
 }
-/// Task 27 `f_6^1,3,6..8,10+F_6+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 27 `f_6^1..2,4..5,7..10+F_6`: 100 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3140,55 +3124,78 @@ fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar6_1 = L::load(cpu, load(&a[1040]));
-    let f6_1_1 = L::load(cpu, load(&a[1072]));
-    let adot6_1_t1 = ebar6_1 * f6_1_1;
-    store(&a[1120], adot6_1_t1.store());
-    let wd6_2 = L::load(cpu, load(&a[684]));
-    let n2275 = L::load(cpu, load(&a[712]));
-    let f6_3_2 = wd6_2 + n2275;
-    let p6_3 = L::load(cpu, load(&a[196]));
-    let ebar6_2 = L::load(cpu, load(&a[658]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1075]));
-    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[419], adot6_3.store());
-    let f6_6_t1 = L::load(cpu, load(&a[714]));
-    let f6_6_1 = wd6_2 - f6_6_t1;
-    store(&a[1121], f6_6_1.store());
-    let f6_1_t4 = L::load(cpu, load(&a[993]));
-    let w6_1 = L::load(cpu, load(&a[655]));
-    let n2300 = L::load(cpu, load(&a[926]));
-    let f6_7_t1 = (-L::c(cpu, 2.0)).madd(n2300, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
-    let n2416 = L::load(cpu, load(&a[1027]));
+    let w6_2 = L::load(cpu, load(&a[659]));
+    let f6_1_t2 = L::load(cpu, load(&a[675]));
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let w6_1 = L::load(cpu, load(&a[658]));
+    let f6_1_t3 = L::load(cpu, load(&a[676]));
+    let f6_1_t9 = w6_1 * f6_1_t3;
+    let w6_0 = L::load(cpu, load(&a[657]));
+    let f6_1_t11 = w6_0 * f6_1_t3;
+    let f6_1_t10 = L::load(cpu, load(&a[1136]));
+    let f6_1_1 = f6_1_t10 + f6_1_t11;
+    store(&a[1152], f6_1_1.store());
+    let wd6_0 = L::load(cpu, load(&a[776]));
+    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
+    store(&a[1153], f6_1_0.store());
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    store(&a[1154], f6_3_0.store());
+    let wd6_1 = L::load(cpu, load(&a[777]));
+    let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
+    store(&a[1155], f6_2_1.store());
+    let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_1);
+    store(&a[1156], f6_4_0.store());
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
+    store(&a[1157], f6_4_1.store());
+    let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t8, wd6_0);
+    store(&a[1158], f6_5_2.store());
+    let n2407 = L::load(cpu, load(&a[989]));
+    let f6_1_t5 = L::load(cpu, load(&a[1123]));
+    let f6_7_t1 = (-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, n2407);
+    let n2416 = L::load(cpu, load(&a[1124]));
     let f6_7_1 = f6_7_t1 + n2416;
-    store(&a[1122], f6_7_1.store());
-    let f6_1_t7 = L::load(cpu, load(&a[1041]));
-    let f6_1_t3 = L::load(cpu, load(&a[707]));
-    let w6_5 = L::load(cpu, load(&a[922]));
-    let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t7);
-    store(&a[1123], f6_8_1.store());
-    let wd6_5 = L::load(cpu, load(&a[1024]));
+    store(&a[1159], f6_7_1.store());
+    let wd6_4 = L::load(cpu, load(&a[1122]));
+    let n2414 = L::load(cpu, load(&a[990]));
+    let f6_7_2 = wd6_4 + n2414;
+    store(&a[1160], f6_7_2.store());
+    let f6_4_t2 = L::load(cpu, load(&a[678]));
+    let f6_5_t1 = L::load(cpu, load(&a[680]));
+    let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
+    store(&a[1161], f6_8_4_unscaled.store());
+    let f6_8_t1 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    let n2282 = L::load(cpu, load(&a[985]));
+    let f6_8_t2 = L::c(cpu, 2.0) * n2282;
+    let wd6_5 = L::load(cpu, load(&a[1120]));
     let f6_8_0 = wd6_5 - f6_7_t1;
-    store(&a[1124], f6_8_0.store());
-    let f6_1_t5 = L::load(cpu, load(&a[924]));
+    store(&a[1162], f6_8_0.store());
+    let w6_5 = L::load(cpu, load(&a[980]));
+    let f6_1_t7 = L::load(cpu, load(&a[983]));
+    let wd6_3 = L::load(cpu, load(&a[1121]));
+    let f6_8_2 = (-w6_5).madd(f6_1_t2, (-f6_1_t2).madd(f6_1_t7, f6_8_t1) - f6_8_t2)
+        - wd6_3;
+    store(&a[1163], f6_8_2.store());
+    let f6_4_t1 = L::load(cpu, load(&a[677]));
+    let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
+    store(&a[1164], f6_9_5_unscaled.store());
+    let f6_9_1 = wd6_3 + (f6_8_t2 - f6_8_t1);
+    store(&a[1165], f6_9_1.store());
     let f6_10_0 = f6_1_t5.madd(f6_1_t7, w6_5 * f6_1_t5);
-    store(&a[1125], f6_10_0.store());
-    let n2536 = L::load(cpu, load(&a[996]));
-    let f6_10_1_neg = f6_1_t4.madd(f6_1_t7, n2536);
-    store(&a[1126], f6_10_1_neg.store());
-    let f6_7_2 = L::load(cpu, load(&a[1050]));
+    store(&a[1166], f6_10_0.store());
+    let f6_1_t4 = L::load(cpu, load(&a[982]));
+    let f6_10_1_neg = f6_1_t4.madd(f6_1_t7, w6_5 * f6_1_t4);
+    store(&a[1167], f6_10_1_neg.store());
+    let n2557 = L::load(cpu, load(&a[992]));
+    let f6_10_4 = L::c(cpu, 2.0).madd(n2557, wd6_4);
+    store(&a[1168], f6_10_4.store());
     let a6_7 = L::load(cpu, load(&a[310]));
-    let f6_6_2 = L::load(cpu, load(&a[1077]));
+    let f6_6_2 = L::load(cpu, load(&a[1138]));
     let a6_6 = L::load(cpu, load(&a[309]));
-    let f6_5_2 = L::load(cpu, load(&a[1076]));
     let a6_5 = L::load(cpu, load(&a[308]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1043]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let n3272 = L::load(cpu, load(&a[730]));
-    let f6_8_2 = L::load(cpu, load(&a[1052]));
+    let n3297 = L::load(cpu, load(&a[703]));
+    let n3294 = L::load(cpu, load(&a[996]));
     let a6_8 = L::load(cpu, load(&a[311]));
-    let n3319 = a6_8
+    let n3334 = a6_8
         .madd(
             f6_8_2,
             a6_7
@@ -3197,23 +3204,23 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a6_6
                         .madd(
                             f6_6_2,
-                            a6_5
-                                .madd(
-                                    f6_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(a6_4 * f6_4_2_unscaled, a6_3.madd(f6_3_2, n3272)),
-                                ),
+                            a6_5.madd(f6_5_2, L::c(cpu, 2.0).madd(n3297, n3294)),
                         ),
                 ),
         );
-    store(&a[1127], n3319.store());
+    store(&a[1169], n3334.store());
     let a6_9 = L::load(cpu, load(&a[312]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1049]));
-    let f6_5_0 = L::load(cpu, load(&a[1048]));
-    let f6_4_0 = L::load(cpu, load(&a[1044]));
-    let n3277 = L::load(cpu, load(&a[1088]));
+    let n3353 = (-L::c(cpu, 2.0))
+        .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1));
+    store(&a[1170], n3353.store());
+    let n3309 = L::load(cpu, load(&a[705]));
+    let f6_5_0 = L::load(cpu, load(&a[988]));
+    let a6_4 = L::load(cpu, load(&a[307]));
+    let a6_3 = L::load(cpu, load(&a[306]));
+    let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n3346 = a6_10
+    let n3361 = a6_10
         .madd(
             f6_10_0,
             (-a6_9)
@@ -3224,18 +3231,22 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             f6_8_0,
                             L::c(cpu, 2.0)
                                 .madd(
-                                    a6_6 * f6_6_0_unscaled,
-                                    a6_5.madd(f6_5_0, a6_4.madd(f6_4_0, n3277)),
+                                    n3309,
+                                    a6_5
+                                        .madd(
+                                            f6_5_0,
+                                            a6_4
+                                                .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
+                                        ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1128], n3346.store());
-    let f6_9_1 = L::load(cpu, load(&a[1054]));
-    let n3288 = L::load(cpu, load(&a[1056]));
-    let f6_4_1 = L::load(cpu, load(&a[1045]));
-    let n3271 = L::load(cpu, load(&a[1087]));
-    let n3347 = (-a6_10)
+    store(&a[1171], n3361.store());
+    let f6_8_1 = L::load(cpu, load(&a[991]));
+    let f6_6_1 = L::load(cpu, load(&a[1137]));
+    let n3303 = L::load(cpu, load(&a[704]));
+    let n3362 = (-a6_10)
         .madd(
             f6_10_1_neg,
             a6_9
@@ -3251,15 +3262,28 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                                         .madd(
                                             f6_6_1,
                                             L::c(cpu, 2.0)
-                                                .madd(n3288, a6_4.madd(f6_4_1, (-a6_3).madd(f6_1_1, n3271))),
+                                                .madd(
+                                                    n3303,
+                                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
+                                                ),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[1129], n3347.store());
+    store(&a[1172], n3362.store());
+    let n3364 = a6_10
+        .madd(
+            f6_10_4,
+            (-a6_9)
+                .madd(
+                    f6_5_2,
+                    (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
+                ),
+        );
+    store(&a[1173], n3364.store());
 }
-/// Task 28 `wd_7+f_7^1,7..8,10`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 28 `adot_6^1..10+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3274,304 +3298,51 @@ fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_2 = L::load(cpu, load(&a[684]));
-    let n2835 = L::load(cpu, load(&a[690]));
-    let wd6_4 = L::load(cpu, load(&a[1026]));
-    let wd7_t5 = L::c(cpu, 0.9999999999932537)
-        .madd(wd6_4, L::c(cpu, 0.07599999999948728).madd(wd6_2, n2835));
-    let wd7_t6 = L::load(cpu, load(&a[1032]));
-    let wd7_5 = wd7_t5 - wd7_t6;
-    let v7_4 = L::load(cpu, load(&a[1029]));
-    let qdr7 = L::load(cpu, load(&a[704]));
-    let n2810 = L::load(cpu, load(&a[1030]));
-    let X7_01_unscaled = L::load(cpu, load(&a[659]));
-    let X7_00 = L::load(cpu, load(&a[660]));
-    let wd6_3 = L::load(cpu, load(&a[1025]));
-    let n2803 = L::load(cpu, load(&a[1080]));
-    let wd7_3 = qdr7
-        .madd(
-            v7_4,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    n2810,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(wd6_4 * X7_01_unscaled, wd6_3.madd(X7_00, n2803)),
-                ),
-        );
-    let n2828 = L::load(cpu, load(&a[1031]));
-    let X7_42_neg = L::load(cpu, load(&a[715]));
-    let n2817 = L::load(cpu, load(&a[1081]));
-    let v7_3 = L::load(cpu, load(&a[1028]));
-    let wd7_4 = (-qdr7)
-        .madd(
-            v7_3,
-            (-L::c(cpu, 0.9999999999932537))
-                .madd(
-                    n2828,
-                    (-L::c(cpu, 0.000003673205103346574))
-                        .madd(
-                            wd6_4 * X7_00,
-                            (-wd6_3)
-                                .madd(X7_01_unscaled, (-wd6_2).madd(X7_42_neg, n2817)),
-                        ),
-                ),
-        );
-    let n3023 = L::load(cpu, load(&a[1036]));
-    let f7_1_t5 = L::load(cpu, load(&a[1033]));
-    let w7_0 = L::load(cpu, load(&a[721]));
-    let f7_7_t1 = (-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, n3023);
-    let f7_7_1 = f7_7_t1 + (wd7_t6 - wd7_t5);
-    store(&a[1136], f7_7_1.store());
-    let f7_1_t15 = L::load(cpu, load(&a[1009]));
-    let f7_1_t14 = L::load(cpu, load(&a[1035]));
-    let f7_1_t1 = L::load(cpu, load(&a[1004]));
-    let w7_5 = L::load(cpu, load(&a[1002]));
-    let f7_1_t7 = L::load(cpu, load(&a[1005]));
-    let f7_7_2 = wd7_4
-        + (f7_1_t1
-            .madd(
-                f7_1_t7,
-                (-L::c(cpu, 2.0))
-                    .madd(f7_1_t15, L::c(cpu, 2.0).madd(f7_1_t14, w7_5 * f7_1_t1)),
-            ));
-    store(&a[1137], f7_7_2.store());
-    let f7_8_0 = wd7_5 - f7_7_t1;
-    store(&a[1138], f7_8_0.store());
-    let f7_1_t2 = L::load(cpu, load(&a[725]));
-    let n2891 = L::load(cpu, load(&a[1008]));
-    let n2888 = L::load(cpu, load(&a[1034]));
-    let f7_8_2 = (-w7_5)
-        .madd(
-            f7_1_t2,
-            L::c(cpu, 2.0).madd(n2891, (-f7_1_t2).madd(f7_1_t7, L::c(cpu, 2.0) * n2888)),
-        ) - wd7_3;
-    store(&a[1139], f7_8_2.store());
-    let f7_10_0 = f7_1_t5.madd(f7_1_t7, w7_5 * f7_1_t5);
-    store(&a[1140], f7_10_0.store());
-    let f7_10_4 = L::c(cpu, 2.0).madd(f7_1_t14 - f7_1_t15, wd7_4);
-    store(&a[1141], f7_10_4.store());
-}
-/// Task 29 `adot_7^4+F_7+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_29_fma(a) };
-    }
-    task_29_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_29_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = L::load(cpu, load(&a[97]));
-    let qdr7 = L::load(cpu, load(&a[704]));
-    let s7 = qd7 - qdr7;
-    let v7_t5 = L::load(cpu, load(&a[717]));
-    let w7_1_neg = L::load(cpu, load(&a[722]));
-    let ebar7_1 = v7_t5 - w7_1_neg;
-    store(&a[1152], ebar7_1.store());
-    let w7_2 = L::load(cpu, load(&a[724]));
-    let v7_2 = L::load(cpu, load(&a[720]));
-    let ebar7_2 = w7_2 - v7_2;
-    store(&a[1153], ebar7_2.store());
-    let f7_1_t12 = L::load(cpu, load(&a[1007]));
-    let f7_1_t13 = L::load(cpu, load(&a[729]));
-    let f7_1_2 = f7_1_t12 - f7_1_t13;
-    store(&a[1154], f7_1_2.store());
-    let wd7_2 = L::load(cpu, load(&a[1104]));
-    let f7_3_2 = wd7_2 + (f7_1_t12 + f7_1_t13);
-    store(&a[1155], f7_3_2.store());
-    let p7_4 = L::load(cpu, load(&a[213]));
-    let f7_4_2_unscaled = L::load(cpu, load(&a[1108]));
-    let f7_7_5 = L::load(cpu, load(&a[1109]));
-    let ebar7_0 = L::load(cpu, load(&a[1003]));
-    let f7_4_1 = L::load(cpu, load(&a[1084]));
-    let adot7_4 = p7_4
-        * (L::c(cpu, 2.0)
-            .madd(ebar7_2 * f7_4_2_unscaled, (-ebar7_0).madd(f7_7_5, ebar7_1 * f7_4_1)));
-    store(&a[436], adot7_4.store());
-    let f7_7_2 = L::load(cpu, load(&a[1137]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_6_2 = L::load(cpu, load(&a[1113]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_2 = L::load(cpu, load(&a[1085]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let f7_8_2 = L::load(cpu, load(&a[1139]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let F7_2 = a7_8
-        .madd(
-            f7_8_2,
-            a7_7
-                .madd(
-                    f7_7_2,
-                    a7_6
-                        .madd(
-                            f7_6_2,
-                            a7_5
-                                .madd(
-                                    f7_5_2,
-                                    L::c(cpu, 2.0)
-                                        .madd(
-                                            a7_4 * f7_4_2_unscaled,
-                                            a7_3.madd(f7_3_2, (-a7_2).madd(f7_1_2, a7_1 * f7_1_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1156], F7_2.store());
-    let f7_9_5_unscaled = L::load(cpu, load(&a[1115]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_8_0 = L::load(cpu, load(&a[1138]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_5 = a7_10
-        .madd(
-            f7_8_0,
-            L::c(cpu, 2.0).madd(a7_9 * f7_9_5_unscaled, a7_8.madd(f7_4_1, a7_7 * f7_7_5)),
-        );
-    store(&a[1157], F7_5.store());
-    let kd7 = L::load(cpu, load(&a[209]));
-    let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
-}
-/// Task 30 `F_5..7+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_30_fma(a) };
-    }
-    task_30_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_30_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t1 = L::load(cpu, load(&a[1042]));
-    let f6_5_t1 = L::load(cpu, load(&a[1046]));
-    let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[1168], f6_7_3_unscaled.store());
-    let f7_7_1 = L::load(cpu, load(&a[1136]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let n3214 = L::load(cpu, load(&a[1117]));
-    let f7_8_2 = L::load(cpu, load(&a[1139]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let F7_1 = (-a7_9).madd(f7_8_2, a7_7.madd(f7_7_1, n3214));
-    let f7_7_2 = L::load(cpu, load(&a[1137]));
-    let f7_8_0 = L::load(cpu, load(&a[1138]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let n3213 = L::load(cpu, load(&a[1116]));
-    let f7_10_0 = L::load(cpu, load(&a[1140]));
-    let a7_10 = L::load(cpu, load(&a[329]));
-    let F7_0 = a7_10.madd(f7_10_0, (-a7_9).madd(f7_7_2, a7_8.madd(f7_8_0, n3213)));
-    let n3248 = L::load(cpu, load(&a[1118]));
-    let F7_3 = (-a7_10).madd(f7_8_2, n3248);
-    store(&a[1169], F7_3.store());
-    let f7_5_2 = L::load(cpu, load(&a[1085]));
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1013]));
-    let f7_5_0 = L::load(cpu, load(&a[1110]));
-    let f7_10_4 = L::load(cpu, load(&a[1141]));
-    let F7_4 = a7_10
-        .madd(
-            f7_10_4,
-            (-a7_9)
-                .madd(
-                    f7_5_2,
-                    (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
-                ),
-        );
-    store(&a[1170], F7_4.store());
-    let X7_01_unscaled = L::load(cpu, load(&a[659]));
-    let F6_t1 = X7_01_unscaled * F7_3;
-    store(&a[1171], F6_t1.store());
-    let X7_00 = L::load(cpu, load(&a[660]));
-    let F6_t2 = X7_00 * F7_4;
-    store(&a[1172], F6_t2.store());
-    let n3362 = (-L::c(cpu, 0.09699999999934561))
-        .madd(
-            F6_t2,
-            (-L::c(cpu, 0.09699999999934561))
-                .madd(F6_t1, (-X7_01_unscaled).madd(F7_1, X7_00 * F7_0)),
-        );
-    store(&a[1173], n3362.store());
-    let F6_t3 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            X7_00 * F7_1,
-            L::c(cpu, -0.000003673205103346574) * (X7_01_unscaled * F7_0),
-        );
-    store(&a[1174], F6_t3.store());
-    let n3383 = L::c(cpu, 272241.80840927624) * F6_t3;
-    store(&a[1175], n3383.store());
-    let F6_t4 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1);
-    store(&a[1176], F6_t4.store());
-    let f6_8_2 = L::load(cpu, load(&a[1052]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let f6_6_2 = L::load(cpu, load(&a[1077]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let n3313 = L::load(cpu, load(&a[1014]));
-    let F6_3 = (-a6_10)
-        .madd(
-            f6_8_2,
-            a6_9.madd(f6_6_2, (-L::c(cpu, 2.0)).madd(a6_7 * f6_7_3_unscaled, n3313)),
-        ) + ((-X7_01_unscaled).madd(F7_4, X7_00 * F7_3));
-    let X6_00 = L::load(cpu, load(&a[574]));
-    let n3524 = X6_00 * F6_3;
-    store(&a[1177], n3524.store());
-    let X6_01_unscaled = L::load(cpu, load(&a[573]));
-    let n3529 = L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_3);
-    store(&a[1178], n3529.store());
-}
-/// Task 31 `adot_6^1..2,5..10+…`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_31_fma(a) };
-    }
-    task_31_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_31_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_3 = L::load(cpu, load(&a[992]));
-    let v6_3 = L::load(cpu, load(&a[639]));
+    let w6_0 = L::load(cpu, load(&a[657]));
+    let v6_0 = L::load(cpu, load(&a[654]));
+    let ebar6_0 = w6_0 - v6_0;
+    let w6_1 = L::load(cpu, load(&a[658]));
+    let v6_1 = L::load(cpu, load(&a[655]));
+    let ebar6_1 = w6_1 - v6_1;
+    let w6_2 = L::load(cpu, load(&a[659]));
+    let v6_2 = L::load(cpu, load(&a[673]));
+    let ebar6_2 = w6_2 - v6_2;
+    let w6_3 = L::load(cpu, load(&a[979]));
+    let v6_3 = L::load(cpu, load(&a[962]));
     let ebar6_3 = w6_3 - v6_3;
-    let w6_4 = L::load(cpu, load(&a[920]));
-    let v6_4 = L::load(cpu, load(&a[916]));
+    let w6_4 = L::load(cpu, load(&a[1056]));
+    let v6_4 = L::load(cpu, load(&a[963]));
     let ebar6_4 = w6_4 - v6_4;
-    let ebar6_2 = L::load(cpu, load(&a[658]));
-    let f6_2_2 = L::load(cpu, load(&a[713]));
+    let f6_1_1 = L::load(cpu, load(&a[1152]));
+    let adot6_1_t1 = ebar6_1 * f6_1_1;
+    let f6_2_2 = L::load(cpu, load(&a[986]));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, load(&a[194]));
-    let adot6_1_t1 = L::load(cpu, load(&a[1120]));
-    let f6_1_0 = L::load(cpu, load(&a[1073]));
-    let ebar6_0 = L::load(cpu, load(&a[657]));
+    let f6_1_0 = L::load(cpu, load(&a[1153]));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
     store(&a[417], adot6_1.store());
+    let f6_3_0 = L::load(cpu, load(&a[1154]));
+    let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[195]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1075]));
-    let f6_2_1 = L::load(cpu, load(&a[1074]));
-    let ebar6_1 = L::load(cpu, load(&a[1040]));
+    let f6_2_1 = L::load(cpu, load(&a[1155]));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     store(&a[418], adot6_2.store());
+    let p6_3 = L::load(cpu, load(&a[196]));
+    let f6_3_2 = L::load(cpu, load(&a[987]));
+    let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
+    store(&a[419], adot6_3.store());
+    let p6_4 = L::load(cpu, load(&a[197]));
+    let f6_4_2_unscaled = L::load(cpu, load(&a[679]));
+    let f6_4_1 = L::load(cpu, load(&a[1157]));
+    let f6_4_0 = L::load(cpu, load(&a[1156]));
+    let adot6_4 = p6_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
+    store(&a[420], adot6_4.store());
     let p6_5 = L::load(cpu, load(&a[198]));
-    let f6_5_2 = L::load(cpu, load(&a[1076]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[1047]));
-    let f6_5_0 = L::load(cpu, load(&a[1048]));
+    let f6_5_2 = L::load(cpu, load(&a[1158]));
+    let f6_5_1_unscaled = L::load(cpu, load(&a[681]));
+    let f6_5_0 = L::load(cpu, load(&a[988]));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
@@ -3580,9 +3351,9 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[421], adot6_5.store());
     let p6_6 = L::load(cpu, load(&a[199]));
-    let f6_6_2 = L::load(cpu, load(&a[1077]));
-    let f6_6_1 = L::load(cpu, load(&a[1121]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1049]));
+    let f6_6_2 = L::load(cpu, load(&a[1138]));
+    let f6_6_1 = L::load(cpu, load(&a[1137]));
+    let f6_6_0_unscaled = L::load(cpu, load(&a[682]));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
@@ -3591,11 +3362,10 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[422], adot6_6.store());
     let p6_7 = L::load(cpu, load(&a[200]));
-    let f6_4_0 = L::load(cpu, load(&a[1044]));
-    let ebar6_5 = L::load(cpu, load(&a[923]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[1168]));
-    let f6_7_2 = L::load(cpu, load(&a[1050]));
-    let f6_7_1 = L::load(cpu, load(&a[1122]));
+    let ebar6_5 = L::load(cpu, load(&a[981]));
+    let f6_7_3_unscaled = L::load(cpu, load(&a[1139]));
+    let f6_7_2 = L::load(cpu, load(&a[1160]));
+    let f6_7_1 = L::load(cpu, load(&a[1159]));
     let adot6_7 = p6_7
         * ((-ebar6_5)
             .madd(
@@ -3612,12 +3382,11 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[423], adot6_7.store());
     let p6_8 = L::load(cpu, load(&a[201]));
-    let f6_4_1 = L::load(cpu, load(&a[1045]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1051]));
-    let f6_8_3 = L::load(cpu, load(&a[995]));
-    let f6_8_2 = L::load(cpu, load(&a[1052]));
-    let f6_8_1 = L::load(cpu, load(&a[1123]));
-    let f6_8_0 = L::load(cpu, load(&a[1124]));
+    let f6_8_4_unscaled = L::load(cpu, load(&a[1161]));
+    let f6_8_3 = L::load(cpu, load(&a[1140]));
+    let f6_8_2 = L::load(cpu, load(&a[1163]));
+    let f6_8_1 = L::load(cpu, load(&a[991]));
+    let f6_8_0 = L::load(cpu, load(&a[1162]));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
@@ -3634,8 +3403,8 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[424], adot6_8.store());
     let p6_9 = L::load(cpu, load(&a[202]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[1053]));
-    let f6_9_1 = L::load(cpu, load(&a[1054]));
+    let f6_9_5_unscaled = L::load(cpu, load(&a[1164]));
+    let f6_9_1 = L::load(cpu, load(&a[1165]));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -3648,9 +3417,9 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[425], adot6_9.store());
     let p6_10 = L::load(cpu, load(&a[203]));
-    let f6_10_4 = L::load(cpu, load(&a[1055]));
-    let f6_10_1_neg = L::load(cpu, load(&a[1126]));
-    let f6_10_0 = L::load(cpu, load(&a[1125]));
+    let f6_10_4 = L::load(cpu, load(&a[1168]));
+    let f6_10_1_neg = L::load(cpu, load(&a[1167]));
+    let f6_10_0 = L::load(cpu, load(&a[1166]));
     let adot6_10 = p6_10
         * (ebar6_5
             .madd(
@@ -3667,7 +3436,291 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[426], adot6_10.store());
 }
-/// Task 32 `adot_7^1..3,5..10+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 29 `f_7^1..2,4,6+adot_7^1,3..4+F_7+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_29_fma(a) };
+    }
+    task_29_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let v7_0 = L::load(cpu, load(&a[687]));
+    let qdr7 = L::load(cpu, load(&a[672]));
+    let n2788 = L::load(cpu, load(&a[1075]));
+    let n2786 = L::load(cpu, load(&a[1126]));
+    let wd7_1_neg = qdr7.madd(v7_0, L::c(cpu, 0.9999999999932537).madd(n2788, n2786));
+    let f7_1_t10 = L::load(cpu, load(&a[1090]));
+    let f7_1_t11 = L::load(cpu, load(&a[1091]));
+    let f7_1_1 = f7_1_t10 + f7_1_t11;
+    let ebar7_1 = L::load(cpu, load(&a[1089]));
+    let adot7_1_t1 = ebar7_1 * f7_1_1;
+    store(&a[1184], adot7_1_t1.store());
+    let f7_2_1 = f7_1_t10 - f7_1_t11 - wd7_1_neg;
+    store(&a[1185], f7_2_1.store());
+    let p7_3 = L::load(cpu, load(&a[212]));
+    let adot7_2_t1 = L::load(cpu, load(&a[1094]));
+    let f7_3_2 = L::load(cpu, load(&a[1095]));
+    let ebar7_2 = L::load(cpu, load(&a[699]));
+    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, -(adot7_1_t1 + adot7_2_t1)));
+    store(&a[435], adot7_3.store());
+    let f7_7_5 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_1_neg);
+    store(&a[1186], f7_7_5.store());
+    let p7_4 = L::load(cpu, load(&a[213]));
+    let f7_4_2_unscaled = L::load(cpu, load(&a[1096]));
+    let ebar7_0 = L::load(cpu, load(&a[1088]));
+    let f7_4_1 = L::load(cpu, load(&a[1097]));
+    let adot7_4 = p7_4
+        * (L::c(cpu, 2.0)
+            .madd(ebar7_2 * f7_4_2_unscaled, (-ebar7_0).madd(f7_7_5, ebar7_1 * f7_4_1)));
+    store(&a[436], adot7_4.store());
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, -wd7_1_neg);
+    store(&a[1187], f7_6_2.store());
+    let n3209 = L::load(cpu, load(&a[1107]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let a7_3 = L::load(cpu, load(&a[322]));
+    let a7_1 = L::load(cpu, load(&a[320]));
+    let a7_2 = L::load(cpu, load(&a[321]));
+    let f7_6_1 = L::load(cpu, load(&a[1102]));
+    let a7_6 = L::load(cpu, load(&a[325]));
+    let n3221 = a7_6
+        .madd(
+            f7_6_1,
+            L::c(cpu, 2.0)
+                .madd(n3209, a7_4.madd(f7_4_1, f7_1_1.madd(a7_1 - a7_3, a7_2 * f7_2_1))),
+        );
+    store(&a[1188], n3221.store());
+    let n3214 = L::load(cpu, load(&a[1108]));
+    let n3222 = a7_6.madd(f7_6_2, n3214);
+    store(&a[1189], n3222.store());
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let f7_9_5_unscaled = L::load(cpu, load(&a[1105]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let n3257 = L::c(cpu, 2.0)
+        .madd(a7_9 * f7_9_5_unscaled, a7_8.madd(f7_4_1, a7_7 * f7_7_5));
+    store(&a[1190], n3257.store());
+}
+/// Task 30 `F_6..7+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_30_fma(a) };
+    }
+    task_30_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = L::load(cpu, load(&a[97]));
+    let qdr7 = L::load(cpu, load(&a[672]));
+    let s7 = qd7 - qdr7;
+    let v7_4 = L::load(cpu, load(&a[1058]));
+    let n2813 = L::load(cpu, load(&a[1141]));
+    let wd7_3 = qdr7.madd(v7_4, n2813);
+    let n2831 = L::load(cpu, load(&a[1129]));
+    let v7_3 = L::load(cpu, load(&a[1057]));
+    let wd7_4 = (-qdr7).madd(v7_3, n2831);
+    let f7_7_t1 = L::load(cpu, load(&a[1061]));
+    let n3031 = L::load(cpu, load(&a[1131]));
+    let f7_7_1 = f7_7_t1 + n3031;
+    store(&a[1200], f7_7_1.store());
+    let n3030 = L::load(cpu, load(&a[1062]));
+    let f7_7_2 = wd7_4 + n3030;
+    store(&a[1201], f7_7_2.store());
+    let wd7_5 = L::load(cpu, load(&a[1130]));
+    let f7_8_0 = wd7_5 - f7_7_t1;
+    store(&a[1202], f7_8_0.store());
+    let n3076 = L::load(cpu, load(&a[1063]));
+    let f7_8_2 = n3076 - wd7_3;
+    store(&a[1203], f7_8_2.store());
+    let n3160 = L::load(cpu, load(&a[1064]));
+    let f7_10_4 = L::c(cpu, 2.0).madd(n3160, wd7_4);
+    store(&a[1204], f7_10_4.store());
+    let a7_7 = L::load(cpu, load(&a[326]));
+    let n3222 = L::load(cpu, load(&a[1189]));
+    let a7_8 = L::load(cpu, load(&a[327]));
+    let F7_2 = a7_8.madd(f7_8_2, a7_7.madd(f7_7_2, n3222));
+    store(&a[1205], F7_2.store());
+    let n3221 = L::load(cpu, load(&a[1188]));
+    let a7_9 = L::load(cpu, load(&a[328]));
+    let F7_1 = (-a7_9).madd(f7_8_2, a7_7.madd(f7_7_1, n3221));
+    let n3215 = L::load(cpu, load(&a[1109]));
+    let f7_5_0 = L::load(cpu, load(&a[1098]));
+    let a7_5 = L::load(cpu, load(&a[324]));
+    let f7_7_5 = L::load(cpu, load(&a[1186]));
+    let a7_4 = L::load(cpu, load(&a[323]));
+    let n3195 = L::load(cpu, load(&a[1106]));
+    let f7_10_0 = L::load(cpu, load(&a[1065]));
+    let a7_10 = L::load(cpu, load(&a[329]));
+    let F7_0 = a7_10
+        .madd(
+            f7_10_0,
+            (-a7_9)
+                .madd(
+                    f7_7_2,
+                    a7_8
+                        .madd(
+                            f7_8_0,
+                            (-L::c(cpu, 2.0))
+                                .madd(n3215, a7_5.madd(f7_5_0, (-a7_4).madd(f7_7_5, n3195))),
+                        ),
+                ),
+        );
+    let f7_6_2 = L::load(cpu, load(&a[1187]));
+    let n3240 = L::load(cpu, load(&a[1110]));
+    let F7_3 = (-a7_10).madd(f7_8_2, a7_9.madd(f7_6_2, n3240));
+    store(&a[1206], F7_3.store());
+    let n3256 = L::load(cpu, load(&a[1111]));
+    let F7_4 = a7_10.madd(f7_10_4, n3256);
+    store(&a[1207], F7_4.store());
+    let n3257 = L::load(cpu, load(&a[1190]));
+    let F7_5 = a7_10.madd(f7_8_0, n3257);
+    store(&a[1208], F7_5.store());
+    let kd7 = L::load(cpu, load(&a[209]));
+    let tau7 = (-kd7).madd(s7, F7_2);
+    store(&a[432], tau7.store());
+    let X7_01_unscaled = L::load(cpu, load(&a[683]));
+    let F6_t1 = X7_01_unscaled * F7_3;
+    let X7_00 = L::load(cpu, load(&a[684]));
+    let F6_t2 = X7_00 * F7_4;
+    let n3380 = (-L::c(cpu, 0.0000003563008950246177))
+        .madd(
+            F7_5,
+            (-L::c(cpu, 0.09699999999934561))
+                .madd(
+                    F6_t2,
+                    (-L::c(cpu, 0.09699999999934561))
+                        .madd(F6_t1, (-X7_01_unscaled).madd(F7_1, X7_00 * F7_0)),
+                ),
+        );
+    store(&a[1209], n3380.store());
+    let F6_t3 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X7_00 * F7_1,
+            L::c(cpu, -0.000003673205103346574) * (X7_01_unscaled * F7_0),
+        );
+    store(&a[1210], F6_t3.store());
+    let n3394 = L::c(cpu, 0.0000002791635878543396)
+        .madd(
+            F7_5,
+            L::c(cpu, 0.07599999999948728)
+                .madd(
+                    F6_t2,
+                    L::c(cpu, 0.07599999999948728)
+                        .madd(F6_t1, L::c(cpu, 0.9999999999932537).madd(F7_2, F6_t3)),
+                ),
+        );
+    store(&a[1211], n3394.store());
+    let n3413 = (-X7_01_unscaled).madd(F7_4, X7_00 * F7_3);
+    store(&a[1212], n3413.store());
+    let F6_t4 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1);
+    store(&a[1213], F6_t4.store());
+}
+/// Task 31 `F_4..6+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_31_fma(a) };
+    }
+    task_31_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = L::load(cpu, load(&a[65]));
+    let qdr5 = L::load(cpu, load(&a[640]));
+    let s5 = qd5 - qdr5;
+    let qd6 = L::load(cpu, load(&a[81]));
+    let qdr6 = L::load(cpu, load(&a[641]));
+    let s6 = qd6 - qdr6;
+    let n3361 = L::load(cpu, load(&a[1171]));
+    let n3380 = L::load(cpu, load(&a[1209]));
+    let F6_0 = n3361 + n3380;
+    let n3362 = L::load(cpu, load(&a[1172]));
+    let n3394 = L::load(cpu, load(&a[1211]));
+    let F6_1 = n3362 + n3394;
+    let n3334 = L::load(cpu, load(&a[1169]));
+    let F7_5 = L::load(cpu, load(&a[1208]));
+    let F7_4 = L::load(cpu, load(&a[1207]));
+    let X7_42_neg = L::load(cpu, load(&a[685]));
+    let F7_3 = L::load(cpu, load(&a[1206]));
+    let X7_32_neg = L::load(cpu, load(&a[993]));
+    let F7_2 = L::load(cpu, load(&a[1205]));
+    let F6_t3 = L::load(cpu, load(&a[1210]));
+    let F6_2 = n3334
+        + (L::c(cpu, 0.07599999999948728)
+            .madd(
+                F7_5,
+                (-X7_42_neg)
+                    .madd(
+                        F7_4,
+                        (-X7_32_neg)
+                            .madd(
+                                F7_3,
+                                (-L::c(cpu, 0.000003673205103346574))
+                                    .madd(F7_2, L::c(cpu, 272241.80840927624) * F6_t3),
+                            ),
+                    ),
+            ));
+    let kd6 = L::load(cpu, load(&a[193]));
+    let tau6 = (-kd6).madd(s6, F6_2);
+    store(&a[416], tau6.store());
+    let X6_01_unscaled = L::load(cpu, load(&a[652]));
+    let X6_00 = L::load(cpu, load(&a[653]));
+    let F5_t1 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X6_00 * F6_1,
+            L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_0),
+        );
+    let n3523 = L::load(cpu, load(&a[1027]));
+    let F5_0 = n3523 + ((-X6_01_unscaled).madd(F6_1, X6_00 * F6_0));
+    let n3513 = L::load(cpu, load(&a[1025]));
+    let F5_1 = n3513 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, F5_t1));
+    let f5_8_2 = L::load(cpu, load(&a[1022]));
+    let a5_8 = L::load(cpu, load(&a[295]));
+    let f5_7_2 = L::load(cpu, load(&a[1019]));
+    let a5_7 = L::load(cpu, load(&a[294]));
+    let f5_6_2 = L::load(cpu, load(&a[1017]));
+    let a5_6 = L::load(cpu, load(&a[293]));
+    let n3473 = L::load(cpu, load(&a[1040]));
+    let F5_2 = a5_8.madd(f5_8_2, a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, n3473)))
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(F6_2, L::c(cpu, -272241.80840927624) * F5_t1));
+    let kd5 = L::load(cpu, load(&a[177]));
+    let tau5 = (-kd5).madd(s5, F5_2);
+    store(&a[400], tau5.store());
+    let X5_00 = L::load(cpu, load(&a[587]));
+    let X5_01_unscaled = L::load(cpu, load(&a[586]));
+    let n3668 = (-X5_01_unscaled).madd(F5_1, X5_00 * F5_0);
+    store(&a[1216], n3668.store());
+    let F4_t3 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X5_00 * F5_1,
+            L::c(cpu, -0.000003673205103346574) * (X5_01_unscaled * F5_0),
+        );
+    let n3687 = (-L::c(cpu, 0.9999999999932537)).madd(F5_2, F4_t3);
+    store(&a[1217], n3687.store());
+    let n3701 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(F5_2, L::c(cpu, -272241.80840927624) * F4_t3);
+    store(&a[1218], n3701.store());
+}
+/// Task 32 `w_7+adot_7^1..2,5..10+…`: 89 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3682,50 +3735,77 @@ fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2743 = L::load(cpu, load(&a[1000]));
-    let n2744 = L::load(cpu, load(&a[1001]));
-    let w7_4 = (-L::c(cpu, 0.9999999999932537)).madd(n2744, n2743);
-    let v7_4 = L::load(cpu, load(&a[1029]));
+    let X7_01_unscaled = L::load(cpu, load(&a[683]));
+    let w6_4 = L::load(cpu, load(&a[1056]));
+    let X7_00 = L::load(cpu, load(&a[684]));
+    let w6_3 = L::load(cpu, load(&a[979]));
+    let X7_32_neg = L::load(cpu, load(&a[993]));
+    let w6_2 = L::load(cpu, load(&a[659]));
+    let w7_t3 = L::load(cpu, load(&a[694]));
+    let w7_t2 = L::load(cpu, load(&a[692]));
+    let w6_5 = L::load(cpu, load(&a[980]));
+    let w7_3 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            w6_5 * X7_01_unscaled,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    w6_4 * X7_01_unscaled,
+                    w6_3
+                        .madd(
+                            X7_00,
+                            (-w6_2)
+                                .madd(
+                                    X7_32_neg,
+                                    (-L::c(cpu, 0.09699999999934561))
+                                        .madd(w7_t3, L::c(cpu, 0.07599999999948728) * w7_t2),
+                                ),
+                        ),
+                ),
+        );
+    let X7_42_neg = L::load(cpu, load(&a[685]));
+    let n2733 = L::load(cpu, load(&a[696]));
+    let w7_4 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            w6_5 * X7_00,
+            (-L::c(cpu, 0.000003673205103346574))
+                .madd(
+                    w6_4 * X7_00,
+                    (-w6_3).madd(X7_01_unscaled, (-w6_2).madd(X7_42_neg, n2733)),
+                ),
+        );
+    let v7_3 = L::load(cpu, load(&a[1057]));
+    let ebar7_3 = w7_3 - v7_3;
+    let v7_4 = L::load(cpu, load(&a[1058]));
     let ebar7_4 = w7_4 - v7_4;
-    let w7_5 = L::load(cpu, load(&a[1002]));
-    let v7_5 = L::load(cpu, load(&a[998]));
+    let w7_5 = L::load(cpu, load(&a[1060]));
+    let v7_5 = L::load(cpu, load(&a[1059]));
     let ebar7_5 = w7_5 - v7_5;
-    let ebar7_1 = L::load(cpu, load(&a[1152]));
-    let f7_1_1 = L::load(cpu, load(&a[1106]));
-    let adot7_1_t1 = ebar7_1 * f7_1_1;
-    let ebar7_2 = L::load(cpu, load(&a[1153]));
-    let f7_1_2 = L::load(cpu, load(&a[1154]));
+    let ebar7_2 = L::load(cpu, load(&a[699]));
+    let f7_1_2 = L::load(cpu, load(&a[1092]));
     let adot7_1_t2 = ebar7_2 * f7_1_2;
     let p7_1 = L::load(cpu, load(&a[210]));
-    let f7_1_0 = L::load(cpu, load(&a[1082]));
-    let ebar7_0 = L::load(cpu, load(&a[1003]));
+    let adot7_1_t1 = L::load(cpu, load(&a[1184]));
+    let f7_1_0 = L::load(cpu, load(&a[1093]));
+    let ebar7_0 = L::load(cpu, load(&a[1088]));
     let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) + adot7_1_t2);
     store(&a[433], adot7_1.store());
-    let f7_2_0 = L::load(cpu, load(&a[1083]));
-    let adot7_2_t1 = ebar7_0 * f7_2_0;
     let p7_2 = L::load(cpu, load(&a[211]));
-    let f7_2_1 = L::load(cpu, load(&a[1107]));
+    let f7_2_1 = L::load(cpu, load(&a[1185]));
+    let ebar7_1 = L::load(cpu, load(&a[1089]));
+    let adot7_2_t1 = L::load(cpu, load(&a[1094]));
     let adot7_2 = p7_2 * (ebar7_1.madd(f7_2_1, adot7_2_t1) - adot7_1_t2);
     store(&a[434], adot7_2.store());
-    let p7_3 = L::load(cpu, load(&a[212]));
-    let f7_3_2 = L::load(cpu, load(&a[1155]));
-    let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, -(adot7_1_t1 + adot7_2_t1)));
-    store(&a[435], adot7_3.store());
     let p7_5 = L::load(cpu, load(&a[214]));
-    let f7_5_2 = L::load(cpu, load(&a[1085]));
-    let f7_5_1_unscaled = L::load(cpu, load(&a[1012]));
-    let f7_5_0 = L::load(cpu, load(&a[1110]));
+    let f7_5_2 = L::load(cpu, load(&a[1099]));
+    let n2971 = L::load(cpu, load(&a[1100]));
+    let f7_5_0 = L::load(cpu, load(&a[1098]));
     let adot7_5 = p7_5
-        * (ebar7_2
-            .madd(
-                f7_5_2,
-                L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
-            ));
+        * (ebar7_2.madd(f7_5_2, L::c(cpu, 2.0).madd(n2971, ebar7_0 * f7_5_0)));
     store(&a[437], adot7_5.store());
     let p7_6 = L::load(cpu, load(&a[215]));
-    let f7_6_2 = L::load(cpu, load(&a[1113]));
-    let f7_6_0_unscaled = L::load(cpu, load(&a[1111]));
-    let f7_6_1 = L::load(cpu, load(&a[1112]));
+    let f7_6_2 = L::load(cpu, load(&a[1187]));
+    let f7_6_0_unscaled = L::load(cpu, load(&a[1101]));
+    let f7_6_1 = L::load(cpu, load(&a[1102]));
     let adot7_6 = p7_6
         * (ebar7_2
             .madd(
@@ -3734,10 +3814,10 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[438], adot7_6.store());
     let p7_7 = L::load(cpu, load(&a[216]));
-    let f7_7_5 = L::load(cpu, load(&a[1109]));
-    let n3037 = L::load(cpu, load(&a[1114]));
-    let f7_7_2 = L::load(cpu, load(&a[1137]));
-    let f7_7_1 = L::load(cpu, load(&a[1136]));
+    let f7_7_5 = L::load(cpu, load(&a[1186]));
+    let f7_7_3_unscaled = L::load(cpu, load(&a[1103]));
+    let f7_7_2 = L::load(cpu, load(&a[1201]));
+    let f7_7_1 = L::load(cpu, load(&a[1200]));
     let adot7_7 = p7_7
         * (ebar7_5
             .madd(
@@ -3746,16 +3826,18 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     .madd(
                         f7_5_0,
                         L::c(cpu, 2.0)
-                            .madd(n3037, ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1)),
+                            .madd(
+                                ebar7_3 * f7_7_3_unscaled,
+                                ebar7_2.madd(f7_7_2, ebar7_1 * f7_7_1),
+                            ),
                     ),
             ));
     store(&a[439], adot7_7.store());
     let p7_8 = L::load(cpu, load(&a[217]));
-    let f7_4_1 = L::load(cpu, load(&a[1084]));
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1013]));
-    let ebar7_3 = L::load(cpu, load(&a[1105]));
-    let f7_8_2 = L::load(cpu, load(&a[1139]));
-    let f7_8_0 = L::load(cpu, load(&a[1138]));
+    let f7_4_1 = L::load(cpu, load(&a[1097]));
+    let f7_8_4_unscaled = L::load(cpu, load(&a[1104]));
+    let f7_8_2 = L::load(cpu, load(&a[1203]));
+    let f7_8_0 = L::load(cpu, load(&a[1202]));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
@@ -3768,7 +3850,7 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[440], adot7_8.store());
     let p7_9 = L::load(cpu, load(&a[218]));
-    let f7_9_5_unscaled = L::load(cpu, load(&a[1115]));
+    let f7_9_5_unscaled = L::load(cpu, load(&a[1105]));
     let adot7_9 = p7_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -3781,8 +3863,8 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[441], adot7_9.store());
     let p7_10 = L::load(cpu, load(&a[219]));
-    let f7_10_4 = L::load(cpu, load(&a[1141]));
-    let f7_10_0 = L::load(cpu, load(&a[1140]));
+    let f7_10_4 = L::load(cpu, load(&a[1204]));
+    let f7_10_0 = L::load(cpu, load(&a[1065]));
     let adot7_10 = p7_10
         * (ebar7_5
             .madd(
@@ -3791,7 +3873,7 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             ));
     store(&a[442], adot7_10.store());
 }
-/// Task 33 `F_4..6`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 33 `F_3..6`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3806,65 +3888,69 @@ fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_10_4 = L::load(cpu, load(&a[1055]));
+    let f6_8_2 = L::load(cpu, load(&a[1163]));
     let a6_10 = L::load(cpu, load(&a[313]));
-    let f6_5_2 = L::load(cpu, load(&a[1076]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let n3314 = L::load(cpu, load(&a[1058]));
-    let n3305 = L::load(cpu, load(&a[1057]));
-    let F7_5 = L::load(cpu, load(&a[1157]));
-    let F6_t4 = L::load(cpu, load(&a[1176]));
-    let F6_4 = a6_10
-        .madd(f6_10_4, (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(n3314, n3305)))
-        + (L::c(cpu, 0.9999999999932537).madd(F7_5, F6_t4));
-    let f6_8_0 = L::load(cpu, load(&a[1124]));
-    let n3331 = L::load(cpu, load(&a[1060]));
-    let f6_4_0 = L::load(cpu, load(&a[1044]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let n3316 = L::load(cpu, load(&a[1059]));
-    let F6_5 = a6_10
-        .madd(f6_8_0, (-L::c(cpu, 2.0)).madd(n3331, (-a6_7).madd(f6_4_0, n3316)))
+    let n3350 = L::load(cpu, load(&a[1142]));
+    let n3413 = L::load(cpu, load(&a[1212]));
+    let F6_3 = (-a6_10).madd(f6_8_2, n3350) + n3413;
+    let n3364 = L::load(cpu, load(&a[1173]));
+    let F7_5 = L::load(cpu, load(&a[1208]));
+    let F6_t4 = L::load(cpu, load(&a[1213]));
+    let F6_4 = n3364 + (L::c(cpu, 0.9999999999932537).madd(F7_5, F6_t4));
+    let f6_8_0 = L::load(cpu, load(&a[1162]));
+    let n3353 = L::load(cpu, load(&a[1170]));
+    let F6_5 = a6_10.madd(f6_8_0, n3353)
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F7_5, L::c(cpu, 272241.80840927624) * F6_t4));
-    let n3529 = L::load(cpu, load(&a[1178]));
-    let X6_00 = L::load(cpu, load(&a[574]));
-    let F5_t2 = (-L::c(cpu, 0.000003673205103346574)).madd(X6_00 * F6_4, n3529);
-    let f5_8_2 = L::load(cpu, load(&a[954]));
+    let X6_01_unscaled = L::load(cpu, load(&a[652]));
+    let X6_00 = L::load(cpu, load(&a[653]));
+    let F5_t2 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(
+            X6_00 * F6_4,
+            L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_3),
+        );
+    let f5_8_2 = L::load(cpu, load(&a[1022]));
     let a5_10 = L::load(cpu, load(&a[297]));
-    let f5_6_2 = L::load(cpu, load(&a[951]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let n3476 = L::load(cpu, load(&a[977]));
-    let X6_01_unscaled = L::load(cpu, load(&a[573]));
-    let n3524 = L::load(cpu, load(&a[1177]));
-    let F5_3 = (-a5_10).madd(f5_8_2, a5_9.madd(f5_6_2, n3476))
-        + ((-X6_01_unscaled).madd(F6_4, n3524));
-    store(&a[1184], F5_3.store());
-    let f5_10_4 = L::load(cpu, load(&a[959]));
-    let n3492 = L::load(cpu, load(&a[978]));
-    let F5_4 = a5_10.madd(f5_10_4, n3492)
-        + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, F5_t2));
-    store(&a[1185], F5_4.store());
-    let f5_8_0 = L::load(cpu, load(&a[953]));
-    let n3494 = L::load(cpu, load(&a[963]));
-    let F5_5 = a5_10.madd(f5_8_0, n3494)
+    let n3514 = L::load(cpu, load(&a[1026]));
+    let F5_3 = (-a5_10).madd(f5_8_2, n3514)
+        + ((-X6_01_unscaled).madd(F6_4, X6_00 * F6_3));
+    store(&a[1232], F5_3.store());
+    let n3525 = L::load(cpu, load(&a[1042]));
+    let F5_4 = n3525 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, F5_t2));
+    store(&a[1233], F5_4.store());
+    let f5_8_0 = L::load(cpu, load(&a[1021]));
+    let n3517 = L::load(cpu, load(&a[1041]));
+    let F5_5 = a5_10.madd(f5_8_0, n3517)
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F6_5, L::c(cpu, -272241.80840927624) * F5_t2));
-    store(&a[1186], F5_5.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[536]));
+    store(&a[1234], F5_5.store());
+    let X5_01_unscaled = L::load(cpu, load(&a[586]));
     let F4_t1 = X5_01_unscaled * F5_3;
-    store(&a[1187], F4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[537]));
+    store(&a[1235], F4_t1.store());
+    let X5_00 = L::load(cpu, load(&a[587]));
     let F4_t2 = X5_00 * F5_4;
-    store(&a[1188], F4_t2.store());
+    store(&a[1236], F4_t2.store());
     let F4_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1);
-    let n3690 = (-L::c(cpu, 0.9999999999932537)).madd(F5_5, F4_t4);
-    store(&a[1189], n3690.store());
-    let n3696 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(F5_5, L::c(cpu, -272241.80840927624) * F4_t4);
-    store(&a[1190], n3696.store());
+    let n3662 = L::load(cpu, load(&a[946]));
+    let F4_3 = n3662 + ((-X5_01_unscaled).madd(F5_4, X5_00 * F5_3));
+    let n3663 = L::load(cpu, load(&a[931]));
+    let F4_4 = n3663 + ((-L::c(cpu, 0.9999999999932537)).madd(F5_5, F4_t4));
+    let n3664 = L::load(cpu, load(&a[932]));
+    let F4_5 = n3664
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(F5_5, L::c(cpu, -272241.80840927624) * F4_t4));
+    store(&a[1237], F4_5.store());
+    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    let F3_t2 = X4_01_unscaled * F4_3;
+    store(&a[1238], F3_t2.store());
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let F3_t3 = X4_00 * F4_4;
+    store(&a[1239], F3_t3.store());
+    let n3872 = (-X4_01_unscaled).madd(F4_4, X4_00 * F4_3);
+    store(&a[1240], n3872.store());
 }
-/// Task 34 `F_4..6+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 34 `F_4`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3879,86 +3965,31 @@ fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3346 = L::load(cpu, load(&a[1128]));
-    let F7_5 = L::load(cpu, load(&a[1157]));
-    let n3362 = L::load(cpu, load(&a[1173]));
-    let F6_0 = n3346 + ((-L::c(cpu, 0.0000003563008950246177)).madd(F7_5, n3362));
-    let n3347 = L::load(cpu, load(&a[1129]));
-    let F6_t2 = L::load(cpu, load(&a[1172]));
-    let F6_t1 = L::load(cpu, load(&a[1171]));
-    let F7_2 = L::load(cpu, load(&a[1156]));
-    let F6_t3 = L::load(cpu, load(&a[1174]));
-    let F6_1 = n3347
-        + (L::c(cpu, 0.0000002791635878543396)
+    let n3652 = L::load(cpu, load(&a[930]));
+    let F5_5 = L::load(cpu, load(&a[1234]));
+    let F4_t2 = L::load(cpu, load(&a[1236]));
+    let F4_t1 = L::load(cpu, load(&a[1235]));
+    let n3668 = L::load(cpu, load(&a[1216]));
+    let F4_0 = n3652
+        + (L::c(cpu, 0.0000012580727478962017)
             .madd(
-                F7_5,
-                L::c(cpu, 0.07599999999948728)
-                    .madd(
-                        F6_t2,
-                        L::c(cpu, 0.07599999999948728)
-                            .madd(F6_t1, L::c(cpu, 0.9999999999932537).madd(F7_2, F6_t3)),
-                    ),
+                F5_5,
+                (-L::c(cpu, 0.34249999999768943))
+                    .madd(F4_t2, (-L::c(cpu, 0.34249999999768943)).madd(F4_t1, n3668)),
             ));
-    let n3319 = L::load(cpu, load(&a[1127]));
-    let F7_4 = L::load(cpu, load(&a[1170]));
-    let X7_42_neg = L::load(cpu, load(&a[715]));
-    let F7_3 = L::load(cpu, load(&a[1169]));
-    let X7_32_neg = L::load(cpu, load(&a[661]));
-    let n3383 = L::load(cpu, load(&a[1175]));
-    let F6_2 = n3319
-        + (L::c(cpu, 0.07599999999948728)
+    store(&a[1248], F4_0.store());
+    let n3653 = L::load(cpu, load(&a[945]));
+    let n3687 = L::load(cpu, load(&a[1217]));
+    let F4_1 = n3653
+        + (L::c(cpu, 0.00000028467339550935945)
             .madd(
-                F7_5,
-                (-X7_42_neg)
-                    .madd(
-                        F7_4,
-                        (-X7_32_neg)
-                            .madd(
-                                F7_3,
-                                (-L::c(cpu, 0.000003673205103346574)).madd(F7_2, n3383),
-                            ),
-                    ),
+                F5_5,
+                (-L::c(cpu, 0.07749999999947717))
+                    .madd(F4_t2, (-L::c(cpu, 0.07749999999947717)).madd(F4_t1, n3687)),
             ));
-    let s6 = L::load(cpu, load(&a[641]));
-    let kd6 = L::load(cpu, load(&a[193]));
-    let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[416], tau6.store());
-    let X6_01_unscaled = L::load(cpu, load(&a[573]));
-    let X6_00 = L::load(cpu, load(&a[574]));
-    let F5_t1 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            X6_00 * F6_1,
-            L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_0),
-        );
-    let f5_10_0 = L::load(cpu, load(&a[958]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n3489 = L::load(cpu, load(&a[961]));
-    let F5_0 = a5_10.madd(f5_10_0, n3489) + ((-X6_01_unscaled).madd(F6_1, X6_00 * F6_0));
-    store(&a[1200], F5_0.store());
-    let n3490 = L::load(cpu, load(&a[962]));
-    let F5_1 = n3490 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, F5_t1));
-    store(&a[1201], F5_1.store());
-    let f5_8_2 = L::load(cpu, load(&a[954]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let n3466 = L::load(cpu, load(&a[976]));
-    let F5_2 = a5_8.madd(f5_8_2, n3466)
-        + ((-L::c(cpu, 0.000003673205103346574))
-            .madd(F6_2, L::c(cpu, -272241.80840927624) * F5_t1));
-    store(&a[1202], F5_2.store());
-    let s5 = L::load(cpu, load(&a[545]));
-    let kd5 = L::load(cpu, load(&a[177]));
-    let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[536]));
-    let X5_00 = L::load(cpu, load(&a[537]));
-    let F4_t3 = (-L::c(cpu, 0.000003673205103346574))
-        .madd(
-            X5_00 * F5_1,
-            L::c(cpu, -0.000003673205103346574) * (X5_01_unscaled * F5_0),
-        );
-    store(&a[1203], F4_t3.store());
+    store(&a[1249], F4_1.store());
 }
-/// Task 35 `F_2..4`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 35 `F_2..4+tau_3..4+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3973,62 +4004,76 @@ fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3621 = L::load(cpu, load(&a[871]));
-    let F5_5 = L::load(cpu, load(&a[1186]));
-    let F4_t2 = L::load(cpu, load(&a[1188]));
-    let F4_t1 = L::load(cpu, load(&a[1187]));
-    let F5_1 = L::load(cpu, load(&a[1201]));
-    let X5_01_unscaled = L::load(cpu, load(&a[536]));
-    let F5_0 = L::load(cpu, load(&a[1200]));
-    let X5_00 = L::load(cpu, load(&a[537]));
-    let F4_0 = n3621
-        + (L::c(cpu, 0.0000012580727478962017)
-            .madd(
-                F5_5,
-                (-L::c(cpu, 0.34249999999768943))
-                    .madd(
-                        F4_t2,
-                        (-L::c(cpu, 0.34249999999768943))
-                            .madd(F4_t1, (-X5_01_unscaled).madd(F5_1, X5_00 * F5_0)),
-                    ),
-            ));
-    let n3622 = L::load(cpu, load(&a[881]));
-    let F5_2 = L::load(cpu, load(&a[1202]));
-    let F4_t3 = L::load(cpu, load(&a[1203]));
-    let F4_1 = n3622
-        + (L::c(cpu, 0.00000028467339550935945)
-            .madd(
-                F5_5,
-                (-L::c(cpu, 0.07749999999947717))
-                    .madd(
-                        F4_t2,
-                        (-L::c(cpu, 0.07749999999947717))
-                            .madd(
-                                F4_t1,
-                                (-L::c(cpu, 0.9999999999932537)).madd(F5_2, F4_t3),
-                            ),
-                    ),
-            ));
-    let X4_01_unscaled = L::load(cpu, load(&a[464]));
-    let X4_00 = L::load(cpu, load(&a[465]));
+    let qd3 = L::load(cpu, load(&a[33]));
+    let qdr3 = L::load(cpu, load(&a[450]));
+    let s3 = qd3 - qdr3;
+    let n3637 = L::load(cpu, load(&a[944]));
+    let F5_5 = L::load(cpu, load(&a[1234]));
+    let F5_4 = L::load(cpu, load(&a[1233]));
+    let X5_42_neg = L::load(cpu, load(&a[759]));
+    let F5_3 = L::load(cpu, load(&a[1232]));
+    let X5_32_neg = L::load(cpu, load(&a[758]));
+    let n3701 = L::load(cpu, load(&a[1218]));
+    let F4_2 = n3637
+        + ((-L::c(cpu, 0.07749999999947717))
+            .madd(F5_5, (-X5_42_neg).madd(F5_4, (-X5_32_neg).madd(F5_3, n3701))));
+    let s4 = L::load(cpu, load(&a[499]));
+    let kd4 = L::load(cpu, load(&a[161]));
+    let tau4 = (-kd4).madd(s4, F4_2);
+    store(&a[384], tau4.store());
+    let F4_0 = L::load(cpu, load(&a[1248]));
+    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    let F4_1 = L::load(cpu, load(&a[1249]));
+    let X4_00 = L::load(cpu, load(&a[481]));
     let F3_t1 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X4_00 * F4_1,
             L::c(cpu, -0.000003673205103346574) * (X4_01_unscaled * F4_0),
         );
-    store(&a[1216], F3_t1.store());
-    let n3817 = L::c(cpu, -272241.80840927624) * F3_t1;
-    store(&a[1217], n3817.store());
-    let n3778 = L::load(cpu, load(&a[802]));
-    let F3_0 = n3778 + ((-X4_01_unscaled).madd(F4_1, X4_00 * F4_0));
-    let X3_00 = L::load(cpu, load(&a[458]));
-    let n3946 = X3_00 * F3_0;
-    store(&a[1218], n3946.store());
-    let X3_01_unscaled = L::load(cpu, load(&a[457]));
-    let n3961 = L::c(cpu, -0.000003673205103346574) * (X3_01_unscaled * F3_0);
-    store(&a[1219], n3961.store());
+    let n3818 = L::load(cpu, load(&a[839]));
+    let F4_5 = L::load(cpu, load(&a[1237]));
+    let F3_t3 = L::load(cpu, load(&a[1239]));
+    let F3_t2 = L::load(cpu, load(&a[1238]));
+    let F3_1 = n3818
+        + (L::c(cpu, 0.00000019284326792569511)
+            .madd(
+                F4_5,
+                (-L::c(cpu, 0.052499999999645816))
+                    .madd(
+                        F3_t3,
+                        (-L::c(cpu, 0.052499999999645816))
+                            .madd(
+                                F3_t2,
+                                (-L::c(cpu, 0.9999999999932537)).madd(F4_2, F3_t1),
+                            ),
+                    ),
+            ));
+    store(&a[1264], F3_1.store());
+    let n3801 = L::load(cpu, load(&a[838]));
+    let F3_2 = n3801
+        + ((-L::c(cpu, 0.052499999999645816))
+            .madd(
+                F4_5,
+                (-L::c(cpu, 0.00000019284326792569511))
+                    .madd(
+                        F3_t3,
+                        (-L::c(cpu, 0.00000019284326792569511))
+                            .madd(
+                                F3_t2,
+                                (-L::c(cpu, 0.000003673205103346574))
+                                    .madd(F4_2, L::c(cpu, -272241.80840927624) * F3_t1),
+                            ),
+                    ),
+            ));
+    store(&a[1265], F3_2.store());
+    let kd3 = L::load(cpu, load(&a[145]));
+    let tau3 = (-kd3).madd(s3, F3_2);
+    store(&a[368], tau3.store());
+    let X3_00 = L::load(cpu, load(&a[460]));
+    let n4008 = X3_00 * F3_1;
+    store(&a[1266], n4008.store());
 }
-/// Task 36 `F_3..4+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 36 `F_2..3`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4043,64 +4088,49 @@ fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3606 = L::load(cpu, load(&a[880]));
-    let F5_5 = L::load(cpu, load(&a[1186]));
-    let F5_4 = L::load(cpu, load(&a[1185]));
-    let X5_42_neg = L::load(cpu, load(&a[628]));
-    let F5_3 = L::load(cpu, load(&a[1184]));
-    let X5_32_neg = L::load(cpu, load(&a[627]));
-    let F5_2 = L::load(cpu, load(&a[1202]));
-    let F4_t3 = L::load(cpu, load(&a[1203]));
-    let F4_2 = n3606
-        + ((-L::c(cpu, 0.07749999999947717))
-            .madd(
-                F5_5,
-                (-X5_42_neg)
-                    .madd(
-                        F5_4,
-                        (-X5_32_neg)
-                            .madd(
-                                F5_3,
-                                (-L::c(cpu, 0.000003673205103346574))
-                                    .madd(F5_2, L::c(cpu, -272241.80840927624) * F4_t3),
-                            ),
-                    ),
-            ));
-    store(&a[1232], F4_2.store());
-    let n3631 = L::load(cpu, load(&a[882]));
-    let X5_01_unscaled = L::load(cpu, load(&a[536]));
-    let X5_00 = L::load(cpu, load(&a[537]));
-    let F4_3 = n3631 + ((-X5_01_unscaled).madd(F5_4, X5_00 * F5_3));
-    let n3632 = L::load(cpu, load(&a[883]));
-    let n3690 = L::load(cpu, load(&a[1189]));
-    let F4_4 = n3632 + n3690;
-    let n3633 = L::load(cpu, load(&a[872]));
-    let n3696 = L::load(cpu, load(&a[1190]));
-    let F4_5 = n3633 + n3696;
-    store(&a[1233], F4_5.store());
-    let s4 = L::load(cpu, load(&a[529]));
-    let kd4 = L::load(cpu, load(&a[161]));
-    let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[464]));
-    let F3_t2 = X4_01_unscaled * F4_3;
-    store(&a[1234], F3_t2.store());
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let F3_t3 = X4_00 * F4_4;
-    store(&a[1235], F3_t3.store());
-    let n3833 = (-X4_01_unscaled).madd(F4_4, X4_00 * F4_3);
-    store(&a[1236], n3833.store());
+    let F3_t2 = L::load(cpu, load(&a[1238]));
+    let F3_t3 = L::load(cpu, load(&a[1239]));
     let F3_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F3_t3, L::c(cpu, -0.000003673205103346574) * F3_t2);
-    let n3840 = (-L::c(cpu, 0.9999999999932537)).madd(F4_5, F3_t4);
-    store(&a[1237], n3840.store());
-    let n3791 = L::load(cpu, load(&a[804]));
-    let F3_5 = n3791
+    let f3_7_2 = L::load(cpu, load(&a[827]));
+    let a3_9 = L::load(cpu, load(&a[264]));
+    let n3800 = L::load(cpu, load(&a[837]));
+    let F4_1 = L::load(cpu, load(&a[1249]));
+    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    let F4_0 = L::load(cpu, load(&a[1248]));
+    let X4_00 = L::load(cpu, load(&a[481]));
+    let F3_0 = (-a3_9).madd(f3_7_2, n3800)
+        + ((-X4_01_unscaled).madd(F4_1, X4_00 * F4_0));
+    let n3828 = L::load(cpu, load(&a[849]));
+    let n3872 = L::load(cpu, load(&a[1240]));
+    let F3_3 = n3828 + n3872;
+    let a3_10 = L::load(cpu, load(&a[265]));
+    let n3820 = L::load(cpu, load(&a[848]));
+    let F4_5 = L::load(cpu, load(&a[1237]));
+    let F3_4 = a3_10.madd(f3_7_2, n3820)
+        + ((-L::c(cpu, 0.9999999999932537)).madd(F4_5, F3_t4));
+    let f3_7_1 = L::load(cpu, load(&a[558]));
+    let n3822 = L::load(cpu, load(&a[840]));
+    let F3_5 = (-a3_10).madd(f3_7_1, n3822)
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F4_5, L::c(cpu, -272241.80840927624) * F3_t4));
-    store(&a[1238], F3_5.store());
+    store(&a[1280], F3_5.store());
+    let X3_00 = L::load(cpu, load(&a[460]));
+    let n3992 = X3_00 * F3_0;
+    store(&a[1281], n3992.store());
+    let X3_01_unscaled = L::load(cpu, load(&a[459]));
+    let n3996 = X3_01_unscaled * F3_3;
+    store(&a[1282], n3996.store());
+    let n4000 = X3_00 * F3_4;
+    store(&a[1283], n4000.store());
+    let n4007 = L::c(cpu, -0.000003673205103346574) * (X3_01_unscaled * F3_0);
+    store(&a[1284], n4007.store());
+    let n4021 = X3_00 * F3_3;
+    store(&a[1285], n4021.store());
+    let n4024 = X3_01_unscaled * F3_4;
+    store(&a[1286], n4024.store());
 }
-/// Task 37 `F_1..3+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 37 `F_1..2+tau_1..2+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -4118,85 +4148,40 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let qd2 = L::load(cpu, load(&a[17]));
     let qdr2 = L::load(cpu, load(&a[449]));
     let s2 = qd2 - qdr2;
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[480]));
-    let s3 = qd3 - qdr3;
-    let n3779 = L::load(cpu, load(&a[803]));
-    let F4_5 = L::load(cpu, load(&a[1233]));
-    let F3_t3 = L::load(cpu, load(&a[1235]));
-    let F3_t2 = L::load(cpu, load(&a[1234]));
-    let F4_2 = L::load(cpu, load(&a[1232]));
-    let F3_t1 = L::load(cpu, load(&a[1216]));
-    let F3_1 = n3779
-        + (L::c(cpu, 0.00000019284326792569511)
-            .madd(
-                F4_5,
-                (-L::c(cpu, 0.052499999999645816))
-                    .madd(
-                        F3_t3,
-                        (-L::c(cpu, 0.052499999999645816))
-                            .madd(
-                                F3_t2,
-                                (-L::c(cpu, 0.9999999999932537)).madd(F4_2, F3_t1),
-                            ),
-                    ),
-            ));
-    let n3762 = L::load(cpu, load(&a[816]));
-    let n3817 = L::load(cpu, load(&a[1217]));
-    let F3_2 = n3762
-        + ((-L::c(cpu, 0.052499999999645816))
-            .madd(
-                F4_5,
-                (-L::c(cpu, 0.00000019284326792569511))
-                    .madd(
-                        F3_t3,
-                        (-L::c(cpu, 0.00000019284326792569511))
-                            .madd(
-                                F3_t2,
-                                (-L::c(cpu, 0.000003673205103346574)).madd(F4_2, n3817),
-                            ),
-                    ),
-            ));
-    let n3789 = L::load(cpu, load(&a[817]));
-    let n3833 = L::load(cpu, load(&a[1236]));
-    let F3_3 = n3789 + n3833;
-    let n3790 = L::load(cpu, load(&a[818]));
-    let n3840 = L::load(cpu, load(&a[1237]));
-    let F3_4 = n3790 + n3840;
-    let kd3 = L::load(cpu, load(&a[145]));
-    let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
-    let n3961 = L::load(cpu, load(&a[1219]));
-    let X3_00 = L::load(cpu, load(&a[458]));
-    let F2_t1 = (-L::c(cpu, 0.000003673205103346574)).madd(X3_00 * F3_1, n3961);
-    let n3929 = L::load(cpu, load(&a[820]));
-    let F3_5 = L::load(cpu, load(&a[1238]));
-    let X3_01_unscaled = L::load(cpu, load(&a[457]));
-    let n3946 = L::load(cpu, load(&a[1218]));
-    let F2_0 = n3929
+    let n4007 = L::load(cpu, load(&a[1284]));
+    let n4008 = L::load(cpu, load(&a[1266]));
+    let F2_t1 = (-L::c(cpu, 0.000003673205103346574)).madd(n4008, n4007);
+    let n3975 = L::load(cpu, load(&a[722]));
+    let F3_5 = L::load(cpu, load(&a[1280]));
+    let n4000 = L::load(cpu, load(&a[1283]));
+    let n3996 = L::load(cpu, load(&a[1282]));
+    let F3_1 = L::load(cpu, load(&a[1264]));
+    let X3_01_unscaled = L::load(cpu, load(&a[459]));
+    let n3992 = L::load(cpu, load(&a[1281]));
+    let F2_0 = n3975
         + (L::c(cpu, 0.000001076249095280546)
             .madd(
                 F3_5,
                 (-L::c(cpu, 0.29299999999802334))
                     .madd(
-                        X3_00 * F3_4,
+                        n4000,
                         (-L::c(cpu, 0.29299999999802334))
-                            .madd(
-                                X3_01_unscaled * F3_3,
-                                (-X3_01_unscaled).madd(F3_1, n3946),
-                            ),
+                            .madd(n3996, (-X3_01_unscaled).madd(F3_1, n3992)),
                     ),
             ));
-    let n3931 = L::load(cpu, load(&a[821]));
-    let F2_1 = n3931 + ((-L::c(cpu, 0.9999999999932537)).madd(F3_2, F2_t1));
-    let n3916 = L::load(cpu, load(&a[819]));
-    let F2_2 = n3916
+    let n3977 = L::load(cpu, load(&a[723]));
+    let F3_2 = L::load(cpu, load(&a[1265]));
+    let F2_1 = n3977 + ((-L::c(cpu, 0.9999999999932537)).madd(F3_2, F2_t1));
+    let n3962 = L::load(cpu, load(&a[721]));
+    let n4024 = L::load(cpu, load(&a[1286]));
+    let n4021 = L::load(cpu, load(&a[1285]));
+    let F2_2 = n3962
         + ((-L::c(cpu, 0.293))
             .madd(
-                X3_01_unscaled * F3_4,
+                n4024,
                 L::c(cpu, 0.293)
                     .madd(
-                        X3_00 * F3_3,
+                        n4021,
                         (-L::c(cpu, 0.000003673205103346574))
                             .madd(F3_2, L::c(cpu, -272241.80840927624) * F2_t1),
                     ),
@@ -4206,8 +4191,8 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     store(&a[352], tau2.store());
     let qddr1 = L::load(cpu, load(&a[496]));
     let a1_3 = L::load(cpu, load(&a[226]));
-    let X2_00 = L::load(cpu, load(&a[451]));
-    let X2_01_unscaled = L::load(cpu, load(&a[450]));
+    let X2_00 = L::load(cpu, load(&a[452]));
+    let X2_01_unscaled = L::load(cpu, load(&a[451]));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -4234,7 +4219,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "xarm7",
     preset: "coarse",
     grain_tasks: 38,
-    op_critical_path: 137,
+    op_critical_path: 135,
     dof: 7,
     arena_len: ARENA_LEN,
     io: &[
@@ -4318,8 +4303,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "qdr_1..2+X_2..3+v_2..3+w_2..3",
-            cost: 55,
+            name: "qdr_1..3+X_2..3+w_2..3+…",
+            cost: 63,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
@@ -4332,312 +4317,294 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[],
         },
         TaskSpec {
-            name: "v_2..4+…",
-            cost: 32,
-            preds: &[(0, 7), (1, 2)],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "qddr_1..3+wd_2..4+v_4+…",
-            cost: 69,
-            preds: &[(0, 8), (1, 2), (2, 7)],
-            run: |a, update| task_3(a.try_into().expect("arena sized by GRAPH"), update),
+            name: "wd_2..3+v_3..4+w_3..4+…",
+            cost: 39,
+            preds: &[(0, 10), (1, 2)],
+            run: |a, update| task_2(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
-            name: "w_3..4+X_5+…",
-            cost: 32,
-            preds: &[(0, 5), (1, 2)],
+            name: "v_3..4+w_3..4+…",
+            cost: 39,
+            preds: &[(0, 10), (1, 2)],
+            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "v_2..4+wd_2..3+f_2^1..2,4,3^1,7+…",
+            cost: 49,
+            preds: &[(0, 7), (1, 2), (2, 4), (3, 7)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_4..5+…",
-            cost: 34,
-            preds: &[(1, 2), (2, 5), (4, 2)],
+            name: "v_4..5+w_4..5+X_5+…",
+            cost: 49,
+            preds: &[(0, 1), (2, 7), (3, 6)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_3..6+X_5..6",
-            cost: 69,
-            preds: &[(0, 4), (1, 2), (2, 3), (4, 6)],
+            name: "wd_2..5+f_2^1..2,3^1..2,4+…",
+            cost: 98,
+            preds: &[(0, 10), (1, 2), (2, 4), (3, 3), (4, 3), (5, 3)],
             run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_3..5+v_4..5+…",
-            cost: 69,
-            preds: &[(0, 4), (1, 2), (2, 9), (4, 7)],
+            name: "v_5..6+w_5..6+X_6+…",
+            cost: 89,
+            preds: &[(2, 1), (5, 11)],
             run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_4..5+v_5..6+w_5+…",
-            cost: 80,
-            preds: &[(1, 1), (3, 8), (4, 4), (5, 5), (6, 8), (7, 7)],
+            name: "v_6..7+f_6^1,4..6,7^1+X_7+w_7+…",
+            cost: 94,
+            preds: &[(7, 6)],
             run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "v_5..7+w_5..7+X_7+…",
-            cost: 80,
-            preds: &[(5, 4), (6, 8), (7, 3)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
+            name: "f_2^1,3..6+adot_2^1..9+F_2+…",
+            cost: 127,
+            preds: &[(0, 6), (2, 1), (4, 10), (6, 6)],
+            run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
+            updates: &[1],
         },
         TaskSpec {
-            name: "wd_5..7+f_5^1..2,4+…",
-            cost: 66,
-            preds: &[(4, 2), (5, 1), (6, 4), (8, 6), (9, 12)],
+            name: "w_3..5+v_4..5+f_4^1,4..8,5^1+…",
+            cost: 98,
+            preds: &[(0, 4), (1, 2), (2, 6), (3, 3), (4, 5), (5, 9)],
             run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,6,7^1+v_7+w_7+…",
-            cost: 66,
-            preds: &[(9, 11)],
+            name: "wd_5..7+…",
+            cost: 65,
+            preds: &[(5, 2), (6, 3), (7, 8), (10, 3)],
             run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..2,3^1..2,4..5,7..8,4^7+wd_3..5+…",
-            cost: 101,
-            preds: &[(0, 8), (1, 2), (2, 6), (3, 13), (4, 4), (6, 1), (7, 3)],
+            name: "wd_3..6+w_5..6+…",
+            cost: 67,
+            preds: &[
+                (0, 2),
+                (1, 2),
+                (2, 2),
+                (3, 1),
+                (4, 1),
+                (5, 3),
+                (6, 10),
+                (7, 3),
+                (10, 7),
+            ],
             run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_2^1..6+adot_2^1..6+F_2+…",
-            cost: 111,
-            preds: &[(0, 5), (2, 1), (3, 3), (12, 6)],
+            name: "f_3^1..9+adot_3^1..10+F_3+…",
+            cost: 127,
+            preds: &[(0, 1), (2, 2), (3, 4), (4, 2), (5, 4), (6, 8), (9, 1), (12, 2)],
             run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_3^1..9+adot_3^1..5,7..9+F_3+…",
-            cost: 117,
-            preds: &[(2, 4), (3, 4), (4, 1), (6, 1), (7, 1), (12, 12)],
+            name: "adot_3^1..2,5..10+F_3+…",
+            cost: 59,
+            preds: &[(2, 1), (3, 1), (4, 1), (10, 1), (13, 21)],
             run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_2^1..2,7..9,3^5..10+F_2..3+…",
-            cost: 101,
-            preds: &[(0, 2), (3, 1), (7, 2), (12, 4), (13, 9), (14, 18)],
+            name: "f_4^1,5^1,4..8,10+v_5..6+w_5+…",
+            cost: 67,
+            preds: &[(2, 1), (5, 5), (7, 10), (10, 8)],
             run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1,5^7+wd_5+…",
-            cost: 42,
-            preds: &[(4, 2), (5, 2), (6, 2), (7, 1), (8, 11), (12, 5)],
+            name: "f_4^1..9+adot_4^1..5,7..10+F_4+…",
+            cost: 127,
+            preds: &[(2, 1), (5, 3), (6, 3), (10, 19), (12, 3), (15, 5)],
             run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_4^1..9+adot_4^1..2,4..6+F_4+…",
-            cost: 117,
-            preds: &[(3, 1), (5, 4), (6, 3), (7, 4), (8, 3), (12, 3), (16, 3)],
+            name: "adot_4^1..2,6,8..10+F_4+…",
+            cost: 58,
+            preds: &[(5, 1), (6, 1), (10, 5), (12, 1), (15, 1), (16, 18)],
             run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_4^1,3,6..10+F_4+…",
-            cost: 87,
-            preds: &[(3, 1), (7, 3), (8, 1), (12, 1), (16, 1), (17, 23)],
+            name: "wd_5+v_6",
+            cost: 20,
+            preds: &[(5, 2), (7, 1), (10, 1), (11, 4), (12, 5), (15, 3)],
             run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_5..6+f_5^1,4..9,6^1+v_6+…",
-            cost: 66,
-            preds: &[(6, 5), (7, 2), (8, 6), (9, 7)],
+            name: "v_6..7+w_6..7+f_6^1,3,5,7..8,10+…",
+            cost: 52,
+            preds: &[(7, 4), (8, 8), (10, 1), (11, 1), (12, 2), (15, 3), (18, 1)],
             run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_5^1,3..8,10+adot_5^1..10+F_5+…",
-            cost: 125,
-            preds: &[(6, 2), (9, 7), (10, 12), (16, 4), (19, 20)],
+            name: "f_5^1..8,10+adot_5^1..3,6..7+F_5",
+            cost: 96,
+            preds: &[(7, 3), (10, 2), (11, 3), (12, 2), (15, 23), (18, 2)],
             run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_5^1..2,5,8..9+F_5+…",
-            cost: 43,
-            preds: &[(10, 2), (19, 7), (20, 13)],
+            name: "adot_5^1..10+F_5+…",
+            cost: 89,
+            preds: &[(7, 1), (10, 2), (15, 9), (19, 2), (20, 17)],
             run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "w_6..7+f_6^1,8,10,7^1,4..5,8+v_7+…",
-            cost: 50,
-            preds: &[(6, 1), (8, 1), (9, 7), (10, 1), (11, 8), (19, 7)],
+            name: "w_6..7+v_7+f_7^1,7..8,10",
+            cost: 59,
+            preds: &[(7, 1), (8, 10), (12, 2), (15, 1), (18, 2), (19, 3)],
             run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_6..7+f_6^7,7^1,7+v_7",
-            cost: 50,
-            preds: &[(6, 2), (8, 1), (9, 6), (11, 3), (16, 3), (19, 2)],
+            name: "wd_7",
+            cost: 8,
+            preds: &[(8, 2), (11, 3)],
             run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,4..10+adot_6^4+…",
-            cost: 53,
-            preds: &[(8, 1), (9, 6), (10, 3), (11, 6), (19, 3), (22, 2), (23, 2)],
+            name: "f_7^1..9+F_7+…",
+            cost: 64,
+            preds: &[(8, 9), (11, 1), (23, 1)],
             run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1..2,5..6,7^1..2,4..5+wd_7+F_6..7+…",
-            cost: 55,
-            preds: &[(9, 5), (10, 5), (11, 9)],
+            name: "wd_6..7+…",
+            cost: 50,
+            preds: &[(7, 3), (8, 3), (11, 3), (12, 3), (18, 4), (23, 1)],
             run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_7^1..2,4..7,9+F_7+…",
-            cost: 54,
-            preds: &[(9, 1), (10, 1), (11, 5), (19, 1), (22, 7), (23, 1), (25, 4)],
+            name: "f_6^1,6..8+wd_7+F_6",
+            cost: 24,
+            preds: &[(7, 1), (8, 4), (11, 2), (19, 2), (23, 1), (25, 4)],
             run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "f_6^1,3,6..8,10+F_6+…",
-            cost: 63,
-            preds: &[
-                (9, 2),
-                (10, 1),
-                (11, 4),
-                (19, 3),
-                (22, 2),
-                (23, 2),
-                (24, 11),
-                (25, 6),
-            ],
+            name: "f_6^1..2,4..5,7..10+F_6",
+            cost: 100,
+            preds: &[(7, 3), (8, 8), (11, 2), (19, 10), (25, 5), (26, 3)],
             run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "wd_7+f_7^1,7..8,10",
-            cost: 53,
-            preds: &[(9, 2), (10, 2), (11, 4), (22, 5), (23, 11), (25, 2)],
+            name: "adot_6^1..10+…",
+            cost: 86,
+            preds: &[(7, 5), (8, 4), (18, 2), (19, 6), (22, 1), (26, 4), (27, 17)],
             run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_7^4+F_7+…",
-            cost: 39,
-            preds: &[(11, 6), (22, 2), (25, 2), (26, 5), (28, 3)],
+            name: "f_7^1..2,4,6+adot_7^1,3..4+F_7+…",
+            cost: 41,
+            preds: &[(8, 3), (23, 1), (24, 12), (25, 1)],
             run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_5..7+…",
-            cost: 53,
-            preds: &[(6, 2), (9, 2), (22, 2), (24, 3), (25, 2), (26, 4), (28, 6)],
+            name: "F_6..7+…",
+            cost: 71,
+            preds: &[(8, 3), (22, 7), (24, 5), (25, 3), (26, 1), (29, 5)],
             run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_6^1..2,5..10+…",
-            cost: 70,
+            name: "F_4..6+…",
+            cost: 53,
             preds: &[
+                (5, 2),
+                (7, 4),
                 (8, 1),
-                (9, 2),
-                (11, 1),
-                (19, 3),
-                (22, 2),
-                (24, 12),
-                (25, 5),
-                (27, 7),
-                (30, 1),
+                (19, 1),
+                (20, 5),
+                (21, 1),
+                (27, 3),
+                (30, 7),
             ],
             run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "adot_7^1..3,5..10+…",
-            cost: 73,
-            preds: &[(22, 7), (23, 1), (25, 4), (26, 10), (28, 6), (29, 4)],
+            name: "w_7+adot_7^1..2,5..10+…",
+            cost: 89,
+            preds: &[(7, 1), (8, 7), (19, 3), (22, 6), (24, 14), (29, 4), (30, 5)],
             run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..6",
-            cost: 50,
+            name: "F_3..6",
+            cost: 53,
             preds: &[
-                (4, 2),
-                (6, 2),
-                (20, 5),
+                (1, 2),
+                (5, 2),
+                (7, 2),
+                (16, 2),
+                (17, 1),
+                (20, 3),
                 (21, 2),
-                (24, 6),
-                (25, 1),
-                (27, 1),
-                (29, 1),
+                (26, 1),
+                (27, 4),
                 (30, 3),
             ],
             run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_4..6+…",
-            cost: 50,
-            preds: &[
-                (4, 2),
-                (5, 1),
-                (6, 2),
-                (9, 2),
-                (11, 1),
-                (20, 4),
-                (21, 1),
-                (27, 3),
-                (29, 2),
-                (30, 7),
-            ],
+            name: "F_4",
+            cost: 14,
+            preds: &[(16, 1), (17, 1), (31, 2), (33, 3)],
             run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_2..4",
-            cost: 32,
+            name: "F_2..4+tau_3..4+…",
+            cost: 37,
             preds: &[
                 (0, 2),
                 (1, 2),
-                (4, 2),
-                (14, 1),
+                (2, 1),
+                (10, 2),
+                (13, 2),
                 (17, 1),
-                (18, 1),
-                (33, 3),
-                (34, 4),
+                (31, 1),
+                (33, 6),
+                (34, 2),
             ],
             run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_3..4+…",
-            cost: 32,
-            preds: &[
-                (1, 2),
-                (4, 3),
-                (8, 2),
-                (14, 1),
-                (17, 1),
-                (18, 3),
-                (33, 5),
-                (34, 2),
-            ],
+            name: "F_2..3",
+            cost: 28,
+            preds: &[(0, 2), (1, 2), (4, 1), (13, 3), (14, 2), (33, 4), (34, 2)],
             run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "F_1..3+…",
-            cost: 65,
-            preds: &[(0, 5), (2, 1), (3, 2), (14, 1), (15, 6), (35, 4), (36, 7)],
+            name: "F_1..2+tau_1..2+…",
+            cost: 37,
+            preds: &[(0, 4), (2, 2), (9, 3), (35, 3), (36, 7)],
             run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },

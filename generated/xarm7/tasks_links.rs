@@ -1370,7 +1370,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     }
 }
-/// Task 8 `cols_2`: 146 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 8 `cols_2`: 143 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1512,7 +1512,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a2_2 = L::load(cpu, load(&a[241]));
     let a2_1 = L::load(cpu, load(&a[240]));
     let a2_8 = L::load(cpu, load(&a[247]));
-    let n3916 = L::c(cpu, 9.809999999933819)
+    let n3962 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_8 * X2_01_unscaled,
             (-L::c(cpu, 9.809999999933819))
@@ -1527,15 +1527,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a2_4 * f2_4_2_unscaled,
-                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
+                                            a2_3.madd(f2_3_2, f2_1_2 * (a2_1 - a2_2)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[656], n3916.store());
+    store(&a[656], n3962.store());
     let a2_9 = L::load(cpu, load(&a[248]));
-    let n3929 = L::c(cpu, 9.809999999933819)
+    let n3975 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_9 * X2_00,
             (-L::c(cpu, 0.00003603414206382989))
@@ -1547,17 +1547,13 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             a2_5
                                 .madd(
                                     f2_5_0,
-                                    a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            (-a2_3).madd(f2_2_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
-                                        ),
+                                    a2_4.madd(f2_4_0, f2_2_0.madd(a2_2 - a2_3, a2_1 * f2_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[657], n3929.store());
-    let n3931 = (-L::c(cpu, 9.809999999933819))
+    store(&a[657], n3975.store());
+    let n3977 = (-L::c(cpu, 9.809999999933819))
         .madd(
             a2_9 * X2_01_unscaled,
             L::c(cpu, 0.00003603414206382989)
@@ -1569,18 +1565,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a2_5 * f2_5_1_unscaled,
-                                    a2_4
-                                        .madd(
-                                            f2_4_1,
-                                            (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
-                                        ),
+                                    a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[658], n3931.store());
+    store(&a[658], n3977.store());
 }
-/// Task 9 `cols_3`: 210 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 9 `cols_3`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -1761,11 +1753,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a3_6 = L::load(cpu, load(&a[261]));
     let a3_5 = L::load(cpu, load(&a[260]));
     let a3_4 = L::load(cpu, load(&a[259]));
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_1 = L::load(cpu, load(&a[256]));
     let a3_2 = L::load(cpu, load(&a[257]));
+    let a3_1 = L::load(cpu, load(&a[256]));
+    let a3_3 = L::load(cpu, load(&a[258]));
     let a3_8 = L::load(cpu, load(&a[263]));
-    let n3762 = a3_8
+    let n3801 = a3_8
         .madd(
             f3_8_2,
             a3_7
@@ -1780,15 +1772,15 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a3_4 * f3_4_2_unscaled,
-                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
+                                            (-f3_2_2).madd(a3_1 - a3_2, a3_3 * f3_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[672], n3762.store());
+    store(&a[672], n3801.store());
     let a3_9 = L::load(cpu, load(&a[264]));
-    let n3778 = (-a3_9)
+    let n3817 = (-a3_9)
         .madd(
             f3_7_2,
             (-a3_8)
@@ -1801,16 +1793,13 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f3_5_0,
                                     a3_4
-                                        .madd(
-                                            f3_4_0,
-                                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
-                                        ),
+                                        .madd(f3_4_0, (-f3_3_0).madd(a3_2 - a3_3, a3_1 * f3_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[673], n3778.store());
-    let n3779 = (-a3_9)
+    store(&a[673], n3817.store());
+    let n3818 = (-a3_9)
         .madd(
             f3_8_2,
             a3_7
@@ -1822,18 +1811,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a3_5 * f3_5_1_unscaled,
-                                    a3_4
-                                        .madd(
-                                            f3_4_1,
-                                            (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                        ),
+                                    a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[674], n3779.store());
+    store(&a[674], n3818.store());
     let a3_10 = L::load(cpu, load(&a[265]));
-    let n3789 = (-a3_10)
+    let n3828 = (-a3_10)
         .madd(
             f3_8_2,
             a3_9
@@ -1842,8 +1827,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)),
                 ),
         );
-    store(&a[675], n3789.store());
-    let n3790 = a3_10
+    store(&a[675], n3828.store());
+    let n3829 = a3_10
         .madd(
             f3_7_2,
             (-a3_9)
@@ -1852,16 +1837,16 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
                 ),
         );
-    store(&a[676], n3790.store());
-    let n3791 = (-a3_10)
+    store(&a[676], n3829.store());
+    let n3830 = (-a3_10)
         .madd(
             f3_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1)),
         );
-    store(&a[677], n3791.store());
+    store(&a[677], n3830.store());
 }
-/// Task 10 `cols_4`: 210 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 10 `cols_4`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2046,11 +2031,11 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a4_6 = L::load(cpu, load(&a[277]));
     let a4_5 = L::load(cpu, load(&a[276]));
     let a4_4 = L::load(cpu, load(&a[275]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_1 = L::load(cpu, load(&a[272]));
     let a4_2 = L::load(cpu, load(&a[273]));
+    let a4_1 = L::load(cpu, load(&a[272]));
+    let a4_3 = L::load(cpu, load(&a[274]));
     let a4_8 = L::load(cpu, load(&a[279]));
-    let n3606 = a4_8
+    let n3637 = a4_8
         .madd(
             f4_8_2,
             a4_7
@@ -2065,15 +2050,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a4_4 * f4_4_2_unscaled,
-                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
+                                            (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[688], n3606.store());
+    store(&a[688], n3637.store());
     let a4_9 = L::load(cpu, load(&a[280]));
-    let n3621 = (-a4_9)
+    let n3652 = (-a4_9)
         .madd(
             f4_7_2,
             a4_8
@@ -2086,16 +2071,13 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                                 .madd(
                                     f4_5_0,
                                     a4_4
-                                        .madd(
-                                            f4_4_0,
-                                            a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
-                                        ),
+                                        .madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                                 ),
                         ),
                 ),
         );
-    store(&a[689], n3621.store());
-    let n3622 = (-a4_9)
+    store(&a[689], n3652.store());
+    let n3653 = (-a4_9)
         .madd(
             f4_8_2,
             a4_7
@@ -2107,18 +2089,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a4_5 * f4_5_1_unscaled,
-                                    a4_4
-                                        .madd(
-                                            f4_4_1,
-                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
-                                        ),
+                                    a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[690], n3622.store());
+    store(&a[690], n3653.store());
     let a4_10 = L::load(cpu, load(&a[281]));
-    let n3631 = (-a4_10)
+    let n3662 = (-a4_10)
         .madd(
             f4_8_2,
             a4_9
@@ -2127,8 +2105,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_8_3),
                 ),
         );
-    store(&a[691], n3631.store());
-    let n3632 = a4_10
+    store(&a[691], n3662.store());
+    let n3663 = a4_10
         .madd(
             f4_7_2,
             (-a4_9)
@@ -2137,16 +2115,16 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[692], n3632.store());
-    let n3633 = a4_10
+    store(&a[692], n3663.store());
+    let n3664 = a4_10
         .madd(
             f4_8_0,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[693], n3633.store());
+    store(&a[693], n3664.store());
 }
-/// Task 11 `cols_5`: 229 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 11 `cols_5`: 226 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2355,11 +2333,11 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a5_6 = L::load(cpu, load(&a[293]));
     let a5_5 = L::load(cpu, load(&a[292]));
     let a5_4 = L::load(cpu, load(&a[291]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_1 = L::load(cpu, load(&a[288]));
     let a5_2 = L::load(cpu, load(&a[289]));
+    let a5_1 = L::load(cpu, load(&a[288]));
+    let a5_3 = L::load(cpu, load(&a[290]));
     let a5_8 = L::load(cpu, load(&a[295]));
-    let n3474 = a5_8
+    let n3497 = a5_8
         .madd(
             f5_8_2,
             a5_7
@@ -2374,15 +2352,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a5_4 * f5_4_2_unscaled,
-                                            a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
+                                            (-f5_2_2).madd(a5_1 - a5_2, a5_3 * f5_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[704], n3474.store());
+    store(&a[704], n3497.store());
     let a5_9 = L::load(cpu, load(&a[296]));
-    let n3490 = (-a5_9)
+    let n3513 = (-a5_9)
         .madd(
             f5_8_2,
             a5_7
@@ -2394,18 +2372,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a5_5 * f5_5_1_unscaled,
-                                    a5_4
-                                        .madd(
-                                            f5_4_1,
-                                            (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                        ),
+                                    a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                                 ),
                         ),
                 ),
         );
-    store(&a[705], n3490.store());
+    store(&a[705], n3513.store());
     let a5_10 = L::load(cpu, load(&a[297]));
-    let n3500 = a5_10
+    let n3523 = a5_10
         .madd(
             f5_10_0,
             (-a5_9)
@@ -2421,17 +2395,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                                         .madd(
                                             f5_5_0,
                                             a5_4
-                                                .madd(
-                                                    f5_4_0,
-                                                    a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
-                                                ),
+                                                .madd(f5_4_0, (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[706], n3500.store());
-    let n3501 = (-a5_10)
+    store(&a[706], n3523.store());
+    let n3524 = (-a5_10)
         .madd(
             f5_8_2,
             a5_9
@@ -2440,8 +2411,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_8_3),
                 ),
         );
-    store(&a[707], n3501.store());
-    let n3502 = a5_10
+    store(&a[707], n3524.store());
+    let n3525 = a5_10
         .madd(
             f5_10_4,
             (-a5_9)
@@ -2450,16 +2421,16 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[708], n3502.store());
-    let n3503 = a5_10
+    store(&a[708], n3525.store());
+    let n3526 = a5_10
         .madd(
             f5_8_0,
             (-L::c(cpu, 2.0))
                 .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)),
         );
-    store(&a[709], n3503.store());
+    store(&a[709], n3526.store());
 }
-/// Task 12 `cols_6`: 247 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 12 `cols_6`: 244 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -2678,11 +2649,11 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let a6_6 = L::load(cpu, load(&a[309]));
     let a6_5 = L::load(cpu, load(&a[308]));
     let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_1 = L::load(cpu, load(&a[304]));
     let a6_2 = L::load(cpu, load(&a[305]));
+    let a6_1 = L::load(cpu, load(&a[304]));
+    let a6_3 = L::load(cpu, load(&a[306]));
     let a6_8 = L::load(cpu, load(&a[311]));
-    let n3319 = a6_8
+    let n3334 = a6_8
         .madd(
             f6_8_2,
             a6_7
@@ -2697,16 +2668,16 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a6_4 * f6_4_2_unscaled,
-                                            a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                            (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[720], n3319.store());
+    store(&a[720], n3334.store());
     let a6_9 = L::load(cpu, load(&a[312]));
     let a6_10 = L::load(cpu, load(&a[313]));
-    let n3346 = a6_10
+    let n3361 = a6_10
         .madd(
             f6_10_0,
             (-a6_9)
@@ -2722,17 +2693,14 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                                         .madd(
                                             f6_5_0,
                                             a6_4
-                                                .madd(
-                                                    f6_4_0,
-                                                    a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
-                                                ),
+                                                .madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0)),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[721], n3346.store());
-    let n3347 = (-a6_10)
+    store(&a[721], n3361.store());
+    let n3362 = (-a6_10)
         .madd(
             f6_10_1_neg,
             a6_9
@@ -2750,19 +2718,15 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                                             L::c(cpu, 2.0)
                                                 .madd(
                                                     a6_5 * f6_5_1_unscaled,
-                                                    a6_4
-                                                        .madd(
-                                                            f6_4_1,
-                                                            (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
-                                                        ),
+                                                    a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
         );
-    store(&a[722], n3347.store());
-    let n3348 = (-a6_10)
+    store(&a[722], n3362.store());
+    let n3363 = (-a6_10)
         .madd(
             f6_8_2,
             a6_9
@@ -2771,8 +2735,8 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_8_3),
                 ),
         );
-    store(&a[723], n3348.store());
-    let n3349 = a6_10
+    store(&a[723], n3363.store());
+    let n3364 = a6_10
         .madd(
             f6_10_4,
             (-a6_9)
@@ -2781,16 +2745,16 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[724], n3349.store());
-    let n3350 = a6_10
+    store(&a[724], n3364.store());
+    let n3365 = a6_10
         .madd(
             f6_8_0,
             (-L::c(cpu, 2.0))
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
-    store(&a[725], n3350.store());
+    store(&a[725], n3365.store());
 }
-/// Task 13 `cols_7`: 228 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
+/// Task 13 `cols_7`: 227 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
 pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3016,7 +2980,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                                     L::c(cpu, 2.0)
                                         .madd(
                                             a7_4 * f7_4_2_unscaled,
-                                            a7_3.madd(f7_3_2, (-a7_2).madd(f7_1_2, a7_1 * f7_1_2)),
+                                            a7_3.madd(f7_3_2, f7_1_2 * (a7_1 - a7_2)),
                                         ),
                                 ),
                         ),
@@ -3036,11 +3000,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                             L::c(cpu, 2.0)
                                 .madd(
                                     a7_5 * f7_5_1_unscaled,
-                                    a7_4
-                                        .madd(
-                                            f7_4_1,
-                                            (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                        ),
+                                    a7_4.madd(f7_4_1, f7_1_1.madd(a7_1 - a7_3, a7_2 * f7_2_1)),
                                 ),
                         ),
                 ),
@@ -3063,10 +3023,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                                         .madd(
                                             f7_5_0,
                                             (-a7_4)
-                                                .madd(
-                                                    f7_7_5,
-                                                    (-a7_3).madd(f7_2_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
-                                                ),
+                                                .madd(f7_7_5, f7_2_0.madd(a7_2 - a7_3, a7_1 * f7_1_0)),
                                         ),
                                 ),
                         ),
@@ -3099,8 +3056,12 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
             L::c(cpu, 2.0).madd(a7_9 * f7_9_5_unscaled, a7_8.madd(f7_4_1, a7_7 * f7_7_5)),
         );
     store(&a[741], F7_5.store());
+    let s7 = L::load(cpu, load(&a[624]));
+    let kd7 = L::load(cpu, load(&a[209]));
+    let tau7 = (-kd7).madd(s7, F7_2);
+    store(&a[432], tau7.store());
 }
-/// Task 14 `down_7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 14 `down_6`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -3115,27 +3076,6 @@ fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F7_2 = L::load(cpu, load(&a[736]));
-    let s7 = L::load(cpu, load(&a[624]));
-    let kd7 = L::load(cpu, load(&a[209]));
-    let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
-}
-/// Task 15 `down_6`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_15_fma(a) };
-    }
-    task_15_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_15_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let X7_01_unscaled = L::load(cpu, load(&a[619]));
     let F7_3 = L::load(cpu, load(&a[739]));
     let F6_t1 = X7_01_unscaled * F7_3;
@@ -3151,9 +3091,9 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         );
     let F6_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1);
-    let n3346 = L::load(cpu, load(&a[721]));
+    let n3361 = L::load(cpu, load(&a[721]));
     let F7_5 = L::load(cpu, load(&a[741]));
-    let F6_0 = n3346
+    let F6_0 = n3361
         + ((-L::c(cpu, 0.0000003563008950246177))
             .madd(
                 F7_5,
@@ -3165,9 +3105,9 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[752], F6_0.store());
-    let n3347 = L::load(cpu, load(&a[722]));
+    let n3362 = L::load(cpu, load(&a[722]));
     let F7_2 = L::load(cpu, load(&a[736]));
-    let F6_1 = n3347
+    let F6_1 = n3362
         + (L::c(cpu, 0.0000002791635878543396)
             .madd(
                 F7_5,
@@ -3179,10 +3119,10 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[753], F6_1.store());
-    let n3319 = L::load(cpu, load(&a[720]));
+    let n3334 = L::load(cpu, load(&a[720]));
     let X7_42_neg = L::load(cpu, load(&a[622]));
     let X7_32_neg = L::load(cpu, load(&a[621]));
-    let F6_2 = n3319
+    let F6_2 = n3334
         + (L::c(cpu, 0.07599999999948728)
             .madd(
                 F7_5,
@@ -3198,14 +3138,14 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[754], F6_2.store());
-    let n3348 = L::load(cpu, load(&a[723]));
-    let F6_3 = n3348 + ((-X7_01_unscaled).madd(F7_4, X7_00 * F7_3));
+    let n3363 = L::load(cpu, load(&a[723]));
+    let F6_3 = n3363 + ((-X7_01_unscaled).madd(F7_4, X7_00 * F7_3));
     store(&a[755], F6_3.store());
-    let n3349 = L::load(cpu, load(&a[724]));
-    let F6_4 = n3349 + (L::c(cpu, 0.9999999999932537).madd(F7_5, F6_t4));
+    let n3364 = L::load(cpu, load(&a[724]));
+    let F6_4 = n3364 + (L::c(cpu, 0.9999999999932537).madd(F7_5, F6_t4));
     store(&a[756], F6_4.store());
-    let n3350 = L::load(cpu, load(&a[725]));
-    let F6_5 = n3350
+    let n3365 = L::load(cpu, load(&a[725]));
+    let F6_5 = n3365
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F7_5, L::c(cpu, 272241.80840927624) * F6_t4));
     store(&a[757], F6_5.store());
@@ -3214,21 +3154,21 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau6 = (-kd6).madd(s6, F6_2);
     store(&a[416], tau6.store());
 }
-/// Task 16 `down_5`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `down_5`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_16_fma(a) };
+        return unsafe { task_15_fma(a) };
     }
-    task_16_body::<f64>((), a)
+    task_15_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_16_body::<arcgen_controller::lane::Fused>((), a)
+fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let F6_0 = L::load(cpu, load(&a[752]));
     let X6_01_unscaled = L::load(cpu, load(&a[589]));
     let F6_1 = L::load(cpu, load(&a[753]));
@@ -3245,27 +3185,27 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             X6_00 * F6_4,
             L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_3),
         );
-    let n3500 = L::load(cpu, load(&a[706]));
-    let F5_0 = n3500 + ((-X6_01_unscaled).madd(F6_1, X6_00 * F6_0));
+    let n3523 = L::load(cpu, load(&a[706]));
+    let F5_0 = n3523 + ((-X6_01_unscaled).madd(F6_1, X6_00 * F6_0));
     store(&a[768], F5_0.store());
-    let n3490 = L::load(cpu, load(&a[705]));
+    let n3513 = L::load(cpu, load(&a[705]));
     let F6_2 = L::load(cpu, load(&a[754]));
-    let F5_1 = n3490 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, F5_t1));
+    let F5_1 = n3513 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, F5_t1));
     store(&a[769], F5_1.store());
-    let n3474 = L::load(cpu, load(&a[704]));
-    let F5_2 = n3474
+    let n3497 = L::load(cpu, load(&a[704]));
+    let F5_2 = n3497
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F6_2, L::c(cpu, -272241.80840927624) * F5_t1));
     store(&a[770], F5_2.store());
-    let n3501 = L::load(cpu, load(&a[707]));
-    let F5_3 = n3501 + ((-X6_01_unscaled).madd(F6_4, X6_00 * F6_3));
+    let n3524 = L::load(cpu, load(&a[707]));
+    let F5_3 = n3524 + ((-X6_01_unscaled).madd(F6_4, X6_00 * F6_3));
     store(&a[771], F5_3.store());
-    let n3502 = L::load(cpu, load(&a[708]));
+    let n3525 = L::load(cpu, load(&a[708]));
     let F6_5 = L::load(cpu, load(&a[757]));
-    let F5_4 = n3502 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, F5_t2));
+    let F5_4 = n3525 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, F5_t2));
     store(&a[772], F5_4.store());
-    let n3503 = L::load(cpu, load(&a[709]));
-    let F5_5 = n3503
+    let n3526 = L::load(cpu, load(&a[709]));
+    let F5_5 = n3526
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F6_5, L::c(cpu, -272241.80840927624) * F5_t2));
     store(&a[773], F5_5.store());
@@ -3274,21 +3214,21 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau5 = (-kd5).madd(s5, F5_2);
     store(&a[400], tau5.store());
 }
-/// Task 17 `down_4`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 16 `down_4`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_17_fma(a) };
+        return unsafe { task_16_fma(a) };
     }
-    task_17_body::<f64>((), a)
+    task_16_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_17_body::<arcgen_controller::lane::Fused>((), a)
+fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let X5_01_unscaled = L::load(cpu, load(&a[555]));
     let F5_3 = L::load(cpu, load(&a[771]));
     let F4_t1 = X5_01_unscaled * F5_3;
@@ -3304,9 +3244,9 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         );
     let F4_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1);
-    let n3621 = L::load(cpu, load(&a[689]));
+    let n3652 = L::load(cpu, load(&a[689]));
     let F5_5 = L::load(cpu, load(&a[773]));
-    let F4_0 = n3621
+    let F4_0 = n3652
         + (L::c(cpu, 0.0000012580727478962017)
             .madd(
                 F5_5,
@@ -3318,9 +3258,9 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[784], F4_0.store());
-    let n3622 = L::load(cpu, load(&a[690]));
+    let n3653 = L::load(cpu, load(&a[690]));
     let F5_2 = L::load(cpu, load(&a[770]));
-    let F4_1 = n3622
+    let F4_1 = n3653
         + (L::c(cpu, 0.00000028467339550935945)
             .madd(
                 F5_5,
@@ -3335,10 +3275,10 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[785], F4_1.store());
-    let n3606 = L::load(cpu, load(&a[688]));
+    let n3637 = L::load(cpu, load(&a[688]));
     let X5_42_neg = L::load(cpu, load(&a[558]));
     let X5_32_neg = L::load(cpu, load(&a[557]));
-    let F4_2 = n3606
+    let F4_2 = n3637
         + ((-L::c(cpu, 0.07749999999947717))
             .madd(
                 F5_5,
@@ -3354,14 +3294,14 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[786], F4_2.store());
-    let n3631 = L::load(cpu, load(&a[691]));
-    let F4_3 = n3631 + ((-X5_01_unscaled).madd(F5_4, X5_00 * F5_3));
+    let n3662 = L::load(cpu, load(&a[691]));
+    let F4_3 = n3662 + ((-X5_01_unscaled).madd(F5_4, X5_00 * F5_3));
     store(&a[787], F4_3.store());
-    let n3632 = L::load(cpu, load(&a[692]));
-    let F4_4 = n3632 + ((-L::c(cpu, 0.9999999999932537)).madd(F5_5, F4_t4));
+    let n3663 = L::load(cpu, load(&a[692]));
+    let F4_4 = n3663 + ((-L::c(cpu, 0.9999999999932537)).madd(F5_5, F4_t4));
     store(&a[788], F4_4.store());
-    let n3633 = L::load(cpu, load(&a[693]));
-    let F4_5 = n3633
+    let n3664 = L::load(cpu, load(&a[693]));
+    let F4_5 = n3664
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F5_5, L::c(cpu, -272241.80840927624) * F4_t4));
     store(&a[789], F4_5.store());
@@ -3370,21 +3310,21 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau4 = (-kd4).madd(s4, F4_2);
     store(&a[384], tau4.store());
 }
-/// Task 18 `down_3`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `down_3`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_18_fma(a) };
+        return unsafe { task_17_fma(a) };
     }
-    task_18_body::<f64>((), a)
+    task_17_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_18_body::<arcgen_controller::lane::Fused>((), a)
+fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let F4_0 = L::load(cpu, load(&a[784]));
     let X4_01_unscaled = L::load(cpu, load(&a[519]));
     let F4_1 = L::load(cpu, load(&a[785]));
@@ -3400,13 +3340,13 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let F3_t3 = X4_00 * F4_4;
     let F3_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F3_t3, L::c(cpu, -0.000003673205103346574) * F3_t2);
-    let n3778 = L::load(cpu, load(&a[673]));
-    let F3_0 = n3778 + ((-X4_01_unscaled).madd(F4_1, X4_00 * F4_0));
+    let n3817 = L::load(cpu, load(&a[673]));
+    let F3_0 = n3817 + ((-X4_01_unscaled).madd(F4_1, X4_00 * F4_0));
     store(&a[800], F3_0.store());
-    let n3779 = L::load(cpu, load(&a[674]));
+    let n3818 = L::load(cpu, load(&a[674]));
     let F4_5 = L::load(cpu, load(&a[789]));
     let F4_2 = L::load(cpu, load(&a[786]));
-    let F3_1 = n3779
+    let F3_1 = n3818
         + (L::c(cpu, 0.00000019284326792569511)
             .madd(
                 F4_5,
@@ -3421,8 +3361,8 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[801], F3_1.store());
-    let n3762 = L::load(cpu, load(&a[672]));
-    let F3_2 = n3762
+    let n3801 = L::load(cpu, load(&a[672]));
+    let F3_2 = n3801
         + ((-L::c(cpu, 0.052499999999645816))
             .madd(
                 F4_5,
@@ -3438,14 +3378,14 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[802], F3_2.store());
-    let n3789 = L::load(cpu, load(&a[675]));
-    let F3_3 = n3789 + ((-X4_01_unscaled).madd(F4_4, X4_00 * F4_3));
+    let n3828 = L::load(cpu, load(&a[675]));
+    let F3_3 = n3828 + ((-X4_01_unscaled).madd(F4_4, X4_00 * F4_3));
     store(&a[803], F3_3.store());
-    let n3790 = L::load(cpu, load(&a[676]));
-    let F3_4 = n3790 + ((-L::c(cpu, 0.9999999999932537)).madd(F4_5, F3_t4));
+    let n3829 = L::load(cpu, load(&a[676]));
+    let F3_4 = n3829 + ((-L::c(cpu, 0.9999999999932537)).madd(F4_5, F3_t4));
     store(&a[804], F3_4.store());
-    let n3791 = L::load(cpu, load(&a[677]));
-    let F3_5 = n3791
+    let n3830 = L::load(cpu, load(&a[677]));
+    let F3_5 = n3830
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F4_5, L::c(cpu, -272241.80840927624) * F3_t4));
     store(&a[805], F3_5.store());
@@ -3454,21 +3394,21 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau3 = (-kd3).madd(s3, F3_2);
     store(&a[368], tau3.store());
 }
-/// Task 19 `down_2`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 18 `down_2`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_19_fma(a) };
+        return unsafe { task_18_fma(a) };
     }
-    task_19_body::<f64>((), a)
+    task_18_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_19_body::<arcgen_controller::lane::Fused>((), a)
+fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let F3_0 = L::load(cpu, load(&a[800]));
     let X3_01_unscaled = L::load(cpu, load(&a[479]));
     let F3_1 = L::load(cpu, load(&a[801]));
@@ -3478,11 +3418,11 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
             X3_00 * F3_1,
             L::c(cpu, -0.000003673205103346574) * (X3_01_unscaled * F3_0),
         );
-    let n3929 = L::load(cpu, load(&a[657]));
+    let n3975 = L::load(cpu, load(&a[657]));
     let F3_5 = L::load(cpu, load(&a[805]));
     let F3_4 = L::load(cpu, load(&a[804]));
     let F3_3 = L::load(cpu, load(&a[803]));
-    let F2_0 = n3929
+    let F2_0 = n3975
         + (L::c(cpu, 0.000001076249095280546)
             .madd(
                 F3_5,
@@ -3497,12 +3437,12 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     ),
             ));
     store(&a[816], F2_0.store());
-    let n3931 = L::load(cpu, load(&a[658]));
+    let n3977 = L::load(cpu, load(&a[658]));
     let F3_2 = L::load(cpu, load(&a[802]));
-    let F2_1 = n3931 + ((-L::c(cpu, 0.9999999999932537)).madd(F3_2, F2_t1));
+    let F2_1 = n3977 + ((-L::c(cpu, 0.9999999999932537)).madd(F3_2, F2_t1));
     store(&a[817], F2_1.store());
-    let n3916 = L::load(cpu, load(&a[656]));
-    let F2_2 = n3916
+    let n3962 = L::load(cpu, load(&a[656]));
+    let F2_2 = n3962
         + ((-L::c(cpu, 0.293))
             .madd(
                 X3_01_unscaled * F3_4,
@@ -3519,21 +3459,21 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau2 = (-kd2).madd(s2, F2_2);
     store(&a[352], tau2.store());
 }
-/// Task 20 `down_1`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 19 `down_1`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_20_fma(a) };
+        return unsafe { task_19_fma(a) };
     }
-    task_20_body::<f64>((), a)
+    task_19_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_20_body::<arcgen_controller::lane::Fused>((), a)
+fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = L::load(cpu, load(&a[449]));
     let a1_3 = L::load(cpu, load(&a[226]));
     let F2_2 = L::load(cpu, load(&a[818]));
@@ -3566,8 +3506,8 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "xarm7",
     preset: "links",
-    grain_tasks: 21,
-    op_critical_path: 137,
+    grain_tasks: 20,
+    op_critical_path: 135,
     dof: 7,
     arena_len: ARENA_LEN,
     io: &[
@@ -3708,21 +3648,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_2",
-            cost: 146,
+            cost: 143,
             preds: &[(0, 2), (1, 12)],
             run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
-            cost: 210,
+            cost: 207,
             preds: &[(1, 1), (2, 20)],
             run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
-            cost: 210,
+            cost: 207,
             preds: &[(3, 23)],
             run: |a, update| task_10(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -3732,7 +3672,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_5",
-            cost: 229,
+            cost: 226,
             preds: &[(4, 26)],
             run: |a, update| task_11(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -3742,7 +3682,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_6",
-            cost: 247,
+            cost: 244,
             preds: &[(4, 2), (5, 24)],
             run: |a, update| task_12(
                 a.try_into().expect("arena sized by GRAPH"),
@@ -3752,8 +3692,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "cols_7",
-            cost: 228,
-            preds: &[(6, 26)],
+            cost: 227,
+            preds: &[(6, 27)],
             run: |a, update| task_13(
                 a.try_into().expect("arena sized by GRAPH"),
                 update,
@@ -3761,52 +3701,45 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             updates: &[6],
         },
         TaskSpec {
-            name: "down_7",
-            cost: 2,
-            preds: &[(6, 1), (13, 1)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
             name: "down_6",
             cost: 52,
             preds: &[(5, 5), (12, 6), (13, 6)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_5",
             cost: 34,
-            preds: &[(4, 3), (11, 6), (15, 6)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 3), (11, 6), (14, 6)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_4",
             cost: 52,
-            preds: &[(3, 5), (10, 6), (16, 6)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(3, 5), (10, 6), (15, 6)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_3",
             cost: 46,
-            preds: &[(2, 3), (9, 6), (17, 6)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 3), (9, 6), (16, 6)],
+            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_2",
             cost: 32,
-            preds: &[(1, 3), (8, 3), (18, 6)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 3), (8, 3), (17, 6)],
+            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_1",
             cost: 12,
-            preds: &[(0, 4), (7, 0), (19, 3)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 4), (7, 0), (18, 3)],
+            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],

@@ -22,6 +22,8 @@ use super::{Grain, Partition};
 use crate::expr::{Node, NodeId};
 use crate::kernel::SymbolicLaw;
 use crate::law::Quantity;
+use arcgen_controller::inertia::PARAMS_PER_LINK;
+use arcgen_controller::law::InputBlock;
 
 /// The pass of a link's task.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -34,8 +36,12 @@ enum Pass {
 /// Cuts `law` into `up_k`, `cols_k` and `down_k` for every link, then joins each pass's tasks
 /// of a segment into one (see the module documentation).
 ///
-/// A value the downward chain's forces feed into goes to the highest link whose `F_k` or `τ_k`
-/// needs it (the downward chain runs from the tip). Any other value goes to the lowest link
+/// A value of `F_k` or `τ_k` that reads a higher link's estimates (the forces coming down)
+/// goes to the highest link whose `F_k` or `τ_k` needs it (the downward chain runs from the
+/// tip); one that reads link `k`'s estimates and none higher, with every such value under
+/// it, is link `k`'s local term, in `cols_k`. Reading estimates, not the nodes of `F_{k+1}`,
+/// decides: the DAG may spell `τ_2` from link 2's own terms, with no node of `F_2` left in it,
+/// and so may a sum of `F_1` that reads it. Any other value goes to the lowest link
 /// that needs it: to `cols_k` if only link `k`'s columns, updates or local force terms need it,
 /// else to `up_k`. Robots with twists of 0 or ±90° share values across links (a component of
 /// `w_5` can be one of `w_4`'s), and a value link 4's columns share with link 5's upward chain
@@ -44,18 +50,20 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
     let n = law.robot.dof();
     let len = law.graph.len();
     let computed = |id: NodeId| law.live[id as usize] && !matches!(law.graph.node(id), Node::Const(_) | Node::Input(_));
-    // Values that depend on a force coming down from a higher link (ids are a topological
-    // order: children first). The tip's own F is computed locally.
-    let mut force = vec![false; len];
-    for q in law.quantities.iter().filter(|q| matches!(q.quantity, Quantity::BigF(_))) {
-        for &c in &q.components {
-            force[c as usize] = true;
-            force[law.carrier(c) as usize] = true;
-        }
-    }
-    let mut downward = vec![false; len];
+    // The highest link whose estimates each value reads (ids are a topological order:
+    // children first). Link k's downward step is what reads a higher link's estimates: the
+    // forces coming down, however the DAG spelled them (`τ_2`'s sum, rebuilt from link 2's
+    // terms, holds no node of `F_2`, yet `F_1` reads it).
+    let layout = law.layout();
+    let estimates = layout.block(InputBlock::AHat);
+    let mut top: Vec<Option<usize>> = vec![None; len];
     for id in 0..len as NodeId {
-        downward[id as usize] = law.graph.children(id).iter().any(|&c| force[c as usize] || downward[c as usize]);
+        top[id as usize] = match law.graph.node(id) {
+            Node::Input(i) if estimates.contains(&(i as usize)) => {
+                Some((i as usize - estimates.start) / PARAMS_PER_LINK)
+            }
+            _ => law.graph.children(id).iter().map(|&c| top[c as usize]).max().flatten(),
+        };
     }
     let roots = |link: usize, pass: Pass| -> Vec<NodeId> {
         law.quantities
@@ -77,15 +85,18 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
         let mut stack = roots(k, Pass::Down);
         while let Some(id) = stack.pop() {
             let i = id as usize;
-            if !computed(id) || down_of[i] != NONE {
+            if !computed(id) || down_of[i] != NONE || local_of[i] != NONE {
                 continue;
             }
-            if downward[i] {
+            if top[i].is_some_and(|j| j > k) {
                 down_of[i] = k;
                 stack.extend(law.graph.children(id));
-            } else if local_of[i] == NONE {
+            } else {
+                // A local term, and every term under it that reads link k's estimates: those
+                // are link k's too, whichever lower link's force reads them as well.
                 local_of[i] = k;
                 local[k].push(id);
+                stack.extend(law.graph.children(id).into_iter().filter(|&c| top[c as usize].is_some()));
             }
         }
     }
@@ -97,7 +108,7 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
         let mut stack = start;
         while let Some(id) = stack.pop() {
             let i = id as usize;
-            if !computed(id) || downward[i] || seen[i] == unit {
+            if !computed(id) || down_of[i] != NONE || seen[i] == unit {
                 continue;
             }
             seen[i] = unit;
