@@ -114,9 +114,9 @@ fn slots(law: &SymbolicLaw, part: &Partition) -> Slots {
 /// then see the update). Also, per node, whether it depends on any estimate `â`.
 fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Vec<usize>>, Vec<bool>) {
     let layout = law.layout();
-    let (n, ahat) = (layout.n, layout.block(InputBlock::AHat));
+    let n = layout.n;
     let estimate_of = |id: NodeId| match law.graph.node(id) {
-        Node::Input(i) if ahat.contains(&(i as usize)) => Some((i as usize - ahat.start) / PARAMS_PER_LINK),
+        Node::Input(i) => layout.estimate_link(i as usize),
         _ => None,
     };
     let mut reads_estimate = vec![false; law.graph.len()];

@@ -83,10 +83,7 @@ impl SymbolicLaw {
         let (graph, outputs) = expr::trace(|| {
             // Each link's estimates in a group of their own (0 for the other inputs), so that
             // no node mixes two links' estimates.
-            let estimates = layout.block(InputBlock::AHat);
-            let groups = (0..layout.input_len())
-                .map(|i| if estimates.contains(&i) { ((i - estimates.start) / PARAMS_PER_LINK + 1) as u32 } else { 0 })
-                .collect();
+            let groups = (0..layout.input_len()).map(|i| layout.estimate_link(i).map_or(0, |k| k as u32 + 1)).collect();
             expr::with_graph(|g| g.set_input_groups(groups));
             let input: Vec<Sym> = (0..layout.input_len()).map(Sym::input).collect();
             let out = trace_law(robot, &input, &mut |q, vals: &[Sym]| {

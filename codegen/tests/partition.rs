@@ -5,8 +5,6 @@
 use arcgen_codegen::expr::Node;
 use arcgen_codegen::kernel::SymbolicLaw;
 use arcgen_codegen::partition::{Cut, Grain, PRESETS, Partition, law_dag, links, node_cost, units};
-use arcgen_controller::inertia::PARAMS_PER_LINK;
-use arcgen_controller::law::InputBlock;
 use arcgen_controller::model::Robot;
 
 fn law(name: &str) -> SymbolicLaw {
@@ -206,13 +204,11 @@ fn links_cut_crosses_links_only_along_the_chains() {
             // keeping them resident on that segment's worker needs (a sum whose component
             // the consumers took through its sign, `F2_3 = −(…)`, included).
             let layout = law.layout();
-            let estimates = layout.block(InputBlock::AHat);
             for &id in &task.nodes {
                 for c in law.graph.children(id) {
                     if let Node::Input(i) = law.graph.node(c)
-                        && estimates.contains(&(i as usize))
+                        && let Some(j) = layout.estimate_link(i as usize)
                     {
-                        let j = (i as usize - estimates.start) / PARAMS_PER_LINK;
                         let own = segs.iter().position(|&(a, b)| (a..b).contains(&j)).unwrap();
                         assert!(pass != "up" && k == own, "{name}: {} reads link {}'s estimates", task.name, j + 1);
                     }

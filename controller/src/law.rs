@@ -122,6 +122,13 @@ impl Layout {
         start..start + PARAMS_PER_LINK
     }
 
+    /// The link (0-based) whose estimate input `i` is, if it is one: the inverse of
+    /// [`Layout::link_estimates`].
+    pub fn estimate_link(&self, i: usize) -> Option<usize> {
+        let start = self.estimates_start();
+        (start..self.input_len()).contains(&i).then(|| (i - start) / PARAMS_PER_LINK)
+    }
+
     /// Total input length, `27·n`.
     #[inline]
     pub fn input_len(&self) -> usize {
@@ -437,6 +444,10 @@ mod tests {
             let rates: Vec<usize> = (0..n).flat_map(|k| layout.link_a_dot(k)).collect();
             assert_eq!(rates, layout.a_dot().collect::<Vec<_>>(), "{n} links");
             assert!((0..n).all(|k| layout.link_a_dot(k).len() == PARAMS_PER_LINK));
+            for i in 0..layout.input_len() {
+                let link = (0..n).find(|&k| layout.link_estimates(k).contains(&i));
+                assert_eq!(layout.estimate_link(i), link, "{n} links, input {i}");
+            }
         }
     }
 }

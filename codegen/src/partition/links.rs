@@ -22,8 +22,6 @@ use super::{Grain, Partition};
 use crate::expr::{Node, NodeId};
 use crate::kernel::SymbolicLaw;
 use crate::law::Quantity;
-use arcgen_controller::inertia::PARAMS_PER_LINK;
-use arcgen_controller::law::InputBlock;
 
 /// The pass of a link's task.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -55,13 +53,10 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
     // forces coming down, however the DAG spelled them (`τ_2`'s sum, rebuilt from link 2's
     // terms, holds no node of `F_2`, yet `F_1` reads it).
     let layout = law.layout();
-    let estimates = layout.block(InputBlock::AHat);
     let mut top: Vec<Option<usize>> = vec![None; len];
     for id in 0..len as NodeId {
         top[id as usize] = match law.graph.node(id) {
-            Node::Input(i) if estimates.contains(&(i as usize)) => {
-                Some((i as usize - estimates.start) / PARAMS_PER_LINK)
-            }
+            Node::Input(i) => layout.estimate_link(i as usize),
             _ => law.graph.children(id).iter().map(|&c| top[c as usize]).max().flatten(),
         };
     }
