@@ -16,8 +16,9 @@
 //! Each type's arithmetic is IEEE double precision lane by lane; only where the rounding happens
 //! differs (fused or not). The one-state types take sines and cosines from libm's `sincos` (as
 //! the task functions do, so the kernel and the tasks agree bit for bit); the four-lane
-//! types from [`crate::trig::sin_cos_lanes`] (what [`crate::trig::sin_cos4`] runs), a
-//! branch-free vector version of the same algorithm (within an ulp of it).
+//! types from [`crate::trig`], a branch-free vector version of the same algorithm (within an
+//! ulp of it): [`X4`] through [`crate::trig::sin_cos_lanes`] (what [`crate::trig::sin_cos4`]
+//! runs), [`X4Avx`] through [`crate::trig::sin_cos_avx`], the same bits.
 //!
 //! [`section_boundary`] is here too: the one other thing a generated body calls, a compiler-only
 //! fence between its sections.
@@ -259,7 +260,10 @@ pub use avx::{AvxFma, X4Avx};
 mod avx {
     use super::Lane;
     use std::arch::x86_64::{
-        __m256d, _mm256_add_pd, _mm256_fmadd_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_sub_pd, _mm256_xor_pd,
+        __m256d, _CMP_LT_OQ, _mm256_add_epi64, _mm256_add_pd, _mm256_and_si256, _mm256_andnot_pd, _mm256_blendv_pd,
+        _mm256_castpd_si256, _mm256_castsi256_pd, _mm256_cmp_pd, _mm256_fmadd_pd, _mm256_movemask_pd, _mm256_mul_pd,
+        _mm256_set1_epi64x, _mm256_set1_pd, _mm256_setzero_si256, _mm256_slli_epi64, _mm256_sub_epi64, _mm256_sub_pd,
+        _mm256_xor_pd,
     };
     use std::ops::{Add, Mul, Neg, Sub};
 
@@ -287,6 +291,41 @@ mod avx {
         #[inline(always)]
         fn cpu(self) -> AvxFma {
             AvxFma(())
+        }
+
+        /// `crate::trig`'s quadrant table in four lanes, with the same bit operations: `n` is
+        /// the low bits of each lane of `t`; odd quadrants swap `s` and `c`, the sine's sign
+        /// flips in quadrants 2 and 3, the cosine's in 1 and 2.
+        #[inline(always)]
+        pub(crate) fn quadrant(t: X4Avx, s: X4Avx, c: X4Avx) -> (X4Avx, X4Avx) {
+            // SAFETY: `X4Avx` operands exist, so the CPU has AVX2 (see `avx!`).
+            unsafe {
+                let n = _mm256_castpd_si256(t.0);
+                let odd = _mm256_castsi256_pd(_mm256_sub_epi64(
+                    _mm256_setzero_si256(),
+                    _mm256_and_si256(n, _mm256_set1_epi64x(1)),
+                ));
+                let sin = _mm256_blendv_pd(s.0, c.0, odd);
+                let cos = _mm256_blendv_pd(c.0, s.0, odd);
+                let two = _mm256_set1_epi64x(2);
+                let sin_flip = _mm256_slli_epi64::<62>(_mm256_and_si256(n, two));
+                let cos_flip =
+                    _mm256_slli_epi64::<62>(_mm256_and_si256(_mm256_add_epi64(n, _mm256_set1_epi64x(1)), two));
+                (
+                    X4Avx(_mm256_xor_pd(sin, _mm256_castsi256_pd(sin_flip))),
+                    X4Avx(_mm256_xor_pd(cos, _mm256_castsi256_pd(cos_flip))),
+                )
+            }
+        }
+
+        /// Whether every lane's magnitude is below `bound` (false for a NaN lane).
+        #[inline(always)]
+        pub(crate) fn all_below(self, bound: f64) -> bool {
+            // SAFETY: as in `quadrant`.
+            unsafe {
+                let magnitude = _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0);
+                _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(magnitude, _mm256_set1_pd(bound))) == 0b1111
+            }
         }
     }
 
@@ -328,7 +367,7 @@ mod avx {
         }
         #[inline(always)]
         fn sin_cos(self) -> (X4Avx, X4Avx) {
-            crate::trig::sin_cos_lanes(self.cpu(), self)
+            crate::trig::sin_cos_avx(self.cpu(), self)
         }
         #[inline(always)]
         fn madd(self, b: X4Avx, c: X4Avx) -> X4Avx {

@@ -7,12 +7,19 @@
 //! `__kernel_sin` / `__kernel_cos` on the double-double remainder, under 1 ulp) written without
 //! branches for `|x| < 2²⁰·π/2`, so that four angles run in SIMD lanes; larger or non-finite
 //! angles (never a joint angle) go to `libm::sincos`. Each lane performs exactly the scalar
-//! function's IEEE operations, so [`sin_cos`] and [`sin_cos4`] agree bit for bit.
+//! function's IEEE operations, so [`sin_cos`], [`sin_cos4`] and the AVX form [`sin_cos_avx`]
+//! agree bit for bit.
 //!
 //! Measured and dropped: the one-state kernels taking all their angles through [`sin_cos4`]
 //! (two calls for five angles). Five angles then took 92 ns instead of libm's 31 ns, because the
-//! branch-free reduction and polynomials are one long dependency chain per group.
+//! branch-free reduction and polynomials are one long dependency chain per group. Tried again
+//! with [`sin_cos_avx`] (stop 27), four angles to a call, inlined or out of line: no faster
+//! than libm within this VM's code-placement noise, and the tasks, which must give the
+//! kernel's bits, would have needed the slower one-angle [`sin_cos`] (15.5 against libm's
+//! 10.5 ns an angle in a loop).
 
+#[cfg(target_arch = "x86_64")]
+use crate::lane::{AvxFma, X4Avx};
 use crate::lane::{Lane, X4};
 
 // The constants are musl's, as bit patterns (they are the nearest doubles to their decimal
@@ -126,6 +133,25 @@ pub fn sin_cos_lanes<L: Lane<Elem = [f64; 4]>>(cpu: L::Cpu, x: L) -> (L, L) {
     (L::load(cpu, out.0), L::load(cpu, out.1))
 }
 
+/// [`sin_cos_lanes`] in AVX registers: the same reduction and polynomials, and the quadrant
+/// chosen with AVX2 bit operations in the register (`X4Avx::quadrant`) instead of lane by lane
+/// through memory; the range is checked with one compare. libm is called only if a lane is
+/// outside the medium range. What [`crate::lane::X4Avx`]'s `sin_cos` (the batched kernels) runs.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub fn sin_cos_avx(cpu: AvxFma, x: X4Avx) -> (X4Avx, X4Avx) {
+    let (t, s, c) = reduced(cpu, x);
+    let (sin, cos) = X4Avx::quadrant(t, s, c);
+    if x.all_below(MEDIUM) {
+        return (sin, cos);
+    }
+    let (x, mut sin, mut cos) = (x.store(), sin.store(), cos.store());
+    for (j, &xj) in x.iter().enumerate().filter(|&(_, &xj)| !in_medium_range(xj)) {
+        (sin[j], cos[j]) = libm::sincos(xj);
+    }
+    (X4Avx::load(cpu, sin), X4Avx::load(cpu, cos))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -175,7 +201,7 @@ mod tests {
             let (s4, c4) = sin_cos4(x);
             #[cfg(target_arch = "x86_64")]
             if let Some(cpu) = crate::lane::AvxFma::detect() {
-                let (s, c) = sin_cos_lanes(cpu, crate::lane::X4Avx::load(cpu, x));
+                let (s, c) = sin_cos_avx(cpu, crate::lane::X4Avx::load(cpu, x));
                 let bits = |v: [f64; 4]| v.map(f64::to_bits);
                 assert_eq!((bits(s.store()), bits(c.store())), (bits(s4), bits(c4)), "AVX lanes of {x:?}");
             }
@@ -218,7 +244,7 @@ mod tests {
             let (s4, c4) = sin_cos4(x);
             #[cfg(target_arch = "x86_64")]
             if let Some(cpu) = crate::lane::AvxFma::detect() {
-                let (s, c) = sin_cos_lanes(cpu, crate::lane::X4Avx::load(cpu, x));
+                let (s, c) = sin_cos_avx(cpu, crate::lane::X4Avx::load(cpu, x));
                 assert_eq!((s.store(), c.store()), (s4, c4), "AVX lanes of {x:?}");
             }
             for (j, &xj) in x.iter().enumerate() {
