@@ -235,19 +235,25 @@ fn bench_reports_every_configuration_and_an_auto_choice_in_json() {
     let built = arcgen::robots::by_name("planar2").unwrap();
     for c in configs[1..].iter().filter(|c| c["workers"] == 1 && c["kind"] == "executor") {
         let preset = c["preset"].as_str().unwrap();
-        let mut cycles: Vec<f64> = rounds
+        let (mut cycles, io): (Vec<f64>, Vec<f64>) = rounds
             .iter()
             .map(|r| {
                 let p = r["presets"].as_array().unwrap().iter().find(|p| p["preset"] == preset).unwrap();
-                p["serial_cycle_ns"].as_f64().unwrap()
+                (p["serial_cycle_ns"].as_f64().unwrap(), p["io_ns"].as_f64().unwrap())
             })
-            .collect();
+            .unzip();
+        // A round whose scatter and gather alone measured at least its serial cycle (a slow
+        // spell of the VM in between) has no in-context scale: the model then adds up the
+        // isolated task times (`PresetTimes::context_factor`), which the JSON does not carry.
+        if cycles.iter().zip(&io).any(|(cycle, io)| io >= cycle) {
+            continue;
+        }
         cycles.sort_by(f64::total_cmp);
         let tasks = built.graph(preset).unwrap().tasks.len() as f64;
         let predicted = c["predicted_ns"].as_f64().unwrap();
         assert!(
             (predicted - cycles[2]).abs() <= 1e-3 * tasks + 1e-9 * cycles[2],
-            "{predicted} against {cycles:?}: {c}"
+            "{predicted} against {cycles:?} (scatter and gather {io:?}): {c}"
         );
     }
 }
