@@ -127,10 +127,16 @@ pub fn sin_cos_lanes<L: Lane<Elem = [f64; 4]>>(cpu: L::Cpu, x: L) -> (L, L) {
     for j in 0..4 {
         (out.0[j], out.1[j]) = quadrant(t[j], s[j], c[j]);
     }
-    for (j, &xj) in x.iter().enumerate().filter(|&(_, &xj)| !in_medium_range(xj)) {
-        (out.0[j], out.1[j]) = libm::sincos(xj);
-    }
+    from_libm_outside_medium_range(x, &mut out.0, &mut out.1);
     (L::load(cpu, out.0), L::load(cpu, out.1))
+}
+
+/// The lanes of `x` the branch-free path does not cover, from libm (as [`sin_cos`] takes them).
+#[inline(always)]
+fn from_libm_outside_medium_range(x: [f64; 4], sin: &mut [f64; 4], cos: &mut [f64; 4]) {
+    for (j, &xj) in x.iter().enumerate().filter(|&(_, &xj)| !in_medium_range(xj)) {
+        (sin[j], cos[j]) = libm::sincos(xj);
+    }
 }
 
 /// [`sin_cos_lanes`] in AVX registers: the same reduction and polynomials, and the quadrant
@@ -145,10 +151,8 @@ pub fn sin_cos_avx(cpu: AvxFma, x: X4Avx) -> (X4Avx, X4Avx) {
     if x.all_below(MEDIUM) {
         return (sin, cos);
     }
-    let (x, mut sin, mut cos) = (x.store(), sin.store(), cos.store());
-    for (j, &xj) in x.iter().enumerate().filter(|&(_, &xj)| !in_medium_range(xj)) {
-        (sin[j], cos[j]) = libm::sincos(xj);
-    }
+    let (mut sin, mut cos) = (sin.store(), cos.store());
+    from_libm_outside_medium_range(x.store(), &mut sin, &mut cos);
     (X4Avx::load(cpu, sin), X4Avx::load(cpu, cos))
 }
 
