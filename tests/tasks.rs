@@ -113,3 +113,39 @@ fn every_arena_slot_has_at_most_one_writer() {
         }
     }
 }
+
+#[test]
+fn generated_io_code_moves_exactly_the_entries_the_io_map_places() {
+    // `scatter_state` and `gather_tau` are straight-line copies of the `io` runs of the state
+    // and of `τ`; a slot off by one would hand a task another joint's value. Every entry gets
+    // its own bits, every other slot keeps a poison, so a wrong or missing store shows.
+    use arcgen_controller::taskgraph::{load, store};
+    let poison = f64::from_bits(0x7ff8_dead_beef_0002);
+    for built in BUILT {
+        for graph in built.graphs {
+            let code = graph.io_code.expect("generated graphs carry their I/O code");
+            let layout = graph.layout();
+            let (state, nin) = (layout.gains().start, layout.input_len());
+            let input: Vec<f64> = (0..nin).map(|i| 1.0 + i as f64).collect();
+            let arena = graph.new_arena();
+            arena.iter().for_each(|s| store(s, poison));
+            (code.scatter_state)(&input, &arena);
+            let placed: Vec<usize> = graph.io_slots(0..state).collect();
+            assert_eq!(placed.len(), state);
+            for (i, slot) in arena.iter().enumerate() {
+                let want = placed.iter().position(|&s| s == i).map_or(poison, |law| input[law]);
+                assert_eq!(load(slot).to_bits(), want.to_bits(), "{} {}: slot {i}", built.name, graph.preset);
+            }
+            let tau_slots: Vec<usize> = graph.io_slots(nin..nin + layout.n).collect();
+            for (j, &s) in tau_slots.iter().enumerate() {
+                store(&arena[s], -1.0 - j as f64);
+            }
+            let mut out = vec![poison; layout.output_len()];
+            (code.gather_tau)(&arena, &mut out);
+            for (j, v) in out.iter().enumerate() {
+                let want = if j < layout.n { -1.0 - j as f64 } else { poison };
+                assert_eq!(v.to_bits(), want.to_bits(), "{} {}: output {j}", built.name, graph.preset);
+            }
+        }
+    }
+}

@@ -12,6 +12,9 @@
 //!   is the graph's `io`.
 //! - then the values a task hands to another, grouped by the task that writes them.
 //!
+//! What the caller moves every cycle, the state and `τ`, it moves with generated straight-line
+//! copies of those runs (`scatter_state`, `gather_tau`: the graph's `IoCode`).
+//!
 //! A task loads what it reads from other tasks, computes its nodes exactly as the fused kernel
 //! does (same DAG, same evaluation order, the same multiply-adds over the same lane type, so
 //! the same bits as `step`), and stores what others read. Every slot has exactly one writer.
@@ -319,17 +322,22 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         quote!(IoRun::new(#law, #slot, #len))
     });
     let update_import = if hosts.iter().any(|h| !h.is_empty()) { quote!(Update,) } else { TokenStream::new() };
+    let io_code = io_code(layout, &slots.io);
     let tokens = quote! {
         use std::sync::atomic::AtomicU64;
 
         use arcgen_controller::lane::Lane;
-        use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, #update_import load, store};
+        use arcgen_controller::taskgraph::{
+            GeneratedGraph, IoCode, IoRun, TaskSpec, #update_import load, load_run, store, store_run,
+        };
 
         /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
         /// handed between tasks.
         pub const ARENA_LEN: usize = #arena_len;
 
         #functions
+
+        #io_code
 
         /// The task graph: tasks in a topological order with cost estimates and the scalars
         /// each edge carries.
@@ -343,9 +351,45 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             io: &[#(#io),*],
             tasks: &[#specs],
             constant_outputs: &[#(#constants),*],
+            io_code: Some(IoCode { scatter_state, gather_tau }),
         };
     };
     format_file(&header(source), tokens)
+}
+
+/// `scatter_state` and `gather_tau` (see `IoCode`): one constant-length copy per run of the
+/// state and of `τ`.
+fn io_code(layout: Layout, io: &[IoRun]) -> TokenStream {
+    let (state, nin, n) = (layout.gains().start, layout.input_len(), layout.n);
+    let within = |law: std::ops::Range<usize>| io.iter().filter(move |r| law.contains(&(r.law as usize)));
+    let stores = within(0..state).map(|r| {
+        let [law, slot, len] = [r.law, r.slot, r.len].map(|v| Literal::usize_unsuffixed(v as usize));
+        quote!(store_run::<#len>(a, #slot, input, #law);)
+    });
+    let loads = within(nin..nin + n).map(|r| {
+        let at = Literal::usize_unsuffixed(r.law as usize - nin);
+        let [slot, len] = [r.slot, r.len].map(|v| Literal::usize_unsuffixed(v as usize));
+        quote!(load_run::<#len>(a, #slot, tau, #at);)
+    });
+    let scatter_doc =
+        format!(" Stores the state and desired motion (the law's first {state} inputs) into their slots.");
+    let gather_doc = format!(" Loads `τ` (the law's first {n} outputs) from its slots.");
+    let (state, n) = (Literal::usize_unsuffixed(state), Literal::usize_unsuffixed(n));
+    quote! {
+        #[doc = #scatter_doc]
+        fn scatter_state(input: &[f64], a: &[AtomicU64]) {
+            let input: &[f64; #state] = input.first_chunk().expect("a law input of this robot");
+            let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+            #(#stores)*
+        }
+
+        #[doc = #gather_doc]
+        fn gather_tau(a: &[AtomicU64], tau: &mut [f64]) {
+            let tau: &mut [f64; #n] = tau.first_chunk_mut().expect("a law output of this robot");
+            let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+            #(#loads)*
+        }
+    }
 }
 
 /// The task graph as JSON (`taskgraph_<preset>.json`).

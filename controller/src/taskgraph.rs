@@ -133,6 +133,35 @@ impl IoRun {
     }
 }
 
+/// Stores entries `law..law + N` of `values` into slots `slot..slot + N`: one run of a
+/// generated graph's per-cycle inputs ([`IoCode`]), unrolled with constant bounds.
+#[inline(always)]
+pub fn store_run<const N: usize>(arena: &[AtomicU64], slot: usize, values: &[f64], law: usize) {
+    for i in 0..N {
+        store(&arena[slot + i], values[law + i]);
+    }
+}
+
+/// Loads slots `slot..slot + N` into entries `at..at + N` of `out`: one run of a generated
+/// graph's `τ` ([`IoCode`]), unrolled with constant bounds.
+#[inline(always)]
+pub fn load_run<const N: usize>(arena: &[AtomicU64], slot: usize, out: &mut [f64], at: usize) {
+    for i in 0..N {
+        out[at + i] = load(&arena[slot + i]);
+    }
+}
+
+/// A generated graph's copies of what moves every cycle, as straight-line code over its
+/// [`GeneratedGraph::io`] runs: the state runs are one segment of the chain long, so a loop
+/// over them costs more in run overhead than in moves (at 48 joints, twice the moves).
+#[derive(Clone, Copy, Debug)]
+pub struct IoCode {
+    /// Stores the law's state and desired motion (its inputs before the gains) into their slots.
+    pub scatter_state: fn(&[f64], &[AtomicU64]),
+    /// Loads `τ` (the law's first `n` outputs) from its slots into the first `n` entries.
+    pub gather_tau: fn(&[AtomicU64], &mut [f64]),
+}
+
 /// Writes the input entries of `runs` into their slots with `put`.
 #[inline(always)]
 fn copy_in(runs: &[IoRun], input: &[f64], arena: &[AtomicU64], put: fn(&AtomicU64, f64)) {
@@ -204,6 +233,8 @@ pub struct GeneratedGraph {
     pub tasks: &'static [TaskSpec],
     /// Outputs that are constants (arena slot, value), written by [`GeneratedGraph::scatter`].
     pub constant_outputs: &'static [(u32, f64)],
+    /// The per-cycle copies as generated code (generated graphs); `None`: by the runs.
+    pub io_code: Option<IoCode>,
 }
 
 impl GeneratedGraph {
@@ -257,8 +288,18 @@ impl GeneratedGraph {
     /// change.
     pub fn scatter(&self, input: &LawInput, arena: &[AtomicU64]) {
         let input = input.as_slice();
-        copy_in(self.io_runs(0..input.len()), input, arena, store_if_changed);
+        let state = self.layout().gains().start;
+        self.scatter_state(input, arena);
+        copy_in(self.io_runs(state..input.len()), input, arena, store_if_changed);
         self.write_constants(arena);
+    }
+
+    /// Stores the state and desired motion (the law's inputs before the gains).
+    fn scatter_state(&self, input: &[f64], arena: &[AtomicU64]) {
+        match self.io_code {
+            Some(code) => (code.scatter_state)(input, arena),
+            None => copy_in(self.io_runs(0..self.layout().gains().start), input, arena, store),
+        }
     }
 
     /// Writes the constant outputs (once is enough: no task writes them).
@@ -279,7 +320,7 @@ impl GeneratedGraph {
         let layout = self.layout();
         let input = input.as_slice();
         let Range { start: state, end: estimates } = layout.gains();
-        copy_in(self.io_runs(0..state), input, arena, store);
+        self.scatter_state(input, arena);
         let given: &[u64] = bytemuck::cast_slice(&input[state..estimates]);
         if given != &*gains {
             copy_in(self.io_runs(state..estimates), input, arena, store_if_changed);
@@ -292,14 +333,20 @@ impl GeneratedGraph {
 
     /// Copies the outputs out of the arena.
     pub fn gather(&self, arena: &[AtomicU64], out: &mut LawOutput) {
+        self.gather_tau(arena, out);
         let nin = self.layout().input_len();
-        copy_out(self.io_runs(nin..nin + self.layout().output_len()), nin, arena, out.as_mut_slice());
+        copy_out(self.io_runs(nin + self.dof..nin + self.layout().output_len()), nin, arena, out.as_mut_slice());
     }
 
     /// Copies only `τ` out of the arena (the rest of `out` is left as it was).
     pub fn gather_tau(&self, arena: &[AtomicU64], out: &mut LawOutput) {
-        let nin = self.layout().input_len();
-        copy_out(self.io_runs(nin..nin + self.dof), nin, arena, out.as_mut_slice());
+        match self.io_code {
+            Some(code) => (code.gather_tau)(arena, out.as_mut_slice()),
+            None => {
+                let nin = self.layout().input_len();
+                copy_out(self.io_runs(nin..nin + self.dof), nin, arena, out.as_mut_slice());
+            }
+        }
     }
 
     /// Runs every task in table order on one thread: one control cycle.

@@ -90,6 +90,7 @@ const fn toy_io(
         io,
         tasks,
         constant_outputs,
+        io_code: None,
     }
 }
 
@@ -559,6 +560,7 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
         io: IO,
         tasks: &[],
         constant_outputs: &[],
+        io_code: None,
     };
     let e = cal.task_costs_ps(&OTHER).unwrap_err().to_string();
     assert!(e.contains("has no preset `coarse` (it has: test)"), "{e}");

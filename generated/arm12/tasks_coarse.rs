@@ -3,7 +3,9 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+use arcgen_controller::taskgraph::{
+    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1600;
@@ -5229,6 +5231,52 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau1 = (-kd1).madd(s1, F1_1);
     store(&a[480], tau1.store());
 }
+/// Stores the state and desired motion (the law's first 60 inputs) into their slots.
+fn scatter_state(input: &[f64], a: &[AtomicU64]) {
+    let input: &[f64; 60] = input.first_chunk().expect("a law input of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    store_run::<2>(a, 0, input, 0);
+    store_run::<2>(a, 16, input, 2);
+    store_run::<2>(a, 32, input, 4);
+    store_run::<2>(a, 48, input, 6);
+    store_run::<2>(a, 64, input, 8);
+    store_run::<2>(a, 80, input, 10);
+    store_run::<2>(a, 2, input, 12);
+    store_run::<2>(a, 18, input, 14);
+    store_run::<2>(a, 34, input, 16);
+    store_run::<2>(a, 50, input, 18);
+    store_run::<2>(a, 66, input, 20);
+    store_run::<2>(a, 82, input, 22);
+    store_run::<2>(a, 4, input, 24);
+    store_run::<2>(a, 20, input, 26);
+    store_run::<2>(a, 36, input, 28);
+    store_run::<2>(a, 52, input, 30);
+    store_run::<2>(a, 68, input, 32);
+    store_run::<2>(a, 84, input, 34);
+    store_run::<2>(a, 6, input, 36);
+    store_run::<2>(a, 22, input, 38);
+    store_run::<2>(a, 38, input, 40);
+    store_run::<2>(a, 54, input, 42);
+    store_run::<2>(a, 70, input, 44);
+    store_run::<2>(a, 86, input, 46);
+    store_run::<2>(a, 8, input, 48);
+    store_run::<2>(a, 24, input, 50);
+    store_run::<2>(a, 40, input, 52);
+    store_run::<2>(a, 56, input, 54);
+    store_run::<2>(a, 72, input, 56);
+    store_run::<2>(a, 88, input, 58);
+}
+/// Loads `τ` (the law's first 12 outputs) from its slots.
+fn gather_tau(a: &[AtomicU64], tau: &mut [f64]) {
+    let tau: &mut [f64; 12] = tau.first_chunk_mut().expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<2>(a, 480, tau, 0);
+    load_run::<2>(a, 512, tau, 2);
+    load_run::<2>(a, 544, tau, 4);
+    load_run::<2>(a, 576, tau, 6);
+    load_run::<2>(a, 608, tau, 8);
+    load_run::<2>(a, 640, tau, 10);
+}
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
@@ -5638,4 +5686,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         (490, 0.0),
         (491, 0.0),
     ],
+    io_code: Some(IoCode {
+        scatter_state,
+        gather_tau,
+    }),
 };

@@ -3,7 +3,9 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+use arcgen_controller::taskgraph::{
+    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1472;
@@ -3847,6 +3849,58 @@ fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau1 = (-kd1).madd(s1, F1_2);
     store(&a[336], tau1.store());
 }
+/// Stores the state and desired motion (the law's first 35 inputs) into their slots.
+fn scatter_state(input: &[f64], a: &[AtomicU64]) {
+    let input: &[f64; 35] = input.first_chunk().expect("a law input of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    store_run::<1>(a, 0, input, 0);
+    store_run::<1>(a, 16, input, 1);
+    store_run::<1>(a, 32, input, 2);
+    store_run::<1>(a, 48, input, 3);
+    store_run::<1>(a, 64, input, 4);
+    store_run::<1>(a, 80, input, 5);
+    store_run::<1>(a, 96, input, 6);
+    store_run::<1>(a, 1, input, 7);
+    store_run::<1>(a, 17, input, 8);
+    store_run::<1>(a, 33, input, 9);
+    store_run::<1>(a, 49, input, 10);
+    store_run::<1>(a, 65, input, 11);
+    store_run::<1>(a, 81, input, 12);
+    store_run::<1>(a, 97, input, 13);
+    store_run::<1>(a, 2, input, 14);
+    store_run::<1>(a, 18, input, 15);
+    store_run::<1>(a, 34, input, 16);
+    store_run::<1>(a, 50, input, 17);
+    store_run::<1>(a, 66, input, 18);
+    store_run::<1>(a, 82, input, 19);
+    store_run::<1>(a, 98, input, 20);
+    store_run::<1>(a, 3, input, 21);
+    store_run::<1>(a, 19, input, 22);
+    store_run::<1>(a, 35, input, 23);
+    store_run::<1>(a, 51, input, 24);
+    store_run::<1>(a, 67, input, 25);
+    store_run::<1>(a, 83, input, 26);
+    store_run::<1>(a, 99, input, 27);
+    store_run::<1>(a, 4, input, 28);
+    store_run::<1>(a, 20, input, 29);
+    store_run::<1>(a, 36, input, 30);
+    store_run::<1>(a, 52, input, 31);
+    store_run::<1>(a, 68, input, 32);
+    store_run::<1>(a, 84, input, 33);
+    store_run::<1>(a, 100, input, 34);
+}
+/// Loads `τ` (the law's first 7 outputs) from its slots.
+fn gather_tau(a: &[AtomicU64], tau: &mut [f64]) {
+    let tau: &mut [f64; 7] = tau.first_chunk_mut().expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<1>(a, 336, tau, 0);
+    load_run::<1>(a, 352, tau, 1);
+    load_run::<1>(a, 368, tau, 2);
+    load_run::<1>(a, 384, tau, 3);
+    load_run::<1>(a, 400, tau, 4);
+    load_run::<1>(a, 416, tau, 5);
+    load_run::<1>(a, 432, tau, 6);
+}
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
@@ -4543,4 +4597,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         (346, 0.0),
         (362, 0.0),
     ],
+    io_code: Some(IoCode {
+        scatter_state,
+        gather_tau,
+    }),
 };

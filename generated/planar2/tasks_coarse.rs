@@ -3,7 +3,9 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, load, store};
+use arcgen_controller::taskgraph::{
+    GeneratedGraph, IoCode, IoRun, TaskSpec, load, load_run, store, store_run,
+};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 640;
@@ -885,6 +887,28 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau1 = (-kd1).madd(s1, wd1_4.madd(n356, qddr1.madd(n354, n361)));
     store(&a[96], tau1.store());
 }
+/// Stores the state and desired motion (the law's first 10 inputs) into their slots.
+fn scatter_state(input: &[f64], a: &[AtomicU64]) {
+    let input: &[f64; 10] = input.first_chunk().expect("a law input of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    store_run::<1>(a, 0, input, 0);
+    store_run::<1>(a, 16, input, 1);
+    store_run::<1>(a, 1, input, 2);
+    store_run::<1>(a, 17, input, 3);
+    store_run::<1>(a, 2, input, 4);
+    store_run::<1>(a, 18, input, 5);
+    store_run::<1>(a, 3, input, 6);
+    store_run::<1>(a, 19, input, 7);
+    store_run::<1>(a, 4, input, 8);
+    store_run::<1>(a, 20, input, 9);
+}
+/// Loads `τ` (the law's first 2 outputs) from its slots.
+fn gather_tau(a: &[AtomicU64], tau: &mut [f64]) {
+    let tau: &mut [f64; 2] = tau.first_chunk_mut().expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<1>(a, 96, tau, 0);
+    load_run::<1>(a, 112, tau, 1);
+}
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
@@ -1200,4 +1224,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         (118, 0.0),
         (121, 0.0),
     ],
+    io_code: Some(IoCode {
+        scatter_state,
+        gather_tau,
+    }),
 };

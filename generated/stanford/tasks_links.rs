@@ -3,7 +3,9 @@
 
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
-use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+use arcgen_controller::taskgraph::{
+    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+};
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 720;
@@ -2072,6 +2074,52 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let tau1 = -(kd1.madd(s1, F1_1));
     store(&a[288], tau1.store());
 }
+/// Stores the state and desired motion (the law's first 30 inputs) into their slots.
+fn scatter_state(input: &[f64], a: &[AtomicU64]) {
+    let input: &[f64; 30] = input.first_chunk().expect("a law input of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    store_run::<1>(a, 0, input, 0);
+    store_run::<1>(a, 16, input, 1);
+    store_run::<1>(a, 32, input, 2);
+    store_run::<1>(a, 48, input, 3);
+    store_run::<1>(a, 64, input, 4);
+    store_run::<1>(a, 80, input, 5);
+    store_run::<1>(a, 1, input, 6);
+    store_run::<1>(a, 17, input, 7);
+    store_run::<1>(a, 33, input, 8);
+    store_run::<1>(a, 49, input, 9);
+    store_run::<1>(a, 65, input, 10);
+    store_run::<1>(a, 81, input, 11);
+    store_run::<1>(a, 2, input, 12);
+    store_run::<1>(a, 18, input, 13);
+    store_run::<1>(a, 34, input, 14);
+    store_run::<1>(a, 50, input, 15);
+    store_run::<1>(a, 66, input, 16);
+    store_run::<1>(a, 82, input, 17);
+    store_run::<1>(a, 3, input, 18);
+    store_run::<1>(a, 19, input, 19);
+    store_run::<1>(a, 35, input, 20);
+    store_run::<1>(a, 51, input, 21);
+    store_run::<1>(a, 67, input, 22);
+    store_run::<1>(a, 83, input, 23);
+    store_run::<1>(a, 4, input, 24);
+    store_run::<1>(a, 20, input, 25);
+    store_run::<1>(a, 36, input, 26);
+    store_run::<1>(a, 52, input, 27);
+    store_run::<1>(a, 68, input, 28);
+    store_run::<1>(a, 84, input, 29);
+}
+/// Loads `τ` (the law's first 6 outputs) from its slots.
+fn gather_tau(a: &[AtomicU64], tau: &mut [f64]) {
+    let tau: &mut [f64; 6] = tau.first_chunk_mut().expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<1>(a, 288, tau, 0);
+    load_run::<1>(a, 304, tau, 1);
+    load_run::<1>(a, 320, tau, 2);
+    load_run::<1>(a, 336, tau, 3);
+    load_run::<1>(a, 352, tau, 4);
+    load_run::<1>(a, 368, tau, 5);
+}
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
@@ -2287,4 +2335,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         (297, 0.0),
         (298, 0.0),
     ],
+    io_code: Some(IoCode {
+        scatter_state,
+        gather_tau,
+    }),
 };

@@ -334,6 +334,7 @@ mod tests {
         ],
         tasks: &[spec("handover", &[], handover), spec("tau", &[(0, 1)], tau), spec("a_dot", &[(0, 1)], a_dot)],
         constant_outputs: &[],
+        io_code: None,
     };
 
     #[test]
