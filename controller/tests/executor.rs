@@ -9,8 +9,8 @@ use std::time::Duration;
 
 use arcgen_controller::executor::{
     CALIBRATION_FORMAT, Calibration, CalibrationError, Config, DeadlineMonitor, Executor, ExecutorError, FalseSharing,
-    LatencyStats, MAX_TIME_NS, Pin, Prediction, TaskIo, Wait, WorkerPrediction, false_sharing, predicted_breakdown,
-    predicted_cycle, task_io,
+    LatencyStats, MAX_TIME_NS, MAX_TIMED_CORES, Pin, Prediction, TaskIo, Wait, WorkerPrediction, false_sharing,
+    predicted_breakdown, predicted_breakdown_at, predicted_cycle, task_io,
 };
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput};
 use arcgen_controller::schedule::{CommModel, Edge, Schedule, Slot, Task, TaskGraph};
@@ -462,6 +462,13 @@ fn the_cost_model_replays_the_orders_with_fork_join_and_hand_offs() {
     // Gains that hold still stay in the helper's cache: of c's 4 inputs, 3 gains cost nothing.
     let held = [io[0], io[1], TaskIo { gains: 3, ..io[2] }];
     assert_eq!(predicted_cycle(&g, &s, &comm, &held), Some(275));
+    // A helper core that runs at a third of the speed: c's 5 take 15 (its pulls stay), so c
+    // ends at 155 and the caller sees it at 255; a slowdown for the caller scales b and a.
+    let slow = predicted_breakdown_at(&g, &s, &comm, &[], &[1.0, 3.0]).unwrap();
+    assert_eq!((slow.cycle, slow.workers[1].run), (255, 45));
+    let caller_slow = predicted_breakdown_at(&g, &s, &comm, &[], &[2.0]).unwrap();
+    assert_eq!((caller_slow.cycle, caller_slow.workers[0].run, caller_slow.workers[1].wait), (255, 60, 20));
+    assert_eq!(predicted_breakdown_at(&g, &s, &comm, &[], &[]), predicted_breakdown(&g, &s, &comm, &[]));
 }
 
 #[test]
@@ -614,6 +621,24 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
     std::fs::write(&path, v.to_string()).unwrap();
     let e = Calibration::read(&path).unwrap_err().to_string();
     assert!(e.contains("kernel_ns is -1 ns, not a measured time"), "{e}");
+    // Each core's kernel time, one per core the executor pins to (none where it cannot pin);
+    // files without them (before stop 28) read, and run every worker at worker 0's speed.
+    let cores = core_affinity::get_core_ids().map_or(0, |c| c.len().min(MAX_TIMED_CORES));
+    assert!(cal.core_kernel_ns.len() == cores || cal.core_kernel_ns.is_empty(), "{:?}", cal.core_kernel_ns);
+    assert!(cal.core_kernel_ns.iter().all(|&k| k > 0.0 && k <= MAX_TIME_NS), "{:?}", cal.core_kernel_ns);
+    let mut v = serde_json::to_value(&cal).unwrap();
+    v.as_object_mut().unwrap().remove("core_kernel_ns");
+    std::fs::write(&path, v.to_string()).unwrap();
+    let old = Calibration::read(&path).unwrap();
+    assert_eq!((old.core_kernel_ns.len(), old.worker_slowdowns(3)), (0, vec![1.0; 3]));
+    v["core_kernel_ns"] = vec![100.0, -3.0].into();
+    std::fs::write(&path, v.to_string()).unwrap();
+    let e = Calibration::read(&path).unwrap_err().to_string();
+    assert!(e.contains("core_kernel_ns[1] is -3 ns, not a measured time"), "{e}");
+    // Helpers run at their core's speed against worker 0's; the cores come round again as
+    // the executor pins them, and worker 0 keeps the calibrated task times.
+    let two = Calibration { core_kernel_ns: vec![200.0, 300.0], ..cal.clone() };
+    assert_eq!(two.worker_slowdowns(4), [1.0, 1.5, 1.0, 1.5]);
     let e = Calibration::read(dir.join("missing.json")).unwrap_err().to_string();
     assert!(e.contains("missing.json: reading the calibration file failed"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();

@@ -20,7 +20,7 @@ use arcgen::robots::{BUILT, BuiltRobot};
 use arcgen_controller::control::{Adaptation, AdaptiveController, Controller, Desired, Remedy, Tick};
 use arcgen_controller::executor::{
     Calibration, Config, CycleProfile, DeadlineMonitor, Executor, ExecutorError, LatencyStats, Machine, Pin,
-    Prediction, TaskIo, Wait, median, pin_current_thread, predicted_breakdown, task_io,
+    Prediction, TaskIo, Wait, median, pin_current_thread, predicted_breakdown_at, task_io,
 };
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput, slotine_li};
 use arcgen_controller::sample::{control_stream, rng};
@@ -230,8 +230,9 @@ impl Setup {
     fn model(&self, cal: &Calibration) -> Result<(f64, Prediction), Box<dyn Error>> {
         let (costs, io_ns) = preset_costs(cal, self.graph, self.resident)?;
         let tg = self.graph.task_graph_with(|i| costs[i])?;
-        let prediction =
-            predicted_breakdown(&tg, &self.schedule, &cal.comm_model_ps(), &self.io).ok_or("the schedule deadlocks")?;
+        let slowdown = cal.worker_slowdowns(self.workers);
+        let prediction = predicted_breakdown_at(&tg, &self.schedule, &cal.comm_model_ps(), &self.io, &slowdown)
+            .ok_or("the schedule deadlocks")?;
         Ok((io_ns + prediction.cycle as f64 / 1000.0, prediction))
     }
 }
@@ -260,6 +261,8 @@ struct Rounds {
 #[derive(Serialize)]
 struct RoundCalibration {
     kernel_ns: Option<f64>,
+    /// The kernel on each worker's core, worker 0's first (`Calibration::core_kernel_ns`).
+    core_kernel_ns: Vec<f64>,
     handoff_ns: f64,
     per_scalar_ns: f64,
     presets: Vec<RoundPreset>,
@@ -276,6 +279,7 @@ impl RoundCalibration {
     fn new(cal: &Calibration) -> RoundCalibration {
         RoundCalibration {
             kernel_ns: cal.kernel_ns,
+            core_kernel_ns: cal.core_kernel_ns.clone(),
             handoff_ns: cal.handoff.latency_ns,
             per_scalar_ns: cal.handoff.per_scalar_ns,
             presets: cal
@@ -685,6 +689,7 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
     }
     let mut out = Vec::new();
     for &m in workers {
+        let slowdown = cal.worker_slowdowns(m);
         for (graph, tg, io_ns, (resident_tg, resident_io_ns), io) in &graphs {
             let (graph, tg, io_ns, io) = (*graph, tg, *io_ns, io);
             let comms: &[(&str, CommModel)] = if m == 1 {
@@ -696,15 +701,15 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                 let mut schedule =
                     if m == 1 { cp_misf(tg, 1, &model) } else { df_ihs(tg, m, &model, Budget::nodes(budget)).schedule };
                 schedule.validate(tg, &model)?;
-                let mut prediction =
-                    predicted_breakdown(tg, &schedule, &aware, io).ok_or("the scheduler's schedule deadlocks")?;
+                let mut prediction = predicted_breakdown_at(tg, &schedule, &aware, io, &slowdown)
+                    .ok_or("the scheduler's schedule deadlocks")?;
                 if comm == "aware" {
                     // DF/IHS charges communication as an arrival delay only, which is optimistic
                     // when hand-offs are cheap: a wide graph then gets split into dozens of
                     // hand-offs that the executor pays for on the consumer's side. Keep the
                     // split only if the executor's own model says it beats one worker.
                     let one = serial(tg, m);
-                    let alone = predicted_breakdown(tg, &one, &aware, io).ok_or("one worker deadlocks")?;
+                    let alone = predicted_breakdown_at(tg, &one, &aware, io, &[]).ok_or("one worker deadlocks")?;
                     if alone.cycle < prediction.cycle {
                         (schedule, prediction) = (one, alone);
                     }
@@ -731,18 +736,18 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
             let resident_io: Vec<TaskIo> = io.iter().map(|t| t.resident()).collect();
             let mut whole = Vec::new();
             if m == 2 {
-                for (split, schedule, predicted) in link_splits(graph, tg, &aware, io) {
+                for (split, schedule, predicted) in link_splits(graph, tg, &aware, io, &slowdown) {
                     let name = format!("M=2 links 1-{split} | {}-{}", split + 1, graph.dof);
                     whole.push((name, schedule, predicted, false));
                 }
-                for (split, schedule, predicted) in link_splits(graph, resident_tg, &aware, &resident_io) {
+                for (split, schedule, predicted) in link_splits(graph, resident_tg, &aware, &resident_io, &slowdown) {
                     let name = format!("M=2 links resident 1-{split} | {}-{}", split + 1, graph.dof);
                     whole.push((name, schedule, predicted, true));
                 }
             }
             if graph.preset == "links" && m == 1 {
                 let one = serial(resident_tg, 1);
-                if let Some(p) = predicted_breakdown(resident_tg, &one, &aware, &resident_io) {
+                if let Some(p) = predicted_breakdown_at(resident_tg, &one, &aware, &resident_io, &[]) {
                     whole.push(("M=1 links resident".to_string(), one, p, true));
                 }
             }
@@ -768,27 +773,29 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
 
 /// For the whole-link cut, every split of the chain between two workers (the caller owns
 /// links `1..=split`), ascending, with its schedule and the executor's model of it under
-/// `comm`; empty for other cuts.
+/// `comm`, worker `p`'s task costs times `slowdown[p]`; empty for other cuts.
 fn link_splits(
     graph: &GeneratedGraph,
     tg: &TaskGraph,
     comm: &CommModel,
     io: &[TaskIo],
+    slowdown: &[f64],
 ) -> Vec<(usize, Schedule, Prediction)> {
     graph
         .link_splits()
         .into_iter()
         .filter_map(|split| {
             let schedule = from_lists(tg, &graph.link_lists(&[split])?, comm)?;
-            let prediction = predicted_breakdown(tg, &schedule, comm, io)?;
+            let prediction = predicted_breakdown_at(tg, &schedule, comm, io, slowdown)?;
             Some((split, schedule, prediction))
         })
         .collect()
 }
 
-/// The model's shortest cycle over every split of [`link_splits`], ps; `None` without splits.
+/// The model's shortest cycle over every split of [`link_splits`] with cores of one speed, ps;
+/// `None` without splits.
 fn best_link_split_ps(graph: &GeneratedGraph, tg: &TaskGraph, comm: &CommModel, io: &[TaskIo]) -> Option<u64> {
-    link_splits(graph, tg, comm, io).iter().map(|(_, _, p)| p.cycle).min()
+    link_splits(graph, tg, comm, io, &[]).iter().map(|(_, _, p)| p.cycle).min()
 }
 
 /// `setups` with each group of splits cut down to the one the model predicts fastest (the
@@ -1221,6 +1228,18 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         "  predictions: the model on task times and hand-off cost measured again at the start of each round, median over\n  the rounds (the kernel alone then: {lo:.0}-{hi:.0} ns; in the rounds: {:.0} ns)",
         measured[0].latency.median_ns
     )?;
+    let helper_speeds: Vec<String> = calibrations
+        .iter()
+        .filter_map(|c| c.worker_slowdowns(2).get(1).copied().filter(|_| c.core_kernel_ns.len() >= 2))
+        .map(|k| format!("{k:.2}"))
+        .collect();
+    if !helper_speeds.is_empty() {
+        writeln!(
+            stdout,
+            "  each core's speed, measured with the rounds' calibrations: worker 1's core took {}x worker 0's time for the\n  kernel, round by round; the model runs helpers' tasks at their core's speed",
+            helper_speeds.join(", ")
+        )?;
+    }
     writeln!(
         stdout,
         "  ns; schedule: the scheduler's length (measured task times; oblivious: free communication, aware: measured latency\n  and per-scalar cost as arrival delays); predicted: the executor's model (hand-offs pulled by the consumer,\n  helpers' inputs and outputs included, scatter/gather added); thr: threads; h-off: cross-worker waits per cycle"

@@ -15,8 +15,8 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::measure::{
-    io_time_ns, kernel_time_ns, measure_handoff, resident_io_time_ns, resident_task_times_ns, serial_cycle_ns,
-    task_times_ns,
+    core_kernel_times_ns, io_time_ns, kernel_time_ns, measure_handoff, resident_io_time_ns, resident_task_times_ns,
+    serial_cycle_ns, task_times_ns,
 };
 use crate::law::{LawInput, LawOutput};
 use crate::schedule::CommModel;
@@ -160,6 +160,12 @@ pub struct Calibration {
     /// stop 24.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kernel_ns: Option<f64>,
+    /// The fused kernel's median time on each core that an executor pins its workers to,
+    /// worker 0's first ([`core_kernel_times_ns`]), nanoseconds: the model runs each helper's
+    /// tasks slower or faster by its core's time over worker 0's. Empty where threads cannot
+    /// be pinned, and in files written before stop 28.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub core_kernel_ns: Vec<f64>,
 }
 
 /// Why a calibration file could not be used.
@@ -251,10 +257,11 @@ impl Calibration {
     pub fn measure(
         graphs: &[&GeneratedGraph],
         input: &LawInput,
-        kernel: impl FnMut(&LawInput, &mut LawOutput),
+        kernel: impl Fn(&LawInput, &mut LawOutput) + Sync,
     ) -> Calibration {
         let machine = Machine::current();
-        let kernel_ns = graphs.first().map(|g| kernel_time_ns(g.dof, input, kernel));
+        let kernel_ns = graphs.first().map(|g| kernel_time_ns(g.dof, input, &kernel));
+        let core_kernel_ns = graphs.first().map_or_else(Vec::new, |g| core_kernel_times_ns(g.dof, input, &kernel));
         let presets = graphs
             .iter()
             .map(|g| PresetTimes {
@@ -278,6 +285,7 @@ impl Calibration {
             handoff: measure_handoff(&VOLUMES),
             presets,
             kernel_ns,
+            core_kernel_ns,
         }
     }
 
@@ -303,6 +311,7 @@ impl Calibration {
             ("handoff.per_scalar_ns".to_string(), c.handoff.per_scalar_ns),
         ];
         times.extend(c.kernel_ns.map(|k| ("kernel_ns".to_string(), k)));
+        times.extend(c.core_kernel_ns.iter().enumerate().map(|(w, &k)| (format!("core_kernel_ns[{w}]"), k)));
         for p in &c.presets {
             times.push((format!("{}: serial_cycle_ns", p.preset), p.serial_cycle_ns));
             times.push((format!("{}: io_ns", p.preset), p.io_ns));
@@ -392,6 +401,20 @@ impl Calibration {
         let p = self.preset(graph)?;
         let k = p.context_factor();
         Ok(p.tasks.iter().map(|t| (time(t) * k * 1000.0).round() as u64).collect())
+    }
+
+    /// Per worker (`workers` of them), how much longer its tasks take than the calibrated task
+    /// times: 1 for worker 0, which runs on the core the task times were taken on; for a
+    /// helper, its core's kernel time over worker 0's ([`Calibration::core_kernel_ns`]; the
+    /// cores in turn, as the executor pins them). All 1 without per-core times.
+    pub fn worker_slowdowns(&self, workers: usize) -> Vec<f64> {
+        let cores = &self.core_kernel_ns;
+        (0..workers)
+            .map(|w| match (w, cores.first()) {
+                (1.., Some(&first)) if first > 0.0 => cores[w % cores.len()] / first,
+                _ => 1.0,
+            })
+            .collect()
     }
 
     /// The measured communication model in picoseconds: one-way latency and per-scalar cost.

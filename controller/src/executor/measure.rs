@@ -103,6 +103,36 @@ pub fn kernel_time_ns(dof: usize, input: &LawInput, mut kernel: impl FnMut(&LawI
     })
 }
 
+/// Most cores [`core_kernel_times_ns`] times (an executor has at most this many workers).
+pub const MAX_TIMED_CORES: usize = 16;
+
+/// Median time of one call of `kernel` (`dof` joints) on `input` on each of the cores an
+/// executor pins its workers to (worker 0's first, at most [`MAX_TIMED_CORES`]), one pinned
+/// thread after another, in nanoseconds: how fast each core computes now. A VM's vCPUs do
+/// not run at one speed (here, one ran the 48-joint kernel in 5.4–6.3 µs for minutes while
+/// the other took 3.4 µs, alone or together). Empty where threads cannot be pinned.
+pub fn core_kernel_times_ns(
+    dof: usize,
+    input: &LawInput,
+    kernel: &(dyn Fn(&LawInput, &mut LawOutput) + Sync),
+) -> Vec<f64> {
+    let cores = &config::cores()[..config::cores().len().min(MAX_TIMED_CORES)];
+    let mut times = Vec::with_capacity(cores.len());
+    for &core in cores {
+        let time = std::thread::scope(|s| {
+            s.spawn(|| core_affinity::set_for_current(core).then(|| kernel_time_ns(dof, input, kernel)))
+                .join()
+                .ok()
+                .flatten()
+        });
+        match time {
+            Some(t) => times.push(t),
+            None => return Vec::new(),
+        }
+    }
+    times
+}
+
 /// Median time of writing the inputs into the arena and reading the outputs back, the part
 /// of a cycle that no task accounts for, in nanoseconds.
 pub fn io_time_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {

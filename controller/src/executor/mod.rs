@@ -67,10 +67,12 @@ pub use config::{Config, Pin, pin_current_thread};
 pub use deadline::{DeadlineMonitor, Miss};
 pub use error::ExecutorError;
 pub use measure::{
-    io_time_ns, kernel_time_ns, measure_handoff, resident_io_time_ns, resident_task_times_ns, serial_cycle_ns,
-    task_times_ns,
+    MAX_TIMED_CORES, core_kernel_times_ns, io_time_ns, kernel_time_ns, measure_handoff, resident_io_time_ns,
+    resident_task_times_ns, serial_cycle_ns, task_times_ns,
 };
-pub use predict::{Prediction, TaskIo, WorkerPrediction, predicted_breakdown, predicted_cycle, task_io};
+pub use predict::{
+    Prediction, TaskIo, WorkerPrediction, predicted_breakdown, predicted_breakdown_at, predicted_cycle, task_io,
+};
 pub use profile::{CycleProfile, WorkerProfile};
 pub use sharing::{FalseSharing, false_sharing};
 pub use stats::{LatencyStats, median};

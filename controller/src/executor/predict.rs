@@ -110,7 +110,19 @@ pub fn predicted_cycle(graph: &TaskGraph, schedule: &Schedule, comm: &CommModel,
 }
 
 /// The executor's cost model of one cycle, worker by worker (arguments as
-/// [`predicted_cycle`]).
+/// [`predicted_cycle`]): [`predicted_breakdown_at`] with every core at the calibrated speed.
+pub fn predicted_breakdown(
+    graph: &TaskGraph,
+    schedule: &Schedule,
+    comm: &CommModel,
+    io: &[TaskIo],
+) -> Option<Prediction> {
+    predicted_breakdown_at(graph, schedule, comm, io, &[])
+}
+
+/// As [`predicted_breakdown`], with processor `p`'s task costs multiplied by `slowdown[p]`
+/// (1 past its end): for cores that run at other speeds than the one the costs were measured
+/// on, as a VM's vCPUs do ([`Calibration::worker_slowdowns`](super::Calibration::worker_slowdowns)).
 ///
 /// Each processor runs its list in order. A task starts once its processor is free and, for
 /// each predecessor, its finish has been seen: at once on the same processor, one
@@ -120,11 +132,12 @@ pub fn predicted_cycle(graph: &TaskGraph, schedule: &Schedule, comm: &CommModel,
 /// helper's end one `comm.latency` later, and then pulls all helpers' outputs. Scattering and
 /// gathering on the caller's side are not included. `None` if the schedule does not place
 /// every task of `graph` exactly once on its processors, or if its orders deadlock.
-pub fn predicted_breakdown(
+pub fn predicted_breakdown_at(
     graph: &TaskGraph,
     schedule: &Schedule,
     comm: &CommModel,
     io: &[TaskIo],
+    slowdown: &[f64],
 ) -> Option<Prediction> {
     let n = graph.len();
     let mut proc_of = vec![usize::MAX; n];
@@ -167,7 +180,11 @@ pub fn predicted_breakdown(
                     pulled += u64::from(io_of(t).inputs - io_of(t).gains);
                     outputs[p] += u64::from(io_of(t).outputs);
                 }
-                let run = graph.tasks()[t].cost.saturating_add(pull(pulled));
+                let cost = match slowdown.get(p) {
+                    Some(&k) => (graph.tasks()[t].cost as f64 * k).round() as u64,
+                    None => graph.tasks()[t].cost,
+                };
+                let run = cost.saturating_add(pull(pulled));
                 let end = start.saturating_add(run);
                 workers[p].wait += start - free[p];
                 workers[p].run += run;
