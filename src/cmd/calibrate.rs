@@ -103,6 +103,14 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         h.per_scalar_ns,
         points.join(", ")
     )?;
+    if !cal.core_kernel_ns.is_empty() {
+        let times: Vec<String> = cal.core_kernel_ns.iter().map(|t| format!("{t:.0}")).collect();
+        writeln!(
+            stdout,
+            "  the fused kernel on each worker's core, worker 0's first: {} ns (the model runs each helper at its core's speed)",
+            times.join(", ")
+        )?;
+    }
     writeln!(stdout, "wrote {}", out.display())?;
     Ok(ExitCode::SUCCESS)
 }
