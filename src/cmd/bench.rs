@@ -919,8 +919,9 @@ struct ScalePoint {
     /// The most a helper that computes whole links can gain even with free synchronisation,
     /// `1 + c / (c + 26·s)` ([`data_bound`]).
     data_bound: f64,
-    /// What the executor's model predicts for the best whole-link split with a one-way hand-off
-    /// of [`BARE_METAL_HANDOFF_NS`] (this machine's task times and per-scalar cost), ns.
+    /// What the executor's model predicts for the best whole-link split, plain or with resident
+    /// estimates, with a one-way hand-off of [`BARE_METAL_HANDOFF_NS`] and cores of one speed
+    /// (this machine's task times and per-scalar cost), ns.
     bare_metal_ns: Option<f64>,
     /// The kernel's time over `bare_metal_ns`.
     bare_metal_speedup: Option<f64>,
@@ -977,11 +978,19 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
         for cal in &calibrations {
             let bare = CommModel { latency: (BARE_METAL_HANDOFF_NS * 1000.0) as u64, ..cal.comm_model_ps() };
             for (&graph, io) in built.graphs.iter().zip(&ios) {
-                let costs = cal.task_costs_ps(graph)?;
-                let tg = graph.task_graph_with(|i| costs[i])?;
-                if let Some(ps) = best_link_split_ps(graph, &tg, &bare, io) {
-                    bare_metal.push(cal.preset(graph)?.io_ns + ps as f64 / 1000.0);
+                // The better of the plain split and the resident one (which moves neither `â`
+                // nor `ȧ`, and runs the update in its host tasks).
+                let resident_io: Vec<TaskIo> = io.iter().map(|t| t.resident()).collect();
+                let mut best: Option<f64> = None;
+                for (resident, io) in [(false, io), (true, &resident_io)] {
+                    let (costs, io_ns) = preset_costs(cal, graph, resident)?;
+                    let tg = graph.task_graph_with(|i| costs[i])?;
+                    if let Some(ps) = best_link_split_ps(graph, &tg, &bare, io) {
+                        let ns = io_ns + ps as f64 / 1000.0;
+                        best = Some(best.map_or(ns, |b| b.min(ns)));
+                    }
                 }
+                bare_metal.extend(best);
             }
         }
         let bare_metal_ns = (!bare_metal.is_empty()).then(|| median(&mut bare_metal));
@@ -1339,8 +1348,8 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
             )?;
             writeln!(
                 stdout,
-                "  80 ns s-u: the executor's model for the best whole-link split with a one-way hand-off of \
-                 {BARE_METAL_HANDOFF_NS:.0} ns (bare-metal x86; this machine's task times and per-scalar cost)"
+                "  80 ns s-u: the executor's model for the best whole-link split, plain or resident, with a one-way hand-off of \
+                 {BARE_METAL_HANDOFF_NS:.0} ns and cores of one speed (bare-metal x86; this machine's task times and per-scalar cost)"
             )?;
         }
     }
