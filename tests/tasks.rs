@@ -116,35 +116,50 @@ fn every_arena_slot_has_at_most_one_writer() {
 
 #[test]
 fn generated_io_code_moves_exactly_the_entries_the_io_map_places() {
-    // `scatter_state` and `gather_tau` are straight-line copies of the `io` runs of the state
-    // and of `τ`; a slot off by one would hand a task another joint's value. Every entry gets
-    // its own bits, every other slot keeps a poison, so a wrong or missing store shows.
+    // The `IoCode` copies are straight-line copies of `io` runs; a slot off by one would hand a
+    // task another joint's value. Every entry gets its own bits and every other slot keeps a
+    // poison, so a wrong, missing or extra store shows; each load must fill exactly its block.
     use arcgen_controller::taskgraph::{load, store};
     let poison = f64::from_bits(0x7ff8_dead_beef_0002);
     for built in BUILT {
         for graph in built.graphs {
             let code = graph.io_code.expect("generated graphs carry their I/O code");
             let layout = graph.layout();
-            let (state, nin) = (layout.gains().start, layout.input_len());
+            let (gains, nin, n, nout) = (layout.gains(), layout.input_len(), layout.n, layout.output_len());
             let input: Vec<f64> = (0..nin).map(|i| 1.0 + i as f64).collect();
-            let arena = graph.new_arena();
-            arena.iter().for_each(|s| store(s, poison));
-            (code.scatter_state)(&input, &arena);
-            let placed: Vec<usize> = graph.io_slots(0..state).collect();
-            assert_eq!(placed.len(), state);
-            for (i, slot) in arena.iter().enumerate() {
-                let want = placed.iter().position(|&s| s == i).map_or(poison, |law| input[law]);
-                assert_eq!(load(slot).to_bits(), want.to_bits(), "{} {}: slot {i}", built.name, graph.preset);
+            let scatters = [
+                ("scatter_state", code.scatter_state, 0..gains.start),
+                ("scatter_estimates", code.scatter_estimates, gains.end..nin),
+            ];
+            for (name, copy, law) in scatters {
+                let arena = graph.new_arena();
+                arena.iter().for_each(|s| store(s, poison));
+                copy(&input, &arena);
+                let placed: Vec<usize> = graph.io_slots(law.clone()).collect();
+                assert_eq!(placed.len(), law.len());
+                for (i, slot) in arena.iter().enumerate() {
+                    let want = placed.iter().position(|&s| s == i).map_or(poison, |j| input[law.start + j]);
+                    assert_eq!(
+                        load(slot).to_bits(),
+                        want.to_bits(),
+                        "{} {} {name}: slot {i}",
+                        built.name,
+                        graph.preset
+                    );
+                }
             }
-            let tau_slots: Vec<usize> = graph.io_slots(nin..nin + layout.n).collect();
-            for (j, &s) in tau_slots.iter().enumerate() {
-                store(&arena[s], -1.0 - j as f64);
-            }
-            let mut out = vec![poison; layout.output_len()];
-            (code.gather_tau)(&arena, &mut out);
-            for (j, v) in out.iter().enumerate() {
-                let want = if j < layout.n { -1.0 - j as f64 } else { poison };
-                assert_eq!(v.to_bits(), want.to_bits(), "{} {}: output {j}", built.name, graph.preset);
+            let gathers = [("gather_tau", code.gather_tau, 0..n), ("gather_a_dot", code.gather_a_dot, n..nout)];
+            for (name, copy, law) in gathers {
+                let arena = graph.new_arena();
+                for (j, s) in graph.io_slots(nin..nin + nout).enumerate() {
+                    store(&arena[s], -1.0 - j as f64);
+                }
+                let mut out = vec![poison; nout];
+                copy(&arena, &mut out);
+                for (j, v) in out.iter().enumerate() {
+                    let want = if law.contains(&j) { -1.0 - j as f64 } else { poison };
+                    assert_eq!(v.to_bits(), want.to_bits(), "{} {} {name}: output {j}", built.name, graph.preset);
+                }
             }
         }
     }

@@ -12,8 +12,8 @@
 //!   is the graph's `io`.
 //! - then the values a task hands to another, grouped by the task that writes them.
 //!
-//! What the caller moves every cycle, the state and `τ`, it moves with generated straight-line
-//! copies of those runs (`scatter_state`, `gather_tau`: the graph's `IoCode`).
+//! What the caller moves every cycle (the state, `τ`, and `â` and `ȧ` unless the estimates are
+//! resident), it moves with generated straight-line copies of those runs (the graph's `IoCode`).
 //!
 //! A task loads what it reads from other tasks, computes its nodes exactly as the fused kernel
 //! does (same DAG, same evaluation order, the same multiply-adds over the same lane type, so
@@ -351,45 +351,66 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             io: &[#(#io),*],
             tasks: &[#specs],
             constant_outputs: &[#(#constants),*],
-            io_code: Some(IoCode { scatter_state, gather_tau }),
+            io_code: Some(IoCode { scatter_state, scatter_estimates, gather_tau, gather_a_dot }),
         };
     };
     format_file(&header(source), tokens)
 }
 
-/// `scatter_state` and `gather_tau` (see `IoCode`): one constant-length copy per run of the
-/// state and of `τ`.
+/// The copies of `IoCode`: `scatter_state` and `scatter_estimates` (the inputs before the gains,
+/// and `â`), `gather_tau` and `gather_a_dot` (the outputs `τ` and `ȧ`), one constant-length copy
+/// per run.
 fn io_code(layout: Layout, io: &[IoRun]) -> TokenStream {
-    let (state, nin, n) = (layout.gains().start, layout.input_len(), layout.n);
+    let (gains, nin, n, nout) = (layout.gains(), layout.input_len(), layout.n, layout.output_len());
     let within = |law: std::ops::Range<usize>| io.iter().filter(move |r| law.contains(&(r.law as usize)));
-    let stores = within(0..state).map(|r| {
-        let [law, slot, len] = [r.law, r.slot, r.len].map(|v| Literal::usize_unsuffixed(v as usize));
-        quote!(store_run::<#len>(a, #slot, input, #law);)
-    });
-    let loads = within(nin..nin + n).map(|r| {
-        let at = Literal::usize_unsuffixed(r.law as usize - nin);
-        let [slot, len] = [r.slot, r.len].map(|v| Literal::usize_unsuffixed(v as usize));
-        quote!(load_run::<#len>(a, #slot, tau, #at);)
-    });
-    let scatter_doc =
-        format!(" Stores the state and desired motion (the law's first {state} inputs) into their slots.");
-    let gather_doc = format!(" Loads `τ` (the law's first {n} outputs) from its slots.");
-    let (state, n) = (Literal::usize_unsuffixed(state), Literal::usize_unsuffixed(n));
-    quote! {
-        #[doc = #scatter_doc]
-        fn scatter_state(input: &[f64], a: &[AtomicU64]) {
-            let input: &[f64; #state] = input.first_chunk().expect("a law input of this robot");
-            let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
-            #(#stores)*
+    let scatter = |name: &str, doc: String, law: std::ops::Range<usize>| {
+        let stores = within(law.clone()).map(|r| {
+            let [law, slot, len] = [r.law, r.slot, r.len].map(|v| Literal::usize_unsuffixed(v as usize));
+            quote!(store_run::<#len>(a, #slot, input, #law);)
+        });
+        let (f, end) = (ident(name), Literal::usize_unsuffixed(law.end));
+        quote! {
+            #[doc = #doc]
+            fn #f(input: &[f64], a: &[AtomicU64]) {
+                let input: &[f64; #end] = input.first_chunk().expect("a law input of this robot");
+                let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+                #(#stores)*
+            }
         }
-
-        #[doc = #gather_doc]
-        fn gather_tau(a: &[AtomicU64], tau: &mut [f64]) {
-            let tau: &mut [f64; #n] = tau.first_chunk_mut().expect("a law output of this robot");
-            let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
-            #(#loads)*
+    };
+    let gather = |name: &str, doc: String, law: std::ops::Range<usize>| {
+        let loads = within(nin + law.start..nin + law.end).map(|r| {
+            let at = Literal::usize_unsuffixed(r.law as usize - nin);
+            let [slot, len] = [r.slot, r.len].map(|v| Literal::usize_unsuffixed(v as usize));
+            quote!(load_run::<#len>(a, #slot, out, #at);)
+        });
+        let (f, end) = (ident(name), Literal::usize_unsuffixed(law.end));
+        quote! {
+            #[doc = #doc]
+            fn #f(a: &[AtomicU64], out: &mut [f64]) {
+                let out: &mut [f64; #end] = out.first_chunk_mut().expect("a law output of this robot");
+                let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+                #(#loads)*
+            }
         }
-    }
+    };
+    let state = gains.start;
+    [
+        scatter(
+            "scatter_state",
+            format!(" Stores the state and desired motion (the law's first {state} inputs) into their slots."),
+            0..state,
+        ),
+        scatter(
+            "scatter_estimates",
+            format!(" Stores the estimates `â` (inputs {} to {nin}) into their slots.", gains.end),
+            gains.end..nin,
+        ),
+        gather("gather_tau", format!(" Loads `τ` (the law's first {n} outputs) from its slots."), 0..n),
+        gather("gather_a_dot", format!(" Loads `ȧ` (outputs {n} to {nout}) from its slots."), n..nout),
+    ]
+    .into_iter()
+    .collect()
 }
 
 /// The task graph as JSON (`taskgraph_<preset>.json`).

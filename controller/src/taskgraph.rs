@@ -152,14 +152,18 @@ pub fn load_run<const N: usize>(arena: &[AtomicU64], slot: usize, out: &mut [f64
 }
 
 /// A generated graph's copies of what moves every cycle, as straight-line code over its
-/// [`GeneratedGraph::io`] runs: the state runs are one segment of the chain long, so a loop
-/// over them costs more in run overhead than in moves (at 48 joints, twice the moves).
+/// [`GeneratedGraph::io`] runs: the runs are one segment of the chain long (the state's and
+/// `τ`'s a few entries), so a loop over them costs more in run overhead than in moves.
 #[derive(Clone, Copy, Debug)]
 pub struct IoCode {
     /// Stores the law's state and desired motion (its inputs before the gains) into their slots.
     pub scatter_state: fn(&[f64], &[AtomicU64]),
+    /// Stores the estimates `â` (the law's inputs after the gains) into their slots.
+    pub scatter_estimates: fn(&[f64], &[AtomicU64]),
     /// Loads `τ` (the law's first `n` outputs) from its slots into the first `n` entries.
     pub gather_tau: fn(&[AtomicU64], &mut [f64]),
+    /// Loads `ȧ` (the law's outputs after `τ`) from its slots into those entries.
+    pub gather_a_dot: fn(&[AtomicU64], &mut [f64]),
 }
 
 /// Writes the input entries of `runs` into their slots with `put`.
@@ -327,15 +331,24 @@ impl GeneratedGraph {
             gains.copy_from_slice(given);
         }
         if !resident {
-            copy_in(self.io_runs(estimates..layout.input_len()), input, arena, store);
+            match self.io_code {
+                Some(code) => (code.scatter_estimates)(input, arena),
+                None => copy_in(self.io_runs(estimates..layout.input_len()), input, arena, store),
+            }
         }
     }
 
     /// Copies the outputs out of the arena.
     pub fn gather(&self, arena: &[AtomicU64], out: &mut LawOutput) {
         self.gather_tau(arena, out);
-        let nin = self.layout().input_len();
-        copy_out(self.io_runs(nin + self.dof..nin + self.layout().output_len()), nin, arena, out.as_mut_slice());
+        match self.io_code {
+            Some(code) => (code.gather_a_dot)(arena, out.as_mut_slice()),
+            None => {
+                let nin = self.layout().input_len();
+                let outputs = nin + self.dof..nin + self.layout().output_len();
+                copy_out(self.io_runs(outputs), nin, arena, out.as_mut_slice());
+            }
+        }
     }
 
     /// Copies only `τ` out of the arena (the rest of `out` is left as it was).

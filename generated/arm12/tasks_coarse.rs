@@ -5266,16 +5266,40 @@ fn scatter_state(input: &[f64], a: &[AtomicU64]) {
     store_run::<2>(a, 72, input, 56);
     store_run::<2>(a, 88, input, 58);
 }
-/// Loads `τ` (the law's first 12 outputs) from its slots.
-fn gather_tau(a: &[AtomicU64], tau: &mut [f64]) {
-    let tau: &mut [f64; 12] = tau.first_chunk_mut().expect("a law output of this robot");
+/// Stores the estimates `â` (inputs 204 to 324) into their slots.
+fn scatter_estimates(input: &[f64], a: &[AtomicU64]) {
+    let input: &[f64; 324] = input.first_chunk().expect("a law input of this robot");
     let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
-    load_run::<2>(a, 480, tau, 0);
-    load_run::<2>(a, 512, tau, 2);
-    load_run::<2>(a, 544, tau, 4);
-    load_run::<2>(a, 576, tau, 6);
-    load_run::<2>(a, 608, tau, 8);
-    load_run::<2>(a, 640, tau, 10);
+    store_run::<20>(a, 288, input, 204);
+    store_run::<20>(a, 320, input, 224);
+    store_run::<20>(a, 352, input, 244);
+    store_run::<20>(a, 384, input, 264);
+    store_run::<20>(a, 416, input, 284);
+    store_run::<20>(a, 448, input, 304);
+}
+/// Loads `τ` (the law's first 12 outputs) from its slots.
+fn gather_tau(a: &[AtomicU64], out: &mut [f64]) {
+    let out: &mut [f64; 12] = out.first_chunk_mut().expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<2>(a, 480, out, 0);
+    load_run::<2>(a, 512, out, 2);
+    load_run::<2>(a, 544, out, 4);
+    load_run::<2>(a, 576, out, 6);
+    load_run::<2>(a, 608, out, 8);
+    load_run::<2>(a, 640, out, 10);
+}
+/// Loads `ȧ` (outputs 12 to 132) from its slots.
+fn gather_a_dot(a: &[AtomicU64], out: &mut [f64]) {
+    let out: &mut [f64; 132] = out
+        .first_chunk_mut()
+        .expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<20>(a, 482, out, 12);
+    load_run::<20>(a, 514, out, 32);
+    load_run::<20>(a, 546, out, 52);
+    load_run::<20>(a, 578, out, 72);
+    load_run::<20>(a, 610, out, 92);
+    load_run::<20>(a, 642, out, 112);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -5688,6 +5712,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     io_code: Some(IoCode {
         scatter_state,
+        scatter_estimates,
         gather_tau,
+        gather_a_dot,
     }),
 };

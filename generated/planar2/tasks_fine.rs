@@ -1403,12 +1403,26 @@ fn scatter_state(input: &[f64], a: &[AtomicU64]) {
     store_run::<1>(a, 4, input, 8);
     store_run::<1>(a, 20, input, 9);
 }
-/// Loads `τ` (the law's first 2 outputs) from its slots.
-fn gather_tau(a: &[AtomicU64], tau: &mut [f64]) {
-    let tau: &mut [f64; 2] = tau.first_chunk_mut().expect("a law output of this robot");
+/// Stores the estimates `â` (inputs 34 to 54) into their slots.
+fn scatter_estimates(input: &[f64], a: &[AtomicU64]) {
+    let input: &[f64; 54] = input.first_chunk().expect("a law input of this robot");
     let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
-    load_run::<1>(a, 96, tau, 0);
-    load_run::<1>(a, 112, tau, 1);
+    store_run::<10>(a, 64, input, 34);
+    store_run::<10>(a, 80, input, 44);
+}
+/// Loads `τ` (the law's first 2 outputs) from its slots.
+fn gather_tau(a: &[AtomicU64], out: &mut [f64]) {
+    let out: &mut [f64; 2] = out.first_chunk_mut().expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<1>(a, 96, out, 0);
+    load_run::<1>(a, 112, out, 1);
+}
+/// Loads `ȧ` (outputs 2 to 22) from its slots.
+fn gather_a_dot(a: &[AtomicU64], out: &mut [f64]) {
+    let out: &mut [f64; 22] = out.first_chunk_mut().expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<10>(a, 97, out, 2);
+    load_run::<10>(a, 113, out, 12);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -1916,6 +1930,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     io_code: Some(IoCode {
         scatter_state,
+        scatter_estimates,
         gather_tau,
+        gather_a_dot,
     }),
 };

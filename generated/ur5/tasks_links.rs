@@ -2228,16 +2228,38 @@ fn scatter_state(input: &[f64], a: &[AtomicU64]) {
     store_run::<1>(a, 68, input, 28);
     store_run::<1>(a, 84, input, 29);
 }
-/// Loads `τ` (the law's first 6 outputs) from its slots.
-fn gather_tau(a: &[AtomicU64], tau: &mut [f64]) {
-    let tau: &mut [f64; 6] = tau.first_chunk_mut().expect("a law output of this robot");
+/// Stores the estimates `â` (inputs 102 to 162) into their slots.
+fn scatter_estimates(input: &[f64], a: &[AtomicU64]) {
+    let input: &[f64; 162] = input.first_chunk().expect("a law input of this robot");
     let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
-    load_run::<1>(a, 288, tau, 0);
-    load_run::<1>(a, 304, tau, 1);
-    load_run::<1>(a, 320, tau, 2);
-    load_run::<1>(a, 336, tau, 3);
-    load_run::<1>(a, 352, tau, 4);
-    load_run::<1>(a, 368, tau, 5);
+    store_run::<10>(a, 192, input, 102);
+    store_run::<10>(a, 208, input, 112);
+    store_run::<10>(a, 224, input, 122);
+    store_run::<10>(a, 240, input, 132);
+    store_run::<10>(a, 256, input, 142);
+    store_run::<10>(a, 272, input, 152);
+}
+/// Loads `τ` (the law's first 6 outputs) from its slots.
+fn gather_tau(a: &[AtomicU64], out: &mut [f64]) {
+    let out: &mut [f64; 6] = out.first_chunk_mut().expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<1>(a, 288, out, 0);
+    load_run::<1>(a, 304, out, 1);
+    load_run::<1>(a, 320, out, 2);
+    load_run::<1>(a, 336, out, 3);
+    load_run::<1>(a, 352, out, 4);
+    load_run::<1>(a, 368, out, 5);
+}
+/// Loads `ȧ` (outputs 6 to 66) from its slots.
+fn gather_a_dot(a: &[AtomicU64], out: &mut [f64]) {
+    let out: &mut [f64; 66] = out.first_chunk_mut().expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<10>(a, 289, out, 6);
+    load_run::<10>(a, 305, out, 16);
+    load_run::<10>(a, 321, out, 26);
+    load_run::<10>(a, 337, out, 36);
+    load_run::<10>(a, 353, out, 46);
+    load_run::<10>(a, 369, out, 56);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -2456,6 +2478,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     io_code: Some(IoCode {
         scatter_state,
+        scatter_estimates,
         gather_tau,
+        gather_a_dot,
     }),
 };

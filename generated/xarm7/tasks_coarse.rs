@@ -4255,17 +4255,41 @@ fn scatter_state(input: &[f64], a: &[AtomicU64]) {
     store_run::<1>(a, 84, input, 33);
     store_run::<1>(a, 100, input, 34);
 }
-/// Loads `τ` (the law's first 7 outputs) from its slots.
-fn gather_tau(a: &[AtomicU64], tau: &mut [f64]) {
-    let tau: &mut [f64; 7] = tau.first_chunk_mut().expect("a law output of this robot");
+/// Stores the estimates `â` (inputs 119 to 189) into their slots.
+fn scatter_estimates(input: &[f64], a: &[AtomicU64]) {
+    let input: &[f64; 189] = input.first_chunk().expect("a law input of this robot");
     let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
-    load_run::<1>(a, 336, tau, 0);
-    load_run::<1>(a, 352, tau, 1);
-    load_run::<1>(a, 368, tau, 2);
-    load_run::<1>(a, 384, tau, 3);
-    load_run::<1>(a, 400, tau, 4);
-    load_run::<1>(a, 416, tau, 5);
-    load_run::<1>(a, 432, tau, 6);
+    store_run::<10>(a, 224, input, 119);
+    store_run::<10>(a, 240, input, 129);
+    store_run::<10>(a, 256, input, 139);
+    store_run::<10>(a, 272, input, 149);
+    store_run::<10>(a, 288, input, 159);
+    store_run::<10>(a, 304, input, 169);
+    store_run::<10>(a, 320, input, 179);
+}
+/// Loads `τ` (the law's first 7 outputs) from its slots.
+fn gather_tau(a: &[AtomicU64], out: &mut [f64]) {
+    let out: &mut [f64; 7] = out.first_chunk_mut().expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<1>(a, 336, out, 0);
+    load_run::<1>(a, 352, out, 1);
+    load_run::<1>(a, 368, out, 2);
+    load_run::<1>(a, 384, out, 3);
+    load_run::<1>(a, 400, out, 4);
+    load_run::<1>(a, 416, out, 5);
+    load_run::<1>(a, 432, out, 6);
+}
+/// Loads `ȧ` (outputs 7 to 77) from its slots.
+fn gather_a_dot(a: &[AtomicU64], out: &mut [f64]) {
+    let out: &mut [f64; 77] = out.first_chunk_mut().expect("a law output of this robot");
+    let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+    load_run::<10>(a, 337, out, 7);
+    load_run::<10>(a, 353, out, 17);
+    load_run::<10>(a, 369, out, 27);
+    load_run::<10>(a, 385, out, 37);
+    load_run::<10>(a, 401, out, 47);
+    load_run::<10>(a, 417, out, 57);
+    load_run::<10>(a, 433, out, 67);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -4677,6 +4701,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     io_code: Some(IoCode {
         scatter_state,
+        scatter_estimates,
         gather_tau,
+        gather_a_dot,
     }),
 };
