@@ -151,19 +151,25 @@ pub fn load_run<const N: usize>(arena: &[AtomicU64], slot: usize, out: &mut [f64
     }
 }
 
+/// A generated copy of some of the law's inputs into their slots (see [`IoCode`]).
+pub type InputCopy = fn(&[f64], &[AtomicU64]);
+
+/// A generated copy of some of the law's outputs out of their slots (see [`IoCode`]).
+pub type OutputCopy = fn(&[AtomicU64], &mut [f64]);
+
 /// A generated graph's copies of what moves every cycle, as straight-line code over its
 /// [`GeneratedGraph::io`] runs: the runs are one segment of the chain long (the state's and
 /// `τ`'s a few entries), so a loop over them costs more in run overhead than in moves.
 #[derive(Clone, Copy, Debug)]
 pub struct IoCode {
     /// Stores the law's state and desired motion (its inputs before the gains) into their slots.
-    pub scatter_state: fn(&[f64], &[AtomicU64]),
+    pub scatter_state: InputCopy,
     /// Stores the estimates `â` (the law's inputs after the gains) into their slots.
-    pub scatter_estimates: fn(&[f64], &[AtomicU64]),
+    pub scatter_estimates: InputCopy,
     /// Loads `τ` (the law's first `n` outputs) from its slots into the first `n` entries.
-    pub gather_tau: fn(&[AtomicU64], &mut [f64]),
+    pub gather_tau: OutputCopy,
     /// Loads `ȧ` (the law's outputs after `τ`) from its slots into those entries.
-    pub gather_a_dot: fn(&[AtomicU64], &mut [f64]),
+    pub gather_a_dot: OutputCopy,
 }
 
 /// Writes the input entries of `runs` into their slots with `put`.
@@ -293,16 +299,35 @@ impl GeneratedGraph {
     pub fn scatter(&self, input: &LawInput, arena: &[AtomicU64]) {
         let input = input.as_slice();
         let state = self.layout().gains().start;
-        self.scatter_state(input, arena);
+        self.store_inputs(0..state, self.io_code.map(|c| c.scatter_state), input, arena);
         copy_in(self.io_runs(state..input.len()), input, arena, store_if_changed);
         self.write_constants(arena);
     }
 
-    /// Stores the state and desired motion (the law's inputs before the gains).
-    fn scatter_state(&self, input: &[f64], arena: &[AtomicU64]) {
-        match self.io_code {
-            Some(code) => (code.scatter_state)(input, arena),
-            None => copy_in(self.io_runs(0..self.layout().gains().start), input, arena, store),
+    /// Stores the inputs `law` (a block of the law, or blocks) into their slots with the graph's
+    /// generated copy of them, or by the runs where it has none.
+    fn store_inputs(&self, law: Range<usize>, generated: Option<InputCopy>, input: &[f64], arena: &[AtomicU64]) {
+        match generated {
+            Some(copy) => copy(input, arena),
+            None => copy_in(self.io_runs(law), input, arena, store),
+        }
+    }
+
+    /// Loads the outputs `outputs` (counted from the first output; a block of the law) from
+    /// their slots with the graph's generated copy of them, or by the runs where it has none.
+    fn load_outputs(
+        &self,
+        outputs: Range<usize>,
+        generated: Option<OutputCopy>,
+        arena: &[AtomicU64],
+        out: &mut LawOutput,
+    ) {
+        match generated {
+            Some(copy) => copy(arena, out.as_mut_slice()),
+            None => {
+                let nin = self.layout().input_len();
+                copy_out(self.io_runs(nin + outputs.start..nin + outputs.end), nin, arena, out.as_mut_slice());
+            }
         }
     }
 
@@ -324,42 +349,27 @@ impl GeneratedGraph {
         let layout = self.layout();
         let input = input.as_slice();
         let Range { start: state, end: estimates } = layout.gains();
-        self.scatter_state(input, arena);
+        self.store_inputs(0..state, self.io_code.map(|c| c.scatter_state), input, arena);
         let given: &[u64] = bytemuck::cast_slice(&input[state..estimates]);
         if given != &*gains {
             copy_in(self.io_runs(state..estimates), input, arena, store_if_changed);
             gains.copy_from_slice(given);
         }
         if !resident {
-            match self.io_code {
-                Some(code) => (code.scatter_estimates)(input, arena),
-                None => copy_in(self.io_runs(estimates..layout.input_len()), input, arena, store),
-            }
+            self.store_inputs(estimates..layout.input_len(), self.io_code.map(|c| c.scatter_estimates), input, arena);
         }
     }
 
     /// Copies the outputs out of the arena.
     pub fn gather(&self, arena: &[AtomicU64], out: &mut LawOutput) {
         self.gather_tau(arena, out);
-        match self.io_code {
-            Some(code) => (code.gather_a_dot)(arena, out.as_mut_slice()),
-            None => {
-                let nin = self.layout().input_len();
-                let outputs = nin + self.dof..nin + self.layout().output_len();
-                copy_out(self.io_runs(outputs), nin, arena, out.as_mut_slice());
-            }
-        }
+        let rates = self.dof..self.layout().output_len();
+        self.load_outputs(rates, self.io_code.map(|c| c.gather_a_dot), arena, out);
     }
 
     /// Copies only `τ` out of the arena (the rest of `out` is left as it was).
     pub fn gather_tau(&self, arena: &[AtomicU64], out: &mut LawOutput) {
-        match self.io_code {
-            Some(code) => (code.gather_tau)(arena, out.as_mut_slice()),
-            None => {
-                let nin = self.layout().input_len();
-                copy_out(self.io_runs(nin..nin + self.dof), nin, arena, out.as_mut_slice());
-            }
-        }
+        self.load_outputs(0..self.dof, self.io_code.map(|c| c.gather_tau), arena, out);
     }
 
     /// Runs every task in table order on one thread: one control cycle.

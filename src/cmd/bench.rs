@@ -973,16 +973,20 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
         let predicted_ns = best.predicted_ns.unwrap_or(f64::NAN);
         // The model's best whole-link split with a bare-metal hand-off, on each round's
         // calibration (its per-scalar cost kept), median over the rounds.
-        let ios = built.graphs.iter().map(|&g| task_io(g)).collect::<Result<Vec<_>, _>>()?;
+        // Each graph's task I/O, plain and with the estimates resident.
+        let ios = built
+            .graphs
+            .iter()
+            .map(|&g| task_io(g).map(|io| (io.iter().map(|t| t.resident()).collect::<Vec<TaskIo>>(), io)))
+            .collect::<Result<Vec<_>, _>>()?;
         let mut bare_metal = Vec::with_capacity(calibrations.len());
         for cal in &calibrations {
             let bare = CommModel { latency: (BARE_METAL_HANDOFF_NS * 1000.0) as u64, ..cal.comm_model_ps() };
-            for (&graph, io) in built.graphs.iter().zip(&ios) {
+            for (&graph, (resident_io, io)) in built.graphs.iter().zip(&ios) {
                 // The better of the plain split and the resident one (which moves neither `â`
                 // nor `ȧ`, and runs the update in its host tasks).
-                let resident_io: Vec<TaskIo> = io.iter().map(|t| t.resident()).collect();
                 let mut best: Option<f64> = None;
-                for (resident, io) in [(false, io), (true, &resident_io)] {
+                for (resident, io) in [(false, io), (true, resident_io)] {
                     let (costs, io_ns) = preset_costs(cal, graph, resident)?;
                     let tg = graph.task_graph_with(|i| costs[i])?;
                     if let Some(ps) = best_link_split_ps(graph, &tg, &bare, io) {
@@ -1239,8 +1243,8 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     )?;
     let helper_speeds: Vec<String> = calibrations
         .iter()
-        .filter_map(|c| c.worker_slowdowns(2).get(1).copied().filter(|_| c.core_kernel_ns.len() >= 2))
-        .map(|k| format!("{k:.2}"))
+        .filter(|c| c.core_kernel_ns.len() >= 2)
+        .map(|c| format!("{:.2}", c.worker_slowdowns(2)[1]))
         .collect();
     if !helper_speeds.is_empty() {
         writeln!(

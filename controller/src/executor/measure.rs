@@ -116,7 +116,8 @@ pub fn core_kernel_times_ns(
     input: &LawInput,
     kernel: &(dyn Fn(&LawInput, &mut LawOutput) + Sync),
 ) -> Vec<f64> {
-    let cores = &config::cores()[..config::cores().len().min(MAX_TIMED_CORES)];
+    let cores = config::cores();
+    let cores = &cores[..cores.len().min(MAX_TIMED_CORES)];
     let mut times = Vec::with_capacity(cores.len());
     for &core in cores {
         let time = std::thread::scope(|s| {
