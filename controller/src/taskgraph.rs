@@ -13,7 +13,7 @@
 use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use crate::control::{Adaptation, Tick};
+use crate::control::{Adaptation, EstimateRun, Tick};
 use crate::inertia::PARAMS_PER_LINK;
 use crate::law::{LawInput, LawOutput, Layout};
 use crate::schedule::{Edge, ScheduleError, Task, TaskGraph};
@@ -72,18 +72,41 @@ impl<'a> Updater<'a> {
     /// computed them (in registers), not through the arena.
     #[inline(always)]
     pub fn update(&mut self, arena: &[AtomicU64], slot: usize, k: usize, a_dot: [f64; PARAMS_PER_LINK]) {
-        let first = PARAMS_PER_LINK * k;
-        let a_slots = &arena[slot..slot + PARAMS_PER_LINK];
-        let mut a = [0.0; PARAMS_PER_LINK];
-        for (a, slot) in a.iter_mut().zip(a_slots) {
-            *a = load(slot);
-        }
-        self.rule.update(self.tick, first, &mut a, &mut self.rates[first..first + PARAMS_PER_LINK], &a_dot);
-        for (slot, &a) in a_slots.iter().zip(&a) {
-            store(slot, a);
-        }
+        self.update_link(arena, slot, k, &a_dot);
     }
 
+    /// [`Updater::update`] on the link's slots in place ([`EstimateRun`]): each remedy's loop
+    /// loads and stores its slots itself, after the rule's one dispatch. (Copied into an array
+    /// first, the ten estimates sat in integer registers across the dispatch: 160
+    /// instructions a link inlined, against about 110 now; out of line, the calls cost more
+    /// than they saved.)
+    #[inline(always)]
+    fn update_link(&mut self, arena: &[AtomicU64], slot: usize, k: usize, a_dot: &[f64; PARAMS_PER_LINK]) {
+        let first = PARAMS_PER_LINK * k;
+        let slots: &[AtomicU64; PARAMS_PER_LINK] = arena[slot..slot + PARAMS_PER_LINK].try_into().expect("ten slots");
+        self.rule.update(self.tick, first, &mut Slots(slots), &mut self.rates[first..first + PARAMS_PER_LINK], a_dot);
+    }
+}
+
+/// A link's estimates in their arena slots, for [`Adaptation::update`] to change in place.
+struct Slots<'a>(&'a [AtomicU64; PARAMS_PER_LINK]);
+
+impl EstimateRun for Slots<'_> {
+    #[inline(always)]
+    fn len(&self) -> usize {
+        PARAMS_PER_LINK
+    }
+    #[inline(always)]
+    fn get(&self, j: usize) -> f64 {
+        load(&self.0[j])
+    }
+    #[inline(always)]
+    fn set(&mut self, j: usize, value: f64) {
+        store(&self.0[j], value);
+    }
+}
+
+impl Updater<'_> {
     /// As [`Updater::update`] on `graph`'s arena, with `ȧ_k` read from its output slots (for
     /// a link no task hosts, after the cycle).
     pub fn update_from_outputs(&mut self, graph: &GeneratedGraph, arena: &[AtomicU64], k: usize) {

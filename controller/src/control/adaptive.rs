@@ -112,40 +112,81 @@ impl Adaptation {
         Ok(Adaptation { remedy })
     }
 
-    /// Whether to adapt in a cycle whose sliding variable has norm `s_norm` (the dead zone).
-    pub fn adapts(&self, s_norm: f64) -> bool {
+    /// Whether to adapt in a cycle whose sliding variable has norm `s_norm()` (the dead zone;
+    /// `s_norm` is called only for a dead zone).
+    #[inline]
+    pub fn adapts(&self, s_norm: impl FnOnce() -> f64) -> bool {
         match self.remedy {
-            Remedy::DeadZone { width } => s_norm > width,
+            Remedy::DeadZone { width } => s_norm() > width,
             _ => true,
         }
     }
 
-    /// Updates parameters `first .. first + a.len()`: `a` holds their estimates, `rate` the `ȧ`
-    /// the previous cycle recorded (replaced by this cycle's, gated), `a_dot` this cycle's:
-    /// `â ← â + T/2 (ȧ_prev + ȧ)`, with the remedy.
+    /// Updates parameters `first .. first + a.len()`: `a` holds their estimates (a slice, or
+    /// the executor's arena slots), `rate` the `ȧ` the previous cycle recorded (replaced by
+    /// this cycle's, gated), `a_dot` this cycle's: `â ← â + T/2 (ȧ_prev + ȧ)`, with the remedy.
     #[inline(always)]
-    pub fn update(&self, tick: Tick, first: usize, a: &mut [f64], rate: &mut [f64], a_dot: &[f64]) {
-        let (period, half) = (tick.dt, 0.5 * tick.dt);
+    pub fn update<A: EstimateRun + ?Sized>(
+        &self,
+        tick: Tick,
+        first: usize,
+        a: &mut A,
+        rate: &mut [f64],
+        a_dot: &[f64],
+    ) {
         let n = a.len();
         let (rate, a_dot) = (&mut rate[..n], &a_dot[..n]);
-        let gated = |j: usize| if tick.adapt { a_dot[j] } else { 0.0 };
+        // The gate is one branch per call, not one per parameter.
+        if tick.adapt {
+            self.apply(tick, first, a, rate, |j| a_dot[j]);
+        } else {
+            self.apply(tick, first, a, rate, |_| 0.0);
+        }
+    }
+
+    /// [`Adaptation::update`] with the gate applied: `gated(j)` is parameter `j`'s `ȧ` or 0.
+    /// Each remedy's loop reads its estimates itself, after the one dispatch.
+    #[inline(always)]
+    fn apply<A: EstimateRun + ?Sized>(
+        &self,
+        tick: Tick,
+        first: usize,
+        a: &mut A,
+        rate: &mut [f64],
+        gated: impl Fn(usize) -> f64,
+    ) {
+        let (period, half) = (tick.dt, 0.5 * tick.dt);
+        let n = a.len();
         if tick.integrate {
             match &self.remedy {
                 Remedy::None | Remedy::DeadZone { .. } => {
-                    for j in 0..n {
-                        a[j] += half * (rate[j] + gated(j));
+                    for (j, &r) in rate.iter().enumerate() {
+                        a.set(j, a.get(j) + half * (r + gated(j)));
                     }
                 }
                 Remedy::Projection { lower, upper } => {
                     let (lower, upper) = (&lower[first..first + n], &upper[first..first + n]);
                     for j in 0..n {
-                        a[j] = (a[j] + half * (rate[j] + gated(j))).clamp(lower[j], upper[j]);
+                        // `f64::clamp` without its per-call check of the bounds (checked once,
+                        // in `new`): the same value, NaN included.
+                        let x = a.get(j) + half * (rate[j] + gated(j));
+                        a.set(
+                            j,
+                            if x < lower[j] {
+                                lower[j]
+                            } else if x > upper[j] {
+                                upper[j]
+                            } else {
+                                x
+                            },
+                        );
                     }
                 }
                 Remedy::Sigma { rate: sigma, anchor } => {
                     let anchor = &anchor[first..first + n];
                     for j in 0..n {
-                        a[j] += half * (rate[j] + gated(j)) - period * sigma * (a[j] - anchor[j]);
+                        let x = a.get(j);
+                        a.set(j, x + (half * (rate[j] + gated(j)) - period * sigma * (x - anchor[j])));
                     }
                 }
             }
@@ -153,6 +194,51 @@ impl Adaptation {
         for (j, r) in rate.iter_mut().enumerate() {
             *r = gated(j);
         }
+    }
+}
+
+/// A run of estimates that [`Adaptation::update`] reads and writes in place: a slice, or the
+/// slots of an executor's arena ([`crate::taskgraph::Updater`]).
+pub trait EstimateRun {
+    /// How many estimates.
+    fn len(&self) -> usize;
+    /// Whether there are none.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Estimate `j`.
+    fn get(&self, j: usize) -> f64;
+    /// Sets estimate `j`.
+    fn set(&mut self, j: usize, value: f64);
+}
+
+impl EstimateRun for [f64] {
+    #[inline(always)]
+    fn len(&self) -> usize {
+        <[f64]>::len(self)
+    }
+    #[inline(always)]
+    fn get(&self, j: usize) -> f64 {
+        self[j]
+    }
+    #[inline(always)]
+    fn set(&mut self, j: usize, value: f64) {
+        self[j] = value;
+    }
+}
+
+impl<const N: usize> EstimateRun for [f64; N] {
+    #[inline(always)]
+    fn len(&self) -> usize {
+        N
+    }
+    #[inline(always)]
+    fn get(&self, j: usize) -> f64 {
+        self[j]
+    }
+    #[inline(always)]
+    fn set(&mut self, j: usize, value: f64) {
+        self[j] = value;
     }
 }
 
@@ -262,7 +348,7 @@ impl<K: LawKernel> Controller for AdaptiveController<K> {
             self.cycle.safe_torque(&mut self.tau);
             return Err(e);
         }
-        let adapt = self.rule.adapts(s_norm(self.cycle.input()));
+        let adapt = self.rule.adapts(|| s_norm(self.cycle.input()));
         let tick = Tick { dt, integrate: self.has_rate, adapt };
         let (rule, rate) = (&self.rule, &mut self.rate);
         self.cycle.run_updating(&mut |a_dot, a| rule.update(tick, 0, a, rate, a_dot));
@@ -273,5 +359,89 @@ impl<K: LawKernel> Controller for AdaptiveController<K> {
 
     fn tau(&self) -> &[f64] {
         &self.tau
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::AtomicU64;
+
+    use rand::RngExt;
+
+    use super::{Adaptation, Remedy, Tick};
+    use crate::inertia::PARAMS_PER_LINK;
+    use crate::sample;
+    use crate::taskgraph::{Updater, load};
+
+    /// The rule as its documentation writes it, one parameter at a time.
+    fn by_hand(remedy: &Remedy, tick: Tick, j: usize, a: f64, rate: f64, a_dot: f64) -> (f64, f64) {
+        let g = if tick.adapt { a_dot } else { 0.0 };
+        if !tick.integrate {
+            return (a, g);
+        }
+        let half = 0.5 * tick.dt;
+        let next = match remedy {
+            Remedy::None | Remedy::DeadZone { .. } => a + half * (rate + g),
+            Remedy::Projection { lower, upper } => (a + half * (rate + g)).clamp(lower[j], upper[j]),
+            Remedy::Sigma { rate: sigma, anchor } => a + (half * (rate + g) - tick.dt * sigma * (a - anchor[j])),
+        };
+        (next, g)
+    }
+
+    /// The update, on a slice and on an executor's arena slots (a link at a time, as a host
+    /// task runs it), gives the documented rule's bits for every remedy and tick, NaN
+    /// included (the projection keeps it, as `f64::clamp` does).
+    #[test]
+    fn update_is_the_documented_rule_on_slices_and_arena_slots() {
+        let mut r = sample::rng(7);
+        let (links, params) = (3, 3 * PARAMS_PER_LINK);
+        let lower: Vec<f64> = (0..params).map(|_| r.random_range(-1.0..0.0)).collect();
+        let upper: Vec<f64> = lower.iter().map(|l| l + r.random_range(0.0..2.0)).collect();
+        let anchor: Vec<f64> = (0..params).map(|_| r.random_range(-1.0..1.0)).collect();
+        let remedies = [
+            Remedy::None,
+            Remedy::Projection { lower, upper },
+            Remedy::Sigma { rate: 3.0, anchor },
+            Remedy::DeadZone { width: 0.5 },
+        ];
+        for remedy in &remedies {
+            let rule = Adaptation::new(remedy.clone(), params).unwrap();
+            for (integrate, adapt) in [(true, true), (true, false), (false, true), (false, false)] {
+                let tick = Tick { dt: r.random_range(1e-4..1e-2), integrate, adapt };
+                let mut a: Vec<f64> = (0..params).map(|_| r.random_range(-2.0..2.0)).collect();
+                let mut rate: Vec<f64> = (0..params).map(|_| r.random_range(-50.0..50.0)).collect();
+                let mut a_dot: Vec<f64> = (0..params).map(|_| r.random_range(-50.0..50.0)).collect();
+                a_dot[4] = f64::NAN;
+                let want: Vec<(f64, f64)> =
+                    (0..params).map(|j| by_hand(remedy, tick, j, a[j], rate[j], a_dot[j])).collect();
+                let arena: Vec<AtomicU64> = a.iter().map(|x| AtomicU64::new(x.to_bits())).collect();
+                let mut arena_rate = rate.clone();
+                let mut updater = Updater::new(&rule, tick, &mut arena_rate);
+                for k in 0..links {
+                    let link = &a_dot[PARAMS_PER_LINK * k..PARAMS_PER_LINK * (k + 1)];
+                    updater.update(&arena, PARAMS_PER_LINK * k, k, link.try_into().unwrap());
+                }
+                rule.update(tick, 0, &mut a[..], &mut rate, &a_dot);
+                for (j, &(a_want, rate_want)) in want.iter().enumerate() {
+                    let case = format!("{remedy:?}, integrate {integrate}, adapt {adapt}, parameter {j}");
+                    assert_eq!(a[j].to_bits(), a_want.to_bits(), "slice â, {case}");
+                    assert_eq!(rate[j].to_bits(), rate_want.to_bits(), "slice rate, {case}");
+                    assert_eq!(load(&arena[j]).to_bits(), a_want.to_bits(), "arena â, {case}");
+                    assert_eq!(arena_rate[j].to_bits(), rate_want.to_bits(), "arena rate, {case}");
+                }
+            }
+        }
+    }
+
+    /// `‖s‖` is computed only for a dead zone, which gates on it.
+    #[test]
+    fn only_a_dead_zone_asks_for_the_sliding_norm() {
+        for remedy in [Remedy::None, Remedy::Sigma { rate: 1.0, anchor: vec![0.0; 10] }] {
+            let rule = Adaptation::new(remedy, 10).unwrap();
+            assert!(rule.adapts(|| panic!("‖s‖ asked for without a dead zone")));
+        }
+        let rule = Adaptation::new(Remedy::DeadZone { width: 0.5 }, 10).unwrap();
+        assert!(!rule.adapts(|| 0.5));
+        assert!(rule.adapts(|| 0.75));
     }
 }

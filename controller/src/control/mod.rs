@@ -15,7 +15,7 @@ pub mod adaptive;
 pub mod baselines;
 pub mod parallel;
 
-pub use adaptive::{Adaptation, AdaptiveController, Remedy, Tick};
+pub use adaptive::{Adaptation, AdaptiveController, EstimateRun, Remedy, Tick};
 pub use baselines::{ComputedTorque, PdGravity};
 pub use parallel::ParallelAdaptiveController;
 
@@ -153,10 +153,13 @@ fn check(what: &'static str, v: &[f64], n: usize) -> Result<(), StepError> {
     if v.len() != n {
         return Err(StepError::Length { what, got: v.len(), dof: n });
     }
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(joint) => Err(StepError::NonFinite { what, joint, value: v[joint] }),
-        None => Ok(()),
+    // A reduction without an early exit, which compiles to packed compares; the position only
+    // when something is wrong.
+    if v.iter().fold(true, |ok, x| ok & x.is_finite()) {
+        return Ok(());
     }
+    let joint = v.iter().position(|x| !x.is_finite()).expect("a non-finite entry");
+    Err(StepError::NonFinite { what, joint, value: v[joint] })
 }
 
 /// A law kernel with its reusable input and output buffers.
@@ -297,4 +300,35 @@ fn sliding(i: &LawInput, k: usize) -> f64 {
 /// `‖s‖` of a law input: what the dead zone gates on.
 pub(crate) fn s_norm(i: &LawInput) -> f64 {
     (0..i.layout().n).map(|k| sliding(i, k).powi(2)).sum::<f64>().sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{StepError, check};
+
+    /// The finiteness check names the first non-finite entry wherever it is (the packed
+    /// reduction only says whether there is one), and accepts finite vectors of any length.
+    #[test]
+    fn check_names_the_first_non_finite_entry() {
+        for n in [1, 3, 4, 7, 12, 48] {
+            let v: Vec<f64> = (0..n).map(|i| i as f64 - 2.5).collect();
+            assert!(check("q", &v, n).is_ok(), "{n} entries");
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                for at in 0..n {
+                    let mut w = v.clone();
+                    w[at] = bad;
+                    if at + 1 < n {
+                        w[n - 1] = f64::NAN;
+                    }
+                    match check("qd", &w, n) {
+                        Err(StepError::NonFinite { what: "qd", joint, value }) => {
+                            assert_eq!((joint, value.to_bits()), (at, bad.to_bits()), "{n} entries, {bad} at {at}");
+                        }
+                        other => panic!("{n} entries, {bad} at {at}: {other:?}"),
+                    }
+                }
+            }
+        }
+        assert!(matches!(check("q", &[0.0; 3], 4), Err(StepError::Length { what: "q", got: 3, dof: 4 })));
+    }
 }

@@ -114,7 +114,7 @@ impl Controller for ParallelAdaptiveController {
             self.take_failure()?;
             return Err(e);
         }
-        let tick = Tick { dt, integrate: self.has_rate, adapt: self.rule.adapts(s_norm(self.cycle.input())) };
+        let tick = Tick { dt, integrate: self.has_rate, adapt: self.rule.adapts(|| s_norm(self.cycle.input())) };
         let (resident, input, output) = self.cycle.parts();
         if let Err(e) = resident.executor.step_adapting(input, tick, output) {
             self.tau.fill(0.0);
