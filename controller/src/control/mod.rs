@@ -239,12 +239,25 @@ impl<K: LawKernel> LawCycle<K> {
             return Err(StepError::TimeStep(dt));
         }
         let n = self.dof();
-        let blocks = [(Q, "q", q), (Qd, "qd", qd), (QDes, "q_d", &desired.q[..])];
-        let more = [(QdDes, "qd_d", &desired.qd[..]), (QddDes, "qdd_d", &desired.qdd[..])];
-        for &(_, what, v) in blocks.iter().chain(&more) {
-            check(what, v, n)?;
+        let blocks = [
+            (Q, "q", q),
+            (Qd, "qd", qd),
+            (QDes, "q_d", &desired.q[..]),
+            (QdDes, "qd_d", &desired.qd[..]),
+            (QddDes, "qdd_d", &desired.qdd[..]),
+        ];
+        // Lengths, then one packed reduction over all five; `check` names the culprit only
+        // when there is one. (Checked block by block, the five calls' fixed costs were a
+        // tenth of a 6-joint cycle.)
+        if let Some(&(_, what, v)) = blocks.iter().find(|(_, _, v)| v.len() != n) {
+            return Err(StepError::Length { what, got: v.len(), dof: n });
         }
-        for &(b, _, v) in blocks.iter().chain(&more) {
+        if !blocks.iter().fold(true, |ok, (_, _, v)| ok & v.iter().fold(true, |ok, x| ok & x.is_finite())) {
+            for &(_, what, v) in &blocks {
+                check(what, v, n)?;
+            }
+        }
+        for &(b, _, v) in &blocks {
             self.input.get_mut(b).copy_from_slice(v);
         }
         self.accepted = true;
@@ -330,5 +343,38 @@ mod tests {
             }
         }
         assert!(matches!(check("q", &[0.0; 3], 4), Err(StepError::Length { what: "q", got: 3, dof: 4 })));
+    }
+
+    /// A controller step names the block and joint of a bad entry in any of its five inputs,
+    /// and leaves the estimates as they were.
+    #[test]
+    fn a_step_names_the_bad_entry_of_every_input() {
+        use crate::control::{AdaptiveController, Controller, Desired, Remedy};
+        use crate::law::ReferenceLaw;
+        use crate::model::Robot;
+        use crate::simulate::Gains;
+        let robot = Robot::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/planar2.toml")).unwrap();
+        let gains = Gains { lambda: vec![5.0; 2], kd: vec![10.0; 2], p: vec![0.1; 20], ..Gains::default() };
+        let mut c =
+            AdaptiveController::new(ReferenceLaw(robot.clone()), &gains, &robot.params(), Remedy::None).unwrap();
+        let ok = Desired { q: vec![0.1, 0.2], qd: vec![0.3, 0.4], qdd: vec![0.5, 0.6] };
+        c.step(&[0.0, 0.1], &[0.2, 0.3], &ok, 1e-3).unwrap();
+        let estimates = c.estimates().to_vec();
+        for (what, joint) in [("q", 1), ("qd", 0), ("q_d", 1), ("qd_d", 0), ("qdd_d", 1)] {
+            let (mut q, mut qd, mut desired) = (vec![0.0, 0.1], vec![0.2, 0.3], ok.clone());
+            let v = match what {
+                "q" => &mut q,
+                "qd" => &mut qd,
+                "q_d" => &mut desired.q,
+                "qd_d" => &mut desired.qd,
+                _ => &mut desired.qdd,
+            };
+            v[joint] = f64::INFINITY;
+            match c.step(&q, &qd, &desired, 1e-3) {
+                Err(StepError::NonFinite { what: w, joint: j, .. }) => assert_eq!((w, j), (what, joint)),
+                other => panic!("{what}[{joint}] = inf: {other:?}"),
+            }
+            assert_eq!(c.estimates(), &estimates[..], "{what}");
+        }
     }
 }
