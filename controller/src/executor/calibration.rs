@@ -133,7 +133,8 @@ pub struct PresetTimes {
 
 impl PresetTimes {
     /// Factor that scales the tasks' isolated times to their in-context total
-    /// (`(serial cycle − io) / Σ task times`; 1 if that is not positive).
+    /// (`(serial cycle − io) / Σ task times`; 1 if that is not positive, which
+    /// [`Calibration::measure`] avoids by timing the pair again).
     pub fn context_factor(&self) -> f64 {
         let sum: f64 = self.tasks.iter().map(|t| t.median_ns).sum();
         let ctx = self.serial_cycle_ns - self.io_ns;
@@ -250,6 +251,25 @@ pub const MAX_CALIBRATION_BYTES: u64 = 16 << 20;
 /// Largest time a calibration may hold (1 s, in ns): a task or a hand-off of a 1 kHz law.
 pub const MAX_TIME_NS: f64 = 1e9;
 
+/// Times a preset's serial cycle and its scatter and gather, again (up to
+/// [`CONSISTENT_ATTEMPTS`] times) while the copies measure at least the whole cycle that
+/// contains them: a VM core whose speed changed between the two timings, which would leave
+/// [`PresetTimes::context_factor`] nothing to scale by. The last pair if none is consistent.
+fn serial_and_io_ns(g: &GeneratedGraph, input: &LawInput) -> (f64, f64) {
+    let mut pair = (serial_cycle_ns(g, input), io_time_ns(g, input));
+    for _ in 1..CONSISTENT_ATTEMPTS {
+        if pair.1 < pair.0 {
+            break;
+        }
+        pair = (serial_cycle_ns(g, input), io_time_ns(g, input));
+    }
+    pair
+}
+
+/// How many times [`Calibration::measure`] times a preset's serial cycle and copies to get
+/// copies shorter than the cycle.
+pub const CONSISTENT_ATTEMPTS: usize = 3;
+
 impl Calibration {
     /// Measures `graphs` (one robot's presets) on this machine: task times on `input`, the
     /// serial cycle, scatter/gather, the robot's fused `kernel` on `input` (writing its output),
@@ -264,18 +284,21 @@ impl Calibration {
         let core_kernel_ns = graphs.first().map_or_else(Vec::new, |g| core_kernel_times_ns(g.dof, input, &kernel));
         let presets = graphs
             .iter()
-            .map(|g| PresetTimes {
-                preset: g.preset.to_string(),
-                serial_cycle_ns: serial_cycle_ns(g, input),
-                io_ns: io_time_ns(g, input),
-                resident_io_ns: Some(resident_io_time_ns(g, input)),
-                tasks: g
-                    .tasks
-                    .iter()
-                    .zip(task_times_ns(g, input))
-                    .zip(resident_task_times_ns(g, input))
-                    .map(|((t, ns), resident_ns)| TaskTime { name: t.name.to_string(), median_ns: ns, resident_ns })
-                    .collect(),
+            .map(|g| {
+                let (serial_cycle_ns, io_ns) = serial_and_io_ns(g, input);
+                PresetTimes {
+                    preset: g.preset.to_string(),
+                    serial_cycle_ns,
+                    io_ns,
+                    resident_io_ns: Some(resident_io_time_ns(g, input)),
+                    tasks: g
+                        .tasks
+                        .iter()
+                        .zip(task_times_ns(g, input))
+                        .zip(resident_task_times_ns(g, input))
+                        .map(|((t, ns), resident_ns)| TaskTime { name: t.name.to_string(), median_ns: ns, resident_ns })
+                        .collect(),
+                }
             })
             .collect();
         Calibration {
