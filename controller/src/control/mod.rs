@@ -153,13 +153,18 @@ fn check(what: &'static str, v: &[f64], n: usize) -> Result<(), StepError> {
     if v.len() != n {
         return Err(StepError::Length { what, got: v.len(), dof: n });
     }
-    // A reduction without an early exit, which compiles to packed compares; the position only
-    // when something is wrong.
-    if v.iter().fold(true, |ok, x| ok & x.is_finite()) {
+    if all_finite(v) {
         return Ok(());
     }
     let joint = v.iter().position(|x| !x.is_finite()).expect("a non-finite entry");
     Err(StepError::NonFinite { what, joint, value: v[joint] })
+}
+
+/// Whether every entry is finite: a reduction without an early exit, which compiles to packed
+/// compares (the position of a bad entry is looked for only when there is one).
+#[inline(always)]
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
 /// A law kernel with its reusable input and output buffers.
@@ -252,7 +257,7 @@ impl<K: LawKernel> LawCycle<K> {
         if let Some(&(_, what, v)) = blocks.iter().find(|(_, _, v)| v.len() != n) {
             return Err(StepError::Length { what, got: v.len(), dof: n });
         }
-        if !blocks.iter().fold(true, |ok, (_, _, v)| ok & v.iter().fold(true, |ok, x| ok & x.is_finite())) {
+        if !blocks.iter().all(|(_, _, v)| all_finite(v)) {
             for &(_, what, v) in &blocks {
                 check(what, v, n)?;
             }
