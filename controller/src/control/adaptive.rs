@@ -144,6 +144,26 @@ impl Adaptation {
         }
     }
 
+    /// [`Adaptation::update`] on a run of parameters held in slices (the serial controller's
+    /// whole `â`), compiled for AVX2 where the CPU has it: four parameters an instruction
+    /// instead of two. The same bits: the rule has no multiply-add to fuse, and Rust fuses none
+    /// unasked.
+    pub fn update_slices(&self, tick: Tick, first: usize, a: &mut [f64], rate: &mut [f64], a_dot: &[f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (just detected).
+            return unsafe { self.update_avx2(tick, first, a, rate, a_dot) };
+        }
+        self.update(tick, first, a, rate, a_dot);
+    }
+
+    /// [`Adaptation::update`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn update_avx2(&self, tick: Tick, first: usize, a: &mut [f64], rate: &mut [f64], a_dot: &[f64]) {
+        self.update(tick, first, a, rate, a_dot);
+    }
+
     /// [`Adaptation::update`] with the gate applied: `gated(j)` is parameter `j`'s `ȧ` or 0.
     /// Each remedy's loop reads its estimates itself, after the one dispatch.
     #[inline(always)]
@@ -351,7 +371,7 @@ impl<K: LawKernel> Controller for AdaptiveController<K> {
         let adapt = self.rule.adapts(|| s_norm(self.cycle.input()));
         let tick = Tick { dt, integrate: self.has_rate, adapt };
         let (rule, rate) = (&self.rule, &mut self.rate);
-        self.cycle.run_updating(&mut |a_dot, a| rule.update(tick, 0, a, rate, a_dot));
+        self.cycle.run_updating(&mut |a_dot, a| rule.update_slices(tick, 0, a, rate, a_dot));
         self.has_rate = true;
         self.tau.copy_from_slice(self.cycle.output().tau());
         Ok(&self.tau)
@@ -388,11 +408,11 @@ mod tests {
         (next, g)
     }
 
-    /// The update, on a slice and on an executor's arena slots (a link at a time, as a host
-    /// task runs it), gives the documented rule's bits for every remedy and tick, NaN
+    /// The update, on a slice, on an executor's arena slots (a link at a time, as a host task
+    /// runs it) and through the AVX2 dispatch, gives the documented rule's bits for every remedy and tick, NaN
     /// included (the projection keeps it, as `f64::clamp` does).
     #[test]
-    fn update_is_the_documented_rule_on_slices_and_arena_slots() {
+    fn update_is_the_documented_rule_on_slices_arena_slots_and_in_avx2() {
         let mut r = sample::rng(7);
         let (links, params) = (3, 3 * PARAMS_PER_LINK);
         let lower: Vec<f64> = (0..params).map(|_| r.random_range(-1.0..0.0)).collect();
@@ -421,6 +441,8 @@ mod tests {
                     let link = &a_dot[PARAMS_PER_LINK * k..PARAMS_PER_LINK * (k + 1)];
                     updater.update(&arena, PARAMS_PER_LINK * k, k, link.try_into().unwrap());
                 }
+                let (mut a_avx, mut rate_avx) = (a.clone(), rate.clone());
+                rule.update_slices(tick, 0, &mut a_avx, &mut rate_avx, &a_dot);
                 rule.update(tick, 0, &mut a[..], &mut rate, &a_dot);
                 for (j, &(a_want, rate_want)) in want.iter().enumerate() {
                     let case = format!("{remedy:?}, integrate {integrate}, adapt {adapt}, parameter {j}");
@@ -428,6 +450,8 @@ mod tests {
                     assert_eq!(rate[j].to_bits(), rate_want.to_bits(), "slice rate, {case}");
                     assert_eq!(load(&arena[j]).to_bits(), a_want.to_bits(), "arena â, {case}");
                     assert_eq!(arena_rate[j].to_bits(), rate_want.to_bits(), "arena rate, {case}");
+                    assert_eq!(a_avx[j].to_bits(), a_want.to_bits(), "dispatched â, {case}");
+                    assert_eq!(rate_avx[j].to_bits(), rate_want.to_bits(), "dispatched rate, {case}");
                 }
             }
         }
