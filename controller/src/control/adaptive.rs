@@ -247,21 +247,6 @@ impl EstimateRun for [f64] {
     }
 }
 
-impl<const N: usize> EstimateRun for [f64; N] {
-    #[inline(always)]
-    fn len(&self) -> usize {
-        N
-    }
-    #[inline(always)]
-    fn get(&self, j: usize) -> f64 {
-        self[j]
-    }
-    #[inline(always)]
-    fn set(&mut self, j: usize, value: f64) {
-        self[j] = value;
-    }
-}
-
 /// The Slotine–Li adaptive controller `τ = Y â − K_d s`, `ȧ = −P Yᵀ s` (plus a [`Remedy`]).
 ///
 /// ```
