@@ -67,24 +67,27 @@ impl<'a> Updater<'a> {
         Updater { rule, tick, rates }
     }
 
-    /// Link `k`'s update with this cycle's `ȧ_k`: reads `â_k` (its ten input slots, from
-    /// `slot` on), applies the rule, writes `â_k` back. A host task passes its `ȧ_k` as it
-    /// computed them (in registers), not through the arena.
+    /// Link `k`'s update with this cycle's `ȧ_k`: applies the rule to `â_k` in its ten input
+    /// slots (from `slot` on), in place ([`EstimateRun`]: each remedy's loop loads and stores
+    /// the slots itself, after the rule's one dispatch). A host task passes its `ȧ_k` as it
+    /// computed them (in registers), not through the arena. (Copied into an array first, the
+    /// ten estimates sat in integer registers across the dispatch: 160 instructions a link,
+    /// against about 110 now; out of line, the call cost more than it saved.)
     #[inline(always)]
     pub fn update(&mut self, arena: &[AtomicU64], slot: usize, k: usize, a_dot: [f64; PARAMS_PER_LINK]) {
-        self.update_link(arena, slot, k, &a_dot);
-    }
-
-    /// [`Updater::update`] on the link's slots in place ([`EstimateRun`]): each remedy's loop
-    /// loads and stores its slots itself, after the rule's one dispatch. (Copied into an array
-    /// first, the ten estimates sat in integer registers across the dispatch: 160
-    /// instructions a link inlined, against about 110 now; out of line, the calls cost more
-    /// than they saved.)
-    #[inline(always)]
-    fn update_link(&mut self, arena: &[AtomicU64], slot: usize, k: usize, a_dot: &[f64; PARAMS_PER_LINK]) {
         let first = PARAMS_PER_LINK * k;
         let slots: &[AtomicU64; PARAMS_PER_LINK] = arena[slot..slot + PARAMS_PER_LINK].try_into().expect("ten slots");
-        self.rule.update(self.tick, first, &mut Slots(slots), &mut self.rates[first..first + PARAMS_PER_LINK], a_dot);
+        self.rule.update(self.tick, first, &mut Slots(slots), &mut self.rates[first..first + PARAMS_PER_LINK], &a_dot);
+    }
+
+    /// As [`Updater::update`] on `graph`'s arena, with `ȧ_k` read from its output slots (for
+    /// a link no task hosts, after the cycle).
+    pub fn update_from_outputs(&mut self, graph: &GeneratedGraph, arena: &[AtomicU64], k: usize) {
+        let mut a_dot = [0.0; PARAMS_PER_LINK];
+        for (r, slot) in a_dot.iter_mut().zip(&arena[graph.link_a_dot_slots(k)]) {
+            *r = load(slot);
+        }
+        self.update(arena, graph.link_estimate_slots(k).start, k, a_dot);
     }
 }
 
@@ -103,18 +106,6 @@ impl EstimateRun for Slots<'_> {
     #[inline(always)]
     fn set(&mut self, j: usize, value: f64) {
         store(&self.0[j], value);
-    }
-}
-
-impl Updater<'_> {
-    /// As [`Updater::update`] on `graph`'s arena, with `ȧ_k` read from its output slots (for
-    /// a link no task hosts, after the cycle).
-    pub fn update_from_outputs(&mut self, graph: &GeneratedGraph, arena: &[AtomicU64], k: usize) {
-        let mut a_dot = [0.0; PARAMS_PER_LINK];
-        for (r, slot) in a_dot.iter_mut().zip(&arena[graph.link_a_dot_slots(k)]) {
-            *r = load(slot);
-        }
-        self.update(arena, graph.link_estimate_slots(k).start, k, a_dot);
     }
 }
 

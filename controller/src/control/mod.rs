@@ -251,9 +251,9 @@ impl<K: LawKernel> LawCycle<K> {
             (QdDes, "qd_d", &desired.qd[..]),
             (QddDes, "qdd_d", &desired.qdd[..]),
         ];
-        // Lengths, then one packed reduction over all five; `check` names the culprit only
-        // when there is one. (Checked block by block, the five calls' fixed costs were a
-        // tenth of a 6-joint cycle.)
+        // Lengths, then a packed finiteness reduction per block; `check` looks for the
+        // culprit only when there is one. (Each block checked and searched at once, the five
+        // calls' fixed costs were a tenth of a 6-joint cycle.)
         if let Some(&(_, what, v)) = blocks.iter().find(|(_, _, v)| v.len() != n) {
             return Err(StepError::Length { what, got: v.len(), dof: n });
         }
