@@ -268,7 +268,7 @@ fn serial_and_io_ns(g: &GeneratedGraph, input: &LawInput) -> (f64, f64) {
 
 /// How many times [`Calibration::measure`] times a preset's serial cycle and copies to get
 /// copies shorter than the cycle.
-pub const CONSISTENT_ATTEMPTS: usize = 3;
+const CONSISTENT_ATTEMPTS: usize = 3;
 
 impl Calibration {
     /// Measures `graphs` (one robot's presets) on this machine: task times on `input`, the
